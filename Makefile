@@ -1,0 +1,62 @@
+# uav_prop — every target does its own set-up on first use (venv + wheels, or apt Jazzy; colcon build).
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+VENV ?= $(ROOT)/.venv
+export UAV_PROP_VENV := $(VENV)
+ifdef PYTHON312
+export PYTHON312
+endif
+ENV := source $(ROOT)/scripts/env.sh &&
+STAMP_SETUP := $(VENV)/.uav_prop_requirements.sha256
+STAMP_BUILD := $(ROOT)/install/.uav_prop_built
+SRC_FILES := $(shell find $(ROOT)/src $(ROOT)/config -type f \( -name '*.msg' -o -name '*.py' -o -name '*.xml' -o -name 'CMakeLists.txt' -o -name '*.yaml' -o -name '*.cfg' \) 2>/dev/null)
+PYTEST_ARGS ?=
+MISSION ?= docile
+SPEED ?= 0
+COLCON_FLAGS := --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF
+
+.PHONY: help setup build test demo reproduce bags bench soak clean lock
+
+help:
+	@echo "make demo      the main job: paper UAV, docile mission, full DDS graph (MISSION=dynamic, SPEED=<x real time>|0 fast)"
+	@echo "make test      set up if needed, build, run the whole test suite"
+	@echo "make reproduce the paper's figures 8-23 and summary.json into out/reproduce/"
+	@echo "make bags      regenerate bags/ from the simulation (seeded)"
+	@echo "make bench     accuracy and speed against other estimators, out/bench/"
+	@echo "make soak      long fuzz + 10-hour simulated flight"
+
+setup: $(STAMP_SETUP)
+$(STAMP_SETUP): $(ROOT)/requirements.txt $(ROOT)/requirements-ros.txt $(ROOT)/scripts/setup.sh
+	@$(ROOT)/scripts/setup.sh
+
+build: $(STAMP_BUILD)
+$(STAMP_BUILD): $(STAMP_SETUP) $(SRC_FILES)
+	@echo "build: colcon build"
+	@$(ENV) cd $(ROOT) && colcon build $(COLCON_FLAGS) > $(ROOT)/log/colcon-build.log 2>&1 \
+	  || { tail -n 30 $(ROOT)/log/colcon-build.log; echo "colcon build failed: full log in log/colcon-build.log"; exit 1; }
+	@touch $@
+
+test: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m pytest test $(PYTEST_ARGS)
+
+demo: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.ros.demo --mission $(MISSION) --speed $(SPEED) --out out/demo
+
+reproduce: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.reproduce --out out/reproduce
+
+bags: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.ros.make_bags --out bags
+
+bench: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench --out out/bench
+
+soak: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.ros.soak
+
+lock: $(STAMP_SETUP)
+	@$(ENV) python $(ROOT)/scripts/lock_requirements.py > $(ROOT)/requirements.txt
+
+clean:
+	rm -rf $(ROOT)/build $(ROOT)/install $(ROOT)/log $(ROOT)/out

@@ -1,0 +1,17 @@
+# rosdep rules for the pip-only dependencies of uav_prop (not in rosdistro's python.yaml).
+# Use:  echo "yaml file://$PWD/rosdep/uav_prop.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/10-uav-prop.list
+#       rosdep update && rosdep install --from-paths src --ignore-src -y
+python3-filterpy-pip:
+  debian:
+    pip:
+      packages: [filterpy]
+  ubuntu:
+    pip:
+      packages: [filterpy]
+python3-rosbags-pip:
+  debian:
+    pip:
+      packages: [rosbags]
+  ubuntu:
+    pip:
+      packages: [rosbags]

@@ -1,0 +1,47 @@
+"""ament_python package: the ROS-free model core, its data, and the ROS 2 nodes."""
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE = "uav_prop_model"
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO_CONFIG = os.path.relpath(os.path.join(HERE, "..", "..", "config"), HERE)
+
+
+def config_files():
+    """Install the repository's config/ tree (parameter YAMLs, missions) into share/."""
+    out = {}
+    for path in glob(os.path.join(REPO_CONFIG, "**", "*.yaml"), recursive=True):
+        rel_dir = os.path.relpath(os.path.dirname(path), REPO_CONFIG)
+        dest = os.path.normpath(os.path.join("share", PACKAGE, "config", rel_dir))
+        out.setdefault(dest, []).append(path)
+    return sorted(out.items())
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={PACKAGE: ["data/propellers/*/*"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/launch", glob("launch/*.py")),
+    ] + config_files(),
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="uav_prop maintainers",
+    maintainer_email="maintainers@uav-prop.example.org",
+    description="Dynamic propulsion model and battery endurance estimator for electric UAVs",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "propulsion_node = uav_prop_model.ros.propulsion_node:main",
+            "estimator_node = uav_prop_model.ros.estimator_node:main",
+            "mission_player = uav_prop_model.ros.mission_player:main",
+            "battery_sim = uav_prop_model.ros.battery_sim:main",
+            "bringup = uav_prop_model.ros.bringup:main",
+        ],
+    },
+)
