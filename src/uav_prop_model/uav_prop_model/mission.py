@@ -1,0 +1,200 @@
+"""Missions as data: a list of flight segments loaded from YAML (config/missions/*.yaml).
+
+File format (all SI unless the key says ``_ft``)::
+
+    name: docile                      # optional
+    initial_altitude_m: 0.0           # altitude above MSL at t = 0 (or initial_altitude_ft)
+    segments:
+      - name: climb-1                 # optional label
+        airspeed_mps: 14.0            # required, > 0
+        climb_rate_mps: 2.0           # default 0; negative = descent; |climb| < airspeed
+        until_altitude_ft: 400        # exactly ONE end condition:
+                                      #   duration_s | until_altitude_m | until_altitude_ft
+                                      #   | until_time_s (absolute mission time)
+        bank_angle_deg: 0.0           # optional steady turn (load factor 1/cos(phi))
+      - repeat: 3                     # a group repeated N times
+        segments: [ ... ]
+
+Altitude follows h(t) = h0 + climb_rate (t - t0) within a segment; an ``until_altitude``
+segment must move toward its target (climb rate sign checked) and lasts
+(h_target - h0) / climb_rate. Airspeed changes between segments are instantaneous
+(acceleration 0). Loading raises :class:`~uav_prop_model.config.ConfigError` naming the file,
+the segment and the key.
+"""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .aerodynamics import FlightCondition
+from .atmosphere import FT_TO_M
+from .config import ConfigError, ParamSpec, config_dir, read_yaml, validate_params
+
+_NAN = math.nan
+SEGMENT_SPECS = {
+    "airspeed_mps": ParamSpec("m/s", 1.0, 150.0, "true airspeed"),
+    "climb_rate_mps": ParamSpec("m/s", -50.0, 50.0, "rate of climb (negative = descent)",
+                                default=0.0),
+    "duration_s": ParamSpec("s", 0.0, 1e6, "segment duration", default=_NAN),
+    "until_altitude_m": ParamSpec("m", -500.0, 11000.0, "end altitude above MSL", default=_NAN),
+    "until_altitude_ft": ParamSpec("ft", -1640.0, 36089.0, "end altitude above MSL",
+                                   default=_NAN),
+    "until_time_s": ParamSpec("s", 0.0, 1e6, "absolute mission time at segment end",
+                              default=_NAN),
+    "bank_angle_deg": ParamSpec("deg", -80.0, 80.0, "bank angle of a steady turn", default=0.0),
+}
+_END_KEYS = ("duration_s", "until_altitude_m", "until_altitude_ft", "until_time_s")
+
+
+@dataclass(frozen=True)
+class Segment:
+    name: str
+    airspeed_mps: float
+    climb_rate_mps: float
+    start_time_s: float
+    duration_s: float
+    start_altitude_m: float
+    bank_angle_rad: float = 0.0
+
+    @property
+    def end_time_s(self) -> float:
+        return self.start_time_s + self.duration_s
+
+    @property
+    def end_altitude_m(self) -> float:
+        return self.start_altitude_m + self.climb_rate_mps * self.duration_s
+
+
+class Mission:
+    """Piecewise-constant airspeed / climb-rate mission; ``sample(t)`` gives the flight state."""
+
+    def __init__(self, segments: list[Segment], name: str = "mission"):
+        if not segments:
+            raise ValueError("a mission needs at least one segment")
+        self.name = name
+        self.segments = list(segments)
+        self._starts = [s.start_time_s for s in self.segments]
+
+    @property
+    def duration_s(self) -> float:
+        return self.segments[-1].end_time_s
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> "Mission":
+        path = Path(path)
+        if not path.exists() and not path.suffix:
+            path = config_dir() / "missions" / f"{path}.yaml"
+        data = read_yaml(path)
+        return cls.from_dict(data, source=str(path))
+
+    @classmethod
+    def builtin(cls, name: str) -> "Mission":
+        """Load ``config/missions/<name>.yaml`` (``docile`` or ``dynamic``)."""
+        return cls.from_yaml(config_dir() / "missions" / f"{name}.yaml")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<mission>") -> "Mission":
+        allowed = {"name", "description", "initial_altitude_m", "initial_altitude_ft", "segments"}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise ConfigError(f"{source}: unknown top-level key(s) {unknown}; "
+                              f"allowed: {sorted(allowed)}")
+        h0 = 0.0
+        if "initial_altitude_m" in data and "initial_altitude_ft" in data:
+            raise ConfigError(f"{source}: give initial_altitude_m or initial_altitude_ft, not both")
+        for key, scale in (("initial_altitude_m", 1.0), ("initial_altitude_ft", FT_TO_M)):
+            if key in data:
+                v = data[key]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ConfigError(f"{source}: key '{key}' must be a finite number, got {v!r}")
+                h0 = float(v) * scale
+        raw = data.get("segments")
+        if not isinstance(raw, list) or not raw:
+            raise ConfigError(f"{source}: 'segments' must be a non-empty list of segments")
+        flat = _flatten(raw, source, "segments")
+        segs: list[Segment] = []
+        t, h = 0.0, h0
+        for where, entry in flat:
+            seg = _build_segment(entry, where, source, t, h)
+            segs.append(seg)
+            t, h = seg.end_time_s, seg.end_altitude_m
+        return cls(segs, name=str(data.get("name", Path(source).stem)))
+
+    def segment_index(self, t_s: float) -> int:
+        i = bisect.bisect_right(self._starts, t_s) - 1
+        return min(max(i, 0), len(self.segments) - 1)
+
+    def segment_at(self, t_s: float) -> Segment:
+        return self.segments[self.segment_index(t_s)]
+
+    def sample(self, t_s: float) -> FlightCondition:
+        """Flight condition at mission time ``t_s`` (0 <= t <= duration_s)."""
+        if not (-1e-9 <= t_s <= self.duration_s + 1e-9):
+            raise ValueError(f"t = {t_s!r} s outside mission [0, {self.duration_s:.1f}] s")
+        s = self.segments[self.segment_index(t_s)]
+        dt = min(max(t_s - s.start_time_s, 0.0), s.duration_s)
+        return FlightCondition(s.airspeed_mps, s.climb_rate_mps,
+                               s.start_altitude_m + s.climb_rate_mps * dt, 0.0, s.bank_angle_rad)
+
+
+def _flatten(raw: list, source: str, where: str) -> list[tuple[str, dict]]:
+    out: list[tuple[str, dict]] = []
+    for i, entry in enumerate(raw):
+        loc = f"{where}[{i}]"
+        if not isinstance(entry, dict):
+            raise ConfigError(f"{source}: {loc} must be a mapping, got {entry!r}")
+        if "repeat" in entry:
+            n = entry["repeat"]
+            extra = sorted(set(entry) - {"repeat", "segments", "name"})
+            if extra:
+                raise ConfigError(f"{source}: {loc}: a repeat group takes only 'repeat', "
+                                  f"'segments', 'name'; got {extra}")
+            if isinstance(n, bool) or not isinstance(n, int) or not (1 <= n <= 1000):
+                raise ConfigError(f"{source}: {loc}: 'repeat' must be an integer in [1, 1000], "
+                                  f"got {n!r}")
+            sub = entry.get("segments")
+            if not isinstance(sub, list) or not sub:
+                raise ConfigError(f"{source}: {loc}: repeat group needs a non-empty 'segments'")
+            inner = _flatten(sub, source, f"{loc}.segments")
+            for k in range(n):
+                out.extend((f"{w} (repeat {k + 1}/{n})", e) for w, e in inner)
+        else:
+            out.append((loc, entry))
+    return out
+
+
+def _build_segment(entry: dict, where: str, source: str, t0: float, h0: float) -> Segment:
+    entry = dict(entry)
+    name = entry.pop("name", where)
+    label = f"{source}: {where} ('{name}')"
+    vals = validate_params(entry, SEGMENT_SPECS, label)
+    ends = [k for k in _END_KEYS if not math.isnan(vals[k])]
+    if len(ends) != 1:
+        raise ConfigError(f"{label}: exactly one end condition of {list(_END_KEYS)} is "
+                          f"required, got {ends or 'none'}")
+    v, rate = vals["airspeed_mps"], vals["climb_rate_mps"]
+    if abs(rate) >= v:
+        raise ConfigError(f"{label}: |climb_rate_mps| = {abs(rate):g} must be below "
+                          f"airspeed_mps = {v:g}")
+    end = ends[0]
+    if end == "duration_s":
+        dur = vals[end]
+    elif end == "until_time_s":
+        dur = vals[end] - t0
+        if dur < 0.0:
+            raise ConfigError(f"{label}: until_time_s = {vals[end]:g} s is before the segment "
+                              f"start at {t0:.1f} s")
+    else:
+        target = vals[end] * (FT_TO_M if end.endswith("_ft") else 1.0)
+        dh = target - h0
+        if abs(dh) < 1e-9:
+            dur = 0.0
+        elif rate == 0.0 or (dh > 0) != (rate > 0):
+            raise ConfigError(f"{label}: cannot reach {end} = {vals[end]:g} from "
+                              f"{h0:.1f} m with climb_rate_mps = {rate:g} (sign/zero)")
+        else:
+            dur = dh / rate
+    return Segment(str(name), v, rate, t0, dur, h0, math.radians(vals["bank_angle_deg"]))
