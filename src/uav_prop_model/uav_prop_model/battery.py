@@ -52,19 +52,20 @@ Paper ambiguities and how they are resolved
    (0.8*C_max = 21 120 C drawn in a ~50 min mission gives 7.0 A):
 
    * printed 3.298e4 ohm: tau_cp = R_cp*C_cp ~ 3.3e4 * 1e4 = 3.5e8 s (11 years): the Ccp
-     branch never relaxes and integrates the discharge, V_cp ~ 21 120 C / ~9 300 F ~ 2.3 V
-     by SOC 0.2, i.e. ~8.7 V terminal at the end of the docile mission.
+     branch never relaxes and integrates the discharge: simulated V_cp = 2.52 V at SOC 0.22,
+     V_t = 8.49 V (7 A) / 8.53 V (5 A).
    * Rcp0/Rcp1 swapped (0.011 + 3.298e4*exp(-15.81*SOC)): R_cp = 0.016 ohm at SOC 1 but
-     12 ohm at 0.5 and 1.0 kohm at 0.22, so again Ccp integrates from SOC ~0.7 on;
-     V_cp ~ 1.6 V at SOC 0.22 -> ~9.4 V terminal.
+     12 ohm at 0.5 and 1.0 kohm at 0.22, so again Ccp integrates from SOC ~0.8 on;
+     simulated V_cp = 2.1 V at SOC 0.22, V_t = 8.91 V (7 A) / 9.02 V (5 A).
    * 3.298e-4 ohm (adopted): R_cp = 3.3e-4 ohm (SOC 1) ... 8.0e-4 ohm (SOC 0.2),
      tau_cp = 3.5 s ... 6.4 s; total DC resistance R_i + R_s + R_cp ~ 0.0176-0.018 ohm.
-     At SOC 0.22 (OCV 11.135 V) and 5-7 A the terminal voltage is 11.01-11.05 V, matching
-     the paper's reported "final SOC 22 % at 11.05 V" of the dynamic mission; the other two
-     candidates miss it by 1.6-2.4 V, which is also incompatible with the Fig. 22 voltage
-     RMSE of 0.059 V. The "considerable time delays" at load changes and the voltage that
-     "does not settle" come from the Rs||Cs pair (tau_s = 0.0077*3315 = 25.5 s) plus the
-     few-second Rcp||Ccp pair and the OCV drifting with SOC.
+     At SOC 0.22 (OCV 11.135 V) the simulated terminal voltage is 11.046 V (5 A) /
+     11.010 V (7 A), matching the paper's reported "final SOC 22 % at 11.05 V" of the
+     dynamic mission; the other two candidates miss it by 2-2.5 V, which is also
+     incompatible with the Fig. 22 voltage RMSE of 0.059 V. The "considerable time
+     delays" at load changes and the voltage that "does not settle" come from the Rs||Cs
+     pair (tau_s = 0.0077*3315 = 25.5 s), the few-second Rcp||Ccp pair and the OCV
+     drifting with SOC.
    (``python -m uav_prop_model.battery`` prints these candidate numbers.)
 
 3. **OCV check** (Vb = q_b/C_b with q_b = SOC*C_max since q_max = C_max):
