@@ -22,16 +22,20 @@ if [ -z "$MODE" ]; then
   if [ -f /opt/ros/jazzy/setup.bash ]; then MODE=system; else MODE=venv; fi
 fi
 
+py_minor() { "$1" -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null || true; }
+
 find_python312() {
-  if [ -n "${PYTHON312:-}" ]; then echo "$PYTHON312"; return; fi
   local cand v
+  if [ -n "${PYTHON312:-}" ]; then   # the user named one: use it or fail, no guessing
+    [ "$(py_minor "$PYTHON312")" = "3.12" ] && { echo "$PYTHON312"; return; }
+    return 1
+  fi
   for cand in python3.12 python3; do
-    if command -v "$cand" >/dev/null 2>&1; then
-      v=$("$cand" -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null || true)
-      if [ "$v" = "3.12" ]; then command -v "$cand"; return; fi
+    if command -v "$cand" >/dev/null 2>&1 && [ "$(py_minor "$cand")" = "3.12" ]; then
+      command -v "$cand"; return
     fi
   done
-  if command -v pyenv >/dev/null 2>&1; then
+  if command -v pyenv >/dev/null 2>&1; then   # pyenv shims refuse unless selected: ask pyenv
     v=$(pyenv versions --bare 2>/dev/null | grep -E '^3\.12(\.[0-9]+)?$' | sort -V | tail -n 1 || true)
     if [ -n "$v" ] && [ -x "$(pyenv prefix "$v")/bin/python3.12" ]; then
       echo "$(pyenv prefix "$v")/bin/python3.12"; return
@@ -69,7 +73,7 @@ echo "set-up: creating $VENV ($MODE mode, $("$PY" --version 2>&1))"
 echo "set-up: installing the pinned packages of $(basename "$REQ") (log: $LOG)"
 if ! "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$REQ" >"$LOG" 2>&1; then
   echo "---- last lines of $LOG ----" >&2; tail -n 15 "$LOG" >&2
-  failed=$(grep -oE "(No matching distribution found for|Could not find a version that satisfies the requirement) [^ ]+" "$LOG" | head -n 3 | awk '{print $NF}' | tr '\n' ' ')
+  failed=$(grep -oE "(No matching distribution found for|Could not find a version that satisfies the requirement) [^ ]+" "$LOG" | head -n 3 | awk '{print $NF}' | sort -u | tr '\n' ' ')
   die "pip could not install the pinned requirements${failed:+ (missing: $failed)}." \
     "Check that the package index is reachable (pip config / PIP_INDEX_URL) and serves the" \
     "ros-jazzy-* cp312 wheels; the full pip output is in $LOG. Fix, then run make again."
