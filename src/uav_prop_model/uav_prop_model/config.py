@@ -105,7 +105,7 @@ def config_dir() -> Path:
     here = Path(__file__).resolve()
     for parent in here.parents:
         candidate = parent / "config"
-        if (candidate / "battery.yaml").exists() or (candidate / "aircraft.yaml").exists():
+        if (candidate / "missions").is_dir() or (candidate / "battery.yaml").exists():
             return candidate
     prefix = os.environ.get("AMENT_PREFIX_PATH", "")
     for root in prefix.split(os.pathsep):
