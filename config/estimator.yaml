@@ -1,0 +1,55 @@
+# Battery state estimator (uav_prop_model.battery_ekf.BatteryEKF) parameters.
+#
+# An extended Kalman filter on the equivalent circuit of battery.yaml:
+#   state       x = [q_b, q_cp, q_cs]  (coulombs: charge on Cb, Ccp, Cs)
+#   input       battery current I [A], positive discharging (measured)
+#   measurement terminal voltage V_t [V]
+# Keys are flat numbers under `estimator:` (a ROS node may add its own sections beside it).
+# All keys are required; a missing or out-of-range key fails at load naming file, key, range.
+# YAML note: write exponents with a sign (1.0e-6 or 1.0e+3); PyYAML reads 1e3 as a string.
+estimator:
+  # ---- Process noise (random walk added every predict, scaled by dt) -------------------
+  # Q = diag((s_soc*C_max)^2, (s_vcp*C_cp)^2, (s_vcs*C_s)^2) * dt  +  s_i^2 * G G^T
+  # where G = d(step)/dI. Larger values: the filter trusts the model less and follows the
+  # voltage more (faster, noisier). Units per sqrt(second).
+  process_noise_soc_per_sqrt_s: 2.0e-5    # [1/sqrt(s)] SOC drift (capacity/coulomb-count error)
+  process_noise_vcp_v_per_sqrt_s: 1.0e-3  # [V/sqrt(s)] drift of the Rcp||Ccp voltage
+  process_noise_vcs_v_per_sqrt_s: 2.0e-3  # [V/sqrt(s)] drift of the Rs||Cs voltage (absorbs R error)
+  current_noise_a: 0.1                    # [A] 1-sigma current-sensor noise (enters Q via G, and R via Ri)
+
+  # ---- Measurement noise ---------------------------------------------------------------
+  # R = measurement_noise_v^2 + (R_i * current_noise_a)^2
+  measurement_noise_v: 0.01               # [V] 1-sigma terminal-voltage noise
+
+  # ---- Innovation gating ---------------------------------------------------------------
+  # A voltage sample is rejected when |nu|/sqrt(S) > gate_sigma (nu: innovation, S: its
+  # predicted variance). 5 sigma is ~1 false rejection in 1.7 million for Gaussian noise.
+  gate_sigma: 5.0                         # [-] Mahalanobis gate on the voltage innovation
+  # After this many consecutive rejections the next sample is accepted anyway so that a
+  # filter that has become overconfident cannot lock itself out of all measurements.
+  max_consecutive_rejections: 50          # [-] samples (5 s at 10 Hz)
+
+  # ---- Update linearisation ---------------------------------------------------------------
+  # 1 = plain EKF. >1 = iterated EKF: the voltage model is re-linearised at the updated
+  # state (Gauss-Newton) up to this many times; needed for large initial SOC errors because
+  # the OCV curve bends (a plain EKF overshoots a 30-point error to SOC > 1). Costs ~2 us
+  # per extra linearisation; converged updates stop after 2.
+  update_iterations: 5                    # [-] max linearisations per update
+
+  # ---- Initialisation --------------------------------------------------------------------
+  # On the first sample: if |I| < rest_current_threshold_a, SOC = OCV^-1(V) (rested pack);
+  # otherwise (or if no rest) the voltage is corrected by I*(Ri+Rs+Rcp) first. A SOC given
+  # to the filter explicitly overrides both.
+  rest_current_threshold_a: 0.5           # [A] |I| below this counts as "at rest"
+  initial_soc_sigma: 0.35                 # [-] 1-sigma of the initial SOC (covers a 30-point error)
+  initial_vcp_sigma_v: 0.02               # [V] 1-sigma of the initial Rcp||Ccp voltage
+  initial_vcs_sigma_v: 0.1                # [V] 1-sigma of the initial Rs||Cs voltage
+  # Covariance hygiene after every update: P <- (P + P^T)/2, diagonal floored at
+  # (min_soc_sigma*C_max)^2 for q_b (and 1e-12 C^2 for the RC charges).
+  min_soc_sigma: 1.0e-4                   # [-] floor on the SOC 1-sigma
+
+  # ---- Endurance -----------------------------------------------------------------------
+  reserve_soc: 0.2                        # [-] endurance/range are zero at this SOC (paper: 20 %)
+  # endurance_bounds(): forward simulations from SOC -/+ k*sigma_SOC give the lower/upper
+  # bound (k = 2: ~95 % for a Gaussian SOC error; load and model uncertainty not included).
+  bounds_k_sigma: 2.0                     # [-] k

@@ -1,0 +1,531 @@
+r"""Extended Kalman filter of the battery state (SOC) on the equivalent circuit.
+
+Model (see :mod:`uav_prop_model.battery`): state x = (q_b, q_cp, q_cs) [C], input the
+measured battery current I [A] (> 0 discharging), measurement the terminal voltage V_t [V].
+The discrete process model is exactly the integrator the simulation uses,
+x_{k+1} = f(x_k, I_k, dt) = :meth:`BatteryCircuit.step_scalar`, and the measurement is
+h(x, I) = V_p(x) - I R_i.
+
+Jacobians
+---------
+Notation: s = SOC = s0 + q_b/C_max (s0 = 1 - q_max/C_max); primes are d/ds;
+C_b' = Cb1 + 2 Cb2 s + 3 Cb3 s^2, C_cp' = Ccp1 Ccp2 e^{Ccp2 s}, R_cp' = Rcp1 Rcp2 e^{Rcp2 s}.
+
+*Measurement* (H = dh/dx, a 1x3 row)::
+
+    V_p = q_b/C_b(s) - q_cp/C_cp(s) - q_cs/C_s
+    H_0 = dV_p/dq_b  = 1/C_b - q_b C_b'/(C_b^2 C_max) + q_cp C_cp'/(C_cp^2 C_max)
+    H_1 = dV_p/dq_cp = -1/C_cp
+    H_2 = dV_p/dq_cs = -1/C_s
+
+*Process* (F = df/dx). The step freezes i_b = I + V_p/R_p at the start and evaluates
+tau_p = R_cp C_cp at the mid-step SOC s_m = s - i_b dt/(2 C_max)::
+
+    q_b+  = q_b - i_b dt
+    q_cp+ = a_p q_cp + b_p i_b,   a_p = exp(-dt/tau_p),  b_p = (1 - a_p) tau_p
+    q_cs+ = a_s q_cs + b_s i_b,   a_s = exp(-dt/tau_s),  b_s = (1 - a_s) tau_s
+
+With g = di_b/dx = H/R_p (the parasitic current is V_p/R_p) and
+ds_m/dx = (e_0 - g dt/2)/C_max::
+
+    F_0. = e_0 - dt g
+    F_1. = a_p e_1 + b_p g + (dq_cp+/dtau_p) tau_p'(s_m) ds_m/dx
+           dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)
+           tau_p'(s)     = R_cp' C_cp + R_cp C_cp'
+    F_2. = a_s e_2 + b_s g
+
+*Input* (G = df/dI, used to map current-sensor noise into Q): since di_b/dI = 1 and
+ds_m/dI = -dt/(2 C_max)::
+
+    G = (-dt,  b_p - (dq_cp+/dtau_p) tau_p'(s_m) dt/(2 C_max),  b_s)
+
+The Jacobians are checked against central finite differences in the tests.
+
+Filter
+------
+predict:  x <- f(x, I, dt);  P <- F P F^T + Q,
+          Q = diag((s_soc C_max)^2, (s_vcp C_cp)^2, (s_vcs C_s)^2) dt + s_I^2 G G^T
+update:   nu = V_meas - h(x, I);  S = H P H^T + R,  R = s_V^2 + (R_i s_I)^2
+          gate: reject if |nu|/sqrt(S) > gate_sigma (counted; after
+          ``max_consecutive_rejections`` in a row the next sample is accepted anyway)
+          K = P H^T / S;  x <- x + K nu
+          Iterated (Gauss-Newton) form, ``update_iterations`` > 1: H and h are re-linearised
+          at x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)) until q_b moves < 1e-9 C_max; the
+          OCV curve is curved enough that a plain EKF overshoots a 30-point SOC error (to
+          SOC > 1) and then becomes overconfident. With small innovations it stops after
+          the second linearisation and equals the plain EKF to ~1e-9 C.
+          P <- (I - K H) P (I - K H)^T + K R K^T          (Joseph form, as filterpy)
+          P <- (P + P^T)/2, diagonal floored               (keeps P symmetric PD)
+outputs:  SOC = s0 + q_b/C_max,  sigma_SOC = sqrt(P_00)/C_max, NIS = nu^2/S.
+
+Two implementations give the same numbers: :class:`BatteryEKF` (hand-rolled on plain
+floats, the fast path) and :func:`make_filterpy_ekf` / :class:`FilterpyBatteryEKF` built on
+``filterpy.kalman.ExtendedKalmanFilter`` (the reference; its ``update`` uses the same
+Joseph form). ``python -m uav_prop_model.battery_ekf`` prints the timings of both.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from .battery import BatteryCircuit
+from .config import ConfigError, ParamSpec, config_dir, load_params
+from .endurance import forward_endurance
+
+__all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "FilterpyBatteryEKF",
+           "step_and_jacobians", "measurement_jacobian"]
+
+ESTIMATOR_SPECS: dict[str, ParamSpec] = {
+    "process_noise_soc_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1, "SOC random-walk density"),
+    "process_noise_vcp_v_per_sqrt_s": ParamSpec("V/sqrt(s)", 0.0, 1.0,
+                                                "Rcp||Ccp voltage random-walk density"),
+    "process_noise_vcs_v_per_sqrt_s": ParamSpec("V/sqrt(s)", 0.0, 1.0,
+                                                "Rs||Cs voltage random-walk density"),
+    "current_noise_a": ParamSpec("A", 0.0, 100.0, "1-sigma current-sensor noise"),
+    "measurement_noise_v": ParamSpec("V", 1e-5, 10.0, "1-sigma terminal-voltage noise"),
+    "gate_sigma": ParamSpec("-", 1.0, 1e6, "Mahalanobis gate on the voltage innovation"),
+    "max_consecutive_rejections": ParamSpec("-", 1, 1e9, "forced accept after this many"),
+    "rest_current_threshold_a": ParamSpec("A", 0.0, 100.0, "|I| below this is 'at rest'"),
+    "initial_soc_sigma": ParamSpec("-", 1e-4, 2.0, "1-sigma of the initial SOC"),
+    "initial_vcp_sigma_v": ParamSpec("V", 0.0, 10.0, "1-sigma of the initial Rcp||Ccp voltage"),
+    "initial_vcs_sigma_v": ParamSpec("V", 0.0, 10.0, "1-sigma of the initial Rs||Cs voltage"),
+    "min_soc_sigma": ParamSpec("-", 0.0, 0.1, "floor on the SOC 1-sigma"),
+    "reserve_soc": ParamSpec("-", 0.0, 0.9, "SOC at which endurance/range are zero"),
+    "bounds_k_sigma": ParamSpec("-", 0.0, 10.0, "k of the SOC -/+ k*sigma endurance bounds"),
+    "update_iterations": ParamSpec("-", 1, 20, "max linearisations per update (1: plain EKF)"),
+}
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """EKF tuning (see config/estimator.yaml for meaning and units of every field)."""
+
+    process_noise_soc_per_sqrt_s: float = 2.0e-5
+    process_noise_vcp_v_per_sqrt_s: float = 1.0e-3
+    process_noise_vcs_v_per_sqrt_s: float = 2.0e-3
+    current_noise_a: float = 0.1
+    measurement_noise_v: float = 0.01
+    gate_sigma: float = 5.0
+    max_consecutive_rejections: int = 50
+    rest_current_threshold_a: float = 0.5
+    initial_soc_sigma: float = 0.35
+    initial_vcp_sigma_v: float = 0.02
+    initial_vcs_sigma_v: float = 0.1
+    min_soc_sigma: float = 1.0e-4
+    reserve_soc: float = 0.2
+    bounds_k_sigma: float = 2.0
+    update_iterations: int = 5
+
+    @classmethod
+    def from_yaml(cls, path: str | Path | None = None) -> "EstimatorConfig":
+        """Load the ``estimator:`` section (default ``config_dir()/estimator.yaml``)."""
+        path = Path(path) if path is not None else config_dir() / "estimator.yaml"
+        vals = load_params(path, ESTIMATOR_SPECS, section="estimator")
+        for key in ("max_consecutive_rejections", "update_iterations"):
+            if vals[key] != int(vals[key]):
+                raise ConfigError(f"{path} [estimator]: key '{key}' = {vals[key]!r} must be an "
+                                  f"integer in {ESTIMATOR_SPECS[key].range_text()}")
+            vals[key] = int(vals[key])
+        return cls(**vals)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "EstimatorConfig":
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in values.items() if k in names})
+
+
+# ---- model functions with Jacobians (plain floats) -----------------------------------------
+def _h_row(c: BatteryCircuit, qb: float, qcp: float, qcs: float):
+    """(V_p, H_0, H_1, H_2) at the state."""
+    cmax = c._cmax
+    s = c._soc_off + qb / cmax
+    cb = c._cb(s)
+    dcb = c._dcb(s)
+    ec = math.exp(c._ccp2 * s)
+    ccp = c._ccp0 + c._ccp1 * ec
+    dccp = c._ccp1 * c._ccp2 * ec
+    vp = qb / cb - qcp / ccp - qcs / c._cs
+    h0 = 1.0 / cb - qb * dcb / (cb * cb * cmax) + qcp * dccp / (ccp * ccp * cmax)
+    return vp, h0, -1.0 / ccp, -1.0 / c._cs
+
+
+def _step_jac(c: BatteryCircuit, qb: float, qcp: float, qcs: float, cur: float, dt: float):
+    """Next state (3 floats), F (3x3 nested tuples) and G (3 floats); see module docstring."""
+    cmax = c._cmax
+    vp, h0, h1, h2 = _h_row(c, qb, qcp, qcs)
+    irp = 1.0 / c._rp
+    g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp
+    ib = cur + vp * irp
+    sm = c._soc_off + qb / cmax - 0.5 * ib * dt / cmax
+    er = math.exp(c._rcp2 * sm)
+    rcp = c._rcp0 + c._rcp1 * er
+    ec = math.exp(c._ccp2 * sm)
+    ccp = c._ccp0 + c._ccp1 * ec
+    taup = rcp * ccp
+    dtaup = c._rcp1 * c._rcp2 * er * ccp + rcp * c._ccp1 * c._ccp2 * ec
+    ap = math.exp(-dt / taup)
+    bp = (1.0 - ap) * taup
+    taus = c._tau_s
+    as_ = math.exp(-dt / taus)
+    bs = (1.0 - as_) * taus
+    dq_dtau = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
+    kk = dq_dtau * dtaup / cmax  # d q_cp+ / d(s_m * C_max)
+    hdt = 0.5 * dt
+    xn = (qb - ib * dt, ap * qcp + bp * ib, as_ * qcs + bs * ib)
+    F = ((1.0 - dt * g0, -dt * g1, -dt * g2),
+         (bp * g0 + kk * (1.0 - hdt * g0), ap + bp * g1 - kk * hdt * g1, bp * g2 - kk * hdt * g2),
+         (bs * g0, bs * g1, as_ + bs * g2))
+    G = (-dt, bp - kk * hdt, bs)
+    return xn, F, G
+
+
+def step_and_jacobians(circuit: BatteryCircuit, x, current_a: float, dt_s: float):
+    """(x_next, F, G) as numpy arrays: f(x, I, dt), df/dx (3x3), df/dI (3,)."""
+    xn, F, G = _step_jac(circuit, float(x[0]), float(x[1]), float(x[2]), float(current_a),
+                         float(dt_s))
+    return np.array(xn), np.array(F), np.array(G)
+
+
+def measurement_jacobian(circuit: BatteryCircuit, x) -> np.ndarray:
+    """H = dV_t/dx (1x3) [V/C]; independent of the current."""
+    _, h0, h1, h2 = _h_row(circuit, float(x[0]), float(x[1]), float(x[2]))
+    return np.array([[h0, h1, h2]])
+
+
+# ---- the fast hand-rolled filter -------------------------------------------------------------
+class BatteryEKF:
+    """3-state EKF of the battery charges; SOC with sigma, innovation, NIS, gating.
+
+    Usage per sample (e.g. 10 Hz): ``ekf.step(current_a, voltage_v, dt_s)``; the first call
+    initialises the state (see :meth:`initialize`) and does no predict.
+    """
+
+    def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
+                 soc0: float | None = None):
+        self.circuit = circuit
+        self.config = config if config is not None else EstimatorConfig()
+        self._soc0 = soc0
+        self.initialized = False
+        self.x = np.zeros(3)
+        self.P = np.zeros((3, 3))
+        self._xs = (0.0, 0.0, 0.0)
+        self._P = ((0.0,) * 3,) * 3
+        self.innovation_v = 0.0
+        self.innovation_var_v2 = 0.0
+        self.nis = 0.0
+        self.n_updates = 0
+        self.n_rejected = 0
+        self.n_forced = 0
+        self._consecutive_rej = 0
+        cfg, c = self.config, circuit
+        self._r_meas = cfg.measurement_noise_v ** 2 + (c._ri * cfg.current_noise_a) ** 2
+        self._qsoc = (cfg.process_noise_soc_per_sqrt_s * c._cmax) ** 2
+        self._qcs = (cfg.process_noise_vcs_v_per_sqrt_s * c._cs) ** 2
+        self._var_i = cfg.current_noise_a ** 2
+        self._floor_qb = (cfg.min_soc_sigma * c._cmax) ** 2
+        self._gate2 = cfg.gate_sigma ** 2
+        self._n_iter = int(cfg.update_iterations)
+
+    # -- initialisation --
+    def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
+        """Set x, P from a given SOC, else from the voltage.
+
+        |I| < rest_current_threshold_a: SOC = OCV^-1(V_t + I R_i) (rested, RC empty);
+        otherwise SOC = OCV^-1(V_t + I (R_i + R_s + R_cp)) with the RC pairs at their
+        steady state for I (a guess; the large initial sigma lets the filter correct it).
+        """
+        c, cfg = self.circuit, self.config
+        soc = self._soc0 if soc is None else soc
+        rested = abs(current_a) < cfg.rest_current_threshold_a
+        if soc is None:
+            r = c._ri if rested else c._ri + c._rs + c._rcp(0.5)
+            soc = c.soc_from_rest_voltage(voltage_v + current_a * r)
+        qb = c._qb_of_soc(float(soc))
+        s = float(soc)
+        ccp = c._ccp(s)
+        if rested:
+            qcp = qcs = 0.0
+        else:
+            qcp = current_a * c._rcp(s) * ccp
+            qcs = current_a * c._tau_s
+        self._xs = (qb, qcp, qcs)
+        self._P = (((cfg.initial_soc_sigma * c._cmax) ** 2, 0.0, 0.0),
+                   (0.0, (cfg.initial_vcp_sigma_v * ccp) ** 2, 0.0),
+                   (0.0, 0.0, (cfg.initial_vcs_sigma_v * c._cs) ** 2))
+        self.initialized = True
+        self._publish()
+
+    def set_state(self, x, P) -> None:
+        """Set the state [C] and covariance [C^2] directly."""
+        self._xs = tuple(float(v) for v in x)
+        self._P = tuple(tuple(float(v) for v in row) for row in np.asarray(P))
+        self.initialized = True
+        self._publish()
+
+    def _publish(self) -> None:
+        self.x = np.array(self._xs)
+        self.P = np.array(self._P)
+
+    # -- filter --
+    def process_noise(self, soc: float, G, dt_s: float):
+        """Q (3x3 nested tuples) for one step of dt_s [s]."""
+        c, cfg = self.circuit, self.config
+        qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(soc)) ** 2
+        vi = self._var_i
+        g0, g1, g2 = G
+        return ((self._qsoc * dt_s + vi * g0 * g0, vi * g0 * g1, vi * g0 * g2),
+                (vi * g1 * g0, qcp * dt_s + vi * g1 * g1, vi * g1 * g2),
+                (vi * g2 * g0, vi * g2 * g1, self._qcs * dt_s + vi * g2 * g2))
+
+    def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
+        """x <- f(x, I, dt); P <- F P F^T + Q."""
+        qb, qcp, qcs = self._xs
+        xn, F, G = _step_jac(self.circuit, qb, qcp, qcs, current_a, dt_s)
+        Q = self.process_noise(self.circuit._soc_of_qb(qb), G, dt_s)
+        P = self._P
+        # FP = F P
+        FP = tuple(tuple(Fr[0] * P[0][j] + Fr[1] * P[1][j] + Fr[2] * P[2][j] for j in range(3))
+                   for Fr in F)
+        self._P = tuple(tuple(FP[i][0] * F[j][0] + FP[i][1] * F[j][1] + FP[i][2] * F[j][2]
+                              + Q[i][j] for j in range(3)) for i in range(3))
+        self._xs = xn
+        if publish:
+            self._publish()
+
+    def update(self, voltage_v: float, current_a: float, publish: bool = True) -> bool:
+        """Measurement update with the terminal voltage; returns False if gated out."""
+        P = self._P
+        R = self._r_meas
+        nu0, S0, xi, H, hlin = _iterated_linearization(
+            self.circuit, self._xs, P, voltage_v, current_a, R, self._n_iter)
+        self.innovation_v = nu0
+        self.innovation_var_v2 = S0
+        self.nis = nu0 * nu0 / S0
+        if self.nis > self._gate2:
+            self._consecutive_rej += 1
+            if self._consecutive_rej <= self.config.max_consecutive_rejections:
+                self.n_rejected += 1
+                return False
+            self.n_forced += 1
+        self._consecutive_rej = 0
+        h0, h1, h2 = H
+        p0 = P[0][0] * h0 + P[0][1] * h1 + P[0][2] * h2
+        p1 = P[1][0] * h0 + P[1][1] * h1 + P[1][2] * h2
+        p2 = P[2][0] * h0 + P[2][1] * h1 + P[2][2] * h2
+        S = h0 * p0 + h1 * p1 + h2 * p2 + R
+        nu = voltage_v - hlin
+        K = (p0 / S, p1 / S, p2 / S)
+        qb, qcp, qcs = self._xs
+        self._xs = (qb + K[0] * nu, qcp + K[1] * nu, qcs + K[2] * nu)
+        # Joseph form: A = I - K H;  P = A P A^T + R K K^T
+        A = tuple(tuple((1.0 if i == j else 0.0) - K[i] * H[j] for j in range(3))
+                  for i in range(3))
+        AP = tuple(tuple(Ar[0] * P[0][j] + Ar[1] * P[1][j] + Ar[2] * P[2][j] for j in range(3))
+                   for Ar in A)
+        Pn = [[AP[i][0] * A[j][0] + AP[i][1] * A[j][1] + AP[i][2] * A[j][2] + R * K[i] * K[j]
+               for j in range(3)] for i in range(3)]
+        self._P = _symmetrize_floor(Pn, self._floor_qb)
+        self.n_updates += 1
+        if publish:
+            self._publish()
+        return True
+
+    def step(self, current_a: float, voltage_v: float, dt_s: float) -> bool:
+        """One sample: predict over dt_s with current_a, then update with voltage_v."""
+        if not self.initialized:
+            self.initialize(voltage_v, current_a)
+            return True
+        self.predict(current_a, dt_s, publish=False)
+        ok = self.update(voltage_v, current_a, publish=False)
+        self._publish()
+        return ok
+
+    # -- outputs --
+    @property
+    def soc(self) -> float:
+        return self.circuit._soc_of_qb(self._xs[0])
+
+    @property
+    def soc_sigma(self) -> float:
+        """sigma_SOC = sqrt(P_qb,qb) / C_max."""
+        return math.sqrt(max(self._P[0][0], 0.0)) / self.circuit._cmax
+
+    def endurance_bounds(self, power_w: float, reserve_soc: float | None = None,
+                         k_sigma: float | None = None, **kwargs) -> tuple[float, float, float]:
+        """(estimate, lower, upper) endurance [s] at constant ``power_w`` [W].
+
+        Forward simulations (:func:`forward_endurance`) from the estimated state and from the
+        state with q_b shifted by -/+ k sigma_qb (SOC -/+ k sigma_SOC, clipped to [0, 1]);
+        the RC charges are kept. k defaults to ``bounds_k_sigma`` (2: ~95 % two-sided for a
+        Gaussian SOC error). Only the SOC uncertainty is reflected, not that of the load.
+        """
+        cfg, c = self.config, self.circuit
+        res = cfg.reserve_soc if reserve_soc is None else reserve_soc
+        k = cfg.bounds_k_sigma if k_sigma is None else k_sigma
+        qb, qcp, qcs = self._xs
+        dq = k * math.sqrt(max(self._P[0][0], 0.0))
+        lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
+        out = []
+        for q in (qb, qb - dq, qb + dq):
+            q = min(max(q, lo_q), hi_q)
+            out.append(forward_endurance(c, (q, qcp, qcs), power_w, res, **kwargs).endurance_s)
+        return out[0], out[1], out[2]
+
+
+def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: float,
+                            n_iter: int):
+    """Linearisation point of the (iterated) EKF update.
+
+    Returns (nu0, S0, x_i, H_i, hlin): the prior innovation and its variance (used for
+    gating and NIS), the final linearisation point x_i, H at x_i, and the linearised
+    prediction hlin = h(x_i) + H_i (x0 - x_i) so that the update is x0 + K (z - hlin).
+    Gauss-Newton: x_{i+1} = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); stops after
+    ``n_iter`` linearisations or when q_b moves less than 1e-9 C_max.
+    """
+    ri = c._ri
+    tol = 1e-9 * c._cmax
+    xi = x0
+    nu0 = S0 = 0.0
+    for it in range(n_iter):
+        vp, h0, h1, h2 = _h_row(c, xi[0], xi[1], xi[2])
+        hlin = vp - cur * ri + h0 * (x0[0] - xi[0]) + h1 * (x0[1] - xi[1]) + h2 * (x0[2] - xi[2])
+        nu = z - hlin
+        p0 = P[0][0] * h0 + P[0][1] * h1 + P[0][2] * h2
+        p1 = P[1][0] * h0 + P[1][1] * h1 + P[1][2] * h2
+        p2 = P[2][0] * h0 + P[2][1] * h1 + P[2][2] * h2
+        S = h0 * p0 + h1 * p1 + h2 * p2 + R
+        if it == 0:
+            nu0, S0 = nu, S
+        if it == n_iter - 1:
+            break
+        xn = (x0[0] + p0 / S * nu, x0[1] + p1 / S * nu, x0[2] + p2 / S * nu)
+        if abs(xn[0] - xi[0]) < tol:
+            break
+        xi = xn
+    return nu0, S0, xi, (h0, h1, h2), hlin
+
+
+def _symmetrize_floor(P, floor_qb: float):
+    p01 = 0.5 * (P[0][1] + P[1][0])
+    p02 = 0.5 * (P[0][2] + P[2][0])
+    p12 = 0.5 * (P[1][2] + P[2][1])
+    return ((max(P[0][0], floor_qb), p01, p02),
+            (p01, max(P[1][1], 1e-12), p12),
+            (p02, p12, max(P[2][2], 1e-12)))
+
+
+# ---- filterpy reference ----------------------------------------------------------------------
+class FilterpyBatteryEKF:
+    """The same filter on ``filterpy.kalman.ExtendedKalmanFilter`` (reference/cross-check).
+
+    filterpy's ``predict`` is linear (x = F x + B u); the nonlinear step is supplied by
+    overriding ``predict_x``. ``update`` is filterpy's own (Joseph form). Gating and the
+    symmetrise/floor hygiene are applied around it exactly as in :class:`BatteryEKF`.
+    """
+
+    def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None):
+        from filterpy.kalman import ExtendedKalmanFilter
+
+        self.circuit = circuit
+        self._twin = BatteryEKF(circuit, config)  # for Q, R, gate constants
+        cfg = self._twin.config
+        outer = self
+
+        class _EKF(ExtendedKalmanFilter):
+            def predict_x(self, u=0):
+                self.x = outer._x_next.reshape(3, 1)
+
+        self.kf = _EKF(dim_x=3, dim_z=1)
+        self.kf.R = np.array([[self._twin._r_meas]])
+        self._gate2 = cfg.gate_sigma ** 2
+        self.config = cfg
+        self.n_rejected = 0
+        self._consecutive_rej = 0
+        self.nis = 0.0
+
+    def set_state(self, x, P) -> None:
+        self.kf.x = np.asarray(x, float).reshape(3, 1).copy()
+        self.kf.P = np.asarray(P, float).copy()
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.kf.x.ravel().copy()
+
+    @property
+    def P(self) -> np.ndarray:
+        return self.kf.P.copy()
+
+    @property
+    def soc(self) -> float:
+        return self.circuit._soc_of_qb(float(self.kf.x[0, 0]))
+
+    def step(self, current_a: float, voltage_v: float, dt_s: float) -> bool:
+        c = self.circuit
+        x = self.kf.x.ravel()
+        xn, F, G = step_and_jacobians(c, x, current_a, dt_s)
+        self._x_next = xn
+        self.kf.F = F
+        self.kf.Q = np.array(self._twin.process_noise(c._soc_of_qb(float(x[0])), G, dt_s))
+        self.kf.predict()
+        x0 = tuple(float(v) for v in self.kf.x.ravel())
+        P0 = self.kf.P.tolist()
+        nu0, S0, _, Hi, hlin = _iterated_linearization(
+            c, x0, P0, voltage_v, current_a, float(self.kf.R[0, 0]), self._twin._n_iter)
+        self.nis = nu0 * nu0 / S0
+        if self.nis > self._gate2:
+            self._consecutive_rej += 1
+            if self._consecutive_rej <= self.config.max_consecutive_rejections:
+                self.n_rejected += 1
+                return False
+        self._consecutive_rej = 0
+        H = np.array([Hi])
+        # filterpy's own update (Joseph form) about the final linearisation point.
+        self.kf.update(np.array([voltage_v]), lambda xx: H, lambda xx: np.array([[hlin]]))
+        self.kf.P = np.array(_symmetrize_floor(self.kf.P.tolist(), self._twin._floor_qb))
+        return True
+
+
+def _benchmark() -> None:  # pragma: no cover
+    import statistics
+    import time
+
+    from .battery import BatteryParams
+    from .endurance import forward_endurance as fe
+
+    c = BatteryCircuit(BatteryParams.from_yaml())
+    cfg = EstimatorConfig.from_yaml()
+
+    def med(fn, n, reps=7):
+        fn()
+        runs = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            runs.append((time.perf_counter() - t0) / n * 1e6)
+        return statistics.median(runs)
+
+    x = c.initial_state(0.8)
+    print(f"battery step (np array in/out)   : {med(lambda: c.step(x, 10.0, 0.1), 20000):7.2f} us")
+    print(f"battery step_scalar (floats)     : "
+          f"{med(lambda: c.step_scalar(2e4, 10.0, 50.0, 10.0, 0.1), 20000):7.2f} us")
+    x1 = c.initial_state(1.0)
+    print(f"forward_endurance SOC 1->0.2 100W: {med(lambda: fe(c, x1, 100.0), 300):7.1f} us")
+    ekf = BatteryEKF(c, cfg, soc0=0.8)
+    ekf.initialize(12.0, 0.0)
+    ref = FilterpyBatteryEKF(c, cfg)
+    ref.set_state(ekf.x, ekf.P)
+    print(f"EKF hand-rolled predict+update   : "
+          f"{med(lambda: ekf.step(10.0, 11.7, 0.1), 5000):7.1f} us")
+    print(f"EKF filterpy    predict+update   : "
+          f"{med(lambda: ref.step(10.0, 11.7, 0.1), 1000):7.1f} us")
+    ekf.set_state(c.initial_state(0.8), np.diag([(0.01 * 2.64e4) ** 2, 1.0, 1.0]))
+    print(f"EKF endurance_bounds (3 sims)    : "
+          f"{med(lambda: ekf.endurance_bounds(100.0), 200):7.1f} us")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    _benchmark()

@@ -1,0 +1,221 @@
+"""Tests of the battery EKF (uav_prop_model.battery_ekf)."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from uav_prop_model.battery import BatteryCircuit, BatteryParams
+from uav_prop_model.battery_ekf import (BatteryEKF, EstimatorConfig, FilterpyBatteryEKF,
+                                        measurement_jacobian, step_and_jacobians)
+from uav_prop_model.config import ConfigError, config_dir
+from uav_prop_model.endurance import forward_endurance
+
+CMAX = 2.64e4
+
+
+@pytest.fixture(scope="module")
+def circ():
+    return BatteryCircuit(BatteryParams.from_yaml())
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return EstimatorConfig.from_yaml()
+
+
+def _fd_jacobians(c, x, i_a, dt):
+    hs = np.array([0.5, 0.5, 0.5])  # V_p and the step are linear in q_cp, q_cs
+    F = np.zeros((3, 3))
+    H = np.zeros((1, 3))
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = hs[j]
+        F[:, j] = (c.step(x + e, i_a, dt) - c.step(x - e, i_a, dt)) / (2 * hs[j])
+        H[0, j] = (c.terminal_voltage_v(x + e, i_a) - c.terminal_voltage_v(x - e, i_a)) / (2 * hs[j])
+    hi = 1e-3
+    G = (c.step(x, i_a + hi, dt) - c.step(x, i_a - hi, dt)) / (2 * hi)
+    return F, G, H
+
+
+@pytest.mark.parametrize("rp", [8.652e5, 20.0])  # Rp=20 ohm makes the parasitic terms visible
+@pytest.mark.parametrize("soc,dt", [(0.9, 0.1), (0.25, 0.1), (0.25, 5.0), (0.6, 30.0)])
+def test_jacobians_vs_finite_differences(rp, soc, dt):
+    c = BatteryCircuit(replace(BatteryParams(), r_p_ohm=rp))
+    x = c.initial_state(soc) + np.array([0.0, 40.0, 300.0])
+    xn, F, G = step_and_jacobians(c, x, 12.0, dt)
+    np.testing.assert_allclose(xn, c.step(x, 12.0, dt), rtol=1e-15, atol=1e-12)
+    Fn, Gn, Hn = _fd_jacobians(c, x, 12.0, dt)
+    H = measurement_jacobian(c, x)
+    # absolute tolerance per column scale; relative tolerance for the large entries
+    np.testing.assert_allclose(F, Fn, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(G, Gn, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(H, Hn, rtol=1e-6, atol=1e-12)
+    # the SOC-dependence (dtau_p/ds) term is genuinely exercised
+    assert abs(F[1, 0]) > 1e-6 or dt < 1.0 or soc > 0.5
+
+
+def test_jacobian_parasitic_entries_nonzero_with_small_rp():
+    c = BatteryCircuit(replace(BatteryParams(), r_p_ohm=20.0))
+    x = c.initial_state(0.5)
+    _, F, _ = step_and_jacobians(c, x, 5.0, 1.0)
+    Fn, _, _ = _fd_jacobians(c, x, 5.0, 1.0)
+    assert abs(F[0, 0] - 1.0) > 1e-6  # -dt*dI_p/dq_b
+    assert F[0, 0] == pytest.approx(Fn[0, 0], rel=1e-9)
+    assert F[0, 2] == pytest.approx(Fn[0, 2], rel=1e-5)
+
+
+def _simulate(truth, ekf, soc_true0, seconds, rng, current=lambda t: 10.0, spike_at=None,
+              v_noise=0.01, i_noise=0.05, hz=10):
+    x = truth.initial_state(soc_true0)
+    dt = 1.0 / hz
+    hist = []
+    n = int(round(seconds * hz))
+    for k in range(n + 1):
+        t = k * dt
+        i_a = current(t)
+        if k > 0:
+            x = truth.step(x, i_a, dt)
+        v = truth.terminal_voltage_v(x, i_a) + rng.normal(0.0, v_noise)
+        if spike_at is not None and k == spike_at:
+            v += 2.0
+        i_meas = i_a + rng.normal(0.0, i_noise)
+        before = ekf.soc if ekf.initialized else None
+        ekf.step(i_meas, v, dt)
+        hist.append((t, truth.soc(x), ekf.soc, ekf.soc_sigma, before))
+    return x, hist
+
+
+def test_convergence_from_30_points_off(circ, cfg):
+    p = BatteryParams().scaled(3, 6.6 * 0.95)  # capacity -5 %
+    p = replace(p, r_i_ohm=p.r_i_ohm * 1.1, r_s_ohm=p.r_s_ohm * 1.1,
+                r_cp0_ohm=p.r_cp0_ohm * 1.1, r_cp1_ohm=p.r_cp1_ohm * 1.1)  # R +10 %
+    truth = BatteryCircuit(p)
+    ekf = BatteryEKF(circ, cfg, soc0=0.60)  # truth starts at 0.90
+    rng = np.random.default_rng(7)
+    load = lambda t: 10.0 + 3.0 * np.sin(2 * np.pi * t / 30.0)
+    _, hist = _simulate(truth, ekf, 0.90, 120.0, rng, current=load)
+    err0 = hist[0][2] - hist[0][1]
+    assert err0 == pytest.approx(-0.30, abs=1e-9)
+    assert abs(err0) < 1.0 * cfg.initial_soc_sigma  # initial sigma covers the error
+    t_end, s_true, s_est, sig, _ = hist[-1]
+    assert t_end == pytest.approx(120.0)
+    assert abs(s_est - s_true) < 0.02
+    # and it stays converged over the last 30 s
+    assert max(abs(h[2] - h[1]) for h in hist if h[0] >= 90.0) < 0.02
+    assert sig < 0.02
+    assert ekf.n_rejected == 0
+
+
+def test_initialize_from_rest_voltage(circ, cfg):
+    ekf = BatteryEKF(circ, cfg)
+    v = circ.terminal_voltage_v(circ.initial_state(0.7), 0.1)
+    ekf.step(0.1, v, 0.1)  # |I| < 0.5 A: rested, V + I*Ri inverted through the OCV
+    assert ekf.soc == pytest.approx(0.7, abs=1e-9)
+    assert ekf.soc_sigma == pytest.approx(cfg.initial_soc_sigma)
+    np.testing.assert_allclose(ekf.x[1:], 0.0)
+    ekf2 = BatteryEKF(circ, cfg, soc0=0.42)
+    ekf2.step(15.0, 11.0, 0.1)
+    assert ekf2.soc == pytest.approx(0.42)
+
+
+def test_gating_rejects_2v_spike(circ, cfg):
+    ekf = BatteryEKF(circ, cfg, soc0=0.8)
+    rng = np.random.default_rng(3)
+    spike_k = 600
+    _, hist = _simulate(circ, ekf, 0.8, 61.0, rng, spike_at=spike_k)
+    assert ekf.n_rejected == 1
+    t, s_true, s_after, _, s_before = hist[spike_k]
+    assert abs(s_after - s_before) < 0.005
+    assert ekf.nis < cfg.gate_sigma ** 2  # later samples accepted again
+    # without the gate the spike moves the SOC a lot
+    open_cfg = replace(cfg, gate_sigma=1e6)
+    ekf2 = BatteryEKF(circ, open_cfg, soc0=0.8)
+    _, hist2 = _simulate(circ, ekf2, 0.8, 61.0, np.random.default_rng(3), spike_at=spike_k)
+    assert abs(hist2[spike_k][2] - hist2[spike_k][4]) > 0.01
+    assert ekf2.n_rejected == 0
+
+
+def test_covariance_pd_after_10k_steps_and_nis(circ, cfg):
+    ekf = BatteryEKF(circ, cfg, soc0=0.95)
+    rng = np.random.default_rng(11)
+    load = lambda t: 8.0 + 6.0 * (np.sin(t / 7.0) > 0)
+    nis = []
+    x = circ.initial_state(0.95)
+    for k in range(10000):
+        i_a = load(k * 0.1)
+        if k:
+            x = circ.step(x, i_a, 0.1)
+        ekf.step(i_a, circ.terminal_voltage_v(x, i_a) + rng.normal(0, 0.01), 0.1)
+        if k > 2000:
+            nis.append(ekf.nis)
+    P = ekf.P
+    np.testing.assert_array_equal(P, P.T)
+    assert np.linalg.eigvalsh(P).min() > 0.0
+    assert abs(ekf.soc - circ.soc(x)) < 0.01
+    assert 0.7 < float(np.mean(nis)) < 1.4  # consistent filter on a matching model
+    assert ekf.n_updates == 9999
+
+
+def test_filterpy_reference_agrees(circ, cfg):
+    fast = BatteryEKF(circ, cfg, soc0=0.7)
+    fast.initialize(11.8, 0.0)
+    ref = FilterpyBatteryEKF(circ, cfg)
+    ref.set_state(fast.x, fast.P)
+    rng = np.random.default_rng(5)
+    x = circ.initial_state(0.85)
+    for k in range(600):
+        i_a = 10.0 + 5.0 * np.sin(k / 25.0)
+        x = circ.step(x, i_a, 0.1)
+        v = circ.terminal_voltage_v(x, i_a) + rng.normal(0, 0.01) + (2.0 if k == 400 else 0.0)
+        a = fast.step(i_a, v, 0.1)
+        b = ref.step(i_a, v, 0.1)
+        assert a == b
+    assert fast.n_rejected == ref.n_rejected == 1
+    np.testing.assert_allclose(fast.x, ref.x, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(fast.P, ref.P, rtol=1e-9, atol=1e-9 * np.abs(ref.P).max())
+    assert fast.soc == pytest.approx(ref.soc, abs=1e-12)
+    assert abs(fast.soc - circ.soc(x)) < 0.02
+
+
+def test_endurance_bounds(circ, cfg):
+    ekf = BatteryEKF(circ, cfg)
+    x = circ.initial_state(0.6)
+    sig_q = 0.02 * CMAX  # sigma_SOC = 0.02
+    ekf.set_state(x, np.diag([sig_q ** 2, 1.0, 1.0]))
+    assert ekf.soc_sigma == pytest.approx(0.02)
+    est, lo, hi = ekf.endurance_bounds(100.0)
+    assert est == pytest.approx(forward_endurance(circ, x, 100.0).endurance_s)
+    assert lo < est < hi
+    # k=2, sigma 0.02: +/-0.04 SOC = +/-1056 C at ~8.9 A: ~ +/-119 s
+    assert est - lo == pytest.approx(1056.0 / 8.9, rel=0.08)
+    assert hi - est == pytest.approx(1056.0 / 8.9, rel=0.08)
+    lo1, hi1 = ekf.endurance_bounds(100.0, k_sigma=1.0)[1:]
+    assert lo < lo1 < est < hi1 < hi
+    assert ekf.endurance_bounds(100.0, reserve_soc=0.7) == (0.0, 0.0, 0.0)
+
+
+def test_bad_estimator_yaml(tmp_path):
+    text = (config_dir() / "estimator.yaml").read_text()
+    p = tmp_path / "estimator.yaml"
+    p.write_text(text.replace("gate_sigma: 5.0", "gate_sigma: 0.1"))
+    with pytest.raises(ConfigError) as e:
+        EstimatorConfig.from_yaml(p)
+    assert str(p) in str(e.value) and "'gate_sigma'" in str(e.value) and "[1, 1e+06]" in str(e.value)
+    p.write_text("\n".join(l for l in text.splitlines() if "reserve_soc:" not in l))
+    with pytest.raises(ConfigError, match="'reserve_soc'.*\\[0, 0.9\\]"):
+        EstimatorConfig.from_yaml(p)
+
+
+def test_plain_ekf_overshoots_where_iterated_does_not(circ, cfg):
+    # Documents why update_iterations > 1: one plain-EKF update from 30 points off overshoots.
+    for iters, bad in ((1, True), (5, False)):
+        ekf = BatteryEKF(circ, replace(cfg, update_iterations=iters), soc0=0.60)
+        ekf.initialize(12.0, 0.0)
+        x = circ.initial_state(0.90)
+        ekf.step(0.0, circ.terminal_voltage_v(x, 0.0), 0.1)
+        assert (abs(ekf.soc - 0.90) > 0.1) is bad
+
+
+def test_yaml_matches_defaults(cfg):
+    assert cfg == EstimatorConfig()
+    assert cfg.reserve_soc == 0.2 and cfg.bounds_k_sigma == 2.0
