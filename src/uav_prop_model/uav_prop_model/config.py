@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -50,6 +51,16 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     return data
 
 
+_FLOAT_RE = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
+
+
+def _yaml11_number(raw: Any) -> Any:
+    """PyYAML (YAML 1.1) reads ``2.64e4`` (no sign in the exponent) as a string: accept it."""
+    if isinstance(raw, str) and _FLOAT_RE.match(raw.strip()):
+        return float(raw)
+    return raw
+
+
 def validate_params(values: Mapping[str, Any], specs: Mapping[str, ParamSpec],
                     source: str = "<parameters>") -> dict[str, float]:
     """Check ``values`` against ``specs``; return a dict of floats (defaults filled in).
@@ -68,7 +79,7 @@ def validate_params(values: Mapping[str, Any], specs: Mapping[str, ParamSpec],
                     f"allowed range {spec.range_text()}")
             out[key] = float(spec.default)
             continue
-        raw = values[key]
+        raw = _yaml11_number(values[key])
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
             raise ConfigError(f"{source}: key '{key}' must be a number in {spec.range_text()}, "
                               f"got {raw!r}")
