@@ -219,6 +219,8 @@ def build_summary(doc, dyn, m_doc: Mission, m_dyn: Mission, eta_map: np.ndarray)
             "prop_eff_cruise": float(np.median(doc["prop_efficiency"][level])),
             "prop_eff_min": float(doc["prop_efficiency"].min()),
             "prop_eff_descent": float(np.median(doc["prop_efficiency"][descent])),
+            "prop_j_descent": float(np.median(doc["prop_advance_ratio"][descent])),
+            "thrust_descent_n": float(np.median(doc["thrust_required_n"][descent])),
             "motor_power_in_min_w": float(doc["motor_power_in_w"].min()),
             "motor_power_in_max_w": float(doc["motor_power_in_w"].max()),
             "motor_eff_min": float(doc["motor_efficiency"].min()),
@@ -272,10 +274,11 @@ def comparison_markdown(s: dict) -> str:
         ("Docile propeller efficiency", "~70 %, < 30 % in descent",
          f"cruise {_pct(d['prop_eff_cruise'])}, descent {_pct(d['prop_eff_descent'])}, "
          f"min {_pct(d['prop_eff_min'])}",
-         "Cruise matches. The descent differs: our assumed 0.5 m/s descent (picked to match the "
-         "paper's 27 min and 32 min events) still needs 0.53 N of thrust, and J = 0.71 gives "
-         "55 %. Below 30 % would need T < ~0.2 N, i.e. a descent of about 0.6-0.7 m/s at "
-         "14 m/s (near the 0.71 m/s glide sink rate)."),
+         f"Cruise matches. The descent differs: our assumed 0.5 m/s descent (picked to match the "
+         f"paper's 27 min and 32 min events) still needs {d['thrust_descent_n']:.2f} N of "
+         f"thrust, at J = {d['prop_j_descent']:.2f}. Below 30 % needs T < ~0.16 N, i.e. a "
+         f"descent of about 0.65 m/s at 14 m/s (model: 0.60 m/s -> 41 %, 0.65 m/s -> 30 %, "
+         f"0.70 m/s -> 9 %), which would end the descent at 25.5 min, not 27."),
         ("Motor input power", "30-150 W",
          f"{d['motor_power_in_min_w']:.0f}-{d['motor_power_in_max_w']:.0f} W",
          "Same spread, shifted down at the low end (descent) and up at the high end (climb). "
@@ -292,8 +295,11 @@ def comparison_markdown(s: dict) -> str:
          f"{d['endurance_at_5min_s'] / 60:.1f} min (paper method), "
          f"{d['endurance_forward_at_5min_s'] / 60:.1f} min (forward sim) vs "
          f"{d['actual_remaining_at_5min_s'] / 60:.1f} min actual",
-         "Close. The actual remaining time depends on our assumed 50-min total. The paper "
-         "method overestimates because the real mission has a 7-min high-power climb later."),
+         "Close. The actual remaining time depends on our assumed 50-min total. Both estimators "
+         "assume the cruise power holds, so they overestimate: the later climb back "
+         "(32.2-36.5 min, up to 230 W) is not in them. The paper method also ignores the "
+         "voltage sag as the pack empties (more current at the same power), so it reads "
+         "higher than the forward simulation."),
         ("Dynamic final SOC / voltage", "22 % at 11.05 V",
          f"{_pct(y['final_soc'])} at {y['final_voltage_v']:.2f} V",
          "Lower. The dynamic segment rates, the 20 s observation dwells and the climb rates are "
