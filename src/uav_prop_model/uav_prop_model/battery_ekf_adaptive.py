@@ -1,0 +1,304 @@
+r"""Adaptive battery EKF: joint SOC, usable-capacity and resistance estimation (aged packs).
+
+An augmented-state extended Kalman filter built by composition on the same equivalent
+circuit (:mod:`uav_prop_model.battery`) and the same base tuning
+(:class:`~uav_prop_model.battery_ekf.EstimatorConfig`) as
+:class:`~uav_prop_model.battery_ekf.BatteryEKF`; ``battery_ekf.py`` is not modified.
+
+State (5)::
+
+    x = [q_b, q_cp, q_cs, k_c, k_r]
+        q_b, q_cp, q_cs  charges on Cb, Ccp, Cs [C]   (as BatteryEKF)
+        k_c              usable-capacity scale [-]   (1 = the configured pack)
+        k_r              resistance scale [-]         (1 = the configured pack)
+
+Ageing model (the parameters of the circuit as functions of the scales):
+
+* capacity fade k_c: q_max, C_max and the storage capacitance C_b(SOC) all x k_c, so the
+  open-circuit voltage as a function of SOC is unchanged and SOC = s0 + q_b/(k_c C_max);
+* resistance growth k_r: R_i, R_s and R_cp(SOC) all x k_r (C_cp, C_s unchanged, so the
+  time constants grow with k_r); R_p (self-discharge) unchanged.
+
+Both scales are random walks (``process_noise_capacity_scale_per_sqrt_s``,
+``process_noise_resistance_scale_per_sqrt_s``) and are clipped to configured bounds after
+every update.
+
+Model equations (u = q_b / k_c is the charge of the *unaged-equivalent* pack)::
+
+    s = s0 + u/C_max;  V_p = u/C_b(s) - q_cp/C_cp(s) - q_cs/C_s          (= base V_p(u, ...))
+    h = V_p - I k_r R_i
+    i_b = I + V_p/R_p,  s_m = s - i_b dt/(2 k_c C_max)
+    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_r R_s C_s
+    q_b+ = q_b - i_b dt;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
+    k_c+ = k_c;  k_r+ = k_r
+
+Jacobians. With H0(u), H1, H2 the base measurement row of ``battery_ekf`` evaluated at u
+(dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
+
+    dV_p/dq_b = H0/k_c,  dV_p/dk_c = -H0 u/k_c,  dh/dk_r = -I R_i
+    g = di_b/dx = dV_p/dx / R_p
+    ds_m/dq_b  = (1 - dt g_qb/2)/(k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
+    ds_m/dk_c  = -u/(k_c C_max) - dt g_kc/(2 k_c C_max) + dt i_b/(2 k_c^2 C_max)
+    dtau_p/dx  = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m)
+    D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (same for s)
+    dq_cp+/dx = a_p e_1 + b_p g + D_p dtau_p/dx,   dq_cs+/dx = a_s e_2 + b_s g + D_s dtau_s/dx
+    G = df/dI = (-dt, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0)
+
+Checked against central finite differences in ``test/test_battery_ekf_adaptive.py``.
+
+Filter: as BatteryEKF (Q of the charges from the same config, plus the scale random walks;
+R = s_V^2 + (k_r R_i s_I)^2; Mahalanobis gate with forced accept; Joseph-form update;
+symmetrise and floor P). numpy 5x5 algebra.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .battery import BatteryCircuit
+from .battery_ekf import EstimatorConfig, _h_row
+from .config import ParamSpec, validate_params, read_yaml
+
+__all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
+           "adaptive_measurement"]
+
+ADAPTIVE_SPECS: dict[str, ParamSpec] = {
+    "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c", default=0.1),
+    "initial_resistance_scale_sigma": ParamSpec("-", 1e-4, 5.0, "1-sigma of the initial k_r", default=0.3),
+    "process_noise_capacity_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
+                                                         "random-walk density of k_c", default=1.0e-5),
+    "process_noise_resistance_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
+                                                           "random-walk density of k_r", default=1.0e-4),
+    "capacity_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_c", default=0.5),
+    "capacity_scale_max": ParamSpec("-", 1.0, 5.0, "upper clip of k_c", default=1.5),
+    "resistance_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_r", default=0.3),
+    "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=4.0),
+}
+
+
+@dataclass(frozen=True)
+class AdaptiveConfig:
+    """Extra tuning of the augmented states (units in the names; see ADAPTIVE_SPECS)."""
+
+    initial_capacity_scale_sigma: float = 0.1
+    initial_resistance_scale_sigma: float = 0.3
+    process_noise_capacity_scale_per_sqrt_s: float = 1.0e-5
+    process_noise_resistance_scale_per_sqrt_s: float = 1.0e-4
+    capacity_scale_min: float = 0.5
+    capacity_scale_max: float = 1.5
+    resistance_scale_min: float = 0.3
+    resistance_scale_max: float = 4.0
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], source: str = "<adaptive>") -> "AdaptiveConfig":
+        return cls(**validate_params(values, ADAPTIVE_SPECS, source))
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, section: str = "adaptive_estimator") -> "AdaptiveConfig":
+        data = read_yaml(path)
+        sub = data.get(section)
+        if not isinstance(sub, dict):
+            return cls()
+        return cls.from_mapping(sub, f"{path} [{section}]")
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+# ---- model with Jacobians --------------------------------------------------------------------
+def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
+    """(h, H): predicted terminal voltage [V] and dh/dx (5,) for the augmented state."""
+    qb, qcp, qcs, kc, kr = (float(v) for v in x)
+    u = qb / kc
+    vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
+    h = vp - current_a * kr * c._ri
+    return h, np.array([h0 / kc, h1, h2, -h0 * u / kc, -current_a * c._ri])
+
+
+def _tau_p_and_slope(c: BatteryCircuit, s: float):
+    er = math.exp(c._rcp2 * s)
+    rcp = c._rcp0 + c._rcp1 * er
+    ec = math.exp(c._ccp2 * s)
+    ccp = c._ccp0 + c._ccp1 * ec
+    return rcp * ccp, c._rcp1 * c._rcp2 * er * ccp + rcp * c._ccp1 * c._ccp2 * ec
+
+
+def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
+    """(x_next (5,), F (5x5), G (5,)) of one exponential step; see the module docstring."""
+    qb, qcp, qcs, kc, kr = (float(v) for v in x)
+    cur, dt = float(current_a), float(dt_s)
+    cmax = c._cmax
+    u = qb / kc
+    vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
+    dvp = np.array([h0 / kc, h1, h2, -h0 * u / kc, 0.0])
+    irp = 1.0 / c._rp
+    g = dvp * irp
+    ib = cur + vp * irp
+    kcm = kc * cmax
+    sm = c._soc_off + u / cmax - 0.5 * ib * dt / kcm
+    dsm = -0.5 * dt * g / kcm
+    dsm[0] += 1.0 / kcm
+    dsm[3] += -u / kcm + 0.5 * dt * ib / (kc * kcm)
+    t_p, dt_p = _tau_p_and_slope(c, sm)
+    taup = kr * t_p
+    ap = math.exp(-dt / taup)
+    bp = (1.0 - ap) * taup
+    t_s = c._rs * c._cs
+    taus = kr * t_s
+    as_ = math.exp(-dt / taus)
+    bs = (1.0 - as_) * taus
+    d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
+    d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
+    dtaup = kr * dt_p * dsm
+    dtaup[4] = t_p
+    xn = np.array([qb - ib * dt, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr])
+    F = np.zeros((5, 5))
+    F[0] = -dt * g
+    F[0, 0] += 1.0
+    F[1] = bp * g + d_p * dtaup
+    F[1, 1] += ap
+    F[2] = bs * g
+    F[2, 2] += as_
+    F[2, 4] += d_s * t_s
+    F[3, 3] = 1.0
+    F[4, 4] = 1.0
+    G = np.array([-dt, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0])
+    return xn, F, G
+
+
+class AdaptiveBatteryEKF:
+    """5-state EKF: SOC with sigma plus usable-capacity and resistance scales.
+
+    Interface as :class:`~uav_prop_model.battery_ekf.BatteryEKF`: ``step(current_a,
+    voltage_v, dt_s)`` (the first call initialises), ``soc``, ``soc_sigma``, plus
+    ``capacity_scale``, ``resistance_scale``, ``usable_capacity_c``, ``predicted_voltage_v``
+    (one-step-ahead prediction of the last update) and ``innovation_v``.
+    """
+
+    def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
+                 adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
+        self.circuit = circuit
+        self.config = config if config is not None else EstimatorConfig()
+        self.adaptive = adaptive if adaptive is not None else AdaptiveConfig()
+        self._soc0 = soc0
+        self.initialized = False
+        self.x = np.zeros(5)
+        self.P = np.zeros((5, 5))
+        self.innovation_v = 0.0
+        self.predicted_voltage_v = math.nan
+        self.nis = 0.0
+        self.n_updates = self.n_rejected = self.n_forced = 0
+        self._consecutive_rej = 0
+        cfg, a, c = self.config, self.adaptive, circuit
+        self._var_v = cfg.measurement_noise_v ** 2
+        self._var_i = cfg.current_noise_a ** 2
+        self._qsoc = (cfg.process_noise_soc_per_sqrt_s * c._cmax) ** 2
+        self._qcs = (cfg.process_noise_vcs_v_per_sqrt_s * c._cs) ** 2
+        self._qkc = a.process_noise_capacity_scale_per_sqrt_s ** 2
+        self._qkr = a.process_noise_resistance_scale_per_sqrt_s ** 2
+        self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2, 1e-12, 1e-12, 1e-12, 1e-12])
+        self._gate2 = cfg.gate_sigma ** 2
+        self._eye = np.eye(5)
+
+    def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
+        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1."""
+        c, cfg, a = self.circuit, self.config, self.adaptive
+        soc = self._soc0 if soc is None else soc
+        rested = abs(current_a) < cfg.rest_current_threshold_a
+        if soc is None:
+            r = c._ri if rested else c._ri + c._rs + c._rcp(0.5)
+            soc = c.soc_from_rest_voltage(voltage_v + current_a * r)
+        s = float(soc)
+        ccp = c._ccp(s)
+        qcp, qcs = (0.0, 0.0) if rested else (current_a * c._rcp(s) * ccp, current_a * c._tau_s)
+        self.x = np.array([c._qb_of_soc(s), qcp, qcs, 1.0, 1.0])
+        self.P = np.diag([(cfg.initial_soc_sigma * c._cmax) ** 2,
+                          (cfg.initial_vcp_sigma_v * ccp) ** 2,
+                          (cfg.initial_vcs_sigma_v * c._cs) ** 2,
+                          a.initial_capacity_scale_sigma ** 2,
+                          a.initial_resistance_scale_sigma ** 2])
+        self.initialized = True
+
+    def process_noise(self, G, dt_s: float) -> np.ndarray:
+        c, cfg = self.circuit, self.config
+        qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(self.soc)) ** 2
+        Q = self._var_i * np.outer(G, G)
+        Q[np.diag_indices(5)] += np.array([self._qsoc, qcp, self._qcs, self._qkc, self._qkr]) * dt_s
+        return Q
+
+    def predict(self, current_a: float, dt_s: float) -> None:
+        xn, F, G = adaptive_step_and_jacobians(self.circuit, self.x, current_a, dt_s)
+        Q = self.process_noise(G, dt_s)
+        self.P = F @ self.P @ F.T + Q
+        self.x = xn
+
+    def update(self, voltage_v: float, current_a: float) -> bool:
+        c = self.circuit
+        h, H = adaptive_measurement(c, self.x, current_a)
+        self.predicted_voltage_v = h
+        nu = voltage_v - h
+        PH = self.P @ H
+        R = self._var_v + (self.x[4] * c._ri) ** 2 * self._var_i
+        S = float(H @ PH) + R
+        self.innovation_v = nu
+        self.nis = nu * nu / S
+        if self.nis > self._gate2:
+            self._consecutive_rej += 1
+            if self._consecutive_rej <= self.config.max_consecutive_rejections:
+                self.n_rejected += 1
+                return False
+            self.n_forced += 1
+        self._consecutive_rej = 0
+        K = PH / S
+        self.x = self.x + K * nu
+        A = self._eye - np.outer(K, H)
+        P = A @ self.P @ A.T + R * np.outer(K, K)
+        P = 0.5 * (P + P.T)
+        d = np.diag_indices(5)
+        P[d] = np.maximum(P[d], self._floor)
+        self.P = P
+        a = self.adaptive
+        self.x[3] = min(max(self.x[3], a.capacity_scale_min), a.capacity_scale_max)
+        self.x[4] = min(max(self.x[4], a.resistance_scale_min), a.resistance_scale_max)
+        self.n_updates += 1
+        return True
+
+    def step(self, current_a: float, voltage_v: float, dt_s: float) -> bool:
+        if not self.initialized:
+            self.initialize(voltage_v, current_a)
+            return True
+        self.predict(current_a, dt_s)
+        return self.update(voltage_v, current_a)
+
+    # -- outputs --
+    @property
+    def capacity_scale(self) -> float:
+        return float(self.x[3])
+
+    @property
+    def resistance_scale(self) -> float:
+        return float(self.x[4])
+
+    @property
+    def usable_capacity_c(self) -> float:
+        """Estimated C_max of the pack [C] = k_c C_max."""
+        return float(self.x[3]) * self.circuit._cmax
+
+    @property
+    def soc(self) -> float:
+        return self.circuit._soc_off + float(self.x[0]) / (float(self.x[3]) * self.circuit._cmax)
+
+    @property
+    def soc_sigma(self) -> float:
+        """Linearised sigma of SOC = s0 + q_b/(k_c C_max) from the (q_b, k_c) block of P."""
+        cm, qb, kc = self.circuit._cmax, float(self.x[0]), float(self.x[3])
+        j = np.array([1.0 / (kc * cm), -qb / (kc * kc * cm)])
+        blk = self.P[np.ix_((0, 3), (0, 3))]
+        return math.sqrt(max(float(j @ blk @ j), 0.0))
+
+    def terminal_voltage_v(self, current_a: float) -> float:
+        return adaptive_measurement(self.circuit, self.x, current_a)[0]

@@ -1,0 +1,115 @@
+"""Adaptive (capacity + resistance) battery EKF: Jacobians and convergence on an aged pack."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from uav_prop_model.battery import BatteryCircuit, BatteryParams
+from uav_prop_model.battery_ekf import EstimatorConfig
+from uav_prop_model.battery_ekf_adaptive import (AdaptiveBatteryEKF, AdaptiveConfig,
+                                                 adaptive_measurement,
+                                                 adaptive_step_and_jacobians)
+
+
+@pytest.fixture(scope="module")
+def circuit():
+    return BatteryCircuit(BatteryParams())
+
+
+def _aged(p: BatteryParams, kc: float = 1.0, kr: float = 1.0) -> BatteryParams:
+    return replace(p, q_max_c=p.q_max_c * kc, c_max_c=p.c_max_c * kc,
+                   c_b0_f=p.c_b0_f * kc, c_b1_f=p.c_b1_f * kc, c_b2_f=p.c_b2_f * kc,
+                   c_b3_f=p.c_b3_f * kc, r_i_ohm=p.r_i_ohm * kr, r_s_ohm=p.r_s_ohm * kr,
+                   r_cp0_ohm=p.r_cp0_ohm * kr, r_cp1_ohm=p.r_cp1_ohm * kr)
+
+
+STATES = [
+    (0.8, 40.0, 150.0, 0.93, 1.2, 9.0, 0.1),
+    (0.25, 80.0, 250.0, 1.05, 0.8, 14.0, 1.0),
+    (0.55, -5.0, 10.0, 0.9, 1.3, 2.0, 5.0),
+]
+
+
+@pytest.mark.parametrize("soc,qcp,qcs,kc,kr,cur,dt", STATES)
+def test_jacobians_match_finite_differences(circuit, soc, qcp, qcs, kc, kr, cur, dt):
+    c = circuit
+    x = np.array([c._qb_of_soc(soc) * kc, qcp, qcs, kc, kr])
+    xn, F, G = adaptive_step_and_jacobians(c, x, cur, dt)
+    h, H = adaptive_measurement(c, x, cur)
+    steps = np.array([1.0, 1e-2, 1e-2, 1e-6, 1e-6])
+    Fn = np.zeros((5, 5))
+    Hn = np.zeros(5)
+    for j in range(5):
+        e = np.zeros(5)
+        e[j] = steps[j]
+        Fn[:, j] = (adaptive_step_and_jacobians(c, x + e, cur, dt)[0]
+                    - adaptive_step_and_jacobians(c, x - e, cur, dt)[0]) / (2 * steps[j])
+        Hn[j] = (adaptive_measurement(c, x + e, cur)[0]
+                 - adaptive_measurement(c, x - e, cur)[0]) / (2 * steps[j])
+    Gn = (adaptive_step_and_jacobians(c, x, cur + 1e-4, dt)[0]
+          - adaptive_step_and_jacobians(c, x, cur - 1e-4, dt)[0]) / 2e-4
+    # relative 1e-5, plus the float round-off of the differenced outputs (|x_i| ~ 2e4 C)
+    atol = 1e-9 * np.maximum(np.abs(xn), 1.0)[:, None] / steps[None, :]
+    assert np.all(np.abs(F - Fn) <= 1e-5 * np.abs(Fn) + atol), (F - Fn)
+    # the entries that carry the adaptation must be non-trivial and accurate
+    assert abs(F[0, 3]) > 0 and abs(F[1, 4]) > 0 and abs(F[2, 4]) > 0
+    assert np.allclose(H, Hn, rtol=1e-5, atol=1e-12)
+    assert np.allclose(G, Gn, rtol=1e-5, atol=1e-9)
+
+
+def test_model_at_unit_scales_equals_base_circuit(circuit):
+    c = circuit
+    x3 = (c._qb_of_soc(0.6), 30.0, 120.0)
+    xn, _, _ = adaptive_step_and_jacobians(c, np.array([*x3, 1.0, 1.0]), 8.0, 0.1)
+    assert np.allclose(xn[:3], c.step_scalar(*x3, 8.0, 0.1), rtol=0, atol=1e-9)
+    h, _ = adaptive_measurement(c, np.array([*x3, 1.0, 1.0]), 8.0)
+    assert h == pytest.approx(c.terminal_voltage_v(x3, 8.0), abs=1e-12)
+
+
+def test_scaled_model_equals_aged_circuit(circuit):
+    aged = BatteryCircuit(_aged(BatteryParams(), 0.9, 1.3))
+    x3 = aged.initial_state(0.7) + np.array([0.0, 20.0, 90.0])
+    xa = np.array([*x3, 0.9, 1.3])
+    xn, _, _ = adaptive_step_and_jacobians(circuit, xa, 9.0, 0.1)
+    assert np.allclose(xn[:3], aged.step(x3, 9.0, 0.1), rtol=1e-12, atol=1e-9)
+    h, _ = adaptive_measurement(circuit, xa, 9.0)
+    assert h == pytest.approx(aged.terminal_voltage_v(x3, 9.0), abs=1e-9)
+
+
+def _run(truth: BatteryCircuit, ekf, seconds: float, seed: int = 3):
+    rng = np.random.default_rng(seed)
+    x = truth.initial_state(1.0)
+    dt = 0.1
+    n = int(seconds / dt)
+    for k in range(n):
+        t = k * dt
+        # square-wave load 4 / 12 A with a 60 s period (cruise / climb-like)
+        cur = 12.0 if (t % 60.0) < 20.0 else 4.0
+        x = truth.step(x, cur, dt)
+        v = truth.terminal_voltage_v(x, cur) + rng.normal(0, 0.005)
+        ekf.step(cur + rng.normal(0, 0.05), v, dt)
+    return truth.soc(x)
+
+
+def test_capacity_converges_on_faded_pack(circuit):
+    truth = BatteryCircuit(_aged(BatteryParams(), 0.9, 1.0))
+    ekf = AdaptiveBatteryEKF(circuit, EstimatorConfig(), AdaptiveConfig(), soc0=1.0)
+    soc_true = _run(truth, ekf, 2000.0)
+    assert 0.4 < soc_true < 0.7
+    assert abs(ekf.capacity_scale - 0.9) < 0.03, ekf.capacity_scale
+    assert abs(ekf.soc - soc_true) < 0.02
+    assert ekf.n_forced == 0
+
+
+def test_resistance_converges_on_aged_pack(circuit):
+    truth = BatteryCircuit(_aged(BatteryParams(), 1.0, 1.3))
+    ekf = AdaptiveBatteryEKF(circuit, EstimatorConfig(), AdaptiveConfig(), soc0=1.0)
+    _run(truth, ekf, 900.0)
+    assert abs(ekf.resistance_scale - 1.3) < 0.1, ekf.resistance_scale
+
+
+def test_config_validation():
+    with pytest.raises(Exception):
+        AdaptiveConfig.from_mapping({"capacity_scale_min": 2.0})
+    cfg = AdaptiveConfig.from_mapping({"capacity_scale_min": 0.6})
+    assert cfg.capacity_scale_min == 0.6 and cfg.capacity_scale_max == 1.5
