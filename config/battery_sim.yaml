@@ -1,0 +1,36 @@
+# battery_sim (uav_prop_model.ros.battery_sim): the simulated TRUE battery, driven by the
+# predicted current of PropulsionState, publishing a noisy, quantised measured BatteryState on
+# 'battery' and the noiseless truth on 'sim/battery_truth'. By default deliberately NOT the
+# estimator's pack: usable charge -3 %, resistances +10 %.
+#
+# Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
+# (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
+# range stop the node at start-up with the node name, key and range.
+battery_sim:
+  ros__parameters:
+    # circuit parameter file (battery: section); empty = config/battery.yaml, the estimator's
+    battery_file: ""
+    # usable charge of the true pack relative to battery_file [-]; allowed [0.5, 1.5]
+    capacity_scale: 0.97
+    # all series resistances of the true pack relative to battery_file [-]; allowed [0.2, 5]
+    resistance_scale: 1.1
+    # true initial state of charge (rested pack) [-]; allowed [0, 1]
+    initial_soc: 1.0
+    # measurement rate in sim time [Hz]; allowed [0.1, 1000] Hz
+    rate_hz: 10.0
+    # Gaussian voltage noise, 1 sigma [V]; allowed [0, 5] V
+    voltage_noise_std_v: 0.01
+    # Gaussian current noise, 1 sigma [A]; allowed [0, 50] A
+    current_noise_std_a: 0.1
+    # voltage ADC resolution (0 = none) [V]; allowed [0, 1] V
+    voltage_quantum_v: 0.01
+    # current ADC resolution (0 = none) [A]; allowed [0, 10] A
+    current_quantum_a: 0.02
+    # publish the measured current (false: NaN, as a voltage-only monitor)
+    publish_current: true
+    # noise generator seed [-]; allowed [0, 2.14748e+09]
+    seed: 42
+    # largest integration step (longer input gaps are clipped) [s]; allowed [0.001, 60] s
+    max_step_s: 1.0
+    # header.frame_id of the BatteryState messages
+    frame_id: "battery"

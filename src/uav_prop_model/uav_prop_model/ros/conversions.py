@@ -1,0 +1,259 @@
+"""Model dataclasses <-> ROS messages; NaN fill; time stamps; sensor_msgs/BatteryState signs.
+
+Sign convention. The model core (and uav_prop_msgs) count battery current **positive while
+discharging**. ``sensor_msgs/BatteryState.current`` is **negative while discharging** and NaN
+when not measured. Conversions happen only here: :func:`discharge_current_from_battery_state`
+and :func:`make_battery_state`.
+
+Unknown values. Message float fields default to 0.0, which would read as a measurement;
+:func:`nan_fill` sets every float field (recursively, arrays too) to NaN, and every builder
+here starts from a NaN-filled message so a field that is not computed stays NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import BatteryState
+from uav_prop_msgs.msg import BatteryCircuitState, FlightCondition, PropulsionState
+
+from ..aerodynamics import FlightCondition as ModelFlight
+from ..atmosphere import H_MAX_M, H_MIN_M
+
+NAN = math.nan
+_FLOAT_TYPES = ("double", "float")
+
+# Input validity limits of the propulsion chain (not physics: the domain the model accepts).
+MIN_AIRSPEED_MPS = 1.0
+MAX_AIRSPEED_MPS = 150.0
+
+
+def nan_fill(msg):
+    """Set every float field of ``msg`` (recursively) to NaN; return ``msg``."""
+    for name, typ in msg.get_fields_and_field_types().items():
+        if typ in _FLOAT_TYPES:
+            setattr(msg, name, NAN)
+        elif typ.startswith(("double[", "float[", "sequence<double", "sequence<float")):
+            n = len(getattr(msg, name))
+            setattr(msg, name, [NAN] * n)
+        else:
+            val = getattr(msg, name)
+            if hasattr(val, "get_fields_and_field_types"):
+                nan_fill(val)
+    return msg
+
+
+def stamp_to_s(stamp) -> float:
+    """builtin_interfaces/Time -> seconds (float)."""
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def s_to_stamp(t_s: float) -> Time:
+    """Seconds -> builtin_interfaces/Time (t >= 0; rounded to the nanosecond)."""
+    ns = int(round(max(float(t_s), 0.0) * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def header_time_s(msg, fallback_s: float) -> float:
+    """Header stamp in seconds, or ``fallback_s`` when the stamp is zero (not filled)."""
+    h = getattr(msg, "header", None)
+    if h is None or (h.stamp.sec == 0 and h.stamp.nanosec == 0):
+        return float(fallback_s)
+    return stamp_to_s(h.stamp)
+
+
+def finite(*vals: float) -> bool:
+    return all(isinstance(v, (int, float)) and math.isfinite(v) for v in vals)
+
+
+# ----------------------------------------------------------------------------- flight
+@dataclass(frozen=True)
+class FlightInput:
+    """A validated flight-condition input: the model's FlightCondition, or why it is invalid."""
+
+    flight: ModelFlight | None
+    ground_speed_mps: float
+    air_density_kgpm3: float
+    reason: str = ""
+
+    @property
+    def valid(self) -> bool:
+        return self.flight is not None
+
+
+def flight_from_values(airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
+                       air_density_kgpm3: float = NAN,
+                       ground_speed_mps: float = NAN) -> FlightInput:
+    """Validate raw values (domain checks only) and build the model FlightCondition."""
+    v, c, h = float(airspeed_mps), float(climb_rate_mps), float(altitude_m)
+    rho, gs = float(air_density_kgpm3), float(ground_speed_mps)
+    why = []
+    if not finite(v, c, h):
+        why.append("non-finite airspeed/climb rate/altitude")
+    else:
+        if not MIN_AIRSPEED_MPS <= v <= MAX_AIRSPEED_MPS:
+            why.append(f"airspeed {v:g} m/s outside [{MIN_AIRSPEED_MPS:g}, "
+                       f"{MAX_AIRSPEED_MPS:g}]")
+        elif abs(c) >= v:
+            why.append(f"|climb rate| {abs(c):g} m/s >= airspeed {v:g} m/s")
+        if not H_MIN_M <= h <= H_MAX_M:
+            why.append(f"altitude {h:g} m outside ISA troposphere [{H_MIN_M:g}, {H_MAX_M:g}]")
+    if not math.isnan(rho) and not (math.isfinite(rho) and rho > 0.0):
+        why.append(f"air density {rho!r} kg/m^3 not > 0")
+    if not math.isnan(gs) and not (math.isfinite(gs) and gs >= 0.0):
+        gs = NAN  # unusable ground speed: range falls back to airspeed (not an error)
+    if why:
+        return FlightInput(None, gs, rho, "; ".join(why))
+    return FlightInput(ModelFlight(v, c, h), gs, rho)
+
+
+def flight_from_msg(msg: FlightCondition) -> FlightInput:
+    return flight_from_values(msg.airspeed_mps, msg.climb_rate_mps, msg.altitude_m,
+                              msg.air_density_kgpm3, msg.ground_speed_mps)
+
+
+def make_flight_condition(t_s: float, airspeed_mps: float, climb_rate_mps: float,
+                          altitude_m: float, ground_speed_mps: float = NAN,
+                          air_density_kgpm3: float = NAN,
+                          frame_id: str = "base_link") -> FlightCondition:
+    m = FlightCondition()
+    m.header.stamp = s_to_stamp(t_s)
+    m.header.frame_id = frame_id
+    m.airspeed_mps = float(airspeed_mps)
+    m.climb_rate_mps = float(climb_rate_mps)
+    m.altitude_m = float(altitude_m)
+    m.air_density_kgpm3 = float(air_density_kgpm3)
+    m.ground_speed_mps = float(ground_speed_mps)
+    return m
+
+
+# ----------------------------------------------------------------------------- propulsion
+def operating_point_to_msg(op, flight_msg: FlightCondition, battery_state=None,
+                           circuit=None, battery_measured: bool = False) -> PropulsionState:
+    """PropulsionState from a powertrain OperatingPoint (``op`` None: all NaN, invalid).
+
+    ``battery_state``/``circuit`` fill the circuit sub-message (charges, OCV, SOC) when the
+    node integrates its own battery; with a measured battery they are left NaN.
+    """
+    m = nan_fill(PropulsionState())
+    m.header = flight_msg.header
+    m.flight = flight_msg
+    m.battery_measured = bool(battery_measured)
+    m.valid = False
+    if op is None:
+        return m
+    a, p, mo, e = op.aero, op.propeller, op.motor, op.esc
+    m.aero.air_density_kgpm3 = a.density_kgpm3
+    m.aero.flight_path_angle_rad = a.gamma_rad
+    m.aero.cl, m.aero.cd = a.cl, a.cd
+    m.aero.lift_n, m.aero.drag_n = a.lift_n, a.drag_n
+    m.aero.thrust_required_n = a.thrust_required_n
+    m.propeller.rpm = p.rpm
+    m.propeller.advance_ratio = p.advance_ratio
+    m.propeller.ct, m.propeller.cq, m.propeller.cp = p.ct, p.cq, p.cp
+    m.propeller.thrust_n, m.propeller.torque_nm = p.thrust_n, p.torque_nm
+    m.propeller.shaft_power_w = p.shaft_power_w
+    m.propeller.efficiency = p.efficiency
+    m.propeller.saturated = bool(p.saturated)
+    m.propeller.regime = p.regime
+    m.motor.voltage_v, m.motor.current_a = mo.voltage_v, mo.current_a
+    m.motor.power_in_w, m.motor.power_out_w = mo.power_in_w, mo.power_out_w
+    m.motor.efficiency = mo.efficiency
+    m.esc.power_setting, m.esc.efficiency = e.power_setting, e.efficiency
+    m.esc.input_voltage_v = op.battery_voltage_v
+    m.esc.input_current_a = e.input_current_a
+    m.esc.input_power_w = e.input_power_w
+    b = m.battery
+    b.terminal_voltage_v = op.battery_voltage_v
+    b.discharge_current_a = op.battery_current_a
+    b.power_w = op.battery_power_w
+    if battery_state is not None and circuit is not None:
+        fill_circuit_state(b, circuit, battery_state)
+    m.payload_power_w = op.payload_power_w
+    m.overall_efficiency = op.overall_efficiency
+    m.predicted_discharge_current_a = op.battery_current_a
+    m.predicted_battery_power_w = op.battery_power_w
+    m.valid = all(math.isfinite(v) for v in (op.battery_current_a, op.battery_power_w,
+                                             op.battery_voltage_v))
+    return m
+
+
+def fill_circuit_state(b: BatteryCircuitState, circuit, x) -> BatteryCircuitState:
+    """Charges, branch voltages, OCV and SOC of circuit state ``x`` into ``b``."""
+    qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
+    b.qb_c, b.qcp_c, b.qcs_c = qb, qcp, qcs
+    b.soc = circuit.soc(x)
+    b.open_circuit_voltage_v = circuit.open_circuit_voltage_v(x)
+    b.vcp_v = qcp / circuit._ccp(b.soc)       # V_cp = q_cp / C_cp(SOC)
+    b.vcs_v = qcs / circuit.params.c_s_f      # V_cs = q_cs / C_s
+    return b
+
+
+# ----------------------------------------------------------------------------- battery
+@dataclass(frozen=True)
+class BatteryReading:
+    """A sensor_msgs/BatteryState in the model's convention (NaN = not measured)."""
+
+    voltage_v: float
+    discharge_current_a: float     # positive discharging, NaN if not measured
+    reason: str = ""               # non-empty: voltage unusable
+
+    @property
+    def voltage_valid(self) -> bool:
+        return not self.reason
+
+    @property
+    def current_valid(self) -> bool:
+        return math.isfinite(self.discharge_current_a)
+
+
+def discharge_current_from_battery_state(msg: BatteryState) -> float:
+    """BatteryState.current (negative discharging, NaN unknown) -> positive discharging."""
+    i = float(msg.current)
+    return -i if math.isfinite(i) else NAN
+
+
+def battery_reading(msg: BatteryState, min_voltage_v: float = 0.5,
+                    max_voltage_v: float = 100.0, max_abs_current_a: float = 1000.0
+                    ) -> BatteryReading:
+    """Validate a BatteryState: voltage finite and in range, current finite and bounded."""
+    v = float(msg.voltage)
+    i = discharge_current_from_battery_state(msg)
+    if math.isfinite(i) and abs(i) > max_abs_current_a:
+        i = NAN
+    if not math.isfinite(v) or not (min_voltage_v <= v <= max_voltage_v):
+        return BatteryReading(v, i, f"battery voltage {v!r} V outside [{min_voltage_v:g}, "
+                                    f"{max_voltage_v:g}]")
+    return BatteryReading(v, i)
+
+
+def make_battery_state(t_s: float, voltage_v: float, discharge_current_a: float = NAN,
+                       soc: float = NAN, capacity_ah: float = NAN,
+                       design_capacity_ah: float = NAN, cells: int = 0,
+                       present: bool = True, frame_id: str = "battery",
+                       location: str = "", serial_number: str = "") -> BatteryState:
+    """A standard sensor_msgs/BatteryState (ROS sign: current negative while discharging).
+
+    ``percentage`` is SOC in [0, 1] (clipped; NaN if unknown), ``charge`` = SOC x capacity [Ah].
+    """
+    m = BatteryState()
+    m.header.stamp = s_to_stamp(t_s)
+    m.header.frame_id = frame_id
+    m.voltage = float(voltage_v)
+    m.temperature = NAN
+    m.current = -float(discharge_current_a) if math.isfinite(discharge_current_a) else NAN
+    socc = min(max(float(soc), 0.0), 1.0) if math.isfinite(soc) else NAN
+    m.percentage = socc
+    m.capacity = float(capacity_ah)
+    m.design_capacity = float(design_capacity_ah)
+    m.charge = socc * capacity_ah if finite(socc, capacity_ah) else NAN
+    m.power_supply_status = BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+    m.power_supply_health = BatteryState.POWER_SUPPLY_HEALTH_UNKNOWN
+    m.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO
+    m.present = bool(present)
+    m.cell_voltage = [NAN] * int(cells)
+    m.cell_temperature = [NAN] * int(cells)
+    m.location = location
+    m.serial_number = serial_number
+    return m

@@ -1,0 +1,25 @@
+"""Default topic names of the uav_prop graph -- the one place they are defined.
+
+Names are *relative* (no leading ``/``) so a node namespace prefixes them; in the root
+namespace they resolve to the absolute names in the comments. Remap any of them with the
+standard ``--ros-args -r <from>:=<to>`` (e.g. ``-r battery:=/mavros/battery``).
+``/clock`` is always absolute (ROS time source).
+"""
+FLIGHT_CONDITION = "uav_prop/flight_condition"      # uav_prop_msgs/FlightCondition
+AIRSPEED = "uav_prop/airspeed_mps"                  # std_msgs/Float64 (input_mode: separate)
+CLIMB_RATE = "uav_prop/climb_rate_mps"              # std_msgs/Float64 (input_mode: separate)
+ALTITUDE = "uav_prop/altitude_m"                    # std_msgs/Float64 (input_mode: separate)
+PROPULSION_STATE = "uav_prop/propulsion_state"      # uav_prop_msgs/PropulsionState
+BATTERY = "battery"                                 # sensor_msgs/BatteryState, measured
+ENDURANCE = "uav_prop/endurance"                    # uav_prop_msgs/EnduranceEstimate
+ESTIMATOR_STATE = "uav_prop/estimator_state"        # uav_prop_msgs/EstimatorState
+BATTERY_ESTIMATE = "uav_prop/battery_estimate"      # sensor_msgs/BatteryState, estimated
+BATTERY_TRUTH = "sim/battery_truth"                 # sensor_msgs/BatteryState, simulator truth
+CLOCK = "/clock"                                    # rosgraph_msgs/Clock (mission_player)
+
+ALL = {
+    "flight_condition": FLIGHT_CONDITION, "airspeed": AIRSPEED, "climb_rate": CLIMB_RATE,
+    "altitude": ALTITUDE, "propulsion_state": PROPULSION_STATE, "battery": BATTERY,
+    "endurance": ENDURANCE, "estimator_state": ESTIMATOR_STATE,
+    "battery_estimate": BATTERY_ESTIMATE, "battery_truth": BATTERY_TRUTH, "clock": CLOCK,
+}
