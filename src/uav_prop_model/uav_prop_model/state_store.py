@@ -1,0 +1,168 @@
+"""Persistence of the estimator state across restarts (ROS-free).
+
+A snapshot is a small JSON document::
+
+    {"format": "uav_prop_estimator_state", "version": 1, "config_hash": "<sha256>",
+     "saved_wall_s": <unix time>, "stamp_s": <sim/ROS time of the state>,
+     "soc": ..., "x": [q_b, q_cp, q_cs], "P": [[...] x3], "adapted": {...}, "extra": {...}}
+
+* :func:`save_state` writes it atomically: a temporary file in the same directory, flush,
+  ``os.fsync``, ``os.replace`` over the target, then fsync of the directory; a crash at
+  any point leaves either the old or the new file, never a torn one.
+* :func:`load_state` returns ``(snapshot, "")`` or ``(None, reason)``: missing file,
+  unreadable/corrupt JSON, wrong format/version, a different pack configuration
+  (``config_hash`` of the battery parameters and EKF tuning), older than ``max_age_s``
+  (wall time), or implausible contents (non-finite, SOC outside [0, 1], covariance not
+  symmetric positive definite). The caller logs the reason as a warning and starts fresh.
+* :class:`PeriodicSaver` decides when to save (every ``period_s`` of wall time).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+__all__ = ["STATE_FORMAT", "STATE_VERSION", "Snapshot", "config_hash", "save_state",
+           "load_state", "PeriodicSaver"]
+
+STATE_FORMAT = "uav_prop_estimator_state"
+STATE_VERSION = 1
+
+
+def config_hash(*parts: Mapping[str, Any]) -> str:
+    """sha256 of the canonical JSON of the given mappings (pack parameters, EKF tuning)."""
+    blob = json.dumps([dict(p) for p in parts], sort_keys=True, default=repr,
+                      separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+@dataclass
+class Snapshot:
+    config_hash: str
+    stamp_s: float
+    soc: float
+    x: list[float]
+    P: list[list[float]]
+    saved_wall_s: float = 0.0
+    adapted: dict[str, float] = field(default_factory=dict)   # e.g. capacity/resistance scale
+    extra: dict[str, Any] = field(default_factory=dict)       # e.g. filtered power
+    format: str = STATE_FORMAT
+    version: int = STATE_VERSION
+
+
+def save_state(path: str | os.PathLike, snap: Snapshot, now_wall_s: float | None = None
+               ) -> None:
+    """Write ``snap`` atomically to ``path`` (temp + fsync + os.replace + dir fsync)."""
+    path = Path(path)
+    snap.saved_wall_s = time.time() if now_wall_s is None else float(now_wall_s)
+    data = json.dumps(asdict(snap), allow_nan=True, indent=1)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    try:
+        dfd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
+    except OSError:  # some filesystems do not allow a directory fsync
+        pass
+
+
+def load_state(path: str | os.PathLike, expected_hash: str, max_age_s: float,
+               now_wall_s: float | None = None) -> tuple[Snapshot | None, str]:
+    """(snapshot, "") if ``path`` holds a usable state, else (None, why not)."""
+    path = Path(path)
+    now = time.time() if now_wall_s is None else float(now_wall_s)
+    if not path.exists():
+        return None, f"state file {path} does not exist: starting fresh"
+    try:
+        raw = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return None, f"state file {path} is corrupt ({type(exc).__name__}: {exc}): ignored"
+    if not isinstance(raw, dict):
+        return None, f"state file {path} is corrupt (not a JSON object): ignored"
+    if raw.get("format") != STATE_FORMAT or raw.get("version") != STATE_VERSION:
+        return None, (f"state file {path} has format {raw.get('format')!r} version "
+                      f"{raw.get('version')!r}, expected {STATE_FORMAT!r} version "
+                      f"{STATE_VERSION}: ignored")
+    if raw.get("config_hash") != expected_hash:
+        return None, (f"state file {path} was saved for a different pack/estimator "
+                      f"configuration (hash {str(raw.get('config_hash'))[:12]} != "
+                      f"{expected_hash[:12]}): ignored")
+    try:
+        snap = Snapshot(**{k: raw[k] for k in Snapshot.__dataclass_fields__ if k in raw})
+        x = np.asarray(snap.x, dtype=float)
+        P = np.asarray(snap.P, dtype=float)
+        soc = float(snap.soc)
+        saved = float(snap.saved_wall_s)
+        float(snap.stamp_s)
+    except (TypeError, ValueError, KeyError) as exc:
+        return None, f"state file {path} is corrupt ({exc}): ignored"
+    age = now - saved
+    if not math.isfinite(age) or age > max_age_s:
+        return None, f"state file {path} is {age:.0f} s old (max {max_age_s:g} s): ignored"
+    if age < -60.0:
+        return None, f"state file {path} was saved {-age:.0f} s in the future: ignored"
+    if x.shape != (3,) or P.shape != (3, 3):
+        return None, f"state file {path}: x/P have shapes {x.shape}/{P.shape}: ignored"
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P)) and 0.0 <= soc <= 1.0):
+        return None, f"state file {path}: non-finite state or SOC {soc!r} outside [0, 1]: ignored"
+    if not np.allclose(P, P.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(P).max()))):
+        return None, f"state file {path}: covariance not symmetric: ignored"
+    if float(np.linalg.eigvalsh(P).min()) <= 0.0:
+        return None, f"state file {path}: covariance not positive definite: ignored"
+    return snap, ""
+
+
+class PeriodicSaver:
+    """Save every ``period_s`` of wall time; failures are reported, never raised."""
+
+    def __init__(self, path: str | os.PathLike, period_s: float,
+                 clock: Callable[[], float] = time.time):
+        self.path = Path(path)
+        self.period_s = float(period_s)
+        self.clock = clock
+        self._last = -math.inf
+        self.saves = 0
+        self.failures = 0
+        self.last_error = ""
+
+    def due(self) -> bool:
+        return self.clock() - self._last >= self.period_s
+
+    def save(self, snap: Snapshot | None) -> bool:
+        if snap is None:
+            return False
+        now = self.clock()
+        self._last = now
+        try:
+            save_state(self.path, snap, now)
+        except OSError as exc:
+            self.failures += 1
+            self.last_error = f"saving {self.path} failed: {exc}"
+            return False
+        self.saves += 1
+        return True
+
+    def maybe_save(self, make_snapshot: Callable[[], Snapshot | None]) -> bool:
+        return self.save(make_snapshot()) if self.due() else False
