@@ -363,6 +363,21 @@ class BagWriter:
             self.abort()
 
 
+# ----------------------------------------------------------------------------- processors
+def node_params(node_name: str, overrides: Mapping | None = None,
+                directory: str | Path | None = None) -> dict:
+    """A node's parameters as the live graph loads them: ``config/<node_name>.yaml``
+    (standard ROS 2 params file, if present) overlaid with ``overrides``."""
+    from ..config import config_dir
+    from .params import read_params_file
+
+    path = Path(directory or config_dir()) / f"{node_name}.yaml"
+    values = read_params_file(path, node_name) if path.exists() else {}
+    values.pop("use_sim_time", None)
+    values.update(overrides or {})
+    return values
+
+
 # ----------------------------------------------------------------------------- CLI helpers
 def parse_remaps(items: Iterable[str] | None) -> dict[str, str]:
     """``['/a:=/b', ...]`` -> {'/a': '/b'}; names must be absolute (as in a bag)."""
@@ -380,10 +395,11 @@ def parse_remaps(items: Iterable[str] | None) -> dict[str, str]:
 def cli_main(run: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
     """Run a CLI body; BagError/ConfigError/KeyboardInterrupt -> one line on stderr, exit 2/130."""
     from ..config import ConfigError
+    from .params import ParameterError
 
     try:
         return int(run(argv) or 0)
-    except (BagError, ConfigError, FileNotFoundError) as exc:
+    except (BagError, ConfigError, ParameterError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -6,7 +6,8 @@ The flight is the suite's own simulation chain, run in-process on the same proce
 live graph (no second implementation): :class:`MissionPlayerProcessor` (mission ticks) ->
 :class:`PropulsionProcessor` (the powertrain, ESC seeing the measured battery) ->
 :class:`BatterySimProcessor` (the "true" pack and its noisy, quantised power-module samples,
-fed back to the propulsion processor as in the live demo graph).
+fed back to the propulsion processor as in the live demo graph), each with its parameters
+from ``config/<node>.yaml`` as the demo graph loads them, overridden only where noted.
 
 What goes into the bag is what a flight log holds, with the autopilot's conventions:
 
@@ -40,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from . import bag_io
-from .bag_io import BagError, BagWriter, cli_main, qos_profile
+from .bag_io import BagError, BagWriter, cli_main, node_params, qos_profile
 
 FLIGHT_TOPIC = "/uav_prop/flight_condition"
 BATTERY_TOPIC = "/mavros/battery"
@@ -76,12 +77,17 @@ def simulate_flight_log(mission: str, seed: int = DEFAULT_SEED, *, flight_rate_h
 
     index = MISSIONS.index(mission) if mission in MISSIONS else 9
     rng = np.random.default_rng([seed, index, 1])
-    player = MissionPlayerProcessor({"mission": mission, "rate_hz": flight_rate_hz,
-                                     "end_time_s": end_time_s})
-    prop = PropulsionProcessor({"use_measured_battery": True})
-    sim = BatterySimProcessor({"rate_hz": battery_rate_hz, "seed": (seed * 16 + index) % 2**31,
-                               "voltage_quantum_v": 0.001, "current_quantum_a": 0.01,
-                               "frame_id": "battery"})
+    player = MissionPlayerProcessor(node_params("mission_player", {
+        "mission": mission, "rate_hz": flight_rate_hz, "end_time_s": end_time_s,
+        "start_time_s": 0.0}))
+    prop = PropulsionProcessor(node_params("propulsion_node", {"use_measured_battery": True}))
+    # the demo's "true" pack (config/battery_sim.yaml), sampled like ArduPilot's
+    # BATTERY_STATUS: voltage in mV, current in cA
+    sim = BatterySimProcessor(node_params("battery_sim", {
+        "rate_hz": battery_rate_hz, "seed": (seed * 16 + index) % 2**31,
+        "voltage_noise_std_v": 0.01, "current_noise_std_a": 0.1,
+        "voltage_quantum_v": 0.001, "current_quantum_a": 0.01, "publish_current": True,
+        "frame_id": "battery"}))
     truth_every = max(1, int(round(battery_rate_hz / truth_rate_hz)))   # battery samples
     n_samples = 0
     consumed_mah = 0.0
