@@ -76,7 +76,7 @@ ADAPTIVE_SPECS: dict[str, ParamSpec] = {
     "capacity_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_c", default=0.5),
     "capacity_scale_max": ParamSpec("-", 1.0, 5.0, "upper clip of k_c", default=1.5),
     "resistance_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_r", default=0.3),
-    "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=4.0),
+    "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=10.0),
 }
 
 
@@ -91,7 +91,7 @@ class AdaptiveConfig:
     capacity_scale_min: float = 0.5
     capacity_scale_max: float = 1.5
     resistance_scale_min: float = 0.3
-    resistance_scale_max: float = 4.0
+    resistance_scale_max: float = 10.0
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "<adaptive>") -> "AdaptiveConfig":

@@ -1,0 +1,35 @@
+# Estimator benchmark settings (python -m uav_prop_model.bench; docs/bench.md).
+# NOT tuned on the test scenarios: the uav_prop EKF uses config/estimator.yaml as is; the
+# extra settings below were fixed a priori and only checked (no divergence, k_c, k_r stay
+# near 1) on ONE scenario, docile_nominal, then held fixed for all others.
+bench:
+  tuning_scenario: docile_nominal   # the one scenario the settings were checked on
+  eval_period_s: 10.0               # [s] endurance evaluated every 10 s ...
+  eval_start_s: 300.0               # [s] ... from 5 min ...
+  min_true_remaining_s: 60.0        # [s] ... while >= 60 s remain (relative error ill-conditioned near 0)
+  soc_rmse_start_s: 120.0           # [s] SOC / voltage RMSE from 120 s on
+
+# uav_prop_ekf_adaptive (battery_ekf_adaptive.AdaptiveBatteryEKF): the base noise settings are
+# config/estimator.yaml; these are the two augmented states.
+adaptive_estimator:
+  initial_capacity_scale_sigma: 0.1            # [-] 1-sigma of k_c at start (packs 10 % off)
+  initial_resistance_scale_sigma: 0.3          # [-] 1-sigma of k_r at start
+  process_noise_capacity_scale_per_sqrt_s: 1.0e-5   # [1/sqrt(s)] k_c random walk (ageing is slow)
+  process_noise_resistance_scale_per_sqrt_s: 1.0e-4 # [1/sqrt(s)] k_r random walk (temperature)
+  capacity_scale_min: 0.5                      # [-] plausibility clips only
+  capacity_scale_max: 1.5
+  resistance_scale_min: 0.3
+  resistance_scale_max: 10.0
+
+# progpy_ukf: ProgPy UnscentedKalmanFilter on BatteryCircuit configured for the pack. Same
+# noise densities as estimator.yaml, converted to ProgPy's per-predict-step Q.
+progpy_ukf:
+  rate_hz: 1.0                      # [Hz] update rate (mean current of the last 10 samples)
+  predict_dt_s: 0.5                 # [s] Euler step of ProgPy's model inside the UKF predict
+  fast_tau_s: 1.0                   # [s] time constant given to the fast pair that carries R_i
+  process_noise_soc_per_sqrt_s: 2.0e-5
+  process_noise_vcp_v_per_sqrt_s: 1.0e-3
+  process_noise_vcs_v_per_sqrt_s: 2.0e-3
+  current_noise_a: 0.1
+  measurement_noise_v: 0.01
+  initial_soc_sigma: 0.35

@@ -1,0 +1,38 @@
+"""``python -m uav_prop_model.bench [--out out/bench] [--quick]`` (see bench/run.py)."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench",
+                                 description="Estimator benchmark: uav_prop EKF (fixed and "
+                                             "adaptive) vs open loop, coulomb counting, "
+                                             "PX4-style, ProgPy UKF; accuracy and speed.")
+    ap.add_argument("--out", default="out/bench", help="output directory (results.json, "
+                                                       "table.txt)")
+    ap.add_argument("--quick", action="store_true",
+                    help="tiny run (2 docile scenarios, first 420 s) for the schema test")
+    ap.add_argument("--docs", default=None,
+                    help="also write the markdown report to this path (e.g. docs/bench.md)")
+    a = ap.parse_args(argv)
+    from .report import write_markdown
+    from .run import format_table, run_bench
+
+    t0 = time.perf_counter()
+    print(f"uav_prop bench{' (quick)' if a.quick else ''}: scenarios ...", flush=True)
+    doc = run_bench(Path(a.out), quick=a.quick, log=lambda s: print(s, flush=True))
+    print()
+    print(format_table(doc["results"], doc["speed"], doc["assessment"]))
+    md = write_markdown(doc, Path(a.out) / "bench.md")
+    if a.docs:
+        Path(a.docs).write_text(md)
+    print(f"wrote {Path(a.out) / 'results.json'}; wall time {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,418 @@
+"""Run the benchmark: scenarios x estimators, metrics, speed, results.json, table, docs.
+
+Metrics per scenario and estimator (``results[<scenario>][<estimator>]``):
+
+* ``soc_rmse``: RMS of SOC_est - SOC_true [fraction] over every 10 Hz sample from 120 s
+  until the truth reaches the reserve (the ProgPy UKF's estimate is held between its updates).
+* ``endurance_err_median`` / ``endurance_err_p90``: |predicted - true| / true remaining time,
+  evaluated every ``eval_period_s`` from 300 s while the true remaining time is at least
+  ``min_true_remaining_s`` (the relative error is ill-conditioned in the last minute).
+  True remaining = t_reserve - t, t_reserve = when the truth SOC reaches 0.2 (the truth keeps
+  flying at the last segment's power past the mission end if needed).
+  Predicted remaining uses ONE load forecast common to all estimators, so the comparison is of
+  the battery estimate, not of load guessing: the planned current profile of the mission
+  (nominal powertrain simulation; after its end, its last current) consumes the estimator's
+  remaining usable charge (SOC_est - 0.2) x C_est from now on; the predicted time is when it
+  is used up. (C_est: configured 26 400 C, the adaptive filter's k_c x 26 400 C, ProgPy's CMax.)
+* ``endurance_err_median_native``: the same error with each estimator's own time-remaining
+  method at the present load (EKF/open loop: forward simulation of the circuit at the 10 s
+  low-pass of measured V x I; PX4: (SOC - 0.2) C / I_avg(50 s); coulomb counting and UKF:
+  (SOC - 0.2) C / I_lowpass(10 s)). Shown for information; it mixes in load-forecast error.
+* ``voltage_rmse_v``: one-step-ahead predicted terminal voltage vs the measured one [V]
+  (after 120 s; NaN for coulomb counting, which has no voltage model; PX4-style: its RLS
+  prediction OCV - R I; ProgPy UKF: at its 1 Hz updates).
+* ``cpu_us_per_update``: median over 100-sample blocks of (block wall time / updates in it),
+  an update being one sample for the 10 Hz estimators and one 1 Hz estimate for the UKF.
+  ``cpu_us_per_flight_s`` = CPU per second of flight.
+"""
+from __future__ import annotations
+
+import json
+import math
+import statistics
+import sys
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from ..battery import BatteryCircuit, BatteryParams
+from ..battery_ekf import BatteryEKF, EstimatorConfig
+from ..battery_ekf_adaptive import AdaptiveConfig
+from ..config import ConfigError, config_dir, read_yaml
+from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
+from .scenarios import DT_S, RESERVE_SOC, all_scenarios, mission_profile, simulate_truth
+
+TARGETS = {
+    "soc_rmse_max": 0.01,
+    "endurance_err_median_max": 0.03,
+    "endurance_vs_px4_factor_min": 3.0,
+    "cpu_vs_ukf_factor_min": 10.0,
+    "ekf_us_max": 50.0,
+    "solve_us_max": 100.0,
+    "mission_x_realtime_min": 5000.0,
+}
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    eval_period_s: float = 10.0
+    eval_start_s: float = 300.0
+    min_true_remaining_s: float = 60.0
+    soc_rmse_start_s: float = 120.0
+    tuning_scenario: str = "docile_nominal"
+
+
+def load_bench_config(path: Path | None = None):
+    """config/bench.yaml -> (BenchSettings, AdaptiveConfig, UkfSettings)."""
+    path = path or (config_dir() / "bench.yaml")
+    if not path.exists():
+        return BenchSettings(), AdaptiveConfig(), UkfSettings()
+    data = read_yaml(path)
+
+    def sub(name, cls):
+        vals = data.get(name) or {}
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(vals) - names)
+        if unknown:
+            raise ConfigError(f"{path} [{name}]: unknown key(s) {unknown}")
+        return cls(**vals)
+
+    adaptive = AdaptiveConfig.from_mapping(data.get("adaptive_estimator") or {},
+                                           f"{path} [adaptive_estimator]")
+    return sub("bench", BenchSettings), adaptive, sub("progpy_ukf", UkfSettings)
+
+
+# ---- one scenario -------------------------------------------------------------------------------
+def _forecast_times(cum_q: np.ndarray, k: int, q_rem: float, dt: float) -> float:
+    """Time [s] for the planned current from sample k to consume q_rem [C]."""
+    if q_rem <= 0.0:
+        return 0.0
+    target = cum_q[k] + q_rem
+    j = int(np.searchsorted(cum_q, target))
+    if j >= len(cum_q):
+        return math.inf
+    q0, q1 = cum_q[j - 1], cum_q[j]
+    return ((j - 1) + (target - q0) / (q1 - q0) - k) * dt
+
+
+def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorConfig,
+                 adaptive_cfg: AdaptiveConfig, ukf: UkfSettings, bs: BenchSettings,
+                 names=ESTIMATOR_NAMES, max_duration_s: float | None = None,
+                 keep_traces: bool = False) -> dict:
+    data = simulate_truth(scn, params, profile)
+    t_res = data["t_reserve_s"]
+    n = len(data["t_s"])
+    if max_duration_s is not None:
+        n = min(n, int(round(max_duration_s / DT_S)) + 1)
+    t = data["t_s"][:n]
+    # plain Python floats: numpy scalars would slow every estimator's float arithmetic
+    im, vm = data["current_meas_a"][:n].tolist(), data["voltage_meas_v"][:n].tolist()
+    vm_arr = np.array(vm)
+    soc_true = data["soc_true"][:n]
+    # planned current profile (common forecast), extended at its last value
+    i_plan = profile["current_a"]
+    tail = np.full(int(6 * 3600 / DT_S), i_plan[-1])
+    cum_q = np.concatenate([[0.0], np.cumsum(np.concatenate([i_plan, tail]) * DT_S)])
+    # low-passed measured power and current (10 s) for the native methods
+    p_lp = np.empty(n)
+    i_lp = np.empty(n)
+    a = DT_S / (DT_S + 10.0)
+    pl, il = vm[0] * im[0], im[0]
+    for k in range(n):
+        pl += a * (vm[k] * im[k] - pl)
+        il += a * (im[k] - il)
+        p_lp[k], i_lp[k] = pl, il
+    block = int(round(bs.eval_period_s / DT_S))
+    eval_k = [k for k in range(block - 1, n, block)
+              if t[k] >= bs.eval_start_s and math.isfinite(t_res)
+              and t_res - t[k] >= bs.min_true_remaining_s]
+    eval_set = set(eval_k)
+    true_rem = {k: t_res - t[k] for k in eval_k}
+    circuit = BatteryCircuit(params)
+    ests = build_estimators(circuit, ekf_cfg, adaptive_cfg, ukf, scn.assumed_soc0, names)
+    out = {}
+    traces = {}
+    for name, e in ests.items():
+        soc = np.empty(n)
+        vpred = np.full(n, np.nan)
+        blocks_us = []
+        pred, pred_nat = [], []
+        step = e.step
+        k = 0
+        while k < n:
+            k1 = min(k + block, n)
+            u0 = e.updates
+            t0 = time.perf_counter()
+            for j in range(k, k1):
+                vpred[j] = step(im[j], vm[j], DT_S)
+                soc[j] = e.soc
+            el = time.perf_counter() - t0
+            du = e.updates - u0
+            if du > 0 and k1 - k == block:
+                blocks_us.append(el / du * 1e6)
+            kk = k1 - 1
+            if kk in eval_set:
+                q_rem = max(e.soc - RESERVE_SOC, 0.0) * e.capacity_c
+                pred.append(_forecast_times(cum_q, kk, q_rem, DT_S))
+                try:
+                    pred_nat.append(e.native_remaining_s(RESERVE_SOC, p_lp[kk], i_lp[kk]))
+                except Exception:  # a failed native prediction counts as 0 s
+                    pred_nat.append(0.0)
+            k = k1
+        tr = np.array([true_rem[kk] for kk in eval_k])  # eval points are block ends
+        m = t >= bs.soc_rmse_start_s
+        err_soc = soc[m] - soc_true[m]
+        vp = vpred[m]
+        vmask = np.isfinite(vp)
+        v_rmse = float(np.sqrt(np.mean((vp[vmask] - vm_arr[m][vmask]) ** 2))) if vmask.any() \
+            else math.nan
+        rel = np.abs(np.array(pred) - tr) / tr if len(pred) == len(tr) and len(tr) else \
+            np.array([])
+        reln = np.abs(np.array(pred_nat) - tr) / tr if len(pred_nat) == len(tr) and len(tr) \
+            else np.array([])
+        cpu = statistics.median(blocks_us) if blocks_us else math.nan
+        ups = e.updates / max(t[-1], DT_S)
+        res = {
+            "soc_rmse": float(np.sqrt(np.mean(err_soc ** 2))) if m.any() else math.nan,
+            "soc_err_final": float(soc[-1] - soc_true[-1]),
+            "endurance_err_median": float(np.median(rel)) if rel.size else math.nan,
+            "endurance_err_p90": float(np.percentile(rel, 90)) if rel.size else math.nan,
+            "endurance_err_median_native": float(np.median(reln)) if reln.size else math.nan,
+            "voltage_rmse_v": v_rmse,
+            "cpu_us_per_update": cpu,
+            "cpu_us_per_flight_s": cpu * ups if math.isfinite(cpu) else math.nan,
+            "updates": int(e.updates),
+            "update_rate_hz": ups,
+        }
+        if name == "uav_prop_ekf_adaptive":
+            res["capacity_scale_final"] = e.f.capacity_scale
+            res["resistance_scale_final"] = e.f.resistance_scale
+        out[name] = res
+        if keep_traces:
+            traces[name] = {"soc": soc, "vpred": vpred}
+    meta = {"t_reserve_s": t_res, "samples": n, "duration_s": float(t[-1]),
+            "mission_duration_s": data["mission_duration_s"],
+            "truth_extended_past_mission": bool(data["extended_past_mission"]),
+            "endurance_eval_points": len(eval_k), "seed": scn.seed,
+            "description": scn.description}
+    if keep_traces:
+        meta["traces"] = traces
+        meta["truth"] = data
+    return {"estimators": out, "meta": meta}
+
+
+# ---- speed --------------------------------------------------------------------------------------
+def _median_us(fn, number: int, repeat: int) -> float:
+    fn()
+    runs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        runs.append((time.perf_counter() - t0) / number * 1e6)
+    return statistics.median(runs)
+
+
+def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
+                  docile_data: dict, quick: bool = False) -> dict:
+    from ..aerodynamics import FlightCondition
+    from ..battery_ekf_adaptive import AdaptiveBatteryEKF
+    from ..powertrain import Powertrain
+
+    rep = 3 if quick else 7
+    pt = Powertrain.from_config()
+    x = pt.initial_state(0.8)
+    fc = FlightCondition(14.0, 0.0, 304.8)
+    solve_us = _median_us(lambda: pt.solve(fc, x), 300 if quick else 2000, rep)
+    c = BatteryCircuit(params)
+    ekf = BatteryEKF(c, ekf_cfg, soc0=0.8)
+    ekf.initialize(11.8, 7.0)
+    ekf_us = _median_us(lambda: ekf.step(7.0, 11.75, 0.1), 500 if quick else 5000, rep)
+    aekf = AdaptiveBatteryEKF(c, ekf_cfg, adaptive_cfg, soc0=0.8)
+    aekf.initialize(11.8, 7.0)
+    aekf_us = _median_us(lambda: aekf.step(7.0, 11.75, 0.1), 300 if quick else 3000, rep)
+    im, vm = docile_data["current_meas_a"].tolist(), docile_data["voltage_meas_v"].tolist()
+    sim_s = (len(im) - 1) * DT_S
+
+    def ekf_mission():
+        f = BatteryEKF(c, ekf_cfg, soc0=1.0)
+        st = f.step
+        for k in range(len(im)):
+            st(im[k], vm[k], DT_S)
+
+    runs = []
+    for _ in range(rep):
+        t0 = time.perf_counter()
+        ekf_mission()
+        runs.append(time.perf_counter() - t0)
+    x_rt_ekf = sim_s / statistics.median(runs)
+    out = {"solve_us": solve_us, "ekf_us": ekf_us, "ekf_adaptive_us": aekf_us,
+           "mission_x_realtime_battery_ekf": x_rt_ekf, "mission_sim_s": sim_s,
+           "repeats": rep}
+    proc = _processor_x_realtime(im, vm, rep)
+    if proc is not None:
+        out["mission_x_realtime_estimator_processor"] = proc
+        out["mission_x_realtime"] = proc
+        out["mission_x_realtime_code_path"] = "ros.estimator.EstimatorProcessor.on_battery"
+    else:
+        out["mission_x_realtime"] = x_rt_ekf
+        out["mission_x_realtime_code_path"] = "battery_ekf.BatteryEKF.step (processor unavailable)"
+    return out
+
+
+def _processor_x_realtime(im, vm, rep: int):
+    """Docile mission through the ROS estimator node's processor (no rclpy Node/executor)."""
+    try:
+        from sensor_msgs.msg import BatteryState
+
+        from ..ros.estimator import EstimatorProcessor
+    except Exception:  # ROS not installed: the bench stays runnable
+        return None
+    msgs = []
+    for k in range(len(im)):
+        m = BatteryState()
+        t = k * DT_S
+        m.header.stamp.sec = int(t)
+        m.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
+        m.voltage = float(vm[k])
+        m.current = -float(im[k])  # BatteryState: negative while discharging
+        m.present = True
+        msgs.append(m)
+    sim_s = (len(im) - 1) * DT_S
+    runs = []
+    for _ in range(rep):
+        proc = EstimatorProcessor({"initial_soc": 1.0})
+        on = proc.on_battery
+        t0 = time.perf_counter()
+        for k, m in enumerate(msgs):
+            on(m, k * DT_S)
+        runs.append(time.perf_counter() - t0)
+    return sim_s / statistics.median(runs)
+
+
+# ---- the whole bench ----------------------------------------------------------------------------
+def run_bench(out_dir: Path, quick: bool = False, log=print) -> dict:
+    t_start = time.perf_counter()
+    params = BatteryParams.from_yaml()
+    ekf_cfg = EstimatorConfig.from_yaml()
+    bs, adaptive_cfg, ukf = load_bench_config()
+    if quick:
+        scns = all_scenarios(missions=("docile",), variants=("nominal", "sensor_noise_bias"))
+        max_dur = 420.0
+    else:
+        scns = all_scenarios()
+        max_dur = None
+    profiles = {}
+    results, meta = {}, {}
+    docile_nominal = None
+    for scn in scns:
+        if scn.mission not in profiles:
+            profiles[scn.mission] = mission_profile(scn.mission)
+        t0 = time.perf_counter()
+        r = run_scenario(scn, params, profiles[scn.mission], ekf_cfg, adaptive_cfg, ukf, bs,
+                         max_duration_s=max_dur)
+        results[scn.name] = r["estimators"]
+        meta[scn.name] = r["meta"]
+        log(f"  {scn.name:28s} {time.perf_counter() - t0:6.1f} s  "
+            f"(truth reserve at {r['meta']['t_reserve_s']:.0f} s)")
+    docile_nominal = simulate_truth(scns[0], params, profiles["docile"],
+                                    max_duration_s=max_dur)
+    speed = measure_speed(params, ekf_cfg, adaptive_cfg, docile_nominal, quick)
+    wall = time.perf_counter() - t_start
+    doc = {
+        "schema": "uav_prop bench v1",
+        "quick": quick,
+        "results": results,
+        "speed": speed,
+        "scenarios": meta,
+        "targets": TARGETS,
+        "assessment": assess(results, speed),
+        "settings": {"bench": asdict(bs), "adaptive_estimator": adaptive_cfg.as_dict(),
+                     "progpy_ukf": asdict(ukf), "estimator_yaml": asdict(ekf_cfg),
+                     "dt_s": DT_S, "reserve_soc": RESERVE_SOC,
+                     "noise_tuned_on": bs.tuning_scenario},
+        "wall_time_s": wall,
+        "python": sys.version.split()[0],
+    }
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "results.json").write_text(json.dumps(_clean(doc), indent=1, allow_nan=True))
+    table = format_table(results, speed, doc["assessment"])
+    (out_dir / "table.txt").write_text(table)
+    return doc
+
+
+def _clean(o):
+    if isinstance(o, dict):
+        return {k: _clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_clean(v) for v in o]
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, np.bool_):
+        return bool(o)
+    return o
+
+
+def assess(results: dict, speed: dict) -> dict:
+    """Targets vs measured values for uav_prop_ekf (and the adaptive variant)."""
+    T = TARGETS
+    out = {}
+    for est in ("uav_prop_ekf", "uav_prop_ekf_adaptive"):
+        rows = {}
+        for scn, r in results.items():
+            me, px, uk = r[est], r["px4_style"], r["progpy_ukf"]
+            ratio_px4 = px["endurance_err_median"] / me["endurance_err_median"] \
+                if me["endurance_err_median"] > 0 else math.inf
+            cpu_ratio = uk["cpu_us_per_update"] / me["cpu_us_per_update"]
+            rows[scn] = {
+                "soc_rmse_ok": me["soc_rmse"] <= T["soc_rmse_max"],
+                "endurance_median_ok": me["endurance_err_median"] <= T["endurance_err_median_max"],
+                "endurance_vs_px4_factor": ratio_px4,
+                "endurance_vs_px4_ok": ratio_px4 >= T["endurance_vs_px4_factor_min"],
+                "cpu_vs_ukf_factor": cpu_ratio,
+                "cpu_vs_ukf_ok": cpu_ratio >= T["cpu_vs_ukf_factor_min"]
+                and me["soc_rmse"] <= uk["soc_rmse"],
+            }
+        out[est] = rows
+    out["speed"] = {
+        "ekf_us_ok": speed["ekf_us"] <= T["ekf_us_max"],
+        "solve_us_ok": speed["solve_us"] <= T["solve_us_max"],
+        "mission_x_realtime_ok": speed["mission_x_realtime"] >= T["mission_x_realtime_min"],
+    }
+    return out
+
+
+ABBREV = {"uav_prop_ekf": "ekf", "uav_prop_ekf_adaptive": "ekf_adapt",
+          "paper_open_loop": "open_loop", "coulomb_counting": "coulomb",
+          "px4_style": "px4", "progpy_ukf": "ukf"}
+
+
+def _f(v, fmt):
+    return "   nan" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+
+def format_table(results: dict, speed: dict, assessment: dict | None = None) -> str:
+    lines = []
+    hdr = (f"{'scenario':28s} {'estimator':10s} {'SOC rmse%':>9s} {'end med%':>8s} "
+           f"{'end p90%':>8s} {'native%':>8s} {'V rmse mV':>9s} {'us/upd':>8s}")
+    lines.append(hdr)
+    lines.append("-" * len(hdr))
+    for scn, r in results.items():
+        for est, m in r.items():
+            lines.append(
+                f"{scn:28s} {ABBREV.get(est, est):10s} {_f(100 * m['soc_rmse'], '9.2f')} "
+                f"{_f(100 * m['endurance_err_median'], '8.2f')} "
+                f"{_f(100 * m['endurance_err_p90'], '8.2f')} "
+                f"{_f(100 * m['endurance_err_median_native'], '8.2f')} "
+                f"{_f(1000 * m['voltage_rmse_v'], '9.1f')} {_f(m['cpu_us_per_update'], '8.1f')}")
+        lines.append("")
+    s = speed
+    lines.append(f"speed: solve_us {s['solve_us']:.1f} (target <= 100) | ekf_us {s['ekf_us']:.1f} "
+                 f"(<= 50) | adaptive ekf_us {s['ekf_adaptive_us']:.1f} | mission_x_realtime "
+                 f"{s['mission_x_realtime']:.0f} (>= 5000; {s['mission_x_realtime_code_path']}) "
+                 f"| BatteryEKF alone {s['mission_x_realtime_battery_ekf']:.0f}")
+    return "\n".join(lines) + "\n"
