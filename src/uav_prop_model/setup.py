@@ -37,8 +37,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "propulsion_node = uav_prop_model.ros.propulsion_node:main",
-            "estimator_node = uav_prop_model.ros.estimator_node:main",
+            "propulsion_node = uav_prop_model.ros.propulsion:main",
+            "estimator_node = uav_prop_model.ros.estimator:main",
             "mission_player = uav_prop_model.ros.mission_player:main",
             "battery_sim = uav_prop_model.ros.battery_sim:main",
             "bringup = uav_prop_model.ros.bringup:main",

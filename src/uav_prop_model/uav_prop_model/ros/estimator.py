@@ -32,7 +32,8 @@ initialised or sigma above ``max_valid_soc_std`` -> INITIALIZING/valid false.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+import time
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 from rclpy.node import Node
@@ -44,6 +45,12 @@ from ..battery import BatteryCircuit, BatteryParams
 from ..battery_ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
 from ..config import config_dir
 from ..endurance import forward_endurance, range_m
+from ..endurance_power import EndurancePower
+from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
+                            LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, DiagEntry, InputMonitor,
+                            Limits, StampMonitor, check_battery)
+from ..powertrain import Powertrain
+from ..state_store import Snapshot, config_hash, load_state, save_state
 from . import conversions as cv
 from . import topics
 from .params import Param, declare_all, run_node, validate_all
@@ -90,8 +97,37 @@ PARAMS: dict[str, Param] = {
                               "bounds by -/+ bounds_k_sigma x this", "-", 0.0, 0.5),
     "battery_file": Param("", "circuit parameter file of the pack; empty = config/battery.yaml"),
     "frame_id": Param("battery", "header.frame_id of the outputs"),
+    # ---- hardening (docs/hardening.md)
+    "battery_period_s": Param(0.1, "expected period of the measured BatteryState; silent for "
+                              "more than 2x -> outputs invalid (STALE)", "s", 0.001, 60.0),
+    "propulsion_period_s": Param(0.05, "expected period of PropulsionState; silent for more "
+                                 "than 2x -> model current/power not used", "s", 0.001, 60.0),
+    "loop_jump_s": Param(1.0, "a stamp this much older than the previous one is a time jump "
+                         "back (bag loop, clock reset): the estimator resets", "s", 0.001, 1e6),
+    "min_cell_voltage_v": Param(2.0, "battery voltage below cells x this is a sensor fault "
+                                "(0 V = PX4 'no reading')", "V", 0.0, 5.0),
+    "max_cell_voltage_v": Param(4.5, "battery voltage above cells x this is a sensor fault",
+                                "V", 1.0, 10.0),
+    "max_abs_current_a": Param(200.0, "|current| beyond this is a sensor fault (current then "
+                               "from the model)", "A", 1.0, 10000.0),
+    "endurance_power_tau_s": Param(30.0, "low-pass time constant of the level-flight and "
+                                   "actual powers used for endurance (climb transients)", "s",
+                                   0.0, 3600.0, dynamic=True),
+    "config_dir": Param("", "aircraft/propeller/motor/esc/battery.yaml for the level-flight "
+                        "power of the endurance prediction; empty = UAV_PROP_CONFIG_DIR"),
+    "state_file": Param("", "estimator state file (saved periodically and atomically, resumed "
+                        "at start-up); empty = no persistence"),
+    "state_max_age_s": Param(600.0, "a state file older than this (wall time) is ignored", "s",
+                             0.0, 1e9),
+    "state_save_period_s": Param(1.0, "save the state every this much (stamp time)", "s",
+                                 0.01, 3600.0),
     **_ekf_params(),
 }
+DYNAMIC = ("gate_sigma", "reserve_soc", "bounds_k_sigma", "capacity_rel_std",
+           "max_valid_soc_std", "endurance_power_tau_s", "output_period_s", "stale_timeout_s",
+           "model_timeout_s", "power_filter_tau_s")
+for _k in DYNAMIC:
+    PARAMS[_k] = replace(PARAMS[_k], dynamic=True)
 _NODE_ONLY = [k for k in PARAMS if k not in ESTIMATOR_SPECS]
 
 
