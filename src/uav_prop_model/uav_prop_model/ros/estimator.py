@@ -36,10 +36,13 @@ import time
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PropulsionState
+
+import numpy as np
 
 from ..battery import BatteryCircuit, BatteryParams
 from ..battery_ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
@@ -53,7 +56,9 @@ from ..powertrain import Powertrain
 from ..state_store import Snapshot, config_hash, load_state, save_state
 from . import conversions as cv
 from . import topics
+from .diagnostics import DiagnosticsPublisher
 from .params import Param, declare_all, run_node, validate_all
+from .validation import attach_parameter_validation
 
 NODE_NAME = "estimator_node"
 NAN = math.nan
@@ -131,6 +136,11 @@ for _k in DYNAMIC:
 _NODE_ONLY = [k for k in PARAMS if k not in ESTIMATOR_SPECS]
 
 
+def min_eigenvalue(P) -> float:
+    """Smallest eigenvalue of a symmetric 3x3 matrix [C^2] (numpy eigvalsh)."""
+    return float(np.linalg.eigvalsh(np.asarray(P, dtype=float)).min())
+
+
 @dataclass
 class Outputs:
     """What the processor asks the node to publish for one input (None = nothing)."""
@@ -143,76 +153,322 @@ class Outputs:
 class EstimatorProcessor:
     """BatteryState (+ PropulsionState) in -> EstimatorState / EnduranceEstimate / BatteryState."""
 
-    def __init__(self, params: dict | None = None):
+    def __init__(self, params: dict | None = None, wall_clock=time.time):
         self.p = validate_all(NODE_NAME, PARAMS, params)
         path = Path(self.p["battery_file"]) if self.p["battery_file"] else \
             config_dir() / "battery.yaml"
         self.params = BatteryParams.from_yaml(path)
         self.circuit = BatteryCircuit(self.params)
         self.cfg = EstimatorConfig.from_dict({k: self.p[k] for k in ESTIMATOR_SPECS})
+        self.capacity_ah = self.params.c_max_c / 3600.0
+        self.limits = Limits(self.params.cells_series, self.p["min_cell_voltage_v"],
+                             self.p["max_cell_voltage_v"], self.p["max_abs_current_a"])
+        try:
+            pt = Powertrain.from_config(self.p["config_dir"] or None)
+        except Exception:  # no aircraft config: endurance from the filtered power only
+            pt = None
+        self.power = EndurancePower(pt, self.p["endurance_power_tau_s"])
+        self.wall_clock = wall_clock
+        self.batt_in = InputMonitor("battery", self.p["battery_period_s"])
+        self.prop_in = InputMonitor("propulsion", self.p["propulsion_period_s"])
+        self.batt_stamps = StampMonitor(self.p["loop_jump_s"], max_gap_s=self.p["max_dt_s"])
+        self.prop_stamps = StampMonitor(self.p["loop_jump_s"], max_gap_s=1e9)
+        self.resets = 0
+        self.filter_resets = 0
+        self.last_reset_reason = ""
+        self.current_fallbacks = 0
+        self.samples = 0
+        self.bad_samples = 0
+        self.nan_guard_hits = 0
+        self.state_saves = 0
+        self.state_save_failures = 0
+        self.state_message = ""
+        self.resumed = False
+        self._cfg_hash = config_hash(self.params.as_dict(),
+                                     {k: self.p[k] for k in ESTIMATOR_SPECS
+                                      if k not in DYNAMIC})
+        self._t_saved = -math.inf
+        self._fresh_state()
+        if self.p["state_file"]:
+            self._resume()
+
+    def _fresh_state(self) -> None:
         soc0 = self.p["initial_soc"]
         self.ekf = BatteryEKF(self.circuit, self.cfg, None if math.isnan(soc0) else soc0)
-        self.capacity_ah = self.params.c_max_c / 3600.0
         self._t_batt: float | None = None        # stamp of the last sample used
         self._t_valid = -math.inf                # stamp of the last valid voltage
         self._t_out = -math.inf
         self._model: tuple[float, float, float, float] | None = None  # t, I, P, speed
+        self._flight: tuple[float, float, float] | None = None        # t, airspeed, altitude
         self._p_meas: float | None = None
         self._v_meas = NAN
         self._v_pred = NAN
         self._i_used = NAN
         self._source = ""
         self._notes: list[str] = []
-        self.samples = 0
-        self.bad_samples = 0
+        self._current_note = ""
+        self.power.reset()
+
+    def reset(self, reason: str) -> None:
+        """Start over (time jumped back, or the filter became unusable); counted, said."""
+        self.resets += 1
+        self.last_reset_reason = reason
+        self._fresh_state()
+        self.batt_in.restart()
+        self.prop_in.restart()
+        self.batt_stamps.reset()
+        self.prop_stamps.reset()
 
     # ------------------------------------------------------------------ inputs
     def on_propulsion(self, msg: PropulsionState, t_s: float) -> None:
         """Remember the model's predicted current, power and speed."""
+        t = cv.header_time_s(msg, t_s)
+        self.prop_in.arrived(t)
+        kind = self.prop_stamps.classify(t)
+        if kind in (DUPLICATE, OUT_OF_ORDER):
+            self.prop_in.reject(f"{kind} stamp")
+            return
+        if kind == JUMP_BACK:   # only the model inputs restart; the battery input decides resets
+            self._model = self._flight = None
+            self.prop_in.restart()
+            self.prop_in.arrived(t)
         if not msg.valid:
+            self.prop_in.reject(f"invalid: {msg.status}"[:80])
             return
         i, p = msg.predicted_discharge_current_a, msg.predicted_battery_power_w
         gs, v = msg.flight.ground_speed_mps, msg.flight.airspeed_mps
         speed = gs if cv.finite(gs) and gs >= 0.0 else v
-        if cv.finite(i, p):
-            self._model = (cv.header_time_s(msg, t_s), float(i), float(p), float(speed))
+        if cv.finite(i, p, speed) and abs(i) <= self.p["max_abs_current_a"]:
+            self._model = (t, float(i), float(p), float(speed))
+            if cv.finite(v, msg.flight.altitude_m):
+                self._flight = (t, float(v), float(msg.flight.altitude_m))
+            self.power.update_actual(float(p), t)
+            self.prop_in.accept(t)
+        else:
+            self.prop_in.reject("non-finite or absurd model current/power")
 
     def on_battery(self, msg: BatteryState, t_s: float) -> Outputs:
         """One EKF step per measured sample; never raises."""
+        try:
+            return self._on_battery(msg, t_s)
+        except Exception as exc:  # last line of defence: reset, say so, publish invalid
+            self.reset(f"internal error {type(exc).__name__}: {exc}")
+            self._notes = [f"estimator reset after internal error: {exc}"]
+            t = cv.header_time_s(msg, t_s)
+            return self._outputs(t if math.isfinite(t) else t_s, force=True)
+
+    def _on_battery(self, msg: BatteryState, t_s: float) -> Outputs:
         self.samples += 1
         t = cv.header_time_s(msg, t_s)
-        r = cv.battery_reading(msg)
         self._notes = []
-        current, source = self._current(r, t)
-        if self._t_batt is not None and t <= self._t_batt:
-            self._notes.append("sample not newer than the previous one: ignored")
+        self.batt_in.arrived(t)
+        kind = self.batt_stamps.classify(t)
+        if kind in (DUPLICATE, OUT_OF_ORDER):
+            self.batt_in.reject(f"{kind} stamp")
+            self._notes.append(f"{kind.replace('_', '-')} stamp {t:.3f} s: sample ignored")
             return Outputs(self._estimator_state(t))
-        if not r.voltage_valid:
+        if kind == JUMP_BACK:
+            back = (self._t_batt or t) - t
+            self.reset(f"time jumped back {back:.1f} s (bag loop / clock reset)")
+            self.batt_stamps.classify(t)
+            self.batt_in.arrived(t)
+            self._notes.append(f"time jumped back {back:.1f} s: estimator reset")
+        elif kind == JUMP_FORWARD:
+            self._notes.append(f"time jumped forward {t - (self._t_batt or t):.1f} s")
+        r = check_battery(msg.voltage, msg.current, self.limits)
+        current, source = self._current(r, t)
+        if not r.voltage_ok:
             self.bad_samples += 1
-            self._notes.append(f"rejected battery sample: {r.reason}")
-            if self.ekf.initialized and current is not None:
+            self.batt_in.reject(r.voltage_reason)
+            self._notes.append(f"rejected battery sample: {r.voltage_reason}")
+            if self.ekf.initialized and current is not None and self._t_batt is not None:
                 self.ekf.predict(current, self._dt(t))
                 self._t_batt = t
+                self._guard(t)
             return self._outputs(t, force=True)
         if current is None:
             self.bad_samples += 1
-            self._notes.append("no usable current (measured NaN, model stale)")
+            self.batt_in.reject("no usable current")
+            self._notes.append(f"no usable current ({r.current_reason or 'measured NaN'}, "
+                               "model stale)")
             return self._outputs(t, force=True)
+        self.batt_in.accept(t)
+        if source == "model":
+            self.current_fallbacks += 1
+            self._current_note = r.current_reason
         self._v_meas, self._i_used, self._source = r.voltage_v, current, source
         dt = 0.0
-        if self.ekf.initialized:
+        if self.ekf.initialized and self._t_batt is not None:
             dt = self._dt(t)
             self.ekf.predict(current, dt, publish=False)
             c = self.circuit
             self._v_pred = c.internal_voltage_v(self.ekf._xs) - current * c._ri
+            if not self.ekf.update(r.voltage_v, current):
+                self._notes.append(f"voltage {r.voltage_v:.2f} V rejected by the "
+                                   f"Mahalanobis gate (NIS {self.ekf.nis:.3g})")
+        elif self.ekf.initialized:   # resumed from a state file: update only
+            self._v_pred = NAN
             self.ekf.update(r.voltage_v, current)
         else:
             self.ekf.initialize(r.voltage_v, current)
             self._v_pred = NAN
         self._t_batt = t
         self._t_valid = t
-        self._filter_power(r.voltage_v * current, dt)
-        return self._outputs(t)
+        self._guard(t)
+        if self.ekf.initialized:
+            self._filter_power(r.voltage_v * current, dt)
+            if self.p["power_source"] == "measured" or not self._model_fresh(t):
+                self.power.update_actual(r.voltage_v * current, t)
+        out = self._outputs(t)
+        self._maybe_save(t)
+        return out
+
+    def check_staleness(self, now_s: float) -> Outputs | None:
+        """Clock-driven check (node timer): an invalid EnduranceEstimate when the battery
+        input has been silent for more than 2x its period; None while it is fresh."""
+        if not self.batt_in.is_stale(now_s) or not math.isfinite(now_s):
+            return None
+        if self._t_batt is not None and now_s < self._t_batt:
+            return None   # the clock is behind the data (sim time not started yet)
+        self._notes = [f"battery input silent for {self.batt_in.silence_s(now_s):.2f} s "
+                       f"(> 2 x {self.p['battery_period_s']:g} s)"]
+        out = self._outputs(now_s, force=True)
+        return out
+
+    # ------------------------------------------------------------------ robustness
+    def _guard(self, t: float) -> None:
+        """State finite, SOC sane and P symmetric positive definite, else reset the filter."""
+        e = self.ekf
+        if not e.initialized:
+            return
+        why = ""
+        vals = list(e._xs) + [v for row in e._P for v in row]
+        if not all(math.isfinite(v) for v in vals):
+            why = "non-finite state/covariance"
+        elif not -0.2 <= e.soc <= 1.2:
+            why = f"SOC {e.soc:.3f} outside [-0.2, 1.2]"
+        elif min_eigenvalue(e._P) <= 0.0:
+            why = "covariance not positive definite"
+        if why:
+            self.nan_guard_hits += 1
+            self.filter_resets += 1
+            self.last_reset_reason = why
+            self.ekf = BatteryEKF(self.circuit, self.cfg, None)
+            self._t_batt = None
+            self._notes.append(f"EKF re-initialised ({why})")
+
+    def covariance_min_eigenvalue(self) -> float:
+        return min_eigenvalue(self.ekf._P) if self.ekf.initialized else NAN
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics(self, now_s: float) -> list[DiagEntry]:
+        """Input rates/staleness, EKF innovation statistics and rejections, resets, state."""
+        out = []
+        for mon, what in ((self.batt_in, "battery input"), (self.prop_in, "propulsion input")):
+            stale = mon.is_stale(now_s)
+            lvl = LEVEL_STALE if stale else (LEVEL_WARN if mon.last_reason and
+                                             mon.rejected > 0 and not mon.accepted
+                                             else LEVEL_OK)
+            msg = (f"silent {mon.silence_s(now_s):.2f} s (> 2 x {mon.expected_period_s:g} s)"
+                   if stale else f"{mon.rate_hz():.1f} Hz")
+            out.append(DiagEntry(what, lvl, msg, mon.summary(now_s)))
+        e = self.ekf
+        st = self.batt_stamps.counts
+        emin = self.covariance_min_eigenvalue()
+        ekf_lvl = LEVEL_OK if e.initialized else LEVEL_WARN
+        if self.nan_guard_hits:
+            ekf_lvl = max(ekf_lvl, LEVEL_WARN)
+        out.append(DiagEntry("ekf", ekf_lvl,
+                             f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized
+                             else "not initialised", {
+                                 "soc": e.soc if e.initialized else NAN,
+                                 "soc_std": e.soc_sigma if e.initialized else NAN,
+                                 "innovation_v": e.innovation_v,
+                                 "innovation_std_v": math.sqrt(e.innovation_var_v2)
+                                 if e.innovation_var_v2 > 0 else NAN,
+                                 "nis": e.nis, "gate_sigma": self.cfg.gate_sigma,
+                                 "updates": e.n_updates, "gate_rejected": e.n_rejected,
+                                 "gate_forced_accepts": e.n_forced,
+                                 "covariance_min_eigenvalue_c2": emin,
+                                 "filter_resets": self.filter_resets,
+                                 "current_source": self._source or "none",
+                                 "current_from_model_samples": self.current_fallbacks,
+                             }))
+        t_lvl = LEVEL_WARN if self.resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
+        out.append(DiagEntry("time", t_lvl,
+                             f"{self.resets} resets" + (f" (last: {self.last_reset_reason})"
+                                                        if self.last_reset_reason else ""), {
+                                 "duplicate_stamps": st[DUPLICATE],
+                                 "out_of_order_stamps": st[OUT_OF_ORDER],
+                                 "time_jumps_back": st[JUMP_BACK],
+                                 "time_jumps_forward": st[JUMP_FORWARD],
+                                 "resets": self.resets,
+                             }))
+        s_lvl = LEVEL_ERROR if self.state_save_failures else LEVEL_OK
+        out.append(DiagEntry("state_file", s_lvl, self.state_message or
+                             (self.p["state_file"] or "persistence off"), {
+                                 "state_file": self.p["state_file"], "resumed": self.resumed,
+                                 "saves": self.state_saves,
+                                 "save_failures": self.state_save_failures}))
+        return out
+
+    # ------------------------------------------------------------------ parameters
+    def set_params(self, changes: dict) -> tuple[bool, str]:
+        """Apply validated runtime changes (keys of DYNAMIC); (False, reason) to refuse."""
+        new = dict(self.p)
+        new.update(changes)
+        bad = [k for k in changes if k not in DYNAMIC]
+        if bad:
+            return False, f"{NODE_NAME}: {bad} read-only at runtime; restart the node"
+        try:
+            checked = validate_all(NODE_NAME, PARAMS, new)
+        except ValueError as exc:
+            return False, str(exc)
+        self.p = checked
+        self.cfg = replace(self.cfg, **{k: checked[k] for k in ESTIMATOR_SPECS
+                                        if k in changes})
+        e = self.ekf
+        e.config = self.cfg
+        e._gate2 = self.cfg.gate_sigma ** 2
+        self.power.set_tau(checked["endurance_power_tau_s"])
+        return True, ""
+
+    # ------------------------------------------------------------------ persistence
+    def snapshot(self) -> Snapshot | None:
+        e = self.ekf
+        if not e.initialized:
+            return None
+        return Snapshot(self._cfg_hash, self._t_batt if self._t_batt is not None else NAN,
+                        e.soc, [float(v) for v in e._xs], [[float(v) for v in r] for r in e._P],
+                        adapted={"capacity_ah": self.capacity_ah, "resistance_scale": 1.0},
+                        extra={"power": self.power.state(), "updates": e.n_updates,
+                               "rejected": e.n_rejected})
+
+    def _maybe_save(self, t: float) -> None:
+        if not self.p["state_file"] or t - self._t_saved < self.p["state_save_period_s"]:
+            return
+        self._t_saved = t
+        snap = self.snapshot()
+        if snap is None:
+            return
+        try:
+            save_state(self.p["state_file"], snap, self.wall_clock())
+            self.state_saves += 1
+        except OSError as exc:
+            self.state_save_failures += 1
+            self.state_message = f"saving {self.p['state_file']} failed: {exc}"
+
+    def _resume(self) -> None:
+        snap, why = load_state(self.p["state_file"], self._cfg_hash,
+                               self.p["state_max_age_s"], self.wall_clock())
+        if snap is None:
+            self.state_message = why
+            return
+        self.ekf.set_state(snap.x, snap.P)
+        self.power.restore(snap.extra.get("power", {}), 0.0)
+        self.resumed = True
+        self.state_message = (f"resumed from {self.p['state_file']}: SOC {snap.soc:.3f}, "
+                              f"saved {self.wall_clock() - snap.saved_wall_s:.0f} s ago")
 
     # ------------------------------------------------------------------ internals
     def _filter_power(self, p_now: float, dt: float) -> None:
@@ -235,21 +491,50 @@ class EstimatorProcessor:
     def _model_fresh(self, t: float) -> bool:
         return self._model is not None and abs(t - self._model[0]) <= self.p["model_timeout_s"]
 
-    def _current(self, r: cv.BatteryReading, t: float) -> tuple[float | None, str]:
+    def _current(self, r, t: float) -> tuple[float | None, str]:
         mode = self.p["current_source"]
-        if mode != "model" and r.current_valid:
+        if mode != "model" and r.current_ok:
             return r.discharge_current_a, "measured"
         if mode != "measured" and self._model_fresh(t):
             return self._model[1], "model"
         return None, ""
 
-    def _power(self, t: float) -> tuple[float, str]:
+    def _endurance_powers(self, t: float) -> tuple[float, float, float, str]:
+        """(nominal, low, high, source) battery power for the endurance prediction.
+
+        power_source model/auto with a fresh model: level-flight power at the present
+        airspeed/altitude (filtered), bounds over [min, max](level, filtered actual) so a climb
+        or descent transient is covered (endurance_power.py); measured (or model stale): the
+        filtered measured V x I."""
         mode = self.p["power_source"]
-        if mode != "measured" and self._model_fresh(t):
-            return self._model[2], "model"
+        fresh = self._model_fresh(t)
+        if mode != "measured" and fresh:
+            if self._flight is not None:
+                self.power.update_flight(self._flight[1], self._flight[2], self.ekf._xs,
+                                         self._flight[0])
+            nom, lo, hi, src = self.power.powers(True)
+            if math.isfinite(nom):
+                return nom, lo, hi, "model"
         if mode != "model" and self._p_meas is not None:
-            return self._p_meas, "measured"
-        return NAN, ""
+            nom, lo, hi, _ = self.power.powers(False)
+            if math.isfinite(nom):
+                return nom, lo, hi, "measured"
+            return self._p_meas, self._p_meas, self._p_meas, "measured"
+        return NAN, NAN, NAN, ""
+
+    def _bounds(self, p_lo: float, p_hi: float) -> tuple[float, float]:
+        """Lower endurance bound: SOC - k sigma at the high power; upper: SOC + k sigma at the
+        low power (forward simulations as BatteryEKF.endurance_bounds)."""
+        c, e = self.circuit, self.ekf
+        qb, qcp, qcs = e._xs
+        dq = self.cfg.bounds_k_sigma * math.sqrt(max(e._P[0][0], 0.0))
+        lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
+        res = self.cfg.reserve_soc
+        lo = forward_endurance(c, (min(max(qb - dq, lo_q), hi_q), qcp, qcs), p_hi,
+                               res).endurance_s
+        hi = forward_endurance(c, (min(max(qb + dq, lo_q), hi_q), qcp, qcs), p_lo,
+                               res).endurance_s
+        return lo, hi
 
     def _outputs(self, t: float, force: bool = False) -> Outputs:
         out = Outputs(self._estimator_state(t))
@@ -267,12 +552,17 @@ class EstimatorProcessor:
         if t - self._t_valid > self.p["stale_timeout_s"]:
             return E.STATUS_STALE, False, notes + [
                 f"no valid battery sample for {t - self._t_valid:.1f} s"]
+        if self.batt_in.is_stale(t):
+            return E.STATUS_STALE, False, notes + [
+                f"battery input stale ({self.batt_in.silence_s(t):.2f} s > 2 x "
+                f"{self.p['battery_period_s']:g} s)"]
         if self.ekf.soc_sigma > self.p["max_valid_soc_std"]:
             return E.STATUS_INITIALIZING, False, notes + [
                 f"converging (SOC sigma {self.ekf.soc_sigma:.3f})"]
         status = E.STATUS_OK
         if self._source == "model":
-            notes.append("current from model (not measured)")
+            why = f": {self._current_note}" if self._current_note else ""
+            notes.append(f"current from model (not measured{why})")
             status = E.STATUS_DEGRADED
         if self._notes:
             status = E.STATUS_DEGRADED
@@ -310,12 +600,12 @@ class EstimatorProcessor:
         e = self.ekf
         if e.initialized:
             m.soc, m.soc_std = e.soc, e.soc_sigma
-            power, psrc = self._power(t)
+            power, p_lo, p_hi, psrc = self._endurance_powers(t)
             m.power_draw_w = power
             if math.isfinite(power):
                 try:
                     res = forward_endurance(self.circuit, e._xs, power, self.cfg.reserve_soc)
-                    _, lo, hi = e.endurance_bounds(power)
+                    lo, hi = self._bounds(p_lo, p_hi)
                     widen = self.cfg.bounds_k_sigma * self.p["capacity_rel_std"]
                     lo, hi = lo * max(0.0, 1.0 - widen), hi * (1.0 + widen)
                     m.endurance_s, m.endurance_lower_s, m.endurance_upper_s = \
@@ -367,6 +657,13 @@ class EstimatorNode(Node):
                                  qos_profile_sensor_data)
         self.create_subscription(PropulsionState, topics.PROPULSION_STATE, self.on_propulsion,
                                  rel)
+        self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness)
+        self.create_timer(min(self.proc.p["battery_period_s"], 0.5), self._stale_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
+        if params["state_file"]:
+            log = self.get_logger().info if self.proc.resumed else self.get_logger().warning
+            log(self.proc.state_message)
         init = params["initial_soc"]
         self.get_logger().info(
             f"initial SOC {'from voltage' if math.isnan(init) else f'{init:g}'}, current "
@@ -378,8 +675,19 @@ class EstimatorNode(Node):
     def on_propulsion(self, msg: PropulsionState) -> None:
         self.proc.on_propulsion(msg, self._now_s())
 
+    def _stale_timer(self) -> None:
+        self.check_staleness(self._now_s())
+
+    def check_staleness(self, now_s: float) -> None:
+        """Silent battery input: publish invalid outputs (not a frozen last value)."""
+        out = self.proc.check_staleness(now_s)
+        if out is not None:
+            self._publish(out)
+
     def on_battery(self, msg: BatteryState) -> None:
-        out = self.proc.on_battery(msg, self._now_s())
+        self._publish(self.proc.on_battery(msg, self._now_s()))
+
+    def _publish(self, out: Outputs) -> None:
         if out.estimator_state is not None:
             self.pub_state.publish(out.estimator_state)
         if out.endurance is not None:

@@ -39,6 +39,7 @@ class Param:
     max: float | None = None
     allow_nan: bool = False          # NaN is a legal value (a sentinel such as "from voltage")
     choices: tuple[str, ...] = ()    # for string parameters
+    dynamic: bool = False            # may be changed at runtime (validated by the node)
 
     def range_text(self) -> str:
         if self.choices:
@@ -53,7 +54,8 @@ class Param:
     def descriptor(self, name: str) -> ParameterDescriptor:
         unit = f" [{self.unit}]" if self.unit else ""
         d = ParameterDescriptor(name=name, description=self.description + unit,
-                                additional_constraints=self.range_text(), read_only=True)
+                                additional_constraints=self.range_text(),
+                                read_only=not self.dynamic)
         if not self.allow_nan and self.min is not None and self.max is not None:
             if isinstance(self.default, bool):
                 pass
