@@ -26,6 +26,7 @@ the bag has.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -55,7 +56,8 @@ class OfflineResult:
     input_messages: int
     output_messages: int
     bag_duration_s: float
-    wall_s: float                       # processing + writing, not the report
+    wall_s: float                       # reading + processing + writing (not set-up/report)
+    setup_s: float = 0.0                # processor construction (model tables), bag open
     counts: dict[str, int] = field(default_factory=dict)
     report: dict | None = None
 
@@ -105,8 +107,12 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                 params_dir: str | Path | None = None, overwrite: bool = False,
                 report_dir: str | Path | None = None, make_report: bool = True,
                 propulsion_params: dict | None = None,
-                estimator_params: dict | None = None) -> OfflineResult:
-    """Process ``bag`` into the output bag ``out`` (and the report); see module docstring."""
+                estimator_params: dict | None = None,
+                duration_s: float | None = None) -> OfflineResult:
+    """Process ``bag`` into the output bag ``out`` (and the report); see module docstring.
+
+    ``duration_s``: only the first ``duration_s`` seconds of the bag (log time).
+    """
     from .estimator import EstimatorProcessor
     from .propulsion import PropulsionProcessor
 
@@ -118,6 +124,7 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
         prop = PropulsionProcessor(node_params("propulsion_node", propulsion_params, params_dir))
         est = EstimatorProcessor(node_params("estimator_node", estimator_params, params_dir))
         n_in = 0
+        t_setup = time.perf_counter()
         qos = [qos_profile(reliable=True, depth=50)]
         with BagWriter(out, overwrite=overwrite,
                        custom_data={"uav_prop.offline_input": str(Path(bag).resolve())}) as w:
@@ -128,9 +135,12 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                 w.add_topic(t, typ, qos)
             names = rr.names
             write = w.write
+            t_end = math.inf if duration_s is None else r.info.start_ns + duration_s * NS_PER_S
             for m in r.messages():
                 if m.topic in rr.skip:
                     continue
+                if m.log_time_ns > t_end:
+                    break
                 n_in += 1
                 topic = names[m.topic]
                 t_ns = m.log_time_ns
@@ -152,9 +162,11 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                     if o.battery_estimate is not None:
                         write(BATTERY_ESTIMATE_TOPIC, t_ns, serialize(o.battery_estimate))
             counts = dict(w.counts)
-        duration = r.info.duration_s
-    wall = time.perf_counter() - t0
-    res = OfflineResult(out, n_in, sum(counts.values()) - n_in, duration, wall, counts)
+        duration = r.info.duration_s if duration_s is None else min(duration_s,
+                                                                      r.info.duration_s)
+    wall = time.perf_counter() - t_setup
+    res = OfflineResult(out, n_in, sum(counts.values()) - n_in, duration, wall,
+                        t_setup - t0, counts)
     if make_report:
         from .bag_report import write_report
         rdir = Path(report_dir) if report_dir else out.with_name(out.name + "_report")
@@ -175,16 +187,20 @@ def _run(argv: list[str] | None) -> int:
     ap.add_argument("--report", default=None, help="report directory (default OUT_report)")
     ap.add_argument("--no-report", action="store_true")
     ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
+    ap.add_argument("--duration", type=float, default=None, metavar="S",
+                    help="only the first S seconds of the bag")
     a = ap.parse_args(argv)
     res = run_offline(a.bag, a.out, remaps=parse_remaps(a.remap), params_dir=a.params_dir,
-                      overwrite=a.overwrite, report_dir=a.report, make_report=not a.no_report)
+                      overwrite=a.overwrite, report_dir=a.report, make_report=not a.no_report,
+                      duration_s=a.duration)
     print(f"{res.out}: {res.input_messages} input messages -> {res.output_messages} outputs ("
           + ", ".join(f"{t} {n}" for t, n in res.counts.items()) + ")")
-    print(f"offline: {res.wall_s:.2f} s wall for {res.bag_duration_s:.0f} s of flight: "
-          f"{res.messages_per_s:,.0f} input msgs/s, x{res.x_real_time:,.0f} real time")
+    print(f"offline: {res.wall_s:.2f} s wall (+{res.setup_s:.2f} s set-up) for "
+          f"{res.bag_duration_s:.0f} s of flight: {res.messages_per_s:,.0f} input msgs/s, "
+          f"x{res.x_real_time:,.0f} real time")
     if res.report:
         print(f"report: {res.report.get('png', '')} {res.report.get('summary', '')}")
-        s = res.report.get("soc_error", {})
+        s = res.report.get("soc_error") or {}
         if s:
             print(f"SOC error vs /sim/battery_truth: max |e| {s['max_abs']:.4f}, rms "
                   f"{s['rms']:.4f}")

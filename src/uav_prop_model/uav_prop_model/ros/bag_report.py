@@ -2,15 +2,15 @@
 
 :func:`load_series` pulls the plotted series out of a bag (any bag with the suite's topics:
 ``bag_offline`` output or a ``bag_record`` of the live graph); :func:`write_report` writes
-``flight_report.png`` (SOC estimate +/- k sigma vs the simulator truth if the bag has
-``/sim/battery_truth``; measured vs predicted terminal voltage; battery current and power;
-remaining endurance with bounds) and ``summary.json`` (counts, final estimate, SOC error
-statistics against the truth).
+the demo's figures (:func:`.demo.plots`: soc.png, endurance.png, voltage.png,
+efficiency.png; the truth curves need ``/sim/battery_truth``) and ``summary.json`` (counts,
+the demo's SOC/endurance metrics, SOC error statistics against the truth).
 
 ``python -m uav_prop_model.ros.bag_report BAG --out DIR``
 
-(The demo's own report functions were not available when this was written; this is the bag
-side's reusable report. No physics here: only messages read back and plotted.)
+The figures and row layouts are the demo's (reused); the metrics follow the demo's
+definitions, except that a truth that never reaches the reserve is not extended (no
+simulator state in a bag). No physics here: only messages read back and plotted.
 """
 from __future__ import annotations
 
@@ -97,71 +97,108 @@ def soc_error(series: dict) -> dict | None:
             "final": float(e[-1]), "n": int(len(e))}
 
 
-def write_report(bag: str | Path, out_dir: str | Path, title: str | None = None) -> dict:
-    """``flight_report.png`` + ``summary.json`` in ``out_dir``; returns the summary dict."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+class BagRows:
+    """The demo's :class:`~.demo.Recorder` rows, filled from a bag instead of live topics.
 
-    s = load_series(bag)
+    The row layouts and the ``on_*`` handlers are the demo's own (reused, not copied), so
+    :func:`~.demo.plots` draws the same figures for a bag as for a live demo run. Times are
+    header stamps relative to the bag's first message (mission time for our bags).
+    """
+
+    def __init__(self, t0_s: float):
+        from .demo import Series
+        self._t0 = float(t0_s)
+        self.counts: dict[str, int] = {}
+        self.truth, self.meas, self.end = Series(4), Series(3), Series(11)
+        self.est, self.prop, self.bat_est = Series(4), Series(8), Series(2)
+
+    def _t(self, msg) -> float:
+        return _stamp_s(msg) - self._t0
+
+
+def _bind_demo_handlers() -> None:
+    from .demo import Recorder
+    for name in ("on_truth", "on_meas", "on_end", "on_est", "on_prop", "on_bat_est"):
+        setattr(BagRows, name, getattr(Recorder, name))
+
+
+def rows_from_bag(bag: str | Path) -> BagRows:
+    """Read the suite's topics of ``bag`` into :class:`BagRows` (demo layouts)."""
+    _bind_demo_handlers()
+    handlers = {TRUTH: "on_truth", BATTERY: "on_meas", ENDURANCE: "on_end",
+                ESTIMATOR_STATE: "on_est", PROPULSION: "on_prop",
+                "/" + T.BATTERY_ESTIMATE: "on_bat_est"}
+    with BagReader(bag) as r:
+        r.require({ENDURANCE: "uav_prop_msgs/msg/EnduranceEstimate"})
+        rows = BagRows(r.info.start_ns / NS_PER_S)
+        want = [t for t in handlers if t in r.info.topics]
+        for m in r.messages(want):
+            rows.counts[m.topic] = rows.counts.get(m.topic, 0) + 1
+            getattr(rows, handlers[m.topic])(deserialize(m.data, m.msgtype))
+    return rows
+
+
+def _reserve_time(truth: np.ndarray, reserve: float) -> tuple[float | None, str]:
+    """First time the truth SOC reaches ``reserve`` (None: not within the bag)."""
+    if not len(truth):
+        return None, "no truth in bag"
+    below = np.nonzero(truth[:, 1] <= reserve)[0]
+    if not below.size:
+        return None, "not reached within the bag"
+    k = int(below[0])
+    if k == 0:
+        return float(truth[0, 0]), "reached"
+    t, soc = truth[:, 0], truth[:, 1]
+    f = (soc[k - 1] - reserve) / (soc[k - 1] - soc[k])
+    return float(t[k - 1] + f * (t[k] - t[k - 1])), "reached"
+
+
+def bag_metrics(rows: BagRows) -> dict:
+    """The demo's accuracy metrics (same definitions) computed from bag rows."""
+    truth, end = rows.truth.numpy(), rows.end.numpy()
+    out: dict = {"messages_by_topic": dict(sorted(rows.counts.items()))}
+    out["final_soc_true"] = float(truth[-1, 1]) if len(truth) else None
+    out["final_soc_est"] = float(end[-1, 1]) if len(end) else None
+    out["reserve_soc"] = float(end[-1, 9]) if len(end) else 0.2
+    if len(truth) and len(end):
+        soc_true_at = np.interp(end[:, 0], truth[:, 0], truth[:, 1])
+        m = (end[:, 0] >= 120.0) & np.isfinite(end[:, 1])
+        err = end[m, 1] - soc_true_at[m]
+        out["soc_rmse_after_120s"] = float(np.sqrt(np.mean(err ** 2))) if m.any() else None
+        out["soc_max_abs_err_after_120s"] = float(np.max(np.abs(err))) if m.any() else None
+        t_res, how = _reserve_time(truth, out["reserve_soc"])
+        out["t_reserve_true_s"], out["t_reserve_rule"] = t_res, how
+        if t_res is not None:
+            actual = t_res - end[:, 0]
+            sel = (end[:, 0] >= 300.0) & (actual > 0) & np.isfinite(end[:, 3])
+            if sel.any():
+                frac = np.abs(end[sel, 3] - actual[sel]) / actual[sel]
+                out["endurance_err_median_frac"] = float(np.median(frac))
+    return out
+
+
+def write_report(bag: str | Path, out_dir: str | Path) -> dict:
+    """The demo's figures (soc/endurance/voltage/efficiency.png) + ``summary.json`` for a bag.
+
+    Returns the summary (with ``soc_error``: estimate - truth statistics, see
+    :func:`soc_error`, and ``figures``).
+    """
+    from .demo import plots
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    t0 = min([a[0] for a in (s["est_t_s"], s["truth_t_s"], s["state_t_s"]) if len(a)])
-    rel = {k: s[k] - t0 for k in ("est_t_s", "state_t_s", "truth_t_s", "prop_t_s")}
-    err = soc_error(s)
-    fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
-    m = lambda v: v / 60.0  # noqa: E731  minutes
-    k = 2.0
-    ax[0].plot(m(rel["est_t_s"]), 100 * s["soc"], label="estimate")
-    ax[0].fill_between(m(rel["est_t_s"]), 100 * (s["soc"] - k * s["soc_std"]),
-                       100 * (s["soc"] + k * s["soc_std"]), alpha=0.25, label=f"±{k:g}σ")
-    if len(s["truth_t_s"]):
-        ax[0].plot(m(rel["truth_t_s"]), 100 * s["truth_soc"], "k--", lw=1, label="truth (sim)")
-    ax[0].set_ylabel("SOC [%]")
-    ax[0].set_ylim(-5.0, 110.0)            # the initial sigma (0.35) would swamp the scale
-    ax[0].legend(loc="upper right")
-    if len(s["state_t_s"]):
-        ax[1].plot(m(rel["state_t_s"]), s["measured_voltage_v"], lw=0.6, label="measured")
-        ax[1].plot(m(rel["state_t_s"]), s["predicted_voltage_v"], lw=0.8, label="EKF predicted")
-        ax[1].legend(loc="upper right")
-        ax[2].plot(m(rel["state_t_s"]), s["current_a"], lw=0.6, label="current used [A]")
-    ax[1].set_ylabel("terminal voltage [V]")
-    ax2 = ax[2].twinx()
-    if len(s["prop_t_s"]):
-        ax2.plot(m(rel["prop_t_s"]), s["prop_power_w"], "C1", lw=0.8, label="model power [W]")
-    ax[2].set_ylabel("discharge current [A]")
-    ax2.set_ylabel("predicted battery power [W]")
-    ax[3].plot(m(rel["est_t_s"]), m(s["endurance_s"]), label="endurance")
-    ax[3].fill_between(m(rel["est_t_s"]), m(s["endurance_lower_s"]), m(s["endurance_upper_s"]),
-                       alpha=0.25, label="bounds")
-    fin = s["endurance_upper_s"][np.isfinite(s["endurance_upper_s"])]
-    if len(fin):   # the first samples (no load yet) predict hours: scale to the flight
-        ax[3].set_ylim(0.0, 1.2 * m(float(np.percentile(fin, 95))))
-    ax[3].set_ylabel("remaining endurance [min]")
-    ax[3].set_xlabel("time [min]")
-    ax[3].legend(loc="upper right")
-    for a in ax:
-        a.grid(alpha=0.3)
-    name = title or Path(bag).name
-    if err:
-        name += f" — SOC error vs truth: max {100 * err['max_abs']:.2f} pt, rms " \
-                f"{100 * err['rms']:.2f} pt"
-    fig.suptitle(name)
-    fig.tight_layout()
-    png = out_dir / "flight_report.png"
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
-    valid = s["est_valid"] > 0.5
-    last = int(np.nonzero(valid)[0][-1]) if valid.any() else -1
-    summary = {
-        "bag": str(bag), "png": str(png), "summary": str(out_dir / "summary.json"),
-        "counts": s["_counts"],
-        "duration_s": float(rel["est_t_s"][-1]) if len(rel["est_t_s"]) else 0.0,
-        "final": ({"soc": float(s["soc"][last]), "soc_std": float(s["soc_std"][last]),
-                   "endurance_s": float(s["endurance_s"][last])} if last >= 0 else None),
-        "soc_error": err,
-    }
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=True))
+    rows = rows_from_bag(bag)
+    summary = {"bag": str(bag), **bag_metrics(rows)}
+    end, truth = rows.end.numpy(), rows.truth.numpy()
+    summary["soc_error"] = soc_error({"est_t_s": end[:, 0], "soc": end[:, 1],
+                                      "truth_t_s": truth[:, 0] if len(truth) else truth,
+                                      "truth_soc": truth[:, 1] if len(truth) else truth})
+    # the demo's plots read optional keys with .get(key, default): leave unknown ones out
+    known = {k: v for k, v in summary.items() if v is not None}
+    summary["figures"] = plots(rows, known, out_dir) if len(end) else []
+    summary["summary"] = str(out_dir / "summary.json")
+    summary["png"] = summary["figures"][0] if summary["figures"] else ""
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -172,7 +209,8 @@ def _run(argv: list[str] | None) -> int:
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
     s = write_report(a.bag, a.out)
-    print(json.dumps({k: s[k] for k in ("png", "final", "soc_error")}, indent=2))
+    print(json.dumps({k: s.get(k) for k in ("figures", "soc_rmse_after_120s", "soc_error")},
+                     indent=2))
     return 0
 
 

@@ -1,0 +1,169 @@
+"""Live DDS replay vs offline run over the same bag: do the estimates agree?
+
+``python -m uav_prop_model.ros.bag_compare [BAG] [--rate 20] [--duration S] [--out DIR]``
+
+1. Live: one process, isolated rclpy context, real DDS topics: the propulsion and estimator
+   nodes (``use_sim_time``, parameters from config/ as the graph loads them), a
+   :class:`BagRecorder` (sim-time stamps) and a :class:`BagPlayer` that replays BAG at
+   ``--rate`` x real time with ``/clock`` and ``/mavros/battery:=/battery``, sensor-data QoS.
+2. Offline: :func:`bag_offline.run_offline` over the same bag (same span).
+3. Compare ``/uav_prop/endurance`` SOC: live interpolated at the offline estimate stamps
+   (both are header-stamped with the battery sample time), max |difference| in SOC points,
+   plus message counts of both runs.
+
+Default BAG: bags/docile. Prints a one-line verdict (limit 0.5 points) and writes
+``compare.json`` into ``--out`` (default out/bag_compare).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .bag_io import BagError, cli_main
+from .bag_record import DEFAULT_TOPICS, BagRecorder
+from .bag_report import load_series
+
+DEFAULT_REMAPS = {"/mavros/battery": "/battery"}
+SOC_LIMIT_PT = 0.5
+
+
+def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
+             remaps: dict[str, str] | None = None, duration_s: float | None = None,
+             executor: str = "events", discovery_timeout_s: float = 10.0) -> dict:
+    """Replay ``bag`` through the live nodes and record their outputs into ``out``."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from .bag_replay import BagPlayer
+    from .graph import Graph
+
+    remaps = DEFAULT_REMAPS if remaps is None else remaps
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    graph = rec = None
+    stop = threading.Event()
+    spinner = None
+    try:
+        graph = Graph(ctx, nodes=("propulsion_node", "estimator_node"), executor=executor)
+        rec_node = rclpy.create_node("bag_record", context=ctx, parameter_overrides=[
+            Parameter("use_sim_time", value=True)])
+        play_node = rclpy.create_node("bag_replay", context=ctx)
+        player = BagPlayer(play_node, bag, rate=rate, clock=True, remaps=remaps,
+                           duration_s=duration_s)
+        rec = BagRecorder(rec_node, out, list(DEFAULT_TOPICS), qos="auto")
+        graph.add_node(rec_node)
+
+        def spin():
+            while not stop.is_set():
+                graph.executor.spin_once(timeout_sec=0.05)
+        spinner = threading.Thread(target=spin, daemon=True)
+        spinner.start()
+        t_end = time.monotonic() + discovery_timeout_s
+        while (rec.pending or not player.wait_for_subscribers(0.05)) and \
+                time.monotonic() < t_end:
+            time.sleep(0.05)
+        if rec.pending:
+            raise BagError(f"live graph: no publisher seen for {rec.pending} within "
+                           f"{discovery_timeout_s:g} s")
+        time.sleep(0.5)               # let every reader/writer pair match
+        stats = player.play()
+        # drain: wait until the estimator has answered the last battery sample
+        n_batt = stats.published.get("/battery", 0)
+        t_end = time.monotonic() + 10.0
+        while rec.counts.get("/uav_prop/estimator_state", 0) < n_batt and \
+                time.monotonic() < t_end:
+            time.sleep(0.05)
+        time.sleep(0.3)
+        stop.set()
+        spinner.join(timeout=5.0)
+        rec.close()
+        counts = rec.counts
+        return {"published": stats.published, "recorded": counts, "wall_s": stats.wall_s,
+                "bag_s": stats.bag_s, "speed_x": stats.speed_x}
+    except BaseException:
+        stop.set()
+        if rec is not None and not rec.writer.closed:
+            rec.abort()
+        raise
+    finally:
+        stop.set()
+        if spinner is not None:
+            spinner.join(timeout=5.0)
+        if graph is not None:
+            graph.shutdown()
+        rclpy.shutdown(context=ctx)
+
+
+def compare_soc(live_bag: str | Path, offline_bag: str | Path) -> dict:
+    """Max |SOC_live - SOC_offline| [points] at the offline estimate stamps (both finite)."""
+    a, b = load_series(live_bag), load_series(offline_bag)
+    ta, sa = a["est_t_s"], a["soc"]
+    tb, sb = b["est_t_s"], b["soc"]
+    okb = np.isfinite(sb) & (tb >= ta[0]) & (tb <= ta[-1])
+    oka = np.isfinite(sa)
+    d = 100.0 * (np.interp(tb[okb], ta[oka], sa[oka]) - sb[okb])
+    if not len(d):
+        raise BagError("no overlapping SOC estimates between the live and offline runs")
+    return {"max_abs_soc_diff_pt": float(np.max(np.abs(d))),
+            "rms_soc_diff_pt": float(np.sqrt(np.mean(d ** 2))),
+            "n_compared": int(len(d)), "live_estimates": int(len(ta)),
+            "offline_estimates": int(len(tb)),
+            "t_first_s": float(tb[okb][0]), "t_last_s": float(tb[okb][-1])}
+
+
+def run_compare(bag: str | Path, out_dir: str | Path, *, rate: float = 20.0,
+                duration_s: float | None = None) -> dict:
+    from .bag_offline import run_offline
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    live_bag, off_bag = out_dir / "live", out_dir / "offline"
+    import shutil
+    for p in (live_bag, off_bag):
+        if p.exists():
+            shutil.rmtree(p)
+    live = live_run(bag, live_bag, rate=rate, duration_s=duration_s)
+    off = run_offline(bag, off_bag, remaps=DEFAULT_REMAPS, make_report=False,
+                      duration_s=duration_s)
+    res = {"bag": str(bag), "rate": rate, "duration_s": duration_s, "live": live,
+           "offline": {"counts": off.counts, "wall_s": off.wall_s,
+                       "x_real_time": off.x_real_time, "msgs_per_s": off.messages_per_s},
+           **compare_soc(live_bag, off_bag)}
+    res["ok"] = res["max_abs_soc_diff_pt"] < SOC_LIMIT_PT
+    (out_dir / "compare.json").write_text(json.dumps(res, indent=2))
+    return res
+
+
+def _run(argv: list[str] | None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.ros.bag_compare",
+                                 description=__doc__.split("\n")[0])
+    ap.add_argument("bag", nargs="?", default="bags/docile")
+    ap.add_argument("--rate", type=float, default=20.0, help="live replay x real time")
+    ap.add_argument("--duration", type=float, default=None, metavar="S",
+                    help="only the first S seconds of the bag")
+    ap.add_argument("--out", default="out/bag_compare")
+    a = ap.parse_args(argv)
+    r = run_compare(a.bag, a.out, rate=a.rate, duration_s=a.duration)
+    lv = r["live"]
+    print(f"live: x{lv['speed_x']:.1f} real time ({lv['bag_s']:.0f} s of bag in "
+          f"{lv['wall_s']:.1f} s); published {lv['published']}; recorded {lv['recorded']}")
+    print(f"offline: {r['offline']['wall_s']:.2f} s, x{r['offline']['x_real_time']:.0f} real "
+          f"time; counts {r['offline']['counts']}")
+    print(f"SOC live vs offline over {r['n_compared']} estimates: max |diff| "
+          f"{r['max_abs_soc_diff_pt']:.4f} pt, rms {r['rms_soc_diff_pt']:.4f} pt -> "
+          f"{'OK' if r['ok'] else 'FAIL'} (limit {SOC_LIMIT_PT} pt)")
+    return 0 if r["ok"] else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli_main(_run, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
