@@ -1,11 +1,11 @@
 # estimator_node (uav_prop_model.ros.estimator): battery EKF -> EnduranceEstimate,
-# EstimatorState and a sensor_msgs/BatteryState estimate. The EKF tuning keys (from
-# process_noise_soc_per_sqrt_s on) have the ranges of uav_prop_model.battery_ekf.ESTIMATOR_SPECS and
-# the defaults of config/estimator.yaml; see that file for the longer explanation of each.
+# EstimatorState and a sensor_msgs/BatteryState estimate. The EKF tuning keys have the ranges of
+# uav_prop_model.battery_ekf.ESTIMATOR_SPECS and the defaults of config/estimator.yaml (longer explanations there).
 #
 # Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
 # (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
 # range stop the node at start-up with the node name, key and range.
+# Generated from the node's PARAMS by python -m uav_prop_model.ros.params_files.
 estimator_node:
   ros__parameters:
     # initial SOC; NaN = from the first voltage sample [-]; allowed [0, 1] or NaN
@@ -14,24 +14,46 @@ estimator_node:
     current_source: "auto"
     # battery power for the endurance prediction: the model's prediction while fresh else measured V*I (auto), model, measured; allowed one of 'auto', 'model', 'measured'
     power_source: "auto"
-    # low-pass time constant of the measured power [s]; allowed [0, 3600] s
+    # low-pass time constant of the measured power [s]; allowed [0, 3600] s (changeable at runtime)
     power_filter_tau_s: 10.0
-    # EnduranceEstimate/BatteryState estimate period (sim time) [s]; allowed [0.01, 3600] s
+    # EnduranceEstimate/BatteryState estimate period (sim time) [s]; allowed [0.01, 3600] s (changeable at runtime)
     output_period_s: 0.5
     # largest EKF predict step (longer gaps are clipped and flagged) [s]; allowed [0.001, 60] s
     max_dt_s: 1.0
-    # PropulsionState older than this is not used [s]; allowed [0.01, 3600] s
+    # PropulsionState older than this is not used [s]; allowed [0.01, 3600] s (changeable at runtime)
     model_timeout_s: 1.0
-    # no valid battery sample for this long -> STALE [s]; allowed [0.01, 3600] s
+    # no valid battery sample for this long -> STALE [s]; allowed [0.01, 3600] s (changeable at runtime)
     stale_timeout_s: 2.0
-    # estimates with a larger SOC sigma are flagged not valid [-]; allowed [0.0001, 1]
+    # estimates with a larger SOC sigma are flagged not valid [-]; allowed [0.0001, 1] (changeable at runtime)
     max_valid_soc_std: 0.05
-    # 1-sigma relative uncertainty of the usable capacity (ageing, temperature, pack-to-pack); widens the endurance bounds by -/+ bounds_k_sigma x this [-]; allowed [0, 0.5]
+    # 1-sigma relative uncertainty of the usable capacity (ageing, temperature, pack-to-pack); widens the endurance bounds by -/+ bounds_k_sigma x this [-]; allowed [0, 0.5] (changeable at runtime)
     capacity_rel_std: 0.03
     # circuit parameter file of the pack; empty = config/battery.yaml
     battery_file: ""
     # header.frame_id of the outputs
     frame_id: "battery"
+    # expected period of the measured BatteryState; silent for more than 2x -> outputs invalid (STALE) [s]; allowed [0.001, 60] s
+    battery_period_s: 0.1
+    # expected period of PropulsionState; silent for more than 2x -> model current/power not used [s]; allowed [0.001, 60] s
+    propulsion_period_s: 0.05
+    # a stamp this much older than the previous one is a time jump back (bag loop, clock reset): the estimator resets [s]; allowed [0.001, 1e+06] s
+    loop_jump_s: 1.0
+    # battery voltage below cells x this is a sensor fault (0 V = PX4 'no reading') [V]; allowed [0, 5] V
+    min_cell_voltage_v: 2.0
+    # battery voltage above cells x this is a sensor fault [V]; allowed [1, 10] V
+    max_cell_voltage_v: 4.5
+    # |current| beyond this is a sensor fault (current then from the model) [A]; allowed [1, 10000] A
+    max_abs_current_a: 200.0
+    # low-pass time constant of the level-flight and actual powers used for endurance (climb transients) [s]; allowed [0, 3600] s (changeable at runtime)
+    endurance_power_tau_s: 30.0
+    # aircraft/propeller/motor/esc/battery.yaml for the level-flight power of the endurance prediction; empty = UAV_PROP_CONFIG_DIR
+    config_dir: ""
+    # estimator state file (saved periodically and atomically, resumed at start-up); empty = no persistence
+    state_file: ""
+    # a state file older than this (wall time) is ignored [s]; allowed [0, 1e+09] s
+    state_max_age_s: 600.0
+    # save the state every this much (stamp time) [s]; allowed [0.01, 3600] s
+    state_save_period_s: 1.0
     # SOC random-walk density [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
     process_noise_soc_per_sqrt_s: 2.0e-05
     # Rcp||Ccp voltage random-walk density [V/sqrt(s)]; allowed [0, 1] V/sqrt(s)
@@ -42,7 +64,7 @@ estimator_node:
     current_noise_a: 0.1
     # 1-sigma terminal-voltage noise [V]; allowed [1e-05, 10] V
     measurement_noise_v: 0.01
-    # Mahalanobis gate on the voltage innovation [-]; allowed [1, 1e+06]
+    # Mahalanobis gate on the voltage innovation [-]; allowed [1, 1e+06] (changeable at runtime)
     gate_sigma: 5.0
     # forced accept after this many [-]; allowed [1, 1e+09]
     max_consecutive_rejections: 50
@@ -56,9 +78,9 @@ estimator_node:
     initial_vcs_sigma_v: 0.1
     # floor on the SOC 1-sigma [-]; allowed [0, 0.1]
     min_soc_sigma: 0.0001
-    # SOC at which endurance/range are zero [-]; allowed [0, 0.9]
+    # SOC at which endurance/range are zero [-]; allowed [0, 0.9] (changeable at runtime)
     reserve_soc: 0.2
-    # k of the SOC -/+ k*sigma endurance bounds [-]; allowed [0, 10]
+    # k of the SOC -/+ k*sigma endurance bounds [-]; allowed [0, 10] (changeable at runtime)
     bounds_k_sigma: 2.0
     # max linearisations per update (1: plain EKF) [-]; allowed [1, 20]
     update_iterations: 5
