@@ -26,17 +26,24 @@ valid current is held). In ``input_mode: separate`` the airspeed message trigger
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Float64
 from uav_prop_msgs.msg import FlightCondition, PropulsionState
 
+from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
+                            LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
+                            StampMonitor)
 from ..powertrain import Powertrain
 from . import conversions as cv
 from . import topics
+from .diagnostics import DiagnosticsPublisher
 from .params import Param, declare_all, run_node, validate_all
+from .validation import attach_parameter_validation
 
 NODE_NAME = "propulsion_node"
 
@@ -55,7 +62,23 @@ PARAMS: dict[str, Param] = {
                                 "treated as missing", "s", 0.01, 3600.0),
     "config_dir": Param("", "directory of aircraft/propeller/motor/esc/battery.yaml; empty = "
                         "the package config (UAV_PROP_CONFIG_DIR)"),
+    # ---- hardening (docs/hardening.md)
+    "flight_period_s": Param(0.05, "expected period of the flight condition; silent for more "
+                             "than 2x -> an invalid PropulsionState is published", "s",
+                             0.001, 60.0),
+    "loop_jump_s": Param(1.0, "a stamp this much older than the previous one is a time jump "
+                         "back (bag loop): the own battery circuit resets", "s", 0.001, 1e6),
+    "min_airspeed_mps": Param(3.0, "plausible airspeed, lower limit", "m/s", 0.0, 100.0,
+                              dynamic=True),
+    "max_airspeed_mps": Param(60.0, "plausible airspeed, upper limit", "m/s", 1.0, 150.0,
+                              dynamic=True),
+    "max_vertical_speed_mps": Param(50.0, "altitude changes faster than this between two "
+                                    "samples are jumps (rejected)", "m/s", 0.1, 1000.0,
+                                    dynamic=True),
 }
+PARAMS["battery_timeout_s"] = replace(PARAMS["battery_timeout_s"], dynamic=True)
+PARAMS["separate_timeout_s"] = replace(PARAMS["separate_timeout_s"], dynamic=True)
+DYNAMIC = tuple(k for k, v in PARAMS.items() if v.dynamic)
 
 
 class PropulsionProcessor:
@@ -74,13 +97,29 @@ class PropulsionProcessor:
         self._sep: dict[str, tuple[float, float]] = {}
         self.inputs = 0
         self.invalid = 0
+        self.saturated = 0
+        self.resets = 0
+        self.last_status = ""
+        self.flight_in = InputMonitor("flight_condition", self.p["flight_period_s"])
+        self.batt_in = InputMonitor("battery", self.p["battery_timeout_s"] / 2.0)
+        self.stamps = StampMonitor(self.p["loop_jump_s"], max_gap_s=self.p["max_step_s"])
+        self.gate = FlightGate(**self._gate_limits())
+        self._last_msg: FlightCondition | None = None
+
+    def _gate_limits(self) -> dict:
+        return {k: self.p[k] for k in ("min_airspeed_mps", "max_airspeed_mps",
+                                       "max_vertical_speed_mps")}
 
     # ------------------------------------------------------------------ inputs
     def on_battery(self, msg: BatteryState, t_s: float) -> None:
         """Store a measured battery sample (used by the next flight-condition input)."""
-        r = cv.battery_reading(msg)
+        self.batt_in.arrived(t_s)
+        r = cv.battery_reading(msg, min_voltage_v=1.0)
         if r.voltage_valid:
             self._meas, self._meas_t = r, float(t_s)
+            self.batt_in.accept(t_s)
+        else:
+            self.batt_in.reject(r.reason)
 
     def on_separate(self, kind: str, value: float, t_s: float) -> PropulsionState | None:
         """``kind`` in airspeed|climb_rate|altitude; the airspeed sample returns an output."""
@@ -102,14 +141,44 @@ class PropulsionProcessor:
 
     def on_flight_condition(self, msg: FlightCondition, t_s: float) -> PropulsionState:
         """One PropulsionState for one input (never raises)."""
+        self._last_msg = msg
+        try:
+            return self._on_flight_condition(msg, t_s)
+        except Exception as exc:  # last line of defence
+            return self._invalid(msg, f"internal error {type(exc).__name__}: {exc}")
+
+    def _on_flight_condition(self, msg: FlightCondition, t_s: float) -> PropulsionState:
         self.inputs += 1
         t = cv.header_time_s(msg, t_s)
         if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
             msg.header.stamp = cv.s_to_stamp(t_s)
+        self.flight_in.arrived(t)
+        kind = self.stamps.classify(t)
+        if kind in (DUPLICATE, OUT_OF_ORDER):
+            self.flight_in.reject(f"{kind} stamp")
+            return self._invalid(msg, f"{kind.replace('_', '-')} stamp {t:.3f} s: ignored")
+        pre = ""
+        if kind == JUMP_BACK:
+            back = (self._t_last or t) - t
+            self.resets += 1
+            self.x = self.circuit.initial_state(self.p["initial_soc"])
+            self._t_last, self._i_last = None, 0.0
+            self.gate.reset()
+            self.flight_in.restart()
+            self.flight_in.arrived(t)
+            pre = f"time jumped back {back:.1f} s: own battery reset; "
+        elif kind == JUMP_FORWARD:
+            pre = f"time jumped forward {t - (self._t_last or t):.1f} s; "
         self._advance_own_battery(t)
         fin = cv.flight_from_msg(msg)
         if not fin.valid:
-            return self._invalid(msg, fin.reason)
+            self.flight_in.reject(fin.reason)
+            return self._invalid(msg, pre + fin.reason)
+        g = self.gate.check(msg.airspeed_mps, msg.climb_rate_mps, msg.altitude_m, t)
+        if not g.ok:
+            self.flight_in.reject(g.reason)
+            return self._invalid(msg, pre + g.reason)
+        self.flight_in.accept(t)
         measured = self._measured_ok(t_s)
         try:
             x = self._measured_equivalent_state() if measured else self.x
@@ -122,10 +191,69 @@ class PropulsionProcessor:
             return self._invalid(msg, "non-finite model output")
         self._i_last = op.battery_current_a
         notes = list(op.flags)
+        if op.saturated:
+            self.saturated += 1
         if not math.isnan(fin.air_density_kgpm3):
             notes.append("measured_density_ignored_isa_used")
-        out.status = ",".join(notes) if notes else "ok"
+        if g.reason:
+            notes.append(g.reason.replace(" ", "_"))
+        out.status = pre + (",".join(notes) if notes else "ok")
+        self.last_status = out.status
         return out
+
+    def check_staleness(self, now_s: float) -> PropulsionState | None:
+        """Clock-driven: an invalid PropulsionState when the flight condition has been silent
+        for more than 2x flight_period_s (None while fresh or before the first input)."""
+        if self._last_msg is None or not math.isfinite(now_s) or \
+                not self.flight_in.is_stale(now_s):
+            return None
+        if self._t_last is not None and now_s < self._t_last:
+            return None
+        msg = cv.make_flight_condition(now_s, math.nan, math.nan, math.nan,
+                                       frame_id=self._last_msg.header.frame_id)
+        out = cv.operating_point_to_msg(None, msg)
+        out.status = (f"stale: no valid flight condition for "
+                      f"{self.flight_in.silence_s(now_s):.2f} s (> 2 x "
+                      f"{self.p['flight_period_s']:g} s)")
+        return out
+
+    def diagnostics(self, now_s: float) -> list[DiagEntry]:
+        out = []
+        for mon, what in ((self.flight_in, "flight condition input"),
+                          (self.batt_in, "battery input")):
+            if what == "battery input" and not self.p["use_measured_battery"]:
+                continue
+            stale = mon.is_stale(now_s)
+            out.append(DiagEntry(what, LEVEL_STALE if stale else LEVEL_OK,
+                                 (f"silent {mon.silence_s(now_s):.2f} s" if stale
+                                  else f"{mon.rate_hz():.1f} Hz"), mon.summary(now_s)))
+        st = self.stamps.counts
+        lvl = LEVEL_WARN if self.saturated or self.resets else LEVEL_OK
+        out.append(DiagEntry("model", lvl, self.last_status or "no output yet", {
+            "inputs": self.inputs, "invalid_outputs": self.invalid,
+            "propeller_saturated_outputs": self.saturated,
+            "duplicate_stamps": st[DUPLICATE], "out_of_order_stamps": st[OUT_OF_ORDER],
+            "time_jumps_back": st[JUMP_BACK], "time_jumps_forward": st[JUMP_FORWARD],
+            "resets": self.resets, "battery_measured": self._measured_ok(now_s),
+        }))
+        return out
+
+    def set_params(self, changes: dict) -> tuple[bool, str]:
+        bad = [k for k in changes if k not in DYNAMIC]
+        if bad:
+            return False, f"{NODE_NAME}: {bad} read-only at runtime; restart the node"
+        new = dict(self.p)
+        new.update(changes)
+        try:
+            checked = validate_all(NODE_NAME, PARAMS, new)
+        except ValueError as exc:
+            return False, str(exc)
+        if checked["min_airspeed_mps"] >= checked["max_airspeed_mps"]:
+            return False, (f"{NODE_NAME}: min_airspeed_mps {checked['min_airspeed_mps']:g} must "
+                           f"be below max_airspeed_mps {checked['max_airspeed_mps']:g}")
+        self.p = checked
+        self.gate.limits = self._gate_limits()
+        return True, ""
 
     # ------------------------------------------------------------------ internals
     def _advance_own_battery(self, t: float) -> None:
@@ -150,6 +278,7 @@ class PropulsionProcessor:
         self.invalid += 1
         out = cv.operating_point_to_msg(None, msg)
         out.status = f"invalid: {reason}"
+        self.last_status = out.status
         return out
 
 
@@ -175,6 +304,10 @@ class PropulsionNode(Node):
                                          lambda m, k=kind: self.on_separate(k, m), sensor)
         if params["use_measured_battery"]:
             self.create_subscription(BatteryState, topics.BATTERY, self.on_battery, sensor)
+        self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness)
+        self.create_timer(min(self.proc.p["flight_period_s"], 0.5), self._stale_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
         self.get_logger().info(f"input_mode={params['input_mode']}, measured battery "
                                f"{'on' if params['use_measured_battery'] else 'off'}")
 
@@ -183,6 +316,15 @@ class PropulsionNode(Node):
 
     def on_flight_condition(self, msg: FlightCondition) -> None:
         self.pub.publish(self.proc.on_flight_condition(msg, self._now_s()))
+
+    def _stale_timer(self) -> None:
+        self.check_staleness(self._now_s())
+
+    def check_staleness(self, now_s: float) -> None:
+        """Silent flight condition: publish an invalid PropulsionState (once per tick)."""
+        out = self.proc.check_staleness(now_s)
+        if out is not None:
+            self.pub.publish(out)
 
     def on_separate(self, kind: str, msg: Float64) -> None:
         out = self.proc.on_separate(kind, msg.data, self._now_s())
