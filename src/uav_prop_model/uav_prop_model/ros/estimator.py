@@ -207,6 +207,7 @@ class EstimatorProcessor:
         self._source = ""
         self._notes: list[str] = []
         self._current_note = ""
+        self._input_bad = False
         self.power.reset()
 
     def reset(self, reason: str) -> None:
@@ -261,6 +262,7 @@ class EstimatorProcessor:
         self.samples += 1
         t = cv.header_time_s(msg, t_s)
         self._notes = []
+        self._input_bad = False
         self.batt_in.arrived(t)
         kind = self.batt_stamps.classify(t)
         if kind in (DUPLICATE, OUT_OF_ORDER):
@@ -281,6 +283,7 @@ class EstimatorProcessor:
             self.bad_samples += 1
             self.batt_in.reject(r.voltage_reason)
             self._notes.append(f"rejected battery sample: {r.voltage_reason}")
+            self._input_bad = True
             if self.ekf.initialized and current is not None and self._t_batt is not None:
                 self.ekf.predict(current, self._dt(t))
                 self._t_batt = t
@@ -291,6 +294,7 @@ class EstimatorProcessor:
             self.batt_in.reject("no usable current")
             self._notes.append(f"no usable current ({r.current_reason or 'measured NaN'}, "
                                "model stale)")
+            self._input_bad = True
             return self._outputs(t, force=True)
         self.batt_in.accept(t)
         if source == "model":
@@ -306,6 +310,7 @@ class EstimatorProcessor:
             if not self.ekf.update(r.voltage_v, current):
                 self._notes.append(f"voltage {r.voltage_v:.2f} V rejected by the "
                                    f"Mahalanobis gate (NIS {self.ekf.nis:.3g})")
+                self._input_bad = True
         elif self.ekf.initialized:   # resumed from a state file: update only
             self._v_pred = NAN
             self.ekf.update(r.voltage_v, current)
@@ -330,6 +335,7 @@ class EstimatorProcessor:
             return None
         if self._t_batt is not None and now_s < self._t_batt:
             return None   # the clock is behind the data (sim time not started yet)
+        self._input_bad = True
         self._notes = [f"battery input silent for {self.batt_in.silence_s(now_s):.2f} s "
                        f"(> 2 x {self.p['battery_period_s']:g} s)"]
         out = self._outputs(now_s, force=True)
@@ -625,7 +631,15 @@ class EstimatorProcessor:
                 m.range_m = range_m(m.endurance_s, speed)
                 m.range_lower_m = range_m(m.endurance_lower_s, speed)
                 m.range_upper_m = range_m(m.endurance_upper_s, speed)
-        m.valid = bool(valid and math.isfinite(m.endurance_s))
+        if self._input_bad:
+            valid = False       # this output answers a rejected/stale input
+        finite_all = all(math.isfinite(v) for v in (m.soc, m.soc_std, m.endurance_s,
+                                                     m.endurance_lower_s, m.endurance_upper_s,
+                                                     m.power_draw_w))
+        if valid and finite_all and m.power_draw_w <= 0.0:
+            valid = False
+            notes.append("no load (power <= 0): endurance unbounded")
+        m.valid = bool(valid and finite_all)
         if not m.valid and status in (EnduranceEstimate.STATUS_OK,
                                       EnduranceEstimate.STATUS_DEGRADED):
             status = EnduranceEstimate.STATUS_INVALID

@@ -1,0 +1,139 @@
+"""Property-based fuzz of both processors (hypothesis): random FlightCondition / BatteryState
+sequences with NaN/Inf/negatives/sentinels and random stamps (duplicates, out-of-order,
+backwards jumps, gaps). >= 10k messages per run (examples x sequence length).
+
+Asserted after every message: no exception; no NaN/Inf in any published float of an output
+flagged valid; valid False whenever the input was invalid or the input is stale; the EKF
+covariance symmetric positive definite.
+"""
+import math
+
+import pytest
+
+hyp = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from uav_prop_model.ros import conversions as cv  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorProcessor, min_eigenvalue  # noqa: E402
+from uav_prop_model.ros.propulsion import PropulsionProcessor  # noqa: E402
+
+BAD = [math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9, 1e308]
+SEQ_LEN = 130
+EXAMPLES = 120         # 120 x 130 = 15600 events (~8/9 of them messages) messages (plus the propulsion -> estimator links)
+
+
+def _val(good):
+    return st.one_of(good, good, good, st.sampled_from(BAD))
+
+
+airspeed = _val(st.floats(10.0, 25.0))
+climb = _val(st.floats(-2.0, 2.5))
+altitude = _val(st.floats(0.0, 400.0))
+voltage = _val(st.floats(10.5, 12.6))
+current_ros = _val(st.floats(-20.0, 0.5))
+dt = st.one_of(*[st.just(0.05)] * 6, st.just(0.1), st.just(0.0), st.floats(-0.5, 0.0),
+               st.floats(-500.0, -1.0), st.floats(0.0, 30.0))
+
+_fc = st.tuples(st.just("fc"), dt, airspeed, climb, altitude,
+                st.sampled_from([math.nan, 14.0, -3.0, math.inf]))
+_batt = st.tuples(st.just("batt"), dt, voltage, current_ros)
+event = st.one_of(_fc, _batt, _fc, _batt, _fc, _batt, _fc, _batt,
+                  st.tuples(st.just("silence"), st.floats(0.0, 5.0)))
+
+PROP_FLOATS = ("predicted_discharge_current_a", "predicted_battery_power_w", "payload_power_w")
+END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
+              "power_draw_w", "reserve_soc", "bound_sigma")
+
+
+def _plausible_fc(a, c, h):
+    return all(math.isfinite(v) for v in (a, c, h)) and 3.0 <= a <= 60.0 and abs(c) < a
+
+
+TALLY = {"messages": 0, "valid_endurance": 0, "valid_propulsion": 0, "resets": 0}
+
+
+def _processors():
+    # construction is ~30 ms each (config cached): fresh processors per example
+    # (initial SOC sigma small so that short sequences reach valid outputs)
+    return PropulsionProcessor(), EstimatorProcessor({"initial_soc_sigma": 0.02})
+
+
+def check_endurance(e, input_bad: bool, stale: bool):
+    if e is None:
+        return
+    if e.valid:
+        TALLY["valid_endurance"] += 1
+        for f in END_FLOATS:
+            assert math.isfinite(getattr(e, f)), (f, e)
+        if math.isfinite(e.speed_mps):
+            assert all(math.isfinite(v) for v in (e.range_m, e.range_lower_m, e.range_upper_m))
+        assert e.endurance_lower_s <= e.endurance_s <= e.endurance_upper_s
+        assert not input_bad, e.status_text
+        assert not stale, e.status_text
+
+
+def run_sequence(events):
+    prop, est = _processors()
+    t = 100.0
+    n = 0
+    for ev in events:
+        kind = ev[0]
+        if kind == "silence":
+            t += ev[1]
+            out = est.check_staleness(t)
+            if out is not None:
+                check_endurance(out.endurance, True, True)
+            ps = prop.check_staleness(t)
+            if ps is not None:
+                assert not ps.valid
+            continue
+        t += ev[1]
+        n += 1
+        if kind == "fc":
+            _, _, a, c, h, gs = ev
+            msg = cv.make_flight_condition(max(t, 0.0), a, c, h, ground_speed_mps=gs)
+            ps = prop.on_flight_condition(msg, max(t, 0.0))
+            if not _plausible_fc(a, c, h):
+                assert not ps.valid, ps.status
+            if ps.valid:
+                TALLY["valid_propulsion"] += 1
+                for f in PROP_FLOATS:
+                    assert math.isfinite(getattr(ps, f)), (f, ps.status)
+            est.on_propulsion(ps, max(t, 0.0))
+        else:
+            _, _, v, i = ev
+            msg = cv.make_battery_state(max(t, 0.0), v)
+            msg.current = i
+            prop.on_battery(msg, max(t, 0.0))
+            out = est.on_battery(msg, max(t, 0.0))
+            bad_v = not (math.isfinite(v) and 6.0 <= v <= 13.5)
+            check_endurance(out.endurance, bad_v, False)
+        if est.ekf.initialized:
+            P = est.ekf._P
+            assert all(math.isfinite(x) for row in P for x in row)
+            assert abs(P[0][1] - P[1][0]) <= 1e-9 * max(abs(P[0][1]), 1.0)
+            assert min_eigenvalue(P) > 0.0
+        for entry in est.diagnostics(t) + prop.diagnostics(t):
+            assert entry.name and isinstance(entry.level, int)
+    TALLY["messages"] += n
+    TALLY["resets"] += est.resets
+    return n
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                 HealthCheck.large_base_example])
+@given(st.lists(event, min_size=SEQ_LEN, max_size=SEQ_LEN))
+def test_fuzz_both_processors(events):
+    run_sequence(events)
+
+
+def test_fuzz_message_count():
+    """The fuzz above fed >= 10k messages and exercised valid outputs and resets."""
+    assert EXAMPLES * SEQ_LEN >= 10_000
+    if TALLY["messages"]:           # run together with the fuzz test
+        assert TALLY["messages"] >= 10_000, TALLY
+        assert TALLY["valid_propulsion"] > 100, TALLY
+        assert TALLY["valid_endurance"] > 10, TALLY
+        assert TALLY["resets"] > 10, TALLY
