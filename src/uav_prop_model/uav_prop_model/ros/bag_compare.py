@@ -17,6 +17,7 @@ Default BAG: bags/docile. Prints a one-line verdict (limit 0.5 points) and write
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
 import threading
@@ -33,10 +34,21 @@ DEFAULT_REMAPS = {"/mavros/battery": "/battery"}
 SOC_LIMIT_PT = 0.5
 
 
+def private_domain_id() -> int:
+    """A DDS domain id (120..219) from the process id: isolates a run from other graphs."""
+    import os
+    return 120 + os.getpid() % 100
+
+
 def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
              remaps: dict[str, str] | None = None, duration_s: float | None = None,
-             executor: str = "events", discovery_timeout_s: float = 10.0) -> dict:
-    """Replay ``bag`` through the live nodes and record their outputs into ``out``."""
+             executor: str = "events", discovery_timeout_s: float = 10.0,
+             domain_id: int | None = None, warmup_s: float = 2.0) -> dict:
+    """Replay ``bag`` through the live nodes and record their outputs into ``out``.
+
+    ``domain_id``: DDS domain of the run (default: a private one from the process id, so
+    another graph on this machine cannot add or take messages).
+    """
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -45,7 +57,7 @@ def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
 
     remaps = DEFAULT_REMAPS if remaps is None else remaps
     ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
+    rclpy.init(context=ctx, domain_id=private_domain_id() if domain_id is None else domain_id)
     graph = rec = None
     stop = threading.Event()
     spinner = None
@@ -55,7 +67,7 @@ def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
             Parameter("use_sim_time", value=True)])
         play_node = rclpy.create_node("bag_replay", context=ctx)
         player = BagPlayer(play_node, bag, rate=rate, clock=True, remaps=remaps,
-                           duration_s=duration_s)
+                           duration_s=duration_s, warmup_s=warmup_s)
         rec = BagRecorder(rec_node, out, list(DEFAULT_TOPICS), qos="auto")
         graph.add_node(rec_node)
 
@@ -71,15 +83,33 @@ def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
         if rec.pending:
             raise BagError(f"live graph: no publisher seen for {rec.pending} within "
                            f"{discovery_timeout_s:g} s")
-        time.sleep(0.5)               # let every reader/writer pair match
-        stats = player.play()
-        # drain: wait until the estimator has answered the last battery sample
-        n_batt = stats.published.get("/battery", 0)
-        t_end = time.monotonic() + 10.0
-        while rec.counts.get("/uav_prop/estimator_state", 0) < n_batt and \
-                time.monotonic() < t_end:
+        time.sleep(1.5)    # publisher-side matched != reader-side matched: let both finish
+        gc.collect()
+        gc.freeze()        # set-up objects out of later GC scans (long gen-2 pauses drop samples)
+        gcs = []
+        def _gc_cb(phase, info, _t=[0.0]):
+            if phase == "start":
+                _t[0] = time.perf_counter()
+            else:
+                gcs.append((info["generation"], time.perf_counter() - _t[0]))
+        gc.callbacks.append(_gc_cb)
+        try:
+            stats = player.play()
+        finally:
+            gc.callbacks.remove(_gc_cb)
+            gc.unfreeze()
+        import os
+        if os.environ.get("BAG_COMPARE_DEBUG"):
+            big = sorted(gcs, key=lambda x: -x[1])[:5]
+            print(f"gc: {len(gcs)} collections, longest {big}; player max lateness "
+                  f"{player.stats.max_late_s * 1e3:.1f} ms", file=sys.stderr)
+        # drain: until nothing new has arrived for 0.5 s (the last outputs are in flight)
+        t_end, last, t_last = time.monotonic() + 10.0, -1, time.monotonic()
+        while time.monotonic() < t_end and time.monotonic() - t_last < 0.5:
+            n = rec.count
+            if n != last:
+                last, t_last = n, time.monotonic()
             time.sleep(0.05)
-        time.sleep(0.3)
         stop.set()
         spinner.join(timeout=5.0)
         rec.close()
@@ -103,16 +133,22 @@ def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
 def compare_soc(live_bag: str | Path, offline_bag: str | Path) -> dict:
     """Max |SOC_live - SOC_offline| [points] at the offline estimate stamps (both finite)."""
     a, b = load_series(live_bag), load_series(offline_bag)
-    ta, sa = a["est_t_s"], a["soc"]
     tb, sb = b["est_t_s"], b["soc"]
+    ta, sa = a["est_t_s"], a["soc"]
+    # live outputs stamped before the first /clock (time 0) are not estimates of this bag
+    oka = np.isfinite(sa) & (ta >= tb[0] - 1.0)
+    order = np.argsort(ta[oka], kind="stable")
+    ta, sa = ta[oka][order], sa[oka][order]
+    if not len(ta):
+        raise BagError(f"live run '{live_bag}' has no finite SOC estimate")
     okb = np.isfinite(sb) & (tb >= ta[0]) & (tb <= ta[-1])
-    oka = np.isfinite(sa)
-    d = 100.0 * (np.interp(tb[okb], ta[oka], sa[oka]) - sb[okb])
+    d = 100.0 * (np.interp(tb[okb], ta, sa) - sb[okb])
     if not len(d):
         raise BagError("no overlapping SOC estimates between the live and offline runs")
     return {"max_abs_soc_diff_pt": float(np.max(np.abs(d))),
             "rms_soc_diff_pt": float(np.sqrt(np.mean(d ** 2))),
             "n_compared": int(len(d)), "live_estimates": int(len(ta)),
+            "t_worst_s": float(tb[okb][int(np.argmax(np.abs(d)))] - tb[0]),
             "offline_estimates": int(len(tb)),
             "t_first_s": float(tb[okb][0]), "t_last_s": float(tb[okb][-1])}
 

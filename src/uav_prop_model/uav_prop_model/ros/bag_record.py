@@ -22,7 +22,9 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import threading
 import time
+from collections import deque
 from pathlib import Path
 
 from . import topics as T
@@ -61,7 +63,8 @@ class BagRecorder:
 
     def __init__(self, node, out: str | Path, topics: list[str] | None = None, *,
                  types: dict[str, str] | None = None, qos: str = "auto", depth: int = 1000,
-                 overwrite: bool = False, max_messages: int | None = None):
+                 overwrite: bool = False, max_messages: int | None = None,
+                 writer_thread: bool = True):
         if qos not in ("auto", "reliable", "best_effort"):
             raise BagError(f"qos must be auto|reliable|best_effort, got {qos!r}")
         self.node = node
@@ -76,8 +79,19 @@ class BagRecorder:
         self.subs: dict[str, object] = {}
         self.subscribed: set[str] = set()
         self.count = 0
+        self.counts_received: dict[str, int] = {}
         self.done = False
         self._clock = node.get_clock()
+        # Storage (serialising records, zstd on each 1 MB chunk) runs in its own thread so a
+        # chunk flush never stalls the executor that also serves other nodes' callbacks.
+        self._queue: deque = deque()
+        self._wake = threading.Event()
+        self._writer_error: BaseException | None = None
+        self._thread = None
+        if writer_thread:
+            self._thread = threading.Thread(target=self._drain_loop, name="bag_record_writer",
+                                            daemon=True)
+            self._thread.start()
         self.poll()
         self._timer = node.create_timer(0.1, self.poll)
 
@@ -123,10 +137,35 @@ class BagRecorder:
     def _on_msg(self, topic: str, data: bytes) -> None:
         if self.done:
             return
-        self.writer.write(topic, self._clock.now().nanoseconds, data)
+        t_ns = self._clock.now().nanoseconds
+        if self._thread is None:
+            self.writer.write(topic, t_ns, data)
+        else:
+            self._queue.append((topic, t_ns, data))
+            self._wake.set()
         self.count += 1
+        self.counts_received[topic] = self.counts_received.get(topic, 0) + 1
         if self.max_messages is not None and self.count >= self.max_messages:
             self.done = True
+
+    def _drain(self) -> None:
+        q, write = self._queue, self.writer.write
+        while q:
+            write(*q.popleft())
+
+    def _drain_loop(self) -> None:
+        try:
+            while True:
+                self._wake.wait(0.2)
+                self._wake.clear()
+                self._drain()
+                if self._stop_thread:
+                    self._drain()
+                    return
+        except BaseException as exc:   # reported by close()
+            self._writer_error = exc
+
+    _stop_thread = False
 
     def _teardown(self) -> None:
         self.done = True
@@ -134,9 +173,18 @@ class BagRecorder:
         for s in self.subs.values():
             self.node.destroy_subscription(s)
         self.subs = {}
+        if self._thread is not None:
+            self._stop_thread = True
+            self._wake.set()
+            self._thread.join()
+            self._thread = None
 
     def close(self) -> Path:
         self._teardown()
+        if self._writer_error is not None:
+            self.writer.abort()
+            raise BagError(f"recording into {self.writer.out} failed: {self._writer_error}")
+        self._drain()
         return self.writer.close()
 
     def abort(self) -> None:

@@ -14,6 +14,9 @@
 * QoS: sensor-data (best effort, keep last 5) by default, as an autopilot bridge publishes;
   ``--qos reliable`` for all topics, ``--reliable-topics`` for some. ``/clock`` is reliable
   (matches every subscriber).
+* ``--warmup S`` plays the first S seconds of the bag at real time, then at the rate: the
+  nodes' first callbacks are slow (first deserialisation, model tables) and best-effort
+  subscriptions drop what arrives meanwhile.
 * ``--loop`` restarts at the beginning after the end (like ``ros2 bag play --loop``: the clock
   jumps back).
 """
@@ -35,6 +38,7 @@ class ReplayStats:
     loops: int = 0
     wall_s: float = 0.0
     bag_s: float = 0.0
+    max_late_s: float = 0.0      # worst publish time behind schedule (wall)
 
     @property
     def total(self) -> int:
@@ -68,7 +72,7 @@ class BagPlayer:
                  remaps: dict[str, str] | None = None, topics: list[str] | None = None,
                  reliable: bool = False, reliable_topics: list[str] | None = None,
                  depth: int = 1000, start_offset_s: float = 0.0,
-                 duration_s: float | None = None):
+                 duration_s: float | None = None, warmup_s: float = 0.0):
         if not fast and not rate > 0.0:
             raise BagError(f"--rate must be > 0, got {rate:g}")
         self.node = node
@@ -77,6 +81,7 @@ class BagPlayer:
         self.clock, self.clock_period_s = bool(clock), 1.0 / max(clock_hz, 1e-3)
         self.remaps = dict(remaps or {})
         self.start_offset_s, self.duration_s = float(start_offset_s), duration_s
+        self.warmup_s = max(float(warmup_s), 0.0)
         with BagReader(self.bag) as r:
             self.info = r.info
         if self.info.message_count == 0:
@@ -152,15 +157,23 @@ class BagPlayer:
                     continue
                 if m.log_time_ns > t_last:
                     break
-                if not self.fast:
-                    target = wall0 + (m.log_time_ns - t_first) / NS_PER_S / self.rate
+                tau = (m.log_time_ns - t_first) / NS_PER_S
+                if not self.fast or tau < self.warmup_s:
+                    w = min(tau, self.warmup_s)   # warm-up at real time, then the rate
+                    rest = (tau - w) / self.rate if not self.fast else 0.0
+                    target = wall0 + w + rest
                     while True:
                         now = time.perf_counter()
                         if now >= target:
+                            if now - target > self.stats.max_late_s:
+                                self.stats.max_late_s = now - target
                             break
                         if self.clock and now >= next_clock_wall and last_clock >= 0:
                             # keep /clock moving through gaps between messages
-                            t_now = t_first + int((now - wall0) * self.rate * NS_PER_S)
+                            el = now - wall0
+                            bag_el = el if el < self.warmup_s else \
+                                self.warmup_s + (el - self.warmup_s) * self.rate
+                            t_now = t_first + int(bag_el * NS_PER_S)
                             if t_now > last_clock:
                                 self._publish_clock(t_now)
                                 last_clock = t_now
@@ -196,6 +209,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="skip the first S seconds of the bag")
     ap.add_argument("--duration", type=float, default=None, metavar="S",
                     help="play only S seconds")
+    ap.add_argument("--warmup", type=float, default=0.0, metavar="S",
+                    help="play the first S seconds of the bag at real time (nodes warm up: "
+                         "first callbacks are slow), then at --rate / --fast")
     ap.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
                     help="wait up to S s (wall) for a subscriber on every topic first")
     return ap
@@ -213,7 +229,7 @@ def _run(argv: list[str] | None) -> int:
                            clock_hz=a.clock_hz, remaps=remaps, topics=a.topics,
                            reliable=(a.qos == "reliable"), reliable_topics=a.reliable_topics,
                            depth=a.depth, start_offset_s=a.start_offset,
-                           duration_s=a.duration)
+                           duration_s=a.duration, warmup_s=a.warmup)
         print(f"playing {player.bag}: {player.info.message_count} messages, "
               f"{player.info.duration_s:.1f} s, "
               + ("as fast as possible" if a.fast else f"x{a.rate:g}"), file=sys.stderr)
