@@ -15,7 +15,8 @@ Per sample (measured pack voltage V [V], current I [A], dt [s]):
    theta' = theta + g (V_f - phi' theta), P' = (P - g phi' P)/lambda. As in PX4 the new
    estimate is accepted only if the Frobenius-type norm of P' is below the previous one;
    otherwise only the OCV is re-anchored (OCV = V_f + R I_f). R_cell = max(R_pack/n, 0).
-   Initial theta = [4.2 n V, 0.005 n ohm]; only run while I_f > 0.
+   Reset at the first sample (battery connected): theta = [V + 0.005 n I, 0.005 n ohm],
+   P = diag(0.1 n, 0.1 n); only run while I_f > 0.
 4. Load-compensated cell voltage v_c = V_f/n + R_cell I_f, low-passed (tau 1 s), mapped to
    SOC_v through the cell OCV curve (``ocv_curve``: monotone table; stock PX4 uses a straight
    line between BAT_V_EMPTY and BAT_V_CHARGED, available as ``linear_ocv``).
@@ -92,6 +93,14 @@ class PX4StyleEstimator:
         else:
             self.theta[0] = v + self.theta[1] * i
 
+    def _reset_rls(self, v: float, i: float) -> None:
+        """On connection: theta = [V, R_default n] (so the first residual is ~0), P reset."""
+        n = self.n
+        self.theta = np.array([v + self.R_DEFAULT_CELL_OHM * n * i, self.R_DEFAULT_CELL_OHM * n])
+        self.Pr = np.diag([self.OCV_COV_CELL * n, self.R_COV_CELL * n])
+        self._pnorm = self._norm(self.Pr)
+        self.r_cell_ohm = self.R_DEFAULT_CELL_OHM
+
     def predicted_voltage_v(self, current_a: float) -> float:
         return float(self.theta[0] - self.theta[1] * current_a)
 
@@ -100,6 +109,7 @@ class PX4StyleEstimator:
         v_pred = self.predicted_voltage_v(current_a) if self.initialized else math.nan
         if not self.initialized:
             self.v_f, self.i_f = voltage_v, current_a
+            self._reset_rls(voltage_v, current_a)
         else:
             a = dt_s / (dt_s + self.tau_f)
             self.v_f += a * (voltage_v - self.v_f)

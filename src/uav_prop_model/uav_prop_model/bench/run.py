@@ -251,7 +251,7 @@ def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
     out = {"solve_us": solve_us, "ekf_us": ekf_us, "ekf_adaptive_us": aekf_us,
            "mission_x_realtime_battery_ekf": x_rt_ekf, "mission_sim_s": sim_s,
            "repeats": rep}
-    proc = _processor_x_realtime(im, vm, rep)
+    proc = _processor_x_realtime(im, vm, min(rep, 3))
     if proc is not None:
         out["mission_x_realtime_estimator_processor"] = proc
         out["mission_x_realtime"] = proc
