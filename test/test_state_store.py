@@ -1,0 +1,66 @@
+"""state_store: atomic save, resume, and every reason a state file is ignored."""
+import json
+import os
+
+import numpy as np
+
+from uav_prop_model.state_store import (PeriodicSaver, Snapshot, config_hash, load_state,
+                                        save_state)
+
+H = config_hash({"pack": "3S 6.6 Ah"}, {"gate_sigma": 5.0})
+P = [[1e4, 1.0, 0.0], [1.0, 50.0, 0.0], [0.0, 0.0, 20.0]]
+
+
+def snap(**kw):
+    d = dict(config_hash=H, stamp_s=123.0, soc=0.7, x=[1e4, 5.0, 3.0], P=P)
+    d.update(kw)
+    return Snapshot(**d)
+
+
+def test_roundtrip_atomic_no_temp_left(tmp_path):
+    path = tmp_path / "sub" / "state.json"
+    save_state(path, snap(), now_wall_s=1000.0)
+    save_state(path, snap(soc=0.69), now_wall_s=1001.0)
+    assert sorted(os.listdir(path.parent)) == ["state.json"]
+    s, why = load_state(path, H, max_age_s=60.0, now_wall_s=1010.0)
+    assert why == "" and s.soc == 0.69 and np.allclose(s.P, P)
+
+
+def test_config_hash_changes_with_config():
+    assert config_hash({"a": 1}) == config_hash({"a": 1})
+    assert config_hash({"a": 1}) != config_hash({"a": 2})
+
+
+def test_rejections(tmp_path):
+    path = tmp_path / "state.json"
+    assert "does not exist" in load_state(path, H, 60.0, 0.0)[1]
+    path.write_bytes(b"\x00\xff garbage")
+    assert "corrupt" in load_state(path, H, 60.0, 0.0)[1]
+    path.write_text("[1, 2]")
+    assert "corrupt" in load_state(path, H, 60.0, 0.0)[1]
+    save_state(path, snap(), now_wall_s=1000.0)
+    assert "different pack" in load_state(path, "f" * 64, 60.0, 1000.0)[1]
+    assert "old" in load_state(path, H, 60.0, 2000.0)[1]
+    assert "future" in load_state(path, H, 60.0, 800.0)[1]
+    for bad, word in ((dict(soc=1.5), "SOC"), (dict(x=[float("nan"), 0, 0]), "non-finite"),
+                      (dict(P=[[1, 2, 0], [0, 1, 0], [0, 0, 1]]), "symmetric"),
+                      (dict(P=[[1, 0, 0], [0, -1, 0], [0, 0, 1]]), "positive definite"),
+                      (dict(x=[1, 2]), "shapes")):
+        save_state(path, snap(**bad), now_wall_s=1000.0)
+        s, why = load_state(path, H, 60.0, 1000.0)
+        assert s is None and word in why, (bad, why)
+    d = json.loads(json.dumps({"format": "other", "version": 1}))
+    path.write_text(json.dumps(d))
+    assert "format" in load_state(path, H, 60.0, 0.0)[1]
+
+
+def test_periodic_saver_reports_failures(tmp_path):
+    clock = [0.0]
+    sv = PeriodicSaver(tmp_path / "s.json", 1.0, clock=lambda: clock[0])
+    assert sv.maybe_save(lambda: snap())
+    assert not sv.maybe_save(lambda: snap())
+    clock[0] = 1.5
+    assert sv.maybe_save(lambda: snap()) and sv.saves == 2
+    bad = PeriodicSaver(tmp_path / "file_as_dir" / "s.json", 1.0)
+    (tmp_path / "file_as_dir").write_text("x")
+    assert not bad.save(snap()) and bad.failures == 1 and "failed" in bad.last_error
