@@ -33,5 +33,9 @@ battery_sim:
     seed: 42
     # largest integration step (longer input gaps are clipped) [s]; allowed [0.001, 60] s
     max_step_s: 1.0
+    # an input gap longer than this restarts the sample grid at the new stamp (no flood of back-filled samples) [s]; allowed [0.01, 3600] s
+    max_gap_s: 5.0
+    # |current| taken from PropulsionState is clipped to this [A]; allowed [1, 10000] A
+    max_current_a: 200.0
     # header.frame_id of the BatteryState messages
     frame_id: "battery"

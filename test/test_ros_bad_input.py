@@ -1,6 +1,7 @@
 """Bad input on a topic (NaN, negative airspeed, zero voltage) never kills a node: it keeps
 publishing, and the outputs for the bad input are flagged invalid (isolated context/domain)."""
 import math
+import os
 import time
 
 import pytest
@@ -18,7 +19,7 @@ from uav_prop_model.ros import topics  # noqa: E402
 from uav_prop_model.ros.estimator import EstimatorNode  # noqa: E402
 from uav_prop_model.ros.propulsion import PropulsionNode  # noqa: E402
 
-DOMAIN_ID = 62
+DOMAIN_ID = 21 + (os.getpid() % 45) * 2   # private per run (integration test: the even one)
 REL = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 

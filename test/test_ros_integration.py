@@ -1,6 +1,7 @@
 """The whole graph over DDS (rclpy in process, isolated context and domain): a short docile
 run with the estimator started 30 SOC points wrong."""
 import math
+import os
 import time
 
 import numpy as np
@@ -16,7 +17,7 @@ from uav_prop_model.ros.graph import Graph  # noqa: E402
 
 T0, T1 = 240.0, 540.0          # mission window [s]: end of the climb, then cruise
 TRUE_SOC0, EST_SOC0 = 1.0, 0.7  # 30 points wrong
-DOMAIN_ID = 61
+DOMAIN_ID = 20 + (os.getpid() % 45) * 2   # private per run: parallel test runs cannot cross-talk
 
 
 class LastOfEach(Recorder):

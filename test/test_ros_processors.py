@@ -254,3 +254,23 @@ def test_bad_parameter_exits_nonzero_without_traceback():
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert "Traceback" not in r.stderr
     assert "estimator_node" in r.stderr and "reserve_soc" in r.stderr and "0.9" in r.stderr
+
+
+def test_battery_sim_survives_foreign_and_garbage_inputs():
+    from uav_prop_msgs.msg import PropulsionState
+
+    def ps(t, i, valid=True):
+        m = cv.nan_fill(PropulsionState())
+        m.header.stamp = cv.s_to_stamp(t)
+        m.valid, m.predicted_discharge_current_a = valid, i
+        return m
+    bs = BatterySimProcessor()
+    assert len(bs.on_propulsion(ps(100.0, 10.0), 0.0)) == 1
+    assert bs.on_propulsion(ps(50.0, 10.0), 0.0) == [] and bs.out_of_order == 1
+    out = bs.on_propulsion(ps(1e9, 1e6), 0.0)          # huge jump: no flood of samples
+    assert len(out) == 1 and bs.gaps == 1
+    for k in range(1, 2000):                          # clipped current drains the pack...
+        out = bs.on_propulsion(ps(1e9 + k, 1e6), 0.0)
+    assert bs.soc <= 0.01 and all(math.isfinite(v) for v in bs.x)   # ...and stops at empty
+    assert all(math.isfinite(m.voltage) for m, _ in out)
+    bs.on_propulsion(ps(2e9, math.nan, valid=False), 0.0)

@@ -50,6 +50,10 @@ PARAMS: dict[str, Param] = {
     "seed": Param(42, "noise generator seed", "-", 0, 2**31 - 1),
     "max_step_s": Param(1.0, "largest integration step (longer input gaps are clipped)",
                         "s", 0.001, 60.0),
+    "max_gap_s": Param(5.0, "an input gap longer than this restarts the sample grid at the new "
+                       "stamp (no flood of back-filled samples)", "s", 0.01, 3600.0),
+    "max_current_a": Param(200.0, "|current| taken from PropulsionState is clipped to this",
+                           "A", 1.0, 10000.0),
     "frame_id": Param("battery", "header.frame_id of the BatteryState messages"),
 }
 
@@ -84,6 +88,8 @@ class BatterySimProcessor:
         self.next_sample: float | None = None
         self.current_a = 0.0
         self.held = 0                     # inputs whose current was not usable
+        self.out_of_order = 0             # inputs older than the state: ignored
+        self.gaps = 0                     # gaps > max_gap_s: sample grid restarted
 
     @property
     def soc(self) -> float:
@@ -94,17 +100,30 @@ class BatterySimProcessor:
         """Advance to the message time with the previous current, emitting due samples."""
         t_new = cv.header_time_s(msg, t_s)
         out = []
+        if not math.isfinite(t_new):
+            self.held += 1
+            return out
         if self.t is None:
             self.t = t_new
             self.next_sample = t_new
+        if t_new < self.t - 1e-9:         # older than the state (replay, foreign graph)
+            self.out_of_order += 1
+            return out
+        if t_new - self.t > self.p["max_gap_s"]:
+            self.gaps += 1
+            self._advance_to(t_new)       # one clipped step, then a fresh sample grid
+            self.next_sample = t_new
         while self.next_sample <= t_new + 1e-9:
             self._advance_to(self.next_sample)
-            out.append(self._sample(self.next_sample))
+            sample = self._sample(self.next_sample)
+            if sample is not None:
+                out.append(sample)
             self.next_sample += self.period
         self._advance_to(t_new)
         i = msg.predicted_discharge_current_a
         if msg.valid and math.isfinite(i):
-            self.current_a = float(i)
+            lim = self.p["max_current_a"]
+            self.current_a = min(max(float(i), -lim), lim)
         else:
             self.held += 1
         return out
@@ -112,11 +131,16 @@ class BatterySimProcessor:
     def _advance_to(self, t: float) -> None:
         if t > self.t:
             dt = min(t - self.t, self.p["max_step_s"])
-            self.x = self.circuit.step(self.x, self.current_a, dt)
+            i = self.current_a if self.soc > 0.0 else min(self.current_a, 0.0)  # empty pack
+            x = self.circuit.step(self.x, i, dt)
+            if all(math.isfinite(v) for v in x):
+                self.x = x
             self.t = t
 
-    def _sample(self, t: float) -> tuple[BatteryState, BatteryState]:
+    def _sample(self, t: float) -> tuple[BatteryState, BatteryState] | None:
         v_true = self.circuit.terminal_voltage_v(self.x, self.current_a)
+        if not math.isfinite(v_true):
+            return None
         v = _quantise(v_true + self.rng.normal(0.0, self.p["voltage_noise_std_v"]),
                       self.p["voltage_quantum_v"])
         i = _quantise(self.current_a + self.rng.normal(0.0, self.p["current_noise_std_a"]),
@@ -154,7 +178,12 @@ class BatterySimNode(Node):
 
     def on_propulsion(self, msg: PropulsionState) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9
-        for meas, truth in self.proc.on_propulsion(msg, now):
+        try:
+            samples = self.proc.on_propulsion(msg, now)
+        except Exception as exc:  # a simulator bug must not take the graph down
+            self.get_logger().error(f"battery_sim step failed: {exc}", throttle_duration_sec=5.0)
+            return
+        for meas, truth in samples:
             self.pub.publish(meas)
             self.truth_pub.publish(truth)
 

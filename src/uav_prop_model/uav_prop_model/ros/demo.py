@@ -28,6 +28,7 @@ import argparse
 import gc
 import json
 import math
+import os
 import sys
 import time
 from array import array
@@ -347,7 +348,10 @@ def parse_args(argv):
                     help="initial SOC of the TRUE pack (battery_sim); default 0.95: a pack "
                          "not quite full, which the estimator has to find from the voltage")
     ap.add_argument("--end-time", type=float, default=math.nan, help="stop at this sim time")
-    ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID for the run")
+    ap.add_argument("--domain-id", type=int, default=None,
+                    help="DDS domain of the run (default: $ROS_DOMAIN_ID if set, else a private "
+                         "one from the process id, 120..219, so other graphs on this machine "
+                         "cannot cross-talk)")
     return ap.parse_args(argv)
 
 
@@ -358,8 +362,13 @@ def run(args) -> dict:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    dom = args.domain_id
+    if dom is None:
+        env = os.environ.get("ROS_DOMAIN_ID", "")
+        dom = int(env) if env.isdigit() else 120 + os.getpid() % 100
+    print(f"demo: DDS domain {dom} (watch with ROS_DOMAIN_ID={dom})", flush=True)
     ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=args.domain_id)
+    rclpy.init(context=ctx, domain_id=dom)
     graph = None
     try:
         overrides = {"mission_player": {"mission": args.mission, "speed": args.speed,
@@ -392,6 +401,7 @@ def run(args) -> dict:
         summary["mission"] = args.mission
         summary["executor"] = args.executor
         summary["requested_speed"] = args.speed
+        summary["domain_id"] = dom
         summary["figures"] = plots(rec, summary, out)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         table = summary_table(summary)

@@ -104,10 +104,17 @@ class MissionPlayerProcessor:
                                         frame_id=self.p["frame_id"])
 
     # ---- lockstep --------------------------------------------------------------
+    def _plausible(self, stamp_s: float) -> bool:
+        """An ack can only be for a tick already sent (others: a foreign graph, ignored)."""
+        return self.last_tick_s is not None and stamp_s <= self.last_tick_s + 1e-6
+
     def on_propulsion_ack(self, stamp_s: float) -> None:
-        self.ack_propulsion_s = max(self.ack_propulsion_s, stamp_s)
+        if self._plausible(stamp_s):
+            self.ack_propulsion_s = max(self.ack_propulsion_s, stamp_s)
 
     def on_estimator_ack(self, stamp_s: float) -> None:
+        if not self._plausible(stamp_s):
+            return
         self.ack_estimator_s = stamp_s if self.ack_estimator_s is None else max(
             self.ack_estimator_s, stamp_s)
 
