@@ -2,10 +2,11 @@
 
 ``python -m uav_prop_model.ros.bag_compare [BAG] [--rate 20] [--duration S] [--out DIR]``
 
-1. Live: one process, isolated rclpy context, real DDS topics: the propulsion and estimator
-   nodes (``use_sim_time``, parameters from config/ as the graph loads them), a
-   :class:`BagRecorder` (sim-time stamps) and a :class:`BagPlayer` that replays BAG at
-   ``--rate`` x real time with ``/clock`` and ``/mavros/battery:=/battery``, sensor-data QoS.
+1. Live: real DDS topics on a private domain: the propulsion and estimator nodes
+   (``use_sim_time``, parameters from config/ as the graph loads them) and a
+   :class:`BagPlayer` that replays BAG at ``--rate`` x real time (after a 2 s real-time
+   warm-up) with ``/clock`` and ``/mavros/battery:=/battery``, sensor-data QoS, in this
+   process; ``bag_record --use-sim-time`` as a separate process records everything.
 2. Offline: :func:`bag_offline.run_offline` over the same bag (same span).
 3. Compare ``/uav_prop/endurance`` SOC: live interpolated at the offline estimate stamps
    (both are header-stamped with the battery sample time), max |difference| in SOC points,
@@ -27,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .bag_io import BagError, cli_main
-from .bag_record import DEFAULT_TOPICS, BagRecorder
+from .bag_record import DEFAULT_TOPICS
 from .bag_report import load_series
 
 DEFAULT_REMAPS = {"/mavros/battery": "/battery"}
@@ -42,87 +43,86 @@ def private_domain_id() -> int:
 
 def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
              remaps: dict[str, str] | None = None, duration_s: float | None = None,
-             executor: str = "events", discovery_timeout_s: float = 10.0,
+             executor: str = "events", discovery_timeout_s: float = 15.0,
              domain_id: int | None = None, warmup_s: float = 2.0) -> dict:
     """Replay ``bag`` through the live nodes and record their outputs into ``out``.
 
-    ``domain_id``: DDS domain of the run (default: a private one from the process id, so
-    another graph on this machine cannot add or take messages).
+    Process layout: this process holds the propulsion and estimator nodes (one executor
+    thread) and the player (main thread); the recorder is a separate ``bag_record`` process
+    (as a user would run it), so its ~50 callbacks per bag second do not compete with the
+    nodes for this process's interpreter lock. ``domain_id``: DDS domain of the run
+    (default: a private one from the process id, so another graph on this machine cannot add
+    or take messages).
     """
-    import rclpy
-    from rclpy.parameter import Parameter
+    import os
+    import signal
+    import subprocess
 
+    import rclpy
+
+    from .bag_io import bag_info
     from .bag_replay import BagPlayer
     from .graph import Graph
 
     remaps = DEFAULT_REMAPS if remaps is None else remaps
+    dom = private_domain_id() if domain_id is None else domain_id
     ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=private_domain_id() if domain_id is None else domain_id)
-    graph = rec = None
+    rclpy.init(context=ctx, domain_id=dom)
+    graph = proc = None
     stop = threading.Event()
     spinner = None
     try:
         graph = Graph(ctx, nodes=("propulsion_node", "estimator_node"), executor=executor)
-        rec_node = rclpy.create_node("bag_record", context=ctx, parameter_overrides=[
-            Parameter("use_sim_time", value=True)])
         play_node = rclpy.create_node("bag_replay", context=ctx)
+        graph.add_node(play_node)
         player = BagPlayer(play_node, bag, rate=rate, clock=True, remaps=remaps,
                            duration_s=duration_s, warmup_s=warmup_s)
-        rec = BagRecorder(rec_node, out, list(DEFAULT_TOPICS), qos="auto")
-        graph.add_node(rec_node)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "uav_prop_model.ros.bag_record", str(out),
+             "--use-sim-time", "--topics", *DEFAULT_TOPICS],
+            env=dict(os.environ, ROS_DOMAIN_ID=str(dom)), stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True)
 
         def spin():
             while not stop.is_set():
                 graph.executor.spin_once(timeout_sec=0.05)
         spinner = threading.Thread(target=spin, daemon=True)
         spinner.start()
+        prop, est = graph.propulsion_node, graph.estimator_node
+        pubs = [(p, 2 if t in ("/uav_prop/flight_condition", "/battery") else 1)
+                for t, p in ((player.remaps.get(k, k), v) for k, v in player.publishers.items())]
+        pubs += [(prop.pub, 2), (est.pub_state, 1), (est.pub_end, 1), (est.pub_batt, 1)]
         t_end = time.monotonic() + discovery_timeout_s
-        while (rec.pending or not player.wait_for_subscribers(0.05)) and \
-                time.monotonic() < t_end:
+        while not all(p.get_subscription_count() >= n for p, n in pubs):
+            if time.monotonic() > t_end or proc.poll() is not None:
+                have = [(p.topic_name, p.get_subscription_count(), n) for p, n in pubs]
+                raise BagError("live graph: the recorder/nodes did not all match within "
+                               f"{discovery_timeout_s:g} s (recorder exit {proc.poll()}; "
+                               f"(topic, subscribers, needed): {have})")
             time.sleep(0.05)
-        if rec.pending:
-            raise BagError(f"live graph: no publisher seen for {rec.pending} within "
-                           f"{discovery_timeout_s:g} s")
         time.sleep(1.5)    # publisher-side matched != reader-side matched: let both finish
         gc.collect()
-        gc.freeze()        # set-up objects out of later GC scans (long gen-2 pauses drop samples)
-        gcs = []
-        def _gc_cb(phase, info, _t=[0.0]):
-            if phase == "start":
-                _t[0] = time.perf_counter()
-            else:
-                gcs.append((info["generation"], time.perf_counter() - _t[0]))
-        gc.callbacks.append(_gc_cb)
+        gc.freeze()        # set-up objects out of later GC scans
         try:
             stats = player.play()
         finally:
-            gc.callbacks.remove(_gc_cb)
             gc.unfreeze()
-        import os
-        if os.environ.get("BAG_COMPARE_DEBUG"):
-            big = sorted(gcs, key=lambda x: -x[1])[:5]
-            print(f"gc: {len(gcs)} collections, longest {big}; player max lateness "
-                  f"{player.stats.max_late_s * 1e3:.1f} ms", file=sys.stderr)
-        # drain: until nothing new has arrived for 0.5 s (the last outputs are in flight)
-        t_end, last, t_last = time.monotonic() + 10.0, -1, time.monotonic()
-        while time.monotonic() < t_end and time.monotonic() - t_last < 0.5:
-            n = rec.count
-            if n != last:
-                last, t_last = n, time.monotonic()
-            time.sleep(0.05)
+        time.sleep(2.0)    # the last outputs are in flight
         stop.set()
         spinner.join(timeout=5.0)
-        rec.close()
-        counts = rec.counts
+        proc.send_signal(signal.SIGTERM)      # clean stop: the recorder finishes the bag
+        log, _ = proc.communicate(timeout=60)
+        if proc.returncode != 0:
+            raise BagError(f"bag_record failed (exit {proc.returncode}): {log.strip()}")
+        counts = {t: i.count for t, i in bag_info(out).topics.items()}
         return {"published": stats.published, "recorded": counts, "wall_s": stats.wall_s,
-                "bag_s": stats.bag_s, "speed_x": stats.speed_x}
-    except BaseException:
-        stop.set()
-        if rec is not None and not rec.writer.closed:
-            rec.abort()
-        raise
+                "bag_s": stats.bag_s, "speed_x": stats.speed_x,
+                "max_late_s": stats.max_late_s, "domain_id": dom}
     finally:
         stop.set()
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
         if spinner is not None:
             spinner.join(timeout=5.0)
         if graph is not None:

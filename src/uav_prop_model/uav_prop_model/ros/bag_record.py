@@ -93,7 +93,11 @@ class BagRecorder:
                                             daemon=True)
             self._thread.start()
         self.poll()
-        self._timer = node.create_timer(0.1, self.poll)
+        # graph polling on the steady clock: with use_sim_time a ROS-time timer would not fire
+        # before the first /clock, i.e. not before the publishers we wait for start playing
+        from rclpy.clock import Clock, ClockType
+        self._timer = node.create_timer(0.1, self.poll,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     @property
     def pending(self) -> list[str]:
@@ -229,7 +233,7 @@ def _run(argv: list[str] | None) -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {"flag": False}
 
     def on_signal(signum, frame):

@@ -222,7 +222,7 @@ def _run(argv: list[str] | None) -> int:
     remaps = parse_remaps(a.remap)
     import rclpy
 
-    rclpy.init(args=None)
+    rclpy.init(args=[])      # our --remap is ours: keep rcl from parsing argv as ROS args
     node = rclpy.create_node("bag_replay")
     try:
         player = BagPlayer(node, a.bag, rate=a.rate, fast=a.fast, loop=a.loop, clock=a.clock,

@@ -27,7 +27,8 @@ What goes into the bag is what a flight log holds, with the autopilot's conventi
 
 Header stamps are sample times from ``--start-epoch-s`` (a fixed date: bags are reproducible);
 log (receive) times add a seeded 1-5 ms transport latency. Same seed and same code -> the same
-bytes (tested). Each bag is MCAP with zstd chunk compression, rosbag2 metadata version 9.
+messages at the same log times and the same metadata.yaml (tested; the MCAP bytes can differ
+only in CDR alignment padding, which rclpy's Fast-CDR leaves uninitialised). Each bag is MCAP with zstd chunk compression, rosbag2 metadata version 9.
 """
 from __future__ import annotations
 
