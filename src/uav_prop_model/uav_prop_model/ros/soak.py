@@ -147,8 +147,12 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
         m = missions[loops % 2]
         sim = BatterySimProcessor()      # a fresh full pack per loop, stamps restart at 0
         loops += 1
-        n = int(min(m.duration_s, total_s - flown) * rate_hz)
+        n = int(round(min(m.duration_s, total_s - flown) * rate_hz))
+        if n <= 0:
+            break
+        ticks = 0
         for k in range(n):
+            ticks += 1
             t = k * dt
             f = m.sample(t)
             try:
@@ -169,7 +173,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
                 tally.crash(exc)
             if sim.soc < 0.05:   # pack empty before the mission end: next loop
                 break
-        flown += n * dt
+        flown += ticks * dt
         if rss0 is None:
             rss0 = rss_kb()      # after the first loop: caches and allocator warmed up
         if progress:
