@@ -214,6 +214,7 @@ class EstimatorProcessor:
         """Start over (time jumped back, or the filter became unusable); counted, said."""
         self.resets += 1
         self.last_reset_reason = reason
+        self._t_saved = -math.inf       # stamps restart: save on the new time line
         self._fresh_state()
         self.batt_in.restart()
         self.prop_in.restart()
