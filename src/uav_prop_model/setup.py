@@ -42,6 +42,9 @@ setup(
             "mission_player = uav_prop_model.ros.mission_player:main",
             "battery_sim = uav_prop_model.ros.battery_sim:main",
             "bringup = uav_prop_model.ros.bringup:main",
+            "bag_replay = uav_prop_model.ros.bag_replay:main",
+            "bag_record = uav_prop_model.ros.bag_record:main",
+            "bag_offline = uav_prop_model.ros.bag_offline:main",
         ],
     },
 )
