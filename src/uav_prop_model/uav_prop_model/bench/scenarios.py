@@ -20,12 +20,24 @@ Truth batteries:
 * ``gong``: the uav_prop circuit (battery.yaml) itself, optionally aged: capacity fade k_c
   (q_max, C_max and C_b(SOC) x k_c: same OCV(SOC) curve, less charge) and resistance growth
   k_r (R_i, R_s, R_cp0, R_cp1 x k_r).
-* ``progpy``: NASA ProgPy ``BatteryCircuit`` (Daigle & Sankararaman 2013; a different
+* ``progpy_matched``: NASA ProgPy ``BatteryCircuit`` (Daigle & Sankararaman 2013; a different
   structure: constant C_cp, R_cp(1-SOC), cubic C_b in other coefficients, no series R_i,
-  a thermal state) scaled to the 3S 6.6 Ah pack: per-cell model x 3 in series, charges x k
-  with k = 6.6 Ah / qMax (qMax 7856 C = 2.18 Ah -> 23 760 C), capacitances x k/3,
-  resistances x 3/k, voltages x 3. Integrated with ProgPy's own ``next_state`` (Euler) in two
-  0.05 s sub-steps per sample. Its SOC is ProgPy's (CMax - qMax + qb)/CMax.
+  a thermal state) in its own FORM, with its parameters scaled so the *pack* matches a
+  3S 6.6 Ah 25C LiPo like ours (:func:`progpy_matched_pack_parameters`): charges x k_q with
+  k_q = C_max(battery.yaml) / CMax (7777 C -> 26 400 C, 7.33 Ah usable as ours), capacitances
+  x k_q/3 and resistances x 3/k_q (3 cells in series: ProgPy's OCV-curve shape, i.e. its C_b
+  polynomial, scaled to 3S), then all series resistances (Rs, Rcp0, Rcp1) x rho and their
+  capacitances (Cs, Ccp) / rho so that the DC resistance Rs + Rcp(SOC 0.5) equals our pack's
+  R_i + R_s + R_cp(0.5) = 17.9 mOhm while ProgPy's RC time constants (12.6 s, 1.03 s) are
+  kept. What differs from our model is then structure only: OCV curve shape, time
+  constants, R split and SOC dependence, no R_i, thermal state.
+* ``progpy`` (raw, a stress case): ProgPy's per-cell defaults (an 18650-like 2.2 Ah cell)
+  x 3 in series, charges x k with k = 6.6 Ah / qMax (qMax 7856 C = 2.18 Ah -> 23 760 C),
+  capacitances x k/3, resistances x 3/k, voltages x 3: 6.7x our pack's DC resistance
+  (0.12 vs 0.018 ohm) -- a different chemistry, not a structure mismatch.
+
+Both are integrated with ProgPy's own ``next_state`` (Euler) in two 0.05 s sub-steps per
+sample. Their SOC is ProgPy's (CMax - qMax + qb)/CMax.
 """
 from __future__ import annotations
 
@@ -88,18 +100,51 @@ def progpy_pack_parameters(cells_series: int = 3, capacity_ah: float = 6.6) -> d
         "Cb0": d["Cb0"] * cf, "Cbp0": d["Cbp0"] * cf, "Cbp1": d["Cbp1"] * cf,
         "Cbp2": d["Cbp2"] * cf, "Cbp3": d["Cbp3"] * cf,
         "Rs": d["Rs"] * rf, "Cs": d["Cs"] * cf, "Rcp0": d["Rcp0"] * rf, "Rcp1": d["Rcp1"] * rf,
-        "Ccp": d["Ccp"] * cf, "Rp": d["Rp"] * rf,
+        "Ccp": d["Ccp"] * cf, "Rp": d["Rp"] * rf, "Rcp2": d["Rcp2"],
         "V0": d["V0"] * m, "VEOD": d["VEOD"] * m, "VDropoff": d["VDropoff"] * m,
     }
     out["x0"] = {"tb": d["x0"]["tb"], "qb": out["qMax"], "qcp": 0.0, "qcs": 0.0}
     return out
 
 
-def progpy_pack_model(**kwargs):
-    """A ProgPy BatteryCircuit configured for the 3S 6.6 Ah pack (noise-free by default)."""
+def progpy_dc_resistance_ohm(p: dict, soc: float = 0.5) -> float:
+    """Rs + Rcp(SOC) of a ProgPy BatteryCircuit parameter set (it has no series R_i)."""
+    return p["Rs"] + p["Rcp0"] + p["Rcp1"] * math.exp(p["Rcp2"] * (1.0 - soc))
+
+
+def progpy_matched_pack_parameters(pack: BatteryParams | None = None) -> dict:
+    """ProgPy BatteryCircuit FORM scaled to our 3S pack's capacity and DC resistance.
+
+    k_q = pack C_max / CMax (usable charge as the pack's), 3 cells in series (voltages x 3,
+    capacitances x k_q/3, resistances x 3/k_q), then Rs, Rcp0, Rcp1 x rho and Cs, Ccp / rho
+    with rho chosen so Rs + Rcp(0.5) = R_i + R_s + R_cp(0.5) of the pack: same DC resistance,
+    ProgPy's own RC time constants and OCV-curve shape. Rp (self-discharge) only x 3/k_q.
+    """
+    pack = pack if pack is not None else BatteryParams.from_yaml()
+    n = pack.cells_series
     from progpy.models import BatteryCircuit as PPBattery
 
-    params = progpy_pack_parameters()
+    d = PPBattery.default_parameters
+    cap_ah = pack.c_max_c / d["CMax"] * d["qMax"] / 3600.0   # so that CMax -> pack C_max
+    out = progpy_pack_parameters(n, cap_ah)
+    c = BatteryCircuit(pack)
+    r_target = pack.r_i_ohm + pack.r_s_ohm + c._rcp(0.5)
+    rho = r_target / progpy_dc_resistance_ohm(out, 0.5)
+    for key in ("Rs", "Rcp0", "Rcp1"):
+        out[key] *= rho
+    for key in ("Cs", "Ccp"):
+        out[key] /= rho
+    out["resistance_match_factor"] = rho
+    return out
+
+
+def progpy_pack_model(matched: bool = False, **kwargs):
+    """A ProgPy BatteryCircuit for the 3S pack (noise-free by default): ``matched`` =
+    :func:`progpy_matched_pack_parameters`, else the raw per-cell scaling."""
+    from progpy.models import BatteryCircuit as PPBattery
+
+    params = progpy_matched_pack_parameters() if matched else progpy_pack_parameters()
+    params.pop("resistance_match_factor", None)
     params.setdefault("process_noise", 0.0)
     params.setdefault("measurement_noise", 0.0)
     params.update(kwargs)
@@ -150,8 +195,9 @@ class ProgPyTruth:
 
     kind = "progpy"
 
-    def __init__(self, soc0: float, substeps: int = 2):
-        self.m = progpy_pack_model()
+    def __init__(self, soc0: float, substeps: int = 2, matched: bool = False):
+        self.kind = "progpy_matched" if matched else "progpy"
+        self.m = progpy_pack_model(matched)
         p = self.m.parameters
         self._p = p
         x0 = dict(p["x0"])
@@ -193,7 +239,7 @@ class Scenario:
     name: str
     mission: str
     variant: str
-    truth: str = "gong"                   # gong | progpy
+    truth: str = "gong"                   # gong | progpy_matched | progpy (raw)
     truth_soc0: float = 1.0               # true initial SOC
     assumed_soc0: float = 1.0             # configured initial SOC given to the estimators
     capacity_scale: float = 1.0           # truth ageing (gong only)
@@ -217,8 +263,12 @@ VARIANTS = {
     "resistance_plus30": dict(resistance_scale=1.3, description="all resistances +30 %"),
     "sensor_noise_bias": dict(sensors=Sensors(0.010, 0.1, 0.3),
                               description="10 mV / 0.1 A noise, +0.3 A current bias"),
-    "progpy_truth": dict(truth="progpy",
-                         description="truth = ProgPy BatteryCircuit scaled to 3S 6.6 Ah"),
+    "progpy_matched": dict(truth="progpy_matched",
+                           description="truth = ProgPy BatteryCircuit form, scaled to the "
+                                       "pack's capacity and DC resistance (structure mismatch)"),
+    "progpy_raw": dict(truth="progpy",
+                       description="stress: ProgPy per-cell defaults x 3S, capacity-scaled "
+                                   "(6.7x our DC resistance: a different chemistry)"),
 }
 MISSIONS = ("docile", "dynamic")
 
@@ -230,8 +280,8 @@ def all_scenarios(missions=MISSIONS, variants=None) -> list[Scenario]:
 
 
 def make_truth(scn: Scenario, params: BatteryParams):
-    if scn.truth == "progpy":
-        return ProgPyTruth(scn.truth_soc0)
+    if scn.truth in ("progpy", "progpy_matched"):
+        return ProgPyTruth(scn.truth_soc0, matched=scn.truth == "progpy_matched")
     return GongTruth(aged_params(params, scn.capacity_scale, scn.resistance_scale),
                      scn.truth_soc0)
 
