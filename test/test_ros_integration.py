@@ -76,7 +76,9 @@ def test_message_rates(run):
 
 def test_estimator_converges_from_30_points_off(run):
     truth, end = run["rec"].truth.numpy(), run["rec"].end.numpy()
+    end = end[np.isfinite(end[:, 1])]              # outputs before the first sample are NaN
     err = end[:, 1] - np.interp(end[:, 0], truth[:, 0], truth[:, 1])
+    assert end[0, 0] - T0 <= 5.0, end[0, 0] - T0   # an estimate comes out right away
     assert abs(err[0]) > 0.25                      # really started wrong
     ok = np.abs(err) <= 0.02
     first = np.argmax(ok)
