@@ -22,6 +22,12 @@ Two estimators:
   current). The last step is cut to land on the limit: for the reserve exactly (q_b is
   linear in time within a step), for the cut-off by linear interpolation of V_t.
 
+* :func:`endurance_quasi_steady` -- the fast path used by the estimator: the same answer as
+  :func:`forward_endurance` (tested: within 0.5 % or 5 s, same limit) at a fraction of the
+  cost, and several starting SOCs / powers (estimate and both bounds) from one vectorised
+  evaluation. See its docstring for what is approximated; where the approximation does not
+  hold it falls back to :func:`forward_endurance`.
+
 Range = endurance x ground speed (:func:`range_m`).
 """
 from __future__ import annotations
@@ -29,10 +35,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .battery import BatteryCircuit, PowerLimitError
 
 __all__ = ["EnduranceResult", "paper_endurance_s", "forward_endurance", "forward_endurance_s",
-           "range_m"]
+           "endurance_quasi_steady", "range_m"]
 
 LIMIT_RESERVE = "reserve_soc"
 LIMIT_CUTOFF = "cutoff_voltage"
@@ -47,7 +55,9 @@ class EnduranceResult:
 
     endurance_s: time [s] until ``limit``; limit: one of ``reserve_soc``, ``cutoff_voltage``,
     ``power_limit``, ``horizon``, ``no_load`` (non-positive load: inf); final_soc [-] and
-    final_voltage_v [V] at that time; steps: number of macro steps taken.
+    final_voltage_v [V] at that time; steps: number of macro steps taken (0 for the
+    quasi-steady path); method: ``forward`` (:func:`forward_endurance`) or ``quasi_steady``
+    (:func:`endurance_quasi_steady` without fallback).
     """
 
     endurance_s: float
@@ -55,6 +65,7 @@ class EnduranceResult:
     final_soc: float
     final_voltage_v: float
     steps: int
+    method: str = "forward"
 
 
 def paper_endurance_s(soc: float, capacity_c: float, *, power_w: float | None = None,
@@ -152,6 +163,213 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
         t += dt
         qb, qcp, qcs, i0, v0 = nb, ncp, ncs, i1, v1
     return result(t, LIMIT_HORIZON, qb, v0, n)
+
+
+# ---- quasi-steady fast path -----------------------------------------------------------------
+_QS_S_MIN, _QS_S_MAX, _QS_N = 0.0, 1.2, 481   # SOC grid of the tables, step 0.0025
+_QS_MAX_POWER_FRAC = 0.5   # beyond 4 R_tot P / V_oc^2 = this: fall back (near collapse)
+_QS_MIN_TAUS = 5.0         # endurance shorter than this many RC time constants: fall back
+_QS_MAX_TRANSIENT = 0.05   # RC transient correction larger than this fraction: fall back
+
+
+class _QuasiSteadyTable:
+    """Parameter-only tables on the SOC grid (built once per circuit, see
+    :func:`endurance_quasi_steady`)."""
+
+    def __init__(self, c: BatteryCircuit):
+        s = np.linspace(_QS_S_MIN, _QS_S_MAX, _QS_N)
+        cb = c._cb0 + s * (c._cb1 + s * (c._cb2 + s * c._cb3))
+        with np.errstate(all="ignore"):
+            voc = (s - c._soc_off) * c._cmax / cb
+        ok = (cb > 0.0) & np.isfinite(voc) & (voc > 0.0)
+        # contiguous valid range around the middle of [0, 1]
+        k_mid = int(round(0.5 / (_QS_S_MAX - _QS_S_MIN) * (_QS_N - 1)))
+        lo = hi = k_mid
+        if ok[k_mid]:
+            while lo > 0 and ok[lo - 1]:
+                lo -= 1
+            while hi < _QS_N - 1 and ok[hi + 1]:
+                hi += 1
+            self.s_lo, self.s_hi = float(s[lo]), float(s[hi])
+        else:
+            self.s_lo, self.s_hi = math.inf, -math.inf
+        voc = np.where(ok, voc, 1.0)
+        self.s = s
+        self.h = (_QS_S_MAX - _QS_S_MIN) / (_QS_N - 1)
+        self.voc = voc
+        self.voc2 = voc * voc
+        self.rtot4 = 4.0 * (c._ri + c._rs + c._rcp0 + c._rcp1 * np.exp(c._rcp2 * s))
+        self.ip = voc / c._rp                     # parasitic current [A]
+        self.tau_cp = (c._rcp0 + c._rcp1 * np.exp(c._rcp2 * s)) * \
+            (c._ccp0 + c._ccp1 * np.exp(c._ccp2 * s))
+        self.tau_s = c._tau_s
+
+    def index(self, soc: float) -> int:
+        """Grid node at or below ``soc``."""
+        return min(max(int((soc - _QS_S_MIN) / self.h), 0), _QS_N - 2)
+
+
+def _qs_table(c: BatteryCircuit) -> _QuasiSteadyTable:
+    t = c.__dict__.get("_qs_table")
+    if t is None:   # the circuit's parameters are fixed: cache the tables on it
+        t = c.__dict__["_qs_table"] = _QuasiSteadyTable(c)
+    return t
+
+
+def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc: float = 0.2,
+                           *, v_cutoff_v: float | None = None,
+                           horizon_s: float = 86400.0) -> list[EnduranceResult]:
+    """Endurance at constant power, quasi-steady: the fast path of :func:`forward_endurance`.
+
+    ``states``: sequence of circuit states (qb_c, qcp_c, qcs_c); ``powers``: one power [W]
+    per state (or one float for all). Returns one :class:`EnduranceResult` per state, with
+    the same stopping rules and limits as :func:`forward_endurance`.
+
+    What is approximated. At constant power the RC branches settle within seconds
+    (tau_cp ~ 3.5-6 s, tau_s ~ 25 s) against a discharge of minutes to hours, so the discharge
+    is quasi-steady: both branches carry their steady-state voltage R i_b and the current
+    follows from the SOC alone::
+
+        V_oc(s) I - R_tot(s) I^2 = P,  R_tot = R_i + R_s + R_cp(s),  V_oc = q_b/C_b(s)
+        I(s) = 2P / (V_oc + sqrt(V_oc^2 - 4 R_tot P)),  V_t(s) = P / I(s)
+        t(s0 -> s1) = integral_{s1}^{s0} C_max ds / (I(s) + V_oc(s)/R_p)
+
+    The integral is the cumulative trapezoid on a fixed SOC grid (step 0.0025, tables of
+    V_oc, R_tot built once per circuit), so all states at one power cost one vectorised pass;
+    the end is the reserve SOC or, if V_t(s) falls below the cut-off first, the (linearly
+    interpolated) SOC where V_t(s) = cut-off. The present RC charges enter as a first-order
+    transient correction: their deviation delta from the steady state decays with tau, which
+    changes the drawn charge by (delta_cp tau_cp + delta_cs tau_s) dI/dV_p and the endurance
+    by minus that over the present current. Neglected: the lag of the RC voltages behind
+    their slowly drifting steady state, the parasitic current's dependence on the RC
+    voltages, second-order transient terms.
+
+    Falls back to :func:`forward_endurance` (result ``method: forward``) where that does not
+    hold: power above half the quasi-steady maximum V_oc^2/(4 R_tot) anywhere on the way,
+    endurance shorter than 5 RC time constants, a transient correction above 5 %, the
+    cut-off reached during the initial transient, a SOC outside the tables' valid range,
+    non-finite input.
+    """
+    c = circuit
+    tab = _qs_table(c)
+    v_cut = c.v_cutoff_v if v_cutoff_v is None else float(v_cutoff_v)
+    states = list(states)
+    if isinstance(powers, (int, float)):
+        powers = [float(powers)] * len(states)
+    out: list[EnduranceResult | None] = [None] * len(states)
+    q_res = c._qb_of_soc(reserve_soc)
+    ri, cmax = c._ri, c._cmax
+    rows: dict[float, list[int]] = {}
+    pre = []
+    for n, (x, p) in enumerate(zip(states, powers)):
+        qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
+        p = float(p)
+        pre.append((qb, qcp, qcs))
+        if not (math.isfinite(p) and math.isfinite(qb) and math.isfinite(qcp)
+                and math.isfinite(qcs)):
+            continue                    # fallback below
+        vp = c._vp(qb, qcp, qcs)
+        try:
+            i0 = c.current_for_power_vp(vp, p)
+        except PowerLimitError:
+            out[n] = EnduranceResult(0.0, LIMIT_POWER, c._soc_of_qb(qb), vp, 0, "quasi_steady")
+            continue
+        v0 = vp - i0 * ri
+        if qb <= q_res:
+            out[n] = EnduranceResult(0.0, LIMIT_RESERVE, c._soc_of_qb(qb), v0, 0, "quasi_steady")
+        elif v0 < v_cut:
+            out[n] = EnduranceResult(0.0, LIMIT_CUTOFF, c._soc_of_qb(qb), v0, 0, "quasi_steady")
+        elif p <= 0.0:
+            out[n] = EnduranceResult(math.inf, LIMIT_NO_LOAD, c._soc_of_qb(qb), v0, 0,
+                                     "quasi_steady")
+        else:
+            s0 = c._soc_of_qb(qb)
+            if tab.s_lo <= reserve_soc and s0 <= tab.s_hi:
+                rows.setdefault(p, []).append(n)
+    if rows:
+        k_lo = tab.index(reserve_soc)
+        s_grid = tab.s
+        h = tab.h
+        for p, idx in rows.items():
+            k_hi = tab.index(max(c._soc_of_qb(pre[n][0]) for n in idx)) + 1
+            sl = slice(k_lo, k_hi + 1)
+            voc, voc2 = tab.voc[sl], tab.voc2[sl]
+            disc = voc2 - tab.rtot4[sl] * p
+            if float(np.min(disc - (1.0 - _QS_MAX_POWER_FRAC) * voc2)) < 0.0:
+                continue                # near the power limit: fallback
+            vt = 0.5 * (voc + np.sqrt(disc))
+            f = cmax / (p / vt + tab.ip[sl])          # s per unit SOC
+            cum = np.empty(k_hi - k_lo + 1)
+            cum[0] = 0.0
+            np.cumsum((f[1:] + f[:-1]) * (0.5 * h), out=cum[1:])
+            below = vt < v_cut
+            any_below = bool(below.any())
+            min_t = _QS_MIN_TAUS * max(tab.tau_s, float(np.max(tab.tau_cp[sl])))
+            for n in idx:
+                out[n] = _qs_point(c, tab, p, pre[n], reserve_soc, v_cut, horizon_s, k_lo,
+                                   s_grid, cum, vt, below if any_below else None, min_t)
+    for n, r in enumerate(out):
+        if r is None:
+            out[n] = forward_endurance(c, pre[n], powers[n], reserve_soc, v_cutoff_v=v_cut,
+                                       horizon_s=horizon_s)
+    return out
+
+
+def _lerp(arr, k: int, frac: float) -> float:
+    return float(arr[k] + frac * (arr[k + 1] - arr[k]))
+
+
+def _qs_point(c: BatteryCircuit, tab: _QuasiSteadyTable, p: float, x, reserve_soc: float,
+              v_cut: float, horizon_s: float, k_lo: int, s_grid, cum, vt, below,
+              min_t: float) -> EnduranceResult | None:
+    """One state on a power row of :func:`endurance_quasi_steady` (None: fall back)."""
+    qb, qcp, qcs = x
+    h = tab.h
+    s0 = c._soc_of_qb(qb)
+    k0 = tab.index(s0)
+    f0 = (s0 - s_grid[k0]) / h
+    t0 = _lerp(cum, k0 - k_lo, f0)
+    kr = tab.index(reserve_soc)
+    fr = (reserve_soc - s_grid[kr]) / h
+    s_end, k_end, f_end, limit = reserve_soc, kr, fr, LIMIT_RESERVE
+    if below is not None:
+        j = np.flatnonzero(below[:k0 - k_lo + 2])
+        if j.size:
+            j = int(j[-1])              # last node (relative) with V_t below the cut-off
+            if j >= k0 - k_lo + 1 or (j == k0 - k_lo and _lerp(vt, j, f0) < v_cut):
+                return None             # quasi-steady V_t at s0 already below: transient case
+            fc = (v_cut - vt[j]) / (vt[j + 1] - vt[j])
+            s_c = float(s_grid[k_lo + j] + fc * h)
+            if s_c > reserve_soc:
+                s_end, k_end, f_end, limit = s_c, k_lo + j, float(fc), LIMIT_CUTOFF
+    t_qs = t0 - _lerp(cum, k_end - k_lo, f_end)
+    # transient of the present RC charges (first order)
+    ri = c._ri
+    voc0 = c._ocv_of_soc(s0)
+    rcp0 = c._rcp(s0)
+    ccp0 = c._ccp(s0)
+    d0 = voc0 * voc0 - 4.0 * (ri + c._rs + rcp0) * p
+    if d0 <= 0.0:
+        return None
+    vtq = 0.5 * (voc0 + math.sqrt(d0))
+    iq = p / vtq
+    vpq = vtq + ri * iq
+    dq = ((qcp / ccp0 - rcp0 * iq) * rcp0 * ccp0
+          + (qcs / c._cs - c._rs * iq) * c._tau_s) * iq / (vpq - 2.0 * ri * iq)
+    dt_tr = -dq / (iq + voc0 / c._rp)
+    t_end = t_qs + dt_tr
+    if t_qs < min_t or abs(dt_tr) > _QS_MAX_TRANSIENT * t_qs:
+        return None
+    if t_end >= horizon_s:
+        # SOC where the horizon is reached: cum is increasing in s
+        target = t0 - horizon_s + dt_tr
+        m = int(np.searchsorted(cum, target)) - 1
+        m = min(max(m, 0), len(cum) - 2)
+        fm = (target - cum[m]) / (cum[m + 1] - cum[m])
+        return EnduranceResult(horizon_s, LIMIT_HORIZON, float(s_grid[k_lo + m] + fm * h),
+                               _lerp(vt, m, fm), 0, "quasi_steady")
+    v_end = v_cut if limit == LIMIT_CUTOFF else _lerp(vt, k_end - k_lo, f_end)
+    return EnduranceResult(t_end, limit, s_end, v_end, 0, "quasi_steady")
 
 
 def forward_endurance_s(circuit: BatteryCircuit, x, power_w: float | None = None,
