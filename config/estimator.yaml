@@ -48,6 +48,20 @@ estimator:
   # (min_soc_sigma*C_max)^2 for q_b (and 1e-12 C^2 for the RC charges).
   min_soc_sigma: 1.0e-4                   # [-] floor on the SOC 1-sigma
 
+  # ---- Consistency monitor (model mismatch) ----------------------------------------------
+  # Running mean (time constant nis_window_s) of the voltage NIS = nu^2/S, expected ~1 (about
+  # 0.25 here: measurement_noise_v is conservative against a 5 mV sensor). Above
+  # nis_mismatch_threshold the model does not fit the pack: status DEGRADED "model mismatch",
+  # a floor on the SOC sigma grows by e every mismatch_inflation_tau_s (up to
+  # mismatch_max_soc_sigma) and R is scaled by the mean NIS, so sigma grows instead of a
+  # confident wrong SOC. Cleared below half the threshold; then the floor decays with
+  # mismatch_decay_tau_s. Fixed a priori (checked on docile_nominal only).
+  nis_window_s: 30.0                      # [s]
+  nis_mismatch_threshold: 8.0             # [-]
+  mismatch_inflation_tau_s: 10.0          # [s]
+  mismatch_max_soc_sigma: 0.5             # [-]
+  mismatch_decay_tau_s: 3600.0            # [s] (~ one flight: a pack seen not to fit stays suspect)
+
   # ---- Endurance -----------------------------------------------------------------------
   reserve_soc: 0.2                        # [-] endurance/range are zero at this SOC (paper: 20 %)
   # endurance_bounds(): forward simulations from SOC -/+ k*sigma_SOC give the lower/upper

@@ -84,3 +84,13 @@ estimator_node:
     bounds_k_sigma: 2.0
     # max linearisations per update (1: plain EKF) [-]; allowed [1, 20]
     update_iterations: 5
+    # time constant of the running mean of the NIS [s]; allowed [0.1, 3600] s
+    nis_window_s: 30.0
+    # running-mean NIS above this: the model does not fit (covariance inflated, flagged) [-]; allowed [1, 1e+06]
+    nis_mismatch_threshold: 8.0
+    # e-folding time of the covariance inflation while the model does not fit [s]; allowed [0.1, 1e+06] s
+    mismatch_inflation_tau_s: 10.0
+    # the inflation stops at this SOC sigma [-]; allowed [0, 1]
+    mismatch_max_soc_sigma: 0.5
+    # e-folding time of the SOC-sigma floor's decay once the model fits again [s]; allowed [0.1, 1e+06] s
+    mismatch_decay_tau_s: 3600.0

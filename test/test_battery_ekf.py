@@ -213,7 +213,58 @@ def test_plain_ekf_overshoots_where_iterated_does_not(circ, cfg):
         ekf.initialize(12.0, 0.0)
         x = circ.initial_state(0.90)
         ekf.step(0.0, circ.terminal_voltage_v(x, 0.0), 0.1)
-        assert (abs(ekf.soc - 0.90) > 0.1) is bad
+        raw = circ._soc_of_qb(ekf._xs[0])        # the state (bounded to [-0.1, 1.1])
+        assert (abs(raw - 0.90) > 0.1) is bad
+        assert 0.0 <= ekf.soc <= 1.0              # the published SOC is clipped
+
+
+def _progpy_raw_run(circ, cfg, mission="docile"):
+    from uav_prop_model.battery import BatteryParams
+    from uav_prop_model.bench import scenarios as sc
+
+    scn = [s for s in sc.all_scenarios(missions=(mission,), variants=("progpy_raw",))][0]
+    d = sc.simulate_truth(scn, BatteryParams.from_yaml(), sc.mission_profile(mission))
+    ekf = BatteryEKF(circ, cfg, soc0=1.0)
+    rows = []
+    for k, (i, v) in enumerate(zip(d["current_meas_a"].tolist(), d["voltage_meas_v"].tolist())):
+        ekf.step(i, v, 0.1)
+        rows.append((d["t_s"][k], ekf.soc, ekf.soc_sigma, d["soc_true"][k],
+                     ekf.model_mismatch, ekf.mismatch_soc_sigma))
+    return ekf, np.array(rows, dtype=float)
+
+
+def test_model_mismatch_inflates_sigma_honestly(circ, cfg):
+    """Truth = ProgPy pack with 6.7x our resistance: NIS monitor flags it, SOC stays in
+    [0, 1] and the reported sigma covers the actual error (|err| <= 3 sigma) >= 80 % of the
+    time after 120 s (it was 0 %: SOC -2.5 with sigma 0.001)."""
+    ekf, r = _progpy_raw_run(circ, cfg)
+    t, soc, sig, truth, mism, floor = r.T
+    m = t >= 120.0
+    assert np.all((soc >= 0.0) & (soc <= 1.0))
+    assert mism.any() and ekf.monitor.peak_nis_mean > cfg.nis_mismatch_threshold
+    cover = np.mean(np.abs(soc[m] - truth[m]) <= 3.0 * sig[m])
+    assert cover >= 0.80, cover
+    assert np.median(sig[m]) > 0.1            # "do not know", not a confident number
+    assert floor[m].min() > 0.0
+
+
+def test_no_mismatch_flag_on_the_nominal_pack(circ, cfg):
+    from uav_prop_model.battery import BatteryParams
+    from uav_prop_model.bench import scenarios as sc
+
+    for variant in ("nominal", "soc_plus30", "resistance_plus30", "sensor_noise_bias"):
+        scn = sc.all_scenarios(missions=("docile",), variants=(variant,))[0]
+        d = sc.simulate_truth(scn, BatteryParams.from_yaml(), sc.mission_profile("docile"),
+                              max_duration_s=900.0)
+        ekf = BatteryEKF(circ, cfg, soc0=scn.assumed_soc0)
+        peak = 0.0
+        for k, (i, v) in enumerate(zip(d["current_meas_a"].tolist(),
+                                       d["voltage_meas_v"].tolist())):
+            ekf.step(i, v, 0.1)
+            peak = max(peak, ekf.nis_mean)
+        assert not ekf.monitor.mismatch_samples, variant
+        assert ekf.mismatch_soc_sigma == 0.0
+        assert peak < 0.5 * cfg.nis_mismatch_threshold, (variant, peak)
 
 
 def test_yaml_matches_defaults(cfg):

@@ -56,7 +56,24 @@ update:   nu = V_meas - h(x, I);  S = H P H^T + R,  R = s_V^2 + (R_i s_I)^2
           the second linearisation and equals the plain EKF to ~1e-9 C.
           P <- (I - K H) P (I - K H)^T + K R K^T          (Joseph form, as filterpy)
           P <- (P + P^T)/2, diagonal floored               (keeps P symmetric PD)
-outputs:  SOC = s0 + q_b/C_max,  sigma_SOC = sqrt(P_00)/C_max, NIS = nu^2/S.
+          q_b is bounded to SOC in [-0.1, 1.1] after every update; the published SOC is
+          clipped to [0, 1].
+consistency monitor (:class:`NisMonitor`, model-mismatch detection):
+          nis_mean <- running mean of min(NIS, 4 gate^2) over ``nis_window_s`` (every
+          voltage sample, gated ones included; NIS with the *base* R). Expected ~1 (less if
+          the configured noise is conservative). nis_mean > ``nis_mismatch_threshold``: the
+          model does not fit the pack -> ``model_mismatch`` (cleared below half the
+          threshold), and while it lasts
+            sigma_floor <- max(sigma_floor, sigma_SOC) exp(dt/mismatch_inflation_tau_s),
+                           at most ``mismatch_max_soc_sigma``
+            R <- R nis_mean      (covariance matching: the voltage is worth what it explains)
+          once it fits again the floor decays: sigma_floor <- sigma_floor
+          exp(-dt/mismatch_decay_tau_s). After every predict and update P_qb,qb >=
+          (sigma_floor C_max)^2 (the other entries scaled with it, keeping correlations), so
+          the voltage cannot make the SOC confident while the model is known not to fit:
+          sigma grows honestly instead of a confident wrong SOC (the estimate is then
+          flagged and, above the node's max_valid_soc_std, not valid).
+outputs:  SOC = s0 + q_b/C_max (in [0, 1]),  sigma_SOC = sqrt(P_00)/C_max, NIS = nu^2/S.
 
 Two implementations give the same numbers: :class:`BatteryEKF` (hand-rolled on plain
 floats, the fast path) and :func:`make_filterpy_ekf` / :class:`FilterpyBatteryEKF` built on
@@ -75,7 +92,7 @@ from .battery import BatteryCircuit
 from .config import ConfigError, ParamSpec, config_dir, load_params
 from .endurance import forward_endurance
 
-__all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "FilterpyBatteryEKF",
+__all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "FilterpyBatteryEKF", "NisMonitor",
            "step_and_jacobians", "measurement_jacobian"]
 
 ESTIMATOR_SPECS: dict[str, ParamSpec] = {
@@ -96,6 +113,14 @@ ESTIMATOR_SPECS: dict[str, ParamSpec] = {
     "reserve_soc": ParamSpec("-", 0.0, 0.9, "SOC at which endurance/range are zero"),
     "bounds_k_sigma": ParamSpec("-", 0.0, 10.0, "k of the SOC -/+ k*sigma endurance bounds"),
     "update_iterations": ParamSpec("-", 1, 20, "max linearisations per update (1: plain EKF)"),
+    "nis_window_s": ParamSpec("s", 0.1, 3600.0, "time constant of the running mean of the NIS"),
+    "nis_mismatch_threshold": ParamSpec("-", 1.0, 1e6, "running-mean NIS above this: the "
+                                        "model does not fit (covariance inflated, flagged)"),
+    "mismatch_inflation_tau_s": ParamSpec("s", 0.1, 1e6, "e-folding time of the covariance "
+                                          "inflation while the model does not fit"),
+    "mismatch_max_soc_sigma": ParamSpec("-", 0.0, 1.0, "the inflation stops at this SOC sigma"),
+    "mismatch_decay_tau_s": ParamSpec("s", 0.1, 1e6, "e-folding time of the SOC-sigma floor's "
+                                      "decay once the model fits again"),
 }
 
 
@@ -118,6 +143,11 @@ class EstimatorConfig:
     reserve_soc: float = 0.2
     bounds_k_sigma: float = 2.0
     update_iterations: int = 5
+    nis_window_s: float = 30.0
+    nis_mismatch_threshold: float = 8.0
+    mismatch_inflation_tau_s: float = 10.0
+    mismatch_max_soc_sigma: float = 0.5
+    mismatch_decay_tau_s: float = 3600.0
 
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> "EstimatorConfig":
@@ -195,6 +225,59 @@ def measurement_jacobian(circuit: BatteryCircuit, x) -> np.ndarray:
     return np.array([[h0, h1, h2]])
 
 
+# ---- consistency monitor -----------------------------------------------------------------------
+class NisMonitor:
+    """Running mean of the voltage NIS and the model-mismatch decision (see module docstring).
+
+    ``observe(nis, dt_s)`` per voltage sample; ``nis_mean``, ``mismatch``, ``r_scale`` (factor
+    on R while mismatched) and ``p_growth(dt_s)`` (factor on P for this step, 1 if fitting).
+    """
+
+    def __init__(self, cfg: EstimatorConfig):
+        self.window_s = float(cfg.nis_window_s)
+        self.threshold = float(cfg.nis_mismatch_threshold)
+        self.tau_s = float(cfg.mismatch_inflation_tau_s)
+        self.decay_s = float(cfg.mismatch_decay_tau_s)
+        self.cap = 4.0 * cfg.gate_sigma ** 2
+        self.reset()
+
+    def reset(self) -> None:
+        self.nis_mean = 1.0
+        self.mismatch = False
+        self.mismatch_samples = 0
+        self.peak_nis_mean = 0.0    # largest running mean while mismatched
+        self.sigma_floor = 0.0      # SOC sigma floor from model mismatch [-]
+
+    def observe(self, nis: float, dt_s: float) -> None:
+        if not math.isfinite(nis):
+            return
+        a = min(1.0, max(dt_s, 0.0) / self.window_s) if dt_s > 0.0 else 0.0
+        self.nis_mean += a * (min(nis, self.cap) - self.nis_mean)
+        if self.nis_mean > self.threshold:
+            self.mismatch = True
+        elif self.nis_mean < 0.5 * self.threshold:
+            self.mismatch = False
+        if self.mismatch:
+            self.mismatch_samples += 1
+            self.peak_nis_mean = max(self.peak_nis_mean, self.nis_mean)
+
+    @property
+    def r_scale(self) -> float:
+        return max(1.0, self.nis_mean) if self.mismatch else 1.0
+
+    def advance_floor(self, soc_sigma: float, dt_s: float, cap: float) -> float:
+        """Grow (mismatch) or decay (fit) the SOC sigma floor over dt_s; returns it."""
+        dt = max(dt_s, 0.0)
+        if self.mismatch:
+            self.sigma_floor = min(cap, max(self.sigma_floor, soc_sigma)
+                                   * math.exp(dt / self.tau_s))
+        elif self.sigma_floor > 0.0:
+            self.sigma_floor *= math.exp(-dt / self.decay_s)
+            if self.sigma_floor < 1e-6:
+                self.sigma_floor = 0.0
+        return self.sigma_floor
+
+
 # ---- the fast hand-rolled filter -------------------------------------------------------------
 class BatteryEKF:
     """3-state EKF of the battery charges; SOC with sigma, innovation, NIS, gating.
@@ -228,6 +311,12 @@ class BatteryEKF:
         self._floor_qb = (cfg.min_soc_sigma * c._cmax) ** 2
         self._gate2 = cfg.gate_sigma ** 2
         self._n_iter = int(cfg.update_iterations)
+        self.monitor = NisMonitor(cfg)
+        self._sig_cap = cfg.mismatch_max_soc_sigma
+        self._dt_last = 0.0
+        # the state is bounded to SOC [-0.1, 1.1] (a margin: a filter clipped exactly at a
+        # bound cannot absorb its own overshoot and turns inconsistent); published [0, 1]
+        self._qb_lo, self._qb_hi = c._qb_of_soc(-0.1), c._qb_of_soc(1.1)
 
     # -- initialisation --
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
@@ -292,18 +381,51 @@ class BatteryEKF:
         self._P = tuple(tuple(FP[i][0] * F[j][0] + FP[i][1] * F[j][1] + FP[i][2] * F[j][2]
                               + Q[i][j] for j in range(3)) for i in range(3))
         self._xs = xn
+        self._dt_last = dt_s
+        mon = self.monitor
+        if mon.mismatch or mon.sigma_floor > 0.0:
+            mon.advance_floor(self.soc_sigma, dt_s, self._sig_cap)
+            self._apply_floor()
         if publish:
             self._publish()
+
+    # -- consistency --
+    @property
+    def nis_mean(self) -> float:
+        return self.monitor.nis_mean
+
+    @property
+    def model_mismatch(self) -> bool:
+        return self.monitor.mismatch
+
+    @property
+    def mismatch_soc_sigma(self) -> float:
+        """The SOC sigma floor held because of model mismatch (0 when the model fits)."""
+        return self.monitor.sigma_floor
+
+    def _apply_floor(self) -> None:
+        """P_qb,qb >= (sigma_floor C_max)^2; the q_b row/column scaled with it."""
+        fl = self.monitor.sigma_floor * self.circuit._cmax
+        P = self._P
+        if fl <= 0.0 or P[0][0] >= fl * fl:
+            return
+        g = fl / math.sqrt(max(P[0][0], 1e-30))
+        self._P = ((fl * fl, P[0][1] * g, P[0][2] * g),
+                   (P[1][0] * g, P[1][1], P[1][2]),
+                   (P[2][0] * g, P[2][1], P[2][2]))
 
     def update(self, voltage_v: float, current_a: float, publish: bool = True) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out."""
         P = self._P
-        R = self._r_meas
+        mon = self.monitor
+        R = self._r_meas * mon.r_scale
         nu0, S0, xi, H, hlin = _iterated_linearization(
             self.circuit, self._xs, P, voltage_v, current_a, R, self._n_iter)
         self.innovation_v = nu0
         self.innovation_var_v2 = S0
         self.nis = nu0 * nu0 / S0
+        mon.observe(nu0 * nu0 / (S0 - R + self._r_meas), self._dt_last)
+        self._dt_last = 0.0
         if self.nis > self._gate2:
             self._consecutive_rej += 1
             if self._consecutive_rej <= self.config.max_consecutive_rejections:
@@ -319,7 +441,8 @@ class BatteryEKF:
         nu = voltage_v - hlin
         K = (p0 / S, p1 / S, p2 / S)
         qb, qcp, qcs = self._xs
-        self._xs = (qb + K[0] * nu, qcp + K[1] * nu, qcs + K[2] * nu)
+        qb = min(max(qb + K[0] * nu, self._qb_lo), self._qb_hi)   # SOC in [-0.1, 1.1]
+        self._xs = (qb, qcp + K[1] * nu, qcs + K[2] * nu)
         # Joseph form: A = I - K H;  P = A P A^T + R K K^T
         A = tuple(tuple((1.0 if i == j else 0.0) - K[i] * H[j] for j in range(3))
                   for i in range(3))
@@ -328,6 +451,8 @@ class BatteryEKF:
         Pn = [[AP[i][0] * A[j][0] + AP[i][1] * A[j][1] + AP[i][2] * A[j][2] + R * K[i] * K[j]
                for j in range(3)] for i in range(3)]
         self._P = _symmetrize_floor(Pn, self._floor_qb)
+        if mon.sigma_floor > 0.0:
+            self._apply_floor()
         self.n_updates += 1
         if publish:
             self._publish()
@@ -346,7 +471,8 @@ class BatteryEKF:
     # -- outputs --
     @property
     def soc(self) -> float:
-        return self.circuit._soc_of_qb(self._xs[0])
+        """Published SOC, clipped to [0, 1]."""
+        return min(max(self.circuit._soc_of_qb(self._xs[0]), 0.0), 1.0)
 
     @property
     def soc_sigma(self) -> float:
