@@ -12,8 +12,9 @@
 * the first valid sample initialises the filter: SOC = ``initial_soc`` if given (not NaN),
   else from the voltage (rested pack if |I| < rest_current_threshold_a, else corrected for
   the load; see BatteryEKF.initialize), with ``initial_soc_sigma``.
-* every ``output_period_s`` of sim time: ``EnduranceEstimate`` (forward simulation of the
-  circuit at the present battery power to ``reserve_soc`` or the cut-off voltage, from SOC and
+* every ``output_period_s`` of sim time: ``EnduranceEstimate`` (constant-power discharge of the
+  circuit at the present battery power to ``reserve_soc`` or the cut-off voltage -- the
+  quasi-steady fast path of the forward simulation, ``endurance.endurance_quasi_steady`` -- from SOC and
   SOC -/+ ``bounds_k_sigma`` sigma, then widened by -/+ k x ``capacity_rel_std``
   (the EKF's sigma covers the SOC only; endurance is proportional to the usable capacity,
   which is uncertain by a few % for a real pack); range = endurance x ground speed, else airspeed) and a
@@ -47,7 +48,7 @@ import numpy as np
 from ..battery import BatteryCircuit, BatteryParams
 from ..battery_ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
 from ..config import config_dir
-from ..endurance import forward_endurance, range_m
+from ..endurance import endurance_quasi_steady, range_m
 from ..endurance_power import EndurancePower
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, DiagEntry, InputMonitor,
@@ -529,19 +530,20 @@ class EstimatorProcessor:
             return self._p_meas, self._p_meas, self._p_meas, "measured"
         return NAN, NAN, NAN, ""
 
-    def _bounds(self, p_lo: float, p_hi: float) -> tuple[float, float]:
-        """Lower endurance bound: SOC - k sigma at the high power; upper: SOC + k sigma at the
-        low power (forward simulations as BatteryEKF.endurance_bounds)."""
+    def _endurance_and_bounds(self, power: float, p_lo: float, p_hi: float):
+        """(result at SOC and ``power``, lower bound: SOC - k sigma at the high power, upper
+        bound: SOC + k sigma at the low power) -- as BatteryEKF.endurance_bounds, all three
+        from one quasi-steady evaluation (endurance.endurance_quasi_steady, which falls back
+        to the forward simulation where the approximation does not hold)."""
         c, e = self.circuit, self.ekf
         qb, qcp, qcs = e._xs
         dq = self.cfg.bounds_k_sigma * math.sqrt(max(e._P[0][0], 0.0))
         lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
-        res = self.cfg.reserve_soc
-        lo = forward_endurance(c, (min(max(qb - dq, lo_q), hi_q), qcp, qcs), p_hi,
-                               res).endurance_s
-        hi = forward_endurance(c, (min(max(qb + dq, lo_q), hi_q), qcp, qcs), p_lo,
-                               res).endurance_s
-        return lo, hi
+        res, lo, hi = endurance_quasi_steady(
+            c, ((qb, qcp, qcs), (min(max(qb - dq, lo_q), hi_q), qcp, qcs),
+                (min(max(qb + dq, lo_q), hi_q), qcp, qcs)), (power, p_hi, p_lo),
+            self.cfg.reserve_soc)
+        return res, lo.endurance_s, hi.endurance_s
 
     def _outputs(self, t: float, force: bool = False) -> Outputs:
         out = Outputs(self._estimator_state(t))
@@ -611,8 +613,7 @@ class EstimatorProcessor:
             m.power_draw_w = power
             if math.isfinite(power):
                 try:
-                    res = forward_endurance(self.circuit, e._xs, power, self.cfg.reserve_soc)
-                    lo, hi = self._bounds(p_lo, p_hi)
+                    res, lo, hi = self._endurance_and_bounds(power, p_lo, p_hi)
                     widen = self.cfg.bounds_k_sigma * self.p["capacity_rel_std"]
                     lo, hi = lo * max(0.0, 1.0 - widen), hi * (1.0 + widen)
                     m.endurance_s, m.endurance_lower_s, m.endurance_upper_s = \
