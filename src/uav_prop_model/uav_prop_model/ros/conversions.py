@@ -12,11 +12,13 @@ here starts from a NaN-filled message so a field that is not computed stays NaN.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import BatteryState
-from uav_prop_msgs.msg import BatteryCircuitState, FlightCondition, PropulsionState
+from uav_prop_msgs.msg import (AerodynamicsState, BatteryCircuitState, EscState,
+                              FlightCondition, MotorState, PropellerState, PropulsionState)
 
 from ..aerodynamics import FlightCondition as ModelFlight
 from ..atmosphere import H_MAX_M, H_MIN_M
@@ -29,19 +31,59 @@ MIN_AIRSPEED_MPS = 1.0
 MAX_AIRSPEED_MPS = 150.0
 
 
+_NAN_PLANS: dict[type, tuple] = {}
+
+
+def _nan_plan(cls) -> tuple:
+    """(float fields, (array field, length) pairs, nested message fields) of a message class,
+    computed once per class from its field types (the introspection is the costly part)."""
+    plan = _NAN_PLANS.get(cls)
+    if plan is None:
+        proto = cls()
+        floats, arrays, nested = [], [], []
+        for name, typ in cls.get_fields_and_field_types().items():
+            if typ in _FLOAT_TYPES:
+                floats.append(name)
+            elif typ.startswith(("double[", "float[", "sequence<double", "sequence<float")):
+                arrays.append((name, len(getattr(proto, name))))
+            elif hasattr(getattr(proto, name), "get_fields_and_field_types"):
+                nested.append(name)
+        plan = _NAN_PLANS[cls] = (tuple(floats), tuple(arrays), tuple(nested))
+    return plan
+
+
 def nan_fill(msg):
-    """Set every float field of ``msg`` (recursively) to NaN; return ``msg``."""
-    for name, typ in msg.get_fields_and_field_types().items():
-        if typ in _FLOAT_TYPES:
-            setattr(msg, name, NAN)
-        elif typ.startswith(("double[", "float[", "sequence<double", "sequence<float")):
-            n = len(getattr(msg, name))
-            setattr(msg, name, [NAN] * n)
-        else:
-            val = getattr(msg, name)
-            if hasattr(val, "get_fields_and_field_types"):
-                nan_fill(val)
+    """Set every float field of ``msg`` (recursively, arrays too) to NaN; return ``msg``."""
+    floats, arrays, nested = _nan_plan(type(msg))
+    for name in floats:
+        setattr(msg, name, NAN)
+    for name, n in arrays:
+        setattr(msg, name, [NAN] * n)
+    for name in nested:
+        nan_fill(getattr(msg, name))
     return msg
+
+
+_CHECK_FIELDS = os.environ.get("ROS_PYTHON_CHECK_FIELDS", "") == "1"
+_FIELDS: dict[type, frozenset] = {}
+
+
+def new_message(cls, **fields):
+    """``cls(**fields)`` with EVERY field given, without the generated ``__init__`` building
+    (and then discarding) a default instance of each nested message (PropulsionState: 13 us
+    of 20). Fields are set through the public properties, with the same field checks as the
+    generated constructor (``ROS_PYTHON_CHECK_FIELDS``). A missing or unknown field raises."""
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = _FIELDS[cls] = frozenset(cls.get_fields_and_field_types())
+    if fields.keys() != names:
+        raise TypeError(f"{cls.__name__}: fields missing {sorted(names - fields.keys())}, "
+                        f"unknown {sorted(fields.keys() - names)}")
+    m = cls.__new__(cls)
+    m._check_fields = _CHECK_FIELDS
+    for name, value in fields.items():
+        setattr(m, name, value)
+    return m
 
 
 def stamp_to_s(stamp) -> float:
@@ -135,48 +177,53 @@ def operating_point_to_msg(op, flight_msg: FlightCondition, battery_state=None,
 
     ``battery_state``/``circuit`` fill the circuit sub-message (charges, OCV, SOC) when the
     node integrates its own battery; with a measured battery they are left NaN.
+    Built directly (every field given, :func:`new_message`): same message as NaN-filling a
+    default one and setting the computed fields, at a third of the cost.
     """
-    m = nan_fill(PropulsionState())
-    m.header = flight_msg.header
-    m.flight = flight_msg
-    m.battery_measured = bool(battery_measured)
-    m.valid = False
     if op is None:
+        m = nan_fill(PropulsionState())
+        m.header = flight_msg.header
+        m.flight = flight_msg
+        m.battery_measured = bool(battery_measured)
+        m.valid = False
         return m
     a, p, mo, e = op.aero, op.propeller, op.motor, op.esc
-    m.aero.air_density_kgpm3 = a.density_kgpm3
-    m.aero.flight_path_angle_rad = a.gamma_rad
-    m.aero.cl, m.aero.cd = a.cl, a.cd
-    m.aero.lift_n, m.aero.drag_n = a.lift_n, a.drag_n
-    m.aero.thrust_required_n = a.thrust_required_n
-    m.propeller.rpm = p.rpm
-    m.propeller.advance_ratio = p.advance_ratio
-    m.propeller.ct, m.propeller.cq, m.propeller.cp = p.ct, p.cq, p.cp
-    m.propeller.thrust_n, m.propeller.torque_nm = p.thrust_n, p.torque_nm
-    m.propeller.shaft_power_w = p.shaft_power_w
-    m.propeller.efficiency = p.efficiency
-    m.propeller.saturated = bool(p.saturated)
-    m.propeller.regime = p.regime
-    m.motor.voltage_v, m.motor.current_a = mo.voltage_v, mo.current_a
-    m.motor.power_in_w, m.motor.power_out_w = mo.power_in_w, mo.power_out_w
-    m.motor.efficiency = mo.efficiency
-    m.esc.power_setting, m.esc.efficiency = e.power_setting, e.efficiency
-    m.esc.input_voltage_v = op.battery_voltage_v
-    m.esc.input_current_a = e.input_current_a
-    m.esc.input_power_w = e.input_power_w
-    b = m.battery
-    b.terminal_voltage_v = op.battery_voltage_v
-    b.discharge_current_a = op.battery_current_a
-    b.power_w = op.battery_power_w
+    vb, ib, pb = op.battery_voltage_v, op.battery_current_a, op.battery_power_w
+    aero = AerodynamicsState(
+        air_density_kgpm3=a.density_kgpm3, flight_path_angle_rad=a.gamma_rad, cl=a.cl,
+        cd=a.cd, lift_n=a.lift_n, drag_n=a.drag_n, thrust_required_n=a.thrust_required_n)
+    prop = PropellerState(
+        rpm=p.rpm, advance_ratio=p.advance_ratio, ct=p.ct, cq=p.cq, cp=p.cp,
+        thrust_n=p.thrust_n, torque_nm=p.torque_nm, shaft_power_w=p.shaft_power_w,
+        efficiency=p.efficiency, saturated=bool(p.saturated), regime=p.regime)
+    motor = MotorState(voltage_v=mo.voltage_v, current_a=mo.current_a,
+                       power_in_w=mo.power_in_w, power_out_w=mo.power_out_w,
+                       efficiency=mo.efficiency)
+    esc = EscState(power_setting=e.power_setting, efficiency=e.efficiency,
+                   input_voltage_v=vb, input_current_a=e.input_current_a,
+                   input_power_w=e.input_power_w)
     if battery_state is not None and circuit is not None:
-        fill_circuit_state(b, circuit, battery_state)
-    m.payload_power_w = op.payload_power_w
-    m.overall_efficiency = op.overall_efficiency
-    m.predicted_discharge_current_a = op.battery_current_a
-    m.predicted_battery_power_w = op.battery_power_w
-    m.valid = all(math.isfinite(v) for v in (op.battery_current_a, op.battery_power_w,
-                                             op.battery_voltage_v))
-    return m
+        b = _circuit_state(circuit, battery_state, vb, ib, pb)
+    else:
+        b = BatteryCircuitState(terminal_voltage_v=vb, discharge_current_a=ib, power_w=pb,
+                                soc=NAN, open_circuit_voltage_v=NAN, qb_c=NAN, qcp_c=NAN,
+                                qcs_c=NAN, vcp_v=NAN, vcs_v=NAN)
+    return new_message(
+        PropulsionState, header=flight_msg.header, flight=flight_msg, aero=aero,
+        propeller=prop, motor=motor, esc=esc, battery=b,
+        payload_power_w=op.payload_power_w, overall_efficiency=op.overall_efficiency,
+        predicted_discharge_current_a=ib, predicted_battery_power_w=pb,
+        battery_measured=bool(battery_measured),
+        valid=math.isfinite(ib) and math.isfinite(pb) and math.isfinite(vb), status="")
+
+
+def _circuit_state(circuit, x, vt: float, i: float, p: float) -> BatteryCircuitState:
+    qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
+    soc = circuit.soc(x)
+    return BatteryCircuitState(
+        terminal_voltage_v=vt, discharge_current_a=i, power_w=p, soc=soc,
+        open_circuit_voltage_v=circuit.open_circuit_voltage_v(x), qb_c=qb, qcp_c=qcp,
+        qcs_c=qcs, vcp_v=qcp / circuit._ccp(soc), vcs_v=qcs / circuit.params.c_s_f)
 
 
 def fill_circuit_state(b: BatteryCircuitState, circuit, x) -> BatteryCircuitState:
