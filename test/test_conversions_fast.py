@@ -98,11 +98,51 @@ def test_operating_point_to_msg_equals_reference():
     assert not inv.valid and math.isnan(inv.aero.cl) and math.isnan(inv.battery.soc)
 
 
-def test_new_message_requires_every_field():
+def test_new_message_all_fields_or_nan_filled():
     from uav_prop_msgs.msg import MotorState
-    with pytest.raises(TypeError, match="missing"):
-        cv.new_message(MotorState, voltage_v=1.0)
+    with pytest.raises(TypeError, match="unknown"):
+        cv.new_message(MotorState, voltage=1.0)
+    part = cv.new_message(MotorState, voltage_v=1.0)     # missing fields: NaN
+    assert part.voltage_v == 1.0 and math.isnan(part.current_a)
     m = cv.new_message(MotorState, voltage_v=1.0, current_a=2.0, power_in_w=3.0,
                        power_out_w=4.0, efficiency=0.5)
     assert _same(m, MotorState(voltage_v=1.0, current_a=2.0, power_in_w=3.0, power_out_w=4.0,
                                efficiency=0.5))
+
+
+def test_clearly_pd_never_disagrees_with_eigvalsh():
+    from uav_prop_model.ros.estimator import _clearly_pd, min_eigenvalue
+    rng = np.random.default_rng(3)
+    n_pd = 0
+    for k in range(3000):
+        scale = np.diag([10 ** rng.uniform(-2, 6), 10 ** rng.uniform(-6, 3),
+                         10 ** rng.uniform(-6, 3)])
+        A = rng.normal(size=(3, 3))
+        P = scale @ (A @ A.T + rng.uniform(-1.0, 1.0) * np.eye(3)) @ scale
+        if k % 7 == 0:       # rank-deficient / borderline
+            v = rng.normal(size=3)
+            P = scale @ np.outer(v, v) @ scale + rng.uniform(-1e-12, 1e-12) * np.eye(3)
+        Pt = tuple(tuple(float(x) for x in row) for row in P)
+        if _clearly_pd(Pt):
+            n_pd += 1
+            assert min_eigenvalue(Pt) > 0.0, P
+    assert n_pd > 200
+
+
+def test_estimator_state_message_fields():
+    from uav_prop_model.ros.estimator import EstimatorProcessor
+    from sensor_msgs.msg import BatteryState
+    proc = EstimatorProcessor({"initial_soc": 0.9})
+    m = BatteryState()
+    m.header.stamp.sec = 5
+    m.voltage, m.current = 12.0, -6.0
+    st = proc.on_battery(m, 5.0).estimator_state
+    ref = _nan_fill_reference(EstimatorState())
+    assert st.header.stamp.sec == 5 and st.header.frame_id == "battery"
+    assert st.qb_c == pytest.approx(proc.ekf._xs[0]) and len(st.covariance) == 9
+    assert st.current_source == "measured" and st.updates == proc.ekf.n_updates
+    assert math.isnan(st.predicted_voltage_v)       # first sample: initialisation only
+    assert set(ref.get_fields_and_field_types()) == set(st.get_fields_and_field_types())
+    empty = EstimatorProcessor({})._estimator_state(1.0)   # not initialised: NaN numbers
+    assert all(math.isnan(v) for v in (empty.qb_c, empty.nis, empty.innovation_v))
+    assert all(math.isnan(v) for v in empty.covariance)

@@ -69,18 +69,23 @@ _FIELDS: dict[type, frozenset] = {}
 
 
 def new_message(cls, **fields):
-    """``cls(**fields)`` with EVERY field given, without the generated ``__init__`` building
-    (and then discarding) a default instance of each nested message (PropulsionState: 13 us
-    of 20). Fields are set through the public properties, with the same field checks as the
-    generated constructor (``ROS_PYTHON_CHECK_FIELDS``). A missing or unknown field raises."""
+    """``cls(**fields)`` without the generated ``__init__`` building (and then discarding) a
+    default instance of each nested message (PropulsionState: 13 us of 20). Fields are set
+    through the public properties, with the same field checks as the generated constructor
+    (``ROS_PYTHON_CHECK_FIELDS``). When not every field is given (e.g. a field was added to
+    the .msg), the generic way is taken: a default message, NaN-filled, then ``fields`` set.
+    An unknown field raises."""
     names = _FIELDS.get(cls)
     if names is None:
         names = _FIELDS[cls] = frozenset(cls.get_fields_and_field_types())
-    if fields.keys() != names:
-        raise TypeError(f"{cls.__name__}: fields missing {sorted(names - fields.keys())}, "
-                        f"unknown {sorted(fields.keys() - names)}")
-    m = cls.__new__(cls)
-    m._check_fields = _CHECK_FIELDS
+    if fields.keys() == names:
+        m = cls.__new__(cls)
+        m._check_fields = _CHECK_FIELDS
+    else:
+        unknown = fields.keys() - names
+        if unknown:
+            raise TypeError(f"{cls.__name__}: unknown fields {sorted(unknown)}")
+        m = nan_fill(cls())
     for name, value in fields.items():
         setattr(m, name, value)
     return m

@@ -41,6 +41,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import BatteryState
+from std_msgs.msg import Header
 from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PropulsionState
 
 import numpy as np
@@ -140,6 +141,22 @@ _NODE_ONLY = [k for k in PARAMS if k not in ESTIMATOR_SPECS]
 def min_eigenvalue(P) -> float:
     """Smallest eigenvalue of a symmetric 3x3 matrix [C^2] (numpy eigvalsh)."""
     return float(np.linalg.eigvalsh(np.asarray(P, dtype=float)).min())
+
+
+def _clearly_pd(P) -> bool:
+    """True only if the symmetric 3x3 P (lower triangle, what eigvalsh reads) is certainly
+    positive definite *as eigvalsh sees it*: Sylvester's minors with margins such that
+    lambda_min >= det/tr^2 > 1e-10 tr, far above eigvalsh's rounding (~1e-15 tr) and the
+    minors' own. Otherwise (near-singular, badly scaled) the caller decides with the
+    eigenvalues as before, so the decision is eigvalsh's without its ~20 us per sample."""
+    a, b, c = P[0][0], P[1][1], P[2][2]
+    d, e, f = P[1][0], P[2][0], P[2][1]
+    tr = a + b + c
+    if not (a > 0.0 and b > 0.0 and c > 0.0):
+        return False
+    m2 = a * b - d * d
+    det = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
+    return m2 > 1e-10 * tr * tr and det > 1e-10 * tr * tr * tr
 
 
 @dataclass
@@ -350,12 +367,13 @@ class EstimatorProcessor:
         if not e.initialized:
             return
         why = ""
-        vals = list(e._xs) + [v for row in e._P for v in row]
-        if not all(math.isfinite(v) for v in vals):
-            why = "non-finite state/covariance"
+        P = e._P
+        vals = list(e._xs) + [v for row in P for v in row]
+        if not math.isfinite(sum(vals)) and not all(math.isfinite(v) for v in vals):
+            why = "non-finite state/covariance"    # (a finite sum implies all finite)
         elif not -0.2 <= e.soc <= 1.2:
             why = f"SOC {e.soc:.3f} outside [-0.2, 1.2]"
-        elif min_eigenvalue(e._P) <= 0.0:
+        elif not _clearly_pd(P) and min_eigenvalue(P) <= 0.0:
             why = "covariance not positive definite"
         if why:
             self.nan_guard_hits += 1
@@ -578,26 +596,24 @@ class EstimatorProcessor:
         return status, True, notes
 
     def _estimator_state(self, t: float) -> EstimatorState:
-        m = cv.nan_fill(EstimatorState())
-        m.header.stamp = cv.s_to_stamp(t)
-        m.header.frame_id = self.p["frame_id"]
+        """One per battery sample: built directly (cv.new_message), NaN where not known."""
         e = self.ekf
         if e.initialized:
-            m.qb_c, m.qcp_c, m.qcs_c = (float(v) for v in e._xs)
-            m.covariance = [float(v) for row in e._P for v in row]
-            m.innovation_v = e.innovation_v
-            m.innovation_std_v = math.sqrt(e.innovation_var_v2) if e.innovation_var_v2 > 0 \
-                else NAN
-            m.nis = e.nis
-        m.capacity_ah = self.capacity_ah
-        m.resistance_scale = 1.0
-        m.measured_voltage_v = self._v_meas
-        m.predicted_voltage_v = self._v_pred
-        m.discharge_current_a = self._i_used
-        m.current_source = self._source
-        m.updates = e.n_updates
-        m.rejected = e.n_rejected
-        return m
+            (qb, qcp, qcs), P = e._xs, e._P
+            xs = (float(qb), float(qcp), float(qcs))
+            cov = [float(v) for row in P for v in row]
+            inn, nis = e.innovation_v, e.nis
+            inn_std = math.sqrt(e.innovation_var_v2) if e.innovation_var_v2 > 0 else NAN
+        else:
+            xs, cov, inn, inn_std, nis = (NAN, NAN, NAN), [NAN] * 9, NAN, NAN, NAN
+        return cv.new_message(
+            EstimatorState, header=Header(stamp=cv.s_to_stamp(t), frame_id=self.p["frame_id"]),
+            qb_c=xs[0], qcp_c=xs[1], qcs_c=xs[2], covariance=cov,
+            capacity_ah=self.capacity_ah, resistance_scale=1.0,
+            measured_voltage_v=self._v_meas, predicted_voltage_v=self._v_pred,
+            innovation_v=inn, innovation_std_v=inn_std, nis=nis,
+            discharge_current_a=self._i_used, current_source=self._source,
+            updates=e.n_updates, rejected=e.n_rejected)
 
     def _endurance(self, t: float) -> EnduranceEstimate:
         m = cv.nan_fill(EnduranceEstimate())

@@ -94,6 +94,8 @@ class PropulsionProcessor:
         self._i_last = 0.0
         self._meas: cv.BatteryReading | None = None
         self._meas_t = -math.inf
+        self._meq_vp = math.nan      # cache of _measured_equivalent_state
+        self._meq_x = None
         self._sep: dict[str, tuple[float, float]] = {}
         self.inputs = 0
         self.invalid = 0
@@ -268,11 +270,17 @@ class PropulsionProcessor:
                 and t_s - self._meas_t <= self.p["battery_timeout_s"])
 
     def _measured_equivalent_state(self):
-        """Rested circuit state whose internal voltage equals V_meas + I R_i."""
+        """Rested circuit state whose internal voltage equals V_meas + I R_i.
+
+        The OCV inversion is redone only when V_p changes (a new battery sample arrives at
+        10 Hz, flight conditions at 20 Hz); the cached state is the same array as computed."""
         r = self._meas
         i = r.discharge_current_a if r.current_valid else self._i_last
         vp = r.voltage_v + i * self._ri
-        return self.circuit.initial_state(self.circuit.soc_from_rest_voltage(vp))
+        if vp != self._meq_vp:
+            self._meq_vp = vp
+            self._meq_x = self.circuit.initial_state(self.circuit.soc_from_rest_voltage(vp))
+        return self._meq_x
 
     def _invalid(self, msg: FlightCondition, reason: str) -> PropulsionState:
         self.invalid += 1
