@@ -48,7 +48,19 @@ Checked against central finite differences in ``test/test_battery_ekf_adaptive.p
 
 Filter: as BatteryEKF (Q of the charges from the same config, plus the scale random walks;
 R = s_V^2 + (k_r R_i s_I)^2; Mahalanobis gate with forced accept; Joseph-form update;
-symmetrise and floor P). numpy 5x5 algebra.
+symmetrise and floor P; q_b bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1];
+the same NIS consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`).
+numpy 5x5 algebra.
+
+Capacity learning gate. k_c is observable only from Delta SOC over Delta charge: early in a
+flight (SOC still uncertain, little charge drawn) the voltage fixes SOC = s0 + q_b/(k_c C_max)
+and the filter could reach it by moving q_b *or* k_c, so a wrong initial SOC would be partly
+absorbed into k_c. Until the SOC part of the state has settled (sigma of q_b/(k_c C_max) <
+``capacity_learning_max_soc_sigma``) and then at least ``capacity_learning_min_charge_frac``
+of C_max has been drawn since, k_c is a *consider* state (Schmidt-Kalman): its gain is zero
+but its covariance and correlations are propagated and updated (Joseph form with that gain),
+so its uncertainty stays in sigma_SOC; afterwards k_c is estimated normally (a one-way latch
+per flight; ``capacity_learning`` says which).
 """
 from __future__ import annotations
 
@@ -60,7 +72,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .battery import BatteryCircuit
-from .battery_ekf import EstimatorConfig, _h_row
+from .battery_ekf import EstimatorConfig, NisMonitor, _h_row
 from .config import ParamSpec, validate_params, read_yaml
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
@@ -77,6 +89,11 @@ ADAPTIVE_SPECS: dict[str, ParamSpec] = {
     "capacity_scale_max": ParamSpec("-", 1.0, 5.0, "upper clip of k_c", default=1.5),
     "resistance_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_r", default=0.3),
     "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=10.0),
+    "capacity_learning_max_soc_sigma": ParamSpec(
+        "-", 0.0, 1.0, "k_c is learnt only once the SOC sigma (given k_c) is below this",
+        default=0.02),
+    "capacity_learning_min_charge_frac": ParamSpec(
+        "-", 0.0, 1.0, "... and this fraction of C_max has been drawn since", default=0.1),
 }
 
 
@@ -92,6 +109,8 @@ class AdaptiveConfig:
     capacity_scale_max: float = 1.5
     resistance_scale_min: float = 0.3
     resistance_scale_max: float = 10.0
+    capacity_learning_max_soc_sigma: float = 0.02
+    capacity_learning_min_charge_frac: float = 0.1
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "<adaptive>") -> "AdaptiveConfig":
@@ -189,6 +208,7 @@ class AdaptiveBatteryEKF:
         self.x = np.zeros(5)
         self.P = np.zeros((5, 5))
         self.innovation_v = 0.0
+        self.innovation_var_v2 = 0.0
         self.predicted_voltage_v = math.nan
         self.nis = 0.0
         self.n_updates = self.n_rejected = self.n_forced = 0
@@ -203,6 +223,11 @@ class AdaptiveBatteryEKF:
         self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2, 1e-12, 1e-12, 1e-12, 1e-12])
         self._gate2 = cfg.gate_sigma ** 2
         self._eye = np.eye(5)
+        self.monitor = NisMonitor(cfg)
+        self._sig_cap = cfg.mismatch_max_soc_sigma
+        self._dt_last = 0.0
+        self.capacity_learning = False
+        self._q_settled: float | None = None   # q_b when the SOC had settled [C]
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1."""
@@ -222,6 +247,16 @@ class AdaptiveBatteryEKF:
                           a.initial_capacity_scale_sigma ** 2,
                           a.initial_resistance_scale_sigma ** 2])
         self.initialized = True
+        self.capacity_learning = False
+        self._q_settled = None
+
+    def set_state(self, x, P, capacity_learning: bool = True) -> None:
+        """Set the 5-state x [C, C, C, -, -] and P directly (e.g. resumed from a state file)."""
+        self.x = np.array([float(v) for v in x])
+        self.P = np.array(P, dtype=float)
+        self.capacity_learning = bool(capacity_learning)
+        self._q_settled = None
+        self.initialized = True
 
     def process_noise(self, G, dt_s: float) -> np.ndarray:
         c, cfg = self.circuit, self.config
@@ -235,6 +270,50 @@ class AdaptiveBatteryEKF:
         Q = self.process_noise(G, dt_s)
         self.P = F @ self.P @ F.T + Q
         self.x = xn
+        self._dt_last = dt_s
+        mon = self.monitor
+        if mon.mismatch or mon.sigma_floor > 0.0:
+            mon.advance_floor(self.soc_sigma, dt_s, self._sig_cap)
+            self._apply_floor()
+
+    def _apply_floor(self) -> None:
+        fl = self.monitor.sigma_floor * self.x[3] * self.circuit._cmax
+        if fl <= 0.0 or self.P[0, 0] >= fl * fl:
+            return
+        g = fl / math.sqrt(max(self.P[0, 0], 1e-30))
+        self.P[0, :] *= g
+        self.P[:, 0] *= g
+
+    def _hold_capacity(self) -> None:
+        p33 = self.P[3, 3]
+        self.P[3, :] = 0.0
+        self.P[:, 3] = 0.0
+        self.P[3, 3] = p33
+
+    def _update_learning_gate(self) -> None:
+        if self.capacity_learning:
+            return
+        a = self.adaptive
+        if self._q_settled is None:
+            if self.soc_sigma_given_capacity < a.capacity_learning_max_soc_sigma:
+                self._q_settled = float(self.x[0])
+            return
+        drawn = self._q_settled - float(self.x[0])
+        if drawn >= a.capacity_learning_min_charge_frac * self.circuit._cmax:
+            self.capacity_learning = True
+
+    # -- consistency (as BatteryEKF) --
+    @property
+    def nis_mean(self) -> float:
+        return self.monitor.nis_mean
+
+    @property
+    def model_mismatch(self) -> bool:
+        return self.monitor.mismatch
+
+    @property
+    def mismatch_soc_sigma(self) -> float:
+        return self.monitor.sigma_floor
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         c = self.circuit
@@ -242,10 +321,15 @@ class AdaptiveBatteryEKF:
         self.predicted_voltage_v = h
         nu = voltage_v - h
         PH = self.P @ H
-        R = self._var_v + (self.x[4] * c._ri) ** 2 * self._var_i
+        r_base = self._var_v + (self.x[4] * c._ri) ** 2 * self._var_i
+        mon = self.monitor
+        R = r_base * mon.r_scale
         S = float(H @ PH) + R
         self.innovation_v = nu
+        self.innovation_var_v2 = S
         self.nis = nu * nu / S
+        mon.observe(nu * nu / (S - R + r_base), self._dt_last)
+        self._dt_last = 0.0
         if self.nis > self._gate2:
             self._consecutive_rej += 1
             if self._consecutive_rej <= self.config.max_consecutive_rejections:
@@ -254,17 +338,24 @@ class AdaptiveBatteryEKF:
             self.n_forced += 1
         self._consecutive_rej = 0
         K = PH / S
+        if not self.capacity_learning:
+            K[3] = 0.0          # k_c held until it is observable (gate above)
         self.x = self.x + K * nu
+        kcm = self.x[3] * c._cmax                       # SOC = s0 + q_b/(k_c C_max)
+        self.x[0] = min(max(self.x[0], (-0.1 - c._soc_off) * kcm), (1.1 - c._soc_off) * kcm)
         A = self._eye - np.outer(K, H)
         P = A @ self.P @ A.T + R * np.outer(K, K)
         P = 0.5 * (P + P.T)
         d = np.diag_indices(5)
         P[d] = np.maximum(P[d], self._floor)
         self.P = P
+        if mon.sigma_floor > 0.0:
+            self._apply_floor()
         a = self.adaptive
         self.x[3] = min(max(self.x[3], a.capacity_scale_min), a.capacity_scale_max)
         self.x[4] = min(max(self.x[4], a.resistance_scale_min), a.resistance_scale_max)
         self.n_updates += 1
+        self._update_learning_gate()
         return True
 
     def step(self, current_a: float, voltage_v: float, dt_s: float) -> bool:
@@ -290,7 +381,17 @@ class AdaptiveBatteryEKF:
 
     @property
     def soc(self) -> float:
-        return self.circuit._soc_off + float(self.x[0]) / (float(self.x[3]) * self.circuit._cmax)
+        """Published SOC, clipped to [0, 1]."""
+        s = self.circuit._soc_off + float(self.x[0]) / (float(self.x[3]) * self.circuit._cmax)
+        return min(max(s, 0.0), 1.0)
+
+    @property
+    def soc_sigma_given_capacity(self) -> float:
+        """sigma of q_b/(k_c C_max) conditional on k_c (P_00 - P_03^2/P_33): the SOC part
+        of the uncertainty, used by the capacity-learning gate."""
+        P = self.P
+        v = float(P[0, 0]) - (float(P[0, 3]) ** 2 / float(P[3, 3]) if P[3, 3] > 0 else 0.0)
+        return math.sqrt(max(v, 0.0)) / (float(self.x[3]) * self.circuit._cmax)
 
     @property
     def soc_sigma(self) -> float:
