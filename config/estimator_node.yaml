@@ -18,7 +18,7 @@ estimator_node:
     power_filter_tau_s: 10.0
     # EnduranceEstimate/BatteryState estimate period (sim time) [s]; allowed [0.01, 3600] s (changeable at runtime)
     output_period_s: 0.5
-    # largest EKF predict step (longer gaps are clipped and flagged) [s]; allowed [0.001, 60] s
+    # largest EKF predict step (a longer input gap is predicted in sub-steps with the last current, and flagged) [s]; allowed [0.001, 60] s
     max_dt_s: 1.0
     # PropulsionState older than this is not used [s]; allowed [0.01, 3600] s (changeable at runtime)
     model_timeout_s: 1.0

@@ -4,7 +4,8 @@
 :class:`~uav_prop_model.battery_ekf.BatteryEKF`:
 
 * every measured ``sensor_msgs/BatteryState`` (``battery``) is one EKF step: predict over
-  the time since the previous sample (header stamps; clipped to ``max_dt_s``) with the
+  the time since the previous sample (header stamps; a gap longer than ``max_dt_s`` in
+  sub-steps with the last current held, covariance inflated, see ``_predict_to``) with the
   current, update with the terminal voltage. Current: the measured one when it is finite
   (``current_source: auto|measured``), otherwise the propulsion model's predicted current from
   the latest ``PropulsionState`` (``auto|model``; status DEGRADED "current from model").
@@ -39,7 +40,7 @@ from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Header
 from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PropulsionState
@@ -64,6 +65,8 @@ from .validation import attach_parameter_validation
 
 NODE_NAME = "estimator_node"
 NAN = math.nan
+MAX_GAP_SUBSTEPS = 200       # an input gap is predicted in at most this many sub-steps
+GAP_CURRENT_REL_STD = 0.1    # 1-sigma of the held current during a gap, relative
 
 
 def _ekf_params() -> dict[str, Param]:
@@ -91,8 +94,8 @@ PARAMS: dict[str, Param] = {
                                 0.0, 3600.0),
     "output_period_s": Param(0.5, "EnduranceEstimate/BatteryState estimate period (sim time)",
                              "s", 0.01, 3600.0),
-    "max_dt_s": Param(1.0, "largest EKF predict step (longer gaps are clipped and flagged)",
-                      "s", 0.001, 60.0),
+    "max_dt_s": Param(1.0, "largest EKF predict step (a longer input gap is predicted in "
+                      "sub-steps with the last current, and flagged)", "s", 0.001, 60.0),
     "model_timeout_s": Param(1.0, "PropulsionState older than this is not used", "s",
                              0.01, 3600.0),
     "stale_timeout_s": Param(2.0, "no valid battery sample for this long -> STALE", "s",
@@ -222,6 +225,7 @@ class EstimatorProcessor:
         self._v_meas = NAN
         self._v_pred = NAN
         self._i_used = NAN
+        self._i_hold = NAN                       # current of the last predict step
         self._source = ""
         self._notes: list[str] = []
         self._current_note = ""
@@ -304,7 +308,8 @@ class EstimatorProcessor:
             self._notes.append(f"rejected battery sample: {r.voltage_reason}")
             self._input_bad = True
             if self.ekf.initialized and current is not None and self._t_batt is not None:
-                self.ekf.predict(current, self._dt(t))
+                self._predict_to(t, current)
+                self.ekf._publish()
                 self._t_batt = t
                 self._guard(t)
             return self._outputs(t, force=True)
@@ -322,8 +327,7 @@ class EstimatorProcessor:
         self._v_meas, self._i_used, self._source = r.voltage_v, current, source
         dt = 0.0
         if self.ekf.initialized and self._t_batt is not None:
-            dt = self._dt(t)
-            self.ekf.predict(current, dt, publish=False)
+            dt = self._predict_to(t, current)
             c = self.circuit
             self._v_pred = c.internal_voltage_v(self.ekf._xs) - current * c._ri
             if not self.ekf.update(r.voltage_v, current):
@@ -505,13 +509,36 @@ class EstimatorProcessor:
         else:
             self._p_meas += min(1.0, dt / tau) * (p_now - self._p_meas)
 
-    def _dt(self, t: float) -> float:
-        if self._t_batt is None:
-            return 0.0
+    def _predict_to(self, t: float, current: float) -> float:
+        """Predict the filter from the last sample's stamp to ``t``; returns dt [s].
+
+        dt <= max_dt_s: one step with this sample's current (as every sample). A longer gap
+        (dropped best-effort samples, a sensor pause) is predicted over its whole length, so
+        the charge drawn meanwhile is counted: ceil(dt / max_dt_s) sub-steps (at most
+        MAX_GAP_SUBSTEPS, then longer ones) with the last used current held, the last one
+        with this sample's current; the q_b variance grows by (GAP_CURRENT_REL_STD x
+        |I_hold| x dt)^2 for the unknown current during the gap. A gap longer than
+        stale_timeout_s makes this output not valid (it answers a stale input)."""
+        e = self.ekf
         dt = t - self._t_batt
-        if dt > self.p["max_dt_s"]:
-            self._notes.append(f"gap {dt:.2f} s clipped to {self.p['max_dt_s']:g} s")
-            dt = self.p["max_dt_s"]
+        mx = self.p["max_dt_s"]
+        if dt <= mx:
+            e.predict(current, dt, publish=False)
+            self._i_hold = current
+            return dt
+        i_hold = self._i_hold if math.isfinite(self._i_hold) else current
+        n = min(math.ceil(dt / mx - 1e-9), MAX_GAP_SUBSTEPS)
+        h = dt / n
+        for k in range(n):
+            e.predict(i_hold if k < n - 1 else current, h, publish=False)
+        var = (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
+        P = e._P
+        e._P = ((P[0][0] + var, P[0][1], P[0][2]), P[1], P[2])
+        self._i_hold = current
+        self._notes.append(f"gap {dt:.2f} s predicted in {n} steps with the last current "
+                           f"{i_hold:.2f} A")
+        if dt > self.p["stale_timeout_s"]:
+            self._input_bad = True
         return dt
 
     def _model_fresh(self, t: float) -> bool:
@@ -686,7 +713,7 @@ class EstimatorNode(Node):
         self.pub_end = self.create_publisher(EnduranceEstimate, topics.ENDURANCE, rel)
         self.pub_batt = self.create_publisher(BatteryState, topics.BATTERY_ESTIMATE, rel)
         self.create_subscription(BatteryState, topics.BATTERY, self.on_battery,
-                                 qos_profile_sensor_data)
+                                 topics.sensor_qos())
         self.create_subscription(PropulsionState, topics.PROPULSION_STATE, self.on_propulsion,
                                  rel)
         self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness)

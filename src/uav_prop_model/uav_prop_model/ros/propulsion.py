@@ -30,7 +30,7 @@ from dataclasses import replace
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Float64
 from uav_prop_msgs.msg import FlightCondition, PropulsionState
@@ -300,7 +300,7 @@ class PropulsionNode(Node):
         self.pub = self.create_publisher(PropulsionState, topics.PROPULSION_STATE,
                                          QoSProfile(depth=50,
                                                     reliability=ReliabilityPolicy.RELIABLE))
-        sensor = qos_profile_sensor_data
+        sensor = topics.sensor_qos()
         if params["input_mode"] == "flight_condition":
             self.create_subscription(FlightCondition, topics.FLIGHT_CONDITION,
                                      self.on_flight_condition, sensor)

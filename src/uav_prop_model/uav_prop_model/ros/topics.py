@@ -23,3 +23,17 @@ ALL = {
     "endurance": ENDURANCE, "estimator_state": ESTIMATOR_STATE,
     "battery_estimate": BATTERY_ESTIMATE, "battery_truth": BATTERY_TRUTH, "clock": CLOCK,
 }
+
+
+SENSOR_QOS_DEPTH = 50
+
+
+def sensor_qos(depth: int = SENSOR_QOS_DEPTH):
+    """QoS of the nodes' sensor subscriptions (flight condition, battery): as
+    ``qos_profile_sensor_data`` (best effort, volatile, keep last) but a history of 50
+    instead of 5, so a burst (replay under load, a slow callback) is queued rather than
+    dropped; still matches best-effort and reliable publishers."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)

@@ -1,0 +1,94 @@
+"""Input gaps: the charge drawn while battery samples are missing is still counted."""
+import math
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from sensor_msgs.msg import BatteryState  # noqa: E402
+
+from uav_prop_model.battery import BatteryCircuit, BatteryParams  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorProcessor  # noqa: E402
+
+
+def _samples(duration_s=300.0, current_a=7.0, dt=0.1):
+    c = BatteryCircuit(BatteryParams.from_yaml())
+    x = c.initial_state(0.95)
+    out = []
+    for k in range(int(round(duration_s / dt)) + 1):
+        if k:
+            x = c.step(x, current_a, dt)
+        out.append((k * dt, c.terminal_voltage_v(x, current_a), current_a, c.soc(x)))
+    return out
+
+
+def _msg(t, v, i):
+    m = BatteryState()
+    m.header.stamp.sec = int(t)
+    m.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
+    m.voltage, m.current = float(v), -float(i)
+    return m
+
+
+def _run(samples, drop=lambda t: False):
+    proc = EstimatorProcessor({"initial_soc": 0.95})
+    socs, ends = {}, {}
+    for t, v, i, _ in samples:
+        if drop(t):
+            continue
+        o = proc.on_battery(_msg(t, v, i), t)
+        socs[round(t, 1)] = proc.ekf.soc
+        if o.endurance is not None:
+            ends[round(t, 1)] = o.endurance
+    return proc, socs, ends
+
+
+@pytest.mark.parametrize("gap_s", [20.0, 3.0])
+def test_gap_in_battery_samples_loses_no_charge(gap_s):
+    samples = _samples()
+    truth = {round(t, 1): s for t, _, _, s in samples}
+    _, ref, _ = _run(samples)
+    t0 = 100.0
+    proc, gap, ends = _run(samples, lambda t: t0 < t < t0 + gap_s - 1e-6)
+    t_after = round(t0 + gap_s, 1)
+    # right after the gap and at the end: as the run without the gap (0.3 SOC points)
+    for t in (t_after, 300.0):
+        assert abs(gap[t] - ref[t]) < 0.003, (t, gap[t], ref[t])
+        assert abs(gap[t] - truth[t]) < 0.005
+    # the charge of the gap is in the prediction itself, not recovered later by the voltage
+    assert abs(gap[t_after] - ref[t_after]) < 0.001
+    first = ends[t_after]
+    assert "predicted in" in first.status_text
+    assert first.valid == (gap_s <= proc.p["stale_timeout_s"])
+    assert ends[300.0].valid        # valid again afterwards
+
+
+def test_gap_covariance_inflated_for_the_unknown_current():
+    import copy
+    samples = _samples(60.0)
+    proc = EstimatorProcessor({"initial_soc": 0.95})
+    for t, v, i, _ in samples:
+        proc.on_battery(_msg(t, v, i), t)
+    ekf0 = copy.deepcopy(proc.ekf)
+    for _ in range(300):                       # 30 s of ordinary 0.1 s predict steps
+        ekf0.predict(7.0, 0.1, publish=False)
+    proc._notes = []
+    proc._predict_to(proc._t_batt + 30.0, 7.0)   # one 30 s gap
+    extra = (0.1 * 7.0 * 30.0) ** 2            # GAP_CURRENT_REL_STD x |I| x dt, squared
+    assert proc.ekf._xs[0] == pytest.approx(ekf0._xs[0], abs=1.0)    # same charge drawn
+    assert proc.ekf._P[0][0] >= ekf0._P[0][0] + 0.9 * extra
+    assert proc.covariance_min_eigenvalue() > 0.0
+    assert proc._input_bad and "predicted in 30 steps" in proc._notes[-1]
+
+
+def test_huge_forward_jump_bounded_work():
+    import time
+    samples = _samples(20.0)
+    proc = EstimatorProcessor({"initial_soc": 0.95})
+    for t, v, i, _ in samples:
+        proc.on_battery(_msg(t, v, i), t)
+    t1 = time.perf_counter()
+    o = proc.on_battery(_msg(1e5, samples[-1][1], 7.0), 1e5)   # clock jumped forward 28 h
+    assert time.perf_counter() - t1 < 0.5
+    assert o.endurance is not None and not o.endurance.valid
+    assert proc.covariance_min_eigenvalue() > 0.0 or not proc.ekf.initialized
