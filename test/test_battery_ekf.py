@@ -184,7 +184,11 @@ def test_endurance_bounds(circ, cfg):
     ekf.set_state(x, np.diag([sig_q ** 2, 1.0, 1.0]))
     assert ekf.soc_sigma == pytest.approx(0.02)
     est, lo, hi = ekf.endurance_bounds(100.0)
-    assert est == pytest.approx(forward_endurance(circ, x, 100.0).endurance_s)
+    # quasi-steady fast path: within 0.5 % of the forward simulation (the reference) ...
+    assert est == pytest.approx(forward_endurance(circ, x, 100.0).endurance_s, rel=0.005)
+    # ... which step-control keywords select exactly
+    assert ekf.endurance_bounds(100.0, dsoc_per_step=0.01)[0] == pytest.approx(
+        forward_endurance(circ, x, 100.0).endurance_s)
     assert lo < est < hi
     # k=2, sigma 0.02: +/-0.04 SOC = +/-1056 C at ~8.9 A: ~ +/-119 s
     assert est - lo == pytest.approx(1056.0 / 8.9, rel=0.08)

@@ -90,7 +90,7 @@ import numpy as np
 
 from .battery import BatteryCircuit
 from .config import ConfigError, ParamSpec, config_dir, load_params
-from .endurance import forward_endurance
+from .endurance import endurance_quasi_steady, forward_endurance
 
 __all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "FilterpyBatteryEKF", "NisMonitor",
            "step_and_jacobians", "measurement_jacobian"]
@@ -483,10 +483,15 @@ class BatteryEKF:
                          k_sigma: float | None = None, **kwargs) -> tuple[float, float, float]:
         """(estimate, lower, upper) endurance [s] at constant ``power_w`` [W].
 
-        Forward simulations (:func:`forward_endurance`) from the estimated state and from the
-        state with q_b shifted by -/+ k sigma_qb (SOC -/+ k sigma_SOC, clipped to [0, 1]);
-        the RC charges are kept. k defaults to ``bounds_k_sigma`` (2: ~95 % two-sided for a
-        Gaussian SOC error). Only the SOC uncertainty is reflected, not that of the load.
+        Constant-power discharge from the estimated state and from the state with q_b
+        shifted by -/+ k sigma_qb (SOC -/+ k sigma_SOC, clipped to [0, 1]); the RC charges
+        are kept. All three from one quasi-steady evaluation
+        (:func:`~uav_prop_model.endurance.endurance_quasi_steady`, the fast path of the forward
+        simulation, within 0.5 % or 5 s of it; it falls back to the simulation where its
+        approximation does not hold). Step-control keywords of :func:`forward_endurance`
+        (``dsoc_per_step``, ``dt_min_s``, ``dt_max_s``) select the forward simulation itself.
+        k defaults to ``bounds_k_sigma`` (2: ~95 % two-sided for a Gaussian SOC error). Only
+        the SOC uncertainty is reflected, not that of the load.
         """
         cfg, c = self.config, self.circuit
         res = cfg.reserve_soc if reserve_soc is None else reserve_soc
@@ -494,10 +499,12 @@ class BatteryEKF:
         qb, qcp, qcs = self._xs
         dq = k * math.sqrt(max(self._P[0][0], 0.0))
         lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
-        out = []
-        for q in (qb, qb - dq, qb + dq):
-            q = min(max(q, lo_q), hi_q)
-            out.append(forward_endurance(c, (q, qcp, qcs), power_w, res, **kwargs).endurance_s)
+        states = [(min(max(q, lo_q), hi_q), qcp, qcs) for q in (qb, qb - dq, qb + dq)]
+        if kwargs.keys() <= {"v_cutoff_v", "horizon_s"}:
+            out = [r.endurance_s for r in endurance_quasi_steady(c, states, power_w, res,
+                                                                  **kwargs)]
+        else:
+            out = [forward_endurance(c, x, power_w, res, **kwargs).endurance_s for x in states]
         return out[0], out[1], out[2]
 
 
