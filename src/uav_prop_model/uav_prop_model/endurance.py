@@ -32,6 +32,7 @@ Range = endurance x ground speed (:func:`range_m`).
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -200,9 +201,13 @@ class _QuasiSteadyTable:
         self.voc2 = voc * voc
         self.rtot4 = 4.0 * (c._ri + c._rs + c._rcp0 + c._rcp1 * np.exp(c._rcp2 * s))
         self.ip = voc / c._rp                     # parasitic current [A]
-        self.tau_cp = (c._rcp0 + c._rcp1 * np.exp(c._rcp2 * s)) * \
+        tau_cp = (c._rcp0 + c._rcp1 * np.exp(c._rcp2 * s)) * \
             (c._ccp0 + c._ccp1 * np.exp(c._ccp2 * s))
-        self.tau_s = c._tau_s
+        # suffix maxima (max over nodes k..end): conservative O(1) checks per power row
+        self.tau_max_from = np.maximum.accumulate(
+            np.maximum(np.abs(tau_cp), c._tau_s)[::-1])[::-1].tolist()
+        self.load_max_from = np.maximum.accumulate(
+            np.where(ok, self.rtot4 / self.voc2, 0.0)[::-1])[::-1].tolist()  # 4R/V_oc^2 [1/W]
 
     def index(self, soc: float) -> int:
         """Grid node at or below ``soc``."""
@@ -293,21 +298,19 @@ def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc:
         for p, idx in rows.items():
             k_hi = tab.index(max(c._soc_of_qb(pre[n][0]) for n in idx)) + 1
             sl = slice(k_lo, k_hi + 1)
-            voc, voc2 = tab.voc[sl], tab.voc2[sl]
-            disc = voc2 - tab.rtot4[sl] * p
-            if float(np.min(disc - (1.0 - _QS_MAX_POWER_FRAC) * voc2)) < 0.0:
-                continue                # near the power limit: fallback
-            vt = 0.5 * (voc + np.sqrt(disc))
+            if tab.load_max_from[k_lo] * p > _QS_MAX_POWER_FRAC:
+                continue                # near the power limit (from the reserve up): fallback
+            voc = tab.voc[sl]
+            vt = 0.5 * (voc + np.sqrt(tab.voc2[sl] - tab.rtot4[sl] * p))
             f = cmax / (p / vt + tab.ip[sl])          # s per unit SOC
             cum = np.empty(k_hi - k_lo + 1)
             cum[0] = 0.0
             np.cumsum((f[1:] + f[:-1]) * (0.5 * h), out=cum[1:])
-            below = vt < v_cut
-            any_below = bool(below.any())
-            min_t = _QS_MIN_TAUS * max(tab.tau_s, float(np.max(tab.tau_cp[sl])))
+            below = np.flatnonzero(vt < v_cut).tolist()   # nodes (relative) below the cut-off
+            min_t = _QS_MIN_TAUS * tab.tau_max_from[k_lo]
             for n in idx:
                 out[n] = _qs_point(c, tab, p, pre[n], reserve_soc, v_cut, horizon_s, k_lo,
-                                   s_grid, cum, vt, below if any_below else None, min_t)
+                                   s_grid, cum, vt, below, min_t)
     for n, r in enumerate(out):
         if r is None:
             out[n] = forward_endurance(c, pre[n], powers[n], reserve_soc, v_cutoff_v=v_cut,
@@ -332,10 +335,10 @@ def _qs_point(c: BatteryCircuit, tab: _QuasiSteadyTable, p: float, x, reserve_so
     kr = tab.index(reserve_soc)
     fr = (reserve_soc - s_grid[kr]) / h
     s_end, k_end, f_end, limit = reserve_soc, kr, fr, LIMIT_RESERVE
-    if below is not None:
-        j = np.flatnonzero(below[:k0 - k_lo + 2])
-        if j.size:
-            j = int(j[-1])              # last node (relative) with V_t below the cut-off
+    if below:
+        j = bisect.bisect_right(below, k0 - k_lo + 1)
+        if j:
+            j = below[j - 1]            # last node (relative, <= s0's + 1) below the cut-off
             if j >= k0 - k_lo + 1 or (j == k0 - k_lo and _lerp(vt, j, f0) < v_cut):
                 return None             # quasi-steady V_t at s0 already below: transient case
             fc = (v_cut - vt[j]) / (vt[j + 1] - vt[j])
