@@ -41,8 +41,16 @@ LEVEL_OK, LEVEL_WARN, LEVEL_ERROR, LEVEL_STALE = 0, 1, 2, 3
 
 def finite(*vals) -> bool:
     """True if every value is a finite int/float (bools excluded)."""
-    return all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-               for v in vals)
+    for v in vals:   # (a plain loop: this runs several times per message)
+        if v.__class__ is float:
+            if not _isfinite(v):
+                return False
+        elif not (isinstance(v, (int, float)) and not isinstance(v, bool) and _isfinite(v)):
+            return False
+    return True
+
+
+_isfinite = math.isfinite
 
 
 # ----------------------------------------------------------------------------- stamps

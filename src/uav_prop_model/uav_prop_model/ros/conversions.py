@@ -111,7 +111,14 @@ def header_time_s(msg, fallback_s: float) -> float:
 
 
 def finite(*vals: float) -> bool:
-    return all(isinstance(v, (int, float)) and math.isfinite(v) for v in vals)
+    """True if every value is a finite int/float (a plain loop: runs per message)."""
+    for v in vals:
+        if v.__class__ is float:
+            if not math.isfinite(v):
+                return False
+        elif not (isinstance(v, (int, float)) and math.isfinite(v)):
+            return False
+    return True
 
 
 # ----------------------------------------------------------------------------- flight
