@@ -33,7 +33,7 @@ STATES = [
 @pytest.mark.parametrize("soc,qcp,qcs,kc,kr,cur,dt", STATES)
 def test_jacobians_match_finite_differences(circuit, soc, qcp, qcs, kc, kr, cur, dt):
     c = circuit
-    x = np.array([c._qb_of_soc(soc) * kc, qcp, qcs, kc, kr])
+    x = np.array([c._qb_of_soc(soc), qcp, qcs, kc, kr])   # u = q_b / k_c
     xn, F, G = adaptive_step_and_jacobians(c, x, cur, dt)
     h, H = adaptive_measurement(c, x, cur)
     steps = np.array([1.0, 1e-2, 1e-2, 1e-6, 1e-6])
@@ -69,9 +69,10 @@ def test_model_at_unit_scales_equals_base_circuit(circuit):
 def test_scaled_model_equals_aged_circuit(circuit):
     aged = BatteryCircuit(_aged(BatteryParams(), 0.9, 1.3))
     x3 = aged.initial_state(0.7) + np.array([0.0, 20.0, 90.0])
-    xa = np.array([*x3, 0.9, 1.3])
+    xa = np.array([x3[0] / 0.9, x3[1], x3[2], 0.9, 1.3])     # u = q_b / k_c
     xn, _, _ = adaptive_step_and_jacobians(circuit, xa, 9.0, 0.1)
-    assert np.allclose(xn[:3], aged.step(x3, 9.0, 0.1), rtol=1e-12, atol=1e-9)
+    xn_aged = np.array([xn[0] * 0.9, xn[1], xn[2]])
+    assert np.allclose(xn_aged, aged.step(x3, 9.0, 0.1), rtol=1e-12, atol=1e-9)
     h, _ = adaptive_measurement(circuit, xa, 9.0)
     assert h == pytest.approx(aged.terminal_voltage_v(x3, 9.0), abs=1e-9)
 

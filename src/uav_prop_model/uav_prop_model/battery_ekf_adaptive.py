@@ -7,15 +7,18 @@ circuit (:mod:`uav_prop_model.battery`) and the same base tuning
 
 State (5)::
 
-    x = [q_b, q_cp, q_cs, k_c, k_r]
-        q_b, q_cp, q_cs  charges on Cb, Ccp, Cs [C]   (as BatteryEKF)
-        k_c              usable-capacity scale [-]   (1 = the configured pack)
-        k_r              resistance scale [-]         (1 = the configured pack)
+    x = [u, q_cp, q_cs, k_c, k_r]
+        u          charge on Cb of the *unaged-equivalent* pack [C]: u = q_b / k_c, so
+                   SOC = s0 + u/C_max exactly as BatteryEKF's q_b
+        q_cp, q_cs charges on Ccp, Cs [C]                 (as BatteryEKF)
+        k_c        usable-capacity scale [-]   (1 = the configured pack)
+        k_r        resistance scale [-]         (1 = the configured pack)
 
 Ageing model (the parameters of the circuit as functions of the scales):
 
 * capacity fade k_c: q_max, C_max and the storage capacitance C_b(SOC) all x k_c, so the
-  open-circuit voltage as a function of SOC is unchanged and SOC = s0 + q_b/(k_c C_max);
+  open-circuit voltage as a function of SOC is unchanged and the real charge on Cb is
+  q_b = k_c u (``charge_state``);
 * resistance growth k_r: R_i, R_s and R_cp(SOC) all x k_r (C_cp, C_s unchanged, so the
   time constants grow with k_r); R_p (self-discharge) unchanged.
 
@@ -23,44 +26,46 @@ Both scales are random walks (``process_noise_capacity_scale_per_sqrt_s``,
 ``process_noise_resistance_scale_per_sqrt_s``) and are clipped to configured bounds after
 every update.
 
-Model equations (u = q_b / k_c is the charge of the *unaged-equivalent* pack)::
+Why u and not q_b. The voltage depends on SOC, i.e. on u, not on k_c: dh/dk_c = 0. k_c enters
+only the dynamics (u+ = u - i_b dt / k_c), so it is learnt only from what it physically
+explains -- SOC change per coulomb drawn -- through the u-k_c correlation that the drawn charge
+builds up. With q_b as the state (earlier versions) the voltage fixes q_b / k_c, so a wrong
+initial SOC, corrected by the first voltages, leaked partly into k_c; gating k_c as a
+Schmidt "consider" state until the SOC settled stopped that leak but kept k_c's full prior
+sigma (0.1) in every coulomb counted (sigma_SOC grows 0.1 x Delta SOC), so the filter
+discounted coulomb counting, leaned on the voltage, traded SOC against k_r (k_r 0.57-1.07
+on the nominal pack) and lost 10x in nominal SOC RMSE. In u the prior "SOC independent of
+capacity" is the diagonal P, and no gate is needed.
+
+Model equations::
 
     s = s0 + u/C_max;  V_p = u/C_b(s) - q_cp/C_cp(s) - q_cs/C_s          (= base V_p(u, ...))
     h = V_p - I k_r R_i
     i_b = I + V_p/R_p,  s_m = s - i_b dt/(2 k_c C_max)
     tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_r R_s C_s
-    q_b+ = q_b - i_b dt;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
+    u+ = u - i_b dt/k_c;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
     k_c+ = k_c;  k_r+ = k_r
 
 Jacobians. With H0(u), H1, H2 the base measurement row of ``battery_ekf`` evaluated at u
 (dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
 
-    dV_p/dq_b = H0/k_c,  dV_p/dk_c = -H0 u/k_c,  dh/dk_r = -I R_i
-    g = di_b/dx = dV_p/dx / R_p
-    ds_m/dq_b  = (1 - dt g_qb/2)/(k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
-    ds_m/dk_c  = -u/(k_c C_max) - dt g_kc/(2 k_c C_max) + dt i_b/(2 k_c^2 C_max)
-    dtau_p/dx  = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m)
+    H = (H0, H1, H2, 0, -I R_i)
+    g = di_b/dx = (H0, H1, H2, 0, 0) / R_p
+    du+/dx    = e_0 - dt g / k_c + e_3 i_b dt / k_c^2
+    ds_m/du   = 1/C_max - dt g_u/(2 k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
+    ds_m/dk_c = dt i_b/(2 k_c^2 C_max)
+    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m)
     D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (same for s)
     dq_cp+/dx = a_p e_1 + b_p g + D_p dtau_p/dx,   dq_cs+/dx = a_s e_2 + b_s g + D_s dtau_s/dx
-    G = df/dI = (-dt, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0)
+    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0)
 
 Checked against central finite differences in ``test/test_battery_ekf_adaptive.py``.
 
 Filter: as BatteryEKF (Q of the charges from the same config, plus the scale random walks;
-R = s_V^2 + (k_r R_i s_I)^2; Mahalanobis gate with forced accept; Joseph-form update;
-symmetrise and floor P; q_b bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1];
-the same NIS consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`).
-numpy 5x5 algebra.
-
-Capacity learning gate. k_c is observable only from Delta SOC over Delta charge: early in a
-flight (SOC still uncertain, little charge drawn) the voltage fixes SOC = s0 + q_b/(k_c C_max)
-and the filter could reach it by moving q_b *or* k_c, so a wrong initial SOC would be partly
-absorbed into k_c. Until the SOC part of the state has settled (sigma of q_b/(k_c C_max) <
-``capacity_learning_max_soc_sigma``) and then at least ``capacity_learning_min_charge_frac``
-of C_max has been drawn since, k_c is a *consider* state (Schmidt-Kalman): its gain is zero
-but its covariance and correlations are propagated and updated (Joseph form with that gain),
-so its uncertainty stays in sigma_SOC; afterwards k_c is estimated normally (a one-way latch
-per flight; ``capacity_learning`` says which).
+R = s_V^2 + (k_r R_i s_I)^2; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
+update with ``update_iterations`` linearisations, Joseph form at the last one; symmetrise
+and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
+consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). numpy 5x5 algebra.
 """
 from __future__ import annotations
 
@@ -89,11 +94,6 @@ ADAPTIVE_SPECS: dict[str, ParamSpec] = {
     "capacity_scale_max": ParamSpec("-", 1.0, 5.0, "upper clip of k_c", default=1.5),
     "resistance_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_r", default=0.3),
     "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=10.0),
-    "capacity_learning_max_soc_sigma": ParamSpec(
-        "-", 0.0, 1.0, "k_c is learnt only once the SOC sigma (given k_c) is below this",
-        default=0.02),
-    "capacity_learning_min_charge_frac": ParamSpec(
-        "-", 0.0, 1.0, "... and this fraction of C_max has been drawn since", default=0.1),
 }
 
 
@@ -109,8 +109,6 @@ class AdaptiveConfig:
     capacity_scale_max: float = 1.5
     resistance_scale_min: float = 0.3
     resistance_scale_max: float = 10.0
-    capacity_learning_max_soc_sigma: float = 0.02
-    capacity_learning_min_charge_frac: float = 0.1
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "<adaptive>") -> "AdaptiveConfig":
@@ -131,11 +129,10 @@ class AdaptiveConfig:
 # ---- model with Jacobians --------------------------------------------------------------------
 def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
     """(h, H): predicted terminal voltage [V] and dh/dx (5,) for the augmented state."""
-    qb, qcp, qcs, kc, kr = (float(v) for v in x)
-    u = qb / kc
+    u, qcp, qcs, kc, kr = (float(v) for v in x)
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
     h = vp - current_a * kr * c._ri
-    return h, np.array([h0 / kc, h1, h2, -h0 * u / kc, -current_a * c._ri])
+    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri])
 
 
 def _tau_p_and_slope(c: BatteryCircuit, s: float):
@@ -148,20 +145,19 @@ def _tau_p_and_slope(c: BatteryCircuit, s: float):
 
 def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
     """(x_next (5,), F (5x5), G (5,)) of one exponential step; see the module docstring."""
-    qb, qcp, qcs, kc, kr = (float(v) for v in x)
+    u, qcp, qcs, kc, kr = (float(v) for v in x)
     cur, dt = float(current_a), float(dt_s)
     cmax = c._cmax
-    u = qb / kc
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
-    dvp = np.array([h0 / kc, h1, h2, -h0 * u / kc, 0.0])
+    dvp = np.array([h0, h1, h2, 0.0, 0.0])
     irp = 1.0 / c._rp
     g = dvp * irp
     ib = cur + vp * irp
     kcm = kc * cmax
     sm = c._soc_off + u / cmax - 0.5 * ib * dt / kcm
     dsm = -0.5 * dt * g / kcm
-    dsm[0] += 1.0 / kcm
-    dsm[3] += -u / kcm + 0.5 * dt * ib / (kc * kcm)
+    dsm[0] += 1.0 / cmax
+    dsm[3] += 0.5 * dt * ib / (kc * kcm)
     t_p, dt_p = _tau_p_and_slope(c, sm)
     taup = kr * t_p
     ap = math.exp(-dt / taup)
@@ -174,10 +170,11 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
     dtaup = kr * dt_p * dsm
     dtaup[4] = t_p
-    xn = np.array([qb - ib * dt, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr])
+    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr])
     F = np.zeros((5, 5))
-    F[0] = -dt * g
+    F[0] = -dt * g / kc
     F[0, 0] += 1.0
+    F[0, 3] += ib * dt / (kc * kc)
     F[1] = bp * g + d_p * dtaup
     F[1, 1] += ap
     F[2] = bs * g
@@ -185,7 +182,7 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     F[2, 4] += d_s * t_s
     F[3, 3] = 1.0
     F[4, 4] = 1.0
-    G = np.array([-dt, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0])
+    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0])
     return xn, F, G
 
 
@@ -195,7 +192,8 @@ class AdaptiveBatteryEKF:
     Interface as :class:`~uav_prop_model.battery_ekf.BatteryEKF`: ``step(current_a,
     voltage_v, dt_s)`` (the first call initialises), ``soc``, ``soc_sigma``, plus
     ``capacity_scale``, ``resistance_scale``, ``usable_capacity_c``, ``predicted_voltage_v``
-    (one-step-ahead prediction of the last update) and ``innovation_v``.
+    (one-step-ahead prediction of the last update), ``innovation_v`` and the NIS monitor
+    (``nis_mean``, ``model_mismatch``).
     """
 
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
@@ -226,11 +224,13 @@ class AdaptiveBatteryEKF:
         self.monitor = NisMonitor(cfg)
         self._sig_cap = cfg.mismatch_max_soc_sigma
         self._dt_last = 0.0
-        self.capacity_learning = False
-        self._q_settled: float | None = None   # q_b when the SOC had settled [C]
+        self._n_iter = max(1, int(cfg.update_iterations))
+        # u bounded to SOC [-0.1, 1.1] (as BatteryEKF's q_b); published SOC clipped to [0, 1]
+        self._u_lo, self._u_hi = c._qb_of_soc(-0.1), c._qb_of_soc(1.1)
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
-        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1."""
+        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1;
+        P diagonal: the prior SOC is independent of the prior capacity and resistance."""
         c, cfg, a = self.circuit, self.config, self.adaptive
         soc = self._soc0 if soc is None else soc
         rested = abs(current_a) < cfg.rest_current_threshold_a
@@ -247,15 +247,12 @@ class AdaptiveBatteryEKF:
                           a.initial_capacity_scale_sigma ** 2,
                           a.initial_resistance_scale_sigma ** 2])
         self.initialized = True
-        self.capacity_learning = False
-        self._q_settled = None
 
-    def set_state(self, x, P, capacity_learning: bool = True) -> None:
-        """Set the 5-state x [C, C, C, -, -] and P directly (e.g. resumed from a state file)."""
+    def set_state(self, x, P) -> None:
+        """Set the 5-state x = [u, q_cp, q_cs, k_c, k_r] ([C, C, C, -, -]) and P directly
+        (e.g. resumed from a state file)."""
         self.x = np.array([float(v) for v in x])
         self.P = np.array(P, dtype=float)
-        self.capacity_learning = bool(capacity_learning)
-        self._q_settled = None
         self.initialized = True
 
     def process_noise(self, G, dt_s: float) -> np.ndarray:
@@ -277,30 +274,13 @@ class AdaptiveBatteryEKF:
             self._apply_floor()
 
     def _apply_floor(self) -> None:
-        fl = self.monitor.sigma_floor * self.x[3] * self.circuit._cmax
+        """P_uu >= (sigma_floor C_max)^2; the u row/column scaled with it (as BatteryEKF)."""
+        fl = self.monitor.sigma_floor * self.circuit._cmax
         if fl <= 0.0 or self.P[0, 0] >= fl * fl:
             return
         g = fl / math.sqrt(max(self.P[0, 0], 1e-30))
         self.P[0, :] *= g
         self.P[:, 0] *= g
-
-    def _hold_capacity(self) -> None:
-        p33 = self.P[3, 3]
-        self.P[3, :] = 0.0
-        self.P[:, 3] = 0.0
-        self.P[3, 3] = p33
-
-    def _update_learning_gate(self) -> None:
-        if self.capacity_learning:
-            return
-        a = self.adaptive
-        if self._q_settled is None:
-            if self.soc_sigma_given_capacity < a.capacity_learning_max_soc_sigma:
-                self._q_settled = float(self.x[0])
-            return
-        drawn = self._q_settled - float(self.x[0])
-        if drawn >= a.capacity_learning_min_charge_frac * self.circuit._cmax:
-            self.capacity_learning = True
 
     # -- consistency (as BatteryEKF) --
     @property
@@ -317,11 +297,12 @@ class AdaptiveBatteryEKF:
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         c = self.circuit
-        h, H = adaptive_measurement(c, self.x, current_a)
+        x0, P0 = self.x, self.P
+        h, H = adaptive_measurement(c, x0, current_a)
         self.predicted_voltage_v = h
         nu = voltage_v - h
-        PH = self.P @ H
-        r_base = self._var_v + (self.x[4] * c._ri) ** 2 * self._var_i
+        PH = P0 @ H
+        r_base = self._var_v + (x0[4] * c._ri) ** 2 * self._var_i
         mon = self.monitor
         R = r_base * mon.r_scale
         S = float(H @ PH) + R
@@ -337,14 +318,27 @@ class AdaptiveBatteryEKF:
                 return False
             self.n_forced += 1
         self._consecutive_rej = 0
+        # iterated (Gauss-Newton) update as BatteryEKF (update_iterations): re-linearise at
+        # x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); the OCV curve bends enough that a
+        # plain update overshoots a 30-point SOC error and turns overconfident
         K = PH / S
-        if not self.capacity_learning:
-            K[3] = 0.0          # k_c held until it is observable (gate above)
-        self.x = self.x + K * nu
-        kcm = self.x[3] * c._cmax                       # SOC = s0 + q_b/(k_c C_max)
-        self.x[0] = min(max(self.x[0], (-0.1 - c._soc_off) * kcm), (1.1 - c._soc_off) * kcm)
+        xi = x0 + K * nu
+        tol = 1e-9 * c._cmax
+        for _ in range(self._n_iter - 1):
+            hi, Hi = adaptive_measurement(c, xi, current_a)
+            PHi = P0 @ Hi
+            Si = float(Hi @ PHi) + R
+            Ki = PHi / Si
+            xn = x0 + Ki * (voltage_v - hi - float(Hi @ (x0 - xi)))
+            H, K = Hi, Ki
+            done = abs(xn[0] - xi[0]) < tol
+            xi = xn
+            if done:
+                break
+        self.x = xi
+        self.x[0] = min(max(self.x[0], self._u_lo), self._u_hi)
         A = self._eye - np.outer(K, H)
-        P = A @ self.P @ A.T + R * np.outer(K, K)
+        P = A @ P0 @ A.T + R * np.outer(K, K)
         P = 0.5 * (P + P.T)
         d = np.diag_indices(5)
         P[d] = np.maximum(P[d], self._floor)
@@ -355,7 +349,6 @@ class AdaptiveBatteryEKF:
         self.x[3] = min(max(self.x[3], a.capacity_scale_min), a.capacity_scale_max)
         self.x[4] = min(max(self.x[4], a.resistance_scale_min), a.resistance_scale_max)
         self.n_updates += 1
-        self._update_learning_gate()
         return True
 
     def step(self, current_a: float, voltage_v: float, dt_s: float) -> bool:
@@ -380,26 +373,20 @@ class AdaptiveBatteryEKF:
         return float(self.x[3]) * self.circuit._cmax
 
     @property
-    def soc(self) -> float:
-        """Published SOC, clipped to [0, 1]."""
-        s = self.circuit._soc_off + float(self.x[0]) / (float(self.x[3]) * self.circuit._cmax)
-        return min(max(s, 0.0), 1.0)
+    def charge_state(self) -> tuple[float, float, float]:
+        """(q_b, q_cp, q_cs) [C] of the aged pack (q_b = k_c u): the state of
+        ``BatteryCircuit(scenarios.aged_params(params, k_c, k_r))``."""
+        return (float(self.x[0] * self.x[3]), float(self.x[1]), float(self.x[2]))
 
     @property
-    def soc_sigma_given_capacity(self) -> float:
-        """sigma of q_b/(k_c C_max) conditional on k_c (P_00 - P_03^2/P_33): the SOC part
-        of the uncertainty, used by the capacity-learning gate."""
-        P = self.P
-        v = float(P[0, 0]) - (float(P[0, 3]) ** 2 / float(P[3, 3]) if P[3, 3] > 0 else 0.0)
-        return math.sqrt(max(v, 0.0)) / (float(self.x[3]) * self.circuit._cmax)
+    def soc(self) -> float:
+        """Published SOC = s0 + u/C_max, clipped to [0, 1]."""
+        return min(max(self.circuit._soc_of_qb(float(self.x[0])), 0.0), 1.0)
 
     @property
     def soc_sigma(self) -> float:
-        """Linearised sigma of SOC = s0 + q_b/(k_c C_max) from the (q_b, k_c) block of P."""
-        cm, qb, kc = self.circuit._cmax, float(self.x[0]), float(self.x[3])
-        j = np.array([1.0 / (kc * cm), -qb / (kc * kc * cm)])
-        blk = self.P[np.ix_((0, 3), (0, 3))]
-        return math.sqrt(max(float(j @ blk @ j), 0.0))
+        """sigma_SOC = sqrt(P_uu) / C_max."""
+        return math.sqrt(max(float(self.P[0, 0]), 0.0)) / self.circuit._cmax
 
     def terminal_voltage_v(self, current_a: float) -> float:
         return adaptive_measurement(self.circuit, self.x, current_a)[0]

@@ -137,9 +137,8 @@ class AdaptiveEKF(_Base):
         if getattr(self, "_aged_key", None) != key:
             self._aged = BatteryCircuit(aged_params(self.c.params, key[0], key[1]))
             self._aged_key = key
-        x = self.f.x
-        # the aged circuit's q_b is the pack's real charge, as the filter's q_b
-        return forward_endurance_s(self._aged, (x[0], x[1], x[2]), power_w, reserve_soc)
+        # the aged circuit's state is the pack's real charges (q_b = k_c u)
+        return forward_endurance_s(self._aged, self.f.charge_state, power_w, reserve_soc)
 
 
 class OpenLoop(_Base):
