@@ -28,7 +28,7 @@ def results():
 def test_nominal_accuracy(results):
     r = results["nominal"]
     assert r["soc_rmse"] <= 0.003, r["soc_rmse"]
-    assert r["endurance_err_median"] <= 0.01, r
+    assert r["endurance_err_median_common_load"] <= 0.01, r
     assert abs(r["capacity_scale_final"] - 1.0) <= 0.03
 
 

@@ -68,7 +68,7 @@ def test_px4_voltage_soc_at_rest_and_fusion_with_counting():
         x = C.step(x, 10.0, 0.1)
         px.step(10.0, C.terminal_voltage_v(x, 10.0), 0.1)
     assert px.soc == pytest.approx(C.soc(x), abs=0.01)
-    t_rem = px.native_remaining_s(0.2, 0.0, 10.0)
+    t_rem = px.operator_remaining_s(0.2, 0.0, 10.0)
     assert t_rem == pytest.approx((px.soc - 0.2) * C._cmax / px.f.i_avg, rel=1e-9)
 
 

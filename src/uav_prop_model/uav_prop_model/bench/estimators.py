@@ -9,7 +9,15 @@ scenario's configured initial SOC. Each has
   (NaN when the estimator has no voltage model, or no update at this sample);
 * ``soc`` [-], ``capacity_c`` [C] (usable capacity it believes in), ``updates`` (count of
   filter updates: 10 Hz except the ProgPy UKF at ``ukf_rate_hz``);
-* ``native_remaining_s(reserve_soc, power_w)``: its own time-remaining method.
+* ``operator_remaining_s(reserve_soc, power_w, current_a)``: the time remaining it would
+  tell the operator. For the circuit-based estimators (ours, open loop, coulomb counting,
+  ProgPy UKF) that is the estimator node's method: constant-power discharge of the circuit
+  (``endurance.endurance_quasi_steady``, the node's fast path) from the estimator's state at
+  ``power_w`` = the node's endurance power (``endurance_power.EndurancePower``: filtered
+  level-flight power at the present airspeed/altitude); PX4-style: its own
+  (SOC - reserve) C / I_avg(50 s).
+* ``nominal_state()``: (q_b, q_cp, q_cs) of the nominal circuit at its estimate (given to
+  the powertrain's level-flight solve, as the node gives ``ekf._xs``).
 
 Estimators:
 
@@ -35,7 +43,7 @@ import numpy as np
 from ..battery import BatteryCircuit, BatteryParams
 from ..battery_ekf import BatteryEKF, EstimatorConfig
 from ..battery_ekf_adaptive import AdaptiveBatteryEKF, AdaptiveConfig
-from ..endurance import forward_endurance_s
+from ..endurance import endurance_quasi_steady
 from .px4_style import PX4StyleEstimator
 from .scenarios import progpy_params_from_pack, progpy_qb_of_soc, progpy_soc
 
@@ -70,9 +78,21 @@ class _Base:
     def capacity_c(self) -> float:
         raise NotImplementedError
 
-    def native_remaining_s(self, reserve_soc: float, power_w: float, current_a: float) -> float:
-        """Paper-style default: (SOC - reserve) C / I."""
-        return max(self.soc - reserve_soc, 0.0) * self.capacity_c / max(current_a, 1e-6)
+    def nominal_state(self):
+        return tuple(self._c.initial_state(min(max(self.soc, 0.0), 1.0)))
+
+    def operator_remaining_s(self, reserve_soc: float, power_w: float,
+                             current_a: float) -> float:
+        """Default: the node's constant-power discharge from a rested pack at this SOC."""
+        return _qs(self._c, self.nominal_state(), power_w, reserve_soc)
+
+
+def _qs(circuit: BatteryCircuit, state, power_w: float, reserve_soc: float) -> float:
+    """Constant-power endurance [s] as the estimator node computes it (quasi-steady)."""
+    if not (power_w > 0.0 and math.isfinite(power_w)):
+        return math.nan
+    return endurance_quasi_steady(circuit, [tuple(float(v) for v in state)], power_w,
+                                  reserve_soc)[0].endurance_s
 
 
 class UavPropEKF(_Base):
@@ -100,8 +120,8 @@ class UavPropEKF(_Base):
     def capacity_c(self):
         return self.c._cmax
 
-    def native_remaining_s(self, reserve_soc, power_w, current_a):
-        return forward_endurance_s(self.c, self.f._xs, power_w, reserve_soc)
+    def nominal_state(self):
+        return self.f._xs
 
 
 class AdaptiveEKF(_Base):
@@ -129,7 +149,10 @@ class AdaptiveEKF(_Base):
     def capacity_c(self):
         return self.f.usable_capacity_c
 
-    def native_remaining_s(self, reserve_soc, power_w, current_a):
+    def nominal_state(self):
+        return (float(self.f.x[0]), float(self.f.x[1]), float(self.f.x[2]))
+
+    def operator_remaining_s(self, reserve_soc, power_w, current_a):
         from .scenarios import aged_params
 
         kc, kr = self.f.capacity_scale, self.f.resistance_scale
@@ -138,7 +161,7 @@ class AdaptiveEKF(_Base):
             self._aged = BatteryCircuit(aged_params(self.c.params, key[0], key[1]))
             self._aged_key = key
         # the aged circuit's state is the pack's real charges (q_b = k_c u)
-        return forward_endurance_s(self._aged, self.f.charge_state, power_w, reserve_soc)
+        return _qs(self._aged, self.f.charge_state, power_w, reserve_soc)
 
 
 class OpenLoop(_Base):
@@ -166,8 +189,8 @@ class OpenLoop(_Base):
     def capacity_c(self):
         return self.c._cmax
 
-    def native_remaining_s(self, reserve_soc, power_w, current_a):
-        return forward_endurance_s(self.c, self.x, power_w, reserve_soc)
+    def nominal_state(self):
+        return self.x
 
 
 class CoulombCounter(_Base):
@@ -222,7 +245,7 @@ class PX4Style(_Base):
     def capacity_c(self):
         return self.f.capacity_c
 
-    def native_remaining_s(self, reserve_soc, power_w, current_a):
+    def operator_remaining_s(self, reserve_soc, power_w, current_a):
         return self.f.time_remaining_s(reserve_soc)
 
 
@@ -298,4 +321,7 @@ def build_estimators(circuit: BatteryCircuit, ekf_cfg: EstimatorConfig,
         "px4_style": lambda: PX4Style(circuit),
         "progpy_ukf": lambda: ProgPyUKF(ukf, soc0, circuit.params),
     }
-    return {n: make[n]() for n in names}
+    out = {n: make[n]() for n in names}
+    for e in out.values():
+        e._c = circuit      # the nominal circuit of the node's endurance prediction
+    return out

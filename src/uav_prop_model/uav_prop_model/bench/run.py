@@ -4,20 +4,26 @@ Metrics per scenario and estimator (``results[<scenario>][<estimator>]``):
 
 * ``soc_rmse``: RMS of SOC_est - SOC_true [fraction] over every 10 Hz sample from 120 s
   until the truth reaches the reserve (the ProgPy UKF's estimate is held between its updates).
-* ``endurance_err_median`` / ``endurance_err_p90``: |predicted - true| / true remaining time,
-  evaluated every ``eval_period_s`` from 300 s while the true remaining time is at least
-  ``min_true_remaining_s`` (the relative error is ill-conditioned in the last minute).
-  True remaining = t_reserve - t, t_reserve = when the truth SOC reaches 0.2 (the truth keeps
-  flying at the last segment's power past the mission end if needed).
-  Predicted remaining uses ONE load forecast common to all estimators, so the comparison is of
-  the battery estimate, not of load guessing: the planned current profile of the mission
-  (nominal powertrain simulation; after its end, its last current) consumes the estimator's
-  remaining usable charge (SOC_est - 0.2) x C_est from now on; the predicted time is when it
-  is used up. (C_est: configured 26 400 C, the adaptive filter's k_c x 26 400 C, ProgPy's CMax.)
-* ``endurance_err_median_native``: the same error with each estimator's own time-remaining
-  method at the present load (EKF/open loop: forward simulation of the circuit at the 10 s
-  low-pass of measured V x I; PX4: (SOC - 0.2) C / I_avg(50 s); coulomb counting and UKF:
-  (SOC - 0.2) C / I_lowpass(10 s)). Shown for information; it mixes in load-forecast error.
+* ``endurance_err_median`` / ``endurance_err_p90`` (headline): |predicted - true| / true
+  remaining time, predicted = what the estimator would tell the operator
+  (``operator_remaining_s``), evaluated every ``eval_period_s`` from 300 s while the true
+  remaining time is at least ``min_true_remaining_s`` (the relative error is
+  ill-conditioned in the last minute). True remaining = t_reserve - t, t_reserve = when the
+  truth SOC reaches 0.2 (the truth keeps flying at the last segment's power past the mission
+  end if needed). Ours, open loop, coulomb counting, ProgPy UKF: the estimator node's method
+  -- constant-power discharge of the circuit from the estimator's state
+  (``endurance.endurance_quasi_steady``) at the node's endurance power
+  (``endurance_power.EndurancePower`` with the powertrain, node defaults: level-flight power
+  at the present airspeed/altitude solved every ``OUTPUT_PERIOD_S`` with the estimator's
+  state, low-passed with ``ENDURANCE_POWER_TAU_S``); PX4-style: (SOC - 0.2) C / I_avg(50 s).
+  This includes the load-forecast error (a present-load method cannot foresee the dynamic
+  mission's 22 m/s return).
+* ``endurance_err_median_common_load`` / ``endurance_err_p90_common_load``: battery
+  estimation alone -- ONE load forecast common to all estimators: the planned current
+  profile of the mission (nominal powertrain simulation; after its end, its last current)
+  consumes the estimator's remaining usable charge (SOC_est - 0.2) x C_est from now on; the
+  predicted time is when it is used up. (C_est: configured 26 400 C, the adaptive filter's
+  k_c x 26 400 C, ProgPy's CMax.) For the nominal pack this is ~0 by construction.
 * ``voltage_rmse_v``: one-step-ahead predicted terminal voltage vs the measured one [V]
   (after 120 s; NaN for coulomb counting, which has no voltage model; PX4-style: its RLS
   prediction OCV - R I; ProgPy UKF: at its 1 Hz updates).
@@ -43,6 +49,9 @@ from ..battery_ekf_adaptive import AdaptiveConfig
 from ..config import ConfigError, config_dir, read_yaml
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
 from .scenarios import DT_S, RESERVE_SOC, all_scenarios, mission_profile, simulate_truth
+
+ENDURANCE_POWER_TAU_S = 30.0   # estimator node defaults (ros/estimator.py PARAMS
+OUTPUT_PERIOD_S = 0.5          # endurance_power_tau_s, output_period_s)
 
 TARGETS = {
     "soc_rmse_max": 0.01,
@@ -100,7 +109,12 @@ def _forecast_times(cum_q: np.ndarray, k: int, q_rem: float, dt: float) -> float
 def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorConfig,
                  adaptive_cfg: AdaptiveConfig, ukf: UkfSettings, bs: BenchSettings,
                  names=ESTIMATOR_NAMES, max_duration_s: float | None = None,
-                 keep_traces: bool = False) -> dict:
+                 keep_traces: bool = False, powertrain=None) -> dict:
+    from ..endurance_power import EndurancePower
+
+    if powertrain is None:
+        from ..powertrain import Powertrain
+        powertrain = Powertrain.from_config()
     data = simulate_truth(scn, params, profile)
     t_res = data["t_reserve_s"]
     n = len(data["t_s"])
@@ -115,15 +129,14 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
     i_plan = profile["current_a"]
     tail = np.full(int(6 * 3600 / DT_S), i_plan[-1])
     cum_q = np.concatenate([[0.0], np.cumsum(np.concatenate([i_plan, tail]) * DT_S)])
-    # low-passed measured power and current (10 s) for the native methods
-    p_lp = np.empty(n)
-    i_lp = np.empty(n)
-    a = DT_S / (DT_S + 10.0)
-    pl, il = vm[0] * im[0], im[0]
-    for k in range(n):
-        pl += a * (vm[k] * im[k] - pl)
-        il += a * (im[k] - il)
-        p_lp[k], i_lp[k] = pl, il
+    # flight condition of the plan (held at its last value past the mission end), for the
+    # node's level-flight endurance power; measured V x I as the "actual" power
+    n_plan = len(profile["airspeed_mps"])
+    v_air = profile["airspeed_mps"].tolist()
+    alt = profile["altitude_m"].tolist()
+    p_meas = [vm[k] * im[k] for k in range(n)]
+    t_l = t.tolist()
+    out_every = max(1, int(round(OUTPUT_PERIOD_S / DT_S)))
     block = int(round(bs.eval_period_s / DT_S))
     eval_k = [k for k in range(block - 1, n, block)
               if t[k] >= bs.eval_start_s and math.isfinite(t_res)
@@ -138,8 +151,10 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
         soc = np.empty(n)
         vpred = np.full(n, np.nan)
         blocks_us = []
-        pred, pred_nat = [], []
+        pred, pred_op = [], []
         step = e.step
+        ep = EndurancePower(powertrain, ENDURANCE_POWER_TAU_S)
+        uses_power = name != "px4_style"
         k = 0
         while k < n:
             k1 = min(k + block, n)
@@ -152,14 +167,21 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
             du = e.updates - u0
             if du > 0 and k1 - k == block:
                 blocks_us.append(el / du * 1e6)
+            if uses_power:   # the node's endurance power (not timed: not the estimator)
+                for j in range(k, k1):
+                    ep.update_actual(p_meas[j], t_l[j])
+                    if j % out_every == 0:
+                        jj = min(j, n_plan - 1)
+                        ep.update_flight(v_air[jj], alt[jj], e.nominal_state(), t_l[j])
             kk = k1 - 1
             if kk in eval_set:
                 q_rem = max(e.soc - RESERVE_SOC, 0.0) * e.capacity_c
                 pred.append(_forecast_times(cum_q, kk, q_rem, DT_S))
+                p_nom = ep.powers(True)[0] if uses_power else math.nan
                 try:
-                    pred_nat.append(e.native_remaining_s(RESERVE_SOC, p_lp[kk], i_lp[kk]))
-                except Exception:  # a failed native prediction counts as 0 s
-                    pred_nat.append(0.0)
+                    pred_op.append(e.operator_remaining_s(RESERVE_SOC, p_nom, math.nan))
+                except Exception:  # a failed prediction counts as 0 s
+                    pred_op.append(0.0)
             k = k1
         tr = np.array([true_rem[kk] for kk in eval_k])  # eval points are block ends
         m = t >= bs.soc_rmse_start_s
@@ -170,16 +192,18 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
             else math.nan
         rel = np.abs(np.array(pred) - tr) / tr if len(pred) == len(tr) and len(tr) else \
             np.array([])
-        reln = np.abs(np.array(pred_nat) - tr) / tr if len(pred_nat) == len(tr) and len(tr) \
-            else np.array([])
+        relo = np.abs(np.nan_to_num(np.array(pred_op, float), nan=0.0) - tr) / tr \
+            if len(pred_op) == len(tr) and len(tr) else np.array([])
         cpu = statistics.median(blocks_us) if blocks_us else math.nan
         ups = e.updates / max(t[-1], DT_S)
         res = {
             "soc_rmse": float(np.sqrt(np.mean(err_soc ** 2))) if m.any() else math.nan,
             "soc_err_final": float(soc[-1] - soc_true[-1]),
-            "endurance_err_median": float(np.median(rel)) if rel.size else math.nan,
-            "endurance_err_p90": float(np.percentile(rel, 90)) if rel.size else math.nan,
-            "endurance_err_median_native": float(np.median(reln)) if reln.size else math.nan,
+            "endurance_err_median": float(np.median(relo)) if relo.size else math.nan,
+            "endurance_err_p90": float(np.percentile(relo, 90)) if relo.size else math.nan,
+            "endurance_err_median_common_load": float(np.median(rel)) if rel.size else math.nan,
+            "endurance_err_p90_common_load": float(np.percentile(rel, 90)) if rel.size
+            else math.nan,
             "voltage_rmse_v": v_rmse,
             "cpu_us_per_update": cpu,
             "cpu_us_per_flight_s": cpu * ups if math.isfinite(cpu) else math.nan,
@@ -304,6 +328,9 @@ def run_bench(out_dir: Path, quick: bool = False, log=print) -> dict:
     else:
         scns = all_scenarios()
         max_dur = None
+    from ..powertrain import Powertrain
+
+    powertrain = Powertrain.from_config()
     profiles = {}
     results, meta = {}, {}
     docile_nominal = None
@@ -312,7 +339,7 @@ def run_bench(out_dir: Path, quick: bool = False, log=print) -> dict:
             profiles[scn.mission] = mission_profile(scn.mission)
         t0 = time.perf_counter()
         r = run_scenario(scn, params, profiles[scn.mission], ekf_cfg, adaptive_cfg, ukf, bs,
-                         max_duration_s=max_dur)
+                         max_duration_s=max_dur, powertrain=powertrain)
         results[scn.name] = r["estimators"]
         meta[scn.name] = r["meta"]
         log(f"  {scn.name:28s} {time.perf_counter() - t0:6.1f} s  "
@@ -398,7 +425,7 @@ def _f(v, fmt):
 def format_table(results: dict, speed: dict, assessment: dict | None = None) -> str:
     lines = []
     hdr = (f"{'scenario':28s} {'estimator':10s} {'SOC rmse%':>9s} {'end med%':>8s} "
-           f"{'end p90%':>8s} {'native%':>8s} {'V rmse mV':>9s} {'us/upd':>8s}")
+           f"{'end p90%':>8s} {'cl med%':>8s} {'cl p90%':>8s} {'V rmse mV':>9s} {'us/upd':>8s}")
     lines.append(hdr)
     lines.append("-" * len(hdr))
     for scn, r in results.items():
@@ -407,7 +434,8 @@ def format_table(results: dict, speed: dict, assessment: dict | None = None) -> 
                 f"{scn:28s} {ABBREV.get(est, est):10s} {_f(100 * m['soc_rmse'], '9.2f')} "
                 f"{_f(100 * m['endurance_err_median'], '8.2f')} "
                 f"{_f(100 * m['endurance_err_p90'], '8.2f')} "
-                f"{_f(100 * m['endurance_err_median_native'], '8.2f')} "
+                f"{_f(100 * m['endurance_err_median_common_load'], '8.2f')} "
+                f"{_f(100 * m['endurance_err_p90_common_load'], '8.2f')} "
                 f"{_f(1000 * m['voltage_rmse_v'], '9.1f')} {_f(m['cpu_us_per_update'], '8.1f')}")
         lines.append("")
     s = speed

@@ -288,16 +288,19 @@ def make_truth(scn: Scenario, params: BatteryParams):
 
 def mission_profile(mission_name: str, dt_s: float = DT_S, duration_s: float | None = None,
                     powertrain=None) -> dict[str, np.ndarray]:
-    """Battery power [W] and current [A] of the nominal powertrain simulation at dt_s."""
+    """Battery power [W], current [A], airspeed [m/s] and altitude [m] of the nominal
+    powertrain simulation at dt_s."""
     from ..mission import Mission
     from ..simulation import simulate
 
     rec = simulate(Mission.builtin(mission_name), powertrain, dt_s=dt_s, endurance=False)
     t, p, i = rec["t_s"], rec["battery_power_w"], rec["battery_current_a"]
+    v, h = rec["airspeed_mps"], rec["altitude_m"]
     if duration_s is not None:
         keep = t <= duration_s + 1e-9
-        t, p, i = t[keep], p[keep], i[keep]
-    return {"t_s": t.copy(), "power_w": p.copy(), "current_a": i.copy()}
+        t, p, i, v, h = t[keep], p[keep], i[keep], v[keep], h[keep]
+    return {"t_s": t.copy(), "power_w": p.copy(), "current_a": i.copy(),
+            "airspeed_mps": np.asarray(v, float).copy(), "altitude_m": np.asarray(h, float).copy()}
 
 
 def simulate_truth(scn: Scenario, params: BatteryParams, profile: dict,
