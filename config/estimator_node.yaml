@@ -8,6 +8,8 @@
 # Generated from the node's PARAMS by python -m uav_prop_model.ros.params_files.
 estimator_node:
   ros__parameters:
+    # estimate the usable capacity and resistance scales in flight (battery_ekf_adaptive.AdaptiveBatteryEKF, 5 states) instead of the fixed-parameter BatteryEKF (docs/bench.md)
+    adapt_parameters: false
     # initial SOC; NaN = from the first voltage sample [-]; allowed [0, 1] or NaN
     initial_soc: .nan
     # EKF input current: measured if finite else model (auto), measured only, or the propulsion model's prediction only; allowed one of 'auto', 'measured', 'model'
@@ -94,3 +96,19 @@ estimator_node:
     mismatch_max_soc_sigma: 0.5
     # e-folding time of the SOC-sigma floor's decay once the model fits again [s]; allowed [0.1, 1e+06] s
     mismatch_decay_tau_s: 3600.0
+    # 1-sigma of the initial k_c [-]; allowed [0.0001, 1]
+    initial_capacity_scale_sigma: 0.1
+    # 1-sigma of the initial k_r [-]; allowed [0.0001, 5]
+    initial_resistance_scale_sigma: 0.3
+    # random-walk density of k_c [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
+    process_noise_capacity_scale_per_sqrt_s: 1.0e-05
+    # random-walk density of k_r [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
+    process_noise_resistance_scale_per_sqrt_s: 0.0001
+    # lower clip of k_c [-]; allowed [0.05, 1]
+    capacity_scale_min: 0.5
+    # upper clip of k_c [-]; allowed [1, 5]
+    capacity_scale_max: 1.5
+    # lower clip of k_r [-]; allowed [0.05, 1]
+    resistance_scale_min: 0.3
+    # upper clip of k_r [-]; allowed [1, 20]
+    resistance_scale_max: 10.0

@@ -70,18 +70,28 @@ consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). numpy 5x5
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
-from .battery import BatteryCircuit
+from .battery import BatteryCircuit, BatteryParams
 from .battery_ekf import EstimatorConfig, NisMonitor, _h_row
 from .config import ParamSpec, validate_params, read_yaml
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
-           "adaptive_measurement"]
+           "adaptive_measurement", "aged_params"]
+
+
+def aged_params(p: BatteryParams, capacity_scale: float = 1.0,
+                resistance_scale: float = 1.0) -> BatteryParams:
+    """The circuit parameters of the pack described by (k_c, k_r) (see the module docstring)."""
+    kc, kr = capacity_scale, resistance_scale
+    return replace(p, q_max_c=p.q_max_c * kc, c_max_c=p.c_max_c * kc,
+                   c_b0_f=p.c_b0_f * kc, c_b1_f=p.c_b1_f * kc, c_b2_f=p.c_b2_f * kc,
+                   c_b3_f=p.c_b3_f * kc, r_i_ohm=p.r_i_ohm * kr, r_s_ohm=p.r_s_ohm * kr,
+                   r_cp0_ohm=p.r_cp0_ohm * kr, r_cp1_ohm=p.r_cp1_ohm * kr)
 
 ADAPTIVE_SPECS: dict[str, ParamSpec] = {
     "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c", default=0.1),
@@ -262,7 +272,7 @@ class AdaptiveBatteryEKF:
         Q[np.diag_indices(5)] += np.array([self._qsoc, qcp, self._qcs, self._qkc, self._qkr]) * dt_s
         return Q
 
-    def predict(self, current_a: float, dt_s: float) -> None:
+    def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
         xn, F, G = adaptive_step_and_jacobians(self.circuit, self.x, current_a, dt_s)
         Q = self.process_noise(G, dt_s)
         self.P = F @ self.P @ F.T + Q
@@ -295,7 +305,7 @@ class AdaptiveBatteryEKF:
     def mismatch_soc_sigma(self) -> float:
         return self.monitor.sigma_floor
 
-    def update(self, voltage_v: float, current_a: float) -> bool:
+    def update(self, voltage_v: float, current_a: float, publish: bool = True) -> bool:
         c = self.circuit
         x0, P0 = self.x, self.P
         h, H = adaptive_measurement(c, x0, current_a)
@@ -390,3 +400,36 @@ class AdaptiveBatteryEKF:
 
     def terminal_voltage_v(self, current_a: float) -> float:
         return adaptive_measurement(self.circuit, self.x, current_a)[0]
+
+    # -- BatteryEKF-compatible view (ros/estimator.EstimatorProcessor) --
+    @property
+    def _xs(self) -> tuple[float, float, float]:
+        """(u, q_cp, q_cs): the state of the *nominal* circuit at the estimated SOC (what the
+        powertrain's level-flight solve and BatteryEKF-style code take)."""
+        return (float(self.x[0]), float(self.x[1]), float(self.x[2]))
+
+    @property
+    def _P(self):
+        """The (u, q_cp, q_cs) block of P as nested tuples; assigning sets that block."""
+        return tuple(tuple(float(v) for v in row) for row in self.P[:3, :3])
+
+    @_P.setter
+    def _P(self, P3) -> None:
+        self.P[:3, :3] = np.asarray(P3, dtype=float)
+
+    def _publish(self) -> None:   # x, P are always current here
+        pass
+
+    def aged_circuit(self) -> BatteryCircuit:
+        """BatteryCircuit of the pack at the estimated (k_c, k_r), cached (rounded 1e-3)."""
+        key = (round(float(self.x[3]), 3), round(float(self.x[4]), 3))
+        if getattr(self, "_aged_key", None) != key:
+            self._aged = BatteryCircuit(aged_params(self.circuit.params, *key))
+            self._aged_key = key
+        return self._aged
+
+    def endurance_model(self) -> tuple[BatteryCircuit, tuple[float, float, float], float]:
+        """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance."""
+        kc = float(self.x[3])
+        return (self.aged_circuit(), self.charge_state,
+                math.sqrt(max(float(self.P[0, 0]), 0.0)) * kc)

@@ -2,9 +2,14 @@
 
 A snapshot is a small JSON document::
 
-    {"format": "uav_prop_estimator_state", "version": 1, "config_hash": "<sha256>",
+    {"format": "uav_prop_estimator_state", "version": 2, "config_hash": "<sha256>",
      "saved_wall_s": <unix time>, "stamp_s": <sim/ROS time of the state>,
-     "soc": ..., "x": [q_b, q_cp, q_cs], "P": [[...] x3], "adapted": {...}, "extra": {...}}
+     "soc": ..., "x": [...], "P": [[...]], "adapted": {...}, "extra": {...}}
+
+x/P: the fixed EKF's [q_b, q_cp, q_cs] and 3x3, or the adaptive filter's
+[u, q_cp, q_cs, k_c, k_r] and 5x5. ``adapted``: the parameters in use --
+``capacity_ah``, ``capacity_scale``, ``resistance_scale`` (1 without adaptation).
+Version 2 (adapted parameters, 5-state); version-1 files are ignored with a warning.
 
 * :func:`save_state` writes it atomically: a temporary file in the same directory, flush,
   ``os.fsync``, ``os.replace`` over the target, then fsync of the directory; a crash at
@@ -34,7 +39,8 @@ __all__ = ["STATE_FORMAT", "STATE_VERSION", "Snapshot", "config_hash", "save_sta
            "load_state", "PeriodicSaver"]
 
 STATE_FORMAT = "uav_prop_estimator_state"
-STATE_VERSION = 1
+STATE_VERSION = 2
+ADAPTED_KEYS = ("capacity_ah", "capacity_scale", "resistance_scale")
 
 
 def config_hash(*parts: Mapping[str, Any]) -> str:
@@ -123,8 +129,14 @@ def load_state(path: str | os.PathLike, expected_hash: str, max_age_s: float,
         return None, f"state file {path} is {age:.0f} s old (max {max_age_s:g} s): ignored"
     if age < -60.0:
         return None, f"state file {path} was saved {-age:.0f} s in the future: ignored"
-    if x.shape != (3,) or P.shape != (3, 3):
+    if x.shape not in ((3,), (5,)) or P.shape != (len(x), len(x)):
         return None, f"state file {path}: x/P have shapes {x.shape}/{P.shape}: ignored"
+    ad = snap.adapted if isinstance(snap.adapted, dict) else None
+    if ad is None or any(not isinstance(ad[k], (int, float)) or isinstance(ad[k], bool)
+                         or not math.isfinite(ad[k]) or ad[k] <= 0.0
+                         for k in ADAPTED_KEYS if k in ad):
+        return None, (f"state file {path}: adapted parameters {ad!r} not finite and "
+                      "positive: ignored")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P)) and 0.0 <= soc <= 1.0):
         return None, f"state file {path}: non-finite state or SOC {soc!r} outside [0, 1]: ignored"
     if not np.allclose(P, P.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(P).max()))):

@@ -49,6 +49,7 @@ import numpy as np
 
 from ..battery import BatteryCircuit, BatteryParams
 from ..battery_ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
+from ..battery_ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
 from ..config import config_dir
 from ..endurance import endurance_quasi_steady, range_m
 from ..endurance_power import EndurancePower
@@ -81,7 +82,17 @@ def _ekf_params() -> dict[str, Param]:
     return out
 
 
+def _adaptive_params() -> dict[str, Param]:
+    """Adaptive-filter settings: ranges from battery_ekf_adaptive.ADAPTIVE_SPECS, defaults
+    from AdaptiveConfig (= config/bench.yaml ``adaptive_estimator``)."""
+    return {k: Param(float(getattr(AdaptiveConfig(), k)), spec.description, spec.unit,
+                     spec.min, spec.max) for k, spec in ADAPTIVE_SPECS.items()}
+
+
 PARAMS: dict[str, Param] = {
+    "adapt_parameters": Param(False, "estimate the usable capacity and resistance scales "
+                              "in flight (battery_ekf_adaptive.AdaptiveBatteryEKF, 5 states) "
+                              "instead of the fixed-parameter BatteryEKF (docs/bench.md)"),
     "initial_soc": Param(NAN, "initial SOC; NaN = from the first voltage sample", "-",
                          0.0, 1.0, allow_nan=True),
     "current_source": Param("auto", "EKF input current: measured if finite else model (auto), "
@@ -132,13 +143,14 @@ PARAMS: dict[str, Param] = {
     "state_save_period_s": Param(1.0, "save the state every this much (stamp time)", "s",
                                  0.01, 3600.0),
     **_ekf_params(),
+    **_adaptive_params(),
 }
 DYNAMIC = ("gate_sigma", "reserve_soc", "bounds_k_sigma", "capacity_rel_std",
            "max_valid_soc_std", "endurance_power_tau_s", "output_period_s", "stale_timeout_s",
            "model_timeout_s", "power_filter_tau_s")
 for _k in DYNAMIC:
     PARAMS[_k] = replace(PARAMS[_k], dynamic=True)
-_NODE_ONLY = [k for k in PARAMS if k not in ESTIMATOR_SPECS]
+_NODE_ONLY = [k for k in PARAMS if k not in ESTIMATOR_SPECS and k not in ADAPTIVE_SPECS]
 
 
 def min_eigenvalue(P) -> float:
@@ -181,7 +193,10 @@ class EstimatorProcessor:
         self.params = BatteryParams.from_yaml(path)
         self.circuit = BatteryCircuit(self.params)
         self.cfg = EstimatorConfig.from_dict({k: self.p[k] for k in ESTIMATOR_SPECS})
-        self.capacity_ah = self.params.c_max_c / 3600.0
+        self._capacity_nominal_ah = self.params.c_max_c / 3600.0
+        self.adaptive = bool(self.p["adapt_parameters"])
+        self.acfg = AdaptiveConfig.from_mapping({k: self.p[k] for k in ADAPTIVE_SPECS},
+                                                NODE_NAME)
         self.limits = Limits(self.params.cells_series, self.p["min_cell_voltage_v"],
                              self.p["max_cell_voltage_v"], self.p["max_abs_current_a"])
         try:
@@ -207,15 +222,33 @@ class EstimatorProcessor:
         self.resumed = False
         self._cfg_hash = config_hash(self.params.as_dict(),
                                      {k: self.p[k] for k in ESTIMATOR_SPECS
-                                      if k not in DYNAMIC})
+                                      if k not in DYNAMIC},
+                                     {"adapt_parameters": self.adaptive,
+                                      **(self.acfg.as_dict() if self.adaptive else {})})
         self._t_saved = -math.inf
         self._fresh_state()
         if self.p["state_file"]:
             self._resume()
 
+    def _make_filter(self, soc0: float | None):
+        if self.adaptive:
+            return AdaptiveBatteryEKF(self.circuit, self.cfg, self.acfg, soc0)
+        return BatteryEKF(self.circuit, self.cfg, soc0)
+
+    @property
+    def capacity_ah(self) -> float:
+        """Usable capacity in use [Ah]: adapted (k_c C_max) when adapt_parameters."""
+        if self.adaptive and self.ekf.initialized:
+            return self.ekf.usable_capacity_c / 3600.0
+        return self._capacity_nominal_ah
+
+    @property
+    def resistance_scale(self) -> float:
+        return self.ekf.resistance_scale if self.adaptive and self.ekf.initialized else 1.0
+
     def _fresh_state(self) -> None:
         soc0 = self.p["initial_soc"]
-        self.ekf = BatteryEKF(self.circuit, self.cfg, None if math.isnan(soc0) else soc0)
+        self.ekf = self._make_filter(None if math.isnan(soc0) else soc0)
         self._t_batt: float | None = None        # stamp of the last sample used
         self._t_valid = -math.inf                # stamp of the last valid voltage
         self._t_out = -math.inf
@@ -329,7 +362,8 @@ class EstimatorProcessor:
         if self.ekf.initialized and self._t_batt is not None:
             dt = self._predict_to(t, current)
             c = self.circuit
-            self._v_pred = c.internal_voltage_v(self.ekf._xs) - current * c._ri
+            self._v_pred = self.ekf.terminal_voltage_v(current) if self.adaptive else \
+                c.internal_voltage_v(self.ekf._xs) - current * c._ri
             if not self.ekf.update(r.voltage_v, current):
                 self._notes.append(f"voltage {r.voltage_v:.2f} V rejected by the "
                                    f"Mahalanobis gate (NIS {self.ekf.nis:.3g})")
@@ -383,7 +417,7 @@ class EstimatorProcessor:
             self.nan_guard_hits += 1
             self.filter_resets += 1
             self.last_reset_reason = why
-            self.ekf = BatteryEKF(self.circuit, self.cfg, None)
+            self.ekf = self._make_filter(None)
             self._t_batt = None
             self._notes.append(f"EKF re-initialised ({why})")
 
@@ -406,11 +440,12 @@ class EstimatorProcessor:
         st = self.batt_stamps.counts
         emin = self.covariance_min_eigenvalue()
         ekf_lvl = LEVEL_OK if e.initialized else LEVEL_WARN
-        if self.nan_guard_hits:
+        if self.nan_guard_hits or e.model_mismatch:
             ekf_lvl = max(ekf_lvl, LEVEL_WARN)
-        out.append(DiagEntry("ekf", ekf_lvl,
-                             f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized
-                             else "not initialised", {
+        ekf_msg = f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized else "not initialised"
+        if e.model_mismatch:
+            ekf_msg += f"; model mismatch: NIS={e.nis_mean:.1f}"
+        out.append(DiagEntry("ekf", ekf_lvl, ekf_msg, {
                                  "soc": e.soc if e.initialized else NAN,
                                  "soc_std": e.soc_sigma if e.initialized else NAN,
                                  "innovation_v": e.innovation_v,
@@ -423,6 +458,11 @@ class EstimatorProcessor:
                                  "filter_resets": self.filter_resets,
                                  "current_source": self._source or "none",
                                  "current_from_model_samples": self.current_fallbacks,
+                                 "nis_mean": e.nis_mean, "model_mismatch": e.model_mismatch,
+                                 "mismatch_soc_sigma": e.mismatch_soc_sigma,
+                                 "adapt_parameters": self.adaptive,
+                                 "capacity_ah": self.capacity_ah,
+                                 "resistance_scale": self.resistance_scale,
                              }))
         t_lvl = LEVEL_WARN if self.resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
         out.append(DiagEntry("time", t_lvl,
@@ -468,9 +508,15 @@ class EstimatorProcessor:
         e = self.ekf
         if not e.initialized:
             return None
+        if self.adaptive:   # 5 states (u, q_cp, q_cs, k_c, k_r) and 5x5
+            x, P = [float(v) for v in e.x], [[float(v) for v in r] for r in e.P]
+        else:
+            x, P = [float(v) for v in e._xs], [[float(v) for v in r] for r in e._P]
         return Snapshot(self._cfg_hash, self._t_batt if self._t_batt is not None else NAN,
-                        e.soc, [float(v) for v in e._xs], [[float(v) for v in r] for r in e._P],
-                        adapted={"capacity_ah": self.capacity_ah, "resistance_scale": 1.0},
+                        e.soc, x, P,
+                        adapted={"capacity_ah": self.capacity_ah,
+                                 "capacity_scale": self.capacity_ah / self._capacity_nominal_ah,
+                                 "resistance_scale": self.resistance_scale},
                         extra={"power": self.power.state(), "updates": e.n_updates,
                                "rejected": e.n_rejected})
 
@@ -494,7 +540,20 @@ class EstimatorProcessor:
         if snap is None:
             self.state_message = why
             return
-        self.ekf.set_state(snap.x, snap.P)
+        n = 5 if self.adaptive else 3
+        if len(snap.x) != n:
+            self.state_message = (f"state file {self.p['state_file']} holds {len(snap.x)} "
+                                  f"states, this filter has {n} (adapt_parameters "
+                                  f"{self.adaptive}): ignored")
+            return
+        if self.adaptive:
+            ad = snap.adapted
+            x = list(snap.x)
+            x[3] = float(ad.get("capacity_scale", x[3]))
+            x[4] = float(ad.get("resistance_scale", x[4]))
+            self.ekf.set_state(x, snap.P)
+        else:
+            self.ekf.set_state(snap.x, snap.P)
         self.power.restore(snap.extra.get("power", {}), 0.0)
         self.resumed = True
         self.state_message = (f"resumed from {self.p['state_file']}: SOC {snap.soc:.3f}, "
@@ -581,8 +640,12 @@ class EstimatorProcessor:
         from one quasi-steady evaluation (endurance.endurance_quasi_steady, which falls back
         to the forward simulation where the approximation does not hold)."""
         c, e = self.circuit, self.ekf
-        qb, qcp, qcs = e._xs
-        dq = self.cfg.bounds_k_sigma * math.sqrt(max(e._P[0][0], 0.0))
+        if self.adaptive:   # the pack at the estimated capacity/resistance scales
+            c, (qb, qcp, qcs), sig_q = e.endurance_model()
+        else:
+            qb, qcp, qcs = e._xs
+            sig_q = math.sqrt(max(e._P[0][0], 0.0))
+        dq = self.cfg.bounds_k_sigma * sig_q
         lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
         res, lo, hi = endurance_quasi_steady(
             c, ((qb, qcp, qcs), (min(max(qb - dq, lo_q), hi_q), qcp, qcs),
@@ -614,6 +677,10 @@ class EstimatorProcessor:
             return E.STATUS_INITIALIZING, False, notes + [
                 f"converging (SOC sigma {self.ekf.soc_sigma:.3f})"]
         status = E.STATUS_OK
+        if self.ekf.model_mismatch:
+            notes.append(f"model mismatch: NIS={self.ekf.nis_mean:.1f} (> "
+                         f"{self.cfg.nis_mismatch_threshold:g}); SOC sigma inflated")
+            status = E.STATUS_DEGRADED
         if self._source == "model":
             why = f": {self._current_note}" if self._current_note else ""
             notes.append(f"current from model (not measured{why})")
@@ -636,7 +703,7 @@ class EstimatorProcessor:
         return cv.new_message(
             EstimatorState, header=Header(stamp=cv.s_to_stamp(t), frame_id=self.p["frame_id"]),
             qb_c=xs[0], qcp_c=xs[1], qcs_c=xs[2], covariance=cov,
-            capacity_ah=self.capacity_ah, resistance_scale=1.0,
+            capacity_ah=self.capacity_ah, resistance_scale=self.resistance_scale,
             measured_voltage_v=self._v_meas, predicted_voltage_v=self._v_pred,
             innovation_v=inn, innovation_std_v=inn_std, nis=nis,
             discharge_current_a=self._i_used, current_source=self._source,

@@ -1,0 +1,66 @@
+"""estimator_node with adapt_parameters: adaptive filter in the processor, adapted
+parameters in EstimatorState and in the state file (v2), NIS model-mismatch -> DEGRADED."""
+import json
+
+import pytest
+
+from uav_prop_model.battery_ekf import BatteryEKF
+from uav_prop_model.battery_ekf_adaptive import AdaptiveBatteryEKF
+from uav_prop_model.input_checks import LEVEL_WARN
+from uav_prop_model.ros.estimator import EstimatorProcessor
+from uav_prop_msgs.msg import EnduranceEstimate
+
+from test_fault_injection import Flight
+
+
+def test_adaptive_filter_built_and_published():
+    fl = Flight(est_params={"adapt_parameters": True}).run(120.0)
+    e = fl.est
+    assert isinstance(e.ekf, AdaptiveBatteryEKF)
+    st = fl.last.estimator_state
+    assert st.capacity_ah == pytest.approx(e.ekf.usable_capacity_c / 3600.0)
+    assert st.resistance_scale == pytest.approx(e.ekf.resistance_scale)
+    assert abs(e.ekf.soc - fl.sim.soc) < 0.02
+    end = fl.endurance[-1][1]
+    assert end.valid and end.endurance_lower_s <= end.endurance_s <= end.endurance_upper_s
+    assert isinstance(EstimatorProcessor().ekf, BatteryEKF)     # default: fixed parameters
+
+
+def test_adapted_parameters_persist_across_restart(tmp_path):
+    path = tmp_path / "state.json"
+    fl = Flight(est_params={"state_file": str(path), "adapt_parameters": True}).run(60.0)
+    d = json.loads(path.read_text())
+    assert d["version"] == 2 and len(d["x"]) == 5 and len(d["P"]) == 5
+    assert set(d["adapted"]) >= {"capacity_ah", "capacity_scale", "resistance_scale"}
+    # pretend the pack had been learnt as aged: the restart must restore exactly that
+    d["adapted"].update(capacity_scale=0.9, resistance_scale=1.3)
+    path.write_text(json.dumps(d))
+    est2 = EstimatorProcessor({"state_file": str(path), "adapt_parameters": True})
+    assert est2.resumed, est2.state_message
+    assert est2.ekf.capacity_scale == pytest.approx(0.9)
+    assert est2.ekf.resistance_scale == pytest.approx(1.3)
+    assert est2.capacity_ah == pytest.approx(0.9 * est2._capacity_nominal_ah)
+    fl.est = est2
+    fl.run(1.0)
+    assert fl.last.estimator_state.resistance_scale == pytest.approx(1.3, abs=0.01)
+    snap = est2.snapshot()
+    assert snap.adapted["capacity_scale"] == pytest.approx(0.9, abs=1e-3)
+    # a fixed-parameter node does not take the adaptive file (config hash), says why
+    fixed = EstimatorProcessor({"state_file": str(path)})
+    assert not fixed.resumed and "different pack" in fixed.state_message
+
+
+@pytest.mark.parametrize("adapt", [False, True])
+def test_model_mismatch_degrades_status_and_diagnostics(adapt):
+    fl = Flight(est_params={"adapt_parameters": adapt}).run(60.0)
+    end = fl.endurance[-1][1]
+    assert end.status == EnduranceEstimate.STATUS_OK and "mismatch" not in end.status_text
+    mon = fl.est.ekf.monitor
+    mon.nis_mean, mon.mismatch = 60.0, True      # as after a run of large innovations
+    fl.run(1.0)
+    end = fl.endurance[-1][1]
+    assert end.status == EnduranceEstimate.STATUS_DEGRADED
+    assert "model mismatch: NIS=" in end.status_text, end.status_text
+    ekf = next(d for d in fl.est.diagnostics(fl.t) if d.name == "ekf")
+    assert ekf.level == LEVEL_WARN and "model mismatch" in ekf.message
+    assert ekf.values["model_mismatch"] is True and ekf.values["nis_mean"] > 8.0
