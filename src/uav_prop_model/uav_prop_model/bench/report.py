@@ -17,92 +17,186 @@ measured samples to every estimator. Code: `src/uav_prop_model/uav_prop_model/be
 **Scenarios** (seeded from the scenario name; 10 Hz truth, dt = 0.1 s). Load: each mission is
 simulated once through the powertrain (`simulation.simulate`, nominal pack); its battery power
 is the demand every truth pack must deliver (an aged pack therefore draws its own current).
-Each run spans take-off until the truth reaches the 20 % reserve; past the mission end the truth
-keeps flying at the last segment's power (not needed in any scenario here: all reach the
-reserve inside the mission). Variants, for `docile` and `dynamic`:
-`nominal`; `soc_plus30` (pack at 0.7, configured initial SOC 1.0); `soc_minus30` (pack full,
-configured 0.7); `capacity_fade10` (q_max, C_max, C_b x 0.9: same OCV(SOC), 10 % less charge);
-`resistance_plus30` (R_i, R_s, R_cp x 1.3); `sensor_noise_bias` (10 mV, 0.1 A noise, +0.3 A
-current bias); `progpy_truth` (NASA ProgPy `BatteryCircuit` per-cell model x 3 in series,
-charges x 3.02 (2.18 Ah -> 6.6 Ah), capacitances x k/3, resistances x 3/k: 12.55 V full, but
-0.12 ohm of DC resistance against the LiPo model's 0.018 ohm and 6.53 Ah usable instead of
-7.33 Ah -- a different chemistry, i.e. a severe mismatch). Baseline sensors elsewhere:
+Each run spans take-off until the truth reaches the 20 % reserve. Variants, for `docile` and
+`dynamic`: `nominal`; `soc_plus30` (pack at 0.7, configured initial SOC 1.0); `soc_minus30`
+(pack full, configured 0.7); `capacity_fade10` (q_max, C_max, C_b x 0.9: same OCV(SOC), 10 %
+less charge); `resistance_plus30` (R_i, R_s, R_cp x 1.3); `sensor_noise_bias` (10 mV, 0.1 A
+noise, +0.3 A current bias); `progpy_matched` and `progpy_raw` (truth = NASA ProgPy
+`BatteryCircuit`, integrated with ProgPy's own `next_state`). Baseline sensors elsewhere:
 5 mV / 0.05 A noise, 1 mV / 10 mA quantisation.
+
+**ProgPy truth scaling.** ProgPy's defaults are one ~2.2 Ah 18650-like cell. *progpy_matched*
+keeps ProgPy's model FORM (its OCV-curve shape, constant C_cp, R_cp(1 - SOC), no series R_i,
+a thermal state) and scales it to our pack: charges x k_q with k_q = C_max(battery.yaml) /
+CMax (7 777 C -> 26 400 C, the same usable charge), 3 cells in series (voltages x 3,
+capacitances x k_q/3, resistances x 3/k_q), then R_s, R_cp0, R_cp1 x rho and C_s, C_cp / rho
+so that the DC resistance R_s + R_cp(0.5) equals our pack's R_i + R_s + R_cp(0.5) = 17.9 mOhm
+while ProgPy's time constants (12.6 s, 1.03 s) are kept: what differs from our model is
+structure only. *progpy_raw* is a stress case: the per-cell defaults x 3S with charges scaled
+to 6.6 Ah by qMax (usable 6.53 Ah instead of 7.33 Ah) and resistances x 3/k, i.e. 0.12 ohm of
+DC resistance against our 0.018 ohm: 6.7x, a different chemistry, not a structure mismatch.
 
 **Estimators**, all with the same prior knowledge (battery.yaml's circuit: 26 400 C usable,
 its OCV curve, its resistances, the scenario's configured initial SOC):
 `uav_prop_ekf` = `battery_ekf.BatteryEKF` (the class the estimator node's `EstimatorProcessor`
-wraps; same numerics -- the processor adds message handling and outputs; accuracy is computed
-on the class, speed on both); `uav_prop_ekf_adaptive` (`battery_ekf_adaptive.py`, 5-state:
-+ capacity and resistance scales); `paper_open_loop` (circuit integrated with the measured
-current from the configured SOC); `coulomb_counting`; `px4_style` (PX4's published algorithm
-re-implemented: load-compensated voltage SOC through the cell OCV curve, RLS resistance,
-fusion weight 0.03 (1 - SOC_v), time remaining from the 50 s average current; it initialises
-from the voltage, as PX4 does, so it ignores the configured initial SOC); `progpy_ukf`
-(ProgPy `UnscentedKalmanFilter` on `BatteryCircuit` configured for the pack from battery.yaml:
-exact for C_b, R_cp(SOC), R_s, C_s, q_max, C_max; R_i folded into the fast pair, which ProgPy
-has with a constant C_cp; **1 Hz** updates with the mean current of the last 10 samples, over
-the full scenario).
+wraps with `adapt_parameters: false`); `uav_prop_ekf_adaptive` (`battery_ekf_adaptive.py`,
+5-state: + capacity and resistance scales; the node's filter with `adapt_parameters: true`);
+`paper_open_loop` (circuit integrated with the measured current from the configured SOC);
+`coulomb_counting`; `px4_style` (PX4's published algorithm re-implemented: load-compensated
+voltage SOC through the cell OCV curve, RLS resistance, fusion weight 0.03 (1 - SOC_v), time
+remaining from the 50 s average current; it initialises from the voltage, as PX4 does, so it
+ignores the configured initial SOC); `progpy_ukf` (ProgPy `UnscentedKalmanFilter` on
+`BatteryCircuit` configured for the pack from battery.yaml: exact for C_b, R_cp(SOC), R_s,
+C_s, q_max, C_max; R_i folded into the fast pair, which ProgPy has with a constant C_cp;
+**1 Hz** updates with the mean current of the last 10 samples).
 
-**Metrics.** `soc_rmse` after 120 s (fraction). `endurance_err_median/p90` = |predicted - true
+**Metrics.** `soc_rmse` after 120 s (fraction). Endurance errors = |predicted - true
 remaining| / true remaining every 10 s from 5 min while >= 60 s remain; true = time until the
-truth's SOC reaches 0.2. To compare *battery estimation* and not load guessing, every
-estimator's remaining usable charge (SOC - 0.2) x C_est is consumed by the *same* forecast
-load: the mission's planned current profile (nominal powertrain simulation). Each estimator's
-*own* time-remaining method at the present load is reported as `native` (PX4: SOC C / I_avg;
-EKF: forward simulation at the 10 s mean power); it mixes in the load-forecast error (large
-in the dynamic mission, whose 22 m/s return is not foreseen by any present-load method).
+truth's SOC reaches 0.2. Two predictions:
+
+* **headline `endurance_err_median` / `_p90`: what the estimator would tell the operator.**
+  Ours (both filters), open loop, coulomb counting and the ProgPy UKF: the estimator node's
+  method -- constant-power discharge of the circuit from the estimator's state
+  (`endurance.endurance_quasi_steady`, the node's fast path; the adaptive filter on its aged
+  circuit) at the node's endurance power (`endurance_power.EndurancePower`, node defaults:
+  level-flight power at the present airspeed/altitude through the powertrain with the
+  estimator's state, every 0.5 s, low-passed with 30 s). PX4-style: its own
+  (SOC - 0.2) C / I_avg(50 s). This includes the **load forecast**: a present-load method
+  cannot know the mission ahead.
+* `endurance_err_median_common_load` / `_p90_common_load`: battery estimation alone. Every
+  estimator's remaining usable charge (SOC - 0.2) x C_est is consumed by the *same* load: the
+  mission's planned current profile. For a pack that matches the model this is ~0 by
+  construction (SOC and capacity right -> time right).
+
 `voltage_rmse_v`: one-step-ahead predicted vs measured terminal voltage (NaN for coulomb
 counting: no voltage model; the open loop's diverges when its SOC runs below 0 in the
 wrong-initial-SOC runs). `cpu_us_per_update`: median over 100-sample blocks of wall time per
-update (one update = one 10 Hz sample; for the UKF one 1 Hz estimate).
+update (one update = one 10 Hz sample; for the UKF one 1 Hz estimate); the endurance-power
+bookkeeping is outside the timed blocks.
 
 **Tuning.** The EKF uses `config/estimator.yaml` as is. The adaptive filter's extra settings
-and the UKF's noise (same densities as estimator.yaml) are in `config/bench.yaml`; they were
-fixed a priori and checked only on **docile_nominal** (no divergence, scales stay ~1), then held
-fixed for all other scenarios. No setting was changed after looking at another scenario.
+(`config/bench.yaml` `adaptive_estimator` = the node's defaults: initial sigma of k_c 0.1 and
+of k_r 0.3, random walks 1e-5 and 1e-4 per sqrt(s), clips k_c [0.5, 1.5], k_r [0.3, 10]) and
+the UKF's noise (same densities as estimator.yaml) were fixed a priori and checked only on
+**docile_nominal** (no divergence, scales stay ~1), then held fixed for all other scenarios.
+No setting was changed after looking at another scenario; the adaptive filter's fix
+(state u = q_b / k_c, iterated update) is a model/algorithm change, not a tuning.
 """
 
-NOTES = """\
-## Misses: how much, why, what would close them
 
-* **Aged pack, fixed EKF** (capacity -10 %, resistance +30 %): SOC RMSE ~2 points and, on the
-  fade, 10-20 % endurance error. The fixed-parameter EKF is told the wrong capacity; it can
-  correct SOC only through the flat mid-range OCV, so it lags. *Closed by the adaptive filter*
-  (k_c -> 0.900, k_r -> 1.28-1.29; SOC RMSE <= 0.25 points, endurance median <= 0.9 %).
-* **Adaptive filter with a wrong initial SOC or a biased current sensor**: the extra freedom
-  lets part of a 30-point initial error, or of a +0.3 A bias, go into k_c (0.91-0.94, 1.04),
-  so its endurance error (4-14 %) is worse than the fixed EKF's there. What would close it:
-  start the capacity scale's learning only after the SOC has converged (sigma_SOC below a
-  threshold), or a dual filter with a much slower capacity update; a current-bias state.
-* **ProgPy truth** (a Li-ion-like pack with 6.7x the DC resistance and 11 % less usable charge
-  than the configured model): every voltage-based estimator fails (EKF, UKF, PX4 all far off;
-  unclipped SOC runs negative). Coulomb counting / open loop do best (5 points) because they
-  ignore the voltage. The adaptive filter does find k_r ~ 5-7 (truth 6.7) but too late, after
-  pushing SOC down; its 0.3 prior sigma on k_r cannot explain a 6.7x pack quickly. What would
-  close it: a pre-flight resistance identification from the take-off load step (or a wide,
-  log-parameterised k_r prior) and an SOC clip to [0, 1]; gating that freezes the SOC update
-  while the innovation is persistently biased (currently forced accept after 50 rejections).
-  This scenario was not used to tune anything.
-* **mission_x_realtime**: the estimator node's code path (`EstimatorProcessor.on_battery`:
-  message checks, EstimatorState per sample, endurance with bounds every 0.5 s) runs at
-  ~450x real time, the bare `BatteryEKF.step` at ~4 800x, both short of 5 000x. Why: Python
-  per-sample overhead (~21 us per EKF step; ~220 us per processor sample, mostly the three
-  forward endurance simulations per output and message construction). What would close it:
-  endurance outputs at 1 Hz or less in offline replay, batch replay (vectorised predict over
-  many samples), or the EKF step in a compiled extension (numba/C++): ~5x needed for the
-  processor-level target. (Files of other owners: `battery_ekf.py`, `ros/estimator.py`.)
-* **Timing noise**: the machine is shared (2 cores; other builds/tests running). A run under
-  load average ~6 doubled every timing (ekf_us 43, solve_us 53, BatteryEKF 1 861x); a quiet
-  run gave ekf_us 23.5, solve_us 28.3, adaptive 42.7 us, BatteryEKF.step 4 768x, processor
-  447x. Ratios between estimators (same process, same moment) are robust to this; absolute
-  numbers in the table are those of the run that generated this page.
-* **PX4-style** is handicapped by design, not by a bug here: its SOC is a fast blend toward the
-  load-compensated voltage SOC (weight 0.03 (1 - SOC_v) per sample at 10 Hz), and its RLS
-  resistance only accepts updates that shrink the covariance norm, so it converges slowly.
-  It was given the model's own OCV curve (stock PX4 maps linearly between V_EMPTY and
-  V_CHARGED, which would be worse).
-"""
+def notes(doc: dict) -> str:
+    res = doc["results"]
+    sp = doc["speed"]
+
+    def g(s, e, k, f=100.0):
+        v = res.get(s, {}).get(e, {}).get(k, math.nan)
+        return _fmt(f * v)
+
+    E, A, PX = "uav_prop_ekf", "uav_prop_ekf_adaptive", "px4_style"
+    out = ["## Misses: how much, why, what would close them", ""]
+    out.append(
+        "* **Load forecasting dominates the headline endurance error in the dynamic mission.** "
+        "With the battery estimate right (common-load median dynamic_nominal: EKF "
+        f"{g('dynamic_nominal', E, 'endurance_err_median_common_load')} %, adaptive "
+        f"{g('dynamic_nominal', A, 'endurance_err_median_common_load')} %), the operator-facing "
+        f"median is {g('dynamic_nominal', E, 'endurance_err_median')} % (p90 "
+        f"{g('dynamic_nominal', E, 'endurance_err_p90')} %): level flight at the *present* "
+        "airspeed does not foresee the 22 m/s return leg (several times the cruise power), so "
+        "every present-load method over-predicts until the return starts (PX4-style "
+        f"{g('dynamic_nominal', PX, 'endurance_err_median')} %: its 50 s average current "
+        "is a different, not a better-informed, guess of the load). In the docile mission the same method gives "
+        f"{g('docile_nominal', E, 'endurance_err_median')} % median (target 3 %), p90 "
+        f"{g('docile_nominal', E, 'endurance_err_p90')} % (a present-load prediction is off "
+        "whenever the plan's power changes ahead). What would close it: a mission-aware prediction (the remaining plan through "
+        "the powertrain, as the common-load key does with the plan's current) -- a load "
+        "forecaster, not a battery estimator change. The same holds for docile_soc_plus30 "
+        f"(EKF {g('docile_soc_plus30', E, 'endurance_err_median')} %, UKF "
+        f"{g('docile_soc_plus30', 'progpy_ukf', 'endurance_err_median')} % with the SOC right "
+        f"within {g('docile_soc_plus30', E, 'soc_rmse')} points): the pack reaches the reserve "
+        "mid-mission, where the remaining plan differs from level flight at the present speed.")
+    out.append(
+        "* **Aged pack, fixed EKF**: capacity -10 % gives a common-load median of "
+        f"{g('docile_capacity_fade10', E, 'endurance_err_median_common_load')} % (docile) and "
+        f"SOC RMSE {g('docile_capacity_fade10', E, 'soc_rmse')} points: it is told the wrong "
+        "capacity. *Closed by the adaptive filter*: k_c "
+        f"{_fmt(res.get('docile_capacity_fade10', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
+        f", SOC RMSE {g('docile_capacity_fade10', A, 'soc_rmse')} points, common-load median "
+        f"{g('docile_capacity_fade10', A, 'endurance_err_median_common_load')} %.")
+    out.append(
+        "* **Adaptive filter, what was fixed.** Commit 874c96d had made k_c a Schmidt 'consider' "
+        "state until the SOC settled; a consider state keeps its full prior sigma (0.1), which "
+        "enters sigma_SOC with every coulomb counted (0.1 x Delta SOC), so the filter discounted "
+        "coulomb counting, leaned on the flat OCV and traded SOC against k_r (k_r wandered "
+        "0.57-1.07 on the nominal pack): nominal SOC RMSE 1.00 points. Now the state is "
+        "u = q_b / k_c (the voltage depends on u only, k_c only on SOC change per coulomb) with "
+        "the iterated update of BatteryEKF (a plain update overshot the 30-point error): "
+        f"docile_nominal {g('docile_nominal', A, 'soc_rmse')} points, soc_plus30 k_c "
+        f"{_fmt(res.get('docile_soc_plus30', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
+        ", soc_minus30 k_c "
+        f"{_fmt(res.get('docile_soc_minus30', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
+        ". The adaptive filter pays for its freedom on the nominal pack: SOC RMSE ~0.1 points "
+        "instead of ~0, common-load median a few tenths of a percent.")
+    out.append(
+        "* **Node default `adapt_parameters: false`.** The adaptive filter removes the large, "
+        "optimistic errors of an aged pack (fade: headline "
+        f"{g('docile_capacity_fade10', E, 'endurance_err_median')} -> "
+        f"{g('docile_capacity_fade10', A, 'endurance_err_median')} %, resistance +30 %: "
+        f"{g('docile_resistance_plus30', E, 'endurance_err_median')} -> "
+        f"{g('docile_resistance_plus30', A, 'endurance_err_median')} %), but on a pack that "
+        "fits the configured model it is worse wherever something *else* is wrong: current "
+        f"bias (common-load {g('docile_sensor_noise_bias', E, 'endurance_err_median_common_load')}"
+        f" -> {g('docile_sensor_noise_bias', A, 'endurance_err_median_common_load')} %) and "
+        "structure mismatch (progpy_matched "
+        f"{g('docile_progpy_matched', E, 'endurance_err_median_common_load')} -> "
+        f"{g('docile_progpy_matched', A, 'endurance_err_median_common_load')} %), because "
+        "those errors are absorbed into k_c/k_r; and its step costs "
+        f"{_fmt(sp.get('ekf_adaptive_us', math.nan), '.0f')} us against the 50 us target "
+        f"({_fmt(sp.get('ekf_us', math.nan), '.0f')} us fixed). So the node keeps the fixed "
+        "filter by default and `adapt_parameters: true` is the setting for packs with cycle "
+        "history (capacity fade dominates), with the state file carrying the learnt scales "
+        "across restarts.")
+    out.append(
+        "* **Current bias +0.3 A** still leaks into the capacity scale (k_c "
+        f"{_fmt(res.get('docile_sensor_noise_bias', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
+        " docile): at near-constant load a bias b and a capacity error are the same thing "
+        "(SOC drifts by b t / C either way); only load changes separate them. A current-bias "
+        "state was considered but not added (not observable apart from k_c in the docile "
+        "mission; time box). What would close it: a bias state with a tight prior learnt over "
+        "load steps, or a pre-flight zero-current calibration.")
+    out.append(
+        "* **ProgPy raw (stress, 6.7x our DC resistance)**: the fixed-parameter estimators are "
+        f"far off (EKF SOC RMSE {g('docile_progpy_raw', E, 'soc_rmse')} points, UKF "
+        f"{g('docile_progpy_raw', 'progpy_ukf', 'soc_rmse')}, PX4-style "
+        f"{g('docile_progpy_raw', PX, 'soc_rmse')}); the NIS monitor flags the mismatch "
+        "(status DEGRADED in the node) and the SOC sigma grows instead of a confident wrong "
+        "SOC. The adaptive filter learns k_r "
+        f"{_fmt(res.get('docile_progpy_raw', {}).get(A, {}).get('resistance_scale_final', math.nan), '.1f')}"
+        " (docile; truth ~6.7) and gets "
+        f"{g('docile_progpy_raw', A, 'soc_rmse')} points, still a miss: the k_r prior (0.3) is "
+        "too narrow to explain a 6.7x pack before SOC has been pushed off, and k_c absorbs the "
+        "rest. What would close it: a pre-flight resistance identification from the take-off "
+        "load step, or a wide log-parameterised k_r prior. Not used to tune anything.")
+    out.append(
+        "* **ProgPy matched** (same capacity and DC resistance, ProgPy's structure): SOC RMSE "
+        f"EKF {g('docile_progpy_matched', E, 'soc_rmse')} / adaptive "
+        f"{g('docile_progpy_matched', A, 'soc_rmse')} points docile; the remaining error is the "
+        "OCV-curve shape and R split that neither filter can represent.")
+    out.append(
+        "* **mission_x_realtime** "
+        f"{_fmt(sp.get('mission_x_realtime', math.nan), '.0f')}x through "
+        "`EstimatorProcessor.on_battery` (target 5 000x), BatteryEKF.step alone "
+        f"{_fmt(sp.get('mission_x_realtime_battery_ekf', math.nan), '.0f')}x: Python per-sample "
+        "overhead (message checks, EstimatorState per sample, endurance every 0.5 s). Owned by "
+        "the performance work (ros/estimator.py, endurance.py).")
+    out.append(
+        "* **Timing noise**: the machine is shared (2 cores, other builds/tests); absolute "
+        "timings vary ~2x with the load, ratios between estimators in one run are robust.")
+    out.append(
+        "* **PX4-style** is handicapped by design, not by a bug here: its SOC is a fast blend "
+        "toward the load-compensated voltage SOC and its RLS resistance converges slowly. It was "
+        "given the model's own OCV curve (stock PX4 maps linearly between V_EMPTY and "
+        "V_CHARGED, which would be worse).")
+    return "\n".join(out) + "\n"
 
 
 def _fmt(v, f=".2f"):
@@ -117,7 +211,10 @@ def targets_section(doc: dict) -> str:
              "| target | uav_prop_ekf | uav_prop_ekf_adaptive | met? |",
              "|---|---|---|---|"]
     for label, key, fmt in (("SOC RMSE <= 1 point", "soc_rmse", 100),
-                            ("endurance median error <= 3 %", "endurance_err_median", 100)):
+                            ("endurance median error <= 3 % (headline: operator-facing)",
+                             "endurance_err_median", 100),
+                            ("(info) endurance median, common planned load <= 3 %",
+                             "endurance_err_median_common_load", 100)):
         cells = []
         oks = []
         for est in ("uav_prop_ekf", "uav_prop_ekf_adaptive"):
@@ -127,9 +224,11 @@ def targets_section(doc: dict) -> str:
             worst = max(vals, key=lambda s: vals[s])
             nonpp = [v for s, v in vals.items() if "progpy" not in s]
             u = "points" if key == "soc_rmse" else "%"
-            cells.append(f"{len(ok)}/{n} scenarios; worst without ProgPy truth "
-                         f"{_fmt(fmt * max(nonpp))} {u}; worst {worst} "
-                         f"{_fmt(fmt * vals[worst])} {u}")
+            miss = [s for s in vals if s not in ok]
+            cells.append(f"{len(ok)}/{n} met; missed: "
+                         + (", ".join(f"{s} {_fmt(fmt * vals[s])} (+{_fmt(fmt * (vals[s] - lim))})"
+                                      for s in miss) if miss else "none")
+                         + f"; worst without ProgPy truth {_fmt(fmt * max(nonpp))} {u}")
             oks.append(len(ok))
         lines.append(f"| {label} | {cells[0]} | {cells[1]} | "
                      f"{'all' if max(oks) == n else 'partly'} |")
@@ -146,7 +245,8 @@ def targets_section(doc: dict) -> str:
         lines.append(f"| {label} | {cells[0]} | {cells[1]} | partly |")
     ok = ass["speed"]
     lines.append(f"| ekf_us <= 50 | {_fmt(sp['ekf_us'], '.1f')} us | "
-                 f"{_fmt(sp['ekf_adaptive_us'], '.1f')} us | {'yes' if ok['ekf_us_ok'] else 'NO'} |")
+                 f"{_fmt(sp['ekf_adaptive_us'], '.1f')} us | fixed {'yes' if ok['ekf_us_ok'] else 'NO'}; "
+                 f"adaptive {'yes' if sp['ekf_adaptive_us'] <= T['ekf_us_max'] else 'NO'} |")
     lines.append(f"| solve_us <= 100 | {_fmt(sp['solve_us'], '.1f')} us (one powertrain solve) "
                  f"| | {'yes' if ok['solve_us_ok'] else 'NO'} |")
     lines.append(f"| mission_x_realtime >= 5000 | {_fmt(sp['mission_x_realtime'], '.0f')}x via "
@@ -155,12 +255,13 @@ def targets_section(doc: dict) -> str:
                  f"{'yes' if ok['mission_x_realtime_ok'] else 'NO'} |")
     lines.append("")
     lines.append("Per scenario (uav_prop_ekf / adaptive / PX4-style / ProgPy UKF; SOC RMSE in "
-                 "points, endurance median in %, adaptive's final capacity and resistance "
-                 "scales):")
+                 "points; endurance median in % -- `end` = operator-facing prediction (headline), "
+                 "`cl` = common planned load (battery estimation alone); adaptive's final "
+                 "capacity and resistance scales):")
     lines.append("")
     lines.append("| scenario | SOC ekf | SOC adapt | SOC px4 | SOC ukf | end ekf | end adapt | "
-                 "end px4 | end ukf | k_c | k_r |")
-    lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
+                 "end px4 | end ukf | cl ekf | cl adapt | cl px4 | cl ukf | k_c | k_r |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for s, r in res.items():
         e, a, p, u = (r[k] for k in ("uav_prop_ekf", "uav_prop_ekf_adaptive", "px4_style",
                                      "progpy_ukf"))
@@ -169,6 +270,8 @@ def targets_section(doc: dict) -> str:
             f"{_fmt(100 * p['soc_rmse'])} | {_fmt(100 * u['soc_rmse'])} | "
             f"{_fmt(100 * e['endurance_err_median'])} | {_fmt(100 * a['endurance_err_median'])} | "
             f"{_fmt(100 * p['endurance_err_median'])} | {_fmt(100 * u['endurance_err_median'])} | "
+            + " | ".join(_fmt(100 * m['endurance_err_median_common_load']) for m in (e, a, p, u))
+            + " | "
             f"{_fmt(a.get('capacity_scale_final', math.nan), '.3f')} | "
             f"{_fmt(a.get('resistance_scale_final', math.nan), '.2f')} |")
     return "\n".join(lines) + "\n"
@@ -180,8 +283,9 @@ def write_markdown(doc: dict, path: Path) -> str:
             f" run, wall time {doc['wall_time_s']:.0f} s on this machine; results in "
             "`out/bench/results.json`). Timings are medians of repeated runs in one process.\n\n")
     md = (head + targets_section(doc) + "\n" + METHOD + "\n## Full table\n\n"
-          "Columns: SOC RMSE [points], endurance error median / p90 [%] (common load forecast), "
-          "native-method median [%], one-step voltage RMSE [mV], CPU per update [us].\n\n```\n"
-          + format_table(doc["results"], doc["speed"]) + "```\n\n" + NOTES)
+          "Columns: SOC RMSE [points], endurance error median / p90 [%] (operator-facing "
+          "prediction, headline), common-planned-load median / p90 [%] (`cl`), one-step voltage "
+          "RMSE [mV], CPU per update [us].\n\n```\n"
+          + format_table(doc["results"], doc["speed"]) + "```\n\n" + notes(doc))
     path.write_text(md)
     return md
