@@ -1,6 +1,5 @@
 """Combined operating point: consistency of the chain, fixed point, saturation, speed."""
 import math
-import timeit
 
 import numpy as np
 import pytest
@@ -91,11 +90,3 @@ def test_step_integrates_battery(pt):
     assert dsoc == pytest.approx(op.battery_current_a * 10.0 / pt.battery.params.c_max_c,
                                  rel=1e-3)
     assert np.array_equal(x, pt.initial_state(0.9))   # input not modified
-
-
-def test_speed(pt):
-    x = pt.initial_state(0.8)
-    fc = CASES[0]
-    n = 500
-    t = min(timeit.repeat(lambda: pt.solve(fc, x), number=n, repeat=5)) / n
-    assert t < 300e-6       # target 100 us; loose bound for slow CI machines

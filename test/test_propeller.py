@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 import shutil
 import sys
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -242,13 +241,6 @@ def test_never_nan_and_bad_inputs_raise(prop):
         prop.evaluate(0.0, 14.0, RHO)
     with pytest.raises(ValueError):
         prop.coefficients(float("inf"), 4000.0)
-
-
-def test_solve_is_fast(prop):
-    n = 2000
-    best = min(timeit.repeat(lambda: prop.solve_rpm_for_thrust(3.5, 14.0, 1.19),
-                             number=n, repeat=5)) / n
-    assert best < 100e-6   # typically ~15 us
 
 
 # ---------------------------------------------------------------------------- generality

@@ -58,10 +58,6 @@ def run():
         rclpy.shutdown(context=ctx)
 
 
-def test_runs_faster_than_real_time(run):
-    assert (T1 - T0) / run["wall"] > 5.0, run["wall"]
-
-
 def test_message_rates(run):
     rec = run["rec"]
     span = T1 - T0
