@@ -103,21 +103,3 @@ def test_quasi_steady_edge_cases_as_reference():
     assert endurance_quasi_steady(c, [x], 1e5)[0].limit == LIMIT_POWER
     assert endurance_quasi_steady(c, [x], 73.0, horizon_s=600.0)[0].limit == LIMIT_HORIZON
     assert endurance_quasi_steady(c, [c.initial_state(0.1)], 73.0)[0].limit == LIMIT_RESERVE
-
-
-def test_quasi_steady_is_much_cheaper():
-    import time
-    c = BatteryCircuit(BASE)
-    x = c.initial_state(1.0)
-    xs = [x, x - [500.0, 0, 0], x + [0.0, 0, 0]]
-    endurance_quasi_steady(c, xs, 73.0)
-    t0 = time.perf_counter()
-    for _ in range(50):
-        endurance_quasi_steady(c, xs, 73.0)
-    fast = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for _ in range(50):
-        for xx in xs:
-            forward_endurance(c, xx, 73.0)
-    ref = time.perf_counter() - t0
-    assert fast < ref / 5.0

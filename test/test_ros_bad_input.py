@@ -65,7 +65,9 @@ def test_bad_flight_conditions_flagged_node_keeps_publishing(ctx):
             pub.publish(cv.make_flight_condition(1.0 + k, v, c, h))
             if _spin_until(ex, lambda: len(got) > n, 0.2):
                 break
-    by_t = {cv.stamp_to_s(m.header.stamp): m for m in got}
+    by_t = {}   # first output per stamp: a resent duplicate is rightly flagged, later
+    for m in got:
+        by_t.setdefault(cv.stamp_to_s(m.header.stamp), m)
     assert by_t[1.0].valid and by_t[7.0].valid          # alive after the bad ones
     for t in (2.0, 3.0, 4.0, 5.0, 6.0):
         m = by_t[t]
@@ -92,7 +94,9 @@ def test_bad_battery_samples_flagged_estimator_alive(ctx):
             b_pub.publish(cv.make_battery_state(t, v, i))
             if _spin_until(ex, lambda: len(ends) > n, 0.2):
                 break
-    by_t = {round(cv.stamp_to_s(m.header.stamp), 3): m for m in ends}
+    by_t = {}   # first output per stamp (see above)
+    for m in ends:
+        by_t.setdefault(round(cv.stamp_to_s(m.header.stamp), 3), m)
     for t in (1.1, 1.2, 1.3):
         m = by_t[t]
         assert "rejected battery sample" in m.status_text, m.status_text

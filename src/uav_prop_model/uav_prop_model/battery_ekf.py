@@ -656,8 +656,13 @@ def _benchmark() -> None:  # pragma: no cover
     print(f"EKF filterpy    predict+update   : "
           f"{med(lambda: ref.step(10.0, 11.7, 0.1), 1000):7.1f} us")
     ekf.set_state(c.initial_state(0.8), np.diag([(0.01 * 2.64e4) ** 2, 1.0, 1.0]))
-    print(f"EKF endurance_bounds (3 sims)    : "
+    print(f"EKF endurance_bounds (quasi-st.) : "
           f"{med(lambda: ekf.endurance_bounds(100.0), 200):7.1f} us")
+    xs = [x1, x1 - np.array([500.0, 0.0, 0.0]), x1]
+    print(f"3 x forward_endurance (reference): "
+          f"{med(lambda: [fe(c, xx, 100.0) for xx in xs], 100):7.1f} us")
+    print(f"endurance_quasi_steady, 3 states : "
+          f"{med(lambda: endurance_quasi_steady(c, xs, 100.0), 300):7.1f} us")
 
 
 if __name__ == "__main__":  # pragma: no cover
