@@ -15,3 +15,17 @@ python3-rosbags-pip:
   ubuntu:
     pip:
       packages: [rosbags]
+python3-mcap-pip:
+  debian:
+    pip:
+      packages: [mcap, mcap-ros2-support]
+  ubuntu:
+    pip:
+      packages: [mcap, mcap-ros2-support]
+python3-progpy-pip:
+  debian:
+    pip:
+      packages: [progpy]
+  ubuntu:
+    pip:
+      packages: [progpy]

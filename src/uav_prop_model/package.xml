@@ -19,16 +19,22 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>uav_prop_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- not in rosdistro's python.yaml at the time of writing: resolved by rosdep/uav_prop.yaml (see README) -->
+  <!-- not in rosdistro's python.yaml at the time of writing: resolved by rosdep/uav_prop.yaml (see README), as are the two pip-only test keys below -->
   <exec_depend>python3-filterpy-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-catkin-pkg</test_depend>
+  <!-- the MCAP reader cross-check of bags/, and NASA ProgPy for the benchmark (make bench) only -->
+  <test_depend>python3-mcap-pip</test_depend>
+  <test_depend>python3-progpy-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
