@@ -219,6 +219,21 @@ class BatteryParams:
             c_b3_f=self.c_b3_f * cf,
             cells_series=int(cells_series), capacity_ah=float(capacity_ah))
 
+    def aged(self, capacity_scale: float = 1.0, resistance_scale: float = 1.0) -> "BatteryParams":
+        """The same pack aged: capacity fade k_c = ``capacity_scale``, resistance growth
+        k_r = ``resistance_scale``.
+
+        The charges (q_max, C_max) and the Cb(SOC) polynomial (c_b0..c_b3) x k_c, so OCV(SOC)
+        is unchanged and the pack holds k_c times the charge; Ri, Rs, Rcp0, Rcp1 x k_r (C_s,
+        C_cp, R_p, the exponent rates and ``capacity_ah`` unchanged).
+        """
+        kc, kr = capacity_scale, resistance_scale
+        return replace(self, q_max_c=self.q_max_c * kc, c_max_c=self.c_max_c * kc,
+                       c_b0_f=self.c_b0_f * kc, c_b1_f=self.c_b1_f * kc,
+                       c_b2_f=self.c_b2_f * kc, c_b3_f=self.c_b3_f * kc,
+                       r_i_ohm=self.r_i_ohm * kr, r_s_ohm=self.r_s_ohm * kr,
+                       r_cp0_ohm=self.r_cp0_ohm * kr, r_cp1_ohm=self.r_cp1_ohm * kr)
+
     def as_dict(self) -> dict[str, float]:
         """Parameter dictionary (ProgPy style ``parameters``)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -70,28 +70,19 @@ consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). numpy 5x5
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
-from .battery import BatteryCircuit, BatteryParams
+from .battery import BatteryCircuit
 from .battery_ekf import EstimatorConfig, NisMonitor, _h_row
 from .config import ParamSpec, validate_params, read_yaml
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
-           "adaptive_measurement", "aged_params"]
+           "adaptive_measurement"]
 
-
-def aged_params(p: BatteryParams, capacity_scale: float = 1.0,
-                resistance_scale: float = 1.0) -> BatteryParams:
-    """The circuit parameters of the pack described by (k_c, k_r) (see the module docstring)."""
-    kc, kr = capacity_scale, resistance_scale
-    return replace(p, q_max_c=p.q_max_c * kc, c_max_c=p.c_max_c * kc,
-                   c_b0_f=p.c_b0_f * kc, c_b1_f=p.c_b1_f * kc, c_b2_f=p.c_b2_f * kc,
-                   c_b3_f=p.c_b3_f * kc, r_i_ohm=p.r_i_ohm * kr, r_s_ohm=p.r_s_ohm * kr,
-                   r_cp0_ohm=p.r_cp0_ohm * kr, r_cp1_ohm=p.r_cp1_ohm * kr)
 
 ADAPTIVE_SPECS: dict[str, ParamSpec] = {
     "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c", default=0.1),
@@ -385,7 +376,7 @@ class AdaptiveBatteryEKF:
     @property
     def charge_state(self) -> tuple[float, float, float]:
         """(q_b, q_cp, q_cs) [C] of the aged pack (q_b = k_c u): the state of
-        ``BatteryCircuit(scenarios.aged_params(params, k_c, k_r))``."""
+        ``BatteryCircuit(params.aged(k_c, k_r))``."""
         return (float(self.x[0] * self.x[3]), float(self.x[1]), float(self.x[2]))
 
     @property
@@ -424,7 +415,7 @@ class AdaptiveBatteryEKF:
         """BatteryCircuit of the pack at the estimated (k_c, k_r), cached (rounded 1e-3)."""
         key = (round(float(self.x[3]), 3), round(float(self.x[4]), 3))
         if getattr(self, "_aged_key", None) != key:
-            self._aged = BatteryCircuit(aged_params(self.circuit.params, *key))
+            self._aged = BatteryCircuit(self.circuit.params.aged(*key))
             self._aged_key = key
         return self._aged
 

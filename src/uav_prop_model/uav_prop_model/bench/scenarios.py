@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 import zlib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -56,12 +56,8 @@ RESERVE_SOC = 0.2
 # ---- truth batteries ---------------------------------------------------------------------------
 def aged_params(p: BatteryParams, capacity_scale: float = 1.0,
                 resistance_scale: float = 1.0) -> BatteryParams:
-    """Capacity fade / resistance growth of the uav_prop circuit (see module docstring)."""
-    kc, kr = capacity_scale, resistance_scale
-    return replace(p, q_max_c=p.q_max_c * kc, c_max_c=p.c_max_c * kc,
-                   c_b0_f=p.c_b0_f * kc, c_b1_f=p.c_b1_f * kc, c_b2_f=p.c_b2_f * kc,
-                   c_b3_f=p.c_b3_f * kc, r_i_ohm=p.r_i_ohm * kr, r_s_ohm=p.r_s_ohm * kr,
-                   r_cp0_ohm=p.r_cp0_ohm * kr, r_cp1_ohm=p.r_cp1_ohm * kr)
+    """Alias of :meth:`BatteryParams.aged` (kept for callers of ``scenarios.aged_params``)."""
+    return p.aged(capacity_scale, resistance_scale)
 
 
 class GongTruth:
@@ -282,7 +278,7 @@ def all_scenarios(missions=MISSIONS, variants=None) -> list[Scenario]:
 def make_truth(scn: Scenario, params: BatteryParams):
     if scn.truth in ("progpy", "progpy_matched"):
         return ProgPyTruth(scn.truth_soc0, matched=scn.truth == "progpy_matched")
-    return GongTruth(aged_params(params, scn.capacity_scale, scn.resistance_scale),
+    return GongTruth(params.aged(scn.capacity_scale, scn.resistance_scale),
                      scn.truth_soc0)
 
 

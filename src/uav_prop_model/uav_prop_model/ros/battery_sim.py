@@ -60,14 +60,11 @@ PARAMS: dict[str, Param] = {
 
 def true_battery_params(base: BatteryParams, capacity_scale: float,
                         resistance_scale: float) -> BatteryParams:
-    """``base`` with the usable charge x capacity_scale (OCV curve kept) and resistances x
-    resistance_scale."""
-    k, r = capacity_scale, resistance_scale
-    return replace(base, q_max_c=base.q_max_c * k, c_max_c=base.c_max_c * k,
-                   c_b0_f=base.c_b0_f * k, c_b1_f=base.c_b1_f * k, c_b2_f=base.c_b2_f * k,
-                   c_b3_f=base.c_b3_f * k, capacity_ah=base.capacity_ah * k,
-                   r_i_ohm=base.r_i_ohm * r, r_s_ohm=base.r_s_ohm * r,
-                   r_cp0_ohm=base.r_cp0_ohm * r, r_cp1_ohm=base.r_cp1_ohm * r)
+    """``base.aged(capacity_scale, resistance_scale)`` (usable charge x capacity_scale, OCV
+    curve kept; resistances x resistance_scale) with ``capacity_ah`` x capacity_scale too
+    (the true pack's capacity, published as BatteryState.capacity)."""
+    return replace(base.aged(capacity_scale, resistance_scale),
+                   capacity_ah=base.capacity_ah * capacity_scale)
 
 
 class BatterySimProcessor:
