@@ -278,39 +278,32 @@ class NisMonitor:
         return self.sigma_floor
 
 
-# ---- the fast hand-rolled filter -------------------------------------------------------------
-class BatteryEKF:
-    """3-state EKF of the battery charges; SOC with sigma, innovation, NIS, gating.
+# ---- what BatteryEKF and AdaptiveBatteryEKF share ----------------------------------------------
+class _FilterCommon:
+    """The parts of :class:`BatteryEKF` and
+    :class:`~uav_prop_model.battery_ekf_adaptive.AdaptiveBatteryEKF` that are the same logic:
+    the constants derived from :class:`EstimatorConfig`, the initial charges, the innovation
+    record and NIS gate, and the NIS monitor with its SOC-sigma floor.
 
-    Usage per sample (e.g. 10 Hz): ``ekf.step(current_a, voltage_v, dt_s)``; the first call
-    initialises the state (see :meth:`initialize`) and does no predict.
+    A subclass provides ``soc_sigma`` and ``_apply_floor`` (which use its own storage of P).
     """
 
-    def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
-                 soc0: float | None = None):
+    def _init_common(self, circuit: BatteryCircuit, config: EstimatorConfig | None,
+                     soc0: float | None) -> None:
         self.circuit = circuit
         self.config = config if config is not None else EstimatorConfig()
         self._soc0 = soc0
         self.initialized = False
-        self.x = np.zeros(3)
-        self.P = np.zeros((3, 3))
-        self._xs = (0.0, 0.0, 0.0)
-        self._P = ((0.0,) * 3,) * 3
         self.innovation_v = 0.0
         self.innovation_var_v2 = 0.0
         self.nis = 0.0
-        self.n_updates = 0
-        self.n_rejected = 0
-        self.n_forced = 0
+        self.n_updates = self.n_rejected = self.n_forced = 0
         self._consecutive_rej = 0
         cfg, c = self.config, circuit
-        self._r_meas = cfg.measurement_noise_v ** 2 + (c._ri * cfg.current_noise_a) ** 2
+        self._var_i = cfg.current_noise_a ** 2
         self._qsoc = (cfg.process_noise_soc_per_sqrt_s * c._cmax) ** 2
         self._qcs = (cfg.process_noise_vcs_v_per_sqrt_s * c._cs) ** 2
-        self._var_i = cfg.current_noise_a ** 2
-        self._floor_qb = (cfg.min_soc_sigma * c._cmax) ** 2
         self._gate2 = cfg.gate_sigma ** 2
-        self._n_iter = int(cfg.update_iterations)
         self.monitor = NisMonitor(cfg)
         self._sig_cap = cfg.mismatch_max_soc_sigma
         self._dt_last = 0.0
@@ -319,8 +312,8 @@ class BatteryEKF:
         self._qb_lo, self._qb_hi = c._qb_of_soc(-0.1), c._qb_of_soc(1.1)
 
     # -- initialisation --
-    def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
-        """Set x, P from a given SOC, else from the voltage.
+    def _initial_charges(self, voltage_v: float, current_a: float, soc: float | None):
+        """(SOC, q_b, q_cp, q_cs, C_cp(SOC)) from a given SOC, else from the voltage.
 
         |I| < rest_current_threshold_a: SOC = OCV^-1(V_t + I R_i) (rested, RC empty);
         otherwise SOC = OCV^-1(V_t + I (R_i + R_s + R_cp)) with the RC pairs at their
@@ -332,7 +325,6 @@ class BatteryEKF:
         if soc is None:
             r = c._ri if rested else c._ri + c._rs + c._rcp(0.5)
             soc = c.soc_from_rest_voltage(voltage_v + current_a * r)
-        qb = c._qb_of_soc(float(soc))
         s = float(soc)
         ccp = c._ccp(s)
         if rested:
@@ -340,10 +332,90 @@ class BatteryEKF:
         else:
             qcp = current_a * c._rcp(s) * ccp
             qcs = current_a * c._tau_s
+        return s, c._qb_of_soc(s), qcp, qcs, ccp
+
+    def _initial_variances(self, ccp: float) -> tuple[float, float, float]:
+        """Initial variances of (q_b, q_cp, q_cs) [C^2] (C_cp = ``ccp`` at the initial SOC)."""
+        c, cfg = self.circuit, self.config
+        return ((cfg.initial_soc_sigma * c._cmax) ** 2, (cfg.initial_vcp_sigma_v * ccp) ** 2,
+                (cfg.initial_vcs_sigma_v * c._cs) ** 2)
+
+    # -- innovation and gate --
+    def _gate(self, nu: float, S: float, R: float, r_base: float) -> bool:
+        """Record the innovation ``nu`` (variance ``S``; ``R`` = ``r_base`` x the monitor's R
+        scale), feed the NIS monitor, and gate: False if this update is to be skipped
+        (NIS > gate_sigma^2, until max_consecutive_rejections in a row force one)."""
+        self.innovation_v = nu
+        self.innovation_var_v2 = S
+        self.nis = nu * nu / S
+        self.monitor.observe(nu * nu / (S - R + r_base), self._dt_last)
+        self._dt_last = 0.0
+        if self.nis > self._gate2:
+            self._consecutive_rej += 1
+            if self._consecutive_rej <= self.config.max_consecutive_rejections:
+                self.n_rejected += 1
+                return False
+            self.n_forced += 1
+        self._consecutive_rej = 0
+        return True
+
+    # -- consistency --
+    def _advance_floor(self, dt_s: float) -> None:
+        """After a predict over dt_s: move the mismatch SOC-sigma floor and apply it."""
+        mon = self.monitor
+        if mon.mismatch or mon.sigma_floor > 0.0:
+            mon.advance_floor(self.soc_sigma, dt_s, self._sig_cap)
+            self._apply_floor()
+
+    def _floor_gain(self, p_qb: float) -> tuple[float, float | None]:
+        """(f, g): f = sigma_floor C_max [C]; g = f / sqrt(P_qb,qb), the factor for the q_b
+        row/column of P, or None where the floor is 0 or P_qb,qb already >= f^2."""
+        fl = self.monitor.sigma_floor * self.circuit._cmax
+        if fl <= 0.0 or p_qb >= fl * fl:
+            return fl, None
+        return fl, fl / math.sqrt(max(p_qb, 1e-30))
+
+    @property
+    def nis_mean(self) -> float:
+        return self.monitor.nis_mean
+
+    @property
+    def model_mismatch(self) -> bool:
+        return self.monitor.mismatch
+
+    @property
+    def mismatch_soc_sigma(self) -> float:
+        """The SOC sigma floor held because of model mismatch (0 when the model fits)."""
+        return self.monitor.sigma_floor
+
+
+# ---- the fast hand-rolled filter -------------------------------------------------------------
+class BatteryEKF(_FilterCommon):
+    """3-state EKF of the battery charges; SOC with sigma, innovation, NIS, gating.
+
+    Usage per sample (e.g. 10 Hz): ``ekf.step(current_a, voltage_v, dt_s)``; the first call
+    initialises the state (see :meth:`initialize`) and does no predict.
+    """
+
+    def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
+                 soc0: float | None = None):
+        self._init_common(circuit, config, soc0)
+        self.x = np.zeros(3)
+        self.P = np.zeros((3, 3))
+        self._xs = (0.0, 0.0, 0.0)
+        self._P = ((0.0,) * 3,) * 3
+        cfg, c = self.config, circuit
+        self._r_meas = cfg.measurement_noise_v ** 2 + (c._ri * cfg.current_noise_a) ** 2
+        self._floor_qb = (cfg.min_soc_sigma * c._cmax) ** 2
+        self._n_iter = int(cfg.update_iterations)
+
+    # -- initialisation --
+    def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
+        """Set x, P from a given SOC, else from the voltage (see :meth:`_initial_charges`)."""
+        _, qb, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
+        v0, v1, v2 = self._initial_variances(ccp)
         self._xs = (qb, qcp, qcs)
-        self._P = (((cfg.initial_soc_sigma * c._cmax) ** 2, 0.0, 0.0),
-                   (0.0, (cfg.initial_vcp_sigma_v * ccp) ** 2, 0.0),
-                   (0.0, 0.0, (cfg.initial_vcs_sigma_v * c._cs) ** 2))
+        self._P = ((v0, 0.0, 0.0), (0.0, v1, 0.0), (0.0, 0.0, v2))
         self.initialized = True
         self._publish()
 
@@ -382,34 +454,16 @@ class BatteryEKF:
                               + Q[i][j] for j in range(3)) for i in range(3))
         self._xs = xn
         self._dt_last = dt_s
-        mon = self.monitor
-        if mon.mismatch or mon.sigma_floor > 0.0:
-            mon.advance_floor(self.soc_sigma, dt_s, self._sig_cap)
-            self._apply_floor()
+        self._advance_floor(dt_s)
         if publish:
             self._publish()
 
-    # -- consistency --
-    @property
-    def nis_mean(self) -> float:
-        return self.monitor.nis_mean
-
-    @property
-    def model_mismatch(self) -> bool:
-        return self.monitor.mismatch
-
-    @property
-    def mismatch_soc_sigma(self) -> float:
-        """The SOC sigma floor held because of model mismatch (0 when the model fits)."""
-        return self.monitor.sigma_floor
-
     def _apply_floor(self) -> None:
         """P_qb,qb >= (sigma_floor C_max)^2; the q_b row/column scaled with it."""
-        fl = self.monitor.sigma_floor * self.circuit._cmax
         P = self._P
-        if fl <= 0.0 or P[0][0] >= fl * fl:
+        fl, g = self._floor_gain(P[0][0])
+        if g is None:
             return
-        g = fl / math.sqrt(max(P[0][0], 1e-30))
         self._P = ((fl * fl, P[0][1] * g, P[0][2] * g),
                    (P[1][0] * g, P[1][1], P[1][2]),
                    (P[2][0] * g, P[2][1], P[2][2]))
@@ -421,18 +475,8 @@ class BatteryEKF:
         R = self._r_meas * mon.r_scale
         nu0, S0, xi, H, hlin = _iterated_linearization(
             self.circuit, self._xs, P, voltage_v, current_a, R, self._n_iter)
-        self.innovation_v = nu0
-        self.innovation_var_v2 = S0
-        self.nis = nu0 * nu0 / S0
-        mon.observe(nu0 * nu0 / (S0 - R + self._r_meas), self._dt_last)
-        self._dt_last = 0.0
-        if self.nis > self._gate2:
-            self._consecutive_rej += 1
-            if self._consecutive_rej <= self.config.max_consecutive_rejections:
-                self.n_rejected += 1
-                return False
-            self.n_forced += 1
-        self._consecutive_rej = 0
+        if not self._gate(nu0, S0, R, self._r_meas):
+            return False
         h0, h1, h2 = H
         p0 = P[0][0] * h0 + P[0][1] * h1 + P[0][2] * h2
         p1 = P[1][0] * h0 + P[1][1] * h1 + P[1][2] * h2

@@ -3,7 +3,8 @@ r"""Adaptive battery EKF: joint SOC, usable-capacity and resistance estimation (
 An augmented-state extended Kalman filter built by composition on the same equivalent
 circuit (:mod:`uav_prop_model.battery`) and the same base tuning
 (:class:`~uav_prop_model.battery_ekf.EstimatorConfig`) as
-:class:`~uav_prop_model.battery_ekf.BatteryEKF`; ``battery_ekf.py`` is not modified.
+:class:`~uav_prop_model.battery_ekf.BatteryEKF`, sharing with it the initial charges, the
+innovation gate and the NIS monitor with its SOC-sigma floor (``battery_ekf._FilterCommon``).
 
 State (5)::
 
@@ -77,7 +78,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .battery import BatteryCircuit
-from .battery_ekf import EstimatorConfig, NisMonitor, _h_row
+from .battery_ekf import EstimatorConfig, _FilterCommon, _h_row
 from .config import ParamSpec, validate_params, read_yaml
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
@@ -187,7 +188,7 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     return xn, F, G
 
 
-class AdaptiveBatteryEKF:
+class AdaptiveBatteryEKF(_FilterCommon):
     """5-state EKF: SOC with sigma plus usable-capacity and resistance scales.
 
     Interface as :class:`~uav_prop_model.battery_ekf.BatteryEKF`: ``step(current_a,
@@ -199,52 +200,26 @@ class AdaptiveBatteryEKF:
 
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
                  adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
-        self.circuit = circuit
-        self.config = config if config is not None else EstimatorConfig()
+        self._init_common(circuit, config, soc0)   # u is bounded as q_b: SOC [-0.1, 1.1]
         self.adaptive = adaptive if adaptive is not None else AdaptiveConfig()
-        self._soc0 = soc0
-        self.initialized = False
         self.x = np.zeros(5)
         self.P = np.zeros((5, 5))
-        self.innovation_v = 0.0
-        self.innovation_var_v2 = 0.0
         self.predicted_voltage_v = math.nan
-        self.nis = 0.0
-        self.n_updates = self.n_rejected = self.n_forced = 0
-        self._consecutive_rej = 0
         cfg, a, c = self.config, self.adaptive, circuit
         self._var_v = cfg.measurement_noise_v ** 2
-        self._var_i = cfg.current_noise_a ** 2
-        self._qsoc = (cfg.process_noise_soc_per_sqrt_s * c._cmax) ** 2
-        self._qcs = (cfg.process_noise_vcs_v_per_sqrt_s * c._cs) ** 2
         self._qkc = a.process_noise_capacity_scale_per_sqrt_s ** 2
         self._qkr = a.process_noise_resistance_scale_per_sqrt_s ** 2
         self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2, 1e-12, 1e-12, 1e-12, 1e-12])
-        self._gate2 = cfg.gate_sigma ** 2
         self._eye = np.eye(5)
-        self.monitor = NisMonitor(cfg)
-        self._sig_cap = cfg.mismatch_max_soc_sigma
-        self._dt_last = 0.0
         self._n_iter = max(1, int(cfg.update_iterations))
-        # u bounded to SOC [-0.1, 1.1] (as BatteryEKF's q_b); published SOC clipped to [0, 1]
-        self._u_lo, self._u_hi = c._qb_of_soc(-0.1), c._qb_of_soc(1.1)
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1;
         P diagonal: the prior SOC is independent of the prior capacity and resistance."""
-        c, cfg, a = self.circuit, self.config, self.adaptive
-        soc = self._soc0 if soc is None else soc
-        rested = abs(current_a) < cfg.rest_current_threshold_a
-        if soc is None:
-            r = c._ri if rested else c._ri + c._rs + c._rcp(0.5)
-            soc = c.soc_from_rest_voltage(voltage_v + current_a * r)
-        s = float(soc)
-        ccp = c._ccp(s)
-        qcp, qcs = (0.0, 0.0) if rested else (current_a * c._rcp(s) * ccp, current_a * c._tau_s)
-        self.x = np.array([c._qb_of_soc(s), qcp, qcs, 1.0, 1.0])
-        self.P = np.diag([(cfg.initial_soc_sigma * c._cmax) ** 2,
-                          (cfg.initial_vcp_sigma_v * ccp) ** 2,
-                          (cfg.initial_vcs_sigma_v * c._cs) ** 2,
+        a = self.adaptive
+        _, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
+        self.x = np.array([u, qcp, qcs, 1.0, 1.0])
+        self.P = np.diag([*self._initial_variances(ccp),
                           a.initial_capacity_scale_sigma ** 2,
                           a.initial_resistance_scale_sigma ** 2])
         self.initialized = True
@@ -269,32 +244,15 @@ class AdaptiveBatteryEKF:
         self.P = F @ self.P @ F.T + Q
         self.x = xn
         self._dt_last = dt_s
-        mon = self.monitor
-        if mon.mismatch or mon.sigma_floor > 0.0:
-            mon.advance_floor(self.soc_sigma, dt_s, self._sig_cap)
-            self._apply_floor()
+        self._advance_floor(dt_s)
 
     def _apply_floor(self) -> None:
         """P_uu >= (sigma_floor C_max)^2; the u row/column scaled with it (as BatteryEKF)."""
-        fl = self.monitor.sigma_floor * self.circuit._cmax
-        if fl <= 0.0 or self.P[0, 0] >= fl * fl:
+        _, g = self._floor_gain(self.P[0, 0])
+        if g is None:
             return
-        g = fl / math.sqrt(max(self.P[0, 0], 1e-30))
         self.P[0, :] *= g
         self.P[:, 0] *= g
-
-    # -- consistency (as BatteryEKF) --
-    @property
-    def nis_mean(self) -> float:
-        return self.monitor.nis_mean
-
-    @property
-    def model_mismatch(self) -> bool:
-        return self.monitor.mismatch
-
-    @property
-    def mismatch_soc_sigma(self) -> float:
-        return self.monitor.sigma_floor
 
     def update(self, voltage_v: float, current_a: float, publish: bool = True) -> bool:
         c = self.circuit
@@ -307,18 +265,8 @@ class AdaptiveBatteryEKF:
         mon = self.monitor
         R = r_base * mon.r_scale
         S = float(H @ PH) + R
-        self.innovation_v = nu
-        self.innovation_var_v2 = S
-        self.nis = nu * nu / S
-        mon.observe(nu * nu / (S - R + r_base), self._dt_last)
-        self._dt_last = 0.0
-        if self.nis > self._gate2:
-            self._consecutive_rej += 1
-            if self._consecutive_rej <= self.config.max_consecutive_rejections:
-                self.n_rejected += 1
-                return False
-            self.n_forced += 1
-        self._consecutive_rej = 0
+        if not self._gate(nu, S, R, r_base):
+            return False
         # iterated (Gauss-Newton) update as BatteryEKF (update_iterations): re-linearise at
         # x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); the OCV curve bends enough that a
         # plain update overshoots a 30-point SOC error and turns overconfident
@@ -337,7 +285,7 @@ class AdaptiveBatteryEKF:
             if done:
                 break
         self.x = xi
-        self.x[0] = min(max(self.x[0], self._u_lo), self._u_hi)
+        self.x[0] = min(max(self.x[0], self._qb_lo), self._qb_hi)
         A = self._eye - np.outer(K, H)
         P = A @ P0 @ A.T + R * np.outer(K, K)
         P = 0.5 * (P + P.T)
