@@ -23,7 +23,12 @@ def to_dict(msg):
     return msg
 
 
-def _scalar(v) -> str:
+def yaml_number(v, float_text=repr) -> str | None:
+    """YAML 1.1 text of a bool (``true``/``false``), float or int, else None.
+
+    NaN/inf are ``.nan``/``.inf``/``-.inf``; a finite float is ``float_text(v)`` (default
+    ``repr``: full precision); an int is ``str(v)``. (Used by this module and params_files.)
+    """
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
@@ -31,9 +36,16 @@ def _scalar(v) -> str:
             return ".nan"
         if math.isinf(v):
             return ".inf" if v > 0 else "-.inf"
-        return repr(v)
+        return float_text(v)
     if isinstance(v, int):
         return str(v)
+    return None
+
+
+def _scalar(v) -> str:
+    num = yaml_number(v)
+    if num is not None:
+        return num
     if isinstance(v, str):
         dumped = yaml.safe_dump(v, default_style=None, width=10**9).strip()
         if dumped.endswith("\n..."):

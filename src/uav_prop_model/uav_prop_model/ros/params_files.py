@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from ..config import config_dir
+from .msg_yaml import yaml_number
 
 HEADERS = {
     "propulsion_node": "propulsion_node (uav_prop_model.ros.propulsion): flight condition -> "
@@ -35,21 +36,19 @@ HEADERS = {
 }
 
 
+def _float_text(v: float) -> str:
+    """repr of a finite float, in a form PyYAML reads back as a float."""
+    r = repr(v)
+    if "e" in r:   # PyYAML needs a dot and a signed exponent to read a float
+        m, e = r.split("e")
+        r = f"{float(m)}e{'' if e.startswith('-') else '+'}{e.lstrip('+')}"
+    return r
+
+
 def _fmt(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return ".nan"
-        if math.isinf(v):
-            return ".inf" if v > 0 else "-.inf"
-        r = repr(v)
-        if "e" in r:   # PyYAML needs a dot and a signed exponent to read a float
-            m, e = r.split("e")
-            r = f"{float(m)}e{'' if e.startswith('-') else '+'}{e.lstrip('+')}"
-        return r
-    if isinstance(v, int):
-        return str(v)
+    num = yaml_number(v, _float_text)
+    if num is not None:
+        return num
     return '"' + str(v).replace('"', '\\"') + '"'
 
 
