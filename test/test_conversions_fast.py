@@ -146,3 +146,16 @@ def test_estimator_state_message_fields():
     empty = EstimatorProcessor({})._estimator_state(1.0)   # not initialised: NaN numbers
     assert all(math.isnan(v) for v in (empty.qb_c, empty.nis, empty.innovation_v))
     assert all(math.isnan(v) for v in empty.covariance)
+
+
+def test_yaml_dump_of_fixed_arrays_is_plain_numbers():
+    """float64[9] items come back from rclpy as numpy scalars: the echo shows plain floats."""
+    import yaml
+    from uav_prop_msgs.msg import EstimatorState
+    from uav_prop_model.ros import msg_yaml
+
+    m = EstimatorState()
+    m.covariance = [float(k) + 0.5 for k in range(9)]
+    text = msg_yaml.to_yaml(m)
+    assert "np." not in text
+    assert yaml.safe_load(text)["covariance"] == [k + 0.5 for k in range(9)]

@@ -29,6 +29,8 @@ def yaml_number(v, float_text=repr) -> str | None:
     NaN/inf are ``.nan``/``.inf``/``-.inf``; a finite float is ``float_text(v)`` (default
     ``repr``: full precision); an int is ``str(v)``. (Used by this module and params_files.)
     """
+    if type(v).__module__ == "numpy":   # fixed-size array items come back as numpy scalars
+        v = v.item()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
