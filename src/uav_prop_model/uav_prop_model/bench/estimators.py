@@ -95,7 +95,27 @@ def _qs(circuit: BatteryCircuit, state, power_w: float, reserve_soc: float) -> f
                                   reserve_soc)[0].endurance_s
 
 
-class UavPropEKF(_Base):
+class _FilterEstimator(_Base):
+    """An uav_prop filter (``self.f``) stepped on each sample; one-step voltage from the filter."""
+
+    def _predicted_voltage_v(self, voltage_v: float) -> float:
+        raise NotImplementedError
+
+    def step(self, current_a, voltage_v, dt_s):
+        f = self.f
+        first = not f.initialized
+        f.step(current_a, voltage_v, dt_s)
+        if first:
+            return NAN
+        self.updates += 1
+        return self._predicted_voltage_v(voltage_v)
+
+    @property
+    def soc(self):
+        return self.f.soc
+
+
+class UavPropEKF(_FilterEstimator):
     name = "uav_prop_ekf"
 
     def __init__(self, circuit: BatteryCircuit, cfg: EstimatorConfig, soc0: float):
@@ -103,18 +123,8 @@ class UavPropEKF(_Base):
         self.f = BatteryEKF(circuit, cfg, soc0=soc0)
         self.c = circuit
 
-    def step(self, current_a, voltage_v, dt_s):
-        f = self.f
-        if not f.initialized:
-            f.step(current_a, voltage_v, dt_s)
-            return NAN
-        f.step(current_a, voltage_v, dt_s)
-        self.updates += 1
-        return voltage_v - f.innovation_v
-
-    @property
-    def soc(self):
-        return self.f.soc
+    def _predicted_voltage_v(self, voltage_v):
+        return voltage_v - self.f.innovation_v
 
     @property
     def capacity_c(self):
@@ -124,7 +134,7 @@ class UavPropEKF(_Base):
         return self.f._xs
 
 
-class AdaptiveEKF(_Base):
+class AdaptiveEKF(_FilterEstimator):
     name = "uav_prop_ekf_adaptive"
 
     def __init__(self, circuit, cfg: EstimatorConfig, acfg: AdaptiveConfig, soc0: float):
@@ -132,18 +142,8 @@ class AdaptiveEKF(_Base):
         self.f = AdaptiveBatteryEKF(circuit, cfg, acfg, soc0=soc0)
         self.c = circuit
 
-    def step(self, current_a, voltage_v, dt_s):
-        f = self.f
-        if not f.initialized:
-            f.step(current_a, voltage_v, dt_s)
-            return NAN
-        f.step(current_a, voltage_v, dt_s)
-        self.updates += 1
-        return f.predicted_voltage_v
-
-    @property
-    def soc(self):
-        return self.f.soc
+    def _predicted_voltage_v(self, voltage_v):
+        return self.f.predicted_voltage_v
 
     @property
     def capacity_c(self):
