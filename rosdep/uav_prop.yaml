@@ -29,3 +29,24 @@ python3-progpy-pip:
   ubuntu:
     pip:
       packages: [progpy]
+python3-pymavlink-pip:
+  debian:
+    pip:
+      packages: [pymavlink]
+  ubuntu:
+    pip:
+      packages: [pymavlink]
+python3-pyulog-pip:
+  debian:
+    pip:
+      packages: [pyulog]
+  ubuntu:
+    pip:
+      packages: [pyulog]
+python3-rich-pip:
+  debian:
+    pip:
+      packages: [rich]
+  ubuntu:
+    pip:
+      packages: [rich]

@@ -28,6 +28,10 @@
   <!-- not in rosdistro's python.yaml at the time of writing: resolved by rosdep/uav_prop.yaml (see README), as are the two pip-only test keys below -->
   <exec_depend>python3-filterpy-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- the MAVLink bridge and log importers (pymavlink, pyulog), and the terminal dashboard (rich) -->
+  <exec_depend>python3-pymavlink-pip</exec_depend>
+  <exec_depend>python3-pyulog-pip</exec_depend>
+  <exec_depend>python3-rich-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

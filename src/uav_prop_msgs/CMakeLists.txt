@@ -15,6 +15,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PropulsionState.msg"
   "msg/EnduranceEstimate.msg"
   "msg/EstimatorState.msg"
+  "msg/MissionLeg.msg"
+  "msg/MissionPlan.msg"
+  "msg/NavigationState.msg"
+  "msg/PlanForecast.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -21,3 +21,4 @@ bool valid                    # false: do not use the numbers
 uint8 status                  # one of STATUS_*
 string status_text            # human-readable status / reason
 string limit                  # what ends the flight in the prediction: reserve_soc | cutoff_voltage
+string forecast               # load forecast behind endurance_s: plan | learnt_load | present_power
