@@ -12,8 +12,15 @@ File format (all SI unless the key says ``_ft``)::
                                       #   duration_s | until_altitude_m | until_altitude_ft
                                       #   | until_time_s (absolute mission time)
         bank_angle_deg: 0.0           # optional steady turn (load factor 1/cos(phi))
+        track_deg: 90                 # optional ground track (from north, clockwise): the
+                                      #   aircraft moves (position, distance home)
+        length_m: 3000                # end condition: ground distance (needs track_deg if
+                                      #   there is wind; ground speed from the wind triangle)
+        payload_power_w: 40           # optional planned payload power beyond the configured
       - repeat: 3                     # a group repeated N times
         segments: [ ... ]
+    wind_north_mps: 0.0               # optional steady wind (blowing towards north / east)
+    wind_east_mps: 0.0
 
 Altitude follows h(t) = h0 + climb_rate (t - t0) within a segment; an ``until_altitude``
 segment must move toward its target (climb rate sign checked) and lasts
@@ -32,6 +39,7 @@ from typing import Any
 from .aerodynamics import FlightCondition
 from .atmosphere import FT_TO_M
 from .config import ConfigError, ParamSpec, config_dir, read_yaml, validate_params
+from .forecast.wind import ground_speed_mps
 
 _NAN = math.nan
 SEGMENT_SPECS = {
@@ -45,8 +53,14 @@ SEGMENT_SPECS = {
     "until_time_s": ParamSpec("s", 0.0, 1e6, "absolute mission time at segment end",
                               default=_NAN),
     "bank_angle_deg": ParamSpec("deg", -80.0, 80.0, "bank angle of a steady turn", default=0.0),
+    "track_deg": ParamSpec("deg", -360.0, 360.0, "ground track from north, clockwise",
+                           default=_NAN),
+    "length_m": ParamSpec("m", 0.0, 1e8, "ground distance of the segment", default=_NAN),
+    "payload_power_w": ParamSpec("W", -1e4, 1e4, "planned payload power beyond the "
+                                 "configured one", default=0.0),
 }
-_END_KEYS = ("duration_s", "until_altitude_m", "until_altitude_ft", "until_time_s")
+_END_KEYS = ("duration_s", "until_altitude_m", "until_altitude_ft", "until_time_s", "length_m")
+_WIND_KEYS = ("wind_north_mps", "wind_east_mps")
 
 
 @dataclass(frozen=True)
@@ -58,6 +72,11 @@ class Segment:
     duration_s: float
     start_altitude_m: float
     bank_angle_rad: float = 0.0
+    track_rad: float = _NAN           # NaN: no ground track (the aircraft does not move)
+    ground_speed_mps: float = _NAN    # along track_rad (wind triangle); NaN without a track
+    payload_power_w: float = 0.0      # planned payload power beyond the configured one [W]
+    start_north_m: float = 0.0        # position at the segment start, from the start point
+    start_east_m: float = 0.0
 
     @property
     def end_time_s(self) -> float:
@@ -71,10 +90,13 @@ class Segment:
 class Mission:
     """Piecewise-constant airspeed / climb-rate mission; ``sample(t)`` gives the flight state."""
 
-    def __init__(self, segments: list[Segment], name: str = "mission"):
+    def __init__(self, segments: list[Segment], name: str = "mission",
+                 wind_north_mps: float = 0.0, wind_east_mps: float = 0.0):
         if not segments:
             raise ValueError("a mission needs at least one segment")
         self.name = name
+        self.wind_north_mps = float(wind_north_mps)
+        self.wind_east_mps = float(wind_east_mps)
         self.segments = list(segments)
         self._starts = [s.start_time_s for s in self.segments]
 
@@ -97,7 +119,8 @@ class Mission:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "<mission>") -> "Mission":
-        allowed = {"name", "description", "initial_altitude_m", "initial_altitude_ft", "segments"}
+        allowed = {"name", "description", "initial_altitude_m", "initial_altitude_ft", "segments",
+                   *_WIND_KEYS}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise ConfigError(f"{source}: unknown top-level key(s) {unknown}; "
@@ -114,14 +137,24 @@ class Mission:
         raw = data.get("segments")
         if not isinstance(raw, list) or not raw:
             raise ConfigError(f"{source}: 'segments' must be a non-empty list of segments")
+        wind = []
+        for key in _WIND_KEYS:
+            v = data.get(key, 0.0)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or abs(v) > 100.0:
+                raise ConfigError(f"{source}: key '{key}' must be a number in [-100, 100] m/s, "
+                                  f"got {v!r}")
+            wind.append(float(v))
         flat = _flatten(raw, source, "segments")
         segs: list[Segment] = []
-        t, h = 0.0, h0
+        t, h, pn, pe = 0.0, h0, 0.0, 0.0
         for where, entry in flat:
-            seg = _build_segment(entry, where, source, t, h)
+            seg = _build_segment(entry, where, source, t, h, wind, (pn, pe))
             segs.append(seg)
             t, h = seg.end_time_s, seg.end_altitude_m
-        return cls(segs, name=str(data.get("name", Path(source).stem)))
+            pn, pe = _position(seg, seg.duration_s)
+        return cls(segs, name=str(data.get("name", Path(source).stem)),
+                   wind_north_mps=wind[0], wind_east_mps=wind[1])
 
     def segment_index(self, t_s: float) -> int:
         i = bisect.bisect_right(self._starts, t_s) - 1
@@ -138,6 +171,22 @@ class Mission:
         dt = min(max(t_s - s.start_time_s, 0.0), s.duration_s)
         return FlightCondition(s.airspeed_mps, s.climb_rate_mps,
                                s.start_altitude_m + s.climb_rate_mps * dt, 0.0, s.bank_angle_rad)
+
+
+    def position_m(self, t_s: float) -> tuple[float, float]:
+        """(north_m, east_m) from the start point at mission time ``t_s`` (clamped to the
+        mission); segments without a track do not move the aircraft."""
+        t = min(max(t_s, 0.0), self.duration_s)
+        s = self.segments[self.segment_index(t)]
+        return _position(s, min(max(t - s.start_time_s, 0.0), s.duration_s))
+
+
+def _position(seg: Segment, dt_s: float) -> tuple[float, float]:
+    if not math.isfinite(seg.track_rad):
+        return seg.start_north_m, seg.start_east_m
+    d = seg.ground_speed_mps * dt_s
+    return (seg.start_north_m + d * math.cos(seg.track_rad),
+            seg.start_east_m + d * math.sin(seg.track_rad))
 
 
 def _flatten(raw: list, source: str, where: str) -> list[tuple[str, dict]]:
@@ -166,7 +215,8 @@ def _flatten(raw: list, source: str, where: str) -> list[tuple[str, dict]]:
     return out
 
 
-def _build_segment(entry: dict, where: str, source: str, t0: float, h0: float) -> Segment:
+def _build_segment(entry: dict, where: str, source: str, t0: float, h0: float,
+                   wind=(0.0, 0.0), start=(0.0, 0.0)) -> Segment:
     entry = dict(entry)
     name = entry.pop("name", where)
     label = f"{source}: {where} ('{name}')"
@@ -180,7 +230,22 @@ def _build_segment(entry: dict, where: str, source: str, t0: float, h0: float) -
         raise ConfigError(f"{label}: |climb_rate_mps| = {abs(rate):g} must be below "
                           f"airspeed_mps = {v:g}")
     end = ends[0]
-    if end == "duration_s":
+    track = math.radians(vals["track_deg"]) % (2.0 * math.pi) \
+        if math.isfinite(vals["track_deg"]) else _NAN
+    gs = _NAN
+    if math.isfinite(track):
+        # ground speed along the track: the horizontal air speed through the wind triangle
+        gs = ground_speed_mps(math.sqrt(v * v - rate * rate), track, wind[0], wind[1])
+        if not math.isfinite(gs):
+            raise ConfigError(f"{label}: airspeed_mps = {v:g} cannot hold track_deg = "
+                              f"{vals['track_deg']:g} in the wind {tuple(wind)} m/s")
+    if end == "length_m":
+        if not math.isfinite(gs):
+            if wind[0] or wind[1]:
+                raise ConfigError(f"{label}: length_m with wind needs track_deg")
+            gs = math.sqrt(v * v - rate * rate)
+        dur = vals[end] / gs
+    elif end == "duration_s":
         dur = vals[end]
     elif end == "until_time_s":
         dur = vals[end] - t0
@@ -197,4 +262,5 @@ def _build_segment(entry: dict, where: str, source: str, t0: float, h0: float) -
                               f"{h0:.1f} m with climb_rate_mps = {rate:g} (sign/zero)")
         else:
             dur = dh / rate
-    return Segment(str(name), v, rate, t0, dur, h0, math.radians(vals["bank_angle_deg"]))
+    return Segment(str(name), v, rate, t0, dur, h0, math.radians(vals["bank_angle_deg"]),
+                   track, gs, vals["payload_power_w"], start[0], start[1])

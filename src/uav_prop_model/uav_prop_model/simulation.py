@@ -55,10 +55,13 @@ def simulate(mission: Mission, powertrain: Powertrain | None = None, dt_s: float
     n = int(math.floor(dur / dt_s + 1e-9)) + 1
     rec = {k: np.empty(n) for k in FIELDS}
     t = 0.0
+    payload0 = pt.payload_power_w
     for k in range(n):
         t = min(k * dt_s, dur)
         fc = mission.sample(t)
         h = min(dt_s, dur - t)
+        # a segment's planned payload power adds to the configured one
+        pt.payload_power_w = payload0 + mission.segment_at(t).payload_power_w
         op = pt.solve(fc, x)
         a, p, m, e = op.aero, op.propeller, op.motor, op.esc
         rec["t_s"][k] = t
@@ -99,6 +102,7 @@ def simulate(mission: Mission, powertrain: Powertrain | None = None, dt_s: float
         if h > 0.0:
             x = np.array(bat.step_scalar(float(x[0]), float(x[1]), float(x[2]),
                                          op.battery_current_a, h))
+    pt.payload_power_w = payload0
     rec["final_state"] = x
     rec["final_soc"] = np.array(bat.soc(x))
     rec["final_voltage_v"] = np.array(bat.terminal_voltage_v(x, rec["battery_current_a"][-1]))
