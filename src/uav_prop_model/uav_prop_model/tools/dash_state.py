@@ -1,0 +1,209 @@
+"""The live dashboard's data model: messages in, one plain state object out (no ROS, no UI).
+
+:class:`DashState` is what ``uav_prop dash`` shows. The ROS side (:mod:`.dash`) calls
+:meth:`DashState.seen` for every message that arrives (counts, receive times -> rate and
+staleness) and :meth:`DashState.on_message` with the decoded message (all of them for the
+low-rate topics, the latest one per refresh for the high-rate ones); the renderer
+(:mod:`.dash_render`) reads only this object, so both are unit-tested without a graph.
+Receive times are wall-clock seconds (``time.time()``), message times are header stamps
+(sim time in the demo). Unknown numbers are NaN.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+NAN = math.nan
+
+# key -> (default topic, type); the order is the dashboard's input table
+TOPICS = {
+    "flight_condition": ("/uav_prop/flight_condition", "uav_prop_msgs/msg/FlightCondition"),
+    "battery": ("/battery", "sensor_msgs/msg/BatteryState"),
+    "propulsion": ("/uav_prop/propulsion_state", "uav_prop_msgs/msg/PropulsionState"),
+    "estimator_state": ("/uav_prop/estimator_state", "uav_prop_msgs/msg/EstimatorState"),
+    "endurance": ("/uav_prop/endurance", "uav_prop_msgs/msg/EnduranceEstimate"),
+    "forecast": ("/uav_prop/plan_forecast", "uav_prop_msgs/msg/PlanForecast"),
+    "diagnostics": ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+}
+# topics decoded on every message (low rate, or every message matters)
+DECODE_ALL = ("endurance", "diagnostics", "forecast")
+
+STATUS_NAMES = {0: "OK", 1: "INITIALIZING", 2: "DEGRADED", 3: "STALE", 4: "INVALID"}
+DIAG_LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+
+
+def _stamp_s(msg) -> float:
+    st = msg.header.stamp
+    return st.sec + 1e-9 * st.nanosec
+
+
+@dataclass
+class TopicStat:
+    """Arrivals on one topic: count, receive times (wall s) -> rate and age."""
+    topic: str
+    count: int = 0
+    first_rx_s: float = NAN
+    last_rx_s: float = NAN
+    recent: deque = field(default_factory=lambda: deque(maxlen=400))
+    RATE_WINDOW_S = 5.0
+
+    def seen(self, rx_s: float) -> None:
+        self.count += 1
+        if self.count == 1:
+            self.first_rx_s = rx_s
+        self.last_rx_s = rx_s
+        self.recent.append(rx_s)
+
+    def rate_hz(self, now_s: float) -> float:
+        """Messages per wall second over the last ``RATE_WINDOW_S`` (0 when silent)."""
+        if not self.count:
+            return NAN
+        t0 = now_s - self.RATE_WINDOW_S
+        times = [t for t in self.recent if t >= t0]
+        if len(times) < 2:
+            return 0.0 if now_s - self.last_rx_s > self.RATE_WINDOW_S else NAN
+        span = max(now_s - times[0], times[-1] - times[0])
+        return (len(times) - 1) / span if span > 0 else NAN
+
+    def age_s(self, now_s: float) -> float:
+        return now_s - self.last_rx_s if self.count else NAN
+
+    def stale_after_s(self) -> float:
+        """Silent for longer than this = stale: 3 typical gaps, at least 2 s."""
+        if len(self.recent) < 3:
+            return 3.0
+        r = list(self.recent)[-20:]
+        gaps = sorted(b - a for a, b in zip(r, r[1:]))
+        return max(2.0, 3.0 * gaps[len(gaps) // 2])
+
+    def stale(self, now_s: float) -> bool:
+        return not self.count or self.age_s(now_s) > self.stale_after_s()
+
+
+class History:
+    """(t, value) samples for a sparkline, at most ``max_points`` (halved when full)."""
+
+    def __init__(self, max_points: int = 400):
+        self.max_points = max_points
+        self.points: list[tuple[float, float]] = []
+        self.min_dt = 0.0
+
+    def add(self, t: float, v: float) -> None:
+        if not math.isfinite(t):
+            return
+        if self.points and t < self.points[-1][0]:      # time jumped back: a new run
+            self.points, self.min_dt = [], 0.0
+        if self.points and t - self.points[-1][0] < self.min_dt:
+            return
+        self.points.append((t, v))
+        if len(self.points) > self.max_points:
+            self.points = self.points[::2]
+            span = self.points[-1][0] - self.points[0][0]
+            self.min_dt = span / self.max_points
+
+    def resample(self, n: int) -> list[float]:
+        """``n`` values over the time span (last sample of each bin, NaN where none)."""
+        if not self.points or n <= 0:
+            return []
+        t0, t1 = self.points[0][0], self.points[-1][0]
+        if t1 <= t0:
+            return [self.points[-1][1]]
+        out = [NAN] * n
+        for t, v in self.points:
+            out[min(int((t - t0) / (t1 - t0) * n), n - 1)] = v
+        return out
+
+    @property
+    def span_s(self) -> float:
+        return self.points[-1][0] - self.points[0][0] if self.points else 0.0
+
+
+@dataclass
+class Diag:
+    name: str
+    level: int
+    message: str
+    rx_s: float
+
+
+class DashState:
+    """Everything the dashboard shows; fed by :meth:`seen` and :meth:`on_message`."""
+
+    def __init__(self, topics: dict[str, str] | None = None):
+        names = {k: v[0] for k, v in TOPICS.items()}
+        names.update(topics or {})
+        self.stats = {k: TopicStat(names[k]) for k in TOPICS}
+        self.endurance: dict = {}
+        self.forecast: dict = {}
+        self.power: dict = {"measured_w": NAN, "model_w": NAN, "estimator_w": NAN}
+        self.voltage: dict = {"measured_v": NAN, "predicted_v": NAN, "innovation_v": NAN,
+                              "nis": NAN, "current_source": "", "rejected": 0}
+        self.efficiency: dict = {}
+        self.diagnostics: dict[str, Diag] = {}
+        self.soc_history = History()
+        self.endurance_history = History()
+        self.sim_time_s = NAN
+
+    # ------------------------------------------------------------------ inputs
+    def seen(self, key: str, rx_s: float) -> None:
+        self.stats[key].seen(rx_s)
+
+    def on_message(self, key: str, msg, rx_s: float) -> None:
+        getattr(self, "_on_" + key)(msg, rx_s)
+
+    def _on_endurance(self, m, rx_s: float) -> None:
+        t = _stamp_s(m)
+        self.sim_time_s = t
+        self.endurance = {
+            "t_s": t, "soc": m.soc, "soc_std": m.soc_std, "bound_sigma": m.bound_sigma,
+            "endurance_s": m.endurance_s, "endurance_lower_s": m.endurance_lower_s,
+            "endurance_upper_s": m.endurance_upper_s, "range_m": m.range_m,
+            "range_lower_m": m.range_lower_m, "range_upper_m": m.range_upper_m,
+            "speed_mps": m.speed_mps, "reserve_soc": m.reserve_soc, "valid": bool(m.valid),
+            "status": int(m.status), "status_text": m.status_text, "limit": m.limit,
+            "forecast": getattr(m, "forecast", ""), "rx_s": rx_s}
+        self.power["estimator_w"] = m.power_draw_w
+        if m.valid:
+            self.soc_history.add(t, m.soc)
+            self.endurance_history.add(t, m.endurance_s)
+
+    def _on_forecast(self, m, rx_s: float) -> None:
+        names = [n for n in m.get_fields_and_field_types() if n != "header"]
+        self.forecast = {n: getattr(m, n) for n in names}
+        self.forecast["t_s"] = _stamp_s(m)
+        self.forecast["rx_s"] = rx_s
+
+    def _on_battery(self, m, rx_s: float) -> None:
+        self.voltage["measured_v"] = m.voltage
+        # sensor_msgs/BatteryState: current < 0 while discharging
+        self.power["measured_w"] = m.voltage * -m.current
+
+    def _on_propulsion(self, m, rx_s: float) -> None:
+        self.power["model_w"] = m.predicted_battery_power_w if m.valid else NAN
+        self.efficiency = {
+            "propeller": m.propeller.efficiency, "motor": m.motor.efficiency,
+            "esc": m.esc.efficiency, "overall": m.overall_efficiency, "rpm": m.propeller.rpm,
+            "airspeed_mps": m.flight.airspeed_mps, "valid": bool(m.valid),
+            "status": m.status}
+
+    def _on_estimator_state(self, m, rx_s: float) -> None:
+        self.voltage.update(measured_v=m.measured_voltage_v, predicted_v=m.predicted_voltage_v,
+                            innovation_v=m.innovation_v, nis=m.nis,
+                            current_source=m.current_source, rejected=int(m.rejected))
+
+    def _on_flight_condition(self, m, rx_s: float) -> None:
+        pass            # rate and staleness only (the values are in PropulsionState.flight)
+
+    def _on_diagnostics(self, m, rx_s: float) -> None:
+        for st in m.status:
+            level = st.level
+            level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+            self.diagnostics[st.name] = Diag(st.name, int(level), st.message, rx_s)
+
+    # ------------------------------------------------------------------ derived
+    def worst_diagnostics(self, n: int) -> list[Diag]:
+        """The ``n`` most severe latest statuses (ERROR first), then most recent."""
+        return sorted(self.diagnostics.values(),
+                      key=lambda d: (-min(d.level, 2) if d.level != 3 else -1.5,
+                                     -d.rx_s))[:n]
