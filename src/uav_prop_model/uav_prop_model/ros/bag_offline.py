@@ -1,7 +1,10 @@
 """Run the whole estimation pipeline over a bag, without DDS: deterministic, CPU-bound.
 
 ``python -m uav_prop_model.ros.bag_offline BAG --out OUT [--remap /mavros/battery:=/battery]
-[--report DIR | --no-report] [--params-dir DIR] [--overwrite]``
+[--report DIR | --no-report] [--params-dir DIR] [-p NAME:=VALUE ...] [--overwrite]``
+
+``-p NAME:=VALUE`` (repeatable) overrides one parameter of every node that declares it, after
+the params files, validated like them (:mod:`.param_overrides`).
 
 The bag's messages are fed in log-time order to the SAME processors the nodes wrap
 (:class:`PropulsionProcessor`, :class:`EstimatorProcessor`, parameters from
@@ -12,6 +15,10 @@ receive time, exactly as the nodes' subscriptions would:
   which goes to the estimator's ``on_propulsion`` (as over the reliable topic);
 * ``/battery`` (sensor_msgs/BatteryState) -> propulsion ``on_battery`` and estimator
   ``on_battery`` -> EstimatorState / EnduranceEstimate / BatteryState estimate.
+
+A **battery-only** bag (no ``/uav_prop/flight_condition``: a multirotor, or no airspeed
+sensor) is accepted: no PropulsionState is produced and the estimator runs alone on the
+measured V x I.
 
 Every output is written at the log time of the input that produced it, beside the inputs
 (copied byte for byte, under their remapped names) and any other bag topic (e.g.
@@ -32,6 +39,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import param_overrides
 from . import topics as T
 from .bag_io import (NS_PER_S, BagError, BagReader, BagWriter, cli_main, deserialize,
                      node_params, parse_remaps, qos_profile, serialize, type_name)
@@ -44,6 +52,9 @@ ESTIMATOR_STATE_TOPIC = "/" + T.ESTIMATOR_STATE
 BATTERY_ESTIMATE_TOPIC = "/" + T.BATTERY_ESTIMATE
 NEEDED = {FLIGHT_TOPIC: "uav_prop_msgs/msg/FlightCondition",
           BATTERY_TOPIC: "sensor_msgs/msg/BatteryState"}
+# a battery-only bag (multirotor, no airspeed sensor) has no flight condition: the estimator
+# then runs alone on the measured V x I
+OPTIONAL = (FLIGHT_TOPIC,)
 OUTPUTS = {PROPULSION_TOPIC: "uav_prop_msgs/msg/PropulsionState",
            ENDURANCE_TOPIC: "uav_prop_msgs/msg/EnduranceEstimate",
            ESTIMATOR_STATE_TOPIC: "uav_prop_msgs/msg/EstimatorState",
@@ -88,7 +99,8 @@ class _RemappedReader:
             src = inv.get(topic)
             info = reader.info.topics.get(src) if src else None
             if info is None or info.count == 0:
-                missing.append(f"{topic} ({typ})")
+                if topic not in OPTIONAL:
+                    missing.append(f"{topic} ({typ})")
             elif info.msgtype != typ:
                 wrong.append(f"{src} is {info.msgtype}, expected {typ}")
         produced = [t for t in OUTPUTS if t in inv]
@@ -174,6 +186,13 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     return res
 
 
+def cli_nodes() -> dict:
+    """{node name: PARAMS} of the nodes the offline runner runs (for ``-p`` overrides)."""
+    from .estimator import PARAMS as EST_PARAMS
+    from .propulsion import PARAMS as PROP_PARAMS
+    return {"propulsion_node": PROP_PARAMS, "estimator_node": EST_PARAMS}
+
+
 def _run(argv: list[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="python -m uav_prop_model.ros.bag_offline",
                                  description="Run propulsion + estimator over a bag, no DDS.")
@@ -189,10 +208,15 @@ def _run(argv: list[str] | None) -> int:
     ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     ap.add_argument("--duration", type=float, default=None, metavar="S",
                     help="only the first S seconds of the bag")
+    param_overrides.add_argument(ap)
     a = ap.parse_args(argv)
+    over = param_overrides.apply_overrides(a.param, cli_nodes())
+    if over:
+        print("parameters: " + param_overrides.describe(over))
     res = run_offline(a.bag, a.out, remaps=parse_remaps(a.remap), params_dir=a.params_dir,
                       overwrite=a.overwrite, report_dir=a.report, make_report=not a.no_report,
-                      duration_s=a.duration)
+                      duration_s=a.duration, propulsion_params=over.get("propulsion_node"),
+                      estimator_params=over.get("estimator_node"))
     print(f"{res.out}: {res.input_messages} input messages -> {res.output_messages} outputs ("
           + ", ".join(f"{t} {n}" for t, n in res.counts.items()) + ")")
     print(f"offline: {res.wall_s:.2f} s wall (+{res.setup_s:.2f} s set-up) for "

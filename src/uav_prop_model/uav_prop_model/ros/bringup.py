@@ -5,7 +5,9 @@ one process with one executor -- the in-process counterpart of launch/uav_prop.l
         [--only propulsion_node,estimator_node] [--ros-args -r battery:=/mavros/battery ...]
 
 Parameters come from config/<node_name>.yaml (``--params-dir`` to use another directory);
-``--set node.key=value`` overrides one. Standard ``--ros-args`` remappings apply to every node.
+``--set node.key=value`` overrides one of one node; ``-p NAME:=VALUE`` (repeatable) one of
+every started node that declares NAME, validated like the params files, unknown names refused
+(:mod:`.param_overrides`). Standard ``--ros-args`` remappings apply to every node.
 On a real aircraft run only the estimator side: ``--only propulsion_node,estimator_node``
 with the autopilot's topics remapped. Exits 2 with a one-line message on a bad parameter.
 """
@@ -17,6 +19,7 @@ import sys
 import yaml
 
 from ..config import ConfigError
+from . import param_overrides
 from .params import ParameterError
 
 
@@ -30,10 +33,14 @@ def parse_args(argv):
     ap.add_argument("--set", action="append", default=[], metavar="NODE.KEY=VALUE",
                     help="override one parameter (value parsed as YAML)")
     ap.add_argument("--exit-at-end", action="store_true", help="exit when the mission ends")
+    param_overrides.add_argument(ap)
     return ap.parse_args(argv)
 
 
-def overrides_from(args) -> dict:
+def overrides_from(args, nodes=None) -> dict:
+    """{node: {param: value}} from --set, --mission/--speed, then -p (over ``nodes``, the
+    started node names; default all)."""
+    from .graph import NODES, ORDER
     out: dict = {}
     for item in args.set:
         key, _, val = item.partition("=")
@@ -46,7 +53,8 @@ def overrides_from(args) -> dict:
         player["mission"] = args.mission
     if args.speed is not None:
         player["speed"] = args.speed
-    return out
+    specs = {n: NODES[n][1] for n in (nodes or ORDER) if n in NODES}
+    return param_overrides.apply_overrides(args.param, specs, out)
 
 
 def main(argv=None) -> int:
@@ -63,7 +71,7 @@ def main(argv=None) -> int:
         unknown = sorted(set(nodes) - set(ORDER))
         if unknown:
             raise ParameterError(f"--only: unknown node(s) {unknown}; known: {list(ORDER)}")
-        graph = Graph(nodes=nodes, overrides=overrides_from(args), executor=args.executor,
+        graph = Graph(nodes=nodes, overrides=overrides_from(args, nodes), executor=args.executor,
                       params_dir=args.params_dir)
         graph.wait_for_discovery(10.0)
         graph.start()

@@ -1,6 +1,10 @@
 """make demo: the paper's UAV flies a mission through the real DDS graph, faster than real time.
 
-    python -m uav_prop_model.ros.demo --mission docile --speed 0 --out out/demo
+    python -m uav_prop_model.ros.demo --mission docile --speed 0 --out out/demo [-p NAME:=VALUE]
+
+``-p NAME:=VALUE`` (repeatable) sets one parameter of every node that declares NAME, after the
+params files and the demo's own flags, validated like the params files
+(:mod:`.param_overrides`; e.g. ``-p gate_sigma:=4.0``, ``-p voltage_noise_std_v:=0.04``).
 
 All four nodes (mission_player, propulsion_node, battery_sim, estimator_node) run in this
 process on one executor and talk over DDS topics only; a recorder node subscribes to the
@@ -43,7 +47,7 @@ from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PropulsionState
 from ..config import ConfigError
 from ..endurance import forward_endurance
 from . import conversions as cv
-from . import topics
+from . import param_overrides, topics
 from .params import ParameterError
 
 _QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
@@ -250,7 +254,7 @@ def plots(rec: Recorder, summary: dict, out: Path) -> list[str]:
     ax[0].set_ylabel("SOC [-]")
     ax[0].legend(loc="upper right")
     ax[0].set_title(f"SOC, true vs estimated (RMSE after 120 s: "
-                    f"{summary.get('soc_rmse_after_120s', float('nan')):.4f})")
+                    f"{_num(summary.get('soc_rmse_after_120s')):.4f})")
     if len(truth) and len(end):
         err = end[:, 1] - np.interp(end[:, 0], truth[:, 0], truth[:, 1])
         ax[1].plot(tm, err, "C0-", lw=1, label="estimate − truth")
@@ -270,11 +274,12 @@ def plots(rec: Recorder, summary: dict, out: Path) -> list[str]:
     if t_res is not None:
         ax.plot(tm, np.maximum(t_res - end[:, 0], 0) / 60, "k--", lw=1.5,
                 label=f"actual remaining to reserve ({summary.get('t_reserve_rule')})")
-    ax.set_ylim(0, max(60.0, float(np.nanmax(end[:, 3]) / 60) * 1.05 if len(end) else 60))
+    finite = end[np.isfinite(end[:, 3]), 3] if len(end) else end   # +inf: no load
+    ax.set_ylim(0, max(60.0, float(finite.max()) / 60 * 1.05) if len(finite) else 60.0)
     ax.set_xlabel("mission time [min]")
     ax.set_ylabel("remaining endurance [min]")
     ax.set_title(f"Endurance: median |error| from 5 min "
-                 f"{100 * (summary.get('endurance_err_median_frac') or float('nan')):.1f} %")
+                 f"{100 * _num(summary.get('endurance_err_median_frac')):.1f} %")
     ax.legend(loc="upper right")
     files.append(_save(fig, out / "endurance.png"))
 
@@ -303,6 +308,11 @@ def plots(rec: Recorder, summary: dict, out: Path) -> list[str]:
     ax.legend(loc="lower right")
     files.append(_save(fig, out / "efficiency.png"))
     return files
+
+
+def _num(v) -> float:
+    """A summary figure for a title: None (not computed, e.g. a short run) -> NaN."""
+    return math.nan if v is None else float(v)
 
 
 def _save(fig, path: Path) -> str:
@@ -352,7 +362,20 @@ def parse_args(argv):
                     help="DDS domain of the run (default: $ROS_DOMAIN_ID if set, else a private "
                          "one from the process id, 120..219, so other graphs on this machine "
                          "cannot cross-talk)")
+    param_overrides.add_argument(ap)
     return ap.parse_args(argv)
+
+
+def demo_overrides(args) -> dict:
+    """{node: {param: value}}: the demo's flags, then every ``-p NAME:=VALUE`` applied to each
+    node that declares NAME (validated; unknown names refused)."""
+    from .graph import NODES
+    base = {"mission_player": {"mission": args.mission, "speed": args.speed,
+                               "end_time_s": args.end_time},
+            "estimator_node": {"initial_soc": args.initial_soc},
+            "battery_sim": {"initial_soc": args.true_initial_soc}}
+    return param_overrides.apply_overrides(args.param, {n: s for n, (_, s) in NODES.items()},
+                                           base)
 
 
 def run(args) -> dict:
@@ -360,6 +383,7 @@ def run(args) -> dict:
 
     from .graph import Graph
 
+    overrides = demo_overrides(args)      # a bad -p fails before anything starts
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     dom = args.domain_id
@@ -371,10 +395,6 @@ def run(args) -> dict:
     rclpy.init(context=ctx, domain_id=dom)
     graph = None
     try:
-        overrides = {"mission_player": {"mission": args.mission, "speed": args.speed,
-                                        "end_time_s": args.end_time},
-                     "estimator_node": {"initial_soc": args.initial_soc},
-                     "battery_sim": {"initial_soc": args.true_initial_soc}}
         rec = Recorder(context=ctx)
         graph = Graph(ctx, overrides=overrides, executor=args.executor, extra_nodes=[rec])
         graph.wait_for_discovery(15.0)

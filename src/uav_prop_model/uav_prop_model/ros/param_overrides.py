@@ -1,0 +1,93 @@
+"""``-p NAME:=VALUE`` one-parameter overrides for the tools that start several nodes.
+
+The offline runner (``bag_offline``), the demo and bringup accept ``-p NAME:=VALUE``
+(repeatable). Each override is applied to **every node of the tool that declares NAME**
+(e.g. ``-p initial_soc:=0.9`` reaches the estimator, the propulsion node and battery_sim),
+after the node's params file and the tool's own flags, so nobody copies two YAML files to
+change one value.
+
+VALUE is read as YAML, as ``ros2 run ... --ros-args -p`` reads it (``6`` an integer, ``4.5``
+a float, ``true`` a bool, anything else a string; ``nan``/``inf`` are accepted for float
+parameters), then validated against the node's parameter table (``PARAMS``: type, range,
+choices -- :func:`~uav_prop_model.ros.params.check_value`, the same check the YAML values
+get). A name no node of the tool declares is refused with the name (and the closest known
+names); a malformed item is refused with the item. Errors are
+:class:`~uav_prop_model.ros.params.ParameterError` (the CLIs print one line, exit 2).
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+from .params import Param, ParameterError, check_value
+
+HELP = ("override one parameter of every node that declares NAME (VALUE read as YAML, "
+        "validated like the params files); repeatable")
+
+
+def add_argument(ap) -> None:
+    """Add ``-p/--param NAME:=VALUE`` (repeatable) to an argparse parser (dest ``param``)."""
+    ap.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                    help=HELP)
+
+
+def split_item(item: str) -> tuple[str, str]:
+    """``'NAME:=VALUE'`` -> (name, value text); ParameterError if malformed."""
+    name, sep, text = str(item).partition(":=")
+    name = name.strip()
+    if not sep or not name or any(c.isspace() for c in name):
+        raise ParameterError(f"-p {item!r}: expected NAME:=VALUE (e.g. -p "
+                             f"pack_capacity_ah:=4.5)")
+    return name, text.strip()
+
+
+def _typed(text: str, spec: Param) -> Any:
+    """The YAML reading of ``text``, adjusted to what ROS would accept for ``spec``'s type."""
+    want = type(spec.default)
+    try:
+        value = yaml.safe_load(text) if text else None
+    except yaml.YAMLError:
+        value = text
+    if want is str:
+        return text if not isinstance(value, str) else value
+    if want is float and isinstance(value, str) and value.lower().lstrip("+-") in (
+            "nan", "inf", "infinity"):
+        return float(value)
+    return value
+
+
+def apply_overrides(items: Iterable[str], nodes: Mapping[str, Mapping[str, Param]],
+                    base: Mapping[str, Mapping[str, Any]] | None = None,
+                    ) -> dict[str, dict[str, Any]]:
+    """``base`` ({node: {name: value}}) with each ``-p`` item applied to every node of
+    ``nodes`` ({node: PARAMS}) that declares the name; each value checked per node.
+
+    Later items win over earlier ones and over ``base``.
+    """
+    out = {n: dict(v) for n, v in (base or {}).items()}
+    for item in items or []:
+        name, text = split_item(item)
+        targets = [n for n, specs in nodes.items() if name in specs]
+        if not targets:
+            known = sorted({k for specs in nodes.values() for k in specs})
+            close = difflib.get_close_matches(name, known, n=3)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            raise ParameterError(f"-p {item!r}: unknown parameter '{name}': no node of this "
+                                 f"tool ({', '.join(nodes)}) declares it{hint}")
+        for node in targets:
+            spec = nodes[node][name]
+            out.setdefault(node, {})[name] = check_value(node, name, spec, _typed(text, spec))
+    return out
+
+
+def describe(overrides: Mapping[str, Mapping[str, Any]]) -> str:
+    """One line: ``node.name=value, ...`` (for the tools' start-up print)."""
+    parts = []
+    for node, vals in overrides.items():
+        for k, v in vals.items():
+            shown = "nan" if isinstance(v, float) and math.isnan(v) else repr(v)
+            parts.append(f"{node}.{k}={shown}")
+    return ", ".join(parts)
