@@ -16,7 +16,7 @@ MISSION ?= docile
 SPEED ?= 0
 COLCON_FLAGS := --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF
 
-.PHONY: help setup build test demo reproduce bags bench soak clean lock
+.PHONY: help setup build test demo reproduce bags bench soak realdata clean lock
 
 help:
 	@echo "make demo      the main job: paper UAV, docile mission, full DDS graph (MISSION=dynamic, SPEED=<x real time>|0 fast)"
@@ -25,6 +25,7 @@ help:
 	@echo "make bags      regenerate bags/ from the simulation (seeded)"
 	@echo "make bench     accuracy and speed against other estimators, out/bench/"
 	@echo "make soak      long fuzz + 10-hour simulated flight"
+	@echo "make realdata  the estimator on 21 real DJI M100 flights (nameplate only), out/realdata/"
 
 setup: $(STAMP_SETUP)
 $(STAMP_SETUP): $(ROOT)/requirements.txt $(ROOT)/requirements-ros.txt $(ROOT)/scripts/setup.sh
@@ -54,6 +55,11 @@ bench: $(STAMP_BUILD)
 
 soak: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.ros.soak
+
+REALDATA ?= $(ROOT)/../shared/data/flights/cmu_m100
+JOBS ?= 2
+realdata: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.realdata --data $(REALDATA) --out out/realdata --jobs $(JOBS)
 
 lock: $(STAMP_SETUP)
 	@$(ENV) python $(ROOT)/scripts/lock_requirements.py > $(ROOT)/requirements.txt
