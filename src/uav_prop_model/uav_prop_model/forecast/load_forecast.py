@@ -1,0 +1,152 @@
+"""The battery load learnt in flight (ROS-free): for a forecast without a plan, and the
+measured-minus-model power that every forecast adds.
+
+:class:`LoadLearner` is fed one sample per battery message: the measured battery power
+V x I (NaN when the sensor is not healthy), the model's predicted battery power for the
+present flight condition (NaN when stale) and the climb rate. It keeps
+
+* ``bias_w``: the low-pass (``bias_tau_s``, default 20 s: 95 % of a step in 60 s) of
+  measured - model power while both are known: load the model does not know (a payload
+  switched on, more drag). Every forecast adds it, so an unmodelled 40 W shows within a
+  minute. Its uncertainty, ``bias_sigma_w``, is the scatter of the 60 s block residuals.
+* per 60 s block: the mean power (measured, else model);
+* the load forecasts without a plan (``forecast(name)``):
+  ``since_takeoff`` mean power since the first sample (take-off);
+  ``window``        mean power of the last ``window_s`` (default 600 s);
+  ``level``         mean power of the level-flight blocks (|climb| < 0.3 m/s) since
+                    take-off plus the measured-minus-model bias -- climbs and descents are
+                    transients whose energy is largely spent and recovered.
+  The present-power forecast (the node's filtered level-flight power) lives in
+  :class:`~uav_prop_model.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
+  unknown names or before anything is known.
+* ``relative_sigma(name, horizon_s)``: the 1-sigma relative error of a load forecast over the
+  horizon, from the block powers seen so far treated as independent draws: sigma_block /
+  mean x sqrt(block/horizon + 1/n_blocks) (the future average over horizon/block blocks,
+  and the mean's own error), floored at ``min_rel_sigma``.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+
+__all__ = ["LoadLearner", "LOAD_FORECASTS"]
+
+NAN = math.nan
+LOAD_FORECASTS = ("since_takeoff", "window", "level")
+LEVEL_CLIMB_MPS = 0.3
+
+
+class LoadLearner:
+    def __init__(self, window_s: float = 600.0, bias_tau_s: float = 20.0,
+                 block_s: float = 60.0, min_rel_sigma: float = 0.02):
+        self.window_s = float(window_s)
+        self.bias_tau_s = float(bias_tau_s)
+        self.block_s = float(block_s)
+        self.min_rel_sigma = float(min_rel_sigma)
+        self.reset()
+
+    def reset(self) -> None:
+        self.bias_w = 0.0
+        self._bias_known = False
+        self._t = NAN
+        self._t0 = NAN
+        self._e = 0.0           # energy since take-off [J]
+        self._dur = 0.0
+        self._blk = [0.0, 0.0, 0.0, 0.0, 0.0]   # energy, time, residual energy, model E, |climb| t
+        self._blk_start = NAN
+        self.blocks: deque = deque(maxlen=100000)   # (end time, mean power, level?, rel resid)
+        self._lvl_e = self._lvl_t = 0.0
+
+    def update(self, t_s: float, measured_w: float, model_w: float,
+               climb_rate_mps: float = NAN) -> None:
+        if not math.isfinite(t_s):
+            return
+        if math.isfinite(self._t) and t_s < self._t:
+            self.reset()
+        meas_ok = math.isfinite(measured_w)
+        model_ok = math.isfinite(model_w)
+        p = measured_w if meas_ok else (model_w + self.bias_w if model_ok else NAN)
+        if not math.isfinite(self._t):
+            self._t, self._t0, self._blk_start = t_s, t_s, t_s
+            if meas_ok and model_ok:
+                self.bias_w, self._bias_known = measured_w - model_w, True
+            return
+        dt = t_s - self._t
+        self._t = t_s
+        if dt <= 0.0 or not math.isfinite(p):
+            return
+        if meas_ok and model_ok:
+            resid = measured_w - model_w
+            if not self._bias_known:
+                self.bias_w, self._bias_known = resid, True
+            else:
+                self.bias_w += min(1.0, dt / self.bias_tau_s) * (resid - self.bias_w)
+            self._blk[2] += resid * dt
+            self._blk[3] += model_w * dt
+        self._e += p * dt
+        self._dur += dt
+        b = self._blk
+        b[0] += p * dt
+        b[1] += dt
+        if math.isfinite(climb_rate_mps) and abs(climb_rate_mps) >= LEVEL_CLIMB_MPS:
+            b[4] += dt
+        if t_s - self._blk_start >= self.block_s:
+            mean = b[0] / b[1]
+            level = b[4] < 0.5 * b[1]
+            rr = (b[2] / b[1]) if b[3] > 0.0 else NAN      # mean residual power [W]
+            self.blocks.append((t_s, mean, level, rr))
+            if level:
+                self._lvl_e += b[0]
+                self._lvl_t += b[1]
+            self._blk = [0.0, 0.0, 0.0, 0.0, 0.0]
+            self._blk_start = t_s
+
+    # ---- outputs ---------------------------------------------------------------------------
+    @property
+    def flight_time_s(self) -> float:
+        return self._dur
+
+    def forecast(self, name: str) -> float:
+        """Battery power [W] the named load forecast expects from now on (NaN: not known)."""
+        if name == "since_takeoff":
+            return self._e / self._dur if self._dur > 0.0 else NAN
+        if name == "window":
+            t_from = self._t - self.window_s
+            e = t = 0.0
+            for t_end, mean, _, _ in reversed(self.blocks):
+                if t_end <= t_from:
+                    break
+                e += mean * self.block_s
+                t += self.block_s
+            b = self._blk
+            e, t = e + b[0], t + b[1]
+            return e / t if t > 0.0 else NAN
+        if name == "level":
+            if self._lvl_t > 0.0:
+                return self._lvl_e / self._lvl_t
+            return self.forecast("since_takeoff")
+        return NAN
+
+    def bias_sigma_w(self) -> float:
+        """1-sigma of the bias: scatter of the block residual powers (NaN: < 3 blocks)."""
+        rr = [b[3] for b in self.blocks if math.isfinite(b[3])]
+        if len(rr) < 3:
+            return NAN
+        m = sum(rr) / len(rr)
+        return math.sqrt(sum((v - m) ** 2 for v in rr) / (len(rr) - 1))
+
+    def relative_sigma(self, name: str, horizon_s: float) -> float:
+        """1-sigma relative error of the named forecast's mean power over ``horizon_s``."""
+        if name == "level":
+            ps = [b[1] for b in self.blocks if b[2]] or [b[1] for b in self.blocks]
+        else:
+            ps = [b[1] for b in self.blocks]
+        if len(ps) < 3:
+            return 0.5          # not learnt yet: a wide prior
+        m = sum(ps) / len(ps)
+        if m <= 0.0:
+            return 0.5
+        sd = math.sqrt(sum((v - m) ** 2 for v in ps) / (len(ps) - 1))
+        h = max(horizon_s, self.block_s)
+        rel = sd / m * math.sqrt(self.block_s / h + 1.0 / len(ps))
+        return max(rel, self.min_rel_sigma)

@@ -1,0 +1,306 @@
+"""All forecasts behind one call (ROS-free): what the estimator node and the bench use.
+
+:class:`ForecastProcessor` holds the plan (and the progress along it), the navigation state
+(position from home, altitude, wind) and the load learnt in flight. :meth:`forecast` takes
+the estimated battery (:class:`BatteryEstimate`) and gives a :class:`ForecastOutput`: the
+fields of ``uav_prop_msgs/PlanForecast`` plus the endurance the node publishes and which
+forecast it came from:
+
+* ``plan``: a plan is known -> the powertrain and the circuit integrated over the remaining
+  legs (:mod:`.plan_forecast`), with the measured-minus-model bias added;
+* ``learnt_load``: no plan, at least ``min_learn_s`` of flight -> constant-power discharge
+  at the learnt load (:mod:`.load_forecast`, ``no_plan_forecast``, chosen on the bench);
+* ``present_power``: neither -> the caller's present power (the node's filtered
+  level-flight power) + bias.
+
+Bounds of nominal coverage ``coverage`` (:mod:`.uncertainty`), the way home and the point of
+no return (:mod:`.way_home`) at the best-range airspeed with the wind, and the best speeds
+(:mod:`.best_speeds`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..battery import BatteryCircuit
+from . import uncertainty as unc
+from .best_speeds import BestSpeeds, best_speeds
+from .load_forecast import LOAD_FORECASTS, LoadLearner
+from .plan import Plan, PlanDefaults, PlanProgress, TimedLeg, resolve
+from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
+from .way_home import point_of_no_return
+from .wind import bearing_rad
+
+__all__ = ["ForecastSettings", "BatteryEstimate", "ForecastOutput", "ForecastProcessor"]
+
+NAN = math.nan
+
+
+@dataclass(frozen=True)
+class ForecastSettings:
+    dt_s: float = 5.0                  # forecast integration step
+    coverage: float = unc.NOMINAL_COVERAGE
+    no_plan_forecast: str = "level"    # one of load_forecast.LOAD_FORECASTS
+    min_learn_s: float = 120.0         # learnt load used after this much flight
+    bias_tau_s: float = 20.0
+    window_s: float = 600.0
+    min_load_rel_sigma: float = 0.02
+    wind_std_mps: float = 1.0          # when the navigation gives none
+    horizon_s: float = 6 * 3600.0
+    defaults: PlanDefaults = field(default_factory=PlanDefaults)
+
+    def __post_init__(self):
+        if self.no_plan_forecast not in LOAD_FORECASTS:
+            raise ValueError(f"no_plan_forecast must be one of {LOAD_FORECASTS}, got "
+                             f"{self.no_plan_forecast!r}")
+
+
+@dataclass(frozen=True)
+class BatteryEstimate:
+    """The pack as estimated now: circuit (aged for the adaptive filter) and its state."""
+
+    circuit: BatteryCircuit
+    state: tuple
+    soc: float
+    soc_sigma: float
+    capacity_rel_std: float = 0.03
+    resistance_rel_std: float = 0.1
+
+
+@dataclass
+class ForecastOutput:
+    valid: bool = False
+    status_text: str = ""
+    forecast: str = ""                   # plan | learnt_load | present_power
+    plan_name: str = ""
+    active_leg: int = -1
+    bound_coverage: float = NAN
+    plan_remaining_s: float = NAN
+    landing_soc: float = NAN
+    landing_soc_lower: float = NAN
+    landing_soc_upper: float = NAN
+    landing_voltage_v: float = NAN
+    reserve_reached: bool = False
+    cutoff_reached: bool = False
+    limit_leg: int = -1
+    time_to_reserve_s: float = NAN
+    time_to_reserve_lower_s: float = NAN
+    time_to_reserve_upper_s: float = NAN
+    home_distance_m: float = NAN
+    return_airspeed_mps: float = NAN
+    return_time_s: float = NAN
+    return_energy_j: float = NAN
+    point_of_no_return_s: float = NAN
+    point_of_no_return_lower_s: float = NAN
+    point_of_no_return_upper_s: float = NAN
+    best_endurance_airspeed_mps: float = NAN
+    best_endurance_s: float = NAN
+    best_range_airspeed_mps: float = NAN
+    best_range_m: float = NAN
+    # what the endurance message uses
+    power_w: float = NAN                 # mean battery power of the forecast until the limit
+    limit: str = ""
+    time_to_reserve_sigma_s: float = NAN
+    point_of_no_return_sigma_s: float = NAN
+    load_rel_sigma: float = NAN
+    bias_w: float = NAN
+    trajectory: PlanForecastResult | None = None
+
+
+class _ConstantPower:
+    """PowerModel-compatible constant battery power (learnt / present load)."""
+
+    def __init__(self, power_w: float):
+        self.p = float(power_w)
+
+    def battery_power_w(self, *_args) -> float:
+        return self.p
+
+
+class ForecastProcessor:
+    def __init__(self, powertrain, settings: ForecastSettings | None = None):
+        self.s = settings or ForecastSettings()
+        self.powertrain = powertrain
+        self.power = PowerModel(powertrain) if powertrain is not None else None
+        self.load = LoadLearner(self.s.window_s, self.s.bias_tau_s,
+                                min_rel_sigma=self.s.min_load_rel_sigma)
+        self.progress = PlanProgress()
+        self.plan_note = ""
+        self.nav = None            # (t, north, east, altitude, wind_n, wind_e, wind_std, item)
+        self.altitude_m = NAN
+        self.airspeed_mps = NAN
+
+    # ---- inputs --------------------------------------------------------------------------------
+    def set_plan(self, plan: Plan | None, active_leg: int, elapsed_s: float, t_s: float) -> str:
+        """New plan (None/no legs: clear). Returns '' or why it was refused."""
+        if plan is None or not plan.legs:
+            self.progress.clear()
+            self.plan_note = "plan cleared" if plan is not None else ""
+            return ""
+        try:
+            self.progress.set_plan(plan, active_leg, elapsed_s, t_s, self._altitude(plan),
+                                   self._position(), self._wind(), self.s.defaults)
+        except ValueError as exc:
+            self.plan_note = f"plan refused: {exc}"
+            return self.plan_note
+        self.plan_note = ""
+        return ""
+
+    def set_navigation(self, t_s: float, north_m: float, east_m: float, altitude_m: float,
+                       wind_north_mps: float, wind_east_mps: float, wind_std_mps: float = NAN,
+                       mission_item: int = -1) -> None:
+        self.nav = (t_s, north_m, east_m, altitude_m, wind_north_mps, wind_east_mps,
+                    wind_std_mps, mission_item)
+        if math.isfinite(altitude_m):
+            self.altitude_m = altitude_m
+
+    def set_flight(self, airspeed_mps: float, altitude_m: float) -> None:
+        if math.isfinite(altitude_m):
+            self.altitude_m = altitude_m
+        if math.isfinite(airspeed_mps):
+            self.airspeed_mps = airspeed_mps
+
+    def on_power(self, t_s: float, measured_w: float, model_w: float,
+                 climb_rate_mps: float = NAN) -> None:
+        self.load.update(t_s, measured_w, model_w, climb_rate_mps)
+
+    def reset(self) -> None:
+        self.load.reset()
+
+    # ---- helpers -------------------------------------------------------------------------------
+    def _altitude(self, plan: Plan | None = None) -> float:
+        if math.isfinite(self.altitude_m):
+            return self.altitude_m
+        return plan.start_altitude_m if plan is not None else 0.0
+
+    def _position(self) -> tuple[float, float]:
+        return (self.nav[1], self.nav[2]) if self.nav else (NAN, NAN)
+
+    def _wind(self) -> tuple[float, float]:
+        if self.nav and math.isfinite(self.nav[4]) and math.isfinite(self.nav[5]):
+            return self.nav[4], self.nav[5]
+        return 0.0, 0.0
+
+    def _wind_std(self) -> float:
+        if self.nav and math.isfinite(self.nav[6]):
+            return self.nav[6]
+        return self.s.wind_std_mps
+
+    # ---- the forecast --------------------------------------------------------------------------
+    def forecast(self, t_s: float, bat: BatteryEstimate, reserve_soc: float,
+                 present_power_w: float = NAN) -> ForecastOutput:
+        out = ForecastOutput(bound_coverage=self.s.coverage)
+        try:
+            self._forecast(out, t_s, bat, reserve_soc, present_power_w)
+        except (ValueError, ArithmeticError) as exc:
+            out.valid = False
+            out.status_text = f"forecast failed: {exc}"
+        return out
+
+    def _forecast(self, out: ForecastOutput, t_s: float, bat: BatteryEstimate,
+                  reserve_soc: float, present_power_w: float) -> None:
+        s, c = self.s, bat.circuit
+        notes = [self.plan_note] if self.plan_note else []
+        bias = self.load.bias_w
+        out.bias_w = bias
+        plan = self.progress.plan
+        pos, wind = self._position(), self._wind()
+        h = self._altitude(plan)
+        if plan is not None and reserve_soc is not None and math.isfinite(plan.reserve_soc):
+            reserve_soc = plan.reserve_soc
+        if plan is not None and self.power is not None:
+            item = self.nav[7] if self.nav else -1
+            leg, el = self.progress.at(t_s, item)
+            legs = resolve(plan, leg, el, h, pos, wind, s.defaults)
+            traj = integrate_plan(legs, c, bat.state, self.power, reserve_soc, bias_w=bias,
+                                  dt_s=s.dt_s, horizon_s=s.horizon_s)
+            out.forecast, out.plan_name, out.active_leg = "plan", plan.name, leg
+            out.plan_remaining_s = traj.plan_remaining_s
+            pm = self.power
+            bsig = self.load.bias_sigma_w()
+            p_mean = traj.mean_power_w if math.isfinite(traj.mean_power_w) else NAN
+            load_rel = s.min_load_rel_sigma
+            if math.isfinite(bsig) and p_mean > 0.0:
+                load_rel = max(load_rel, bsig / p_mean)
+        else:
+            name = s.no_plan_forecast
+            p = NAN
+            if self.load.flight_time_s >= s.min_learn_s:
+                p = self.load.forecast(name)
+                if name == "level":
+                    p += bias if math.isfinite(bias) else 0.0
+                out.forecast = "learnt_load"
+            if not math.isfinite(p):
+                p = present_power_w + (bias if math.isfinite(bias) else 0.0)
+                out.forecast = "present_power"
+            if not math.isfinite(p):
+                raise ValueError("no battery power known")
+            pm = _ConstantPower(p)
+            legs = [TimedLeg(-1, 0.0, self.airspeed_mps if math.isfinite(self.airspeed_mps)
+                             else s.defaults.cruise_airspeed_mps, 0.0, h, 0.0)]
+            traj = integrate_plan(legs, c, bat.state, pm, reserve_soc, dt_s=max(s.dt_s, 10.0),
+                                  horizon_s=s.horizon_s)
+            load_rel = self.load.relative_sigma(name, traj.time_to_reserve_s) \
+                if out.forecast == "learnt_load" else 0.5
+        out.trajectory = traj
+        out.load_rel_sigma = load_rel
+        cmax = c.params.c_max_c
+        src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, bat.resistance_rel_std,
+                          load_rel, c.params.r_i_ohm + c.params.r_s_ohm, traj.voltage_v[0],
+                          traj.current_a[0], s.dt_s)
+        q_res = float(c.initial_state(reserve_soc)[0])
+        usable = bat.state[0] - q_res
+        out.time_to_reserve_s = traj.time_to_reserve_s
+        out.limit = traj.limit
+        out.power_w = traj.mean_power_w
+        sig_t = unc.time_sigma_s(src, usable, traj.limit_charge_c, traj.limit_current_a)
+        out.time_to_reserve_sigma_s = sig_t
+        out.time_to_reserve_lower_s, out.time_to_reserve_upper_s = unc.interval(
+            traj.time_to_reserve_s, sig_t, s.coverage, lo_min=0.0)
+        if out.forecast == "plan":
+            out.landing_soc = traj.landing_soc
+            out.landing_voltage_v = traj.landing_voltage_v
+            sig_l = unc.landing_soc_sigma(bat.soc_sigma, src, traj.landing_charge_c, cmax)
+            out.landing_soc_lower, out.landing_soc_upper = unc.interval(
+                traj.landing_soc, sig_l, s.coverage)
+            out.reserve_reached, out.cutoff_reached = traj.reserve_reached, traj.cutoff_reached
+            out.limit_leg = traj.limit_leg
+        self._way_home(out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias
+                       if out.forecast == "plan" else 0.0)
+        out.valid = math.isfinite(out.time_to_reserve_s)
+        out.status_text = "; ".join(notes) if notes else "ok"
+
+    def _way_home(self, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias) -> None:
+        pt = self.powertrain
+        if pt is None:
+            return
+        nominal_state = pt.battery.initial_state(min(max(bat.soc, 0.0), 1.0))
+        track_home = bearing_rad(-pos[0], -pos[1]) if all(map(math.isfinite, pos)) and \
+            math.hypot(*pos) > 1.0 else NAN
+        bs: BestSpeeds = best_speeds(pt, h, nominal_state, bat.circuit, bat.state, reserve_soc,
+                                     track_home, wind, self.load.bias_w if
+                                     math.isfinite(self.load.bias_w) else 0.0)
+        out.best_endurance_airspeed_mps = bs.best_endurance_airspeed_mps
+        out.best_endurance_s = bs.best_endurance_s
+        out.best_range_airspeed_mps = bs.best_range_airspeed_mps
+        out.best_range_m = bs.best_range_m
+        if not (all(map(math.isfinite, pos)) or any(
+                math.isfinite(v) for v in traj.north_m)) or self.power is None:
+            return
+        va = bs.best_range_airspeed_mps
+        if not math.isfinite(va):
+            return
+        out.return_airspeed_mps = va
+        stride = max(1, int(round(10.0 / max(self.s.dt_s, 1e-3))))
+        t_pnr, sig, here = point_of_no_return(traj, bat.circuit, self.power, reserve_soc, va,
+                                              src, wind, self._wind_std(), pos, bias, stride)
+        out.home_distance_m = here.distance_m
+        out.return_time_s = here.time_s
+        out.return_energy_j = here.energy_j
+        out.point_of_no_return_s = t_pnr
+        out.point_of_no_return_sigma_s = sig
+        if math.isfinite(t_pnr) and math.isfinite(sig):
+            out.point_of_no_return_lower_s, out.point_of_no_return_upper_s = unc.interval(
+                t_pnr, sig, self.s.coverage, lo_min=0.0)
+        elif t_pnr == 0.0:
+            out.point_of_no_return_lower_s = out.point_of_no_return_upper_s = 0.0
