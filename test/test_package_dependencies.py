@@ -14,6 +14,8 @@ ROSDEP_KEY = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "pytho
               "rosbags": "python3-rosbags-pip", "pytest": "python3-pytest",
               "hypothesis": "python3-hypothesis", "mcap": "python3-mcap-pip",
               "mcap_ros2": "python3-mcap-pip", "progpy": "python3-progpy-pip",
+              "pymavlink": "python3-pymavlink-pip", "pyulog": "python3-pyulog-pip",
+              "rich": "python3-rich-pip",
               "catkin_pkg": "python3-catkin-pkg"}
 TEST_ONLY = {"pytest", "hypothesis", "mcap", "mcap_ros2", "catkin_pkg"}
 

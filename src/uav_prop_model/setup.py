@@ -45,6 +45,7 @@ setup(
             "bag_replay = uav_prop_model.ros.bag_replay:main",
             "bag_record = uav_prop_model.ros.bag_record:main",
             "bag_offline = uav_prop_model.ros.bag_offline:main",
+            "mavlink_bridge = uav_prop_model.ros.mavlink_bridge:main",
         ],
     },
 )

@@ -33,6 +33,10 @@ HEADERS = {
                    "quantised measured BatteryState on\n# 'battery' and the noiseless truth on "
                    "'sim/battery_truth'. By default deliberately NOT the\n# estimator's pack: "
                    "usable charge -3 %, resistances +10 %.",
+    "mavlink_bridge": "mavlink_bridge (uav_prop_model.ros.mavlink_bridge): a PX4/ArduPilot "
+                      "MAVLink link ->\n# FlightCondition, BatteryState, NavigationState, "
+                      "MissionPlan; optionally the estimate back\n# to the ground station "
+                      "(docs/autopilot.md). Not part of the simulated graph.",
 }
 
 
