@@ -24,6 +24,7 @@ import random
 import threading
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -71,10 +72,7 @@ class Profile:
     def from_mission(cls, name: str = "docile", duration_s: float | None = None,
                      dt_s: float = 1.0) -> "Profile":
         """The project's simulated flight of a built-in mission (battery V/I from the model)."""
-        from ..mission import Mission
-        from ..simulation import simulate
-        m = Mission.builtin(name)
-        r = simulate(m, dt_s=dt_s)
+        m, r = _simulated(name, dt_s)
         n = len(r["t_s"]) if duration_s is None else int(duration_s / dt_s) + 1
         pos = [m.position_m(float(t)) for t in r["t_s"][:n]]
         alt0 = HOME[2] - float(r["altitude_m"][0])
@@ -84,6 +82,14 @@ class Profile:
                    [float(v) for v in r["battery_voltage_v"][:n]],
                    [float(v) for v in r["battery_current_a"][:n]],
                    [p[0] for p in pos], [p[1] for p in pos])
+
+
+@lru_cache(maxsize=4)
+def _simulated(name: str, dt_s: float):
+    from ..mission import Mission
+    from ..simulation import simulate
+    m = Mission.builtin(name)
+    return m, simulate(m, dt_s=dt_s)
 
 
 def default_mission(flavour: str) -> list[dict]:
@@ -248,7 +254,8 @@ class UdpAutopilot(threading.Thread):
         self.speed = float(speed)
         self.start_t = float(start_t)
         self.sent = 0
-        self._stop = threading.Event()
+        self._halt = threading.Event()
+        self.received: list = []             # every well-formed message from the peer
         self._silent_until = 0.0
         self._lock = threading.Lock()
 
@@ -257,7 +264,7 @@ class UdpAutopilot(threading.Thread):
 
     def run(self) -> None:
         self._t0 = time.monotonic()
-        while not self._stop.is_set():
+        while not self._halt.is_set():
             now = time.monotonic()
             silent = now < self._silent_until
             t = self.flight_time()
@@ -270,6 +277,7 @@ class UdpAutopilot(threading.Thread):
                 if rx is None:
                     break
                 if not silent and rx.get_type() != "BAD_DATA":
+                    self.received.append(rx)
                     with self._lock:
                         for msg in self.ap.answer(rx):
                             self._send(msg)
@@ -293,7 +301,7 @@ class UdpAutopilot(threading.Thread):
             self.conn.write(bytes(buf))
 
     def stop(self) -> None:
-        self._stop.set()
+        self._halt.set()
         self.join(timeout=2.0)
         self.conn.close()
 
