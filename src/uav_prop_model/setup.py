@@ -28,6 +28,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/launch", glob("launch/*.py")),
+        # PATH hook for the executables in lib/uav_prop_model (listed in colcon.pkg)
+        ("share/" + PACKAGE + "/hook", glob("hook/uav_prop_path.*")),
     ] + config_files(),
     install_requires=["setuptools"],
     zip_safe=False,
@@ -46,6 +48,7 @@ setup(
             "bag_record = uav_prop_model.ros.bag_record:main",
             "bag_offline = uav_prop_model.ros.bag_offline:main",
             "mavlink_bridge = uav_prop_model.ros.mavlink_bridge:main",
+            "uav_prop = uav_prop_model.tools.cli:main",
         ],
     },
 )
