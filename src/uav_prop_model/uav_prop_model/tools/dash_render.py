@@ -79,7 +79,7 @@ def sparkline(values: list[float], lo: float | None = None, hi: float | None = N
 
 def _header(s: DashState, now_s: float, domain: str) -> Text:
     e = s.endurance
-    t = Text()
+    t = Text(no_wrap=True, overflow="ellipsis")
     t.append("uav_prop dash", style="bold")
     if domain:
         t.append(f" · domain {domain}")
@@ -101,9 +101,9 @@ def _header(s: DashState, now_s: float, domain: str) -> Text:
 
 
 def _grid(label_width: int) -> Table:
-    g = Table.grid(padding=(0, 1))
-    g.add_column(style="bold", no_wrap=True, width=label_width)
-    g.add_column(no_wrap=True, overflow="ellipsis")
+    g = Table.grid(padding=(0, 1), expand=True)
+    g.add_column(style="bold", no_wrap=True, min_width=label_width, max_width=label_width)
+    g.add_column(no_wrap=True, overflow="ellipsis", ratio=1)
     return g
 
 
@@ -126,7 +126,9 @@ def _battery_panel(s: DashState, now_s: float) -> Panel:
     g.add_row("power", f"{num(p['measured_w'], '{:.0f}')} W meas, "
                        f"{num(p['model_w'], '{:.0f}')} model")
     g.add_row("volts", f"{num(v['measured_v'], '{:.2f}')} meas, "
-                       f"{num(v['predicted_v'], '{:.2f}')} pred, NIS {num(v['nis'])}")
+                       f"{num(v['predicted_v'], '{:.2f}')} pred")
+    g.add_row("ekf", f"NIS {num(v['nis'], '{:.2f}')}, {v['rejected']} rejected, I "
+                     f"{v['current_source'] or DASH}")
     if e:
         g.add_row("basis", f"{e['forecast'] or DASH} at {num(p['estimator_w'], '{:.0f}')} W")
         g.add_row("limit", f"{e['limit'] or DASH}, reserve "

@@ -203,7 +203,8 @@ class DashState:
 
     # ------------------------------------------------------------------ derived
     def worst_diagnostics(self, n: int) -> list[Diag]:
-        """The ``n`` most severe latest statuses (ERROR first), then most recent."""
+        """The ``n`` most severe latest statuses (ERROR, STALE, WARN, OK; then by name, so
+        the rows do not jump around between refreshes)."""
+        rank = {2: 0, 3: 1, 1: 2, 0: 3}
         return sorted(self.diagnostics.values(),
-                      key=lambda d: (-min(d.level, 2) if d.level != 3 else -1.5,
-                                     -d.rx_s))[:n]
+                      key=lambda d: (rank.get(d.level, 0), d.name))[:n]
