@@ -48,7 +48,9 @@ from ..battery_ekf import BatteryEKF, EstimatorConfig
 from ..battery_ekf_adaptive import AdaptiveConfig
 from ..config import ConfigError, config_dir, read_yaml
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
-from .scenarios import DT_S, RESERVE_SOC, all_scenarios, mission_profile, simulate_truth
+from .plan_aware import run_forecasts
+from .scenarios import (DT_S, RESERVE_SOC, all_scenarios, mission_profile, plan_scenarios,
+                        simulate_truth)
 
 ENDURANCE_POWER_TAU_S = 30.0   # estimator node defaults (ros/estimator.py PARAMS
 OUTPUT_PERIOD_S = 0.5          # endurance_power_tau_s, output_period_s)
@@ -326,7 +328,7 @@ def run_bench(out_dir: Path, quick: bool = False, log=print) -> dict:
         scns = all_scenarios(missions=("docile",), variants=("nominal", "sensor_noise_bias"))
         max_dur = 420.0
     else:
-        scns = all_scenarios()
+        scns = all_scenarios() + plan_scenarios()
         max_dur = None
     from ..powertrain import Powertrain
 
@@ -341,6 +343,10 @@ def run_bench(out_dir: Path, quick: bool = False, log=print) -> dict:
         r = run_scenario(scn, params, profiles[scn.mission], ekf_cfg, adaptive_cfg, ukf, bs,
                          max_duration_s=max_dur, powertrain=powertrain)
         results[scn.name] = r["estimators"]
+        # plan-aware and learnt-load forecasts (bench/plan_aware.py)
+        results[scn.name].update(run_forecasts(scn, params, profiles[scn.mission], bs, ekf_cfg,
+                                               adaptive_cfg, powertrain,
+                                               max_duration_s=max_dur))
         meta[scn.name] = r["meta"]
         log(f"  {scn.name:28s} {time.perf_counter() - t0:6.1f} s  "
             f"(truth reserve at {r['meta']['t_reserve_s']:.0f} s)")
@@ -414,6 +420,7 @@ def assess(results: dict, speed: dict) -> dict:
 
 
 ABBREV = {"uav_prop_ekf": "ekf", "uav_prop_ekf_adaptive": "ekf_adapt",
+          "uav_prop_plan": "plan", "uav_prop_learnt_load": "learnt",
           "paper_open_loop": "open_loop", "coulomb_counting": "coulomb",
           "px4_style": "px4", "progpy_ukf": "ukf"}
 

@@ -242,6 +242,8 @@ class Scenario:
     resistance_scale: float = 1.0
     sensors: Sensors = field(default_factory=Sensors)
     description: str = ""
+    payload_step_w: float = 0.0           # unplanned payload power switched on (truth only)
+    payload_step_t_s: float = math.inf    # ... at this time [s]
 
     @property
     def seed(self) -> int:
@@ -273,6 +275,25 @@ def all_scenarios(missions=MISSIONS, variants=None) -> list[Scenario]:
     variants = list(VARIANTS) if variants is None else list(variants)
     return [Scenario(name=f"{m}_{v}", mission=m, variant=v, **VARIANTS[v])
             for m in missions for v in variants]
+
+
+# Held-out missions of the forecast bench (issue 13; bench/plan_aware.py): name, mission,
+# extra fields. payload_step: the dynamic mission with 40 W the plan does not know from 15 min.
+PLAN_SCENARIOS = (
+    ("dynamic_payload_step", "dynamic", dict(
+        payload_step_w=40.0, payload_step_t_s=900.0,
+        description="unplanned payload: +40 W battery power from 15 min (truth only)")),
+    ("climb400_nominal", "climb400", dict(description="climb to 400 m, survey, descent, "
+                                                      "loiter, transit")),
+    ("sprints_nominal", "sprints", dict(description="cruise with 4 x 2 min sprints at 22 m/s")),
+    ("out_and_back_nominal", "out_and_back", dict(
+        description="9 km out against a 6 m/s headwind, survey, back with the tailwind")),
+)
+
+
+def plan_scenarios() -> list[Scenario]:
+    return [Scenario(name=n, mission=m, variant=n[len(m) + 1:], **kw)
+            for n, m, kw in PLAN_SCENARIOS]
 
 
 def make_truth(scn: Scenario, params: BatteryParams):
@@ -315,6 +336,8 @@ def simulate_truth(scn: Scenario, params: BatteryParams, profile: dict,
     t_reserve = math.nan
     for k in range(n_max):
         pk = float(power[k]) if k < n_mission else p_last
+        if k * dt_s >= scn.payload_step_t_s:
+            pk += scn.payload_step_w
         cur = truth.current_for_power(pk)
         if k > 0:
             truth.step(cur, dt_s)

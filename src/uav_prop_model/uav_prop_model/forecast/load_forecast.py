@@ -19,10 +19,10 @@ present flight condition (NaN when stale) and the climb rate. It keeps
   The present-power forecast (the node's filtered level-flight power) lives in
   :class:`~uav_prop_model.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
   unknown names or before anything is known.
-* ``relative_sigma(name, horizon_s)``: the 1-sigma relative error of a load forecast over the
-  horizon, from the block powers seen so far treated as independent draws: sigma_block /
-  mean x sqrt(block/horizon + 1/n_blocks) (the future average over horizon/block blocks,
-  and the mean's own error), floored at ``min_rel_sigma``.
+* ``relative_sigma(name)``: the 1-sigma relative error of a load forecast: the scatter of
+  the 60 s block powers seen so far over their mean (flight phases last minutes, so the
+  future mean is not an average of many independent blocks: it can sit anywhere in the
+  spread the flight has shown), floored at ``min_rel_sigma``.
 """
 from __future__ import annotations
 
@@ -135,8 +135,8 @@ class LoadLearner:
         m = sum(rr) / len(rr)
         return math.sqrt(sum((v - m) ** 2 for v in rr) / (len(rr) - 1))
 
-    def relative_sigma(self, name: str, horizon_s: float) -> float:
-        """1-sigma relative error of the named forecast's mean power over ``horizon_s``."""
+    def relative_sigma(self, name: str) -> float:
+        """1-sigma relative error of the named forecast's mean power (module docstring)."""
         if name == "level":
             ps = [b[1] for b in self.blocks if b[2]] or [b[1] for b in self.blocks]
         else:
@@ -147,6 +147,4 @@ class LoadLearner:
         if m <= 0.0:
             return 0.5
         sd = math.sqrt(sum((v - m) ** 2 for v in ps) / (len(ps) - 1))
-        h = max(horizon_s, self.block_s)
-        rel = sd / m * math.sqrt(self.block_s / h + 1.0 / len(ps))
-        return max(rel, self.min_rel_sigma)
+        return max(sd / m, self.min_rel_sigma)

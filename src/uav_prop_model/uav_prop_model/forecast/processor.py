@@ -240,8 +240,8 @@ class ForecastProcessor:
                              else s.defaults.cruise_airspeed_mps, 0.0, h, 0.0)]
             traj = integrate_plan(legs, c, bat.state, pm, reserve_soc, dt_s=max(s.dt_s, 10.0),
                                   horizon_s=s.horizon_s)
-            load_rel = self.load.relative_sigma(name, traj.time_to_reserve_s) \
-                if out.forecast == "learnt_load" else 0.5
+            load_rel = self.load.relative_sigma(name) if out.forecast == "learnt_load" \
+                else 0.5
         out.trajectory = traj
         out.load_rel_sigma = load_rel
         cmax = c.params.c_max_c

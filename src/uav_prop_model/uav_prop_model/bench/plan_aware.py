@@ -1,0 +1,303 @@
+"""The forecast bench (issue 13): plan-aware and learnt-load endurance, bounds, landing SOC,
+point of no return -- against the simulator's truth (no ROS).
+
+Two estimators are added to every scenario, both on the adaptive filter
+(``battery_ekf_adaptive.AdaptiveBatteryEKF``, bench.yaml settings) fed the same measured
+samples as the others, and both through :class:`~uav_prop_model.forecast.processor.
+ForecastProcessor` exactly as the estimator node calls it:
+
+* ``uav_prop_plan``: the mission's plan (``forecast.plan.plan_from_mission``), progress as the
+  mission player reports it (a new active leg at every segment change), the navigation
+  (position from the mission's tracks, the mission's wind), the learnt measured-minus-model
+  power bias (the model power = the nominal powertrain's for the flight condition, the
+  measured = V x I of the noisy samples);
+* ``uav_prop_learnt_load``: no plan; the learnt load (``forecast.load_forecast``). Every
+  candidate load forecast is scored too (``load_candidates``: endurance median error of a
+  constant-power discharge at each), which is how ``no_plan_forecast`` was chosen.
+
+Metrics, at the evaluation points of the other estimators (every 10 s from 5 min while >= 60 s
+remain): ``endurance_err_median``/``_p90`` (|predicted - true| / true time to the truth's
+reserve), ``bound_coverage`` (fraction of truths inside the bounds; nominal
+``forecast.uncertainty.NOMINAL_COVERAGE``), ``pit_hist`` (10-bin PIT histogram counts),
+``crps_rel_mean`` (mean CRPS / true remaining); plan-aware also ``landing_soc_err`` (largest
+|predicted - true SOC at the plan end| [fraction] from 5 min until the plan end, the truth
+flown to the plan end without stopping at the reserve), ``landing_soc_err_median``,
+``landing_soc_coverage`` and, on missions with positions, ``pnr_err_median``/``_p90``
+(|t + PNR(t) - t*| / (t* - t), t* = the truth's point of no return: the latest turn time from
+which a simulated return flown by the truth pack at the best-range airspeed with the wind
+arrives over home at the reserve, found by bisection) and ``pnr_coverage``.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import time
+
+import numpy as np
+
+from ..battery import BatteryCircuit, PowerLimitError
+from ..battery_ekf_adaptive import AdaptiveBatteryEKF
+from ..endurance import endurance_quasi_steady
+from ..forecast import uncertainty as unc
+from ..forecast.best_speeds import best_speeds
+from ..forecast.load_forecast import LOAD_FORECASTS
+from ..forecast.plan import plan_from_mission
+from ..forecast.processor import BatteryEstimate, ForecastProcessor, ForecastSettings
+from ..forecast.wind import bearing_rad, ground_speed_mps
+from ..mission import Mission
+from .scenarios import DT_S, RESERVE_SOC, make_truth, simulate_truth
+
+PLAN_EST, LEARNT_EST = "uav_prop_plan", "uav_prop_learnt_load"
+FORECAST_NAMES = (PLAN_EST, LEARNT_EST)
+NAN = math.nan
+
+
+def _battery_estimate(f: AdaptiveBatteryEKF) -> BatteryEstimate:
+    c, x, sig_q = f.endurance_model()
+    kc, kr = f.capacity_scale, f.resistance_scale
+    P = f.P
+    return BatteryEstimate(c, x, f.soc, sig_q / c.params.c_max_c,
+                           math.sqrt(max(float(P[3, 3]), 0.0)) / kc,
+                           math.sqrt(max(float(P[4, 4]), 0.0)) / kr)
+
+
+def _stats(rel: list[float]) -> tuple[float, float]:
+    if not rel:
+        return NAN, NAN
+    a = np.array(rel)
+    return float(np.median(a)), float(np.percentile(a, 90))
+
+
+def eval_points(t_s, t_res: float, bs) -> list[int]:
+    """Sample indices of the endurance evaluation (as bench.run.run_scenario)."""
+    block = int(round(bs.eval_period_s / DT_S))
+    return [k for k in range(block - 1, len(t_s), block)
+            if t_s[k] >= bs.eval_start_s and math.isfinite(t_res)
+            and t_res - t_s[k] >= bs.min_true_remaining_s]
+
+
+def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertrain,
+                  settings: ForecastSettings | None = None, max_duration_s: float | None = None,
+                  keep_traces: bool = False) -> dict:
+    """Metrics of the two forecast estimators for one scenario (see module docstring)."""
+    data = simulate_truth(scn, params, profile)
+    t_all = data["t_s"]
+    if max_duration_s is not None:
+        t_all = t_all[:int(round(max_duration_s / DT_S)) + 1]
+    eval_k = eval_points(t_all, data["t_reserve_s"], bs)
+    mission = Mission.builtin(scn.mission)
+    plan = plan_from_mission(mission, RESERVE_SOC)
+    has_pos = any(math.isfinite(s.track_rad) for s in mission.segments)
+    settings = settings or ForecastSettings()
+    t_res = data["t_reserve_s"]
+    n = eval_k[-1] + 1 if eval_k else 0
+    im, vm = data["current_meas_a"].tolist(), data["voltage_meas_v"].tolist()
+    soc_true = data["soc_true"]
+    p_model = profile["power_w"].tolist()
+    alt = profile["altitude_m"].tolist()
+    v_air = profile["airspeed_mps"].tolist()
+    n_plan = len(p_model)
+    climb = np.gradient(profile["altitude_m"], DT_S).tolist()
+    seg_of = [mission.segment_index(k * DT_S) for k in range(n_plan)]
+    t_end = mission.duration_s
+    circuit = BatteryCircuit(params)
+    f = AdaptiveBatteryEKF(circuit, ekf_cfg, adaptive_cfg, soc0=scn.assumed_soc0)
+    fp_plan = ForecastProcessor(powertrain, settings)
+    fp_free = ForecastProcessor(powertrain, settings)
+    fp_free.load = fp_plan.load            # one learner, as in the node
+    land_true = _true_landing_soc(scn, params, profile, t_end) if t_res > 300.0 else NAN
+    t_star = _true_pnr(scn, params, profile, mission, powertrain) if has_pos else NAN
+    eval_set = set(eval_k)
+    rec = {name: {"pred": [], "lo": [], "hi": [], "sig": [], "true": [], "t": []}
+           for name in FORECAST_NAMES}
+    land, pnr = [], []
+    cand = {name: [] for name in (*LOAD_FORECASTS, "present_power")}
+    ms = []
+    last_leg = -1
+    soc_est = np.empty(n)
+    for k in range(n):
+        f.step(im[k], vm[k], DT_S)
+        soc_est[k] = f.soc
+        t = k * DT_S
+        kk = min(k, n_plan - 1)
+        fp_plan.on_power(t, vm[k] * im[k], p_model[kk], climb[kk] if k < n_plan else 0.0)
+        seg = seg_of[kk]
+        if seg != last_leg:        # the mission player republishes at every leg change
+            fp_plan.set_flight(v_air[kk], alt[kk])
+            el = t - mission.segments[seg].start_time_s
+            fp_plan.set_plan(plan, seg, el, t)
+            last_leg = seg
+        if k not in eval_set:
+            continue
+        for fp in (fp_plan, fp_free):
+            fp.set_flight(v_air[kk], alt[kk])
+            if has_pos:
+                pn, pe = mission.position_m(t)
+                fp.set_navigation(t, pn, pe, alt[kk], mission.wind_north_mps,
+                                  mission.wind_east_mps)
+        bat = _battery_estimate(f)
+        true_rem = t_res - t
+        t0 = time.perf_counter()
+        out = fp_plan.forecast(t, bat, RESERVE_SOC, p_model[kk])
+        ms.append((time.perf_counter() - t0) * 1e3)
+        out_free = fp_free.forecast(t, bat, RESERVE_SOC, p_model[kk])
+        for name, o in ((PLAN_EST, out), (LEARNT_EST, out_free)):
+            r = rec[name]
+            r["pred"].append(o.time_to_reserve_s)
+            r["lo"].append(o.time_to_reserve_lower_s)
+            r["hi"].append(o.time_to_reserve_upper_s)
+            r["sig"].append(o.time_to_reserve_sigma_s)
+            r["true"].append(true_rem)
+            r["t"].append(t)
+        if t < t_end and math.isfinite(land_true):
+            land.append((t, out.landing_soc, out.landing_soc_lower, out.landing_soc_upper))
+        if has_pos and math.isfinite(t_star) and t_star - t >= 60.0:
+            pnr.append((t, out.point_of_no_return_s, out.point_of_no_return_lower_s,
+                        out.point_of_no_return_upper_s))
+        c, x = bat.circuit, bat.state
+        for name in cand:
+            p = fp_plan.load.forecast(name) if name != "present_power" else p_model[kk]
+            if name in ("level", "present_power"):
+                p += fp_plan.load.bias_w
+            e = endurance_quasi_steady(c, [x], p, RESERVE_SOC)[0].endurance_s \
+                if p > 0.0 else NAN
+            cand[name].append(abs(e - true_rem) / true_rem)
+    m = np.arange(n) * DT_S >= bs.soc_rmse_start_s
+    soc_rmse = float(np.sqrt(np.mean((soc_est[m] - soc_true[:n][m]) ** 2))) if m.any() else NAN
+    out_all = {}
+    for name, r in rec.items():
+        out_all[name] = _metrics(r, soc_rmse, ms if name == PLAN_EST else [])
+    pm = out_all[PLAN_EST]
+    if land:
+        errs = [abs(s - land_true) for _, s, _, _ in land if math.isfinite(s)]
+        cov = [lo <= land_true <= hi for _, _, lo, hi in land if math.isfinite(lo)]
+        pm["landing_soc_err"] = max(errs) if errs else NAN
+        pm["landing_soc_err_median"] = float(np.median(errs)) if errs else NAN
+        pm["landing_soc_coverage"] = float(np.mean(cov)) if cov else NAN
+        pm["landing_soc_true"] = land_true
+    else:
+        pm["landing_soc_err"] = pm["landing_soc_err_median"] = NAN
+        pm["landing_soc_coverage"] = NAN
+        pm["landing_soc_true"] = land_true
+    if pnr:
+        rel = [abs(t + p - t_star) / (t_star - t) for t, p, _, _ in pnr if math.isfinite(p)]
+        cov = [t + lo <= t_star <= t + hi for t, _, lo, hi in pnr if math.isfinite(lo)]
+        pm["pnr_err_median"], pm["pnr_err_p90"] = _stats(rel)
+        pm["pnr_coverage"] = float(np.mean(cov)) if cov else NAN
+        pm["pnr_true_s"] = t_star
+    out_all[LEARNT_EST]["load_candidates"] = {
+        k: float(np.median(v)) if v else NAN for k, v in cand.items()}
+    out_all[LEARNT_EST]["load_forecast"] = settings.no_plan_forecast
+    if keep_traces:
+        out_all["traces"] = {"rec": rec, "land": land, "pnr": pnr, "t_star": t_star,
+                             "land_true": land_true}
+    return out_all
+
+
+def _metrics(r: dict, soc_rmse: float, ms: list[float]) -> dict:
+    pred, true = np.array(r["pred"], float), np.array(r["true"], float)
+    ok = np.isfinite(pred) & (true > 0)
+    rel = (np.abs(np.nan_to_num(pred, nan=0.0) - true) / true).tolist() if len(true) else []
+    med, p90 = _stats(rel)
+    lo, hi, sig = (np.array(r[k], float) for k in ("lo", "hi", "sig"))
+    cover = [bool(lo[i] <= true[i] <= hi[i]) if np.isfinite(lo[i]) else False
+             for i in range(len(true))]
+    pits = [unc.pit(true[i], pred[i], sig[i]) for i in range(len(true))
+            if ok[i] and math.isfinite(sig[i])]
+    crps = [unc.crps_gaussian(true[i], pred[i], sig[i]) / true[i] for i in range(len(true))
+            if ok[i] and math.isfinite(sig[i])]
+    return {"soc_rmse": soc_rmse, "soc_err_final": NAN,
+            "endurance_err_median": med, "endurance_err_p90": p90,
+            "endurance_err_median_common_load": NAN, "endurance_err_p90_common_load": NAN,
+            "voltage_rmse_v": NAN, "cpu_us_per_update": NAN,
+            "bound_coverage": float(np.mean(cover)) if cover else NAN,
+            "bound_nominal_coverage": unc.NOMINAL_COVERAGE,
+            "pit_hist": np.histogram(pits, bins=10, range=(0.0, 1.0))[0].tolist(),
+            "crps_rel_mean": float(np.mean(crps)) if crps else NAN,
+            "forecast_ms_median": float(np.median(ms)) if ms else NAN,
+            "eval_points": int(len(true))}
+
+
+# ---- truths -------------------------------------------------------------------------------------
+def _true_landing_soc(scn, params, profile, t_end: float) -> float:
+    """Truth SOC at the plan end, flown there without stopping at the reserve."""
+    try:
+        d = simulate_truth(scn, params, profile, stop_at_reserve=False, max_duration_s=t_end)
+    except PowerLimitError:      # the pack collapses before the plan end: no landing
+        return NAN
+    return float(d["soc_true"][-1]) if d["t_s"][-1] >= t_end - 2 * DT_S else NAN
+
+
+def _truth_along(scn, params, profile, snap_every_s: float = 30.0):
+    """The truth pack flown along the mission demand (as simulate_truth), snapshots every
+    ``snap_every_s``: [(t, truth copy)] until the reserve."""
+    truth = make_truth(scn, params)
+    power = profile["power_w"]
+    snaps = [(0.0, copy.deepcopy(truth))]
+    every = int(round(snap_every_s / DT_S))
+    for k in range(1, len(power)):
+        pk = float(power[k]) + (scn.payload_step_w if k * DT_S >= scn.payload_step_t_s else 0.0)
+        truth.step(truth.current_for_power(pk), DT_S)
+        if k % every == 0:
+            snaps.append((k * DT_S, copy.deepcopy(truth)))
+        if truth.soc() <= RESERVE_SOC:
+            break
+    return snaps
+
+
+def _true_pnr(scn, params, profile, mission, powertrain) -> float:
+    """The latest turn time from which the truth pack, flying home at the best-range airspeed
+    with the mission's wind (level, at the altitude of the turn), arrives at the reserve."""
+    snaps = _truth_along(scn, params, profile)
+    power = profile["power_w"]
+    wind = (mission.wind_north_mps, mission.wind_east_mps)
+
+    def truth_at(tau):
+        i = max(j for j in range(len(snaps)) if snaps[j][0] <= tau)
+        t0, tr = snaps[i]
+        tr = copy.deepcopy(tr)
+        for k in range(int(round(t0 / DT_S)) + 1, int(round(tau / DT_S)) + 1):
+            kk = min(k, len(power) - 1)
+            pk = float(power[kk]) + (scn.payload_step_w if k * DT_S >= scn.payload_step_t_s
+                                     else 0.0)
+            tr.step(tr.current_for_power(pk), DT_S)
+        return tr
+
+    def margin(tau):
+        tr = truth_at(tau)
+        pn, pe = mission.position_m(tau)
+        h = mission.sample(min(tau, mission.duration_s)).altitude_m
+        dist = math.hypot(pn, pe)
+        if dist < 1.0:
+            return tr.soc() - RESERVE_SOC
+        track = bearing_rad(-pn, -pe)
+        x_nom = powertrain.battery.initial_state(min(max(tr.soc(), 0.0), 1.0))
+        extra = scn.payload_step_w if tau >= scn.payload_step_t_s else 0.0
+        va = best_speeds(powertrain, h, x_nom, track_rad=track, wind=wind,
+                         extra_w=extra).best_range_airspeed_mps
+        gs = ground_speed_mps(va, track, *wind)
+        t_ret = dist / gs
+        n = max(1, int(round(t_ret / DT_S)))
+        p = NAN
+        for k in range(n):
+            if k % 100 == 0:   # re-solve the power every 10 s (ESC voltage)
+                from ..aerodynamics import FlightCondition
+                xs = powertrain.battery.initial_state(min(max(tr.soc(), 0.0), 1.0))
+                p = powertrain.solve(FlightCondition(va, 0.0, h), xs).battery_power_w + extra
+            tr.step(tr.current_for_power(p), t_ret / n)
+        return tr.soc() - RESERVE_SOC
+
+    lo, hi = 0.0, snaps[-1][0]
+    if margin(lo) <= 0.0:
+        return 0.0
+    if margin(hi) > 0.0:
+        return NAN
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if margin(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 0.5:
+            break
+    return 0.5 * (lo + hi)
