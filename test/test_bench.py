@@ -156,8 +156,16 @@ def test_quick_bench_results_schema(tmp_path):
     assert set(doc["results"]) == {"docile_nominal", "docile_sensor_noise_bias"}
     keys = {"soc_rmse", "endurance_err_median", "endurance_err_p90", "voltage_rmse_v",
             "cpu_us_per_update"}
+    from uav_prop_model.bench.plan_aware import FORECAST_NAMES
+
     for scn, per in doc["results"].items():
-        assert set(per) == set(ESTIMATOR_NAMES)
+        assert set(per) == set(ESTIMATOR_NAMES) | set(FORECAST_NAMES)
+        for est in FORECAST_NAMES:   # forecasts: scored on endurance and bounds only
+            m = per.pop(est)
+            assert {"endurance_err_median", "endurance_err_p90", "bound_coverage",
+                    "pit_hist", "crps_rel_mean"} <= set(m)
+            assert 0.0 <= m["bound_coverage"] <= 1.0
+            assert sum(m["pit_hist"]) > 0
         for est, m in per.items():
             assert keys <= set(m)
             assert 0.0 <= m["soc_rmse"] < 1.0
