@@ -120,10 +120,12 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                 report_dir: str | Path | None = None, make_report: bool = True,
                 propulsion_params: dict | None = None,
                 estimator_params: dict | None = None,
-                duration_s: float | None = None) -> OfflineResult:
+                duration_s: float | None = None, progress=None) -> OfflineResult:
     """Process ``bag`` into the output bag ``out`` (and the report); see module docstring.
 
     ``duration_s``: only the first ``duration_s`` seconds of the bag (log time).
+    ``progress``: called as ``progress(done_s, total_s)`` (bag seconds processed, to process)
+    every 4096 input messages, e.g. a :class:`~..tools.progress.Progress`.
     """
     from .estimator import EstimatorProcessor
     from .propulsion import PropulsionProcessor
@@ -148,12 +150,15 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
             names = rr.names
             write = w.write
             t_end = math.inf if duration_s is None else r.info.start_ns + duration_s * NS_PER_S
+            total_s = (min(t_end, r.info.end_ns) - r.info.start_ns) / NS_PER_S
             for m in r.messages():
                 if m.topic in rr.skip:
                     continue
                 if m.log_time_ns > t_end:
                     break
                 n_in += 1
+                if progress is not None and not n_in & 4095:
+                    progress((m.log_time_ns - r.info.start_ns) / NS_PER_S, total_s)
                 topic = names[m.topic]
                 t_ns = m.log_time_ns
                 write(topic, t_ns, m.data)
@@ -213,10 +218,14 @@ def _run(argv: list[str] | None) -> int:
     over = param_overrides.apply_overrides(a.param, cli_nodes())
     if over:
         print("parameters: " + param_overrides.describe(over))
-    res = run_offline(a.bag, a.out, remaps=parse_remaps(a.remap), params_dir=a.params_dir,
-                      overwrite=a.overwrite, report_dir=a.report, make_report=not a.no_report,
-                      duration_s=a.duration, propulsion_params=over.get("propulsion_node"),
-                      estimator_params=over.get("estimator_node"))
+    from ..tools.progress import Progress
+    with Progress(math.nan, label="offline") as bar:    # quiet: UAV_PROP_QUIET=1
+        res = run_offline(a.bag, a.out, remaps=parse_remaps(a.remap), params_dir=a.params_dir,
+                          overwrite=a.overwrite, report_dir=a.report,
+                          make_report=not a.no_report, duration_s=a.duration,
+                          propulsion_params=over.get("propulsion_node"),
+                          estimator_params=over.get("estimator_node"), progress=bar)
+        bar.close(done=res.bag_duration_s)
     print(f"{res.out}: {res.input_messages} input messages -> {res.output_messages} outputs ("
           + ", ".join(f"{t} {n}" for t, n in res.counts.items()) + ")")
     print(f"offline: {res.wall_s:.2f} s wall (+{res.setup_s:.2f} s set-up) for "

@@ -110,6 +110,12 @@ class Progress:
             self._last = now
             self._draw()
 
+    def __call__(self, done: float, total: float | None = None) -> None:
+        """``progress=bar`` hook of the long runs: ``bar(done, total)``."""
+        if total is not None:
+            self.total = float(total)
+        self.update(done)
+
     def _draw(self, final: bool = False) -> None:
         text = self.line()
         if self.tty:
@@ -128,11 +134,13 @@ class Progress:
             self.stream.write(self.line())
         self.stream.flush()
 
-    def close(self, note: str | None = None) -> None:
-        """The final line (once), ending with a newline."""
+    def close(self, note: str | None = None, done: float | None = None) -> None:
+        """The final line (once), ending with a newline; ``done``: the final amount."""
         if self._closed:
             return
         self._closed = True
+        if done is not None:
+            self.done = float(done)
         if note is not None:
             self.note = note
         if not self.quiet:
