@@ -330,17 +330,25 @@ def comparison_markdown(s: dict) -> str:
     return "\n".join(lines)
 
 
-def run(out_dir: str | Path, dt_s: float = 1.0, config_dir=None) -> dict:
+def run(out_dir: str | Path, dt_s: float = 1.0, config_dir=None, progress=None) -> dict:
+    """``progress``: called as ``progress(steps_done, 6)`` after each of the six steps."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    step = progress or (lambda done, total: None)
     pt = Powertrain.from_config(config_dir)
     m_doc, m_dyn = Mission.builtin("docile"), Mission.builtin("dynamic")
     doc = simulate(m_doc, pt, dt_s)
+    step(1, 6)
     dyn = simulate(m_dyn, pt, dt_s)
+    step(2, 6)
     _mission_figures(out, doc, m_doc, "", dynamic=False)
+    step(3, 6)
     _mission_figures(out, dyn, m_dyn, "dynamic_", dynamic=True)
+    step(4, 6)
     eta = overall_efficiency_map(pt)
+    step(5, 6)
     _map_figure(out, eta)
+    step(6, 6)
     summary = build_summary(doc, dyn, m_doc, m_dyn, eta)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "comparison.md").write_text(comparison_markdown(summary))
@@ -353,7 +361,9 @@ def main(argv=None) -> None:
     ap.add_argument("--dt", type=float, default=1.0, help="simulation step [s]")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    s = run(args.out, args.dt)
+    from .tools.progress import Progress
+    with Progress(6, label="reproduce", unit="steps") as bar:     # UAV_PROP_QUIET=1: silent
+        s = run(args.out, args.dt, progress=bar)
     print(json.dumps(s, indent=2))
     print(f"wrote {len(FIGURES)} figures, summary.json, comparison.md to {args.out} "
           f"in {time.perf_counter() - t0:.1f} s")

@@ -200,11 +200,11 @@ def main(argv=None) -> int:
           f"{fz.min_eig:.3g} C^2, {t_fuzz:.0f} s", flush=True)
     shm = Path("/dev/shm")   # state saves fsync: on tmpfs they cost no disk latency
     with tempfile.TemporaryDirectory(dir=shm if shm.is_dir() else None) as tmp:
-        def progress(done, total, loops):
-            print(f"  flight {done / 3600:.2f}/{total / 3600:.1f} h, {loops} loops, "
-                  f"{time.monotonic() - t0:.0f} s", flush=True)
-        fl, info = fly(a.hours, a.rate_hz, str(Path(tmp) / "estimator_state.json"),
-                       progress=progress)
+        from ..tools.progress import Progress
+        with Progress(a.hours * 3600.0, label="soak flight") as bar:   # UAV_PROP_QUIET=1
+            fl, info = fly(a.hours, a.rate_hz, str(Path(tmp) / "estimator_state.json"),
+                           progress=lambda done, total, loops: bar.update(
+                               done, note=f"{loops} mission loops", force=True))
     rss_end = rss_kb()
     growth_mb = (rss_end - info["rss_after_warmup_kb"]) / 1024.0
     wall = time.monotonic() - t0

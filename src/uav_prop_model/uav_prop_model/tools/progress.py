@@ -88,6 +88,7 @@ class Progress:
         self.note = ""
         self._last = -math.inf
         self._shown = False
+        self._drawn: tuple | None = None
         self._closed = False
 
     @property
@@ -124,6 +125,7 @@ class Progress:
             self.stream.write(text + "\n")
         self.stream.flush()
         self._shown = not final
+        self._drawn = (self.done, self.note)
 
     def write(self, text: str) -> None:
         """Print ``text`` on its own line (above the bar on a terminal), even when quiet."""
@@ -143,8 +145,8 @@ class Progress:
             self.done = float(done)
         if note is not None:
             self.note = note
-        if not self.quiet:
-            self._draw(final=True)
+        if not self.quiet and (self.tty or self._drawn != (self.done, self.note)):
+            self._draw(final=True)      # (a log already has this very line: not twice)
 
     def __enter__(self) -> "Progress":
         return self
