@@ -137,6 +137,8 @@ def load_state(path: str | os.PathLike, expected_hash: str, max_age_s: float,
                          for k in ADAPTED_KEYS if k in ad):
         return None, (f"state file {path}: adapted parameters {ad!r} not finite and "
                       "positive: ignored")
+    if not isinstance(snap.extra, dict):
+        return None, f"state file {path}: 'extra' is {snap.extra!r}, not a mapping: ignored"
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P)) and 0.0 <= soc <= 1.0):
         return None, f"state file {path}: non-finite state or SOC {soc!r} outside [0, 1]: ignored"
     if not np.allclose(P, P.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(P).max()))):

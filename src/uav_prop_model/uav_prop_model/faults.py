@@ -1,0 +1,245 @@
+"""Battery-sensor fault detection, ROS-free (docs/hardening.md, "Sensor faults").
+
+Plain floats in, verdicts out; :class:`~uav_prop_model.ros.estimator.EstimatorProcessor`
+calls these per battery sample and reacts (current source, re-initialisation, status).
+
+* :class:`CurrentCheck` -- is the measured discharge current plausible?
+  Against the propulsion model (when its prediction is fresh and the model predicts a real
+  load): the measured current and V x I vs the predicted current and power, within
+  ``max(abs_tol_a, rel_tol x |I_model|)``; a measured current that matches *minus* the model
+  is a **sign flip**, one that matches neither is **implausible** (stuck at 0 A, wrong
+  scale, dead sensor). Without the model: a "charging" current sustained for
+  ``sag_window_s`` while the voltage did not rise (a UAV in flight never charges; a charger
+  raises the voltage) is a sign flip. Evidence must persist for ``window_s`` before a fault
+  is declared and for ``window_s`` of agreement before it is cleared (no flapping).
+* :class:`SwapDetector` -- battery swap / hot plug: ``present`` False -> True after it was
+  True, a change of ``serial_number``, or a voltage step at rest current that the filter's
+  prediction cannot explain.
+* :func:`cell_count_check` -- a voltage (plus I R_i) that is below the configured pack's empty
+  voltage per cell but a plausible charged voltage for fewer cells (3S in a 4S
+  configuration), or a ``cell_voltage`` array of another length.
+* :func:`full_charge_excess_v` -- a voltage (plus I R_i) above the pack's full-charge OCV is
+  not a state of charge, it is a sensor offset (a LiPo cannot hold more than full): the
+  excess is a lower bound of the voltage bias.
+* :func:`soc_sigma_floor` -- the SOC uncertainty a voltage calibration uncertainty
+  ``sigma_v`` leaves (sigma_v / dOCV/dSOC): a bias below the full-charge OCV is not
+  observable from the voltage alone, so the published sigma must cover it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["CurrentSettings", "CurrentVerdict", "CurrentCheck", "SwapDetector",
+           "cell_count_check", "full_charge_excess_v", "soc_sigma_floor",
+           "OK", "SIGN_FLIP", "IMPLAUSIBLE"]
+
+OK = "ok"
+SIGN_FLIP = "current sign flipped"
+IMPLAUSIBLE = "current sensor implausible"
+
+
+@dataclass(frozen=True)
+class CurrentSettings:
+    abs_tol_a: float = 3.0          # measured vs model current agreement, absolute part
+    rel_tol: float = 0.5            # ... and relative to the model current
+    min_model_current_a: float = 2.0  # model below this (idle, landed): no comparison
+    window_s: float = 2.0           # evidence must persist this long (declare and clear)
+    charge_current_a: float = 1.0   # model-free: "charging" harder than this for
+    sag_window_s: float = 30.0      # this long while the voltage did not rise
+
+
+@dataclass(frozen=True)
+class CurrentVerdict:
+    fault: str            # OK | SIGN_FLIP | IMPLAUSIBLE (declared, after the window)
+    current_a: float      # the current to use (discharge positive); NaN = use the model
+    note: str = ""        # what was found, with the numbers
+    new: bool = False     # declared with this sample
+
+
+class CurrentCheck:
+    """Persistent plausibility of the measured discharge current (model sign: + discharging)."""
+
+    def __init__(self, settings: CurrentSettings = CurrentSettings()):
+        self.s = settings
+        self.fault = OK
+        self.detections = {SIGN_FLIP: 0, IMPLAUSIBLE: 0}
+        self.first_detected_s = math.nan
+        self.last_note = ""
+        self._evidence = OK
+        self._since = math.nan
+        self._hist: list[list] = []     # 1 s bins [t0, sum V, n, max I] (model-free test)
+
+    def reset(self) -> None:
+        self.fault, self._evidence, self._since = OK, OK, math.nan
+        self._hist.clear()
+
+    def _classify(self, t: float, v: float, i: float, i_model: float | None,
+                  p_model: float | None) -> tuple[str, str]:
+        s = self.s
+        if i_model is not None and math.isfinite(i_model) and abs(i_model) >= \
+                s.min_model_current_a:
+            tol = max(s.abs_tol_a, s.rel_tol * abs(i_model))
+            r, rf = i - i_model, -i - i_model
+            p_txt, p_ok = "", True
+            if p_model is not None and math.isfinite(p_model) and math.isfinite(v):
+                # V x I vs the predicted battery power: the same tolerance in watts
+                p_txt = f", V x I {v * i:.0f} W vs {p_model:.0f} W"
+                p_ok = abs(v * i - p_model) <= tol * v
+            what = f"measured {i:.2f} A vs model {i_model:.2f} A (tol {tol:.1f} A{p_txt})"
+            if abs(r) <= tol and p_ok:
+                return OK, what
+            if abs(rf) <= tol and abs(i) >= s.min_model_current_a:
+                return SIGN_FLIP, what
+            return IMPLAUSIBLE, what
+        # no usable model prediction: the sign against the voltage. One-second bins
+        # [t0, sum V, n, max I]; "charging" in every bin of sag_window_s while the mean
+        # voltage of the last bins is not above that of the first: a charger raises the
+        # voltage, a discharge read with the wrong sign lowers it.
+        h = self._hist
+        if not h or t - h[-1][0] >= 1.0 or t < h[-1][0]:
+            h.append([t, 0.0, 0, -math.inf])
+        b = h[-1]
+        b[1] += v
+        b[2] += 1
+        b[3] = max(b[3], i)
+        while t - h[0][0] > s.sag_window_s:
+            h.pop(0)
+        if i >= -s.charge_current_a:
+            return OK, "no model reference"
+        k = max(1, len(h) // 10)
+        if len(h) >= 10 and t - h[0][0] >= 0.9 * s.sag_window_s and \
+                max(x[3] for x in h) < -s.charge_current_a:
+            v0 = sum(x[1] for x in h[:k]) / sum(x[2] for x in h[:k])
+            v1 = sum(x[1] for x in h[-k:]) / sum(x[2] for x in h[-k:])
+            if v1 <= v0:
+                return SIGN_FLIP, (f"measured 'charging' {-i:.2f} A for {t - h[0][0]:.0f} s "
+                                   f"while the voltage fell {v0 - v1:.3f} V (no model)")
+        return self._evidence, "no model reference"
+
+    def observe(self, t: float, voltage_v: float, current_a: float,
+                model_current_a: float | None = None, model_power_w: float | None = None
+                ) -> CurrentVerdict:
+        """One sample (``current_a`` = measured discharge current, finite)."""
+        ev, what = self._classify(t, voltage_v, current_a, model_current_a, model_power_w)
+        if ev != self._evidence:
+            self._evidence, self._since = ev, t
+        held = t - self._since if math.isfinite(self._since) else 0.0
+        new = ev != self.fault and held >= self.s.window_s
+        if new:
+            if ev != OK:
+                self.detections[ev] += 1
+                if math.isnan(self.first_detected_s):
+                    self.first_detected_s = t
+            self.fault = ev
+        if self.fault != OK:
+            self.last_note = f"{self.fault}: {what}"
+        if self.fault == SIGN_FLIP:
+            return CurrentVerdict(SIGN_FLIP, -current_a, f"{self.last_note}; using -I", new)
+        if self.fault == IMPLAUSIBLE:
+            return CurrentVerdict(IMPLAUSIBLE, math.nan, f"{self.last_note}; using the model",
+                                  new)
+        return CurrentVerdict(OK, current_a)
+
+
+class SwapDetector:
+    """Battery swap / hot plug from BatteryState ``present``, ``serial_number`` and a
+    voltage step at rest current."""
+
+    def __init__(self, cells_series: int, rest_current_a: float = 1.0,
+                 step_v_per_cell: float = 0.1, confirm_samples: int = 5):
+        self.cells = int(cells_series)
+        self.rest_current_a = float(rest_current_a)
+        self.step_v = float(step_v_per_cell) * self.cells
+        self.confirm_samples = int(confirm_samples)   # a one-sample glitch is not a swap
+        self._steps = 0
+        self.swaps = 0
+        self.last_reason = ""
+        self._seen_present = False
+        self._absent = False
+        self._serial = ""
+
+    def observe(self, voltage_v: float, discharge_current_a: float, predicted_v: float,
+                present: bool = True, serial: str = "") -> str:
+        """'' or why this sample belongs to another pack than the filter's state.
+
+        ``predicted_v`` = the filter's terminal voltage for this current (NaN if unknown);
+        ``confirm_samples`` rested samples in a row more than ``step_v_per_cell`` x cells
+        away from it are a swap.
+        ``present`` False after a True is reported as 'absent' (the caller rejects it)."""
+        why = ""
+        if present:
+            if self._absent:
+                why = "battery 'present' false -> true (hot plug)"
+            self._seen_present, self._absent = True, False
+        elif self._seen_present:
+            self._absent = True
+            return "absent"
+        if serial:
+            if self._serial and serial != self._serial:
+                why = f"serial number {self._serial!r} -> {serial!r}"
+            self._serial = serial
+        step = math.isfinite(predicted_v) and math.isfinite(discharge_current_a) and \
+            abs(discharge_current_a) < self.rest_current_a and \
+            abs(voltage_v - predicted_v) > self.step_v
+        self._steps = self._steps + 1 if step else 0
+        if not why and self._steps >= self.confirm_samples:
+            why = (f"voltage {voltage_v:.2f} V at rest ({discharge_current_a:.2f} A) vs "
+                   f"{predicted_v:.2f} V predicted (step > {self.step_v:.2f} V for "
+                   f"{self._steps} samples)")
+        if why:
+            self._steps = 0
+            self.swaps += 1
+            self.last_reason = why
+        return why
+
+
+def cell_count_check(ocv_lower_v: float, cells_series: int, ocv_per_cell,
+                     cell_voltages=(), empty_soc: float = 0.1) -> str:
+    """'' or why the pack seems to have another cell count than configured.
+
+    ``ocv_lower_v`` = V_t + I R_i, a lower bound of the pack's open-circuit voltage under any
+    discharge from rest (the RC sag only adds); ``ocv_per_cell(soc)`` = the configured
+    chemistry's OCV per cell. A pack below OCV(``empty_soc``) per configured cell but within
+    [OCV(empty_soc), OCV(1) + 0.05 V] per cell for fewer cells is suspected of a cell-count
+    mismatch (or is over-discharged: either way its SOC is not to be trusted). A
+    ``cell_voltage`` array with another number of valid cells is direct evidence."""
+    n_meas = sum(1 for c in cell_voltages if isinstance(c, float) and math.isfinite(c)
+                 and c > 0.0)
+    if n_meas and n_meas != cells_series:
+        return f"BatteryState reports {n_meas} cell voltages, the pack is configured for " \
+               f"{cells_series} cells"
+    v = ocv_lower_v
+    if not math.isfinite(v):
+        return ""
+    lo, hi = ocv_per_cell(empty_soc), ocv_per_cell(1.0) + 0.05
+    if v / cells_series >= lo:
+        return ""
+    for n in range(cells_series - 1, 0, -1):
+        if lo <= v / n <= hi:
+            return (f"voltage {v:.2f} V = {v / cells_series:.2f} V/cell for the configured "
+                    f"{cells_series} cells (empty), but {v / n:.2f} V/cell for {n} cells: "
+                    "fewer cells than configured (or an over-discharged pack)")
+    return ""
+
+
+def full_charge_excess_v(ocv_lower_v: float, full_ocv_v: float, margin_v: float = 0.05
+                         ) -> float:
+    """Excess of ``ocv_lower_v`` (V_t + I R_i) over the full-charge OCV [V], 0 within
+    ``margin_v``: a LiPo cannot hold more than full, so the excess is a lower bound of a
+    positive voltage-sensor offset."""
+    excess = ocv_lower_v - full_ocv_v
+    return excess if math.isfinite(excess) and excess > margin_v else 0.0
+
+
+def soc_sigma_floor(ocv_of_soc, soc: float, sigma_v: float, dsoc: float = 0.02,
+                    cap: float = 0.5) -> float:
+    """SOC sigma a voltage calibration uncertainty ``sigma_v`` [V] implies at ``soc``:
+    sigma_v / (dOCV/dSOC) (central difference over +-``dsoc``), at most ``cap``."""
+    if sigma_v <= 0.0 or not math.isfinite(soc):
+        return 0.0
+    s = min(max(soc, dsoc), 1.0 - dsoc)
+    slope = (ocv_of_soc(s + dsoc) - ocv_of_soc(s - dsoc)) / (2.0 * dsoc)
+    if not slope > 0.0:
+        return cap
+    return min(sigma_v / slope, cap)

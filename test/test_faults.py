@@ -1,0 +1,258 @@
+"""Sensor faults, swaps, restarts and gaps (issue 12): each case is detected and said, the
+published sigma covers the error, and the estimate comes back (docs/hardening.md).
+
+Truth = the simulated pack (battery_sim, its own resistance/capacity); the faults are
+injected into the measured BatteryState between the simulator and the estimator."""
+import json
+import math
+
+import pytest
+import yaml
+
+from test_fault_injection import Flight
+from uav_prop_model.battery import BatteryParams
+from uav_prop_model.config import config_dir
+from uav_prop_model.faults import (SIGN_FLIP, CurrentCheck, SwapDetector, cell_count_check,
+                                   full_charge_excess_v, soc_sigma_floor)
+from uav_prop_model.ros import conversions as cv
+from uav_prop_model.ros.battery_sim import BatterySimProcessor
+from uav_prop_model.ros.estimator import EstimatorProcessor
+from uav_prop_msgs.msg import EnduranceEstimate
+
+E = EnduranceEstimate
+
+
+def _after(fl, t0):
+    return [(t, e, soc) for t, e, soc, _ in fl.endurance if t >= t0]
+
+
+def _within_2_sigma(rows):
+    bad = [(t, e.soc, soc, e.soc_std) for t, e, soc in rows
+           if e.valid and abs(e.soc - soc) > 2.0 * e.soc_std]
+    return bad
+
+
+def _faults(est, t):
+    return {d.name: d for d in est.diagnostics(t)}["faults"]
+
+
+# ----------------------------------------------------------------------------- current
+def test_current_stuck_at_zero_detected_model_used_sigma_covers():
+    def stuck(meas, t):
+        if t >= 60.0:
+            meas.current = 0.0
+        return meas
+
+    fl = Flight().run(400.0, stuck)
+    cc = fl.est.current_check
+    assert 60.0 <= cc.first_detected_s <= 63.0          # within seconds
+    rows = _after(fl, 63.0)
+    assert all(e.status != E.STATUS_OK for _, e, _ in rows)
+    valid = [r for r in rows if r[1].valid]
+    assert len(valid) > 0.9 * len(rows)                 # the model current keeps it going
+    assert all("current sensor implausible" in e.status_text for _, e, _ in valid)
+    assert not _within_2_sigma(rows)
+    d = _faults(fl.est, fl.t)
+    assert d.level == 1 and "implausible" in d.message
+    assert fl.last.estimator_state.current_source == "model"
+
+
+def test_current_sign_flip_detected_within_seconds_and_corrected():
+    def flip(meas, t):
+        if t >= 100.0:
+            meas.current = -meas.current       # PX4 positive-discharge into a ROS topic
+        return meas
+
+    fl = Flight().run(400.0, flip)
+    cc = fl.est.current_check
+    assert cc.fault == SIGN_FLIP and 100.0 <= cc.first_detected_s <= 103.0
+    rows = _after(fl, 103.0)
+    assert all(e.status != E.STATUS_OK for _, e, _ in rows)
+    assert sum(e.valid for _, e, _ in rows) > 0.9 * len(rows)
+    assert not _within_2_sigma(rows)
+    assert "sign flipped" in rows[-1][1].status_text
+    assert fl.last.estimator_state.current_source == "measured_sign_corrected"
+
+
+def test_current_sign_flip_without_model_found_from_the_voltage():
+    fl = Flight()
+    fl.est.on_propulsion = lambda msg, t: None          # no model prediction at all
+
+    def flip(meas, t):
+        meas.current = -meas.current
+        return meas
+
+    fl.run(300.0, flip)
+    cc = fl.est.current_check
+    assert cc.fault == SIGN_FLIP and cc.first_detected_s <= 40.0
+    assert not _within_2_sigma(_after(fl, 60.0))
+    assert sum(e.valid for _, e, _ in _after(fl, 60.0)) > 400
+
+
+def test_current_check_unit_cases():
+    cc = CurrentCheck()
+    for k in range(30):                                 # agreeing: never a fault
+        assert cc.observe(k * 0.1, 11.5, 6.2, 6.0, 70.0).fault == "ok"
+    # a transient disagreement shorter than the window is not declared
+    assert cc.observe(3.0, 11.5, 0.0, 6.0, 70.0).fault == "ok"
+    assert cc.observe(3.1, 11.5, 6.0, 6.0, 70.0).fault == "ok"
+    # V x I far from the model power while the current agrees: implausible too
+    v = None
+    for k in range(40):
+        v = cc.observe(4.0 + k * 0.1, 30.0, 6.0, 6.0, 70.0)
+    assert v.fault == "current sensor implausible" and math.isnan(v.current_a)
+
+
+# ----------------------------------------------------------------------------- voltage
+def test_voltage_offset_plus_0p3_v_found_and_covered():
+    def offset(meas, t):
+        meas.voltage += 0.3
+        return meas
+
+    fl = Flight().run(600.0, offset)
+    rows = _after(fl, 0.0)
+    assert not _within_2_sigma(rows)
+    assert all(e.status != E.STATUS_OK for _, e, _ in rows)
+    assert "voltage offset +0.30 V" in rows[-1][1].status_text
+    assert abs(fl.est._v_offset - 0.3) < 0.05
+    assert _faults(fl.est, fl.t).values["voltage_offset_v"] > 0.25
+
+
+def test_soc_sigma_floor_from_the_calibration_uncertainty():
+    est = EstimatorProcessor()
+    ocv = est.circuit._ocv_of_soc
+    mid = soc_sigma_floor(ocv, 0.5, 0.02)
+    assert 0.01 < mid < 0.03            # 0.02 V over ~1.2 V per unit SOC at mid charge
+    assert soc_sigma_floor(ocv, 0.5, 0.0) == 0.0
+    assert soc_sigma_floor(ocv, 0.5, 0.04) == pytest.approx(2 * mid)
+    assert full_charge_excess_v(12.9, 12.607) == pytest.approx(0.293)
+    assert full_charge_excess_v(12.63, 12.607) == 0.0
+
+
+# ----------------------------------------------------------------------------- cells
+def _battery_file(tmp_path, cells):
+    base = BatteryParams.from_yaml(config_dir() / "battery.yaml")
+    p = base.scaled(cells, base.capacity_ah).as_dict()
+    path = tmp_path / f"battery_{cells}s.yaml"
+    path.write_text(yaml.safe_dump({"battery": p}))
+    return path
+
+
+def test_fewer_cells_than_configured_never_valid(tmp_path):
+    path = _battery_file(tmp_path, 4)                   # a 3S pack into a 4S configuration
+    fl = Flight(est_params={"battery_file": str(path)}).run(120.0)
+    assert fl.endurance and not any(e.valid for _, e, _, _ in fl.endurance)
+    assert all(e.status != E.STATUS_OK for _, e, _, _ in fl.endurance)
+    assert "fewer cells than configured" in fl.endurance[-1][1].status_text
+    d = _faults(fl.est, fl.t)
+    assert d.level == 2 and "3 cells" in d.message
+    # the cell_voltage array of BatteryState, when present, is direct evidence
+    assert "3 cell voltages" in cell_count_check(12.0, 4, lambda s: 4.0, [4.0, 4.0, 4.0])
+    ocv = fl.est.circuit._ocv_of_soc
+    assert cell_count_check(15.0, 4, lambda s: ocv(s) / 4) == ""       # a 4S pack, 3.75 V/cell
+
+
+# ----------------------------------------------------------------------------- swaps
+def _rest_samples(est, t0, seconds, voltage):
+    """Rested samples (0 A); the last EnduranceEstimate published."""
+    last = None
+    for k in range(int(seconds * 10)):
+        t = t0 + k * 0.1
+        out = est.on_battery(cv.make_battery_state(t, voltage, 0.0), t)
+        last = out.endurance or last
+    return last
+
+
+def test_battery_swap_at_rest_reinitialises_from_the_rest_voltage():
+    fl = Flight().run(1500.0)
+    old = fl.est.ekf.soc
+    assert old < 0.7
+    t = fl.t + 30.0
+    v_old = fl.sim.circuit.open_circuit_voltage_v(fl.sim.x)
+    _rest_samples(fl.est, t, 20.0, v_old)               # landed, motors off
+    assert fl.est.pack_reinits == 0
+    new = BatterySimProcessor()                          # a full pack, 12.6 V
+    v_new = new.circuit.open_circuit_voltage_v(new.x)
+    e = _rest_samples(fl.est, t + 25.0, 10.0, v_new)
+    assert fl.est.pack_reinits == 1 and "voltage" in fl.est.swap.last_reason
+    # (at rest the endurance is unbounded, so not valid; the SOC is there and converged)
+    assert abs(e.soc - 1.0) <= 2 * e.soc_std and e.soc > 0.95 and e.soc_std < 0.05
+    # and it flies on with the new pack, honest throughout
+    fl.sim = new
+    n0 = len(fl.endurance)
+    fl.run(600.0, t_offset=t + 40.0 - fl.t)
+    rows = [(t, e, s) for t, e, s, _ in fl.endurance[n0:]]
+    assert sum(e.valid for _, e, _ in rows) > 0.9 * len(rows)
+    assert not _within_2_sigma(rows)
+
+
+def test_swap_detector_present_and_serial():
+    sw = SwapDetector(3)
+    assert sw.observe(12.0, 5.0, 12.0, True, "A1") == ""
+    assert sw.observe(12.0, 5.0, 12.0, False, "") == "absent"
+    assert "hot plug" in sw.observe(12.6, 0.0, 12.0, True, "A1")
+    assert "serial" in sw.observe(12.0, 5.0, 12.0, True, "B2")
+    assert sw.swaps == 2
+    # publishers that never set present (default False) are not "absent"
+    assert SwapDetector(3).observe(12.0, 5.0, 12.0, False, "") == ""
+
+
+# ----------------------------------------------------------------------------- restart
+def test_resume_predicts_over_the_gap_and_honours_the_gate(tmp_path):
+    path = tmp_path / "state.json"
+    fl = Flight(est_params={"state_file": str(path)}).run(400.0)
+    fl.est = EstimatorProcessor({"state_file": str(path)})
+    assert fl.est.resumed
+    fl.run(30.0, lambda m, t: None)                     # the node is down 30 s, flight goes on
+    n0 = len(fl.endurance)
+    fl.run(20.0)
+    first = fl.endurance[n0][1]
+    assert "gap" in first.status_text                   # predicted over the 30 s
+    rows = [(t, e, s) for t, e, s, _ in fl.endurance[n0:]]
+    assert not _within_2_sigma(rows)
+    assert fl.est.pack_reinits == 0
+
+
+def test_pack_swapped_while_down_detected_after_resume(tmp_path):
+    path = tmp_path / "state.json"
+    fl = Flight(est_params={"state_file": str(path)}).run(400.0)
+    assert fl.est.ekf.soc > 0.75
+    fl.est = EstimatorProcessor({"state_file": str(path)})
+    assert fl.est.resumed
+    fl.sim = BatterySimProcessor({"initial_soc": 0.45})   # another pack, in flight at once
+    n0 = len(fl.endurance)
+    fl.run(120.0)
+    rows = [(t, e, s) for t, e, s, _ in fl.endurance[n0:]]
+    assert fl.est.pack_reinits == 1
+    assert not (rows[0][1].valid and rows[0][1].status == E.STATUS_OK)
+    assert "re-initialised" in rows[0][1].status_text
+    # a fresh start under load, as at power-up in flight: the convergence transient of the
+    # filter's loaded initialisation (issue 12 "honest sigma", the filter's noise model) is
+    # not judged here; once converged the estimate is within its sigma
+    assert not _within_2_sigma([r for r in rows if r[0] >= 460.0])
+    assert rows[-1][1].valid and abs(rows[-1][1].soc - 0.45) < 0.05
+
+
+@pytest.mark.parametrize("field,value", [("extra", None), ("adapted", None), ("x", "abc"),
+                                         ("P", None), ("stamp_s", "x"), ("extra", {"power": 3})])
+def test_malformed_state_file_ignored_with_warning(tmp_path, field, value):
+    path = tmp_path / "state.json"
+    Flight(est_params={"state_file": str(path)}).run(5.0)
+    good = json.loads(path.read_text())
+    path.write_text(json.dumps({**good, field: value}))
+    est = EstimatorProcessor({"state_file": str(path)})    # never raises
+    assert not est.resumed and "ignored" in est.state_message
+    out = est.on_battery(cv.make_battery_state(1.0, 12.3, -5.0), 1.0)
+    assert out.estimator_state is not None
+
+
+def test_ten_minute_gap_recovers_at_once():
+    """Samples stop for 10 min (landed, or telemetry lost) and come back: the load during
+    the gap is unknown, sigma says so, and the output is valid again at once."""
+    fl = Flight().run(600.0)
+    n0 = len(fl.endurance)
+    fl.run(600.0, t_offset=600.0)      # the true pack rested; stamps jumped 600 s
+    rows = [(t, e, s) for t, e, s, _ in fl.endurance[n0:]]
+    assert not rows[0][1].valid and "gap" in rows[0][1].status_text
+    assert sum(e.valid for _, e, _ in rows[1:]) >= 0.98 * (len(rows) - 1)
+    assert not _within_2_sigma(rows)
