@@ -26,6 +26,7 @@ columns and provenance in its SOURCE.md, CC BY 4.0, Rodrigues et al. 2021):
 
 ``results.json``: per flight the metrics, phases and notes; over flights the median, min,
 max and the issue 11 target verdicts; the parameters and the equivalent command line.
+``results.md``: the same as a markdown table (docs/realdata.md quotes it).
 Extra ``-p`` items are passed on (for experiments; the headline run uses none).
 """
 from __future__ import annotations
@@ -277,20 +278,31 @@ def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None
         "flights": per,
     }
     (out_dir / "results.json").write_text(json.dumps(_json_safe(results), indent=2) + "\n")
+    (out_dir / "results.md").write_text(table(results) + "\n")
     return results
 
 
+SHORT = {"valid_frac_airborne": "valid_frac_airborne", "soc_rmse_vs_coulomb": "soc_rmse_vs_cc",
+         "soc_2sigma_coverage": "2σ coverage", "voltage_rmse_airborne_v": "v_rmse_air [V]",
+         "soc_rest_gap": "soc_rest_gap", "endurance_slope": "endurance_slope"}
+
+
 def table(results: dict) -> str:
+    """Markdown table: one row per flight, then median, target and verdict rows."""
     cols = rm.METRICS
-    head = "flight      " + " ".join(f"{c[:22]:>23}" for c in cols)
-    lines = [head]
+    fmt = lambda v: "n/a" if v is None or not math.isfinite(v) else f"{v:.3f}"  # noqa: E731
+    lines = ["| flight | " + " | ".join(SHORT[c] for c in cols) + " | notes |",
+             "|---" * (len(cols) + 2) + "|"]
     for name, r in results["flights"].items():
-        lines.append(f"{name:<12}" + " ".join(f"{r['metrics'].get(c, math.nan):>23.4f}"
-                                                for c in cols))
+        notes = "; ".join(r["phases"]["notes"])
+        lines.append(f"| {name} | " + " | ".join(fmt(r["metrics"].get(c)) for c in cols)
+                     + f" | {notes} |")
     med = results["median"]
-    lines.append(f"{'median':<12}" + " ".join(f"{med[c]['median']:>23.4f}" for c in cols))
-    lines.append(f"{'target':<12}" + " ".join(f"{med[c]['target']:>23}" for c in cols))
-    lines.append(f"{'met':<12}" + " ".join(f"{str(med[c]['met']):>23}" for c in cols))
+    lines.append("| **median** | " + " | ".join(
+        f"**{fmt(med[c]['median'])}** ({med[c]['n_flights']})" for c in cols) + " | |")
+    lines.append("| target | " + " | ".join(med[c]["target"] for c in cols) + " | |")
+    lines.append("| met (median, no flight > 2x) | " + " | ".join(
+        "yes" if med[c]["met"] else "no" for c in cols) + " | |")
     return "\n".join(lines)
 
 

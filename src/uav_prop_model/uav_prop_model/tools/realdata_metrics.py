@@ -106,8 +106,10 @@ class Target:
         return math.isfinite(v) and self.excess(v) <= self.slack()
 
     def text(self) -> str:
-        sym = {"min": ">=", "max": "<=", "abs_max": "|.| <="}.get(self.kind)
-        return f"{sym} {self.goal:g}" if sym else f"{self.goal:g} +/- {self.tol:g}"
+        if self.kind == "abs_max":
+            return f"within ±{self.goal:g}"
+        sym = {"min": ">=", "max": "<="}.get(self.kind)
+        return f"{sym} {self.goal:g}" if sym else f"{self.goal:g} ± {self.tol:g}"
 
 
 TARGETS: dict[str, Target] = {
@@ -173,8 +175,8 @@ def phases(d: FlightData) -> Phases:
         ph.rest_voltage_v = float(np.median(d.voltage_v[last]))
     else:
         rest = t[-1] - t[k] if k < len(t) else 0.0
-        ph.notes.append(f"no post-landing rest of >= {MIN_REST_S:g} s (|I| < "
-                        f"{REST_CURRENT_A:g} A for {rest:.1f} s at the end of the log)")
+        ph.notes.append(f"no post-landing rest of >= {MIN_REST_S:g} s (current within "
+                        f"±{REST_CURRENT_A:g} A for {rest:.1f} s at the end of the log)")
     return ph
 
 
