@@ -95,7 +95,7 @@ PARAMS: dict[str, Param] = {
 }
 
 
-def _battery_msg(o: BatteryOut, frame_id: str) -> BatteryState:
+def battery_msg(o: BatteryOut, frame_id: str) -> BatteryState:
     s = o.sample
     m = cv.make_battery_state(o.t_s, s.voltage_v, s.current_a, soc=s.remaining,
                               cells=len(s.cell_voltages_v), frame_id=frame_id,
@@ -109,12 +109,12 @@ def _battery_msg(o: BatteryOut, frame_id: str) -> BatteryState:
     return m
 
 
-def _flight_msg(o: FlightOut) -> FlightCondition:
+def flight_msg(o: FlightOut) -> FlightCondition:
     return cv.make_flight_condition(o.t_s, o.airspeed_mps, o.climb_rate_mps, o.altitude_m,
                                     o.ground_speed_mps, o.air_density_kgpm3)
 
 
-def _nav_msg(o: NavOut) -> NavigationState:
+def nav_msg(o: NavOut) -> NavigationState:
     m = cv.nan_fill(NavigationState())
     m.header.stamp = cv.s_to_stamp(o.t_s)
     m.header.frame_id = "map"
@@ -132,7 +132,7 @@ def _nav_msg(o: NavOut) -> NavigationState:
     return m
 
 
-def _plan_msg(o: PlanOut) -> MissionPlan:
+def plan_msg(o: PlanOut) -> MissionPlan:
     m = MissionPlan()
     m.header.stamp = cv.s_to_stamp(o.t_s)
     m.name = o.name
@@ -147,6 +147,19 @@ def _plan_msg(o: PlanOut) -> MissionPlan:
     m.active_leg_elapsed_s = NAN
     m.reserve_soc = NAN
     return m
+
+
+def output_to_msg(o, frame_id: str = "battery") -> tuple[str, object]:
+    """(relative topic name, ROS message) of one BridgeCore output."""
+    if isinstance(o, FlightOut):
+        return topics.FLIGHT_CONDITION, flight_msg(o)
+    if isinstance(o, BatteryOut):
+        return topics.BATTERY, battery_msg(o, frame_id)
+    if isinstance(o, NavOut):
+        return topics.NAVIGATION, nav_msg(o)
+    if isinstance(o, PlanOut):
+        return topics.MISSION_PLAN, plan_msg(o)
+    raise TypeError(f"not a bridge output: {o!r}")
 
 
 def estimate_from_msg(m: EnduranceEstimate) -> G.Estimate:
@@ -182,10 +195,12 @@ class MavlinkBridgeNode(Node):
                                           "navigation": 0, "mission_plan": 0}
         self.sent_back = 0
         sensor = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)   # as battery_sim
-        self.pub_flight = self.create_publisher(FlightCondition, topics.FLIGHT_CONDITION, sensor)
-        self.pub_batt = self.create_publisher(BatteryState, topics.BATTERY, sensor)
-        self.pub_nav = self.create_publisher(NavigationState, topics.NAVIGATION, sensor)
-        self.pub_plan = self.create_publisher(
+        self.pubs = {
+            topics.FLIGHT_CONDITION: self.create_publisher(FlightCondition,
+                                                           topics.FLIGHT_CONDITION, sensor),
+            topics.BATTERY: self.create_publisher(BatteryState, topics.BATTERY, sensor),
+            topics.NAVIGATION: self.create_publisher(NavigationState, topics.NAVIGATION, sensor)}
+        self.pubs[topics.MISSION_PLAN] = self.create_publisher(
             MissionPlan, topics.MISSION_PLAN,
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
@@ -237,18 +252,9 @@ class MavlinkBridgeNode(Node):
                 self.link.send(r)
 
     def _publish(self, o) -> None:
-        if isinstance(o, FlightOut):
-            self.pub_flight.publish(_flight_msg(o))
-            self.published["flight_condition"] += 1
-        elif isinstance(o, BatteryOut):
-            self.pub_batt.publish(_battery_msg(o, self.p["frame_id"]))
-            self.published["battery"] += 1
-        elif isinstance(o, NavOut):
-            self.pub_nav.publish(_nav_msg(o))
-            self.published["navigation"] += 1
-        elif isinstance(o, PlanOut):
-            self.pub_plan.publish(_plan_msg(o))
-            self.published["mission_plan"] += 1
+        topic, msg = output_to_msg(o, self.p["frame_id"])
+        self.pubs[topic].publish(msg)
+        self.published[topic.rsplit("/", 1)[-1]] += 1
 
     def _tick(self) -> None:
         now = self._now_s()
