@@ -9,8 +9,16 @@
 # Generated from the node's PARAMS by python -m uav_prop_model.ros.params_files.
 battery_sim:
   ros__parameters:
-    # circuit parameter file (battery: section); empty = config/battery.yaml, the estimator's
+    # circuit parameter file (battery: section) the nameplate (pack_*) scales; empty = config/battery.yaml, the estimator's
     battery_file: ""
+    # cells in series of the pack; 0 = detect from the first rest voltage (2.5-4.45 V/cell) in the estimator, the battery file's count elsewhere [-]; allowed [0, 24]
+    pack_cells_series: 0
+    # nameplate capacity of the pack; 0 = the battery file's [Ah]; allowed [0, 1000] Ah
+    pack_capacity_ah: 0.0
+    # cell chemistry: its open-circuit-voltage curve; allowed one of 'lipo', 'liion'
+    pack_chemistry: "lipo"
+    # DC resistance of the pack if known (all circuit resistances scaled to it); 0 = the paper's pack scaled to the nameplate, the estimator learns it in flight [ohm]; allowed [0, 10] ohm
+    pack_resistance_ohm: 0.0
     # usable charge of the true pack relative to battery_file [-]; allowed [0.5, 1.5]
     capacity_scale: 0.97
     # all series resistances of the true pack relative to battery_file [-]; allowed [0.2, 5]

@@ -9,17 +9,8 @@ bench:
   min_true_remaining_s: 60.0        # [s] ... while >= 60 s remain (relative error ill-conditioned near 0)
   soc_rmse_start_s: 120.0           # [s] SOC / voltage RMSE from 120 s on
 
-# uav_prop_ekf_adaptive (battery_ekf_adaptive.AdaptiveBatteryEKF): the base noise settings are
-# config/estimator.yaml; these are the two augmented states.
-adaptive_estimator:
-  initial_capacity_scale_sigma: 0.1            # [-] 1-sigma of k_c at start (packs 10 % off)
-  initial_resistance_scale_sigma: 0.3          # [-] 1-sigma of k_r at start
-  process_noise_capacity_scale_per_sqrt_s: 1.0e-5   # [1/sqrt(s)] k_c random walk (ageing is slow)
-  process_noise_resistance_scale_per_sqrt_s: 1.0e-4 # [1/sqrt(s)] k_r random walk (temperature)
-  capacity_scale_min: 0.5                      # [-] plausibility clips only
-  capacity_scale_max: 1.5
-  resistance_scale_min: 0.3
-  resistance_scale_max: 10.0
+# uav_prop_ekf_adaptive (battery_ekf_adaptive.AdaptiveBatteryEKF): the node's own defaults
+# (battery_ekf_adaptive.ADAPTIVE_SPECS, the one place they are declared), no bench-only copy.
 
 # progpy_ukf: ProgPy UnscentedKalmanFilter on BatteryCircuit configured for the pack. Same
 # noise densities as estimator.yaml, converted to ProgPy's per-predict-step Q.

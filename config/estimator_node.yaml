@@ -8,8 +8,8 @@
 # Generated from the node's PARAMS by python -m uav_prop_model.ros.params_files.
 estimator_node:
   ros__parameters:
-    # estimate the usable capacity and resistance scales in flight (battery_ekf_adaptive.AdaptiveBatteryEKF, 5 states) instead of the fixed-parameter BatteryEKF (docs/bench.md)
-    adapt_parameters: false
+    # estimate the usable capacity, resistance and voltage bias of the pack in flight, with the voltage noise learnt from the innovations (battery_ekf_adaptive.AdaptiveBatteryEKF, 6 states); false = the fixed-parameter BatteryEKF (docs/bench.md)
+    adapt_parameters: true
     # initial SOC; NaN = from the first voltage sample [-]; allowed [0, 1] or NaN
     initial_soc: .nan
     # EKF input current: measured if finite else model (auto), measured only, or the propulsion model's prediction only; allowed one of 'auto', 'measured', 'model'
@@ -30,8 +30,16 @@ estimator_node:
     max_valid_soc_std: 0.05
     # 1-sigma relative uncertainty of the usable capacity (ageing, temperature, pack-to-pack); widens the endurance bounds by -/+ bounds_k_sigma x this [-]; allowed [0, 0.5] (changeable at runtime)
     capacity_rel_std: 0.03
-    # circuit parameter file of the pack; empty = config/battery.yaml
+    # circuit parameter file of the characterised pack the nameplate (pack_*) scales; empty = config/battery.yaml
     battery_file: ""
+    # cells in series of the pack; 0 = detect from the first rest voltage (2.5-4.45 V/cell) in the estimator, the battery file's count elsewhere [-]; allowed [0, 24]
+    pack_cells_series: 0
+    # nameplate capacity of the pack; 0 = the battery file's [Ah]; allowed [0, 1000] Ah
+    pack_capacity_ah: 0.0
+    # cell chemistry: its open-circuit-voltage curve; allowed one of 'lipo', 'liion'
+    pack_chemistry: "lipo"
+    # DC resistance of the pack if known (all circuit resistances scaled to it); 0 = the paper's pack scaled to the nameplate, the estimator learns it in flight [ohm]; allowed [0, 10] ohm
+    pack_resistance_ohm: 0.0
     # header.frame_id of the outputs
     frame_id: "battery"
     # expected period of the measured BatteryState; silent for more than 2x -> outputs invalid (STALE) [s]; allowed [0.001, 60] s
@@ -56,6 +64,20 @@ estimator_node:
     state_max_age_s: 600.0
     # save the state every this much (stamp time) [s]; allowed [0.01, 3600] s
     state_save_period_s: 1.0
+    # cross-check the measured current against the propulsion model's predicted current/power and the voltage sag (stuck, sign flip); implausible -> model current, flipped -> -I
+    current_check: true
+    # measured vs model current tolerance, absolute part [A]; allowed [0.1, 1000] A
+    current_check_abs_tol_a: 3.0
+    # measured vs model current tolerance, relative to the model current [-]; allowed [0, 10]
+    current_check_rel_tol: 0.5
+    # a current fault is declared (and cleared) after its evidence persisted this long [s]; allowed [0, 600] s
+    current_check_window_s: 2.0
+    # a rested sample this far (per cell) from the filter's predicted voltage is another pack (swap / hot plug): re-initialised from the rest voltage [V]; allowed [0.01, 5] V
+    swap_step_v_per_cell: 0.1
+    # 1-sigma calibration uncertainty of the voltage sensor; the published SOC sigma is at least this / dOCV/dSOC (an offset below the full-charge OCV is not observable) [V]; allowed [0, 5] V
+    voltage_calibration_std_v: 0.02
+    # header stamps differing from the node clock by more than this are reported (time diagnostic) [s]; allowed [0, 1e+09] s
+    stamp_clock_tolerance_s: 1.0
     # SOC random-walk density [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
     process_noise_soc_per_sqrt_s: 2.0e-05
     # Rcp||Ccp voltage random-walk density [V/sqrt(s)]; allowed [0, 1] V/sqrt(s)
@@ -97,13 +119,13 @@ estimator_node:
     # e-folding time of the SOC-sigma floor's decay once the model fits again [s]; allowed [0.1, 1e+06] s
     mismatch_decay_tau_s: 3600.0
     # 1-sigma of the initial k_c [-]; allowed [0.0001, 1]
-    initial_capacity_scale_sigma: 0.1
+    initial_capacity_scale_sigma: 0.05
     # 1-sigma of the initial k_r [-]; allowed [0.0001, 5]
-    initial_resistance_scale_sigma: 0.3
+    initial_resistance_scale_sigma: 1.0
     # random-walk density of k_c [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
-    process_noise_capacity_scale_per_sqrt_s: 1.0e-05
+    process_noise_capacity_scale_per_sqrt_s: 1.0e-06
     # random-walk density of k_r [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
-    process_noise_resistance_scale_per_sqrt_s: 0.0001
+    process_noise_resistance_scale_per_sqrt_s: 0.03
     # lower clip of k_c [-]; allowed [0.05, 1]
     capacity_scale_min: 0.5
     # upper clip of k_c [-]; allowed [1, 5]
@@ -111,4 +133,14 @@ estimator_node:
     # lower clip of k_r [-]; allowed [0.05, 1]
     resistance_scale_min: 0.3
     # upper clip of k_r [-]; allowed [1, 20]
-    resistance_scale_max: 10.0
+    resistance_scale_max: 20.0
+    # 1-sigma per cell of the voltage bias b_v (sensor calibration offset and OCV-curve error of the pack) [V]; allowed [0, 0.5] V
+    initial_voltage_bias_sigma_per_cell_v: 0.02
+    # random-walk density of the voltage bias b_v [V/sqrt(s)]; allowed [0, 0.1] V/sqrt(s)
+    process_noise_voltage_bias_v_per_sqrt_s: 0.0001
+    # window of the voltage-noise estimate from the innovations; 0 = the fixed measurement_noise_v [s]; allowed [0, 3600] s
+    measurement_noise_window_s: 60.0
+    # the learnt 1-sigma voltage noise stays below this [V]; allowed [0.0001, 10] V
+    measurement_noise_max_v: 0.3
+    # 1-sigma error of the circuit's load sag I x R_DC, relative (temperature, diffusion the circuit does not have); adds to the voltage noise under load [-]; allowed [0, 10]
+    load_model_sigma_rel: 0.2

@@ -21,6 +21,14 @@ propulsion_node:
     separate_timeout_s: 1.0
     # directory of aircraft/propeller/motor/esc/battery.yaml; empty = the package config (UAV_PROP_CONFIG_DIR)
     config_dir: ""
+    # cells in series of the pack; 0 = detect from the first rest voltage (2.5-4.45 V/cell) in the estimator, the battery file's count elsewhere [-]; allowed [0, 24]
+    pack_cells_series: 0
+    # nameplate capacity of the pack; 0 = the battery file's [Ah]; allowed [0, 1000] Ah
+    pack_capacity_ah: 0.0
+    # cell chemistry: its open-circuit-voltage curve; allowed one of 'lipo', 'liion'
+    pack_chemistry: "lipo"
+    # DC resistance of the pack if known (all circuit resistances scaled to it); 0 = the paper's pack scaled to the nameplate, the estimator learns it in flight [ohm]; allowed [0, 10] ohm
+    pack_resistance_ohm: 0.0
     # expected period of the flight condition; silent for more than 2x -> an invalid PropulsionState is published [s]; allowed [0.001, 60] s
     flight_period_s: 0.05
     # a stamp this much older than the previous one is a time jump back (bag loop): the own battery circuit resets [s]; allowed [0.001, 1e+06] s

@@ -23,14 +23,15 @@ def test_adaptive_filter_built_and_published():
     assert abs(e.ekf.soc - fl.sim.soc) < 0.02
     end = fl.endurance[-1][1]
     assert end.valid and end.endurance_lower_s <= end.endurance_s <= end.endurance_upper_s
-    assert isinstance(EstimatorProcessor().ekf, BatteryEKF)     # default: fixed parameters
+    assert isinstance(EstimatorProcessor().ekf, AdaptiveBatteryEKF)   # default: adaptive
+    assert isinstance(EstimatorProcessor({"adapt_parameters": False}).ekf, BatteryEKF)
 
 
 def test_adapted_parameters_persist_across_restart(tmp_path):
     path = tmp_path / "state.json"
     fl = Flight(est_params={"state_file": str(path), "adapt_parameters": True}).run(60.0)
     d = json.loads(path.read_text())
-    assert d["version"] == 2 and len(d["x"]) == 5 and len(d["P"]) == 5
+    assert d["version"] == 2 and len(d["x"]) == 6 and len(d["P"]) == 6
     assert set(d["adapted"]) >= {"capacity_ah", "capacity_scale", "resistance_scale"}
     # pretend the pack had been learnt as aged: the restart must restore exactly that
     d["adapted"].update(capacity_scale=0.9, resistance_scale=1.3)

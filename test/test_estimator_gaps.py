@@ -31,7 +31,7 @@ def _msg(t, v, i):
 
 
 def _run(samples, drop=lambda t: False):
-    proc = EstimatorProcessor({"initial_soc": 0.95})
+    proc = EstimatorProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
     socs, ends = {}, {}
     for t, v, i, _ in samples:
         if drop(t):
@@ -66,7 +66,7 @@ def test_gap_in_battery_samples_loses_no_charge(gap_s):
 def test_gap_covariance_inflated_for_the_unknown_current():
     import copy
     samples = _samples(60.0)
-    proc = EstimatorProcessor({"initial_soc": 0.95})
+    proc = EstimatorProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
     for t, v, i, _ in samples:
         proc.on_battery(_msg(t, v, i), t)
     ekf0 = copy.deepcopy(proc.ekf)
@@ -84,7 +84,7 @@ def test_gap_covariance_inflated_for_the_unknown_current():
 def test_huge_forward_jump_bounded_work():
     import time
     samples = _samples(20.0)
-    proc = EstimatorProcessor({"initial_soc": 0.95})
+    proc = EstimatorProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
     for t, v, i, _ in samples:
         proc.on_battery(_msg(t, v, i), t)
     t1 = time.perf_counter()

@@ -188,7 +188,8 @@ def test_absurd_flight_inputs_invalid():
 # ----------------------------------------------------------------------------- current
 def test_missing_current_falls_back_to_model_and_says_so():
     fl = Flight(sim_params={"publish_current": False},
-                est_params={"initial_soc_sigma": 0.02}).run(60.0)
+                est_params={"initial_soc_sigma": 0.02,   # the fallback, not the adaptation
+                            "adapt_parameters": False}).run(60.0)
     e = fl.endurance[-1][1]
     assert e.valid and e.status == EnduranceEstimate.STATUS_DEGRADED
     assert "current from model" in e.status_text

@@ -6,14 +6,18 @@ circuit (:mod:`uav_prop_model.battery`) and the same base tuning
 :class:`~uav_prop_model.battery_ekf.BatteryEKF`, sharing with it the initial charges, the
 innovation gate and the NIS monitor with its SOC-sigma floor (``battery_ekf._FilterCommon``).
 
-State (5)::
+State (6)::
 
-    x = [u, q_cp, q_cs, k_c, k_r]
+    x = [u, q_cp, q_cs, k_c, k_r, b_v]
         u          charge on Cb of the *unaged-equivalent* pack [C]: u = q_b / k_c, so
                    SOC = s0 + u/C_max exactly as BatteryEKF's q_b
         q_cp, q_cs charges on Ccp, Cs [C]                 (as BatteryEKF)
         k_c        usable-capacity scale [-]   (1 = the configured pack)
         k_r        resistance scale [-]         (1 = the configured pack)
+        b_v        voltage bias [V]: what the circuit cannot explain and changes slowly --
+                   the offset of the voltage sensor's calibration and the error of the
+                   chemistry's OCV curve against this pack (prior sigma
+                   ``initial_voltage_bias_sigma_per_cell_v`` x cells)
 
 Ageing model (the parameters of the circuit as functions of the scales):
 
@@ -23,8 +27,17 @@ Ageing model (the parameters of the circuit as functions of the scales):
 * resistance growth k_r: R_i, R_s and R_cp(SOC) all x k_r (C_cp, C_s unchanged, so the
   time constants grow with k_r); R_p (self-discharge) unchanged.
 
+What the voltage cannot tell apart. At rest h = OCV(SOC) + b_v: one voltage cannot separate
+SOC from the bias, so the SOC sigma does not fall below ~ sigma_b / (dOCV/dSOC) however long
+the pack rests (an honest floor: a sensor offset or an OCV curve of another pack shifts the
+rest-voltage SOC by that much). The two separate only through the coulombs drawn (SOC moves
+by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
+*scale* error is not modelled apart: near one voltage it is an offset.
+
 Both scales are random walks (``process_noise_capacity_scale_per_sqrt_s``,
-``process_noise_resistance_scale_per_sqrt_s``) and are clipped to configured bounds after
+``process_noise_resistance_scale_per_sqrt_s``; k_r a fast one, 0.03/sqrt(s) by default: the
+resistance of a real pack changes by tens of percent within minutes as it warms, and the prior
+k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance) and are clipped to configured bounds after
 every update.
 
 Why u and not q_b. The voltage depends on SOC, i.e. on u, not on k_c: dh/dk_c = 0. k_c enters
@@ -41,32 +54,41 @@ capacity" is the diagonal P, and no gate is needed.
 Model equations::
 
     s = s0 + u/C_max;  V_p = u/C_b(s) - q_cp/C_cp(s) - q_cs/C_s          (= base V_p(u, ...))
-    h = V_p - I k_r R_i
+    h = V_p - I k_r R_i + b_v
     i_b = I + V_p/R_p,  s_m = s - i_b dt/(2 k_c C_max)
     tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_r R_s C_s
     u+ = u - i_b dt/k_c;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
-    k_c+ = k_c;  k_r+ = k_r
+    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v
 
 Jacobians. With H0(u), H1, H2 the base measurement row of ``battery_ekf`` evaluated at u
 (dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
 
-    H = (H0, H1, H2, 0, -I R_i)
-    g = di_b/dx = (H0, H1, H2, 0, 0) / R_p
+    H = (H0, H1, H2, 0, -I R_i, 1)
+    g = di_b/dx = (H0, H1, H2, 0, 0, 0) / R_p
     du+/dx    = e_0 - dt g / k_c + e_3 i_b dt / k_c^2
     ds_m/du   = 1/C_max - dt g_u/(2 k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
     ds_m/dk_c = dt i_b/(2 k_c^2 C_max)
     dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m)
     D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (same for s)
     dq_cp+/dx = a_p e_1 + b_p g + D_p dtau_p/dx,   dq_cs+/dx = a_s e_2 + b_s g + D_s dtau_s/dx
-    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0)
+    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0)
 
 Checked against central finite differences in ``test/test_battery_ekf_adaptive.py``.
 
-Filter: as BatteryEKF (Q of the charges from the same config, plus the scale random walks;
-R = s_V^2 + (k_r R_i s_I)^2; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
+Filter: as BatteryEKF (Q of the charges from the same config, plus the scale and bias random
+walks; R = s_V^2 + (k_r R_i s_I)^2, where s_V is learnt from the innovations when
+``measurement_noise_window_s`` > 0 (covariance matching: s_V^2 = running mean over that window
+of nu^2 - H P H^T, never below the configured ``measurement_noise_v``^2 nor above
+``measurement_noise_max_v``^2; a real power module is noisier than the default 10 mV, and a
+fixed R that is too small turns every sample into "model mismatch"), plus the load term
+(``load_model_sigma_rel`` x |I| k_r R_DC)^2, R_DC = R_i + R_s + R_cp(0.5): the circuit's sag
+under load is uncertain by that fraction (a real pack warms, its resistance falls through the
+flight, and it has diffusion the two RC pairs do not), so under load the voltage corrects SOC
+less and coulomb counting more -- on the real flights of ``make realdata`` this term is what
+keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
 update with ``update_iterations`` linearisations, Joseph form at the last one; symmetrise
 and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
-consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). numpy 5x5 algebra.
+consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). numpy 6x6 algebra.
 """
 from __future__ import annotations
 
@@ -86,16 +108,29 @@ __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_s
 
 
 ADAPTIVE_SPECS: dict[str, ParamSpec] = {
-    "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c", default=0.1),
-    "initial_resistance_scale_sigma": ParamSpec("-", 1e-4, 5.0, "1-sigma of the initial k_r", default=0.3),
+    "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c", default=0.05),
+    "initial_resistance_scale_sigma": ParamSpec("-", 1e-4, 5.0, "1-sigma of the initial k_r", default=1.0),
     "process_noise_capacity_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
-                                                         "random-walk density of k_c", default=1.0e-5),
+                                                         "random-walk density of k_c", default=1.0e-6),
     "process_noise_resistance_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
-                                                           "random-walk density of k_r", default=1.0e-4),
+                                                           "random-walk density of k_r", default=0.03),
     "capacity_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_c", default=0.5),
     "capacity_scale_max": ParamSpec("-", 1.0, 5.0, "upper clip of k_c", default=1.5),
     "resistance_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_r", default=0.3),
-    "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=10.0),
+    "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=20.0),
+    "initial_voltage_bias_sigma_per_cell_v": ParamSpec(
+        "V", 0.0, 0.5, "1-sigma per cell of the voltage bias b_v (sensor calibration offset and "
+        "OCV-curve error of the pack)", default=0.02),
+    "process_noise_voltage_bias_v_per_sqrt_s": ParamSpec(
+        "V/sqrt(s)", 0.0, 0.1, "random-walk density of the voltage bias b_v", default=1.0e-4),
+    "measurement_noise_window_s": ParamSpec(
+        "s", 0.0, 3600.0, "window of the voltage-noise estimate from the innovations; 0 = the "
+        "fixed measurement_noise_v", default=60.0),
+    "measurement_noise_max_v": ParamSpec(
+        "V", 1e-4, 10.0, "the learnt 1-sigma voltage noise stays below this", default=0.3),
+    "load_model_sigma_rel": ParamSpec(
+        "-", 0.0, 10.0, "1-sigma error of the circuit's load sag I x R_DC, relative (temperature, "
+        "diffusion the circuit does not have); adds to the voltage noise under load", default=0.2),
 }
 
 
@@ -103,14 +138,19 @@ ADAPTIVE_SPECS: dict[str, ParamSpec] = {
 class AdaptiveConfig:
     """Extra tuning of the augmented states (units in the names; see ADAPTIVE_SPECS)."""
 
-    initial_capacity_scale_sigma: float = 0.1
-    initial_resistance_scale_sigma: float = 0.3
-    process_noise_capacity_scale_per_sqrt_s: float = 1.0e-5
-    process_noise_resistance_scale_per_sqrt_s: float = 1.0e-4
+    initial_capacity_scale_sigma: float = 0.05
+    initial_resistance_scale_sigma: float = 1.0
+    process_noise_capacity_scale_per_sqrt_s: float = 1.0e-6
+    process_noise_resistance_scale_per_sqrt_s: float = 0.03
     capacity_scale_min: float = 0.5
     capacity_scale_max: float = 1.5
     resistance_scale_min: float = 0.3
-    resistance_scale_max: float = 10.0
+    resistance_scale_max: float = 20.0
+    initial_voltage_bias_sigma_per_cell_v: float = 0.02
+    process_noise_voltage_bias_v_per_sqrt_s: float = 1.0e-4
+    measurement_noise_window_s: float = 60.0
+    measurement_noise_max_v: float = 0.3
+    load_model_sigma_rel: float = 0.2
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "<adaptive>") -> "AdaptiveConfig":
@@ -130,11 +170,11 @@ class AdaptiveConfig:
 
 # ---- model with Jacobians --------------------------------------------------------------------
 def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
-    """(h, H): predicted terminal voltage [V] and dh/dx (5,) for the augmented state."""
-    u, qcp, qcs, kc, kr = (float(v) for v in x)
+    """(h, H): predicted terminal voltage [V] and dh/dx (6,) for the augmented state."""
+    u, qcp, qcs, kc, kr, bv = (float(v) for v in x)
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
-    h = vp - current_a * kr * c._ri
-    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri])
+    h = vp - current_a * kr * c._ri + bv
+    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0])
 
 
 def _tau_p_and_slope(c: BatteryCircuit, s: float):
@@ -146,12 +186,12 @@ def _tau_p_and_slope(c: BatteryCircuit, s: float):
 
 
 def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
-    """(x_next (5,), F (5x5), G (5,)) of one exponential step; see the module docstring."""
-    u, qcp, qcs, kc, kr = (float(v) for v in x)
+    """(x_next (6,), F (6x6), G (6,)) of one exponential step; see the module docstring."""
+    u, qcp, qcs, kc, kr, bv = (float(v) for v in x)
     cur, dt = float(current_a), float(dt_s)
     cmax = c._cmax
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
-    dvp = np.array([h0, h1, h2, 0.0, 0.0])
+    dvp = np.array([h0, h1, h2, 0.0, 0.0, 0.0])
     irp = 1.0 / c._rp
     g = dvp * irp
     ib = cur + vp * irp
@@ -172,8 +212,8 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
     dtaup = kr * dt_p * dsm
     dtaup[4] = t_p
-    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr])
-    F = np.zeros((5, 5))
+    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv])
+    F = np.zeros((6, 6))
     F[0] = -dt * g / kc
     F[0, 0] += 1.0
     F[0, 3] += ib * dt / (kc * kc)
@@ -184,12 +224,13 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     F[2, 4] += d_s * t_s
     F[3, 3] = 1.0
     F[4, 4] = 1.0
-    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0])
+    F[5, 5] = 1.0
+    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0])
     return xn, F, G
 
 
 class AdaptiveBatteryEKF(_FilterCommon):
-    """5-state EKF: SOC with sigma plus usable-capacity and resistance scales.
+    """6-state EKF: SOC with sigma plus usable-capacity and resistance scales and voltage bias.
 
     Interface as :class:`~uav_prop_model.battery_ekf.BatteryEKF`: ``step(current_a,
     voltage_v, dt_s)`` (the first call initialises), ``soc``, ``soc_sigma``, plus
@@ -198,35 +239,61 @@ class AdaptiveBatteryEKF(_FilterCommon):
     (``nis_mean``, ``model_mismatch``).
     """
 
+    N_STATES = 6
+    STATE_NAMES = ("u_c", "qcp_c", "qcs_c", "capacity_scale", "resistance_scale",
+                   "voltage_bias_v")
+
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
                  adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
         self._init_common(circuit, config, soc0)   # u is bounded as q_b: SOC [-0.1, 1.1]
         self.adaptive = adaptive if adaptive is not None else AdaptiveConfig()
-        self.x = np.zeros(5)
-        self.P = np.zeros((5, 5))
+        self.x = np.zeros(self.N_STATES)
+        self.P = np.zeros((self.N_STATES, self.N_STATES))
         self.predicted_voltage_v = math.nan
         cfg, a, c = self.config, self.adaptive, circuit
         self._var_v = cfg.measurement_noise_v ** 2
         self._qkc = a.process_noise_capacity_scale_per_sqrt_s ** 2
         self._qkr = a.process_noise_resistance_scale_per_sqrt_s ** 2
-        self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2, 1e-12, 1e-12, 1e-12, 1e-12])
-        self._eye = np.eye(5)
+        self._qbv = a.process_noise_voltage_bias_v_per_sqrt_s ** 2
+        self._var_bv0 = (a.initial_voltage_bias_sigma_per_cell_v * c.params.cells_series) ** 2
+        self._var_v_max = max(a.measurement_noise_max_v ** 2, self._var_v)
+        self._noise_window_s = float(a.measurement_noise_window_s)
+        self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
+        self._load_model_sigma_rel = a.load_model_sigma_rel
+        self._r_dc = c._ri + c._rs + c._rcp(0.5)
+        self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 5)
+        self._eye = np.eye(self.N_STATES)
         self._n_iter = max(1, int(cfg.update_iterations))
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
-        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1;
-        P diagonal: the prior SOC is independent of the prior capacity and resistance."""
-        a = self.adaptive
-        _, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
-        self.x = np.array([u, qcp, qcs, 1.0, 1.0])
-        self.P = np.diag([*self._initial_variances(ccp),
-                          a.initial_capacity_scale_sigma ** 2,
-                          a.initial_resistance_scale_sigma ** 2])
+        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
+        P diagonal: the prior SOC is independent of the prior capacity, resistance and bias.
+        Under load the SOC prior also holds what the unknown resistance does to the
+        load-compensated voltage (sigma_kr x I R_DC through the OCV slope)."""
+        a, c = self.adaptive, self.circuit
+        s, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
+        self.x = np.array([u, qcp, qcs, 1.0, 1.0, 0.0])
+        var = list(self._initial_variances(ccp))
+        if soc is None and self._soc0 is None and \
+                abs(current_a) >= self.config.rest_current_threshold_a:
+            r_dc = c._ri + c._rs + c._rcp(s)
+            dv = a.initial_resistance_scale_sigma * abs(current_a) * r_dc
+            slope = max(self._ocv_slope_v(s), 1e-6)
+            var[0] += (dv / slope * c._cmax) ** 2
+        self.P = np.diag([*var, a.initial_capacity_scale_sigma ** 2,
+                          a.initial_resistance_scale_sigma ** 2, self._var_bv0])
+        self.measurement_var_v2 = self._var_v
         self.initialized = True
 
+    def _ocv_slope_v(self, soc: float) -> float:
+        """dOCV/dSOC [V] at ``soc`` (central difference of the circuit's OCV)."""
+        c, h = self.circuit, 1e-3
+        return (c._ocv_of_soc(min(soc + h, 1.0)) - c._ocv_of_soc(max(soc - h, 0.0))) / \
+            (min(soc + h, 1.0) - max(soc - h, 0.0))
+
     def set_state(self, x, P) -> None:
-        """Set the 5-state x = [u, q_cp, q_cs, k_c, k_r] ([C, C, C, -, -]) and P directly
-        (e.g. resumed from a state file)."""
+        """Set the 6-state x = [u, q_cp, q_cs, k_c, k_r, b_v] ([C, C, C, -, -, V]) and P
+        directly (e.g. resumed from a state file)."""
         self.x = np.array([float(v) for v in x])
         self.P = np.array(P, dtype=float)
         self.initialized = True
@@ -235,7 +302,8 @@ class AdaptiveBatteryEKF(_FilterCommon):
         c, cfg = self.circuit, self.config
         qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(self.soc)) ** 2
         Q = self._var_i * np.outer(G, G)
-        Q[np.diag_indices(5)] += np.array([self._qsoc, qcp, self._qcs, self._qkc, self._qkr]) * dt_s
+        Q[np.diag_indices(6)] += np.array([self._qsoc, qcp, self._qcs, self._qkc, self._qkr,
+                                           self._qbv]) * dt_s
         return Q
 
     def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
@@ -261,10 +329,13 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.predicted_voltage_v = h
         nu = voltage_v - h
         PH = P0 @ H
-        r_base = self._var_v + (x0[4] * c._ri) ** 2 * self._var_i
+        hph = float(H @ PH)
+        r_load = self._load_model_sigma_rel * abs(current_a) * x0[4] * self._r_dc
+        r_base = self.measurement_var_v2 + (x0[4] * c._ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         R = r_base * mon.r_scale
-        S = float(H @ PH) + R
+        S = hph + R
+        self._learn_noise(nu, hph)
         if not self._gate(nu, S, R, r_base):
             return False
         # iterated (Gauss-Newton) update as BatteryEKF (update_iterations): re-linearise at
@@ -289,7 +360,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         A = self._eye - np.outer(K, H)
         P = A @ P0 @ A.T + R * np.outer(K, K)
         P = 0.5 * (P + P.T)
-        d = np.diag_indices(5)
+        d = np.diag_indices(6)
         P[d] = np.maximum(P[d], self._floor)
         self.P = P
         if mon.sigma_floor > 0.0:
@@ -299,6 +370,32 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.x[4] = min(max(self.x[4], a.resistance_scale_min), a.resistance_scale_max)
         self.n_updates += 1
         return True
+
+    def _learn_noise(self, nu: float, hph: float) -> None:
+        """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
+        over ``measurement_noise_window_s`` (of sample time), kept within
+        [measurement_noise_v^2, measurement_noise_max_v^2]; the NIS-gated samples count too
+        (capped at 25 s_V^2, so one outlier cannot blow R up)."""
+        if self._noise_window_s <= 0.0 or not math.isfinite(nu):
+            return
+        dt = self._dt_last
+        if dt <= 0.0:
+            return
+        a = min(1.0, dt / self._noise_window_s)
+        r = self.measurement_var_v2
+        sample = min(nu * nu - hph, 25.0 * r)
+        r += a * (sample - r)
+        self.measurement_var_v2 = min(max(r, self._var_v), self._var_v_max)
+
+    @property
+    def measurement_noise_v(self) -> float:
+        """The voltage noise 1-sigma in use [V] (learnt, see :meth:`_learn_noise`)."""
+        return math.sqrt(self.measurement_var_v2)
+
+    @property
+    def voltage_bias_v(self) -> float:
+        """Estimated voltage bias b_v [V] (sensor offset + OCV-curve error)."""
+        return float(self.x[5])
 
     def step(self, current_a: float, voltage_v: float, dt_s: float) -> bool:
         if not self.initialized:

@@ -83,14 +83,18 @@ class Powertrain:
         self._v_cut = battery.v_cutoff_v
 
     @classmethod
-    def from_config(cls, config_dir: str | Path | None = None) -> "Powertrain":
-        """Build every component from aircraft/propeller/motor/esc/battery.yaml in config_dir."""
+    def from_config(cls, config_dir: str | Path | None = None,
+                    battery: BatteryParams | None = None) -> "Powertrain":
+        """Build every component from aircraft/propeller/motor/esc/battery.yaml in config_dir;
+        ``battery`` (e.g. the nameplate's pack, :mod:`uav_prop_model.pack`) replaces
+        battery.yaml's pack."""
         d = Path(config_dir) if config_dir is not None else _default_config_dir()
         return cls(Aircraft.from_yaml(d / "aircraft.yaml"),
                    Propeller.from_yaml(d / "propeller.yaml"),
                    MotorFit.from_yaml(d / "motor.yaml"),
                    Esc.from_yaml(d / "esc.yaml"),
-                   BatteryCircuit(BatteryParams.from_yaml(d / "battery.yaml")))
+                   BatteryCircuit(battery if battery is not None
+                                  else BatteryParams.from_yaml(d / "battery.yaml")))
 
     def initial_state(self, soc: float = 1.0) -> np.ndarray:
         return self.battery.initial_state(soc)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 from rclpy.node import Node
@@ -25,16 +24,17 @@ from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import PropulsionState
 
 from ..battery import BatteryCircuit, BatteryParams
-from ..config import config_dir
 from . import conversions as cv
 from . import topics
+from .pack_params import PACK_PARAMS, node_pack
 from .params import Param, declare_all, run_node, validate_all
 
 NODE_NAME = "battery_sim"
 
 PARAMS: dict[str, Param] = {
-    "battery_file": Param("", "circuit parameter file (battery: section); empty = "
-                          "config/battery.yaml, the estimator's"),
+    "battery_file": Param("", "circuit parameter file (battery: section) the nameplate "
+                          "(pack_*) scales; empty = config/battery.yaml, the estimator's"),
+    **PACK_PARAMS,
     "capacity_scale": Param(0.97, "usable charge of the true pack relative to battery_file",
                             "-", 0.5, 1.5),
     "resistance_scale": Param(1.10, "all series resistances of the true pack relative to "
@@ -72,9 +72,7 @@ class BatterySimProcessor:
 
     def __init__(self, params: dict | None = None):
         self.p = validate_all(NODE_NAME, PARAMS, params)
-        path = Path(self.p["battery_file"]) if self.p["battery_file"] else \
-            config_dir() / "battery.yaml"
-        self.base = BatteryParams.from_yaml(path)
+        self.base = node_pack(self.p, self.p["battery_file"])
         self.params = true_battery_params(self.base, self.p["capacity_scale"],
                                           self.p["resistance_scale"])
         self.circuit = BatteryCircuit(self.params)

@@ -53,14 +53,18 @@ from ..battery_ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveC
 from ..config import config_dir
 from ..endurance import endurance_quasi_steady, range_m
 from ..endurance_power import EndurancePower
+from ..faults import (IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings, SwapDetector,
+                      cell_count_check, full_charge_excess_v, soc_sigma_floor)
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, DiagEntry, InputMonitor,
                             Limits, StampMonitor, check_battery)
+from ..pack import PackError, detect_cells
 from ..powertrain import Powertrain
 from ..state_store import Snapshot, config_hash, load_state, save_state
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher
+from .pack_params import PACK_PARAMS, node_pack
 from .params import Param, declare_all, run_node, validate_all
 from .validation import attach_parameter_validation
 
@@ -68,6 +72,9 @@ NODE_NAME = "estimator_node"
 NAN = math.nan
 MAX_GAP_SUBSTEPS = 200       # an input gap is predicted in at most this many sub-steps
 GAP_CURRENT_REL_STD = 0.1    # 1-sigma of the held current during a gap, relative
+LONG_GAP_S = 60.0            # a gap this long may hide a landing: its load is unknown
+MODEL_CURRENT_REL_STD = 0.1  # 1-sigma of the model's predicted current, relative, and its
+MODEL_CURRENT_CORR_S = 60.0  # correlation time (q_b variance grows as a random walk)
 
 
 def _ekf_params() -> dict[str, Param]:
@@ -84,15 +91,16 @@ def _ekf_params() -> dict[str, Param]:
 
 def _adaptive_params() -> dict[str, Param]:
     """Adaptive-filter settings: ranges from battery_ekf_adaptive.ADAPTIVE_SPECS, defaults
-    from AdaptiveConfig (= config/bench.yaml ``adaptive_estimator``)."""
+    from AdaptiveConfig (battery_ekf_adaptive.ADAPTIVE_SPECS)."""
     return {k: Param(float(getattr(AdaptiveConfig(), k)), spec.description, spec.unit,
                      spec.min, spec.max) for k, spec in ADAPTIVE_SPECS.items()}
 
 
 PARAMS: dict[str, Param] = {
-    "adapt_parameters": Param(False, "estimate the usable capacity and resistance scales "
-                              "in flight (battery_ekf_adaptive.AdaptiveBatteryEKF, 5 states) "
-                              "instead of the fixed-parameter BatteryEKF (docs/bench.md)"),
+    "adapt_parameters": Param(True, "estimate the usable capacity, resistance and voltage "
+                              "bias of the pack in flight, with the voltage noise learnt from "
+                              "the innovations (battery_ekf_adaptive.AdaptiveBatteryEKF, 6 "
+                              "states); false = the fixed-parameter BatteryEKF (docs/bench.md)"),
     "initial_soc": Param(NAN, "initial SOC; NaN = from the first voltage sample", "-",
                          0.0, 1.0, allow_nan=True),
     "current_source": Param("auto", "EKF input current: measured if finite else model (auto), "
@@ -116,7 +124,9 @@ PARAMS: dict[str, Param] = {
     "capacity_rel_std": Param(0.03, "1-sigma relative uncertainty of the usable capacity "
                               "(ageing, temperature, pack-to-pack); widens the endurance "
                               "bounds by -/+ bounds_k_sigma x this", "-", 0.0, 0.5),
-    "battery_file": Param("", "circuit parameter file of the pack; empty = config/battery.yaml"),
+    "battery_file": Param("", "circuit parameter file of the characterised pack the nameplate "
+                          "(pack_*) scales; empty = config/battery.yaml"),
+    **PACK_PARAMS,
     "frame_id": Param("battery", "header.frame_id of the outputs"),
     # ---- hardening (docs/hardening.md)
     "battery_period_s": Param(0.1, "expected period of the measured BatteryState; silent for "
@@ -142,6 +152,26 @@ PARAMS: dict[str, Param] = {
                              0.0, 1e9),
     "state_save_period_s": Param(1.0, "save the state every this much (stamp time)", "s",
                                  0.01, 3600.0),
+    # ---- sensor faults (faults.py, docs/hardening.md "Sensor faults")
+    "current_check": Param(True, "cross-check the measured current against the propulsion "
+                           "model's predicted current/power and the voltage sag (stuck, "
+                           "sign flip); implausible -> model current, flipped -> -I"),
+    "current_check_abs_tol_a": Param(3.0, "measured vs model current tolerance, absolute "
+                                     "part", "A", 0.1, 1000.0),
+    "current_check_rel_tol": Param(0.5, "measured vs model current tolerance, relative to "
+                                   "the model current", "-", 0.0, 10.0),
+    "current_check_window_s": Param(2.0, "a current fault is declared (and cleared) after its "
+                                    "evidence persisted this long", "s", 0.0, 600.0),
+    "swap_step_v_per_cell": Param(0.1, "a rested sample this far (per cell) from the filter's "
+                                  "predicted voltage is another pack (swap / hot plug): "
+                                  "re-initialised from the rest voltage", "V", 0.01, 5.0),
+    "voltage_calibration_std_v": Param(0.02, "1-sigma calibration uncertainty of the voltage "
+                                       "sensor; the published SOC sigma is at least "
+                                       "this / dOCV/dSOC (an offset below the full-charge "
+                                       "OCV is not observable)", "V", 0.0, 5.0),
+    "stamp_clock_tolerance_s": Param(1.0, "header stamps differing from the node clock by "
+                                     "more than this are reported (time diagnostic)", "s",
+                                     0.0, 1e9),
     **_ekf_params(),
     **_adaptive_params(),
 }
@@ -150,7 +180,6 @@ DYNAMIC = ("gate_sigma", "reserve_soc", "bounds_k_sigma", "capacity_rel_std",
            "model_timeout_s", "power_filter_tau_s")
 for _k in DYNAMIC:
     PARAMS[_k] = replace(PARAMS[_k], dynamic=True)
-_NODE_ONLY = [k for k in PARAMS if k not in ESTIMATOR_SPECS and k not in ADAPTIVE_SPECS]
 
 
 def min_eigenvalue(P) -> float:
@@ -188,22 +217,12 @@ class EstimatorProcessor:
 
     def __init__(self, params: dict | None = None, wall_clock=time.time):
         self.p = validate_all(NODE_NAME, PARAMS, params)
-        path = Path(self.p["battery_file"]) if self.p["battery_file"] else \
-            config_dir() / "battery.yaml"
-        self.params = BatteryParams.from_yaml(path)
-        self.circuit = BatteryCircuit(self.params)
         self.cfg = EstimatorConfig.from_dict({k: self.p[k] for k in ESTIMATOR_SPECS})
-        self._capacity_nominal_ah = self.params.c_max_c / 3600.0
         self.adaptive = bool(self.p["adapt_parameters"])
         self.acfg = AdaptiveConfig.from_mapping({k: self.p[k] for k in ADAPTIVE_SPECS},
                                                 NODE_NAME)
-        self.limits = Limits(self.params.cells_series, self.p["min_cell_voltage_v"],
-                             self.p["max_cell_voltage_v"], self.p["max_abs_current_a"])
-        try:
-            pt = Powertrain.from_config(self.p["config_dir"] or None)
-        except Exception:  # no aircraft config: endurance from the filtered power only
-            pt = None
-        self.power = EndurancePower(pt, self.p["endurance_power_tau_s"])
+        self._cells_pending = self.p["pack_cells_series"] == 0   # detect at the first rest
+        self._configure_pack(None)
         self.wall_clock = wall_clock
         self.batt_in = InputMonitor("battery", self.p["battery_period_s"])
         self.prop_in = InputMonitor("propulsion", self.p["propulsion_period_s"])
@@ -220,15 +239,72 @@ class EstimatorProcessor:
         self.state_save_failures = 0
         self.state_message = ""
         self.resumed = False
+        self.pack_message = ""
+        self._resume_pending: tuple[float, float] | None = None   # (stamp_s, wall age s)
+        self.current_check = CurrentCheck(CurrentSettings(
+            abs_tol_a=self.p["current_check_abs_tol_a"], rel_tol=self.p["current_check_rel_tol"],
+            window_s=self.p["current_check_window_s"]))
+        self.pack_reinits = 0
+        self.stamp_offset_s = NAN           # last header stamp - node clock [s]
+        self.stamp_offset_reports = 0
+        self._t_saved = -math.inf
+        self._fresh_state()
+        if self.p["state_file"]:
+            try:
+                self._resume()
+            except (TypeError, ValueError, KeyError, AttributeError, IndexError) as exc:
+                self._fresh_state()     # a malformed state file never stops a start
+                self._resume_pending, self.resumed = None, False
+                self.state_message = (f"state file {self.p['state_file']} is malformed "
+                                      f"({type(exc).__name__}: {exc}): ignored")
+
+    def _configure_pack(self, cells_series: int | None) -> None:
+        """Everything that depends on the pack: the nameplate's circuit (``cells_series``
+        overrides a nameplate count of 0, once detected), the plausibility limits, the swap
+        detector, the level-flight powertrain on the same pack, the state-file hash."""
+        self.params = node_pack(self.p, self.p["battery_file"], cells_series)
+        self.circuit = BatteryCircuit(self.params)
+        self._capacity_nominal_ah = self.params.c_max_c / 3600.0
+        self.limits = Limits(self.params.cells_series, self.p["min_cell_voltage_v"],
+                             self.p["max_cell_voltage_v"], self.p["max_abs_current_a"])
+        self.swap = SwapDetector(self.params.cells_series, self.cfg.rest_current_threshold_a,
+                                 self.p["swap_step_v_per_cell"])
+        try:
+            pt = Powertrain.from_config(self.p["config_dir"] or None, battery=self.params)
+        except Exception:  # no aircraft config: endurance from the filtered power only
+            pt = None
+        self.power = EndurancePower(pt, self.p["endurance_power_tau_s"])
         self._cfg_hash = config_hash(self.params.as_dict(),
                                      {k: self.p[k] for k in ESTIMATOR_SPECS
                                       if k not in DYNAMIC},
                                      {"adapt_parameters": self.adaptive,
                                       **(self.acfg.as_dict() if self.adaptive else {})})
-        self._t_saved = -math.inf
+
+    def _detect_cells(self, msg: BatteryState) -> bool:
+        """pack_cells_series 0: the cell count from the first voltage, at rest (|current| below
+        rest_current_threshold_a, or not measured) as it is, under load compensated by
+        |I| R_DC of the nameplate pack of that count; True once known. Until then every
+        sample is held back with the reason."""
+        v, i = float(msg.voltage), float(msg.current)
+        if not cv.finite(v):
+            self._notes.append("waiting for a voltage to detect the cell count "
+                               "(pack_cells_series 0)")
+            return False
+        measured = cv.finite(i) and i != self.limits.ros_current_sentinel_a
+        try:
+            cells = detect_cells(v, self.p["pack_chemistry"])
+            if measured and abs(i) >= self.cfg.rest_current_threshold_a:
+                c = BatteryCircuit(node_pack(self.p, self.p["battery_file"], cells))
+                r_dc = c._ri + c._rs + c._rcp(0.5)
+                cells = detect_cells(v + abs(i) * r_dc, self.p["pack_chemistry"])
+        except PackError as exc:
+            self._notes.append(f"pack misconfigured: {exc}")
+            return False
+        self._cells_pending = False
+        self._configure_pack(cells)
         self._fresh_state()
-        if self.p["state_file"]:
-            self._resume()
+        self.pack_message = f"detected {cells}S from a rest voltage of {v:.2f} V"
+        return True
 
     def _make_filter(self, soc0: float | None):
         if self.adaptive:
@@ -263,6 +339,9 @@ class EstimatorProcessor:
         self._notes: list[str] = []
         self._current_note = ""
         self._input_bad = False
+        self._pack_fault = ""                    # cell-count mismatch of this pack (latched)
+        self._v_offset = 0.0                     # voltage offset found at rest (subtracted)
+        self.current_check.reset()
         self.power.reset()
 
     def reset(self, reason: str) -> None:
@@ -333,8 +412,18 @@ class EstimatorProcessor:
             self._notes.append(f"time jumped back {back:.1f} s: estimator reset")
         elif kind == JUMP_FORWARD:
             self._notes.append(f"time jumped forward {t - (self._t_batt or t):.1f} s")
+        if self._cells_pending and not self._detect_cells(msg):
+            self.batt_in.reject("cell count not yet detected")
+            return self._outputs(t, force=True)
         r = check_battery(msg.voltage, msg.current, self.limits)
+        if self._v_offset and r.voltage_ok:
+            r = replace(r, voltage_v=r.voltage_v - self._v_offset)
         current, source = self._current(r, t)
+        swap = self._swap_check(msg, r, current)
+        if swap == "absent":
+            r = replace(r, voltage_reason="battery not present (BatteryState.present false)")
+        elif swap:
+            self._reinit_pack(f"battery swap / hot plug: {swap}")
         if not r.voltage_ok:
             self.bad_samples += 1
             self.batt_in.reject(r.voltage_reason)
@@ -356,22 +445,30 @@ class EstimatorProcessor:
         self.batt_in.accept(t)
         if source == "model":
             self.current_fallbacks += 1
-            self._current_note = r.current_reason
+            self._current_note = r.current_reason or self.current_check.last_note
         self._v_meas, self._i_used, self._source = r.voltage_v, current, source
         dt = 0.0
+        after_resume = self._resume_pending is not None and self.ekf.initialized
+        if after_resume:   # predict over the time the node was down (inflates P)
+            self._t_batt = t - self._resume_gap_s(t)
+            self._resume_pending = None
         if self.ekf.initialized and self._t_batt is not None:
             dt = self._predict_to(t, current)
-            c = self.circuit
-            self._v_pred = self.ekf.terminal_voltage_v(current) if self.adaptive else \
-                c.internal_voltage_v(self.ekf._xs) - current * c._ri
+            if source == "model":   # the model current's own error: sigma grows with it
+                self._inflate_qb((MODEL_CURRENT_REL_STD * current) ** 2 * dt *
+                                 MODEL_CURRENT_CORR_S)
+            self._v_pred = self._predicted_voltage(current)
             if not self.ekf.update(r.voltage_v, current):
-                self._notes.append(f"voltage {r.voltage_v:.2f} V rejected by the "
-                                   f"Mahalanobis gate (NIS {self.ekf.nis:.3g})")
-                self._input_bad = True
-        elif self.ekf.initialized:   # resumed from a state file: update only
-            self._v_pred = NAN
-            self.ekf.update(r.voltage_v, current)
-        else:
+                if after_resume:
+                    self._reinit_pack(f"first sample after the resume ({r.voltage_v:.2f} V vs "
+                                      f"{self._v_pred:.2f} V predicted) rejected by the gate: "
+                                      "pack swapped while down?")
+                else:
+                    self._notes.append(f"voltage {r.voltage_v:.2f} V rejected by the "
+                                       f"Mahalanobis gate (NIS {self.ekf.nis:.3g})")
+                    self._input_bad = True
+        if not self.ekf.initialized:
+            r = self._pack_checks(msg, r, current)
             self.ekf.initialize(r.voltage_v, current)
             self._v_pred = NAN
         self._t_batt = t
@@ -421,6 +518,72 @@ class EstimatorProcessor:
             self._t_batt = None
             self._notes.append(f"EKF re-initialised ({why})")
 
+    # ------------------------------------------------------------------ sensor faults
+    def _predicted_voltage(self, current: float) -> float:
+        """The filter's terminal voltage for ``current`` now [V] (NaN if not initialised)."""
+        if not self.ekf.initialized:
+            return NAN
+        if self.adaptive:
+            return self.ekf.terminal_voltage_v(current)
+        c = self.circuit
+        return c.internal_voltage_v(self.ekf._xs) - current * c._ri
+
+    def _inflate_qb(self, var_c2: float) -> None:
+        P = self.ekf._P
+        self.ekf._P = ((P[0][0] + var_c2,) + tuple(P[0][1:]),) + tuple(P[1:])
+
+    def _swap_check(self, msg: BatteryState, r, current: float | None) -> str:
+        """SwapDetector on this sample: '' | 'absent' | why it is another pack."""
+        v_pred = NAN
+        if r.voltage_ok and current is not None and self.ekf.initialized:
+            v_pred = self._predicted_voltage(current)
+        return self.swap.observe(r.voltage_v, NAN if current is None else current, v_pred,
+                                 bool(msg.present), str(msg.serial_number or ""))
+
+    def _reinit_pack(self, why: str) -> None:
+        """Another pack (swap, hot plug, swapped while down): start the filter over from
+        this sample's voltage; counted and said."""
+        self.pack_reinits += 1
+        self.last_reset_reason = why
+        self.ekf = self._make_filter(None)
+        self._t_batt = None
+        self._resume_pending = None
+        self._pack_fault = ""
+        self._notes.append(f"{why}: re-initialised from the voltage")
+
+    def _pack_checks(self, msg: BatteryState, r, current: float):
+        """At (re-)initialisation: a voltage offset above full charge (subtracted, said) and
+        a cell-count mismatch (latched: outputs not valid). Returns the sample to use."""
+        c, n = self.circuit, self.params.cells_series
+        ocv_lo = r.voltage_v + max(current, 0.0) * c._ri
+        off = full_charge_excess_v(ocv_lo, c._ocv_of_soc(1.0), 0.05 + 0.25 * max(current, 0.0)
+                                   * c._ri)
+        if off > 0.0:
+            self._v_offset += off
+            r = replace(r, voltage_v=r.voltage_v - off)
+            ocv_lo -= off
+        self._pack_fault = cell_count_check(ocv_lo, n, lambda s: c._ocv_of_soc(s) / n,
+                                            tuple(msg.cell_voltage))
+        return r
+
+    def _resume_gap_s(self, t: float) -> float:
+        """Time the node was down: the stamp gap to the saved state when it is on the same
+        time line (0 <= gap <= wall age + 60 s), else the state file's wall-clock age."""
+        stamp_s, wall_age_s = self._resume_pending
+        gap = t - stamp_s
+        if math.isfinite(gap) and 0.0 <= gap <= max(wall_age_s, 0.0) + 60.0:
+            return gap
+        return max(wall_age_s, 0.0)
+
+    def _soc_floor(self) -> float:
+        """SOC sigma the voltage calibration uncertainty leaves (faults.soc_sigma_floor)."""
+        return soc_sigma_floor(self.circuit._ocv_of_soc, self.ekf.soc,
+                               self.p["voltage_calibration_std_v"])
+
+    def _soc_sigma(self) -> float:
+        """Published SOC sigma: the filter's combined with the voltage-calibration floor."""
+        return math.hypot(self.ekf.soc_sigma, self._soc_floor())
+
     def covariance_min_eigenvalue(self) -> float:
         return min_eigenvalue(self.ekf._P) if self.ekf.initialized else NAN
 
@@ -464,6 +627,7 @@ class EstimatorProcessor:
                                  "capacity_ah": self.capacity_ah,
                                  "resistance_scale": self.resistance_scale,
                              }))
+        out.append(self._faults_diag())
         t_lvl = LEVEL_WARN if self.resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
         out.append(DiagEntry("time", t_lvl,
                              f"{self.resets} resets" + (f" (last: {self.last_reset_reason})"
@@ -481,6 +645,29 @@ class EstimatorProcessor:
                                  "saves": self.state_saves,
                                  "save_failures": self.state_save_failures}))
         return out
+
+    def _faults_diag(self) -> DiagEntry:
+        """Sensor faults (faults.py): ERROR for a pack mismatch, WARN for a current fault,
+        a voltage offset or a swap seen; each named with its numbers."""
+        cc, sw = self.current_check, self.swap
+        found = []
+        if self._pack_fault:
+            found.append(f"pack fault: {self._pack_fault}")
+        if cc.fault != "ok":
+            found.append(cc.last_note)
+        if self._v_offset:
+            found.append(f"voltage offset +{self._v_offset:.2f} V subtracted")
+        if self.pack_reinits:
+            found.append(f"{self.pack_reinits} pack re-initialisation(s), last: "
+                         f"{self.last_reset_reason}")
+        lvl = LEVEL_ERROR if self._pack_fault else LEVEL_WARN if found else LEVEL_OK
+        return DiagEntry("faults", lvl, "; ".join(found) or "none", {
+            "current_fault": cc.fault, "sign_flip_detections": cc.detections[SIGN_FLIP],
+            "implausible_current_detections": cc.detections[IMPLAUSIBLE],
+            "first_current_fault_s": cc.first_detected_s, "swaps": sw.swaps,
+            "last_swap": sw.last_reason, "pack_reinits": self.pack_reinits,
+            "pack_fault": self._pack_fault, "voltage_offset_v": self._v_offset,
+            "soc_sigma_floor": self._soc_floor() if self.ekf.initialized else NAN})
 
     # ------------------------------------------------------------------ parameters
     def set_params(self, changes: dict) -> tuple[bool, str]:
@@ -508,7 +695,7 @@ class EstimatorProcessor:
         e = self.ekf
         if not e.initialized:
             return None
-        if self.adaptive:   # 5 states (u, q_cp, q_cs, k_c, k_r) and 5x5
+        if self.adaptive:   # AdaptiveBatteryEKF.N_STATES states (STATE_NAMES) and its P
             x, P = [float(v) for v in e.x], [[float(v) for v in r] for r in e.P]
         else:
             x, P = [float(v) for v in e._xs], [[float(v) for v in r] for r in e._P]
@@ -540,7 +727,7 @@ class EstimatorProcessor:
         if snap is None:
             self.state_message = why
             return
-        n = 5 if self.adaptive else 3
+        n = AdaptiveBatteryEKF.N_STATES if self.adaptive else 3
         if len(snap.x) != n:
             self.state_message = (f"state file {self.p['state_file']} holds {len(snap.x)} "
                                   f"states, this filter has {n} (adapt_parameters "
@@ -555,6 +742,7 @@ class EstimatorProcessor:
         else:
             self.ekf.set_state(snap.x, snap.P)
         self.power.restore(snap.extra.get("power", {}), 0.0)
+        self._resume_pending = (float(snap.stamp_s), self.wall_clock() - snap.saved_wall_s)
         self.resumed = True
         self.state_message = (f"resumed from {self.p['state_file']}: SOC {snap.soc:.3f}, "
                               f"saved {self.wall_clock() - snap.saved_wall_s:.0f} s ago")
@@ -577,7 +765,10 @@ class EstimatorProcessor:
         MAX_GAP_SUBSTEPS, then longer ones) with the last used current held, the last one
         with this sample's current; the q_b variance grows by (GAP_CURRENT_REL_STD x
         |I_hold| x dt)^2 for the unknown current during the gap. A gap longer than
-        stale_timeout_s makes this output not valid (it answers a stale input)."""
+        stale_timeout_s makes this output not valid (it answers a stale input). Over a gap
+        longer than LONG_GAP_S the load is unknown (the aircraft may have landed, or flown
+        on): the current is taken as uniform in [0, I_max] (I_max = the larger of the last
+        and this sample's discharge current), mean I_max/2, variance (I_max dt)^2/12."""
         e = self.ekf
         dt = t - self._t_batt
         mx = self.p["max_dt_s"]
@@ -586,11 +777,16 @@ class EstimatorProcessor:
             self._i_hold = current
             return dt
         i_hold = self._i_hold if math.isfinite(self._i_hold) else current
+        var = 0.0
+        if dt > LONG_GAP_S:
+            i_max = max(i_hold, current, 0.0)
+            i_hold = 0.5 * i_max
+            var = (i_max * dt) ** 2 / 12.0
         n = min(math.ceil(dt / mx - 1e-9), MAX_GAP_SUBSTEPS)
         h = dt / n
         for k in range(n):
             e.predict(i_hold if k < n - 1 else current, h, publish=False)
-        var = (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
+        var += (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
         P = e._P
         e._P = ((P[0][0] + var, P[0][1], P[0][2]), P[1], P[2])
         self._i_hold = current
@@ -605,9 +801,24 @@ class EstimatorProcessor:
 
     def _current(self, r, t: float) -> tuple[float | None, str]:
         mode = self.p["current_source"]
+        fresh = self._model_fresh(t)
         if mode != "model" and r.current_ok:
-            return r.discharge_current_a, "measured"
-        if mode != "measured" and self._model_fresh(t):
+            i = r.discharge_current_a
+            if not (self.p["current_check"] and r.voltage_ok):
+                return i, "measured"
+            m = self._model if fresh else None
+            v = self.current_check.observe(t, r.voltage_v, i, m and m[1], m and m[2])
+            if v.fault == SIGN_FLIP:
+                if v.new:   # the samples before the detection went in with the wrong sign
+                    self._reinit_pack("current sign flip detected")
+                self._notes.append(v.note)
+                return v.current_a, "measured_sign_corrected"
+            if v.fault == IMPLAUSIBLE and mode != "measured" and fresh:
+                return self._model[1], "model"
+            if v.fault == IMPLAUSIBLE:
+                self._notes.append(v.note)
+            return i, "measured"
+        if mode != "measured" and fresh:
             return self._model[1], "model"
         return None, ""
 
@@ -645,8 +856,9 @@ class EstimatorProcessor:
         else:
             qb, qcp, qcs = e._xs
             sig_q = math.sqrt(max(e._P[0][0], 0.0))
-        dq = self.cfg.bounds_k_sigma * sig_q
         lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
+        sig_q = math.hypot(sig_q, self._soc_floor() * (hi_q - lo_q))   # calibration floor
+        dq = self.cfg.bounds_k_sigma * sig_q
         res, lo, hi = endurance_quasi_steady(
             c, ((qb, qcp, qcs), (min(max(qb - dq, lo_q), hi_q), qcp, qcs),
                 (min(max(qb + dq, lo_q), hi_q), qcp, qcs)), (power, p_hi, p_lo),
@@ -673,17 +885,22 @@ class EstimatorProcessor:
             return E.STATUS_STALE, False, notes + [
                 f"battery input stale ({self.batt_in.silence_s(t):.2f} s > 2 x "
                 f"{self.p['battery_period_s']:g} s)"]
-        if self.ekf.soc_sigma > self.p["max_valid_soc_std"]:
+        if self._pack_fault:
+            return E.STATUS_DEGRADED, False, notes + [f"pack fault: {self._pack_fault}"]
+        if self._soc_sigma() > self.p["max_valid_soc_std"]:
             return E.STATUS_INITIALIZING, False, notes + [
-                f"converging (SOC sigma {self.ekf.soc_sigma:.3f})"]
+                f"converging (SOC sigma {self._soc_sigma():.3f})"]
         status = E.STATUS_OK
+        if self._v_offset:
+            notes.append(f"voltage offset +{self._v_offset:.2f} V found (above the full-charge "
+                         "OCV): subtracted, pack assumed full at that sample")
+            status = E.STATUS_DEGRADED
         if self.ekf.model_mismatch:
             notes.append(f"model mismatch: NIS={self.ekf.nis_mean:.1f} (> "
                          f"{self.cfg.nis_mismatch_threshold:g}); SOC sigma inflated")
             status = E.STATUS_DEGRADED
         if self._source == "model":
-            why = f": {self._current_note}" if self._current_note else ""
-            notes.append(f"current from model (not measured{why})")
+            notes.append(f"current from model ({self._current_note or 'not measured'})")
             status = E.STATUS_DEGRADED
         if self._notes:
             status = E.STATUS_DEGRADED
@@ -718,7 +935,7 @@ class EstimatorProcessor:
         status, valid, notes = self._status(t)
         e = self.ekf
         if e.initialized:
-            m.soc, m.soc_std = e.soc, e.soc_sigma
+            m.soc, m.soc_std = e.soc, self._soc_sigma()
             power, p_lo, p_hi, psrc = self._endurance_powers(t)
             m.power_draw_w = power
             if math.isfinite(power):

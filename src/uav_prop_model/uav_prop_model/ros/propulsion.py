@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -42,6 +43,7 @@ from ..powertrain import Powertrain
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher
+from .pack_params import PACK_PARAMS, node_pack
 from .params import Param, declare_all, run_node, validate_all
 from .validation import attach_parameter_validation
 
@@ -62,6 +64,7 @@ PARAMS: dict[str, Param] = {
                                 "treated as missing", "s", 0.01, 3600.0),
     "config_dir": Param("", "directory of aircraft/propeller/motor/esc/battery.yaml; empty = "
                         "the package config (UAV_PROP_CONFIG_DIR)"),
+    **PACK_PARAMS,
     # ---- hardening (docs/hardening.md)
     "flight_period_s": Param(0.05, "expected period of the flight condition; silent for more "
                              "than 2x -> an invalid PropulsionState is published", "s",
@@ -86,7 +89,10 @@ class PropulsionProcessor:
 
     def __init__(self, params: dict | None = None, powertrain: Powertrain | None = None):
         self.p = validate_all(NODE_NAME, PARAMS, params)
-        self.pt = powertrain or Powertrain.from_config(self.p["config_dir"] or None)
+        self.pt = powertrain or Powertrain.from_config(
+            self.p["config_dir"] or None,
+            battery=node_pack(self.p, str(Path(self.p["config_dir"]) / "battery.yaml")
+                              if self.p["config_dir"] else ""))
         self.circuit = self.pt.battery
         self._ri = self.circuit.params.r_i_ohm
         self.x = self.circuit.initial_state(self.p["initial_soc"])
