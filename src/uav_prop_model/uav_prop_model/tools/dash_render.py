@@ -210,7 +210,9 @@ def _diagnostics_table(s: DashState, rows: int) -> Table:
         t.add_row("", Text("none received", style="dim"))
     for d in worst:
         style = DIAG_STYLE.get(d.level, "")
-        name = d.name.split(":")[-1].strip()
+        node, _, name = d.name.rpartition(":")
+        node = node.strip().split("_")[0][:4]       # estimator_node -> esti, propulsion -> prop
+        name = f"{node}/{name.strip()}" if node else name.strip()
         t.add_row(Text(DIAG_LEVELS.get(d.level, str(d.level)), style=style),
                   Text(f"{name}: {d.message}", style=style))
     return t

@@ -1,0 +1,145 @@
+"""`uav_prop dash` driven in a real 80x24 tmux pane against the demo graph (private domain).
+
+The test subscribes to /uav_prop/endurance itself and checks that the pane shows exactly the
+numbers the estimator published (SOC, σ, endurance with bounds, range), that the input rates
+are live while the demo runs, and that after the demo stops the dashboard keeps the last
+values and says "no data since". `uav_prop echo --once --field` runs against the same graph.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+pytestmark = pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
+
+DOMAIN = 220 + os.getpid() % 12          # private: other tests use 20..219
+SOCKET = f"uav_prop_dash_test_{os.getpid()}"
+
+
+def tmux(*args: str) -> str:
+    return subprocess.run(["tmux", "-L", SOCKET, *args], check=True, capture_output=True,
+                          text=True).stdout
+
+
+def pane() -> str:
+    return tmux("capture-pane", "-p", "-t", "dash")
+
+
+class LastEstimates:
+    """The test's own subscriber: every EnduranceEstimate the estimator publishes."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from uav_prop_msgs.msg import EnduranceEstimate
+        self.ctx = rclpy.context.Context()
+        rclpy.init(context=self.ctx, domain_id=DOMAIN)
+        self.node = rclpy.create_node("dash_test_listener", context=self.ctx)
+        self.msgs: list = []
+        self.node.create_subscription(EnduranceEstimate, "/uav_prop/endurance",
+                                      self.msgs.append,
+                                      QoSProfile(depth=100,
+                                                 reliability=ReliabilityPolicy.RELIABLE))
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while not self.stop:
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def close(self):
+        import rclpy
+        self.stop = True
+        self.thread.join(5)
+        self.ex.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+def shown(text: str) -> dict:
+    """The estimate numbers as the battery panel shows them."""
+    out = {}
+    m = re.search(r"SOC\s+([\d.]+) % ± ([\d.]+)", text)
+    if m:
+        out["soc"], out["soc_std"] = m.group(1), m.group(2)
+    m = re.search(r"endur\.\s+([\d.]+) min \[([\d.∞]+), ([\d.∞]+)\]", text)
+    if m:
+        out["endurance"] = m.groups()
+    m = re.search(r"range\s+([\d.]+) km", text)
+    if m:
+        out["range"] = m.group(1)
+    return out
+
+
+def as_shown(msg) -> dict:
+    def mins(v):
+        return f"{v / 60:.1f}" if v != float("inf") else "∞"
+    return {"soc": f"{100 * msg.soc:.1f}", "soc_std": f"{100 * msg.soc_std:.1f}",
+            "endurance": (mins(msg.endurance_s), mins(msg.endurance_lower_s),
+                          mins(msg.endurance_upper_s)),
+            "range": f"{msg.range_m / 1000:.1f}"}
+
+
+def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), PYTHONUNBUFFERED="1")
+    cli = [sys.executable, "-m", "uav_prop_model.tools.cli"]
+    listener = LastEstimates()
+    demo = None
+    try:
+        # a private tmux server started from here has this environment (venv, ROS, domain)
+        subprocess.run(["tmux", "-L", SOCKET, "-f", "/dev/null", "new-session", "-d", "-s",
+                        "dash", "-x", "80", "-y", "24",
+                        " ".join(cli + ["dash", "--domain-id", str(DOMAIN), "--rate", "4"])],
+                       check=True, env=env)
+        deadline = time.monotonic() + 20
+        while "uav_prop dash" not in pane() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert "no data yet" in pane()          # before the graph exists
+        demo = subprocess.Popen(cli + ["demo", "--domain-id", str(DOMAIN), "--speed", "20",
+                                       "--end-time", "240", "--out", str(tmp_path / "demo")],
+                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True)
+        deadline = time.monotonic() + 40
+        while not listener.msgs and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert listener.msgs, "the demo published no estimate"
+        echo = subprocess.run(cli + ["echo", "/uav_prop/endurance", "--once", "--field", "soc",
+                                     "--timeout", "15"], env=env, capture_output=True,
+                              text=True, timeout=40)
+        assert echo.returncode == 0, echo.stderr
+        soc_echo = float(echo.stdout.split("\n")[0])
+        assert echo.stdout.splitlines()[1] == "---"
+        assert 0.0 < soc_echo <= 1.0
+        time.sleep(1.0)
+        live = pane()
+        m = re.search(r"flight_condition\s+(\d+)\s+([\d.]+) s", live)
+        assert m and int(m.group(1)) > 20, live          # 20 Hz x speed 20, live
+        assert "propulsion_state" in live and "eff. %" in live and "prop " in live
+        out, _ = demo.communicate(timeout=120)
+        assert demo.returncode == 0, out[-2000:]
+        time.sleep(4.0)                                  # refreshes, then stale (> 3 s)
+        final = pane()
+        lines = final.splitlines()
+        assert len(lines) <= 24 and max(len(x) for x in lines) <= 80
+        got = shown(final)
+        assert set(got) == {"soc", "soc_std", "endurance", "range"}, final
+        published = [as_shown(m) for m in listener.msgs[-3:]]
+        assert got in published, (got, published[-1], final)
+        assert "no data since" in final, final
+        print(final)
+    finally:
+        if demo is not None and demo.poll() is None:
+            demo.kill()
+        subprocess.run(["tmux", "-L", SOCKET, "kill-server"], capture_output=True)
+        listener.close()
