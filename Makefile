@@ -16,7 +16,7 @@ MISSION ?= docile
 SPEED ?= 0
 COLCON_FLAGS := --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF
 
-.PHONY: help setup build test demo reproduce bags bench soak realdata clean lock
+.PHONY: help setup build test demo reproduce bags bench bench-mavlink soak realdata clean lock
 
 help:
 	@echo "make demo      the main job: paper UAV, docile mission, full DDS graph (MISSION=dynamic, SPEED=<x real time>|0 fast)"
@@ -24,6 +24,7 @@ help:
 	@echo "make reproduce the paper's figures 8-23 and summary.json into out/reproduce/"
 	@echo "make bags      regenerate bags/ from the simulation (seeded)"
 	@echo "make bench     accuracy and speed against other estimators, out/bench/"
+	@echo "make bench-mavlink  MAVLink bridge latency, throughput, 30-min flight bridge vs ROS"
 	@echo "make soak      long fuzz + 10-hour simulated flight"
 	@echo "make realdata  the estimator on 21 real DJI M100 flights (nameplate only), out/realdata/"
 
@@ -52,6 +53,9 @@ bags: $(STAMP_BUILD)
 
 bench: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench --out out/bench
+
+bench-mavlink: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.bench_mavlink
 
 soak: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.ros.soak

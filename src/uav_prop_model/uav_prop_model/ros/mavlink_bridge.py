@@ -22,7 +22,9 @@ over the autopilot link or ``gcs_url``. Stamps are the node clock at reception.
 """
 from __future__ import annotations
 
+import collections
 import math
+import statistics
 import threading
 import time
 
@@ -194,6 +196,7 @@ class MavlinkBridgeNode(Node):
         self.published: dict[str, int] = {"flight_condition": 0, "battery": 0,
                                           "navigation": 0, "mission_plan": 0}
         self.sent_back = 0
+        self.proc_times_s: collections.deque = collections.deque(maxlen=2000)   # parse->published
         sensor = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)   # as battery_sim
         self.pubs = {
             topics.FLIGHT_CONDITION: self.create_publisher(FlightCondition,
@@ -237,6 +240,7 @@ class MavlinkBridgeNode(Node):
             m = self.link.recv(0.1)
             if m is None:
                 continue
+            t_rx = time.perf_counter()
             try:
                 with self._lock:
                     outs = self.core.on_message(m, self._now_s())
@@ -248,6 +252,8 @@ class MavlinkBridgeNode(Node):
                 continue
             for o in outs:
                 self._publish(o)
+            if outs:
+                self.proc_times_s.append(time.perf_counter() - t_rx)
             for r in reqs:
                 self.link.send(r)
 
@@ -315,9 +321,18 @@ class MavlinkBridgeNode(Node):
                                      "connection": self.p["connection"],
                                      "io_errors": link.io_errors, "reopens": link.reopens,
                                      "sent": link.sent, "last_error": link.last_error,
+                                     "processing_ms_median": self._proc_ms(0.5),
+                                     "processing_ms_max": self._proc_ms(1.0),
                                      **{f"published_{k}": v for k, v in self.published.items()},
                                      "sent_back": self.sent_back}))
         return entries
+
+    def _proc_ms(self, q: float) -> float:
+        """Time from a parsed packet to its messages published (last 2000), quantile q."""
+        xs = list(self.proc_times_s)
+        if not xs:
+            return NAN
+        return 1e3 * (max(xs) if q >= 1.0 else statistics.median(xs))
 
     def destroy_node(self):
         self._running = False
