@@ -1,9 +1,9 @@
 """The forecast bench (issue 13): plan-aware and learnt-load endurance, bounds, landing SOC,
 point of no return -- against the simulator's truth (no ROS).
 
-Two estimators are added to every scenario, both on the adaptive filter
-(``battery_ekf_adaptive.AdaptiveBatteryEKF``, bench.yaml settings) fed the same measured
-samples as the others, and both through :class:`~uav_prop_model.forecast.processor.
+Three estimators are added to every scenario, fed the same measured samples as the others,
+on the adaptive filter (``battery_ekf_adaptive.AdaptiveBatteryEKF``, the node's
+``adapt_parameters: true``) unless said, all through :class:`~uav_prop_model.forecast.processor.
 ForecastProcessor` exactly as the estimator node calls it:
 
 * ``uav_prop_plan``: the mission's plan (``forecast.plan.plan_from_mission``), progress as the
@@ -11,6 +11,9 @@ ForecastProcessor` exactly as the estimator node calls it:
   (position from the mission's tracks, the mission's wind), the learnt measured-minus-model
   power bias (the model power = the nominal powertrain's for the flight condition, the
   measured = V x I of the noisy samples);
+* ``uav_prop_plan_fixed``: the same on the fixed-parameter ``BatteryEKF`` (the node's
+  ``adapt_parameters: false``; capacity 3 % and resistance 10 % relative 1-sigma as priors):
+  what the forecast does when the battery estimate is (nearly) right;
 * ``uav_prop_learnt_load``: no plan; the learnt load (``forecast.load_forecast``). Every
   candidate load forecast is scored too (``load_candidates``: endurance median error of a
   constant-power discharge at each), which is how ``no_plan_forecast`` was chosen.
@@ -36,6 +39,7 @@ import time
 import numpy as np
 
 from ..battery import BatteryCircuit, PowerLimitError
+from ..battery_ekf import BatteryEKF
 from ..battery_ekf_adaptive import AdaptiveBatteryEKF
 from ..endurance import endurance_quasi_steady
 from ..forecast import uncertainty as unc
@@ -47,12 +51,20 @@ from ..forecast.wind import bearing_rad, ground_speed_mps
 from ..mission import Mission
 from .scenarios import DT_S, RESERVE_SOC, make_truth, simulate_truth
 
-PLAN_EST, LEARNT_EST = "uav_prop_plan", "uav_prop_learnt_load"
-FORECAST_NAMES = (PLAN_EST, LEARNT_EST)
+PLAN_EST, PLAN_FIXED_EST, LEARNT_EST = ("uav_prop_plan", "uav_prop_plan_fixed",
+                                        "uav_prop_learnt_load")
+FORECAST_NAMES = (PLAN_EST, PLAN_FIXED_EST, LEARNT_EST)
 NAN = math.nan
 
 
-def _battery_estimate(f: AdaptiveBatteryEKF) -> BatteryEstimate:
+def _battery_estimate(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
+                      resistance_rel_std: float = 0.1) -> BatteryEstimate:
+    """The pack as the filter estimates it: the adaptive filter's aged circuit with its
+    capacity/resistance sigmas, or the fixed filter's nominal circuit with the node's
+    configured relative sigmas (capacity_rel_std)."""
+    if not isinstance(f, AdaptiveBatteryEKF):
+        return BatteryEstimate(circuit, tuple(float(v) for v in f.x), f.soc, f.soc_sigma,
+                               capacity_rel_std, resistance_rel_std)
     c, x, sig_q = f.endurance_model()
     kc, kr = f.capacity_scale, f.resistance_scale
     P = f.P
@@ -101,100 +113,118 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
     seg_of = [mission.segment_index(k * DT_S) for k in range(n_plan)]
     t_end = mission.duration_s
     circuit = BatteryCircuit(params)
-    f = AdaptiveBatteryEKF(circuit, ekf_cfg, adaptive_cfg, soc0=scn.assumed_soc0)
-    fp_plan = ForecastProcessor(powertrain, settings)
-    fp_free = ForecastProcessor(powertrain, settings)
-    fp_free.load = fp_plan.load            # one learner, as in the node
+    filters = {"adaptive": AdaptiveBatteryEKF(circuit, ekf_cfg, adaptive_cfg,
+                                              soc0=scn.assumed_soc0),
+               "fixed": BatteryEKF(circuit, ekf_cfg, soc0=scn.assumed_soc0)}
+    # (estimator, filter, processor, with the plan); one load learner, as in the node
+    runs = [(PLAN_EST, "adaptive", ForecastProcessor(powertrain, settings), True),
+            (PLAN_FIXED_EST, "fixed", ForecastProcessor(powertrain, settings), True),
+            (LEARNT_EST, "adaptive", ForecastProcessor(powertrain, settings), False)]
+    learner = runs[0][2].load
+    for _, _, fp, _ in runs:
+        fp.load = learner
     land_true = _true_landing_soc(scn, params, profile, t_end) if t_res > 300.0 else NAN
-    t_star = _true_pnr(scn, params, profile, mission, powertrain) if has_pos else NAN
+    t_star = _true_pnr(scn, params, profile, mission, powertrain, t_res) if has_pos else NAN
     eval_set = set(eval_k)
-    rec = {name: {"pred": [], "lo": [], "hi": [], "sig": [], "true": [], "t": []}
-           for name in FORECAST_NAMES}
-    land, pnr = [], []
+    rec = {name: {"pred": [], "lo": [], "hi": [], "sig": [], "true": [], "t": [], "land": [],
+                  "pnr": [], "ms": []} for name, _, _, _ in runs}
     cand = {name: [] for name in (*LOAD_FORECASTS, "present_power")}
-    ms = []
     last_leg = -1
-    soc_est = np.empty(n)
+    soc_est = {k: np.empty(n) for k in filters}
     for k in range(n):
-        f.step(im[k], vm[k], DT_S)
-        soc_est[k] = f.soc
+        for name, f in filters.items():
+            f.step(im[k], vm[k], DT_S)
+            soc_est[name][k] = f.soc
         t = k * DT_S
         kk = min(k, n_plan - 1)
-        fp_plan.on_power(t, vm[k] * im[k], p_model[kk], climb[kk] if k < n_plan else 0.0)
+        learner.update(t, vm[k] * im[k], p_model[kk], climb[kk] if k < n_plan else 0.0)
         seg = seg_of[kk]
         if seg != last_leg:        # the mission player republishes at every leg change
-            fp_plan.set_flight(v_air[kk], alt[kk])
             el = t - mission.segments[seg].start_time_s
-            fp_plan.set_plan(plan, seg, el, t)
+            for _, _, fp, with_plan in runs:
+                if has_pos:
+                    pn, pe = mission.position_m(t)
+                    fp.set_navigation(t, pn, pe, alt[kk], mission.wind_north_mps,
+                                      mission.wind_east_mps)
+                if with_plan:
+                    fp.set_flight(v_air[kk], alt[kk])
+                    fp.set_plan(plan, seg, el, t)
             last_leg = seg
         if k not in eval_set:
             continue
-        for fp in (fp_plan, fp_free):
+        true_rem = t_res - t
+        bats = {name: _battery_estimate(f, circuit) for name, f in filters.items()}
+        for name, fk, fp, _ in runs:
             fp.set_flight(v_air[kk], alt[kk])
             if has_pos:
                 pn, pe = mission.position_m(t)
                 fp.set_navigation(t, pn, pe, alt[kk], mission.wind_north_mps,
                                   mission.wind_east_mps)
-        bat = _battery_estimate(f)
-        true_rem = t_res - t
-        t0 = time.perf_counter()
-        out = fp_plan.forecast(t, bat, RESERVE_SOC, p_model[kk])
-        ms.append((time.perf_counter() - t0) * 1e3)
-        out_free = fp_free.forecast(t, bat, RESERVE_SOC, p_model[kk])
-        for name, o in ((PLAN_EST, out), (LEARNT_EST, out_free)):
+            t0 = time.perf_counter()
+            o = fp.forecast(t, bats[fk], RESERVE_SOC, p_model[kk])
             r = rec[name]
+            r["ms"].append((time.perf_counter() - t0) * 1e3)
             r["pred"].append(o.time_to_reserve_s)
             r["lo"].append(o.time_to_reserve_lower_s)
             r["hi"].append(o.time_to_reserve_upper_s)
             r["sig"].append(o.time_to_reserve_sigma_s)
             r["true"].append(true_rem)
             r["t"].append(t)
-        if t < t_end and math.isfinite(land_true):
-            land.append((t, out.landing_soc, out.landing_soc_lower, out.landing_soc_upper))
-        if has_pos and math.isfinite(t_star) and t_star - t >= 60.0:
-            pnr.append((t, out.point_of_no_return_s, out.point_of_no_return_lower_s,
-                        out.point_of_no_return_upper_s))
-        c, x = bat.circuit, bat.state
+            if t < t_end and math.isfinite(land_true):
+                r["land"].append((t, o.landing_soc, o.landing_soc_lower, o.landing_soc_upper))
+            if has_pos and math.isfinite(t_star) and t_star - t >= 60.0:
+                r["pnr"].append((t, o.point_of_no_return_s, o.point_of_no_return_lower_s,
+                                 o.point_of_no_return_upper_s))
+        c, x = bats["adaptive"].circuit, bats["adaptive"].state
         for name in cand:
-            p = fp_plan.load.forecast(name) if name != "present_power" else p_model[kk]
+            p = learner.forecast(name) if name != "present_power" else p_model[kk]
             if name in ("level", "present_power"):
-                p += fp_plan.load.bias_w
+                p += learner.bias_w
             e = endurance_quasi_steady(c, [x], p, RESERVE_SOC)[0].endurance_s \
                 if p > 0.0 else NAN
             cand[name].append(abs(e - true_rem) / true_rem)
     m = np.arange(n) * DT_S >= bs.soc_rmse_start_s
-    soc_rmse = float(np.sqrt(np.mean((soc_est[m] - soc_true[:n][m]) ** 2))) if m.any() else NAN
     out_all = {}
-    for name, r in rec.items():
-        out_all[name] = _metrics(r, soc_rmse, ms if name == PLAN_EST else [])
-    pm = out_all[PLAN_EST]
-    if land:
-        errs = [abs(s - land_true) for _, s, _, _ in land if math.isfinite(s)]
-        cov = [lo <= land_true <= hi for _, _, lo, hi in land if math.isfinite(lo)]
-        pm["landing_soc_err"] = max(errs) if errs else NAN
-        pm["landing_soc_err_median"] = float(np.median(errs)) if errs else NAN
-        pm["landing_soc_coverage"] = float(np.mean(cov)) if cov else NAN
-        pm["landing_soc_true"] = land_true
-    else:
-        pm["landing_soc_err"] = pm["landing_soc_err_median"] = NAN
-        pm["landing_soc_coverage"] = NAN
-        pm["landing_soc_true"] = land_true
-    if pnr:
-        rel = [abs(t + p - t_star) / (t_star - t) for t, p, _, _ in pnr if math.isfinite(p)]
-        cov = [t + lo <= t_star <= t + hi for t, _, lo, hi in pnr if math.isfinite(lo)]
-        pm["pnr_err_median"], pm["pnr_err_p90"] = _stats(rel)
-        pm["pnr_coverage"] = float(np.mean(cov)) if cov else NAN
-        pm["pnr_true_s"] = t_star
+    for name, fk, _, with_plan in runs:
+        r = rec[name]
+        rmse = float(np.sqrt(np.mean((soc_est[fk][m] - soc_true[:n][m]) ** 2))) if m.any() \
+            else NAN
+        res = out_all[name] = _metrics(r, rmse)
+        if math.isfinite(scn.payload_step_t_s):   # once the payload has had a minute to show
+            after = [i for i, t in enumerate(r["t"]) if t >= scn.payload_step_t_s + 60.0]
+            sub = {key: [r[key][i] for i in after] for key in ("pred", "lo", "hi", "sig",
+                                                                "true", "t")}
+            part = _metrics(sub, rmse)
+            for key in ("endurance_err_median", "endurance_err_p90", "bound_coverage"):
+                res[key + "_after_payload"] = part[key]
+        if with_plan:
+            _plan_metrics(res, r, land_true, t_star)
     out_all[LEARNT_EST]["load_candidates"] = {
         k: float(np.median(v)) if v else NAN for k, v in cand.items()}
     out_all[LEARNT_EST]["load_forecast"] = settings.no_plan_forecast
     if keep_traces:
-        out_all["traces"] = {"rec": rec, "land": land, "pnr": pnr, "t_star": t_star,
-                             "land_true": land_true}
+        out_all["traces"] = {"rec": rec, "t_star": t_star, "land_true": land_true}
     return out_all
 
 
-def _metrics(r: dict, soc_rmse: float, ms: list[float]) -> dict:
+def _plan_metrics(res: dict, r: dict, land_true: float, t_star: float) -> None:
+    land, pnr = r["land"], r["pnr"]
+    res["landing_soc_true"] = land_true
+    errs = [abs(s - land_true) for t, s, _, _ in land if math.isfinite(s) and t >= 300.0]
+    cov = [lo <= land_true <= hi for t, _, lo, hi in land if math.isfinite(lo) and t >= 300.0]
+    res["landing_soc_err"] = max(errs) if errs else NAN
+    res["landing_soc_err_median"] = float(np.median(errs)) if errs else NAN
+    res["landing_soc_coverage"] = float(np.mean(cov)) if cov else NAN
+    if pnr:
+        rel = [abs(t + p - t_star) / (t_star - t) for t, p, _, _ in pnr if math.isfinite(p)]
+        cov = [t + lo <= t_star <= t + hi for t, _, lo, hi in pnr if math.isfinite(lo)]
+        res["pnr_err_median"], res["pnr_err_p90"] = _stats(rel)
+        res["pnr_coverage"] = float(np.mean(cov)) if cov else NAN
+        res["pnr_true_s"] = t_star
+
+
+def _metrics(r: dict, soc_rmse: float) -> dict:
+    ms = r.get("ms", [])
     pred, true = np.array(r["pred"], float), np.array(r["true"], float)
     ok = np.isfinite(pred) & (true > 0)
     rel = (np.abs(np.nan_to_num(pred, nan=0.0) - true) / true).tolist() if len(true) else []
@@ -245,7 +275,7 @@ def _truth_along(scn, params, profile, snap_every_s: float = 30.0):
     return snaps
 
 
-def _true_pnr(scn, params, profile, mission, powertrain) -> float:
+def _true_pnr(scn, params, profile, mission, powertrain, t_reserve_s: float) -> float:
     """The latest turn time from which the truth pack, flying home at the best-range airspeed
     with the mission's wind (level, at the altitude of the turn), arrives at the reserve."""
     snaps = _truth_along(scn, params, profile)
@@ -287,7 +317,7 @@ def _true_pnr(scn, params, profile, mission, powertrain) -> float:
             tr.step(tr.current_for_power(p), t_ret / n)
         return tr.soc() - RESERVE_SOC
 
-    lo, hi = 0.0, snaps[-1][0]
+    lo, hi = 0.0, t_reserve_s
     if margin(lo) <= 0.0:
         return 0.0
     if margin(hi) > 0.0:

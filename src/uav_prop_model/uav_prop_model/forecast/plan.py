@@ -141,6 +141,10 @@ def resolve(plan: Plan, active_leg: int, elapsed_s: float, altitude_m: float,
     out: list[TimedLeg] = []
     h = float(altitude_m)
     pos = position_m
+    if not _finite(*pos) and active_leg > 0:     # unknown position: from the last waypoint
+        prev = plan.legs[active_leg - 1]
+        if _finite(prev.north_m, prev.east_m):
+            pos = (prev.north_m, prev.east_m)
     elapsed = max(float(elapsed_s), 0.0) if math.isfinite(elapsed_s) else 0.0
     for i in range(active_leg, len(plan.legs)):
         leg = plan.legs[i]

@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..battery import BatteryCircuit
+from ..endurance import endurance_quasi_steady
 from . import uncertainty as unc
 from .best_speeds import BestSpeeds, best_speeds
 from .load_forecast import LOAD_FORECASTS, LoadLearner
@@ -47,6 +48,7 @@ class ForecastSettings:
     min_load_rel_sigma: float = 0.02
     wind_std_mps: float = 1.0          # when the navigation gives none
     horizon_s: float = 6 * 3600.0
+    best_speeds_period_s: float = 10.0
     defaults: PlanDefaults = field(default_factory=PlanDefaults)
 
     def __post_init__(self):
@@ -117,6 +119,24 @@ class _ConstantPower:
         return self.p
 
 
+def _constant_power_result(c: BatteryCircuit, state, power_w: float, reserve_soc: float,
+                           horizon_s: float) -> PlanForecastResult:
+    """Constant-power discharge (``endurance.endurance_quasi_steady``) as a one-sample
+    trajectory with the limit figures the bounds need."""
+    res = endurance_quasi_steady(c, [tuple(state)], power_w, reserve_soc,
+                                 horizon_s=horizon_s)[0]
+    r = PlanForecastResult()
+    i0 = c.current_for_power(state, power_w)
+    r.t_s, r.states, r.charge_c = [0.0], [tuple(state)], [0.0]
+    r.soc, r.current_a = [c.soc(state)], [i0]
+    r.voltage_v = [c.terminal_voltage_v(state, i0)]
+    r.altitude_m, r.north_m, r.east_m, r.leg = [NAN], [NAN], [NAN], [-1]
+    r.time_to_reserve_s, r.limit, r.mean_power_w = res.endurance_s, res.limit, power_w
+    r.limit_current_a = power_w / res.final_voltage_v if res.final_voltage_v > 0.0 else NAN
+    r.limit_charge_c = state[0] - float(c.initial_state(res.final_soc)[0])
+    return r
+
+
 class ForecastProcessor:
     def __init__(self, powertrain, settings: ForecastSettings | None = None):
         self.s = settings or ForecastSettings()
@@ -129,6 +149,7 @@ class ForecastProcessor:
         self.nav = None            # (t, north, east, altitude, wind_n, wind_e, wind_std, item)
         self.altitude_m = NAN
         self.airspeed_mps = NAN
+        self._best = None          # (t, key, BestSpeeds): recomputed every best_speeds_period_s
 
     # ---- inputs --------------------------------------------------------------------------------
     def set_plan(self, plan: Plan | None, active_leg: int, elapsed_s: float, t_s: float) -> str:
@@ -236,10 +257,13 @@ class ForecastProcessor:
             if not math.isfinite(p):
                 raise ValueError("no battery power known")
             pm = _ConstantPower(p)
-            legs = [TimedLeg(-1, 0.0, self.airspeed_mps if math.isfinite(self.airspeed_mps)
-                             else s.defaults.cruise_airspeed_mps, 0.0, h, 0.0)]
-            traj = integrate_plan(legs, c, bat.state, pm, reserve_soc, dt_s=max(s.dt_s, 10.0),
-                                  horizon_s=s.horizon_s)
+            if all(map(math.isfinite, pos)):     # a trajectory for the point of no return
+                legs = [TimedLeg(-1, 0.0, self.airspeed_mps if math.isfinite(
+                    self.airspeed_mps) else s.defaults.cruise_airspeed_mps, 0.0, h, 0.0)]
+                traj = integrate_plan(legs, c, bat.state, pm, reserve_soc,
+                                      dt_s=max(s.dt_s, 10.0), horizon_s=s.horizon_s)
+            else:                                # the node's fast constant-power path
+                traj = _constant_power_result(c, bat.state, p, reserve_soc, s.horizon_s)
             load_rel = self.load.relative_sigma(name) if out.forecast == "learnt_load" \
                 else 0.5
         out.trajectory = traj
@@ -265,21 +289,28 @@ class ForecastProcessor:
                 traj.landing_soc, sig_l, s.coverage)
             out.reserve_reached, out.cutoff_reached = traj.reserve_reached, traj.cutoff_reached
             out.limit_leg = traj.limit_leg
-        self._way_home(out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias
+        self._way_home(t_s, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias
                        if out.forecast == "plan" else 0.0)
         out.valid = math.isfinite(out.time_to_reserve_s)
         out.status_text = "; ".join(notes) if notes else "ok"
 
-    def _way_home(self, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias) -> None:
+    def _way_home(self, t_s, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias) -> None:
         pt = self.powertrain
         if pt is None:
             return
         nominal_state = pt.battery.initial_state(min(max(bat.soc, 0.0), 1.0))
         track_home = bearing_rad(-pos[0], -pos[1]) if all(map(math.isfinite, pos)) and \
             math.hypot(*pos) > 1.0 else NAN
-        bs: BestSpeeds = best_speeds(pt, h, nominal_state, bat.circuit, bat.state, reserve_soc,
-                                     track_home, wind, self.load.bias_w if
-                                     math.isfinite(self.load.bias_w) else 0.0)
+        key = (round(h / 20.0), round(bat.soc, 2), None if not math.isfinite(track_home)
+               else round(track_home, 1), wind)
+        cached = self._best
+        if cached is not None and cached[1] == key and t_s - cached[0] < self.s.best_speeds_period_s:
+            bs = cached[2]
+        else:
+            bs = best_speeds(pt, h, nominal_state, bat.circuit, bat.state, reserve_soc,
+                             track_home, wind, self.load.bias_w if
+                             math.isfinite(self.load.bias_w) else 0.0)
+            self._best = (t_s, key, bs)
         out.best_endurance_airspeed_mps = bs.best_endurance_airspeed_mps
         out.best_endurance_s = bs.best_endurance_s
         out.best_range_airspeed_mps = bs.best_range_airspeed_mps
