@@ -92,6 +92,7 @@ def fig_endurance(d: ReportData, out: Path) -> str:
     fig, ax = plt.subplots(figsize=(10, 4.5))
     lo, hi = _finite(e["endurance_lower_s"]) / 60, _finite(e["endurance_upper_s"]) / 60
     ax.fill_between(t, lo, hi, color="C0", alpha=0.25, label="lower / upper bound")
+    ax.plot(t, lo, "C0:", lw=0.7)      # visible alone where the upper bound is unbounded
     ax.plot(t, _finite(end) / 60, "C0-", lw=1, label="predicted endurance")
     t_res, how = reserve_time(d)
     ref = []
