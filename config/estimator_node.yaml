@@ -78,6 +78,28 @@ estimator_node:
     voltage_calibration_std_v: 0.02
     # header stamps differing from the node clock by more than this are reported (time diagnostic) [s]; allowed [0, 1e+09] s
     stamp_clock_tolerance_s: 1.0
+    # PlanForecast period (sim time); the endurance message uses the latest forecast in between [s]; allowed [0.05, 3600] s
+    forecast_period_s: 1.0
+    # integration step of the forecast along the plan [s]; allowed [0.5, 60] s
+    forecast_dt_s: 5.0
+    # nominal coverage of the forecast bounds (central interval) [-]; allowed [0.5, 0.999]
+    forecast_coverage: 0.9
+    # load forecast without a plan (chosen on the bench, docs/bench.md): mean level-flight power since take-off + measured-minus-model bias (level), mean since take-off, or the last window_s; allowed one of 'since_takeoff', 'window', 'level'
+    no_plan_forecast: "level"
+    # flight time before the learnt load replaces the present power [s]; allowed [0, 3600] s
+    load_learn_s: 120.0
+    # time constant of the measured-minus-model power bias (an unmodelled payload shows within ~3x this) [s]; allowed [0.1, 600] s
+    load_bias_tau_s: 20.0
+    # airspeed of a plan leg that gives none [m/s]; allowed [1, 150] m/s
+    cruise_airspeed_mps: 14.0
+    # home when the navigation gives none [deg]; allowed [-90, 90] deg or NaN
+    home_latitude_deg: .nan
+    # home when the navigation gives none [deg]; allowed [-180, 180] deg or NaN
+    home_longitude_deg: .nan
+    # 1-sigma of each wind component when the navigation gives none (way-home bounds) [m/s]; allowed [0, 50] m/s
+    wind_std_mps: 1.0
+    # 1-sigma relative pack resistance uncertainty of the fixed filter (forecast bounds) [-]; allowed [0, 2]
+    resistance_rel_std: 0.1
     # SOC random-walk density [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
     process_noise_soc_per_sqrt_s: 2.0e-05
     # Rcp||Ccp voltage random-walk density [V/sqrt(s)]; allowed [0, 1] V/sqrt(s)
@@ -135,7 +157,7 @@ estimator_node:
     # upper clip of k_r [-]; allowed [1, 20]
     resistance_scale_max: 20.0
     # 1-sigma per cell of the voltage bias b_v (sensor calibration offset and OCV-curve error of the pack) [V]; allowed [0, 0.5] V
-    initial_voltage_bias_sigma_per_cell_v: 0.02
+    initial_voltage_bias_sigma_per_cell_v: 0.01
     # random-walk density of the voltage bias b_v [V/sqrt(s)]; allowed [0, 0.1] V/sqrt(s)
     process_noise_voltage_bias_v_per_sqrt_s: 0.0001
     # window of the voltage-noise estimate from the innovations; 0 = the fixed measurement_noise_v [s]; allowed [0, 3600] s

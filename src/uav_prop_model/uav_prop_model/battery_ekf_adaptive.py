@@ -120,7 +120,7 @@ ADAPTIVE_SPECS: dict[str, ParamSpec] = {
     "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=20.0),
     "initial_voltage_bias_sigma_per_cell_v": ParamSpec(
         "V", 0.0, 0.5, "1-sigma per cell of the voltage bias b_v (sensor calibration offset and "
-        "OCV-curve error of the pack)", default=0.02),
+        "OCV-curve error of the pack)", default=0.01),
     "process_noise_voltage_bias_v_per_sqrt_s": ParamSpec(
         "V/sqrt(s)", 0.0, 0.1, "random-walk density of the voltage bias b_v", default=1.0e-4),
     "measurement_noise_window_s": ParamSpec(
@@ -146,7 +146,7 @@ class AdaptiveConfig:
     capacity_scale_max: float = 1.5
     resistance_scale_min: float = 0.3
     resistance_scale_max: float = 20.0
-    initial_voltage_bias_sigma_per_cell_v: float = 0.02
+    initial_voltage_bias_sigma_per_cell_v: float = 0.01
     process_noise_voltage_bias_v_per_sqrt_s: float = 1.0e-4
     measurement_noise_window_s: float = 60.0
     measurement_noise_max_v: float = 0.3
