@@ -362,6 +362,10 @@ def parse_args(argv):
                     help="DDS domain of the run (default: $ROS_DOMAIN_ID if set, else a private "
                          "one from the process id, 120..219, so other graphs on this machine "
                          "cannot cross-talk)")
+    ap.add_argument("--bag", default=None, metavar="DIR",
+                    help="record the run's topics (inputs, outputs, truth, /diagnostics) into "
+                         "this rosbag2/MCAP bag, for `uav_prop report` (default OUT/bag; "
+                         "'none': do not record)")
     param_overrides.add_argument(ap)
     return ap.parse_args(argv)
 
@@ -390,14 +394,26 @@ def run(args) -> dict:
     if dom is None:
         env = os.environ.get("ROS_DOMAIN_ID", "")
         dom = int(env) if env.isdigit() else 120 + os.getpid() % 100
-    print(f"demo: DDS domain {dom} (watch with ROS_DOMAIN_ID={dom})", flush=True)
+    print(f"demo: DDS domain {dom} (watch live: uav_prop dash --domain-id {dom}, or "
+          f"ROS_DOMAIN_ID={dom})", flush=True)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=dom)
-    graph = None
+    graph = bag = None
+    bag_dir = None if args.bag == "none" else Path(args.bag or out / "bag")
     try:
         rec = Recorder(context=ctx)
-        graph = Graph(ctx, overrides=overrides, executor=args.executor, extra_nodes=[rec])
+        extra = [rec]
+        if bag_dir is not None:   # a recorder node, as `uav_prop record` in another process
+            from rclpy.parameter import Parameter
+            extra.append(rclpy.create_node("demo_bag_record", context=ctx, parameter_overrides=[
+                Parameter("use_sim_time", value=True)]))
+        graph = Graph(ctx, overrides=overrides, executor=args.executor, extra_nodes=extra)
         graph.wait_for_discovery(15.0)
+        if bag_dir is not None:
+            from .bag_record import DEFAULT_TOPICS, BagRecorder
+            diag = {"/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
+            bag = BagRecorder(extra[1], bag_dir, list(DEFAULT_TOPICS) + list(diag), types=diag,
+                              overwrite=True)
         gc.collect()
         gc.freeze()   # start-up objects (model tables, nodes) out of every later GC scan
         t0 = time.monotonic()
@@ -416,6 +432,9 @@ def run(args) -> dict:
             graph.spin_until(lambda: False, timeout_s=0.2)
         wall = time.monotonic() - t0
         progress(final=True)
+        if bag is not None:
+            bag.close()
+            print(f"bag: {bag_dir} ({bag.count} messages; `uav_prop report {bag_dir}`)")
         sim_s = player.proc.end_s - player.proc.p["start_time_s"]
         summary = metrics(rec, graph, sim_s, wall)
         summary["mission"] = args.mission
@@ -431,6 +450,8 @@ def run(args) -> dict:
               f"summary.json)")
         return summary
     finally:
+        if bag is not None and not bag.writer.closed:
+            bag.abort()
         if graph is not None:
             graph.shutdown()
         rclpy.shutdown(context=ctx)

@@ -12,6 +12,7 @@ samples rejected by the gate, PropulsionState turning invalid or saturated.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,6 +63,7 @@ COLUMNS = {
                "pnr_upper_s": lambda m: m.point_of_no_return_upper_s,
                "landing_soc": lambda m: m.landing_soc, "valid": lambda m: float(m.valid)},
 }
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*(e[-+]?\d+)?|inf|nan)", re.I)
 # the 20 Hz topics: every n-th message is enough for a plot
 DECIMATE = {PROPULSION: 5}
 
@@ -108,7 +110,8 @@ class _EventTracker:
         self.prop_state: tuple | None = None
 
     def endurance(self, t: float, m) -> None:
-        key = (int(m.status), bool(m.valid), m.status_text.split(":")[0])
+        # the text without its numbers: "converging (SOC sigma 0.063)" is one state, not 20
+        key = (int(m.status), bool(m.valid), _NUMBER.sub("#", m.status_text))
         if key != self._status:
             self._status = key
             self.events.append(Event(t, "estimate", STATUS.get(key[0], str(key[0])),
