@@ -57,6 +57,12 @@ class Rec(Node):
         self.got.setdefault(topic, []).append(m)
         self.arrival.setdefault(topic, []).append(time.monotonic())
 
+    def link_states(self, since: int) -> set:
+        """Link states in the diagnostics received after the first ``since`` arrays."""
+        return {kv.value for arr in self.got.get("/diagnostics", [])[since:]
+                for st in arr.status if st.name.endswith("mavlink link")
+                for kv in st.values if kv.key == "state"}
+
     def diag_values(self, name_part: str) -> dict:
         for arr in reversed(self.got.get("/diagnostics", [])):
             for st in arr.status:
@@ -102,9 +108,10 @@ def live(request):
         spin(ex, 4.0)
         before_drop = {k: len(v) for k, v in rec.got.items()}
         ap.inject_garbage()
-        ap.drop(2.5)
-        spin(ex, 2.4)
-        during = rec.diag_values("mavlink link")
+        n_diag = len(rec.got.get("/diagnostics", []))
+        ap.drop(3.0)
+        spin(ex, 3.0)
+        during = rec.link_states(n_diag)
         spin(ex, 3.5)
         yield {"flavour": flavour, "rec": rec, "ap": ap, "bridge": bridge,
                "before_drop": before_drop, "during_drop": during}
@@ -149,7 +156,7 @@ def test_mission_plan_through_the_handshake(live):
 
 def test_link_drop_detected_and_recovered(live):
     rec = live["rec"]
-    assert live["during_drop"].get("state") == "lost"
+    assert "lost" in live["during_drop"]
     link = rec.diag_values("mavlink link")
     assert link["state"] == "connected" and int(link["reconnects"]) >= 1
     assert int(link["bad_packets"]) >= 1                     # the garbage, counted

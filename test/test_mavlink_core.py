@@ -249,3 +249,29 @@ def test_ground_distance():
     lat, lon, _ = HOME
     assert ground_distance_m(lat, lon, lat + 1.0, lon) == pytest.approx(111_195, rel=1e-4)
     assert math.isnan(ground_distance_m(math.nan, lon, lat, lon))
+
+
+def test_altitude_message_preferred_while_fresh():
+    core = BridgeCore(BridgeConfig(), own_system=1, own_component=191)
+    core.on_message(wire(AP.heartbeat_encode(1, 12, 0, 0, 4)), 0.0)
+    core.on_message(wire(AP.altitude_encode(0, 0.0, 612.5, 0.0, 0.0, 0.0, 0.0)), 0.0)
+    out = core.on_message(wire(AP.vfr_hud_encode(15, 15, 0, 50, 600.0, 1.0)), 0.5)
+    assert out[0].altitude_m == pytest.approx(612.5)
+    out = core.on_message(wire(AP.vfr_hud_encode(15, 15, 0, 50, 600.0, 1.0)), 5.0)
+    assert out[0].altitude_m == pytest.approx(600.0)            # ALTITUDE went silent
+
+
+def test_autopilot_core_imports_without_ros():
+    import subprocess
+    import sys
+    from pathlib import Path
+    src = Path(__file__).resolve().parents[1] / "src" / "uav_prop_model"
+    code = ("import sys; sys.path.insert(0, %r)\n"
+            "import uav_prop_model.autopilot.bridge_core, uav_prop_model.autopilot.link\n"
+            "import uav_prop_model.autopilot.gcs_report\n"
+            "print(sorted(k for k in sys.modules if k.split('.')[0] in "
+            "('rclpy', 'uav_prop_msgs', 'sensor_msgs')))" % str(src))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

@@ -14,6 +14,10 @@ message rates are requested again). The autopilot is the first system whose hear
 autopilot's (or ``target_system`` if not 0); other systems' messages are ignored and
 counted. ``BAD_DATA`` (CRC/framing errors) and unknown message ids are counted and ignored.
 
+Flight condition: VFR_HUD (indicated airspeed -> true with the SCALED_PRESSURE density,
+groundspeed, climb) with the altitude of ALTITUDE.altitude_amsl while it is fresh, else
+VFR_HUD.alt (AMSL on PX4 and ArduPilot).
+
 Battery selection (``battery_source``): ``battery_status`` = BATTERY_STATUS with id
 ``battery_id`` only; ``sys_status`` = SYS_STATUS only; ``auto`` = that BATTERY_STATUS, and
 SYS_STATUS while no such BATTERY_STATUS came for ``battery_timeout_s``.
@@ -117,6 +121,7 @@ class BridgeCore:
         self.landed_state = 0
         self.mission_current = -1
         self._air: tuple[float, float] = (NAN, -math.inf)     # density, time
+        self._amsl: tuple[float, float] = (NAN, -math.inf)    # ALTITUDE.altitude_amsl, time
         self._batt_status_t = -math.inf
         self.mission: MissionDownload | None = None
         self.cruise: CruiseSpeedFetch | None = None
@@ -146,19 +151,17 @@ class BridgeCore:
         handler = _HANDLERS.get(kind)
         return handler(self, m, now_s) if handler is not None else []
 
-    def tick(self, now_s: float) -> list:
-        """Timeouts: link loss, mission and parameter resends. Returns outputs (none today,
-        kept symmetrical with on_message)."""
+    def tick(self, now_s: float) -> None:
+        """Timeouts: link loss, mission and parameter resends (into the outbox)."""
         if self.link_state == "connected" and \
                 now_s - self.last_heartbeat_s > self.cfg.link_timeout_s:
             self.link_state = "lost"
         if self.link_state != "connected":
-            return []
+            return
         if self.mission is not None:
             self.outbox += self.mission.tick(now_s)
         if self.cruise is not None:
             self.outbox += self.cruise.tick(now_s)
-        return []
 
     def drain(self) -> list[Request]:
         out, self.outbox = self.outbox, []
@@ -217,9 +220,18 @@ class BridgeCore:
         rho, t_rho = self._air
         if now_s - t_rho > self.cfg.density_timeout_s:
             rho = NAN
+        alt, t_alt = self._amsl
+        if now_s - t_alt > self.cfg.density_timeout_s:
+            alt = h.altitude_m
         tas = h.airspeed_mps if self.cfg.airspeed_is_true else \
-            D.true_airspeed_mps(h.airspeed_mps, rho, h.altitude_m)
-        return [FlightOut(now_s, tas, h.climb_rate_mps, h.altitude_m, rho, h.ground_speed_mps)]
+            D.true_airspeed_mps(h.airspeed_mps, rho, alt)
+        return [FlightOut(now_s, tas, h.climb_rate_mps, alt, rho, h.ground_speed_mps)]
+
+    def _on_altitude(self, m, now_s: float) -> list:
+        a = D.altitude(m).altitude_m
+        if math.isfinite(a):
+            self._amsl = (a, now_s)
+        return []
 
     def _on_global_position(self, m, now_s: float) -> list:
         return [NavOut(now_s, D.global_position_int(m), self.home, self.wind,
@@ -364,7 +376,7 @@ _HANDLERS = {
     "VFR_HUD": BridgeCore._on_vfr_hud, "GLOBAL_POSITION_INT": BridgeCore._on_global_position,
     "HOME_POSITION": BridgeCore._on_home, "WIND_COV": BridgeCore._on_wind,
     "WIND": BridgeCore._on_wind, "SCALED_PRESSURE": BridgeCore._on_pressure,
-    "EXTENDED_SYS_STATE": BridgeCore._on_ext_state,
+    "EXTENDED_SYS_STATE": BridgeCore._on_ext_state, "ALTITUDE": BridgeCore._on_altitude,
     "MISSION_CURRENT": BridgeCore._on_mission_current,
     "MISSION_COUNT": BridgeCore._on_mission_count,
     "MISSION_ITEM_INT": BridgeCore._on_mission_item, "MISSION_ITEM": BridgeCore._on_mission_item,

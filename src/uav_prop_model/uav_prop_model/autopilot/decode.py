@@ -241,22 +241,6 @@ def param_value(m) -> ParamValue:
     return ParamValue(name.rstrip("\x00"), _f(m.param_value))
 
 
-DECODERS = {
-    "HEARTBEAT": heartbeat, "BATTERY_STATUS": battery_status, "SYS_STATUS": sys_status,
-    "VFR_HUD": vfr_hud, "GLOBAL_POSITION_INT": global_position_int,
-    "HOME_POSITION": home_position, "WIND_COV": wind_cov, "WIND": wind_ardupilot,
-    "SCALED_PRESSURE": scaled_pressure, "ALTITUDE": altitude,
-    "EXTENDED_SYS_STATE": extended_sys_state, "MISSION_CURRENT": mission_current,
-    "PARAM_VALUE": param_value,
-}
-
-
-def decode(m):
-    """The dataclass of a pymavlink message, or None for a type the bridge does not read."""
-    fn = DECODERS.get(m.get_type())
-    return fn(m) if fn is not None else None
-
-
 def true_airspeed_mps(indicated_mps: float, rho_kgpm3: float, altitude_m: float) -> float:
     """IAS/CAS (~ EAS at these speeds) -> TAS = EAS sqrt(rho0 / rho); the measured density if
     finite, else the ISA density at ``altitude_m``; NaN if neither is known."""

@@ -219,6 +219,7 @@ class MavlinkBridgeNode(Node):
         self.diag = DiagnosticsPublisher(self, self.diagnostics)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._next_hb = 0.0
+        self._io_errors_logged = 0
         self.create_timer(0.1, self._tick, clock=steady)
         try:
             self.link.open()
@@ -265,11 +266,15 @@ class MavlinkBridgeNode(Node):
     def _tick(self) -> None:
         now = self._now_s()
         with self._lock:
-            outs = self.core.tick(now)
+            self.core.tick(now)
             reqs = self.core.drain()
             ap = self.core.autopilot
-        for o in outs:
-            self._publish(o)
+        if self.link.io_errors != self._io_errors_logged:
+            self._io_errors_logged = self.link.io_errors
+            self.get_logger().warning(f"MAVLink connection {self.p['connection']!r}: "
+                                      f"{self.link.last_error}; reopening every "
+                                      f"{self.p['reopen_period_s']:g} s",
+                                      throttle_duration_sec=10.0)
         for r in reqs:
             self.link.send(r)
         if ap is not None and self.p["source_system"] == 0 and \
