@@ -30,6 +30,8 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- the MAVLink bridge and log importers (pymavlink, pyulog), and the terminal dashboard (rich) -->
   <exec_depend>python3-pymavlink-pip</exec_depend>
+  <!-- pyserial: pymavlink's serial connections (mavlink_bridge on a TELEM/SERIAL port) -->
+  <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-pyulog-pip</exec_depend>
   <exec_depend>python3-rich-pip</exec_depend>
 
