@@ -27,3 +27,11 @@ mission_player:
     wait_for_subscribers_s: 5.0
     # header.frame_id of the FlightCondition messages
     frame_id: "base_link"
+    # home (mission start) latitude for the plan's waypoints and the navigation [deg]; allowed [-90, 90] deg
+    home_latitude_deg: 47.397742
+    # home (mission start) longitude [deg]; allowed [-180, 180] deg
+    home_longitude_deg: 8.545594
+    # reserve SOC the plan must land with; NaN = the estimator's [-]; allowed [0, 0.9] or NaN
+    plan_reserve_soc: .nan
+    # NavigationState rate (missions with tracks) [Hz]; allowed [0.1, 100] Hz
+    navigation_rate_hz: 2.0

@@ -46,7 +46,7 @@ from ..forecast import uncertainty as unc
 from ..forecast.best_speeds import best_speeds
 from ..forecast.load_forecast import LOAD_FORECASTS
 from ..forecast.plan import plan_from_mission
-from ..forecast.processor import BatteryEstimate, ForecastProcessor, ForecastSettings
+from ..forecast.processor import ForecastProcessor, ForecastSettings, battery_estimate_of
 from ..forecast.wind import bearing_rad, ground_speed_mps
 from ..mission import Mission
 from .scenarios import DT_S, RESERVE_SOC, make_truth, simulate_truth
@@ -55,22 +55,6 @@ PLAN_EST, PLAN_FIXED_EST, LEARNT_EST = ("uav_prop_plan", "uav_prop_plan_fixed",
                                         "uav_prop_learnt_load")
 FORECAST_NAMES = (PLAN_EST, PLAN_FIXED_EST, LEARNT_EST)
 NAN = math.nan
-
-
-def _battery_estimate(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
-                      resistance_rel_std: float = 0.1) -> BatteryEstimate:
-    """The pack as the filter estimates it: the adaptive filter's aged circuit with its
-    capacity/resistance sigmas, or the fixed filter's nominal circuit with the node's
-    configured relative sigmas (capacity_rel_std)."""
-    if not isinstance(f, AdaptiveBatteryEKF):
-        return BatteryEstimate(circuit, tuple(float(v) for v in f.x), f.soc, f.soc_sigma,
-                               capacity_rel_std, resistance_rel_std)
-    c, x, sig_q = f.endurance_model()
-    kc, kr = f.capacity_scale, f.resistance_scale
-    P = f.P
-    return BatteryEstimate(c, x, f.soc, sig_q / c.params.c_max_c,
-                           math.sqrt(max(float(P[3, 3]), 0.0)) / kc,
-                           math.sqrt(max(float(P[4, 4]), 0.0)) / kr)
 
 
 def _stats(rel: list[float]) -> tuple[float, float]:
@@ -153,7 +137,7 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
         if k not in eval_set:
             continue
         true_rem = t_res - t
-        bats = {name: _battery_estimate(f, circuit) for name, f in filters.items()}
+        bats = {name: battery_estimate_of(f, circuit) for name, f in filters.items()}
         for name, fk, fp, _ in runs:
             fp.set_flight(v_air[kk], alt[kk])
             if has_pos:

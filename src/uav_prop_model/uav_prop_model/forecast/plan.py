@@ -141,7 +141,8 @@ def resolve(plan: Plan, active_leg: int, elapsed_s: float, altitude_m: float,
     out: list[TimedLeg] = []
     h = float(altitude_m)
     pos = position_m
-    if not _finite(*pos) and active_leg > 0:     # unknown position: from the last waypoint
+    present = _finite(*pos)          # the active leg is shortened from the present position
+    if not present and active_leg > 0:           # unknown position: from the last waypoint
         prev = plan.legs[active_leg - 1]
         if _finite(prev.north_m, prev.east_m):
             pos = (prev.north_m, prev.east_m)
@@ -149,7 +150,8 @@ def resolve(plan: Plan, active_leg: int, elapsed_s: float, altitude_m: float,
     for i in range(active_leg, len(plan.legs)):
         leg = plan.legs[i]
         first = i == active_leg
-        tl = _resolve_leg(leg, i, h, pos, wind, defaults, elapsed if first else 0.0, first)
+        tl = _resolve_leg(leg, i, h, pos, wind, defaults, elapsed if first else 0.0,
+                          first and present, first)
         out.append(tl)
         h = tl.altitude_m(tl.duration_s)
         if _finite(leg.north_m, leg.east_m):
@@ -160,7 +162,7 @@ def resolve(plan: Plan, active_leg: int, elapsed_s: float, altitude_m: float,
 
 
 def _resolve_leg(leg: Leg, i: int, h: float, pos, wind, d: PlanDefaults, elapsed: float,
-                 active: bool) -> TimedLeg:
+                 from_here: bool, active: bool) -> TimedLeg:
     va = leg.airspeed_mps if leg.airspeed_mps > 0.0 else d.cruise_airspeed_mps
     wn = leg.wind_north_mps if math.isfinite(leg.wind_north_mps) else wind[0]
     we = leg.wind_east_mps if math.isfinite(leg.wind_east_mps) else wind[1]
@@ -192,8 +194,8 @@ def _resolve_leg(leg: Leg, i: int, h: float, pos, wind, d: PlanDefaults, elapsed
                                  f"waypoint in the wind ({wn:g}, {we:g}) m/s")
     if math.isfinite(climb_s):
         dur = climb_s                          # present altitude: progress already counted
-    elif math.isfinite(dist) and (active or not math.isfinite(leg.length_m)):
-        dur = dist / gs if math.isfinite(gs) else 0.0   # from the present position
+    elif math.isfinite(dist) and (from_here or not math.isfinite(leg.length_m)):
+        dur = dist / gs if math.isfinite(gs) else 0.0   # from here to the waypoint
     elif math.isfinite(leg.length_m):
         speed = gs if math.isfinite(gs) else v_h
         dur = max(leg.length_m / speed - (elapsed if active else 0.0), 0.0)

@@ -192,6 +192,9 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
             record(tl.index, tl.altitude_m(t_in) if not held else alt, pos, c.terminal_voltage_v(
                 x, i0), i0)
             first = False
+            if x[0] <= q_res:          # already at/below the reserve
+                _limit(r, LIMIT_RESERVE, 0.0, tl.index, i0, 0.0, 0.0, held)
+                r.mean_power_w = p
         if p <= 0.0 and plan_done:
             r.limit = r.limit or "no_load"
             r.time_to_reserve_s = math.inf

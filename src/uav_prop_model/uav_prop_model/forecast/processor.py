@@ -32,7 +32,8 @@ from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
 from .way_home import point_of_no_return
 from .wind import bearing_rad
 
-__all__ = ["ForecastSettings", "BatteryEstimate", "ForecastOutput", "ForecastProcessor"]
+__all__ = ["ForecastSettings", "BatteryEstimate", "ForecastOutput", "ForecastProcessor",
+           "battery_estimate_of"]
 
 NAN = math.nan
 
@@ -67,6 +68,22 @@ class BatteryEstimate:
     soc_sigma: float
     capacity_rel_std: float = 0.03
     resistance_rel_std: float = 0.1
+
+
+def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
+                        resistance_rel_std: float = 0.1) -> BatteryEstimate:
+    """The pack as a filter estimates it: an adaptive filter (one with ``endurance_model()``)
+    gives its aged circuit, charge state and the sigmas of its capacity/resistance scales
+    (states 3 and 4 of its covariance ``P``); the fixed filter its state on ``circuit`` with
+    the configured relative sigmas."""
+    if hasattr(f, "endurance_model"):
+        c, x, sig_q = f.endurance_model()
+        P = f.P
+        return BatteryEstimate(c, tuple(x), f.soc, sig_q / c.params.c_max_c,
+                               math.sqrt(max(float(P[3, 3]), 0.0)) / f.capacity_scale,
+                               math.sqrt(max(float(P[4, 4]), 0.0)) / f.resistance_scale)
+    return BatteryEstimate(circuit, tuple(float(v) for v in f.x), f.soc, f.soc_sigma,
+                           capacity_rel_std, resistance_rel_std)
 
 
 @dataclass

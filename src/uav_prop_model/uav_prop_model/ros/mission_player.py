@@ -22,6 +22,13 @@ Pacing (``speed``):
   in callbacks, a 5 ms wall timer is only the watchdog.
 
 The player stops at the mission end (or ``end_time_s``); ``done`` becomes true.
+
+The plan: the mission as ``uav_prop_msgs/MissionPlan`` (``forecast.plan.plan_from_mission``;
+waypoints from the segments' tracks as latitude/longitude around ``home_*``), published latched
+(transient local) before the first tick and again whenever the active segment changes (with
+its index and the time already flown on it). A mission with tracks also gives
+``uav_prop_msgs/NavigationState`` (position, home, the mission's wind) at
+``navigation_rate_hz``.
 """
 from __future__ import annotations
 
@@ -30,12 +37,16 @@ import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
-from uav_prop_msgs.msg import EstimatorState, FlightCondition, PropulsionState
+from std_msgs.msg import Header
+from uav_prop_msgs.msg import (EstimatorState, FlightCondition, MissionPlan, NavigationState,
+                               PropulsionState)
 
+from ..forecast.plan import plan_from_mission
 from ..mission import Mission
 from . import conversions as cv
+from .forecast_io import latlon_from_local, plan_to_msg
 from . import topics
 from .params import Param, declare_all, run_node, validate_all
 
@@ -60,6 +71,14 @@ PARAMS: dict[str, Param] = {
     "wait_for_subscribers_s": Param(5.0, "autostart: wall time to wait for a subscriber",
                                     "s", 0.0, 600.0),
     "frame_id": Param("base_link", "header.frame_id of the FlightCondition messages"),
+    "home_latitude_deg": Param(47.397742, "home (mission start) latitude for the plan's "
+                               "waypoints and the navigation", "deg", -90.0, 90.0),
+    "home_longitude_deg": Param(8.545594, "home (mission start) longitude", "deg",
+                                -180.0, 180.0),
+    "plan_reserve_soc": Param(math.nan, "reserve SOC the plan must land with; NaN = the "
+                              "estimator's", "-", 0.0, 0.9, allow_nan=True),
+    "navigation_rate_hz": Param(2.0, "NavigationState rate (missions with tracks)", "Hz",
+                                0.1, 100.0),
 }
 
 
@@ -79,6 +98,37 @@ class MissionPlayerProcessor:
         self.ack_propulsion_s = -math.inf
         self.ack_estimator_s: float | None = None
         self.timeouts = 0
+        self.plan = plan_from_mission(self.mission, self.p["plan_reserve_soc"])
+        self.home = (self.p["home_latitude_deg"], self.p["home_longitude_deg"])
+        self.has_position = any(math.isfinite(s.track_rad) for s in self.mission.segments)
+        self._plan_seg = -1
+        self._t_nav = -math.inf
+
+    def plan_message(self, t_s: float) -> MissionPlan | None:
+        """The plan when the active segment at ``t_s`` changed (first call: always)."""
+        seg = self.mission.segment_index(min(t_s, self.mission.duration_s))
+        if seg == self._plan_seg:
+            return None
+        self._plan_seg = seg
+        el = max(0.0, t_s - self.mission.segments[seg].start_time_s)
+        return plan_to_msg(self.plan, t_s, seg, el, self.home)
+
+    def navigation_message(self, t_s: float) -> NavigationState | None:
+        """Position/home/wind every 1/navigation_rate_hz (missions with tracks only)."""
+        if not self.has_position or t_s - self._t_nav < 1.0 / self.p["navigation_rate_hz"] - 1e-9:
+            return None
+        self._t_nav = t_s
+        m = self.mission
+        n, e = m.position_m(t_s)
+        lat, lon = latlon_from_local(self.home, n, e)
+        h0 = m.segments[0].start_altitude_m
+        return NavigationState(
+            header=Header(stamp=cv.s_to_stamp(t_s), frame_id="map"), latitude_deg=lat,
+            longitude_deg=lon, altitude_m=m.sample(min(t_s, m.duration_s)).altitude_m,
+            home_latitude_deg=self.home[0], home_longitude_deg=self.home[1],
+            home_altitude_m=h0, wind_north_mps=m.wind_north_mps, wind_east_mps=m.wind_east_mps,
+            wind_std_mps=0.5, landed_state=NavigationState.LANDED_IN_AIR,
+            mission_current_item=-1)
 
     @property
     def n_ticks(self) -> int:
@@ -155,6 +205,12 @@ class MissionPlayerNode(Node):
                                                           reliability=ReliabilityPolicy.RELIABLE))
         self.pub = self.create_publisher(FlightCondition, topics.FLIGHT_CONDITION,
                                          qos_profile_sensor_data)
+        self.plan_pub = self.create_publisher(
+            MissionPlan, topics.MISSION_PLAN,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.nav_pub = self.create_publisher(NavigationState, topics.NAVIGATION,
+                                             qos_profile_sensor_data)
         self.published = 0
         self.started = False
         self._t0_wall = None
@@ -220,7 +276,14 @@ class MissionPlayerNode(Node):
         if msg is None:
             return
         self.clock_pub.publish(ClockMsg(clock=msg.header.stamp))
+        t = cv.stamp_to_s(msg.header.stamp)
+        plan = self.proc.plan_message(t)
+        if plan is not None:
+            self.plan_pub.publish(plan)
         self.pub.publish(msg)
+        nav = self.proc.navigation_message(t)
+        if nav is not None:
+            self.nav_pub.publish(nav)
         self.published += 1
 
 

@@ -1,0 +1,244 @@
+"""The estimator node's side of the forecast: messages <-> forecast.* (thin; no DDS here).
+
+* :func:`plan_from_msg` / :func:`plan_to_msg`: ``uav_prop_msgs/MissionPlan`` <->
+  :class:`~uav_prop_model.forecast.plan.Plan` (leg waypoints latitude/longitude <-> north/east
+  metres from home, local flat earth, :func:`~uav_prop_model.forecast.wind.distance_m`);
+* :func:`forecast_to_msg`: :class:`~uav_prop_model.forecast.processor.ForecastOutput` ->
+  ``uav_prop_msgs/PlanForecast``;
+* :class:`PlanForecastHook`: what ``EstimatorProcessor`` calls -- the plan and navigation
+  messages in, the power samples in, every ``forecast_period_s`` one PlanForecast out and the
+  EnduranceEstimate told which forecast it now carries.
+
+Home: the navigation's home position when it gives one, else the parameters
+``home_latitude_deg``/``home_longitude_deg`` (the mission player's). Without any home, legs
+keep no waypoint (they are then flown by length/duration, no way home).
+"""
+from __future__ import annotations
+
+import math
+
+from std_msgs.msg import Header
+from uav_prop_msgs.msg import EnduranceEstimate, MissionLeg, MissionPlan, PlanForecast
+
+from ..forecast.load_forecast import LOAD_FORECASTS
+from ..forecast.plan import Leg, Plan, PlanDefaults
+from ..forecast.processor import BatteryEstimate, ForecastProcessor, ForecastSettings
+from ..forecast.uncertainty import NOMINAL_COVERAGE, z_of
+from ..forecast.wind import EARTH_RADIUS_M, distance_m
+from . import conversions as cv
+from .params import Param
+
+NAN = math.nan
+
+FORECAST_PARAMS: dict[str, Param] = {
+    "forecast_period_s": Param(1.0, "PlanForecast period (sim time); the endurance message "
+                               "uses the latest forecast in between", "s", 0.05, 3600.0),
+    "forecast_dt_s": Param(5.0, "integration step of the forecast along the plan", "s",
+                           0.5, 60.0),
+    "forecast_coverage": Param(NOMINAL_COVERAGE, "nominal coverage of the forecast bounds "
+                               "(central interval)", "-", 0.5, 0.999),
+    "no_plan_forecast": Param("level", "load forecast without a plan (chosen on the bench, "
+                              "docs/bench.md): mean level-flight power since take-off + "
+                              "measured-minus-model bias (level), mean since take-off, or "
+                              "the last window_s", choices=LOAD_FORECASTS),
+    "load_learn_s": Param(120.0, "flight time before the learnt load replaces the present "
+                          "power", "s", 0.0, 3600.0),
+    "load_bias_tau_s": Param(20.0, "time constant of the measured-minus-model power bias "
+                             "(an unmodelled payload shows within ~3x this)", "s", 0.1, 600.0),
+    "cruise_airspeed_mps": Param(14.0, "airspeed of a plan leg that gives none", "m/s",
+                                 1.0, 150.0),
+    "home_latitude_deg": Param(NAN, "home when the navigation gives none", "deg", -90.0, 90.0,
+                               allow_nan=True),
+    "home_longitude_deg": Param(NAN, "home when the navigation gives none", "deg", -180.0,
+                                180.0, allow_nan=True),
+    "wind_std_mps": Param(1.0, "1-sigma of each wind component when the navigation gives "
+                          "none (way-home bounds)", "m/s", 0.0, 50.0),
+    "resistance_rel_std": Param(0.1, "1-sigma relative pack resistance uncertainty of the "
+                                "fixed filter (forecast bounds)", "-", 0.0, 2.0),
+}
+
+
+def local_from_latlon(home: tuple[float, float], lat: float, lon: float) -> tuple[float, float]:
+    if not all(map(math.isfinite, (*home, lat, lon))):
+        return NAN, NAN
+    return distance_m(home[0], home[1], lat, lon)
+
+
+def latlon_from_local(home: tuple[float, float], north_m: float, east_m: float
+                      ) -> tuple[float, float]:
+    if not all(map(math.isfinite, (*home, north_m, east_m))):
+        return NAN, NAN
+    lat = home[0] + math.degrees(north_m / EARTH_RADIUS_M)
+    lon = home[1] + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(
+        0.5 * (home[0] + lat)))))
+    return lat, lon
+
+
+def plan_from_msg(msg: MissionPlan, home: tuple[float, float]) -> Plan:
+    legs = []
+    for m in msg.legs:
+        n, e = local_from_latlon(home, m.latitude_deg, m.longitude_deg)
+        legs.append(Leg(int(m.kind), m.airspeed_mps, m.target_altitude_m, m.climb_rate_mps,
+                        m.length_m, m.duration_s, m.wind_north_mps, m.wind_east_mps,
+                        m.payload_power_w if math.isfinite(m.payload_power_w) else 0.0,
+                        m.latitude_deg, m.longitude_deg, int(m.autopilot_item_index), n, e))
+    return Plan(msg.name, tuple(legs), msg.reserve_soc)
+
+
+def plan_to_msg(plan: Plan, t_s: float, active_leg: int, elapsed_s: float,
+                home: tuple[float, float] = (NAN, NAN), frame_id: str = "map") -> MissionPlan:
+    m = MissionPlan(header=Header(stamp=cv.s_to_stamp(t_s), frame_id=frame_id), name=plan.name)
+    for leg in plan.legs:
+        lat, lon = leg.latitude_deg, leg.longitude_deg
+        if not math.isfinite(lat):
+            lat, lon = latlon_from_local(home, leg.north_m, leg.east_m)
+        m.legs.append(MissionLeg(
+            kind=leg.kind, airspeed_mps=leg.airspeed_mps, target_altitude_m=leg.target_altitude_m,
+            climb_rate_mps=leg.climb_rate_mps, length_m=leg.length_m, duration_s=leg.duration_s,
+            wind_north_mps=leg.wind_north_mps, wind_east_mps=leg.wind_east_mps,
+            payload_power_w=leg.payload_power_w, latitude_deg=lat, longitude_deg=lon,
+            autopilot_item_index=leg.autopilot_item_index))
+    m.active_leg = int(active_leg)
+    m.active_leg_elapsed_s = float(elapsed_s)
+    m.reserve_soc = plan.reserve_soc
+    return m
+
+
+_FIELDS = ("plan_remaining_s", "landing_soc", "landing_soc_lower", "landing_soc_upper",
+           "landing_voltage_v", "time_to_reserve_s", "time_to_reserve_lower_s",
+           "time_to_reserve_upper_s", "home_distance_m", "return_airspeed_mps", "return_time_s",
+           "return_energy_j", "point_of_no_return_s", "point_of_no_return_lower_s",
+           "point_of_no_return_upper_s", "best_endurance_airspeed_mps", "best_endurance_s",
+           "best_range_airspeed_mps", "best_range_m", "bound_coverage")
+
+
+def forecast_to_msg(o, t_s: float, frame_id: str = "battery") -> PlanForecast:
+    m = cv.nan_fill(PlanForecast())
+    m.header = Header(stamp=cv.s_to_stamp(t_s), frame_id=frame_id)
+    m.valid = bool(o.valid)
+    m.status_text = o.status_text or ("ok" if o.valid else "")
+    m.plan_name = o.plan_name if o.forecast == "plan" else ""
+    m.active_leg = int(o.active_leg)
+    m.reserve_reached, m.cutoff_reached = bool(o.reserve_reached), bool(o.cutoff_reached)
+    m.limit_leg = int(o.limit_leg)
+    for k in _FIELDS:
+        setattr(m, k, float(getattr(o, k)))
+    return m
+
+
+class PlanForecastHook:
+    """ForecastProcessor fed from the estimator node's inputs (see the module docstring)."""
+
+    def __init__(self, p: dict):
+        self.p = p
+        self.settings = ForecastSettings(
+            dt_s=p["forecast_dt_s"], coverage=p["forecast_coverage"],
+            no_plan_forecast=p["no_plan_forecast"], min_learn_s=p["load_learn_s"],
+            bias_tau_s=p["load_bias_tau_s"], wind_std_mps=p["wind_std_mps"],
+            defaults=PlanDefaults(cruise_airspeed_mps=p["cruise_airspeed_mps"]))
+        self.proc: ForecastProcessor | None = None
+        self._plan_msg: MissionPlan | None = None
+        self._plan_t = NAN
+        self._home = (p["home_latitude_deg"], p["home_longitude_deg"])
+        self._nav_home = (NAN, NAN)
+        self._climb = NAN
+        self._t_last = -math.inf
+        self.last: object | None = None        # latest ForecastOutput
+        self.last_t = NAN
+        self.plans = self.navs = 0
+
+    def _processor(self, powertrain) -> ForecastProcessor | None:
+        if powertrain is None:
+            return None
+        if self.proc is None or self.proc.powertrain is not powertrain:
+            old = self.proc
+            self.proc = ForecastProcessor(powertrain, self.settings)
+            if old is not None:        # same flight, other pack configuration: keep learning
+                self.proc.load = old.load
+            self._apply_plan()
+        return self.proc
+
+    def reset(self) -> None:
+        if self.proc is not None:
+            self.proc.reset()
+        self.last, self.last_t, self._t_last = None, NAN, -math.inf
+
+    # ---- inputs ----------------------------------------------------------------------------
+    def home(self) -> tuple[float, float]:
+        return self._nav_home if all(map(math.isfinite, self._nav_home)) else self._home
+
+    def on_plan(self, msg: MissionPlan, t_s: float) -> None:
+        self.plans += 1
+        self._plan_msg, self._plan_t = msg, cv.header_time_s(msg, t_s)
+        self._apply_plan()
+
+    def _apply_plan(self) -> None:
+        if self.proc is None or self._plan_msg is None:
+            return
+        msg = self._plan_msg
+        plan = plan_from_msg(msg, self.home()) if msg.legs else None
+        el = msg.active_leg_elapsed_s
+        self.proc.set_plan(plan, int(msg.active_leg), el if math.isfinite(el) else 0.0,
+                           self._plan_t)
+
+    def on_navigation(self, msg, t_s: float) -> None:
+        self.navs += 1
+        home = (msg.home_latitude_deg, msg.home_longitude_deg)
+        if all(map(math.isfinite, home)) and home != self._nav_home:
+            self._nav_home = home
+            self._apply_plan()           # waypoints relative to the new home
+        if self.proc is None:
+            return
+        n, e = local_from_latlon(self.home(), msg.latitude_deg, msg.longitude_deg)
+        self.proc.set_navigation(cv.header_time_s(msg, t_s), n, e, msg.altitude_m,
+                                 msg.wind_north_mps, msg.wind_east_mps, msg.wind_std_mps,
+                                 int(msg.mission_current_item))
+
+    def on_flight(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float) -> None:
+        self._climb = climb_rate_mps
+        if self.proc is not None:
+            self.proc.set_flight(airspeed_mps, altitude_m)
+
+    def on_power(self, t_s: float, measured_w: float, model_w: float) -> None:
+        if self.proc is not None:
+            self.proc.on_power(t_s, measured_w, model_w, self._climb)
+
+    # ---- output ----------------------------------------------------------------------------
+    def step(self, t_s: float, powertrain, bat: BatteryEstimate | None, reserve_soc: float,
+             present_power_w: float, end: EnduranceEstimate | None,
+             force: bool = False) -> PlanForecast | None:
+        """Every forecast_period_s: a new forecast (PlanForecast returned); always: ``end``
+        (the endurance message being built) told which forecast it carries and, for plan /
+        learnt load, its endurance and bounds from the latest forecast (aged to t_s)."""
+        fp = self._processor(powertrain)
+        out_msg = None
+        if fp is not None and bat is not None and (
+                force or t_s - self._t_last >= self.p["forecast_period_s"] - 1e-9):
+            self._t_last = t_s
+            self.last = fp.forecast(t_s, bat, reserve_soc, present_power_w)
+            self.last_t = t_s
+            out_msg = forecast_to_msg(self.last, t_s)
+        if end is not None:
+            self._fill_endurance(end, t_s)
+        return out_msg
+
+    def _fill_endurance(self, end: EnduranceEstimate, t_s: float) -> None:
+        o = self.last
+        if o is None or not o.valid or o.forecast == "present_power" or not end.valid or \
+                not math.isfinite(self.last_t) or t_s - self.last_t > \
+                2.0 * self.p["forecast_period_s"]:
+            end.forecast = "present_power"
+            return
+        age = max(0.0, t_s - self.last_t)
+        end.forecast = o.forecast
+        end.endurance_s = max(0.0, o.time_to_reserve_s - age)
+        end.endurance_lower_s = max(0.0, o.time_to_reserve_lower_s - age)
+        end.endurance_upper_s = max(0.0, o.time_to_reserve_upper_s - age)
+        if math.isfinite(o.power_w):
+            end.power_draw_w = o.power_w
+        end.limit = o.limit if o.limit in ("reserve_soc", "cutoff_voltage") else end.limit
+        if math.isfinite(end.speed_mps):
+            end.range_m = end.endurance_s * end.speed_mps
+            end.range_lower_m = end.endurance_lower_s * end.speed_mps
+            end.range_upper_m = end.endurance_upper_s * end.speed_mps
+        end.bound_sigma = z_of(o.bound_coverage)

@@ -1,0 +1,208 @@
+"""Forecast along the plan, learnt load, way home, best speeds (issue 13): fast checks against
+independent computations and known answers."""
+import math
+
+import numpy as np
+import pytest
+
+from uav_prop_model.forecast import uncertainty as unc
+from uav_prop_model.forecast.best_speeds import best_speeds, level_power_curve
+from uav_prop_model.forecast.load_forecast import LoadLearner
+from uav_prop_model.forecast.plan import Leg, Plan, PlanProgress, plan_from_mission, resolve
+from uav_prop_model.forecast.plan_forecast import PowerModel, integrate_plan
+from uav_prop_model.forecast.processor import BatteryEstimate, ForecastProcessor
+from uav_prop_model.forecast.way_home import point_of_no_return, return_cost
+from uav_prop_model.forecast.wind import ground_speed_mps, heading_rad
+from uav_prop_model.mission import Mission
+from uav_prop_model.powertrain import Powertrain
+from uav_prop_model.simulation import simulate
+
+
+@pytest.fixture(scope="module")
+def pt():
+    return Powertrain.from_config()
+
+
+# ---- wind triangle ------------------------------------------------------------------------------
+def test_wind_triangle_known_answers():
+    north, east = 0.0, math.pi / 2
+    assert ground_speed_mps(15.0, north, -5.0, 0.0) == pytest.approx(10.0)      # headwind
+    assert ground_speed_mps(15.0, north, 5.0, 0.0) == pytest.approx(20.0)       # tailwind
+    assert ground_speed_mps(5.0, north, 0.0, 3.0) == pytest.approx(4.0)         # 3-4-5
+    assert ground_speed_mps(15.0, east, 0.0, -5.0) == pytest.approx(10.0)       # east, headwind
+    assert math.degrees(heading_rad(5.0, north, 0.0, 3.0)) == pytest.approx(
+        360.0 - math.degrees(math.asin(0.6)))                                   # crab left
+    assert math.isnan(ground_speed_mps(10.0, north, -12.0, 0.0))                # blown back
+    assert math.isnan(ground_speed_mps(10.0, north, 0.0, 11.0))                 # cannot hold
+
+
+def test_mission_length_leg_takes_the_wind():
+    m = Mission.from_dict({"wind_north_mps": -5.0, "segments": [
+        {"airspeed_mps": 15.0, "length_m": 6000.0, "track_deg": 0.0},
+        {"airspeed_mps": 15.0, "length_m": 6000.0, "track_deg": 180.0}]})
+    assert m.segments[0].duration_s == pytest.approx(600.0)     # 10 m/s against
+    assert m.segments[1].duration_s == pytest.approx(300.0)     # 20 m/s with
+    assert m.position_m(600.0) == pytest.approx((6000.0, 0.0), abs=1e-6)
+    assert m.position_m(900.0) == pytest.approx((0.0, 0.0), abs=1e-6)
+
+
+# ---- plan forecast against an independent integration --------------------------------------------
+@pytest.mark.parametrize("t0", [0.0, 900.0, 2100.0])
+def test_plan_forecast_matches_the_simulation(pt, t0):
+    """simulation.simulate flies the whole dynamic mission (powertrain solved every 0.5 s);
+    the forecast from its state at t0 must land where it lands and reach the reserve when
+    it does."""
+    m = Mission.builtin("dynamic")
+    dt = 0.5
+    rec = simulate(m, pt, dt_s=dt, endurance=False)
+    k0 = int(round(t0 / dt))
+    x = pt.initial_state(1.0)
+    for j in range(k0):
+        x = np.array(pt.battery.step_scalar(*x, rec["battery_current_a"][j], dt))
+    i = m.segment_index(t0)
+    legs = resolve(plan_from_mission(m), i, t0 - m.segments[i].start_time_s,
+                   rec["altitude_m"][k0])
+    r = integrate_plan(legs, pt.battery, x, PowerModel(pt), 0.2, dt_s=5.0)
+    assert r.plan_remaining_s == pytest.approx(m.duration_s - t0, abs=1.0)
+    assert r.landing_soc == pytest.approx(float(rec["final_soc"]), abs=0.003)
+    assert r.landing_voltage_v == pytest.approx(float(rec["final_voltage_v"]), abs=0.03)
+    k_res = int(np.flatnonzero(rec["soc"] <= 0.2)[0])
+    assert r.time_to_reserve_s == pytest.approx(rec["t_s"][k_res] - t0, abs=5.0)
+    assert r.reserve_reached and r.limit_leg == len(m.segments) - 1
+
+
+def test_plan_forecast_below_reserve_is_zero(pt):
+    x = tuple(pt.battery.initial_state(0.15))
+    legs = resolve(Plan("p", (Leg(duration_s=600.0, airspeed_mps=14.0),)), 0, 0.0, 100.0)
+    r = integrate_plan(legs, pt.battery, x, PowerModel(pt), 0.2)
+    assert r.time_to_reserve_s == 0.0 and r.limit == "reserve_soc"
+    assert r.landing_soc < 0.15
+
+
+def test_plan_progress_from_time_and_item():
+    plan = Plan("p", (Leg(duration_s=100.0, autopilot_item_index=3),
+                      Leg(duration_s=50.0, autopilot_item_index=4), Leg(duration_s=10.0)))
+    pr = PlanProgress()
+    pr.set_plan(plan, 0, 20.0, 1000.0, 100.0)
+    assert pr.at(1050.0) == (0, pytest.approx(70.0))
+    assert pr.at(1090.0) == (1, pytest.approx(10.0))
+    assert pr.at(1200.0) == (2, pytest.approx(70.0))
+    assert pr.at(1010.0, autopilot_item=4)[0] == 1
+
+
+# ---- learnt load and the payload the model does not know ------------------------------------------
+def test_unmodelled_payload_shows_within_a_minute(pt):
+    ll = LoadLearner()
+    t = 0.0
+    while t < 600.0:
+        ll.update(t, 80.0, 80.0, 0.0)
+        t += 0.1
+    assert abs(ll.bias_w) < 1e-9
+    t_on = t
+    while t < t_on + 60.0:
+        ll.update(t, 120.0, 80.0, 0.0)          # +40 W the model does not know
+        t += 0.1
+    assert ll.bias_w > 0.95 * 40.0
+    # and the plan forecast shortens accordingly: P + 40 W instead of P
+    fp = ForecastProcessor(pt)
+    fp.load = ll
+    fp.set_flight(14.0, 300.0)
+    fp.set_plan(Plan("p", (Leg(duration_s=7200.0, airspeed_mps=14.0),)), 0, 0.0, t)
+    c = pt.battery
+    bat = BatteryEstimate(c, tuple(c.initial_state(0.8)), 0.8, 0.005)
+    with_bias = fp.forecast(t, bat, 0.2)
+    ll.bias_w = 0.0
+    without = fp.forecast(t, bat, 0.2)
+    assert with_bias.forecast == "plan"
+    ratio = with_bias.time_to_reserve_s / without.time_to_reserve_s
+    p = PowerModel(pt).battery_power_w(14.0, 0.0, 300.0, 0.5)
+    assert ratio == pytest.approx(p / (p + 40.0), rel=0.03)
+
+
+def test_learnt_load_forecasts():
+    ll = LoadLearner(window_s=300.0)
+    t = 0.0
+    while t <= 1200.0:                          # 10 min level at 70 W, 10 min climbing at 200 W
+        climbing = t >= 600.0
+        p = 200.0 if climbing else 70.0
+        ll.update(t, p, p, 2.0 if climbing else 0.0)
+        t += 0.5
+    assert ll.forecast("since_takeoff") == pytest.approx(135.0, rel=0.01)
+    assert ll.forecast("window") == pytest.approx(200.0, rel=0.01)
+    assert ll.forecast("level") == pytest.approx(70.0, rel=0.01)
+    assert 0.3 < ll.relative_sigma("since_takeoff") < 0.7
+
+
+# ---- bounds ----------------------------------------------------------------------------------------
+def test_bounds_and_scores():
+    assert unc.z_of(0.9) == pytest.approx(1.6449, abs=1e-4)
+    src = unc.Sources(sigma_qb_c=100.0, capacity_rel=0.0, load_rel=0.0)
+    assert unc.time_sigma_s(src, 10000.0, 10000.0, 10.0) == pytest.approx(10.0)
+    src = unc.Sources(sigma_qb_c=0.0, load_rel=0.1)
+    assert unc.time_sigma_s(src, 10000.0, 10000.0, 10.0) == pytest.approx(100.0)
+    assert unc.interval(100.0, 10.0) == pytest.approx((100 - 16.449, 100 + 16.449), abs=1e-3)
+    # CRPS of a Gaussian at its mean: sigma (sqrt(2) - 1) / sqrt(pi)
+    assert unc.crps_gaussian(0.0, 0.0, 1.0) == pytest.approx((math.sqrt(2) - 1) / math.sqrt(math.pi))
+    assert unc.pit(1.0, 0.0, 1.0) == pytest.approx(0.8413, abs=1e-4)
+
+
+# ---- way home ------------------------------------------------------------------------------------
+def test_return_cost_with_the_wind(pt):
+    c = pt.battery
+    x = tuple(c.initial_state(0.8))
+    pm = PowerModel(pt)
+    # 6 km north of home, wind 5 m/s towards the south: a tailwind on the way home
+    tail = return_cost(c, x, pm, 6000.0, 0.0, 100.0, 15.0, (-5.0, 0.0))
+    head = return_cost(c, x, pm, 6000.0, 0.0, 100.0, 15.0, (5.0, 0.0))
+    assert tail.time_s == pytest.approx(300.0) and head.time_s == pytest.approx(600.0)
+    assert head.charge_c == pytest.approx(2.0 * tail.charge_c, rel=0.01)
+    assert tail.energy_j == pytest.approx(tail.power_w * 300.0)
+
+
+def test_point_of_no_return_flying_away(pt):
+    """Out at 15 m/s ground speed from home at constant power, back at 15 m/s: PNR where the
+    charge left equals the return's; the forecast's PNR against a direct search."""
+    c = pt.battery
+    pm = PowerModel(pt)
+    plan = Plan("away", (Leg(airspeed_mps=15.0, length_m=60000.0, north_m=60000.0,
+                             east_m=0.0),))
+    legs = resolve(plan, 0, 0.0, 100.0, (0.0, 0.0))
+    x0 = tuple(c.initial_state(0.9))
+    traj = integrate_plan(legs, c, x0, pm, 0.2, dt_s=5.0)
+    src = unc.Sources(sigma_qb_c=50.0, load_rel=0.02, dt_s=5.0)
+    t_pnr, sig, here = point_of_no_return(traj, c, pm, 0.2, 15.0, src, (0.0, 0.0), 0.0,
+                                          (0.0, 0.0))
+    # direct search: fly out t seconds (circuit at the leg's power), then home at 15 m/s
+    p = pm.battery_power_w(15.0, 0.0, 100.0, 0.6)
+
+    def lands_above(t_out):
+        x = x0
+        for _ in range(2 * int(t_out)):      # out, and the same distance back at 15 m/s
+            x = c.step_scalar(*x, c.current_for_power(x, p), 1.0)
+            if c.soc(x) <= 0.2:
+                return False
+        return True
+
+    lo, hi = 0.0, traj.time_to_reserve_s
+    while hi - lo > 2.0:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if lands_above(mid) else (lo, mid)
+    assert t_pnr == pytest.approx(0.5 * (lo + hi), rel=0.01)
+    assert 0.0 < sig < 0.05 * t_pnr
+    assert here.distance_m == 0.0
+
+
+# ---- best speeds ----------------------------------------------------------------------------------
+def test_best_speeds(pt):
+    x = pt.battery.initial_state(0.7)
+    curve = level_power_curve(pt, 100.0, x)
+    still = best_speeds(pt, 100.0, x)
+    v_grid_min = min(curve, key=lambda vp: vp[1])[0]
+    assert abs(still.best_endurance_airspeed_mps - v_grid_min) <= 0.5
+    assert still.best_range_airspeed_mps > still.best_endurance_airspeed_mps
+    head = best_speeds(pt, 100.0, x, track_rad=0.0, wind=(-6.0, 0.0))
+    tail = best_speeds(pt, 100.0, x, track_rad=0.0, wind=(6.0, 0.0))
+    assert head.best_range_airspeed_mps > still.best_range_airspeed_mps > \
+        tail.best_range_airspeed_mps
+    assert head.best_range_ground_speed_mps == pytest.approx(
+        head.best_range_airspeed_mps - 6.0, abs=1e-6)
