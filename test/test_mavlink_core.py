@@ -2,6 +2,7 @@
 handshake (with lost packets), items -> legs, PX4/ArduPilot differences, the GCS report."""
 import math
 import os
+import time
 
 import pytest
 
@@ -275,3 +276,41 @@ def test_autopilot_core_imports_without_ros():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_serial_link_on_a_pty_and_reopen_after_an_error():
+    """MavlinkLink over a real pyserial port (a pseudo-terminal): receive, send, and reopen
+    after the device fails."""
+    import pty
+    from uav_prop_model.autopilot.link import MavlinkLink
+    from uav_prop_model.autopilot.mission_sync import Request
+    master, slave = pty.openpty()
+    try:
+        link = MavlinkLink(os.ttyname(slave), baud=115200, reopen_period_s=0.05)
+        link.open()
+        os.write(master, AP.heartbeat_encode(1, 12, 128, 0, 4).pack(AP)
+                 + batt().pack(AP))
+        got = []
+        for _ in range(20):
+            m = link.recv(0.1)
+            if m is not None:
+                got.append(m.get_type())
+            if "BATTERY_STATUS" in got:
+                break
+        assert got[:2] == ["HEARTBEAT", "BATTERY_STATUS"]
+        assert link.send(Request("mission_request_list_send", {
+            "target_system": 1, "target_component": 1, "mission_type": 0}))
+        time.sleep(0.05)
+        dec = mav.MAVLink(None)
+        rx = dec.parse_buffer(os.read(master, 1024))
+        assert [m.get_type() for m in rx] == ["MISSION_REQUEST_LIST"]
+        link.conn.close()                     # the device goes away under the link
+        link.conn.port = None
+        assert link.recv(0.05) is None and link.io_errors == 1 and link.conn is None
+        time.sleep(0.06)
+        link.recv(0.05)                       # reopened
+        assert link.reopens == 1 and link.conn is not None
+        link.close()
+    finally:
+        os.close(master)
+        os.close(slave)
