@@ -40,10 +40,11 @@ from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Header
-from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PropulsionState
+from uav_prop_msgs.msg import (EnduranceEstimate, EstimatorState, MissionPlan, NavigationState,
+                               PlanForecast, PropulsionState)
 
 import numpy as np
 
@@ -53,6 +54,7 @@ from ..battery_ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveC
 from ..config import config_dir
 from ..endurance import endurance_quasi_steady, range_m
 from ..endurance_power import EndurancePower
+from ..forecast.processor import battery_estimate_of
 from ..faults import (IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings, SwapDetector,
                       cell_count_check, full_charge_excess_v, soc_sigma_floor)
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
@@ -64,6 +66,7 @@ from ..state_store import Snapshot, config_hash, load_state, save_state
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher
+from .forecast_io import FORECAST_PARAMS, PlanForecastHook
 from .pack_params import PACK_PARAMS, node_pack
 from .params import Param, declare_all, run_node, validate_all
 from .validation import attach_parameter_validation
@@ -172,6 +175,7 @@ PARAMS: dict[str, Param] = {
     "stamp_clock_tolerance_s": Param(1.0, "header stamps differing from the node clock by "
                                      "more than this are reported (time diagnostic)", "s",
                                      0.0, 1e9),
+    **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_io.py)
     **_ekf_params(),
     **_adaptive_params(),
 }
@@ -210,6 +214,7 @@ class Outputs:
     estimator_state: EstimatorState | None = None
     endurance: EnduranceEstimate | None = None
     battery_estimate: BatteryState | None = None
+    plan_forecast: PlanForecast | None = None
 
 
 class EstimatorProcessor:
@@ -217,6 +222,7 @@ class EstimatorProcessor:
 
     def __init__(self, params: dict | None = None, wall_clock=time.time):
         self.p = validate_all(NODE_NAME, PARAMS, params)
+        self.forecast = PlanForecastHook(self.p)
         self.cfg = EstimatorConfig.from_dict({k: self.p[k] for k in ESTIMATOR_SPECS})
         self.adaptive = bool(self.p["adapt_parameters"])
         self.acfg = AdaptiveConfig.from_mapping({k: self.p[k] for k in ADAPTIVE_SPECS},
@@ -343,6 +349,7 @@ class EstimatorProcessor:
         self._v_offset = 0.0                     # voltage offset found at rest (subtracted)
         self.current_check.reset()
         self.power.reset()
+        self.forecast.reset()
 
     def reset(self, reason: str) -> None:
         """Start over (time jumped back, or the filter became unusable); counted, said."""
@@ -379,6 +386,8 @@ class EstimatorProcessor:
             if cv.finite(v, msg.flight.altitude_m):
                 self._flight = (t, float(v), float(msg.flight.altitude_m))
             self.power.update_actual(float(p), t)
+            self.forecast.on_flight(float(v), float(msg.flight.climb_rate_mps),
+                                    float(msg.flight.altitude_m))
             self.prop_in.accept(t)
         else:
             self.prop_in.reject("non-finite or absurd model current/power")
@@ -478,6 +487,9 @@ class EstimatorProcessor:
             self._filter_power(r.voltage_v * current, dt)
             if self.p["power_source"] == "measured" or not self._model_fresh(t):
                 self.power.update_actual(r.voltage_v * current, t)
+            # measured power counts whenever the current sensor is healthy
+            self.forecast.on_power(t, r.voltage_v * current if source == "measured" else NAN,
+                                   self._model[2] if self._model_fresh(t) else NAN)
         out = self._outputs(t)
         self._maybe_save(t)
         return out
@@ -871,7 +883,28 @@ class EstimatorProcessor:
             self._t_out = t
             out.endurance = self._endurance(t)
             out.battery_estimate = self._battery_estimate(t, out.endurance)
+            out.plan_forecast = self._plan_forecast(t, out.endurance, force)
         return out
+
+    # ------------------------------------------------------------------ forecast
+    def on_plan(self, msg: MissionPlan, t_s: float) -> None:
+        """A (new) mission plan: the forecast follows it (forecast_io.PlanForecastHook)."""
+        self.forecast.on_plan(msg, t_s)
+
+    def on_navigation(self, msg: NavigationState, t_s: float) -> None:
+        self.forecast.on_navigation(msg, t_s)
+
+    def _plan_forecast(self, t: float, end: EnduranceEstimate, force: bool
+                       ) -> PlanForecast | None:
+        """Every forecast_period_s a PlanForecast; the endurance message says which forecast
+        it carries (plan / learnt_load: endurance and bounds from it; present_power: as
+        computed above)."""
+        bat = None
+        if self.ekf.initialized and end is not None and end.valid:
+            bat = battery_estimate_of(self.ekf, self.circuit, self.p["capacity_rel_std"],
+                                      self.p["resistance_rel_std"])
+        return self.forecast.step(t, self.power.powertrain, bat, self.cfg.reserve_soc,
+                                  end.power_draw_w if end is not None else NAN, end, force)
 
     def _status(self, t: float) -> tuple[int, bool, list[str]]:
         E = EnduranceEstimate
@@ -996,6 +1029,12 @@ class EstimatorNode(Node):
         self.pub_state = self.create_publisher(EstimatorState, topics.ESTIMATOR_STATE, rel)
         self.pub_end = self.create_publisher(EnduranceEstimate, topics.ENDURANCE, rel)
         self.pub_batt = self.create_publisher(BatteryState, topics.BATTERY_ESTIMATE, rel)
+        self.pub_forecast = self.create_publisher(PlanForecast, topics.PLAN_FORECAST, rel)
+        self.create_subscription(MissionPlan, topics.MISSION_PLAN, self.on_plan,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.create_subscription(NavigationState, topics.NAVIGATION, self.on_navigation,
+                                 topics.sensor_qos())
         self.create_subscription(BatteryState, topics.BATTERY, self.on_battery,
                                  topics.sensor_qos())
         self.create_subscription(PropulsionState, topics.PROPULSION_STATE, self.on_propulsion,
@@ -1018,6 +1057,12 @@ class EstimatorNode(Node):
     def on_propulsion(self, msg: PropulsionState) -> None:
         self.proc.on_propulsion(msg, self._now_s())
 
+    def on_plan(self, msg: MissionPlan) -> None:
+        self.proc.on_plan(msg, self._now_s())
+
+    def on_navigation(self, msg: NavigationState) -> None:
+        self.proc.on_navigation(msg, self._now_s())
+
     def _stale_timer(self) -> None:
         self.check_staleness(self._now_s())
 
@@ -1037,6 +1082,8 @@ class EstimatorNode(Node):
             self.pub_end.publish(out.endurance)
         if out.battery_estimate is not None:
             self.pub_batt.publish(out.battery_estimate)
+        if out.plan_forecast is not None:
+            self.pub_forecast.publish(out.plan_forecast)
 
 
 def main(args=None) -> int:
