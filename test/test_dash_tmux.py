@@ -3,10 +3,12 @@
 The test subscribes to /uav_prop/endurance itself and checks that the pane shows exactly the
 numbers the estimator published (SOC, σ, endurance with bounds, range), that the input rates
 are live while the demo runs, and that after the demo stops the dashboard keeps the last
-values and says "no data since". `uav_prop echo --once --field` runs against the same graph.
+values and says "no data since". `uav_prop echo --once --field` runs against the same graph,
+and `uav_prop report` on the bag the demo recorded ends the operator's session.
 """
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -70,25 +72,26 @@ class LastEstimates:
 def shown(text: str) -> dict:
     """The estimate numbers as the battery panel shows them."""
     out = {}
-    m = re.search(r"SOC\s+([\d.]+) % ± ([\d.]+)", text)
+    num = r"([\d.]+|∞|—)"
+    m = re.search(rf"SOC\s+{num} % ± {num}", text)
     if m:
         out["soc"], out["soc_std"] = m.group(1), m.group(2)
-    m = re.search(r"endur\.\s+([\d.]+) min \[([\d.∞]+), ([\d.∞]+)\]", text)
+    m = re.search(rf"endur\.\s+{num} min \[{num}, {num}\]", text)
     if m:
         out["endurance"] = m.groups()
-    m = re.search(r"range\s+([\d.]+) km", text)
+    m = re.search(rf"range\s+{num} km", text)
     if m:
         out["range"] = m.group(1)
     return out
 
 
 def as_shown(msg) -> dict:
-    def mins(v):
-        return f"{v / 60:.1f}" if v != float("inf") else "∞"
-    return {"soc": f"{100 * msg.soc:.1f}", "soc_std": f"{100 * msg.soc_std:.1f}",
-            "endurance": (mins(msg.endurance_s), mins(msg.endurance_lower_s),
-                          mins(msg.endurance_upper_s)),
-            "range": f"{msg.range_m / 1000:.1f}"}
+    def f(v, scale):      # one decimal; NaN = unknown, inf = unbounded
+        return "—" if math.isnan(v) else "∞" if math.isinf(v) else f"{v * scale:.1f}"
+    return {"soc": f(msg.soc, 100), "soc_std": f(msg.soc_std, 100),
+            "endurance": (f(msg.endurance_s, 1 / 60), f(msg.endurance_lower_s, 1 / 60),
+                          f(msg.endurance_upper_s, 1 / 60)),
+            "range": f(msg.range_m, 1e-3)}
 
 
 def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
@@ -110,7 +113,7 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
                                        "--end-time", "240", "--out", str(tmp_path / "demo")],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True)
-        deadline = time.monotonic() + 40
+        deadline = time.monotonic() + 60                 # start-up on a loaded machine
         while not listener.msgs and time.monotonic() < deadline:
             time.sleep(0.2)
         assert listener.msgs, "the demo published no estimate"
@@ -138,8 +141,18 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
         assert got in published, (got, published[-1], final)
         assert "no data since" in final, final
         print(final)
+        # ... and the run's flight report from the bag the demo recorded
+        rep = subprocess.run(cli + ["report", str(tmp_path / "demo" / "bag")], env=env,
+                             capture_output=True, text=True, timeout=120)
+        assert rep.returncode == 0, rep.stderr
+        import json
+        s = json.loads((tmp_path / "demo" / "bag_report" / "report.json").read_text())
+        # the last valid estimate in the bag is one the estimator published
+        assert s["final_soc"] in {m.soc for m in listener.msgs if m.valid}
+        assert (tmp_path / "demo" / "bag_report" / "report.html").stat().st_size > 100_000
     finally:
         if demo is not None and demo.poll() is None:
             demo.kill()
+            print("demo output:", demo.communicate()[0][-3000:])   # shown when the test fails
         subprocess.run(["tmux", "-L", SOCKET, "kill-server"], capture_output=True)
         listener.close()

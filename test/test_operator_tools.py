@@ -89,7 +89,7 @@ def test_dashboard_survives_silence_nan_and_no_data():
     s.on_message("endurance", estimate(500, math.nan, math.inf, valid=False, status=4,
                                        text="no voltage"), NOW)
     later = render_text(s, NOW + 30.0)                     # everything silent for 30 s
-    assert "INVALID" in later and "(not valid)" in later
+    assert "INVALID, not valid, silent" in later
     assert "no data since" in later
     assert "SOC    — % ±" in later and "endur. ∞ min" in later
 

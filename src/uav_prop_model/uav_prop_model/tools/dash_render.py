@@ -52,10 +52,11 @@ def clock(ts: float) -> str:
     return time.strftime("%H:%M:%S", time.localtime(ts))
 
 
-def silence(stat, now_s: float) -> str:
+def silence(stat, now_s: float, age: bool = True) -> str:
     if not stat.count:
         return "no data yet"
-    return f"no data since {clock(stat.last_rx_s)} ({stat.age_s(now_s):.0f} s)"
+    return f"no data since {clock(stat.last_rx_s)}" + \
+        (f" ({stat.age_s(now_s):.0f} s)" if age else "")
 
 
 def sparkline(values: list[float], lo: float | None = None, hi: float | None = None) -> str:
@@ -92,9 +93,9 @@ def _header(s: DashState, now_s: float, domain: str) -> Text:
     code = e["status"]
     t.append(STATUS_NAMES.get(code, str(code)), style=STATUS_STYLE.get(code, "bold"))
     if not e["valid"]:
-        t.append(" (not valid)", style="bold red")
+        t.append(", not valid", style="bold red")
     if stale:
-        t.append(f"  {silence(s.stats['endurance'], now_s)}", style="bold red")
+        t.append(", silent", style="bold red")
     elif e["status_text"]:
         t.append(f" {e['status_text']}"[:40], style=STATUS_STYLE.get(code, ""))
     return t
@@ -134,7 +135,9 @@ def _battery_panel(s: DashState, now_s: float) -> Panel:
         g.add_row("limit", f"{e['limit'] or DASH}, reserve "
                            f"{num(e['reserve_soc'], '{:.0f}', 100)} %")
     stale = s.stats["endurance"].stale(now_s)
-    return Panel(g, title="battery", title_align="left", box=box.ROUNDED, padding=(0, 1),
+    title = f"battery: {silence(s.stats['endurance'], now_s, age=False)}" if stale and e \
+        else "battery"
+    return Panel(g, title=title, title_align="left", box=box.ROUNDED, padding=(0, 1),
                  border_style="red" if stale else "blue")
 
 
@@ -166,6 +169,8 @@ def _forecast_panel(s: DashState, now_s: float) -> Panel:
                                 f"{num(f.get('best_range_m'), '{:.1f}', 1e-3)} km")
     stale = bool(f) and s.stats["forecast"].stale(now_s)
     title = "plan forecast" + ("" if not f or f.get("valid") else " (not valid)")
+    if stale:
+        title = f"forecast: {silence(s.stats['forecast'], now_s, age=False)}"
     return Panel(g, title=title, title_align="left", box=box.ROUNDED, padding=(0, 1),
                  border_style="red" if stale else "blue")
 
