@@ -22,7 +22,8 @@ from uav_prop_msgs.msg import EnduranceEstimate, MissionLeg, MissionPlan, PlanFo
 
 from ..forecast.load_forecast import LOAD_FORECASTS
 from ..forecast.plan import Leg, Plan, PlanDefaults
-from ..forecast.processor import BatteryEstimate, ForecastProcessor, ForecastSettings
+from ..forecast.processor import (BatteryEstimate, ForecastOutput, ForecastProcessor,
+                                  ForecastSettings)
 from ..forecast.uncertainty import NOMINAL_COVERAGE, z_of
 from ..forecast.wind import EARTH_RADIUS_M, distance_m
 from . import conversions as cv
@@ -209,15 +210,26 @@ class PlanForecastHook:
              force: bool = False) -> PlanForecast | None:
         """Every forecast_period_s: a new forecast (PlanForecast returned); always: ``end``
         (the endurance message being built) told which forecast it carries and, for plan /
-        learnt load, its endurance and bounds from the latest forecast (aged to t_s)."""
+        learnt load, its endurance and bounds from the latest forecast (aged to t_s).
+        ``force`` (a forced endurance output: rejected sample, staleness) does *not* force a
+        forecast, so its rate stays bounded under bad input; it is accepted for the caller's
+        symmetry only."""
         fp = self._processor(powertrain)
         out_msg = None
-        if fp is not None and bat is not None and (
-                force or t_s - self._t_last >= self.p["forecast_period_s"] - 1e-9):
+        if t_s < self._t_last:           # time went back: start the period over
+            self._t_last = -math.inf
+        # forced outputs (rejected samples, staleness) do not force a forecast: its rate
+        # stays bounded under bad input
+        if t_s - self._t_last >= self.p["forecast_period_s"] - 1e-9:
             self._t_last = t_s
-            self.last = fp.forecast(t_s, bat, reserve_soc, present_power_w)
-            self.last_t = t_s
-            out_msg = forecast_to_msg(self.last, t_s)
+            if fp is not None and bat is not None:
+                self.last = fp.forecast(t_s, bat, reserve_soc, present_power_w)
+                self.last_t = t_s
+                out_msg = forecast_to_msg(self.last, t_s)
+            else:                        # said, at the same rate, not silent
+                why = "no powertrain model (aircraft configuration missing)" if fp is None \
+                    else "battery estimate not valid"
+                out_msg = forecast_to_msg(ForecastOutput(status_text=why), t_s)
         if end is not None:
             self._fill_endurance(end, t_s)
         return out_msg

@@ -1,0 +1,82 @@
+"""The plan and navigation through the nodes' processors (no DDS): mission_player ->
+propulsion -> battery_sim -> estimator, the first 150 s of the dynamic mission."""
+import math
+
+import pytest
+
+from uav_prop_model.mission import Mission
+from uav_prop_model.ros.battery_sim import BatterySimProcessor
+from uav_prop_model.ros.estimator import EstimatorProcessor
+from uav_prop_model.ros.forecast_io import latlon_from_local, local_from_latlon, plan_from_msg
+from uav_prop_model.ros.mission_player import MissionPlayerProcessor
+from uav_prop_model.ros.propulsion import PropulsionProcessor
+from uav_prop_model.simulation import simulate
+
+
+def _fly(with_plan: bool, until_s: float = 150.0):
+    pl = MissionPlayerProcessor({"mission": "dynamic", "rate_hz": 10.0})
+    prop, sim = PropulsionProcessor({}), BatterySimProcessor({})
+    est = EstimatorProcessor({"initial_soc": 1.0})
+    forecasts, ends = [], []
+    while not pl.done and (pl.last_tick_s or 0.0) < until_s:
+        fc = pl.next_tick(0.0)
+        t = pl.last_tick_s
+        pm = pl.plan_message(t)
+        if pm is not None and with_plan:
+            est.on_plan(pm, t)
+        nav = pl.navigation_message(t)
+        if nav is not None:
+            est.on_navigation(nav, t)
+        ps = prop.on_flight_condition(fc, t)
+        est.on_propulsion(ps, t)
+        for meas, _ in sim.on_propulsion(ps, t):
+            prop.on_battery(meas, t)
+            out = est.on_battery(meas, t)
+            if out.plan_forecast is not None:
+                forecasts.append(out.plan_forecast)
+            if out.endurance is not None:
+                ends.append(out.endurance)
+    return forecasts, ends
+
+
+@pytest.fixture(scope="module")
+def with_plan():
+    return _fly(True)
+
+
+def test_plan_forecast_published_at_1hz_and_used(with_plan):
+    forecasts, ends = with_plan
+    assert 140 <= len(forecasts) <= 152
+    last = forecasts[-1]
+    assert last.valid and last.plan_name == "dynamic"
+    assert ends[-1].forecast == "plan" and ends[-1].valid
+    # the plan lands where the whole mission simulated on the nominal pack lands
+    final = float(simulate(Mission.builtin("dynamic"), dt_s=1.0, endurance=False)["final_soc"])
+    assert last.landing_soc == pytest.approx(final, abs=0.03)
+    assert last.landing_soc_lower < last.landing_soc < last.landing_soc_upper
+    assert last.reserve_reached          # the paper's dynamic mission lands below 20 %
+    assert last.time_to_reserve_lower_s < ends[-1].endurance_s < last.time_to_reserve_upper_s
+    # the way home (the player gives positions): north of home, PNR before the reserve
+    assert 1000.0 < last.home_distance_m < 3000.0
+    assert 0.0 < last.point_of_no_return_s < last.time_to_reserve_s
+    assert 8.0 < last.best_endurance_airspeed_mps < last.best_range_airspeed_mps < 25.0
+
+
+def test_without_plan_learnt_load():
+    forecasts, ends = _fly(False, 140.0)
+    assert ends[-1].forecast == "learnt_load" and ends[-1].valid
+    assert forecasts[-1].plan_name == "" and math.isnan(forecasts[-1].landing_soc)
+
+
+def test_plan_message_round_trip():
+    pl = MissionPlayerProcessor({"mission": "out_and_back"})
+    msg = pl.plan_message(0.0)
+    plan = plan_from_msg(msg, pl.home)
+    ref = pl.plan.legs
+    for a, b in zip(plan.legs, ref):
+        if math.isfinite(b.north_m):
+            assert a.north_m == pytest.approx(b.north_m, abs=0.5)
+            assert a.east_m == pytest.approx(b.east_m, abs=0.5)
+    home = (47.0, 8.0)
+    assert local_from_latlon(home, *latlon_from_local(home, 9000.0, -3000.0)) == \
+        pytest.approx((9000.0, -3000.0), abs=0.5)
