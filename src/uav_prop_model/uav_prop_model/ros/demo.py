@@ -363,7 +363,8 @@ def parse_args(argv):
                          "one from the process id, 120..219, so other graphs on this machine "
                          "cannot cross-talk)")
     ap.add_argument("--bag", default=None, metavar="DIR",
-                    help="record the run's topics (inputs, outputs, truth, /diagnostics) into "
+                    help="record the run's topics (inputs, outputs, truth, /diagnostics, plan "
+                         "forecast) into "
                          "this rosbag2/MCAP bag, for `uav_prop report` (default OUT/bag; "
                          "'none': do not record)")
     param_overrides.add_argument(ap)
@@ -411,7 +412,8 @@ def run(args) -> dict:
         graph.wait_for_discovery(15.0)
         if bag_dir is not None:
             from .bag_record import DEFAULT_TOPICS, BagRecorder
-            diag = {"/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
+            diag = {"/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+                    "/" + topics.PLAN_FORECAST: "uav_prop_msgs/msg/PlanForecast"}
             bag = BagRecorder(extra[1], bag_dir, list(DEFAULT_TOPICS) + list(diag), types=diag,
                               overwrite=True)
         gc.collect()

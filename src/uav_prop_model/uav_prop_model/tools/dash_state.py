@@ -14,16 +14,18 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+from ..ros import topics as T
+
 NAN = math.nan
 
-# key -> (default topic, type); the order is the dashboard's input table
+# key -> (default topic in the root namespace, type); the order is the dashboard's input table
 TOPICS = {
-    "flight_condition": ("/uav_prop/flight_condition", "uav_prop_msgs/msg/FlightCondition"),
-    "battery": ("/battery", "sensor_msgs/msg/BatteryState"),
-    "propulsion": ("/uav_prop/propulsion_state", "uav_prop_msgs/msg/PropulsionState"),
-    "estimator_state": ("/uav_prop/estimator_state", "uav_prop_msgs/msg/EstimatorState"),
-    "endurance": ("/uav_prop/endurance", "uav_prop_msgs/msg/EnduranceEstimate"),
-    "forecast": ("/uav_prop/plan_forecast", "uav_prop_msgs/msg/PlanForecast"),
+    "flight_condition": ("/" + T.FLIGHT_CONDITION, "uav_prop_msgs/msg/FlightCondition"),
+    "battery": ("/" + T.BATTERY, "sensor_msgs/msg/BatteryState"),
+    "propulsion": ("/" + T.PROPULSION_STATE, "uav_prop_msgs/msg/PropulsionState"),
+    "estimator_state": ("/" + T.ESTIMATOR_STATE, "uav_prop_msgs/msg/EstimatorState"),
+    "endurance": ("/" + T.ENDURANCE, "uav_prop_msgs/msg/EnduranceEstimate"),
+    "forecast": ("/" + T.PLAN_FORECAST, "uav_prop_msgs/msg/PlanForecast"),
     "diagnostics": ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
 }
 # topics decoded on every message (low rate, or every message matters)

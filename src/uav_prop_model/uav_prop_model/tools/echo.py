@@ -25,9 +25,9 @@ from ..ros.msg_yaml import to_dict, to_yaml, yaml_number
 KNOWN_TYPES = {**DEFAULT_TOPICS,
                "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
                "/clock": "rosgraph_msgs/msg/Clock",
-               "/uav_prop/plan_forecast": "uav_prop_msgs/msg/PlanForecast",
-               "/uav_prop/mission_plan": "uav_prop_msgs/msg/MissionPlan",
-               "/uav_prop/navigation": "uav_prop_msgs/msg/NavigationState",
+               "/" + T.PLAN_FORECAST: "uav_prop_msgs/msg/PlanForecast",
+               "/" + T.MISSION_PLAN: "uav_prop_msgs/msg/MissionPlan",
+               "/" + T.NAVIGATION: "uav_prop_msgs/msg/NavigationState",
                "/" + T.AIRSPEED: "std_msgs/msg/Float64",
                "/" + T.CLIMB_RATE: "std_msgs/msg/Float64",
                "/" + T.ALTITUDE: "std_msgs/msg/Float64"}
