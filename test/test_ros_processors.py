@@ -236,7 +236,7 @@ def test_launch_file_static():
                 executables.append(kw["executable"].value)
             if fn == "_params":
                 params.append(node.args[0].value)
-    assert sorted(executables) == sorted(NODES)
+    assert sorted(executables) == sorted(list(NODES) + ["mavlink_bridge"])   # + the autopilot link
     for exe in executables:
         assert exe in scripts, exe
         mod, func = scripts[exe].split(":")
