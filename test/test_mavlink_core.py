@@ -314,3 +314,38 @@ def test_serial_link_on_a_pty_and_reopen_after_an_error():
     finally:
         os.close(master)
         os.close(slave)
+
+
+def test_tcp_link_reconnects_after_the_peer_closes():
+    """tcp: the autopilot side (as ArduPilot SITL's TCP port) drops the connection and
+    accepts again: the link keeps receiving (pymavlink's reconnect)."""
+    import socket
+    import threading
+    from uav_prop_model.autopilot.link import MavlinkLink
+    srv = socket.socket()
+    srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+
+    def serve(n):
+        c, _ = srv.accept()
+        for _ in range(n):
+            c.sendall(AP.heartbeat_encode(1, 12, 0, 0, 4).pack(AP))
+            time.sleep(0.02)
+        c.close()
+
+    link = MavlinkLink(f"tcp:127.0.0.1:{srv.getsockname()[1]}", reopen_period_s=0.05)
+    try:
+        for session in range(2):
+            th = threading.Thread(target=serve, args=(5,))
+            th.start()
+            if session == 0:
+                link.open()
+            got, t_end = 0, time.monotonic() + 3.0
+            while got < 5 and time.monotonic() < t_end:
+                got += link.recv(0.05) is not None
+            th.join()
+            assert got == 5, (session, got, link.last_error)
+    finally:
+        link.close()
+        srv.close()
