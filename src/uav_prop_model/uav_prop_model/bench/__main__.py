@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -24,7 +25,10 @@ def main(argv=None) -> int:
 
     t0 = time.perf_counter()
     print(f"uav_prop bench{' (quick)' if a.quick else ''}: scenarios ...", flush=True)
-    doc = run_bench(Path(a.out), quick=a.quick, log=lambda s: print(s, flush=True))
+    from ..tools.progress import Progress
+    with Progress(math.nan, label="bench", unit="steps") as bar:   # UAV_PROP_QUIET=1: silent
+        doc = run_bench(Path(a.out), quick=a.quick, progress=bar,
+                        log=lambda text: bar.write(text, sys.stdout))
     print()
     print(format_table(doc["results"], doc["speed"], doc["assessment"]))
     md = write_markdown(doc, Path(a.out) / "bench.md")

@@ -319,7 +319,9 @@ def _processor_x_realtime(im, vm, rep: int):
 
 
 # ---- the whole bench ----------------------------------------------------------------------------
-def run_bench(out_dir: Path, quick: bool = False, log=print) -> dict:
+def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> dict:
+    """``progress``: called as ``progress(steps_done, steps)`` after each scenario and after
+    the speed measurement (the last step)."""
     t_start = time.perf_counter()
     params = BatteryParams.from_yaml()
     ekf_cfg = EstimatorConfig.from_yaml()
@@ -336,7 +338,8 @@ def run_bench(out_dir: Path, quick: bool = False, log=print) -> dict:
     profiles = {}
     results, meta = {}, {}
     docile_nominal = None
-    for scn in scns:
+    step = progress or (lambda done, total: None)
+    for k, scn in enumerate(scns):
         if scn.mission not in profiles:
             profiles[scn.mission] = mission_profile(scn.mission)
         t0 = time.perf_counter()
@@ -350,9 +353,11 @@ def run_bench(out_dir: Path, quick: bool = False, log=print) -> dict:
         meta[scn.name] = r["meta"]
         log(f"  {scn.name:28s} {time.perf_counter() - t0:6.1f} s  "
             f"(truth reserve at {r['meta']['t_reserve_s']:.0f} s)")
+        step(k + 1, len(scns) + 1)
     docile_nominal = simulate_truth(scns[0], params, profiles["docile"],
                                     max_duration_s=max_dur)
     speed = measure_speed(params, ekf_cfg, adaptive_cfg, docile_nominal, quick)
+    step(len(scns) + 1, len(scns) + 1)
     wall = time.perf_counter() - t_start
     doc = {
         "schema": "uav_prop bench v1",

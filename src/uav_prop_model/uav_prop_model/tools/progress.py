@@ -127,14 +127,19 @@ class Progress:
         self._shown = not final
         self._drawn = (self.done, self.note)
 
-    def write(self, text: str) -> None:
-        """Print ``text`` on its own line (above the bar on a terminal), even when quiet."""
+    def write(self, text: str, stream=None) -> None:
+        """Print ``text`` on its own line (above the bar on a terminal), even when quiet;
+        to ``stream`` (e.g. sys.stdout) instead of the bar's stream if given."""
+        redraw = self.tty and self._shown and not self.quiet
         if self.tty and self._shown:
             self.stream.write("\r\x1b[2K")
-        self.stream.write(text + "\n")
-        if self.tty and self._shown and not self.quiet:
+            self.stream.flush()
+        out = stream if stream is not None else self.stream
+        out.write(text + "\n")
+        out.flush()
+        if redraw:
             self.stream.write(self.line())
-        self.stream.flush()
+            self.stream.flush()
 
     def close(self, note: str | None = None, done: float | None = None) -> None:
         """The final line (once), ending with a newline; ``done``: the final amount."""
