@@ -207,6 +207,9 @@ def test_dataflash_bin(tmp_path):
     assert plan.legs[0].target_altitude_m == pytest.approx(HOME[2] + 100.0)
     assert plan.legs[1].airspeed_mps == 18.0                      # PARM AIRSPEED_CRUISE
     assert plan.legs[1].length_m == pytest.approx(1112.0, rel=1e-3)
+    res = run_offline(out, tmp_path / "off", make_report=False)
+    assert res.counts["/uav_prop/propulsion_state"] == 50
+    assert res.counts["/uav_prop/estimator_state"] == 50
 
 
 def test_bad_input_is_a_clear_error(tmp_path, capsys):
