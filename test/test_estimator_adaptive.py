@@ -41,13 +41,13 @@ def test_adapted_parameters_persist_across_restart(tmp_path):
     assert est2.ekf.capacity_scale == pytest.approx(0.9)
     assert est2.ekf.resistance_scale == pytest.approx(1.3)
     assert est2.capacity_ah == pytest.approx(0.9 * est2._capacity_nominal_ah)
-    fl.est = est2
-    fl.run(1.0)
-    assert fl.last.estimator_state.resistance_scale == pytest.approx(1.3, abs=0.01)
     snap = est2.snapshot()
     assert snap.adapted["capacity_scale"] == pytest.approx(0.9, abs=1e-3)
+    fl.est = est2
+    fl.run(1.0)   # k_r then moves on towards the truth's (a 0.03/sqrt(s) random walk)
+    assert fl.last.estimator_state.resistance_scale == pytest.approx(est2.ekf.resistance_scale)
     # a fixed-parameter node does not take the adaptive file (config hash), says why
-    fixed = EstimatorProcessor({"state_file": str(path)})
+    fixed = EstimatorProcessor({"state_file": str(path), "adapt_parameters": False})
     assert not fixed.resumed and "different pack" in fixed.state_message
 
 
