@@ -15,6 +15,7 @@ closes the connection; :meth:`MavlinkLink.recv` reopens it after ``reopen_period
 from __future__ import annotations
 
 import os
+import threading
 import time
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -44,6 +45,7 @@ class MavlinkLink:
         self.last_error = ""
         self.sent = 0
         self._reopen_at = 0.0
+        self._send_lock = threading.Lock()
 
     def open(self) -> None:
         """Open the connection; LinkError with the reason if it cannot be."""
@@ -80,15 +82,18 @@ class MavlinkLink:
             return None
 
     def send(self, req: Request) -> bool:
-        if self.conn is None:
-            return False
-        try:
-            getattr(self.conn.mav, req.method)(**req.kwargs)
-            self.sent += 1
-            return True
-        except Exception as exc:
-            self._failed(f"send {req.method}: {type(exc).__name__}: {exc}")
-            return False
+        """Encode and write one request (thread-safe: the reader and a timer both send)."""
+        with self._send_lock:
+            conn = self.conn
+            if conn is None:
+                return False
+            try:
+                getattr(conn.mav, req.method)(**req.kwargs)
+                self.sent += 1
+                return True
+            except Exception as exc:
+                self._failed(f"send {req.method}: {type(exc).__name__}: {exc}")
+                return False
 
     def heartbeat(self) -> bool:
         """Our own HEARTBEAT (onboard controller), so autopilots route messages to us."""

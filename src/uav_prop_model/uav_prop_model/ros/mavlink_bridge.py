@@ -18,11 +18,13 @@ A 10 Hz steady timer drives timeouts (mission/parameter resends, link loss) and 
 bridge's own HEARTBEAT at 1 Hz. With ``send_estimates`` the latest ``uav_prop/endurance``
 (and ``uav_prop/plan_forecast``) go back every ``send_period_s`` as BATTERY_STATUS (battery
 id ``send_battery_id``) and NAMED_VALUE_FLOAT (:mod:`uav_prop_model.autopilot.gcs_report`),
-over the autopilot link or ``gcs_url``. Stamps are the node clock at reception.
+over the autopilot link or ``gcs_url``; an estimate older than 5 s is sent as not valid.
+Stamps are the node clock at reception.
 """
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 import statistics
 import threading
@@ -47,6 +49,7 @@ from .params import Param, ParameterError, declare_all, run_node
 
 NODE_NAME = "mavlink_bridge"
 NAN = math.nan
+ESTIMATE_MAX_AGE_S = 5.0     # an endurance estimate older than this is sent back as invalid
 
 PARAMS: dict[str, Param] = {
     "connection": Param("udpin:0.0.0.0:14550", "pymavlink connection string: udpin:HOST:PORT "
@@ -208,6 +211,7 @@ class MavlinkBridgeNode(Node):
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._estimate: G.Estimate | None = None
+        self._estimate_t = -math.inf
         self._forecast: G.Forecast | None = None
         self._limiter = G.RateLimiter(p["send_period_s"])
         self._t_start = time.monotonic()
@@ -280,7 +284,8 @@ class MavlinkBridgeNode(Node):
         if ap is not None and self.p["source_system"] == 0 and \
                 self.link.source_system != ap.system_id:
             self.link.set_source_system(ap.system_id)
-            self.core.own = (ap.system_id, self.p["source_component"])
+            with self._lock:
+                self.core.own = (ap.system_id, self.p["source_component"])
             if self.gcs is not None:
                 self.gcs.set_source_system(ap.system_id)
         mono = time.monotonic()
@@ -294,6 +299,7 @@ class MavlinkBridgeNode(Node):
     # ------------------------------------------------------------------ ROS -> GCS
     def _on_estimate(self, msg: EnduranceEstimate) -> None:
         self._estimate = estimate_from_msg(msg)
+        self._estimate_t = time.monotonic()
 
     def _on_forecast(self, msg: PlanForecast) -> None:
         self._forecast = forecast_from_msg(msg)
@@ -308,8 +314,11 @@ class MavlinkBridgeNode(Node):
                 return
         batt = self.core.last_battery
         volt = batt.voltage_v if batt is not None else NAN
-        reqs = [G.battery_status(self._estimate, self.p["send_battery_id"], volt)]
-        reqs += G.named_values(self._estimate, self._forecast,
+        est = self._estimate
+        if time.monotonic() - self._estimate_t > ESTIMATE_MAX_AGE_S:   # estimator silent
+            est = dataclasses.replace(est, valid=False)
+        reqs = [G.battery_status(est, self.p["send_battery_id"], volt)]
+        reqs += G.named_values(est, self._forecast,
                                int((time.monotonic() - self._t_start) * 1000))
         for r in reqs:
             self.sent_back += bool(out.send(r))
