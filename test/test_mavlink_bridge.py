@@ -185,3 +185,35 @@ def test_params_file_matches_the_declarations():
     from uav_prop_model.config import config_dir
     assert (config_dir() / "mavlink_bridge.yaml").read_text() == render("mavlink_bridge",
                                                                          PARAMS)
+
+
+def test_stale_estimate_goes_back_as_not_valid():
+    """The estimator went silent: the last estimate is not repeated as if it were current."""
+    from pymavlink import mavutil
+    from uav_prop_model.autopilot import gcs_report as G
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN_ID + 1)
+    port = free_udp_port()
+    gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", dialect="ardupilotmega")
+    node = MavlinkBridgeNode(context=ctx, parameter_overrides=[
+        Parameter("connection", value=f"udpin:127.0.0.1:{free_udp_port()}"),
+        Parameter("send_estimates", value=True),
+        Parameter("gcs_url", value=f"udpout:127.0.0.1:{port}")])
+    try:
+        node._estimate = G.Estimate(True, 0.5, 600.0, 9000.0, 0.2)
+        got = {}
+        for age in (0.0, 10.0):
+            node._estimate_t = time.monotonic() - age
+            node._send_back()
+            t_end = time.monotonic() + 2.0
+            while time.monotonic() < t_end:
+                m = gcs.recv_match(type="BATTERY_STATUS", blocking=True, timeout=0.2)
+                if m is not None:
+                    got[age] = m
+                    break
+        assert got[0.0].battery_remaining == 50 and got[0.0].time_remaining == 600
+        assert got[10.0].battery_remaining == -1 and got[10.0].time_remaining == 0
+    finally:
+        node.destroy_node()
+        gcs.close()
+        rclpy.shutdown(context=ctx)
