@@ -98,6 +98,10 @@ class Aircraft:
     def weight_n(self) -> float:
         return self.mass_kg * G0_MPS2
 
+    def stall_speed_mps(self, density_kgpm3: float) -> float:
+        """Level-flight stall speed sqrt(2 W / (rho S CL_max)) [m/s]."""
+        return math.sqrt(2.0 * self.weight_n / (density_kgpm3 * self.wing_area_m2 * self.cl_max))
+
     def drag_coefficient(self, cl: float) -> float:
         """Eq. 1: CD = cd0 + k (CL - CL_mindrag)^2."""
         d = cl - self.cl_min_drag

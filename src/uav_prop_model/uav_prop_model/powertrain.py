@@ -100,9 +100,12 @@ class Powertrain:
         return self.battery.initial_state(soc)
 
     # ---------------------------------------------------------------------------- solve
-    def solve(self, flight: FlightCondition, battery_state) -> OperatingPoint:
-        """Operating point of the whole chain at ``flight`` for battery state ``battery_state``."""
-        rho = atmosphere.density_kgpm3(flight.altitude_m)
+    def solve(self, flight: FlightCondition, battery_state,
+              density_kgpm3: float = math.nan) -> OperatingPoint:
+        """Operating point of the whole chain at ``flight`` for battery state ``battery_state``;
+        air density the measured ``density_kgpm3`` if given (finite), else ISA at altitude."""
+        rho = density_kgpm3 if math.isfinite(density_kgpm3) else \
+            atmosphere.density_kgpm3(flight.altitude_m)
         v = flight.airspeed_mps
         aero = self.aircraft.evaluate(v, flight.climb_rate_mps, rho, flight.accel_mps2,
                                       flight.bank_angle_rad)

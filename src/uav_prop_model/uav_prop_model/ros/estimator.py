@@ -51,7 +51,7 @@ import numpy as np
 from ..battery import BatteryCircuit, BatteryParams
 from ..battery_ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
 from ..battery_ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
-from ..config import config_dir
+from ..config import ConfigError, config_dir
 from ..endurance import endurance_quasi_steady, range_m
 from ..endurance_power import EndurancePower
 from ..forecast.processor import battery_estimate_of
@@ -60,7 +60,7 @@ from ..faults import (IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings, Swa
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, DiagEntry, InputMonitor,
                             Limits, StampMonitor, check_battery)
-from ..pack import PackError, detect_cells
+from ..pack import PackError, cells_mismatch, detect_cells
 from ..powertrain import Powertrain
 from ..state_store import Snapshot, config_hash, load_state, save_state
 from . import conversions as cv
@@ -75,7 +75,9 @@ NODE_NAME = "estimator_node"
 NAN = math.nan
 MAX_GAP_SUBSTEPS = 200       # an input gap is predicted in at most this many sub-steps
 GAP_CURRENT_REL_STD = 0.1    # 1-sigma of the held current during a gap, relative
+POWERTRAIN_FILES = ("aircraft.yaml", "propeller.yaml", "motor.yaml", "esc.yaml")
 LONG_GAP_S = 60.0            # a gap this long may hide a landing: its load is unknown
+RC_SETTLE_S = 60.0           # its last minute predicted with the current after it (RC states)
 MODEL_CURRENT_REL_STD = 0.1  # 1-sigma of the model's predicted current, relative, and its
 MODEL_CURRENT_CORR_S = 60.0  # correlation time (q_b variance grows as a random walk)
 
@@ -253,6 +255,7 @@ class EstimatorProcessor:
         self.pack_reinits = 0
         self.stamp_offset_s = NAN           # last header stamp - node clock [s]
         self.stamp_offset_reports = 0
+        self._arrival = -math.inf           # arrival-clock time of the sample in hand
         self._t_saved = -math.inf
         self._fresh_state()
         if self.p["state_file"]:
@@ -275,16 +278,30 @@ class EstimatorProcessor:
                              self.p["max_cell_voltage_v"], self.p["max_abs_current_a"])
         self.swap = SwapDetector(self.params.cells_series, self.cfg.rest_current_threshold_a,
                                  self.p["swap_step_v_per_cell"])
-        try:
-            pt = Powertrain.from_config(self.p["config_dir"] or None, battery=self.params)
-        except Exception:  # no aircraft config: endurance from the filtered power only
-            pt = None
-        self.power = EndurancePower(pt, self.p["endurance_power_tau_s"])
+        self.power = EndurancePower(self._powertrain(), self.p["endurance_power_tau_s"])
         self._cfg_hash = config_hash(self.params.as_dict(),
                                      {k: self.p[k] for k in ESTIMATOR_SPECS
                                       if k not in DYNAMIC},
                                      {"adapt_parameters": self.adaptive,
                                       **(self.acfg.as_dict() if self.adaptive else {})})
+
+    def _powertrain(self) -> Powertrain | None:
+        """The level-flight powertrain on this pack; None (endurance from the filtered
+        measured power, said in powertrain_message) only when the aircraft files are not
+        there at all. A file that is there but broken refuses the start (ConfigError with
+        the file and key): a typo must not silently turn the model off."""
+        try:
+            d = Path(self.p["config_dir"]) if self.p["config_dir"] else config_dir()
+        except ConfigError as exc:
+            self.powertrain_message = f"no aircraft configuration ({exc})"
+            return None
+        missing = [f for f in POWERTRAIN_FILES if not (d / f).is_file()]
+        if missing:
+            self.powertrain_message = (f"no {', '.join(missing)} in {d}: endurance from the "
+                                       "filtered measured power")
+            return None
+        self.powertrain_message = ""
+        return Powertrain.from_config(d, battery=self.params)
 
     def _detect_cells(self, msg: BatteryState) -> bool:
         """pack_cells_series 0: the cell count from the first voltage, at rest (|current| below
@@ -363,10 +380,14 @@ class EstimatorProcessor:
         self.prop_stamps.reset()
 
     # ------------------------------------------------------------------ inputs
-    def on_propulsion(self, msg: PropulsionState, t_s: float) -> None:
-        """Remember the model's predicted current, power and speed."""
+    def on_propulsion(self, msg: PropulsionState, t_s: float,
+                      arrival_s: float | None = None) -> None:
+        """Remember the model's predicted current, power and speed. ``t_s`` = receive time on
+        the node clock; ``arrival_s`` = receive time on the steady clock (rates and
+        staleness; default ``t_s``, as offline)."""
         t = cv.header_time_s(msg, t_s)
-        self.prop_in.arrived(t)
+        arr = t_s if arrival_s is None else arrival_s
+        self.prop_in.arrived(arr)
         kind = self.prop_stamps.classify(t)
         if kind in (DUPLICATE, OUT_OF_ORDER):
             self.prop_in.reject(f"{kind} stamp")
@@ -374,7 +395,7 @@ class EstimatorProcessor:
         if kind == JUMP_BACK:   # only the model inputs restart; the battery input decides resets
             self._model = self._flight = None
             self.prop_in.restart()
-            self.prop_in.arrived(t)
+            self.prop_in.arrived(arr)
         if not msg.valid:
             self.prop_in.reject(f"invalid: {msg.status}"[:80])
             return
@@ -388,12 +409,17 @@ class EstimatorProcessor:
             self.power.update_actual(float(p), t)
             self.forecast.on_flight(float(v), float(msg.flight.climb_rate_mps),
                                     float(msg.flight.altitude_m))
-            self.prop_in.accept(t)
+            self.prop_in.accept(arr)
         else:
             self.prop_in.reject("non-finite or absurd model current/power")
 
-    def on_battery(self, msg: BatteryState, t_s: float) -> Outputs:
-        """One EKF step per measured sample; never raises."""
+    def on_battery(self, msg: BatteryState, t_s: float,
+                   arrival_s: float | None = None) -> Outputs:
+        """One EKF step per measured sample; never raises. ``t_s`` = receive time on the
+        node clock (the stamp when the header has none; compared with the stamps),
+        ``arrival_s`` = receive time on the steady clock, which rates and staleness are
+        judged on (default ``t_s``: offline, the bag's receive time)."""
+        self._arrival = t_s if arrival_s is None else arrival_s
         try:
             return self._on_battery(msg, t_s)
         except Exception as exc:  # last line of defence: reset, say so, publish invalid
@@ -407,7 +433,8 @@ class EstimatorProcessor:
         t = cv.header_time_s(msg, t_s)
         self._notes = []
         self._input_bad = False
-        self.batt_in.arrived(t)
+        self.batt_in.arrived(self._arrival)
+        self._check_stamp_clock(t, t_s)
         kind = self.batt_stamps.classify(t)
         if kind in (DUPLICATE, OUT_OF_ORDER):
             self.batt_in.reject(f"{kind} stamp")
@@ -417,7 +444,7 @@ class EstimatorProcessor:
             back = (self._t_batt or t) - t
             self.reset(f"time jumped back {back:.1f} s (bag loop / clock reset)")
             self.batt_stamps.classify(t)
-            self.batt_in.arrived(t)
+            self.batt_in.arrived(self._arrival)
             self._notes.append(f"time jumped back {back:.1f} s: estimator reset")
         elif kind == JUMP_FORWARD:
             self._notes.append(f"time jumped forward {t - (self._t_batt or t):.1f} s")
@@ -436,7 +463,10 @@ class EstimatorProcessor:
         if not r.voltage_ok:
             self.bad_samples += 1
             self.batt_in.reject(r.voltage_reason)
-            self._notes.append(f"rejected battery sample: {r.voltage_reason}")
+            v = float(msg.voltage)
+            wrong_pack = cells_mismatch(v, self.params.cells_series) if cv.finite(v) and \
+                v > 0.0 else ""
+            self._notes.append(f"rejected battery sample: {wrong_pack or r.voltage_reason}")
             self._input_bad = True
             if self.ekf.initialized and current is not None and self._t_batt is not None:
                 self._predict_to(t, current)
@@ -451,10 +481,11 @@ class EstimatorProcessor:
                                "model stale)")
             self._input_bad = True
             return self._outputs(t, force=True)
-        self.batt_in.accept(t)
+        self.batt_in.accept(self._arrival)
         if source == "model":
             self.current_fallbacks += 1
-            self._current_note = r.current_reason or self.current_check.last_note
+            self._current_note = r.current_reason or self._current_note or \
+                self.current_check.last_note
         self._v_meas, self._i_used, self._source = r.voltage_v, current, source
         dt = 0.0
         after_resume = self._resume_pending is not None and self.ekf.initialized
@@ -496,16 +527,28 @@ class EstimatorProcessor:
 
     def check_staleness(self, now_s: float) -> Outputs | None:
         """Clock-driven check (node timer): an invalid EnduranceEstimate when the battery
-        input has been silent for more than 2x its period; None while it is fresh."""
-        if not self.batt_in.is_stale(now_s) or not math.isfinite(now_s):
+        input has been silent for more than 2x its period; None while it is fresh.
+        ``now_s`` is on the arrival clock (the node: steady time), so a stopped or absent
+        /clock or a bag played without --clock cannot hide a silent input; the output is
+        stamped on the data's time line (last stamp + the silence)."""
+        if not math.isfinite(now_s) or not self.batt_in.is_stale(now_s):
             return None
-        if self._t_batt is not None and now_s < self._t_batt:
-            return None   # the clock is behind the data (sim time not started yet)
+        self._arrival = now_s
+        silence = self.batt_in.silence_s(now_s)
+        t = self._t_batt + silence if self._t_batt is not None and math.isfinite(silence) \
+            else now_s
         self._input_bad = True
-        self._notes = [f"battery input silent for {self.batt_in.silence_s(now_s):.2f} s "
+        self._notes = [f"battery input silent for {silence:.2f} s "
                        f"(> 2 x {self.p['battery_period_s']:g} s)"]
-        out = self._outputs(now_s, force=True)
-        return out
+        return self._outputs(t, force=True)
+
+    def _check_stamp_clock(self, t: float, t_s: float) -> None:
+        """Header stamps that disagree with the node clock (a bag without --clock, sim time
+        without /clock, an unsynchronised autopilot clock) are counted and reported."""
+        off = t - t_s
+        self.stamp_offset_s = off
+        if math.isfinite(off) and abs(off) > self.p["stamp_clock_tolerance_s"]:
+            self.stamp_offset_reports += 1
 
     # ------------------------------------------------------------------ robustness
     def _guard(self, t: float) -> None:
@@ -641,14 +684,22 @@ class EstimatorProcessor:
                              }))
         out.append(self._faults_diag())
         t_lvl = LEVEL_WARN if self.resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
-        out.append(DiagEntry("time", t_lvl,
-                             f"{self.resets} resets" + (f" (last: {self.last_reset_reason})"
-                                                        if self.last_reset_reason else ""), {
+        t_msg = f"{self.resets} resets" + (f" (last: {self.last_reset_reason})"
+                                           if self.last_reset_reason else "")
+        off = self.stamp_offset_s
+        if math.isfinite(off) and abs(off) > self.p["stamp_clock_tolerance_s"]:
+            t_lvl = LEVEL_WARN
+            t_msg = (f"stamps differ from the node clock by {off:+.1f} s (bag without --clock, "
+                     "use_sim_time without /clock, or unsynchronised clocks); staleness is "
+                     "judged on arrival; " + t_msg)
+        out.append(DiagEntry("time", t_lvl, t_msg, {
                                  "duplicate_stamps": st[DUPLICATE],
                                  "out_of_order_stamps": st[OUT_OF_ORDER],
                                  "time_jumps_back": st[JUMP_BACK],
                                  "time_jumps_forward": st[JUMP_FORWARD],
                                  "resets": self.resets,
+                                 "stamp_minus_clock_s": off,
+                                 "stamp_clock_mismatches": self.stamp_offset_reports,
                              }))
         s_lvl = LEVEL_ERROR if self.state_save_failures else LEVEL_OK
         out.append(DiagEntry("state_file", s_lvl, self.state_message or
@@ -780,7 +831,8 @@ class EstimatorProcessor:
         stale_timeout_s makes this output not valid (it answers a stale input). Over a gap
         longer than LONG_GAP_S the load is unknown (the aircraft may have landed, or flown
         on): the current is taken as uniform in [0, I_max] (I_max = the larger of the last
-        and this sample's discharge current), mean I_max/2, variance (I_max dt)^2/12."""
+        and this sample's discharge current), mean I_max/2, variance (I_max dt)^2/12, and
+        its last RC_SETTLE_S with this sample's current (the RC polarisation then)."""
         e = self.ekf
         dt = t - self._t_batt
         mx = self.p["max_dt_s"]
@@ -790,14 +842,18 @@ class EstimatorProcessor:
             return dt
         i_hold = self._i_hold if math.isfinite(self._i_hold) else current
         var = 0.0
+        n = min(math.ceil(dt / mx - 1e-9), MAX_GAP_SUBSTEPS)
+        h = dt / n
+        k_now = n - 1            # sub-steps from here on with this sample's current
         if dt > LONG_GAP_S:
             i_max = max(i_hold, current, 0.0)
             i_hold = 0.5 * i_max
             var = (i_max * dt) ** 2 / 12.0
-        n = min(math.ceil(dt / mx - 1e-9), MAX_GAP_SUBSTEPS)
-        h = dt / n
+            # the polarisation at the end of the gap follows the load of its last minute:
+            # this sample's (landed and still at rest, or flying again)
+            k_now = max(0, n - math.ceil(RC_SETTLE_S / h))
         for k in range(n):
-            e.predict(i_hold if k < n - 1 else current, h, publish=False)
+            e.predict(i_hold if k < k_now else current, h, publish=False)
         var += (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
         P = e._P
         e._P = ((P[0][0] + var, P[0][1], P[0][2]), P[1], P[2])
@@ -814,6 +870,7 @@ class EstimatorProcessor:
     def _current(self, r, t: float) -> tuple[float | None, str]:
         mode = self.p["current_source"]
         fresh = self._model_fresh(t)
+        self._current_note = ""
         if mode != "model" and r.current_ok:
             i = r.discharge_current_a
             if not (self.p["current_check"] and r.voltage_ok):
@@ -825,7 +882,10 @@ class EstimatorProcessor:
                     self._reinit_pack("current sign flip detected")
                 self._notes.append(v.note)
                 return v.current_a, "measured_sign_corrected"
-            if v.fault == IMPLAUSIBLE and mode != "measured" and fresh:
+            if (v.fault == IMPLAUSIBLE or v.suspect) and mode != "measured" and fresh:
+                # declared, or disagreeing and not yet declared: a suspect current must not
+                # reach the filter (one sample can move an adaptive filter's SOC by points)
+                self._current_note = "" if v.fault == IMPLAUSIBLE else f"suspect {v.suspect}"
                 return self._model[1], "model"
             if v.fault == IMPLAUSIBLE:
                 self._notes.append(v.note)
@@ -914,9 +974,9 @@ class EstimatorProcessor:
         if t - self._t_valid > self.p["stale_timeout_s"]:
             return E.STATUS_STALE, False, notes + [
                 f"no valid battery sample for {t - self._t_valid:.1f} s"]
-        if self.batt_in.is_stale(t):
+        if self.batt_in.is_stale(self._arrival):
             return E.STATUS_STALE, False, notes + [
-                f"battery input stale ({self.batt_in.silence_s(t):.2f} s > 2 x "
+                f"battery input stale ({self.batt_in.silence_s(self._arrival):.2f} s > 2 x "
                 f"{self.p['battery_period_s']:g} s)"]
         if self._pack_fault:
             return E.STATUS_DEGRADED, False, notes + [f"pack fault: {self._pack_fault}"]
@@ -1039,13 +1099,16 @@ class EstimatorNode(Node):
                                  topics.sensor_qos())
         self.create_subscription(PropulsionState, topics.PROPULSION_STATE, self.on_propulsion,
                                  rel)
-        self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness)
+        self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
+                                         monitor_clock=time.monotonic)
         self.create_timer(min(self.proc.p["battery_period_s"], 0.5), self._stale_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
         if params["state_file"]:
             log = self.get_logger().info if self.proc.resumed else self.get_logger().warning
             log(self.proc.state_message)
+        if self.proc.powertrain_message:
+            self.get_logger().warning(self.proc.powertrain_message)
         init = params["initial_soc"]
         self.get_logger().info(
             f"initial SOC {'from voltage' if math.isnan(init) else f'{init:g}'}, current "
@@ -1055,7 +1118,7 @@ class EstimatorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_propulsion(self, msg: PropulsionState) -> None:
-        self.proc.on_propulsion(msg, self._now_s())
+        self.proc.on_propulsion(msg, self._now_s(), time.monotonic())
 
     def on_plan(self, msg: MissionPlan) -> None:
         self.proc.on_plan(msg, self._now_s())
@@ -1064,7 +1127,7 @@ class EstimatorNode(Node):
         self.proc.on_navigation(msg, self._now_s())
 
     def _stale_timer(self) -> None:
-        self.check_staleness(self._now_s())
+        self.check_staleness(time.monotonic())   # arrival clock: steady, never sim time
 
     def check_staleness(self, now_s: float) -> None:
         """Silent battery input: publish invalid outputs (not a frozen last value)."""
@@ -1073,7 +1136,7 @@ class EstimatorNode(Node):
             self._publish(out)
 
     def on_battery(self, msg: BatteryState) -> None:
-        self._publish(self.proc.on_battery(msg, self._now_s()))
+        self._publish(self.proc.on_battery(msg, self._now_s(), time.monotonic()))
 
     def _publish(self, out: Outputs) -> None:
         if out.estimator_state is not None:

@@ -47,6 +47,8 @@ from .pack_params import PACK_PARAMS, node_pack
 from .params import Param, declare_all, run_node, validate_all
 from .validation import attach_parameter_validation
 
+DENSITY_RANGE_KGPM3 = (0.3, 1.6)        # a measured density outside this is a sensor fault
+ISA_SEA_LEVEL_DENSITY_KGPM3 = 1.225
 NODE_NAME = "propulsion_node"
 
 PARAMS: dict[str, Param] = {
@@ -75,6 +77,10 @@ PARAMS: dict[str, Param] = {
                               dynamic=True),
     "max_airspeed_mps": Param(60.0, "plausible airspeed, upper limit", "m/s", 1.0, 150.0,
                               dynamic=True),
+    "min_model_airspeed_mps": Param(0.0, "below this airspeed the aircraft is on the ground or "
+                                    "water, not flying: no model power is published (the "
+                                    "estimator uses the measured power); 0 = the aircraft's "
+                                    "stall speed at ISA sea level", "m/s", 0.0, 100.0),
     "max_vertical_speed_mps": Param(50.0, "altitude changes faster than this between two "
                                     "samples are jumps (rejected)", "m/s", 0.1, 1000.0,
                                     dynamic=True),
@@ -94,6 +100,8 @@ class PropulsionProcessor:
             battery=node_pack(self.p, str(Path(self.p["config_dir"]) / "battery.yaml")
                               if self.p["config_dir"] else ""))
         self.circuit = self.pt.battery
+        self._min_model_airspeed = self.p["min_model_airspeed_mps"] or \
+            self.pt.aircraft.stall_speed_mps(ISA_SEA_LEVEL_DENSITY_KGPM3)
         self._ri = self.circuit.params.r_i_ohm
         self.x = self.circuit.initial_state(self.p["initial_soc"])
         self._t_last: float | None = None
@@ -187,10 +195,19 @@ class PropulsionProcessor:
             self.flight_in.reject(g.reason)
             return self._invalid(msg, pre + g.reason)
         self.flight_in.accept(t)
+        if msg.airspeed_mps < self._min_model_airspeed:
+            return self._invalid(msg, pre + f"airspeed {msg.airspeed_mps:.1f} m/s below "
+                                 f"{self._min_model_airspeed:.1f} m/s: on the ground/water, the "
+                                 "flight model does not apply (measured power is used)")
+        rho = fin.air_density_kgpm3
+        density_note = ""
+        if math.isfinite(rho) and not (DENSITY_RANGE_KGPM3[0] <= rho <= DENSITY_RANGE_KGPM3[1]):
+            density_note = f"measured_density_{rho:.3g}_implausible_isa_used"
+            rho = math.nan
         measured = self._measured_ok(t_s)
         try:
             x = self._measured_equivalent_state() if measured else self.x
-            op = self.pt.solve(fin.flight, x)
+            op = self.pt.solve(fin.flight, x, rho)
         except Exception as exc:  # model refused the point: report, never crash
             return self._invalid(msg, f"model error: {exc}")
         out = cv.operating_point_to_msg(op, msg, None if measured else self.x,
@@ -201,8 +218,8 @@ class PropulsionProcessor:
         notes = list(op.flags)
         if op.saturated:
             self.saturated += 1
-        if not math.isnan(fin.air_density_kgpm3):
-            notes.append("measured_density_ignored_isa_used")
+        if density_note:
+            notes.append(density_note)
         if g.reason:
             notes.append(g.reason.replace(" ", "_"))
         out.status = pre + (",".join(notes) if notes else "ok")

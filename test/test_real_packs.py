@@ -1,0 +1,98 @@
+"""Issue 11: a pack configured from its nameplate, cell count detected, ground/water, density.
+
+Each test fails on the code before the fix (no pack_* parameters: a 6S pack was rejected
+sample by sample; the propulsion model published 'valid' power at 0 m/s on the water; the
+measured density was ignored)."""
+import math
+
+import numpy as np
+import pytest
+
+from uav_prop_model.battery import BatteryCircuit, BatteryParams
+from uav_prop_model.pack import (LIION_OCV_PER_CELL, PackError, PackNameplate, cells_mismatch,
+                                 detect_cells, pack_params)
+from uav_prop_model.ros import conversions as cv
+from uav_prop_model.ros.estimator import EstimatorProcessor
+from uav_prop_model.ros.propulsion import PropulsionProcessor
+
+
+@pytest.mark.parametrize("volts,cells", [(12.6, 3), (11.1, 3), (13.2, 4), (16.8, 4),
+                                         (25.8, 6), (22.2, 6), (50.4, 12)])
+def test_detect_cells_from_rest_voltage(volts, cells):
+    assert detect_cells(volts) == cells
+
+
+def test_detect_and_mismatch_messages_name_voltage_and_candidates():
+    with pytest.raises(PackError, match=r"1\.00 V fits no cell count"):
+        detect_cells(1.0)
+    why = cells_mismatch(16.4, 3)
+    assert "16.40 V" in why and "5.47 V/cell" in why and "4S" in why and "3S" in why
+    assert cells_mismatch(12.3, 3) == ""
+
+
+def test_nameplate_scales_the_paper_pack():
+    base = BatteryParams.from_yaml()
+    p = pack_params(base, PackNameplate(6, 4.5))
+    c, c0 = BatteryCircuit(p), BatteryCircuit(base)
+    assert p.cells_series == 6 and p.c_max_c == pytest.approx(base.c_max_c * 4.5 / 6.6)
+    x, x0 = c.initial_state(0.5), c0.initial_state(0.5)
+    assert c.open_circuit_voltage_v(x) == pytest.approx(2 * c0.open_circuit_voltage_v(x0))
+    r = pack_params(base, PackNameplate(4, 5.0, "lipo", 0.06))
+    cr = BatteryCircuit(r)
+    assert r.r_i_ohm + r.r_s_ohm + cr._rcp(0.5) == pytest.approx(0.06)
+
+
+def test_liion_ocv_curve_follows_its_table():
+    p = pack_params(BatteryParams.from_yaml(), PackNameplate(4, 3.0, "liion"))
+    c = BatteryCircuit(p)
+    for soc in (0.2, 0.5, 0.8, 1.0):
+        want = np.interp(soc, np.linspace(0, 1, 11), LIION_OCV_PER_CELL) * 4
+        assert c._ocv_of_soc(soc) == pytest.approx(want, abs=0.03 * 4)
+
+
+def _battery_stream(est, volts, amps, t0=0.0, n=50):
+    """Feed n samples at 5 Hz; the last published EnduranceEstimate."""
+    last = None
+    for k in range(n):
+        out = est.on_battery(cv.make_battery_state(t0 + 0.2 * k, volts, amps), t0 + 0.2 * k)
+        last = out.endurance or last
+    return last
+
+
+def test_estimator_detects_6s_and_runs_on_the_nameplate():
+    est = EstimatorProcessor({"pack_capacity_ah": 4.5})   # pack_cells_series 0 = detect
+    out = _battery_stream(est, 24.2, 0.1)
+    assert est.params.cells_series == 6 and "6S" in est.pack_message
+    assert est.capacity_ah == pytest.approx(BatteryParams.from_yaml().c_max_c / 3600 * 4.5 / 6.6,
+                                            rel=0.02)
+    assert 0.7 < out.soc < 0.95 and est.samples == 50 and est.bad_samples == 0
+
+
+def test_estimator_configured_3s_says_a_6s_stream_is_misconfigured():
+    est = EstimatorProcessor({"pack_cells_series": 3})
+    out = _battery_stream(est, 24.2, 0.1)
+    assert not out.valid
+    text = out.status_text + " ".join(
+        d.message + str(d.values) for d in est.diagnostics(10.0))
+    assert "3S" in text and "6S" in text
+
+
+def test_propulsion_model_not_used_on_ground_or_water():
+    pp = PropulsionProcessor()
+    still = pp.on_flight_condition(cv.make_flight_condition(1.0, 4.0, 0.0, 0.0), 1.0)
+    assert not still.valid and "ground/water" in still.status
+    flying = pp.on_flight_condition(cv.make_flight_condition(1.1, 14.0, 0.0, 0.0), 1.1)
+    assert flying.valid
+
+
+def test_measured_density_is_used():
+    pp = PropulsionProcessor()
+    isa = pp.on_flight_condition(cv.make_flight_condition(1.0, 14.0, 0.0, 0.0), 1.0)
+    thin = pp.on_flight_condition(cv.make_flight_condition(1.05, 14.0, 0.0, 0.0,
+                                                           air_density_kgpm3=1.0), 1.05)
+    assert thin.valid and thin.aero.air_density_kgpm3 == pytest.approx(1.0)
+    assert not math.isclose(thin.predicted_battery_power_w, isa.predicted_battery_power_w,
+                            rel_tol=1e-3)
+    bad = pp.on_flight_condition(cv.make_flight_condition(1.1, 14.0, 0.0, 0.0,
+                                                          air_density_kgpm3=5.0), 1.1)
+    assert "implausible_isa_used" in bad.status
