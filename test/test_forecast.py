@@ -90,7 +90,7 @@ def test_plan_progress_from_time_and_item():
     assert pr.at(1010.0, autopilot_item=4)[0] == 1
 
 
-# ---- learnt load and the payload the model does not know ------------------------------------------
+# ---- learnt load and the payload the model does not know -----------------------------------------
 def test_unmodelled_payload_shows_within_a_minute(pt):
     ll = LoadLearner()
     t = 0.0
@@ -133,7 +133,7 @@ def test_learnt_load_forecasts():
     assert 0.3 < ll.relative_sigma("since_takeoff") < 0.7
 
 
-# ---- bounds ----------------------------------------------------------------------------------------
+# ---- bounds --------------------------------------------------------------------------------------
 def test_bounds_and_scores():
     assert unc.z_of(0.9) == pytest.approx(1.6449, abs=1e-4)
     src = unc.Sources(sigma_qb_c=100.0, capacity_rel=0.0, load_rel=0.0)
@@ -142,7 +142,8 @@ def test_bounds_and_scores():
     assert unc.time_sigma_s(src, 10000.0, 10000.0, 10.0) == pytest.approx(100.0)
     assert unc.interval(100.0, 10.0) == pytest.approx((100 - 16.449, 100 + 16.449), abs=1e-3)
     # CRPS of a Gaussian at its mean: sigma (sqrt(2) - 1) / sqrt(pi)
-    assert unc.crps_gaussian(0.0, 0.0, 1.0) == pytest.approx((math.sqrt(2) - 1) / math.sqrt(math.pi))
+    assert unc.crps_gaussian(0.0, 0.0, 1.0) == pytest.approx(
+        (math.sqrt(2) - 1) / math.sqrt(math.pi))
     assert unc.pit(1.0, 0.0, 1.0) == pytest.approx(0.8413, abs=1e-4)
 
 
@@ -192,16 +193,16 @@ def test_point_of_no_return_flying_away(pt):
     assert here.distance_m == 0.0
 
 
-# ---- best speeds ----------------------------------------------------------------------------------
+# ---- best speeds ---------------------------------------------------------------------------------
 def test_best_speeds(pt):
-    x = pt.battery.initial_state(0.7)
-    curve = level_power_curve(pt, 100.0, x)
-    still = best_speeds(pt, 100.0, x)
+    pm = PowerModel(pt)
+    curve = level_power_curve(pm, 100.0, 0.7)
+    still = best_speeds(pm, 100.0, 0.7)
     v_grid_min = min(curve, key=lambda vp: vp[1])[0]
     assert abs(still.best_endurance_airspeed_mps - v_grid_min) <= 0.5
     assert still.best_range_airspeed_mps > still.best_endurance_airspeed_mps
-    head = best_speeds(pt, 100.0, x, track_rad=0.0, wind=(-6.0, 0.0))
-    tail = best_speeds(pt, 100.0, x, track_rad=0.0, wind=(6.0, 0.0))
+    head = best_speeds(pm, 100.0, 0.7, track_rad=0.0, wind=(-6.0, 0.0))
+    tail = best_speeds(pm, 100.0, 0.7, track_rad=0.0, wind=(6.0, 0.0))
     assert head.best_range_airspeed_mps > still.best_range_airspeed_mps > \
         tail.best_range_airspeed_mps
     assert head.best_range_ground_speed_mps == pytest.approx(

@@ -46,6 +46,7 @@ from ..forecast import uncertainty as unc
 from ..forecast.best_speeds import best_speeds
 from ..forecast.load_forecast import LOAD_FORECASTS
 from ..forecast.plan import plan_from_mission
+from ..forecast.plan_forecast import PowerModel
 from ..forecast.processor import ForecastProcessor, ForecastSettings, battery_estimate_of
 from ..forecast.wind import bearing_rad, ground_speed_mps
 from ..mission import Mission
@@ -263,6 +264,7 @@ def _true_pnr(scn, params, profile, mission, powertrain, t_reserve_s: float) -> 
     """The latest turn time from which the truth pack, flying home at the best-range airspeed
     with the mission's wind (level, at the altitude of the turn), arrives at the reserve."""
     snaps = _truth_along(scn, params, profile)
+    pm = PowerModel(powertrain)
     power = profile["power_w"]
     wind = (mission.wind_north_mps, mission.wind_east_mps)
 
@@ -285,9 +287,8 @@ def _true_pnr(scn, params, profile, mission, powertrain, t_reserve_s: float) -> 
         if dist < 1.0:
             return tr.soc() - RESERVE_SOC
         track = bearing_rad(-pn, -pe)
-        x_nom = powertrain.battery.initial_state(min(max(tr.soc(), 0.0), 1.0))
         extra = scn.payload_step_w if tau >= scn.payload_step_t_s else 0.0
-        va = best_speeds(powertrain, h, x_nom, track_rad=track, wind=wind,
+        va = best_speeds(pm, h, tr.soc(), track_rad=track, wind=wind,
                          extra_w=extra).best_range_airspeed_mps
         gs = ground_speed_mps(va, track, *wind)
         t_ret = dist / gs

@@ -1,9 +1,9 @@
 """Best-endurance and best-range airspeeds from the live model (ROS-free).
 
 On a grid of airspeeds (``v_min``..``v_max``, step ``step_mps``) the powertrain is solved
-for level flight at the present altitude with the estimated battery state (points that
-stall or saturate the propeller/ESC/battery are skipped); the battery power is that plus
-the learnt measured-minus-model bias. Then, refined by a parabola through the best grid
+for level flight at the present altitude and SOC (:class:`.plan_forecast.PowerModel`, cached;
+points that stall or saturate the propeller/ESC/battery are skipped); the battery power is
+that plus the learnt measured-minus-model bias. Then, refined by a parabola through the best grid
 point and its neighbours:
 
 * best endurance: the airspeed of minimum battery power P(V);
@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..aerodynamics import FlightCondition
 from ..endurance import endurance_quasi_steady
 from .wind import ground_speed_mps
 
@@ -38,20 +37,16 @@ class BestSpeeds:
     best_range_m: float = NAN
 
 
-def level_power_curve(powertrain, altitude_m: float, battery_state, v_min: float = 8.0,
+def level_power_curve(power_model, altitude_m: float, soc: float, v_min: float = 8.0,
                       v_max: float = 30.0, step_mps: float = 0.5, extra_w: float = 0.0):
     """[(airspeed, battery power)] of level flight on the grid (usable points only)."""
     out = []
     n = int(round((v_max - v_min) / step_mps))
     for k in range(n + 1):
         v = v_min + k * step_mps
-        try:
-            op = powertrain.solve(FlightCondition(v, 0.0, altitude_m), battery_state)
-        except (ValueError, ArithmeticError):
-            continue
-        if op.saturated or op.aero.stall or not math.isfinite(op.battery_power_w):
-            continue
-        out.append((v, op.battery_power_w + extra_w))
+        p, usable = power_model.point(v, 0.0, altitude_m, soc)
+        if usable:
+            out.append((v, p + extra_w))
     return out
 
 
@@ -76,14 +71,13 @@ def _interp(curve, v: float) -> float:
     return curve[0][1] if v < curve[0][0] else curve[-1][1]
 
 
-def best_speeds(powertrain, altitude_m: float, battery_state, circuit=None, circuit_state=None,
+def best_speeds(power_model, altitude_m: float, soc: float, circuit=None, circuit_state=None,
                 reserve_soc: float = 0.2, track_rad: float = NAN, wind=(0.0, 0.0),
                 extra_w: float = 0.0, v_min: float = 8.0, v_max: float = 30.0,
                 step_mps: float = 0.5) -> BestSpeeds:
-    """See the module docstring. ``battery_state``: the powertrain's (nominal) circuit state;
+    """See the module docstring. ``power_model``: a :class:`.plan_forecast.PowerModel`;
     ``circuit``/``circuit_state``: the pack as estimated, for the endurance figures."""
-    curve = level_power_curve(powertrain, altitude_m, battery_state, v_min, v_max, step_mps,
-                              extra_w)
+    curve = level_power_curve(power_model, altitude_m, soc, v_min, v_max, step_mps, extra_w)
     if len(curve) < 3:
         return BestSpeeds()
     vs = [v for v, _ in curve]

@@ -59,41 +59,46 @@ class PowerModel:
     def battery_power_w(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
                         soc: float) -> float:
         """Battery power incl. the configured payload (NaN if the chain cannot be solved)."""
+        return self.point(airspeed_mps, climb_rate_mps, altitude_m, soc)[0]
+
+    def point(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
+              soc: float) -> tuple[float, bool]:
+        """(battery power [W], usable: the chain gives it without stall or saturation)."""
         kh = round(altitude_m / self.h_step)
         ks = round(min(max(soc, 0.0), 1.0) / self.s_step)
         key = (round(airspeed_mps, 2), round(climb_rate_mps, 3), kh, ks)
-        p = self._cache.get(key)
-        if p is None:
+        hit = self._cache.get(key)
+        if hit is None:
             pt = self.powertrain
             try:
                 op = pt.solve(FlightCondition(key[0], key[1], kh * self.h_step),
                               pt.battery.initial_state(ks * self.s_step))
                 p = float(op.battery_power_w)
-                if not math.isfinite(p):
-                    p = NAN
+                hit = (p, not (op.saturated or op.aero.stall)) if math.isfinite(p) \
+                    else (NAN, False)
             except (ValueError, ArithmeticError):
-                p = NAN
+                hit = (NAN, False)
             self.solves += 1
             if len(self._cache) >= self.max_entries:
                 self._cache.clear()
-            self._cache[key] = p
-        return p
+            self._cache[key] = hit
+        return hit
 
 
 @dataclass
 class PlanForecastResult:
-    """Trajectory samples (from now, t = 0) and what they mean; SI units, NaN = unknown."""
+    """Trajectory samples (from now, t = 0) and what they mean; SI units, NaN = unknown.
+    The samples are what the point of no return needs (time, charge drawn, circuit state,
+    altitude, position); the figures at the start, the plan end and the limit are scalars."""
 
     t_s: list = field(default_factory=list)
-    soc: list = field(default_factory=list)
-    voltage_v: list = field(default_factory=list)
-    current_a: list = field(default_factory=list)
     charge_c: list = field(default_factory=list)     # charge drawn since now [C]
     altitude_m: list = field(default_factory=list)
     north_m: list = field(default_factory=list)
     east_m: list = field(default_factory=list)
-    leg: list = field(default_factory=list)
     states: list = field(default_factory=list)       # circuit states (q_b, q_cp, q_cs)
+    start_voltage_v: float = NAN
+    start_current_a: float = NAN
     plan_remaining_s: float = NAN
     landing_soc: float = NAN
     landing_voltage_v: float = NAN
@@ -107,10 +112,19 @@ class PlanForecastResult:
     limit_charge_c: float = NAN
     mean_power_w: float = NAN                        # mean battery power until the limit
 
-    def at(self, t_s: float) -> int:
-        """Index of the last sample at or before ``t_s``."""
-        import bisect
-        return max(0, bisect.bisect_right(self.t_s, t_s) - 1)
+
+def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool):
+    """(leg, time into the leg at the step start, step length, held after the plan)."""
+    for tl in legs:
+        n = max(1, math.ceil(tl.duration_s / dt_s - 1e-9)) if tl.duration_s > 0.0 else 0
+        for k in range(n):
+            yield tl, k * tl.duration_s / n, tl.duration_s / n, False
+    if continue_after_plan and legs:
+        last = legs[-1]
+        held = TimedLeg(last.index, math.inf, last.airspeed_mps, last.climb_rate_mps,
+                        last.altitude_m(last.duration_s), last.payload_power_w)
+        while True:
+            yield held, 0.0, dt_s, True
 
 
 def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: PowerModel,
@@ -122,61 +136,29 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
     c = circuit
     v_cut = c.v_cutoff_v if v_cutoff_v is None else float(v_cutoff_v)
     r = PlanForecastResult()
-    qb, qcp, qcs = (float(v) for v in state)
-    cmax = c.params.c_max_c
+    x = tuple(float(v) for v in state)
     q_res = float(c.initial_state(reserve_soc)[0])
-    soc_of = c.soc
+    soc_of, step, cur_of, vt_of = c.soc, c.step_scalar, c.current_for_power, \
+        c.terminal_voltage_v
     plan_s = sum(tl.duration_s for tl in legs)
     r.plan_remaining_s = plan_s
-    steps: list[tuple[TimedLeg, float, float, bool]] = []   # (leg, start in leg, h, held)
-    for tl in legs:
-        n = max(1, math.ceil(tl.duration_s / dt_s - 1e-9)) if tl.duration_s > 0.0 else 0
-        for k in range(n):
-            steps.append((tl, k * tl.duration_s / n, tl.duration_s / n, False))
-    t = 0.0
-    q_drawn = 0.0
-    energy = 0.0
-    x = (qb, qcp, qcs)
-    last = legs[-1] if legs else None
-
-    def record(leg_i, alt, pos, v, i):
-        r.t_s.append(t)
-        r.soc.append(soc_of(x))
-        r.voltage_v.append(v)
-        r.current_a.append(i)
-        r.charge_c.append(q_drawn)
-        r.altitude_m.append(alt)
-        r.north_m.append(pos[0])
-        r.east_m.append(pos[1])
-        r.leg.append(leg_i)
-        r.states.append(x)
-
-    def held_steps():
-        h_end = last.altitude_m(last.duration_s)
-        held = TimedLeg(last.index, math.inf, last.airspeed_mps, last.climb_rate_mps, h_end,
-                        last.payload_power_w)
-        while True:
-            yield held, 0.0, dt_s, True
-
-    import itertools
-    it = iter(steps)
-    if continue_after_plan and last is not None:
-        it = itertools.chain(steps, held_steps())
-    first = True
-    plan_done = not steps
+    ts, qs, hs, ns, es, xs = r.t_s, r.charge_c, r.altitude_m, r.north_m, r.east_m, r.states
+    t = q_drawn = energy = 0.0
+    plan_done = not legs or plan_s <= 0.0
     if plan_done:
         r.landing_soc, r.landing_charge_c = soc_of(x), 0.0
-    for tl, t_in, h, held in it:
+    p_prev = i_prev = NAN
+    v1 = NAN
+    for tl, t_in, h, held in _steps(legs, dt_s, continue_after_plan):
         if held and not plan_done:
             plan_done = True
+        if plan_done and r.limit:
+            break
         if t >= horizon_s:
             r.limit = r.limit or LIMIT_HORIZON
             break
-        if plan_done and r.limit:
-            break
         h = min(h, horizon_s - t)
         alt = tl.start_altitude_m if held else tl.altitude_m(t_in + 0.5 * h)
-        pos = (tl.start_north_m, tl.start_east_m) if held else tl.position_m(t_in)
         p = power.battery_power_w(tl.airspeed_mps, tl.climb_rate_mps, alt, soc_of(x))
         p = p * load_scale + tl.payload_power_w + bias_w
         if not math.isfinite(p):
@@ -184,69 +166,65 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
                              f"{tl.airspeed_mps:g} m/s, climb {tl.climb_rate_mps:g} m/s, "
                              f"{alt:.0f} m")
         try:
-            i0 = c.current_for_power(x, p)
+            i0 = i_prev if p == p_prev else cur_of(x, p)
         except PowerLimitError:
             r.limit = r.limit or LIMIT_POWER
             break
-        if first:
-            record(tl.index, tl.altitude_m(t_in) if not held else alt, pos, c.terminal_voltage_v(
-                x, i0), i0)
-            first = False
-            if x[0] <= q_res:          # already at/below the reserve
-                _limit(r, LIMIT_RESERVE, 0.0, tl.index, i0, 0.0, 0.0, held)
+        if not ts:                     # the first sample: now
+            pos = tl.position_m(t_in) if not held else (tl.start_north_m, tl.start_east_m)
+            ts.append(0.0), qs.append(0.0), hs.append(tl.altitude_m(t_in)), xs.append(x)
+            ns.append(pos[0]), es.append(pos[1])
+            r.start_current_a, r.start_voltage_v = i0, vt_of(x, i0)
+            if x[0] <= q_res or r.start_voltage_v < v_cut:   # already at a limit
+                _limit(r, LIMIT_RESERVE if x[0] <= q_res else LIMIT_CUTOFF, 0.0, tl.index, i0,
+                       0.0, 0.0, held)
                 r.mean_power_w = p
         if p <= 0.0 and plan_done:
             r.limit = r.limit or "no_load"
             r.time_to_reserve_s = math.inf
             break
-        xa = c.step_scalar(*x, i0, h)
         try:
-            i1 = c.current_for_power(xa, p)
-            im = 0.5 * (i0 + i1)
-            xn = c.step_scalar(*x, im, h)
-            i1 = c.current_for_power(xn, p)
+            i1 = cur_of(step(*x, i0, h), p)
+            xn = step(*x, 0.5 * (i0 + i1), h)
+            i1 = cur_of(xn, p)
         except PowerLimitError:
             r.limit = r.limit or LIMIT_POWER
             break
-        v0 = c.terminal_voltage_v(x, i0)
-        v1 = c.terminal_voltage_v(xn, i1)
+        p_prev, i_prev = p, i1
+        v0, v1 = vt_of(x, i0), vt_of(xn, i1)
         dq = x[0] - xn[0]
         if not r.limit and xn[0] <= q_res < x[0]:
             f = (x[0] - q_res) / dq
             _limit(r, LIMIT_RESERVE, t + f * h, tl.index, i0 + f * (i1 - i0), q_drawn + f * dq,
                    energy + f * p * h, held)
-        if v1 < v_cut <= v0 and r.limit != LIMIT_CUTOFF:
+        if v1 < v_cut <= v0:
             f = (v0 - v_cut) / (v0 - v1)
             if not r.limit:
                 _limit(r, LIMIT_CUTOFF, t + f * h, tl.index, i0 + f * (i1 - i0),
                        q_drawn + f * dq, energy + f * p * h, held)
-            if not held:
+            if not plan_done:          # the pack cannot go on: the plan ends here
                 r.cutoff_reached = True
-                r.limit_leg = r.limit_leg if r.limit_leg >= 0 else tl.index
-            if not plan_done:   # the pack cannot go on: the plan ends here
-                t += f * h
-                q_drawn += f * dq
+                if r.limit_leg < 0:
+                    r.limit_leg = tl.index
                 x = tuple(a + f * (b - a) for a, b in zip(x, xn))
-                record(tl.index, alt, pos, v_cut, i0 + f * (i1 - i0))
-                r.landing_soc, r.landing_voltage_v, r.landing_charge_c = soc_of(x), v_cut, q_drawn
-                plan_done = True
+                r.landing_soc, r.landing_voltage_v = soc_of(x), v_cut
+                r.landing_charge_c = q_drawn + f * dq
             break
         x = xn
         t += h
         q_drawn += dq
         energy += p * h
-        record(tl.index, alt, tl.position_m(t_in + h) if not held else pos, v1, i1)
+        pos = (tl.start_north_m, tl.start_east_m) if held else tl.position_m(t_in + h)
+        ts.append(t), qs.append(q_drawn), hs.append(alt), xs.append(x)
+        ns.append(pos[0]), es.append(pos[1])
         if not held and not plan_done and abs(t - plan_s) < 1e-6:
             r.landing_soc, r.landing_voltage_v, r.landing_charge_c = soc_of(x), v1, q_drawn
             plan_done = True
             if not continue_after_plan:
                 break
-    if not math.isfinite(r.landing_soc) and r.t_s:
-        r.landing_soc, r.landing_voltage_v, r.landing_charge_c = \
-            r.soc[-1], r.voltage_v[-1], r.charge_c[-1]
-    if r.limit in (LIMIT_RESERVE, LIMIT_CUTOFF):
-        r.reserve_reached = r.reserve_reached or (
-            r.limit == LIMIT_RESERVE and r.time_to_reserve_s <= plan_s + 1e-6)
+    if not math.isfinite(r.landing_soc) and ts:
+        r.landing_soc, r.landing_voltage_v, r.landing_charge_c = soc_of(x), v1, q_drawn
+    r.reserve_reached = r.limit == LIMIT_RESERVE and r.time_to_reserve_s <= plan_s + 1e-6
     if not math.isfinite(r.time_to_reserve_s) and r.limit in (LIMIT_POWER, LIMIT_HORIZON):
         r.time_to_reserve_s = t
     return r

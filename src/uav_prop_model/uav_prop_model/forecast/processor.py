@@ -145,9 +145,8 @@ def _constant_power_result(c: BatteryCircuit, state, power_w: float, reserve_soc
     r = PlanForecastResult()
     i0 = c.current_for_power(state, power_w)
     r.t_s, r.states, r.charge_c = [0.0], [tuple(state)], [0.0]
-    r.soc, r.current_a = [c.soc(state)], [i0]
-    r.voltage_v = [c.terminal_voltage_v(state, i0)]
-    r.altitude_m, r.north_m, r.east_m, r.leg = [NAN], [NAN], [NAN], [-1]
+    r.start_current_a, r.start_voltage_v = i0, c.terminal_voltage_v(state, i0)
+    r.altitude_m, r.north_m, r.east_m = [NAN], [NAN], [NAN]
     r.time_to_reserve_s, r.limit, r.mean_power_w = res.endurance_s, res.limit, power_w
     r.limit_current_a = power_w / res.final_voltage_v if res.final_voltage_v > 0.0 else NAN
     r.limit_charge_c = state[0] - float(c.initial_state(res.final_soc)[0])
@@ -287,8 +286,8 @@ class ForecastProcessor:
         out.load_rel_sigma = load_rel
         cmax = c.params.c_max_c
         src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, bat.resistance_rel_std,
-                          load_rel, c.params.r_i_ohm + c.params.r_s_ohm, traj.voltage_v[0],
-                          traj.current_a[0], s.dt_s)
+                          load_rel, c.params.r_i_ohm + c.params.r_s_ohm, traj.start_voltage_v,
+                          traj.start_current_a, s.dt_s)
         q_res = float(c.initial_state(reserve_soc)[0])
         usable = bat.state[0] - q_res
         out.time_to_reserve_s = traj.time_to_reserve_s
@@ -312,19 +311,18 @@ class ForecastProcessor:
         out.status_text = "; ".join(notes) if notes else "ok"
 
     def _way_home(self, t_s, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias) -> None:
-        pt = self.powertrain
-        if pt is None:
+        if self.power is None:
             return
-        nominal_state = pt.battery.initial_state(min(max(bat.soc, 0.0), 1.0))
         track_home = bearing_rad(-pos[0], -pos[1]) if all(map(math.isfinite, pos)) and \
             math.hypot(*pos) > 1.0 else NAN
         key = (round(h / 20.0), round(bat.soc, 2), None if not math.isfinite(track_home)
                else round(track_home, 1), wind)
         cached = self._best
-        if cached is not None and cached[1] == key and t_s - cached[0] < self.s.best_speeds_period_s:
+        if cached is not None and cached[1] == key and \
+                t_s - cached[0] < self.s.best_speeds_period_s:
             bs = cached[2]
         else:
-            bs = best_speeds(pt, h, nominal_state, bat.circuit, bat.state, reserve_soc,
+            bs = best_speeds(self.power, h, bat.soc, bat.circuit, bat.state, reserve_soc,
                              track_home, wind, self.load.bias_w if
                              math.isfinite(self.load.bias_w) else 0.0)
             self._best = (t_s, key, bs)
@@ -332,8 +330,7 @@ class ForecastProcessor:
         out.best_endurance_s = bs.best_endurance_s
         out.best_range_airspeed_mps = bs.best_range_airspeed_mps
         out.best_range_m = bs.best_range_m
-        if not (all(map(math.isfinite, pos)) or any(
-                math.isfinite(v) for v in traj.north_m)) or self.power is None:
+        if not (all(map(math.isfinite, pos)) or any(math.isfinite(v) for v in traj.north_m)):
             return
         va = bs.best_range_airspeed_mps
         if not math.isfinite(va):

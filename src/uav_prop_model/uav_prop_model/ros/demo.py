@@ -42,12 +42,12 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
-from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PropulsionState
+from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast, PropulsionState
 
 from ..config import ConfigError
 from ..endurance import forward_endurance
 from . import conversions as cv
-from . import param_overrides, topics
+from . import demo_forecast, param_overrides, topics
 from .params import ParameterError
 
 _QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
@@ -97,6 +97,9 @@ class Recorder(Node):
                                                                self.on_prop), _QOS)
         sub(BatteryState, topics.BATTERY_ESTIMATE, self._cb(topics.BATTERY_ESTIMATE,
                                                             self.on_bat_est), _QOS)
+        self.fc = Series(demo_forecast.COLS)
+        sub(PlanForecast, topics.PLAN_FORECAST, self._cb(
+            topics.PLAN_FORECAST, lambda m: self.fc.append(demo_forecast.row(m))), _QOS)
 
     def _cb(self, topic, fn):
         def cb(msg):
@@ -156,7 +159,8 @@ class Progress:
             soc = sd = e = lo = hi = rng = math.nan
         return (f"sim {t_sim:7.1f} s ({t_sim / max(wall, 1e-9):5.1f}x) | SOC true {soc_t:.3f} "
                 f"est {soc:.3f}±{sd:.3f} | V {v:6.2f} | endurance {e / 60:5.1f} min "
-                f"[{lo / 60:5.1f}, {hi / 60:5.1f}] | range {rng / 1000:5.1f} km")
+                f"[{lo / 60:5.1f}, {hi / 60:5.1f}] | range {rng / 1000:5.1f} km"
+                + demo_forecast.progress_text(rec.fc.last() if rec.fc else None))
 
     def __call__(self, final: bool = False):
         text = self.line()
@@ -223,6 +227,7 @@ def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
             out["endurance_bounds_cover_frac"] = float(np.mean(inside))
         else:
             out["endurance_err_median_frac"] = None
+        out.update(demo_forecast.metrics(rec.fc.numpy(), truth, graph, reserve))
     counts = dict(rec.counts)
     player = graph.mission_player
     counts[topics.CLOCK] = player.published
@@ -268,7 +273,8 @@ def plots(rec: Recorder, summary: dict, out: Path) -> list[str]:
 
     fig, ax = plt.subplots(figsize=(10, 5))
     t_res = summary.get("t_reserve_true_s")
-    ax.plot(tm, end[:, 3] / 60, "C0-", lw=1, label="predicted (at present power)")
+    ax.plot(tm, end[:, 3] / 60, "C0-", lw=1,
+            label="predicted (plan / learnt load / present power)")
     ax.fill_between(tm, end[:, 4] / 60, end[:, 5] / 60, color="C0", alpha=0.25,
                     label="lower/upper bound")
     if t_res is not None:
@@ -307,6 +313,7 @@ def plots(rec: Recorder, summary: dict, out: Path) -> list[str]:
     ax.set_title("Component efficiencies (PropulsionState)")
     ax.legend(loc="lower right")
     files.append(_save(fig, out / "efficiency.png"))
+    files += demo_forecast.plot(rec.fc.numpy(), summary, out)
     return files
 
 
@@ -338,6 +345,10 @@ def summary_table(s: dict) -> str:
         ("endurance error median (>=5 min)", f("endurance_err_median_frac", "{:.1%}")),
         ("endurance error p90", f("endurance_err_p90_frac", "{:.1%}")),
         ("bounds contain actual", f("endurance_bounds_cover_frac", "{:.1%}")),
+        ("landing SOC true / error median", f"{f('landing_soc_true')} / "
+                                            f"{f('landing_soc_err_median')}"),
+        ("point of no return true / error", f"{f('pnr_true_s', '{:.0f} s')} / "
+                                            f"{f('pnr_err_median_frac', '{:.1%}')}"),
         ("messages published", f("messages_published", "{:d}")),
         ("lockstep timeouts", f("lockstep_timeouts", "{:d}")),
     ]
@@ -449,7 +460,7 @@ def run(args) -> dict:
         (out / "summary.txt").write_text(table + "\n")
         print(f"\nuav_prop demo: mission '{args.mission}' through the DDS graph\n{table}\n"
               f"report: {out}/ (soc.png, endurance.png, voltage.png, efficiency.png, "
-              f"summary.json)")
+              f"forecast.png, summary.json)")
         return summary
     finally:
         if bag is not None and not bag.writer.closed:
