@@ -16,7 +16,9 @@ ForecastProcessor` exactly as the estimator node calls it:
   what the forecast does when the battery estimate is (nearly) right;
 * ``uav_prop_learnt_load``: no plan; the learnt load (``forecast.load_forecast``). Every
   candidate load forecast is scored too (``load_candidates``: endurance median error of a
-  constant-power discharge at each), which is how ``no_plan_forecast`` was chosen.
+  constant-power discharge at each; ``present_power`` = level flight at the present airspeed
+  and altitude + the bias, the node's forecast before issue 13), which is how
+  ``no_plan_forecast`` was chosen.
 
 Metrics, at the evaluation points of the other estimators (every 10 s from 5 min while >= 60 s
 remain): ``endurance_err_median``/``_p90`` (|predicted - true| / true time to the truth's
@@ -106,6 +108,7 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
             (PLAN_FIXED_EST, "fixed", ForecastProcessor(powertrain, settings), True),
             (LEARNT_EST, "adaptive", ForecastProcessor(powertrain, settings), False)]
     learner = runs[0][2].load
+    pm_level = runs[0][2].power
     for _, _, fp, _ in runs:
         fp.load = learner
     land_true = _true_landing_soc(scn, params, profile, t_end) if t_res > 300.0 else NAN
@@ -161,8 +164,9 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
                 r["pnr"].append((t, o.point_of_no_return_s, o.point_of_no_return_lower_s,
                                  o.point_of_no_return_upper_s))
         c, x = bats["adaptive"].circuit, bats["adaptive"].state
-        for name in cand:
-            p = learner.forecast(name) if name != "present_power" else p_model[kk]
+        for name in cand:   # present_power: level flight at the present airspeed/altitude
+            p = learner.forecast(name) if name != "present_power" else \
+                pm_level.battery_power_w(v_air[kk], 0.0, alt[kk], bats["adaptive"].soc)
             if name in ("level", "present_power"):
                 p += learner.bias_w
             e = endurance_quasi_steady(c, [x], p, RESERVE_SOC)[0].endurance_s \

@@ -1,0 +1,140 @@
+"""The forecast section of docs/bench.md (issue 13): targets, per-scenario table, PIT
+histograms and CRPS, the load-forecast choice. Reads ``results[scenario][estimator]`` as
+written by :mod:`.plan_aware`."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..forecast.uncertainty import NOMINAL_COVERAGE
+from .plan_aware import LEARNT_EST, PLAN_EST, PLAN_FIXED_EST
+
+TARGETS = {"plan_median": 0.05, "plan_p90": 0.10, "no_plan_median": 0.25,
+           "landing_soc_err": 0.02, "pnr_err": 0.05, "coverage": (0.80, 0.97)}
+
+
+def _f(v, scale=100.0, fmt=".1f") -> str:
+    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) \
+        else format(scale * v, fmt)
+
+
+def _get(res, s, e, k):
+    return res.get(s, {}).get(e, {}).get(k, math.nan)
+
+
+def forecast_section(doc: dict) -> str:
+    res = doc["results"]
+    scns = [s for s in res if PLAN_EST in res[s]]
+    if not scns:
+        return ""
+    T = TARGETS
+    lo, hi = T["coverage"]
+    L = ["## Forecast along the plan, learnt load, way home (issue 13)", ""]
+    L.append("Estimators (bench/plan_aware.py): `plan` = the mission's plan through "
+             "`forecast.processor.ForecastProcessor` on the adaptive filter (the node's default "
+             "`adapt_parameters: true`); `plan_fixed` = the same on the fixed-parameter "
+             "BatteryEKF; `learnt` = no plan, the learnt load. Endurance = time to the truth's "
+             "20 % reserve; bounds of nominal coverage "
+             f"{100 * NOMINAL_COVERAGE:.0f} %; landing SOC = SOC at the plan end (truth flown "
+             "there without stopping); PNR = the truth's point of no return (its pack flown home "
+             "at the best-range airspeed with the wind from the turn point, bisection).")
+    L.append("")
+    dn = "dynamic_nominal"
+    rows = [("dynamic mission, with the plan: median <= 5 %, p90 <= 10 %",
+             f"plan {_f(_get(res, dn, PLAN_EST, 'endurance_err_median'))} / "
+             f"{_f(_get(res, dn, PLAN_EST, 'endurance_err_p90'))} %; plan_fixed "
+             f"{_f(_get(res, dn, PLAN_FIXED_EST, 'endurance_err_median'))} / "
+             f"{_f(_get(res, dn, PLAN_FIXED_EST, 'endurance_err_p90'))} %",
+             _get(res, dn, PLAN_EST, "endurance_err_median") <= T["plan_median"]
+             and _get(res, dn, PLAN_EST, "endurance_err_p90") <= T["plan_p90"]),
+            ("dynamic mission, no plan: median <= 25 % and below PX4-style",
+             f"learnt {_f(_get(res, dn, LEARNT_EST, 'endurance_err_median'))} % vs PX4-style "
+             f"{_f(_get(res, dn, 'px4_style', 'endurance_err_median'))} %",
+             _get(res, dn, LEARNT_EST, "endurance_err_median") <= T["no_plan_median"]
+             and _get(res, dn, LEARNT_EST, "endurance_err_median")
+             < _get(res, dn, "px4_style", "endurance_err_median"))]
+    for est in (PLAN_EST, PLAN_FIXED_EST):
+        land = {s: _get(res, s, est, "landing_soc_err") for s in scns}
+        land = {s: v for s, v in land.items() if math.isfinite(v)}
+        ok = [s for s, v in land.items() if v <= T["landing_soc_err"]]
+        rows.append((f"landing SOC error <= 2 points from 5 min ({est}, largest)",
+                     f"{len(ok)}/{len(land)}; " + ", ".join(
+                         f"{s} {_f(v)}" for s, v in land.items() if s not in ok),
+                     len(ok) == len(land)))
+    for est in (PLAN_EST, PLAN_FIXED_EST):
+        pnr = {s: _get(res, s, est, "pnr_err_median") for s in scns}
+        pnr = {s: v for s, v in pnr.items() if math.isfinite(v)}
+        rows.append((f"PNR time error <= 5 % ({est}, median; p90)", "; ".join(
+            f"{s} {_f(v)} % (p90 {_f(_get(res, s, est, 'pnr_err_p90'))} %, coverage "
+            f"{_f(_get(res, s, est, 'pnr_coverage'), fmt='.0f')} %)" for s, v in pnr.items())
+            or "n/a", bool(pnr) and all(v <= T["pnr_err"] for v in pnr.values())))
+    for est in (PLAN_EST, PLAN_FIXED_EST, LEARNT_EST):
+        cov = {s: _get(res, s, est, "bound_coverage") for s in scns}
+        ok = [s for s, v in cov.items() if lo <= v <= hi]
+        rows.append((f"bound coverage 80-97 % on every scenario ({est})",
+                     f"{len(ok)}/{len(cov)}; below: " + (", ".join(
+                         f"{s} {_f(v, fmt='.0f')}" for s, v in cov.items() if v < lo) or "none")
+                     + "; above: " + (", ".join(
+                         f"{s} {_f(v, fmt='.0f')}" for s, v in cov.items() if v > hi) or "none"),
+                     len(ok) == len(cov)))
+    L += ["| target | measured | met? |", "|---|---|---|"]
+    L += [f"| {a} | {b} | {'yes' if c else 'NO'} |" for a, b, c in rows]
+    L.append("")
+    L.append("Per scenario (endurance median / p90 [%], bound coverage [%], landing SOC error "
+             "largest [points]; PX4-style median for reference):")
+    L.append("")
+    L.append("| scenario | plan | plan cov | plan land | plan_fixed | fixed cov | fixed land | "
+             "learnt | learnt cov | px4 |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|")
+    for s in scns:
+        cells = []
+        for est in (PLAN_EST, PLAN_FIXED_EST):
+            cells += [f"{_f(_get(res, s, est, 'endurance_err_median'))} / "
+                      f"{_f(_get(res, s, est, 'endurance_err_p90'))}",
+                      _f(_get(res, s, est, "bound_coverage"), fmt=".0f"),
+                      _f(_get(res, s, est, "landing_soc_err"), fmt=".2f")]
+        cells += [f"{_f(_get(res, s, LEARNT_EST, 'endurance_err_median'))} / "
+                  f"{_f(_get(res, s, LEARNT_EST, 'endurance_err_p90'))}",
+                  _f(_get(res, s, LEARNT_EST, "bound_coverage"), fmt=".0f"),
+                  _f(_get(res, s, "px4_style", "endurance_err_median"))]
+        L.append(f"| {s} | " + " | ".join(cells) + " |")
+    L.append("")
+    after = [s for s in scns if math.isfinite(_get(res, s, PLAN_EST,
+                                                   "endurance_err_median_after_payload"))]
+    for s in after:
+        L.append(f"`{s}`: once the unplanned payload has been on for a minute, plan "
+                 f"{_f(_get(res, s, PLAN_EST, 'endurance_err_median_after_payload'))} / "
+                 f"{_f(_get(res, s, PLAN_EST, 'endurance_err_p90_after_payload'))} % "
+                 f"(coverage {_f(_get(res, s, PLAN_EST, 'bound_coverage_after_payload'), fmt='.0f')}"
+                 f" %), plan_fixed "
+                 f"{_f(_get(res, s, PLAN_FIXED_EST, 'endurance_err_median_after_payload'))} / "
+                 f"{_f(_get(res, s, PLAN_FIXED_EST, 'endurance_err_p90_after_payload'))} %; "
+                 "before it, no forecast can know it (the PIT's lowest bin).")
+        L.append("")
+    L.append("**Calibration** (all scenarios pooled): PIT histogram, 10 bins from 0 to 1 "
+             "(flat = calibrated; a hump in the middle = bounds too wide; mass at the ends = "
+             "too narrow or biased), and the mean CRPS relative to the true remaining time:")
+    L.append("")
+    L.append("| estimator | PIT histogram (counts) | CRPS / true remaining |")
+    L.append("|---|---|---|")
+    for est in (PLAN_EST, PLAN_FIXED_EST, LEARNT_EST):
+        h = np.sum([res[s][est]["pit_hist"] for s in scns], axis=0)
+        crps = np.nanmean([_get(res, s, est, "crps_rel_mean") for s in scns])
+        L.append(f"| {est} | {' '.join(str(int(v)) for v in h)} | {_f(crps)} % |")
+    L.append("")
+    cands = {}
+    for s in scns:
+        for k, v in res[s][LEARNT_EST].get("load_candidates", {}).items():
+            cands.setdefault(k, []).append(v)
+    if cands:
+        med = {k: float(np.nanmedian(v)) for k, v in cands.items()}
+        best = min(med, key=med.get)
+        chosen = res[scns[0]][LEARNT_EST].get("load_forecast", "?")
+        L.append("**Load forecast without a plan, by measured accuracy** (median over the "
+                 "scenarios of each candidate's endurance median error, constant-power "
+                 "discharge at it): " + ", ".join(f"`{k}` {_f(v)} %" for k, v in sorted(
+                     med.items(), key=lambda kv: kv[1]))
+                 + f". Best: `{best}`; the node's `no_plan_forecast` default: `{chosen}`.")
+        L.append("")
+    return "\n".join(L) + "\n"
