@@ -77,7 +77,8 @@ def test_report_of_an_inputs_only_bag_runs_the_pipeline_and_renders(tmp_path):
     assert set(s["not_available"]) == {"Flight track", "Point of no return"}
     assert s["soc_error"]["rms"] < 0.05            # against /sim/battery_truth
     html = (out / "report.html").read_text()
-    assert html.count("src='data:image/png;base64,") == 5 and "http" not in html.lower()
+    assert html.count("src='data:image/png;base64,") == 5
+    assert not re.search(r"(src|href)=['\"]?(https?:|file:|/)", html)   # self-contained
     img = screenshot(out / "report.html", tmp_path / "shot.png")
     assert img.shape[0] >= 2000 and img.shape[1] >= 1000
     assert colourful_pixels(img) > 30_000   # the plots drew (the page without them: ~5 000)
@@ -148,3 +149,11 @@ def test_report_of_a_battery_only_real_flight_with_nan_and_inf(tmp_path):
     assert re.search(r"time left in the recording", html) is None   # that is in the PNG
     img = screenshot(tmp_path / "rep" / "report.html", tmp_path / "shot.png")
     assert colourful_pixels(img) > 30_000
+
+
+def test_invalid_spans_cover_only_the_invalid_runs():
+    from uav_prop_model.tools.report_plots import invalid_spans
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+    assert invalid_spans(t, np.array([1, 0, 0, 1, 1, 0], bool)) == [(0.0, 1.0), (3.0, 5.0)]
+    assert invalid_spans(t[:3], np.array([0, 0, 1], bool)) == [(2.0, 2.0)]
+    assert invalid_spans(t, np.zeros(6, bool)) == []

@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         else 0
 
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor   # ~3x the callbacks/s of the default one
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=domain,
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(flag=True))
     node = rclpy.create_node("uav_prop_dash", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = EventsExecutor(context=ctx)
     ex.add_node(node)
     state = DashState(names)
     sub = DashSubscriber(node, state, names)

@@ -115,7 +115,7 @@ def _battery_panel(s: DashState, now_s: float) -> Panel:
         k = e["bound_sigma"]
         soc_lo, soc_hi = e["soc"] - k * e["soc_std"], e["soc"] + k * e["soc_std"]
         g.add_row("SOC", Text(f"{num(e['soc'], '{:.1f}', 100)} % ± "
-                              f"{num(e['soc_std'], '{:.1f}', 100)} ({num(k, '{:g}')}σ "
+                              f"{num(e['soc_std'], '{:.1f}', 100)} ({num(k, '{:.3g}')}σ "
                               f"{num(soc_lo, '{:.0f}', 100)}-{num(soc_hi, '{:.0f}', 100)})",
                          style="bold"))
         g.add_row("endur.", Text(f"{minutes(e['endurance_s'])} min ", style="bold").append(

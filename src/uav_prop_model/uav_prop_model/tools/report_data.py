@@ -184,8 +184,10 @@ def load(bag: str | Path) -> ReportData:
                 ev.estimator_state(t, msg)
             elif m.topic == PROPULSION:
                 ev.propulsion(t, msg)
-    data.series = {t: {k: np.asarray(v, dtype=float) for k, v in c.items()}
-                   for t, c in cols.items()}
+    data.series = {}
+    for topic, c in cols.items():      # in stamp order (a late or resent message: no zigzag)
+        order = np.argsort(np.asarray(c["t"], dtype=float), kind="stable")
+        data.series[topic] = {k: np.asarray(v, dtype=float)[order] for k, v in c.items()}
     data.events = sorted(ev.events, key=lambda e: e.t_s)
     return data
 

@@ -56,6 +56,22 @@ def _ylim(ax, *arrays, lo: float | None = None, margin: float = 0.05) -> None:
     ax.set_ylim(a - margin * (b - a) if lo is None else lo, b + margin * (b - a))
 
 
+def invalid_spans(t: np.ndarray, bad: np.ndarray) -> list[tuple[float, float]]:
+    """(start, end) of each run of ``bad`` samples; a run lasts until the next good sample
+    (or its own last sample at the end). ``t`` ascending."""
+    spans, k, n = [], 0, len(t)
+    while k < n:
+        if not bad[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < n and bad[j + 1]:
+            j += 1
+        spans.append((float(t[k]), float(t[j + 1] if j + 1 < n else t[j])))
+        k = j + 1
+    return spans
+
+
 def fig_soc(d: ReportData, out: Path) -> str:
     plt = _plt()
     e = d.series[ENDURANCE]
@@ -63,7 +79,7 @@ def fig_soc(d: ReportData, out: Path) -> str:
     kk = float(np.nanmedian(k)) if np.isfinite(k).any() else 2.0
     fig, ax = plt.subplots(figsize=(10, 4.5))
     ax.fill_between(t, soc - kk * sd, soc + kk * sd, color="C0", alpha=0.25,
-                    label=f"±{kk:g}σ")
+                    label=f"±{kk:.3g}σ")
     ax.plot(t, soc, "C0-", lw=1, label="estimated SOC")
     if d.has(TRUTH):
         tr = d.series[TRUTH]
@@ -71,10 +87,9 @@ def fig_soc(d: ReportData, out: Path) -> str:
     res = e["reserve_soc"][np.isfinite(e["reserve_soc"])]
     if len(res):
         ax.axhline(res[-1], color="r", ls=":", lw=1, label=f"reserve {res[-1]:.0%}")
-    bad = e["valid"] < 0.5
-    if bad.any():
-        ax.fill_between(t, 0, 1, where=bad, color="0.5", alpha=0.15, step="post",
-                        transform=ax.get_xaxis_transform(), label="estimate not valid")
+    for k, (a, b) in enumerate(invalid_spans(t, e["valid"] < 0.5)):
+        ax.axvspan(a, b, color="0.5", alpha=0.15, lw=0,
+                   label="estimate not valid" if k == 0 else None)
     ax.set_ylim(0, 1.02)
     ax.set_xlabel("time [min]")
     ax.set_ylabel("SOC [-]")
