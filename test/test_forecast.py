@@ -133,6 +133,21 @@ def test_learnt_load_forecasts():
     assert 0.3 < ll.relative_sigma("since_takeoff") < 0.7
 
 
+def test_realised_error_measures_the_forecast():
+    from uav_prop_model.forecast.load_forecast import RealisedError
+
+    r = RealisedError(horizons_s=(300.0,), every_s=30.0)
+    e = 0.0
+    for k in range(2000):                     # the flight draws 100 W, the forecast says 80
+        t = float(k)
+        r.update(t, e)
+        r.offer(t, e, lambda h: 80.0 * h)
+        e += 100.0
+    assert r.sigma() == pytest.approx(0.25, rel=1e-3)
+    r.update(0.0, 0.0)                        # time went back: start over
+    assert math.isnan(r.sigma())
+
+
 # ---- bounds --------------------------------------------------------------------------------------
 def test_bounds_and_scores():
     assert unc.z_of(0.9) == pytest.approx(1.6449, abs=1e-4)

@@ -303,7 +303,10 @@ def _true_pnr(scn, params, profile, mission, powertrain, t_reserve_s: float) -> 
                 from ..aerodynamics import FlightCondition
                 xs = powertrain.battery.initial_state(min(max(tr.soc(), 0.0), 1.0))
                 p = powertrain.solve(FlightCondition(va, 0.0, h), xs).battery_power_w + extra
-            tr.step(tr.current_for_power(p), t_ret / n)
+            try:
+                tr.step(tr.current_for_power(p), t_ret / n)
+            except PowerLimitError:   # the pack collapses on the way: not home
+                return -1.0
         return tr.soc() - RESERVE_SOC
 
     lo, hi = 0.0, t_reserve_s

@@ -23,13 +23,22 @@ present flight condition (NaN when stale) and the climb rate. It keeps
   the 60 s block powers seen so far over their mean (flight phases last minutes, so the
   future mean is not an average of many independent blocks: it can sit anywhere in the
   spread the flight has shown), floored at ``min_rel_sigma``.
+* ``energy_j``: the energy drawn since take-off (measured, else model + bias), which
+  :class:`RealisedError` compares forecasts with.
+
+:class:`RealisedError` measures a forecast's accuracy in flight: every ``every_s`` it keeps
+the energy the forecast expects over ``horizons_s`` (300 and 600 s); once a horizon has
+passed, the relative error (realised - expected)/expected of that energy is one sample.
+``sigma()`` = the RMS of the last ``keep`` samples of the longest horizon that has at least
+3 (NaN before): the load-forecast sigma the bounds use once the flight has shown how good
+the forecast is -- whatever the reason it is off (drag, wind, a payload, the plan itself).
 """
 from __future__ import annotations
 
 import math
 from collections import deque
 
-__all__ = ["LoadLearner", "LOAD_FORECASTS"]
+__all__ = ["LoadLearner", "RealisedError", "LOAD_FORECASTS"]
 
 NAN = math.nan
 LOAD_FORECASTS = ("since_takeoff", "window", "level")
@@ -106,6 +115,10 @@ class LoadLearner:
     def flight_time_s(self) -> float:
         return self._dur
 
+    @property
+    def energy_j(self) -> float:
+        return self._e
+
     def forecast(self, name: str) -> float:
         """Battery power [W] the named load forecast expects from now on (NaN: not known)."""
         if name == "since_takeoff":
@@ -148,3 +161,50 @@ class LoadLearner:
             return 0.5
         sd = math.sqrt(sum((v - m) ** 2 for v in ps) / (len(ps) - 1))
         return max(sd / m, self.min_rel_sigma)
+
+
+class RealisedError:
+    """The relative error of a forecast's expected energy, measured as the flight goes on."""
+
+    def __init__(self, horizons_s=(300.0, 600.0), every_s: float = 30.0, keep: int = 30):
+        self.horizons_s = tuple(float(h) for h in horizons_s)
+        self.every_s = float(every_s)
+        self.keep = int(keep)
+        self.reset()
+
+    def reset(self) -> None:
+        self._pending: deque = deque()      # (t made, energy then, {horizon: expected J})
+        self._errors = {h: deque(maxlen=self.keep) for h in self.horizons_s}
+        self._t_last = -math.inf
+
+    def offer(self, t_s: float, energy_now_j: float, expected_j) -> None:
+        """A forecast at ``t_s``: ``expected_j(h)`` = energy it expects over the next h s."""
+        if t_s - self._t_last < self.every_s or not math.isfinite(energy_now_j):
+            return
+        self._t_last = t_s
+        exp = {h: expected_j(h) for h in self.horizons_s}
+        self._pending.append((t_s, energy_now_j, exp))
+
+    def update(self, t_s: float, energy_now_j: float) -> None:
+        if not math.isfinite(energy_now_j):
+            return
+        if self._pending and t_s < self._pending[-1][0]:
+            self.reset()                    # time went back
+            return
+        keep = deque()
+        for t0, e0, exp in self._pending:
+            for h in list(exp):
+                if t_s - t0 >= h:
+                    want = exp.pop(h)
+                    if want > 0.0 and math.isfinite(want):
+                        self._errors[h].append((energy_now_j - e0 - want) / want)
+            if exp:
+                keep.append((t0, e0, exp))
+        self._pending = keep
+
+    def sigma(self) -> float:
+        for h in sorted(self.horizons_s, reverse=True):
+            e = self._errors[h]
+            if len(e) >= 3:
+                return math.sqrt(sum(v * v for v in e) / len(e))
+        return NAN

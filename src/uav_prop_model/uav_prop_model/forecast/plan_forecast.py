@@ -25,6 +25,7 @@ cut-off voltage (the pack cannot go on), the power limit, or ``horizon_s``.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -93,6 +94,7 @@ class PlanForecastResult:
 
     t_s: list = field(default_factory=list)
     charge_c: list = field(default_factory=list)     # charge drawn since now [C]
+    energy_j: list = field(default_factory=list)     # battery energy drawn since now [J]
     altitude_m: list = field(default_factory=list)
     north_m: list = field(default_factory=list)
     east_m: list = field(default_factory=list)
@@ -111,6 +113,17 @@ class PlanForecastResult:
     limit_current_a: float = NAN
     limit_charge_c: float = NAN
     mean_power_w: float = NAN                        # mean battery power until the limit
+
+    def energy_over_j(self, h_s: float) -> float:
+        """Battery energy the forecast expects over the next ``h_s`` (beyond the last sample
+        at the mean power so far; NaN without two samples)."""
+        ts, e = self.t_s, self.energy_j
+        if len(ts) < 2 or ts[-1] <= 0.0:
+            return NAN
+        if h_s >= ts[-1]:
+            return e[-1] + (h_s - ts[-1]) * e[-1] / ts[-1]
+        k = bisect.bisect_right(ts, h_s) - 1
+        return e[k] + (e[k + 1] - e[k]) * (h_s - ts[k]) / (ts[k + 1] - ts[k])
 
 
 def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool):
@@ -143,6 +156,7 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
     plan_s = sum(tl.duration_s for tl in legs)
     r.plan_remaining_s = plan_s
     ts, qs, hs, ns, es, xs = r.t_s, r.charge_c, r.altitude_m, r.north_m, r.east_m, r.states
+    ej = r.energy_j
     t = q_drawn = energy = 0.0
     plan_done = not legs or plan_s <= 0.0
     if plan_done:
@@ -173,6 +187,7 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         if not ts:                     # the first sample: now
             pos = tl.position_m(t_in) if not held else (tl.start_north_m, tl.start_east_m)
             ts.append(0.0), qs.append(0.0), hs.append(tl.altitude_m(t_in)), xs.append(x)
+            ej.append(0.0)
             ns.append(pos[0]), es.append(pos[1])
             r.start_current_a, r.start_voltage_v = i0, vt_of(x, i0)
             if x[0] <= q_res or r.start_voltage_v < v_cut:   # already at a limit
@@ -215,7 +230,7 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         q_drawn += dq
         energy += p * h
         pos = (tl.start_north_m, tl.start_east_m) if held else tl.position_m(t_in + h)
-        ts.append(t), qs.append(q_drawn), hs.append(alt), xs.append(x)
+        ts.append(t), qs.append(q_drawn), hs.append(alt), xs.append(x), ej.append(energy)
         ns.append(pos[0]), es.append(pos[1])
         if not held and not plan_done and abs(t - plan_s) < 1e-6:
             r.landing_soc, r.landing_voltage_v, r.landing_charge_c = soc_of(x), v1, q_drawn

@@ -26,7 +26,7 @@ from ..battery import BatteryCircuit
 from ..endurance import endurance_quasi_steady
 from . import uncertainty as unc
 from .best_speeds import BestSpeeds, best_speeds
-from .load_forecast import LOAD_FORECASTS, LoadLearner
+from .load_forecast import LOAD_FORECASTS, LoadLearner, RealisedError
 from .plan import Plan, PlanDefaults, PlanProgress, TimedLeg, resolve
 from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
 from .way_home import point_of_no_return
@@ -138,15 +138,17 @@ class _ConstantPower:
 
 def _constant_power_result(c: BatteryCircuit, state, power_w: float, reserve_soc: float,
                            horizon_s: float) -> PlanForecastResult:
-    """Constant-power discharge (``endurance.endurance_quasi_steady``) as a one-sample
-    trajectory with the limit figures the bounds need."""
+    """Constant-power discharge (``endurance.endurance_quasi_steady``) as a trajectory of two
+    samples (0 and 1 s, so that ``energy_over_j(h)`` = P h) with the limit figures the
+    bounds need."""
     res = endurance_quasi_steady(c, [tuple(state)], power_w, reserve_soc,
                                  horizon_s=horizon_s)[0]
     r = PlanForecastResult()
     i0 = c.current_for_power(state, power_w)
-    r.t_s, r.states, r.charge_c = [0.0], [tuple(state)], [0.0]
+    r.t_s, r.states, r.charge_c = [0.0, 1.0], [tuple(state)] * 2, [0.0, 0.0]
+    r.energy_j = [0.0, power_w]         # constant power: E(h) = P h
     r.start_current_a, r.start_voltage_v = i0, c.terminal_voltage_v(state, i0)
-    r.altitude_m, r.north_m, r.east_m = [NAN], [NAN], [NAN]
+    r.altitude_m, r.north_m, r.east_m = [NAN] * 2, [NAN] * 2, [NAN] * 2
     r.time_to_reserve_s, r.limit, r.mean_power_w = res.endurance_s, res.limit, power_w
     r.limit_current_a = power_w / res.final_voltage_v if res.final_voltage_v > 0.0 else NAN
     r.limit_charge_c = state[0] - float(c.initial_state(res.final_soc)[0])
@@ -166,6 +168,8 @@ class ForecastProcessor:
         self.altitude_m = NAN
         self.airspeed_mps = NAN
         self._best = None          # (t, key, BestSpeeds): recomputed every best_speeds_period_s
+        # each forecast's accuracy, measured in flight (load sigma of its bounds)
+        self.realised = {k: RealisedError() for k in ("plan", "learnt_load", "present_power")}
 
     # ---- inputs --------------------------------------------------------------------------------
     def set_plan(self, plan: Plan | None, active_leg: int, elapsed_s: float, t_s: float) -> str:
@@ -203,6 +207,8 @@ class ForecastProcessor:
 
     def reset(self) -> None:
         self.load.reset()
+        for r in self.realised.values():
+            r.reset()
 
     # ---- helpers -------------------------------------------------------------------------------
     def _altitude(self, plan: Plan | None = None) -> float:
@@ -240,6 +246,9 @@ class ForecastProcessor:
         notes = [self.plan_note] if self.plan_note else []
         bias = self.load.bias_w
         out.bias_w = bias
+        energy = self.load.energy_j
+        for r in self.realised.values():
+            r.update(t_s, energy)
         plan = self.progress.plan
         pos, wind = self._position(), self._wind()
         h = self._altitude(plan)
@@ -283,6 +292,11 @@ class ForecastProcessor:
             load_rel = self.load.relative_sigma(name) if out.forecast == "learnt_load" \
                 else 0.5
         out.trajectory = traj
+        track = self.realised[out.forecast]
+        measured = track.sigma()
+        if math.isfinite(measured):      # the flight has shown how good this forecast is
+            load_rel = max(s.min_load_rel_sigma, measured)
+        track.offer(t_s, energy, traj.energy_over_j)
         out.load_rel_sigma = load_rel
         cmax = c.params.c_max_c
         src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, bat.resistance_rel_std,
