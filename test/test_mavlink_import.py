@@ -61,6 +61,101 @@ def test_ulog2bag_real_px4_log(tmp_path, capsys):
     assert res.counts["/uav_prop/estimator_state"] == 157
 
 
+class ULogWriter:
+    """A minimal ULog writer (header, flag bits, formats, subscriptions, data), read back by
+    pyulog: for the fixed-wing topics the real SITL log (a multicopter) does not have."""
+
+    TYPES = {"uint64_t": "Q", "float": "f", "double": "d", "uint8_t": "B", "bool": "B",
+             "int32_t": "i", "uint16_t": "H"}
+
+    def __init__(self):
+        self.buf = bytearray(b"ULog\x01\x12\x35" + bytes([1]) + struct.pack("<Q", 0))
+        self._msg("B", bytes(40))
+        self.defs: dict[str, list] = {}
+        self.ids: dict[str, int] = {}
+
+    def _msg(self, kind, payload):
+        self.buf += struct.pack("<HB", len(payload), ord(kind)) + payload
+
+    def define(self, name, fields):
+        self.defs[name] = fields
+        self._msg("F", (name + ":" + "".join(f"{t} {n};" for t, n in fields)).encode())
+
+    def subscribe_all(self):
+        for i, name in enumerate(self.defs):
+            self.ids[name] = i
+            self._msg("A", struct.pack("<BH", 0, i) + name.encode())
+
+    def data(self, name, **vals):
+        fields = self.defs[name]
+        fmt = "<" + "".join(self.TYPES[t] for t, _ in fields)
+        self._msg("D", struct.pack("<H", self.ids[name]) + struct.pack(
+            fmt, *(vals[n] for _, n in fields)))
+
+
+def test_ulog2bag_fixed_wing_topics(tmp_path):
+    w = ULogWriter()
+    w.define("airspeed_validated", [("uint64_t", "timestamp"), ("float", "true_airspeed_m_s")])
+    w.define("vehicle_local_position", [("uint64_t", "timestamp"), ("float", "vx"),
+                                        ("float", "vy"), ("float", "vz")])
+    w.define("vehicle_global_position", [("uint64_t", "timestamp"), ("double", "lat"),
+                                         ("double", "lon"), ("float", "alt")])
+    w.define("vehicle_air_data", [("uint64_t", "timestamp"), ("float", "baro_alt_meter"),
+                                  ("float", "rho")])
+    w.define("battery_status", [("uint64_t", "timestamp"), ("float", "voltage_v"),
+                                ("float", "current_a"), ("float", "remaining"),
+                                ("uint8_t", "cell_count"), ("float", "voltage_cell_v[0]"),
+                                ("float", "voltage_cell_v[1]"), ("float", "voltage_cell_v[2]")])
+    w.define("wind", [("uint64_t", "timestamp"), ("float", "windspeed_north"),
+                      ("float", "windspeed_east"), ("float", "variance_north"),
+                      ("float", "variance_east")])
+    w.define("home_position", [("uint64_t", "timestamp"), ("double", "lat"), ("double", "lon"),
+                               ("float", "alt"), ("bool", "valid_hpos")])
+    w.define("vehicle_land_detected", [("uint64_t", "timestamp"), ("bool", "landed")])
+    w.subscribe_all()
+    w.data("home_position", timestamp=500_000, lat=HOME[0], lon=HOME[1], alt=HOME[2],
+           valid_hpos=1)
+    w.data("vehicle_land_detected", timestamp=500_000, landed=0)
+    w.data("wind", timestamp=500_000, windspeed_north=2.0, windspeed_east=-1.0,
+           variance_north=0.5, variance_east=0.5)
+    for k in range(100):
+        t = 1_000_000 + k * 50_000
+        w.data("vehicle_air_data", timestamp=t, baro_alt_meter=600.0, rho=1.15)
+        w.data("vehicle_local_position", timestamp=t + 1, vx=12.0, vy=5.0, vz=-1.5)
+        if k >= 10:      # no GNSS for the first 10 samples: the baro altitude is used
+            w.data("vehicle_global_position", timestamp=t + 2, lat=HOME[0], lon=HOME[1],
+                   alt=HOME[2] + 100.0)
+        w.data("airspeed_validated", timestamp=t + 3, true_airspeed_m_s=15.0)
+        if k % 2 == 0:
+            w.data("battery_status", timestamp=t + 4, voltage_v=12.1,
+                   current_a=-1.0 if k == 50 else 14.5, remaining=0.8, cell_count=3,
+                   **{"voltage_cell_v[0]": 4.03, "voltage_cell_v[1]": 4.03,
+                      "voltage_cell_v[2]": 4.04})
+    log = tmp_path / "fw.ulg"
+    log.write_bytes(bytes(w.buf))
+    out = tmp_path / "fw"
+    assert ulog2bag.main([str(log), "--out", str(out)]) == 0
+    bag = read_bag(out)
+    fc = [m for _, m in bag["/uav_prop/flight_condition"]]
+    assert len(fc) == 100
+    assert fc[0].altitude_m == pytest.approx(600.0)             # baro until GNSS
+    assert fc[-1].altitude_m == pytest.approx(HOME[2] + 100.0)
+    assert (fc[-1].airspeed_mps, fc[-1].climb_rate_mps) == pytest.approx((15.0, 1.5))
+    assert fc[-1].ground_speed_mps == pytest.approx(13.0)
+    assert fc[-1].air_density_kgpm3 == pytest.approx(1.15)
+    bat = [m for _, m in bag["/battery"]]
+    assert len(bat) == 50 and bat[0].current == pytest.approx(-14.5)   # ROS sign
+    assert math.isnan(bat[25].current)                                 # PX4 -1: not measured
+    assert list(bat[0].cell_voltage) == pytest.approx([4.03, 4.03, 4.04])
+    nav = [m for _, m in bag["/uav_prop/navigation"]]
+    assert len(nav) == 90 and nav[-1].landed_state == 2
+    assert (nav[-1].wind_north_mps, nav[-1].wind_east_mps) == pytest.approx((2.0, -1.0))
+    assert nav[-1].wind_std_mps == pytest.approx(math.sqrt(0.5))
+    assert nav[-1].home_altitude_m == pytest.approx(HOME[2])
+    res = run_offline(out, tmp_path / "fw_off", make_report=False)
+    assert res.counts["/uav_prop/propulsion_state"] == 100
+
+
 def tlog_flight(path: Path, flavour: str, seconds: float):
     """A .tlog as a ground station writes it: 8-byte big-endian microseconds + the packet;
     the GCS (sysid 255) downloads the mission during the log."""
