@@ -25,7 +25,7 @@ altitude, for a leg with a waypoint from the present position, else by the elaps
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from .wind import bearing_rad, ground_speed_mps
 
@@ -205,13 +205,6 @@ def _resolve_leg(leg: Leg, i: int, h: float, pos, wind, d: PlanDefaults, elapsed
         dur = 0.0
     return TimedLeg(i, float(dur), float(va), float(rate), float(h), float(payload), track, gs,
                     float(pos[0]), float(pos[1]))
-
-
-def with_leg(plan: Plan, index: int, **changes) -> Plan:
-    """A copy of ``plan`` with leg ``index`` changed (tests, what-if)."""
-    legs = list(plan.legs)
-    legs[index] = replace(legs[index], **changes)
-    return replace(plan, legs=tuple(legs))
 
 
 class PlanProgress:

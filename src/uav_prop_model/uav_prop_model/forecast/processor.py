@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from ..battery import BatteryCircuit
 from ..endurance import endurance_quasi_steady
 from . import uncertainty as unc
-from .best_speeds import BestSpeeds, best_speeds
+from .best_speeds import best_speeds
 from .load_forecast import LOAD_FORECASTS, LoadLearner, RealisedError
 from .plan import Plan, PlanDefaults, PlanProgress, TimedLeg, resolve
 from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
