@@ -349,3 +349,21 @@ def test_tcp_link_reconnects_after_the_peer_closes():
     finally:
         link.close()
         srv.close()
+
+
+def test_active_leg_follows_mission_current_and_slow_rates_warn():
+    ap = ScriptedAutopilot("px4", Profile.from_mission("docile", 60.0),
+                           rates_hz={"VFR_HUD": 4.0})
+    core = BridgeCore(BridgeConfig(), own_system=1, own_component=191)
+    run_exchange(ap, core, 3.0)
+    core.diagnostics(3.0)
+    run_exchange(ap, core, 2.0, t0=3.0)
+    rates = {e.name: e for e in core.diagnostics(5.0)}["mavlink rates"]
+    assert rates.level == 1 and "VFR_HUD" in rates.message      # 4 Hz, 20 Hz wanted
+    assert core.plan.active_leg == 0
+    ap.mission_current = 3                                      # the aircraft moves on
+    outs = run_exchange(ap, core, 1.5, t0=5.0)
+    plans = [o for o in outs if isinstance(o, PlanOut)]
+    assert plans and plans[-1].active_leg == 2                  # legs 0,1 end at items 0,1
+    assert plans[-1].active_leg_elapsed_s == 0.0
+    assert plans[-1].legs == core.plan.legs

@@ -96,6 +96,7 @@ class PlanOut:
     legs: list[Leg]
     active_leg: int
     notes: list[str] = field(default_factory=list)
+    active_leg_elapsed_s: float = NAN   # 0 when published because the active leg changed
 
 
 class BridgeCore:
@@ -268,7 +269,8 @@ class BridgeCore:
         if changed and self.plan is not None:
             idx = active_leg(self.plan.legs, mc.seq)
             if idx != self.plan.active_leg:
-                self.plan = PlanOut(now_s, self.plan.name, self.plan.legs, idx, self.plan.notes)
+                self.plan = PlanOut(now_s, self.plan.name, self.plan.legs, idx, self.plan.notes,
+                                    0.0 if idx >= 0 else NAN)
                 return [self.plan]
         return []
 
@@ -341,6 +343,12 @@ class BridgeCore:
             self.rates_hz = {k: (v - self._rate_ref[1].get(k, 0)) / dt for k, v in counts.items()}
         self._rate_ref = (now_s, counts)
 
+    def _battery_message(self) -> str:
+        if self.cfg.battery_source == "sys_status" or (
+                self.cfg.battery_source == "auto" and not self.counts["BATTERY_STATUS"]):
+            return "SYS_STATUS"
+        return "BATTERY_STATUS"
+
     def diagnostics(self, now_s: float) -> list[DiagEntry]:
         self.update_rates(now_s)
         ap = self.autopilot
@@ -355,8 +363,15 @@ class BridgeCore:
         if self.bad_packets and lvl == LEVEL_OK:
             lvl = LEVEL_WARN
         msg = f"{self.link_state}" + (f", {ap.flavour} sysid {ap.system_id}" if ap else "")
+        slow = [f"{name} {self.rates_hz.get(name, 0.0):.1f} Hz (want {want:g})"
+                for name, want in (("VFR_HUD", self.cfg.flight_rate_hz),
+                                   (self._battery_message(), self.cfg.battery_rate_hz))
+                if self.link_state == "connected" and self.rates_hz and
+                self.rates_hz.get(name, 0.0) < 0.5 * want]
         out = [DiagEntry("mavlink link", lvl, msg, link),
-               DiagEntry("mavlink rates", LEVEL_OK, f"{len(self.rates_hz)} message types",
+               DiagEntry("mavlink rates", LEVEL_WARN if slow else LEVEL_OK,
+                         ("slow: " + ", ".join(slow)) if slow
+                         else f"{len(self.rates_hz)} message types",
                          {f"{k}_hz": v for k, v in sorted(self.rates_hz.items())})]
         ms = self.mission
         if ms is not None:

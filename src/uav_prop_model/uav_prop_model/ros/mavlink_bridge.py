@@ -149,7 +149,7 @@ def plan_msg(o: PlanOut) -> MissionPlan:
                          latitude_deg=leg.latitude_deg, longitude_deg=leg.longitude_deg,
                          autopilot_item_index=leg.autopilot_item_index) for leg in o.legs]
     m.active_leg = int(o.active_leg)
-    m.active_leg_elapsed_s = NAN
+    m.active_leg_elapsed_s = float(o.active_leg_elapsed_s)
     m.reserve_soc = NAN
     return m
 
