@@ -93,7 +93,7 @@ def test_voltage_dropout_and_px4_sentinels_rejected_and_counted():
     fl0 = Flight().run(120.0)
     assert abs(fl.est.ekf.soc - fl0.est.ekf.soc) < 0.005
     assert fl.est.batt_in.rejected >= 40
-    assert "voltage 0 V" in "".join(fl.est.batt_in.reasons)
+    assert "voltage # V (sensor 'no reading' sentinel)" in fl.est.batt_in.reasons  # values masked
     r = check_battery(11.5, -1.0, Limits(3))
     assert r.voltage_ok and not r.current_ok and "sentinel" in r.current_reason
 
@@ -104,6 +104,19 @@ def test_invalid_sample_output_not_valid_and_says_why():
     out = fl.est.on_battery(msg, fl.t + 0.05)
     assert out.endurance is not None and not out.endurance.valid
     assert "voltage 0 V" in out.endurance.status_text
+
+
+def test_rejection_reasons_bounded_memory():
+    """Every rejection carries its measured value; the counter keys do not (issue 12:
+    +7.5 MB per hour on the ground before)."""
+    from uav_prop_model.input_checks import MAX_REASONS, InputMonitor
+    mon = InputMonitor("battery", 0.1)
+    for k in range(20000):
+        mon.reject(f"voltage {20.0 + k * 1e-3:g} V outside plausible [6, 13.5] V (3 cells)")
+    assert len(mon.reasons) == 1 and mon.rejected == 20000
+    for k in range(200):
+        mon.reject(f"kind{chr(65 + k % 26)}{chr(65 + k // 26)} {k}")
+    assert len(mon.reasons) <= MAX_REASONS + 1 and mon.reasons["other"] > 0
 
 
 # ----------------------------------------------------------------------------- staleness
@@ -124,7 +137,8 @@ def test_stale_battery_detected_within_twice_the_period():
 def test_stale_flight_condition_gives_invalid_propulsion_state():
     fl = Flight().run(5.0)
     t_last = fl.prop.flight_in.last_valid_s
-    period = fl.prop.p["flight_period_s"]
+    period = fl.prop.flight_in.period_s    # max(flight_period_s, the observed period)
+    assert period >= fl.prop.p["flight_period_s"]
     assert fl.prop.check_staleness(t_last + 1.5 * period) is None
     ps = fl.prop.check_staleness(t_last + 2.0 * period + 1e-3)
     assert ps is not None and not ps.valid and "stale" in ps.status

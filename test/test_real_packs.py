@@ -96,3 +96,19 @@ def test_measured_density_is_used():
     bad = pp.on_flight_condition(cv.make_flight_condition(1.1, 14.0, 0.0, 0.0,
                                                           air_density_kgpm3=5.0), 1.1)
     assert "implausible_isa_used" in bad.status
+
+
+@pytest.mark.parametrize("rate_hz", [1.0, 5.0, 50.0])
+def test_inputs_at_1_to_50_hz_need_no_period_parameters(rate_hz):
+    """Defaults (battery_period_s 0.1 s): no STALE, no 'gap' between the samples of a 1 Hz
+    stream, and a stream that stops is STALE after 2 of its own periods."""
+    est = EstimatorProcessor({"pack_cells_series": 3})
+    dt, last, t = 1.0 / rate_hz, None, 0.0
+    for k in range(int(60 * rate_hz)):
+        t = k * dt
+        out = est.on_battery(cv.make_battery_state(t, 12.0 - 0.001 * t, 8.0), t)
+        last = out.endurance or last
+    assert last.valid and last.status != last.STATUS_STALE, last.status_text
+    assert "gap" not in last.status_text
+    period = max(dt, 0.1)     # the configured battery_period_s stays the shortest period
+    assert est.batt_in.is_stale(t + 2.5 * period) and not est.batt_in.is_stale(t + 1.5 * period)

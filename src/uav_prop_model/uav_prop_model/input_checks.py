@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import collections
 import math
+import re
 from dataclasses import dataclass, field
 
 __all__ = ["StampMonitor", "InputMonitor", "BatteryCheck", "check_battery", "FlightCheck",
@@ -34,6 +35,9 @@ DUPLICATE = "duplicate"
 OUT_OF_ORDER = "out_of_order"
 JUMP_BACK = "time_jump_back"
 JUMP_FORWARD = "time_jump_forward"
+
+MAX_REASONS = 32                      # distinct rejection kinds counted per input
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf", re.IGNORECASE)
 
 # diagnostic levels (same numbers as diagnostic_msgs/DiagnosticStatus, no ROS import here)
 LEVEL_OK, LEVEL_WARN, LEVEL_ERROR, LEVEL_STALE = 0, 1, 2, 3
@@ -89,9 +93,18 @@ class StampMonitor:
 
 
 # ----------------------------------------------------------------------------- rates
+MIN_ARRIVALS_FOR_RATE = 5   # arrivals before the observed period of an input counts
+
+
 @dataclass
 class InputMonitor:
-    """One input: expected period, arrivals, rejected samples and staleness (2x the period)."""
+    """One input: expected period, arrivals, rejected samples and staleness.
+
+    Stale = silent for more than ``stale_factor`` x the larger of the configured expected
+    period and the *observed* one (median inter-arrival time of the recent window, from
+    ``MIN_ARRIVALS_FOR_RATE`` arrivals on): a 1 Hz sensor is not stale between its samples
+    with the 10 Hz default, and no period parameter needs touching for inputs at 1-50 Hz.
+    """
 
     name: str
     expected_period_s: float
@@ -107,8 +120,23 @@ class InputMonitor:
     _arrivals: collections.deque = field(default_factory=collections.deque)
 
     @property
+    def observed_period_s(self) -> float:
+        """Median time between the recent arrivals [s] (NaN before MIN_ARRIVALS_FOR_RATE)."""
+        a = self._arrivals
+        if len(a) < MIN_ARRIVALS_FOR_RATE:
+            return NAN
+        d = sorted(b - x for x, b in zip(list(a)[:-1], list(a)[1:]))
+        return d[len(d) // 2]
+
+    @property
+    def period_s(self) -> float:
+        """The period staleness is judged against: max(expected, observed) [s]."""
+        obs = self.observed_period_s
+        return max(self.expected_period_s, obs) if finite(obs) else self.expected_period_s
+
+    @property
     def stale_after_s(self) -> float:
-        return self.stale_factor * self.expected_period_s
+        return self.stale_factor * self.period_s
 
     def arrived(self, t_s: float) -> None:
         """A message arrived at (receive or stamp) time ``t_s``."""
@@ -127,9 +155,15 @@ class InputMonitor:
             self.last_valid_s = float(t_s)
 
     def reject(self, reason: str) -> None:
+        """Count a rejection under its kind: the reason up to ':' with the numbers masked
+        (bounded memory: the measured values do not make new keys), at most MAX_REASONS
+        kinds, then 'other'."""
         self.rejected += 1
         self.last_reason = reason
-        self.reasons[reason.split(":")[0][:60]] += 1
+        key = _NUMBER.sub("#", reason.split(":")[0])[:60]
+        if key not in self.reasons and len(self.reasons) >= MAX_REASONS:
+            key = "other"
+        self.reasons[key] += 1
 
     def rate_hz(self) -> float:
         """Mean arrival rate over the window (NaN with fewer than 2 arrivals)."""

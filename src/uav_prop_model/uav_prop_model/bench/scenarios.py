@@ -267,6 +267,9 @@ VARIANTS = {
     "progpy_raw": dict(truth="progpy",
                        description="stress: ProgPy per-cell defaults x 3S, capacity-scaled "
                                    "(6.7x our DC resistance: a different chemistry)"),
+    "real_pack": dict(resistance_scale=3.0, sensors=Sensors(0.040, 0.1, 0.0),
+                      description="a real power module and pack: 40 mV voltage noise, 3x the "
+                                  "configured resistance (issue 11)"),
 }
 MISSIONS = ("docile", "dynamic")
 

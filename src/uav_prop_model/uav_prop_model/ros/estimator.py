@@ -324,9 +324,15 @@ class EstimatorProcessor:
             self._notes.append(f"pack misconfigured: {exc}")
             return False
         self._cells_pending = False
+        self.pack_message = f"detected {cells}S from a rest voltage of {v:.2f} V"
+        if self.resumed and self._resume_pending is not None and \
+                cells == self.params.cells_series:
+            return True     # the resumed state's pack: keep it (the gate checks the sample)
+        if self.resumed:
+            self.resumed, self._resume_pending = False, None
+            self.state_message += f"; dropped: the pack is {cells}S"
         self._configure_pack(cells)
         self._fresh_state()
-        self.pack_message = f"detected {cells}S from a rest voltage of {v:.2f} V"
         return True
 
     def _make_filter(self, soc0: float | None):
@@ -836,7 +842,7 @@ class EstimatorProcessor:
         e = self.ekf
         dt = t - self._t_batt
         mx = self.p["max_dt_s"]
-        if dt <= mx:
+        if dt <= max(mx, self.batt_in.stale_after_s):   # a normal sample of this input
             e.predict(current, dt, publish=False)
             self._i_hold = current
             return dt
@@ -860,9 +866,13 @@ class EstimatorProcessor:
         self._i_hold = current
         self._notes.append(f"gap {dt:.2f} s predicted in {n} steps with the last current "
                            f"{i_hold:.2f} A")
-        if dt > self.p["stale_timeout_s"]:
+        if dt > self._stale_timeout_s():
             self._input_bad = True
         return dt
+
+    def _stale_timeout_s(self) -> float:
+        """stale_timeout_s, or longer for a slower battery input (1.25 x its stale time)."""
+        return max(self.p["stale_timeout_s"], 1.25 * self.batt_in.stale_after_s)
 
     def _model_fresh(self, t: float) -> bool:
         return self._model is not None and abs(t - self._model[0]) <= self.p["model_timeout_s"]
@@ -971,13 +981,13 @@ class EstimatorProcessor:
         notes = list(self._notes)
         if not self.ekf.initialized:
             return E.STATUS_INITIALIZING, False, notes + ["waiting for a first valid sample"]
-        if t - self._t_valid > self.p["stale_timeout_s"]:
+        if t - self._t_valid > self._stale_timeout_s():
             return E.STATUS_STALE, False, notes + [
                 f"no valid battery sample for {t - self._t_valid:.1f} s"]
         if self.batt_in.is_stale(self._arrival):
             return E.STATUS_STALE, False, notes + [
-                f"battery input stale ({self.batt_in.silence_s(self._arrival):.2f} s > 2 x "
-                f"{self.p['battery_period_s']:g} s)"]
+                f"battery input stale ({self.batt_in.silence_s(self._arrival):.2f} s > "
+                f"{self.batt_in.stale_factor:g} x {self.batt_in.period_s:.3g} s)"]
         if self._pack_fault:
             return E.STATUS_DEGRADED, False, notes + [f"pack fault: {self._pack_fault}"]
         if self._soc_sigma() > self.p["max_valid_soc_std"]:
