@@ -99,6 +99,10 @@ def load_params(path: str | os.PathLike, specs: Mapping[str, ParamSpec],
     if section is not None:
         if section not in data or not isinstance(data[section], dict):
             raise ConfigError(f"{path}: missing section '{section}'")
+        other = sorted(str(k) for k in data if k != section)
+        if other:   # a misspelt or misplaced section is not silently ignored
+            raise ConfigError(f"{path}: unknown top-level key(s) {other}; this file holds "
+                              f"only the '{section}' section")
         data = data[section]
         source = f"{path} [{section}]"
     return validate_params(data, specs, source)

@@ -55,6 +55,7 @@ class CurrentVerdict:
     current_a: float      # the current to use (discharge positive); NaN = use the model
     note: str = ""        # what was found, with the numbers
     new: bool = False     # declared with this sample
+    suspect: str = ""     # not (yet) declared, but this sample disagrees: why
 
 
 class CurrentCheck:
@@ -139,7 +140,7 @@ class CurrentCheck:
         if self.fault == IMPLAUSIBLE:
             return CurrentVerdict(IMPLAUSIBLE, math.nan, f"{self.last_note}; using the model",
                                   new)
-        return CurrentVerdict(OK, current_a)
+        return CurrentVerdict(OK, current_a, suspect=f"{ev}: {what}" if ev != OK else "")
 
 
 class SwapDetector:
@@ -201,7 +202,7 @@ def cell_count_check(ocv_lower_v: float, cells_series: int, ocv_per_cell,
     ``ocv_lower_v`` = V_t + I R_i, a lower bound of the pack's open-circuit voltage under any
     discharge from rest (the RC sag only adds); ``ocv_per_cell(soc)`` = the configured
     chemistry's OCV per cell. A pack below OCV(``empty_soc``) per configured cell but within
-    [OCV(empty_soc), OCV(1) + 0.05 V] per cell for fewer cells is suspected of a cell-count
+    [OCV(empty_soc), OCV(1) + 0.1 V] per cell for fewer cells is suspected of a cell-count
     mismatch (or is over-discharged: either way its SOC is not to be trusted). A
     ``cell_voltage`` array with another number of valid cells is direct evidence."""
     n_meas = sum(1 for c in cell_voltages if isinstance(c, float) and math.isfinite(c)
@@ -212,7 +213,7 @@ def cell_count_check(ocv_lower_v: float, cells_series: int, ocv_per_cell,
     v = ocv_lower_v
     if not math.isfinite(v):
         return ""
-    lo, hi = ocv_per_cell(empty_soc), ocv_per_cell(1.0) + 0.05
+    lo, hi = ocv_per_cell(empty_soc), ocv_per_cell(1.0) + 0.1
     if v / cells_series >= lo:
         return ""
     for n in range(cells_series - 1, 0, -1):

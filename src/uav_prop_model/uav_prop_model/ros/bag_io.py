@@ -69,6 +69,11 @@ def typestore():
     return store
 
 
+def known_type(msgtype: str) -> bool:
+    """True if ``msgtype`` (pkg/msg/Name) is in :func:`typestore` (can be recorded)."""
+    return msgtype in typestore().fielddefs
+
+
 def type_name(msg_or_cls) -> str:
     """rclpy message (or class) -> ``pkg/msg/Name``, the form rosbag2 and rosbags use."""
     cls = msg_or_cls if isinstance(msg_or_cls, type) else type(msg_or_cls)

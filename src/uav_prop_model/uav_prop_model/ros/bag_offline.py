@@ -42,7 +42,7 @@ from pathlib import Path
 from . import param_overrides
 from . import topics as T
 from .bag_io import (NS_PER_S, BagError, BagReader, BagWriter, cli_main, deserialize,
-                     node_params, parse_remaps, qos_profile, serialize, type_name)
+                     known_type, node_params, parse_remaps, qos_profile, serialize, type_name)
 
 FLIGHT_TOPIC = "/" + T.FLIGHT_CONDITION
 BATTERY_TOPIC = "/" + T.BATTERY
@@ -71,6 +71,8 @@ class OfflineResult:
     setup_s: float = 0.0                # processor construction (model tables), bag open
     counts: dict[str, int] = field(default_factory=dict)
     report: dict | None = None
+    corrupt_messages: int = 0           # inputs that did not deserialize: skipped, counted
+    notes: list[str] = field(default_factory=list)   # skipped topics, first corrupt message
 
     @property
     def messages_per_s(self) -> float:
@@ -140,6 +142,14 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
         n_in = 0
         t_setup = time.perf_counter()
         qos = [qos_profile(reliable=True, depth=50)]
+        notes: list[str] = []
+        corrupt = 0
+        unknown = {t: i.msgtype for t, i in r.info.topics.items()
+                   if t not in rr.skip and not known_type(i.msgtype)}
+        if unknown:   # e.g. mavros_msgs/msg/State: neither used nor copyable, the rest runs
+            rr.skip |= set(unknown)
+            notes.append("skipped topic(s) of types unknown here (not copied): " + ", ".join(
+                f"{t} [{typ}]" for t, typ in unknown.items()))
         with BagWriter(out, overwrite=overwrite,
                        custom_data={"uav_prop.offline_input": str(Path(bag).resolve())}) as w:
             for t, info in r.info.topics.items():
@@ -162,14 +172,23 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                 topic = names[m.topic]
                 t_ns = m.log_time_ns
                 write(topic, t_ns, m.data)
+                if topic in NEEDED:
+                    try:
+                        msg = deserialize(m.data, NEEDED[topic])
+                    except Exception as exc:  # RMWError on a truncated/corrupt CDR payload
+                        corrupt += 1
+                        if corrupt == 1:
+                            notes.append(f"corrupt message skipped: {m.topic} at log time "
+                                         f"{t_ns / NS_PER_S:.3f} s ({type(exc).__name__}: "
+                                         f"{str(exc).splitlines()[0][:120] if str(exc) else ''})")
+                        continue
                 if topic == FLIGHT_TOPIC:
                     t_s = t_ns / NS_PER_S
-                    ps = prop.on_flight_condition(deserialize(m.data, NEEDED[FLIGHT_TOPIC]), t_s)
+                    ps = prop.on_flight_condition(msg, t_s)
                     est.on_propulsion(ps, t_s)
                     write(PROPULSION_TOPIC, t_ns, serialize(ps))
                 elif topic == BATTERY_TOPIC:
                     t_s = t_ns / NS_PER_S
-                    msg = deserialize(m.data, NEEDED[BATTERY_TOPIC])
                     prop.on_battery(msg, t_s)
                     o = est.on_battery(msg, t_s)
                     if o.estimator_state is not None:
@@ -182,8 +201,10 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
         duration = r.info.duration_s if duration_s is None else min(duration_s,
                                                                       r.info.duration_s)
     wall = time.perf_counter() - t_setup
+    if corrupt > 1:
+        notes.append(f"{corrupt} corrupt messages skipped in all")
     res = OfflineResult(out, n_in, sum(counts.values()) - n_in, duration, wall,
-                        t_setup - t0, counts)
+                        t_setup - t0, counts, corrupt_messages=corrupt, notes=notes)
     if make_report:
         from .bag_report import write_report
         rdir = Path(report_dir) if report_dir else out.with_name(out.name + "_report")
@@ -226,8 +247,11 @@ def _run(argv: list[str] | None) -> int:
                           propulsion_params=over.get("propulsion_node"),
                           estimator_params=over.get("estimator_node"), progress=bar)
         bar.close(done=res.bag_duration_s)
+    for note in res.notes:
+        print(f"note: {note}")
     print(f"{res.out}: {res.input_messages} input messages -> {res.output_messages} outputs ("
-          + ", ".join(f"{t} {n}" for t, n in res.counts.items()) + ")")
+          + ", ".join(f"{t} {n}" for t, n in res.counts.items()) + ")"
+          + (f"; {res.corrupt_messages} corrupt skipped" if res.corrupt_messages else ""))
     print(f"offline: {res.wall_s:.2f} s wall (+{res.setup_s:.2f} s set-up) for "
           f"{res.bag_duration_s:.0f} s of flight: {res.messages_per_s:,.0f} input msgs/s, "
           f"x{res.x_real_time:,.0f} real time")

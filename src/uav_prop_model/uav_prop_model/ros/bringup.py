@@ -59,6 +59,7 @@ def overrides_from(args, nodes=None) -> dict:
 
 def main(argv=None) -> int:
     import rclpy
+    from rclpy.executors import ExternalShutdownException
     from rclpy.utilities import remove_ros_args
 
     argv = sys.argv[1:] if argv is None else argv
@@ -71,8 +72,10 @@ def main(argv=None) -> int:
         unknown = sorted(set(nodes) - set(ORDER))
         if unknown:
             raise ParameterError(f"--only: unknown node(s) {unknown}; known: {list(ORDER)}")
+        # sim time only with the mission player, the /clock source; on a real aircraft
+        # (--only propulsion_node,estimator_node) the system clock (no /clock to wait for)
         graph = Graph(nodes=nodes, overrides=overrides_from(args, nodes), executor=args.executor,
-                      params_dir=args.params_dir)
+                      params_dir=args.params_dir, use_sim_time="mission_player" in nodes)
         graph.wait_for_discovery(10.0)
         graph.start()
         player = graph.nodes.get("mission_player")
@@ -80,11 +83,14 @@ def main(argv=None) -> int:
     except (ParameterError, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass        # Ctrl-C: rclpy's SIGINT handler shuts the context down: a clean exit 0
     finally:
         if graph is not None:
-            graph.shutdown()
+            try:
+                graph.shutdown()
+            except (KeyboardInterrupt, ExternalShutdownException):
+                pass
         if rclpy.ok():
             rclpy.shutdown()
     return 0

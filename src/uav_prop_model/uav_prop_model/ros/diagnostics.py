@@ -4,9 +4,11 @@ Processors return ``list[input_checks.DiagEntry]`` from ``diagnostics(now_s)``;
 :func:`to_array` converts them (hardware_id = the node name, values as KeyValue strings;
 floats with 6 significant digits, NaN/Inf spelled out). :class:`DiagnosticsPublisher`
 attaches a publisher and a ~1 Hz *wall-clock* timer to a node: on each tick it calls
-``check(now_s)`` (now from the node's clock, i.e. sim time under ``use_sim_time``; that is
-where the processor's staleness check runs and may emit invalid outputs) and publishes the
-array. The timer is on the steady clock so diagnostics keep coming when /clock stops.
+``check(now_s)`` (now from the node's clock, i.e. sim time under ``use_sim_time``, or from
+``monitor_clock`` when given -- the estimator judges its inputs on the steady arrival
+clock; that is where the processor's staleness check runs and may emit invalid outputs) and
+publishes the array. The timer is on the steady clock so diagnostics keep coming when
+/clock stops.
 """
 from __future__ import annotations
 
@@ -58,10 +60,12 @@ class DiagnosticsPublisher:
     """Publisher + ~1 Hz steady timer: ``check(now_s)`` then publish ``entries(now_s)``."""
 
     def __init__(self, node, entries: Callable[[float], list[DiagEntry]],
-                 check: Callable[[float], None] | None = None, period_s: float = 1.0):
+                 check: Callable[[float], None] | None = None, period_s: float = 1.0,
+                 monitor_clock: Callable[[], float] | None = None):
         self.node = node
         self.entries = entries
         self.check = check
+        self.monitor_clock = monitor_clock   # the clock check/entries judge inputs on
         self.hardware_id = node.get_name()
         self.pub = node.create_publisher(DiagnosticArray, TOPIC,
                                          QoSProfile(depth=10,
@@ -72,10 +76,11 @@ class DiagnosticsPublisher:
 
     def tick(self) -> None:
         now = self.node.get_clock().now().nanoseconds * 1e-9
+        mon = self.monitor_clock() if self.monitor_clock is not None else now
         try:
             if self.check is not None:
-                self.check(now)
-            arr = to_array(self.entries(now), self.hardware_id, now)
+                self.check(mon)
+            arr = to_array(self.entries(mon), self.hardware_id, now)
         except Exception as exc:  # diagnostics must never take the node down
             arr = to_array([DiagEntry("diagnostics", 2, f"diagnostics failed: {exc}")],
                            self.hardware_id, now)

@@ -73,12 +73,13 @@ def make_executor(kind: str, context):
 
 
 class Graph:
-    """Nodes + executor. ``overrides``: {node_name: {param: value}}."""
+    """Nodes + executor. ``overrides``: {node_name: {param: value}}. ``use_sim_time``
+    False: every node on the system clock (no /clock source in the graph: a real aircraft)."""
 
     def __init__(self, context=None, *, nodes=ORDER, overrides: dict | None = None,
                  namespace: str | None = None, remaps: list[str] | None = None,
                  executor: str = "events", params_dir: str | Path | None = None,
-                 extra_nodes: list | None = None):
+                 extra_nodes: list | None = None, use_sim_time: bool = True):
         self.context = context
         overrides = {k: dict(v) for k, v in (overrides or {}).items()}
         # the graph starts the player itself once everything is matched (see start())
@@ -90,7 +91,7 @@ class Graph:
                 continue
             cls = NODES[name][0]
             params = node_parameters(name, overrides.get(name), params_dir,
-                                     use_sim_time=(name != "mission_player"))
+                                     use_sim_time=use_sim_time and name != "mission_player")
             self.nodes[name] = cls(context=context, namespace=namespace, cli_args=cli,
                                    parameter_overrides=params)
         self.executor = make_executor(executor, context)

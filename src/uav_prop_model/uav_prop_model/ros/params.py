@@ -118,7 +118,71 @@ def declare_all(node, specs: Mapping[str, Param]) -> dict[str, Any]:
                                  f"allowed {spec.range_text()} ({spec.description}); "
                                  f"type {type(spec.default).__name__}") from None
         out[name] = check_value(node_name, name, spec, p.value)
+    check_overrides(node, specs)
     return out
+
+
+_BUILTIN = {"use_sim_time", "start_type_description_service"}
+
+
+def _params_files(argv) -> list[str]:
+    """The ``--params-file`` arguments after ``--ros-args`` in ``argv``."""
+    out, ros = [], False
+    for k, a in enumerate(argv):
+        if a == "--ros-args":
+            ros = True
+        elif ros and a == "--params-file" and k + 1 < len(argv):
+            out.append(argv[k + 1])
+    return out
+
+
+def _file_keys(path: str) -> dict[str, set[str]]:
+    """{section: parameter names (nested mappings dotted)} of a ROS 2 params file."""
+    def flat(d, pre=""):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                yield from flat(v, f"{pre}{k}.")
+            else:
+                yield f"{pre}{k}"
+    out = {}
+    for sect, body in (read_yaml(path) or {}).items():
+        params = body.get("ros__parameters") if isinstance(body, dict) else None
+        if isinstance(params, dict):
+            out[str(sect)] = set(flat(params))
+    return out
+
+
+def check_overrides(node, specs: Mapping[str, Any], argv: list[str] | None = None) -> None:
+    """Refuse parameter names given to ``node`` (params file, ``-p``, launch) that it does
+    not declare -- a typo such as ``reserve_sco`` would otherwise be ignored silently by
+    rclpy. The error names the file and key; a key in a ``/**`` section (shared by several
+    nodes) is only warned about."""
+    given = set(getattr(node, "_parameter_overrides", {}) or {})
+    unknown = {n for n in given - set(specs) - _BUILTIN if not n.startswith("qos_overrides.")}
+    if not unknown:
+        return
+    where: dict[str, str] = {}
+    shared: set[str] = set()
+    for path in _params_files(sys.argv if argv is None else argv):
+        try:
+            sections = _file_keys(path)
+        except (ConfigError, OSError, AttributeError):
+            continue
+        for sect, keys in sections.items():
+            for k in keys & unknown:
+                if sect == "/**":
+                    shared.add(k)
+                else:
+                    where.setdefault(k, f"{path} [{sect}]")
+    hard = sorted(unknown - (shared - set(where)))
+    name = node.get_fully_qualified_name()
+    if hard:
+        raise ParameterError(
+            f"{name}: unknown parameter(s) " + ", ".join(
+                f"'{k}' ({where.get(k, 'command line / launch')})" for k in hard) +
+            f"; known: {sorted(specs)}")
+    node.get_logger().warning(f"{name}: parameter(s) {sorted(unknown)} of a '/**' section "
+                              "are not parameters of this node: ignored")
 
 
 def _reason(exc: Exception) -> str:

@@ -53,3 +53,21 @@ def attach_parameter_validation(node, node_name: str, specs: Mapping[str, Param]
         return SetParametersResult(successful=True, reason="")
 
     node.add_on_set_parameters_callback(callback)
+    _name_undeclared(node, node_name)
+
+
+def _name_undeclared(node, node_name: str) -> None:
+    """Make ``set_parameters`` with an undeclared name say which name: rclpy (Jazzy) raises
+    ParameterNotDeclaredException with a generator that ``any()`` has already consumed, so
+    the service answers "undeclared parameter(s): []". Checked here before rclpy's own."""
+    orig = node.set_parameters_atomically
+
+    def set_parameters_atomically(parameter_list):
+        unknown = [p.name for p in parameter_list if not node.has_parameter(p.name)]
+        if unknown:
+            reason = f"{node_name}: unknown parameter(s) {unknown}; not declared by this node"
+            node.get_logger().warning(f"parameter change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        return orig(parameter_list)
+
+    node.set_parameters_atomically = set_parameters_atomically

@@ -1,0 +1,45 @@
+"""Ctrl-C on bringup is a clean exit 0, no traceback (issue 12); on a real aircraft
+(``--only propulsion_node,estimator_node``) the nodes run on the system clock."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("only", [None, "propulsion_node,estimator_node"])
+def test_ctrl_c_exits_0_without_traceback(only):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(160 + os.getpid() % 40),
+               PYTHONPATH=str(ROOT / "src" / "uav_prop_model") + os.pathsep +
+               os.environ.get("PYTHONPATH", ""))
+    cmd = [sys.executable, "-m", "uav_prop_model.ros.bringup", "--speed", "1"]
+    if only:
+        cmd += ["--only", only]
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    time.sleep(4.0)
+    assert p.poll() is None, p.communicate()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 0, err[-2000:]
+    assert "Traceback" not in err, err[-2000:]
+
+
+def test_graph_without_player_runs_on_the_system_clock():
+    rclpy = pytest.importorskip("rclpy")
+    from uav_prop_model.ros.graph import Graph
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=200 + os.getpid() % 30)
+    try:
+        g = Graph(ctx, nodes=("propulsion_node", "estimator_node"), use_sim_time=False)
+        for n in g.nodes.values():
+            assert n.get_parameter("use_sim_time").value is False
+        g.shutdown()
+    finally:
+        rclpy.shutdown(context=ctx)
