@@ -224,6 +224,48 @@ def test_tlog_round_trip(tmp_path, flavour):
     assert res.counts["/uav_prop/estimator_state"] == len(bat)
 
 
+def test_tlog_with_a_mission_upload(tmp_path):
+    """The ground station uploads a mission during the log (the autopilot asks for each item
+    and accepts): that mission becomes the plan; a rejected upload does not."""
+    ap = ScriptedAutopilot("ardupilot", Profile.from_mission("docile", 300.0))
+    gcs = mav.MAVLink(None, srcSystem=255, srcComponent=190)
+    lat, lon, alt = HOME
+    upload = [dict(command=16, frame=0, x=lat, y=lon, z=alt),            # ArduPilot home
+              dict(command=22, frame=3, z=80.0),
+              dict(command=16, frame=3, x=lat + 0.005, y=lon, z=80.0),
+              dict(command=21, frame=3, x=lat, y=lon, z=0.0)]
+    t0 = 1.7e9
+    with open(tmp_path / "u.tlog", "wb") as f:
+        def rec(t, msg, enc):
+            f.write(struct.pack(">Q", int((t0 + t) * 1e6)) + msg.pack(enc))
+
+        def send_upload(t, accept):
+            rec(t, gcs.mission_count_encode(1, 1, len(upload), 0), gcs)
+            for i, it in enumerate(upload):
+                rec(t, ap.mav.mission_request_int_encode(255, 190, i, 0), ap.mav)
+                rec(t, gcs.mission_item_int_encode(
+                    1, 1, i, it["frame"], it["command"], 0, 1, 0, 0, 0, 0,
+                    int(it.get("x", 0) * 1e7), int(it.get("y", 0) * 1e7), it["z"], 0), gcs)
+            rec(t, ap.mav.mission_ack_encode(255, 190, 0 if accept else 1, 0), ap.mav)
+
+        for k in range(500):
+            t = k * 0.01
+            for m in ap.stream(t):
+                rec(t, m, ap.mav)
+            if k == 100:
+                send_upload(t, accept=False)
+            if k == 200:
+                send_upload(t, accept=True)
+    out = tmp_path / "bag"
+    assert mavlog2bag.main([str(tmp_path / "u.tlog"), "--out", str(out)]) == 0
+    plans = read_bag(out)["/uav_prop/mission_plan"]
+    assert len(plans) == 1 and plans[0][0] == pytest.approx((t0 + 2.0) * 1e9, abs=1e3)
+    legs = plans[0][1].legs
+    assert [leg.kind for leg in legs] == [1, 0, 3]
+    assert legs[0].target_altitude_m == pytest.approx(HOME[2] + 80.0)
+    assert legs[1].length_m == pytest.approx(556.0, rel=1e-3)
+
+
 class DataFlash:
     """A minimal ArduPilot DataFlash writer (FMT records, then data), read back by pymavlink's
     DFReader: the format, not ArduPilot's content."""

@@ -7,7 +7,8 @@ the log time as receive time, so the bag is what ``mavlink_bridge`` would have p
 VFR_HUD -> flight condition, BATTERY_STATUS/SYS_STATUS -> battery (``--battery-id``,
 ``--battery-source``), GLOBAL_POSITION_INT/HOME_POSITION/WIND(_COV)/EXTENDED_SYS_STATE ->
 navigation, and the mission if the ground station downloaded it during the log
-(MISSION_COUNT / MISSION_ITEM_INT from the autopilot) -> mission plan. The cruise parameter
+(MISSION_COUNT / MISSION_ITEM_INT from the autopilot) or uploaded one (items from the ground
+station, accepted by the autopilot's MISSION_ACK) -> mission plan. The cruise parameter
 is taken from a PARAM_VALUE in the log (or ``--cruise-airspeed``).
 
 ``.bin`` (ArduPilot's onboard log), messages and units:
@@ -41,7 +42,7 @@ from ..autopilot.bridge_core import (BatteryOut, BridgeConfig, BridgeCore, Fligh
                                      NavOut, PlanOut)
 from ..autopilot.flavour import CRUISE_PARAMS  # noqa: E402
 from ..autopilot.mission_legs import active_leg, legs_from_items  # noqa: E402
-from ..autopilot.mission_sync import MissionItem  # noqa: E402
+from ..autopilot.mission_sync import MissionItem, item_from_msg  # noqa: E402
 from ..ros.bag_io import BagError, cli_main  # noqa: E402
 from .log_import import ImportResult, check_input, write_bag  # noqa: E402
 
@@ -77,9 +78,37 @@ def convert(path, out, *, battery_id: int = 0, battery_source: str = "auto",
     return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes)
 
 
+class _Upload:
+    """A mission upload by a ground station in the log: MISSION_COUNT and the items from it,
+    accepted by the autopilot's MISSION_ACK (MAV_MISSION_ACCEPTED) -> the new mission."""
+
+    def __init__(self):
+        self.count: int | None = None
+        self.gcs = -1
+        self.items: dict[int, MissionItem] = {}
+
+    def on(self, m, ap_sys: int) -> list[MissionItem] | None:
+        kind, src = m.get_type(), m.get_srcSystem()
+        if getattr(m, "mission_type", 0) != 0:
+            return None
+        if kind == "MISSION_COUNT" and src != ap_sys and m.target_system == ap_sys:
+            self.count, self.gcs, self.items = int(m.count), src, {}
+        elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and src == self.gcs and \
+                self.count is not None:
+            it = item_from_msg(m)
+            self.items[it.seq] = it
+        elif kind == "MISSION_ACK" and src == ap_sys and self.count is not None and \
+                m.target_system == self.gcs:
+            ok = m.type == 0 and sorted(self.items) == list(range(self.count))
+            self.count = None
+            return [self.items[k] for k in sorted(self.items)] if ok else None
+        return None
+
+
 def _tlog(path, add, cfg: BridgeConfig) -> list[str]:
     log = _open(path)
     core = BridgeCore(cfg, own_system=-1, own_component=-1)
+    upload = _Upload()
     n = 0
     while True:
         try:
@@ -89,16 +118,26 @@ def _tlog(path, add, cfg: BridgeConfig) -> list[str]:
         if m is None:
             break
         n += 1
-        for o in core.on_message(m, float(m._timestamp)):
+        t = float(m._timestamp)
+        for o in core.on_message(m, t):
             add(o)
         core.drain()                  # a log cannot be asked anything
+        items = upload.on(m, core.autopilot.system_id) if core.autopilot else None
+        if items is not None:
+            pl = legs_from_items(items, core.autopilot.flavour, core.home,
+                                 core.cruise_airspeed_mps())
+            core.plan = PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs,
+                                                                    core.mission_current),
+                                pl.notes)
+            add(core.plan)
     notes = []
     if core.autopilot is None:
         notes.append("no autopilot HEARTBEAT in the log: nothing decoded")
     if core.bad_packets:
         notes.append(f"{core.bad_packets} bad packets skipped")
     if core.plan is None:
-        notes.append("the mission was not downloaded during this log: no mission plan")
+        notes.append("the mission was neither downloaded nor uploaded during this log: no "
+                     "mission plan")
     return notes
 
 
