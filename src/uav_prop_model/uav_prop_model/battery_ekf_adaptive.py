@@ -88,7 +88,11 @@ less and coulomb counting more -- on the real flights of ``make realdata`` this 
 keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
 update with ``update_iterations`` linearisations, Joseph form at the last one; symmetrise
 and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
-consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). numpy 6x6 algebra.
+consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). Built on
+``filterpy.kalman.ExtendedKalmanFilter`` (:class:`_CircuitEKF`): filterpy holds x and P, does
+the covariance prediction F P F^T + Q and the final (Joseph-form) update; this class supplies
+the nonlinear step, the Jacobians, Q, R, the iterated linearisation point, the gate and the
+floors.
 """
 from __future__ import annotations
 
@@ -98,6 +102,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
 
 from .battery import BatteryCircuit
 from .battery_ekf import EstimatorConfig, _FilterCommon, _h_row
@@ -229,6 +234,18 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     return xn, F, G
 
 
+class _CircuitEKF(ExtendedKalmanFilter):
+    """filterpy's EKF with the nonlinear circuit step as its prediction: filterpy's
+    ``predict`` is x = F x + B u, so ``predict_x`` is overridden to take the exponential step
+    f(x, I, dt) computed with F (``adaptive_step_and_jacobians``); P = F P F^T + Q is
+    filterpy's own."""
+
+    x_next: np.ndarray
+
+    def predict_x(self, u=0):
+        self.x = self.x_next
+
+
 class AdaptiveBatteryEKF(_FilterCommon):
     """6-state EKF: SOC with sigma plus usable-capacity and resistance scales and voltage bias.
 
@@ -247,8 +264,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
                  adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
         self._init_common(circuit, config, soc0)   # u is bounded as q_b: SOC [-0.1, 1.1]
         self.adaptive = adaptive if adaptive is not None else AdaptiveConfig()
-        self.x = np.zeros(self.N_STATES)
-        self.P = np.zeros((self.N_STATES, self.N_STATES))
+        self.kf = _CircuitEKF(dim_x=self.N_STATES, dim_z=1)   # holds x and P
         self.predicted_voltage_v = math.nan
         cfg, a, c = self.config, self.adaptive, circuit
         self._var_v = cfg.measurement_noise_v ** 2
@@ -262,7 +278,6 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self._load_model_sigma_rel = a.load_model_sigma_rel
         self._r_dc = c._ri + c._rs + c._rcp(0.5)
         self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 5)
-        self._eye = np.eye(self.N_STATES)
         self._n_iter = max(1, int(cfg.update_iterations))
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
@@ -291,6 +306,25 @@ class AdaptiveBatteryEKF(_FilterCommon):
         return (c._ocv_of_soc(min(soc + h, 1.0)) - c._ocv_of_soc(max(soc - h, 0.0))) / \
             (min(soc + h, 1.0) - max(soc - h, 0.0))
 
+    # -- x and P live in the filterpy filter (views: item assignment writes through) --
+    @property
+    def x(self) -> np.ndarray:
+        """State (u, q_cp, q_cs, k_c, k_r, b_v) [C, C, C, -, -, V]: a view of filterpy's x."""
+        return self.kf.x[:, 0]
+
+    @x.setter
+    def x(self, value) -> None:
+        self.kf.x = np.array(value, dtype=float).reshape(self.N_STATES, 1)
+
+    @property
+    def P(self) -> np.ndarray:
+        """Covariance of x (filterpy's P itself)."""
+        return self.kf.P
+
+    @P.setter
+    def P(self, value) -> None:
+        self.kf.P = np.array(value, dtype=float)
+
     def set_state(self, x, P) -> None:
         """Set the 6-state x = [u, q_cp, q_cs, k_c, k_r, b_v] ([C, C, C, -, -, V]) and P
         directly (e.g. resumed from a state file)."""
@@ -308,9 +342,11 @@ class AdaptiveBatteryEKF(_FilterCommon):
 
     def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
         xn, F, G = adaptive_step_and_jacobians(self.circuit, self.x, current_a, dt_s)
-        Q = self.process_noise(G, dt_s)
-        self.P = F @ self.P @ F.T + Q
-        self.x = xn
+        kf = self.kf
+        kf.F = F
+        kf.Q = self.process_noise(G, dt_s)
+        kf.x_next = xn.reshape(self.N_STATES, 1)
+        kf.predict()
         self._dt_last = dt_s
         self._advance_floor(dt_s)
 
@@ -341,24 +377,29 @@ class AdaptiveBatteryEKF(_FilterCommon):
         # iterated (Gauss-Newton) update as BatteryEKF (update_iterations): re-linearise at
         # x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); the OCV curve bends enough that a
         # plain update overshoots a 30-point SOC error and turns overconfident
+        # The final update is filterpy's (Joseph form) about the last linearisation point
+        # x_l: h(x) ~ h(x_l) + H_l (x - x_l), i.e. Hx = hlin = h(x_l) + H_l (x0 - x_l).
+        x0 = x0.copy()
+        hlin = h
         K = PH / S
         xi = x0 + K * nu
         tol = 1e-9 * c._cmax
         for _ in range(self._n_iter - 1):
             hi, Hi = adaptive_measurement(c, xi, current_a)
             PHi = P0 @ Hi
-            Si = float(Hi @ PHi) + R
-            Ki = PHi / Si
-            xn = x0 + Ki * (voltage_v - hi - float(Hi @ (x0 - xi)))
-            H, K = Hi, Ki
+            Ki = PHi / (float(Hi @ PHi) + R)
+            lin = hi + float(Hi @ (x0 - xi))
+            xn = x0 + Ki * (voltage_v - lin)
+            H, hlin = Hi, lin
             done = abs(xn[0] - xi[0]) < tol
             xi = xn
             if done:
                 break
-        self.x = xi
+        Hrow = H.reshape(1, self.N_STATES)
+        self.kf.update(np.array([voltage_v]), lambda _x: Hrow, lambda _x: np.array([[hlin]]),
+                       R=R)
         self.x[0] = min(max(self.x[0], self._qb_lo), self._qb_hi)
-        A = self._eye - np.outer(K, H)
-        P = A @ P0 @ A.T + R * np.outer(K, K)
+        P = self.kf.P
         P = 0.5 * (P + P.T)
         d = np.diag_indices(6)
         P[d] = np.maximum(P[d], self._floor)
