@@ -111,6 +111,8 @@ class BagRows:
         self.counts: dict[str, int] = {}
         self.truth, self.meas, self.end = Series(4), Series(3), Series(11)
         self.est, self.prop, self.bat_est = Series(4), Series(8), Series(2)
+        from .demo_forecast import COLS
+        self.fc = Series(COLS)   # the demo's plan-forecast rows (not read from bags: none drawn)
 
     def _t(self, msg) -> float:
         return _stamp_s(msg) - self._t0
