@@ -112,3 +112,23 @@ def test_inputs_at_1_to_50_hz_need_no_period_parameters(rate_hz):
     assert "gap" not in last.status_text
     period = max(dt, 0.1)     # the configured battery_period_s stays the shortest period
     assert est.batt_in.is_stale(t + 2.5 * period) and not est.batt_in.is_stale(t + 1.5 * period)
+
+
+def test_initialised_under_load_from_the_load_compensated_voltage_with_matching_sigma():
+    """A first sample under 20 A on a pack of 2x the configured resistance: the SOC is
+    read off V + I R (not the sagging V) and its sigma covers what the unknown resistance does."""
+    from uav_prop_model.battery_ekf import EstimatorConfig
+    from uav_prop_model.battery_ekf_adaptive import AdaptiveBatteryEKF
+    base = pack_params(BatteryParams.from_yaml(), PackNameplate(6, 4.5))
+    truth = BatteryCircuit(base.aged(1.0, 2.0))
+    x = truth.initial_state(0.6)
+    for _ in range(300):                      # 30 s at 20 A: the RC pairs charged
+        x = truth.step(x, 20.0, 0.1)
+    soc_true, v = truth.soc(x), truth.terminal_voltage_v(x, 20.0)
+    # a tight configured SOC prior: what covers the sag error is the load term of the sigma
+    ekf = AdaptiveBatteryEKF(BatteryCircuit(base), EstimatorConfig(initial_soc_sigma=0.005))
+    ekf.initialize(v, 20.0)
+    naive = BatteryCircuit(base).soc_from_rest_voltage(v)
+    assert abs(ekf.soc - soc_true) < abs(naive - soc_true)
+    assert abs(ekf.soc - soc_true) <= 2.0 * ekf.soc_sigma
+    assert abs(naive - soc_true) > 2.0 * 0.02          # the sag alone would be far off
