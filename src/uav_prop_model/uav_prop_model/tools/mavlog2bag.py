@@ -119,7 +119,12 @@ def _tlog(path, add, cfg: BridgeConfig) -> list[str]:
             break
         n += 1
         t = float(m._timestamp)
-        for o in core.on_message(m, t):
+        try:
+            outs = core.on_message(m, t)
+        except Exception:             # a record the decoder cannot read: skipped, counted
+            core.bad_packets += 1
+            continue
+        for o in outs:
             add(o)
         core.drain()                  # a log cannot be asked anything
         items = upload.on(m, core.autopilot.system_id) if core.autopilot else None
