@@ -349,6 +349,21 @@ def test_dataflash_bin(tmp_path):
     assert res.counts["/uav_prop/estimator_state"] == 50
 
 
+def test_dataflash_record_without_a_needed_field_is_skipped_and_said(tmp_path, capsys):
+    df = DataFlash()
+    df.define("BAT", "QBff", "TimeUS,Inst,Volt,Curr")
+    df.define("ARSP", "QB", "TimeUS,I")                 # an ARSP without Airspeed
+    for k in range(5):
+        df.write("BAT", 1000 + k, 0, 12.0, 10.0)
+        df.write("ARSP", 2000 + k, 0)
+    log = tmp_path / "odd.bin"
+    log.write_bytes(bytes(df.buf))
+    assert mavlog2bag.main([str(log), "--out", str(tmp_path / "b")]) == 0
+    out = capsys.readouterr().out
+    assert "5 ARSP records skipped (KeyError: 'Airspeed')" in out
+    assert len(read_bag(tmp_path / "b")["/battery"]) == 5
+
+
 def test_bad_input_is_a_clear_error(tmp_path, capsys):
     assert ulog2bag.main([str(tmp_path / "missing.ulg"), "--out", str(tmp_path / "o")]) == 2
     assert "does not exist" in capsys.readouterr().err

@@ -34,6 +34,7 @@ import argparse
 import math
 import os
 import sys
+from dataclasses import dataclass, field
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -148,14 +149,9 @@ def _tlog(path, add, cfg: BridgeConfig) -> list[str]:
 
 def _dataflash(path, add, battery_id: int, cruise_mps: float) -> list[str]:
     log = _open(path)
-    notes: list[str] = []
-    rho, climb, alt, gs = NAN, NAN, NAN, NAN
-    home: D.Home | None = None
-    wind: D.Wind | None = None
-    cmds: dict[int, MissionItem] = {}
-    params: dict[str, float] = {}
-    plan_key = None
-    n_bat = n_arsp = 0
+    st = _DfState()
+    bad: dict[str, int] = {}
+    why: dict[str, str] = {}
     while True:
         try:
             m = log.recv_match(type=BIN_TYPES)
@@ -163,56 +159,84 @@ def _dataflash(path, add, battery_id: int, cruise_mps: float) -> list[str]:
             raise BagError(f"log '{path}': unreadable DataFlash record: {exc}") from None
         if m is None:
             break
-        kind, t = m.get_type(), float(m._timestamp)
-        g = m.to_dict()
-        if kind == "BAT":
-            inst = int(g.get("Inst", g.get("Instance", 0)))
-            if inst != battery_id:
-                continue
-            rem = g.get("RemPct", NAN)
-            n_bat += 1
-            add(BatteryOut(t, D.BatterySample(
-                inst, g["Volt"] if g.get("Volt", 0) > 0 else NAN, float(g.get("Curr", NAN)),
-                rem / 100.0 if 0 <= rem <= 100 else NAN, g.get("CurrTot", NAN) / 1000.0,
-                float(g.get("Temp", NAN)))))
-        elif kind == "BARO" and int(g.get("I", 0)) == 0:
-            p_pa, t_k = g.get("Press", NAN), g.get("Temp", NAN) + 273.15
-            rho = p_pa / (D.R_AIR_JPKGK * t_k) if p_pa > 0 and t_k > 150 else NAN
-            climb = float(g.get("CRt", NAN))
-        elif kind == "GPS" and int(g.get("I", 0)) == 0:
-            gs = float(g.get("Spd", NAN))
-        elif kind == "POS":
-            alt = float(g["Alt"])
-            add(NavOut(t, D.GlobalPosition(g["Lat"], g["Lng"], alt, NAN, NAN, NAN), home,
-                       wind, 0, -1))
-        elif kind == "ORGN" and int(g.get("Type", -1)) == 1:
-            home = D.Home(g["Lat"], g["Lng"], g["Alt"])
-        elif kind in ("XKF2", "NKF2") and int(g.get("C", 0)) == 0:
-            wind = D.Wind(float(g.get("VWN", NAN)), float(g.get("VWE", NAN)), NAN)
-        elif kind == "ARSP" and int(g.get("I", 0)) == 0:
-            n_arsp += 1
-            tas = D.true_airspeed_mps(float(g["Airspeed"]), rho, alt)
-            add(FlightOut(t, tas, climb, alt, rho, gs))
-        elif kind == "PARM":
-            params[g["Name"]] = float(g["Value"])
-        elif kind == "CMD":
-            cmds[int(g["CNum"])] = MissionItem(
-                int(g["CNum"]), int(g.get("Frame", 3)), int(g["CId"]), 0, 1,
-                float(g["Prm1"]), float(g["Prm2"]), float(g["Prm3"]), float(g["Prm4"]),
-                float(g["Lat"]), float(g["Lng"]), float(g["Alt"]))
-            total = int(g.get("CTot", len(cmds)))
-            if len(cmds) == total and plan_key != (t, total):
-                plan_key = (t, total)
-                speed = cruise_mps if math.isfinite(cruise_mps) else _cruise(params)
-                pl = legs_from_items(list(cmds.values()), "ardupilot", home, speed)
-                add(PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs, -1), pl.notes))
-    if not n_bat:
+        kind = m.get_type()
+        try:
+            _df_record(kind, float(m._timestamp), m.to_dict(), st, add, battery_id,
+                       cruise_mps)
+        except (KeyError, TypeError, ValueError) as exc:   # a record without a needed field
+            bad[kind] = bad.get(kind, 0) + 1
+            why[kind] = f"{type(exc).__name__}: {exc}"
+    notes = [f"{n} {k} records skipped ({why[k]})" for k, n in bad.items()]
+    if not st.n_bat:
         notes.append(f"no BAT records of instance {battery_id}: no /battery")
-    if not n_arsp:
+    if not st.n_arsp:
         notes.append("no ARSP records (no airspeed sensor?): no flight condition")
-    if not cmds:
+    if not st.cmds:
         notes.append("no CMD records: no mission plan")
     return notes
+
+
+@dataclass
+class _DfState:
+    """The latest values of a DataFlash log, as it is read in time order."""
+
+    rho: float = NAN
+    climb: float = NAN
+    alt: float = NAN
+    gs: float = NAN
+    home: D.Home | None = None
+    wind: D.Wind | None = None
+    cmds: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+    plan_key: tuple | None = None
+    n_bat: int = 0
+    n_arsp: int = 0
+
+
+def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
+               cruise_mps: float) -> None:
+    """One DataFlash record into ``st`` (and outputs via ``add``); see the module docstring."""
+    if kind == "BAT":
+        inst = int(g.get("Inst", g.get("Instance", 0)))
+        if inst != battery_id:
+            return
+        rem = g.get("RemPct", NAN)
+        st.n_bat += 1
+        add(BatteryOut(t, D.BatterySample(
+            inst, g["Volt"] if g.get("Volt", 0) > 0 else NAN, float(g.get("Curr", NAN)),
+            rem / 100.0 if 0 <= rem <= 100 else NAN, g.get("CurrTot", NAN) / 1000.0,
+            float(g.get("Temp", NAN)))))
+    elif kind == "BARO" and int(g.get("I", 0)) == 0:
+        p_pa, t_k = g.get("Press", NAN), g.get("Temp", NAN) + 273.15
+        st.rho = p_pa / (D.R_AIR_JPKGK * t_k) if p_pa > 0 and t_k > 150 else NAN
+        st.climb = float(g.get("CRt", NAN))
+    elif kind == "GPS" and int(g.get("I", 0)) == 0:
+        st.gs = float(g.get("Spd", NAN))
+    elif kind == "POS":
+        st.alt = float(g["Alt"])
+        add(NavOut(t, D.GlobalPosition(g["Lat"], g["Lng"], st.alt, NAN, NAN, NAN), st.home,
+                   st.wind, 0, -1))
+    elif kind == "ORGN" and int(g.get("Type", -1)) == 1:
+        st.home = D.Home(g["Lat"], g["Lng"], g["Alt"])
+    elif kind in ("XKF2", "NKF2") and int(g.get("C", 0)) == 0:
+        st.wind = D.Wind(float(g.get("VWN", NAN)), float(g.get("VWE", NAN)), NAN)
+    elif kind == "ARSP" and int(g.get("I", 0)) == 0:
+        st.n_arsp += 1
+        tas = D.true_airspeed_mps(float(g["Airspeed"]), st.rho, st.alt)
+        add(FlightOut(t, tas, st.climb, st.alt, st.rho, st.gs))
+    elif kind == "PARM":
+        st.params[g["Name"]] = float(g["Value"])
+    elif kind == "CMD":
+        st.cmds[int(g["CNum"])] = MissionItem(
+            int(g["CNum"]), int(g.get("Frame", 3)), int(g["CId"]), 0, 1,
+            float(g["Prm1"]), float(g["Prm2"]), float(g["Prm3"]), float(g["Prm4"]),
+            float(g["Lat"]), float(g["Lng"]), float(g["Alt"]))
+        total = int(g.get("CTot", len(st.cmds)))
+        if len(st.cmds) == total and st.plan_key != (t, total):
+            st.plan_key = (t, total)
+            speed = cruise_mps if math.isfinite(cruise_mps) else _cruise(st.params)
+            pl = legs_from_items(list(st.cmds.values()), "ardupilot", st.home, speed)
+            add(PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs, -1), pl.notes))
 
 
 def _cruise(params: dict[str, float]) -> float:
