@@ -132,3 +132,13 @@ def test_initialised_under_load_from_the_load_compensated_voltage_with_matching_
     assert abs(ekf.soc - soc_true) < abs(naive - soc_true)
     assert abs(ekf.soc - soc_true) <= 2.0 * ekf.soc_sigma
     assert abs(naive - soc_true) > 2.0 * 0.02          # the sag alone would be far off
+
+
+def test_battery_only_has_no_stale_model_noise():
+    """A multirotor / no airspeed: no flight condition ever. The estimator runs on V x I and
+    neither the status text nor the diagnostics complain about the missing model."""
+    est = EstimatorProcessor({"pack_cells_series": 6, "pack_capacity_ah": 4.5})
+    last = _battery_stream(est, 23.5, 15.0, n=100)
+    assert last.valid and "model" not in last.status_text and last.power_draw_w > 300
+    diag = {d.name: d for d in est.diagnostics(20.0)}
+    assert diag["propulsion input"].level == 0 and "battery-only" in diag["propulsion input"].message

@@ -237,6 +237,7 @@ class EstimatorProcessor:
         self.batt_stamps = StampMonitor(self.p["loop_jump_s"], max_gap_s=self.p["max_dt_s"])
         self.prop_stamps = StampMonitor(self.p["loop_jump_s"], max_gap_s=1e9)
         self.resets = 0
+        self.internal_errors = 0
         self.filter_resets = 0
         self.last_reset_reason = ""
         self.current_fallbacks = 0
@@ -429,6 +430,7 @@ class EstimatorProcessor:
         try:
             return self._on_battery(msg, t_s)
         except Exception as exc:  # last line of defence: reset, say so, publish invalid
+            self.internal_errors += 1     # a bug: counted, ERROR diagnostic, soak/fuzz need 0
             self.reset(f"internal error {type(exc).__name__}: {exc}")
             self._notes = [f"estimator reset after internal error: {exc}"]
             t = cv.header_time_s(msg, t_s)
@@ -653,12 +655,16 @@ class EstimatorProcessor:
         """Input rates/staleness, EKF innovation statistics and rejections, resets, state."""
         out = []
         for mon, what in ((self.batt_in, "battery input"), (self.prop_in, "propulsion input")):
+            if mon is self.prop_in and not mon.received:   # battery-only: nothing is missing
+                out.append(DiagEntry(what, LEVEL_OK, "none received: battery-only, power from "
+                                     "the measured V x I", mon.summary(now_s)))
+                continue
             stale = mon.is_stale(now_s)
             lvl = LEVEL_STALE if stale else (LEVEL_WARN if mon.last_reason and
                                              mon.rejected > 0 and not mon.accepted
                                              else LEVEL_OK)
-            msg = (f"silent {mon.silence_s(now_s):.2f} s (> 2 x {mon.expected_period_s:g} s)"
-                   if stale else f"{mon.rate_hz():.1f} Hz")
+            msg = (f"silent {mon.silence_s(now_s):.2f} s (> {mon.stale_factor:g} x "
+                   f"{mon.period_s:.3g} s)" if stale else f"{mon.rate_hz():.1f} Hz")
             out.append(DiagEntry(what, lvl, msg, mon.summary(now_s)))
         e = self.ekf
         st = self.batt_stamps.counts
@@ -692,6 +698,9 @@ class EstimatorProcessor:
         t_lvl = LEVEL_WARN if self.resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
         t_msg = f"{self.resets} resets" + (f" (last: {self.last_reset_reason})"
                                            if self.last_reset_reason else "")
+        if self.internal_errors:
+            t_lvl = LEVEL_ERROR
+            t_msg = f"{self.internal_errors} internal error(s) (a bug: please report); " + t_msg
         off = self.stamp_offset_s
         if math.isfinite(off) and abs(off) > self.p["stamp_clock_tolerance_s"]:
             t_lvl = LEVEL_WARN
@@ -704,6 +713,7 @@ class EstimatorProcessor:
                                  "time_jumps_back": st[JUMP_BACK],
                                  "time_jumps_forward": st[JUMP_FORWARD],
                                  "resets": self.resets,
+                                 "internal_errors": self.internal_errors,
                                  "stamp_minus_clock_s": off,
                                  "stamp_clock_mismatches": self.stamp_offset_reports,
                              }))
@@ -1052,7 +1062,8 @@ class EstimatorProcessor:
                 except Exception as exc:  # keep publishing, say why
                     valid = False
                     notes.append(f"endurance failed: {exc}")
-                if psrc == "measured" and self.p["power_source"] == "auto":
+                if psrc == "measured" and self.p["power_source"] == "auto" and \
+                        self.prop_in.received:   # battery-only (no model ever): nothing to say
                     notes.append("power from measurement (model stale)")
             else:
                 valid = False
