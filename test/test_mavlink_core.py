@@ -367,3 +367,50 @@ def test_active_leg_follows_mission_current_and_slow_rates_warn():
     assert plans and plans[-1].active_leg == 2                  # legs 0,1 end at items 0,1
     assert plans[-1].active_leg_elapsed_s == 0.0
     assert plans[-1].legs == core.plan.legs
+
+
+FUZZ_TYPES = ["VFR_HUD", "BATTERY_STATUS", "SYS_STATUS", "GLOBAL_POSITION_INT", "HOME_POSITION",
+              "WIND_COV", "WIND", "SCALED_PRESSURE", "ALTITUDE", "EXTENDED_SYS_STATE",
+              "MISSION_CURRENT", "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ACK",
+              "PARAM_VALUE", "HEARTBEAT"]
+
+
+def frame(name: str, payload: bytes, seq: int = 0) -> bytes:
+    """A MAVLink 2 frame of message ``name`` with ``payload`` and a correct CRC: random field
+    values of the right types, as a faulty autopilot could send them."""
+    import struct
+    from pymavlink.generator.mavcrc import x25crc
+    cls = getattr(mav, f"MAVLink_{name.lower()}_message")
+    msgid = cls.id
+    hdr = struct.pack("<BBBBBBBHB", 0xFD, len(payload), 0, 0, seq & 0xFF, 1, 1,
+                      msgid & 0xFFFF, msgid >> 16)
+    crc = x25crc(hdr[1:] + payload)
+    crc.accumulate(struct.pack("B", cls.crc_extra))
+    return hdr + payload + struct.pack("<H", crc.crc)
+
+
+def test_fuzz_random_field_values_and_bytes_never_raise():
+    from hypothesis import given, settings, strategies as st
+
+    core = BridgeCore(BridgeConfig(), own_system=1, own_component=191)
+    core.on_message(wire(AP.heartbeat_encode(1, 12, 128, 0, 4)), 0.0)
+    parser = mav.MAVLink(None)
+    parser.robust_parsing = True
+    sizes = {n: getattr(mav, f"MAVLink_{n.lower()}_message").unpacker.size
+             for n in FUZZ_TYPES}
+    seen = set()
+
+    @settings(max_examples=250, deadline=None, database=None)
+    @given(st.sampled_from(FUZZ_TYPES), st.data(), st.binary(max_size=64))
+    def one(name, data, junk):
+        payload = data.draw(st.binary(min_size=sizes[name], max_size=sizes[name]))
+        for m in parser.parse_buffer(frame(name, payload) + junk) or []:
+            seen.add(m.get_type())
+            for o in core.on_message(m, 1.0):      # must not raise
+                assert o.t_s == 1.0
+        core.tick(2.0)
+        core.drain()
+
+    one()
+    assert len(seen & set(FUZZ_TYPES)) >= 12       # the frames really decoded
+    assert core.diagnostics(3.0)
