@@ -414,3 +414,34 @@ def test_fuzz_random_field_values_and_bytes_never_raise():
     one()
     assert len(seen & set(FUZZ_TYPES)) >= 12       # the frames really decoded
     assert core.diagnostics(3.0)
+
+
+def test_fuzzed_outputs_convert_to_ros_messages():
+    """Whatever the core accepts also becomes a ROS message that serialises (publishes)."""
+    pytest.importorskip("rclpy")
+    from hypothesis import given, settings, strategies as st
+    from rclpy.serialization import serialize_message
+    from uav_prop_model.ros.mavlink_bridge import output_to_msg
+
+    core = BridgeCore(BridgeConfig(), own_system=1, own_component=191)
+    core.on_message(wire(AP.heartbeat_encode(1, 12, 128, 0, 4)), 0.0)
+    parser = mav.MAVLink(None)
+    parser.robust_parsing = True
+    sizes = {n: getattr(mav, f"MAVLink_{n.lower()}_message").unpacker.size
+             for n in FUZZ_TYPES}
+    kinds = set()
+
+    @settings(max_examples=200, deadline=None, database=None)
+    @given(st.sampled_from(["VFR_HUD", "BATTERY_STATUS", "SYS_STATUS", "GLOBAL_POSITION_INT",
+                            "HOME_POSITION", "WIND_COV", "EXTENDED_SYS_STATE",
+                            "MISSION_CURRENT"]), st.data())
+    def one(name, data):
+        payload = data.draw(st.binary(min_size=sizes[name], max_size=sizes[name]))
+        for m in parser.parse_buffer(frame(name, payload)) or []:
+            for o in core.on_message(m, 1.0):
+                topic, msg = output_to_msg(o)
+                serialize_message(msg)                  # what publish() does
+                kinds.add(topic)
+
+    one()
+    assert {"uav_prop/flight_condition", "battery", "uav_prop/navigation"} <= kinds

@@ -199,6 +199,7 @@ class MavlinkBridgeNode(Node):
         self.published: dict[str, int] = {"flight_condition": 0, "battery": 0,
                                           "navigation": 0, "mission_plan": 0}
         self.sent_back = 0
+        self.publish_errors = 0
         self.proc_times_s: collections.deque = collections.deque(maxlen=2000)   # parse->published
         sensor = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)   # as battery_sim
         self.pubs = {
@@ -256,7 +257,12 @@ class MavlinkBridgeNode(Node):
                                           throttle_duration_sec=5.0)
                 continue
             for o in outs:
-                self._publish(o)
+                try:
+                    self._publish(o)
+                except Exception as exc:   # never let the reader thread die
+                    self.publish_errors += 1
+                    self.get_logger().error(f"cannot publish {type(o).__name__}: {exc}",
+                                            throttle_duration_sec=5.0)
             if outs:
                 self.proc_times_s.append(time.perf_counter() - t_rx)
             for r in reqs:
@@ -338,7 +344,8 @@ class MavlinkBridgeNode(Node):
                                      "processing_ms_median": self._proc_ms(0.5),
                                      "processing_ms_max": self._proc_ms(1.0),
                                      **{f"published_{k}": v for k, v in self.published.items()},
-                                     "sent_back": self.sent_back}))
+                                     "sent_back": self.sent_back,
+                                     "publish_errors": self.publish_errors}))
         return entries
 
     def _proc_ms(self, q: float) -> float:
