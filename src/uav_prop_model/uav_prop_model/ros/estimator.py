@@ -693,6 +693,15 @@ class EstimatorProcessor:
                                  "adapt_parameters": self.adaptive,
                                  "capacity_ah": self.capacity_ah,
                                  "resistance_scale": self.resistance_scale,
+                                 "voltage_bias_v": e.voltage_bias_v if self.adaptive and
+                                 e.initialized else NAN,
+                                 "measurement_noise_v": e.measurement_noise_v if self.adaptive
+                                 else self.cfg.measurement_noise_v,
+                                 "pack": f"{self.params.cells_series}S "
+                                         f"{self.params.capacity_ah:g} Ah "
+                                         f"{self.p['pack_chemistry']}"
+                                         + (f" ({self.pack_message})" if self.pack_message
+                                            else ""),
                              }))
         out.append(self._faults_diag())
         t_lvl = LEVEL_WARN if self.resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
