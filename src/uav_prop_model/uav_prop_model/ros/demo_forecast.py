@@ -115,9 +115,11 @@ def plot(fc: np.ndarray, summary: dict, out: Path) -> list[str]:
     ax[0].set_title("Plan forecast: landing SOC" + (
         f" (median |error| from 5 min {100 * med:.2f} points)" if med is not None else ""))
     ax[0].legend(loc="upper right")
-    pnr = fc[ok, 0] + fc[ok, 5]
+    ahead = fc[ok, 5] > 0.0            # 0: already past it (turn home now)
+    pnr = np.where(ahead, fc[ok, 0] + fc[ok, 5], np.nan)
     ax[1].plot(t, pnr / 60, "C1-", lw=1, label="predicted PNR (t + time left)")
-    ax[1].fill_between(t, (fc[ok, 0] + fc[ok, 6]) / 60, (fc[ok, 0] + fc[ok, 7]) / 60,
+    ax[1].fill_between(t, np.where(ahead, fc[ok, 0] + fc[ok, 6], np.nan) / 60,
+                       np.where(ahead, fc[ok, 0] + fc[ok, 7], np.nan) / 60,
                        color="C1", alpha=0.25, label="bounds")
     true = summary.get("pnr_true_s")
     if true is not None:
@@ -128,7 +130,7 @@ def plot(fc: np.ndarray, summary: dict, out: Path) -> list[str]:
     e = summary.get("pnr_err_median_frac")
     ax[1].set_title("Point of no return" + (f" (median |error| {100 * e:.1f} %)"
                                             if e is not None else ""))
-    ax[1].legend(loc="lower left")
+    ax[1].legend(loc="upper right")
     fig.tight_layout()
     path = out / "forecast.png"
     fig.savefig(path, dpi=110)
