@@ -27,7 +27,7 @@ def test_processor_staleness_on_arrival_with_stamps_far_from_the_node_clock():
     arrival = 5000.0                      # steady clock
     for k in range(100):                  # node clock 0 (use_sim_time, no /clock)
         t = WALL0 + 0.1 * k
-        est.on_battery(cv.make_battery_state(t, 12.3, -6.0), 0.0, arrival + 0.1 * k)
+        est.on_battery(cv.make_battery_state(t, 12.3, 6.0), 0.0, arrival + 0.1 * k)
     last = arrival + 9.9
     assert est.check_staleness(last + 0.15) is None          # within 2 x 0.1 s
     out = est.check_staleness(last + 0.21)
@@ -45,16 +45,20 @@ def test_processor_staleness_on_arrival_with_stamps_far_from_the_node_clock():
 
 
 def test_processor_1hz_stream_is_judged_by_its_arrivals():
-    """A 1 Hz stream into a 10 Hz configuration: stale between samples (said), each sample
-    itself valid again; never 'silent for 1.7e9 s'."""
+    """A 1 Hz stream into a 10 Hz configuration, node clock at 0: judged on its arrivals
+    (observed period), never 'silent for 1.7e9 s'; cut, it is STALE within 2 periods."""
     est = EstimatorProcessor({"initial_soc_sigma": 0.02, "output_period_s": 0.01})
     outs = []
     for k in range(60):
-        o = est.on_battery(cv.make_battery_state(WALL0 + k, 12.3, -6.0), 0.0, 100.0 + k)
+        o = est.on_battery(cv.make_battery_state(WALL0 + k, 12.3, 6.0), 0.0, 100.0 + k)
         outs.append(o.endurance)
         s = est.check_staleness(100.0 + k + 0.5)
-        assert s is not None and "silent for 0.50 s" in s.endurance.status_text
-    assert outs[-1].valid
+        if k >= 10:                     # the observed period (1 s) is known by now
+            assert s is None
+    assert outs[-1].valid and all(o.valid for o in outs[10:])
+    assert est.check_staleness(159.0 + 1.9) is None
+    s = est.check_staleness(159.0 + 2.05)
+    assert s is not None and "silent for 2.05 s" in s.endurance.status_text
 
 
 @pytest.fixture
@@ -86,7 +90,7 @@ def test_node_on_sim_time_without_clock_flags_a_silent_input(ctx):
         ex.spin_once(timeout_sec=0.02)
     t0 = time.time()
     for k in range(30):                   # 3 s of 10 Hz samples, stamped with wall time
-        pub.publish(cv.make_battery_state(t0 + 0.1 * k, 12.3, -6.0))
+        pub.publish(cv.make_battery_state(t0 + 0.1 * k, 12.3, 6.0))
         stop = time.monotonic() + 0.1
         while time.monotonic() < stop:
             ex.spin_once(timeout_sec=0.01)

@@ -81,9 +81,9 @@ def test_current_sign_flip_without_model_found_from_the_voltage():
 
     fl.run(150.0, flip)
     cc = fl.est.current_check
-    assert cc.fault == SIGN_FLIP and cc.first_detected_s <= 40.0
-    assert not _within_2_sigma(_after(fl, 60.0))
-    assert sum(e.valid for _, e, _ in _after(fl, 60.0)) > 150
+    assert cc.fault == SIGN_FLIP and cc.first_detected_s <= 70.0
+    assert not _within_2_sigma(_after(fl, 90.0))
+    assert sum(e.valid for _, e, _ in _after(fl, 90.0)) > 100
 
 
 def test_current_check_unit_cases():
@@ -98,6 +98,10 @@ def test_current_check_unit_cases():
     for k in range(40):
         v = cc.observe(4.0 + k * 0.1, 30.0, 6.0, 6.0, 70.0)
     assert v.fault == "current sensor implausible" and math.isnan(v.current_a)
+    # no model: a charger (voltage held or rising) is not a sign flip
+    cc = CurrentCheck()
+    for k in range(1500):
+        assert cc.observe(k * 0.1, 12.6 + 1e-5 * k, -3.0).fault == "ok"
 
 
 # ----------------------------------------------------------------------------- voltage

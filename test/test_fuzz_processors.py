@@ -2,9 +2,12 @@
 sequences with NaN/Inf/negatives/sentinels and random stamps (duplicates, out-of-order,
 backwards jumps, gaps). >= 10k messages per run (examples x sequence length).
 
-Asserted after every message: no exception; no NaN/Inf in any published float of an output
-flagged valid; valid False whenever the input was invalid or the input is stale; the EKF
-covariance symmetric positive definite.
+Asserted after every message: no exception and no internal error caught by a processor
+(their last-line ``try`` would otherwise make "no exception" hold by construction); no
+NaN/Inf in any published float of an output flagged valid; valid False whenever the input
+was invalid or the input is stale; a battery input cut for more than 2x its period flagged
+STALE by the staleness check; the EKF covariance symmetric positive definite. Currents over
+the full signed range (charging, discharging, beyond the plausibility limit).
 """
 import math
 
@@ -31,7 +34,8 @@ airspeed = _val(st.floats(10.0, 25.0))
 climb = _val(st.floats(-2.0, 2.5))
 altitude = _val(st.floats(0.0, 400.0))
 voltage = _val(st.floats(10.5, 12.6))
-current_ros = _val(st.floats(-20.0, 0.5))
+# ROS sign (negative discharging): the usual range and the full signed range of the check
+current_ros = _val(st.one_of(st.floats(-20.0, 0.5), st.floats(-200.0, 200.0)))
 dt = st.one_of(*[st.just(0.05)] * 6, st.just(0.1), st.just(0.0), st.floats(-0.5, 0.0),
                st.floats(-500.0, -1.0), st.floats(0.0, 30.0))
 
@@ -50,7 +54,8 @@ def _plausible_fc(a, c, h):
     return all(math.isfinite(v) for v in (a, c, h)) and 3.0 <= a <= 60.0 and abs(c) < a
 
 
-TALLY = {"messages": 0, "valid_endurance": 0, "valid_propulsion": 0, "resets": 0}
+TALLY = {"messages": 0, "valid_endurance": 0, "valid_propulsion": 0, "resets": 0,
+         "stale_flagged": 0}
 
 
 def _processors():
@@ -80,10 +85,16 @@ def run_sequence(events):
     for ev in events:
         kind = ev[0]
         if kind == "silence":
+            cut = est.batt_in.last_valid_s if est.ekf.initialized else -math.inf
             t += ev[1]
             out = est.check_staleness(t)
             if out is not None:
                 check_endurance(out.endurance, True, True)
+            # an input cut for more than 2x its period is flagged by that check, never later
+            if t - cut > est.batt_in.stale_after_s + 1e-6 and math.isfinite(cut):
+                assert out is not None and out.endurance.status == \
+                    out.endurance.STATUS_STALE, (t - cut, est.batt_in.stale_after_s)
+                TALLY["stale_flagged"] += 1
             ps = prop.check_staleness(t)
             if ps is not None:
                 assert not ps.valid
@@ -116,6 +127,9 @@ def run_sequence(events):
             assert min_eigenvalue(P) > 0.0
         for entry in est.diagnostics(t) + prop.diagnostics(t):
             assert entry.name and isinstance(entry.level, int)
+        # both processors catch everything: "no exception" alone holds by construction;
+        # an internal error is a bug and must not happen at all
+        assert est.internal_errors == 0 and prop.internal_errors == 0, est.last_reset_reason
     TALLY["messages"] += n
     TALLY["resets"] += est.resets
     return n
@@ -137,3 +151,4 @@ def test_fuzz_message_count():
         assert TALLY["valid_propulsion"] > 100, TALLY
         assert TALLY["valid_endurance"] > 10, TALLY
         assert TALLY["resets"] > 10, TALLY
+        assert TALLY["stale_flagged"] > 20, TALLY

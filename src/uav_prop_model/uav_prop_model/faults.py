@@ -9,8 +9,8 @@ calls these per battery sample and reacts (current source, re-initialisation, st
   ``max(abs_tol_a, rel_tol x |I_model|)``; a measured current that matches *minus* the model
   is a **sign flip**, one that matches neither is **implausible** (stuck at 0 A, wrong
   scale, dead sensor). Without the model: a "charging" current sustained for
-  ``sag_window_s`` while the voltage did not rise (a UAV in flight never charges; a charger
-  raises the voltage) is a sign flip. Evidence must persist for ``window_s`` before a fault
+  ``sag_window_s`` while the voltage fell (a UAV in flight never charges; a charger raises
+  the voltage or holds it) is a sign flip. Evidence must persist for ``window_s`` before a fault
   is declared and for ``window_s`` of agreement before it is cleared (no flapping).
 * :class:`SwapDetector` -- battery swap / hot plug: ``present`` False -> True after it was
   True, a change of ``serial_number``, or a voltage step at rest current that the filter's
@@ -46,7 +46,8 @@ class CurrentSettings:
     min_model_current_a: float = 2.0  # model below this (idle, landed): no comparison
     window_s: float = 2.0           # evidence must persist this long (declare and clear)
     charge_current_a: float = 1.0   # model-free: "charging" harder than this for
-    sag_window_s: float = 30.0      # this long while the voltage did not rise
+    sag_window_s: float = 60.0      # this long while the voltage fell by more than
+    sag_v: float = 0.005            # this (window means of its first and last tenth)
 
 
 @dataclass(frozen=True)
@@ -95,8 +96,9 @@ class CurrentCheck:
             return IMPLAUSIBLE, what
         # no usable model prediction: the sign against the voltage. One-second bins
         # [t0, sum V, n, max I]; "charging" in every bin of sag_window_s while the mean
-        # voltage of the last bins is not above that of the first: a charger raises the
-        # voltage, a discharge read with the wrong sign lowers it.
+        # voltage of the last bins fell below that of the first by sag_v: a charger raises
+        # the voltage (or holds it, constant-voltage phase), a discharge read with the
+        # wrong sign lowers it.
         h = self._hist
         if not h or t - h[-1][0] >= 1.0 or t < h[-1][0]:
             h.append([t, 0.0, 0, -math.inf])
@@ -113,7 +115,7 @@ class CurrentCheck:
                 max(x[3] for x in h) < -s.charge_current_a:
             v0 = sum(x[1] for x in h[:k]) / sum(x[2] for x in h[:k])
             v1 = sum(x[1] for x in h[-k:]) / sum(x[2] for x in h[-k:])
-            if v1 <= v0:
+            if v1 < v0 - s.sag_v:
                 return SIGN_FLIP, (f"measured 'charging' {-i:.2f} A for {t - h[0][0]:.0f} s "
                                    f"while the voltage fell {v0 - v1:.3f} V (no model)")
         return self._evidence, "no model reference"

@@ -115,6 +115,7 @@ class PropulsionProcessor:
         self.invalid = 0
         self.saturated = 0
         self.resets = 0
+        self.internal_errors = 0
         self.last_status = ""
         self.flight_in = InputMonitor("flight_condition", self.p["flight_period_s"])
         self.batt_in = InputMonitor("battery", self.p["battery_timeout_s"] / 2.0)
@@ -161,6 +162,7 @@ class PropulsionProcessor:
         try:
             return self._on_flight_condition(msg, t_s)
         except Exception as exc:  # last line of defence
+            self.internal_errors += 1     # a bug: counted; soak/fuzz need 0
             return self._invalid(msg, f"internal error {type(exc).__name__}: {exc}")
 
     def _on_flight_condition(self, msg: FlightCondition, t_s: float) -> PropulsionState:

@@ -40,6 +40,7 @@ END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_u
               "power_draw_w")
 PROP_FLOATS = ("predicted_discharge_current_a", "predicted_battery_power_w")
 BAD = (math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9)
+SOC_WITHIN_2SIGMA = 0.9     # issue 12: |error| <= 2 sigma in >= 90 % of the valid outputs
 
 
 def rss_kb() -> int:
@@ -61,6 +62,48 @@ class Tally:
         self.valid_outputs = 0
         self.min_eig = math.inf
         self.first_crash = ""
+        self.internal_errors = 0     # exceptions the processors caught (a bug each)
+        self.soc_checked = 0         # valid outputs compared with the true SOC
+        self.soc_outside_2sigma = 0
+        self.soc_err_sigma: list[float] = []
+        self.cuts = 0                # battery input cuts, and those flagged STALE in time
+        self.cuts_flagged = 0
+        self.cut_detect_s: list[float] = []   # silence when first flagged / 2x period
+        self.resumes = 0
+        self.resumed = 0
+        self._cut: tuple[float, float] | None = None   # (last valid arrival, 2x period)
+
+    def soc(self, e, true_soc: float) -> None:
+        if e is None or not e.valid or not math.isfinite(true_soc):
+            return
+        self.soc_checked += 1
+        z = abs(e.soc - true_soc) / max(e.soc_std, 1e-12)
+        self.soc_err_sigma.append(z)
+        self.soc_outside_2sigma += z > 2.0
+
+    def cut_start(self, est: EstimatorProcessor) -> None:
+        self.cuts += 1
+        self._cut = (est.batt_in.last_valid_s, est.batt_in.stale_after_s)
+
+    def cut_tick(self, est: EstimatorProcessor, now: float) -> None:
+        """The node's 0.1 s staleness timer during a cut: the first STALE output counts."""
+        if self._cut is None:
+            return
+        out = est.check_staleness(now)
+        if out is not None and out.endurance is not None and \
+                out.endurance.status == out.endurance.STATUS_STALE and not out.endurance.valid:
+            last, limit = self._cut
+            self.cut_detect_s.append((now - last) / limit)
+            self.cuts_flagged += (now - last) <= limit + 0.1 + 1e-9   # + the timer period
+            self._cut = None
+
+    def cut_end(self) -> None:
+        self._cut = None
+
+    @property
+    def soc_within_2sigma(self) -> float:
+        return 1.0 - self.soc_outside_2sigma / self.soc_checked if self.soc_checked else \
+            math.nan
 
     def endurance(self, e) -> None:
         if e is None or not e.valid:
@@ -102,6 +145,8 @@ def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None
     t = 0.0
     for k in range(n_messages):
         if k % seq_len == 0:
+            if est is not None:
+                tally.internal_errors += est.internal_errors + prop.internal_errors
             prop, est = PropulsionProcessor(), EstimatorProcessor({"initial_soc_sigma": 0.02})
             t = 100.0
         u = rng.random()
@@ -122,19 +167,38 @@ def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None
                 est.on_propulsion(ps, ts)
             else:
                 msg = cv.make_battery_state(ts, _pick(rng, 10.5, 12.6))
-                msg.current = _pick(rng, -20, 0.5)
+                # ROS sign; 30 % over the full signed range (charging, beyond the limit)
+                msg.current = _pick(rng, -200, 200) if rng.random() < 0.3 else \
+                    _pick(rng, -20, 0.5)
                 prop.on_battery(msg, ts)
                 tally.endurance(est.on_battery(msg, ts).endurance)
             tally.covariance(est)
         except Exception as exc:  # a crash: count it, go on
             tally.crash(exc)
+    if est is not None:
+        tally.internal_errors += est.internal_errors + prop.internal_errors
     return tally
 
 
+CUT_AT = 0.4          # each loop cuts the battery input at this fraction of its length
+CUT_S = 2.0           # for this long (the node's staleness timer runs every 0.1 s meanwhile)
+RESUME_AT = 0.7       # and restarts the estimator from its state file here (odd loops)
+ARRIVAL0_S = 1.0e5    # steady clock of the arrivals: far from the stamps
+LATENCY_S = 0.03      # receive times = stamps + up to this (uniform)
+
+
 def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
-        tally: Tally | None = None, progress=None) -> tuple[Tally, dict]:
-    """Looped missions for ``hours`` of simulated time through the four processors."""
+        tally: Tally | None = None, progress=None, seed: int = 7) -> tuple[Tally, dict]:
+    """Looped missions for ``hours`` of simulated time through the four processors.
+
+    Outcomes checked, not only "no crash": every valid EnduranceEstimate's SOC against the
+    simulated pack's true SOC (within 2 sigma), a battery-input cut per loop flagged STALE
+    within 2x the input period (by the clock-driven check a node timer runs), internal
+    errors caught by the processors (0 required), and a restart from the state file every
+    other loop (resumed, then judged like the rest). Receive times differ from the stamps
+    (latency) and the arrival clock from both."""
     tally = tally or Tally()
+    rng = np.random.default_rng(seed)
     missions = [Mission.builtin("docile"), Mission.builtin("dynamic")]
     params = {"state_file": state_file, "state_save_period_s": 5.0} if state_file else {}
     prop, est = PropulsionProcessor(), EstimatorProcessor(params)
@@ -143,6 +207,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
     loops = 0
     dt = 1.0 / rate_hz
     rss0 = None
+    errors = 0
     while flown < total_s:
         m = missions[loops % 2]
         sim = BatterySimProcessor()      # a fresh full pack per loop, stamps restart at 0
@@ -150,34 +215,54 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
         n = int(round(min(m.duration_s, total_s - flown) * rate_hz))
         if n <= 0:
             break
+        k_cut, k_resume = int(CUT_AT * n), int(RESUME_AT * n)
+        cut_until = -1.0
         ticks = 0
         for k in range(n):
             ticks += 1
             t = k * dt
             f = m.sample(t)
+            t_rx = t + float(rng.uniform(0.0, LATENCY_S))
+            arrival = ARRIVAL0_S + flown + t_rx
             try:
+                if k == k_cut and state_file:
+                    cut_until = t + CUT_S
+                    tally.cut_start(est)
+                if k == k_resume and loops % 2 == 1 and state_file:
+                    errors += est.internal_errors
+                    est = EstimatorProcessor(params)      # the node restarts
+                    tally.resumes += 1
+                    tally.resumed += est.resumed
                 fc = cv.make_flight_condition(t + 1e-3, f.airspeed_mps, f.climb_rate_mps,
                                               f.altitude_m)
-                ps = prop.on_flight_condition(fc, t)
+                ps = prop.on_flight_condition(fc, t_rx)
                 tally.propulsion(ps)
-                est.on_propulsion(ps, t)
-                for meas, _truth in sim.on_propulsion(ps, t):
+                est.on_propulsion(ps, t_rx, arrival)
+                for meas, truth in sim.on_propulsion(ps, t):
+                    if t < cut_until:             # the battery input is cut
+                        continue
                     tally.messages += 1
-                    prop.on_battery(meas, t)
-                    tally.endurance(est.on_battery(meas, t).endurance)
+                    prop.on_battery(meas, t_rx)
+                    e = est.on_battery(meas, t_rx, arrival).endurance
+                    tally.endurance(e)
+                    tally.soc(e, truth.percentage)
+                if t < cut_until:
+                    tally.cut_tick(est, arrival)
                 tally.messages += 1
                 if k % 10 == 0:
                     tally.covariance(est)
-                    est.diagnostics(t)
+                    est.diagnostics(arrival)
             except Exception as exc:
                 tally.crash(exc)
             if sim.soc < 0.05:   # pack empty before the mission end: next loop
                 break
+        tally.cut_end()
         flown += ticks * dt
         if rss0 is None:
             rss0 = rss_kb()      # after the first loop: caches and allocator warmed up
         if progress:
             progress(flown, total_s, loops)
+    tally.internal_errors += errors + est.internal_errors + prop.internal_errors
     info = {"loops": loops, "simulated_s": flown, "estimator_resets": est.resets,
             "propulsion_resets": prop.resets, "state_saves": est.state_saves,
             "gate_rejected": est.ekf.n_rejected, "rss_after_warmup_kb": rss0}
@@ -217,6 +302,14 @@ def main(argv=None) -> int:
         "rss_start_mb": rss_start / 1024.0, "rss_growth_flight_mb": growth_mb,
         "rss_end_mb": rss_end / 1024.0, "wall_s": wall, **info,
         "first_crash": fz.first_crash or fl.first_crash,
+        "fuzz_internal_errors": fz.internal_errors, "flight_internal_errors": fl.internal_errors,
+        "soc_checked": fl.soc_checked, "soc_within_2sigma": fl.soc_within_2sigma,
+        "soc_err_over_sigma_median": float(np.median(fl.soc_err_sigma)) if fl.soc_err_sigma
+        else math.nan,
+        "soc_err_over_sigma_max": max(fl.soc_err_sigma, default=math.nan),
+        "input_cuts": fl.cuts, "input_cuts_flagged_in_time": fl.cuts_flagged,
+        "cut_detection_over_limit_max": max(fl.cut_detect_s, default=math.nan),
+        "resumes": fl.resumes, "resumed": fl.resumed,
     }
     print(f"flight: {res['flight_hours']:.1f} h simulated, {fl.messages} messages, "
           f"{info['loops']} mission loops ({info['estimator_resets']} estimator resets on the "
@@ -226,12 +319,29 @@ def main(argv=None) -> int:
     print(f"RSS: start {rss_start / 1024:.1f} MB, after warm-up "
           f"{info['rss_after_warmup_kb'] / 1024:.1f} MB, end {rss_end / 1024:.1f} MB, growth "
           f"{growth_mb:+.2f} MB; wall {wall:.0f} s")
+    print(f"outcomes: internal errors fuzz {fz.internal_errors}, flight {fl.internal_errors}; "
+          f"SOC vs truth within 2 sigma in {fl.soc_within_2sigma:.1%} of {fl.soc_checked} valid "
+          f"outputs (median |e|/sigma {res['soc_err_over_sigma_median']:.2f}, max "
+          f"{res['soc_err_over_sigma_max']:.1f}); input cuts flagged STALE within 2x the "
+          f"period {fl.cuts_flagged}/{fl.cuts}; resumes from the state file "
+          f"{fl.resumed}/{fl.resumes}")
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))
-    ok = (fz.crashes == fl.crashes == 0 and fz.nan_valid == fl.nan_valid == 0
-          and growth_mb < 5.0 and min(fz.min_eig, fl.min_eig) > 0.0)
-    print("SOAK PASS" if ok else f"SOAK FAIL {res['first_crash']}")
-    return 0 if ok else 1
+    checks = {
+        "no crash": fz.crashes == fl.crashes == 0,
+        "no internal error": fz.internal_errors == fl.internal_errors == 0,
+        "no NaN published valid": fz.nan_valid == fl.nan_valid == 0,
+        "RSS growth < 5 MB": growth_mb < 5.0,
+        "covariance PD": min(fz.min_eig, fl.min_eig) > 0.0,
+        f"SOC within 2 sigma >= {SOC_WITHIN_2SIGMA:.0%}":
+            fl.soc_checked > 0 and fl.soc_within_2sigma >= SOC_WITHIN_2SIGMA,
+        "every input cut flagged in time": fl.cuts > 0 and fl.cuts_flagged == fl.cuts,
+        "every restart resumed": fl.resumes > 0 and fl.resumed == fl.resumes,
+    }
+    failed = [k for k, ok in checks.items() if not ok]
+    print("SOAK PASS" if not failed else
+          f"SOAK FAIL: {'; '.join(failed)} {res['first_crash']}")
+    return 0 if not failed else 1
 
 
 if __name__ == "__main__":
