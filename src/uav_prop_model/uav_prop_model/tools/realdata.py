@@ -15,10 +15,8 @@ columns and provenance in its SOURCE.md, CC BY 4.0, Rodrigues et al. 2021):
    vehicle) and is not used: no FlightCondition, so the estimator runs alone on V x I.
 2. **run the offline runner** (:func:`~uav_prop_model.ros.bag_offline.run_offline`, with its
    flight report) on it with ``--remap /mavros/battery:=/battery`` and nothing but the pack's
-   nameplate: ``-p pack_cells_series:=6 -p pack_capacity_ah:=4.5`` (:data:`PACK_FLAGS`).
-   Until the estimator declares those parameters (issue 11 item 1), the same nameplate goes
-   in the only way that works today: a battery file ``BatteryParams.scaled(6, 4.5)`` written
-   into ``--out`` and ``-p battery_file:=<it>``; ``results.json`` says which (``pack_mode``).
+   nameplate: ``-p pack_cells_series:=6 -p pack_capacity_ah:=4.5`` (:data:`PACK_FLAGS`,
+   applied to every node that declares them, as on the command line).
 3. **score** the outputs (:mod:`.realdata_metrics`, definitions there) and plot the flight
    (``flight_NNN.png``: voltage measured vs one-step predicted with the current; SOC +/- 2
    sigma vs the coulomb count and the rest-voltage SOC; endurance with the steady-load
@@ -98,22 +96,6 @@ def write_battery_bag(t_s, voltage_v, current_a, out: str | Path) -> Path:
 
 
 # ----------------------------------------------------------------------------- configure
-def pack_flags(out_dir: Path) -> tuple[list[str], str]:
-    """The nameplate as ``-p`` items, and how it is passed (see module docstring, step 2)."""
-    from ..ros.estimator import PARAMS
-    if all(k.split(":=")[0] in PARAMS for k in PACK_FLAGS):
-        return list(PACK_FLAGS), "pack parameters"
-    import yaml
-
-    from ..battery import BatteryParams
-    p = BatteryParams.from_yaml().scaled(PACK_CELLS, PACK_CAPACITY_AH)
-    path = out_dir / f"battery_{PACK_CELLS}s_{PACK_CAPACITY_AH:g}ah.yaml"
-    path.write_text("# BatteryParams.scaled(%d, %g) of config/battery.yaml (make realdata)\n"
-                    % (PACK_CELLS, PACK_CAPACITY_AH) + yaml.safe_dump({"battery":
-                                                                      p.as_dict()}))
-    return [f"battery_file:={path.resolve()}"], "battery_file (pack parameters not declared yet)"
-
-
 def overrides(flags: list[str]) -> dict:
     from ..ros.bag_offline import cli_nodes
     from ..ros.param_overrides import apply_overrides
@@ -255,8 +237,7 @@ def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None
     if not csvs:
         raise ValueError(f"{data_dir}: no flight_*.csv files")
     out_dir.mkdir(parents=True, exist_ok=True)
-    flags, mode = pack_flags(out_dir)
-    flags += list(extra_flags or [])
+    flags = list(PACK_FLAGS) + list(extra_flags or [])
     overrides(flags)          # refuse a bad -p before any work
     t0 = time.perf_counter()
     args = [(str(c), str(out_dir), flags) for c in csvs]
@@ -270,7 +251,7 @@ def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None
            "out/realdata/bags/<flight>_out --remap /mavros/battery:=/battery "
            + " ".join(f"-p {f}" for f in flags))
     results = {
-        "data": str(data_dir), "pack_mode": mode, "parameters": flags,
+        "data": str(data_dir), "parameters": flags,
         "equivalent_command": cmd, "capacity_ah_for_coulomb_count": PACK_CAPACITY_AH,
         "definitions": "uav_prop_model/tools/realdata_metrics.py (module docstring)",
         "wall_s": time.perf_counter() - t0, "jobs": jobs,
@@ -326,8 +307,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, BagError, ConfigError, ParameterError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"realdata: {len(res['flights'])} flights, pack via {res['pack_mode']} "
-          f"({' '.join('-p ' + f for f in res['parameters'])}), {res['wall_s']:.1f} s wall")
+    print(f"realdata: {len(res['flights'])} flights, "
+          f"{' '.join('-p ' + f for f in res['parameters'])}, {res['wall_s']:.1f} s wall")
     print(table(res))
     print(f"results: {Path(a.out) / 'results.json'}")
     return 0
