@@ -22,7 +22,7 @@ import sys
 import time
 
 from .dash_render import render, render_text
-from .dash_state import DECODE_ALL, TOPICS, DashState
+from .dash_state import DECODE_ALL, RATE_ONLY, TOPICS, DashState
 
 
 class DashSubscriber:
@@ -48,7 +48,7 @@ class DashSubscriber:
         self.state.seen(key, now)
         if key in DECODE_ALL:
             self.state.on_message(key, self._deserialize(data, self.types[key]), now)
-        else:
+        elif key not in RATE_ONLY:
             self.latest[key] = data
 
     def flush(self) -> None:

@@ -28,8 +28,10 @@ TOPICS = {
     "forecast": ("/" + T.PLAN_FORECAST, "uav_prop_msgs/msg/PlanForecast"),
     "diagnostics": ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
 }
-# topics decoded on every message (low rate, or every message matters)
+# topics decoded on every message (low rate, or every message matters); RATE_ONLY: counted,
+# never decoded (their values reach the screen through PropulsionState.flight)
 DECODE_ALL = ("endurance", "diagnostics", "forecast")
+RATE_ONLY = ("flight_condition",)
 
 STATUS_NAMES = {0: "OK", 1: "INITIALIZING", 2: "DEGRADED", 3: "STALE", 4: "INVALID"}
 DIAG_LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
@@ -193,9 +195,6 @@ class DashState:
         self.voltage.update(measured_v=m.measured_voltage_v, predicted_v=m.predicted_voltage_v,
                             innovation_v=m.innovation_v, nis=m.nis,
                             current_source=m.current_source, rejected=int(m.rejected))
-
-    def _on_flight_condition(self, m, rx_s: float) -> None:
-        pass            # rate and staleness only (the values are in PropulsionState.flight)
 
     def _on_diagnostics(self, m, rx_s: float) -> None:
         for st in m.status:

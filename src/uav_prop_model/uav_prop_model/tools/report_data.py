@@ -64,8 +64,6 @@ COLUMNS = {
                "landing_soc": lambda m: m.landing_soc, "valid": lambda m: float(m.valid)},
 }
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*(e[-+]?\d+)?|inf|nan)", re.I)
-# the 20 Hz topics: every n-th message is enough for a plot
-DECIMATE = {PROPULSION: 5}
 
 
 @dataclass
@@ -162,13 +160,9 @@ def load(bag: str | Path) -> ReportData:
         cols = {t: {"t": [], **{c: [] for c in spec}} for t, spec in COLUMNS.items()
                 if t in info.topics}
         ev = _EventTracker()
-        seen: dict[str, int] = {}
         want = list(cols) + ([DIAGNOSTICS] if DIAGNOSTICS in info.topics else [])
+        # every message: decimating the 20 Hz topics saved no time (reading the MCAP dominates)
         for m in r.messages(want):
-            k = seen[m.topic] = seen.get(m.topic, 0) + 1
-            if m.topic == PROPULSION and (k - 1) % DECIMATE[PROPULSION] and \
-                    ev.prop_state == (True, False):
-                continue      # decimated, unless the last one was an event
             msg = deserialize(m.data, m.msgtype)
             t = _stamp(msg, t0, m.log_time_ns / NS_PER_S)
             if m.topic == DIAGNOSTICS:
