@@ -55,7 +55,7 @@ def test_metrics_on_a_synthetic_flight_with_known_answers():
     assert m["valid_frac_airborne"] == pytest.approx(1100 / 1350)
     # in-flight outputs 20.0 .. 319.8 = 1500, all with error 0.03 but the take-off one
     assert m["soc_rmse_vs_coulomb"] == pytest.approx(0.03 * math.sqrt(1499 / 1500), rel=1e-6)
-    assert m["soc_at_takeoff"] == pytest.approx(0.9)
+    assert m["soc_at_takeoff"] == pytest.approx(0.9) and m["coulomb_from_s"] == 20.0
     assert m["charge_drawn_ah"] == pytest.approx(20.0 * 299.8 / 3600.0, rel=1e-9)
     # 2 sigma = 0.04 covers 0.03 for 20.0 .. 169.8 (750 outputs), 0.02 does not afterwards
     assert m["soc_2sigma_coverage"] == pytest.approx(750 / 1500)

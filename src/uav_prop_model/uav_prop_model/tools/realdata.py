@@ -172,8 +172,8 @@ def plot_flight(name: str, d: rm.FlightData, m: dict, ph: rm.Phases, path: Path)
     ax[1].plot(te[ok], d.soc[ok], "C0.", ms=2, label="valid outputs")
     if math.isfinite(m.get("soc_at_takeoff", math.nan)):
         fl = (d.est_t_s >= ph.t_takeoff_s) & (d.est_t_s <= ph.t_landing_s)
-        t_ref = max(ph.t_takeoff_s, float(d.est_t_s[np.isfinite(d.soc)][0]))
-        ref = rm.coulomb_soc(d, t_ref, m["soc_at_takeoff"], PACK_CAPACITY_AH, d.est_t_s[fl])
+        ref = rm.coulomb_soc(d, m["coulomb_from_s"], m["soc_at_takeoff"], PACK_CAPACITY_AH,
+                             d.est_t_s[fl])
         ax[1].plot(te[fl], ref, "k--", lw=1.2,
                    label=f"coulomb count (RMSE {m['soc_rmse_vs_coulomb']:.3f}, 2σ cover "
                          f"{m['soc_2sigma_coverage']:.0%})")

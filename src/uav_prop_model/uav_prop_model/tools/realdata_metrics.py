@@ -270,7 +270,7 @@ def flight_metrics(d: FlightData, capacity_ah: float,
             m["soc_rmse_vs_coulomb"] = _rmse(err)
             sd = d.soc_std[fl]
             m["soc_2sigma_coverage"] = float(np.mean(np.abs(err) <= 2.0 * sd))
-            m["soc_at_takeoff"] = soc_0
+            m["soc_at_takeoff"], m["coulomb_from_s"] = soc_0, t_0
             m["charge_drawn_ah"] = float(charge_drawn_c(d, t_0, ph.t_landing_s)) / 3600.0
     ts = d.state_t_s
     air = (_current_at(d, ts) > AIRBORNE_CURRENT_A) & (ts >= ph.t_takeoff_s) & \
