@@ -32,9 +32,10 @@ Metrics (each NaN, with a note, when its phase is absent from the log):
 * ``soc_rest_gap``: the estimator's SOC at the end of the post-landing rest minus the SOC
   whose open-circuit voltage is the rest voltage (median measured voltage over the last
   ``REST_VOLTAGE_WINDOW_S`` = 2 s of the rest), through the configured pack's OCV curve
-  (``ocv_soc``). The pack is still relaxing after 5-60 s of rest (the slow RC has tau ~25 s
-  in the paper's fit), so the rest voltage sits a little below the true OCV: this gap is
-  biased positive by a few tenths of a point at most for the M100 flights' loads.
+  (``ocv_soc``). The pack is still relaxing after 5-70 s of rest (the M100 logs: +0.14 V in
+  the last 10 s of a 14 s rest, +0.01-0.02 V after 45-70 s), so the rest voltage sits below
+  the true OCV and the gap is biased positive: with dOCV/dSOC ~2.4-3.8 V for the paper's
+  curve scaled to 6S at SOC 0.3-0.7, each 0.1 V still to recover is ~0.03-0.04 of SOC.
 * ``endurance_slope``: d endurance / dt over **steady-load windows**. The flight from
   ``t_takeoff + SETTLE_S`` to ``t_landing`` is cut into consecutive, non-overlapping
   ``STEADY_WINDOW_S`` (20 s) windows; a window is steady-load when every measured sample in
