@@ -284,6 +284,12 @@ def _true_pnr(scn, params, profile, mission, powertrain, t_reserve_s: float) -> 
         return tr
 
     def margin(tau):
+        try:
+            return _margin(tau)
+        except (PowerLimitError, ArithmeticError, ValueError):
+            return -1.0       # the pack cannot fly that return at all: not home
+
+    def _margin(tau):
         tr = truth_at(tau)
         pn, pe = mission.position_m(tau)
         h = mission.sample(min(tau, mission.duration_s)).altitude_m
@@ -303,10 +309,7 @@ def _true_pnr(scn, params, profile, mission, powertrain, t_reserve_s: float) -> 
                 from ..aerodynamics import FlightCondition
                 xs = powertrain.battery.initial_state(min(max(tr.soc(), 0.0), 1.0))
                 p = powertrain.solve(FlightCondition(va, 0.0, h), xs).battery_power_w + extra
-            try:
-                tr.step(tr.current_for_power(p), t_ret / n)
-            except PowerLimitError:   # the pack collapses on the way: not home
-                return -1.0
+            tr.step(tr.current_for_power(p), t_ret / n)
         return tr.soc() - RESERVE_SOC
 
     lo, hi = 0.0, t_reserve_s
