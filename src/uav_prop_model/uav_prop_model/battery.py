@@ -262,9 +262,7 @@ class BatteryCircuit:
         self._qmax, self._cmax, self._ri = p.q_max_c, p.c_max_c, p.r_i_ohm
         self._soc_off = 1.0 - p.q_max_c / p.c_max_c  # SOC = soc_off + qb/Cmax
         self.v_cutoff_v = p.v_cutoff_per_cell_v * p.cells_series
-        # OCV table for the monotone inversion soc_from_rest_voltage.
-        self._ocv_soc = np.linspace(0.0, 1.0, 2001)
-        self._ocv_v = np.array([self._ocv_of_soc(s) for s in self._ocv_soc])
+        self._ocv_table: tuple[np.ndarray, np.ndarray] | None = None   # built on first use
 
     # ---- element laws -------------------------------------------------------------------
     def _cb(self, soc: float) -> float:
@@ -361,11 +359,15 @@ class BatteryCircuit:
         by linear interpolation and refined with two Newton steps on V_b(SOC).
         """
         v = float(voltage_v)
-        if v <= self._ocv_v[0]:
+        if self._ocv_table is None:   # (SOC, OCV) table, built once per circuit when needed
+            socs = np.linspace(0.0, 1.0, 2001)
+            self._ocv_table = (socs, (socs - self._soc_off) * self._cmax / self._cb(socs))
+        ocv_soc, ocv_v = self._ocv_table
+        if v <= ocv_v[0]:
             return 0.0
-        if v >= self._ocv_v[-1]:
+        if v >= ocv_v[-1]:
             return 1.0
-        s = float(np.interp(v, self._ocv_v, self._ocv_soc))
+        s = float(np.interp(v, ocv_v, ocv_soc))
         for _ in range(2):
             cb = self._cb(s)
             qb = self._qb_of_soc(s)
