@@ -89,15 +89,16 @@ def import_log(argv: list[str] | None = None) -> int:
     """``uav_prop import LOG [converter options]``: pick the converter by the file suffix."""
     argv = list(sys.argv[1:] if argv is None else argv)
     logs = [a for a in argv if os.path.splitext(a)[1].lower() in IMPORTERS]
-    if not logs or argv[:1] in (["-h"], ["--help"]):
-        print("usage: uav_prop import LOG [options of the converter]\n\n"
+    asked = argv[:1] in (["-h"], ["--help"])
+    if not logs or asked:
+        print("usage: uav_prop import LOG --out BAG [options of the converter]\n\n"
               "Convert a flight log into a uav_prop bag (then: uav_prop offline / report).\n"
               "  .ulg         PX4 ULog            -> uav_prop_model.tools.ulog2bag\n"
               "  .bin, .tlog  ArduPilot DataFlash / MAVLink telemetry log\n"
               "                                   -> uav_prop_model.tools.mavlog2bag\n"
               "`uav_prop import LOG --help` shows the converter's options.",
-              file=sys.stderr if not argv[:1] in (["-h"], ["--help"]) else sys.stdout)
-        return 0 if argv[:1] in (["-h"], ["--help"]) else 2
+              file=sys.stdout if asked else sys.stderr)
+        return 0 if asked else 2
     module = IMPORTERS[os.path.splitext(logs[0])[1].lower()]
     try:
         fn = importlib.import_module(module).main
