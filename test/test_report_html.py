@@ -157,3 +157,23 @@ def test_invalid_spans_cover_only_the_invalid_runs():
     assert invalid_spans(t, np.array([1, 0, 0, 1, 1, 0], bool)) == [(0.0, 1.0), (3.0, 5.0)]
     assert invalid_spans(t[:3], np.array([0, 0, 1], bool)) == [(2.0, 2.0)]
     assert invalid_spans(t, np.zeros(6, bool)) == []
+
+
+ULOG = ROOT.parent / "shared" / "data" / "ulog" / "px4_sitl_sample_events.ulg"
+
+
+@pytest.mark.skipif(not ULOG.is_file(), reason=f"real PX4 log not present ({ULOG})")
+def test_import_then_report_a_real_px4_log(tmp_path, capsys):
+    """`uav_prop import` (PX4 SITL ULog: current not measured, no airspeed) then `uav_prop
+    report`: the estimator runs over the imported bag; what it cannot show is said why."""
+    from uav_prop_model.tools import cli
+    bag = tmp_path / "px4"
+    assert cli.main(["import", str(ULOG), "--out", str(bag)]) == 0
+    assert cli.main(["report", str(bag)]) == 0
+    s = json.loads((tmp_path / "px4_report" / "report.json").read_text())
+    made = {Path(p).name for p in s["figures"]}
+    assert {"soc.png", "endurance.png", "voltage.png", "track.png"} <= made
+    assert "current not measured" in s["not_available"]["Power"]
+    assert "battery-only" in s["not_available"]["Efficiencies"]
+    assert s["events"] and s["events"][0]["source"] == "estimate"
+    assert "report: " in capsys.readouterr().out
