@@ -136,15 +136,18 @@ def _pick(rng, good_lo: float, good_hi: float) -> float:
     return float(rng.uniform(good_lo, good_hi))
 
 
-def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None = None
-         ) -> Tally:
-    """Random message sequences into fresh processor pairs (``seq_len`` messages each)."""
+def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None = None,
+         progress=None) -> Tally:
+    """Random message sequences into fresh processor pairs (``seq_len`` messages each);
+    ``progress(done, total)`` at each new sequence."""
     rng = np.random.default_rng(seed)
     tally = tally or Tally()
     prop = est = None
     t = 0.0
     for k in range(n_messages):
         if k % seq_len == 0:
+            if progress is not None:
+                progress(k, n_messages)
             if est is not None:
                 tally.internal_errors += est.internal_errors + prop.internal_errors
             prop, est = PropulsionProcessor(), EstimatorProcessor({"initial_soc_sigma": 0.02})
@@ -278,15 +281,17 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     t0 = time.monotonic()
     rss_start = rss_kb()
-    fz = fuzz(a.fuzz_messages)
+    from ..tools.progress import Progress
+    with Progress(a.fuzz_messages, label="soak fuzz", unit="msgs") as bar:   # UAV_PROP_QUIET=1
+        fz = fuzz(a.fuzz_messages, progress=bar)
+        bar.close(done=a.fuzz_messages)
     t_fuzz = time.monotonic() - t0
     print(f"fuzz: {fz.messages} messages, {fz.crashes} crashes, {fz.nan_valid} NaN/Inf "
           f"published valid, {fz.valid_outputs} valid endurance outputs, min eig "
           f"{fz.min_eig:.3g} C^2, {t_fuzz:.0f} s", flush=True)
     shm = Path("/dev/shm")   # state saves fsync: on tmpfs they cost no disk latency
     with tempfile.TemporaryDirectory(dir=shm if shm.is_dir() else None) as tmp:
-        from ..tools.progress import Progress
-        with Progress(a.hours * 3600.0, label="soak flight") as bar:   # UAV_PROP_QUIET=1
+        with Progress(a.hours * 3600.0, label="soak flight") as bar:
             fl, info = fly(a.hours, a.rate_hz, str(Path(tmp) / "estimator_state.json"),
                            progress=lambda done, total, loops: bar.update(
                                done, note=f"{loops} mission loops", force=True))
