@@ -78,46 +78,53 @@ def check_endurance(e, input_bad: bool, stale: bool):
         assert not stale, e.status_text
 
 
+LATENCY_S = 0.02     # receive time (node clock) = stamp + this: stamps != receive times
+
+
 def run_sequence(events):
     prop, est = _processors()
     t = 100.0
+    arr = 5.0e4          # the steady arrival clock: its own origin, never going back
     n = 0
     for ev in events:
         kind = ev[0]
         if kind == "silence":
             cut = est.batt_in.last_valid_s if est.ekf.initialized else -math.inf
             t += ev[1]
-            out = est.check_staleness(t)
+            arr += ev[1]
+            out = est.check_staleness(arr)
             if out is not None:
                 check_endurance(out.endurance, True, True)
             # an input cut for more than 2x its period is flagged by that check, never later
-            if t - cut > est.batt_in.stale_after_s + 1e-6 and math.isfinite(cut):
+            if arr - cut > est.batt_in.stale_after_s + 1e-6 and math.isfinite(cut):
                 assert out is not None and out.endurance.status == \
-                    out.endurance.STATUS_STALE, (t - cut, est.batt_in.stale_after_s)
+                    out.endurance.STATUS_STALE, (arr - cut, est.batt_in.stale_after_s)
                 TALLY["stale_flagged"] += 1
-            ps = prop.check_staleness(t)
+            ps = prop.check_staleness(arr)
             if ps is not None:
                 assert not ps.valid
             continue
         t += ev[1]
+        arr += max(ev[1], 1e-3)   # stamps may repeat or jump back; arrivals do not
         n += 1
+        t_rx = max(t, 0.0) + LATENCY_S
         if kind == "fc":
             _, _, a, c, h, gs = ev
             msg = cv.make_flight_condition(max(t, 0.0), a, c, h, ground_speed_mps=gs)
-            ps = prop.on_flight_condition(msg, max(t, 0.0))
+            ps = prop.on_flight_condition(msg, t_rx, arr)
             if not _plausible_fc(a, c, h):
                 assert not ps.valid, ps.status
             if ps.valid:
                 TALLY["valid_propulsion"] += 1
                 for f in PROP_FLOATS:
                     assert math.isfinite(getattr(ps, f)), (f, ps.status)
-            est.on_propulsion(ps, max(t, 0.0))
+            est.on_propulsion(ps, t_rx, arr)
         else:
             _, _, v, i = ev
             msg = cv.make_battery_state(max(t, 0.0), v)
             msg.current = i
-            prop.on_battery(msg, max(t, 0.0))
-            out = est.on_battery(msg, max(t, 0.0))
+            prop.on_battery(msg, t_rx, arr)
+            out = est.on_battery(msg, t_rx, arr)
             bad_v = not (math.isfinite(v) and 6.0 <= v <= 13.5)
             check_endurance(out.endurance, bad_v, False)
         if est.ekf.initialized:
@@ -125,7 +132,7 @@ def run_sequence(events):
             assert all(math.isfinite(x) for row in P for x in row)
             assert abs(P[0][1] - P[1][0]) <= 1e-9 * max(abs(P[0][1]), 1.0)
             assert min_eigenvalue(P) > 0.0
-        for entry in est.diagnostics(t) + prop.diagnostics(t):
+        for entry in est.diagnostics(arr) + prop.diagnostics(arr):
             assert entry.name and isinstance(entry.level, int)
         # both processors catch everything: "no exception" alone holds by construction;
         # an internal error is a bug and must not happen at all

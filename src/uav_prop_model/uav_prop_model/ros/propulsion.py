@@ -26,6 +26,7 @@ valid current is held). In ``input_mode: separate`` the airspeed message trigger
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -128,17 +129,21 @@ class PropulsionProcessor:
                                        "max_vertical_speed_mps")}
 
     # ------------------------------------------------------------------ inputs
-    def on_battery(self, msg: BatteryState, t_s: float) -> None:
-        """Store a measured battery sample (used by the next flight-condition input)."""
-        self.batt_in.arrived(t_s)
+    def on_battery(self, msg: BatteryState, t_s: float, arrival_s: float | None = None
+                   ) -> None:
+        """Store a measured battery sample (used by the next flight-condition input).
+        ``arrival_s``: receive time on the steady clock (rates, staleness; default t_s)."""
+        arr = t_s if arrival_s is None else arrival_s
+        self.batt_in.arrived(arr)
         r = cv.battery_reading(msg, min_voltage_v=1.0)
         if r.voltage_valid:
             self._meas, self._meas_t = r, float(t_s)
-            self.batt_in.accept(t_s)
+            self.batt_in.accept(arr)
         else:
             self.batt_in.reject(r.reason)
 
-    def on_separate(self, kind: str, value: float, t_s: float) -> PropulsionState | None:
+    def on_separate(self, kind: str, value: float, t_s: float,
+                    arrival_s: float | None = None) -> PropulsionState | None:
         """``kind`` in airspeed|climb_rate|altitude; the airspeed sample returns an output."""
         self._sep[kind] = (float(value), float(t_s))
         if kind != "airspeed":
@@ -151,26 +156,30 @@ class PropulsionProcessor:
                 setattr(msg, field, val)
             else:
                 stale.append(key)
-        out = self.on_flight_condition(msg, t_s)
+        out = self.on_flight_condition(msg, t_s, arrival_s)
         if stale:
             out.status = f"missing/stale {', '.join(stale)}; " + out.status
         return out
 
-    def on_flight_condition(self, msg: FlightCondition, t_s: float) -> PropulsionState:
-        """One PropulsionState for one input (never raises)."""
+    def on_flight_condition(self, msg: FlightCondition, t_s: float,
+                            arrival_s: float | None = None) -> PropulsionState:
+        """One PropulsionState for one input (never raises). ``t_s`` = receive time on the
+        node clock, ``arrival_s`` on the steady clock: rates and staleness are judged on it
+        (default ``t_s``, as offline)."""
         self._last_msg = msg
         try:
-            return self._on_flight_condition(msg, t_s)
+            return self._on_flight_condition(msg, t_s, t_s if arrival_s is None else arrival_s)
         except Exception as exc:  # last line of defence
             self.internal_errors += 1     # a bug: counted; soak/fuzz need 0
             return self._invalid(msg, f"internal error {type(exc).__name__}: {exc}")
 
-    def _on_flight_condition(self, msg: FlightCondition, t_s: float) -> PropulsionState:
+    def _on_flight_condition(self, msg: FlightCondition, t_s: float, arr: float
+                             ) -> PropulsionState:
         self.inputs += 1
         t = cv.header_time_s(msg, t_s)
         if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
             msg.header.stamp = cv.s_to_stamp(t_s)
-        self.flight_in.arrived(t)
+        self.flight_in.arrived(arr)
         kind = self.stamps.classify(t)
         if kind in (DUPLICATE, OUT_OF_ORDER):
             self.flight_in.reject(f"{kind} stamp")
@@ -183,7 +192,7 @@ class PropulsionProcessor:
             self._t_last, self._i_last = None, 0.0
             self.gate.reset()
             self.flight_in.restart()
-            self.flight_in.arrived(t)
+            self.flight_in.arrived(arr)
             pre = f"time jumped back {back:.1f} s: own battery reset; "
         elif kind == JUMP_FORWARD:
             pre = f"time jumped forward {t - (self._t_last or t):.1f} s; "
@@ -196,7 +205,7 @@ class PropulsionProcessor:
         if not g.ok:
             self.flight_in.reject(g.reason)
             return self._invalid(msg, pre + g.reason)
-        self.flight_in.accept(t)
+        self.flight_in.accept(arr)
         if msg.airspeed_mps < self._min_model_airspeed:
             return self._invalid(msg, pre + f"airspeed {msg.airspeed_mps:.1f} m/s below "
                                  f"{self._min_model_airspeed:.1f} m/s: on the ground/water, the "
@@ -230,13 +239,15 @@ class PropulsionProcessor:
 
     def check_staleness(self, now_s: float) -> PropulsionState | None:
         """Clock-driven: an invalid PropulsionState when the flight condition has been silent
-        for more than 2x flight_period_s (None while fresh or before the first input)."""
+        for more than 2x its period (None while fresh or before the first input). ``now_s``
+        on the arrival clock (the node: steady time); stamped on the data's time line."""
         if self._last_msg is None or not math.isfinite(now_s) or \
                 not self.flight_in.is_stale(now_s):
             return None
-        if self._t_last is not None and now_s < self._t_last:
-            return None
-        msg = cv.make_flight_condition(now_s, math.nan, math.nan, math.nan,
+        silence = self.flight_in.silence_s(now_s)
+        t = self._t_last + silence if self._t_last is not None and math.isfinite(silence) \
+            else now_s
+        msg = cv.make_flight_condition(t, math.nan, math.nan, math.nan,
                                        frame_id=self._last_msg.header.frame_id)
         out = cv.operating_point_to_msg(None, msg)
         out.status = (f"stale: no valid flight condition for "
@@ -337,7 +348,8 @@ class PropulsionNode(Node):
                                          lambda m, k=kind: self.on_separate(k, m), sensor)
         if params["use_measured_battery"]:
             self.create_subscription(BatteryState, topics.BATTERY, self.on_battery, sensor)
-        self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness)
+        self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
+                                         monitor_clock=time.monotonic)
         self.create_timer(min(self.proc.p["flight_period_s"], 0.5), self._stale_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
@@ -348,10 +360,10 @@ class PropulsionNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_flight_condition(self, msg: FlightCondition) -> None:
-        self.pub.publish(self.proc.on_flight_condition(msg, self._now_s()))
+        self.pub.publish(self.proc.on_flight_condition(msg, self._now_s(), time.monotonic()))
 
     def _stale_timer(self) -> None:
-        self.check_staleness(self._now_s())
+        self.check_staleness(time.monotonic())   # arrival clock: steady, never sim time
 
     def check_staleness(self, now_s: float) -> None:
         """Silent flight condition: publish an invalid PropulsionState (once per tick)."""
@@ -360,12 +372,12 @@ class PropulsionNode(Node):
             self.pub.publish(out)
 
     def on_separate(self, kind: str, msg: Float64) -> None:
-        out = self.proc.on_separate(kind, msg.data, self._now_s())
+        out = self.proc.on_separate(kind, msg.data, self._now_s(), time.monotonic())
         if out is not None:
             self.pub.publish(out)
 
     def on_battery(self, msg: BatteryState) -> None:
-        self.proc.on_battery(msg, self._now_s())
+        self.proc.on_battery(msg, self._now_s(), time.monotonic())
 
 
 def main(args=None) -> int:
