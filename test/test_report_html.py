@@ -74,7 +74,7 @@ def test_report_of_an_inputs_only_bag_runs_the_pipeline_and_renders(tmp_path):
     assert s["final_endurance_s"] == pytest.approx(last.endurance_s, rel=1e-12)
     made = {Path(p).name for p in s["figures"]}
     assert made == {"soc.png", "endurance.png", "voltage.png", "power.png", "efficiency.png"}
-    assert set(s["not_available"]) == {"Flight track", "Point of no return"}
+    assert set(s["not_available"]) == {"Flight track", "Plan forecast"}
     assert s["soc_error"]["rms"] < 0.05            # against /sim/battery_truth
     html = (out / "report.html").read_text()
     assert html.count("src='data:image/png;base64,") == 5

@@ -61,7 +61,10 @@ COLUMNS = {
     FORECAST: {"pnr_s": lambda m: m.point_of_no_return_s,
                "pnr_lower_s": lambda m: m.point_of_no_return_lower_s,
                "pnr_upper_s": lambda m: m.point_of_no_return_upper_s,
-               "landing_soc": lambda m: m.landing_soc, "valid": lambda m: float(m.valid)},
+               "landing_soc": lambda m: m.landing_soc,
+               "landing_soc_lower": lambda m: m.landing_soc_lower,
+               "landing_soc_upper": lambda m: m.landing_soc_upper,
+               "valid": lambda m: float(m.valid)},
 }
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*(e[-+]?\d+)?|inf|nan)", re.I)
 

@@ -249,28 +249,37 @@ def fig_track(d: ReportData, out: Path) -> str:
 
 
 def fig_forecast(d: ReportData, out: Path) -> str:
+    """Landing SOC and the point of no return along the flight, each where it is finite."""
     if not d.has(FORECAST):
         return "no plan forecast in the bag (/uav_prop/plan_forecast)"
-    plt = _plt()
     f = d.series[FORECAST]
     t = _minutes(f["t"])
-    pnr, lo, hi = (_finite(f[k]) / 60 for k in ("pnr_s", "pnr_lower_s", "pnr_upper_s"))
-    if not np.isfinite(pnr).any():
-        return "the plan forecast has no finite point of no return"
-    fig, ax = plt.subplots(figsize=(10, 4))
-    ax.fill_between(t, lo, hi, color="C3", alpha=0.2, label="bounds")
-    ax.plot(t, pnr, "C3-", lw=1, label="time to the point of no return")
-    _ylim(ax, pnr, lo, hi, lo=0.0)
-    ax.set_xlabel("time [min]")
-    ax.set_ylabel("[min]")
-    ax.set_title("Point of no return (PlanForecast)")
-    ax.legend(loc="upper right", fontsize=8)
+    rows = []
+    land = [_finite(f[k]) for k in ("landing_soc", "landing_soc_lower", "landing_soc_upper")]
+    if np.isfinite(land[0]).any():
+        rows.append(("landing SOC [-]", land, "C2", "predicted SOC at the end of the plan"))
+    pnr = [_finite(f[k]) / 60 for k in ("pnr_s", "pnr_lower_s", "pnr_upper_s")]
+    if np.isfinite(pnr[0]).any():
+        rows.append(("[min]", pnr, "C3", "time to the point of no return"))
+    if not rows:
+        return "the plan forecast has neither a finite landing SOC nor a point of no return"
+    plt = _plt()
+    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 3.2 * len(rows)), sharex=True,
+                             squeeze=False)
+    for ax, (ylabel, (mid, lo, hi), colour, label) in zip(axes[:, 0], rows):
+        ax.fill_between(t, lo, hi, color=colour, alpha=0.2, label="bounds")
+        ax.plot(t, mid, "-", color=colour, lw=1, label=label)
+        _ylim(ax, mid, lo, hi, lo=0.0)
+        ax.set_ylabel(ylabel)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0, 0].set_title("Plan forecast (PlanForecast)")
+    axes[-1, 0].set_xlabel("time [min]")
     return _save(fig, out / "forecast.png")
 
 
 FIGURES = (("SOC", fig_soc), ("Endurance", fig_endurance), ("Voltage", fig_voltage),
            ("Power", fig_power), ("Efficiencies", fig_efficiency), ("Flight track", fig_track),
-           ("Point of no return", fig_forecast))
+           ("Plan forecast", fig_forecast))
 
 
 def all_figures(d: ReportData, out: Path) -> list[tuple[str, str, bool]]:
