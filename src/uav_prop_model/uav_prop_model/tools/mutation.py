@@ -7,7 +7,8 @@ working tree is never touched; no monkeypatching): the bugs issue 12 found passi
 fuzz and soak, plus a sign flip in the current conversion. For each, the selected tests run
 on the copy (``pytest -x``: the first failure kills the mutant) and, unless ``--no-soak``,
 a short soak (``uav_prop_model.ros.soak``, exit status 1 = killed). First the unmutated
-copy must pass both, else nothing is concluded. Prints killed/survived per mutant; exit 1
+copy must pass both (at most 3 tests failing unmutated are reported and deselected for the
+mutants; more, or a failing soak, and nothing is concluded). Prints killed/survived per mutant; exit 1
 if any mutant survives the tests. ``make mutation`` runs it (not part of ``make test``).
 """
 from __future__ import annotations
@@ -86,16 +87,17 @@ def _env(dest: Path) -> dict:
     return env
 
 
-def run_tests(dest: Path, tests: list[str]) -> tuple[bool, str, float]:
-    """(passed, first failing test or '', wall s)."""
+def run_tests(dest: Path, tests: list[str], deselect=(), stop_first: bool = True
+              ) -> tuple[bool, list[str], float]:
+    """(passed, failing tests, wall s)."""
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "pytest", *tests, "-x", "-q",
-                        "-p", "no:cacheprovider"], cwd=dest, env=_env(dest),
-                       capture_output=True, text=True)
-    failed = next((ln.split()[1] for ln in r.stdout.splitlines() if ln.startswith("FAILED")),
-                  "")
+    args = [a for d in deselect for a in ("--deselect", d)]
+    r = subprocess.run([sys.executable, "-m", "pytest", *tests, *args, "-q", "-rf",
+                        "-p", "no:cacheprovider"] + (["-x"] if stop_first else []),
+                       cwd=dest, env=_env(dest), capture_output=True, text=True)
+    failed = [ln.split()[1] for ln in r.stdout.splitlines() if ln.startswith("FAILED")]
     if r.returncode != 0 and not failed:
-        failed = (r.stdout.strip().splitlines() or ["?"])[-1]
+        failed = [(r.stdout.strip().splitlines() or ["?"])[-1]]
     return r.returncode == 0, failed, time.monotonic() - t0
 
 
@@ -122,10 +124,14 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="uav_prop_mutation_") as tmp:
         base = Path(tmp) / "base"
         copy_tree(root, base)
-        ok, why, wall = run_tests(base, TESTS)
-        print(f"unmutated: tests {'pass' if ok else 'FAIL ' + why} ({wall:.0f} s)", flush=True)
-        if not ok:
-            return 2
+        ok, broken, wall = run_tests(base, TESTS, stop_first=False)
+        print(f"unmutated: tests {'pass' if ok else 'FAIL ' + ', '.join(broken)} ({wall:.0f} s)",
+              flush=True)
+        if not ok:   # failing without any mutation: says nothing about the mutants
+            if len(broken) > 3:
+                return 2
+            print(f"  deselected for the mutants (they fail unmutated): {broken}", flush=True)
+        deselect = [] if ok else broken
         if not a.no_soak:
             ok, why, wall = run_soak(base)
             print(f"unmutated: soak {'pass' if ok else why} ({wall:.0f} s)", flush=True)
@@ -135,7 +141,8 @@ def main(argv=None) -> int:
             dest = Path(tmp) / f"m{k}"
             copy_tree(root, dest)
             apply(dest, m)
-            t_ok, t_why, t_wall = run_tests(dest, TESTS)
+            t_ok, t_failed, t_wall = run_tests(dest, TESTS, deselect)
+            t_why = t_failed[0] if t_failed else ""
             row = {"mutant": m.name, "tests": "survived" if t_ok else "killed",
                    "killed_by": t_why, "tests_s": round(t_wall, 1)}
             if not a.no_soak:
