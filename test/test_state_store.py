@@ -4,7 +4,7 @@ import os
 
 import numpy as np
 
-from uav_prop_model.state_store import (PeriodicSaver, Snapshot, config_hash, load_state,
+from uav_prop_model.state_store import (Snapshot, config_hash, load_state,
                                         save_state)
 
 H = config_hash({"pack": "3S 6.6 Ah"}, {"gate_sigma": 5.0})
@@ -52,18 +52,6 @@ def test_rejections(tmp_path):
     d = json.loads(json.dumps({"format": "other", "version": 1}))
     path.write_text(json.dumps(d))
     assert "format" in load_state(path, H, 60.0, 0.0)[1]
-
-
-def test_periodic_saver_reports_failures(tmp_path):
-    clock = [0.0]
-    sv = PeriodicSaver(tmp_path / "s.json", 1.0, clock=lambda: clock[0])
-    assert sv.maybe_save(lambda: snap())
-    assert not sv.maybe_save(lambda: snap())
-    clock[0] = 1.5
-    assert sv.maybe_save(lambda: snap()) and sv.saves == 2
-    bad = PeriodicSaver(tmp_path / "file_as_dir" / "s.json", 1.0)
-    (tmp_path / "file_as_dir").write_text("x")
-    assert not bad.save(snap()) and bad.failures == 1 and "failed" in bad.last_error
 
 
 def test_v2_adaptive_state_and_adapted_parameters_round_trip(tmp_path):

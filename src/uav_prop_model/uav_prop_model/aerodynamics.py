@@ -130,8 +130,3 @@ class Aircraft:
         thrust = drag + w * sin_g + m * accel_mps2
         return AeroPoint(cl, cd, drag, thrust, lift, w, math.asin(sin_g), airspeed_mps,
                          density_kgpm3, q, thrust * airspeed_mps, cl > self.cl_max)
-
-    def evaluate_flight(self, flight: FlightCondition) -> AeroPoint:
-        rho = atmosphere.density_kgpm3(flight.altitude_m)
-        return self.evaluate(flight.airspeed_mps, flight.climb_rate_mps, rho,
-                             flight.accel_mps2, flight.bank_angle_rad)

@@ -316,11 +316,6 @@ class BatteryCircuit:
         """V_t = V_b - V_cp - V_cs - I*R_i [V] (I > 0 discharging)."""
         return self._vp(float(x[0]), float(x[1]), float(x[2])) - current_a * self._ri
 
-    def outputs(self, x, current_a: float) -> dict[str, float]:
-        """All outputs by name."""
-        return {"terminal_voltage_v": self.terminal_voltage_v(x, current_a),
-                "soc": self.soc(x), "open_circuit_voltage_v": self.open_circuit_voltage_v(x)}
-
     # ---- dynamics -----------------------------------------------------------------------
     def derivatives(self, x, current_a: float) -> np.ndarray:
         """Continuous-time dx/dt [C/s] (see module docstring)."""

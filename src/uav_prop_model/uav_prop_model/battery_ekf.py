@@ -76,7 +76,7 @@ consistency monitor (:class:`NisMonitor`, model-mismatch detection):
 outputs:  SOC = s0 + q_b/C_max (in [0, 1]),  sigma_SOC = sqrt(P_00)/C_max, NIS = nu^2/S.
 
 Two implementations give the same numbers: :class:`BatteryEKF` (hand-rolled on plain
-floats, the fast path) and :func:`make_filterpy_ekf` / :class:`FilterpyBatteryEKF` built on
+floats, the fast path) and :class:`FilterpyBatteryEKF` built on
 ``filterpy.kalman.ExtendedKalmanFilter`` (the reference; its ``update`` uses the same
 Joseph form). ``python -m uav_prop_model.battery_ekf`` prints the timings of both.
 """

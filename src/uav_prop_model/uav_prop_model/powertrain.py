@@ -179,11 +179,6 @@ class Powertrain:
         return OperatingPoint(aero, prop, mot, esc, i_b, v_t, v_t * i_b, p_prop, payload,
                               bat.soc(battery_state), overall, sat, tuple(flags))
 
-    def solve_at(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
-                 battery_state) -> OperatingPoint:
-        return self.solve(FlightCondition(airspeed_mps, climb_rate_mps, altitude_m),
-                          battery_state)
-
     # ----------------------------------------------------------------------------- step
     def step(self, state, flight: FlightCondition, dt_s: float):
         """Solve at the start-of-step state, hold the battery current over ``dt_s``.

@@ -19,7 +19,6 @@ Version 2 (adapted parameters, 6-state); version-1 files are ignored with a warn
   (``config_hash`` of the battery parameters and EKF tuning), older than ``max_age_s``
   (wall time), or implausible contents (non-finite, SOC outside [0, 1], covariance not
   symmetric positive definite). The caller logs the reason as a warning and starts fresh.
-* :class:`PeriodicSaver` decides when to save (every ``period_s`` of wall time).
 """
 from __future__ import annotations
 
@@ -31,12 +30,12 @@ import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
 __all__ = ["STATE_FORMAT", "STATE_VERSION", "Snapshot", "config_hash", "save_state",
-           "load_state", "PeriodicSaver"]
+           "load_state"]
 
 STATE_FORMAT = "uav_prop_estimator_state"
 STATE_VERSION = 2
@@ -146,37 +145,3 @@ def load_state(path: str | os.PathLike, expected_hash: str, max_age_s: float,
     if float(np.linalg.eigvalsh(P).min()) <= 0.0:
         return None, f"state file {path}: covariance not positive definite: ignored"
     return snap, ""
-
-
-class PeriodicSaver:
-    """Save every ``period_s`` of wall time; failures are reported, never raised."""
-
-    def __init__(self, path: str | os.PathLike, period_s: float,
-                 clock: Callable[[], float] = time.time):
-        self.path = Path(path)
-        self.period_s = float(period_s)
-        self.clock = clock
-        self._last = -math.inf
-        self.saves = 0
-        self.failures = 0
-        self.last_error = ""
-
-    def due(self) -> bool:
-        return self.clock() - self._last >= self.period_s
-
-    def save(self, snap: Snapshot | None) -> bool:
-        if snap is None:
-            return False
-        now = self.clock()
-        self._last = now
-        try:
-            save_state(self.path, snap, now)
-        except OSError as exc:
-            self.failures += 1
-            self.last_error = f"saving {self.path} failed: {exc}"
-            return False
-        self.saves += 1
-        return True
-
-    def maybe_save(self, make_snapshot: Callable[[], Snapshot | None]) -> bool:
-        return self.save(make_snapshot()) if self.due() else False
