@@ -7,7 +7,10 @@
    p99 of send -> subscriber callback (UDP + parse + publish + DDS delivery + executor, an
    upper bound of what the bridge adds), and the bridge's own parse -> published time.
 2. **throughput** -- the sender streams VFR_HUD + BATTERY_STATUS at increasing rates for a few
-   seconds each; the highest rate with every message published (>= 99.9 %) is "sustained".
+   seconds each; the highest rate up to which every message arrives (>= 99.9 %) is
+   "sustained". This depends on the CPU left by other processes (the load average is
+   printed); the CPU time per message of the bridge's path (parse, decode, ROS message,
+   serialisation; no DDS) is printed too, as a load-independent capacity.
 3. **30-minute flight** -- the first 30 min of the docile mission, once through the bridge
    (pymavlink encode -> bytes -> pymavlink parse -> BridgeCore -> the ROS messages: mV/cA
    quantisation, float32, indicated -> true airspeed via SCALED_PRESSURE) and once as
@@ -170,6 +173,35 @@ def _published(live: _Live) -> int:
     return live.bridge.published["flight_condition"] + live.bridge.published["battery"]
 
 
+def cpu_cost(n_seconds: float = 60.0) -> dict:
+    """Single-thread CPU time per message of the bridge's data path without DDS delivery:
+    pymavlink parse + BridgeCore + ROS message + CDR serialisation (what publish() costs
+    before the middleware), over a scripted PX4 stream. Independent of the machine's load
+    (process CPU time), unlike the live figures."""
+    from rclpy.serialization import serialize_message
+
+    from ..autopilot.bridge_core import BridgeConfig, BridgeCore
+    from ..ros.mavlink_bridge import output_to_msg
+    from .scripted_autopilot import Profile, ScriptedAutopilot
+
+    ap = ScriptedAutopilot("px4", Profile.from_mission("docile", n_seconds + 1.0))
+    packets = []
+    for k in range(int(n_seconds * 100)):
+        packets += [m.pack(ap.mav) for m in ap.stream(k / 100.0)]
+    core = BridgeCore(BridgeConfig(request_rates=False), own_system=1, own_component=191)
+    parser = mav.MAVLink(None)
+    parser.robust_parsing = True
+    c0 = time.process_time()
+    for k, buf in enumerate(packets):
+        for m in parser.parse_buffer(buf) or []:
+            for o in core.on_message(m, k * 1e-3):
+                serialize_message(output_to_msg(o)[1])
+        core.drain()
+    cpu = time.process_time() - c0
+    return {"messages": len(packets), "cpu_us_per_message": 1e6 * cpu / len(packets),
+            "capacity_msgs_per_s": len(packets) / cpu if cpu > 0 else math.inf}
+
+
 def flight_comparison(duration_s: float = 1800.0) -> dict:
     """See the module docstring (3.)."""
     from ..autopilot.bridge_core import BridgeConfig, BridgeCore
@@ -268,6 +300,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  sustained: {thr['sustained_msgs_per_s']:.0f} msg/s (target >= "
           f"{TARGETS['sustained_msgs_per_s']:.0f})")
     ok &= thr["sustained_msgs_per_s"] >= TARGETS["sustained_msgs_per_s"]
+    cpu = cpu_cost()
+    print(f"  CPU per message (parse + decode + ROS message + serialise, one thread, no DDS): "
+          f"{cpu['cpu_us_per_message']:.1f} us = {cpu['capacity_msgs_per_s']:,.0f} msg/s of "
+          f"one core ({cpu['messages']} messages); load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores during this run")
     fl = flight_comparison(a.flight)
     print(f"{fl['flight_s'] / 60:.0f}-minute flight, {fl['mavlink_messages']} MAVLink messages "
           f"through the bridge vs the same flight as ROS messages ({fl['estimates']} estimates, "
