@@ -49,12 +49,12 @@ class _Live:
 
     def __init__(self, domain_id: int):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
         from sensor_msgs.msg import BatteryState
         from uav_prop_msgs.msg import FlightCondition
 
         from ..ros import topics
+        from ..ros.graph import make_executor
         from ..ros.mavlink_bridge import MavlinkBridgeNode
 
         self.rclpy = rclpy
@@ -69,7 +69,7 @@ class _Live:
         self.n_batt = 0
         self.sub.create_subscription(FlightCondition, topics.FLIGHT_CONDITION, self._fc, 1000)
         self.sub.create_subscription(BatteryState, topics.BATTERY, self._batt, 1000)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex = make_executor("events", self.ctx)     # the graph's default executor
         self.ex.add_node(self.bridge)
         self.ex.add_node(self.sub)
         self._spin = True
