@@ -77,7 +77,7 @@ def test_scaled_model_equals_aged_circuit(circuit):
     assert h == pytest.approx(aged.terminal_voltage_v(x3, 9.0), abs=1e-9)
 
 
-def _run(truth: BatteryCircuit, ekf, seconds: float, seed: int = 3):
+def _run(truth: BatteryCircuit, ekf, seconds: float, seed: int = 3, return_state=False):
     rng = np.random.default_rng(seed)
     x = truth.initial_state(1.0)
     dt = 0.1
@@ -89,17 +89,35 @@ def _run(truth: BatteryCircuit, ekf, seconds: float, seed: int = 3):
         x = truth.step(x, cur, dt)
         v = truth.terminal_voltage_v(x, cur) + rng.normal(0, 0.005)
         ekf.step(cur + rng.normal(0, 0.05), v, dt)
-    return truth.soc(x)
+    return x if return_state else truth.soc(x)
 
 
 def test_capacity_converges_on_faded_pack(circuit):
+    """The mechanism: with a prior that admits a 10 % fade (sigma 0.1), k_c is learnt from the
+    charge drawn within one flight."""
     truth = BatteryCircuit(_aged(BatteryParams(), 0.9, 1.0))
-    ekf = AdaptiveBatteryEKF(circuit, EstimatorConfig(), AdaptiveConfig(), soc0=1.0)
+    ekf = AdaptiveBatteryEKF(circuit, EstimatorConfig(),
+                             AdaptiveConfig(initial_capacity_scale_sigma=0.1), soc0=1.0)
     soc_true = _run(truth, ekf, 2000.0)
     assert 0.4 < soc_true < 0.7
     assert abs(ekf.capacity_scale - 0.9) < 0.03, ekf.capacity_scale
     assert abs(ekf.soc - soc_true) < 0.02
     assert ekf.n_forced == 0
+
+
+def test_default_capacity_learning_is_slow_and_in_the_right_direction(circuit):
+    """The default prior (sigma 0.02): one flight moves k_c towards a 10 % fade but by a few
+    percent only (capacity is learnt over flights, through the state file), and SOC at rest
+    does not move with it."""
+    truth = BatteryCircuit(_aged(BatteryParams(), 0.9, 1.0))
+    ekf = AdaptiveBatteryEKF(circuit, EstimatorConfig(), AdaptiveConfig(), soc0=1.0)
+    x = _run(truth, ekf, 2000.0, return_state=True)
+    assert 0.9 < ekf.capacity_scale < 0.995, ekf.capacity_scale
+    soc, kc = ekf.soc, ekf.capacity_scale
+    for _ in range(600):                 # 60 s at rest (the truth relaxing): no coulombs drawn
+        x = truth.step(x, 0.0, 0.1)
+        ekf.step(0.0, truth.terminal_voltage_v(x, 0.0), 0.1)
+    assert abs(ekf.capacity_scale - kc) < 0.005 and abs(ekf.soc - soc) < 0.01
 
 
 def test_resistance_converges_on_aged_pack(circuit):

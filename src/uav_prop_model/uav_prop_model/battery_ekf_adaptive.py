@@ -113,7 +113,9 @@ __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_s
 
 
 ADAPTIVE_SPECS: dict[str, ParamSpec] = {
-    "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c", default=0.05),
+    "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c "
+                                                 "(small: capacity is learnt over flights, not "
+                                                 "from one flight's model error)", default=0.02),
     "initial_resistance_scale_sigma": ParamSpec("-", 1e-4, 5.0, "1-sigma of the initial k_r", default=1.0),
     "process_noise_capacity_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
                                                          "random-walk density of k_c", default=1.0e-6),
@@ -143,7 +145,7 @@ ADAPTIVE_SPECS: dict[str, ParamSpec] = {
 class AdaptiveConfig:
     """Extra tuning of the augmented states (units in the names; see ADAPTIVE_SPECS)."""
 
-    initial_capacity_scale_sigma: float = 0.05
+    initial_capacity_scale_sigma: float = 0.02
     initial_resistance_scale_sigma: float = 1.0
     process_noise_capacity_scale_per_sqrt_s: float = 1.0e-6
     process_noise_resistance_scale_per_sqrt_s: float = 0.03
@@ -196,15 +198,14 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     cur, dt = float(current_a), float(dt_s)
     cmax = c._cmax
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
-    dvp = np.array([h0, h1, h2, 0.0, 0.0, 0.0])
     irp = 1.0 / c._rp
-    g = dvp * irp
+    g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp          # g = di_b/dx (plain floats: hot path)
     ib = cur + vp * irp
     kcm = kc * cmax
     sm = c._soc_off + u / cmax - 0.5 * ib * dt / kcm
-    dsm = -0.5 * dt * g / kcm
-    dsm[0] += 1.0 / cmax
-    dsm[3] += 0.5 * dt * ib / (kc * kcm)
+    hk = -0.5 * dt / kcm
+    dsm0, dsm1, dsm2 = hk * g0 + 1.0 / cmax, hk * g1, hk * g2
+    dsm3 = 0.5 * dt * ib / (kc * kcm)
     t_p, dt_p = _tau_p_and_slope(c, sm)
     taup = kr * t_p
     ap = math.exp(-dt / taup)
@@ -215,21 +216,17 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     bs = (1.0 - as_) * taus
     d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
     d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
-    dtaup = kr * dt_p * dsm
-    dtaup[4] = t_p
+    kd = kr * dt_p * d_p                                 # d_p x dtau_p/dx = kd x ds_m/dx
     xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv])
-    F = np.zeros((6, 6))
-    F[0] = -dt * g / kc
-    F[0, 0] += 1.0
-    F[0, 3] += ib * dt / (kc * kc)
-    F[1] = bp * g + d_p * dtaup
-    F[1, 1] += ap
-    F[2] = bs * g
-    F[2, 2] += as_
-    F[2, 4] += d_s * t_s
-    F[3, 3] = 1.0
-    F[4, 4] = 1.0
-    F[5, 5] = 1.0
+    dk = dt / kc
+    F = np.array([
+        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0],
+        [bp * g0 + kd * dsm0, ap + bp * g1 + kd * dsm1, bp * g2 + kd * dsm2, kd * dsm3,
+         d_p * t_p, 0.0],
+        [bs * g0, bs * g1, as_ + bs * g2, 0.0, d_s * t_s, 0.0],
+        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
     G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0])
     return xn, F, G
 
@@ -336,8 +333,8 @@ class AdaptiveBatteryEKF(_FilterCommon):
         c, cfg = self.circuit, self.config
         qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(self.soc)) ** 2
         Q = self._var_i * np.outer(G, G)
-        Q[np.diag_indices(6)] += np.array([self._qsoc, qcp, self._qcs, self._qkc, self._qkr,
-                                           self._qbv]) * dt_s
+        Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, self._qkr,
+                                 self._qbv]) * dt_s       # the diagonal of the 6x6
         return Q
 
     def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
