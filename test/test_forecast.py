@@ -71,6 +71,17 @@ def test_plan_forecast_matches_the_simulation(pt, t0):
     assert r.reserve_reached and r.limit_leg == len(m.segments) - 1
 
 
+def test_plan_ends_where_the_flight_ends():
+    m = Mission.builtin("dynamic")
+    full = plan_from_mission(m)
+    assert len(full.legs) == len(m.segments)
+    cut = plan_from_mission(m, end_time_s=150.0)       # inside the second climb (61..183 s)
+    assert len(cut.legs) == 2
+    assert cut.legs[-1].target_altitude_m == pytest.approx(m.sample(150.0).altitude_m)
+    legs = resolve(cut, 0, 0.0, 0.0)
+    assert sum(tl.duration_s for tl in legs) == pytest.approx(150.0, abs=0.5)
+
+
 def test_plan_forecast_below_reserve_is_zero(pt):
     x = tuple(pt.battery.initial_state(0.15))
     legs = resolve(Plan("p", (Leg(duration_s=600.0, airspeed_mps=14.0),)), 0, 0.0, 100.0)

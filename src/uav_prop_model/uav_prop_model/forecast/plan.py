@@ -99,22 +99,29 @@ class TimedLeg:
                 self.start_east_m + d * math.sin(self.track_rad))
 
 
-def plan_from_mission(mission, reserve_soc: float = NAN) -> Plan:
+def plan_from_mission(mission, reserve_soc: float = NAN, end_time_s: float = NAN) -> Plan:
     """One leg per mission segment: a climb/descent ends at its altitude, a leg with a track
     has its ground length and end waypoint (so the wind changes its duration), others their
-    duration. The mission's wind is written on every leg."""
+    duration. The mission's wind is written on every leg. ``end_time_s``: the mission is
+    flown only until then (the player's ``end_time_s``): the plan ends there too."""
     legs = []
+    t_stop = mission.duration_s if not math.isfinite(end_time_s) else \
+        min(max(end_time_s, 0.0), mission.duration_s)
     for s in mission.segments:
+        if s.start_time_s >= t_stop and legs:
+            break
+        dur = min(s.duration_s, t_stop - s.start_time_s)
         moving = math.isfinite(s.track_rad)
-        end_n, end_e = mission.position_m(s.end_time_s) if moving else (NAN, NAN)
-        climbing = s.climb_rate_mps != 0.0 and s.duration_s > 0.0
+        t_end = s.start_time_s + dur
+        end_n, end_e = mission.position_m(t_end) if moving else (NAN, NAN)
+        climbing = s.climb_rate_mps != 0.0 and dur > 0.0
         legs.append(Leg(
             kind=KIND_CLIMB if climbing else KIND_CRUISE,
             airspeed_mps=s.airspeed_mps,
-            target_altitude_m=s.end_altitude_m if climbing else NAN,
+            target_altitude_m=s.start_altitude_m + s.climb_rate_mps * dur if climbing else NAN,
             climb_rate_mps=s.climb_rate_mps,
-            length_m=s.ground_speed_mps * s.duration_s if moving and not climbing else NAN,
-            duration_s=NAN if (climbing or moving) else s.duration_s,
+            length_m=s.ground_speed_mps * dur if moving and not climbing else NAN,
+            duration_s=NAN if (climbing or moving) else dur,
             wind_north_mps=mission.wind_north_mps, wind_east_mps=mission.wind_east_mps,
             payload_power_w=s.payload_power_w, north_m=end_n, east_m=end_e))
     return Plan(mission.name, tuple(legs), reserve_soc,

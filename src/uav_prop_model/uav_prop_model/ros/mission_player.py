@@ -23,8 +23,9 @@ Pacing (``speed``):
 
 The player stops at the mission end (or ``end_time_s``); ``done`` becomes true.
 
-The plan: the mission as ``uav_prop_msgs/MissionPlan`` (``forecast.plan.plan_from_mission``;
-waypoints from the segments' tracks as latitude/longitude around ``home_*``), published latched
+The plan: the mission as ``uav_prop_msgs/MissionPlan`` (``forecast.plan.plan_from_mission``,
+up to ``end_time_s`` -- what will be flown; waypoints from the segments' tracks as
+latitude/longitude around ``home_*``), published latched
 (transient local) before the first tick and again whenever the active segment changes (with
 its index and the time already flown on it). A mission with tracks also gives
 ``uav_prop_msgs/NavigationState`` (position, home, the mission's wind) at
@@ -98,7 +99,7 @@ class MissionPlayerProcessor:
         self.ack_propulsion_s = -math.inf
         self.ack_estimator_s: float | None = None
         self.timeouts = 0
-        self.plan = plan_from_mission(self.mission, self.p["plan_reserve_soc"])
+        self.plan = plan_from_mission(self.mission, self.p["plan_reserve_soc"], self.end_s)
         self.home = (self.p["home_latitude_deg"], self.p["home_longitude_deg"])
         self.has_position = any(math.isfinite(s.track_rad) for s in self.mission.segments)
         self._plan_seg = -1
