@@ -60,7 +60,7 @@ estimator:
   nis_mismatch_threshold: 8.0             # [-]
   mismatch_inflation_tau_s: 10.0          # [s]
   mismatch_max_soc_sigma: 0.5             # [-]
-  mismatch_decay_tau_s: 30.0              # [s] a mismatch is an episode: once the fit returns, sigma recovers in tens of seconds
+  mismatch_decay_tau_s: 3600.0            # [s] (~ one flight: a pack seen not to fit stays suspect; 30 s broke the fixed filter's honesty on progpy_raw)
 
   # ---- Endurance -----------------------------------------------------------------------
   reserve_soc: 0.2                        # [-] endurance/range are zero at this SOC (paper: 20 %)

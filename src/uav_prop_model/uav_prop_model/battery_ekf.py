@@ -147,7 +147,7 @@ class EstimatorConfig:
     nis_mismatch_threshold: float = 8.0
     mismatch_inflation_tau_s: float = 10.0
     mismatch_max_soc_sigma: float = 0.5
-    mismatch_decay_tau_s: float = 30.0
+    mismatch_decay_tau_s: float = 3600.0
 
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> "EstimatorConfig":
