@@ -929,7 +929,8 @@ class EstimatorProcessor:
         power_source model/auto with a fresh model: level-flight power at the present
         airspeed/altitude (filtered), bounds over [min, max](level, filtered actual) so a climb
         or descent transient is covered (endurance_power.py); measured (or model stale): the
-        filtered measured V x I."""
+        measured V x I filtered with power_filter_tau_s, bounds over it and the
+        endurance_power_tau_s filter."""
         mode = self.p["power_source"]
         fresh = self._model_fresh(t)
         if mode != "measured" and fresh:
@@ -940,10 +941,13 @@ class EstimatorProcessor:
             if math.isfinite(nom):
                 return nom, lo, hi, "model"
         if mode != "model" and self._p_meas is not None:
-            nom, lo, hi, _ = self.power.powers(False)
-            if math.isfinite(nom):
-                return nom, lo, hi, "measured"
-            return self._p_meas, self._p_meas, self._p_meas, "measured"
+            # nominal: the measured V x I low-passed with power_filter_tau_s; bounds over it
+            # and the slower endurance_power_tau_s filter (a load change is covered both ways)
+            p = self._p_meas
+            _, lo, hi, _ = self.power.powers(False)
+            if math.isfinite(lo) and math.isfinite(hi):
+                return p, min(lo, p), max(hi, p), "measured"
+            return p, p, p, "measured"
         return NAN, NAN, NAN, ""
 
     def _endurance_and_bounds(self, power: float, p_lo: float, p_hi: float):
