@@ -71,6 +71,7 @@ class Tally:
         self.cut_detect_s: list[float] = []   # silence when first flagged / 2x period
         self.resumes = 0
         self.resumed = 0
+        self.false_faults = 0        # sensor faults declared on the healthy simulated sensors
         self._cut: tuple[float, float] | None = None   # (last valid arrival, 2x period)
 
     def soc(self, e, true_soc: float) -> None:
@@ -96,6 +97,12 @@ class Tally:
             self.cut_detect_s.append((now - last) / limit)
             self.cuts_flagged += (now - last) <= limit + 0.1 + 1e-9   # + the timer period
             self._cut = None
+
+    def faults_of(self, est: EstimatorProcessor) -> None:
+        """Current faults and pack faults the estimator declared (the simulated sensors are
+        healthy: each one is a false alarm, or a bug the fault logic papers over)."""
+        self.false_faults += sum(est.current_check.detections.values()) + \
+            bool(est._pack_fault) + bool(est._v_offset)
 
     def cut_end(self) -> None:
         self._cut = None
@@ -233,6 +240,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
                     tally.cut_start(est)
                 if k == k_resume and loops % 2 == 1 and state_file:
                     errors += est.internal_errors
+                    tally.faults_of(est)
                     est = EstimatorProcessor(params)      # the node restarts
                     tally.resumes += 1
                     tally.resumed += est.resumed
@@ -266,6 +274,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
         if progress:
             progress(flown, total_s, loops)
     tally.internal_errors += errors + est.internal_errors + prop.internal_errors
+    tally.faults_of(est)
     info = {"loops": loops, "simulated_s": flown, "estimator_resets": est.resets,
             "propulsion_resets": prop.resets, "state_saves": est.state_saves,
             "gate_rejected": est.ekf.n_rejected, "rss_after_warmup_kb": rss0}
@@ -314,7 +323,7 @@ def main(argv=None) -> int:
         "soc_err_over_sigma_max": max(fl.soc_err_sigma, default=math.nan),
         "input_cuts": fl.cuts, "input_cuts_flagged_in_time": fl.cuts_flagged,
         "cut_detection_over_limit_max": max(fl.cut_detect_s, default=math.nan),
-        "resumes": fl.resumes, "resumed": fl.resumed,
+        "resumes": fl.resumes, "resumed": fl.resumed, "false_faults": fl.false_faults,
     }
     print(f"flight: {res['flight_hours']:.1f} h simulated, {fl.messages} messages, "
           f"{info['loops']} mission loops ({info['estimator_resets']} estimator resets on the "
@@ -329,7 +338,8 @@ def main(argv=None) -> int:
           f"outputs (median |e|/sigma {res['soc_err_over_sigma_median']:.2f}, max "
           f"{res['soc_err_over_sigma_max']:.1f}); input cuts flagged STALE within 2x the "
           f"period {fl.cuts_flagged}/{fl.cuts}; resumes from the state file "
-          f"{fl.resumed}/{fl.resumes}")
+          f"{fl.resumed}/{fl.resumes}; sensor faults declared on healthy sensors "
+          f"{fl.false_faults}")
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))
     checks = {
@@ -342,6 +352,7 @@ def main(argv=None) -> int:
             fl.soc_checked > 0 and fl.soc_within_2sigma >= SOC_WITHIN_2SIGMA,
         "every input cut flagged in time": fl.cuts > 0 and fl.cuts_flagged == fl.cuts,
         "every restart resumed": fl.resumes > 0 and fl.resumed == fl.resumes,
+        "no sensor fault declared on healthy sensors": fl.false_faults == 0,
     }
     failed = [k for k, ok in checks.items() if not ok]
     print("SOAK PASS" if not failed else
