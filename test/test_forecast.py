@@ -141,6 +141,11 @@ def test_learnt_load_forecasts():
     assert ll.forecast("since_takeoff") == pytest.approx(135.0, rel=0.01)
     assert ll.forecast("window") == pytest.approx(200.0, rel=0.01)
     assert ll.forecast("level") == pytest.approx(70.0, rel=0.01)
+    climb_out = LoadLearner()
+    for k in range(3000):                      # 300 s of climbing only: no level forecast
+        climb_out.update(0.1 * k, 230.0, 230.0, 2.0)
+    assert math.isnan(climb_out.forecast("level"))
+    assert climb_out.forecast("since_takeoff") == pytest.approx(230.0)
     assert 0.3 < ll.relative_sigma("since_takeoff") < 0.7
 
 

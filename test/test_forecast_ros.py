@@ -63,8 +63,10 @@ def test_plan_forecast_published_at_1hz_and_used(with_plan):
 
 
 def test_without_plan_learnt_load():
-    forecasts, ends = _fly(False, 140.0)
-    assert ends[-1].forecast == "learnt_load" and ends[-1].valid
+    forecasts, ends = _fly(False, 400.0)
+    # climbing out (to 305 s) the present level-flight power, then the learnt level load
+    at = {round(e.header.stamp.sec): e.forecast for e in ends if e.valid}
+    assert at[200] == "present_power" and at[399] == "learnt_load"
     assert forecasts[-1].plan_name == "" and math.isnan(forecasts[-1].landing_soc)
 
 

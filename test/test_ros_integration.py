@@ -120,6 +120,9 @@ NAN_OK = {
                                   "battery.qb", "battery.qc", "battery.soc",
                                   "battery.open_circuit", "battery.vc"),
     "uav_prop/estimator_state": (), "uav_prop/endurance": (),
+    # a mission without ground tracks gives no position: no way home (NaN, as documented)
+    "uav_prop/plan_forecast": ("home_distance_m", "return_airspeed_mps", "return_time_s",
+                               "return_energy_j", "point_of_no_return"),
 }
 
 

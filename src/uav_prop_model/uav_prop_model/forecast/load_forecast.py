@@ -15,7 +15,9 @@ present flight condition (NaN when stale) and the climb rate. It keeps
   ``window``        mean power of the last ``window_s`` (default 600 s);
   ``level``         mean power of the level-flight blocks (|climb| < 0.3 m/s) since
                     take-off plus the measured-minus-model bias -- climbs and descents are
-                    transients whose energy is largely spent and recovered.
+                    transients whose energy is largely spent and recovered; NaN before the
+                    first level block (the caller then keeps the present level-flight power:
+                    a climb-out's power is no forecast, PX4's fixed-wing false alarm).
   The present-power forecast (the node's filtered level-flight power) lives in
   :class:`~uav_prop_model.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
   unknown names or before anything is known.
@@ -134,10 +136,8 @@ class LoadLearner:
             b = self._blk
             e, t = e + b[0], t + b[1]
             return e / t if t > 0.0 else NAN
-        if name == "level":
-            if self._lvl_t > 0.0:
-                return self._lvl_e / self._lvl_t
-            return self.forecast("since_takeoff")
+        if name == "level":      # NaN while still climbing out (no level block yet)
+            return self._lvl_e / self._lvl_t if self._lvl_t > 0.0 else NAN
         return NAN
 
     def bias_sigma_w(self) -> float:

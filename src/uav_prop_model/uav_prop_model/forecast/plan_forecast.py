@@ -190,6 +190,8 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
             ej.append(0.0)
             ns.append(pos[0]), es.append(pos[1])
             r.start_current_a, r.start_voltage_v = i0, vt_of(x, i0)
+            if plan_done:              # nothing left of the plan: it lands now
+                r.landing_voltage_v = r.start_voltage_v
             if x[0] <= q_res or r.start_voltage_v < v_cut:   # already at a limit
                 _limit(r, LIMIT_RESERVE if x[0] <= q_res else LIMIT_CUTOFF, 0.0, tl.index, i0,
                        0.0, 0.0, held)
