@@ -178,7 +178,7 @@ class AdaptiveConfig:
 # ---- model with Jacobians --------------------------------------------------------------------
 def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
     """(h, H): predicted terminal voltage [V] and dh/dx (6,) for the augmented state."""
-    u, qcp, qcs, kc, kr, bv = (float(v) for v in x)
+    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
     h = vp - current_a * kr * c._ri + bv
     return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0])
@@ -194,7 +194,7 @@ def _tau_p_and_slope(c: BatteryCircuit, s: float):
 
 def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
     """(x_next (6,), F (6x6), G (6,)) of one exponential step; see the module docstring."""
-    u, qcp, qcs, kc, kr, bv = (float(v) for v in x)
+    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
     cur, dt = float(current_a), float(dt_s)
     cmax = c._cmax
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
@@ -394,7 +394,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
                 break
         Hrow = H.reshape(1, self.N_STATES)
         self.kf.update(np.array([voltage_v]), lambda _x: Hrow, lambda _x: np.array([[hlin]]),
-                       R=R)
+                       R=np.array([[R]]))        # (a 1x1 array: filterpy's eye(1) x R is slower)
         self.x[0] = min(max(self.x[0], self._qb_lo), self._qb_hi)
         P = self.kf.P
         P = 0.5 * (P + P.T)
