@@ -40,6 +40,7 @@ END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_u
               "power_draw_w")
 PROP_FLOATS = ("predicted_discharge_current_a", "predicted_battery_power_w")
 BAD = (math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9)
+Z_STEP, Z_BINS = 0.05, 400  # |SOC error|/sigma histogram (0 .. 20, then the last bin)
 SOC_WITHIN_2SIGMA = 0.9     # issue 12: |error| <= 2 sigma in >= 90 % of the valid outputs
 
 
@@ -65,7 +66,8 @@ class Tally:
         self.internal_errors = 0     # exceptions the processors caught (a bug each)
         self.soc_checked = 0         # valid outputs compared with the true SOC
         self.soc_outside_2sigma = 0
-        self.soc_err_sigma: list[float] = []
+        self.z_hist = np.zeros(Z_BINS + 1, dtype=np.int64)   # |e|/sigma, bins of Z_STEP
+        self.z_max = 0.0
         self.cuts = 0                # battery input cuts, and those flagged STALE in time
         self.cuts_flagged = 0
         self.cut_detect_s: list[float] = []   # silence when first flagged / 2x period
@@ -79,8 +81,17 @@ class Tally:
             return
         self.soc_checked += 1
         z = abs(e.soc - true_soc) / max(e.soc_std, 1e-12)
-        self.soc_err_sigma.append(z)
+        self.z_hist[min(int(z / Z_STEP), Z_BINS)] += 1    # bounded memory (RSS is a target)
+        self.z_max = max(self.z_max, z)
         self.soc_outside_2sigma += z > 2.0
+
+    @property
+    def z_median(self) -> float:
+        """Median |e|/sigma to Z_STEP (from the histogram)."""
+        n = int(self.z_hist.sum())
+        if not n:
+            return math.nan
+        return (int(np.searchsorted(np.cumsum(self.z_hist), (n + 1) // 2)) + 0.5) * Z_STEP
 
     def cut_start(self, est: EstimatorProcessor) -> None:
         self.cuts += 1
@@ -95,7 +106,8 @@ class Tally:
                 out.endurance.status == out.endurance.STATUS_STALE and not out.endurance.valid:
             last, limit = self._cut
             self.cut_detect_s.append((now - last) / limit)
-            self.cuts_flagged += (now - last) <= limit + 0.1 + 1e-9   # + the timer period
+            # + the timer period and the arrival jitter of the last sample
+            self.cuts_flagged += (now - last) <= limit + 0.1 + LATENCY_S + 1e-9
             self._cut = None
 
     def faults_of(self, est: EstimatorProcessor) -> None:
@@ -218,6 +230,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
     dt = 1.0 / rate_hz
     rss0 = None
     errors = 0
+    gone = {"resets": 0, "saves": 0, "rejected": 0}   # of estimators replaced by a restart
     while flown < total_s:
         m = missions[loops % 2]
         sim = BatterySimProcessor()      # a fresh full pack per loop, stamps restart at 0
@@ -241,6 +254,9 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
                 if k == k_resume and loops % 2 == 1 and state_file:
                     errors += est.internal_errors
                     tally.faults_of(est)
+                    gone["resets"] += est.resets
+                    gone["saves"] += est.state_saves
+                    gone["rejected"] += est.ekf.n_rejected
                     est = EstimatorProcessor(params)      # the node restarts
                     tally.resumes += 1
                     tally.resumed += est.resumed
@@ -258,7 +274,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
                     tally.endurance(e)
                     tally.soc(e, truth.percentage)
                 if t < cut_until:
-                    tally.cut_tick(est, arrival)
+                    tally.cut_tick(est, ARRIVAL0_S + flown + t)   # the timer: no latency
                 tally.messages += 1
                 if k % 10 == 0:
                     tally.covariance(est)
@@ -275,9 +291,10 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
             progress(flown, total_s, loops)
     tally.internal_errors += errors + est.internal_errors + prop.internal_errors
     tally.faults_of(est)
-    info = {"loops": loops, "simulated_s": flown, "estimator_resets": est.resets,
-            "propulsion_resets": prop.resets, "state_saves": est.state_saves,
-            "gate_rejected": est.ekf.n_rejected, "rss_after_warmup_kb": rss0}
+    info = {"loops": loops, "simulated_s": flown,
+            "estimator_resets": gone["resets"] + est.resets,
+            "propulsion_resets": prop.resets, "state_saves": gone["saves"] + est.state_saves,
+            "gate_rejected": gone["rejected"] + est.ekf.n_rejected, "rss_after_warmup_kb": rss0}
     return tally, info
 
 
@@ -318,9 +335,8 @@ def main(argv=None) -> int:
         "first_crash": fz.first_crash or fl.first_crash,
         "fuzz_internal_errors": fz.internal_errors, "flight_internal_errors": fl.internal_errors,
         "soc_checked": fl.soc_checked, "soc_within_2sigma": fl.soc_within_2sigma,
-        "soc_err_over_sigma_median": float(np.median(fl.soc_err_sigma)) if fl.soc_err_sigma
-        else math.nan,
-        "soc_err_over_sigma_max": max(fl.soc_err_sigma, default=math.nan),
+        "soc_err_over_sigma_median": fl.z_median,
+        "soc_err_over_sigma_max": fl.z_max,
         "input_cuts": fl.cuts, "input_cuts_flagged_in_time": fl.cuts_flagged,
         "cut_detection_over_limit_max": max(fl.cut_detect_s, default=math.nan),
         "resumes": fl.resumes, "resumed": fl.resumed, "false_faults": fl.false_faults,
