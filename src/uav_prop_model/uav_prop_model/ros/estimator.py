@@ -887,7 +887,7 @@ class EstimatorProcessor(FaultHooks):
             self._t_out = t
             out.endurance = self._endurance(t)
             out.battery_estimate = self._battery_estimate(t, out.endurance)
-            out.plan_forecast = self._plan_forecast(t, out.endurance, force)
+            out.plan_forecast = self._plan_forecast(t, out.endurance)
         return out
 
     # ------------------------------------------------------------------ forecast
@@ -898,8 +898,7 @@ class EstimatorProcessor(FaultHooks):
     def on_navigation(self, msg: NavigationState, t_s: float) -> None:
         self.forecast.on_navigation(msg, t_s)
 
-    def _plan_forecast(self, t: float, end: EnduranceEstimate, force: bool
-                       ) -> PlanForecast | None:
+    def _plan_forecast(self, t: float, end: EnduranceEstimate) -> PlanForecast | None:
         """Every forecast_period_s a PlanForecast; the endurance message says which forecast
         it carries (plan / learnt_load: endurance and bounds from it; present_power: as
         computed above)."""
@@ -908,7 +907,7 @@ class EstimatorProcessor(FaultHooks):
             bat = battery_estimate_of(self.ekf, self.circuit, self.p["capacity_rel_std"],
                                       self.p["resistance_rel_std"])
         return self.forecast.step(t, self.power.powertrain, bat, self.cfg.reserve_soc,
-                                  end.power_draw_w if end is not None else NAN, end, force)
+                                  end.power_draw_w if end is not None else NAN, end)
 
     def _status(self, t: float) -> tuple[int, bool, list[str]]:
         E = EnduranceEstimate

@@ -206,14 +206,12 @@ class PlanForecastHook:
 
     # ---- output ----------------------------------------------------------------------------
     def step(self, t_s: float, powertrain, bat: BatteryEstimate | None, reserve_soc: float,
-             present_power_w: float, end: EnduranceEstimate | None,
-             force: bool = False) -> PlanForecast | None:
+             present_power_w: float, end: EnduranceEstimate | None) -> PlanForecast | None:
         """Every forecast_period_s: a new forecast (PlanForecast returned); always: ``end``
         (the endurance message being built) told which forecast it carries and, for plan /
-        learnt load, its endurance and bounds from the latest forecast (aged to t_s).
-        ``force`` (a forced endurance output: rejected sample, staleness) does *not* force a
-        forecast, so its rate stays bounded under bad input; it is accepted for the caller's
-        symmetry only."""
+        learnt load, its endurance and bounds from the latest forecast (aged to t_s). A forced
+        endurance output (rejected sample, staleness) does not force a forecast, so its rate
+        stays bounded under bad input."""
         fp = self._processor(powertrain)
         out_msg = None
         if t_s < self._t_last:           # time went back: start the period over
