@@ -21,15 +21,20 @@ DOMAIN_ID = 20 + (os.getpid() % 45) * 2   # private per run: parallel test runs 
 
 
 class LastOfEach(Recorder):
-    """The demo's recorder plus the last message of every type (for the YAML test)."""
+    """The demo's recorder plus the last message of every type (for the YAML test); for a
+    message with a ``valid`` flag the last valid one (once the mission stops, the nodes say
+    so on the steady clock with invalid, NaN-filled outputs -- as they must)."""
 
     def __init__(self, **kw):
         super().__init__(**kw)
         self.last = {}
         for sub in list(self.subscriptions):
             topic, cb = sub.topic_name, sub.callback
-            sub.callback = (lambda f, t: (lambda m: (self.last.__setitem__(t, m), f(m))))(cb,
-                                                                                         topic)
+            sub.callback = (lambda f, t: (lambda m: (self._keep(t, m), f(m))))(cb, topic)
+
+    def _keep(self, topic, msg):
+        if getattr(msg, "valid", True) or topic not in self.last:
+            self.last[topic] = msg
 
 
 @pytest.fixture(scope="module")
@@ -90,14 +95,15 @@ def test_bounds_ordered_and_contain_true_remaining(run):
     # true remaining: time until the TRUE pack reaches the reserve, continuing the truth
     # circuit from its final state at the cruise power of the window's end
     prop = run["rec"].prop.numpy()
-    p_end = float(np.mean(prop[prop[:, 0] > T1 - 30.0, 6]))
+    p_end = float(np.mean(prop[(prop[:, 0] > T1 - 30.0) & (prop[:, 7] > 0.5), 6]))
     res = forward_endurance(run["sim_circuit"], run["sim_x"], p_end, 0.2)
     actual = run["sim_t"] + res.endurance_s - t
-    after = (t >= T0 + 120.0) & (valid > 0.5)
+    flying = t <= T1                                   # after T1 the inputs have stopped
+    after = (t >= T0 + 120.0) & (valid > 0.5) & flying
     assert after.sum() > 100
     inside = (lo[after] <= actual[after]) & (actual[after] <= hi[after])
     assert inside.mean() >= 0.8, inside.mean()
-    assert np.all(valid[t >= T0 + 120.0] > 0.5)
+    assert np.all(valid[(t >= T0 + 120.0) & flying] > 0.5)
 
 
 def _floats(d, prefix=""):
