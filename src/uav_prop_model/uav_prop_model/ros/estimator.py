@@ -541,13 +541,15 @@ class EstimatorProcessor(FaultHooks):
         stamped on the data's time line (last stamp + the silence)."""
         if not math.isfinite(now_s) or not self.batt_in.is_stale(now_s):
             return None
+        if self._t_batt is None and not self.batt_in.received:
+            return None   # nothing received yet: no data time line to stamp on (diagnostics say it)
         self._arrival = now_s
         silence = self.batt_in.silence_s(now_s)
         t = self._t_batt + silence if self._t_batt is not None and math.isfinite(silence) \
             else now_s
         self._input_bad = True
         self._notes = [f"battery input silent for {silence:.2f} s "
-                       f"(> 2 x {self.p['battery_period_s']:g} s)"]
+                       f"(> {self.batt_in.stale_factor:g} x {self.batt_in.period_s:.3g} s)"]
         return self._outputs(t, force=True)
 
     def _check_stamp_clock(self, t: float, t_s: float) -> None:
