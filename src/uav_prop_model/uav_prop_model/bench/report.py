@@ -41,7 +41,8 @@ DC resistance against our 0.018 ohm: 6.7x, a different chemistry, not a structur
 its OCV curve, its resistances, the scenario's configured initial SOC):
 `uav_prop_ekf` = `battery_ekf.BatteryEKF` (the class the estimator node's `EstimatorProcessor`
 wraps with `adapt_parameters: false`); `uav_prop_ekf_adaptive` (`battery_ekf_adaptive.py`,
-5-state: + capacity and resistance scales; the node's filter with `adapt_parameters: true`);
+6-state on filterpy: + capacity and resistance scales and a voltage bias, voltage noise learnt;
+the node's default, `adapt_parameters: true`);
 `paper_open_loop` (circuit integrated with the measured current from the configured SOC);
 `coulomb_counting`; `px4_style` (PX4's published algorithm re-implemented: load-compensated
 voltage SOC through the cell OCV curve, RLS resistance, fusion weight 0.03 (1 - SOC_v), time
@@ -138,7 +139,12 @@ def notes(doc: dict) -> str:
         ". The adaptive filter pays for its freedom on the nominal pack: SOC RMSE ~0.1 points "
         "instead of ~0, common-load median a few tenths of a percent.")
     out.append(
-        "* **Node default `adapt_parameters: false`.** The adaptive filter removes the large, "
+        "* **Node default `adapt_parameters: true` (since issue 11), and what it costs here.** "
+        "It is chosen for real packs (make realdata: SOC vs coulomb count 1.1 points median on "
+        "21 real flights, where the fixed filter was 20 points off) and the 'real_pack' "
+        "variant (40 mV, 3x resistance). On this simulator, whose truth is the configured "
+        "circuit, the admitted voltage bias, load-sag error and fast resistance random walk "
+        "only cost. The adaptive filter removes the large, "
         "optimistic errors of an aged pack (fade: headline "
         f"{g('docile_capacity_fade10', E, 'endurance_err_median')} -> "
         f"{g('docile_capacity_fade10', A, 'endurance_err_median')} %, resistance +30 %: "
@@ -152,10 +158,9 @@ def notes(doc: dict) -> str:
         f"{g('docile_progpy_matched', A, 'endurance_err_median_common_load')} %), because "
         "those errors are absorbed into k_c/k_r; and its step costs "
         f"{_fmt(sp.get('ekf_adaptive_us', math.nan), '.0f')} us against the 50 us target "
-        f"({_fmt(sp.get('ekf_us', math.nan), '.0f')} us fixed). So the node keeps the fixed "
-        "filter by default and `adapt_parameters: true` is the setting for packs with cycle "
-        "history (capacity fade dominates), with the state file carrying the learnt scales "
-        "across restarts.")
+        f"({_fmt(sp.get('ekf_us', math.nan), '.0f')} us fixed). `adapt_parameters: false` "
+        "keeps the fixed filter for a pack known to match battery.yaml; the state file "
+        "carries the learnt scales across restarts.")
     out.append(
         "* **Current bias +0.3 A** still leaks into the capacity scale (k_c "
         f"{_fmt(res.get('docile_sensor_noise_bias', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
@@ -173,10 +178,10 @@ def notes(doc: dict) -> str:
         "SOC. The adaptive filter learns k_r "
         f"{_fmt(res.get('docile_progpy_raw', {}).get(A, {}).get('resistance_scale_final', math.nan), '.1f')}"
         " (docile; truth ~6.7) and gets "
-        f"{g('docile_progpy_raw', A, 'soc_rmse')} points, still a miss: the k_r prior (0.3) is "
-        "too narrow to explain a 6.7x pack before SOC has been pushed off, and k_c absorbs the "
-        "rest. What would close it: a pre-flight resistance identification from the take-off "
-        "load step, or a wide log-parameterised k_r prior. Not used to tune anything.")
+        f"{g('docile_progpy_raw', A, 'soc_rmse')} points, still a miss (target 2): the k_r "
+        "prior (1 +/- 1) reaches the resistance, but ProgPy's OCV curve is another "
+        "chemistry's, which the 10 mV/cell voltage-bias prior cannot absorb. Not used to tune "
+        "anything.")
     out.append(
         "* **ProgPy matched** (same capacity and DC resistance, ProgPy's structure): SOC RMSE "
         f"EKF {g('docile_progpy_matched', E, 'soc_rmse')} / adaptive "
