@@ -4,7 +4,7 @@ mission items -> plan legs, PX4/ArduPilot differences, estimates back to the gro
 * :mod:`.decode` -- pymavlink message objects -> dataclasses in SI units, sentinels -> NaN.
 * :mod:`.mission_sync` -- the MISSION_REQUEST_LIST / COUNT / REQUEST_INT / ITEM_INT / ACK
   download as a state machine (time passed in, requests returned).
-* :mod:`.mission_legs` -- downloaded items -> :class:`~.mission_legs.Leg` (the
+* :mod:`.mission_legs` -- downloaded items -> :class:`~uav_prop_model.forecast.plan.Leg` (the
   ``uav_prop_msgs/MissionLeg`` fields).
 * :mod:`.flavour` -- PX4 vs ArduPilot: cruise-speed parameters and their fetch, home item.
 * :mod:`.bridge_core` -- the bridge state: inputs in, outputs and requests out.

@@ -20,11 +20,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..forecast.plan import KIND_CLIMB, KIND_CRUISE, KIND_LAND, KIND_LOITER, Leg
 from .decode import Home
 from .mission_sync import MissionItem
 
 NAN = math.nan
-KIND_CRUISE, KIND_CLIMB, KIND_LOITER, KIND_LAND = 0, 1, 2, 3
 EARTH_RADIUS_M = 6_371_008.8
 
 CMD_WAYPOINT, CMD_LOITER_UNLIM, CMD_LOITER_TURNS, CMD_LOITER_TIME = 16, 17, 18, 19
@@ -34,24 +34,6 @@ CMD_DO_JUMP, CMD_DO_CHANGE_SPEED = 177, 178
 FRAMES_AMSL = (0, 5)
 FRAMES_RELATIVE = (3, 6)
 FRAMES_TERRAIN = (10, 11)
-
-
-@dataclass(frozen=True)
-class Leg:
-    """Same fields, units and NaN meaning as ``uav_prop_msgs/MissionLeg``."""
-
-    kind: int
-    airspeed_mps: float = NAN
-    target_altitude_m: float = NAN
-    climb_rate_mps: float = NAN
-    length_m: float = NAN
-    duration_s: float = NAN
-    wind_north_mps: float = NAN
-    wind_east_mps: float = NAN
-    payload_power_w: float = 0.0
-    latitude_deg: float = NAN
-    longitude_deg: float = NAN
-    autopilot_item_index: int = -1
 
 
 @dataclass
