@@ -290,6 +290,15 @@ class BatteryCircuit:
     def _ocv_of_soc(self, soc: float) -> float:
         return self._qb_of_soc(soc) / self._cb(soc)
 
+    def ocv_slope_v(self, soc: float) -> float:
+        """dOCV/dSOC = C_max/C_b - q_b C_b'/C_b^2 [V] (OCV = q_b/C_b(SOC), eqs. 2 and 5)."""
+        cb = self._cb(soc)
+        return self._cmax / cb - self._qb_of_soc(soc) * self._dcb(soc) / (cb * cb)
+
+    def dc_resistance_ohm(self, soc: float = 0.5) -> float:
+        """Steady-state (DC) resistance R_i + R_s + R_cp(SOC) [ohm] (R_p's leak neglected)."""
+        return self._ri + self._rs + self._rcp(soc)
+
     # ---- outputs ------------------------------------------------------------------------
     def initial_state(self, soc: float = 1.0) -> np.ndarray:
         """Rested pack at ``soc``: q_b = q_max - (1-SOC)*C_max, RC branches empty [C]."""
@@ -364,10 +373,7 @@ class BatteryCircuit:
             return 1.0
         s = float(np.interp(v, ocv_v, ocv_soc))
         for _ in range(2):
-            cb = self._cb(s)
-            qb = self._qb_of_soc(s)
-            dv = self._cmax / cb - qb * self._dcb(s) / (cb * cb)  # dV_b/dSOC
-            s -= (qb / cb - v) / dv
+            s -= (self._ocv_of_soc(s) - v) / self.ocv_slope_v(s)
         return min(1.0, max(0.0, s))
 
     def max_power_w(self, x) -> float:

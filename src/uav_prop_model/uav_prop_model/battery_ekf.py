@@ -323,7 +323,7 @@ class _FilterCommon:
         soc = self._soc0 if soc is None else soc
         rested = abs(current_a) < cfg.rest_current_threshold_a
         if soc is None:
-            r = c._ri if rested else c._ri + c._rs + c._rcp(0.5)
+            r = c._ri if rested else c.dc_resistance_ohm()
             soc = c.soc_from_rest_voltage(voltage_v + current_a * r)
         s = float(soc)
         ccp = c._ccp(s)

@@ -273,7 +273,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self._noise_window_s = float(a.measurement_noise_window_s)
         self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
         self._load_model_sigma_rel = a.load_model_sigma_rel
-        self._r_dc = c._ri + c._rs + c._rcp(0.5)
+        self._r_dc = c.dc_resistance_ohm()
         self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 5)
         self._n_iter = max(1, int(cfg.update_iterations))
 
@@ -288,20 +288,13 @@ class AdaptiveBatteryEKF(_FilterCommon):
         var = list(self._initial_variances(ccp))
         if soc is None and self._soc0 is None and \
                 abs(current_a) >= self.config.rest_current_threshold_a:
-            r_dc = c._ri + c._rs + c._rcp(s)
-            dv = a.initial_resistance_scale_sigma * abs(current_a) * r_dc
-            slope = max(self._ocv_slope_v(s), 1e-6)
+            dv = a.initial_resistance_scale_sigma * abs(current_a) * c.dc_resistance_ohm(s)
+            slope = max(c.ocv_slope_v(s), 1e-6)
             var[0] += (dv / slope * c._cmax) ** 2
         self.P = np.diag([*var, a.initial_capacity_scale_sigma ** 2,
                           a.initial_resistance_scale_sigma ** 2, self._var_bv0])
         self.measurement_var_v2 = self._var_v
         self.initialized = True
-
-    def _ocv_slope_v(self, soc: float) -> float:
-        """dOCV/dSOC [V] at ``soc`` (central difference of the circuit's OCV)."""
-        c, h = self.circuit, 1e-3
-        return (c._ocv_of_soc(min(soc + h, 1.0)) - c._ocv_of_soc(max(soc - h, 0.0))) / \
-            (min(soc + h, 1.0) - max(soc - h, 0.0))
 
     # -- x and P live in the filterpy filter (views: item assignment writes through) --
     @property

@@ -118,15 +118,21 @@ class InputMonitor:
     last_reason: str = ""
     reasons: collections.Counter = field(default_factory=collections.Counter)
     _arrivals: collections.deque = field(default_factory=collections.deque)
+    _observed_period_s: float = NAN
 
     @property
     def observed_period_s(self) -> float:
-        """Median time between the recent arrivals [s] (NaN before MIN_ARRIVALS_FOR_RATE)."""
-        a = self._arrivals
+        """Median time between the recent arrivals [s] (NaN before MIN_ARRIVALS_FOR_RATE);
+        computed on arrival (:meth:`arrived`), not on every staleness check."""
+        return self._observed_period_s
+
+    def _update_observed_period(self) -> None:
+        a = list(self._arrivals)
         if len(a) < MIN_ARRIVALS_FOR_RATE:
-            return NAN
-        d = sorted(b - x for x, b in zip(list(a)[:-1], list(a)[1:]))
-        return d[len(d) // 2]
+            self._observed_period_s = NAN
+            return
+        d = sorted(b - x for x, b in zip(a[:-1], a[1:]))
+        self._observed_period_s = d[len(d) // 2]
 
     @property
     def period_s(self) -> float:
@@ -148,6 +154,7 @@ class InputMonitor:
             while len(self._arrivals) > self.window:
                 self._arrivals.popleft()
             self.last_arrival_s = float(t_s)
+            self._update_observed_period()
 
     def accept(self, t_s: float) -> None:
         self.accepted += 1
@@ -184,6 +191,7 @@ class InputMonitor:
         """Forget times (after a time jump back); counters are kept."""
         self.last_arrival_s = self.last_valid_s = -math.inf
         self._arrivals.clear()
+        self._observed_period_s = NAN
 
     def summary(self, now_s: float) -> dict:
         rate = self.rate_hz()

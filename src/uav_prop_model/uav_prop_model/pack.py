@@ -55,11 +55,6 @@ class PackNameplate:
     resistance_ohm: float = 0.0    # [ohm] DC resistance of the pack; 0 = scaled paper pack
 
 
-def _dc_resistance_ohm(p: BatteryParams) -> float:
-    c = BatteryCircuit(p)
-    return p.r_i_ohm + p.r_s_ohm + c._rcp(0.5)
-
-
 def _liion_cb(p: BatteryParams) -> dict[str, float]:
     """C_b polynomial (eq. 2) of ``p``'s pack with the Li-ion OCV: C_b(s) = q_b(s) / OCV(s),
     least squares on SOC 0.02..1 (q_b = s0 + s C_max as in eq. 5)."""
@@ -88,7 +83,7 @@ def pack_params(base: BatteryParams, nameplate: PackNameplate,
         p = replace(p, **_liion_cb(p))
         p._check_physical(f"Li-ion OCV fit for {cells}S")
     if nameplate.resistance_ohm > 0.0:
-        k = nameplate.resistance_ohm / _dc_resistance_ohm(p)
+        k = nameplate.resistance_ohm / BatteryCircuit(p).dc_resistance_ohm()
         p = replace(p, r_i_ohm=p.r_i_ohm * k, r_s_ohm=p.r_s_ohm * k,
                     r_cp0_ohm=p.r_cp0_ohm * k, r_cp1_ohm=p.r_cp1_ohm * k)
     return p

@@ -318,8 +318,8 @@ class EstimatorProcessor(FaultHooks):
         try:
             cells = detect_cells(v, self.p["pack_chemistry"])
             if measured and abs(i) >= self.cfg.rest_current_threshold_a:
-                c = BatteryCircuit(node_pack(self.p, self.p["battery_file"], cells))
-                r_dc = c._ri + c._rs + c._rcp(0.5)
+                r_dc = BatteryCircuit(node_pack(self.p, self.p["battery_file"],
+                                                cells)).dc_resistance_ohm()
                 cells = detect_cells(v + abs(i) * r_dc, self.p["pack_chemistry"])
         except PackError as exc:
             self._notes.append(f"pack misconfigured: {exc}")
