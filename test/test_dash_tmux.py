@@ -124,8 +124,13 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
         soc_echo = float(echo.stdout.split("\n")[0])
         assert echo.stdout.splitlines()[1] == "---"
         assert 0.0 < soc_echo <= 1.0
-        time.sleep(1.0)
+        # the dash discovers the graph on its own (DDS discovery under load can take seconds)
+        deadline = time.monotonic() + 20
         live = pane()
+        while not re.search(r"flight_condition\s+\d+\s+[\d.]+ s", live) and \
+                time.monotonic() < deadline and demo.poll() is None:
+            time.sleep(0.5)
+            live = pane()
         m = re.search(r"flight_condition\s+(\d+)\s+([\d.]+) s", live)
         assert m and int(m.group(1)) > 20, live          # 20 Hz x speed 20, live
         assert "propulsion_state" in live and "eff. %" in live and "prop " in live
