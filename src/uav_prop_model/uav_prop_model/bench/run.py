@@ -33,6 +33,7 @@ Metrics per scenario and estimator (``results[<scenario>][<estimator>]``):
 """
 from __future__ import annotations
 
+import gc
 import json
 import math
 import statistics
@@ -320,8 +321,8 @@ def _processor_x_realtime(im, vm, rep: int):
 
 # ---- the whole bench ----------------------------------------------------------------------------
 def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> dict:
-    """``progress``: called as ``progress(steps_done, steps)`` after each scenario and after
-    the speed measurement (the last step)."""
+    """``progress``: called as ``progress(steps_done, steps)`` after each scenario and once
+    at the end (the speed is measured first, before the scenarios fill the heap)."""
     t_start = time.perf_counter()
     params = BatteryParams.from_yaml()
     ekf_cfg = EstimatorConfig.from_yaml()
@@ -337,8 +338,15 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> d
     powertrain = Powertrain.from_config()
     profiles = {}
     results, meta = {}, {}
-    docile_nominal = None
     step = progress or (lambda done, total: None)
+    # Speed first, in a small heap: measured after the scenarios, the processor's figure
+    # fell from ~370x to 34x because every garbage collection then walked the bench's
+    # accumulated results; a node runs in a process of its own.
+    docile_nominal = simulate_truth(scns[0], params, mission_profile("docile"),
+                                    max_duration_s=max_dur)
+    gc.collect()
+    speed = measure_speed(params, ekf_cfg, adaptive_cfg, docile_nominal, quick)
+    del docile_nominal
     for k, scn in enumerate(scns):
         if scn.mission not in profiles:
             profiles[scn.mission] = mission_profile(scn.mission)
@@ -354,9 +362,6 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> d
         log(f"  {scn.name:28s} {time.perf_counter() - t0:6.1f} s  "
             f"(truth reserve at {r['meta']['t_reserve_s']:.0f} s)")
         step(k + 1, len(scns) + 1)
-    docile_nominal = simulate_truth(scns[0], params, profiles["docile"],
-                                    max_duration_s=max_dur)
-    speed = measure_speed(params, ekf_cfg, adaptive_cfg, docile_nominal, quick)
     step(len(scns) + 1, len(scns) + 1)
     wall = time.perf_counter() - t_start
     doc = {
