@@ -44,13 +44,13 @@ test: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m pytest test $(PYTEST_ARGS)
 
 demo: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.ros.demo --mission $(MISSION) --speed $(SPEED) --out out/demo
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.demo --mission $(MISSION) --speed $(SPEED) --out out/demo
 
 reproduce: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.reproduce --out out/reproduce
 
 bags: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.ros.make_bags --out bags
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.make_bags --out bags
 
 bench: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench --out out/bench
@@ -59,7 +59,7 @@ bench-mavlink: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.bench_mavlink
 
 soak: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.ros.soak
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.soak
 
 mutation: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.mutation --root $(ROOT)

@@ -6,7 +6,7 @@
 # Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
 # (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
 # range stop the node at start-up with the node name, key and range.
-# Generated from the node's PARAMS by python -m uav_prop_model.ros.params_files.
+# Generated from the node's PARAMS by python -m uav_prop_model.tools.params_files.
 battery_sim:
   ros__parameters:
     # circuit parameter file (battery: section) the nameplate (pack_*) scales; empty = config/battery.yaml, the estimator's

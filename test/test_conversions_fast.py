@@ -152,7 +152,7 @@ def test_yaml_dump_of_fixed_arrays_is_plain_numbers():
     """float64[9] items come back from rclpy as numpy scalars: the echo shows plain floats."""
     import yaml
     from uav_prop_msgs.msg import EstimatorState
-    from uav_prop_model.ros import msg_yaml
+    from uav_prop_model.tools import msg_yaml
 
     m = EstimatorState()
     m.covariance = [float(k) + 0.5 for k in range(9)]

@@ -20,9 +20,9 @@ from uav_prop_msgs.msg import (EnduranceEstimate, FlightCondition, MissionLeg,  
                               MissionPlan, NavigationState)
 
 from uav_prop_model.ros.estimator import EstimatorNode  # noqa: E402
-from uav_prop_model.ros.graph import node_parameters  # noqa: E402
+from uav_prop_model.tools.graph import node_parameters  # noqa: E402
 from uav_prop_model.ros.mavlink_bridge import PARAMS, MavlinkBridgeNode  # noqa: E402
-from uav_prop_model.ros.params_files import render  # noqa: E402
+from uav_prop_model.tools.params_files import render  # noqa: E402
 from uav_prop_model.ros.propulsion import PropulsionNode  # noqa: E402
 from uav_prop_model.tools.scripted_autopilot import (HOME, Profile, ScriptedAutopilot,  # noqa: E402
                                                      UdpAutopilot)

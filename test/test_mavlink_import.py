@@ -13,8 +13,8 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
-from uav_prop_model.ros.bag_io import BagReader, deserialize  # noqa: E402
-from uav_prop_model.ros.bag_offline import run_offline  # noqa: E402
+from uav_prop_model.tools.bag_io import BagReader, deserialize  # noqa: E402
+from uav_prop_model.tools.bag_offline import run_offline  # noqa: E402
 from uav_prop_model.tools import mavlog2bag, ulog2bag  # noqa: E402
 from uav_prop_model.tools.scripted_autopilot import HOME, Profile, ScriptedAutopilot  # noqa: E402
 

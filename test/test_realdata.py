@@ -98,7 +98,7 @@ def test_summary_medians_and_twice_the_target():
 
 @pytest.mark.skipif(not DATA.is_dir(), reason=f"real flights not found at {DATA}")
 def test_two_real_flights_end_to_end(tmp_path):
-    from uav_prop_model.ros.bag_io import BagReader, deserialize
+    from uav_prop_model.tools.bag_io import BagReader, deserialize
     from uav_prop_model.tools import realdata
 
     res = realdata.run_all(DATA, tmp_path, flights=["011", "151"], jobs=1)

@@ -18,7 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import EnduranceEstimate, NavigationState
 
-from uav_prop_model.ros.bag_io import NS_PER_S, BagReader, BagWriter, deserialize
+from uav_prop_model.tools.bag_io import NS_PER_S, BagReader, BagWriter, deserialize
 from uav_prop_model.tools.report_html import main as report_main
 from uav_prop_model.tools.report_html import write_report
 

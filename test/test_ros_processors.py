@@ -14,7 +14,7 @@ pytest.importorskip("rclpy")
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros.battery_sim import BatterySimProcessor  # noqa: E402
 from uav_prop_model.ros.estimator import EstimatorProcessor  # noqa: E402
-from uav_prop_model.ros.graph import NODES  # noqa: E402
+from uav_prop_model.tools.graph import NODES  # noqa: E402
 from uav_prop_model.ros.mission_player import MissionPlayerProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError, read_params_file, validate_all  # noqa
 from uav_prop_model.ros.propulsion import PropulsionProcessor  # noqa: E402
@@ -209,7 +209,7 @@ def test_params_file_matches_declarations(node):
     values = read_params_file(path, node)
     specs = NODES[node][1]
     assert set(values) == set(specs), (f"{path} and {node} PARAMS differ in {set(values) ^ set(specs)}: "
-                                       "run python -m uav_prop_model.ros.params_files")
+                                       "run python -m uav_prop_model.tools.params_files")
     validate_all(node, specs, values)
     lines = path.read_text().splitlines()
     for i, line in enumerate(lines):                  # every key has a comment above it

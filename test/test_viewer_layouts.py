@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from uav_prop_model.ros.bag_io import msg_class
+from uav_prop_model.tools.bag_io import msg_class
 from uav_prop_model.tools.echo import KNOWN_TYPES
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"

@@ -54,7 +54,7 @@ class _Live:
         from uav_prop_msgs.msg import FlightCondition
 
         from ..ros import topics
-        from ..ros.graph import make_executor
+        from .graph import make_executor
         from ..ros.mavlink_bridge import MavlinkBridgeNode
 
         self.rclpy = rclpy
@@ -206,7 +206,7 @@ def flight_comparison(duration_s: float = 1800.0) -> dict:
     """See the module docstring (3.)."""
     from ..autopilot.bridge_core import BridgeConfig, BridgeCore
     from ..ros import conversions as cv
-    from ..ros.bag_io import node_params
+    from .bag_io import node_params
     from ..ros.estimator import EstimatorProcessor
     from ..ros.mavlink_bridge import output_to_msg
     from ..ros.propulsion import PropulsionProcessor

@@ -16,17 +16,17 @@ from .progress import QUIET_ENV
 
 # name -> (module:function, one-line help); the order is the help's
 COMMANDS = {
-    "demo": ("uav_prop_model.ros.demo:main",
+    "demo": ("uav_prop_model.tools.demo:main",
              "fly a mission through the full DDS graph, report in out/demo/ (make demo)"),
-    "bringup": ("uav_prop_model.ros.bringup:main",
+    "bringup": ("uav_prop_model.tools.bringup:main",
                 "run the nodes (all, or --only propulsion_node,estimator_node) in one process"),
     "dash": ("uav_prop_model.tools.dash:main",
              "live terminal dashboard of a running graph (--domain-id N)"),
     "echo": ("uav_prop_model.tools.echo:main",
              "print a topic like `ros2 topic echo` (--once, --field a.b)"),
-    "replay": ("uav_prop_model.ros.bag_replay:main", "play a bag into the graph"),
-    "record": ("uav_prop_model.ros.bag_record:main", "record topics into a rosbag2/MCAP bag"),
-    "offline": ("uav_prop_model.ros.bag_offline:main",
+    "replay": ("uav_prop_model.tools.bag_replay:main", "play a bag into the graph"),
+    "record": ("uav_prop_model.tools.bag_record:main", "record topics into a rosbag2/MCAP bag"),
+    "offline": ("uav_prop_model.tools.bag_offline:main",
                 "run propulsion + estimator over a bag, no DDS (bag + report out)"),
     "report": ("uav_prop_model.tools.report_html:main",
                "flight report of a bag: one HTML file with the plots and events, + PNGs"),
@@ -36,7 +36,7 @@ COMMANDS = {
               "accuracy and speed against other estimators (make bench)"),
     "reproduce": ("uav_prop_model.reproduce:main",
                   "the paper's figures and comparison (make reproduce)"),
-    "soak": ("uav_prop_model.ros.soak:main", "long fuzz + simulated flight (make soak)"),
+    "soak": ("uav_prop_model.tools.soak:main", "long fuzz + simulated flight (make soak)"),
 }
 # log file suffix -> converter module (the autopilot issue's importers)
 IMPORTERS = {".ulg": "uav_prop_model.tools.ulog2bag", ".bin": "uav_prop_model.tools.mavlog2bag",

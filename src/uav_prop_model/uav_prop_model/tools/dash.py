@@ -31,7 +31,7 @@ class DashSubscriber:
     def __init__(self, node, state: DashState, names: dict[str, str]):
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-        from ..ros.bag_io import deserialize, msg_class
+        from .bag_io import deserialize, msg_class
         self.state, self._deserialize = state, deserialize
         self.latest: dict[str, bytes] = {}
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     if not 2.0 <= a.rate <= 5.0:
         print(f"error: --rate {a.rate:g}: allowed 2-5 Hz", file=sys.stderr)
         return 2
-    from ..ros.bag_io import BagError, parse_remaps
+    from .bag_io import BagError, parse_remaps
     try:
         names = _names(parse_remaps(a.remap))
     except BagError as exc:

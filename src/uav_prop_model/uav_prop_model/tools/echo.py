@@ -18,8 +18,8 @@ import sys
 import time
 
 from ..ros import topics as T
-from ..ros.bag_record import DEFAULT_TOPICS
-from ..ros.msg_yaml import to_dict, to_yaml, yaml_number
+from .bag_record import DEFAULT_TOPICS
+from .msg_yaml import to_dict, to_yaml, yaml_number
 
 # the suite's topics beyond the recorder's defaults (known type before any publisher)
 KNOWN_TYPES = {**DEFAULT_TOPICS,
@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from ..ros.bag_io import BagError, msg_class
+    from .bag_io import BagError, msg_class
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {"flag": False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True))

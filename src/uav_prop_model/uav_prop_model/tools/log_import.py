@@ -12,7 +12,7 @@ as a recording of the bridge:
   log holds the mission).
 
 Log time = header stamp = the log's own time (see each importer). Messages are written in
-time order with the project's atomic writer (:class:`~uav_prop_model.ros.bag_io.BagWriter`).
+time order with the project's atomic writer (:class:`~uav_prop_model.tools.bag_io.BagWriter`).
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..ros import topics as T
-from ..ros.bag_io import BagError, BagWriter, qos_profile, type_name
+from .bag_io import BagError, BagWriter, qos_profile, type_name
 
 TOPICS = {"/" + T.FLIGHT_CONDITION: "uav_prop_msgs/msg/FlightCondition",
           "/" + T.BATTERY: "sensor_msgs/msg/BatteryState",

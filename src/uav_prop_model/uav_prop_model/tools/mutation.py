@@ -6,7 +6,7 @@ Each mutant is one textual change of the *source* in a temporary copy of the tre
 working tree is never touched; no monkeypatching): the bugs issue 12 found passing the old
 fuzz and soak, plus a sign flip in the current conversion. For each, the selected tests run
 on the copy (``pytest -x``: the first failure kills the mutant) and, unless ``--no-soak``,
-a short soak (``uav_prop_model.ros.soak``, exit status 1 = killed). First the unmutated
+a short soak (``uav_prop_model.tools.soak``, exit status 1 = killed). First the unmutated
 copy must pass both (at most 3 tests failing unmutated are reported and deselected for the
 mutants; more, or a failing soak, and nothing is concluded). Prints killed/survived per mutant; exit 1
 if any mutant survives the tests. ``make mutation`` runs it (not part of ``make test``).
@@ -103,7 +103,7 @@ def run_tests(dest: Path, tests: list[str], deselect=(), stop_first: bool = True
 
 def run_soak(dest: Path) -> tuple[bool, str, float]:
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "uav_prop_model.ros.soak", *SOAK], cwd=dest,
+    r = subprocess.run([sys.executable, "-m", "uav_prop_model.tools.soak", *SOAK], cwd=dest,
                        env=_env(dest), capture_output=True, text=True)
     last = next((ln for ln in reversed(r.stdout.splitlines()) if ln.startswith("SOAK")),
                 r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "?")

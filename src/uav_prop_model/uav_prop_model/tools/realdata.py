@@ -7,13 +7,13 @@ For each ``flight_NNN.csv`` of ``--data`` (default ``../shared/data/flights/cmu_
 columns and provenance in its SOURCE.md, CC BY 4.0, Rodrigues et al. 2021):
 
 1. **convert** time, battery voltage and current into a rosbag2 bag with the project's own
-   writer (:class:`~uav_prop_model.ros.bag_io.BagWriter`): battery only,
+   writer (:class:`~uav_prop_model.tools.bag_io.BagWriter`): battery only,
    ``sensor_msgs/BatteryState`` on ``/mavros/battery`` in the MAVROS convention (current
    **negative discharging**: the CSV's positive-discharging current is negated; percentage,
    capacity and temperature NaN = not reported; stamps = ``T0_S`` + the CSV time). The
    anemometer air speed is not a fixed-wing airspeed (a multirotor's, relative to the
    vehicle) and is not used: no FlightCondition, so the estimator runs alone on V x I.
-2. **run the offline runner** (:func:`~uav_prop_model.ros.bag_offline.run_offline`, with its
+2. **run the offline runner** (:func:`~uav_prop_model.tools.bag_offline.run_offline`, with its
    flight report) on it with ``--remap /mavros/battery:=/battery`` and nothing but the pack's
    nameplate: ``-p pack_cells_series:=6 -p pack_capacity_ah:=4.5`` (:data:`PACK_FLAGS`,
    applied to every node that declares them, as on the command line).
@@ -83,7 +83,7 @@ def read_flight_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
 def write_battery_bag(t_s, voltage_v, current_a, out: str | Path) -> Path:
     """A battery-only bag: sensor_msgs/BatteryState on BAG_TOPIC, MAVROS sign (I < 0 out)."""
     from ..ros import conversions as cv
-    from ..ros.bag_io import NS_PER_S, BagWriter, qos_profile
+    from .bag_io import NS_PER_S, BagWriter, qos_profile
 
     with BagWriter(out, overwrite=True,
                    custom_data={"uav_prop.source": "cmu_m100 CSV (CC BY 4.0)"}) as w:
@@ -97,14 +97,14 @@ def write_battery_bag(t_s, voltage_v, current_a, out: str | Path) -> Path:
 
 # ----------------------------------------------------------------------------- configure
 def overrides(flags: list[str]) -> dict:
-    from ..ros.bag_offline import cli_nodes
+    from .bag_offline import cli_nodes
     from ..ros.param_overrides import apply_overrides
     return apply_overrides(flags, cli_nodes())
 
 
 def pack_ocv_soc(over: dict):
     """SOC-of-rest-voltage of the pack the estimator is configured with."""
-    from ..ros.bag_io import node_params
+    from .bag_io import node_params
     from ..ros.estimator import EstimatorProcessor
     proc = EstimatorProcessor(node_params("estimator_node", over.get("estimator_node")))
     return proc.circuit.soc_from_rest_voltage
@@ -112,7 +112,7 @@ def pack_ocv_soc(over: dict):
 
 # ----------------------------------------------------------------------------- one flight
 def flight_data(csv_t, csv_v, csv_i, out_bag: Path) -> rm.FlightData:
-    from ..ros.bag_report import load_series
+    from .bag_report import load_series
     s = load_series(out_bag)
     return rm.FlightData(
         t_s=T0_S + csv_t, voltage_v=csv_v, current_a=csv_i, est_t_s=s["est_t_s"],
@@ -124,7 +124,7 @@ def flight_data(csv_t, csv_v, csv_i, out_bag: Path) -> rm.FlightData:
 
 def run_flight(csv_path: str, out_dir: str, flags: list[str]) -> dict:
     """Convert, run, score and plot one flight; the per-flight entry of results.json."""
-    from ..ros.bag_offline import run_offline
+    from .bag_offline import run_offline
 
     csv_path, out_dir = Path(csv_path), Path(out_dir)
     name = csv_path.stem
@@ -247,7 +247,7 @@ def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None
     else:
         rows = [run_flight(*a) for a in args]
     per = {c.stem: r for c, r in zip(csvs, rows)}
-    cmd = ("python -m uav_prop_model.ros.bag_offline out/realdata/bags/<flight> --out "
+    cmd = ("python -m uav_prop_model.tools.bag_offline out/realdata/bags/<flight> --out "
            "out/realdata/bags/<flight>_out --remap /mavros/battery:=/battery "
            + " ".join(f"-p {f}" for f in flags))
     results = {
@@ -299,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
     add_argument(ap)
     a = ap.parse_args(argv)
     from ..config import ConfigError
-    from ..ros.bag_io import BagError
+    from .bag_io import BagError
     from ..ros.params import ParameterError
     try:
         res = run_all(a.data or default_data_dir(), a.out,

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..ros import topics as T
-from ..ros.bag_io import NS_PER_S, BagReader, deserialize
+from .bag_io import NS_PER_S, BagReader, deserialize
 
 ENDURANCE = "/" + T.ENDURANCE
 ESTIMATOR_STATE = "/" + T.ESTIMATOR_STATE
@@ -191,7 +191,7 @@ def load(bag: str | Path) -> ReportData:
 
 def reserve_time(data: ReportData) -> tuple[float | None, str]:
     """When the truth SOC reaches the estimator's reserve (sim bags only; bag_report's rule)."""
-    from ..ros.bag_report import _reserve_time
+    from .bag_report import _reserve_time
     if not data.has(TRUTH):
         return None, "no truth in the bag"
     truth, end = data.series[TRUTH], data.series[ENDURANCE]

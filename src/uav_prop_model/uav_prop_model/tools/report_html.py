@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..ros.bag_io import BagError, bag_info, cli_main
+from .bag_io import BagError, bag_info, cli_main
 from .report_data import BATTERY, ENDURANCE, TRUTH, ReportData, load, reserve_time
 from .report_plots import all_figures
 
@@ -45,7 +45,7 @@ def ensure_estimates(bag: Path, out_dir: Path, log=print) -> Path:
         raise BagError(f"bag '{bag}' has neither the estimates ({ENDURANCE}) nor a battery "
                        f"topic ({BATTERY}, /mavros/battery) to compute them from (topics: "
                        f"{', '.join(info.topics) or 'none'})")
-    from ..ros.bag_offline import run_offline
+    from .bag_offline import run_offline
     est = out_dir / "estimated"
     log(f"{bag}: no {ENDURANCE} in it: running the estimator over it first "
         f"(uav_prop offline{' --remap /mavros/battery:=/battery' if remaps else ''}) -> {est}")
@@ -60,7 +60,7 @@ def _f(v):
 
 def summary(d: ReportData) -> dict:
     """The report's headline figures (SI, fractions; None = not available)."""
-    from ..ros.bag_report import soc_error
+    from .bag_report import soc_error
     e = d.series[ENDURANCE]
     ok = (e["valid"] > 0.5) & np.isfinite(e["soc"])
     s: dict = {"bag": d.bag, "duration_s": d.duration_s, "estimates": int(len(e["t"])),

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..autopilot import decode as D
 from ..autopilot.bridge_core import BatteryOut, FlightOut, NavOut
-from ..ros.bag_io import BagError, cli_main
+from .bag_io import BagError, cli_main
 from .log_import import ImportResult, check_input, write_bag
 
 NAN = math.nan

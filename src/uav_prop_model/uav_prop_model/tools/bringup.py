@@ -1,7 +1,7 @@
 """bringup: the whole graph (mission_player, propulsion_node, battery_sim, estimator_node) in
 one process with one executor -- the in-process counterpart of launch/uav_prop.launch.py.
 
-    python -m uav_prop_model.ros.bringup [--mission docile] [--speed 0] [--executor events]
+    python -m uav_prop_model.tools.bringup [--mission docile] [--speed 0] [--executor events]
         [--only propulsion_node,estimator_node] [--ros-args -r battery:=/mavros/battery ...]
 
 Parameters come from config/<node_name>.yaml (``--params-dir`` to use another directory);
@@ -19,8 +19,8 @@ import sys
 import yaml
 
 from ..config import ConfigError
-from . import param_overrides
-from .params import ParameterError
+from ..ros import param_overrides
+from ..ros.params import ParameterError
 
 
 def parse_args(argv):

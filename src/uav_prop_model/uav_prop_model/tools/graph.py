@@ -22,16 +22,16 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from ..config import config_dir
-from . import topics
-from .battery_sim import BatterySimNode
-from .battery_sim import PARAMS as SIM_PARAMS
-from .estimator import PARAMS as EST_PARAMS
-from .estimator import EstimatorNode
-from .mission_player import PARAMS as PLAYER_PARAMS
-from .mission_player import MissionPlayerNode
-from .params import read_params_file, validate_all
-from .propulsion import PARAMS as PROP_PARAMS
-from .propulsion import PropulsionNode
+from ..ros import topics
+from ..ros.battery_sim import BatterySimNode
+from ..ros.battery_sim import PARAMS as SIM_PARAMS
+from ..ros.estimator import PARAMS as EST_PARAMS
+from ..ros.estimator import EstimatorNode
+from ..ros.mission_player import PARAMS as PLAYER_PARAMS
+from ..ros.mission_player import MissionPlayerNode
+from ..ros.params import read_params_file, validate_all
+from ..ros.propulsion import PARAMS as PROP_PARAMS
+from ..ros.propulsion import PropulsionNode
 
 NODES: dict[str, tuple[type, dict]] = {
     "mission_player": (MissionPlayerNode, PLAYER_PARAMS),

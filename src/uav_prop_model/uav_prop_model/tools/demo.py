@@ -1,6 +1,6 @@
 """make demo: the paper's UAV flies a mission through the real DDS graph, faster than real time.
 
-    python -m uav_prop_model.ros.demo --mission docile --speed 0 --out out/demo [-p NAME:=VALUE]
+    python -m uav_prop_model.tools.demo --mission docile --speed 0 --out out/demo [-p NAME:=VALUE]
 
 ``-p NAME:=VALUE`` (repeatable) sets one parameter of every node that declares NAME, after the
 params files and the demo's own flags, validated like the params files
@@ -46,9 +46,10 @@ from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast, P
 
 from ..config import ConfigError
 from ..endurance import forward_endurance
-from . import conversions as cv
-from . import demo_forecast, param_overrides, topics
-from .params import ParameterError
+from ..ros import conversions as cv
+from . import demo_forecast
+from ..ros import param_overrides, topics
+from ..ros.params import ParameterError
 
 _QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 

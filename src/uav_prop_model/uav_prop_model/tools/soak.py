@@ -1,6 +1,6 @@
 """Soak test: random-message fuzz plus a long simulated flight through the processors.
 
-    python -m uav_prop_model.ros.soak [--fuzz-messages 100000] [--hours 10] [--rate-hz 10]
+    python -m uav_prop_model.tools.soak [--fuzz-messages 100000] [--hours 10] [--rate-hz 10]
 
 1. Fuzz: ``--fuzz-messages`` random FlightCondition / BatteryState messages (valid values
    mixed with NaN/Inf/negatives/0 V/-1 A sentinels; stamps with duplicates, out-of-order,
@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from ..mission import Mission
-from . import conversions as cv
-from .battery_sim import BatterySimProcessor
-from .estimator import EstimatorProcessor, min_eigenvalue
-from .propulsion import PropulsionProcessor
+from ..ros import conversions as cv
+from ..ros.battery_sim import BatterySimProcessor
+from ..ros.estimator import EstimatorProcessor, min_eigenvalue
+from ..ros.propulsion import PropulsionProcessor
 
 END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
               "power_draw_w")

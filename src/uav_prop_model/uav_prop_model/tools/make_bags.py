@@ -1,6 +1,6 @@
 """Generate ``bags/<mission>``: a simulated flight as an autopilot would have logged it.
 
-``python -m uav_prop_model.ros.make_bags --out bags [--seed 7] [--missions docile dynamic]``
+``python -m uav_prop_model.tools.make_bags --out bags [--seed 7] [--missions docile dynamic]``
 
 The flight is the suite's own simulation chain, run in-process on the same processors as the
 live graph (no second implementation): :class:`MissionPlayerProcessor` (mission ticks) ->
@@ -71,10 +71,10 @@ def simulate_flight_log(mission: str, seed: int = DEFAULT_SEED, *, flight_rate_h
                         altitude_noise_m: float = 0.5, capacity_mah: float = 6600.0,
                         end_time_s: float = math.nan) -> list[tuple[int, str, object]]:
     """The flight log of ``mission`` as ``[(log_time_ns, topic, rclpy message), ...]`` sorted."""
-    from .battery_sim import BatterySimProcessor
-    from .conversions import s_to_stamp, stamp_to_s
-    from .mission_player import MissionPlayerProcessor
-    from .propulsion import PropulsionProcessor
+    from ..ros.battery_sim import BatterySimProcessor
+    from ..ros.conversions import s_to_stamp, stamp_to_s
+    from ..ros.mission_player import MissionPlayerProcessor
+    from ..ros.propulsion import PropulsionProcessor
 
     index = MISSIONS.index(mission) if mission in MISSIONS else 9
     rng = np.random.default_rng([seed, index, 1])
@@ -148,7 +148,7 @@ def write_flight_bag(out: Path, mission: str, seed: int = DEFAULT_SEED, overwrit
     sensor = [qos_profile(reliable=True, depth=10)]
     with BagWriter(out, overwrite=overwrite,
                    custom_data={"uav_prop.mission": mission, "uav_prop.seed": str(seed),
-                                "uav_prop.generator": "uav_prop_model.ros.make_bags"}) as w:
+                                "uav_prop.generator": "uav_prop_model.tools.make_bags"}) as w:
         w.add_topic(FLIGHT_TOPIC, FLIGHT_TYPE, sensor)
         w.add_topic(BATTERY_TOPIC, BATTERY_TYPE, sensor)
         w.add_topic(TRUTH_TOPIC, BATTERY_TYPE, sensor)
@@ -159,7 +159,7 @@ def write_flight_bag(out: Path, mission: str, seed: int = DEFAULT_SEED, overwrit
 
 
 def _run(argv: list[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.ros.make_bags",
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.tools.make_bags",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="bags", help="directory for the bags (default bags/)")
     ap.add_argument("--seed", type=int, default=DEFAULT_SEED, help="noise seed (default 7)")

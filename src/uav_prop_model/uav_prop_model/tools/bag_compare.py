@@ -1,6 +1,6 @@
 """Live DDS replay vs offline run over the same bag: do the estimates agree?
 
-``python -m uav_prop_model.ros.bag_compare [BAG] [--rate 20] [--duration S] [--out DIR]``
+``python -m uav_prop_model.tools.bag_compare [BAG] [--rate 20] [--duration S] [--out DIR]``
 
 1. Live: real DDS topics on a private domain: the propulsion and estimator nodes
    (``use_sim_time``, parameters from config/ as the graph loads them) and a
@@ -78,7 +78,7 @@ def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
         player = BagPlayer(play_node, bag, rate=rate, clock=True, remaps=remaps,
                            duration_s=duration_s, warmup_s=warmup_s)
         proc = subprocess.Popen(
-            [sys.executable, "-m", "uav_prop_model.ros.bag_record", str(out),
+            [sys.executable, "-m", "uav_prop_model.tools.bag_record", str(out),
              "--use-sim-time", "--topics", *DEFAULT_TOPICS],
             env=dict(os.environ, ROS_DOMAIN_ID=str(dom)), stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True)
@@ -177,7 +177,7 @@ def run_compare(bag: str | Path, out_dir: str | Path, *, rate: float = 20.0,
 
 
 def _run(argv: list[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.ros.bag_compare",
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.tools.bag_compare",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("bag", nargs="?", default="bags/docile")
     ap.add_argument("--rate", type=float, default=20.0, help="live replay x real time")

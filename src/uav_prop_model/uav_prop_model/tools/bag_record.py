@@ -1,6 +1,6 @@
 """Record ROS 2 topics into a rosbag2/MCAP bag (``ros2 bag record -s mcap`` where absent).
 
-``python -m uav_prop_model.ros.bag_record OUT [--topics T ...] [--qos auto|reliable|best_effort]
+``python -m uav_prop_model.tools.bag_record OUT [--topics T ...] [--qos auto|reliable|best_effort]
 [--duration S] [--max-messages N] [--use-sim-time]``
 
 * Subscriptions are raw (CDR bytes straight into the bag, no conversion). Types: the suite's
@@ -27,7 +27,7 @@ import time
 from collections import deque
 from pathlib import Path
 
-from . import topics as T
+from ..ros import topics as T
 from .bag_io import BagError, BagWriter, cli_main, msg_class, qos_profile
 
 DEFAULT_TOPICS: dict[str, str] = {
@@ -201,7 +201,7 @@ class BagRecorder:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.ros.bag_record",
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.tools.bag_record",
                                  description="Record topics into a rosbag2/MCAP bag.")
     ap.add_argument("out", help="output bag directory (must not exist)")
     ap.add_argument("--topics", nargs="+", default=None,

@@ -1,6 +1,6 @@
 """Play a rosbag2 bag into the live ROS 2 graph (``ros2 bag play`` for where rosbag2 is absent).
 
-``python -m uav_prop_model.ros.bag_replay BAG [--rate R | --fast] [--loop] [--clock]
+``python -m uav_prop_model.tools.bag_replay BAG [--rate R | --fast] [--loop] [--clock]
 [--remap /mavros/battery:=/battery ...] [--topics T ...] [--qos sensor|reliable]
 [--reliable-topics T ...] [--wait-for-subscribers S]``
 
@@ -188,7 +188,7 @@ class BagPlayer:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.ros.bag_replay",
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.tools.bag_replay",
                                  description="Play a rosbag2 bag into the ROS 2 graph.")
     ap.add_argument("bag", help="bag directory (with metadata.yaml)")
     g = ap.add_mutually_exclusive_group()

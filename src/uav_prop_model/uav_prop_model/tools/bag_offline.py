@@ -1,6 +1,6 @@
 """Run the whole estimation pipeline over a bag, without DDS: deterministic, CPU-bound.
 
-``python -m uav_prop_model.ros.bag_offline BAG --out OUT [--remap /mavros/battery:=/battery]
+``python -m uav_prop_model.tools.bag_offline BAG --out OUT [--remap /mavros/battery:=/battery]
 [--report DIR | --no-report] [--params-dir DIR] [-p NAME:=VALUE ...] [--overwrite]``
 
 ``-p NAME:=VALUE`` (repeatable) overrides one parameter of every node that declares it, after
@@ -39,8 +39,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import param_overrides
-from . import topics as T
+from ..ros import param_overrides
+from ..ros import topics as T
 from .bag_io import (NS_PER_S, BagError, BagReader, BagWriter, cli_main, deserialize,
                      known_type, node_params, parse_remaps, qos_profile, serialize, type_name)
 
@@ -129,8 +129,8 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     ``progress``: called as ``progress(done_s, total_s)`` (bag seconds processed, to process)
     every 4096 input messages, e.g. a :class:`~..tools.progress.Progress`.
     """
-    from .estimator import EstimatorProcessor
-    from .propulsion import PropulsionProcessor
+    from ..ros.estimator import EstimatorProcessor
+    from ..ros.propulsion import PropulsionProcessor
 
     remaps = dict(remaps or {})
     out = Path(out)
@@ -214,13 +214,13 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
 
 def cli_nodes() -> dict:
     """{node name: PARAMS} of the nodes the offline runner runs (for ``-p`` overrides)."""
-    from .estimator import PARAMS as EST_PARAMS
-    from .propulsion import PARAMS as PROP_PARAMS
+    from ..ros.estimator import PARAMS as EST_PARAMS
+    from ..ros.propulsion import PARAMS as PROP_PARAMS
     return {"propulsion_node": PROP_PARAMS, "estimator_node": EST_PARAMS}
 
 
 def _run(argv: list[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.ros.bag_offline",
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.tools.bag_offline",
                                  description="Run propulsion + estimator over a bag, no DDS.")
     ap.add_argument("bag", help="input bag directory")
     ap.add_argument("--out", required=True, help="output bag directory")

@@ -23,7 +23,7 @@ COLS = 11
 
 def row(m) -> tuple:
     """One recorded PlanForecast (Recorder series of COLS floats)."""
-    from . import conversions as cv
+    from ..ros import conversions as cv
     return (cv.stamp_to_s(m.header.stamp), float(m.valid), m.landing_soc, m.landing_soc_lower,
             m.landing_soc_upper, m.point_of_no_return_s, m.point_of_no_return_lower_s,
             m.point_of_no_return_upper_s, m.return_airspeed_mps, m.time_to_reserve_s,

@@ -6,7 +6,7 @@ the demo's figures (:func:`.demo.plots`: soc.png, endurance.png, voltage.png,
 efficiency.png; the truth curves need ``/sim/battery_truth``) and ``summary.json`` (counts,
 the demo's SOC/endurance metrics, SOC error statistics against the truth).
 
-``python -m uav_prop_model.ros.bag_report BAG --out DIR``
+``python -m uav_prop_model.tools.bag_report BAG --out DIR``
 
 The figures and row layouts are the demo's (reused); the metrics follow the demo's
 definitions, except that a truth that never reaches the reserve is not extended (no
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import topics as T
+from ..ros import topics as T
 from .bag_io import NS_PER_S, BagError, BagReader, cli_main, deserialize
 
 ENDURANCE = "/" + T.ENDURANCE
@@ -205,7 +205,7 @@ def write_report(bag: str | Path, out_dir: str | Path) -> dict:
 
 
 def _run(argv: list[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.ros.bag_report",
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.tools.bag_report",
                                  description="Flight report (PNG + summary.json) from a bag.")
     ap.add_argument("bag")
     ap.add_argument("--out", required=True)

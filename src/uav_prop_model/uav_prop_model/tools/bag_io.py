@@ -374,7 +374,7 @@ def node_params(node_name: str, overrides: Mapping | None = None,
     """A node's parameters as the live graph loads them: ``config/<node_name>.yaml``
     (standard ROS 2 params file, if present) overlaid with ``overrides``."""
     from ..config import config_dir
-    from .params import read_params_file
+    from ..ros.params import read_params_file
 
     path = Path(directory or config_dir()) / f"{node_name}.yaml"
     values = read_params_file(path, node_name) if path.exists() else {}
@@ -400,7 +400,7 @@ def parse_remaps(items: Iterable[str] | None) -> dict[str, str]:
 def cli_main(run: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
     """Run a CLI body; BagError/ConfigError/KeyboardInterrupt -> one line on stderr, exit 2/130."""
     from ..config import ConfigError
-    from .params import ParameterError
+    from ..ros.params import ParameterError
 
     try:
         return int(run(argv) or 0)

@@ -1,6 +1,6 @@
 """Write config/<node_name>.yaml (standard ROS 2 params files) from the nodes' PARAMS tables.
 
-    python -m uav_prop_model.ros.params_files [--check]
+    python -m uav_prop_model.tools.params_files [--check]
 
 Each key gets a comment line (meaning [unit]; allowed range) from its ``Param``; the values are
 the declared defaults. Run after changing a node's PARAMS (test_ros_processors checks that the
@@ -63,7 +63,7 @@ def render(name: str, specs) -> str:
              "# (bringup/demo load it too). Each key: meaning [unit], allowed range. Values "
              "outside the",
              "# range stop the node at start-up with the node name, key and range.",
-             "# Generated from the node's PARAMS by python -m uav_prop_model.ros.params_files.",
+             "# Generated from the node's PARAMS by python -m uav_prop_model.tools.params_files.",
              f"{name}:", "  ros__parameters:"]
     for key, p in specs.items():
         unit = f" [{p.unit}]" if p.unit else ""
