@@ -1,5 +1,5 @@
 # Notional electric fixed-wing UAV of Gong & Verstraete (2015), Table 1 and eq. 1.
-# Loaded by uav_prop_model.aerodynamics.Aircraft.from_yaml (validated: missing/out-of-range keys fail).
+# Loaded by uav_prop_model.propulsion.aerodynamics.Aircraft.from_yaml (validated: missing/out-of-range keys fail).
 
 # Wingspan [m]. Source: paper Table 1 (2.3 m; the Kahu UAV it resembles has 2.29 m).
 wingspan_m: 2.3

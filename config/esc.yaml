@@ -1,6 +1,6 @@
 # Electronic speed controller, empirical loss model of paper eq. 11 (ref. [7], Kontronik Jive 80 A):
 #   eta_esc = [V - Ri_esc * I_motor - PTF (1 - PWS)] / V,   PWS = P_motor / (V * max_current_a)
-# (reading of eq. 11 argued in uav_prop_model/esc.py)
+# (reading of eq. 11 argued in uav_prop_model/propulsion/esc.py)
 
 # ESC internal resistance Ri,ESC [ohm]. Source: paper text (0.0035 ohm, Jive 80 A, refs [7,8]).
 ri_esc_ohm: 0.0035

@@ -1,6 +1,6 @@
 # Plettenberg Orbit 10-18 BLDC motor fit, Gong & Verstraete (2015) Table 3, eqs. 6-7:
 #   Vm = v1 n + v2 Q + v3      Im = i1 n + i2 Q + i3
-# UNITS (not printed in the paper; determined in uav_prop_model/motor.py docstring):
+# UNITS (not printed in the paper; determined in uav_prop_model/propulsion/motor.py docstring):
 #   n in rev/min (RPM), Q in N*cm (NOT N*m). With Q in N*m the fit gives 8 W in for 35 W out
 #   (efficiency 420 %); with Q in N*cm it gives 43 W in, 81 % at 5000 rpm / 35 W shaft, as in
 #   the paper's Fig. 11 (73-81 %). The values below are exactly Table 3.

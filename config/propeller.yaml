@@ -1,4 +1,4 @@
-# Propeller model parameters (uav_prop_model.propeller.Propeller.from_yaml).
+# Propeller model parameters (uav_prop_model.propulsion.propeller.Propeller.from_yaml).
 # APC 11x7 Thin Electric, measured UIUC Propeller Data Site Vol. 1 tables (see SOURCE.md in the
 # data directory), as used by Gong & Verstraete (2015).
 

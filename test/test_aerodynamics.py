@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from uav_prop_model.aerodynamics import AIRCRAFT_SPECS, Aircraft
+from uav_prop_model.propulsion.aerodynamics import AIRCRAFT_SPECS, Aircraft
 from uav_prop_model.config import ConfigError, config_dir, read_yaml
 
 G = 9.80665

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from uav_prop_model import atmosphere as isa
+from uav_prop_model.propulsion import atmosphere as isa
 
 
 def test_sea_level():

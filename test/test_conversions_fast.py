@@ -9,8 +9,8 @@ pytest.importorskip("rclpy")
 from rclpy.serialization import serialize_message  # noqa: E402
 from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PropulsionState  # noqa: E402
 
-from uav_prop_model.aerodynamics import FlightCondition as FC  # noqa: E402
-from uav_prop_model.powertrain import Powertrain  # noqa: E402
+from uav_prop_model.propulsion.aerodynamics import FlightCondition as FC  # noqa: E402
+from uav_prop_model.propulsion.powertrain import Powertrain  # noqa: E402
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 
 _FLOAT = ("double", "float")

@@ -9,13 +9,15 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "uav_prop_model"
 
 def core_modules():
     import uav_prop_model
-    return sorted(f"uav_prop_model.{m.name}" for m in pkgutil.iter_modules(uav_prop_model.__path__)
-                  if m.name not in ("ros",))
+    # every module of the core, subpackages included (propulsion/, forecast/, ...); ros/ and
+    # tools/ are the ROS side
+    return sorted(m.name for m in pkgutil.walk_packages(uav_prop_model.__path__, "uav_prop_model.")
+                  if m.name.split(".")[1] not in ("ros", "tools"))
 
 
 def test_core_modules_do_not_import_rclpy():
     mods = core_modules()
-    assert {"uav_prop_model.battery", "uav_prop_model.propeller", "uav_prop_model.config"} <= set(mods)
+    assert {"uav_prop_model.battery", "uav_prop_model.propulsion.propeller", "uav_prop_model.config"} <= set(mods)
     code = ("import sys, importlib\n"
             f"sys.path.insert(0, {str(SRC)!r})\n"
             f"for m in {mods!r}: importlib.import_module(m)\n"

@@ -2,7 +2,7 @@
 import pytest
 
 from uav_prop_model.config import ConfigError
-from uav_prop_model.esc import Esc
+from uav_prop_model.propulsion.esc import Esc
 
 
 @pytest.fixture(scope="module")

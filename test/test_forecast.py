@@ -14,7 +14,7 @@ from uav_prop_model.forecast.processor import BatteryEstimate, ForecastProcessor
 from uav_prop_model.forecast.way_home import point_of_no_return, return_cost
 from uav_prop_model.forecast.wind import ground_speed_mps, heading_rad
 from uav_prop_model.mission import Mission
-from uav_prop_model.powertrain import Powertrain
+from uav_prop_model.propulsion.powertrain import Powertrain
 from uav_prop_model.simulation import simulate
 
 

@@ -1,7 +1,7 @@
 """Mission YAML: segment timing, altitudes, validation errors."""
 import pytest
 
-from uav_prop_model.atmosphere import FT_TO_M
+from uav_prop_model.propulsion.atmosphere import FT_TO_M
 from uav_prop_model.config import ConfigError
 from uav_prop_model.mission import Mission
 

@@ -4,7 +4,7 @@ import math
 import pytest
 
 from uav_prop_model.config import ConfigError
-from uav_prop_model.motor import MotorFit
+from uav_prop_model.propulsion.motor import MotorFit
 
 
 @pytest.fixture(scope="module")

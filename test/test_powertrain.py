@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from uav_prop_model import atmosphere
-from uav_prop_model.aerodynamics import FlightCondition
-from uav_prop_model.powertrain import Powertrain
+from uav_prop_model.propulsion import atmosphere
+from uav_prop_model.propulsion.aerodynamics import FlightCondition
+from uav_prop_model.propulsion.powertrain import Powertrain
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Tests of uav_prop_model.propeller against the measured UIUC APC 11x7E tables."""
+"""Tests of uav_prop_model.propulsion.propeller against the measured UIUC APC 11x7E tables."""
 from __future__ import annotations
 
 import math
@@ -16,7 +16,7 @@ except ImportError:  # plain source checkout, package not installed
     sys.path.insert(0, str(REPO / "src" / "uav_prop_model"))
 
 from uav_prop_model.config import ConfigError, data_dir  # noqa: E402
-from uav_prop_model.propeller import Propeller, PropellerPoint  # noqa: E402
+from uav_prop_model.propulsion.propeller import Propeller, PropellerPoint  # noqa: E402
 
 YAML = REPO / "config" / "propeller.yaml"
 DATA = data_dir() / "propellers" / "apce_11x7"

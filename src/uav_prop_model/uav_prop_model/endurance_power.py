@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 
-from .aerodynamics import FlightCondition
+from .propulsion.aerodynamics import FlightCondition
 
 __all__ = ["EndurancePower", "level_flight_power_w"]
 

@@ -36,8 +36,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .aerodynamics import FlightCondition
-from .atmosphere import FT_TO_M
+from .propulsion.aerodynamics import FlightCondition
+from .propulsion.atmosphere import FT_TO_M
 from .config import ConfigError, ParamSpec, config_dir, read_yaml, validate_params
 from .forecast.wind import ground_speed_mps
 

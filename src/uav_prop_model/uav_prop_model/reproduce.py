@@ -36,9 +36,9 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .atmosphere import RHO0_KGPM3  # noqa: E402
+from .propulsion.atmosphere import RHO0_KGPM3  # noqa: E402
 from .mission import Mission  # noqa: E402
-from .powertrain import Powertrain  # noqa: E402
+from .propulsion.powertrain import Powertrain  # noqa: E402
 from .simulation import simulate  # noqa: E402
 
 MAP_RPM = 6000.0

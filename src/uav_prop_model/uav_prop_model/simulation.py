@@ -24,7 +24,7 @@ import numpy as np
 
 from .endurance import forward_endurance_s, paper_endurance_s, range_m
 from .mission import Mission
-from .powertrain import Powertrain
+from .propulsion.powertrain import Powertrain
 
 FIELDS = (
     "t_s", "altitude_m", "airspeed_mps", "climb_rate_mps", "segment_index",

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..atmosphere import H_MAX_M, H_MIN_M, R_AIR_JPKGK, density_kgpm3
+from ..propulsion.atmosphere import H_MAX_M, H_MIN_M, R_AIR_JPKGK, density_kgpm3
 
 NAN = math.nan
 UINT16_MAX = 65535

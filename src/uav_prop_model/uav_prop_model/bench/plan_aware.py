@@ -306,7 +306,7 @@ def _true_pnr(scn, params, profile, mission, powertrain, t_reserve_s: float) -> 
         p = NAN
         for k in range(n):
             if k % 100 == 0:   # re-solve the power every 10 s (ESC voltage)
-                from ..aerodynamics import FlightCondition
+                from ..propulsion.aerodynamics import FlightCondition
                 xs = powertrain.battery.initial_state(min(max(tr.soc(), 0.0), 1.0))
                 p = powertrain.solve(FlightCondition(va, 0.0, h), xs).battery_power_w + extra
             tr.step(tr.current_for_power(p), t_ret / n)

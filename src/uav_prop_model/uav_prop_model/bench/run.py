@@ -116,7 +116,7 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
     from ..endurance_power import EndurancePower
 
     if powertrain is None:
-        from ..powertrain import Powertrain
+        from ..propulsion.powertrain import Powertrain
         powertrain = Powertrain.from_config()
     data = simulate_truth(scn, params, profile)
     t_res = data["t_reserve_s"]
@@ -244,9 +244,9 @@ def _median_us(fn, number: int, repeat: int) -> float:
 
 def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
                   docile_data: dict, quick: bool = False) -> dict:
-    from ..aerodynamics import FlightCondition
+    from ..propulsion.aerodynamics import FlightCondition
     from ..battery_ekf_adaptive import AdaptiveBatteryEKF
-    from ..powertrain import Powertrain
+    from ..propulsion.powertrain import Powertrain
 
     rep = 3 if quick else 7
     pt = Powertrain.from_config()
@@ -333,7 +333,7 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> d
     else:
         scns = all_scenarios() + plan_scenarios()
         max_dur = None
-    from ..powertrain import Powertrain
+    from ..propulsion.powertrain import Powertrain
 
     powertrain = Powertrain.from_config()
     profiles = {}

@@ -29,7 +29,7 @@ import bisect
 import math
 from dataclasses import dataclass, field
 
-from ..aerodynamics import FlightCondition
+from ..propulsion.aerodynamics import FlightCondition
 from ..battery import BatteryCircuit, PowerLimitError
 from .plan import TimedLeg
 

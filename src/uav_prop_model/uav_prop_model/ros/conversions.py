@@ -20,8 +20,8 @@ from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import (AerodynamicsState, BatteryCircuitState, EscState,
                               FlightCondition, MotorState, PropellerState, PropulsionState)
 
-from ..aerodynamics import FlightCondition as ModelFlight
-from ..atmosphere import H_MAX_M, H_MIN_M
+from ..propulsion.aerodynamics import FlightCondition as ModelFlight
+from ..propulsion.atmosphere import H_MAX_M, H_MIN_M
 
 NAN = math.nan
 _FLOAT_TYPES = ("double", "float")

@@ -60,7 +60,7 @@ from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEV
                             LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, DiagEntry, InputMonitor,
                             Limits, StampMonitor, check_battery)
 from ..pack import PackError, cells_mismatch, detect_cells
-from ..powertrain import Powertrain
+from ..propulsion.powertrain import Powertrain
 from ..state_store import Snapshot, config_hash, load_state, save_state
 from . import conversions as cv
 from . import topics

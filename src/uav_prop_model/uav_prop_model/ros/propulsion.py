@@ -40,7 +40,7 @@ from uav_prop_msgs.msg import FlightCondition, PropulsionState
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
                             LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
                             StampMonitor)
-from ..powertrain import Powertrain
+from ..propulsion.powertrain import Powertrain
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher

@@ -45,7 +45,7 @@ def actual_pnr_s(fc: np.ndarray, truth: np.ndarray, mission, circuit, reserve: f
     """The actual point of no return [mission time, s] (module docstring); NaN if none."""
     from ..forecast.plan_forecast import PowerModel
     from ..forecast.way_home import return_cost
-    from ..powertrain import Powertrain
+    from ..propulsion.powertrain import Powertrain
 
     if not any(math.isfinite(s.track_rad) for s in mission.segments) or not len(truth):
         return NAN

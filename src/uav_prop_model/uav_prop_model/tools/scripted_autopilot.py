@@ -31,7 +31,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
-from ..atmosphere import density_kgpm3, pressure_pa, temperature_k  # noqa: E402
+from ..propulsion.atmosphere import density_kgpm3, pressure_pa, temperature_k  # noqa: E402
 
 RHO0 = 1.225
 HOME = (47.397742, 8.545594, 488.0)          # lat, lon, AMSL (PX4 SITL's default home)

@@ -43,7 +43,7 @@ Data model (built once in :meth:`Propeller.from_uiuc_dir`):
 
 ``solve_rpm_for_thrust`` is the hot path (called at sensor rate): pure-Python float arithmetic
 on pre-tabulated lists (no numpy/scipy per call), an Illinois-modified regula falsi on the
-bracket [rpm_min, rpm_max]. Run ``python -m uav_prop_model.propeller`` for a benchmark.
+bracket [rpm_min, rpm_max]. Run ``python -m uav_prop_model.propulsion.propeller`` for a benchmark.
 """
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ConfigError, ParamSpec, config_dir, data_dir, read_yaml, validate_params
+from ..config import ConfigError, ParamSpec, config_dir, data_dir, read_yaml, validate_params
 
 __all__ = ["PropellerPoint", "Propeller", "PROPELLER_PARAMS", "RPM_GROUP_TOLERANCE"]
 
@@ -537,7 +537,7 @@ def _benchmark() -> None:
     try:
         prop = Propeller.from_yaml()
     except ConfigError:  # source checkout whose config/ is not yet found by config_dir()
-        prop = Propeller.from_yaml(Path(__file__).resolve().parents[3] / "config"
+        prop = Propeller.from_yaml(Path(__file__).resolve().parents[4] / "config"
                                    / "propeller.yaml")
     print(prop)
     cases = [(3.5, 14.0, 1.19), (8.0, 14.0, 1.19), (1.0, 22.0, 1.19), (-1.0, 18.0, 1.2),

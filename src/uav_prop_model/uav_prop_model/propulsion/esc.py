@@ -40,7 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from .config import ParamSpec, config_dir, load_params
+from ..config import ParamSpec, config_dir, load_params
 
 ESC_SPECS = {
     "ri_esc_ohm": ParamSpec("ohm", 0.0, 1.0, "ESC internal resistance Ri,ESC (eq. 11)"),

@@ -28,7 +28,7 @@ Informational flags (not saturation): ``windmill`` (propeller at idle rpm giving
 than needed, or motor power <= 0: the ESC is assumed not to regenerate, P_esc,in >= 0),
 ``prop_rpm_extrapolated``, ``prop_j_extrapolated``, ``stall``, ``battery_below_cutoff``.
 
-Performance: pure-float hot path; ``python -m uav_prop_model.powertrain`` prints the median
+Performance: pure-float hot path; ``python -m uav_prop_model.propulsion.powertrain`` prints the median
 microseconds per :meth:`Powertrain.solve` and :meth:`Powertrain.step`.
 """
 from __future__ import annotations
@@ -41,8 +41,8 @@ import numpy as np
 
 from . import atmosphere
 from .aerodynamics import AeroPoint, Aircraft, FlightCondition
-from .battery import BatteryCircuit, BatteryParams, PowerLimitError
-from .config import config_dir as _default_config_dir
+from ..battery import BatteryCircuit, BatteryParams, PowerLimitError
+from ..config import config_dir as _default_config_dir
 from .esc import Esc, EscPoint
 from .motor import MotorFit, MotorPoint
 from .propeller import Propeller, PropellerPoint

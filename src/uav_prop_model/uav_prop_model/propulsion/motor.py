@@ -33,7 +33,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .config import ParamSpec, config_dir, load_params
+from ..config import ParamSpec, config_dir, load_params
 
 NCM_PER_NM = 100.0
 RPM_TO_RADPS = 2.0 * math.pi / 60.0

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import atmosphere
-from .config import ParamSpec, config_dir, load_params
+from ..config import ParamSpec, config_dir, load_params
 
 G0_MPS2 = atmosphere.G0_MPS2
 
