@@ -8,19 +8,9 @@ Math (n in rev/s = rpm/60, D diameter in m, rho air density in kg/m^3, V airspee
     P   = CP rho n^3 D^5 = 2 pi n Q       shaft power, W
     eta = CT J / CP                       efficiency (0 when T <= 0 or P <= 0)
 
-Data model (built once in :meth:`Propeller.from_uiuc_dir`):
+Data model (built once in :meth:`Propeller.from_uiuc_dir`; the measured runs are read, grouped
+by rpm and joined by :mod:`.uiuc_data`, J = 0 included):
 
-* **Runs.** Every ``<name>_<runid>_<rpm>.txt`` file (header ``J CT CP eta``) is one run at its
-  nominal rpm (from the file name). Runs whose rpm lie within 2 % of each other are one
-  *group* (UIUC splits each sweep into a low-J and a high-J run); the group rpm is the mean.
-* **Joining.** Inside a group, the nodes are the union of all runs' J values. At a node covered
-  by a single run the measured value is kept exactly; where runs overlap, each covering run is
-  linearly interpolated and the results are averaged with weight = distance of J from that
-  run's nearer end. The weight of a run goes to zero at its own end, so the joined curve is
-  continuous and does not zig-zag between the interleaved points of two runs.
-* **Static point.** J = 0 comes from ``<name>_static_<runid>.txt`` (``RPM CT CP``), linearly
-  interpolated at the group rpm (held at the ends of the static table). Without a static file
-  the first two points are extrapolated linearly to J = 0.
 * **Smoothing in J.** A monotone PCHIP through the nodes (C1, no overshoot, passes through every
   node) is sampled on a uniform grid ``dJ = 0.001`` common to all groups; evaluation is linear
   between grid samples (UIUC J values have 3 decimals, so measured nodes are grid nodes and are
@@ -49,7 +39,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 from bisect import bisect_right
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,11 +46,11 @@ from pathlib import Path
 import numpy as np
 
 from ..config import ConfigError, ParamSpec, config_dir, data_dir, read_yaml, validate_params
+from .uiuc_data import load_uiuc_dir
 
-__all__ = ["PropellerPoint", "Propeller", "PROPELLER_PARAMS", "RPM_GROUP_TOLERANCE"]
+__all__ = ["PropellerPoint", "Propeller", "PROPELLER_PARAMS"]
 
 TWO_PI = 2.0 * math.pi
-RPM_GROUP_TOLERANCE = 0.02    # runs whose nominal rpm differ by < 2 % are one sweep
 J_STEP = 0.001                # uniform J grid of the tabulated curves
 _TAIL_FIT_POINTS = 3          # points used for the slope of the linear J extrapolation
 
@@ -70,10 +59,6 @@ PROPELLER_PARAMS: dict[str, ParamSpec] = {
     "rpm_min": ParamSpec("rpm", 100.0, 50000.0, "lowest allowed operating speed (ESC idle)"),
     "rpm_max": ParamSpec("rpm", 200.0, 50000.0, "highest allowed operating speed"),
 }
-
-_DYN_RE = re.compile(r"^(?P<name>.+)_(?P<run>[A-Za-z0-9]+)_(?P<rpm>\d+(?:\.\d+)?)\.txt$")
-_STATIC_RE = re.compile(r"^(?P<name>.+)_static_(?P<run>[A-Za-z0-9]+)\.txt$")
-
 
 @dataclass(frozen=True)
 class PropellerPoint:
@@ -100,42 +85,6 @@ class PropellerPoint:
     regime: str
     rpm_extrapolated: bool = False
     j_extrapolated: bool = False
-
-
-# ----------------------------------------------------------------------------- file reading
-def _read_table(path: Path, header: tuple[str, ...]) -> np.ndarray:
-    """Read a whitespace table whose first line starts with ``header``; ConfigError if bad."""
-    try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read propeller data file ({exc})") from None
-    lines = [ln for ln in lines if ln.strip()]
-    if not lines:
-        raise ConfigError(f"{path}: empty propeller data file")
-    got = tuple(t.lower() for t in lines[0].split())
-    if got[:len(header)] != header:
-        raise ConfigError(f"{path}: expected header starting with {' '.join(header)!r}, "
-                          f"got {lines[0].strip()!r}")
-    rows = []
-    for k, ln in enumerate(lines[1:], start=2):
-        tok = ln.split()
-        try:
-            vals = [float(t) for t in tok[:len(header)]]
-        except ValueError:
-            raise ConfigError(f"{path}: line {k}: not numeric: {ln.strip()!r}") from None
-        if len(vals) < len(header) or not all(math.isfinite(v) for v in vals):
-            raise ConfigError(f"{path}: line {k}: expected {len(header)} finite numbers, "
-                              f"got {ln.strip()!r}")
-        rows.append(vals)
-    if len(rows) < 2:
-        raise ConfigError(f"{path}: needs at least 2 data rows, found {len(rows)}")
-    arr = np.array(rows, dtype=float)
-    arr = arr[np.argsort(arr[:, 0], kind="stable")]
-    if np.any(np.diff(arr[:, 0]) <= 0.0):
-        raise ConfigError(f"{path}: repeated {header[0]} value in column 1")
-    if np.any(arr[:, 0] < 0.0):
-        raise ConfigError(f"{path}: negative {header[0]} value")
-    return arr
 
 
 def _tail_line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
@@ -243,67 +192,9 @@ class Propeller:
         Other files (geometry, vendor ``.dat``) are ignored. Raises ConfigError naming the file
         when a table is missing, unreadable or malformed.
         """
-        directory = Path(directory)
-        if not directory.is_dir():
-            raise ConfigError(f"{directory}: propeller data directory not found")
-        runs: list[tuple[float, Path, np.ndarray]] = []
-        static_rows: list[np.ndarray] = []
-        prefixes = set()
-        for path in sorted(directory.iterdir()):
-            if not path.is_file():
-                continue
-            m = _STATIC_RE.match(path.name)
-            if m:
-                prefixes.add(m.group("name"))
-                static_rows.append(_read_table(path, ("rpm", "ct", "cp")))
-                continue
-            m = _DYN_RE.match(path.name)
-            if m:
-                prefixes.add(m.group("name"))
-                rpm = float(m.group("rpm"))
-                if rpm <= 0:
-                    raise ConfigError(f"{path}: rpm in the file name must be > 0")
-                runs.append((rpm, path, _read_table(path, ("j", "ct", "cp"))))
-        if not runs:
-            raise ConfigError(f"{directory}: no UIUC run files '<name>_<runid>_<rpm>.txt' found")
-        if len(prefixes) > 1:
-            raise ConfigError(f"{directory}: files of several propellers mixed: {sorted(prefixes)}")
-        if name is None:
-            name = prefixes.pop() if prefixes else directory.name
-
-        static = None
-        if static_rows:
-            static = np.concatenate(static_rows)
-            static = static[np.argsort(static[:, 0], kind="stable")]
-
-        # group runs by nominal rpm (within RPM_GROUP_TOLERANCE of the group's first run)
-        runs.sort(key=lambda r: r[0])
-        groups: list[list[tuple[float, Path, np.ndarray]]] = []
-        for run in runs:
-            if groups and run[0] <= groups[-1][0][0] * (1.0 + RPM_GROUP_TOLERANCE):
-                groups[-1].append(run)
-            else:
-                groups.append([run])
-
-        group_rpms, nodes_ct, nodes_cp = [], [], []
-        for grp in groups:
-            rpm_g = float(np.mean([r[0] for r in grp]))
-            j, ct, cp = _join_runs([r[2] for r in grp])
-            if static is not None:
-                ct0 = float(np.interp(rpm_g, static[:, 0], static[:, 1]))
-                cp0 = float(np.interp(rpm_g, static[:, 0], static[:, 2]))
-            else:
-                ct0 = float(ct[0] - (ct[1] - ct[0]) / (j[1] - j[0]) * j[0])
-                cp0 = float(cp[0] - (cp[1] - cp[0]) / (j[1] - j[0]) * j[0])
-            if j[0] > 0.0:
-                j = np.concatenate(([0.0], j))
-                ct = np.concatenate(([ct0], ct))
-                cp = np.concatenate(([cp0], cp))
-            group_rpms.append(rpm_g)
-            nodes_ct.append((j, ct))
-            nodes_cp.append((j, cp))
-        measured = (min(r[0] for r in runs), max(r[0] for r in runs))
-        return cls(name, diameter_m, rpm_min, rpm_max, group_rpms, nodes_ct, nodes_cp, measured)
+        d = load_uiuc_dir(directory, name)
+        return cls(d.name, diameter_m, rpm_min, rpm_max, d.group_rpms, d.nodes_ct, d.nodes_cp,
+                   d.measured_rpm_range)
 
     @classmethod
     def from_yaml(cls, path=None) -> "Propeller":
@@ -505,30 +396,6 @@ class Propeller:
         return (f"Propeller({self.name!r}, D={self.diameter_m:g} m, rpm {self.rpm_min:g}-"
                 f"{self.rpm_max:g}, measured {self.measured_rpm_range}, "
                 f"curves at {[round(r, 1) for r in self.group_rpms]} rpm)")
-
-
-def _join_runs(tables: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Join the runs of one rpm group into one (J, CT, CP) node set (see module docstring)."""
-    if len(tables) == 1:
-        t = tables[0]
-        return t[:, 0].copy(), t[:, 1].copy(), t[:, 2].copy()
-    j_all = np.unique(np.round(np.concatenate([t[:, 0] for t in tables]), 9))
-    ct = np.zeros_like(j_all)
-    cp = np.zeros_like(j_all)
-    wsum = np.zeros_like(j_all)
-    for t in tables:
-        lo, hi = t[0, 0], t[-1, 0]
-        cover = (j_all >= lo - 1e-12) & (j_all <= hi + 1e-12)
-        w = np.where(cover, np.minimum(j_all - lo, hi - j_all), 0.0)
-        w = np.where(cover, np.maximum(w, 0.0) + 1e-12, 0.0)
-        ct += w * np.interp(j_all, t[:, 0], t[:, 1])
-        cp += w * np.interp(j_all, t[:, 0], t[:, 2])
-        wsum += w
-    if np.any(wsum == 0.0):
-        # a gap between the runs: nodes there are not covered by any run (cannot happen,
-        # j_all only holds run nodes); kept as a guard
-        raise ConfigError("propeller runs of one rpm group do not cover their own nodes")
-    return j_all, ct / wsum, cp / wsum
 
 
 def _benchmark() -> None:
