@@ -19,6 +19,7 @@ about messages, only floats and seconds, so it is unit-tested and fuzzed without
 """
 from __future__ import annotations
 
+import bisect
 import collections
 import math
 import re
@@ -118,6 +119,7 @@ class InputMonitor:
     last_reason: str = ""
     reasons: collections.Counter = field(default_factory=collections.Counter)
     _arrivals: collections.deque = field(default_factory=collections.deque)
+    _intervals_sorted: list = field(default_factory=list)   # the window's gaps, ascending
     _observed_period_s: float = NAN
 
     @property
@@ -125,14 +127,6 @@ class InputMonitor:
         """Median time between the recent arrivals [s] (NaN before MIN_ARRIVALS_FOR_RATE);
         computed on arrival (:meth:`arrived`), not on every staleness check."""
         return self._observed_period_s
-
-    def _update_observed_period(self) -> None:
-        a = list(self._arrivals)
-        if len(a) < MIN_ARRIVALS_FOR_RATE:
-            self._observed_period_s = NAN
-            return
-        d = sorted(b - x for x, b in zip(a[:-1], a[1:]))
-        self._observed_period_s = d[len(d) // 2]
 
     @property
     def period_s(self) -> float:
@@ -148,13 +142,21 @@ class InputMonitor:
         """A message arrived at (receive or stamp) time ``t_s``."""
         self.received += 1
         if finite(t_s):
-            if self._arrivals and t_s < self._arrivals[-1]:
-                self._arrivals.clear()          # time went back: restart the rate window
-            self._arrivals.append(float(t_s))
-            while len(self._arrivals) > self.window:
-                self._arrivals.popleft()
-            self.last_arrival_s = float(t_s)
-            self._update_observed_period()
+            a, gaps = self._arrivals, self._intervals_sorted
+            t_s = float(t_s)
+            if a and t_s < a[-1]:
+                a.clear()                       # time went back: restart the rate window
+                gaps.clear()
+            if a:
+                bisect.insort(gaps, t_s - a[-1])
+            a.append(t_s)
+            while len(a) > self.window:
+                old = a.popleft()               # its gap to the next arrival leaves the window
+                del gaps[bisect.bisect_left(gaps, a[0] - old)]
+            self.last_arrival_s = t_s
+            # median gap of the window (kept sorted incrementally: this runs at sensor rate)
+            self._observed_period_s = gaps[len(gaps) // 2] \
+                if len(a) >= MIN_ARRIVALS_FOR_RATE else NAN
 
     def accept(self, t_s: float) -> None:
         self.accepted += 1
@@ -191,6 +193,7 @@ class InputMonitor:
         """Forget times (after a time jump back); counters are kept."""
         self.last_arrival_s = self.last_valid_s = -math.inf
         self._arrivals.clear()
+        self._intervals_sorted.clear()
         self._observed_period_s = NAN
 
     def summary(self, now_s: float) -> dict:
