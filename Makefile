@@ -16,7 +16,7 @@ MISSION ?= docile
 SPEED ?= 0
 COLCON_FLAGS := --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF
 
-.PHONY: help setup build test demo reproduce bags bench bench-mavlink soak mutation realdata clean lock
+.PHONY: help setup build test demo reproduce bags bench bench-mavlink bench-offline soak mutation realdata clean lock
 
 help:
 	@echo "make demo      the main job: paper UAV, docile mission, full DDS graph (MISSION=dynamic, SPEED=<x real time>|0 fast)"
@@ -25,6 +25,7 @@ help:
 	@echo "make bags      regenerate bags/ from the simulation (seeded)"
 	@echo "make bench     accuracy and speed against other estimators, out/bench/"
 	@echo "make bench-mavlink  MAVLink bridge latency, throughput, 30-min flight bridge vs ROS"
+	@echo "make bench-offline  offline runner on bags/docile next to its bag-I/O floor (x real time, ratio)"
 	@echo "make soak      long fuzz + 10-hour simulated flight"
 	@echo "make mutation  inject known bugs into a copy of the tree: do the tests/soak catch them?"
 	@echo "make realdata  the estimator on 21 real DJI M100 flights (nameplate only), out/realdata/"
@@ -57,6 +58,9 @@ bench: $(STAMP_BUILD)
 
 bench-mavlink: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.bench_mavlink
+
+bench-offline: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.offline_speed bags/docile
 
 soak: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.soak
