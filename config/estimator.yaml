@@ -1,4 +1,4 @@
-# Battery state estimator (uav_prop_model.battery_ekf.BatteryEKF) parameters.
+# Battery state estimator (uav_prop_model.battery.ekf.BatteryEKF) parameters.
 #
 # An extended Kalman filter on the equivalent circuit of battery.yaml:
 #   state       x = [q_b, q_cp, q_cs]  (coulombs: charge on Cb, Ccp, Cs)

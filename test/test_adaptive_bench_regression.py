@@ -10,8 +10,8 @@ capacity fade is learnt over flights rather than within one (prior sigma 0.02). 
 below pin today's figures with a small margin; the issue-11 note says why."""
 import pytest
 
-from uav_prop_model.battery import BatteryParams
-from uav_prop_model.battery_ekf import EstimatorConfig
+from uav_prop_model.battery.circuit import BatteryParams
+from uav_prop_model.battery.ekf import EstimatorConfig
 from uav_prop_model.bench.run import load_bench_config, run_scenario
 from uav_prop_model.bench.scenarios import all_scenarios, mission_profile
 

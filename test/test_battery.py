@@ -1,11 +1,11 @@
-"""Tests of the equivalent-circuit battery (uav_prop_model.battery)."""
+"""Tests of the equivalent-circuit battery (uav_prop_model.battery.circuit)."""
 import math
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from uav_prop_model.battery import BatteryCircuit, BatteryParams, PowerLimitError
+from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams, PowerLimitError
 from uav_prop_model.config import ConfigError, config_dir
 
 

@@ -4,9 +4,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uav_prop_model.battery import BatteryCircuit, BatteryParams
-from uav_prop_model.battery_ekf import EstimatorConfig
-from uav_prop_model.battery_ekf_adaptive import (AdaptiveBatteryEKF, AdaptiveConfig,
+from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.ekf import EstimatorConfig
+from uav_prop_model.battery.ekf_adaptive import (AdaptiveBatteryEKF, AdaptiveConfig,
                                                  adaptive_measurement,
                                                  adaptive_step_and_jacobians)
 

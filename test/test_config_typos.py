@@ -14,8 +14,8 @@ from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
-from uav_prop_model.battery import BatteryParams  # noqa: E402
-from uav_prop_model.battery_ekf import EstimatorConfig  # noqa: E402
+from uav_prop_model.battery.circuit import BatteryParams  # noqa: E402
+from uav_prop_model.battery.ekf import EstimatorConfig  # noqa: E402
 from uav_prop_model.config import ConfigError, config_dir  # noqa: E402
 from uav_prop_model.ros.estimator import EstimatorNode, EstimatorProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError, check_overrides  # noqa: E402

@@ -17,7 +17,7 @@ def core_modules():
 
 def test_core_modules_do_not_import_rclpy():
     mods = core_modules()
-    assert {"uav_prop_model.battery", "uav_prop_model.propulsion.propeller", "uav_prop_model.config"} <= set(mods)
+    assert {"uav_prop_model.battery.circuit", "uav_prop_model.propulsion.propeller", "uav_prop_model.config"} <= set(mods)
     code = ("import sys, importlib\n"
             f"sys.path.insert(0, {str(SRC)!r})\n"
             f"for m in {mods!r}: importlib.import_module(m)\n"

@@ -1,10 +1,10 @@
-"""Tests of the remaining-endurance estimators (uav_prop_model.endurance)."""
+"""Tests of the remaining-endurance estimators (uav_prop_model.battery.endurance)."""
 import math
 
 import pytest
 
-from uav_prop_model.battery import BatteryCircuit, BatteryParams
-from uav_prop_model.endurance import (forward_endurance, forward_endurance_s,
+from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.endurance import (forward_endurance, forward_endurance_s,
                                       paper_endurance_s, range_m)
 
 CMAX = 2.64e4

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from uav_prop_model.battery_ekf import BatteryEKF
-from uav_prop_model.battery_ekf_adaptive import AdaptiveBatteryEKF
+from uav_prop_model.battery.ekf import BatteryEKF
+from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
 from uav_prop_model.input_checks import LEVEL_WARN
 from uav_prop_model.ros.estimator import EstimatorProcessor
 from uav_prop_msgs.msg import EnduranceEstimate

@@ -7,7 +7,7 @@ pytest.importorskip("rclpy")
 
 from sensor_msgs.msg import BatteryState  # noqa: E402
 
-from uav_prop_model.battery import BatteryCircuit, BatteryParams  # noqa: E402
+from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams  # noqa: E402
 from uav_prop_model.ros.estimator import EstimatorProcessor  # noqa: E402
 
 

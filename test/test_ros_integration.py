@@ -10,7 +10,7 @@ import yaml
 
 rclpy = pytest.importorskip("rclpy")
 
-from uav_prop_model.endurance import forward_endurance  # noqa: E402
+from uav_prop_model.battery.endurance import forward_endurance  # noqa: E402
 from uav_prop_model.tools import msg_yaml  # noqa: E402
 from uav_prop_model.tools.demo import Recorder  # noqa: E402
 from uav_prop_model.tools.graph import Graph  # noqa: E402

@@ -125,7 +125,7 @@ def test_battery_sim_rate_noise_seed_and_mismatch():
     assert bs.params.r_i_ohm == pytest.approx(1.10 * bs.base.r_i_ohm)
     # same OCV curve (only the usable charge scaled)
     x = bs.circuit.initial_state(0.5)
-    from uav_prop_model.battery import BatteryCircuit
+    from uav_prop_model.battery.circuit import BatteryCircuit
     base = BatteryCircuit(bs.base)
     assert bs.circuit.open_circuit_voltage_v(x) == pytest.approx(
         base.open_circuit_voltage_v(base.initial_state(0.5)), rel=1e-9)

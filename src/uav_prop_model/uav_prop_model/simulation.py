@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .endurance import forward_endurance_s, paper_endurance_s, range_m
+from .battery.endurance import forward_endurance_s, paper_endurance_s, range_m
 from .mission import Mission
 from .propulsion.powertrain import Powertrain
 

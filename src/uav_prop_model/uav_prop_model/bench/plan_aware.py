@@ -2,7 +2,7 @@
 point of no return -- against the simulator's truth (no ROS).
 
 Three estimators are added to every scenario, fed the same measured samples as the others,
-on the adaptive filter (``battery_ekf_adaptive.AdaptiveBatteryEKF``, the node's
+on the adaptive filter (``battery.ekf_adaptive.AdaptiveBatteryEKF``, the node's
 ``adapt_parameters: true``) unless said, all through :class:`~uav_prop_model.forecast.processor.
 ForecastProcessor` exactly as the estimator node calls it:
 
@@ -40,10 +40,10 @@ import time
 
 import numpy as np
 
-from ..battery import BatteryCircuit, PowerLimitError
-from ..battery_ekf import BatteryEKF
-from ..battery_ekf_adaptive import AdaptiveBatteryEKF
-from ..endurance import endurance_quasi_steady
+from ..battery.circuit import BatteryCircuit, PowerLimitError
+from ..battery.ekf import BatteryEKF
+from ..battery.ekf_adaptive import AdaptiveBatteryEKF
+from ..battery.endurance import endurance_quasi_steady
 from ..forecast import uncertainty as unc
 from ..forecast.best_speeds import best_speeds
 from ..forecast.load_forecast import LOAD_FORECASTS

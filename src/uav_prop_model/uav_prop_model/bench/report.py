@@ -39,8 +39,8 @@ DC resistance against our 0.018 ohm: 6.7x, a different chemistry, not a structur
 
 **Estimators**, all with the same prior knowledge (battery.yaml's circuit: 26 400 C usable,
 its OCV curve, its resistances, the scenario's configured initial SOC):
-`uav_prop_ekf` = `battery_ekf.BatteryEKF` (the class the estimator node's `EstimatorProcessor`
-wraps with `adapt_parameters: false`); `uav_prop_ekf_adaptive` (`battery_ekf_adaptive.py`,
+`uav_prop_ekf` = `battery.ekf.BatteryEKF` (the class the estimator node's `EstimatorProcessor`
+wraps with `adapt_parameters: false`); `uav_prop_ekf_adaptive` (`battery/ekf_adaptive.py`,
 6-state on filterpy: + capacity and resistance scales and a voltage bias, voltage noise learnt;
 the node's default, `adapt_parameters: true`);
 `paper_open_loop` (circuit integrated with the measured current from the configured SOC);

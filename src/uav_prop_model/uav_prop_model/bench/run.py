@@ -44,9 +44,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..battery import BatteryCircuit, BatteryParams
-from ..battery_ekf import BatteryEKF, EstimatorConfig
-from ..battery_ekf_adaptive import AdaptiveConfig
+from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.ekf import BatteryEKF, EstimatorConfig
+from ..battery.ekf_adaptive import AdaptiveConfig
 from ..config import ConfigError, config_dir, read_yaml
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
 from .plan_aware import run_forecasts
@@ -245,7 +245,7 @@ def _median_us(fn, number: int, repeat: int) -> float:
 def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
                   docile_data: dict, quick: bool = False) -> dict:
     from ..propulsion.aerodynamics import FlightCondition
-    from ..battery_ekf_adaptive import AdaptiveBatteryEKF
+    from ..battery.ekf_adaptive import AdaptiveBatteryEKF
     from ..propulsion.powertrain import Powertrain
 
     rep = 3 if quick else 7
@@ -285,7 +285,7 @@ def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
         out["mission_x_realtime_code_path"] = "ros.estimator.EstimatorProcessor.on_battery"
     else:
         out["mission_x_realtime"] = x_rt_ekf
-        out["mission_x_realtime_code_path"] = "battery_ekf.BatteryEKF.step (processor unavailable)"
+        out["mission_x_realtime_code_path"] = "battery.ekf.BatteryEKF.step (processor unavailable)"
     return out
 
 

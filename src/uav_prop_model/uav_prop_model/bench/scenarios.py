@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..battery import BatteryCircuit, BatteryParams
+from ..battery.circuit import BatteryCircuit, BatteryParams
 
 DT_S = 0.1
 RESERVE_SOC = 0.2

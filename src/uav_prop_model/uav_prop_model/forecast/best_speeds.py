@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..endurance import endurance_quasi_steady
+from ..battery.endurance import endurance_quasi_steady
 from .wind import ground_speed_mps
 
 __all__ = ["BestSpeeds", "best_speeds", "level_power_curve"]

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..propulsion.aerodynamics import FlightCondition
-from ..battery import BatteryCircuit, PowerLimitError
+from ..battery.circuit import BatteryCircuit, PowerLimitError
 from .plan import TimedLeg
 
 __all__ = ["PowerModel", "PlanForecastResult", "integrate_plan"]

@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..battery import BatteryCircuit
-from ..endurance import endurance_quasi_steady
+from ..battery.circuit import BatteryCircuit
+from ..battery.endurance import endurance_quasi_steady
 from . import uncertainty as unc
 from .best_speeds import best_speeds
 from .load_forecast import LOAD_FORECASTS, LoadLearner, RealisedError

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..battery import PowerLimitError
+from ..battery.circuit import PowerLimitError
 from .uncertainty import Sources
 from .wind import bearing_rad, ground_speed_mps
 

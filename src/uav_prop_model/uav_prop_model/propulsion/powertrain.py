@@ -41,7 +41,7 @@ import numpy as np
 
 from . import atmosphere
 from .aerodynamics import AeroPoint, Aircraft, FlightCondition
-from ..battery import BatteryCircuit, BatteryParams, PowerLimitError
+from ..battery.circuit import BatteryCircuit, BatteryParams, PowerLimitError
 from ..config import config_dir as _default_config_dir
 from .esc import Esc, EscPoint
 from .motor import MotorFit, MotorPoint
@@ -86,7 +86,7 @@ class Powertrain:
     def from_config(cls, config_dir: str | Path | None = None,
                     battery: BatteryParams | None = None) -> "Powertrain":
         """Build every component from aircraft/propeller/motor/esc/battery.yaml in config_dir;
-        ``battery`` (e.g. the nameplate's pack, :mod:`uav_prop_model.pack`) replaces
+        ``battery`` (e.g. the nameplate's pack, :mod:`uav_prop_model.battery.pack`) replaces
         battery.yaml's pack."""
         d = Path(config_dir) if config_dir is not None else _default_config_dir()
         return cls(Aircraft.from_yaml(d / "aircraft.yaml"),

@@ -1,7 +1,7 @@
 """battery_sim: a "true" battery for simulation, measured like a real power module.
 
 :class:`BatterySimProcessor` (no rclpy) integrates the same equivalent circuit as the model
-(:class:`~uav_prop_model.battery.BatteryCircuit`) but with its own, deliberately different
+(:class:`~uav_prop_model.battery.circuit.BatteryCircuit`) but with its own, deliberately different
 parameters: the pack of ``battery_file`` with the usable charge scaled by ``capacity_scale``
 (q_max, C_max and the Cb(SOC) polynomial together, so the OCV-vs-SOC curve is unchanged) and
 every resistance (Ri, Rs, Rcp0, Rcp1) scaled by ``resistance_scale``, starting at
@@ -23,7 +23,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import PropulsionState
 
-from ..battery import BatteryCircuit, BatteryParams
+from ..battery.circuit import BatteryCircuit, BatteryParams
 from . import conversions as cv
 from . import topics
 from .pack_params import PACK_PARAMS, node_pack

@@ -1,7 +1,7 @@
 """estimator_node: battery EKF, SOC +/- sigma, remaining endurance and range with bounds.
 
 :class:`EstimatorProcessor` (no rclpy Node, no clock) wraps
-:class:`~uav_prop_model.battery_ekf.BatteryEKF`:
+:class:`~uav_prop_model.battery.ekf.BatteryEKF`:
 
 * every measured ``sensor_msgs/BatteryState`` (``battery``) is one EKF step: predict over
   the time since the previous sample (header stamps; a gap longer than ``max_dt_s`` in
@@ -48,18 +48,18 @@ from uav_prop_msgs.msg import (EnduranceEstimate, EstimatorState, MissionPlan, N
 
 import numpy as np
 
-from ..battery import BatteryCircuit, BatteryParams
-from ..battery_ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
-from ..battery_ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
+from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
+from ..battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
 from ..config import ConfigError, config_dir
-from ..endurance import endurance_quasi_steady, range_m
+from ..battery.endurance import endurance_quasi_steady, range_m
 from ..endurance_power import EndurancePower
 from ..forecast.processor import battery_estimate_of
 from ..faults import IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings, SwapDetector
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, DiagEntry, InputMonitor,
                             Limits, StampMonitor, check_battery)
-from ..pack import PackError, cells_mismatch, detect_cells
+from ..battery.pack import PackError, cells_mismatch, detect_cells
 from ..propulsion.powertrain import Powertrain
 from ..state_store import Snapshot, config_hash, load_state, save_state
 from . import conversions as cv
@@ -83,7 +83,7 @@ MODEL_CURRENT_CORR_S = 60.0  # correlation time (q_b variance grows as a random 
 
 
 def _ekf_params() -> dict[str, Param]:
-    """EKF tuning parameters: ranges from battery_ekf.ESTIMATOR_SPECS, defaults from
+    """EKF tuning parameters: ranges from battery.ekf.ESTIMATOR_SPECS, defaults from
     EstimatorConfig (= config/estimator.yaml)."""
     defaults = {f.name: f.default for f in fields(EstimatorConfig)}
     out = {}
@@ -95,8 +95,8 @@ def _ekf_params() -> dict[str, Param]:
 
 
 def _adaptive_params() -> dict[str, Param]:
-    """Adaptive-filter settings: ranges from battery_ekf_adaptive.ADAPTIVE_SPECS, defaults
-    from AdaptiveConfig (battery_ekf_adaptive.ADAPTIVE_SPECS)."""
+    """Adaptive-filter settings: ranges from battery.ekf_adaptive.ADAPTIVE_SPECS, defaults
+    from AdaptiveConfig (battery.ekf_adaptive.ADAPTIVE_SPECS)."""
     return {k: Param(float(getattr(AdaptiveConfig(), k)), spec.description, spec.unit,
                      spec.min, spec.max) for k, spec in ADAPTIVE_SPECS.items()}
 
@@ -104,7 +104,7 @@ def _adaptive_params() -> dict[str, Param]:
 PARAMS: dict[str, Param] = {
     "adapt_parameters": Param(True, "estimate the usable capacity, resistance and voltage "
                               "bias of the pack in flight, with the voltage noise learnt from "
-                              "the innovations (battery_ekf_adaptive.AdaptiveBatteryEKF, 6 "
+                              "the innovations (battery.ekf_adaptive.AdaptiveBatteryEKF, 6 "
                               "states); false = the fixed-parameter BatteryEKF (docs/bench.md)"),
     "initial_soc": Param(NAN, "initial SOC; NaN = from the first voltage sample", "-",
                          0.0, 1.0, allow_nan=True),

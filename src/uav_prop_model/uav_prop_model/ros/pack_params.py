@@ -1,16 +1,16 @@
 """The pack's nameplate parameters, declared alike by every node that models the battery.
 
 ``pack_cells_series``, ``pack_capacity_ah``, ``pack_chemistry`` and ``pack_resistance_ohm``
-(see :mod:`uav_prop_model.pack`): one declaration here, used by the estimator, propulsion and
+(see :mod:`uav_prop_model.battery.pack`): one declaration here, used by the estimator, propulsion and
 battery simulator nodes, so that one ``-p`` / YAML value configures the same pack in all.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-from ..battery import BatteryParams
+from ..battery.circuit import BatteryParams
 from ..config import config_dir
-from ..pack import CHEMISTRIES, PackNameplate, pack_params
+from ..battery.pack import CHEMISTRIES, PackNameplate, pack_params
 from .params import Param
 
 PACK_PARAMS: dict[str, Param] = {

@@ -23,7 +23,7 @@ summary.txt. Metrics:
   t_reserve - t, t_reserve = first time the TRUE SOC reaches the reserve SOC (estimator's
   ``reserve_soc``). If the truth never reaches it during the mission, the truth pack is
   continued from its final state at the mean battery power of the mission's last segment
-  (:func:`~uav_prop_model.endurance.forward_endurance` on the truth circuit) -- the same
+  (:func:`~uav_prop_model.battery.endurance.forward_endurance` on the truth circuit) -- the same
   "present power" assumption the prediction makes, applied to the truth.
 """
 from __future__ import annotations
@@ -45,7 +45,7 @@ from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast, PropulsionState
 
 from ..config import ConfigError
-from ..endurance import forward_endurance
+from ..battery.endurance import forward_endurance
 from ..ros import conversions as cv
 from . import demo_forecast
 from ..ros import param_overrides, topics

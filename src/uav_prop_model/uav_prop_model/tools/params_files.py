@@ -23,7 +23,7 @@ HEADERS = {
     "estimator_node": "estimator_node (uav_prop_model.ros.estimator): battery EKF -> "
                       "EnduranceEstimate,\n# EstimatorState and a sensor_msgs/BatteryState "
                       "estimate. The EKF tuning keys have the ranges of\n# "
-                      "uav_prop_model.battery_ekf.ESTIMATOR_SPECS and the defaults of "
+                      "uav_prop_model.battery.ekf.ESTIMATOR_SPECS and the defaults of "
                       "config/estimator.yaml (longer explanations there).",
     "mission_player": "mission_player (uav_prop_model.ros.mission_player): mission YAML -> "
                       "FlightCondition\n# stream and /clock (the player runs on wall time; the "

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..battery import BatteryCircuit, BatteryParams
-from ..battery_ekf import EstimatorConfig
+from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.ekf import EstimatorConfig
 from ..bench.estimators import build_estimators
 from ..bench.run import load_bench_config
 from ..bench.scenarios import DT_S, all_scenarios, mission_profile, simulate_truth

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .battery import BatteryCircuit, PowerLimitError
+from .circuit import BatteryCircuit, PowerLimitError
 
 __all__ = ["EnduranceResult", "paper_endurance_s", "forward_endurance", "forward_endurance_s",
            "endurance_quasi_steady", "range_m"]
@@ -390,7 +390,7 @@ def _benchmark() -> None:  # pragma: no cover
     import statistics
     import time
 
-    from .battery import BatteryParams
+    from .circuit import BatteryParams
 
     c = BatteryCircuit(BatteryParams.from_yaml())
     x = c.initial_state(1.0)

@@ -1,10 +1,10 @@
 r"""Adaptive battery EKF: joint SOC, usable-capacity and resistance estimation (aged packs).
 
 An augmented-state extended Kalman filter built by composition on the same equivalent
-circuit (:mod:`uav_prop_model.battery`) and the same base tuning
-(:class:`~uav_prop_model.battery_ekf.EstimatorConfig`) as
-:class:`~uav_prop_model.battery_ekf.BatteryEKF`, sharing with it the initial charges, the
-innovation gate and the NIS monitor with its SOC-sigma floor (``battery_ekf._FilterCommon``).
+circuit (:mod:`uav_prop_model.battery.circuit`) and the same base tuning
+(:class:`~uav_prop_model.battery.ekf.EstimatorConfig`) as
+:class:`~uav_prop_model.battery.ekf.BatteryEKF`, sharing with it the initial charges, the
+innovation gate and the NIS monitor with its SOC-sigma floor (``battery.ekf._FilterCommon``).
 
 State (6)::
 
@@ -60,7 +60,7 @@ Model equations::
     u+ = u - i_b dt/k_c;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
     k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v
 
-Jacobians. With H0(u), H1, H2 the base measurement row of ``battery_ekf`` evaluated at u
+Jacobians. With H0(u), H1, H2 the base measurement row of ``battery/ekf`` evaluated at u
 (dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
 
     H = (H0, H1, H2, 0, -I R_i, 1)
@@ -88,7 +88,7 @@ less and coulomb counting more -- on the real flights of ``make realdata`` this 
 keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
 update with ``update_iterations`` linearisations, Joseph form at the last one; symmetrise
 and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
-consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). Built on
+consistency monitor, :class:`~uav_prop_model.battery.ekf.NisMonitor`). Built on
 ``filterpy.kalman.ExtendedKalmanFilter`` (:class:`_CircuitEKF`): filterpy holds x and P, does
 the covariance prediction F P F^T + Q and the final (Joseph-form) update; this class supplies
 the nonlinear step, the Jacobians, Q, R, the iterated linearisation point, the gate and the
@@ -104,9 +104,9 @@ from typing import Any, Mapping
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from .battery import BatteryCircuit
-from .battery_ekf import EstimatorConfig, _FilterCommon, _h_row
-from .config import ParamSpec, validate_params, read_yaml
+from .circuit import BatteryCircuit
+from .ekf import EstimatorConfig, _FilterCommon, _h_row
+from ..config import ParamSpec, validate_params, read_yaml
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
            "adaptive_measurement"]
@@ -246,7 +246,7 @@ class _CircuitEKF(ExtendedKalmanFilter):
 class AdaptiveBatteryEKF(_FilterCommon):
     """6-state EKF: SOC with sigma plus usable-capacity and resistance scales and voltage bias.
 
-    Interface as :class:`~uav_prop_model.battery_ekf.BatteryEKF`: ``step(current_a,
+    Interface as :class:`~uav_prop_model.battery.ekf.BatteryEKF`: ``step(current_a,
     voltage_v, dt_s)`` (the first call initialises), ``soc``, ``soc_sigma``, plus
     ``capacity_scale``, ``resistance_scale``, ``usable_capacity_c``, ``predicted_voltage_v``
     (one-step-ahead prediction of the last update), ``innovation_v`` and the NIS monitor

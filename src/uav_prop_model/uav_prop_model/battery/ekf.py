@@ -1,6 +1,6 @@
 r"""Extended Kalman filter of the battery state (SOC) on the equivalent circuit.
 
-Model (see :mod:`uav_prop_model.battery`): state x = (q_b, q_cp, q_cs) [C], input the
+Model (see :mod:`uav_prop_model.battery.circuit`): state x = (q_b, q_cp, q_cs) [C], input the
 measured battery current I [A] (> 0 discharging), measurement the terminal voltage V_t [V].
 The discrete process model is exactly the integrator the simulation uses,
 x_{k+1} = f(x_k, I_k, dt) = :meth:`BatteryCircuit.step_scalar`, and the measurement is
@@ -78,7 +78,7 @@ outputs:  SOC = s0 + q_b/C_max (in [0, 1]),  sigma_SOC = sqrt(P_00)/C_max, NIS =
 Two implementations give the same numbers: :class:`BatteryEKF` (hand-rolled on plain
 floats, the fast path) and :class:`FilterpyBatteryEKF` built on
 ``filterpy.kalman.ExtendedKalmanFilter`` (the reference; its ``update`` uses the same
-Joseph form). ``python -m uav_prop_model.battery_ekf`` prints the timings of both.
+Joseph form). ``python -m uav_prop_model.battery.ekf`` prints the timings of both.
 """
 from __future__ import annotations
 
@@ -88,8 +88,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .battery import BatteryCircuit
-from .config import ConfigError, ParamSpec, config_dir, load_params
+from .circuit import BatteryCircuit
+from ..config import ConfigError, ParamSpec, config_dir, load_params
 from .endurance import endurance_quasi_steady, forward_endurance
 
 __all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "FilterpyBatteryEKF", "NisMonitor",
@@ -281,7 +281,7 @@ class NisMonitor:
 # ---- what BatteryEKF and AdaptiveBatteryEKF share ----------------------------------------------
 class _FilterCommon:
     """The parts of :class:`BatteryEKF` and
-    :class:`~uav_prop_model.battery_ekf_adaptive.AdaptiveBatteryEKF` that are the same logic:
+    :class:`~uav_prop_model.battery.ekf_adaptive.AdaptiveBatteryEKF` that are the same logic:
     the constants derived from :class:`EstimatorConfig`, the initial charges, the innovation
     record and NIS gate, and the NIS monitor with its SOC-sigma floor.
 
@@ -530,7 +530,7 @@ class BatteryEKF(_FilterCommon):
         Constant-power discharge from the estimated state and from the state with q_b
         shifted by -/+ k sigma_qb (SOC -/+ k sigma_SOC, clipped to [0, 1]); the RC charges
         are kept. All three from one quasi-steady evaluation
-        (:func:`~uav_prop_model.endurance.endurance_quasi_steady`, the fast path of the forward
+        (:func:`~uav_prop_model.battery.endurance.endurance_quasi_steady`, the fast path of the forward
         simulation, within 0.5 % or 5 s of it; it falls back to the simulation where its
         approximation does not hold). Step-control keywords of :func:`forward_endurance`
         (``dsoc_per_step``, ``dt_min_s``, ``dt_max_s``) select the forward simulation itself.
@@ -669,7 +669,7 @@ def _benchmark() -> None:  # pragma: no cover
     import statistics
     import time
 
-    from .battery import BatteryParams
+    from .circuit import BatteryParams
     from .endurance import forward_endurance as fe
 
     c = BatteryCircuit(BatteryParams.from_yaml())

@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .battery import BatteryCircuit, BatteryParams
+from .circuit import BatteryCircuit, BatteryParams
 
 __all__ = ["PackNameplate", "PackError", "CHEMISTRIES", "LIION_OCV_PER_CELL", "pack_params",
            "detect_cells", "cells_mismatch", "REST_V_PER_CELL"]

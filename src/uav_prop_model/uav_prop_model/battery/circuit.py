@@ -66,7 +66,7 @@ Paper ambiguities and how they are resolved
      delays" at load changes and the voltage that "does not settle" come from the Rs||Cs
      pair (tau_s = 0.0077*3315 = 25.5 s), the few-second Rcp||Ccp pair and the OCV
      drifting with SOC.
-   (``python -m uav_prop_model.battery`` prints these candidate numbers.)
+   (``python -m uav_prop_model.battery.circuit`` prints these candidate numbers.)
 
 3. **OCV check** (Vb = q_b/C_b with q_b = SOC*C_max since q_max = C_max):
    SOC 1.0 -> 26400/2094.0 = 12.607 V, SOC 0.5 -> 13200/1149.2 = 11.486 V,
@@ -97,7 +97,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ConfigError, ParamSpec, config_dir, load_params
+from ..config import ConfigError, ParamSpec, config_dir, load_params
 
 __all__ = ["BatteryParams", "BatteryCircuit", "PowerLimitError", "BATTERY_SPECS"]
 
@@ -403,7 +403,7 @@ class BatteryCircuit:
 
 
 def _candidates_report() -> None:  # pragma: no cover - documentation helper
-    """Print the numbers behind the Rcp0 decision (``python -m uav_prop_model.battery``)."""
+    """Print the numbers behind the Rcp0 decision (``python -m uav_prop_model.battery.circuit``)."""
     base = BatteryParams()
     cands = {
         "adopted Rcp0=3.298e-4": base,
