@@ -1,0 +1,131 @@
+"""The estimator node's parameters: one declaration each (name, default, range, unit, doc).
+
+The node declares them (``declare_all``), ``tools.params_files`` writes the documented
+``config/estimator_node.yaml`` from them, and the processor validates a params file or a
+``-p`` override against them. The filters' tuning comes from the specs next to the filters
+(``battery.ekf.ESTIMATOR_SPECS`` with defaults from ``config/estimator.yaml``,
+``battery.ekf_adaptive.ADAPTIVE_SPECS``), the pack from ``pack_params.PACK_PARAMS`` (shared
+with the propulsion node and the battery simulator), the forecast's from
+``forecast_io.FORECAST_PARAMS``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import fields, replace
+
+from ..battery.ekf import ESTIMATOR_SPECS, EstimatorConfig
+from ..battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveConfig
+from .forecast_io import FORECAST_PARAMS
+from .pack_params import PACK_PARAMS
+from .params import Param
+
+__all__ = ["NODE_NAME", "PARAMS", "DYNAMIC"]
+
+NODE_NAME = "estimator_node"
+NAN = math.nan
+
+
+def _ekf_params() -> dict[str, Param]:
+    """EKF tuning parameters: ranges from battery.ekf.ESTIMATOR_SPECS, defaults from
+    EstimatorConfig (= config/estimator.yaml)."""
+    defaults = {f.name: f.default for f in fields(EstimatorConfig)}
+    out = {}
+    for key, spec in ESTIMATOR_SPECS.items():
+        d = defaults[key]
+        d = int(d) if isinstance(d, int) else float(d)
+        out[key] = Param(d, spec.description, spec.unit, spec.min, spec.max)
+    return out
+
+
+def _adaptive_params() -> dict[str, Param]:
+    """Adaptive-filter settings: ranges from battery.ekf_adaptive.ADAPTIVE_SPECS, defaults
+    from AdaptiveConfig (battery.ekf_adaptive.ADAPTIVE_SPECS)."""
+    return {k: Param(float(getattr(AdaptiveConfig(), k)), spec.description, spec.unit,
+                     spec.min, spec.max) for k, spec in ADAPTIVE_SPECS.items()}
+
+
+PARAMS: dict[str, Param] = {
+    "adapt_parameters": Param(True, "estimate the usable capacity, resistance and voltage "
+                              "bias of the pack in flight, with the voltage noise learnt from "
+                              "the innovations (battery.ekf_adaptive.AdaptiveBatteryEKF, 6 "
+                              "states); false = the fixed-parameter BatteryEKF (docs/bench.md)"),
+    "initial_soc": Param(NAN, "initial SOC; NaN = from the first voltage sample", "-",
+                         0.0, 1.0, allow_nan=True),
+    "current_source": Param("auto", "EKF input current: measured if finite else model (auto), "
+                            "measured only, or the propulsion model's prediction only",
+                            choices=("auto", "measured", "model")),
+    "power_source": Param("auto", "battery power for the endurance prediction: the model's "
+                          "prediction while fresh else measured V*I (auto), model, measured",
+                          choices=("auto", "model", "measured")),
+    "power_filter_tau_s": Param(10.0, "low-pass time constant of the measured power", "s",
+                                0.0, 3600.0),
+    "output_period_s": Param(0.5, "EnduranceEstimate/BatteryState estimate period (sim time)",
+                             "s", 0.01, 3600.0),
+    "max_dt_s": Param(1.0, "largest EKF predict step (a longer input gap is predicted in "
+                      "sub-steps with the last current, and flagged)", "s", 0.001, 60.0),
+    "model_timeout_s": Param(1.0, "PropulsionState older than this is not used", "s",
+                             0.01, 3600.0),
+    "stale_timeout_s": Param(2.0, "no valid battery sample for this long -> STALE", "s",
+                             0.01, 3600.0),
+    "max_valid_soc_std": Param(0.05, "estimates with a larger SOC sigma are flagged not valid",
+                               "-", 1e-4, 1.0),
+    "capacity_rel_std": Param(0.03, "1-sigma relative uncertainty of the usable capacity "
+                              "(ageing, temperature, pack-to-pack); widens the endurance "
+                              "bounds by -/+ bounds_k_sigma x this", "-", 0.0, 0.5),
+    "battery_file": Param("", "circuit parameter file of the characterised pack the nameplate "
+                          "(pack_*) scales; empty = config/battery.yaml"),
+    **PACK_PARAMS,
+    "frame_id": Param("battery", "header.frame_id of the outputs"),
+    # ---- hardening (docs/hardening.md)
+    "battery_period_s": Param(0.1, "expected period of the measured BatteryState; silent for "
+                              "more than 2x -> outputs invalid (STALE)", "s", 0.001, 60.0),
+    "propulsion_period_s": Param(0.05, "expected period of PropulsionState; silent for more "
+                                 "than 2x -> model current/power not used", "s", 0.001, 60.0),
+    "loop_jump_s": Param(1.0, "a stamp this much older than the previous one is a time jump "
+                         "back (bag loop, clock reset): the estimator resets", "s", 0.001, 1e6),
+    "min_cell_voltage_v": Param(2.0, "battery voltage below cells x this is a sensor fault "
+                                "(0 V = PX4 'no reading')", "V", 0.0, 5.0),
+    "max_cell_voltage_v": Param(4.5, "battery voltage above cells x this is a sensor fault",
+                                "V", 1.0, 10.0),
+    "max_abs_current_a": Param(200.0, "|current| beyond this is a sensor fault (current then "
+                               "from the model)", "A", 1.0, 10000.0),
+    "endurance_power_tau_s": Param(30.0, "low-pass time constant of the level-flight and "
+                                   "actual powers used for endurance (climb transients)", "s",
+                                   0.0, 3600.0, dynamic=True),
+    "config_dir": Param("", "aircraft/propeller/motor/esc/battery.yaml for the level-flight "
+                        "power of the endurance prediction; empty = UAV_PROP_CONFIG_DIR"),
+    "state_file": Param("", "estimator state file (saved periodically and atomically, resumed "
+                        "at start-up); empty = no persistence"),
+    "state_max_age_s": Param(600.0, "a state file older than this (wall time) is ignored", "s",
+                             0.0, 1e9),
+    "state_save_period_s": Param(1.0, "save the state every this much (stamp time)", "s",
+                                 0.01, 3600.0),
+    # ---- sensor faults (faults.py, docs/hardening.md "Sensor faults")
+    "current_check": Param(True, "cross-check the measured current against the propulsion "
+                           "model's predicted current/power and the voltage sag (stuck, "
+                           "sign flip); implausible -> model current, flipped -> -I"),
+    "current_check_abs_tol_a": Param(3.0, "measured vs model current tolerance, absolute "
+                                     "part", "A", 0.1, 1000.0),
+    "current_check_rel_tol": Param(0.5, "measured vs model current tolerance, relative to "
+                                   "the model current", "-", 0.0, 10.0),
+    "current_check_window_s": Param(2.0, "a current fault is declared (and cleared) after its "
+                                    "evidence persisted this long", "s", 0.0, 600.0),
+    "swap_step_v_per_cell": Param(0.1, "a rested sample this far (per cell) from the filter's "
+                                  "predicted voltage is another pack (swap / hot plug): "
+                                  "re-initialised from the rest voltage", "V", 0.01, 5.0),
+    "voltage_calibration_std_v": Param(0.02, "1-sigma calibration uncertainty of the voltage "
+                                       "sensor; the published SOC sigma is at least "
+                                       "this / dOCV/dSOC (an offset below the full-charge "
+                                       "OCV is not observable)", "V", 0.0, 5.0),
+    "stamp_clock_tolerance_s": Param(1.0, "header stamps differing from the node clock by "
+                                     "more than this are reported (time diagnostic)", "s",
+                                     0.0, 1e9),
+    **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_io.py)
+    **_ekf_params(),
+    **_adaptive_params(),
+}
+DYNAMIC = ("gate_sigma", "reserve_soc", "bounds_k_sigma", "capacity_rel_std",
+           "max_valid_soc_std", "endurance_power_tau_s", "output_period_s", "stale_timeout_s",
+           "model_timeout_s", "power_filter_tau_s")
+for _k in DYNAMIC:
+    PARAMS[_k] = replace(PARAMS[_k], dynamic=True)
