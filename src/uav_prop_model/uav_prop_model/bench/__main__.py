@@ -17,6 +17,9 @@ def main(argv=None) -> int:
                                                        "table.txt)")
     ap.add_argument("--quick", action="store_true",
                     help="tiny run (2 docile scenarios, first 420 s) for the schema test")
+    ap.add_argument("--only", default=None,
+                    help="comma-separated scenario names (e.g. dynamic_nominal,"
+                         "sprints_nominal): run just these, to iterate")
     ap.add_argument("--docs", default=None,
                     help="also write the markdown report to this path (e.g. docs/bench.md)")
     a = ap.parse_args(argv)
@@ -27,7 +30,8 @@ def main(argv=None) -> int:
     print(f"uav_prop bench{' (quick)' if a.quick else ''}: scenarios ...", flush=True)
     from ..tools.progress import Progress
     with Progress(math.nan, label="bench", unit="steps") as bar:   # UAV_PROP_QUIET=1: silent
-        doc = run_bench(Path(a.out), quick=a.quick, progress=bar,
+        only = [n.strip() for n in a.only.split(",") if n.strip()] if a.only else None
+        doc = run_bench(Path(a.out), quick=a.quick, progress=bar, only=only,
                         log=lambda text: bar.write(text, sys.stdout))
     print()
     print(format_table(doc["results"], doc["speed"], doc["assessment"]))

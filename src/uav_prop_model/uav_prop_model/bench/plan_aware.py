@@ -164,11 +164,14 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
                 r["pnr"].append((t, o.point_of_no_return_s, o.point_of_no_return_lower_s,
                                  o.point_of_no_return_upper_s))
         c, x = bats["adaptive"].circuit, bats["adaptive"].state
-        for name in cand:   # present_power: level flight at the present airspeed/altitude
-            p = learner.forecast(name) if name != "present_power" else \
-                pm_level.battery_power_w(v_air[kk], 0.0, alt[kk], bats["adaptive"].soc)
-            if name in ("level", "present_power"):
+        p_present = pm_level.battery_power_w(v_air[kk], 0.0, alt[kk], bats["adaptive"].soc) \
+            + learner.bias_w   # level flight at the present airspeed/altitude + the bias
+        for name in cand:   # NaN (not learnt yet): the present power, as the processor does
+            p = learner.forecast(name) if name != "present_power" else p_present
+            if name == "level":
                 p += learner.bias_w
+            if not math.isfinite(p):
+                p = p_present
             e = endurance_quasi_steady(c, [x], p, RESERVE_SOC)[0].endurance_s \
                 if p > 0.0 else NAN
             cand[name].append(abs(e - true_rem) / true_rem)
@@ -221,9 +224,9 @@ def _metrics(r: dict, soc_rmse: float) -> dict:
     lo, hi, sig = (np.array(r[k], float) for k in ("lo", "hi", "sig"))
     cover = [bool(lo[i] <= true[i] <= hi[i]) if np.isfinite(lo[i]) else False
              for i in range(len(true))]
-    pits = [unc.pit(true[i], pred[i], sig[i]) for i in range(len(true))
+    pits = [unc.pit_time(true[i], pred[i], sig[i]) for i in range(len(true))
             if ok[i] and math.isfinite(sig[i])]
-    crps = [unc.crps_gaussian(true[i], pred[i], sig[i]) / true[i] for i in range(len(true))
+    crps = [unc.crps_time(true[i], pred[i], sig[i]) / true[i] for i in range(len(true))
             if ok[i] and math.isfinite(sig[i])]
     return {"soc_rmse": soc_rmse, "soc_err_final": NAN,
             "endurance_err_median": med, "endurance_err_p90": p90,

@@ -319,9 +319,11 @@ def _processor_x_realtime(im, vm, rep: int):
 
 
 # ---- the whole bench ----------------------------------------------------------------------------
-def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> dict:
+def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None,
+              only: list[str] | None = None) -> dict:
     """``progress``: called as ``progress(steps_done, steps)`` after each scenario and after
-    the speed measurement (the last step)."""
+    the speed measurement (the last step). ``only``: scenario names to run (all if None;
+    an unknown name is a ValueError listing the known ones)."""
     t_start = time.perf_counter()
     params = BatteryParams.from_yaml()
     ekf_cfg = EstimatorConfig.from_yaml()
@@ -332,6 +334,12 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> d
     else:
         scns = all_scenarios() + plan_scenarios()
         max_dur = None
+    if only is not None:
+        known = {s.name for s in all_scenarios() + plan_scenarios()}
+        unknown = sorted(set(only) - known)
+        if unknown:
+            raise ValueError(f"unknown scenario(s) {unknown}; known: {sorted(known)}")
+        scns = [s for s in all_scenarios() + plan_scenarios() if s.name in only]
     from ..powertrain import Powertrain
 
     powertrain = Powertrain.from_config()
@@ -354,7 +362,10 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> d
         log(f"  {scn.name:28s} {time.perf_counter() - t0:6.1f} s  "
             f"(truth reserve at {r['meta']['t_reserve_s']:.0f} s)")
         step(k + 1, len(scns) + 1)
-    docile_nominal = simulate_truth(scns[0], params, profiles["docile"],
+    docile = all_scenarios(missions=("docile",), variants=("nominal",))[0]
+    if "docile" not in profiles:
+        profiles["docile"] = mission_profile("docile")
+    docile_nominal = simulate_truth(docile, params, profiles["docile"],
                                     max_duration_s=max_dur)
     speed = measure_speed(params, ekf_cfg, adaptive_cfg, docile_nominal, quick)
     step(len(scns) + 1, len(scns) + 1)

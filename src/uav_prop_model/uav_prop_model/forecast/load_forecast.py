@@ -18,6 +18,13 @@ present flight condition (NaN when stale) and the climb rate. It keeps
                     transients whose energy is largely spent and recovered; NaN before the
                     first level block (the caller then keeps the present level-flight power:
                     a climb-out's power is no forecast, PX4's fixed-wing false alarm).
+  ``recent``        the measured power low-passed with ``recent_tau_s`` (default 30 s, the
+                    node's ``endurance_power_tau_s``): the draw now, climbs included;
+  ``higher``        max(``since_takeoff``, ``recent``): the higher of the flight's average
+                    and the present draw. The average covers a flight that keeps changing
+                    phase (passes, climbs, descents), the present draw a sustained change
+                    the average lags (a dash, a payload switched on); taking the higher errs
+                    towards a short forecast, the side an operator can afford.
   The present-power forecast (the node's filtered level-flight power) lives in
   :class:`~uav_prop_model.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
   unknown names or before anything is known.
@@ -43,14 +50,16 @@ from collections import deque
 __all__ = ["LoadLearner", "RealisedError", "LOAD_FORECASTS"]
 
 NAN = math.nan
-LOAD_FORECASTS = ("since_takeoff", "window", "level")
+LOAD_FORECASTS = ("since_takeoff", "window", "level", "recent", "higher")
 LEVEL_CLIMB_MPS = 0.3
 
 
 class LoadLearner:
     def __init__(self, window_s: float = 600.0, bias_tau_s: float = 20.0,
-                 block_s: float = 60.0, min_rel_sigma: float = 0.02):
+                 block_s: float = 60.0, min_rel_sigma: float = 0.02,
+                 recent_tau_s: float = 30.0):
         self.window_s = float(window_s)
+        self.recent_tau_s = float(recent_tau_s)
         self.bias_tau_s = float(bias_tau_s)
         self.block_s = float(block_s)
         self.min_rel_sigma = float(min_rel_sigma)
@@ -67,6 +76,7 @@ class LoadLearner:
         self._blk_start = NAN
         self.blocks: deque = deque(maxlen=100000)   # (end time, mean power, level?, rel resid)
         self._lvl_e = self._lvl_t = 0.0
+        self._recent = NAN      # low-passed power [W] (recent_tau_s)
 
     def update(self, t_s: float, measured_w: float, model_w: float,
                climb_rate_mps: float = NAN) -> None:
@@ -96,6 +106,10 @@ class LoadLearner:
             self._blk[3] += model_w * dt
         self._e += p * dt
         self._dur += dt
+        if not math.isfinite(self._recent) or self.recent_tau_s <= 0.0:
+            self._recent = p
+        else:
+            self._recent += min(1.0, dt / self.recent_tau_s) * (p - self._recent)
         b = self._blk
         b[0] += p * dt
         b[1] += dt
@@ -138,6 +152,11 @@ class LoadLearner:
             return e / t if t > 0.0 else NAN
         if name == "level":      # NaN while still climbing out (no level block yet)
             return self._lvl_e / self._lvl_t if self._lvl_t > 0.0 else NAN
+        if name == "recent":
+            return self._recent
+        if name == "higher":
+            a, b = self.forecast("since_takeoff"), self._recent
+            return max(a, b) if math.isfinite(a) and math.isfinite(b) else NAN
         return NAN
 
     def bias_sigma_w(self) -> float:

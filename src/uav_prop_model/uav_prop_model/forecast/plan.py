@@ -16,7 +16,10 @@ How a leg's duration is found (first that applies):
   (:mod:`.wind`) along the track to the waypoint; without a track the still-air speed;
 * ``duration_s``;
 * ``KIND_LAND`` without either: descent from the altitude to the home altitude at the
-  default descent rate.
+  default descent rate;
+* ``KIND_LOITER`` without a length, or with an infinite duration: loiter **until the
+  reserve** (duration inf). The legs after it are never reached and are not resolved; the
+  forecast ends the plan where the reserve is reached (:mod:`.plan_forecast`).
 
 Progress: the active leg is shortened by what has been flown -- for a climb from the present
 altitude, for a leg with a waypoint from the present position, else by the elapsed time
@@ -160,6 +163,8 @@ def resolve(plan: Plan, active_leg: int, elapsed_s: float, altitude_m: float,
         tl = _resolve_leg(leg, i, h, pos, wind, defaults, elapsed if first else 0.0,
                           first and present, first)
         out.append(tl)
+        if math.isinf(tl.duration_s):          # loiter until the reserve: nothing after it
+            break
         h = tl.altitude_m(tl.duration_s)
         if _finite(leg.north_m, leg.east_m):
             pos = (leg.north_m, leg.east_m)
@@ -208,6 +213,8 @@ def _resolve_leg(leg: Leg, i: int, h: float, pos, wind, d: PlanDefaults, elapsed
         dur = max(leg.length_m / speed - (elapsed if active else 0.0), 0.0)
     elif math.isfinite(leg.duration_s):
         dur = max(leg.duration_s - (elapsed if active else 0.0), 0.0)
+    elif leg.kind == KIND_LOITER and not leg.duration_s < 0.0:
+        dur = math.inf                         # an open loiter: until the reserve
     else:
         dur = 0.0
     return TimedLeg(i, float(dur), float(va), float(rate), float(h), float(payload), track, gs,

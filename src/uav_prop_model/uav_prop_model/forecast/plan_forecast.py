@@ -20,8 +20,13 @@ The circuit is the pack *as estimated*: for the adaptive filter the aged circuit
 estimated capacity/resistance scales with its charge state, so SOC, RC voltages, capacity
 and resistance all enter. After the plan's last leg, the last leg's flight condition is held
 (altitude frozen at the plan end) until the reserve -- the endurance beyond the plan, so
-``time_to_reserve_s`` is always a time (inf only with no load). Integration stops at the
-cut-off voltage (the pack cannot go on), the power limit, or ``horizon_s``.
+``time_to_reserve_s`` is always a time (inf only with no load). The ground distance flown
+(``distance_m``, ``range_m`` until the limit) uses each leg's wind-triangle ground speed
+along its track, and for legs without a track (a loiter, no waypoint, the held leg after
+the plan) the airspeed averaged over all tracks in ``wind`` (:func:`.wind.mean_ground_speed_mps`). Integration stops at the
+cut-off voltage (the pack cannot go on), the power limit, or ``horizon_s``. An open loiter
+(a leg of infinite duration, :func:`~.plan.resolve`) is flown until the reserve, where the
+plan then ends (landing SOC = the reserve SOC, ``plan_remaining_s`` inf).
 """
 from __future__ import annotations
 
@@ -32,6 +37,7 @@ from dataclasses import dataclass, field
 from ..aerodynamics import FlightCondition
 from ..battery import BatteryCircuit, PowerLimitError
 from .plan import TimedLeg
+from .wind import mean_ground_speed_mps
 
 __all__ = ["PowerModel", "PlanForecastResult", "integrate_plan"]
 
@@ -99,6 +105,7 @@ class PlanForecastResult:
     north_m: list = field(default_factory=list)
     east_m: list = field(default_factory=list)
     states: list = field(default_factory=list)       # circuit states (q_b, q_cp, q_cs)
+    distance_m: list = field(default_factory=list)   # ground distance flown since now [m]
     start_voltage_v: float = NAN
     start_current_a: float = NAN
     plan_remaining_s: float = NAN
@@ -113,6 +120,20 @@ class PlanForecastResult:
     limit_current_a: float = NAN
     limit_charge_c: float = NAN
     mean_power_w: float = NAN                        # mean battery power until the limit
+    range_m: float = NAN                             # ground distance flown until the limit
+
+    def distance_at_m(self, t_s: float) -> float:
+        """Ground distance [m] flown ``t_s`` from now along the trajectory (beyond its last
+        sample at the last step's speed; NaN without distances)."""
+        ts, d = self.t_s, self.distance_m
+        if len(d) != len(ts) or len(ts) < 2 or not math.isfinite(t_s):
+            return NAN
+        t_s = max(t_s, 0.0)
+        if t_s >= ts[-1]:
+            v = (d[-1] - d[-2]) / (ts[-1] - ts[-2]) if ts[-1] > ts[-2] else 0.0
+            return d[-1] + (t_s - ts[-1]) * v
+        k = bisect.bisect_right(ts, t_s) - 1
+        return d[k] + (d[k + 1] - d[k]) * (t_s - ts[k]) / (ts[k + 1] - ts[k])
 
     def energy_over_j(self, h_s: float) -> float:
         """Battery energy the forecast expects over the next ``h_s`` (beyond the last sample
@@ -129,6 +150,11 @@ class PlanForecastResult:
 def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool):
     """(leg, time into the leg at the step start, step length, held after the plan)."""
     for tl in legs:
+        if math.isinf(tl.duration_s):  # an open loiter: steps until the caller stops
+            k = 0
+            while True:
+                yield tl, k * dt_s, dt_s, False
+                k += 1
         n = max(1, math.ceil(tl.duration_s / dt_s - 1e-9)) if tl.duration_s > 0.0 else 0
         for k in range(n):
             yield tl, k * tl.duration_s / n, tl.duration_s / n, False
@@ -143,8 +169,8 @@ def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool):
 def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: PowerModel,
                    reserve_soc: float, *, bias_w: float = 0.0, load_scale: float = 1.0,
                    dt_s: float = 5.0, horizon_s: float = 6 * 3600.0,
-                   v_cutoff_v: float | None = None, continue_after_plan: bool = True
-                   ) -> PlanForecastResult:
+                   v_cutoff_v: float | None = None, continue_after_plan: bool = True,
+                   wind: tuple[float, float] | None = None) -> PlanForecastResult:
     """Integrate the powertrain and ``circuit`` over ``legs`` from ``state`` (see module)."""
     c = circuit
     v_cut = c.v_cutoff_v if v_cutoff_v is None else float(v_cutoff_v)
@@ -156,8 +182,9 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
     plan_s = sum(tl.duration_s for tl in legs)
     r.plan_remaining_s = plan_s
     ts, qs, hs, ns, es, xs = r.t_s, r.charge_c, r.altitude_m, r.north_m, r.east_m, r.states
-    ej = r.energy_j
-    t = q_drawn = energy = 0.0
+    ej, ds = r.energy_j, r.distance_m
+    t = q_drawn = energy = dist = 0.0
+    gs_cache: dict = {}
     plan_done = not legs or plan_s <= 0.0
     if plan_done:
         r.landing_soc, r.landing_charge_c = soc_of(x), 0.0
@@ -187,7 +214,7 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         if not ts:                     # the first sample: now
             pos = tl.position_m(t_in) if not held else (tl.start_north_m, tl.start_east_m)
             ts.append(0.0), qs.append(0.0), hs.append(tl.altitude_m(t_in)), xs.append(x)
-            ej.append(0.0)
+            ej.append(0.0), ds.append(0.0)
             ns.append(pos[0]), es.append(pos[1])
             r.start_current_a, r.start_voltage_v = i0, vt_of(x, i0)
             if plan_done:              # nothing left of the plan: it lands now
@@ -231,9 +258,19 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         t += h
         q_drawn += dq
         energy += p * h
+        key = (tl.index, held)
+        gs = gs_cache.get(key)
+        if gs is None:
+            gs = gs_cache[key] = _ground_speed(tl, wind)
+        dist += gs * h
         pos = (tl.start_north_m, tl.start_east_m) if held else tl.position_m(t_in + h)
         ts.append(t), qs.append(q_drawn), hs.append(alt), xs.append(x), ej.append(energy)
-        ns.append(pos[0]), es.append(pos[1])
+        ds.append(dist), ns.append(pos[0]), es.append(pos[1])
+        if r.limit and not plan_done and math.isinf(tl.duration_s):
+            # an open loiter ends at the reserve (or the cut-off): the plan lands there
+            r.landing_soc = reserve_soc if r.limit == LIMIT_RESERVE else soc_of(x)
+            r.landing_voltage_v, r.landing_charge_c = v1, r.limit_charge_c
+            break
         if not held and not plan_done and abs(t - plan_s) < 1e-6:
             r.landing_soc, r.landing_voltage_v, r.landing_charge_c = soc_of(x), v1, q_drawn
             plan_done = True
@@ -244,7 +281,19 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
     r.reserve_reached = r.limit == LIMIT_RESERVE and r.time_to_reserve_s <= plan_s + 1e-6
     if not math.isfinite(r.time_to_reserve_s) and r.limit in (LIMIT_POWER, LIMIT_HORIZON):
         r.time_to_reserve_s = t
+    r.range_m = r.distance_at_m(r.time_to_reserve_s) if math.isfinite(r.time_to_reserve_s) \
+        else NAN
     return r
+
+
+def _ground_speed(tl: TimedLeg, wind) -> float:
+    """Ground speed [m/s] on a leg: its wind-triangle speed along the track when known, else
+    the horizontal airspeed averaged over all tracks in the wind (loiter, no waypoint)."""
+    if math.isfinite(tl.ground_speed_mps):
+        return tl.ground_speed_mps
+    v_h = math.sqrt(max(tl.airspeed_mps ** 2 - tl.climb_rate_mps ** 2, 0.0))
+    gs = mean_ground_speed_mps(v_h, *wind) if wind is not None else v_h
+    return gs if math.isfinite(gs) else v_h
 
 
 def _limit(r: PlanForecastResult, kind: str, t: float, leg: int, i: float, q: float,

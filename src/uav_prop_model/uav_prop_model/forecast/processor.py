@@ -13,6 +13,9 @@ forecast it came from:
 * ``present_power``: neither -> the caller's present power (the node's filtered
   level-flight power) + bias.
 
+Range = the ground distance flown along the forecast until the reserve (the plan's legs
+with the wind triangle; without a plan, the present airspeed averaged over all tracks in the
+wind: the direction ahead is unknown), not endurance x present ground speed.
 Bounds of nominal coverage ``coverage`` (:mod:`.uncertainty`), the way home and the point of
 no return (:mod:`.way_home`) at the best-range airspeed with the wind, and the best speeds
 (:mod:`.best_speeds`).
@@ -30,7 +33,7 @@ from .load_forecast import LOAD_FORECASTS, LoadLearner, RealisedError
 from .plan import Plan, PlanDefaults, PlanProgress, TimedLeg, resolve
 from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
 from .way_home import point_of_no_return
-from .wind import bearing_rad
+from .wind import bearing_rad, mean_ground_speed_mps
 
 __all__ = ["ForecastSettings", "BatteryEstimate", "ForecastOutput", "ForecastProcessor",
            "battery_estimate_of"]
@@ -42,7 +45,7 @@ NAN = math.nan
 class ForecastSettings:
     dt_s: float = 5.0                  # forecast integration step
     coverage: float = unc.NOMINAL_COVERAGE
-    no_plan_forecast: str = "level"    # one of load_forecast.LOAD_FORECASTS
+    no_plan_forecast: str = "higher"   # one of load_forecast.LOAD_FORECASTS
     min_learn_s: float = 120.0         # learnt load used after this much flight
     bias_tau_s: float = 20.0
     window_s: float = 600.0
@@ -68,20 +71,25 @@ class BatteryEstimate:
     soc_sigma: float
     capacity_rel_std: float = 0.03
     resistance_rel_std: float = 0.1
+    soc_capacity_corr: float = 0.0      # correlation of the SOC and capacity errors
 
 
 def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
                         resistance_rel_std: float = 0.1) -> BatteryEstimate:
     """The pack as a filter estimates it: an adaptive filter (one with ``endurance_model()``)
     gives its aged circuit, charge state and the sigmas of its capacity/resistance scales
-    (states 3 and 4 of its covariance ``P``); the fixed filter its state on ``circuit`` with
-    the configured relative sigmas."""
+    (states 3 and 4 of its covariance ``P``) and the correlation of its charge and capacity
+    errors (P[0, 3]); the fixed filter its state on ``circuit`` with the configured relative
+    sigmas (uncorrelated)."""
     if hasattr(f, "endurance_model"):
         c, x, sig_q = f.endurance_model()
         P = f.P
+        p00, p33 = float(P[0, 0]), float(P[3, 3])
+        rho = float(P[0, 3]) / math.sqrt(p00 * p33) if p00 > 0.0 and p33 > 0.0 else 0.0
         return BatteryEstimate(c, tuple(x), f.soc, sig_q / c.params.c_max_c,
-                               math.sqrt(max(float(P[3, 3]), 0.0)) / f.capacity_scale,
-                               math.sqrt(max(float(P[4, 4]), 0.0)) / f.resistance_scale)
+                               math.sqrt(max(p33, 0.0)) / f.capacity_scale,
+                               math.sqrt(max(float(P[4, 4]), 0.0)) / f.resistance_scale,
+                               min(max(rho, -1.0), 1.0))
     return BatteryEstimate(circuit, tuple(float(v) for v in f.x), f.soc, f.soc_sigma,
                            capacity_rel_std, resistance_rel_std)
 
@@ -117,6 +125,9 @@ class ForecastOutput:
     best_range_airspeed_mps: float = NAN
     best_range_m: float = NAN
     # what the endurance message uses
+    range_m: float = NAN                 # ground distance until the reserve (forecast's)
+    range_lower_m: float = NAN           # ... at the lower / upper time bound
+    range_upper_m: float = NAN
     power_w: float = NAN                 # mean battery power of the forecast until the limit
     limit: str = ""
     time_to_reserve_sigma_s: float = NAN
@@ -137,21 +148,24 @@ class _ConstantPower:
 
 
 def _constant_power_result(c: BatteryCircuit, state, power_w: float, reserve_soc: float,
-                           horizon_s: float) -> PlanForecastResult:
+                           horizon_s: float, ground_speed_mps: float = NAN
+                           ) -> PlanForecastResult:
     """Constant-power discharge (``endurance.endurance_quasi_steady``) as a trajectory of two
-    samples (0 and 1 s, so that ``energy_over_j(h)`` = P h) with the limit figures the
-    bounds need."""
+    samples (0 and 1 s, so that ``energy_over_j(h)`` = P h and ``distance_at_m(t)`` =
+    ``ground_speed_mps`` t) with the limit figures the bounds need."""
     res = endurance_quasi_steady(c, [tuple(state)], power_w, reserve_soc,
                                  horizon_s=horizon_s)[0]
     r = PlanForecastResult()
     i0 = c.current_for_power(state, power_w)
     r.t_s, r.states, r.charge_c = [0.0, 1.0], [tuple(state)] * 2, [0.0, 0.0]
     r.energy_j = [0.0, power_w]         # constant power: E(h) = P h
+    r.distance_m = [0.0, ground_speed_mps]
     r.start_current_a, r.start_voltage_v = i0, c.terminal_voltage_v(state, i0)
     r.altitude_m, r.north_m, r.east_m = [NAN] * 2, [NAN] * 2, [NAN] * 2
     r.time_to_reserve_s, r.limit, r.mean_power_w = res.endurance_s, res.limit, power_w
     r.limit_current_a = power_w / res.final_voltage_v if res.final_voltage_v > 0.0 else NAN
     r.limit_charge_c = state[0] - float(c.initial_state(res.final_soc)[0])
+    r.range_m = r.distance_at_m(r.time_to_reserve_s)
     return r
 
 
@@ -259,7 +273,7 @@ class ForecastProcessor:
             leg, el = self.progress.at(t_s, item)
             legs = resolve(plan, leg, el, h, pos, wind, s.defaults)
             traj = integrate_plan(legs, c, bat.state, self.power, reserve_soc, bias_w=bias,
-                                  dt_s=s.dt_s, horizon_s=s.horizon_s)
+                                  dt_s=s.dt_s, horizon_s=s.horizon_s, wind=wind)
             out.forecast, out.plan_name, out.active_leg = "plan", plan.name, leg
             out.plan_remaining_s = traj.plan_remaining_s
             pm = self.power
@@ -282,13 +296,16 @@ class ForecastProcessor:
             if not math.isfinite(p):
                 raise ValueError("no battery power known")
             pm = _ConstantPower(p)
+            va = self.airspeed_mps if math.isfinite(self.airspeed_mps) \
+                else s.defaults.cruise_airspeed_mps
             if all(map(math.isfinite, pos)):     # a trajectory for the point of no return
-                legs = [TimedLeg(-1, 0.0, self.airspeed_mps if math.isfinite(
-                    self.airspeed_mps) else s.defaults.cruise_airspeed_mps, 0.0, h, 0.0)]
+                legs = [TimedLeg(-1, 0.0, va, 0.0, h, 0.0)]
                 traj = integrate_plan(legs, c, bat.state, pm, reserve_soc,
-                                      dt_s=max(s.dt_s, 10.0), horizon_s=s.horizon_s)
+                                      dt_s=max(s.dt_s, 10.0), horizon_s=s.horizon_s,
+                                      wind=wind)
             else:                                # the node's fast constant-power path
-                traj = _constant_power_result(c, bat.state, p, reserve_soc, s.horizon_s)
+                traj = _constant_power_result(c, bat.state, p, reserve_soc, s.horizon_s,
+                                              mean_ground_speed_mps(va, *wind))
             load_rel = self.load.relative_sigma(name) if out.forecast == "learnt_load" \
                 else 0.5
         out.trajectory = traj
@@ -301,7 +318,7 @@ class ForecastProcessor:
         cmax = c.params.c_max_c
         src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, bat.resistance_rel_std,
                           load_rel, c.params.r_i_ohm + c.params.r_s_ohm, traj.start_voltage_v,
-                          traj.start_current_a, s.dt_s)
+                          traj.start_current_a, s.dt_s, bat.soc_capacity_corr)
         q_res = float(c.initial_state(reserve_soc)[0])
         usable = bat.state[0] - q_res
         out.time_to_reserve_s = traj.time_to_reserve_s
@@ -309,8 +326,11 @@ class ForecastProcessor:
         out.power_w = traj.mean_power_w
         sig_t = unc.time_sigma_s(src, usable, traj.limit_charge_c, traj.limit_current_a)
         out.time_to_reserve_sigma_s = sig_t
-        out.time_to_reserve_lower_s, out.time_to_reserve_upper_s = unc.interval(
-            traj.time_to_reserve_s, sig_t, s.coverage, lo_min=0.0)
+        out.time_to_reserve_lower_s, out.time_to_reserve_upper_s = unc.time_interval(
+            traj.time_to_reserve_s, sig_t, s.coverage)
+        out.range_m = traj.range_m
+        out.range_lower_m = traj.distance_at_m(out.time_to_reserve_lower_s)
+        out.range_upper_m = traj.distance_at_m(out.time_to_reserve_upper_s)
         if out.forecast == "plan":
             out.landing_soc = traj.landing_soc
             out.landing_voltage_v = traj.landing_voltage_v

@@ -111,7 +111,7 @@ def point_of_no_return(traj, circuit, power_model, reserve_soc: float, airspeed_
 def _sigma(src: Sources, usable_c: float, drawn_c: float, rc: ReturnCost, wind_std: float,
            rate: float | None) -> float:
     load = src.load_total_rel()
-    var = src.sigma_qb_c ** 2 + (src.capacity_rel * max(usable_c, 0.0)) ** 2 \
+    var = src.charge_var_c2(usable_c) \
         + (load * (drawn_c + rc.charge_c)) ** 2
     if rc.ground_speed_mps > 0.0:
         var += (rc.charge_c * wind_std / rc.ground_speed_mps) ** 2

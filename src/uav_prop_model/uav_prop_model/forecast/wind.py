@@ -41,6 +41,25 @@ def ground_speed_mps(airspeed_mps: float, track_rad: float, wind_north_mps: floa
     return gs if gs > 0.0 else math.nan
 
 
+def mean_ground_speed_mps(airspeed_mps: float, wind_north_mps: float = 0.0,
+                          wind_east_mps: float = 0.0, n_tracks: int = 72) -> float:
+    """Ground speed [m/s] at ``airspeed_mps`` averaged over all tracks (uniform in bearing)
+    in this wind: the ground speed to expect when the track ahead is unknown (no plan). Less
+    than the airspeed in any wind (a tailwind gains less than a headwind costs); NaN if some
+    track cannot be held (wind >= airspeed)."""
+    if not (airspeed_mps > 0.0) or not (math.isfinite(wind_north_mps)
+                                        and math.isfinite(wind_east_mps)):
+        return math.nan
+    total = 0.0
+    for k in range(n_tracks):
+        gs = ground_speed_mps(airspeed_mps, 2.0 * math.pi * (k + 0.5) / n_tracks,
+                              wind_north_mps, wind_east_mps)
+        if not math.isfinite(gs):
+            return math.nan
+        total += gs
+    return total / n_tracks
+
+
 def heading_rad(airspeed_mps: float, track_rad: float, wind_north_mps: float = 0.0,
                 wind_east_mps: float = 0.0) -> float:
     """Heading [rad] that holds ``track_rad`` (crab into the cross wind); NaN if impossible."""

@@ -247,8 +247,12 @@ class PlanForecastHook:
         if math.isfinite(o.power_w):
             end.power_draw_w = o.power_w
         end.limit = o.limit if o.limit in ("reserve_soc", "cutoff_voltage") else end.limit
-        if math.isfinite(end.speed_mps):
-            end.range_m = end.endurance_s * end.speed_mps
-            end.range_lower_m = end.endurance_lower_s * end.speed_mps
-            end.range_upper_m = end.endurance_upper_s * end.speed_mps
+        # range from the forecast (plan legs / learnt load with the wind triangle), aged
+        # like the times; not endurance x present ground speed
+        for key, t_key in (("range_m", "time_to_reserve_s"),
+                           ("range_lower_m", "time_to_reserve_lower_s"),
+                           ("range_upper_m", "time_to_reserve_upper_s")):
+            rng, t_f = getattr(o, key), getattr(o, t_key)
+            if math.isfinite(rng):
+                setattr(end, key, rng * max(0.0, t_f - age) / t_f if t_f > 0.0 else 0.0)
         end.bound_sigma = z_of(o.bound_coverage)
