@@ -84,8 +84,8 @@ estimator_node:
     forecast_dt_s: 5.0
     # nominal coverage of the forecast bounds (central interval) [-]; allowed [0.5, 0.999]
     forecast_coverage: 0.9
-    # load forecast without a plan (chosen on the bench, docs/bench.md): mean level-flight power since take-off + measured-minus-model bias (level), mean since take-off, or the last window_s; allowed one of 'since_takeoff', 'window', 'level'
-    no_plan_forecast: "level"
+    # load forecast without a plan (chosen on the bench, docs/bench.md): the higher of the mean since take-off and the 30 s low-passed draw (higher), mean since take-off, the last window_s, mean level-flight power + measured-minus-model bias (level), or the low-passed draw (recent); allowed one of 'since_takeoff', 'window', 'level', 'recent', 'higher'
+    no_plan_forecast: "higher"
     # flight time before the learnt load replaces the present power [s]; allowed [0, 3600] s
     load_learn_s: 120.0
     # time constant of the measured-minus-model power bias (an unmodelled payload shows within ~3x this) [s]; allowed [0.1, 600] s

@@ -178,3 +178,11 @@ def test_quick_bench_results_schema(tmp_path):
     for k in ("solve_us", "ekf_us", "mission_x_realtime"):
         assert doc["speed"][k] > 0.0
     assert (tmp_path / "bench.md").read_text().strip()
+
+
+def test_bench_only_refuses_an_unknown_scenario_naming_the_known(tmp_path):
+    from uav_prop_model.bench.run import run_bench
+
+    with pytest.raises(ValueError, match=r"unknown scenario\(s\) \['dynamic_nominall'\].*"
+                                         r"dynamic_nominal"):
+        run_bench(tmp_path, only=["dynamic_nominall"])

@@ -60,6 +60,17 @@ def test_plan_forecast_published_at_1hz_and_used(with_plan):
     assert 1000.0 < last.home_distance_m < 3000.0
     assert 0.0 < last.point_of_no_return_s < last.time_to_reserve_s
     assert 8.0 < last.best_endurance_airspeed_mps < last.best_range_airspeed_mps < 25.0
+    # range from the plan's legs (the 22 m/s return included), not endurance x present speed:
+    # the mission's horizontal distance (no wind) from now until the forecast reserve time
+    e = ends[-1]
+    m, t_now = Mission.builtin("dynamic"), e.header.stamp.sec + 1e-9 * e.header.stamp.nanosec
+    ahead = 0.0
+    for k in range(int(e.endurance_s)):
+        fc = m.sample(t_now + k + 0.5)
+        ahead += math.sqrt(fc.airspeed_mps ** 2 - fc.climb_rate_mps ** 2)
+    assert e.range_m == pytest.approx(ahead, rel=0.01)
+    assert e.range_m > 1.05 * e.endurance_s * e.speed_mps
+    assert e.range_lower_m < e.range_m < e.range_upper_m
 
 
 def test_without_plan_learnt_load():

@@ -24,7 +24,8 @@ present flight condition (NaN when stale) and the climb rate. It keeps
                     and the present draw. The average covers a flight that keeps changing
                     phase (passes, climbs, descents), the present draw a sustained change
                     the average lags (a dash, a payload switched on); taking the higher errs
-                    towards a short forecast, the side an operator can afford.
+                    towards a short forecast, the side an operator can afford. NaN before
+                    the first level block (a climb-out alone is no forecast, as ``level``).
   The present-power forecast (the node's filtered level-flight power) lives in
   :class:`~uav_prop_model.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
   unknown names or before anything is known.
@@ -154,9 +155,10 @@ class LoadLearner:
             return self._lvl_e / self._lvl_t if self._lvl_t > 0.0 else NAN
         if name == "recent":
             return self._recent
-        if name == "higher":
+        if name == "higher":     # NaN while still climbing out, as ``level``
             a, b = self.forecast("since_takeoff"), self._recent
-            return max(a, b) if math.isfinite(a) and math.isfinite(b) else NAN
+            return max(a, b) if math.isfinite(a) and math.isfinite(b) and self._lvl_t > 0.0 \
+                else NAN
         return NAN
 
     def bias_sigma_w(self) -> float:

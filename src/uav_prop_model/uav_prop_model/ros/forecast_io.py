@@ -38,10 +38,12 @@ FORECAST_PARAMS: dict[str, Param] = {
                            0.5, 60.0),
     "forecast_coverage": Param(NOMINAL_COVERAGE, "nominal coverage of the forecast bounds "
                                "(central interval)", "-", 0.5, 0.999),
-    "no_plan_forecast": Param("level", "load forecast without a plan (chosen on the bench, "
-                              "docs/bench.md): mean level-flight power since take-off + "
-                              "measured-minus-model bias (level), mean since take-off, or "
-                              "the last window_s", choices=LOAD_FORECASTS),
+    "no_plan_forecast": Param("higher", "load forecast without a plan (chosen on the bench, "
+                              "docs/bench.md): the higher of the mean since take-off and the "
+                              "30 s low-passed draw (higher), mean since take-off, the last "
+                              "window_s, mean level-flight power + measured-minus-model bias "
+                              "(level), or the low-passed draw (recent)",
+                              choices=LOAD_FORECASTS),
     "load_learn_s": Param(120.0, "flight time before the learnt load replaces the present "
                           "power", "s", 0.0, 3600.0),
     "load_bias_tau_s": Param(20.0, "time constant of the measured-minus-model power bias "

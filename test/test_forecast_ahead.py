@@ -1,0 +1,150 @@
+"""Issue 13, the flight ahead without a plan and the figures derived from the forecast: the
+'higher' learnt load, log-normal time bounds (PIT, CRPS), the SOC-capacity covariance, an
+open loiter (until the reserve) and the range from the forecast -- checked against known
+answers and independent computations (scipy's log-normal, numerical integration)."""
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import lognorm
+
+from uav_prop_model.forecast import uncertainty as unc
+from uav_prop_model.forecast.load_forecast import LoadLearner
+from uav_prop_model.forecast.plan import KIND_LOITER, Leg, Plan, resolve
+from uav_prop_model.forecast.plan_forecast import PowerModel, integrate_plan
+from uav_prop_model.forecast.processor import BatteryEstimate, ForecastProcessor
+from uav_prop_model.forecast.wind import ground_speed_mps, mean_ground_speed_mps
+from uav_prop_model.powertrain import Powertrain
+
+
+@pytest.fixture(scope="module")
+def pt():
+    return Powertrain.from_config()
+
+
+# ---- the load forecast without a plan -----------------------------------------------------------
+def _feed(ll, t0, t1, p, climb=0.0, dt=0.5):
+    t = t0
+    while t < t1 - 1e-9:
+        ll.update(t, p, p, climb)
+        t += dt
+    return t
+
+
+def test_higher_is_the_present_draw_when_it_is_sustained_and_the_mean_otherwise():
+    ll = LoadLearner()
+    _feed(ll, 0.0, 120.0, 230.0, climb=2.0)          # climb-out: no forecast yet
+    assert math.isnan(ll.forecast("higher"))
+    assert ll.forecast("recent") == pytest.approx(230.0, rel=1e-3)
+    t = _feed(ll, 120.0, 720.0, 70.0)                  # 10 min level at 70 W
+    sto = (120.0 * 230.0 + 600.0 * 70.0) / 720.0
+    assert ll.forecast("since_takeoff") == pytest.approx(sto, rel=0.01)
+    assert ll.forecast("recent") == pytest.approx(70.0, rel=1e-3)
+    assert ll.forecast("higher") == pytest.approx(sto, rel=0.01)      # the mean (> 70 W)
+    t = _feed(ll, t, t + 240.0, 170.0)                 # a 4 min dash at 170 W
+    assert ll.forecast("recent") == pytest.approx(170.0, rel=0.01)   # 8 tau: settled
+    assert ll.forecast("higher") == pytest.approx(170.0, rel=0.01)   # the draw (> the mean)
+    assert ll.forecast("since_takeoff") < 130.0
+
+
+def test_processor_uses_the_higher_load_by_default(pt):
+    fp = ForecastProcessor(pt)
+    assert fp.s.no_plan_forecast == "higher"
+    _feed(fp.load, 0.0, 600.0, 70.0)
+    _feed(fp.load, 600.0, 900.0, 150.0)
+    c = pt.battery
+    bat = BatteryEstimate(c, tuple(c.initial_state(0.8)), 0.8, 0.005)
+    o = fp.forecast(900.0, bat, 0.2, 70.0)
+    assert o.forecast == "learnt_load"
+    assert o.power_w == pytest.approx(fp.load.forecast("recent"), rel=0.01)
+    assert o.power_w > 140.0
+
+
+# ---- log-normal time bounds -----------------------------------------------------------------------
+def test_time_bounds_are_log_normal_with_the_forecast_sigma():
+    med, sig = 1000.0, 300.0
+    s = unc.log_sigma(med, sig)
+    assert lognorm.std(s, scale=med) == pytest.approx(sig, rel=1e-9)   # moment matched
+    lo, hi = unc.time_interval(med, sig, 0.9)
+    assert lo == pytest.approx(lognorm.ppf(0.05, s, scale=med), rel=1e-9)
+    assert hi == pytest.approx(lognorm.ppf(0.95, s, scale=med), rel=1e-9)
+    assert hi - med > med - lo                      # the long side is longer
+    assert unc.pit_time(1400.0, med, sig) == pytest.approx(lognorm.cdf(1400.0, s, scale=med))
+    xs = np.linspace(1.0, 30000.0, 600001)           # CRPS = int (F - 1{x >= y})^2 dx
+    for y in (400.0, 1000.0, 2500.0):
+        f = lognorm.cdf(xs, s, scale=med) - (xs >= y)
+        assert unc.crps_time(y, med, sig) == pytest.approx(np.trapezoid(f * f, xs), rel=1e-3)
+    # a sigma far above the forecast (a cut-off seconds away): finite, not 0 .. inf
+    lo, hi = unc.time_interval(2.0, 200.0)
+    assert 0.0 < lo < 2.0 < hi < 1000.0 and math.isfinite(unc.crps_time(700.0, 2.0, 200.0))
+    assert unc.time_interval(0.0, 5.0) == (0.0, 0.0)
+
+
+def test_charge_variance_takes_the_soc_capacity_correlation():
+    def src(rho):
+        return unc.Sources(sigma_qb_c=300.0, capacity_rel=0.04, dt_s=0.0,
+                           soc_capacity_corr=rho)
+    usable = 10000.0                              # capacity term 400 C
+    assert src(0.0).charge_var_c2(usable) == pytest.approx(300.0 ** 2 + 400.0 ** 2)
+    assert src(1.0).charge_var_c2(usable) == pytest.approx(700.0 ** 2)
+    assert src(-1.0).charge_var_c2(usable) == pytest.approx(100.0 ** 2)
+    assert unc.time_sigma_s(src(1.0), usable, usable, 10.0) == pytest.approx(70.0)
+
+
+# ---- an open loiter ----------------------------------------------------------------------------
+def test_open_loiter_flies_until_the_reserve(pt):
+    c = pt.battery
+    x = tuple(c.initial_state(0.9))
+    pm = PowerModel(pt)
+    plan = Plan("loiter", (Leg(duration_s=600.0, airspeed_mps=14.0),
+                           Leg(kind=KIND_LOITER, airspeed_mps=14.0),      # no length/duration
+                           Leg(duration_s=300.0, airspeed_mps=20.0)))     # never reached
+    legs = resolve(plan, 0, 0.0, 100.0)
+    assert len(legs) == 2 and math.isinf(legs[1].duration_s)
+    r = integrate_plan(legs, c, x, pm, 0.2)
+    long_leg = integrate_plan(resolve(Plan("long", (Leg(duration_s=600.0, airspeed_mps=14.0),
+                                                    Leg(duration_s=1e6, airspeed_mps=14.0))),
+                                      0, 0.0, 100.0), c, x, pm, 0.2)
+    assert r.time_to_reserve_s == pytest.approx(long_leg.time_to_reserve_s, rel=1e-9)
+    assert r.time_to_reserve_s > 1800.0
+    assert r.landing_soc == pytest.approx(0.2) and r.reserve_reached
+    assert math.isinf(r.plan_remaining_s)
+    # an explicit infinite duration means the same
+    inf_leg = Plan("inf", (plan.legs[0], Leg(kind=KIND_LOITER, airspeed_mps=14.0,
+                                             duration_s=math.inf)))
+    assert integrate_plan(resolve(inf_leg, 0, 0.0, 100.0), c, x, pm, 0.2).time_to_reserve_s \
+        == pytest.approx(r.time_to_reserve_s, rel=1e-9)
+
+
+# ---- range from the forecast ------------------------------------------------------------------
+def test_mean_ground_speed_over_tracks():
+    assert mean_ground_speed_mps(15.0, 0.0, 0.0) == pytest.approx(15.0)
+    g = mean_ground_speed_mps(15.0, 5.0, 0.0)
+    brute = np.mean([ground_speed_mps(15.0, a, 5.0, 0.0)
+                     for a in np.linspace(0.0, 2 * math.pi, 3600, endpoint=False)])
+    assert g == pytest.approx(brute, rel=1e-4) and g < 15.0
+    assert math.isnan(mean_ground_speed_mps(10.0, 12.0, 0.0))   # some track cannot be held
+
+
+def test_range_is_the_forecast_distance_not_the_present_ground_speed(pt):
+    c = pt.battery
+    bat = BatteryEstimate(c, tuple(c.initial_state(0.8)), 0.8, 0.005)
+    wind = (0.0, 6.0)                                 # towards the east
+    fp = ForecastProcessor(pt)
+    fp.set_flight(14.0, 300.0)
+    fp.set_navigation(0.0, 0.0, 0.0, 300.0, *wind)
+    _feed(fp.load, 0.0, 300.0, 80.0)
+    # no plan: the learnt load's time at the mean ground speed over all tracks in the wind
+    o = fp.forecast(300.0, bat, 0.2, 80.0)
+    assert o.forecast == "learnt_load"
+    assert o.range_m == pytest.approx(o.time_to_reserve_s * mean_ground_speed_mps(14.0, *wind),
+                                      rel=0.02)
+    assert o.range_lower_m < o.range_m < o.range_upper_m
+    # a plan: 5 km east with the wind (20 m/s), 5 km back against it (8 m/s), then held
+    fp.set_plan(Plan("p", (Leg(airspeed_mps=14.0, length_m=5000.0, north_m=0.0, east_m=5000.0),
+                           Leg(airspeed_mps=14.0, length_m=5000.0, north_m=0.0, east_m=0.0))),
+                0, 0.0, 300.0)
+    o = fp.forecast(300.0, bat, 0.2, 80.0)
+    assert o.forecast == "plan" and o.plan_remaining_s == pytest.approx(250.0 + 625.0)
+    held = (o.time_to_reserve_s - o.plan_remaining_s) * mean_ground_speed_mps(14.0, *wind)
+    assert o.range_m == pytest.approx(10000.0 + held, rel=0.01)
