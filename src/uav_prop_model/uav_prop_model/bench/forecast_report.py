@@ -36,7 +36,9 @@ def forecast_section(doc: dict) -> str:
              "`adapt_parameters: true`); `plan_fixed` = the same on the fixed-parameter "
              "BatteryEKF; `learnt` = no plan, the learnt load. Endurance = time to the truth's "
              "20 % reserve; bounds of nominal coverage "
-             f"{100 * NOMINAL_COVERAGE:.0f} %; landing SOC = SOC at the plan end (truth flown "
+             f"{100 * NOMINAL_COVERAGE:.0f} % (the time log-normal around the forecast with "
+             "the forecast's sigma, `forecast/uncertainty.py`; PIT and CRPS of that "
+             "distribution); landing SOC = SOC at the plan end (truth flown "
              "there without stopping); PNR = the truth's point of no return (its pack flown home "
              "at the best-range airspeed with the wind from the turn point, bisection).")
     L.append("")
@@ -131,10 +133,22 @@ def forecast_section(doc: dict) -> str:
         med = {k: float(np.nanmedian(v)) for k, v in cands.items()}
         best = min(med, key=med.get)
         chosen = res[scns[0]][LEARNT_EST].get("load_forecast", "?")
-        L.append("**Load forecast without a plan, by measured accuracy** (median over the "
-                 "scenarios of each candidate's endurance median error, constant-power "
-                 "discharge at it): " + ", ".join(f"`{k}` {_f(v)} %" for k, v in sorted(
-                     med.items(), key=lambda kv: kv[1]))
-                 + f". Best: `{best}`; the node's `no_plan_forecast` default: `{chosen}`.")
+        L.append("**Load forecast without a plan, by measured accuracy** (each candidate's "
+                 "endurance median error per scenario, constant-power discharge at it from "
+                 "the adaptive filter's state; the median over the scenarios chooses):")
+        L.append("")
+        L.append("| candidate | median over scenarios | worst scenario | scenarios <= 25 % | "
+                 "scenarios below PX4-style |")
+        L.append("|---|---|---|---|---|")
+        px = {s: _get(res, s, "px4_style", "endurance_err_median") for s in scns}
+        for k, v in sorted(med.items(), key=lambda kv: kv[1]):
+            per = {s: res[s][LEARNT_EST].get("load_candidates", {}).get(k, math.nan)
+                   for s in scns}
+            worst = max(per, key=lambda s: per[s] if math.isfinite(per[s]) else -1.0)
+            L.append(f"| `{k}` | {_f(v)} % | {_f(per[worst])} % ({worst}) | "
+                     f"{sum(1 for x in per.values() if x <= T['no_plan_median'])}/{len(per)} | "
+                     f"{sum(1 for s, x in per.items() if x < px[s])}/{len(per)} |")
+        L.append("")
+        L.append(f"Best: `{best}`; the node's `no_plan_forecast` default: `{chosen}`.")
         L.append("")
     return "\n".join(L) + "\n"

@@ -16,15 +16,17 @@ ForecastProcessor` exactly as the estimator node calls it:
   what the forecast does when the battery estimate is (nearly) right;
 * ``uav_prop_learnt_load``: no plan; the learnt load (``forecast.load_forecast``). Every
   candidate load forecast is scored too (``load_candidates``: endurance median error of a
-  constant-power discharge at each; ``present_power`` = level flight at the present airspeed
-  and altitude + the bias, the node's forecast before issue 13), which is how
-  ``no_plan_forecast`` was chosen.
+  constant-power discharge at each, the present power where a candidate is not known yet,
+  as the processor does; ``present_power`` = level flight at the present airspeed and
+  altitude + the bias, the node's forecast before issue 13), which is how
+  ``no_plan_forecast`` was chosen (the lowest median over the scenarios).
 
 Metrics, at the evaluation points of the other estimators (every 10 s from 5 min while >= 60 s
 remain): ``endurance_err_median``/``_p90`` (|predicted - true| / true time to the truth's
 reserve), ``bound_coverage`` (fraction of truths inside the bounds; nominal
 ``forecast.uncertainty.NOMINAL_COVERAGE``), ``pit_hist`` (10-bin PIT histogram counts),
-``crps_rel_mean`` (mean CRPS / true remaining); plan-aware also ``landing_soc_err`` (largest
+``crps_rel_mean`` (mean CRPS / true remaining), both of the log-normal forecast time
+(``uncertainty.pit_time``/``crps_time``); plan-aware also ``landing_soc_err`` (largest
 |predicted - true SOC at the plan end| [fraction] from 5 min until the plan end, the truth
 flown to the plan end without stopping at the reserve), ``landing_soc_err_median``,
 ``landing_soc_coverage`` and, on missions with positions, ``pnr_err_median``/``_p90``
