@@ -148,3 +148,32 @@ def test_range_is_the_forecast_distance_not_the_present_ground_speed(pt):
     assert o.forecast == "plan" and o.plan_remaining_s == pytest.approx(250.0 + 625.0)
     held = (o.time_to_reserve_s - o.plan_remaining_s) * mean_ground_speed_mps(14.0, *wind)
     assert o.range_m == pytest.approx(10000.0 + held, rel=0.01)
+
+
+# ---- what a forecast without the plan can know (bench/no_plan_limit.py) -------------------------
+def test_minimax_bound_of_two_futures():
+    from uav_prop_model.bench.no_plan_limit import minimax_relative_error
+
+    t1, t2 = 1000.0, 1500.0
+    b = minimax_relative_error(t1, t2)
+    assert b == pytest.approx(0.2)
+    x = 2.0 * t1 * t2 / (t1 + t2)                    # the forecast that attains it
+    assert max(abs(x - t1) / t1, abs(x - t2) / t2) == pytest.approx(b)
+    for y in np.linspace(500.0, 2500.0, 201):        # no forecast does better on both
+        assert max(abs(y - t1) / t1, abs(y - t2) / t2) >= b - 1e-12
+    assert math.isnan(minimax_relative_error(0.0, 10.0))
+
+
+def test_counterfactual_cruise_replaces_only_the_dash():
+    from uav_prop_model.bench.no_plan_limit import cruise_instead_of_dash
+
+    t = np.arange(0.0, 1000.0, 0.1)
+    v = np.where(t >= 800.0, 22.0, 14.0)
+    prof = {"t_s": t, "power_w": np.where(t >= 800.0, 170.0, 73.0), "airspeed_mps": v,
+            "current_a": np.zeros_like(t), "altitude_m": np.zeros_like(t)}
+    cf, k = cruise_instead_of_dash(prof)
+    assert t[k] == pytest.approx(800.0)
+    assert np.all(cf["power_w"] == 73.0) and np.all(cf["airspeed_mps"] == 14.0)
+    assert np.all(prof["power_w"][k:] == 170.0)         # the original is left alone
+    with pytest.raises(ValueError):
+        cruise_instead_of_dash({**prof, "airspeed_mps": np.full_like(t, 14.0)})

@@ -149,6 +149,10 @@ def forecast_section(doc: dict) -> str:
                      f"{sum(1 for x in per.values() if x <= T['no_plan_median'])}/{len(per)} | "
                      f"{sum(1 for s, x in per.items() if x < px[s])}/{len(per)} |")
         L.append("")
-        L.append(f"Best: `{best}`; the node's `no_plan_forecast` default: `{chosen}`.")
+        L.append(f"Best: `{best}`; the node's `no_plan_forecast` default: `{chosen}`. What "
+                 "any forecast without the plan can know on the dynamic mission (the same "
+                 "past as a flight going on at 14 m/s cruise instead of the 22 m/s return; "
+                 "the smallest error one forecast can guarantee on both, and the learnt load "
+                 "on both): `python -m uav_prop_model.bench.no_plan_limit`.")
         L.append("")
     return "\n".join(L) + "\n"
