@@ -320,9 +320,12 @@ def _processor_x_realtime(im, vm, rep: int):
 
 
 # ---- the whole bench ----------------------------------------------------------------------------
-def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> dict:
+def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None,
+              only: list[str] | None = None) -> dict:
     """``progress``: called as ``progress(steps_done, steps)`` after each scenario and once
-    at the end (the speed is measured first, before the scenarios fill the heap)."""
+    at the end (the speed is measured first, before the scenarios fill the heap). ``only``:
+    scenario names to run (all if None; an unknown name is a ValueError listing the known
+    ones)."""
     t_start = time.perf_counter()
     params = BatteryParams.from_yaml()
     ekf_cfg = EstimatorConfig.from_yaml()
@@ -333,6 +336,12 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> d
     else:
         scns = all_scenarios() + plan_scenarios()
         max_dur = None
+    if only is not None:
+        known = {s.name for s in all_scenarios() + plan_scenarios()}
+        unknown = sorted(set(only) - known)
+        if unknown:
+            raise ValueError(f"unknown scenario(s) {unknown}; known: {sorted(known)}")
+        scns = [s for s in all_scenarios() + plan_scenarios() if s.name in only]
     from ..propulsion.powertrain import Powertrain
 
     powertrain = Powertrain.from_config()
@@ -342,7 +351,8 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None) -> d
     # Speed first, in a small heap: measured after the scenarios, the processor's figure
     # fell from ~370x to 34x because every garbage collection then walked the bench's
     # accumulated results; a node runs in a process of its own.
-    docile_nominal = simulate_truth(scns[0], params, mission_profile("docile"),
+    docile = all_scenarios(missions=("docile",), variants=("nominal",))[0]
+    docile_nominal = simulate_truth(docile, params, mission_profile("docile"),
                                     max_duration_s=max_dur)
     gc.collect()
     speed = measure_speed(params, ekf_cfg, adaptive_cfg, docile_nominal, quick)

@@ -38,10 +38,12 @@ FORECAST_PARAMS: dict[str, Param] = {
                            0.5, 60.0),
     "forecast_coverage": Param(NOMINAL_COVERAGE, "nominal coverage of the forecast bounds "
                                "(central interval)", "-", 0.5, 0.999),
-    "no_plan_forecast": Param("level", "load forecast without a plan (chosen on the bench, "
-                              "docs/bench.md): mean level-flight power since take-off + "
-                              "measured-minus-model bias (level), mean since take-off, or "
-                              "the last window_s", choices=LOAD_FORECASTS),
+    "no_plan_forecast": Param("higher", "load forecast without a plan (chosen on the bench, "
+                              "docs/bench.md): the higher of the mean since take-off and the "
+                              "30 s low-passed draw (higher), mean since take-off, the last "
+                              "window_s, mean level-flight power + measured-minus-model bias "
+                              "(level), or the low-passed draw (recent)",
+                              choices=LOAD_FORECASTS),
     "load_learn_s": Param(120.0, "flight time before the learnt load replaces the present "
                           "power", "s", 0.0, 3600.0),
     "load_bias_tau_s": Param(20.0, "time constant of the measured-minus-model power bias "
@@ -247,8 +249,12 @@ class PlanForecastHook:
         if math.isfinite(o.power_w):
             end.power_draw_w = o.power_w
         end.limit = o.limit if o.limit in ("reserve_soc", "cutoff_voltage") else end.limit
-        if math.isfinite(end.speed_mps):
-            end.range_m = end.endurance_s * end.speed_mps
-            end.range_lower_m = end.endurance_lower_s * end.speed_mps
-            end.range_upper_m = end.endurance_upper_s * end.speed_mps
+        # range from the forecast (plan legs / learnt load with the wind triangle), aged
+        # like the times; not endurance x present ground speed
+        for key, t_key in (("range_m", "time_to_reserve_s"),
+                           ("range_lower_m", "time_to_reserve_lower_s"),
+                           ("range_upper_m", "time_to_reserve_upper_s")):
+            rng, t_f = getattr(o, key), getattr(o, t_key)
+            if math.isfinite(rng):
+                setattr(end, key, rng * max(0.0, t_f - age) / t_f if t_f > 0.0 else 0.0)
         end.bound_sigma = z_of(o.bound_coverage)
