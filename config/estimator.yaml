@@ -62,6 +62,18 @@ estimator:
   mismatch_max_soc_sigma: 0.5             # [-]
   mismatch_decay_tau_s: 3600.0            # [s] (~ one flight: a pack seen not to fit stays suspect; 30 s broke the fixed filter's honesty on progpy_raw)
 
+  # ---- Pack parameters the fixed filter does not estimate (Schmidt consider terms) --------
+  # BatteryEKF (adapt_parameters: false) takes the resistance and capacity of battery.yaml as
+  # given but carries their uncertainty in its covariance (battery_consider.py): a resistance
+  # error dR under load I moves the voltage-implied SOC by about I dR / (dOCV/dSOC), a capacity
+  # error dC the coulomb count by (charge drawn) dC / C^2; the published SOC sigma covers both
+  # and the gain weighs the voltage under load accordingly. A priori values for a real pack
+  # of the nameplate (not fitted to any scenario): the DC resistance of a LiPo varies by tens
+  # of % with temperature (about 2x between 0 and 25 degC), pack-to-pack and ageing; the usable
+  # capacity by ~10 % (ageing, temperature). 0 for both: the plain EKF.
+  consider_resistance_rel_std: 0.3        # [-] 1-sigma of k_r - 1 (R_i, R_s, R_cp x k_r)
+  consider_capacity_rel_std: 0.1          # [-] 1-sigma of k_c - 1 (usable capacity x k_c)
+
   # ---- Endurance -----------------------------------------------------------------------
   reserve_soc: 0.2                        # [-] endurance/range are zero at this SOC (paper: 20 %)
   # endurance_bounds(): forward simulations from SOC -/+ k*sigma_SOC give the lower/upper

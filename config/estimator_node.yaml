@@ -140,6 +140,10 @@ estimator_node:
     mismatch_max_soc_sigma: 0.5
     # e-folding time of the SOC-sigma floor's decay once the model fits again [s]; allowed [0.1, 1e+06] s
     mismatch_decay_tau_s: 3600.0
+    # fixed filter: 1-sigma relative error of the configured pack resistance, a consider parameter (in sigma, not estimated) [-]; allowed [0, 5]
+    consider_resistance_rel_std: 0.3
+    # fixed filter: 1-sigma relative error of the configured usable capacity, a consider parameter (in sigma, not estimated) [-]; allowed [0, 1]
+    consider_capacity_rel_std: 0.1
     # 1-sigma of the initial k_c (small: capacity is learnt over flights, not from one flight's model error) [-]; allowed [0.0001, 1]
     initial_capacity_scale_sigma: 0.02
     # 1-sigma of the initial k_r [-]; allowed [0.0001, 5]

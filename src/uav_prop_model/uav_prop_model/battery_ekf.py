@@ -89,6 +89,7 @@ from pathlib import Path
 import numpy as np
 
 from .battery import BatteryCircuit
+from .battery_consider import ConsiderSensitivity
 from .config import ConfigError, ParamSpec, config_dir, load_params
 from .endurance import endurance_quasi_steady, forward_endurance
 
@@ -121,6 +122,12 @@ ESTIMATOR_SPECS: dict[str, ParamSpec] = {
     "mismatch_max_soc_sigma": ParamSpec("-", 0.0, 1.0, "the inflation stops at this SOC sigma"),
     "mismatch_decay_tau_s": ParamSpec("s", 0.1, 1e6, "e-folding time of the SOC-sigma floor's "
                                       "decay once the model fits again"),
+    "consider_resistance_rel_std": ParamSpec("-", 0.0, 5.0, "fixed filter: 1-sigma relative "
+                                             "error of the configured pack resistance, a "
+                                             "consider parameter (in sigma, not estimated)"),
+    "consider_capacity_rel_std": ParamSpec("-", 0.0, 1.0, "fixed filter: 1-sigma relative error "
+                                           "of the configured usable capacity, a consider "
+                                           "parameter (in sigma, not estimated)"),
 }
 
 
@@ -148,6 +155,8 @@ class EstimatorConfig:
     mismatch_inflation_tau_s: float = 10.0
     mismatch_max_soc_sigma: float = 0.5
     mismatch_decay_tau_s: float = 3600.0
+    consider_resistance_rel_std: float = 0.3
+    consider_capacity_rel_std: float = 0.1
 
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> "EstimatorConfig":
@@ -183,7 +192,9 @@ def _h_row(c: BatteryCircuit, qb: float, qcp: float, qcs: float):
 
 
 def _step_jac(c: BatteryCircuit, qb: float, qcp: float, qcs: float, cur: float, dt: float):
-    """Next state (3 floats), F (3x3 nested tuples) and G (3 floats); see module docstring."""
+    """Next state (3 floats), F (3x3 nested tuples), G (3 floats) and F_p (3x2: d/dp of the
+    next state for the consider parameters p = (k_r - 1, k_c - 1), see
+    :mod:`uav_prop_model.battery_consider`); see the module docstring."""
     cmax = c._cmax
     vp, h0, h1, h2 = _h_row(c, qb, qcp, qcs)
     irp = 1.0 / c._rp
@@ -209,14 +220,25 @@ def _step_jac(c: BatteryCircuit, qb: float, qcp: float, qcs: float, cur: float, 
          (bp * g0 + kk * (1.0 - hdt * g0), ap + bp * g1 - kk * hdt * g1, bp * g2 - kk * hdt * g2),
          (bs * g0, bs * g1, as_ + bs * g2))
     G = (-dt, bp - kk * hdt, bs)
-    return xn, F, G
+    dqs_dtau = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
+    ibdt = ib * dt
+    Fp = ((0.0, ibdt), (dq_dtau * taup, kk * 0.5 * ibdt), (dqs_dtau * taus, 0.0))
+    return xn, F, G, Fp
 
 
 def step_and_jacobians(circuit: BatteryCircuit, x, current_a: float, dt_s: float):
     """(x_next, F, G) as numpy arrays: f(x, I, dt), df/dx (3x3), df/dI (3,)."""
-    xn, F, G = _step_jac(circuit, float(x[0]), float(x[1]), float(x[2]), float(current_a),
-                         float(dt_s))
+    xn, F, G, _ = _step_jac(circuit, float(x[0]), float(x[1]), float(x[2]), float(current_a),
+                            float(dt_s))
     return np.array(xn), np.array(F), np.array(G)
+
+
+def consider_jacobians(circuit: BatteryCircuit, x, current_a: float, dt_s: float):
+    """(F_p, H_p): d f/dp (3x2) [C] and d V_t/dp (2,) [V] for the consider parameters
+    p = (k_r - 1, k_c - 1) at p = 0 (:mod:`uav_prop_model.battery_consider`)."""
+    *_, Fp = _step_jac(circuit, float(x[0]), float(x[1]), float(x[2]), float(current_a),
+                       float(dt_s))
+    return np.array(Fp), np.array([-float(current_a) * circuit._ri, 0.0])
 
 
 def measurement_jacobian(circuit: BatteryCircuit, x) -> np.ndarray:
@@ -247,6 +269,21 @@ class NisMonitor:
         self.mismatch_samples = 0
         self.peak_nis_mean = 0.0    # largest running mean while mismatched
         self.sigma_floor = 0.0      # SOC sigma floor from model mismatch [-]
+        self.moved_soc = 0.0        # net SOC the voltage updates moved while mismatched [-]
+
+    def observe_correction(self, dsoc: float) -> None:
+        """The SOC change [-] one voltage update made: summed while the model does not fit,
+        it is how far the voltage of a pack the model does not describe has moved the SOC
+        away from the charge count -- the size of the mismatch's effect on the SOC."""
+        if self.mismatch:
+            self.moved_soc += dsoc
+
+    def decay_moved(self, dt_s: float) -> None:
+        """Once the model fits again, ``moved_soc`` decays with mismatch_decay_tau_s."""
+        if not self.mismatch and self.moved_soc != 0.0:
+            self.moved_soc *= math.exp(-max(dt_s, 0.0) / self.decay_s)
+            if abs(self.moved_soc) < 1e-6:
+                self.moved_soc = 0.0
 
     def observe(self, nis: float, dt_s: float) -> None:
         if not math.isfinite(nis):
@@ -364,8 +401,13 @@ class _FilterCommon:
         """After a predict over dt_s: move the mismatch SOC-sigma floor and apply it."""
         mon = self.monitor
         if mon.mismatch or mon.sigma_floor > 0.0:
-            mon.advance_floor(self.soc_sigma, dt_s, self._sig_cap)
+            mon.advance_floor(self._p_soc_sigma(), dt_s, self._sig_cap)
             self._apply_floor()
+
+    def _p_soc_sigma(self) -> float:
+        """The SOC sigma held in P (which the floor acts on); :class:`BatteryEKF` publishes
+        more (its consider terms)."""
+        return self.soc_sigma
 
     def _floor_gain(self, p_qb: float) -> tuple[float, float | None]:
         """(f, g): f = sigma_floor C_max [C]; g = f / sqrt(P_qb,qb), the factor for the q_b
@@ -388,6 +430,11 @@ class _FilterCommon:
         """The SOC sigma floor held because of model mismatch (0 when the model fits)."""
         return self.monitor.sigma_floor
 
+    @property
+    def mismatch_held(self) -> bool:
+        """A model mismatch is flagged now, or the sigma it widened is still held (decaying)."""
+        return self.monitor.mismatch or self.monitor.sigma_floor > 0.0
+
 
 # ---- the fast hand-rolled filter -------------------------------------------------------------
 class BatteryEKF(_FilterCommon):
@@ -408,6 +455,8 @@ class BatteryEKF(_FilterCommon):
         self._r_meas = cfg.measurement_noise_v ** 2 + (c._ri * cfg.current_noise_a) ** 2
         self._floor_qb = (cfg.min_soc_sigma * c._cmax) ** 2
         self._n_iter = int(cfg.update_iterations)
+        self.consider = ConsiderSensitivity(cfg.consider_resistance_rel_std,
+                                            cfg.consider_capacity_rel_std)
 
     # -- initialisation --
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
@@ -416,6 +465,7 @@ class BatteryEKF(_FilterCommon):
         v0, v1, v2 = self._initial_variances(ccp)
         self._xs = (qb, qcp, qcs)
         self._P = ((v0, 0.0, 0.0), (0.0, v1, 0.0), (0.0, 0.0, v2))
+        self.consider.reset()
         self.initialized = True
         self._publish()
 
@@ -423,6 +473,7 @@ class BatteryEKF(_FilterCommon):
         """Set the state [C] and covariance [C^2] directly."""
         self._xs = tuple(float(v) for v in x)
         self._P = tuple(tuple(float(v) for v in row) for row in np.asarray(P))
+        self.consider.reset()
         self.initialized = True
         self._publish()
 
@@ -444,7 +495,9 @@ class BatteryEKF(_FilterCommon):
     def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
         """x <- f(x, I, dt); P <- F P F^T + Q."""
         qb, qcp, qcs = self._xs
-        xn, F, G = _step_jac(self.circuit, qb, qcp, qcs, current_a, dt_s)
+        xn, F, G, Fp = _step_jac(self.circuit, qb, qcp, qcs, current_a, dt_s)
+        if self.consider.active:
+            self.consider.predict(F, Fp)
         Q = self.process_noise(self.circuit._soc_of_qb(qb), G, dt_s)
         P = self._P
         # FP = F P
@@ -468,6 +521,23 @@ class BatteryEKF(_FilterCommon):
                    (P[1][0] * g, P[1][1], P[1][2]),
                    (P[2][0] * g, P[2][1], P[2][2]))
 
+    @property
+    def mismatch_held(self) -> bool:
+        return super().mismatch_held or self.consider.scale > 1.0 or \
+            self.monitor.moved_soc != 0.0
+
+    def _p_soc_sigma(self) -> float:
+        return math.sqrt(max(self._P[0][0], 0.0)) / self.circuit._cmax
+
+    def _advance_floor(self, dt_s: float) -> None:
+        """The shared SOC-sigma floor, then the consider scale lambda (battery_consider)."""
+        super()._advance_floor(dt_s)
+        self.monitor.decay_moved(dt_s)
+        if self.consider.active:
+            mon = self.monitor
+            self.consider.advance(mon.mismatch, self.soc_sigma, self._sig_cap, dt_s,
+                                  mon.tau_s, mon.decay_s)
+
     def update(self, voltage_v: float, current_a: float, publish: bool = True) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out."""
         P = self._P
@@ -475,6 +545,10 @@ class BatteryEKF(_FilterCommon):
         R = self._r_meas * mon.r_scale
         nu0, S0, xi, H, hlin = _iterated_linearization(
             self.circuit, self._xs, P, voltage_v, current_a, R, self._n_iter)
+        con = self.consider
+        if con.active:   # the innovation's variance includes the consider parameters'
+            g, var_c = con.innovation(H, -current_a * self.circuit._ri)
+            S0 += var_c
         if not self._gate(nu0, S0, R, self._r_meas):
             return False
         h0, h1, h2 = H
@@ -484,9 +558,12 @@ class BatteryEKF(_FilterCommon):
         S = h0 * p0 + h1 * p1 + h2 * p2 + R
         nu = voltage_v - hlin
         K = (p0 / S, p1 / S, p2 / S)
-        qb, qcp, qcs = self._xs
-        qb = min(max(qb + K[0] * nu, self._qb_lo), self._qb_hi)   # SOC in [-0.1, 1.1]
+        if con.active:
+            con.update(K, g)
+        qb0, qcp, qcs = self._xs
+        qb = min(max(qb0 + K[0] * nu, self._qb_lo), self._qb_hi)   # SOC in [-0.1, 1.1]
         self._xs = (qb, qcp + K[1] * nu, qcs + K[2] * nu)
+        mon.observe_correction((qb - qb0) / self.circuit._cmax)
         # Joseph form: A = I - K H;  P = A P A^T + R K K^T
         A = tuple(tuple((1.0 if i == j else 0.0) - K[i] * H[j] for j in range(3))
                   for i in range(3))
@@ -519,9 +596,19 @@ class BatteryEKF(_FilterCommon):
         return min(max(self.circuit._soc_of_qb(self._xs[0]), 0.0), 1.0)
 
     @property
+    def qb_sigma_c(self) -> float:
+        """1-sigma of q_b [C]: the filter's P_qb,qb, the consider parameters' variance
+        (M V M^T)_00 (battery_consider) and, after a model mismatch, the SOC the voltage
+        moved while the model did not fit (NisMonitor.moved_soc, decaying once it fits):
+        the voltage of such a pack cannot be told from a SOC change, so the estimate is that
+        uncertain."""
+        mv = self.monitor.moved_soc * self.circuit._cmax
+        return math.sqrt(max(self._P[0][0] + self.consider.qb_var() + mv * mv, 0.0))
+
+    @property
     def soc_sigma(self) -> float:
-        """sigma_SOC = sqrt(P_qb,qb) / C_max."""
-        return math.sqrt(max(self._P[0][0], 0.0)) / self.circuit._cmax
+        """sigma_SOC = qb_sigma_c / C_max (noise and the consider parameters)."""
+        return self.qb_sigma_c / self.circuit._cmax
 
     def endurance_bounds(self, power_w: float, reserve_soc: float | None = None,
                          k_sigma: float | None = None, **kwargs) -> tuple[float, float, float]:
@@ -541,7 +628,7 @@ class BatteryEKF(_FilterCommon):
         res = cfg.reserve_soc if reserve_soc is None else reserve_soc
         k = cfg.bounds_k_sigma if k_sigma is None else k_sigma
         qb, qcp, qcs = self._xs
-        dq = k * math.sqrt(max(self._P[0][0], 0.0))
+        dq = k * self.qb_sigma_c
         lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
         states = [(min(max(q, lo_q), hi_q), qcp, qcs) for q in (qb, qb - dq, qb + dq)]
         if kwargs.keys() <= {"v_cutoff_v", "horizon_s"}:

@@ -873,7 +873,7 @@ class EstimatorProcessor(FaultHooks):
             c, (qb, qcp, qcs), sig_q = e.endurance_model()
         else:
             qb, qcp, qcs = e._xs
-            sig_q = math.sqrt(max(e._P[0][0], 0.0))
+            sig_q = e.qb_sigma_c
         lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
         sig_q = math.hypot(sig_q, self._soc_floor() * (hi_q - lo_q))   # calibration floor
         dq = self.cfg.bounds_k_sigma * sig_q
@@ -925,9 +925,16 @@ class EstimatorProcessor(FaultHooks):
                 f"{self.batt_in.stale_factor:g} x {self.batt_in.period_s:.3g} s)"]
         if self._pack_fault:
             return E.STATUS_DEGRADED, False, notes + [f"pack fault: {self._pack_fault}"]
-        if self._soc_sigma() > self.p["max_valid_soc_std"]:
+        sigma = self._soc_sigma()
+        if sigma > self.p["max_valid_soc_std"]:
+            if self.ekf.mismatch_held:   # widened by a model mismatch, not converging
+                return E.STATUS_DEGRADED, False, notes + [
+                    f"model mismatch: NIS={self.ekf.nis_mean:.1f} (peak "
+                    f"{self.ekf.monitor.peak_nis_mean:.1f} > "
+                    f"{self.cfg.nis_mismatch_threshold:g}): SOC sigma {sigma:.3f} > "
+                    f"{self.p['max_valid_soc_std']:g}, not valid"]
             return E.STATUS_INITIALIZING, False, notes + [
-                f"converging (SOC sigma {self._soc_sigma():.3f})"]
+                f"converging (SOC sigma {sigma:.3f})"]
         status = E.STATUS_OK
         if self._v_offset:
             notes.append(f"voltage offset +{self._v_offset:.2f} V found (above the full-charge "

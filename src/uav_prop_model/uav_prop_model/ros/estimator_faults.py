@@ -13,7 +13,7 @@ from dataclasses import replace
 from sensor_msgs.msg import BatteryState
 
 from ..faults import (IMPLAUSIBLE, SIGN_FLIP, cell_count_check, full_charge_excess_v,
-                      soc_sigma_floor)
+                      published_soc_sigma, soc_sigma_floor)
 from ..input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, DiagEntry
 
 NAN = math.nan
@@ -84,8 +84,9 @@ class FaultHooks:
                                self.p["voltage_calibration_std_v"])
 
     def _soc_sigma(self) -> float:
-        """Published SOC sigma: the filter's combined with the voltage-calibration floor."""
-        return math.hypot(self.ekf.soc_sigma, self._soc_floor())
+        """Published SOC sigma (faults.published_soc_sigma, as tools.sigma_coverage measures)."""
+        return published_soc_sigma(self.ekf, self.circuit._ocv_of_soc,
+                                   self.p["voltage_calibration_std_v"])
 
     def _faults_diag(self) -> DiagEntry:
         """Sensor faults (faults.py): ERROR for a pack mismatch, WARN for a current fault,

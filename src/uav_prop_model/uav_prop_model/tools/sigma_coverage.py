@@ -1,7 +1,7 @@
 """Is the published SOC sigma honest? |SOC error| <= 2 sigma on every bench scenario.
 
     python -m uav_prop_model.tools.sigma_coverage [--only docile] [--json out/x.json]
-        [--calibration-std-v 0.02] [--max-duration S]
+        [--calibration-std-v 0.02] [--max-duration S] [--filters uav_prop_ekf]
 
 For each bench scenario (``bench.scenarios.all_scenarios``: the simulated truth with its own
 pack, sensors and initial-SOC error) our two filters (``uav_prop_ekf`` = BatteryEKF,
@@ -10,8 +10,11 @@ measured samples; at every output (0.5 s, as the node) the error against the tru
 compared with
 
 * ``filter``: the filter's own SOC sigma,
-* ``published``: what the estimator node publishes, the filter's sigma combined with the
-  voltage-calibration floor (``faults.soc_sigma_floor``, ``voltage_calibration_std_v``).
+* ``published``: what the estimator node publishes: ``faults.published_soc_sigma``, the very
+  function the node's ``_soc_sigma`` calls (the filter's sigma, which holds its NIS-mismatch
+  floor and the fixed filter's consider terms, with the voltage-calibration floor
+  ``faults.soc_sigma_floor`` at ``voltage_calibration_std_v``); test_fixed_sigma checks it
+  against EstimatorProcessor's EnduranceEstimate.soc_std sample by sample.
 
 Printed per scenario and filter: the share of outputs with |error| <= 2 sigma (all outputs,
 and only those the node would flag valid: sigma <= 0.05), the median |error|/sigma. Target
@@ -33,7 +36,7 @@ from ..battery_ekf import EstimatorConfig
 from ..bench.estimators import build_estimators
 from ..bench.run import load_bench_config
 from ..bench.scenarios import DT_S, all_scenarios, mission_profile, simulate_truth
-from ..faults import soc_sigma_floor
+from ..faults import published_soc_sigma
 
 FILTERS = ("uav_prop_ekf", "uav_prop_ekf_adaptive")
 OUTPUT_PERIOD_S = 0.5
@@ -52,14 +55,39 @@ def coverage(err: np.ndarray, sig: np.ndarray) -> dict:
             "max_abs_err": float(np.max(np.abs(err))) if z.size else math.nan}
 
 
-def run(only: str = "", calibration_std_v: float = 0.02, max_duration_s: float | None = None,
-        log=print) -> dict:
+def series(scn, filters=FILTERS, calibration_std_v: float = 0.02,
+           max_duration_s: float | None = None, ekf_cfg: EstimatorConfig | None = None,
+           profile: dict | None = None) -> dict:
+    """Per filter name: arrays ``k`` (sample index, every output period), ``t_s``, ``soc``,
+    ``sigma_filter``, ``sigma_published`` (faults.published_soc_sigma), ``soc_true``; and
+    ``data`` (the simulated truth and measurements) under the key ``"_data"``."""
     params = BatteryParams.from_yaml()
     circuit = BatteryCircuit(params)
-    ekf_cfg = EstimatorConfig.from_yaml()
+    ekf_cfg = EstimatorConfig.from_yaml() if ekf_cfg is None else ekf_cfg
     _bs, acfg, ukf = load_bench_config()
     ocv = circuit._ocv_of_soc
     every = int(round(OUTPUT_PERIOD_S / DT_S))
+    profile = mission_profile(scn.mission) if profile is None else profile
+    data = simulate_truth(scn, params, profile, max_duration_s=max_duration_s)
+    im, vm = data["current_meas_a"].tolist(), data["voltage_meas_v"].tolist()
+    out: dict = {"_data": data}
+    for name, e in build_estimators(circuit, ekf_cfg, acfg, ukf, scn.assumed_soc0,
+                                    filters).items():
+        rows = []
+        for k in range(len(im)):
+            e.step(im[k], vm[k], DT_S)
+            if k % every == 0 and e.f.initialized:
+                rows.append((k, e.soc, e.f.soc_sigma,
+                             published_soc_sigma(e.f, ocv, calibration_std_v)))
+        k, soc, sf, sp = (np.array(c) for c in zip(*rows))
+        k = k.astype(int)
+        out[name] = {"k": k, "t_s": k * DT_S, "soc": soc, "sigma_filter": sf,
+                     "sigma_published": sp, "soc_true": data["soc_true"][k]}
+    return out
+
+
+def run(only: str = "", calibration_std_v: float = 0.02, max_duration_s: float | None = None,
+        log=print, filters=FILTERS) -> dict:
     profiles: dict = {}
     out: dict = {}
     for scn in all_scenarios():
@@ -68,24 +96,14 @@ def run(only: str = "", calibration_std_v: float = 0.02, max_duration_s: float |
         t0 = time.perf_counter()
         if scn.mission not in profiles:
             profiles[scn.mission] = mission_profile(scn.mission)
-        data = simulate_truth(scn, params, profiles[scn.mission], max_duration_s=max_duration_s)
-        im, vm = data["current_meas_a"].tolist(), data["voltage_meas_v"].tolist()
-        truth = data["soc_true"]
-        ests = build_estimators(circuit, ekf_cfg, acfg, ukf, scn.assumed_soc0, FILTERS)
+        ser = series(scn, filters, calibration_std_v, max_duration_s,
+                     profile=profiles[scn.mission])
         res = {}
-        for name, e in ests.items():
-            soc, sig, ks = [], [], []
-            for k in range(len(im)):
-                e.step(im[k], vm[k], DT_S)
-                if k % every == 0 and e.f.initialized:
-                    soc.append(e.soc)
-                    sig.append(e.f.soc_sigma)
-                    ks.append(k)
-            soc, sig = np.array(soc), np.array(sig)
-            err = soc - truth[np.array(ks)]
-            floor = np.array([soc_sigma_floor(ocv, s, calibration_std_v) for s in soc])
-            res[name] = {"filter": coverage(err, sig),
-                         "published": coverage(err, np.hypot(sig, floor))}
+        for name in filters:
+            r = ser[name]
+            err = r["soc"] - r["soc_true"]
+            res[name] = {"filter": coverage(err, r["sigma_filter"]),
+                         "published": coverage(err, r["sigma_published"])}
         out[scn.name] = res
         log(f"  {scn.name:28s} " + "  ".join(
             f"{n}: {r['filter']['within_2sigma']:.0%}/{r['published']['within_2sigma']:.0%}"
@@ -115,8 +133,14 @@ def main(argv=None) -> int:
                     help="voltage calibration 1-sigma of the published floor [V]")
     ap.add_argument("--max-duration", type=float, default=None, metavar="S")
     ap.add_argument("--json", default="")
+    ap.add_argument("--filters", default=",".join(FILTERS),
+                    help=f"comma-separated subset of {','.join(FILTERS)}")
     a = ap.parse_args(argv)
-    res = run(a.only, a.calibration_std_v, a.max_duration)
+    filters = tuple(f for f in a.filters.split(",") if f)
+    bad = [f for f in filters if f not in FILTERS]
+    if bad or not filters:
+        ap.error(f"--filters: unknown {bad or 'empty'}; choose from {', '.join(FILTERS)}")
+    res = run(a.only, a.calibration_std_v, a.max_duration, filters=filters)
     print(format_table(res))
     miss = [(s, n) for s, by in res.items() for n, r in by.items()
             if not r["published"]["within_2sigma"] >= TARGET]
