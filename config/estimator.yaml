@@ -56,6 +56,12 @@ estimator:
   # mismatch_max_soc_sigma) and R is scaled by the mean NIS, so sigma grows instead of a
   # confident wrong SOC. Cleared below half the threshold; then the floor decays with
   # mismatch_decay_tau_s. Fixed a priori (checked on docile_nominal only).
+  # BatteryEKF (battery_consider.py) also, while flagged: scales its consider sigmas (below)
+  # by lambda, growing e-fold every mismatch_inflation_tau_s (the NIS includes their
+  # variance, so lambda stops where the innovations are explained), and sums the SOC the
+  # voltage updates moved (the voltage of a pack the model does not describe cannot be told
+  # from a SOC change): that amount is held in its sigma; both decay with mismatch_decay_tau_s
+  # once the model fits again.
   nis_window_s: 30.0                      # [s]
   nis_mismatch_threshold: 8.0             # [-]
   mismatch_inflation_tau_s: 10.0          # [s]

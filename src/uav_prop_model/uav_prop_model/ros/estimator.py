@@ -606,11 +606,14 @@ class EstimatorProcessor(FaultHooks):
         st = self.batt_stamps.counts
         emin = self.covariance_min_eigenvalue()
         ekf_lvl = LEVEL_OK if e.initialized else LEVEL_WARN
-        if self.nan_guard_hits or e.model_mismatch:
+        if self.nan_guard_hits or e.mismatch_held:
             ekf_lvl = max(ekf_lvl, LEVEL_WARN)
         ekf_msg = f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized else "not initialised"
         if e.model_mismatch:
             ekf_msg += f"; model mismatch: NIS={e.nis_mean:.1f}"
+        elif e.mismatch_held:
+            ekf_msg += (f"; model mismatch seen (peak NIS {e.monitor.peak_nis_mean:.1f}): "
+                        "SOC sigma held")
         out.append(DiagEntry("ekf", ekf_lvl, ekf_msg, {
                                  "soc": e.soc if e.initialized else NAN,
                                  "soc_std": e.soc_sigma if e.initialized else NAN,
@@ -626,6 +629,8 @@ class EstimatorProcessor(FaultHooks):
                                  "current_from_model_samples": self.current_fallbacks,
                                  "nis_mean": e.nis_mean, "model_mismatch": e.model_mismatch,
                                  "mismatch_soc_sigma": e.mismatch_soc_sigma,
+                                 "mismatch_moved_soc": e.monitor.moved_soc,
+                                 "consider_scale": NAN if self.adaptive else e.consider.scale,
                                  "adapt_parameters": self.adaptive,
                                  "capacity_ah": self.capacity_ah,
                                  "resistance_scale": self.resistance_scale,
