@@ -606,12 +606,14 @@ class EstimatorProcessor(FaultHooks):
         st = self.batt_stamps.counts
         emin = self.covariance_min_eigenvalue()
         ekf_lvl = LEVEL_OK if e.initialized else LEVEL_WARN
-        if self.nan_guard_hits or e.mismatch_held:
+        held = e.initialized and e.mismatch_held and \
+            self._soc_sigma() > self.p["max_valid_soc_std"]   # what makes outputs not valid
+        if self.nan_guard_hits or e.model_mismatch or held:
             ekf_lvl = max(ekf_lvl, LEVEL_WARN)
         ekf_msg = f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized else "not initialised"
         if e.model_mismatch:
             ekf_msg += f"; model mismatch: NIS={e.nis_mean:.1f}"
-        elif e.mismatch_held:
+        elif held:
             ekf_msg += (f"; model mismatch seen (peak NIS {e.monitor.peak_nis_mean:.1f}): "
                         "SOC sigma held")
         out.append(DiagEntry("ekf", ekf_lvl, ekf_msg, {
