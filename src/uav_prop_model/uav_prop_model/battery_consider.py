@@ -67,9 +67,10 @@ class ConsiderSensitivity:
 
     def predict(self, F, Fp) -> None:
         """M <- F M + F_p (F 3x3, F_p 3x2 nested tuples)."""
-        M = self.M
-        self.M = tuple(tuple(Fr[0] * M[0][j] + Fr[1] * M[1][j] + Fr[2] * M[2][j] + Fpr[j]
-                             for j in range(2)) for Fr, Fpr in zip(F, Fp))
+        (a0, b0), (a1, b1), (a2, b2) = self.M
+        self.M = tuple((Fr[0] * a0 + Fr[1] * a1 + Fr[2] * a2 + Fpr[0],
+                        Fr[0] * b0 + Fr[1] * b1 + Fr[2] * b2 + Fpr[1])
+                       for Fr, Fpr in zip(F, Fp))
 
     def innovation(self, H, hp_r: float) -> tuple[tuple[float, float], float]:
         """(g, g V g^T): the innovation's sensitivity H M + H_p (H_p = (hp_r, 0)) [V] and
@@ -81,8 +82,10 @@ class ConsiderSensitivity:
 
     def update(self, K, g) -> None:
         """M <- M - K g after an accepted update with gain K (3,)."""
-        M = self.M
-        self.M = tuple((M[i][0] - K[i] * g[0], M[i][1] - K[i] * g[1]) for i in range(3))
+        (a0, b0), (a1, b1), (a2, b2) = self.M
+        g0, g1 = g
+        self.M = ((a0 - K[0] * g0, b0 - K[0] * g1), (a1 - K[1] * g0, b1 - K[1] * g1),
+                  (a2 - K[2] * g0, b2 - K[2] * g1))
 
     def qb_var(self) -> float:
         """(M V M^T)_00: the consider variance of q_b [C^2]."""
