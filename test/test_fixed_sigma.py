@@ -143,8 +143,6 @@ def test_the_tool_measures_what_the_node_publishes(docile):
     output; on a gross mismatch its status says 'model mismatch' and the output is not
     valid."""
     pytest.importorskip("rclpy")
-    from sensor_msgs.msg import BatteryState
-
     from uav_prop_model.ros.estimator import EstimatorProcessor
 
     scn = _scenario("real_pack")
@@ -153,11 +151,7 @@ def test_the_tool_measures_what_the_node_publishes(docile):
     proc = EstimatorProcessor({"adapt_parameters": False, "initial_soc": scn.assumed_soc0})
     node = {}
     for k, (i, v) in enumerate(zip(d["current_meas_a"].tolist(), d["voltage_meas_v"].tolist())):
-        t = k * sc.DT_S
-        m = BatteryState()
-        m.header.stamp.sec, m.header.stamp.nanosec = k // 10, (k % 10) * 100_000_000
-        m.voltage, m.current, m.present = float(v), -float(i), True   # ROS: < 0 discharging
-        out = proc.on_battery(m, t)
+        out = proc.on_battery(_battery_msg(k, i, v), k * sc.DT_S)
         if out.endurance is not None:
             node[k] = out.endurance
     ks = [k for k in r["k"].tolist() if k in node]
@@ -167,3 +161,49 @@ def test_the_tool_measures_what_the_node_publishes(docile):
             assert node[k].soc_std == pytest.approx(s, rel=1e-6), k
     last = node[max(node)]
     assert not last.valid and "model mismatch" in last.status_text, last.status_text
+
+
+def _battery_msg(k, i, v):
+    from sensor_msgs.msg import BatteryState
+
+    m = BatteryState()
+    m.header.stamp.sec, m.header.stamp.nanosec = k // 10, (k % 10) * 100_000_000
+    m.voltage, m.current, m.present = float(v), -float(i), True   # ROS: < 0 discharging
+    return m
+
+
+def test_restart_keeps_the_widened_sigma(docile, tmp_path):
+    """A restart (state file) resumes the consider terms and the mismatch evidence: the first
+    output after it is as uncertain as the last before (without them the sigma fell back to
+    P's, 0.002, on this 3x-resistance pack); a malformed part is ignored and said."""
+    pytest.importorskip("rclpy")
+    import json
+
+    from uav_prop_model.ros.estimator import EstimatorProcessor
+
+    d = sc.simulate_truth(_scenario("real_pack"), BatteryParams.from_yaml(), docile,
+                          max_duration_s=130.0)
+    im, vm = d["current_meas_a"].tolist(), d["voltage_meas_v"].tolist()
+    path = tmp_path / "state.json"
+    prm = {"adapt_parameters": False, "initial_soc": 1.0, "state_file": str(path)}
+    wall = lambda: 1000.0       # noqa: E731  (the state file is fresh)
+    proc = EstimatorProcessor(prm, wall_clock=wall)
+    n = 1200
+    for k in range(n):
+        out = proc.on_battery(_battery_msg(k, im[k], vm[k]), k * sc.DT_S)
+    before = proc._soc_sigma()
+    assert before > 0.05 and proc.ekf.consider.qb_var() > 0.0
+    saved = json.loads(path.read_text())
+    for variant in ("ok", "malformed"):
+        if variant == "malformed":
+            saved["extra"]["uncertainty"]["consider"]["M"] = "x"
+            path.write_text(json.dumps(saved))
+        p2 = EstimatorProcessor(prm, wall_clock=wall)
+        assert p2.resumed, p2.state_message
+        k = n + 10
+        out = p2.on_battery(_battery_msg(k, im[k], vm[k]), k * sc.DT_S)
+        if variant == "ok":
+            assert out.endurance.soc_std >= 0.9 * before, (out.endurance.soc_std, before)
+        else:
+            assert "consider terms malformed" in p2.state_message
+            assert p2.ekf.consider.scale == 1.0

@@ -98,6 +98,25 @@ class ConsiderSensitivity:
         return tuple(tuple(M[i][0] * M[j][0] * v[0] + M[i][1] * M[j][1] * v[1]
                            for j in range(3)) for i in range(3))
 
+    def as_dict(self) -> dict:
+        """What a state file keeps: M [C] and lambda."""
+        return {"M": [list(r) for r in self.M], "scale": self.scale}
+
+    def restore(self, d) -> str:
+        """Set M and lambda from :meth:`as_dict`; '' when done, else why it was ignored
+        (nothing changed)."""
+        try:
+            M = tuple((float(r[0]), float(r[1])) for r in d["M"])
+            lam = float(d["scale"])
+        except (TypeError, KeyError, IndexError, ValueError) as exc:
+            return f"consider terms malformed ({type(exc).__name__}: {exc})"
+        if len(M) != 3 or not all(math.isfinite(v) for r in M for v in r) or \
+                not 1.0 <= lam <= MAX_SCALE:
+            return "consider terms out of range"
+        self.M, self.scale = M, lam
+        self.v = (self.v0[0] * lam * lam, self.v0[1] * lam * lam)
+        return ""
+
     def advance(self, mismatch: bool, soc_sigma: float, sigma_cap: float, dt_s: float,
                 grow_tau_s: float, decay_tau_s: float) -> None:
         """lambda over dt_s: x e^(dt/grow_tau) while ``mismatch`` (held once ``soc_sigma``

@@ -529,6 +529,31 @@ class BatteryEKF(_FilterCommon):
     def _p_soc_sigma(self) -> float:
         return math.sqrt(max(self._P[0][0], 0.0)) / self.circuit._cmax
 
+    def uncertainty_state(self) -> dict:
+        """What the published sigma holds beyond P, for a state file: the consider terms
+        (M, lambda) and the mismatch evidence (moved SOC, SOC-sigma floor)."""
+        mon = self.monitor
+        return {"consider": self.consider.as_dict(), "mismatch_moved_soc": mon.moved_soc,
+                "mismatch_soc_sigma_floor": mon.sigma_floor}
+
+    def restore_uncertainty(self, d) -> str:
+        """Restore :meth:`uncertainty_state` (after :meth:`set_state`); '' when done, else
+        why it was ignored (then the sigma is P's and the consider terms restart at 0)."""
+        if not isinstance(d, dict):
+            return "no uncertainty state"
+        why = self.consider.restore(d.get("consider"))
+        if why:
+            return why
+        try:
+            moved = float(d["mismatch_moved_soc"])
+            floor = float(d["mismatch_soc_sigma_floor"])
+        except (TypeError, KeyError, ValueError) as exc:
+            return f"mismatch state malformed ({type(exc).__name__}: {exc})"
+        if not (math.isfinite(moved) and abs(moved) <= 2.0 and 0.0 <= floor <= 1.0):
+            return "mismatch state out of range"
+        self.monitor.moved_soc, self.monitor.sigma_floor = moved, floor
+        return ""
+
     def _advance_floor(self, dt_s: float) -> None:
         """The shared SOC-sigma floor, then the consider scale lambda (battery_consider)."""
         super()._advance_floor(dt_s)

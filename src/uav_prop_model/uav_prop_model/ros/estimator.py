@@ -713,7 +713,9 @@ class EstimatorProcessor(FaultHooks):
                                  "capacity_scale": self.capacity_ah / self._capacity_nominal_ah,
                                  "resistance_scale": self.resistance_scale},
                         extra={"power": self.power.state(), "updates": e.n_updates,
-                               "rejected": e.n_rejected})
+                               "rejected": e.n_rejected,
+                               **({} if self.adaptive else
+                                  {"uncertainty": e.uncertainty_state()})})
 
     def _maybe_save(self, t: float) -> None:
         if not self.p["state_file"] or t - self._t_saved < self.p["state_save_period_s"]:
@@ -749,11 +751,14 @@ class EstimatorProcessor(FaultHooks):
             self.ekf.set_state(x, snap.P)
         else:
             self.ekf.set_state(snap.x, snap.P)
+            why = self.ekf.restore_uncertainty(snap.extra.get("uncertainty"))
         self.power.restore(snap.extra.get("power", {}), 0.0)
         self._resume_pending = (float(snap.stamp_s), self.wall_clock() - snap.saved_wall_s)
         self.resumed = True
         self.state_message = (f"resumed from {self.p['state_file']}: SOC {snap.soc:.3f}, "
                               f"saved {self.wall_clock() - snap.saved_wall_s:.0f} s ago")
+        if not self.adaptive and why:
+            self.state_message += f"; {why}: SOC sigma from the filter covariance only"
 
     # ------------------------------------------------------------------ internals
     def _filter_power(self, p_now: float, dt: float) -> None:
