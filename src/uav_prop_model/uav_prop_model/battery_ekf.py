@@ -74,6 +74,12 @@ consistency monitor (:class:`NisMonitor`, model-mismatch detection):
           sigma grows honestly instead of a confident wrong SOC (the estimate is then
           flagged and, above the node's max_valid_soc_std, not valid).
 outputs:  SOC = s0 + q_b/C_max (in [0, 1]),  sigma_SOC = sqrt(P_00)/C_max, NIS = nu^2/S.
+consider terms (BatteryEKF only, :mod:`uav_prop_model.battery_consider`): the sensitivity M
+          of the error to the pack's resistance and capacity errors is propagated with the
+          gain above (the estimate is unchanged); sigma_SOC = sqrt(P_00 + (M V M^T)_00 +
+          (moved_soc C_max)^2)/C_max, S and the NIS include (H M + H_p) V (H M + H_p)^T,
+          and while a mismatch is flagged V grows by lambda^2 and the SOC the voltage moves
+          is summed into moved_soc (NisMonitor.observe_correction).
 
 Two implementations give the same numbers: :class:`BatteryEKF` (hand-rolled on plain
 floats, the fast path) and :class:`FilterpyBatteryEKF` built on
