@@ -500,11 +500,16 @@ class EstimatorProcessor(FaultHooks):
         st = self.batt_stamps.counts
         emin = self.covariance_min_eigenvalue()
         ekf_lvl = LEVEL_OK if e.initialized else LEVEL_WARN
-        if self.nan_guard_hits or e.model_mismatch:
+        held = e.initialized and e.mismatch_held and \
+            self._soc_sigma() > self.p["max_valid_soc_std"]   # what makes outputs not valid
+        if self.nan_guard_hits or e.model_mismatch or held:
             ekf_lvl = max(ekf_lvl, LEVEL_WARN)
         ekf_msg = f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized else "not initialised"
         if e.model_mismatch:
             ekf_msg += f"; model mismatch: NIS={e.nis_mean:.1f}"
+        elif held:
+            ekf_msg += (f"; model mismatch seen (peak NIS {e.monitor.peak_nis_mean:.1f}): "
+                        "SOC sigma held")
         out.append(DiagEntry("ekf", ekf_lvl, ekf_msg, {
                                  "soc": e.soc if e.initialized else NAN,
                                  "soc_std": e.soc_sigma if e.initialized else NAN,
@@ -520,6 +525,8 @@ class EstimatorProcessor(FaultHooks):
                                  "current_from_model_samples": self.current_fallbacks,
                                  "nis_mean": e.nis_mean, "model_mismatch": e.model_mismatch,
                                  "mismatch_soc_sigma": e.mismatch_soc_sigma,
+                                 "mismatch_moved_soc": e.monitor.moved_soc,
+                                 "consider_scale": NAN if self.adaptive else e.consider.scale,
                                  "adapt_parameters": self.adaptive,
                                  "capacity_ah": self.capacity_ah,
                                  "resistance_scale": self.resistance_scale,
@@ -601,7 +608,9 @@ class EstimatorProcessor(FaultHooks):
                                  "capacity_scale": self.capacity_ah / self._capacity_nominal_ah,
                                  "resistance_scale": self.resistance_scale},
                         extra={"power": self.power.state(), "updates": e.n_updates,
-                               "rejected": e.n_rejected})
+                               "rejected": e.n_rejected,
+                               **({} if self.adaptive else
+                                  {"uncertainty": e.uncertainty_state()})})
 
     def _maybe_save(self, t: float) -> None:
         if not self.p["state_file"] or t - self._t_saved < self.p["state_save_period_s"]:
@@ -637,11 +646,14 @@ class EstimatorProcessor(FaultHooks):
             self.ekf.set_state(x, snap.P)
         else:
             self.ekf.set_state(snap.x, snap.P)
+            why = self.ekf.restore_uncertainty(snap.extra.get("uncertainty"))
         self.power.restore(snap.extra.get("power", {}), 0.0)
         self._resume_pending = (float(snap.stamp_s), self.wall_clock() - snap.saved_wall_s)
         self.resumed = True
         self.state_message = (f"resumed from {self.p['state_file']}: SOC {snap.soc:.3f}, "
                               f"saved {self.wall_clock() - snap.saved_wall_s:.0f} s ago")
+        if not self.adaptive and why:
+            self.state_message += f"; {why}: SOC sigma from the filter covariance only"
 
     # ------------------------------------------------------------------ internals
     def _filter_power(self, p_now: float, dt: float) -> None:
@@ -768,7 +780,7 @@ class EstimatorProcessor(FaultHooks):
             c, (qb, qcp, qcs), sig_q = e.endurance_model()
         else:
             qb, qcp, qcs = e._xs
-            sig_q = math.sqrt(max(e._P[0][0], 0.0))
+            sig_q = e.qb_sigma_c
         lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
         sig_q = math.hypot(sig_q, self._soc_floor() * (hi_q - lo_q))   # calibration floor
         dq = self.cfg.bounds_k_sigma * sig_q
@@ -820,9 +832,16 @@ class EstimatorProcessor(FaultHooks):
                 f"{self.batt_in.stale_factor:g} x {self.batt_in.period_s:.3g} s)"]
         if self._pack_fault:
             return E.STATUS_DEGRADED, False, notes + [f"pack fault: {self._pack_fault}"]
-        if self._soc_sigma() > self.p["max_valid_soc_std"]:
+        sigma = self._soc_sigma()
+        if sigma > self.p["max_valid_soc_std"]:
+            if self.ekf.mismatch_held:   # widened by a model mismatch, not converging
+                return E.STATUS_DEGRADED, False, notes + [
+                    f"model mismatch: NIS={self.ekf.nis_mean:.1f} (peak "
+                    f"{self.ekf.monitor.peak_nis_mean:.1f} > "
+                    f"{self.cfg.nis_mismatch_threshold:g}): SOC sigma {sigma:.3f} > "
+                    f"{self.p['max_valid_soc_std']:g}, not valid"]
             return E.STATUS_INITIALIZING, False, notes + [
-                f"converging (SOC sigma {self._soc_sigma():.3f})"]
+                f"converging (SOC sigma {sigma:.3f})"]
         status = E.STATUS_OK
         if self._v_offset:
             notes.append(f"voltage offset +{self._v_offset:.2f} V found (above the full-charge "
