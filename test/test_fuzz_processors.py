@@ -18,7 +18,8 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorProcessor, min_eigenvalue  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorProcessor  # noqa: E402
+from uav_prop_model.ros.estimator_inputs import min_eigenvalue  # noqa: E402
 from uav_prop_model.ros.propulsion import PropulsionProcessor  # noqa: E402
 
 BAD = [math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9, 1e308]

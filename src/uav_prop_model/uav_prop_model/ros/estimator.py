@@ -30,90 +30,57 @@ Bad input never raises: a sample with an unusable voltage is not used for the up
 state is predicted with the current if there is one) and the outputs say why
 (status_text, DEGRADED); no valid sample for ``stale_timeout_s`` -> STALE, valid false; not
 initialised or sigma above ``max_valid_soc_std`` -> INITIALIZING/valid false.
+
+Where each part lives: this module holds the processor's main loop (``on_battery``: validate,
+initialise, predict, update, publish) and the node; its parameters are declared in
+``estimator_params``; the parts it is made of, one job each: ``estimator_pack`` (the pack
+from the nameplate, cell detection, the powertrain on that pack), ``estimator_inputs`` (the
+current the filter is stepped with, gap prediction, staleness, the filter guard),
+``estimator_faults`` (sensor-fault reactions), ``estimator_outputs`` (endurance power and
+bounds, the output messages), ``estimator_status`` (status text, ``/diagnostics``),
+``estimator_persistence`` (the state file).
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import replace
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
-from std_msgs.msg import Header
 from uav_prop_msgs.msg import (EnduranceEstimate, EstimatorState, MissionPlan, NavigationState,
                                PlanForecast, PropulsionState)
 
-import numpy as np
 
-from ..battery.circuit import BatteryCircuit
 from ..battery.ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
 from ..battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
-from ..config import ConfigError, config_dir
-from ..battery.endurance import endurance_quasi_steady, range_m
-from ..endurance_power import EndurancePower
-from ..forecast.processor import battery_estimate_of
-from ..faults import IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings, SwapDetector
-from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
-                            LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, DiagEntry, InputMonitor,
-                            Limits, StampMonitor, check_battery)
-from ..battery.pack import PackError, cells_mismatch, detect_cells
-from ..propulsion.powertrain import Powertrain
-from ..state_store import Snapshot, config_hash, load_state, save_state
+from ..faults import CurrentCheck, CurrentSettings
+from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, OUT_OF_ORDER, InputMonitor,
+                            StampMonitor, check_battery)
+from ..battery.pack import cells_mismatch
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher
 from .estimator_params import DYNAMIC, NODE_NAME, PARAMS
 from .estimator_faults import FaultHooks
+from .estimator_inputs import EstimatorInputs
+from .estimator_pack import EstimatorPack
+from .estimator_outputs import EstimatorOutputs, Outputs
+from .estimator_persistence import EstimatorPersistence
+from .estimator_status import EstimatorStatus
 from .forecast_io import PlanForecastHook
-from .pack_params import node_pack
 from .params import declare_all, run_node, validate_all
 from .validation import attach_parameter_validation
 
 NAN = math.nan
-MAX_GAP_SUBSTEPS = 200       # an input gap is predicted in at most this many sub-steps
-GAP_CURRENT_REL_STD = 0.1    # 1-sigma of the held current during a gap, relative
-POWERTRAIN_FILES = ("aircraft.yaml", "propeller.yaml", "motor.yaml", "esc.yaml")
-LONG_GAP_S = 60.0            # a gap this long may hide a landing: its load is unknown
-RC_SETTLE_S = 60.0           # its last minute predicted with the current after it (RC states)
 MODEL_CURRENT_REL_STD = 0.1  # 1-sigma of the model's predicted current, relative, and its
 MODEL_CURRENT_CORR_S = 60.0  # correlation time (q_b variance grows as a random walk)
 
 
-def min_eigenvalue(P) -> float:
-    """Smallest eigenvalue of a symmetric 3x3 matrix [C^2] (numpy eigvalsh)."""
-    return float(np.linalg.eigvalsh(np.asarray(P, dtype=float)).min())
-
-
-def _clearly_pd(P) -> bool:
-    """True only if the symmetric 3x3 P (lower triangle, what eigvalsh reads) is certainly
-    positive definite *as eigvalsh sees it*: Sylvester's minors with margins such that
-    lambda_min >= det/tr^2 > 1e-10 tr, far above eigvalsh's rounding (~1e-15 tr) and the
-    minors' own. Otherwise (near-singular, badly scaled) the caller decides with the
-    eigenvalues as before, so the decision is eigvalsh's without its ~20 us per sample."""
-    a, b, c = P[0][0], P[1][1], P[2][2]
-    d, e, f = P[1][0], P[2][0], P[2][1]
-    tr = a + b + c
-    if not (a > 0.0 and b > 0.0 and c > 0.0):
-        return False
-    m2 = a * b - d * d
-    det = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
-    return m2 > 1e-10 * tr * tr and det > 1e-10 * tr * tr * tr
-
-
-@dataclass
-class Outputs:
-    """What the processor asks the node to publish for one input (None = nothing)."""
-
-    estimator_state: EstimatorState | None = None
-    endurance: EnduranceEstimate | None = None
-    battery_estimate: BatteryState | None = None
-    plan_forecast: PlanForecast | None = None
-
-
-class EstimatorProcessor(FaultHooks):
+class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOutputs,
+                         EstimatorStatus, EstimatorPersistence):
     """BatteryState (+ PropulsionState) in -> EstimatorState / EnduranceEstimate / BatteryState."""
 
     def __init__(self, params: dict | None = None, wall_clock=time.time):
@@ -162,73 +129,6 @@ class EstimatorProcessor(FaultHooks):
                 self.state_message = (f"state file {self.p['state_file']} is malformed "
                                       f"({type(exc).__name__}: {exc}): ignored")
 
-    def _configure_pack(self, cells_series: int | None) -> None:
-        """Everything that depends on the pack: the nameplate's circuit (``cells_series``
-        overrides a nameplate count of 0, once detected), the plausibility limits, the swap
-        detector, the level-flight powertrain on the same pack, the state-file hash."""
-        self.params = node_pack(self.p, self.p["battery_file"], cells_series)
-        self.circuit = BatteryCircuit(self.params)
-        self._capacity_nominal_ah = self.params.c_max_c / 3600.0
-        self.limits = Limits(self.params.cells_series, self.p["min_cell_voltage_v"],
-                             self.p["max_cell_voltage_v"], self.p["max_abs_current_a"])
-        self.swap = SwapDetector(self.params.cells_series, self.cfg.rest_current_threshold_a,
-                                 self.p["swap_step_v_per_cell"])
-        self.power = EndurancePower(self._powertrain(), self.p["endurance_power_tau_s"])
-        self._cfg_hash = config_hash(self.params.as_dict(),
-                                     {k: self.p[k] for k in ESTIMATOR_SPECS
-                                      if k not in DYNAMIC},
-                                     {"adapt_parameters": self.adaptive,
-                                      **(self.acfg.as_dict() if self.adaptive else {})})
-
-    def _powertrain(self) -> Powertrain | None:
-        """The level-flight powertrain on this pack; None (endurance from the filtered
-        measured power, said in powertrain_message) only when the aircraft files are not
-        there at all. A file that is there but broken refuses the start (ConfigError with
-        the file and key): a typo must not silently turn the model off."""
-        try:
-            d = Path(self.p["config_dir"]) if self.p["config_dir"] else config_dir()
-        except ConfigError as exc:
-            self.powertrain_message = f"no aircraft configuration ({exc})"
-            return None
-        missing = [f for f in POWERTRAIN_FILES if not (d / f).is_file()]
-        if missing:
-            self.powertrain_message = (f"no {', '.join(missing)} in {d}: endurance from the "
-                                       "filtered measured power")
-            return None
-        self.powertrain_message = ""
-        return Powertrain.from_config(d, battery=self.params)
-
-    def _detect_cells(self, msg: BatteryState) -> bool:
-        """pack_cells_series 0: the cell count from the first voltage, at rest (|current| below
-        rest_current_threshold_a, or not measured) as it is, under load compensated by
-        |I| R_DC of the nameplate pack of that count; True once known. Until then every
-        sample is held back with the reason."""
-        v, i = float(msg.voltage), float(msg.current)
-        if not cv.finite(v):
-            self._notes.append("waiting for a voltage to detect the cell count "
-                               "(pack_cells_series 0)")
-            return False
-        measured = cv.finite(i) and i != self.limits.ros_current_sentinel_a
-        try:
-            cells = detect_cells(v, self.p["pack_chemistry"])
-            if measured and abs(i) >= self.cfg.rest_current_threshold_a:
-                r_dc = BatteryCircuit(node_pack(self.p, self.p["battery_file"],
-                                                cells)).dc_resistance_ohm()
-                cells = detect_cells(v + abs(i) * r_dc, self.p["pack_chemistry"])
-        except PackError as exc:
-            self._notes.append(f"pack misconfigured: {exc}")
-            return False
-        self._cells_pending = False
-        self.pack_message = f"detected {cells}S from a rest voltage of {v:.2f} V"
-        if self.resumed and self._resume_pending is not None and \
-                cells == self.params.cells_series:
-            return True     # the resumed state's pack: keep it (the gate checks the sample)
-        if self.resumed:
-            self.resumed, self._resume_pending = False, None
-            self.state_message += f"; dropped: the pack is {cells}S"
-        self._configure_pack(cells)
-        self._fresh_state()
-        return True
 
     def _make_filter(self, soc0: float | None):
         if self.adaptive:
@@ -455,121 +355,9 @@ class EstimatorProcessor(FaultHooks):
             self.stamp_offset_reports += 1
 
     # ------------------------------------------------------------------ robustness
-    def _guard(self, t: float) -> None:
-        """State finite, SOC sane and P symmetric positive definite, else reset the filter."""
-        e = self.ekf
-        if not e.initialized:
-            return
-        why = ""
-        P = e._P
-        vals = list(e._xs) + [v for row in P for v in row]
-        if not math.isfinite(sum(vals)) and not all(math.isfinite(v) for v in vals):
-            why = "non-finite state/covariance"    # (a finite sum implies all finite)
-        elif not -0.2 <= e.soc <= 1.2:
-            why = f"SOC {e.soc:.3f} outside [-0.2, 1.2]"
-        elif not _clearly_pd(P) and min_eigenvalue(P) <= 0.0:
-            why = "covariance not positive definite"
-        if why:
-            self.nan_guard_hits += 1
-            self.filter_resets += 1
-            self.last_reset_reason = why
-            self.ekf = self._make_filter(None)
-            self._t_batt = None
-            self._notes.append(f"EKF re-initialised ({why})")
 
-    def covariance_min_eigenvalue(self) -> float:
-        return min_eigenvalue(self.ekf._P) if self.ekf.initialized else NAN
 
     # ------------------------------------------------------------------ diagnostics
-    def diagnostics(self, now_s: float) -> list[DiagEntry]:
-        """Input rates/staleness, EKF innovation statistics and rejections, resets, state."""
-        out = []
-        for mon, what in ((self.batt_in, "battery input"), (self.prop_in, "propulsion input")):
-            if mon is self.prop_in and not mon.received:   # battery-only: nothing is missing
-                out.append(DiagEntry(what, LEVEL_OK, "none received: battery-only, power from "
-                                     "the measured V x I", mon.summary(now_s)))
-                continue
-            stale = mon.is_stale(now_s)
-            lvl = LEVEL_STALE if stale else (LEVEL_WARN if mon.last_reason and
-                                             mon.rejected > 0 and not mon.accepted
-                                             else LEVEL_OK)
-            msg = (f"silent {mon.silence_s(now_s):.2f} s (> {mon.stale_factor:g} x "
-                   f"{mon.period_s:.3g} s)" if stale else f"{mon.rate_hz():.1f} Hz")
-            out.append(DiagEntry(what, lvl, msg, mon.summary(now_s)))
-        e = self.ekf
-        st = self.batt_stamps.counts
-        emin = self.covariance_min_eigenvalue()
-        ekf_lvl = LEVEL_OK if e.initialized else LEVEL_WARN
-        held = e.initialized and e.mismatch_held and \
-            self._soc_sigma() > self.p["max_valid_soc_std"]   # what makes outputs not valid
-        if self.nan_guard_hits or e.model_mismatch or held:
-            ekf_lvl = max(ekf_lvl, LEVEL_WARN)
-        ekf_msg = f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized else "not initialised"
-        if e.model_mismatch:
-            ekf_msg += f"; model mismatch: NIS={e.nis_mean:.1f}"
-        elif held:
-            ekf_msg += (f"; model mismatch seen (peak NIS {e.monitor.peak_nis_mean:.1f}): "
-                        "SOC sigma held")
-        out.append(DiagEntry("ekf", ekf_lvl, ekf_msg, {
-                                 "soc": e.soc if e.initialized else NAN,
-                                 "soc_std": e.soc_sigma if e.initialized else NAN,
-                                 "innovation_v": e.innovation_v,
-                                 "innovation_std_v": math.sqrt(e.innovation_var_v2)
-                                 if e.innovation_var_v2 > 0 else NAN,
-                                 "nis": e.nis, "gate_sigma": self.cfg.gate_sigma,
-                                 "updates": e.n_updates, "gate_rejected": e.n_rejected,
-                                 "gate_forced_accepts": e.n_forced,
-                                 "covariance_min_eigenvalue_c2": emin,
-                                 "filter_resets": self.filter_resets,
-                                 "current_source": self._source or "none",
-                                 "current_from_model_samples": self.current_fallbacks,
-                                 "nis_mean": e.nis_mean, "model_mismatch": e.model_mismatch,
-                                 "mismatch_soc_sigma": e.mismatch_soc_sigma,
-                                 "mismatch_moved_soc": e.monitor.moved_soc,
-                                 "consider_scale": NAN if self.adaptive else e.consider.scale,
-                                 "adapt_parameters": self.adaptive,
-                                 "capacity_ah": self.capacity_ah,
-                                 "resistance_scale": self.resistance_scale,
-                                 "voltage_bias_v": e.voltage_bias_v if self.adaptive and
-                                 e.initialized else NAN,
-                                 "measurement_noise_v": e.measurement_noise_v if self.adaptive
-                                 else self.cfg.measurement_noise_v,
-                                 "pack": f"{self.params.cells_series}S "
-                                         f"{self.params.capacity_ah:g} Ah "
-                                         f"{self.p['pack_chemistry']}"
-                                         + (f" ({self.pack_message})" if self.pack_message
-                                            else ""),
-                             }))
-        out.append(self._faults_diag())
-        t_lvl = LEVEL_WARN if self.resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
-        t_msg = f"{self.resets} resets" + (f" (last: {self.last_reset_reason})"
-                                           if self.last_reset_reason else "")
-        if self.internal_errors:
-            t_lvl = LEVEL_ERROR
-            t_msg = f"{self.internal_errors} internal error(s) (a bug: please report); " + t_msg
-        off = self.stamp_offset_s
-        if math.isfinite(off) and abs(off) > self.p["stamp_clock_tolerance_s"]:
-            t_lvl = LEVEL_WARN
-            t_msg = (f"stamps differ from the node clock by {off:+.1f} s (bag without --clock, "
-                     "use_sim_time without /clock, or unsynchronised clocks); staleness is "
-                     "judged on arrival; " + t_msg)
-        out.append(DiagEntry("time", t_lvl, t_msg, {
-                                 "duplicate_stamps": st[DUPLICATE],
-                                 "out_of_order_stamps": st[OUT_OF_ORDER],
-                                 "time_jumps_back": st[JUMP_BACK],
-                                 "time_jumps_forward": st[JUMP_FORWARD],
-                                 "resets": self.resets,
-                                 "internal_errors": self.internal_errors,
-                                 "stamp_minus_clock_s": off,
-                                 "stamp_clock_mismatches": self.stamp_offset_reports,
-                             }))
-        s_lvl = LEVEL_ERROR if self.state_save_failures else LEVEL_OK
-        out.append(DiagEntry("state_file", s_lvl, self.state_message or
-                             (self.p["state_file"] or "persistence off"), {
-                                 "state_file": self.p["state_file"], "resumed": self.resumed,
-                                 "saves": self.state_saves,
-                                 "save_failures": self.state_save_failures}))
-        return out
 
     # ------------------------------------------------------------------ parameters
     def set_params(self, changes: dict) -> tuple[bool, str]:
@@ -594,210 +382,10 @@ class EstimatorProcessor(FaultHooks):
         return True, ""
 
     # ------------------------------------------------------------------ persistence
-    def snapshot(self) -> Snapshot | None:
-        e = self.ekf
-        if not e.initialized:
-            return None
-        if self.adaptive:   # AdaptiveBatteryEKF.N_STATES states (STATE_NAMES) and its P
-            x, P = [float(v) for v in e.x], [[float(v) for v in r] for r in e.P]
-        else:
-            x, P = [float(v) for v in e._xs], [[float(v) for v in r] for r in e._P]
-        return Snapshot(self._cfg_hash, self._t_batt if self._t_batt is not None else NAN,
-                        e.soc, x, P,
-                        adapted={"capacity_ah": self.capacity_ah,
-                                 "capacity_scale": self.capacity_ah / self._capacity_nominal_ah,
-                                 "resistance_scale": self.resistance_scale},
-                        extra={"power": self.power.state(), "updates": e.n_updates,
-                               "rejected": e.n_rejected,
-                               **({} if self.adaptive else
-                                  {"uncertainty": e.uncertainty_state()})})
 
-    def _maybe_save(self, t: float) -> None:
-        if not self.p["state_file"] or t - self._t_saved < self.p["state_save_period_s"]:
-            return
-        self._t_saved = t
-        snap = self.snapshot()
-        if snap is None:
-            return
-        try:
-            save_state(self.p["state_file"], snap, self.wall_clock())
-            self.state_saves += 1
-        except OSError as exc:
-            self.state_save_failures += 1
-            self.state_message = f"saving {self.p['state_file']} failed: {exc}"
-
-    def _resume(self) -> None:
-        snap, why = load_state(self.p["state_file"], self._cfg_hash,
-                               self.p["state_max_age_s"], self.wall_clock())
-        if snap is None:
-            self.state_message = why
-            return
-        n = AdaptiveBatteryEKF.N_STATES if self.adaptive else 3
-        if len(snap.x) != n:
-            self.state_message = (f"state file {self.p['state_file']} holds {len(snap.x)} "
-                                  f"states, this filter has {n} (adapt_parameters "
-                                  f"{self.adaptive}): ignored")
-            return
-        if self.adaptive:
-            ad = snap.adapted
-            x = list(snap.x)
-            x[3] = float(ad.get("capacity_scale", x[3]))
-            x[4] = float(ad.get("resistance_scale", x[4]))
-            self.ekf.set_state(x, snap.P)
-        else:
-            self.ekf.set_state(snap.x, snap.P)
-            why = self.ekf.restore_uncertainty(snap.extra.get("uncertainty"))
-        self.power.restore(snap.extra.get("power", {}), 0.0)
-        self._resume_pending = (float(snap.stamp_s), self.wall_clock() - snap.saved_wall_s)
-        self.resumed = True
-        self.state_message = (f"resumed from {self.p['state_file']}: SOC {snap.soc:.3f}, "
-                              f"saved {self.wall_clock() - snap.saved_wall_s:.0f} s ago")
-        if not self.adaptive and why:
-            self.state_message += f"; {why}: SOC sigma from the filter covariance only"
 
     # ------------------------------------------------------------------ internals
-    def _filter_power(self, p_now: float, dt: float) -> None:
-        """First-order low-pass of the measured V*I (time constant power_filter_tau_s)."""
-        tau = self.p["power_filter_tau_s"]
-        if self._p_meas is None or tau <= 0.0:
-            self._p_meas = p_now
-        else:
-            self._p_meas += min(1.0, dt / tau) * (p_now - self._p_meas)
 
-    def _predict_to(self, t: float, current: float) -> float:
-        """Predict the filter from the last sample's stamp to ``t``; returns dt [s].
-
-        dt <= max_dt_s: one step with this sample's current (as every sample). A longer gap
-        (dropped best-effort samples, a sensor pause) is predicted over its whole length, so
-        the charge drawn meanwhile is counted: ceil(dt / max_dt_s) sub-steps (at most
-        MAX_GAP_SUBSTEPS, then longer ones) with the last used current held, the last one
-        with this sample's current; the q_b variance grows by (GAP_CURRENT_REL_STD x
-        |I_hold| x dt)^2 for the unknown current during the gap. A gap longer than
-        stale_timeout_s makes this output not valid (it answers a stale input). Over a gap
-        longer than LONG_GAP_S the load is unknown (the aircraft may have landed, or flown
-        on): the current is taken as uniform in [0, I_max] (I_max = the larger of the last
-        and this sample's discharge current), mean I_max/2, variance (I_max dt)^2/12, and
-        its last RC_SETTLE_S with this sample's current (the RC polarisation then)."""
-        e = self.ekf
-        dt = t - self._t_batt
-        mx = self.p["max_dt_s"]
-        if dt <= max(mx, self.batt_in.stale_after_s):   # a normal sample of this input
-            e.predict(current, dt, publish=False)
-            self._i_hold = current
-            return dt
-        i_hold = self._i_hold if math.isfinite(self._i_hold) else current
-        var = 0.0
-        n = min(math.ceil(dt / mx - 1e-9), MAX_GAP_SUBSTEPS)
-        h = dt / n
-        k_now = n - 1            # sub-steps from here on with this sample's current
-        if dt > LONG_GAP_S:
-            i_max = max(i_hold, current, 0.0)
-            i_hold = 0.5 * i_max
-            var = (i_max * dt) ** 2 / 12.0
-            # the polarisation at the end of the gap follows the load of its last minute:
-            # this sample's (landed and still at rest, or flying again)
-            k_now = max(0, n - math.ceil(RC_SETTLE_S / h))
-        for k in range(n):
-            e.predict(i_hold if k < k_now else current, h, publish=False)
-        var += (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
-        P = e._P
-        e._P = ((P[0][0] + var, P[0][1], P[0][2]), P[1], P[2])
-        self._i_hold = current
-        self._notes.append(f"gap {dt:.2f} s predicted in {n} steps with the last current "
-                           f"{i_hold:.2f} A")
-        if dt > self._stale_timeout_s():
-            self._input_bad = True
-        return dt
-
-    def _stale_timeout_s(self) -> float:
-        """stale_timeout_s, or longer for a slower battery input (1.25 x its stale time)."""
-        return max(self.p["stale_timeout_s"], 1.25 * self.batt_in.stale_after_s)
-
-    def _model_fresh(self, t: float) -> bool:
-        return self._model is not None and abs(t - self._model[0]) <= self.p["model_timeout_s"]
-
-    def _current(self, r, t: float) -> tuple[float | None, str]:
-        mode = self.p["current_source"]
-        fresh = self._model_fresh(t)
-        self._current_note = ""
-        if mode != "model" and r.current_ok:
-            i = r.discharge_current_a
-            if not (self.p["current_check"] and r.voltage_ok):
-                return i, "measured"
-            m = self._model if fresh else None
-            v = self.current_check.observe(t, r.voltage_v, i, m and m[1], m and m[2])
-            if v.fault == SIGN_FLIP:
-                if v.new:   # the samples before the detection went in with the wrong sign
-                    self._reinit_pack("current sign flip detected")
-                self._notes.append(v.note)
-                return v.current_a, "measured_sign_corrected"
-            if (v.fault == IMPLAUSIBLE or v.suspect) and mode != "measured" and fresh:
-                # declared, or disagreeing and not yet declared: a suspect current must not
-                # reach the filter (one sample can move an adaptive filter's SOC by points)
-                self._current_note = "" if v.fault == IMPLAUSIBLE else f"suspect {v.suspect}"
-                return self._model[1], "model"
-            if v.fault == IMPLAUSIBLE:
-                self._notes.append(v.note)
-            return i, "measured"
-        if mode != "measured" and fresh:
-            return self._model[1], "model"
-        return None, ""
-
-    def _endurance_powers(self, t: float) -> tuple[float, float, float, str]:
-        """(nominal, low, high, source) battery power for the endurance prediction.
-
-        power_source model/auto with a fresh model: level-flight power at the present
-        airspeed/altitude (filtered), bounds over [min, max](level, filtered actual) so a climb
-        or descent transient is covered (endurance_power.py); measured (or model stale): the
-        measured V x I filtered with power_filter_tau_s, bounds over it and the
-        endurance_power_tau_s filter."""
-        mode = self.p["power_source"]
-        fresh = self._model_fresh(t)
-        if mode != "measured" and fresh:
-            if self._flight is not None:
-                self.power.update_flight(self._flight[1], self._flight[2], self.ekf._xs,
-                                         self._flight[0])
-            nom, lo, hi, src = self.power.powers(True)
-            if math.isfinite(nom):
-                return nom, lo, hi, "model"
-        if mode != "model" and self._p_meas is not None:
-            # nominal: the measured V x I low-passed with power_filter_tau_s; bounds over it
-            # and the slower endurance_power_tau_s filter (a load change is covered both ways)
-            p = self._p_meas
-            _, lo, hi, _ = self.power.powers(False)
-            if math.isfinite(lo) and math.isfinite(hi):
-                return p, min(lo, p), max(hi, p), "measured"
-            return p, p, p, "measured"
-        return NAN, NAN, NAN, ""
-
-    def _endurance_and_bounds(self, power: float, p_lo: float, p_hi: float):
-        """(result at SOC and ``power``, lower bound: SOC - k sigma at the high power, upper
-        bound: SOC + k sigma at the low power) -- as BatteryEKF.endurance_bounds, all three
-        from one quasi-steady evaluation (endurance.endurance_quasi_steady, which falls back
-        to the forward simulation where the approximation does not hold)."""
-        c, e = self.circuit, self.ekf
-        if self.adaptive:   # the pack at the estimated capacity/resistance scales
-            c, (qb, qcp, qcs), sig_q = e.endurance_model()
-        else:
-            qb, qcp, qcs = e._xs
-            sig_q = e.qb_sigma_c
-        lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
-        sig_q = math.hypot(sig_q, self._soc_floor() * (hi_q - lo_q))   # calibration floor
-        dq = self.cfg.bounds_k_sigma * sig_q
-        res, lo, hi = endurance_quasi_steady(
-            c, ((qb, qcp, qcs), (min(max(qb - dq, lo_q), hi_q), qcp, qcs),
-                (min(max(qb + dq, lo_q), hi_q), qcp, qcs)), (power, p_hi, p_lo),
-            self.cfg.reserve_soc)
-        return res, lo.endurance_s, hi.endurance_s
-
-    def _outputs(self, t: float, force: bool = False) -> Outputs:
-        out = Outputs(self._estimator_state(t))
-        if force or t - self._t_out >= self.p["output_period_s"] - 1e-9:
-            self._t_out = t
-            out.endurance = self._endurance(t)
-            out.battery_estimate = self._battery_estimate(t, out.endurance)
-            out.plan_forecast = self._plan_forecast(t, out.endurance)
-        return out
 
     # ------------------------------------------------------------------ forecast
     def on_plan(self, msg: MissionPlan, t_s: float) -> None:
@@ -806,136 +394,6 @@ class EstimatorProcessor(FaultHooks):
 
     def on_navigation(self, msg: NavigationState, t_s: float) -> None:
         self.forecast.on_navigation(msg, t_s)
-
-    def _plan_forecast(self, t: float, end: EnduranceEstimate) -> PlanForecast | None:
-        """Every forecast_period_s a PlanForecast; the endurance message says which forecast
-        it carries (plan / learnt_load: endurance and bounds from it; present_power: as
-        computed above)."""
-        bat = None
-        if self.ekf.initialized and end is not None and end.valid:
-            bat = battery_estimate_of(self.ekf, self.circuit, self.p["capacity_rel_std"],
-                                      self.p["resistance_rel_std"])
-        return self.forecast.step(t, self.power.powertrain, bat, self.cfg.reserve_soc,
-                                  end.power_draw_w if end is not None else NAN, end)
-
-    def _status(self, t: float) -> tuple[int, bool, list[str]]:
-        E = EnduranceEstimate
-        notes = list(self._notes)
-        if not self.ekf.initialized:
-            return E.STATUS_INITIALIZING, False, notes + ["waiting for a first valid sample"]
-        if t - self._t_valid > self._stale_timeout_s():
-            return E.STATUS_STALE, False, notes + [
-                f"no valid battery sample for {t - self._t_valid:.1f} s"]
-        if self.batt_in.is_stale(self._arrival):
-            return E.STATUS_STALE, False, notes + [
-                f"battery input stale ({self.batt_in.silence_s(self._arrival):.2f} s > "
-                f"{self.batt_in.stale_factor:g} x {self.batt_in.period_s:.3g} s)"]
-        if self._pack_fault:
-            return E.STATUS_DEGRADED, False, notes + [f"pack fault: {self._pack_fault}"]
-        sigma = self._soc_sigma()
-        if sigma > self.p["max_valid_soc_std"]:
-            if self.ekf.mismatch_held:   # widened by a model mismatch, not converging
-                return E.STATUS_DEGRADED, False, notes + [
-                    f"model mismatch: NIS={self.ekf.nis_mean:.1f} (peak "
-                    f"{self.ekf.monitor.peak_nis_mean:.1f} > "
-                    f"{self.cfg.nis_mismatch_threshold:g}): SOC sigma {sigma:.3f} > "
-                    f"{self.p['max_valid_soc_std']:g}, not valid"]
-            return E.STATUS_INITIALIZING, False, notes + [
-                f"converging (SOC sigma {sigma:.3f})"]
-        status = E.STATUS_OK
-        if self._v_offset:
-            notes.append(f"voltage offset +{self._v_offset:.2f} V found (above the full-charge "
-                         "OCV): subtracted, pack assumed full at that sample")
-            status = E.STATUS_DEGRADED
-        if self.ekf.model_mismatch:
-            notes.append(f"model mismatch: NIS={self.ekf.nis_mean:.1f} (> "
-                         f"{self.cfg.nis_mismatch_threshold:g}); SOC sigma inflated")
-            status = E.STATUS_DEGRADED
-        if self._source == "model":
-            notes.append(f"current from model ({self._current_note or 'not measured'})")
-            status = E.STATUS_DEGRADED
-        if self._notes:
-            status = E.STATUS_DEGRADED
-        return status, True, notes
-
-    def _estimator_state(self, t: float) -> EstimatorState:
-        """One per battery sample: built directly (cv.new_message), NaN where not known."""
-        e = self.ekf
-        if e.initialized:
-            (qb, qcp, qcs), P = e._xs, e._P
-            xs = (float(qb), float(qcp), float(qcs))
-            cov = [float(v) for row in P for v in row]
-            inn, nis = e.innovation_v, e.nis
-            inn_std = math.sqrt(e.innovation_var_v2) if e.innovation_var_v2 > 0 else NAN
-        else:
-            xs, cov, inn, inn_std, nis = (NAN, NAN, NAN), [NAN] * 9, NAN, NAN, NAN
-        return cv.new_message(
-            EstimatorState, header=Header(stamp=cv.s_to_stamp(t), frame_id=self.p["frame_id"]),
-            qb_c=xs[0], qcp_c=xs[1], qcs_c=xs[2], covariance=cov,
-            capacity_ah=self.capacity_ah, resistance_scale=self.resistance_scale,
-            measured_voltage_v=self._v_meas, predicted_voltage_v=self._v_pred,
-            innovation_v=inn, innovation_std_v=inn_std, nis=nis,
-            discharge_current_a=self._i_used, current_source=self._source,
-            updates=e.n_updates, rejected=e.n_rejected)
-
-    def _endurance(self, t: float) -> EnduranceEstimate:
-        m = cv.nan_fill(EnduranceEstimate())
-        m.header.stamp = cv.s_to_stamp(t)
-        m.header.frame_id = self.p["frame_id"]
-        m.reserve_soc = self.cfg.reserve_soc
-        m.bound_sigma = self.cfg.bounds_k_sigma
-        status, valid, notes = self._status(t)
-        e = self.ekf
-        if e.initialized:
-            m.soc, m.soc_std = e.soc, self._soc_sigma()
-            power, p_lo, p_hi, psrc = self._endurance_powers(t)
-            m.power_draw_w = power
-            if math.isfinite(power):
-                try:
-                    res, lo, hi = self._endurance_and_bounds(power, p_lo, p_hi)
-                    widen = self.cfg.bounds_k_sigma * self.p["capacity_rel_std"]
-                    lo, hi = lo * max(0.0, 1.0 - widen), hi * (1.0 + widen)
-                    m.endurance_s, m.endurance_lower_s, m.endurance_upper_s = \
-                        res.endurance_s, min(lo, res.endurance_s), max(hi, res.endurance_s)
-                    m.limit = res.limit
-                except Exception as exc:  # keep publishing, say why
-                    valid = False
-                    notes.append(f"endurance failed: {exc}")
-                if psrc == "measured" and self.p["power_source"] == "auto" and \
-                        self.prop_in.received:   # battery-only (no model ever): nothing to say
-                    notes.append("power from measurement (model stale)")
-            else:
-                valid = False
-                notes.append("no battery power known")
-            speed = self._model[3] if self._model_fresh(t) else NAN
-            m.speed_mps = speed
-            if math.isfinite(speed):
-                m.range_m = range_m(m.endurance_s, speed)
-                m.range_lower_m = range_m(m.endurance_lower_s, speed)
-                m.range_upper_m = range_m(m.endurance_upper_s, speed)
-        if self._input_bad:
-            valid = False       # this output answers a rejected/stale input
-        finite_all = all(math.isfinite(v) for v in (m.soc, m.soc_std, m.endurance_s,
-                                                     m.endurance_lower_s, m.endurance_upper_s,
-                                                     m.power_draw_w))
-        if valid and finite_all and m.power_draw_w <= 0.0:
-            valid = False
-            notes.append("no load (power <= 0): endurance unbounded")
-        m.valid = bool(valid and finite_all)
-        if not m.valid and status in (EnduranceEstimate.STATUS_OK,
-                                      EnduranceEstimate.STATUS_DEGRADED):
-            status = EnduranceEstimate.STATUS_INVALID
-        m.status = status
-        m.status_text = "; ".join(notes) if notes else "ok"
-        return m
-
-    def _battery_estimate(self, t: float, end: EnduranceEstimate) -> BatteryState:
-        soc = end.soc if self.ekf.initialized else NAN
-        m = cv.make_battery_state(t, self._v_meas, self._i_used, soc, self.capacity_ah,
-                                  self.params.capacity_ah, self.params.cells_series,
-                                  frame_id=self.p["frame_id"], location="uav_prop estimate")
-        m.present = True
-        return m
 
 
 class EstimatorNode(Node):

@@ -33,7 +33,8 @@ import numpy as np
 from ..mission import Mission
 from ..ros import conversions as cv
 from ..ros.battery_sim import BatterySimProcessor
-from ..ros.estimator import EstimatorProcessor, min_eigenvalue
+from ..ros.estimator import EstimatorProcessor
+from ..ros.estimator_inputs import min_eigenvalue
 from ..ros.propulsion import PropulsionProcessor
 
 END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
