@@ -146,8 +146,8 @@ estimator_node:
     initial_resistance_scale_sigma: 1.0
     # random-walk density of k_c [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
     process_noise_capacity_scale_per_sqrt_s: 1.0e-06
-    # random-walk density of k_r [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
-    process_noise_resistance_scale_per_sqrt_s: 0.03
+    # relative random-walk density of k_r at a 1C discharge; it scales with |I|/I_1C (the Joule heat warms the pack and moves its resistance: no drift at rest) [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
+    process_noise_resistance_rel_per_sqrt_s_at_1c: 0.006
     # lower clip of k_c [-]; allowed [0.05, 1]
     capacity_scale_min: 0.5
     # upper clip of k_c [-]; allowed [1, 5]

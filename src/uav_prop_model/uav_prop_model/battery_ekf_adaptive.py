@@ -34,11 +34,17 @@ rest-voltage SOC by that much). The two separate only through the coulombs drawn
 by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
 *scale* error is not modelled apart: near one voltage it is an offset.
 
-Both scales are random walks (``process_noise_capacity_scale_per_sqrt_s``,
-``process_noise_resistance_scale_per_sqrt_s``; k_r a fast one, 0.03/sqrt(s) by default: the
-resistance of a real pack changes by tens of percent within minutes as it warms, and the prior
-k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance) and are clipped to configured bounds after
-every update.
+Both scales are random walks, clipped to configured bounds after every update. k_c:
+``process_noise_capacity_scale_per_sqrt_s`` (tiny: the capacity does not change in a flight).
+k_r: the resistance of a real pack changes by tens of percent within minutes *as it warms*,
+and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
+density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k_r x |I|/I_1C (I_1C = C_max /
+1 h of the configured pack; 0.006/sqrt(s) at 1C, so 0.03/sqrt(s) at the 5C of a multirotor's
+hover and none at rest). A constant 0.03/sqrt(s) (earlier versions) let k_r wander by +/-0.3
+in every 100 s of a 0.5C loiter where the sag hardly tells k_r apart from SOC: at low SOC,
+where R_cp(SOC) climbs, k_r ran to its lower clip while SOC took the rest (docile_soc_plus30,
+docile_sensor_noise_bias: |error| > 2 sigma in 15-23 % of the outputs). The prior
+k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance.
 
 Why u and not q_b. The voltage depends on SOC, i.e. on u, not on k_c: dh/dk_c = 0. k_c enters
 only the dynamics (u+ = u - i_b dt / k_c), so it is learnt only from what it physically
@@ -119,8 +125,10 @@ ADAPTIVE_SPECS: dict[str, ParamSpec] = {
     "initial_resistance_scale_sigma": ParamSpec("-", 1e-4, 5.0, "1-sigma of the initial k_r", default=1.0),
     "process_noise_capacity_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
                                                          "random-walk density of k_c", default=1.0e-6),
-    "process_noise_resistance_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
-                                                           "random-walk density of k_r", default=0.03),
+    "process_noise_resistance_rel_per_sqrt_s_at_1c": ParamSpec(
+        "1/sqrt(s)", 0.0, 0.1, "relative random-walk density of k_r at a 1C discharge; it scales "
+        "with |I|/I_1C (the Joule heat warms the pack and moves its resistance: no drift at rest)",
+        default=0.006),
     "capacity_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_c", default=0.5),
     "capacity_scale_max": ParamSpec("-", 1.0, 5.0, "upper clip of k_c", default=1.5),
     "resistance_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_r", default=0.3),
@@ -148,7 +156,7 @@ class AdaptiveConfig:
     initial_capacity_scale_sigma: float = 0.02
     initial_resistance_scale_sigma: float = 1.0
     process_noise_capacity_scale_per_sqrt_s: float = 1.0e-6
-    process_noise_resistance_scale_per_sqrt_s: float = 0.03
+    process_noise_resistance_rel_per_sqrt_s_at_1c: float = 0.006
     capacity_scale_min: float = 0.5
     capacity_scale_max: float = 1.5
     resistance_scale_min: float = 0.3
@@ -266,7 +274,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         cfg, a, c = self.config, self.adaptive, circuit
         self._var_v = cfg.measurement_noise_v ** 2
         self._qkc = a.process_noise_capacity_scale_per_sqrt_s ** 2
-        self._qkr = a.process_noise_resistance_scale_per_sqrt_s ** 2
+        self._qkr = a.process_noise_resistance_rel_per_sqrt_s_at_1c ** 2
         self._qbv = a.process_noise_voltage_bias_v_per_sqrt_s ** 2
         self._var_bv0 = (a.initial_voltage_bias_sigma_per_cell_v * c.params.cells_series) ** 2
         self._var_v_max = max(a.measurement_noise_max_v ** 2, self._var_v)
@@ -274,6 +282,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
         self._load_model_sigma_rel = a.load_model_sigma_rel
         self._r_dc = c.dc_resistance_ohm()
+        self._i_1c = c._cmax / 3600.0          # [A] 1C of the configured pack (C_max per hour)
         self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 5)
         self._n_iter = max(1, int(cfg.update_iterations))
 
@@ -322,11 +331,13 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.P = np.array(P, dtype=float)
         self.initialized = True
 
-    def process_noise(self, G, dt_s: float) -> np.ndarray:
+    def process_noise(self, G, dt_s: float, current_a: float = 0.0) -> np.ndarray:
+        """Q of one step of dt_s [s] at the measured current [A] (k_r's walk scales with it)."""
         c, cfg = self.circuit, self.config
         qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(self.soc)) ** 2
         Q = self._var_i * np.outer(G, G)
-        Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, self._qkr,
+        qkr = self._qkr * (abs(current_a) / self._i_1c * self.x[4]) ** 2
+        Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
                                  self._qbv]) * dt_s       # the diagonal of the 6x6
         return Q
 
@@ -334,7 +345,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         xn, F, G = adaptive_step_and_jacobians(self.circuit, self.x, current_a, dt_s)
         kf = self.kf
         kf.F = F
-        kf.Q = self.process_noise(G, dt_s)
+        kf.Q = self.process_noise(G, dt_s, current_a)
         kf.x_next = xn.reshape(self.N_STATES, 1)
         kf.predict()
         self._dt_last = dt_s

@@ -53,7 +53,7 @@ def coverage(err: np.ndarray, sig: np.ndarray) -> dict:
 
 
 def run(only: str = "", calibration_std_v: float = 0.02, max_duration_s: float | None = None,
-        log=print) -> dict:
+        log=print, filters=FILTERS) -> dict:
     params = BatteryParams.from_yaml()
     circuit = BatteryCircuit(params)
     ekf_cfg = EstimatorConfig.from_yaml()
@@ -71,7 +71,7 @@ def run(only: str = "", calibration_std_v: float = 0.02, max_duration_s: float |
         data = simulate_truth(scn, params, profiles[scn.mission], max_duration_s=max_duration_s)
         im, vm = data["current_meas_a"].tolist(), data["voltage_meas_v"].tolist()
         truth = data["soc_true"]
-        ests = build_estimators(circuit, ekf_cfg, acfg, ukf, scn.assumed_soc0, FILTERS)
+        ests = build_estimators(circuit, ekf_cfg, acfg, ukf, scn.assumed_soc0, filters)
         res = {}
         for name, e in ests.items():
             soc, sig, ks = [], [], []
