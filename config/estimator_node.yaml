@@ -140,8 +140,8 @@ estimator_node:
     mismatch_max_soc_sigma: 0.5
     # e-folding time of the SOC-sigma floor's decay once the model fits again [s]; allowed [0.1, 1e+06] s
     mismatch_decay_tau_s: 3600.0
-    # 1-sigma of the initial k_c (small: capacity is learnt over flights, not from one flight's model error) [-]; allowed [0.0001, 1]
-    initial_capacity_scale_sigma: 0.02
+    # 1-sigma of the initial k_c: the pack's usable capacity against the nameplate (fade) and the current sensor's scale error [-]; allowed [0.0001, 1]
+    initial_capacity_scale_sigma: 0.05
     # 1-sigma of the initial k_r [-]; allowed [0.0001, 5]
     initial_resistance_scale_sigma: 1.0
     # random-walk density of k_c [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)

@@ -6,26 +6,35 @@ circuit (:mod:`uav_prop_model.battery`) and the same base tuning
 :class:`~uav_prop_model.battery_ekf.BatteryEKF`, sharing with it the initial charges, the
 innovation gate and the NIS monitor with its SOC-sigma floor (``battery_ekf._FilterCommon``).
 
-State (6)::
+State (7)::
 
-    x = [u, q_cp, q_cs, k_c, k_r, b_v]
+    x = [u, q_cp, q_cs, k_c, k_r, b_v, k_s]
         u          charge on Cb of the *unaged-equivalent* pack [C]: u = q_b / k_c, so
                    SOC = s0 + u/C_max exactly as BatteryEKF's q_b
         q_cp, q_cs charges on Ccp, Cs [C]                 (as BatteryEKF)
         k_c        usable-capacity scale [-]   (1 = the configured pack)
-        k_r        resistance scale [-]         (1 = the configured pack)
+        k_r        scale of the fast resistances R_i, R_cp [-]   (1 = the configured pack)
         b_v        voltage bias [V]: what the circuit cannot explain and changes slowly --
                    the offset of the voltage sensor's calibration and the error of the
                    chemistry's OCV curve against this pack (prior sigma
                    ``initial_voltage_bias_sigma_per_cell_v`` x cells)
+        k_s        scale of the slow resistance R_s [-] (index 6: the older six keep theirs)
 
 Ageing model (the parameters of the circuit as functions of the scales):
 
 * capacity fade k_c: q_max, C_max and the storage capacitance C_b(SOC) all x k_c, so the
   open-circuit voltage as a function of SOC is unchanged and the real charge on Cb is
   q_b = k_c u (``charge_state``);
-* resistance growth k_r: R_i, R_s and R_cp(SOC) all x k_r (C_cp, C_s unchanged, so the
-  time constants grow with k_r); R_p (self-discharge) unchanged.
+* resistance: R_i and R_cp(SOC) x k_r, R_s x k_s (C_cp, C_s unchanged, so each pair's time
+  constant grows with its scale); R_p (self-discharge) unchanged. An aged pack (all x k)
+  has k_r = k_s = k. Two scales, not one: the split of the sag between the instant/fast part
+  and the slow pair differs between packs, and the voltage tells them apart (the step at a
+  load change vs the drift after it). With one scale for all, a pack of another split was
+  fitted with the wrong time constants: ProgPy's 18650 chemistry (bench progpy_raw, 6.7x the
+  DC resistance) read the too-slow modelled recovery after each load drop as SOC (error
+  0.14-0.2 with sigma 0.02: 13 % of outputs within 2 sigma, 88 % with k_s), and the M100
+  flights' sag, mostly instant, left the model's voltage 0.86 V RMS off on the cold-pack
+  flight 131 (0.15 V with k_s).
 
 What the voltage cannot tell apart. At rest h = OCV(SOC) + b_v: one voltage cannot separate
 SOC from the bias, so the SOC sigma does not fall below ~ sigma_b / (dOCV/dSOC) however long
@@ -34,11 +43,11 @@ rest-voltage SOC by that much). The two separate only through the coulombs drawn
 by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
 *scale* error is not modelled apart: near one voltage it is an offset.
 
-Both scales are random walks, clipped to configured bounds after every update. k_c:
+The scales are random walks, clipped to configured bounds after every update. k_c:
 ``process_noise_capacity_scale_per_sqrt_s`` (tiny: the capacity does not change in a flight).
 k_r: the resistance of a real pack changes by tens of percent within minutes *as it warms*,
 and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
-density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k_r x |I|/I_1C (I_1C = C_max /
+density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k |I|/I_1C for k = k_r, k_s (I_1C = C_max /
 1 h of the configured pack; 0.006/sqrt(s) at 1C, so 0.03/sqrt(s) at the 5C of a multirotor's
 hover and none at rest). A constant 0.03/sqrt(s) (earlier versions) let k_r wander by +/-0.3
 in every 100 s of a 0.5C loiter where the sag hardly tells k_r apart from SOC: at low SOC,
@@ -62,22 +71,22 @@ Model equations::
     s = s0 + u/C_max;  V_p = u/C_b(s) - q_cp/C_cp(s) - q_cs/C_s          (= base V_p(u, ...))
     h = V_p - I k_r R_i + b_v
     i_b = I + V_p/R_p,  s_m = s - i_b dt/(2 k_c C_max)
-    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_r R_s C_s
+    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_s R_s C_s
     u+ = u - i_b dt/k_c;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
-    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v
+    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v;  k_s+ = k_s
 
 Jacobians. With H0(u), H1, H2 the base measurement row of ``battery_ekf`` evaluated at u
 (dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
 
-    H = (H0, H1, H2, 0, -I R_i, 1)
-    g = di_b/dx = (H0, H1, H2, 0, 0, 0) / R_p
+    H = (H0, H1, H2, 0, -I R_i, 1, 0)
+    g = di_b/dx = (H0, H1, H2, 0, 0, 0, 0) / R_p
     du+/dx    = e_0 - dt g / k_c + e_3 i_b dt / k_c^2
     ds_m/du   = 1/C_max - dt g_u/(2 k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
     ds_m/dk_c = dt i_b/(2 k_c^2 C_max)
-    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m)
+    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m),  dtau_s/dk_s = R_s C_s
     D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (same for s)
     dq_cp+/dx = a_p e_1 + b_p g + D_p dtau_p/dx,   dq_cs+/dx = a_s e_2 + b_s g + D_s dtau_s/dx
-    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0)
+    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0, 0)
 
 Checked against central finite differences in ``test/test_battery_ekf_adaptive.py``.
 
@@ -87,12 +96,14 @@ walks; R = s_V^2 + (k_r R_i s_I)^2, where s_V is learnt from the innovations whe
 of nu^2 - H P H^T, never below the configured ``measurement_noise_v``^2 nor above
 ``measurement_noise_max_v``^2; a real power module is noisier than the default 10 mV, and a
 fixed R that is too small turns every sample into "model mismatch"), plus the load term
-(``load_model_sigma_rel`` x |I| k_r R_DC)^2, R_DC = R_i + R_s + R_cp(0.5): the circuit's sag
+(``load_model_sigma_rel`` x |I| (k_r (R_i + R_cp(0.5)) + k_s R_s))^2: the circuit's sag
 under load is uncertain by that fraction (a real pack warms, its resistance falls through the
 flight, and it has diffusion the two RC pairs do not), so under load the voltage corrects SOC
 less and coulomb counting more -- on the real flights of ``make realdata`` this term is what
 keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
-update with ``update_iterations`` linearisations, Joseph form at the last one; symmetrise
+update with ``update_iterations`` linearisations, Joseph form at the last one (at rest,
+|I| < ``rest_current_threshold_a``, with k_c's gain held at 0: :meth:`_update_capacity_held`);
+symmetrise
 and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
 consistency monitor, :class:`~uav_prop_model.battery_ekf.NisMonitor`). Built on
 ``filterpy.kalman.ExtendedKalmanFilter`` (:class:`_CircuitEKF`): filterpy holds x and P, does
@@ -103,93 +114,26 @@ floors.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from pathlib import Path
-from typing import Any, Mapping
+from dataclasses import replace
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from .battery import BatteryCircuit
 from .battery_ekf import EstimatorConfig, _FilterCommon, _h_row
-from .config import ParamSpec, validate_params, read_yaml
+from .battery_ekf_adaptive_config import ADAPTIVE_SPECS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
            "adaptive_measurement"]
 
 
-ADAPTIVE_SPECS: dict[str, ParamSpec] = {
-    "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c "
-                                                 "(small: capacity is learnt over flights, not "
-                                                 "from one flight's model error)", default=0.02),
-    "initial_resistance_scale_sigma": ParamSpec("-", 1e-4, 5.0, "1-sigma of the initial k_r", default=1.0),
-    "process_noise_capacity_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
-                                                         "random-walk density of k_c", default=1.0e-6),
-    "process_noise_resistance_rel_per_sqrt_s_at_1c": ParamSpec(
-        "1/sqrt(s)", 0.0, 0.1, "relative random-walk density of k_r at a 1C discharge; it scales "
-        "with |I|/I_1C (the Joule heat warms the pack and moves its resistance: no drift at rest)",
-        default=0.006),
-    "capacity_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_c", default=0.5),
-    "capacity_scale_max": ParamSpec("-", 1.0, 5.0, "upper clip of k_c", default=1.5),
-    "resistance_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_r", default=0.3),
-    "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=20.0),
-    "initial_voltage_bias_sigma_per_cell_v": ParamSpec(
-        "V", 0.0, 0.5, "1-sigma per cell of the voltage bias b_v (sensor calibration offset and "
-        "OCV-curve error of the pack)", default=0.01),
-    "process_noise_voltage_bias_v_per_sqrt_s": ParamSpec(
-        "V/sqrt(s)", 0.0, 0.1, "random-walk density of the voltage bias b_v", default=1.0e-4),
-    "measurement_noise_window_s": ParamSpec(
-        "s", 0.0, 3600.0, "window of the voltage-noise estimate from the innovations; 0 = the "
-        "fixed measurement_noise_v", default=60.0),
-    "measurement_noise_max_v": ParamSpec(
-        "V", 1e-4, 10.0, "the learnt 1-sigma voltage noise stays below this", default=0.3),
-    "load_model_sigma_rel": ParamSpec(
-        "-", 0.0, 10.0, "1-sigma error of the circuit's load sag I x R_DC, relative (temperature, "
-        "diffusion the circuit does not have); adds to the voltage noise under load", default=0.2),
-}
-
-
-@dataclass(frozen=True)
-class AdaptiveConfig:
-    """Extra tuning of the augmented states (units in the names; see ADAPTIVE_SPECS)."""
-
-    initial_capacity_scale_sigma: float = 0.02
-    initial_resistance_scale_sigma: float = 1.0
-    process_noise_capacity_scale_per_sqrt_s: float = 1.0e-6
-    process_noise_resistance_rel_per_sqrt_s_at_1c: float = 0.006
-    capacity_scale_min: float = 0.5
-    capacity_scale_max: float = 1.5
-    resistance_scale_min: float = 0.3
-    resistance_scale_max: float = 20.0
-    initial_voltage_bias_sigma_per_cell_v: float = 0.01
-    process_noise_voltage_bias_v_per_sqrt_s: float = 1.0e-4
-    measurement_noise_window_s: float = 60.0
-    measurement_noise_max_v: float = 0.3
-    load_model_sigma_rel: float = 0.2
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], source: str = "<adaptive>") -> "AdaptiveConfig":
-        return cls(**validate_params(values, ADAPTIVE_SPECS, source))
-
-    @classmethod
-    def from_yaml(cls, path: str | Path, section: str = "adaptive_estimator") -> "AdaptiveConfig":
-        data = read_yaml(path)
-        sub = data.get(section)
-        if not isinstance(sub, dict):
-            return cls()
-        return cls.from_mapping(sub, f"{path} [{section}]")
-
-    def as_dict(self) -> dict[str, float]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
 # ---- model with Jacobians --------------------------------------------------------------------
 def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
-    """(h, H): predicted terminal voltage [V] and dh/dx (6,) for the augmented state."""
-    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
+    """(h, H): predicted terminal voltage [V] and dh/dx (7,) for the augmented state."""
+    u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
     h = vp - current_a * kr * c._ri + bv
-    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0])
+    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0, 0.0])
 
 
 def _tau_p_and_slope(c: BatteryCircuit, s: float):
@@ -201,8 +145,8 @@ def _tau_p_and_slope(c: BatteryCircuit, s: float):
 
 
 def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
-    """(x_next (6,), F (6x6), G (6,)) of one exponential step; see the module docstring."""
-    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
+    """(x_next (7,), F (7x7), G (7,)) of one exponential step; see the module docstring."""
+    u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
     cur, dt = float(current_a), float(dt_s)
     cmax = c._cmax
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
@@ -219,23 +163,24 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     ap = math.exp(-dt / taup)
     bp = (1.0 - ap) * taup
     t_s = c._rs * c._cs
-    taus = kr * t_s
+    taus = ks * t_s
     as_ = math.exp(-dt / taus)
     bs = (1.0 - as_) * taus
     d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
     d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
     kd = kr * dt_p * d_p                                 # d_p x dtau_p/dx = kd x ds_m/dx
-    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv])
+    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv, ks])
     dk = dt / kc
     F = np.array([
-        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0],
+        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0, 0.0],
         [bp * g0 + kd * dsm0, ap + bp * g1 + kd * dsm1, bp * g2 + kd * dsm2, kd * dsm3,
-         d_p * t_p, 0.0],
-        [bs * g0, bs * g1, as_ + bs * g2, 0.0, d_s * t_s, 0.0],
-        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
-    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0])
+         d_p * t_p, 0.0, 0.0],
+        [bs * g0, bs * g1, as_ + bs * g2, 0.0, 0.0, 0.0, d_s * t_s],
+        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
+    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0, 0.0])
     return xn, F, G
 
 
@@ -252,7 +197,8 @@ class _CircuitEKF(ExtendedKalmanFilter):
 
 
 class AdaptiveBatteryEKF(_FilterCommon):
-    """6-state EKF: SOC with sigma plus usable-capacity and resistance scales and voltage bias.
+    """7-state EKF: SOC with sigma plus usable-capacity, fast and slow resistance scales and
+    voltage bias.
 
     Interface as :class:`~uav_prop_model.battery_ekf.BatteryEKF`: ``step(current_a,
     voltage_v, dt_s)`` (the first call initialises), ``soc``, ``soc_sigma``, plus
@@ -261,9 +207,9 @@ class AdaptiveBatteryEKF(_FilterCommon):
     (``nis_mean``, ``model_mismatch``).
     """
 
-    N_STATES = 6
+    N_STATES = 7
     STATE_NAMES = ("u_c", "qcp_c", "qcs_c", "capacity_scale", "resistance_scale",
-                   "voltage_bias_v")
+                   "voltage_bias_v", "slow_resistance_scale")
 
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
                  adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
@@ -281,34 +227,37 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self._noise_window_s = float(a.measurement_noise_window_s)
         self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
         self._load_model_sigma_rel = a.load_model_sigma_rel
-        self._r_dc = c.dc_resistance_ohm()
+        self._r_fast = c.dc_resistance_ohm() - c._rs   # R_i + R_cp(0.5) [ohm], x k_r
+        self._r_slow = c._rs                             # R_s [ohm], x k_s
+        self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c._cmax / 3600.0          # [A] 1C of the configured pack (C_max per hour)
-        self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 5)
+        self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 6)
         self._n_iter = max(1, int(cfg.update_iterations))
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
-        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
+        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = k_s = 1, b_v = 0;
         P diagonal: the prior SOC is independent of the prior capacity, resistance and bias.
         Under load the SOC prior also holds what the unknown resistance does to the
         load-compensated voltage (sigma_kr x I R_DC through the OCV slope)."""
         a, c = self.adaptive, self.circuit
         s, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
-        self.x = np.array([u, qcp, qcs, 1.0, 1.0, 0.0])
+        self.x = np.array([u, qcp, qcs, 1.0, 1.0, 0.0, 1.0])
         var = list(self._initial_variances(ccp))
         if soc is None and self._soc0 is None and \
                 abs(current_a) >= self.config.rest_current_threshold_a:
             dv = a.initial_resistance_scale_sigma * abs(current_a) * c.dc_resistance_ohm(s)
             slope = max(c.ocv_slope_v(s), 1e-6)
             var[0] += (dv / slope * c._cmax) ** 2
-        self.P = np.diag([*var, a.initial_capacity_scale_sigma ** 2,
-                          a.initial_resistance_scale_sigma ** 2, self._var_bv0])
+        sr2 = a.initial_resistance_scale_sigma ** 2
+        self.P = np.diag([*var, a.initial_capacity_scale_sigma ** 2, sr2, self._var_bv0, sr2])
         self.measurement_var_v2 = self._var_v
         self.initialized = True
 
     # -- x and P live in the filterpy filter (views: item assignment writes through) --
     @property
     def x(self) -> np.ndarray:
-        """State (u, q_cp, q_cs, k_c, k_r, b_v) [C, C, C, -, -, V]: a view of filterpy's x."""
+        """State (u, q_cp, q_cs, k_c, k_r, b_v, k_s) [C, C, C, -, -, V, -]: a view of filterpy's
+        x."""
         return self.kf.x[:, 0]
 
     @x.setter
@@ -325,7 +274,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.kf.P = np.array(value, dtype=float)
 
     def set_state(self, x, P) -> None:
-        """Set the 6-state x = [u, q_cp, q_cs, k_c, k_r, b_v] ([C, C, C, -, -, V]) and P
+        """Set the 7-state x = [u, q_cp, q_cs, k_c, k_r, b_v, k_s] ([C, C, C, -, -, V, -]) and P
         directly (e.g. resumed from a state file)."""
         self.x = np.array([float(v) for v in x])
         self.P = np.array(P, dtype=float)
@@ -336,9 +285,9 @@ class AdaptiveBatteryEKF(_FilterCommon):
         c, cfg = self.circuit, self.config
         qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(self.soc)) ** 2
         Q = self._var_i * np.outer(G, G)
-        qkr = self._qkr * (abs(current_a) / self._i_1c * self.x[4]) ** 2
-        Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
-                                 self._qbv]) * dt_s       # the diagonal of the 6x6
+        load2 = self._qkr * (current_a / self._i_1c) ** 2
+        Q.flat[::8] += np.array([self._qsoc, qcp, self._qcs, self._qkc, load2 * self.x[4] ** 2,
+                                 self._qbv, load2 * self.x[6] ** 2]) * dt_s   # the diagonal
         return Q
 
     def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
@@ -367,7 +316,8 @@ class AdaptiveBatteryEKF(_FilterCommon):
         nu = voltage_v - h
         PH = P0 @ H
         hph = float(H @ PH)
-        r_load = self._load_model_sigma_rel * abs(current_a) * x0[4] * self._r_dc
+        r_load = self._load_model_sigma_rel * abs(current_a) * (x0[4] * self._r_fast
+                                                                + x0[6] * self._r_slow)
         r_base = self.measurement_var_v2 + (x0[4] * c._ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         R = r_base * mon.r_scale
@@ -396,13 +346,16 @@ class AdaptiveBatteryEKF(_FilterCommon):
             xi = xn
             if done:
                 break
-        Hrow = H.reshape(1, self.N_STATES)
-        self.kf.update(np.array([voltage_v]), lambda _x: Hrow, lambda _x: np.array([[hlin]]),
-                       R=np.array([[R]]))        # (a 1x1 array: filterpy's eye(1) x R is slower)
+        if abs(current_a) < self._rest_a:
+            self._update_capacity_held(P0, H, voltage_v - hlin, R, x0)
+        else:
+            Hrow = H.reshape(1, self.N_STATES)
+            self.kf.update(np.array([voltage_v]), lambda _x: Hrow, lambda _x: np.array([[hlin]]),
+                           R=np.array([[R]]))    # (a 1x1 array: filterpy's eye(1) x R is slower)
         self.x[0] = min(max(self.x[0], self._qb_lo), self._qb_hi)
         P = self.kf.P
         P = 0.5 * (P + P.T)
-        d = np.diag_indices(6)
+        d = np.diag_indices(self.N_STATES)
         P[d] = np.maximum(P[d], self._floor)
         self.P = P
         if mon.sigma_floor > 0.0:
@@ -410,8 +363,23 @@ class AdaptiveBatteryEKF(_FilterCommon):
         a = self.adaptive
         self.x[3] = min(max(self.x[3], a.capacity_scale_min), a.capacity_scale_max)
         self.x[4] = min(max(self.x[4], a.resistance_scale_min), a.resistance_scale_max)
+        self.x[6] = min(max(self.x[6], a.resistance_scale_min), a.resistance_scale_max)
         self.n_updates += 1
         return True
+
+    def _update_capacity_held(self, P0, H, nu: float, R: float, x0) -> None:
+        """The update at rest (|I| < rest_current_threshold_a): k_c's gain set to 0, a Schmidt
+        ("consider") update in Joseph form, so P stays the covariance of this estimate. The
+        capacity is learnt from charge drawn; at rest none is drawn, and the voltage is still
+        relaxing with time constants the circuit does not have (diffusion, minutes): on the
+        M100 flights of ``make realdata`` k_c stayed within 0.01 of 1 in flight and then
+        dropped to 0.69-0.96 within a minute of rest after landing."""
+        PH = P0 @ H
+        K = PH / (float(H @ PH) + R)
+        K[3] = 0.0
+        A = np.eye(self.N_STATES) - np.outer(K, H)
+        self.x = x0 + K * nu
+        self.P = A @ P0 @ A.T + R * np.outer(K, K)
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
@@ -453,7 +421,13 @@ class AdaptiveBatteryEKF(_FilterCommon):
 
     @property
     def resistance_scale(self) -> float:
+        """k_r: the scale of the fast resistances (R_i, R_cp) [-]."""
         return float(self.x[4])
+
+    @property
+    def slow_resistance_scale(self) -> float:
+        """k_s: the scale of the slow pair's resistance R_s [-]."""
+        return float(self.x[6])
 
     @property
     def usable_capacity_c(self) -> float:
@@ -499,10 +473,13 @@ class AdaptiveBatteryEKF(_FilterCommon):
         pass
 
     def aged_circuit(self) -> BatteryCircuit:
-        """BatteryCircuit of the pack at the estimated (k_c, k_r), cached (rounded 1e-3)."""
-        key = (round(float(self.x[3]), 3), round(float(self.x[4]), 3))
+        """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3):
+        ``params.aged(k_c, k_r)`` with R_s x k_s instead of x k_r."""
+        key = tuple(round(float(self.x[k]), 3) for k in (3, 4, 6))
         if getattr(self, "_aged_key", None) != key:
-            self._aged = BatteryCircuit(self.circuit.params.aged(*key))
+            p = self.circuit.params
+            self._aged = BatteryCircuit(replace(p.aged(key[0], key[1]),
+                                                r_s_ohm=p.r_s_ohm * key[2]))
             self._aged_key = key
         return self._aged
 

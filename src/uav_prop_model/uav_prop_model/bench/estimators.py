@@ -153,13 +153,8 @@ class AdaptiveEKF(_FilterEstimator):
         return (float(self.f.x[0]), float(self.f.x[1]), float(self.f.x[2]))
 
     def operator_remaining_s(self, reserve_soc, power_w, current_a):
-        kc, kr = self.f.capacity_scale, self.f.resistance_scale
-        key = (round(kc, 3), round(kr, 3))
-        if getattr(self, "_aged_key", None) != key:
-            self._aged = BatteryCircuit(self.c.params.aged(key[0], key[1]))
-            self._aged_key = key
-        # the aged circuit's state is the pack's real charges (q_b = k_c u)
-        return _qs(self._aged, self.f.charge_state, power_w, reserve_soc)
+        # the filter's aged circuit (cached); its state is the pack's real charges (q_b = k_c u)
+        return _qs(self.f.aged_circuit(), self.f.charge_state, power_w, reserve_soc)
 
 
 class OpenLoop(_Base):
