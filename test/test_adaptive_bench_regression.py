@@ -5,9 +5,9 @@ wrong initial SOC leak into the capacity scale (state u = q_b / k_c, iterated up
 Since issue 11 the adaptive filter is the default and is built for real packs: it admits a
 voltage bias (sensor offset / OCV error, prior 10 mV/cell) and a 20 % load-sag model error,
 and learns the resistance fast. On this simulator, whose truth has neither, that costs
-accuracy: nominal SOC RMSE 0.3 -> 0.4 points (common-load endurance error 1 -> 3.5 %), and a
-capacity fade is learnt over flights rather than within one (prior sigma 0.02). The bounds
-below pin today's figures with a small margin; the issue-11 note says why."""
+accuracy: nominal SOC RMSE 0.3 -> 0.4 points (common-load endurance error 1 -> 3.5 %; with the
+load-driven k_r walk of issue 12 0.27 points, 1.4 %). The bounds below pin today's figures with
+a small margin; the issue-11 note says why."""
 import pytest
 
 from uav_prop_model.battery import BatteryParams
@@ -34,18 +34,19 @@ def results():
 
 def test_nominal_accuracy(results):
     r = results["nominal"]
-    assert r["soc_rmse"] <= 0.006, r["soc_rmse"]        # measured 0.0038
+    assert r["soc_rmse"] <= 0.006, r["soc_rmse"]        # measured 0.0027
     assert r["endurance_err_median_common_load"] <= 0.04, r
-    assert abs(r["capacity_scale_final"] - 1.0) <= 0.02   # measured 0.991
+    assert abs(r["capacity_scale_final"] - 1.0) <= 0.02   # measured 0.997
 
 
-def test_capacity_fade_learnt_slowly_in_the_right_direction(results):
-    """The default capacity prior is tight (sigma 0.02: learnt over flights, through the state
-    file), so one flight moves k_c towards the 10 % fade by a few percent (measured 0.981) and
-    SOC RMSE is the fixed filter's or a little worse (measured 2.8 vs 2.4 points)."""
+def test_capacity_fade_learnt_in_the_right_direction(results):
+    """Capacity prior sigma 0.05 (was 0.02: 5 sigma from this 10 % fade, and the published
+    sigma broke its promise on capacity_fade10, issue 12), k_c held at rest: one flight now
+    finds the fade (measured k_c 0.906; 0.981 with the 0.02 prior) and SOC RMSE falls from
+    2.8 to 1.4 points."""
     r = results["capacity_fade10"]
-    assert 0.90 < r["capacity_scale_final"] < 0.995, r["capacity_scale_final"]
-    assert r["soc_rmse"] <= 0.035, r["soc_rmse"]
+    assert 0.87 < r["capacity_scale_final"] < 0.95, r["capacity_scale_final"]
+    assert r["soc_rmse"] <= 0.02, r["soc_rmse"]
 
 
 @pytest.mark.parametrize("variant", ["soc_plus30", "soc_minus30"])

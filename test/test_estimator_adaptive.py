@@ -31,8 +31,7 @@ def test_adapted_parameters_persist_across_restart(tmp_path):
     path = tmp_path / "state.json"
     fl = Flight(est_params={"state_file": str(path), "adapt_parameters": True}).run(60.0)
     d = json.loads(path.read_text())
-    n = AdaptiveBatteryEKF.N_STATES   # 7 since the slow-pair resistance scale k_s
-    assert d["version"] == 2 and len(d["x"]) == n and len(d["P"]) == n
+    assert d["version"] == 2 and len(d["x"]) == 6 and len(d["P"]) == 6
     assert set(d["adapted"]) >= {"capacity_ah", "capacity_scale", "resistance_scale"}
     # pretend the pack had been learnt as aged: the restart must restore exactly that
     d["adapted"].update(capacity_scale=0.9, resistance_scale=1.3)
@@ -45,7 +44,7 @@ def test_adapted_parameters_persist_across_restart(tmp_path):
     snap = est2.snapshot()
     assert snap.adapted["capacity_scale"] == pytest.approx(0.9, abs=1e-3)
     fl.est = est2
-    fl.run(1.0)   # k_r then moves on towards the truth's (a random walk following the load)
+    fl.run(1.0)   # k_r then moves on towards the truth's (a 0.03/sqrt(s) random walk)
     assert fl.last.estimator_state.resistance_scale == pytest.approx(est2.ekf.resistance_scale)
     # a fixed-parameter node does not take the adaptive file (config hash), says why
     fixed = EstimatorProcessor({"state_file": str(path), "adapt_parameters": False})
@@ -54,10 +53,7 @@ def test_adapted_parameters_persist_across_restart(tmp_path):
 
 @pytest.mark.parametrize("adapt", [False, True])
 def test_model_mismatch_degrades_status_and_diagnostics(adapt):
-    # 90 s: the adaptive filter's SOC sigma (0.050 at 60 s, 0.016 at 90 s) converges at the
-    # flight's first load change since the slow-pair resistance k_s is a state of its own;
-    # before it, the 1 s of inflation below would read "converging", not "model mismatch"
-    fl = Flight(est_params={"adapt_parameters": adapt}).run(90.0)
+    fl = Flight(est_params={"adapt_parameters": adapt}).run(60.0)
     end = fl.endurance[-1][1]
     assert end.status == EnduranceEstimate.STATUS_OK and "mismatch" not in end.status_text
     mon = fl.est.ekf.monitor

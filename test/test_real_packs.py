@@ -138,11 +138,7 @@ def test_battery_only_has_no_stale_model_noise():
     """A multirotor / no airspeed: no flight condition ever. The estimator runs on V x I and
     neither the status text nor the diagnostics complain about the missing model."""
     est = EstimatorProcessor({"pack_cells_series": 6, "pack_capacity_ah": 4.5})
-    # 2 s at rest, then 15 A: a pack first seen under a constant load has its SOC no better
-    # known than its resistance lets (SOC sigma 0.08 after 20 s at one current: the fast and
-    # the slow resistance scales are told apart only by a load change), so not valid
-    _battery_stream(est, 24.0, 0.2, n=10)
-    last = _battery_stream(est, 23.5, 15.0, t0=2.0, n=100)
+    last = _battery_stream(est, 23.5, 15.0, n=100)
     assert last.valid and "model" not in last.status_text and last.power_draw_w > 300
     diag = {d.name: d for d in est.diagnostics(20.0)}
     assert diag["propulsion input"].level == 0 and "battery-only" in diag["propulsion input"].message

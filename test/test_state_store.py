@@ -56,20 +56,17 @@ def test_rejections(tmp_path):
 
 def test_v2_adaptive_state_and_adapted_parameters_round_trip(tmp_path):
     path = tmp_path / "state.json"
-    P5 = np.diag([1e4, 50.0, 20.0, 1e-4, 1e-3, 1e-4, 1e-3]).tolist()   # the 7-state adaptive EKF
+    P5 = np.diag([1e4, 50.0, 20.0, 1e-4, 1e-3, 1e-4]).tolist()   # the 6-state adaptive EKF
     ad = {"capacity_ah": 6.6, "capacity_scale": 0.9, "resistance_scale": 1.3}
-    save_state(path, snap(x=[1e4, 5.0, 3.0, 0.9, 1.3, 0.01, 1.1], P=P5, adapted=ad), now_wall_s=1000.0)
+    save_state(path, snap(x=[1e4, 5.0, 3.0, 0.9, 1.3, 0.01], P=P5, adapted=ad), now_wall_s=1000.0)
     s, why = load_state(path, H, 60.0, 1001.0)
-    assert why == "" and s.adapted == ad and len(s.x) == 7 and np.allclose(s.P, P5)
+    assert why == "" and s.adapted == ad and len(s.x) == 6 and np.allclose(s.P, P5)
     for bad in ({**ad, "capacity_scale": float("nan")}, {**ad, "resistance_scale": -1.0}):
-        save_state(path, snap(x=[1e4, 5.0, 3.0, 0.9, 1.3, 0.01, 1.1], P=P5, adapted=bad), now_wall_s=1000.0)
+        save_state(path, snap(x=[1e4, 5.0, 3.0, 0.9, 1.3, 0.01], P=P5, adapted=bad), now_wall_s=1000.0)
         s, why = load_state(path, H, 60.0, 1001.0)
         assert s is None and "adapted" in why
     save_state(path, snap(x=[1e4, 5.0, 3.0, 0.9, 1.3, 0.01], P=P), now_wall_s=1000.0)
-    assert "shapes" in load_state(path, H, 60.0, 1001.0)[1]      # 6-state with a 3x3 P
-    P6 = np.diag([1e4, 50.0, 20.0, 1e-4, 1e-3, 1e-4]).tolist()   # the adaptive EKF before k_s
-    save_state(path, snap(x=[1e4, 5.0, 3.0, 0.9, 1.3, 0.01], P=P6, adapted=ad), now_wall_s=1000.0)
-    assert "shapes" in load_state(path, H, 60.0, 1001.0)[1]
+    assert "shapes" in load_state(path, H, 60.0, 1001.0)[1]      # 5-state with a 3x3 P
     d = json.loads(path.read_text())
     d["version"] = 1                                              # the old format
     path.write_text(json.dumps(d))

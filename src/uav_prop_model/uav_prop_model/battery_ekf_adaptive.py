@@ -6,35 +6,26 @@ circuit (:mod:`uav_prop_model.battery`) and the same base tuning
 :class:`~uav_prop_model.battery_ekf.BatteryEKF`, sharing with it the initial charges, the
 innovation gate and the NIS monitor with its SOC-sigma floor (``battery_ekf._FilterCommon``).
 
-State (7)::
+State (6)::
 
-    x = [u, q_cp, q_cs, k_c, k_r, b_v, k_s]
+    x = [u, q_cp, q_cs, k_c, k_r, b_v]
         u          charge on Cb of the *unaged-equivalent* pack [C]: u = q_b / k_c, so
                    SOC = s0 + u/C_max exactly as BatteryEKF's q_b
         q_cp, q_cs charges on Ccp, Cs [C]                 (as BatteryEKF)
         k_c        usable-capacity scale [-]   (1 = the configured pack)
-        k_r        scale of the fast resistances R_i, R_cp [-]   (1 = the configured pack)
+        k_r        resistance scale [-]         (1 = the configured pack)
         b_v        voltage bias [V]: what the circuit cannot explain and changes slowly --
                    the offset of the voltage sensor's calibration and the error of the
                    chemistry's OCV curve against this pack (prior sigma
                    ``initial_voltage_bias_sigma_per_cell_v`` x cells)
-        k_s        scale of the slow resistance R_s [-] (index 6: the older six keep theirs)
 
 Ageing model (the parameters of the circuit as functions of the scales):
 
 * capacity fade k_c: q_max, C_max and the storage capacitance C_b(SOC) all x k_c, so the
   open-circuit voltage as a function of SOC is unchanged and the real charge on Cb is
   q_b = k_c u (``charge_state``);
-* resistance: R_i and R_cp(SOC) x k_r, R_s x k_s (C_cp, C_s unchanged, so each pair's time
-  constant grows with its scale); R_p (self-discharge) unchanged. An aged pack (all x k)
-  has k_r = k_s = k. Two scales, not one: the split of the sag between the instant/fast part
-  and the slow pair differs between packs, and the voltage tells them apart (the step at a
-  load change vs the drift after it). With one scale for all, a pack of another split was
-  fitted with the wrong time constants: ProgPy's 18650 chemistry (bench progpy_raw, 6.7x the
-  DC resistance) read the too-slow modelled recovery after each load drop as SOC (error
-  0.14-0.2 with sigma 0.02: 13 % of outputs within 2 sigma, 88 % with k_s), and the M100
-  flights' sag, mostly instant, left the model's voltage 0.86 V RMS off on the cold-pack
-  flight 131 (0.15 V with k_s).
+* resistance growth k_r: R_i, R_s and R_cp(SOC) all x k_r (C_cp, C_s unchanged, so the
+  time constants grow with k_r); R_p (self-discharge) unchanged.
 
 What the voltage cannot tell apart. At rest h = OCV(SOC) + b_v: one voltage cannot separate
 SOC from the bias, so the SOC sigma does not fall below ~ sigma_b / (dOCV/dSOC) however long
@@ -43,11 +34,11 @@ rest-voltage SOC by that much). The two separate only through the coulombs drawn
 by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
 *scale* error is not modelled apart: near one voltage it is an offset.
 
-The scales are random walks, clipped to configured bounds after every update. k_c:
+Both scales are random walks, clipped to configured bounds after every update. k_c:
 ``process_noise_capacity_scale_per_sqrt_s`` (tiny: the capacity does not change in a flight).
 k_r: the resistance of a real pack changes by tens of percent within minutes *as it warms*,
 and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
-density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k |I|/I_1C for k = k_r, k_s (I_1C = C_max /
+density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k_r x |I|/I_1C (I_1C = C_max /
 1 h of the configured pack; 0.006/sqrt(s) at 1C, so 0.03/sqrt(s) at the 5C of a multirotor's
 hover and none at rest). A constant 0.03/sqrt(s) (earlier versions) let k_r wander by +/-0.3
 in every 100 s of a 0.5C loiter where the sag hardly tells k_r apart from SOC: at low SOC,
@@ -71,22 +62,22 @@ Model equations::
     s = s0 + u/C_max;  V_p = u/C_b(s) - q_cp/C_cp(s) - q_cs/C_s          (= base V_p(u, ...))
     h = V_p - I k_r R_i + b_v
     i_b = I + V_p/R_p,  s_m = s - i_b dt/(2 k_c C_max)
-    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_s R_s C_s
+    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_r R_s C_s
     u+ = u - i_b dt/k_c;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
-    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v;  k_s+ = k_s
+    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v
 
 Jacobians. With H0(u), H1, H2 the base measurement row of ``battery_ekf`` evaluated at u
 (dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
 
-    H = (H0, H1, H2, 0, -I R_i, 1, 0)
-    g = di_b/dx = (H0, H1, H2, 0, 0, 0, 0) / R_p
+    H = (H0, H1, H2, 0, -I R_i, 1)
+    g = di_b/dx = (H0, H1, H2, 0, 0, 0) / R_p
     du+/dx    = e_0 - dt g / k_c + e_3 i_b dt / k_c^2
     ds_m/du   = 1/C_max - dt g_u/(2 k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
     ds_m/dk_c = dt i_b/(2 k_c^2 C_max)
-    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m),  dtau_s/dk_s = R_s C_s
+    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m)
     D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (same for s)
     dq_cp+/dx = a_p e_1 + b_p g + D_p dtau_p/dx,   dq_cs+/dx = a_s e_2 + b_s g + D_s dtau_s/dx
-    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0, 0)
+    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0)
 
 Checked against central finite differences in ``test/test_battery_ekf_adaptive.py``.
 
@@ -96,8 +87,11 @@ walks; R = s_V^2 + (k_r R_i s_I)^2, where s_V is learnt from the innovations whe
 of nu^2 - H P H^T, never below the configured ``measurement_noise_v``^2 nor above
 ``measurement_noise_max_v``^2; a real power module is noisier than the default 10 mV, and a
 fixed R that is too small turns every sample into "model mismatch"), plus the load term
-(``load_model_sigma_rel`` x |I| (k_r (R_i + R_cp(0.5)) + k_s R_s))^2: the circuit's sag
-under load is uncertain by that fraction (a real pack warms, its resistance falls through the
+(``load_model_sigma_rel`` x max(|I| k_r R_DC, modelled sag))^2, R_DC = R_i + R_s + R_cp(0.5),
+modelled sag = I k_r R_i + q_cp/C_cp + q_cs/C_s (:meth:`modelled_sag_v`): the circuit's sag
+under load is uncertain by that fraction, and so is the polarisation it still holds after
+a load drop (on landing the M100 packs recover faster than the slow pair says: 0.2 V above
+the prediction within 5 s; with R from the present current alone that read as +0.1 SOC) (a real pack warms, its resistance falls through the
 flight, and it has diffusion the two RC pairs do not), so under load the voltage corrects SOC
 less and coulomb counting more -- on the real flights of ``make realdata`` this term is what
 keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
@@ -114,7 +108,6 @@ floors.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
@@ -129,11 +122,11 @@ __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_s
 
 # ---- model with Jacobians --------------------------------------------------------------------
 def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
-    """(h, H): predicted terminal voltage [V] and dh/dx (7,) for the augmented state."""
-    u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
+    """(h, H): predicted terminal voltage [V] and dh/dx (6,) for the augmented state."""
+    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
     h = vp - current_a * kr * c._ri + bv
-    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0, 0.0])
+    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0])
 
 
 def _tau_p_and_slope(c: BatteryCircuit, s: float):
@@ -145,8 +138,8 @@ def _tau_p_and_slope(c: BatteryCircuit, s: float):
 
 
 def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
-    """(x_next (7,), F (7x7), G (7,)) of one exponential step; see the module docstring."""
-    u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
+    """(x_next (6,), F (6x6), G (6,)) of one exponential step; see the module docstring."""
+    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
     cur, dt = float(current_a), float(dt_s)
     cmax = c._cmax
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
@@ -163,24 +156,23 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     ap = math.exp(-dt / taup)
     bp = (1.0 - ap) * taup
     t_s = c._rs * c._cs
-    taus = ks * t_s
+    taus = kr * t_s
     as_ = math.exp(-dt / taus)
     bs = (1.0 - as_) * taus
     d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
     d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
     kd = kr * dt_p * d_p                                 # d_p x dtau_p/dx = kd x ds_m/dx
-    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv, ks])
+    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv])
     dk = dt / kc
     F = np.array([
-        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0, 0.0],
+        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0],
         [bp * g0 + kd * dsm0, ap + bp * g1 + kd * dsm1, bp * g2 + kd * dsm2, kd * dsm3,
-         d_p * t_p, 0.0, 0.0],
-        [bs * g0, bs * g1, as_ + bs * g2, 0.0, 0.0, 0.0, d_s * t_s],
-        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
-    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0, 0.0])
+         d_p * t_p, 0.0],
+        [bs * g0, bs * g1, as_ + bs * g2, 0.0, d_s * t_s, 0.0],
+        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
+    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0])
     return xn, F, G
 
 
@@ -197,8 +189,7 @@ class _CircuitEKF(ExtendedKalmanFilter):
 
 
 class AdaptiveBatteryEKF(_FilterCommon):
-    """7-state EKF: SOC with sigma plus usable-capacity, fast and slow resistance scales and
-    voltage bias.
+    """6-state EKF: SOC with sigma plus usable-capacity and resistance scales and voltage bias.
 
     Interface as :class:`~uav_prop_model.battery_ekf.BatteryEKF`: ``step(current_a,
     voltage_v, dt_s)`` (the first call initialises), ``soc``, ``soc_sigma``, plus
@@ -207,9 +198,9 @@ class AdaptiveBatteryEKF(_FilterCommon):
     (``nis_mean``, ``model_mismatch``).
     """
 
-    N_STATES = 7
+    N_STATES = 6
     STATE_NAMES = ("u_c", "qcp_c", "qcs_c", "capacity_scale", "resistance_scale",
-                   "voltage_bias_v", "slow_resistance_scale")
+                   "voltage_bias_v")
 
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
                  adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
@@ -227,37 +218,35 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self._noise_window_s = float(a.measurement_noise_window_s)
         self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
         self._load_model_sigma_rel = a.load_model_sigma_rel
-        self._r_fast = c.dc_resistance_ohm() - c._rs   # R_i + R_cp(0.5) [ohm], x k_r
-        self._r_slow = c._rs                             # R_s [ohm], x k_s
+        self._r_dc = c.dc_resistance_ohm()
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c._cmax / 3600.0          # [A] 1C of the configured pack (C_max per hour)
-        self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 6)
+        self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 5)
         self._n_iter = max(1, int(cfg.update_iterations))
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
-        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = k_s = 1, b_v = 0;
+        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
         P diagonal: the prior SOC is independent of the prior capacity, resistance and bias.
         Under load the SOC prior also holds what the unknown resistance does to the
         load-compensated voltage (sigma_kr x I R_DC through the OCV slope)."""
         a, c = self.adaptive, self.circuit
         s, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
-        self.x = np.array([u, qcp, qcs, 1.0, 1.0, 0.0, 1.0])
+        self.x = np.array([u, qcp, qcs, 1.0, 1.0, 0.0])
         var = list(self._initial_variances(ccp))
         if soc is None and self._soc0 is None and \
                 abs(current_a) >= self.config.rest_current_threshold_a:
             dv = a.initial_resistance_scale_sigma * abs(current_a) * c.dc_resistance_ohm(s)
             slope = max(c.ocv_slope_v(s), 1e-6)
             var[0] += (dv / slope * c._cmax) ** 2
-        sr2 = a.initial_resistance_scale_sigma ** 2
-        self.P = np.diag([*var, a.initial_capacity_scale_sigma ** 2, sr2, self._var_bv0, sr2])
+        self.P = np.diag([*var, a.initial_capacity_scale_sigma ** 2,
+                          a.initial_resistance_scale_sigma ** 2, self._var_bv0])
         self.measurement_var_v2 = self._var_v
         self.initialized = True
 
     # -- x and P live in the filterpy filter (views: item assignment writes through) --
     @property
     def x(self) -> np.ndarray:
-        """State (u, q_cp, q_cs, k_c, k_r, b_v, k_s) [C, C, C, -, -, V, -]: a view of filterpy's
-        x."""
+        """State (u, q_cp, q_cs, k_c, k_r, b_v) [C, C, C, -, -, V]: a view of filterpy's x."""
         return self.kf.x[:, 0]
 
     @x.setter
@@ -274,7 +263,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.kf.P = np.array(value, dtype=float)
 
     def set_state(self, x, P) -> None:
-        """Set the 7-state x = [u, q_cp, q_cs, k_c, k_r, b_v, k_s] ([C, C, C, -, -, V, -]) and P
+        """Set the 6-state x = [u, q_cp, q_cs, k_c, k_r, b_v] ([C, C, C, -, -, V]) and P
         directly (e.g. resumed from a state file)."""
         self.x = np.array([float(v) for v in x])
         self.P = np.array(P, dtype=float)
@@ -285,9 +274,9 @@ class AdaptiveBatteryEKF(_FilterCommon):
         c, cfg = self.circuit, self.config
         qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(self.soc)) ** 2
         Q = self._var_i * np.outer(G, G)
-        load2 = self._qkr * (current_a / self._i_1c) ** 2
-        Q.flat[::8] += np.array([self._qsoc, qcp, self._qcs, self._qkc, load2 * self.x[4] ** 2,
-                                 self._qbv, load2 * self.x[6] ** 2]) * dt_s   # the diagonal
+        qkr = self._qkr * (abs(current_a) / self._i_1c * self.x[4]) ** 2
+        Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
+                                 self._qbv]) * dt_s       # the diagonal of the 6x6
         return Q
 
     def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
@@ -316,8 +305,8 @@ class AdaptiveBatteryEKF(_FilterCommon):
         nu = voltage_v - h
         PH = P0 @ H
         hph = float(H @ PH)
-        r_load = self._load_model_sigma_rel * abs(current_a) * (x0[4] * self._r_fast
-                                                                + x0[6] * self._r_slow)
+        r_load = self._load_model_sigma_rel * max(abs(current_a) * x0[4] * self._r_dc,
+                                                  abs(self.modelled_sag_v(current_a)))
         r_base = self.measurement_var_v2 + (x0[4] * c._ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         R = r_base * mon.r_scale
@@ -355,7 +344,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.x[0] = min(max(self.x[0], self._qb_lo), self._qb_hi)
         P = self.kf.P
         P = 0.5 * (P + P.T)
-        d = np.diag_indices(self.N_STATES)
+        d = np.diag_indices(6)
         P[d] = np.maximum(P[d], self._floor)
         self.P = P
         if mon.sigma_floor > 0.0:
@@ -363,9 +352,16 @@ class AdaptiveBatteryEKF(_FilterCommon):
         a = self.adaptive
         self.x[3] = min(max(self.x[3], a.capacity_scale_min), a.capacity_scale_max)
         self.x[4] = min(max(self.x[4], a.resistance_scale_min), a.resistance_scale_max)
-        self.x[6] = min(max(self.x[6], a.resistance_scale_min), a.resistance_scale_max)
         self.n_updates += 1
         return True
+
+    def modelled_sag_v(self, current_a: float) -> float:
+        """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
+        I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I k_r R_DC at
+        a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
+        u, qcp, qcs = float(self.x[0]), float(self.x[1]), float(self.x[2])
+        c = self.circuit
+        return current_a * float(self.x[4]) * c._ri + qcp / c._ccp(c._soc_of_qb(u)) + qcs / c._cs
 
     def _update_capacity_held(self, P0, H, nu: float, R: float, x0) -> None:
         """The update at rest (|I| < rest_current_threshold_a): k_c's gain set to 0, a Schmidt
@@ -373,7 +369,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         capacity is learnt from charge drawn; at rest none is drawn, and the voltage is still
         relaxing with time constants the circuit does not have (diffusion, minutes): on the
         M100 flights of ``make realdata`` k_c stayed within 0.01 of 1 in flight and then
-        dropped to 0.69-0.96 within a minute of rest after landing."""
+        dropped by 4-30 % within a minute of rest after landing."""
         PH = P0 @ H
         K = PH / (float(H @ PH) + R)
         K[3] = 0.0
@@ -421,13 +417,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
 
     @property
     def resistance_scale(self) -> float:
-        """k_r: the scale of the fast resistances (R_i, R_cp) [-]."""
         return float(self.x[4])
-
-    @property
-    def slow_resistance_scale(self) -> float:
-        """k_s: the scale of the slow pair's resistance R_s [-]."""
-        return float(self.x[6])
 
     @property
     def usable_capacity_c(self) -> float:
@@ -473,13 +463,10 @@ class AdaptiveBatteryEKF(_FilterCommon):
         pass
 
     def aged_circuit(self) -> BatteryCircuit:
-        """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3):
-        ``params.aged(k_c, k_r)`` with R_s x k_s instead of x k_r."""
-        key = tuple(round(float(self.x[k]), 3) for k in (3, 4, 6))
+        """BatteryCircuit of the pack at the estimated (k_c, k_r), cached (rounded 1e-3)."""
+        key = (round(float(self.x[3]), 3), round(float(self.x[4]), 3))
         if getattr(self, "_aged_key", None) != key:
-            p = self.circuit.params
-            self._aged = BatteryCircuit(replace(p.aged(key[0], key[1]),
-                                                r_s_ohm=p.r_s_ohm * key[2]))
+            self._aged = BatteryCircuit(self.circuit.params.aged(*key))
             self._aged_key = key
         return self._aged
 

@@ -7,10 +7,9 @@ A snapshot is a small JSON document::
      "soc": ..., "x": [...], "P": [[...]], "adapted": {...}, "extra": {...}}
 
 x/P: the fixed EKF's [q_b, q_cp, q_cs] and 3x3, or the adaptive filter's
-[u, q_cp, q_cs, k_c, k_r, b_v, k_s] and 7x7 (a 6-state file of the adaptive filter before k_s
-is ignored as a shape mismatch). ``adapted``: the parameters in use --
+[u, q_cp, q_cs, k_c, k_r, b_v] and 6x6. ``adapted``: the parameters in use --
 ``capacity_ah``, ``capacity_scale``, ``resistance_scale`` (1 without adaptation).
-Version 2 (adapted parameters, 7-state); version-1 files are ignored with a warning.
+Version 2 (adapted parameters, 6-state); version-1 files are ignored with a warning.
 
 * :func:`save_state` writes it atomically: a temporary file in the same directory, flush,
   ``os.fsync``, ``os.replace`` over the target, then fsync of the directory; a crash at
@@ -129,7 +128,7 @@ def load_state(path: str | os.PathLike, expected_hash: str, max_age_s: float,
         return None, f"state file {path} is {age:.0f} s old (max {max_age_s:g} s): ignored"
     if age < -60.0:
         return None, f"state file {path} was saved {-age:.0f} s in the future: ignored"
-    if x.shape not in ((3,), (7,)) or P.shape != (len(x), len(x)):
+    if x.shape not in ((3,), (6,)) or P.shape != (len(x), len(x)):
         return None, f"state file {path}: x/P have shapes {x.shape}/{P.shape}: ignored"
     ad = snap.adapted if isinstance(snap.adapted, dict) else None
     if ad is None or any(not isinstance(ad[k], (int, float)) or isinstance(ad[k], bool)
