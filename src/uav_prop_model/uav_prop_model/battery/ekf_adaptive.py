@@ -34,11 +34,17 @@ rest-voltage SOC by that much). The two separate only through the coulombs drawn
 by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
 *scale* error is not modelled apart: near one voltage it is an offset.
 
-Both scales are random walks (``process_noise_capacity_scale_per_sqrt_s``,
-``process_noise_resistance_scale_per_sqrt_s``; k_r a fast one, 0.03/sqrt(s) by default: the
-resistance of a real pack changes by tens of percent within minutes as it warms, and the prior
-k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance) and are clipped to configured bounds after
-every update.
+Both scales are random walks, clipped to configured bounds after every update. k_c:
+``process_noise_capacity_scale_per_sqrt_s`` (tiny: the capacity does not change in a flight).
+k_r: the resistance of a real pack changes by tens of percent within minutes *as it warms*,
+and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
+density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k_r x |I|/I_1C (I_1C = C_max /
+1 h of the configured pack; 0.006/sqrt(s) at 1C, so 0.03/sqrt(s) at the 5C of a multirotor's
+hover and none at rest). A constant 0.03/sqrt(s) (earlier versions) let k_r wander by +/-0.3
+in every 100 s of a 0.5C loiter where the sag hardly tells k_r apart from SOC: at low SOC,
+where R_cp(SOC) climbs, k_r ran to its lower clip while SOC took the rest (docile_soc_plus30,
+docile_sensor_noise_bias: |error| > 2 sigma in 15-23 % of the outputs). The prior
+k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance.
 
 Why u and not q_b. The voltage depends on SOC, i.e. on u, not on k_c: dh/dk_c = 0. k_c enters
 only the dynamics (u+ = u - i_b dt / k_c), so it is learnt only from what it physically
@@ -81,12 +87,17 @@ walks; R = s_V^2 + (k_r R_i s_I)^2, where s_V is learnt from the innovations whe
 of nu^2 - H P H^T, never below the configured ``measurement_noise_v``^2 nor above
 ``measurement_noise_max_v``^2; a real power module is noisier than the default 10 mV, and a
 fixed R that is too small turns every sample into "model mismatch"), plus the load term
-(``load_model_sigma_rel`` x |I| k_r R_DC)^2, R_DC = R_i + R_s + R_cp(0.5): the circuit's sag
-under load is uncertain by that fraction (a real pack warms, its resistance falls through the
+(``load_model_sigma_rel`` x max(|I| k_r R_DC, modelled sag))^2, R_DC = R_i + R_s + R_cp(0.5),
+modelled sag = I k_r R_i + q_cp/C_cp + q_cs/C_s (:meth:`modelled_sag_v`): the circuit's sag
+under load is uncertain by that fraction, and so is the polarisation it still holds after
+a load drop (on landing the M100 packs recover faster than the slow pair says: 0.2 V above
+the prediction within 5 s; with R from the present current alone that read as +0.1 SOC) (a real pack warms, its resistance falls through the
 flight, and it has diffusion the two RC pairs do not), so under load the voltage corrects SOC
 less and coulomb counting more -- on the real flights of ``make realdata`` this term is what
 keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
-update with ``update_iterations`` linearisations, Joseph form at the last one; symmetrise
+update with ``update_iterations`` linearisations, Joseph form at the last one (at rest,
+|I| < ``rest_current_threshold_a``, with k_c's gain held at 0: :meth:`_update_capacity_held`);
+symmetrise
 and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
 consistency monitor, :class:`~uav_prop_model.battery.ekf.NisMonitor`). Built on
 ``filterpy.kalman.ExtendedKalmanFilter`` (:class:`_CircuitEKF`): filterpy holds x and P, does
@@ -97,82 +108,16 @@ floors.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from pathlib import Path
-from typing import Any, Mapping
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from .circuit import BatteryCircuit
 from .ekf import EstimatorConfig, _FilterCommon, _h_row
-from ..config import ParamSpec, validate_params, read_yaml
+from .ekf_adaptive_config import ADAPTIVE_SPECS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
            "adaptive_measurement"]
-
-
-ADAPTIVE_SPECS: dict[str, ParamSpec] = {
-    "initial_capacity_scale_sigma": ParamSpec("-", 1e-4, 1.0, "1-sigma of the initial k_c "
-                                                 "(small: capacity is learnt over flights, not "
-                                                 "from one flight's model error)", default=0.02),
-    "initial_resistance_scale_sigma": ParamSpec("-", 1e-4, 5.0, "1-sigma of the initial k_r", default=1.0),
-    "process_noise_capacity_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
-                                                         "random-walk density of k_c", default=1.0e-6),
-    "process_noise_resistance_scale_per_sqrt_s": ParamSpec("1/sqrt(s)", 0.0, 0.1,
-                                                           "random-walk density of k_r", default=0.03),
-    "capacity_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_c", default=0.5),
-    "capacity_scale_max": ParamSpec("-", 1.0, 5.0, "upper clip of k_c", default=1.5),
-    "resistance_scale_min": ParamSpec("-", 0.05, 1.0, "lower clip of k_r", default=0.3),
-    "resistance_scale_max": ParamSpec("-", 1.0, 20.0, "upper clip of k_r", default=20.0),
-    "initial_voltage_bias_sigma_per_cell_v": ParamSpec(
-        "V", 0.0, 0.5, "1-sigma per cell of the voltage bias b_v (sensor calibration offset and "
-        "OCV-curve error of the pack)", default=0.01),
-    "process_noise_voltage_bias_v_per_sqrt_s": ParamSpec(
-        "V/sqrt(s)", 0.0, 0.1, "random-walk density of the voltage bias b_v", default=1.0e-4),
-    "measurement_noise_window_s": ParamSpec(
-        "s", 0.0, 3600.0, "window of the voltage-noise estimate from the innovations; 0 = the "
-        "fixed measurement_noise_v", default=60.0),
-    "measurement_noise_max_v": ParamSpec(
-        "V", 1e-4, 10.0, "the learnt 1-sigma voltage noise stays below this", default=0.3),
-    "load_model_sigma_rel": ParamSpec(
-        "-", 0.0, 10.0, "1-sigma error of the circuit's load sag I x R_DC, relative (temperature, "
-        "diffusion the circuit does not have); adds to the voltage noise under load", default=0.2),
-}
-
-
-@dataclass(frozen=True)
-class AdaptiveConfig:
-    """Extra tuning of the augmented states (units in the names; see ADAPTIVE_SPECS)."""
-
-    initial_capacity_scale_sigma: float = 0.02
-    initial_resistance_scale_sigma: float = 1.0
-    process_noise_capacity_scale_per_sqrt_s: float = 1.0e-6
-    process_noise_resistance_scale_per_sqrt_s: float = 0.03
-    capacity_scale_min: float = 0.5
-    capacity_scale_max: float = 1.5
-    resistance_scale_min: float = 0.3
-    resistance_scale_max: float = 20.0
-    initial_voltage_bias_sigma_per_cell_v: float = 0.01
-    process_noise_voltage_bias_v_per_sqrt_s: float = 1.0e-4
-    measurement_noise_window_s: float = 60.0
-    measurement_noise_max_v: float = 0.3
-    load_model_sigma_rel: float = 0.2
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], source: str = "<adaptive>") -> "AdaptiveConfig":
-        return cls(**validate_params(values, ADAPTIVE_SPECS, source))
-
-    @classmethod
-    def from_yaml(cls, path: str | Path, section: str = "adaptive_estimator") -> "AdaptiveConfig":
-        data = read_yaml(path)
-        sub = data.get(section)
-        if not isinstance(sub, dict):
-            return cls()
-        return cls.from_mapping(sub, f"{path} [{section}]")
-
-    def as_dict(self) -> dict[str, float]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 # ---- model with Jacobians --------------------------------------------------------------------
@@ -266,7 +211,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         cfg, a, c = self.config, self.adaptive, circuit
         self._var_v = cfg.measurement_noise_v ** 2
         self._qkc = a.process_noise_capacity_scale_per_sqrt_s ** 2
-        self._qkr = a.process_noise_resistance_scale_per_sqrt_s ** 2
+        self._qkr = a.process_noise_resistance_rel_per_sqrt_s_at_1c ** 2
         self._qbv = a.process_noise_voltage_bias_v_per_sqrt_s ** 2
         self._var_bv0 = (a.initial_voltage_bias_sigma_per_cell_v * c.params.cells_series) ** 2
         self._var_v_max = max(a.measurement_noise_max_v ** 2, self._var_v)
@@ -274,6 +219,8 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
         self._load_model_sigma_rel = a.load_model_sigma_rel
         self._r_dc = c.dc_resistance_ohm()
+        self._rest_a = cfg.rest_current_threshold_a
+        self._i_1c = c._cmax / 3600.0          # [A] 1C of the configured pack (C_max per hour)
         self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 5)
         self._n_iter = max(1, int(cfg.update_iterations))
 
@@ -322,11 +269,13 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.P = np.array(P, dtype=float)
         self.initialized = True
 
-    def process_noise(self, G, dt_s: float) -> np.ndarray:
+    def process_noise(self, G, dt_s: float, current_a: float = 0.0) -> np.ndarray:
+        """Q of one step of dt_s [s] at the measured current [A] (k_r's walk scales with it)."""
         c, cfg = self.circuit, self.config
         qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(self.soc)) ** 2
         Q = self._var_i * np.outer(G, G)
-        Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, self._qkr,
+        qkr = self._qkr * (abs(current_a) / self._i_1c * self.x[4]) ** 2
+        Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
                                  self._qbv]) * dt_s       # the diagonal of the 6x6
         return Q
 
@@ -334,7 +283,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         xn, F, G = adaptive_step_and_jacobians(self.circuit, self.x, current_a, dt_s)
         kf = self.kf
         kf.F = F
-        kf.Q = self.process_noise(G, dt_s)
+        kf.Q = self.process_noise(G, dt_s, current_a)
         kf.x_next = xn.reshape(self.N_STATES, 1)
         kf.predict()
         self._dt_last = dt_s
@@ -356,7 +305,8 @@ class AdaptiveBatteryEKF(_FilterCommon):
         nu = voltage_v - h
         PH = P0 @ H
         hph = float(H @ PH)
-        r_load = self._load_model_sigma_rel * abs(current_a) * x0[4] * self._r_dc
+        r_load = self._load_model_sigma_rel * max(abs(current_a) * x0[4] * self._r_dc,
+                                                  abs(self.modelled_sag_v(current_a)))
         r_base = self.measurement_var_v2 + (x0[4] * c._ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         R = r_base * mon.r_scale
@@ -385,9 +335,12 @@ class AdaptiveBatteryEKF(_FilterCommon):
             xi = xn
             if done:
                 break
-        Hrow = H.reshape(1, self.N_STATES)
-        self.kf.update(np.array([voltage_v]), lambda _x: Hrow, lambda _x: np.array([[hlin]]),
-                       R=np.array([[R]]))        # (a 1x1 array: filterpy's eye(1) x R is slower)
+        if abs(current_a) < self._rest_a:
+            self._update_capacity_held(P0, H, voltage_v - hlin, R, x0)
+        else:
+            Hrow = H.reshape(1, self.N_STATES)
+            self.kf.update(np.array([voltage_v]), lambda _x: Hrow, lambda _x: np.array([[hlin]]),
+                           R=np.array([[R]]))    # (a 1x1 array: filterpy's eye(1) x R is slower)
         self.x[0] = min(max(self.x[0], self._qb_lo), self._qb_hi)
         P = self.kf.P
         P = 0.5 * (P + P.T)
@@ -401,6 +354,28 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self.x[4] = min(max(self.x[4], a.resistance_scale_min), a.resistance_scale_max)
         self.n_updates += 1
         return True
+
+    def modelled_sag_v(self, current_a: float) -> float:
+        """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
+        I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I k_r R_DC at
+        a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
+        u, qcp, qcs = float(self.x[0]), float(self.x[1]), float(self.x[2])
+        c = self.circuit
+        return current_a * float(self.x[4]) * c._ri + qcp / c._ccp(c._soc_of_qb(u)) + qcs / c._cs
+
+    def _update_capacity_held(self, P0, H, nu: float, R: float, x0) -> None:
+        """The update at rest (|I| < rest_current_threshold_a): k_c's gain set to 0, a Schmidt
+        ("consider") update in Joseph form, so P stays the covariance of this estimate. The
+        capacity is learnt from charge drawn; at rest none is drawn, and the voltage is still
+        relaxing with time constants the circuit does not have (diffusion, minutes): on the
+        M100 flights of ``make realdata`` k_c stayed within 0.01 of 1 in flight and then
+        dropped by 4-30 % within a minute of rest after landing."""
+        PH = P0 @ H
+        K = PH / (float(H @ PH) + R)
+        K[3] = 0.0
+        A = np.eye(self.N_STATES) - np.outer(K, H)
+        self.x = x0 + K * nu
+        self.P = A @ P0 @ A.T + R * np.outer(K, K)
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T

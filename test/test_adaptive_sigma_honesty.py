@@ -1,0 +1,80 @@
+"""Issue 12, honest sigma of the default (adaptive) filter on bench scenarios it used to fail,
+and the mechanisms that fixed them (each test failed on the code before its fix).
+
+Scenario tests run one full bench scenario (simulated truth with its own pack and sensors)
+through ``tools.sigma_coverage`` and ask the promise of the published sigma: |SOC error| <=
+2 sigma in >= 90 % of the outputs.
+
+* docile_soc_plus30 (pack at 0.7, configured full), docile_sensor_noise_bias (+0.3 A current
+  bias): a constant k_r random walk (0.03/sqrt(s)) let k_r wander +/-0.3 per 100 s of a 0.5C
+  loiter, where the sag hardly tells it from SOC; at low SOC it ran to its lower clip and SOC
+  took the rest: 85 % / 77 %. The walk now follows the load (Joule heat); the bias scenario
+  is left to ``python -m uav_prop_model.tools.sigma_coverage`` (test time).
+* docile_capacity_fade10: a capacity prior of sigma 0.02 is 5 sigma from a 10 % faded pack
+  (83 % once the k_r walk no longer blurred everything); the prior is 0.05 now, with k_c held
+  at rest (the relaxation after landing no longer moves it, see the rest test).
+"""
+import numpy as np
+import pytest
+
+from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+from uav_prop_model.tools.sigma_coverage import TARGET, run
+
+ADAPTIVE = "uav_prop_ekf_adaptive"
+
+
+@pytest.mark.parametrize("scenario", ["docile_soc_plus30", "docile_capacity_fade10"])
+def test_published_sigma_is_honest(scenario):
+    res = run(only=scenario, log=lambda *_: None, filters=(ADAPTIVE,))[scenario][ADAPTIVE]
+    assert res["published"]["within_2sigma"] >= TARGET, res
+
+
+def test_resistance_walk_follows_the_load():
+    """No resistance drift at rest, 1C -> the configured density, 5C -> 5x (relative to k_r)."""
+    f = AdaptiveBatteryEKF(BatteryCircuit(BatteryParams()))
+    f.initialize(12.3, 0.0)
+    f.x[4] = 2.0
+    G = np.zeros(f.N_STATES)
+    i_1c = f.circuit._cmax / 3600.0
+    q = [f.process_noise(G, 1.0, cur)[4, 4] for cur in (0.0, i_1c, 5 * i_1c)]
+    d = f.adaptive.process_noise_resistance_rel_per_sqrt_s_at_1c
+    assert q[0] == 0.0
+    assert q[1] == pytest.approx((d * 2.0) ** 2)
+    assert q[2] == pytest.approx(25 * q[1])
+
+
+def test_capacity_not_learnt_at_rest():
+    """At rest (|I| below rest_current_threshold_a) an innovation moves SOC and the bias but
+    not k_c, and k_c's variance stays (Schmidt update); under load the same innovation moves
+    k_c through the u-k_c correlation the charge drawn built."""
+    def filt():
+        f = AdaptiveBatteryEKF(BatteryCircuit(BatteryParams()), soc0=0.6)
+        f.initialize(11.6, 0.0)
+        P = f.P.copy()
+        P[0, 3] = P[3, 0] = 0.5 * np.sqrt(P[0, 0] * P[3, 3])   # as after charge drawn
+        f.P = P
+        return f
+    for cur, moves in ((0.0, False), (5.0, True)):
+        f = filt()
+        kc0, p33 = f.capacity_scale, f.P[3, 3]
+        v = f.terminal_voltage_v(cur) - 0.05
+        f.update(v, cur)
+        assert (f.capacity_scale != kc0) == moves
+        if not moves:
+            assert f.P[3, 3] == pytest.approx(p33, rel=1e-12)
+            assert np.all(np.linalg.eigvalsh(f.P) > -1e-9 * np.abs(f.P).max())
+
+
+def test_polarisation_left_after_a_load_drop_is_uncertain_too():
+    """Just after a load drop the voltage still carries the polarisation the RC pairs hold;
+    it is as uncertain as the sag that built it (load_model_sigma_rel), so R does not fall to
+    the sensor noise with the current (on landing that read a too-fast real recovery as SOC)."""
+    f = AdaptiveBatteryEKF(BatteryCircuit(BatteryParams()), soc0=0.6)
+    f.initialize(11.6, 0.0)
+    c = f.circuit
+    f.x[2] = 0.5 * c._cs                       # 0.5 V held by the slow pair, current now 0
+    f.P = np.diag([(1e-3 * c._cmax) ** 2, 1e-2, 1e-2, 1e-8, 1e-8, 1e-10])   # a settled filter
+    f.update(f.terminal_voltage_v(0.0), 0.0)
+    r_load = f.adaptive.load_model_sigma_rel * 0.5
+    assert f.innovation_var_v2 >= r_load ** 2
