@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-from uav_prop_model.battery.ekf import (BatteryEKF, EstimatorConfig, FilterpyBatteryEKF,
-                                        measurement_jacobian, step_and_jacobians)
+from uav_prop_model.battery.ekf import BatteryEKF, EstimatorConfig
+from uav_prop_model.battery.ekf_oracle import FilterpyBatteryEKF
+from uav_prop_model.battery.jacobians import measurement_jacobian, step_and_jacobians
 from uav_prop_model.config import ConfigError, config_dir
 from uav_prop_model.battery.endurance import forward_endurance
 

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-from uav_prop_model.battery.ekf import BatteryEKF, EstimatorConfig, consider_jacobians
+from uav_prop_model.battery.ekf import BatteryEKF, EstimatorConfig
+from uav_prop_model.battery.jacobians import consider_jacobians
 from uav_prop_model.bench import scenarios as sc
 from uav_prop_model.tools import sigma_coverage as cov
 

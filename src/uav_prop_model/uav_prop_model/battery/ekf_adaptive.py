@@ -113,7 +113,8 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from .circuit import BatteryCircuit
-from .ekf import EstimatorConfig, _FilterCommon, _h_row
+from .ekf import EstimatorConfig, _FilterCommon
+from .jacobians import _h_row
 from .ekf_adaptive_config import ADAPTIVE_SPECS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",

@@ -1,0 +1,122 @@
+"""The circuit's discrete step and terminal voltage with their Jacobians (plain floats), for
+the filters: the state transition F, the measurement row H and the consider sensitivities
+to the resistance and capacity scales."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .circuit import BatteryCircuit
+
+
+def _h_row(c: BatteryCircuit, qb: float, qcp: float, qcs: float):
+    """(V_p, H_0, H_1, H_2) at the state."""
+    cmax = c._cmax
+    s = c._soc_off + qb / cmax
+    cb = c._cb(s)
+    dcb = c._dcb(s)
+    ec = math.exp(c._ccp2 * s)
+    ccp = c._ccp0 + c._ccp1 * ec
+    dccp = c._ccp1 * c._ccp2 * ec
+    vp = qb / cb - qcp / ccp - qcs / c._cs
+    h0 = 1.0 / cb - qb * dcb / (cb * cb * cmax) + qcp * dccp / (ccp * ccp * cmax)
+    return vp, h0, -1.0 / ccp, -1.0 / c._cs
+
+
+def _step_jac(c: BatteryCircuit, qb: float, qcp: float, qcs: float, cur: float, dt: float):
+    """Next state (3 floats), F (3x3 nested tuples), G (3 floats) and F_p (3x2: d/dp of the
+    next state for the consider parameters p = (k_r - 1, k_c - 1), see
+    :mod:`uav_prop_model.battery.consider`); see the module docstring."""
+    cmax = c._cmax
+    vp, h0, h1, h2 = _h_row(c, qb, qcp, qcs)
+    irp = 1.0 / c._rp
+    g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp
+    ib = cur + vp * irp
+    sm = c._soc_off + qb / cmax - 0.5 * ib * dt / cmax
+    er = math.exp(c._rcp2 * sm)
+    rcp = c._rcp0 + c._rcp1 * er
+    ec = math.exp(c._ccp2 * sm)
+    ccp = c._ccp0 + c._ccp1 * ec
+    taup = rcp * ccp
+    dtaup = c._rcp1 * c._rcp2 * er * ccp + rcp * c._ccp1 * c._ccp2 * ec
+    ap = math.exp(-dt / taup)
+    bp = (1.0 - ap) * taup
+    taus = c._tau_s
+    as_ = math.exp(-dt / taus)
+    bs = (1.0 - as_) * taus
+    dq_dtau = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
+    kk = dq_dtau * dtaup / cmax  # d q_cp+ / d(s_m * C_max)
+    hdt = 0.5 * dt
+    xn = (qb - ib * dt, ap * qcp + bp * ib, as_ * qcs + bs * ib)
+    F = ((1.0 - dt * g0, -dt * g1, -dt * g2),
+         (bp * g0 + kk * (1.0 - hdt * g0), ap + bp * g1 - kk * hdt * g1, bp * g2 - kk * hdt * g2),
+         (bs * g0, bs * g1, as_ + bs * g2))
+    G = (-dt, bp - kk * hdt, bs)
+    dqs_dtau = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
+    ibdt = ib * dt
+    Fp = ((0.0, ibdt), (dq_dtau * taup, kk * 0.5 * ibdt), (dqs_dtau * taus, 0.0))
+    return xn, F, G, Fp
+
+
+def step_and_jacobians(circuit: BatteryCircuit, x, current_a: float, dt_s: float):
+    """(x_next, F, G) as numpy arrays: f(x, I, dt), df/dx (3x3), df/dI (3,)."""
+    xn, F, G, _ = _step_jac(circuit, float(x[0]), float(x[1]), float(x[2]), float(current_a),
+                            float(dt_s))
+    return np.array(xn), np.array(F), np.array(G)
+
+
+def consider_jacobians(circuit: BatteryCircuit, x, current_a: float, dt_s: float):
+    """(F_p, H_p): d f/dp (3x2) [C] and d V_t/dp (2,) [V] for the consider parameters
+    p = (k_r - 1, k_c - 1) at p = 0 (:mod:`uav_prop_model.battery.consider`)."""
+    *_, Fp = _step_jac(circuit, float(x[0]), float(x[1]), float(x[2]), float(current_a),
+                       float(dt_s))
+    return np.array(Fp), np.array([-float(current_a) * circuit._ri, 0.0])
+
+
+def measurement_jacobian(circuit: BatteryCircuit, x) -> np.ndarray:
+    """H = dV_t/dx (1x3) [V/C]; independent of the current."""
+    _, h0, h1, h2 = _h_row(circuit, float(x[0]), float(x[1]), float(x[2]))
+    return np.array([[h0, h1, h2]])
+
+
+def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: float,
+                            n_iter: int):
+    """Linearisation point of the (iterated) EKF update.
+
+    Returns (nu0, S0, x_i, H_i, hlin): the prior innovation and its variance (used for
+    gating and NIS), the final linearisation point x_i, H at x_i, and the linearised
+    prediction hlin = h(x_i) + H_i (x0 - x_i) so that the update is x0 + K (z - hlin).
+    Gauss-Newton: x_{i+1} = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); stops after
+    ``n_iter`` linearisations or when q_b moves less than 1e-9 C_max.
+    """
+    ri = c._ri
+    tol = 1e-9 * c._cmax
+    xi = x0
+    nu0 = S0 = 0.0
+    for it in range(n_iter):
+        vp, h0, h1, h2 = _h_row(c, xi[0], xi[1], xi[2])
+        hlin = vp - cur * ri + h0 * (x0[0] - xi[0]) + h1 * (x0[1] - xi[1]) + h2 * (x0[2] - xi[2])
+        nu = z - hlin
+        p0 = P[0][0] * h0 + P[0][1] * h1 + P[0][2] * h2
+        p1 = P[1][0] * h0 + P[1][1] * h1 + P[1][2] * h2
+        p2 = P[2][0] * h0 + P[2][1] * h1 + P[2][2] * h2
+        S = h0 * p0 + h1 * p1 + h2 * p2 + R
+        if it == 0:
+            nu0, S0 = nu, S
+        if it == n_iter - 1:
+            break
+        xn = (x0[0] + p0 / S * nu, x0[1] + p1 / S * nu, x0[2] + p2 / S * nu)
+        if abs(xn[0] - xi[0]) < tol:
+            break
+        xi = xn
+    return nu0, S0, xi, (h0, h1, h2), hlin
+
+
+def _symmetrize_floor(P, floor_qb: float):
+    p01 = 0.5 * (P[0][1] + P[1][0])
+    p02 = 0.5 * (P[0][2] + P[2][0])
+    p12 = 0.5 * (P[1][2] + P[2][1])
+    return ((max(P[0][0], floor_qb), p01, p02),
+            (p01, max(P[1][1], 1e-12), p12),
+            (p02, p12, max(P[2][2], 1e-12)))
