@@ -130,13 +130,19 @@ class _FilterCommon:
         self._var_i = cfg.current_noise_a ** 2
         self._qsoc = (cfg.process_noise_soc_per_sqrt_s * c._cmax) ** 2
         self._qcs = (cfg.process_noise_vcs_v_per_sqrt_s * c._cs) ** 2
-        self._gate2 = cfg.gate_sigma ** 2
         self.monitor = NisMonitor(cfg)
+        self.set_gate(cfg.gate_sigma)
         self._sig_cap = cfg.mismatch_max_soc_sigma
         self._dt_last = 0.0
         # the state is bounded to SOC [-0.1, 1.1] (a margin: a filter clipped exactly at a
         # bound cannot absorb its own overshoot and turns inconsistent); published [0, 1]
         self._qb_lo, self._qb_hi = c._qb_of_soc(-0.1), c._qb_of_soc(1.1)
+
+    def set_gate(self, gate_sigma: float) -> None:
+        """Innovation gate (NIS > gate_sigma^2 rejected) and the NIS monitor's clip,
+        together: at construction and on a runtime change."""
+        self._gate2 = gate_sigma ** 2
+        self.monitor.set_gate(gate_sigma)
 
     # -- initialisation --
     def _initial_charges(self, voltage_v: float, current_a: float, soc: float | None):

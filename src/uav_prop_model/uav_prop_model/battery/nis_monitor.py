@@ -20,8 +20,12 @@ class NisMonitor:
         self.threshold = float(cfg.nis_mismatch_threshold)
         self.tau_s = float(cfg.mismatch_inflation_tau_s)
         self.decay_s = float(cfg.mismatch_decay_tau_s)
-        self.cap = 4.0 * cfg.gate_sigma ** 2
+        self.set_gate(cfg.gate_sigma)
         self.reset()
+
+    def set_gate(self, gate_sigma: float) -> None:
+        """The NIS is clipped at 4 gate^2 before it enters the running mean."""
+        self.cap = 4.0 * gate_sigma ** 2
 
     def reset(self) -> None:
         self.nis_mean = 1.0

@@ -352,7 +352,8 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None,
     # fell from ~370x to 34x because every garbage collection then walked the bench's
     # accumulated results; a node runs in a process of its own.
     docile = all_scenarios(missions=("docile",), variants=("nominal",))[0]
-    docile_nominal = simulate_truth(docile, params, mission_profile("docile"),
+    profiles["docile"] = mission_profile("docile")     # the scenarios reuse it
+    docile_nominal = simulate_truth(docile, params, profiles["docile"],
                                     max_duration_s=max_dur)
     gc.collect()
     speed = measure_speed(params, ekf_cfg, adaptive_cfg, docile_nominal, quick)

@@ -376,8 +376,7 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
                                         if k in changes})
         e = self.ekf
         e.config = self.cfg
-        e._gate2 = self.cfg.gate_sigma ** 2
-        e.monitor.cap = 4.0 * self.cfg.gate_sigma ** 2   # the NIS clip follows the gate
+        e.set_gate(self.cfg.gate_sigma)
         self.power.set_tau(checked["endurance_power_tau_s"])
         return True, ""
 
