@@ -34,9 +34,11 @@ def test_resistance_walk_follows_the_load():
     """No resistance drift at rest, 1C -> the configured density, 5C -> 5x (relative to k_r)."""
     f = AdaptiveBatteryEKF(BatteryCircuit(BatteryParams()))
     f.initialize(12.3, 0.0)
-    f.x[4] = 2.0
+    x = f.state
+    x[4] = 2.0
+    f.set_state(x, f.covariance)
     G = np.zeros(f.N_STATES)
-    i_1c = f.circuit._cmax / 3600.0
+    i_1c = f.circuit.capacity_c / 3600.0
     q = [f.process_noise(G, 1.0, cur)[4, 4] for cur in (0.0, i_1c, 5 * i_1c)]
     d = f.adaptive.process_noise_resistance_rel_per_sqrt_s_at_1c
     assert q[0] == 0.0
@@ -51,19 +53,20 @@ def test_capacity_not_learnt_at_rest():
     def filt():
         f = AdaptiveBatteryEKF(BatteryCircuit(BatteryParams()), soc0=0.6)
         f.initialize(11.6, 0.0)
-        P = f.P.copy()
+        P = f.covariance
         P[0, 3] = P[3, 0] = 0.5 * np.sqrt(P[0, 0] * P[3, 3])   # as after charge drawn
-        f.P = P
+        f.set_state(f.state, P)
         return f
     for cur, moves in ((0.0, False), (5.0, True)):
         f = filt()
-        kc0, p33 = f.capacity_scale, f.P[3, 3]
-        v = f.terminal_voltage_v(cur) - 0.05
+        kc0, p33 = f.capacity_scale, f.covariance[3, 3]
+        v = f.predicted_voltage_v(cur) - 0.05
         f.update(v, cur)
         assert (f.capacity_scale != kc0) == moves
         if not moves:
-            assert f.P[3, 3] == pytest.approx(p33, rel=1e-12)
-            assert np.all(np.linalg.eigvalsh(f.P) > -1e-9 * np.abs(f.P).max())
+            P = f.covariance
+            assert P[3, 3] == pytest.approx(p33, rel=1e-12)
+            assert np.all(np.linalg.eigvalsh(P) > -1e-9 * np.abs(P).max())
 
 
 def test_polarisation_left_after_a_load_drop_is_uncertain_too():
@@ -73,8 +76,9 @@ def test_polarisation_left_after_a_load_drop_is_uncertain_too():
     f = AdaptiveBatteryEKF(BatteryCircuit(BatteryParams()), soc0=0.6)
     f.initialize(11.6, 0.0)
     c = f.circuit
-    f.x[2] = 0.5 * c._cs                       # 0.5 V held by the slow pair, current now 0
-    f.P = np.diag([(1e-3 * c._cmax) ** 2, 1e-2, 1e-2, 1e-8, 1e-8, 1e-10])   # a settled filter
-    f.update(f.terminal_voltage_v(0.0), 0.0)
+    x = f.state
+    x[2] = 0.5 * c.c_s_f                       # 0.5 V held by the slow pair, current now 0
+    f.set_state(x, np.diag([(1e-3 * c.capacity_c) ** 2, 1e-2, 1e-2, 1e-8, 1e-8, 1e-10]))
+    f.update(f.predicted_voltage_v(0.0), 0.0)                                # (settled)
     r_load = f.adaptive.load_model_sigma_rel * 0.5
     assert f.innovation_var_v2 >= r_load ** 2

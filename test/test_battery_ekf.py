@@ -6,7 +6,6 @@ import pytest
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
 from uav_prop_model.battery.ekf import BatteryEKF, EstimatorConfig
-from uav_prop_model.battery.ekf_oracle import FilterpyBatteryEKF
 from uav_prop_model.battery.jacobians import measurement_jacobian, step_and_jacobians
 from uav_prop_model.config import ConfigError, config_dir
 from uav_prop_model.battery.endurance import forward_endurance
@@ -157,11 +156,53 @@ def test_covariance_pd_after_10k_steps_and_nis(circ, cfg):
     assert ekf.n_updates == 9999
 
 
-def test_filterpy_reference_agrees(circ, cfg):
+def _textbook_ekf_step(circ, cfg, x, P, i_a, v, dt, n_iter):
+    """The documented filter (module docstring of battery.ekf), written out with numpy
+    from the public Jacobians and the config: predict, iterated update, Joseph form,
+    q_b bounds, symmetrise and floor (no consider terms, no mismatch). (x, P, accepted)."""
+    xn, F, G = step_and_jacobians(circ, x, i_a, dt)
+    soc = circ.soc_at_charge(x[0])
+    Q = np.diag([(cfg.process_noise_soc_per_sqrt_s * CMAX) ** 2,
+                 (cfg.process_noise_vcp_v_per_sqrt_s * circ.polarization_capacitance_f(soc)) ** 2,
+                 (cfg.process_noise_vcs_v_per_sqrt_s * circ.c_s_f) ** 2]) * dt \
+        + cfg.current_noise_a ** 2 * np.outer(G, G)
+    x0, P0 = xn, F @ P @ F.T + Q
+    R = cfg.measurement_noise_v ** 2 + (circ.r_i_ohm * cfg.current_noise_a) ** 2
+    xi = x0
+    for it in range(n_iter):
+        H = measurement_jacobian(circ, xi)[0]
+        hlin = circ.terminal_voltage_v(xi, i_a) + H @ (x0 - xi)
+        S = H @ P0 @ H + R
+        if it == 0:
+            nis = (v - hlin) ** 2 / S
+        K = P0 @ H / S
+        xnew = x0 + K * (v - hlin)
+        if it == n_iter - 1 or abs(xnew[0] - xi[0]) < 1e-9 * CMAX:
+            break
+        xi = xnew
+    if nis > cfg.gate_sigma ** 2:
+        return x0, P0, False
+    A = np.eye(3) - np.outer(K, H)
+    P1 = A @ P0 @ A.T + R * np.outer(K, K)
+    x1 = x0 + K * (v - hlin)
+    x1[0] = min(max(x1[0], circ.charge_at_soc(-0.1)), circ.charge_at_soc(1.1))
+    P1 = 0.5 * (P1 + P1.T)
+    P1[np.diag_indices(3)] = np.maximum(np.diag(P1), [(cfg.min_soc_sigma * CMAX) ** 2,
+                                                       1e-12, 1e-12])
+    return x1, P1, True
+
+
+def test_filter_on_filterpy_agrees_with_the_textbook_equations(circ, cfg):
+    """BatteryEKF runs on filterpy (its kf is an ExtendedKalmanFilter that holds x and P);
+    an independent numpy write-up of the documented equations gives the same numbers,
+    a 2 V spike gated out by both (a wrong Q, R, F or a skipped iteration fails this)."""
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    cfg = replace(cfg, consider_resistance_rel_std=0.0, consider_capacity_rel_std=0.0)
     fast = BatteryEKF(circ, cfg, soc0=0.7)
     fast.initialize(11.8, 0.0)
-    ref = FilterpyBatteryEKF(circ, cfg)
-    ref.set_state(fast.x, fast.P)
+    assert isinstance(fast.kf, ExtendedKalmanFilter)
+    xr, Pr = fast.state, fast.covariance
     rng = np.random.default_rng(5)
     x = circ.initial_state(0.85)
     for k in range(600):
@@ -169,12 +210,11 @@ def test_filterpy_reference_agrees(circ, cfg):
         x = circ.step(x, i_a, 0.1)
         v = circ.terminal_voltage_v(x, i_a) + rng.normal(0, 0.01) + (2.0 if k == 400 else 0.0)
         a = fast.step(i_a, v, 0.1)
-        b = ref.step(i_a, v, 0.1)
+        xr, Pr, b = _textbook_ekf_step(circ, cfg, xr, Pr, i_a, v, 0.1, cfg.update_iterations)
         assert a == b
-    assert fast.n_rejected == ref.n_rejected == 1
-    np.testing.assert_allclose(fast.x, ref.x, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(fast.P, ref.P, rtol=1e-9, atol=1e-9 * np.abs(ref.P).max())
-    assert fast.soc == pytest.approx(ref.soc, abs=1e-12)
+    assert fast.n_rejected == 1 and not fast.model_mismatch
+    np.testing.assert_allclose(fast.state, xr, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(fast.covariance, Pr, rtol=1e-9, atol=1e-9 * np.abs(Pr).max())
     assert abs(fast.soc - circ.soc(x)) < 0.02
 
 
@@ -218,7 +258,7 @@ def test_plain_ekf_overshoots_where_iterated_does_not(circ, cfg):
         ekf.initialize(12.0, 0.0)
         x = circ.initial_state(0.90)
         ekf.step(0.0, circ.terminal_voltage_v(x, 0.0), 0.1)
-        raw = circ._soc_of_qb(ekf._xs[0])        # the state (bounded to [-0.1, 1.1])
+        raw = circ.soc_at_charge(ekf.charges_c[0])        # the state (bounded to [-0.1, 1.1])
         assert (abs(raw - 0.90) > 0.1) is bad
         assert 0.0 <= ekf.soc <= 1.0              # the published SOC is clipped
 

@@ -33,7 +33,7 @@ STATES = [
 @pytest.mark.parametrize("soc,qcp,qcs,kc,kr,cur,dt", STATES)
 def test_jacobians_match_finite_differences(circuit, soc, qcp, qcs, kc, kr, cur, dt):
     c = circuit
-    x = np.array([c._qb_of_soc(soc), qcp, qcs, kc, kr, 0.05])   # u = q_b / k_c, b_v 50 mV
+    x = np.array([c.charge_at_soc(soc), qcp, qcs, kc, kr, 0.05])   # u = q_b / k_c, b_v 50 mV
     xn, F, G = adaptive_step_and_jacobians(c, x, cur, dt)
     h, H = adaptive_measurement(c, x, cur)
     steps = np.array([1.0, 1e-2, 1e-2, 1e-6, 1e-6, 1e-6])
@@ -59,7 +59,7 @@ def test_jacobians_match_finite_differences(circuit, soc, qcp, qcs, kc, kr, cur,
 
 def test_model_at_unit_scales_equals_base_circuit(circuit):
     c = circuit
-    x3 = (c._qb_of_soc(0.6), 30.0, 120.0)
+    x3 = (c.charge_at_soc(0.6), 30.0, 120.0)
     xn, _, _ = adaptive_step_and_jacobians(c, np.array([*x3, 1.0, 1.0, 0.0]), 8.0, 0.1)
     assert np.allclose(xn[:3], c.step_scalar(*x3, 8.0, 0.1), rtol=0, atol=1e-9)
     h, _ = adaptive_measurement(c, np.array([*x3, 1.0, 1.0, 0.0]), 8.0)

@@ -18,11 +18,11 @@ C = BatteryCircuit(P)
 
 
 def test_coulomb_counting_exact_without_noise():
-    cc = CoulombCounter(C._cmax, 1.0)
+    cc = CoulombCounter(C.capacity_c, 1.0)
     cc.step(5.0, 12.0, 0.1)  # first sample: no interval yet
     for _ in range(1000):
         cc.step(5.0, 12.0, 0.1)
-    assert cc.soc == pytest.approx(1.0 - 5.0 * 100.0 / C._cmax, abs=1e-12)
+    assert cc.soc == pytest.approx(1.0 - 5.0 * 100.0 / C.capacity_c, abs=1e-12)
     assert cc.updates == 1000
 
 
@@ -63,13 +63,13 @@ def test_px4_voltage_soc_at_rest_and_fusion_with_counting():
     px.step(0.0, C.terminal_voltage_v(x, 0.0), 0.1)
     assert px.soc == pytest.approx(0.6, abs=0.005)  # initialised from the OCV curve
     # a constant load of 10 A with a perfectly compensating resistance: SOC follows charge
-    px.f.r_internal_cell_ohm = (C._ri + C._rs + C._rcp(0.6)) / 3
+    px.f.r_internal_cell_ohm = C.dc_resistance_ohm(0.6) / 3
     for _ in range(3000):
         x = C.step(x, 10.0, 0.1)
         px.step(10.0, C.terminal_voltage_v(x, 10.0), 0.1)
     assert px.soc == pytest.approx(C.soc(x), abs=0.01)
     t_rem = px.operator_remaining_s(0.2, 0.0, 10.0)
-    assert t_rem == pytest.approx((px.soc - 0.2) * C._cmax / px.f.i_avg, rel=1e-9)
+    assert t_rem == pytest.approx((px.soc - 0.2) * C.capacity_c / px.f.i_avg, rel=1e-9)
 
 
 def test_px4_linear_ocv_is_stock_px4_map():
@@ -139,7 +139,8 @@ def test_aged_truth_fade_keeps_the_ocv_curve():
     for soc in (0.9, 0.5, 0.25):
         assert aged.open_circuit_voltage_v(aged.initial_state(soc)) == pytest.approx(
             C.open_circuit_voltage_v(C.initial_state(soc)), abs=1e-9)
-    assert aged._cmax == pytest.approx(0.9 * C._cmax) and aged._ri == pytest.approx(1.3 * C._ri)
+    assert aged.capacity_c == pytest.approx(0.9 * C.capacity_c)
+    assert aged.r_i_ohm == pytest.approx(1.3 * C.r_i_ohm)
 
 
 def test_common_forecast_constant_current():

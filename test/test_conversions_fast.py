@@ -139,7 +139,7 @@ def test_estimator_state_message_fields():
     st = proc.on_battery(m, 5.0).estimator_state
     ref = _nan_fill_reference(EstimatorState())
     assert st.header.stamp.sec == 5 and st.header.frame_id == "battery"
-    assert st.qb_c == pytest.approx(proc.ekf._xs[0]) and len(st.covariance) == 9
+    assert st.qb_c == pytest.approx(proc.ekf.charges_c[0]) and len(st.covariance) == 9
     assert st.current_source == "measured" and st.updates == proc.ekf.n_updates
     assert math.isnan(st.predicted_voltage_v)       # first sample: initialisation only
     assert set(ref.get_fields_and_field_types()) == set(st.get_fields_and_field_types())

@@ -31,7 +31,8 @@ def _state(c: BatteryCircuit, soc: float, rc_frac: float, power_w: float):
     if rc_frac == 0.0:
         return x
     i = c.current_for_power(x, power_w * rc_frac)
-    return np.array([x[0], c._rcp(soc) * c._ccp(soc) * i, c._tau_s * i])
+    tau_p = c.polarization_resistance_ohm(soc) * c.polarization_capacitance_f(soc)
+    return np.array([x[0], tau_p * i, c.tau_s_s * i])
 
 
 def _close(fast, ref) -> bool:
@@ -77,7 +78,7 @@ def test_quasi_steady_cutoff_limit_identified():
 def test_quasi_steady_batch_equals_single_and_bounds_order():
     c = BatteryCircuit(BASE)
     x = c.initial_state(0.7)
-    dq = 0.03 * c._cmax
+    dq = 0.03 * c.capacity_c
     xs = [x, x - [dq, 0, 0], x + [dq, 0, 0]]
     batch = endurance_quasi_steady(c, xs, [73.0, 90.0, 60.0])
     singles = [endurance_quasi_steady(c, [xx], pp)[0] for xx, pp in zip(xs, (73.0, 90.0, 60.0))]

@@ -71,12 +71,12 @@ def test_gap_covariance_inflated_for_the_unknown_current():
         proc.on_battery(_msg(t, v, i), t)
     ekf0 = copy.deepcopy(proc.ekf)
     for _ in range(300):                       # 30 s of ordinary 0.1 s predict steps
-        ekf0.predict(7.0, 0.1, publish=False)
+        ekf0.predict(7.0, 0.1)
     proc._notes = []
     proc._predict_to(proc._t_batt + 30.0, 7.0)   # one 30 s gap
     extra = (0.1 * 7.0 * 30.0) ** 2            # GAP_CURRENT_REL_STD x |I| x dt, squared
-    assert proc.ekf._xs[0] == pytest.approx(ekf0._xs[0], abs=1.0)    # same charge drawn
-    assert proc.ekf._P[0][0] >= ekf0._P[0][0] + 0.9 * extra
+    assert proc.ekf.charges_c[0] == pytest.approx(ekf0.charges_c[0], abs=1.0)  # same charge
+    assert proc.ekf.covariance[0, 0] >= ekf0.covariance[0, 0] + 0.9 * extra
     assert proc.covariance_min_eigenvalue() > 0.0
     assert proc._input_bad and "predicted in 30 steps" in proc._notes[-1]
 

@@ -275,7 +275,7 @@ def test_invalid_parameter_at_start_names_node_key_range():
 def test_runtime_parameter_change_validated_in_processor():
     e = EstimatorProcessor()
     ok, why = e.set_params({"gate_sigma": 3.0})
-    assert ok and e.cfg.gate_sigma == 3.0 and e.ekf._gate2 == 9.0
+    assert ok and e.cfg.gate_sigma == 3.0 and e.ekf.gate_sigma == 3.0
     # the NIS monitor clips at 4 gate^2: it must follow the new gate (it kept the old one)
     assert e.ekf.monitor.cap == 4.0 * 9.0
     ok, why = e.set_params({"reserve_soc": 0.95})

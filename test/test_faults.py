@@ -121,7 +121,7 @@ def test_voltage_offset_plus_0p3_v_found_and_covered():
 
 def test_soc_sigma_floor_from_the_calibration_uncertainty():
     est = EstimatorProcessor()
-    ocv = est.circuit._ocv_of_soc
+    ocv = est.circuit.ocv_at_soc_v
     mid = soc_sigma_floor(ocv, 0.5, 0.02)
     assert 0.01 < mid < 0.03            # 0.02 V over ~1.2 V per unit SOC at mid charge
     assert soc_sigma_floor(ocv, 0.5, 0.0) == 0.0
@@ -140,7 +140,7 @@ def test_fewer_cells_than_configured_never_valid():
     assert d.level == 2 and "3 cells" in d.message
     # the cell_voltage array of BatteryState, when present, is direct evidence
     assert "3 cell voltages" in cell_count_check(12.0, 4, lambda s: 4.0, [4.0, 4.0, 4.0])
-    ocv = fl.est.circuit._ocv_of_soc
+    ocv = fl.est.circuit.ocv_at_soc_v
     assert cell_count_check(15.0, 4, lambda s: ocv(s) / 4) == ""       # a 4S pack, 3.75 V/cell
 
 

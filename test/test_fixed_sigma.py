@@ -76,7 +76,7 @@ def test_sensitivity_predicts_the_error_of_a_slightly_different_pack(docile, whi
             f.step(i, v, 0.1)
             if k % 50 == 0 and k > 600:
                 err.append(f.soc - d["soc_true"][k])
-                m.append(f.consider.M[0][0 if which == "resistance_scale" else 1] / c._cmax)
+                m.append(f.consider.M[0][0 if which == "resistance_scale" else 1] / c.capacity_c)
         runs.append((np.array(err), np.array(m)))
     (e0, m0), (e1, _) = runs
     de = e1 - e0
@@ -115,7 +115,7 @@ def test_nominal_pack_stays_tight_and_unchanged(docile):
     for k, (i, v) in enumerate(zip(d["current_meas_a"].tolist(), d["voltage_meas_v"].tolist())):
         f.step(i, v, 0.1)
         g.step(i, v, 0.1)
-        assert f._xs == g._xs
+        assert f.charges_c == g.charges_c
         if k >= 100:
             sig.append(f.soc_sigma)
             assert f.soc_sigma >= g.soc_sigma

@@ -129,7 +129,7 @@ def run_sequence(events):
             bad_v = not (math.isfinite(v) and 6.0 <= v <= 13.5)
             check_endurance(out.endurance, bad_v, False)
         if est.ekf.initialized:
-            P = est.ekf._P
+            P = est.ekf.charge_covariance_c2.tolist()
             assert all(math.isfinite(x) for row in P for x in row)
             assert abs(P[0][1] - P[1][0]) <= 1e-9 * max(abs(P[0][1]), 1.0)
             assert min_eigenvalue(P) > 0.0

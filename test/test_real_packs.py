@@ -39,7 +39,7 @@ def test_nameplate_scales_the_paper_pack():
     assert c.open_circuit_voltage_v(x) == pytest.approx(2 * c0.open_circuit_voltage_v(x0))
     r = pack_params(base, PackNameplate(4, 5.0, "lipo", 0.06))
     cr = BatteryCircuit(r)
-    assert r.r_i_ohm + r.r_s_ohm + cr._rcp(0.5) == pytest.approx(0.06)
+    assert r.r_i_ohm + r.r_s_ohm + cr.polarization_resistance_ohm(0.5) == pytest.approx(0.06)
 
 
 def test_liion_ocv_curve_follows_its_table():
@@ -47,7 +47,7 @@ def test_liion_ocv_curve_follows_its_table():
     c = BatteryCircuit(p)
     for soc in (0.2, 0.5, 0.8, 1.0):
         want = np.interp(soc, np.linspace(0, 1, 11), LIION_OCV_PER_CELL) * 4
-        assert c._ocv_of_soc(soc) == pytest.approx(want, abs=0.03 * 4)
+        assert c.ocv_at_soc_v(soc) == pytest.approx(want, abs=0.03 * 4)
 
 
 def _battery_stream(est, volts, amps, t0=0.0, n=50):

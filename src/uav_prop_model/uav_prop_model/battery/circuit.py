@@ -264,6 +264,61 @@ class BatteryCircuit:
         self.v_cutoff_v = p.v_cutoff_per_cell_v * p.cells_series
         self._ocv_table: tuple[np.ndarray, np.ndarray] | None = None   # built on first use
 
+    # ---- read-only parameters and the SOC <-> charge map (public) --------------------------
+    @property
+    def r_i_ohm(self) -> float:
+        """R_i, the internal series resistance [ohm]."""
+        return self._ri
+
+    @property
+    def capacity_c(self) -> float:
+        """C_max, the usable charge capacity [C] (eq. 5)."""
+        return self._cmax
+
+    @property
+    def r_s_ohm(self) -> float:
+        """R_s, the resistance of the slow Rs||Cs pair [ohm]."""
+        return self._rs
+
+    @property
+    def r_p_ohm(self) -> float:
+        """R_p, the parasitic (self-discharge) resistance [ohm]."""
+        return self._rp
+
+    @property
+    def c_s_f(self) -> float:
+        """C_s, the capacitance of the slow Rs||Cs pair [F]."""
+        return self._cs
+
+    @property
+    def tau_s_s(self) -> float:
+        """tau_s = R_s C_s, the time constant of the slow pair [s]."""
+        return self._tau_s
+
+    def charge_at_soc(self, soc: float) -> float:
+        """q_b [C] on Cb at ``soc`` (eq. 5 solved for q_b; not clipped)."""
+        return self._qb_of_soc(soc)
+
+    def soc_at_charge(self, qb_c: float) -> float:
+        """SOC [-] of the charge ``qb_c`` [C] on Cb (eq. 5; not clipped)."""
+        return self._soc_of_qb(qb_c)
+
+    def storage_capacitance_f(self, soc):
+        """C_b(SOC) [F], eq. 2 (a float or a numpy array of SOCs)."""
+        return self._cb(soc)
+
+    def polarization_capacitance_f(self, soc: float) -> float:
+        """C_cp(SOC) [F], eq. 3."""
+        return self._ccp(soc)
+
+    def polarization_resistance_ohm(self, soc: float) -> float:
+        """R_cp(SOC) [ohm], eq. 4."""
+        return self._rcp(soc)
+
+    def ocv_at_soc_v(self, soc: float) -> float:
+        """Open-circuit voltage q_b/C_b(SOC) [V] of a rested pack at ``soc`` (eqs. 2, 5)."""
+        return self._ocv_of_soc(soc)
+
     # ---- element laws -------------------------------------------------------------------
     def _cb(self, soc: float) -> float:
         """C_b(SOC) [F], eq. 2."""
@@ -313,17 +368,21 @@ class BatteryCircuit:
         qb = float(x[0])
         return qb / self._cb(self._soc_of_qb(qb))
 
-    def _vp(self, qb: float, qcp: float, qcs: float) -> float:
-        s = self._soc_off + qb / self._cmax
-        return qb / self._cb(s) - qcp / self._ccp(s) - qcs / self._cs
+    def node_voltage_v(self, qb_c: float, qcp_c: float, qcs_c: float) -> float:
+        """V_p = q_b/C_b - q_cp/C_cp - q_cs/C_s [V] of the charges (plain floats: the hot
+        path of :meth:`internal_voltage_v`)."""
+        s = self._soc_off + qb_c / self._cmax
+        return qb_c / self._cb(s) - qcp_c / self._ccp(s) - qcs_c / self._cs
+
+    _vp = node_voltage_v
 
     def internal_voltage_v(self, x) -> float:
         """V_p = V_b - V_cp - V_cs [V]: terminal voltage at zero current for this state."""
-        return self._vp(float(x[0]), float(x[1]), float(x[2]))
+        return self.node_voltage_v(float(x[0]), float(x[1]), float(x[2]))
 
     def terminal_voltage_v(self, x, current_a: float) -> float:
         """V_t = V_b - V_cp - V_cs - I*R_i [V] (I > 0 discharging)."""
-        return self._vp(float(x[0]), float(x[1]), float(x[2])) - current_a * self._ri
+        return self.node_voltage_v(float(x[0]), float(x[1]), float(x[2])) - current_a * self._ri
 
     # ---- dynamics -----------------------------------------------------------------------
     def derivatives(self, x, current_a: float) -> np.ndarray:

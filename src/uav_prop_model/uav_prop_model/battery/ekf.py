@@ -81,11 +81,10 @@ consider terms (BatteryEKF only, :mod:`uav_prop_model.battery.consider`): the se
           and while a mismatch is flagged V grows by lambda^2 and the SOC the voltage moves
           is summed into moved_soc (NisMonitor.observe_correction).
 
-Two implementations give the same numbers: :class:`BatteryEKF` (hand-rolled on plain
-floats, the fast path) and :class:`~.ekf_oracle.FilterpyBatteryEKF` built on
-``filterpy.kalman.ExtendedKalmanFilter`` (the reference; its ``update`` uses the same
-Joseph form; :mod:`.ekf_oracle`). ``python -m uav_prop_model.battery.ekf_oracle`` prints the
-timings of both.
+Built on ``filterpy.kalman.ExtendedKalmanFilter`` through the core both filters share
+(:class:`~.ekf_core.CircuitFilter`: filterpy holds x and P, does F P F^T + Q and the final
+Joseph-form update; this class supplies the circuit step with its Jacobians, Q, R, the
+iterated linearisation point and the consider terms).
 """
 from __future__ import annotations
 
@@ -97,144 +96,20 @@ from .circuit import BatteryCircuit
 from .consider import ConsiderSensitivity
 from .endurance import endurance_quasi_steady, forward_endurance
 from .ekf_config import ESTIMATOR_SPECS, EstimatorConfig
-from .jacobians import (_iterated_linearization, _step_jac, _symmetrize_floor,
-                        measurement_jacobian, step_and_jacobians)
+from .ekf_core import CircuitFilter
+from .jacobians import (_iterated_linearization, _step_jac, measurement_jacobian,
+                        step_and_jacobians)
 from .nis_monitor import NisMonitor
 
 __all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "NisMonitor",
            "step_and_jacobians", "measurement_jacobian"]
 
 
-# ---- what BatteryEKF and AdaptiveBatteryEKF share ----------------------------------------------
-class _FilterCommon:
-    """The parts of :class:`BatteryEKF` and
-    :class:`~uav_prop_model.battery.ekf_adaptive.AdaptiveBatteryEKF` that are the same logic:
-    the constants derived from :class:`EstimatorConfig`, the initial charges, the innovation
-    record and NIS gate, and the NIS monitor with its SOC-sigma floor.
-
-    A subclass provides ``soc_sigma`` and ``_apply_floor`` (which use its own storage of P).
-    """
-
-    def _init_common(self, circuit: BatteryCircuit, config: EstimatorConfig | None,
-                     soc0: float | None) -> None:
-        self.circuit = circuit
-        self.config = config if config is not None else EstimatorConfig()
-        self._soc0 = soc0
-        self.initialized = False
-        self.innovation_v = 0.0
-        self.innovation_var_v2 = 0.0
-        self.nis = 0.0
-        self.n_updates = self.n_rejected = self.n_forced = 0
-        self._consecutive_rej = 0
-        cfg, c = self.config, circuit
-        self._var_i = cfg.current_noise_a ** 2
-        self._qsoc = (cfg.process_noise_soc_per_sqrt_s * c._cmax) ** 2
-        self._qcs = (cfg.process_noise_vcs_v_per_sqrt_s * c._cs) ** 2
-        self.monitor = NisMonitor(cfg)
-        self.set_gate(cfg.gate_sigma)
-        self._sig_cap = cfg.mismatch_max_soc_sigma
-        self._dt_last = 0.0
-        # the state is bounded to SOC [-0.1, 1.1] (a margin: a filter clipped exactly at a
-        # bound cannot absorb its own overshoot and turns inconsistent); published [0, 1]
-        self._qb_lo, self._qb_hi = c._qb_of_soc(-0.1), c._qb_of_soc(1.1)
-
-    def set_gate(self, gate_sigma: float) -> None:
-        """Innovation gate (NIS > gate_sigma^2 rejected) and the NIS monitor's clip,
-        together: at construction and on a runtime change."""
-        self._gate2 = gate_sigma ** 2
-        self.monitor.set_gate(gate_sigma)
-
-    # -- initialisation --
-    def _initial_charges(self, voltage_v: float, current_a: float, soc: float | None):
-        """(SOC, q_b, q_cp, q_cs, C_cp(SOC)) from a given SOC, else from the voltage.
-
-        |I| < rest_current_threshold_a: SOC = OCV^-1(V_t + I R_i) (rested, RC empty);
-        otherwise SOC = OCV^-1(V_t + I (R_i + R_s + R_cp)) with the RC pairs at their
-        steady state for I (a guess; the large initial sigma lets the filter correct it).
-        """
-        c, cfg = self.circuit, self.config
-        soc = self._soc0 if soc is None else soc
-        rested = abs(current_a) < cfg.rest_current_threshold_a
-        if soc is None:
-            r = c._ri if rested else c.dc_resistance_ohm()
-            soc = c.soc_from_rest_voltage(voltage_v + current_a * r)
-        s = float(soc)
-        ccp = c._ccp(s)
-        if rested:
-            qcp = qcs = 0.0
-        else:
-            qcp = current_a * c._rcp(s) * ccp
-            qcs = current_a * c._tau_s
-        return s, c._qb_of_soc(s), qcp, qcs, ccp
-
-    def _initial_variances(self, ccp: float) -> tuple[float, float, float]:
-        """Initial variances of (q_b, q_cp, q_cs) [C^2] (C_cp = ``ccp`` at the initial SOC)."""
-        c, cfg = self.circuit, self.config
-        return ((cfg.initial_soc_sigma * c._cmax) ** 2, (cfg.initial_vcp_sigma_v * ccp) ** 2,
-                (cfg.initial_vcs_sigma_v * c._cs) ** 2)
-
-    # -- innovation and gate --
-    def _gate(self, nu: float, S: float, R: float, r_base: float) -> bool:
-        """Record the innovation ``nu`` (variance ``S``; ``R`` = ``r_base`` x the monitor's R
-        scale), feed the NIS monitor, and gate: False if this update is to be skipped
-        (NIS > gate_sigma^2, until max_consecutive_rejections in a row force one)."""
-        self.innovation_v = nu
-        self.innovation_var_v2 = S
-        self.nis = nu * nu / S
-        self.monitor.observe(nu * nu / (S - R + r_base), self._dt_last)
-        self._dt_last = 0.0
-        if self.nis > self._gate2:
-            self._consecutive_rej += 1
-            if self._consecutive_rej <= self.config.max_consecutive_rejections:
-                self.n_rejected += 1
-                return False
-            self.n_forced += 1
-        self._consecutive_rej = 0
-        return True
-
-    # -- consistency --
-    def _advance_floor(self, dt_s: float) -> None:
-        """After a predict over dt_s: move the mismatch SOC-sigma floor and apply it."""
-        mon = self.monitor
-        if mon.mismatch or mon.sigma_floor > 0.0:
-            mon.advance_floor(self._p_soc_sigma(), dt_s, self._sig_cap)
-            self._apply_floor()
-
-    def _p_soc_sigma(self) -> float:
-        """The SOC sigma held in P (which the floor acts on); :class:`BatteryEKF` publishes
-        more (its consider terms)."""
-        return self.soc_sigma
-
-    def _floor_gain(self, p_qb: float) -> tuple[float, float | None]:
-        """(f, g): f = sigma_floor C_max [C]; g = f / sqrt(P_qb,qb), the factor for the q_b
-        row/column of P, or None where the floor is 0 or P_qb,qb already >= f^2."""
-        fl = self.monitor.sigma_floor * self.circuit._cmax
-        if fl <= 0.0 or p_qb >= fl * fl:
-            return fl, None
-        return fl, fl / math.sqrt(max(p_qb, 1e-30))
-
-    @property
-    def nis_mean(self) -> float:
-        return self.monitor.nis_mean
-
-    @property
-    def model_mismatch(self) -> bool:
-        return self.monitor.mismatch
-
-    @property
-    def mismatch_soc_sigma(self) -> float:
-        """The SOC sigma floor held because of model mismatch (0 when the model fits)."""
-        return self.monitor.sigma_floor
-
-    @property
-    def mismatch_held(self) -> bool:
-        """A model mismatch is flagged now, or the sigma it widened is still held (decaying)."""
-        return self.monitor.mismatch or self.monitor.sigma_floor > 0.0
-
-
-# ---- the fast hand-rolled filter -------------------------------------------------------------
-class BatteryEKF(_FilterCommon):
-    """3-state EKF of the battery charges; SOC with sigma, innovation, NIS, gating.
+# ---- the fixed-parameter filter ---------------------------------------------------------------
+class BatteryEKF(CircuitFilter):
+    """3-state EKF of the battery charges (q_b, q_cp, q_cs) [C]; SOC with sigma (noise and
+    the consider parameters), innovation, NIS, gating; interface of
+    :class:`~.ekf_core.CircuitFilter`.
 
     Usage per sample (e.g. 10 Hz): ``ekf.step(current_a, voltage_v, dt_s)``; the first call
     initialises the state (see :meth:`initialize`) and does no predict.
@@ -242,88 +117,48 @@ class BatteryEKF(_FilterCommon):
 
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
                  soc0: float | None = None):
-        self._init_common(circuit, config, soc0)
-        self.x = np.zeros(3)
-        self.P = np.zeros((3, 3))
-        self._xs = (0.0, 0.0, 0.0)
-        self._P = ((0.0,) * 3,) * 3
+        super().__init__(circuit, config, soc0)
         cfg, c = self.config, circuit
-        self._r_meas = cfg.measurement_noise_v ** 2 + (c._ri * cfg.current_noise_a) ** 2
-        self._floor_qb = (cfg.min_soc_sigma * c._cmax) ** 2
-        self._n_iter = int(cfg.update_iterations)
+        self._r_meas = cfg.measurement_noise_v ** 2 + (c.r_i_ohm * cfg.current_noise_a) ** 2
+        self._qcp_density = cfg.process_noise_vcp_v_per_sqrt_s ** 2
         self.consider = ConsiderSensitivity(cfg.consider_resistance_rel_std,
                                             cfg.consider_capacity_rel_std)
 
     # -- initialisation --
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
-        """Set x, P from a given SOC, else from the voltage (see :meth:`_initial_charges`)."""
+        """Set x, P from a given SOC, else from the voltage (see ``_initial_charges``)."""
         _, qb, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
-        v0, v1, v2 = self._initial_variances(ccp)
-        self._xs = (qb, qcp, qcs)
-        self._P = ((v0, 0.0, 0.0), (0.0, v1, 0.0), (0.0, 0.0, v2))
-        self.consider.reset()
-        self.initialized = True
-        self._publish()
+        self.set_state((qb, qcp, qcs), np.diag(self._initial_variances(ccp)))
 
-    def set_state(self, x, P) -> None:
-        """Set the state [C] and covariance [C^2] directly."""
-        self._xs = tuple(float(v) for v in x)
-        self._P = tuple(tuple(float(v) for v in row) for row in np.asarray(P))
+    def _reset_extra(self) -> None:
         self.consider.reset()
-        self.initialized = True
-        self._publish()
-
-    def _publish(self) -> None:
-        self.x = np.array(self._xs)
-        self.P = np.array(self._P)
 
     # -- filter --
     def process_noise(self, soc: float, G, dt_s: float):
         """Q (3x3 nested tuples) for one step of dt_s [s]."""
-        c, cfg = self.circuit, self.config
-        qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(soc)) ** 2
+        qcp = self._qcp_density * self.circuit.polarization_capacitance_f(soc) ** 2
         vi = self._var_i
         g0, g1, g2 = G
         return ((self._qsoc * dt_s + vi * g0 * g0, vi * g0 * g1, vi * g0 * g2),
                 (vi * g1 * g0, qcp * dt_s + vi * g1 * g1, vi * g1 * g2),
                 (vi * g2 * g0, vi * g2 * g1, self._qcs * dt_s + vi * g2 * g2))
 
-    def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
-        """x <- f(x, I, dt); P <- F P F^T + Q."""
-        qb, qcp, qcs = self._xs
+    def predict(self, current_a: float, dt_s: float) -> None:
+        """x <- f(x, I, dt); P <- F P F^T + Q (filterpy's predict)."""
+        kf = self.kf
+        qb, qcp, qcs = kf.x[:, 0].tolist()
         xn, F, G, Fp = _step_jac(self.circuit, qb, qcp, qcs, current_a, dt_s)
         if self.consider.active:
             self.consider.predict(F, Fp)
-        Q = self.process_noise(self.circuit._soc_of_qb(qb), G, dt_s)
-        P = self._P
-        # FP = F P
-        FP = tuple(tuple(Fr[0] * P[0][j] + Fr[1] * P[1][j] + Fr[2] * P[2][j] for j in range(3))
-                   for Fr in F)
-        self._P = tuple(tuple(FP[i][0] * F[j][0] + FP[i][1] * F[j][1] + FP[i][2] * F[j][2]
-                              + Q[i][j] for j in range(3)) for i in range(3))
-        self._xs = xn
-        self._dt_last = dt_s
-        self._advance_floor(dt_s)
-        if publish:
-            self._publish()
-
-    def _apply_floor(self) -> None:
-        """P_qb,qb >= (sigma_floor C_max)^2; the q_b row/column scaled with it."""
-        P = self._P
-        fl, g = self._floor_gain(P[0][0])
-        if g is None:
-            return
-        self._P = ((fl * fl, P[0][1] * g, P[0][2] * g),
-                   (P[1][0] * g, P[1][1], P[1][2]),
-                   (P[2][0] * g, P[2][1], P[2][2]))
+        kf.x_next[:, 0] = xn
+        kf.F[:] = F
+        kf.Q[:] = self.process_noise(self.circuit.soc_at_charge(qb), G, dt_s)
+        self._predict_filterpy(dt_s)
 
     @property
     def mismatch_held(self) -> bool:
         return super().mismatch_held or self.consider.scale > 1.0 or \
             self.monitor.moved_soc != 0.0
-
-    def _p_soc_sigma(self) -> float:
-        return math.sqrt(max(self._P[0][0], 0.0)) / self.circuit._cmax
 
     def uncertainty_state(self) -> dict:
         """What the published sigma holds beyond P, for a state file: the consider terms
@@ -354,68 +189,37 @@ class BatteryEKF(_FilterCommon):
         """The shared SOC-sigma floor, then the consider scale lambda (battery_consider)."""
         super()._advance_floor(dt_s)
         self.monitor.decay_moved(dt_s)
-        if self.consider.active:
-            mon = self.monitor
+        mon = self.monitor
+        if self.consider.active and (mon.mismatch or self.consider.scale != 1.0):
             self.consider.advance(mon.mismatch, self.soc_sigma, self._sig_cap, dt_s,
                                   mon.tau_s, mon.decay_s)
 
-    def update(self, voltage_v: float, current_a: float, publish: bool = True) -> bool:
+    def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out."""
-        P = self._P
+        kf, c = self.kf, self.circuit
+        x0 = kf.x[:, 0].tolist()
         mon = self.monitor
         R = self._r_meas * mon.r_scale
-        nu0, S0, xi, H, hlin = _iterated_linearization(
-            self.circuit, self._xs, P, voltage_v, current_a, R, self._n_iter)
+        nu0, S0, _, H, hlin = _iterated_linearization(
+            c, x0, kf.P.tolist(), voltage_v, current_a, R, self._n_iter)
         con = self.consider
         if con.active:   # the innovation's variance includes the consider parameters'
-            g, var_c = con.innovation(H, -current_a * self.circuit._ri)
+            g, var_c = con.innovation(H, -current_a * c.r_i_ohm)
             S0 += var_c
         if not self._gate(nu0, S0, R, self._r_meas):
             return False
-        h0, h1, h2 = H
-        p0 = P[0][0] * h0 + P[0][1] * h1 + P[0][2] * h2
-        p1 = P[1][0] * h0 + P[1][1] * h1 + P[1][2] * h2
-        p2 = P[2][0] * h0 + P[2][1] * h1 + P[2][2] * h2
-        S = h0 * p0 + h1 * p1 + h2 * p2 + R
-        nu = voltage_v - hlin
-        K = (p0 / S, p1 / S, p2 / S)
+        self._update_filterpy(voltage_v, H, hlin, R)
         if con.active:
-            con.update(K, g)
-        qb0, qcp, qcs = self._xs
-        qb = min(max(qb0 + K[0] * nu, self._qb_lo), self._qb_hi)   # SOC in [-0.1, 1.1]
-        self._xs = (qb, qcp + K[1] * nu, qcs + K[2] * nu)
-        mon.observe_correction((qb - qb0) / self.circuit._cmax)
-        # Joseph form: A = I - K H;  P = A P A^T + R K K^T
-        A = tuple(tuple((1.0 if i == j else 0.0) - K[i] * H[j] for j in range(3))
-                  for i in range(3))
-        AP = tuple(tuple(Ar[0] * P[0][j] + Ar[1] * P[1][j] + Ar[2] * P[2][j] for j in range(3))
-                   for Ar in A)
-        Pn = [[AP[i][0] * A[j][0] + AP[i][1] * A[j][1] + AP[i][2] * A[j][2] + R * K[i] * K[j]
-               for j in range(3)] for i in range(3)]
-        self._P = _symmetrize_floor(Pn, self._floor_qb)
-        if mon.sigma_floor > 0.0:
-            self._apply_floor()
-        self.n_updates += 1
-        if publish:
-            self._publish()
+            con.update(kf.K[:, 0].tolist(), g)
+        qb = self._after_update()
+        mon.observe_correction((qb - x0[0]) / c.capacity_c)
         return True
 
-    def step(self, current_a: float, voltage_v: float, dt_s: float) -> bool:
-        """One sample: predict over dt_s with current_a, then update with voltage_v."""
-        if not self.initialized:
-            self.initialize(voltage_v, current_a)
-            return True
-        self.predict(current_a, dt_s, publish=False)
-        ok = self.update(voltage_v, current_a, publish=False)
-        self._publish()
-        return ok
+    def predicted_voltage_v(self, current_a: float) -> float:
+        """V_t = V_p(x) - I R_i [V] at the state now for ``current_a`` [A]."""
+        return self.circuit.terminal_voltage_v(self.charges_c, current_a)
 
     # -- outputs --
-    @property
-    def soc(self) -> float:
-        """Published SOC, clipped to [0, 1]."""
-        return min(max(self.circuit._soc_of_qb(self._xs[0]), 0.0), 1.0)
-
     @property
     def qb_sigma_c(self) -> float:
         """1-sigma of q_b [C]: the filter's P_qb,qb, the consider parameters' variance
@@ -423,13 +227,13 @@ class BatteryEKF(_FilterCommon):
         moved while the model did not fit (NisMonitor.moved_soc, decaying once it fits):
         the voltage of such a pack cannot be told from a SOC change, so the estimate is that
         uncertain."""
-        mv = self.monitor.moved_soc * self.circuit._cmax
-        return math.sqrt(max(self._P[0][0] + self.consider.qb_var() + mv * mv, 0.0))
+        mv = self.monitor.moved_soc * self.circuit.capacity_c
+        return math.sqrt(max(float(self.kf.P[0, 0]) + self.consider.qb_var() + mv * mv, 0.0))
 
     @property
     def soc_sigma(self) -> float:
         """sigma_SOC = qb_sigma_c / C_max (noise and the consider parameters)."""
-        return self.qb_sigma_c / self.circuit._cmax
+        return self.qb_sigma_c / self.circuit.capacity_c
 
     def endurance_bounds(self, power_w: float, reserve_soc: float | None = None,
                          k_sigma: float | None = None, **kwargs) -> tuple[float, float, float]:
@@ -448,9 +252,9 @@ class BatteryEKF(_FilterCommon):
         cfg, c = self.config, self.circuit
         res = cfg.reserve_soc if reserve_soc is None else reserve_soc
         k = cfg.bounds_k_sigma if k_sigma is None else k_sigma
-        qb, qcp, qcs = self._xs
+        qb, qcp, qcs = self.charges_c
         dq = k * self.qb_sigma_c
-        lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
+        lo_q, hi_q = c.charge_at_soc(0.0), c.charge_at_soc(1.0)
         states = [(min(max(q, lo_q), hi_q), qcp, qcs) for q in (qb, qb - dq, qb + dq)]
         if kwargs.keys() <= {"v_cutoff_v", "horizon_s"}:
             out = [r.endurance_s for r in endurance_quasi_steady(c, states, power_w, res,
@@ -459,5 +263,3 @@ class BatteryEKF(_FilterCommon):
             out = [forward_endurance(c, x, power_w, res, **kwargs).endurance_s for x in states]
         return out[0], out[1], out[2]
 
-
-# ---- filterpy reference ----------------------------------------------------------------------

@@ -3,8 +3,9 @@ r"""Adaptive battery EKF: joint SOC, usable-capacity and resistance estimation (
 An augmented-state extended Kalman filter built by composition on the same equivalent
 circuit (:mod:`uav_prop_model.battery.circuit`) and the same base tuning
 (:class:`~uav_prop_model.battery.ekf.EstimatorConfig`) as
-:class:`~uav_prop_model.battery.ekf.BatteryEKF`, sharing with it the initial charges, the
-innovation gate and the NIS monitor with its SOC-sigma floor (``battery.ekf._FilterCommon``).
+:class:`~uav_prop_model.battery.ekf.BatteryEKF`, on the same filter core
+(:class:`~uav_prop_model.battery.ekf_core.CircuitFilter`: the filterpy object, the initial
+charges, the innovation gate, the NIS monitor with its SOC-sigma floor, the public interface).
 
 State (6)::
 
@@ -100,7 +101,7 @@ update with ``update_iterations`` linearisations, Joseph form at the last one (a
 symmetrise
 and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
 consistency monitor, :class:`~uav_prop_model.battery.ekf.NisMonitor`). Built on
-``filterpy.kalman.ExtendedKalmanFilter`` (:class:`_CircuitEKF`): filterpy holds x and P, does
+``filterpy.kalman.ExtendedKalmanFilter`` (the core's ``kf``): filterpy holds x and P, does
 the covariance prediction F P F^T + Q and the final (Joseph-form) update; this class supplies
 the nonlinear step, the Jacobians, Q, R, the iterated linearisation point, the gate and the
 floors.
@@ -110,11 +111,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 
 from .circuit import BatteryCircuit
-from .ekf import EstimatorConfig, _FilterCommon
-from .jacobians import _h_row
+from .ekf_config import EstimatorConfig
+from .ekf_core import CircuitFilter
+from .jacobians import _h_row, _tau_p_and_slope
 from .ekf_adaptive_config import ADAPTIVE_SPECS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
@@ -128,14 +129,6 @@ def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
     h = vp - current_a * kr * c._ri + bv
     return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0])
-
-
-def _tau_p_and_slope(c: BatteryCircuit, s: float):
-    er = math.exp(c._rcp2 * s)
-    rcp = c._rcp0 + c._rcp1 * er
-    ec = math.exp(c._ccp2 * s)
-    ccp = c._ccp0 + c._ccp1 * ec
-    return rcp * ccp, c._rcp1 * c._rcp2 * er * ccp + rcp * c._ccp1 * c._ccp2 * ec
 
 
 def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
@@ -177,26 +170,14 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     return xn, F, G
 
 
-class _CircuitEKF(ExtendedKalmanFilter):
-    """filterpy's EKF with the nonlinear circuit step as its prediction: filterpy's
-    ``predict`` is x = F x + B u, so ``predict_x`` is overridden to take the exponential step
-    f(x, I, dt) computed with F (``adaptive_step_and_jacobians``); P = F P F^T + Q is
-    filterpy's own."""
-
-    x_next: np.ndarray
-
-    def predict_x(self, u=0):
-        self.x = self.x_next
-
-
-class AdaptiveBatteryEKF(_FilterCommon):
+class AdaptiveBatteryEKF(CircuitFilter):
     """6-state EKF: SOC with sigma plus usable-capacity and resistance scales and voltage bias.
 
-    Interface as :class:`~uav_prop_model.battery.ekf.BatteryEKF`: ``step(current_a,
-    voltage_v, dt_s)`` (the first call initialises), ``soc``, ``soc_sigma``, plus
-    ``capacity_scale``, ``resistance_scale``, ``usable_capacity_c``, ``predicted_voltage_v``
-    (one-step-ahead prediction of the last update), ``innovation_v`` and the NIS monitor
-    (``nis_mean``, ``model_mismatch``).
+    Interface of :class:`~uav_prop_model.battery.ekf_core.CircuitFilter` (as
+    :class:`~uav_prop_model.battery.ekf.BatteryEKF`), plus ``capacity_scale``,
+    ``resistance_scale``, ``usable_capacity_c``, ``voltage_bias_v``, ``last_predicted_voltage_v``
+    (the one-step-ahead prediction of the last update), ``measurement_noise_v`` and the aged
+    circuit for endurance (``aged_circuit``, ``charge_state``, ``endurance_model``).
     """
 
     N_STATES = 6
@@ -205,10 +186,9 @@ class AdaptiveBatteryEKF(_FilterCommon):
 
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
                  adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
-        self._init_common(circuit, config, soc0)   # u is bounded as q_b: SOC [-0.1, 1.1]
+        super().__init__(circuit, config, soc0)   # u is bounded as q_b: SOC [-0.1, 1.1]
         self.adaptive = adaptive if adaptive is not None else AdaptiveConfig()
-        self.kf = _CircuitEKF(dim_x=self.N_STATES, dim_z=1)   # holds x and P
-        self.predicted_voltage_v = math.nan
+        self.last_predicted_voltage_v = math.nan
         cfg, a, c = self.config, self.adaptive, circuit
         self._var_v = cfg.measurement_noise_v ** 2
         self._qkc = a.process_noise_capacity_scale_per_sqrt_s ** 2
@@ -221,9 +201,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         self._load_model_sigma_rel = a.load_model_sigma_rel
         self._r_dc = c.dc_resistance_ohm()
         self._rest_a = cfg.rest_current_threshold_a
-        self._i_1c = c._cmax / 3600.0          # [A] 1C of the configured pack (C_max per hour)
-        self._floor = np.array([(cfg.min_soc_sigma * c._cmax) ** 2] + [1e-12] * 5)
-        self._n_iter = max(1, int(cfg.update_iterations))
+        self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
@@ -232,77 +210,42 @@ class AdaptiveBatteryEKF(_FilterCommon):
         load-compensated voltage (sigma_kr x I R_DC through the OCV slope)."""
         a, c = self.adaptive, self.circuit
         s, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
-        self.x = np.array([u, qcp, qcs, 1.0, 1.0, 0.0])
         var = list(self._initial_variances(ccp))
         if soc is None and self._soc0 is None and \
                 abs(current_a) >= self.config.rest_current_threshold_a:
             dv = a.initial_resistance_scale_sigma * abs(current_a) * c.dc_resistance_ohm(s)
             slope = max(c.ocv_slope_v(s), 1e-6)
-            var[0] += (dv / slope * c._cmax) ** 2
-        self.P = np.diag([*var, a.initial_capacity_scale_sigma ** 2,
-                          a.initial_resistance_scale_sigma ** 2, self._var_bv0])
+            var[0] += (dv / slope * c.capacity_c) ** 2
+        self.set_state((u, qcp, qcs, 1.0, 1.0, 0.0),
+                       np.diag([*var, a.initial_capacity_scale_sigma ** 2,
+                                a.initial_resistance_scale_sigma ** 2, self._var_bv0]))
         self.measurement_var_v2 = self._var_v
-        self.initialized = True
-
-    # -- x and P live in the filterpy filter (views: item assignment writes through) --
-    @property
-    def x(self) -> np.ndarray:
-        """State (u, q_cp, q_cs, k_c, k_r, b_v) [C, C, C, -, -, V]: a view of filterpy's x."""
-        return self.kf.x[:, 0]
-
-    @x.setter
-    def x(self, value) -> None:
-        self.kf.x = np.array(value, dtype=float).reshape(self.N_STATES, 1)
-
-    @property
-    def P(self) -> np.ndarray:
-        """Covariance of x (filterpy's P itself)."""
-        return self.kf.P
-
-    @P.setter
-    def P(self, value) -> None:
-        self.kf.P = np.array(value, dtype=float)
-
-    def set_state(self, x, P) -> None:
-        """Set the 6-state x = [u, q_cp, q_cs, k_c, k_r, b_v] ([C, C, C, -, -, V]) and P
-        directly (e.g. resumed from a state file)."""
-        self.x = np.array([float(v) for v in x])
-        self.P = np.array(P, dtype=float)
-        self.initialized = True
 
     def process_noise(self, G, dt_s: float, current_a: float = 0.0) -> np.ndarray:
         """Q of one step of dt_s [s] at the measured current [A] (k_r's walk scales with it)."""
         c, cfg = self.circuit, self.config
-        qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c._ccp(self.soc)) ** 2
+        qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c.polarization_capacitance_f(self.soc)) ** 2
         Q = self._var_i * np.outer(G, G)
-        qkr = self._qkr * (abs(current_a) / self._i_1c * self.x[4]) ** 2
+        qkr = self._qkr * (abs(current_a) / self._i_1c * float(self.kf.x[4, 0])) ** 2
         Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
                                  self._qbv]) * dt_s       # the diagonal of the 6x6
         return Q
 
-    def predict(self, current_a: float, dt_s: float, publish: bool = True) -> None:
-        xn, F, G = adaptive_step_and_jacobians(self.circuit, self.x, current_a, dt_s)
+    def predict(self, current_a: float, dt_s: float) -> None:
+        """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's)."""
         kf = self.kf
+        xn, F, G = adaptive_step_and_jacobians(self.circuit, kf.x[:, 0], current_a, dt_s)
         kf.F = F
         kf.Q = self.process_noise(G, dt_s, current_a)
-        kf.x_next = xn.reshape(self.N_STATES, 1)
-        kf.predict()
-        self._dt_last = dt_s
-        self._advance_floor(dt_s)
+        kf.x_next[:, 0] = xn
+        self._predict_filterpy(dt_s)
 
-    def _apply_floor(self) -> None:
-        """P_uu >= (sigma_floor C_max)^2; the u row/column scaled with it (as BatteryEKF)."""
-        _, g = self._floor_gain(self.P[0, 0])
-        if g is None:
-            return
-        self.P[0, :] *= g
-        self.P[:, 0] *= g
-
-    def update(self, voltage_v: float, current_a: float, publish: bool = True) -> bool:
+    def update(self, voltage_v: float, current_a: float) -> bool:
+        """Measurement update with the terminal voltage; returns False if gated out."""
         c = self.circuit
-        x0, P0 = self.x, self.P
+        x0, P0 = self.kf.x[:, 0], self.kf.P
         h, H = adaptive_measurement(c, x0, current_a)
-        self.predicted_voltage_v = h
+        self.last_predicted_voltage_v = h
         nu = voltage_v - h
         PH = P0 @ H
         hph = float(H @ PH)
@@ -324,7 +267,7 @@ class AdaptiveBatteryEKF(_FilterCommon):
         hlin = h
         K = PH / S
         xi = x0 + K * nu
-        tol = 1e-9 * c._cmax
+        tol = 1e-9 * c.capacity_c
         for _ in range(self._n_iter - 1):
             hi, Hi = adaptive_measurement(c, xi, current_a)
             PHi = P0 @ Hi
@@ -339,30 +282,21 @@ class AdaptiveBatteryEKF(_FilterCommon):
         if abs(current_a) < self._rest_a:
             self._update_capacity_held(P0, H, voltage_v - hlin, R, x0)
         else:
-            Hrow = H.reshape(1, self.N_STATES)
-            self.kf.update(np.array([voltage_v]), lambda _x: Hrow, lambda _x: np.array([[hlin]]),
-                           R=np.array([[R]]))    # (a 1x1 array: filterpy's eye(1) x R is slower)
-        self.x[0] = min(max(self.x[0], self._qb_lo), self._qb_hi)
-        P = self.kf.P
-        P = 0.5 * (P + P.T)
-        d = np.diag_indices(6)
-        P[d] = np.maximum(P[d], self._floor)
-        self.P = P
-        if mon.sigma_floor > 0.0:
-            self._apply_floor()
-        a = self.adaptive
-        self.x[3] = min(max(self.x[3], a.capacity_scale_min), a.capacity_scale_max)
-        self.x[4] = min(max(self.x[4], a.resistance_scale_min), a.resistance_scale_max)
-        self.n_updates += 1
+            self._update_filterpy(voltage_v, H, hlin, R)
+        self._after_update()
+        a, x = self.adaptive, self.kf.x
+        x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
+        x[4, 0] = min(max(float(x[4, 0]), a.resistance_scale_min), a.resistance_scale_max)
         return True
 
     def modelled_sag_v(self, current_a: float) -> float:
         """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
         I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I k_r R_DC at
         a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
-        u, qcp, qcs = float(self.x[0]), float(self.x[1]), float(self.x[2])
+        u, qcp, qcs = self.charges_c
         c = self.circuit
-        return current_a * float(self.x[4]) * c._ri + qcp / c._ccp(c._soc_of_qb(u)) + qcs / c._cs
+        return current_a * self.resistance_scale * c.r_i_ohm + \
+            qcp / c.polarization_capacitance_f(c.soc_at_charge(u)) + qcs / c.c_s_f
 
     def _update_capacity_held(self, P0, H, nu: float, R: float, x0) -> None:
         """The update at rest (|I| < rest_current_threshold_a): k_c's gain set to 0, a Schmidt
@@ -375,8 +309,8 @@ class AdaptiveBatteryEKF(_FilterCommon):
         K = PH / (float(H @ PH) + R)
         K[3] = 0.0
         A = np.eye(self.N_STATES) - np.outer(K, H)
-        self.x = x0 + K * nu
-        self.P = A @ P0 @ A.T + R * np.outer(K, K)
+        self.kf.x = (x0 + K * nu).reshape(self.N_STATES, 1)
+        self.kf.P = A @ P0 @ A.T + R * np.outer(K, K)
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
@@ -402,70 +336,38 @@ class AdaptiveBatteryEKF(_FilterCommon):
     @property
     def voltage_bias_v(self) -> float:
         """Estimated voltage bias b_v [V] (sensor offset + OCV-curve error)."""
-        return float(self.x[5])
-
-    def step(self, current_a: float, voltage_v: float, dt_s: float) -> bool:
-        if not self.initialized:
-            self.initialize(voltage_v, current_a)
-            return True
-        self.predict(current_a, dt_s)
-        return self.update(voltage_v, current_a)
+        return float(self.kf.x[5, 0])
 
     # -- outputs --
     @property
     def capacity_scale(self) -> float:
-        return float(self.x[3])
+        """k_c [-], the usable capacity against the configured pack's."""
+        return float(self.kf.x[3, 0])
 
     @property
     def resistance_scale(self) -> float:
-        return float(self.x[4])
+        """k_r [-], the resistance against the configured pack's."""
+        return float(self.kf.x[4, 0])
 
     @property
     def usable_capacity_c(self) -> float:
         """Estimated C_max of the pack [C] = k_c C_max."""
-        return float(self.x[3]) * self.circuit._cmax
+        return self.capacity_scale * self.circuit.capacity_c
 
     @property
     def charge_state(self) -> tuple[float, float, float]:
         """(q_b, q_cp, q_cs) [C] of the aged pack (q_b = k_c u): the state of
         ``BatteryCircuit(params.aged(k_c, k_r))``."""
-        return (float(self.x[0] * self.x[3]), float(self.x[1]), float(self.x[2]))
+        u, qcp, qcs = self.charges_c
+        return (u * self.capacity_scale, qcp, qcs)
 
-    @property
-    def soc(self) -> float:
-        """Published SOC = s0 + u/C_max, clipped to [0, 1]."""
-        return min(max(self.circuit._soc_of_qb(float(self.x[0])), 0.0), 1.0)
-
-    @property
-    def soc_sigma(self) -> float:
-        """sigma_SOC = sqrt(P_uu) / C_max."""
-        return math.sqrt(max(float(self.P[0, 0]), 0.0)) / self.circuit._cmax
-
-    def terminal_voltage_v(self, current_a: float) -> float:
-        return adaptive_measurement(self.circuit, self.x, current_a)[0]
-
-    # -- BatteryEKF-compatible view (ros/estimator.EstimatorProcessor) --
-    @property
-    def _xs(self) -> tuple[float, float, float]:
-        """(u, q_cp, q_cs): the state of the *nominal* circuit at the estimated SOC (what the
-        powertrain's level-flight solve and BatteryEKF-style code take)."""
-        return (float(self.x[0]), float(self.x[1]), float(self.x[2]))
-
-    @property
-    def _P(self):
-        """The (u, q_cp, q_cs) block of P as nested tuples; assigning sets that block."""
-        return tuple(tuple(float(v) for v in row) for row in self.P[:3, :3])
-
-    @_P.setter
-    def _P(self, P3) -> None:
-        self.P[:3, :3] = np.asarray(P3, dtype=float)
-
-    def _publish(self) -> None:   # x, P are always current here
-        pass
+    def predicted_voltage_v(self, current_a: float) -> float:
+        """h(x, I) = V_p(u, ...) - I k_r R_i + b_v [V] at the state now for ``current_a`` [A]."""
+        return adaptive_measurement(self.circuit, self.kf.x[:, 0], current_a)[0]
 
     def aged_circuit(self) -> BatteryCircuit:
         """BatteryCircuit of the pack at the estimated (k_c, k_r), cached (rounded 1e-3)."""
-        key = (round(float(self.x[3]), 3), round(float(self.x[4]), 3))
+        key = (round(self.capacity_scale, 3), round(self.resistance_scale, 3))
         if getattr(self, "_aged_key", None) != key:
             self._aged = BatteryCircuit(self.circuit.params.aged(*key))
             self._aged_key = key
@@ -473,6 +375,5 @@ class AdaptiveBatteryEKF(_FilterCommon):
 
     def endurance_model(self) -> tuple[BatteryCircuit, tuple[float, float, float], float]:
         """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance."""
-        kc = float(self.x[3])
         return (self.aged_circuit(), self.charge_state,
-                math.sqrt(max(float(self.P[0, 0]), 0.0)) * kc)
+                math.sqrt(max(float(self.kf.P[0, 0]), 0.0)) * self.capacity_scale)

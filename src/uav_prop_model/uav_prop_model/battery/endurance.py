@@ -104,17 +104,17 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
         raise ValueError("give exactly one of power_w or current_a")
     v_cut = c.v_cutoff_v if v_cutoff_v is None else float(v_cutoff_v)
     qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
-    cmax, ri = c._cmax, c._ri
-    q_res = c._qb_of_soc(reserve_soc)
+    cmax, ri = c.capacity_c, c.r_i_ohm
+    q_res = c.charge_at_soc(reserve_soc)
     const_p = power_w is not None
     load = float(power_w if const_p else current_a)
-    vp = c._vp(qb, qcp, qcs)
+    vp = c.node_voltage_v(qb, qcp, qcs)
 
     def current(vp_: float) -> float:
         return c.current_for_power_vp(vp_, load) if const_p else load
 
     def result(t: float, limit: str, qb_: float, v_: float, n: int) -> EnduranceResult:
-        return EnduranceResult(t, limit, c._soc_of_qb(qb_), v_, n)
+        return EnduranceResult(t, limit, c.soc_at_charge(qb_), v_, n)
 
     try:
         i0 = current(vp)
@@ -138,14 +138,14 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
         i_use = i0
         if const_p:
             try:
-                i1 = current(c._vp(nb, ncp, ncs))
+                i1 = current(c.node_voltage_v(nb, ncp, ncs))
             except PowerLimitError:
                 i1 = None
             if i1 is not None:
                 i_use = 0.5 * (i0 + i1)
                 nb, ncp, ncs = step(qb, qcp, qcs, i_use, dt)
         n += 1
-        vp1 = c._vp(nb, ncp, ncs)
+        vp1 = c.node_voltage_v(nb, ncp, ncs)
         try:
             i1 = current(vp1)
         except PowerLimitError:
@@ -179,9 +179,9 @@ class _QuasiSteadyTable:
 
     def __init__(self, c: BatteryCircuit):
         s = np.linspace(_QS_S_MIN, _QS_S_MAX, _QS_N)
-        cb = c._cb0 + s * (c._cb1 + s * (c._cb2 + s * c._cb3))
+        cb = c.storage_capacitance_f(s)
         with np.errstate(all="ignore"):
-            voc = (s - c._soc_off) * c._cmax / cb
+            voc = c.charge_at_soc(s) / cb
         ok = (cb > 0.0) & np.isfinite(voc) & (voc > 0.0)
         # contiguous valid range around the middle of [0, 1]
         k_mid = int(round(0.5 / (_QS_S_MAX - _QS_S_MIN) * (_QS_N - 1)))
@@ -199,13 +199,14 @@ class _QuasiSteadyTable:
         self.h = (_QS_S_MAX - _QS_S_MIN) / (_QS_N - 1)
         self.voc = voc
         self.voc2 = voc * voc
-        self.rtot4 = 4.0 * (c._ri + c._rs + c._rcp0 + c._rcp1 * np.exp(c._rcp2 * s))
-        self.ip = voc / c._rp                     # parasitic current [A]
-        tau_cp = (c._rcp0 + c._rcp1 * np.exp(c._rcp2 * s)) * \
-            (c._ccp0 + c._ccp1 * np.exp(c._ccp2 * s))
+        rcp = np.array([c.polarization_resistance_ohm(v) for v in s.tolist()])   # eq. 4
+        ccp = np.array([c.polarization_capacitance_f(v) for v in s.tolist()])    # eq. 3
+        self.rtot4 = 4.0 * (c.r_i_ohm + c.r_s_ohm + rcp)
+        self.ip = voc / c.r_p_ohm                 # parasitic current [A]
+        tau_cp = rcp * ccp
         # suffix maxima (max over nodes k..end): conservative O(1) checks per power row
         self.tau_max_from = np.maximum.accumulate(
-            np.maximum(np.abs(tau_cp), c._tau_s)[::-1])[::-1].tolist()
+            np.maximum(np.abs(tau_cp), c.tau_s_s)[::-1])[::-1].tolist()
         self.load_max_from = np.maximum.accumulate(
             np.where(ok, self.rtot4 / self.voc2, 0.0)[::-1])[::-1].tolist()  # 4R/V_oc^2 [1/W]
 
@@ -262,8 +263,8 @@ def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc:
     if isinstance(powers, (int, float)):
         powers = [float(powers)] * len(states)
     out: list[EnduranceResult | None] = [None] * len(states)
-    q_res = c._qb_of_soc(reserve_soc)
-    ri, cmax = c._ri, c._cmax
+    q_res = c.charge_at_soc(reserve_soc)
+    ri, cmax = c.r_i_ohm, c.capacity_c
     rows: dict[float, list[int]] = {}
     pre = []
     for n, (x, p) in enumerate(zip(states, powers)):
@@ -273,22 +274,22 @@ def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc:
         if not (math.isfinite(p) and math.isfinite(qb) and math.isfinite(qcp)
                 and math.isfinite(qcs)):
             continue                    # fallback below
-        vp = c._vp(qb, qcp, qcs)
+        vp = c.node_voltage_v(qb, qcp, qcs)
         try:
             i0 = c.current_for_power_vp(vp, p)
         except PowerLimitError:
-            out[n] = EnduranceResult(0.0, LIMIT_POWER, c._soc_of_qb(qb), vp, 0, "quasi_steady")
+            out[n] = EnduranceResult(0.0, LIMIT_POWER, c.soc_at_charge(qb), vp, 0, "quasi_steady")
             continue
         v0 = vp - i0 * ri
         if qb <= q_res:
-            out[n] = EnduranceResult(0.0, LIMIT_RESERVE, c._soc_of_qb(qb), v0, 0, "quasi_steady")
+            out[n] = EnduranceResult(0.0, LIMIT_RESERVE, c.soc_at_charge(qb), v0, 0, "quasi_steady")
         elif v0 < v_cut:
-            out[n] = EnduranceResult(0.0, LIMIT_CUTOFF, c._soc_of_qb(qb), v0, 0, "quasi_steady")
+            out[n] = EnduranceResult(0.0, LIMIT_CUTOFF, c.soc_at_charge(qb), v0, 0, "quasi_steady")
         elif p <= 0.0:
-            out[n] = EnduranceResult(math.inf, LIMIT_NO_LOAD, c._soc_of_qb(qb), v0, 0,
+            out[n] = EnduranceResult(math.inf, LIMIT_NO_LOAD, c.soc_at_charge(qb), v0, 0,
                                      "quasi_steady")
         else:
-            s0 = c._soc_of_qb(qb)
+            s0 = c.soc_at_charge(qb)
             if tab.s_lo <= reserve_soc and s0 <= tab.s_hi:
                 rows.setdefault(p, []).append(n)
     if rows:
@@ -296,7 +297,7 @@ def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc:
         s_grid = tab.s
         h = tab.h
         for p, idx in rows.items():
-            k_hi = tab.index(max(c._soc_of_qb(pre[n][0]) for n in idx)) + 1
+            k_hi = tab.index(max(c.soc_at_charge(pre[n][0]) for n in idx)) + 1
             sl = slice(k_lo, k_hi + 1)
             if tab.load_max_from[k_lo] * p > _QS_MAX_POWER_FRAC:
                 continue                # near the power limit (from the reserve up): fallback
@@ -328,7 +329,7 @@ def _qs_point(c: BatteryCircuit, tab: _QuasiSteadyTable, p: float, x, reserve_so
     """One state on a power row of :func:`endurance_quasi_steady` (None: fall back)."""
     qb, qcp, qcs = x
     h = tab.h
-    s0 = c._soc_of_qb(qb)
+    s0 = c.soc_at_charge(qb)
     k0 = tab.index(s0)
     f0 = (s0 - s_grid[k0]) / h
     t0 = _lerp(cum, k0 - k_lo, f0)
@@ -347,19 +348,19 @@ def _qs_point(c: BatteryCircuit, tab: _QuasiSteadyTable, p: float, x, reserve_so
                 s_end, k_end, f_end, limit = s_c, k_lo + j, float(fc), LIMIT_CUTOFF
     t_qs = t0 - _lerp(cum, k_end - k_lo, f_end)
     # transient of the present RC charges (first order)
-    ri = c._ri
-    voc0 = c._ocv_of_soc(s0)
-    rcp0 = c._rcp(s0)
-    ccp0 = c._ccp(s0)
-    d0 = voc0 * voc0 - 4.0 * (ri + c._rs + rcp0) * p
+    ri, rs = c.r_i_ohm, c.r_s_ohm
+    voc0 = c.ocv_at_soc_v(s0)
+    rcp0 = c.polarization_resistance_ohm(s0)
+    ccp0 = c.polarization_capacitance_f(s0)
+    d0 = voc0 * voc0 - 4.0 * (ri + rs + rcp0) * p
     if d0 <= 0.0:
         return None
     vtq = 0.5 * (voc0 + math.sqrt(d0))
     iq = p / vtq
     vpq = vtq + ri * iq
     dq = ((qcp / ccp0 - rcp0 * iq) * rcp0 * ccp0
-          + (qcs / c._cs - c._rs * iq) * c._tau_s) * iq / (vpq - 2.0 * ri * iq)
-    dt_tr = -dq / (iq + voc0 / c._rp)
+          + (qcs / c.c_s_f - rs * iq) * c.tau_s_s) * iq / (vpq - 2.0 * ri * iq)
+    dt_tr = -dq / (iq + voc0 / c.r_p_ohm)
     t_end = t_qs + dt_tr
     if t_qs < min_t or abs(dt_tr) > _QS_MAX_TRANSIENT * t_qs:
         return None

@@ -24,6 +24,15 @@ def _h_row(c: BatteryCircuit, qb: float, qcp: float, qcs: float):
     return vp, h0, -1.0 / ccp, -1.0 / c._cs
 
 
+def _tau_p_and_slope(c: BatteryCircuit, s: float) -> tuple[float, float]:
+    """(tau_p, dtau_p/dSOC) [s]: tau_p = R_cp(SOC) C_cp(SOC) (eqs. 3, 4) and its slope."""
+    er = math.exp(c._rcp2 * s)
+    rcp = c._rcp0 + c._rcp1 * er
+    ec = math.exp(c._ccp2 * s)
+    ccp = c._ccp0 + c._ccp1 * ec
+    return rcp * ccp, c._rcp1 * c._rcp2 * er * ccp + rcp * c._ccp1 * c._ccp2 * ec
+
+
 def _step_jac(c: BatteryCircuit, qb: float, qcp: float, qcs: float, cur: float, dt: float):
     """Next state (3 floats), F (3x3 nested tuples), G (3 floats) and F_p (3x2: d/dp of the
     next state for the consider parameters p = (k_r - 1, k_c - 1), see
@@ -34,12 +43,7 @@ def _step_jac(c: BatteryCircuit, qb: float, qcp: float, qcs: float, cur: float, 
     g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp
     ib = cur + vp * irp
     sm = c._soc_off + qb / cmax - 0.5 * ib * dt / cmax
-    er = math.exp(c._rcp2 * sm)
-    rcp = c._rcp0 + c._rcp1 * er
-    ec = math.exp(c._ccp2 * sm)
-    ccp = c._ccp0 + c._ccp1 * ec
-    taup = rcp * ccp
-    dtaup = c._rcp1 * c._rcp2 * er * ccp + rcp * c._ccp1 * c._ccp2 * ec
+    taup, dtaup = _tau_p_and_slope(c, sm)
     ap = math.exp(-dt / taup)
     bp = (1.0 - ap) * taup
     taus = c._tau_s
@@ -111,12 +115,3 @@ def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: f
             break
         xi = xn
     return nu0, S0, xi, (h0, h1, h2), hlin
-
-
-def _symmetrize_floor(P, floor_qb: float):
-    p01 = 0.5 * (P[0][1] + P[1][0])
-    p02 = 0.5 * (P[0][2] + P[2][0])
-    p12 = 0.5 * (P[1][2] + P[2][1])
-    return ((max(P[0][0], floor_qb), p01, p02),
-            (p01, max(P[1][1], 1e-12), p12),
-            (p02, p12, max(P[2][2], 1e-12)))

@@ -17,7 +17,7 @@ scenario's configured initial SOC. Each has
   level-flight power at the present airspeed/altitude); PX4-style: its own
   (SOC - reserve) C / I_avg(50 s).
 * ``nominal_state()``: (q_b, q_cp, q_cs) of the nominal circuit at its estimate (given to
-  the powertrain's level-flight solve, as the node gives ``ekf._xs``).
+  the powertrain's level-flight solve, as the node gives the filter's ``charges_c``).
 
 Estimators:
 
@@ -128,10 +128,10 @@ class UavPropEKF(_FilterEstimator):
 
     @property
     def capacity_c(self):
-        return self.c._cmax
+        return self.c.capacity_c
 
     def nominal_state(self):
-        return self.f._xs
+        return self.f.charges_c
 
 
 class AdaptiveEKF(_FilterEstimator):
@@ -143,14 +143,14 @@ class AdaptiveEKF(_FilterEstimator):
         self.c = circuit
 
     def _predicted_voltage_v(self, voltage_v):
-        return self.f.predicted_voltage_v
+        return self.f.last_predicted_voltage_v
 
     @property
     def capacity_c(self):
         return self.f.usable_capacity_c
 
     def nominal_state(self):
-        return (float(self.f.x[0]), float(self.f.x[1]), float(self.f.x[2]))
+        return self.f.charges_c
 
     def operator_remaining_s(self, reserve_soc, power_w, current_a):
         # the filter's aged circuit (cached); its state is the pack's real charges (q_b = k_c u)
@@ -172,15 +172,15 @@ class OpenLoop(_Base):
         c = self.c
         self.x = c.step_scalar(*self.x, current_a, dt_s)
         self.updates += 1
-        return c._vp(*self.x) - current_a * c._ri
+        return c.terminal_voltage_v(self.x, current_a)
 
     @property
     def soc(self):
-        return self.c._soc_of_qb(self.x[0])
+        return self.c.soc_at_charge(self.x[0])
 
     @property
     def capacity_c(self):
-        return self.c._cmax
+        return self.c.capacity_c
 
     def nominal_state(self):
         return self.x
@@ -220,8 +220,8 @@ class PX4Style(_Base):
         super().__init__()
         n = circuit.params.cells_series
         socs = np.linspace(0.0, 1.0, 201)
-        ocv = np.array([circuit._ocv_of_soc(s) for s in socs]) / n
-        self.f = PX4StyleEstimator(n, circuit._cmax, ocv, socs)
+        ocv = np.array([circuit.ocv_at_soc_v(s) for s in socs]) / n
+        self.f = PX4StyleEstimator(n, circuit.capacity_c, ocv, socs)
 
     def step(self, current_a, voltage_v, dt_s):
         first = not self.f.initialized
@@ -310,7 +310,7 @@ def build_estimators(circuit: BatteryCircuit, ekf_cfg: EstimatorConfig,
         "uav_prop_ekf": lambda: UavPropEKF(circuit, ekf_cfg, soc0),
         "uav_prop_ekf_adaptive": lambda: AdaptiveEKF(circuit, ekf_cfg, adaptive_cfg, soc0),
         "paper_open_loop": lambda: OpenLoop(circuit, soc0),
-        "coulomb_counting": lambda: CoulombCounter(circuit._cmax, soc0),
+        "coulomb_counting": lambda: CoulombCounter(circuit.capacity_c, soc0),
         "px4_style": lambda: PX4Style(circuit),
         "progpy_ukf": lambda: ProgPyUKF(ukf, soc0, circuit.params),
     }

@@ -235,7 +235,8 @@ def _circuit_state(circuit, x, vt: float, i: float, p: float) -> BatteryCircuitS
     return BatteryCircuitState(
         terminal_voltage_v=vt, discharge_current_a=i, power_w=p, soc=soc,
         open_circuit_voltage_v=circuit.open_circuit_voltage_v(x), qb_c=qb, qcp_c=qcp,
-        qcs_c=qcs, vcp_v=qcp / circuit._ccp(soc), vcs_v=qcs / circuit.params.c_s_f)
+        qcs_c=qcs, vcp_v=qcp / circuit.polarization_capacitance_f(soc),
+        vcs_v=qcs / circuit.c_s_f)
 
 
 def fill_circuit_state(b: BatteryCircuitState, circuit, x) -> BatteryCircuitState:
@@ -244,8 +245,8 @@ def fill_circuit_state(b: BatteryCircuitState, circuit, x) -> BatteryCircuitStat
     b.qb_c, b.qcp_c, b.qcs_c = qb, qcp, qcs
     b.soc = circuit.soc(x)
     b.open_circuit_voltage_v = circuit.open_circuit_voltage_v(x)
-    b.vcp_v = qcp / circuit._ccp(b.soc)       # V_cp = q_cp / C_cp(SOC)
-    b.vcs_v = qcs / circuit.params.c_s_f      # V_cs = q_cs / C_s
+    b.vcp_v = qcp / circuit.polarization_capacitance_f(b.soc)       # V_cp = q_cp / C_cp(SOC)
+    b.vcs_v = qcs / circuit.c_s_f      # V_cs = q_cs / C_s
     return b
 
 

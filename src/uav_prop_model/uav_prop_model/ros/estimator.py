@@ -272,7 +272,6 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
             self._input_bad = True
             if self.ekf.initialized and current is not None and self._t_batt is not None:
                 self._predict_to(t, current)
-                self.ekf._publish()
                 self._t_batt = t
                 self._guard(t)
             return self._outputs(t, force=True)
@@ -374,9 +373,7 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
         self.p = checked
         self.cfg = replace(self.cfg, **{k: checked[k] for k in ESTIMATOR_SPECS
                                         if k in changes})
-        e = self.ekf
-        e.config = self.cfg
-        e.set_gate(self.cfg.gate_sigma)
+        self.ekf.reconfigure(self.cfg)
         self.power.set_tau(checked["endurance_power_tau_s"])
         return True, ""
 

@@ -26,14 +26,10 @@ class FaultHooks:
         """The filter's terminal voltage for ``current`` now [V] (NaN if not initialised)."""
         if not self.ekf.initialized:
             return NAN
-        if self.adaptive:
-            return self.ekf.terminal_voltage_v(current)
-        c = self.circuit
-        return c.internal_voltage_v(self.ekf._xs) - current * c._ri
+        return self.ekf.predicted_voltage_v(current)
 
     def _inflate_qb(self, var_c2: float) -> None:
-        P = self.ekf._P
-        self.ekf._P = ((P[0][0] + var_c2,) + tuple(P[0][1:]),) + tuple(P[1:])
+        self.ekf.inflate_soc_variance(var_c2)
 
     def _swap_check(self, msg: BatteryState, r, current: float | None) -> str:
         """SwapDetector on this sample: '' | 'absent' | why it is another pack."""
@@ -58,14 +54,14 @@ class FaultHooks:
         """At (re-)initialisation: a voltage offset above full charge (subtracted, said) and
         a cell-count mismatch (latched: outputs not valid). Returns the sample to use."""
         c, n = self.circuit, self.params.cells_series
-        ocv_lo = r.voltage_v + max(current, 0.0) * c._ri
-        off = full_charge_excess_v(ocv_lo, c._ocv_of_soc(1.0), 0.05 + 0.25 * max(current, 0.0)
-                                   * c._ri)
+        ocv_lo = r.voltage_v + max(current, 0.0) * c.r_i_ohm
+        off = full_charge_excess_v(ocv_lo, c.ocv_at_soc_v(1.0), 0.05 + 0.25 * max(current, 0.0)
+                                   * c.r_i_ohm)
         if off > 0.0:
             self._v_offset += off
             r = replace(r, voltage_v=r.voltage_v - off)
             ocv_lo -= off
-        self._pack_fault = cell_count_check(ocv_lo, n, lambda s: c._ocv_of_soc(s) / n,
+        self._pack_fault = cell_count_check(ocv_lo, n, lambda s: c.ocv_at_soc_v(s) / n,
                                             tuple(msg.cell_voltage))
         return r
 
@@ -80,12 +76,12 @@ class FaultHooks:
 
     def _soc_floor(self) -> float:
         """SOC sigma the voltage calibration uncertainty leaves (faults.soc_sigma_floor)."""
-        return soc_sigma_floor(self.circuit._ocv_of_soc, self.ekf.soc,
+        return soc_sigma_floor(self.circuit.ocv_at_soc_v, self.ekf.soc,
                                self.p["voltage_calibration_std_v"])
 
     def _soc_sigma(self) -> float:
         """Published SOC sigma (faults.published_soc_sigma, as tools.sigma_coverage measures)."""
-        return published_soc_sigma(self.ekf, self.circuit._ocv_of_soc,
+        return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
                                    self.p["voltage_calibration_std_v"])
 
     def _faults_diag(self) -> DiagEntry:

@@ -71,7 +71,7 @@ class EstimatorInputs:
         dt = t - self._t_batt
         mx = self.p["max_dt_s"]
         if dt <= max(mx, self.batt_in.stale_after_s):   # a normal sample of this input
-            e.predict(current, dt, publish=False)
+            e.predict(current, dt)
             self._i_hold = current
             return dt
         i_hold = self._i_hold if math.isfinite(self._i_hold) else current
@@ -87,10 +87,9 @@ class EstimatorInputs:
             # this sample's (landed and still at rest, or flying again)
             k_now = max(0, n - math.ceil(RC_SETTLE_S / h))
         for k in range(n):
-            e.predict(i_hold if k < k_now else current, h, publish=False)
+            e.predict(i_hold if k < k_now else current, h)
         var += (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
-        P = e._P
-        e._P = ((P[0][0] + var, P[0][1], P[0][2]), P[1], P[2])
+        e.inflate_soc_variance(var)
         self._i_hold = current
         self._notes.append(f"gap {dt:.2f} s predicted in {n} steps with the last current "
                            f"{i_hold:.2f} A")
@@ -138,8 +137,8 @@ class EstimatorInputs:
         if not e.initialized:
             return
         why = ""
-        P = e._P
-        vals = list(e._xs) + [v for row in P for v in row]
+        P = e.charge_covariance_c2.tolist()
+        vals = list(e.charges_c) + [v for row in P for v in row]
         if not math.isfinite(sum(vals)) and not all(math.isfinite(v) for v in vals):
             why = "non-finite state/covariance"    # (a finite sum implies all finite)
         elif not -0.2 <= e.soc <= 1.2:
@@ -155,4 +154,4 @@ class EstimatorInputs:
             self._notes.append(f"EKF re-initialised ({why})")
 
     def covariance_min_eigenvalue(self) -> float:
-        return min_eigenvalue(self.ekf._P) if self.ekf.initialized else NAN
+        return min_eigenvalue(self.ekf.charge_covariance_c2) if self.ekf.initialized else NAN

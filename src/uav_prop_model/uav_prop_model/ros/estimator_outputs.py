@@ -47,7 +47,7 @@ class EstimatorOutputs:
         fresh = self._model_fresh(t)
         if mode != "measured" and fresh:
             if self._flight is not None:
-                self.power.update_flight(self._flight[1], self._flight[2], self.ekf._xs,
+                self.power.update_flight(self._flight[1], self._flight[2], self.ekf.charges_c,
                                          self._flight[0])
             nom, lo, hi, src = self.power.powers(True)
             if math.isfinite(nom):
@@ -71,9 +71,9 @@ class EstimatorOutputs:
         if self.adaptive:   # the pack at the estimated capacity/resistance scales
             c, (qb, qcp, qcs), sig_q = e.endurance_model()
         else:
-            qb, qcp, qcs = e._xs
+            qb, qcp, qcs = e.charges_c
             sig_q = e.qb_sigma_c
-        lo_q, hi_q = c._qb_of_soc(0.0), c._qb_of_soc(1.0)
+        lo_q, hi_q = c.charge_at_soc(0.0), c.charge_at_soc(1.0)
         sig_q = math.hypot(sig_q, self._soc_floor() * (hi_q - lo_q))   # calibration floor
         dq = self.cfg.bounds_k_sigma * sig_q
         res, lo, hi = endurance_quasi_steady(
@@ -106,9 +106,8 @@ class EstimatorOutputs:
         """One per battery sample: built directly (cv.new_message), NaN where not known."""
         e = self.ekf
         if e.initialized:
-            (qb, qcp, qcs), P = e._xs, e._P
-            xs = (float(qb), float(qcp), float(qcs))
-            cov = [float(v) for row in P for v in row]
+            xs = e.charges_c
+            cov = e.charge_covariance_c2.ravel().tolist()
             inn, nis = e.innovation_v, e.nis
             inn_std = math.sqrt(e.innovation_var_v2) if e.innovation_var_v2 > 0 else NAN
         else:

@@ -22,10 +22,7 @@ class EstimatorPersistence:
         e = self.ekf
         if not e.initialized:
             return None
-        if self.adaptive:   # AdaptiveBatteryEKF.N_STATES states (STATE_NAMES) and its P
-            x, P = [float(v) for v in e.x], [[float(v) for v in r] for r in e.P]
-        else:
-            x, P = [float(v) for v in e._xs], [[float(v) for v in r] for r in e._P]
+        x, P = e.state.tolist(), e.covariance.tolist()   # N_STATES (STATE_NAMES) and P
         return Snapshot(self._cfg_hash, self._t_batt if self._t_batt is not None else NAN,
                         e.soc, x, P,
                         adapted={"capacity_ah": self.capacity_ah,

@@ -65,7 +65,7 @@ def series(scn, filters=FILTERS, calibration_std_v: float = 0.02,
     circuit = BatteryCircuit(params)
     ekf_cfg = EstimatorConfig.from_yaml() if ekf_cfg is None else ekf_cfg
     _bs, acfg, ukf = load_bench_config()
-    ocv = circuit._ocv_of_soc
+    ocv = circuit.ocv_at_soc_v
     every = int(round(OUTPUT_PERIOD_S / DT_S))
     profile = mission_profile(scn.mission) if profile is None else profile
     data = simulate_truth(scn, params, profile, max_duration_s=max_duration_s)

@@ -138,7 +138,7 @@ class Tally:
 
     def covariance(self, est: EstimatorProcessor) -> None:
         if est.ekf.initialized:
-            P = est.ekf._P
+            P = est.ekf.charge_covariance_c2.tolist()
             if not all(math.isfinite(v) for r in P for v in r):
                 self.min_eig = -math.inf
             else:
