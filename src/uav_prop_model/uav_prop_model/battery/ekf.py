@@ -134,25 +134,25 @@ class BatteryEKF(CircuitFilter):
         self.consider.reset()
 
     # -- filter --
-    def process_noise(self, soc: float, G, dt_s: float):
-        """Q (3x3 nested tuples) for one step of dt_s [s]."""
+    def process_noise(self, soc: float, G, dt_s: float) -> tuple:
+        """Q for one step of dt_s [s] at ``soc`` (G = df/dI), row-major as 9 floats [C^2]."""
         qcp = self._qcp_density * self.circuit.polarization_capacitance_f(soc) ** 2
         vi = self._var_i
         g0, g1, g2 = G
-        return ((self._qsoc * dt_s + vi * g0 * g0, vi * g0 * g1, vi * g0 * g2),
-                (vi * g1 * g0, qcp * dt_s + vi * g1 * g1, vi * g1 * g2),
-                (vi * g2 * g0, vi * g2 * g1, self._qcs * dt_s + vi * g2 * g2))
+        return (self._qsoc * dt_s + vi * g0 * g0, vi * g0 * g1, vi * g0 * g2,
+                vi * g1 * g0, qcp * dt_s + vi * g1 * g1, vi * g1 * g2,
+                vi * g2 * g0, vi * g2 * g1, self._qcs * dt_s + vi * g2 * g2)
 
     def predict(self, current_a: float, dt_s: float) -> None:
         """x <- f(x, I, dt); P <- F P F^T + Q (filterpy's predict)."""
         kf = self.kf
-        qb, qcp, qcs = kf.x[:, 0].tolist()
+        qb, qcp, qcs = kf.x.ravel().tolist()
         xn, F, G, Fp = _step_jac(self.circuit, qb, qcp, qcs, current_a, dt_s)
         if self.consider.active:
             self.consider.predict(F, Fp)
         kf.x_next[:, 0] = xn
-        kf.F[:] = F
-        kf.Q[:] = self.process_noise(self.circuit.soc_at_charge(qb), G, dt_s)
+        kf.FQ_flat[:] = F[0] + F[1] + F[2] + \
+            self.process_noise(self.circuit.soc_at_charge(qb), G, dt_s)   # kf.F, kf.Q
         self._predict_filterpy(dt_s)
 
     @property
@@ -186,10 +186,13 @@ class BatteryEKF(CircuitFilter):
         return ""
 
     def _advance_floor(self, dt_s: float) -> None:
-        """The shared SOC-sigma floor, then the consider scale lambda (battery_consider)."""
-        super()._advance_floor(dt_s)
-        self.monitor.decay_moved(dt_s)
+        """The shared SOC-sigma floor, the decay of the SOC the voltage moved, then the
+        consider scale lambda (battery_consider); each only where it can change."""
         mon = self.monitor
+        if mon.mismatch or mon.sigma_floor > 0.0:
+            CircuitFilter._advance_floor(self, dt_s)
+        if mon.moved_soc != 0.0:
+            mon.decay_moved(dt_s)
         if self.consider.active and (mon.mismatch or self.consider.scale != 1.0):
             self.consider.advance(mon.mismatch, self.soc_sigma, self._sig_cap, dt_s,
                                   mon.tau_s, mon.decay_s)
@@ -197,7 +200,7 @@ class BatteryEKF(CircuitFilter):
     def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out."""
         kf, c = self.kf, self.circuit
-        x0 = kf.x[:, 0].tolist()
+        x0 = kf.x.ravel().tolist()
         mon = self.monitor
         R = self._r_meas * mon.r_scale
         nu0, S0, _, H, hlin = _iterated_linearization(
@@ -210,7 +213,7 @@ class BatteryEKF(CircuitFilter):
             return False
         self._update_filterpy(voltage_v, H, hlin, R)
         if con.active:
-            con.update(kf.K[:, 0].tolist(), g)
+            con.update(kf.K.ravel().tolist(), g)
         qb = self._after_update()
         mon.observe_correction((qb - x0[0]) / c.capacity_c)
         return True

@@ -235,8 +235,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's)."""
         kf = self.kf
         xn, F, G = adaptive_step_and_jacobians(self.circuit, kf.x[:, 0], current_a, dt_s)
-        kf.F = F
-        kf.Q = self.process_noise(G, dt_s, current_a)
+        kf.F[:] = F
+        kf.Q[:] = self.process_noise(G, dt_s, current_a)
         kf.x_next[:, 0] = xn
         self._predict_filterpy(dt_s)
 

@@ -47,6 +47,10 @@ class _CircuitEKF(ExtendedKalmanFilter):
     def __init__(self, dim_x: int):
         super().__init__(dim_x=dim_x, dim_z=1)
         self.x_next = np.zeros((dim_x, 1))
+        # F and Q as views of one buffer: FQ_flat[:] = F row-major + Q row-major writes both
+        fq = np.zeros((2, dim_x, dim_x))
+        self.F, self.Q = fq[0], fq[1]
+        self.FQ_flat = fq.reshape(-1)
 
     def predict_x(self, u=0):
         self.x = self.x_next.copy()
@@ -91,7 +95,6 @@ class CircuitFilter:
         self._z = np.zeros(1)
         self._H = np.zeros((1, n))
         self._hx = np.zeros((1, 1))
-        self._R = np.zeros((1, 1))
         self._h_jac = lambda _x: self._H
         self._h_lin = lambda _x: self._hx
 
@@ -114,8 +117,8 @@ class CircuitFilter:
     def charges_c(self) -> tuple[float, float, float]:
         """(q_b, q_cp, q_cs) [C]: the state of the *configured* circuit at the estimated SOC
         (what the powertrain's level-flight solve and the endurance of that circuit take)."""
-        x = self.kf.x
-        return (float(x[0, 0]), float(x[1, 0]), float(x[2, 0]))
+        qb, qcp, qcs = self.kf.x.ravel().tolist()[:3]
+        return (qb, qcp, qcs)
 
     @property
     def charge_covariance_c2(self) -> np.ndarray:
@@ -264,11 +267,12 @@ class CircuitFilter:
         """filterpy's update (K = P H^T / S, x + K (z - hlin), Joseph form) with the scalar
         measurement ``voltage_v`` [V], the row ``H`` and the linearised prediction ``hlin``
         [V] about the last linearisation point, and the noise ``R`` [V^2]."""
+        kf = self.kf
         self._z[0] = voltage_v
         self._H[0, :] = H
         self._hx[0, 0] = hlin
-        self._R[0, 0] = R
-        self.kf.update(self._z, self._h_jac, self._h_lin, R=self._R)
+        kf.R[0, 0] = R
+        kf.update(self._z, self._h_jac, self._h_lin)
 
     def _after_update(self) -> float:
         """q_b bounded to SOC [-0.1, 1.1], P symmetrised with its diagonal floored, the
@@ -279,10 +283,10 @@ class CircuitFilter:
         if not self._qb_lo <= qb <= self._qb_hi:
             qb = min(max(qb, self._qb_lo), self._qb_hi)
             x[0, 0] = qb
-        P = 0.5 * (P + P.T)
+        P += P.T                                 # (filterpy's new P: changed in place)
+        P *= 0.5
         d = P.ravel()[::self.N_STATES + 1]       # a view of the diagonal
         np.maximum(d, self._p_floor, out=d)
-        kf.P = P
         if self.monitor.sigma_floor > 0.0:
             self._apply_floor()
         self.n_updates += 1
