@@ -315,3 +315,37 @@ def test_no_mismatch_flag_on_the_nominal_pack(circ, cfg):
 def test_yaml_matches_defaults(cfg):
     assert cfg == EstimatorConfig()
     assert cfg.reserve_soc == 0.2 and cfg.bounds_k_sigma == 2.0
+
+
+def test_one_declaration_per_filter_setting():
+    """Each filter setting is declared once (EstimatorConfig / AdaptiveConfig fields via
+    config.spec_field); the specs, the node's parameter declarations and both documented
+    YAML files (config/estimator.yaml, config/estimator_node.yaml) carry that declaration's
+    default, type and range."""
+    from dataclasses import fields
+
+    from uav_prop_model.battery.ekf import ESTIMATOR_SPECS
+    from uav_prop_model.battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveConfig
+    from uav_prop_model.config import read_yaml
+
+    file_vals = read_yaml(config_dir() / "estimator.yaml")["estimator"]
+    node_vals = read_yaml(config_dir() / "estimator_node.yaml")["estimator_node"][
+        "ros__parameters"]
+    try:
+        from uav_prop_model.ros.estimator_params import PARAMS
+    except ImportError:       # no rclpy: the ROS declarations are checked where it is
+        PARAMS = None
+    for cls, specs in ((EstimatorConfig, ESTIMATOR_SPECS), (AdaptiveConfig, ADAPTIVE_SPECS)):
+        assert list(specs) == [f.name for f in fields(cls)]
+        for f in fields(cls):
+            s = specs[f.name]
+            assert s.default == f.default and s.min <= f.default <= s.max, f.name
+            assert node_vals[f.name] == f.default and \
+                type(node_vals[f.name]) is type(f.default), f.name
+            if cls is EstimatorConfig:
+                assert file_vals[f.name] == f.default, f.name
+            if PARAMS is not None:
+                p = PARAMS[f.name]
+                assert (p.default, p.min, p.max, p.unit, p.description) == \
+                    (f.default, s.min, s.max, s.unit, s.description), f.name
+    assert set(file_vals) == set(ESTIMATOR_SPECS)

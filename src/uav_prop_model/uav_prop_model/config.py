@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -33,6 +33,42 @@ class ParamSpec:
 
     def range_text(self) -> str:
         return f"[{self.min:g}, {self.max:g}] {self.unit}".rstrip()
+
+
+def spec_field(unit: str, lo: float, hi: float, default: float, description: str):
+    """A settings-dataclass field declared once: its default, and (in the field's metadata)
+    the :class:`ParamSpec` with unit, allowed range and meaning; the field's annotation is
+    its type (int or float). :func:`specs_of` collects them, :func:`config_from_values`
+    builds the dataclass from validated values."""
+    return field(default=default,
+                 metadata={"spec": ParamSpec(unit, lo, hi, description, default)})
+
+
+def specs_of(cls) -> dict[str, ParamSpec]:
+    """{name: ParamSpec} of the :func:`spec_field` fields of a settings dataclass (in order)."""
+    return {f.name: f.metadata["spec"] for f in fields(cls) if "spec" in f.metadata}
+
+
+def required(specs: Mapping[str, ParamSpec]) -> dict[str, ParamSpec]:
+    """The same specs with no defaults: a file read with them must give every key."""
+    return {k: replace(s, default=None) for k, s in specs.items()}
+
+
+def config_from_values(cls, values: Mapping[str, float], source: str):
+    """The settings dataclass ``cls`` from validated values (:func:`validate_params`): an
+    int field must get an integral value (ConfigError naming ``source``, key, range)."""
+    out: dict[str, Any] = {}
+    for f in fields(cls):
+        if f.name not in values:
+            continue
+        v = values[f.name]
+        if f.type in (int, "int"):
+            if v != int(v):
+                raise ConfigError(f"{source}: key '{f.name}' = {v!r} must be an integer in "
+                                  f"{f.metadata['spec'].range_text()}")
+            v = int(v)
+        out[f.name] = v
+    return cls(**out)
 
 
 def read_yaml(path: str | os.PathLike) -> dict[str, Any]:

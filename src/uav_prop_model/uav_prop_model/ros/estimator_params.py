@@ -2,9 +2,9 @@
 
 The node declares them (``declare_all``), ``tools.params_files`` writes the documented
 ``config/estimator_node.yaml`` from them, and the processor validates a params file or a
-``-p`` override against them. The filters' tuning comes from the specs next to the filters
-(``battery.ekf.ESTIMATOR_SPECS`` with defaults from ``config/estimator.yaml``,
-``battery.ekf_adaptive.ADAPTIVE_SPECS``), the pack from ``pack_params.PACK_PARAMS`` (shared
+``-p`` override against them. The filters' tuning comes from the one declaration of each setting in
+``battery.ekf_config.EstimatorConfig`` and ``battery.ekf_adaptive_config.AdaptiveConfig``
+(``config/estimator.yaml`` holds the same defaults, checked by a test), the pack from ``pack_params.PACK_PARAMS`` (shared
 with the propulsion node and the battery simulator), the forecast's from
 ``forecast_io.FORECAST_PARAMS``.
 """
@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import fields, replace
 
-from ..battery.ekf import ESTIMATOR_SPECS, EstimatorConfig
-from ..battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveConfig
+from ..battery.ekf import EstimatorConfig
+from ..battery.ekf_adaptive import AdaptiveConfig
 from .forecast_io import FORECAST_PARAMS
 from .pack_params import PACK_PARAMS
 from .params import Param
@@ -25,23 +25,16 @@ NODE_NAME = "estimator_node"
 NAN = math.nan
 
 
-def _ekf_params() -> dict[str, Param]:
-    """EKF tuning parameters: ranges from battery.ekf.ESTIMATOR_SPECS, defaults from
-    EstimatorConfig (= config/estimator.yaml)."""
-    defaults = {f.name: f.default for f in fields(EstimatorConfig)}
+def _filter_params(cls) -> dict[str, Param]:
+    """The node parameters of a filter-settings dataclass (EstimatorConfig, AdaptiveConfig):
+    default, type, unit, range and meaning from its one declaration per field
+    (config.spec_field)."""
     out = {}
-    for key, spec in ESTIMATOR_SPECS.items():
-        d = defaults[key]
-        d = int(d) if isinstance(d, int) else float(d)
-        out[key] = Param(d, spec.description, spec.unit, spec.min, spec.max)
+    for f in fields(cls):
+        spec = f.metadata["spec"]
+        d = int(f.default) if f.type in (int, "int") else float(f.default)
+        out[f.name] = Param(d, spec.description, spec.unit, spec.min, spec.max)
     return out
-
-
-def _adaptive_params() -> dict[str, Param]:
-    """Adaptive-filter settings: ranges from battery.ekf_adaptive.ADAPTIVE_SPECS, defaults
-    from AdaptiveConfig (battery.ekf_adaptive.ADAPTIVE_SPECS)."""
-    return {k: Param(float(getattr(AdaptiveConfig(), k)), spec.description, spec.unit,
-                     spec.min, spec.max) for k, spec in ADAPTIVE_SPECS.items()}
 
 
 PARAMS: dict[str, Param] = {
@@ -121,8 +114,8 @@ PARAMS: dict[str, Param] = {
                                      "more than this are reported (time diagnostic)", "s",
                                      0.0, 1e9),
     **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_io.py)
-    **_ekf_params(),
-    **_adaptive_params(),
+    **_filter_params(EstimatorConfig),
+    **_filter_params(AdaptiveConfig),
 }
 DYNAMIC = ("gate_sigma", "reserve_soc", "bounds_k_sigma", "capacity_rel_std",
            "max_valid_soc_std", "endurance_power_tau_s", "output_period_s", "stale_timeout_s",
