@@ -8,11 +8,9 @@ and is what the estimator node declares its parameters from and ``bench.yaml`` /
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from pathlib import Path
 from typing import Any, Mapping
 
-from ..config import (ParamSpec, config_from_values, read_yaml, spec_field, specs_of,
-                      validate_params)
+from ..config import ParamSpec, config_from_values, spec_field, specs_of, validate_params
 
 __all__ = ["ADAPTIVE_SPECS", "AdaptiveConfig"]
 
@@ -52,16 +50,9 @@ class AdaptiveConfig:
         "load")
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], source: str = "<adaptive>") -> "AdaptiveConfig":
+    def from_mapping(cls, values: Mapping[str, Any],
+                     source: str = "<adaptive>") -> "AdaptiveConfig":
         return config_from_values(cls, validate_params(values, ADAPTIVE_SPECS, source), source)
-
-    @classmethod
-    def from_yaml(cls, path: str | Path, section: str = "adaptive_estimator") -> "AdaptiveConfig":
-        data = read_yaml(path)
-        sub = data.get(section)
-        if not isinstance(sub, dict):
-            return cls()
-        return cls.from_mapping(sub, f"{path} [{section}]")
 
     def as_dict(self) -> dict[str, float]:
         return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -388,23 +388,34 @@ def range_m(endurance_s: float, speed_mps: float) -> float:
 
 
 def _benchmark() -> None:  # pragma: no cover
+    """``python -m uav_prop_model.battery.endurance``: the battery's hot-path timings (the
+    filters' predict+update: ``ekf_us`` of ``make bench``)."""
     import statistics
     import time
 
     from .circuit import BatteryParams
 
+    def med(fn, n, reps=7):
+        fn()
+        runs = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            runs.append((time.perf_counter() - t0) / n * 1e6)
+        return statistics.median(runs)
+
     c = BatteryCircuit(BatteryParams.from_yaml())
     x = c.initial_state(1.0)
-    for _ in range(3):
-        forward_endurance(c, x, 100.0)
-    runs = []
-    for _ in range(7):
-        t0 = time.perf_counter()
-        for _ in range(200):
-            r = forward_endurance(c, x, 100.0)
-        runs.append((time.perf_counter() - t0) / 200 * 1e6)
-    print(f"forward_endurance from SOC 1.0 at 100 W: {r.endurance_s:.0f} s ({r.limit}, "
-          f"{r.steps} steps), median {statistics.median(runs):.0f} us per call")
+    r = forward_endurance(c, x, 100.0)
+    print(f"battery step_scalar (floats)          : "
+          f"{med(lambda: c.step_scalar(2e4, 10.0, 50.0, 10.0, 0.1), 20000):7.2f} us")
+    t_us = med(lambda: forward_endurance(c, x, 100.0), 200)
+    print(f"forward_endurance SOC 1 -> 0.2, 100 W : {t_us:7.0f} us ({r.endurance_s:.0f} s, "
+          f"{r.limit}, {r.steps} steps)")
+    xs = [x, x - np.array([500.0, 0.0, 0.0]), x]
+    print(f"endurance_quasi_steady, 3 states      : "
+          f"{med(lambda: endurance_quasi_steady(c, xs, 100.0), 300):7.1f} us (with bounds)")
 
 
 if __name__ == "__main__":  # pragma: no cover

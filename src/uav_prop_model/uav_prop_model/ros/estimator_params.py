@@ -2,9 +2,10 @@
 
 The node declares them (``declare_all``), ``tools.params_files`` writes the documented
 ``config/estimator_node.yaml`` from them, and the processor validates a params file or a
-``-p`` override against them. The filters' tuning comes from the one declaration of each setting in
-``battery.ekf_config.EstimatorConfig`` and ``battery.ekf_adaptive_config.AdaptiveConfig``
-(``config/estimator.yaml`` holds the same defaults, checked by a test), the pack from ``pack_params.PACK_PARAMS`` (shared
+``-p`` override against them. The filters' tuning comes from the one declaration of each
+setting in ``battery.ekf_config.EstimatorConfig`` and
+``battery.ekf_adaptive_config.AdaptiveConfig`` (``config/estimator.yaml`` holds the same
+defaults, checked by a test), the pack from ``pack_params.PACK_PARAMS`` (shared
 with the propulsion node and the battery simulator), the forecast's from
 ``forecast_io.FORECAST_PARAMS``.
 """
