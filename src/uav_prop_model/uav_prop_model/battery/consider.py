@@ -68,9 +68,11 @@ class ConsiderSensitivity:
     def predict(self, F, Fp) -> None:
         """M <- F M + F_p (F 3x3, F_p 3x2 nested tuples)."""
         (a0, b0), (a1, b1), (a2, b2) = self.M
-        self.M = tuple((Fr[0] * a0 + Fr[1] * a1 + Fr[2] * a2 + Fpr[0],
-                        Fr[0] * b0 + Fr[1] * b1 + Fr[2] * b2 + Fpr[1])
-                       for Fr, Fpr in zip(F, Fp))
+        (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F
+        (q0r, q0c), (q1r, q1c), (q2r, q2c) = Fp
+        self.M = ((f00 * a0 + f01 * a1 + f02 * a2 + q0r, f00 * b0 + f01 * b1 + f02 * b2 + q0c),
+                  (f10 * a0 + f11 * a1 + f12 * a2 + q1r, f10 * b0 + f11 * b1 + f12 * b2 + q1c),
+                  (f20 * a0 + f21 * a1 + f22 * a2 + q2r, f20 * b0 + f21 * b1 + f22 * b2 + q2c))
 
     def innovation(self, H, hp_r: float) -> tuple[tuple[float, float], float]:
         """(g, g V g^T): the innovation's sensitivity H M + H_p (H_p = (hp_r, 0)) [V] and

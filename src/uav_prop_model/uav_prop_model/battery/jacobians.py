@@ -96,22 +96,26 @@ def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: f
     """
     ri = c._ri
     tol = 1e-9 * c._cmax
+    (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = P
+    a0, a1, a2 = x0
     xi = x0
+    b0, b1, b2 = x0
     nu0 = S0 = 0.0
     for it in range(n_iter):
-        vp, h0, h1, h2 = _h_row(c, xi[0], xi[1], xi[2])
-        hlin = vp - cur * ri + h0 * (x0[0] - xi[0]) + h1 * (x0[1] - xi[1]) + h2 * (x0[2] - xi[2])
+        vp, h0, h1, h2 = _h_row(c, b0, b1, b2)
+        hlin = vp - cur * ri + h0 * (a0 - b0) + h1 * (a1 - b1) + h2 * (a2 - b2)
         nu = z - hlin
-        p0 = P[0][0] * h0 + P[0][1] * h1 + P[0][2] * h2
-        p1 = P[1][0] * h0 + P[1][1] * h1 + P[1][2] * h2
-        p2 = P[2][0] * h0 + P[2][1] * h1 + P[2][2] * h2
+        p0 = p00 * h0 + p01 * h1 + p02 * h2
+        p1 = p10 * h0 + p11 * h1 + p12 * h2
+        p2 = p20 * h0 + p21 * h1 + p22 * h2
         S = h0 * p0 + h1 * p1 + h2 * p2 + R
         if it == 0:
             nu0, S0 = nu, S
         if it == n_iter - 1:
             break
-        xn = (x0[0] + p0 / S * nu, x0[1] + p1 / S * nu, x0[2] + p2 / S * nu)
-        if abs(xn[0] - xi[0]) < tol:
+        n0 = a0 + p0 / S * nu
+        if abs(n0 - b0) < tol:
             break
-        xi = xn
+        b0, b1, b2 = n0, a1 + p1 / S * nu, a2 + p2 / S * nu
+        xi = (b0, b1, b2)
     return nu0, S0, xi, (h0, h1, h2), hlin
