@@ -10,17 +10,12 @@ bench:
   soc_rmse_start_s: 120.0           # [s] SOC / voltage RMSE from 120 s on
 
 # uav_prop_ekf_adaptive (battery.ekf_adaptive.AdaptiveBatteryEKF): the node's own defaults
-# (battery.ekf_adaptive.ADAPTIVE_SPECS, the one place they are declared), no bench-only copy.
+# (battery.ekf_adaptive_config.AdaptiveConfig, the one place they are declared), no bench-only copy.
 
-# progpy_ukf: ProgPy UnscentedKalmanFilter on BatteryCircuit configured for the pack. Same
-# noise densities as estimator.yaml, converted to ProgPy's per-predict-step Q.
+# progpy_ukf: ProgPy UnscentedKalmanFilter on BatteryCircuit configured for the pack. Its noise
+# densities and initial SOC sigma are estimator.yaml's (not repeated here), converted to
+# ProgPy's per-predict-step Q.
 progpy_ukf:
   rate_hz: 1.0                      # [Hz] update rate (mean current of the last 10 samples)
   predict_dt_s: 0.5                 # [s] Euler step of ProgPy's model inside the UKF predict
   fast_tau_s: 1.0                   # [s] time constant given to the fast pair that carries R_i
-  process_noise_soc_per_sqrt_s: 2.0e-5
-  process_noise_vcp_v_per_sqrt_s: 1.0e-3
-  process_noise_vcs_v_per_sqrt_s: 2.0e-3
-  current_noise_a: 0.1
-  measurement_noise_v: 0.01
-  initial_soc_sigma: 0.35

@@ -54,17 +54,12 @@ NAN = math.nan
 
 @dataclass(frozen=True)
 class UkfSettings:
-    """ProgPy UKF tuning (bench.yaml ``progpy_ukf``), same noise densities as the EKF."""
+    """ProgPy UKF settings of its own (bench.yaml ``progpy_ukf``); its noise densities and
+    initial SOC sigma are the EKF's (an EstimatorConfig: config/estimator.yaml)."""
 
     rate_hz: float = 1.0
     predict_dt_s: float = 0.5
     fast_tau_s: float = 1.0
-    process_noise_soc_per_sqrt_s: float = 2.0e-5
-    process_noise_vcp_v_per_sqrt_s: float = 1.0e-3
-    process_noise_vcs_v_per_sqrt_s: float = 2.0e-3
-    current_noise_a: float = 0.1
-    measurement_noise_v: float = 0.01
-    initial_soc_sigma: float = 0.35
 
 
 class _Base:
@@ -246,7 +241,7 @@ class ProgPyUKF(_Base):
     name = "progpy_ukf"
 
     def __init__(self, settings: UkfSettings, soc0: float, pack: BatteryParams,
-                 dt_sample_s: float = 0.1):
+                 dt_sample_s: float = 0.1, noise: EstimatorConfig | None = None):
         super().__init__()
         from progpy.models import BatteryCircuit as PPBattery
         from progpy.state_estimators import UnscentedKalmanFilter
@@ -254,20 +249,21 @@ class ProgPyUKF(_Base):
 
         s = settings
         self.s = s
+        n = noise if noise is not None else EstimatorConfig()
         self.m = PPBattery(**progpy_params_from_pack(pack, s.fast_tau_s))
         p = self.m.parameters
         self._p = p
         x0 = {"tb": p["x0"]["tb"], "qb": progpy_qb_of_soc(p, soc0), "qcp": 0.0, "qcs": 0.0}
-        cov = np.diag([1.0, (s.initial_soc_sigma * p["CMax"]) ** 2,
+        cov = np.diag([1.0, (n.initial_soc_sigma * p["CMax"]) ** 2,
                        (0.02 * p["Ccp"]) ** 2, (0.1 * p["Cs"]) ** 2])
         h = s.predict_dt_s
         Q = np.diag([1e-4,
-                     (s.process_noise_soc_per_sqrt_s * p["CMax"]) ** 2 * h
-                     + (s.current_noise_a * h) ** 2,
-                     (s.process_noise_vcp_v_per_sqrt_s * p["Ccp"]) ** 2 * h,
-                     (s.process_noise_vcs_v_per_sqrt_s * p["Cs"]) ** 2 * h])
+                     (n.process_noise_soc_per_sqrt_s * p["CMax"]) ** 2 * h
+                     + (n.current_noise_a * h) ** 2,
+                     (n.process_noise_vcp_v_per_sqrt_s * p["Ccp"]) ** 2 * h,
+                     (n.process_noise_vcs_v_per_sqrt_s * p["Cs"]) ** 2 * h])
         # temperature is not measured: its pseudo-measurement gets a 100 K sigma (ignored)
-        R = np.diag([1e4, s.measurement_noise_v ** 2])
+        R = np.diag([1e4, n.measurement_noise_v ** 2])
         self.ukf = UnscentedKalmanFilter(self.m, MultivariateNormalDist(x0.keys(), list(x0.values()), cov),
                                          Q=Q, R=R, dt=float(h), t0=0.0)
         self._every = max(1, int(round(1.0 / (s.rate_hz * dt_sample_s))))
@@ -312,7 +308,7 @@ def build_estimators(circuit: BatteryCircuit, ekf_cfg: EstimatorConfig,
         "paper_open_loop": lambda: OpenLoop(circuit, soc0),
         "coulomb_counting": lambda: CoulombCounter(circuit.capacity_c, soc0),
         "px4_style": lambda: PX4Style(circuit),
-        "progpy_ukf": lambda: ProgPyUKF(ukf, soc0, circuit.params),
+        "progpy_ukf": lambda: ProgPyUKF(ukf, soc0, circuit.params, noise=ekf_cfg),
     }
     out = {n: make[n]() for n in names}
     for e in out.values():
