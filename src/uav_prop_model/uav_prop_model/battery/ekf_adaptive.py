@@ -115,59 +115,11 @@ import numpy as np
 from .circuit import BatteryCircuit
 from .ekf_config import EstimatorConfig
 from .ekf_core import CircuitFilter
-from .jacobians import _h_row, _tau_p_and_slope
+from .jacobians import adaptive_measurement, adaptive_step_and_jacobians
 from .ekf_adaptive_config import ADAPTIVE_SPECS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
            "adaptive_measurement"]
-
-
-# ---- model with Jacobians --------------------------------------------------------------------
-def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
-    """(h, H): predicted terminal voltage [V] and dh/dx (6,) for the augmented state."""
-    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
-    vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
-    h = vp - current_a * kr * c._ri + bv
-    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0])
-
-
-def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
-    """(x_next (6,), F (6x6), G (6,)) of one exponential step; see the module docstring."""
-    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
-    cur, dt = float(current_a), float(dt_s)
-    cmax = c._cmax
-    vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
-    irp = 1.0 / c._rp
-    g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp          # g = di_b/dx (plain floats: hot path)
-    ib = cur + vp * irp
-    kcm = kc * cmax
-    sm = c._soc_off + u / cmax - 0.5 * ib * dt / kcm
-    hk = -0.5 * dt / kcm
-    dsm0, dsm1, dsm2 = hk * g0 + 1.0 / cmax, hk * g1, hk * g2
-    dsm3 = 0.5 * dt * ib / (kc * kcm)
-    t_p, dt_p = _tau_p_and_slope(c, sm)
-    taup = kr * t_p
-    ap = math.exp(-dt / taup)
-    bp = (1.0 - ap) * taup
-    t_s = c._rs * c._cs
-    taus = kr * t_s
-    as_ = math.exp(-dt / taus)
-    bs = (1.0 - as_) * taus
-    d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
-    d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
-    kd = kr * dt_p * d_p                                 # d_p x dtau_p/dx = kd x ds_m/dx
-    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv])
-    dk = dt / kc
-    F = np.array([
-        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0],
-        [bp * g0 + kd * dsm0, ap + bp * g1 + kd * dsm1, bp * g2 + kd * dsm2, kd * dsm3,
-         d_p * t_p, 0.0],
-        [bs * g0, bs * g1, as_ + bs * g2, 0.0, d_s * t_s, 0.0],
-        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
-    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0])
-    return xn, F, G
 
 
 class AdaptiveBatteryEKF(CircuitFilter):
