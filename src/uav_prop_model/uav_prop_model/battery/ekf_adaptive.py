@@ -203,7 +203,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         hph = float(H @ PH)
         r_load = self._load_model_sigma_rel * max(abs(current_a) * x0[4] * self._r_dc,
                                                   abs(self.modelled_sag_v(current_a)))
-        r_base = self.measurement_var_v2 + (x0[4] * c._ri) ** 2 * self._var_i + r_load * r_load
+        r_base = self.measurement_var_v2 + (x0[4] * c.r_i_ohm) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         R = r_base * mon.r_scale
         S = hph + R

@@ -122,7 +122,7 @@ def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: f
     return nu0, S0, xi, (h0, h1, h2), hlin
 
 
-# ---- the adaptive filter's augmented model (battery.ekf_adaptive: x = u, q_cp, q_cs, k_c, k_r, b_v)
+# ---- the adaptive filter's augmented model (battery.ekf_adaptive: u, q_cp, q_cs, k_c, k_r, b_v)
 def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
     """(h, H): predicted terminal voltage [V] and dh/dx (6,) for the augmented state."""
     u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
