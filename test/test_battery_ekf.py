@@ -112,7 +112,7 @@ def test_initialize_from_rest_voltage(circ, cfg):
     ekf.step(0.1, v, 0.1)  # |I| < 0.5 A: rested, V + I*Ri inverted through the OCV
     assert ekf.soc == pytest.approx(0.7, abs=1e-9)
     assert ekf.soc_sigma == pytest.approx(cfg.initial_soc_sigma)
-    np.testing.assert_allclose(ekf.x[1:], 0.0)
+    np.testing.assert_allclose(ekf.state[1:], 0.0)
     ekf2 = BatteryEKF(circ, cfg, soc0=0.42)
     ekf2.step(15.0, 11.0, 0.1)
     assert ekf2.soc == pytest.approx(0.42)
@@ -148,7 +148,7 @@ def test_covariance_pd_after_10k_steps_and_nis(circ, cfg):
         ekf.step(i_a, circ.terminal_voltage_v(x, i_a) + rng.normal(0, 0.01), 0.1)
         if k > 2000:
             nis.append(ekf.nis)
-    P = ekf.P
+    P = ekf.covariance
     np.testing.assert_array_equal(P, P.T)
     assert np.linalg.eigvalsh(P).min() > 0.0
     assert abs(ekf.soc - circ.soc(x)) < 0.01
