@@ -115,7 +115,7 @@ import numpy as np
 from .circuit import BatteryCircuit
 from .ekf_config import EstimatorConfig
 from .ekf_core import CircuitFilter
-from .jacobians import adaptive_measurement, adaptive_step_and_jacobians
+from .jacobians import _h_row, adaptive_measurement, adaptive_step_and_jacobians
 from .ekf_adaptive_config import ADAPTIVE_SPECS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
@@ -193,17 +193,25 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._predict_filterpy(dt_s)
 
     def update(self, voltage_v: float, current_a: float) -> bool:
-        """Measurement update with the terminal voltage; returns False if gated out."""
+        """Measurement update with the terminal voltage; returns False if gated out.
+
+        The linearisation point is found on plain floats (the hot path): H = dh/dx =
+        (H0, H1, H2, 0, -I R_i, 1) at x_i, P H with the zero column left out."""
         c = self.circuit
-        x0, P0 = self.kf.x[:, 0], self.kf.P
-        h, H = adaptive_measurement(c, x0, current_a)
+        P0 = self.kf.P
+        Pl = P0.tolist()
+        x0 = self.kf.x.ravel().tolist()
+        ri = c.r_i_ohm
+        h4 = -current_a * ri                              # dh/dk_r (independent of x)
+        vp, h0, h1, h2 = _h_row(c, x0[0], x0[1], x0[2])
+        h = vp - current_a * x0[4] * ri + x0[5]
         self.last_predicted_voltage_v = h
         nu = voltage_v - h
-        PH = P0 @ H
-        hph = float(H @ PH)
+        PH = [r[0] * h0 + r[1] * h1 + r[2] * h2 + r[4] * h4 + r[5] for r in Pl]
+        hph = h0 * PH[0] + h1 * PH[1] + h2 * PH[2] + h4 * PH[4] + PH[5]
         r_load = self._load_model_sigma_rel * max(abs(current_a) * x0[4] * self._r_dc,
                                                   abs(self.modelled_sag_v(current_a)))
-        r_base = self.measurement_var_v2 + (x0[4] * c.r_i_ohm) ** 2 * self._var_i + r_load * r_load
+        r_base = self.measurement_var_v2 + (x0[4] * ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         R = r_base * mon.r_scale
         S = hph + R
@@ -215,24 +223,25 @@ class AdaptiveBatteryEKF(CircuitFilter):
         # plain update overshoots a 30-point SOC error and turns overconfident
         # The final update is filterpy's (Joseph form) about the last linearisation point
         # x_l: h(x) ~ h(x_l) + H_l (x - x_l), i.e. Hx = hlin = h(x_l) + H_l (x0 - x_l).
-        x0 = x0.copy()
-        hlin = h
-        K = PH / S
-        xi = x0 + K * nu
+        H, hlin = (h0, h1, h2, 0.0, h4, 1.0), h
+        xi = [a + p / S * nu for a, p in zip(x0, PH)]
         tol = 1e-9 * c.capacity_c
         for _ in range(self._n_iter - 1):
-            hi, Hi = adaptive_measurement(c, xi, current_a)
-            PHi = P0 @ Hi
-            Ki = PHi / (float(Hi @ PHi) + R)
-            lin = hi + float(Hi @ (x0 - xi))
-            xn = x0 + Ki * (voltage_v - lin)
-            H, hlin = Hi, lin
+            vp, g0, g1, g2 = _h_row(c, xi[0], xi[1], xi[2])
+            hi = vp - current_a * xi[4] * ri + xi[5]
+            PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]
+            Si = g0 * PHi[0] + g1 * PHi[1] + g2 * PHi[2] + h4 * PHi[4] + PHi[5] + R
+            lin = hi + g0 * (x0[0] - xi[0]) + g1 * (x0[1] - xi[1]) + g2 * (x0[2] - xi[2]) \
+                + h4 * (x0[4] - xi[4]) + (x0[5] - xi[5])
+            e = voltage_v - lin
+            xn = [a + p / Si * e for a, p in zip(x0, PHi)]
+            H, hlin = (g0, g1, g2, 0.0, h4, 1.0), lin
             done = abs(xn[0] - xi[0]) < tol
             xi = xn
             if done:
                 break
         if abs(current_a) < self._rest_a:
-            self._update_capacity_held(P0, H, voltage_v - hlin, R, x0)
+            self._update_capacity_held(P0, np.array(H), voltage_v - hlin, R, np.array(x0))
         else:
             self._update_filterpy(voltage_v, H, hlin, R)
         self._after_update()
