@@ -1,6 +1,4 @@
 """Input gaps: the charge drawn while battery samples are missing is still counted."""
-import math
-
 import pytest
 
 pytest.importorskip("rclpy")
