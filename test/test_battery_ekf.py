@@ -349,3 +349,16 @@ def test_one_declaration_per_filter_setting():
                 assert (p.default, p.min, p.max, p.unit, p.description) == \
                     (f.default, s.min, s.max, s.unit, s.description), f.name
     assert set(file_vals) == set(ESTIMATOR_SPECS)
+
+
+def test_reconfigure_takes_only_the_runtime_settings(circ, cfg):
+    """reconfigure: the gate (and the NIS monitor's clip with it), reserve and bounds change
+    on a running filter; a noise setting would need a new filter and is refused by name."""
+    ekf = BatteryEKF(circ, cfg, soc0=0.8)
+    ekf.initialize(11.8, 0.0)
+    ekf.reconfigure(replace(cfg, gate_sigma=3.0, reserve_soc=0.3))
+    assert ekf.gate_sigma == pytest.approx(3.0) and ekf.monitor.cap == pytest.approx(36.0)
+    assert ekf.config.reserve_soc == 0.3
+    with pytest.raises(ValueError, match="measurement_noise_v"):
+        ekf.reconfigure(replace(cfg, measurement_noise_v=0.02))
+    assert ekf.config.measurement_noise_v == cfg.measurement_noise_v
