@@ -362,3 +362,27 @@ def test_reconfigure_takes_only_the_runtime_settings(circ, cfg):
     with pytest.raises(ValueError, match="measurement_noise_v"):
         ekf.reconfigure(replace(cfg, measurement_noise_v=0.02))
     assert ekf.config.measurement_noise_v == cfg.measurement_noise_v
+
+
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_a_copied_filter_runs_on_its_own(circ, cfg, adaptive):
+    """copy.deepcopy of a running filter (the processor's gap test, what-if runs) gives a
+    filter that steps exactly as the original would, without touching it (no buffer of the
+    filterpy object shared between the two)."""
+    import copy
+
+    from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+
+    f = AdaptiveBatteryEKF(circ, cfg, soc0=0.8) if adaptive else BatteryEKF(circ, cfg, soc0=0.8)
+    f.initialize(11.8, 7.0)
+    for _ in range(50):
+        f.step(7.0, 11.7, 0.1)
+    g = copy.deepcopy(f)
+    x_f = f.state
+    for _ in range(50):
+        g.step(9.0, 11.6, 0.1)
+    np.testing.assert_array_equal(f.state, x_f)          # the original untouched
+    for _ in range(50):
+        f.step(9.0, 11.6, 0.1)
+    np.testing.assert_array_equal(f.state, g.state)
+    np.testing.assert_array_equal(f.covariance, g.covariance)

@@ -151,8 +151,8 @@ class BatteryEKF(CircuitFilter):
         if self.consider.active:
             self.consider.predict(F, Fp)
         kf.x_next[:, 0] = xn
-        kf.FQ_flat[:] = F[0] + F[1] + F[2] + \
-            self.process_noise(self.circuit.soc_at_charge(qb), G, dt_s)   # kf.F, kf.Q
+        kf.F.flat[:] = F[0] + F[1] + F[2]                # filterpy's F and Q, in place
+        kf.Q.flat[:] = self.process_noise(self.circuit.soc_at_charge(qb), G, dt_s)
         self._predict_filterpy(dt_s)
 
     @property

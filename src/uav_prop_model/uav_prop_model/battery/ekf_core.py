@@ -47,10 +47,6 @@ class _CircuitEKF(ExtendedKalmanFilter):
     def __init__(self, dim_x: int):
         super().__init__(dim_x=dim_x, dim_z=1)
         self.x_next = np.zeros((dim_x, 1))
-        # F and Q as views of one buffer: FQ_flat[:] = F row-major + Q row-major writes both
-        fq = np.zeros((2, dim_x, dim_x))
-        self.F, self.Q = fq[0], fq[1]
-        self.FQ_flat = fq.reshape(-1)
 
     def predict_x(self, u=0):
         self.x = self.x_next.copy()
@@ -97,8 +93,6 @@ class CircuitFilter:
         self._z = np.zeros(1)
         self._H = np.zeros((1, n))
         self._hx = np.zeros((1, 1))
-        self._h_jac = lambda _x: self._H
-        self._h_lin = lambda _x: self._hx
 
     # ---- public interface -------------------------------------------------------------------
     @property
@@ -275,6 +269,14 @@ class CircuitFilter:
         self._hx[0, 0] = hlin
         kf.R[0, 0] = R
         kf.update(self._z, self._h_jac, self._h_lin)
+
+    def _h_jac(self, _x) -> np.ndarray:
+        """filterpy's HJacobian: the row H written for this update (1 x N_STATES)."""
+        return self._H
+
+    def _h_lin(self, _x) -> np.ndarray:
+        """filterpy's Hx: the linearised prediction written for this update (1 x 1) [V]."""
+        return self._hx
 
     def _after_update(self) -> float:
         """q_b bounded to SOC [-0.1, 1.1], P symmetrised with its diagonal floored, the
