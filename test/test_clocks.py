@@ -15,7 +15,7 @@ from uav_prop_msgs.msg import EnduranceEstimate  # noqa: E402
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros import topics  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorNode, EstimatorProcessor  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
 
 DOMAIN_ID = 112 + (os.getpid() % 45) * 2   # private, apart from the other DDS tests
 E = EnduranceEstimate
@@ -23,7 +23,7 @@ WALL0 = 1.7e9        # stamps of a real aircraft / a bag played without --clock
 
 
 def test_processor_staleness_on_arrival_with_stamps_far_from_the_node_clock():
-    est = EstimatorProcessor({"initial_soc_sigma": 0.02})
+    est = EstimatorMsgProcessor({"initial_soc_sigma": 0.02})
     arrival = 5000.0                      # steady clock
     for k in range(100):                  # node clock 0 (use_sim_time, no /clock)
         t = WALL0 + 0.1 * k
@@ -37,7 +37,7 @@ def test_processor_staleness_on_arrival_with_stamps_far_from_the_node_clock():
     # stamped on the data's time line, not on the steady clock
     assert cv.stamp_to_s(out.endurance.header.stamp) == pytest.approx(WALL0 + 9.9 + 0.21,
                                                                       abs=1e-3)
-    diag = {d.name: d for d in est.diagnostics(last + 0.5)}
+    diag = {d.name: d for d in est.core.diagnostics(last + 0.5)}
     assert diag["battery input"].level == 3
     t = diag["time"]
     assert t.level == 1 and "stamps differ from the node clock by +1700000009.9 s" in t.message
@@ -47,7 +47,7 @@ def test_processor_staleness_on_arrival_with_stamps_far_from_the_node_clock():
 def test_processor_1hz_stream_is_judged_by_its_arrivals():
     """A 1 Hz stream into a 10 Hz configuration, node clock at 0: judged on its arrivals
     (observed period), never 'silent for 1.7e9 s'; cut, it is STALE within 2 periods."""
-    est = EstimatorProcessor({"initial_soc_sigma": 0.02, "output_period_s": 0.01})
+    est = EstimatorMsgProcessor({"initial_soc_sigma": 0.02, "output_period_s": 0.01})
     outs = []
     for k in range(60):
         o = est.on_battery(cv.make_battery_state(WALL0 + k, 12.3, 6.0), 0.0, 100.0 + k)

@@ -17,7 +17,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from uav_prop_model.battery.circuit import BatteryParams  # noqa: E402
 from uav_prop_model.battery.ekf import EstimatorConfig  # noqa: E402
 from uav_prop_model.config import ConfigError, config_dir  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorNode, EstimatorProcessor  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError, check_overrides  # noqa: E402
 
 DOMAIN_ID = 113 + (os.getpid() % 45) * 2   # private (odd: apart from test_clocks)
@@ -87,13 +87,13 @@ def test_broken_aircraft_file_refuses_the_estimator(tmp_path):
     data["wing_aera_m2"] = data[key]                      # a typo
     (d / "aircraft.yaml").write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match=r"aircraft.yaml.*wing_aera_m2"):
-        EstimatorProcessor({"config_dir": str(d)})
+        EstimatorMsgProcessor({"config_dir": str(d)})
     # no aircraft files at all: endurance from the measured power, said
     empty = tmp_path / "empty"
     empty.mkdir()
     shutil.copy(config_dir() / "battery.yaml", empty / "battery.yaml")
-    e = EstimatorProcessor({"config_dir": str(empty)})
-    assert e.power is not None and "aircraft.yaml" in e.powertrain_message
+    e = EstimatorMsgProcessor({"config_dir": str(empty)})
+    assert e.core.power is not None and "aircraft.yaml" in e.core.powertrain_message
 
 
 def test_set_parameters_with_an_unknown_name_names_it():

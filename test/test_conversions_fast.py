@@ -111,7 +111,7 @@ def test_new_message_all_fields_or_nan_filled():
 
 
 def test_clearly_pd_never_disagrees_with_eigvalsh():
-    from uav_prop_model.ros.estimator_inputs import _clearly_pd, min_eigenvalue
+    from uav_prop_model.estimation.estimator_inputs import _clearly_pd, min_eigenvalue
     rng = np.random.default_rng(3)
     n_pd = 0
     for k in range(3000):
@@ -130,20 +130,20 @@ def test_clearly_pd_never_disagrees_with_eigvalsh():
 
 
 def test_estimator_state_message_fields():
-    from uav_prop_model.ros.estimator import EstimatorProcessor
+    from uav_prop_model.ros.estimator import EstimatorMsgProcessor
     from sensor_msgs.msg import BatteryState
-    proc = EstimatorProcessor({"initial_soc": 0.9})
+    proc = EstimatorMsgProcessor({"initial_soc": 0.9})
     m = BatteryState()
     m.header.stamp.sec = 5
     m.voltage, m.current = 12.0, -6.0
     st = proc.on_battery(m, 5.0).estimator_state
     ref = _nan_fill_reference(EstimatorState())
     assert st.header.stamp.sec == 5 and st.header.frame_id == "battery"
-    assert st.qb_c == pytest.approx(proc.ekf._xs[0]) and len(st.covariance) == 9
-    assert st.current_source == "measured" and st.updates == proc.ekf.n_updates
+    assert st.qb_c == pytest.approx(proc.core.ekf._xs[0]) and len(st.covariance) == 9
+    assert st.current_source == "measured" and st.updates == proc.core.ekf.n_updates
     assert math.isnan(st.predicted_voltage_v)       # first sample: initialisation only
     assert set(ref.get_fields_and_field_types()) == set(st.get_fields_and_field_types())
-    empty = EstimatorProcessor({})._estimator_state(1.0)   # not initialised: NaN numbers
+    empty = EstimatorMsgProcessor({}).core._estimator_state(1.0)   # not initialised: NaN numbers
     assert all(math.isnan(v) for v in (empty.qb_c, empty.nis, empty.innovation_v))
     assert all(math.isnan(v) for v in empty.covariance)
 

@@ -13,7 +13,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from uav_prop_model.ros.diagnostics import to_array  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorNode, EstimatorProcessor  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError  # noqa: E402
 from uav_prop_model.ros.propulsion import PropulsionNode, PropulsionProcessor  # noqa: E402
 
@@ -30,14 +30,14 @@ def test_to_array_levels_and_values():
 
 
 def test_processor_entries_cover_rates_staleness_innovation_rejections_saturation():
-    e = EstimatorProcessor()
+    e = EstimatorMsgProcessor()
     p = PropulsionProcessor()
     for k in range(30):
         t = 0.1 * k
         fc = cv.make_flight_condition(t, 14.0, 0.0 if k < 20 else 12.0, 100.0)
         e.on_propulsion(p.on_flight_condition(fc, t), t)
         e.on_battery(cv.make_battery_state(t, 12.3 if k != 15 else 0.0, 6.0), t)
-    d = {x.name: x for x in e.diagnostics(3.0)}
+    d = {x.name: x for x in e.core.diagnostics(3.0)}
     assert {"battery input", "propulsion input", "ekf", "time", "state_file"} <= set(d)
     assert d["battery input"].values["battery.rate_hz"] == pytest.approx(10.0, rel=0.05)
     assert d["battery input"].values["battery.rejected"] == 1

@@ -8,7 +8,7 @@ pytest.importorskip("rclpy")
 from sensor_msgs.msg import BatteryState  # noqa: E402
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorProcessor  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
 
 
 def _samples(duration_s=300.0, current_a=7.0, dt=0.1):
@@ -31,13 +31,13 @@ def _msg(t, v, i):
 
 
 def _run(samples, drop=lambda t: False):
-    proc = EstimatorProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
+    proc = EstimatorMsgProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
     socs, ends = {}, {}
     for t, v, i, _ in samples:
         if drop(t):
             continue
         o = proc.on_battery(_msg(t, v, i), t)
-        socs[round(t, 1)] = proc.ekf.soc
+        socs[round(t, 1)] = proc.core.ekf.soc
         if o.endurance is not None:
             ends[round(t, 1)] = o.endurance
     return proc, socs, ends
@@ -59,36 +59,36 @@ def test_gap_in_battery_samples_loses_no_charge(gap_s):
     assert abs(gap[t_after] - ref[t_after]) < 0.001
     first = ends[t_after]
     assert "predicted in" in first.status_text
-    assert first.valid == (gap_s <= proc.p["stale_timeout_s"])
+    assert first.valid == (gap_s <= proc.core.p["stale_timeout_s"])
     assert ends[300.0].valid        # valid again afterwards
 
 
 def test_gap_covariance_inflated_for_the_unknown_current():
     import copy
     samples = _samples(60.0)
-    proc = EstimatorProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
+    proc = EstimatorMsgProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
     for t, v, i, _ in samples:
         proc.on_battery(_msg(t, v, i), t)
-    ekf0 = copy.deepcopy(proc.ekf)
+    ekf0 = copy.deepcopy(proc.core.ekf)
     for _ in range(300):                       # 30 s of ordinary 0.1 s predict steps
         ekf0.predict(7.0, 0.1, publish=False)
-    proc._notes = []
-    proc._predict_to(proc._t_batt + 30.0, 7.0)   # one 30 s gap
+    proc.core._notes = []
+    proc.core._predict_to(proc.core._t_batt + 30.0, 7.0)   # one 30 s gap
     extra = (0.1 * 7.0 * 30.0) ** 2            # GAP_CURRENT_REL_STD x |I| x dt, squared
-    assert proc.ekf._xs[0] == pytest.approx(ekf0._xs[0], abs=1.0)    # same charge drawn
-    assert proc.ekf._P[0][0] >= ekf0._P[0][0] + 0.9 * extra
-    assert proc.covariance_min_eigenvalue() > 0.0
-    assert proc._input_bad and "predicted in 30 steps" in proc._notes[-1]
+    assert proc.core.ekf._xs[0] == pytest.approx(ekf0._xs[0], abs=1.0)    # same charge drawn
+    assert proc.core.ekf._P[0][0] >= ekf0._P[0][0] + 0.9 * extra
+    assert proc.core.covariance_min_eigenvalue() > 0.0
+    assert proc.core._input_bad and "predicted in 30 steps" in proc.core._notes[-1]
 
 
 def test_huge_forward_jump_bounded_work():
     import time
     samples = _samples(20.0)
-    proc = EstimatorProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
+    proc = EstimatorMsgProcessor({"initial_soc": 0.95, "adapt_parameters": False})  # vs BatteryEKF
     for t, v, i, _ in samples:
         proc.on_battery(_msg(t, v, i), t)
     t1 = time.perf_counter()
     o = proc.on_battery(_msg(1e5, samples[-1][1], 7.0), 1e5)   # clock jumped forward 28 h
     assert time.perf_counter() - t1 < 5.0   # bounded sub-steps, not 28 h of 1 s steps
     assert o.endurance is not None and not o.endurance.valid
-    assert proc.covariance_min_eigenvalue() > 0.0 or not proc.ekf.initialized
+    assert proc.core.covariance_min_eigenvalue() > 0.0 or not proc.core.ekf.initialized

@@ -9,7 +9,7 @@ from uav_prop_model.input_checks import check_battery, check_flight, Limits, Sta
 from uav_prop_model.mission import Mission
 from uav_prop_model.ros import conversions as cv
 from uav_prop_model.ros.battery_sim import BatterySimProcessor
-from uav_prop_model.ros.estimator import EstimatorProcessor
+from uav_prop_model.ros.estimator import EstimatorMsgProcessor
 from uav_prop_model.ros.params import ParameterError
 from uav_prop_model.ros.propulsion import PropulsionProcessor
 from uav_prop_msgs.msg import EnduranceEstimate
@@ -24,7 +24,7 @@ class Flight:
         self.m = Mission.builtin(mission)
         self.prop = PropulsionProcessor()
         self.sim = BatterySimProcessor(sim_params)
-        self.est = est or EstimatorProcessor(est_params)
+        self.est = est or EstimatorMsgProcessor(est_params)
         self.t = 0.0
         self.last = None        # last Outputs
         self.endurance = []     # (t, EnduranceEstimate, true soc, climb rate)
@@ -67,15 +67,15 @@ def test_voltage_spike_2v_moves_soc_less_than_half_a_point():
         return meas
 
     hit = Flight().run(200.0, hook)
-    assert abs(hit.est.ekf.soc - ref.est.ekf.soc) < 0.005
+    assert abs(hit.est.core.ekf.soc - ref.est.core.ekf.soc) < 0.005
     # a spike inside the plausible voltage range is caught by the Mahalanobis gate, one
     # beyond it (+2 V on a full 3S pack > 13.5 V) by the input check: all counted
-    gate = hit.est.ekf.n_rejected - ref.est.ekf.n_rejected
-    checks = hit.est.batt_in.rejected - ref.est.batt_in.rejected
+    gate = hit.est.core.ekf.n_rejected - ref.est.core.ekf.n_rejected
+    checks = hit.est.core.batt_in.rejected - ref.est.core.batt_in.rejected
     assert gate >= 1 and gate + checks >= len(spikes)
-    diag = {d.name: d for d in hit.est.diagnostics(hit.t)}
-    assert diag["ekf"].values["gate_rejected"] == hit.est.ekf.n_rejected
-    assert diag["battery input"].values["battery.rejected"] == hit.est.batt_in.rejected
+    diag = {d.name: d for d in hit.est.core.diagnostics(hit.t)}
+    assert diag["ekf"].values["gate_rejected"] == hit.est.core.ekf.n_rejected
+    assert diag["battery input"].values["battery.rejected"] == hit.est.core.batt_in.rejected
 
 
 def test_voltage_dropout_and_px4_sentinels_rejected_and_counted():
@@ -91,9 +91,9 @@ def test_voltage_dropout_and_px4_sentinels_rejected_and_counted():
 
     fl = Flight().run(120.0, hook)
     fl0 = Flight().run(120.0)
-    assert abs(fl.est.ekf.soc - fl0.est.ekf.soc) < 0.005
-    assert fl.est.batt_in.rejected >= 40
-    assert "voltage # V (sensor 'no reading' sentinel)" in fl.est.batt_in.reasons  # values masked
+    assert abs(fl.est.core.ekf.soc - fl0.est.core.ekf.soc) < 0.005
+    assert fl.est.core.batt_in.rejected >= 40
+    assert "voltage # V (sensor 'no reading' sentinel)" in fl.est.core.batt_in.reasons  # values masked
     r = check_battery(11.5, -1.0, Limits(3))
     assert r.voltage_ok and not r.current_ok and "sentinel" in r.current_reason
 
@@ -122,15 +122,15 @@ def test_rejection_reasons_bounded_memory():
 # ----------------------------------------------------------------------------- staleness
 def test_stale_battery_detected_within_twice_the_period():
     fl = Flight().run(60.0)
-    t_last = fl.est._t_batt
-    period = fl.est.p["battery_period_s"]
+    t_last = fl.est.core._t_batt
+    period = fl.est.core.p["battery_period_s"]
     assert fl.est.check_staleness(t_last + 1.5 * period) is None
     out = fl.est.check_staleness(t_last + 2.0 * period + 1e-3)
     assert out is not None
     e = out.endurance
     assert not e.valid and e.status == EnduranceEstimate.STATUS_STALE
     assert "silent" in e.status_text
-    diag = {d.name: d for d in fl.est.diagnostics(t_last + 0.5)}
+    diag = {d.name: d for d in fl.est.core.diagnostics(t_last + 0.5)}
     assert diag["battery input"].level == 3 and diag["battery input"].values["battery.stale"]
 
 
@@ -157,30 +157,30 @@ def test_stale_model_current_not_used_and_said():
 # ----------------------------------------------------------------------------- time
 def test_bag_loop_time_jump_back_resets_cleanly():
     fl = Flight(est_params={"initial_soc_sigma": 0.05}).run(120.0)
-    soc_end = fl.est.ekf.soc
+    soc_end = fl.est.core.ekf.soc
     # the bag starts over: stamps back to 0, a full pack again
     fl2 = Flight(est=fl.est)
     fl2.prop = fl.prop
     fl2.run(0.3)
-    assert fl.est.resets == 1 and "jumped back" in fl.est.last_reset_reason
+    assert fl.est.core.resets == 1 and "jumped back" in fl.est.core.last_reset_reason
     assert fl.prop.resets == 1
     texts = " ".join(e.status_text for _, e, _, _ in fl2.endurance)
     assert "time jumped back" in texts
     fl2.run(60.0)
-    assert abs(fl.est.ekf.soc - fl2.sim.soc) < 0.02
-    assert fl.est.ekf.soc > soc_end
+    assert abs(fl.est.core.ekf.soc - fl2.sim.soc) < 0.02
+    assert fl.est.core.ekf.soc > soc_end
     assert any(e.valid for _, e, _, _ in fl2.endurance[-10:])
 
 
 def test_duplicate_and_out_of_order_stamps_ignored():
     fl = Flight().run(20.0)
-    n = fl.est.ekf.n_updates
-    t = fl.est._t_batt
+    n = fl.est.core.ekf.n_updates
+    t = fl.est.core._t_batt
     for ts in (t, t - 0.05, t - 0.3):
         fl.est.on_battery(cv.make_battery_state(ts, 11.0, 5.0), ts)
-    assert fl.est.ekf.n_updates == n and fl.est.resets == 0
-    assert fl.est.batt_stamps.counts["duplicate"] == 1
-    assert fl.est.batt_stamps.counts["out_of_order"] == 2
+    assert fl.est.core.ekf.n_updates == n and fl.est.core.resets == 0
+    assert fl.est.core.batt_stamps.counts["duplicate"] == 1
+    assert fl.est.core.batt_stamps.counts["out_of_order"] == 2
     m = StampMonitor(loop_jump_s=1.0)
     assert [m.classify(x) for x in (1.0, 1.0, 0.5, 2.0, 0.2)] == \
         ["new", "duplicate", "out_of_order", "new", "time_jump_back"]
@@ -208,7 +208,7 @@ def test_missing_current_falls_back_to_model_and_says_so():
     assert e.valid and e.status == EnduranceEstimate.STATUS_DEGRADED
     assert "current from model" in e.status_text
     assert fl.last.estimator_state.current_source == "model"
-    assert abs(fl.est.ekf.soc - fl.sim.soc) < 0.02
+    assert abs(fl.est.core.ekf.soc - fl.sim.soc) < 0.02
 
 
 def test_px4_current_sentinel_falls_back_to_model():
@@ -224,20 +224,20 @@ def test_px4_current_sentinel_falls_back_to_model():
 def test_restart_resumes_soc_within_one_point(tmp_path):
     path = tmp_path / "state.json"
     fl = Flight(est_params={"state_file": str(path)}).run(400.0)
-    soc_before = fl.est.ekf.soc
-    assert path.exists() and fl.est.state_saves > 100
+    soc_before = fl.est.core.ekf.soc
+    assert path.exists() and fl.est.core.state_saves > 100
     # the node restarts mid-flight: a new processor, the flight goes on
-    est2 = EstimatorProcessor({"state_file": str(path)})
-    assert est2.resumed, est2.state_message
+    est2 = EstimatorMsgProcessor({"state_file": str(path)})
+    assert est2.core.resumed, est2.core.state_message
     fl.est = est2
     fl.run(1.0)
-    assert abs(est2.ekf.soc - soc_before) < 0.01
-    assert abs(est2.ekf.soc - fl.sim.soc) < 0.01
+    assert abs(est2.core.ekf.soc - soc_before) < 0.01
+    assert abs(est2.core.ekf.soc - fl.sim.soc) < 0.01
     e = fl.endurance[-1][1]
     assert e.valid, e.status_text     # no re-convergence from a 35 % sigma
     # a fresh start instead converges from the voltage, flagged not valid meanwhile
-    fresh = EstimatorProcessor()
-    assert not fresh.resumed
+    fresh = EstimatorMsgProcessor()
+    assert not fresh.core.resumed
 
 
 def test_corrupt_or_mismatched_state_file_ignored_with_warning(tmp_path):
@@ -245,26 +245,26 @@ def test_corrupt_or_mismatched_state_file_ignored_with_warning(tmp_path):
     Flight(est_params={"state_file": str(path)}).run(20.0)
     good = json.loads(path.read_text())
     path.write_text("{not json")
-    e = EstimatorProcessor({"state_file": str(path)})
-    assert not e.resumed and "corrupt" in e.state_message
+    e = EstimatorMsgProcessor({"state_file": str(path)})
+    assert not e.core.resumed and "corrupt" in e.core.state_message
     path.write_text(json.dumps({**good, "config_hash": "0" * 64}))
-    e = EstimatorProcessor({"state_file": str(path)})
-    assert not e.resumed and "different pack" in e.state_message
+    e = EstimatorMsgProcessor({"state_file": str(path)})
+    assert not e.core.resumed and "different pack" in e.core.state_message
     path.write_text(json.dumps({**good, "version": 99}))
-    e = EstimatorProcessor({"state_file": str(path)})
-    assert not e.resumed and "version" in e.state_message
+    e = EstimatorMsgProcessor({"state_file": str(path)})
+    assert not e.core.resumed and "version" in e.core.state_message
     path.write_text(json.dumps(good))
-    e = EstimatorProcessor({"state_file": str(path), "measurement_noise_v": 0.02})
-    assert not e.resumed and "different pack" in e.state_message
-    e = EstimatorProcessor({"state_file": str(path), "state_max_age_s": 0.0},
+    e = EstimatorMsgProcessor({"state_file": str(path), "measurement_noise_v": 0.02})
+    assert not e.core.resumed and "different pack" in e.core.state_message
+    e = EstimatorMsgProcessor({"state_file": str(path), "state_max_age_s": 0.0},
                            wall_clock=lambda: good["saved_wall_s"] + 10.0)
-    assert not e.resumed and "old" in e.state_message
+    assert not e.core.resumed and "old" in e.core.state_message
 
 
 # ----------------------------------------------------------------------------- parameters
 def test_invalid_parameter_at_start_names_node_key_range():
     with pytest.raises(ParameterError) as exc:
-        EstimatorProcessor({"gate_sigma": 0.5})
+        EstimatorMsgProcessor({"gate_sigma": 0.5})
     text = str(exc.value)
     assert "estimator_node" in text and "gate_sigma" in text and "[1, 1e+06]" in text
     with pytest.raises(ParameterError) as exc:
@@ -273,14 +273,14 @@ def test_invalid_parameter_at_start_names_node_key_range():
 
 
 def test_runtime_parameter_change_validated_in_processor():
-    e = EstimatorProcessor()
-    ok, why = e.set_params({"gate_sigma": 3.0})
-    assert ok and e.cfg.gate_sigma == 3.0 and e.ekf._gate2 == 9.0
+    e = EstimatorMsgProcessor()
+    ok, why = e.core.set_params({"gate_sigma": 3.0})
+    assert ok and e.core.cfg.gate_sigma == 3.0 and e.core.ekf._gate2 == 9.0
     # the NIS monitor clips at 4 gate^2: it must follow the new gate (it kept the old one)
-    assert e.ekf.monitor.cap == 4.0 * 9.0
-    ok, why = e.set_params({"reserve_soc": 0.95})
+    assert e.core.ekf.monitor.cap == 4.0 * 9.0
+    ok, why = e.core.set_params({"reserve_soc": 0.95})
     assert not ok and "reserve_soc" in why and "[0, 0.9]" in why
-    ok, why = e.set_params({"battery_file": "/x.yaml"})
+    ok, why = e.core.set_params({"battery_file": "/x.yaml"})
     assert not ok and "read-only" in why
     p = PropulsionProcessor()
     ok, why = p.set_params({"min_airspeed_mps": 70.0})

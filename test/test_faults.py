@@ -13,7 +13,7 @@ from uav_prop_model.faults import (SIGN_FLIP, CurrentCheck, SwapDetector, cell_c
                                    full_charge_excess_v, soc_sigma_floor)
 from uav_prop_model.ros import conversions as cv
 from uav_prop_model.ros.battery_sim import BatterySimProcessor
-from uav_prop_model.ros.estimator import EstimatorProcessor
+from uav_prop_model.ros.estimator import EstimatorMsgProcessor
 from uav_prop_msgs.msg import EnduranceEstimate
 
 E = EnduranceEstimate
@@ -30,7 +30,7 @@ def _within_2_sigma(rows):
 
 
 def _faults(est, t):
-    return {d.name: d for d in est.diagnostics(t)}["faults"]
+    return {d.name: d for d in est.core.diagnostics(t)}["faults"]
 
 
 # ----------------------------------------------------------------------------- current
@@ -41,7 +41,7 @@ def test_current_stuck_at_zero_detected_model_used_sigma_covers():
         return meas
 
     fl = Flight().run(200.0, stuck)
-    cc = fl.est.current_check
+    cc = fl.est.core.current_check
     assert 60.0 <= cc.first_detected_s <= 63.0          # within seconds
     rows = _after(fl, 63.0)
     assert all(e.status != E.STATUS_OK for _, e, _ in rows)
@@ -61,7 +61,7 @@ def test_current_sign_flip_detected_within_seconds_and_corrected():
         return meas
 
     fl = Flight().run(200.0, flip)
-    cc = fl.est.current_check
+    cc = fl.est.core.current_check
     assert cc.fault == SIGN_FLIP and 100.0 <= cc.first_detected_s <= 103.0
     rows = _after(fl, 103.0)
     assert all(e.status != E.STATUS_OK for _, e, _ in rows)
@@ -80,7 +80,7 @@ def test_current_sign_flip_without_model_found_from_the_voltage():
         return meas
 
     fl.run(150.0, flip)
-    cc = fl.est.current_check
+    cc = fl.est.core.current_check
     assert cc.fault == SIGN_FLIP and cc.first_detected_s <= 70.0
     assert not _within_2_sigma(_after(fl, 90.0))
     assert sum(e.valid for _, e, _ in _after(fl, 90.0)) > 100
@@ -115,13 +115,13 @@ def test_voltage_offset_plus_0p3_v_found_and_covered():
     assert not _within_2_sigma(rows)
     assert all(e.status != E.STATUS_OK for _, e, _ in rows)
     assert "voltage offset +0.30 V" in rows[-1][1].status_text
-    assert abs(fl.est._v_offset - 0.3) < 0.05
+    assert abs(fl.est.core._v_offset - 0.3) < 0.05
     assert _faults(fl.est, fl.t).values["voltage_offset_v"] > 0.25
 
 
 def test_soc_sigma_floor_from_the_calibration_uncertainty():
-    est = EstimatorProcessor()
-    ocv = est.circuit._ocv_of_soc
+    est = EstimatorMsgProcessor()
+    ocv = est.core.circuit._ocv_of_soc
     mid = soc_sigma_floor(ocv, 0.5, 0.02)
     assert 0.01 < mid < 0.03            # 0.02 V over ~1.2 V per unit SOC at mid charge
     assert soc_sigma_floor(ocv, 0.5, 0.0) == 0.0
@@ -140,7 +140,7 @@ def test_fewer_cells_than_configured_never_valid():
     assert d.level == 2 and "3 cells" in d.message
     # the cell_voltage array of BatteryState, when present, is direct evidence
     assert "3 cell voltages" in cell_count_check(12.0, 4, lambda s: 4.0, [4.0, 4.0, 4.0])
-    ocv = fl.est.circuit._ocv_of_soc
+    ocv = fl.est.core.circuit._ocv_of_soc
     assert cell_count_check(15.0, 4, lambda s: ocv(s) / 4) == ""       # a 4S pack, 3.75 V/cell
 
 
@@ -157,16 +157,16 @@ def _rest_samples(est, t0, seconds, voltage):
 
 def test_battery_swap_at_rest_reinitialises_from_the_rest_voltage():
     fl = Flight().run(600.0)
-    old = fl.est.ekf.soc
+    old = fl.est.core.ekf.soc
     assert old < 0.85
     t = fl.t + 30.0
     v_old = fl.sim.circuit.open_circuit_voltage_v(fl.sim.x)
     _rest_samples(fl.est, t, 20.0, v_old)               # landed, motors off
-    assert fl.est.pack_reinits == 0
+    assert fl.est.core.pack_reinits == 0
     new = BatterySimProcessor()                          # a full pack, 12.6 V
     v_new = new.circuit.open_circuit_voltage_v(new.x)
     e = _rest_samples(fl.est, t + 25.0, 10.0, v_new)
-    assert fl.est.pack_reinits == 1 and "voltage" in fl.est.swap.last_reason
+    assert fl.est.core.pack_reinits == 1 and "voltage" in fl.est.core.swap.last_reason
     # (at rest the endurance is unbounded, so not valid; the SOC is there and converged)
     assert abs(e.soc - 1.0) <= 2 * e.soc_std and e.soc > 0.95 and e.soc_std < 0.05
     # and it flies on with the new pack, honest throughout
@@ -193,8 +193,8 @@ def test_swap_detector_present_and_serial():
 def test_resume_predicts_over_the_gap_and_honours_the_gate(tmp_path):
     path = tmp_path / "state.json"
     fl = Flight(est_params={"state_file": str(path)}).run(200.0)
-    fl.est = EstimatorProcessor({"state_file": str(path)})
-    assert fl.est.resumed
+    fl.est = EstimatorMsgProcessor({"state_file": str(path)})
+    assert fl.est.core.resumed
     fl.run(30.0, lambda m, t: None)                     # the node is down 30 s, flight goes on
     n0 = len(fl.endurance)
     fl.run(20.0)
@@ -202,20 +202,20 @@ def test_resume_predicts_over_the_gap_and_honours_the_gate(tmp_path):
     assert "gap" in first.status_text                   # predicted over the 30 s
     rows = [(t, e, s) for t, e, s, _ in fl.endurance[n0:]]
     assert not _within_2_sigma(rows)
-    assert fl.est.pack_reinits == 0
+    assert fl.est.core.pack_reinits == 0
 
 
 def test_pack_swapped_while_down_detected_after_resume(tmp_path):
     path = tmp_path / "state.json"
     fl = Flight(est_params={"state_file": str(path)}).run(200.0)
-    assert fl.est.ekf.soc > 0.75
-    fl.est = EstimatorProcessor({"state_file": str(path)})
-    assert fl.est.resumed
+    assert fl.est.core.ekf.soc > 0.75
+    fl.est = EstimatorMsgProcessor({"state_file": str(path)})
+    assert fl.est.core.resumed
     fl.sim = BatterySimProcessor({"initial_soc": 0.45})   # another pack, in flight at once
     n0 = len(fl.endurance)
     fl.run(120.0)
     rows = [(t, e, s) for t, e, s, _ in fl.endurance[n0:]]
-    assert fl.est.pack_reinits == 1
+    assert fl.est.core.pack_reinits == 1
     assert not (rows[0][1].valid and rows[0][1].status == E.STATUS_OK)
     assert "re-initialised" in rows[0][1].status_text
     # a fresh start under load, as at power-up in flight: the convergence transient of the
@@ -233,8 +233,8 @@ def test_malformed_state_file_ignored_with_warning(tmp_path, field, value):
     Flight(est_params={"state_file": str(path)}).run(5.0)
     good = json.loads(path.read_text())
     path.write_text(json.dumps({**good, field: value}))
-    est = EstimatorProcessor({"state_file": str(path)})    # never raises
-    assert not est.resumed and "ignored" in est.state_message
+    est = EstimatorMsgProcessor({"state_file": str(path)})    # never raises
+    assert not est.core.resumed and "ignored" in est.core.state_message
     out = est.on_battery(cv.make_battery_state(1.0, 12.3, -5.0), 1.0)
     assert out.estimator_state is not None
 

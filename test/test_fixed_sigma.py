@@ -144,12 +144,12 @@ def test_the_tool_measures_what_the_node_publishes(docile):
     output; on a gross mismatch its status says 'model mismatch' and the output is not
     valid."""
     pytest.importorskip("rclpy")
-    from uav_prop_model.ros.estimator import EstimatorProcessor
+    from uav_prop_model.ros.estimator import EstimatorMsgProcessor
 
     scn = _scenario("real_pack")
     ser = cov.series(scn, FIXED, profile=docile, max_duration_s=180.0)
     r, d = ser["uav_prop_ekf"], ser["_data"]
-    proc = EstimatorProcessor({"adapt_parameters": False, "initial_soc": scn.assumed_soc0})
+    proc = EstimatorMsgProcessor({"adapt_parameters": False, "initial_soc": scn.assumed_soc0})
     node = {}
     for k, (i, v) in enumerate(zip(d["current_meas_a"].tolist(), d["voltage_meas_v"].tolist())):
         out = proc.on_battery(_battery_msg(k, i, v), k * sc.DT_S)
@@ -180,7 +180,7 @@ def test_restart_keeps_the_widened_sigma(docile, tmp_path):
     pytest.importorskip("rclpy")
     import json
 
-    from uav_prop_model.ros.estimator import EstimatorProcessor
+    from uav_prop_model.ros.estimator import EstimatorMsgProcessor
 
     d = sc.simulate_truth(_scenario("real_pack"), BatteryParams.from_yaml(), docile,
                           max_duration_s=130.0)
@@ -188,23 +188,23 @@ def test_restart_keeps_the_widened_sigma(docile, tmp_path):
     path = tmp_path / "state.json"
     prm = {"adapt_parameters": False, "initial_soc": 1.0, "state_file": str(path)}
     wall = lambda: 1000.0       # noqa: E731  (the state file is fresh)
-    proc = EstimatorProcessor(prm, wall_clock=wall)
+    proc = EstimatorMsgProcessor(prm, wall_clock=wall)
     n = 1200
     for k in range(n):
         out = proc.on_battery(_battery_msg(k, im[k], vm[k]), k * sc.DT_S)
-    before = proc._soc_sigma()
-    assert before > 0.05 and proc.ekf.consider.qb_var() > 0.0
+    before = proc.core._soc_sigma()
+    assert before > 0.05 and proc.core.ekf.consider.qb_var() > 0.0
     saved = json.loads(path.read_text())
     for variant in ("ok", "malformed"):
         if variant == "malformed":
             saved["extra"]["uncertainty"]["consider"]["M"] = "x"
             path.write_text(json.dumps(saved))
-        p2 = EstimatorProcessor(prm, wall_clock=wall)
-        assert p2.resumed, p2.state_message
+        p2 = EstimatorMsgProcessor(prm, wall_clock=wall)
+        assert p2.core.resumed, p2.core.state_message
         k = n + 10
         out = p2.on_battery(_battery_msg(k, im[k], vm[k]), k * sc.DT_S)
         if variant == "ok":
             assert out.endurance.soc_std >= 0.9 * before, (out.endurance.soc_std, before)
         else:
-            assert "consider terms malformed" in p2.state_message
-            assert p2.ekf.consider.scale == 1.0
+            assert "consider terms malformed" in p2.core.state_message
+            assert p2.core.ekf.consider.scale == 1.0

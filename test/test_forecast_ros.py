@@ -6,7 +6,7 @@ import pytest
 
 from uav_prop_model.mission import Mission
 from uav_prop_model.ros.battery_sim import BatterySimProcessor
-from uav_prop_model.ros.estimator import EstimatorProcessor
+from uav_prop_model.ros.estimator import EstimatorMsgProcessor
 from uav_prop_model.ros.forecast_io import latlon_from_local, local_from_latlon, plan_from_msg
 from uav_prop_model.ros.mission_player import MissionPlayerProcessor
 from uav_prop_model.ros.propulsion import PropulsionProcessor
@@ -16,7 +16,7 @@ from uav_prop_model.simulation import simulate
 def _fly(with_plan: bool, until_s: float = 150.0):
     pl = MissionPlayerProcessor({"mission": "dynamic", "rate_hz": 10.0})
     prop, sim = PropulsionProcessor({}), BatterySimProcessor({})
-    est = EstimatorProcessor({"initial_soc": 1.0})
+    est = EstimatorMsgProcessor({"initial_soc": 1.0})
     forecasts, ends = [], []
     while not pl.done and (pl.last_tick_s or 0.0) < until_s:
         fc = pl.next_tick(0.0)

@@ -18,8 +18,8 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorProcessor  # noqa: E402
-from uav_prop_model.ros.estimator_inputs import min_eigenvalue  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
+from uav_prop_model.estimation.estimator_inputs import min_eigenvalue  # noqa: E402
 from uav_prop_model.ros.propulsion import PropulsionProcessor  # noqa: E402
 
 BAD = [math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9, 1e308]
@@ -62,7 +62,7 @@ TALLY = {"messages": 0, "valid_endurance": 0, "valid_propulsion": 0, "resets": 0
 def _processors():
     # construction is ~30 ms each (config cached): fresh processors per example
     # (initial SOC sigma small so that short sequences reach valid outputs)
-    return PropulsionProcessor(), EstimatorProcessor({"initial_soc_sigma": 0.02})
+    return PropulsionProcessor(), EstimatorMsgProcessor({"initial_soc_sigma": 0.02})
 
 
 def check_endurance(e, input_bad: bool, stale: bool):
@@ -90,16 +90,16 @@ def run_sequence(events):
     for ev in events:
         kind = ev[0]
         if kind == "silence":
-            cut = est.batt_in.last_valid_s if est.ekf.initialized else -math.inf
+            cut = est.core.batt_in.last_valid_s if est.core.ekf.initialized else -math.inf
             t += ev[1]
             arr += ev[1]
             out = est.check_staleness(arr)
             if out is not None:
                 check_endurance(out.endurance, True, True)
             # an input cut for more than 2x its period is flagged by that check, never later
-            if arr - cut > est.batt_in.stale_after_s + 1e-6 and math.isfinite(cut):
+            if arr - cut > est.core.batt_in.stale_after_s + 1e-6 and math.isfinite(cut):
                 assert out is not None and out.endurance.status == \
-                    out.endurance.STATUS_STALE, (arr - cut, est.batt_in.stale_after_s)
+                    out.endurance.STATUS_STALE, (arr - cut, est.core.batt_in.stale_after_s)
                 TALLY["stale_flagged"] += 1
             ps = prop.check_staleness(arr)
             if ps is not None:
@@ -128,18 +128,18 @@ def run_sequence(events):
             out = est.on_battery(msg, t_rx, arr)
             bad_v = not (math.isfinite(v) and 6.0 <= v <= 13.5)
             check_endurance(out.endurance, bad_v, False)
-        if est.ekf.initialized:
-            P = est.ekf._P
+        if est.core.ekf.initialized:
+            P = est.core.ekf._P
             assert all(math.isfinite(x) for row in P for x in row)
             assert abs(P[0][1] - P[1][0]) <= 1e-9 * max(abs(P[0][1]), 1.0)
             assert min_eigenvalue(P) > 0.0
-        for entry in est.diagnostics(arr) + prop.diagnostics(arr):
+        for entry in est.core.diagnostics(arr) + prop.diagnostics(arr):
             assert entry.name and isinstance(entry.level, int)
         # both processors catch everything: "no exception" alone holds by construction;
         # an internal error is a bug and must not happen at all
-        assert est.internal_errors == 0 and prop.internal_errors == 0, est.last_reset_reason
+        assert est.core.internal_errors == 0 and prop.internal_errors == 0, est.core.last_reset_reason
     TALLY["messages"] += n
-    TALLY["resets"] += est.resets
+    TALLY["resets"] += est.core.resets
     return n
 
 

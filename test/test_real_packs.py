@@ -12,7 +12,7 @@ from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
 from uav_prop_model.battery.pack import (LIION_OCV_PER_CELL, PackError, PackNameplate, cells_mismatch,
                                  detect_cells, pack_params)
 from uav_prop_model.ros import conversions as cv
-from uav_prop_model.ros.estimator import EstimatorProcessor
+from uav_prop_model.ros.estimator import EstimatorMsgProcessor
 from uav_prop_model.ros.propulsion import PropulsionProcessor
 
 
@@ -60,20 +60,20 @@ def _battery_stream(est, volts, amps, t0=0.0, n=50):
 
 
 def test_estimator_detects_6s_and_runs_on_the_nameplate():
-    est = EstimatorProcessor({"pack_capacity_ah": 4.5})   # pack_cells_series 0 = detect
+    est = EstimatorMsgProcessor({"pack_capacity_ah": 4.5})   # pack_cells_series 0 = detect
     out = _battery_stream(est, 24.2, 0.1)
-    assert est.params.cells_series == 6 and "6S" in est.pack_message
-    assert est.capacity_ah == pytest.approx(BatteryParams.from_yaml().c_max_c / 3600 * 4.5 / 6.6,
+    assert est.core.params.cells_series == 6 and "6S" in est.core.pack_message
+    assert est.core.capacity_ah == pytest.approx(BatteryParams.from_yaml().c_max_c / 3600 * 4.5 / 6.6,
                                             rel=0.02)
-    assert 0.7 < out.soc < 0.95 and est.samples == 50 and est.bad_samples == 0
+    assert 0.7 < out.soc < 0.95 and est.core.samples == 50 and est.core.bad_samples == 0
 
 
 def test_estimator_configured_3s_says_a_6s_stream_is_misconfigured():
-    est = EstimatorProcessor({"pack_cells_series": 3})
+    est = EstimatorMsgProcessor({"pack_cells_series": 3})
     out = _battery_stream(est, 24.2, 0.1)
     assert not out.valid
     text = out.status_text + " ".join(
-        d.message + str(d.values) for d in est.diagnostics(10.0))
+        d.message + str(d.values) for d in est.core.diagnostics(10.0))
     assert "3S" in text and "6S" in text
 
 
@@ -102,7 +102,7 @@ def test_measured_density_is_used():
 def test_inputs_at_1_to_50_hz_need_no_period_parameters(rate_hz):
     """Defaults (battery_period_s 0.1 s): no STALE, no 'gap' between the samples of a 1 Hz
     stream, and a stream that stops is STALE after 2 of its own periods."""
-    est = EstimatorProcessor({"pack_cells_series": 3})
+    est = EstimatorMsgProcessor({"pack_cells_series": 3})
     dt, last, t = 1.0 / rate_hz, None, 0.0
     for k in range(int(60 * rate_hz)):
         t = k * dt
@@ -111,7 +111,7 @@ def test_inputs_at_1_to_50_hz_need_no_period_parameters(rate_hz):
     assert last.valid and last.status != last.STATUS_STALE, last.status_text
     assert "gap" not in last.status_text
     period = max(dt, 0.1)     # the configured battery_period_s stays the shortest period
-    assert est.batt_in.is_stale(t + 2.5 * period) and not est.batt_in.is_stale(t + 1.5 * period)
+    assert est.core.batt_in.is_stale(t + 2.5 * period) and not est.core.batt_in.is_stale(t + 1.5 * period)
 
 
 def test_initialised_under_load_from_the_load_compensated_voltage_with_matching_sigma():
@@ -137,8 +137,8 @@ def test_initialised_under_load_from_the_load_compensated_voltage_with_matching_
 def test_battery_only_has_no_stale_model_noise():
     """A multirotor / no airspeed: no flight condition ever. The estimator runs on V x I and
     neither the status text nor the diagnostics complain about the missing model."""
-    est = EstimatorProcessor({"pack_cells_series": 6, "pack_capacity_ah": 4.5})
+    est = EstimatorMsgProcessor({"pack_cells_series": 6, "pack_capacity_ah": 4.5})
     last = _battery_stream(est, 23.5, 15.0, n=100)
     assert last.valid and "model" not in last.status_text and last.power_draw_w > 300
-    diag = {d.name: d for d in est.diagnostics(20.0)}
+    diag = {d.name: d for d in est.core.diagnostics(20.0)}
     assert diag["propulsion input"].level == 0 and "battery-only" in diag["propulsion input"].message

@@ -13,7 +13,7 @@ pytest.importorskip("rclpy")
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros.battery_sim import BatterySimProcessor  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorProcessor  # noqa: E402
+from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.tools.graph import NODES  # noqa: E402
 from uav_prop_model.ros.mission_player import MissionPlayerProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError, read_params_file, validate_all  # noqa
@@ -32,7 +32,7 @@ def _offline(t0=0.0, t1=200.0, est_params=None, sim_params=None):
     """The processors chained directly (what the bag-replay issue will do)."""
     mp = MissionPlayerProcessor({"start_time_s": t0, "end_time_s": t1})
     pp, bs = PropulsionProcessor(), BatterySimProcessor(sim_params)
-    es = EstimatorProcessor(est_params)
+    es = EstimatorMsgProcessor(est_params)
     ends, truths = [], []
     while not mp.done:
         fc = mp.next_tick(0.0)
@@ -154,7 +154,7 @@ def test_estimator_current_from_model_when_not_measured():
 def test_estimator_never_raises_on_garbage():
     from sensor_msgs.msg import BatteryState
     from uav_prop_msgs.msg import PropulsionState
-    es = EstimatorProcessor()
+    es = EstimatorMsgProcessor()
     for k, (v, i) in enumerate([(math.nan, math.nan), (0.0, 5.0), (1e9, 1e9), (-1.0, -1.0)]):
         out = es.on_battery(cv.make_battery_state(0.1 * k, v, i), 0.1 * k)
         assert out.endurance is not None and not out.endurance.valid

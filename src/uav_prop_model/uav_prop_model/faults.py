@@ -1,6 +1,6 @@
 """Battery-sensor fault detection, ROS-free (docs/hardening.md, "Sensor faults").
 
-Plain floats in, verdicts out; :class:`~uav_prop_model.ros.estimator.EstimatorProcessor`
+Plain floats in, verdicts out; :class:`~uav_prop_model.estimation.estimator.EstimatorProcessor`
 calls these per battery sample and reacts (current source, re-initialisation, status).
 
 * :class:`CurrentCheck` -- is the measured discharge current plausible?

@@ -1,6 +1,6 @@
 """Input hardening, ROS-free: stamp order, staleness/rates, sensor sentinels, plausibility.
 
-Used by the ROS processors (``ros/propulsion.py``, ``ros/estimator.py``); nothing here knows
+Used by the processors (``ros/propulsion.py``, ``estimation/estimator.py``); nothing here knows
 about messages, only floats and seconds, so it is unit-tested and fuzzed without rclpy.
 
 * :class:`StampMonitor` classifies each input stamp against the previous one:

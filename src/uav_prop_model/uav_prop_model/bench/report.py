@@ -12,8 +12,8 @@ METHOD = """\
 
 One run (`make bench` = `python -m uav_prop_model.bench --out out/bench`) feeds the *same*
 measured samples to every estimator. Code: `src/uav_prop_model/uav_prop_model/bench/`
-(no ROS imports; the ROS `EstimatorProcessor` is only imported, guarded, for the
-`mission_x_realtime` timing).
+(no ROS imports; the `mission_x_realtime` timing runs the estimator node's ROS-free
+`estimation.EstimatorProcessor`).
 
 **Scenarios** (seeded from the scenario name; 10 Hz truth, dt = 0.1 s). Load: each mission is
 simulated once through the powertrain (`simulation.simulate`, nominal pack); its battery power
@@ -193,7 +193,7 @@ def notes(doc: dict) -> str:
         "`EstimatorProcessor.on_battery` (target 5 000x), BatteryEKF.step alone "
         f"{_fmt(sp.get('mission_x_realtime_battery_ekf', math.nan), '.0f')}x: Python per-sample "
         "overhead (message checks, EstimatorState per sample, endurance every 0.5 s). Owned by "
-        "the performance work (ros/estimator.py, endurance.py).")
+        "the performance work (estimation/estimator.py, endurance.py).")
     out.append(
         "* **Timing noise**: the machine is shared (2 cores, other builds/tests); absolute "
         "timings vary ~2x with the load, ratios between estimators in one run are robust.")

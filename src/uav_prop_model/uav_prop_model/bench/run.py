@@ -53,7 +53,7 @@ from .plan_aware import run_forecasts
 from .scenarios import (DT_S, RESERVE_SOC, all_scenarios, mission_profile, plan_scenarios,
                         simulate_truth)
 
-ENDURANCE_POWER_TAU_S = 30.0   # estimator node defaults (ros/estimator.py PARAMS
+ENDURANCE_POWER_TAU_S = 30.0   # estimator node defaults (estimation/estimator_params.py PARAMS
 OUTPUT_PERIOD_S = 0.5          # endurance_power_tau_s, output_period_s)
 
 TARGETS = {
@@ -279,34 +279,19 @@ def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
            "mission_x_realtime_battery_ekf": x_rt_ekf, "mission_sim_s": sim_s,
            "repeats": rep}
     proc = _processor_x_realtime(im, vm, min(rep, 3))
-    if proc is not None:
-        out["mission_x_realtime_estimator_processor"] = proc
-        out["mission_x_realtime"] = proc
-        out["mission_x_realtime_code_path"] = "ros.estimator.EstimatorProcessor.on_battery"
-    else:
-        out["mission_x_realtime"] = x_rt_ekf
-        out["mission_x_realtime_code_path"] = "battery.ekf.BatteryEKF.step (processor unavailable)"
+    out["mission_x_realtime_estimator_processor"] = proc
+    out["mission_x_realtime"] = proc
+    out["mission_x_realtime_code_path"] = "estimation.EstimatorProcessor.on_battery"
     return out
 
 
 def _processor_x_realtime(im, vm, rep: int):
-    """Docile mission through the ROS estimator node's processor (no rclpy Node/executor)."""
-    try:
-        from sensor_msgs.msg import BatteryState
+    """Docile mission through the estimator node's processor (ROS-free, as the node runs it
+    minus the message conversions)."""
+    from ..estimation import BatterySample, EstimatorProcessor
 
-        from ..ros.estimator import EstimatorProcessor
-    except Exception:  # ROS not installed: the bench stays runnable
-        return None
-    msgs = []
-    for k in range(len(im)):
-        m = BatteryState()
-        t = k * DT_S
-        m.header.stamp.sec = int(t)
-        m.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
-        m.voltage = float(vm[k])
-        m.current = -float(im[k])  # BatteryState: negative while discharging
-        m.present = True
-        msgs.append(m)
+    msgs = [BatterySample.discharging(k * DT_S, float(vm[k]), float(im[k]))
+            for k in range(len(im))]
     sim_s = (len(im) - 1) * DT_S
     runs = []
     for _ in range(rep):

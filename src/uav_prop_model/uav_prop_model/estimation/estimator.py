@@ -1,27 +1,29 @@
-"""estimator_node: battery EKF, SOC +/- sigma, remaining endurance and range with bounds.
+"""The estimator: battery EKF, SOC +/- sigma, remaining endurance and range with bounds.
 
-:class:`EstimatorProcessor` (no rclpy Node, no clock) wraps
-:class:`~uav_prop_model.battery.ekf.BatteryEKF`:
+:class:`EstimatorProcessor` (no ROS, no clock; plain samples in, plain records out:
+:mod:`.samples`, :mod:`.results`) wraps :class:`~uav_prop_model.battery.ekf.BatteryEKF`.
+The estimator node (``ros/estimator.py``), the bag runner, the benchmark and the tools run
+this same class; the node only converts its messages (``ros/conversions.py``).
 
-* every measured ``sensor_msgs/BatteryState`` (``battery``) is one EKF step: predict over
+* every measured battery sample (the node's ``battery`` topic) is one EKF step: predict over
   the time since the previous sample (header stamps; a gap longer than ``max_dt_s`` in
   sub-steps with the last current held, covariance inflated, see ``_predict_to``) with the
   current, update with the terminal voltage. Current: the measured one when it is finite
   (``current_source: auto|measured``), otherwise the propulsion model's predicted current from
-  the latest ``PropulsionState`` (``auto|model``; status DEGRADED "current from model").
-  One ``EstimatorState`` per sample.
+  the latest propulsion sample (``auto|model``; status DEGRADED "current from model").
+  One filter state (EstimatorState) per sample.
 * the first valid sample initialises the filter: SOC = ``initial_soc`` if given (not NaN),
   else from the voltage (rested pack if |I| < rest_current_threshold_a, else corrected for
   the load; see BatteryEKF.initialize), with ``initial_soc_sigma``.
-* every ``output_period_s`` of sim time: ``EnduranceEstimate`` (constant-power discharge of the
-  circuit at the present battery power to ``reserve_soc`` or the cut-off voltage -- the
-  quasi-steady fast path of the forward simulation, ``endurance.endurance_quasi_steady`` -- from SOC and
-  SOC -/+ ``bounds_k_sigma`` sigma, then widened by -/+ k x ``capacity_rel_std``
+* every ``output_period_s`` of sim time: the endurance (EnduranceEstimate; constant-power
+  discharge of the circuit at the present battery power to ``reserve_soc`` or the cut-off
+  voltage -- the quasi-steady fast path of the forward simulation,
+  ``endurance.endurance_quasi_steady`` -- from SOC and SOC -/+ ``bounds_k_sigma`` sigma, then widened by -/+ k x ``capacity_rel_std``
   (the EKF's sigma covers the SOC only; endurance is proportional to the usable capacity,
-  which is uncertain by a few % for a real pack); range = endurance x ground speed, else airspeed) and a
-  standard ``sensor_msgs/BatteryState`` estimate (``battery_estimate``).
+  which is uncertain by a few % for a real pack); range = endurance x ground speed, else
+  airspeed) and the estimate as a standard battery reading (``battery_estimate``).
 
-Power used for the prediction (``power_source``): ``model`` = the PropulsionState predicted
+Power used for the prediction (``power_source``): ``model`` = the propulsion model's predicted
 battery power (noise-free, follows the flight condition), ``measured`` = V x I of the
 samples low-pass filtered with ``power_filter_tau_s``; ``auto`` = model while fresh, else
 measured.
@@ -32,13 +34,13 @@ state is predicted with the current if there is one) and the outputs say why
 initialised or sigma above ``max_valid_soc_std`` -> INITIALIZING/valid false.
 
 Where each part lives: this module holds the processor's main loop (``on_battery``: validate,
-initialise, predict, update, publish) and the node; its parameters are declared in
+initialise, predict, update, output); its parameters are declared in
 ``estimator_params``; the parts it is made of, one job each: ``estimator_pack`` (the pack
 from the nameplate, cell detection, the powertrain on that pack), ``estimator_inputs`` (the
 current the filter is stepped with, gap prediction, staleness, the filter guard),
 ``estimator_faults`` (sensor-fault reactions), ``estimator_outputs`` (endurance power and
 bounds, the output messages), ``estimator_status`` (status text, ``/diagnostics``),
-``estimator_persistence`` (the state file).
+``estimator_persistence`` (the state file), ``forecast_hook`` (the forecast along the plan).
 """
 from __future__ import annotations
 
@@ -46,23 +48,13 @@ import math
 import time
 from dataclasses import replace
 
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import BatteryState
-from uav_prop_msgs.msg import (EnduranceEstimate, EstimatorState, MissionPlan, NavigationState,
-                               PlanForecast, PropulsionState)
-
-
 from ..battery.ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
 from ..battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
 from ..faults import CurrentCheck, CurrentSettings
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, OUT_OF_ORDER, InputMonitor,
-                            StampMonitor, check_battery)
+                            StampMonitor, check_battery, finite)
 from ..battery.pack import cells_mismatch
-from . import conversions as cv
-from . import topics
-from .diagnostics import DiagnosticsPublisher
+from ..node_params import validate_all
 from .estimator_params import DYNAMIC, NODE_NAME, PARAMS
 from .estimator_faults import FaultHooks
 from .estimator_inputs import EstimatorInputs
@@ -70,9 +62,10 @@ from .estimator_pack import EstimatorPack
 from .estimator_outputs import EstimatorOutputs, Outputs
 from .estimator_persistence import EstimatorPersistence
 from .estimator_status import EstimatorStatus
-from .forecast_io import PlanForecastHook
-from .params import declare_all, run_node, validate_all
-from .validation import attach_parameter_validation
+from .forecast_hook import PlanForecastHook
+from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSample, stamp_or
+
+__all__ = ["EstimatorProcessor", "NODE_NAME", "PARAMS", "DYNAMIC", "Outputs"]
 
 NAN = math.nan
 MODEL_CURRENT_REL_STD = 0.1  # 1-sigma of the model's predicted current, relative, and its
@@ -81,7 +74,7 @@ MODEL_CURRENT_CORR_S = 60.0  # correlation time (q_b variance grows as a random 
 
 class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOutputs,
                          EstimatorStatus, EstimatorPersistence):
-    """BatteryState (+ PropulsionState) in -> EstimatorState / EnduranceEstimate / BatteryState."""
+    """Battery (+ propulsion) samples in -> filter state / endurance / battery estimate."""
 
     def __init__(self, params: dict | None = None, wall_clock=time.time):
         self.p = validate_all(NODE_NAME, PARAMS, params)
@@ -181,12 +174,12 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
         self.prop_stamps.reset()
 
     # ------------------------------------------------------------------ inputs
-    def on_propulsion(self, msg: PropulsionState, t_s: float,
+    def on_propulsion(self, msg: PropulsionSample, t_s: float,
                       arrival_s: float | None = None) -> None:
         """Remember the model's predicted current, power and speed. ``t_s`` = receive time on
         the node clock; ``arrival_s`` = receive time on the steady clock (rates and
         staleness; default ``t_s``, as offline)."""
-        t = cv.header_time_s(msg, t_s)
+        t = stamp_or(msg.stamp_s, t_s)
         arr = t_s if arrival_s is None else arrival_s
         self.prop_in.arrived(arr)
         kind = self.prop_stamps.classify(t)
@@ -202,10 +195,10 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
             return
         i, p = msg.predicted_discharge_current_a, msg.predicted_battery_power_w
         gs, v = msg.flight.ground_speed_mps, msg.flight.airspeed_mps
-        speed = gs if cv.finite(gs) and gs >= 0.0 else v
-        if cv.finite(i, p, speed) and abs(i) <= self.p["max_abs_current_a"]:
+        speed = gs if finite(gs) and gs >= 0.0 else v
+        if finite(i, p, speed) and abs(i) <= self.p["max_abs_current_a"]:
             self._model = (t, float(i), float(p), float(speed))
-            if cv.finite(v, msg.flight.altitude_m):
+            if finite(v, msg.flight.altitude_m):
                 self._flight = (t, float(v), float(msg.flight.altitude_m))
             self.power.update_actual(float(p), t)
             self.forecast.on_flight(float(v), float(msg.flight.climb_rate_mps),
@@ -214,10 +207,10 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
         else:
             self.prop_in.reject("non-finite or absurd model current/power")
 
-    def on_battery(self, msg: BatteryState, t_s: float,
+    def on_battery(self, msg: BatterySample, t_s: float,
                    arrival_s: float | None = None) -> Outputs:
         """One EKF step per measured sample; never raises. ``t_s`` = receive time on the
-        node clock (the stamp when the header has none; compared with the stamps),
+        node clock (the stamp when the sample has none; compared with the stamps),
         ``arrival_s`` = receive time on the steady clock, which rates and staleness are
         judged on (default ``t_s``: offline, the bag's receive time)."""
         self._arrival = t_s if arrival_s is None else arrival_s
@@ -227,12 +220,12 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
             self.internal_errors += 1     # a bug: counted, ERROR diagnostic, soak/fuzz need 0
             self.reset(f"internal error {type(exc).__name__}: {exc}")
             self._notes = [f"estimator reset after internal error: {exc}"]
-            t = cv.header_time_s(msg, t_s)
+            t = stamp_or(msg.stamp_s, t_s)
             return self._outputs(t if math.isfinite(t) else t_s, force=True)
 
-    def _on_battery(self, msg: BatteryState, t_s: float) -> Outputs:
+    def _on_battery(self, msg: BatterySample, t_s: float) -> Outputs:
         self.samples += 1
-        t = cv.header_time_s(msg, t_s)
+        t = stamp_or(msg.stamp_s, t_s)
         self._notes = []
         self._input_bad = False
         self.batt_in.arrived(self._arrival)
@@ -253,7 +246,7 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
         if self._cells_pending and not self._detect_cells(msg):
             self.batt_in.reject("cell count not yet detected")
             return self._outputs(t, force=True)
-        r = check_battery(msg.voltage, msg.current, self.limits)
+        r = check_battery(msg.voltage_v, msg.current_a, self.limits)
         if self._v_offset and r.voltage_ok:
             r = replace(r, voltage_v=r.voltage_v - self._v_offset)
         current, source = self._current(r, t)
@@ -265,8 +258,8 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
         if not r.voltage_ok:
             self.bad_samples += 1
             self.batt_in.reject(r.voltage_reason)
-            v = float(msg.voltage)
-            wrong_pack = cells_mismatch(v, self.params.cells_series) if cv.finite(v) and \
+            v = float(msg.voltage_v)
+            wrong_pack = cells_mismatch(v, self.params.cells_series) if finite(v) and \
                 v > 0.0 else ""
             self._notes.append(f"rejected battery sample: {wrong_pack or r.voltage_reason}")
             self._input_bad = True
@@ -387,88 +380,9 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
 
 
     # ------------------------------------------------------------------ forecast
-    def on_plan(self, msg: MissionPlan, t_s: float) -> None:
-        """A (new) mission plan: the forecast follows it (forecast_io.PlanForecastHook)."""
+    def on_plan(self, msg: PlanSample, t_s: float) -> None:
+        """A (new) mission plan: the forecast follows it (forecast_hook.PlanForecastHook)."""
         self.forecast.on_plan(msg, t_s)
 
-    def on_navigation(self, msg: NavigationState, t_s: float) -> None:
+    def on_navigation(self, msg: NavigationSample, t_s: float) -> None:
         self.forecast.on_navigation(msg, t_s)
-
-
-class EstimatorNode(Node):
-    """rclpy wrapper of :class:`EstimatorProcessor`."""
-
-    def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        params = declare_all(self, PARAMS)
-        self.proc = EstimatorProcessor(params)
-        rel = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_state = self.create_publisher(EstimatorState, topics.ESTIMATOR_STATE, rel)
-        self.pub_end = self.create_publisher(EnduranceEstimate, topics.ENDURANCE, rel)
-        self.pub_batt = self.create_publisher(BatteryState, topics.BATTERY_ESTIMATE, rel)
-        self.pub_forecast = self.create_publisher(PlanForecast, topics.PLAN_FORECAST, rel)
-        self.create_subscription(MissionPlan, topics.MISSION_PLAN, self.on_plan,
-                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.create_subscription(NavigationState, topics.NAVIGATION, self.on_navigation,
-                                 topics.sensor_qos())
-        self.create_subscription(BatteryState, topics.BATTERY, self.on_battery,
-                                 topics.sensor_qos())
-        self.create_subscription(PropulsionState, topics.PROPULSION_STATE, self.on_propulsion,
-                                 rel)
-        self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
-                                         monitor_clock=time.monotonic)
-        self.create_timer(min(self.proc.p["battery_period_s"], 0.5), self._stale_timer,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-        attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
-        if params["state_file"]:
-            log = self.get_logger().info if self.proc.resumed else self.get_logger().warning
-            log(self.proc.state_message)
-        if self.proc.powertrain_message:
-            self.get_logger().warning(self.proc.powertrain_message)
-        init = params["initial_soc"]
-        self.get_logger().info(
-            f"initial SOC {'from voltage' if math.isnan(init) else f'{init:g}'}, current "
-            f"{params['current_source']}, reserve {params['reserve_soc']:g}")
-
-    def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
-    def on_propulsion(self, msg: PropulsionState) -> None:
-        self.proc.on_propulsion(msg, self._now_s(), time.monotonic())
-
-    def on_plan(self, msg: MissionPlan) -> None:
-        self.proc.on_plan(msg, self._now_s())
-
-    def on_navigation(self, msg: NavigationState) -> None:
-        self.proc.on_navigation(msg, self._now_s())
-
-    def _stale_timer(self) -> None:
-        self.check_staleness(time.monotonic())   # arrival clock: steady, never sim time
-
-    def check_staleness(self, now_s: float) -> None:
-        """Silent battery input: publish invalid outputs (not a frozen last value)."""
-        out = self.proc.check_staleness(now_s)
-        if out is not None:
-            self._publish(out)
-
-    def on_battery(self, msg: BatteryState) -> None:
-        self._publish(self.proc.on_battery(msg, self._now_s(), time.monotonic()))
-
-    def _publish(self, out: Outputs) -> None:
-        if out.estimator_state is not None:
-            self.pub_state.publish(out.estimator_state)
-        if out.endurance is not None:
-            self.pub_end.publish(out.endurance)
-        if out.battery_estimate is not None:
-            self.pub_batt.publish(out.battery_estimate)
-        if out.plan_forecast is not None:
-            self.pub_forecast.publish(out.plan_forecast)
-
-
-def main(args=None) -> int:
-    return run_node(EstimatorNode, args)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

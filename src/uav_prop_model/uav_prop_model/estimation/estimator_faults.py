@@ -1,5 +1,5 @@
 """The estimator's reactions to sensor faults (issue 12, docs/hardening.md): a mixin of
-:class:`~uav_prop_model.ros.estimator.EstimatorProcessor` that turns the ROS-free
+:class:`~uav_prop_model.estimation.estimator.EstimatorProcessor` that turns the ROS-free
 detectors of :mod:`uav_prop_model.faults` into filter actions (re-initialise, subtract an
 offset, latch a pack fault, inflate the charge variance, predict over a resume gap) and the
 ``faults`` diagnostic. It uses the processor's state (``ekf``, ``circuit``, ``params``,
@@ -10,11 +10,10 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from sensor_msgs.msg import BatteryState
-
 from ..faults import (IMPLAUSIBLE, SIGN_FLIP, cell_count_check, full_charge_excess_v,
                       published_soc_sigma, soc_sigma_floor)
 from ..input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, DiagEntry
+from .samples import BatterySample
 
 NAN = math.nan
 
@@ -35,7 +34,7 @@ class FaultHooks:
         P = self.ekf._P
         self.ekf._P = ((P[0][0] + var_c2,) + tuple(P[0][1:]),) + tuple(P[1:])
 
-    def _swap_check(self, msg: BatteryState, r, current: float | None) -> str:
+    def _swap_check(self, msg: BatterySample, r, current: float | None) -> str:
         """SwapDetector on this sample: '' | 'absent' | why it is another pack."""
         v_pred = NAN
         if r.voltage_ok and current is not None and self.ekf.initialized:
@@ -54,7 +53,7 @@ class FaultHooks:
         self._pack_fault = ""
         self._notes.append(f"{why}: re-initialised from the voltage")
 
-    def _pack_checks(self, msg: BatteryState, r, current: float):
+    def _pack_checks(self, msg: BatterySample, r, current: float):
         """At (re-)initialisation: a voltage offset above full charge (subtracted, said) and
         a cell-count mismatch (latched: outputs not valid). Returns the sample to use."""
         c, n = self.circuit, self.params.cells_series
@@ -66,7 +65,7 @@ class FaultHooks:
             r = replace(r, voltage_v=r.voltage_v - off)
             ocv_lo -= off
         self._pack_fault = cell_count_check(ocv_lo, n, lambda s: c._ocv_of_soc(s) / n,
-                                            tuple(msg.cell_voltage))
+                                            tuple(msg.cell_voltages_v))
         return r
 
     def _resume_gap_s(self, t: float) -> float:

@@ -2,8 +2,8 @@
 with (measured, model, with a covariance for the model's error), gaps predicted in
 sub-steps, staleness, and the guard that resets a filter whose state or covariance broke.
 
-A part of :class:`~uav_prop_model.ros.estimator.EstimatorProcessor` (a mixin: it uses the
-processor's filter, parameters and inputs); tested through the processor.
+A part of :class:`~uav_prop_model.estimation.estimator.EstimatorProcessor` (a mixin: it uses
+the processor's filter, parameters and inputs); tested through the processor.
 """
 from __future__ import annotations
 

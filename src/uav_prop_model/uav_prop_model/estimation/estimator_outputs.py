@@ -1,35 +1,21 @@
 """The estimator's outputs: the power the endurance is computed at (model, measured, learnt
-load), endurance and its bounds, and the messages (EstimatorState, EnduranceEstimate,
-BatteryState estimate, PlanForecast).
+load), endurance and its bounds, and the output records (:mod:`.results`: the content of
+EstimatorState, EnduranceEstimate, the BatteryState estimate, PlanForecast).
 
-A part of :class:`~uav_prop_model.ros.estimator.EstimatorProcessor` (a mixin: it uses the
-processor's filter, parameters and inputs); tested through the processor.
+A part of :class:`~uav_prop_model.estimation.estimator.EstimatorProcessor` (a mixin: it uses
+the processor's filter, parameters and inputs); tested through the processor.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
-from sensor_msgs.msg import BatteryState
-from std_msgs.msg import Header
-from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast
 
 from ..battery.endurance import endurance_quasi_steady, range_m
 from ..forecast.processor import battery_estimate_of
-from . import conversions as cv
+from .results import (STATUS_DEGRADED, STATUS_INVALID, STATUS_OK, BatteryStateEstimate,
+                      Endurance, FilterState, Forecast, Outputs)
 
 
 NAN = math.nan
-
-
-@dataclass
-class Outputs:
-    """What the processor asks the node to publish for one input (None = nothing)."""
-
-    estimator_state: EstimatorState | None = None
-    endurance: EnduranceEstimate | None = None
-    battery_estimate: BatteryState | None = None
-    plan_forecast: PlanForecast | None = None
 
 
 class EstimatorOutputs:
@@ -91,7 +77,7 @@ class EstimatorOutputs:
             out.plan_forecast = self._plan_forecast(t, out.endurance)
         return out
 
-    def _plan_forecast(self, t: float, end: EnduranceEstimate) -> PlanForecast | None:
+    def _plan_forecast(self, t: float, end: Endurance) -> Forecast | None:
         """Every forecast_period_s a PlanForecast; the endurance message says which forecast
         it carries (plan / learnt_load: endurance and bounds from it; present_power: as
         computed above)."""
@@ -102,8 +88,8 @@ class EstimatorOutputs:
         return self.forecast.step(t, self.power.powertrain, bat, self.cfg.reserve_soc,
                                   end.power_draw_w if end is not None else NAN, end)
 
-    def _estimator_state(self, t: float) -> EstimatorState:
-        """One per battery sample: built directly (cv.new_message), NaN where not known."""
+    def _estimator_state(self, t: float) -> FilterState:
+        """One per battery sample, NaN where not known."""
         e = self.ekf
         if e.initialized:
             (qb, qcp, qcs), P = e._xs, e._P
@@ -113,8 +99,8 @@ class EstimatorOutputs:
             inn_std = math.sqrt(e.innovation_var_v2) if e.innovation_var_v2 > 0 else NAN
         else:
             xs, cov, inn, inn_std, nis = (NAN, NAN, NAN), [NAN] * 9, NAN, NAN, NAN
-        return cv.new_message(
-            EstimatorState, header=Header(stamp=cv.s_to_stamp(t), frame_id=self.p["frame_id"]),
+        return FilterState(
+            stamp_s=t, frame_id=self.p["frame_id"],
             qb_c=xs[0], qcp_c=xs[1], qcs_c=xs[2], covariance=cov,
             capacity_ah=self.capacity_ah, resistance_scale=self.resistance_scale,
             measured_voltage_v=self._v_meas, predicted_voltage_v=self._v_pred,
@@ -122,10 +108,8 @@ class EstimatorOutputs:
             discharge_current_a=self._i_used, current_source=self._source,
             updates=e.n_updates, rejected=e.n_rejected)
 
-    def _endurance(self, t: float) -> EnduranceEstimate:
-        m = cv.nan_fill(EnduranceEstimate())
-        m.header.stamp = cv.s_to_stamp(t)
-        m.header.frame_id = self.p["frame_id"]
+    def _endurance(self, t: float) -> Endurance:
+        m = Endurance(t, self.p["frame_id"])
         m.reserve_soc = self.cfg.reserve_soc
         m.bound_sigma = self.cfg.bounds_k_sigma
         status, valid, notes = self._status(t)
@@ -166,17 +150,14 @@ class EstimatorOutputs:
             valid = False
             notes.append("no load (power <= 0): endurance unbounded")
         m.valid = bool(valid and finite_all)
-        if not m.valid and status in (EnduranceEstimate.STATUS_OK,
-                                      EnduranceEstimate.STATUS_DEGRADED):
-            status = EnduranceEstimate.STATUS_INVALID
+        if not m.valid and status in (STATUS_OK, STATUS_DEGRADED):
+            status = STATUS_INVALID
         m.status = status
         m.status_text = "; ".join(notes) if notes else "ok"
         return m
 
-    def _battery_estimate(self, t: float, end: EnduranceEstimate) -> BatteryState:
+    def _battery_estimate(self, t: float, end: Endurance) -> BatteryStateEstimate:
         soc = end.soc if self.ekf.initialized else NAN
-        m = cv.make_battery_state(t, self._v_meas, self._i_used, soc, self.capacity_ah,
-                                  self.params.capacity_ah, self.params.cells_series,
-                                  frame_id=self.p["frame_id"], location="uav_prop estimate")
-        m.present = True
-        return m
+        return BatteryStateEstimate(t, self._v_meas, self._i_used, soc, self.capacity_ah,
+                               self.params.capacity_ah, self.params.cells_series,
+                               self.p["frame_id"])

@@ -1,27 +1,25 @@
 """The pack the estimator uses: configured from the nameplate, its cell count detected at
 the first rest voltage, and the level-flight powertrain built on the same pack.
 
-A part of :class:`~uav_prop_model.ros.estimator.EstimatorProcessor` (a mixin: it uses the
-processor's filter, parameters and inputs); tested through the processor.
+A part of :class:`~uav_prop_model.estimation.estimator.EstimatorProcessor` (a mixin: it uses
+the processor's filter, parameters and inputs); tested through the processor.
 """
 from __future__ import annotations
 
 from pathlib import Path
-
-from sensor_msgs.msg import BatteryState
 
 from ..battery.circuit import BatteryCircuit
 from ..battery.ekf import ESTIMATOR_SPECS
 from ..config import ConfigError, config_dir
 from ..endurance_power import EndurancePower
 from ..faults import SwapDetector
-from ..input_checks import Limits
+from ..input_checks import Limits, finite
 from ..battery.pack import PackError, detect_cells
 from ..propulsion.powertrain import Powertrain
 from ..state_store import config_hash
-from . import conversions as cv
 from .estimator_params import DYNAMIC
 from .pack_params import node_pack
+from .samples import BatterySample
 
 POWERTRAIN_FILES = ("aircraft.yaml", "propeller.yaml", "motor.yaml", "esc.yaml")
 
@@ -64,17 +62,17 @@ class EstimatorPack:
         self.powertrain_message = ""
         return Powertrain.from_config(d, battery=self.params)
 
-    def _detect_cells(self, msg: BatteryState) -> bool:
+    def _detect_cells(self, msg: BatterySample) -> bool:
         """pack_cells_series 0: the cell count from the first voltage, at rest (|current| below
         rest_current_threshold_a, or not measured) as it is, under load compensated by
         |I| R_DC of the nameplate pack of that count; True once known. Until then every
         sample is held back with the reason."""
-        v, i = float(msg.voltage), float(msg.current)
-        if not cv.finite(v):
+        v, i = float(msg.voltage_v), float(msg.current_a)
+        if not finite(v):
             self._notes.append("waiting for a voltage to detect the cell count "
                                "(pack_cells_series 0)")
             return False
-        measured = cv.finite(i) and i != self.limits.ros_current_sentinel_a
+        measured = finite(i) and i != self.limits.ros_current_sentinel_a
         try:
             cells = detect_cells(v, self.p["pack_chemistry"])
             if measured and abs(i) >= self.cfg.rest_current_threshold_a:

@@ -6,7 +6,7 @@ The node declares them (``declare_all``), ``tools.params_files`` writes the docu
 (``battery.ekf.ESTIMATOR_SPECS`` with defaults from ``config/estimator.yaml``,
 ``battery.ekf_adaptive.ADAPTIVE_SPECS``), the pack from ``pack_params.PACK_PARAMS`` (shared
 with the propulsion node and the battery simulator), the forecast's from
-``forecast_io.FORECAST_PARAMS``.
+``forecast_hook.FORECAST_PARAMS``.
 """
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ from dataclasses import fields, replace
 
 from ..battery.ekf import ESTIMATOR_SPECS, EstimatorConfig
 from ..battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveConfig
-from .forecast_io import FORECAST_PARAMS
+from ..node_params import Param
+from .forecast_hook import FORECAST_PARAMS
 from .pack_params import PACK_PARAMS
-from .params import Param
 
 __all__ = ["NODE_NAME", "PARAMS", "DYNAMIC"]
 
@@ -120,7 +120,7 @@ PARAMS: dict[str, Param] = {
     "stamp_clock_tolerance_s": Param(1.0, "header stamps differing from the node clock by "
                                      "more than this are reported (time diagnostic)", "s",
                                      0.0, 1e9),
-    **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_io.py)
+    **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_hook.py)
     **_ekf_params(),
     **_adaptive_params(),
 }

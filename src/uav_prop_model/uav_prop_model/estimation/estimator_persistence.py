@@ -1,8 +1,8 @@
 """The estimator's state file: snapshot, periodic atomic save, resume at start-up
 (predicted over the downtime, gated, a pack swapped while down detected).
 
-A part of :class:`~uav_prop_model.ros.estimator.EstimatorProcessor` (a mixin: it uses the
-processor's filter, parameters and inputs); tested through the processor.
+A part of :class:`~uav_prop_model.estimation.estimator.EstimatorProcessor` (a mixin: it uses
+the processor's filter, parameters and inputs); tested through the processor.
 """
 from __future__ import annotations
 

@@ -1,16 +1,15 @@
 """Status text and diagnostics of the estimator: what the outputs and ``/diagnostics`` say.
 
-A part of :class:`~uav_prop_model.ros.estimator.EstimatorProcessor` (a mixin: it uses the
-processor's filter, parameters and inputs); tested through the processor.
+A part of :class:`~uav_prop_model.estimation.estimator.EstimatorProcessor` (a mixin: it uses
+the processor's filter, parameters and inputs); tested through the processor.
 """
 from __future__ import annotations
 
 import math
 
-from uav_prop_msgs.msg import EnduranceEstimate
-
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, DiagEntry)
+from .results import Endurance
 
 
 NAN = math.nan
@@ -110,7 +109,7 @@ class EstimatorStatus:
         return out
 
     def _status(self, t: float) -> tuple[int, bool, list[str]]:
-        E = EnduranceEstimate
+        E = Endurance   # its STATUS_* codes
         notes = list(self._notes)
         if not self.ekf.initialized:
             return E.STATUS_INITIALIZING, False, notes + ["waiting for a first valid sample"]

@@ -1,13 +1,12 @@
-"""The estimator node's side of the forecast: messages <-> forecast.* (thin; no DDS here).
+"""The estimator's side of the forecast: its parameters and :class:`PlanForecastHook`.
 
-* :func:`plan_from_msg` / :func:`plan_to_msg`: ``uav_prop_msgs/MissionPlan`` <->
-  :class:`~uav_prop_model.forecast.plan.Plan` (leg waypoints latitude/longitude <-> north/east
-  metres from home, local flat earth, :func:`~uav_prop_model.forecast.wind.distance_m`);
-* :func:`forecast_to_msg`: :class:`~uav_prop_model.forecast.processor.ForecastOutput` ->
-  ``uav_prop_msgs/PlanForecast``;
-* :class:`PlanForecastHook`: what ``EstimatorProcessor`` calls -- the plan and navigation
-  messages in, the power samples in, every ``forecast_period_s`` one PlanForecast out and the
-  EnduranceEstimate told which forecast it now carries.
+:class:`PlanForecastHook` is what ``EstimatorProcessor`` calls -- the plan and navigation
+samples in (:class:`~.samples.PlanSample`, :class:`~.samples.NavigationSample`; leg waypoints
+latitude/longitude -> north/east metres from home, local flat earth,
+:func:`~uav_prop_model.forecast.wind.distance_m`), the power samples in, every
+``forecast_period_s`` one forecast out (:class:`~.results.Forecast`) and the endurance
+record told which forecast it now carries. The messages are converted in
+``ros/forecast_io.py``.
 
 Home: the navigation's home position when it gives one, else the parameters
 ``home_latitude_deg``/``home_longitude_deg`` (the mission player's). Without any home, legs
@@ -17,17 +16,17 @@ from __future__ import annotations
 
 import math
 
-from std_msgs.msg import Header
-from uav_prop_msgs.msg import EnduranceEstimate, MissionLeg, MissionPlan, PlanForecast
+from dataclasses import replace
 
 from ..forecast.load_forecast import LOAD_FORECASTS
-from ..forecast.plan import Leg, Plan, PlanDefaults
+from ..forecast.plan import Plan, PlanDefaults
 from ..forecast.processor import (BatteryEstimate, ForecastOutput, ForecastProcessor,
                                   ForecastSettings)
 from ..forecast.uncertainty import NOMINAL_COVERAGE, z_of
 from ..forecast.wind import EARTH_RADIUS_M, distance_m
-from . import conversions as cv
-from .params import Param
+from ..node_params import Param
+from .results import Endurance, Forecast
+from .samples import NavigationSample, PlanSample, stamp_or
 
 NAN = math.nan
 
@@ -77,60 +76,16 @@ def latlon_from_local(home: tuple[float, float], north_m: float, east_m: float
     return lat, lon
 
 
-def plan_from_msg(msg: MissionPlan, home: tuple[float, float]) -> Plan:
-    legs = []
-    for m in msg.legs:
-        n, e = local_from_latlon(home, m.latitude_deg, m.longitude_deg)
-        legs.append(Leg(int(m.kind), m.airspeed_mps, m.target_altitude_m, m.climb_rate_mps,
-                        m.length_m, m.duration_s, m.wind_north_mps, m.wind_east_mps,
-                        m.payload_power_w if math.isfinite(m.payload_power_w) else 0.0,
-                        m.latitude_deg, m.longitude_deg, int(m.autopilot_item_index), n, e))
-    return Plan(msg.name, tuple(legs), msg.reserve_soc)
-
-
-def plan_to_msg(plan: Plan, t_s: float, active_leg: int, elapsed_s: float,
-                home: tuple[float, float] = (NAN, NAN), frame_id: str = "map") -> MissionPlan:
-    m = MissionPlan(header=Header(stamp=cv.s_to_stamp(t_s), frame_id=frame_id), name=plan.name)
-    for leg in plan.legs:
-        lat, lon = leg.latitude_deg, leg.longitude_deg
-        if not math.isfinite(lat):
-            lat, lon = latlon_from_local(home, leg.north_m, leg.east_m)
-        m.legs.append(MissionLeg(
-            kind=leg.kind, airspeed_mps=leg.airspeed_mps, target_altitude_m=leg.target_altitude_m,
-            climb_rate_mps=leg.climb_rate_mps, length_m=leg.length_m, duration_s=leg.duration_s,
-            wind_north_mps=leg.wind_north_mps, wind_east_mps=leg.wind_east_mps,
-            payload_power_w=leg.payload_power_w, latitude_deg=lat, longitude_deg=lon,
-            autopilot_item_index=leg.autopilot_item_index))
-    m.active_leg = int(active_leg)
-    m.active_leg_elapsed_s = float(elapsed_s)
-    m.reserve_soc = plan.reserve_soc
-    return m
-
-
-_FIELDS = ("plan_remaining_s", "landing_soc", "landing_soc_lower", "landing_soc_upper",
-           "landing_voltage_v", "time_to_reserve_s", "time_to_reserve_lower_s",
-           "time_to_reserve_upper_s", "home_distance_m", "return_airspeed_mps", "return_time_s",
-           "return_energy_j", "point_of_no_return_s", "point_of_no_return_lower_s",
-           "point_of_no_return_upper_s", "best_endurance_airspeed_mps", "best_endurance_s",
-           "best_range_airspeed_mps", "best_range_m", "bound_coverage")
-
-
-def forecast_to_msg(o, t_s: float, frame_id: str = "battery") -> PlanForecast:
-    m = cv.nan_fill(PlanForecast())
-    m.header = Header(stamp=cv.s_to_stamp(t_s), frame_id=frame_id)
-    m.valid = bool(o.valid)
-    m.status_text = o.status_text or ("ok" if o.valid else "")
-    m.plan_name = o.plan_name if o.forecast == "plan" else ""
-    m.active_leg = int(o.active_leg)
-    m.reserve_reached, m.cutoff_reached = bool(o.reserve_reached), bool(o.cutoff_reached)
-    m.limit_leg = int(o.limit_leg)
-    for k in _FIELDS:
-        setattr(m, k, float(getattr(o, k)))
-    return m
+def plan_with_home(plan: Plan, home: tuple[float, float]) -> Plan:
+    """``plan`` with each leg's end waypoint (latitude/longitude) as north/east metres from
+    ``home`` (NaN where either is unknown)."""
+    return replace(plan, legs=tuple(
+        replace(leg, north_m=n, east_m=e) for leg in plan.legs
+        for n, e in (local_from_latlon(home, leg.latitude_deg, leg.longitude_deg),)))
 
 
 class PlanForecastHook:
-    """ForecastProcessor fed from the estimator node's inputs (see the module docstring)."""
+    """ForecastProcessor fed from the estimator's inputs (see the module docstring)."""
 
     def __init__(self, p: dict):
         self.p = p
@@ -140,7 +95,7 @@ class PlanForecastHook:
             bias_tau_s=p["load_bias_tau_s"], wind_std_mps=p["wind_std_mps"],
             defaults=PlanDefaults(cruise_airspeed_mps=p["cruise_airspeed_mps"]))
         self.proc: ForecastProcessor | None = None
-        self._plan_msg: MissionPlan | None = None
+        self._plan_in: PlanSample | None = None
         self._plan_t = NAN
         self._home = (p["home_latitude_deg"], p["home_longitude_deg"])
         self._nav_home = (NAN, NAN)
@@ -170,32 +125,32 @@ class PlanForecastHook:
     def home(self) -> tuple[float, float]:
         return self._nav_home if all(map(math.isfinite, self._nav_home)) else self._home
 
-    def on_plan(self, msg: MissionPlan, t_s: float) -> None:
+    def on_plan(self, sample: PlanSample, t_s: float) -> None:
         self.plans += 1
-        self._plan_msg, self._plan_t = msg, cv.header_time_s(msg, t_s)
+        self._plan_in, self._plan_t = sample, stamp_or(sample.stamp_s, t_s)
         self._apply_plan()
 
     def _apply_plan(self) -> None:
-        if self.proc is None or self._plan_msg is None:
+        if self.proc is None or self._plan_in is None:
             return
-        msg = self._plan_msg
-        plan = plan_from_msg(msg, self.home()) if msg.legs else None
-        el = msg.active_leg_elapsed_s
-        self.proc.set_plan(plan, int(msg.active_leg), el if math.isfinite(el) else 0.0,
+        sample = self._plan_in
+        plan = plan_with_home(sample.plan, self.home()) if sample.plan.legs else None
+        el = sample.active_leg_elapsed_s
+        self.proc.set_plan(plan, int(sample.active_leg), el if math.isfinite(el) else 0.0,
                            self._plan_t)
 
-    def on_navigation(self, msg, t_s: float) -> None:
+    def on_navigation(self, sample: NavigationSample, t_s: float) -> None:
         self.navs += 1
-        home = (msg.home_latitude_deg, msg.home_longitude_deg)
+        home = (sample.home_latitude_deg, sample.home_longitude_deg)
         if all(map(math.isfinite, home)) and home != self._nav_home:
             self._nav_home = home
             self._apply_plan()           # waypoints relative to the new home
         if self.proc is None:
             return
-        n, e = local_from_latlon(self.home(), msg.latitude_deg, msg.longitude_deg)
-        self.proc.set_navigation(cv.header_time_s(msg, t_s), n, e, msg.altitude_m,
-                                 msg.wind_north_mps, msg.wind_east_mps, msg.wind_std_mps,
-                                 int(msg.mission_current_item))
+        n, e = local_from_latlon(self.home(), sample.latitude_deg, sample.longitude_deg)
+        self.proc.set_navigation(stamp_or(sample.stamp_s, t_s), n, e, sample.altitude_m,
+                                 sample.wind_north_mps, sample.wind_east_mps, sample.wind_std_mps,
+                                 int(sample.mission_current_item))
 
     def on_flight(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float) -> None:
         self._climb = climb_rate_mps
@@ -208,14 +163,14 @@ class PlanForecastHook:
 
     # ---- output ----------------------------------------------------------------------------
     def step(self, t_s: float, powertrain, bat: BatteryEstimate | None, reserve_soc: float,
-             present_power_w: float, end: EnduranceEstimate | None) -> PlanForecast | None:
-        """Every forecast_period_s: a new forecast (PlanForecast returned); always: ``end``
-        (the endurance message being built) told which forecast it carries and, for plan /
+             present_power_w: float, end: Endurance | None) -> Forecast | None:
+        """Every forecast_period_s: a new forecast (returned); always: ``end``
+        (the endurance record being built) told which forecast it carries and, for plan /
         learnt load, its endurance and bounds from the latest forecast (aged to t_s). A forced
         endurance output (rejected sample, staleness) does not force a forecast, so its rate
         stays bounded under bad input."""
         fp = self._processor(powertrain)
-        out_msg = None
+        out = None
         if t_s < self._t_last:           # time went back: start the period over
             self._t_last = -math.inf
         # forced outputs (rejected samples, staleness) do not force a forecast: its rate
@@ -225,16 +180,16 @@ class PlanForecastHook:
             if fp is not None and bat is not None:
                 self.last = fp.forecast(t_s, bat, reserve_soc, present_power_w)
                 self.last_t = t_s
-                out_msg = forecast_to_msg(self.last, t_s)
+                out = Forecast(t_s, self.last)
             else:                        # said, at the same rate, not silent
                 why = "no powertrain model (aircraft configuration missing)" if fp is None \
                     else "battery estimate not valid"
-                out_msg = forecast_to_msg(ForecastOutput(status_text=why), t_s)
+                out = Forecast(t_s, ForecastOutput(status_text=why))
         if end is not None:
             self._fill_endurance(end, t_s)
-        return out_msg
+        return out
 
-    def _fill_endurance(self, end: EnduranceEstimate, t_s: float) -> None:
+    def _fill_endurance(self, end: Endurance, t_s: float) -> None:
         o = self.last
         if o is None or not o.valid or o.forecast == "present_power" or not end.valid or \
                 not math.isfinite(self.last_t) or t_s - self.last_t > \

@@ -26,7 +26,7 @@ from uav_prop_msgs.msg import PropulsionState
 from ..battery.circuit import BatteryCircuit, BatteryParams
 from . import conversions as cv
 from . import topics
-from .pack_params import PACK_PARAMS, node_pack
+from ..estimation.pack_params import PACK_PARAMS, node_pack
 from .params import Param, declare_all, run_node, validate_all
 
 NODE_NAME = "battery_sim"

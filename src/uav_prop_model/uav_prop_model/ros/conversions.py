@@ -1,5 +1,10 @@
 """Model dataclasses <-> ROS messages; NaN fill; time stamps; sensor_msgs/BatteryState signs.
 
+The estimator's inputs and outputs (``estimation/samples.py``, ``estimation/results.py``)
+are converted here field for field, without checks (the estimator validates its samples):
+:func:`battery_sample`, :func:`propulsion_sample` in; :func:`estimator_state_msg`,
+:func:`endurance_msg`, :func:`battery_estimate_msg` out (the forecast's in ``forecast_io``).
+
 Sign convention. The model core (and uav_prop_msgs) count battery current **positive while
 discharging**. ``sensor_msgs/BatteryState.current`` is **negative while discharging** and NaN
 when not measured. Conversions happen only here: :func:`discharge_current_from_battery_state`
@@ -17,9 +22,13 @@ from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import BatteryState
-from uav_prop_msgs.msg import (AerodynamicsState, BatteryCircuitState, EscState,
-                              FlightCondition, MotorState, PropellerState, PropulsionState)
+from std_msgs.msg import Header
+from uav_prop_msgs.msg import (AerodynamicsState, BatteryCircuitState, EnduranceEstimate, EscState,
+                              EstimatorState, FlightCondition, MotorState, PropellerState,
+                              PropulsionState)
 
+from ..estimation import results as rs
+from ..estimation.samples import BatterySample, FlightSample, PropulsionSample
 from ..propulsion.aerodynamics import FlightCondition as ModelFlight
 from ..propulsion.atmosphere import H_MAX_M, H_MIN_M
 
@@ -108,6 +117,12 @@ def header_time_s(msg, fallback_s: float) -> float:
     if h is None or (h.stamp.sec == 0 and h.stamp.nanosec == 0):
         return float(fallback_s)
     return stamp_to_s(h.stamp)
+
+
+def stamp_s_or_nan(msg) -> float:
+    """Header stamp in seconds, NaN when the stamp is zero (not filled): the samples' rule."""
+    st = msg.header.stamp
+    return NAN if st.sec == 0 and st.nanosec == 0 else stamp_to_s(st)
 
 
 def finite(*vals: float) -> bool:
@@ -316,3 +331,47 @@ def make_battery_state(t_s: float, voltage_v: float, discharge_current_a: float 
     m.location = location
     m.serial_number = serial_number
     return m
+
+
+# ----------------------------------------------------------------------------- estimator
+def battery_sample(msg: BatteryState) -> BatterySample:
+    """The reading as sent (ROS sign: current negative discharging, NaN not measured)."""
+    return BatterySample(stamp_s_or_nan(msg), msg.voltage, msg.current, msg.present,
+                         msg.serial_number, tuple(msg.cell_voltage))
+
+
+def propulsion_sample(msg: PropulsionState) -> PropulsionSample:
+    f = msg.flight
+    return PropulsionSample(stamp_s_or_nan(msg), msg.valid, msg.predicted_discharge_current_a,
+                            msg.predicted_battery_power_w,
+                            FlightSample(f.airspeed_mps, f.climb_rate_mps, f.altitude_m,
+                                         f.ground_speed_mps), msg.status)
+
+
+def estimator_state_msg(r: rs.FilterState) -> EstimatorState:
+    """Built directly (:func:`new_message`, every field given)."""
+    return new_message(
+        EstimatorState, header=Header(stamp=s_to_stamp(r.stamp_s), frame_id=r.frame_id),
+        qb_c=r.qb_c, qcp_c=r.qcp_c, qcs_c=r.qcs_c, covariance=r.covariance,
+        capacity_ah=r.capacity_ah, resistance_scale=r.resistance_scale,
+        measured_voltage_v=r.measured_voltage_v, predicted_voltage_v=r.predicted_voltage_v,
+        innovation_v=r.innovation_v, innovation_std_v=r.innovation_std_v, nis=r.nis,
+        discharge_current_a=r.discharge_current_a, current_source=r.current_source,
+        updates=r.updates, rejected=r.rejected)
+
+
+def endurance_msg(r: rs.Endurance) -> EnduranceEstimate:
+    return new_message(
+        EnduranceEstimate, header=Header(stamp=s_to_stamp(r.stamp_s), frame_id=r.frame_id),
+        soc=r.soc, soc_std=r.soc_std, endurance_s=r.endurance_s,
+        endurance_lower_s=r.endurance_lower_s, endurance_upper_s=r.endurance_upper_s,
+        range_m=r.range_m, range_lower_m=r.range_lower_m, range_upper_m=r.range_upper_m,
+        speed_mps=r.speed_mps, power_draw_w=r.power_draw_w, reserve_soc=r.reserve_soc,
+        bound_sigma=r.bound_sigma, valid=r.valid, status=r.status, status_text=r.status_text,
+        limit=r.limit, forecast=r.forecast)
+
+
+def battery_estimate_msg(r: rs.BatteryStateEstimate) -> BatteryState:
+    return make_battery_state(r.stamp_s, r.voltage_v, r.discharge_current_a, r.soc,
+                              r.capacity_ah, r.design_capacity_ah, r.cells_series,
+                              frame_id=r.frame_id, location=r.location)

@@ -47,7 +47,8 @@ from uav_prop_msgs.msg import (EstimatorState, FlightCondition, MissionPlan, Nav
 from ..forecast.plan import plan_from_mission
 from ..mission import Mission
 from . import conversions as cv
-from .forecast_io import latlon_from_local, plan_to_msg
+from ..estimation.forecast_hook import latlon_from_local
+from .forecast_io import plan_to_msg
 from . import topics
 from .params import Param, declare_all, run_node, validate_all
 

@@ -12,9 +12,7 @@ into a one-line message on stderr and exit status 2 instead of a traceback.
 """
 from __future__ import annotations
 
-import math
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -22,88 +20,28 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 
 from ..config import ConfigError, read_yaml
+from ..node_params import Param, ParameterError, check_value, validate_all
+
+__all__ = ["Param", "ParameterError", "check_value", "validate_all", "declare_all",
+           "descriptor", "check_overrides", "read_params_file", "run_node"]
 
 
-class ParameterError(ValueError):
-    """A node parameter is missing, of the wrong type or outside its allowed range."""
-
-
-@dataclass(frozen=True)
-class Param:
-    """One node parameter: default (its Python type fixes the ROS type), meaning and range."""
-
-    default: Any
-    description: str
-    unit: str = ""
-    min: float | None = None
-    max: float | None = None
-    allow_nan: bool = False          # NaN is a legal value (a sentinel such as "from voltage")
-    choices: tuple[str, ...] = ()    # for string parameters
-    dynamic: bool = False            # may be changed at runtime (validated by the node)
-
-    def range_text(self) -> str:
-        if self.choices:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        if self.min is None and self.max is None:
-            return "any value" if not isinstance(self.default, float) else "any finite value"
-        lo = "-inf" if self.min is None else f"{self.min:g}"
-        hi = "inf" if self.max is None else f"{self.max:g}"
-        txt = f"[{lo}, {hi}]" + (f" {self.unit}" if self.unit and self.unit != "-" else "")
-        return txt + (" or NaN" if self.allow_nan else "")
-
-    def descriptor(self, name: str) -> ParameterDescriptor:
-        unit = f" [{self.unit}]" if self.unit else ""
-        d = ParameterDescriptor(name=name, description=self.description + unit,
-                                additional_constraints=self.range_text(),
-                                read_only=not self.dynamic)
-        if not self.allow_nan and self.min is not None and self.max is not None:
-            if isinstance(self.default, bool):
-                pass
-            elif isinstance(self.default, int):
-                d.integer_range = [IntegerRange(from_value=int(self.min), to_value=int(self.max),
-                                                step=0)]
-            elif isinstance(self.default, float):
-                d.floating_point_range = [FloatingPointRange(from_value=float(self.min),
-                                                             to_value=float(self.max), step=0.0)]
-        return d
-
-
-def check_value(node_name: str, name: str, spec: Param, value: Any) -> Any:
-    """Validate one value against its spec (also used by processors built without a node)."""
-    where = f"{node_name}: parameter '{name}'"
-    want = type(spec.default)
-    if want is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    if not isinstance(value, want) or (want is not bool and isinstance(value, bool)):
-        raise ParameterError(f"{where} = {value!r} must be a {want.__name__} "
-                             f"({spec.description}); allowed {spec.range_text()}")
-    if spec.choices and value not in spec.choices:
-        raise ParameterError(f"{where} = {value!r} is not allowed; allowed {spec.range_text()}")
-    if want is float:
-        if math.isnan(value):
-            if not spec.allow_nan:
-                raise ParameterError(f"{where} = NaN is not allowed; allowed {spec.range_text()}")
-            return value
-        if not math.isfinite(value) and (spec.min is not None or spec.max is not None):
-            raise ParameterError(f"{where} = {value!r} must be finite; allowed "
-                                 f"{spec.range_text()}")
-    if want in (int, float):
-        if (spec.min is not None and value < spec.min) or (spec.max is not None and
-                                                          value > spec.max):
-            raise ParameterError(f"{where} = {value!r} is outside the allowed range "
-                                 f"{spec.range_text()} ({spec.description})")
-    return value
-
-
-def validate_all(node_name: str, specs: Mapping[str, Param],
-                 values: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Defaults overlaid with ``values``, each checked; unknown keys rejected."""
-    values = dict(values or {})
-    unknown = sorted(set(values) - set(specs) - {"use_sim_time"})
-    if unknown:
-        raise ParameterError(f"{node_name}: unknown parameter(s) {unknown}; known: "
-                             f"{sorted(specs)}")
-    return {k: check_value(node_name, k, s, values.get(k, s.default)) for k, s in specs.items()}
+def descriptor(spec: Param, name: str) -> ParameterDescriptor:
+    """The ROS ParameterDescriptor of ``spec``: description with unit, range, read-only."""
+    unit = f" [{spec.unit}]" if spec.unit else ""
+    d = ParameterDescriptor(name=name, description=spec.description + unit,
+                            additional_constraints=spec.range_text(),
+                            read_only=not spec.dynamic)
+    if not spec.allow_nan and spec.min is not None and spec.max is not None:
+        if isinstance(spec.default, bool):
+            pass
+        elif isinstance(spec.default, int):
+            d.integer_range = [IntegerRange(from_value=int(spec.min), to_value=int(spec.max),
+                                            step=0)]
+        elif isinstance(spec.default, float):
+            d.floating_point_range = [FloatingPointRange(from_value=float(spec.min),
+                                                         to_value=float(spec.max), step=0.0)]
+    return d
 
 
 def declare_all(node, specs: Mapping[str, Param]) -> dict[str, Any]:
@@ -112,7 +50,7 @@ def declare_all(node, specs: Mapping[str, Param]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, spec in specs.items():
         try:
-            p = node.declare_parameter(name, spec.default, spec.descriptor(name))
+            p = node.declare_parameter(name, spec.default, descriptor(spec, name))
         except ParameterException as exc:
             raise ParameterError(f"{node_name}: parameter '{name}' rejected ({_reason(exc)}); "
                                  f"allowed {spec.range_text()} ({spec.description}); "

@@ -44,7 +44,7 @@ from ..propulsion.powertrain import Powertrain
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher
-from .pack_params import PACK_PARAMS, node_pack
+from ..estimation.pack_params import PACK_PARAMS, node_pack
 from .params import Param, declare_all, run_node, validate_all
 from .validation import attach_parameter_validation
 

@@ -7,7 +7,8 @@
 the params files, validated like them (:mod:`.param_overrides`).
 
 The bag's messages are fed in log-time order to the SAME processors the nodes wrap
-(:class:`PropulsionProcessor`, :class:`EstimatorProcessor`, parameters from
+(:class:`PropulsionProcessor`, :class:`~..estimation.estimator.EstimatorProcessor` through the
+node's message conversions, :class:`~..ros.estimator.EstimatorMsgProcessor`; parameters from
 ``config/<node>.yaml`` as the live graph loads them), with the message's log time as the
 receive time, exactly as the nodes' subscriptions would:
 
@@ -129,7 +130,7 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     ``progress``: called as ``progress(done_s, total_s)`` (bag seconds processed, to process)
     every 4096 input messages, e.g. a :class:`~..tools.progress.Progress`.
     """
-    from ..ros.estimator import EstimatorProcessor
+    from ..ros.estimator import EstimatorMsgProcessor
     from ..ros.propulsion import PropulsionProcessor
 
     remaps = dict(remaps or {})
@@ -138,7 +139,7 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     with BagReader(bag) as r:
         rr = _RemappedReader(r, remaps)
         prop = PropulsionProcessor(node_params("propulsion_node", propulsion_params, params_dir))
-        est = EstimatorProcessor(node_params("estimator_node", estimator_params, params_dir))
+        est = EstimatorMsgProcessor(node_params("estimator_node", estimator_params, params_dir))
         n_in = 0
         t_setup = time.perf_counter()
         qos = [qos_profile(reliable=True, depth=50)]
@@ -214,7 +215,7 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
 
 def cli_nodes() -> dict:
     """{node name: PARAMS} of the nodes the offline runner runs (for ``-p`` overrides)."""
-    from ..ros.estimator import PARAMS as EST_PARAMS
+    from ..estimation.estimator_params import PARAMS as EST_PARAMS
     from ..ros.propulsion import PARAMS as PROP_PARAMS
     return {"propulsion_node": PROP_PARAMS, "estimator_node": EST_PARAMS}
 

@@ -207,7 +207,7 @@ def flight_comparison(duration_s: float = 1800.0) -> dict:
     from ..autopilot.bridge_core import BridgeConfig, BridgeCore
     from ..ros import conversions as cv
     from .bag_io import node_params
-    from ..ros.estimator import EstimatorProcessor
+    from ..ros.estimator import EstimatorMsgProcessor
     from ..ros.mavlink_bridge import output_to_msg
     from ..ros.propulsion import PropulsionProcessor
     from ..ros import topics
@@ -221,7 +221,7 @@ def flight_comparison(duration_s: float = 1800.0) -> dict:
 
     def pipeline():
         prop = PropulsionProcessor(node_params("propulsion_node"))
-        est = EstimatorProcessor(node_params("estimator_node", {"initial_soc": 1.0}))
+        est = EstimatorMsgProcessor(node_params("estimator_node", {"initial_soc": 1.0}))
         socs: dict[int, float] = {}
 
         def feed(topic, msg, t):

@@ -40,14 +40,14 @@ class Mutant:
 
 
 MUTANTS = [
-    Mutant("internal exceptions in 3 % of battery samples", f"{PKG}/ros/estimator.py",
-           "    def _on_battery(self, msg: BatteryState, t_s: float) -> Outputs:\n"
+    Mutant("internal exceptions in 3 % of battery samples", f"{PKG}/estimation/estimator.py",
+           "    def _on_battery(self, msg: BatterySample, t_s: float) -> Outputs:\n"
            "        self.samples += 1\n",
-           "    def _on_battery(self, msg: BatteryState, t_s: float) -> Outputs:\n"
+           "    def _on_battery(self, msg: BatterySample, t_s: float) -> Outputs:\n"
            "        self.samples += 1\n"
            "        if (self.samples * 2654435761) % 100 < 3:\n"
            "            raise RuntimeError('mutant: injected internal error')\n"),
-    Mutant("published SOC +30 points", f"{PKG}/ros/estimator_outputs.py",
+    Mutant("published SOC +30 points", f"{PKG}/estimation/estimator_outputs.py",
            "            m.soc, m.soc_std = e.soc, self._soc_sigma()\n",
            "            m.soc, m.soc_std = min(e.soc + 0.3, 1.0), self._soc_sigma()\n"),
     Mutant("staleness detection removed", f"{PKG}/input_checks.py",

@@ -105,7 +105,7 @@ def overrides(flags: list[str]) -> dict:
 def pack_ocv_soc(over: dict):
     """SOC-of-rest-voltage of the pack the estimator is configured with."""
     from .bag_io import node_params
-    from ..ros.estimator import EstimatorProcessor
+    from ..estimation import EstimatorProcessor
     proc = EstimatorProcessor(node_params("estimator_node", over.get("estimator_node")))
     return proc.circuit.soc_from_rest_voltage
 

@@ -5,7 +5,8 @@
 1. Fuzz: ``--fuzz-messages`` random FlightCondition / BatteryState messages (valid values
    mixed with NaN/Inf/negatives/0 V/-1 A sentinels; stamps with duplicates, out-of-order,
    backwards jumps and gaps; silences checked with ``check_staleness``) into a
-   PropulsionProcessor -> EstimatorProcessor pair.
+   PropulsionProcessor -> EstimatorProcessor pair (the estimator through the node's message
+   conversions, ``ros.estimator.EstimatorMsgProcessor``).
 2. Flight: missions (docile, dynamic, alternating) looped for ``--hours`` of simulated time
    through mission -> PropulsionProcessor -> BatterySimProcessor -> EstimatorProcessor, as
    fast as possible. Each loop restarts the stamps at 0 and a fresh simulated (full) pack,
@@ -32,9 +33,10 @@ import numpy as np
 
 from ..mission import Mission
 from ..ros import conversions as cv
+from ..estimation import EstimatorProcessor
+from ..estimation.estimator_inputs import min_eigenvalue
 from ..ros.battery_sim import BatterySimProcessor
-from ..ros.estimator import EstimatorProcessor
-from ..ros.estimator_inputs import min_eigenvalue
+from ..ros.estimator import EstimatorMsgProcessor
 from ..ros.propulsion import PropulsionProcessor
 
 END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
@@ -169,8 +171,9 @@ def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None
             if progress is not None:
                 progress(k, n_messages)
             if est is not None:
-                tally.internal_errors += est.internal_errors + prop.internal_errors
-            prop, est = PropulsionProcessor(), EstimatorProcessor({"initial_soc_sigma": 0.02})
+                tally.internal_errors += est.core.internal_errors + prop.internal_errors
+            prop = PropulsionProcessor()
+            est = EstimatorMsgProcessor({"initial_soc_sigma": 0.02})
             t = 100.0
         u = rng.random()
         t += (0.05 if u < 0.7 else 0.0 if u < 0.78 else -rng.uniform(0, 0.5) if u < 0.84
@@ -195,11 +198,11 @@ def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None
                     _pick(rng, -20, 0.5)
                 prop.on_battery(msg, ts)
                 tally.endurance(est.on_battery(msg, ts).endurance)
-            tally.covariance(est)
+            tally.covariance(est.core)
         except Exception as exc:  # a crash: count it, go on
             tally.crash(exc)
     if est is not None:
-        tally.internal_errors += est.internal_errors + prop.internal_errors
+        tally.internal_errors += est.core.internal_errors + prop.internal_errors
     return tally
 
 
@@ -224,7 +227,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
     rng = np.random.default_rng(seed)
     missions = [Mission.builtin("docile"), Mission.builtin("dynamic")]
     params = {"state_file": state_file, "state_save_period_s": 5.0} if state_file else {}
-    prop, est = PropulsionProcessor(), EstimatorProcessor(params)
+    prop, est = PropulsionProcessor(), EstimatorMsgProcessor(params)
     total_s = hours * 3600.0
     flown = 0.0
     loops = 0
@@ -251,16 +254,16 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
             try:
                 if k == k_cut and state_file:
                     cut_until = t + CUT_S
-                    tally.cut_start(est)
+                    tally.cut_start(est.core)
                 if k == k_resume and loops % 2 == 1 and state_file:
-                    errors += est.internal_errors
-                    tally.faults_of(est)
-                    gone["resets"] += est.resets
-                    gone["saves"] += est.state_saves
-                    gone["rejected"] += est.ekf.n_rejected
-                    est = EstimatorProcessor(params)      # the node restarts
+                    errors += est.core.internal_errors
+                    tally.faults_of(est.core)
+                    gone["resets"] += est.core.resets
+                    gone["saves"] += est.core.state_saves
+                    gone["rejected"] += est.core.ekf.n_rejected
+                    est = EstimatorMsgProcessor(params)      # the node restarts
                     tally.resumes += 1
-                    tally.resumed += est.resumed
+                    tally.resumed += est.core.resumed
                 fc = cv.make_flight_condition(t + 1e-3, f.airspeed_mps, f.climb_rate_mps,
                                               f.altitude_m)
                 ps = prop.on_flight_condition(fc, t_rx)
@@ -275,11 +278,11 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
                     tally.endurance(e)
                     tally.soc(e, truth.percentage)
                 if t < cut_until:
-                    tally.cut_tick(est, ARRIVAL0_S + flown + t)   # the timer: no latency
+                    tally.cut_tick(est.core, ARRIVAL0_S + flown + t)   # the timer: no latency
                 tally.messages += 1
                 if k % 10 == 0:
-                    tally.covariance(est)
-                    est.diagnostics(arrival)
+                    tally.covariance(est.core)
+                    est.core.diagnostics(arrival)
             except Exception as exc:
                 tally.crash(exc)
             if sim.soc < 0.05:   # pack empty before the mission end: next loop
@@ -290,12 +293,13 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
             rss0 = rss_kb()      # after the first loop: caches and allocator warmed up
         if progress:
             progress(flown, total_s, loops)
-    tally.internal_errors += errors + est.internal_errors + prop.internal_errors
-    tally.faults_of(est)
+    core = est.core
+    tally.internal_errors += errors + core.internal_errors + prop.internal_errors
+    tally.faults_of(core)
     info = {"loops": loops, "simulated_s": flown,
-            "estimator_resets": gone["resets"] + est.resets,
-            "propulsion_resets": prop.resets, "state_saves": gone["saves"] + est.state_saves,
-            "gate_rejected": gone["rejected"] + est.ekf.n_rejected, "rss_after_warmup_kb": rss0}
+            "estimator_resets": gone["resets"] + core.resets,
+            "propulsion_resets": prop.resets, "state_saves": gone["saves"] + core.state_saves,
+            "gate_rejected": gone["rejected"] + core.ekf.n_rejected, "rss_after_warmup_kb": rss0}
     return tally, info
 
 
