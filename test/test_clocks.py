@@ -1,6 +1,5 @@
 """Clocks (issue 12): staleness is judged on arrival with the steady clock, never on stamps
 alone; stamps that disagree with the node clock are reported."""
-import math
 import os
 import time
 

@@ -1,5 +1,4 @@
 """Input gaps: the charge drawn while battery samples are missing is still counted."""
-import math
 
 import pytest
 

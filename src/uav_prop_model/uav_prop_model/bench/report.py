@@ -227,7 +227,6 @@ def targets_section(doc: dict) -> str:
             vals = {s: r[est][key] for s, r in res.items()}
             lim = T["soc_rmse_max"] if key == "soc_rmse" else T["endurance_err_median_max"]
             ok = [s for s, v in vals.items() if v <= lim]
-            worst = max(vals, key=lambda s: vals[s])
             nonpp = [v for s, v in vals.items() if "progpy" not in s]
             u = "points" if key == "soc_rmse" else "%"
             miss = [s for s in vals if s not in ok]

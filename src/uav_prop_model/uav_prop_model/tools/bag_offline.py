@@ -43,7 +43,7 @@ from pathlib import Path
 from ..ros import param_overrides
 from ..ros import topics as T
 from .bag_io import (NS_PER_S, BagError, BagReader, BagWriter, cli_main, deserialize,
-                     known_type, node_params, parse_remaps, qos_profile, serialize, type_name)
+                     known_type, node_params, parse_remaps, qos_profile, serialize)
 
 FLIGHT_TOPIC = "/" + T.FLIGHT_CONDITION
 BATTERY_TOPIC = "/" + T.BATTERY
