@@ -15,7 +15,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from uav_prop_model.ros.diagnostics import to_array  # noqa: E402
 from uav_prop_model.ros.estimator import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError  # noqa: E402
-from uav_prop_model.ros.propulsion import PropulsionNode, PropulsionProcessor  # noqa: E402
+from uav_prop_model.ros.propulsion import PropulsionNode, PropulsionMsgProcessor  # noqa: E402
 
 
 def test_to_array_levels_and_values():
@@ -31,7 +31,7 @@ def test_to_array_levels_and_values():
 
 def test_processor_entries_cover_rates_staleness_innovation_rejections_saturation():
     e = EstimatorMsgProcessor()
-    p = PropulsionProcessor()
+    p = PropulsionMsgProcessor()
     for k in range(30):
         t = 0.1 * k
         fc = cv.make_flight_condition(t, 14.0, 0.0 if k < 20 else 12.0, 100.0)
@@ -45,7 +45,7 @@ def test_processor_entries_cover_rates_staleness_innovation_rejections_saturatio
                 "covariance_min_eigenvalue_c2"):
         assert key in d["ekf"].values
     assert d["ekf"].values["covariance_min_eigenvalue_c2"] > 0
-    dp = {x.name: x for x in p.diagnostics(3.0)}
+    dp = {x.name: x for x in p.core.diagnostics(3.0)}
     assert dp["model"].values["propeller_saturated_outputs"] >= 1   # 12 m/s climb at 14 m/s
     assert dp["model"].level == 1
 

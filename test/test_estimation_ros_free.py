@@ -1,5 +1,6 @@
 """The estimation package runs without ROS: imported with rclpy and every message package
-blocked, it estimates a simulated discharge from plain samples (issue 10)."""
+blocked, it estimates a simulated discharge from plain samples and the propulsion model
+answers a flight condition (issue 10)."""
 import ast
 import json
 import subprocess
@@ -49,7 +50,13 @@ for k in range(3000):                       # 300 s at 10 Hz, 12 A then 4 A
         e = out.endurance
         worst = max(worst, abs(e.soc - truth.soc(x)) / e.soc_std)
         last = (e.soc, e.soc_std, truth.soc(x), e.endurance_s, e.status)
-print(json.dumps({{"modules": mods, "worst_z": worst, "last": last,
+from uav_prop_model.estimation.propulsion import PropulsionProcessor
+from uav_prop_model.estimation.samples import FlightConditionSample
+pp = PropulsionProcessor()
+pr = pp.on_flight_condition(FlightConditionSample(1.0, 14.0, 0.0, 300.0), 1.0)
+bad = pp.on_flight_condition(FlightConditionSample(2.0, float('nan'), 0.0, 300.0), 2.0)
+prop = (pr.valid, pr.op.battery_power_w, pr.status, bad.valid, bad.status)
+print(json.dumps({{"modules": mods, "worst_z": worst, "last": last, "prop": prop,
                   "ros": sorted(k for k in sys.modules if k.split('.')[0] in BLOCKED),
                   "state": type(out.estimator_state).__name__}}))
 """
@@ -66,12 +73,16 @@ def test_estimation_imports_and_estimates_with_ros_blocked():
     res = _child()
     assert "uav_prop_model.estimation.estimator" in res["modules"]
     assert "uav_prop_model.estimation.forecast_hook" in res["modules"]
+    assert "uav_prop_model.estimation.propulsion" in res["modules"]
     assert res["ros"] == []
     assert res["state"] == "FilterState"
     soc, soc_std, soc_true, endurance_s, status = res["last"]
     assert abs(soc - soc_true) < 0.02 and 0.0 < soc_std < 0.05
     assert endurance_s > 0.0 and status in (0, 2)        # OK or DEGRADED, valid
     assert res["worst_z"] < 3.0                           # the sigma covers the error
+    ok, power_w, status, bad_ok, bad_status = res["prop"]  # the propulsion model, too
+    assert ok and 20.0 < power_w < 2000.0 and status == "ok"
+    assert not bad_ok and bad_status.startswith("invalid: non-finite")
 
 
 def test_no_ros_import_statement_in_estimation():

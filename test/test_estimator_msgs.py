@@ -100,3 +100,29 @@ def test_unstamped_message_uses_the_receive_time():
     assert math.isnan(cv.battery_sample(m).stamp_s)
     out = msgs.on_battery(m, 42.5)
     assert cv.stamp_to_s(out.estimator_state.header.stamp) == 42.5
+
+
+def test_propulsion_message_is_the_prediction():
+    """PropulsionState = the ROS-free PropulsionProcessor's prediction, valid or not."""
+    from uav_prop_model.estimation.propulsion import PropulsionProcessor
+    from uav_prop_model.ros.propulsion import PropulsionMsgProcessor
+    msgs, core = PropulsionMsgProcessor(), PropulsionProcessor()
+    seen = set()
+    for k, (v, c, h) in enumerate([(14.0, 0.0, 300.0), (18.0, 2.0, 320.0), (math.nan, 0, 0),
+                                   (14.0, 15.0, 300.0), (16.0, -1.0, 310.0)]):
+        t = 1.0 + k * DT_S
+        fc = cv.make_flight_condition(t, v, c, h, ground_speed_mps=12.0)
+        m = msgs.on_flight_condition(fc, t)
+        r = core.on_flight_condition(cv.flight_sample(fc), t)
+        assert m.valid == r.valid and m.status == r.status and cv.stamp_to_s(m.header.stamp) \
+            == r.stamp_s == t
+        assert m.flight.ground_speed_mps == 12.0 and not m.battery_measured
+        if r.valid:
+            assert m.predicted_discharge_current_a == r.op.battery_current_a
+            assert m.predicted_battery_power_w == r.op.battery_power_w
+            assert m.esc.input_power_w == r.op.esc.input_power_w
+            assert m.battery.soc == core.circuit.soc(r.battery_state)   # own circuit
+        else:
+            assert math.isnan(m.predicted_battery_power_w)
+        seen.add(r.valid)
+    assert seen == {True, False}

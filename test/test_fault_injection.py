@@ -11,7 +11,7 @@ from uav_prop_model.ros import conversions as cv
 from uav_prop_model.ros.battery_sim import BatterySimProcessor
 from uav_prop_model.ros.estimator import EstimatorMsgProcessor
 from uav_prop_model.ros.params import ParameterError
-from uav_prop_model.ros.propulsion import PropulsionProcessor
+from uav_prop_model.ros.propulsion import PropulsionMsgProcessor
 from uav_prop_msgs.msg import EnduranceEstimate
 
 RATE_HZ = 10.0
@@ -22,7 +22,7 @@ class Flight:
 
     def __init__(self, mission="docile", est_params=None, sim_params=None, est=None):
         self.m = Mission.builtin(mission)
-        self.prop = PropulsionProcessor()
+        self.prop = PropulsionMsgProcessor()
         self.sim = BatterySimProcessor(sim_params)
         self.est = est or EstimatorMsgProcessor(est_params)
         self.t = 0.0
@@ -136,9 +136,9 @@ def test_stale_battery_detected_within_twice_the_period():
 
 def test_stale_flight_condition_gives_invalid_propulsion_state():
     fl = Flight().run(5.0)
-    t_last = fl.prop.flight_in.last_valid_s
-    period = fl.prop.flight_in.period_s    # max(flight_period_s, the observed period)
-    assert period >= fl.prop.p["flight_period_s"]
+    t_last = fl.prop.core.flight_in.last_valid_s
+    period = fl.prop.core.flight_in.period_s    # max(flight_period_s, the observed period)
+    assert period >= fl.prop.core.p["flight_period_s"]
     assert fl.prop.check_staleness(t_last + 1.5 * period) is None
     ps = fl.prop.check_staleness(t_last + 2.0 * period + 1e-3)
     assert ps is not None and not ps.valid and "stale" in ps.status
@@ -163,7 +163,7 @@ def test_bag_loop_time_jump_back_resets_cleanly():
     fl2.prop = fl.prop
     fl2.run(0.3)
     assert fl.est.core.resets == 1 and "jumped back" in fl.est.core.last_reset_reason
-    assert fl.prop.resets == 1
+    assert fl.prop.core.resets == 1
     texts = " ".join(e.status_text for _, e, _, _ in fl2.endurance)
     assert "time jumped back" in texts
     fl2.run(60.0)
@@ -187,7 +187,7 @@ def test_duplicate_and_out_of_order_stamps_ignored():
 
 
 def test_absurd_flight_inputs_invalid():
-    p = PropulsionProcessor()
+    p = PropulsionMsgProcessor()
     for i, (v, c, h) in enumerate([(0.0, 0, 100), (200.0, 0, 100), (14, math.nan, 100),
                                    (14, 0, math.inf), (-14, 0, 100)]):
         ps = p.on_flight_condition(cv.make_flight_condition(1.0 + i, v, c, h), 1.0 + i)
@@ -268,7 +268,7 @@ def test_invalid_parameter_at_start_names_node_key_range():
     text = str(exc.value)
     assert "estimator_node" in text and "gate_sigma" in text and "[1, 1e+06]" in text
     with pytest.raises(ParameterError) as exc:
-        PropulsionProcessor({"max_airspeed_mps": 500.0})
+        PropulsionMsgProcessor({"max_airspeed_mps": 500.0})
     assert "propulsion_node" in str(exc.value) and "max_airspeed_mps" in str(exc.value)
 
 
@@ -282,8 +282,8 @@ def test_runtime_parameter_change_validated_in_processor():
     assert not ok and "reserve_soc" in why and "[0, 0.9]" in why
     ok, why = e.core.set_params({"battery_file": "/x.yaml"})
     assert not ok and "read-only" in why
-    p = PropulsionProcessor()
-    ok, why = p.set_params({"min_airspeed_mps": 70.0})
+    p = PropulsionMsgProcessor()
+    ok, why = p.core.set_params({"min_airspeed_mps": 70.0})
     assert not ok and "below max_airspeed_mps" in why
 
 

@@ -9,13 +9,13 @@ from uav_prop_model.ros.battery_sim import BatterySimProcessor
 from uav_prop_model.ros.estimator import EstimatorMsgProcessor
 from uav_prop_model.ros.forecast_io import latlon_from_local, local_from_latlon, plan_from_msg
 from uav_prop_model.ros.mission_player import MissionPlayerProcessor
-from uav_prop_model.ros.propulsion import PropulsionProcessor
+from uav_prop_model.ros.propulsion import PropulsionMsgProcessor
 from uav_prop_model.simulation import simulate
 
 
 def _fly(with_plan: bool, until_s: float = 150.0):
     pl = MissionPlayerProcessor({"mission": "dynamic", "rate_hz": 10.0})
-    prop, sim = PropulsionProcessor({}), BatterySimProcessor({})
+    prop, sim = PropulsionMsgProcessor({}), BatterySimProcessor({})
     est = EstimatorMsgProcessor({"initial_soc": 1.0})
     forecasts, ends = [], []
     while not pl.done and (pl.last_tick_s or 0.0) < until_s:

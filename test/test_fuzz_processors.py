@@ -20,7 +20,7 @@ from hypothesis import strategies as st  # noqa: E402
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.estimation.estimator_inputs import min_eigenvalue  # noqa: E402
-from uav_prop_model.ros.propulsion import PropulsionProcessor  # noqa: E402
+from uav_prop_model.ros.propulsion import PropulsionMsgProcessor  # noqa: E402
 
 BAD = [math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9, 1e308]
 SEQ_LEN = 130
@@ -62,7 +62,7 @@ TALLY = {"messages": 0, "valid_endurance": 0, "valid_propulsion": 0, "resets": 0
 def _processors():
     # construction is ~30 ms each (config cached): fresh processors per example
     # (initial SOC sigma small so that short sequences reach valid outputs)
-    return PropulsionProcessor(), EstimatorMsgProcessor({"initial_soc_sigma": 0.02})
+    return PropulsionMsgProcessor(), EstimatorMsgProcessor({"initial_soc_sigma": 0.02})
 
 
 def check_endurance(e, input_bad: bool, stale: bool):
@@ -133,11 +133,11 @@ def run_sequence(events):
             assert all(math.isfinite(x) for row in P for x in row)
             assert abs(P[0][1] - P[1][0]) <= 1e-9 * max(abs(P[0][1]), 1.0)
             assert min_eigenvalue(P) > 0.0
-        for entry in est.core.diagnostics(arr) + prop.diagnostics(arr):
+        for entry in est.core.diagnostics(arr) + prop.core.diagnostics(arr):
             assert entry.name and isinstance(entry.level, int)
         # both processors catch everything: "no exception" alone holds by construction;
         # an internal error is a bug and must not happen at all
-        assert est.core.internal_errors == 0 and prop.internal_errors == 0, est.core.last_reset_reason
+        assert est.core.internal_errors == 0 and prop.core.internal_errors == 0, est.core.last_reset_reason
     TALLY["messages"] += n
     TALLY["resets"] += est.core.resets
     return n

@@ -13,7 +13,7 @@ from uav_prop_model.battery.pack import (LIION_OCV_PER_CELL, PackError, PackName
                                  detect_cells, pack_params)
 from uav_prop_model.ros import conversions as cv
 from uav_prop_model.ros.estimator import EstimatorMsgProcessor
-from uav_prop_model.ros.propulsion import PropulsionProcessor
+from uav_prop_model.ros.propulsion import PropulsionMsgProcessor
 
 
 @pytest.mark.parametrize("volts,cells", [(12.6, 3), (11.1, 3), (13.2, 4), (16.8, 4),
@@ -78,7 +78,7 @@ def test_estimator_configured_3s_says_a_6s_stream_is_misconfigured():
 
 
 def test_propulsion_model_not_used_on_ground_or_water():
-    pp = PropulsionProcessor()
+    pp = PropulsionMsgProcessor()
     still = pp.on_flight_condition(cv.make_flight_condition(1.0, 4.0, 0.0, 0.0), 1.0)
     assert not still.valid and "ground/water" in still.status
     flying = pp.on_flight_condition(cv.make_flight_condition(1.1, 14.0, 0.0, 0.0), 1.1)
@@ -86,7 +86,7 @@ def test_propulsion_model_not_used_on_ground_or_water():
 
 
 def test_measured_density_is_used():
-    pp = PropulsionProcessor()
+    pp = PropulsionMsgProcessor()
     isa = pp.on_flight_condition(cv.make_flight_condition(1.0, 14.0, 0.0, 0.0), 1.0)
     thin = pp.on_flight_condition(cv.make_flight_condition(1.05, 14.0, 0.0, 0.0,
                                                            air_density_kgpm3=1.0), 1.05)

@@ -17,7 +17,7 @@ from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.tools.graph import NODES  # noqa: E402
 from uav_prop_model.ros.mission_player import MissionPlayerProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError, read_params_file, validate_all  # noqa
-from uav_prop_model.ros.propulsion import PropulsionProcessor  # noqa: E402
+from uav_prop_model.ros.propulsion import PropulsionMsgProcessor  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "src" / "uav_prop_model"
@@ -25,13 +25,13 @@ PKG = ROOT / "src" / "uav_prop_model"
 
 @pytest.fixture(scope="module")
 def prop():
-    return PropulsionProcessor()
+    return PropulsionMsgProcessor()
 
 
 def _offline(t0=0.0, t1=200.0, est_params=None, sim_params=None):
     """The processors chained directly (what the bag-replay issue will do)."""
     mp = MissionPlayerProcessor({"start_time_s": t0, "end_time_s": t1})
-    pp, bs = PropulsionProcessor(), BatterySimProcessor(sim_params)
+    pp, bs = PropulsionMsgProcessor(), BatterySimProcessor(sim_params)
     es = EstimatorMsgProcessor(est_params)
     ends, truths = [], []
     while not mp.done:
@@ -55,8 +55,11 @@ def test_battery_state_sign_convention():
     assert cv.discharge_current_from_battery_state(m) == 7.5
     assert m.charge == pytest.approx(3.5) and m.percentage == 0.5
     assert math.isnan(cv.make_battery_state(1.0, 12.0).current)   # not measured -> NaN
-    assert math.isnan(cv.battery_reading(cv.make_battery_state(1.0, 12.0)).discharge_current_a)
-    assert not cv.battery_reading(cv.make_battery_state(1.0, 0.0, 5.0)).voltage_valid
+    from uav_prop_model.estimation.propulsion_inputs import battery_reading
+    assert math.isnan(battery_reading(cv.battery_sample(cv.make_battery_state(1.0, 12.0))
+                                      ).discharge_current_a)
+    assert not battery_reading(cv.battery_sample(cv.make_battery_state(1.0, 0.0, 5.0))
+                               ).voltage_valid
 
 
 def test_nan_fill_and_stamps():
@@ -82,7 +85,7 @@ def test_propulsion_valid_and_invalid(prop):
 
 
 def test_propulsion_uses_measured_voltage():
-    p = PropulsionProcessor()
+    p = PropulsionMsgProcessor()
     p.on_battery(cv.make_battery_state(1.0, 11.5, 6.0), 1.0)
     m = p.on_flight_condition(cv.make_flight_condition(1.0, 14.0, 0.0, 300.0), 1.0)
     assert m.battery_measured and abs(m.esc.input_voltage_v - 11.5) < 0.01
@@ -93,7 +96,7 @@ def test_propulsion_uses_measured_voltage():
 
 
 def test_propulsion_own_battery_discharges():
-    p = PropulsionProcessor({"use_measured_battery": False})
+    p = PropulsionMsgProcessor({"use_measured_battery": False})
     socs = [p.on_flight_condition(cv.make_flight_condition(t, 14.0, 0.0, 300.0), t).battery.soc
             for t in np.arange(0.0, 60.0, 0.05)]
     i = 5.9  # ~A in cruise

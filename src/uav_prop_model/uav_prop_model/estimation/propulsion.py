@@ -1,8 +1,10 @@
-"""propulsion_node: flight condition in, every component's operating point out.
+"""The propulsion model as a processor: flight condition in, every component's operating
+point out.
 
-:class:`PropulsionProcessor` (no rclpy Node, no clock) turns each flight-condition input into
-one ``uav_prop_msgs/PropulsionState`` by calling :meth:`Powertrain.solve`; :class:`PropulsionNode`
-is the thin rclpy wrapper (subscriptions, publisher, parameters).
+:class:`PropulsionProcessor` (no ROS, no clock) turns each flight-condition sample
+(:class:`~.samples.FlightConditionSample`) into one :class:`~.results.PropulsionPrediction`
+by calling :meth:`Powertrain.solve`; the propulsion node (``ros/propulsion.py``) converts
+the messages (uav_prop_msgs/FlightCondition in, PropulsionState out) and publishes.
 
 Battery voltage seen by the ESC:
 
@@ -10,14 +12,14 @@ Battery voltage seen by the ESC:
   own battery circuit (as the paper), holding the last predicted current between inputs
   (zero-order hold, step at most ``max_step_s``); the circuit sub-message then carries its
   charges, OCV and SOC.
-* measured ``sensor_msgs/BatteryState`` (``use_measured_battery``): the chain is solved for the
+* measured battery samples (``use_measured_battery``): the chain is solved for the
   *rested circuit state with the same internal voltage* V_p = V_meas + I R_i (I measured if
   finite, else the last predicted current), so the ESC input voltage is the measured one at the
   measured load; the circuit sub-message's charges/SOC are then NaN (SOC is the estimator's
   job) and ``battery_measured`` is true.
 
 Invalid input (NaN, airspeed out of range, |climb| >= airspeed, altitude outside the ISA
-troposphere, a model exception) gives a PropulsionState with ``valid: false``, NaN numbers and
+troposphere, a model exception) gives a prediction that is not valid (no operating point) with
 the reason in ``status``; the own battery is not advanced with a made-up current (the last
 valid current is held). In ``input_mode: separate`` the airspeed message triggers the output
 (climb rate and altitude are the latest values; missing or older than ``separate_timeout_s``
@@ -26,27 +28,20 @@ valid current is held). In ``input_mode: separate`` the airspeed message trigger
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import replace
 from pathlib import Path
-
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import BatteryState
-from std_msgs.msg import Float64
-from uav_prop_msgs.msg import FlightCondition, PropulsionState
 
 from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
                             LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
                             StampMonitor)
+from ..node_params import Param, validate_all
 from ..propulsion.powertrain import Powertrain
-from . import conversions as cv
-from . import topics
-from .diagnostics import DiagnosticsPublisher
-from ..estimation.pack_params import PACK_PARAMS, node_pack
-from .params import Param, declare_all, run_node, validate_all
-from .validation import attach_parameter_validation
+from .pack_params import PACK_PARAMS, node_pack
+from .propulsion_inputs import BatteryReading, battery_reading, flight_from_values
+from .results import PropulsionPrediction
+from .samples import BatterySample, FlightConditionSample, stamp_or
+
+__all__ = ["PropulsionProcessor", "NODE_NAME", "PARAMS", "DYNAMIC"]
 
 DENSITY_RANGE_KGPM3 = (0.3, 1.6)        # a measured density outside this is a sensor fault
 ISA_SEA_LEVEL_DENSITY_KGPM3 = 1.225
@@ -92,7 +87,7 @@ DYNAMIC = tuple(k for k, v in PARAMS.items() if v.dynamic)
 
 
 class PropulsionProcessor:
-    """Flight condition (+ optional measured battery) -> PropulsionState. No ROS node inside."""
+    """Flight condition (+ optional measured battery) -> prediction. No ROS inside."""
 
     def __init__(self, params: dict | None = None, powertrain: Powertrain | None = None):
         self.p = validate_all(NODE_NAME, PARAMS, params)
@@ -107,7 +102,7 @@ class PropulsionProcessor:
         self.x = self.circuit.initial_state(self.p["initial_soc"])
         self._t_last: float | None = None
         self._i_last = 0.0
-        self._meas: cv.BatteryReading | None = None
+        self._meas: BatteryReading | None = None
         self._meas_t = -math.inf
         self._meq_vp = math.nan      # cache of _measured_equivalent_state
         self._meq_x = None
@@ -122,20 +117,20 @@ class PropulsionProcessor:
         self.batt_in = InputMonitor("battery", self.p["battery_timeout_s"] / 2.0)
         self.stamps = StampMonitor(self.p["loop_jump_s"], max_gap_s=self.p["max_step_s"])
         self.gate = FlightGate(**self._gate_limits())
-        self._last_msg: FlightCondition | None = None
+        self._last_msg: FlightConditionSample | None = None
 
     def _gate_limits(self) -> dict:
         return {k: self.p[k] for k in ("min_airspeed_mps", "max_airspeed_mps",
                                        "max_vertical_speed_mps")}
 
     # ------------------------------------------------------------------ inputs
-    def on_battery(self, msg: BatteryState, t_s: float, arrival_s: float | None = None
+    def on_battery(self, msg: BatterySample, t_s: float, arrival_s: float | None = None
                    ) -> None:
         """Store a measured battery sample (used by the next flight-condition input).
         ``arrival_s``: receive time on the steady clock (rates, staleness; default t_s)."""
         arr = t_s if arrival_s is None else arrival_s
         self.batt_in.arrived(arr)
-        r = cv.battery_reading(msg, min_voltage_v=1.0)
+        r = battery_reading(msg, min_voltage_v=1.0)
         if r.voltage_valid:
             self._meas, self._meas_t = r, float(t_s)
             self.batt_in.accept(arr)
@@ -143,27 +138,28 @@ class PropulsionProcessor:
             self.batt_in.reject(r.reason)
 
     def on_separate(self, kind: str, value: float, t_s: float,
-                    arrival_s: float | None = None) -> PropulsionState | None:
+                    arrival_s: float | None = None) -> PropulsionPrediction | None:
         """``kind`` in airspeed|climb_rate|altitude; the airspeed sample returns an output."""
         self._sep[kind] = (float(value), float(t_s))
         if kind != "airspeed":
             return None
-        msg = cv.make_flight_condition(t_s, value, math.nan, math.nan)
-        stale = []
-        for key, field in (("climb_rate", "climb_rate_mps"), ("altitude", "altitude_m")):
+        vals, stale = {"climb_rate": math.nan, "altitude": math.nan}, []
+        for key in vals:
             val, t = self._sep.get(key, (math.nan, -math.inf))
             if t_s - t <= self.p["separate_timeout_s"]:
-                setattr(msg, field, val)
+                vals[key] = val
             else:
                 stale.append(key)
+        msg = FlightConditionSample(float(t_s), float(value), vals["climb_rate"],
+                                    vals["altitude"])
         out = self.on_flight_condition(msg, t_s, arrival_s)
         if stale:
             out.status = f"missing/stale {', '.join(stale)}; " + out.status
         return out
 
-    def on_flight_condition(self, msg: FlightCondition, t_s: float,
-                            arrival_s: float | None = None) -> PropulsionState:
-        """One PropulsionState for one input (never raises). ``t_s`` = receive time on the
+    def on_flight_condition(self, msg: FlightConditionSample, t_s: float,
+                            arrival_s: float | None = None) -> PropulsionPrediction:
+        """One prediction for one input (never raises). ``t_s`` = receive time on the
         node clock, ``arrival_s`` on the steady clock: rates and staleness are judged on it
         (default ``t_s``, as offline)."""
         self._last_msg = msg
@@ -171,19 +167,17 @@ class PropulsionProcessor:
             return self._on_flight_condition(msg, t_s, t_s if arrival_s is None else arrival_s)
         except Exception as exc:  # last line of defence
             self.internal_errors += 1     # a bug: counted; soak/fuzz need 0
-            return self._invalid(msg, f"internal error {type(exc).__name__}: {exc}")
+            return self._invalid(msg, f"internal error {type(exc).__name__}: {exc}", t_s)
 
-    def _on_flight_condition(self, msg: FlightCondition, t_s: float, arr: float
-                             ) -> PropulsionState:
+    def _on_flight_condition(self, msg: FlightConditionSample, t_s: float, arr: float
+                             ) -> PropulsionPrediction:
         self.inputs += 1
-        t = cv.header_time_s(msg, t_s)
-        if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
-            msg.header.stamp = cv.s_to_stamp(t_s)
+        t = stamp_or(msg.stamp_s, t_s)      # the output is stamped t (the node: the header's)
         self.flight_in.arrived(arr)
         kind = self.stamps.classify(t)
         if kind in (DUPLICATE, OUT_OF_ORDER):
             self.flight_in.reject(f"{kind} stamp")
-            return self._invalid(msg, f"{kind.replace('_', '-')} stamp {t:.3f} s: ignored")
+            return self._invalid(msg, f"{kind.replace('_', '-')} stamp {t:.3f} s: ignored", t)
         pre = ""
         if kind == JUMP_BACK:
             back = (self._t_last or t) - t
@@ -197,19 +191,20 @@ class PropulsionProcessor:
         elif kind == JUMP_FORWARD:
             pre = f"time jumped forward {t - (self._t_last or t):.1f} s; "
         self._advance_own_battery(t)
-        fin = cv.flight_from_msg(msg)
+        fin = flight_from_values(msg.airspeed_mps, msg.climb_rate_mps, msg.altitude_m,
+                                 msg.air_density_kgpm3, msg.ground_speed_mps)
         if not fin.valid:
             self.flight_in.reject(fin.reason)
-            return self._invalid(msg, pre + fin.reason)
+            return self._invalid(msg, pre + fin.reason, t)
         g = self.gate.check(msg.airspeed_mps, msg.climb_rate_mps, msg.altitude_m, t)
         if not g.ok:
             self.flight_in.reject(g.reason)
-            return self._invalid(msg, pre + g.reason)
+            return self._invalid(msg, pre + g.reason, t)
         self.flight_in.accept(arr)
         if msg.airspeed_mps < self._min_model_airspeed:
             return self._invalid(msg, pre + f"airspeed {msg.airspeed_mps:.1f} m/s below "
                                  f"{self._min_model_airspeed:.1f} m/s: on the ground/water, the "
-                                 "flight model does not apply (measured power is used)")
+                                 "flight model does not apply (measured power is used)", t)
         rho = fin.air_density_kgpm3
         density_note = ""
         if math.isfinite(rho) and not (DENSITY_RANGE_KGPM3[0] <= rho <= DENSITY_RANGE_KGPM3[1]):
@@ -220,11 +215,11 @@ class PropulsionProcessor:
             x = self._measured_equivalent_state() if measured else self.x
             op = self.pt.solve(fin.flight, x, rho)
         except Exception as exc:  # model refused the point: report, never crash
-            return self._invalid(msg, f"model error: {exc}")
-        out = cv.operating_point_to_msg(op, msg, None if measured else self.x,
-                                        None if measured else self.circuit, measured)
-        if not out.valid:
-            return self._invalid(msg, "non-finite model output")
+            return self._invalid(msg, f"model error: {exc}", t)
+        if not (math.isfinite(op.battery_current_a) and math.isfinite(op.battery_power_w) and
+                math.isfinite(op.battery_voltage_v)):
+            return self._invalid(msg, "non-finite model output", t)
+        out = PropulsionPrediction(t, msg, op, "", None if measured else self.x, measured)
         self._i_last = op.battery_current_a
         notes = list(op.flags)
         if op.saturated:
@@ -237,8 +232,8 @@ class PropulsionProcessor:
         self.last_status = out.status
         return out
 
-    def check_staleness(self, now_s: float) -> PropulsionState | None:
-        """Clock-driven: an invalid PropulsionState when the flight condition has been silent
+    def check_staleness(self, now_s: float) -> PropulsionPrediction | None:
+        """Clock-driven: an invalid prediction when the flight condition has been silent
         for more than 2x its period (None while fresh or before the first input). ``now_s``
         on the arrival clock (the node: steady time); stamped on the data's time line."""
         if self._last_msg is None or not math.isfinite(now_s) or \
@@ -247,13 +242,11 @@ class PropulsionProcessor:
         silence = self.flight_in.silence_s(now_s)
         t = self._t_last + silence if self._t_last is not None and math.isfinite(silence) \
             else now_s
-        msg = cv.make_flight_condition(t, math.nan, math.nan, math.nan,
-                                       frame_id=self._last_msg.header.frame_id)
-        out = cv.operating_point_to_msg(None, msg)
-        out.status = (f"stale: no valid flight condition for "
-                      f"{self.flight_in.silence_s(now_s):.2f} s (> 2 x "
-                      f"{self.p['flight_period_s']:g} s)")
-        return out
+        msg = FlightConditionSample(t, math.nan, math.nan, math.nan,
+                                    frame_id=self._last_msg.frame_id)
+        return PropulsionPrediction(t, msg, None, (
+            f"stale: no valid flight condition for {self.flight_in.silence_s(now_s):.2f} s "
+            f"(> 2 x {self.p['flight_period_s']:g} s)"))
 
     def diagnostics(self, now_s: float) -> list[DiagEntry]:
         out = []
@@ -318,71 +311,9 @@ class PropulsionProcessor:
             self._meq_x = self.circuit.initial_state(self.circuit.soc_from_rest_voltage(vp))
         return self._meq_x
 
-    def _invalid(self, msg: FlightCondition, reason: str) -> PropulsionState:
+    def _invalid(self, msg: FlightConditionSample, reason: str, t: float
+                 ) -> PropulsionPrediction:
         self.invalid += 1
-        out = cv.operating_point_to_msg(None, msg)
-        out.status = f"invalid: {reason}"
+        out = PropulsionPrediction(t, msg, None, f"invalid: {reason}")
         self.last_status = out.status
         return out
-
-
-class PropulsionNode(Node):
-    """rclpy wrapper of :class:`PropulsionProcessor`."""
-
-    def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        params = declare_all(self, PARAMS)
-        self.proc = PropulsionProcessor(params)
-        self.pub = self.create_publisher(PropulsionState, topics.PROPULSION_STATE,
-                                         QoSProfile(depth=50,
-                                                    reliability=ReliabilityPolicy.RELIABLE))
-        sensor = topics.sensor_qos()
-        if params["input_mode"] == "flight_condition":
-            self.create_subscription(FlightCondition, topics.FLIGHT_CONDITION,
-                                     self.on_flight_condition, sensor)
-        else:
-            for kind, topic in (("airspeed", topics.AIRSPEED),
-                                ("climb_rate", topics.CLIMB_RATE),
-                                ("altitude", topics.ALTITUDE)):
-                self.create_subscription(Float64, topic,
-                                         lambda m, k=kind: self.on_separate(k, m), sensor)
-        if params["use_measured_battery"]:
-            self.create_subscription(BatteryState, topics.BATTERY, self.on_battery, sensor)
-        self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
-                                         monitor_clock=time.monotonic)
-        self.create_timer(min(self.proc.p["flight_period_s"], 0.5), self._stale_timer,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-        attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
-        self.get_logger().info(f"input_mode={params['input_mode']}, measured battery "
-                               f"{'on' if params['use_measured_battery'] else 'off'}")
-
-    def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
-    def on_flight_condition(self, msg: FlightCondition) -> None:
-        self.pub.publish(self.proc.on_flight_condition(msg, self._now_s(), time.monotonic()))
-
-    def _stale_timer(self) -> None:
-        self.check_staleness(time.monotonic())   # arrival clock: steady, never sim time
-
-    def check_staleness(self, now_s: float) -> None:
-        """Silent flight condition: publish an invalid PropulsionState (once per tick)."""
-        out = self.proc.check_staleness(now_s)
-        if out is not None:
-            self.pub.publish(out)
-
-    def on_separate(self, kind: str, msg: Float64) -> None:
-        out = self.proc.on_separate(kind, msg.data, self._now_s(), time.monotonic())
-        if out is not None:
-            self.pub.publish(out)
-
-    def on_battery(self, msg: BatteryState) -> None:
-        self.proc.on_battery(msg, self._now_s(), time.monotonic())
-
-
-def main(args=None) -> int:
-    return run_node(PropulsionNode, args)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

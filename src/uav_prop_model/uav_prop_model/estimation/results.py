@@ -1,10 +1,13 @@
-"""The estimator's outputs as plain values, field for field the messages the node publishes.
+"""The processors' outputs as plain values: what the nodes publish, before the messages.
 
 :class:`FilterState` = uav_prop_msgs/EstimatorState, :class:`Endurance` =
 uav_prop_msgs/EnduranceEstimate, :class:`BatteryStateEstimate` = the estimated
 sensor_msgs/BatteryState, :class:`Forecast` = uav_prop_msgs/PlanForecast (a
 :class:`~uav_prop_model.forecast.processor.ForecastOutput` and its stamp). Field names are
 the messages' (``ros/conversions.py`` copies them one to one); NaN = not known.
+The propulsion processor's output: :class:`PropulsionPrediction` (uav_prop_msgs/
+PropulsionState is built from its :class:`~uav_prop_model.propulsion.powertrain.
+OperatingPoint`).
 """
 from __future__ import annotations
 
@@ -12,14 +15,17 @@ import math
 from dataclasses import dataclass, field
 
 from ..forecast.processor import ForecastOutput
+from ..propulsion.powertrain import OperatingPoint
+from .samples import FlightConditionSample
 
 NAN = math.nan
 
 # EnduranceEstimate.STATUS_* (same numbers as the message; test_ros_processors checks them)
 STATUS_OK, STATUS_INITIALIZING, STATUS_DEGRADED, STATUS_STALE, STATUS_INVALID = 0, 1, 2, 3, 4
 
-__all__ = ["FilterState", "Endurance", "BatteryStateEstimate", "Forecast", "Outputs", "STATUS_OK",
-           "STATUS_INITIALIZING", "STATUS_DEGRADED", "STATUS_STALE", "STATUS_INVALID"]
+__all__ = ["FilterState", "Endurance", "BatteryStateEstimate", "Forecast", "Outputs",
+           "PropulsionPrediction", "STATUS_OK", "STATUS_INITIALIZING", "STATUS_DEGRADED",
+           "STATUS_STALE", "STATUS_INVALID"]
 
 
 @dataclass
@@ -110,3 +116,22 @@ class Outputs:
     endurance: Endurance | None = None
     battery_estimate: BatteryStateEstimate | None = None
     plan_forecast: Forecast | None = None
+
+
+@dataclass
+class PropulsionPrediction:
+    """The propulsion model's answer to one flight condition (PropulsionState): the operating
+    point of every component (None: not valid, the reason in ``status``), the flight
+    condition it is for, and the own battery circuit's state [C] when no measured battery
+    was used (None when measured: SOC is the estimator's job)."""
+
+    stamp_s: float
+    flight: FlightConditionSample
+    op: OperatingPoint | None
+    status: str
+    battery_state: tuple | None = None
+    battery_measured: bool = False
+
+    @property
+    def valid(self) -> bool:
+        return self.op is not None

@@ -1,9 +1,11 @@
-"""The estimator's inputs as plain values: one sample per message of the live graph.
+"""The processors' inputs as plain values: one sample per message of the live graph.
 
-Each dataclass holds what the sensor (or the propulsion model) *reported*, unvalidated: the
-checks are the estimator's (:func:`~uav_prop_model.input_checks.check_battery` for the battery,
-the propulsion model's own validity and limits for the model), so a sample built by hand, from
-a CSV or from a ROS message (``ros/conversions.py``, ``ros/forecast_io.py``) is judged alike.
+Each dataclass (slotted: one is built per message) holds what the sensor or the propulsion
+model *reported*, unvalidated: the checks are the processors' (the estimator's
+:func:`~uav_prop_model.input_checks.check_battery`, the propulsion model's
+:mod:`~uav_prop_model.estimation.propulsion_inputs` and flight gate), so a sample built by
+hand, from a CSV or from a ROS message (``ros/conversions.py``, ``ros/forecast_io.py``) is
+judged alike.
 
 Time: ``stamp_s`` is the sample's own time stamp [s], NaN when it has none (a ROS header left
 at zero); the estimator then uses the receive time it is given.
@@ -11,14 +13,14 @@ at zero); the estimator then uses the receive time it is given.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..forecast.plan import Plan
 
 NAN = math.nan
 
-__all__ = ["BatterySample", "FlightSample", "PropulsionSample", "NavigationSample",
-           "PlanSample", "stamp_or"]
+__all__ = ["BatterySample", "FlightConditionSample", "FlightSample", "PropulsionSample",
+           "NavigationSample", "PlanSample", "stamp_or"]
 
 
 def stamp_or(stamp_s: float, fallback_s: float) -> float:
@@ -26,7 +28,7 @@ def stamp_or(stamp_s: float, fallback_s: float) -> float:
     return float(fallback_s) if math.isnan(stamp_s) else stamp_s
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class BatterySample:
     """One battery reading as the power module reports it.
 
@@ -50,7 +52,21 @@ class BatterySample:
         return cls(float(stamp_s), float(voltage_v), -i if math.isfinite(i) else NAN, **kw)
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
+class FlightConditionSample:
+    """One flight-condition input of the propulsion model (uav_prop_msgs/FlightCondition), as
+    the autopilot reports it; NaN air density = ISA, NaN ground speed = not known."""
+
+    stamp_s: float                      # [s], NaN = none
+    airspeed_mps: float
+    climb_rate_mps: float
+    altitude_m: float
+    air_density_kgpm3: float = NAN
+    ground_speed_mps: float = NAN
+    frame_id: str = "base_link"
+
+
+@dataclass(slots=True)
 class FlightSample:
     """The flight condition a propulsion prediction was made for (NaN = not known)."""
 
@@ -60,7 +76,7 @@ class FlightSample:
     ground_speed_mps: float = NAN
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PropulsionSample:
     """The propulsion model's prediction for one flight condition (uav_prop_msgs/
     PropulsionState): the battery current [A, positive discharging] and power [W] it predicts
@@ -70,11 +86,11 @@ class PropulsionSample:
     valid: bool
     predicted_discharge_current_a: float = NAN
     predicted_battery_power_w: float = NAN
-    flight: FlightSample = FlightSample()
+    flight: FlightSample = field(default_factory=FlightSample)
     status: str = ""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class NavigationSample:
     """Position, home and wind from the autopilot (uav_prop_msgs/NavigationState)."""
 
@@ -90,7 +106,7 @@ class NavigationSample:
     mission_current_item: int = -1
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PlanSample:
     """A mission plan (uav_prop_msgs/MissionPlan): the legs with their waypoints as latitude/
     longitude (``north_m``/``east_m`` are filled from the home by the forecast), the active

@@ -1,9 +1,10 @@
 """Model dataclasses <-> ROS messages; NaN fill; time stamps; sensor_msgs/BatteryState signs.
 
 The estimator's inputs and outputs (``estimation/samples.py``, ``estimation/results.py``)
-are converted here field for field, without checks (the estimator validates its samples):
-:func:`battery_sample`, :func:`propulsion_sample` in; :func:`estimator_state_msg`,
-:func:`endurance_msg`, :func:`battery_estimate_msg` out (the forecast's in ``forecast_io``).
+are converted here field for field, without checks (the processors validate their
+samples): :func:`battery_sample`, :func:`propulsion_sample`, :func:`flight_sample` in;
+:func:`estimator_state_msg`, :func:`endurance_msg`, :func:`battery_estimate_msg`,
+:func:`propulsion_msg` out (the forecast's in ``forecast_io``).
 
 Sign convention. The model core (and uav_prop_msgs) count battery current **positive while
 discharging**. ``sensor_msgs/BatteryState.current`` is **negative while discharging** and NaN
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import BatteryState
@@ -28,16 +28,11 @@ from uav_prop_msgs.msg import (AerodynamicsState, BatteryCircuitState, Endurance
                               PropulsionState)
 
 from ..estimation import results as rs
-from ..estimation.samples import BatterySample, FlightSample, PropulsionSample
-from ..propulsion.aerodynamics import FlightCondition as ModelFlight
-from ..propulsion.atmosphere import H_MAX_M, H_MIN_M
+from ..estimation.samples import (BatterySample, FlightConditionSample, FlightSample,
+                                  PropulsionSample)
 
 NAN = math.nan
 _FLOAT_TYPES = ("double", "float")
-
-# Input validity limits of the propulsion chain (not physics: the domain the model accepts).
-MIN_AIRSPEED_MPS = 1.0
-MAX_AIRSPEED_MPS = 150.0
 
 
 _NAN_PLANS: dict[type, tuple] = {}
@@ -137,49 +132,16 @@ def finite(*vals: float) -> bool:
 
 
 # ----------------------------------------------------------------------------- flight
-@dataclass(frozen=True)
-class FlightInput:
-    """A validated flight-condition input: the model's FlightCondition, or why it is invalid."""
-
-    flight: ModelFlight | None
-    ground_speed_mps: float
-    air_density_kgpm3: float
-    reason: str = ""
-
-    @property
-    def valid(self) -> bool:
-        return self.flight is not None
+def flight_sample(msg: FlightCondition) -> FlightConditionSample:
+    """The flight condition as sent (the propulsion processor checks it)."""
+    return FlightConditionSample(stamp_s_or_nan(msg), msg.airspeed_mps, msg.climb_rate_mps,
+                                 msg.altitude_m, msg.air_density_kgpm3, msg.ground_speed_mps,
+                                 msg.header.frame_id)
 
 
-def flight_from_values(airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
-                       air_density_kgpm3: float = NAN,
-                       ground_speed_mps: float = NAN) -> FlightInput:
-    """Validate raw values (domain checks only) and build the model FlightCondition."""
-    v, c, h = float(airspeed_mps), float(climb_rate_mps), float(altitude_m)
-    rho, gs = float(air_density_kgpm3), float(ground_speed_mps)
-    why = []
-    if not finite(v, c, h):
-        why.append("non-finite airspeed/climb rate/altitude")
-    else:
-        if not MIN_AIRSPEED_MPS <= v <= MAX_AIRSPEED_MPS:
-            why.append(f"airspeed {v:g} m/s outside [{MIN_AIRSPEED_MPS:g}, "
-                       f"{MAX_AIRSPEED_MPS:g}]")
-        elif abs(c) >= v:
-            why.append(f"|climb rate| {abs(c):g} m/s >= airspeed {v:g} m/s")
-        if not H_MIN_M <= h <= H_MAX_M:
-            why.append(f"altitude {h:g} m outside ISA troposphere [{H_MIN_M:g}, {H_MAX_M:g}]")
-    if not math.isnan(rho) and not (math.isfinite(rho) and rho > 0.0):
-        why.append(f"air density {rho!r} kg/m^3 not > 0")
-    if not math.isnan(gs) and not (math.isfinite(gs) and gs >= 0.0):
-        gs = NAN  # unusable ground speed: range falls back to airspeed (not an error)
-    if why:
-        return FlightInput(None, gs, rho, "; ".join(why))
-    return FlightInput(ModelFlight(v, c, h), gs, rho)
-
-
-def flight_from_msg(msg: FlightCondition) -> FlightInput:
-    return flight_from_values(msg.airspeed_mps, msg.climb_rate_mps, msg.altitude_m,
-                              msg.air_density_kgpm3, msg.ground_speed_mps)
+def flight_msg(s: FlightConditionSample) -> FlightCondition:
+    return make_flight_condition(s.stamp_s, s.airspeed_mps, s.climb_rate_mps, s.altitude_m,
+                                 s.ground_speed_mps, s.air_density_kgpm3, s.frame_id)
 
 
 def make_flight_condition(t_s: float, airspeed_mps: float, climb_rate_mps: float,
@@ -244,6 +206,17 @@ def operating_point_to_msg(op, flight_msg: FlightCondition, battery_state=None,
         valid=math.isfinite(ib) and math.isfinite(pb) and math.isfinite(vb), status="")
 
 
+def propulsion_msg(p: rs.PropulsionPrediction, flight_msg: FlightCondition,
+                   circuit) -> PropulsionState:
+    """The PropulsionState of a prediction for the input ``flight_msg`` (header and flight
+    sub-message); ``circuit`` gives the own battery's sub-message when it was used."""
+    own = p.battery_state is not None
+    m = operating_point_to_msg(p.op, flight_msg, p.battery_state if own else None,
+                               circuit if own else None, p.battery_measured)
+    m.status = p.status
+    return m
+
+
 def _circuit_state(circuit, x, vt: float, i: float, p: float) -> BatteryCircuitState:
     qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
     soc = circuit.soc(x)
@@ -265,41 +238,10 @@ def fill_circuit_state(b: BatteryCircuitState, circuit, x) -> BatteryCircuitStat
 
 
 # ----------------------------------------------------------------------------- battery
-@dataclass(frozen=True)
-class BatteryReading:
-    """A sensor_msgs/BatteryState in the model's convention (NaN = not measured)."""
-
-    voltage_v: float
-    discharge_current_a: float     # positive discharging, NaN if not measured
-    reason: str = ""               # non-empty: voltage unusable
-
-    @property
-    def voltage_valid(self) -> bool:
-        return not self.reason
-
-    @property
-    def current_valid(self) -> bool:
-        return math.isfinite(self.discharge_current_a)
-
-
 def discharge_current_from_battery_state(msg: BatteryState) -> float:
     """BatteryState.current (negative discharging, NaN unknown) -> positive discharging."""
     i = float(msg.current)
     return -i if math.isfinite(i) else NAN
-
-
-def battery_reading(msg: BatteryState, min_voltage_v: float = 0.5,
-                    max_voltage_v: float = 100.0, max_abs_current_a: float = 1000.0
-                    ) -> BatteryReading:
-    """Validate a BatteryState: voltage finite and in range, current finite and bounded."""
-    v = float(msg.voltage)
-    i = discharge_current_from_battery_state(msg)
-    if math.isfinite(i) and abs(i) > max_abs_current_a:
-        i = NAN
-    if not math.isfinite(v) or not (min_voltage_v <= v <= max_voltage_v):
-        return BatteryReading(v, i, f"battery voltage {v!r} V outside [{min_voltage_v:g}, "
-                                    f"{max_voltage_v:g}]")
-    return BatteryReading(v, i)
 
 
 def make_battery_state(t_s: float, voltage_v: float, discharge_current_a: float = NAN,

@@ -7,8 +7,10 @@
 the params files, validated like them (:mod:`.param_overrides`).
 
 The bag's messages are fed in log-time order to the SAME processors the nodes wrap
-(:class:`PropulsionProcessor`, :class:`~..estimation.estimator.EstimatorProcessor` through the
-node's message conversions, :class:`~..ros.estimator.EstimatorMsgProcessor`; parameters from
+(:class:`~..estimation.propulsion.PropulsionProcessor`,
+:class:`~..estimation.estimator.EstimatorProcessor`, through the nodes' message conversions:
+:class:`~..ros.propulsion.PropulsionMsgProcessor`,
+:class:`~..ros.estimator.EstimatorMsgProcessor`; parameters from
 ``config/<node>.yaml`` as the live graph loads them), with the message's log time as the
 receive time, exactly as the nodes' subscriptions would:
 
@@ -131,14 +133,14 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     every 4096 input messages, e.g. a :class:`~..tools.progress.Progress`.
     """
     from ..ros.estimator import EstimatorMsgProcessor
-    from ..ros.propulsion import PropulsionProcessor
+    from ..ros.propulsion import PropulsionMsgProcessor
 
     remaps = dict(remaps or {})
     out = Path(out)
     t0 = time.perf_counter()
     with BagReader(bag) as r:
         rr = _RemappedReader(r, remaps)
-        prop = PropulsionProcessor(node_params("propulsion_node", propulsion_params, params_dir))
+        prop = PropulsionMsgProcessor(node_params("propulsion_node", propulsion_params, params_dir))
         est = EstimatorMsgProcessor(node_params("estimator_node", estimator_params, params_dir))
         n_in = 0
         t_setup = time.perf_counter()
@@ -216,7 +218,7 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
 def cli_nodes() -> dict:
     """{node name: PARAMS} of the nodes the offline runner runs (for ``-p`` overrides)."""
     from ..estimation.estimator_params import PARAMS as EST_PARAMS
-    from ..ros.propulsion import PARAMS as PROP_PARAMS
+    from ..estimation.propulsion import PARAMS as PROP_PARAMS
     return {"propulsion_node": PROP_PARAMS, "estimator_node": EST_PARAMS}
 
 

@@ -209,7 +209,7 @@ def flight_comparison(duration_s: float = 1800.0) -> dict:
     from .bag_io import node_params
     from ..ros.estimator import EstimatorMsgProcessor
     from ..ros.mavlink_bridge import output_to_msg
-    from ..ros.propulsion import PropulsionProcessor
+    from ..ros.propulsion import PropulsionMsgProcessor
     from ..ros import topics
     from .scripted_autopilot import Profile, ScriptedAutopilot
 
@@ -220,7 +220,7 @@ def flight_comparison(duration_s: float = 1800.0) -> dict:
                                "EXTENDED_SYS_STATE", "MISSION_CURRENT")}
 
     def pipeline():
-        prop = PropulsionProcessor(node_params("propulsion_node"))
+        prop = PropulsionMsgProcessor(node_params("propulsion_node"))
         est = EstimatorMsgProcessor(node_params("estimator_node", {"initial_soc": 1.0}))
         socs: dict[int, float] = {}
 

@@ -4,7 +4,8 @@
 
 The flight is the suite's own simulation chain, run in-process on the same processors as the
 live graph (no second implementation): :class:`MissionPlayerProcessor` (mission ticks) ->
-:class:`PropulsionProcessor` (the powertrain, ESC seeing the measured battery) ->
+:class:`~..estimation.propulsion.PropulsionProcessor` (the powertrain, ESC seeing the
+measured battery; through the node's message conversions) ->
 :class:`BatterySimProcessor` (the "true" pack and its noisy, quantised power-module samples,
 fed back to the propulsion processor as in the live demo graph), each with its parameters
 from ``config/<node>.yaml`` as the demo graph loads them, overridden only where noted.
@@ -74,14 +75,14 @@ def simulate_flight_log(mission: str, seed: int = DEFAULT_SEED, *, flight_rate_h
     from ..ros.battery_sim import BatterySimProcessor
     from ..ros.conversions import s_to_stamp, stamp_to_s
     from ..ros.mission_player import MissionPlayerProcessor
-    from ..ros.propulsion import PropulsionProcessor
+    from ..ros.propulsion import PropulsionMsgProcessor
 
     index = MISSIONS.index(mission) if mission in MISSIONS else 9
     rng = np.random.default_rng([seed, index, 1])
     player = MissionPlayerProcessor(node_params("mission_player", {
         "mission": mission, "rate_hz": flight_rate_hz, "end_time_s": end_time_s,
         "start_time_s": 0.0}))
-    prop = PropulsionProcessor(node_params("propulsion_node", {"use_measured_battery": True}))
+    prop = PropulsionMsgProcessor(node_params("propulsion_node", {"use_measured_battery": True}))
     # the demo's "true" pack (config/battery_sim.yaml), sampled like ArduPilot's
     # BATTERY_STATUS: voltage in mV, current in cA
     sim = BatterySimProcessor(node_params("battery_sim", {

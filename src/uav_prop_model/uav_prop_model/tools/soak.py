@@ -5,8 +5,8 @@
 1. Fuzz: ``--fuzz-messages`` random FlightCondition / BatteryState messages (valid values
    mixed with NaN/Inf/negatives/0 V/-1 A sentinels; stamps with duplicates, out-of-order,
    backwards jumps and gaps; silences checked with ``check_staleness``) into a
-   PropulsionProcessor -> EstimatorProcessor pair (the estimator through the node's message
-   conversions, ``ros.estimator.EstimatorMsgProcessor``).
+   PropulsionProcessor -> EstimatorProcessor pair (through the nodes' message conversions,
+   ``ros.propulsion.PropulsionMsgProcessor``, ``ros.estimator.EstimatorMsgProcessor``).
 2. Flight: missions (docile, dynamic, alternating) looped for ``--hours`` of simulated time
    through mission -> PropulsionProcessor -> BatterySimProcessor -> EstimatorProcessor, as
    fast as possible. Each loop restarts the stamps at 0 and a fresh simulated (full) pack,
@@ -37,7 +37,7 @@ from ..estimation import EstimatorProcessor
 from ..estimation.estimator_inputs import min_eigenvalue
 from ..ros.battery_sim import BatterySimProcessor
 from ..ros.estimator import EstimatorMsgProcessor
-from ..ros.propulsion import PropulsionProcessor
+from ..ros.propulsion import PropulsionMsgProcessor
 
 END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
               "power_draw_w")
@@ -171,8 +171,8 @@ def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None
             if progress is not None:
                 progress(k, n_messages)
             if est is not None:
-                tally.internal_errors += est.core.internal_errors + prop.internal_errors
-            prop = PropulsionProcessor()
+                tally.internal_errors += est.core.internal_errors + prop.core.internal_errors
+            prop = PropulsionMsgProcessor()
             est = EstimatorMsgProcessor({"initial_soc_sigma": 0.02})
             t = 100.0
         u = rng.random()
@@ -202,7 +202,7 @@ def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None
         except Exception as exc:  # a crash: count it, go on
             tally.crash(exc)
     if est is not None:
-        tally.internal_errors += est.core.internal_errors + prop.internal_errors
+        tally.internal_errors += est.core.internal_errors + prop.core.internal_errors
     return tally
 
 
@@ -227,7 +227,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
     rng = np.random.default_rng(seed)
     missions = [Mission.builtin("docile"), Mission.builtin("dynamic")]
     params = {"state_file": state_file, "state_save_period_s": 5.0} if state_file else {}
-    prop, est = PropulsionProcessor(), EstimatorMsgProcessor(params)
+    prop, est = PropulsionMsgProcessor(), EstimatorMsgProcessor(params)
     total_s = hours * 3600.0
     flown = 0.0
     loops = 0
@@ -294,11 +294,11 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
         if progress:
             progress(flown, total_s, loops)
     core = est.core
-    tally.internal_errors += errors + core.internal_errors + prop.internal_errors
+    tally.internal_errors += errors + core.internal_errors + prop.core.internal_errors
     tally.faults_of(core)
     info = {"loops": loops, "simulated_s": flown,
             "estimator_resets": gone["resets"] + core.resets,
-            "propulsion_resets": prop.resets, "state_saves": gone["saves"] + core.state_saves,
+            "propulsion_resets": prop.core.resets, "state_saves": gone["saves"] + core.state_saves,
             "gate_rejected": gone["rejected"] + core.ekf.n_rejected, "rss_after_warmup_kb": rss0}
     return tally, info
 

@@ -1,0 +1,100 @@
+"""The propulsion model's input checks, ROS-free: the domain the model accepts and the
+measured battery it lets the ESC see.
+
+* :func:`flight_from_values` -- airspeed/climb rate/altitude (and the optional air density,
+  ground speed) inside the model's domain (not physics: 1-150 m/s, |climb| < airspeed, ISA
+  troposphere) -> the model's FlightCondition, or why not; the plausibility of the sensor
+  values is :class:`~uav_prop_model.input_checks.FlightGate`'s.
+* :func:`battery_reading` -- a battery sample (ROS sign) in the model's sign, its voltage
+  checked against a wide range (the propulsion model only needs the ESC input voltage).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..input_checks import finite
+from ..propulsion.aerodynamics import FlightCondition as ModelFlight
+from ..propulsion.atmosphere import H_MAX_M, H_MIN_M
+from .samples import BatterySample
+
+__all__ = ["FlightInput", "flight_from_values", "BatteryReading", "battery_reading",
+           "MIN_AIRSPEED_MPS", "MAX_AIRSPEED_MPS"]
+
+NAN = math.nan
+
+# Input validity limits of the propulsion chain (not physics: the domain the model accepts).
+MIN_AIRSPEED_MPS = 1.0
+MAX_AIRSPEED_MPS = 150.0
+
+
+@dataclass(frozen=True)
+class FlightInput:
+    """A validated flight-condition input: the model's FlightCondition, or why it is invalid."""
+
+    flight: ModelFlight | None
+    ground_speed_mps: float
+    air_density_kgpm3: float
+    reason: str = ""
+
+    @property
+    def valid(self) -> bool:
+        return self.flight is not None
+
+
+def flight_from_values(airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
+                       air_density_kgpm3: float = NAN,
+                       ground_speed_mps: float = NAN) -> FlightInput:
+    """Validate raw values (domain checks only) and build the model FlightCondition."""
+    v, c, h = float(airspeed_mps), float(climb_rate_mps), float(altitude_m)
+    rho, gs = float(air_density_kgpm3), float(ground_speed_mps)
+    why = []
+    if not finite(v, c, h):
+        why.append("non-finite airspeed/climb rate/altitude")
+    else:
+        if not MIN_AIRSPEED_MPS <= v <= MAX_AIRSPEED_MPS:
+            why.append(f"airspeed {v:g} m/s outside [{MIN_AIRSPEED_MPS:g}, "
+                       f"{MAX_AIRSPEED_MPS:g}]")
+        elif abs(c) >= v:
+            why.append(f"|climb rate| {abs(c):g} m/s >= airspeed {v:g} m/s")
+        if not H_MIN_M <= h <= H_MAX_M:
+            why.append(f"altitude {h:g} m outside ISA troposphere [{H_MIN_M:g}, {H_MAX_M:g}]")
+    if not math.isnan(rho) and not (math.isfinite(rho) and rho > 0.0):
+        why.append(f"air density {rho!r} kg/m^3 not > 0")
+    if not math.isnan(gs) and not (math.isfinite(gs) and gs >= 0.0):
+        gs = NAN  # unusable ground speed: range falls back to airspeed (not an error)
+    if why:
+        return FlightInput(None, gs, rho, "; ".join(why))
+    return FlightInput(ModelFlight(v, c, h), gs, rho)
+
+
+@dataclass(frozen=True)
+class BatteryReading:
+    """A battery sample in the model's convention (NaN = not measured)."""
+
+    voltage_v: float
+    discharge_current_a: float     # positive discharging, NaN if not measured
+    reason: str = ""               # non-empty: voltage unusable
+
+    @property
+    def voltage_valid(self) -> bool:
+        return not self.reason
+
+    @property
+    def current_valid(self) -> bool:
+        return math.isfinite(self.discharge_current_a)
+
+
+def battery_reading(sample: BatterySample, min_voltage_v: float = 0.5,
+                    max_voltage_v: float = 100.0, max_abs_current_a: float = 1000.0
+                    ) -> BatteryReading:
+    """Validate a battery sample: voltage finite and in range, current finite and bounded."""
+    v = float(sample.voltage_v)
+    i = float(sample.current_a)
+    i = -i if math.isfinite(i) else NAN       # ROS sign -> positive discharging
+    if math.isfinite(i) and abs(i) > max_abs_current_a:
+        i = NAN
+    if not math.isfinite(v) or not (min_voltage_v <= v <= max_voltage_v):
+        return BatteryReading(v, i, f"battery voltage {v!r} V outside [{min_voltage_v:g}, "
+                                    f"{max_voltage_v:g}]")
+    return BatteryReading(v, i)
