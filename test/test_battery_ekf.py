@@ -332,7 +332,7 @@ def test_one_declaration_per_filter_setting():
     node_vals = read_yaml(config_dir() / "estimator_node.yaml")["estimator_node"][
         "ros__parameters"]
     try:
-        from uav_prop_model.ros.estimator_params import PARAMS
+        from uav_prop_model.estimation.estimator_params import PARAMS
     except ImportError:       # no rclpy: the ROS declarations are checked where it is
         PARAMS = None
     for cls, specs in ((EstimatorConfig, ESTIMATOR_SPECS), (AdaptiveConfig, ADAPTIVE_SPECS)):

@@ -3,7 +3,7 @@
 
 ``ESTIMATOR_SPECS`` (derived) is what ``config/estimator.yaml`` is validated against (there
 every key is required and explained at length) and what the estimator node declares its
-parameters from (``ros/estimator_params.py``); a test checks that the file's values are
+parameters from (``estimation/estimator_params.py``); a test checks that the file's values are
 these defaults.
 """
 from __future__ import annotations

@@ -7,7 +7,10 @@
 the params files, validated like them (:mod:`.param_overrides`).
 
 The bag's messages are fed in log-time order to the SAME processors the nodes wrap
-(:class:`PropulsionProcessor`, :class:`EstimatorProcessor`, parameters from
+(:class:`~..estimation.propulsion.PropulsionProcessor`,
+:class:`~..estimation.estimator.EstimatorProcessor`, through the nodes' message conversions:
+:class:`~..ros.propulsion.PropulsionMsgProcessor`,
+:class:`~..ros.estimator.EstimatorMsgProcessor`; parameters from
 ``config/<node>.yaml`` as the live graph loads them), with the message's log time as the
 receive time, exactly as the nodes' subscriptions would:
 
@@ -42,7 +45,7 @@ from pathlib import Path
 from ..ros import param_overrides
 from ..ros import topics as T
 from .bag_io import (NS_PER_S, BagError, BagReader, BagWriter, cli_main, deserialize,
-                     known_type, node_params, parse_remaps, qos_profile, serialize, type_name)
+                     known_type, node_params, parse_remaps, qos_profile, serialize)
 
 FLIGHT_TOPIC = "/" + T.FLIGHT_CONDITION
 BATTERY_TOPIC = "/" + T.BATTERY
@@ -129,16 +132,16 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     ``progress``: called as ``progress(done_s, total_s)`` (bag seconds processed, to process)
     every 4096 input messages, e.g. a :class:`~..tools.progress.Progress`.
     """
-    from ..ros.estimator import EstimatorProcessor
-    from ..ros.propulsion import PropulsionProcessor
+    from ..ros.estimator import EstimatorMsgProcessor
+    from ..ros.propulsion import PropulsionMsgProcessor
 
     remaps = dict(remaps or {})
     out = Path(out)
     t0 = time.perf_counter()
     with BagReader(bag) as r:
         rr = _RemappedReader(r, remaps)
-        prop = PropulsionProcessor(node_params("propulsion_node", propulsion_params, params_dir))
-        est = EstimatorProcessor(node_params("estimator_node", estimator_params, params_dir))
+        prop = PropulsionMsgProcessor(node_params("propulsion_node", propulsion_params, params_dir))
+        est = EstimatorMsgProcessor(node_params("estimator_node", estimator_params, params_dir))
         n_in = 0
         t_setup = time.perf_counter()
         qos = [qos_profile(reliable=True, depth=50)]
@@ -214,8 +217,8 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
 
 def cli_nodes() -> dict:
     """{node name: PARAMS} of the nodes the offline runner runs (for ``-p`` overrides)."""
-    from ..ros.estimator import PARAMS as EST_PARAMS
-    from ..ros.propulsion import PARAMS as PROP_PARAMS
+    from ..estimation.estimator_params import PARAMS as EST_PARAMS
+    from ..estimation.propulsion import PARAMS as PROP_PARAMS
     return {"propulsion_node": PROP_PARAMS, "estimator_node": EST_PARAMS}
 
 

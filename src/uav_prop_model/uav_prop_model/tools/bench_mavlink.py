@@ -207,9 +207,9 @@ def flight_comparison(duration_s: float = 1800.0) -> dict:
     from ..autopilot.bridge_core import BridgeConfig, BridgeCore
     from ..ros import conversions as cv
     from .bag_io import node_params
-    from ..ros.estimator import EstimatorProcessor
+    from ..ros.estimator import EstimatorMsgProcessor
     from ..ros.mavlink_bridge import output_to_msg
-    from ..ros.propulsion import PropulsionProcessor
+    from ..ros.propulsion import PropulsionMsgProcessor
     from ..ros import topics
     from .scripted_autopilot import Profile, ScriptedAutopilot
 
@@ -220,8 +220,8 @@ def flight_comparison(duration_s: float = 1800.0) -> dict:
                                "EXTENDED_SYS_STATE", "MISSION_CURRENT")}
 
     def pipeline():
-        prop = PropulsionProcessor(node_params("propulsion_node"))
-        est = EstimatorProcessor(node_params("estimator_node", {"initial_soc": 1.0}))
+        prop = PropulsionMsgProcessor(node_params("propulsion_node"))
+        est = EstimatorMsgProcessor(node_params("estimator_node", {"initial_soc": 1.0}))
         socs: dict[int, float] = {}
 
         def feed(topic, msg, t):

@@ -7,7 +7,7 @@ setting in ``battery.ekf_config.EstimatorConfig`` and
 ``battery.ekf_adaptive_config.AdaptiveConfig`` (``config/estimator.yaml`` holds the same
 defaults, checked by a test), the pack from ``pack_params.PACK_PARAMS`` (shared
 with the propulsion node and the battery simulator), the forecast's from
-``forecast_io.FORECAST_PARAMS``.
+``forecast_hook.FORECAST_PARAMS``.
 """
 from __future__ import annotations
 
@@ -16,9 +16,9 @@ from dataclasses import fields, replace
 
 from ..battery.ekf import EstimatorConfig
 from ..battery.ekf_adaptive import AdaptiveConfig
-from .forecast_io import FORECAST_PARAMS
+from ..node_params import Param
+from .forecast_hook import FORECAST_PARAMS
 from .pack_params import PACK_PARAMS
-from .params import Param
 
 __all__ = ["NODE_NAME", "PARAMS", "DYNAMIC"]
 
@@ -114,7 +114,7 @@ PARAMS: dict[str, Param] = {
     "stamp_clock_tolerance_s": Param(1.0, "header stamps differing from the node clock by "
                                      "more than this are reported (time diagnostic)", "s",
                                      0.0, 1e9),
-    **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_io.py)
+    **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_hook.py)
     **_filter_params(EstimatorConfig),
     **_filter_params(AdaptiveConfig),
 }
