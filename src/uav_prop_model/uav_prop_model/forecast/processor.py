@@ -63,7 +63,9 @@ class ForecastSettings:
 
 @dataclass(frozen=True)
 class BatteryEstimate:
-    """The pack as estimated now: circuit (aged for the adaptive filter) and its state."""
+    """The pack as estimated now: circuit (aged for the adaptive filter) and its state, the
+    sigmas of its charge, capacity and resistance errors and their correlations (one
+    covariance: :class:`~.uncertainty.Sources`)."""
 
     circuit: BatteryCircuit
     state: tuple
@@ -72,26 +74,51 @@ class BatteryEstimate:
     capacity_rel_std: float = 0.03
     resistance_rel_std: float = 0.1
     soc_capacity_corr: float = 0.0      # correlation of the SOC and capacity errors
+    soc_resistance_corr: float = 0.0    # ... of the SOC and resistance errors
+    capacity_resistance_corr: float = 0.0
+
+
+def _corr(cov: float, var_a: float, var_b: float) -> float:
+    if not (var_a > 0.0 and var_b > 0.0):
+        return 0.0
+    return min(max(cov / math.sqrt(var_a * var_b), -1.0), 1.0)
 
 
 def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
                         resistance_rel_std: float = 0.1) -> BatteryEstimate:
-    """The pack as a filter estimates it: an adaptive filter (one with ``endurance_model()``)
-    gives its aged circuit, charge state and the sigmas of its capacity/resistance scales
-    (states 3 and 4 of its covariance ``P``) and the correlation of its charge and capacity
-    errors (P[0, 3]); the fixed filter its state on ``circuit`` with the configured relative
-    sigmas (uncorrelated)."""
+    """The pack as a filter estimates it, with the uncertainty the filter itself carries:
+
+    * an adaptive filter (one with ``endurance_model()``): its aged circuit and charge state;
+      the sigmas and correlations from its covariance P over (u, k_c, k_r) (states 0, 3, 4:
+      charge error k_c e_u, relative e_kc / k_c, e_kr / k_r);
+    * the fixed filter with consider terms (``f.consider.active``): its state on
+      ``circuit``, the published SOC sigma (noise + consider + mismatch), and the capacity and
+      resistance sigmas of its consider priors (``consider_*_rel_std`` x the mismatch scale)
+      with the correlations the consider sensitivity M gives: cov(e_q, e_c) = M_qc v_c,
+      cov(e_q, e_r) = M_qr v_r -- the same priors that widened its SOC sigma, not a second
+      constant;
+    * otherwise (a fixed filter without consider terms) its state and sigma with the given
+      ``capacity_rel_std`` / ``resistance_rel_std`` (uncorrelated)."""
     if hasattr(f, "endurance_model"):
         c, x, sig_q = f.endurance_model()
         P = f.P
-        p00, p33 = float(P[0, 0]), float(P[3, 3])
-        rho = float(P[0, 3]) / math.sqrt(p00 * p33) if p00 > 0.0 and p33 > 0.0 else 0.0
+        p00, p33, p44 = float(P[0, 0]), float(P[3, 3]), float(P[4, 4])
         return BatteryEstimate(c, tuple(x), f.soc, sig_q / c.params.c_max_c,
                                math.sqrt(max(p33, 0.0)) / f.capacity_scale,
-                               math.sqrt(max(float(P[4, 4]), 0.0)) / f.resistance_scale,
-                               min(max(rho, -1.0), 1.0))
-    return BatteryEstimate(circuit, tuple(float(v) for v in f.x), f.soc, f.soc_sigma,
-                           capacity_rel_std, resistance_rel_std)
+                               math.sqrt(max(p44, 0.0)) / f.resistance_scale,
+                               _corr(float(P[0, 3]), p00, p33), _corr(float(P[0, 4]), p00, p44),
+                               _corr(float(P[3, 4]), p33, p44))
+    state = tuple(float(v) for v in f.x)
+    con = getattr(f, "consider", None)
+    if con is not None and con.active:
+        (m_qr, m_qc), _, _ = con.M
+        v_r, v_c = con.v
+        var_q = (f.soc_sigma * circuit.params.c_max_c) ** 2
+        return BatteryEstimate(circuit, state, f.soc, f.soc_sigma, math.sqrt(v_c),
+                               math.sqrt(v_r), _corr(m_qc * v_c, var_q, v_c),
+                               _corr(m_qr * v_r, var_q, v_r), 0.0)
+    return BatteryEstimate(circuit, state, f.soc, f.soc_sigma, capacity_rel_std,
+                           resistance_rel_std)
 
 
 @dataclass
@@ -317,8 +344,9 @@ class ForecastProcessor:
         out.load_rel_sigma = load_rel
         cmax = c.params.c_max_c
         src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, bat.resistance_rel_std,
-                          load_rel, c.params.r_i_ohm + c.params.r_s_ohm, traj.start_voltage_v,
-                          traj.start_current_a, s.dt_s, bat.soc_capacity_corr)
+                          load_rel, c.dc_resistance_ohm(bat.soc), traj.start_voltage_v,
+                          traj.start_current_a, s.dt_s, bat.soc_capacity_corr,
+                          bat.soc_resistance_corr, bat.capacity_resistance_corr)
         q_res = float(c.initial_state(reserve_soc)[0])
         usable = bat.state[0] - q_res
         out.time_to_reserve_s = traj.time_to_reserve_s
@@ -334,7 +362,7 @@ class ForecastProcessor:
         if out.forecast == "plan":
             out.landing_soc = traj.landing_soc
             out.landing_voltage_v = traj.landing_voltage_v
-            sig_l = unc.landing_soc_sigma(bat.soc_sigma, src, traj.landing_charge_c, cmax)
+            sig_l = unc.landing_soc_sigma(src, traj.landing_charge_c, cmax)
             out.landing_soc_lower, out.landing_soc_upper = unc.interval(
                 traj.landing_soc, sig_l, s.coverage)
             out.reserve_reached, out.cutoff_reached = traj.reserve_reached, traj.cutoff_reached

@@ -1,22 +1,31 @@
 """Bounds of a stated nominal coverage, and how to score them (ROS-free).
 
 Every forecast time T is where the charge drawn q(t) reaches the usable charge
-Q = q_b - q_b(reserve). First-order error propagation around the nominal forecast, with
-independent Gaussian sources:
+Q = q_b - q_b(reserve). First-order error propagation around the nominal forecast: with the
+errors (truth - estimate) of the charge e_q [C], the relative usable capacity e_c, the
+relative pack resistance e_r and the relative forecast battery power e_l, the charge the
+forecast gets wrong by the time T is
 
-* SOC: sigma_Q,soc = sigma_qb (the filter's SOC sigma x C_max);
-* usable capacity: sigma_Q,cap = (capacity relative sigma) x Q (a pack with k_c less
-  capacity holds k_c less charge above the reserve at the same SOC); the adaptive filter
-  estimates both, and its covariance correlates them (rho, from its P: a larger capacity
-  means the coulombs drawn lowered the SOC less), so var_Q = sigma_Q,soc^2 + sigma_Q,cap^2
-  + 2 rho sigma_Q,soc sigma_Q,cap;
-* load: the forecast battery power is off by a relative epsilon with sigma_load (learnt,
-  :mod:`.load_forecast`), which scales q(t): dT/d(epsilon) = -q(T)/I(T);
-* resistance: a relative change of the pack resistance changes the current at constant
-  power by about I R_dc / V per unit relative change, added to the load term;
-* numerics: half the forecast step, dt/2, as an independent floor.
+    dQ = e_q + Q e_c - q(T) (g_r e_r + e_l),      g_r = I R_dc / V
 
-    sigma_T^2 = (var_Q + (sigma_eps q(T))^2) / I(T)^2 + (dt/2)^2
+(a pack with e_c more capacity holds e_c more charge above the reserve at the same SOC; a
+resistance e_r higher draws about I R_dc / V e_r more current at the same power, as does a
+load e_l higher). The battery's three errors come from ONE covariance, with their
+correlations (:class:`Sources`):
+
+* the adaptive filter estimates all three; its covariance P gives the sigmas and the
+  correlations (u-k_c: the coulombs drawn lower the SOC less in a larger pack; u-k_r: the
+  sag under load is SOC or resistance);
+* the fixed filter does not estimate capacity and resistance but carries their prior
+  (``consider_capacity_rel_std``, ``consider_resistance_rel_std``) in its SOC sigma through
+  the consider sensitivity M (``battery.consider``): e_q = e_w + M (e_r, e_c), so
+  cov(e_q, e_c) = M_qc sigma_c^2, cov(e_q, e_r) = M_qr sigma_r^2 -- the SAME capacity error
+  that made the counted coulombs wrong makes the charge left wrong, so the two add
+  linearly ((M_qc + Q) e_c, capacity drift of a whole flight), not in quadrature;
+* load: sigma_l learnt (:mod:`.load_forecast`), independent of the battery.
+
+    var(dQ) = a C a^T + (q(T) sigma_l)^2,    a = (1, Q, -q(T) g_r)
+    sigma_T^2 = var(dQ) / I(T)^2 + (dt/2)^2             (numerical floor: half a step)
 
 The time itself is a ratio, T = Q / I (charge over the mean current), and the sources are
 relative errors of Q or of the load, so T is taken as **log-normal** around the forecast
@@ -25,9 +34,10 @@ relative errors of Q or of the load, so T is taken as **log-normal** around the 
 A load forecast 30 % too high shortens T by 23 %, one 30 % too low lengthens it by 43 %; a
 symmetric interval in T would miss the long side. For sigma_T / T << 1 both agree.
 
-The landing SOC s_L = s_0 - q_L/C: sigma_L^2 = sigma_s0^2 + ((sigma_eps^2 + sigma_cap^2)
-(q_L/C)^2). The interval is mean -/+ z sigma with z for the ``NOMINAL_COVERAGE`` (two-sided
-Gaussian, 90 %: z = 1.645).
+The landing SOC s_L = s_0 - q_L/C has the same form with Q -> q_L (the charge drawn until
+the landing: a larger pack drops less SOC for it): sigma_L = sqrt(var(dQ)) / C with
+a = (1, q_L, -q_L g_r). The interval is mean -/+ z sigma with z for the ``NOMINAL_COVERAGE``
+(two-sided Gaussian, 90 %: z = 1.645).
 
 Scores for the bench: coverage (fraction of truths inside the interval), the PIT
 Phi((truth - mean)/sigma) (uniform if calibrated) and the CRPS of the Gaussian forecast
@@ -56,9 +66,10 @@ def z_of(coverage: float = NOMINAL_COVERAGE) -> float:
 
 @dataclass(frozen=True)
 class Sources:
-    """1-sigma uncertainty sources of one forecast."""
+    """1-sigma uncertainty sources of one forecast and the correlations of the battery's
+    (module docstring)."""
 
-    sigma_qb_c: float                  # SOC, as charge [C]
+    sigma_qb_c: float                  # charge (SOC) [C]
     capacity_rel: float = 0.0          # usable capacity, relative
     resistance_rel: float = 0.0        # pack resistance, relative
     load_rel: float = 0.0              # forecast battery power, relative
@@ -66,37 +77,43 @@ class Sources:
     voltage_v: float = math.nan        # present terminal voltage (resistance term)
     current_a: float = math.nan
     dt_s: float = 0.0                  # forecast step (numerical floor dt/2)
-    soc_capacity_corr: float = 0.0     # correlation of the SOC and capacity errors (adaptive)
+    soc_capacity_corr: float = 0.0     # correlation of the charge and capacity errors
+    soc_resistance_corr: float = 0.0   # ... of the charge and resistance errors
+    capacity_resistance_corr: float = 0.0
 
-    def charge_var_c2(self, usable_c: float) -> float:
-        """Variance [C^2] of the usable charge Q = k_c (u - u_res): SOC, capacity and, for
-        a filter that estimates both (u and k_c correlate through the coulombs counted),
-        their covariance 2 rho sigma_qb sigma_cap Q."""
-        cap = self.capacity_rel * max(usable_c, 0.0)
-        return self.sigma_qb_c ** 2 + cap ** 2 \
-            + 2.0 * self.soc_capacity_corr * self.sigma_qb_c * cap
+    def resistance_gain(self) -> float:
+        """g_r = I R_dc / V: relative current change per relative resistance change."""
+        if self.voltage_v > 0.0 and math.isfinite(self.current_a):
+            return self.current_a * self.dc_resistance_ohm / self.voltage_v
+        return 0.0
 
-    def load_total_rel(self) -> float:
-        res = 0.0
-        if self.resistance_rel > 0.0 and self.voltage_v > 0.0 and math.isfinite(self.current_a):
-            res = self.resistance_rel * self.current_a * self.dc_resistance_ohm / self.voltage_v
-        return math.hypot(self.load_rel, res)
+    def charge_var_c2(self, usable_c: float, drawn_c: float = 0.0) -> float:
+        """Variance [C^2] of the charge error dQ = e_q + Q e_c - q (g_r e_r + e_l) with
+        Q = ``usable_c`` and q = ``drawn_c`` (the charge drawn until the time in question):
+        the battery's three errors with their correlations, the load independent."""
+        sq = self.sigma_qb_c
+        sc = self.capacity_rel * max(usable_c, 0.0)
+        q = max(drawn_c, 0.0) if math.isfinite(drawn_c) else 0.0
+        sr = self.resistance_rel * self.resistance_gain() * q
+        var = sq * sq + sc * sc + sr * sr + 2.0 * (
+            self.soc_capacity_corr * sq * sc - self.soc_resistance_corr * sq * sr
+            - self.capacity_resistance_corr * sc * sr)
+        return max(var, 0.0) + (self.load_rel * q) ** 2
 
 
 def time_sigma_s(src: Sources, usable_c: float, drawn_c: float, current_a: float) -> float:
     """1-sigma of a forecast time where ``drawn_c`` is drawn at ``current_a`` at the end."""
     if not (current_a > 0.0) or not math.isfinite(drawn_c):
         return math.nan
-    var_q = src.charge_var_c2(usable_c) + (src.load_total_rel() * drawn_c) ** 2
+    var_q = src.charge_var_c2(usable_c, drawn_c)
     return math.sqrt(var_q / current_a ** 2 + (0.5 * src.dt_s) ** 2)
 
 
-def landing_soc_sigma(soc_sigma: float, src: Sources, drawn_c: float, capacity_c: float
-                      ) -> float:
-    f = drawn_c / capacity_c if capacity_c > 0.0 else math.nan
-    return math.sqrt(max(soc_sigma ** 2 + (src.load_total_rel() ** 2 + src.capacity_rel ** 2)
-                         * f * f + 2.0 * src.soc_capacity_corr * soc_sigma
-                         * src.capacity_rel * f, 0.0))
+def landing_soc_sigma(src: Sources, drawn_c: float, capacity_c: float) -> float:
+    """1-sigma of the SOC at the landing after ``drawn_c`` more is drawn (module docstring)."""
+    if not (capacity_c > 0.0) or not math.isfinite(drawn_c):
+        return math.nan
+    return math.sqrt(src.charge_var_c2(drawn_c, drawn_c)) / capacity_c
 
 
 def interval(mean: float, sigma: float, coverage: float = NOMINAL_COVERAGE,

@@ -19,8 +19,9 @@ zero (linear interpolation), 0 if it is already negative now, inf if it never do
 the trajectory. A trajectory without positions (loiter, no plan) uses the present position
 throughout.
 
-Its 1-sigma: the margin's uncertainty (SOC and capacity as for every forecast; the load
-sigma on the charge drawn until t_k *and* on the return charge; the wind: a ground-speed
+Its 1-sigma: the margin's uncertainty (SOC, capacity and resistance with their correlations
+as for every forecast, :meth:`.uncertainty.Sources.charge_var_c2`; the load and resistance
+terms on the charge drawn until t_k *and* on the return charge; the wind: a ground-speed
 error of ``wind_std_mps`` changes the return charge by q_return x sigma_w / V_g) divided by
 the rate at which the margin shrinks at the crossing, plus the step floor dt/2.
 """
@@ -110,9 +111,7 @@ def point_of_no_return(traj, circuit, power_model, reserve_soc: float, airspeed_
 
 def _sigma(src: Sources, usable_c: float, drawn_c: float, rc: ReturnCost, wind_std: float,
            rate: float | None) -> float:
-    load = src.load_total_rel()
-    var = src.charge_var_c2(usable_c) \
-        + (load * (drawn_c + rc.charge_c)) ** 2
+    var = src.charge_var_c2(usable_c, drawn_c + rc.charge_c)
     if rc.ground_speed_mps > 0.0:
         var += (rc.charge_c * wind_std / rc.ground_speed_mps) ** 2
     if rate is None or not rate > 0.0:
