@@ -91,6 +91,44 @@ def test_charge_variance_takes_the_soc_capacity_correlation():
     assert unc.time_sigma_s(src(1.0), usable, usable, 10.0) == pytest.approx(70.0)
 
 
+def test_fixed_filter_bounds_are_its_consider_priors_and_their_correlation():
+    """The fixed filter does not estimate capacity; its consider prior (10 %) both widened its
+    SOC sigma (M_qc: the coulombs counted) and makes the charge left uncertain. A truth pack
+    with 10 % more capacity: the charge-left error the filter actually makes is
+    (M_qc + Q) x 0.1 -- the two ADD (one capacity error) -- and the bound's charge variance
+    is built from exactly those terms (not a second 3 % constant in quadrature)."""
+    from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+    from uav_prop_model.battery.ekf import BatteryEKF, EstimatorConfig
+    from uav_prop_model.forecast.processor import battery_estimate_of
+    params, cfg = BatteryParams.from_yaml(), EstimatorConfig.from_yaml()
+    c, truth = BatteryCircuit(params), BatteryCircuit(params.aged(1.1, 1.0))
+    f = BatteryEKF(c, cfg, soc0=1.0)
+    x = tuple(truth.initial_state(1.0))
+    for _ in range(900):                                    # 15 min at 15 A
+        x = truth.step_scalar(*x, 15.0, 1.0)
+        f.step(15.0, truth.terminal_voltage_v(x, 15.0), 1.0)
+    bat = battery_estimate_of(f, c, capacity_rel_std=0.03)
+    (m_qr, m_qc), _, _ = f.consider.M
+    v_r, v_c = f.consider.v
+    assert bat.capacity_rel_std == pytest.approx(cfg.consider_capacity_rel_std)
+    assert bat.resistance_rel_std == pytest.approx(cfg.consider_resistance_rel_std)
+    assert m_qc > 0.3 * 900 * 15.0 and bat.soc_capacity_corr > 0.3
+    # the error it makes: charge above the reserve, truth minus estimate
+    q_true = float(x[0] - truth.initial_state(0.2)[0])
+    q_est = float(f.x[0] - c.initial_state(0.2)[0])
+    assert q_true - q_est == pytest.approx((m_qc + q_est) * 0.1, rel=0.15)
+    # the bound's variance of it: sigma_q^2 + (Q sigma_c)^2 + 2 cov(e_q, e_c) Q, and the
+    # resistance term coupled through M_qr
+    sq = f.soc_sigma * params.c_max_c
+    src = unc.Sources(sq, bat.capacity_rel_std, bat.resistance_rel_std, 0.0, 0.02, 11.0, 15.0,
+                      0.0, bat.soc_capacity_corr, bat.soc_resistance_corr)
+    g, drawn = 15.0 * 0.02 / 11.0, 5000.0
+    expect = sq ** 2 + q_est ** 2 * v_c + 2.0 * m_qc * v_c * q_est \
+        + (drawn * g) ** 2 * v_r - 2.0 * m_qr * v_r * drawn * g
+    assert src.charge_var_c2(q_est, drawn) == pytest.approx(expect, rel=1e-9)
+    assert math.sqrt(src.charge_var_c2(q_est)) > 0.9 * abs(q_true - q_est)
+
+
 # ---- an open loiter ----------------------------------------------------------------------------
 def test_open_loiter_flies_until_the_reserve(pt):
     c = pt.battery

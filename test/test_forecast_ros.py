@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from uav_prop_model.forecast.wind import ground_speed_mps, mean_ground_speed_mps
 from uav_prop_model.mission import Mission
 from uav_prop_model.ros.battery_sim import BatterySimProcessor
 from uav_prop_model.ros.estimator import EstimatorProcessor
@@ -13,8 +14,8 @@ from uav_prop_model.ros.propulsion import PropulsionProcessor
 from uav_prop_model.simulation import simulate
 
 
-def _fly(with_plan: bool, until_s: float = 150.0):
-    pl = MissionPlayerProcessor({"mission": "dynamic", "rate_hz": 10.0})
+def _fly(with_plan: bool, until_s: float = 150.0, mission: str = "dynamic"):
+    pl = MissionPlayerProcessor({"mission": mission, "rate_hz": 10.0})
     prop, sim = PropulsionProcessor({}), BatterySimProcessor({})
     est = EstimatorProcessor({"initial_soc": 1.0})
     forecasts, ends = [], []
@@ -79,6 +80,24 @@ def test_without_plan_learnt_load():
     at = {round(e.header.stamp.sec): e.forecast for e in ends if e.valid}
     assert at[200] == "present_power" and at[399] == "learnt_load"
     assert forecasts[-1].plan_name == "" and math.isnan(forecasts[-1].landing_soc)
+
+
+def test_present_power_range_does_not_assume_the_headwind_ahead():
+    """No plan, nothing learnt yet (level flight has not lasted a block): the endurance is the
+    node's present-power one, but the range is at the present airspeed averaged over all
+    tracks in the wind (the forecast's), not endurance x the present speed: on the outbound
+    leg of out_and_back (15 m/s into a 6 m/s headwind) the ground speed is ~9 m/s, and the
+    propulsion's flight condition (speed_mps) knows only the airspeed."""
+    _, ends = _fly(False, 115.0, "out_and_back")
+    e = [m for m in ends if m.valid][-1]
+    assert e.forecast == "present_power"
+    m = Mission.builtin("out_and_back")
+    gs_mean = mean_ground_speed_mps(15.0, m.wind_north_mps, m.wind_east_mps)
+    gs_leg = ground_speed_mps(15.0, 0.0, m.wind_north_mps, m.wind_east_mps)
+    assert gs_leg < 10.0 < gs_mean < 0.97 * e.speed_mps
+    assert e.range_m == pytest.approx(e.endurance_s * gs_mean, rel=0.01)
+    assert e.range_lower_m == pytest.approx(e.endurance_lower_s * gs_mean, rel=0.01)
+    assert e.range_upper_m == pytest.approx(e.endurance_upper_s * gs_mean, rel=0.01)
 
 
 def test_plan_message_round_trip():

@@ -37,8 +37,10 @@ def forecast_section(doc: dict) -> str:
              "BatteryEKF; `learnt` = no plan, the learnt load. Endurance = time to the truth's "
              "20 % reserve; bounds of nominal coverage "
              f"{100 * NOMINAL_COVERAGE:.0f} % (the time log-normal around the forecast with "
-             "the forecast's sigma, `forecast/uncertainty.py`; PIT and CRPS of that "
-             "distribution); landing SOC = SOC at the plan end (truth flown "
+             "the forecast's sigma, `forecast/uncertainty.py`: the battery's charge, capacity "
+             "and resistance errors from one covariance with their correlations -- the "
+             "adaptive filter's P, the fixed filter's consider priors and sensitivity -- and "
+             "the learnt load sigma; PIT and CRPS of that distribution); landing SOC = SOC at the plan end (truth flown "
              "there without stopping); PNR = the truth's point of no return (its pack flown home "
              "at the best-range airspeed with the wind from the turn point, bisection).")
     L.append("")
@@ -114,6 +116,13 @@ def forecast_section(doc: dict) -> str:
                  f"{_f(_get(res, s, PLAN_FIXED_EST, 'endurance_err_p90_after_payload'))} %; "
                  "before it, no forecast can know it (the PIT's lowest bin).")
         L.append("")
+    L.append("A scenario is one pack: where it sits at the filter's prior mean (the "
+             "`*_nominal` ones) the battery part of the sigma is a prior the truth does not "
+             "exercise, and an honest bound over-covers there. What the nominal coverage "
+             "promises -- 90 % over the packs the priors describe -- is measured by "
+             "`python -m uav_prop_model.bench.prior_draws --filter fixed|adaptive` (truth "
+             "packs drawn from each filter's own priors, coverage pooled over the draws).")
+    L.append("")
     L.append("**Calibration** (all scenarios pooled): PIT histogram, 10 bins from 0 to 1 "
              "(flat = calibrated; a hump in the middle = bounds too wide; mass at the ends = "
              "too narrow or biased), and the mean CRPS relative to the true remaining time:")

@@ -79,8 +79,10 @@ def eval_points(t_s, t_res: float, bs) -> list[int]:
 
 def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertrain,
                   settings: ForecastSettings | None = None, max_duration_s: float | None = None,
-                  keep_traces: bool = False) -> dict:
-    """Metrics of the two forecast estimators for one scenario (see module docstring)."""
+                  keep_traces: bool = False, with_pnr: bool = True) -> dict:
+    """Metrics of the forecast estimators for one scenario (see module docstring);
+    ``with_pnr=False`` skips the truth's point of no return (a bisection of simulated
+    returns, the slow part)."""
     data = simulate_truth(scn, params, profile)
     t_all = data["t_s"]
     if max_duration_s is not None:
@@ -114,7 +116,8 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
     for _, _, fp, _ in runs:
         fp.load = learner
     land_true = _true_landing_soc(scn, params, profile, t_end) if t_res > 300.0 else NAN
-    t_star = _true_pnr(scn, params, profile, mission, powertrain, t_res) if has_pos else NAN
+    t_star = _true_pnr(scn, params, profile, mission, powertrain, t_res) \
+        if has_pos and with_pnr else NAN
     eval_set = set(eval_k)
     rec = {name: {"pred": [], "lo": [], "hi": [], "sig": [], "true": [], "t": [], "land": [],
                   "pnr": [], "ms": []} for name, _, _, _ in runs}

@@ -228,6 +228,7 @@ class Sensors:
     current_bias_a: float = 0.0
     voltage_lsb_v: float = 0.001
     current_lsb_a: float = 0.01
+    voltage_bias_v: float = 0.0       # sensor offset [V] (bench/prior_draws.py)
 
 
 @dataclass(frozen=True)
@@ -366,7 +367,7 @@ def simulate_truth(scn: Scenario, params: BatteryParams, profile: dict,
     rng = np.random.default_rng(scn.seed)
     sn = scn.sensors
     n = len(t_l)
-    vm = out["voltage_true_v"] + rng.normal(0.0, sn.voltage_noise_v, n)
+    vm = out["voltage_true_v"] + sn.voltage_bias_v + rng.normal(0.0, sn.voltage_noise_v, n)
     im = out["current_true_a"] + sn.current_bias_a + rng.normal(0.0, sn.current_noise_a, n)
     out["voltage_meas_v"] = np.round(vm / sn.voltage_lsb_v) * sn.voltage_lsb_v
     out["current_meas_a"] = np.round(im / sn.current_lsb_a) * sn.current_lsb_a

@@ -236,10 +236,23 @@ class PlanForecastHook:
 
     def _fill_endurance(self, end: EnduranceEstimate, t_s: float) -> None:
         o = self.last
-        if o is None or not o.valid or o.forecast == "present_power" or not end.valid or \
+        if o is None or not o.valid or not end.valid or \
                 not math.isfinite(self.last_t) or t_s - self.last_t > \
                 2.0 * self.p["forecast_period_s"]:
             end.forecast = "present_power"
+            return
+        if o.forecast == "present_power":
+            # the node's own endurance; the range at the forecast's ground speed (the
+            # present airspeed averaged over all tracks in the wind: the direction ahead is
+            # unknown), not endurance x the present ground speed (a headwind leg would be
+            # assumed for the rest of the flight)
+            end.forecast = "present_power"
+            v = o.range_m / o.time_to_reserve_s if o.time_to_reserve_s > 0.0 else NAN
+            if math.isfinite(v):
+                for key, t_key in (("range_m", "endurance_s"),
+                                   ("range_lower_m", "endurance_lower_s"),
+                                   ("range_upper_m", "endurance_upper_s")):
+                    setattr(end, key, getattr(end, t_key) * v)
             return
         age = max(0.0, t_s - self.last_t)
         end.forecast = o.forecast

@@ -1,0 +1,114 @@
+"""Are the forecast bounds calibrated over the packs their priors describe? (issue 13; no ROS)
+
+A bench scenario is ONE pack. Where it sits at the filter's prior mean (every ``*_nominal``:
+the truth is battery.yaml's pack, no sensor offset), the battery part of the forecast sigma
+-- the capacity the filter has not learnt yet, the voltage offset it cannot tell from SOC --
+is a prior the truth does not exercise, and a bound that keeps that promise over-covers
+there (100 %). Its 90 % is a statement about the packs the priors describe. This module
+checks exactly that: ``n`` truth packs drawn from the filter's own stated priors, each flown
+on one mission with the filter and its forecast (:func:`.plan_aware.run_forecasts`, the plan
+estimators), and the coverage pooled over the draws.
+
+Draws (seeded, reproducible), per filter, from what that filter assumes:
+
+* ``adaptive`` (``AdaptiveBatteryEKF``): capacity k_c ~ N(1, ``initial_capacity_scale_sigma``),
+  voltage-sensor offset ~ N(0, ``initial_voltage_bias_sigma_per_cell_v`` x cells), resistance
+  k_r = exp(N(0, 0.3)) (inside its prior 1 +/- 1, which is deliberately wide);
+* ``fixed`` (``BatteryEKF``): k_c ~ N(1, ``consider_capacity_rel_std``), k_r =
+  exp(N(0, ``consider_resistance_rel_std``)); no voltage offset (the fixed filter has no such
+  state: a draw it does not model would test the model, not its bounds).
+
+    python -m uav_prop_model.bench.prior_draws --filter fixed --n 12 --mission dynamic
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from ..battery.circuit import BatteryParams
+from ..battery.ekf_config import EstimatorConfig
+from .plan_aware import PLAN_EST, PLAN_FIXED_EST, run_forecasts
+from .run import load_bench_config
+from .scenarios import Scenario, Sensors, mission_profile
+
+__all__ = ["draw_scenarios", "run_draws"]
+
+K_R_LOG_SIGMA = 0.3
+
+
+def draw_scenarios(filter_name: str, n: int, mission: str, ekf_cfg, adaptive_cfg,
+                   params: BatteryParams, seed: int = 13) -> list[Scenario]:
+    """``n`` truth packs from ``filter_name``'s priors (module docstring)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        if filter_name == "adaptive":
+            kc = rng.normal(1.0, adaptive_cfg.initial_capacity_scale_sigma)
+            kr = math.exp(rng.normal(0.0, K_R_LOG_SIGMA))
+            bv = rng.normal(0.0, adaptive_cfg.initial_voltage_bias_sigma_per_cell_v
+                            * params.cells_series)
+        elif filter_name == "fixed":
+            kc = rng.normal(1.0, ekf_cfg.consider_capacity_rel_std)
+            kr = math.exp(rng.normal(0.0, ekf_cfg.consider_resistance_rel_std))
+            bv = 0.0
+        else:
+            raise ValueError(f"filter must be 'adaptive' or 'fixed', got {filter_name!r}")
+        out.append(Scenario(name=f"{mission}_prior_{filter_name}_{i}", mission=mission,
+                            variant="prior_draw", capacity_scale=float(kc),
+                            resistance_scale=float(kr),
+                            sensors=Sensors(voltage_bias_v=float(bv)),
+                            description=f"k_c {kc:.3f}, k_r {kr:.2f}, offset {bv:+.3f} V"))
+    return out
+
+
+def run_draws(filter_name: str = "fixed", n: int = 12, mission: str = "dynamic",
+              log=print) -> dict:
+    """Coverage of the time to reserve and of the landing SOC per draw and pooled."""
+    from ..propulsion.powertrain import Powertrain
+
+    params = BatteryParams.from_yaml()
+    ekf_cfg = EstimatorConfig.from_yaml()
+    bs, adaptive_cfg, _ = load_bench_config()
+    powertrain = Powertrain.from_config()
+    profile = mission_profile(mission)
+    est = PLAN_EST if filter_name == "adaptive" else PLAN_FIXED_EST
+    rows = []
+    for scn in draw_scenarios(filter_name, n, mission, ekf_cfg, adaptive_cfg, params):
+        t0 = time.perf_counter()
+        r = run_forecasts(scn, params, profile, bs, ekf_cfg, adaptive_cfg, powertrain,
+                          with_pnr=False)[est]
+        rows.append((scn, r))
+        log(f"  {scn.description:36s} time cover {100 * r['bound_coverage']:5.1f} %, error "
+            f"median {100 * r['endurance_err_median']:5.1f} %; landing SOC cover "
+            f"{100 * r.get('landing_soc_coverage', math.nan):5.1f} %  "
+            f"({time.perf_counter() - t0:.0f} s)")
+    w = np.array([r["eval_points"] for _, r in rows], float)
+    cov = np.array([r["bound_coverage"] for _, r in rows], float)
+    land = np.array([r.get("landing_soc_coverage", math.nan) for _, r in rows], float)
+    ok = np.isfinite(land)
+    pooled = {"filter": filter_name, "mission": mission, "draws": n,
+              "time_coverage": float(np.sum(w * cov) / np.sum(w)),
+              "landing_soc_coverage": float(np.sum(w[ok] * land[ok]) / np.sum(w[ok]))
+              if ok.any() else math.nan,
+              "pit_hist": np.sum([r["pit_hist"] for _, r in rows], axis=0).tolist()}
+    log(f"pooled over {n} draws ({filter_name}, {mission}): time to reserve coverage "
+        f"{100 * pooled['time_coverage']:.1f} %, landing SOC coverage "
+        f"{100 * pooled['landing_soc_coverage']:.1f} % (nominal 90 %); PIT "
+        f"{' '.join(str(int(v)) for v in pooled['pit_hist'])}")
+    return pooled
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--filter", choices=("adaptive", "fixed"), default="fixed")
+    ap.add_argument("--n", type=int, default=12, help="number of packs drawn")
+    ap.add_argument("--mission", default="dynamic")
+    a = ap.parse_args(argv)
+    run_draws(a.filter, a.n, a.mission)
+
+
+if __name__ == "__main__":
+    main()
