@@ -11,7 +11,8 @@ from uav_prop_model.forecast.load_forecast import LoadLearner
 from uav_prop_model.forecast.plan import Leg, Plan, PlanProgress, plan_from_mission, resolve
 from uav_prop_model.forecast.plan_forecast import PowerModel, integrate_plan
 from uav_prop_model.forecast.processor import BatteryEstimate, ForecastProcessor
-from uav_prop_model.forecast.way_home import point_of_no_return, return_cost
+from uav_prop_model.forecast.way_home import (point_of_no_return,
+                                              point_of_no_return_bounds, return_cost)
 from uav_prop_model.forecast.wind import ground_speed_mps, heading_rad
 from uav_prop_model.mission import Mission
 from uav_prop_model.propulsion.powertrain import Powertrain
@@ -222,6 +223,36 @@ def test_point_of_no_return_flying_away(pt):
     assert t_pnr == pytest.approx(0.5 * (lo + hi), rel=0.01)
     assert 0.0 < sig < 0.05 * t_pnr
     assert here.distance_m == 0.0
+
+
+def test_point_of_no_return_bounds_where_the_margin_stops_shrinking(pt):
+    """Out 15 km and back along a plan, then a loiter over home: the margin (charge left
+    after turning home) shrinks at ~2I outbound, stays flat inbound (the way home shortens as
+    fast as the charge goes) and shrinks at I over home. The PNR lies just before the turn;
+    a pack with z sigma more charge need not turn before it is home. The bounds are where the
+    margin's quantiles cross zero, so they must equal the PNRs of the plan flown from q_b -/+
+    z sigma (a direct computation); a symmetric t -/+ z sigma/rate at the crossing cannot."""
+    c, pm = pt.battery, PowerModel(pt)
+    plan = Plan("out_back", (Leg(airspeed_mps=15.0, length_m=15000.0, north_m=15000.0,
+                                 east_m=0.0),
+                             Leg(airspeed_mps=15.0, length_m=15000.0, north_m=0.0, east_m=0.0),
+                             Leg(airspeed_mps=15.0, duration_s=4000.0)))
+    legs = resolve(plan, 0, 0.0, 100.0, (0.0, 0.0))
+    x0 = tuple(c.initial_state(0.72))
+    z, sq = unc.z_of(0.9), 300.0
+
+    def pnr(dq, sigma):
+        traj = integrate_plan(legs, c, (x0[0] + dq, x0[1], x0[2]), pm, 0.2, dt_s=5.0)
+        return point_of_no_return_bounds(traj, c, pm, 0.2, 15.0,
+                                         unc.Sources(sigma_qb_c=sigma, dt_s=5.0), (0.0, 0.0),
+                                         0.0, (0.0, 0.0), coverage=0.9)
+
+    r = pnr(0.0, sq)
+    assert 900.0 < r.t_s < 1000.0                      # before the turn at 1000 s
+    assert r.lower_s == pytest.approx(pnr(-z * sq, 0.0).t_s, abs=10.0)
+    assert r.upper_s == pytest.approx(pnr(z * sq, 0.0).t_s, abs=10.0)
+    assert r.upper_s - r.t_s > 10.0 * (r.t_s - r.lower_s)   # home first: far later
+    assert r.sigma_s == pytest.approx((r.upper_s - r.lower_s) / (2.0 * z))
 
 
 # ---- best speeds ---------------------------------------------------------------------------------

@@ -12,7 +12,8 @@ ForecastProcessor` exactly as the estimator node calls it:
   power bias (the model power = the nominal powertrain's for the flight condition, the
   measured = V x I of the noisy samples);
 * ``uav_prop_plan_fixed``: the same on the fixed-parameter ``BatteryEKF`` (the node's
-  ``adapt_parameters: false``; capacity 3 % and resistance 10 % relative 1-sigma as priors):
+  ``adapt_parameters: false``; its bounds from its consider priors, capacity 10 % and
+  resistance 30 % relative 1-sigma, correlated with its SOC error):
   what the forecast does when the battery estimate is (nearly) right;
 * ``uav_prop_learnt_load``: no plan; the learnt load (``forecast.load_forecast``). Every
   candidate load forecast is scored too (``load_candidates``: endurance median error of a

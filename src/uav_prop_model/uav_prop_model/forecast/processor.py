@@ -32,7 +32,7 @@ from .best_speeds import best_speeds
 from .load_forecast import LOAD_FORECASTS, LoadLearner, RealisedError
 from .plan import Plan, PlanDefaults, PlanProgress, TimedLeg, resolve
 from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
-from .way_home import point_of_no_return
+from .way_home import point_of_no_return_bounds
 from .wind import bearing_rad, mean_ground_speed_mps
 
 __all__ = ["ForecastSettings", "BatteryEstimate", "ForecastOutput", "ForecastProcessor",
@@ -399,15 +399,14 @@ class ForecastProcessor:
             return
         out.return_airspeed_mps = va
         stride = max(1, int(round(10.0 / max(self.s.dt_s, 1e-3))))
-        t_pnr, sig, here = point_of_no_return(traj, bat.circuit, self.power, reserve_soc, va,
-                                              src, wind, self._wind_std(), pos, bias, stride)
+        pnr = point_of_no_return_bounds(traj, bat.circuit, self.power, reserve_soc, va, src,
+                                        wind, self._wind_std(), pos, bias, stride,
+                                        self.s.coverage)
+        here = pnr.here
         out.home_distance_m = here.distance_m
         out.return_time_s = here.time_s
         out.return_energy_j = here.energy_j
-        out.point_of_no_return_s = t_pnr
-        out.point_of_no_return_sigma_s = sig
-        if math.isfinite(t_pnr) and math.isfinite(sig):
-            out.point_of_no_return_lower_s, out.point_of_no_return_upper_s = unc.interval(
-                t_pnr, sig, self.s.coverage, lo_min=0.0)
-        elif t_pnr == 0.0:
-            out.point_of_no_return_lower_s = out.point_of_no_return_upper_s = 0.0
+        out.point_of_no_return_s = pnr.t_s
+        out.point_of_no_return_sigma_s = pnr.sigma_s
+        out.point_of_no_return_lower_s = pnr.lower_s
+        out.point_of_no_return_upper_s = pnr.upper_s

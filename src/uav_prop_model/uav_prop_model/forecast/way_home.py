@@ -19,11 +19,18 @@ zero (linear interpolation), 0 if it is already negative now, inf if it never do
 the trajectory. A trajectory without positions (loiter, no plan) uses the present position
 throughout.
 
-Its 1-sigma: the margin's uncertainty (SOC, capacity and resistance with their correlations
-as for every forecast, :meth:`.uncertainty.Sources.charge_var_c2`; the load and resistance
-terms on the charge drawn until t_k *and* on the return charge; the wind: a ground-speed
-error of ``wind_std_mps`` changes the return charge by q_return x sigma_w / V_g) divided by
-the rate at which the margin shrinks at the crossing, plus the step floor dt/2.
+Its bounds: the margin's 1-sigma s_k at every sample (SOC, capacity and resistance with
+their correlations as for every forecast, :meth:`.uncertainty.Sources.charge_var_c2`; the
+load and resistance terms on the charge drawn until t_k *and* on the return charge; the
+wind: a ground-speed error of ``wind_std_mps`` changes the return charge by
+q_return x sigma_w / V_g), and the interval of a nominal ``coverage`` from where the
+margin's quantiles cross zero: lower = where m_k - z s_k does, upper = where m_k + z s_k
+does (z of the coverage). Along a plan the margin does not shrink at one rate -- it shrinks
+fast flying away and hardly at all on the way back -- so the linearisation s / (rate at the
+crossing) gave an interval of the local slope: 175 s wide where the margin's own uncertainty
+moved the PNR by 130 s (the fixed filter on dynamic_sensor_noise_bias, coverage 18 %).
+The 1-sigma published is (upper - lower) / 2z; where a quantile never crosses within the
+trajectory, that side falls back to the linearised s / rate. Plus the step floor dt/2.
 """
 from __future__ import annotations
 
@@ -31,10 +38,11 @@ import math
 from dataclasses import dataclass
 
 from ..battery.circuit import PowerLimitError
-from .uncertainty import Sources
+from .uncertainty import Sources, z_of
 from .wind import bearing_rad, ground_speed_mps
 
-__all__ = ["ReturnCost", "return_cost", "point_of_no_return"]
+__all__ = ["ReturnCost", "PointOfNoReturn", "return_cost", "point_of_no_return",
+           "point_of_no_return_bounds"]
 
 NAN = math.nan
 
@@ -71,19 +79,47 @@ def return_cost(circuit, state, power_model, north_m: float, east_m: float, alti
     return ReturnCost(dist, gs, t, p * t, 0.5 * (i0 + i1) * t, p)
 
 
+@dataclass(frozen=True)
+class PointOfNoReturn:
+    """PNR time from now [s] (0: turn now; inf: never within the trajectory), its 1-sigma
+    and the bounds of the nominal coverage [s], and the return cost from here."""
+
+    t_s: float = NAN
+    sigma_s: float = NAN
+    lower_s: float = NAN
+    upper_s: float = NAN
+    here: ReturnCost = ReturnCost()
+
+
 def point_of_no_return(traj, circuit, power_model, reserve_soc: float, airspeed_mps: float,
                        src: Sources, wind=(0.0, 0.0), wind_std_mps: float = 0.0,
                        present_position=(NAN, NAN), extra_w: float = 0.0, stride: int = 1
                        ) -> tuple[float, float, ReturnCost]:
-    """(PNR time from now [s], its 1-sigma [s], the return cost from here) along ``traj``."""
+    """(PNR time from now [s], its 1-sigma [s], the return cost from here) along ``traj``
+    (:func:`point_of_no_return_bounds` for the bounds)."""
+    r = point_of_no_return_bounds(traj, circuit, power_model, reserve_soc, airspeed_mps, src,
+                                  wind, wind_std_mps, present_position, extra_w, stride)
+    return r.t_s, r.sigma_s, r.here
+
+
+def point_of_no_return_bounds(traj, circuit, power_model, reserve_soc: float,
+                              airspeed_mps: float, src: Sources, wind=(0.0, 0.0),
+                              wind_std_mps: float = 0.0, present_position=(NAN, NAN),
+                              extra_w: float = 0.0, stride: int = 1, coverage: float = 0.9
+                              ) -> PointOfNoReturn:
+    """The PNR along ``traj`` with its bounds of nominal ``coverage`` (module docstring)."""
+    z = z_of(coverage)
     q_res = float(circuit.initial_state(reserve_soc)[0])
     usable0 = traj.states[0][0] - q_res if traj.states else NAN
-    prev = None
+    floor = 0.5 * src.dt_s
     here = ReturnCost()
     n = len(traj.t_s)
     idx = list(range(0, n, max(1, stride)))
     if idx and idx[-1] != n - 1:
         idx.append(n - 1)
+    prev = None                     # (t, m, s_m, drawn)
+    t_pnr = sig_lin = NAN
+    cross = {-1: NAN, 1: NAN}       # where m - z s (-1: lower) and m + z s (+1: upper) cross 0
     for k in idx:
         pn, pe = traj.north_m[k], traj.east_m[k]
         if not (math.isfinite(pn) and math.isfinite(pe)):
@@ -92,28 +128,56 @@ def point_of_no_return(traj, circuit, power_model, reserve_soc: float, airspeed_
                          airspeed_mps, wind, extra_w)
         if k == 0:
             here = rc
-        if not math.isfinite(rc.charge_c):
-            return NAN, NAN, here
+        if not math.isfinite(rc.charge_c):   # no return possible from here (power limit)
+            if math.isnan(t_pnr):
+                return PointOfNoReturn(here=here)
+            break                            # after the PNR: the upper bound falls back
+        t = traj.t_s[k]
         m = traj.states[k][0] - rc.charge_c - q_res
-        if k == 0 and m <= 0.0:
-            return 0.0, _sigma(src, usable0, traj.charge_c[0], rc, wind_std_mps, None), here
-        if m <= 0.0 and prev is not None:
-            tp, mp, rcp, qp = prev
-            f = mp / (mp - m)
-            t_pnr = tp + f * (traj.t_s[k] - tp)
-            rate = (mp - m) / (traj.t_s[k] - tp)
-            drawn = qp + f * (traj.charge_c[k] - qp)
-            sig = _sigma(src, usable0, drawn, rc, wind_std_mps, rate)
-            return t_pnr, sig, here
-        prev = (traj.t_s[k], m, rc, traj.charge_c[k])
-    return math.inf, NAN, here
+        s_m = _margin_sigma(src, usable0, traj.charge_c[k], rc, wind_std_mps)
+        for side in (-1, 1):
+            v = m + side * z * s_m
+            if math.isnan(cross[side]) and v <= 0.0:
+                if prev is None:
+                    cross[side] = 0.0
+                else:
+                    vp = prev[1] + side * z * prev[2]
+                    cross[side] = prev[0] + vp / (vp - v) * (t - prev[0]) if vp > v else t
+        if math.isnan(t_pnr) and m <= 0.0:
+            if prev is None:
+                t_pnr = 0.0
+            else:
+                tp, mp, _, qp = prev
+                f = mp / (mp - m)
+                t_pnr = tp + f * (t - tp)
+                rate = (mp - m) / (t - tp)
+                drawn = qp + f * (traj.charge_c[k] - qp)
+                s_x = _margin_sigma(src, usable0, drawn, rc, wind_std_mps)
+                sig_lin = s_x / rate if rate > 0.0 else NAN
+        if math.isfinite(t_pnr) and math.isfinite(cross[1]):
+            break
+        prev = (t, m, s_m, traj.charge_c[k])
+    if math.isnan(t_pnr):
+        return PointOfNoReturn(math.inf, NAN, cross[-1] if math.isfinite(cross[-1]) else NAN,
+                               math.inf, here)
+    lo, hi = cross[-1], cross[1]
+    if not math.isfinite(lo):
+        lo = max(0.0, t_pnr - z * sig_lin) if math.isfinite(sig_lin) else NAN
+    if not math.isfinite(hi):
+        hi = t_pnr + z * sig_lin if math.isfinite(sig_lin) else NAN
+    lo, hi = min(lo, t_pnr), max(hi, t_pnr)
+    if math.isfinite(lo) and math.isfinite(hi):
+        lo, hi = max(0.0, lo - z * floor), hi + z * floor
+        sig = (hi - lo) / (2.0 * z)
+    else:
+        sig = math.hypot(sig_lin, floor) if math.isfinite(sig_lin) else NAN
+    return PointOfNoReturn(t_pnr, sig, lo, hi, here)
 
 
-def _sigma(src: Sources, usable_c: float, drawn_c: float, rc: ReturnCost, wind_std: float,
-           rate: float | None) -> float:
+def _margin_sigma(src: Sources, usable_c: float, drawn_c: float, rc: ReturnCost,
+                  wind_std: float) -> float:
+    """1-sigma [C] of the margin after turning home having drawn ``drawn_c``."""
     var = src.charge_var_c2(usable_c, drawn_c + rc.charge_c)
     if rc.ground_speed_mps > 0.0:
         var += (rc.charge_c * wind_std / rc.ground_speed_mps) ** 2
-    if rate is None or not rate > 0.0:
-        return NAN
-    return math.sqrt(var / rate ** 2 + (0.5 * src.dt_s) ** 2)
+    return math.sqrt(max(var, 0.0))
