@@ -12,7 +12,8 @@ ForecastProcessor` exactly as the estimator node calls it:
   power bias (the model power = the nominal powertrain's for the flight condition, the
   measured = V x I of the noisy samples);
 * ``uav_prop_plan_fixed``: the same on the fixed-parameter ``BatteryEKF`` (the node's
-  ``adapt_parameters: false``; capacity 3 % and resistance 10 % relative 1-sigma as priors):
+  ``adapt_parameters: false``; its bounds from its consider priors, capacity 10 % and
+  resistance 30 % relative 1-sigma, correlated with its SOC error):
   what the forecast does when the battery estimate is (nearly) right;
 * ``uav_prop_learnt_load``: no plan; the learnt load (``forecast.load_forecast``). Every
   candidate load forecast is scored too (``load_candidates``: endurance median error of a
@@ -79,8 +80,10 @@ def eval_points(t_s, t_res: float, bs) -> list[int]:
 
 def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertrain,
                   settings: ForecastSettings | None = None, max_duration_s: float | None = None,
-                  keep_traces: bool = False) -> dict:
-    """Metrics of the two forecast estimators for one scenario (see module docstring)."""
+                  keep_traces: bool = False, with_pnr: bool = True) -> dict:
+    """Metrics of the forecast estimators for one scenario (see module docstring);
+    ``with_pnr=False`` skips the truth's point of no return (a bisection of simulated
+    returns, the slow part)."""
     data = simulate_truth(scn, params, profile)
     t_all = data["t_s"]
     if max_duration_s is not None:
@@ -114,7 +117,8 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
     for _, _, fp, _ in runs:
         fp.load = learner
     land_true = _true_landing_soc(scn, params, profile, t_end) if t_res > 300.0 else NAN
-    t_star = _true_pnr(scn, params, profile, mission, powertrain, t_res) if has_pos else NAN
+    t_star = _true_pnr(scn, params, profile, mission, powertrain, t_res) \
+        if has_pos and with_pnr else NAN
     eval_set = set(eval_k)
     rec = {name: {"pred": [], "lo": [], "hi": [], "sig": [], "true": [], "t": [], "land": [],
                   "pnr": [], "ms": []} for name, _, _, _ in runs}
