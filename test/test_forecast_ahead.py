@@ -115,7 +115,7 @@ def test_fixed_filter_bounds_are_its_consider_priors_and_their_correlation():
     assert m_qc > 0.3 * 900 * 15.0 and bat.soc_capacity_corr > 0.3
     # the error it makes: charge above the reserve, truth minus estimate
     q_true = float(x[0] - truth.initial_state(0.2)[0])
-    q_est = float(f.x[0] - c.initial_state(0.2)[0])
+    q_est = float(f.charges_c[0] - c.initial_state(0.2)[0])
     assert q_true - q_est == pytest.approx((m_qc + q_est) * 0.1, rel=0.15)
     # the bound's variance of it: sigma_q^2 + (Q sigma_c)^2 + 2 cov(e_q, e_c) Q, and the
     # resistance term coupled through M_qr

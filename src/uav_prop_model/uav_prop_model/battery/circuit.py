@@ -374,7 +374,6 @@ class BatteryCircuit:
         s = self._soc_off + qb_c / self._cmax
         return qb_c / self._cb(s) - qcp_c / self._ccp(s) - qcs_c / self._cs
 
-    _vp = node_voltage_v
 
     def internal_voltage_v(self, x) -> float:
         """V_p = V_b - V_cp - V_cs [V]: terminal voltage at zero current for this state."""

@@ -105,9 +105,6 @@ class CircuitFilter:
         """The covariance P of x (a copy of filterpy's P)."""
         return self.kf.P.copy()
 
-    # filterpy's names for the same (read-only copies)
-    x = state
-    P = covariance
 
     @property
     def charges_c(self) -> tuple[float, float, float]:

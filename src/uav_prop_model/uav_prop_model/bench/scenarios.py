@@ -71,16 +71,16 @@ class GongTruth:
 
     def current_for_power(self, power_w: float) -> float:
         c = self.c
-        return c.current_for_power_vp(c._vp(*self.x), power_w)
+        return c.current_for_power_vp(c.node_voltage_v(*self.x), power_w)
 
     def step(self, current_a: float, dt_s: float) -> None:
         self.x = self.c.step_scalar(*self.x, current_a, dt_s)
 
     def voltage_v(self, current_a: float) -> float:
-        return self.c._vp(*self.x) - current_a * self.c._ri
+        return self.c.node_voltage_v(*self.x) - current_a * self.c.r_i_ohm
 
     def soc(self) -> float:
-        return self.c._soc_of_qb(self.x[0])
+        return self.c.soc_at_charge(self.x[0])
 
 
 def progpy_pack_parameters(cells_series: int = 3, capacity_ah: float = 6.6) -> dict:
@@ -124,7 +124,7 @@ def progpy_matched_pack_parameters(pack: BatteryParams | None = None) -> dict:
     cap_ah = pack.c_max_c / d["CMax"] * d["qMax"] / 3600.0   # so that CMax -> pack C_max
     out = progpy_pack_parameters(n, cap_ah)
     c = BatteryCircuit(pack)
-    r_target = pack.r_i_ohm + pack.r_s_ohm + c._rcp(0.5)
+    r_target = pack.r_i_ohm + pack.r_s_ohm + c.polarization_resistance_ohm(0.5)
     rho = r_target / progpy_dc_resistance_ohm(out, 0.5)
     for key in ("Rs", "Rcp0", "Rcp1"):
         out[key] *= rho

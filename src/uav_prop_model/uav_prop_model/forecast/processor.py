@@ -101,14 +101,14 @@ def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.
       ``capacity_rel_std`` / ``resistance_rel_std`` (uncorrelated)."""
     if hasattr(f, "endurance_model"):
         c, x, sig_q = f.endurance_model()
-        P = f.P
+        P = f.covariance
         p00, p33, p44 = float(P[0, 0]), float(P[3, 3]), float(P[4, 4])
         return BatteryEstimate(c, tuple(x), f.soc, sig_q / c.params.c_max_c,
                                math.sqrt(max(p33, 0.0)) / f.capacity_scale,
                                math.sqrt(max(p44, 0.0)) / f.resistance_scale,
                                _corr(float(P[0, 3]), p00, p33), _corr(float(P[0, 4]), p00, p44),
                                _corr(float(P[3, 4]), p33, p44))
-    state = tuple(float(v) for v in f.x)
+    state = tuple(f.charges_c)
     con = getattr(f, "consider", None)
     if con is not None and con.active:
         (m_qr, m_qc), _, _ = con.M
