@@ -160,6 +160,8 @@ estimator_node:
     resistance_scale_min: 0.3
     # upper clip of k_r [-]; allowed [1, 20]
     resistance_scale_max: 20.0
+    # model mismatch when k_r is more than this many prior sigmas (initial_resistance_scale_sigma) from 1: the circuit's form (its RC time constants, the split of the resistance between them) no longer describes the pack; the voltage is down-weighted and the SOC it moved is held in the sigma [-]; allowed [1, 100]
+    resistance_scale_mismatch_sigma: 5.0
     # 1-sigma per cell of the voltage bias b_v (sensor calibration offset and OCV-curve error of the pack) [V]; allowed [0, 0.5] V
     initial_voltage_bias_sigma_per_cell_v: 0.01
     # random-walk density of the voltage bias b_v [V/sqrt(s)]; allowed [0, 0.1] V/sqrt(s)

@@ -13,6 +13,10 @@ through ``tools.sigma_coverage`` and ask the promise of the published sigma: |SO
 * docile_capacity_fade10: a capacity prior of sigma 0.02 is 5 sigma from a 10 % faded pack
   (83 % once the k_r walk no longer blurred everything); the prior is 0.05 now, with k_c held
   at rest (the relaxation after landing no longer moves it, see the rest test).
+* docile_progpy_raw (a ProgPy pack: 6.7x the DC resistance, most of it in a 1 s pair): the
+  filter fits the sag with k_r 10-13 (prior 1 +/- 1), its NIS stays ~0 and its SOC is 0.2
+  off with sigma 0.03 (13 %). A k_r beyond resistance_scale_mismatch_sigma prior sigmas is a
+  model mismatch now: R x z^2 and the SOC the voltage moved held in the sigma (100 %).
 """
 import numpy as np
 import pytest
@@ -24,7 +28,8 @@ from uav_prop_model.tools.sigma_coverage import TARGET, run
 ADAPTIVE = "uav_prop_ekf_adaptive"
 
 
-@pytest.mark.parametrize("scenario", ["docile_soc_plus30", "docile_capacity_fade10"])
+@pytest.mark.parametrize("scenario", ["docile_soc_plus30", "docile_capacity_fade10",
+                                      "docile_progpy_raw"])
 def test_published_sigma_is_honest(scenario):
     res = run(only=scenario, log=lambda *_: None, filters=(ADAPTIVE,))[scenario][ADAPTIVE]
     assert res["published"]["within_2sigma"] >= TARGET, res
@@ -82,3 +87,31 @@ def test_polarisation_left_after_a_load_drop_is_uncertain_too():
     f.update(f.predicted_voltage_v(0.0), 0.0)                                # (settled)
     r_load = f.adaptive.load_model_sigma_rel * 0.5
     assert f.innovation_var_v2 >= r_load ** 2
+
+
+def test_resistance_far_outside_its_prior_is_a_model_mismatch():
+    """k_r beyond resistance_scale_mismatch_sigma prior sigmas: mismatch with the reason named,
+    the voltage down-weighted (R x z^2), the SOC the updates moved since held in the sigma;
+    cleared (and the hold decaying) once k_r is back inside."""
+    f = AdaptiveBatteryEKF(BatteryCircuit(BatteryParams()), soc0=0.8)
+    f.initialize(12.0, 10.0)
+    a = f.adaptive
+    assert not f.model_mismatch and f.mismatch_text.startswith("NIS=")
+    x = f.state
+    x[4] = 1.0 + (a.resistance_scale_mismatch_sigma + 3.0) * a.initial_resistance_scale_sigma
+    f.set_state(x, f.covariance)
+    v = f.predicted_voltage_v(10.0) + 0.2         # the voltage pulls SOC up
+    f.update(v, 10.0)
+    assert f.model_mismatch and "resistance" in f.mismatch_text
+    assert f.monitor.r_scale >= (a.resistance_scale_mismatch_sigma + 2.9) ** 2
+    moved = f.monitor.moved_soc
+    assert moved > 0.0
+    assert f.soc_sigma == pytest.approx(np.hypot(f._p_soc_sigma(), f.monitor.moved_soc))
+    x = f.state
+    x[4] = 1.5
+    f.set_state(x, f.covariance)
+    f.update(f.predicted_voltage_v(10.0), 10.0)
+    assert not f.model_mismatch
+    held = f.monitor.moved_soc
+    f.predict(10.0, 60.0)
+    assert 0.0 < f.monitor.moved_soc < held

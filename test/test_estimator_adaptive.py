@@ -57,7 +57,7 @@ def test_model_mismatch_degrades_status_and_diagnostics(adapt):
     end = fl.endurance[-1][1]
     assert end.status == EnduranceEstimate.STATUS_OK and "mismatch" not in end.status_text
     mon = fl.est.core.ekf.monitor
-    mon.nis_mean, mon.mismatch = 60.0, True      # as after a run of large innovations
+    mon.nis_mean, mon.nis_mismatch = 60.0, True  # as after a run of large innovations
     fl.run(1.0)
     end = fl.endurance[-1][1]
     assert end.status == EnduranceEstimate.STATUS_DEGRADED

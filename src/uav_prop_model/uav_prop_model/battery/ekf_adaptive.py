@@ -150,6 +150,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._var_v_max = max(a.measurement_noise_max_v ** 2, self._var_v)
         self._noise_window_s = float(a.measurement_noise_window_s)
         self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
+        self._moved_recent = 0.0   # SOC the recent voltage updates moved [-]
         self._load_model_sigma_rel = a.load_model_sigma_rel
         self._r_dc = c.dc_resistance_ohm()
         self._rest_a = cfg.rest_current_threshold_a
@@ -191,6 +192,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         kf.Q[:] = self.process_noise(G, dt_s, current_a)
         kf.x_next[:, 0] = xn
         self._predict_filterpy(dt_s)
+        self.monitor.decay_moved(dt_s)
+        self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_s)
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out.
@@ -213,6 +216,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
                                                   abs(self.modelled_sag_v(current_a)))
         r_base = self.measurement_var_v2 + (x0[4] * ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
+        was_flagged = bool(mon.parameter_reason)
         R = r_base * mon.r_scale
         S = hph + R
         self._learn_noise(nu, hph)
@@ -248,7 +252,56 @@ class AdaptiveBatteryEKF(CircuitFilter):
         a, x = self.adaptive, self.kf.x
         x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
         x[4, 0] = min(max(float(x[4, 0]), a.resistance_scale_min), a.resistance_scale_max)
+        self._check_parameters()
+        self._hold_voltage_moved_soc(was_flagged,
+                                     (float(x[0, 0]) - x0[0]) / c.capacity_c)
         return True
+
+    def _reset_extra(self) -> None:
+        """A new state (initialised, resumed): nothing moved by the voltage yet."""
+        self._moved_recent = 0.0
+
+    def _check_parameters(self) -> None:
+        """Model mismatch while k_r is more than ``resistance_scale_mismatch_sigma`` prior
+        sigmas from 1 (cleared 1 sigma inside). The measured real packs of ``make realdata``
+        reach k_r 1.7-5.8 (median 1.5); a pack of another form reaches more by fitting its
+        sag with a resistance whose RC time constants are then wrong by as much, and its SOC
+        error grows to 0.2 with a 0.03 sigma while the NIS stays ~0 (bench ``progpy_raw``:
+        k_r 10-13). While it lasts the voltage is worth less in proportion (R x z^2: the SOC
+        follows the charge drawn) and the SOC it moved is held in the sigma."""
+        a, mon = self.adaptive, self.monitor
+        kr = float(self.kf.x[4, 0])
+        z = abs(kr - 1.0) / a.initial_resistance_scale_sigma
+        if z > a.resistance_scale_mismatch_sigma:
+            mon.parameter_r_scale = z * z
+            mon.parameter_reason = (
+                f"resistance {kr:.1f}x the configured pack's ({z:.0f} sigma outside the "
+                f"prior 1 +/- {a.initial_resistance_scale_sigma:g}; set pack_resistance_ohm)")
+        elif mon.parameter_reason and z < a.resistance_scale_mismatch_sigma - 1.0:
+            mon.parameter_reason = ""
+
+    def _hold_voltage_moved_soc(self, was_flagged: bool, dsoc: float) -> None:
+        """The SOC [-] the voltage updates moved recently (``_moved_recent``: summed, decaying
+        with mismatch_decay_tau_s), held in the published sigma while a parameter flags a
+        mismatch (``NisMonitor.moved_soc``, decaying once it clears): from the rising edge
+        with what the recent updates moved -- on ``progpy_raw`` the take-off sag had moved
+        SOC +0.055 before k_r crossed its threshold -- then everything they move until the
+        flag clears."""
+        self._moved_recent += dsoc
+        mon = self.monitor
+        if mon.parameter_reason:
+            if was_flagged:
+                mon.moved_soc += dsoc
+            else:
+                mon.moved_soc = self._moved_recent
+
+    @property
+    def soc_sigma(self) -> float:
+        """sigma_SOC = sqrt(P_00 + (moved C_max)^2) / C_max: P's, and in quadrature the net SOC
+        the voltage updates moved while a parameter flagged a model mismatch
+        (``NisMonitor.moved_soc``): the voltage of a pack the circuit does not describe moved
+        it, so it is not known better than that."""
+        return math.hypot(self._p_soc_sigma(), self.monitor.moved_soc)
 
     def modelled_sag_v(self, current_a: float) -> float:
         """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop

@@ -34,6 +34,11 @@ class AdaptiveConfig:
     capacity_scale_max: float = spec_field("-", 1.0, 5.0, 1.5, "upper clip of k_c")
     resistance_scale_min: float = spec_field("-", 0.05, 1.0, 0.3, "lower clip of k_r")
     resistance_scale_max: float = spec_field("-", 1.0, 20.0, 20.0, "upper clip of k_r")
+    resistance_scale_mismatch_sigma: float = spec_field(
+        "-", 1.0, 100.0, 5.0, "model mismatch when k_r is more than this many prior sigmas "
+        "(initial_resistance_scale_sigma) from 1: the circuit's form (its RC time constants, "
+        "the split of the resistance between them) no longer describes the pack; the voltage "
+        "is down-weighted and the SOC it moved is held in the sigma")
     initial_voltage_bias_sigma_per_cell_v: float = spec_field(
         "V", 0.0, 0.5, 0.01, "1-sigma per cell of the voltage bias b_v (sensor calibration "
         "offset and OCV-curve error of the pack)")

@@ -193,6 +193,16 @@ class CircuitFilter:
         return self.monitor.mismatch
 
     @property
+    def mismatch_text(self) -> str:
+        """What the model-mismatch decision rests on, for the status text."""
+        mon = self.monitor
+        parts = [f"NIS={mon.nis_mean:.1f}"] if mon.nis_mismatch or not mon.parameter_reason \
+            else []
+        if mon.parameter_reason:
+            parts.append(mon.parameter_reason)
+        return ", ".join(parts)
+
+    @property
     def mismatch_soc_sigma(self) -> float:
         """The SOC sigma floor held because of model mismatch (0 when the model fits)."""
         return self.monitor.sigma_floor

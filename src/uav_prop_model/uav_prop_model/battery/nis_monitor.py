@@ -13,6 +13,11 @@ class NisMonitor:
 
     ``observe(nis, dt_s)`` per voltage sample; ``nis_mean``, ``mismatch``, ``r_scale`` (factor
     on R while mismatched) and ``p_growth(dt_s)`` (factor on P for this step, 1 if fitting).
+
+    ``mismatch`` is the NIS test or, set by the filter (``parameter_reason``), an estimated
+    pack parameter far outside its prior: an adaptive filter can fit the voltage of a pack
+    its model does not describe by moving a parameter, so its NIS stays small while its SOC
+    is wrong (the ``progpy_raw`` bench pack: k_r 10-13 against the prior 1 +/- 1, NIS ~0).
     """
 
     def __init__(self, cfg: EstimatorConfig):
@@ -27,9 +32,15 @@ class NisMonitor:
         """The NIS is clipped at 4 gate^2 before it enters the running mean."""
         self.cap = 4.0 * gate_sigma ** 2
 
+    @property
+    def mismatch(self) -> bool:
+        return self.nis_mismatch or bool(self.parameter_reason)
+
     def reset(self) -> None:
         self.nis_mean = 1.0
-        self.mismatch = False
+        self.nis_mismatch = False
+        self.parameter_reason = ""  # why a parameter estimate says the model does not fit
+        self.parameter_r_scale = 1.0  # factor on R while it does
         self.mismatch_samples = 0
         self.peak_nis_mean = 0.0    # largest running mean while mismatched
         self.sigma_floor = 0.0      # SOC sigma floor from model mismatch [-]
@@ -55,21 +66,24 @@ class NisMonitor:
         a = min(1.0, max(dt_s, 0.0) / self.window_s) if dt_s > 0.0 else 0.0
         self.nis_mean += a * (min(nis, self.cap) - self.nis_mean)
         if self.nis_mean > self.threshold:
-            self.mismatch = True
+            self.nis_mismatch = True
         elif self.nis_mean < 0.5 * self.threshold:
-            self.mismatch = False
+            self.nis_mismatch = False
         if self.mismatch:
             self.mismatch_samples += 1
             self.peak_nis_mean = max(self.peak_nis_mean, self.nis_mean)
 
     @property
     def r_scale(self) -> float:
-        return max(1.0, self.nis_mean) if self.mismatch else 1.0
+        """Factor on R: the mean NIS while it flags a mismatch (the voltage is worth what it
+        explains), times ``parameter_r_scale`` while a parameter does."""
+        r = max(1.0, self.nis_mean) if self.nis_mismatch else 1.0
+        return r * self.parameter_r_scale if self.parameter_reason else r
 
     def advance_floor(self, soc_sigma: float, dt_s: float, cap: float) -> float:
         """Grow (mismatch) or decay (fit) the SOC sigma floor over dt_s; returns it."""
         dt = max(dt_s, 0.0)
-        if self.mismatch:
+        if self.nis_mismatch:   # (a parameter mismatch holds the SOC the voltage moved)
             self.sigma_floor = min(cap, max(self.sigma_floor, soc_sigma)
                                    * math.exp(dt / self.tau_s))
         elif self.sigma_floor > 0.0:

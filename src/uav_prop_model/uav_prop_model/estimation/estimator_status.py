@@ -43,7 +43,7 @@ class EstimatorStatus:
             ekf_lvl = max(ekf_lvl, LEVEL_WARN)
         ekf_msg = f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized else "not initialised"
         if e.model_mismatch:
-            ekf_msg += f"; model mismatch: NIS={e.nis_mean:.1f}"
+            ekf_msg += f"; model mismatch: {e.mismatch_text}"
         elif held:
             ekf_msg += (f"; model mismatch seen (peak NIS {e.monitor.peak_nis_mean:.1f}): "
                         "SOC sigma held")
@@ -126,8 +126,8 @@ class EstimatorStatus:
         if sigma > self.p["max_valid_soc_std"]:
             if self.ekf.mismatch_held:   # widened by a model mismatch, not converging
                 return E.STATUS_DEGRADED, False, notes + [
-                    f"model mismatch: NIS={self.ekf.nis_mean:.1f} (peak "
-                    f"{self.ekf.monitor.peak_nis_mean:.1f} > "
+                    f"model mismatch: {self.ekf.mismatch_text} (peak NIS "
+                    f"{self.ekf.monitor.peak_nis_mean:.1f}, threshold "
                     f"{self.cfg.nis_mismatch_threshold:g}): SOC sigma {sigma:.3f} > "
                     f"{self.p['max_valid_soc_std']:g}, not valid"]
             return E.STATUS_INITIALIZING, False, notes + [
@@ -138,7 +138,7 @@ class EstimatorStatus:
                          "OCV): subtracted, pack assumed full at that sample")
             status = E.STATUS_DEGRADED
         if self.ekf.model_mismatch:
-            notes.append(f"model mismatch: NIS={self.ekf.nis_mean:.1f} (> "
+            notes.append(f"model mismatch: {self.ekf.mismatch_text} (NIS threshold "
                          f"{self.cfg.nis_mismatch_threshold:g}); SOC sigma inflated")
             status = E.STATUS_DEGRADED
         if self._source == "model":
