@@ -60,6 +60,12 @@ def test_battery_state_sign_convention():
                                       ).discharge_current_a)
     assert not battery_reading(cv.battery_sample(cv.make_battery_state(1.0, 0.0, 5.0))
                                ).voltage_valid
+    # one rule for the -1 A "not measured" sentinel (input_checks.check_battery): the
+    # propulsion node read it as a 1 A discharge before
+    assert math.isnan(battery_reading(cv.battery_sample(cv.make_battery_state(1.0, 12.0, 1.0))
+                                      ).discharge_current_a)
+    assert battery_reading(cv.battery_sample(cv.make_battery_state(1.0, 12.0, 1.5))
+                           ).discharge_current_a == 1.5
 
 
 def test_nan_fill_and_stamps():

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..input_checks import finite
+from ..input_checks import Limits, check_battery, finite
 from ..propulsion.aerodynamics import FlightCondition as ModelFlight
 from ..propulsion.atmosphere import H_MAX_M, H_MIN_M
 from .samples import BatterySample
@@ -88,13 +88,12 @@ class BatteryReading:
 def battery_reading(sample: BatterySample, min_voltage_v: float = 0.5,
                     max_voltage_v: float = 100.0, max_abs_current_a: float = 1000.0
                     ) -> BatteryReading:
-    """Validate a battery sample: voltage finite and in range, current finite and bounded."""
-    v = float(sample.voltage_v)
-    i = float(sample.current_a)
-    i = -i if math.isfinite(i) else NAN       # ROS sign -> positive discharging
-    if math.isfinite(i) and abs(i) > max_abs_current_a:
-        i = NAN
-    if not math.isfinite(v) or not (min_voltage_v <= v <= max_voltage_v):
-        return BatteryReading(v, i, f"battery voltage {v!r} V outside [{min_voltage_v:g}, "
-                                    f"{max_voltage_v:g}]")
-    return BatteryReading(v, i)
+    """Validate a battery sample with the estimator's rules (:func:`input_checks.check_battery`:
+    the 0 V and -1 A sentinels, non-finite values, |I| beyond ``max_abs_current_a``), over the
+    model's wide voltage window [``min_voltage_v``, ``max_voltage_v``] (this node does not
+    check the cell count: the estimator does)."""
+    chk = check_battery(sample.voltage_v, sample.current_a,
+                        Limits(cells_series=1, min_cell_voltage_v=min_voltage_v,
+                               max_cell_voltage_v=max_voltage_v,
+                               max_abs_current_a=max_abs_current_a))
+    return BatteryReading(chk.voltage_v, chk.discharge_current_a, chk.voltage_reason)

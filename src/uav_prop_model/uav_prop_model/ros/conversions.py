@@ -27,6 +27,7 @@ from uav_prop_msgs.msg import (AerodynamicsState, BatteryCircuitState, Endurance
                               EstimatorState, FlightCondition, MotorState, PropellerState,
                               PropulsionState)
 
+from ..input_checks import finite
 from ..estimation import results as rs
 from ..estimation.samples import (BatterySample, FlightConditionSample, FlightSample,
                                   PropulsionSample)
@@ -118,17 +119,6 @@ def stamp_s_or_nan(msg) -> float:
     """Header stamp in seconds, NaN when the stamp is zero (not filled): the samples' rule."""
     st = msg.header.stamp
     return NAN if st.sec == 0 and st.nanosec == 0 else stamp_to_s(st)
-
-
-def finite(*vals: float) -> bool:
-    """True if every value is a finite int/float (a plain loop: runs per message)."""
-    for v in vals:
-        if v.__class__ is float:
-            if not math.isfinite(v):
-                return False
-        elif not (isinstance(v, (int, float)) and math.isfinite(v)):
-            return False
-    return True
 
 
 # ----------------------------------------------------------------------------- flight
