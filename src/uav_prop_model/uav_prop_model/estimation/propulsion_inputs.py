@@ -2,9 +2,11 @@
 measured battery it lets the ESC see.
 
 * :func:`flight_from_values` -- airspeed/climb rate/altitude (and the optional air density,
-  ground speed) inside the model's domain (not physics: 1-150 m/s, |climb| < airspeed, ISA
-  troposphere) -> the model's FlightCondition, or why not; the plausibility of the sensor
-  values is :class:`~uav_prop_model.input_checks.FlightGate`'s.
+  ground speed) inside the model's domain (not physics: airspeed > 0, |climb| < airspeed,
+  ISA troposphere) -> the model's FlightCondition, or why not; the airspeed range, climb
+  rate and altitude plausibility of the sensor values is
+  :class:`~uav_prop_model.input_checks.FlightGate`'s alone (``min_airspeed_mps`` /
+  ``max_airspeed_mps``, at most 150 m/s), so each limit has one home.
 * :func:`battery_reading` -- a battery sample (ROS sign) in the model's sign, its voltage
   checked against a wide range (the propulsion model only needs the ESC input voltage).
 """
@@ -18,14 +20,10 @@ from ..propulsion.aerodynamics import FlightCondition as ModelFlight
 from ..propulsion.atmosphere import H_MAX_M, H_MIN_M
 from .samples import BatterySample
 
-__all__ = ["FlightInput", "flight_from_values", "BatteryReading", "battery_reading",
-           "MIN_AIRSPEED_MPS", "MAX_AIRSPEED_MPS"]
+__all__ = ["FlightInput", "flight_from_values", "BatteryReading", "battery_reading"]
 
 NAN = math.nan
 
-# Input validity limits of the propulsion chain (not physics: the domain the model accepts).
-MIN_AIRSPEED_MPS = 1.0
-MAX_AIRSPEED_MPS = 150.0
 
 
 @dataclass(frozen=True)
@@ -52,9 +50,8 @@ def flight_from_values(airspeed_mps: float, climb_rate_mps: float, altitude_m: f
     if not finite(v, c, h):
         why.append("non-finite airspeed/climb rate/altitude")
     else:
-        if not MIN_AIRSPEED_MPS <= v <= MAX_AIRSPEED_MPS:
-            why.append(f"airspeed {v:g} m/s outside [{MIN_AIRSPEED_MPS:g}, "
-                       f"{MAX_AIRSPEED_MPS:g}]")
+        if v <= 0.0:
+            why.append(f"airspeed {v:g} m/s not > 0")
         elif abs(c) >= v:
             why.append(f"|climb rate| {abs(c):g} m/s >= airspeed {v:g} m/s")
         if not H_MIN_M <= h <= H_MAX_M:
