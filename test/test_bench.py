@@ -152,7 +152,8 @@ def test_quick_bench_results_schema(tmp_path):
     from uav_prop_model.bench.__main__ import main
 
     assert main(["--out", str(tmp_path), "--quick"]) == 0
-    doc = json.loads((tmp_path / "results.json").read_text())
+    text = (tmp_path / "results.json").read_text()
+    doc = json.loads(text, parse_constant=lambda c: pytest.fail(f"not strict JSON: {c}"))
     assert set(doc["results"]) == {"docile_nominal", "docile_sensor_noise_bias"}
     keys = {"soc_rmse", "endurance_err_median", "endurance_err_p90", "voltage_rmse_v",
             "cpu_us_per_update"}
@@ -171,7 +172,7 @@ def test_quick_bench_results_schema(tmp_path):
             assert 0.0 <= m["soc_rmse"] < 1.0
             assert m["cpu_us_per_update"] > 0.0
             if est == "coulomb_counting":
-                assert math.isnan(m["voltage_rmse_v"])  # no voltage model
+                assert m["voltage_rmse_v"] is None  # no voltage model (NaN -> null)
             else:
                 assert 0.0 < m["voltage_rmse_v"] < 1.0
         assert per["uav_prop_ekf"]["soc_rmse"] < 0.01

@@ -376,7 +376,9 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None,
         "python": sys.version.split()[0],
     }
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "results.json").write_text(json.dumps(_clean(doc), indent=1, allow_nan=True))
+    # strict JSON: a figure that does not exist (NaN, e.g. coulomb counting's voltage RMSE) or
+    # is unbounded (Inf) is null
+    (out_dir / "results.json").write_text(json.dumps(_clean(doc), indent=1, allow_nan=False))
     table = format_table(results, speed, doc["assessment"])
     (out_dir / "table.txt").write_text(table)
     return doc
@@ -387,8 +389,8 @@ def _clean(o):
         return {k: _clean(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
         return [_clean(v) for v in o]
-    if isinstance(o, (np.floating,)):
-        return float(o)
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(o) else None
     if isinstance(o, (np.integer,)):
         return int(o)
     if isinstance(o, np.bool_):
