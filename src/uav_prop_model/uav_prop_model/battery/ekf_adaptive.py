@@ -291,7 +291,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         mon = self.monitor
         if mon.parameter_reason:
             if was_flagged:
-                mon.moved_soc += dsoc
+                mon.observe_correction(dsoc)
             else:
                 mon.moved_soc = self._moved_recent
 

@@ -37,7 +37,7 @@ from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_
 from ..node_params import Param, validate_all
 from ..propulsion.powertrain import Powertrain
 from .pack_params import PACK_PARAMS, node_pack
-from .propulsion_inputs import BatteryReading, battery_reading, flight_from_values
+from .propulsion_inputs import BatteryReading, battery_reading, flight_from_values, wide_limits
 from .results import PropulsionPrediction
 from .samples import BatterySample, FlightConditionSample, stamp_or
 
@@ -46,6 +46,7 @@ __all__ = ["PropulsionProcessor", "NODE_NAME", "PARAMS", "DYNAMIC"]
 DENSITY_RANGE_KGPM3 = (0.3, 1.6)        # a measured density outside this is a sensor fault
 ISA_SEA_LEVEL_DENSITY_KGPM3 = 1.225
 NODE_NAME = "propulsion_node"
+_BATTERY_LIMITS = wide_limits(min_voltage_v=1.0)   # the measured battery the ESC sees
 
 PARAMS: dict[str, Param] = {
     "input_mode": Param("flight_condition", "input topics: one stamped FlightCondition, or "
@@ -130,7 +131,7 @@ class PropulsionProcessor:
         ``arrival_s``: receive time on the steady clock (rates, staleness; default t_s)."""
         arr = t_s if arrival_s is None else arrival_s
         self.batt_in.arrived(arr)
-        r = battery_reading(msg, min_voltage_v=1.0)
+        r = battery_reading(msg, _BATTERY_LIMITS)
         if r.voltage_valid:
             self._meas, self._meas_t = r, float(t_s)
             self.batt_in.accept(arr)

@@ -82,15 +82,21 @@ class BatteryReading:
         return math.isfinite(self.discharge_current_a)
 
 
-def battery_reading(sample: BatterySample, min_voltage_v: float = 0.5,
-                    max_voltage_v: float = 100.0, max_abs_current_a: float = 1000.0
-                    ) -> BatteryReading:
+def wide_limits(min_voltage_v: float = 0.5, max_voltage_v: float = 100.0,
+                max_abs_current_a: float = 1000.0) -> Limits:
+    """The propulsion model's wide window as :class:`input_checks.Limits` (one "cell" spanning
+    [``min_voltage_v``, ``max_voltage_v``]: this node does not check the cell count, the
+    estimator does)."""
+    return Limits(cells_series=1, min_cell_voltage_v=min_voltage_v,
+                  max_cell_voltage_v=max_voltage_v, max_abs_current_a=max_abs_current_a)
+
+
+WIDE_LIMITS = wide_limits()
+
+
+def battery_reading(sample: BatterySample, limits: Limits = WIDE_LIMITS) -> BatteryReading:
     """Validate a battery sample with the estimator's rules (:func:`input_checks.check_battery`:
-    the 0 V and -1 A sentinels, non-finite values, |I| beyond ``max_abs_current_a``), over the
-    model's wide voltage window [``min_voltage_v``, ``max_voltage_v``] (this node does not
-    check the cell count: the estimator does)."""
-    chk = check_battery(sample.voltage_v, sample.current_a,
-                        Limits(cells_series=1, min_cell_voltage_v=min_voltage_v,
-                               max_cell_voltage_v=max_voltage_v,
-                               max_abs_current_a=max_abs_current_a))
+    the 0 V and -1 A sentinels, non-finite values, |I| beyond the limit) over ``limits``
+    (default :data:`WIDE_LIMITS`; build others once with :func:`wide_limits`)."""
+    chk = check_battery(sample.voltage_v, sample.current_a, limits)
     return BatteryReading(chk.voltage_v, chk.discharge_current_a, chk.voltage_reason)
