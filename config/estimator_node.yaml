@@ -148,17 +148,21 @@ estimator_node:
     initial_capacity_scale_sigma: 0.05
     # 1-sigma of the initial k_r [-]; allowed [0.0001, 5]
     initial_resistance_scale_sigma: 1.0
+    # 1-sigma of the initial k_s, the slow RC pair's resistance scale (R_s x k_s, C_s unchanged: its time constant grows with it) [-]; allowed [0.0001, 5]
+    initial_slow_resistance_scale_sigma: 1.0
+    # prior correlation of k_r and k_s: a pack's resistances tend to grow together (ageing, cold), not exactly [-]; allowed [0, 0.99]
+    resistance_scales_prior_correlation: 0.8
     # random-walk density of k_c [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
     process_noise_capacity_scale_per_sqrt_s: 1.0e-06
-    # relative random-walk density of k_r at a 1C discharge; it scales with |I|/I_1C (the Joule heat warms the pack and moves its resistance: no drift at rest) [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
+    # relative random-walk density of k_r at a 1C discharge; it scales with |I|/I_1C (the Joule heat warms the pack and moves its resistance: no drift at rest); k_s walks the same way [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)
     process_noise_resistance_rel_per_sqrt_s_at_1c: 0.006
     # lower clip of k_c [-]; allowed [0.05, 1]
     capacity_scale_min: 0.5
     # upper clip of k_c [-]; allowed [1, 5]
     capacity_scale_max: 1.5
-    # lower clip of k_r [-]; allowed [0.05, 1]
+    # lower clip of k_r and k_s [-]; allowed [0.05, 1]
     resistance_scale_min: 0.3
-    # upper clip of k_r [-]; allowed [1, 20]
+    # upper clip of k_r and k_s [-]; allowed [1, 20]
     resistance_scale_max: 20.0
     # model mismatch when k_r is more than this many prior sigmas (initial_resistance_scale_sigma) from 1: the circuit's form (its RC time constants, the split of the resistance between them) no longer describes the pack; the voltage is down-weighted and the SOC it moved is held in the sigma [-]; allowed [1, 100]
     resistance_scale_mismatch_sigma: 5.0

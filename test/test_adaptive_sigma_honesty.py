@@ -83,7 +83,7 @@ def test_polarisation_left_after_a_load_drop_is_uncertain_too():
     c = f.circuit
     x = f.state
     x[2] = 0.5 * c.c_s_f                       # 0.5 V held by the slow pair, current now 0
-    f.set_state(x, np.diag([(1e-3 * c.capacity_c) ** 2, 1e-2, 1e-2, 1e-8, 1e-8, 1e-10]))
+    f.set_state(x, np.diag([(1e-3 * c.capacity_c) ** 2, 1e-2, 1e-2, 1e-8, 1e-8, 1e-10, 1e-8]))
     f.update(f.predicted_voltage_v(0.0), 0.0)                                # (settled)
     r_load = f.adaptive.load_model_sigma_rel * 0.5
     assert f.innovation_var_v2 >= r_load ** 2

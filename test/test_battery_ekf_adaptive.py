@@ -24,23 +24,23 @@ def _aged(p: BatteryParams, kc: float = 1.0, kr: float = 1.0) -> BatteryParams:
 
 
 STATES = [
-    (0.8, 40.0, 150.0, 0.93, 1.2, 9.0, 0.1),
-    (0.25, 80.0, 250.0, 1.05, 0.8, 14.0, 1.0),
-    (0.55, -5.0, 10.0, 0.9, 1.3, 2.0, 5.0),
+    (0.8, 40.0, 150.0, 0.93, 1.2, 0.7, 9.0, 0.1),
+    (0.25, 80.0, 250.0, 1.05, 0.8, 1.6, 14.0, 1.0),
+    (0.55, -5.0, 10.0, 0.9, 1.3, 1.0, 2.0, 5.0),
 ]
 
 
-@pytest.mark.parametrize("soc,qcp,qcs,kc,kr,cur,dt", STATES)
-def test_jacobians_match_finite_differences(circuit, soc, qcp, qcs, kc, kr, cur, dt):
+@pytest.mark.parametrize("soc,qcp,qcs,kc,kr,ks,cur,dt", STATES)
+def test_jacobians_match_finite_differences(circuit, soc, qcp, qcs, kc, kr, ks, cur, dt):
     c = circuit
-    x = np.array([c.charge_at_soc(soc), qcp, qcs, kc, kr, 0.05])   # u = q_b / k_c, b_v 50 mV
+    x = np.array([c.charge_at_soc(soc), qcp, qcs, kc, kr, 0.05, ks])   # u = q_b / k_c, b_v 50 mV
     xn, F, G = adaptive_step_and_jacobians(c, x, cur, dt)
     h, H = adaptive_measurement(c, x, cur)
-    steps = np.array([1.0, 1e-2, 1e-2, 1e-6, 1e-6, 1e-6])
-    Fn = np.zeros((6, 6))
-    Hn = np.zeros(6)
-    for j in range(6):
-        e = np.zeros(6)
+    steps = np.array([1.0, 1e-2, 1e-2, 1e-6, 1e-6, 1e-6, 1e-6])
+    Fn = np.zeros((7, 7))
+    Hn = np.zeros(7)
+    for j in range(7):
+        e = np.zeros(7)
         e[j] = steps[j]
         Fn[:, j] = (adaptive_step_and_jacobians(c, x + e, cur, dt)[0]
                     - adaptive_step_and_jacobians(c, x - e, cur, dt)[0]) / (2 * steps[j])
@@ -52,7 +52,9 @@ def test_jacobians_match_finite_differences(circuit, soc, qcp, qcs, kc, kr, cur,
     atol = 1e-9 * np.maximum(np.abs(xn), 1.0)[:, None] / steps[None, :]
     assert np.all(np.abs(F - Fn) <= 1e-5 * np.abs(Fn) + atol), (F - Fn)
     # the entries that carry the adaptation must be non-trivial and accurate
-    assert abs(F[0, 3]) > 0 and abs(F[1, 4]) > 0 and abs(F[2, 4]) > 0
+    assert abs(F[0, 3]) > 0 and abs(F[1, 4]) > 0 and abs(F[2, 6]) > 0
+    # the slow pair scales with k_s, not with k_r (see ekf_adaptive)
+    assert F[2, 4] == 0.0 and H[6] == 0.0
     assert np.allclose(H, Hn, rtol=1e-5, atol=1e-12)
     assert np.allclose(G, Gn, rtol=1e-5, atol=1e-9)
 
@@ -60,16 +62,17 @@ def test_jacobians_match_finite_differences(circuit, soc, qcp, qcs, kc, kr, cur,
 def test_model_at_unit_scales_equals_base_circuit(circuit):
     c = circuit
     x3 = (c.charge_at_soc(0.6), 30.0, 120.0)
-    xn, _, _ = adaptive_step_and_jacobians(c, np.array([*x3, 1.0, 1.0, 0.0]), 8.0, 0.1)
+    xn, _, _ = adaptive_step_and_jacobians(c, np.array([*x3, 1.0, 1.0, 0.0, 1.0]), 8.0, 0.1)
     assert np.allclose(xn[:3], c.step_scalar(*x3, 8.0, 0.1), rtol=0, atol=1e-9)
-    h, _ = adaptive_measurement(c, np.array([*x3, 1.0, 1.0, 0.0]), 8.0)
+    h, _ = adaptive_measurement(c, np.array([*x3, 1.0, 1.0, 0.0, 1.0]), 8.0)
     assert h == pytest.approx(c.terminal_voltage_v(x3, 8.0), abs=1e-12)
 
 
 def test_scaled_model_equals_aged_circuit(circuit):
-    aged = BatteryCircuit(_aged(BatteryParams(), 0.9, 1.3))
+    aged = BatteryCircuit(BatteryParams().aged(0.9, 1.3, slow_pair_scale=0.8))
+    assert aged.tau_s_s == pytest.approx(0.8 * circuit.tau_s_s, rel=1e-12)
     x3 = aged.initial_state(0.7) + np.array([0.0, 20.0, 90.0])
-    xa = np.array([x3[0] / 0.9, x3[1], x3[2], 0.9, 1.3, 0.0])     # u = q_b / k_c
+    xa = np.array([x3[0] / 0.9, x3[1], x3[2], 0.9, 1.3, 0.0, 0.8])     # u = q_b / k_c
     xn, _, _ = adaptive_step_and_jacobians(circuit, xa, 9.0, 0.1)
     xn_aged = np.array([xn[0] * 0.9, xn[1], xn[2]])
     assert np.allclose(xn_aged, aged.step(x3, 9.0, 0.1), rtol=1e-12, atol=1e-9)

@@ -31,7 +31,7 @@ def test_adapted_parameters_persist_across_restart(tmp_path):
     path = tmp_path / "state.json"
     fl = Flight(est_params={"state_file": str(path), "adapt_parameters": True}).run(60.0)
     d = json.loads(path.read_text())
-    assert d["version"] == 2 and len(d["x"]) == 6 and len(d["P"]) == 6
+    assert d["version"] == 2 and len(d["x"]) == 7 and len(d["P"]) == 7
     assert set(d["adapted"]) >= {"capacity_ah", "capacity_scale", "resistance_scale"}
     # pretend the pack had been learnt as aged: the restart must restore exactly that
     d["adapted"].update(capacity_scale=0.9, resistance_scale=1.3)

@@ -138,7 +138,11 @@ def test_battery_only_has_no_stale_model_noise():
     """A multirotor / no airspeed: no flight condition ever. The estimator runs on V x I and
     neither the status text nor the diagnostics complain about the missing model."""
     est = EstimatorMsgProcessor({"pack_cells_series": 6, "pack_capacity_ah": 4.5})
-    last = _battery_stream(est, 23.5, 15.0, n=100)
+    # on the ground first (initialised from the rest voltage), then 20 s of hover: started
+    # under a steady load with no step the SOC sigma stays above max_valid_soc_std (k_r and
+    # k_s unknown, so the loaded voltage is worth ~0.05 SOC), which is not what this checks
+    _battery_stream(est, 24.0, 0.2, n=25)
+    last = _battery_stream(est, 23.5, 15.0, t0=5.0, n=100)
     assert last.valid and "model" not in last.status_text and last.power_draw_w > 300
     diag = {d.name: d for d in est.core.diagnostics(20.0)}
     assert diag["propulsion input"].level == 0 and "battery-only" in diag["propulsion input"].message

@@ -128,7 +128,7 @@ def load_state(path: str | os.PathLike, expected_hash: str, max_age_s: float,
         return None, f"state file {path} is {age:.0f} s old (max {max_age_s:g} s): ignored"
     if age < -60.0:
         return None, f"state file {path} was saved {-age:.0f} s in the future: ignored"
-    if x.shape not in ((3,), (6,)) or P.shape != (len(x), len(x)):
+    if x.ndim != 1 or P.shape != (len(x), len(x)):     # the filter checks its N_STATES
         return None, f"state file {path}: x/P have shapes {x.shape}/{P.shape}: ignored"
     ad = snap.adapted if isinstance(snap.adapted, dict) else None
     if ad is None or any(not isinstance(ad[k], (int, float)) or isinstance(ad[k], bool)

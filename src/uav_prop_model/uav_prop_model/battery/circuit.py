@@ -219,19 +219,24 @@ class BatteryParams:
             c_b3_f=self.c_b3_f * cf,
             cells_series=int(cells_series), capacity_ah=float(capacity_ah))
 
-    def aged(self, capacity_scale: float = 1.0, resistance_scale: float = 1.0) -> "BatteryParams":
+    def aged(self, capacity_scale: float = 1.0, resistance_scale: float = 1.0,
+             slow_pair_scale: float | None = None) -> "BatteryParams":
         """The same pack aged: capacity fade k_c = ``capacity_scale``, resistance growth
         k_r = ``resistance_scale``.
 
         The charges (q_max, C_max) and the Cb(SOC) polynomial (c_b0..c_b3) x k_c, so OCV(SOC)
-        is unchanged and the pack holds k_c times the charge; Ri, Rs, Rcp0, Rcp1 x k_r (C_s,
-        C_cp, R_p, the exponent rates and ``capacity_ah`` unchanged).
+        is unchanged and the pack holds k_c times the charge; Ri, Rcp0, Rcp1 x k_r (C_cp, R_p,
+        the exponent rates and ``capacity_ah`` unchanged); R_s x k_s (``slow_pair_scale``,
+        k_r when None) with C_s unchanged, so the slow time constant R_s C_s grows with it.
+        The bench's aged truths scale both with k_r; the adaptive filter estimates k_s apart
+        (:mod:`.ekf_adaptive`).
         """
         kc, kr = capacity_scale, resistance_scale
+        ks = kr if slow_pair_scale is None else slow_pair_scale
         return replace(self, q_max_c=self.q_max_c * kc, c_max_c=self.c_max_c * kc,
                        c_b0_f=self.c_b0_f * kc, c_b1_f=self.c_b1_f * kc,
                        c_b2_f=self.c_b2_f * kc, c_b3_f=self.c_b3_f * kc,
-                       r_i_ohm=self.r_i_ohm * kr, r_s_ohm=self.r_s_ohm * kr,
+                       r_i_ohm=self.r_i_ohm * kr, r_s_ohm=self.r_s_ohm * ks,
                        r_cp0_ohm=self.r_cp0_ohm * kr, r_cp1_ohm=self.r_cp1_ohm * kr)
 
     def as_dict(self) -> dict[str, float]:

@@ -7,9 +7,9 @@ circuit (:mod:`uav_prop_model.battery.circuit`) and the same base tuning
 (:class:`~uav_prop_model.battery.ekf_core.CircuitFilter`: the filterpy object, the initial
 charges, the innovation gate, the NIS monitor with its SOC-sigma floor, the public interface).
 
-State (6)::
+State (7)::
 
-    x = [u, q_cp, q_cs, k_c, k_r, b_v]
+    x = [u, q_cp, q_cs, k_c, k_r, b_v, k_s]
         u          charge on Cb of the *unaged-equivalent* pack [C]: u = q_b / k_c, so
                    SOC = s0 + u/C_max exactly as BatteryEKF's q_b
         q_cp, q_cs charges on Ccp, Cs [C]                 (as BatteryEKF)
@@ -19,14 +19,36 @@ State (6)::
                    the offset of the voltage sensor's calibration and the error of the
                    chemistry's OCV curve against this pack (prior sigma
                    ``initial_voltage_bias_sigma_per_cell_v`` x cells)
+        k_s        slow-pair resistance scale [-] (1 = the configured R_s)
 
 Ageing model (the parameters of the circuit as functions of the scales):
 
 * capacity fade k_c: q_max, C_max and the storage capacitance C_b(SOC) all x k_c, so the
   open-circuit voltage as a function of SOC is unchanged and the real charge on Cb is
   q_b = k_c u (``charge_state``);
-* resistance growth k_r: R_i, R_s and R_cp(SOC) all x k_r (C_cp, C_s unchanged, so the
-  time constants grow with k_r); R_p (self-discharge) unchanged.
+* resistance growth k_r: R_i and R_cp(SOC) x k_r (C_cp unchanged); R_p (self-discharge)
+  unchanged;
+* the slow pair k_s: R_s x k_s (C_s unchanged, so its time constant tau_s = k_s R_s C_s
+  grows with it, ``BatteryParams.aged(k_c, k_r, k_s)``). One scale for all resistances
+  (earlier versions: k_s = k_r) is the prior belief, not a constraint: k_r and k_s start at
+  1 with the same prior sigma and a prior correlation ``resistance_scales_prior_correlation``
+  (0.8; a pack's resistances grow together with ageing and cold, not exactly). Why apart: on
+  the 18 real M100 flights of ``make realdata`` with a landing rest, a least-squares fit of
+  V = E(Q) - R_0 I - R_1 lowpass_tau(I) gives the ohmic R_0 = 0.040-0.097 ohm (~2x the
+  scaled paper pack's R_i, 0.028) but a slow R_1 = 0.012-0.074 ohm (median ~0.02; the
+  configured R_s is 0.023) with tau 3-14 s (configured 25.5 s). With k_s = k_r the slow pair
+  was ~2x too large and ~2x too slow (51 s): after landing the pack recovered faster than the
+  filter's pair and the difference went into SOC (realdata's rest gap, median +0.118); on
+  ProgPy's pack (bench ``progpy_raw``, 6.7x the DC resistance, mostly in a 1 s pair, slow
+  pair 12.6 s) k_r reached 10-13 and the slow pair relaxed 14x too slowly. Tried and not
+  kept (branches ``s4-ohmic``, ``s4-kslow``): the slow pair fixed as configured, and a k_s at
+  a fixed tau_s. In both the slow pair no longer moves with k_r, so a steady cruise tells the
+  filter less about the resistance: the SOC sigma of a docile
+  cruise stayed above ``max_valid_soc_std`` ~30 s longer, and on the bench ``real_pack``
+  truth (every resistance and the slow time constant 3x) |SOC error| <= 2 sigma held in only
+  2-77 % of the outputs. A state that scales tau alone (pair voltages x k_r/k_tau) was
+  bilinear in two unknowns: the iterated update overshot from a loaded start and k_tau
+  drifted to its clip under a steady load with a current-sensor bias.
 
 What the voltage cannot tell apart. At rest h = OCV(SOC) + b_v: one voltage cannot separate
 SOC from the bias, so the SOC sigma does not fall below ~ sigma_b / (dOCV/dSOC) however long
@@ -35,7 +57,7 @@ rest-voltage SOC by that much). The two separate only through the coulombs drawn
 by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
 *scale* error is not modelled apart: near one voltage it is an offset.
 
-Both scales are random walks, clipped to configured bounds after every update. k_c:
+The scales are random walks, clipped to configured bounds after every update. k_c:
 ``process_noise_capacity_scale_per_sqrt_s`` (tiny: the capacity does not change in a flight).
 k_r: the resistance of a real pack changes by tens of percent within minutes *as it warms*,
 and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
@@ -45,7 +67,8 @@ hover and none at rest). A constant 0.03/sqrt(s) (earlier versions) let k_r wand
 in every 100 s of a 0.5C loiter where the sag hardly tells k_r apart from SOC: at low SOC,
 where R_cp(SOC) climbs, k_r ran to its lower clip while SOC took the rest (docile_soc_plus30,
 docile_sensor_noise_bias: |error| > 2 sigma in 15-23 % of the outputs). The prior
-k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance.
+k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance. k_s walks the
+same way (the same density, x k_s).
 
 Why u and not q_b. The voltage depends on SOC, i.e. on u, not on k_c: dh/dk_c = 0. k_c enters
 only the dynamics (u+ = u - i_b dt / k_c), so it is learnt only from what it physically
@@ -63,22 +86,22 @@ Model equations::
     s = s0 + u/C_max;  V_p = u/C_b(s) - q_cp/C_cp(s) - q_cs/C_s          (= base V_p(u, ...))
     h = V_p - I k_r R_i + b_v
     i_b = I + V_p/R_p,  s_m = s - i_b dt/(2 k_c C_max)
-    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_r R_s C_s
+    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_s R_s C_s
     u+ = u - i_b dt/k_c;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
-    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v
+    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v;  k_s+ = k_s
 
 Jacobians. With H0(u), H1, H2 the base measurement row of ``battery/ekf`` evaluated at u
 (dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
 
-    H = (H0, H1, H2, 0, -I R_i, 1)
-    g = di_b/dx = (H0, H1, H2, 0, 0, 0) / R_p
+    H = (H0, H1, H2, 0, -I R_i, 1, 0)
+    g = di_b/dx = (H0, H1, H2, 0, 0, 0, 0) / R_p
     du+/dx    = e_0 - dt g / k_c + e_3 i_b dt / k_c^2
     ds_m/du   = 1/C_max - dt g_u/(2 k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
     ds_m/dk_c = dt i_b/(2 k_c^2 C_max)
-    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m)
+    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m),  dtau_s/dk_s = R_s C_s
     D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (same for s)
     dq_cp+/dx = a_p e_1 + b_p g + D_p dtau_p/dx,   dq_cs+/dx = a_s e_2 + b_s g + D_s dtau_s/dx
-    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0)
+    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0, 0)
 
 Checked against central finite differences in ``test/test_battery_ekf_adaptive.py``.
 
@@ -88,7 +111,7 @@ walks; R = s_V^2 + (k_r R_i s_I)^2, where s_V is learnt from the innovations whe
 of nu^2 - H P H^T, never below the configured ``measurement_noise_v``^2 nor above
 ``measurement_noise_max_v``^2; a real power module is noisier than the default 10 mV, and a
 fixed R that is too small turns every sample into "model mismatch"), plus the load term
-(``load_model_sigma_rel`` x max(|I| k_r R_DC, modelled sag))^2, R_DC = R_i + R_s + R_cp(0.5),
+(``load_model_sigma_rel`` x max(|I| R_DC, modelled sag))^2, R_DC = k_r (R_i + R_cp(0.5)) + k_s R_s,
 modelled sag = I k_r R_i + q_cp/C_cp + q_cs/C_s (:meth:`modelled_sag_v`): the circuit's sag
 under load is uncertain by that fraction, and so is the polarisation it still holds after
 a load drop (on landing the M100 packs recover faster than the slow pair says: 0.2 V above
@@ -123,18 +146,19 @@ __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_s
 
 
 class AdaptiveBatteryEKF(CircuitFilter):
-    """6-state EKF: SOC with sigma plus usable-capacity and resistance scales and voltage bias.
+    """7-state EKF: SOC with sigma plus usable-capacity, resistance and slow-pair resistance
+    scales and voltage bias.
 
     Interface of :class:`~uav_prop_model.battery.ekf_core.CircuitFilter` (as
     :class:`~uav_prop_model.battery.ekf.BatteryEKF`), plus ``capacity_scale``,
-    ``resistance_scale``, ``usable_capacity_c``, ``voltage_bias_v``, ``last_predicted_voltage_v``
+    ``resistance_scale``, ``slow_resistance_scale``, ``usable_capacity_c``, ``voltage_bias_v``, ``last_predicted_voltage_v``
     (the one-step-ahead prediction of the last update), ``measurement_noise_v`` and the aged
     circuit for endurance (``aged_circuit``, ``charge_state``, ``endurance_model``).
     """
 
-    N_STATES = 6
+    N_STATES = 7
     STATE_NAMES = ("u_c", "qcp_c", "qcs_c", "capacity_scale", "resistance_scale",
-                   "voltage_bias_v")
+                   "voltage_bias_v", "slow_resistance_scale")
 
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
                  adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
@@ -152,7 +176,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
         self._moved_recent = 0.0   # SOC the recent voltage updates moved [-]
         self._load_model_sigma_rel = a.load_model_sigma_rel
-        self._r_dc = c.dc_resistance_ohm()
+        self._r_fast = c.dc_resistance_ohm() - c.r_s_ohm   # [ohm] the part k_r scales
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
 
@@ -169,9 +193,14 @@ class AdaptiveBatteryEKF(CircuitFilter):
             dv = a.initial_resistance_scale_sigma * abs(current_a) * c.dc_resistance_ohm(s)
             slope = max(c.ocv_slope_v(s), 1e-6)
             var[0] += (dv / slope * c.capacity_c) ** 2
-        self.set_state((u, qcp, qcs, 1.0, 1.0, 0.0),
+        self.set_state((u, qcp, qcs, 1.0, 1.0, 0.0, 1.0),
                        np.diag([*var, a.initial_capacity_scale_sigma ** 2,
-                                a.initial_resistance_scale_sigma ** 2, self._var_bv0]))
+                                a.initial_resistance_scale_sigma ** 2, self._var_bv0,
+                                a.initial_slow_resistance_scale_sigma ** 2]))
+        rho = a.resistance_scales_prior_correlation * a.initial_resistance_scale_sigma * \
+            a.initial_slow_resistance_scale_sigma
+        P = self.kf.P
+        P[4, 6] = P[6, 4] = rho
         self.measurement_var_v2 = self._var_v
 
     def process_noise(self, G, dt_s: float, current_a: float = 0.0) -> np.ndarray:
@@ -179,9 +208,11 @@ class AdaptiveBatteryEKF(CircuitFilter):
         c, cfg = self.circuit, self.config
         qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c.polarization_capacitance_f(self.soc)) ** 2
         Q = self._var_i * np.outer(G, G)
-        qkr = self._qkr * (abs(current_a) / self._i_1c * float(self.kf.x[4, 0])) ** 2
-        Q.flat[::7] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
-                                 self._qbv]) * dt_s       # the diagonal of the 6x6
+        load = abs(current_a) / self._i_1c
+        qkr = self._qkr * (load * float(self.kf.x[4, 0])) ** 2
+        qks = self._qkr * (load * float(self.kf.x[6, 0])) ** 2
+        Q.flat[::8] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
+                                 self._qbv, qks]) * dt_s       # the diagonal of the 7x7
         return Q
 
     def predict(self, current_a: float, dt_s: float) -> None:
@@ -206,13 +237,14 @@ class AdaptiveBatteryEKF(CircuitFilter):
         x0 = self.kf.x.ravel().tolist()
         ri = c.r_i_ohm
         h4 = -current_a * ri                              # dh/dk_r (independent of x)
-        vp, h0, h1, h2 = _h_row(c, x0[0], x0[1], x0[2])
+        vp, h0, h1, h2 = _h_row(c, x0[0], x0[1], x0[2])   # dh/dk_s = 0: k_s acts via tau_s
         h = vp - current_a * x0[4] * ri + x0[5]
         self.last_predicted_voltage_v = h
         nu = voltage_v - h
         PH = [r[0] * h0 + r[1] * h1 + r[2] * h2 + r[4] * h4 + r[5] for r in Pl]
         hph = h0 * PH[0] + h1 * PH[1] + h2 * PH[2] + h4 * PH[4] + PH[5]
-        r_load = self._load_model_sigma_rel * max(abs(current_a) * x0[4] * self._r_dc,
+        r_dc = x0[4] * self._r_fast + x0[6] * c.r_s_ohm
+        r_load = self._load_model_sigma_rel * max(abs(current_a) * r_dc,
                                                   abs(self.modelled_sag_v(current_a)))
         r_base = self.measurement_var_v2 + (x0[4] * ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
@@ -227,7 +259,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         # plain update overshoots a 30-point SOC error and turns overconfident
         # The final update is filterpy's (Joseph form) about the last linearisation point
         # x_l: h(x) ~ h(x_l) + H_l (x - x_l), i.e. Hx = hlin = h(x_l) + H_l (x0 - x_l).
-        H, hlin = (h0, h1, h2, 0.0, h4, 1.0), h
+        H, hlin = (h0, h1, h2, 0.0, h4, 1.0, 0.0), h
         xi = [a + p / S * nu for a, p in zip(x0, PH)]
         tol = 1e-9 * c.capacity_c
         for _ in range(self._n_iter - 1):
@@ -239,7 +271,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
                 + h4 * (x0[4] - xi[4]) + (x0[5] - xi[5])
             e = voltage_v - lin
             xn = [a + p / Si * e for a, p in zip(x0, PHi)]
-            H, hlin = (g0, g1, g2, 0.0, h4, 1.0), lin
+            H, hlin = (g0, g1, g2, 0.0, h4, 1.0, 0.0), lin
             done = abs(xn[0] - xi[0]) < tol
             xi = xn
             if done:
@@ -252,6 +284,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         a, x = self.adaptive, self.kf.x
         x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
         x[4, 0] = min(max(float(x[4, 0]), a.resistance_scale_min), a.resistance_scale_max)
+        x[6, 0] = min(max(float(x[6, 0]), a.resistance_scale_min), a.resistance_scale_max)
         self._check_parameters()
         self._hold_voltage_moved_soc(was_flagged,
                                      (float(x[0, 0]) - x0[0]) / c.capacity_c)
@@ -262,21 +295,26 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._moved_recent = 0.0
 
     def _check_parameters(self) -> None:
-        """Model mismatch while k_r is more than ``resistance_scale_mismatch_sigma`` prior
-        sigmas from 1 (cleared 1 sigma inside). The measured real packs of ``make realdata``
-        reach k_r 1.7-5.8 (median 1.5); a pack of another form reaches more by fitting its
-        sag with a resistance whose RC time constants are then wrong by as much, and its SOC
-        error grows to 0.2 with a 0.03 sigma while the NIS stays ~0 (bench ``progpy_raw``:
-        k_r 10-13). While it lasts the voltage is worth less in proportion (R x z^2: the SOC
-        follows the charge drawn) and the SOC it moved is held in the sigma."""
+        """Model mismatch while k_r or k_s is more than ``resistance_scale_mismatch_sigma``
+        of its prior sigmas from 1 (cleared 1 sigma inside). A pack of another form gets
+        there by fitting its sag with resistances whose RC time constants are then wrong by
+        as much, and its SOC error grows to 0.2 with a 0.03 sigma while the NIS stays ~0
+        (bench ``progpy_raw``, 6.7x the DC resistance: with one scale for all resistances k_r
+        reached 10-13; the status names the scale that crossed). While it lasts the voltage
+        is worth less in proportion (R x z^2: the SOC follows the charge drawn) and the SOC
+        it moved is held in the sigma."""
         a, mon = self.adaptive, self.monitor
-        kr = float(self.kf.x[4, 0])
-        z = abs(kr - 1.0) / a.initial_resistance_scale_sigma
+        x = self.kf.x
+        z, what, k, sig = max(
+            (abs(float(x[4, 0]) - 1.0) / a.initial_resistance_scale_sigma, "resistance",
+             float(x[4, 0]), a.initial_resistance_scale_sigma),
+            (abs(float(x[6, 0]) - 1.0) / a.initial_slow_resistance_scale_sigma,
+             "slow-pair resistance", float(x[6, 0]), a.initial_slow_resistance_scale_sigma))
         if z > a.resistance_scale_mismatch_sigma:
             mon.parameter_r_scale = z * z
             mon.parameter_reason = (
-                f"resistance {kr:.1f}x the configured pack's ({z:.0f} sigma outside the "
-                f"prior 1 +/- {a.initial_resistance_scale_sigma:g}; set pack_resistance_ohm)")
+                f"{what} {k:.1f}x the configured pack's ({z:.0f} sigma outside the "
+                f"prior 1 +/- {sig:g}; set pack_resistance_ohm)")
         elif mon.parameter_reason and z < a.resistance_scale_mismatch_sigma - 1.0:
             mon.parameter_reason = ""
 
@@ -305,12 +343,13 @@ class AdaptiveBatteryEKF(CircuitFilter):
 
     def modelled_sag_v(self, current_a: float) -> float:
         """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
-        I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I k_r R_DC at
+        I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I R_DC at
         a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
         u, qcp, qcs = self.charges_c
         c = self.circuit
         return current_a * self.resistance_scale * c.r_i_ohm + \
-            qcp / c.polarization_capacitance_f(c.soc_at_charge(u)) + qcs / c.c_s_f
+            qcp / c.polarization_capacitance_f(c.soc_at_charge(u)) + \
+            qcs / c.c_s_f
 
     def _update_capacity_held(self, P0, H, nu: float, R: float, x0) -> None:
         """The update at rest (|I| < rest_current_threshold_a): k_c's gain set to 0, a Schmidt
@@ -364,6 +403,12 @@ class AdaptiveBatteryEKF(CircuitFilter):
         return float(self.kf.x[4, 0])
 
     @property
+    def slow_resistance_scale(self) -> float:
+        """k_s [-], the slow RC pair's resistance against the configured pack's (its time
+        constant k_s R_s C_s)."""
+        return float(self.kf.x[6, 0])
+
+    @property
     def usable_capacity_c(self) -> float:
         """Estimated C_max of the pack [C] = k_c C_max."""
         return self.capacity_scale * self.circuit.capacity_c
@@ -380,8 +425,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         return adaptive_measurement(self.circuit, self.kf.x[:, 0], current_a)[0]
 
     def aged_circuit(self) -> BatteryCircuit:
-        """BatteryCircuit of the pack at the estimated (k_c, k_r), cached (rounded 1e-3)."""
-        key = (round(self.capacity_scale, 3), round(self.resistance_scale, 3))
+        """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3)."""
+        key = (round(self.capacity_scale, 3), round(self.resistance_scale, 3),
+               round(self.slow_resistance_scale, 3))
         if getattr(self, "_aged_key", None) != key:
             self._aged = BatteryCircuit(self.circuit.params.aged(*key))
             self._aged_key = key

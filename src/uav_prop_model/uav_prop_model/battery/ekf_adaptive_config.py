@@ -24,16 +24,22 @@ class AdaptiveConfig:
         "against the nameplate (fade) and the current sensor's scale error")
     initial_resistance_scale_sigma: float = spec_field(
         "-", 1e-4, 5.0, 1.0, "1-sigma of the initial k_r")
+    initial_slow_resistance_scale_sigma: float = spec_field(
+        "-", 1e-4, 5.0, 1.0, "1-sigma of the initial k_s, the slow RC pair's resistance "
+        "scale (R_s x k_s, C_s unchanged: its time constant grows with it)")
+    resistance_scales_prior_correlation: float = spec_field(
+        "-", 0.0, 0.99, 0.8, "prior correlation of k_r and k_s: a pack's resistances tend to "
+        "grow together (ageing, cold), not exactly")
     process_noise_capacity_scale_per_sqrt_s: float = spec_field(
         "1/sqrt(s)", 0.0, 0.1, 1.0e-6, "random-walk density of k_c")
     process_noise_resistance_rel_per_sqrt_s_at_1c: float = spec_field(
         "1/sqrt(s)", 0.0, 0.1, 0.006, "relative random-walk density of k_r at a 1C "
         "discharge; it scales with |I|/I_1C (the Joule heat warms the pack and moves its "
-        "resistance: no drift at rest)")
+        "resistance: no drift at rest); k_s walks the same way")
     capacity_scale_min: float = spec_field("-", 0.05, 1.0, 0.5, "lower clip of k_c")
     capacity_scale_max: float = spec_field("-", 1.0, 5.0, 1.5, "upper clip of k_c")
-    resistance_scale_min: float = spec_field("-", 0.05, 1.0, 0.3, "lower clip of k_r")
-    resistance_scale_max: float = spec_field("-", 1.0, 20.0, 20.0, "upper clip of k_r")
+    resistance_scale_min: float = spec_field("-", 0.05, 1.0, 0.3, "lower clip of k_r and k_s")
+    resistance_scale_max: float = spec_field("-", 1.0, 20.0, 20.0, "upper clip of k_r and k_s")
     resistance_scale_mismatch_sigma: float = spec_field(
         "-", 1.0, 100.0, 5.0, "model mismatch when k_r is more than this many prior sigmas "
         "(initial_resistance_scale_sigma) from 1: the circuit's form (its RC time constants, "

@@ -122,19 +122,19 @@ def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: f
     return nu0, S0, xi, (h0, h1, h2), hlin
 
 
-# ---- the adaptive filter's augmented model (battery.ekf_adaptive: u, q_cp, q_cs, k_c, k_r, b_v)
+# ---- the adaptive filter's augmented model (battery.ekf_adaptive: u, q_cp, q_cs, k_c, k_r, b_v, k_s)
 def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
-    """(h, H): predicted terminal voltage [V] and dh/dx (6,) for the augmented state."""
-    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
+    """(h, H): predicted terminal voltage [V] and dh/dx (7,) for the augmented state."""
+    u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
     h = vp - current_a * kr * c._ri + bv
-    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0])
+    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0, 0.0])
 
 
 def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
-    """(x_next (6,), F (6x6), G (6,)) of one exponential step of the aged circuit; see the
+    """(x_next (7,), F (7x7), G (7,)) of one exponential step of the aged circuit; see the
     docstring of :mod:`uav_prop_model.battery.ekf_adaptive`."""
-    u, qcp, qcs, kc, kr, bv = np.asarray(x, dtype=float).tolist()   # plain floats
+    u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
     cur, dt = float(current_a), float(dt_s)
     cmax = c._cmax
     vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
@@ -150,22 +150,23 @@ def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: fl
     taup = kr * t_p
     ap = math.exp(-dt / taup)
     bp = (1.0 - ap) * taup
-    t_s = c._rs * c._cs
-    taus = kr * t_s
+    t_s = c._tau_s
+    taus = ks * t_s                                      # the slow pair: R_s x k_s, C_s
     as_ = math.exp(-dt / taus)
     bs = (1.0 - as_) * taus
     d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
     d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
     kd = kr * dt_p * d_p                                 # d_p x dtau_p/dx = kd x ds_m/dx
-    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv])
+    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv, ks])
     dk = dt / kc
     F = np.array([
-        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0],
+        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0, 0.0],
         [bp * g0 + kd * dsm0, ap + bp * g1 + kd * dsm1, bp * g2 + kd * dsm2, kd * dsm3,
-         d_p * t_p, 0.0],
-        [bs * g0, bs * g1, as_ + bs * g2, 0.0, d_s * t_s, 0.0],
-        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
-    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0])
+         d_p * t_p, 0.0, 0.0],
+        [bs * g0, bs * g1, as_ + bs * g2, 0.0, 0.0, 0.0, d_s * t_s],
+        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
+    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0, 0.0])
     return xn, F, G
