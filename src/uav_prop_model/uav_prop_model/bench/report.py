@@ -41,7 +41,7 @@ DC resistance against our 0.018 ohm: 6.7x, a different chemistry, not a structur
 its OCV curve, its resistances, the scenario's configured initial SOC):
 `uav_prop_ekf` = `battery.ekf.BatteryEKF` (the class the estimator node's `EstimatorProcessor`
 wraps with `adapt_parameters: false`); `uav_prop_ekf_adaptive` (`battery/ekf_adaptive.py`,
-6-state on filterpy: + capacity and resistance scales and a voltage bias, voltage noise learnt;
+7-state on filterpy: + capacity, resistance and slow-pair resistance scales and a voltage bias, voltage noise learnt;
 the node's default, `adapt_parameters: true`);
 `paper_open_loop` (circuit integrated with the measured current from the configured SOC);
 `coulomb_counting`; `px4_style` (PX4's published algorithm re-implemented: load-compensated
