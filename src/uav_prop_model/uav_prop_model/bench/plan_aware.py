@@ -80,10 +80,12 @@ def eval_points(t_s, t_res: float, bs) -> list[int]:
 
 def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertrain,
                   settings: ForecastSettings | None = None, max_duration_s: float | None = None,
-                  keep_traces: bool = False, with_pnr: bool = True) -> dict:
+                  keep_traces: bool = False, with_pnr: bool = True, observe=None) -> dict:
     """Metrics of the forecast estimators for one scenario (see module docstring);
     ``with_pnr=False`` skips the truth's point of no return (a bisection of simulated
-    returns, the slow part)."""
+    returns, the slow part); ``observe(name, out, bat, truth)``, if given, is called with
+    every forecast (``ForecastOutput``, the ``BatteryEstimate`` it was made from and the
+    truth then: ``t_s``, ``remaining_s``, ``soc``, ``mean_power_w`` until its reserve)."""
     data = simulate_truth(scn, params, profile)
     t_all = data["t_s"]
     if max_duration_s is not None:
@@ -97,6 +99,7 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
     n = eval_k[-1] + 1 if eval_k else 0
     im, vm = data["current_meas_a"].tolist(), data["voltage_meas_v"].tolist()
     soc_true = data["soc_true"]
+    p_true = data["power_w"]          # the truth's battery power demand [W]
     p_model = profile["power_w"].tolist()
     alt = profile["altitude_m"].tolist()
     v_air = profile["airspeed_mps"].tolist()
@@ -158,6 +161,11 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
             o = fp.forecast(t, bats[fk], RESERVE_SOC, p_model[kk])
             r = rec[name]
             r["ms"].append((time.perf_counter() - t0) * 1e3)
+            if observe is not None:
+                k_res = min(int(t_res / DT_S), len(p_true) - 1)
+                observe(name, o, bats[fk], {
+                    "t_s": t, "remaining_s": true_rem, "soc": float(soc_true[k]),
+                    "mean_power_w": float(np.mean(p_true[k:k_res + 1]))})
             r["pred"].append(o.time_to_reserve_s)
             r["lo"].append(o.time_to_reserve_lower_s)
             r["hi"].append(o.time_to_reserve_upper_s)

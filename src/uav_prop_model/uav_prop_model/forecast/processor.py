@@ -103,10 +103,14 @@ def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.
         c, x, sig_q = f.endurance_model()
         P = f.covariance
         p00, p33, p44 = float(P[0, 0]), float(P[3, 3]), float(P[4, 4])
-        return BatteryEstimate(c, tuple(x), f.soc, sig_q / c.params.c_max_c,
+        sig_p = sig_q / c.params.c_max_c          # P's SOC sigma
+        sig = max(f.soc_sigma, sig_p)             # + the SOC a mismatch's voltage moved
+        k = sig_p / sig if sig > 0.0 else 1.0     # that part is uncorrelated with k_c, k_r
+        return BatteryEstimate(c, tuple(x), f.soc, sig,
                                math.sqrt(max(p33, 0.0)) / f.capacity_scale,
                                math.sqrt(max(p44, 0.0)) / f.resistance_scale,
-                               _corr(float(P[0, 3]), p00, p33), _corr(float(P[0, 4]), p00, p44),
+                               k * _corr(float(P[0, 3]), p00, p33),
+                               k * _corr(float(P[0, 4]), p00, p44),
                                _corr(float(P[3, 4]), p33, p44))
     state = tuple(f.charges_c)
     con = getattr(f, "consider", None)
@@ -162,6 +166,8 @@ class ForecastOutput:
     load_rel_sigma: float = NAN
     bias_w: float = NAN
     trajectory: PlanForecastResult | None = None
+    sources: unc.Sources | None = None   # the bounds' uncertainty sources (diagnostics)
+    usable_c: float = NAN                # charge above the reserve the bounds used [C]
 
 
 class _ConstantPower:
@@ -349,6 +355,7 @@ class ForecastProcessor:
                           bat.soc_resistance_corr, bat.capacity_resistance_corr)
         q_res = float(c.initial_state(reserve_soc)[0])
         usable = bat.state[0] - q_res
+        out.sources, out.usable_c = src, usable
         out.time_to_reserve_s = traj.time_to_reserve_s
         out.limit = traj.limit
         out.power_w = traj.mean_power_w

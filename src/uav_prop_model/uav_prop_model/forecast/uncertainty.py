@@ -87,18 +87,28 @@ class Sources:
             return self.current_a * self.dc_resistance_ohm / self.voltage_v
         return 0.0
 
-    def charge_var_c2(self, usable_c: float, drawn_c: float = 0.0) -> float:
-        """Variance [C^2] of the charge error dQ = e_q + Q e_c - q (g_r e_r + e_l) with
+    def charge_var_terms(self, usable_c: float, drawn_c: float = 0.0) -> dict[str, float]:
+        """The terms [C^2] of var(dQ), dQ = e_q + Q e_c - q (g_r e_r + e_l), with
         Q = ``usable_c`` and q = ``drawn_c`` (the charge drawn until the time in question):
-        the battery's three errors with their correlations, the load independent."""
+        ``charge``, ``capacity``, ``resistance`` (variances), ``charge_capacity``,
+        ``charge_resistance``, ``capacity_resistance`` (twice the covariances, signed) and
+        ``load`` (independent of the battery). :meth:`charge_var_c2` is their sum."""
         sq = self.sigma_qb_c
         sc = self.capacity_rel * max(usable_c, 0.0)
         q = max(drawn_c, 0.0) if math.isfinite(drawn_c) else 0.0
         sr = self.resistance_rel * self.resistance_gain() * q
-        var = sq * sq + sc * sc + sr * sr + 2.0 * (
-            self.soc_capacity_corr * sq * sc - self.soc_resistance_corr * sq * sr
-            - self.capacity_resistance_corr * sc * sr)
-        return max(var, 0.0) + (self.load_rel * q) ** 2
+        return {"charge": sq * sq, "capacity": sc * sc, "resistance": sr * sr,
+                "charge_capacity": 2.0 * self.soc_capacity_corr * sq * sc,
+                "charge_resistance": -2.0 * self.soc_resistance_corr * sq * sr,
+                "capacity_resistance": -2.0 * self.capacity_resistance_corr * sc * sr,
+                "load": (self.load_rel * q) ** 2}
+
+    def charge_var_c2(self, usable_c: float, drawn_c: float = 0.0) -> float:
+        """Variance [C^2] of the charge error dQ (:meth:`charge_var_terms`): the battery's
+        three errors with their correlations, the load independent."""
+        t = self.charge_var_terms(usable_c, drawn_c)
+        load = t.pop("load")
+        return max(sum(t.values()), 0.0) + load
 
 
 def time_sigma_s(src: Sources, usable_c: float, drawn_c: float, current_a: float) -> float:
