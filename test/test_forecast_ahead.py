@@ -129,6 +129,54 @@ def test_fixed_filter_bounds_are_its_consider_priors_and_their_correlation():
     assert math.sqrt(src.charge_var_c2(q_est)) > 0.9 * abs(q_true - q_est)
 
 
+def test_adaptive_filter_bounds_keep_its_published_soc_sigma_and_covariance():
+    """The adaptive filter's bounds are its covariance P over (u, k_c, k_r) -- and its
+    PUBLISHED SOC sigma, which under a model mismatch also holds the SOC the voltage moved
+    (``monitor.moved_soc``: progpy_raw, a pack of another chemistry). The forecast once took
+    sqrt(P_00) alone and dropped that hold (bench docile/dynamic_progpy_raw under-covered).
+    The hold is uncorrelated with k_c and k_r: the covariances stay P's."""
+    from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+    from uav_prop_model.battery.ekf import EstimatorConfig
+    from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.forecast.processor import battery_estimate_of
+    params, cfg = BatteryParams.from_yaml(), EstimatorConfig.from_yaml()
+    c, truth = BatteryCircuit(params), BatteryCircuit(params.aged(1.05, 1.2))
+    f = AdaptiveBatteryEKF(c, cfg, soc0=1.0)
+    x = tuple(truth.initial_state(1.0))
+    for _ in range(900):                                    # 15 min at 15 A
+        x = truth.step_scalar(*x, 15.0, 1.0)
+        f.step(15.0, truth.terminal_voltage_v(x, 15.0), 1.0)
+    f.monitor.moved_soc = 0.05                              # as a flagged mismatch holds it
+    bat = battery_estimate_of(f, c)
+    assert bat.soc_sigma == pytest.approx(f.soc_sigma, rel=1e-12)
+    assert f.soc_sigma > 0.049
+    P, kc = f.covariance, f.capacity_scale
+    cmax = bat.circuit.params.c_max_c                       # the aged pack's: k_c C_max
+    assert cmax == pytest.approx(kc * params.c_max_c, rel=2e-3)
+    src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, dt_s=0.0,
+                      soc_capacity_corr=bat.soc_capacity_corr)
+    usable = 10000.0
+    expect = (kc ** 2 * P[0, 0] + (0.05 * cmax) ** 2) + usable ** 2 * P[3, 3] / kc ** 2 \
+        + 2.0 * usable * P[0, 3]
+    # rel 1e-3: the aged circuit rounds k_c to 1e-3; the hold alone is ~45 % of the variance
+    assert src.charge_var_c2(usable) == pytest.approx(expect, rel=1e-3)
+
+
+def test_prior_draw_coverage_carries_its_spread_over_the_packs():
+    """A pack is covered at nearly every forecast or at none (its error is one persistent
+    offset), so the pooled prior-draw coverage is a proportion over the packs: its 95 %
+    interval is Wilson's over n packs (scipy's binomtest as the independent reference), and
+    12 packs all inside cannot tell a calibrated 90 % from an over-wide 99 %."""
+    from scipy.stats import binomtest
+    from uav_prop_model.bench.prior_draws import wilson_interval
+    for k, n in ((12, 12), (72, 80), (29, 30), (0, 5)):
+        ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        assert wilson_interval(k / n, n) == pytest.approx((ref.low, ref.high), abs=1e-9)
+    lo, hi = wilson_interval(0.998, 12)      # the earlier "99.8 % over 12 draws"
+    assert lo < 0.9 < hi
+    assert all(math.isnan(v) for v in wilson_interval(0.9, 0))
+
+
 # ---- an open loiter ----------------------------------------------------------------------------
 def test_open_loiter_flies_until_the_reserve(pt):
     c = pt.battery

@@ -113,7 +113,14 @@ class TermLog:
                 s = np.array([unc.log_sigma(p, g) for p, g in zip(pred, sig)])
                 return float(np.mean(np.abs(logerr) <= z * s))
 
+            true = np.array([r["true"] for r in rows])
+            lo = np.array([r["lo"] for r in rows])
+            hi = np.array([r["hi"] for r in rows])
+            sig_t = np.array([r["sig"] for r in rows])
             out = {"points": len(rows), "coverage": cover_without(()),
+                   "miss_low": float(np.mean(true < lo)), "miss_high": float(np.mean(true > hi)),
+                   "gauss_coverage": float(np.mean(np.abs(true - pred) <= z * sig_t)),
+                   "gauss_miss_low": float(np.mean(true < pred - z * sig_t)),
                    "share": share,
                    "coverage_without": {k: cover_without((k,)) for k in TERMS},
                    "log_err_rms": float(np.sqrt(np.mean(logerr ** 2))),
@@ -165,7 +172,9 @@ def run_terms(scenarios, log=print, by_scenario: bool = False) -> dict:
                 f"{o['log_err_rms']:.4f} sigma {o['log_sigma_rms']:.4f}  {zs}")
     res = tl.summary()
     for name, o in res.items():
-        log(f"{name}: {o['points']} forecasts, coverage {100 * o['coverage']:.1f} %, "
+        log(f"{name}: {o['points']} forecasts, coverage {100 * o['coverage']:.1f} % (below "
+            f"{100 * o['miss_low']:.1f}, above {100 * o['miss_high']:.1f}; a Gaussian interval "
+            f"{100 * o['gauss_coverage']:.1f}, below {100 * o['gauss_miss_low']:.1f}), "
             f"PIT {' '.join(map(str, o['pit_hist']))}; rms log error {o['log_err_rms']:.4f} "
             f"vs rms log sigma {o['log_sigma_rms']:.4f}")
         log("  term                 share of sigma_T^2   coverage without it")

@@ -121,7 +121,11 @@ def forecast_section(doc: dict) -> str:
              "exercise, and an honest bound over-covers there. What the nominal coverage "
              "promises -- 90 % over the packs the priors describe -- is measured by "
              "`python -m uav_prop_model.bench.prior_draws --filter fixed|adaptive` (truth "
-             "packs drawn from each filter's own priors, coverage pooled over the draws).")
+             "packs drawn from each filter's own priors, coverage pooled over the draws, with "
+             "its 95 % interval over the packs: a pack is covered everywhere or nowhere, so "
+             "12 packs cannot tell 90 % from 99 %); which term of the sigma does what, and "
+             "each source's true error against its sigma: "
+             "`python -m uav_prop_model.bench.bound_terms` (README: the figures).")
     L.append("")
     L.append("**Calibration** (all scenarios pooled): PIT histogram, 10 bins from 0 to 1 "
              "(flat = calibrated; a hump in the middle = bounds too wide; mass at the ends = "
