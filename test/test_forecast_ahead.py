@@ -91,22 +91,47 @@ def test_charge_variance_takes_the_soc_capacity_correlation():
     assert unc.time_sigma_s(src(1.0), usable, usable, 10.0) == pytest.approx(70.0)
 
 
+def test_bound_terms_sum_to_the_sigma_the_bounds_use():
+    """bench/bound_terms decomposes sigma_T^2 term by term; the terms must be the sigma the
+    processor publishes (time_sigma_s), or its shares say nothing about the bounds."""
+    from types import SimpleNamespace
+    from uav_prop_model.bench.bound_terms import TERMS, _time_terms
+    src = unc.Sources(300.0, 0.05, 0.3, 0.04, 0.02, 11.0, 15.0, 5.0, 0.4, 0.2, -0.1)
+    traj = SimpleNamespace(limit_current_a=17.0, limit_charge_c=12000.0)
+    out = SimpleNamespace(sources=src, trajectory=traj, usable_c=14000.0)
+    t = _time_terms(out)
+    assert set(t) == set(TERMS)
+    assert sum(t.values()) == pytest.approx(
+        unc.time_sigma_s(src, 14000.0, 12000.0, 17.0) ** 2, rel=1e-12)
+    assert t["load"] == pytest.approx((0.04 * 12000.0 / 17.0) ** 2)
+    assert t["charge_capacity"] == pytest.approx(2 * 0.4 * 300.0 * 0.05 * 14000.0 / 17.0 ** 2)
+
+
+def _flown(filter_cls, capacity_scale, resistance_scale):
+    """A filter on the configured pack after 15 min at 15 A of a truth pack aged by
+    (capacity_scale, resistance_scale): (params, config, circuit, truth, filter, truth state)."""
+    from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+    from uav_prop_model.battery.ekf import EstimatorConfig
+    params, cfg = BatteryParams.from_yaml(), EstimatorConfig.from_yaml()
+    c = BatteryCircuit(params)
+    truth = BatteryCircuit(params.aged(capacity_scale, resistance_scale))
+    f = filter_cls(c, cfg, soc0=1.0)
+    x = tuple(truth.initial_state(1.0))
+    for _ in range(900):
+        x = truth.step_scalar(*x, 15.0, 1.0)
+        f.step(15.0, truth.terminal_voltage_v(x, 15.0), 1.0)
+    return params, cfg, c, truth, f, x
+
+
 def test_fixed_filter_bounds_are_its_consider_priors_and_their_correlation():
     """The fixed filter does not estimate capacity; its consider prior (10 %) both widened its
     SOC sigma (M_qc: the coulombs counted) and makes the charge left uncertain. A truth pack
     with 10 % more capacity: the charge-left error the filter actually makes is
     (M_qc + Q) x 0.1 -- the two ADD (one capacity error) -- and the bound's charge variance
     is built from exactly those terms (not a second 3 % constant in quadrature)."""
-    from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-    from uav_prop_model.battery.ekf import BatteryEKF, EstimatorConfig
+    from uav_prop_model.battery.ekf import BatteryEKF
     from uav_prop_model.forecast.processor import battery_estimate_of
-    params, cfg = BatteryParams.from_yaml(), EstimatorConfig.from_yaml()
-    c, truth = BatteryCircuit(params), BatteryCircuit(params.aged(1.1, 1.0))
-    f = BatteryEKF(c, cfg, soc0=1.0)
-    x = tuple(truth.initial_state(1.0))
-    for _ in range(900):                                    # 15 min at 15 A
-        x = truth.step_scalar(*x, 15.0, 1.0)
-        f.step(15.0, truth.terminal_voltage_v(x, 15.0), 1.0)
+    params, cfg, c, truth, f, x = _flown(BatteryEKF, 1.1, 1.0)
     bat = battery_estimate_of(f, c, capacity_rel_std=0.03)
     (m_qr, m_qc), _, _ = f.consider.M
     v_r, v_c = f.consider.v
@@ -135,17 +160,9 @@ def test_adaptive_filter_bounds_keep_its_published_soc_sigma_and_covariance():
     (``monitor.moved_soc``: progpy_raw, a pack of another chemistry). The forecast once took
     sqrt(P_00) alone and dropped that hold (bench docile/dynamic_progpy_raw under-covered).
     The hold is uncorrelated with k_c and k_r: the covariances stay P's."""
-    from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-    from uav_prop_model.battery.ekf import EstimatorConfig
     from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
     from uav_prop_model.forecast.processor import battery_estimate_of
-    params, cfg = BatteryParams.from_yaml(), EstimatorConfig.from_yaml()
-    c, truth = BatteryCircuit(params), BatteryCircuit(params.aged(1.05, 1.2))
-    f = AdaptiveBatteryEKF(c, cfg, soc0=1.0)
-    x = tuple(truth.initial_state(1.0))
-    for _ in range(900):                                    # 15 min at 15 A
-        x = truth.step_scalar(*x, 15.0, 1.0)
-        f.step(15.0, truth.terminal_voltage_v(x, 15.0), 1.0)
+    params, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 1.05, 1.2)
     f.monitor.moved_soc = 0.05                              # as a flagged mismatch holds it
     bat = battery_estimate_of(f, c)
     assert bat.soc_sigma == pytest.approx(f.soc_sigma, rel=1e-12)

@@ -90,7 +90,9 @@ def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.
 
     * an adaptive filter (one with ``endurance_model()``): its aged circuit and charge state;
       the sigmas and correlations from its covariance P over (u, k_c, k_r) (states 0, 3, 4:
-      charge error k_c e_u, relative e_kc / k_c, e_kr / k_r);
+      charge error k_c e_u, relative e_kc / k_c, e_kr / k_r); the SOC sigma is the published
+      one (P's plus, under a flagged model mismatch, the SOC the voltage moved, which is
+      uncorrelated with k_c, k_r: the correlations are scaled so the covariances stay P's);
     * the fixed filter with consider terms (``f.consider.active``): its state on
       ``circuit``, the published SOC sigma (noise + consider + mismatch), and the capacity and
       resistance sigmas of its consider priors (``consider_*_rel_std`` x the mismatch scale)

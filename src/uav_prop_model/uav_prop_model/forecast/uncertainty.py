@@ -39,6 +39,9 @@ the landing: a larger pack drops less SOC for it): sigma_L = sqrt(var(dQ)) / C w
 a = (1, q_L, -q_L g_r). The interval is mean -/+ z sigma with z for the ``NOMINAL_COVERAGE``
 (two-sided Gaussian, 90 %: z = 1.645).
 
+Each term's share and each source's true error against its sigma, over truth packs drawn
+from the filters' priors or bench scenarios: ``python -m uav_prop_model.bench.bound_terms``.
+
 Scores for the bench: coverage (fraction of truths inside the interval), the PIT
 Phi((truth - mean)/sigma) (uniform if calibrated) and the CRPS of the Gaussian forecast
 (Gneiting & Raftery 2007, eq. 21: sigma [z(2 Phi(z) - 1) + 2 phi(z) - 1/sqrt(pi)]); for
