@@ -1,6 +1,4 @@
 """Adaptive (capacity + resistance) battery EKF: Jacobians and convergence on an aged pack."""
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -14,13 +12,6 @@ from uav_prop_model.battery.ekf_adaptive import (AdaptiveBatteryEKF, AdaptiveCon
 @pytest.fixture(scope="module")
 def circuit():
     return BatteryCircuit(BatteryParams())
-
-
-def _aged(p: BatteryParams, kc: float = 1.0, kr: float = 1.0) -> BatteryParams:
-    return replace(p, q_max_c=p.q_max_c * kc, c_max_c=p.c_max_c * kc,
-                   c_b0_f=p.c_b0_f * kc, c_b1_f=p.c_b1_f * kc, c_b2_f=p.c_b2_f * kc,
-                   c_b3_f=p.c_b3_f * kc, r_i_ohm=p.r_i_ohm * kr, r_s_ohm=p.r_s_ohm * kr,
-                   r_cp0_ohm=p.r_cp0_ohm * kr, r_cp1_ohm=p.r_cp1_ohm * kr)
 
 
 STATES = [
@@ -98,7 +89,7 @@ def _run(truth: BatteryCircuit, ekf, seconds: float, seed: int = 3, return_state
 def test_capacity_converges_on_faded_pack(circuit):
     """The mechanism: with a prior that admits a 10 % fade (sigma 0.1), k_c is learnt from the
     charge drawn within one flight."""
-    truth = BatteryCircuit(_aged(BatteryParams(), 0.9, 1.0))
+    truth = BatteryCircuit(BatteryParams().aged(0.9, 1.0))
     ekf = AdaptiveBatteryEKF(circuit, EstimatorConfig(),
                              AdaptiveConfig(initial_capacity_scale_sigma=0.1), soc0=1.0)
     soc_true = _run(truth, ekf, 2000.0)
@@ -112,7 +103,7 @@ def test_default_capacity_learning_is_slow_and_in_the_right_direction(circuit):
     """The default prior (sigma 0.02): one flight moves k_c towards a 10 % fade but by a few
     percent only (capacity is learnt over flights, through the state file), and SOC at rest
     does not move with it."""
-    truth = BatteryCircuit(_aged(BatteryParams(), 0.9, 1.0))
+    truth = BatteryCircuit(BatteryParams().aged(0.9, 1.0))
     ekf = AdaptiveBatteryEKF(circuit, EstimatorConfig(), AdaptiveConfig(), soc0=1.0)
     x = _run(truth, ekf, 2000.0, return_state=True)
     assert 0.9 < ekf.capacity_scale < 0.995, ekf.capacity_scale
@@ -124,7 +115,7 @@ def test_default_capacity_learning_is_slow_and_in_the_right_direction(circuit):
 
 
 def test_resistance_converges_on_aged_pack(circuit):
-    truth = BatteryCircuit(_aged(BatteryParams(), 1.0, 1.3))
+    truth = BatteryCircuit(BatteryParams().aged(1.0, 1.3))
     ekf = AdaptiveBatteryEKF(circuit, EstimatorConfig(), AdaptiveConfig(), soc0=1.0)
     _run(truth, ekf, 900.0)
     assert abs(ekf.resistance_scale - 1.3) < 0.1, ekf.resistance_scale

@@ -176,7 +176,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
         self._moved_recent = 0.0   # SOC the recent voltage updates moved [-]
         self._load_model_sigma_rel = a.load_model_sigma_rel
-        self._r_fast = c.dc_resistance_ohm() - c.r_s_ohm   # [ohm] the part k_r scales
+        self._r_slow = c.r_s_ohm                            # [ohm] the part k_s scales
+        self._r_fast = c.dc_resistance_ohm() - self._r_slow  # [ohm] the part k_r scales
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
 
@@ -193,14 +194,12 @@ class AdaptiveBatteryEKF(CircuitFilter):
             dv = a.initial_resistance_scale_sigma * abs(current_a) * c.dc_resistance_ohm(s)
             slope = max(c.ocv_slope_v(s), 1e-6)
             var[0] += (dv / slope * c.capacity_c) ** 2
-        self.set_state((u, qcp, qcs, 1.0, 1.0, 0.0, 1.0),
-                       np.diag([*var, a.initial_capacity_scale_sigma ** 2,
-                                a.initial_resistance_scale_sigma ** 2, self._var_bv0,
-                                a.initial_slow_resistance_scale_sigma ** 2]))
-        rho = a.resistance_scales_prior_correlation * a.initial_resistance_scale_sigma * \
-            a.initial_slow_resistance_scale_sigma
-        P = self.kf.P
-        P[4, 6] = P[6, 4] = rho
+        P = np.diag([*var, a.initial_capacity_scale_sigma ** 2,
+                     a.initial_resistance_scale_sigma ** 2, self._var_bv0,
+                     a.initial_slow_resistance_scale_sigma ** 2])
+        P[4, 6] = P[6, 4] = a.resistance_scales_prior_correlation * \
+            a.initial_resistance_scale_sigma * a.initial_slow_resistance_scale_sigma
+        self.set_state((u, qcp, qcs, 1.0, 1.0, 0.0, 1.0), P)
         self.measurement_var_v2 = self._var_v
 
     def process_noise(self, G, dt_s: float, current_a: float = 0.0) -> np.ndarray:
@@ -243,7 +242,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         nu = voltage_v - h
         PH = [r[0] * h0 + r[1] * h1 + r[2] * h2 + r[4] * h4 + r[5] for r in Pl]
         hph = h0 * PH[0] + h1 * PH[1] + h2 * PH[2] + h4 * PH[4] + PH[5]
-        r_dc = x0[4] * self._r_fast + x0[6] * c.r_s_ohm
+        r_dc = x0[4] * self._r_fast + x0[6] * self._r_slow
         r_load = self._load_model_sigma_rel * max(abs(current_a) * r_dc,
                                                   abs(self.modelled_sag_v(current_a)))
         r_base = self.measurement_var_v2 + (x0[4] * ri) ** 2 * self._var_i + r_load * r_load
