@@ -179,6 +179,35 @@ def test_adaptive_filter_bounds_keep_its_published_soc_sigma_and_covariance():
     assert src.charge_var_c2(usable) == pytest.approx(expect, rel=1e-3)
 
 
+def test_adaptive_resistance_sigma_holds_both_resistance_scales():
+    """The bound's resistance term is the relative error of the aged pack's DC resistance,
+    R_dc = k_r R_fast + k_s R_slow: k_r's and k_s's variances (and their covariance) weighted
+    by the resistance each scales -- a k_s known only to its prior once counted for nothing.
+    The capacity sigma is the filter's own sqrt(P_kc) / k_c, the one the node's present-power
+    bounds use too."""
+    from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.forecast.processor import battery_estimate_of, capacity_rel_sigma_of
+    _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 1.05, 1.2)
+    P = f.covariance
+    aged = f.aged_circuit()
+    r_dc, r_slow = aged.dc_resistance_ohm(f.soc), aged.params.r_s_ohm
+    g = np.zeros(len(P))
+    g[4] = (r_dc - r_slow) / r_dc / f.resistance_scale
+    g[6] = r_slow / r_dc / f.slow_resistance_scale
+    bat = battery_estimate_of(f, c)
+    assert bat.resistance_rel_std == pytest.approx(math.sqrt(g @ P @ g), rel=1e-9)
+    assert bat.capacity_rel_std == pytest.approx(math.sqrt(P[3, 3]) / f.capacity_scale)
+    assert capacity_rel_sigma_of(f, 0.5) == bat.capacity_rel_std
+    # k_s alone uncertain: the DC resistance is uncertain by its share of R_dc
+    P2 = np.array(P)
+    P2[4, :] = P2[:, 4] = 0.0
+    P2[4, 4] = 1e-12
+    f.set_state(f.state, P2)
+    only_ks = battery_estimate_of(f, c).resistance_rel_std
+    expect = r_slow / r_dc * math.sqrt(P2[6, 6]) / f.slow_resistance_scale
+    assert only_ks == pytest.approx(expect, rel=1e-3) and only_ks > 0.01
+
+
 def test_prior_draw_coverage_carries_its_spread_over_the_packs():
     """A pack is covered at nearly every forecast or at none (its error is one persistent
     offset), so the pooled prior-draw coverage is a proportion over the packs: its 95 %

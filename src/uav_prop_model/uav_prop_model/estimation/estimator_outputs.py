@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from ..battery.endurance import endurance_quasi_steady, range_m
-from ..forecast.processor import battery_estimate_of
+from ..forecast.processor import battery_estimate_of, capacity_rel_sigma_of
 from .results import (STATUS_DEGRADED, STATUS_INVALID, STATUS_OK, BatteryStateEstimate,
                       Endurance, FilterState, Forecast, Outputs)
 
@@ -120,7 +120,8 @@ class EstimatorOutputs:
             if math.isfinite(power):
                 try:
                     res, lo, hi = self._endurance_and_bounds(power, p_lo, p_hi)
-                    widen = self.cfg.bounds_k_sigma * self.p["capacity_rel_std"]
+                    widen = self.cfg.bounds_k_sigma * capacity_rel_sigma_of(
+                        self.ekf, self.p["capacity_rel_std"])
                     lo, hi = lo * max(0.0, 1.0 - widen), hi * (1.0 + widen)
                     m.endurance_s, m.endurance_lower_s, m.endurance_upper_s = \
                         res.endurance_s, min(lo, res.endurance_s), max(hi, res.endurance_s)

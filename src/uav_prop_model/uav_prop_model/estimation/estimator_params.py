@@ -64,8 +64,11 @@ PARAMS: dict[str, Param] = {
     "max_valid_soc_std": Param(0.05, "estimates with a larger SOC sigma are flagged not valid",
                                "-", 1e-4, 1.0),
     "capacity_rel_std": Param(0.03, "1-sigma relative uncertainty of the usable capacity "
-                              "(ageing, temperature, pack-to-pack); widens the endurance "
-                              "bounds by -/+ bounds_k_sigma x this", "-", 0.0, 0.5),
+                              "(ageing, temperature, pack-to-pack) for a filter that carries "
+                              "none (adapt_parameters false and no consider terms); the "
+                              "adaptive filter's own k_c sigma or the consider prior is used "
+                              "otherwise. Widens the present-power endurance bounds by -/+ "
+                              "bounds_k_sigma x the capacity sigma", "-", 0.0, 0.5),
     "battery_file": Param("", "circuit parameter file of the characterised pack the nameplate "
                           "(pack_*) scales; empty = config/battery.yaml"),
     **PACK_PARAMS,
