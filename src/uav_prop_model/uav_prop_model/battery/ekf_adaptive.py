@@ -120,14 +120,15 @@ flight, and it has diffusion the two RC pairs do not), so under load the voltage
 less and coulomb counting more -- on the real flights of ``make realdata`` this term is what
 keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
 update with ``update_iterations`` linearisations, Joseph form at the last one (at rest,
-|I| < ``rest_current_threshold_a``, with k_c's gain held at 0: :meth:`_update_capacity_held`);
+|I| < ``rest_current_threshold_a``, with k_c's gain held at 0: :meth:`_update_joseph`);
 symmetrise
 and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
 consistency monitor, :class:`~uav_prop_model.battery.ekf.NisMonitor`). Built on
-``filterpy.kalman.ExtendedKalmanFilter`` (the core's ``kf``): filterpy holds x and P, does
-the covariance prediction F P F^T + Q and the final (Joseph-form) update; this class supplies
-the nonlinear step, the Jacobians, Q, R, the iterated linearisation point, the gate and the
-floors.
+``filterpy.kalman.ExtendedKalmanFilter`` (the core's ``kf``): filterpy holds x and P and does
+the covariance prediction F P F^T + Q; this class supplies the nonlinear step, the
+Jacobians, Q, R, the iterated linearisation point, the gate, the floors and the final
+scalar Joseph-form update (:meth:`_update_joseph`: filterpy's generic vector update cost two
+thirds of the update time here; the fixed-parameter BatteryEKF keeps filterpy's).
 """
 from __future__ import annotations
 
@@ -256,8 +257,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         # iterated (Gauss-Newton) update as BatteryEKF (update_iterations): re-linearise at
         # x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); the OCV curve bends enough that a
         # plain update overshoots a 30-point SOC error and turns overconfident
-        # The final update is filterpy's (Joseph form) about the last linearisation point
-        # x_l: h(x) ~ h(x_l) + H_l (x - x_l), i.e. Hx = hlin = h(x_l) + H_l (x0 - x_l).
+        # The final update (Joseph form, _update_joseph) is about the last linearisation
+        # point x_l: h(x) ~ h(x_l) + H_l (x - x_l), i.e. Hx = hlin = h(x_l) + H_l (x0 - x_l).
         H, hlin = (h0, h1, h2, 0.0, h4, 1.0, 0.0), h
         xi = [a + p / S * nu for a, p in zip(x0, PH)]
         tol = 1e-9 * c.capacity_c
@@ -275,10 +276,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
             xi = xn
             if done:
                 break
-        if abs(current_a) < self._rest_a:
-            self._update_capacity_held(P0, np.array(H), voltage_v - hlin, R, np.array(x0))
-        else:
-            self._update_filterpy(voltage_v, H, hlin, R)
+        self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0),
+                            hold_capacity=abs(current_a) < self._rest_a)
         self._after_update()
         a, x = self.adaptive, self.kf.x
         x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
@@ -350,19 +349,27 @@ class AdaptiveBatteryEKF(CircuitFilter):
             qcp / c.polarization_capacitance_f(c.soc_at_charge(u)) + \
             qcs / c.c_s_f
 
-    def _update_capacity_held(self, P0, H, nu: float, R: float, x0) -> None:
-        """The update at rest (|I| < rest_current_threshold_a): k_c's gain set to 0, a Schmidt
-        ("consider") update in Joseph form, so P stays the covariance of this estimate. The
+    def _update_joseph(self, P0, H, nu: float, R: float, x0, hold_capacity: bool) -> None:
+        """The final update of the scalar voltage about the last linearisation point, in
+        Joseph form: K = P0 H^T / (H P0 H^T + R), x = x0 + K nu, P = A P0 A^T + R K K^T with
+        A = I - K H, written into filterpy's x and P. (filterpy's generic update does the
+        same for a vector measurement: it inverts the 1x1 S with scipy.linalg.inv and
+        deep-copies z, two thirds of this filter's update time.)
+
+        At rest (``hold_capacity``: |I| < rest_current_threshold_a) k_c's gain is set to 0,
+        a Schmidt ("consider") update, so P stays the covariance of this estimate. The
         capacity is learnt from charge drawn; at rest none is drawn, and the voltage is still
         relaxing with time constants the circuit does not have (diffusion, minutes): on the
         M100 flights of ``make realdata`` k_c stayed within 0.01 of 1 in flight and then
         dropped by 4-30 % within a minute of rest after landing."""
         PH = P0 @ H
-        K = PH / (float(H @ PH) + R)
-        K[3] = 0.0
-        A = np.eye(self.N_STATES) - np.outer(K, H)
+        S = float(H @ PH) + R
+        K = PH / S
+        if hold_capacity:
+            K[3] = 0.0
         self.kf.x = (x0 + K * nu).reshape(self.N_STATES, 1)
-        self.kf.P = A @ P0 @ A.T + R * np.outer(K, K)
+        # A P0 A^T + R K K^T expanded: P0 - K PH^T - PH K^T + S K K^T
+        self.kf.P = P0 + np.outer(K, S * K - PH) - np.outer(PH, K)
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
