@@ -18,11 +18,13 @@ this same class; the node only converts its messages (``ros/conversions.py``).
 * every ``output_period_s`` of sim time: the endurance (EnduranceEstimate; constant-power
   discharge of the circuit at the present battery power to ``reserve_soc`` or the cut-off
   voltage -- the quasi-steady fast path of the forward simulation,
-  ``endurance.endurance_quasi_steady`` -- from SOC and SOC -/+ ``bounds_k_sigma`` sigma, then widened by -/+ k x the capacity sigma
-  (the EKF's sigma covers the SOC only; endurance is proportional to the usable capacity,
-  which is uncertain by a few % for a real pack: the adaptive filter's k_c sigma, the fixed
-  filter's consider prior, else ``capacity_rel_std``; ``forecast.processor.capacity_rel_sigma_of``); range = endurance x ground speed, else
-  airspeed) and the estimate as a standard battery reading (``battery_estimate``).
+  ``endurance.endurance_quasi_steady`` -- from SOC and SOC -/+ ``bounds_k_sigma`` sigma,
+  then widened by -/+ k x the capacity sigma (the EKF's sigma covers the SOC only;
+  endurance is proportional to the usable capacity, which is uncertain by a few % for a
+  real pack: the adaptive filter's k_c sigma, the fixed filter's consider prior, else
+  ``capacity_rel_std``; ``forecast.processor.capacity_rel_sigma_of``); range = endurance x
+  ground speed, else airspeed) and the estimate as a standard battery reading
+  (``battery_estimate``).
 
 Power used for the prediction (``power_source``): ``model`` = the propulsion model's predicted
 battery power (noise-free, follows the flight condition), ``measured`` = V x I of the
