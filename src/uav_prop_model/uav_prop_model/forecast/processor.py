@@ -106,7 +106,7 @@ def _dc_resistance_gradient(f, aged: BatteryCircuit, n_states: int) -> np.ndarra
     g = np.zeros(n_states)
     k_r = f.resistance_scale
     r_dc = aged.dc_resistance_ohm(f.soc)
-    if n_states > 6 and hasattr(f, "slow_resistance_scale") and r_dc > 0.0:
+    if hasattr(f, "slow_resistance_scale") and r_dc > 0.0:
         r_slow = aged.params.r_s_ohm
         g[4] = (r_dc - r_slow) / r_dc / k_r
         g[6] = r_slow / r_dc / f.slow_resistance_scale
