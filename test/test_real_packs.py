@@ -34,12 +34,27 @@ def test_nameplate_scales_the_paper_pack():
     base = BatteryParams.from_yaml()
     p = pack_params(base, PackNameplate(6, 4.5))
     c, c0 = BatteryCircuit(p), BatteryCircuit(base)
-    assert p.cells_series == 6 and p.c_max_c == pytest.approx(base.c_max_c * 4.5 / 6.6)
+    # usable capacity = the nameplate's (not the characterised pack's 11 % surplus x 4.5/6.6)
+    assert p.cells_series == 6 and p.c_max_c == pytest.approx(4.5 * 3600.0)
+    assert p.q_max_c / p.c_max_c == pytest.approx(base.q_max_c / base.c_max_c)
     x, x0 = c.initial_state(0.5), c0.initial_state(0.5)
     assert c.open_circuit_voltage_v(x) == pytest.approx(2 * c0.open_circuit_voltage_v(x0))
     r = pack_params(base, PackNameplate(4, 5.0, "lipo", 0.06))
     cr = BatteryCircuit(r)
     assert r.r_i_ohm + r.r_s_ohm + cr.polarization_resistance_ohm(0.5) == pytest.approx(0.06)
+
+
+def test_nameplate_capacity_is_the_usable_capacity_and_keeps_the_ocv_curve():
+    base = BatteryParams.from_yaml()                     # 3S, 6.6 Ah nameplate, 7.33 Ah usable
+    assert pack_params(base, PackNameplate()) is base    # no nameplate: the file as characterised
+    p = pack_params(base, PackNameplate(3, 6.6))         # the file's own nameplate
+    assert p.c_max_c == pytest.approx(6.6 * 3600.0) and p.r_i_ohm == base.r_i_ohm
+    c, c0 = BatteryCircuit(p), BatteryCircuit(base)
+    for soc in (0.1, 0.5, 0.9, 1.0):
+        assert c.ocv_at_soc_v(soc) == pytest.approx(c0.ocv_at_soc_v(soc), abs=1e-9)
+    # 1 Ah drawn moves SOC by 1/6.6, as the nameplate's coulomb count does
+    x = c.step(c.initial_state(1.0), 1.0, 3600.0)
+    assert c.soc(x) == pytest.approx(1.0 - 1.0 / 6.6, abs=2e-3)
 
 
 def test_liion_ocv_curve_follows_its_table():
@@ -63,8 +78,7 @@ def test_estimator_detects_6s_and_runs_on_the_nameplate():
     est = EstimatorMsgProcessor({"pack_capacity_ah": 4.5})   # pack_cells_series 0 = detect
     out = _battery_stream(est, 24.2, 0.1)
     assert est.core.params.cells_series == 6 and "6S" in est.core.pack_message
-    assert est.core.capacity_ah == pytest.approx(BatteryParams.from_yaml().c_max_c / 3600 * 4.5 / 6.6,
-                                            rel=0.02)
+    assert est.core.capacity_ah == pytest.approx(4.5, rel=0.02)
     assert 0.7 < out.soc < 0.95 and est.core.samples == 50 and est.core.bad_samples == 0
 
 

@@ -6,7 +6,17 @@ characterised pack (``config/battery.yaml``), the way the paper itself scaled it
 data to the 6600 mAh pack (:meth:`BatteryParams.scaled`):
 
 * ``cells_series`` and ``capacity_ah``: the paper's pack scaled to them (OCV x cells, charges
-  x capacity, resistances x cells / capacity);
+  x capacity, resistances x cells / capacity), and its usable capacity C_max set to the
+  nameplate's: q_max, C_max and the storage capacitance C_b(SOC) x nameplate / C_max (as a
+  capacity fade, :meth:`BatteryParams.aged`: OCV(SOC) unchanged). The characterised pack of
+  Table 2 held C_max = 2.64e4 C = 7.33 Ah for its 6600 mAh nameplate, 11 % more (a new pack
+  measured to its cut-off); that surplus is one pack's, not a property of every pack of that
+  nameplate (ageing takes it away), and scaled along it a 4500 mAh nameplate read as 5.0 Ah.
+  The nameplate is the capacity the user knows, the one the autopilot's coulomb count uses
+  (PX4 ``BAT1_CAPACITY``) and the one ``make realdata`` counts SOC against; the adaptive
+  filter's capacity scale learns the rest in flight. Another model's pack agrees: ProgPy's
+  characterised 2.2 Ah cell has CMax 7777 C = 2.16 Ah. Without a nameplate capacity
+  (``capacity_ah`` 0) the battery file's pack is used as characterised;
 * ``chemistry``: ``lipo`` keeps the paper's LiPo OCV curve (4.20 V/cell full); ``liion`` fits
   the storage-capacitor polynomial C_b(SOC) (eq. 2) to a generic NMC Li-ion OCV curve
   (:data:`LIION_OCV_PER_CELL`, 4.20 V full, 3.0 V empty: a representative curve, not one
@@ -79,6 +89,8 @@ def pack_params(base: BatteryParams, nameplate: PackNameplate,
         raise PackError(f"pack_chemistry {nameplate.chemistry!r} is not one of {CHEMISTRIES}")
     p = base if (cells == base.cells_series and cap == base.capacity_ah) else \
         base.scaled(int(cells), float(cap))
+    if nameplate.capacity_ah > 0.0:          # usable capacity = the nameplate's
+        p = p.aged(capacity_scale=nameplate.capacity_ah * 3600.0 / p.c_max_c)
     if nameplate.chemistry == "liion":
         p = replace(p, **_liion_cb(p))
         p._check_physical(f"Li-ion OCV fit for {cells}S")

@@ -55,7 +55,7 @@ from ..forecast.plan_forecast import PowerModel
 from ..forecast.processor import ForecastProcessor, ForecastSettings, battery_estimate_of
 from ..forecast.wind import bearing_rad, ground_speed_mps
 from ..mission import Mission
-from .scenarios import DT_S, RESERVE_SOC, make_truth, simulate_truth
+from .scenarios import DT_S, RESERVE_SOC, estimator_params, make_truth, simulate_truth
 
 PLAN_EST, PLAN_FIXED_EST, LEARNT_EST = ("uav_prop_plan", "uav_prop_plan_fixed",
                                         "uav_prop_learnt_load")
@@ -107,7 +107,7 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
     climb = np.gradient(profile["altitude_m"], DT_S).tolist()
     seg_of = [mission.segment_index(k * DT_S) for k in range(n_plan)]
     t_end = mission.duration_s
-    circuit = BatteryCircuit(params)
+    circuit = BatteryCircuit(estimator_params(scn, params))
     filters = {"adaptive": AdaptiveBatteryEKF(circuit, ekf_cfg, adaptive_cfg,
                                               soc0=scn.assumed_soc0),
                "fixed": BatteryEKF(circuit, ekf_cfg, soc0=scn.assumed_soc0)}

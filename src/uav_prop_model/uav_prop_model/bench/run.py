@@ -50,8 +50,8 @@ from ..battery.ekf_adaptive import AdaptiveConfig
 from ..config import ConfigError, config_dir, read_yaml
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
 from .plan_aware import run_forecasts
-from .scenarios import (DT_S, RESERVE_SOC, all_scenarios, mission_profile, plan_scenarios,
-                        simulate_truth)
+from .scenarios import (DT_S, RESERVE_SOC, all_scenarios, estimator_params, mission_profile,
+                        plan_scenarios, simulate_truth)
 
 ENDURANCE_POWER_TAU_S = 30.0   # estimator node defaults (estimation/estimator_params.py PARAMS
 OUTPUT_PERIOD_S = 0.5          # endurance_power_tau_s, output_period_s)
@@ -146,7 +146,7 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
               and t_res - t[k] >= bs.min_true_remaining_s]
     eval_set = set(eval_k)
     true_rem = {k: t_res - t[k] for k in eval_k}
-    circuit = BatteryCircuit(params)
+    circuit = BatteryCircuit(estimator_params(scn, params))
     ests = build_estimators(circuit, ekf_cfg, adaptive_cfg, ukf, scn.assumed_soc0, names)
     out = {}
     traces = {}

@@ -34,7 +34,9 @@ Truth batteries:
 * ``progpy`` (raw, a stress case): ProgPy's per-cell defaults (an 18650-like 2.2 Ah cell)
   x 3 in series, charges x k with k = 6.6 Ah / qMax (qMax 7856 C = 2.18 Ah -> 23 760 C),
   capacitances x k/3, resistances x 3/k, voltages x 3: 6.7x our pack's DC resistance
-  (0.12 vs 0.018 ohm) -- a different chemistry, not a structure mismatch.
+  (0.12 vs 0.018 ohm) -- a different chemistry, not a structure mismatch. Its estimators know
+  only the nameplate, 3S 6.6 Ah (``estimator_pack="nameplate"``, :func:`estimator_params`);
+  every other scenario's know the truth's own battery file.
 
 Both are integrated with ProgPy's own ``next_state`` (Euler) in two 0.05 s sub-steps per
 sample. Their SOC is ProgPy's (CMax - qMax + qb)/CMax.
@@ -245,6 +247,9 @@ class Scenario:
     description: str = ""
     payload_step_w: float = 0.0           # unplanned payload power switched on (truth only)
     payload_step_t_s: float = math.inf    # ... at this time [s]
+    # what the estimators are configured with: "file" = the truth's characterised pack
+    # (battery.yaml), "nameplate" = only its cells and capacity (battery.pack.pack_params)
+    estimator_pack: str = "file"
 
     @property
     def seed(self) -> int:
@@ -265,14 +270,28 @@ VARIANTS = {
     "progpy_matched": dict(truth="progpy_matched",
                            description="truth = ProgPy BatteryCircuit form, scaled to the "
                                        "pack's capacity and DC resistance (structure mismatch)"),
-    "progpy_raw": dict(truth="progpy",
+    "progpy_raw": dict(truth="progpy", estimator_pack="nameplate",
                        description="stress: ProgPy per-cell defaults x 3S, capacity-scaled "
-                                   "(6.7x our DC resistance: a different chemistry)"),
+                                   "(6.7x our DC resistance: a different chemistry); the "
+                                   "estimators know only the nameplate, 3S 6.6 Ah"),
     "real_pack": dict(resistance_scale=3.0, sensors=Sensors(0.040, 0.1, 0.0),
                       description="a real power module and pack: 40 mV voltage noise, 3x the "
                                   "configured resistance (issue 11)"),
 }
 MISSIONS = ("docile", "dynamic")
+
+
+def estimator_params(scn: Scenario, params: BatteryParams) -> BatteryParams:
+    """The pack the estimators of ``scn`` are configured with: ``params`` (the battery file)
+    or, for ``estimator_pack == "nameplate"``, only its nameplate (cells, capacity) through
+    :func:`~uav_prop_model.battery.pack.pack_params`, as a user of a real pack would."""
+    if scn.estimator_pack == "file":
+        return params
+    if scn.estimator_pack != "nameplate":
+        raise ValueError(f"scenario {scn.name}: estimator_pack {scn.estimator_pack!r} is not "
+                         "'file' or 'nameplate'")
+    from ..battery.pack import PackNameplate, pack_params
+    return pack_params(params, PackNameplate(params.cells_series, params.capacity_ah))
 
 
 def all_scenarios(missions=MISSIONS, variants=None) -> list[Scenario]:

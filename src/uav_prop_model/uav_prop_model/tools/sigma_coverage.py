@@ -35,7 +35,8 @@ from ..battery.circuit import BatteryCircuit, BatteryParams
 from ..battery.ekf import EstimatorConfig
 from ..bench.estimators import build_estimators
 from ..bench.run import load_bench_config
-from ..bench.scenarios import DT_S, all_scenarios, mission_profile, simulate_truth
+from ..bench.scenarios import (DT_S, all_scenarios, estimator_params, mission_profile,
+                               simulate_truth)
 from ..faults import published_soc_sigma
 
 FILTERS = ("uav_prop_ekf", "uav_prop_ekf_adaptive")
@@ -62,7 +63,7 @@ def series(scn, filters=FILTERS, calibration_std_v: float = 0.02,
     ``sigma_filter``, ``sigma_published`` (faults.published_soc_sigma), ``soc_true``; and
     ``data`` (the simulated truth and measurements) under the key ``"_data"``."""
     params = BatteryParams.from_yaml()
-    circuit = BatteryCircuit(params)
+    circuit = BatteryCircuit(estimator_params(scn, params))
     ekf_cfg = EstimatorConfig.from_yaml() if ekf_cfg is None else ekf_cfg
     _bs, acfg, ukf = load_bench_config()
     ocv = circuit.ocv_at_soc_v
