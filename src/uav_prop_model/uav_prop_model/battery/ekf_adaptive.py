@@ -162,9 +162,13 @@ class AdaptiveBatteryEKF(CircuitFilter):
                    "voltage_bias_v", "slow_resistance_scale")
 
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
-                 adaptive: AdaptiveConfig | None = None, soc0: float | None = None):
+                 adaptive: AdaptiveConfig | None = None, soc0: float | None = None,
+                 load_settled: bool = False):
         super().__init__(circuit, config, soc0)   # u is bounded as q_b: SOC [-0.1, 1.1]
         self.adaptive = adaptive if adaptive is not None else AdaptiveConfig()
+        # a start under load after a load known to have been on (a re-initialisation in
+        # flight): the RC pairs start at their steady state; else (a first start) unknown
+        self.load_settled = bool(load_settled)
         self.last_predicted_voltage_v = math.nan
         cfg, a, c = self.config, self.adaptive, circuit
         self._var_v = cfg.measurement_noise_v ** 2
@@ -186,12 +190,25 @@ class AdaptiveBatteryEKF(CircuitFilter):
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
         P diagonal: the prior SOC is independent of the prior capacity, resistance and bias.
         Under load the SOC prior also holds what the unknown resistance does to the
-        load-compensated voltage (sigma_kr x I R_DC through the OCV slope)."""
+        load-compensated voltage (sigma_kr x I R_DC through the OCV slope), and the RC pairs
+        start at half their steady state for I with half of it as their sigma: how long the
+        load has been on is not known (a take-off a moment ago: empty; a restart in flight:
+        charged), and half +/- half covers both. Started at the steady state (as BatteryEKF),
+        a start with empty pairs -- every bench truth starts so, ProgPy's too -- gave a first
+        voltage 0.24 V above the prediction on ``progpy_raw``, and the first updates took it
+        as a higher SOC at a lower resistance. With ``load_settled`` (the estimator
+        re-initialises in flight, after it has seen the load: a current-sign fault) the pairs
+        start at their steady state: half-charged pairs there walked k_r to its lower clip
+        under the steady load and the SOC 10-25 points low (test_faults' sign flip)."""
         a, c = self.adaptive, self.circuit
         s, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
         var = list(self._initial_variances(ccp))
-        if soc is None and self._soc0 is None and \
-                abs(current_a) >= self.config.rest_current_threshold_a:
+        loaded = abs(current_a) >= self.config.rest_current_threshold_a
+        if loaded and not self.load_settled:
+            qcp, qcs = 0.5 * qcp, 0.5 * qcs
+            var[1] += qcp * qcp
+            var[2] += qcs * qcs
+        if soc is None and self._soc0 is None and loaded:
             dv = a.initial_resistance_scale_sigma * abs(current_a) * c.dc_resistance_ohm(s)
             slope = max(c.ocv_slope_v(s), 1e-6)
             var[0] += (dv / slope * c.capacity_c) ** 2

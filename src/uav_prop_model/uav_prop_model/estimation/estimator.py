@@ -126,9 +126,12 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
                                       f"({type(exc).__name__}: {exc}): ignored")
 
 
-    def _make_filter(self, soc0: float | None):
+    def _make_filter(self, soc0: float | None, in_flight: bool = False):
+        """The battery filter; ``in_flight``: a re-initialisation after the load has been
+        seen (the adaptive filter's RC pairs then start settled under load)."""
         if self.adaptive:
-            return AdaptiveBatteryEKF(self.circuit, self.cfg, self.acfg, soc0)
+            return AdaptiveBatteryEKF(self.circuit, self.cfg, self.acfg, soc0,
+                                      load_settled=in_flight)
         return BatteryEKF(self.circuit, self.cfg, soc0)
 
     @property

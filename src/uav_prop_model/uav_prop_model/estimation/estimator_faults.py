@@ -38,12 +38,13 @@ class FaultHooks:
         return self.swap.observe(r.voltage_v, NAN if current is None else current, v_pred,
                                  bool(msg.present), str(msg.serial_number or ""))
 
-    def _reinit_pack(self, why: str) -> None:
-        """Another pack (swap, hot plug, swapped while down): start the filter over from
-        this sample's voltage; counted and said."""
+    def _reinit_pack(self, why: str, in_flight: bool = False) -> None:
+        """Another pack (swap, hot plug, swapped while down) or a corrected current sign
+        (``in_flight``: the same pack, its load seen): start the filter over from this
+        sample's voltage; counted and said."""
         self.pack_reinits += 1
         self.last_reset_reason = why
-        self.ekf = self._make_filter(None)
+        self.ekf = self._make_filter(None, in_flight)
         self._t_batt = None
         self._resume_pending = None
         self._pack_fault = ""

@@ -116,7 +116,7 @@ class EstimatorInputs:
             v = self.current_check.observe(t, r.voltage_v, i, m and m[1], m and m[2])
             if v.fault == SIGN_FLIP:
                 if v.new:   # the samples before the detection went in with the wrong sign
-                    self._reinit_pack("current sign flip detected")
+                    self._reinit_pack("current sign flip detected", in_flight=True)
                 self._notes.append(v.note)
                 return v.current_a, "measured_sign_corrected"
             if (v.fault == IMPLAUSIBLE or v.suspect) and mode != "measured" and fresh:
@@ -149,7 +149,7 @@ class EstimatorInputs:
             self.nan_guard_hits += 1
             self.filter_resets += 1
             self.last_reset_reason = why
-            self.ekf = self._make_filter(None)
+            self.ekf = self._make_filter(None, in_flight=True)
             self._t_batt = None
             self._notes.append(f"EKF re-initialised ({why})")
 
