@@ -74,13 +74,15 @@ def test_start_under_load_does_not_know_the_pairs():
 
 def test_progpy_raw_from_the_nameplate():
     """ProgPy's pack (6.7x the resistance, its pairs empty at the loaded start), the filter
-    configured from the nameplate only: SOC RMSE measured 4.3 points (9.8 with the pairs
-    started at their steady state and the characterised pack's 7.33 Ah for the 6.6 Ah label),
-    its sigma covering the error (2 sigma: 100 % of the outputs)."""
+    configured from the nameplate only: issue 11's target, SOC RMSE <= 2 points. Measured
+    0.34 (9.8 with the characterised pack's 7.33 Ah for the 6.6 Ah label and the pairs started
+    at their steady state; 4.3 with neither; 3.2 with the SOC held under load while the
+    resistance flags a mismatch; 0.34 with the SOC the voltage moved before the flag taken
+    back), its sigma covering the error (2 sigma: 100 % of the outputs)."""
     params = BatteryParams.from_yaml()
     cfg = EstimatorConfig.from_yaml()
     bs, acfg, ukf = load_bench_config()
     scn = all_scenarios(missions=("docile",), variants=("progpy_raw",))[0]
     r = run_scenario(scn, params, mission_profile("docile"), cfg, acfg, ukf, bs,
                      names=(NAME,))["estimators"][NAME]
-    assert r["soc_rmse"] <= 0.05, r["soc_rmse"]
+    assert r["soc_rmse"] <= 0.02, r["soc_rmse"]

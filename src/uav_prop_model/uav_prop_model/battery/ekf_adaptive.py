@@ -122,7 +122,10 @@ keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated
 update with ``update_iterations`` linearisations, Joseph form at the last one (at rest,
 |I| < ``rest_current_threshold_a``, with k_c's gain held at 0: :meth:`_update_joseph`);
 symmetrise
-and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; the same NIS
+and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; under load while
+a resistance scale flags a model mismatch u's gain held at 0 (SOC follows the charge drawn,
+:meth:`_update_joseph`), and on the flag's rising edge the SOC the recent voltage updates
+moved taken back (:meth:`_hold_voltage_moved_soc`); the same NIS
 consistency monitor, :class:`~uav_prop_model.battery.ekf.NisMonitor`). Built on
 ``filterpy.kalman.ExtendedKalmanFilter`` (the core's ``kf``): filterpy holds x and P and does
 the covariance prediction F P F^T + Q; this class supplies the nonlinear step, the
@@ -293,8 +296,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
             xi = xn
             if done:
                 break
+        rested = abs(current_a) < self._rest_a
         self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0),
-                            hold_capacity=abs(current_a) < self._rest_a)
+                            hold_capacity=rested, hold_soc=was_flagged and not rested)
         self._after_update()
         a, x = self.adaptive, self.kf.x
         x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
@@ -339,7 +343,15 @@ class AdaptiveBatteryEKF(CircuitFilter):
         mismatch (``NisMonitor.moved_soc``, decaying once it clears): from the rising edge
         with what the recent updates moved -- on ``progpy_raw`` the take-off sag had moved
         SOC +0.055 before k_r crossed its threshold -- then everything they move until the
-        flag clears."""
+        flag clears.
+
+        On the rising edge that recent SOC is also taken back out of u: it was moved by the
+        voltage of a circuit now found not to describe the pack, so the SOC returns to what
+        the charge drawn says, and the sigma still holds it (the voltage may have been
+        right). On ``progpy_raw`` (configured full, sigma 0.35, a loaded start) the u-k_r
+        ridge of the first seconds carried u to SOC 1.027 by 5 s while the pack fell to
+        0.996; with the flag's SOC hold (:meth:`_update_joseph`) but without this, those 3
+        points stayed all flight (SOC RMSE 3.2 points; 0.3 with it)."""
         self._moved_recent += dsoc
         mon = self.monitor
         if mon.parameter_reason:
@@ -347,6 +359,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
                 mon.observe_correction(dsoc)
             else:
                 mon.moved_soc = self._moved_recent
+                self.kf.x[0, 0] -= self._moved_recent * self.circuit.capacity_c
+                self._moved_recent = 0.0
 
     @property
     def soc_sigma(self) -> float:
@@ -366,7 +380,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
             qcp / c.polarization_capacitance_f(c.soc_at_charge(u)) + \
             qcs / c.c_s_f
 
-    def _update_joseph(self, P0, H, nu: float, R: float, x0, hold_capacity: bool) -> None:
+    def _update_joseph(self, P0, H, nu: float, R: float, x0, hold_capacity: bool,
+                       hold_soc: bool = False) -> None:
         """The final update of the scalar voltage about the last linearisation point, in
         Joseph form: K = P0 H^T / (H P0 H^T + R), x = x0 + K nu, P = A P0 A^T + R K K^T with
         A = I - K H, written into filterpy's x and P. (filterpy's generic update does the
@@ -378,12 +393,24 @@ class AdaptiveBatteryEKF(CircuitFilter):
         capacity is learnt from charge drawn; at rest none is drawn, and the voltage is still
         relaxing with time constants the circuit does not have (diffusion, minutes): on the
         M100 flights of ``make realdata`` k_c stayed within 0.01 of 1 in flight and then
-        dropped by 4-30 % within a minute of rest after landing."""
+        dropped by 4-30 % within a minute of rest after landing.
+
+        Under load while a resistance scale flags a model mismatch (``hold_soc``,
+        :meth:`_check_parameters`) u's gain is 0 too: the circuit's form does not describe
+        this pack's sag, so its loaded voltage says nothing reliable about SOC, which then
+        follows the charge drawn (P_uu grows with it); the voltage still moves the
+        resistances, the pairs and b_v, and at rest it moves SOC again. With the voltage
+        only discounted (R x z^2), the ProgPy pack's slow pair -- 12.6 s, the filter's
+        k_s x 25.5 s = 130 s -- kept the predicted sag growing after the truth's had settled,
+        and those updates moved the SOC up against the charge drawn (error +0.004 at 5 s,
+        when the flag rose, +0.047 at 60 s)."""
         PH = P0 @ H
         S = float(H @ PH) + R
         K = PH / S
         if hold_capacity:
             K[3] = 0.0
+        if hold_soc:
+            K[0] = 0.0
         self.kf.x = (x0 + K * nu).reshape(self.N_STATES, 1)
         # A P0 A^T + R K K^T expanded: P0 - K PH^T - PH K^T + S K K^T
         self.kf.P = P0 + np.outer(K, S * K - PH) - np.outer(PH, K)
