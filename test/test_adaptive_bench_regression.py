@@ -63,7 +63,8 @@ def test_start_under_load_does_not_know_the_pairs():
     from uav_prop_model.battery.circuit import BatteryCircuit
     from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
     c = BatteryCircuit(BatteryParams.from_yaml())
-    cold, warm = AdaptiveBatteryEKF(c, soc0=0.9), AdaptiveBatteryEKF(c, soc0=0.9, load_settled=True)
+    cold = AdaptiveBatteryEKF(c, soc0=0.9)
+    warm = AdaptiveBatteryEKF(c, soc0=0.9, load_settled=True)
     for f in (cold, warm):
         f.initialize(11.8, 20.0)
     qcs_ss = 20.0 * c.tau_s_s
@@ -75,10 +76,11 @@ def test_start_under_load_does_not_know_the_pairs():
 def test_progpy_raw_from_the_nameplate():
     """ProgPy's pack (6.7x the resistance, its pairs empty at the loaded start), the filter
     configured from the nameplate only: issue 11's target, SOC RMSE <= 2 points. Measured
-    0.34 (9.8 with the characterised pack's 7.33 Ah for the 6.6 Ah label and the pairs started
-    at their steady state; 4.3 with neither; 3.2 with the SOC held under load while the
-    resistance flags a mismatch; 0.34 with the SOC the voltage moved before the flag taken
-    back), its sigma covering the error (2 sigma: 100 % of the outputs)."""
+    0.34 points. Before: 9.8 with the characterised pack's 7.33 Ah for the 6.6 Ah label and
+    the pairs started at their steady state; 4.3 with the label's 6.6 Ah and half-charged
+    pairs; 3.2 with the SOC also held under load while the resistance flags a mismatch;
+    0.34 with the SOC the voltage moved before the flag taken back as well. (Its sigma's
+    coverage: tools.sigma_coverage, test_adaptive_sigma_honesty.)"""
     params = BatteryParams.from_yaml()
     cfg = EstimatorConfig.from_yaml()
     bs, acfg, ukf = load_bench_config()
