@@ -206,7 +206,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         a, c = self.adaptive, self.circuit
         s, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
         var = list(self._initial_variances(ccp))
-        loaded = abs(current_a) >= self.config.rest_current_threshold_a
+        loaded = abs(current_a) >= self._rest_a
         if loaded and not self.load_settled:
             qcp, qcs = 0.5 * qcp, 0.5 * qcs
             var[1] += qcp * qcp

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.pack import PackNameplate, pack_params
 
 DT_S = 0.1
 RESERVE_SOC = 0.2
@@ -290,7 +291,6 @@ def estimator_params(scn: Scenario, params: BatteryParams) -> BatteryParams:
     if scn.estimator_pack != "nameplate":
         raise ValueError(f"scenario {scn.name}: estimator_pack {scn.estimator_pack!r} is not "
                          "'file' or 'nameplate'")
-    from ..battery.pack import PackNameplate, pack_params
     return pack_params(params, PackNameplate(params.cells_series, params.capacity_ah))
 
 
