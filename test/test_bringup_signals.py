@@ -43,3 +43,24 @@ def test_graph_without_player_runs_on_the_system_clock():
         g.shutdown()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_spin_after_the_context_is_shut_down_is_an_external_shutdown():
+    """Ctrl-C during discovery: rclpy's SIGINT handler shuts the context down while
+    wait_for_discovery polls publishers; that is ExternalShutdownException (bringup's clean
+    exit 0), not RCLError "publisher's context is invalid" from the poll (seen once in a
+    full-suite run as a traceback from test_ctrl_c_exits_0_without_traceback)."""
+    rclpy = pytest.importorskip("rclpy")
+    from rclpy.executors import ExternalShutdownException
+    from uav_prop_model.tools.graph import Graph
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=200 + os.getpid() % 30)
+    g = Graph(ctx, nodes=("propulsion_node", "battery_sim", "estimator_node",
+                          "mission_player"), use_sim_time=True)
+    try:
+        rclpy.shutdown(context=ctx)
+        with pytest.raises(ExternalShutdownException):
+            g.wait_for_discovery(1.0)
+    finally:
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)

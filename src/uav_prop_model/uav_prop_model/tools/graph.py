@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 import rclpy
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                              SingleThreadedExecutor)
 from rclpy.parameter import Parameter
 
 from ..config import config_dir
@@ -111,17 +112,24 @@ class Graph:
     def spin_until(self, done: Callable[[], bool], timeout_s: float = math.inf,
                    every: Callable[[], None] | None = None, every_s: float = 0.2) -> bool:
         """Spin until ``done()`` (True) or the wall timeout (False); ``every`` called
-        periodically (progress display)."""
+        periodically (progress display). ExternalShutdownException once the context is shut
+        down (Ctrl-C: rclpy's SIGINT handler) -- before ``done()`` touches a publisher of the
+        dead context (during discovery that raised RCLError "publisher's context is
+        invalid", a traceback instead of bringup's clean exit 0)."""
         t_end = time.monotonic() + timeout_s
         t_next = time.monotonic() + every_s
-        while not done():
+        ctx = self.executor.context
+        while True:
+            if not ctx.ok():
+                raise ExternalShutdownException()
+            if done():
+                return True
             if time.monotonic() > t_end:
                 return False
             self.executor.spin_once(timeout_sec=0.05)
             if every is not None and time.monotonic() >= t_next:
                 every()
                 t_next = time.monotonic() + every_s
-        return True
 
     def wait_for_discovery(self, timeout_s: float = 10.0) -> bool:
         """Spin until every internal publisher/subscriber pair of the graph has matched."""
