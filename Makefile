@@ -45,33 +45,33 @@ test: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m pytest test $(PYTEST_ARGS)
 
 demo: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.demo --mission $(MISSION) --speed $(SPEED) --out out/demo
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.cli.demo --mission $(MISSION) --speed $(SPEED) --out out/demo
 
 reproduce: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.reproduce --out out/reproduce
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.reproduce --out out/reproduce
 
 bags: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.make_bags --out bags
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bags.make_bags --out bags
 
 bench: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench --out out/bench
 
 bench-mavlink: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.bench_mavlink
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.bench_mavlink
 
 bench-offline: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.offline_speed bags/docile
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.offline_speed bags/docile
 
 soak: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.soak
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.soak
 
 mutation: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.mutation --root $(ROOT)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.mutation --root $(ROOT)
 
 REALDATA ?= $(ROOT)/../shared/data/flights/cmu_m100
 JOBS ?= 2
 realdata: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m uav_prop_model.tools.realdata --data $(REALDATA) --out out/realdata --jobs $(JOBS)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.realdata --data $(REALDATA) --out out/realdata --jobs $(JOBS)
 
 lock: $(STAMP_SETUP)
 	@$(ENV) python $(ROOT)/scripts/lock_requirements.py > $(ROOT)/requirements.txt

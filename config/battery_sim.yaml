@@ -1,4 +1,4 @@
-# battery_sim (uav_prop_model.ros.battery_sim): the simulated TRUE battery, driven by the
+# battery_sim (uav_prop_model.ros.battery_sim_node): the simulated TRUE battery, driven by the
 # predicted current of PropulsionState, publishing a noisy, quantised measured BatteryState on
 # 'battery' and the noiseless truth on 'sim/battery_truth'. By default deliberately NOT the
 # estimator's pack: usable charge -3 %, resistances +10 %.
@@ -6,7 +6,7 @@
 # Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
 # (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
 # range stop the node at start-up with the node name, key and range.
-# Generated from the node's PARAMS by python -m uav_prop_model.tools.params_files.
+# Generated from the node's PARAMS by python -m uav_prop_model.cli.params_files.
 battery_sim:
   ros__parameters:
     # circuit parameter file (battery: section) the nameplate (pack_*) scales; empty = config/battery.yaml, the estimator's

@@ -1,4 +1,4 @@
-# Battery state estimator (uav_prop_model.battery.ekf.BatteryEKF) parameters.
+# Battery state estimator (uav_prop_model.filters.fixed.BatteryEKF) parameters.
 #
 # An extended Kalman filter on the equivalent circuit of battery.yaml:
 #   state       x = [q_b, q_cp, q_cs]  (coulombs: charge on Cb, Ccp, Cs)
@@ -56,7 +56,7 @@ estimator:
   # mismatch_max_soc_sigma) and R is scaled by the mean NIS, so sigma grows instead of a
   # confident wrong SOC. Cleared below half the threshold; then the floor decays with
   # mismatch_decay_tau_s. Fixed a priori (checked on docile_nominal only).
-  # BatteryEKF (battery/consider.py) also, while flagged: scales its consider sigmas (below)
+  # BatteryEKF (filters/consider.py) also, while flagged: scales its consider sigmas (below)
   # by lambda, growing e-fold every mismatch_inflation_tau_s (the NIS includes their
   # variance, so lambda stops where the innovations are explained), and sums the SOC the
   # voltage updates moved (the voltage of a pack the model does not describe cannot be told
@@ -70,7 +70,7 @@ estimator:
 
   # ---- Pack parameters the fixed filter does not estimate (Schmidt consider terms) --------
   # BatteryEKF (adapt_parameters: false) takes the resistance and capacity of battery.yaml as
-  # given but carries their uncertainty in its covariance (battery/consider.py): a resistance
+  # given but carries their uncertainty in its covariance (filters/consider.py): a resistance
   # error dR under load I moves the voltage-implied SOC by about I dR / (dOCV/dSOC), a capacity
   # error dC the coulomb count by (charge drawn) dC / C^2; the published SOC sigma covers both
   # and the gain weighs the voltage under load accordingly. A priori values for a real pack

@@ -1,11 +1,11 @@
-# estimator_node (uav_prop_model.ros.estimator): battery EKF -> EnduranceEstimate,
+# estimator_node (uav_prop_model.ros.estimator_node): battery EKF -> EnduranceEstimate,
 # EstimatorState and a sensor_msgs/BatteryState estimate. The EKF tuning keys have the ranges of
-# uav_prop_model.battery.ekf.ESTIMATOR_SPECS and the defaults of config/estimator.yaml (longer explanations there).
+# uav_prop_model.filters.fixed.ESTIMATOR_SPECS and the defaults of config/estimator.yaml (longer explanations there).
 #
 # Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
 # (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
 # range stop the node at start-up with the node name, key and range.
-# Generated from the node's PARAMS by python -m uav_prop_model.tools.params_files.
+# Generated from the node's PARAMS by python -m uav_prop_model.cli.params_files.
 estimator_node:
   ros__parameters:
     # estimate the usable capacity, resistance and voltage bias of the pack in flight, with the voltage noise learnt from the innovations (battery.ekf_adaptive.AdaptiveBatteryEKF, 6 states); false = the fixed-parameter BatteryEKF (docs/bench.md)

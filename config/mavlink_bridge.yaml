@@ -1,11 +1,11 @@
-# mavlink_bridge (uav_prop_model.ros.mavlink_bridge): a PX4/ArduPilot MAVLink link ->
+# mavlink_bridge (uav_prop_model.ros.mavlink_bridge_node): a PX4/ArduPilot MAVLink link ->
 # FlightCondition, BatteryState, NavigationState, MissionPlan; optionally the estimate back
 # to the ground station (docs/autopilot.md). Not part of the simulated graph.
 #
 # Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
 # (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
 # range stop the node at start-up with the node name, key and range.
-# Generated from the node's PARAMS by python -m uav_prop_model.tools.params_files.
+# Generated from the node's PARAMS by python -m uav_prop_model.cli.params_files.
 mavlink_bridge:
   ros__parameters:
     # pymavlink connection string: udpin:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, or a serial device such as /dev/ttyACM0 (with baud)

@@ -1,10 +1,10 @@
-# mission_player (uav_prop_model.ros.mission_player): mission YAML -> FlightCondition
+# mission_player (uav_prop_model.ros.mission_player_node): mission YAML -> FlightCondition
 # stream and /clock (the player runs on wall time; the other nodes use use_sim_time: true).
 #
 # Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
 # (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
 # range stop the node at start-up with the node name, key and range.
-# Generated from the node's PARAMS by python -m uav_prop_model.tools.params_files.
+# Generated from the node's PARAMS by python -m uav_prop_model.cli.params_files.
 mission_player:
   ros__parameters:
     # mission to play: a name in config/missions (docile, dynamic) or a path to a mission YAML

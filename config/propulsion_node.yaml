@@ -1,10 +1,10 @@
-# propulsion_node (uav_prop_model.ros.propulsion): flight condition -> PropulsionState
+# propulsion_node (uav_prop_model.ros.propulsion_node): flight condition -> PropulsionState
 # (every component's operating point, predicted battery current and power).
 #
 # Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
 # (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
 # range stop the node at start-up with the node name, key and range.
-# Generated from the node's PARAMS by python -m uav_prop_model.tools.params_files.
+# Generated from the node's PARAMS by python -m uav_prop_model.cli.params_files.
 propulsion_node:
   ros__parameters:
     # input topics: one stamped FlightCondition, or airspeed/climb rate/altitude as separate std_msgs/Float64; allowed one of 'flight_condition', 'separate'

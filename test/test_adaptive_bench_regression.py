@@ -11,7 +11,7 @@ a small margin; the issue-11 note says why."""
 import pytest
 
 from uav_prop_model.battery.circuit import BatteryParams
-from uav_prop_model.battery.ekf import EstimatorConfig
+from uav_prop_model.filters.fixed import EstimatorConfig
 from uav_prop_model.bench.run import load_bench_config, run_scenario
 from uav_prop_model.bench.scenarios import all_scenarios, mission_profile
 
@@ -61,7 +61,7 @@ def test_start_under_load_does_not_know_the_pairs():
     half-charged with half as their sigma (BatteryEKF: at their steady state); after a
     re-initialisation in flight (``load_settled``) at their steady state."""
     from uav_prop_model.battery.circuit import BatteryCircuit
-    from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
     c = BatteryCircuit(BatteryParams.from_yaml())
     cold = AdaptiveBatteryEKF(c, soc0=0.9)
     warm = AdaptiveBatteryEKF(c, soc0=0.9, load_settled=True)

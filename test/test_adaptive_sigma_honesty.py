@@ -9,7 +9,7 @@ through ``tools.sigma_coverage`` and ask the promise of the published sigma: |SO
   bias): a constant k_r random walk (0.03/sqrt(s)) let k_r wander +/-0.3 per 100 s of a 0.5C
   loiter, where the sag hardly tells it from SOC; at low SOC it ran to its lower clip and SOC
   took the rest: 85 % / 77 %. The walk now follows the load (Joule heat); the bias scenario
-  is left to ``python -m uav_prop_model.tools.sigma_coverage`` (test time).
+  is left to ``python -m uav_prop_model.bench.sigma_coverage`` (test time).
 * docile_capacity_fade10: a capacity prior of sigma 0.02 is 5 sigma from a 10 % faded pack
   (83 % once the k_r walk no longer blurred everything); the prior is 0.05 now, with k_c held
   at rest (the relaxation after landing no longer moves it, see the rest test).
@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
-from uav_prop_model.tools.sigma_coverage import TARGET, run
+from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
+from uav_prop_model.bench.sigma_coverage import TARGET, run
 
 ADAPTIVE = "uav_prop_ekf_adaptive"
 

@@ -17,7 +17,7 @@ def _faulty_bag(out: Path, seconds: float = 30.0, corrupt_index: int = 100) -> i
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
-    from uav_prop_model.tools.bag_io import BagReader, _custom_msg_dir
+    from uav_prop_model.bags.io import BagReader, _custom_msg_dir
 
     store = get_typestore(Stores.ROS2_JAZZY)          # a private store: mavros type only here
     types = {}
@@ -48,7 +48,7 @@ def _faulty_bag(out: Path, seconds: float = 30.0, corrupt_index: int = 100) -> i
 
 
 def test_corrupt_message_skipped_and_unknown_topic_skipped_with_note(tmp_path):
-    from uav_prop_model.tools.bag_offline import run_offline
+    from uav_prop_model.bags.offline import run_offline
 
     bag = tmp_path / "faulty"
     n_bat = _faulty_bag(bag)
@@ -64,7 +64,7 @@ def test_corrupt_message_skipped_and_unknown_topic_skipped_with_note(tmp_path):
 
 
 def test_cli_says_what_was_skipped(tmp_path, capsys):
-    from uav_prop_model.tools.bag_offline import main
+    from uav_prop_model.bags.offline import main
 
     bag = tmp_path / "faulty"
     _faulty_bag(bag, seconds=10.0, corrupt_index=20)

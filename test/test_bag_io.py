@@ -79,7 +79,7 @@ def test_bag_opens_with_mcap_reader_and_schemas(mission):
 
 def test_mavros_conventions_and_noise():
     """Current negative while discharging, autopilot percentage, cells, 10 mV noise."""
-    from uav_prop_model.tools.bag_io import BagReader, deserialize
+    from uav_prop_model.bags.io import BagReader, deserialize
 
     meas, truth = {}, {}
     with BagReader(BAGS / "docile") as r:
@@ -109,8 +109,8 @@ def bag_content(bag) -> list[tuple[str, int, str]]:
 
     Not the raw bytes: Fast-CDR leaves alignment padding uninitialised, so two serialisations
     of the same message may differ in padding bytes only."""
-    from uav_prop_model.tools.bag_io import BagReader, deserialize
-    from uav_prop_model.tools.msg_yaml import to_yaml
+    from uav_prop_model.bags.io import BagReader, deserialize
+    from uav_prop_model.ros.msg_yaml import to_yaml
 
     with BagReader(bag) as r:
         return [(m.topic, m.log_time_ns, to_yaml(deserialize(m.data, m.msgtype)))
@@ -118,7 +118,7 @@ def bag_content(bag) -> list[tuple[str, int, str]]:
 
 
 def test_make_bags_reproducible(tmp_path):
-    from uav_prop_model.tools.make_bags import write_flight_bag
+    from uav_prop_model.bags.make_bags import write_flight_bag
 
     for name, seed in (("a", 3), ("b", 3), ("c", 4)):
         write_flight_bag(tmp_path / name, "dynamic", seed, end_time_s=20.0)
@@ -131,7 +131,7 @@ def test_make_bags_reproducible(tmp_path):
 
 
 def test_atomic_writer_leaves_nothing_on_error(tmp_path):
-    from uav_prop_model.tools.bag_io import BagError, BagReader, BagWriter
+    from uav_prop_model.bags.io import BagError, BagReader, BagWriter
     from uav_prop_model.ros.conversions import make_battery_state
 
     out = tmp_path / "rec"
@@ -177,7 +177,7 @@ def _damaged(tmp_path, how: str) -> Path:
     ("no_mcap", "storage file 'dynamic.mcap' listed in metadata.yaml is missing"),
 ])
 def test_damaged_bags_fail_clearly(tmp_path, how, pattern):
-    from uav_prop_model.tools.bag_io import BagError, BagReader
+    from uav_prop_model.bags.io import BagError, BagReader
 
     bag = _damaged(tmp_path, how)
     with pytest.raises(BagError, match=pattern):
@@ -194,15 +194,15 @@ def _cli(*args, timeout=120):
 
 def test_cli_bad_inputs_exit_nonzero_without_traceback(tmp_path):
     cases = [
-        (["uav_prop_model.tools.bag_offline", str(tmp_path / "nope"), "--out",
+        (["uav_prop_model.bags.offline", str(tmp_path / "nope"), "--out",
           str(tmp_path / "o1")], "does not exist"),
-        (["uav_prop_model.tools.bag_offline", str(_damaged(tmp_path, "truncated")), "--out",
+        (["uav_prop_model.bags.offline", str(_damaged(tmp_path, "truncated")), "--out",
           str(tmp_path / "o2"), "--remap", "/mavros/battery:=/battery"], "truncated or corrupt"),
-        (["uav_prop_model.tools.bag_offline", str(BAGS / "docile"), "--out",
+        (["uav_prop_model.bags.offline", str(BAGS / "docile"), "--out",
           str(tmp_path / "o3")], "missing /battery"),                  # no remap given
-        (["uav_prop_model.tools.bag_replay", str(_damaged(tmp_path, "corrupt")), "--fast"],
+        (["uav_prop_model.bags.replay", str(_damaged(tmp_path, "corrupt")), "--fast"],
          "corrupt"),
-        (["uav_prop_model.tools.bag_replay", str(tmp_path), "--fast"], "no metadata.yaml"),
+        (["uav_prop_model.bags.replay", str(tmp_path), "--fast"], "no metadata.yaml"),
     ]
     for args, pattern in cases:
         r = _cli(*args)

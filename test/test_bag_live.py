@@ -23,9 +23,9 @@ def test_replay_record_round_trip_preserves_counts_and_stamps(tmp_path):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from uav_prop_model.tools.bag_io import BagReader
-    from uav_prop_model.tools.bag_record import BagRecorder
-    from uav_prop_model.tools.bag_replay import BagPlayer
+    from uav_prop_model.bags.io import BagReader
+    from uav_prop_model.bags.record import BagRecorder
+    from uav_prop_model.bags.replay import BagPlayer
 
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=_domain(1))
@@ -85,7 +85,7 @@ def test_replay_record_round_trip_preserves_counts_and_stamps(tmp_path):
 
 def test_record_cli_sigterm_finishes_sigkill_leaves_no_bag(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(_domain(2)))
-    cmd = [sys.executable, "-m", "uav_prop_model.tools.bag_record"]
+    cmd = [sys.executable, "-m", "uav_prop_model.bags.record"]
     for name, sig in (("term", signal.SIGTERM), ("kill", signal.SIGKILL)):
         p = subprocess.Popen(cmd + [str(tmp_path / name), "--topics", "/battery"], env=env,
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -106,7 +106,7 @@ def test_record_cli_sigterm_finishes_sigkill_leaves_no_bag(tmp_path):
 
 def test_live_replay_at_20x_agrees_with_offline(tmp_path):
     """First 300 s of bags/docile at 20x through the DDS graph vs the offline run."""
-    from uav_prop_model.tools.bag_compare import run_compare
+    from uav_prop_model.bench.bag_compare import run_compare
 
     r = run_compare(BAG, tmp_path, rate=20.0, duration_s=300.0)
     assert r["live"]["published"]["/battery"] == 3000

@@ -10,9 +10,9 @@ REMAP = {"/mavros/battery": "/battery"}
 
 def test_offline_is_deterministic_and_has_live_record_topics(tmp_path):
     from test_bag_io import bag_content
-    from uav_prop_model.tools.bag_io import bag_info
-    from uav_prop_model.tools.bag_offline import run_offline
-    from uav_prop_model.tools.bag_record import DEFAULT_TOPICS
+    from uav_prop_model.bags.io import bag_info
+    from uav_prop_model.bags.offline import run_offline
+    from uav_prop_model.bags.record import DEFAULT_TOPICS
 
     r1 = run_offline(BAG, tmp_path / "o1", remaps=REMAP, duration_s=60.0,
                      report_dir=tmp_path / "rep")
@@ -33,8 +33,8 @@ def test_offline_is_deterministic_and_has_live_record_topics(tmp_path):
 
 
 def test_offline_outputs_stamped_with_input_log_time(tmp_path):
-    from uav_prop_model.tools.bag_io import BagReader, deserialize
-    from uav_prop_model.tools.bag_offline import run_offline
+    from uav_prop_model.bags.io import BagReader, deserialize
+    from uav_prop_model.bags.offline import run_offline
 
     run_offline(BAG, tmp_path / "o", remaps=REMAP, duration_s=10.0, make_report=False)
     with BagReader(tmp_path / "o") as r:
@@ -51,8 +51,8 @@ def test_offline_outputs_stamped_with_input_log_time(tmp_path):
 
 
 def test_offline_missing_topics_clear_error_no_output(tmp_path):
-    from uav_prop_model.tools.bag_io import BagError
-    from uav_prop_model.tools.bag_offline import run_offline
+    from uav_prop_model.bags.io import BagError
+    from uav_prop_model.bags.offline import run_offline
 
     with pytest.raises(BagError, match=r"missing /battery.*--remap /mavros/battery:=/battery"):
         run_offline(BAG, tmp_path / "o", make_report=False)

@@ -9,7 +9,7 @@ import pytest
 pytest.importorskip("rclpy")
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
-from uav_prop_model.tools.bag_io import NS_PER_S, BagWriter, qos_profile  # noqa: E402
+from uav_prop_model.bags.io import NS_PER_S, BagWriter, qos_profile  # noqa: E402
 
 
 def _battery_bag(path, n=600, dt=0.2, topic="/battery"):
@@ -25,7 +25,7 @@ def _battery_bag(path, n=600, dt=0.2, topic="/battery"):
 
 
 def test_battery_only_bag_runs_the_estimator_alone(tmp_path):
-    from uav_prop_model.tools.bag_offline import run_offline
+    from uav_prop_model.bags.offline import run_offline
 
     bag = _battery_bag(tmp_path / "in", topic="/mavros/battery")
     res = run_offline(bag, tmp_path / "out", remaps={"/mavros/battery": "/battery"},
@@ -42,7 +42,7 @@ def test_battery_only_bag_runs_the_estimator_alone(tmp_path):
 def test_report_survives_inf_and_nan(tmp_path):
     from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState
 
-    from uav_prop_model.tools.bag_report import write_report
+    from uav_prop_model.report.bag_report import write_report
 
     bag = tmp_path / "outs"
     with BagWriter(bag) as w:

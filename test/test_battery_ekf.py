@@ -1,12 +1,12 @@
-"""Tests of the battery EKF (uav_prop_model.battery.ekf)."""
+"""Tests of the battery EKF (uav_prop_model.filters.fixed)."""
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-from uav_prop_model.battery.ekf import BatteryEKF, EstimatorConfig
-from uav_prop_model.battery.jacobians import measurement_jacobian, step_and_jacobians
+from uav_prop_model.filters.fixed import BatteryEKF, EstimatorConfig
+from uav_prop_model.battery.kernel import measurement_jacobian, step_and_jacobians
 from uav_prop_model.config import ConfigError, config_dir
 from uav_prop_model.battery.endurance import forward_endurance
 
@@ -324,8 +324,8 @@ def test_one_declaration_per_filter_setting():
     default, type and range."""
     from dataclasses import fields
 
-    from uav_prop_model.battery.ekf import ESTIMATOR_SPECS
-    from uav_prop_model.battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveConfig
+    from uav_prop_model.filters.fixed import ESTIMATOR_SPECS
+    from uav_prop_model.filters.adaptive import ADAPTIVE_SPECS, AdaptiveConfig
     from uav_prop_model.config import read_yaml
 
     file_vals = read_yaml(config_dir() / "estimator.yaml")["estimator"]
@@ -371,7 +371,7 @@ def test_a_copied_filter_runs_on_its_own(circ, cfg, adaptive):
     filterpy object shared between the two)."""
     import copy
 
-    from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
 
     f = AdaptiveBatteryEKF(circ, cfg, soc0=0.8) if adaptive else BatteryEKF(circ, cfg, soc0=0.8)
     f.initialize(11.8, 7.0)

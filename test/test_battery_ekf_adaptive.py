@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-from uav_prop_model.battery.ekf import EstimatorConfig
-from uav_prop_model.battery.ekf_adaptive import (AdaptiveBatteryEKF, AdaptiveConfig,
+from uav_prop_model.filters.fixed import EstimatorConfig
+from uav_prop_model.filters.adaptive import (AdaptiveBatteryEKF, AdaptiveConfig,
                                                  adaptive_measurement,
                                                  adaptive_step_and_jacobians)
 

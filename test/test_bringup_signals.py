@@ -18,7 +18,7 @@ def test_ctrl_c_exits_0_without_traceback(only):
     env = dict(os.environ, ROS_DOMAIN_ID=str(160 + os.getpid() % 40),
                PYTHONPATH=str(ROOT / "src" / "uav_prop_model") + os.pathsep +
                os.environ.get("PYTHONPATH", ""))
-    cmd = [sys.executable, "-m", "uav_prop_model.tools.bringup", "--speed", "1"]
+    cmd = [sys.executable, "-m", "uav_prop_model.cli.bringup", "--speed", "1"]
     if only:
         cmd += ["--only", only]
     p = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -33,7 +33,7 @@ def test_ctrl_c_exits_0_without_traceback(only):
 
 def test_graph_without_player_runs_on_the_system_clock():
     rclpy = pytest.importorskip("rclpy")
-    from uav_prop_model.tools.graph import Graph
+    from uav_prop_model.ros.graph import Graph
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=200 + os.getpid() % 30)
     try:
@@ -52,7 +52,7 @@ def test_spin_after_the_context_is_shut_down_is_an_external_shutdown():
     full-suite run as a traceback from test_ctrl_c_exits_0_without_traceback)."""
     rclpy = pytest.importorskip("rclpy")
     from rclpy.executors import ExternalShutdownException
-    from uav_prop_model.tools.graph import Graph
+    from uav_prop_model.ros.graph import Graph
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=200 + os.getpid() % 30)
     g = Graph(ctx, nodes=("propulsion_node", "battery_sim", "estimator_node",

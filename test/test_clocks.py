@@ -14,7 +14,7 @@ from uav_prop_msgs.msg import EnduranceEstimate  # noqa: E402
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros import topics  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
+from uav_prop_model.ros.estimator_node import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
 
 DOMAIN_ID = 112 + (os.getpid() % 45) * 2   # private, apart from the other DDS tests
 E = EnduranceEstimate

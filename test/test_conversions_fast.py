@@ -130,7 +130,7 @@ def test_clearly_pd_never_disagrees_with_eigvalsh():
 
 
 def test_estimator_state_message_fields():
-    from uav_prop_model.ros.estimator import EstimatorMsgProcessor
+    from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
     from sensor_msgs.msg import BatteryState
     proc = EstimatorMsgProcessor({"initial_soc": 0.9})
     m = BatteryState()
@@ -152,7 +152,7 @@ def test_yaml_dump_of_fixed_arrays_is_plain_numbers():
     """float64[9] items come back from rclpy as numpy scalars: the echo shows plain floats."""
     import yaml
     from uav_prop_msgs.msg import EstimatorState
-    from uav_prop_model.tools import msg_yaml
+    from uav_prop_model.ros import msg_yaml
 
     m = EstimatorState()
     m.covariance = [float(k) + 0.5 for k in range(9)]

@@ -9,10 +9,12 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "uav_prop_model"
 
 def core_modules():
     import uav_prop_model
-    # every module of the core, subpackages included (propulsion/, forecast/, ...); ros/ and
-    # tools/ are the ROS side
+    # every module of the core: the layers below ros/ (test_layout.LAYERS); ros/ and above are
+    # the ROS side
+    from test_layout import LAYERS, folder_of
+    core = LAYERS[:LAYERS.index("ros")]
     return sorted(m.name for m in pkgutil.walk_packages(uav_prop_model.__path__, "uav_prop_model.")
-                  if m.name.split(".")[1] not in ("ros", "tools"))
+                  if folder_of(m.name) in core)
 
 
 def test_core_modules_do_not_import_rclpy():

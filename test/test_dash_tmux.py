@@ -96,7 +96,7 @@ def as_shown(msg) -> dict:
 
 def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), PYTHONUNBUFFERED="1")
-    cli = [sys.executable, "-m", "uav_prop_model.tools.cli"]
+    cli = [sys.executable, "-m", "uav_prop_model.cli.main"]
     listener = LastEstimates()
     demo = None
     try:

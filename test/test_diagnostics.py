@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from uav_prop_model.input_checks import DiagEntry
+from uav_prop_model.estimation.input_checks import DiagEntry
 from uav_prop_model.ros import conversions as cv
 
 rclpy = pytest.importorskip("rclpy")
@@ -13,9 +13,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from uav_prop_model.ros.diagnostics import to_array  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
+from uav_prop_model.ros.estimator_node import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError  # noqa: E402
-from uav_prop_model.ros.propulsion import PropulsionNode, PropulsionMsgProcessor  # noqa: E402
+from uav_prop_model.ros.propulsion_node import PropulsionNode, PropulsionMsgProcessor  # noqa: E402
 
 
 def test_to_array_levels_and_values():

@@ -50,7 +50,7 @@ for k in range(3000):                       # 300 s at 10 Hz, 12 A then 4 A
         e = out.endurance
         worst = max(worst, abs(e.soc - truth.soc(x)) / e.soc_std)
         last = (e.soc, e.soc_std, truth.soc(x), e.endurance_s, e.status)
-from uav_prop_model.estimation.propulsion import PropulsionProcessor
+from uav_prop_model.estimation.propulsion_processor import PropulsionProcessor
 from uav_prop_model.estimation.samples import FlightConditionSample
 pp = PropulsionProcessor()
 pr = pp.on_flight_condition(FlightConditionSample(1.0, 14.0, 0.0, 300.0), 1.0)
@@ -73,7 +73,7 @@ def test_estimation_imports_and_estimates_with_ros_blocked():
     res = _child()
     assert "uav_prop_model.estimation.estimator" in res["modules"]
     assert "uav_prop_model.estimation.forecast_hook" in res["modules"]
-    assert "uav_prop_model.estimation.propulsion" in res["modules"]
+    assert "uav_prop_model.estimation.propulsion_processor" in res["modules"]
     assert res["ros"] == []
     assert res["state"] == "FilterState"
     soc, soc_std, soc_true, endurance_s, status = res["last"]

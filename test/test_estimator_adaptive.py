@@ -4,10 +4,10 @@ import json
 
 import pytest
 
-from uav_prop_model.battery.ekf import BatteryEKF
-from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
-from uav_prop_model.input_checks import LEVEL_WARN
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor
+from uav_prop_model.filters.fixed import BatteryEKF
+from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
+from uav_prop_model.estimation.input_checks import LEVEL_WARN
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
 from uav_prop_msgs.msg import EnduranceEstimate
 
 from test_fault_injection import Flight

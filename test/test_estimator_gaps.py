@@ -7,7 +7,7 @@ pytest.importorskip("rclpy")
 from sensor_msgs.msg import BatteryState  # noqa: E402
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
 
 
 def _samples(duration_s=300.0, current_a=7.0, dt=0.1):

@@ -12,7 +12,7 @@ from uav_prop_msgs.msg import EnduranceEstimate, PropulsionState  # noqa: E402
 
 from uav_prop_model import estimation as es  # noqa: E402
 from uav_prop_model.ros import conversions as cv  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
 
 DT_S = 0.125      # binary-exact stamps: a stamp survives the Time message unchanged
 
@@ -104,8 +104,8 @@ def test_unstamped_message_uses_the_receive_time():
 
 def test_propulsion_message_is_the_prediction():
     """PropulsionState = the ROS-free PropulsionProcessor's prediction, valid or not."""
-    from uav_prop_model.estimation.propulsion import PropulsionProcessor
-    from uav_prop_model.ros.propulsion import PropulsionMsgProcessor
+    from uav_prop_model.estimation.propulsion_processor import PropulsionProcessor
+    from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor
     msgs, core = PropulsionMsgProcessor(), PropulsionProcessor()
     seen = set()
     for k, (v, c, h) in enumerate([(14.0, 0.0, 300.0), (18.0, 2.0, 320.0), (math.nan, 0, 0),

@@ -5,13 +5,13 @@ import math
 
 import pytest
 
-from uav_prop_model.input_checks import check_battery, check_flight, Limits, StampMonitor
-from uav_prop_model.mission import Mission
+from uav_prop_model.estimation.input_checks import check_battery, check_flight, Limits, StampMonitor
+from uav_prop_model.forecast.mission import Mission
 from uav_prop_model.ros import conversions as cv
-from uav_prop_model.ros.battery_sim import BatterySimProcessor
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor
+from uav_prop_model.ros.battery_sim_node import BatterySimProcessor
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
 from uav_prop_model.ros.params import ParameterError
-from uav_prop_model.ros.propulsion import PropulsionMsgProcessor
+from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor
 from uav_prop_msgs.msg import EnduranceEstimate
 
 RATE_HZ = 10.0
@@ -109,7 +109,7 @@ def test_invalid_sample_output_not_valid_and_says_why():
 def test_rejection_reasons_bounded_memory():
     """Every rejection carries its measured value; the counter keys do not (issue 12:
     +7.5 MB per hour on the ground before)."""
-    from uav_prop_model.input_checks import MAX_REASONS, InputMonitor
+    from uav_prop_model.estimation.input_checks import MAX_REASONS, InputMonitor
     mon = InputMonitor("battery", 0.1)
     for k in range(20000):
         mon.reject(f"voltage {20.0 + k * 1e-3:g} V outside plausible [6, 13.5] V (3 cells)")

@@ -9,11 +9,11 @@ import math
 import pytest
 
 from test_fault_injection import Flight
-from uav_prop_model.faults import (SIGN_FLIP, CurrentCheck, SwapDetector, cell_count_check,
+from uav_prop_model.estimation.faults import (SIGN_FLIP, CurrentCheck, SwapDetector, cell_count_check,
                                    full_charge_excess_v, soc_sigma_floor)
 from uav_prop_model.ros import conversions as cv
-from uav_prop_model.ros.battery_sim import BatterySimProcessor
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor
+from uav_prop_model.ros.battery_sim_node import BatterySimProcessor
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
 from uav_prop_msgs.msg import EnduranceEstimate
 
 E = EnduranceEstimate

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-from uav_prop_model.battery.ekf import BatteryEKF, EstimatorConfig
-from uav_prop_model.battery.jacobians import consider_jacobians
+from uav_prop_model.filters.fixed import BatteryEKF, EstimatorConfig
+from uav_prop_model.battery.kernel import consider_jacobians
 from uav_prop_model.bench import scenarios as sc
-from uav_prop_model.tools import sigma_coverage as cov
+from uav_prop_model.bench import sigma_coverage as cov
 
 FIXED = ("uav_prop_ekf",)
 NO_CONSIDER = dict(consider_resistance_rel_std=0.0, consider_capacity_rel_std=0.0)
@@ -144,7 +144,7 @@ def test_the_tool_measures_what_the_node_publishes(docile):
     output; on a gross mismatch its status says 'model mismatch' and the output is not
     valid."""
     pytest.importorskip("rclpy")
-    from uav_prop_model.ros.estimator import EstimatorMsgProcessor
+    from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
 
     scn = _scenario("real_pack")
     ser = cov.series(scn, FIXED, profile=docile, max_duration_s=180.0)
@@ -180,7 +180,7 @@ def test_restart_keeps_the_widened_sigma(docile, tmp_path):
     pytest.importorskip("rclpy")
     import json
 
-    from uav_prop_model.ros.estimator import EstimatorMsgProcessor
+    from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
 
     d = sc.simulate_truth(_scenario("real_pack"), BatteryParams.from_yaml(), docile,
                           max_duration_s=130.0)

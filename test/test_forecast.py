@@ -14,9 +14,9 @@ from uav_prop_model.forecast.processor import BatteryEstimate, ForecastProcessor
 from uav_prop_model.forecast.way_home import (point_of_no_return,
                                               point_of_no_return_bounds, return_cost)
 from uav_prop_model.forecast.wind import ground_speed_mps, heading_rad
-from uav_prop_model.mission import Mission
+from uav_prop_model.forecast.mission import Mission
 from uav_prop_model.propulsion.powertrain import Powertrain
-from uav_prop_model.simulation import simulate
+from uav_prop_model.bench.simulation import simulate
 
 
 @pytest.fixture(scope="module")

@@ -111,7 +111,7 @@ def _flown(filter_cls, capacity_scale, resistance_scale):
     """A filter on the configured pack after 15 min at 15 A of a truth pack aged by
     (capacity_scale, resistance_scale): (params, config, circuit, truth, filter, truth state)."""
     from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-    from uav_prop_model.battery.ekf import EstimatorConfig
+    from uav_prop_model.filters.fixed import EstimatorConfig
     params, cfg = BatteryParams.from_yaml(), EstimatorConfig.from_yaml()
     c = BatteryCircuit(params)
     truth = BatteryCircuit(params.aged(capacity_scale, resistance_scale))
@@ -129,7 +129,7 @@ def test_fixed_filter_bounds_are_its_consider_priors_and_their_correlation():
     with 10 % more capacity: the charge-left error the filter actually makes is
     (M_qc + Q) x 0.1 -- the two ADD (one capacity error) -- and the bound's charge variance
     is built from exactly those terms (not a second 3 % constant in quadrature)."""
-    from uav_prop_model.battery.ekf import BatteryEKF
+    from uav_prop_model.filters.fixed import BatteryEKF
     from uav_prop_model.forecast.processor import battery_estimate_of
     params, cfg, c, truth, f, x = _flown(BatteryEKF, 1.1, 1.0)
     bat = battery_estimate_of(f, c, capacity_rel_std=0.03)
@@ -160,7 +160,7 @@ def test_adaptive_filter_bounds_keep_its_published_soc_sigma_and_covariance():
     (``monitor.moved_soc``: progpy_raw, a pack of another chemistry). The forecast once took
     sqrt(P_00) alone and dropped that hold (bench docile/dynamic_progpy_raw under-covered).
     The hold is uncorrelated with k_c and k_r: the covariances stay P's."""
-    from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
     from uav_prop_model.forecast.processor import battery_estimate_of
     params, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 1.05, 1.2)
     f.monitor.moved_soc = 0.05                              # as a flagged mismatch holds it
@@ -185,7 +185,7 @@ def test_adaptive_resistance_sigma_holds_both_resistance_scales():
     by the resistance each scales -- a k_s known only to its prior once counted for nothing.
     The capacity sigma is the filter's own sqrt(P_kc) / k_c, the one the node's present-power
     bounds use too."""
-    from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
     from uav_prop_model.forecast.processor import battery_estimate_of, capacity_rel_sigma_of
     _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 1.05, 1.2)
     P = f.covariance

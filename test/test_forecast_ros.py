@@ -5,13 +5,13 @@ import math
 import pytest
 
 from uav_prop_model.forecast.wind import ground_speed_mps, mean_ground_speed_mps
-from uav_prop_model.mission import Mission
-from uav_prop_model.ros.battery_sim import BatterySimProcessor
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor
+from uav_prop_model.forecast.mission import Mission
+from uav_prop_model.ros.battery_sim_node import BatterySimProcessor
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
 from uav_prop_model.ros.forecast_io import latlon_from_local, local_from_latlon, plan_from_msg
-from uav_prop_model.ros.mission_player import MissionPlayerProcessor
-from uav_prop_model.ros.propulsion import PropulsionMsgProcessor
-from uav_prop_model.simulation import simulate
+from uav_prop_model.ros.mission_player_node import MissionPlayerProcessor
+from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor
+from uav_prop_model.bench.simulation import simulate
 
 
 def _fly(with_plan: bool, until_s: float = 150.0, mission: str = "dynamic"):

@@ -18,9 +18,9 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.estimation.estimator_inputs import min_eigenvalue  # noqa: E402
-from uav_prop_model.ros.propulsion import PropulsionMsgProcessor  # noqa: E402
+from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor  # noqa: E402
 
 BAD = [math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9, 1e308]
 SEQ_LEN = 130

@@ -19,12 +19,12 @@ from sensor_msgs.msg import BatteryState  # noqa: E402
 from uav_prop_msgs.msg import (EnduranceEstimate, FlightCondition, MissionLeg,  # noqa: E402
                               MissionPlan, NavigationState)
 
-from uav_prop_model.ros.estimator import EstimatorNode  # noqa: E402
-from uav_prop_model.tools.graph import node_parameters  # noqa: E402
-from uav_prop_model.ros.mavlink_bridge import PARAMS, MavlinkBridgeNode  # noqa: E402
-from uav_prop_model.tools.params_files import render  # noqa: E402
-from uav_prop_model.ros.propulsion import PropulsionNode  # noqa: E402
-from uav_prop_model.tools.scripted_autopilot import (HOME, Profile, ScriptedAutopilot,  # noqa: E402
+from uav_prop_model.ros.estimator_node import EstimatorNode  # noqa: E402
+from uav_prop_model.ros.graph import node_parameters  # noqa: E402
+from uav_prop_model.ros.mavlink_bridge_node import PARAMS, MavlinkBridgeNode  # noqa: E402
+from uav_prop_model.cli.params_files import render  # noqa: E402
+from uav_prop_model.ros.propulsion_node import PropulsionNode  # noqa: E402
+from uav_prop_model.bench.scripted_autopilot import (HOME, Profile, ScriptedAutopilot,  # noqa: E402
                                                      UdpAutopilot)
 
 DOMAIN_ID = 21 + (os.getpid() % 45) * 2 + 90    # private, apart from the other DDS tests

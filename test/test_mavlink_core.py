@@ -15,7 +15,7 @@ from uav_prop_model.autopilot.bridge_core import (BatteryOut, BridgeConfig, Brid
                                                   FlightOut, NavOut, PlanOut)
 from uav_prop_model.autopilot.mission_legs import (KIND_CLIMB, KIND_CRUISE, KIND_LAND,  # noqa: E402
                                                    KIND_LOITER, ground_distance_m)
-from uav_prop_model.tools.scripted_autopilot import (HOME, Profile,  # noqa: E402
+from uav_prop_model.bench.scripted_autopilot import (HOME, Profile,  # noqa: E402
                                                      ScriptedAutopilot, default_mission)
 
 AP = mav.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -421,7 +421,7 @@ def test_fuzzed_outputs_convert_to_ros_messages():
     pytest.importorskip("rclpy")
     from hypothesis import given, settings, strategies as st
     from rclpy.serialization import serialize_message
-    from uav_prop_model.ros.mavlink_bridge import output_to_msg
+    from uav_prop_model.ros.mavlink_bridge_node import output_to_msg
 
     core = BridgeCore(BridgeConfig(), own_system=1, own_component=191)
     core.on_message(wire(AP.heartbeat_encode(1, 12, 128, 0, 4)), 0.0)

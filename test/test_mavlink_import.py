@@ -13,10 +13,10 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
-from uav_prop_model.tools.bag_io import BagReader, deserialize  # noqa: E402
-from uav_prop_model.tools.bag_offline import run_offline  # noqa: E402
-from uav_prop_model.tools import mavlog2bag, ulog2bag  # noqa: E402
-from uav_prop_model.tools.scripted_autopilot import HOME, Profile, ScriptedAutopilot  # noqa: E402
+from uav_prop_model.bags.io import BagReader, deserialize  # noqa: E402
+from uav_prop_model.bags.offline import run_offline  # noqa: E402
+from uav_prop_model.bags import mavlog as mavlog2bag, ulog as ulog2bag
+from uav_prop_model.bench.scripted_autopilot import HOME, Profile, ScriptedAutopilot  # noqa: E402
 
 ULOG = Path(__file__).resolve().parents[2] / "shared" / "data" / "ulog" / \
     "px4_sitl_sample_events.ulg"

@@ -3,7 +3,7 @@ import pytest
 
 from uav_prop_model.propulsion.atmosphere import FT_TO_M
 from uav_prop_model.config import ConfigError
-from uav_prop_model.mission import Mission
+from uav_prop_model.forecast.mission import Mission
 
 
 def test_docile_timing_and_altitudes():

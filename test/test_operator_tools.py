@@ -14,11 +14,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast, PropulsionState
 
-from uav_prop_model.tools import cli
-from uav_prop_model.tools.dash_render import render_text, sparkline
-from uav_prop_model.tools.dash_state import DashState, History, TopicStat
-from uav_prop_model.tools.echo import field_value, format_message
-from uav_prop_model.tools.progress import Progress, format_line
+from uav_prop_model.cli import main as cli
+from uav_prop_model.cli.dash_render import render_text, sparkline
+from uav_prop_model.cli.dash_state import DashState, History, TopicStat
+from uav_prop_model.cli.echo import field_value, format_message
+from uav_prop_model.progress import Progress, format_line
 
 NOW = 1_800_000_000.0
 
@@ -187,7 +187,7 @@ def test_top_level_help_and_import_without_a_converter(capsys, monkeypatch):
     real = importlib.import_module
 
     def missing(name, *a, **k):
-        if name == "uav_prop_model.tools.ulog2bag":
+        if name == "uav_prop_model.bags.ulog":
             raise ModuleNotFoundError(name=name)
         return real(name, *a, **k)
     monkeypatch.setattr(importlib, "import_module", missing)

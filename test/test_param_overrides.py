@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("rclpy")
 
 from uav_prop_model.ros import param_overrides as po  # noqa: E402
-from uav_prop_model.tools.graph import NODES  # noqa: E402
+from uav_prop_model.ros.graph import NODES  # noqa: E402
 from uav_prop_model.ros.params import ParameterError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,14 +55,14 @@ def test_bad_items_refused_with_the_name(item, match):
 
 
 def test_offline_runner_only_knows_its_own_nodes():
-    from uav_prop_model.tools.bag_offline import cli_nodes
+    from uav_prop_model.bags.offline import cli_nodes
     with pytest.raises(ParameterError, match=r"'seed'.*\(propulsion_node, estimator_node\)"):
         po.apply_overrides(["seed:=1"], cli_nodes())     # battery_sim's: not run offline
 
 
 def test_offline_cli_applies_the_override_and_refuses_unknown(tmp_path, capsys):
-    from uav_prop_model.tools.bag_io import BagReader, deserialize
-    from uav_prop_model.tools.bag_offline import main
+    from uav_prop_model.bags.io import BagReader, deserialize
+    from uav_prop_model.bags.offline import main
 
     bag = ROOT / "bags" / "docile"
     args = [str(bag), "--out", str(tmp_path / "o"), "--remap", "/mavros/battery:=/battery",
@@ -79,7 +79,7 @@ def test_offline_cli_applies_the_override_and_refuses_unknown(tmp_path, capsys):
 
 
 def test_demo_and_bringup_parse_and_apply(tmp_path):
-    from uav_prop_model.tools import bringup, demo
+    from uav_prop_model.cli import bringup, demo
 
     a = demo.parse_args(["--initial-soc", "0.6", "-p", "voltage_noise_std_v:=0.04",
                          "-p", "mission:=dynamic"])

@@ -12,8 +12,8 @@ from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
 from uav_prop_model.battery.pack import (LIION_OCV_PER_CELL, PackError, PackNameplate, cells_mismatch,
                                  detect_cells, pack_params)
 from uav_prop_model.ros import conversions as cv
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor
-from uav_prop_model.ros.propulsion import PropulsionMsgProcessor
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
+from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor
 
 
 @pytest.mark.parametrize("volts,cells", [(12.6, 3), (11.1, 3), (13.2, 4), (16.8, 4),
@@ -131,8 +131,8 @@ def test_inputs_at_1_to_50_hz_need_no_period_parameters(rate_hz):
 def test_initialised_under_load_from_the_load_compensated_voltage_with_matching_sigma():
     """A first sample under 20 A on a pack of 2x the configured resistance: the SOC is
     read off V + I R (not the sagging V) and its sigma covers what the unknown resistance does."""
-    from uav_prop_model.battery.ekf import EstimatorConfig
-    from uav_prop_model.battery.ekf_adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.filters.fixed import EstimatorConfig
+    from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
     base = pack_params(BatteryParams.from_yaml(), PackNameplate(6, 4.5))
     truth = BatteryCircuit(base.aged(1.0, 2.0))
     x = truth.initial_state(0.6)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uav_prop_model.tools import realdata_metrics as rm
+from uav_prop_model.bench import realdata_metrics as rm
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data" / "flights" / "cmu_m100"
@@ -98,8 +98,8 @@ def test_summary_medians_and_twice_the_target():
 
 @pytest.mark.skipif(not DATA.is_dir(), reason=f"real flights not found at {DATA}")
 def test_two_real_flights_end_to_end(tmp_path):
-    from uav_prop_model.tools.bag_io import BagReader, deserialize
-    from uav_prop_model.tools import realdata
+    from uav_prop_model.bags.io import BagReader, deserialize
+    from uav_prop_model.bench import realdata
 
     res = realdata.run_all(DATA, tmp_path, flights=["011", "151"], jobs=1)
     saved = json.loads((tmp_path / "results.json").read_text())

@@ -18,9 +18,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import EnduranceEstimate, NavigationState
 
-from uav_prop_model.tools.bag_io import NS_PER_S, BagReader, BagWriter, deserialize
-from uav_prop_model.tools.report_html import main as report_main
-from uav_prop_model.tools.report_html import write_report
+from uav_prop_model.bags.io import NS_PER_S, BagReader, BagWriter, deserialize
+from uav_prop_model.report.html import main as report_main
+from uav_prop_model.report.html import write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 CMU = ROOT.parent / "shared" / "data" / "flights" / "cmu_m100" / "flight_001.csv"
@@ -152,7 +152,7 @@ def test_report_of_a_battery_only_real_flight_with_nan_and_inf(tmp_path):
 
 
 def test_invalid_spans_cover_only_the_invalid_runs():
-    from uav_prop_model.tools.report_plots import invalid_spans
+    from uav_prop_model.report.plots import invalid_spans
     t = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
     assert invalid_spans(t, np.array([1, 0, 0, 1, 1, 0], bool)) == [(0.0, 1.0), (3.0, 5.0)]
     assert invalid_spans(t[:3], np.array([0, 0, 1], bool)) == [(2.0, 2.0)]
@@ -166,7 +166,7 @@ ULOG = ROOT.parent / "shared" / "data" / "ulog" / "px4_sitl_sample_events.ulg"
 def test_import_then_report_a_real_px4_log(tmp_path, capsys):
     """`uav_prop import` (PX4 SITL ULog: current not measured, no airspeed) then `uav_prop
     report`: the estimator runs over the imported bag; what it cannot show is said why."""
-    from uav_prop_model.tools import cli
+    from uav_prop_model.cli import main as cli
     bag = tmp_path / "px4"
     assert cli.main(["import", str(ULOG), "--out", str(bag)]) == 0
     assert cli.main(["report", str(bag)]) == 0

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from uav_prop_model import reproduce
+from uav_prop_model.bench import reproduce
 
 
 @pytest.fixture(scope="module")

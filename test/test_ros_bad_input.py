@@ -16,8 +16,8 @@ from uav_prop_msgs.msg import EnduranceEstimate, FlightCondition, PropulsionStat
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros import topics  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorNode  # noqa: E402
-from uav_prop_model.ros.propulsion import PropulsionNode  # noqa: E402
+from uav_prop_model.ros.estimator_node import EstimatorNode  # noqa: E402
+from uav_prop_model.ros.propulsion_node import PropulsionNode  # noqa: E402
 
 DOMAIN_ID = 21 + (os.getpid() % 45) * 2   # private per run (integration test: the even one)
 REL = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

@@ -11,9 +11,9 @@ import yaml
 rclpy = pytest.importorskip("rclpy")
 
 from uav_prop_model.battery.endurance import forward_endurance  # noqa: E402
-from uav_prop_model.tools import msg_yaml  # noqa: E402
-from uav_prop_model.tools.demo import Recorder  # noqa: E402
-from uav_prop_model.tools.graph import Graph  # noqa: E402
+from uav_prop_model.ros import msg_yaml
+from uav_prop_model.cli.demo import Recorder  # noqa: E402
+from uav_prop_model.ros.graph import Graph  # noqa: E402
 
 T0, T1 = 240.0, 540.0          # mission window [s]: end of the climb, then cruise
 TRUE_SOC0, EST_SOC0 = 1.0, 0.7  # 30 points wrong

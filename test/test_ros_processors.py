@@ -12,12 +12,12 @@ import pytest
 pytest.importorskip("rclpy")
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
-from uav_prop_model.ros.battery_sim import BatterySimProcessor  # noqa: E402
-from uav_prop_model.ros.estimator import EstimatorMsgProcessor  # noqa: E402
-from uav_prop_model.tools.graph import NODES  # noqa: E402
-from uav_prop_model.ros.mission_player import MissionPlayerProcessor  # noqa: E402
+from uav_prop_model.ros.battery_sim_node import BatterySimProcessor  # noqa: E402
+from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
+from uav_prop_model.ros.graph import NODES  # noqa: E402
+from uav_prop_model.ros.mission_player_node import MissionPlayerProcessor  # noqa: E402
 from uav_prop_model.ros.params import ParameterError, read_params_file, validate_all  # noqa
-from uav_prop_model.ros.propulsion import PropulsionMsgProcessor  # noqa: E402
+from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "src" / "uav_prop_model"
@@ -199,7 +199,7 @@ def test_mission_player_speed_schedule():
 
 # ---------------------------------------------------------------- parameters
 def test_parameter_errors_are_clear():
-    from uav_prop_model.ros.estimator import PARAMS
+    from uav_prop_model.ros.estimator_node import PARAMS
     with pytest.raises(ParameterError, match=r"estimator_node: parameter 'reserve_soc' = 1.5 "
                                              r"is outside the allowed range \[0, 0.9\]"):
         validate_all("estimator_node", PARAMS, {"reserve_soc": 1.5})
@@ -218,7 +218,7 @@ def test_params_file_matches_declarations(node):
     values = read_params_file(path, node)
     specs = NODES[node][1]
     assert set(values) == set(specs), (f"{path} and {node} PARAMS differ in {set(values) ^ set(specs)}: "
-                                       "run python -m uav_prop_model.tools.params_files")
+                                       "run python -m uav_prop_model.cli.params_files")
     validate_all(node, specs, values)
     lines = path.read_text().splitlines()
     for i, line in enumerate(lines):                  # every key has a comment above it
@@ -257,7 +257,7 @@ def test_launch_file_static():
 
 def test_bad_parameter_exits_nonzero_without_traceback():
     env = dict(os.environ)
-    r = subprocess.run([sys.executable, "-m", "uav_prop_model.ros.estimator", "--ros-args",
+    r = subprocess.run([sys.executable, "-m", "uav_prop_model.ros.estimator_node", "--ros-args",
                         "-p", "reserve_soc:=1.5"], capture_output=True, text=True, env=env,
                        timeout=60)
     assert r.returncode == 2, (r.stdout, r.stderr)

@@ -4,7 +4,7 @@ import os
 
 import numpy as np
 
-from uav_prop_model.state_store import (Snapshot, config_hash, load_state,
+from uav_prop_model.estimation.state_file import (Snapshot, config_hash, load_state,
                                         save_state)
 
 H = config_hash({"pack": "3S 6.6 Ah"}, {"gate_sigma": 5.0})

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from uav_prop_model.tools.bag_io import msg_class
-from uav_prop_model.tools.echo import KNOWN_TYPES
+from uav_prop_model.bags.io import msg_class
+from uav_prop_model.cli.echo import KNOWN_TYPES
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 NUMERIC = {"float", "double", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64",

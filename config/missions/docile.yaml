@@ -1,5 +1,5 @@
 # Docile mission of Gong & Verstraete (2015), "Docile Mission" section, Figs. 8-15.
-# Format: see uav_prop_model/mission.py. Altitudes above MSL (field at sea level, ISA).
+# Format: see uav_prop_model/forecast/mission.py. Altitudes above MSL (field at sea level, ISA).
 # Paper text: climb at 14 m/s at 2 m/s to 400 ft, 1 m/s to 800 ft, 0.5 m/s to 1000 ft; cruise
 # 15 min to an object of interest; descend to 300 ft; orbit 5 min; return to cruise altitude
 # and transit back to base.

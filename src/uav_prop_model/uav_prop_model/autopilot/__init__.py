@@ -11,5 +11,5 @@ mission items -> plan legs, PX4/ArduPilot differences, estimates back to the gro
 * :mod:`.gcs_report` -- an endurance estimate as BATTERY_STATUS + NAMED_VALUE_FLOAT fields.
 * :mod:`.link` -- the pymavlink connection: open, receive, send, reconnect, bad packets.
 
-The ROS node is ``uav_prop_model.ros.mavlink_bridge``; nothing here imports rclpy.
+The ROS node is ``uav_prop_model.ros.mavlink_bridge_node``; nothing here imports rclpy.
 """

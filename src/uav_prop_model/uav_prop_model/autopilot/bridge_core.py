@@ -30,7 +30,7 @@ import collections
 import math
 from dataclasses import dataclass, field
 
-from ..input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, DiagEntry
+from ..estimation.input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, DiagEntry
 from . import decode as D
 from .flavour import CruiseSpeedFetch, cruise_params
 from .mission_legs import Leg, active_leg, legs_from_items

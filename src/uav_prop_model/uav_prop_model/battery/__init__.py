@@ -1,2 +1,3 @@
-"""The battery: equivalent circuit (eqs. 2-5) and the pack from its nameplate, the filters that
-estimate its state (fixed-parameter and adaptive EKF), and endurance from that state."""
+"""The battery model (ROS-free): the equivalent circuit (eqs. 2-5, :mod:`.circuit`), the one
+step-and-Jacobian kernel both filters use (:mod:`.kernel`), the pack from its nameplate
+(:mod:`.pack`, :mod:`.pack_params`) and endurance from a battery state (:mod:`.endurance`)."""

@@ -28,7 +28,7 @@ def main(argv=None) -> int:
 
     t0 = time.perf_counter()
     print(f"uav_prop bench{' (quick)' if a.quick else ''}: scenarios ...", flush=True)
-    from ..tools.progress import Progress
+    from ..progress import Progress
     with Progress(math.nan, label="bench", unit="steps") as bar:   # UAV_PROP_QUIET=1: silent
         only = [n.strip() for n in a.only.split(",") if n.strip()] if a.only else None
         doc = run_bench(Path(a.out), quick=a.quick, progress=bar, only=only,

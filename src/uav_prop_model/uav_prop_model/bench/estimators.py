@@ -21,8 +21,8 @@ scenario's configured initial SOC. Each has
 
 Estimators:
 
-``uav_prop_ekf``          BatteryEKF (battery/ekf.py), config/estimator.yaml as is.
-``uav_prop_ekf_adaptive`` AdaptiveBatteryEKF (battery/ekf_adaptive.py) + bench.yaml section.
+``uav_prop_ekf``          BatteryEKF (filters/fixed.py), config/estimator.yaml as is.
+``uav_prop_ekf_adaptive`` AdaptiveBatteryEKF (filters/adaptive.py) + bench.yaml section.
 ``paper_open_loop``       the paper's model open loop: the circuit integrated with the measured
                           current from the configured initial SOC (no voltage fusion).
 ``coulomb_counting``      SOC = SOC0 - integral(I dt)/C_max.
@@ -41,8 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit, BatteryParams
-from ..battery.ekf import BatteryEKF, EstimatorConfig
-from ..battery.ekf_adaptive import AdaptiveBatteryEKF, AdaptiveConfig
+from ..filters.fixed import BatteryEKF, EstimatorConfig
+from ..filters.adaptive import AdaptiveBatteryEKF, AdaptiveConfig
 from ..battery.endurance import endurance_quasi_steady
 from .px4_style import PX4StyleEstimator
 from .scenarios import progpy_params_from_pack, progpy_qb_of_soc, progpy_soc

@@ -44,8 +44,8 @@ import time
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit, PowerLimitError
-from ..battery.ekf import BatteryEKF
-from ..battery.ekf_adaptive import AdaptiveBatteryEKF
+from ..filters.fixed import BatteryEKF
+from ..filters.adaptive import AdaptiveBatteryEKF
 from ..battery.endurance import endurance_quasi_steady
 from ..forecast import uncertainty as unc
 from ..forecast.best_speeds import best_speeds
@@ -54,7 +54,7 @@ from ..forecast.plan import plan_from_mission
 from ..forecast.plan_forecast import PowerModel
 from ..forecast.processor import ForecastProcessor, ForecastSettings, battery_estimate_of
 from ..forecast.wind import bearing_rad, ground_speed_mps
-from ..mission import Mission
+from ..forecast.mission import Mission
 from .scenarios import DT_S, RESERVE_SOC, estimator_params, make_truth, simulate_truth
 
 PLAN_EST, PLAN_FIXED_EST, LEARNT_EST = ("uav_prop_plan", "uav_prop_plan_fixed",

@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 from ..battery.circuit import BatteryParams
-from ..battery.ekf_config import EstimatorConfig
+from ..filters.settings import EstimatorConfig
 from ..forecast import uncertainty as unc
 from .plan_aware import PLAN_EST, PLAN_FIXED_EST, run_forecasts
 from .run import load_bench_config

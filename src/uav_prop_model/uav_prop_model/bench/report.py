@@ -40,7 +40,7 @@ DC resistance against our 0.018 ohm: 6.7x, a different chemistry, not a structur
 **Estimators**, all with the same prior knowledge (battery.yaml's circuit: 26 400 C usable,
 its OCV curve, its resistances, the scenario's configured initial SOC):
 `uav_prop_ekf` = `battery.ekf.BatteryEKF` (the class the estimator node's `EstimatorProcessor`
-wraps with `adapt_parameters: false`); `uav_prop_ekf_adaptive` (`battery/ekf_adaptive.py`,
+wraps with `adapt_parameters: false`); `uav_prop_ekf_adaptive` (`filters/adaptive.py`,
 7-state on filterpy: + capacity, resistance and slow-pair resistance scales and a voltage bias, voltage noise learnt;
 the node's default, `adapt_parameters: true`);
 `paper_open_loop` (circuit integrated with the measured current from the configured SOC);
@@ -88,7 +88,7 @@ No setting was changed after looking at another scenario; the adaptive filter's 
 def _method(doc: dict) -> str:
     """METHOD with the adaptive filter's settings of this run (bench.yaml or the defaults:
     written from the one declaration, not repeated here)."""
-    from ..battery.ekf_adaptive_config import AdaptiveConfig
+    from ..filters.adaptive_settings import AdaptiveConfig
 
     a = doc.get("settings", {}).get("adaptive_estimator") or AdaptiveConfig().as_dict()
     return METHOD.replace("{adaptive}", ", ".join(f"{k} {v:g}" for k, v in a.items()))

@@ -45,8 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit, BatteryParams
-from ..battery.ekf import BatteryEKF, EstimatorConfig
-from ..battery.ekf_adaptive import AdaptiveConfig
+from ..filters.fixed import BatteryEKF, EstimatorConfig
+from ..filters.adaptive import AdaptiveConfig
 from ..config import ConfigError, config_dir, read_yaml
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
 from .plan_aware import run_forecasts
@@ -113,7 +113,7 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
                  adaptive_cfg: AdaptiveConfig, ukf: UkfSettings, bs: BenchSettings,
                  names=ESTIMATOR_NAMES, max_duration_s: float | None = None,
                  keep_traces: bool = False, powertrain=None) -> dict:
-    from ..endurance_power import EndurancePower
+    from ..forecast.endurance_power import EndurancePower
 
     if powertrain is None:
         from ..propulsion.powertrain import Powertrain
@@ -245,7 +245,7 @@ def _median_us(fn, number: int, repeat: int) -> float:
 def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
                   docile_data: dict, quick: bool = False) -> dict:
     from ..propulsion.aerodynamics import FlightCondition
-    from ..battery.ekf_adaptive import AdaptiveBatteryEKF
+    from ..filters.adaptive import AdaptiveBatteryEKF
     from ..propulsion.powertrain import Powertrain
 
     rep = 3 if quick else 7

@@ -1,7 +1,7 @@
 """Benchmark scenarios: truth batteries, sensor model, mission load profiles (no ROS).
 
 Load. Each mission (docile, dynamic) is simulated once through the powertrain
-(:func:`uav_prop_model.simulation.simulate`, nominal pack from battery.yaml, SOC 1.0, 10 Hz):
+(:func:`uav_prop_model.bench.simulation.simulate`, nominal pack from battery.yaml, SOC 1.0, 10 Hz):
 its battery power P_k [W] is the *demand* every truth battery must deliver, and its battery
 current I_plan,k [A] is the *planned current profile* that the common endurance forecast uses
 (see metrics.py). A truth battery draws I_k such that V_t I_k = P_k at its own state, so a
@@ -330,8 +330,8 @@ def mission_profile(mission_name: str, dt_s: float = DT_S, duration_s: float | N
                     powertrain=None) -> dict[str, np.ndarray]:
     """Battery power [W], current [A], airspeed [m/s] and altitude [m] of the nominal
     powertrain simulation at dt_s."""
-    from ..mission import Mission
-    from ..simulation import simulate
+    from ..forecast.mission import Mission
+    from .simulation import simulate
 
     rec = simulate(Mission.builtin(mission_name), powertrain, dt_s=dt_s, endurance=False)
     t, p, i = rec["t_s"], rec["battery_power_w"], rec["battery_current_a"]

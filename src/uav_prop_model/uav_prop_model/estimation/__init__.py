@@ -2,7 +2,7 @@
 
 :class:`EstimatorProcessor` (``estimator.py`` and its parts ``estimator_*.py``) is what the
 estimator node, the bag runner, the benchmark and the tools run; the node only converts
-messages (``ros/estimator.py``). Inputs: :mod:`.samples`; outputs: :mod:`.results`;
+messages (``ros/estimator_node.py``). Inputs: :mod:`.samples`; outputs: :mod:`.results`;
 parameters: :mod:`.estimator_params` (``PARAMS``), the pack's :mod:`.pack_params`, the
 forecast's :mod:`.forecast_hook`. Nothing here imports rclpy or a message package
 (``test/test_estimation_ros_free.py``).

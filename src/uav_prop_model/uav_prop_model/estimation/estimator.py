@@ -1,8 +1,8 @@
 """The estimator: battery EKF, SOC +/- sigma, remaining endurance and range with bounds.
 
 :class:`EstimatorProcessor` (no ROS, no clock; plain samples in, plain records out:
-:mod:`.samples`, :mod:`.results`) wraps :class:`~uav_prop_model.battery.ekf.BatteryEKF`.
-The estimator node (``ros/estimator.py``), the bag runner, the benchmark and the tools run
+:mod:`.samples`, :mod:`.results`) wraps :class:`~uav_prop_model.filters.fixed.BatteryEKF`.
+The estimator node (``ros/estimator_node.py``), the bag runner, the benchmark and the tools run
 this same class; the node only converts its messages (``ros/conversions.py``).
 
 * every measured battery sample (the node's ``battery`` topic) is one EKF step: predict over
@@ -51,10 +51,10 @@ import math
 import time
 from dataclasses import replace
 
-from ..battery.ekf import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
-from ..battery.ekf_adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
-from ..faults import CurrentCheck, CurrentSettings
-from ..input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, OUT_OF_ORDER, InputMonitor,
+from ..filters.fixed import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
+from ..filters.adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
+from .faults import CurrentCheck, CurrentSettings
+from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, OUT_OF_ORDER, InputMonitor,
                             StampMonitor, check_battery, finite)
 from ..battery.pack import cells_mismatch
 from ..node_params import validate_all

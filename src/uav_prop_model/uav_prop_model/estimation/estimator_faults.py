@@ -1,6 +1,6 @@
 """The estimator's reactions to sensor faults (issue 12, docs/hardening.md): a mixin of
 :class:`~uav_prop_model.estimation.estimator.EstimatorProcessor` that turns the ROS-free
-detectors of :mod:`uav_prop_model.faults` into filter actions (re-initialise, subtract an
+detectors of :mod:`uav_prop_model.estimation.faults` into filter actions (re-initialise, subtract an
 offset, latch a pack fault, inflate the charge variance, predict over a resume gap) and the
 ``faults`` diagnostic. It uses the processor's state (``ekf``, ``circuit``, ``params``,
 ``p``, ``swap``, ``current_check``, ``_notes``, ...); nothing here is used on its own.
@@ -10,9 +10,9 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..faults import (IMPLAUSIBLE, SIGN_FLIP, cell_count_check, full_charge_excess_v,
+from .faults import (IMPLAUSIBLE, SIGN_FLIP, cell_count_check, full_charge_excess_v,
                       published_soc_sigma, soc_sigma_floor)
-from ..input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, DiagEntry
+from .input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, DiagEntry
 from .samples import BatterySample
 
 NAN = math.nan

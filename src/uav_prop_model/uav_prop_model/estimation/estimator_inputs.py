@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..faults import IMPLAUSIBLE, SIGN_FLIP
+from .faults import IMPLAUSIBLE, SIGN_FLIP
 
 
 NAN = math.nan

@@ -9,16 +9,16 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..battery.circuit import BatteryCircuit
-from ..battery.ekf import ESTIMATOR_SPECS
+from ..filters.fixed import ESTIMATOR_SPECS
 from ..config import ConfigError, config_dir
-from ..endurance_power import EndurancePower
-from ..faults import SwapDetector
-from ..input_checks import Limits, finite
+from ..forecast.endurance_power import EndurancePower
+from .faults import SwapDetector
+from .input_checks import Limits, finite
 from ..battery.pack import PackError, detect_cells
 from ..propulsion.powertrain import Powertrain
-from ..state_store import config_hash
+from .state_file import config_hash
 from .estimator_params import DYNAMIC
-from .pack_params import node_pack
+from ..battery.pack_params import node_pack
 from .samples import BatterySample
 
 POWERTRAIN_FILES = ("aircraft.yaml", "propeller.yaml", "motor.yaml", "esc.yaml")

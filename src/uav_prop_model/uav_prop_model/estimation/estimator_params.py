@@ -14,11 +14,11 @@ from __future__ import annotations
 import math
 from dataclasses import fields, replace
 
-from ..battery.ekf import EstimatorConfig
-from ..battery.ekf_adaptive import AdaptiveConfig
+from ..filters.fixed import EstimatorConfig
+from ..filters.adaptive import AdaptiveConfig
 from ..node_params import Param
 from .forecast_hook import FORECAST_PARAMS
-from .pack_params import PACK_PARAMS
+from ..battery.pack_params import PACK_PARAMS
 
 __all__ = ["NODE_NAME", "PARAMS", "DYNAMIC"]
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import math
 
-from ..battery.ekf_adaptive import AdaptiveBatteryEKF
-from ..state_store import Snapshot, load_state, save_state
+from ..filters.adaptive import AdaptiveBatteryEKF
+from .state_file import Snapshot, load_state, save_state
 
 
 NAN = math.nan

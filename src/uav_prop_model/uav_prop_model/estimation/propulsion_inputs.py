@@ -5,7 +5,7 @@ measured battery it lets the ESC see.
   ground speed) inside the model's domain (not physics: airspeed > 0, |climb| < airspeed,
   ISA troposphere) -> the model's FlightCondition, or why not; the airspeed range, climb
   rate and altitude plausibility of the sensor values is
-  :class:`~uav_prop_model.input_checks.FlightGate`'s alone (``min_airspeed_mps`` /
+  :class:`~uav_prop_model.estimation.input_checks.FlightGate`'s alone (``min_airspeed_mps`` /
   ``max_airspeed_mps``, at most 150 m/s), so each limit has one home.
 * :func:`battery_reading` -- a battery sample (ROS sign) in the model's sign, its voltage
   checked against a wide range (the propulsion model only needs the ESC input voltage).
@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..input_checks import Limits, check_battery, finite
+from .input_checks import Limits, check_battery, finite
 from ..propulsion.aerodynamics import FlightCondition as ModelFlight
 from ..propulsion.atmosphere import H_MAX_M, H_MIN_M
 from .samples import BatterySample

@@ -2,7 +2,7 @@
 
 Each dataclass (slotted: one is built per message) holds what the sensor or the propulsion
 model *reported*, unvalidated: the checks are the processors' (the estimator's
-:func:`~uav_prop_model.input_checks.check_battery`, the propulsion model's
+:func:`~uav_prop_model.estimation.input_checks.check_battery`, the propulsion model's
 :mod:`~uav_prop_model.estimation.propulsion_inputs` and flight gate), so a sample built by
 hand, from a CSV or from a ROS message (``ros/conversions.py``, ``ros/forecast_io.py``) is
 judged alike.

@@ -27,7 +27,7 @@ present flight condition (NaN when stale) and the climb rate. It keeps
                     towards a short forecast, the side an operator can afford. NaN before
                     the first level block (a climb-out alone is no forecast, as ``level``).
   The present-power forecast (the node's filtered level-flight power) lives in
-  :class:`~uav_prop_model.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
+  :class:`~uav_prop_model.forecast.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
   unknown names or before anything is known.
 * ``relative_sigma(name)``: the 1-sigma relative error of a load forecast: the scatter of
   the 60 s block powers seen so far over their mean (flight phases last minutes, so the

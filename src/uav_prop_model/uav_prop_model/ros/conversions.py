@@ -27,7 +27,7 @@ from uav_prop_msgs.msg import (AerodynamicsState, BatteryCircuitState, Endurance
                               EstimatorState, FlightCondition, MotorState, PropellerState,
                               PropulsionState)
 
-from ..input_checks import finite
+from ..estimation.input_checks import finite
 from ..estimation import results as rs
 from ..estimation.samples import (BatterySample, FlightConditionSample, FlightSample,
                                   PropulsionSample)

@@ -19,7 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from ..input_checks import DiagEntry
+from ..estimation.input_checks import DiagEntry
 from . import conversions as cv
 
 TOPIC = "/diagnostics"

@@ -1,0 +1,276 @@
+"""ArduPilot DataFlash ``.bin`` or MAVLink ``.tlog`` -> uav_prop bag:
+``python -m uav_prop_model.bags.mavlog LOG.bin|LOG.tlog --out BAG``. Read with pymavlink.
+
+``.tlog`` (a ground station's telemetry log, PX4 or ArduPilot): every message goes through
+the SAME :class:`~uav_prop_model.autopilot.bridge_core.BridgeCore` as the live bridge, with
+the log time as receive time, so the bag is what ``mavlink_bridge`` would have published:
+VFR_HUD -> flight condition, BATTERY_STATUS/SYS_STATUS -> battery (``--battery-id``,
+``--battery-source``), GLOBAL_POSITION_INT/HOME_POSITION/WIND(_COV)/EXTENDED_SYS_STATE ->
+navigation, and the mission if the ground station downloaded it during the log
+(MISSION_COUNT / MISSION_ITEM_INT from the autopilot) or uploaded one (items from the ground
+station, accepted by the autopilot's MISSION_ACK) -> mission plan. The cruise parameter
+is taken from a PARAM_VALUE in the log (or ``--cruise-airspeed``).
+
+``.bin`` (ArduPilot's onboard log), messages and units:
+
+* ``BAT`` (instance ``Inst``/``Instance`` = ``--battery-id``): ``Volt`` [V], ``Curr`` [A,
+  positive discharging; ArduPilot logs 0 when there is no current sensor, which cannot be
+  told from a real 0], ``Temp`` [degC], ``RemPct`` [%] -> ``/battery``.
+* ``ARSP`` (instance 0; ``Airspeed`` is equivalent airspeed) -> flight condition: true
+  airspeed with the density of the latest ``BARO`` (``Press`` [Pa], ``Temp`` [degC]),
+  climb rate ``BARO.CRt`` [m/s], altitude ``POS.Alt`` [m AMSL], ground speed ``GPS.Spd``.
+* ``POS`` (``Lat``, ``Lng``, ``Alt``) -> navigation, with home from ``ORGN`` (Type 1),
+  wind from ``XKF2``/``NKF2`` (``VWN``, ``VWE``: towards north/east).
+* ``CMD`` (``CNum``, ``CId``, ``Prm1..4``, ``Lat``, ``Lng``, ``Alt``, ``Frame``; item 0 = home)
+  -> mission plan, with the cruise speed of a ``PARM`` AIRSPEED_CRUISE / TRIM_ARSPD_CM /
+  WPNAV_SPEED in the log.
+
+Times: the log's own (pymavlink ``_timestamp``: GPS time if the log has it, else time since
+boot), as log time and header stamps.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from ..autopilot import decode as D  # noqa: E402
+from ..autopilot.bridge_core import (BatteryOut, BridgeConfig, BridgeCore, FlightOut,  # noqa: E402
+                                     NavOut, PlanOut)
+from ..autopilot.flavour import CRUISE_PARAMS  # noqa: E402
+from ..autopilot.mission_legs import active_leg, legs_from_items  # noqa: E402
+from ..autopilot.mission_sync import MissionItem, item_from_msg  # noqa: E402
+from .io import BagError, cli_main  # noqa: E402
+from .log_import import ImportResult, check_input, write_bag  # noqa: E402
+
+NAN = math.nan
+BIN_TYPES = ["BAT", "ARSP", "BARO", "POS", "GPS", "ORGN", "XKF2", "NKF2", "CMD", "PARM"]
+
+
+def _open(path):
+    from pymavlink import mavutil
+    try:
+        return mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
+    except Exception as exc:
+        raise BagError(f"log '{path}' cannot be read by pymavlink: {exc}") from None
+
+
+def convert(path, out, *, battery_id: int = 0, battery_source: str = "auto",
+            cruise_airspeed_mps: float = NAN, overwrite: bool = False) -> ImportResult:
+    from ..ros.mavlink_bridge_node import output_to_msg
+
+    p = check_input(path, (".bin", ".tlog"))
+    items: list = []
+
+    def add(o) -> None:
+        topic, msg = output_to_msg(o)
+        items.append((int(round(o.t_s * 1e9)), "/" + topic, msg))
+
+    if p.suffix.lower() == ".tlog":
+        notes = _tlog(p, add, BridgeConfig(battery_id=battery_id, battery_source=battery_source,
+                                           cruise_airspeed_mps=cruise_airspeed_mps,
+                                           request_rates=False))
+    else:
+        notes = _dataflash(p, add, battery_id, cruise_airspeed_mps)
+    return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes)
+
+
+class _Upload:
+    """A mission upload by a ground station in the log: MISSION_COUNT and the items from it,
+    accepted by the autopilot's MISSION_ACK (MAV_MISSION_ACCEPTED) -> the new mission."""
+
+    def __init__(self):
+        self.count: int | None = None
+        self.gcs = -1
+        self.items: dict[int, MissionItem] = {}
+
+    def on(self, m, ap_sys: int) -> list[MissionItem] | None:
+        kind, src = m.get_type(), m.get_srcSystem()
+        if getattr(m, "mission_type", 0) != 0:
+            return None
+        if kind == "MISSION_COUNT" and src != ap_sys and m.target_system == ap_sys:
+            self.count, self.gcs, self.items = int(m.count), src, {}
+        elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and src == self.gcs and \
+                self.count is not None:
+            it = item_from_msg(m)
+            self.items[it.seq] = it
+        elif kind == "MISSION_ACK" and src == ap_sys and self.count is not None and \
+                m.target_system == self.gcs:
+            ok = m.type == 0 and sorted(self.items) == list(range(self.count))
+            self.count = None
+            return [self.items[k] for k in sorted(self.items)] if ok else None
+        return None
+
+
+def _tlog(path, add, cfg: BridgeConfig) -> list[str]:
+    log = _open(path)
+    core = BridgeCore(cfg, own_system=-1, own_component=-1)
+    upload = _Upload()
+    n = 0
+    while True:
+        try:
+            m = log.recv_match()
+        except Exception as exc:      # a truncated last record
+            raise BagError(f"log '{path}': unreadable after {n} messages: {exc}") from None
+        if m is None:
+            break
+        n += 1
+        t = float(m._timestamp)
+        try:
+            outs = core.on_message(m, t)
+        except Exception:             # a record the decoder cannot read: skipped, counted
+            core.bad_packets += 1
+            continue
+        for o in outs:
+            add(o)
+        core.drain()                  # a log cannot be asked anything
+        items = upload.on(m, core.autopilot.system_id) if core.autopilot else None
+        if items is not None:
+            pl = legs_from_items(items, core.autopilot.flavour, core.home,
+                                 core.cruise_airspeed_mps())
+            core.plan = PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs,
+                                                                    core.mission_current),
+                                pl.notes)
+            add(core.plan)
+    notes = []
+    if core.autopilot is None:
+        notes.append("no autopilot HEARTBEAT in the log: nothing decoded")
+    if core.bad_packets:
+        notes.append(f"{core.bad_packets} bad packets skipped")
+    if core.plan is None:
+        notes.append("the mission was neither downloaded nor uploaded during this log: no "
+                     "mission plan")
+    return notes
+
+
+def _dataflash(path, add, battery_id: int, cruise_mps: float) -> list[str]:
+    log = _open(path)
+    st = _DfState()
+    bad: dict[str, int] = {}
+    why: dict[str, str] = {}
+    while True:
+        try:
+            m = log.recv_match(type=BIN_TYPES)
+        except Exception as exc:
+            raise BagError(f"log '{path}': unreadable DataFlash record: {exc}") from None
+        if m is None:
+            break
+        kind = m.get_type()
+        try:
+            _df_record(kind, float(m._timestamp), m.to_dict(), st, add, battery_id,
+                       cruise_mps)
+        except (KeyError, TypeError, ValueError) as exc:   # a record without a needed field
+            bad[kind] = bad.get(kind, 0) + 1
+            why[kind] = f"{type(exc).__name__}: {exc}"
+    notes = [f"{n} {k} records skipped ({why[k]})" for k, n in bad.items()]
+    if not st.n_bat:
+        notes.append(f"no BAT records of instance {battery_id}: no /battery")
+    if not st.n_arsp:
+        notes.append("no ARSP records (no airspeed sensor?): no flight condition")
+    if not st.cmds:
+        notes.append("no CMD records: no mission plan")
+    return notes
+
+
+@dataclass
+class _DfState:
+    """The latest values of a DataFlash log, as it is read in time order."""
+
+    rho: float = NAN
+    climb: float = NAN
+    alt: float = NAN
+    gs: float = NAN
+    home: D.Home | None = None
+    wind: D.Wind | None = None
+    cmds: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+    plan_key: tuple | None = None
+    n_bat: int = 0
+    n_arsp: int = 0
+
+
+def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
+               cruise_mps: float) -> None:
+    """One DataFlash record into ``st`` (and outputs via ``add``); see the module docstring."""
+    if kind == "BAT":
+        inst = int(g.get("Inst", g.get("Instance", 0)))
+        if inst != battery_id:
+            return
+        rem = g.get("RemPct", NAN)
+        st.n_bat += 1
+        add(BatteryOut(t, D.BatterySample(
+            inst, g["Volt"] if g.get("Volt", 0) > 0 else NAN, float(g.get("Curr", NAN)),
+            rem / 100.0 if 0 <= rem <= 100 else NAN, g.get("CurrTot", NAN) / 1000.0,
+            float(g.get("Temp", NAN)))))
+    elif kind == "BARO" and int(g.get("I", 0)) == 0:
+        p_pa, t_k = g.get("Press", NAN), g.get("Temp", NAN) + 273.15
+        st.rho = p_pa / (D.R_AIR_JPKGK * t_k) if p_pa > 0 and t_k > 150 else NAN
+        st.climb = float(g.get("CRt", NAN))
+    elif kind == "GPS" and int(g.get("I", 0)) == 0:
+        st.gs = float(g.get("Spd", NAN))
+    elif kind == "POS":
+        st.alt = float(g["Alt"])
+        add(NavOut(t, D.GlobalPosition(g["Lat"], g["Lng"], st.alt, NAN, NAN, NAN), st.home,
+                   st.wind, 0, -1))
+    elif kind == "ORGN" and int(g.get("Type", -1)) == 1:
+        st.home = D.Home(g["Lat"], g["Lng"], g["Alt"])
+    elif kind in ("XKF2", "NKF2") and int(g.get("C", 0)) == 0:
+        st.wind = D.Wind(float(g.get("VWN", NAN)), float(g.get("VWE", NAN)), NAN)
+    elif kind == "ARSP" and int(g.get("I", 0)) == 0:
+        st.n_arsp += 1
+        tas = D.true_airspeed_mps(float(g["Airspeed"]), st.rho, st.alt)
+        add(FlightOut(t, tas, st.climb, st.alt, st.rho, st.gs))
+    elif kind == "PARM":
+        st.params[g["Name"]] = float(g["Value"])
+    elif kind == "CMD":
+        st.cmds[int(g["CNum"])] = MissionItem(
+            int(g["CNum"]), int(g.get("Frame", 3)), int(g["CId"]), 0, 1,
+            float(g["Prm1"]), float(g["Prm2"]), float(g["Prm3"]), float(g["Prm4"]),
+            float(g["Lat"]), float(g["Lng"]), float(g["Alt"]))
+        total = int(g.get("CTot", len(st.cmds)))
+        if len(st.cmds) == total and st.plan_key != (t, total):
+            st.plan_key = (t, total)
+            speed = cruise_mps if math.isfinite(cruise_mps) else _cruise(st.params)
+            pl = legs_from_items(list(st.cmds.values()), "ardupilot", st.home, speed)
+            add(PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs, -1), pl.notes))
+
+
+def _cruise(params: dict[str, float]) -> float:
+    for key in (("ardupilot", True), ("ardupilot", False)):
+        for name, scale in CRUISE_PARAMS[key]:
+            if params.get(name, 0) > 0:
+                return params[name] * scale
+    return NAN
+
+
+def _run(argv) -> int:
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bags.mavlog",
+                                 description="ArduPilot DataFlash .bin or MAVLink .tlog -> "
+                                             "uav_prop bag (rosbag2, MCAP).")
+    ap.add_argument("log", help=".bin (ArduPilot onboard log) or .tlog (telemetry log)")
+    ap.add_argument("--out", required=True, help="output bag directory")
+    ap.add_argument("--battery-id", type=int, default=0, metavar="N",
+                    help="battery: BAT instance (.bin) / BATTERY_STATUS id (.tlog); default 0")
+    ap.add_argument("--battery-source", choices=("auto", "battery_status", "sys_status"),
+                    default="auto", help=".tlog: as the bridge's battery_source")
+    ap.add_argument("--cruise-airspeed", type=float, default=NAN, metavar="MPS",
+                    help="cruise airspeed of mission legs without a speed item (default: "
+                         "the autopilot parameter in the log)")
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
+    a = ap.parse_args(argv)
+    res = convert(a.log, a.out, battery_id=a.battery_id, battery_source=a.battery_source,
+                  cruise_airspeed_mps=a.cruise_airspeed, overwrite=a.overwrite)
+    print(res.summary())
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli_main(_run, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,488 @@
+"""make demo: the paper's UAV flies a mission through the real DDS graph, faster than real time.
+
+    python -m uav_prop_model.cli.demo --mission docile --speed 0 --out out/demo [-p NAME:=VALUE]
+
+``-p NAME:=VALUE`` (repeatable) sets one parameter of every node that declares NAME, after the
+params files and the demo's own flags, validated like the params files
+(:mod:`.param_overrides`; e.g. ``-p gate_sigma:=4.0``, ``-p voltage_noise_std_v:=0.04``).
+
+All four nodes (mission_player, propulsion_node, battery_sim, estimator_node) run in this
+process on one executor and talk over DDS topics only; a recorder node subscribes to the
+topics like any other node (``ros2 bag record`` would). Sim time comes from the player's
+/clock (``--speed 0``: as fast as the graph keeps up, bounded-lead lockstep; ``--speed 1``:
+real time). The estimator starts from its own guess (initial SOC from the first voltage,
+under load) while the truth pack starts at ``--true-initial-soc`` (0.95) and (battery_sim) differs from the estimator's model (usable
+charge -3 %, resistances +10 %), so convergence and errors are honest.
+
+Outputs in ``--out``: soc.png, endurance.png, voltage.png, efficiency.png, summary.json,
+summary.txt. Metrics:
+
+* ``soc_rmse_after_120s``: RMSE of the estimated vs the true SOC over estimates at t >= 120 s.
+* ``endurance_err_median_frac``: median of |predicted - actual remaining| / actual remaining
+  over estimates at t >= 300 s while the actual remaining time is > 0. *Actual remaining* =
+  t_reserve - t, t_reserve = first time the TRUE SOC reaches the reserve SOC (estimator's
+  ``reserve_soc``). If the truth never reaches it during the mission, the truth pack is
+  continued from its final state at the mean battery power of the mission's last segment
+  (:func:`~uav_prop_model.battery.endurance.forward_endurance` on the truth circuit) -- the same
+  "present power" assumption the prediction makes, applied to the truth.
+"""
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import math
+import os
+import sys
+import time
+from array import array
+from pathlib import Path
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import BatteryState
+from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast, PropulsionState
+
+from ..config import ConfigError
+from ..battery.endurance import forward_endurance
+from ..ros import conversions as cv
+from . import demo_forecast
+from ..ros import param_overrides, topics
+from ..ros.params import ParameterError
+
+_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class Series:
+    """Fixed-width rows of floats in one flat ``array('d')``: not tracked by the garbage
+    collector (a list of 10^5 tuples made every gen-2 collection slower: the demo lost a third
+    of its speed over a mission), cheap to turn into a numpy array."""
+
+    def __init__(self, ncol: int):
+        self.ncol = ncol
+        self.buf = array("d")
+
+    def append(self, row) -> None:
+        self.buf.extend(row)
+
+    def __len__(self) -> int:
+        return len(self.buf) // self.ncol
+
+    def __bool__(self) -> bool:
+        return len(self.buf) > 0
+
+    def last(self) -> tuple:
+        return tuple(self.buf[-self.ncol:])
+
+    def numpy(self) -> np.ndarray:
+        return np.frombuffer(self.buf, dtype=float).reshape(-1, self.ncol).copy()
+
+
+class Recorder(Node):
+    """Subscribes to the graph's outputs and keeps the numbers (like ``ros2 bag record``)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("demo_recorder", **kwargs)
+        self.counts: dict[str, int] = {}
+        self.truth, self.meas, self.end = Series(4), Series(3), Series(11)
+        self.est, self.prop, self.bat_est = Series(4), Series(8), Series(2)
+        sub = self.create_subscription
+        sub(BatteryState, topics.BATTERY_TRUTH, self._cb(topics.BATTERY_TRUTH, self.on_truth),
+            _QOS)
+        sub(BatteryState, topics.BATTERY, self._cb(topics.BATTERY, self.on_meas), _QOS)
+        sub(EnduranceEstimate, topics.ENDURANCE, self._cb(topics.ENDURANCE, self.on_end), _QOS)
+        sub(EstimatorState, topics.ESTIMATOR_STATE, self._cb(topics.ESTIMATOR_STATE,
+                                                             self.on_est), _QOS)
+        sub(PropulsionState, topics.PROPULSION_STATE, self._cb(topics.PROPULSION_STATE,
+                                                               self.on_prop), _QOS)
+        sub(BatteryState, topics.BATTERY_ESTIMATE, self._cb(topics.BATTERY_ESTIMATE,
+                                                            self.on_bat_est), _QOS)
+        self.fc = Series(demo_forecast.COLS)
+        sub(PlanForecast, topics.PLAN_FORECAST, self._cb(
+            topics.PLAN_FORECAST, lambda m: self.fc.append(demo_forecast.row(m))), _QOS)
+
+    def _cb(self, topic, fn):
+        def cb(msg):
+            self.counts[topic] = self.counts.get(topic, 0) + 1
+            fn(msg)
+        return cb
+
+    @staticmethod
+    def _t(msg) -> float:
+        return cv.stamp_to_s(msg.header.stamp)
+
+    def on_truth(self, m):
+        self.truth.append((self._t(m), m.percentage, m.voltage, -m.current))
+
+    def on_meas(self, m):
+        self.meas.append((self._t(m), m.voltage, -m.current))
+
+    def on_end(self, m):
+        self.end.append((self._t(m), m.soc, m.soc_std, m.endurance_s, m.endurance_lower_s,
+                         m.endurance_upper_s, m.range_m, m.power_draw_w, float(m.valid),
+                         m.reserve_soc, m.bound_sigma))
+
+    def on_est(self, m):
+        self.est.append((self._t(m), m.measured_voltage_v, m.predicted_voltage_v,
+                         m.innovation_v))
+
+    def on_prop(self, m):
+        self.prop.append((self._t(m), m.propeller.efficiency, m.motor.efficiency,
+                          m.esc.efficiency, m.overall_efficiency, m.esc.input_voltage_v,
+                          m.predicted_battery_power_w, float(m.valid)))
+
+    def on_bat_est(self, m):
+        self.bat_est.append((self._t(m), m.percentage))
+
+
+def _arr(series: Series, ncol: int) -> np.ndarray:
+    return series.numpy()
+
+
+class Progress:
+    """One status line, rewritten in place (\\r) on a terminal, every few seconds otherwise."""
+
+    def __init__(self, graph, rec: Recorder, t_wall0: float, stream=sys.stdout):
+        self.g, self.rec, self.t0, self.stream = graph, rec, t_wall0, stream
+        self.tty = stream.isatty()
+        self._last_print = 0.0
+
+    def line(self) -> str:
+        rec = self.rec
+        t_sim = rec.truth.last()[0] if rec.truth else 0.0
+        wall = time.monotonic() - self.t0
+        soc_t = rec.truth.last()[1] if rec.truth else math.nan
+        v = rec.meas.last()[1] if rec.meas else math.nan
+        if rec.end:
+            _, soc, sd, e, lo, hi, rng, *_ = rec.end.last()
+        else:
+            soc = sd = e = lo = hi = rng = math.nan
+        return (f"sim {t_sim:7.1f} s ({t_sim / max(wall, 1e-9):5.1f}x) | SOC true {soc_t:.3f} "
+                f"est {soc:.3f}±{sd:.3f} | V {v:6.2f} | endurance {e / 60:5.1f} min "
+                f"[{lo / 60:5.1f}, {hi / 60:5.1f}] | range {rng / 1000:5.1f} km"
+                + demo_forecast.progress_text(rec.fc.last() if rec.fc else None))
+
+    def __call__(self, final: bool = False):
+        text = self.line()
+        if self.tty:
+            self.stream.write("\r" + text + ("\n" if final else ""))
+            self.stream.flush()
+        elif final or time.monotonic() - self._last_print > 5.0:
+            self.stream.write(text + "\n")
+            self.stream.flush()
+            self._last_print = time.monotonic()
+
+
+def actual_reserve_time(truth: np.ndarray, reserve: float, graph, prop: np.ndarray
+                        ) -> tuple[float, str]:
+    """Time the truth reaches ``reserve`` (see module docstring for the extension rule)."""
+    t, soc = truth[:, 0], truth[:, 1]
+    below = np.nonzero(soc <= reserve)[0]
+    if below.size:
+        k = below[0]
+        if k == 0:
+            return float(t[0]), "reached"
+        f = (soc[k - 1] - reserve) / (soc[k - 1] - soc[k])
+        return float(t[k - 1] + f * (t[k] - t[k - 1])), "reached"
+    sim = graph.battery_sim.proc          # post-processing only: the final truth state
+    mission = graph.mission_player.proc.mission
+    seg = mission.segment_at(mission.duration_s)
+    sel = (prop[:, 0] >= seg.start_time_s) & (prop[:, 7] > 0.5)
+    p_last = float(np.mean(prop[sel, 6])) if sel.any() else float(prop[-1, 6])
+    res = forward_endurance(sim.circuit, sim.x, p_last, reserve)
+    return float(sim.t + res.endurance_s), f"extended at {p_last:.1f} W ({res.limit})"
+
+
+def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
+    truth, end = _arr(rec.truth, 4), _arr(rec.end, 11)
+    prop = _arr(rec.prop, 8)
+    out: dict = {"sim_s": round(sim_s, 3), "wall_s": round(wall_s, 3),
+                 "speed_x_real_time": round(sim_s / wall_s, 2) if wall_s > 0 else None}
+    out["final_soc_true"] = float(truth[-1, 1]) if len(truth) else None
+    out["final_soc_est"] = float(end[-1, 1]) if len(end) else None
+    if len(end) and len(truth):
+        out["initial_soc_est"] = float(end[0, 1])
+        out["initial_soc_err"] = float(end[0, 1] - np.interp(end[0, 0], truth[:, 0],
+                                                             truth[:, 1]))
+    if len(truth) and len(end):
+        soc_true_at = np.interp(end[:, 0], truth[:, 0], truth[:, 1])
+        m = end[:, 0] >= 120.0
+        err = end[m, 1] - soc_true_at[m]
+        out["soc_rmse_after_120s"] = float(np.sqrt(np.mean(err ** 2))) if m.any() else None
+        out["soc_max_abs_err_after_120s"] = float(np.max(np.abs(err))) if m.any() else None
+        k = np.nonzero(np.abs(end[:, 1] - soc_true_at) <= 0.02)[0]
+        out["soc_converged_within_2pt_at_s"] = float(end[k[0], 0]) if k.size else None
+        reserve = float(end[-1, 9])
+        t_res, how = actual_reserve_time(truth, reserve, graph, prop)
+        out["reserve_soc"] = reserve
+        out["t_reserve_true_s"] = round(t_res, 2)
+        out["t_reserve_rule"] = how
+        actual = t_res - end[:, 0]
+        sel = (end[:, 0] >= 300.0) & (actual > 0) & np.isfinite(end[:, 3])
+        if sel.any():
+            frac = np.abs(end[sel, 3] - actual[sel]) / actual[sel]
+            out["endurance_err_median_frac"] = float(np.median(frac))
+            out["endurance_err_p90_frac"] = float(np.percentile(frac, 90))
+            inside = (end[sel, 4] <= actual[sel]) & (actual[sel] <= end[sel, 5])
+            out["endurance_bounds_cover_frac"] = float(np.mean(inside))
+        else:
+            out["endurance_err_median_frac"] = None
+        out.update(demo_forecast.metrics(rec.fc.numpy(), truth, graph, reserve))
+    counts = dict(rec.counts)
+    player = graph.mission_player
+    counts[topics.CLOCK] = player.published
+    counts[topics.FLIGHT_CONDITION] = player.published
+    out["messages_published"] = int(sum(counts.values()))
+    out["messages_by_topic"] = dict(sorted(counts.items()))
+    out["lockstep_timeouts"] = player.proc.timeouts
+    return out
+
+
+def plots(rec: Recorder, summary: dict, out: Path) -> list[str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    truth, end, est = _arr(rec.truth, 4), _arr(rec.end, 11), _arr(rec.est, 4)
+    prop, meas = _arr(rec.prop, 8), _arr(rec.meas, 3)
+    files = []
+    k = float(end[0, 10]) if len(end) else 2.0
+
+    fig, ax = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
+                           gridspec_kw={"height_ratios": [3, 1.3]})
+    tm = end[:, 0] / 60
+    ax[0].plot(truth[:, 0] / 60, truth[:, 1], "k-", lw=1.5, label="true SOC (battery_sim)")
+    ax[0].plot(tm, end[:, 1], "C0-", lw=1, label="estimated SOC (EKF)")
+    ax[0].fill_between(tm, end[:, 1] - k * end[:, 2], end[:, 1] + k * end[:, 2], color="C0",
+                       alpha=0.25, label=f"±{k:g}σ")
+    ax[0].axhline(summary.get("reserve_soc", 0.2), color="r", ls=":", lw=1, label="reserve")
+    ax[0].set_ylabel("SOC [-]")
+    ax[0].legend(loc="upper right")
+    ax[0].set_title(f"SOC, true vs estimated (RMSE after 120 s: "
+                    f"{_num(summary.get('soc_rmse_after_120s')):.4f})")
+    if len(truth) and len(end):
+        err = end[:, 1] - np.interp(end[:, 0], truth[:, 0], truth[:, 1])
+        ax[1].plot(tm, err, "C0-", lw=1, label="estimate − truth")
+        ax[1].fill_between(tm, -k * end[:, 2], k * end[:, 2], color="C0", alpha=0.25,
+                           label=f"±{k:g}σ")
+        ax[1].set_ylim(-0.05, 0.05)
+        ax[1].legend(loc="lower right")
+    ax[1].set_ylabel("SOC error [-]")
+    ax[1].set_xlabel("mission time [min]")
+    files.append(_save(fig, out / "soc.png"))
+
+    fig, ax = plt.subplots(figsize=(10, 5))
+    t_res = summary.get("t_reserve_true_s")
+    ax.plot(tm, end[:, 3] / 60, "C0-", lw=1,
+            label="predicted (plan / learnt load / present power)")
+    ax.fill_between(tm, end[:, 4] / 60, end[:, 5] / 60, color="C0", alpha=0.25,
+                    label="lower/upper bound")
+    if t_res is not None:
+        ax.plot(tm, np.maximum(t_res - end[:, 0], 0) / 60, "k--", lw=1.5,
+                label=f"actual remaining to reserve ({summary.get('t_reserve_rule')})")
+    finite = end[np.isfinite(end[:, 3]), 3] if len(end) else end   # +inf: no load
+    ax.set_ylim(0, max(60.0, float(finite.max()) / 60 * 1.05) if len(finite) else 60.0)
+    ax.set_xlabel("mission time [min]")
+    ax.set_ylabel("remaining endurance [min]")
+    ax.set_title(f"Endurance: median |error| from 5 min "
+                 f"{100 * _num(summary.get('endurance_err_median_frac')):.1f} %")
+    ax.legend(loc="upper right")
+    files.append(_save(fig, out / "endurance.png"))
+
+    fig, ax = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
+                           gridspec_kw={"height_ratios": [3, 1.3]})
+    ax[0].plot(meas[:, 0] / 60, meas[:, 1], ".", ms=1, color="0.6", label="measured (noisy)")
+    ax[0].plot(truth[:, 0] / 60, truth[:, 2], "k-", lw=1, label="true terminal voltage")
+    ax[0].plot(est[:, 0] / 60, est[:, 2], "C1-", lw=0.8, label="EKF predicted (prior)")
+    ax[0].plot(prop[:, 0] / 60, prop[:, 5], "C2-", lw=0.8, label="propulsion model ESC input")
+    ax[0].set_ylabel("voltage [V]")
+    ax[0].legend(loc="upper right")
+    ax[0].set_title("Battery voltage: measured vs predicted")
+    ax[1].plot(est[:, 0] / 60, est[:, 3], "C1-", lw=0.5)
+    ax[1].set_ylabel("innovation [V]")
+    ax[1].set_xlabel("mission time [min]")
+    files.append(_save(fig, out / "voltage.png"))
+
+    fig, ax = plt.subplots(figsize=(10, 5))
+    ok = prop[:, 7] > 0.5
+    for col, name in ((1, "propeller"), (2, "motor"), (3, "ESC"), (4, "overall")):
+        ax.plot(prop[ok, 0] / 60, prop[ok, col], lw=1, label=name)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("mission time [min]")
+    ax.set_ylabel("efficiency [-]")
+    ax.set_title("Component efficiencies (PropulsionState)")
+    ax.legend(loc="lower right")
+    files.append(_save(fig, out / "efficiency.png"))
+    files += demo_forecast.plot(rec.fc.numpy(), summary, out)
+    return files
+
+
+def _num(v) -> float:
+    """A summary figure for a title: None (not computed, e.g. a short run) -> NaN."""
+    return math.nan if v is None else float(v)
+
+
+def _save(fig, path: Path) -> str:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    return str(path)
+
+
+def summary_table(s: dict) -> str:
+    def f(key, fmt="{:.4f}"):
+        v = s.get(key)
+        return "n/a" if v is None else (fmt.format(v) if isinstance(v, (int, float)) else str(v))
+    rows = [
+        ("simulated time", f("sim_s", "{:.0f} s")), ("wall time", f("wall_s", "{:.1f} s")),
+        ("speed", f("speed_x_real_time", "{:.1f} x real time")),
+        ("final SOC true / est", f"{f('final_soc_true')} / {f('final_soc_est')}"),
+        ("SOC RMSE after 120 s", f("soc_rmse_after_120s")),
+        ("SOC within 2 points at", f("soc_converged_within_2pt_at_s", "{:.1f} s")),
+        ("true reserve reached at", f"{f('t_reserve_true_s', '{:.0f} s')} "
+                                     f"({s.get('t_reserve_rule')})"),
+        ("endurance error median (>=5 min)", f("endurance_err_median_frac", "{:.1%}")),
+        ("endurance error p90", f("endurance_err_p90_frac", "{:.1%}")),
+        ("bounds contain actual", f("endurance_bounds_cover_frac", "{:.1%}")),
+        ("landing SOC true / error median", f"{f('landing_soc_true')} / "
+                                            f"{f('landing_soc_err_median')}"),
+        ("point of no return true / error", f"{f('pnr_true_s', '{:.0f} s')} / "
+                                            f"{f('pnr_err_median_frac', '{:.1%}')}"),
+        ("messages published", f("messages_published", "{:d}")),
+        ("lockstep timeouts", f("lockstep_timeouts", "{:d}")),
+    ]
+    w = max(len(r[0]) for r in rows)
+    return "\n".join(f"  {a:<{w}}  {b}" for a, b in rows)
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog="demo", description="uav_prop demo through the DDS graph")
+    ap.add_argument("--mission", default="docile", help="docile | dynamic | path to YAML")
+    ap.add_argument("--speed", type=float, default=0.0,
+                    help="x real time; 0 = as fast as possible (lockstep)")
+    ap.add_argument("--out", default="out/demo")
+    ap.add_argument("--executor", default="events", choices=("events", "single", "multi"))
+    ap.add_argument("--initial-soc", type=float, default=math.nan,
+                    help="estimator initial SOC (default NaN: from the first voltage)")
+    ap.add_argument("--true-initial-soc", type=float, default=0.95,
+                    help="initial SOC of the TRUE pack (battery_sim); default 0.95: a pack "
+                         "not quite full, which the estimator has to find from the voltage")
+    ap.add_argument("--end-time", type=float, default=math.nan, help="stop at this sim time")
+    ap.add_argument("--domain-id", type=int, default=None,
+                    help="DDS domain of the run (default: $ROS_DOMAIN_ID if set, else a private "
+                         "one from the process id, 120..219, so other graphs on this machine "
+                         "cannot cross-talk)")
+    ap.add_argument("--bag", default=None, metavar="DIR",
+                    help="record the run's topics (inputs, outputs, truth, /diagnostics, plan "
+                         "forecast) into "
+                         "this rosbag2/MCAP bag, for `uav_prop report` (default OUT/bag; "
+                         "'none': do not record)")
+    param_overrides.add_argument(ap)
+    return ap.parse_args(argv)
+
+
+def demo_overrides(args) -> dict:
+    """{node: {param: value}}: the demo's flags, then every ``-p NAME:=VALUE`` applied to each
+    node that declares NAME (validated; unknown names refused)."""
+    from ..ros.graph import NODES
+    base = {"mission_player": {"mission": args.mission, "speed": args.speed,
+                               "end_time_s": args.end_time},
+            "estimator_node": {"initial_soc": args.initial_soc},
+            "battery_sim": {"initial_soc": args.true_initial_soc}}
+    return param_overrides.apply_overrides(args.param, {n: s for n, (_, s) in NODES.items()},
+                                           base)
+
+
+def run(args) -> dict:
+    import rclpy
+
+    from ..ros.graph import Graph
+
+    overrides = demo_overrides(args)      # a bad -p fails before anything starts
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dom = args.domain_id
+    if dom is None:
+        env = os.environ.get("ROS_DOMAIN_ID", "")
+        dom = int(env) if env.isdigit() else 120 + os.getpid() % 100
+    print(f"demo: DDS domain {dom} (watch live: uav_prop dash --domain-id {dom}, or "
+          f"ROS_DOMAIN_ID={dom})", flush=True)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=dom)
+    graph = bag = None
+    bag_dir = None if args.bag == "none" else Path(args.bag or out / "bag")
+    try:
+        rec = Recorder(context=ctx)
+        extra = [rec]
+        if bag_dir is not None:   # a recorder node, as `uav_prop record` in another process
+            from rclpy.parameter import Parameter
+            extra.append(rclpy.create_node("demo_bag_record", context=ctx, parameter_overrides=[
+                Parameter("use_sim_time", value=True)]))
+        graph = Graph(ctx, overrides=overrides, executor=args.executor, extra_nodes=extra)
+        graph.wait_for_discovery(15.0)
+        if bag_dir is not None:
+            from ..bags.record import DEFAULT_TOPICS, BagRecorder
+            diag = {"/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+                    "/" + topics.PLAN_FORECAST: "uav_prop_msgs/msg/PlanForecast"}
+            bag = BagRecorder(extra[1], bag_dir, list(DEFAULT_TOPICS) + list(diag), types=diag,
+                              overwrite=True)
+        gc.collect()
+        gc.freeze()   # start-up objects (model tables, nodes) out of every later GC scan
+        t0 = time.monotonic()
+        progress = Progress(graph, rec, t0)
+        graph.start()
+        player = graph.mission_player
+        graph.spin_until(lambda: player.done, every=progress, every_s=0.25)
+        # drain what is still in flight (the last ticks' outputs)
+        t_end = time.monotonic() + 2.0
+        last = -1
+        while time.monotonic() < t_end:
+            n = sum(rec.counts.values())
+            if n == last:
+                break
+            last = n
+            graph.spin_until(lambda: False, timeout_s=0.2)
+        wall = time.monotonic() - t0
+        progress(final=True)
+        if bag is not None:
+            bag.close()
+            print(f"bag: {bag_dir} ({bag.count} messages; `uav_prop report {bag_dir}`)")
+        sim_s = player.proc.end_s - player.proc.p["start_time_s"]
+        summary = metrics(rec, graph, sim_s, wall)
+        summary["mission"] = args.mission
+        summary["executor"] = args.executor
+        summary["requested_speed"] = args.speed
+        summary["domain_id"] = dom
+        summary["figures"] = plots(rec, summary, out)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        table = summary_table(summary)
+        (out / "summary.txt").write_text(table + "\n")
+        print(f"\nuav_prop demo: mission '{args.mission}' through the DDS graph\n{table}\n"
+              f"report: {out}/ (soc.png, endurance.png, voltage.png, efficiency.png, "
+              f"forecast.png, summary.json)")
+        return summary
+    finally:
+        if bag is not None and not bag.writer.closed:
+            bag.abort()
+        if graph is not None:
+            graph.shutdown()
+        rclpy.shutdown(context=ctx)
+
+
+def main(argv=None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        run(args)
+    except (ParameterError, ConfigError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

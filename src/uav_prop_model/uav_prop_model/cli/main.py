@@ -1,0 +1,142 @@
+"""``uav_prop``: one command for the whole suite (the ``python -m`` entry points stay).
+
+Each subcommand hands its arguments to the module that implements it; ``uav_prop SUB --help``
+shows that module's own options. ``--quiet`` (before or after the subcommand) silences the
+progress bars of the long runs (offline, bench, reproduce, soak) for scripts.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import os
+import sys
+
+from ..progress import QUIET_ENV
+
+# name -> (module:function, one-line help); the order is the help's
+COMMANDS = {
+    "demo": ("uav_prop_model.cli.demo:main",
+             "fly a mission through the full DDS graph, report in out/demo/ (make demo)"),
+    "bringup": ("uav_prop_model.cli.bringup:main",
+                "run the nodes (all, or --only propulsion_node,estimator_node) in one process"),
+    "dash": ("uav_prop_model.cli.dash:main",
+             "live terminal dashboard of a running graph (--domain-id N)"),
+    "echo": ("uav_prop_model.cli.echo:main",
+             "print a topic like `ros2 topic echo` (--once, --field a.b)"),
+    "replay": ("uav_prop_model.bags.replay:main", "play a bag into the graph"),
+    "record": ("uav_prop_model.bags.record:main", "record topics into a rosbag2/MCAP bag"),
+    "offline": ("uav_prop_model.bags.offline:main",
+                "run propulsion + estimator over a bag, no DDS (bag + report out)"),
+    "report": ("uav_prop_model.report.html:main",
+               "flight report of a bag: one HTML file with the plots and events, + PNGs"),
+    "import": ("uav_prop_model.cli.main:import_log",
+               "convert a PX4 .ulg or ArduPilot .bin/.tlog log into a uav_prop bag"),
+    "bench": ("uav_prop_model.bench.__main__:main",
+              "accuracy and speed against other estimators (make bench)"),
+    "reproduce": ("uav_prop_model.bench.reproduce:main",
+                  "the paper's figures and comparison (make reproduce)"),
+    "soak": ("uav_prop_model.bench.soak:main", "long fuzz + simulated flight (make soak)"),
+}
+# log file suffix -> converter module (the autopilot issue's importers)
+IMPORTERS = {".ulg": "uav_prop_model.bags.ulog", ".bin": "uav_prop_model.bags.mavlog",
+             ".tlog": "uav_prop_model.bags.mavlog"}
+
+EPILOG = """\
+a session, from the demo to the report:
+  make demo SPEED=10              # terminal 1: prints "DDS domain N"
+  uav_prop dash --domain-id N     # terminal 2: live dashboard
+  uav_prop report out/demo/bag    # after the run: out/demo/bag_report/report.html
+
+  uav_prop SUBCOMMAND --help      # the options of each subcommand
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="uav_prop", description="uav_prop: battery SOC, endurance and range of an "
+        "electric UAV (ROS 2 node suite): run, watch, record, analyse.",
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+    ap.add_argument("--quiet", action="store_true", help="no progress bars (for scripts)")
+    sub = ap.add_subparsers(dest="command", metavar="SUBCOMMAND")
+    for name, (_, text) in COMMANDS.items():
+        sub.add_parser(name, help=text, add_help=False)
+    return ap
+
+
+@contextlib.contextmanager
+def _prog(name: str):
+    """Parsers made while a subcommand runs call themselves ``uav_prop NAME`` in usage/help
+    (the modules give their ``python -m`` name otherwise)."""
+    init = argparse.ArgumentParser.__init__
+
+    def patched(self, *args, **kwargs):
+        kwargs["prog"] = f"uav_prop {name}"
+        init(self, *args, **kwargs)
+    argparse.ArgumentParser.__init__ = patched
+    try:
+        yield
+    finally:
+        argparse.ArgumentParser.__init__ = init
+
+
+def _load(target: str):
+    mod, _, fn = target.partition(":")
+    return getattr(importlib.import_module(mod), fn)
+
+
+def import_log(argv: list[str] | None = None) -> int:
+    """``uav_prop import LOG [converter options]``: pick the converter by the file suffix."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    logs = [a for a in argv if os.path.splitext(a)[1].lower() in IMPORTERS]
+    asked = argv[:1] in (["-h"], ["--help"])
+    if not logs or asked:
+        print("usage: uav_prop import LOG --out BAG [options of the converter]\n\n"
+              "Convert a flight log into a uav_prop bag (then: uav_prop offline / report).\n"
+              "  .ulg         PX4 ULog            -> uav_prop_model.bags.ulog\n"
+              "  .bin, .tlog  ArduPilot DataFlash / MAVLink telemetry log\n"
+              "                                   -> uav_prop_model.bags.mavlog\n"
+              "`uav_prop import LOG --help` shows the converter's options.",
+              file=sys.stdout if asked else sys.stderr)
+        return 0 if asked else 2
+    module = IMPORTERS[os.path.splitext(logs[0])[1].lower()]
+    try:
+        fn = importlib.import_module(module).main
+    except ModuleNotFoundError as exc:
+        if exc.name not in (module, module.rsplit(".", 1)[0]):
+            raise
+        print(f"error: the converter for {os.path.splitext(logs[0])[1]} logs ({module}) is "
+              "not installed in this version of uav_prop", file=sys.stderr)
+        return 2
+    return int(fn(argv) or 0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ap = build_parser()
+    # the subcommand's own arguments are everything after its name (parsed by its module)
+    idx = next((i for i, a in enumerate(argv) if a in COMMANDS), None)
+    head, rest = (argv, []) if idx is None else (argv[:idx + 1], argv[idx + 1:])
+    args = ap.parse_args(head)
+    if args.command is None:
+        ap.print_help()
+        return 0
+    if "--quiet" in rest and args.command in ("offline", "bench", "reproduce", "soak"):
+        rest = [a for a in rest if a != "--quiet"]
+        args.quiet = True
+    if args.quiet:
+        os.environ[QUIET_ENV] = "1"
+    fn = _load(COMMANDS[args.command][0])
+    try:
+        with _prog(args.command):
+            rc = fn(rest)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    return int(rc or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,489 @@
+r"""Adaptive battery EKF: joint SOC, usable-capacity and resistance estimation (aged packs).
+
+An augmented-state extended Kalman filter built by composition on the same equivalent
+circuit (:mod:`uav_prop_model.battery.circuit`) and the same base tuning
+(:class:`~uav_prop_model.filters.fixed.EstimatorConfig`) as
+:class:`~uav_prop_model.filters.fixed.BatteryEKF`, on the same filter core
+(:class:`~uav_prop_model.filters.core.CircuitFilter`: the filterpy object, the initial
+charges, the innovation gate, the NIS monitor with its SOC-sigma floor, the public interface).
+
+State (7)::
+
+    x = [u, q_cp, q_cs, k_c, k_r, b_v, k_s]
+        u          charge on Cb of the *unaged-equivalent* pack [C]: u = q_b / k_c, so
+                   SOC = s0 + u/C_max exactly as BatteryEKF's q_b
+        q_cp, q_cs charges on Ccp, Cs [C]                 (as BatteryEKF)
+        k_c        usable-capacity scale [-]   (1 = the configured pack)
+        k_r        resistance scale [-]         (1 = the configured pack)
+        b_v        voltage bias [V]: what the circuit cannot explain and changes slowly --
+                   the offset of the voltage sensor's calibration and the error of the
+                   chemistry's OCV curve against this pack (prior sigma
+                   ``initial_voltage_bias_sigma_per_cell_v`` x cells)
+        k_s        slow-pair resistance scale [-] (1 = the configured R_s)
+
+Ageing model (the parameters of the circuit as functions of the scales):
+
+* capacity fade k_c: q_max, C_max and the storage capacitance C_b(SOC) all x k_c, so the
+  open-circuit voltage as a function of SOC is unchanged and the real charge on Cb is
+  q_b = k_c u (``charge_state``);
+* resistance growth k_r: R_i and R_cp(SOC) x k_r (C_cp unchanged); R_p (self-discharge)
+  unchanged;
+* the slow pair k_s: R_s x k_s (C_s unchanged, so its time constant tau_s = k_s R_s C_s
+  grows with it, ``BatteryParams.aged(k_c, k_r, k_s)``). One scale for all resistances
+  (earlier versions: k_s = k_r) is the prior belief, not a constraint: k_r and k_s start at
+  1 with the same prior sigma and a prior correlation ``resistance_scales_prior_correlation``
+  (0.8; a pack's resistances grow together with ageing and cold, not exactly). Why apart: on
+  the 18 real M100 flights of ``make realdata`` with a landing rest, a least-squares fit of
+  V = E(Q) - R_0 I - R_1 lowpass_tau(I) gives the ohmic R_0 = 0.040-0.097 ohm (~2x the
+  scaled paper pack's R_i, 0.028) but a slow R_1 = 0.012-0.074 ohm (median ~0.02; the
+  configured R_s is 0.023) with tau 3-14 s (configured 25.5 s). With k_s = k_r the slow pair
+  was ~2x too large and ~2x too slow (51 s): after landing the pack recovered faster than the
+  filter's pair and the difference went into SOC (realdata's rest gap, median +0.118); on
+  ProgPy's pack (bench ``progpy_raw``, 6.7x the DC resistance, mostly in a 1 s pair, slow
+  pair 12.6 s) k_r reached 10-13 and the slow pair relaxed 14x too slowly. Tried and not
+  kept (branches ``s4-ohmic``, ``s4-kslow``): the slow pair fixed as configured, and a k_s at
+  a fixed tau_s. In both the slow pair no longer moves with k_r, so a steady cruise tells the
+  filter less about the resistance: the SOC sigma of a docile
+  cruise stayed above ``max_valid_soc_std`` ~30 s longer, and on the bench ``real_pack``
+  truth (every resistance and the slow time constant 3x) |SOC error| <= 2 sigma held in only
+  2-77 % of the outputs. A state that scales tau alone (pair voltages x k_r/k_tau) was
+  bilinear in two unknowns: the iterated update overshot from a loaded start and k_tau
+  drifted to its clip under a steady load with a current-sensor bias.
+
+What the voltage cannot tell apart. At rest h = OCV(SOC) + b_v: one voltage cannot separate
+SOC from the bias, so the SOC sigma does not fall below ~ sigma_b / (dOCV/dSOC) however long
+the pack rests (an honest floor: a sensor offset or an OCV curve of another pack shifts the
+rest-voltage SOC by that much). The two separate only through the coulombs drawn (SOC moves
+by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
+*scale* error is not modelled apart: near one voltage it is an offset.
+
+The scales are random walks, clipped to configured bounds after every update. k_c:
+``process_noise_capacity_scale_per_sqrt_s`` (tiny: the capacity does not change in a flight).
+k_r: the resistance of a real pack changes by tens of percent within minutes *as it warms*,
+and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
+density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k_r x |I|/I_1C (I_1C = C_max /
+1 h of the configured pack; 0.006/sqrt(s) at 1C, so 0.03/sqrt(s) at the 5C of a multirotor's
+hover and none at rest). A constant 0.03/sqrt(s) (earlier versions) let k_r wander by +/-0.3
+in every 100 s of a 0.5C loiter where the sag hardly tells k_r apart from SOC: at low SOC,
+where R_cp(SOC) climbs, k_r ran to its lower clip while SOC took the rest (docile_soc_plus30,
+docile_sensor_noise_bias: |error| > 2 sigma in 15-23 % of the outputs). The prior
+k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance. k_s walks the
+same way (the same density, x k_s).
+
+Why u and not q_b. The voltage depends on SOC, i.e. on u, not on k_c: dh/dk_c = 0. k_c enters
+only the dynamics (u+ = u - i_b dt / k_c), so it is learnt only from what it physically
+explains -- SOC change per coulomb drawn -- through the u-k_c correlation that the drawn charge
+builds up. With q_b as the state (earlier versions) the voltage fixes q_b / k_c, so a wrong
+initial SOC, corrected by the first voltages, leaked partly into k_c; gating k_c as a
+Schmidt "consider" state until the SOC settled stopped that leak but kept k_c's full prior
+sigma (0.1) in every coulomb counted (sigma_SOC grows 0.1 x Delta SOC), so the filter
+discounted coulomb counting, leaned on the voltage, traded SOC against k_r (k_r 0.57-1.07
+on the nominal pack) and lost 10x in nominal SOC RMSE. In u the prior "SOC independent of
+capacity" is the diagonal P, and no gate is needed.
+
+Model equations::
+
+    s = s0 + u/C_max;  V_p = u/C_b(s) - q_cp/C_cp(s) - q_cs/C_s          (= base V_p(u, ...))
+    h = V_p - I k_r R_i + b_v
+    i_b = I + V_p/R_p,  s_m = s - i_b dt/(2 k_c C_max)
+    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_s R_s C_s
+    u+ = u - i_b dt/k_c;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
+    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v;  k_s+ = k_s
+
+Jacobians. With H0(u), H1, H2 the base measurement row of ``battery/ekf`` evaluated at u
+(dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
+
+    H = (H0, H1, H2, 0, -I R_i, 1, 0)
+    g = di_b/dx = (H0, H1, H2, 0, 0, 0, 0) / R_p
+    du+/dx    = e_0 - dt g / k_c + e_3 i_b dt / k_c^2
+    ds_m/du   = 1/C_max - dt g_u/(2 k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
+    ds_m/dk_c = dt i_b/(2 k_c^2 C_max)
+    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m),  dtau_s/dk_s = R_s C_s
+    D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (same for s)
+    dq_cp+/dx = a_p e_1 + b_p g + D_p dtau_p/dx,   dq_cs+/dx = a_s e_2 + b_s g + D_s dtau_s/dx
+    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0, 0)
+
+Checked against central finite differences in ``test/test_battery_ekf_adaptive.py``.
+
+Filter: as BatteryEKF (Q of the charges from the same config, plus the scale and bias random
+walks; R = s_V^2 + (k_r R_i s_I)^2, where s_V is learnt from the innovations when
+``measurement_noise_window_s`` > 0 (covariance matching: s_V^2 = running mean over that window
+of nu^2 - H P H^T, never below the configured ``measurement_noise_v``^2 nor above
+``measurement_noise_max_v``^2; a real power module is noisier than the default 10 mV, and a
+fixed R that is too small turns every sample into "model mismatch"), plus the load term
+(``load_model_sigma_rel`` x max(|I| R_DC, modelled sag))^2, R_DC = k_r (R_i + R_cp(0.5)) + k_s R_s,
+modelled sag = I k_r R_i + q_cp/C_cp + q_cs/C_s (:meth:`modelled_sag_v`): the circuit's sag
+under load is uncertain by that fraction, and so is the polarisation it still holds after
+a load drop (on landing the M100 packs recover faster than the slow pair says: 0.2 V above
+the prediction within 5 s; with R from the present current alone that read as +0.1 SOC) (a real pack warms, its resistance falls through the
+flight, and it has diffusion the two RC pairs do not), so under load the voltage corrects SOC
+less and coulomb counting more -- on the real flights of ``make realdata`` this term is what
+keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
+update with ``update_iterations`` linearisations, Joseph form at the last one (at rest,
+|I| < ``rest_current_threshold_a``, with k_c's gain held at 0: :meth:`_update_joseph`);
+symmetrise
+and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; under load while
+a resistance scale flags a model mismatch u's gain held at 0 (SOC follows the charge drawn,
+:meth:`_update_joseph`), and on the flag's rising edge the SOC the recent voltage updates
+moved taken back (:meth:`_hold_voltage_moved_soc`); the same NIS
+consistency monitor, :class:`~uav_prop_model.filters.fixed.NisMonitor`). Built on
+``filterpy.kalman.ExtendedKalmanFilter`` (the core's ``kf``): filterpy holds x and P and does
+the covariance prediction F P F^T + Q; this class supplies the nonlinear step, the
+Jacobians, Q, R, the iterated linearisation point, the gate, the floors and the final
+scalar Joseph-form update (:meth:`_update_joseph`: filterpy's generic vector update cost two
+thirds of the update time here; the fixed-parameter BatteryEKF keeps filterpy's).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..battery.circuit import BatteryCircuit
+from .settings import EstimatorConfig
+from .core import CircuitFilter
+from ..battery.kernel import _h_row, adaptive_measurement, adaptive_step_and_jacobians
+from .adaptive_settings import ADAPTIVE_SPECS, AdaptiveConfig
+
+__all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
+           "adaptive_measurement"]
+
+
+class AdaptiveBatteryEKF(CircuitFilter):
+    """7-state EKF: SOC with sigma plus usable-capacity, resistance and slow-pair resistance
+    scales and voltage bias.
+
+    Interface of :class:`~uav_prop_model.filters.core.CircuitFilter` (as
+    :class:`~uav_prop_model.filters.fixed.BatteryEKF`), plus ``capacity_scale``,
+    ``resistance_scale``, ``slow_resistance_scale``, ``usable_capacity_c``, ``voltage_bias_v``, ``last_predicted_voltage_v``
+    (the one-step-ahead prediction of the last update), ``measurement_noise_v`` and the aged
+    circuit for endurance (``aged_circuit``, ``charge_state``, ``endurance_model``).
+    """
+
+    N_STATES = 7
+    STATE_NAMES = ("u_c", "qcp_c", "qcs_c", "capacity_scale", "resistance_scale",
+                   "voltage_bias_v", "slow_resistance_scale")
+
+    def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None = None,
+                 adaptive: AdaptiveConfig | None = None, soc0: float | None = None,
+                 load_settled: bool = False):
+        super().__init__(circuit, config, soc0)   # u is bounded as q_b: SOC [-0.1, 1.1]
+        self.adaptive = adaptive if adaptive is not None else AdaptiveConfig()
+        # a start under load after a load known to have been on (a re-initialisation in
+        # flight): the RC pairs start at their steady state; else (a first start) unknown
+        self.load_settled = bool(load_settled)
+        self.last_predicted_voltage_v = math.nan
+        cfg, a, c = self.config, self.adaptive, circuit
+        self._var_v = cfg.measurement_noise_v ** 2
+        self._qkc = a.process_noise_capacity_scale_per_sqrt_s ** 2
+        self._qkr = a.process_noise_resistance_rel_per_sqrt_s_at_1c ** 2
+        self._qbv = a.process_noise_voltage_bias_v_per_sqrt_s ** 2
+        self._var_bv0 = (a.initial_voltage_bias_sigma_per_cell_v * c.params.cells_series) ** 2
+        self._var_v_max = max(a.measurement_noise_max_v ** 2, self._var_v)
+        self._noise_window_s = float(a.measurement_noise_window_s)
+        self.measurement_var_v2 = self._var_v   # learnt voltage-noise variance [V^2]
+        self._moved_recent = 0.0   # SOC the recent voltage updates moved [-]
+        self._load_model_sigma_rel = a.load_model_sigma_rel
+        self._r_slow = c.r_s_ohm                            # [ohm] the part k_s scales
+        self._r_fast = c.dc_resistance_ohm() - self._r_slow  # [ohm] the part k_r scales
+        self._rest_a = cfg.rest_current_threshold_a
+        self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
+
+    def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
+        """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
+        P diagonal: the prior SOC is independent of the prior capacity, resistance and bias.
+        Under load the SOC prior also holds what the unknown resistance does to the
+        load-compensated voltage (sigma_kr x I R_DC through the OCV slope), and the RC pairs
+        start at half their steady state for I with half of it as their sigma: how long the
+        load has been on is not known (a take-off a moment ago: empty; a restart in flight:
+        charged), and half +/- half covers both. Started at the steady state (as BatteryEKF),
+        a start with empty pairs -- every bench truth starts so, ProgPy's too -- gave a first
+        voltage 0.24 V above the prediction on ``progpy_raw``, and the first updates took it
+        as a higher SOC at a lower resistance. With ``load_settled`` (the estimator
+        re-initialises in flight, after it has seen the load: a current-sign fault) the pairs
+        start at their steady state: half-charged pairs there walked k_r to its lower clip
+        under the steady load and the SOC 10-25 points low (test_faults' sign flip)."""
+        a, c = self.adaptive, self.circuit
+        s, u, qcp, qcs, ccp = self._initial_charges(voltage_v, current_a, soc)
+        var = list(self._initial_variances(ccp))
+        loaded = abs(current_a) >= self._rest_a
+        if loaded and not self.load_settled:
+            qcp, qcs = 0.5 * qcp, 0.5 * qcs
+            var[1] += qcp * qcp
+            var[2] += qcs * qcs
+        if soc is None and self._soc0 is None and loaded:
+            dv = a.initial_resistance_scale_sigma * abs(current_a) * c.dc_resistance_ohm(s)
+            slope = max(c.ocv_slope_v(s), 1e-6)
+            var[0] += (dv / slope * c.capacity_c) ** 2
+        P = np.diag([*var, a.initial_capacity_scale_sigma ** 2,
+                     a.initial_resistance_scale_sigma ** 2, self._var_bv0,
+                     a.initial_slow_resistance_scale_sigma ** 2])
+        P[4, 6] = P[6, 4] = a.resistance_scales_prior_correlation * \
+            a.initial_resistance_scale_sigma * a.initial_slow_resistance_scale_sigma
+        self.set_state((u, qcp, qcs, 1.0, 1.0, 0.0, 1.0), P)
+        self.measurement_var_v2 = self._var_v
+
+    def process_noise(self, G, dt_s: float, current_a: float = 0.0) -> np.ndarray:
+        """Q of one step of dt_s [s] at the measured current [A] (k_r's walk scales with it)."""
+        c, cfg = self.circuit, self.config
+        qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c.polarization_capacitance_f(self.soc)) ** 2
+        Q = self._var_i * np.outer(G, G)
+        load = abs(current_a) / self._i_1c
+        qkr = self._qkr * (load * float(self.kf.x[4, 0])) ** 2
+        qks = self._qkr * (load * float(self.kf.x[6, 0])) ** 2
+        Q.flat[::8] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
+                                 self._qbv, qks]) * dt_s       # the diagonal of the 7x7
+        return Q
+
+    def predict(self, current_a: float, dt_s: float) -> None:
+        """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's)."""
+        kf = self.kf
+        xn, F, G = adaptive_step_and_jacobians(self.circuit, kf.x[:, 0], current_a, dt_s)
+        kf.F[:] = F
+        kf.Q[:] = self.process_noise(G, dt_s, current_a)
+        kf.x_next[:, 0] = xn
+        self._predict_filterpy(dt_s)
+        self.monitor.decay_moved(dt_s)
+        self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_s)
+
+    def update(self, voltage_v: float, current_a: float) -> bool:
+        """Measurement update with the terminal voltage; returns False if gated out.
+
+        The linearisation point is found on plain floats (the hot path): H = dh/dx =
+        (H0, H1, H2, 0, -I R_i, 1) at x_i, P H with the zero column left out."""
+        c = self.circuit
+        P0 = self.kf.P
+        Pl = P0.tolist()
+        x0 = self.kf.x.ravel().tolist()
+        ri = c.r_i_ohm
+        h4 = -current_a * ri                              # dh/dk_r (independent of x)
+        vp, h0, h1, h2 = _h_row(c, x0[0], x0[1], x0[2])   # dh/dk_s = 0: k_s acts via tau_s
+        h = vp - current_a * x0[4] * ri + x0[5]
+        self.last_predicted_voltage_v = h
+        nu = voltage_v - h
+        PH = [r[0] * h0 + r[1] * h1 + r[2] * h2 + r[4] * h4 + r[5] for r in Pl]
+        hph = h0 * PH[0] + h1 * PH[1] + h2 * PH[2] + h4 * PH[4] + PH[5]
+        r_dc = x0[4] * self._r_fast + x0[6] * self._r_slow
+        r_load = self._load_model_sigma_rel * max(abs(current_a) * r_dc,
+                                                  abs(self.modelled_sag_v(current_a)))
+        r_base = self.measurement_var_v2 + (x0[4] * ri) ** 2 * self._var_i + r_load * r_load
+        mon = self.monitor
+        was_flagged = bool(mon.parameter_reason)
+        R = r_base * mon.r_scale
+        S = hph + R
+        self._learn_noise(nu, hph)
+        if not self._gate(nu, S, R, r_base):
+            return False
+        # iterated (Gauss-Newton) update as BatteryEKF (update_iterations): re-linearise at
+        # x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); the OCV curve bends enough that a
+        # plain update overshoots a 30-point SOC error and turns overconfident
+        # The final update (Joseph form, _update_joseph) is about the last linearisation
+        # point x_l: h(x) ~ h(x_l) + H_l (x - x_l), i.e. Hx = hlin = h(x_l) + H_l (x0 - x_l).
+        H, hlin = (h0, h1, h2, 0.0, h4, 1.0, 0.0), h
+        xi = [a + p / S * nu for a, p in zip(x0, PH)]
+        tol = 1e-9 * c.capacity_c
+        for _ in range(self._n_iter - 1):
+            vp, g0, g1, g2 = _h_row(c, xi[0], xi[1], xi[2])
+            hi = vp - current_a * xi[4] * ri + xi[5]
+            PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]
+            Si = g0 * PHi[0] + g1 * PHi[1] + g2 * PHi[2] + h4 * PHi[4] + PHi[5] + R
+            lin = hi + g0 * (x0[0] - xi[0]) + g1 * (x0[1] - xi[1]) + g2 * (x0[2] - xi[2]) \
+                + h4 * (x0[4] - xi[4]) + (x0[5] - xi[5])
+            e = voltage_v - lin
+            xn = [a + p / Si * e for a, p in zip(x0, PHi)]
+            H, hlin = (g0, g1, g2, 0.0, h4, 1.0, 0.0), lin
+            done = abs(xn[0] - xi[0]) < tol
+            xi = xn
+            if done:
+                break
+        rested = abs(current_a) < self._rest_a
+        self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0),
+                            hold_capacity=rested, hold_soc=was_flagged and not rested)
+        self._after_update()
+        a, x = self.adaptive, self.kf.x
+        x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
+        x[4, 0] = min(max(float(x[4, 0]), a.resistance_scale_min), a.resistance_scale_max)
+        x[6, 0] = min(max(float(x[6, 0]), a.resistance_scale_min), a.resistance_scale_max)
+        self._check_parameters()
+        self._hold_voltage_moved_soc(was_flagged,
+                                     (float(x[0, 0]) - x0[0]) / c.capacity_c)
+        return True
+
+    def _reset_extra(self) -> None:
+        """A new state (initialised, resumed): nothing moved by the voltage yet."""
+        self._moved_recent = 0.0
+
+    def _check_parameters(self) -> None:
+        """Model mismatch while k_r or k_s is more than ``resistance_scale_mismatch_sigma``
+        of its prior sigmas from 1 (cleared 1 sigma inside). A pack of another form gets
+        there by fitting its sag with resistances whose RC time constants are then wrong by
+        as much, and its SOC error grows to 0.2 with a 0.03 sigma while the NIS stays ~0
+        (bench ``progpy_raw``, 6.7x the DC resistance: with one scale for all resistances k_r
+        reached 10-13; the status names the scale that crossed). While it lasts the voltage
+        is worth less in proportion (R x z^2: the SOC follows the charge drawn) and the SOC
+        it moved is held in the sigma."""
+        a, mon = self.adaptive, self.monitor
+        x = self.kf.x
+        z, what, k, sig = max(
+            (abs(float(x[4, 0]) - 1.0) / a.initial_resistance_scale_sigma, "resistance",
+             float(x[4, 0]), a.initial_resistance_scale_sigma),
+            (abs(float(x[6, 0]) - 1.0) / a.initial_slow_resistance_scale_sigma,
+             "slow-pair resistance", float(x[6, 0]), a.initial_slow_resistance_scale_sigma))
+        if z > a.resistance_scale_mismatch_sigma:
+            mon.parameter_r_scale = z * z
+            mon.parameter_reason = (
+                f"{what} {k:.1f}x the configured pack's ({z:.0f} sigma outside the "
+                f"prior 1 +/- {sig:g}; set pack_resistance_ohm)")
+        elif mon.parameter_reason and z < a.resistance_scale_mismatch_sigma - 1.0:
+            mon.parameter_reason = ""
+
+    def _hold_voltage_moved_soc(self, was_flagged: bool, dsoc: float) -> None:
+        """The SOC [-] the voltage updates moved recently (``_moved_recent``: summed, decaying
+        with mismatch_decay_tau_s), held in the published sigma while a parameter flags a
+        mismatch (``NisMonitor.moved_soc``, decaying once it clears): from the rising edge
+        with what the recent updates moved -- on ``progpy_raw`` the take-off sag had moved
+        SOC +0.055 before k_r crossed its threshold -- then everything they move until the
+        flag clears.
+
+        On the rising edge that recent SOC is also taken back out of u: it was moved by the
+        voltage of a circuit now found not to describe the pack, so the SOC returns to what
+        the charge drawn says, and the sigma still holds it (the voltage may have been
+        right). On ``progpy_raw`` (configured full, sigma 0.35, a loaded start) the u-k_r
+        ridge of the first seconds carried u to SOC 1.027 by 5 s while the pack fell to
+        0.996; with the flag's SOC hold (:meth:`_update_joseph`) but without this, those 3
+        points stayed all flight (SOC RMSE 3.2 points; 0.3 with it)."""
+        self._moved_recent += dsoc
+        mon = self.monitor
+        if mon.parameter_reason:
+            if was_flagged:
+                mon.observe_correction(dsoc)
+            else:
+                mon.moved_soc = self._moved_recent
+                self.kf.x[0, 0] -= self._moved_recent * self.circuit.capacity_c
+                self._moved_recent = 0.0
+
+    @property
+    def soc_sigma(self) -> float:
+        """sigma_SOC = sqrt(P_00 + (moved C_max)^2) / C_max: P's, and in quadrature the net SOC
+        the voltage updates moved while a parameter flagged a model mismatch
+        (``NisMonitor.moved_soc``): the voltage of a pack the circuit does not describe moved
+        it, so it is not known better than that."""
+        return math.hypot(self._p_soc_sigma(), self.monitor.moved_soc)
+
+    def modelled_sag_v(self, current_a: float) -> float:
+        """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
+        I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I R_DC at
+        a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
+        u, qcp, qcs = self.charges_c
+        c = self.circuit
+        return current_a * self.resistance_scale * c.r_i_ohm + \
+            qcp / c.polarization_capacitance_f(c.soc_at_charge(u)) + \
+            qcs / c.c_s_f
+
+    def _update_joseph(self, P0, H, nu: float, R: float, x0, hold_capacity: bool,
+                       hold_soc: bool = False) -> None:
+        """The final update of the scalar voltage about the last linearisation point, in
+        Joseph form: K = P0 H^T / (H P0 H^T + R), x = x0 + K nu, P = A P0 A^T + R K K^T with
+        A = I - K H, written into filterpy's x and P. (filterpy's generic update does the
+        same for a vector measurement: it inverts the 1x1 S with scipy.linalg.inv and
+        deep-copies z, two thirds of this filter's update time.)
+
+        At rest (``hold_capacity``: |I| < rest_current_threshold_a) k_c's gain is set to 0,
+        a Schmidt ("consider") update, so P stays the covariance of this estimate. The
+        capacity is learnt from charge drawn; at rest none is drawn, and the voltage is still
+        relaxing with time constants the circuit does not have (diffusion, minutes): on the
+        M100 flights of ``make realdata`` k_c stayed within 0.01 of 1 in flight and then
+        dropped by 4-30 % within a minute of rest after landing.
+
+        Under load while a resistance scale flags a model mismatch (``hold_soc``,
+        :meth:`_check_parameters`) u's gain is 0 too: the circuit's form does not describe
+        this pack's sag, so its loaded voltage says nothing reliable about SOC, which then
+        follows the charge drawn (P_uu grows with it); the voltage still moves the
+        resistances, the pairs and b_v, and at rest it moves SOC again. With the voltage
+        only discounted (R x z^2), the ProgPy pack's slow pair -- 12.6 s, the filter's
+        k_s x 25.5 s = 130 s -- kept the predicted sag growing after the truth's had settled,
+        and those updates moved the SOC up against the charge drawn (error +0.004 at 5 s,
+        when the flag rose, +0.047 at 60 s)."""
+        PH = P0 @ H
+        S = float(H @ PH) + R
+        K = PH / S
+        if hold_capacity:
+            K[3] = 0.0
+        if hold_soc:
+            K[0] = 0.0
+        self.kf.x = (x0 + K * nu).reshape(self.N_STATES, 1)
+        # A P0 A^T + R K K^T expanded: P0 - K PH^T - PH K^T + S K K^T
+        self.kf.P = P0 + np.outer(K, S * K - PH) - np.outer(PH, K)
+
+    def _learn_noise(self, nu: float, hph: float) -> None:
+        """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
+        over ``measurement_noise_window_s`` (of sample time), kept within
+        [measurement_noise_v^2, measurement_noise_max_v^2]; the NIS-gated samples count too
+        (capped at 25 s_V^2, so one outlier cannot blow R up)."""
+        if self._noise_window_s <= 0.0 or not math.isfinite(nu):
+            return
+        dt = self._dt_last
+        if dt <= 0.0:
+            return
+        a = min(1.0, dt / self._noise_window_s)
+        r = self.measurement_var_v2
+        sample = min(nu * nu - hph, 25.0 * r)
+        r += a * (sample - r)
+        self.measurement_var_v2 = min(max(r, self._var_v), self._var_v_max)
+
+    @property
+    def measurement_noise_v(self) -> float:
+        """The voltage noise 1-sigma in use [V] (learnt, see :meth:`_learn_noise`)."""
+        return math.sqrt(self.measurement_var_v2)
+
+    @property
+    def voltage_bias_v(self) -> float:
+        """Estimated voltage bias b_v [V] (sensor offset + OCV-curve error)."""
+        return float(self.kf.x[5, 0])
+
+    # -- outputs --
+    @property
+    def capacity_scale(self) -> float:
+        """k_c [-], the usable capacity against the configured pack's."""
+        return float(self.kf.x[3, 0])
+
+    @property
+    def resistance_scale(self) -> float:
+        """k_r [-], the resistance against the configured pack's."""
+        return float(self.kf.x[4, 0])
+
+    @property
+    def slow_resistance_scale(self) -> float:
+        """k_s [-], the slow RC pair's resistance against the configured pack's (its time
+        constant k_s R_s C_s)."""
+        return float(self.kf.x[6, 0])
+
+    @property
+    def usable_capacity_c(self) -> float:
+        """Estimated C_max of the pack [C] = k_c C_max."""
+        return self.capacity_scale * self.circuit.capacity_c
+
+    @property
+    def charge_state(self) -> tuple[float, float, float]:
+        """(q_b, q_cp, q_cs) [C] of the aged pack (q_b = k_c u): the state of
+        ``BatteryCircuit(params.aged(k_c, k_r))``."""
+        u, qcp, qcs = self.charges_c
+        return (u * self.capacity_scale, qcp, qcs)
+
+    def predicted_voltage_v(self, current_a: float) -> float:
+        """h(x, I) = V_p(u, ...) - I k_r R_i + b_v [V] at the state now for ``current_a`` [A]."""
+        return adaptive_measurement(self.circuit, self.kf.x[:, 0], current_a)[0]
+
+    def aged_circuit(self) -> BatteryCircuit:
+        """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3)."""
+        key = (round(self.capacity_scale, 3), round(self.resistance_scale, 3),
+               round(self.slow_resistance_scale, 3))
+        if getattr(self, "_aged_key", None) != key:
+            self._aged = BatteryCircuit(self.circuit.params.aged(*key))
+            self._aged_key = key
+        return self._aged
+
+    def endurance_model(self) -> tuple[BatteryCircuit, tuple[float, float, float], float]:
+        """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance."""
+        return (self.aged_circuit(), self.charge_state,
+                math.sqrt(max(float(self.kf.P[0, 0]), 0.0)) * self.capacity_scale)

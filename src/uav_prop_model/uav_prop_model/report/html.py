@@ -1,0 +1,239 @@
+"""``uav_prop report BAG``: the flight report of any bag the suite reads, as one HTML file.
+
+    uav_prop report out/demo/bag                 # -> out/demo/bag_report/report.html
+    uav_prop report bags/docile --out /tmp/r     # inputs only: the estimator runs first
+
+Writes into ``--out`` (default ``BAG_report/``): ``report.html`` (self-contained: the PNGs are
+embedded as base64, no network, opens anywhere), the PNGs beside it, and ``report.json``
+(the summary figures). A bag with the estimator's outputs (a demo, ``uav_prop record``, an
+offline run) is reported as it is; a bag with only the inputs (an imported log, ``bags/``)
+first goes through the offline pipeline (``uav_prop offline``, into ``OUT/estimated``).
+Figures the bag cannot give (no PropulsionState in a battery-only bag, no position, no plan
+forecast) are listed with the reason instead of drawn.
+"""
+from __future__ import annotations
+
+import argparse
+import base64
+import html
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..bags.io import BagError, bag_info, cli_main
+from .data import BATTERY, ENDURANCE, TRUTH, ReportData, load, reserve_time
+from .plots import all_figures
+
+MAX_EVENTS = 300
+LEVEL_CSS = {"OK": "ok", "WARN": "warn", "DEGRADED": "warn", "INITIALIZING": "info",
+             "ERROR": "err", "INVALID": "err", "STALE": "stale"}
+
+
+def ensure_estimates(bag: Path, out_dir: Path, log=print) -> Path:
+    """``bag`` itself if it has the estimates, else the offline run's output bag."""
+    info = bag_info(bag)
+    if ENDURANCE in info.topics:
+        return bag
+    remaps = {}
+    if BATTERY not in info.topics and "/mavros/battery" in info.topics:
+        remaps["/mavros/battery"] = BATTERY
+    if BATTERY not in info.topics and not remaps:
+        raise BagError(f"bag '{bag}' has neither the estimates ({ENDURANCE}) nor a battery "
+                       f"topic ({BATTERY}, /mavros/battery) to compute them from (topics: "
+                       f"{', '.join(info.topics) or 'none'})")
+    from ..bags.offline import run_offline
+    est = out_dir / "estimated"
+    log(f"{bag}: no {ENDURANCE} in it: running the estimator over it first "
+        f"(uav_prop offline{' --remap /mavros/battery:=/battery' if remaps else ''}) -> {est}")
+    run_offline(bag, est, remaps=remaps, overwrite=True, make_report=False)
+    return est
+
+
+def _f(v):
+    """JSON-safe float (NaN/inf -> None)."""
+    return float(v) if v is not None and math.isfinite(v) else None
+
+
+def summary(d: ReportData) -> dict:
+    """The report's headline figures (SI, fractions; None = not available)."""
+    from .bag_report import soc_error
+    e = d.series[ENDURANCE]
+    ok = (e["valid"] > 0.5) & np.isfinite(e["soc"])
+    s: dict = {"bag": d.bag, "duration_s": d.duration_s, "estimates": int(len(e["t"])),
+               "valid_fraction": _f(float(np.mean(ok))) if len(ok) else None,
+               "status_counts": {}}
+    from .data import STATUS
+    for code in np.unique(e["status"]):
+        s["status_counts"][STATUS.get(int(code), str(int(code)))] = \
+            int(np.sum(e["status"] == code))
+    if ok.any():
+        i0, i1 = np.nonzero(ok)[0][[0, -1]]
+        s.update(first_soc=_f(e["soc"][i0]), final_soc=_f(e["soc"][i1]),
+                 final_soc_std=_f(e["soc_std"][i1]), final_endurance_s=_f(e["endurance_s"][i1]),
+                 final_range_m=_f(e["range_m"][i1]))
+    s["unbounded_endurance_estimates"] = int(np.sum(np.isinf(e["endurance_s"])))
+    if d.has(TRUTH):
+        tr = d.series[TRUTH]
+        s["soc_error"] = soc_error({"est_t_s": e["t"][ok], "soc": e["soc"][ok],
+                                    "truth_t_s": tr["t"], "truth_soc": tr["soc"]})
+        t_res, how = reserve_time(d)
+        s["t_reserve_true_s"], s["t_reserve_rule"] = _f(t_res), how
+        if t_res is not None:   # the demo's definition: from 5 min on, while actual > 0
+            actual = t_res - e["t"]
+            sel = ok & (e["t"] >= 300.0) & (actual > 0) & np.isfinite(e["endurance_s"])
+            if sel.any():
+                frac = np.abs(e["endurance_s"][sel] - actual[sel]) / actual[sel]
+                s["endurance_err_median_frac"] = _f(float(np.median(frac)))
+                inside = (e["endurance_lower_s"][sel] <= actual[sel]) & \
+                    (actual[sel] <= e["endurance_upper_s"][sel])
+                s["endurance_bounds_cover_frac"] = _f(float(np.mean(inside)))
+    return s
+
+
+def _json_safe(o):
+    """NaN/inf -> None, numpy scalars -> Python, recursively (report.json is strict JSON)."""
+    if isinstance(o, dict):
+        return {k: _json_safe(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_json_safe(v) for v in o]
+    if isinstance(o, (float, np.floating)):
+        return _f(float(o))
+    if isinstance(o, np.integer):
+        return int(o)
+    return o
+
+
+def _fmt(v, spec: str = "{:.3f}", scale: float = 1.0) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    return spec.format(v * scale)
+
+
+def _clock(t_s: float) -> str:
+    if not math.isfinite(t_s):
+        return "?"
+    m, s = divmod(max(t_s, 0.0), 60)
+    return f"{int(m)}:{s:04.1f}"
+
+
+CSS = """
+body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:24px auto;max-width:1080px;
+color:#222;padding:0 16px}h1{font-size:1.5em;margin-bottom:.2em}h2{font-size:1.15em;margin-top:1.6em;
+border-bottom:1px solid #ddd;padding-bottom:.2em}table{border-collapse:collapse;font-size:.9em}
+td,th{border:1px solid #ddd;padding:3px 8px;text-align:left}th{background:#f4f4f4}
+td.num{text-align:right;font-variant-numeric:tabular-nums}img{max-width:100%;border:1px solid #eee}
+.ok{color:#1a7f37}.warn{color:#9a6700;font-weight:600}.err{color:#cf222e;font-weight:700}
+.stale{color:#8250df;font-weight:600}.info{color:#0969da}.muted{color:#777}
+.grid{display:grid;grid-template-columns:1fr 1fr;gap:16px}"""
+
+
+def render_html(d: ReportData, s: dict, figures: list[tuple[str, str, bool]]) -> str:
+    esc = html.escape
+    rows = [("bag", esc(d.bag)), ("duration", f"{d.duration_s / 60:.1f} min"),
+            ("estimates", f"{s['estimates']} ({_fmt(s['valid_fraction'], '{:.1%}')} valid)"),
+            ("status", ", ".join(f"{k} {v}" for k, v in s["status_counts"].items())),
+            ("SOC first → final", f"{_fmt(s.get('first_soc'), '{:.1%}')} → "
+                                  f"{_fmt(s.get('final_soc'), '{:.1%}')} ± "
+                                  f"{_fmt(s.get('final_soc_std'), '{:.1%}')}"),
+            ("final endurance / range", f"{_fmt(s.get('final_endurance_s'), '{:.1f} min', 1 / 60)}"
+                                        f" / {_fmt(s.get('final_range_m'), '{:.1f} km', 1e-3)}"),
+            ("unbounded endurance (no load)", str(s["unbounded_endurance_estimates"]))]
+    if "soc_error" in s:
+        se = s["soc_error"] or {}
+        rows += [("SOC error vs truth: rms / max", f"{_fmt(se.get('rms'), '{:.4f}')} / "
+                                                   f"{_fmt(se.get('max_abs'), '{:.4f}')}"),
+                 ("truth reaches the reserve", f"{_fmt(s.get('t_reserve_true_s'), '{:.0f} s')}"
+                                               f" ({esc(str(s.get('t_reserve_rule')))})"),
+                 ("endurance error median (≥ 5 min)",
+                  _fmt(s.get("endurance_err_median_frac"), "{:.1%}")),
+                 ("bounds contain the actual", _fmt(s.get("endurance_bounds_cover_frac"),
+                                                    "{:.1%}"))]
+    out = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+           f"<title>uav_prop flight report: {esc(Path(d.bag).name)}</title>",
+           f"<style>{CSS}</style></head><body>",
+           f"<h1>uav_prop flight report</h1><p class='muted'>{esc(d.bag)} · generated "
+           f"{time.strftime('%Y-%m-%d %H:%M:%S')}</p>", "<h2>Summary</h2><table>"]
+    out += [f"<tr><th>{a}</th><td>{b}</td></tr>" for a, b in rows]
+    out.append("</table><h2>Topics</h2><table><tr><th>topic</th><th>type</th>"
+               "<th>messages</th></tr>")
+    out += [f"<tr><td>{esc(t)}</td><td>{esc(d.types.get(t, ''))}</td>"
+            f"<td class='num'>{n}</td></tr>" for t, n in sorted(d.counts.items())]
+    out.append("</table>")
+    missing = []
+    for title, res, made in figures:
+        if not made:
+            missing.append((title, res))
+            continue
+        data = base64.b64encode(Path(res).read_bytes()).decode("ascii")
+        out.append(f"<h2>{esc(title)}</h2><img alt='{esc(title)}' "
+                   f"src='data:image/png;base64,{data}'>")
+    if missing:
+        out.append("<h2>Not in this bag</h2><ul>")
+        out += [f"<li><b>{esc(t)}</b>: {esc(r)}</li>" for t, r in missing]
+        out.append("</ul>")
+    ev = d.events
+    out.append(f"<h2>Events ({len(ev)})</h2>")
+    if not ev:
+        out.append("<p class='muted'>no status changes, diagnostics warnings, rejections or "
+                   "faults</p>")
+    else:
+        out.append("<table><tr><th>time [min:s]</th><th>source</th><th>level</th>"
+                   "<th>what</th></tr>")
+        for e in ev[:MAX_EVENTS]:
+            css = LEVEL_CSS.get(e.level, "")
+            out.append(f"<tr><td class='num'>{_clock(e.t_s)}</td><td>{esc(e.source)}</td>"
+                       f"<td class='{css}'>{esc(e.level)}</td><td>{esc(e.text)}</td></tr>")
+        out.append("</table>")
+        if len(ev) > MAX_EVENTS:
+            out.append(f"<p class='muted'>… and {len(ev) - MAX_EVENTS} more (report.json)</p>")
+    out.append("</body></html>\n")
+    return "\n".join(out)
+
+
+def write_report(bag: str | Path, out_dir: str | Path | None = None, log=print) -> dict:
+    """Report ``bag`` into ``out_dir`` (default ``BAG_report``); returns the summary."""
+    bag = Path(bag)
+    out = Path(out_dir) if out_dir else bag.with_name(bag.name.rstrip("/") + "_report")
+    out.mkdir(parents=True, exist_ok=True)
+    src = ensure_estimates(bag, out, log)
+    d = load(src)
+    s = summary(d)
+    figures = all_figures(d, out)
+    (out / "report.html").write_text(render_html(d, s, figures), encoding="utf-8")
+    s["html"] = str(out / "report.html")
+    s["figures"] = [r for _, r, made in figures if made]
+    s["not_available"] = {t: r for t, r, made in figures if not made}
+    s["events"] = [{"t_s": e.t_s, "source": e.source, "level": e.level, "text": e.text}
+                   for e in d.events]
+    (out / "report.json").write_text(json.dumps(_json_safe(s), indent=1, allow_nan=False)
+                                     + "\n")
+    return s
+
+
+def _run(argv: list[str] | None) -> int:
+    ap = argparse.ArgumentParser(prog="uav_prop report",
+                                 description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("bag", help="bag directory (with metadata.yaml)")
+    ap.add_argument("--out", default=None, help="report directory (default BAG_report)")
+    a = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    s = write_report(a.bag, a.out)
+    print(f"report: {s['html']} ({len(s['figures'])} figures, {len(s['events'])} events, "
+          f"{time.perf_counter() - t0:.1f} s)")
+    for t, r in s["not_available"].items():
+        print(f"  not in this bag: {t}: {r}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli_main(_run, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,291 @@
+"""Flight report figures from :class:`~.report_data.ReportData` (matplotlib, Agg).
+
+Each ``fig_*`` returns the PNG path, or a one-line reason why the bag cannot give that figure
+(no PropulsionState in a battery-only bag, no position, ...). Non-finite values are never
+plotted as numbers: ``inf`` endurance (no load) is left out of the line and counted in the
+title, NaN makes a gap; the y limits come from the finite values only.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .data import (BATTERY, ENDURANCE, ESTIMATOR_STATE, FORECAST, NAVIGATION,
+                          PROPULSION, TRUTH, ReportData, reserve_time)
+
+EARTH_RADIUS_M = 6_371_000.0
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _finite(a: np.ndarray) -> np.ndarray:
+    """Copy with every non-finite value as NaN (a gap in a line)."""
+    a = np.array(a, dtype=float)
+    a[~np.isfinite(a)] = np.nan
+    return a
+
+
+def _minutes(t: np.ndarray) -> np.ndarray:
+    return np.asarray(t, dtype=float) / 60.0
+
+
+def _save(fig, path: Path) -> str:
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    _plt().close(fig)
+    return str(path)
+
+
+def _ylim(ax, *arrays, lo: float | None = None, margin: float = 0.05) -> None:
+    vals = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays]) \
+        if arrays else np.array([])
+    vals = vals[np.isfinite(vals)]
+    if not len(vals):
+        return
+    a = float(np.min(vals)) if lo is None else lo
+    b = float(np.percentile(vals, 99.5))
+    if b <= a:
+        b = a + 1.0
+    ax.set_ylim(a - margin * (b - a) if lo is None else lo, b + margin * (b - a))
+
+
+def invalid_spans(t: np.ndarray, bad: np.ndarray) -> list[tuple[float, float]]:
+    """(start, end) of each run of ``bad`` samples; a run lasts until the next good sample
+    (or its own last sample at the end). ``t`` ascending."""
+    spans, k, n = [], 0, len(t)
+    while k < n:
+        if not bad[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < n and bad[j + 1]:
+            j += 1
+        spans.append((float(t[k]), float(t[j + 1] if j + 1 < n else t[j])))
+        k = j + 1
+    return spans
+
+
+def fig_soc(d: ReportData, out: Path) -> str:
+    plt = _plt()
+    e = d.series[ENDURANCE]
+    t, soc, sd, k = _minutes(e["t"]), _finite(e["soc"]), _finite(e["soc_std"]), e["k"]
+    kk = float(np.nanmedian(k)) if np.isfinite(k).any() else 2.0
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.fill_between(t, soc - kk * sd, soc + kk * sd, color="C0", alpha=0.25,
+                    label=f"±{kk:.3g}σ")
+    ax.plot(t, soc, "C0-", lw=1, label="estimated SOC")
+    if d.has(TRUTH):
+        tr = d.series[TRUTH]
+        ax.plot(_minutes(tr["t"]), _finite(tr["soc"]), "k-", lw=1.2, label="true SOC (sim)")
+    res = e["reserve_soc"][np.isfinite(e["reserve_soc"])]
+    if len(res):
+        ax.axhline(res[-1], color="r", ls=":", lw=1, label=f"reserve {res[-1]:.0%}")
+    for k, (a, b) in enumerate(invalid_spans(t, e["valid"] < 0.5)):
+        ax.axvspan(a, b, color="0.5", alpha=0.15, lw=0,
+                   label="estimate not valid" if k == 0 else None)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("time [min]")
+    ax.set_ylabel("SOC [-]")
+    ax.set_title("State of charge with its uncertainty")
+    ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, out / "soc.png")
+
+
+def fig_endurance(d: ReportData, out: Path) -> str:
+    plt = _plt()
+    e = d.series[ENDURANCE]
+    t = _minutes(e["t"])
+    end = e["endurance_s"]
+    n_inf = int(np.sum(np.isinf(end)))
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    lo, hi = _finite(e["endurance_lower_s"]) / 60, _finite(e["endurance_upper_s"]) / 60
+    ax.fill_between(t, lo, hi, color="C0", alpha=0.25, label="lower / upper bound")
+    ax.plot(t, lo, "C0:", lw=0.7)      # visible alone where the upper bound is unbounded
+    ax.plot(t, _finite(end) / 60, "C0-", lw=1, label="predicted endurance")
+    t_res, how = reserve_time(d)
+    ref = []
+    if t_res is not None:
+        actual = np.maximum(t_res - e["t"], 0) / 60
+        ax.plot(t, actual, "k--", lw=1.3, label="actual remaining to reserve (truth)")
+        ref = [actual]
+    else:
+        left = (e["t"][-1] - e["t"]) / 60
+        ax.plot(t, left, ":", color="0.4", lw=1.2,
+                label=f"time left in the recording (not to reserve: {how})")
+    _ylim(ax, _finite(end) / 60, lo, hi, *ref, lo=0.0)
+    ax.set_xlabel("time [min]")
+    ax.set_ylabel("remaining endurance [min]")
+    ax.set_title("Endurance" + (f" ({n_inf} estimates unbounded: no load, not drawn)"
+                                if n_inf else ""))
+    ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, out / "endurance.png")
+
+
+def fig_voltage(d: ReportData, out: Path) -> str:
+    plt = _plt()
+    have_state = d.has(ESTIMATOR_STATE)
+    if not have_state and not d.has(BATTERY):
+        return "no EstimatorState and no battery topic in the bag"
+    fig, axes = plt.subplots(2 if have_state else 1, 1, figsize=(10, 6 if have_state else 4),
+                             sharex=True, squeeze=False,
+                             gridspec_kw={"height_ratios": [3, 1.2]} if have_state else None)
+    ax = axes[0, 0]
+    if d.has(PROPULSION):      # drawn first: the noisiest line, under the others
+        p = d.series[PROPULSION]
+        ax.plot(_minutes(p["t"]), _finite(p["voltage_v"]), "C2-", lw=0.5, alpha=0.6,
+                label="propulsion model (ESC input)")
+    if d.has(BATTERY):
+        b = d.series[BATTERY]
+        ax.plot(_minutes(b["t"]), _finite(b["voltage_v"]), ".", ms=1, color="0.45",
+                label="measured (battery topic)")
+    if have_state:
+        s = d.series[ESTIMATOR_STATE]
+        ax.plot(_minutes(s["t"]), _finite(s["predicted_v"]), "C1-", lw=0.8,
+                label="EKF predicted")
+        axes[1, 0].plot(_minutes(s["t"]), _finite(s["innovation_v"]), "C1-", lw=0.5)
+        axes[1, 0].set_ylabel("innovation [V]")
+    if d.has(TRUTH):
+        tr = d.series[TRUTH]
+        ax.plot(_minutes(tr["t"]), _finite(tr["voltage_v"]), "k-", lw=1, label="true (sim)")
+    ax.set_ylabel("voltage [V]")
+    ax.set_title("Battery voltage: measured vs predicted")
+    ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time [min]")
+    return _save(fig, out / "voltage.png")
+
+
+def fig_power(d: ReportData, out: Path) -> str:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    arrays = []
+    if d.has(BATTERY):
+        b = d.series[BATTERY]
+        pw = _finite(b["power_w"])
+        if np.isfinite(pw).any():
+            ax.plot(_minutes(b["t"]), pw, ".", ms=1.5, color="k", alpha=0.35, zorder=3,
+                    label="measured V × I")
+            arrays.append(pw)
+    if d.has(PROPULSION):
+        p = d.series[PROPULSION]
+        pw = np.where(p["valid"] > 0.5, _finite(p["power_w"]), np.nan)
+        ax.plot(_minutes(p["t"]), pw, "C2-", lw=0.6, alpha=0.8, zorder=2,
+                label="propulsion model (from the flight condition)")
+        arrays.append(pw)
+    e = d.series[ENDURANCE]
+    pe = _finite(e["power_w"])
+    ax.plot(_minutes(e["t"]), pe, "C0-", lw=1, label="used by the endurance prediction")
+    arrays.append(pe)
+    if not any(np.isfinite(a).any() for a in arrays):
+        _plt().close(fig)
+        return "no finite battery power in the bag (current not measured, no model)"
+    _ylim(ax, *arrays, lo=0.0)
+    ax.set_xlabel("time [min]")
+    ax.set_ylabel("battery power [W]")
+    ax.set_title("Battery power: measured vs model")
+    ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, out / "power.png")
+
+
+def fig_efficiency(d: ReportData, out: Path) -> str:
+    if not d.has(PROPULSION):
+        return "no PropulsionState in the bag (battery-only: no flight condition)"
+    plt = _plt()
+    p = d.series[PROPULSION]
+    ok = p["valid"] > 0.5
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    for key, name in (("propeller", "propeller"), ("motor", "motor"), ("esc", "ESC"),
+                      ("overall", "overall")):
+        ax.plot(_minutes(p["t"][ok]), _finite(p[key][ok]), lw=1, label=name)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("time [min]")
+    ax.set_ylabel("efficiency [-]")
+    ax.set_title("Component efficiencies (PropulsionState, valid points)")
+    ax.legend(loc="lower right", fontsize=8)
+    return _save(fig, out / "efficiency.png")
+
+
+def local_xy(lat: np.ndarray, lon: np.ndarray, lat0: float, lon0: float):
+    """Equirectangular east/north metres from (lat0, lon0): fine over a flight's extent."""
+    x = np.radians(lon - lon0) * math.cos(math.radians(lat0)) * EARTH_RADIUS_M
+    y = np.radians(lat - lat0) * EARTH_RADIUS_M
+    return x, y
+
+
+def fig_track(d: ReportData, out: Path) -> str:
+    if not d.has(NAVIGATION):
+        return "no position in the bag (/uav_prop/navigation)"
+    n = d.series[NAVIGATION]
+    ok = np.isfinite(n["lat"]) & np.isfinite(n["lon"])
+    if ok.sum() < 2:
+        return "/uav_prop/navigation has no finite position"
+    plt = _plt()
+    lat, lon, t = n["lat"][ok], n["lon"][ok], n["t"][ok]
+    hl, ho = n["home_lat"][ok], n["home_lon"][ok]
+    home = np.isfinite(hl) & np.isfinite(ho)
+    lat0, lon0 = (hl[home][0], ho[home][0]) if home.any() else (lat[0], lon[0])
+    x, y = local_xy(lat, lon, lat0, lon0)
+    e = d.series[ENDURANCE]
+    fin = np.isfinite(e["soc"])
+    soc = np.interp(t, e["t"][fin], e["soc"][fin]) if fin.sum() >= 2 else np.full(len(t),
+                                                                                   np.nan)
+    fig, ax = plt.subplots(figsize=(7, 6))
+    ax.plot(x, y, "-", color="0.7", lw=0.8)
+    sc = ax.scatter(x, y, c=soc, s=6, cmap="viridis", vmin=0, vmax=1)
+    fig.colorbar(sc, ax=ax, label="estimated SOC [-]")
+    ax.plot(0, 0, "r^", ms=9, label="home" if home.any() else "start")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.set_title("Flight track, coloured by estimated SOC")
+    ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, out / "track.png")
+
+
+def fig_forecast(d: ReportData, out: Path) -> str:
+    """Landing SOC and the point of no return along the flight, each where it is finite."""
+    if not d.has(FORECAST):
+        return "no plan forecast in the bag (/uav_prop/plan_forecast)"
+    f = d.series[FORECAST]
+    t = _minutes(f["t"])
+    rows = []
+    land = [_finite(f[k]) for k in ("landing_soc", "landing_soc_lower", "landing_soc_upper")]
+    if np.isfinite(land[0]).any():
+        rows.append(("landing SOC [-]", land, "C2", "predicted SOC at the end of the plan"))
+    pnr = [_finite(f[k]) / 60 for k in ("pnr_s", "pnr_lower_s", "pnr_upper_s")]
+    if np.isfinite(pnr[0]).any():
+        rows.append(("[min]", pnr, "C3", "time to the point of no return"))
+    if not rows:
+        return "the plan forecast has neither a finite landing SOC nor a point of no return"
+    plt = _plt()
+    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 3.2 * len(rows)), sharex=True,
+                             squeeze=False)
+    for ax, (ylabel, (mid, lo, hi), colour, label) in zip(axes[:, 0], rows):
+        ax.fill_between(t, lo, hi, color=colour, alpha=0.2, label="bounds")
+        ax.plot(t, mid, "-", color=colour, lw=1, label=label)
+        _ylim(ax, mid, lo, hi, lo=0.0)
+        ax.set_ylabel(ylabel)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0, 0].set_title("Plan forecast (PlanForecast)")
+    axes[-1, 0].set_xlabel("time [min]")
+    return _save(fig, out / "forecast.png")
+
+
+FIGURES = (("SOC", fig_soc), ("Endurance", fig_endurance), ("Voltage", fig_voltage),
+           ("Power", fig_power), ("Efficiencies", fig_efficiency), ("Flight track", fig_track),
+           ("Plan forecast", fig_forecast))
+
+
+def all_figures(d: ReportData, out: Path) -> list[tuple[str, str, bool]]:
+    """[(title, png path or reason, made?)] for every figure, in report order."""
+    rows = []
+    for title, fn in FIGURES:
+        res = fn(d, out)
+        rows.append((title, res, res.endswith(".png")))
+    return rows

@@ -1,1 +1,0 @@
-"""Development and operator tools: the uav_prop CLI, dashboard, flight report, log import, progress."""
