@@ -12,7 +12,8 @@ from uav_prop_model.forecast import uncertainty as unc
 from uav_prop_model.forecast.load_forecast import LoadLearner
 from uav_prop_model.forecast.plan import KIND_LOITER, Leg, Plan, resolve
 from uav_prop_model.forecast.plan_forecast import PowerModel, integrate_plan
-from uav_prop_model.forecast.processor import BatteryEstimate, ForecastProcessor
+from uav_prop_model.forecast.battery_estimate import BatteryEstimate
+from uav_prop_model.forecast.processor import ForecastProcessor
 from uav_prop_model.forecast.wind import ground_speed_mps, mean_ground_speed_mps
 from uav_prop_model.propulsion.powertrain import Powertrain
 
@@ -130,7 +131,7 @@ def test_fixed_filter_bounds_are_its_consider_priors_and_their_correlation():
     (M_qc + Q) x 0.1 -- the two ADD (one capacity error) -- and the bound's charge variance
     is built from exactly those terms (not a second 3 % constant in quadrature)."""
     from uav_prop_model.filters.fixed import BatteryEKF
-    from uav_prop_model.forecast.processor import battery_estimate_of
+    from uav_prop_model.forecast.battery_estimate import battery_estimate_of
     params, cfg, c, truth, f, x = _flown(BatteryEKF, 1.1, 1.0)
     bat = battery_estimate_of(f, c, capacity_rel_std=0.03)
     (m_qr, m_qc), _, _ = f.consider.M
@@ -161,7 +162,7 @@ def test_adaptive_filter_bounds_keep_its_published_soc_sigma_and_covariance():
     sqrt(P_00) alone and dropped that hold (bench docile/dynamic_progpy_raw under-covered).
     The hold is uncorrelated with k_c and k_r: the covariances stay P's."""
     from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
-    from uav_prop_model.forecast.processor import battery_estimate_of
+    from uav_prop_model.forecast.battery_estimate import battery_estimate_of
     params, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 1.05, 1.2)
     f.monitor.moved_soc = 0.05                              # as a flagged mismatch holds it
     bat = battery_estimate_of(f, c)
@@ -186,7 +187,7 @@ def test_adaptive_resistance_sigma_holds_both_resistance_scales():
     The capacity sigma is the filter's own sqrt(P_kc) / k_c, the one the node's present-power
     bounds use too."""
     from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
-    from uav_prop_model.forecast.processor import battery_estimate_of, capacity_rel_sigma_of
+    from uav_prop_model.forecast.battery_estimate import battery_estimate_of, capacity_rel_sigma_of
     _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 1.05, 1.2)
     P = f.covariance
     aged = f.aged_circuit()

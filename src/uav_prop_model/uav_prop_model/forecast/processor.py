@@ -25,20 +25,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
-from ..battery.circuit import BatteryCircuit
-from ..battery.endurance import endurance_quasi_steady
 from . import uncertainty as unc
+from .battery_estimate import BatteryEstimate, battery_estimate_of, capacity_rel_sigma_of
 from .best_speeds import best_speeds
+from .constant_power import ConstantPower, constant_power_result
 from .load_forecast import LOAD_FORECASTS, LoadLearner, RealisedError
 from .plan import Plan, PlanDefaults, PlanProgress, TimedLeg, resolve
 from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
 from .way_home import point_of_no_return_bounds
 from .wind import bearing_rad, mean_ground_speed_mps
 
+# BatteryEstimate, battery_estimate_of and capacity_rel_sigma_of live in .battery_estimate;
+# estimation/ imports them from here until its own refactor points at their home
 __all__ = ["ForecastSettings", "BatteryEstimate", "ForecastOutput", "ForecastProcessor",
-           "battery_estimate_of"]
+           "battery_estimate_of", "capacity_rel_sigma_of"]
 
 NAN = math.nan
 
@@ -61,104 +61,6 @@ class ForecastSettings:
         if self.no_plan_forecast not in LOAD_FORECASTS:
             raise ValueError(f"no_plan_forecast must be one of {LOAD_FORECASTS}, got "
                              f"{self.no_plan_forecast!r}")
-
-
-@dataclass(frozen=True)
-class BatteryEstimate:
-    """The pack as estimated now: circuit (aged for the adaptive filter) and its state, the
-    sigmas of its charge, capacity and resistance errors and their correlations (one
-    covariance: :class:`~.uncertainty.Sources`)."""
-
-    circuit: BatteryCircuit
-    state: tuple
-    soc: float
-    soc_sigma: float
-    capacity_rel_std: float = 0.03
-    resistance_rel_std: float = 0.1
-    soc_capacity_corr: float = 0.0      # correlation of the SOC and capacity errors
-    soc_resistance_corr: float = 0.0    # ... of the SOC and resistance errors
-    capacity_resistance_corr: float = 0.0
-
-
-def _corr(cov: float, var_a: float, var_b: float) -> float:
-    if not (var_a > 0.0 and var_b > 0.0):
-        return 0.0
-    return min(max(cov / math.sqrt(var_a * var_b), -1.0), 1.0)
-
-
-def capacity_rel_sigma_of(f, default: float = 0.03) -> float:
-    """1-sigma relative error of the usable capacity as filter ``f`` carries it: the adaptive
-    filter's sqrt(P[k_c, k_c]) / k_c, the fixed filter's consider prior (when active), else
-    ``default`` (the node's ``capacity_rel_std``)."""
-    if hasattr(f, "endurance_model"):
-        return math.sqrt(max(float(f.covariance[3, 3]), 0.0)) / f.capacity_scale
-    con = getattr(f, "consider", None)
-    if con is not None and con.active:
-        return math.sqrt(con.v[1])
-    return default
-
-
-def _dc_resistance_gradient(f, aged: BatteryCircuit, n_states: int) -> np.ndarray:
-    """g with e_R / R_dc = g . e_x: the relative error of the aged pack's DC resistance
-    R_dc = R_fast + R_slow as a linear function of the filter's state error e_x, with
-    R_fast = k_r (R_i + R_cp) (state 4) and R_slow = k_s R_s (state 6 when the filter has
-    it; otherwise k_r scales all of R_dc)."""
-    g = np.zeros(n_states)
-    k_r = f.resistance_scale
-    r_dc = aged.dc_resistance_ohm(f.soc)
-    if hasattr(f, "slow_resistance_scale") and r_dc > 0.0:
-        r_slow = aged.params.r_s_ohm
-        g[4] = (r_dc - r_slow) / r_dc / k_r
-        g[6] = r_slow / r_dc / f.slow_resistance_scale
-    else:
-        g[4] = 1.0 / k_r
-    return g
-
-
-def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
-                        resistance_rel_std: float = 0.1) -> BatteryEstimate:
-    """The pack as a filter estimates it, with the uncertainty the filter itself carries:
-
-    * an adaptive filter (one with ``endurance_model()``): its aged circuit and charge state;
-      the sigmas and correlations from its covariance P over (u, k_c, k_r, k_s) (states 0, 3,
-      4, 6: charge error k_c e_u, relative e_kc / k_c, and the relative DC resistance error
-      g . e_x of :func:`_dc_resistance_gradient`, k_r's and k_s's parts weighted by the
-      resistance each scales); the SOC sigma is the published
-      one (P's plus, under a flagged model mismatch, the SOC the voltage moved, which is
-      uncorrelated with k_c, k_r: the correlations are scaled so the covariances stay P's);
-    * the fixed filter with consider terms (``f.consider.active``): its state on
-      ``circuit``, the published SOC sigma (noise + consider + mismatch), and the capacity and
-      resistance sigmas of its consider priors (``consider_*_rel_std`` x the mismatch scale)
-      with the correlations the consider sensitivity M gives: cov(e_q, e_c) = M_qc v_c,
-      cov(e_q, e_r) = M_qr v_r -- the same priors that widened its SOC sigma, not a second
-      constant;
-    * otherwise (a fixed filter without consider terms) its state and sigma with the given
-      ``capacity_rel_std`` / ``resistance_rel_std`` (uncorrelated)."""
-    if hasattr(f, "endurance_model"):
-        c, x, sig_q = f.endurance_model()
-        P = np.asarray(f.covariance, dtype=float)
-        p00, p33 = float(P[0, 0]), float(P[3, 3])
-        g = _dc_resistance_gradient(f, c, P.shape[0])
-        var_r = float(g @ P @ g)                  # (relative DC resistance error)^2
-        sig_p = sig_q / c.params.c_max_c          # P's SOC sigma
-        sig = max(f.soc_sigma, sig_p)             # + the SOC a mismatch's voltage moved
-        k = sig_p / sig if sig > 0.0 else 1.0     # that part is uncorrelated with k_c, k_r
-        return BatteryEstimate(c, tuple(x), f.soc, sig, capacity_rel_sigma_of(f),
-                               math.sqrt(max(var_r, 0.0)),
-                               k * _corr(float(P[0, 3]), p00, p33),
-                               k * _corr(float(P[0] @ g), p00, var_r),
-                               _corr(float(P[3] @ g), p33, var_r))
-    state = tuple(f.charges_c)
-    con = getattr(f, "consider", None)
-    if con is not None and con.active:
-        (m_qr, m_qc), _, _ = con.M
-        v_r, v_c = con.v
-        var_q = (f.soc_sigma * circuit.params.c_max_c) ** 2
-        return BatteryEstimate(circuit, state, f.soc, f.soc_sigma, capacity_rel_sigma_of(f),
-                               math.sqrt(v_r), _corr(m_qc * v_c, var_q, v_c),
-                               _corr(m_qr * v_r, var_q, v_r), 0.0)
-    return BatteryEstimate(circuit, state, f.soc, f.soc_sigma, capacity_rel_std,
-                           resistance_rel_std)
 
 
 @dataclass
@@ -204,38 +106,6 @@ class ForecastOutput:
     trajectory: PlanForecastResult | None = None
     sources: unc.Sources | None = None   # the bounds' uncertainty sources (diagnostics)
     usable_c: float = NAN                # charge above the reserve the bounds used [C]
-
-
-class _ConstantPower:
-    """PowerModel-compatible constant battery power (learnt / present load)."""
-
-    def __init__(self, power_w: float):
-        self.p = float(power_w)
-
-    def battery_power_w(self, *_args) -> float:
-        return self.p
-
-
-def _constant_power_result(c: BatteryCircuit, state, power_w: float, reserve_soc: float,
-                           horizon_s: float, ground_speed_mps: float = NAN
-                           ) -> PlanForecastResult:
-    """Constant-power discharge (``endurance.endurance_quasi_steady``) as a trajectory of two
-    samples (0 and 1 s, so that ``energy_over_j(h)`` = P h and ``distance_at_m(t)`` =
-    ``ground_speed_mps`` t) with the limit figures the bounds need."""
-    res = endurance_quasi_steady(c, [tuple(state)], power_w, reserve_soc,
-                                 horizon_s=horizon_s)[0]
-    r = PlanForecastResult()
-    i0 = c.current_for_power(state, power_w)
-    r.t_s, r.states, r.charge_c = [0.0, 1.0], [tuple(state)] * 2, [0.0, 0.0]
-    r.energy_j = [0.0, power_w]         # constant power: E(h) = P h
-    r.distance_m = [0.0, ground_speed_mps]
-    r.start_current_a, r.start_voltage_v = i0, c.terminal_voltage_v(state, i0)
-    r.altitude_m, r.north_m, r.east_m = [NAN] * 2, [NAN] * 2, [NAN] * 2
-    r.time_to_reserve_s, r.limit, r.mean_power_w = res.endurance_s, res.limit, power_w
-    r.limit_current_a = power_w / res.final_voltage_v if res.final_voltage_v > 0.0 else NAN
-    r.limit_charge_c = state[0] - float(c.initial_state(res.final_soc)[0])
-    r.range_m = r.distance_at_m(r.time_to_reserve_s)
-    return r
 
 
 class ForecastProcessor:
@@ -325,7 +195,6 @@ class ForecastProcessor:
 
     def _forecast(self, out: ForecastOutput, t_s: float, bat: BatteryEstimate,
                   reserve_soc: float, present_power_w: float) -> None:
-        s, c = self.s, bat.circuit
         notes = [self.plan_note] if self.plan_note else []
         bias = self.load.bias_w
         out.bias_w = bias
@@ -338,52 +207,78 @@ class ForecastProcessor:
         if plan is not None and reserve_soc is not None and math.isfinite(plan.reserve_soc):
             reserve_soc = plan.reserve_soc
         if plan is not None and self.power is not None:
-            item = self.nav[7] if self.nav else -1
-            leg, el = self.progress.at(t_s, item)
-            legs = resolve(plan, leg, el, h, pos, wind, s.defaults)
-            traj = integrate_plan(legs, c, bat.state, self.power, reserve_soc, bias_w=bias,
-                                  dt_s=s.dt_s, horizon_s=s.horizon_s, wind=wind)
-            out.forecast, out.plan_name, out.active_leg = "plan", plan.name, leg
-            out.plan_remaining_s = traj.plan_remaining_s
-            pm = self.power
-            bsig = self.load.bias_sigma_w()
-            p_mean = traj.mean_power_w if math.isfinite(traj.mean_power_w) else NAN
-            load_rel = s.min_load_rel_sigma
-            if math.isfinite(bsig) and p_mean > 0.0:
-                load_rel = max(load_rel, bsig / p_mean)
+            traj, pm, load_rel = self._along_plan(out, t_s, bat, reserve_soc, h, pos, wind)
         else:
-            name = s.no_plan_forecast
-            p = NAN
-            if self.load.flight_time_s >= s.min_learn_s:
-                p = self.load.forecast(name)
-                if name == "level":
-                    p += bias if math.isfinite(bias) else 0.0
-                out.forecast = "learnt_load"
-            if not math.isfinite(p):
-                p = present_power_w + (bias if math.isfinite(bias) else 0.0)
-                out.forecast = "present_power"
-            if not math.isfinite(p):
-                raise ValueError("no battery power known")
-            pm = _ConstantPower(p)
-            va = self.airspeed_mps if math.isfinite(self.airspeed_mps) \
-                else s.defaults.cruise_airspeed_mps
-            if all(map(math.isfinite, pos)):     # a trajectory for the point of no return
-                legs = [TimedLeg(-1, 0.0, va, 0.0, h, 0.0)]
-                traj = integrate_plan(legs, c, bat.state, pm, reserve_soc,
-                                      dt_s=max(s.dt_s, 10.0), horizon_s=s.horizon_s,
-                                      wind=wind)
-            else:                                # the node's fast constant-power path
-                traj = _constant_power_result(c, bat.state, p, reserve_soc, s.horizon_s,
-                                              mean_ground_speed_mps(va, *wind))
-            load_rel = self.load.relative_sigma(name) if out.forecast == "learnt_load" \
-                else 0.5
+            traj, pm, load_rel = self._without_plan(out, bat, reserve_soc, present_power_w, h,
+                                                    pos, wind)
         out.trajectory = traj
         track = self.realised[out.forecast]
         measured = track.sigma()
         if math.isfinite(measured):      # the flight has shown how good this forecast is
-            load_rel = max(s.min_load_rel_sigma, measured)
+            load_rel = max(self.s.min_load_rel_sigma, measured)
         track.offer(t_s, energy, traj.energy_over_j)
         out.load_rel_sigma = load_rel
+        src = self._bounds(out, traj, bat, reserve_soc, load_rel)
+        self._way_home(t_s, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias
+                       if out.forecast == "plan" else 0.0)
+        out.valid = math.isfinite(out.time_to_reserve_s)
+        out.status_text = "; ".join(notes) if notes else "ok"
+
+    def _along_plan(self, out: ForecastOutput, t_s: float, bat: BatteryEstimate,
+                    reserve_soc: float, h: float, pos, wind):
+        """The plan's remaining legs integrated (:func:`.plan_forecast.integrate_plan`) with
+        the learnt bias: (trajectory, power model, load relative sigma)."""
+        s, plan, bias = self.s, self.progress.plan, self.load.bias_w
+        item = self.nav[7] if self.nav else -1
+        leg, el = self.progress.at(t_s, item)
+        legs = resolve(plan, leg, el, h, pos, wind, s.defaults)
+        traj = integrate_plan(legs, bat.circuit, bat.state, self.power, reserve_soc,
+                              bias_w=bias, dt_s=s.dt_s, horizon_s=s.horizon_s, wind=wind)
+        out.forecast, out.plan_name, out.active_leg = "plan", plan.name, leg
+        out.plan_remaining_s = traj.plan_remaining_s
+        bsig = self.load.bias_sigma_w()
+        p_mean = traj.mean_power_w if math.isfinite(traj.mean_power_w) else NAN
+        load_rel = s.min_load_rel_sigma
+        if math.isfinite(bsig) and p_mean > 0.0:
+            load_rel = max(load_rel, bsig / p_mean)
+        return traj, self.power, load_rel
+
+    def _without_plan(self, out: ForecastOutput, bat: BatteryEstimate, reserve_soc: float,
+                      present_power_w: float, h: float, pos, wind):
+        """Constant power: the learnt load (``no_plan_forecast``) once ``min_learn_s`` are
+        flown, else the present power + bias: (trajectory, power model, load relative
+        sigma)."""
+        s, bias = self.s, self.load.bias_w
+        name = s.no_plan_forecast
+        p = NAN
+        if self.load.flight_time_s >= s.min_learn_s:
+            p = self.load.forecast(name)
+            if name == "level":
+                p += bias if math.isfinite(bias) else 0.0
+            out.forecast = "learnt_load"
+        if not math.isfinite(p):
+            p = present_power_w + (bias if math.isfinite(bias) else 0.0)
+            out.forecast = "present_power"
+        if not math.isfinite(p):
+            raise ValueError("no battery power known")
+        pm = ConstantPower(p)
+        va = self.airspeed_mps if math.isfinite(self.airspeed_mps) \
+            else s.defaults.cruise_airspeed_mps
+        if all(map(math.isfinite, pos)):     # a trajectory for the point of no return
+            legs = [TimedLeg(-1, 0.0, va, 0.0, h, 0.0)]
+            traj = integrate_plan(legs, bat.circuit, bat.state, pm, reserve_soc,
+                                  dt_s=max(s.dt_s, 10.0), horizon_s=s.horizon_s, wind=wind)
+        else:                                # the node's fast constant-power path
+            traj = constant_power_result(bat.circuit, bat.state, p, reserve_soc, s.horizon_s,
+                                         mean_ground_speed_mps(va, *wind))
+        load_rel = self.load.relative_sigma(name) if out.forecast == "learnt_load" else 0.5
+        return traj, pm, load_rel
+
+    def _bounds(self, out: ForecastOutput, traj: PlanForecastResult, bat: BatteryEstimate,
+                reserve_soc: float, load_rel: float) -> unc.Sources:
+        """Time to reserve, range and (along the plan) landing SOC with their bounds of
+        nominal coverage (:mod:`.uncertainty`); returns the uncertainty sources."""
+        s, c = self.s, bat.circuit
         cmax = c.params.c_max_c
         src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, bat.resistance_rel_std,
                           load_rel, c.dc_resistance_ohm(bat.soc), traj.start_voltage_v,
@@ -410,10 +305,7 @@ class ForecastProcessor:
                 traj.landing_soc, sig_l, s.coverage)
             out.reserve_reached, out.cutoff_reached = traj.reserve_reached, traj.cutoff_reached
             out.limit_leg = traj.limit_leg
-        self._way_home(t_s, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias
-                       if out.forecast == "plan" else 0.0)
-        out.valid = math.isfinite(out.time_to_reserve_s)
-        out.status_text = "; ".join(notes) if notes else "ok"
+        return src
 
     def _way_home(self, t_s, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias) -> None:
         if self.power is None:
