@@ -181,8 +181,6 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         c.terminal_voltage_v
     plan_s = sum(tl.duration_s for tl in legs)
     r.plan_remaining_s = plan_s
-    ts, qs, hs, ns, es, xs = r.t_s, r.charge_c, r.altitude_m, r.north_m, r.east_m, r.states
-    ej, ds = r.energy_j, r.distance_m
     t = q_drawn = energy = dist = 0.0
     gs_cache: dict = {}
     plan_done = not legs or plan_s <= 0.0
@@ -191,8 +189,7 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
     p_prev = i_prev = NAN
     v1 = NAN
     for tl, t_in, h, held in _steps(legs, dt_s, continue_after_plan):
-        if held and not plan_done:
-            plan_done = True
+        plan_done = plan_done or held
         if plan_done and r.limit:
             break
         if t >= horizon_s:
@@ -200,72 +197,43 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
             break
         h = min(h, horizon_s - t)
         alt = tl.start_altitude_m if held else tl.altitude_m(t_in + 0.5 * h)
-        p = power.battery_power_w(tl.airspeed_mps, tl.climb_rate_mps, alt, soc_of(x))
-        p = p * load_scale + tl.payload_power_w + bias_w
-        if not math.isfinite(p):
-            raise ValueError(f"leg {tl.index}: the powertrain has no solution at "
-                             f"{tl.airspeed_mps:g} m/s, climb {tl.climb_rate_mps:g} m/s, "
-                             f"{alt:.0f} m")
+        p = _step_power(power, tl, alt, soc_of(x), load_scale, bias_w)
         try:
             i0 = i_prev if p == p_prev else cur_of(x, p)
         except PowerLimitError:
             r.limit = r.limit or LIMIT_POWER
             break
-        if not ts:                     # the first sample: now
-            pos = tl.position_m(t_in) if not held else (tl.start_north_m, tl.start_east_m)
-            ts.append(0.0), qs.append(0.0), hs.append(tl.altitude_m(t_in)), xs.append(x)
-            ej.append(0.0), ds.append(0.0)
-            ns.append(pos[0]), es.append(pos[1])
-            r.start_current_a, r.start_voltage_v = i0, vt_of(x, i0)
-            if plan_done:              # nothing left of the plan: it lands now
-                r.landing_voltage_v = r.start_voltage_v
-            if x[0] <= q_res or r.start_voltage_v < v_cut:   # already at a limit
-                _limit(r, LIMIT_RESERVE if x[0] <= q_res else LIMIT_CUTOFF, 0.0, tl.index, i0,
-                       0.0, 0.0, held)
-                r.mean_power_w = p
+        if not r.t_s:                  # the first sample: now
+            _start(r, tl, t_in, held, x, p, i0, vt_of(x, i0), plan_done, q_res, v_cut)
         if p <= 0.0 and plan_done:
             r.limit = r.limit or "no_load"
             r.time_to_reserve_s = math.inf
             break
         try:
-            i1 = cur_of(step(*x, i0, h), p)
-            xn = step(*x, 0.5 * (i0 + i1), h)
-            i1 = cur_of(xn, p)
+            xn, i1 = _circuit_step(step, cur_of, x, i0, p, h)
         except PowerLimitError:
             r.limit = r.limit or LIMIT_POWER
             break
         p_prev, i_prev = p, i1
         v0, v1 = vt_of(x, i0), vt_of(xn, i1)
         dq = x[0] - xn[0]
+        at_step = (t, h, tl.index, i0, i1, q_drawn, dq, energy, p, held)
         if not r.limit and xn[0] <= q_res < x[0]:
-            f = (x[0] - q_res) / dq
-            _limit(r, LIMIT_RESERVE, t + f * h, tl.index, i0 + f * (i1 - i0), q_drawn + f * dq,
-                   energy + f * p * h, held)
+            _limit_in_step(r, LIMIT_RESERVE, (x[0] - q_res) / dq, *at_step)
         if v1 < v_cut <= v0:
             f = (v0 - v_cut) / (v0 - v1)
             if not r.limit:
-                _limit(r, LIMIT_CUTOFF, t + f * h, tl.index, i0 + f * (i1 - i0),
-                       q_drawn + f * dq, energy + f * p * h, held)
+                _limit_in_step(r, LIMIT_CUTOFF, f, *at_step)
             if not plan_done:          # the pack cannot go on: the plan ends here
-                r.cutoff_reached = True
-                if r.limit_leg < 0:
-                    r.limit_leg = tl.index
-                x = tuple(a + f * (b - a) for a, b in zip(x, xn))
-                r.landing_soc, r.landing_voltage_v = soc_of(x), v_cut
-                r.landing_charge_c = q_drawn + f * dq
+                x = _land_at_cutoff(r, tl.index, x, xn, f, soc_of, v_cut, q_drawn + f * dq)
             break
         x = xn
         t += h
         q_drawn += dq
         energy += p * h
-        key = (tl.index, held)
-        gs = gs_cache.get(key)
-        if gs is None:
-            gs = gs_cache[key] = _ground_speed(tl, wind)
-        dist += gs * h
+        dist += _cached_ground_speed(gs_cache, tl, held, wind) * h
         pos = (tl.start_north_m, tl.start_east_m) if held else tl.position_m(t_in + h)
-        ts.append(t), qs.append(q_drawn), hs.append(alt), xs.append(x), ej.append(energy)
-        ds.append(dist), ns.append(pos[0]), es.append(pos[1])
+        _sample(r, t, q_drawn, alt, x, energy, dist, pos)
         if r.limit and not plan_done and math.isinf(tl.duration_s):
             # an open loiter ends at the reserve (or the cut-off): the plan lands there
             r.landing_soc = reserve_soc if r.limit == LIMIT_RESERVE else soc_of(x)
@@ -276,14 +244,84 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
             plan_done = True
             if not continue_after_plan:
                 break
-    if not math.isfinite(r.landing_soc) and ts:
-        r.landing_soc, r.landing_voltage_v, r.landing_charge_c = soc_of(x), v1, q_drawn
+    _finish(r, soc_of(x) if r.t_s else NAN, v1, q_drawn, plan_s, t)
+    return r
+
+
+def _circuit_step(step, cur_of, x, i0: float, p: float, h: float):
+    """One predictor-corrector step of the circuit at power ``p`` (step 2 of the module
+    docstring): (end state, current there)."""
+    i1 = cur_of(step(*x, i0, h), p)
+    xn = step(*x, 0.5 * (i0 + i1), h)
+    return xn, cur_of(xn, p)
+
+
+def _cached_ground_speed(cache: dict, tl: TimedLeg, held: bool, wind) -> float:
+    """:func:`_ground_speed` once per leg (and once for the held leg after the plan)."""
+    key = (tl.index, held)
+    gs = cache.get(key)
+    if gs is None:
+        gs = cache[key] = _ground_speed(tl, wind)
+    return gs
+
+
+def _step_power(power: PowerModel, tl: TimedLeg, alt: float, soc: float, load_scale: float,
+                bias_w: float) -> float:
+    """Battery power [W] of one step (step 1 of the module docstring)."""
+    p = power.battery_power_w(tl.airspeed_mps, tl.climb_rate_mps, alt, soc)
+    p = p * load_scale + tl.payload_power_w + bias_w
+    if not math.isfinite(p):
+        raise ValueError(f"leg {tl.index}: the powertrain has no solution at "
+                         f"{tl.airspeed_mps:g} m/s, climb {tl.climb_rate_mps:g} m/s, "
+                         f"{alt:.0f} m")
+    return p
+
+
+def _sample(r: PlanForecastResult, t: float, q_drawn: float, alt: float, x, energy: float,
+            dist: float, pos) -> None:
+    r.t_s.append(t), r.charge_c.append(q_drawn), r.altitude_m.append(alt), r.states.append(x)
+    r.energy_j.append(energy), r.distance_m.append(dist)
+    r.north_m.append(pos[0]), r.east_m.append(pos[1])
+
+
+def _start(r: PlanForecastResult, tl: TimedLeg, t_in: float, held: bool, x, p: float,
+           i0: float, v0: float, plan_done: bool, q_res: float, v_cut: float) -> None:
+    """The first sample (now), the start current and voltage, a limit reached already."""
+    pos = tl.position_m(t_in) if not held else (tl.start_north_m, tl.start_east_m)
+    _sample(r, 0.0, 0.0, tl.altitude_m(t_in), x, 0.0, 0.0, pos)
+    r.start_current_a, r.start_voltage_v = i0, v0
+    if plan_done:                      # nothing left of the plan: it lands now
+        r.landing_voltage_v = r.start_voltage_v
+    if x[0] <= q_res or r.start_voltage_v < v_cut:   # already at a limit
+        _limit(r, LIMIT_RESERVE if x[0] <= q_res else LIMIT_CUTOFF, 0.0, tl.index, i0,
+               0.0, 0.0, held)
+        r.mean_power_w = p
+
+
+def _land_at_cutoff(r: PlanForecastResult, leg: int, x, xn, f: float, soc_of, v_cut: float,
+                    q_drawn: float):
+    """The cut-off inside the plan at fraction ``f`` of the step x -> xn: the plan lands
+    there. Returns the state there."""
+    r.cutoff_reached = True
+    if r.limit_leg < 0:
+        r.limit_leg = leg
+    x = tuple(a + f * (b - a) for a, b in zip(x, xn))
+    r.landing_soc, r.landing_voltage_v = soc_of(x), v_cut
+    r.landing_charge_c = q_drawn
+    return x
+
+
+def _finish(r: PlanForecastResult, soc_now: float, v_now: float, q_drawn: float,
+            plan_s: float, t: float) -> None:
+    """The landing where the integration ended before the plan did, the time of a power or
+    horizon limit, the range until the limit."""
+    if not math.isfinite(r.landing_soc) and r.t_s:
+        r.landing_soc, r.landing_voltage_v, r.landing_charge_c = soc_now, v_now, q_drawn
     r.reserve_reached = r.limit == LIMIT_RESERVE and r.time_to_reserve_s <= plan_s + 1e-6
     if not math.isfinite(r.time_to_reserve_s) and r.limit in (LIMIT_POWER, LIMIT_HORIZON):
         r.time_to_reserve_s = t
     r.range_m = r.distance_at_m(r.time_to_reserve_s) if math.isfinite(r.time_to_reserve_s) \
         else NAN
-    return r
 
 
 def _ground_speed(tl: TimedLeg, wind) -> float:
@@ -294,6 +332,15 @@ def _ground_speed(tl: TimedLeg, wind) -> float:
     v_h = math.sqrt(max(tl.airspeed_mps ** 2 - tl.climb_rate_mps ** 2, 0.0))
     gs = mean_ground_speed_mps(v_h, *wind) if wind is not None else v_h
     return gs if math.isfinite(gs) else v_h
+
+
+def _limit_in_step(r: PlanForecastResult, kind: str, f: float, t: float, h: float, leg: int,
+                   i0: float, i1: float, q_drawn: float, dq: float, energy: float, p: float,
+                   held: bool) -> None:
+    """A limit at fraction ``f`` of the step from ``t`` (step 3 of the module docstring:
+    linear inside the step)."""
+    _limit(r, kind, t + f * h, leg, i0 + f * (i1 - i0), q_drawn + f * dq, energy + f * p * h,
+           held)
 
 
 def _limit(r: PlanForecastResult, kind: str, t: float, leg: int, i: float, q: float,
