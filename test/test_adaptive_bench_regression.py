@@ -12,7 +12,8 @@ import pytest
 
 from uav_prop_model.battery.circuit import BatteryParams
 from uav_prop_model.filters.fixed import EstimatorConfig
-from uav_prop_model.bench.run import load_bench_config, run_scenario
+from uav_prop_model.bench.run import run_scenario
+from uav_prop_model.bench.settings import load_bench_config
 from uav_prop_model.bench.scenarios import all_scenarios, mission_profile
 
 NAME = "uav_prop_ekf_adaptive"

@@ -145,7 +145,7 @@ def run_terms(scenarios, log=print, by_scenario: bool = False) -> dict:
     from ..battery.circuit import BatteryParams
     from ..filters.settings import EstimatorConfig
     from ..propulsion.powertrain import Powertrain
-    from .run import load_bench_config
+    from .settings import load_bench_config
     from .scenarios import RESERVE_SOC, mission_profile
 
     params = BatteryParams.from_yaml()
@@ -193,7 +193,7 @@ def main(argv=None) -> None:
     from ..battery.circuit import BatteryParams
     from ..filters.settings import EstimatorConfig
     from .prior_draws import draw_scenarios
-    from .run import load_bench_config
+    from .settings import load_bench_config
     from .scenarios import all_scenarios, plan_scenarios
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

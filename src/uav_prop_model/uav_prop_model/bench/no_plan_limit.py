@@ -76,7 +76,7 @@ def no_plan_limit(scenario: str = "dynamic_nominal", with_estimator: bool = True
         from ..filters.fixed import EstimatorConfig
         from ..propulsion.powertrain import Powertrain
         from .plan_aware import LEARNT_EST, run_forecasts
-        from .run import load_bench_config
+        from .settings import load_bench_config
 
         bs, adaptive, _ = load_bench_config()
         ekf, pt = EstimatorConfig.from_yaml(), Powertrain.from_config()

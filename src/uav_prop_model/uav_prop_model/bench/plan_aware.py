@@ -71,14 +71,6 @@ def _stats(rel: list[float]) -> tuple[float, float]:
     return float(np.median(a)), float(np.percentile(a, 90))
 
 
-def eval_points(t_s, t_res: float, bs) -> list[int]:
-    """Sample indices of the endurance evaluation (as bench.run.run_scenario)."""
-    block = int(round(bs.eval_period_s / DT_S))
-    return [k for k in range(block - 1, len(t_s), block)
-            if t_s[k] >= bs.eval_start_s and math.isfinite(t_res)
-            and t_res - t_s[k] >= bs.min_true_remaining_s]
-
-
 def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertrain,
                   settings: ForecastSettings | None = None, max_duration_s: float | None = None,
                   keep_traces: bool = False, with_pnr: bool = True, observe=None) -> dict:
@@ -91,7 +83,7 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
     t_all = data["t_s"]
     if max_duration_s is not None:
         t_all = t_all[:int(round(max_duration_s / DT_S)) + 1]
-    eval_k = eval_points(t_all, data["t_reserve_s"], bs)
+    eval_k = bs.eval_points(t_all, data["t_reserve_s"])
     mission = Mission.builtin(scn.mission)
     plan = plan_from_mission(mission, RESERVE_SOC)
     has_pos = any(math.isfinite(s.track_rad) for s in mission.segments)

@@ -40,7 +40,7 @@ from ..battery.circuit import BatteryParams
 from ..filters.settings import EstimatorConfig
 from ..forecast import uncertainty as unc
 from .plan_aware import PLAN_EST, PLAN_FIXED_EST, run_forecasts
-from .run import load_bench_config
+from .settings import load_bench_config
 from .scenarios import Scenario, Sensors, mission_profile
 
 __all__ = ["draw_scenarios", "run_draws", "wilson_interval"]

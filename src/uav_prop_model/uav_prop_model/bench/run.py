@@ -39,17 +39,18 @@ import math
 import statistics
 import sys
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit, BatteryParams
-from ..filters.fixed import BatteryEKF, EstimatorConfig
+from ..filters.fixed import EstimatorConfig
 from ..filters.adaptive import AdaptiveConfig
-from ..config import ConfigError, config_dir, read_yaml
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
 from .plan_aware import run_forecasts
+from .settings import BenchSettings, load_bench_config
+from .speed import measure_speed
 from .scenarios import (DT_S, RESERVE_SOC, all_scenarios, estimator_params, mission_profile,
                         plan_scenarios, simulate_truth)
 
@@ -65,35 +66,6 @@ TARGETS = {
     "solve_us_max": 100.0,
     "mission_x_realtime_min": 5000.0,
 }
-
-
-@dataclass(frozen=True)
-class BenchSettings:
-    eval_period_s: float = 10.0
-    eval_start_s: float = 300.0
-    min_true_remaining_s: float = 60.0
-    soc_rmse_start_s: float = 120.0
-    tuning_scenario: str = "docile_nominal"
-
-
-def load_bench_config(path: Path | None = None):
-    """config/bench.yaml -> (BenchSettings, AdaptiveConfig, UkfSettings)."""
-    path = path or (config_dir() / "bench.yaml")
-    if not path.exists():
-        return BenchSettings(), AdaptiveConfig(), UkfSettings()
-    data = read_yaml(path)
-
-    def sub(name, cls):
-        vals = data.get(name) or {}
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(vals) - names)
-        if unknown:
-            raise ConfigError(f"{path} [{name}]: unknown key(s) {unknown}")
-        return cls(**vals)
-
-    adaptive = AdaptiveConfig.from_mapping(data.get("adaptive_estimator") or {},
-                                           f"{path} [adaptive_estimator]")
-    return sub("bench", BenchSettings), adaptive, sub("progpy_ukf", UkfSettings)
 
 
 # ---- one scenario -------------------------------------------------------------------------------
@@ -113,116 +85,24 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
                  adaptive_cfg: AdaptiveConfig, ukf: UkfSettings, bs: BenchSettings,
                  names=ESTIMATOR_NAMES, max_duration_s: float | None = None,
                  keep_traces: bool = False, powertrain=None) -> dict:
-    from ..forecast.endurance_power import EndurancePower
-
     if powertrain is None:
         from ..propulsion.powertrain import Powertrain
         powertrain = Powertrain.from_config()
-    data = simulate_truth(scn, params, profile)
-    t_res = data["t_reserve_s"]
-    n = len(data["t_s"])
-    if max_duration_s is not None:
-        n = min(n, int(round(max_duration_s / DT_S)) + 1)
-    t = data["t_s"][:n]
-    # plain Python floats: numpy scalars would slow every estimator's float arithmetic
-    im, vm = data["current_meas_a"][:n].tolist(), data["voltage_meas_v"][:n].tolist()
-    vm_arr = np.array(vm)
-    soc_true = data["soc_true"][:n]
-    # planned current profile (common forecast), extended at its last value
-    i_plan = profile["current_a"]
-    tail = np.full(int(6 * 3600 / DT_S), i_plan[-1])
-    cum_q = np.concatenate([[0.0], np.cumsum(np.concatenate([i_plan, tail]) * DT_S)])
-    # flight condition of the plan (held at its last value past the mission end), for the
-    # node's level-flight endurance power; measured V x I as the "actual" power
-    n_plan = len(profile["airspeed_mps"])
-    v_air = profile["airspeed_mps"].tolist()
-    alt = profile["altitude_m"].tolist()
-    p_meas = [vm[k] * im[k] for k in range(n)]
-    t_l = t.tolist()
-    out_every = max(1, int(round(OUTPUT_PERIOD_S / DT_S)))
-    block = int(round(bs.eval_period_s / DT_S))
-    eval_k = [k for k in range(block - 1, n, block)
-              if t[k] >= bs.eval_start_s and math.isfinite(t_res)
-              and t_res - t[k] >= bs.min_true_remaining_s]
-    eval_set = set(eval_k)
-    true_rem = {k: t_res - t[k] for k in eval_k}
+    fl = _Flight(scn, params, profile, bs, max_duration_s)
     circuit = BatteryCircuit(estimator_params(scn, params))
     ests = build_estimators(circuit, ekf_cfg, adaptive_cfg, ukf, scn.assumed_soc0, names)
     out = {}
     traces = {}
     for name, e in ests.items():
-        soc = np.empty(n)
-        vpred = np.full(n, np.nan)
-        blocks_us = []
-        pred, pred_op = [], []
-        step = e.step
-        ep = EndurancePower(powertrain, ENDURANCE_POWER_TAU_S)
-        uses_power = name != "px4_style"
-        k = 0
-        while k < n:
-            k1 = min(k + block, n)
-            u0 = e.updates
-            t0 = time.perf_counter()
-            for j in range(k, k1):
-                vpred[j] = step(im[j], vm[j], DT_S)
-                soc[j] = e.soc
-            el = time.perf_counter() - t0
-            du = e.updates - u0
-            if du > 0 and k1 - k == block:
-                blocks_us.append(el / du * 1e6)
-            if uses_power:   # the node's endurance power (not timed: not the estimator)
-                for j in range(k, k1):
-                    ep.update_actual(p_meas[j], t_l[j])
-                    if j % out_every == 0:
-                        jj = min(j, n_plan - 1)
-                        ep.update_flight(v_air[jj], alt[jj], e.nominal_state(), t_l[j])
-            kk = k1 - 1
-            if kk in eval_set:
-                q_rem = max(e.soc - RESERVE_SOC, 0.0) * e.capacity_c
-                pred.append(_forecast_times(cum_q, kk, q_rem, DT_S))
-                p_nom = ep.powers(True)[0] if uses_power else math.nan
-                try:
-                    pred_op.append(e.operator_remaining_s(RESERVE_SOC, p_nom, math.nan))
-                except Exception:  # a failed prediction counts as 0 s
-                    pred_op.append(0.0)
-            k = k1
-        tr = np.array([true_rem[kk] for kk in eval_k])  # eval points are block ends
-        m = t >= bs.soc_rmse_start_s
-        err_soc = soc[m] - soc_true[m]
-        vp = vpred[m]
-        vmask = np.isfinite(vp)
-        v_rmse = float(np.sqrt(np.mean((vp[vmask] - vm_arr[m][vmask]) ** 2))) if vmask.any() \
-            else math.nan
-        rel = np.abs(np.array(pred) - tr) / tr if len(pred) == len(tr) and len(tr) else \
-            np.array([])
-        relo = np.abs(np.nan_to_num(np.array(pred_op, float), nan=0.0) - tr) / tr \
-            if len(pred_op) == len(tr) and len(tr) else np.array([])
-        cpu = statistics.median(blocks_us) if blocks_us else math.nan
-        ups = e.updates / max(t[-1], DT_S)
-        res = {
-            "soc_rmse": float(np.sqrt(np.mean(err_soc ** 2))) if m.any() else math.nan,
-            "soc_err_final": float(soc[-1] - soc_true[-1]),
-            "endurance_err_median": float(np.median(relo)) if relo.size else math.nan,
-            "endurance_err_p90": float(np.percentile(relo, 90)) if relo.size else math.nan,
-            "endurance_err_median_common_load": float(np.median(rel)) if rel.size else math.nan,
-            "endurance_err_p90_common_load": float(np.percentile(rel, 90)) if rel.size
-            else math.nan,
-            "voltage_rmse_v": v_rmse,
-            "cpu_us_per_update": cpu,
-            "cpu_us_per_flight_s": cpu * ups if math.isfinite(cpu) else math.nan,
-            "updates": int(e.updates),
-            "update_rate_hz": ups,
-        }
-        if name == "uav_prop_ekf_adaptive":
-            res["capacity_scale_final"] = e.f.capacity_scale
-            res["resistance_scale_final"] = e.f.resistance_scale
-        out[name] = res
+        run = _fly_estimator(name, e, fl, powertrain, bs)
+        out[name] = _estimator_metrics(name, e, run, fl, bs)
         if keep_traces:
-            traces[name] = {"soc": soc, "vpred": vpred}
-    meta = {"t_reserve_s": t_res, "samples": n, "duration_s": float(t[-1]),
+            traces[name] = {"soc": run["soc"], "vpred": run["vpred"]}
+    data = fl.data
+    meta = {"t_reserve_s": fl.t_res, "samples": fl.n, "duration_s": float(fl.t[-1]),
             "mission_duration_s": data["mission_duration_s"],
             "truth_extended_past_mission": bool(data["extended_past_mission"]),
-            "endurance_eval_points": len(eval_k), "seed": scn.seed,
+            "endurance_eval_points": len(fl.eval_k), "seed": scn.seed,
             "description": scn.description}
     if keep_traces:
         meta["traces"] = traces
@@ -230,78 +110,122 @@ def run_scenario(scn, params: BatteryParams, profile: dict, ekf_cfg: EstimatorCo
     return {"estimators": out, "meta": meta}
 
 
-# ---- speed --------------------------------------------------------------------------------------
-def _median_us(fn, number: int, repeat: int) -> float:
-    fn()
-    runs = []
-    for _ in range(repeat):
+class _Flight:
+    """One scenario's truth and measured samples, the plan's flight condition and current
+    (the common load forecast), and the evaluation points, shared by all estimators."""
+
+    def __init__(self, scn, params: BatteryParams, profile: dict, bs: BenchSettings,
+                 max_duration_s: float | None):
+        data = self.data = simulate_truth(scn, params, profile)
+        self.t_res = data["t_reserve_s"]
+        n = len(data["t_s"])
+        if max_duration_s is not None:
+            n = min(n, int(round(max_duration_s / DT_S)) + 1)
+        self.n = n
+        self.t = data["t_s"][:n]
+        # plain Python floats: numpy scalars would slow every estimator's float arithmetic
+        self.im = data["current_meas_a"][:n].tolist()
+        self.vm = data["voltage_meas_v"][:n].tolist()
+        self.vm_arr = np.array(self.vm)
+        self.soc_true = data["soc_true"][:n]
+        # planned current profile (common forecast), extended at its last value
+        i_plan = profile["current_a"]
+        tail = np.full(int(6 * 3600 / DT_S), i_plan[-1])
+        self.cum_q = np.concatenate([[0.0], np.cumsum(np.concatenate([i_plan, tail]) * DT_S)])
+        # flight condition of the plan (held at its last value past the mission end), for
+        # the node's level-flight endurance power; measured V x I as the "actual" power
+        self.n_plan = len(profile["airspeed_mps"])
+        self.v_air = profile["airspeed_mps"].tolist()
+        self.alt = profile["altitude_m"].tolist()
+        self.p_meas = [self.vm[k] * self.im[k] for k in range(n)]
+        self.t_l = self.t.tolist()
+        self.eval_k = bs.eval_points(self.t, self.t_res)
+        self.true_rem = {k: self.t_res - self.t[k] for k in self.eval_k}
+
+
+def _fly_estimator(name: str, e, fl: _Flight, powertrain, bs: BenchSettings) -> dict:
+    """Every sample through estimator ``e``, timed in blocks of ``eval_period_s``; at the
+    evaluation points its common-load and operator-facing predictions."""
+    from ..forecast.endurance_power import EndurancePower
+
+    n, im, vm, t_l = fl.n, fl.im, fl.vm, fl.t_l
+    out_every = max(1, int(round(OUTPUT_PERIOD_S / DT_S)))
+    block = int(round(bs.eval_period_s / DT_S))
+    eval_set = set(fl.eval_k)
+    soc = np.empty(n)
+    vpred = np.full(n, np.nan)
+    blocks_us = []
+    pred, pred_op = [], []
+    step = e.step
+    ep = EndurancePower(powertrain, ENDURANCE_POWER_TAU_S)
+    uses_power = name != "px4_style"
+    k = 0
+    while k < n:
+        k1 = min(k + block, n)
+        u0 = e.updates
         t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        runs.append((time.perf_counter() - t0) / number * 1e6)
-    return statistics.median(runs)
+        for j in range(k, k1):
+            vpred[j] = step(im[j], vm[j], DT_S)
+            soc[j] = e.soc
+        el = time.perf_counter() - t0
+        du = e.updates - u0
+        if du > 0 and k1 - k == block:
+            blocks_us.append(el / du * 1e6)
+        if uses_power:   # the node's endurance power (not timed: not the estimator)
+            for j in range(k, k1):
+                ep.update_actual(fl.p_meas[j], t_l[j])
+                if j % out_every == 0:
+                    jj = min(j, fl.n_plan - 1)
+                    ep.update_flight(fl.v_air[jj], fl.alt[jj], e.nominal_state(), t_l[j])
+        kk = k1 - 1
+        if kk in eval_set:
+            q_rem = max(e.soc - RESERVE_SOC, 0.0) * e.capacity_c
+            pred.append(_forecast_times(fl.cum_q, kk, q_rem, DT_S))
+            p_nom = ep.powers(True)[0] if uses_power else math.nan
+            try:
+                pred_op.append(e.operator_remaining_s(RESERVE_SOC, p_nom, math.nan))
+            except Exception:  # a failed prediction counts as 0 s
+                pred_op.append(0.0)
+        k = k1
+    return {"soc": soc, "vpred": vpred, "blocks_us": blocks_us, "pred": pred,
+            "pred_op": pred_op}
 
 
-def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
-                  docile_data: dict, quick: bool = False) -> dict:
-    from ..propulsion.aerodynamics import FlightCondition
-    from ..filters.adaptive import AdaptiveBatteryEKF
-    from ..propulsion.powertrain import Powertrain
-
-    rep = 3 if quick else 7
-    pt = Powertrain.from_config()
-    x = pt.initial_state(0.8)
-    fc = FlightCondition(14.0, 0.0, 304.8)
-    solve_us = _median_us(lambda: pt.solve(fc, x), 300 if quick else 2000, rep)
-    c = BatteryCircuit(params)
-    ekf = BatteryEKF(c, ekf_cfg, soc0=0.8)
-    ekf.initialize(11.8, 7.0)
-    ekf_us = _median_us(lambda: ekf.step(7.0, 11.75, 0.1), 500 if quick else 5000, rep)
-    aekf = AdaptiveBatteryEKF(c, ekf_cfg, adaptive_cfg, soc0=0.8)
-    aekf.initialize(11.8, 7.0)
-    aekf_us = _median_us(lambda: aekf.step(7.0, 11.75, 0.1), 300 if quick else 3000, rep)
-    im, vm = docile_data["current_meas_a"].tolist(), docile_data["voltage_meas_v"].tolist()
-    sim_s = (len(im) - 1) * DT_S
-
-    def ekf_mission():
-        f = BatteryEKF(c, ekf_cfg, soc0=1.0)
-        st = f.step
-        for k in range(len(im)):
-            st(im[k], vm[k], DT_S)
-
-    runs = []
-    for _ in range(rep):
-        t0 = time.perf_counter()
-        ekf_mission()
-        runs.append(time.perf_counter() - t0)
-    x_rt_ekf = sim_s / statistics.median(runs)
-    out = {"solve_us": solve_us, "ekf_us": ekf_us, "ekf_adaptive_us": aekf_us,
-           "mission_x_realtime_battery_ekf": x_rt_ekf, "mission_sim_s": sim_s,
-           "repeats": rep}
-    proc = _processor_x_realtime(im, vm, min(rep, 3))
-    out["mission_x_realtime_estimator_processor"] = proc
-    out["mission_x_realtime"] = proc
-    out["mission_x_realtime_code_path"] = "estimation.EstimatorProcessor.on_battery"
-    return out
-
-
-def _processor_x_realtime(im, vm, rep: int):
-    """Docile mission through the estimator node's processor (ROS-free, as the node runs it
-    minus the message conversions)."""
-    from ..estimation import BatterySample, EstimatorProcessor
-
-    msgs = [BatterySample.discharging(k * DT_S, float(vm[k]), float(im[k]))
-            for k in range(len(im))]
-    sim_s = (len(im) - 1) * DT_S
-    runs = []
-    for _ in range(rep):
-        proc = EstimatorProcessor({"initial_soc": 1.0})
-        on = proc.on_battery
-        t0 = time.perf_counter()
-        for k, m in enumerate(msgs):
-            on(m, k * DT_S)
-        runs.append(time.perf_counter() - t0)
-    return sim_s / statistics.median(runs)
+def _estimator_metrics(name: str, e, run: dict, fl: _Flight, bs: BenchSettings) -> dict:
+    """The metrics of the module docstring for one estimator's run."""
+    t, soc, pred, pred_op = fl.t, run["soc"], run["pred"], run["pred_op"]
+    tr = np.array([fl.true_rem[kk] for kk in fl.eval_k])  # eval points are block ends
+    m = t >= bs.soc_rmse_start_s
+    err_soc = soc[m] - fl.soc_true[m]
+    vp = run["vpred"][m]
+    vmask = np.isfinite(vp)
+    v_rmse = float(np.sqrt(np.mean((vp[vmask] - fl.vm_arr[m][vmask]) ** 2))) if vmask.any() \
+        else math.nan
+    rel = np.abs(np.array(pred) - tr) / tr if len(pred) == len(tr) and len(tr) else \
+        np.array([])
+    relo = np.abs(np.nan_to_num(np.array(pred_op, float), nan=0.0) - tr) / tr \
+        if len(pred_op) == len(tr) and len(tr) else np.array([])
+    blocks_us = run["blocks_us"]
+    cpu = statistics.median(blocks_us) if blocks_us else math.nan
+    ups = e.updates / max(t[-1], DT_S)
+    res = {
+        "soc_rmse": float(np.sqrt(np.mean(err_soc ** 2))) if m.any() else math.nan,
+        "soc_err_final": float(soc[-1] - fl.soc_true[-1]),
+        "endurance_err_median": float(np.median(relo)) if relo.size else math.nan,
+        "endurance_err_p90": float(np.percentile(relo, 90)) if relo.size else math.nan,
+        "endurance_err_median_common_load": float(np.median(rel)) if rel.size else math.nan,
+        "endurance_err_p90_common_load": float(np.percentile(rel, 90)) if rel.size
+        else math.nan,
+        "voltage_rmse_v": v_rmse,
+        "cpu_us_per_update": cpu,
+        "cpu_us_per_flight_s": cpu * ups if math.isfinite(cpu) else math.nan,
+        "updates": int(e.updates),
+        "update_rate_hz": ups,
+    }
+    if name == "uav_prop_ekf_adaptive":
+        res["capacity_scale_final"] = e.f.capacity_scale
+        res["resistance_scale_final"] = e.f.resistance_scale
+    return res
 
 
 # ---- the whole bench ----------------------------------------------------------------------------

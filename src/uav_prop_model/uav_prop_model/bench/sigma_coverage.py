@@ -34,7 +34,7 @@ import numpy as np
 from ..battery.circuit import BatteryCircuit, BatteryParams
 from ..filters.fixed import EstimatorConfig
 from .estimators import build_estimators
-from .run import load_bench_config
+from .settings import load_bench_config
 from .scenarios import (DT_S, all_scenarios, estimator_params, mission_profile,
                                simulate_truth)
 from ..estimation.faults import published_soc_sigma
