@@ -79,101 +79,136 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
     returns, the slow part); ``observe(name, out, bat, truth)``, if given, is called with
     every forecast (``ForecastOutput``, the ``BatteryEstimate`` it was made from and the
     truth then: ``t_s``, ``remaining_s``, ``soc``, ``mean_power_w`` until its reserve)."""
-    data = simulate_truth(scn, params, profile)
-    t_all = data["t_s"]
-    if max_duration_s is not None:
-        t_all = t_all[:int(round(max_duration_s / DT_S)) + 1]
-    eval_k = bs.eval_points(t_all, data["t_reserve_s"])
-    mission = Mission.builtin(scn.mission)
-    plan = plan_from_mission(mission, RESERVE_SOC)
-    has_pos = any(math.isfinite(s.track_rad) for s in mission.segments)
-    settings = settings or ForecastSettings()
-    t_res = data["t_reserve_s"]
-    n = eval_k[-1] + 1 if eval_k else 0
-    im, vm = data["current_meas_a"].tolist(), data["voltage_meas_v"].tolist()
-    soc_true = data["soc_true"]
-    p_true = data["power_w"]          # the truth's battery power demand [W]
-    p_model = profile["power_w"].tolist()
-    alt = profile["altitude_m"].tolist()
-    v_air = profile["airspeed_mps"].tolist()
-    n_plan = len(p_model)
-    climb = np.gradient(profile["altitude_m"], DT_S).tolist()
-    seg_of = [mission.segment_index(k * DT_S) for k in range(n_plan)]
-    t_end = mission.duration_s
-    circuit = BatteryCircuit(estimator_params(scn, params))
-    filters = {"adaptive": AdaptiveBatteryEKF(circuit, ekf_cfg, adaptive_cfg,
-                                              soc0=scn.assumed_soc0),
-               "fixed": BatteryEKF(circuit, ekf_cfg, soc0=scn.assumed_soc0)}
-    # (estimator, filter, processor, with the plan); one load learner, as in the node
-    runs = [(PLAN_EST, "adaptive", ForecastProcessor(powertrain, settings), True),
-            (PLAN_FIXED_EST, "fixed", ForecastProcessor(powertrain, settings), True),
-            (LEARNT_EST, "adaptive", ForecastProcessor(powertrain, settings), False)]
-    learner = runs[0][2].load
-    pm_level = runs[0][2].power
-    for _, _, fp, _ in runs:
-        fp.load = learner
-    land_true = _true_landing_soc(scn, params, profile, t_end) if t_res > 300.0 else NAN
-    t_star = _true_pnr(scn, params, profile, mission, powertrain, t_res) \
-        if has_pos and with_pnr else NAN
-    eval_set = set(eval_k)
-    rec = {name: {"pred": [], "lo": [], "hi": [], "sig": [], "true": [], "t": [], "land": [],
-                  "pnr": [], "ms": []} for name, _, _, _ in runs}
-    cand = {name: [] for name in (*LOAD_FORECASTS, "present_power")}
-    last_leg = -1
-    soc_est = {k: np.empty(n) for k in filters}
-    for k in range(n):
-        for name, f in filters.items():
-            f.step(im[k], vm[k], DT_S)
-            soc_est[name][k] = f.soc
+    fb = _ForecastFlight(scn, params, profile, bs, ekf_cfg, adaptive_cfg, powertrain,
+                         settings or ForecastSettings(), max_duration_s, with_pnr)
+    for k in range(fb.n):
+        fb.step(k)
+        if k in fb.eval_set:
+            fb.evaluate(k, observe)
+    out_all = fb.results(scn, bs)
+    if keep_traces:
+        out_all["traces"] = {"rec": fb.rec, "t_star": fb.t_star, "land_true": fb.land_true}
+    return out_all
+
+
+class _ForecastFlight:
+    """One scenario flown by the two filters and the three forecast processors (one load
+    learner, as in the node), with what each forecast said at the evaluation points."""
+
+    def __init__(self, scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertrain,
+                 settings: ForecastSettings, max_duration_s: float | None, with_pnr: bool):
+        self.settings = settings
+        data = simulate_truth(scn, params, profile)
+        t_all = data["t_s"]
+        if max_duration_s is not None:
+            t_all = t_all[:int(round(max_duration_s / DT_S)) + 1]
+        eval_k = bs.eval_points(t_all, data["t_reserve_s"])
+        self.eval_set = set(eval_k)
+        mission = self.mission = Mission.builtin(scn.mission)
+        self.plan = plan_from_mission(mission, RESERVE_SOC)
+        self.has_pos = any(math.isfinite(s.track_rad) for s in mission.segments)
+        t_res = self.t_res = data["t_reserve_s"]
+        self.n = eval_k[-1] + 1 if eval_k else 0
+        self.im, self.vm = data["current_meas_a"].tolist(), data["voltage_meas_v"].tolist()
+        self.soc_true = data["soc_true"]
+        self.p_true = data["power_w"]          # the truth's battery power demand [W]
+        self.p_model = profile["power_w"].tolist()
+        self.alt = profile["altitude_m"].tolist()
+        self.v_air = profile["airspeed_mps"].tolist()
+        self.n_plan = len(self.p_model)
+        self.climb = np.gradient(profile["altitude_m"], DT_S).tolist()
+        self.seg_of = [mission.segment_index(k * DT_S) for k in range(self.n_plan)]
+        self.t_end = mission.duration_s
+        self.circuit = circuit = BatteryCircuit(estimator_params(scn, params))
+        self.filters = {"adaptive": AdaptiveBatteryEKF(circuit, ekf_cfg, adaptive_cfg,
+                                                       soc0=scn.assumed_soc0),
+                        "fixed": BatteryEKF(circuit, ekf_cfg, soc0=scn.assumed_soc0)}
+        # (estimator, filter, processor, with the plan); one load learner, as in the node
+        self.runs = [(PLAN_EST, "adaptive", ForecastProcessor(powertrain, settings), True),
+                     (PLAN_FIXED_EST, "fixed", ForecastProcessor(powertrain, settings), True),
+                     (LEARNT_EST, "adaptive", ForecastProcessor(powertrain, settings), False)]
+        self.learner = self.runs[0][2].load
+        self.pm_level = self.runs[0][2].power
+        for _, _, fp, _ in self.runs:
+            fp.load = self.learner
+        self.land_true = _true_landing_soc(scn, params, profile, self.t_end) \
+            if t_res > 300.0 else NAN
+        self.t_star = _true_pnr(scn, params, profile, mission, powertrain, t_res) \
+            if self.has_pos and with_pnr else NAN
+        self.rec = {name: {"pred": [], "lo": [], "hi": [], "sig": [], "true": [], "t": [],
+                           "land": [], "pnr": [], "ms": []} for name, _, _, _ in self.runs}
+        self.cand = {name: [] for name in (*LOAD_FORECASTS, "present_power")}
+        self.last_leg = -1
+        self.soc_est = {k: np.empty(self.n) for k in self.filters}
+
+    def _navigate(self, fp, t: float, kk: int) -> None:
+        if self.has_pos:
+            pn, pe = self.mission.position_m(t)
+            fp.set_navigation(t, pn, pe, self.alt[kk], self.mission.wind_north_mps,
+                              self.mission.wind_east_mps)
+
+    def step(self, k: int) -> None:
+        """Sample k into both filters and the load learner; the plan's progress at a leg
+        change (the mission player republishes at every leg change)."""
+        for name, f in self.filters.items():
+            f.step(self.im[k], self.vm[k], DT_S)
+            self.soc_est[name][k] = f.soc
         t = k * DT_S
-        kk = min(k, n_plan - 1)
-        learner.update(t, vm[k] * im[k], p_model[kk], climb[kk] if k < n_plan else 0.0)
-        seg = seg_of[kk]
-        if seg != last_leg:        # the mission player republishes at every leg change
-            el = t - mission.segments[seg].start_time_s
-            for _, _, fp, with_plan in runs:
-                if has_pos:
-                    pn, pe = mission.position_m(t)
-                    fp.set_navigation(t, pn, pe, alt[kk], mission.wind_north_mps,
-                                      mission.wind_east_mps)
+        kk = min(k, self.n_plan - 1)
+        self.learner.update(t, self.vm[k] * self.im[k], self.p_model[kk],
+                            self.climb[kk] if k < self.n_plan else 0.0)
+        seg = self.seg_of[kk]
+        if seg != self.last_leg:
+            el = t - self.mission.segments[seg].start_time_s
+            for _, _, fp, with_plan in self.runs:
+                self._navigate(fp, t, kk)
                 if with_plan:
-                    fp.set_flight(v_air[kk], alt[kk])
-                    fp.set_plan(plan, seg, el, t)
-            last_leg = seg
-        if k not in eval_set:
-            continue
-        true_rem = t_res - t
-        bats = {name: battery_estimate_of(f, circuit) for name, f in filters.items()}
-        for name, fk, fp, _ in runs:
-            fp.set_flight(v_air[kk], alt[kk])
-            if has_pos:
-                pn, pe = mission.position_m(t)
-                fp.set_navigation(t, pn, pe, alt[kk], mission.wind_north_mps,
-                                  mission.wind_east_mps)
+                    fp.set_flight(self.v_air[kk], self.alt[kk])
+                    fp.set_plan(self.plan, seg, el, t)
+            self.last_leg = seg
+
+    def evaluate(self, k: int, observe) -> None:
+        """Every processor's forecast at sample k against the truth; the load candidates."""
+        t = k * DT_S
+        kk = min(k, self.n_plan - 1)
+        true_rem = self.t_res - t
+        bats = {name: battery_estimate_of(f, self.circuit) for name, f in self.filters.items()}
+        for name, fk, fp, _ in self.runs:
+            fp.set_flight(self.v_air[kk], self.alt[kk])
+            self._navigate(fp, t, kk)
             t0 = time.perf_counter()
-            o = fp.forecast(t, bats[fk], RESERVE_SOC, p_model[kk])
-            r = rec[name]
+            o = fp.forecast(t, bats[fk], RESERVE_SOC, self.p_model[kk])
+            r = self.rec[name]
             r["ms"].append((time.perf_counter() - t0) * 1e3)
             if observe is not None:
-                k_res = min(int(t_res / DT_S), len(p_true) - 1)
+                k_res = min(int(self.t_res / DT_S), len(self.p_true) - 1)
                 observe(name, o, bats[fk], {
-                    "t_s": t, "remaining_s": true_rem, "soc": float(soc_true[k]),
-                    "mean_power_w": float(np.mean(p_true[k:k_res + 1]))})
-            r["pred"].append(o.time_to_reserve_s)
-            r["lo"].append(o.time_to_reserve_lower_s)
-            r["hi"].append(o.time_to_reserve_upper_s)
-            r["sig"].append(o.time_to_reserve_sigma_s)
-            r["true"].append(true_rem)
-            r["t"].append(t)
-            if t < t_end and math.isfinite(land_true):
-                r["land"].append((t, o.landing_soc, o.landing_soc_lower, o.landing_soc_upper))
-            if has_pos and math.isfinite(t_star) and t_star - t >= 60.0:
-                r["pnr"].append((t, o.point_of_no_return_s, o.point_of_no_return_lower_s,
-                                 o.point_of_no_return_upper_s))
-        c, x = bats["adaptive"].circuit, bats["adaptive"].state
-        p_present = pm_level.battery_power_w(v_air[kk], 0.0, alt[kk], bats["adaptive"].soc) \
+                    "t_s": t, "remaining_s": true_rem, "soc": float(self.soc_true[k]),
+                    "mean_power_w": float(np.mean(self.p_true[k:k_res + 1]))})
+            self._record(r, o, t, true_rem)
+        self._score_candidates(bats["adaptive"], kk, true_rem)
+
+    def _record(self, r: dict, o, t: float, true_rem: float) -> None:
+        r["pred"].append(o.time_to_reserve_s)
+        r["lo"].append(o.time_to_reserve_lower_s)
+        r["hi"].append(o.time_to_reserve_upper_s)
+        r["sig"].append(o.time_to_reserve_sigma_s)
+        r["true"].append(true_rem)
+        r["t"].append(t)
+        if t < self.t_end and math.isfinite(self.land_true):
+            r["land"].append((t, o.landing_soc, o.landing_soc_lower, o.landing_soc_upper))
+        if self.has_pos and math.isfinite(self.t_star) and self.t_star - t >= 60.0:
+            r["pnr"].append((t, o.point_of_no_return_s, o.point_of_no_return_lower_s,
+                             o.point_of_no_return_upper_s))
+
+    def _score_candidates(self, bat, kk: int, true_rem: float) -> None:
+        """Each candidate load forecast's endurance error (constant-power discharge from the
+        adaptive filter's state)."""
+        learner = self.learner
+        c, x = bat.circuit, bat.state
+        p_present = self.pm_level.battery_power_w(self.v_air[kk], 0.0, self.alt[kk], bat.soc) \
             + learner.bias_w   # level flight at the present airspeed/altitude + the bias
-        for name in cand:   # NaN (not learnt yet): the present power, as the processor does
+        for name in self.cand:   # NaN (not learnt yet): the present power, as the processor
             p = learner.forecast(name) if name != "present_power" else p_present
             if name == "level":
                 p += learner.bias_w
@@ -181,29 +216,31 @@ def run_forecasts(scn, params, profile: dict, bs, ekf_cfg, adaptive_cfg, powertr
                 p = p_present
             e = endurance_quasi_steady(c, [x], p, RESERVE_SOC)[0].endurance_s \
                 if p > 0.0 else NAN
-            cand[name].append(abs(e - true_rem) / true_rem)
-    m = np.arange(n) * DT_S >= bs.soc_rmse_start_s
-    out_all = {}
-    for name, fk, _, with_plan in runs:
-        r = rec[name]
-        rmse = float(np.sqrt(np.mean((soc_est[fk][m] - soc_true[:n][m]) ** 2))) if m.any() \
-            else NAN
-        res = out_all[name] = _metrics(r, rmse)
-        if math.isfinite(scn.payload_step_t_s):   # once the payload has had a minute to show
-            after = [i for i, t in enumerate(r["t"]) if t >= scn.payload_step_t_s + 60.0]
-            sub = {key: [r[key][i] for i in after] for key in ("pred", "lo", "hi", "sig",
-                                                                "true", "t")}
-            part = _metrics(sub, rmse)
-            for key in ("endurance_err_median", "endurance_err_p90", "bound_coverage"):
-                res[key + "_after_payload"] = part[key]
-        if with_plan:
-            _plan_metrics(res, r, land_true, t_star)
-    out_all[LEARNT_EST]["load_candidates"] = {
-        k: float(np.median(v)) if v else NAN for k, v in cand.items()}
-    out_all[LEARNT_EST]["load_forecast"] = settings.no_plan_forecast
-    if keep_traces:
-        out_all["traces"] = {"rec": rec, "t_star": t_star, "land_true": land_true}
-    return out_all
+            self.cand[name].append(abs(e - true_rem) / true_rem)
+
+    def results(self, scn, bs) -> dict:
+        """Metrics per forecast estimator (module docstring)."""
+        n = self.n
+        m = np.arange(n) * DT_S >= bs.soc_rmse_start_s
+        out_all = {}
+        for name, fk, _, with_plan in self.runs:
+            r = self.rec[name]
+            rmse = float(np.sqrt(np.mean((self.soc_est[fk][m] - self.soc_true[:n][m]) ** 2))) \
+                if m.any() else NAN
+            res = out_all[name] = _metrics(r, rmse)
+            if math.isfinite(scn.payload_step_t_s):   # once the payload has had a minute
+                after = [i for i, t in enumerate(r["t"]) if t >= scn.payload_step_t_s + 60.0]
+                sub = {key: [r[key][i] for i in after] for key in ("pred", "lo", "hi", "sig",
+                                                                    "true", "t")}
+                part = _metrics(sub, rmse)
+                for key in ("endurance_err_median", "endurance_err_p90", "bound_coverage"):
+                    res[key + "_after_payload"] = part[key]
+            if with_plan:
+                _plan_metrics(res, r, self.land_true, self.t_star)
+        out_all[LEARNT_EST]["load_candidates"] = {
+            k: float(np.median(v)) if v else NAN for k, v in self.cand.items()}
+        out_all[LEARNT_EST]["load_forecast"] = self.settings.no_plan_forecast
+        return out_all
 
 
 def _plan_metrics(res: dict, r: dict, land_true: float, t_star: float) -> None:
