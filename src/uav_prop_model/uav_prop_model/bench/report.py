@@ -5,6 +5,7 @@ import math
 from pathlib import Path
 
 from .forecast_report import forecast_section
+from .markdown import figure, fmt
 from .run import TARGETS, format_table
 
 METHOD = """\
@@ -94,16 +95,28 @@ def _method(doc: dict) -> str:
     return METHOD.replace("{adaptive}", ", ".join(f"{k} {v:g}" for k, v in a.items()))
 
 
+E, A, PX = "uav_prop_ekf", "uav_prop_ekf_adaptive", "px4_style"
+
+
+def _figure_text(res: dict):
+    """g(scenario, estimator, key, scale=100, f=".2f"): one figure of ``res`` x scale as
+    text."""
+    return lambda s, e, k, scale=100.0, f=".2f": fmt(scale * figure(res, s, e, k), f)
+
+
 def notes(doc: dict) -> str:
     res = doc["results"]
     sp = doc["speed"]
-
-    def g(s, e, k, f=100.0):
-        v = res.get(s, {}).get(e, {}).get(k, math.nan)
-        return _fmt(f * v)
-
-    E, A, PX = "uav_prop_ekf", "uav_prop_ekf_adaptive", "px4_style"
     out = ["## Misses: how much, why, what would close them", ""]
+    for part in (_load_note, _adaptive_notes, _mismatch_notes, _speed_notes):
+        out += part(res, sp)
+    return "\n".join(out) + "\n"
+
+
+def _load_note(res: dict, sp: dict) -> list[str]:
+    """The headline endurance error: the load forecast, not the battery."""
+    g = _figure_text(res)
+    out = []
     out.append(
         "* **Load forecasting dominates the headline endurance error in the dynamic mission.** "
         "With the battery estimate right (common-load median dynamic_nominal: EKF "
@@ -124,12 +137,19 @@ def notes(doc: dict) -> str:
         f"{g('docile_soc_plus30', 'progpy_ukf', 'endurance_err_median')} % with the SOC right "
         f"within {g('docile_soc_plus30', E, 'soc_rmse')} points): the pack reaches the reserve "
         "mid-mission, where the remaining plan differs from level flight at the present speed.")
+    return out
+
+
+def _adaptive_notes(res: dict, sp: dict) -> list[str]:
+    """The adaptive filter: aged packs, what was fixed, what the node default costs."""
+    g = _figure_text(res)
+    out = []
     out.append(
         "* **Aged pack, fixed EKF**: capacity -10 % gives a common-load median of "
         f"{g('docile_capacity_fade10', E, 'endurance_err_median_common_load')} % (docile) and "
         f"SOC RMSE {g('docile_capacity_fade10', E, 'soc_rmse')} points: it is told the wrong "
         "capacity. *Closed by the adaptive filter*: k_c "
-        f"{_fmt(res.get('docile_capacity_fade10', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
+        f"{g('docile_capacity_fade10', A, 'capacity_scale_final', 1.0, '.3f')}"
         f", SOC RMSE {g('docile_capacity_fade10', A, 'soc_rmse')} points, common-load median "
         f"{g('docile_capacity_fade10', A, 'endurance_err_median_common_load')} %.")
     out.append(
@@ -141,9 +161,9 @@ def notes(doc: dict) -> str:
         "u = q_b / k_c (the voltage depends on u only, k_c only on SOC change per coulomb) with "
         "the iterated update of BatteryEKF (a plain update overshot the 30-point error): "
         f"docile_nominal {g('docile_nominal', A, 'soc_rmse')} points, soc_plus30 k_c "
-        f"{_fmt(res.get('docile_soc_plus30', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
+        f"{g('docile_soc_plus30', A, 'capacity_scale_final', 1.0, '.3f')}"
         ", soc_minus30 k_c "
-        f"{_fmt(res.get('docile_soc_minus30', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
+        f"{g('docile_soc_minus30', A, 'capacity_scale_final', 1.0, '.3f')}"
         ". The adaptive filter pays for its freedom on the nominal pack: SOC RMSE ~0.1 points "
         "instead of ~0, common-load median a few tenths of a percent.")
     out.append(
@@ -165,13 +185,20 @@ def notes(doc: dict) -> str:
         f"{g('docile_progpy_matched', E, 'endurance_err_median_common_load')} -> "
         f"{g('docile_progpy_matched', A, 'endurance_err_median_common_load')} %), because "
         "those errors are absorbed into k_c/k_r; and its step costs "
-        f"{_fmt(sp.get('ekf_adaptive_us', math.nan), '.0f')} us against the 50 us target "
-        f"({_fmt(sp.get('ekf_us', math.nan), '.0f')} us fixed). `adapt_parameters: false` "
+        f"{fmt(sp.get('ekf_adaptive_us', math.nan), '.0f')} us against the 50 us target "
+        f"({fmt(sp.get('ekf_us', math.nan), '.0f')} us fixed). `adapt_parameters: false` "
         "keeps the fixed filter for a pack known to match battery.yaml; the state file "
         "carries the learnt scales across restarts.")
+    return out
+
+
+def _mismatch_notes(res: dict, sp: dict) -> list[str]:
+    """Errors no filter here absorbs: current bias, ProgPy structure and chemistry."""
+    g = _figure_text(res)
+    out = []
     out.append(
         "* **Current bias +0.3 A** still leaks into the capacity scale (k_c "
-        f"{_fmt(res.get('docile_sensor_noise_bias', {}).get(A, {}).get('capacity_scale_final', math.nan), '.3f')}"
+        f"{g('docile_sensor_noise_bias', A, 'capacity_scale_final', 1.0, '.3f')}"
         " docile): at near-constant load a bias b and a capacity error are the same thing "
         "(SOC drifts by b t / C either way); only load changes separate them. A current-bias "
         "state was considered but not added (not observable apart from k_c in the docile "
@@ -184,7 +211,7 @@ def notes(doc: dict) -> str:
         f"{g('docile_progpy_raw', PX, 'soc_rmse')}); the NIS monitor flags the mismatch "
         "(status DEGRADED in the node) and the SOC sigma grows instead of a confident wrong "
         "SOC. The adaptive filter learns k_r "
-        f"{_fmt(res.get('docile_progpy_raw', {}).get(A, {}).get('resistance_scale_final', math.nan), '.1f')}"
+        f"{g('docile_progpy_raw', A, 'resistance_scale_final', 1.0, '.1f')}"
         " (docile; truth ~6.7) and gets "
         f"{g('docile_progpy_raw', A, 'soc_rmse')} points, still a miss (target 2): the k_r "
         "prior (1 +/- 1) reaches the resistance, but ProgPy's OCV curve is another "
@@ -195,11 +222,17 @@ def notes(doc: dict) -> str:
         f"EKF {g('docile_progpy_matched', E, 'soc_rmse')} / adaptive "
         f"{g('docile_progpy_matched', A, 'soc_rmse')} points docile; the remaining error is the "
         "OCV-curve shape and R split that neither filter can represent.")
+    return out
+
+
+def _speed_notes(res: dict, sp: dict) -> list[str]:
+    """Speed, timing noise, the PX4-style handicap."""
+    out = []
     out.append(
         "* **mission_x_realtime** "
-        f"{_fmt(sp.get('mission_x_realtime', math.nan), '.0f')}x through "
+        f"{fmt(sp.get('mission_x_realtime', math.nan), '.0f')}x through "
         "`EstimatorProcessor.on_battery` (target 5 000x), BatteryEKF.step alone "
-        f"{_fmt(sp.get('mission_x_realtime_battery_ekf', math.nan), '.0f')}x: Python per-sample "
+        f"{fmt(sp.get('mission_x_realtime_battery_ekf', math.nan), '.0f')}x: Python per-sample "
         "overhead (message checks, EstimatorState per sample, endurance every 0.5 s). Owned by "
         "the performance work (estimation/estimator.py, endurance.py).")
     out.append(
@@ -210,11 +243,7 @@ def notes(doc: dict) -> str:
         "toward the load-compensated voltage SOC and its RLS resistance converges slowly. It was "
         "given the model's own OCV curve (stock PX4 maps linearly between V_EMPTY and "
         "V_CHARGED, which would be worse).")
-    return "\n".join(out) + "\n"
-
-
-def _fmt(v, f=".2f"):
-    return "nan" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, f)
+    return out
 
 
 def targets_section(doc: dict) -> str:
@@ -224,7 +253,7 @@ def targets_section(doc: dict) -> str:
     lines = ["## Targets vs measured", "",
              "| target | uav_prop_ekf | uav_prop_ekf_adaptive | met? |",
              "|---|---|---|---|"]
-    for label, key, fmt in (("SOC RMSE <= 1 point", "soc_rmse", 100),
+    for label, key, scale in (("SOC RMSE <= 1 point", "soc_rmse", 100),
                             ("endurance median error <= 3 % (headline: operator-facing)",
                              "endurance_err_median", 100),
                             ("(info) endurance median, common planned load <= 3 %",
@@ -239,9 +268,9 @@ def targets_section(doc: dict) -> str:
             u = "points" if key == "soc_rmse" else "%"
             miss = [s for s in vals if s not in ok]
             cells.append(f"{len(ok)}/{n} met; missed: "
-                         + (", ".join(f"{s} {_fmt(fmt * vals[s])} (+{_fmt(fmt * (vals[s] - lim))})"
+                         + (", ".join(f"{s} {fmt(scale * vals[s])} (+{fmt(scale * (vals[s] - lim))})"
                                       for s in miss) if miss else "none")
-                         + f"; worst without ProgPy truth {_fmt(fmt * max(nonpp))} {u}")
+                         + f"; worst without ProgPy truth {fmt(scale * max(nonpp))} {u}")
             oks.append(len(ok))
         lines.append(f"| {label} | {cells[0]} | {cells[1]} | "
                      f"{'all' if max(oks) == n else 'partly'} |")
@@ -253,18 +282,18 @@ def targets_section(doc: dict) -> str:
             ok = sum(1 for r in rows.values() if r[key])
             fk = "endurance_vs_px4_factor" if "px4" in key else "cpu_vs_ukf_factor"
             fac = sorted(r[fk] for r in rows.values())
-            cells.append(f"{ok}/{n}; factor min {_fmt(fac[0], '.1f')}, median "
-                         f"{_fmt(fac[len(fac) // 2], '.1f')}")
+            cells.append(f"{ok}/{n}; factor min {fmt(fac[0], '.1f')}, median "
+                         f"{fmt(fac[len(fac) // 2], '.1f')}")
         lines.append(f"| {label} | {cells[0]} | {cells[1]} | partly |")
     ok = ass["speed"]
-    lines.append(f"| ekf_us <= 50 | {_fmt(sp['ekf_us'], '.1f')} us | "
-                 f"{_fmt(sp['ekf_adaptive_us'], '.1f')} us | fixed {'yes' if ok['ekf_us_ok'] else 'NO'}; "
+    lines.append(f"| ekf_us <= 50 | {fmt(sp['ekf_us'], '.1f')} us | "
+                 f"{fmt(sp['ekf_adaptive_us'], '.1f')} us | fixed {'yes' if ok['ekf_us_ok'] else 'NO'}; "
                  f"adaptive {'yes' if sp['ekf_adaptive_us'] <= T['ekf_us_max'] else 'NO'} |")
-    lines.append(f"| solve_us <= 100 | {_fmt(sp['solve_us'], '.1f')} us (one powertrain solve) "
+    lines.append(f"| solve_us <= 100 | {fmt(sp['solve_us'], '.1f')} us (one powertrain solve) "
                  f"| | {'yes' if ok['solve_us_ok'] else 'NO'} |")
-    lines.append(f"| mission_x_realtime >= 5000 | {_fmt(sp['mission_x_realtime'], '.0f')}x via "
+    lines.append(f"| mission_x_realtime >= 5000 | {fmt(sp['mission_x_realtime'], '.0f')}x via "
                  f"{sp['mission_x_realtime_code_path']}; BatteryEKF.step alone "
-                 f"{_fmt(sp['mission_x_realtime_battery_ekf'], '.0f')}x | | "
+                 f"{fmt(sp['mission_x_realtime_battery_ekf'], '.0f')}x | | "
                  f"{'yes' if ok['mission_x_realtime_ok'] else 'NO'} |")
     lines.append("")
     lines.append("Per scenario (uav_prop_ekf / adaptive / PX4-style / ProgPy UKF; SOC RMSE in "
@@ -279,14 +308,14 @@ def targets_section(doc: dict) -> str:
         e, a, p, u = (r[k] for k in ("uav_prop_ekf", "uav_prop_ekf_adaptive", "px4_style",
                                      "progpy_ukf"))
         lines.append(
-            f"| {s} | {_fmt(100 * e['soc_rmse'])} | {_fmt(100 * a['soc_rmse'])} | "
-            f"{_fmt(100 * p['soc_rmse'])} | {_fmt(100 * u['soc_rmse'])} | "
-            f"{_fmt(100 * e['endurance_err_median'])} | {_fmt(100 * a['endurance_err_median'])} | "
-            f"{_fmt(100 * p['endurance_err_median'])} | {_fmt(100 * u['endurance_err_median'])} | "
-            + " | ".join(_fmt(100 * m['endurance_err_median_common_load']) for m in (e, a, p, u))
+            f"| {s} | {fmt(100 * e['soc_rmse'])} | {fmt(100 * a['soc_rmse'])} | "
+            f"{fmt(100 * p['soc_rmse'])} | {fmt(100 * u['soc_rmse'])} | "
+            f"{fmt(100 * e['endurance_err_median'])} | {fmt(100 * a['endurance_err_median'])} | "
+            f"{fmt(100 * p['endurance_err_median'])} | {fmt(100 * u['endurance_err_median'])} | "
+            + " | ".join(fmt(100 * m['endurance_err_median_common_load']) for m in (e, a, p, u))
             + " | "
-            f"{_fmt(a.get('capacity_scale_final', math.nan), '.3f')} | "
-            f"{_fmt(a.get('resistance_scale_final', math.nan), '.2f')} |")
+            f"{fmt(a.get('capacity_scale_final', math.nan), '.3f')} | "
+            f"{fmt(a.get('resistance_scale_final', math.nan), '.2f')} |")
     return "\n".join(lines) + "\n"
 
 
