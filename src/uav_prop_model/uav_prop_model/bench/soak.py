@@ -233,8 +233,8 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
     loops = 0
     dt = 1.0 / rate_hz
     rss0 = None
-    errors = 0
-    gone = {"resets": 0, "saves": 0, "rejected": 0}   # of estimators replaced by a restart
+    # of estimators replaced by a restart
+    gone = {"resets": 0, "saves": 0, "rejected": 0, "errors": 0}
     while flown < total_s:
         m = missions[loops % 2]
         sim = BatterySimProcessor()      # a fresh full pack per loop, stamps restart at 0
@@ -256,27 +256,8 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
                     cut_until = t + CUT_S
                     tally.cut_start(est.core)
                 if k == k_resume and loops % 2 == 1 and state_file:
-                    errors += est.core.internal_errors
-                    tally.faults_of(est.core)
-                    gone["resets"] += est.core.resets
-                    gone["saves"] += est.core.state_saves
-                    gone["rejected"] += est.core.ekf.n_rejected
-                    est = EstimatorMsgProcessor(params)      # the node restarts
-                    tally.resumes += 1
-                    tally.resumed += est.core.resumed
-                fc = cv.make_flight_condition(t + 1e-3, f.airspeed_mps, f.climb_rate_mps,
-                                              f.altitude_m)
-                ps = prop.on_flight_condition(fc, t_rx)
-                tally.propulsion(ps)
-                est.on_propulsion(ps, t_rx, arrival)
-                for meas, truth in sim.on_propulsion(ps, t):
-                    if t < cut_until:             # the battery input is cut
-                        continue
-                    tally.messages += 1
-                    prop.on_battery(meas, t_rx)
-                    e = est.on_battery(meas, t_rx, arrival).endurance
-                    tally.endurance(e)
-                    tally.soc(e, truth.percentage)
+                    est = _restart(est, params, tally, gone)
+                _exchange(prop, est, sim, tally, f, t, t_rx, arrival, t < cut_until)
                 if t < cut_until:
                     tally.cut_tick(est.core, ARRIVAL0_S + flown + t)   # the timer: no latency
                 tally.messages += 1
@@ -294,13 +275,44 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
         if progress:
             progress(flown, total_s, loops)
     core = est.core
-    tally.internal_errors += errors + core.internal_errors + prop.core.internal_errors
+    tally.internal_errors += gone["errors"] + core.internal_errors + prop.core.internal_errors
     tally.faults_of(core)
     info = {"loops": loops, "simulated_s": flown,
             "estimator_resets": gone["resets"] + core.resets,
             "propulsion_resets": prop.core.resets, "state_saves": gone["saves"] + core.state_saves,
             "gate_rejected": gone["rejected"] + core.ekf.n_rejected, "rss_after_warmup_kb": rss0}
     return tally, info
+
+
+def _restart(est, params: dict, tally: Tally, gone: dict):
+    """The node restarts (from its state file): the old estimator's counts go to ``gone``."""
+    gone["errors"] += est.core.internal_errors
+    tally.faults_of(est.core)
+    gone["resets"] += est.core.resets
+    gone["saves"] += est.core.state_saves
+    gone["rejected"] += est.core.ekf.n_rejected
+    est = EstimatorMsgProcessor(params)
+    tally.resumes += 1
+    tally.resumed += est.core.resumed
+    return est
+
+
+def _exchange(prop, est, sim, tally: Tally, f, t: float, t_rx: float, arrival: float,
+              battery_cut: bool) -> None:
+    """One flight-condition sample ``f`` through propulsion, the simulated pack and the
+    estimator (its battery messages dropped while the input is cut)."""
+    fc = cv.make_flight_condition(t + 1e-3, f.airspeed_mps, f.climb_rate_mps, f.altitude_m)
+    ps = prop.on_flight_condition(fc, t_rx)
+    tally.propulsion(ps)
+    est.on_propulsion(ps, t_rx, arrival)
+    for meas, truth in sim.on_propulsion(ps, t):
+        if battery_cut:
+            continue
+        tally.messages += 1
+        prop.on_battery(meas, t_rx)
+        e = est.on_battery(meas, t_rx, arrival).endurance
+        tally.endurance(e)
+        tally.soc(e, truth.percentage)
 
 
 def main(argv=None) -> int:
