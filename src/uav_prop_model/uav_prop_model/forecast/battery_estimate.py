@@ -67,21 +67,18 @@ def _dc_resistance_gradient(f, aged: BatteryCircuit, n_states: int) -> np.ndarra
 
 def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
                         resistance_rel_std: float = 0.1) -> BatteryEstimate:
-    """The pack as a filter estimates it, with the uncertainty the filter itself carries:
+    """The pack as a filter estimates it, with the uncertainty the filter itself carries
+    (the three battery errors and their correlations: :mod:`.uncertainty`, module docstring):
 
     * an adaptive filter (one with ``endurance_model()``): its aged circuit and charge state;
-      the sigmas and correlations from its covariance P over (u, k_c, k_r, k_s) (states 0, 3,
-      4, 6: charge error k_c e_u, relative e_kc / k_c, and the relative DC resistance error
-      g . e_x of :func:`_dc_resistance_gradient`, k_r's and k_s's parts weighted by the
-      resistance each scales); the SOC sigma is the published
-      one (P's plus, under a flagged model mismatch, the SOC the voltage moved, which is
-      uncorrelated with k_c, k_r: the correlations are scaled so the covariances stay P's);
-    * the fixed filter with consider terms (``f.consider.active``): its state on
-      ``circuit``, the published SOC sigma (noise + consider + mismatch), and the capacity and
-      resistance sigmas of its consider priors (``consider_*_rel_std`` x the mismatch scale)
-      with the correlations the consider sensitivity M gives: cov(e_q, e_c) = M_qc v_c,
-      cov(e_q, e_r) = M_qr v_r -- the same priors that widened its SOC sigma, not a second
-      constant;
+      sigmas and correlations from its covariance P over (u, k_c, k_r, k_s), the resistance
+      error that of the DC resistance (:func:`_dc_resistance_gradient`); the SOC sigma is the
+      published one (under a flagged model mismatch larger than P's by a part uncorrelated
+      with k_c, k_r: the correlations are scaled so the covariances stay P's);
+    * the fixed filter with consider terms (``f.consider.active``): its state on ``circuit``,
+      the published SOC sigma, the capacity and resistance sigmas of its consider priors and
+      the correlations its consider sensitivity M gives -- the same priors that widened its
+      SOC sigma, not a second constant;
     * otherwise (a fixed filter without consider terms) its state and sigma with the given
       ``capacity_rel_std`` / ``resistance_rel_std`` (uncorrelated)."""
     if hasattr(f, "endurance_model"):
