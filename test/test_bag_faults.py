@@ -52,8 +52,7 @@ def test_corrupt_message_skipped_and_unknown_topic_skipped_with_note(tmp_path):
 
     bag = tmp_path / "faulty"
     n_bat = _faulty_bag(bag)
-    res = run_offline(bag, tmp_path / "o", remaps={"/mavros/battery": "/battery"},
-                      make_report=False)
+    res = run_offline(bag, tmp_path / "o", remaps={"/mavros/battery": "/battery"})
     assert res.corrupt_messages == 1
     notes = " ".join(res.notes)
     assert "corrupt message skipped: /mavros/battery" in notes
@@ -64,7 +63,7 @@ def test_corrupt_message_skipped_and_unknown_topic_skipped_with_note(tmp_path):
 
 
 def test_cli_says_what_was_skipped(tmp_path, capsys):
-    from uav_prop_model.bags.offline import main
+    from uav_prop_model.cli.offline import main
 
     bag = tmp_path / "faulty"
     _faulty_bag(bag, seconds=10.0, corrupt_index=20)

@@ -194,11 +194,11 @@ def _cli(*args, timeout=120):
 
 def test_cli_bad_inputs_exit_nonzero_without_traceback(tmp_path):
     cases = [
-        (["uav_prop_model.bags.offline", str(tmp_path / "nope"), "--out",
+        (["uav_prop_model.cli.offline", str(tmp_path / "nope"), "--out",
           str(tmp_path / "o1")], "does not exist"),
-        (["uav_prop_model.bags.offline", str(_damaged(tmp_path, "truncated")), "--out",
+        (["uav_prop_model.cli.offline", str(_damaged(tmp_path, "truncated")), "--out",
           str(tmp_path / "o2"), "--remap", "/mavros/battery:=/battery"], "truncated or corrupt"),
-        (["uav_prop_model.bags.offline", str(BAGS / "docile"), "--out",
+        (["uav_prop_model.cli.offline", str(BAGS / "docile"), "--out",
           str(tmp_path / "o3")], "missing /battery"),                  # no remap given
         (["uav_prop_model.bags.replay", str(_damaged(tmp_path, "corrupt")), "--fast"],
          "corrupt"),

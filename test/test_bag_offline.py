@@ -13,10 +13,10 @@ def test_offline_is_deterministic_and_has_live_record_topics(tmp_path):
     from uav_prop_model.bags.io import bag_info
     from uav_prop_model.bags.offline import run_offline
     from uav_prop_model.bags.record import DEFAULT_TOPICS
+    from uav_prop_model.report.html import write_report
 
-    r1 = run_offline(BAG, tmp_path / "o1", remaps=REMAP, duration_s=60.0,
-                     report_dir=tmp_path / "rep")
-    r2 = run_offline(BAG, tmp_path / "o2", remaps=REMAP, duration_s=60.0, make_report=False)
+    r1 = run_offline(BAG, tmp_path / "o1", remaps=REMAP, duration_s=60.0)
+    r2 = run_offline(BAG, tmp_path / "o2", remaps=REMAP, duration_s=60.0)
     assert r1.counts == r2.counts
     assert bag_content(tmp_path / "o1") == bag_content(tmp_path / "o2")
     info = bag_info(tmp_path / "o1")
@@ -26,9 +26,11 @@ def test_offline_is_deterministic_and_has_live_record_topics(tmp_path):
     assert r1.counts["/uav_prop/propulsion_state"] == n_fc
     assert r1.counts["/uav_prop/estimator_state"] == n_bat
     assert r1.counts["/uav_prop/endurance"] >= 100
-    for png in ("soc.png", "endurance.png", "voltage.png", "efficiency.png", "summary.json"):
-        assert (tmp_path / "rep" / png).stat().st_size > 1000
-    err = r1.report["soc_error"]
+    report = write_report(r1.out, tmp_path / "rep", log=lambda text: None)
+    for name in ("report.html", "report.json", "soc.png", "endurance.png", "voltage.png",
+                 "efficiency.png"):
+        assert (tmp_path / "rep" / name).stat().st_size > 1000
+    err = report["soc_error"]
     assert err is not None and err["rms"] < 0.02 and abs(err["final"]) < 0.02
 
 
@@ -36,7 +38,7 @@ def test_offline_outputs_stamped_with_input_log_time(tmp_path):
     from uav_prop_model.bags.io import BagReader, deserialize
     from uav_prop_model.bags.offline import run_offline
 
-    run_offline(BAG, tmp_path / "o", remaps=REMAP, duration_s=10.0, make_report=False)
+    run_offline(BAG, tmp_path / "o", remaps=REMAP, duration_s=10.0)
     with BagReader(tmp_path / "o") as r:
         last_in = {}
         for m in r.messages():
@@ -55,9 +57,9 @@ def test_offline_missing_topics_clear_error_no_output(tmp_path):
     from uav_prop_model.bags.offline import run_offline
 
     with pytest.raises(BagError, match=r"missing /battery.*--remap /mavros/battery:=/battery"):
-        run_offline(BAG, tmp_path / "o", make_report=False)
+        run_offline(BAG, tmp_path / "o")
     with pytest.raises(BagError, match="remap source"):
-        run_offline(BAG, tmp_path / "o", remaps={"/nope": "/battery"}, make_report=False)
+        run_offline(BAG, tmp_path / "o", remaps={"/nope": "/battery"})
     with pytest.raises(BagError, match="does not exist"):
-        run_offline(tmp_path / "missing", tmp_path / "o", make_report=False)
+        run_offline(tmp_path / "missing", tmp_path / "o")
     assert list(tmp_path.iterdir()) == []

@@ -57,7 +57,7 @@ def test_ulog2bag_real_px4_log(tmp_path, capsys):
     assert landed <= {1, 2} and 2 in landed and 1 in landed   # took off, landed in the log
     assert "/uav_prop/flight_condition" not in bag            # a multicopter: no airspeed
     # the offline runner takes the (battery-only) imported bag
-    res = run_offline(out, tmp_path / "px4_off", make_report=False)
+    res = run_offline(out, tmp_path / "px4_off")
     assert res.counts["/uav_prop/estimator_state"] == 157
 
 
@@ -152,7 +152,7 @@ def test_ulog2bag_fixed_wing_topics(tmp_path):
     assert (nav[-1].wind_north_mps, nav[-1].wind_east_mps) == pytest.approx((2.0, -1.0))
     assert nav[-1].wind_std_mps == pytest.approx(math.sqrt(0.5))
     assert nav[-1].home_altitude_m == pytest.approx(HOME[2])
-    res = run_offline(out, tmp_path / "fw_off", make_report=False)
+    res = run_offline(out, tmp_path / "fw_off")
     assert res.counts["/uav_prop/propulsion_state"] == 100
 
 
@@ -219,7 +219,7 @@ def test_tlog_round_trip(tmp_path, flavour):
     assert len(plan.legs) == 7 and plan.legs[2].airspeed_mps == 16.0
     nav = bag["/uav_prop/navigation"][-1][1]
     assert nav.home_altitude_m == pytest.approx(HOME[2])
-    res = run_offline(out, tmp_path / "off", make_report=False)
+    res = run_offline(out, tmp_path / "off")
     assert res.counts["/uav_prop/propulsion_state"] == len(fc)
     assert res.counts["/uav_prop/estimator_state"] == len(bat)
 
@@ -344,7 +344,7 @@ def test_dataflash_bin(tmp_path):
     assert plan.legs[0].target_altitude_m == pytest.approx(HOME[2] + 100.0)
     assert plan.legs[1].airspeed_mps == 18.0                      # PARM AIRSPEED_CRUISE
     assert plan.legs[1].length_m == pytest.approx(1112.0, rel=1e-3)
-    res = run_offline(out, tmp_path / "off", make_report=False)
+    res = run_offline(out, tmp_path / "off")
     assert res.counts["/uav_prop/propulsion_state"] == 50
     assert res.counts["/uav_prop/estimator_state"] == 50
 

@@ -18,7 +18,7 @@ from uav_prop_model.cli import main as cli
 from uav_prop_model.cli.dash_render import render_text, sparkline
 from uav_prop_model.cli.dash_state import DashState, History, TopicStat
 from uav_prop_model.cli.echo import field_value, format_message
-from uav_prop_model.progress import Progress, format_line
+from uav_prop_model.progress import Progress, status_text
 
 NOW = 1_800_000_000.0
 
@@ -149,17 +149,18 @@ def test_echo_format_like_ros2_topic_echo():
 
 
 def test_progress_line_and_quiet(monkeypatch):
-    line = format_line("offline", 1500.0, 3000.0, 10.0)
-    assert "[##########..........]  50%" in line and "1,500/3,000 sim s" in line
-    assert "150x" in line and "ETA 0:10" in line
-    assert "ETA" not in format_line("x", 5.0, math.nan, 1.0, unit="steps")
+    line = status_text(1500.0, 3000.0, 10.0)
+    assert "1,500/3,000 sim s" in line and "150x" in line and "ETA 0:10" in line
+    unknown = status_text(5.0, math.nan, 1.0, unit="steps")
+    assert "ETA" not in unknown and "5 steps  5.0 steps/s  0:01 elapsed" in unknown
     buf = io.StringIO()
     with Progress(100.0, "run", stream=buf, quiet=False) as bar:
-        bar(50.0)                   # first call draws; later ones are rate-limited in a log
+        bar(50.0)
         bar.write("a log line")
         bar(100.0)
-    out = buf.getvalue()
-    assert "a log line\n" in out and out.count("100/100") == 1 and out.count("50/100") == 1
+    out = buf.getvalue()      # not a terminal: the log lines, and the final bar line once
+    assert "a log line\n" in out and "50/100" not in out
+    assert out.count("100/100 sim s") == 1 and out.count("100%") == 1
     monkeypatch.setenv("UAV_PROP_QUIET", "1")
     buf = io.StringIO()
     with Progress(100.0, "run", stream=buf) as bar:

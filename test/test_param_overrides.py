@@ -62,7 +62,7 @@ def test_offline_runner_only_knows_its_own_nodes():
 
 def test_offline_cli_applies_the_override_and_refuses_unknown(tmp_path, capsys):
     from uav_prop_model.bags.io import BagReader, deserialize
-    from uav_prop_model.bags.offline import main
+    from uav_prop_model.cli.offline import main
 
     bag = ROOT / "bags" / "docile"
     args = [str(bag), "--out", str(tmp_path / "o"), "--remap", "/mavros/battery:=/battery",

@@ -46,7 +46,7 @@ setup(
             "bringup = uav_prop_model.cli.bringup:main",
             "bag_replay = uav_prop_model.bags.replay:main",
             "bag_record = uav_prop_model.bags.record:main",
-            "bag_offline = uav_prop_model.bags.offline:main",
+            "bag_offline = uav_prop_model.cli.offline:main",
             "mavlink_bridge = uav_prop_model.ros.mavlink_bridge_node:main",
             "uav_prop = uav_prop_model.cli.main:main",
         ],

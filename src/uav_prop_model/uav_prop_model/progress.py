@@ -1,19 +1,20 @@
-"""A progress bar for the long runs (offline, bench, reproduce, soak, realdata).
+"""The progress bar of the long runs (offline, bench, reproduce, soak, the demo): rich.progress.
 
     from uav_prop_model.progress import Progress
     with Progress(total=3000.0, label="offline", unit="sim s") as bar:
         for ...:
-            bar.update(t_done_s)            # rate-limited: cheap to call often
-            bar.write("a log line")         # printed above the bar, bar redrawn
+            bar(t_done_s, total_s)          # the ``progress=`` hook of the long runs
+            bar.update(t_done_s, note="")   # the same, with a note after the ETA
+            bar.write("a log line")         # printed above the bar
 
-The line shows the fraction, done/total, the speed (``x real time`` when the unit is simulated
-seconds, else units per wall second) and the ETA:
+The columns: label, bar, done/total, the speed (``x real time`` when the unit is simulated
+seconds, else units per wall second), the ETA and the note:
 
-    offline [########............]  41%  1234/3000 sim s  208x  ETA 0:08
+    offline ━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━  41%  1,234/3,000 sim s  208x  ETA 0:08
 
-On a terminal it is redrawn in place (``\\r``) at most every ``every_s`` (0.2 s); when the
-stream is not a terminal (CI logs, pipes) one plain line every ``log_every_s`` (10 s) and the
-final one. ``quiet=True`` -- or ``UAV_PROP_QUIET=1`` in the environment, which
+A total of NaN/inf/<=0 is unknown: no fraction, no ETA, the elapsed time instead. On a terminal
+rich redraws the line in place; when the stream is not a terminal (CI logs, pipes) only the
+final line is printed. ``quiet=True`` -- or ``UAV_PROP_QUIET=1`` in the environment, which
 ``uav_prop --quiet`` sets for the command it runs -- prints nothing (``write`` still prints).
 It writes to stderr by default, so a command's stdout (JSON, tables) stays clean.
 """
@@ -22,10 +23,15 @@ from __future__ import annotations
 import math
 import os
 import sys
-import time
+
+from rich.console import Console
+from rich.progress import BarColumn, ProgressColumn, TextColumn
+from rich.progress import Progress as RichProgress
+from rich.text import Text
 
 QUIET_ENV = "UAV_PROP_QUIET"
 SIM_UNITS = ("s", "sim s")      # units that are simulated seconds: speed is "x real time"
+LOG_WIDTH = 250                 # columns of the final line when the stream is not a terminal
 
 
 def quiet_from_env() -> bool:
@@ -46,119 +52,91 @@ def _num(v: float) -> str:
     return f"{v:,.0f}" if abs(v) >= 100 else f"{v:.3g}"
 
 
-def format_line(label: str, done: float, total: float, wall_s: float, unit: str = "sim s",
-                bar_width: int = 20, note: str = "") -> str:
-    """The bar as text (pure function: the tests call it directly).
+def _known(total: float | None) -> bool:
+    return total is not None and math.isfinite(total) and total > 0
 
-    ``total`` NaN/inf/<=0 = unknown: no fraction, no ETA, only done and speed.
-    """
-    known = math.isfinite(total) and total > 0
-    frac = min(max(done / total, 0.0), 1.0) if known else math.nan
+
+def status_text(done: float, total: float | None, wall_s: float, unit: str = "sim s") -> str:
+    """Done/total, speed and ETA (or elapsed) as text (pure function: the tests call it)."""
     rate = done / wall_s if wall_s > 0 else math.nan
-    if known:
-        filled = int(round(frac * bar_width))
-        bar = f"[{'#' * filled}{'.' * (bar_width - filled)}] {100 * frac:3.0f}%  "
-        amount = f"{_num(done)}/{_num(total)} {unit}"
-        eta = (total - done) / rate if rate > 0 else math.nan
-        tail = f"  ETA {_clock(eta)}"
-    else:
-        bar, amount, tail = "", f"{_num(done)} {unit}", f"  {_clock(wall_s)} elapsed"
     if not math.isfinite(rate):
         speed = ""
     elif unit in SIM_UNITS:
         speed = f"  {rate:,.0f}x" if rate >= 10 else f"  {rate:.2g}x"
     else:
         speed = f"  {rate:,.1f} {unit}/s"
-    text = f"{label} {bar}{amount}{speed}{tail}"
-    return f"{text}  {note}" if note else text
+    if _known(total):
+        eta = (total - done) / rate if rate > 0 else math.nan
+        return f"{_num(done)}/{_num(total)} {unit}{speed}  ETA {_clock(eta)}"
+    return f"{_num(done)} {unit}{speed}  {_clock(wall_s)} elapsed"
+
+
+class _StatusColumn(ProgressColumn):
+    """:func:`status_text` of a task, then its note; the percentage when the total is known."""
+
+    def render(self, task) -> Text:
+        total = task.total if _known(task.total) else None
+        pct = f"{100 * min(max(task.completed / total, 0.0), 1.0):3.0f}%  " if total else ""
+        note = task.fields.get("note", "")
+        text = pct + status_text(task.completed, total, task.elapsed or 0.0,
+                                 task.fields["unit"])
+        return Text(f"{text}  {note}" if note else text)
 
 
 class Progress:
     """See the module docstring. ``total`` in ``unit`` (default simulated seconds)."""
 
     def __init__(self, total: float, label: str = "", unit: str = "sim s", *, stream=None,
-                 quiet: bool | None = None, every_s: float = 0.2, log_every_s: float = 10.0):
-        self.total, self.label, self.unit = float(total), label, unit
+                 quiet: bool | None = None):
         self.stream = stream if stream is not None else sys.stderr
         self.quiet = quiet_from_env() if quiet is None else bool(quiet)
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.every_s = every_s if self.tty else log_every_s
-        self.t0 = time.monotonic()
         self.done = 0.0
-        self.note = ""
-        self._last = -math.inf
-        self._shown = False
-        self._drawn: tuple | None = None
+        console = Console(file=self.stream)
+        if not console.is_terminal:
+            console.width = LOG_WIDTH      # a log line is not cut at 80 columns
+        self._bar = RichProgress(TextColumn("{task.description}"), BarColumn(bar_width=20),
+                                 _StatusColumn(), console=console, disable=self.quiet)
+        self._task = self._bar.add_task(label, total=self._total(total), unit=unit, note="")
         self._closed = False
+        self._bar.start()
 
-    @property
-    def wall_s(self) -> float:
-        return time.monotonic() - self.t0
+    @staticmethod
+    def _total(total: float | None) -> float | None:
+        return float(total) if _known(total) else None    # None: rich's "unknown"
 
-    def line(self) -> str:
-        return format_line(self.label, self.done, self.total, self.wall_s, self.unit,
-                           note=self.note)
-
-    def update(self, done: float, note: str | None = None, force: bool = False) -> None:
-        """Set the amount done (absolute, in ``unit``); redraw if due."""
+    def update(self, done: float, note: str | None = None) -> None:
+        """Set the amount done (absolute, in ``unit``); rich redraws when due."""
         self.done = float(done)
-        if note is not None:
-            self.note = note
-        if self.quiet:
-            return
-        now = time.monotonic()
-        if force or now - self._last >= self.every_s:
-            self._last = now
-            self._draw()
+        fields = {} if note is None else {"note": note}
+        self._bar.update(self._task, completed=self.done, **fields)
 
     def __call__(self, done: float, total: float | None = None) -> None:
         """``progress=bar`` hook of the long runs: ``bar(done, total)``."""
         if total is not None:
-            self.total = float(total)
+            self._bar.update(self._task, total=self._total(total))
         self.update(done)
-
-    def _draw(self, final: bool = False) -> None:
-        text = self.line()
-        if self.tty:
-            self.stream.write("\r\x1b[2K" + text + ("\n" if final else ""))
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-        self._shown = not final
-        self._drawn = (self.done, self.note)
 
     def write(self, text: str, stream=None) -> None:
         """Print ``text`` on its own line (above the bar on a terminal), even when quiet;
         to ``stream`` (e.g. sys.stdout) instead of the bar's stream if given."""
-        redraw = self.tty and self._shown and not self.quiet
-        if self.tty and self._shown:
-            self.stream.write("\r\x1b[2K")
-            self.stream.flush()
+        if stream is None and not self.quiet:
+            self._bar.console.print(text, markup=False, highlight=False)
+            return
         out = stream if stream is not None else self.stream
         out.write(text + "\n")
         out.flush()
-        if redraw:
-            self.stream.write(self.line())
-            self.stream.flush()
 
     def close(self, note: str | None = None, done: float | None = None) -> None:
-        """The final line (once), ending with a newline; ``done``: the final amount."""
+        """The final line (once); ``done``: the final amount."""
         if self._closed:
             return
         self._closed = True
-        if done is not None:
-            self.done = float(done)
-        if note is not None:
-            self.note = note
-        if not self.quiet and (self.tty or self._drawn != (self.done, self.note)):
-            self._draw(final=True)      # (a log already has this very line: not twice)
+        if done is not None or note is not None:
+            self.update(self.done if done is None else done, note)
+        self._bar.stop()
 
     def __enter__(self) -> "Progress":
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        elif self._shown and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        self.close()

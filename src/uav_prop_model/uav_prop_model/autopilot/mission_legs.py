@@ -58,12 +58,7 @@ def legs_from_items(items: list[MissionItem], flavour: str, home: Home | None,
                     default_loiter_radius_m: float = 80.0) -> Plan:
     """See the module docstring."""
     notes: list[str] = []
-    items = sorted(items, key=lambda it: it.seq)
-    if flavour == "ardupilot" and items and items[0].seq == 0:
-        h = items[0]
-        if home is None and (h.latitude_deg or h.longitude_deg):
-            home = Home(h.latitude_deg, h.longitude_deg, h.z)
-        items = items[1:]
+    items, home = _without_ardupilot_home(sorted(items, key=lambda it: it.seq), flavour, home)
     home_alt = home.altitude_m if home is not None else NAN
     lat, lon = (home.latitude_deg, home.longitude_deg) if home is not None else (NAN, NAN)
     alt = home_alt
@@ -94,11 +89,7 @@ def legs_from_items(items: list[MissionItem], flavour: str, home: Home | None,
     for it in items:
         c, seq = it.command, it.seq
         if c == CMD_DO_CHANGE_SPEED:
-            if int(it.param1) == 0 and it.param2 > 0:
-                speed = it.param2
-            elif it.param2 > 0:
-                notes.append(f"item {seq}: DO_CHANGE_SPEED of speed type {int(it.param1)} "
-                             f"(not airspeed) ignored")
+            speed = _changed_speed(it, speed, notes)
             continue
         if c in (CMD_TAKEOFF, CMD_VTOL_TAKEOFF):
             alt = target(it)
@@ -120,15 +111,8 @@ def legs_from_items(items: list[MissionItem], flavour: str, home: Home | None,
             if c == CMD_LOITER_UNLIM:
                 notes.append(f"item {seq}: unlimited loiter (duration inf)")
         elif c == CMD_RTL:
-            if home is None:
-                notes.append(f"item {seq}: RTL with home unknown: no length")
-            length = ground_distance_m(lat, lon, home.latitude_deg, home.longitude_deg) \
-                if home is not None else NAN
+            legs += _return_legs(seq, home, lat, lon, alt, speed, notes)
             lat, lon = (home.latitude_deg, home.longitude_deg) if home else (NAN, NAN)
-            legs.append(Leg(KIND_CRUISE, speed, alt, length_m=length, latitude_deg=lat,
-                            longitude_deg=lon, autopilot_item_index=seq))
-            legs.append(Leg(KIND_LAND, speed, home_alt, length_m=0.0, latitude_deg=lat,
-                            longitude_deg=lon, autopilot_item_index=seq))
         elif c in (CMD_LAND, CMD_VTOL_LAND):
             length, lat, lon = move(it)
             alt = target(it) if it.frame in FRAMES_AMSL or it.z else home_alt
@@ -147,6 +131,42 @@ def legs_from_items(items: list[MissionItem], flavour: str, home: Home | None,
             not math.isfinite(leg.airspeed_mps) for leg in legs):
         notes.append("cruise airspeed unknown: legs without a speed item have airspeed NaN")
     return Plan(legs, notes, home)
+
+
+def _without_ardupilot_home(items: list[MissionItem], flavour: str, home: Home | None
+                            ) -> tuple[list[MissionItem], Home | None]:
+    """ArduPilot's item 0 is home, not a waypoint: dropped, and used as home if none came."""
+    if flavour == "ardupilot" and items and items[0].seq == 0:
+        h = items[0]
+        if home is None and (h.latitude_deg or h.longitude_deg):
+            home = Home(h.latitude_deg, h.longitude_deg, h.z)
+        items = items[1:]
+    return items, home
+
+
+def _changed_speed(it: MissionItem, speed: float, notes: list[str]) -> float:
+    """The airspeed after a DO_CHANGE_SPEED item (other speed types: noted, ignored)."""
+    if int(it.param1) == 0 and it.param2 > 0:
+        return it.param2
+    if it.param2 > 0:
+        notes.append(f"item {it.seq}: DO_CHANGE_SPEED of speed type {int(it.param1)} "
+                     f"(not airspeed) ignored")
+    return speed
+
+
+def _return_legs(seq: int, home: Home | None, lat: float, lon: float, alt: float,
+                 speed: float, notes: list[str]) -> list[Leg]:
+    """RTL: a cruise home (length NaN while home is unknown) and a landing there."""
+    if home is None:
+        notes.append(f"item {seq}: RTL with home unknown: no length")
+    length = ground_distance_m(lat, lon, home.latitude_deg, home.longitude_deg) \
+        if home is not None else NAN
+    home_alt = home.altitude_m if home is not None else NAN
+    lat, lon = (home.latitude_deg, home.longitude_deg) if home else (NAN, NAN)
+    return [Leg(KIND_CRUISE, speed, alt, length_m=length, latitude_deg=lat,
+                longitude_deg=lon, autopilot_item_index=seq),
+            Leg(KIND_LAND, speed, home_alt, length_m=0.0, latitude_deg=lat,
+                longitude_deg=lon, autopilot_item_index=seq)]
 
 
 _NAV = frozenset({CMD_WAYPOINT, CMD_LOITER_UNLIM, CMD_LOITER_TURNS, CMD_LOITER_TIME, CMD_RTL,

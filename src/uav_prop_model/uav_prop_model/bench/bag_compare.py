@@ -29,7 +29,7 @@ import numpy as np
 
 from ..bags.io import BagError, cli_main
 from ..bags.record import DEFAULT_TOPICS
-from ..report.bag_report import load_series
+from ..report.data import ENDURANCE, load
 
 DEFAULT_REMAPS = {"/mavros/battery": "/battery"}
 SOC_LIMIT_PT = 0.5
@@ -132,9 +132,10 @@ def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
 
 def compare_soc(live_bag: str | Path, offline_bag: str | Path) -> dict:
     """Max |SOC_live - SOC_offline| [points] at the offline estimate stamps (both finite)."""
-    a, b = load_series(live_bag), load_series(offline_bag)
-    tb, sb = b["est_t_s"], b["soc"]
-    ta, sa = a["est_t_s"], a["soc"]
+    a = load(live_bag, t0_s=0.0).series[ENDURANCE]        # stamps as published
+    b = load(offline_bag, t0_s=0.0).series[ENDURANCE]
+    tb, sb = b["t"], b["soc"]
+    ta, sa = a["t"], a["soc"]
     # live outputs stamped before the first /clock (time 0) are not estimates of this bag
     oka = np.isfinite(sa) & (ta >= tb[0] - 1.0)
     order = np.argsort(ta[oka], kind="stable")
@@ -165,8 +166,7 @@ def run_compare(bag: str | Path, out_dir: str | Path, *, rate: float = 20.0,
         if p.exists():
             shutil.rmtree(p)
     live = live_run(bag, live_bag, rate=rate, duration_s=duration_s)
-    off = run_offline(bag, off_bag, remaps=DEFAULT_REMAPS, make_report=False,
-                      duration_s=duration_s)
+    off = run_offline(bag, off_bag, remaps=DEFAULT_REMAPS, duration_s=duration_s)
     res = {"bag": str(bag), "rate": rate, "duration_s": duration_s, "live": live,
            "offline": {"counts": off.counts, "wall_s": off.wall_s,
                        "x_real_time": off.x_real_time, "msgs_per_s": off.messages_per_s},

@@ -55,8 +55,7 @@ def main(argv: list[str] | None = None) -> int:
                     metavar="FROM:=TO")
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="uav_prop_speed_") as tmp:
-        res = run_offline(a.bag, Path(tmp) / "offline", remaps=parse_remaps(a.remap),
-                          make_report=False)
+        res = run_offline(a.bag, Path(tmp) / "offline", remaps=parse_remaps(a.remap))
         written = res.input_messages + res.output_messages
         shutil.rmtree(Path(tmp) / "offline")
         floor_s, n_in = io_floor_s(a.bag, written, Path(tmp))

@@ -13,10 +13,11 @@ columns and provenance in its SOURCE.md, CC BY 4.0, Rodrigues et al. 2021):
    capacity and temperature NaN = not reported; stamps = ``T0_S`` + the CSV time). The
    anemometer air speed is not a fixed-wing airspeed (a multirotor's, relative to the
    vehicle) and is not used: no FlightCondition, so the estimator runs alone on V x I.
-2. **run the offline runner** (:func:`~uav_prop_model.bags.offline.run_offline`, with its
-   flight report) on it with ``--remap /mavros/battery:=/battery`` and nothing but the pack's
-   nameplate: ``-p pack_cells_series:=6 -p pack_capacity_ah:=4.5`` (:data:`PACK_FLAGS`,
-   applied to every node that declares them, as on the command line).
+2. **run the offline runner** (:func:`~uav_prop_model.bags.offline.run_offline`, then its
+   flight report, :func:`~uav_prop_model.report.html.write_report`) on it with ``--remap
+   /mavros/battery:=/battery`` and nothing but the pack's nameplate: ``-p
+   pack_cells_series:=6 -p pack_capacity_ah:=4.5`` (:data:`PACK_FLAGS`, applied to every node
+   that declares them, as on the command line).
 3. **score** the outputs (:mod:`.realdata_metrics`, definitions there) and plot the flight
    (``flight_NNN.png``: voltage measured vs one-step predicted with the current; SOC +/- 2
    sigma vs the coulomb count and the rest-voltage SOC; endurance with the steady-load
@@ -112,19 +113,20 @@ def pack_ocv_soc(over: dict):
 
 # ----------------------------------------------------------------------------- one flight
 def flight_data(csv_t, csv_v, csv_i, out_bag: Path) -> rm.FlightData:
-    from ..report.bag_report import load_series
-    s = load_series(out_bag)
+    from ..report.data import ENDURANCE, ESTIMATOR_STATE, load
+    d = load(out_bag, t0_s=0.0)             # stamps as published: the CSV's clock + T0_S
+    e, st = d.series[ENDURANCE], d.series[ESTIMATOR_STATE]
     return rm.FlightData(
-        t_s=T0_S + csv_t, voltage_v=csv_v, current_a=csv_i, est_t_s=s["est_t_s"],
-        soc=s["soc"], soc_std=s["soc_std"], endurance_s=s["endurance_s"],
-        valid=s["est_valid"], state_t_s=s["state_t_s"],
-        measured_voltage_v=s["measured_voltage_v"],
-        predicted_voltage_v=s["predicted_voltage_v"])
+        t_s=T0_S + csv_t, voltage_v=csv_v, current_a=csv_i, est_t_s=e["t"],
+        soc=e["soc"], soc_std=e["soc_std"], endurance_s=e["endurance_s"],
+        valid=e["valid"], state_t_s=st["t"], measured_voltage_v=st["measured_v"],
+        predicted_voltage_v=st["predicted_v"])
 
 
 def run_flight(csv_path: str, out_dir: str, flags: list[str]) -> dict:
     """Convert, run, score and plot one flight; the per-flight entry of results.json."""
     from ..bags.offline import run_offline
+    from ..report.html import write_report
 
     csv_path, out_dir = Path(csv_path), Path(out_dir)
     name = csv_path.stem
@@ -134,9 +136,9 @@ def run_flight(csv_path: str, out_dir: str, flags: list[str]) -> dict:
     bag = write_battery_bag(t, v, i, bags / name)
     over = overrides(flags)
     res = run_offline(bag, bags / (name + "_out"), remaps=REMAP, overwrite=True,
-                      report_dir=out_dir / (name + "_report"),
                       propulsion_params=over.get("propulsion_node"),
                       estimator_params=over.get("estimator_node"))
+    write_report(res.out, out_dir / (name + "_report"), log=lambda text: None)
     d = flight_data(t, v, i, res.out)
     m, ph = rm.flight_metrics(d, PACK_CAPACITY_AH, pack_ocv_soc(over))
     png = plot_flight(name, d, m, ph, out_dir / f"{name}.png")
@@ -247,7 +249,7 @@ def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None
     else:
         rows = [run_flight(*a) for a in args]
     per = {c.stem: r for c, r in zip(csvs, rows)}
-    cmd = ("python -m uav_prop_model.bags.offline out/realdata/bags/<flight> --out "
+    cmd = ("python -m uav_prop_model.cli.offline out/realdata/bags/<flight> --out "
            "out/realdata/bags/<flight>_out --remap /mavros/battery:=/battery "
            + " ".join(f"-p {f}" for f in flags))
     results = {

@@ -44,12 +44,15 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast, PropulsionState
 
-from ..config import ConfigError
 from ..battery.endurance import forward_endurance
+from ..config import ConfigError
+from ..progress import Progress
+from ..report.metrics import endurance_error, reserve_crossing_s, soc_error_after
 from ..ros import conversions as cv
-from . import demo_forecast
 from ..ros import param_overrides, topics
 from ..ros.params import ParameterError
+from . import demo_forecast
+from .demo_plots import plots
 
 _QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -136,55 +139,38 @@ class Recorder(Node):
         self.bat_est.append((self._t(m), m.percentage))
 
 
-def _arr(series: Series, ncol: int) -> np.ndarray:
-    return series.numpy()
+def status_note(rec: Recorder) -> str:
+    """The demo's live figures after its progress bar (sim time, speed, ETA): SOC true and
+    estimated ± σ, voltage, endurance [bounds], range, the plan forecast."""
+    soc_t = rec.truth.last()[1] if rec.truth else math.nan
+    v = rec.meas.last()[1] if rec.meas else math.nan
+    if rec.end:
+        _, soc, sd, e, lo, hi, rng, *_ = rec.end.last()
+    else:
+        soc = sd = e = lo = hi = rng = math.nan
+    return (f"SOC true {soc_t:.3f} est {soc:.3f}±{sd:.3f} | V {v:6.2f} | endurance "
+            f"{e / 60:5.1f} min [{lo / 60:5.1f}, {hi / 60:5.1f}] | range {rng / 1000:5.1f} km"
+            + demo_forecast.progress_text(rec.fc.last() if rec.fc else None))
 
 
-class Progress:
-    """One status line, rewritten in place (\\r) on a terminal, every few seconds otherwise."""
-
-    def __init__(self, graph, rec: Recorder, t_wall0: float, stream=sys.stdout):
-        self.g, self.rec, self.t0, self.stream = graph, rec, t_wall0, stream
-        self.tty = stream.isatty()
-        self._last_print = 0.0
-
-    def line(self) -> str:
-        rec = self.rec
-        t_sim = rec.truth.last()[0] if rec.truth else 0.0
-        wall = time.monotonic() - self.t0
-        soc_t = rec.truth.last()[1] if rec.truth else math.nan
-        v = rec.meas.last()[1] if rec.meas else math.nan
-        if rec.end:
-            _, soc, sd, e, lo, hi, rng, *_ = rec.end.last()
-        else:
-            soc = sd = e = lo = hi = rng = math.nan
-        return (f"sim {t_sim:7.1f} s ({t_sim / max(wall, 1e-9):5.1f}x) | SOC true {soc_t:.3f} "
-                f"est {soc:.3f}±{sd:.3f} | V {v:6.2f} | endurance {e / 60:5.1f} min "
-                f"[{lo / 60:5.1f}, {hi / 60:5.1f}] | range {rng / 1000:5.1f} km"
-                + demo_forecast.progress_text(rec.fc.last() if rec.fc else None))
-
-    def __call__(self, final: bool = False):
-        text = self.line()
-        if self.tty:
-            self.stream.write("\r" + text + ("\n" if final else ""))
-            self.stream.flush()
-        elif final or time.monotonic() - self._last_print > 5.0:
-            self.stream.write(text + "\n")
-            self.stream.flush()
-            self._last_print = time.monotonic()
+def _drain(graph, rec: Recorder, timeout_s: float = 2.0) -> None:
+    """Spin until no more messages arrive (the last ticks' outputs in flight)."""
+    t_end = time.monotonic() + timeout_s
+    last = -1
+    while time.monotonic() < t_end:
+        n = sum(rec.counts.values())
+        if n == last:
+            break
+        last = n
+        graph.spin_until(lambda: False, timeout_s=0.2)
 
 
 def actual_reserve_time(truth: np.ndarray, reserve: float, graph, prop: np.ndarray
                         ) -> tuple[float, str]:
     """Time the truth reaches ``reserve`` (see module docstring for the extension rule)."""
-    t, soc = truth[:, 0], truth[:, 1]
-    below = np.nonzero(soc <= reserve)[0]
-    if below.size:
-        k = below[0]
-        if k == 0:
-            return float(t[0]), "reached"
-        f = (soc[k - 1] - reserve) / (soc[k - 1] - soc[k])
-        return float(t[k - 1] + f * (t[k] - t[k - 1])), "reached"
+    t_res = reserve_crossing_s(truth[:, 0], truth[:, 1], reserve)
+    if t_res is not None:
+        return t_res, "reached"
     sim = graph.battery_sim.proc          # post-processing only: the final truth state
     mission = graph.mission_player.proc.mission
     seg = mission.segment_at(mission.duration_s)
@@ -195,8 +181,7 @@ def actual_reserve_time(truth: np.ndarray, reserve: float, graph, prop: np.ndarr
 
 
 def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
-    truth, end = _arr(rec.truth, 4), _arr(rec.end, 11)
-    prop = _arr(rec.prop, 8)
+    truth, end, prop = rec.truth.numpy(), rec.end.numpy(), rec.prop.numpy()
     out: dict = {"sim_s": round(sim_s, 3), "wall_s": round(wall_s, 3),
                  "speed_x_real_time": round(sim_s / wall_s, 2) if wall_s > 0 else None}
     out["final_soc_true"] = float(truth[-1, 1]) if len(truth) else None
@@ -206,11 +191,8 @@ def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
         out["initial_soc_err"] = float(end[0, 1] - np.interp(end[0, 0], truth[:, 0],
                                                              truth[:, 1]))
     if len(truth) and len(end):
+        out.update(soc_error_after(end[:, 0], end[:, 1], truth[:, 0], truth[:, 1]))
         soc_true_at = np.interp(end[:, 0], truth[:, 0], truth[:, 1])
-        m = end[:, 0] >= 120.0
-        err = end[m, 1] - soc_true_at[m]
-        out["soc_rmse_after_120s"] = float(np.sqrt(np.mean(err ** 2))) if m.any() else None
-        out["soc_max_abs_err_after_120s"] = float(np.max(np.abs(err))) if m.any() else None
         k = np.nonzero(np.abs(end[:, 1] - soc_true_at) <= 0.02)[0]
         out["soc_converged_within_2pt_at_s"] = float(end[k[0], 0]) if k.size else None
         reserve = float(end[-1, 9])
@@ -218,16 +200,8 @@ def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
         out["reserve_soc"] = reserve
         out["t_reserve_true_s"] = round(t_res, 2)
         out["t_reserve_rule"] = how
-        actual = t_res - end[:, 0]
-        sel = (end[:, 0] >= 300.0) & (actual > 0) & np.isfinite(end[:, 3])
-        if sel.any():
-            frac = np.abs(end[sel, 3] - actual[sel]) / actual[sel]
-            out["endurance_err_median_frac"] = float(np.median(frac))
-            out["endurance_err_p90_frac"] = float(np.percentile(frac, 90))
-            inside = (end[sel, 4] <= actual[sel]) & (actual[sel] <= end[sel, 5])
-            out["endurance_bounds_cover_frac"] = float(np.mean(inside))
-        else:
-            out["endurance_err_median_frac"] = None
+        out.update(endurance_error(end[:, 0], end[:, 3], end[:, 4], end[:, 5], t_res)
+                   or {"endurance_err_median_frac": None})
         out.update(demo_forecast.metrics(rec.fc.numpy(), truth, graph, reserve))
     counts = dict(rec.counts)
     player = graph.mission_player
@@ -237,98 +211,6 @@ def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
     out["messages_by_topic"] = dict(sorted(counts.items()))
     out["lockstep_timeouts"] = player.proc.timeouts
     return out
-
-
-def plots(rec: Recorder, summary: dict, out: Path) -> list[str]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    truth, end, est = _arr(rec.truth, 4), _arr(rec.end, 11), _arr(rec.est, 4)
-    prop, meas = _arr(rec.prop, 8), _arr(rec.meas, 3)
-    files = []
-    k = float(end[0, 10]) if len(end) else 2.0
-
-    fig, ax = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
-                           gridspec_kw={"height_ratios": [3, 1.3]})
-    tm = end[:, 0] / 60
-    ax[0].plot(truth[:, 0] / 60, truth[:, 1], "k-", lw=1.5, label="true SOC (battery_sim)")
-    ax[0].plot(tm, end[:, 1], "C0-", lw=1, label="estimated SOC (EKF)")
-    ax[0].fill_between(tm, end[:, 1] - k * end[:, 2], end[:, 1] + k * end[:, 2], color="C0",
-                       alpha=0.25, label=f"±{k:g}σ")
-    ax[0].axhline(summary.get("reserve_soc", 0.2), color="r", ls=":", lw=1, label="reserve")
-    ax[0].set_ylabel("SOC [-]")
-    ax[0].legend(loc="upper right")
-    ax[0].set_title(f"SOC, true vs estimated (RMSE after 120 s: "
-                    f"{_num(summary.get('soc_rmse_after_120s')):.4f})")
-    if len(truth) and len(end):
-        err = end[:, 1] - np.interp(end[:, 0], truth[:, 0], truth[:, 1])
-        ax[1].plot(tm, err, "C0-", lw=1, label="estimate − truth")
-        ax[1].fill_between(tm, -k * end[:, 2], k * end[:, 2], color="C0", alpha=0.25,
-                           label=f"±{k:g}σ")
-        ax[1].set_ylim(-0.05, 0.05)
-        ax[1].legend(loc="lower right")
-    ax[1].set_ylabel("SOC error [-]")
-    ax[1].set_xlabel("mission time [min]")
-    files.append(_save(fig, out / "soc.png"))
-
-    fig, ax = plt.subplots(figsize=(10, 5))
-    t_res = summary.get("t_reserve_true_s")
-    ax.plot(tm, end[:, 3] / 60, "C0-", lw=1,
-            label="predicted (plan / learnt load / present power)")
-    ax.fill_between(tm, end[:, 4] / 60, end[:, 5] / 60, color="C0", alpha=0.25,
-                    label="lower/upper bound")
-    if t_res is not None:
-        ax.plot(tm, np.maximum(t_res - end[:, 0], 0) / 60, "k--", lw=1.5,
-                label=f"actual remaining to reserve ({summary.get('t_reserve_rule')})")
-    finite = end[np.isfinite(end[:, 3]), 3] if len(end) else end   # +inf: no load
-    ax.set_ylim(0, max(60.0, float(finite.max()) / 60 * 1.05) if len(finite) else 60.0)
-    ax.set_xlabel("mission time [min]")
-    ax.set_ylabel("remaining endurance [min]")
-    ax.set_title(f"Endurance: median |error| from 5 min "
-                 f"{100 * _num(summary.get('endurance_err_median_frac')):.1f} %")
-    ax.legend(loc="upper right")
-    files.append(_save(fig, out / "endurance.png"))
-
-    fig, ax = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
-                           gridspec_kw={"height_ratios": [3, 1.3]})
-    ax[0].plot(meas[:, 0] / 60, meas[:, 1], ".", ms=1, color="0.6", label="measured (noisy)")
-    ax[0].plot(truth[:, 0] / 60, truth[:, 2], "k-", lw=1, label="true terminal voltage")
-    ax[0].plot(est[:, 0] / 60, est[:, 2], "C1-", lw=0.8, label="EKF predicted (prior)")
-    ax[0].plot(prop[:, 0] / 60, prop[:, 5], "C2-", lw=0.8, label="propulsion model ESC input")
-    ax[0].set_ylabel("voltage [V]")
-    ax[0].legend(loc="upper right")
-    ax[0].set_title("Battery voltage: measured vs predicted")
-    ax[1].plot(est[:, 0] / 60, est[:, 3], "C1-", lw=0.5)
-    ax[1].set_ylabel("innovation [V]")
-    ax[1].set_xlabel("mission time [min]")
-    files.append(_save(fig, out / "voltage.png"))
-
-    fig, ax = plt.subplots(figsize=(10, 5))
-    ok = prop[:, 7] > 0.5
-    for col, name in ((1, "propeller"), (2, "motor"), (3, "ESC"), (4, "overall")):
-        ax.plot(prop[ok, 0] / 60, prop[ok, col], lw=1, label=name)
-    ax.set_ylim(0, 1)
-    ax.set_xlabel("mission time [min]")
-    ax.set_ylabel("efficiency [-]")
-    ax.set_title("Component efficiencies (PropulsionState)")
-    ax.legend(loc="lower right")
-    files.append(_save(fig, out / "efficiency.png"))
-    files += demo_forecast.plot(rec.fc.numpy(), summary, out)
-    return files
-
-
-def _num(v) -> float:
-    """A summary figure for a title: None (not computed, e.g. a short run) -> NaN."""
-    return math.nan if v is None else float(v)
-
-
-def _save(fig, path: Path) -> str:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-    plt.close(fig)
-    return str(path)
 
 
 def summary_table(s: dict) -> str:
@@ -430,26 +312,20 @@ def run(args) -> dict:
                               overwrite=True)
         gc.collect()
         gc.freeze()   # start-up objects (model tables, nodes) out of every later GC scan
-        t0 = time.monotonic()
-        progress = Progress(graph, rec, t0)
-        graph.start()
         player = graph.mission_player
-        graph.spin_until(lambda: player.done, every=progress, every_s=0.25)
-        # drain what is still in flight (the last ticks' outputs)
-        t_end = time.monotonic() + 2.0
-        last = -1
-        while time.monotonic() < t_end:
-            n = sum(rec.counts.values())
-            if n == last:
-                break
-            last = n
-            graph.spin_until(lambda: False, timeout_s=0.2)
-        wall = time.monotonic() - t0
-        progress(final=True)
+        sim_s = player.proc.end_s - player.proc.p["start_time_s"]
+        with Progress(sim_s, label="demo", stream=sys.stdout) as bar:   # UAV_PROP_QUIET=1
+            def show():
+                bar.update(rec.truth.last()[0] if rec.truth else 0.0, note=status_note(rec))
+            t0 = time.monotonic()
+            graph.start()
+            graph.spin_until(lambda: player.done, every=show, every_s=0.25)
+            _drain(graph, rec)
+            wall = time.monotonic() - t0
+            show()
         if bag is not None:
             bag.close()
             print(f"bag: {bag_dir} ({bag.count} messages; `uav_prop report {bag_dir}`)")
-        sim_s = player.proc.end_s - player.proc.p["start_time_s"]
         summary = metrics(rec, graph, sim_s, wall)
         summary["mission"] = args.mission
         summary["executor"] = args.executor

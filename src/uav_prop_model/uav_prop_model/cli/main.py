@@ -26,7 +26,7 @@ COMMANDS = {
              "print a topic like `ros2 topic echo` (--once, --field a.b)"),
     "replay": ("uav_prop_model.bags.replay:main", "play a bag into the graph"),
     "record": ("uav_prop_model.bags.record:main", "record topics into a rosbag2/MCAP bag"),
-    "offline": ("uav_prop_model.bags.offline:main",
+    "offline": ("uav_prop_model.cli.offline:main",
                 "run propulsion + estimator over a bag, no DDS (bag + report out)"),
     "report": ("uav_prop_model.report.html:main",
                "flight report of a bag: one HTML file with the plots and events, + PNGs"),

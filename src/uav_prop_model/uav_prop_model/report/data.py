@@ -151,12 +151,15 @@ class _EventTracker:
             self.prop_state = key
 
 
-def load(bag: str | Path) -> ReportData:
-    """Read the report's series and events from ``bag`` (see module docstring)."""
+def load(bag: str | Path, t0_s: float | None = None) -> ReportData:
+    """Read the report's series and events from ``bag`` (see module docstring).
+
+    ``t0_s``: the time origin [s] (default: the bag's first message; 0.0: the stamps as
+    published)."""
     with BagReader(bag) as r:
         r.require({ENDURANCE: "uav_prop_msgs/msg/EnduranceEstimate"})
         info = r.info
-        t0 = info.start_ns / NS_PER_S
+        t0 = info.start_ns / NS_PER_S if t0_s is None else t0_s
         data = ReportData(str(bag), info.duration_s,
                           {t: i.count for t, i in info.topics.items()},
                           {t: i.msgtype for t, i in info.topics.items()})
@@ -188,13 +191,3 @@ def load(bag: str | Path) -> ReportData:
     data.events = sorted(ev.events, key=lambda e: e.t_s)
     return data
 
-
-def reserve_time(data: ReportData) -> tuple[float | None, str]:
-    """When the truth SOC reaches the estimator's reserve (sim bags only; bag_report's rule)."""
-    from .bag_report import _reserve_time
-    if not data.has(TRUTH):
-        return None, "no truth in the bag"
-    truth, end = data.series[TRUTH], data.series[ENDURANCE]
-    res = end["reserve_soc"][np.isfinite(end["reserve_soc"])]
-    reserve = float(res[-1]) if len(res) else 0.2
-    return _reserve_time(np.column_stack((truth["t"], truth["soc"])), reserve)

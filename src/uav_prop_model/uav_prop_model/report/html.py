@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from ..bags.io import BagError, bag_info, cli_main
-from .data import BATTERY, ENDURANCE, TRUTH, ReportData, load, reserve_time
+from .data import BATTERY, ENDURANCE, ReportData, load
+from .metrics import finite_or_none, summary
 from .plots import all_figures
 
 MAX_EVENTS = 300
@@ -49,49 +50,8 @@ def ensure_estimates(bag: Path, out_dir: Path, log=print) -> Path:
     est = out_dir / "estimated"
     log(f"{bag}: no {ENDURANCE} in it: running the estimator over it first "
         f"(uav_prop offline{' --remap /mavros/battery:=/battery' if remaps else ''}) -> {est}")
-    run_offline(bag, est, remaps=remaps, overwrite=True, make_report=False)
+    run_offline(bag, est, remaps=remaps, overwrite=True)
     return est
-
-
-def _f(v):
-    """JSON-safe float (NaN/inf -> None)."""
-    return float(v) if v is not None and math.isfinite(v) else None
-
-
-def summary(d: ReportData) -> dict:
-    """The report's headline figures (SI, fractions; None = not available)."""
-    from .bag_report import soc_error
-    e = d.series[ENDURANCE]
-    ok = (e["valid"] > 0.5) & np.isfinite(e["soc"])
-    s: dict = {"bag": d.bag, "duration_s": d.duration_s, "estimates": int(len(e["t"])),
-               "valid_fraction": _f(float(np.mean(ok))) if len(ok) else None,
-               "status_counts": {}}
-    from .data import STATUS
-    for code in np.unique(e["status"]):
-        s["status_counts"][STATUS.get(int(code), str(int(code)))] = \
-            int(np.sum(e["status"] == code))
-    if ok.any():
-        i0, i1 = np.nonzero(ok)[0][[0, -1]]
-        s.update(first_soc=_f(e["soc"][i0]), final_soc=_f(e["soc"][i1]),
-                 final_soc_std=_f(e["soc_std"][i1]), final_endurance_s=_f(e["endurance_s"][i1]),
-                 final_range_m=_f(e["range_m"][i1]))
-    s["unbounded_endurance_estimates"] = int(np.sum(np.isinf(e["endurance_s"])))
-    if d.has(TRUTH):
-        tr = d.series[TRUTH]
-        s["soc_error"] = soc_error({"est_t_s": e["t"][ok], "soc": e["soc"][ok],
-                                    "truth_t_s": tr["t"], "truth_soc": tr["soc"]})
-        t_res, how = reserve_time(d)
-        s["t_reserve_true_s"], s["t_reserve_rule"] = _f(t_res), how
-        if t_res is not None:   # the demo's definition: from 5 min on, while actual > 0
-            actual = t_res - e["t"]
-            sel = ok & (e["t"] >= 300.0) & (actual > 0) & np.isfinite(e["endurance_s"])
-            if sel.any():
-                frac = np.abs(e["endurance_s"][sel] - actual[sel]) / actual[sel]
-                s["endurance_err_median_frac"] = _f(float(np.median(frac)))
-                inside = (e["endurance_lower_s"][sel] <= actual[sel]) & \
-                    (actual[sel] <= e["endurance_upper_s"][sel])
-                s["endurance_bounds_cover_frac"] = _f(float(np.mean(inside)))
-    return s
 
 
 def _json_safe(o):
@@ -101,7 +61,7 @@ def _json_safe(o):
     if isinstance(o, (list, tuple)):
         return [_json_safe(v) for v in o]
     if isinstance(o, (float, np.floating)):
-        return _f(float(o))
+        return finite_or_none(float(o))
     if isinstance(o, np.integer):
         return int(o)
     return o

@@ -1,4 +1,4 @@
-"""Flight report figures from :class:`~.report_data.ReportData` (matplotlib, Agg).
+"""Flight report figures from :class:`~.data.ReportData` (matplotlib, Agg).
 
 Each ``fig_*`` returns the PNG path, or a one-line reason why the bag cannot give that figure
 (no PropulsionState in a battery-only bag, no position, ...). Non-finite values are never
@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .data import (BATTERY, ENDURANCE, ESTIMATOR_STATE, FORECAST, NAVIGATION,
-                          PROPULSION, TRUTH, ReportData, reserve_time)
+from .data import (BATTERY, ENDURANCE, ESTIMATOR_STATE, FORECAST, NAVIGATION, PROPULSION,
+                   TRUTH, ReportData)
+from .metrics import reserve_time
 
 EARTH_RADIUS_M = 6_371_000.0
 

@@ -1,0 +1,79 @@
+"""``uav_prop offline BAG --out OUT``: the estimation pipeline over a bag, then its report.
+
+    python -m uav_prop_model.cli.offline BAG --out OUT [--remap /mavros/battery:=/battery]
+        [--report DIR | --no-report] [--params-dir DIR] [-p NAME:=VALUE ...] [--overwrite]
+
+Runs :func:`~..bags.offline.run_offline` (no DDS; the module docstring says what it feeds
+where) into the output bag OUT, then writes the flight report of OUT -- the same one
+``uav_prop report OUT`` writes (:func:`~..report.html.write_report`) -- into ``--report``
+(default ``OUT_report/``). ``-p NAME:=VALUE`` (repeatable) overrides one parameter of every
+node that declares it, after the params files, validated like them
+(:mod:`~..ros.param_overrides`).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..bags.io import cli_main, parse_remaps
+from ..bags.offline import cli_nodes, run_offline
+from ..progress import Progress
+from ..report.html import write_report
+from ..ros import param_overrides
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.cli.offline",
+                                 description="Run propulsion + estimator over a bag, no DDS; "
+                                             "then the flight report.")
+    ap.add_argument("bag", help="input bag directory")
+    ap.add_argument("--out", required=True, help="output bag directory")
+    ap.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM:=TO",
+                    help="rename bag topics to the pipeline's, e.g. /mavros/battery:=/battery")
+    ap.add_argument("--params-dir", default=None,
+                    help="directory of propulsion_node.yaml / estimator_node.yaml (default "
+                         "config/)")
+    ap.add_argument("--report", default=None, help="report directory (default OUT_report)")
+    ap.add_argument("--no-report", action="store_true")
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
+    ap.add_argument("--duration", type=float, default=None, metavar="S",
+                    help="only the first S seconds of the bag")
+    param_overrides.add_argument(ap)
+    return ap.parse_args(argv)
+
+
+def _run(argv: list[str] | None) -> int:
+    a = parse_args(argv)
+    over = param_overrides.apply_overrides(a.param, cli_nodes())
+    if over:
+        print("parameters: " + param_overrides.describe(over))
+    with Progress(float("nan"), label="offline") as bar:    # quiet: UAV_PROP_QUIET=1
+        res = run_offline(a.bag, a.out, remaps=parse_remaps(a.remap), params_dir=a.params_dir,
+                          overwrite=a.overwrite, duration_s=a.duration,
+                          propulsion_params=over.get("propulsion_node"),
+                          estimator_params=over.get("estimator_node"), progress=bar)
+        bar.close(done=res.bag_duration_s)
+    for note in res.notes:
+        print(f"note: {note}")
+    print(f"{res.out}: {res.input_messages} input messages -> {res.output_messages} outputs ("
+          + ", ".join(f"{t} {n}" for t, n in res.counts.items()) + ")"
+          + (f"; {res.corrupt_messages} corrupt skipped" if res.corrupt_messages else ""))
+    print(f"offline: {res.wall_s:.2f} s wall (+{res.setup_s:.2f} s set-up) for "
+          f"{res.bag_duration_s:.0f} s of flight: {res.messages_per_s:,.0f} input msgs/s, "
+          f"x{res.x_real_time:,.0f} real time")
+    if not a.no_report:
+        s = write_report(res.out, a.report)
+        print(f"report: {s['html']} ({len(s['figures'])} figures, {len(s['events'])} events)")
+        e = s.get("soc_error") or {}
+        if e:
+            print(f"SOC error vs /sim/battery_truth: max |e| {e['max_abs']:.4f}, rms "
+                  f"{e['rms']:.4f}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli_main(_run, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
