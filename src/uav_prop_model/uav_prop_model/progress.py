@@ -66,7 +66,7 @@ def status_text(done: float, total: float | None, wall_s: float, unit: str = "si
     else:
         speed = f"  {rate:,.1f} {unit}/s"
     if _known(total):
-        eta = (total - done) / rate if rate > 0 else math.nan
+        eta = max(total - done, 0.0) / rate if rate > 0 else math.nan
         return f"{_num(done)}/{_num(total)} {unit}{speed}  ETA {_clock(eta)}"
     return f"{_num(done)} {unit}{speed}  {_clock(wall_s)} elapsed"
 
@@ -95,7 +95,8 @@ class Progress:
         if not console.is_terminal:
             console.width = LOG_WIDTH      # a log line is not cut at 80 columns
         self._bar = RichProgress(TextColumn("{task.description}"), BarColumn(bar_width=20),
-                                 _StatusColumn(), console=console, disable=self.quiet)
+                                 _StatusColumn(), console=console, disable=self.quiet,
+                                 auto_refresh=console.is_terminal)   # a log: no redraws
         self._task = self._bar.add_task(label, total=self._total(total), unit=unit, note="")
         self._closed = False
         self._bar.start()

@@ -13,7 +13,7 @@ registered from their ``.msg`` files (installed share, else the source tree).
 
 Errors: every problem with a bag (missing, not a rosbag2 directory, truncated, corrupt,
 missing topics, wrong types) raises :class:`BagError` with a one-line reason naming the
-path; the CLIs print it and exit with status 2 (:func:`cli_main`).
+path; the CLIs print it and exit with status 2 (:func:`.command_line.cli_main`).
 
 Writing is atomic (:class:`BagWriter`): the bag is written into a hidden temporary directory
 next to the target and renamed onto the target only on a clean close, so an interrupted
@@ -25,11 +25,10 @@ from __future__ import annotations
 import importlib
 import os
 import shutil
-import sys
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Mapping
+from typing import Iterable, Iterator, Mapping
 
 import yaml
 
@@ -381,32 +380,3 @@ def node_params(node_name: str, overrides: Mapping | None = None,
     values.pop("use_sim_time", None)
     values.update(overrides or {})
     return values
-
-
-# ----------------------------------------------------------------------------- CLI helpers
-def parse_remaps(items: Iterable[str] | None) -> dict[str, str]:
-    """``['/a:=/b', ...]`` -> {'/a': '/b'}; names must be absolute (as in a bag)."""
-    out: dict[str, str] = {}
-    for item in items or []:
-        if ":=" not in item:
-            raise BagError(f"remap {item!r} is not of the form FROM:=TO")
-        src, dst = (s.strip() for s in item.split(":=", 1))
-        if not src.startswith("/") or not dst.startswith("/") or len(dst) < 2:
-            raise BagError(f"remap {item!r}: both topic names must be absolute (/name)")
-        out[src] = dst
-    return out
-
-
-def cli_main(run: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
-    """Run a CLI body; BagError/ConfigError/KeyboardInterrupt -> one line on stderr, exit 2/130."""
-    from ..config import ConfigError
-    from ..ros.params import ParameterError
-
-    try:
-        return int(run(argv) or 0)
-    except (BagError, ConfigError, ParameterError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130

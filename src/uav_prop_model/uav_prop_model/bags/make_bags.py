@@ -43,7 +43,8 @@ from pathlib import Path
 import numpy as np
 
 from . import io as bag_io
-from .io import BagError, BagWriter, cli_main, node_params, qos_profile
+from .command_line import cli_main
+from .io import BagError, BagWriter, node_params, qos_profile
 
 FLIGHT_TOPIC = "/uav_prop/flight_condition"
 BATTERY_TOPIC = "/mavros/battery"

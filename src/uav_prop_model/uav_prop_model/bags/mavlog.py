@@ -44,7 +44,8 @@ from ..autopilot.bridge_core import (BatteryOut, BridgeConfig, BridgeCore, Fligh
 from ..autopilot.flavour import CRUISE_PARAMS  # noqa: E402
 from ..autopilot.mission_legs import active_leg, legs_from_items  # noqa: E402
 from ..autopilot.mission_sync import MissionItem, item_from_msg  # noqa: E402
-from .io import BagError, cli_main  # noqa: E402
+from .command_line import cli_main  # noqa: E402
+from .io import BagError  # noqa: E402
 from .log_import import ImportResult, check_input, write_bag  # noqa: E402
 
 NAN = math.nan

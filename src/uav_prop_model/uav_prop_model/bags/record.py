@@ -28,7 +28,8 @@ from collections import deque
 from pathlib import Path
 
 from ..ros import topics as T
-from .io import BagError, BagWriter, cli_main, msg_class, qos_profile
+from .command_line import cli_main
+from .io import BagError, BagWriter, msg_class, qos_profile
 
 DEFAULT_TOPICS: dict[str, str] = {
     "/" + T.FLIGHT_CONDITION: "uav_prop_msgs/msg/FlightCondition",

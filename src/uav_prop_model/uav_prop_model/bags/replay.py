@@ -28,7 +28,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .io import NS_PER_S, BagError, BagReader, cli_main, msg_class, parse_remaps
+from .command_line import cli_main, parse_remaps
+from .io import NS_PER_S, BagError, BagReader, msg_class
 
 
 @dataclass

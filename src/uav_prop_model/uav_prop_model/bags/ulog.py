@@ -30,7 +30,8 @@ import numpy as np
 
 from ..autopilot import decode as D
 from ..autopilot.bridge_core import BatteryOut, FlightOut, NavOut
-from .io import BagError, cli_main
+from .command_line import cli_main
+from .io import BagError
 from .log_import import ImportResult, check_input, write_bag
 
 NAN = math.nan
@@ -80,9 +81,10 @@ def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
     notes: list[str] = []
     items: list = []
 
-    def add(t_us: int, o) -> None:
+    def add(t_us: int, o):
         topic, msg = output_to_msg(o)
         items.append((int(t_us) * 1000 + off_ns, "/" + topic, msg))
+        return msg
 
     def t_s(t_us) -> float:
         return int(t_us) * 1e-6 + time_offset_s
@@ -91,32 +93,7 @@ def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
     if bat is None:
         notes.append(f"no battery_status instance {battery_instance}: no /battery")
     else:
-        volt = bat.field("voltage_v")
-        cur = bat.field("current_a")
-        rem = bat.field("remaining")
-        temp = bat.field("temperature")
-        ncell = bat.field("cell_count", 0.0)
-        cap = bat.field("capacity", -1.0)
-        cells = [bat.field(f"voltage_cell_v[{i}]", 0.0) for i in range(14)]
-        no_current = 0
-        for i, t in enumerate(bat.t):
-            v = volt[i] if volt[i] > 0 else NAN
-            c = cur[i]
-            if c == -1.0 or not math.isfinite(c):
-                c, no_current = NAN, no_current + 1
-            n = int(ncell[i]) if math.isfinite(ncell[i]) else 0
-            cv_ = tuple(float(cells[k][i]) for k in range(min(n, 14)))
-            if not all(0.5 < x < 5.0 for x in cv_):
-                cv_ = ()
-            s = D.BatterySample(battery_instance, v, c,
-                                rem[i] if 0.0 <= rem[i] <= 1.0 else NAN,
-                                NAN, temp[i] if math.isfinite(temp[i]) else NAN, cv_)
-            add(t, BatteryOut(t_s(t), s))
-            if cap[i] > 0:
-                items[-1][2].capacity = items[-1][2].design_capacity = cap[i] / 1000.0
-        if no_current:
-            notes.append(f"battery current not measured (PX4 -1) in {no_current} of "
-                         f"{len(bat.t)} samples: NaN")
+        _battery(bat, battery_instance, add, t_s, notes)
 
     lpos = _dataset(ulog, "vehicle_local_position")
     gpos = _dataset(ulog, "vehicle_global_position")
@@ -148,6 +125,36 @@ def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
     else:
         _navigation(ulog, gpos, add, t_s)
     return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes)
+
+
+def _battery(bat: _Topic, instance: int, add, t_s, notes: list[str]) -> None:
+    """battery_status -> /battery samples (PX4 -1 current = not measured: NaN, noted)."""
+    volt = bat.field("voltage_v")
+    cur = bat.field("current_a")
+    rem = bat.field("remaining")
+    temp = bat.field("temperature")
+    ncell = bat.field("cell_count", 0.0)
+    cap = bat.field("capacity", -1.0)
+    cells = [bat.field(f"voltage_cell_v[{i}]", 0.0) for i in range(14)]
+    no_current = 0
+    for i, t in enumerate(bat.t):
+        v = volt[i] if volt[i] > 0 else NAN
+        c = cur[i]
+        if c == -1.0 or not math.isfinite(c):
+            c, no_current = NAN, no_current + 1
+        n = int(ncell[i]) if math.isfinite(ncell[i]) else 0
+        cv_ = tuple(float(cells[k][i]) for k in range(min(n, 14)))
+        if not all(0.5 < x < 5.0 for x in cv_):
+            cv_ = ()
+        s = D.BatterySample(instance, v, c,
+                            rem[i] if 0.0 <= rem[i] <= 1.0 else NAN,
+                            NAN, temp[i] if math.isfinite(temp[i]) else NAN, cv_)
+        msg = add(t, BatteryOut(t_s(t), s))
+        if cap[i] > 0:
+            msg.capacity = msg.design_capacity = cap[i] / 1000.0
+    if no_current:
+        notes.append(f"battery current not measured (PX4 -1) in {no_current} of "
+                     f"{len(bat.t)} samples: NaN")
 
 
 def _navigation(ulog, gpos: _Topic, add, t_s) -> None:

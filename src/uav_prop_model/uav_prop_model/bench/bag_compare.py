@@ -7,7 +7,7 @@
    :class:`BagPlayer` that replays BAG at ``--rate`` x real time (after a 2 s real-time
    warm-up) with ``/clock`` and ``/mavros/battery:=/battery``, sensor-data QoS, in this
    process; ``bag_record --use-sim-time`` as a separate process records everything.
-2. Offline: :func:`bag_offline.run_offline` over the same bag (same span).
+2. Offline: :func:`~..bags.offline.run_offline` over the same bag (same span).
 3. Compare ``/uav_prop/endurance`` SOC: live interpolated at the offline estimate stamps
    (both are header-stamped with the battery sample time), max |difference| in SOC points,
    plus message counts of both runs.
@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bags.io import BagError, cli_main
+from ..bags.command_line import cli_main
+from ..bags.io import BagError
 from ..bags.record import DEFAULT_TOPICS
 from ..report.data import ENDURANCE, load
 
@@ -92,14 +93,7 @@ def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
         pubs = [(p, 2 if t in ("/uav_prop/flight_condition", "/battery") else 1)
                 for t, p in ((player.remaps.get(k, k), v) for k, v in player.publishers.items())]
         pubs += [(prop.pub, 2), (est.pub_state, 1), (est.pub_end, 1), (est.pub_batt, 1)]
-        t_end = time.monotonic() + discovery_timeout_s
-        while not all(p.get_subscription_count() >= n for p, n in pubs):
-            if time.monotonic() > t_end or proc.poll() is not None:
-                have = [(p.topic_name, p.get_subscription_count(), n) for p, n in pubs]
-                raise BagError("live graph: the recorder/nodes did not all match within "
-                               f"{discovery_timeout_s:g} s (recorder exit {proc.poll()}; "
-                               f"(topic, subscribers, needed): {have})")
-            time.sleep(0.05)
+        _wait_matched(pubs, proc, discovery_timeout_s)
         time.sleep(1.5)    # publisher-side matched != reader-side matched: let both finish
         gc.collect()
         gc.freeze()        # set-up objects out of later GC scans
@@ -130,6 +124,19 @@ def live_run(bag: str | Path, out: str | Path, *, rate: float = 20.0,
         rclpy.shutdown(context=ctx)
 
 
+def _wait_matched(pubs: list, proc, timeout_s: float) -> None:
+    """Until every (publisher, n) has n subscribers; BagError after ``timeout_s`` or when the
+    recorder process ``proc`` has exited."""
+    t_end = time.monotonic() + timeout_s
+    while not all(p.get_subscription_count() >= n for p, n in pubs):
+        if time.monotonic() > t_end or proc.poll() is not None:
+            have = [(p.topic_name, p.get_subscription_count(), n) for p, n in pubs]
+            raise BagError("live graph: the recorder/nodes did not all match within "
+                           f"{timeout_s:g} s (recorder exit {proc.poll()}; "
+                           f"(topic, subscribers, needed): {have})")
+        time.sleep(0.05)
+
+
 def compare_soc(live_bag: str | Path, offline_bag: str | Path) -> dict:
     """Max |SOC_live - SOC_offline| [points] at the offline estimate stamps (both finite)."""
     a = load(live_bag, t0_s=0.0).series[ENDURANCE]        # stamps as published
@@ -138,8 +145,7 @@ def compare_soc(live_bag: str | Path, offline_bag: str | Path) -> dict:
     ta, sa = a["t"], a["soc"]
     # live outputs stamped before the first /clock (time 0) are not estimates of this bag
     oka = np.isfinite(sa) & (ta >= tb[0] - 1.0)
-    order = np.argsort(ta[oka], kind="stable")
-    ta, sa = ta[oka][order], sa[oka][order]
+    ta, sa = ta[oka], sa[oka]                             # in stamp order (the loader's)
     if not len(ta):
         raise BagError(f"live run '{live_bag}' has no finite SOC estimate")
     okb = np.isfinite(sb) & (tb >= ta[0]) & (tb <= ta[-1])

@@ -21,7 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..bags.io import BagReader, BagWriter, deserialize, parse_remaps, serialize
+from ..bags.command_line import parse_remaps
+from ..bags.io import BagReader, BagWriter, deserialize, serialize
 from ..bags.offline import run_offline
 
 

@@ -91,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     if not 2.0 <= a.rate <= 5.0:
         print(f"error: --rate {a.rate:g}: allowed 2-5 Hz", file=sys.stderr)
         return 2
-    from ..bags.io import BagError, parse_remaps
+    from ..bags.command_line import parse_remaps
+    from ..bags.io import BagError
     try:
         names = _names(parse_remaps(a.remap))
     except BagError as exc:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..bags.io import cli_main, parse_remaps
+from ..bags.command_line import cli_main, parse_remaps
 from ..bags.offline import cli_nodes, run_offline
 from ..progress import Progress
 from ..report.html import write_report

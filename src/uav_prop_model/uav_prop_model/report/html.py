@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bags.io import BagError, bag_info, cli_main
+from ..bags.command_line import cli_main
+from ..bags.io import BagError, bag_info
 from .data import BATTERY, ENDURANCE, ReportData, load
 from .metrics import finite_or_none, summary
 from .plots import all_figures
