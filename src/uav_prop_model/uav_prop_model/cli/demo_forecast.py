@@ -93,13 +93,11 @@ def metrics(fc: np.ndarray, truth: np.ndarray, graph, reserve: float) -> dict:
     return out
 
 
-def plot(fc: np.ndarray, summary: dict, out: Path) -> list[str]:
+def plot(fc: np.ndarray, summary: dict, out: Path, dpi: int) -> list[str]:
     if not len(fc):
         return []
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from ..report.plots import pyplot, save_png
+    plt = pyplot()
     ok = fc[:, 1] > 0.5
     t = fc[ok, 0] / 60
     fig, ax = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
@@ -131,8 +129,4 @@ def plot(fc: np.ndarray, summary: dict, out: Path) -> list[str]:
     ax[1].set_title("Point of no return" + (f" (median |error| {100 * e:.1f} %)"
                                             if e is not None else ""))
     ax[1].legend(loc="upper right")
-    fig.tight_layout()
-    path = out / "forecast.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [str(path)]
+    return [save_png(fig, out / "forecast.png", dpi)]

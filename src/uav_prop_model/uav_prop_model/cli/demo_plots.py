@@ -10,16 +10,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..report.plots import pyplot, save_png
 from . import demo_forecast
+
+DPI = 110                       # the demo's figures (the report's: 100)
 
 
 def plots(rec, summary: dict, out: Path) -> list[str]:
     """The demo's figures of a :class:`~.demo.Recorder`'s rows and its summary (module
     docstring); returns the PNG paths."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     truth, end, est = rec.truth.numpy(), rec.end.numpy(), rec.est.numpy()
     prop, meas = rec.prop.numpy(), rec.meas.numpy()
     files = []
@@ -46,7 +46,7 @@ def plots(rec, summary: dict, out: Path) -> list[str]:
         ax[1].legend(loc="lower right")
     ax[1].set_ylabel("SOC error [-]")
     ax[1].set_xlabel("mission time [min]")
-    files.append(_save(fig, out / "soc.png"))
+    files.append(save_png(fig, out / "soc.png", DPI))
 
     fig, ax = plt.subplots(figsize=(10, 5))
     t_res = summary.get("t_reserve_true_s")
@@ -64,7 +64,7 @@ def plots(rec, summary: dict, out: Path) -> list[str]:
     ax.set_title(f"Endurance: median |error| from 5 min "
                  f"{100 * _num(summary.get('endurance_err_median_frac')):.1f} %")
     ax.legend(loc="upper right")
-    files.append(_save(fig, out / "endurance.png"))
+    files.append(save_png(fig, out / "endurance.png", DPI))
 
     fig, ax = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
                            gridspec_kw={"height_ratios": [3, 1.3]})
@@ -78,7 +78,7 @@ def plots(rec, summary: dict, out: Path) -> list[str]:
     ax[1].plot(est[:, 0] / 60, est[:, 3], "C1-", lw=0.5)
     ax[1].set_ylabel("innovation [V]")
     ax[1].set_xlabel("mission time [min]")
-    files.append(_save(fig, out / "voltage.png"))
+    files.append(save_png(fig, out / "voltage.png", DPI))
 
     fig, ax = plt.subplots(figsize=(10, 5))
     ok = prop[:, 7] > 0.5
@@ -89,19 +89,11 @@ def plots(rec, summary: dict, out: Path) -> list[str]:
     ax.set_ylabel("efficiency [-]")
     ax.set_title("Component efficiencies (PropulsionState)")
     ax.legend(loc="lower right")
-    files.append(_save(fig, out / "efficiency.png"))
-    files += demo_forecast.plot(rec.fc.numpy(), summary, out)
+    files.append(save_png(fig, out / "efficiency.png", DPI))
+    files += demo_forecast.plot(rec.fc.numpy(), summary, out, DPI)
     return files
 
 
 def _num(v) -> float:
     """A summary figure for a title: None (not computed, e.g. a short run) -> NaN."""
     return math.nan if v is None else float(v)
-
-
-def _save(fig, path: Path) -> str:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-    plt.close(fig)
-    return str(path)

@@ -107,10 +107,15 @@ def render_html(d: ReportData, s: dict, figures: list[tuple[str, str, bool]]) ->
         se = s["soc_error"] or {}
         rows += [("SOC error vs truth: rms / max", f"{_fmt(se.get('rms'), '{:.4f}')} / "
                                                    f"{_fmt(se.get('max_abs'), '{:.4f}')}"),
+                 ("SOC RMSE / max |error| from 2 min",
+                  f"{_fmt(s.get('soc_rmse_after_120s'), '{:.4f}')} / "
+                  f"{_fmt(s.get('soc_max_abs_err_after_120s'), '{:.4f}')}"),
+                 ("final SOC true", _fmt(s.get("final_soc_true"), "{:.1%}")),
                  ("truth reaches the reserve", f"{_fmt(s.get('t_reserve_true_s'), '{:.0f} s')}"
                                                f" ({esc(str(s.get('t_reserve_rule')))})"),
-                 ("endurance error median (≥ 5 min)",
-                  _fmt(s.get("endurance_err_median_frac"), "{:.1%}")),
+                 ("endurance error median / p90 (≥ 5 min)",
+                  f"{_fmt(s.get('endurance_err_median_frac'), '{:.1%}')} / "
+                  f"{_fmt(s.get('endurance_err_p90_frac'), '{:.1%}')}"),
                  ("bounds contain the actual", _fmt(s.get("endurance_bounds_cover_frac"),
                                                     "{:.1%}"))]
     out = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",

@@ -19,7 +19,8 @@ from .metrics import reserve_time
 EARTH_RADIUS_M = 6_371_000.0
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (files only, no display)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -37,10 +38,11 @@ def _minutes(t: np.ndarray) -> np.ndarray:
     return np.asarray(t, dtype=float) / 60.0
 
 
-def _save(fig, path: Path) -> str:
+def save_png(fig, path: Path, dpi: int = 100) -> str:
+    """Lay out, write and close ``fig``; returns the path."""
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    _plt().close(fig)
+    fig.savefig(path, dpi=dpi)
+    pyplot().close(fig)
     return str(path)
 
 
@@ -74,7 +76,7 @@ def invalid_spans(t: np.ndarray, bad: np.ndarray) -> list[tuple[float, float]]:
 
 
 def fig_soc(d: ReportData, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     e = d.series[ENDURANCE]
     t, soc, sd, k = _minutes(e["t"]), _finite(e["soc"]), _finite(e["soc_std"]), e["k"]
     kk = float(np.nanmedian(k)) if np.isfinite(k).any() else 2.0
@@ -96,11 +98,11 @@ def fig_soc(d: ReportData, out: Path) -> str:
     ax.set_ylabel("SOC [-]")
     ax.set_title("State of charge with its uncertainty")
     ax.legend(loc="upper right", fontsize=8)
-    return _save(fig, out / "soc.png")
+    return save_png(fig, out / "soc.png")
 
 
 def fig_endurance(d: ReportData, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     e = d.series[ENDURANCE]
     t = _minutes(e["t"])
     end = e["endurance_s"]
@@ -126,11 +128,11 @@ def fig_endurance(d: ReportData, out: Path) -> str:
     ax.set_title("Endurance" + (f" ({n_inf} estimates unbounded: no load, not drawn)"
                                 if n_inf else ""))
     ax.legend(loc="upper right", fontsize=8)
-    return _save(fig, out / "endurance.png")
+    return save_png(fig, out / "endurance.png")
 
 
 def fig_voltage(d: ReportData, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     have_state = d.has(ESTIMATOR_STATE)
     if not have_state and not d.has(BATTERY):
         return "no EstimatorState and no battery topic in the bag"
@@ -159,11 +161,11 @@ def fig_voltage(d: ReportData, out: Path) -> str:
     ax.set_title("Battery voltage: measured vs predicted")
     ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [min]")
-    return _save(fig, out / "voltage.png")
+    return save_png(fig, out / "voltage.png")
 
 
 def fig_power(d: ReportData, out: Path) -> str:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4.5))
     arrays = []
     if d.has(BATTERY):
@@ -184,20 +186,20 @@ def fig_power(d: ReportData, out: Path) -> str:
     ax.plot(_minutes(e["t"]), pe, "C0-", lw=1, label="used by the endurance prediction")
     arrays.append(pe)
     if not any(np.isfinite(a).any() for a in arrays):
-        _plt().close(fig)
+        pyplot().close(fig)
         return "no finite battery power in the bag (current not measured, no model)"
     _ylim(ax, *arrays, lo=0.0)
     ax.set_xlabel("time [min]")
     ax.set_ylabel("battery power [W]")
     ax.set_title("Battery power: measured vs model")
     ax.legend(loc="upper right", fontsize=8)
-    return _save(fig, out / "power.png")
+    return save_png(fig, out / "power.png")
 
 
 def fig_efficiency(d: ReportData, out: Path) -> str:
     if not d.has(PROPULSION):
         return "no PropulsionState in the bag (battery-only: no flight condition)"
-    plt = _plt()
+    plt = pyplot()
     p = d.series[PROPULSION]
     ok = p["valid"] > 0.5
     fig, ax = plt.subplots(figsize=(10, 4.5))
@@ -209,7 +211,7 @@ def fig_efficiency(d: ReportData, out: Path) -> str:
     ax.set_ylabel("efficiency [-]")
     ax.set_title("Component efficiencies (PropulsionState, valid points)")
     ax.legend(loc="lower right", fontsize=8)
-    return _save(fig, out / "efficiency.png")
+    return save_png(fig, out / "efficiency.png")
 
 
 def local_xy(lat: np.ndarray, lon: np.ndarray, lat0: float, lon0: float):
@@ -226,7 +228,7 @@ def fig_track(d: ReportData, out: Path) -> str:
     ok = np.isfinite(n["lat"]) & np.isfinite(n["lon"])
     if ok.sum() < 2:
         return "/uav_prop/navigation has no finite position"
-    plt = _plt()
+    plt = pyplot()
     lat, lon, t = n["lat"][ok], n["lon"][ok], n["t"][ok]
     hl, ho = n["home_lat"][ok], n["home_lon"][ok]
     home = np.isfinite(hl) & np.isfinite(ho)
@@ -246,7 +248,7 @@ def fig_track(d: ReportData, out: Path) -> str:
     ax.set_ylabel("north [m]")
     ax.set_title("Flight track, coloured by estimated SOC")
     ax.legend(loc="upper right", fontsize=8)
-    return _save(fig, out / "track.png")
+    return save_png(fig, out / "track.png")
 
 
 def fig_forecast(d: ReportData, out: Path) -> str:
@@ -264,7 +266,7 @@ def fig_forecast(d: ReportData, out: Path) -> str:
         rows.append(("[min]", pnr, "C3", "time to the point of no return"))
     if not rows:
         return "the plan forecast has neither a finite landing SOC nor a point of no return"
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(len(rows), 1, figsize=(10, 3.2 * len(rows)), sharex=True,
                              squeeze=False)
     for ax, (ylabel, (mid, lo, hi), colour, label) in zip(axes[:, 0], rows):
@@ -275,7 +277,7 @@ def fig_forecast(d: ReportData, out: Path) -> str:
         ax.legend(loc="upper right", fontsize=8)
     axes[0, 0].set_title("Plan forecast (PlanForecast)")
     axes[-1, 0].set_xlabel("time [min]")
-    return _save(fig, out / "forecast.png")
+    return save_png(fig, out / "forecast.png")
 
 
 FIGURES = (("SOC", fig_soc), ("Endurance", fig_endurance), ("Voltage", fig_voltage),
