@@ -7,6 +7,7 @@ import math
 import os
 import re
 import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -161,6 +162,16 @@ def test_progress_line_and_quiet(monkeypatch):
     out = buf.getvalue()      # not a terminal: the log lines, and the final bar line once
     assert "a log line\n" in out and "50/100" not in out
     assert out.count("100/100 sim s") == 1 and out.count("100%") == 1
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+    tty = Terminal()
+    with Progress(100.0, "run", stream=tty, quiet=False) as bar:
+        bar(50.0)
+        time.sleep(0.3)             # rich redraws a terminal's line about 10 times a second
+        bar(100.0)
+    assert "50/100 sim s" in tty.getvalue() and "100/100 sim s" in tty.getvalue()
     monkeypatch.setenv("UAV_PROP_QUIET", "1")
     buf = io.StringIO()
     with Progress(100.0, "run", stream=buf) as bar:

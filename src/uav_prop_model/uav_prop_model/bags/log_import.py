@@ -1,8 +1,8 @@
 """What the log importers (``ulog2bag``, ``mavlog2bag``) share: the bag they write.
 
 The bag has the topics the live ``mavlink_bridge`` publishes, with the same types and
-conventions, so ``bag_offline`` / ``bag_report`` and ``bag_replay`` treat an imported log
-as a recording of the bridge:
+conventions, so ``uav_prop offline``, ``uav_prop report`` and ``uav_prop replay`` treat an
+imported log as a recording of the bridge:
 
 * ``/uav_prop/flight_condition`` FlightCondition (true airspeed; only where the log has an
   airspeed: a multicopter log gives none, and the bag is then battery-only)

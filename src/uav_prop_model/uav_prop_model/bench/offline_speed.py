@@ -2,8 +2,8 @@
 
     python -m uav_prop_model.bench.offline_speed [BAG] [--remap /mavros/battery:=/battery]
 
-1. ``bag_offline`` on BAG (default ``bags/docile``, no report) into a temporary bag: wall time
-   and x real time, as ``bag_offline`` prints them.
+1. :func:`~..bags.offline.run_offline` on BAG (default ``bags/docile``; no report) into a
+   temporary bag: wall time and x real time, as ``uav_prop offline`` prints them.
 2. The I/O floor of the same job: read and deserialize every input message of BAG, then
    serialize and write as many messages as step 1 wrote (inputs copied + outputs), with the
    same rclpy serialisation and MCAP writer, and no processing at all.
