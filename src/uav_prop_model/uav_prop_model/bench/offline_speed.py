@@ -2,8 +2,8 @@
 
     python -m uav_prop_model.bench.offline_speed [BAG] [--remap /mavros/battery:=/battery]
 
-1. ``bag_offline`` on BAG (default ``bags/docile``, no report) into a temporary bag: wall time
-   and x real time, as ``bag_offline`` prints them.
+1. :func:`~..bags.offline.run_offline` on BAG (default ``bags/docile``; no report) into a
+   temporary bag: wall time and x real time, as ``uav_prop offline`` prints them.
 2. The I/O floor of the same job: read and deserialize every input message of BAG, then
    serialize and write as many messages as step 1 wrote (inputs copied + outputs), with the
    same rclpy serialisation and MCAP writer, and no processing at all.
@@ -21,7 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..bags.io import BagReader, BagWriter, deserialize, parse_remaps, serialize
+from ..bags.command_line import parse_remaps
+from ..bags.io import BagReader, BagWriter, deserialize, serialize
 from ..bags.offline import run_offline
 
 
@@ -55,8 +56,7 @@ def main(argv: list[str] | None = None) -> int:
                     metavar="FROM:=TO")
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="uav_prop_speed_") as tmp:
-        res = run_offline(a.bag, Path(tmp) / "offline", remaps=parse_remaps(a.remap),
-                          make_report=False)
+        res = run_offline(a.bag, Path(tmp) / "offline", remaps=parse_remaps(a.remap))
         written = res.input_messages + res.output_messages
         shutil.rmtree(Path(tmp) / "offline")
         floor_s, n_in = io_floor_s(a.bag, written, Path(tmp))
