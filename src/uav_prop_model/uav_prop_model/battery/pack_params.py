@@ -11,7 +11,7 @@ from pathlib import Path
 from .circuit import BatteryParams
 from ..config import config_dir
 from .pack import CHEMISTRIES, PackNameplate, pack_params
-from ..node_params import Param
+from ..params import Param
 
 PACK_PARAMS: dict[str, Param] = {
     "pack_cells_series": Param(0, "cells in series of the pack; 0 = detect from the first rest "

@@ -57,7 +57,7 @@ from .faults import CurrentCheck, CurrentSettings
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, OUT_OF_ORDER, InputMonitor,
                             StampMonitor, check_battery, finite)
 from ..battery.pack import cells_mismatch
-from ..node_params import validate_all
+from ..params import validate_all
 from .estimator_params import DYNAMIC, NODE_NAME, PARAMS
 from .estimator_faults import FaultHooks
 from .estimator_inputs import EstimatorInputs

@@ -16,7 +16,7 @@ from dataclasses import fields, replace
 
 from ..filters.fixed import EstimatorConfig
 from ..filters.adaptive import AdaptiveConfig
-from ..node_params import Param
+from ..params import Param
 from .forecast_hook import FORECAST_PARAMS
 from ..battery.pack_params import PACK_PARAMS
 

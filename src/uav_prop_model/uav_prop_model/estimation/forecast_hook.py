@@ -24,7 +24,7 @@ from ..forecast.processor import (BatteryEstimate, ForecastOutput, ForecastProce
                                   ForecastSettings)
 from ..forecast.uncertainty import NOMINAL_COVERAGE, z_of
 from ..forecast.wind import EARTH_RADIUS_M, distance_m
-from ..node_params import Param
+from ..params import Param
 from .results import Endurance, Forecast
 from .samples import NavigationSample, PlanSample, stamp_or
 

@@ -34,7 +34,7 @@ from pathlib import Path
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
                             LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
                             StampMonitor)
-from ..node_params import Param, validate_all
+from ..params import Param, validate_all
 from ..propulsion.powertrain import Powertrain
 from ..battery.pack_params import PACK_PARAMS, node_pack
 from .propulsion_inputs import BatteryReading, battery_reading, flight_from_values, wide_limits

@@ -20,7 +20,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 
 from ..config import ConfigError, read_yaml
-from ..node_params import Param, ParameterError, check_value, validate_all
+from ..params import Param, ParameterError, check_value, validate_all
 
 __all__ = ["Param", "ParameterError", "check_value", "validate_all", "declare_all",
            "descriptor", "check_overrides", "read_params_file", "run_node"]
