@@ -1,6 +1,6 @@
 # estimator_node (uav_prop_model.ros.estimator_node): battery EKF -> EnduranceEstimate,
-# EstimatorState and a sensor_msgs/BatteryState estimate. The EKF tuning keys have the ranges of
-# uav_prop_model.filters.fixed.ESTIMATOR_SPECS and the defaults of config/estimator.yaml (longer explanations there).
+# EstimatorState and a sensor_msgs/BatteryState estimate. The EKF tuning keys are the filters' settings
+# (uav_prop_model.filters.settings, adaptive_settings; explained in filters/settings.py).
 #
 # Standard ROS 2 parameters file: ros2 run uav_prop_model <exe> --ros-args --params-file <this>
 # (bringup/demo load it too). Each key: meaning [unit], allowed range. Values outside the
@@ -90,14 +90,14 @@ estimator_node:
     load_learn_s: 120.0
     # time constant of the measured-minus-model power bias (an unmodelled payload shows within ~3x this) [s]; allowed [0.1, 600] s
     load_bias_tau_s: 20.0
+    # 1-sigma of each wind component when the navigation gives none (way-home bounds) [m/s]; allowed [0, 50] m/s
+    wind_std_mps: 1.0
     # airspeed of a plan leg that gives none [m/s]; allowed [1, 150] m/s
     cruise_airspeed_mps: 14.0
     # home when the navigation gives none [deg]; allowed [-90, 90] deg or NaN
     home_latitude_deg: .nan
     # home when the navigation gives none [deg]; allowed [-180, 180] deg or NaN
     home_longitude_deg: .nan
-    # 1-sigma of each wind component when the navigation gives none (way-home bounds) [m/s]; allowed [0, 50] m/s
-    wind_std_mps: 1.0
     # 1-sigma relative pack resistance uncertainty of the fixed filter (forecast bounds) [-]; allowed [0, 2]
     resistance_rel_std: 0.1
     # SOC random-walk density [1/sqrt(s)]; allowed [0, 0.1] 1/sqrt(s)

@@ -319,13 +319,13 @@ def test_yaml_matches_defaults(cfg):
 
 def test_one_declaration_per_filter_setting():
     """Each filter setting is declared once (EstimatorConfig / AdaptiveConfig fields via
-    config.spec_field); the specs, the node's parameter declarations and both documented
+    params.setting); the specs, the node's parameter declarations and both documented
     YAML files (config/estimator.yaml, config/estimator_node.yaml) carry that declaration's
     default, type and range."""
     from dataclasses import fields
 
-    from uav_prop_model.filters.fixed import ESTIMATOR_SPECS
-    from uav_prop_model.filters.adaptive import ADAPTIVE_SPECS, AdaptiveConfig
+    from uav_prop_model.filters.fixed import ESTIMATOR_PARAMS
+    from uav_prop_model.filters.adaptive import ADAPTIVE_PARAMS, AdaptiveConfig
     from uav_prop_model.config import read_yaml
 
     file_vals = read_yaml(config_dir() / "estimator.yaml")["estimator"]
@@ -335,7 +335,7 @@ def test_one_declaration_per_filter_setting():
         from uav_prop_model.estimation.estimator_params import PARAMS
     except ImportError:       # no rclpy: the ROS declarations are checked where it is
         PARAMS = None
-    for cls, specs in ((EstimatorConfig, ESTIMATOR_SPECS), (AdaptiveConfig, ADAPTIVE_SPECS)):
+    for cls, specs in ((EstimatorConfig, ESTIMATOR_PARAMS), (AdaptiveConfig, ADAPTIVE_PARAMS)):
         assert list(specs) == [f.name for f in fields(cls)]
         for f in fields(cls):
             s = specs[f.name]
@@ -348,7 +348,7 @@ def test_one_declaration_per_filter_setting():
                 p = PARAMS[f.name]
                 assert (p.default, p.min, p.max, p.unit, p.description) == \
                     (f.default, s.min, s.max, s.unit, s.description), f.name
-    assert set(file_vals) == set(ESTIMATOR_SPECS)
+    assert set(file_vals) == set(ESTIMATOR_PARAMS)
 
 
 def test_reconfigure_takes_only_the_runtime_settings(circ, cfg):

@@ -18,7 +18,8 @@ from uav_prop_model.battery.circuit import BatteryParams  # noqa: E402
 from uav_prop_model.filters.fixed import EstimatorConfig  # noqa: E402
 from uav_prop_model.config import ConfigError, config_dir  # noqa: E402
 from uav_prop_model.ros.estimator_node import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
-from uav_prop_model.ros.params import ParameterError, check_overrides  # noqa: E402
+from uav_prop_model.params import ParameterError  # noqa: E402
+from uav_prop_model.ros.params import check_overrides  # noqa: E402
 
 DOMAIN_ID = 113 + (os.getpid() % 45) * 2   # private (odd: apart from test_clocks)
 

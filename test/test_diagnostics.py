@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from uav_prop_model.ros.diagnostics import to_array  # noqa: E402
 from uav_prop_model.ros.estimator_node import EstimatorNode, EstimatorMsgProcessor  # noqa: E402
-from uav_prop_model.ros.params import ParameterError  # noqa: E402
+from uav_prop_model.params import ParameterError  # noqa: E402
 from uav_prop_model.ros.propulsion_node import PropulsionNode, PropulsionMsgProcessor  # noqa: E402
 
 

@@ -10,7 +10,7 @@ from uav_prop_model.forecast.mission import Mission
 from uav_prop_model.ros import conversions as cv
 from uav_prop_model.ros.battery_sim_node import BatterySimProcessor
 from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
-from uav_prop_model.ros.params import ParameterError
+from uav_prop_model.params import ParameterError
 from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor
 from uav_prop_msgs.msg import EnduranceEstimate
 

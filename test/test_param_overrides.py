@@ -9,7 +9,7 @@ pytest.importorskip("rclpy")
 
 from uav_prop_model.ros import param_overrides as po  # noqa: E402
 from uav_prop_model.ros.graph import NODES  # noqa: E402
-from uav_prop_model.ros.params import ParameterError  # noqa: E402
+from uav_prop_model.params import ParameterError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = {n: s for n, (_, s) in NODES.items()}

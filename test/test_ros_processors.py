@@ -16,7 +16,8 @@ from uav_prop_model.ros.battery_sim_node import BatterySimProcessor  # noqa: E40
 from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.ros.graph import NODES  # noqa: E402
 from uav_prop_model.ros.mission_player_node import MissionPlayerProcessor  # noqa: E402
-from uav_prop_model.ros.params import ParameterError, read_params_file, validate_all  # noqa
+from uav_prop_model.params import ParameterError, validate_all  # noqa
+from uav_prop_model.ros.params import read_params_file  # noqa
 from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -400,7 +400,7 @@ def parse_remaps(items: Iterable[str] | None) -> dict[str, str]:
 def cli_main(run: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
     """Run a CLI body; BagError/ConfigError/KeyboardInterrupt -> one line on stderr, exit 2/130."""
     from ..config import ConfigError
-    from ..ros.params import ParameterError
+    from ..params import ParameterError
 
     try:
         return int(run(argv) or 0)

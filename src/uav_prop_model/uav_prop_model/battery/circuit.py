@@ -97,7 +97,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError, ParamSpec, config_dir, load_params
+from ..config import ConfigError, config_dir
+from ..params import Param, REQUIRED, load_params
 
 __all__ = ["BatteryParams", "BatteryCircuit", "PowerLimitError", "BATTERY_SPECS"]
 
@@ -113,27 +114,30 @@ class PowerLimitError(ValueError):
 
 
 # Parameter table of battery.yaml (section ``battery``): unit, allowed range, meaning.
-BATTERY_SPECS: dict[str, ParamSpec] = {
-    "cells_series": ParamSpec("-", 1, 24, "number of cells in series of the parameterised pack"),
-    "capacity_ah": ParamSpec("Ah", 0.05, 200.0, "nameplate capacity of the parameterised pack"),
-    "r_s_ohm": ParamSpec("ohm", 1e-6, 10.0, "Rs, resistance of the Rs||Cs pair"),
-    "c_s_f": ParamSpec("F", 1e-3, 1e7, "Cs, capacitance of the Rs||Cs pair"),
-    "r_p_ohm": ParamSpec("ohm", 1.0, 1e12, "Rp, parasitic (self-discharge) resistance"),
-    "c_cp0_f": ParamSpec("F", 1e-3, 1e8, "Ccp0, constant term of Ccp(SOC), eq. 3"),
-    "c_cp1_f": ParamSpec("F", -1e8, 1e8, "Ccp1, exponential amplitude of Ccp(SOC), eq. 3"),
-    "c_cp2": ParamSpec("-", -100.0, 100.0, "Ccp2, exponent rate of Ccp(SOC), eq. 3"),
-    "q_max_c": ParamSpec("C", 1.0, 1e8, "qmax, charge on Cb when full (SOC 1), eq. 5"),
-    "c_max_c": ParamSpec("C", 1.0, 1e8, "Cmax, usable charge capacity, eq. 5"),
-    "r_i_ohm": ParamSpec("ohm", 0.0, 10.0, "Ri, internal series resistance"),
-    "r_cp0_ohm": ParamSpec("ohm", 0.0, 10.0, "Rcp0, constant term of Rcp(SOC), eq. 4"),
-    "r_cp1_ohm": ParamSpec("ohm", 0.0, 1e3, "Rcp1, exponential amplitude of Rcp(SOC), eq. 4"),
-    "r_cp2": ParamSpec("-", -100.0, 100.0, "Rcp2, exponent rate of Rcp(SOC), eq. 4"),
-    "c_b0_f": ParamSpec("F", 1e-3, 1e8, "CCb0, constant term of Cb(SOC), eq. 2 (>0: OCV(0)=0)"),
-    "c_b1_f": ParamSpec("F", -1e8, 1e8, "Ccb1, linear term of Cb(SOC), eq. 2"),
-    "c_b2_f": ParamSpec("F", -1e8, 1e8, "CCb2, quadratic term of Cb(SOC), eq. 2"),
-    "c_b3_f": ParamSpec("F", -1e8, 1e8, "CCb3, cubic term of Cb(SOC), eq. 2"),
-    "v_cutoff_per_cell_v": ParamSpec("V", 2.0, 4.0, "terminal cut-off voltage per cell",
-                                     default=3.0),
+BATTERY_SPECS: dict[str, Param] = {
+    "cells_series": Param(REQUIRED, "number of cells in series of the parameterised pack",
+                          "-", 1, 24),
+    "capacity_ah": Param(REQUIRED, "nameplate capacity of the parameterised pack",
+                         "Ah", 0.05, 200.0),
+    "r_s_ohm": Param(REQUIRED, "Rs, resistance of the Rs||Cs pair", "ohm", 1e-6, 10.0),
+    "c_s_f": Param(REQUIRED, "Cs, capacitance of the Rs||Cs pair", "F", 1e-3, 1e7),
+    "r_p_ohm": Param(REQUIRED, "Rp, parasitic (self-discharge) resistance", "ohm", 1.0, 1e12),
+    "c_cp0_f": Param(REQUIRED, "Ccp0, constant term of Ccp(SOC), eq. 3", "F", 1e-3, 1e8),
+    "c_cp1_f": Param(REQUIRED, "Ccp1, exponential amplitude of Ccp(SOC), eq. 3", "F", -1e8, 1e8),
+    "c_cp2": Param(REQUIRED, "Ccp2, exponent rate of Ccp(SOC), eq. 3", "-", -100.0, 100.0),
+    "q_max_c": Param(REQUIRED, "qmax, charge on Cb when full (SOC 1), eq. 5", "C", 1.0, 1e8),
+    "c_max_c": Param(REQUIRED, "Cmax, usable charge capacity, eq. 5", "C", 1.0, 1e8),
+    "r_i_ohm": Param(REQUIRED, "Ri, internal series resistance", "ohm", 0.0, 10.0),
+    "r_cp0_ohm": Param(REQUIRED, "Rcp0, constant term of Rcp(SOC), eq. 4", "ohm", 0.0, 10.0),
+    "r_cp1_ohm": Param(REQUIRED, "Rcp1, exponential amplitude of Rcp(SOC), eq. 4",
+                       "ohm", 0.0, 1e3),
+    "r_cp2": Param(REQUIRED, "Rcp2, exponent rate of Rcp(SOC), eq. 4", "-", -100.0, 100.0),
+    "c_b0_f": Param(REQUIRED, "CCb0, constant term of Cb(SOC), eq. 2 (>0: OCV(0)=0)",
+                    "F", 1e-3, 1e8),
+    "c_b1_f": Param(REQUIRED, "Ccb1, linear term of Cb(SOC), eq. 2", "F", -1e8, 1e8),
+    "c_b2_f": Param(REQUIRED, "CCb2, quadratic term of Cb(SOC), eq. 2", "F", -1e8, 1e8),
+    "c_b3_f": Param(REQUIRED, "CCb3, cubic term of Cb(SOC), eq. 2", "F", -1e8, 1e8),
+    "v_cutoff_per_cell_v": Param(3.0, "terminal cut-off voltage per cell", "V", 2.0, 4.0),
 }
 
 

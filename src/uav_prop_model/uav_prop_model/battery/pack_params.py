@@ -29,8 +29,8 @@ PACK_PARAMS: dict[str, Param] = {
 
 def nameplate(p: dict) -> PackNameplate:
     """The nameplate of validated node parameters ``p``."""
-    return PackNameplate(int(p["pack_cells_series"]), float(p["pack_capacity_ah"]),
-                         str(p["pack_chemistry"]), float(p["pack_resistance_ohm"]))
+    return PackNameplate(int(p.pack_cells_series), float(p.pack_capacity_ah),
+                         str(p.pack_chemistry), float(p.pack_resistance_ohm))
 
 
 def base_params(battery_file: str) -> BatteryParams:

@@ -300,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     from ..config import ConfigError
     from ..bags.io import BagError
-    from ..ros.params import ParameterError
+    from ..params import ParameterError
     try:
         res = run_all(a.data or default_data_dir(), a.out,
                       a.flights.split(",") if a.flights else None, max(1, a.jobs), a.param)

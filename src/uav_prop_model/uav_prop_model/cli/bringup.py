@@ -20,7 +20,7 @@ import yaml
 
 from ..config import ConfigError
 from ..ros import param_overrides
-from ..ros.params import ParameterError
+from ..params import ParameterError
 
 
 def parse_args(argv):

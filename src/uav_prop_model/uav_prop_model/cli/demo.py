@@ -49,7 +49,7 @@ from ..battery.endurance import forward_endurance
 from ..ros import conversions as cv
 from . import demo_forecast
 from ..ros import param_overrides, topics
-from ..ros.params import ParameterError
+from ..params import ParameterError
 
 _QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 

@@ -51,14 +51,14 @@ import math
 import time
 from dataclasses import replace
 
-from ..filters.fixed import ESTIMATOR_SPECS, BatteryEKF, EstimatorConfig
-from ..filters.adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
+from ..filters.fixed import ESTIMATOR_PARAMS, BatteryEKF, EstimatorConfig
+from ..filters.adaptive import ADAPTIVE_PARAMS, AdaptiveBatteryEKF, AdaptiveConfig
 from .faults import CurrentCheck, CurrentSettings
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, OUT_OF_ORDER, InputMonitor,
                             StampMonitor, check_battery, finite)
 from ..battery.pack import cells_mismatch
-from ..params import validate_all
-from .estimator_params import DYNAMIC, NODE_NAME, PARAMS
+from ..params import read_only_at_runtime, validate_all
+from .estimator_params import NODE_NAME, PARAMS
 from .estimator_faults import FaultHooks
 from .estimator_inputs import EstimatorInputs
 from .estimator_pack import EstimatorPack
@@ -68,7 +68,7 @@ from .estimator_status import EstimatorStatus
 from .forecast_hook import PlanForecastHook
 from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSample, stamp_or
 
-__all__ = ["EstimatorProcessor", "NODE_NAME", "PARAMS", "DYNAMIC", "Outputs"]
+__all__ = ["EstimatorProcessor", "NODE_NAME", "PARAMS", "Outputs"]
 
 NAN = math.nan
 MODEL_CURRENT_REL_STD = 0.1  # 1-sigma of the model's predicted current, relative, and its
@@ -82,9 +82,9 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
     def __init__(self, params: dict | None = None, wall_clock=time.time):
         self.p = validate_all(NODE_NAME, PARAMS, params)
         self.forecast = PlanForecastHook(self.p)
-        self.cfg = EstimatorConfig.from_dict({k: self.p[k] for k in ESTIMATOR_SPECS})
+        self.cfg = EstimatorConfig.from_dict({k: self.p[k] for k in ESTIMATOR_PARAMS})
         self.adaptive = bool(self.p["adapt_parameters"])
-        self.acfg = AdaptiveConfig.from_mapping({k: self.p[k] for k in ADAPTIVE_SPECS},
+        self.acfg = AdaptiveConfig.from_mapping({k: self.p[k] for k in ADAPTIVE_PARAMS},
                                                 NODE_NAME)
         self._cells_pending = self.p["pack_cells_series"] == 0   # detect at the first rest
         self._configure_pack(None)
@@ -359,10 +359,11 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
 
     # ------------------------------------------------------------------ parameters
     def set_params(self, changes: dict) -> tuple[bool, str]:
-        """Apply validated runtime changes (keys of DYNAMIC); (False, reason) to refuse."""
+        """Apply validated runtime changes (``runtime_changeable`` keys); (False, reason) to
+        refuse."""
         new = dict(self.p)
         new.update(changes)
-        bad = [k for k in changes if k not in DYNAMIC]
+        bad = read_only_at_runtime(PARAMS, changes)
         if bad:
             return False, f"{NODE_NAME}: {bad} read-only at runtime; restart the node"
         try:
@@ -370,7 +371,7 @@ class EstimatorProcessor(FaultHooks, EstimatorPack, EstimatorInputs, EstimatorOu
         except ValueError as exc:
             return False, str(exc)
         self.p = checked
-        self.cfg = replace(self.cfg, **{k: checked[k] for k in ESTIMATOR_SPECS
+        self.cfg = replace(self.cfg, **{k: checked[k] for k in ESTIMATOR_PARAMS
                                         if k in changes})
         self.ekf.reconfigure(self.cfg)
         self.power.set_tau(checked["endurance_power_tau_s"])

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..battery.circuit import BatteryCircuit
-from ..filters.fixed import ESTIMATOR_SPECS
+from ..filters.fixed import ESTIMATOR_PARAMS
 from ..config import ConfigError, config_dir
 from ..forecast.endurance_power import EndurancePower
 from .faults import SwapDetector
@@ -17,7 +17,6 @@ from .input_checks import Limits, finite
 from ..battery.pack import PackError, detect_cells
 from ..propulsion.powertrain import Powertrain
 from .state_file import config_hash
-from .estimator_params import DYNAMIC
 from ..battery.pack_params import node_pack
 from .samples import BatterySample
 
@@ -39,8 +38,8 @@ class EstimatorPack:
                                  self.p["swap_step_v_per_cell"])
         self.power = EndurancePower(self._powertrain(), self.p["endurance_power_tau_s"])
         self._cfg_hash = config_hash(self.params.as_dict(),
-                                     {k: self.p[k] for k in ESTIMATOR_SPECS
-                                      if k not in DYNAMIC},
+                                     {k: self.p[k] for k in ESTIMATOR_PARAMS
+                                      if not ESTIMATOR_PARAMS[k].runtime_changeable},
                                      {"adapt_parameters": self.adaptive,
                                       **(self.acfg.as_dict() if self.adaptive else {})})
 

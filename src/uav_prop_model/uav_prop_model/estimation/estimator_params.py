@@ -1,41 +1,27 @@
-"""The estimator node's parameters: one declaration each (name, default, range, unit, doc).
+"""The estimator node's parameters: one :class:`~uav_prop_model.params.Param` each (name,
+default, range, unit, meaning, whether it may change at runtime).
 
-The node declares them (``declare_all``), ``tools.params_files`` writes the documented
-``config/estimator_node.yaml`` from them, and the processor validates a params file or a
-``-p`` override against them. The filters' tuning comes from the one declaration of each
-setting in ``battery.ekf_config.EstimatorConfig`` and
-``battery.ekf_adaptive_config.AdaptiveConfig`` (``config/estimator.yaml`` holds the same
-defaults, checked by a test), the pack from ``pack_params.PACK_PARAMS`` (shared
-with the propulsion node and the battery simulator), the forecast's from
+The node declares them (``ros.params.declare_all``), ``cli.params_files`` writes
+``config/estimator_node.yaml`` and ``docs/parameters.md`` from them, and the processor
+validates a params file or a ``-p`` override against them. The filters' tuning comes from the
+one declaration of each setting in ``filters.settings.EstimatorConfig`` and
+``filters.adaptive_settings.AdaptiveConfig``, the pack from ``battery.pack_params.PACK_PARAMS``
+(shared with the propulsion node and the battery simulator), the forecast's from
 ``forecast_hook.FORECAST_PARAMS``.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import fields, replace
 
-from ..filters.fixed import EstimatorConfig
-from ..filters.adaptive import AdaptiveConfig
+from ..filters import ADAPTIVE_PARAMS, ESTIMATOR_PARAMS
 from ..params import Param
 from .forecast_hook import FORECAST_PARAMS
 from ..battery.pack_params import PACK_PARAMS
 
-__all__ = ["NODE_NAME", "PARAMS", "DYNAMIC"]
+__all__ = ["NODE_NAME", "PARAMS"]
 
 NODE_NAME = "estimator_node"
 NAN = math.nan
-
-
-def _filter_params(cls) -> dict[str, Param]:
-    """The node parameters of a filter-settings dataclass (EstimatorConfig, AdaptiveConfig):
-    default, type, unit, range and meaning from its one declaration per field
-    (config.spec_field)."""
-    out = {}
-    for f in fields(cls):
-        spec = f.metadata["spec"]
-        d = int(f.default) if f.type in (int, "int") else float(f.default)
-        out[f.name] = Param(d, spec.description, spec.unit, spec.min, spec.max)
-    return out
 
 
 PARAMS: dict[str, Param] = {
@@ -52,23 +38,24 @@ PARAMS: dict[str, Param] = {
                           "prediction while fresh else measured V*I (auto), model, measured",
                           choices=("auto", "model", "measured")),
     "power_filter_tau_s": Param(10.0, "low-pass time constant of the measured power", "s",
-                                0.0, 3600.0),
+                                0.0, 3600.0, runtime_changeable=True),
     "output_period_s": Param(0.5, "EnduranceEstimate/BatteryState estimate period (sim time)",
-                             "s", 0.01, 3600.0),
+                             "s", 0.01, 3600.0, runtime_changeable=True),
     "max_dt_s": Param(1.0, "largest EKF predict step (a longer input gap is predicted in "
                       "sub-steps with the last current, and flagged)", "s", 0.001, 60.0),
     "model_timeout_s": Param(1.0, "PropulsionState older than this is not used", "s",
-                             0.01, 3600.0),
+                             0.01, 3600.0, runtime_changeable=True),
     "stale_timeout_s": Param(2.0, "no valid battery sample for this long -> STALE", "s",
-                             0.01, 3600.0),
+                             0.01, 3600.0, runtime_changeable=True),
     "max_valid_soc_std": Param(0.05, "estimates with a larger SOC sigma are flagged not valid",
-                               "-", 1e-4, 1.0),
+                               "-", 1e-4, 1.0, runtime_changeable=True),
     "capacity_rel_std": Param(0.03, "1-sigma relative uncertainty of the usable capacity "
                               "(ageing, temperature, pack-to-pack) for a filter that carries "
                               "none (adapt_parameters false and no consider terms); the "
                               "adaptive filter's own k_c sigma or the consider prior is used "
                               "otherwise. Widens the present-power endurance bounds by -/+ "
-                              "bounds_k_sigma x the capacity sigma", "-", 0.0, 0.5),
+                              "bounds_k_sigma x the capacity sigma", "-", 0.0, 0.5,
+                              runtime_changeable=True),
     "battery_file": Param("", "circuit parameter file of the characterised pack the nameplate "
                           "(pack_*) scales; empty = config/battery.yaml"),
     **PACK_PARAMS,
@@ -88,7 +75,7 @@ PARAMS: dict[str, Param] = {
                                "from the model)", "A", 1.0, 10000.0),
     "endurance_power_tau_s": Param(30.0, "low-pass time constant of the level-flight and "
                                    "actual powers used for endurance (climb transients)", "s",
-                                   0.0, 3600.0, dynamic=True),
+                                   0.0, 3600.0, runtime_changeable=True),
     "config_dir": Param("", "aircraft/propeller/motor/esc/battery.yaml for the level-flight "
                         "power of the endurance prediction; empty = UAV_PROP_CONFIG_DIR"),
     "state_file": Param("", "estimator state file (saved periodically and atomically, resumed "
@@ -118,11 +105,6 @@ PARAMS: dict[str, Param] = {
                                      "more than this are reported (time diagnostic)", "s",
                                      0.0, 1e9),
     **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_hook.py)
-    **_filter_params(EstimatorConfig),
-    **_filter_params(AdaptiveConfig),
+    **ESTIMATOR_PARAMS,
+    **ADAPTIVE_PARAMS,
 }
-DYNAMIC = ("gate_sigma", "reserve_soc", "bounds_k_sigma", "capacity_rel_std",
-           "max_valid_soc_std", "endurance_power_tau_s", "output_period_s", "stale_timeout_s",
-           "model_timeout_s", "power_filter_tau_s")
-for _k in DYNAMIC:
-    PARAMS[_k] = replace(PARAMS[_k], dynamic=True)

@@ -18,13 +18,12 @@ import math
 
 from dataclasses import replace
 
-from ..forecast.load_forecast import LOAD_FORECASTS
 from ..forecast.plan import Plan, PlanDefaults
 from ..forecast.processor import (BatteryEstimate, ForecastOutput, ForecastProcessor,
                                   ForecastSettings)
-from ..forecast.uncertainty import NOMINAL_COVERAGE, z_of
+from ..forecast.uncertainty import z_of
 from ..forecast.wind import EARTH_RADIUS_M, distance_m
-from ..params import Param
+from ..params import Param, Settings, params_of
 from .results import Endurance, Forecast
 from .samples import NavigationSample, PlanSample, stamp_or
 
@@ -33,28 +32,12 @@ NAN = math.nan
 FORECAST_PARAMS: dict[str, Param] = {
     "forecast_period_s": Param(1.0, "PlanForecast period (sim time); the endurance message "
                                "uses the latest forecast in between", "s", 0.05, 3600.0),
-    "forecast_dt_s": Param(5.0, "integration step of the forecast along the plan", "s",
-                           0.5, 60.0),
-    "forecast_coverage": Param(NOMINAL_COVERAGE, "nominal coverage of the forecast bounds "
-                               "(central interval)", "-", 0.5, 0.999),
-    "no_plan_forecast": Param("higher", "load forecast without a plan (chosen on the bench, "
-                              "docs/bench.md): the higher of the mean since take-off and the "
-                              "30 s low-passed draw (higher), mean since take-off, the last "
-                              "window_s, mean level-flight power + measured-minus-model bias "
-                              "(level), or the low-passed draw (recent)",
-                              choices=LOAD_FORECASTS),
-    "load_learn_s": Param(120.0, "flight time before the learnt load replaces the present "
-                          "power", "s", 0.0, 3600.0),
-    "load_bias_tau_s": Param(20.0, "time constant of the measured-minus-model power bias "
-                             "(an unmodelled payload shows within ~3x this)", "s", 0.1, 600.0),
-    "cruise_airspeed_mps": Param(14.0, "airspeed of a plan leg that gives none", "m/s",
-                                 1.0, 150.0),
+    **params_of(ForecastSettings),
+    **params_of(PlanDefaults),
     "home_latitude_deg": Param(NAN, "home when the navigation gives none", "deg", -90.0, 90.0,
                                allow_nan=True),
     "home_longitude_deg": Param(NAN, "home when the navigation gives none", "deg", -180.0,
                                 180.0, allow_nan=True),
-    "wind_std_mps": Param(1.0, "1-sigma of each wind component when the navigation gives "
-                          "none (way-home bounds)", "m/s", 0.0, 50.0),
     "resistance_rel_std": Param(0.1, "1-sigma relative pack resistance uncertainty of the "
                                 "fixed filter (forecast bounds)", "-", 0.0, 2.0),
 }
@@ -87,17 +70,15 @@ def plan_with_home(plan: Plan, home: tuple[float, float]) -> Plan:
 class PlanForecastHook:
     """ForecastProcessor fed from the estimator's inputs (see the module docstring)."""
 
-    def __init__(self, p: dict):
+    def __init__(self, p: Settings):
         self.p = p
         self.settings = ForecastSettings(
-            dt_s=p["forecast_dt_s"], coverage=p["forecast_coverage"],
-            no_plan_forecast=p["no_plan_forecast"], min_learn_s=p["load_learn_s"],
-            bias_tau_s=p["load_bias_tau_s"], wind_std_mps=p["wind_std_mps"],
-            defaults=PlanDefaults(cruise_airspeed_mps=p["cruise_airspeed_mps"]))
+            **{name: getattr(p, name) for name in params_of(ForecastSettings)},
+            defaults=PlanDefaults(**{name: getattr(p, name) for name in params_of(PlanDefaults)}))
         self.proc: ForecastProcessor | None = None
         self._plan_in: PlanSample | None = None
         self._plan_t = NAN
-        self._home = (p["home_latitude_deg"], p["home_longitude_deg"])
+        self._home = (p.home_latitude_deg, p.home_longitude_deg)
         self._nav_home = (NAN, NAN)
         self._climb = NAN
         self._t_last = -math.inf
@@ -175,7 +156,7 @@ class PlanForecastHook:
             self._t_last = -math.inf
         # forced outputs (rejected samples, staleness) do not force a forecast: its rate
         # stays bounded under bad input
-        if t_s - self._t_last >= self.p["forecast_period_s"] - 1e-9:
+        if t_s - self._t_last >= self.p.forecast_period_s - 1e-9:
             self._t_last = t_s
             if fp is not None and bat is not None:
                 self.last = fp.forecast(t_s, bat, reserve_soc, present_power_w)
@@ -193,7 +174,7 @@ class PlanForecastHook:
         o = self.last
         if o is None or not o.valid or not end.valid or \
                 not math.isfinite(self.last_t) or t_s - self.last_t > \
-                2.0 * self.p["forecast_period_s"]:
+                2.0 * self.p.forecast_period_s:
             end.forecast = "present_power"
             return
         if o.forecast == "present_power":

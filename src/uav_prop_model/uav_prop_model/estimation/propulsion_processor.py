@@ -28,20 +28,19 @@ valid current is held). In ``input_mode: separate`` the airspeed message trigger
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from pathlib import Path
 
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
                             LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
                             StampMonitor)
-from ..params import Param, validate_all
+from ..params import Param, read_only_at_runtime, validate_all
 from ..propulsion.powertrain import Powertrain
 from ..battery.pack_params import PACK_PARAMS, node_pack
 from .propulsion_inputs import BatteryReading, battery_reading, flight_from_values, wide_limits
 from .results import PropulsionPrediction
 from .samples import BatterySample, FlightConditionSample, stamp_or
 
-__all__ = ["PropulsionProcessor", "NODE_NAME", "PARAMS", "DYNAMIC"]
+__all__ = ["PropulsionProcessor", "NODE_NAME", "PARAMS"]
 
 DENSITY_RANGE_KGPM3 = (0.3, 1.6)        # a measured density outside this is a sensor fault
 ISA_SEA_LEVEL_DENSITY_KGPM3 = 1.225
@@ -55,12 +54,12 @@ PARAMS: dict[str, Param] = {
     "use_measured_battery": Param(True, "subscribe to the measured sensor_msgs/BatteryState and "
                                   "let the ESC see its voltage"),
     "battery_timeout_s": Param(2.0, "measured battery older than this is ignored (own circuit "
-                               "used)", "s", 0.01, 3600.0),
+                               "used)", "s", 0.01, 3600.0, runtime_changeable=True),
     "initial_soc": Param(1.0, "initial SOC of the node's own battery circuit", "-", 0.0, 1.0),
     "max_step_s": Param(1.0, "largest own-circuit integration step (longer input gaps are "
                         "clipped)", "s", 0.001, 60.0),
     "separate_timeout_s": Param(1.0, "separate mode: climb rate/altitude older than this are "
-                                "treated as missing", "s", 0.01, 3600.0),
+                                "treated as missing", "s", 0.01, 3600.0, runtime_changeable=True),
     "config_dir": Param("", "directory of aircraft/propeller/motor/esc/battery.yaml; empty = "
                         "the package config (UAV_PROP_CONFIG_DIR)"),
     **PACK_PARAMS,
@@ -71,20 +70,17 @@ PARAMS: dict[str, Param] = {
     "loop_jump_s": Param(1.0, "a stamp this much older than the previous one is a time jump "
                          "back (bag loop): the own battery circuit resets", "s", 0.001, 1e6),
     "min_airspeed_mps": Param(3.0, "plausible airspeed, lower limit", "m/s", 0.0, 100.0,
-                              dynamic=True),
+                              runtime_changeable=True),
     "max_airspeed_mps": Param(60.0, "plausible airspeed, upper limit", "m/s", 1.0, 150.0,
-                              dynamic=True),
+                              runtime_changeable=True),
     "min_model_airspeed_mps": Param(0.0, "below this airspeed the aircraft is on the ground or "
                                     "water, not flying: no model power is published (the "
                                     "estimator uses the measured power); 0 = the aircraft's "
                                     "stall speed at ISA sea level", "m/s", 0.0, 100.0),
     "max_vertical_speed_mps": Param(50.0, "altitude changes faster than this between two "
                                     "samples are jumps (rejected)", "m/s", 0.1, 1000.0,
-                                    dynamic=True),
+                                    runtime_changeable=True),
 }
-PARAMS["battery_timeout_s"] = replace(PARAMS["battery_timeout_s"], dynamic=True)
-PARAMS["separate_timeout_s"] = replace(PARAMS["separate_timeout_s"], dynamic=True)
-DYNAMIC = tuple(k for k, v in PARAMS.items() if v.dynamic)
 
 
 class PropulsionProcessor:
@@ -93,14 +89,14 @@ class PropulsionProcessor:
     def __init__(self, params: dict | None = None, powertrain: Powertrain | None = None):
         self.p = validate_all(NODE_NAME, PARAMS, params)
         self.pt = powertrain or Powertrain.from_config(
-            self.p["config_dir"] or None,
-            battery=node_pack(self.p, str(Path(self.p["config_dir"]) / "battery.yaml")
-                              if self.p["config_dir"] else ""))
+            self.p.config_dir or None,
+            battery=node_pack(self.p, str(Path(self.p.config_dir) / "battery.yaml")
+                              if self.p.config_dir else ""))
         self.circuit = self.pt.battery
-        self._min_model_airspeed = self.p["min_model_airspeed_mps"] or \
+        self._min_model_airspeed = self.p.min_model_airspeed_mps or \
             self.pt.aircraft.stall_speed_mps(ISA_SEA_LEVEL_DENSITY_KGPM3)
         self._ri = self.circuit.params.r_i_ohm
-        self.x = self.circuit.initial_state(self.p["initial_soc"])
+        self.x = self.circuit.initial_state(self.p.initial_soc)
         self._t_last: float | None = None
         self._i_last = 0.0
         self._meas: BatteryReading | None = None
@@ -114,9 +110,9 @@ class PropulsionProcessor:
         self.resets = 0
         self.internal_errors = 0
         self.last_status = ""
-        self.flight_in = InputMonitor("flight_condition", self.p["flight_period_s"])
-        self.batt_in = InputMonitor("battery", self.p["battery_timeout_s"] / 2.0)
-        self.stamps = StampMonitor(self.p["loop_jump_s"], max_gap_s=self.p["max_step_s"])
+        self.flight_in = InputMonitor("flight_condition", self.p.flight_period_s)
+        self.batt_in = InputMonitor("battery", self.p.battery_timeout_s / 2.0)
+        self.stamps = StampMonitor(self.p.loop_jump_s, max_gap_s=self.p.max_step_s)
         self.gate = FlightGate(**self._gate_limits())
         self._last_msg: FlightConditionSample | None = None
 
@@ -147,7 +143,7 @@ class PropulsionProcessor:
         vals, stale = {"climb_rate": math.nan, "altitude": math.nan}, []
         for key in vals:
             val, t = self._sep.get(key, (math.nan, -math.inf))
-            if t_s - t <= self.p["separate_timeout_s"]:
+            if t_s - t <= self.p.separate_timeout_s:
                 vals[key] = val
             else:
                 stale.append(key)
@@ -183,7 +179,7 @@ class PropulsionProcessor:
         if kind == JUMP_BACK:
             back = (self._t_last or t) - t
             self.resets += 1
-            self.x = self.circuit.initial_state(self.p["initial_soc"])
+            self.x = self.circuit.initial_state(self.p.initial_soc)
             self._t_last, self._i_last = None, 0.0
             self.gate.reset()
             self.flight_in.restart()
@@ -247,13 +243,13 @@ class PropulsionProcessor:
                                     frame_id=self._last_msg.frame_id)
         return PropulsionPrediction(t, msg, None, (
             f"stale: no valid flight condition for {self.flight_in.silence_s(now_s):.2f} s "
-            f"(> 2 x {self.p['flight_period_s']:g} s)"))
+            f"(> 2 x {self.p.flight_period_s:g} s)"))
 
     def diagnostics(self, now_s: float) -> list[DiagEntry]:
         out = []
         for mon, what in ((self.flight_in, "flight condition input"),
                           (self.batt_in, "battery input")):
-            if what == "battery input" and not self.p["use_measured_battery"]:
+            if what == "battery input" and not self.p.use_measured_battery:
                 continue
             stale = mon.is_stale(now_s)
             out.append(DiagEntry(what, LEVEL_STALE if stale else LEVEL_OK,
@@ -271,7 +267,7 @@ class PropulsionProcessor:
         return out
 
     def set_params(self, changes: dict) -> tuple[bool, str]:
-        bad = [k for k in changes if k not in DYNAMIC]
+        bad = read_only_at_runtime(PARAMS, changes)
         if bad:
             return False, f"{NODE_NAME}: {bad} read-only at runtime; restart the node"
         new = dict(self.p)
@@ -280,9 +276,9 @@ class PropulsionProcessor:
             checked = validate_all(NODE_NAME, PARAMS, new)
         except ValueError as exc:
             return False, str(exc)
-        if checked["min_airspeed_mps"] >= checked["max_airspeed_mps"]:
-            return False, (f"{NODE_NAME}: min_airspeed_mps {checked['min_airspeed_mps']:g} must "
-                           f"be below max_airspeed_mps {checked['max_airspeed_mps']:g}")
+        if checked.min_airspeed_mps >= checked.max_airspeed_mps:
+            return False, (f"{NODE_NAME}: min_airspeed_mps {checked.min_airspeed_mps:g} must "
+                           f"be below max_airspeed_mps {checked.max_airspeed_mps:g}")
         self.p = checked
         self.gate.limits = self._gate_limits()
         return True, ""
@@ -290,14 +286,14 @@ class PropulsionProcessor:
     # ------------------------------------------------------------------ internals
     def _advance_own_battery(self, t: float) -> None:
         if self._t_last is not None and t > self._t_last:
-            dt = min(t - self._t_last, self.p["max_step_s"])
+            dt = min(t - self._t_last, self.p.max_step_s)
             self.x = self.circuit.step(self.x, self._i_last, dt)
         if self._t_last is None or t > self._t_last:
             self._t_last = t
 
     def _measured_ok(self, t_s: float) -> bool:
-        return (self.p["use_measured_battery"] and self._meas is not None
-                and t_s - self._meas_t <= self.p["battery_timeout_s"])
+        return (self.p.use_measured_battery and self._meas is not None
+                and t_s - self._meas_t <= self.p.battery_timeout_s)
 
     def _measured_equivalent_state(self):
         """Rested circuit state whose internal voltage equals V_meas + I R_i.

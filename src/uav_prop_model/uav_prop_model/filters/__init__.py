@@ -11,12 +11,11 @@
 This package's names below are its public API; the estimator uses nothing else.
 """
 from .adaptive import AdaptiveBatteryEKF
-from .adaptive_settings import ADAPTIVE_SPECS, AdaptiveConfig
+from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 from .consistency import NisMonitor
-from .core import RUNTIME_SETTINGS, CircuitFilter
+from .core import CircuitFilter
 from .fixed import BatteryEKF
-from .settings import ESTIMATOR_SPECS, EstimatorConfig
+from .settings import ESTIMATOR_PARAMS, EstimatorConfig
 
 __all__ = ["CircuitFilter", "BatteryEKF", "AdaptiveBatteryEKF", "EstimatorConfig",
-           "AdaptiveConfig", "ESTIMATOR_SPECS", "ADAPTIVE_SPECS", "NisMonitor",
-           "RUNTIME_SETTINGS"]
+           "AdaptiveConfig", "ESTIMATOR_PARAMS", "ADAPTIVE_PARAMS", "NisMonitor"]

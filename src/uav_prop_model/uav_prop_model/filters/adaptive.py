@@ -143,9 +143,9 @@ from ..battery.circuit import BatteryCircuit
 from .settings import EstimatorConfig
 from .core import CircuitFilter
 from ..battery.kernel import _h_row, adaptive_measurement, adaptive_step_and_jacobians
-from .adaptive_settings import ADAPTIVE_SPECS, AdaptiveConfig
+from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 
-__all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
+__all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
            "adaptive_measurement"]
 
 

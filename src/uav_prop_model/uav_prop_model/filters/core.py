@@ -23,19 +23,14 @@ A subclass supplies the model: ``N_STATES``, ``STATE_NAMES``, ``initialize``, ``
 from __future__ import annotations
 
 import math
-from dataclasses import fields
-
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from ..battery.circuit import BatteryCircuit
-from .settings import EstimatorConfig
+from .settings import ESTIMATOR_PARAMS, EstimatorConfig
 from .consistency import NisMonitor
 
-__all__ = ["CircuitFilter", "RUNTIME_SETTINGS"]
-
-# the settings a running filter takes through reconfigure (the rest need a new filter)
-RUNTIME_SETTINGS = ("gate_sigma", "reserve_soc", "bounds_k_sigma")
+__all__ = ["CircuitFilter"]
 
 
 class _CircuitEKF(ExtendedKalmanFilter):
@@ -151,11 +146,12 @@ class CircuitFilter:
         self.monitor.set_gate(gate_sigma)
 
     def reconfigure(self, config: EstimatorConfig) -> None:
-        """Take new settings while running: only ``RUNTIME_SETTINGS`` (gate, reserve SOC,
-        k of the bounds) may differ from the filter's; anything else needs a new filter
-        (ValueError naming the settings)."""
-        fixed = [f.name for f in fields(EstimatorConfig) if f.name not in RUNTIME_SETTINGS
-                 and getattr(config, f.name) != getattr(self.config, f.name)]
+        """Take new settings while running: only the ``runtime_changeable`` ones (gate,
+        reserve SOC, k of the bounds) may differ from the filter's; anything else needs a new
+        filter (ValueError naming the settings)."""
+        fixed = [name for name, param in ESTIMATOR_PARAMS.items()
+                 if not param.runtime_changeable
+                 and getattr(config, name) != getattr(self.config, name)]
         if fixed:
             raise ValueError(f"filter settings {fixed} cannot change while running")
         self.config = config

@@ -95,13 +95,13 @@ import numpy as np
 from ..battery.circuit import BatteryCircuit
 from .consider import ConsiderSensitivity
 from ..battery.endurance import endurance_quasi_steady, forward_endurance
-from .settings import ESTIMATOR_SPECS, EstimatorConfig
+from .settings import ESTIMATOR_PARAMS, EstimatorConfig
 from .core import CircuitFilter
 from ..battery.kernel import (_iterated_linearization, _step_jac, measurement_jacobian,
                         step_and_jacobians)
 from .consistency import NisMonitor
 
-__all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "NisMonitor",
+__all__ = ["EstimatorConfig", "ESTIMATOR_PARAMS", "BatteryEKF", "NisMonitor",
            "step_and_jacobians", "measurement_jacobian"]
 
 

@@ -38,26 +38,23 @@ from typing import Any
 
 from ..propulsion.aerodynamics import FlightCondition
 from ..propulsion.atmosphere import FT_TO_M
-from ..config import ConfigError, ParamSpec, config_dir, read_yaml, validate_params
+from ..config import ConfigError, config_dir, read_yaml
+from ..params import Param, REQUIRED, validate_params
 from .wind import ground_speed_mps
 
 _NAN = math.nan
 SEGMENT_SPECS = {
-    "airspeed_mps": ParamSpec("m/s", 1.0, 150.0, "true airspeed"),
-    "climb_rate_mps": ParamSpec("m/s", -50.0, 50.0, "rate of climb (negative = descent)",
-                                default=0.0),
-    "duration_s": ParamSpec("s", 0.0, 1e6, "segment duration", default=_NAN),
-    "until_altitude_m": ParamSpec("m", -500.0, 11000.0, "end altitude above MSL", default=_NAN),
-    "until_altitude_ft": ParamSpec("ft", -1640.0, 36089.0, "end altitude above MSL",
-                                   default=_NAN),
-    "until_time_s": ParamSpec("s", 0.0, 1e6, "absolute mission time at segment end",
-                              default=_NAN),
-    "bank_angle_deg": ParamSpec("deg", -80.0, 80.0, "bank angle of a steady turn", default=0.0),
-    "track_deg": ParamSpec("deg", -360.0, 360.0, "ground track from north, clockwise",
-                           default=_NAN),
-    "length_m": ParamSpec("m", 0.0, 1e8, "ground distance of the segment", default=_NAN),
-    "payload_power_w": ParamSpec("W", -1e4, 1e4, "planned payload power beyond the "
-                                 "configured one", default=0.0),
+    "airspeed_mps": Param(REQUIRED, "true airspeed", "m/s", 1.0, 150.0),
+    "climb_rate_mps": Param(0.0, "rate of climb (negative = descent)", "m/s", -50.0, 50.0),
+    "duration_s": Param(_NAN, "segment duration", "s", 0.0, 1e6),
+    "until_altitude_m": Param(_NAN, "end altitude above MSL", "m", -500.0, 11000.0),
+    "until_altitude_ft": Param(_NAN, "end altitude above MSL", "ft", -1640.0, 36089.0),
+    "until_time_s": Param(_NAN, "absolute mission time at segment end", "s", 0.0, 1e6),
+    "bank_angle_deg": Param(0.0, "bank angle of a steady turn", "deg", -80.0, 80.0),
+    "track_deg": Param(_NAN, "ground track from north, clockwise", "deg", -360.0, 360.0),
+    "length_m": Param(_NAN, "ground distance of the segment", "m", 0.0, 1e8),
+    "payload_power_w": Param(0.0, "planned payload power beyond the "
+                                 "configured one", "W", -1e4, 1e4),
 }
 _END_KEYS = ("duration_s", "until_altitude_m", "until_altitude_ft", "until_time_s", "length_m")
 _WIND_KEYS = ("wind_north_mps", "wind_east_mps")

@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..params import setting
 from .wind import bearing_rad, ground_speed_mps
 
 __all__ = ["Leg", "Plan", "PlanDefaults", "TimedLeg", "plan_from_mission", "resolve",
@@ -70,7 +71,8 @@ class Plan:
 
 @dataclass(frozen=True)
 class PlanDefaults:
-    cruise_airspeed_mps: float = 14.0
+    cruise_airspeed_mps: float = setting(14.0, "airspeed of a plan leg that gives none", "m/s",
+                                         1.0, 150.0)
     climb_rate_mps: float = 1.0
     descent_rate_mps: float = 0.5
     home_altitude_m: float = 0.0

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit
+from ..params import setting
 from ..battery.endurance import endurance_quasi_steady
 from . import uncertainty as unc
 from .best_speeds import best_speeds
@@ -45,14 +46,27 @@ NAN = math.nan
 
 @dataclass(frozen=True)
 class ForecastSettings:
-    dt_s: float = 5.0                  # forecast integration step
-    coverage: float = unc.NOMINAL_COVERAGE
-    no_plan_forecast: str = "higher"   # one of load_forecast.LOAD_FORECASTS
-    min_learn_s: float = 120.0         # learnt load used after this much flight
-    bias_tau_s: float = 20.0
+    """The forecast's settings; the ones the estimator node takes as parameters are declared
+    here, once (:func:`~uav_prop_model.params.setting`)."""
+
+    forecast_dt_s: float = setting(5.0, "integration step of the forecast along the plan", "s",
+                                   0.5, 60.0)
+    forecast_coverage: float = setting(unc.NOMINAL_COVERAGE, "nominal coverage of the forecast "
+                                       "bounds (central interval)", "-", 0.5, 0.999)
+    no_plan_forecast: str = setting(
+        "higher", "load forecast without a plan (chosen on the bench, docs/bench.md): the "
+        "higher of the mean since take-off and the 30 s low-passed draw (higher), mean since "
+        "take-off, the last window_s, mean level-flight power + measured-minus-model bias "
+        "(level), or the low-passed draw (recent)", choices=LOAD_FORECASTS)
+    load_learn_s: float = setting(120.0, "flight time before the learnt load replaces the "
+                                  "present power", "s", 0.0, 3600.0)
+    load_bias_tau_s: float = setting(20.0, "time constant of the measured-minus-model power "
+                                     "bias (an unmodelled payload shows within ~3x this)", "s",
+                                     0.1, 600.0)
+    wind_std_mps: float = setting(1.0, "1-sigma of each wind component when the navigation "
+                                  "gives none (way-home bounds)", "m/s", 0.0, 50.0)
     window_s: float = 600.0
     min_load_rel_sigma: float = 0.02
-    wind_std_mps: float = 1.0          # when the navigation gives none
     horizon_s: float = 6 * 3600.0
     best_speeds_period_s: float = 10.0
     defaults: PlanDefaults = field(default_factory=PlanDefaults)
@@ -243,7 +257,7 @@ class ForecastProcessor:
         self.s = settings or ForecastSettings()
         self.powertrain = powertrain
         self.power = PowerModel(powertrain) if powertrain is not None else None
-        self.load = LoadLearner(self.s.window_s, self.s.bias_tau_s,
+        self.load = LoadLearner(self.s.window_s, self.s.load_bias_tau_s,
                                 min_rel_sigma=self.s.min_load_rel_sigma)
         self.progress = PlanProgress()
         self.plan_note = ""
@@ -315,7 +329,7 @@ class ForecastProcessor:
     # ---- the forecast --------------------------------------------------------------------------
     def forecast(self, t_s: float, bat: BatteryEstimate, reserve_soc: float,
                  present_power_w: float = NAN) -> ForecastOutput:
-        out = ForecastOutput(bound_coverage=self.s.coverage)
+        out = ForecastOutput(bound_coverage=self.s.forecast_coverage)
         try:
             self._forecast(out, t_s, bat, reserve_soc, present_power_w)
         except (ValueError, ArithmeticError) as exc:
@@ -342,7 +356,7 @@ class ForecastProcessor:
             leg, el = self.progress.at(t_s, item)
             legs = resolve(plan, leg, el, h, pos, wind, s.defaults)
             traj = integrate_plan(legs, c, bat.state, self.power, reserve_soc, bias_w=bias,
-                                  dt_s=s.dt_s, horizon_s=s.horizon_s, wind=wind)
+                                  dt_s=s.forecast_dt_s, horizon_s=s.horizon_s, wind=wind)
             out.forecast, out.plan_name, out.active_leg = "plan", plan.name, leg
             out.plan_remaining_s = traj.plan_remaining_s
             pm = self.power
@@ -354,7 +368,7 @@ class ForecastProcessor:
         else:
             name = s.no_plan_forecast
             p = NAN
-            if self.load.flight_time_s >= s.min_learn_s:
+            if self.load.flight_time_s >= s.load_learn_s:
                 p = self.load.forecast(name)
                 if name == "level":
                     p += bias if math.isfinite(bias) else 0.0
@@ -370,7 +384,7 @@ class ForecastProcessor:
             if all(map(math.isfinite, pos)):     # a trajectory for the point of no return
                 legs = [TimedLeg(-1, 0.0, va, 0.0, h, 0.0)]
                 traj = integrate_plan(legs, c, bat.state, pm, reserve_soc,
-                                      dt_s=max(s.dt_s, 10.0), horizon_s=s.horizon_s,
+                                      dt_s=max(s.forecast_dt_s, 10.0), horizon_s=s.horizon_s,
                                       wind=wind)
             else:                                # the node's fast constant-power path
                 traj = _constant_power_result(c, bat.state, p, reserve_soc, s.horizon_s,
@@ -387,7 +401,7 @@ class ForecastProcessor:
         cmax = c.params.c_max_c
         src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, bat.resistance_rel_std,
                           load_rel, c.dc_resistance_ohm(bat.soc), traj.start_voltage_v,
-                          traj.start_current_a, s.dt_s, bat.soc_capacity_corr,
+                          traj.start_current_a, s.forecast_dt_s, bat.soc_capacity_corr,
                           bat.soc_resistance_corr, bat.capacity_resistance_corr)
         q_res = float(c.initial_state(reserve_soc)[0])
         usable = bat.state[0] - q_res
@@ -398,7 +412,7 @@ class ForecastProcessor:
         sig_t = unc.time_sigma_s(src, usable, traj.limit_charge_c, traj.limit_current_a)
         out.time_to_reserve_sigma_s = sig_t
         out.time_to_reserve_lower_s, out.time_to_reserve_upper_s = unc.time_interval(
-            traj.time_to_reserve_s, sig_t, s.coverage)
+            traj.time_to_reserve_s, sig_t, s.forecast_coverage)
         out.range_m = traj.range_m
         out.range_lower_m = traj.distance_at_m(out.time_to_reserve_lower_s)
         out.range_upper_m = traj.distance_at_m(out.time_to_reserve_upper_s)
@@ -407,7 +421,7 @@ class ForecastProcessor:
             out.landing_voltage_v = traj.landing_voltage_v
             sig_l = unc.landing_soc_sigma(src, traj.landing_charge_c, cmax)
             out.landing_soc_lower, out.landing_soc_upper = unc.interval(
-                traj.landing_soc, sig_l, s.coverage)
+                traj.landing_soc, sig_l, s.forecast_coverage)
             out.reserve_reached, out.cutoff_reached = traj.reserve_reached, traj.cutoff_reached
             out.limit_leg = traj.limit_leg
         self._way_home(t_s, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias
@@ -441,10 +455,10 @@ class ForecastProcessor:
         if not math.isfinite(va):
             return
         out.return_airspeed_mps = va
-        stride = max(1, int(round(10.0 / max(self.s.dt_s, 1e-3))))
+        stride = max(1, int(round(10.0 / max(self.s.forecast_dt_s, 1e-3))))
         pnr = point_of_no_return_bounds(traj, bat.circuit, self.power, reserve_soc, va, src,
                                         wind, self._wind_std(), pos, bias, stride,
-                                        self.s.coverage)
+                                        self.s.forecast_coverage)
         here = pnr.here
         out.home_distance_m = here.distance_m
         out.return_time_s = here.time_s

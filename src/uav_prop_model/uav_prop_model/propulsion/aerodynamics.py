@@ -23,23 +23,25 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import atmosphere
-from ..config import ParamSpec, config_dir, load_params
+from ..config import config_dir
+from ..params import Param, REQUIRED, load_params
 
 G0_MPS2 = atmosphere.G0_MPS2
 
 AIRCRAFT_SPECS = {
-    "wingspan_m": ParamSpec("m", 0.1, 50.0, "wingspan"),
-    "wing_area_m2": ParamSpec("m^2", 0.01, 100.0, "reference wing area S"),
-    "aspect_ratio": ParamSpec("-", 1.0, 50.0, "aspect ratio b^2/S (informational)"),
-    "empty_mass_kg": ParamSpec("kg", 0.05, 500.0, "empty mass (battery included, see docs)"),
-    "battery_mass_extra_kg": ParamSpec("kg", 0.0, 100.0, "battery mass added on top of empty mass",
-                                       default=0.0),
-    "payload_mass_kg": ParamSpec("kg", 0.0, 100.0, "payload mass"),
-    "payload_power_w": ParamSpec("W", 0.0, 5000.0, "payload electrical power from the battery"),
-    "cd0": ParamSpec("-", 0.001, 0.5, "minimum drag coefficient of the polar (eq. 1)"),
-    "k_induced": ParamSpec("-", 0.0, 1.0, "drag-due-to-lift factor of the polar (eq. 1)"),
-    "cl_min_drag": ParamSpec("-", -1.0, 1.5, "lift coefficient of minimum drag (eq. 1)"),
-    "cl_max": ParamSpec("-", 0.3, 3.0, "maximum lift coefficient (stall flag only)", default=1.3),
+    "wingspan_m": Param(REQUIRED, "wingspan", "m", 0.1, 50.0),
+    "wing_area_m2": Param(REQUIRED, "reference wing area S", "m^2", 0.01, 100.0),
+    "aspect_ratio": Param(REQUIRED, "aspect ratio b^2/S (informational)", "-", 1.0, 50.0),
+    "empty_mass_kg": Param(REQUIRED, "empty mass (battery included, see docs)", "kg", 0.05, 500.0),
+    "battery_mass_extra_kg": Param(0.0, "battery mass added on top of empty mass",
+                                   "kg", 0.0, 100.0),
+    "payload_mass_kg": Param(REQUIRED, "payload mass", "kg", 0.0, 100.0),
+    "payload_power_w": Param(REQUIRED, "payload electrical power from the battery",
+                             "W", 0.0, 5000.0),
+    "cd0": Param(REQUIRED, "minimum drag coefficient of the polar (eq. 1)", "-", 0.001, 0.5),
+    "k_induced": Param(REQUIRED, "drag-due-to-lift factor of the polar (eq. 1)", "-", 0.0, 1.0),
+    "cl_min_drag": Param(REQUIRED, "lift coefficient of minimum drag (eq. 1)", "-", -1.0, 1.5),
+    "cl_max": Param(1.3, "maximum lift coefficient (stall flag only)", "-", 0.3, 3.0),
 }
 
 

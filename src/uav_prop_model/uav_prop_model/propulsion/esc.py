@@ -40,13 +40,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import ParamSpec, config_dir, load_params
+from ..config import config_dir
+from ..params import Param, REQUIRED, load_params
 
 ESC_SPECS = {
-    "ri_esc_ohm": ParamSpec("ohm", 0.0, 1.0, "ESC internal resistance Ri,ESC (eq. 11)"),
-    "ptf_v": ParamSpec("V", 0.0, 20.0, "part-throttle factor PTF (eq. 11)"),
-    "max_current_a": ParamSpec("A", 1.0, 1000.0, "rated current; full power = V * max_current_a"),
-    "max_duty": ParamSpec("-", 0.1, 1.0, "max motor/battery voltage ratio", default=1.0),
+    "ri_esc_ohm": Param(REQUIRED, "ESC internal resistance Ri,ESC (eq. 11)", "ohm", 0.0, 1.0),
+    "ptf_v": Param(REQUIRED, "part-throttle factor PTF (eq. 11)", "V", 0.0, 20.0),
+    "max_current_a": Param(REQUIRED, "rated current; full power = V * max_current_a",
+                           "A", 1.0, 1000.0),
+    "max_duty": Param(1.0, "max motor/battery voltage ratio", "-", 0.1, 1.0),
 }
 
 MIN_EFFICIENCY = 1e-3  # floor so P_in stays finite if V approaches PTF

@@ -33,18 +33,19 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import ParamSpec, config_dir, load_params
+from ..config import config_dir
+from ..params import Param, REQUIRED, load_params
 
 NCM_PER_NM = 100.0
 RPM_TO_RADPS = 2.0 * math.pi / 60.0
 
 MOTOR_SPECS = {
-    "v1_v_per_rpm": ParamSpec("V/rpm", 0.0, 1.0, "voltage per speed, eq. 6"),
-    "v2_v_per_ncm": ParamSpec("V/(N*cm)", 0.0, 10.0, "voltage per torque, eq. 6"),
-    "v3_v": ParamSpec("V", -50.0, 50.0, "voltage offset, eq. 6"),
-    "i1_a_per_rpm": ParamSpec("A/rpm", -1.0, 1.0, "current per speed, eq. 7"),
-    "i2_a_per_ncm": ParamSpec("A/(N*cm)", 0.0, 100.0, "current per torque, eq. 7"),
-    "i3_a": ParamSpec("A", -100.0, 100.0, "current offset, eq. 7"),
+    "v1_v_per_rpm": Param(REQUIRED, "voltage per speed, eq. 6", "V/rpm", 0.0, 1.0),
+    "v2_v_per_ncm": Param(REQUIRED, "voltage per torque, eq. 6", "V/(N*cm)", 0.0, 10.0),
+    "v3_v": Param(REQUIRED, "voltage offset, eq. 6", "V", -50.0, 50.0),
+    "i1_a_per_rpm": Param(REQUIRED, "current per speed, eq. 7", "A/rpm", -1.0, 1.0),
+    "i2_a_per_ncm": Param(REQUIRED, "current per torque, eq. 7", "A/(N*cm)", 0.0, 100.0),
+    "i3_a": Param(REQUIRED, "current offset, eq. 7", "A", -100.0, 100.0),
 }
 
 

@@ -45,7 +45,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError, ParamSpec, config_dir, data_dir, read_yaml, validate_params
+from ..config import ConfigError, config_dir, data_dir, read_yaml
+from ..params import Param, REQUIRED, validate_params
 from .uiuc_data import load_uiuc_dir
 
 __all__ = ["PropellerPoint", "Propeller", "PROPELLER_PARAMS"]
@@ -54,10 +55,10 @@ TWO_PI = 2.0 * math.pi
 J_STEP = 0.001                # uniform J grid of the tabulated curves
 _TAIL_FIT_POINTS = 3          # points used for the slope of the linear J extrapolation
 
-PROPELLER_PARAMS: dict[str, ParamSpec] = {
-    "diameter_m": ParamSpec("m", 0.05, 2.0, "propeller diameter D"),
-    "rpm_min": ParamSpec("rpm", 100.0, 50000.0, "lowest allowed operating speed (ESC idle)"),
-    "rpm_max": ParamSpec("rpm", 200.0, 50000.0, "highest allowed operating speed"),
+PROPELLER_PARAMS: dict[str, Param] = {
+    "diameter_m": Param(REQUIRED, "propeller diameter D", "m", 0.05, 2.0),
+    "rpm_min": Param(REQUIRED, "lowest allowed operating speed (ESC idle)", "rpm", 100.0, 50000.0),
+    "rpm_max": Param(REQUIRED, "highest allowed operating speed", "rpm", 200.0, 50000.0),
 }
 
 @dataclass(frozen=True)

@@ -27,7 +27,8 @@ from ..battery.circuit import BatteryCircuit, BatteryParams
 from . import conversions as cv
 from . import topics
 from ..battery.pack_params import PACK_PARAMS, node_pack
-from .params import Param, declare_all, run_node, validate_all
+from ..params import Param, validate_all
+from .params import declare_all, run_node
 
 NODE_NAME = "battery_sim"
 
@@ -72,13 +73,13 @@ class BatterySimProcessor:
 
     def __init__(self, params: dict | None = None):
         self.p = validate_all(NODE_NAME, PARAMS, params)
-        self.base = node_pack(self.p, self.p["battery_file"])
-        self.params = true_battery_params(self.base, self.p["capacity_scale"],
-                                          self.p["resistance_scale"])
+        self.base = node_pack(self.p, self.p.battery_file)
+        self.params = true_battery_params(self.base, self.p.capacity_scale,
+                                          self.p.resistance_scale)
         self.circuit = BatteryCircuit(self.params)
-        self.x = self.circuit.initial_state(self.p["initial_soc"])
-        self.rng = np.random.default_rng(self.p["seed"])
-        self.period = 1.0 / self.p["rate_hz"]
+        self.x = self.circuit.initial_state(self.p.initial_soc)
+        self.rng = np.random.default_rng(self.p.seed)
+        self.period = 1.0 / self.p.rate_hz
         self.t: float | None = None       # time of the state x
         self.next_sample: float | None = None
         self.current_a = 0.0
@@ -104,7 +105,7 @@ class BatterySimProcessor:
         if t_new < self.t - 1e-9:         # older than the state (replay, foreign graph)
             self.out_of_order += 1
             return out
-        if t_new - self.t > self.p["max_gap_s"]:
+        if t_new - self.t > self.p.max_gap_s:
             self.gaps += 1
             self._advance_to(t_new)       # one clipped step, then a fresh sample grid
             self.next_sample = t_new
@@ -117,7 +118,7 @@ class BatterySimProcessor:
         self._advance_to(t_new)
         i = msg.predicted_discharge_current_a
         if msg.valid and math.isfinite(i):
-            lim = self.p["max_current_a"]
+            lim = self.p.max_current_a
             self.current_a = min(max(float(i), -lim), lim)
         else:
             self.held += 1
@@ -125,7 +126,7 @@ class BatterySimProcessor:
 
     def _advance_to(self, t: float) -> None:
         if t > self.t:
-            dt = min(t - self.t, self.p["max_step_s"])
+            dt = min(t - self.t, self.p.max_step_s)
             i = self.current_a if self.soc > 0.0 else min(self.current_a, 0.0)  # empty pack
             x = self.circuit.step(self.x, i, dt)
             if all(math.isfinite(v) for v in x):
@@ -136,17 +137,17 @@ class BatterySimProcessor:
         v_true = self.circuit.terminal_voltage_v(self.x, self.current_a)
         if not math.isfinite(v_true):
             return None
-        v = _quantise(v_true + self.rng.normal(0.0, self.p["voltage_noise_std_v"]),
-                      self.p["voltage_quantum_v"])
-        i = _quantise(self.current_a + self.rng.normal(0.0, self.p["current_noise_std_a"]),
-                      self.p["current_quantum_a"])
+        v = _quantise(v_true + self.rng.normal(0.0, self.p.voltage_noise_std_v),
+                      self.p.voltage_quantum_v)
+        i = _quantise(self.current_a + self.rng.normal(0.0, self.p.current_noise_std_a),
+                      self.p.current_quantum_a)
         cells = self.params.cells_series
         cap = self.params.capacity_ah
-        meas = cv.make_battery_state(t, v, i if self.p["publish_current"] else math.nan,
+        meas = cv.make_battery_state(t, v, i if self.p.publish_current else math.nan,
                                      design_capacity_ah=self.base.capacity_ah, cells=cells,
-                                     frame_id=self.p["frame_id"])
+                                     frame_id=self.p.frame_id)
         truth = cv.make_battery_state(t, v_true, self.current_a, self.soc, cap,
-                                      self.base.capacity_ah, cells, frame_id=self.p["frame_id"],
+                                      self.base.capacity_ah, cells, frame_id=self.p.frame_id,
                                       location="simulated truth")
         return meas, truth
 
@@ -168,8 +169,8 @@ class BatterySimNode(Node):
         self.create_subscription(PropulsionState, topics.PROPULSION_STATE, self.on_propulsion,
                                  qos)
         self.get_logger().info(
-            f"true pack: capacity x{params['capacity_scale']:g}, resistance "
-            f"x{params['resistance_scale']:g}, initial SOC {params['initial_soc']:g}")
+            f"true pack: capacity x{params.capacity_scale:g}, resistance "
+            f"x{params.resistance_scale:g}, initial SOC {params.initial_soc:g}")
 
     def on_propulsion(self, msg: PropulsionState) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9

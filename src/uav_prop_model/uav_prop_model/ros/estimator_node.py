@@ -104,21 +104,21 @@ class EstimatorNode(Node):
                                  rel)
         self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
                                          monitor_clock=time.monotonic)
-        self.create_timer(min(self.proc.p["battery_period_s"], 0.5), self._stale_timer,
+        self.create_timer(min(self.proc.p.battery_period_s, 0.5), self._stale_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
         self._log_start(params)
 
     def _log_start(self, params: dict) -> None:
-        if params["state_file"]:
+        if params.state_file:
             log = self.get_logger().info if self.proc.resumed else self.get_logger().warning
             log(self.proc.state_message)
         if self.proc.powertrain_message:
             self.get_logger().warning(self.proc.powertrain_message)
-        init = params["initial_soc"]
+        init = params.initial_soc
         self.get_logger().info(
             f"initial SOC {'from voltage' if math.isnan(init) else f'{init:g}'}, current "
-            f"{params['current_source']}, reserve {params['reserve_soc']:g}")
+            f"{params.current_source}, reserve {params.reserve_soc:g}")
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

@@ -30,7 +30,8 @@ from .estimator_node import PARAMS as EST_PARAMS
 from .estimator_node import EstimatorNode
 from .mission_player_node import PARAMS as PLAYER_PARAMS
 from .mission_player_node import MissionPlayerNode
-from .params import read_params_file, validate_all
+from ..params import validate_all
+from .params import read_params_file
 from .propulsion_node import PARAMS as PROP_PARAMS
 from .propulsion_node import PropulsionNode
 

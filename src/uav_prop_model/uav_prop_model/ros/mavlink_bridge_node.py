@@ -45,7 +45,8 @@ from ..estimation.input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, DiagEnt
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher
-from .params import Param, ParameterError, declare_all, run_node
+from ..params import Param, ParameterError
+from .params import declare_all, run_node
 
 NODE_NAME = "mavlink_bridge"
 NAN = math.nan
@@ -181,20 +182,20 @@ class MavlinkBridgeNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         p = self.p = declare_all(self, PARAMS)
-        if p["send_estimates"] and p["send_battery_id"] == p["battery_id"]:
-            raise ParameterError(f"{NODE_NAME}: send_battery_id {p['send_battery_id']} must "
+        if p.send_estimates and p.send_battery_id == p.battery_id:
+            raise ParameterError(f"{NODE_NAME}: send_battery_id {p.send_battery_id} must "
                                  f"differ from battery_id (the measured pack)")
         cfg = BridgeConfig(**{k: p[k] for k in (
             "target_system", "battery_source", "battery_id", "battery_timeout_s",
             "send_battery_id", "airspeed_is_true", "link_timeout_s", "request_rates",
             "flight_rate_hz", "battery_rate_hz", "position_rate_hz", "mission_timeout_s",
             "mission_retries", "cruise_airspeed_mps")})
-        self.core = BridgeCore(cfg, own_system=p["source_system"],
-                               own_component=p["source_component"])
-        self.link = MavlinkLink(p["connection"], p["source_system"] or 1,
-                                p["source_component"], p["baud"], p["reopen_period_s"])
-        self.gcs = MavlinkLink(p["gcs_url"], p["source_system"] or 1, p["source_component"],
-                               p["baud"], p["reopen_period_s"]) if p["gcs_url"] else None
+        self.core = BridgeCore(cfg, own_system=p.source_system,
+                               own_component=p.source_component)
+        self.link = MavlinkLink(p.connection, p.source_system or 1,
+                                p.source_component, p.baud, p.reopen_period_s)
+        self.gcs = MavlinkLink(p.gcs_url, p.source_system or 1, p.source_component,
+                               p.baud, p.reopen_period_s) if p.gcs_url else None
         self._lock = threading.Lock()
         self.published: dict[str, int] = {"flight_condition": 0, "battery": 0,
                                           "navigation": 0, "mission_plan": 0}
@@ -214,9 +215,9 @@ class MavlinkBridgeNode(Node):
         self._estimate: G.Estimate | None = None
         self._estimate_t = -math.inf
         self._forecast: G.Forecast | None = None
-        self._limiter = G.RateLimiter(p["send_period_s"])
+        self._limiter = G.RateLimiter(p.send_period_s)
         self._t_start = time.monotonic()
-        if p["send_estimates"]:
+        if p.send_estimates:
             self.create_subscription(EnduranceEstimate, topics.ENDURANCE, self._on_estimate,
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
             self.create_subscription(PlanForecast, topics.PLAN_FORECAST, self._on_forecast,
@@ -229,13 +230,13 @@ class MavlinkBridgeNode(Node):
         try:
             self.link.open()
         except Exception as exc:   # kept retrying by the reader (a serial device may appear)
-            self.get_logger().error(f"{exc}; retrying every {p['reopen_period_s']:g} s")
+            self.get_logger().error(f"{exc}; retrying every {p.reopen_period_s:g} s")
         self._running = True
         self._reader = threading.Thread(target=self._read_loop, name="mavlink_reader",
                                         daemon=True)
         self._reader.start()
-        self.get_logger().info(f"MAVLink on {p['connection']}; send-back "
-                               f"{'on' if p['send_estimates'] else 'off'}")
+        self.get_logger().info(f"MAVLink on {p.connection}; send-back "
+                               f"{'on' if p.send_estimates else 'off'}")
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -269,7 +270,7 @@ class MavlinkBridgeNode(Node):
                 self.link.send(r)
 
     def _publish(self, o) -> None:
-        topic, msg = output_to_msg(o, self.p["frame_id"])
+        topic, msg = output_to_msg(o, self.p.frame_id)
         self.pubs[topic].publish(msg)
         self.published[topic.rsplit("/", 1)[-1]] += 1
 
@@ -281,24 +282,24 @@ class MavlinkBridgeNode(Node):
             ap = self.core.autopilot
         if self.link.io_errors != self._io_errors_logged:
             self._io_errors_logged = self.link.io_errors
-            self.get_logger().warning(f"MAVLink connection {self.p['connection']!r}: "
+            self.get_logger().warning(f"MAVLink connection {self.p.connection!r}: "
                                       f"{self.link.last_error}; reopening every "
-                                      f"{self.p['reopen_period_s']:g} s",
+                                      f"{self.p.reopen_period_s:g} s",
                                       throttle_duration_sec=10.0)
         for r in reqs:
             self.link.send(r)
-        if ap is not None and self.p["source_system"] == 0 and \
+        if ap is not None and self.p.source_system == 0 and \
                 self.link.source_system != ap.system_id:
             self.link.set_source_system(ap.system_id)
             with self._lock:
-                self.core.own = (ap.system_id, self.p["source_component"])
+                self.core.own = (ap.system_id, self.p.source_component)
             if self.gcs is not None:
                 self.gcs.set_source_system(ap.system_id)
         mono = time.monotonic()
         if mono >= self._next_hb:
             self._next_hb = mono + 1.0
             self.link.heartbeat()
-        if self.p["send_estimates"] and self._estimate is not None and \
+        if self.p.send_estimates and self._estimate is not None and \
                 self._limiter.ready(mono):
             self._send_back()
 
@@ -323,7 +324,7 @@ class MavlinkBridgeNode(Node):
         est = self._estimate
         if time.monotonic() - self._estimate_t > ESTIMATE_MAX_AGE_S:   # estimator silent
             est = dataclasses.replace(est, valid=False)
-        reqs = [G.battery_status(est, self.p["send_battery_id"], volt)]
+        reqs = [G.battery_status(est, self.p.send_battery_id, volt)]
         reqs += G.named_values(est, self._forecast,
                                int((time.monotonic() - self._t_start) * 1000))
         for r in reqs:
@@ -338,7 +339,7 @@ class MavlinkBridgeNode(Node):
         entries.append(DiagEntry("mavlink connection", lvl,
                                  "open" if link.conn is not None else
                                  f"closed: {link.last_error}", {
-                                     "connection": self.p["connection"],
+                                     "connection": self.p.connection,
                                      "io_errors": link.io_errors, "reopens": link.reopens,
                                      "sent": link.sent, "last_error": link.last_error,
                                      "processing_ms_median": self._proc_ms(0.5),

@@ -50,7 +50,8 @@ from . import conversions as cv
 from ..estimation.forecast_hook import latlon_from_local
 from .forecast_io import plan_to_msg
 from . import topics
-from .params import Param, declare_all, run_node, validate_all
+from ..params import Param, validate_all
+from .params import declare_all, run_node
 
 NODE_NAME = "mission_player"
 
@@ -89,19 +90,19 @@ class MissionPlayerProcessor:
 
     def __init__(self, params: dict | None = None, mission: Mission | None = None):
         self.p = validate_all(NODE_NAME, PARAMS, params)
-        self.mission = mission or Mission.from_yaml(self.p["mission"])
-        end = self.p["end_time_s"]
+        self.mission = mission or Mission.from_yaml(self.p.mission)
+        end = self.p.end_time_s
         self.end_s = self.mission.duration_s if math.isnan(end) else min(end,
                                                                          self.mission.duration_s)
-        self.dt = 1.0 / self.p["rate_hz"]
+        self.dt = 1.0 / self.p.rate_hz
         self.k = 0
         self.last_tick_s: float | None = None
         self.last_pub_wall = -math.inf
         self.ack_propulsion_s = -math.inf
         self.ack_estimator_s: float | None = None
         self.timeouts = 0
-        self.plan = plan_from_mission(self.mission, self.p["plan_reserve_soc"], self.end_s)
-        self.home = (self.p["home_latitude_deg"], self.p["home_longitude_deg"])
+        self.plan = plan_from_mission(self.mission, self.p.plan_reserve_soc, self.end_s)
+        self.home = (self.p.home_latitude_deg, self.p.home_longitude_deg)
         self.has_position = any(math.isfinite(s.track_rad) for s in self.mission.segments)
         self._plan_seg = -1
         self._t_nav = -math.inf
@@ -117,7 +118,7 @@ class MissionPlayerProcessor:
 
     def navigation_message(self, t_s: float) -> NavigationState | None:
         """Position/home/wind every 1/navigation_rate_hz (missions with tracks only)."""
-        if not self.has_position or t_s - self._t_nav < 1.0 / self.p["navigation_rate_hz"] - 1e-9:
+        if not self.has_position or t_s - self._t_nav < 1.0 / self.p.navigation_rate_hz - 1e-9:
             return None
         self._t_nav = t_s
         m = self.mission
@@ -134,14 +135,14 @@ class MissionPlayerProcessor:
 
     @property
     def n_ticks(self) -> int:
-        return int(math.floor((self.end_s - self.p["start_time_s"]) / self.dt + 1e-9)) + 1
+        return int(math.floor((self.end_s - self.p.start_time_s) / self.dt + 1e-9)) + 1
 
     @property
     def done(self) -> bool:
         return self.k >= self.n_ticks
 
     def tick_time_s(self, k: int) -> float:
-        return self.p["start_time_s"] + k * self.dt
+        return self.p.start_time_s + k * self.dt
 
     def next_tick(self, wall_s: float) -> FlightCondition | None:
         """The FlightCondition of the next tick (and advance), None when the mission is over."""
@@ -153,7 +154,7 @@ class MissionPlayerProcessor:
         self.last_tick_s = t
         self.last_pub_wall = wall_s
         return cv.make_flight_condition(t, f.airspeed_mps, f.climb_rate_mps, f.altitude_m,
-                                        frame_id=self.p["frame_id"])
+                                        frame_id=self.p.frame_id)
 
     # ---- lockstep --------------------------------------------------------------
     def _plausible(self, stamp_s: float) -> bool:
@@ -180,17 +181,17 @@ class MissionPlayerProcessor:
         ok = self.ack_propulsion_s >= self.last_tick_s - eps
         if ok and self.ack_estimator_s is not None:
             ok = self.tick_time_s(self.k) - self.ack_estimator_s <= \
-                self.p["lockstep_max_lead_s"] + eps
+                self.p.lockstep_max_lead_s + eps
         if ok:
             return True
-        if wall_s - self.last_pub_wall > self.p["lockstep_timeout_s"]:
+        if wall_s - self.last_pub_wall > self.p.lockstep_timeout_s:
             self.timeouts += 1
             return True
         return False
 
     def ticks_due(self, wall_elapsed_s: float) -> int:
         """speed > 0: how many ticks should have been published after this wall time."""
-        return min(self.n_ticks, int(math.floor(wall_elapsed_s * self.p["speed"] / self.dt
+        return min(self.n_ticks, int(math.floor(wall_elapsed_s * self.p.speed / self.dt
                                                 + 1e-9)) + 1)
 
 
@@ -217,18 +218,18 @@ class MissionPlayerNode(Node):
         self.started = False
         self._t0_wall = None
         self._created_wall = self._wall_s()
-        if params["speed"] == 0.0:
+        if params.speed == 0.0:
             rel = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
             self.create_subscription(PropulsionState, topics.PROPULSION_STATE,
                                      self.on_propulsion, rel)
             self.create_subscription(EstimatorState, topics.ESTIMATOR_STATE,
                                      self.on_estimator, rel)
-        period = 0.005 if params["speed"] == 0.0 else min(0.01, self.proc.dt / params["speed"])
+        period = 0.005 if params.speed == 0.0 else min(0.01, self.proc.dt / params.speed)
         self.timer = self.create_timer(period, self.on_timer, clock=self.wall)
         self.get_logger().info(
             f"mission '{self.proc.mission.name}' {self.proc.end_s:.0f} s at "
-            f"{params['rate_hz']:g} Hz, speed "
-            f"{'lockstep (as fast as possible)' if params['speed'] == 0 else params['speed']}")
+            f"{params.rate_hz:g} Hz, speed "
+            f"{'lockstep (as fast as possible)' if params.speed == 0 else params.speed}")
 
     def _wall_s(self) -> float:
         return time.monotonic()
@@ -252,8 +253,8 @@ class MissionPlayerNode(Node):
     def on_timer(self) -> None:
         if not self.started:
             waited = self._wall_s() - self._created_wall
-            if self.proc.p["autostart"] and (self.pub.get_subscription_count() > 0 or
-                                             waited >= self.proc.p["wait_for_subscribers_s"]):
+            if self.proc.p.autostart and (self.pub.get_subscription_count() > 0 or
+                                             waited >= self.proc.p.wait_for_subscribers_s):
                 self.start()
             else:
                 return
@@ -262,7 +263,7 @@ class MissionPlayerNode(Node):
             self.get_logger().info(f"mission complete: {self.published} ticks, "
                                    f"{self.proc.timeouts} lockstep timeouts")
             return
-        if self.proc.p["speed"] == 0.0:
+        if self.proc.p.speed == 0.0:
             self._lockstep()
         else:
             due = self.proc.ticks_due(self._wall_s() - self._t0_wall)

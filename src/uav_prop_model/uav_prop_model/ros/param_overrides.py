@@ -9,10 +9,10 @@ change one value.
 VALUE is read as YAML, as ``ros2 run ... --ros-args -p`` reads it (``6`` an integer, ``4.5``
 a float, ``true`` a bool, anything else a string; ``nan``/``inf`` are accepted for float
 parameters), then validated against the node's parameter table (``PARAMS``: type, range,
-choices -- :func:`~uav_prop_model.ros.params.check_value`, the same check the YAML values
+choices -- :func:`~uav_prop_model.params.check_value`, the same check the YAML values
 get). A name no node of the tool declares is refused with the name (and the closest known
 names); a malformed item is refused with the item. Errors are
-:class:`~uav_prop_model.ros.params.ParameterError` (the CLIs print one line, exit 2).
+:class:`~uav_prop_model.params.ParameterError` (the CLIs print one line, exit 2).
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-from .params import Param, ParameterError, check_value
+from ..params import Param, ParameterError, check_value
 
 HELP = ("override one parameter of every node that declares NAME (VALUE read as YAML, "
         "validated like the params files); repeatable")

@@ -1,8 +1,9 @@
 """Node parameters declared up front, with descriptors, ranges and clear start-up errors.
 
-Each node module has a table ``PARAMS: dict[str, Param]``. :func:`declare_all` declares every
-entry on the node with a ``ParameterDescriptor`` (description with unit, a
-``floating_point_range``/``integer_range`` where one applies) and returns the values as a dict;
+Each node module has a table ``PARAMS: dict[str, Param]`` (:mod:`uav_prop_model.params`).
+:func:`declare_all` declares every entry on the node with a ``ParameterDescriptor``
+(description with unit, a ``floating_point_range``/``integer_range`` where one applies,
+read-only unless ``runtime_changeable``) and returns the values as a frozen ``Settings``;
 an invalid value raises :class:`ParameterError` whose text names the node, the key and the
 allowed range. :func:`run_node` turns that (and :class:`~uav_prop_model.config.ConfigError`)
 into a one-line message on stderr and exit status 2 instead of a traceback.
@@ -20,10 +21,9 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 
 from ..config import ConfigError, read_yaml
-from ..params import Param, ParameterError, check_value, validate_all
+from ..params import Param, ParameterError, Settings, check_value
 
-__all__ = ["Param", "ParameterError", "check_value", "validate_all", "declare_all",
-           "descriptor", "check_overrides", "read_params_file", "run_node"]
+__all__ = ["declare_all", "descriptor", "check_overrides", "read_params_file", "run_node"]
 
 
 def descriptor(spec: Param, name: str) -> ParameterDescriptor:
@@ -31,7 +31,7 @@ def descriptor(spec: Param, name: str) -> ParameterDescriptor:
     unit = f" [{spec.unit}]" if spec.unit else ""
     d = ParameterDescriptor(name=name, description=spec.description + unit,
                             additional_constraints=spec.range_text(),
-                            read_only=not spec.dynamic)
+                            read_only=not spec.runtime_changeable)
     if not spec.allow_nan and spec.min is not None and spec.max is not None:
         if isinstance(spec.default, bool):
             pass
@@ -44,8 +44,8 @@ def descriptor(spec: Param, name: str) -> ParameterDescriptor:
     return d
 
 
-def declare_all(node, specs: Mapping[str, Param]) -> dict[str, Any]:
-    """Declare every parameter of ``specs`` on ``node``; return {name: value}."""
+def declare_all(node, specs: Mapping[str, Param]) -> Settings:
+    """Declare every parameter of ``specs`` on ``node``; return their checked values."""
     node_name = node.get_fully_qualified_name()
     out: dict[str, Any] = {}
     for name, spec in specs.items():
@@ -57,7 +57,7 @@ def declare_all(node, specs: Mapping[str, Param]) -> dict[str, Any]:
                                  f"type {type(spec.default).__name__}") from None
         out[name] = check_value(node_name, name, spec, p.value)
     check_overrides(node, specs)
-    return out
+    return Settings(out)
 
 
 _BUILTIN = {"use_sim_time", "start_type_description_service"}

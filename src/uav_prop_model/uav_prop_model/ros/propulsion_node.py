@@ -22,7 +22,7 @@ from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Float64
 from uav_prop_msgs.msg import FlightCondition, PropulsionState
 
-from ..estimation.propulsion_processor import DYNAMIC, NODE_NAME, PARAMS, PropulsionProcessor
+from ..estimation.propulsion_processor import NODE_NAME, PARAMS, PropulsionProcessor
 from ..estimation.results import PropulsionPrediction
 from ..propulsion.powertrain import Powertrain
 from . import conversions as cv
@@ -31,7 +31,7 @@ from .diagnostics import DiagnosticsPublisher
 from .params import declare_all, run_node
 from .validation import attach_parameter_validation
 
-__all__ = ["PropulsionMsgProcessor", "PropulsionNode", "NODE_NAME", "PARAMS", "DYNAMIC", "main"]
+__all__ = ["PropulsionMsgProcessor", "PropulsionNode", "NODE_NAME", "PARAMS", "main"]
 
 
 class PropulsionMsgProcessor:
@@ -78,15 +78,15 @@ class PropulsionNode(Node):
         self._subscribe(params)
         self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
                                          monitor_clock=time.monotonic)
-        self.create_timer(min(self.proc.p["flight_period_s"], 0.5), self._stale_timer,
+        self.create_timer(min(self.proc.p.flight_period_s, 0.5), self._stale_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
-        self.get_logger().info(f"input_mode={params['input_mode']}, measured battery "
-                               f"{'on' if params['use_measured_battery'] else 'off'}")
+        self.get_logger().info(f"input_mode={params.input_mode}, measured battery "
+                               f"{'on' if params.use_measured_battery else 'off'}")
 
     def _subscribe(self, params: dict) -> None:
         sensor = topics.sensor_qos()
-        if params["input_mode"] == "flight_condition":
+        if params.input_mode == "flight_condition":
             self.create_subscription(FlightCondition, topics.FLIGHT_CONDITION,
                                      self.on_flight_condition, sensor)
         else:
@@ -95,7 +95,7 @@ class PropulsionNode(Node):
                                 ("altitude", topics.ALTITUDE)):
                 self.create_subscription(Float64, topic,
                                          lambda m, k=kind: self.on_separate(k, m), sensor)
-        if params["use_measured_battery"]:
+        if params.use_measured_battery:
             self.create_subscription(BatteryState, topics.BATTERY, self.on_battery, sensor)
 
     def _now_s(self) -> float:

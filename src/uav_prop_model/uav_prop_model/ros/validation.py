@@ -1,7 +1,7 @@
 """Runtime parameter changes: validated against the node's PARAMS table, refused with a reason.
 
 :func:`attach_parameter_validation` registers an ``add_on_set_parameters_callback`` on a node.
-For each changed parameter: unknown -> refused; not ``dynamic`` in the table -> refused
+For each changed parameter: unknown -> refused; not ``runtime_changeable`` -> refused
 ("read-only at runtime; restart the node"); value outside its range/choices/type -> refused
 with the same text as the start-up check (node, key, allowed range). If every change passes,
 ``apply(dict)`` (the processor's ``set_params``) may still refuse with ``(False, reason)``.
@@ -13,7 +13,7 @@ from typing import Callable, Mapping
 
 from rcl_interfaces.msg import SetParametersResult
 
-from .params import Param, ParameterError, check_value
+from ..params import Param, ParameterError, check_value
 
 
 def validate_changes(node_name: str, specs: Mapping[str, Param], changes: Mapping
@@ -26,7 +26,7 @@ def validate_changes(node_name: str, specs: Mapping[str, Param], changes: Mappin
         spec = specs.get(name)
         if spec is None:
             return {}, f"{node_name}: unknown parameter '{name}'"
-        if not spec.dynamic:
+        if not spec.runtime_changeable:
             return {}, (f"{node_name}: parameter '{name}' is read-only at runtime; restart the "
                         f"node to change it")
         try:
