@@ -9,8 +9,8 @@ bench:
   min_true_remaining_s: 60.0        # [s] ... while >= 60 s remain (relative error ill-conditioned near 0)
   soc_rmse_start_s: 120.0           # [s] SOC / voltage RMSE from 120 s on
 
-# uav_prop_ekf_adaptive (battery.ekf_adaptive.AdaptiveBatteryEKF): the node's own defaults
-# (battery.ekf_adaptive_config.AdaptiveConfig, the one place they are declared), no bench-only copy.
+# uav_prop_ekf_adaptive (filters.adaptive.AdaptiveBatteryEKF): the node's own defaults
+# (filters.adaptive_settings.AdaptiveConfig, the one place they are declared), no bench-only copy.
 
 # progpy_ukf: ProgPy UnscentedKalmanFilter on BatteryCircuit configured for the pack. Its noise
 # densities and initial SOC sigma are estimator.yaml's (not repeated here), converted to

@@ -8,7 +8,7 @@
 # Generated from the node's PARAMS by python -m uav_prop_model.cli.params_files.
 estimator_node:
   ros__parameters:
-    # estimate the usable capacity, resistance and voltage bias of the pack in flight, with the voltage noise learnt from the innovations (battery.ekf_adaptive.AdaptiveBatteryEKF, 6 states); false = the fixed-parameter BatteryEKF (docs/bench.md)
+    # estimate the usable capacity, resistance and voltage bias of the pack in flight, with the voltage noise learnt from the innovations (filters.adaptive.AdaptiveBatteryEKF, 7 states); false = the fixed-parameter BatteryEKF (docs/bench.md)
     adapt_parameters: true
     # initial SOC; NaN = from the first voltage sample [-]; allowed [0, 1] or NaN
     initial_soc: .nan

@@ -27,7 +27,7 @@ NAN = math.nan
 PARAMS: dict[str, Param] = {
     "adapt_parameters": Param(True, "estimate the usable capacity, resistance and voltage "
                               "bias of the pack in flight, with the voltage noise learnt from "
-                              "the innovations (battery.ekf_adaptive.AdaptiveBatteryEKF, 6 "
+                              "the innovations (filters.adaptive.AdaptiveBatteryEKF, 7 "
                               "states); false = the fixed-parameter BatteryEKF (docs/bench.md)"),
     "initial_soc": Param(NAN, "initial SOC; NaN = from the first voltage sample", "-",
                          0.0, 1.0, allow_nan=True),

@@ -1,4 +1,4 @@
-"""Tuning of the adaptive battery EKF's augmented states (:mod:`.ekf_adaptive`).
+"""Tuning of the adaptive battery EKF's augmented states (:mod:`.adaptive`).
 
 :class:`AdaptiveConfig` declares each setting once (type, default, unit, allowed range,
 meaning: :func:`~uav_prop_model.params.setting`); ``ADAPTIVE_PARAMS`` is their table
