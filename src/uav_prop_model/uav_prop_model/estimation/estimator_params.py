@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 from ..filters import ADAPTIVE_PARAMS, ESTIMATOR_PARAMS
+from ..forecast.uncertainty import PACK_PRIOR_PARAMS
 from ..params import Param
 from .forecast_hook import FORECAST_PARAMS
 from ..battery.pack_params import PACK_PARAMS
@@ -49,13 +50,7 @@ PARAMS: dict[str, Param] = {
                              0.01, 3600.0, runtime_changeable=True),
     "max_valid_soc_std": Param(0.05, "estimates with a larger SOC sigma are flagged not valid",
                                "-", 1e-4, 1.0, runtime_changeable=True),
-    "capacity_rel_std": Param(0.03, "1-sigma relative uncertainty of the usable capacity "
-                              "(ageing, temperature, pack-to-pack) for a filter that carries "
-                              "none (adapt_parameters false and no consider terms); the "
-                              "adaptive filter's own k_c sigma or the consider prior is used "
-                              "otherwise. Widens the present-power endurance bounds by -/+ "
-                              "bounds_k_sigma x the capacity sigma", "-", 0.0, 0.5,
-                              runtime_changeable=True),
+    "capacity_rel_std": PACK_PRIOR_PARAMS["capacity_rel_std"],
     "battery_file": Param("", "circuit parameter file of the characterised pack the nameplate "
                           "(pack_*) scales; empty = config/battery.yaml"),
     **PACK_PARAMS,

@@ -21,7 +21,7 @@ from dataclasses import replace
 from ..forecast.plan import Plan, PlanDefaults
 from ..forecast.processor import (BatteryEstimate, ForecastOutput, ForecastProcessor,
                                   ForecastSettings)
-from ..forecast.uncertainty import z_of
+from ..forecast.uncertainty import PACK_PRIOR_PARAMS, z_of
 from ..forecast.wind import EARTH_RADIUS_M, distance_m
 from ..params import Param, Settings, params_of
 from .results import Endurance, Forecast
@@ -38,8 +38,7 @@ FORECAST_PARAMS: dict[str, Param] = {
                                allow_nan=True),
     "home_longitude_deg": Param(NAN, "home when the navigation gives none", "deg", -180.0,
                                 180.0, allow_nan=True),
-    "resistance_rel_std": Param(0.1, "1-sigma relative pack resistance uncertainty of the "
-                                "fixed filter (forecast bounds)", "-", 0.0, 2.0),
+    "resistance_rel_std": PACK_PRIOR_PARAMS["resistance_rel_std"],
 }
 
 

@@ -87,8 +87,8 @@ class BatteryEstimate:
     state: tuple
     soc: float
     soc_sigma: float
-    capacity_rel_std: float = 0.03
-    resistance_rel_std: float = 0.1
+    capacity_rel_std: float = unc.PACK_PRIOR_PARAMS["capacity_rel_std"].default
+    resistance_rel_std: float = unc.PACK_PRIOR_PARAMS["resistance_rel_std"].default
     soc_capacity_corr: float = 0.0      # correlation of the SOC and capacity errors
     soc_resistance_corr: float = 0.0    # ... of the SOC and resistance errors
     capacity_resistance_corr: float = 0.0
@@ -129,8 +129,10 @@ def _dc_resistance_gradient(f, aged: BatteryCircuit, n_states: int) -> np.ndarra
     return g
 
 
-def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
-                        resistance_rel_std: float = 0.1) -> BatteryEstimate:
+def battery_estimate_of(f, circuit: BatteryCircuit,
+                        capacity_rel_std: float = BatteryEstimate.capacity_rel_std,
+                        resistance_rel_std: float = BatteryEstimate.resistance_rel_std
+                        ) -> BatteryEstimate:
     """The pack as a filter estimates it, with the uncertainty the filter itself carries:
 
     * an adaptive filter (one with ``endurance_model()``): its aged circuit and charge state;

@@ -55,11 +55,27 @@ import math
 from dataclasses import dataclass
 from statistics import NormalDist
 
-__all__ = ["NOMINAL_COVERAGE", "z_of", "Sources", "time_sigma_s", "landing_soc_sigma",
+from ..params import Param
+
+__all__ = ["NOMINAL_COVERAGE", "PACK_PRIOR_PARAMS", "z_of", "Sources", "time_sigma_s", "landing_soc_sigma",
            "interval", "pit", "crps_gaussian", "time_interval", "pit_time", "crps_time"]
 
 NOMINAL_COVERAGE = 0.90
 _N = NormalDist()
+
+# The capacity and resistance sigmas of a filter that carries none (the bounds' e_c, e_r);
+# declared once here, the estimator node's parameters of these names.
+PACK_PRIOR_PARAMS: dict[str, Param] = {
+    "capacity_rel_std": Param(0.03, "1-sigma relative uncertainty of the usable capacity "
+                              "(ageing, temperature, pack-to-pack) for a filter that carries "
+                              "none (adapt_parameters false and no consider terms); the "
+                              "adaptive filter's own k_c sigma or the consider prior is used "
+                              "otherwise. Widens the present-power endurance bounds by -/+ "
+                              "bounds_k_sigma x the capacity sigma", "-", 0.0, 0.5,
+                              runtime_changeable=True),
+    "resistance_rel_std": Param(0.1, "1-sigma relative pack resistance uncertainty of the "
+                                "fixed filter (forecast bounds)", "-", 0.0, 2.0),
+}
 
 
 def z_of(coverage: float = NOMINAL_COVERAGE) -> float:
