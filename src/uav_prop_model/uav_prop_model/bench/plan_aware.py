@@ -52,7 +52,8 @@ from ..forecast.best_speeds import best_speeds
 from ..forecast.load_forecast import LOAD_FORECASTS
 from ..forecast.plan import plan_from_mission
 from ..forecast.plan_forecast import PowerModel
-from ..forecast.processor import ForecastProcessor, ForecastSettings, battery_estimate_of
+from ..forecast.processor import ForecastProcessor, battery_estimate_of
+from ..forecast.settings import ForecastSettings
 from ..forecast.wind import bearing_rad, ground_speed_mps
 from ..forecast.mission import Mission
 from .scenarios import DT_S, RESERVE_SOC, estimator_params, make_truth, simulate_truth

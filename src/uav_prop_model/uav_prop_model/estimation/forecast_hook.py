@@ -19,8 +19,8 @@ import math
 from dataclasses import replace
 
 from ..forecast.plan import Plan, PlanDefaults
-from ..forecast.processor import (BatteryEstimate, ForecastOutput, ForecastProcessor,
-                                  ForecastSettings)
+from ..forecast.processor import BatteryEstimate, ForecastOutput, ForecastProcessor
+from ..forecast.settings import ForecastSettings
 from ..forecast.uncertainty import PACK_PRIOR_PARAMS, z_of
 from ..forecast.wind import EARTH_RADIUS_M, distance_m
 from ..params import Param, Settings, params_of

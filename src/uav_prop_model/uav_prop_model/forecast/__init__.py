@@ -7,5 +7,6 @@
 * :mod:`.uncertainty`   -- calibrated bounds of stated nominal coverage; PIT and CRPS.
 * :mod:`.way_home`      -- return home with the wind triangle, the point of no return.
 * :mod:`.best_speeds`   -- best-endurance and best-range airspeeds.
+* :mod:`.settings`      -- the forecast's settings, each declared once.
 * :mod:`.processor`     -- all of it behind one call, what the estimator node uses.
 """

@@ -8,7 +8,7 @@ forecast it came from:
 
 * ``plan``: a plan is known -> the powertrain and the circuit integrated over the remaining
   legs (:mod:`.plan_forecast`), with the measured-minus-model bias added;
-* ``learnt_load``: no plan, at least ``min_learn_s`` of flight -> constant-power discharge
+* ``learnt_load``: no plan, at least ``load_learn_s`` of flight -> constant-power discharge
   at the learnt load (:mod:`.load_forecast`, ``no_plan_forecast``, chosen on the bench);
 * ``present_power``: neither -> the caller's present power (the node's filtered
   level-flight power) + bias.
@@ -16,65 +16,32 @@ forecast it came from:
 Range = the ground distance flown along the forecast until the reserve (the plan's legs
 with the wind triangle; without a plan, the present airspeed averaged over all tracks in the
 wind: the direction ahead is unknown), not endurance x present ground speed.
-Bounds of nominal coverage ``coverage`` (:mod:`.uncertainty`), the way home and the point of
+Bounds of nominal coverage ``forecast_coverage`` (:mod:`.uncertainty`), the way home and the point of
 no return (:mod:`.way_home`) at the best-range airspeed with the wind, and the best speeds
 (:mod:`.best_speeds`).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit
-from ..params import setting
 from ..battery.endurance import endurance_quasi_steady
 from . import uncertainty as unc
 from .best_speeds import best_speeds
-from .load_forecast import LOAD_FORECASTS, LoadLearner, RealisedError
-from .plan import Plan, PlanDefaults, PlanProgress, TimedLeg, resolve
+from .load_forecast import LoadLearner, RealisedError
+from .plan import Plan, PlanProgress, TimedLeg, resolve
 from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
+from .settings import ForecastSettings
 from .way_home import point_of_no_return_bounds
 from .wind import bearing_rad, mean_ground_speed_mps
 
-__all__ = ["ForecastSettings", "BatteryEstimate", "ForecastOutput", "ForecastProcessor",
+__all__ = ["BatteryEstimate", "ForecastOutput", "ForecastProcessor",
            "battery_estimate_of"]
 
 NAN = math.nan
-
-
-@dataclass(frozen=True)
-class ForecastSettings:
-    """The forecast's settings; the ones the estimator node takes as parameters are declared
-    here, once (:func:`~uav_prop_model.params.setting`)."""
-
-    forecast_dt_s: float = setting(5.0, "integration step of the forecast along the plan", "s",
-                                   0.5, 60.0)
-    forecast_coverage: float = setting(unc.NOMINAL_COVERAGE, "nominal coverage of the forecast "
-                                       "bounds (central interval)", "-", 0.5, 0.999)
-    no_plan_forecast: str = setting(
-        "higher", "load forecast without a plan (chosen on the bench, docs/bench.md): the "
-        "higher of the mean since take-off and the 30 s low-passed draw (higher), mean since "
-        "take-off, the last window_s, mean level-flight power + measured-minus-model bias "
-        "(level), or the low-passed draw (recent)", choices=LOAD_FORECASTS)
-    load_learn_s: float = setting(120.0, "flight time before the learnt load replaces the "
-                                  "present power", "s", 0.0, 3600.0)
-    load_bias_tau_s: float = setting(20.0, "time constant of the measured-minus-model power "
-                                     "bias (an unmodelled payload shows within ~3x this)", "s",
-                                     0.1, 600.0)
-    wind_std_mps: float = setting(1.0, "1-sigma of each wind component when the navigation "
-                                  "gives none (way-home bounds)", "m/s", 0.0, 50.0)
-    window_s: float = 600.0
-    min_load_rel_sigma: float = 0.02
-    horizon_s: float = 6 * 3600.0
-    best_speeds_period_s: float = 10.0
-    defaults: PlanDefaults = field(default_factory=PlanDefaults)
-
-    def __post_init__(self):
-        if self.no_plan_forecast not in LOAD_FORECASTS:
-            raise ValueError(f"no_plan_forecast must be one of {LOAD_FORECASTS}, got "
-                             f"{self.no_plan_forecast!r}")
 
 
 @dataclass(frozen=True)
