@@ -3,8 +3,8 @@
 :class:`EstimatorProcessor` (``estimator.py`` and its parts ``estimator_*.py``) is what the
 estimator node, the bag runner, the benchmark and the tools run; the node only converts
 messages (``ros/estimator_node.py``). Inputs: :mod:`.samples`; outputs: :mod:`.results`;
-parameters: :mod:`.estimator_params` (``PARAMS``), the pack's :mod:`uav_prop_model.battery.pack_params`, the
-forecast's :mod:`.forecast_hook`. Nothing here imports rclpy or a message package
+parameters: :mod:`.estimator_params` (``PARAMS``), the pack's
+:mod:`uav_prop_model.battery.pack_params`, the forecast's :mod:`.forecast_hook`. Nothing here imports rclpy or a message package
 (``test/test_estimation_ros_free.py``).
 """
 from .estimator import NODE_NAME, PARAMS, EstimatorProcessor

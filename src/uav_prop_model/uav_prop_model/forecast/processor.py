@@ -16,9 +16,9 @@ forecast it came from:
 Range = the ground distance flown along the forecast until the reserve (the plan's legs
 with the wind triangle; without a plan, the present airspeed averaged over all tracks in the
 wind: the direction ahead is unknown), not endurance x present ground speed.
-Bounds of nominal coverage ``forecast_coverage`` (:mod:`.uncertainty`), the way home and the point of
-no return (:mod:`.way_home`) at the best-range airspeed with the wind, and the best speeds
-(:mod:`.best_speeds`).
+Bounds of nominal coverage ``forecast_coverage`` (:mod:`.uncertainty`), the way home and the
+point of no return (:mod:`.way_home`) at the best-range airspeed with the wind, and the best
+speeds (:mod:`.best_speeds`). Settings: :class:`~.settings.ForecastSettings`.
 """
 from __future__ import annotations
 

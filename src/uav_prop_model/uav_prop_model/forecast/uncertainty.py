@@ -57,8 +57,9 @@ from statistics import NormalDist
 
 from ..params import Param
 
-__all__ = ["NOMINAL_COVERAGE", "PACK_PRIOR_PARAMS", "z_of", "Sources", "time_sigma_s", "landing_soc_sigma",
-           "interval", "pit", "crps_gaussian", "time_interval", "pit_time", "crps_time"]
+__all__ = ["NOMINAL_COVERAGE", "PACK_PRIOR_PARAMS", "z_of", "Sources", "time_sigma_s",
+           "landing_soc_sigma", "interval", "pit", "crps_gaussian", "time_interval", "pit_time",
+           "crps_time"]
 
 NOMINAL_COVERAGE = 0.90
 _N = NormalDist()
