@@ -11,7 +11,7 @@ from pathlib import Path
 from .circuit import BatteryParams
 from ..config import config_dir
 from .pack import CHEMISTRIES, PackNameplate, pack_params
-from ..node_params import Param
+from ..params import Param
 
 PACK_PARAMS: dict[str, Param] = {
     "pack_cells_series": Param(0, "cells in series of the pack; 0 = detect from the first rest "
@@ -29,8 +29,8 @@ PACK_PARAMS: dict[str, Param] = {
 
 def nameplate(p: dict) -> PackNameplate:
     """The nameplate of validated node parameters ``p``."""
-    return PackNameplate(int(p["pack_cells_series"]), float(p["pack_capacity_ah"]),
-                         str(p["pack_chemistry"]), float(p["pack_resistance_ohm"]))
+    return PackNameplate(int(p.pack_cells_series), float(p.pack_capacity_ah),
+                         str(p.pack_chemistry), float(p.pack_resistance_ohm))
 
 
 def base_params(battery_file: str) -> BatteryParams:

@@ -50,7 +50,7 @@ from ..progress import Progress
 from ..report.metrics import endurance_error, reserve_crossing_s, soc_error_after
 from ..ros import conversions as cv
 from ..ros import param_overrides, topics
-from ..ros.params import ParameterError
+from ..params import ParameterError
 from . import demo_forecast
 from .demo_plots import plots
 

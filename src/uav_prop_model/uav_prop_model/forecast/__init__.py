@@ -9,5 +9,6 @@
 * :mod:`.way_home`      -- return home with the wind triangle, the point of no return.
 * :mod:`.best_speeds`   -- best-endurance and best-range airspeeds.
 * :mod:`.battery_estimate` -- the pack as a filter estimates it, with its error sigmas.
+* :mod:`.settings`      -- the forecast's settings, each declared once.
 * :mod:`.processor`     -- all of it behind one call, what the estimator node uses.
 """

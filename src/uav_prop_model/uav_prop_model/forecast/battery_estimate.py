@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit
+from . import uncertainty as unc
 
 __all__ = ["BatteryEstimate", "battery_estimate_of", "capacity_rel_sigma_of"]
 
@@ -23,8 +24,8 @@ class BatteryEstimate:
     state: tuple
     soc: float
     soc_sigma: float
-    capacity_rel_std: float = 0.03
-    resistance_rel_std: float = 0.1
+    capacity_rel_std: float = unc.PACK_PRIOR_PARAMS["capacity_rel_std"].default
+    resistance_rel_std: float = unc.PACK_PRIOR_PARAMS["resistance_rel_std"].default
     soc_capacity_corr: float = 0.0      # correlation of the SOC and capacity errors
     soc_resistance_corr: float = 0.0    # ... of the SOC and resistance errors
     capacity_resistance_corr: float = 0.0
@@ -36,7 +37,7 @@ def _corr(cov: float, var_a: float, var_b: float) -> float:
     return min(max(cov / math.sqrt(var_a * var_b), -1.0), 1.0)
 
 
-def capacity_rel_sigma_of(f, default: float = 0.03) -> float:
+def capacity_rel_sigma_of(f, default: float = BatteryEstimate.capacity_rel_std) -> float:
     """1-sigma relative error of the usable capacity as filter ``f`` carries it: the adaptive
     filter's sqrt(P[k_c, k_c]) / k_c, the fixed filter's consider prior (when active), else
     ``default`` (the node's ``capacity_rel_std``)."""
@@ -65,8 +66,10 @@ def _dc_resistance_gradient(f, aged: BatteryCircuit, n_states: int) -> np.ndarra
     return g
 
 
-def battery_estimate_of(f, circuit: BatteryCircuit, capacity_rel_std: float = 0.03,
-                        resistance_rel_std: float = 0.1) -> BatteryEstimate:
+def battery_estimate_of(f, circuit: BatteryCircuit,
+                        capacity_rel_std: float = BatteryEstimate.capacity_rel_std,
+                        resistance_rel_std: float = BatteryEstimate.resistance_rel_std
+                        ) -> BatteryEstimate:
     """The pack as a filter estimates it, with the uncertainty the filter itself carries
     (the three battery errors and their correlations: :mod:`.uncertainty`, module docstring):
 

@@ -8,7 +8,7 @@ forecast it came from:
 
 * ``plan``: a plan is known -> the powertrain and the circuit integrated over the remaining
   legs (:mod:`.plan_forecast`), with the measured-minus-model bias added;
-* ``learnt_load``: no plan, at least ``min_learn_s`` of flight -> constant-power discharge
+* ``learnt_load``: no plan, at least ``load_learn_s`` of flight -> constant-power discharge
   at the learnt load (:mod:`.load_forecast`, ``no_plan_forecast``, chosen on the bench);
 * ``present_power``: neither -> the caller's present power (the node's filtered
   level-flight power) + bias.
@@ -16,51 +16,32 @@ forecast it came from:
 Range = the ground distance flown along the forecast until the reserve (the plan's legs
 with the wind triangle; without a plan, the present airspeed averaged over all tracks in the
 wind: the direction ahead is unknown), not endurance x present ground speed.
-Bounds of nominal coverage ``coverage`` (:mod:`.uncertainty`), the way home and the point of
-no return (:mod:`.way_home`) at the best-range airspeed with the wind, and the best speeds
-(:mod:`.best_speeds`).
+Bounds of nominal coverage ``forecast_coverage`` (:mod:`.uncertainty`), the way home and the
+point of no return (:mod:`.way_home`) at the best-range airspeed with the wind, and the best
+speeds (:mod:`.best_speeds`). Settings: :class:`~.settings.ForecastSettings`.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from . import uncertainty as unc
 from .battery_estimate import BatteryEstimate, battery_estimate_of, capacity_rel_sigma_of
 from .best_speeds import best_speeds
 from .constant_power import ConstantPower, constant_power_result
-from .load_forecast import LOAD_FORECASTS, LoadLearner, RealisedError
-from .plan import Plan, PlanDefaults, PlanProgress, TimedLeg, resolve
+from .load_forecast import LoadLearner, RealisedError
+from .plan import Plan, PlanProgress, TimedLeg, resolve
 from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
+from .settings import ForecastSettings
 from .way_home import point_of_no_return_bounds
 from .wind import bearing_rad, mean_ground_speed_mps
 
 # BatteryEstimate, battery_estimate_of and capacity_rel_sigma_of live in .battery_estimate;
 # estimation/ imports them from here until its own refactor points at their home
-__all__ = ["ForecastSettings", "BatteryEstimate", "ForecastOutput", "ForecastProcessor",
+__all__ = ["BatteryEstimate", "ForecastOutput", "ForecastProcessor",
            "battery_estimate_of", "capacity_rel_sigma_of"]
 
 NAN = math.nan
-
-
-@dataclass(frozen=True)
-class ForecastSettings:
-    dt_s: float = 5.0                  # forecast integration step
-    coverage: float = unc.NOMINAL_COVERAGE
-    no_plan_forecast: str = "higher"   # one of load_forecast.LOAD_FORECASTS
-    min_learn_s: float = 120.0         # learnt load used after this much flight
-    bias_tau_s: float = 20.0
-    window_s: float = 600.0
-    min_load_rel_sigma: float = 0.02
-    wind_std_mps: float = 1.0          # when the navigation gives none
-    horizon_s: float = 6 * 3600.0
-    best_speeds_period_s: float = 10.0
-    defaults: PlanDefaults = field(default_factory=PlanDefaults)
-
-    def __post_init__(self):
-        if self.no_plan_forecast not in LOAD_FORECASTS:
-            raise ValueError(f"no_plan_forecast must be one of {LOAD_FORECASTS}, got "
-                             f"{self.no_plan_forecast!r}")
 
 
 @dataclass
@@ -113,7 +94,7 @@ class ForecastProcessor:
         self.s = settings or ForecastSettings()
         self.powertrain = powertrain
         self.power = PowerModel(powertrain) if powertrain is not None else None
-        self.load = LoadLearner(self.s.window_s, self.s.bias_tau_s,
+        self.load = LoadLearner(self.s.window_s, self.s.load_bias_tau_s,
                                 min_rel_sigma=self.s.min_load_rel_sigma)
         self.progress = PlanProgress()
         self.plan_note = ""
@@ -185,7 +166,7 @@ class ForecastProcessor:
     # ---- the forecast --------------------------------------------------------------------------
     def forecast(self, t_s: float, bat: BatteryEstimate, reserve_soc: float,
                  present_power_w: float = NAN) -> ForecastOutput:
-        out = ForecastOutput(bound_coverage=self.s.coverage)
+        out = ForecastOutput(bound_coverage=self.s.forecast_coverage)
         try:
             self._forecast(out, t_s, bat, reserve_soc, present_power_w)
         except (ValueError, ArithmeticError) as exc:
@@ -233,7 +214,7 @@ class ForecastProcessor:
         leg, el = self.progress.at(t_s, item)
         legs = resolve(plan, leg, el, h, pos, wind, s.defaults)
         traj = integrate_plan(legs, bat.circuit, bat.state, self.power, reserve_soc,
-                              bias_w=bias, dt_s=s.dt_s, horizon_s=s.horizon_s, wind=wind)
+                              bias_w=bias, dt_s=s.forecast_dt_s, horizon_s=s.horizon_s, wind=wind)
         out.forecast, out.plan_name, out.active_leg = "plan", plan.name, leg
         out.plan_remaining_s = traj.plan_remaining_s
         bsig = self.load.bias_sigma_w()
@@ -245,13 +226,13 @@ class ForecastProcessor:
 
     def _without_plan(self, out: ForecastOutput, bat: BatteryEstimate, reserve_soc: float,
                       present_power_w: float, h: float, pos, wind):
-        """Constant power: the learnt load (``no_plan_forecast``) once ``min_learn_s`` are
+        """Constant power: the learnt load (``no_plan_forecast``) once ``load_learn_s`` are
         flown, else the present power + bias: (trajectory, power model, load relative
         sigma)."""
         s, bias = self.s, self.load.bias_w
         name = s.no_plan_forecast
         p = NAN
-        if self.load.flight_time_s >= s.min_learn_s:
+        if self.load.flight_time_s >= s.load_learn_s:
             p = self.load.forecast(name)
             if name == "level":
                 p += bias if math.isfinite(bias) else 0.0
@@ -267,7 +248,7 @@ class ForecastProcessor:
         if all(map(math.isfinite, pos)):     # a trajectory for the point of no return
             legs = [TimedLeg(-1, 0.0, va, 0.0, h, 0.0)]
             traj = integrate_plan(legs, bat.circuit, bat.state, pm, reserve_soc,
-                                  dt_s=max(s.dt_s, 10.0), horizon_s=s.horizon_s, wind=wind)
+                                  dt_s=max(s.forecast_dt_s, 10.0), horizon_s=s.horizon_s, wind=wind)
         else:                                # the node's fast constant-power path
             traj = constant_power_result(bat.circuit, bat.state, p, reserve_soc, s.horizon_s,
                                          mean_ground_speed_mps(va, *wind))
@@ -282,7 +263,7 @@ class ForecastProcessor:
         cmax = c.params.c_max_c
         src = unc.Sources(bat.soc_sigma * cmax, bat.capacity_rel_std, bat.resistance_rel_std,
                           load_rel, c.dc_resistance_ohm(bat.soc), traj.start_voltage_v,
-                          traj.start_current_a, s.dt_s, bat.soc_capacity_corr,
+                          traj.start_current_a, s.forecast_dt_s, bat.soc_capacity_corr,
                           bat.soc_resistance_corr, bat.capacity_resistance_corr)
         q_res = float(c.initial_state(reserve_soc)[0])
         usable = bat.state[0] - q_res
@@ -293,7 +274,7 @@ class ForecastProcessor:
         sig_t = unc.time_sigma_s(src, usable, traj.limit_charge_c, traj.limit_current_a)
         out.time_to_reserve_sigma_s = sig_t
         out.time_to_reserve_lower_s, out.time_to_reserve_upper_s = unc.time_interval(
-            traj.time_to_reserve_s, sig_t, s.coverage)
+            traj.time_to_reserve_s, sig_t, s.forecast_coverage)
         out.range_m = traj.range_m
         out.range_lower_m = traj.distance_at_m(out.time_to_reserve_lower_s)
         out.range_upper_m = traj.distance_at_m(out.time_to_reserve_upper_s)
@@ -302,7 +283,7 @@ class ForecastProcessor:
             out.landing_voltage_v = traj.landing_voltage_v
             sig_l = unc.landing_soc_sigma(src, traj.landing_charge_c, cmax)
             out.landing_soc_lower, out.landing_soc_upper = unc.interval(
-                traj.landing_soc, sig_l, s.coverage)
+                traj.landing_soc, sig_l, s.forecast_coverage)
             out.reserve_reached, out.cutoff_reached = traj.reserve_reached, traj.cutoff_reached
             out.limit_leg = traj.limit_leg
         return src
@@ -333,10 +314,10 @@ class ForecastProcessor:
         if not math.isfinite(va):
             return
         out.return_airspeed_mps = va
-        stride = max(1, int(round(10.0 / max(self.s.dt_s, 1e-3))))
+        stride = max(1, int(round(10.0 / max(self.s.forecast_dt_s, 1e-3))))
         pnr = point_of_no_return_bounds(traj, bat.circuit, self.power, reserve_soc, va, src,
                                         wind, self._wind_std(), pos, bias, stride,
-                                        self.s.coverage)
+                                        self.s.forecast_coverage)
         here = pnr.here
         out.home_distance_m = here.distance_m
         out.return_time_s = here.time_s
