@@ -30,12 +30,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..propulsion.atmosphere import H_MAX_M, H_MIN_M, R_AIR_JPKGK, density_kgpm3
+from ..propulsion.atmosphere import H_MAX_M, H_MIN_M, RHO0_KGPM3, density_kgpm3, gas_density_kgpm3
 
 NAN = math.nan
 UINT16_MAX = 65535
 INT16_MAX = 32767
-RHO0_KGPM3 = 1.225          # ISA sea-level density (EAS -> TAS)
 
 # MAV_AUTOPILOT
 AUTOPILOT_ARDUPILOT = 3
@@ -204,10 +203,15 @@ def wind_ardupilot(m) -> Wind:
     return Wind(-s * math.cos(d), -s * math.sin(d), NAN)
 
 
+def baro_density_kgpm3(p_pa: float, t_k: float) -> float:
+    """Air density [kg/m^3] of a barometer's pressure [Pa] and temperature [K]
+    (:func:`~uav_prop_model.propulsion.atmosphere.gas_density_kgpm3`); NaN if the reading is
+    not physical (p <= 0, T <= 150 K)."""
+    return gas_density_kgpm3(p_pa, t_k) if p_pa > 0 and t_k > 150.0 else NAN
+
+
 def scaled_pressure(m) -> Air:
-    p_pa = _f(m.press_abs) * 100.0
-    t_k = m.temperature / 100.0 + 273.15
-    rho = p_pa / (R_AIR_JPKGK * t_k) if p_pa > 0 and t_k > 150.0 else NAN
+    rho = baro_density_kgpm3(_f(m.press_abs) * 100.0, m.temperature / 100.0 + 273.15)
     return Air(rho if 0.05 < rho < 2.0 else NAN)
 
 

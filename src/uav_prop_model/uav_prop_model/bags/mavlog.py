@@ -208,7 +208,7 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
             float(g.get("Temp", NAN)))))
     elif kind == "BARO" and int(g.get("I", 0)) == 0:
         p_pa, t_k = g.get("Press", NAN), g.get("Temp", NAN) + 273.15
-        st.rho = p_pa / (D.R_AIR_JPKGK * t_k) if p_pa > 0 and t_k > 150 else NAN
+        st.rho = D.baro_density_kgpm3(p_pa, t_k)
         st.climb = float(g.get("CRt", NAN))
     elif kind == "GPS" and int(g.get("I", 0)) == 0:
         st.gs = float(g.get("Spd", NAN))

@@ -31,9 +31,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
-from ..propulsion.atmosphere import density_kgpm3, pressure_pa, temperature_k  # noqa: E402
+from ..propulsion.atmosphere import RHO0_KGPM3, density_kgpm3, pressure_pa, temperature_k  # noqa: E402
 
-RHO0 = 1.225
 HOME = (47.397742, 8.545594, 488.0)          # lat, lon, AMSL (PX4 SITL's default home)
 M_PER_DEG_LAT = 111_194.9
 
@@ -161,7 +160,7 @@ class ScriptedAutopilot:
                                       mav.MAV_STATE_ACTIVE)
         if name == "VFR_HUD":     # indicated airspeed = TAS sqrt(rho / rho0)
             gs = p["tas_mps"]
-            return m.vfr_hud_encode(p["tas_mps"] * math.sqrt(rho / RHO0), gs, 0,
+            return m.vfr_hud_encode(p["tas_mps"] * math.sqrt(rho / RHO0_KGPM3), gs, 0,
                                     50, p["alt_m"], p["climb_mps"])
         if name == "BATTERY_STATUS":
             volts = [int(round(p["voltage_v"] * 1000))] + [65535] * 9

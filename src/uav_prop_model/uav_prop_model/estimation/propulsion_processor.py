@@ -35,6 +35,7 @@ from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_S
                             LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
                             StampMonitor)
 from ..node_params import Param, validate_all
+from ..propulsion.atmosphere import RHO0_KGPM3
 from ..propulsion.powertrain import Powertrain
 from ..battery.pack_params import PACK_PARAMS, node_pack
 from .propulsion_inputs import BatteryReading, battery_reading, flight_from_values, wide_limits
@@ -44,7 +45,6 @@ from .samples import BatterySample, FlightConditionSample, stamp_or
 __all__ = ["PropulsionProcessor", "NODE_NAME", "PARAMS", "DYNAMIC"]
 
 DENSITY_RANGE_KGPM3 = (0.3, 1.6)        # a measured density outside this is a sensor fault
-ISA_SEA_LEVEL_DENSITY_KGPM3 = 1.225
 NODE_NAME = "propulsion_node"
 _BATTERY_LIMITS = wide_limits(min_voltage_v=1.0)   # the measured battery the ESC sees
 
@@ -98,7 +98,7 @@ class PropulsionProcessor:
                               if self.p["config_dir"] else ""))
         self.circuit = self.pt.battery
         self._min_model_airspeed = self.p["min_model_airspeed_mps"] or \
-            self.pt.aircraft.stall_speed_mps(ISA_SEA_LEVEL_DENSITY_KGPM3)
+            self.pt.aircraft.stall_speed_mps(RHO0_KGPM3)
         self._ri = self.circuit.params.r_i_ohm
         self.x = self.circuit.initial_state(self.p["initial_soc"])
         self._t_last: float | None = None

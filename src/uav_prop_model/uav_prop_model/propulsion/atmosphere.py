@@ -63,16 +63,23 @@ def pressure_pa(altitude_m: float) -> float:
     return P0_PA * ((T0_K - LAPSE_KPM * altitude_m) / T0_K) ** _EXP
 
 
+def gas_density_kgpm3(pressure_pa: float, temperature_k: float) -> float:
+    """Dry-air density rho = p / (R T) [kg/m^3] of a pressure [Pa] and a temperature [K]
+    (the ideal gas law; the ISA's and a barometer's)."""
+    return pressure_pa / (R_AIR_JPKGK * temperature_k)
+
+
 def density_kgpm3(altitude_m: float, delta_t_k: float = 0.0) -> float:
-    """ISA air density rho = p / (R T) in kg/m^3 at altitude (m, above MSL)."""
+    """ISA air density [kg/m^3] at altitude (m, above MSL): :func:`gas_density_kgpm3` of the
+    ISA pressure and temperature (+ dT)."""
     _check(altitude_m)
     t_isa = T0_K - LAPSE_KPM * altitude_m
     p = P0_PA * (t_isa / T0_K) ** _EXP
-    return p / (R_AIR_JPKGK * (t_isa + delta_t_k))
+    return gas_density_kgpm3(p, t_isa + delta_t_k)
 
 
 def state(altitude_m: float, delta_t_k: float = 0.0) -> AtmospherePoint:
     """Temperature, pressure and density at altitude (m above MSL, ISA troposphere)."""
     t = temperature_k(altitude_m, delta_t_k)
     p = pressure_pa(altitude_m)
-    return AtmospherePoint(altitude_m, t, p, p / (R_AIR_JPKGK * t))
+    return AtmospherePoint(altitude_m, t, p, gas_density_kgpm3(p, t))
