@@ -1,4 +1,4 @@
-# Battery equivalent-circuit parameters (uav_prop_model.battery.circuit.BatteryParams).
+# Battery equivalent-circuit parameters (uav_prop_model.battery.chemistry.BatteryParams).
 #
 # Source: Gong & Verstraete (2015), "Development of a dynamic propulsion model for electric
 # UAVs", Fig. 1 and eqs. 2-5, Table 2: a 2200 mAh 3S 25C Turnigy NanoTech LiPo fit,

@@ -10,7 +10,7 @@ load-driven k_r walk of issue 12 0.27 points, 1.4 %). The bounds below pin today
 a small margin; the issue-11 note says why."""
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryParams
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.filters.fixed import EstimatorConfig
 from uav_prop_model.bench.run import load_bench_config, run_scenario
 from uav_prop_model.bench.scenarios import all_scenarios, mission_profile

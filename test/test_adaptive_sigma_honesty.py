@@ -21,7 +21,8 @@ through ``tools.sigma_coverage`` and ask the promise of the published sigma: |SO
 import numpy as np
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
 from uav_prop_model.bench.sigma_coverage import TARGET, run
 

@@ -5,7 +5,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams, PowerLimitError
+from uav_prop_model.battery import kernel
+from uav_prop_model.battery.circuit import BatteryCircuit, PowerLimitError
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.config import ConfigError, config_dir
 
 
@@ -73,7 +75,7 @@ def test_step_matches_derivatives_small_dt(circ):
     x = np.array([2.0e4, 20.0, 150.0])
     dt = 1e-5
     num = (circ.step(x, 12.0, dt) - x) / dt
-    np.testing.assert_allclose(num, circ.derivatives(x, 12.0), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(num, kernel.derivatives(circ, x, 12.0), rtol=1e-5, atol=1e-5)
 
 
 def test_step_stable_large_dt_vs_fine(circ):

@@ -4,7 +4,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.filters.fixed import BatteryEKF, EstimatorConfig
 from uav_prop_model.battery.kernel import measurement_jacobian, step_and_jacobians
 from uav_prop_model.config import ConfigError, config_dir
@@ -264,7 +265,7 @@ def test_plain_ekf_overshoots_where_iterated_does_not(circ, cfg):
 
 
 def _progpy_raw_run(circ, cfg, mission="docile"):
-    from uav_prop_model.battery.circuit import BatteryParams
+    from uav_prop_model.battery.chemistry import BatteryParams
     from uav_prop_model.bench import scenarios as sc
 
     scn = [s for s in sc.all_scenarios(missions=(mission,), variants=("progpy_raw",))][0]
@@ -294,7 +295,7 @@ def test_model_mismatch_inflates_sigma_honestly(circ, cfg):
 
 
 def test_no_mismatch_flag_on_the_nominal_pack(circ, cfg):
-    from uav_prop_model.battery.circuit import BatteryParams
+    from uav_prop_model.battery.chemistry import BatteryParams
     from uav_prop_model.bench import scenarios as sc
 
     for variant in ("nominal", "soc_plus30", "resistance_plus30", "sensor_noise_bias"):

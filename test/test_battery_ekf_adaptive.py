@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.filters.fixed import EstimatorConfig
 from uav_prop_model.filters.adaptive import (AdaptiveBatteryEKF, AdaptiveConfig,
                                                  adaptive_measurement,

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.bench import scenarios as sc
 from uav_prop_model.bench.estimators import (ESTIMATOR_NAMES, CoulombCounter, OpenLoop,
                                              PX4Style, ProgPyUKF, UkfSettings)

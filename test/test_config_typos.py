@@ -14,7 +14,7 @@ from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
-from uav_prop_model.battery.circuit import BatteryParams  # noqa: E402
+from uav_prop_model.battery.chemistry import BatteryParams  # noqa: E402
 from uav_prop_model.filters.fixed import EstimatorConfig  # noqa: E402
 from uav_prop_model.config import ConfigError, config_dir  # noqa: E402
 from uav_prop_model.ros.estimator_node import EstimatorNode, EstimatorMsgProcessor  # noqa: E402

@@ -3,7 +3,8 @@ import math
 
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.battery.endurance import (forward_endurance, forward_endurance_s,
                                       paper_endurance_s, range_m)
 

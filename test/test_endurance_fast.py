@@ -6,7 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams, PowerLimitError
+from uav_prop_model.battery.circuit import BatteryCircuit, PowerLimitError
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.battery.endurance import (LIMIT_CUTOFF, LIMIT_HORIZON, LIMIT_NO_LOAD, LIMIT_POWER,
                                       LIMIT_RESERVE, endurance_quasi_steady, forward_endurance)
 

@@ -35,7 +35,8 @@ mods = sorted(m.name for m in pkgutil.walk_packages(est.__path__, 'uav_prop_mode
 for m in mods:
     importlib.import_module(m)
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.battery.chemistry import BatteryParams
 truth = BatteryCircuit(BatteryParams.from_yaml())
 x = truth.initial_state(0.95)
 proc = est.EstimatorProcessor({{"initial_soc_sigma": 0.05}})

@@ -6,7 +6,8 @@ pytest.importorskip("rclpy")
 
 from sensor_msgs.msg import BatteryState  # noqa: E402
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams  # noqa: E402
+from uav_prop_model.battery.circuit import BatteryCircuit  # noqa: E402
+from uav_prop_model.battery.chemistry import BatteryParams  # noqa: E402
 from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
 
 

@@ -11,7 +11,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.filters.fixed import BatteryEKF, EstimatorConfig
 from uav_prop_model.battery.kernel import consider_jacobians
 from uav_prop_model.bench import scenarios as sc

@@ -110,7 +110,8 @@ def test_bound_terms_sum_to_the_sigma_the_bounds_use():
 def _flown(filter_cls, capacity_scale, resistance_scale):
     """A filter on the configured pack after 15 min at 15 A of a truth pack aged by
     (capacity_scale, resistance_scale): (params, config, circuit, truth, filter, truth state)."""
-    from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
+    from uav_prop_model.battery.circuit import BatteryCircuit
+    from uav_prop_model.battery.chemistry import BatteryParams
     from uav_prop_model.filters.fixed import EstimatorConfig
     params, cfg = BatteryParams.from_yaml(), EstimatorConfig.from_yaml()
     c = BatteryCircuit(params)

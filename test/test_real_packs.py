@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from uav_prop_model.battery.circuit import BatteryCircuit, BatteryParams
-from uav_prop_model.battery.pack import (LIION_OCV_PER_CELL, PackError, PackNameplate, cells_mismatch,
-                                 detect_cells, pack_params)
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.battery.chemistry import LIION_OCV_PER_CELL, BatteryParams
+from uav_prop_model.battery.pack import (PackError, PackNameplate, cells_mismatch, detect_cells,
+                                         pack_params)
 from uav_prop_model.ros import conversions as cv
 from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor
 from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor

@@ -1,93 +1,168 @@
-"""The circuit's discrete step and terminal voltage with their Jacobians (plain floats), for
-the filters: the state transition F, the measurement row H and the consider sensitivities
-to the resistance and capacity scales (:mod:`.ekf`), and the same for the adaptive filter's
-augmented state (:mod:`.ekf_adaptive`). The only copy of these equations."""
+r"""The circuit's discrete step and its Jacobians on plain floats: the one kernel of the
+simulator (:meth:`BatteryCircuit.step_scalar <.circuit.BatteryCircuit.step_scalar>`), the
+fixed filter (:mod:`uav_prop_model.filters.fixed`, with the consider sensitivities of
+:mod:`uav_prop_model.filters.consider`) and the adaptive filter
+(:mod:`uav_prop_model.filters.adaptive`), whose capacity, resistance and slow-pair scales
+k_c, k_r, k_s are arguments here (1 = the configured pack).
+
+The step
+--------
+The circuit's dynamics (:func:`derivatives`, with the equations of :mod:`.circuit`) are
+dq_b/dt = -i_b, dq_cp/dt = i_b - q_cp/(R_cp C_cp), dq_cs/dt = i_b - q_cs/(R_s C_s). The
+exponential integrator (:func:`_exponential_step`) freezes the branch current i_b at its
+start-of-step value and the SOC-dependent R_cp, C_cp at the mid-step SOC
+s_m = s - i_b dt/(2 k_c C_max); then::
+
+    u+    = u - i_b dt / k_c
+    q_cp+ = a_p q_cp + b_p i_b,   a_p = exp(-dt/tau_p), b_p = (1 - a_p) tau_p
+    q_cs+ = a_s q_cs + b_s i_b,   a_s = exp(-dt/tau_s), b_s = (1 - a_s) tau_s
+    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_s R_s C_s
+
+u is the charge on C_b of the unaged-equivalent pack (q_b = k_c u; at k_c = 1 it is q_b) and
+SOC = s0 + u/C_max. The step is unconditionally stable (0 < a < 1) for any dt and exact for
+the RC pairs when the current is constant, so it serves from 1 ms to tens of seconds.
+
+Jacobians (:func:`scaled_step_jacobians`)
+-----------------------------------------
+Primes are d/ds; H = (H0, H1, H2) = dV_p/d(u, q_cp, q_cs) (:func:`node_voltage_gradient`)::
+
+    H0 = 1/C_b - u C_b'/(C_b^2 C_max) + q_cp C_cp'/(C_cp^2 C_max),  H1 = -1/C_cp,  H2 = -1/C_s
+    g = di_b/dx = H / R_p
+    ds_m/du = 1/C_max - dt g_u/(2 k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max),
+    ds_m/dk_c = dt i_b/(2 k_c^2 C_max)
+    dtau_p/dx = k_r T'(s_m) ds_m/dx (T = R_cp C_cp, T' = R_cp' C_cp + R_cp C_cp'),
+    dtau_p/dk_r = T(s_m),  dtau_s/dk_s = R_s C_s
+    D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (D_s alike)
+    du+/dx = e_u - dt g/k_c,  du+/dk_c = i_b dt/k_c^2
+    dq_cp+/dx = a_p e_cp + b_p g + D_p dtau_p/dx,  dq_cs+/dx = a_s e_cs + b_s g + D_s dtau_s/dx
+    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s)
+
+The measurement is V_t = V_p - I k_r R_i (+ the adaptive filter's bias b_v), so its row is
+(H0, H1, H2) and dV_t/dk_r = -I R_i. All are checked against central finite differences in
+``test/test_battery_ekf.py`` and ``test/test_battery_ekf_adaptive.py``.
+"""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .circuit import BatteryCircuit
+if TYPE_CHECKING:
+    from .circuit import BatteryCircuit
 
 
-def _h_row(c: BatteryCircuit, qb: float, qcp: float, qcs: float):
-    """(V_p, H_0, H_1, H_2) at the state."""
-    cmax = c._cmax
-    s = c._soc_off + qb / cmax
-    cb = c._cb(s)
-    dcb = c._dcb(s)
-    ec = math.exp(c._ccp2 * s)
-    ccp = c._ccp0 + c._ccp1 * ec
-    dccp = c._ccp1 * c._ccp2 * ec
-    vp = qb / cb - qcp / ccp - qcs / c._cs
+def node_voltage_gradient(c: "BatteryCircuit", qb: float, qcp: float, qcs: float):
+    """(V_p, H0, H1, H2): the node voltage (:meth:`.circuit.BatteryCircuit.node_voltage_of_v`)
+    of the charges [C] and its gradient in them [V/C] (module docstring)."""
+    cmax = c.capacity_c
+    s = c.soc_at_charge(qb)
+    cb = c.storage_capacitance_f(s)
+    dcb = c.storage_capacitance_slope_f(s)
+    ccp, dccp = c.polarization_capacitance_and_slope(s)
+    cs = c.c_s_f
+    vp = c.node_voltage_of_v(qb, qcp, qcs, cb, ccp)
     h0 = 1.0 / cb - qb * dcb / (cb * cb * cmax) + qcp * dccp / (ccp * ccp * cmax)
-    return vp, h0, -1.0 / ccp, -1.0 / c._cs
+    return vp, h0, -1.0 / ccp, -1.0 / cs
 
 
-def _tau_p_and_slope(c: BatteryCircuit, s: float) -> tuple[float, float]:
-    """(tau_p, dtau_p/dSOC) [s]: tau_p = R_cp(SOC) C_cp(SOC) (eqs. 3, 4) and its slope."""
-    er = math.exp(c._rcp2 * s)
-    rcp = c._rcp0 + c._rcp1 * er
-    ec = math.exp(c._ccp2 * s)
-    ccp = c._ccp0 + c._ccp1 * ec
-    return rcp * ccp, c._rcp1 * c._rcp2 * er * ccp + rcp * c._ccp1 * c._ccp2 * ec
-
-
-def _step_jac(c: BatteryCircuit, qb: float, qcp: float, qcs: float, cur: float, dt: float):
-    """Next state (3 floats), F (3x3 nested tuples), G (3 floats) and F_p (3x2: d/dp of the
-    next state for the consider parameters p = (k_r - 1, k_c - 1), see
-    :mod:`uav_prop_model.filters.consider`); see the module docstring."""
-    cmax = c._cmax
-    vp, h0, h1, h2 = _h_row(c, qb, qcp, qcs)
-    irp = 1.0 / c._rp
-    g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp
-    ib = cur + vp * irp
-    sm = c._soc_off + qb / cmax - 0.5 * ib * dt / cmax
-    taup, dtaup = _tau_p_and_slope(c, sm)
+def _exponential_step(c: "BatteryCircuit", u: float, qcp: float, qcs: float, ib: float,
+                      dt: float, kc: float, kr: float, ks: float):
+    """The exponential step with i_b frozen (module docstring): the next charges and the
+    intermediates the Jacobians need, (x_next, T, T', tau_p, a_p, b_p, tau_s, a_s, b_s)."""
+    sm = c.soc_at_charge(u) - 0.5 * ib * dt / (kc * c.capacity_c)
+    t_p, dt_p = c.polarization_time_constant_and_slope(sm)
+    taup = kr * t_p
     ap = math.exp(-dt / taup)
     bp = (1.0 - ap) * taup
-    taus = c._tau_s
+    taus = ks * c.tau_s_s                    # the slow pair: R_s x k_s, C_s
     as_ = math.exp(-dt / taus)
     bs = (1.0 - as_) * taus
-    dq_dtau = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
-    kk = dq_dtau * dtaup / cmax  # d q_cp+ / d(s_m * C_max)
-    hdt = 0.5 * dt
-    xn = (qb - ib * dt, ap * qcp + bp * ib, as_ * qcs + bs * ib)
-    F = ((1.0 - dt * g0, -dt * g1, -dt * g2),
-         (bp * g0 + kk * (1.0 - hdt * g0), ap + bp * g1 - kk * hdt * g1, bp * g2 - kk * hdt * g2),
+    xn = (u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib)
+    return xn, t_p, dt_p, taup, ap, bp, taus, as_, bs
+
+
+def derivatives(c: "BatteryCircuit", x, current_a: float) -> np.ndarray:
+    """dx/dt [C/s] of the circuit's dynamics (module docstring) at the state ``x`` and
+    ``current_a`` [A]: what :func:`_exponential_step` integrates."""
+    qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
+    s = c.soc_at_charge(qb)
+    ib = c.branch_current_a(current_a, c.node_voltage_v(qb, qcp, qcs))
+    return np.array([-ib, ib - qcp / c.polarization_capacitance_f(s) /
+                     c.polarization_resistance_ohm(s), ib - qcs / c.c_s_f / c.r_s_ohm])
+
+
+def step_charges(c: "BatteryCircuit", qb: float, qcp: float, qcs: float, current_a: float,
+                 dt_s: float) -> tuple[float, float, float]:
+    """The charges (q_b, q_cp, q_cs) [C] after ``dt_s`` [s] at constant ``current_a`` [A]
+    (the configured pack: k_c = k_r = k_s = 1)."""
+    ib = c.branch_current_a(current_a, c.node_voltage_v(qb, qcp, qcs))
+    return _exponential_step(c, qb, qcp, qcs, ib, dt_s, 1.0, 1.0, 1.0)[0]
+
+
+def scaled_step_jacobians(c: "BatteryCircuit", u: float, qcp: float, qcs: float, cur: float,
+                          dt: float, kc: float = 1.0, kr: float = 1.0, ks: float = 1.0):
+    """(x_next, F, G, F_k) of one step of the pack with scales (k_c, k_r, k_s): the next
+    charges (3 floats), F = d x_next/d(u, q_cp, q_cs) (3x3 nested tuples), G = d x_next/dI
+    (3 floats) and F_k = d x_next/d(k_c, k_r, k_s) (3x3); module docstring."""
+    vp, h0, h1, h2 = node_voltage_gradient(c, u, qcp, qcs)
+    irp = 1.0 / c.r_p_ohm
+    g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp          # g = di_b/dx (plain floats: hot path)
+    ib = c.branch_current_a(cur, vp)
+    xn, t_p, dt_p, taup, ap, bp, taus, as_, bs = _exponential_step(c, u, qcp, qcs, ib, dt,
+                                                                   kc, kr, ks)
+    cmax = c.capacity_c
+    kcm = kc * cmax
+    hk = -0.5 * dt / kcm
+    dsm0, dsm1, dsm2 = hk * g0 + 1.0 / cmax, hk * g1, hk * g2
+    dsm3 = 0.5 * dt * ib / (kc * kcm)
+    d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
+    d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
+    kd = kr * dt_p * d_p                                 # d_p x dtau_p/dx = kd x ds_m/dx
+    dk = dt / kc
+    F = ((1.0 - dk * g0, -dk * g1, -dk * g2),
+         (bp * g0 + kd * dsm0, ap + bp * g1 + kd * dsm1, bp * g2 + kd * dsm2),
          (bs * g0, bs * g1, as_ + bs * g2))
-    G = (-dt, bp - kk * hdt, bs)
-    dqs_dtau = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
-    ibdt = ib * dt
-    Fp = ((0.0, ibdt), (dq_dtau * taup, kk * 0.5 * ibdt), (dqs_dtau * taus, 0.0))
-    return xn, F, G, Fp
+    G = (-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs)
+    Fk = ((ib * dt / (kc * kc), 0.0, 0.0),
+          (kd * dsm3, d_p * t_p, 0.0),
+          (0.0, 0.0, d_s * c.tau_s_s))
+    return xn, F, G, Fk
 
 
-def step_and_jacobians(circuit: BatteryCircuit, x, current_a: float, dt_s: float):
+# ---- the fixed filter's model: x = (q_b, q_cp, q_cs) -------------------------------------------
+def consider_step_jacobian(Fk) -> tuple:
+    """F_p (3x2): d x_next/dp for the fixed filter's consider parameters p = (k_r - 1, k_c - 1)
+    (:mod:`uav_prop_model.filters.consider`; k_r scales every resistance, R_s too) of the
+    scales' columns F_k of :func:`scaled_step_jacobians`."""
+    return ((Fk[0][1], Fk[0][0]), (Fk[1][1], Fk[1][0]), (Fk[2][2], Fk[2][0]))
+
+
+def step_and_jacobians(circuit: "BatteryCircuit", x, current_a: float, dt_s: float):
     """(x_next, F, G) as numpy arrays: f(x, I, dt), df/dx (3x3), df/dI (3,)."""
-    xn, F, G, _ = _step_jac(circuit, float(x[0]), float(x[1]), float(x[2]), float(current_a),
-                            float(dt_s))
+    xn, F, G, _ = scaled_step_jacobians(circuit, float(x[0]), float(x[1]), float(x[2]),
+                                        float(current_a), float(dt_s))
     return np.array(xn), np.array(F), np.array(G)
 
 
-def consider_jacobians(circuit: BatteryCircuit, x, current_a: float, dt_s: float):
+def consider_jacobians(circuit: "BatteryCircuit", x, current_a: float, dt_s: float):
     """(F_p, H_p): d f/dp (3x2) [C] and d V_t/dp (2,) [V] for the consider parameters
     p = (k_r - 1, k_c - 1) at p = 0 (:mod:`uav_prop_model.filters.consider`)."""
-    *_, Fp = _step_jac(circuit, float(x[0]), float(x[1]), float(x[2]), float(current_a),
-                       float(dt_s))
-    return np.array(Fp), np.array([-float(current_a) * circuit._ri, 0.0])
+    *_, Fk = scaled_step_jacobians(circuit, float(x[0]), float(x[1]), float(x[2]),
+                                   float(current_a), float(dt_s))
+    return np.array(consider_step_jacobian(Fk)), \
+        np.array([-float(current_a) * circuit.r_i_ohm, 0.0])
 
 
-def measurement_jacobian(circuit: BatteryCircuit, x) -> np.ndarray:
+def measurement_jacobian(circuit: "BatteryCircuit", x) -> np.ndarray:
     """H = dV_t/dx (1x3) [V/C]; independent of the current."""
-    _, h0, h1, h2 = _h_row(circuit, float(x[0]), float(x[1]), float(x[2]))
+    _, h0, h1, h2 = node_voltage_gradient(circuit, float(x[0]), float(x[1]), float(x[2]))
     return np.array([[h0, h1, h2]])
 
 
-def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: float,
-                            n_iter: int):
-    """Linearisation point of the (iterated) EKF update.
+def iterated_linearization(c: "BatteryCircuit", x0, P, z: float, cur: float, R: float,
+                           n_iter: int):
+    """Linearisation point of the fixed filter's (iterated) EKF update.
 
     Returns (nu0, S0, x_i, H_i, hlin): the prior innovation and its variance (used for
     gating and NIS), the final linearisation point x_i, H at x_i, and the linearised
@@ -95,16 +170,16 @@ def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: f
     Gauss-Newton: x_{i+1} = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); stops after
     ``n_iter`` linearisations or when q_b moves less than 1e-9 C_max.
     """
-    ri = c._ri
-    tol = 1e-9 * c._cmax
+    tol = 1e-9 * c.capacity_c
     (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = P
     a0, a1, a2 = x0
     xi = x0
     b0, b1, b2 = x0
     nu0 = S0 = 0.0
     for it in range(n_iter):
-        vp, h0, h1, h2 = _h_row(c, b0, b1, b2)
-        hlin = vp - cur * ri + h0 * (a0 - b0) + h1 * (a1 - b1) + h2 * (a2 - b2)
+        vp, h0, h1, h2 = node_voltage_gradient(c, b0, b1, b2)
+        hlin = c.terminal_voltage_of_node_v(vp, cur) + h0 * (a0 - b0) + h1 * (a1 - b1) + \
+            h2 * (a2 - b2)
         nu = z - hlin
         p0 = p00 * h0 + p01 * h1 + p02 * h2
         p1 = p10 * h0 + p11 * h1 + p12 * h2
@@ -122,51 +197,30 @@ def _iterated_linearization(c: BatteryCircuit, x0, P, z: float, cur: float, R: f
     return nu0, S0, xi, (h0, h1, h2), hlin
 
 
-# ---- the adaptive filter's augmented model (battery.ekf_adaptive: u, q_cp, q_cs, k_c, k_r, b_v, k_s)
-def adaptive_measurement(c: BatteryCircuit, x, current_a: float):
-    """(h, H): predicted terminal voltage [V] and dh/dx (7,) for the augmented state."""
+# ---- the adaptive filter's augmented model: x = (u, q_cp, q_cs, k_c, k_r, b_v, k_s) ------------
+def adaptive_measurement(c: "BatteryCircuit", x, current_a: float):
+    """(h, H): predicted terminal voltage V_t + b_v [V] and dh/dx (7,) for the augmented
+    state."""
     u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
-    vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
-    h = vp - current_a * kr * c._ri + bv
-    return h, np.array([h0, h1, h2, 0.0, -current_a * c._ri, 1.0, 0.0])
+    vp, h0, h1, h2 = node_voltage_gradient(c, u, qcp, qcs)
+    h = c.terminal_voltage_of_node_v(vp, current_a, kr) + bv
+    return h, np.array([h0, h1, h2, 0.0, -current_a * c.r_i_ohm, 1.0, 0.0])
 
 
-def adaptive_step_and_jacobians(c: BatteryCircuit, x, current_a: float, dt_s: float):
-    """(x_next (7,), F (7x7), G (7,)) of one exponential step of the aged circuit; see the
-    docstring of :mod:`uav_prop_model.filters.adaptive`."""
+def adaptive_step_and_jacobians(c: "BatteryCircuit", x, current_a: float, dt_s: float):
+    """(x_next (7,), F (7x7), G (7,)) of one step of the aged circuit
+    (:func:`scaled_step_jacobians`; the scales and the bias are random walks)."""
     u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
-    cur, dt = float(current_a), float(dt_s)
-    cmax = c._cmax
-    vp, h0, h1, h2 = _h_row(c, u, qcp, qcs)
-    irp = 1.0 / c._rp
-    g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp          # g = di_b/dx (plain floats: hot path)
-    ib = cur + vp * irp
-    kcm = kc * cmax
-    sm = c._soc_off + u / cmax - 0.5 * ib * dt / kcm
-    hk = -0.5 * dt / kcm
-    dsm0, dsm1, dsm2 = hk * g0 + 1.0 / cmax, hk * g1, hk * g2
-    dsm3 = 0.5 * dt * ib / (kc * kcm)
-    t_p, dt_p = _tau_p_and_slope(c, sm)
-    taup = kr * t_p
-    ap = math.exp(-dt / taup)
-    bp = (1.0 - ap) * taup
-    t_s = c._tau_s
-    taus = ks * t_s                                      # the slow pair: R_s x k_s, C_s
-    as_ = math.exp(-dt / taus)
-    bs = (1.0 - as_) * taus
-    d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
-    d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
-    kd = kr * dt_p * d_p                                 # d_p x dtau_p/dx = kd x ds_m/dx
-    xn = np.array([u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib, kc, kr, bv, ks])
-    dk = dt / kc
-    F = np.array([
-        [1.0 - dk * g0, -dk * g1, -dk * g2, ib * dt / (kc * kc), 0.0, 0.0, 0.0],
-        [bp * g0 + kd * dsm0, ap + bp * g1 + kd * dsm1, bp * g2 + kd * dsm2, kd * dsm3,
-         d_p * t_p, 0.0, 0.0],
-        [bs * g0, bs * g1, as_ + bs * g2, 0.0, 0.0, 0.0, d_s * t_s],
+    xn, F, G, Fk = scaled_step_jacobians(c, u, qcp, qcs, float(current_a), float(dt_s),
+                                         kc, kr, ks)
+    (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F
+    (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = Fk
+    Fa = np.array([
+        [f00, f01, f02, k00, k01, 0.0, k02],
+        [f10, f11, f12, k10, k11, 0.0, k12],
+        [f20, f21, f22, k20, k21, 0.0, k22],
         [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
         [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
         [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
         [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
-    G = np.array([-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs, 0.0, 0.0, 0.0, 0.0])
-    return xn, F, G
+    return np.array([*xn, kc, kr, bv, ks]), Fa, np.array([*G, 0.0, 0.0, 0.0, 0.0])

@@ -17,10 +17,10 @@ data to the 6600 mAh pack (:meth:`BatteryParams.scaled`):
   filter's capacity scale learns the rest in flight. Another model's pack agrees: ProgPy's
   characterised 2.2 Ah cell has CMax 7777 C = 2.16 Ah. Without a nameplate capacity
   (``capacity_ah`` 0) the battery file's pack is used as characterised;
-* ``chemistry``: ``lipo`` keeps the paper's LiPo OCV curve (4.20 V/cell full); ``liion`` fits
-  the storage-capacitor polynomial C_b(SOC) (eq. 2) to a generic NMC Li-ion OCV curve
-  (:data:`LIION_OCV_PER_CELL`, 4.20 V full, 3.0 V empty: a representative curve, not one
-  measured pack), keeping the circuit's equations as they are;
+* ``chemistry``: one of :data:`~.chemistry.CHEMISTRY_TABLE`: ``lipo`` keeps the paper's LiPo
+  OCV curve (4.20 V/cell full); ``liion`` fits the storage-capacitor polynomial C_b(SOC)
+  (eq. 2) to a generic NMC Li-ion OCV curve (:data:`~.chemistry.LIION_OCV_PER_CELL`),
+  keeping the circuit's equations as they are;
 * ``resistance_ohm`` (optional, > 0): all resistances (R_i, R_s, R_cp) scaled together so that
   the pack's DC resistance R_i + R_s + R_cp(SOC 0.5) equals it. Without it, the estimator learns
   the resistance in flight (resistance scale state of the adaptive EKF).
@@ -33,22 +33,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-import numpy as np
+from .circuit import BatteryCircuit
+from .chemistry import CHEMISTRIES, CHEMISTRY_TABLE, BatteryParams, storage_polynomial_for_ocv
 
-from .circuit import BatteryCircuit, BatteryParams
+__all__ = ["PackNameplate", "PackError", "pack_params", "detect_cells", "cells_mismatch",
+           "REST_V_PER_CELL"]
 
-__all__ = ["PackNameplate", "PackError", "CHEMISTRIES", "LIION_OCV_PER_CELL", "pack_params",
-           "detect_cells", "cells_mismatch", "REST_V_PER_CELL"]
-
-CHEMISTRIES = ("lipo", "liion")
 # Plausible rest voltage per cell [V] (LiPo up to 4.45 V: high-voltage LiPo; below 2.5 V a
 # cell is damaged or the reading is wrong).
 REST_V_PER_CELL = (2.5, 4.45)
-# Highest full-charge rest voltage per cell of each chemistry [V]: the cell count is the
-# smallest that puts a rest voltage at or below it.
-FULL_V_PER_CELL = {"lipo": 4.35, "liion": 4.25}
-# Generic NMC Li-ion open-circuit voltage per cell [V] at SOC 0, 0.1, ..., 1.
-LIION_OCV_PER_CELL = (3.00, 3.45, 3.55, 3.62, 3.68, 3.74, 3.82, 3.91, 4.00, 4.09, 4.20)
 
 
 class PackError(ValueError):
@@ -65,20 +58,6 @@ class PackNameplate:
     resistance_ohm: float = 0.0    # [ohm] DC resistance of the pack; 0 = scaled paper pack
 
 
-def _liion_cb(p: BatteryParams) -> dict[str, float]:
-    """C_b polynomial (eq. 2) of ``p``'s pack with the Li-ion OCV: C_b(s) = q_b(s) / OCV(s),
-    least squares on SOC 0.02..1 (q_b = s0 + s C_max as in eq. 5)."""
-    socs = np.linspace(0.02, 1.0, 50)
-    ocv = np.interp(socs, np.linspace(0.0, 1.0, len(LIION_OCV_PER_CELL)),
-                    LIION_OCV_PER_CELL) * p.cells_series
-    qb = (socs - (1.0 - p.q_max_c / p.c_max_c)) * p.c_max_c
-    cb = qb / ocv
-    a = np.vander(socs, 4, increasing=True)
-    coef = np.linalg.lstsq(a, cb, rcond=None)[0]
-    return {"c_b0_f": float(coef[0]), "c_b1_f": float(coef[1]), "c_b2_f": float(coef[2]),
-            "c_b3_f": float(coef[3])}
-
-
 def pack_params(base: BatteryParams, nameplate: PackNameplate,
                 cells_series: int | None = None) -> BatteryParams:
     """Circuit parameters of the nameplate's pack (module docstring). ``cells_series``
@@ -91,9 +70,10 @@ def pack_params(base: BatteryParams, nameplate: PackNameplate,
         base.scaled(int(cells), float(cap))
     if nameplate.capacity_ah > 0.0:          # usable capacity = the nameplate's
         p = p.aged(capacity_scale=nameplate.capacity_ah * 3600.0 / p.c_max_c)
-    if nameplate.chemistry == "liion":
-        p = replace(p, **_liion_cb(p))
-        p._check_physical(f"Li-ion OCV fit for {cells}S")
+    ocv = CHEMISTRY_TABLE[nameplate.chemistry].ocv_per_cell
+    if ocv is not None:
+        p = replace(p, **storage_polynomial_for_ocv(p, ocv))
+        p.check_physical(f"{nameplate.chemistry} OCV fit for {cells}S")
     if nameplate.resistance_ohm > 0.0:
         k = nameplate.resistance_ohm / BatteryCircuit(p).dc_resistance_ohm()
         p = replace(p, r_i_ohm=p.r_i_ohm * k, r_s_ohm=p.r_s_ohm * k,
@@ -114,7 +94,8 @@ def detect_cells(rest_voltage_v: float, chemistry: str = "lipo") -> int:
     lo, hi = REST_V_PER_CELL
     if not (math.isfinite(v) and v > 0.0):
         raise PackError(f"cannot detect the cell count from a voltage of {v} V")
-    n = max(1, math.ceil(v / FULL_V_PER_CELL.get(chemistry, FULL_V_PER_CELL["lipo"]) - 1e-9))
+    full = CHEMISTRY_TABLE.get(chemistry, CHEMISTRY_TABLE["lipo"]).full_v_per_cell
+    n = max(1, math.ceil(v / full - 1e-9))
     fits = _fitting_counts(v)
     if not (lo <= v / n <= hi) or n > 24:
         raise PackError(f"rest voltage {v:.2f} V fits no cell count of {lo}-{hi} V/cell"

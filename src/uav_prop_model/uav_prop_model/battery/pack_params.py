@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .circuit import BatteryParams
+from .chemistry import CHEMISTRIES, BatteryParams
 from ..config import config_dir
-from .pack import CHEMISTRIES, PackNameplate, pack_params
+from .pack import PackNameplate, pack_params
 from ..node_params import Param
 
 PACK_PARAMS: dict[str, Param] = {

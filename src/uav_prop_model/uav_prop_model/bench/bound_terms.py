@@ -142,7 +142,7 @@ class TermLog:
 
 def run_terms(scenarios, log=print, by_scenario: bool = False) -> dict:
     """Run the plan estimators on ``scenarios`` and summarise the terms (module docstring)."""
-    from ..battery.circuit import BatteryParams
+    from ..battery.chemistry import BatteryParams
     from ..filters.settings import EstimatorConfig
     from ..propulsion.powertrain import Powertrain
     from .run import load_bench_config
@@ -190,7 +190,7 @@ def run_terms(scenarios, log=print, by_scenario: bool = False) -> dict:
 
 
 def main(argv=None) -> None:
-    from ..battery.circuit import BatteryParams
+    from ..battery.chemistry import BatteryParams
     from ..filters.settings import EstimatorConfig
     from .prior_draws import draw_scenarios
     from .run import load_bench_config

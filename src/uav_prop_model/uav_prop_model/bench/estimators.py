@@ -40,7 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.circuit import BatteryCircuit
+from ..battery.chemistry import BatteryParams
 from ..filters.fixed import BatteryEKF, EstimatorConfig
 from ..filters.adaptive import AdaptiveBatteryEKF, AdaptiveConfig
 from ..battery.endurance import endurance_quasi_steady

@@ -49,7 +49,7 @@ def cruise_instead_of_dash(profile: dict, dash_airspeed_mps: float = 20.0,
 
 
 def no_plan_limit(scenario: str = "dynamic_nominal", with_estimator: bool = True) -> dict:
-    from ..battery.circuit import BatteryParams
+    from ..battery.chemistry import BatteryParams
 
     params = BatteryParams.from_yaml()
     scn = next(s for s in all_scenarios() if s.name == scenario)

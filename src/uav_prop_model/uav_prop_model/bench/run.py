@@ -44,7 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.circuit import BatteryCircuit
+from ..battery.chemistry import BatteryParams
 from ..filters.fixed import BatteryEKF, EstimatorConfig
 from ..filters.adaptive import AdaptiveConfig
 from ..config import ConfigError, config_dir, read_yaml

@@ -49,7 +49,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.circuit import BatteryCircuit
+from ..battery.chemistry import BatteryParams
 from ..battery.pack import PackNameplate, pack_params
 
 DT_S = 0.1

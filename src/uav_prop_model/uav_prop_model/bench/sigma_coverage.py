@@ -31,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.circuit import BatteryCircuit
+from ..battery.chemistry import BatteryParams
 from ..filters.fixed import EstimatorConfig
 from .estimators import build_estimators
 from .run import load_bench_config

@@ -81,29 +81,12 @@ discounted coulomb counting, leaned on the voltage, traded SOC against k_r (k_r 
 on the nominal pack) and lost 10x in nominal SOC RMSE. In u the prior "SOC independent of
 capacity" is the diagonal P, and no gate is needed.
 
-Model equations::
-
-    s = s0 + u/C_max;  V_p = u/C_b(s) - q_cp/C_cp(s) - q_cs/C_s          (= base V_p(u, ...))
-    h = V_p - I k_r R_i + b_v
-    i_b = I + V_p/R_p,  s_m = s - i_b dt/(2 k_c C_max)
-    tau_p = k_r R_cp(s_m) C_cp(s_m),  tau_s = k_s R_s C_s
-    u+ = u - i_b dt/k_c;  q_cp+ = a_p q_cp + (1-a_p) tau_p i_b;  q_cs+ = a_s q_cs + (1-a_s) tau_s i_b
-    k_c+ = k_c;  k_r+ = k_r;  b_v+ = b_v;  k_s+ = k_s
-
-Jacobians. With H0(u), H1, H2 the base measurement row of ``battery/ekf`` evaluated at u
-(dV_p/du, dV_p/dq_cp, dV_p/dq_cs)::
-
-    H = (H0, H1, H2, 0, -I R_i, 1, 0)
-    g = di_b/dx = (H0, H1, H2, 0, 0, 0, 0) / R_p
-    du+/dx    = e_0 - dt g / k_c + e_3 i_b dt / k_c^2
-    ds_m/du   = 1/C_max - dt g_u/(2 k_c C_max),  ds_m/dq_cp,cs = -dt g/(2 k_c C_max)
-    ds_m/dk_c = dt i_b/(2 k_c^2 C_max)
-    dtau_p/dx = k_r T'(s_m) ds_m/dx  (T = R_cp C_cp),   dtau_p/dk_r = T(s_m),  dtau_s/dk_s = R_s C_s
-    D_p = dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)   (same for s)
-    dq_cp+/dx = a_p e_1 + b_p g + D_p dtau_p/dx,   dq_cs+/dx = a_s e_2 + b_s g + D_s dtau_s/dx
-    G = df/dI = (-dt/k_c, b_p - D_p k_r T'(s_m) dt/(2 k_c C_max), b_s, 0, 0, 0, 0)
-
-Checked against central finite differences in ``test/test_battery_ekf_adaptive.py``.
+Model: the circuit's step and terminal voltage at the scales (k_c, k_r, k_s), with
+u+ = u - i_b dt/k_c, tau_p = k_r R_cp C_cp, tau_s = k_s R_s C_s and h = V_p(u, q_cp, q_cs)
+- I k_r R_i + b_v; the scales and b_v are random walks. The equations and the Jacobians are
+those of the one kernel both filters use, :mod:`uav_prop_model.battery.kernel`
+(:func:`~uav_prop_model.battery.kernel.adaptive_step_and_jacobians`,
+:func:`~uav_prop_model.battery.kernel.adaptive_measurement`).
 
 Filter: as BatteryEKF (Q of the charges from the same config, plus the scale and bias random
 walks; R = s_V^2 + (k_r R_i s_I)^2, where s_V is learnt from the innovations when
@@ -115,8 +98,8 @@ fixed R that is too small turns every sample into "model mismatch"), plus the lo
 modelled sag = I k_r R_i + q_cp/C_cp + q_cs/C_s (:meth:`modelled_sag_v`): the circuit's sag
 under load is uncertain by that fraction, and so is the polarisation it still holds after
 a load drop (on landing the M100 packs recover faster than the slow pair says: 0.2 V above
-the prediction within 5 s; with R from the present current alone that read as +0.1 SOC) (a real pack warms, its resistance falls through the
-flight, and it has diffusion the two RC pairs do not), so under load the voltage corrects SOC
+the prediction within 5 s; with R from the present current alone that read as +0.1 SOC)
+(a real pack warms, its resistance falls through the flight, and it has diffusion the two RC pairs do not), so under load the voltage corrects SOC
 less and coulomb counting more -- on the real flights of ``make realdata`` this term is what
 keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
 update with ``update_iterations`` linearisations, Joseph form at the last one (at rest,
@@ -142,7 +125,8 @@ import numpy as np
 from ..battery.circuit import BatteryCircuit
 from .settings import EstimatorConfig
 from .core import CircuitFilter
-from ..battery.kernel import _h_row, adaptive_measurement, adaptive_step_and_jacobians
+from ..battery.kernel import (adaptive_measurement, adaptive_step_and_jacobians,
+                              node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_SPECS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
@@ -257,8 +241,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         x0 = self.kf.x.ravel().tolist()
         ri = c.r_i_ohm
         h4 = -current_a * ri                              # dh/dk_r (independent of x)
-        vp, h0, h1, h2 = _h_row(c, x0[0], x0[1], x0[2])   # dh/dk_s = 0: k_s acts via tau_s
-        h = vp - current_a * x0[4] * ri + x0[5]
+        vp, h0, h1, h2 = node_voltage_gradient(c, x0[0], x0[1], x0[2])  # dh/dk_s = 0
+        h = c.terminal_voltage_of_node_v(vp, current_a, x0[4]) + x0[5]
         self.last_predicted_voltage_v = h
         nu = voltage_v - h
         PH = [r[0] * h0 + r[1] * h1 + r[2] * h2 + r[4] * h4 + r[5] for r in Pl]
@@ -283,8 +267,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         xi = [a + p / S * nu for a, p in zip(x0, PH)]
         tol = 1e-9 * c.capacity_c
         for _ in range(self._n_iter - 1):
-            vp, g0, g1, g2 = _h_row(c, xi[0], xi[1], xi[2])
-            hi = vp - current_a * xi[4] * ri + xi[5]
+            vp, g0, g1, g2 = node_voltage_gradient(c, xi[0], xi[1], xi[2])
+            hi = c.terminal_voltage_of_node_v(vp, current_a, xi[4]) + xi[5]
             PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]
             Si = g0 * PHi[0] + g1 * PHi[1] + g2 * PHi[2] + h4 * PHi[4] + PHi[5] + R
             lin = hi + g0 * (x0[0] - xi[0]) + g1 * (x0[1] - xi[1]) + g2 * (x0[2] - xi[2]) \
@@ -374,11 +358,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
         I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I R_DC at
         a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
-        u, qcp, qcs = self.charges_c
-        c = self.circuit
-        return current_a * self.resistance_scale * c.r_i_ohm + \
-            qcp / c.polarization_capacitance_f(c.soc_at_charge(u)) + \
-            qcs / c.c_s_f
+        vcp, vcs = self.circuit.branch_voltages_v(self.charges_c)
+        return current_a * self.resistance_scale * self.circuit.r_i_ohm + vcp + vcs
 
     def _update_joseph(self, P0, H, nu: float, R: float, x0, hold_capacity: bool,
                        hold_soc: bool = False) -> None:

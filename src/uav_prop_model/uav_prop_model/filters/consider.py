@@ -5,18 +5,16 @@ estimated, but what their uncertainty does to the SOC is carried into the publis
 
 Consider parameters (relative errors of the configured pack, zero mean, independent)::
 
-    p_r = k_r - 1   (R_i, R_s, R_cp0, R_cp1 x k_r: BatteryParams.aged)   1-sigma consider_resistance_rel_std
-    p_c = k_c - 1   (q_max, C_max, C_b(SOC) x k_c: same OCV(SOC) curve)  1-sigma consider_capacity_rel_std
+    p_r = k_r - 1   (R_i, R_s, R_cp0, R_cp1 x k_r: BatteryParams.aged)
+                    1-sigma consider_resistance_rel_std
+    p_c = k_c - 1   (q_max, C_max, C_b(SOC) x k_c: same OCV(SOC) curve)
+                    1-sigma consider_capacity_rel_std
 
 In the filter's state coordinates (the charges of the configured pack, SOC = s0 + q_b/C_max)
-the true process is ``q_b+ = q_b - i_b dt / k_c``, the RC charges follow tau = R C x k_r, and
-the terminal voltage is V_p - I R_i k_r; at p = 0 (``battery.ekf._step_jac`` gives F_p from
-the same intermediate terms as F)::
-
-    F_p[:, r] = (0,  dq_cp+/dtau_p tau_p,  dq_cs+/dtau_s tau_s)
-    F_p[:, c] = (i_b dt,  kk i_b dt/2,  0)        (kk = dq_cp+/d(s_m C_max): mid-step SOC)
-    H_p       = (-I R_i, 0)
-
+the true process is the kernel's step at the scales (k_c, k_r, k_r) and the terminal voltage
+V_p - I R_i k_r, so at p = 0 F_p is the kernel's columns d x_next/d(k_r, k_c)
+(:func:`~uav_prop_model.battery.kernel.consider_step_jacobian`, from the same intermediate
+terms as F) and H_p = (-I R_i, 0);
 so a resistance error dR under load I moves the voltage-implied SOC by about
 I dR / (dOCV/dSOC), a capacity error the coulomb count by (charge drawn) dC / C^2.
 

@@ -1,45 +1,11 @@
 r"""Extended Kalman filter of the battery state (SOC) on the equivalent circuit.
 
-Model (see :mod:`uav_prop_model.battery.circuit`): state x = (q_b, q_cp, q_cs) [C], input the
-measured battery current I [A] (> 0 discharging), measurement the terminal voltage V_t [V].
-The discrete process model is exactly the integrator the simulation uses,
-x_{k+1} = f(x_k, I_k, dt) = :meth:`BatteryCircuit.step_scalar`, and the measurement is
-h(x, I) = V_p(x) - I R_i.
-
-Jacobians
----------
-Notation: s = SOC = s0 + q_b/C_max (s0 = 1 - q_max/C_max); primes are d/ds;
-C_b' = Cb1 + 2 Cb2 s + 3 Cb3 s^2, C_cp' = Ccp1 Ccp2 e^{Ccp2 s}, R_cp' = Rcp1 Rcp2 e^{Rcp2 s}.
-
-*Measurement* (H = dh/dx, a 1x3 row)::
-
-    V_p = q_b/C_b(s) - q_cp/C_cp(s) - q_cs/C_s
-    H_0 = dV_p/dq_b  = 1/C_b - q_b C_b'/(C_b^2 C_max) + q_cp C_cp'/(C_cp^2 C_max)
-    H_1 = dV_p/dq_cp = -1/C_cp
-    H_2 = dV_p/dq_cs = -1/C_s
-
-*Process* (F = df/dx). The step freezes i_b = I + V_p/R_p at the start and evaluates
-tau_p = R_cp C_cp at the mid-step SOC s_m = s - i_b dt/(2 C_max)::
-
-    q_b+  = q_b - i_b dt
-    q_cp+ = a_p q_cp + b_p i_b,   a_p = exp(-dt/tau_p),  b_p = (1 - a_p) tau_p
-    q_cs+ = a_s q_cs + b_s i_b,   a_s = exp(-dt/tau_s),  b_s = (1 - a_s) tau_s
-
-With g = di_b/dx = H/R_p (the parasitic current is V_p/R_p) and
-ds_m/dx = (e_0 - g dt/2)/C_max::
-
-    F_0. = e_0 - dt g
-    F_1. = a_p e_1 + b_p g + (dq_cp+/dtau_p) tau_p'(s_m) ds_m/dx
-           dq_cp+/dtau_p = q_cp a_p dt/tau_p^2 + i_b (1 - a_p - a_p dt/tau_p)
-           tau_p'(s)     = R_cp' C_cp + R_cp C_cp'
-    F_2. = a_s e_2 + b_s g
-
-*Input* (G = df/dI, used to map current-sensor noise into Q): since di_b/dI = 1 and
-ds_m/dI = -dt/(2 C_max)::
-
-    G = (-dt,  b_p - (dq_cp+/dtau_p) tau_p'(s_m) dt/(2 C_max),  b_s)
-
-The Jacobians are checked against central finite differences in the tests.
+Model: state x = (q_b, q_cp, q_cs) [C] of the equivalent circuit
+(:mod:`uav_prop_model.battery.circuit`), input the measured battery current I [A] (> 0
+discharging), measurement the terminal voltage V_t = V_p(x) - I R_i [V]. The process model is
+exactly the simulator's step, and it and its Jacobians F = df/dx, G = df/dI, H = dh/dx and the
+consider sensitivities F_p come from the one kernel, :mod:`uav_prop_model.battery.kernel`
+(there with the equations), at the configured pack's scales k_c = k_r = k_s = 1.
 
 Filter
 ------
@@ -97,8 +63,8 @@ from .consider import ConsiderSensitivity
 from ..battery.endurance import endurance_quasi_steady, forward_endurance
 from .settings import ESTIMATOR_SPECS, EstimatorConfig
 from .core import CircuitFilter
-from ..battery.kernel import (_iterated_linearization, _step_jac, measurement_jacobian,
-                        step_and_jacobians)
+from ..battery.kernel import (consider_step_jacobian, iterated_linearization,
+                              measurement_jacobian, scaled_step_jacobians, step_and_jacobians)
 from .consistency import NisMonitor
 
 __all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "NisMonitor",
@@ -147,9 +113,9 @@ class BatteryEKF(CircuitFilter):
         """x <- f(x, I, dt); P <- F P F^T + Q (filterpy's predict)."""
         kf = self.kf
         qb, qcp, qcs = kf.x.ravel().tolist()
-        xn, F, G, Fp = _step_jac(self.circuit, qb, qcp, qcs, current_a, dt_s)
+        xn, F, G, Fk = scaled_step_jacobians(self.circuit, qb, qcp, qcs, current_a, dt_s)
         if self.consider.active:
-            self.consider.predict(F, Fp)
+            self.consider.predict(F, consider_step_jacobian(Fk))
         kf.x_next[:, 0] = xn
         kf.F.flat[:] = F[0] + F[1] + F[2]                # filterpy's F and Q, in place
         kf.Q.flat[:] = self.process_noise(self.circuit.soc_at_charge(qb), G, dt_s)
@@ -203,7 +169,7 @@ class BatteryEKF(CircuitFilter):
         x0 = kf.x.ravel().tolist()
         mon = self.monitor
         R = self._r_meas * mon.r_scale
-        nu0, S0, _, H, hlin = _iterated_linearization(
+        nu0, S0, _, H, hlin = iterated_linearization(
             c, x0, kf.P.tolist(), voltage_v, current_a, R, self._n_iter)
         con = self.consider
         if con.active:   # the innovation's variance includes the consider parameters'

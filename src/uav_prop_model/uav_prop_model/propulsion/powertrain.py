@@ -41,7 +41,8 @@ import numpy as np
 
 from . import atmosphere
 from .aerodynamics import AeroPoint, Aircraft, FlightCondition
-from ..battery.circuit import BatteryCircuit, BatteryParams, PowerLimitError
+from ..battery.circuit import BatteryCircuit, PowerLimitError
+from ..battery.chemistry import BatteryParams
 from ..config import config_dir as _default_config_dir
 from .esc import Esc, EscPoint
 from .motor import MotorFit, MotorPoint

@@ -23,7 +23,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import PropulsionState
 
-from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.circuit import BatteryCircuit
+from ..battery.chemistry import BatteryParams
 from . import conversions as cv
 from . import topics
 from ..battery.pack_params import PACK_PARAMS, node_pack

@@ -208,13 +208,8 @@ def propulsion_msg(p: rs.PropulsionPrediction, flight_msg: FlightCondition,
 
 
 def _circuit_state(circuit, x, vt: float, i: float, p: float) -> BatteryCircuitState:
-    qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
-    soc = circuit.soc(x)
-    return BatteryCircuitState(
-        terminal_voltage_v=vt, discharge_current_a=i, power_w=p, soc=soc,
-        open_circuit_voltage_v=circuit.open_circuit_voltage_v(x), qb_c=qb, qcp_c=qcp,
-        qcs_c=qcs, vcp_v=qcp / circuit.polarization_capacitance_f(soc),
-        vcs_v=qcs / circuit.c_s_f)
+    return fill_circuit_state(BatteryCircuitState(terminal_voltage_v=vt, discharge_current_a=i,
+                                                  power_w=p), circuit, x)
 
 
 def fill_circuit_state(b: BatteryCircuitState, circuit, x) -> BatteryCircuitState:
@@ -223,8 +218,7 @@ def fill_circuit_state(b: BatteryCircuitState, circuit, x) -> BatteryCircuitStat
     b.qb_c, b.qcp_c, b.qcs_c = qb, qcp, qcs
     b.soc = circuit.soc(x)
     b.open_circuit_voltage_v = circuit.open_circuit_voltage_v(x)
-    b.vcp_v = qcp / circuit.polarization_capacitance_f(b.soc)       # V_cp = q_cp / C_cp(SOC)
-    b.vcs_v = qcs / circuit.c_s_f      # V_cs = q_cs / C_s
+    b.vcp_v, b.vcs_v = circuit.branch_voltages_v(x)
     return b
 
 
