@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .circuit import BatteryCircuit, PowerLimitError
+from .discharge_table import DischargeTable, discharge_table
 
 __all__ = ["EnduranceResult", "paper_endurance_s", "forward_endurance", "forward_endurance_s",
            "endurance_quasi_steady", "range_m"]
@@ -89,6 +90,28 @@ def paper_endurance_s(soc: float, capacity_c: float, *, power_w: float | None = 
     return (soc - reserve_soc) * capacity_c / current_a
 
 
+def limit_at_start(c: BatteryCircuit, qb: float, vp: float, current, load: float,
+                   q_res: float, v_cut: float, method: str = "forward"):
+    """(result, I_0, V_t0): the stopping rules (module docstring) at the start, for the charge
+    ``qb`` [C] on Cb, the node voltage ``vp`` [V], ``current`` (the current [A] of a node
+    voltage) and the ``load`` [W or A]; result None if none has been reached yet."""
+    def stop(t: float, limit: str, v: float) -> EnduranceResult:
+        return EnduranceResult(t, limit, c.soc_at_charge(qb), v, 0, method)
+
+    try:
+        i0 = current(vp)
+    except PowerLimitError:
+        return stop(0.0, LIMIT_POWER, vp), math.nan, math.nan
+    v0 = c.terminal_voltage_of_node_v(vp, i0)
+    if qb <= q_res:
+        return stop(0.0, LIMIT_RESERVE, v0), i0, v0
+    if v0 < v_cut:
+        return stop(0.0, LIMIT_CUTOFF, v0), i0, v0
+    if load <= 0.0:
+        return stop(math.inf, LIMIT_NO_LOAD, v0), i0, v0
+    return None, i0, v0
+
+
 def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
                       reserve_soc: float = 0.2, *, current_a: float | None = None,
                       v_cutoff_v: float | None = None, dsoc_per_step: float = 0.01,
@@ -104,11 +127,10 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
         raise ValueError("give exactly one of power_w or current_a")
     v_cut = c.v_cutoff_v if v_cutoff_v is None else float(v_cutoff_v)
     qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
-    cmax, ri = c.capacity_c, c.r_i_ohm
+    cmax = c.capacity_c
     q_res = c.charge_at_soc(reserve_soc)
     const_p = power_w is not None
     load = float(power_w if const_p else current_a)
-    vp = c.node_voltage_v(qb, qcp, qcs)
 
     def current(vp_: float) -> float:
         return c.current_for_power_vp(vp_, load) if const_p else load
@@ -116,17 +138,10 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
     def result(t: float, limit: str, qb_: float, v_: float, n: int) -> EnduranceResult:
         return EnduranceResult(t, limit, c.soc_at_charge(qb_), v_, n)
 
-    try:
-        i0 = current(vp)
-    except PowerLimitError:
-        return result(0.0, LIMIT_POWER, qb, vp, 0)
-    v0 = vp - i0 * ri
-    if qb <= q_res:
-        return result(0.0, LIMIT_RESERVE, qb, v0, 0)
-    if v0 < v_cut:
-        return result(0.0, LIMIT_CUTOFF, qb, v0, 0)
-    if load <= 0.0:
-        return result(math.inf, LIMIT_NO_LOAD, qb, v0, 0)
+    done, i0, v0 = limit_at_start(c, qb, c.node_voltage_v(qb, qcp, qcs), current, load, q_res,
+                                  v_cut)
+    if done is not None:
+        return done
 
     step = c.step_scalar
     t = 0.0
@@ -150,7 +165,7 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
             i1 = current(vp1)
         except PowerLimitError:
             return result(t + dt, LIMIT_POWER, nb, vp1, n)
-        v1 = vp1 - i1 * ri
+        v1 = c.terminal_voltage_of_node_v(vp1, i1)
         if nb <= q_res:  # q_b is linear in time within the step
             frac = (qb - q_res) / (qb - nb)
             v_end = v0 + frac * (v1 - v0)
@@ -167,59 +182,9 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
 
 
 # ---- quasi-steady fast path -----------------------------------------------------------------
-_QS_S_MIN, _QS_S_MAX, _QS_N = 0.0, 1.2, 481   # SOC grid of the tables, step 0.0025
 _QS_MAX_POWER_FRAC = 0.5   # beyond 4 R_tot P / V_oc^2 = this: fall back (near collapse)
 _QS_MIN_TAUS = 5.0         # endurance shorter than this many RC time constants: fall back
 _QS_MAX_TRANSIENT = 0.05   # RC transient correction larger than this fraction: fall back
-
-
-class _QuasiSteadyTable:
-    """Parameter-only tables on the SOC grid (built once per circuit, see
-    :func:`endurance_quasi_steady`)."""
-
-    def __init__(self, c: BatteryCircuit):
-        s = np.linspace(_QS_S_MIN, _QS_S_MAX, _QS_N)
-        cb = c.storage_capacitance_f(s)
-        with np.errstate(all="ignore"):
-            voc = c.charge_at_soc(s) / cb
-        ok = (cb > 0.0) & np.isfinite(voc) & (voc > 0.0)
-        # contiguous valid range around the middle of [0, 1]
-        k_mid = int(round(0.5 / (_QS_S_MAX - _QS_S_MIN) * (_QS_N - 1)))
-        lo = hi = k_mid
-        if ok[k_mid]:
-            while lo > 0 and ok[lo - 1]:
-                lo -= 1
-            while hi < _QS_N - 1 and ok[hi + 1]:
-                hi += 1
-            self.s_lo, self.s_hi = float(s[lo]), float(s[hi])
-        else:
-            self.s_lo, self.s_hi = math.inf, -math.inf
-        voc = np.where(ok, voc, 1.0)
-        self.s = s
-        self.h = (_QS_S_MAX - _QS_S_MIN) / (_QS_N - 1)
-        self.voc = voc
-        self.voc2 = voc * voc
-        rcp = np.array([c.polarization_resistance_ohm(v) for v in s.tolist()])   # eq. 4
-        ccp = np.array([c.polarization_capacitance_f(v) for v in s.tolist()])    # eq. 3
-        self.rtot4 = 4.0 * (c.r_i_ohm + c.r_s_ohm + rcp)
-        self.ip = voc / c.r_p_ohm                 # parasitic current [A]
-        tau_cp = rcp * ccp
-        # suffix maxima (max over nodes k..end): conservative O(1) checks per power row
-        self.tau_max_from = np.maximum.accumulate(
-            np.maximum(np.abs(tau_cp), c.tau_s_s)[::-1])[::-1].tolist()
-        self.load_max_from = np.maximum.accumulate(
-            np.where(ok, self.rtot4 / self.voc2, 0.0)[::-1])[::-1].tolist()  # 4R/V_oc^2 [1/W]
-
-    def index(self, soc: float) -> int:
-        """Grid node at or below ``soc``."""
-        return min(max(int((soc - _QS_S_MIN) / self.h), 0), _QS_N - 2)
-
-
-def _qs_table(c: BatteryCircuit) -> _QuasiSteadyTable:
-    t = c.__dict__.get("_qs_table")
-    if t is None:   # the circuit's parameters are fixed: cache the tables on it
-        t = c.__dict__["_qs_table"] = _QuasiSteadyTable(c)
-    return t
 
 
 def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc: float = 0.2,
@@ -241,8 +206,8 @@ def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc:
         t(s0 -> s1) = integral_{s1}^{s0} C_max ds / (I(s) + V_oc(s)/R_p)
 
     The integral is the cumulative trapezoid on a fixed SOC grid (step 0.0025, tables of
-    V_oc, R_tot built once per circuit), so all states at one power cost one vectorised pass;
-    the end is the reserve SOC or, if V_t(s) falls below the cut-off first, the (linearly
+    V_oc, R_tot built once per circuit, :mod:`.discharge_table`), so all states at one power
+    cost one vectorised pass; the end is the reserve SOC or, if V_t(s) falls below the cut-off first, the (linearly
     interpolated) SOC where V_t(s) = cut-off. The present RC charges enter as a first-order
     transient correction: their deviation delta from the steady state decays with tau, which
     changes the drawn charge by (delta_cp tau_cp + delta_cs tau_s) dI/dV_p and the endurance
@@ -257,73 +222,61 @@ def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc:
     non-finite input.
     """
     c = circuit
-    tab = _qs_table(c)
+    tab = discharge_table(c)
     v_cut = c.v_cutoff_v if v_cutoff_v is None else float(v_cutoff_v)
-    states = list(states)
+    states = [(float(x[0]), float(x[1]), float(x[2])) for x in states]
     if isinstance(powers, (int, float)):
         powers = [float(powers)] * len(states)
     out: list[EnduranceResult | None] = [None] * len(states)
     q_res = c.charge_at_soc(reserve_soc)
-    ri, cmax = c.r_i_ohm, c.capacity_c
     rows: dict[float, list[int]] = {}
-    pre = []
-    for n, (x, p) in enumerate(zip(states, powers)):
-        qb, qcp, qcs = float(x[0]), float(x[1]), float(x[2])
+    for n, ((qb, qcp, qcs), p) in enumerate(zip(states, powers)):
         p = float(p)
-        pre.append((qb, qcp, qcs))
         if not (math.isfinite(p) and math.isfinite(qb) and math.isfinite(qcp)
                 and math.isfinite(qcs)):
             continue                    # fallback below
-        vp = c.node_voltage_v(qb, qcp, qcs)
-        try:
-            i0 = c.current_for_power_vp(vp, p)
-        except PowerLimitError:
-            out[n] = EnduranceResult(0.0, LIMIT_POWER, c.soc_at_charge(qb), vp, 0, "quasi_steady")
-            continue
-        v0 = vp - i0 * ri
-        if qb <= q_res:
-            out[n] = EnduranceResult(0.0, LIMIT_RESERVE, c.soc_at_charge(qb), v0, 0, "quasi_steady")
-        elif v0 < v_cut:
-            out[n] = EnduranceResult(0.0, LIMIT_CUTOFF, c.soc_at_charge(qb), v0, 0, "quasi_steady")
-        elif p <= 0.0:
-            out[n] = EnduranceResult(math.inf, LIMIT_NO_LOAD, c.soc_at_charge(qb), v0, 0,
-                                     "quasi_steady")
-        else:
-            s0 = c.soc_at_charge(qb)
-            if tab.s_lo <= reserve_soc and s0 <= tab.s_hi:
-                rows.setdefault(p, []).append(n)
-    if rows:
-        k_lo = tab.index(reserve_soc)
-        s_grid = tab.s
-        h = tab.h
-        for p, idx in rows.items():
-            k_hi = tab.index(max(c.soc_at_charge(pre[n][0]) for n in idx)) + 1
-            sl = slice(k_lo, k_hi + 1)
-            if tab.load_max_from[k_lo] * p > _QS_MAX_POWER_FRAC:
-                continue                # near the power limit (from the reserve up): fallback
-            voc = tab.voc[sl]
-            vt = 0.5 * (voc + np.sqrt(tab.voc2[sl] - tab.rtot4[sl] * p))
-            f = cmax / (p / vt + tab.ip[sl])          # s per unit SOC
-            cum = np.empty(k_hi - k_lo + 1)
-            cum[0] = 0.0
-            np.cumsum((f[1:] + f[:-1]) * (0.5 * h), out=cum[1:])
-            below = np.flatnonzero(vt < v_cut).tolist()   # nodes (relative) below the cut-off
-            min_t = _QS_MIN_TAUS * tab.tau_max_from[k_lo]
-            for n in idx:
-                out[n] = _qs_point(c, tab, p, pre[n], reserve_soc, v_cut, horizon_s, k_lo,
-                                   s_grid, cum, vt, below, min_t)
+        out[n], _, _ = limit_at_start(c, qb, c.node_voltage_v(qb, qcp, qcs),
+                                      lambda vp: c.current_for_power_vp(vp, p), p, q_res,
+                                      v_cut, "quasi_steady")
+        if out[n] is None and tab.s_lo <= reserve_soc and c.soc_at_charge(qb) <= tab.s_hi:
+            rows.setdefault(p, []).append(n)
+    for p, idx in rows.items():
+        _qs_row(c, tab, p, idx, states, reserve_soc, v_cut, horizon_s, out)
     for n, r in enumerate(out):
         if r is None:
-            out[n] = forward_endurance(c, pre[n], powers[n], reserve_soc, v_cutoff_v=v_cut,
+            out[n] = forward_endurance(c, states[n], powers[n], reserve_soc, v_cutoff_v=v_cut,
                                        horizon_s=horizon_s)
     return out
+
+
+def _qs_row(c: BatteryCircuit, tab: DischargeTable, p: float, idx: list[int], states,
+            reserve_soc: float, v_cut: float, horizon_s: float, out: list) -> None:
+    """The states ``idx`` at one power ``p`` [W] of :func:`endurance_quasi_steady`: one
+    cumulative trapezoid over the tables, then each state's point into ``out`` (None where it
+    falls back)."""
+    k_lo = tab.index(reserve_soc)
+    k_hi = tab.index(max(c.soc_at_charge(states[n][0]) for n in idx)) + 1
+    sl = slice(k_lo, k_hi + 1)
+    if tab.load_max_from[k_lo] * p > _QS_MAX_POWER_FRAC:
+        return                          # near the power limit (from the reserve up): fallback
+    voc = tab.voc[sl]
+    vt = 0.5 * (voc + np.sqrt(tab.voc2[sl] - tab.rtot4[sl] * p))
+    f = c.capacity_c / (p / vt + tab.ip[sl])          # s per unit SOC
+    cum = np.empty(k_hi - k_lo + 1)
+    cum[0] = 0.0
+    np.cumsum((f[1:] + f[:-1]) * (0.5 * tab.h), out=cum[1:])
+    below = np.flatnonzero(vt < v_cut).tolist()   # nodes (relative) below the cut-off
+    min_t = _QS_MIN_TAUS * tab.tau_max_from[k_lo]
+    for n in idx:
+        out[n] = _qs_point(c, tab, p, states[n], reserve_soc, v_cut, horizon_s, k_lo,
+                           tab.s, cum, vt, below, min_t)
 
 
 def _lerp(arr, k: int, frac: float) -> float:
     return float(arr[k] + frac * (arr[k + 1] - arr[k]))
 
 
-def _qs_point(c: BatteryCircuit, tab: _QuasiSteadyTable, p: float, x, reserve_soc: float,
+def _qs_point(c: BatteryCircuit, tab: DischargeTable, p: float, x, reserve_soc: float,
               v_cut: float, horizon_s: float, k_lo: int, s_grid, cum, vt, below,
               min_t: float) -> EnduranceResult | None:
     """One state on a power row of :func:`endurance_quasi_steady` (None: fall back)."""
@@ -393,7 +346,7 @@ def _benchmark() -> None:  # pragma: no cover
     import statistics
     import time
 
-    from .circuit import BatteryParams
+    from .chemistry import BatteryParams
 
     def med(fn, n, reps=7):
         fn()
