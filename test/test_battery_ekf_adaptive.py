@@ -5,9 +5,8 @@ import pytest
 from uav_prop_model.battery.circuit import BatteryCircuit
 from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.filters.fixed import EstimatorConfig
-from uav_prop_model.filters.adaptive import (AdaptiveBatteryEKF, AdaptiveConfig,
-                                                 adaptive_measurement,
-                                                 adaptive_step_and_jacobians)
+from uav_prop_model.battery.kernel import adaptive_measurement, adaptive_step_and_jacobians
+from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF, AdaptiveConfig
 
 
 @pytest.fixture(scope="module")

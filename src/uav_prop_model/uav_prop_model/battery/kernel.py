@@ -224,3 +224,35 @@ def adaptive_step_and_jacobians(c: "BatteryCircuit", x, current_a: float, dt_s: 
         [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
         [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
     return np.array([*xn, kc, kr, bv, ks]), Fa, np.array([*G, 0.0, 0.0, 0.0, 0.0])
+
+
+def adaptive_iterated_linearization(c: "BatteryCircuit", x0, Pl, PH, S: float, nu: float,
+                                    h: float, h_row, z: float, cur: float, R: float,
+                                    n_iter: int):
+    """(H, hlin) of the adaptive filter's iterated (Gauss-Newton) update, as
+    :func:`iterated_linearization` for the augmented state: from the prior x0 (7 floats),
+    P (nested lists), P H, S, the innovation ``nu``, the prediction ``h`` and its row
+    ``h_row`` = (H0, H1, H2, dh/dk_r) at x0, re-linearise at
+    x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)) up to ``n_iter`` linearisations (or until u
+    moves less than 1e-9 C_max); the OCV curve bends enough that a plain update overshoots a
+    30-point SOC error and turns overconfident. The final update is about the last point x_l:
+    hlin = h(x_l) + H_l (x0 - x_l)."""
+    h0, h1, h2, h4 = h_row
+    H, hlin = (h0, h1, h2, 0.0, h4, 1.0, 0.0), h
+    xi = [a + p / S * nu for a, p in zip(x0, PH)]
+    tol = 1e-9 * c.capacity_c
+    for _ in range(n_iter - 1):
+        vp, g0, g1, g2 = node_voltage_gradient(c, xi[0], xi[1], xi[2])
+        hi = c.terminal_voltage_of_node_v(vp, cur, xi[4]) + xi[5]
+        PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]
+        Si = g0 * PHi[0] + g1 * PHi[1] + g2 * PHi[2] + h4 * PHi[4] + PHi[5] + R
+        lin = hi + g0 * (x0[0] - xi[0]) + g1 * (x0[1] - xi[1]) + g2 * (x0[2] - xi[2]) \
+            + h4 * (x0[4] - xi[4]) + (x0[5] - xi[5])
+        e = z - lin
+        xn = [a + p / Si * e for a, p in zip(x0, PHi)]
+        H, hlin = (g0, g1, g2, 0.0, h4, 1.0, 0.0), lin
+        done = abs(xn[0] - xi[0]) < tol
+        xi = xn
+        if done:
+            break
+    return H, hlin

@@ -32,23 +32,8 @@ Ageing model (the parameters of the circuit as functions of the scales):
   grows with it, ``BatteryParams.aged(k_c, k_r, k_s)``). One scale for all resistances
   (earlier versions: k_s = k_r) is the prior belief, not a constraint: k_r and k_s start at
   1 with the same prior sigma and a prior correlation ``resistance_scales_prior_correlation``
-  (0.8; a pack's resistances grow together with ageing and cold, not exactly). Why apart: on
-  the 18 real M100 flights of ``make realdata`` with a landing rest, a least-squares fit of
-  V = E(Q) - R_0 I - R_1 lowpass_tau(I) gives the ohmic R_0 = 0.040-0.097 ohm (~2x the
-  scaled paper pack's R_i, 0.028) but a slow R_1 = 0.012-0.074 ohm (median ~0.02; the
-  configured R_s is 0.023) with tau 3-14 s (configured 25.5 s). With k_s = k_r the slow pair
-  was ~2x too large and ~2x too slow (51 s): after landing the pack recovered faster than the
-  filter's pair and the difference went into SOC (realdata's rest gap, median +0.118); on
-  ProgPy's pack (bench ``progpy_raw``, 6.7x the DC resistance, mostly in a 1 s pair, slow
-  pair 12.6 s) k_r reached 10-13 and the slow pair relaxed 14x too slowly. Tried and not
-  kept (branches ``s4-ohmic``, ``s4-kslow``): the slow pair fixed as configured, and a k_s at
-  a fixed tau_s. In both the slow pair no longer moves with k_r, so a steady cruise tells the
-  filter less about the resistance: the SOC sigma of a docile
-  cruise stayed above ``max_valid_soc_std`` ~30 s longer, and on the bench ``real_pack``
-  truth (every resistance and the slow time constant 3x) |SOC error| <= 2 sigma held in only
-  2-77 % of the outputs. A state that scales tau alone (pair voltages x k_r/k_tau) was
-  bilinear in two unknowns: the iterated update overshot from a loaded start and k_tau
-  drifted to its clip under a steady load with a current-sensor bias.
+  (0.8; a pack's resistances grow together with ageing and cold, not exactly). Why apart,
+  and the alternatives tried: ``docs/adaptive_filter.md``.
 
 What the voltage cannot tell apart. At rest h = OCV(SOC) + b_v: one voltage cannot separate
 SOC from the bias, so the SOC sigma does not fall below ~ sigma_b / (dOCV/dSOC) however long
@@ -63,58 +48,35 @@ k_r: the resistance of a real pack changes by tens of percent within minutes *as
 and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
 density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k_r x |I|/I_1C (I_1C = C_max /
 1 h of the configured pack; 0.006/sqrt(s) at 1C, so 0.03/sqrt(s) at the 5C of a multirotor's
-hover and none at rest). A constant 0.03/sqrt(s) (earlier versions) let k_r wander by +/-0.3
-in every 100 s of a 0.5C loiter where the sag hardly tells k_r apart from SOC: at low SOC,
-where R_cp(SOC) climbs, k_r ran to its lower clip while SOC took the rest (docile_soc_plus30,
-docile_sensor_noise_bias: |error| > 2 sigma in 15-23 % of the outputs). The prior
+hover and none at rest). Why load-driven: ``docs/adaptive_filter.md``. The prior
 k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance. k_s walks the
 same way (the same density, x k_s).
 
-Why u and not q_b. The voltage depends on SOC, i.e. on u, not on k_c: dh/dk_c = 0. k_c enters
-only the dynamics (u+ = u - i_b dt / k_c), so it is learnt only from what it physically
-explains -- SOC change per coulomb drawn -- through the u-k_c correlation that the drawn charge
-builds up. With q_b as the state (earlier versions) the voltage fixes q_b / k_c, so a wrong
-initial SOC, corrected by the first voltages, leaked partly into k_c; gating k_c as a
-Schmidt "consider" state until the SOC settled stopped that leak but kept k_c's full prior
-sigma (0.1) in every coulomb counted (sigma_SOC grows 0.1 x Delta SOC), so the filter
-discounted coulomb counting, leaned on the voltage, traded SOC against k_r (k_r 0.57-1.07
-on the nominal pack) and lost 10x in nominal SOC RMSE. In u the prior "SOC independent of
-capacity" is the diagonal P, and no gate is needed.
+Why u and not q_b (k_c learnt only from the SOC change per coulomb drawn):
+``docs/adaptive_filter.md``.
 
 Model: the circuit's step and terminal voltage at the scales (k_c, k_r, k_s), with
-u+ = u - i_b dt/k_c, tau_p = k_r R_cp C_cp, tau_s = k_s R_s C_s and h = V_p(u, q_cp, q_cs)
-- I k_r R_i + b_v; the scales and b_v are random walks. The equations and the Jacobians are
+u+ = u - i_b dt/k_c, tau_p = k_r R_cp C_cp, tau_s = k_s R_s C_s and the measurement
+h = V_p(u, q_cp, q_cs) - I k_r R_i + b_v; the scales and b_v are random walks. The equations and the Jacobians are
 those of the one kernel both filters use, :mod:`uav_prop_model.battery.kernel`
 (:func:`~uav_prop_model.battery.kernel.adaptive_step_and_jacobians`,
 :func:`~uav_prop_model.battery.kernel.adaptive_measurement`).
 
-Filter: as BatteryEKF (Q of the charges from the same config, plus the scale and bias random
-walks; R = s_V^2 + (k_r R_i s_I)^2, where s_V is learnt from the innovations when
-``measurement_noise_window_s`` > 0 (covariance matching: s_V^2 = running mean over that window
-of nu^2 - H P H^T, never below the configured ``measurement_noise_v``^2 nor above
-``measurement_noise_max_v``^2; a real power module is noisier than the default 10 mV, and a
-fixed R that is too small turns every sample into "model mismatch"), plus the load term
-(``load_model_sigma_rel`` x max(|I| R_DC, modelled sag))^2, R_DC = k_r (R_i + R_cp(0.5)) + k_s R_s,
-modelled sag = I k_r R_i + q_cp/C_cp + q_cs/C_s (:meth:`modelled_sag_v`): the circuit's sag
-under load is uncertain by that fraction, and so is the polarisation it still holds after
-a load drop (on landing the M100 packs recover faster than the slow pair says: 0.2 V above
-the prediction within 5 s; with R from the present current alone that read as +0.1 SOC)
-(a real pack warms, its resistance falls through the flight, and it has diffusion the two RC pairs do not), so under load the voltage corrects SOC
-less and coulomb counting more -- on the real flights of ``make realdata`` this term is what
-keeps the SOC on the charge drawn; Mahalanobis gate with forced accept; iterated (Gauss-Newton)
-update with ``update_iterations`` linearisations, Joseph form at the last one (at rest,
-|I| < ``rest_current_threshold_a``, with k_c's gain held at 0: :meth:`_update_joseph`);
-symmetrise
-and floor P; u bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]; under load while
-a resistance scale flags a model mismatch u's gain held at 0 (SOC follows the charge drawn,
-:meth:`_update_joseph`), and on the flag's rising edge the SOC the recent voltage updates
-moved taken back (:meth:`_hold_voltage_moved_soc`); the same NIS
-consistency monitor, :class:`~uav_prop_model.filters.fixed.NisMonitor`). Built on
-``filterpy.kalman.ExtendedKalmanFilter`` (the core's ``kf``): filterpy holds x and P and does
-the covariance prediction F P F^T + Q; this class supplies the nonlinear step, the
-Jacobians, Q, R, the iterated linearisation point, the gate, the floors and the final
-scalar Joseph-form update (:meth:`_update_joseph`: filterpy's generic vector update cost two
-thirds of the update time here; the fixed-parameter BatteryEKF keeps filterpy's).
+Filter: as BatteryEKF, on the same core (gate with forced accept, NIS monitor, floors, u
+bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]), with
+
+* Q: the charges' from the same config plus the scale and bias random walks
+  (:meth:`process_noise`);
+* R = s_V^2 + (k_r R_i s_I)^2 + (``load_model_sigma_rel`` x max(|I| R_DC, modelled sag))^2,
+  R_DC = k_r (R_i + R_cp(0.5)) + k_s R_s, the sag of :meth:`modelled_sag_v` (why:
+  ``docs/adaptive_filter.md``); s_V learnt from the innovations (:meth:`_learn_noise`);
+* the iterated update of :func:`~uav_prop_model.battery.kernel.adaptive_iterated_linearization`
+  (``update_iterations``) and a final scalar Joseph-form update with k_c's gain held at rest and
+  u's under a flagged mismatch (:meth:`_update_joseph`; filterpy's generic vector update cost
+  two thirds of the update time here), the mismatch flag of the resistance scales
+  (:meth:`_check_parameters`) and the SOC it takes back (:meth:`_hold_voltage_moved_soc`).
+
+filterpy (the core's ``kf``) holds x and P and does the covariance prediction F P F^T + Q.
 """
 from __future__ import annotations
 
@@ -125,12 +87,11 @@ import numpy as np
 from ..battery.circuit import BatteryCircuit
 from .settings import EstimatorConfig
 from .core import CircuitFilter
-from ..battery.kernel import (adaptive_measurement, adaptive_step_and_jacobians,
-                              node_voltage_gradient)
+from ..battery.kernel import (adaptive_iterated_linearization, adaptive_measurement,
+                              adaptive_step_and_jacobians, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_SPECS, AdaptiveConfig
 
-__all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF", "adaptive_step_and_jacobians",
-           "adaptive_measurement"]
+__all__ = ["AdaptiveConfig", "ADAPTIVE_SPECS", "AdaptiveBatteryEKF"]
 
 
 class AdaptiveBatteryEKF(CircuitFilter):
@@ -258,28 +219,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._learn_noise(nu, hph)
         if not self._gate(nu, S, R, r_base):
             return False
-        # iterated (Gauss-Newton) update as BatteryEKF (update_iterations): re-linearise at
-        # x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)); the OCV curve bends enough that a
-        # plain update overshoots a 30-point SOC error and turns overconfident
-        # The final update (Joseph form, _update_joseph) is about the last linearisation
-        # point x_l: h(x) ~ h(x_l) + H_l (x - x_l), i.e. Hx = hlin = h(x_l) + H_l (x0 - x_l).
-        H, hlin = (h0, h1, h2, 0.0, h4, 1.0, 0.0), h
-        xi = [a + p / S * nu for a, p in zip(x0, PH)]
-        tol = 1e-9 * c.capacity_c
-        for _ in range(self._n_iter - 1):
-            vp, g0, g1, g2 = node_voltage_gradient(c, xi[0], xi[1], xi[2])
-            hi = c.terminal_voltage_of_node_v(vp, current_a, xi[4]) + xi[5]
-            PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]
-            Si = g0 * PHi[0] + g1 * PHi[1] + g2 * PHi[2] + h4 * PHi[4] + PHi[5] + R
-            lin = hi + g0 * (x0[0] - xi[0]) + g1 * (x0[1] - xi[1]) + g2 * (x0[2] - xi[2]) \
-                + h4 * (x0[4] - xi[4]) + (x0[5] - xi[5])
-            e = voltage_v - lin
-            xn = [a + p / Si * e for a, p in zip(x0, PHi)]
-            H, hlin = (g0, g1, g2, 0.0, h4, 1.0, 0.0), lin
-            done = abs(xn[0] - xi[0]) < tol
-            xi = xn
-            if done:
-                break
+        # iterated update: the last linearisation point's H and h (the kernel's)
+        H, hlin = adaptive_iterated_linearization(c, x0, Pl, PH, S, nu, h, (h0, h1, h2, h4),
+                                                  voltage_v, current_a, R, self._n_iter)
         rested = abs(current_a) < self._rest_a
         self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0),
                             hold_capacity=rested, hold_soc=was_flagged and not rested)
@@ -325,17 +267,11 @@ class AdaptiveBatteryEKF(CircuitFilter):
         """The SOC [-] the voltage updates moved recently (``_moved_recent``: summed, decaying
         with mismatch_decay_tau_s), held in the published sigma while a parameter flags a
         mismatch (``NisMonitor.moved_soc``, decaying once it clears): from the rising edge
-        with what the recent updates moved -- on ``progpy_raw`` the take-off sag had moved
-        SOC +0.055 before k_r crossed its threshold -- then everything they move until the
-        flag clears.
-
+        with what the recent updates moved, then everything they move until the flag clears.
         On the rising edge that recent SOC is also taken back out of u: it was moved by the
         voltage of a circuit now found not to describe the pack, so the SOC returns to what
         the charge drawn says, and the sigma still holds it (the voltage may have been
-        right). On ``progpy_raw`` (configured full, sigma 0.35, a loaded start) the u-k_r
-        ridge of the first seconds carried u to SOC 1.027 by 5 s while the pack fell to
-        0.996; with the flag's SOC hold (:meth:`_update_joseph`) but without this, those 3
-        points stayed all flight (SOC RMSE 3.2 points; 0.3 with it)."""
+        right; numbers: ``docs/adaptive_filter.md``)."""
         self._moved_recent += dsoc
         mon = self.monitor
         if mon.parameter_reason:
@@ -370,21 +306,15 @@ class AdaptiveBatteryEKF(CircuitFilter):
         deep-copies z, two thirds of this filter's update time.)
 
         At rest (``hold_capacity``: |I| < rest_current_threshold_a) k_c's gain is set to 0,
-        a Schmidt ("consider") update, so P stays the covariance of this estimate. The
-        capacity is learnt from charge drawn; at rest none is drawn, and the voltage is still
-        relaxing with time constants the circuit does not have (diffusion, minutes): on the
-        M100 flights of ``make realdata`` k_c stayed within 0.01 of 1 in flight and then
-        dropped by 4-30 % within a minute of rest after landing.
+        a Schmidt ("consider") update, so P stays the covariance of this estimate: the
+        capacity is learnt from charge drawn, and at rest none is drawn.
 
         Under load while a resistance scale flags a model mismatch (``hold_soc``,
         :meth:`_check_parameters`) u's gain is 0 too: the circuit's form does not describe
         this pack's sag, so its loaded voltage says nothing reliable about SOC, which then
         follows the charge drawn (P_uu grows with it); the voltage still moves the
-        resistances, the pairs and b_v, and at rest it moves SOC again. With the voltage
-        only discounted (R x z^2), the ProgPy pack's slow pair -- 12.6 s, the filter's
-        k_s x 25.5 s = 130 s -- kept the predicted sag growing after the truth's had settled,
-        and those updates moved the SOC up against the charge drawn (error +0.004 at 5 s,
-        when the flag rose, +0.047 at 60 s)."""
+        resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:
+        ``docs/adaptive_filter.md``."""
         PH = P0 @ H
         S = float(H @ PH) + R
         K = PH / S

@@ -63,12 +63,10 @@ from .consider import ConsiderSensitivity
 from ..battery.endurance import endurance_quasi_steady, forward_endurance
 from .settings import ESTIMATOR_SPECS, EstimatorConfig
 from .core import CircuitFilter
-from ..battery.kernel import (consider_step_jacobian, iterated_linearization,
-                              measurement_jacobian, scaled_step_jacobians, step_and_jacobians)
+from ..battery.kernel import consider_step_jacobian, iterated_linearization, scaled_step_jacobians
 from .consistency import NisMonitor
 
-__all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "NisMonitor",
-           "step_and_jacobians", "measurement_jacobian"]
+__all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "NisMonitor"]
 
 
 # ---- the fixed-parameter filter ---------------------------------------------------------------
