@@ -80,7 +80,6 @@ class Powertrain:
         self.esc = esc
         self.battery = battery
         self.payload_power_w = aircraft.payload_power_w
-        self._ri = battery.params.r_i_ohm
         self._v_cut = battery.v_cutoff_v
 
     @classmethod
@@ -122,12 +121,11 @@ class Powertrain:
 
         bat = self.battery
         vp = bat.internal_voltage_v(battery_state)
-        ri = self._ri
         esc_model = self.esc
         payload = self.payload_power_w
         # fixed point on the terminal voltage (see module docstring)
         i_b = (p_m / 0.83 + payload) / vp
-        v_t = vp - i_b * ri
+        v_t = bat.terminal_voltage_of_node_v(vp, i_b)
         power_limited = False
         esc = None
         for _ in range(_FP_MAX_ITER):
@@ -140,11 +138,11 @@ class Powertrain:
                 i_b = bat.current_for_power_vp(vp, p_b)
             except PowerLimitError:
                 power_limited = True
-                i_b = vp / (2.0 * ri)
-                v_t = vp - i_b * ri
+                i_b = vp / (2.0 * bat.r_i_ohm)     # the current of the largest power
+                v_t = bat.terminal_voltage_of_node_v(vp, i_b)
                 esc = esc_model.operating_point(v_t, p_m, mot.voltage_v, i_m)
                 break
-            v_new = vp - i_b * ri
+            v_new = bat.terminal_voltage_of_node_v(vp, i_b)
             if abs(v_new - v_t) < _FP_TOL_V:
                 v_t = v_new
                 break
