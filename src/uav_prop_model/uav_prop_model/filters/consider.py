@@ -32,7 +32,7 @@ linear model this is the exact error covariance over the prior of p.
 
 Gross mismatch. The priors cover a pack "like" the configured one (tens of % resistance,
 ~10 % capacity). A pack far outside them (another chemistry, 3-7x the resistance) shows in
-the innovations: the NIS monitor (``battery.ekf.NisMonitor``, NIS with the consider variance
+the innovations: the NIS monitor (``filters.consistency.NisMonitor``, NIS with the consider variance
 included) flags "model mismatch", and while it lasts lambda grows e-fold every
 ``mismatch_inflation_tau_s`` (until the SOC sigma reaches ``mismatch_max_soc_sigma`` or
 lambda ``MAX_SCALE``): the sigma widens to the size the innovations show. Once the model

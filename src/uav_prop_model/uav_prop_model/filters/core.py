@@ -53,7 +53,7 @@ class _CircuitEKF(ExtendedKalmanFilter):
 
 
 class CircuitFilter:
-    """Common core of :class:`~.ekf.BatteryEKF` and :class:`~.ekf_adaptive.AdaptiveBatteryEKF`
+    """Common core of :class:`~.fixed.BatteryEKF` and :class:`~.adaptive.AdaptiveBatteryEKF`
     (see the module docstring)."""
 
     N_STATES = 3
@@ -312,7 +312,7 @@ class CircuitFilter:
             self._apply_floor()
 
     def _p_soc_sigma(self) -> float:
-        """The SOC sigma held in P (which the floor acts on); :class:`~.ekf.BatteryEKF`
+        """The SOC sigma held in P (which the floor acts on); :class:`~.fixed.BatteryEKF`
         publishes more (its consider terms)."""
         return math.sqrt(max(float(self.kf.P[0, 0]), 0.0)) / self.circuit.capacity_c
 

@@ -48,7 +48,7 @@ consider terms (BatteryEKF only, :mod:`uav_prop_model.filters.consider`): the se
           is summed into moved_soc (NisMonitor.observe_correction).
 
 Built on ``filterpy.kalman.ExtendedKalmanFilter`` through the core both filters share
-(:class:`~.ekf_core.CircuitFilter`: filterpy holds x and P, does F P F^T + Q and the final
+(:class:`~.core.CircuitFilter`: filterpy holds x and P, does F P F^T + Q and the final
 Joseph-form update; this class supplies the circuit step with its Jacobians, Q, R, the
 iterated linearisation point and the consider terms).
 """
@@ -73,7 +73,7 @@ __all__ = ["EstimatorConfig", "ESTIMATOR_SPECS", "BatteryEKF", "NisMonitor"]
 class BatteryEKF(CircuitFilter):
     """3-state EKF of the battery charges (q_b, q_cp, q_cs) [C]; SOC with sigma (noise and
     the consider parameters), innovation, NIS, gating; interface of
-    :class:`~.ekf_core.CircuitFilter`.
+    :class:`~.core.CircuitFilter`.
 
     Usage per sample (e.g. 10 Hz): ``ekf.step(current_a, voltage_v, dt_s)``; the first call
     initialises the state (see :meth:`initialize`) and does no predict.
