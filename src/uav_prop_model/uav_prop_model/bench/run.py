@@ -44,7 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.circuit import BatteryCircuit
+from ..battery.chemistry import BatteryParams
 from ..filters.fixed import EstimatorConfig
 from ..filters.adaptive import AdaptiveConfig
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators

@@ -5,7 +5,8 @@ from __future__ import annotations
 import statistics
 import time
 
-from ..battery.circuit import BatteryCircuit, BatteryParams
+from ..battery.chemistry import BatteryParams
+from ..battery.circuit import BatteryCircuit
 from ..filters.fixed import BatteryEKF, EstimatorConfig
 from .scenarios import DT_S
 
