@@ -93,7 +93,7 @@ def test_broken_aircraft_file_refuses_the_estimator(tmp_path):
     empty.mkdir()
     shutil.copy(config_dir() / "battery.yaml", empty / "battery.yaml")
     e = EstimatorMsgProcessor({"config_dir": str(empty)})
-    assert e.core.power is not None and "aircraft.yaml" in e.core.powertrain_message
+    assert e.core.outputs.power is not None and "aircraft.yaml" in e.core.powertrain_message
 
 
 def test_set_parameters_with_an_unknown_name_names_it():

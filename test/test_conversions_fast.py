@@ -111,7 +111,7 @@ def test_new_message_all_fields_or_nan_filled():
 
 
 def test_clearly_pd_never_disagrees_with_eigvalsh():
-    from uav_prop_model.estimation.estimator_inputs import _clearly_pd, min_eigenvalue
+    from uav_prop_model.estimation.filter_part import _clearly_pd, min_eigenvalue
     rng = np.random.default_rng(3)
     n_pd = 0
     for k in range(3000):
@@ -143,7 +143,8 @@ def test_estimator_state_message_fields():
     assert st.current_source == "measured" and st.updates == proc.core.ekf.n_updates
     assert math.isnan(st.predicted_voltage_v)       # first sample: initialisation only
     assert set(ref.get_fields_and_field_types()) == set(st.get_fields_and_field_types())
-    empty = EstimatorMsgProcessor({}).core._estimator_state(1.0)   # not initialised: NaN numbers
+    from uav_prop_model.estimation.outputs import UsedSample
+    empty = EstimatorMsgProcessor({}).core.outputs.filter_state(1.0, UsedSample())  # NaN numbers
     assert all(math.isnan(v) for v in (empty.qb_c, empty.nis, empty.innovation_v))
     assert all(math.isnan(v) for v in empty.covariance)
 

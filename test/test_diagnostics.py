@@ -79,7 +79,7 @@ def test_nodes_publish_diagnostics_and_refuse_bad_runtime_params(rclpy_context):
         assert not res.successful and "gate_sigma" in res.reason
         assert "1e+06" in res.reason or "1000000" in res.reason
         res = est.set_parameters([Parameter("gate_sigma", value=4.0)])[0]
-        assert res.successful and est.proc.cfg.gate_sigma == 4.0
+        assert res.successful and est.proc.filter.cfg.gate_sigma == 4.0
         res = est.set_parameters([Parameter("battery_file", value="x.yaml")])[0]
         assert not res.successful and "read-only" in res.reason.lower()
         res = prop.set_parameters([Parameter("max_airspeed_mps", value=500.0)])[0]

@@ -40,7 +40,7 @@ def test_adapted_parameters_persist_across_restart(tmp_path):
     assert est2.core.resumed, est2.core.state_message
     assert est2.core.ekf.capacity_scale == pytest.approx(0.9)
     assert est2.core.ekf.resistance_scale == pytest.approx(1.3)
-    assert est2.core.capacity_ah == pytest.approx(0.9 * est2.core._capacity_nominal_ah)
+    assert est2.core.capacity_ah == pytest.approx(0.9 * est2.core.filter.capacity_nominal_ah)
     snap = est2.core.snapshot()
     assert snap.adapted["capacity_scale"] == pytest.approx(0.9, abs=1e-3)
     fl.est = est2

@@ -71,13 +71,13 @@ def test_gap_covariance_inflated_for_the_unknown_current():
     ekf0 = copy.deepcopy(proc.core.ekf)
     for _ in range(300):                       # 30 s of ordinary 0.1 s predict steps
         ekf0.predict(7.0, 0.1)
-    proc.core._notes = []
-    proc.core._predict_to(proc.core._t_batt + 30.0, 7.0)   # one 30 s gap
+    core = proc.core
+    note = core.filter.predict_over(30.0, 7.0, core.inputs.batt_in.stale_after_s)  # a 30 s gap
     extra = (0.1 * 7.0 * 30.0) ** 2            # GAP_CURRENT_REL_STD x |I| x dt, squared
     assert proc.core.ekf.charges_c[0] == pytest.approx(ekf0.charges_c[0], abs=1.0)  # same charge
     assert proc.core.ekf.covariance[0, 0] >= ekf0.covariance[0, 0] + 0.9 * extra
     assert proc.core.covariance_min_eigenvalue() > 0.0
-    assert proc.core._input_bad and "predicted in 30 steps" in proc.core._notes[-1]
+    assert "predicted in 30 steps" in note and 30.0 > core.inputs.stale_timeout_s()  # not valid
 
 
 def test_huge_forward_jump_bounded_work():

@@ -71,11 +71,11 @@ def test_voltage_spike_2v_moves_soc_less_than_half_a_point():
     # a spike inside the plausible voltage range is caught by the Mahalanobis gate, one
     # beyond it (+2 V on a full 3S pack > 13.5 V) by the input check: all counted
     gate = hit.est.core.ekf.n_rejected - ref.est.core.ekf.n_rejected
-    checks = hit.est.core.batt_in.rejected - ref.est.core.batt_in.rejected
+    checks = hit.est.core.inputs.batt_in.rejected - ref.est.core.inputs.batt_in.rejected
     assert gate >= 1 and gate + checks >= len(spikes)
     diag = {d.name: d for d in hit.est.core.diagnostics(hit.t)}
     assert diag["ekf"].values["gate_rejected"] == hit.est.core.ekf.n_rejected
-    assert diag["battery input"].values["battery.rejected"] == hit.est.core.batt_in.rejected
+    assert diag["battery input"].values["battery.rejected"] == hit.est.core.inputs.batt_in.rejected
 
 
 def test_voltage_dropout_and_px4_sentinels_rejected_and_counted():
@@ -92,8 +92,8 @@ def test_voltage_dropout_and_px4_sentinels_rejected_and_counted():
     fl = Flight().run(120.0, hook)
     fl0 = Flight().run(120.0)
     assert abs(fl.est.core.ekf.soc - fl0.est.core.ekf.soc) < 0.005
-    assert fl.est.core.batt_in.rejected >= 40
-    assert "voltage # V (sensor 'no reading' sentinel)" in fl.est.core.batt_in.reasons  # values masked
+    assert fl.est.core.inputs.batt_in.rejected >= 40
+    assert "voltage # V (sensor 'no reading' sentinel)" in fl.est.core.inputs.batt_in.reasons  # values masked
     r = check_battery(11.5, -1.0, Limits(3))
     assert r.voltage_ok and not r.current_ok and "sentinel" in r.current_reason
 
@@ -122,7 +122,7 @@ def test_rejection_reasons_bounded_memory():
 # ----------------------------------------------------------------------------- staleness
 def test_stale_battery_detected_within_twice_the_period():
     fl = Flight().run(60.0)
-    t_last = fl.est.core._t_batt
+    t_last = fl.est.core.last_sample_stamp_s
     period = fl.est.core.p["battery_period_s"]
     assert fl.est.check_staleness(t_last + 1.5 * period) is None
     out = fl.est.check_staleness(t_last + 2.0 * period + 1e-3)
@@ -175,12 +175,12 @@ def test_bag_loop_time_jump_back_resets_cleanly():
 def test_duplicate_and_out_of_order_stamps_ignored():
     fl = Flight().run(20.0)
     n = fl.est.core.ekf.n_updates
-    t = fl.est.core._t_batt
+    t = fl.est.core.last_sample_stamp_s
     for ts in (t, t - 0.05, t - 0.3):
         fl.est.on_battery(cv.make_battery_state(ts, 11.0, 5.0), ts)
     assert fl.est.core.ekf.n_updates == n and fl.est.core.resets == 0
-    assert fl.est.core.batt_stamps.counts["duplicate"] == 1
-    assert fl.est.core.batt_stamps.counts["out_of_order"] == 2
+    assert fl.est.core.inputs.batt_stamps.counts["duplicate"] == 1
+    assert fl.est.core.inputs.batt_stamps.counts["out_of_order"] == 2
     m = StampMonitor(loop_jump_s=1.0)
     assert [m.classify(x) for x in (1.0, 1.0, 0.5, 2.0, 0.2)] == \
         ["new", "duplicate", "out_of_order", "new", "time_jump_back"]
@@ -225,7 +225,7 @@ def test_restart_resumes_soc_within_one_point(tmp_path):
     path = tmp_path / "state.json"
     fl = Flight(est_params={"state_file": str(path)}).run(400.0)
     soc_before = fl.est.core.ekf.soc
-    assert path.exists() and fl.est.core.state_saves > 100
+    assert path.exists() and fl.est.core.state.saves > 100
     # the node restarts mid-flight: a new processor, the flight goes on
     est2 = EstimatorMsgProcessor({"state_file": str(path)})
     assert est2.core.resumed, est2.core.state_message
@@ -275,7 +275,7 @@ def test_invalid_parameter_at_start_names_node_key_range():
 def test_runtime_parameter_change_validated_in_processor():
     e = EstimatorMsgProcessor()
     ok, why = e.core.set_params({"gate_sigma": 3.0})
-    assert ok and e.core.cfg.gate_sigma == 3.0 and e.core.ekf.gate_sigma == 3.0
+    assert ok and e.core.filter.cfg.gate_sigma == 3.0 and e.core.ekf.gate_sigma == 3.0
     # the NIS monitor clips at 4 gate^2: it must follow the new gate (it kept the old one)
     assert e.core.ekf.monitor.cap == 4.0 * 9.0
     ok, why = e.core.set_params({"reserve_soc": 0.95})

@@ -41,7 +41,7 @@ def test_current_stuck_at_zero_detected_model_used_sigma_covers():
         return meas
 
     fl = Flight().run(200.0, stuck)
-    cc = fl.est.core.current_check
+    cc = fl.est.core.faults.current_check
     assert 60.0 <= cc.first_detected_s <= 63.0          # within seconds
     rows = _after(fl, 63.0)
     assert all(e.status != E.STATUS_OK for _, e, _ in rows)
@@ -61,7 +61,7 @@ def test_current_sign_flip_detected_within_seconds_and_corrected():
         return meas
 
     fl = Flight().run(200.0, flip)
-    cc = fl.est.core.current_check
+    cc = fl.est.core.faults.current_check
     assert cc.fault == SIGN_FLIP and 100.0 <= cc.first_detected_s <= 103.0
     rows = _after(fl, 103.0)
     assert all(e.status != E.STATUS_OK for _, e, _ in rows)
@@ -80,7 +80,7 @@ def test_current_sign_flip_without_model_found_from_the_voltage():
         return meas
 
     fl.run(150.0, flip)
-    cc = fl.est.core.current_check
+    cc = fl.est.core.faults.current_check
     assert cc.fault == SIGN_FLIP and cc.first_detected_s <= 70.0
     assert not _within_2_sigma(_after(fl, 90.0))
     assert sum(e.valid for _, e, _ in _after(fl, 90.0)) > 100
@@ -115,13 +115,13 @@ def test_voltage_offset_plus_0p3_v_found_and_covered():
     assert not _within_2_sigma(rows)
     assert all(e.status != E.STATUS_OK for _, e, _ in rows)
     assert "voltage offset +0.30 V" in rows[-1][1].status_text
-    assert abs(fl.est.core._v_offset - 0.3) < 0.05
+    assert abs(fl.est.core.faults.voltage_offset_v - 0.3) < 0.05
     assert _faults(fl.est, fl.t).values["voltage_offset_v"] > 0.25
 
 
 def test_soc_sigma_floor_from_the_calibration_uncertainty():
     est = EstimatorMsgProcessor()
-    ocv = est.core.circuit.ocv_at_soc_v
+    ocv = est.core.filter.circuit.ocv_at_soc_v
     mid = soc_sigma_floor(ocv, 0.5, 0.02)
     assert 0.01 < mid < 0.03            # 0.02 V over ~1.2 V per unit SOC at mid charge
     assert soc_sigma_floor(ocv, 0.5, 0.0) == 0.0
@@ -140,7 +140,7 @@ def test_fewer_cells_than_configured_never_valid():
     assert d.level == 2 and "3 cells" in d.message
     # the cell_voltage array of BatteryState, when present, is direct evidence
     assert "3 cell voltages" in cell_count_check(12.0, 4, lambda s: 4.0, [4.0, 4.0, 4.0])
-    ocv = fl.est.core.circuit.ocv_at_soc_v
+    ocv = fl.est.core.filter.circuit.ocv_at_soc_v
     assert cell_count_check(15.0, 4, lambda s: ocv(s) / 4) == ""       # a 4S pack, 3.75 V/cell
 
 
@@ -166,7 +166,7 @@ def test_battery_swap_at_rest_reinitialises_from_the_rest_voltage():
     new = BatterySimProcessor()                          # a full pack, 12.6 V
     v_new = new.circuit.open_circuit_voltage_v(new.x)
     e = _rest_samples(fl.est, t + 25.0, 10.0, v_new)
-    assert fl.est.core.pack_reinits == 1 and "voltage" in fl.est.core.swap.last_reason
+    assert fl.est.core.pack_reinits == 1 and "voltage" in fl.est.core.faults.swap.last_reason
     # (at rest the endurance is unbounded, so not valid; the SOC is there and converged)
     assert abs(e.soc - 1.0) <= 2 * e.soc_std and e.soc > 0.95 and e.soc_std < 0.05
     # and it flies on with the new pack, honest throughout

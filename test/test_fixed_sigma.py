@@ -192,7 +192,7 @@ def test_restart_keeps_the_widened_sigma(docile, tmp_path):
     n = 1200
     for k in range(n):
         out = proc.on_battery(_battery_msg(k, im[k], vm[k]), k * sc.DT_S)
-    before = proc.core._soc_sigma()
+    before = proc.core.filter.soc_sigma()
     assert before > 0.05 and proc.core.ekf.consider.qb_var() > 0.0
     saved = json.loads(path.read_text())
     for variant in ("ok", "malformed"):

@@ -19,7 +19,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
-from uav_prop_model.estimation.estimator_inputs import min_eigenvalue  # noqa: E402
+from uav_prop_model.estimation.filter_part import min_eigenvalue  # noqa: E402
 from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor  # noqa: E402
 
 BAD = [math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9, 1e308]
@@ -90,16 +90,16 @@ def run_sequence(events):
     for ev in events:
         kind = ev[0]
         if kind == "silence":
-            cut = est.core.batt_in.last_valid_s if est.core.ekf.initialized else -math.inf
+            cut = est.core.inputs.batt_in.last_valid_s if est.core.ekf.initialized else -math.inf
             t += ev[1]
             arr += ev[1]
             out = est.check_staleness(arr)
             if out is not None:
                 check_endurance(out.endurance, True, True)
             # an input cut for more than 2x its period is flagged by that check, never later
-            if arr - cut > est.core.batt_in.stale_after_s + 1e-6 and math.isfinite(cut):
+            if arr - cut > est.core.inputs.batt_in.stale_after_s + 1e-6 and math.isfinite(cut):
                 assert out is not None and out.endurance.status == \
-                    out.endurance.STATUS_STALE, (arr - cut, est.core.batt_in.stale_after_s)
+                    out.endurance.STATUS_STALE, (arr - cut, est.core.inputs.batt_in.stale_after_s)
                 TALLY["stale_flagged"] += 1
             ps = prop.check_staleness(arr)
             if ps is not None:

@@ -77,7 +77,7 @@ def _battery_stream(est, volts, amps, t0=0.0, n=50):
 def test_estimator_detects_6s_and_runs_on_the_nameplate():
     est = EstimatorMsgProcessor({"pack_capacity_ah": 4.5})   # pack_cells_series 0 = detect
     out = _battery_stream(est, 24.2, 0.1)
-    assert est.core.params.cells_series == 6 and "6S" in est.core.pack_message
+    assert est.core.filter.params.cells_series == 6 and "6S" in est.core.filter.pack_message
     assert est.core.capacity_ah == pytest.approx(4.5, rel=0.02)
     assert 0.7 < out.soc < 0.95 and est.core.samples == 50 and est.core.bad_samples == 0
 
@@ -125,7 +125,7 @@ def test_inputs_at_1_to_50_hz_need_no_period_parameters(rate_hz):
     assert last.valid and last.status != last.STATUS_STALE, last.status_text
     assert "gap" not in last.status_text
     period = max(dt, 0.1)     # the configured battery_period_s stays the shortest period
-    assert est.core.batt_in.is_stale(t + 2.5 * period) and not est.core.batt_in.is_stale(t + 1.5 * period)
+    assert est.core.inputs.batt_in.is_stale(t + 2.5 * period) and not est.core.inputs.batt_in.is_stale(t + 1.5 * period)
 
 
 def test_initialised_under_load_from_the_load_compensated_voltage_with_matching_sigma():

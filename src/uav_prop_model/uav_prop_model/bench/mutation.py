@@ -47,9 +47,9 @@ MUTANTS = [
            "        self.samples += 1\n"
            "        if (self.samples * 2654435761) % 100 < 3:\n"
            "            raise RuntimeError('mutant: injected internal error')\n"),
-    Mutant("published SOC +30 points", f"{PKG}/estimation/estimator_outputs.py",
-           "            m.soc, m.soc_std = e.soc, self._soc_sigma()\n",
-           "            m.soc, m.soc_std = min(e.soc + 0.3, 1.0), self._soc_sigma()\n"),
+    Mutant("published SOC +30 points", f"{PKG}/estimation/outputs.py",
+           "        m.soc, m.soc_std = f.ekf.soc, f.soc_sigma()\n",
+           "        m.soc, m.soc_std = min(f.ekf.soc + 0.3, 1.0), f.soc_sigma()\n"),
     Mutant("staleness detection removed", f"{PKG}/estimation/input_checks.py",
            "        return self.silence_s(now_s) > self.stale_after_s\n",
            "        return False\n"),

@@ -107,7 +107,7 @@ def pack_ocv_soc(over: dict):
     from ..bags.io import node_params
     from ..estimation import EstimatorProcessor
     proc = EstimatorProcessor(node_params("estimator_node", over.get("estimator_node")))
-    return proc.circuit.soc_from_rest_voltage
+    return proc.filter.circuit.soc_from_rest_voltage
 
 
 # ----------------------------------------------------------------------------- one flight

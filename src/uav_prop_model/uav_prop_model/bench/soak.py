@@ -34,7 +34,7 @@ import numpy as np
 from ..forecast.mission import Mission
 from ..ros import conversions as cv
 from ..estimation import EstimatorProcessor
-from ..estimation.estimator_inputs import min_eigenvalue
+from ..estimation.filter_part import min_eigenvalue
 from ..ros.battery_sim_node import BatterySimProcessor
 from ..ros.estimator_node import EstimatorMsgProcessor
 from ..ros.propulsion_node import PropulsionMsgProcessor
@@ -98,7 +98,7 @@ class Tally:
 
     def cut_start(self, est: EstimatorProcessor) -> None:
         self.cuts += 1
-        self._cut = (est.batt_in.last_valid_s, est.batt_in.stale_after_s)
+        self._cut = (est.inputs.batt_in.last_valid_s, est.inputs.batt_in.stale_after_s)
 
     def cut_tick(self, est: EstimatorProcessor, now: float) -> None:
         """The node's 0.1 s staleness timer during a cut: the first STALE output counts."""
@@ -116,8 +116,7 @@ class Tally:
     def faults_of(self, est: EstimatorProcessor) -> None:
         """Current faults and pack faults the estimator declared (the simulated sensors are
         healthy: each one is a false alarm, or a bug the fault logic papers over)."""
-        self.false_faults += sum(est.current_check.detections.values()) + \
-            bool(est._pack_fault) + bool(est._v_offset)
+        self.false_faults += est.faults.false_alarms()
 
     def cut_end(self) -> None:
         self._cut = None
@@ -259,7 +258,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
                     errors += est.core.internal_errors
                     tally.faults_of(est.core)
                     gone["resets"] += est.core.resets
-                    gone["saves"] += est.core.state_saves
+                    gone["saves"] += est.core.state.saves
                     gone["rejected"] += est.core.ekf.n_rejected
                     est = EstimatorMsgProcessor(params)      # the node restarts
                     tally.resumes += 1
@@ -298,7 +297,7 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
     tally.faults_of(core)
     info = {"loops": loops, "simulated_s": flown,
             "estimator_resets": gone["resets"] + core.resets,
-            "propulsion_resets": prop.core.resets, "state_saves": gone["saves"] + core.state_saves,
+            "propulsion_resets": prop.core.resets, "state_saves": gone["saves"] + core.state.saves,
             "gate_rejected": gone["rejected"] + core.ekf.n_rejected, "rss_after_warmup_kb": rss0}
     return tally, info
 

@@ -1,0 +1,185 @@
+"""The estimator's input monitor: the battery and propulsion inputs' rates, staleness, stamps
+and the clock they are judged on, the propulsion model's latest sample, and the current the
+filter is stepped with (measured, corrected, or the model's).
+
+:class:`EstimatorInputs` keeps what arrived; the estimator's loop (:mod:`.estimator`) asks
+it which current to use and whether the model is fresh.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .faults import IMPLAUSIBLE, SIGN_FLIP
+from .faults_part import FaultDetector
+from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
+                            LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, BatteryCheck, DiagEntry,
+                            InputMonitor, StampMonitor, finite)
+from .samples import PropulsionSample
+
+NAN = math.nan
+
+
+@dataclass(frozen=True)
+class ModelSample:
+    """The propulsion model's latest usable prediction."""
+    stamp_s: float
+    current_a: float        # predicted discharge current
+    power_w: float          # predicted battery power
+    speed_mps: float        # ground speed, else airspeed
+
+
+@dataclass(frozen=True)
+class FlightCondition:
+    """The latest flight condition the level-flight power is computed at."""
+    stamp_s: float
+    airspeed_mps: float
+    altitude_m: float
+
+
+@dataclass(frozen=True)
+class CurrentChoice:
+    """The current the filter is stepped with and where it comes from."""
+    current_a: float | None       # None: no usable current
+    source: str = ""              # measured | measured_sign_corrected | model | ''
+    note: str = ""                # a current fault's note for the outputs
+    reinit: str = ""              # why the filter must start over first ('' = no need)
+
+
+class EstimatorInputs:
+    """Input rates, staleness, stamps, the model's latest sample and the current choice."""
+
+    def __init__(self, p: dict):
+        self.p = p      # the estimator's settings (shared, read only here)
+        self.batt_in = InputMonitor("battery", p["battery_period_s"])
+        self.prop_in = InputMonitor("propulsion", p["propulsion_period_s"])
+        self.batt_stamps = StampMonitor(p["loop_jump_s"], max_gap_s=p["max_dt_s"])
+        self.prop_stamps = StampMonitor(p["loop_jump_s"], max_gap_s=1e9)
+        self.stamp_offset_s = NAN           # last header stamp - node clock [s]
+        self.stamp_offset_reports = 0
+        self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the model's samples (the estimator's fresh state)."""
+        self.model: ModelSample | None = None
+        self.flight: FlightCondition | None = None
+        self.current_note = ""              # why the model current is used
+
+    def restart(self) -> None:
+        """Stamps restart (time jumped back): the monitors start over."""
+        self.batt_in.restart()
+        self.prop_in.restart()
+        self.batt_stamps.reset()
+        self.prop_stamps.reset()
+
+    def take_propulsion(self, msg: PropulsionSample, t: float, arrival_s: float) -> bool:
+        """Check a propulsion sample (stamp ``t``) and keep it; True when it was used."""
+        self.prop_in.arrived(arrival_s)
+        kind = self.prop_stamps.classify(t)
+        if kind in (DUPLICATE, OUT_OF_ORDER):
+            self.prop_in.reject(f"{kind} stamp")
+            return False
+        if kind == JUMP_BACK:   # only the model inputs restart; the battery input decides resets
+            self.model = self.flight = None
+            self.prop_in.restart()
+            self.prop_in.arrived(arrival_s)
+        if not msg.valid:
+            self.prop_in.reject(f"invalid: {msg.status}"[:80])
+            return False
+        i, p = msg.predicted_discharge_current_a, msg.predicted_battery_power_w
+        gs, v = msg.flight.ground_speed_mps, msg.flight.airspeed_mps
+        speed = gs if finite(gs) and gs >= 0.0 else v
+        if finite(i, p, speed) and abs(i) <= self.p["max_abs_current_a"]:
+            self.model = ModelSample(t, float(i), float(p), float(speed))
+            if finite(v, msg.flight.altitude_m):
+                self.flight = FlightCondition(t, float(v), float(msg.flight.altitude_m))
+            self.prop_in.accept(arrival_s)
+            return True
+        self.prop_in.reject("non-finite or absurd model current/power")
+        return False
+
+    def check_stamp_clock(self, t: float, t_s: float) -> None:
+        """Header stamps that disagree with the node clock (a bag without --clock, sim time
+        without /clock, an unsynchronised autopilot clock) are counted and reported."""
+        off = t - t_s
+        self.stamp_offset_s = off
+        if math.isfinite(off) and abs(off) > self.p["stamp_clock_tolerance_s"]:
+            self.stamp_offset_reports += 1
+
+    def stale_timeout_s(self) -> float:
+        """stale_timeout_s, or longer for a slower battery input (1.25 x its stale time)."""
+        return max(self.p["stale_timeout_s"], 1.25 * self.batt_in.stale_after_s)
+
+    def model_fresh(self, t: float) -> bool:
+        return self.model is not None and \
+            abs(t - self.model.stamp_s) <= self.p["model_timeout_s"]
+
+    def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector
+                       ) -> CurrentChoice:
+        """The current for this sample (``current_source``; the current check's verdict)."""
+        mode = self.p["current_source"]
+        fresh = self.model_fresh(t)
+        self.current_note = ""
+        if mode != "model" and r.current_ok:
+            i = r.discharge_current_a
+            if not (self.p["current_check"] and r.voltage_ok):
+                return CurrentChoice(i, "measured")
+            m = self.model if fresh else None
+            v = faults.check_current(t, r.voltage_v, i, m and m.current_a, m and m.power_w)
+            if v.fault == SIGN_FLIP:
+                # the samples before the detection went in with the wrong sign
+                return CurrentChoice(v.current_a, "measured_sign_corrected", v.note,
+                                     "current sign flip detected" if v.new else "")
+            if (v.fault == IMPLAUSIBLE or v.suspect) and mode != "measured" and fresh:
+                # declared, or disagreeing and not yet declared: a suspect current must not
+                # reach the filter (one sample can move an adaptive filter's SOC by points)
+                self.current_note = "" if v.fault == IMPLAUSIBLE else f"suspect {v.suspect}"
+                return CurrentChoice(self.model.current_a, "model")
+            return CurrentChoice(i, "measured", v.note if v.fault == IMPLAUSIBLE else "")
+        if mode != "measured" and fresh:
+            return CurrentChoice(self.model.current_a, "model")
+        return CurrentChoice(None)
+
+    def note_model_current(self, r: BatteryCheck, fault_note: str) -> None:
+        """The model current is used for this sample: say why."""
+        self.current_note = r.current_reason or self.current_note or fault_note
+
+    def input_diags(self, now_s: float) -> list[DiagEntry]:
+        """Input rates and staleness, one entry per input."""
+        out = []
+        for mon, what in ((self.batt_in, "battery input"), (self.prop_in, "propulsion input")):
+            if mon is self.prop_in and not mon.received:   # battery-only: nothing is missing
+                out.append(DiagEntry(what, LEVEL_OK, "none received: battery-only, power from "
+                                     "the measured V x I", mon.summary(now_s)))
+                continue
+            stale = mon.is_stale(now_s)
+            lvl = LEVEL_STALE if stale else (LEVEL_WARN if mon.last_reason and
+                                             mon.rejected > 0 and not mon.accepted
+                                             else LEVEL_OK)
+            msg = (f"silent {mon.silence_s(now_s):.2f} s (> {mon.stale_factor:g} x "
+                   f"{mon.period_s:.3g} s)" if stale else f"{mon.rate_hz():.1f} Hz")
+            out.append(DiagEntry(what, lvl, msg, mon.summary(now_s)))
+        return out
+
+    def time_diag(self, resets: int, internal_errors: int, last_reset_reason: str
+                  ) -> DiagEntry:
+        """Stamps (duplicates, out of order, jumps), resets and the stamp-clock offset."""
+        st = self.batt_stamps.counts
+        t_lvl = LEVEL_WARN if resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
+        t_msg = f"{resets} resets" + (f" (last: {last_reset_reason})"
+                                      if last_reset_reason else "")
+        if internal_errors:
+            t_lvl = LEVEL_ERROR
+            t_msg = f"{internal_errors} internal error(s) (a bug: please report); " + t_msg
+        off = self.stamp_offset_s
+        if math.isfinite(off) and abs(off) > self.p["stamp_clock_tolerance_s"]:
+            t_lvl = LEVEL_WARN
+            t_msg = (f"stamps differ from the node clock by {off:+.1f} s (bag without --clock, "
+                     "use_sim_time without /clock, or unsynchronised clocks); staleness is "
+                     "judged on arrival; " + t_msg)
+        return DiagEntry("time", t_lvl, t_msg, {
+            "duplicate_stamps": st[DUPLICATE], "out_of_order_stamps": st[OUT_OF_ORDER],
+            "time_jumps_back": st[JUMP_BACK], "time_jumps_forward": st[JUMP_FORWARD],
+            "resets": resets, "internal_errors": internal_errors,
+            "stamp_minus_clock_s": off, "stamp_clock_mismatches": self.stamp_offset_reports})

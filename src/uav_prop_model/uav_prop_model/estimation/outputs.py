@@ -1,0 +1,207 @@
+"""The estimator's output builder: the power the endurance is computed at (model, measured,
+learnt load), endurance and its bounds, and the output records (:mod:`.results`: the content
+of EstimatorState, EnduranceEstimate, the BatteryState estimate, PlanForecast).
+
+The endurance (EnduranceEstimate): constant-power discharge of the circuit at the present
+battery power to ``reserve_soc`` or the cut-off voltage -- the quasi-steady fast path of the
+forward simulation, ``endurance.endurance_quasi_steady`` -- from SOC and SOC -/+
+``bounds_k_sigma`` sigma, then widened by -/+ k x the capacity sigma (the EKF's sigma covers
+the SOC only; endurance is proportional to the usable capacity, which is uncertain by a few %
+for a real pack: the adaptive filter's k_c sigma, the fixed filter's consider prior, else
+``capacity_rel_std``; ``forecast.processor.capacity_rel_sigma_of``); range = endurance x
+ground speed, else airspeed.
+
+Power used for the prediction (``power_source``): ``model`` = the propulsion model's predicted
+battery power (noise-free, follows the flight condition), ``measured`` = V x I of the
+samples low-pass filtered with ``power_filter_tau_s``; ``auto`` = model while fresh, else
+measured.
+
+:class:`OutputBuilder` owns the endurance power (forecast.endurance_power.EndurancePower),
+the low-passed measured power and the output period; it reads the filter part, the input
+monitor and the forecast through their methods.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..battery.endurance import range_m
+from ..forecast.endurance_power import EndurancePower
+from ..forecast.processor import battery_estimate_of, capacity_rel_sigma_of
+from .filter_part import PackFilter
+from .forecast_hook import PlanForecastHook
+from .inputs import EstimatorInputs
+from .results import (STATUS_DEGRADED, STATUS_INVALID, STATUS_OK, BatteryStateEstimate,
+                      Endurance, FilterState, Forecast)
+from .status import OutputStatus
+
+NAN = math.nan
+
+
+@dataclass(frozen=True)
+class UsedSample:
+    """The battery sample the filter was last stepped with (NaN/'' before the first)."""
+    voltage_v: float = NAN              # measured (offset subtracted)
+    predicted_voltage_v: float = NAN    # the filter's before the update
+    current_a: float = NAN              # discharge current used
+    source: str = ""                    # where that current came from (CurrentChoice.source)
+
+
+class OutputBuilder:
+    """Endurance power and bounds, and the output records."""
+
+    def __init__(self, p: dict, filt: PackFilter, inputs: EstimatorInputs,
+                 forecast: PlanForecastHook):
+        self.p = p      # the estimator's settings (shared, read only here)
+        self.filter, self.inputs, self.forecast = filt, inputs, forecast
+        self.power: EndurancePower | None = None     # set_powertrain
+        self._p_meas: float | None = None            # low-passed measured V x I [W]
+        self._t_out = -math.inf
+
+    def set_powertrain(self, powertrain) -> None:
+        """The level-flight powertrain on the (new) pack (None: measured power only)."""
+        self.power = EndurancePower(powertrain, self.p["endurance_power_tau_s"])
+
+    def reset(self) -> None:
+        self._p_meas = None
+        self._t_out = -math.inf
+        self.power.reset()
+
+    def due(self, t: float, force: bool) -> bool:
+        """True every output_period_s (or when ``force``d): the endurance is due."""
+        if force or t - self._t_out >= self.p["output_period_s"] - 1e-9:
+            self._t_out = t
+            return True
+        return False
+
+    def filter_power(self, p_now: float, dt: float) -> None:
+        """First-order low-pass of the measured V*I (time constant power_filter_tau_s)."""
+        tau = self.p["power_filter_tau_s"]
+        if self._p_meas is None or tau <= 0.0:
+            self._p_meas = p_now
+        else:
+            self._p_meas += min(1.0, dt / tau) * (p_now - self._p_meas)
+
+    def _endurance_powers(self, t: float) -> tuple[float, float, float, str]:
+        """(nominal, low, high, source) battery power for the endurance prediction.
+
+        power_source model/auto with a fresh model: level-flight power at the present
+        airspeed/altitude (filtered), bounds over [min, max](level, filtered actual) so a climb
+        or descent transient is covered (endurance_power.py); measured (or model stale): the
+        measured V x I filtered with power_filter_tau_s, bounds over it and the
+        endurance_power_tau_s filter."""
+        mode = self.p["power_source"]
+        fresh = self.inputs.model_fresh(t)
+        if mode != "measured" and fresh:
+            fl = self.inputs.flight
+            if fl is not None:
+                self.power.update_flight(fl.airspeed_mps, fl.altitude_m,
+                                         self.filter.ekf.charges_c, fl.stamp_s)
+            nom, lo, hi, src = self.power.powers(True)
+            if math.isfinite(nom):
+                return nom, lo, hi, "model"
+        if mode != "model" and self._p_meas is not None:
+            # nominal: the measured V x I low-passed with power_filter_tau_s; bounds over it
+            # and the slower endurance_power_tau_s filter (a load change is covered both ways)
+            p = self._p_meas
+            _, lo, hi, _ = self.power.powers(False)
+            if math.isfinite(lo) and math.isfinite(hi):
+                return p, min(lo, p), max(hi, p), "measured"
+            return p, p, p, "measured"
+        return NAN, NAN, NAN, ""
+
+    def plan_forecast(self, t: float, end: Endurance) -> Forecast | None:
+        """Every forecast_period_s a PlanForecast; the endurance message says which forecast
+        it carries (plan / learnt_load: endurance and bounds from it; present_power: as
+        computed above)."""
+        bat = None
+        f = self.filter
+        if f.initialized and end is not None and end.valid:
+            bat = battery_estimate_of(f.ekf, f.circuit, self.p["capacity_rel_std"],
+                                      self.p["resistance_rel_std"])
+        return self.forecast.step(t, self.power.powertrain, bat, f.cfg.reserve_soc,
+                                  end.power_draw_w if end is not None else NAN, end)
+
+    def filter_state(self, t: float, used: UsedSample) -> FilterState:
+        """One per battery sample, NaN where not known."""
+        f = self.filter
+        e = f.ekf
+        if e.initialized:
+            xs = e.charges_c
+            cov = e.charge_covariance_c2.ravel().tolist()
+            inn, nis = e.innovation_v, e.nis
+            inn_std = math.sqrt(e.innovation_var_v2) if e.innovation_var_v2 > 0 else NAN
+        else:
+            xs, cov, inn, inn_std, nis = (NAN, NAN, NAN), [NAN] * 9, NAN, NAN, NAN
+        return FilterState(
+            stamp_s=t, frame_id=self.p["frame_id"],
+            qb_c=xs[0], qcp_c=xs[1], qcs_c=xs[2], covariance=cov,
+            capacity_ah=f.capacity_ah, resistance_scale=f.resistance_scale,
+            measured_voltage_v=used.voltage_v, predicted_voltage_v=used.predicted_voltage_v,
+            innovation_v=inn, innovation_std_v=inn_std, nis=nis,
+            discharge_current_a=used.current_a, current_source=used.source,
+            updates=e.n_updates, rejected=e.n_rejected)
+
+    def _fill_endurance(self, m: Endurance, t: float, judged: OutputStatus) -> None:
+        """SOC, power, endurance, bounds and range of an initialised filter into ``m``."""
+        f = self.filter
+        m.soc, m.soc_std = f.ekf.soc, f.soc_sigma()
+        power, p_lo, p_hi, psrc = self._endurance_powers(t)
+        m.power_draw_w = power
+        if math.isfinite(power):
+            try:
+                res, lo, hi = f.endurance_and_bounds(power, p_lo, p_hi)
+                widen = f.cfg.bounds_k_sigma * capacity_rel_sigma_of(
+                    f.ekf, self.p["capacity_rel_std"])
+                lo, hi = lo * max(0.0, 1.0 - widen), hi * (1.0 + widen)
+                m.endurance_s, m.endurance_lower_s, m.endurance_upper_s = \
+                    res.endurance_s, min(lo, res.endurance_s), max(hi, res.endurance_s)
+                m.limit = res.limit
+            except Exception as exc:  # keep publishing, say why
+                judged.valid = False
+                judged.notes.append(f"endurance failed: {exc}")
+            if psrc == "measured" and self.p["power_source"] == "auto" and \
+                    self.inputs.prop_in.received:   # battery-only (no model ever): nothing to say
+                judged.notes.append("power from measurement (model stale)")
+        else:
+            judged.valid = False
+            judged.notes.append("no battery power known")
+        speed = self.inputs.model.speed_mps if self.inputs.model_fresh(t) else NAN
+        m.speed_mps = speed
+        if math.isfinite(speed):
+            m.range_m = range_m(m.endurance_s, speed)
+            m.range_lower_m = range_m(m.endurance_lower_s, speed)
+            m.range_upper_m = range_m(m.endurance_upper_s, speed)
+
+    def endurance(self, t: float, judged: OutputStatus, input_bad: bool) -> Endurance:
+        """The EnduranceEstimate; ``judged``: the status of the outputs (status.py),
+        ``input_bad``: this output answers a rejected or stale input (not valid)."""
+        cfg = self.filter.cfg
+        m = Endurance(t, self.p["frame_id"])
+        m.reserve_soc = cfg.reserve_soc
+        m.bound_sigma = cfg.bounds_k_sigma
+        if self.filter.initialized:
+            self._fill_endurance(m, t, judged)
+        valid, notes, status = judged.valid, judged.notes, judged.status
+        if input_bad:
+            valid = False       # this output answers a rejected/stale input
+        finite_all = all(math.isfinite(v) for v in (m.soc, m.soc_std, m.endurance_s,
+                                                     m.endurance_lower_s, m.endurance_upper_s,
+                                                     m.power_draw_w))
+        if valid and finite_all and m.power_draw_w <= 0.0:
+            valid = False
+            notes.append("no load (power <= 0): endurance unbounded")
+        m.valid = bool(valid and finite_all)
+        if not m.valid and status in (STATUS_OK, STATUS_DEGRADED):
+            status = STATUS_INVALID
+        m.status = status
+        m.status_text = "; ".join(notes) if notes else "ok"
+        return m
+
+    def battery_estimate(self, t: float, end: Endurance, used: UsedSample
+                         ) -> BatteryStateEstimate:
+        f = self.filter
+        soc = end.soc if f.initialized else NAN
+        return BatteryStateEstimate(t, used.voltage_v, used.current_a, soc, f.capacity_ah,
+                                    f.params.capacity_ah, f.params.cells_series,
+                                    self.p["frame_id"])
