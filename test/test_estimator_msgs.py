@@ -121,7 +121,7 @@ def test_propulsion_message_is_the_prediction():
             assert m.predicted_discharge_current_a == r.op.battery_current_a
             assert m.predicted_battery_power_w == r.op.battery_power_w
             assert m.esc.input_power_w == r.op.esc.input_power_w
-            assert m.battery.soc == core.filter.circuit.soc(r.battery_state)   # own circuit
+            assert m.battery.soc == core.circuit.soc(r.battery_state)   # own circuit
         else:
             assert math.isnan(m.predicted_battery_power_w)
         seen.add(r.valid)

@@ -23,17 +23,9 @@ state is predicted with the current if there is one) and the outputs say why
 (status_text, DEGRADED); no valid sample for ``stale_timeout_s`` -> STALE, valid false; not
 initialised or sigma above ``max_valid_soc_std`` -> INITIALIZING/valid false.
 
-Where each part lives: this module is the thin loop (``on_battery``: validate, initialise,
-predict, correct, output) that calls the parts; its parameters are declared in
-``estimator_params``. The parts, each with its own state and a small public interface
-(composed, no part reads another's private attributes: ``test/test_estimator_parts.py``):
-``inputs.EstimatorInputs`` (input rates, staleness, stamps, the model's latest sample, the
-current the filter is stepped with), ``faults_part.FaultDetector`` (current check, swap,
-voltage offset, pack fault), ``filter_part.PackFilter`` (the pack from the nameplate, cell
-detection, the filter on it: predict/correct, get/set state, the guard),
-``forecast_hook.PlanForecastHook`` (the forecast along the plan), ``outputs.OutputBuilder``
-(endurance power and bounds, the output records) with ``status`` (status text, the ``ekf``
-diagnostic), ``state_persistence.StatePersistence`` (the state file).
+This module is the thin loop (``on_battery``: validate, initialise, predict, correct,
+output) that calls the parts it owns (listed in the package docstring, :mod:`.`); its
+parameters are declared in ``estimator_params``.
 """
 from __future__ import annotations
 
@@ -41,14 +33,13 @@ import math
 import time
 from dataclasses import replace
 
-from ..battery.pack import cells_mismatch
 from ..node_params import validate_all
 from .estimator_params import DYNAMIC, NODE_NAME, PARAMS
 from .faults_part import FaultDetector
 from .filter_part import PackFilter
 from .forecast_hook import PlanForecastHook
-from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, OUT_OF_ORDER, BatteryCheck,
-                            DiagEntry, check_battery, finite)
+from .input_checks import (DUPLICATE, JUMP_BACK, OUT_OF_ORDER, BatteryCheck, DiagEntry,
+                            check_battery)
 from .inputs import EstimatorInputs
 from .outputs import OutputBuilder, UsedSample
 from .results import Outputs
@@ -78,15 +69,10 @@ class EstimatorProcessor:
         self.outputs = OutputBuilder(self.p, self.filter, self.inputs, self.forecast)
         self.state = StatePersistence(self.p, wall_clock)
         self._set_pack_of_parts()
-        self.resets = 0
-        self.internal_errors = 0
-        self.filter_resets = 0
+        # counted (the diagnostics say them)
+        self.resets = self.internal_errors = self.filter_resets = self.nan_guard_hits = 0
+        self.pack_reinits = self.current_fallbacks = self.samples = self.bad_samples = 0
         self.last_reset_reason = ""
-        self.current_fallbacks = 0
-        self.samples = 0
-        self.bad_samples = 0
-        self.nan_guard_hits = 0
-        self.pack_reinits = 0
         self._fresh_state()
         if self.p["state_file"]:
             try:
@@ -95,7 +81,6 @@ class EstimatorProcessor:
                 self._fresh_state()     # a malformed state file never stops a start
                 self.state.malformed(exc)
 
-    # ------------------------------------------------------------------ public state
     @property
     def ekf(self):
         """The battery filter (BatteryEKF or AdaptiveBatteryEKF)."""
@@ -130,7 +115,6 @@ class EstimatorProcessor:
         """The state file's snapshot now (None before the filter is initialised)."""
         return self.filter.get_state(self._t_batt, self.outputs.power.state())
 
-    # ------------------------------------------------------------------ the loop's state
     def _set_pack_of_parts(self) -> None:
         """The parts that depend on the pack: swap detector, powertrain."""
         self.faults.set_pack(self.filter.params.cells_series,
@@ -171,12 +155,16 @@ class EstimatorProcessor:
         (``in_flight``: the same pack, its load seen): start the filter over from this
         sample's voltage; counted and said."""
         self.pack_reinits += 1
+        self._restart_filter(why, in_flight, f"{why}: re-initialised from the voltage")
+        self.state.cancel_resume()
+        self.faults.clear_pack_fault()
+
+    def _restart_filter(self, why: str, in_flight: bool, note: str) -> None:
+        """A new filter from the next voltage (PackFilter.restart); the reason kept, said."""
         self.last_reset_reason = why
         self.filter.restart(in_flight)
         self._t_batt = None
-        self.state.cancel_resume()
-        self.faults.clear_pack_fault()
-        self._notes.append(f"{why}: re-initialised from the voltage")
+        self._notes.append(note)
 
     def _guard(self) -> None:
         """A filter whose state or covariance broke (PackFilter.broken) starts over."""
@@ -184,12 +172,8 @@ class EstimatorProcessor:
         if why:
             self.nan_guard_hits += 1
             self.filter_resets += 1
-            self.last_reset_reason = why
-            self.filter.restart(in_flight=True)
-            self._t_batt = None
-            self._notes.append(f"EKF re-initialised ({why})")
+            self._restart_filter(why, True, f"EKF re-initialised ({why})")
 
-    # ------------------------------------------------------------------ inputs
     def on_propulsion(self, msg: PropulsionSample, t_s: float,
                       arrival_s: float | None = None) -> None:
         """Remember the model's predicted current, power and speed. ``t_s`` = receive time on
@@ -197,11 +181,7 @@ class EstimatorProcessor:
         staleness; default ``t_s``, as offline)."""
         t = stamp_or(msg.stamp_s, t_s)
         if self.inputs.take_propulsion(msg, t, t_s if arrival_s is None else arrival_s):
-            m = self.inputs.model
-            self.outputs.power.update_actual(m.power_w, t)
-            self.forecast.on_flight(float(msg.flight.airspeed_mps),
-                                    float(msg.flight.climb_rate_mps),
-                                    float(msg.flight.altitude_m))
+            self.outputs.on_model_power(self.inputs.model.power_w, t, msg.flight)
 
     def on_battery(self, msg: BatterySample, t_s: float,
                    arrival_s: float | None = None) -> Outputs:
@@ -222,24 +202,18 @@ class EstimatorProcessor:
     def _admit(self, msg: BatterySample, t: float) -> Outputs | None:
         """Stamps (duplicates, jumps) and the cell count; the outputs when the sample goes
         no further, else None."""
-        inp = self.inputs
-        kind = inp.batt_stamps.classify(t)
+        kind = self.inputs.classify_battery_stamp(t, self._t_batt, self._notes)
         if kind in (DUPLICATE, OUT_OF_ORDER):
-            inp.batt_in.reject(f"{kind} stamp")
-            self._notes.append(f"{kind.replace('_', '-')} stamp {t:.3f} s: sample ignored")
             return Outputs(self.outputs.filter_state(t, self._used))
         if kind == JUMP_BACK:
             back = (self._t_batt or t) - t
             self.reset(f"time jumped back {back:.1f} s (bag loop / clock reset)")
-            inp.batt_stamps.classify(t)
-            inp.batt_in.arrived(inp.arrival_s)
+            self.inputs.restarted_at(t)
             self._notes.append(f"time jumped back {back:.1f} s: estimator reset")
-        elif kind == JUMP_FORWARD:
-            self._notes.append(f"time jumped forward {t - (self._t_batt or t):.1f} s")
         if self.filter.cells_pending:
             cells = self.filter.detect_cells(msg, self._notes)
             if cells is None:
-                inp.batt_in.reject("cell count not yet detected")
+                self.inputs.batt_in.reject("cell count not yet detected")
                 return self._outputs(t, force=True)
             self._use_cells(cells)
         return None
@@ -274,9 +248,8 @@ class EstimatorProcessor:
         if choice.note:
             self._notes.append(choice.note)
         current, source = choice.current_a, choice.source
-        v_pred = NAN
-        if r.voltage_ok and current is not None and self.filter.initialized:
-            v_pred = self.filter.predicted_voltage(current)
+        v_pred = self.filter.predicted_voltage(current) if r.voltage_ok and \
+            current is not None else NAN      # (NaN before the filter is initialised)
         swap = self.faults.swap_check(msg, r, current, v_pred)
         if swap == "absent":
             r = replace(r, voltage_reason="battery not present (BatteryState.present false)")
@@ -303,9 +276,7 @@ class EstimatorProcessor:
         predicted with the current if there is one); said."""
         self.bad_samples += 1
         self.inputs.batt_in.reject(r.voltage_reason)
-        v = float(msg.voltage_v)
-        wrong_pack = cells_mismatch(v, self.filter.params.cells_series) if finite(v) and \
-            v > 0.0 else ""
+        wrong_pack = self.filter.wrong_pack(float(msg.voltage_v))
         self._notes.append(f"rejected battery sample: {wrong_pack or r.voltage_reason}")
         self._input_bad = True
         if self.filter.initialized and current is not None and self._t_batt is not None:
@@ -351,14 +322,7 @@ class EstimatorProcessor:
         self._t_valid = t
         self._guard()
         if f.initialized:
-            p_now = r.voltage_v * current
-            self.outputs.filter_power(p_now, dt)
-            model_fresh = self.inputs.model_fresh(t)
-            if self.p["power_source"] == "measured" or not model_fresh:
-                self.outputs.power.update_actual(p_now, t)
-            # measured power counts whenever the current sensor is healthy
-            self.forecast.on_power(t, p_now if source == "measured" else NAN,
-                                   self.inputs.model.power_w if model_fresh else NAN)
+            self.outputs.on_measured_power(t, r.voltage_v * current, dt, source)
         out = self._outputs(t)
         self.state.maybe_save(t, self.snapshot)
         return out
@@ -388,25 +352,16 @@ class EstimatorProcessor:
 
     def check_staleness(self, now_s: float) -> Outputs | None:
         """Clock-driven check (node timer): an invalid EnduranceEstimate when the battery
-        input has been silent for more than 2x its period; None while it is fresh.
-        ``now_s`` is on the arrival clock (the node: steady time), so a stopped or absent
-        /clock or a bag played without --clock cannot hide a silent input; the output is
-        stamped on the data's time line (last stamp + the silence)."""
-        batt_in = self.inputs.batt_in
-        if not math.isfinite(now_s) or not batt_in.is_stale(now_s):
+        input has been silent for more than 2x its period; None while it is fresh (``now_s``
+        on the arrival clock, EstimatorInputs.silence: a stopped /clock cannot hide it)."""
+        silent = self.inputs.silence(now_s, self._t_batt)
+        if silent is None:
             return None
-        if self._t_batt is None and not batt_in.received:
-            return None   # nothing received yet: no data time line to stamp on (diagnostics say it)
-        self.inputs.arrival_s = now_s
-        silence = batt_in.silence_s(now_s)
-        t = self._t_batt + silence if self._t_batt is not None and math.isfinite(silence) \
-            else now_s
+        t, note = silent
         self._input_bad = True
-        self._notes = [f"battery input silent for {silence:.2f} s "
-                       f"(> {batt_in.stale_factor:g} x {batt_in.period_s:.3g} s)"]
+        self._notes = [note]
         return self._outputs(t, force=True)
 
-    # ------------------------------------------------------------------ diagnostics
     def diagnostics(self, now_s: float) -> list[DiagEntry]:
         """Input rates/staleness, EKF innovation statistics and rejections, faults, resets,
         stamps, the state file (each entry from the part it describes)."""
@@ -421,12 +376,10 @@ class EstimatorProcessor:
         out.append(self.state.diag())
         return out
 
-    # ------------------------------------------------------------------ parameters
     def set_params(self, changes: dict) -> tuple[bool, str]:
         """Apply validated runtime changes (keys of DYNAMIC); (False, reason) to refuse.
         The settings are updated in place: every part reads the same ``p``."""
-        new = dict(self.p)
-        new.update(changes)
+        new = {**self.p, **changes}
         bad = [k for k in changes if k not in DYNAMIC]
         if bad:
             return False, f"{NODE_NAME}: {bad} read-only at runtime; restart the node"
@@ -439,7 +392,6 @@ class EstimatorProcessor:
         self.outputs.power.set_tau(checked["endurance_power_tau_s"])
         return True, ""
 
-    # ------------------------------------------------------------------ forecast
     def on_plan(self, msg: PlanSample, t_s: float) -> None:
         """A (new) mission plan: the forecast follows it (forecast_hook.PlanForecastHook)."""
         self.forecast.on_plan(msg, t_s)

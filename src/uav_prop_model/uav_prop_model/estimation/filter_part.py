@@ -19,7 +19,7 @@ import numpy as np
 
 from ..battery.circuit import BatteryCircuit
 from ..battery.endurance import endurance_quasi_steady
-from ..battery.pack import PackError, detect_cells
+from ..battery.pack import PackError, cells_mismatch, detect_cells
 from ..battery.pack_params import node_pack
 from ..config import ConfigError, config_dir
 from ..filters.adaptive import ADAPTIVE_SPECS, AdaptiveBatteryEKF, AdaptiveConfig
@@ -131,6 +131,12 @@ class PackFilter:
         self.cells_pending = False
         self.pack_message = f"detected {cells}S from a rest voltage of {v:.2f} V"
         return cells
+
+    def wrong_pack(self, voltage_v: float) -> str:
+        """'' or why ``voltage_v`` looks like a pack of another cell count (pack.cells_mismatch)."""
+        if finite(voltage_v) and voltage_v > 0.0:
+            return cells_mismatch(voltage_v, self.params.cells_series)
+        return ""
 
     def pack_text(self) -> str:
         """The pack in use, as the ``ekf`` diagnostic names it."""

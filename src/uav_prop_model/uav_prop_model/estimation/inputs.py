@@ -99,6 +99,39 @@ class EstimatorInputs:
         self.prop_in.reject("non-finite or absurd model current/power")
         return False
 
+    def classify_battery_stamp(self, t: float, last_stamp_s: float | None,
+                               notes: list[str]) -> str:
+        """The battery sample's stamp (input_checks.StampMonitor); a duplicate or
+        out-of-order one is rejected, it and a jump forward (since ``last_stamp_s``) said."""
+        kind = self.batt_stamps.classify(t)
+        if kind in (DUPLICATE, OUT_OF_ORDER):
+            self.batt_in.reject(f"{kind} stamp")
+            notes.append(f"{kind.replace('_', '-')} stamp {t:.3f} s: sample ignored")
+        elif kind == JUMP_FORWARD:
+            notes.append(f"time jumped forward {t - (last_stamp_s or t):.1f} s")
+        return kind
+
+    def restarted_at(self, t: float) -> None:
+        """After a reset for a jump back: the stamp ``t`` and this arrival start the new
+        time line."""
+        self.batt_stamps.classify(t)
+        self.batt_in.arrived(self.arrival_s)
+
+    def silence(self, now_s: float, last_stamp_s: float | None) -> tuple[float, str] | None:
+        """The battery input silent at ``now_s`` (arrival clock): (the output's stamp on the
+        data's time line: last stamp + the silence, the note); None while it is fresh or
+        before anything was received (no time line to stamp on; the diagnostics say it)."""
+        if not math.isfinite(now_s) or not self.batt_in.is_stale(now_s):
+            return None
+        if last_stamp_s is None and not self.batt_in.received:
+            return None
+        self.arrival_s = now_s
+        silence = self.batt_in.silence_s(now_s)
+        t = last_stamp_s + silence if last_stamp_s is not None and math.isfinite(silence) \
+            else now_s
+        return t, (f"battery input silent for {silence:.2f} s "
+                   f"(> {self.batt_in.stale_factor:g} x {self.batt_in.period_s:.3g} s)")
+
     def check_stamp_clock(self, t: float, t_s: float) -> None:
         """Header stamps that disagree with the node clock (a bag without --clock, sim time
         without /clock, an unsynchronised autopilot clock) are counted and reported."""

@@ -82,6 +82,24 @@ class OutputBuilder:
         else:
             self._p_meas += min(1.0, dt / tau) * (p_now - self._p_meas)
 
+    def on_model_power(self, power_w: float, t: float, flight) -> None:
+        """A usable propulsion sample: its predicted battery power [W] at stamp ``t``, its
+        flight condition (samples.FlightSample) for the forecast."""
+        self.power.update_actual(power_w, t)
+        self.forecast.on_flight(float(flight.airspeed_mps), float(flight.climb_rate_mps),
+                                float(flight.altitude_m))
+
+    def on_measured_power(self, t: float, p_now: float, dt: float, source: str) -> None:
+        """The measured V x I [W] of a valid sample (``source``: of its current): low-passed,
+        the actual power while the model is stale (or power_source measured), the forecast's
+        measured power whenever the current sensor is healthy."""
+        self.filter_power(p_now, dt)
+        model_fresh = self.inputs.model_fresh(t)
+        if self.p["power_source"] == "measured" or not model_fresh:
+            self.power.update_actual(p_now, t)
+        self.forecast.on_power(t, p_now if source == "measured" else NAN,
+                               self.inputs.model.power_w if model_fresh else NAN)
+
     def _endurance_powers(self, t: float) -> tuple[float, float, float, str]:
         """(nominal, low, high, source) battery power for the endurance prediction.
 
