@@ -11,9 +11,10 @@ compared with
 
 * ``filter``: the filter's own SOC sigma,
 * ``published``: what the estimator node publishes: ``faults.published_soc_sigma``, the very
-  function the node's ``_soc_sigma`` calls (the filter's sigma, which holds its NIS-mismatch
-  floor and the fixed filter's consider terms, with the voltage-calibration floor
-  ``faults.soc_sigma_floor`` at ``voltage_calibration_std_v``); test_fixed_sigma checks it
+  function ``PackFilter.soc_sigma`` (estimation/filter_part.py) calls (the filter's sigma,
+  which holds its NIS-mismatch floor and the fixed filter's consider terms, with the
+  voltage-calibration floor ``faults.soc_sigma_floor`` at ``voltage_calibration_std_v``);
+  test_fixed_sigma checks it
   against EstimatorProcessor's EnduranceEstimate.soc_std sample by sample.
 
 Printed per scenario and filter: the share of outputs with |error| <= 2 sigma (all outputs,
