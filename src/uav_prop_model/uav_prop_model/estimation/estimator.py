@@ -301,7 +301,7 @@ class EstimatorProcessor:
               source: str) -> Outputs:
         """A valid sample: predict, correct (or initialise), guard, powers, outputs, save."""
         f = self.filter
-        self._used = UsedSample(r.voltage_v, self._used.predicted_voltage_v, current, source)
+        v_meas, v_pred = r.voltage_v, self._used.predicted_voltage_v   # (before pack_checks)
         dt = 0.0
         after_resume = self.state.resume_pending and f.initialized
         if after_resume:   # predict over the time the node was down (inflates P)
@@ -311,13 +311,14 @@ class EstimatorProcessor:
             if source == "model":   # the model current's own error: sigma grows with it
                 f.inflate_soc_variance((MODEL_CURRENT_REL_STD * current) ** 2 * dt *
                                        MODEL_CURRENT_CORR_S)
-            self._used = replace(self._used, predicted_voltage_v=f.predicted_voltage(current))
+            v_pred = f.predicted_voltage(current)
             if not f.correct(r.voltage_v, current):
-                self._gate_rejected(r.voltage_v, after_resume)
+                self._gate_rejected(r.voltage_v, v_pred, after_resume)
         if not f.initialized:
             r = self.faults.pack_checks(msg, r, current, f.circuit, f.params.cells_series)
             f.initialize(r.voltage_v, current)
-            self._used = replace(self._used, predicted_voltage_v=NAN)
+            v_pred = NAN
+        self._used = UsedSample(v_meas, v_pred, current, source)
         self._t_batt = t
         self._t_valid = t
         self._guard()
@@ -327,10 +328,9 @@ class EstimatorProcessor:
         self.state.maybe_save(t, self.snapshot)
         return out
 
-    def _gate_rejected(self, voltage_v: float, after_resume: bool) -> None:
-        """The Mahalanobis gate rejected this voltage: after a resume the pack was swapped
-        while down (re-initialised), else said and not valid."""
-        v_pred = self._used.predicted_voltage_v
+    def _gate_rejected(self, voltage_v: float, v_pred: float, after_resume: bool) -> None:
+        """The Mahalanobis gate rejected this voltage (``v_pred`` predicted): after a resume
+        the pack was swapped while down (re-initialised), else said and not valid."""
         if after_resume:
             self._reinit_pack(f"first sample after the resume ({voltage_v:.2f} V vs "
                               f"{v_pred:.2f} V predicted) rejected by the gate: "
