@@ -93,7 +93,8 @@ def test_voltage_dropout_and_px4_sentinels_rejected_and_counted():
     fl0 = Flight().run(120.0)
     assert abs(fl.est.core.ekf.soc - fl0.est.core.ekf.soc) < 0.005
     assert fl.est.core.inputs.batt_in.rejected >= 40
-    assert "voltage # V (sensor 'no reading' sentinel)" in fl.est.core.inputs.batt_in.reasons  # values masked
+    reasons = fl.est.core.inputs.batt_in.reasons
+    assert "voltage # V (sensor 'no reading' sentinel)" in reasons  # values masked
     r = check_battery(11.5, -1.0, Limits(3))
     assert r.voltage_ok and not r.current_ok and "sentinel" in r.current_reason
 

@@ -125,7 +125,8 @@ def test_inputs_at_1_to_50_hz_need_no_period_parameters(rate_hz):
     assert last.valid and last.status != last.STATUS_STALE, last.status_text
     assert "gap" not in last.status_text
     period = max(dt, 0.1)     # the configured battery_period_s stays the shortest period
-    assert est.core.inputs.batt_in.is_stale(t + 2.5 * period) and not est.core.inputs.batt_in.is_stale(t + 1.5 * period)
+    batt_in = est.core.inputs.batt_in
+    assert batt_in.is_stale(t + 2.5 * period) and not batt_in.is_stale(t + 1.5 * period)
 
 
 def test_initialised_under_load_from_the_load_compensated_voltage_with_matching_sigma():

@@ -55,32 +55,32 @@ class OutputBuilder:
         self.p = p      # the estimator's settings (shared, read only here)
         self.filter, self.inputs, self.forecast = filt, inputs, forecast
         self.power: EndurancePower | None = None     # set_powertrain
-        self._p_meas: float | None = None            # low-passed measured V x I [W]
-        self._t_out = -math.inf
+        self._measured_power_w: float | None = None   # low-passed measured V x I
+        self._t_output_s = -math.inf
 
     def set_powertrain(self, powertrain) -> None:
         """The level-flight powertrain on the (new) pack (None: measured power only)."""
         self.power = EndurancePower(powertrain, self.p["endurance_power_tau_s"])
 
     def reset(self) -> None:
-        self._p_meas = None
-        self._t_out = -math.inf
+        self._measured_power_w = None
+        self._t_output_s = -math.inf
         self.power.reset()
 
     def due(self, t: float, force: bool) -> bool:
         """True every output_period_s (or when ``force``d): the endurance is due."""
-        if force or t - self._t_out >= self.p["output_period_s"] - 1e-9:
-            self._t_out = t
+        if force or t - self._t_output_s >= self.p["output_period_s"] - 1e-9:
+            self._t_output_s = t
             return True
         return False
 
     def filter_power(self, p_now: float, dt: float) -> None:
         """First-order low-pass of the measured V*I (time constant power_filter_tau_s)."""
         tau = self.p["power_filter_tau_s"]
-        if self._p_meas is None or tau <= 0.0:
-            self._p_meas = p_now
+        if self._measured_power_w is None or tau <= 0.0:
+            self._measured_power_w = p_now
         else:
-            self._p_meas += min(1.0, dt / tau) * (p_now - self._p_meas)
+            self._measured_power_w += min(1.0, dt / tau) * (p_now - self._measured_power_w)
 
     def on_model_power(self, power_w: float, t: float, flight) -> None:
         """A usable propulsion sample: its predicted battery power [W] at stamp ``t``, its
@@ -118,10 +118,10 @@ class OutputBuilder:
             nom, lo, hi, src = self.power.powers(True)
             if math.isfinite(nom):
                 return nom, lo, hi, "model"
-        if mode != "model" and self._p_meas is not None:
+        if mode != "model" and self._measured_power_w is not None:
             # nominal: the measured V x I low-passed with power_filter_tau_s; bounds over it
             # and the slower endurance_power_tau_s filter (a load change is covered both ways)
-            p = self._p_meas
+            p = self._measured_power_w
             _, lo, hi, _ = self.power.powers(False)
             if math.isfinite(lo) and math.isfinite(hi):
                 return p, min(lo, p), max(hi, p), "measured"
