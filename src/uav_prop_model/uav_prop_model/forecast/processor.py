@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 
 from . import uncertainty as unc
-from .battery_estimate import BatteryEstimate, battery_estimate_of, capacity_rel_sigma_of
+from .battery_estimate import BatteryEstimate
 from .best_speeds import best_speeds
 from .constant_power import ConstantPower, constant_power_result
 from .load_forecast import LoadLearner, RealisedError
@@ -36,10 +36,7 @@ from .settings import ForecastSettings
 from .way_home import point_of_no_return_bounds
 from .wind import bearing_rad, mean_ground_speed_mps
 
-# BatteryEstimate, battery_estimate_of and capacity_rel_sigma_of live in .battery_estimate;
-# estimation/ imports them from here until its own refactor points at their home
-__all__ = ["BatteryEstimate", "ForecastOutput", "ForecastProcessor",
-           "battery_estimate_of", "capacity_rel_sigma_of"]
+__all__ = ["ForecastOutput", "ForecastProcessor"]
 
 NAN = math.nan
 
