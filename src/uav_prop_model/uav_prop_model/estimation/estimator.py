@@ -1,9 +1,8 @@
 """The estimator: battery EKF, SOC +/- sigma, remaining endurance and range with bounds.
 
-:class:`EstimatorProcessor` (no ROS, no clock; plain samples in, plain records out:
-:mod:`.samples`, :mod:`.results`) wraps :class:`~uav_prop_model.filters.fixed.BatteryEKF`.
-The estimator node (``ros/estimator_node.py``), the bag runner, the benchmark and the tools run
-this same class; the node only converts its messages (``ros/conversions.py``).
+:class:`EstimatorProcessor` (no ROS, no clock; :mod:`.samples` in, :mod:`.results` out) is
+what the estimator node (``ros/estimator_node.py``: messages only), the bag runner, the
+benchmark and the tools run.
 
 * every measured battery sample (the node's ``battery`` topic) is one EKF step: predict over
   the time since the previous sample (header stamps; a gap longer than ``max_dt_s`` in
