@@ -1,8 +1,7 @@
 """The estimator: battery EKF, SOC +/- sigma, remaining endurance and range with bounds.
 
 :class:`EstimatorProcessor` (no ROS, no clock; :mod:`.samples` in, :mod:`.results` out) is
-what the estimator node (``ros/estimator_node.py``: messages only), the bag runner, the
-benchmark and the tools run.
+what the estimator node (``ros/estimator_node.py``), the bag runner and the bench run.
 
 * every measured battery sample (the node's ``battery`` topic) is one EKF step: predict over
   the time since the previous sample (header stamps; a gap longer than ``max_dt_s`` in
