@@ -111,7 +111,7 @@ def test_new_message_all_fields_or_nan_filled():
 
 
 def test_clearly_pd_never_disagrees_with_eigvalsh():
-    from uav_prop_model.estimation.filter_part import _clearly_pd, min_eigenvalue
+    from uav_prop_model.estimation.pack_filter import _clearly_pd, min_eigenvalue
     rng = np.random.default_rng(3)
     n_pd = 0
     for k in range(3000):

@@ -9,7 +9,7 @@ import math
 import pytest
 
 from test_fault_injection import Flight
-from uav_prop_model.estimation.faults import (SIGN_FLIP, CurrentCheck, SwapDetector, cell_count_check,
+from uav_prop_model.estimation.fault_checks import (SIGN_FLIP, CurrentCheck, SwapDetector, cell_count_check,
                                    full_charge_excess_v, soc_sigma_floor)
 from uav_prop_model.ros import conversions as cv
 from uav_prop_model.ros.battery_sim_node import BatterySimProcessor

@@ -19,7 +19,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
-from uav_prop_model.estimation.filter_part import min_eigenvalue  # noqa: E402
+from uav_prop_model.estimation.pack_filter import min_eigenvalue  # noqa: E402
 from uav_prop_model.ros.propulsion_node import PropulsionMsgProcessor  # noqa: E402
 
 BAD = [math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9, 1e308]

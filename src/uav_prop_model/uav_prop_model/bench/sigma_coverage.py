@@ -11,7 +11,7 @@ compared with
 
 * ``filter``: the filter's own SOC sigma,
 * ``published``: what the estimator node publishes: ``faults.published_soc_sigma``, the very
-  function ``PackFilter.soc_sigma`` (estimation/filter_part.py) calls (the filter's sigma,
+  function ``PackFilter.soc_sigma`` (estimation/pack_filter.py) calls (the filter's sigma,
   which holds its NIS-mismatch floor and the fixed filter's consider terms, with the
   voltage-calibration floor ``faults.soc_sigma_floor`` at ``voltage_calibration_std_v``);
   test_fixed_sigma checks it
@@ -39,7 +39,7 @@ from .estimators import build_estimators
 from .settings import load_bench_config
 from .scenarios import (DT_S, all_scenarios, estimator_params, mission_profile,
                                simulate_truth)
-from ..estimation.faults import published_soc_sigma
+from ..estimation.fault_checks import published_soc_sigma
 
 FILTERS = ("uav_prop_ekf", "uav_prop_ekf_adaptive")
 OUTPUT_PERIOD_S = 0.5

@@ -34,7 +34,7 @@ import numpy as np
 from ..forecast.mission import Mission
 from ..ros import conversions as cv
 from ..estimation import EstimatorProcessor
-from ..estimation.filter_part import min_eigenvalue
+from ..estimation.pack_filter import min_eigenvalue
 from ..ros.battery_sim_node import BatterySimProcessor
 from ..ros.estimator_node import EstimatorMsgProcessor
 from ..ros.propulsion_node import PropulsionMsgProcessor

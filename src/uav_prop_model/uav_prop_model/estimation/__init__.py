@@ -7,8 +7,8 @@ It is a thin loop over parts it owns, each with its own state and a small public
 
 * ``inputs.EstimatorInputs`` -- input rates, staleness, stamps and the clock, the
   propulsion model's latest sample, the current the filter is stepped with;
-* ``faults_part.FaultDetector`` -- current check, swap, voltage offset, pack fault;
-* ``filter_part.PackFilter`` -- the pack (nameplate, detected cells, powertrain) and the
+* ``fault_detector.FaultDetector`` -- current check, swap, voltage offset, pack fault;
+* ``pack_filter.PackFilter`` -- the pack (nameplate, detected cells, powertrain) and the
   filter on it: predict/correct, get/set state, the guard, SOC sigma, endurance bounds;
 * ``forecast_hook.PlanForecastHook`` -- the forecast along the plan;
 * ``outputs.OutputBuilder`` -- endurance power and bounds, the output records, with

@@ -31,8 +31,8 @@ from dataclasses import replace
 
 from ..params import read_only_at_runtime, validate_all
 from .estimator_params import NODE_NAME, PARAMS
-from .faults_part import FaultDetector
-from .filter_part import PackFilter
+from .fault_detector import FaultDetector
+from .pack_filter import PackFilter
 from .forecast_hook import PlanForecastHook
 from .input_checks import (DUPLICATE, JUMP_BACK, OUT_OF_ORDER, BatteryCheck, DiagEntry,
                             check_battery)

@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .faults import IMPLAUSIBLE, SIGN_FLIP
-from .faults_part import FaultDetector
+from .fault_checks import IMPLAUSIBLE, SIGN_FLIP
+from .fault_detector import FaultDetector
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, BatteryCheck, DiagEntry,
                             InputMonitor, StampMonitor, finite)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from ..battery.endurance import range_m
 from ..forecast.endurance_power import EndurancePower
 from ..forecast.battery_estimate import battery_estimate_of, capacity_rel_sigma_of
-from .filter_part import PackFilter
+from .pack_filter import PackFilter
 from .forecast_hook import PlanForecastHook
 from .inputs import EstimatorInputs
 from .results import (STATUS_DEGRADED, STATUS_INVALID, STATUS_OK, BatteryStateEstimate,

@@ -1,7 +1,7 @@
 """The estimator's state file part: periodic atomic save, load at start-up, the pending
 resume (predicted over the downtime by the estimator's loop) and the ``state_file``
 diagnostic. The file format and its checks are :mod:`.state_file`'s; the snapshot is the
-filter part's (:meth:`.filter_part.PackFilter.get_state` / ``set_state``).
+filter part's (:meth:`.pack_filter.PackFilter.get_state` / ``set_state``).
 """
 from __future__ import annotations
 

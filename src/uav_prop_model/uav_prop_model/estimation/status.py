@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .faults_part import FaultDetector
-from .filter_part import PackFilter
+from .fault_detector import FaultDetector
+from .pack_filter import PackFilter
 from .input_checks import LEVEL_OK, LEVEL_WARN, DiagEntry
 from .inputs import EstimatorInputs
 from .results import Endurance

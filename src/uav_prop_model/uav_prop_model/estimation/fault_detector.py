@@ -1,5 +1,5 @@
 """The estimator's fault detector (issue 12, docs/hardening.md): the ROS-free detectors of
-:mod:`uav_prop_model.estimation.faults` on the estimator's samples -- the current check, the
+:mod:`uav_prop_model.estimation.fault_checks` on the estimator's samples -- the current check, the
 swap detector, a voltage offset above full charge (subtracted) and a cell-count mismatch
 (latched) found at (re-)initialisation -- and the ``faults`` diagnostic.
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from .faults import (IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings, CurrentVerdict,
+from .fault_checks import (IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings, CurrentVerdict,
                       SwapDetector, cell_count_check, full_charge_excess_v)
 from .input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, BatteryCheck, DiagEntry
 from .samples import BatterySample

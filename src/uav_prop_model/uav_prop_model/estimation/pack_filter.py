@@ -26,7 +26,7 @@ from ..filters.adaptive import ADAPTIVE_PARAMS, AdaptiveBatteryEKF, AdaptiveConf
 from ..filters.fixed import ESTIMATOR_PARAMS, BatteryEKF, EstimatorConfig
 from ..propulsion.powertrain import Powertrain
 from .estimator_params import NODE_NAME
-from .faults import published_soc_sigma, soc_sigma_floor
+from .fault_checks import published_soc_sigma, soc_sigma_floor
 from .input_checks import Limits, finite
 from .samples import BatterySample
 from .state_file import Snapshot, config_hash
