@@ -71,9 +71,10 @@ class Param:
 
 
 class Settings(Mapping):
-    """Validated parameter values of one table, frozen: ``settings.max_dt_s`` (and, while
-    code is being converted, ``settings["max_dt_s"]``); :meth:`replace` gives a changed copy.
-    The values have the types of their :class:`Param` (checked by :func:`validate_all`)."""
+    """Validated parameter values of one table, frozen: ``settings.max_dt_s``; a Mapping too,
+    for code that walks a table's keys (``settings[k] for k in TABLE``), never for a name
+    written out. :meth:`replace` gives a changed copy. The values have the types of their
+    :class:`Param` (checked by :func:`validate_all`)."""
 
     __slots__ = ("_values",)
 

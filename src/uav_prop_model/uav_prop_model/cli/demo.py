@@ -313,7 +313,7 @@ def run(args) -> dict:
         gc.collect()
         gc.freeze()   # start-up objects (model tables, nodes) out of every later GC scan
         player = graph.mission_player
-        sim_s = player.proc.end_s - player.proc.p["start_time_s"]
+        sim_s = player.proc.end_s - player.proc.p.start_time_s
         with Progress(sim_s, label="demo", stream=sys.stdout) as bar:   # UAV_PROP_QUIET=1
             def show():
                 bar.update(rec.truth.last()[0] if rec.truth else 0.0, note=status_note(rec))

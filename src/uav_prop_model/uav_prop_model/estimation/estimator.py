@@ -72,7 +72,7 @@ class EstimatorProcessor:
         self.pack_reinits = self.current_fallbacks = self.samples = self.bad_samples = 0
         self.last_reset_reason = ""
         self._fresh_state()
-        if self.p["state_file"]:
+        if self.p.state_file:
             try:
                 self._resume()
             except (TypeError, ValueError, KeyError, AttributeError, IndexError) as exc:
@@ -389,7 +389,7 @@ class EstimatorProcessor:
         for part in self._parts:
             part.p = checked
         self.filter.reconfigure(changes)
-        self.outputs.power.set_tau(checked["endurance_power_tau_s"])
+        self.outputs.power.set_tau(checked.endurance_power_tau_s)
         return True, ""
 
     def on_plan(self, msg: PlanSample, t_s: float) -> None:

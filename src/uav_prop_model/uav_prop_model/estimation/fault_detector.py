@@ -25,8 +25,8 @@ class FaultDetector:
     def __init__(self, p: dict):
         self.p = p      # the estimator's settings (shared, read only here)
         self.current_check = CurrentCheck(CurrentSettings(
-            abs_tol_a=p["current_check_abs_tol_a"], rel_tol=p["current_check_rel_tol"],
-            window_s=p["current_check_window_s"]))
+            abs_tol_a=p.current_check_abs_tol_a, rel_tol=p.current_check_rel_tol,
+            window_s=p.current_check_window_s))
         self.swap: SwapDetector | None = None     # set_pack
         self.voltage_offset_v = 0.0               # found at rest, subtracted
         self.pack_fault = ""                      # cell-count mismatch of this pack (latched)
@@ -34,7 +34,7 @@ class FaultDetector:
     def set_pack(self, cells_series: int, rest_current_threshold_a: float) -> None:
         """A (new) pack: the swap detector for its cell count."""
         self.swap = SwapDetector(cells_series, rest_current_threshold_a,
-                                 self.p["swap_step_v_per_cell"])
+                                 self.p.swap_step_v_per_cell)
 
     def reset(self) -> None:
         """Start over (the estimator's fresh state)."""

@@ -51,10 +51,10 @@ class EstimatorInputs:
 
     def __init__(self, p: dict):
         self.p = p      # the estimator's settings (shared, read only here)
-        self.batt_in = InputMonitor("battery", p["battery_period_s"])
-        self.prop_in = InputMonitor("propulsion", p["propulsion_period_s"])
-        self.batt_stamps = StampMonitor(p["loop_jump_s"], max_gap_s=p["max_dt_s"])
-        self.prop_stamps = StampMonitor(p["loop_jump_s"], max_gap_s=1e9)
+        self.batt_in = InputMonitor("battery", p.battery_period_s)
+        self.prop_in = InputMonitor("propulsion", p.propulsion_period_s)
+        self.batt_stamps = StampMonitor(p.loop_jump_s, max_gap_s=p.max_dt_s)
+        self.prop_stamps = StampMonitor(p.loop_jump_s, max_gap_s=1e9)
         self.stamp_offset_s = NAN           # last header stamp - node clock [s]
         self.stamp_offset_reports = 0
         self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
@@ -90,7 +90,7 @@ class EstimatorInputs:
         i, p = msg.predicted_discharge_current_a, msg.predicted_battery_power_w
         gs, v = msg.flight.ground_speed_mps, msg.flight.airspeed_mps
         speed = gs if finite(gs) and gs >= 0.0 else v
-        if finite(i, p, speed) and abs(i) <= self.p["max_abs_current_a"]:
+        if finite(i, p, speed) and abs(i) <= self.p.max_abs_current_a:
             self.model = ModelSample(t, float(i), float(p), float(speed))
             if finite(v, msg.flight.altitude_m):
                 self.flight = FlightCondition(t, float(v), float(msg.flight.altitude_m))
@@ -137,26 +137,26 @@ class EstimatorInputs:
         without /clock, an unsynchronised autopilot clock) are counted and reported."""
         off = t - t_s
         self.stamp_offset_s = off
-        if math.isfinite(off) and abs(off) > self.p["stamp_clock_tolerance_s"]:
+        if math.isfinite(off) and abs(off) > self.p.stamp_clock_tolerance_s:
             self.stamp_offset_reports += 1
 
     def stale_timeout_s(self) -> float:
         """stale_timeout_s, or longer for a slower battery input (1.25 x its stale time)."""
-        return max(self.p["stale_timeout_s"], 1.25 * self.batt_in.stale_after_s)
+        return max(self.p.stale_timeout_s, 1.25 * self.batt_in.stale_after_s)
 
     def model_fresh(self, t: float) -> bool:
         return self.model is not None and \
-            abs(t - self.model.stamp_s) <= self.p["model_timeout_s"]
+            abs(t - self.model.stamp_s) <= self.p.model_timeout_s
 
     def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector
                        ) -> CurrentChoice:
         """The current for this sample (``current_source``; the current check's verdict)."""
-        mode = self.p["current_source"]
+        mode = self.p.current_source
         fresh = self.model_fresh(t)
         self.current_note = ""
         if mode != "model" and r.current_ok:
             i = r.discharge_current_a
-            if not (self.p["current_check"] and r.voltage_ok):
+            if not (self.p.current_check and r.voltage_ok):
                 return CurrentChoice(i, "measured")
             m = self.model if fresh else None
             v = faults.check_current(t, r.voltage_v, i, m and m.current_a, m and m.power_w)
@@ -206,7 +206,7 @@ class EstimatorInputs:
             t_lvl = LEVEL_ERROR
             t_msg = f"{internal_errors} internal error(s) (a bug: please report); " + t_msg
         off = self.stamp_offset_s
-        if math.isfinite(off) and abs(off) > self.p["stamp_clock_tolerance_s"]:
+        if math.isfinite(off) and abs(off) > self.p.stamp_clock_tolerance_s:
             t_lvl = LEVEL_WARN
             t_msg = (f"stamps differ from the node clock by {off:+.1f} s (bag without --clock, "
                      "use_sim_time without /clock, or unsynchronised clocks); staleness is "

@@ -60,7 +60,7 @@ class OutputBuilder:
 
     def set_powertrain(self, powertrain) -> None:
         """The level-flight powertrain on the (new) pack (None: measured power only)."""
-        self.power = EndurancePower(powertrain, self.p["endurance_power_tau_s"])
+        self.power = EndurancePower(powertrain, self.p.endurance_power_tau_s)
 
     def reset(self) -> None:
         self._measured_power_w = None
@@ -69,14 +69,14 @@ class OutputBuilder:
 
     def due(self, t: float, force: bool) -> bool:
         """True every output_period_s (or when ``force``d): the endurance is due."""
-        if force or t - self._t_output_s >= self.p["output_period_s"] - 1e-9:
+        if force or t - self._t_output_s >= self.p.output_period_s - 1e-9:
             self._t_output_s = t
             return True
         return False
 
     def filter_power(self, p_now: float, dt: float) -> None:
         """First-order low-pass of the measured V*I (time constant power_filter_tau_s)."""
-        tau = self.p["power_filter_tau_s"]
+        tau = self.p.power_filter_tau_s
         if self._measured_power_w is None or tau <= 0.0:
             self._measured_power_w = p_now
         else:
@@ -95,7 +95,7 @@ class OutputBuilder:
         measured power whenever the current sensor is healthy."""
         self.filter_power(p_now, dt)
         model_fresh = self.inputs.model_fresh(t)
-        if self.p["power_source"] == "measured" or not model_fresh:
+        if self.p.power_source == "measured" or not model_fresh:
             self.power.update_actual(p_now, t)
         self.forecast.on_power(t, p_now if source == "measured" else NAN,
                                self.inputs.model.power_w if model_fresh else NAN)
@@ -108,7 +108,7 @@ class OutputBuilder:
         or descent transient is covered (endurance_power.py); measured (or model stale): the
         measured V x I filtered with power_filter_tau_s, bounds over it and the
         endurance_power_tau_s filter."""
-        mode = self.p["power_source"]
+        mode = self.p.power_source
         fresh = self.inputs.model_fresh(t)
         if mode != "measured" and fresh:
             fl = self.inputs.flight
@@ -135,8 +135,8 @@ class OutputBuilder:
         bat = None
         f = self.filter
         if f.initialized and end is not None and end.valid:
-            bat = battery_estimate_of(f.ekf, f.circuit, self.p["capacity_rel_std"],
-                                      self.p["resistance_rel_std"])
+            bat = battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
+                                      self.p.resistance_rel_std)
         return self.forecast.step(t, self.power.powertrain, bat, f.cfg.reserve_soc,
                                   end.power_draw_w if end is not None else NAN, end)
 
@@ -152,7 +152,7 @@ class OutputBuilder:
         else:
             xs, cov, inn, inn_std, nis = (NAN, NAN, NAN), [NAN] * 9, NAN, NAN, NAN
         return FilterState(
-            stamp_s=t, frame_id=self.p["frame_id"],
+            stamp_s=t, frame_id=self.p.frame_id,
             qb_c=xs[0], qcp_c=xs[1], qcs_c=xs[2], covariance=cov,
             capacity_ah=f.capacity_ah, resistance_scale=f.resistance_scale,
             measured_voltage_v=used.voltage_v, predicted_voltage_v=used.predicted_voltage_v,
@@ -170,7 +170,7 @@ class OutputBuilder:
             try:
                 res, lo, hi = f.endurance_and_bounds(power, p_lo, p_hi)
                 widen = f.cfg.bounds_k_sigma * capacity_rel_sigma_of(
-                    f.ekf, self.p["capacity_rel_std"])
+                    f.ekf, self.p.capacity_rel_std)
                 lo, hi = lo * max(0.0, 1.0 - widen), hi * (1.0 + widen)
                 m.endurance_s, m.endurance_lower_s, m.endurance_upper_s = \
                     res.endurance_s, min(lo, res.endurance_s), max(hi, res.endurance_s)
@@ -178,7 +178,7 @@ class OutputBuilder:
             except Exception as exc:  # keep publishing, say why
                 judged.valid = False
                 judged.notes.append(f"endurance failed: {exc}")
-            if psrc == "measured" and self.p["power_source"] == "auto" and \
+            if psrc == "measured" and self.p.power_source == "auto" and \
                     self.inputs.prop_in.received:   # battery-only (no model ever): nothing to say
                 judged.notes.append("power from measurement (model stale)")
         else:
@@ -195,7 +195,7 @@ class OutputBuilder:
         """The EnduranceEstimate; ``judged``: the status of the outputs (status.py),
         ``input_bad``: this output answers a rejected or stale input (not valid)."""
         cfg = self.filter.cfg
-        m = Endurance(t, self.p["frame_id"])
+        m = Endurance(t, self.p.frame_id)
         m.reserve_soc = cfg.reserve_soc
         m.bound_sigma = cfg.bounds_k_sigma
         if self.filter.initialized:
@@ -222,4 +222,4 @@ class OutputBuilder:
         soc = end.soc if f.initialized else NAN
         return BatteryStateEstimate(t, used.voltage_v, used.current_a, soc, f.capacity_ah,
                                     f.params.capacity_ah, f.params.cells_series,
-                                    self.p["frame_id"])
+                                    self.p.frame_id)

@@ -66,9 +66,9 @@ class PackFilter:
     def __init__(self, p: dict):
         self.p = p      # the estimator's settings (shared, read only here)
         self.cfg = EstimatorConfig.from_dict({k: p[k] for k in ESTIMATOR_PARAMS})
-        self.adaptive = bool(p["adapt_parameters"])
+        self.adaptive = bool(p.adapt_parameters)
         self.acfg = AdaptiveConfig.from_mapping({k: p[k] for k in ADAPTIVE_PARAMS}, NODE_NAME)
-        self.cells_pending = p["pack_cells_series"] == 0   # detect at the first rest
+        self.cells_pending = p.pack_cells_series == 0   # detect at the first rest
         self.pack_message = ""
         self.powertrain_message = ""
         self.configure_pack(None)
@@ -79,11 +79,11 @@ class PackFilter:
         """Everything of the filter that depends on the pack: the nameplate's circuit
         (``cells_series`` overrides a nameplate count of 0, once detected), the
         plausibility limits, the state-file hash."""
-        self.params = node_pack(self.p, self.p["battery_file"], cells_series)
+        self.params = node_pack(self.p, self.p.battery_file, cells_series)
         self.circuit = BatteryCircuit(self.params)
         self.capacity_nominal_ah = self.params.c_max_c / 3600.0
-        self.limits = Limits(self.params.cells_series, self.p["min_cell_voltage_v"],
-                             self.p["max_cell_voltage_v"], self.p["max_abs_current_a"])
+        self.limits = Limits(self.params.cells_series, self.p.min_cell_voltage_v,
+                             self.p.max_cell_voltage_v, self.p.max_abs_current_a)
         self.cfg_hash = config_hash(self.params.as_dict(),
                                     {k: self.p[k] for k in ESTIMATOR_PARAMS
                                      if not ESTIMATOR_PARAMS[k].runtime_changeable},
@@ -96,7 +96,7 @@ class PackFilter:
         there at all. A file that is there but broken refuses the start (ConfigError with
         the file and key): a typo must not silently turn the model off."""
         try:
-            d = Path(self.p["config_dir"]) if self.p["config_dir"] else config_dir()
+            d = Path(self.p.config_dir) if self.p.config_dir else config_dir()
         except ConfigError as exc:
             self.powertrain_message = f"no aircraft configuration ({exc})"
             return None
@@ -120,11 +120,11 @@ class PackFilter:
             return None
         measured = finite(i) and i != self.limits.ros_current_sentinel_a
         try:
-            cells = detect_cells(v, self.p["pack_chemistry"])
+            cells = detect_cells(v, self.p.pack_chemistry)
             if measured and abs(i) >= self.cfg.rest_current_threshold_a:
-                r_dc = BatteryCircuit(node_pack(self.p, self.p["battery_file"],
+                r_dc = BatteryCircuit(node_pack(self.p, self.p.battery_file,
                                                 cells)).dc_resistance_ohm()
-                cells = detect_cells(v + abs(i) * r_dc, self.p["pack_chemistry"])
+                cells = detect_cells(v + abs(i) * r_dc, self.p.pack_chemistry)
         except PackError as exc:
             notes.append(f"pack misconfigured: {exc}")
             return None
@@ -153,7 +153,7 @@ class PackFilter:
 
     def reset(self) -> None:
         """A fresh filter: SOC from ``initial_soc`` (NaN: from the first voltage)."""
-        soc0 = self.p["initial_soc"]
+        soc0 = self.p.initial_soc
         self.ekf = self._make_filter(None if math.isnan(soc0) else soc0)
         self._i_hold = NAN                       # current of the last predict step
 
@@ -213,7 +213,7 @@ class PackFilter:
         variance (I_max dt)^2/12, and its last RC_SETTLE_S with this sample's current (the
         RC polarisation then)."""
         e = self.ekf
-        mx = self.p["max_dt_s"]
+        mx = self.p.max_dt_s
         if dt <= max(mx, normal_dt_s):   # a normal sample of this input
             e.predict(current, dt)
             self._i_hold = current
@@ -260,12 +260,12 @@ class PackFilter:
     def soc_floor(self) -> float:
         """SOC sigma the voltage calibration uncertainty leaves (faults.soc_sigma_floor)."""
         return soc_sigma_floor(self.circuit.ocv_at_soc_v, self.ekf.soc,
-                               self.p["voltage_calibration_std_v"])
+                               self.p.voltage_calibration_std_v)
 
     def soc_sigma(self) -> float:
         """Published SOC sigma (faults.published_soc_sigma, as bench.sigma_coverage measures)."""
         return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
-                                   self.p["voltage_calibration_std_v"])
+                                   self.p.voltage_calibration_std_v)
 
     def endurance_and_bounds(self, power: float, p_lo: float, p_hi: float):
         """(result at SOC and ``power``, lower bound: SOC - k sigma at the high power, upper

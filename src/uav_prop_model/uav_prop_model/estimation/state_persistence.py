@@ -36,14 +36,14 @@ class StatePersistence:
 
     def maybe_save(self, t: float, snapshot: Callable[[], Snapshot | None]) -> None:
         """Every state_save_period_s (stamp ``t``) the filter's ``snapshot()``, atomically."""
-        if not self.p["state_file"] or t - self._t_saved < self.p["state_save_period_s"]:
+        if not self.p.state_file or t - self._t_saved < self.p.state_save_period_s:
             return
         self._t_saved = t
         snap = snapshot()
         if snap is None:
             return
         try:
-            save_state(self.p["state_file"], snap, self.wall_clock())
+            save_state(self.p.state_file, snap, self.wall_clock())
             self.saves += 1
         except OSError as exc:
             self.save_failures += 1
@@ -51,7 +51,7 @@ class StatePersistence:
 
     def load(self, cfg_hash: str, n_states: int, adaptive: bool) -> Snapshot | None:
         """The saved state for this configuration and filter, or None (the message says why)."""
-        snap, why = load_state(self.p["state_file"], cfg_hash, self.p["state_max_age_s"],
+        snap, why = load_state(self.p.state_file, cfg_hash, self.p.state_max_age_s,
                                self.wall_clock())
         if snap is None:
             self.message = why
@@ -102,6 +102,6 @@ class StatePersistence:
     def diag(self) -> DiagEntry:
         s_lvl = LEVEL_ERROR if self.save_failures else LEVEL_OK
         return DiagEntry("state_file", s_lvl, self.message or
-                         (self.p["state_file"] or "persistence off"), {
-                             "state_file": self.p["state_file"], "resumed": self.resumed,
+                         (self.p.state_file or "persistence off"), {
+                             "state_file": self.p.state_file, "resumed": self.resumed,
                              "saves": self.saves, "save_failures": self.save_failures})

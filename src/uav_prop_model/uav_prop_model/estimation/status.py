@@ -58,7 +58,7 @@ def output_status(t: float, t_valid_s: float, notes: list[str], current_source: 
         return OutputStatus(E.STATUS_DEGRADED, False, notes + [
             f"pack fault: {faults.pack_fault}"])
     sigma = filt.soc_sigma()
-    if sigma > p["max_valid_soc_std"]:
+    if sigma > p.max_valid_soc_std:
         if e.mismatch_held:   # widened by a model mismatch, not converging
             return OutputStatus(E.STATUS_DEGRADED, False, notes + [
                 f"model mismatch: {e.mismatch_text} (peak NIS "
@@ -91,7 +91,7 @@ def ekf_diag(filt: PackFilter, counts: FilterCounts) -> DiagEntry:
     emin = filt.covariance_min_eigenvalue()
     ekf_lvl = LEVEL_OK if e.initialized else LEVEL_WARN
     held = e.initialized and e.mismatch_held and \
-        filt.soc_sigma() > filt.p["max_valid_soc_std"]   # what makes outputs not valid
+        filt.soc_sigma() > filt.p.max_valid_soc_std   # what makes outputs not valid
     if counts.nan_guard_hits or e.model_mismatch or held:
         ekf_lvl = max(ekf_lvl, LEVEL_WARN)
     ekf_msg = f"SOC {e.soc:.3f} +/- {e.soc_sigma:.3f}" if e.initialized else "not initialised"
