@@ -82,3 +82,25 @@ def test_functions_are_short():
                 if n > MAX_FUNCTION_LINES:
                     long.append(f"{p.relative_to(PKG)}:{node.lineno} {node.name}: {n} lines")
     assert not long, f"functions over {MAX_FUNCTION_LINES} lines:\n" + "\n".join(long)
+
+
+def test_the_readme_layout_table_matches_the_tree():
+    """Every module is named in its folder's row of the README's layout table, and every
+    module name a row gives exists."""
+    import re
+    text = (PKG.parents[2] / "README.md").read_text()
+    section = text[text.index("## Layout"):text.index("## Make targets")]
+    rows = {}
+    for line in section.splitlines():
+        cells = line.split("|")
+        folder = re.findall(r"`([a-z_]+)/`", cells[2]) if len(cells) > 3 else []
+        if folder:
+            rows[folder[0]] = set(re.findall(r"`([a-z_0-9]+)`", cells[3]))
+    folders = {p.name for p in PKG.iterdir() if p.is_dir() and p.name in LAYERS}
+    assert folders <= set(rows), f"folders without a row: {sorted(folders - set(rows))}"
+    bad = []
+    for folder, names in rows.items():
+        mods = {p.stem for p in (PKG / folder).glob("*.py") if p.stem != "__init__"}
+        bad += [f"{folder}/{m}: not in the table" for m in sorted(mods - names)]
+        bad += [f"{folder}/{n}: in the table, not in the tree" for n in sorted(names - mods)]
+    assert not bad, "\n".join(bad)

@@ -1,4 +1,4 @@
-"""What the log importers (``ulog2bag``, ``mavlog2bag``) share: the bag they write.
+"""What the log importers (:mod:`.ulog`, :mod:`.mavlog`) share: the bag they write.
 
 The bag has the topics the live ``mavlink_bridge`` publishes, with the same types and
 conventions, so ``uav_prop offline``, ``uav_prop report`` and ``uav_prop replay`` treat an

@@ -2,7 +2,7 @@
 point of no return -- against the simulator's truth (no ROS).
 
 Three estimators are added to every scenario, fed the same measured samples as the others,
-on the adaptive filter (``battery.ekf_adaptive.AdaptiveBatteryEKF``, the node's
+on the adaptive filter (``filters.adaptive.AdaptiveBatteryEKF``, the node's
 ``adapt_parameters: true``) unless said, all through :class:`~uav_prop_model.forecast.processor.
 ForecastProcessor` exactly as the estimator node calls it:
 

@@ -40,7 +40,7 @@ DC resistance against our 0.018 ohm: 6.7x, a different chemistry, not a structur
 
 **Estimators**, all with the same prior knowledge (battery.yaml's circuit: 26 400 C usable,
 its OCV curve, its resistances, the scenario's configured initial SOC):
-`uav_prop_ekf` = `battery.ekf.BatteryEKF` (the class the estimator node's `EstimatorProcessor`
+`uav_prop_ekf` = `filters.fixed.BatteryEKF` (the class the estimator node's `EstimatorProcessor`
 wraps with `adapt_parameters: false`); `uav_prop_ekf_adaptive` (`filters/adaptive.py`,
 7-state on filterpy: + capacity, resistance and slow-pair resistance scales and a voltage bias, voltage noise learnt;
 the node's default, `adapt_parameters: true`);

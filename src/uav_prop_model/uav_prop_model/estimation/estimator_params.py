@@ -79,7 +79,7 @@ PARAMS: dict[str, Param] = {
                              0.0, 1e9),
     "state_save_period_s": Param(1.0, "save the state every this much (stamp time)", "s",
                                  0.01, 3600.0),
-    # ---- sensor faults (faults.py, docs/hardening.md "Sensor faults")
+    # ---- sensor faults (fault_checks.py, docs/hardening.md "Sensor faults")
     "current_check": Param(True, "cross-check the measured current against the propulsion "
                            "model's predicted current/power and the voltage sag (stuck, "
                            "sign flip); implausible -> model current, flipped -> -I"),

@@ -25,7 +25,7 @@ calls these per battery sample and reacts (current source, re-initialisation, st
   ``sigma_v`` leaves (sigma_v / dOCV/dSOC): a bias below the full-charge OCV is not
   observable from the voltage alone, so the published sigma must cover it.
 * :func:`published_soc_sigma` -- the SOC sigma the estimator node publishes: the filter's own
-  combined with that floor (one function for the node and for ``tools.sigma_coverage``).
+  combined with that floor (one function for the node and for ``bench.sigma_coverage``).
 """
 from __future__ import annotations
 
@@ -253,7 +253,7 @@ def soc_sigma_floor(ocv_of_soc, soc: float, sigma_v: float, dsoc: float = 0.02,
 def published_soc_sigma(filt, ocv_of_soc, calibration_std_v: float) -> float:
     """The SOC sigma the estimator node publishes (EnduranceEstimate.soc_std, the BatteryState
     estimate, the valid flag's test): the filter's own ``filt.soc_sigma`` -- which already holds
-    its NIS-mismatch floor (battery.ekf.NisMonitor) and, for the fixed filter, its consider
+    its NIS-mismatch floor (filters.consistency.NisMonitor) and, for the fixed filter, its consider
     terms (battery_consider) -- in quadrature with the voltage-calibration floor
     :func:`soc_sigma_floor` at ``filt.soc`` (independent error sources)."""
     return math.hypot(filt.soc_sigma, soc_sigma_floor(ocv_of_soc, filt.soc, calibration_std_v))

@@ -88,7 +88,7 @@ class FaultDetector:
             bool(self.voltage_offset_v)
 
     def diag(self, pack_reinits: int, last_reset_reason: str, soc_floor: float) -> DiagEntry:
-        """Sensor faults (faults.py): ERROR for a pack mismatch, WARN for a current fault,
+        """Sensor faults (fault_checks.py): ERROR for a pack mismatch, WARN for a current fault,
         a voltage offset or a swap seen; each named with its numbers."""
         cc, sw = self.current_check, self.swap
         found = []

@@ -18,7 +18,7 @@ correlations (:class:`Sources`):
   sag under load is SOC or resistance);
 * the fixed filter does not estimate capacity and resistance but carries their prior
   (``consider_capacity_rel_std``, ``consider_resistance_rel_std``) in its SOC sigma through
-  the consider sensitivity M (``battery.consider``): e_q = e_w + M (e_r, e_c), so
+  the consider sensitivity M (``filters.consider``): e_q = e_w + M (e_r, e_c), so
   cov(e_q, e_c) = M_qc sigma_c^2, cov(e_q, e_r) = M_qr sigma_r^2 -- the SAME capacity error
   that made the counted coulombs wrong makes the charge left wrong, so the two add
   linearly ((M_qc + Q) e_c, capacity drift of a whole flight), not in quadrature;
