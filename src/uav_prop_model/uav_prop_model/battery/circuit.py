@@ -65,6 +65,9 @@ class BatteryCircuit:
 
     The state ``x`` is a length-3 array ``(qb_c, qcp_c, qcs_c)`` in coulombs. All methods
     are pure (no internal state), so one instance can serve many simulations/filters.
+    Read-only parameters, plain float attributes: ``capacity_c`` C_max [C] (eq. 5),
+    ``r_i_ohm`` R_i, ``r_s_ohm`` R_s, ``r_p_ohm`` R_p [ohm], ``c_s_f`` C_s [F], ``tau_s_s``
+    R_s C_s [s].
     """
 
     STATE_NAMES = ("qb_c", "qcp_c", "qcs_c")
@@ -74,48 +77,21 @@ class BatteryCircuit:
     def __init__(self, params: "BatteryParams"):
         self.params = params
         p = params
-        # Cached floats for the scalar hot path.
-        self._rs, self._cs, self._rp = p.r_s_ohm, p.c_s_f, p.r_p_ohm
+        # Plain float attributes (the hot paths read them without a call): R_s, C_s, R_p [ohm,
+        # F, ohm], tau_s = R_s C_s [s], C_max (eq. 5) [C], R_i [ohm].
+        self.r_s_ohm = self._rs = p.r_s_ohm
+        self.c_s_f = self._cs = p.c_s_f
+        self.r_p_ohm = self._rp = p.r_p_ohm
         self._gp = 1.0 / p.r_p_ohm          # parasitic conductance [S]
-        self._tau_s = p.r_s_ohm * p.c_s_f
+        self.tau_s_s = self._tau_s = p.r_s_ohm * p.c_s_f
         self._ccp0, self._ccp1, self._ccp2 = p.c_cp0_f, p.c_cp1_f, p.c_cp2
         self._rcp0, self._rcp1, self._rcp2 = p.r_cp0_ohm, p.r_cp1_ohm, p.r_cp2
         self._cb0, self._cb1, self._cb2, self._cb3 = p.c_b0_f, p.c_b1_f, p.c_b2_f, p.c_b3_f
-        self._cmax, self._ri = p.c_max_c, p.r_i_ohm
+        self.capacity_c = self._cmax = p.c_max_c
+        self.r_i_ohm = self._ri = p.r_i_ohm
         self._soc_off = 1.0 - p.q_max_c / p.c_max_c  # SOC = soc_off + qb/Cmax
         self.v_cutoff_v = p.v_cutoff_per_cell_v * p.cells_series
         self._ocv_table: tuple[np.ndarray, np.ndarray] | None = None   # built on first use
-
-    # ---- read-only parameters and the SOC <-> charge map (public) --------------------------
-    @property
-    def r_i_ohm(self) -> float:
-        """R_i, the internal series resistance [ohm]."""
-        return self._ri
-
-    @property
-    def capacity_c(self) -> float:
-        """C_max, the usable charge capacity [C] (eq. 5)."""
-        return self._cmax
-
-    @property
-    def r_s_ohm(self) -> float:
-        """R_s, the resistance of the slow Rs||Cs pair [ohm]."""
-        return self._rs
-
-    @property
-    def r_p_ohm(self) -> float:
-        """R_p, the parasitic (self-discharge) resistance [ohm]."""
-        return self._rp
-
-    @property
-    def c_s_f(self) -> float:
-        """C_s, the capacitance of the slow Rs||Cs pair [F]."""
-        return self._cs
-
-    @property
-    def tau_s_s(self) -> float:
-        """tau_s = R_s C_s, the time constant of the slow pair [s]."""
-        return self._tau_s
 
     # ---- eq. 5: SOC <-> charge on Cb ------------------------------------------------------
     def charge_at_soc(self, soc: float) -> float:
@@ -207,7 +183,7 @@ class BatteryCircuit:
         of :meth:`internal_voltage_v`)."""
         s = self.soc_at_charge(qb_c)
         return self.node_voltage_of_v(qb_c, qcp_c, qcs_c, self.storage_capacitance_f(s),
-                                      self.polarization_capacitance_f(s))
+                                      self._polarization_capacitance_and_exp(s)[0])
 
     def internal_voltage_v(self, x) -> float:
         """V_p [V] of the state ``x``: the terminal voltage at zero current."""
@@ -233,11 +209,10 @@ class BatteryCircuit:
         return self.terminal_voltage_of_node_v(self.internal_voltage_v(x), current_a)
 
     # ---- dynamics: the kernel's exponential step ---------------------------------------------
-    def step_scalar(self, qb: float, qcp: float, qcs: float, current_a: float,
-                    dt_s: float) -> tuple[float, float, float]:
-        """The charges after ``dt_s`` [s] at constant ``current_a`` [A] on plain floats
-        (:func:`.kernel.step_charges`, the exponential step)."""
-        return step_charges(self, qb, qcp, qcs, current_a, dt_s)
+    #: The charges (q_b, q_cp, q_cs) [C] after ``dt_s`` [s] at constant ``current_a`` [A] on
+    #: plain floats: :func:`.kernel.step_charges` itself (the exponential step), so the hot
+    #: path of the simulator and the forecasts pays no extra call.
+    step_scalar = step_charges
 
     def step(self, x, current_a: float, dt_s: float) -> np.ndarray:
         """Advance the state by ``dt_s`` at constant ``current_a`` (:meth:`step_scalar`)."""

@@ -40,6 +40,7 @@ import numpy as np
 
 from .circuit import BatteryCircuit, PowerLimitError
 from .discharge_table import DischargeTable, discharge_table
+from .kernel import step_charges_at_node
 
 __all__ = ["EnduranceResult", "paper_endurance_s", "forward_endurance", "forward_endurance_s",
            "endurance_quasi_steady", "range_m"]
@@ -132,40 +133,40 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
     const_p = power_w is not None
     load = float(power_w if const_p else current_a)
 
-    def current(vp_: float) -> float:
-        return c.current_for_power_vp(vp_, load) if const_p else load
+    current = c.current_for_power_vp if const_p else lambda vp_, load_: load_
 
     def result(t: float, limit: str, qb_: float, v_: float, n: int) -> EnduranceResult:
         return EnduranceResult(t, limit, c.soc_at_charge(qb_), v_, n)
 
-    done, i0, v0 = limit_at_start(c, qb, c.node_voltage_v(qb, qcp, qcs), current, load, q_res,
+    vp0 = c.node_voltage_v(qb, qcp, qcs)
+    done, i0, v0 = limit_at_start(c, qb, vp0, lambda vp_: current(vp_, load), load, q_res,
                                   v_cut)
     if done is not None:
         return done
 
-    step = c.step_scalar
+    step, vp_of, vt_of = step_charges_at_node, c.node_voltage_v, c.terminal_voltage_of_node_v
     t = 0.0
     n = 0
     dq_step = dsoc_per_step * cmax
-    while t < horizon_s:
+    while t < horizon_s:           # vp0: the node voltage at the step's start (computed once)
         dt = min(max(dq_step / i0, dt_min_s), dt_max_s, horizon_s - t)
-        nb, ncp, ncs = step(qb, qcp, qcs, i0, dt)
+        nb, ncp, ncs = step(c, qb, qcp, qcs, vp0, i0, dt)
         i_use = i0
         if const_p:
             try:
-                i1 = current(c.node_voltage_v(nb, ncp, ncs))
+                i1 = current(vp_of(nb, ncp, ncs), load)
             except PowerLimitError:
                 i1 = None
             if i1 is not None:
                 i_use = 0.5 * (i0 + i1)
-                nb, ncp, ncs = step(qb, qcp, qcs, i_use, dt)
+                nb, ncp, ncs = step(c, qb, qcp, qcs, vp0, i_use, dt)
         n += 1
-        vp1 = c.node_voltage_v(nb, ncp, ncs)
+        vp1 = vp_of(nb, ncp, ncs)
         try:
-            i1 = current(vp1)
+            i1 = current(vp1, load)
         except PowerLimitError:
             return result(t + dt, LIMIT_POWER, nb, vp1, n)
-        v1 = c.terminal_voltage_of_node_v(vp1, i1)
+        v1 = vt_of(vp1, i1)
         if nb <= q_res:  # q_b is linear in time within the step
             frac = (qb - q_res) / (qb - nb)
             v_end = v0 + frac * (v1 - v0)
@@ -177,7 +178,7 @@ def forward_endurance(circuit: BatteryCircuit, x, power_w: float | None = None,
             frac_v = (v0 - v_cut) / (v0 - v1)
             return result(t + frac_v * dt, LIMIT_CUTOFF, qb + frac_v * (nb - qb), v_cut, n)
         t += dt
-        qb, qcp, qcs, i0, v0 = nb, ncp, ncs, i1, v1
+        qb, qcp, qcs, i0, v0, vp0 = nb, ncp, ncs, i1, v1, vp1
     return result(t, LIMIT_HORIZON, qb, v0, n)
 
 

@@ -60,17 +60,17 @@ def node_voltage_gradient(c: "BatteryCircuit", qb: float, qcp: float, qcs: float
     cb = c.storage_capacitance_f(s)
     dcb = c.storage_capacitance_slope_f(s)
     ccp, dccp = c.polarization_capacitance_and_slope(s)
-    cs = c.c_s_f
     vp = c.node_voltage_of_v(qb, qcp, qcs, cb, ccp)
     h0 = 1.0 / cb - qb * dcb / (cb * cb * cmax) + qcp * dccp / (ccp * ccp * cmax)
-    return vp, h0, -1.0 / ccp, -1.0 / cs
+    return vp, h0, -1.0 / ccp, -1.0 / c.c_s_f
 
 
-def _exponential_step(c: "BatteryCircuit", u: float, qcp: float, qcs: float, ib: float,
-                      dt: float, kc: float, kr: float, ks: float):
-    """The exponential step with i_b frozen (module docstring): the next charges and the
-    intermediates the Jacobians need, (x_next, T, T', tau_p, a_p, b_p, tau_s, a_s, b_s)."""
-    sm = c.soc_at_charge(u) - 0.5 * ib * dt / (kc * c.capacity_c)
+def _exponential_step(c: "BatteryCircuit", s: float, u: float, qcp: float, qcs: float,
+                      ib: float, dt: float, kc: float, kr: float, ks: float):
+    """The exponential step with i_b frozen (module docstring) from the charges at SOC ``s``
+    (eq. 5 of ``u``): the next charges and the intermediates the Jacobians need,
+    (x_next, T, T', tau_p, a_p, b_p, tau_s, a_s, b_s)."""
+    sm = s - 0.5 * ib * dt / (kc * c.capacity_c)
     t_p, dt_p = c.polarization_time_constant_and_slope(sm)
     taup = kr * t_p
     ap = math.exp(-dt / taup)
@@ -95,9 +95,17 @@ def derivatives(c: "BatteryCircuit", x, current_a: float) -> np.ndarray:
 def step_charges(c: "BatteryCircuit", qb: float, qcp: float, qcs: float, current_a: float,
                  dt_s: float) -> tuple[float, float, float]:
     """The charges (q_b, q_cp, q_cs) [C] after ``dt_s`` [s] at constant ``current_a`` [A]
-    (the configured pack: k_c = k_r = k_s = 1)."""
-    ib = c.branch_current_a(current_a, c.node_voltage_v(qb, qcp, qcs))
-    return _exponential_step(c, qb, qcp, qcs, ib, dt_s, 1.0, 1.0, 1.0)[0]
+    (the configured pack: k_c = k_r = k_s = 1); :meth:`.circuit.BatteryCircuit.step_scalar`."""
+    return step_charges_at_node(c, qb, qcp, qcs, c.node_voltage_v(qb, qcp, qcs), current_a,
+                                dt_s)
+
+
+def step_charges_at_node(c: "BatteryCircuit", qb: float, qcp: float, qcs: float, vp: float,
+                         current_a: float, dt_s: float) -> tuple[float, float, float]:
+    """:func:`step_charges` given the node voltage ``vp`` [V] of the charges
+    (:meth:`.circuit.BatteryCircuit.node_voltage_v`), for callers that already hold it."""
+    return _exponential_step(c, c.soc_at_charge(qb), qb, qcp, qcs,
+                             c.branch_current_a(current_a, vp), dt_s, 1.0, 1.0, 1.0)[0]
 
 
 def scaled_step_jacobians(c: "BatteryCircuit", u: float, qcp: float, qcs: float, cur: float,
@@ -109,8 +117,8 @@ def scaled_step_jacobians(c: "BatteryCircuit", u: float, qcp: float, qcs: float,
     irp = 1.0 / c.r_p_ohm
     g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp          # g = di_b/dx (plain floats: hot path)
     ib = c.branch_current_a(cur, vp)
-    xn, t_p, dt_p, taup, ap, bp, taus, as_, bs = _exponential_step(c, u, qcp, qcs, ib, dt,
-                                                                   kc, kr, ks)
+    xn, t_p, dt_p, taup, ap, bp, taus, as_, bs = _exponential_step(
+        c, c.soc_at_charge(u), u, qcp, qcs, ib, dt, kc, kr, ks)
     cmax = c.capacity_c
     kcm = kc * cmax
     hk = -0.5 * dt / kcm
