@@ -29,7 +29,7 @@ The equations, one method of :class:`BatteryCircuit` each::
     C_b  = Cb0 + Cb1 SOC + Cb2 SOC^2 + Cb3 SOC^3  (eq. 2)  storage_capacitance_f
     C_cp = Ccp0 + Ccp1 exp(Ccp2 SOC)              (eq. 3)  polarization_capacitance_f
     R_cp = Rcp0 + Rcp1 exp(Rcp2 SOC)              (eq. 4)  polarization_resistance_ohm
-    T    = R_cp C_cp  (the fast pair's time constant)  polarization_time_constant_and_slope
+    T    = R_cp C_cp  (the fast pair's time constant)  polarization_time_constant_s
     V_b  = q_b/C_b(SOC)   (open-circuit voltage)           ocv_at_soc_v
     V_p  = q_b/C_b - q_cp/C_cp - q_cs/C_s  (node P)        node_voltage_of_v
     i_b  = I + V_p/R_p    (through Cb and both pairs)      branch_current_a
@@ -111,35 +111,28 @@ class BatteryCircuit:
         """dC_b/dSOC [F] of eq. 2."""
         return self._cb1 + soc * (2.0 * self._cb2 + 3.0 * soc * self._cb3)
 
-    def _polarization_capacitance_and_exp(self, soc: float) -> tuple[float, float]:
-        """(C_cp(SOC) [F], exp(Ccp2 SOC)): eq. 3."""
-        e = math.exp(self._ccp2 * soc)
-        return self._ccp0 + self._ccp1 * e, e
-
-    def _polarization_resistance_and_exp(self, soc: float) -> tuple[float, float]:
-        """(R_cp(SOC) [ohm], exp(Rcp2 SOC)): eq. 4 (Rcp0 corrected, :mod:`.chemistry`)."""
-        e = math.exp(self._rcp2 * soc)
-        return self._rcp0 + self._rcp1 * e, e
-
-    def polarization_capacitance_and_slope(self, soc: float) -> tuple[float, float]:
-        """(C_cp(SOC), dC_cp/dSOC) [F] of eq. 3."""
-        ccp, e = self._polarization_capacitance_and_exp(soc)
-        return ccp, self._ccp1 * self._ccp2 * e
-
     def polarization_capacitance_f(self, soc: float) -> float:
         """C_cp(SOC) [F], eq. 3."""
-        return self._polarization_capacitance_and_exp(soc)[0]
+        return self._ccp0 + self._ccp1 * math.exp(self._ccp2 * soc)
+
+    def polarization_capacitance_slope_f(self, soc: float) -> float:
+        """dC_cp/dSOC [F] of eq. 3."""
+        return self._ccp1 * self._ccp2 * math.exp(self._ccp2 * soc)
 
     def polarization_resistance_ohm(self, soc: float) -> float:
-        """R_cp(SOC) [ohm], eq. 4."""
-        return self._polarization_resistance_and_exp(soc)[0]
+        """R_cp(SOC) [ohm], eq. 4 (Rcp0 corrected, :mod:`.chemistry`)."""
+        return self._rcp0 + self._rcp1 * math.exp(self._rcp2 * soc)
 
-    def polarization_time_constant_and_slope(self, soc: float) -> tuple[float, float]:
-        """(T, dT/dSOC) [s]: T = R_cp(SOC) C_cp(SOC), the time constant of the Rcp||Ccp pair
-        (eqs. 3, 4), and its slope R_cp' C_cp + R_cp C_cp'."""
-        rcp, er = self._polarization_resistance_and_exp(soc)
-        ccp, ec = self._polarization_capacitance_and_exp(soc)
-        return rcp * ccp, self._rcp1 * self._rcp2 * er * ccp + rcp * self._ccp1 * self._ccp2 * ec
+    def polarization_time_constant_s(self, soc: float) -> float:
+        """T = R_cp(SOC) C_cp(SOC) [s], the time constant of the Rcp||Ccp pair (eqs. 3, 4)."""
+        return self.polarization_resistance_ohm(soc) * self.polarization_capacitance_f(soc)
+
+    def polarization_time_constant_slope_s(self, soc: float) -> float:
+        """dT/dSOC = R_cp' C_cp + R_cp C_cp' [s] of :meth:`polarization_time_constant_s`
+        (the slopes of eqs. 3, 4)."""
+        return self._rcp1 * self._rcp2 * math.exp(self._rcp2 * soc) * \
+            self.polarization_capacitance_f(soc) + self.polarization_resistance_ohm(soc) * \
+            self._ccp1 * self._ccp2 * math.exp(self._ccp2 * soc)
 
     # ---- open-circuit voltage V_b = q_b/C_b (eqs. 2, 5) ------------------------------------
     def ocv_at_soc_v(self, soc):
@@ -183,7 +176,7 @@ class BatteryCircuit:
         of :meth:`internal_voltage_v`)."""
         s = self.soc_at_charge(qb_c)
         return self.node_voltage_of_v(qb_c, qcp_c, qcs_c, self.storage_capacitance_f(s),
-                                      self._polarization_capacitance_and_exp(s)[0])
+                                      self.polarization_capacitance_f(s))
 
     def internal_voltage_v(self, x) -> float:
         """V_p [V] of the state ``x``: the terminal voltage at zero current."""

@@ -59,19 +59,20 @@ def node_voltage_gradient(c: "BatteryCircuit", qb: float, qcp: float, qcs: float
     s = c.soc_at_charge(qb)
     cb = c.storage_capacitance_f(s)
     dcb = c.storage_capacitance_slope_f(s)
-    ccp, dccp = c.polarization_capacitance_and_slope(s)
+    ccp = c.polarization_capacitance_f(s)
+    dccp = c.polarization_capacitance_slope_f(s)
     vp = c.node_voltage_of_v(qb, qcp, qcs, cb, ccp)
     h0 = 1.0 / cb - qb * dcb / (cb * cb * cmax) + qcp * dccp / (ccp * ccp * cmax)
     return vp, h0, -1.0 / ccp, -1.0 / c.c_s_f
 
 
 def _exponential_step(c: "BatteryCircuit", s: float, u: float, qcp: float, qcs: float,
-                      ib: float, dt: float, kc: float, kr: float, ks: float):
+                      ib: float, dt: float, kc: float, kr: float, ks: float, jacobian: bool):
     """The exponential step with i_b frozen (module docstring) from the charges at SOC ``s``
-    (eq. 5 of ``u``): the next charges and the intermediates the Jacobians need,
-    (x_next, T, T', tau_p, a_p, b_p, tau_s, a_s, b_s)."""
+    (eq. 5 of ``u``): the next charges (x_next) alone, or with ``jacobian`` with the
+    intermediates the Jacobians need, (x_next, T, T', tau_p, a_p, b_p, tau_s, a_s, b_s)."""
     sm = s - 0.5 * ib * dt / (kc * c.capacity_c)
-    t_p, dt_p = c.polarization_time_constant_and_slope(sm)
+    t_p = c.polarization_time_constant_s(sm)
     taup = kr * t_p
     ap = math.exp(-dt / taup)
     bp = (1.0 - ap) * taup
@@ -79,7 +80,9 @@ def _exponential_step(c: "BatteryCircuit", s: float, u: float, qcp: float, qcs: 
     as_ = math.exp(-dt / taus)
     bs = (1.0 - as_) * taus
     xn = (u - ib * dt / kc, ap * qcp + bp * ib, as_ * qcs + bs * ib)
-    return xn, t_p, dt_p, taup, ap, bp, taus, as_, bs
+    if not jacobian:
+        return xn
+    return xn, t_p, c.polarization_time_constant_slope_s(sm), taup, ap, bp, taus, as_, bs
 
 
 def derivatives(c: "BatteryCircuit", x, current_a: float) -> np.ndarray:
@@ -96,8 +99,11 @@ def step_charges(c: "BatteryCircuit", qb: float, qcp: float, qcs: float, current
                  dt_s: float) -> tuple[float, float, float]:
     """The charges (q_b, q_cp, q_cs) [C] after ``dt_s`` [s] at constant ``current_a`` [A]
     (the configured pack: k_c = k_r = k_s = 1); :meth:`.circuit.BatteryCircuit.step_scalar`."""
-    return step_charges_at_node(c, qb, qcp, qcs, c.node_voltage_v(qb, qcp, qcs), current_a,
-                                dt_s)
+    s = c.soc_at_charge(qb)
+    vp = c.node_voltage_of_v(qb, qcp, qcs, c.storage_capacitance_f(s),
+                             c.polarization_capacitance_f(s))
+    return _exponential_step(c, s, qb, qcp, qcs, c.branch_current_a(current_a, vp), dt_s,
+                             1.0, 1.0, 1.0, False)
 
 
 def step_charges_at_node(c: "BatteryCircuit", qb: float, qcp: float, qcs: float, vp: float,
@@ -105,7 +111,7 @@ def step_charges_at_node(c: "BatteryCircuit", qb: float, qcp: float, qcs: float,
     """:func:`step_charges` given the node voltage ``vp`` [V] of the charges
     (:meth:`.circuit.BatteryCircuit.node_voltage_v`), for callers that already hold it."""
     return _exponential_step(c, c.soc_at_charge(qb), qb, qcp, qcs,
-                             c.branch_current_a(current_a, vp), dt_s, 1.0, 1.0, 1.0)[0]
+                             c.branch_current_a(current_a, vp), dt_s, 1.0, 1.0, 1.0, False)
 
 
 def scaled_step_jacobians(c: "BatteryCircuit", u: float, qcp: float, qcs: float, cur: float,
@@ -118,7 +124,7 @@ def scaled_step_jacobians(c: "BatteryCircuit", u: float, qcp: float, qcs: float,
     g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp          # g = di_b/dx (plain floats: hot path)
     ib = c.branch_current_a(cur, vp)
     xn, t_p, dt_p, taup, ap, bp, taus, as_, bs = _exponential_step(
-        c, c.soc_at_charge(u), u, qcp, qcs, ib, dt, kc, kr, ks)
+        c, c.soc_at_charge(u), u, qcp, qcs, ib, dt, kc, kr, ks, True)
     cmax = c.capacity_c
     kcm = kc * cmax
     hk = -0.5 * dt / kcm

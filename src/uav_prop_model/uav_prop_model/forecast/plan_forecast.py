@@ -10,9 +10,10 @@ their boundaries):
    a 10 m x 0.5 % SOC grid) x ``load_scale`` + the leg's planned payload + ``bias_w`` (the
    measured-minus-model power learnt in flight, :mod:`.load_forecast`);
 2. the battery current for P at the circuit state (``BatteryCircuit.current_for_power``),
-   one step of the circuit's own exponential integrator (``BatteryCircuit.step_scalar``)
-   with it, the current re-evaluated at the end state and the step redone with the mean
-   (predictor-corrector, as ``endurance.forward_endurance``);
+   one step of the circuit's own exponential integrator (``BatteryCircuit.step_scalar``;
+   :func:`~uav_prop_model.battery.kernel.step_charges_at_node`, the node voltage carried
+   along) with it, the current re-evaluated at the end state and the step redone with the
+   mean (predictor-corrector, as ``endurance.forward_endurance``);
 3. the reserve SOC and the cut-off voltage are located inside the step by linear
    interpolation (q_b is linear in time within a step).
 
@@ -36,6 +37,7 @@ from dataclasses import dataclass, field
 
 from ..propulsion.aerodynamics import FlightCondition
 from ..battery.circuit import BatteryCircuit, PowerLimitError
+from ..battery.kernel import step_charges_at_node
 from .plan import TimedLeg
 from .wind import mean_ground_speed_mps
 
@@ -177,8 +179,8 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
     r = PlanForecastResult()
     x = tuple(float(v) for v in state)
     q_res = float(c.initial_state(reserve_soc)[0])
-    soc_of, step, cur_of, vt_of = c.soc, c.step_scalar, c.current_for_power, \
-        c.terminal_voltage_v
+    soc_of, cur_of, vt_of = c.soc, c.current_for_power_vp, c.terminal_voltage_of_node_v
+    vp = c.internal_voltage_v(x)       # V_p of x, carried along with x (computed once)
     plan_s = sum(tl.duration_s for tl in legs)
     r.plan_remaining_s = plan_s
     t = q_drawn = energy = dist = 0.0
@@ -199,23 +201,23 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         alt = tl.start_altitude_m if held else tl.altitude_m(t_in + 0.5 * h)
         p = _step_power(power, tl, alt, soc_of(x), load_scale, bias_w)
         try:
-            i0 = i_prev if p == p_prev else cur_of(x, p)
+            i0 = i_prev if p == p_prev else cur_of(vp, p)
         except PowerLimitError:
             r.limit = r.limit or LIMIT_POWER
             break
         if not r.t_s:                  # the first sample: now
-            _start(r, tl, t_in, held, x, p, i0, vt_of(x, i0), plan_done, q_res, v_cut)
+            _start(r, tl, t_in, held, x, p, i0, vt_of(vp, i0), plan_done, q_res, v_cut)
         if p <= 0.0 and plan_done:
             r.limit = r.limit or "no_load"
             r.time_to_reserve_s = math.inf
             break
         try:
-            xn, i1 = _circuit_step(step, cur_of, x, i0, p, h)
+            xn, vpn, i1 = _circuit_step(c, x, vp, i0, p, h)
         except PowerLimitError:
             r.limit = r.limit or LIMIT_POWER
             break
         p_prev, i_prev = p, i1
-        v0, v1 = vt_of(x, i0), vt_of(xn, i1)
+        v0, v1 = vt_of(vp, i0), vt_of(vpn, i1)
         dq = x[0] - xn[0]
         at_step = (t, h, tl.index, i0, i1, q_drawn, dq, energy, p, held)
         if not r.limit and xn[0] <= q_res < x[0]:
@@ -227,7 +229,7 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
             if not plan_done:          # the pack cannot go on: the plan ends here
                 x = _land_at_cutoff(r, tl.index, x, xn, f, soc_of, v_cut, q_drawn + f * dq)
             break
-        x = xn
+        x, vp = xn, vpn
         t += h
         q_drawn += dq
         energy += p * h
@@ -248,12 +250,15 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
     return r
 
 
-def _circuit_step(step, cur_of, x, i0: float, p: float, h: float):
+def _circuit_step(c: BatteryCircuit, x, vp: float, i0: float, p: float, h: float):
     """One predictor-corrector step of the circuit at power ``p`` (step 2 of the module
-    docstring): (end state, current there)."""
-    i1 = cur_of(step(*x, i0, h), p)
-    xn = step(*x, 0.5 * (i0 + i1), h)
-    return xn, cur_of(xn, p)
+    docstring) from the state ``x`` whose node voltage is ``vp``: (end state, its node
+    voltage, the current there)."""
+    vp_of, cur_of = c.node_voltage_v, c.current_for_power_vp
+    i1 = cur_of(vp_of(*step_charges_at_node(c, *x, vp, i0, h)), p)
+    xn = step_charges_at_node(c, *x, vp, 0.5 * (i0 + i1), h)
+    vpn = vp_of(*xn)
+    return xn, vpn, cur_of(vpn, p)
 
 
 def _cached_ground_speed(cache: dict, tl: TimedLeg, held: bool, wind) -> float:
