@@ -98,7 +98,9 @@ def derivatives(c: "BatteryCircuit", x, current_a: float) -> np.ndarray:
 def step_charges(c: "BatteryCircuit", qb: float, qcp: float, qcs: float, current_a: float,
                  dt_s: float) -> tuple[float, float, float]:
     """The charges (q_b, q_cp, q_cs) [C] after ``dt_s`` [s] at constant ``current_a`` [A]
-    (the configured pack: k_c = k_r = k_s = 1); :meth:`.circuit.BatteryCircuit.step_scalar`."""
+    (the configured pack: k_c = k_r = k_s = 1): the exponential step (module docstring) with
+    SOC (eq. 5), C_b (eq. 2), C_cp (eq. 3) and R_cp (eq. 4) of :mod:`.circuit`;
+    :meth:`.circuit.BatteryCircuit.step_scalar` is this function."""
     s = c.soc_at_charge(qb)
     vp = c.node_voltage_of_v(qb, qcp, qcs, c.storage_capacitance_f(s),
                              c.polarization_capacitance_f(s))
