@@ -29,7 +29,7 @@ The equations, one method of :class:`BatteryCircuit` each::
     C_b  = Cb0 + Cb1 SOC + Cb2 SOC^2 + Cb3 SOC^3  (eq. 2)  storage_capacitance_f
     C_cp = Ccp0 + Ccp1 exp(Ccp2 SOC)              (eq. 3)  polarization_capacitance_f
     R_cp = Rcp0 + Rcp1 exp(Rcp2 SOC)              (eq. 4)  polarization_resistance_ohm
-    T    = R_cp C_cp  (the fast pair's time constant)  polarization_time_constant_and_slope
+    T    = R_cp C_cp  (the fast pair's time constant)  polarization_time_constant_s
     V_b  = q_b/C_b(SOC)   (open-circuit voltage)           ocv_at_soc_v
     V_p  = q_b/C_b - q_cp/C_cp - q_cs/C_s  (node P)        node_voltage_of_v
     i_b  = I + V_p/R_p    (through Cb and both pairs)      branch_current_a
@@ -65,6 +65,9 @@ class BatteryCircuit:
 
     The state ``x`` is a length-3 array ``(qb_c, qcp_c, qcs_c)`` in coulombs. All methods
     are pure (no internal state), so one instance can serve many simulations/filters.
+    Read-only parameters, plain float attributes: ``capacity_c`` C_max [C] (eq. 5),
+    ``r_i_ohm`` R_i, ``r_s_ohm`` R_s, ``r_p_ohm`` R_p [ohm], ``c_s_f`` C_s [F], ``tau_s_s``
+    R_s C_s [s].
     """
 
     STATE_NAMES = ("qb_c", "qcp_c", "qcs_c")
@@ -74,48 +77,21 @@ class BatteryCircuit:
     def __init__(self, params: "BatteryParams"):
         self.params = params
         p = params
-        # Cached floats for the scalar hot path.
-        self._rs, self._cs, self._rp = p.r_s_ohm, p.c_s_f, p.r_p_ohm
+        # Plain float attributes (the hot paths read them without a call): R_s, C_s, R_p [ohm,
+        # F, ohm], tau_s = R_s C_s [s], C_max (eq. 5) [C], R_i [ohm].
+        self.r_s_ohm = self._rs = p.r_s_ohm
+        self.c_s_f = self._cs = p.c_s_f
+        self.r_p_ohm = self._rp = p.r_p_ohm
         self._gp = 1.0 / p.r_p_ohm          # parasitic conductance [S]
-        self._tau_s = p.r_s_ohm * p.c_s_f
+        self.tau_s_s = self._tau_s = p.r_s_ohm * p.c_s_f
         self._ccp0, self._ccp1, self._ccp2 = p.c_cp0_f, p.c_cp1_f, p.c_cp2
         self._rcp0, self._rcp1, self._rcp2 = p.r_cp0_ohm, p.r_cp1_ohm, p.r_cp2
         self._cb0, self._cb1, self._cb2, self._cb3 = p.c_b0_f, p.c_b1_f, p.c_b2_f, p.c_b3_f
-        self._cmax, self._ri = p.c_max_c, p.r_i_ohm
+        self.capacity_c = self._cmax = p.c_max_c
+        self.r_i_ohm = self._ri = p.r_i_ohm
         self._soc_off = 1.0 - p.q_max_c / p.c_max_c  # SOC = soc_off + qb/Cmax
         self.v_cutoff_v = p.v_cutoff_per_cell_v * p.cells_series
         self._ocv_table: tuple[np.ndarray, np.ndarray] | None = None   # built on first use
-
-    # ---- read-only parameters and the SOC <-> charge map (public) --------------------------
-    @property
-    def r_i_ohm(self) -> float:
-        """R_i, the internal series resistance [ohm]."""
-        return self._ri
-
-    @property
-    def capacity_c(self) -> float:
-        """C_max, the usable charge capacity [C] (eq. 5)."""
-        return self._cmax
-
-    @property
-    def r_s_ohm(self) -> float:
-        """R_s, the resistance of the slow Rs||Cs pair [ohm]."""
-        return self._rs
-
-    @property
-    def r_p_ohm(self) -> float:
-        """R_p, the parasitic (self-discharge) resistance [ohm]."""
-        return self._rp
-
-    @property
-    def c_s_f(self) -> float:
-        """C_s, the capacitance of the slow Rs||Cs pair [F]."""
-        return self._cs
-
-    @property
-    def tau_s_s(self) -> float:
-        """tau_s = R_s C_s, the time constant of the slow pair [s]."""
-        return self._tau_s
 
     # ---- eq. 5: SOC <-> charge on Cb ------------------------------------------------------
     def charge_at_soc(self, soc: float) -> float:
@@ -135,35 +111,28 @@ class BatteryCircuit:
         """dC_b/dSOC [F] of eq. 2."""
         return self._cb1 + soc * (2.0 * self._cb2 + 3.0 * soc * self._cb3)
 
-    def _polarization_capacitance_and_exp(self, soc: float) -> tuple[float, float]:
-        """(C_cp(SOC) [F], exp(Ccp2 SOC)): eq. 3."""
-        e = math.exp(self._ccp2 * soc)
-        return self._ccp0 + self._ccp1 * e, e
-
-    def _polarization_resistance_and_exp(self, soc: float) -> tuple[float, float]:
-        """(R_cp(SOC) [ohm], exp(Rcp2 SOC)): eq. 4 (Rcp0 corrected, :mod:`.chemistry`)."""
-        e = math.exp(self._rcp2 * soc)
-        return self._rcp0 + self._rcp1 * e, e
-
-    def polarization_capacitance_and_slope(self, soc: float) -> tuple[float, float]:
-        """(C_cp(SOC), dC_cp/dSOC) [F] of eq. 3."""
-        ccp, e = self._polarization_capacitance_and_exp(soc)
-        return ccp, self._ccp1 * self._ccp2 * e
-
     def polarization_capacitance_f(self, soc: float) -> float:
         """C_cp(SOC) [F], eq. 3."""
-        return self._polarization_capacitance_and_exp(soc)[0]
+        return self._ccp0 + self._ccp1 * math.exp(self._ccp2 * soc)
+
+    def polarization_capacitance_slope_f(self, soc: float) -> float:
+        """dC_cp/dSOC [F] of eq. 3."""
+        return self._ccp1 * self._ccp2 * math.exp(self._ccp2 * soc)
 
     def polarization_resistance_ohm(self, soc: float) -> float:
-        """R_cp(SOC) [ohm], eq. 4."""
-        return self._polarization_resistance_and_exp(soc)[0]
+        """R_cp(SOC) [ohm], eq. 4 (Rcp0 corrected, :mod:`.chemistry`)."""
+        return self._rcp0 + self._rcp1 * math.exp(self._rcp2 * soc)
 
-    def polarization_time_constant_and_slope(self, soc: float) -> tuple[float, float]:
-        """(T, dT/dSOC) [s]: T = R_cp(SOC) C_cp(SOC), the time constant of the Rcp||Ccp pair
-        (eqs. 3, 4), and its slope R_cp' C_cp + R_cp C_cp'."""
-        rcp, er = self._polarization_resistance_and_exp(soc)
-        ccp, ec = self._polarization_capacitance_and_exp(soc)
-        return rcp * ccp, self._rcp1 * self._rcp2 * er * ccp + rcp * self._ccp1 * self._ccp2 * ec
+    def polarization_time_constant_s(self, soc: float) -> float:
+        """T = R_cp(SOC) C_cp(SOC) [s], the time constant of the Rcp||Ccp pair (eqs. 3, 4)."""
+        return self.polarization_resistance_ohm(soc) * self.polarization_capacitance_f(soc)
+
+    def polarization_time_constant_slope_s(self, soc: float) -> float:
+        """dT/dSOC = R_cp' C_cp + R_cp C_cp' [s] of :meth:`polarization_time_constant_s`
+        (the slopes of eqs. 3, 4)."""
+        return self._rcp1 * self._rcp2 * math.exp(self._rcp2 * soc) * \
+            self.polarization_capacitance_f(soc) + self.polarization_resistance_ohm(soc) * \
+            self._ccp1 * self._ccp2 * math.exp(self._ccp2 * soc)
 
     # ---- open-circuit voltage V_b = q_b/C_b (eqs. 2, 5) ------------------------------------
     def ocv_at_soc_v(self, soc):
@@ -233,11 +202,10 @@ class BatteryCircuit:
         return self.terminal_voltage_of_node_v(self.internal_voltage_v(x), current_a)
 
     # ---- dynamics: the kernel's exponential step ---------------------------------------------
-    def step_scalar(self, qb: float, qcp: float, qcs: float, current_a: float,
-                    dt_s: float) -> tuple[float, float, float]:
-        """The charges after ``dt_s`` [s] at constant ``current_a`` [A] on plain floats
-        (:func:`.kernel.step_charges`, the exponential step)."""
-        return step_charges(self, qb, qcp, qcs, current_a, dt_s)
+    #: The charges (q_b, q_cp, q_cs) [C] after ``dt_s`` [s] at constant ``current_a`` [A] on
+    #: plain floats: :func:`.kernel.step_charges` itself (the exponential step), so the hot
+    #: path of the simulator and the forecasts pays no extra call.
+    step_scalar = step_charges
 
     def step(self, x, current_a: float, dt_s: float) -> np.ndarray:
         """Advance the state by ``dt_s`` at constant ``current_a`` (:meth:`step_scalar`)."""
