@@ -197,6 +197,11 @@ class BatteryCircuit:
         the configured pack)."""
         return vp_v - current_a * resistance_scale * self._ri
 
+    def node_voltage_of_terminal_v(self, vt_v: float, current_a: float) -> float:
+        """V_p = V_t + I R_i [V]: :meth:`terminal_voltage_of_node_v` solved for V_p (the
+        configured pack)."""
+        return vt_v + current_a * self._ri
+
     def terminal_voltage_v(self, x, current_a: float) -> float:
         """V_t [V] of the state ``x`` at ``current_a`` (:meth:`terminal_voltage_of_node_v`)."""
         return self.terminal_voltage_of_node_v(self.internal_voltage_v(x), current_a)

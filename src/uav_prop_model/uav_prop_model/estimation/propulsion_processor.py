@@ -95,7 +95,6 @@ class PropulsionProcessor:
         self.circuit = self.pt.battery
         self._min_model_airspeed = self.p.min_model_airspeed_mps or \
             self.pt.aircraft.stall_speed_mps(RHO0_KGPM3)
-        self._ri = self.circuit.params.r_i_ohm
         self.x = self.circuit.initial_state(self.p.initial_soc)
         self._t_last: float | None = None
         self._i_last = 0.0
@@ -302,7 +301,7 @@ class PropulsionProcessor:
         10 Hz, flight conditions at 20 Hz); the cached state is the same array as computed."""
         r = self._meas
         i = r.discharge_current_a if r.current_valid else self._i_last
-        vp = r.voltage_v + i * self._ri
+        vp = self.circuit.node_voltage_of_terminal_v(r.voltage_v, i)
         if vp != self._meq_vp:
             self._meq_vp = vp
             self._meq_x = self.circuit.initial_state(self.circuit.soc_from_rest_voltage(vp))
