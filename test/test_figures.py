@@ -17,7 +17,15 @@ REAL = {"median": {k: {"median": v} for k, v in dict(
 BENCH = {"speed": {"solve_us": 19.0, "ekf_us": 27.2, "ekf_adaptive_us": 34.2,
                    "mission_x_realtime": 735.0, "mission_x_realtime_battery_ekf": 3965.0},
          "results": {"docile_nominal": {"uav_prop_ekf": {"soc_rmse": 4.1e-5,
-                                                         "endurance_err_median": 0.0269}}}}
+                                                         "endurance_err_median": 0.0269}}},
+         "targets": {"soc_rmse_max": 0.01, "endurance_err_median_max": 0.03,
+                     "endurance_vs_px4_factor_min": 3.0, "cpu_vs_ukf_factor_min": 10.0,
+                     "ekf_us_max": 50.0, "solve_us_max": 100.0, "mission_x_realtime_min": 5000.0},
+         "assessment": {"uav_prop_ekf": {"a": {"soc_rmse_ok": True}, "b": {"soc_rmse_ok": False}},
+                        "uav_prop_ekf_adaptive": {"a": {"soc_rmse_ok": True},
+                                                  "b": {"soc_rmse_ok": True}},
+                        "speed": {"ekf_us_ok": True, "solve_us_ok": True,
+                                  "mission_x_realtime_ok": False}}}
 
 
 def write(out, skip=None):
@@ -40,6 +48,8 @@ def test_readme_sections_are_rewritten_from_the_results(tmp_path):
     assert "52.3x real time" in text and "0.1082 / 0.1069" in text
     assert "19.0 us / 27.2 us / 34.2 us (adaptive/fixed 1.26" in text
     assert "| docile nominal | 0.00 / n/a / n/a / n/a | 2.69 / n/a / n/a / n/a |" in text
+    assert "| SOC RMSE <= 1 point | fixed 1/2, adaptive 2/2 |" in text
+    assert "| `mission_x_realtime` >= 5000 | 735x: no |" in text
     assert "valid airborne 100.0 %" in text and "endurance slope -0.75" in text
     assert text.count("UTC") >= 6     # every row dated
 

@@ -129,6 +129,39 @@ def bench_table(res: dict) -> str:
     return "\n".join(lines)
 
 
+def targets_table(res: dict) -> str:
+    """The bench's targets: how many scenarios each filter meets, and the speed targets."""
+    bench, date = res["bench"]
+    tg, ass, sp = bench["targets"], bench["assessment"], bench["speed"]
+    fixed, adaptive = ass.get("uav_prop_ekf", {}), ass.get("uav_prop_ekf_adaptive", {})
+
+    def met(key: str) -> str:
+        n = len(fixed)
+        return (f"fixed {sum(bool(v.get(key)) for v in fixed.values())}/{n}, adaptive "
+                f"{sum(bool(v.get(key)) for v in adaptive.values())}/{len(adaptive)}")
+
+    yes = {True: "yes", False: "no"}
+    rows = [
+        (f"SOC RMSE <= {100 * tg['soc_rmse_max']:g} point", met("soc_rmse_ok")),
+        (f"endurance median error <= {100 * tg['endurance_err_median_max']:g} %",
+         met("endurance_median_ok")),
+        (f">= {tg['endurance_vs_px4_factor_min']:g}x lower endurance error than PX4-style",
+         met("endurance_vs_px4_ok")),
+        (f">= {tg['cpu_vs_ukf_factor_min']:g}x less CPU than ProgPy's UKF at equal or better "
+         f"SOC RMSE", met("cpu_vs_ukf_ok")),
+        (f"`ekf_us` <= {tg['ekf_us_max']:g}", f"fixed {sp['ekf_us']:.1f} us, adaptive "
+         f"{sp['ekf_adaptive_us']:.1f} us: {yes[bool(ass['speed']['ekf_us_ok'])]}"),
+        (f"`solve_us` <= {tg['solve_us_max']:g}",
+         f"{sp['solve_us']:.1f} us: {yes[bool(ass['speed']['solve_us_ok'])]}"),
+        (f"`mission_x_realtime` >= {tg['mission_x_realtime_min']:g}",
+         f"{sp['mission_x_realtime']:.0f}x: {yes[bool(ass['speed']['mission_x_realtime_ok'])]}"),
+    ]
+    lines = [f"Targets (`make bench`, run {date}; for every miss how much and why: "
+             f"[docs/bench.md](docs/bench.md)):", "", "| target | scenarios or figure met |",
+             "|---|---|"]
+    return "\n".join(lines + [f"| {a} | {b} |" for a, b in rows])
+
+
 def replace_section(text: str, name: str, body: str) -> str:
     pat = re.compile(rf"(<!-- figures:{name} begin -->\n).*?(<!-- figures:{name} end -->)", re.S)
     if not pat.search(text):
@@ -165,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     res = load_results(out_dir)
     text = readme.read_text()
     text = replace_section(text, "measured", figures_table(res, git_commit(readme.parent)))
-    text = replace_section(text, "bench", bench_table(res))
+    text = replace_section(text, "bench", bench_table(res) + "\n\n" + targets_table(res))
     tmp = readme.with_suffix(".tmp")
     tmp.write_text(text)
     os.replace(tmp, readme)
