@@ -79,16 +79,16 @@ class BatteryCircuit:
         p = params
         # Plain float attributes (the hot paths read them without a call): R_s, C_s, R_p [ohm,
         # F, ohm], tau_s = R_s C_s [s], C_max (eq. 5) [C], R_i [ohm].
-        self.r_s_ohm = self._rs = p.r_s_ohm
-        self.c_s_f = self._cs = p.c_s_f
-        self.r_p_ohm = self._rp = p.r_p_ohm
+        self.r_s_ohm = p.r_s_ohm
+        self.c_s_f = p.c_s_f
+        self.r_p_ohm = p.r_p_ohm
         self._gp = 1.0 / p.r_p_ohm          # parasitic conductance [S]
-        self.tau_s_s = self._tau_s = p.r_s_ohm * p.c_s_f
+        self.tau_s_s = p.r_s_ohm * p.c_s_f
         self._ccp0, self._ccp1, self._ccp2 = p.c_cp0_f, p.c_cp1_f, p.c_cp2
         self._rcp0, self._rcp1, self._rcp2 = p.r_cp0_ohm, p.r_cp1_ohm, p.r_cp2
         self._cb0, self._cb1, self._cb2, self._cb3 = p.c_b0_f, p.c_b1_f, p.c_b2_f, p.c_b3_f
-        self.capacity_c = self._cmax = p.c_max_c
-        self.r_i_ohm = self._ri = p.r_i_ohm
+        self.capacity_c = p.c_max_c
+        self.r_i_ohm = p.r_i_ohm
         self._soc_off = 1.0 - p.q_max_c / p.c_max_c  # SOC = soc_off + qb/Cmax
         self.v_cutoff_v = p.v_cutoff_per_cell_v * p.cells_series
         self._ocv_table: tuple[np.ndarray, np.ndarray] | None = None   # built on first use
@@ -96,11 +96,11 @@ class BatteryCircuit:
     # ---- eq. 5: SOC <-> charge on Cb ------------------------------------------------------
     def charge_at_soc(self, soc: float) -> float:
         """q_b [C] on Cb at ``soc`` (eq. 5 solved for q_b; not clipped; floats or arrays)."""
-        return (soc - self._soc_off) * self._cmax
+        return (soc - self._soc_off) * self.capacity_c
 
     def soc_at_charge(self, qb_c: float) -> float:
         """SOC [-] of the charge ``qb_c`` [C] on Cb (eq. 5; not clipped)."""
-        return self._soc_off + qb_c / self._cmax
+        return self._soc_off + qb_c / self.capacity_c
 
     # ---- the SOC-dependent elements, eqs. 2-4 ----------------------------------------------
     def storage_capacitance_f(self, soc):
@@ -143,12 +143,12 @@ class BatteryCircuit:
     def ocv_slope_v(self, soc: float) -> float:
         """dOCV/dSOC = C_max/C_b - q_b C_b'/C_b^2 [V] of :meth:`ocv_at_soc_v`."""
         cb = self.storage_capacitance_f(soc)
-        return self._cmax / cb - self.charge_at_soc(soc) * \
+        return self.capacity_c / cb - self.charge_at_soc(soc) * \
             self.storage_capacitance_slope_f(soc) / (cb * cb)
 
     def dc_resistance_ohm(self, soc: float = 0.5) -> float:
         """Steady-state (DC) resistance R_i + R_s + R_cp(SOC) [ohm] (R_p's leak neglected)."""
-        return self._ri + self._rs + self.polarization_resistance_ohm(soc)
+        return self.r_i_ohm + self.r_s_ohm + self.polarization_resistance_ohm(soc)
 
     # ---- outputs ------------------------------------------------------------------------
     def initial_state(self, soc: float = 1.0) -> np.ndarray:
@@ -169,7 +169,7 @@ class BatteryCircuit:
                           ccp_f: float) -> float:
         """V_p = V_b - V_cp - V_cs = q_b/C_b - q_cp/C_cp - q_cs/C_s [V], the voltage of node P,
         of the charges [C] and the capacitances C_b, C_cp [F] at their SOC."""
-        return qb_c / cb_f - qcp_c / ccp_f - qcs_c / self._cs
+        return qb_c / cb_f - qcp_c / ccp_f - qcs_c / self.c_s_f
 
     def node_voltage_v(self, qb_c: float, qcp_c: float, qcs_c: float) -> float:
         """V_p [V] (:meth:`node_voltage_of_v`) of the charges [C] (plain floats: the hot path
@@ -184,7 +184,7 @@ class BatteryCircuit:
 
     def branch_voltages_v(self, x) -> tuple[float, float]:
         """(V_cp, V_cs) = (q_cp/C_cp(SOC), q_cs/C_s) [V], the voltages of the two RC pairs."""
-        return float(x[1]) / self.polarization_capacitance_f(self.soc(x)), float(x[2]) / self._cs
+        return float(x[1]) / self.polarization_capacitance_f(self.soc(x)), float(x[2]) / self.c_s_f
 
     def branch_current_a(self, current_a: float, vp_v: float) -> float:
         """i_b = I + V_p/R_p [A]: the current through Cb and both RC pairs, the terminal
@@ -195,12 +195,12 @@ class BatteryCircuit:
                                    resistance_scale: float = 1.0) -> float:
         """V_t = V_p - I k_r R_i [V] (I > 0 discharging; k_r = ``resistance_scale``, 1 for
         the configured pack)."""
-        return vp_v - current_a * resistance_scale * self._ri
+        return vp_v - current_a * resistance_scale * self.r_i_ohm
 
     def node_voltage_of_terminal_v(self, vt_v: float, current_a: float) -> float:
         """V_p = V_t + I R_i [V]: :meth:`terminal_voltage_of_node_v` solved for V_p (the
         configured pack)."""
-        return vt_v + current_a * self._ri
+        return vt_v + current_a * self.r_i_ohm
 
     def terminal_voltage_v(self, x, current_a: float) -> float:
         """V_t [V] of the state ``x`` at ``current_a`` (:meth:`terminal_voltage_of_node_v`)."""
@@ -241,11 +241,11 @@ class BatteryCircuit:
     def max_power_w(self, x) -> float:
         """Largest instantaneous power V_t*I = (V_p - I R_i) I, i.e. V_p^2/(4 R_i) [W]."""
         vp = self.internal_voltage_v(x)
-        return math.inf if self._ri <= 0.0 else vp * vp / (4.0 * self._ri)
+        return math.inf if self.r_i_ohm <= 0.0 else vp * vp / (4.0 * self.r_i_ohm)
 
     def current_for_power_vp(self, vp: float, power_w: float) -> float:
         """Current [A] drawing ``power_w`` at internal voltage ``vp`` (scalar hot path)."""
-        ri = self._ri
+        ri = self.r_i_ohm
         if ri <= 0.0:
             return power_w / vp
         disc = vp * vp - 4.0 * ri * power_w
