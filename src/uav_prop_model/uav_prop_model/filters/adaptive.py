@@ -2,7 +2,7 @@ r"""Adaptive battery EKF: joint SOC, usable-capacity and resistance estimation (
 
 An augmented-state extended Kalman filter built by composition on the same equivalent
 circuit (:mod:`uav_prop_model.battery.circuit`) and the same base tuning
-(:class:`~uav_prop_model.filters.fixed.EstimatorConfig`) as
+(:class:`~uav_prop_model.filters.settings.EstimatorConfig`) as
 :class:`~uav_prop_model.filters.fixed.BatteryEKF`, on the same filter core
 (:class:`~uav_prop_model.filters.core.CircuitFilter`: the filterpy object, the initial
 charges, the innovation gate, the NIS monitor with its SOC-sigma floor, the public interface).
@@ -55,10 +55,9 @@ same way (the same density, x k_s).
 Why u and not q_b (k_c learnt only from the SOC change per coulomb drawn):
 ``docs/adaptive_filter.md``.
 
-Model: the circuit's step and terminal voltage at the scales (k_c, k_r, k_s), with
-u+ = u - i_b dt/k_c, tau_p = k_r R_cp C_cp, tau_s = k_s R_s C_s and the measurement
-h = V_p(u, q_cp, q_cs) - I k_r R_i + b_v; the scales and b_v are random walks. The equations and the Jacobians are
-those of the one kernel both filters use, :mod:`uav_prop_model.battery.kernel`
+Model: the circuit's step and terminal voltage at the scales (k_c, k_r, k_s), the measurement
+h = V_t + b_v; the scales and b_v are random walks. The equations and the Jacobians are those
+of the one kernel both filters use, :mod:`uav_prop_model.battery.kernel`
 (:func:`~uav_prop_model.battery.kernel.adaptive_step_and_jacobians`,
 :func:`~uav_prop_model.battery.kernel.adaptive_measurement`).
 
@@ -100,9 +99,10 @@ class AdaptiveBatteryEKF(CircuitFilter):
 
     Interface of :class:`~uav_prop_model.filters.core.CircuitFilter` (as
     :class:`~uav_prop_model.filters.fixed.BatteryEKF`), plus ``capacity_scale``,
-    ``resistance_scale``, ``slow_resistance_scale``, ``usable_capacity_c``, ``voltage_bias_v``, ``last_predicted_voltage_v``
-    (the one-step-ahead prediction of the last update), ``measurement_noise_v`` and the aged
-    circuit for endurance (``aged_circuit``, ``charge_state``, ``endurance_model``).
+    ``resistance_scale``, ``slow_resistance_scale``, ``usable_capacity_c``, ``voltage_bias_v``,
+    ``last_predicted_voltage_v`` (the one-step-ahead prediction of the last update),
+    ``measurement_noise_v`` and the aged circuit for endurance (``aged_circuit``,
+    ``charge_state``, ``endurance_model``).
     """
 
     N_STATES = 7
@@ -195,7 +195,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         """Measurement update with the terminal voltage; returns False if gated out.
 
         The linearisation point is found on plain floats (the hot path): H = dh/dx =
-        (H0, H1, H2, 0, -I R_i, 1) at x_i, P H with the zero column left out."""
+        (H0, H1, H2, 0, -I R_i, 1, 0) at x_i, P H with the zero columns left out."""
         c = self.circuit
         P0 = self.kf.P
         Pl = P0.tolist()
@@ -377,7 +377,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
     @property
     def charge_state(self) -> tuple[float, float, float]:
         """(q_b, q_cp, q_cs) [C] of the aged pack (q_b = k_c u): the state of
-        ``BatteryCircuit(params.aged(k_c, k_r))``."""
+        ``BatteryCircuit(params.aged(k_c, k_r, k_s))``."""
         u, qcp, qcs = self.charges_c
         return (u * self.capacity_scale, qcp, qcs)
 

@@ -24,7 +24,7 @@ update:   nu = V_meas - h(x, I);  S = H P H^T + R,  R = s_V^2 + (R_i s_I)^2
           P <- (P + P^T)/2, diagonal floored               (keeps P symmetric PD)
           q_b is bounded to SOC in [-0.1, 1.1] after every update; the published SOC is
           clipped to [0, 1].
-consistency monitor (:class:`NisMonitor`, model-mismatch detection):
+consistency monitor (:class:`~.consistency.NisMonitor`, model-mismatch detection):
           nis_mean <- running mean of min(NIS, 4 gate^2) over ``nis_window_s`` (every
           voltage sample, gated ones included; NIS with the *base* R). Expected ~1 (less if
           the configured noise is conservative). nis_mean > ``nis_mismatch_threshold``: the
@@ -64,9 +64,8 @@ from ..battery.endurance import endurance_quasi_steady, forward_endurance
 from .settings import ESTIMATOR_PARAMS, EstimatorConfig
 from .core import CircuitFilter
 from ..battery.kernel import consider_step_jacobian, iterated_linearization, scaled_step_jacobians
-from .consistency import NisMonitor
 
-__all__ = ["EstimatorConfig", "ESTIMATOR_PARAMS", "BatteryEKF", "NisMonitor"]
+__all__ = ["EstimatorConfig", "ESTIMATOR_PARAMS", "BatteryEKF"]
 
 
 # ---- the fixed-parameter filter ---------------------------------------------------------------
@@ -208,13 +207,12 @@ class BatteryEKF(CircuitFilter):
 
         Constant-power discharge from the estimated state and from the state with q_b
         shifted by -/+ k sigma_qb (SOC -/+ k sigma_SOC, clipped to [0, 1]); the RC charges
-        are kept. All three from one quasi-steady evaluation
-        (:func:`~uav_prop_model.battery.endurance.endurance_quasi_steady`, the fast path of the forward
-        simulation, within 0.5 % or 5 s of it; it falls back to the simulation where its
-        approximation does not hold). Step-control keywords of :func:`forward_endurance`
-        (``dsoc_per_step``, ``dt_min_s``, ``dt_max_s``) select the forward simulation itself.
-        k defaults to ``bounds_k_sigma`` (2: ~95 % two-sided for a Gaussian SOC error). Only
-        the SOC uncertainty is reflected, not that of the load.
+        are kept. All three from one quasi-steady evaluation (:func:`endurance_quasi_steady`,
+        the fast path of the forward simulation, within 0.5 % or 5 s of it; it falls back to
+        the simulation where its approximation does not hold). Step-control keywords of
+        :func:`forward_endurance` (``dsoc_per_step``, ``dt_min_s``, ``dt_max_s``) select the
+        forward simulation itself. k defaults to ``bounds_k_sigma`` (2: ~95 % two-sided for a
+        Gaussian SOC error). Only the SOC uncertainty is reflected, not that of the load.
         """
         cfg, c = self.config, self.circuit
         res = cfg.reserve_soc if reserve_soc is None else reserve_soc
