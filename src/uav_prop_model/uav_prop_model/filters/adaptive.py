@@ -189,7 +189,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         kf.x_next[:, 0] = xn
         self._predict_filterpy(dt_s)
         self.monitor.decay_moved(dt_s)
-        self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_s)
+        self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_tau_s)
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out.

@@ -1,7 +1,7 @@
-r"""Consider parameters of the fixed-parameter filter (:class:`~uav_prop_model.filters.fixed.
-BatteryEKF`): the pack's resistance and capacity are taken from battery.yaml and not
-estimated, but what their uncertainty does to the SOC is carried into the published sigma
-(consider covariance analysis, the "consider" half of a Schmidt-Kalman filter; issue 12).
+r"""Consider parameters of the fixed-parameter filter (:class:`~.fixed.BatteryEKF`): the
+pack's resistance and capacity are taken from battery.yaml and not estimated, but what their
+uncertainty does to the SOC is carried into the published sigma (consider covariance
+analysis, the "consider" half of a Schmidt-Kalman filter; issue 12).
 
 Consider parameters (relative errors of the configured pack, zero mean, independent)::
 
@@ -32,8 +32,8 @@ linear model this is the exact error covariance over the prior of p.
 
 Gross mismatch. The priors cover a pack "like" the configured one (tens of % resistance,
 ~10 % capacity). A pack far outside them (another chemistry, 3-7x the resistance) shows in
-the innovations: the NIS monitor (``filters.consistency.NisMonitor``, NIS with the consider variance
-included) flags "model mismatch", and while it lasts lambda grows e-fold every
+the innovations: the NIS monitor (:class:`~.consistency.NisMonitor`, NIS with the consider
+variance included) flags "model mismatch", and while it lasts lambda grows e-fold every
 ``mismatch_inflation_tau_s`` (until the SOC sigma reaches ``mismatch_max_soc_sigma`` or
 lambda ``MAX_SCALE``): the sigma widens to the size the innovations show. Once the model
 fits again lambda decays back to 1 with ``mismatch_decay_tau_s``.

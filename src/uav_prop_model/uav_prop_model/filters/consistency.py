@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-
 from .settings import EstimatorConfig
 
 
@@ -12,7 +11,7 @@ class NisMonitor:
     """Running mean of the voltage NIS and the model-mismatch decision (see module docstring).
 
     ``observe(nis, dt_s)`` per voltage sample; ``nis_mean``, ``mismatch``, ``r_scale`` (factor
-    on R while mismatched) and ``p_growth(dt_s)`` (factor on P for this step, 1 if fitting).
+    on R while mismatched) and ``advance_floor`` (the SOC-sigma floor, after every predict).
 
     ``mismatch`` is the NIS test or, set by the filter (``parameter_reason``), an estimated
     pack parameter far outside its prior: an adaptive filter can fit the voltage of a pack
@@ -23,8 +22,8 @@ class NisMonitor:
     def __init__(self, cfg: EstimatorConfig):
         self.window_s = float(cfg.nis_window_s)
         self.threshold = float(cfg.nis_mismatch_threshold)
-        self.tau_s = float(cfg.mismatch_inflation_tau_s)
-        self.decay_s = float(cfg.mismatch_decay_tau_s)
+        self.inflation_tau_s = float(cfg.mismatch_inflation_tau_s)
+        self.decay_tau_s = float(cfg.mismatch_decay_tau_s)
         self.set_gate(cfg.gate_sigma)
         self.reset()
 
@@ -56,7 +55,7 @@ class NisMonitor:
     def decay_moved(self, dt_s: float) -> None:
         """Once the model fits again, ``moved_soc`` decays with mismatch_decay_tau_s."""
         if not self.mismatch and self.moved_soc != 0.0:
-            self.moved_soc *= math.exp(-max(dt_s, 0.0) / self.decay_s)
+            self.moved_soc *= math.exp(-max(dt_s, 0.0) / self.decay_tau_s)
             if abs(self.moved_soc) < 1e-6:
                 self.moved_soc = 0.0
 
@@ -85,9 +84,9 @@ class NisMonitor:
         dt = max(dt_s, 0.0)
         if self.nis_mismatch:   # (a parameter mismatch holds the SOC the voltage moved)
             self.sigma_floor = min(cap, max(self.sigma_floor, soc_sigma)
-                                   * math.exp(dt / self.tau_s))
+                                   * math.exp(dt / self.inflation_tau_s))
         elif self.sigma_floor > 0.0:
-            self.sigma_floor *= math.exp(-dt / self.decay_s)
+            self.sigma_floor *= math.exp(-dt / self.decay_tau_s)
             if self.sigma_floor < 1e-6:
                 self.sigma_floor = 0.0
         return self.sigma_floor

@@ -158,7 +158,7 @@ class BatteryEKF(CircuitFilter):
             mon.decay_moved(dt_s)
         if self.consider.active and (mon.mismatch or self.consider.scale != 1.0):
             self.consider.advance(mon.mismatch, self.soc_sigma, self._sig_cap, dt_s,
-                                  mon.tau_s, mon.decay_s)
+                                  mon.inflation_tau_s, mon.decay_tau_s)
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out."""
