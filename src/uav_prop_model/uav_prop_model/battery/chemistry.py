@@ -222,11 +222,12 @@ CHEMISTRIES = tuple(CHEMISTRY_TABLE)
 
 def storage_polynomial_for_ocv(p: BatteryParams, ocv_per_cell) -> dict[str, float]:
     """C_b polynomial (eq. 2) of ``p``'s pack with the OCV curve ``ocv_per_cell`` [V]:
-    C_b(s) = q_b(s) / OCV(s), least squares on SOC 0.02..1 (q_b of s by eq. 5)."""
+    C_b(s) = q_b(s) / OCV(s), least squares on SOC 0.02..1 (q_b of s by eq. 5,
+    :meth:`.circuit.BatteryCircuit.charge_at_soc`)."""
     socs = np.linspace(0.02, 1.0, 50)
     ocv = np.interp(socs, np.linspace(0.0, 1.0, len(ocv_per_cell)),
                     ocv_per_cell) * p.cells_series
-    qb = (socs - (1.0 - p.q_max_c / p.c_max_c)) * p.c_max_c
+    qb = BatteryCircuit(p).charge_at_soc(socs)
     cb = qb / ocv
     a = np.vander(socs, 4, increasing=True)
     coef = np.linalg.lstsq(a, cb, rcond=None)[0]
@@ -235,7 +236,8 @@ def storage_polynomial_for_ocv(p: BatteryParams, ocv_per_cell) -> dict[str, floa
 
 
 def _candidates_report() -> None:  # pragma: no cover - documentation helper
-    """Print the numbers behind the Rcp0 decision (``python -m uav_prop_model.battery.chemistry``)."""
+    """Print the numbers behind the Rcp0 decision
+    (``python -m uav_prop_model.battery.chemistry``)."""
     base = BatteryParams()
     cands = {
         "adopted Rcp0=3.298e-4": base,

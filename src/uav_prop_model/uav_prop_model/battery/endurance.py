@@ -208,8 +208,8 @@ def endurance_quasi_steady(circuit: BatteryCircuit, states, powers, reserve_soc:
 
     The integral is the cumulative trapezoid on a fixed SOC grid (step 0.0025, tables of
     V_oc, R_tot built once per circuit, :mod:`.discharge_table`), so all states at one power
-    cost one vectorised pass; the end is the reserve SOC or, if V_t(s) falls below the cut-off first, the (linearly
-    interpolated) SOC where V_t(s) = cut-off. The present RC charges enter as a first-order
+    cost one vectorised pass; the end is the reserve SOC or, if V_t(s) falls below the cut-off
+    first, the (linearly interpolated) SOC where V_t(s) = cut-off. The present RC charges enter as a first-order
     transient correction: their deviation delta from the steady state decays with tau, which
     changes the drawn charge by (delta_cp tau_cp + delta_cs tau_s) dI/dV_p and the endurance
     by minus that over the present current. Neglected: the lag of the RC voltages behind

@@ -1,8 +1,8 @@
 """The pack's nameplate parameters, declared alike by every node that models the battery.
 
 ``pack_cells_series``, ``pack_capacity_ah``, ``pack_chemistry`` and ``pack_resistance_ohm``
-(see :mod:`uav_prop_model.battery.pack`): one declaration here, used by the estimator, propulsion and
-battery simulator nodes, so that one ``-p`` / YAML value configures the same pack in all.
+(see :mod:`.pack`): one declaration here, used by the estimator, propulsion and battery
+simulator nodes, so that one ``-p`` / YAML value configures the same pack in all.
 """
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from pathlib import Path
 from .chemistry import CHEMISTRIES, BatteryParams
 from ..config import config_dir
 from .pack import PackNameplate, pack_params
-from ..params import Param
+from ..params import Param, Settings
 
 PACK_PARAMS: dict[str, Param] = {
     "pack_cells_series": Param(0, "cells in series of the pack; 0 = detect from the first rest "
@@ -27,8 +27,8 @@ PACK_PARAMS: dict[str, Param] = {
 }
 
 
-def nameplate(p: dict) -> PackNameplate:
-    """The nameplate of validated node parameters ``p``."""
+def nameplate(p: Settings) -> PackNameplate:
+    """The nameplate of a node's validated settings ``p``."""
     return PackNameplate(int(p.pack_cells_series), float(p.pack_capacity_ah),
                          str(p.pack_chemistry), float(p.pack_resistance_ohm))
 
@@ -39,6 +39,7 @@ def base_params(battery_file: str) -> BatteryParams:
     return BatteryParams.from_yaml(path)
 
 
-def node_pack(p: dict, battery_file: str = "", cells_series: int | None = None) -> BatteryParams:
+def node_pack(p: Settings, battery_file: str = "",
+              cells_series: int | None = None) -> BatteryParams:
     """The pack of a node: the battery file scaled to the nameplate of ``p``."""
     return pack_params(base_params(battery_file), nameplate(p), cells_series)
