@@ -342,8 +342,9 @@ def range_m(endurance_s: float, speed_mps: float) -> float:
 
 
 def _benchmark() -> None:  # pragma: no cover
-    """``python -m uav_prop_model.battery.endurance``: the battery's hot-path timings (the
-    filters' predict+update: ``ekf_us`` of ``make bench``)."""
+    """``python -m uav_prop_model.battery.endurance``: the battery's hot-path timings
+    (step_scalar, forward_endurance, endurance_quasi_steady; the filters' step is
+    ``ekf_us`` of ``make bench``, :mod:`uav_prop_model.bench.speed`)."""
     import statistics
     import time
 

@@ -1,8 +1,8 @@
 """The flight plan ahead as legs, and progress along it (ROS-free).
 
 A :class:`Leg` mirrors ``uav_prop_msgs/MissionLeg`` field for field (SI units, NaN = not
-given). :func:`plan_from_mission` turns a mission YAML (:class:`~uav_prop_model.forecast.mission.Mission`)
-into a :class:`Plan`; :func:`resolve` turns the legs still ahead into :class:`TimedLeg` s
+given). :func:`plan_from_mission` turns a mission YAML (:class:`~.mission.Mission`) into a
+:class:`Plan`; :func:`resolve` turns the legs still ahead into :class:`TimedLeg` s
 (duration, airspeed, climb rate, start altitude, position, ground speed), which is what the
 forecast integrates.
 

@@ -24,8 +24,8 @@ and resistance all enter. After the plan's last leg, the last leg's flight condi
 ``time_to_reserve_s`` is always a time (inf only with no load). The ground distance flown
 (``distance_m``, ``range_m`` until the limit) uses each leg's wind-triangle ground speed
 along its track, and for legs without a track (a loiter, no waypoint, the held leg after
-the plan) the airspeed averaged over all tracks in ``wind`` (:func:`.wind.mean_ground_speed_mps`). Integration stops at the
-cut-off voltage (the pack cannot go on), the power limit, or ``horizon_s``. An open loiter
+the plan) the airspeed averaged over all tracks in ``wind``
+(:func:`.wind.mean_ground_speed_mps`). Integration stops at the cut-off voltage (the pack cannot go on), the power limit, or ``horizon_s``. An open loiter
 (a leg of infinite duration, :func:`~.plan.resolve`) is flown until the reserve, where the
 plan then ends (landing SOC = the reserve SOC, ``plan_remaining_s`` inf).
 """

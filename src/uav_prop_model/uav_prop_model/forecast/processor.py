@@ -245,7 +245,8 @@ class ForecastProcessor:
         if all(map(math.isfinite, pos)):     # a trajectory for the point of no return
             legs = [TimedLeg(-1, 0.0, va, 0.0, h, 0.0)]
             traj = integrate_plan(legs, bat.circuit, bat.state, pm, reserve_soc,
-                                  dt_s=max(s.forecast_dt_s, 10.0), horizon_s=s.horizon_s, wind=wind)
+                                  dt_s=max(s.forecast_dt_s, 10.0), horizon_s=s.horizon_s,
+                                  wind=wind)
         else:                                # the node's fast constant-power path
             traj = constant_power_result(bat.circuit, bat.state, p, reserve_soc, s.horizon_s,
                                          mean_ground_speed_mps(va, *wind))

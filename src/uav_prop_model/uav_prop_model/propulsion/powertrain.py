@@ -28,8 +28,8 @@ Informational flags (not saturation): ``windmill`` (propeller at idle rpm giving
 than needed, or motor power <= 0: the ESC is assumed not to regenerate, P_esc,in >= 0),
 ``prop_rpm_extrapolated``, ``prop_j_extrapolated``, ``stall``, ``battery_below_cutoff``.
 
-Performance: pure-float hot path; ``python -m uav_prop_model.propulsion.powertrain`` prints the median
-microseconds per :meth:`Powertrain.solve` and :meth:`Powertrain.step`.
+Performance: pure-float hot path; ``python -m uav_prop_model.propulsion.powertrain`` prints
+the median microseconds per :meth:`Powertrain.solve` and :meth:`Powertrain.step`.
 """
 from __future__ import annotations
 
