@@ -3,7 +3,9 @@
 # Source: Gong & Verstraete (2015), "Development of a dynamic propulsion model for electric
 # UAVs", Fig. 1 and eqs. 2-5, Table 2: a 2200 mAh 3S 25C Turnigy NanoTech LiPo fit,
 # linearly scaled by the authors to a 6600 mAh 3S 25C pack. Values are Table 2 as printed
-# except r_cp0_ohm (see the note there). SI units throughout.
+# except r_cp0_ohm (see the note there). SI units throughout. The circuit's equations (one
+# method each: uav_prop_model.battery.circuit; the step and its Jacobians:
+# uav_prop_model.battery.kernel):
 #
 #   SOC  = 1 - (q_max - q_b)/C_max                         (eq. 5)
 #   C_b  = c_b0 + c_b1*SOC + c_b2*SOC^2 + c_b3*SOC^3        (eq. 2)
@@ -13,8 +15,9 @@
 #   V_t  = q_b/C_b - q_cp/C_cp - q_cs/C_s - I*R_i           (I > 0 discharging)
 #
 # Every key is required except v_cutoff_per_cell_v; a missing or out-of-range key fails at
-# load with the file, key and allowed range. Other packs of this chemistry: use
-# BatteryParams.scaled(cells_series, capacity_ah) rather than editing the numbers.
+# load with the file, key and allowed range. Other packs: the nodes' pack_cells_series,
+# pack_capacity_ah, pack_chemistry and pack_resistance_ohm scale this pack to their nameplate
+# (uav_prop_model.battery.pack; BatteryParams.scaled in code) rather than editing the numbers.
 # YAML note: write exponents with a sign (2.64e+4, not 2.64e4) -- PyYAML reads 2.64e4 as a
 # string, which the loader rejects.
 battery:

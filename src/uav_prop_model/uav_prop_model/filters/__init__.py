@@ -1,7 +1,7 @@
 """The filters that estimate the battery's state from its measured voltage (ROS-free, filterpy).
 
 * :mod:`.core`        -- :class:`CircuitFilter`: filterpy's EKF on the circuit, get/set state,
-  ``predict``/``correct``, the numeric guard.
+  ``predict``/``update``, the innovation gate, the covariance hygiene after an update.
 * :mod:`.fixed`       -- :class:`BatteryEKF`: SOC and the RC voltages, the pack's parameters fixed
   (their uncertainty carried as a consider covariance, :mod:`.consider`).
 * :mod:`.adaptive`    -- :class:`AdaptiveBatteryEKF`: also the capacity and resistance scales.
