@@ -22,7 +22,6 @@ apply there; the UAV of this project flies up to ~1000 ft).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 T0_K = 288.15
