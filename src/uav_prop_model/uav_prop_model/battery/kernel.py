@@ -116,31 +116,32 @@ def step_charges_at_node(c: "BatteryCircuit", qb: float, qcp: float, qcs: float,
                              c.branch_current_a(current_a, vp), dt_s, 1.0, 1.0, 1.0, False)
 
 
-def scaled_step_jacobians(c: "BatteryCircuit", u: float, qcp: float, qcs: float, cur: float,
-                          dt: float, kc: float = 1.0, kr: float = 1.0, ks: float = 1.0):
+def scaled_step_jacobians(c: "BatteryCircuit", u: float, qcp: float, qcs: float,
+                          current_a: float, dt_s: float, kc: float = 1.0, kr: float = 1.0,
+                          ks: float = 1.0):
     """(x_next, F, G, F_k) of one step of the pack with scales (k_c, k_r, k_s): the next
     charges (3 floats), F = d x_next/d(u, q_cp, q_cs) (3x3 nested tuples), G = d x_next/dI
     (3 floats) and F_k = d x_next/d(k_c, k_r, k_s) (3x3); module docstring."""
     vp, h0, h1, h2 = node_voltage_gradient(c, u, qcp, qcs)
     irp = 1.0 / c.r_p_ohm
     g0, g1, g2 = h0 * irp, h1 * irp, h2 * irp          # g = di_b/dx (plain floats: hot path)
-    ib = c.branch_current_a(cur, vp)
-    xn, t_p, dt_p, taup, ap, bp, taus, as_, bs = _exponential_step(
-        c, c.soc_at_charge(u), u, qcp, qcs, ib, dt, kc, kr, ks, True)
+    ib = c.branch_current_a(current_a, vp)
+    xn, t_p, t_p_slope, taup, ap, bp, taus, as_, bs = _exponential_step(
+        c, c.soc_at_charge(u), u, qcp, qcs, ib, dt_s, kc, kr, ks, True)
     cmax = c.capacity_c
     kcm = kc * cmax
-    hk = -0.5 * dt / kcm
+    hk = -0.5 * dt_s / kcm
     dsm0, dsm1, dsm2 = hk * g0 + 1.0 / cmax, hk * g1, hk * g2
-    dsm3 = 0.5 * dt * ib / (kc * kcm)
-    d_p = qcp * ap * dt / (taup * taup) + ib * (1.0 - ap - ap * dt / taup)
-    d_s = qcs * as_ * dt / (taus * taus) + ib * (1.0 - as_ - as_ * dt / taus)
-    kd = kr * dt_p * d_p                                 # d_p x dtau_p/dx = kd x ds_m/dx
-    dk = dt / kc
+    dsm3 = 0.5 * dt_s * ib / (kc * kcm)
+    d_p = qcp * ap * dt_s / (taup * taup) + ib * (1.0 - ap - ap * dt_s / taup)
+    d_s = qcs * as_ * dt_s / (taus * taus) + ib * (1.0 - as_ - as_ * dt_s / taus)
+    kd = kr * t_p_slope * d_p                      # d_p x dtau_p/dx = kd x ds_m/dx
+    dk = dt_s / kc
     F = ((1.0 - dk * g0, -dk * g1, -dk * g2),
          (bp * g0 + kd * dsm0, ap + bp * g1 + kd * dsm1, bp * g2 + kd * dsm2),
          (bs * g0, bs * g1, as_ + bs * g2))
-    G = (-dt / kc, bp - d_p * kr * dt_p * 0.5 * dt / kcm, bs)
-    Fk = ((ib * dt / (kc * kc), 0.0, 0.0),
+    G = (-dt_s / kc, bp - d_p * kr * t_p_slope * 0.5 * dt_s / kcm, bs)
+    Fk = ((ib * dt_s / (kc * kc), 0.0, 0.0),
           (kd * dsm3, d_p * t_p, 0.0),
           (0.0, 0.0, d_s * c.tau_s_s))
     return xn, F, G, Fk
@@ -176,7 +177,7 @@ def measurement_jacobian(circuit: "BatteryCircuit", x) -> np.ndarray:
     return np.array([[h0, h1, h2]])
 
 
-def iterated_linearization(c: "BatteryCircuit", x0, P, z: float, cur: float, R: float,
+def iterated_linearization(c: "BatteryCircuit", x0, P, z: float, current_a: float, R: float,
                            n_iter: int):
     """Linearisation point of the fixed filter's (iterated) EKF update.
 
@@ -194,7 +195,7 @@ def iterated_linearization(c: "BatteryCircuit", x0, P, z: float, cur: float, R: 
     nu0 = S0 = 0.0
     for it in range(n_iter):
         vp, h0, h1, h2 = node_voltage_gradient(c, b0, b1, b2)
-        hlin = c.terminal_voltage_of_node_v(vp, cur) + h0 * (a0 - b0) + h1 * (a1 - b1) + \
+        hlin = c.terminal_voltage_of_node_v(vp, current_a) + h0 * (a0 - b0) + h1 * (a1 - b1) + \
             h2 * (a2 - b2)
         nu = z - hlin
         p0 = p00 * h0 + p01 * h1 + p02 * h2
@@ -243,7 +244,7 @@ def adaptive_step_and_jacobians(c: "BatteryCircuit", x, current_a: float, dt_s: 
 
 
 def adaptive_iterated_linearization(c: "BatteryCircuit", x0, Pl, PH, S: float, nu: float,
-                                    h: float, h_row, z: float, cur: float, R: float,
+                                    h: float, h_row, z: float, current_a: float, R: float,
                                     n_iter: int):
     """(H, hlin) of the adaptive filter's iterated (Gauss-Newton) update, as
     :func:`iterated_linearization` for the augmented state: from the prior x0 (7 floats),
@@ -259,7 +260,7 @@ def adaptive_iterated_linearization(c: "BatteryCircuit", x0, Pl, PH, S: float, n
     tol = 1e-9 * c.capacity_c
     for _ in range(n_iter - 1):
         vp, g0, g1, g2 = node_voltage_gradient(c, xi[0], xi[1], xi[2])
-        hi = c.terminal_voltage_of_node_v(vp, cur, xi[4]) + xi[5]
+        hi = c.terminal_voltage_of_node_v(vp, current_a, xi[4]) + xi[5]
         PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]
         Si = g0 * PHi[0] + g1 * PHi[1] + g2 * PHi[2] + h4 * PHi[4] + PHi[5] + R
         lin = hi + g0 * (x0[0] - xi[0]) + g1 * (x0[1] - xi[1]) + g2 * (x0[2] - xi[2]) \
