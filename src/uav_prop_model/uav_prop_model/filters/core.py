@@ -100,7 +100,6 @@ class CircuitFilter:
         """The covariance P of x (a copy of filterpy's P)."""
         return self.kf.P.copy()
 
-
     @property
     def charges_c(self) -> tuple[float, float, float]:
         """(q_b, q_cp, q_cs) [C]: the state of the *configured* circuit at the estimated SOC
