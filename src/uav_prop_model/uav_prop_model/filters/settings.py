@@ -7,11 +7,11 @@ and validated against it, every key required.
 
 What the settings do (the filter: :mod:`.core`, :mod:`.fixed`):
 
-* Process noise: a random walk added every predict, scaled by dt,
-  ``Q = diag((s_soc*C_max)^2, (s_vcp*C_cp)^2, (s_vcs*C_s)^2) * dt + s_i^2 * G G^T`` with
-  ``G = d(step)/dI``. Larger values: the filter trusts the model less and follows the
-  voltage more (faster, noisier). The current noise enters Q via G and R via R_i.
-* Measurement noise: ``R = measurement_noise_v^2 + (R_i * current_noise_a)^2``.
+* Process noise: a random walk added every predict, scaled by dt (Q and R: :mod:`.fixed`'s
+  module docstring). Larger values: the filter trusts the model less and follows the
+  voltage more (faster, noisier). The current noise enters Q via G = d(step)/dI and R via
+  R_i.
+* Measurement noise: the voltage's and the current's through R_i.
 * Gating: a voltage sample is rejected when ``|nu|/sqrt(S) > gate_sigma`` (5 sigma: ~1 false
   rejection in 1.7 million for Gaussian noise); after ``max_consecutive_rejections`` (5 s at
   10 Hz) the next one is accepted anyway, so an overconfident filter cannot lock itself out.
