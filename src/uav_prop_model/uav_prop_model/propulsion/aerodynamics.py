@@ -126,8 +126,7 @@ class Aircraft:
         qs = q * self.wing_area_m2
         lift = w * cos_g / math.cos(bank_angle_rad)
         cl = lift / qs
-        d = cl - self.cl_min_drag
-        cd = self.cd0 + self.k_induced * d * d
+        cd = self.drag_coefficient(cl)
         drag = qs * cd
         thrust = drag + w * sin_g + m * accel_mps2
         return AeroPoint(cl, cd, drag, thrust, lift, w, math.asin(sin_g), airspeed_mps,
