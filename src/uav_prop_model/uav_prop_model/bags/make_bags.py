@@ -4,7 +4,7 @@
 
 The flight is the suite's own simulation chain, run in-process on the same processors as the
 live graph (no second implementation): :class:`MissionPlayerProcessor` (mission ticks) ->
-:class:`~..estimation.propulsion.PropulsionProcessor` (the powertrain, ESC seeing the
+:class:`~..estimation.propulsion_processor.PropulsionProcessor` (the powertrain, ESC seeing the
 measured battery; through the node's message conversions) ->
 :class:`BatterySimProcessor` (the "true" pack and its noisy, quantised power-module samples,
 fed back to the propulsion processor as in the live demo graph), each with its parameters

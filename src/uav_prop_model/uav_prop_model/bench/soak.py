@@ -6,7 +6,7 @@
    mixed with NaN/Inf/negatives/0 V/-1 A sentinels; stamps with duplicates, out-of-order,
    backwards jumps and gaps; silences checked with ``check_staleness``) into a
    PropulsionProcessor -> EstimatorProcessor pair (through the nodes' message conversions,
-   ``ros.propulsion.PropulsionMsgProcessor``, ``ros.estimator.EstimatorMsgProcessor``).
+   ``ros.propulsion_node.PropulsionMsgProcessor``, ``ros.estimator_node.EstimatorMsgProcessor``).
 2. Flight: missions (docile, dynamic, alternating) looped for ``--hours`` of simulated time
    through mission -> PropulsionProcessor -> BatterySimProcessor -> EstimatorProcessor, as
    fast as possible. Each loop restarts the stamps at 0 and a fresh simulated (full) pack,
