@@ -12,9 +12,10 @@ scenario's configured initial SOC. Each has
 * ``operator_remaining_s(reserve_soc, power_w, current_a)``: the time remaining it would
   tell the operator. For the circuit-based estimators (ours, open loop, coulomb counting,
   ProgPy UKF) that is the estimator node's method: constant-power discharge of the circuit
-  (``endurance.endurance_quasi_steady``, the node's fast path) from the estimator's state at
-  ``power_w`` = the node's endurance power (``endurance_power.EndurancePower``: filtered
-  level-flight power at the present airspeed/altitude); PX4-style: its own
+  (``battery.endurance.endurance_quasi_steady``, the node's fast path) from the estimator's
+  state at ``power_w`` = the node's endurance power
+  (``forecast.endurance_power.EndurancePower``: filtered level-flight power at the present
+  airspeed/altitude); PX4-style: its own
   (SOC - reserve) C / I_avg(50 s).
 * ``nominal_state()``: (q_b, q_cp, q_cs) of the nominal circuit at its estimate (given to
   the powertrain's level-flight solve, as the node gives the filter's ``charges_c``).

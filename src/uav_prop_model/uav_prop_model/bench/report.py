@@ -17,8 +17,8 @@ measured samples to every estimator. Code: `src/uav_prop_model/uav_prop_model/be
 `estimation.EstimatorProcessor`).
 
 **Scenarios** (seeded from the scenario name; 10 Hz truth, dt = 0.1 s). Load: each mission is
-simulated once through the powertrain (`simulation.simulate`, nominal pack); its battery power
-is the demand every truth pack must deliver (an aged pack therefore draws its own current).
+simulated once through the powertrain (`bench.simulation.simulate`, nominal pack); its battery
+power is the demand every truth pack must deliver (an aged pack therefore draws its own current).
 Each run spans take-off until the truth reaches the 20 % reserve. Variants, for `docile` and
 `dynamic`: `nominal`; `soc_plus30` (pack at 0.7, configured initial SOC 1.0); `soc_minus30`
 (pack full, configured 0.7); `capacity_fade10` (q_max, C_max, C_b x 0.9: same OCV(SOC), 10 %
@@ -60,9 +60,9 @@ truth's SOC reaches 0.2. Two predictions:
 * **headline `endurance_err_median` / `_p90`: what the estimator would tell the operator.**
   Ours (both filters), open loop, coulomb counting and the ProgPy UKF: the estimator node's
   method -- constant-power discharge of the circuit from the estimator's state
-  (`endurance.endurance_quasi_steady`, the node's fast path; the adaptive filter on its aged
-  circuit) at the node's endurance power (`endurance_power.EndurancePower`, node defaults:
-  level-flight power at the present airspeed/altitude through the powertrain with the
+  (`battery.endurance.endurance_quasi_steady`, the node's fast path; the adaptive filter on its
+  aged circuit) at the node's endurance power (`forecast.endurance_power.EndurancePower`, node
+  defaults: level-flight power at the present airspeed/altitude through the powertrain with the
   estimator's state, every 0.5 s, low-passed with 30 s). PX4-style: its own
   (SOC - 0.2) C / I_avg(50 s). This includes the **load forecast**: a present-load method
   cannot know the mission ahead.
@@ -234,7 +234,7 @@ def _speed_notes(res: dict, sp: dict) -> list[str]:
         "`EstimatorProcessor.on_battery` (target 5 000x), BatteryEKF.step alone "
         f"{fmt(sp.get('mission_x_realtime_battery_ekf', math.nan), '.0f')}x: Python per-sample "
         "overhead (message checks, EstimatorState per sample, endurance every 0.5 s). Owned by "
-        "the performance work (estimation/estimator.py, endurance.py).")
+        "the performance work (estimation/estimator.py, battery/endurance.py).")
     out.append(
         "* **Timing noise**: the machine is shared (2 cores, other builds/tests); absolute "
         "timings vary ~2x with the load, ratios between estimators in one run are robust.")

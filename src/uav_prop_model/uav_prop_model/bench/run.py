@@ -12,9 +12,9 @@ Metrics per scenario and estimator (``results[<scenario>][<estimator>]``):
   truth SOC reaches 0.2 (the truth keeps flying at the last segment's power past the mission
   end if needed). Ours, open loop, coulomb counting, ProgPy UKF: the estimator node's method
   -- constant-power discharge of the circuit from the estimator's state
-  (``endurance.endurance_quasi_steady``) at the node's endurance power
-  (``endurance_power.EndurancePower`` with the powertrain, node defaults: level-flight power
-  at the present airspeed/altitude solved every ``OUTPUT_PERIOD_S`` with the estimator's
+  (``battery.endurance.endurance_quasi_steady``) at the node's endurance power
+  (``forecast.endurance_power.EndurancePower`` with the powertrain, node defaults: level-flight
+  power at the present airspeed/altitude solved every ``OUTPUT_PERIOD_S`` with the estimator's
   state, low-passed with ``ENDURANCE_POWER_TAU_S``); PX4-style: (SOC - 0.2) C / I_avg(50 s).
   This includes the load-forecast error (a present-load method cannot foresee the dynamic
   mission's 22 m/s return).

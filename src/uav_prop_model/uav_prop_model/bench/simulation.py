@@ -6,8 +6,8 @@ i.e. the operating point is solved at the start-of-step battery state and its cu
 over the step (the battery's exponential integrator is exact for constant current). The last
 step is shortened to end exactly at the mission duration.
 
-Endurance/range remaining at every step (``endurance.py``), both at the present battery power
-draw P_k (paper: "based on the state of charge of the battery and the power draw at that
+Endurance/range remaining at every step (``battery/endurance.py``), both at the present battery
+power draw P_k (paper: "based on the state of charge of the battery and the power draw at that
 moment in time") and reserve SOC 0.2 (paper: endurance set to 0 at 20 % SOC):
   * ``endurance_paper_s``   = (SOC - 0.2) C_max / I       (paper method)
   * ``endurance_forward_s`` = forward simulation of the circuit at constant P_k

@@ -7,7 +7,7 @@ one process with one executor -- the in-process counterpart of launch/uav_prop.l
 Parameters come from config/<node_name>.yaml (``--params-dir`` to use another directory);
 ``--set node.key=value`` overrides one of one node; ``-p NAME:=VALUE`` (repeatable) one of
 every started node that declares NAME, validated like the params files, unknown names refused
-(:mod:`.param_overrides`). Standard ``--ros-args`` remappings apply to every node.
+(:mod:`~..ros.param_overrides`). Standard ``--ros-args`` remappings apply to every node.
 On a real aircraft run only the estimator side: ``--only propulsion_node,estimator_node``
 with the autopilot's topics remapped. Exits 2 with a one-line message on a bad parameter.
 """

@@ -4,7 +4,7 @@
 
 ``-p NAME:=VALUE`` (repeatable) sets one parameter of every node that declares NAME, after the
 params files and the demo's own flags, validated like the params files
-(:mod:`.param_overrides`; e.g. ``-p gate_sigma:=4.0``, ``-p voltage_noise_std_v:=0.04``).
+(:mod:`~..ros.param_overrides`; e.g. ``-p gate_sigma:=4.0``, ``-p voltage_noise_std_v:=0.04``).
 
 All four nodes (mission_player, propulsion_node, battery_sim, estimator_node) run in this
 process on one executor and talk over DDS topics only; a recorder node subscribes to the
