@@ -67,6 +67,7 @@ class UkfSettings:
 class _Base:
     name = "?"
     has_voltage_model = True
+    nominal_circuit: BatteryCircuit    # of the node's endurance prediction (build_estimators)
 
     def __init__(self):
         self.updates = 0
@@ -76,12 +77,12 @@ class _Base:
         raise NotImplementedError
 
     def nominal_state(self):
-        return tuple(self._c.initial_state(min(max(self.soc, 0.0), 1.0)))
+        return tuple(self.nominal_circuit.initial_state(min(max(self.soc, 0.0), 1.0)))
 
     def operator_remaining_s(self, reserve_soc: float, power_w: float,
                              current_a: float) -> float:
         """Default: the node's constant-power discharge from a rested pack at this SOC."""
-        return _qs(self._c, self.nominal_state(), power_w, reserve_soc)
+        return _qs(self.nominal_circuit, self.nominal_state(), power_w, reserve_soc)
 
 
 def _qs(circuit: BatteryCircuit, state, power_w: float, reserve_soc: float) -> float:
@@ -314,5 +315,5 @@ def build_estimators(circuit: BatteryCircuit, ekf_cfg: EstimatorConfig,
     }
     out = {n: make[n]() for n in names}
     for e in out.values():
-        e._c = circuit      # the nominal circuit of the node's endurance prediction
+        e.nominal_circuit = circuit
     return out
