@@ -11,11 +11,13 @@ process on one executor and talk over DDS topics only; a recorder node subscribe
 topics like any other node (``ros2 bag record`` would). Sim time comes from the player's
 /clock (``--speed 0``: as fast as the graph keeps up, bounded-lead lockstep; ``--speed 1``:
 real time). The estimator starts from its own guess (initial SOC from the first voltage,
-under load) while the truth pack starts at ``--true-initial-soc`` (0.95) and (battery_sim) differs from the estimator's model (usable
-charge -3 %, resistances +10 %), so convergence and errors are honest.
+under load) while the truth pack starts at ``--true-initial-soc`` (0.95) and (battery_sim)
+differs from the estimator's model (usable charge -3 %, resistances +10 %), so convergence and
+errors are honest.
 
-Outputs in ``--out``: soc.png, endurance.png, voltage.png, efficiency.png, summary.json,
-summary.txt. Metrics:
+Outputs in ``--out``: soc.png, endurance.png, voltage.png, efficiency.png and forecast.png
+(:mod:`.demo_plots`), summary.json, summary.txt, and the recorded bag (``--bag``, default
+OUT/bag, for ``uav_prop report``). Metrics:
 
 * ``soc_rmse_after_120s``: RMSE of the estimated vs the true SOC over estimates at t >= 120 s.
 * ``endurance_err_median_frac``: median of |predicted - actual remaining| / actual remaining
