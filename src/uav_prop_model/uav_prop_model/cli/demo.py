@@ -167,7 +167,7 @@ def _drain(graph, rec: Recorder, timeout_s: float = 2.0) -> None:
         graph.spin_until(lambda: False, timeout_s=0.2)
 
 
-def actual_reserve_time(truth: np.ndarray, reserve: float, graph, prop: np.ndarray
+def actual_reserve_time_s(truth: np.ndarray, reserve: float, graph, prop: np.ndarray
                         ) -> tuple[float, str]:
     """Time the truth reaches ``reserve`` (see module docstring for the extension rule)."""
     t_res = reserve_crossing_s(truth[:, 0], truth[:, 1], reserve)
@@ -198,7 +198,7 @@ def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
         k = np.nonzero(np.abs(end[:, 1] - soc_true_at) <= 0.02)[0]
         out["soc_converged_within_2pt_at_s"] = float(end[k[0], 0]) if k.size else None
         reserve = float(end[-1, 9])
-        t_res, how = actual_reserve_time(truth, reserve, graph, prop)
+        t_res, how = actual_reserve_time_s(truth, reserve, graph, prop)
         out["reserve_soc"] = reserve
         out["t_reserve_true_s"] = round(t_res, 2)
         out["t_reserve_rule"] = how

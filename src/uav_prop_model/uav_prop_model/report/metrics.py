@@ -73,8 +73,9 @@ def endurance_error(t_s, endurance_s, lower_s, upper_s, t_reserve_s: float,
             "endurance_bounds_cover_frac": float(np.mean(inside))}
 
 
-def reserve_time(data: ReportData) -> tuple[float | None, str]:
-    """When the truth SOC reaches the estimator's last published reserve (sim bags only)."""
+def true_reserve_time_s(data: ReportData) -> tuple[float | None, str]:
+    """When [s] the truth SOC reaches the estimator's last published reserve (sim bags only),
+    and the rule that gave it."""
     if not data.has(TRUTH):
         return None, "no truth in the bag"
     truth, end = data.series[TRUTH], data.series[ENDURANCE]
@@ -101,7 +102,8 @@ def summary(d: ReportData) -> dict:
     if ok.any():
         i0, i1 = np.nonzero(ok)[0][[0, -1]]
         s.update(first_soc=finite_or_none(e["soc"][i0]), final_soc=finite_or_none(e["soc"][i1]),
-                 final_soc_std=finite_or_none(e["soc_std"][i1]), final_endurance_s=finite_or_none(e["endurance_s"][i1]),
+                 final_soc_std=finite_or_none(e["soc_std"][i1]),
+                 final_endurance_s=finite_or_none(e["endurance_s"][i1]),
                  final_range_m=finite_or_none(e["range_m"][i1]))
     s["unbounded_endurance_estimates"] = int(np.sum(np.isinf(e["endurance_s"])))
     if d.has(TRUTH):
@@ -109,7 +111,7 @@ def summary(d: ReportData) -> dict:
         s["final_soc_true"] = finite_or_none(tr["soc"][-1])
         s["soc_error"] = soc_error(e["t"][ok], e["soc"][ok], tr["t"], tr["soc"])
         s.update(soc_error_after(e["t"][ok], e["soc"][ok], tr["t"], tr["soc"]))
-        t_res, how = reserve_time(d)
+        t_res, how = true_reserve_time_s(d)
         s["t_reserve_true_s"], s["t_reserve_rule"] = finite_or_none(t_res), how
         if t_res is not None:
             s.update({k: finite_or_none(v) for k, v in endurance_error(

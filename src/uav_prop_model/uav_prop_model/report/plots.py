@@ -14,7 +14,7 @@ import numpy as np
 
 from .data import (BATTERY, ENDURANCE, ESTIMATOR_STATE, FORECAST, NAVIGATION, PROPULSION,
                    TRUTH, ReportData)
-from .metrics import reserve_time
+from .metrics import true_reserve_time_s
 
 EARTH_RADIUS_M = 6_371_000.0
 
@@ -112,7 +112,7 @@ def fig_endurance(d: ReportData, out: Path) -> str:
     ax.fill_between(t, lo, hi, color="C0", alpha=0.25, label="lower / upper bound")
     ax.plot(t, lo, "C0:", lw=0.7)      # visible alone where the upper bound is unbounded
     ax.plot(t, _finite(end) / 60, "C0-", lw=1, label="predicted endurance")
-    t_res, how = reserve_time(d)
+    t_res, how = true_reserve_time_s(d)
     ref = []
     if t_res is not None:
         actual = np.maximum(t_res - e["t"], 0) / 60
