@@ -150,10 +150,9 @@ def run_flight(csv_path: str, out_dir: str, flags: list[str]) -> dict:
 
 def plot_flight(name: str, d: rm.FlightData, m: dict, ph: rm.Phases, path: Path) -> Path:
     """Voltage/current, SOC vs coulomb count, endurance with steady windows (one PNG)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..report.plots import pyplot, save_png
 
+    plt = pyplot()
     t0 = d.t_s[0]
     rel = lambda x: np.asarray(x, dtype=float) - t0   # noqa: E731
     fig, ax = plt.subplots(3, 1, figsize=(10, 10), sharex=True)
@@ -206,9 +205,7 @@ def plot_flight(name: str, d: rm.FlightData, m: dict, ph: rm.Phases, path: Path)
             a.axvspan(rel(ph.t_takeoff_s), rel(ph.t_landing_s), color="0.9", zorder=-10)
     ax[0].set_title(f"{name}: DJI M100, 6S 4.5 Ah, estimator from the nameplate "
                     f"(valid airborne {m['valid_frac_airborne']:.0%})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_png(fig, path, dpi=100)
     return path
 
 

@@ -24,22 +24,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-os.environ.setdefault("MPLBACKEND", "Agg")
-import matplotlib  # noqa: E402
+from ..forecast.mission import Mission
+from ..propulsion.atmosphere import RHO0_KGPM3
+from ..propulsion.powertrain import Powertrain
+from ..report.plots import pyplot, save_png
+from .simulation import simulate
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..propulsion.atmosphere import RHO0_KGPM3  # noqa: E402
-from ..forecast.mission import Mission  # noqa: E402
-from ..propulsion.powertrain import Powertrain  # noqa: E402
-from .simulation import simulate  # noqa: E402
+plt = pyplot()
 
 MAP_RPM = 6000.0
 MAP_VOLTAGES_V = np.linspace(10.0, 12.6, 27)
@@ -66,9 +62,7 @@ SUMMARY_KEYS = {
 
 # ------------------------------------------------------------------------------ helpers
 def _save(fig, out: Path, name: str) -> None:
-    fig.tight_layout()
-    fig.savefig(out / name, dpi=110)
-    plt.close(fig)
+    save_png(fig, out / name, dpi=110)
 
 
 def _line(ax, t, y, ylabel, label=None, **kw):
