@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..report.metrics import json_safe
 from . import realdata_metrics as rm
 
 PACK_CELLS, PACK_CAPACITY_AH = 6, 4.5
@@ -210,18 +211,6 @@ def plot_flight(name: str, d: rm.FlightData, m: dict, ph: rm.Phases, path: Path)
 
 
 # ----------------------------------------------------------------------------- all flights
-def _json_safe(x):
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, np.generic):
-        return _json_safe(x.item())
-    return x
-
-
 def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None = None,
             jobs: int = 1, extra_flags: list[str] | None = None) -> dict:
     """Every flight (or ``flights``: names like ``001``) -> results dict (also written)."""
@@ -257,7 +246,7 @@ def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None
         "median": rm.summarize({k: v["metrics"] for k, v in per.items()}),
         "flights": per,
     }
-    (out_dir / "results.json").write_text(json.dumps(_json_safe(results), indent=2) + "\n")
+    (out_dir / "results.json").write_text(json.dumps(json_safe(results), indent=2) + "\n")
     (out_dir / "results.md").write_text(table(results) + "\n")
     return results
 

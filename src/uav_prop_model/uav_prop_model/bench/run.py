@@ -48,6 +48,7 @@ from ..battery.circuit import BatteryCircuit
 from ..battery.chemistry import BatteryParams
 from ..filters.fixed import EstimatorConfig
 from ..filters.adaptive import AdaptiveConfig
+from ..report.metrics import json_safe
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
 from .plan_aware import run_forecasts
 from .settings import BenchSettings, load_bench_config
@@ -303,24 +304,10 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None,
     out_dir.mkdir(parents=True, exist_ok=True)
     # strict JSON: a figure that does not exist (NaN, e.g. coulomb counting's voltage RMSE) or
     # is unbounded (Inf) is null
-    (out_dir / "results.json").write_text(json.dumps(_clean(doc), indent=1, allow_nan=False))
+    (out_dir / "results.json").write_text(json.dumps(json_safe(doc), indent=1, allow_nan=False))
     table = format_table(results, speed, doc["assessment"])
     (out_dir / "table.txt").write_text(table)
     return doc
-
-
-def _clean(o):
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, (float, np.floating)):
-        return float(o) if math.isfinite(o) else None
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, np.bool_):
-        return bool(o)
-    return o
 
 
 def assess(results: dict, speed: dict) -> dict:

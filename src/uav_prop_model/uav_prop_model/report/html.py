@@ -22,12 +22,10 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..bags.command_line import cli_main
 from ..bags.io import BagError, bag_info
 from .data import BATTERY, ENDURANCE, ReportData, load
-from .metrics import finite_or_none, summary
+from .metrics import json_safe, summary
 from .plots import all_figures
 
 MAX_EVENTS = 300
@@ -53,19 +51,6 @@ def ensure_estimates(bag: Path, out_dir: Path, log=print) -> Path:
         f"(uav_prop offline{' --remap /mavros/battery:=/battery' if remaps else ''}) -> {est}")
     run_offline(bag, est, remaps=remaps, overwrite=True)
     return est
-
-
-def _json_safe(o):
-    """NaN/inf -> None, numpy scalars -> Python, recursively (report.json is strict JSON)."""
-    if isinstance(o, dict):
-        return {k: _json_safe(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_json_safe(v) for v in o]
-    if isinstance(o, (float, np.floating)):
-        return finite_or_none(float(o))
-    if isinstance(o, np.integer):
-        return int(o)
-    return o
 
 
 def _fmt(v, spec: str = "{:.3f}", scale: float = 1.0) -> str:
@@ -175,7 +160,7 @@ def write_report(bag: str | Path, out_dir: str | Path | None = None, log=print) 
     s["not_available"] = {t: r for t, r, made in figures if not made}
     s["events"] = [{"t_s": e.t_s, "source": e.source, "level": e.level, "text": e.text}
                    for e in d.events]
-    (out / "report.json").write_text(json.dumps(_json_safe(s), indent=1, allow_nan=False)
+    (out / "report.json").write_text(json.dumps(json_safe(s), indent=1, allow_nan=False)
                                      + "\n")
     return s
 

@@ -7,7 +7,8 @@
 * :func:`endurance_error`: |predicted - actual remaining| / actual remaining over the
   estimates from 5 min on while the actual remaining time (to the truth's reserve crossing)
   is > 0: median, 90th percentile, and the fraction whose bounds contain the actual.
-* :func:`summary`: the headline figures of a :class:`~.data.ReportData` (report.json).
+* :func:`summary`: the headline figures of a :class:`~.data.ReportData` (report.json);
+  :func:`json_safe` makes any such dict strict JSON.
 """
 from __future__ import annotations
 
@@ -87,6 +88,20 @@ def true_reserve_time_s(data: ReportData) -> tuple[float | None, str]:
 def finite_or_none(v):
     """JSON-safe float (NaN/inf -> None)."""
     return float(v) if v is not None and math.isfinite(v) else None
+
+
+def json_safe(o):
+    """Strict-JSON copy of ``o``, recursively: NaN/inf -> None, numpy scalars -> Python,
+    tuples -> lists (report.json, the bench's and realdata's results.json)."""
+    if isinstance(o, dict):
+        return {k: json_safe(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [json_safe(v) for v in o]
+    if isinstance(o, np.generic):
+        o = o.item()
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    return o
 
 
 def summary(d: ReportData) -> dict:
