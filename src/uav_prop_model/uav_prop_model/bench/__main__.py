@@ -34,7 +34,7 @@ def main(argv=None) -> int:
         doc = run_bench(Path(a.out), quick=a.quick, progress=bar, only=only,
                         log=lambda text: bar.write(text, sys.stdout))
     print()
-    print(format_table(doc["results"], doc["speed"], doc["assessment"]))
+    print(format_table(doc["results"], doc["speed"]))
     md = write_markdown(doc, Path(a.out) / "bench.md")
     if a.docs:
         Path(a.docs).write_text(md)

@@ -102,7 +102,7 @@ def overall_efficiency_map(pt: Powertrain, rpm: float = MAP_RPM,
 
 
 # ------------------------------------------------------------------------------ figures
-def _mission_figures(out: Path, rec, mission: Mission, prefix: str, dynamic: bool) -> None:
+def _mission_figures(out: Path, rec, prefix: str, dynamic: bool) -> None:
     t = rec["t_s"]
     title = "dynamic mission" if dynamic else "docile mission"
     nums = (16, 17, 18, 19, 20, 21) if dynamic else (8, 9, 13, 14, None, 15)
@@ -335,9 +335,9 @@ def run(out_dir: str | Path, dt_s: float = 1.0, config_dir=None, progress=None) 
     step(1, 6)
     dyn = simulate(m_dyn, pt, dt_s)
     step(2, 6)
-    _mission_figures(out, doc, m_doc, "", dynamic=False)
+    _mission_figures(out, doc, "", dynamic=False)
     step(3, 6)
-    _mission_figures(out, dyn, m_dyn, "dynamic_", dynamic=True)
+    _mission_figures(out, dyn, "dynamic_", dynamic=True)
     step(4, 6)
     eta = overall_efficiency_map(pt)
     step(5, 6)

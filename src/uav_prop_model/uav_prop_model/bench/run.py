@@ -305,7 +305,7 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None,
     # strict JSON: a figure that does not exist (NaN, e.g. coulomb counting's voltage RMSE) or
     # is unbounded (Inf) is null
     (out_dir / "results.json").write_text(json.dumps(json_safe(doc), indent=1, allow_nan=False))
-    table = format_table(results, speed, doc["assessment"])
+    table = format_table(results, speed)
     (out_dir / "table.txt").write_text(table)
     return doc
 
@@ -349,7 +349,7 @@ def _f(v, fmt):
     return "   nan" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
 
 
-def format_table(results: dict, speed: dict, assessment: dict | None = None) -> str:
+def format_table(results: dict, speed: dict) -> str:
     lines = []
     hdr = (f"{'scenario':28s} {'estimator':10s} {'SOC rmse%':>9s} {'end med%':>8s} "
            f"{'end p90%':>8s} {'cl med%':>8s} {'cl p90%':>8s} {'V rmse mV':>9s} {'us/upd':>8s}")
