@@ -143,7 +143,7 @@ class TermLog:
 def run_terms(scenarios, log=print, by_scenario: bool = False) -> dict:
     """Run the plan estimators on ``scenarios`` and summarise the terms (module docstring)."""
     from ..battery.chemistry import BatteryParams
-    from ..filters.settings import EstimatorConfig
+    from ..filters import EstimatorConfig
     from ..propulsion.powertrain import Powertrain
     from .settings import load_bench_config
     from .scenarios import RESERVE_SOC, mission_profile
@@ -191,7 +191,7 @@ def run_terms(scenarios, log=print, by_scenario: bool = False) -> dict:
 
 def main(argv=None) -> None:
     from ..battery.chemistry import BatteryParams
-    from ..filters.settings import EstimatorConfig
+    from ..filters import EstimatorConfig
     from .prior_draws import draw_scenarios
     from .settings import load_bench_config
     from .scenarios import all_scenarios, plan_scenarios

@@ -43,8 +43,7 @@ import numpy as np
 
 from ..battery.circuit import BatteryCircuit
 from ..battery.chemistry import BatteryParams
-from ..filters.fixed import BatteryEKF, EstimatorConfig
-from ..filters.adaptive import AdaptiveBatteryEKF, AdaptiveConfig
+from ..filters import AdaptiveBatteryEKF, AdaptiveConfig, BatteryEKF, EstimatorConfig
 from ..battery.endurance import endurance_quasi_steady
 from .px4_style import PX4StyleEstimator
 from .scenarios import progpy_params_from_pack, progpy_qb_of_soc, progpy_soc

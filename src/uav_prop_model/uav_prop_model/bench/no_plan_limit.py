@@ -73,7 +73,7 @@ def no_plan_limit(scenario: str = "dynamic_nominal", with_estimator: bool = True
            "minimax_bound_median": float(np.median(bound)),
            "minimax_bound_p90": float(np.percentile(bound, 90))}
     if with_estimator:
-        from ..filters.fixed import EstimatorConfig
+        from ..filters import EstimatorConfig
         from ..propulsion.powertrain import Powertrain
         from .plan_aware import LEARNT_EST, run_forecasts
         from .settings import load_bench_config

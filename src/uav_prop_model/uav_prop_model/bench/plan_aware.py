@@ -44,8 +44,7 @@ import time
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit, PowerLimitError
-from ..filters.fixed import BatteryEKF
-from ..filters.adaptive import AdaptiveBatteryEKF
+from ..filters import AdaptiveBatteryEKF, BatteryEKF
 from ..battery.endurance import endurance_quasi_steady
 from ..forecast import uncertainty as unc
 from ..forecast.best_speeds import best_speeds

@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 from ..battery.chemistry import BatteryParams
-from ..filters.settings import EstimatorConfig
+from ..filters import EstimatorConfig
 from ..forecast import uncertainty as unc
 from .plan_aware import PLAN_EST, PLAN_FIXED_EST, run_forecasts
 from .settings import load_bench_config

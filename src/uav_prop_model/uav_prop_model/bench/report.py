@@ -89,7 +89,7 @@ No setting was changed after looking at another scenario; the adaptive filter's 
 def _method(doc: dict) -> str:
     """METHOD with the adaptive filter's settings of this run (bench.yaml or the defaults:
     written from the one declaration, not repeated here)."""
-    from ..filters.adaptive_settings import AdaptiveConfig
+    from ..filters import AdaptiveConfig
 
     a = doc.get("settings", {}).get("adaptive_estimator") or AdaptiveConfig().as_dict()
     return METHOD.replace("{adaptive}", ", ".join(f"{k} {v:g}" for k, v in a.items()))

@@ -46,8 +46,7 @@ import numpy as np
 
 from ..battery.circuit import BatteryCircuit
 from ..battery.chemistry import BatteryParams
-from ..filters.fixed import EstimatorConfig
-from ..filters.adaptive import AdaptiveConfig
+from ..filters import AdaptiveConfig, EstimatorConfig
 from ..report.metrics import json_safe
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
 from .plan_aware import run_forecasts

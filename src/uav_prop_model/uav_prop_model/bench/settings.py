@@ -7,7 +7,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from ..config import ConfigError, config_dir, read_yaml
-from ..filters.adaptive import AdaptiveConfig
+from ..filters import AdaptiveConfig
 from .estimators import UkfSettings
 from .scenarios import DT_S
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..battery.circuit import BatteryCircuit
 from ..battery.chemistry import BatteryParams
-from ..filters.fixed import EstimatorConfig
+from ..filters import EstimatorConfig
 from .estimators import build_estimators
 from .settings import load_bench_config
 from .scenarios import (DT_S, all_scenarios, estimator_params, mission_profile,

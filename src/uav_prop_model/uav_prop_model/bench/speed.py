@@ -7,7 +7,7 @@ import time
 
 from ..battery.chemistry import BatteryParams
 from ..battery.circuit import BatteryCircuit
-from ..filters.fixed import BatteryEKF, EstimatorConfig
+from ..filters import BatteryEKF, EstimatorConfig
 from .scenarios import DT_S
 
 
@@ -25,7 +25,7 @@ def _median_us(fn, number: int, repeat: int) -> float:
 def measure_speed(params: BatteryParams, ekf_cfg: EstimatorConfig, adaptive_cfg,
                   docile_data: dict, quick: bool = False) -> dict:
     from ..propulsion.aerodynamics import FlightCondition
-    from ..filters.adaptive import AdaptiveBatteryEKF
+    from ..filters import AdaptiveBatteryEKF
     from ..propulsion.powertrain import Powertrain
 
     rep = 3 if quick else 7
