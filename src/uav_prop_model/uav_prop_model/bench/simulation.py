@@ -9,10 +9,11 @@ step is shortened to end exactly at the mission duration.
 Endurance/range remaining at every step (``battery/endurance.py``), both at the present battery
 power draw P_k (paper: "based on the state of charge of the battery and the power draw at that
 moment in time") and reserve SOC 0.2 (paper: endurance set to 0 at 20 % SOC):
-  * ``endurance_paper_s``   = (SOC - 0.2) C_max / I       (paper method)
-  * ``endurance_forward_s`` = forward simulation of the circuit at constant P_k
-  * ``range_*_m``           = endurance x airspeed (still air)
-  * ``actual_remaining_s``  = mission duration - t (what the paper compares against).
+  * ``endurance_paper_s``: the paper method (:func:`~..battery.endurance.paper_endurance_s`)
+  * ``endurance_forward_s``: forward simulation of the circuit at constant P_k
+    (:func:`~..battery.endurance.forward_endurance_s`)
+  * ``range_*_m``: endurance x airspeed (still air, :func:`~..battery.endurance.range_m`)
+  * ``actual_remaining_s``: mission duration - t (what the paper compares against).
 
 Returns a dict of equal-length numpy arrays (SI units, names carry the unit).
 """
