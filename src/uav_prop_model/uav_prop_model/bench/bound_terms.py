@@ -196,7 +196,8 @@ def main(argv=None) -> None:
     from .settings import load_bench_config
     from .scenarios import all_scenarios, plan_scenarios
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.bound_terms",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--filter", choices=("adaptive", "fixed"), default="adaptive",
                     help="prior draws of this filter's priors")
     ap.add_argument("--n", type=int, default=8, help="number of packs drawn")

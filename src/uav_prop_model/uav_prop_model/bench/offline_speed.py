@@ -50,7 +50,8 @@ def io_floor_s(bag: str | Path, messages_out: int, out_dir: Path) -> tuple[float
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.offline_speed",
+                                 description=__doc__.split("\n\n")[0])
     ap.add_argument("bag", nargs="?", default="bags/docile")
     ap.add_argument("--remap", nargs="+", default=["/mavros/battery:=/battery"],
                     metavar="FROM:=TO")

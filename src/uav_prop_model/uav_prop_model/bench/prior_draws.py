@@ -141,7 +141,8 @@ def wilson_interval(p: float, n: int, z: float = unc.z_of(0.95)) -> tuple[float,
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.prior_draws",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--filter", choices=("adaptive", "fixed"), default="fixed")
     ap.add_argument("--n", type=int, default=80, help="number of packs drawn (module "
                     "docstring: 12 cannot tell 90 %% from 99 %%)")

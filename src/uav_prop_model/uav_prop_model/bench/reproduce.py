@@ -350,7 +350,8 @@ def run(out_dir: str | Path, dt_s: float = 1.0, config_dir=None, progress=None) 
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.reproduce",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/reproduce", help="output directory")
     ap.add_argument("--dt", type=float, default=1.0, help="simulation step [s]")
     args = ap.parse_args(argv)

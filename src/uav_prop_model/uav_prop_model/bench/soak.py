@@ -315,7 +315,8 @@ def _exchange(prop, est, sim, tally: Tally, f, t: float, t_rx: float, arrival: f
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.soak",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--fuzz-messages", type=int, default=100_000)
     ap.add_argument("--hours", type=float, default=10.0)
     ap.add_argument("--rate-hz", type=float, default=10.0, help="flight-condition rate")
