@@ -12,9 +12,10 @@ scenario's configured initial SOC. Each has
 * ``operator_remaining_s(reserve_soc, power_w, current_a)``: the time remaining it would
   tell the operator. For the circuit-based estimators (ours, open loop, coulomb counting,
   ProgPy UKF) that is the estimator node's method: constant-power discharge of the circuit
-  (``endurance.endurance_quasi_steady``, the node's fast path) from the estimator's state at
-  ``power_w`` = the node's endurance power (``endurance_power.EndurancePower``: filtered
-  level-flight power at the present airspeed/altitude); PX4-style: its own
+  (``battery.endurance.endurance_quasi_steady``, the node's fast path) from the estimator's
+  state at ``power_w`` = the node's endurance power
+  (``forecast.endurance_power.EndurancePower``: filtered level-flight power at the present
+  airspeed/altitude); PX4-style: its own
   (SOC - reserve) C / I_avg(50 s).
 * ``nominal_state()``: (q_b, q_cp, q_cs) of the nominal circuit at its estimate (given to
   the powertrain's level-flight solve, as the node gives the filter's ``charges_c``).
@@ -42,8 +43,7 @@ import numpy as np
 
 from ..battery.circuit import BatteryCircuit
 from ..battery.chemistry import BatteryParams
-from ..filters.fixed import BatteryEKF, EstimatorConfig
-from ..filters.adaptive import AdaptiveBatteryEKF, AdaptiveConfig
+from ..filters import AdaptiveBatteryEKF, AdaptiveConfig, BatteryEKF, EstimatorConfig
 from ..battery.endurance import endurance_quasi_steady
 from .px4_style import PX4StyleEstimator
 from .scenarios import progpy_params_from_pack, progpy_qb_of_soc, progpy_soc
@@ -66,6 +66,7 @@ class UkfSettings:
 class _Base:
     name = "?"
     has_voltage_model = True
+    nominal_circuit: BatteryCircuit    # of the node's endurance prediction (build_estimators)
 
     def __init__(self):
         self.updates = 0
@@ -75,12 +76,12 @@ class _Base:
         raise NotImplementedError
 
     def nominal_state(self):
-        return tuple(self._c.initial_state(min(max(self.soc, 0.0), 1.0)))
+        return tuple(self.nominal_circuit.initial_state(min(max(self.soc, 0.0), 1.0)))
 
     def operator_remaining_s(self, reserve_soc: float, power_w: float,
                              current_a: float) -> float:
         """Default: the node's constant-power discharge from a rested pack at this SOC."""
-        return _qs(self._c, self.nominal_state(), power_w, reserve_soc)
+        return _qs(self.nominal_circuit, self.nominal_state(), power_w, reserve_soc)
 
 
 def _qs(circuit: BatteryCircuit, state, power_w: float, reserve_soc: float) -> float:
@@ -313,5 +314,5 @@ def build_estimators(circuit: BatteryCircuit, ekf_cfg: EstimatorConfig,
     }
     out = {n: make[n]() for n in names}
     for e in out.values():
-        e._c = circuit      # the nominal circuit of the node's endurance prediction
+        e.nominal_circuit = circuit
     return out

@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 from ..battery.chemistry import BatteryParams
-from ..filters.settings import EstimatorConfig
+from ..filters import EstimatorConfig
 from ..forecast import uncertainty as unc
 from .plan_aware import PLAN_EST, PLAN_FIXED_EST, run_forecasts
 from .settings import load_bench_config
@@ -141,7 +141,8 @@ def wilson_interval(p: float, n: int, z: float = unc.z_of(0.95)) -> tuple[float,
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.prior_draws",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--filter", choices=("adaptive", "fixed"), default="fixed")
     ap.add_argument("--n", type=int, default=80, help="number of packs drawn (module "
                     "docstring: 12 cannot tell 90 %% from 99 %%)")

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..report.metrics import json_safe
 from . import realdata_metrics as rm
 
 PACK_CELLS, PACK_CAPACITY_AH = 6, 4.5
@@ -150,10 +151,9 @@ def run_flight(csv_path: str, out_dir: str, flags: list[str]) -> dict:
 
 def plot_flight(name: str, d: rm.FlightData, m: dict, ph: rm.Phases, path: Path) -> Path:
     """Voltage/current, SOC vs coulomb count, endurance with steady windows (one PNG)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..report.plots import pyplot, save_png
 
+    plt = pyplot()
     t0 = d.t_s[0]
     rel = lambda x: np.asarray(x, dtype=float) - t0   # noqa: E731
     fig, ax = plt.subplots(3, 1, figsize=(10, 10), sharex=True)
@@ -206,25 +206,11 @@ def plot_flight(name: str, d: rm.FlightData, m: dict, ph: rm.Phases, path: Path)
             a.axvspan(rel(ph.t_takeoff_s), rel(ph.t_landing_s), color="0.9", zorder=-10)
     ax[0].set_title(f"{name}: DJI M100, 6S 4.5 Ah, estimator from the nameplate "
                     f"(valid airborne {m['valid_frac_airborne']:.0%})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_png(fig, path, dpi=100)
     return path
 
 
 # ----------------------------------------------------------------------------- all flights
-def _json_safe(x):
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, np.generic):
-        return _json_safe(x.item())
-    return x
-
-
 def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None = None,
             jobs: int = 1, extra_flags: list[str] | None = None) -> dict:
     """Every flight (or ``flights``: names like ``001``) -> results dict (also written)."""
@@ -260,7 +246,7 @@ def run_all(data_dir: str | Path, out_dir: str | Path, flights: list[str] | None
         "median": rm.summarize({k: v["metrics"] for k, v in per.items()}),
         "flights": per,
     }
-    (out_dir / "results.json").write_text(json.dumps(_json_safe(results), indent=2) + "\n")
+    (out_dir / "results.json").write_text(json.dumps(json_safe(results), indent=2) + "\n")
     (out_dir / "results.md").write_text(table(results) + "\n")
     return results
 

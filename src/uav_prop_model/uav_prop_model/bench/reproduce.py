@@ -24,22 +24,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-os.environ.setdefault("MPLBACKEND", "Agg")
-import matplotlib  # noqa: E402
+from ..forecast.mission import Mission
+from ..propulsion.atmosphere import RHO0_KGPM3
+from ..propulsion.powertrain import Powertrain
+from ..report.plots import pyplot, save_png
+from .simulation import simulate
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..propulsion.atmosphere import RHO0_KGPM3  # noqa: E402
-from ..forecast.mission import Mission  # noqa: E402
-from ..propulsion.powertrain import Powertrain  # noqa: E402
-from .simulation import simulate  # noqa: E402
+plt = pyplot()
 
 MAP_RPM = 6000.0
 MAP_VOLTAGES_V = np.linspace(10.0, 12.6, 27)
@@ -66,9 +62,7 @@ SUMMARY_KEYS = {
 
 # ------------------------------------------------------------------------------ helpers
 def _save(fig, out: Path, name: str) -> None:
-    fig.tight_layout()
-    fig.savefig(out / name, dpi=110)
-    plt.close(fig)
+    save_png(fig, out / name, dpi=110)
 
 
 def _line(ax, t, y, ylabel, label=None, **kw):
@@ -108,7 +102,7 @@ def overall_efficiency_map(pt: Powertrain, rpm: float = MAP_RPM,
 
 
 # ------------------------------------------------------------------------------ figures
-def _mission_figures(out: Path, rec, mission: Mission, prefix: str, dynamic: bool) -> None:
+def _mission_figures(out: Path, rec, prefix: str, dynamic: bool) -> None:
     t = rec["t_s"]
     title = "dynamic mission" if dynamic else "docile mission"
     nums = (16, 17, 18, 19, 20, 21) if dynamic else (8, 9, 13, 14, None, 15)
@@ -341,9 +335,9 @@ def run(out_dir: str | Path, dt_s: float = 1.0, config_dir=None, progress=None) 
     step(1, 6)
     dyn = simulate(m_dyn, pt, dt_s)
     step(2, 6)
-    _mission_figures(out, doc, m_doc, "", dynamic=False)
+    _mission_figures(out, doc, "", dynamic=False)
     step(3, 6)
-    _mission_figures(out, dyn, m_dyn, "dynamic_", dynamic=True)
+    _mission_figures(out, dyn, "dynamic_", dynamic=True)
     step(4, 6)
     eta = overall_efficiency_map(pt)
     step(5, 6)
@@ -356,7 +350,8 @@ def run(out_dir: str | Path, dt_s: float = 1.0, config_dir=None, progress=None) 
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.reproduce",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/reproduce", help="output directory")
     ap.add_argument("--dt", type=float, default=1.0, help="simulation step [s]")
     args = ap.parse_args(argv)

@@ -12,9 +12,9 @@ Metrics per scenario and estimator (``results[<scenario>][<estimator>]``):
   truth SOC reaches 0.2 (the truth keeps flying at the last segment's power past the mission
   end if needed). Ours, open loop, coulomb counting, ProgPy UKF: the estimator node's method
   -- constant-power discharge of the circuit from the estimator's state
-  (``endurance.endurance_quasi_steady``) at the node's endurance power
-  (``endurance_power.EndurancePower`` with the powertrain, node defaults: level-flight power
-  at the present airspeed/altitude solved every ``OUTPUT_PERIOD_S`` with the estimator's
+  (``battery.endurance.endurance_quasi_steady``) at the node's endurance power
+  (``forecast.endurance_power.EndurancePower`` with the powertrain, node defaults: level-flight
+  power at the present airspeed/altitude solved every ``OUTPUT_PERIOD_S`` with the estimator's
   state, low-passed with ``ENDURANCE_POWER_TAU_S``); PX4-style: (SOC - 0.2) C / I_avg(50 s).
   This includes the load-forecast error (a present-load method cannot foresee the dynamic
   mission's 22 m/s return).
@@ -46,8 +46,8 @@ import numpy as np
 
 from ..battery.circuit import BatteryCircuit
 from ..battery.chemistry import BatteryParams
-from ..filters.fixed import EstimatorConfig
-from ..filters.adaptive import AdaptiveConfig
+from ..filters import AdaptiveConfig, EstimatorConfig
+from ..report.metrics import json_safe
 from .estimators import ESTIMATOR_NAMES, UkfSettings, build_estimators
 from .plan_aware import run_forecasts
 from .settings import BenchSettings, load_bench_config
@@ -303,24 +303,10 @@ def run_bench(out_dir: Path, quick: bool = False, log=print, progress=None,
     out_dir.mkdir(parents=True, exist_ok=True)
     # strict JSON: a figure that does not exist (NaN, e.g. coulomb counting's voltage RMSE) or
     # is unbounded (Inf) is null
-    (out_dir / "results.json").write_text(json.dumps(_clean(doc), indent=1, allow_nan=False))
-    table = format_table(results, speed, doc["assessment"])
+    (out_dir / "results.json").write_text(json.dumps(json_safe(doc), indent=1, allow_nan=False))
+    table = format_table(results, speed)
     (out_dir / "table.txt").write_text(table)
     return doc
-
-
-def _clean(o):
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, (float, np.floating)):
-        return float(o) if math.isfinite(o) else None
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, np.bool_):
-        return bool(o)
-    return o
 
 
 def assess(results: dict, speed: dict) -> dict:
@@ -362,7 +348,7 @@ def _f(v, fmt):
     return "   nan" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
 
 
-def format_table(results: dict, speed: dict, assessment: dict | None = None) -> str:
+def format_table(results: dict, speed: dict) -> str:
     lines = []
     hdr = (f"{'scenario':28s} {'estimator':10s} {'SOC rmse%':>9s} {'end med%':>8s} "
            f"{'end p90%':>8s} {'cl med%':>8s} {'cl p90%':>8s} {'V rmse mV':>9s} {'us/upd':>8s}")

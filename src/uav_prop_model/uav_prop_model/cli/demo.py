@@ -4,18 +4,20 @@
 
 ``-p NAME:=VALUE`` (repeatable) sets one parameter of every node that declares NAME, after the
 params files and the demo's own flags, validated like the params files
-(:mod:`.param_overrides`; e.g. ``-p gate_sigma:=4.0``, ``-p voltage_noise_std_v:=0.04``).
+(:mod:`~..ros.param_overrides`; e.g. ``-p gate_sigma:=4.0``, ``-p voltage_noise_std_v:=0.04``).
 
 All four nodes (mission_player, propulsion_node, battery_sim, estimator_node) run in this
 process on one executor and talk over DDS topics only; a recorder node subscribes to the
 topics like any other node (``ros2 bag record`` would). Sim time comes from the player's
 /clock (``--speed 0``: as fast as the graph keeps up, bounded-lead lockstep; ``--speed 1``:
 real time). The estimator starts from its own guess (initial SOC from the first voltage,
-under load) while the truth pack starts at ``--true-initial-soc`` (0.95) and (battery_sim) differs from the estimator's model (usable
-charge -3 %, resistances +10 %), so convergence and errors are honest.
+under load) while the truth pack starts at ``--true-initial-soc`` (0.95) and (battery_sim)
+differs from the estimator's model (usable charge -3 %, resistances +10 %), so convergence and
+errors are honest.
 
-Outputs in ``--out``: soc.png, endurance.png, voltage.png, efficiency.png, summary.json,
-summary.txt. Metrics:
+Outputs in ``--out``: soc.png, endurance.png, voltage.png, efficiency.png and forecast.png
+(:mod:`.demo_plots`), summary.json, summary.txt, and the recorded bag (``--bag``, default
+OUT/bag, for ``uav_prop report``). Metrics:
 
 * ``soc_rmse_after_120s``: RMSE of the estimated vs the true SOC over estimates at t >= 120 s.
 * ``endurance_err_median_frac``: median of |predicted - actual remaining| / actual remaining
@@ -165,7 +167,7 @@ def _drain(graph, rec: Recorder, timeout_s: float = 2.0) -> None:
         graph.spin_until(lambda: False, timeout_s=0.2)
 
 
-def actual_reserve_time(truth: np.ndarray, reserve: float, graph, prop: np.ndarray
+def actual_reserve_time_s(truth: np.ndarray, reserve: float, graph, prop: np.ndarray
                         ) -> tuple[float, str]:
     """Time the truth reaches ``reserve`` (see module docstring for the extension rule)."""
     t_res = reserve_crossing_s(truth[:, 0], truth[:, 1], reserve)
@@ -196,7 +198,7 @@ def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
         k = np.nonzero(np.abs(end[:, 1] - soc_true_at) <= 0.02)[0]
         out["soc_converged_within_2pt_at_s"] = float(end[k[0], 0]) if k.size else None
         reserve = float(end[-1, 9])
-        t_res, how = actual_reserve_time(truth, reserve, graph, prop)
+        t_res, how = actual_reserve_time_s(truth, reserve, graph, prop)
         out["reserve_soc"] = reserve
         out["t_reserve_true_s"] = round(t_res, 2)
         out["t_reserve_rule"] = how
