@@ -15,7 +15,6 @@ keep no waypoint (they are then flown by length/duration, no way home).
 from __future__ import annotations
 
 import math
-
 from dataclasses import replace
 
 from ..forecast.plan import Plan, PlanDefaults
@@ -82,9 +81,8 @@ class PlanForecastHook:
         self._nav_home = (NAN, NAN)
         self._climb = NAN
         self._t_last = -math.inf
-        self.last: object | None = None        # latest ForecastOutput
+        self.last: ForecastOutput | None = None
         self.last_t = NAN
-        self.plans = self.navs = 0
 
     def _processor(self, powertrain) -> ForecastProcessor | None:
         if powertrain is None:
@@ -107,7 +105,6 @@ class PlanForecastHook:
         return self._nav_home if all(map(math.isfinite, self._nav_home)) else self._home
 
     def on_plan(self, sample: PlanSample, t_s: float) -> None:
-        self.plans += 1
         self._plan_in, self._plan_t = sample, stamp_or(sample.stamp_s, t_s)
         self._apply_plan()
 
@@ -121,7 +118,6 @@ class PlanForecastHook:
                            self._plan_t)
 
     def on_navigation(self, sample: NavigationSample, t_s: float) -> None:
-        self.navs += 1
         home = (sample.home_latitude_deg, sample.home_longitude_deg)
         if all(map(math.isfinite, home)) and home != self._nav_home:
             self._nav_home = home
@@ -154,8 +150,6 @@ class PlanForecastHook:
         out = None
         if t_s < self._t_last:           # time went back: start the period over
             self._t_last = -math.inf
-        # forced outputs (rejected samples, staleness) do not force a forecast: its rate
-        # stays bounded under bad input
         if t_s - self._t_last >= self.p.forecast_period_s - 1e-9:
             self._t_last = t_s
             if fp is not None and bat is not None:
