@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..params import Settings
 from .fault_checks import IMPLAUSIBLE, SIGN_FLIP
 from .fault_detector import FaultDetector
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
@@ -49,8 +50,8 @@ class CurrentChoice:
 class EstimatorInputs:
     """Input rates, staleness, stamps, the model's latest sample and the current choice."""
 
-    def __init__(self, p: dict):
-        self.p = p      # the estimator's settings (shared, read only here)
+    def __init__(self, p: Settings):
+        self.p = p      # the estimator's settings (set_params hands a new one)
         self.batt_in = InputMonitor("battery", p.battery_period_s)
         self.prop_in = InputMonitor("propulsion", p.propulsion_period_s)
         self.batt_stamps = StampMonitor(p.loop_jump_s, max_gap_s=p.max_dt_s)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from ..battery.endurance import range_m
 from ..forecast.endurance_power import EndurancePower
 from ..forecast.battery_estimate import battery_estimate_of, capacity_rel_sigma_of
+from ..params import Settings
 from .pack_filter import PackFilter
 from .forecast_hook import PlanForecastHook
 from .inputs import EstimatorInputs
@@ -50,9 +51,9 @@ class UsedSample:
 class OutputBuilder:
     """Endurance power and bounds, and the output records."""
 
-    def __init__(self, p: dict, filt: PackFilter, inputs: EstimatorInputs,
+    def __init__(self, p: Settings, filt: PackFilter, inputs: EstimatorInputs,
                  forecast: PlanForecastHook):
-        self.p = p      # the estimator's settings (shared, read only here)
+        self.p = p      # the estimator's settings (set_params hands a new one)
         self.filter, self.inputs, self.forecast = filt, inputs, forecast
         self.power: EndurancePower | None = None     # set_powertrain
         self._measured_power_w: float | None = None   # low-passed measured V x I

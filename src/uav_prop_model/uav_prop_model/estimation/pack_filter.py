@@ -25,6 +25,7 @@ from ..config import ConfigError, config_dir
 from ..filters.adaptive import ADAPTIVE_PARAMS, AdaptiveBatteryEKF, AdaptiveConfig
 from ..filters.fixed import ESTIMATOR_PARAMS, BatteryEKF, EstimatorConfig
 from ..propulsion.powertrain import Powertrain
+from ..params import Settings
 from .estimator_params import NODE_NAME
 from .fault_checks import published_soc_sigma, soc_sigma_floor
 from .input_checks import Limits, finite
@@ -63,8 +64,8 @@ def _clearly_pd(P) -> bool:
 class PackFilter:
     """The pack (nameplate, detected cells) and the battery filter on it."""
 
-    def __init__(self, p: dict):
-        self.p = p      # the estimator's settings (shared, read only here)
+    def __init__(self, p: Settings):
+        self.p = p      # the estimator's settings (set_params hands a new one)
         self.cfg = EstimatorConfig.from_dict({k: p[k] for k in ESTIMATOR_PARAMS})
         self.adaptive = bool(p.adapt_parameters)
         self.acfg = AdaptiveConfig.from_mapping({k: p[k] for k in ADAPTIVE_PARAMS}, NODE_NAME)
@@ -141,7 +142,7 @@ class PackFilter:
     def pack_text(self) -> str:
         """The pack in use, as the ``ekf`` diagnostic names it."""
         return (f"{self.params.cells_series}S {self.params.capacity_ah:g} Ah "
-                f"{self.p['pack_chemistry']}"
+                f"{self.p.pack_chemistry}"
                 + (f" ({self.pack_message})" if self.pack_message else ""))
 
     # ------------------------------------------------------------------ the filter

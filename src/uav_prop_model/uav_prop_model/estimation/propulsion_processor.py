@@ -116,8 +116,9 @@ class PropulsionProcessor:
         self._last_msg: FlightConditionSample | None = None
 
     def _gate_limits(self) -> dict:
-        return {k: self.p[k] for k in ("min_airspeed_mps", "max_airspeed_mps",
-                                       "max_vertical_speed_mps")}
+        p = self.p
+        return {"min_airspeed_mps": p.min_airspeed_mps, "max_airspeed_mps": p.max_airspeed_mps,
+                "max_vertical_speed_mps": p.max_vertical_speed_mps}
 
     # ------------------------------------------------------------------ inputs
     def on_battery(self, msg: BatterySample, t_s: float, arrival_s: float | None = None

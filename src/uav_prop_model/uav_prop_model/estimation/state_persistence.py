@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+from ..params import Settings
 from .input_checks import LEVEL_ERROR, LEVEL_OK, DiagEntry
 from .state_file import Snapshot, load_state, save_state
 
@@ -15,8 +16,8 @@ from .state_file import Snapshot, load_state, save_state
 class StatePersistence:
     """The state file: periodic save, load and the resume pending at start-up."""
 
-    def __init__(self, p: dict, wall_clock: Callable[[], float]):
-        self.p = p      # the estimator's settings (shared, read only here)
+    def __init__(self, p: Settings, wall_clock: Callable[[], float]):
+        self.p = p      # the estimator's settings (set_params hands a new one)
         self.wall_clock = wall_clock
         self.saves = 0
         self.save_failures = 0
@@ -47,7 +48,7 @@ class StatePersistence:
             self.saves += 1
         except OSError as exc:
             self.save_failures += 1
-            self.message = f"saving {self.p['state_file']} failed: {exc}"
+            self.message = f"saving {self.p.state_file} failed: {exc}"
 
     def load(self, cfg_hash: str, n_states: int, adaptive: bool) -> Snapshot | None:
         """The saved state for this configuration and filter, or None (the message says why)."""
@@ -57,7 +58,7 @@ class StatePersistence:
             self.message = why
             return None
         if len(snap.x) != n_states:
-            self.message = (f"state file {self.p['state_file']} holds {len(snap.x)} "
+            self.message = (f"state file {self.p.state_file} holds {len(snap.x)} "
                             f"states, this filter has {n_states} (adapt_parameters "
                             f"{adaptive}): ignored")
             return None
@@ -68,7 +69,7 @@ class StatePersistence:
         the fixed filter's uncertainty was not restored."""
         self._resume_pending = (float(snap.stamp_s), self.wall_clock() - snap.saved_wall_s)
         self.resumed = True
-        self.message = (f"resumed from {self.p['state_file']}: SOC {snap.soc:.3f}, "
+        self.message = (f"resumed from {self.p.state_file}: SOC {snap.soc:.3f}, "
                         f"saved {self.wall_clock() - snap.saved_wall_s:.0f} s ago")
         if why:
             self.message += f"; {why}: SOC sigma from the filter covariance only"
@@ -76,7 +77,7 @@ class StatePersistence:
     def malformed(self, exc: Exception) -> None:
         """A malformed state file never stops a start: ignored, said."""
         self._resume_pending, self.resumed = None, False
-        self.message = (f"state file {self.p['state_file']} is malformed "
+        self.message = (f"state file {self.p.state_file} is malformed "
                         f"({type(exc).__name__}: {exc}): ignored")
 
     def cancel_resume(self) -> None:

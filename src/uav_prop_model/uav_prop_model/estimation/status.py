@@ -64,7 +64,7 @@ def output_status(t: float, t_valid_s: float, notes: list[str], current_source: 
                 f"model mismatch: {e.mismatch_text} (peak NIS "
                 f"{e.monitor.peak_nis_mean:.1f}, threshold "
                 f"{filt.cfg.nis_mismatch_threshold:g}): SOC sigma {sigma:.3f} > "
-                f"{p['max_valid_soc_std']:g}, not valid"])
+                f"{p.max_valid_soc_std:g}, not valid"])
         return OutputStatus(E.STATUS_INITIALIZING, False, notes + [
             f"converging (SOC sigma {sigma:.3f})"])
     status = E.STATUS_OK
