@@ -1,7 +1,7 @@
 """The estimator's fault detector (issue 12, docs/hardening.md): the ROS-free detectors of
-:mod:`uav_prop_model.estimation.fault_checks` on the estimator's samples -- the current check, the
-swap detector, a voltage offset above full charge (subtracted) and a cell-count mismatch
-(latched) found at (re-)initialisation -- and the ``faults`` diagnostic.
+:mod:`.fault_checks` on the estimator's samples -- the current check, the swap detector,
+a voltage offset above full charge (subtracted) and a cell-count mismatch (latched) found at
+(re-)initialisation -- and the ``faults`` diagnostic.
 
 :class:`FaultDetector` says what it found; the estimator's loop (:mod:`.estimator`) acts on
 it (re-initialises the filter, uses the model current).
@@ -11,8 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from .fault_checks import (IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings, CurrentVerdict,
-                      SwapDetector, cell_count_check, full_charge_excess_v)
+from ..params import Settings
+from .fault_checks import (IMPLAUSIBLE, SIGN_FLIP, CurrentCheck, CurrentSettings,
+                           CurrentVerdict, SwapDetector, cell_count_check, full_charge_excess_v)
 from .input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, BatteryCheck, DiagEntry
 from .samples import BatterySample
 
@@ -22,8 +23,8 @@ NAN = math.nan
 class FaultDetector:
     """Sensor faults of the estimator's inputs (see the module docstring)."""
 
-    def __init__(self, p: dict):
-        self.p = p      # the estimator's settings (shared, read only here)
+    def __init__(self, p: Settings):
+        self.p = p      # the estimator's settings (set_params hands a new one)
         self.current_check = CurrentCheck(CurrentSettings(
             abs_tol_a=p.current_check_abs_tol_a, rel_tol=p.current_check_rel_tol,
             window_s=p.current_check_window_s))
@@ -49,7 +50,7 @@ class FaultDetector:
     def check_current(self, t: float, voltage_v: float, current_a: float,
                       model_current_a: float | None, model_power_w: float | None
                       ) -> CurrentVerdict:
-        """CurrentCheck on this sample (faults.CurrentCheck.observe)."""
+        """CurrentCheck on this sample (fault_checks.CurrentCheck.observe)."""
         return self.current_check.observe(t, voltage_v, current_a, model_current_a,
                                           model_power_w)
 

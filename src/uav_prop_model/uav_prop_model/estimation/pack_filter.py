@@ -259,12 +259,12 @@ class PackFilter:
 
     # ------------------------------------------------------------------ what outputs need
     def soc_floor(self) -> float:
-        """SOC sigma the voltage calibration uncertainty leaves (faults.soc_sigma_floor)."""
+        """SOC sigma the voltage calibration uncertainty leaves (fault_checks.soc_sigma_floor)."""
         return soc_sigma_floor(self.circuit.ocv_at_soc_v, self.ekf.soc,
                                self.p.voltage_calibration_std_v)
 
     def soc_sigma(self) -> float:
-        """Published SOC sigma (faults.published_soc_sigma, as bench.sigma_coverage measures)."""
+        """Published SOC sigma (fault_checks.published_soc_sigma, as bench.sigma_coverage measures)."""
         return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
                                    self.p.voltage_calibration_std_v)
 
