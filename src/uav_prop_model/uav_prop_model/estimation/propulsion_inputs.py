@@ -25,7 +25,6 @@ __all__ = ["FlightInput", "flight_from_values", "BatteryReading", "battery_readi
 NAN = math.nan
 
 
-
 @dataclass(frozen=True)
 class FlightInput:
     """A validated flight-condition input: the model's FlightCondition, or why it is invalid."""

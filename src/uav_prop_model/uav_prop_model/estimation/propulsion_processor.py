@@ -13,10 +13,11 @@ Battery voltage seen by the ESC:
   (zero-order hold, step at most ``max_step_s``); the circuit sub-message then carries its
   charges, OCV and SOC.
 * measured battery samples (``use_measured_battery``): the chain is solved for the
-  *rested circuit state with the same internal voltage* V_p = V_meas + I R_i (I measured if
-  finite, else the last predicted current), so the ESC input voltage is the measured one at the
-  measured load; the circuit sub-message's charges/SOC are then NaN (SOC is the estimator's
-  job) and ``battery_measured`` is true.
+  *rested circuit state with the same internal voltage* V_p as the measured terminal voltage
+  (``BatteryCircuit.node_voltage_of_terminal_v``; I measured if finite, else the last
+  predicted current), so the ESC input voltage is the measured one at the measured load;
+  the circuit sub-message's charges/SOC are then NaN (SOC is the estimator's job) and
+  ``battery_measured`` is true.
 
 Invalid input (NaN, airspeed out of range, |climb| >= airspeed, altitude outside the ISA
 troposphere, a model exception) gives a prediction that is not valid (no operating point) with
@@ -93,7 +94,7 @@ class PropulsionProcessor:
             battery=node_pack(self.p, str(Path(self.p.config_dir) / "battery.yaml")
                               if self.p.config_dir else ""))
         self.circuit = self.pt.battery
-        self._min_model_airspeed = self.p.min_model_airspeed_mps or \
+        self._min_model_airspeed_mps = self.p.min_model_airspeed_mps or \
             self.pt.aircraft.stall_speed_mps(RHO0_KGPM3)
         self.x = self.circuit.initial_state(self.p.initial_soc)
         self._t_last: float | None = None
@@ -198,10 +199,11 @@ class PropulsionProcessor:
             self.flight_in.reject(g.reason)
             return self._invalid(msg, pre + g.reason, t)
         self.flight_in.accept(arr)
-        if msg.airspeed_mps < self._min_model_airspeed:
+        if msg.airspeed_mps < self._min_model_airspeed_mps:
             return self._invalid(msg, pre + f"airspeed {msg.airspeed_mps:.1f} m/s below "
-                                 f"{self._min_model_airspeed:.1f} m/s: on the ground/water, the "
-                                 "flight model does not apply (measured power is used)", t)
+                                 f"{self._min_model_airspeed_mps:.1f} m/s: on the "
+                                 "ground/water, the flight model does not apply (measured "
+                                 "power is used)", t)
         rho = fin.air_density_kgpm3
         density_note = ""
         if math.isfinite(rho) and not (DENSITY_RANGE_KGPM3[0] <= rho <= DENSITY_RANGE_KGPM3[1]):
@@ -296,7 +298,8 @@ class PropulsionProcessor:
                 and t_s - self._meas_t <= self.p.battery_timeout_s)
 
     def _measured_equivalent_state(self):
-        """Rested circuit state whose internal voltage equals V_meas + I R_i.
+        """Rested circuit state whose internal voltage V_p is the measured terminal voltage's
+        (BatteryCircuit.node_voltage_of_terminal_v).
 
         The OCV inversion is redone only when V_p changes (a new battery sample arrives at
         10 Hz, flight conditions at 20 Hz); the cached state is the same array as computed."""
