@@ -29,7 +29,8 @@ from typing import Any, Iterator, Mapping
 from .config import ConfigError, read_yaml
 
 __all__ = ["Param", "REQUIRED", "ParameterError", "Settings", "check_value", "validate_all",
-           "read_only_at_runtime", "setting", "params_of", "dataclass_from_values", "validate_params", "load_params"]
+           "read_only_at_runtime", "setting", "params_of", "dataclass_from_values",
+           "validate_params", "load_params"]
 
 
 class ParameterError(ValueError):

@@ -32,11 +32,11 @@ HEADERS = {
     "mission_player": "mission_player (uav_prop_model.ros.mission_player_node): mission YAML -> "
                       "FlightCondition\n# stream and /clock (the player runs on wall time; the "
                       "other nodes use use_sim_time: true).",
-    "battery_sim": "battery_sim (uav_prop_model.ros.battery_sim_node): the simulated TRUE battery, "
-                   "driven by the\n# predicted current of PropulsionState, publishing a noisy, "
-                   "quantised measured BatteryState on\n# 'battery' and the noiseless truth on "
-                   "'sim/battery_truth'. By default deliberately NOT the\n# estimator's pack: "
-                   "usable charge -3 %, resistances +10 %.",
+    "battery_sim": "battery_sim (uav_prop_model.ros.battery_sim_node): the simulated TRUE "
+                   "battery, driven by the\n# predicted current of PropulsionState, publishing "
+                   "a noisy, quantised measured BatteryState on\n# 'battery' and the noiseless "
+                   "truth on 'sim/battery_truth'. By default deliberately NOT the\n# "
+                   "estimator's pack: usable charge -3 %, resistances +10 %.",
     "mavlink_bridge": "mavlink_bridge (uav_prop_model.ros.mavlink_bridge_node): a PX4/ArduPilot "
                       "MAVLink link ->\n# FlightCondition, BatteryState, NavigationState, "
                       "MissionPlan; optionally the estimate back\n# to the ground station "

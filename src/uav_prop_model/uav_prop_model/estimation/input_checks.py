@@ -1,7 +1,8 @@
 """Input hardening, ROS-free: stamp order, staleness/rates, sensor sentinels, plausibility.
 
-Used by the processors (``ros/propulsion_node.py``, ``estimation/estimator.py``); nothing here knows
-about messages, only floats and seconds, so it is unit-tested and fuzzed without rclpy.
+Used by the processors (``estimation/estimator.py``, ``estimation/propulsion_processor.py``);
+nothing here knows about messages, only floats and seconds, so it is unit-tested and fuzzed
+without rclpy.
 
 * :class:`StampMonitor` classifies each input stamp against the previous one:
   ``new`` | ``duplicate`` (same stamp) | ``out_of_order`` (older by less than
@@ -26,8 +27,9 @@ import re
 from dataclasses import dataclass, field
 
 __all__ = ["StampMonitor", "InputMonitor", "BatteryCheck", "check_battery", "FlightCheck",
-           "check_flight", "FlightGate", "DiagEntry", "finite", "Limits", "NEW", "DUPLICATE", "OUT_OF_ORDER",
-           "JUMP_BACK", "JUMP_FORWARD", "LEVEL_OK", "LEVEL_WARN", "LEVEL_ERROR", "LEVEL_STALE"]
+           "check_flight", "FlightGate", "DiagEntry", "finite", "Limits", "NEW", "DUPLICATE",
+           "OUT_OF_ORDER", "JUMP_BACK", "JUMP_FORWARD", "LEVEL_OK", "LEVEL_WARN", "LEVEL_ERROR",
+           "LEVEL_STALE"]
 
 NAN = math.nan
 

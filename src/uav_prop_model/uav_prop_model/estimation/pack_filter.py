@@ -134,7 +134,8 @@ class PackFilter:
         return cells
 
     def wrong_pack(self, voltage_v: float) -> str:
-        """'' or why ``voltage_v`` looks like a pack of another cell count (pack.cells_mismatch)."""
+        """'' or why ``voltage_v`` looks like a pack of another cell count
+        (pack.cells_mismatch)."""
         if finite(voltage_v) and voltage_v > 0.0:
             return cells_mismatch(voltage_v, self.params.cells_series)
         return ""
@@ -264,7 +265,8 @@ class PackFilter:
                                self.p.voltage_calibration_std_v)
 
     def soc_sigma(self) -> float:
-        """Published SOC sigma (fault_checks.published_soc_sigma, as bench.sigma_coverage measures)."""
+        """Published SOC sigma (fault_checks.published_soc_sigma, as bench.sigma_coverage
+        measures)."""
         return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
                                    self.p.voltage_calibration_std_v)
 

@@ -7,8 +7,9 @@ A snapshot is a small JSON document::
      "soc": ..., "x": [...], "P": [[...]], "adapted": {...}, "extra": {...}}
 
 x/P: the fixed EKF's [q_b, q_cp, q_cs] and 3x3, or the adaptive filter's
-[u, q_cp, q_cs, k_c, k_r, b_v, k_s] and 7x7 (N_STATES of the filter). ``adapted``: the parameters in use --
-``capacity_ah``, ``capacity_scale``, ``resistance_scale`` (1 without adaptation).
+[u, q_cp, q_cs, k_c, k_r, b_v, k_s] and 7x7 (N_STATES of the filter). ``adapted``: the
+parameters in use -- ``capacity_ah``, ``capacity_scale``, ``resistance_scale`` (1 without
+adaptation).
 Version 2 (adapted parameters, adaptive state); version-1 files are ignored with a warning.
 
 * :func:`save_state` writes it atomically: a temporary file in the same directory, flush,

@@ -1,7 +1,8 @@
 """mission_player: a mission YAML as a FlightCondition stream, plus the simulation /clock.
 
-:class:`MissionPlayerProcessor` (no rclpy) samples :class:`~uav_prop_model.forecast.mission.Mission` on a
-fixed grid t_k = start_time_s + k / rate_hz and decides when the next tick may go out;
+:class:`MissionPlayerProcessor` (no rclpy) samples
+:class:`~uav_prop_model.forecast.mission.Mission` on a fixed grid t_k = start_time_s +
+k / rate_hz and decides when the next tick may go out;
 :class:`MissionPlayerNode` publishes ``/clock`` (rosgraph_msgs/Clock) and then the
 FlightCondition of each tick, so the rest of the graph can run with ``use_sim_time: true``.
 The player itself always runs on the wall clock (it is the clock source).

@@ -1,9 +1,10 @@
 """propulsion_node: the ROS wrapper of the propulsion model (flight condition -> every
 component's operating point, the predicted battery current and power).
 
-The model run is ROS-free: :class:`~uav_prop_model.estimation.propulsion_processor.PropulsionProcessor`
-(see its module docstring for the battery voltage the ESC sees, invalid inputs, the separate
-input mode). Here:
+The model run is ROS-free:
+:class:`~uav_prop_model.estimation.propulsion_processor.PropulsionProcessor` (see its module
+docstring for the battery voltage the ESC sees, invalid inputs, the separate input mode).
+Here:
 
 * :class:`PropulsionMsgProcessor` -- that processor fed and read in ROS messages
   (``conversions.py``): what the node, the bag runner and the message-level tests run;
