@@ -54,7 +54,7 @@ class EstimatorProcessor:
     """Battery (+ propulsion) samples in -> filter state / endurance / battery estimate.
 
     The parts (see the module docstring): ``inputs``, ``faults``, ``filter``, ``forecast``,
-    ``outputs``, ``state``; all read the settings ``p`` (validated, shared)."""
+    ``outputs``, ``state``; each reads the frozen settings ``p`` (renewed by set_params)."""
 
     def __init__(self, params: dict | None = None, wall_clock=time.time):
         self.p = validate_all(NODE_NAME, PARAMS, params)

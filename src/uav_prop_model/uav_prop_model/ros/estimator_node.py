@@ -24,6 +24,7 @@ from uav_prop_msgs.msg import (EnduranceEstimate, EstimatorState, MissionPlan, N
                                PlanForecast, PropulsionState)
 
 from ..estimation.estimator import NODE_NAME, PARAMS, EstimatorProcessor, Outputs
+from ..params import Settings
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher
@@ -109,7 +110,7 @@ class EstimatorNode(Node):
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
         self._log_start(params)
 
-    def _log_start(self, params: dict) -> None:
+    def _log_start(self, params: Settings) -> None:
         if params.state_file:
             log = self.get_logger().info if self.proc.resumed else self.get_logger().warning
             log(self.proc.state_message)
