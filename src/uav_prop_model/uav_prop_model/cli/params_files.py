@@ -13,7 +13,6 @@ committed files are the generated ones); ``--check`` only reports differences (e
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 

@@ -16,18 +16,9 @@ ESTIMATOR_STATE = "uav_prop/estimator_state"        # uav_prop_msgs/EstimatorSta
 BATTERY_ESTIMATE = "uav_prop/battery_estimate"      # sensor_msgs/BatteryState, estimated
 BATTERY_TRUTH = "sim/battery_truth"                 # sensor_msgs/BatteryState, simulator truth
 CLOCK = "/clock"                                    # rosgraph_msgs/Clock (mission_player)
-NAVIGATION = "uav_prop/navigation"                  # uav_prop_msgs/NavigationState (mavlink_bridge)
+NAVIGATION = "uav_prop/navigation"                  # uav_prop_msgs/NavigationState (bridge)
 MISSION_PLAN = "uav_prop/mission_plan"              # uav_prop_msgs/MissionPlan, transient local
 PLAN_FORECAST = "uav_prop/plan_forecast"            # uav_prop_msgs/PlanForecast
-
-ALL = {
-    "flight_condition": FLIGHT_CONDITION, "airspeed": AIRSPEED, "climb_rate": CLIMB_RATE,
-    "altitude": ALTITUDE, "propulsion_state": PROPULSION_STATE, "battery": BATTERY,
-    "endurance": ENDURANCE, "estimator_state": ESTIMATOR_STATE,
-    "battery_estimate": BATTERY_ESTIMATE, "battery_truth": BATTERY_TRUTH, "clock": CLOCK,
-    "navigation": NAVIGATION, "mission_plan": MISSION_PLAN, "plan_forecast": PLAN_FORECAST,
-}
-
 
 SENSOR_QOS_DEPTH = 50
 
