@@ -1,7 +1,7 @@
 """ROS-free estimation: the estimator processor, plain samples in, plain records out.
 
-:class:`EstimatorProcessor` (``estimator.py``) is what the estimator node, the bag runner,
-the benchmark and the tools run; the node only converts messages (``ros/estimator_node.py``).
+:class:`EstimatorProcessor` (``estimator.py``) is what the estimator node, the bags' offline
+runner and the bench run; the node only converts messages (``ros/estimator_node.py``).
 It is a thin loop over parts it owns, each with its own state and a small public interface
 (composed; no part reads another's private attributes, ``test/test_estimator_parts.py``):
 

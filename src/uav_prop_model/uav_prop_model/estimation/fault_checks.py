@@ -1,7 +1,8 @@
 """Battery-sensor fault detection, ROS-free (docs/hardening.md, "Sensor faults").
 
-Plain floats in, verdicts out; :class:`~uav_prop_model.estimation.estimator.EstimatorProcessor`
-calls these per battery sample and reacts (current source, re-initialisation, status).
+Plain floats in, verdicts out; the estimator's part :class:`.fault_detector.FaultDetector` runs
+them on each battery sample (the SOC sigma functions: :class:`.pack_filter.PackFilter`) and
+the estimator's loop reacts (current source, re-initialisation, status).
 
 * :class:`CurrentCheck` -- is the measured discharge current plausible?
   Against the propulsion model (when its prediction is fresh and the model predicts a real
@@ -34,7 +35,7 @@ from dataclasses import dataclass
 
 __all__ = ["CurrentSettings", "CurrentVerdict", "CurrentCheck", "SwapDetector",
            "cell_count_check", "full_charge_excess_v", "soc_sigma_floor",
-           "OK", "SIGN_FLIP", "IMPLAUSIBLE"]
+           "published_soc_sigma", "OK", "SIGN_FLIP", "IMPLAUSIBLE"]
 
 OK = "ok"
 SIGN_FLIP = "current sign flipped"
