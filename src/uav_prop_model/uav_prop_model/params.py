@@ -29,7 +29,7 @@ from typing import Any, Iterator, Mapping
 from .config import ConfigError, read_yaml
 
 __all__ = ["Param", "REQUIRED", "ParameterError", "Settings", "check_value", "validate_all",
-           "read_only_at_runtime", "setting", "params_of", "dataclass_from_values",
+           "read_only_at_runtime", "changed_at_runtime", "setting", "params_of", "dataclass_from_values",
            "validate_params", "load_params"]
 
 
@@ -153,6 +153,16 @@ def read_only_at_runtime(specs: Mapping[str, Param], names) -> list[str]:
     """The names among ``names`` that may not change on a running node (not declared
     ``runtime_changeable``, or not declared at all)."""
     return [n for n in names if n not in specs or not specs[n].runtime_changeable]
+
+
+def changed_at_runtime(node_name: str, specs: Mapping[str, Param], current: Mapping[str, Any],
+                       changes: Mapping[str, Any]) -> Settings:
+    """``current`` with the runtime ``changes`` applied and checked (a processor's
+    ``set_params``); ParameterError if one may not change at runtime or a value is invalid."""
+    bad = read_only_at_runtime(specs, changes)
+    if bad:
+        raise ParameterError(f"{node_name}: {bad} read-only at runtime; restart the node")
+    return validate_all(node_name, specs, {**current, **changes})
 
 
 # ----------------------------------------------------------------------------- dataclasses

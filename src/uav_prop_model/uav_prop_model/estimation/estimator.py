@@ -29,7 +29,7 @@ import math
 import time
 from dataclasses import replace
 
-from ..params import read_only_at_runtime, validate_all
+from ..params import changed_at_runtime, validate_all
 from .estimator_params import NODE_NAME, PARAMS
 from .fault_detector import FaultDetector
 from .pack_filter import PackFilter
@@ -377,12 +377,8 @@ class EstimatorProcessor:
     def set_params(self, changes: dict) -> tuple[bool, str]:
         """Apply validated runtime changes (``runtime_changeable`` keys) and hand every part
         the new settings; (False, reason) to refuse."""
-        new = {**self.p, **changes}
-        bad = read_only_at_runtime(PARAMS, changes)
-        if bad:
-            return False, f"{NODE_NAME}: {bad} read-only at runtime; restart the node"
         try:
-            checked = validate_all(NODE_NAME, PARAMS, new)
+            checked = changed_at_runtime(NODE_NAME, PARAMS, self.p, changes)
         except ValueError as exc:
             return False, str(exc)
         self.p = checked

@@ -34,7 +34,7 @@ from pathlib import Path
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
                             LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
                             StampMonitor)
-from ..params import Param, read_only_at_runtime, validate_all
+from ..params import Param, changed_at_runtime, validate_all
 from ..propulsion.atmosphere import RHO0_KGPM3
 from ..propulsion.powertrain import Powertrain
 from ..battery.pack_params import PACK_PARAMS, node_pack
@@ -269,13 +269,8 @@ class PropulsionProcessor:
         return out
 
     def set_params(self, changes: dict) -> tuple[bool, str]:
-        bad = read_only_at_runtime(PARAMS, changes)
-        if bad:
-            return False, f"{NODE_NAME}: {bad} read-only at runtime; restart the node"
-        new = dict(self.p)
-        new.update(changes)
         try:
-            checked = validate_all(NODE_NAME, PARAMS, new)
+            checked = changed_at_runtime(NODE_NAME, PARAMS, self.p, changes)
         except ValueError as exc:
             return False, str(exc)
         if checked.min_airspeed_mps >= checked.max_airspeed_mps:
