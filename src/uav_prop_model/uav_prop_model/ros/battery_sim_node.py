@@ -80,9 +80,9 @@ class BatterySimProcessor:
         self.circuit = BatteryCircuit(self.params)
         self.x = self.circuit.initial_state(self.p.initial_soc)
         self.rng = np.random.default_rng(self.p.seed)
-        self.period = 1.0 / self.p.rate_hz
+        self.period_s = 1.0 / self.p.rate_hz
         self.t: float | None = None       # time of the state x
-        self.next_sample: float | None = None
+        self.next_sample_s: float | None = None
         self.current_a = 0.0
         self.held = 0                     # inputs whose current was not usable
         self.out_of_order = 0             # inputs older than the state: ignored
@@ -102,20 +102,20 @@ class BatterySimProcessor:
             return out
         if self.t is None:
             self.t = t_new
-            self.next_sample = t_new
+            self.next_sample_s = t_new
         if t_new < self.t - 1e-9:         # older than the state (replay, foreign graph)
             self.out_of_order += 1
             return out
         if t_new - self.t > self.p.max_gap_s:
             self.gaps += 1
             self._advance_to(t_new)       # one clipped step, then a fresh sample grid
-            self.next_sample = t_new
-        while self.next_sample <= t_new + 1e-9:
-            self._advance_to(self.next_sample)
-            sample = self._sample(self.next_sample)
+            self.next_sample_s = t_new
+        while self.next_sample_s <= t_new + 1e-9:
+            self._advance_to(self.next_sample_s)
+            sample = self._sample(self.next_sample_s)
             if sample is not None:
                 out.append(sample)
-            self.next_sample += self.period
+            self.next_sample_s += self.period_s
         self._advance_to(t_new)
         i = msg.predicted_discharge_current_a
         if msg.valid and math.isfinite(i):

@@ -95,10 +95,10 @@ class MissionPlayerProcessor:
         end = self.p.end_time_s
         self.end_s = self.mission.duration_s if math.isnan(end) else min(end,
                                                                          self.mission.duration_s)
-        self.dt = 1.0 / self.p.rate_hz
+        self.dt_s = 1.0 / self.p.rate_hz
         self.k = 0
         self.last_tick_s: float | None = None
-        self.last_pub_wall = -math.inf
+        self.last_pub_wall_s = -math.inf
         self.ack_propulsion_s = -math.inf
         self.ack_estimator_s: float | None = None
         self.timeouts = 0
@@ -136,14 +136,14 @@ class MissionPlayerProcessor:
 
     @property
     def n_ticks(self) -> int:
-        return int(math.floor((self.end_s - self.p.start_time_s) / self.dt + 1e-9)) + 1
+        return int(math.floor((self.end_s - self.p.start_time_s) / self.dt_s + 1e-9)) + 1
 
     @property
     def done(self) -> bool:
         return self.k >= self.n_ticks
 
     def tick_time_s(self, k: int) -> float:
-        return self.p.start_time_s + k * self.dt
+        return self.p.start_time_s + k * self.dt_s
 
     def next_tick(self, wall_s: float) -> FlightCondition | None:
         """The FlightCondition of the next tick (and advance), None when the mission is over."""
@@ -153,7 +153,7 @@ class MissionPlayerProcessor:
         f = self.mission.sample(t)
         self.k += 1
         self.last_tick_s = t
-        self.last_pub_wall = wall_s
+        self.last_pub_wall_s = wall_s
         return cv.make_flight_condition(t, f.airspeed_mps, f.climb_rate_mps, f.altitude_m,
                                         frame_id=self.p.frame_id)
 
@@ -178,21 +178,21 @@ class MissionPlayerProcessor:
             return False
         if self.last_tick_s is None:
             return True
-        eps = 0.25 * self.dt
+        eps = 0.25 * self.dt_s
         ok = self.ack_propulsion_s >= self.last_tick_s - eps
         if ok and self.ack_estimator_s is not None:
             ok = self.tick_time_s(self.k) - self.ack_estimator_s <= \
                 self.p.lockstep_max_lead_s + eps
         if ok:
             return True
-        if wall_s - self.last_pub_wall > self.p.lockstep_timeout_s:
+        if wall_s - self.last_pub_wall_s > self.p.lockstep_timeout_s:
             self.timeouts += 1
             return True
         return False
 
     def ticks_due(self, wall_elapsed_s: float) -> int:
         """speed > 0: how many ticks should have been published after this wall time."""
-        return min(self.n_ticks, int(math.floor(wall_elapsed_s * self.p.speed / self.dt
+        return min(self.n_ticks, int(math.floor(wall_elapsed_s * self.p.speed / self.dt_s
                                                 + 1e-9)) + 1)
 
 
@@ -225,7 +225,7 @@ class MissionPlayerNode(Node):
                                      self.on_propulsion, rel)
             self.create_subscription(EstimatorState, topics.ESTIMATOR_STATE,
                                      self.on_estimator, rel)
-        period = 0.005 if params.speed == 0.0 else min(0.01, self.proc.dt / params.speed)
+        period = 0.005 if params.speed == 0.0 else min(0.01, self.proc.dt_s / params.speed)
         self.timer = self.create_timer(period, self.on_timer, clock=self.wall)
         self.get_logger().info(
             f"mission '{self.proc.mission.name}' {self.proc.end_s:.0f} s at "
