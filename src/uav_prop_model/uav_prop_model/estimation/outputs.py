@@ -75,13 +75,13 @@ class OutputBuilder:
             return True
         return False
 
-    def filter_power(self, p_now: float, dt: float) -> None:
+    def _low_pass_measured_power(self, power_w: float, dt_s: float) -> None:
         """First-order low-pass of the measured V*I (time constant power_filter_tau_s)."""
         tau = self.p.power_filter_tau_s
         if self._measured_power_w is None or tau <= 0.0:
-            self._measured_power_w = p_now
+            self._measured_power_w = power_w
         else:
-            self._measured_power_w += min(1.0, dt / tau) * (p_now - self._measured_power_w)
+            self._measured_power_w += min(1.0, dt_s / tau) * (power_w - self._measured_power_w)
 
     def on_model_power(self, power_w: float, t: float, flight) -> None:
         """A usable propulsion sample: its predicted battery power [W] at stamp ``t``, its
@@ -90,15 +90,15 @@ class OutputBuilder:
         self.forecast.on_flight(float(flight.airspeed_mps), float(flight.climb_rate_mps),
                                 float(flight.altitude_m))
 
-    def on_measured_power(self, t: float, p_now: float, dt: float, source: str) -> None:
+    def on_measured_power(self, t: float, power_w: float, dt_s: float, source: str) -> None:
         """The measured V x I [W] of a valid sample (``source``: of its current): low-passed,
         the actual power while the model is stale (or power_source measured), the forecast's
         measured power whenever the current sensor is healthy."""
-        self.filter_power(p_now, dt)
+        self._low_pass_measured_power(power_w, dt_s)
         model_fresh = self.inputs.model_fresh(t)
         if self.p.power_source == "measured" or not model_fresh:
-            self.power.update_actual(p_now, t)
-        self.forecast.on_power(t, p_now if source == "measured" else NAN,
+            self.power.update_actual(power_w, t)
+        self.forecast.on_power(t, power_w if source == "measured" else NAN,
                                self.inputs.model.power_w if model_fresh else NAN)
 
     def _endurance_powers(self, t: float) -> tuple[float, float, float, str]:

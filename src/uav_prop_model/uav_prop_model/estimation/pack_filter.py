@@ -157,7 +157,7 @@ class PackFilter:
         """A fresh filter: SOC from ``initial_soc`` (NaN: from the first voltage)."""
         soc0 = self.p.initial_soc
         self.ekf = self._make_filter(None if math.isnan(soc0) else soc0)
-        self._i_hold = NAN                       # current of the last predict step
+        self._i_hold_a = NAN                     # current of the last predict step
 
     def restart(self, in_flight: bool) -> None:
         """A new filter initialised from the next voltage; ``in_flight``: after the load has
@@ -218,9 +218,9 @@ class PackFilter:
         mx = self.p.max_dt_s
         if dt <= max(mx, normal_dt_s):   # a normal sample of this input
             e.predict(current, dt)
-            self._i_hold = current
+            self._i_hold_a = current
             return ""
-        i_hold = self._i_hold if math.isfinite(self._i_hold) else current
+        i_hold = self._i_hold_a if math.isfinite(self._i_hold_a) else current
         var = 0.0
         n = min(math.ceil(dt / mx - 1e-9), MAX_GAP_SUBSTEPS)
         h = dt / n
@@ -236,7 +236,7 @@ class PackFilter:
             e.predict(i_hold if k < k_now else current, h)
         var += (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
         e.inflate_soc_variance(var)
-        self._i_hold = current
+        self._i_hold_a = current
         return f"gap {dt:.2f} s predicted in {n} steps with the last current {i_hold:.2f} A"
 
     def broken(self) -> str:
