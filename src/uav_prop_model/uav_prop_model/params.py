@@ -8,7 +8,8 @@ Everything else comes from these declarations:
   nodes): :func:`validate_all` checks a node's values and returns a frozen :class:`Settings`;
   :mod:`uav_prop_model.ros.params` declares them on a ROS node with a
   ``ParameterDescriptor``, :mod:`uav_prop_model.ros.validation` checks runtime changes
-  (only ``runtime_changeable`` ones pass);
+  (only ``runtime_changeable`` ones pass) and the processors' ``set_params`` apply them
+  (:func:`changed_at_runtime`);
 * settings dataclasses (the filters', the forecast's): each field is a :func:`setting`,
   :func:`params_of` gives their table, :func:`dataclass_from_values` builds the dataclass;
 * parameter files (battery, aircraft, propeller, ...): :func:`load_params` reads one YAML
@@ -111,7 +112,8 @@ class Settings(Mapping):
 
 
 def check_value(node_name: str, name: str, spec: Param, value: Any) -> Any:
-    """Validate one value against its spec (also used by processors built without a node)."""
+    """Validate one value against its spec: the one check behind :func:`validate_all`, the
+    ROS declarations, runtime changes and ``-p`` overrides."""
     where = f"{node_name}: parameter '{name}'"
     want = type(spec.default)
     if want is float and isinstance(value, int) and not isinstance(value, bool):
