@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import math
 
+from ..battery.pack_params import PACK_PARAMS
 from ..filters import ADAPTIVE_PARAMS, ESTIMATOR_PARAMS
 from ..forecast.uncertainty import PACK_PRIOR_PARAMS
 from ..params import Param
 from .forecast_hook import FORECAST_PARAMS
-from ..battery.pack_params import PACK_PARAMS
 
 __all__ = ["NODE_NAME", "PARAMS"]
 

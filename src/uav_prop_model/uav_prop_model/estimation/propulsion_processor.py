@@ -31,13 +31,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
-                            LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
-                            StampMonitor)
+from ..battery.pack_params import PACK_PARAMS, node_pack
 from ..params import Param, changed_at_runtime, validate_all
 from ..propulsion.atmosphere import RHO0_KGPM3
 from ..propulsion.powertrain import Powertrain
-from ..battery.pack_params import PACK_PARAMS, node_pack
+from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
+                           LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
+                           StampMonitor)
 from .propulsion_inputs import BatteryReading, battery_reading, flight_from_values, wide_limits
 from .results import PropulsionPrediction
 from .samples import BatterySample, FlightConditionSample, stamp_or
