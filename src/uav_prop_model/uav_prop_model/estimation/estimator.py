@@ -111,7 +111,7 @@ class EstimatorProcessor:
 
     def snapshot(self):
         """The state file's snapshot now (None before the filter is initialised)."""
-        return self.filter.get_state(self._t_batt, self.outputs.power.state())
+        return self.filter.get_state(self._t_batt, self.outputs.power_state())
 
     def _set_pack_of_parts(self) -> None:
         """The parts that depend on the pack: swap detector, powertrain."""
@@ -145,7 +145,7 @@ class EstimatorProcessor:
         if snap is None:
             return
         why = f.set_state(snap)
-        self.outputs.power.restore(snap.extra.get("power", {}), 0.0)
+        self.outputs.restore_power(snap.extra.get("power", {}))
         self.state.resumed_from(snap, why)
 
     def _reinit_pack(self, why: str, in_flight: bool = False) -> None:
@@ -385,7 +385,7 @@ class EstimatorProcessor:
         for part in self._parts:
             part.p = checked
         self.filter.reconfigure(changes)
-        self.outputs.power.set_tau(checked.endurance_power_tau_s)
+        self.outputs.reconfigure()
         return True, ""
 
     def on_plan(self, msg: PlanSample, t_s: float) -> None:

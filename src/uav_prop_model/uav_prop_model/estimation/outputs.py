@@ -68,6 +68,18 @@ class OutputBuilder:
         self._t_output_s = -math.inf
         self.power.reset()
 
+    def reconfigure(self) -> None:
+        """Runtime changes of the settings ``p``: the endurance powers' time constant."""
+        self.power.set_tau(self.p.endurance_power_tau_s)
+
+    def power_state(self) -> dict:
+        """The filtered endurance powers, for the state file."""
+        return self.power.state()
+
+    def restore_power(self, state: dict) -> None:
+        """The filtered endurance powers from the state file."""
+        self.power.restore(state, 0.0)
+
     def due(self, t: float, force: bool) -> bool:
         """True every output_period_s (or when ``force``d): the endurance is due."""
         if force or t - self._t_output_s >= self.p.output_period_s - 1e-9:
