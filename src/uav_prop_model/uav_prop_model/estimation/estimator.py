@@ -265,7 +265,7 @@ class EstimatorProcessor:
         self.inputs.batt_in.accept(self.inputs.arrival_s)
         if source == "model":
             self.current_fallbacks += 1
-            self.inputs.note_model_current(r, self.faults.current_check.last_note)
+            self.inputs.note_model_current(r, self.faults.current_note)
         return self._step(msg, r, t, current, source)
 
     def _bad_voltage(self, msg: BatterySample, r: BatteryCheck, t: float,

@@ -54,6 +54,11 @@ class FaultDetector:
         return self.current_check.observe(t, voltage_v, current_a, model_current_a,
                                           model_power_w)
 
+    @property
+    def current_note(self) -> str:
+        """The current check's last fault note ('' before the first)."""
+        return self.current_check.last_note
+
     def corrected(self, r: BatteryCheck) -> BatteryCheck:
         """The checked sample with the voltage offset found so far subtracted."""
         if self.voltage_offset_v and r.voltage_ok:
