@@ -8,7 +8,8 @@ Everything else comes from these declarations:
   nodes): :func:`validate_all` checks a node's values and returns a frozen :class:`Settings`;
   :mod:`uav_prop_model.ros.params` declares them on a ROS node with a
   ``ParameterDescriptor``, :mod:`uav_prop_model.ros.validation` checks runtime changes
-  (only ``runtime_changeable`` ones pass);
+  (only ``runtime_changeable`` ones pass) and the processors' ``set_params`` apply them
+  (:func:`changed_at_runtime`);
 * settings dataclasses (the filters', the forecast's): each field is a :func:`setting`,
   :func:`params_of` gives their table, :func:`dataclass_from_values` builds the dataclass;
 * parameter files (battery, aircraft, propeller, ...): :func:`load_params` reads one YAML
@@ -29,7 +30,8 @@ from typing import Any, Iterator, Mapping
 from .config import ConfigError, read_yaml
 
 __all__ = ["Param", "REQUIRED", "ParameterError", "Settings", "check_value", "validate_all",
-           "read_only_at_runtime", "setting", "params_of", "dataclass_from_values", "validate_params", "load_params"]
+           "read_only_at_runtime", "changed_at_runtime", "setting", "params_of", "dataclass_from_values",
+           "validate_params", "load_params"]
 
 
 class ParameterError(ValueError):
@@ -110,7 +112,8 @@ class Settings(Mapping):
 
 
 def check_value(node_name: str, name: str, spec: Param, value: Any) -> Any:
-    """Validate one value against its spec (also used by processors built without a node)."""
+    """Validate one value against its spec: the one check behind :func:`validate_all`, the
+    ROS declarations, runtime changes and ``-p`` overrides."""
     where = f"{node_name}: parameter '{name}'"
     want = type(spec.default)
     if want is float and isinstance(value, int) and not isinstance(value, bool):
@@ -152,6 +155,16 @@ def read_only_at_runtime(specs: Mapping[str, Param], names) -> list[str]:
     """The names among ``names`` that may not change on a running node (not declared
     ``runtime_changeable``, or not declared at all)."""
     return [n for n in names if n not in specs or not specs[n].runtime_changeable]
+
+
+def changed_at_runtime(node_name: str, specs: Mapping[str, Param], current: Mapping[str, Any],
+                       changes: Mapping[str, Any]) -> Settings:
+    """``current`` with the runtime ``changes`` applied and checked (a processor's
+    ``set_params``); ParameterError if one may not change at runtime or a value is invalid."""
+    bad = read_only_at_runtime(specs, changes)
+    if bad:
+        raise ParameterError(f"{node_name}: {bad} read-only at runtime; restart the node")
+    return validate_all(node_name, specs, {**current, **changes})
 
 
 # ----------------------------------------------------------------------------- dataclasses

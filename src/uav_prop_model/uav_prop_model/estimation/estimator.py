@@ -29,7 +29,7 @@ import math
 import time
 from dataclasses import replace
 
-from ..params import read_only_at_runtime, validate_all
+from ..params import changed_at_runtime, validate_all
 from .estimator_params import NODE_NAME, PARAMS
 from .fault_detector import FaultDetector
 from .pack_filter import PackFilter
@@ -54,7 +54,7 @@ class EstimatorProcessor:
     """Battery (+ propulsion) samples in -> filter state / endurance / battery estimate.
 
     The parts (see the module docstring): ``inputs``, ``faults``, ``filter``, ``forecast``,
-    ``outputs``, ``state``; all read the settings ``p`` (validated, shared)."""
+    ``outputs``, ``state``; each reads the frozen settings ``p`` (renewed by set_params)."""
 
     def __init__(self, params: dict | None = None, wall_clock=time.time):
         self.p = validate_all(NODE_NAME, PARAMS, params)
@@ -111,7 +111,7 @@ class EstimatorProcessor:
 
     def snapshot(self):
         """The state file's snapshot now (None before the filter is initialised)."""
-        return self.filter.get_state(self._t_batt, self.outputs.power.state())
+        return self.filter.get_state(self._t_batt, self.outputs.power_state())
 
     def _set_pack_of_parts(self) -> None:
         """The parts that depend on the pack: swap detector, powertrain."""
@@ -145,7 +145,7 @@ class EstimatorProcessor:
         if snap is None:
             return
         why = f.set_state(snap)
-        self.outputs.power.restore(snap.extra.get("power", {}), 0.0)
+        self.outputs.restore_power(snap.extra.get("power", {}))
         self.state.resumed_from(snap, why)
 
     def _reinit_pack(self, why: str, in_flight: bool = False) -> None:
@@ -265,7 +265,7 @@ class EstimatorProcessor:
         self.inputs.batt_in.accept(self.inputs.arrival_s)
         if source == "model":
             self.current_fallbacks += 1
-            self.inputs.note_model_current(r, self.faults.current_check.last_note)
+            self.inputs.note_model_current(r, self.faults.current_note)
         return self._step(msg, r, t, current, source)
 
     def _bad_voltage(self, msg: BatterySample, r: BatteryCheck, t: float,
@@ -377,19 +377,15 @@ class EstimatorProcessor:
     def set_params(self, changes: dict) -> tuple[bool, str]:
         """Apply validated runtime changes (``runtime_changeable`` keys) and hand every part
         the new settings; (False, reason) to refuse."""
-        new = {**self.p, **changes}
-        bad = read_only_at_runtime(PARAMS, changes)
-        if bad:
-            return False, f"{NODE_NAME}: {bad} read-only at runtime; restart the node"
         try:
-            checked = validate_all(NODE_NAME, PARAMS, new)
+            checked = changed_at_runtime(NODE_NAME, PARAMS, self.p, changes)
         except ValueError as exc:
             return False, str(exc)
         self.p = checked
         for part in self._parts:
             part.p = checked
         self.filter.reconfigure(changes)
-        self.outputs.power.set_tau(checked.endurance_power_tau_s)
+        self.outputs.reconfigure()
         return True, ""
 
     def on_plan(self, msg: PlanSample, t_s: float) -> None:

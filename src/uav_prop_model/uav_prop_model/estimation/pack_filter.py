@@ -25,6 +25,7 @@ from ..config import ConfigError, config_dir
 from ..filters.adaptive import ADAPTIVE_PARAMS, AdaptiveBatteryEKF, AdaptiveConfig
 from ..filters.fixed import ESTIMATOR_PARAMS, BatteryEKF, EstimatorConfig
 from ..propulsion.powertrain import Powertrain
+from ..params import Settings
 from .estimator_params import NODE_NAME
 from .fault_checks import published_soc_sigma, soc_sigma_floor
 from .input_checks import Limits, finite
@@ -63,8 +64,8 @@ def _clearly_pd(P) -> bool:
 class PackFilter:
     """The pack (nameplate, detected cells) and the battery filter on it."""
 
-    def __init__(self, p: dict):
-        self.p = p      # the estimator's settings (shared, read only here)
+    def __init__(self, p: Settings):
+        self.p = p      # the estimator's settings (set_params hands a new one)
         self.cfg = EstimatorConfig.from_dict({k: p[k] for k in ESTIMATOR_PARAMS})
         self.adaptive = bool(p.adapt_parameters)
         self.acfg = AdaptiveConfig.from_mapping({k: p[k] for k in ADAPTIVE_PARAMS}, NODE_NAME)
@@ -133,7 +134,8 @@ class PackFilter:
         return cells
 
     def wrong_pack(self, voltage_v: float) -> str:
-        """'' or why ``voltage_v`` looks like a pack of another cell count (pack.cells_mismatch)."""
+        """'' or why ``voltage_v`` looks like a pack of another cell count
+        (pack.cells_mismatch)."""
         if finite(voltage_v) and voltage_v > 0.0:
             return cells_mismatch(voltage_v, self.params.cells_series)
         return ""
@@ -141,7 +143,7 @@ class PackFilter:
     def pack_text(self) -> str:
         """The pack in use, as the ``ekf`` diagnostic names it."""
         return (f"{self.params.cells_series}S {self.params.capacity_ah:g} Ah "
-                f"{self.p['pack_chemistry']}"
+                f"{self.p.pack_chemistry}"
                 + (f" ({self.pack_message})" if self.pack_message else ""))
 
     # ------------------------------------------------------------------ the filter
@@ -155,7 +157,7 @@ class PackFilter:
         """A fresh filter: SOC from ``initial_soc`` (NaN: from the first voltage)."""
         soc0 = self.p.initial_soc
         self.ekf = self._make_filter(None if math.isnan(soc0) else soc0)
-        self._i_hold = NAN                       # current of the last predict step
+        self._i_hold_a = NAN                     # current of the last predict step
 
     def restart(self, in_flight: bool) -> None:
         """A new filter initialised from the next voltage; ``in_flight``: after the load has
@@ -216,9 +218,9 @@ class PackFilter:
         mx = self.p.max_dt_s
         if dt <= max(mx, normal_dt_s):   # a normal sample of this input
             e.predict(current, dt)
-            self._i_hold = current
+            self._i_hold_a = current
             return ""
-        i_hold = self._i_hold if math.isfinite(self._i_hold) else current
+        i_hold = self._i_hold_a if math.isfinite(self._i_hold_a) else current
         var = 0.0
         n = min(math.ceil(dt / mx - 1e-9), MAX_GAP_SUBSTEPS)
         h = dt / n
@@ -234,7 +236,7 @@ class PackFilter:
             e.predict(i_hold if k < k_now else current, h)
         var += (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
         e.inflate_soc_variance(var)
-        self._i_hold = current
+        self._i_hold_a = current
         return f"gap {dt:.2f} s predicted in {n} steps with the last current {i_hold:.2f} A"
 
     def broken(self) -> str:
@@ -258,12 +260,13 @@ class PackFilter:
 
     # ------------------------------------------------------------------ what outputs need
     def soc_floor(self) -> float:
-        """SOC sigma the voltage calibration uncertainty leaves (faults.soc_sigma_floor)."""
+        """SOC sigma the voltage calibration uncertainty leaves (fault_checks.soc_sigma_floor)."""
         return soc_sigma_floor(self.circuit.ocv_at_soc_v, self.ekf.soc,
                                self.p.voltage_calibration_std_v)
 
     def soc_sigma(self) -> float:
-        """Published SOC sigma (faults.published_soc_sigma, as bench.sigma_coverage measures)."""
+        """Published SOC sigma (fault_checks.published_soc_sigma, as bench.sigma_coverage
+        measures)."""
         return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
                                    self.p.voltage_calibration_std_v)
 
