@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from uav_prop_model.propulsion.aerodynamics import AIRCRAFT_SPECS, Aircraft
+from uav_prop_model.propulsion.aerodynamics import AIRCRAFT_PARAMS, Aircraft
 from uav_prop_model.config import ConfigError, config_dir, read_yaml
 
 G = 9.80665
@@ -77,4 +77,4 @@ def test_yaml_missing_and_out_of_range(tmp_path):
     p.write_text("\n".join(f"{k}: {v}" for k, v in bad.items()))
     with pytest.raises(ConfigError, match="wing_area_m2"):
         Aircraft.from_yaml(p)
-    assert set(AIRCRAFT_SPECS) >= set(data)
+    assert set(AIRCRAFT_PARAMS) >= set(data)

@@ -2,7 +2,7 @@
 chemistries: the numbers, where the circuit's equations are :mod:`.circuit`.
 
 :class:`BatteryParams` holds one characterised pack (``config/battery.yaml``, checked against
-:data:`BATTERY_SPECS`), with the pack scalings the paper used (:meth:`BatteryParams.scaled`)
+:data:`BATTERY_PARAMS`), with the pack scalings the paper used (:meth:`BatteryParams.scaled`)
 and ageing (:meth:`BatteryParams.aged`). :data:`CHEMISTRY_TABLE` holds each chemistry's
 open-circuit-voltage curve: a chemistry other than the characterised pack's own refits the
 storage-capacitor polynomial C_b(SOC) (eq. 2) to its curve (:func:`storage_polynomial_for_ocv`)
@@ -57,12 +57,12 @@ from ..config import ConfigError, config_dir
 from ..params import Param, REQUIRED, load_params
 from .circuit import BatteryCircuit
 
-__all__ = ["BatteryParams", "BATTERY_SPECS", "Chemistry", "CHEMISTRY_TABLE", "CHEMISTRIES",
+__all__ = ["BatteryParams", "BATTERY_PARAMS", "Chemistry", "CHEMISTRY_TABLE", "CHEMISTRIES",
            "LIION_OCV_PER_CELL", "storage_polynomial_for_ocv"]
 
 
 # Parameter table of battery.yaml (section ``battery``): unit, allowed range, meaning.
-BATTERY_SPECS: dict[str, Param] = {
+BATTERY_PARAMS: dict[str, Param] = {
     "cells_series": Param(REQUIRED, "number of cells in series of the parameterised pack",
                           "-", 1, 24),
     "capacity_ah": Param(REQUIRED, "nameplate capacity of the parameterised pack",
@@ -124,11 +124,11 @@ class BatteryParams:
         Raises :class:`ConfigError` naming the file, the key and its allowed range.
         """
         path = Path(path) if path is not None else config_dir() / "battery.yaml"
-        vals = load_params(path, BATTERY_SPECS, section="battery")
+        vals = load_params(path, BATTERY_PARAMS, section="battery")
         cells = vals["cells_series"]
         if cells != int(cells):
             raise ConfigError(f"{path} [battery]: key 'cells_series' = {cells!r} must be an "
-                              f"integer in {BATTERY_SPECS['cells_series'].range_text()}")
+                              f"integer in {BATTERY_PARAMS['cells_series'].range_text()}")
         vals["cells_series"] = int(cells)
         p = cls(**vals)
         p.check_physical(str(path))

@@ -43,7 +43,7 @@ from ..params import Param, REQUIRED, validate_params
 from .wind import ground_speed_mps
 
 _NAN = math.nan
-SEGMENT_SPECS = {
+SEGMENT_PARAMS = {
     "airspeed_mps": Param(REQUIRED, "true airspeed", "m/s", 1.0, 150.0),
     "climb_rate_mps": Param(0.0, "rate of climb (negative = descent)", "m/s", -50.0, 50.0),
     "duration_s": Param(_NAN, "segment duration", "s", 0.0, 1e6),
@@ -217,7 +217,7 @@ def _build_segment(entry: dict, where: str, source: str, t0: float, h0: float,
     entry = dict(entry)
     name = entry.pop("name", where)
     label = f"{source}: {where} ('{name}')"
-    vals = validate_params(entry, SEGMENT_SPECS, label)
+    vals = validate_params(entry, SEGMENT_PARAMS, label)
     ends = [k for k in _END_KEYS if not math.isnan(vals[k])]
     if len(ends) != 1:
         raise ConfigError(f"{label}: exactly one end condition of {list(_END_KEYS)} is "

@@ -28,7 +28,7 @@ from ..params import Param, REQUIRED, load_params
 
 G0_MPS2 = atmosphere.G0_MPS2
 
-AIRCRAFT_SPECS = {
+AIRCRAFT_PARAMS = {
     "wingspan_m": Param(REQUIRED, "wingspan", "m", 0.1, 50.0),
     "wing_area_m2": Param(REQUIRED, "reference wing area S", "m^2", 0.01, 100.0),
     "aspect_ratio": Param(REQUIRED, "aspect ratio b^2/S (informational)", "-", 1.0, 50.0),
@@ -89,7 +89,7 @@ class Aircraft:
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> "Aircraft":
         path = Path(path) if path is not None else config_dir() / "aircraft.yaml"
-        return cls(**load_params(path, AIRCRAFT_SPECS))
+        return cls(**load_params(path, AIRCRAFT_PARAMS))
 
     @property
     def mass_kg(self) -> float:

@@ -43,7 +43,7 @@ from pathlib import Path
 from ..config import config_dir
 from ..params import Param, REQUIRED, load_params
 
-ESC_SPECS = {
+ESC_PARAMS = {
     "ri_esc_ohm": Param(REQUIRED, "ESC internal resistance Ri,ESC (eq. 11)", "ohm", 0.0, 1.0),
     "ptf_v": Param(REQUIRED, "part-throttle factor PTF (eq. 11)", "V", 0.0, 20.0),
     "max_current_a": Param(REQUIRED, "rated current; full power = V * max_current_a",
@@ -74,7 +74,7 @@ class Esc:
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> "Esc":
         path = Path(path) if path is not None else config_dir() / "esc.yaml"
-        return cls(**load_params(path, ESC_SPECS))
+        return cls(**load_params(path, ESC_PARAMS))
 
     def efficiency(self, battery_voltage_v: float, motor_power_w: float,
                    motor_current_a: float) -> float:

@@ -39,7 +39,7 @@ from ..params import Param, REQUIRED, load_params
 NCM_PER_NM = 100.0
 RPM_TO_RADPS = 2.0 * math.pi / 60.0
 
-MOTOR_SPECS = {
+MOTOR_PARAMS = {
     "v1_v_per_rpm": Param(REQUIRED, "voltage per speed, eq. 6", "V/rpm", 0.0, 1.0),
     "v2_v_per_ncm": Param(REQUIRED, "voltage per torque, eq. 6", "V/(N*cm)", 0.0, 10.0),
     "v3_v": Param(REQUIRED, "voltage offset, eq. 6", "V", -50.0, 50.0),
@@ -70,7 +70,7 @@ class MotorFit:
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> "MotorFit":
         path = Path(path) if path is not None else config_dir() / "motor.yaml"
-        return cls(**load_params(path, MOTOR_SPECS))
+        return cls(**load_params(path, MOTOR_PARAMS))
 
     def voltage_v(self, rpm: float, torque_nm: float) -> float:
         """Eq. 6 with n in rpm and Q in N*cm (= 100 torque_nm)."""
