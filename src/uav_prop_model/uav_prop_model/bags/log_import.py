@@ -22,10 +22,7 @@ from pathlib import Path
 from ..ros import topics as T
 from .io import BagError, BagWriter, qos_profile, type_name
 
-TOPICS = {"/" + T.FLIGHT_CONDITION: "uav_prop_msgs/msg/FlightCondition",
-          "/" + T.BATTERY: "sensor_msgs/msg/BatteryState",
-          "/" + T.NAVIGATION: "uav_prop_msgs/msg/NavigationState",
-          "/" + T.MISSION_PLAN: "uav_prop_msgs/msg/MissionPlan"}
+TOPICS = T.typed(T.FLIGHT_CONDITION, T.BATTERY, T.NAVIGATION, T.MISSION_PLAN)
 
 
 @dataclass

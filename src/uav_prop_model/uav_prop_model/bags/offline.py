@@ -40,14 +40,13 @@ from ..ros import topics as T
 from .io import (NS_PER_S, BagError, BagReader, BagWriter, deserialize, known_type, node_params,
                  qos_profile, serialize)
 
-FLIGHT_TOPIC = "/" + T.FLIGHT_CONDITION
-BATTERY_TOPIC = "/" + T.BATTERY
-PROPULSION_TOPIC = "/" + T.PROPULSION_STATE
-ENDURANCE_TOPIC = "/" + T.ENDURANCE
-ESTIMATOR_STATE_TOPIC = "/" + T.ESTIMATOR_STATE
-BATTERY_ESTIMATE_TOPIC = "/" + T.BATTERY_ESTIMATE
-NEEDED = {FLIGHT_TOPIC: "uav_prop_msgs/msg/FlightCondition",
-          BATTERY_TOPIC: "sensor_msgs/msg/BatteryState"}
+FLIGHT_TOPIC = T.absolute(T.FLIGHT_CONDITION)
+BATTERY_TOPIC = T.absolute(T.BATTERY)
+PROPULSION_TOPIC = T.absolute(T.PROPULSION_STATE)
+ENDURANCE_TOPIC = T.absolute(T.ENDURANCE)
+ESTIMATOR_STATE_TOPIC = T.absolute(T.ESTIMATOR_STATE)
+BATTERY_ESTIMATE_TOPIC = T.absolute(T.BATTERY_ESTIMATE)
+NEEDED = T.typed(T.FLIGHT_CONDITION, T.BATTERY)
 # a battery-only bag (multirotor, no airspeed sensor) has no flight condition: the estimator
 # then runs alone on the measured V x I
 OPTIONAL = (FLIGHT_TOPIC,)

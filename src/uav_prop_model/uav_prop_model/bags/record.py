@@ -31,15 +31,9 @@ from ..ros import topics as T
 from .command_line import cli_main
 from .io import BagError, BagWriter, msg_class, qos_profile
 
-DEFAULT_TOPICS: dict[str, str] = {
-    "/" + T.FLIGHT_CONDITION: "uav_prop_msgs/msg/FlightCondition",
-    "/" + T.BATTERY: "sensor_msgs/msg/BatteryState",
-    "/" + T.PROPULSION_STATE: "uav_prop_msgs/msg/PropulsionState",
-    "/" + T.ENDURANCE: "uav_prop_msgs/msg/EnduranceEstimate",
-    "/" + T.ESTIMATOR_STATE: "uav_prop_msgs/msg/EstimatorState",
-    "/" + T.BATTERY_ESTIMATE: "sensor_msgs/msg/BatteryState",
-    "/" + T.BATTERY_TRUTH: "sensor_msgs/msg/BatteryState",
-}
+DEFAULT_TOPICS: dict[str, str] = T.typed(
+    T.FLIGHT_CONDITION, T.BATTERY, T.PROPULSION_STATE, T.ENDURANCE, T.ESTIMATOR_STATE,
+    T.BATTERY_ESTIMATE, T.BATTERY_TRUTH)
 
 
 def _rosbags_qos(p):

@@ -19,15 +19,11 @@ from ..ros import topics as T
 NAN = math.nan
 
 # key -> (default topic in the root namespace, type); the order is the dashboard's input table
-TOPICS = {
-    "flight_condition": ("/" + T.FLIGHT_CONDITION, "uav_prop_msgs/msg/FlightCondition"),
-    "battery": ("/" + T.BATTERY, "sensor_msgs/msg/BatteryState"),
-    "propulsion": ("/" + T.PROPULSION_STATE, "uav_prop_msgs/msg/PropulsionState"),
-    "estimator_state": ("/" + T.ESTIMATOR_STATE, "uav_prop_msgs/msg/EstimatorState"),
-    "endurance": ("/" + T.ENDURANCE, "uav_prop_msgs/msg/EnduranceEstimate"),
-    "forecast": ("/" + T.PLAN_FORECAST, "uav_prop_msgs/msg/PlanForecast"),
-    "diagnostics": ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
-}
+TOPICS = {key: (T.absolute(name), T.TYPES[name]) for key, name in (
+    ("flight_condition", T.FLIGHT_CONDITION), ("battery", T.BATTERY),
+    ("propulsion", T.PROPULSION_STATE), ("estimator_state", T.ESTIMATOR_STATE),
+    ("endurance", T.ENDURANCE), ("forecast", T.PLAN_FORECAST),
+    ("diagnostics", T.DIAGNOSTICS))}
 # topics decoded on every message (low rate, or every message matters); RATE_ONLY: counted,
 # never decoded (their values reach the screen through PropulsionState.flight)
 DECODE_ALL = ("endurance", "diagnostics", "forecast")

@@ -308,8 +308,7 @@ def run(args) -> dict:
         graph.wait_for_discovery(15.0)
         if bag_dir is not None:
             from ..bags.record import DEFAULT_TOPICS, BagRecorder
-            diag = {"/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-                    "/" + topics.PLAN_FORECAST: "uav_prop_msgs/msg/PlanForecast"}
+            diag = topics.typed(topics.DIAGNOSTICS, topics.PLAN_FORECAST)
             bag = BagRecorder(extra[1], bag_dir, list(DEFAULT_TOPICS) + list(diag), types=diag,
                               overwrite=True)
         gc.collect()

@@ -23,14 +23,8 @@ from ..ros.msg_yaml import to_dict, to_yaml, yaml_number
 
 # the suite's topics beyond the recorder's defaults (known type before any publisher)
 KNOWN_TYPES = {**DEFAULT_TOPICS,
-               "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-               "/clock": "rosgraph_msgs/msg/Clock",
-               "/" + T.PLAN_FORECAST: "uav_prop_msgs/msg/PlanForecast",
-               "/" + T.MISSION_PLAN: "uav_prop_msgs/msg/MissionPlan",
-               "/" + T.NAVIGATION: "uav_prop_msgs/msg/NavigationState",
-               "/" + T.AIRSPEED: "std_msgs/msg/Float64",
-               "/" + T.CLIMB_RATE: "std_msgs/msg/Float64",
-               "/" + T.ALTITUDE: "std_msgs/msg/Float64"}
+               **T.typed(T.DIAGNOSTICS, T.CLOCK, T.PLAN_FORECAST, T.MISSION_PLAN, T.NAVIGATION,
+                         T.AIRSPEED, T.CLIMB_RATE, T.ALTITUDE)}
 
 
 def field_value(msg, path: str):

@@ -21,8 +21,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from ..estimation.input_checks import DiagEntry
 from . import conversions as cv
+from .topics import DIAGNOSTICS
 
-TOPIC = "/diagnostics"
 _LEVEL_BYTES = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticStatus.ERROR,
                 3: DiagnosticStatus.STALE}
 
@@ -67,7 +67,7 @@ class DiagnosticsPublisher:
         self.check = check
         self.monitor_clock = monitor_clock   # the clock check/entries judge inputs on
         self.hardware_id = node.get_name()
-        self.pub = node.create_publisher(DiagnosticArray, TOPIC,
+        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS,
                                          QoSProfile(depth=10,
                                                     reliability=ReliabilityPolicy.RELIABLE))
         self.published = 0

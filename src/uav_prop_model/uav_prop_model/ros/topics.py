@@ -20,6 +20,39 @@ NAVIGATION = "uav_prop/navigation"                  # uav_prop_msgs/NavigationSt
 MISSION_PLAN = "uav_prop/mission_plan"              # uav_prop_msgs/MissionPlan, transient local
 PLAN_FORECAST = "uav_prop/plan_forecast"            # uav_prop_msgs/PlanForecast
 
+DIAGNOSTICS = "/diagnostics"                        # diagnostic_msgs/DiagnosticArray
+
+# the message type of each topic (the one table bags, the recorder, echo and the dashboard
+# read; a topic's absolute name in the root namespace: :func:`absolute`)
+TYPES = {
+    FLIGHT_CONDITION: "uav_prop_msgs/msg/FlightCondition",
+    AIRSPEED: "std_msgs/msg/Float64",
+    CLIMB_RATE: "std_msgs/msg/Float64",
+    ALTITUDE: "std_msgs/msg/Float64",
+    PROPULSION_STATE: "uav_prop_msgs/msg/PropulsionState",
+    BATTERY: "sensor_msgs/msg/BatteryState",
+    ENDURANCE: "uav_prop_msgs/msg/EnduranceEstimate",
+    ESTIMATOR_STATE: "uav_prop_msgs/msg/EstimatorState",
+    BATTERY_ESTIMATE: "sensor_msgs/msg/BatteryState",
+    BATTERY_TRUTH: "sensor_msgs/msg/BatteryState",
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    NAVIGATION: "uav_prop_msgs/msg/NavigationState",
+    MISSION_PLAN: "uav_prop_msgs/msg/MissionPlan",
+    PLAN_FORECAST: "uav_prop_msgs/msg/PlanForecast",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+
+def absolute(name: str) -> str:
+    """The topic's name in the root namespace (as a bag records it): ``/`` + the name."""
+    return name if name.startswith("/") else "/" + name
+
+
+def typed(*names: str) -> dict[str, str]:
+    """{absolute name: message type} of the given topics, in their order."""
+    return {absolute(n): TYPES[n] for n in names}
+
+
 SENSOR_QOS_DEPTH = 50
 
 
