@@ -11,6 +11,8 @@ battery_sim:
   ros__parameters:
     # circuit parameter file (battery: section) the nameplate (pack_*) scales; empty = config/battery.yaml, the estimator's
     battery_file: ""
+    # aircraft file: a NAME in config/aircraft/ (e.g. paper_uav, generic_quad) or a PATH to a .yaml; its vehicle type, airframe, propeller, motor, ESC and pack nameplate (the pack_* parameters override the nameplate)
+    aircraft: "paper_uav"
     # cells in series of the pack; 0 = detect from the first rest voltage (2.5-4.45 V/cell) in the estimator, the battery file's count elsewhere [-]; allowed [0, 24]
     pack_cells_series: 0
     # nameplate capacity of the pack; 0 = the battery file's [Ah]; allowed [0, 1000] Ah

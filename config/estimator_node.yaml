@@ -32,6 +32,8 @@ estimator_node:
     capacity_rel_std: 0.03
     # circuit parameter file of the characterised pack the nameplate (pack_*) scales; empty = config/battery.yaml
     battery_file: ""
+    # aircraft file: a NAME in config/aircraft/ (e.g. paper_uav, generic_quad) or a PATH to a .yaml; its vehicle type, airframe, propeller, motor, ESC and pack nameplate (the pack_* parameters override the nameplate)
+    aircraft: "paper_uav"
     # cells in series of the pack; 0 = detect from the first rest voltage (2.5-4.45 V/cell) in the estimator, the battery file's count elsewhere [-]; allowed [0, 24]
     pack_cells_series: 0
     # nameplate capacity of the pack; 0 = the battery file's [Ah]; allowed [0, 1000] Ah
@@ -56,7 +58,7 @@ estimator_node:
     max_abs_current_a: 200.0
     # low-pass time constant of the level-flight and actual powers used for endurance (climb transients) [s]; allowed [0, 3600] s (changeable at runtime)
     endurance_power_tau_s: 30.0
-    # aircraft/propeller/motor/esc/battery.yaml for the level-flight power of the endurance prediction; empty = UAV_PROP_CONFIG_DIR
+    # directory of aircraft/propeller/motor/esc/battery.yaml for the level-flight power (the older form of an aircraft); empty = the aircraft file's
     config_dir: ""
     # estimator state file (saved periodically and atomically, resumed at start-up); empty = no persistence
     state_file: ""

@@ -19,8 +19,10 @@ propulsion_node:
     max_step_s: 1.0
     # separate mode: climb rate/altitude older than this are treated as missing [s]; allowed [0.01, 3600] s (changeable at runtime)
     separate_timeout_s: 1.0
-    # directory of aircraft/propeller/motor/esc/battery.yaml; empty = the package config (UAV_PROP_CONFIG_DIR)
+    # directory of aircraft/propeller/motor/esc/battery.yaml (the older form of an aircraft); empty = the aircraft file's
     config_dir: ""
+    # aircraft file: a NAME in config/aircraft/ (e.g. paper_uav, generic_quad) or a PATH to a .yaml; its vehicle type, airframe, propeller, motor, ESC and pack nameplate (the pack_* parameters override the nameplate)
+    aircraft: "paper_uav"
     # cells in series of the pack; 0 = detect from the first rest voltage (2.5-4.45 V/cell) in the estimator, the battery file's count elsewhere [-]; allowed [0, 24]
     pack_cells_series: 0
     # nameplate capacity of the pack; 0 = the battery file's [Ah]; allowed [0, 1000] Ah

@@ -71,8 +71,9 @@ PARAMS: dict[str, Param] = {
     "endurance_power_tau_s": Param(30.0, "low-pass time constant of the level-flight and "
                                    "actual powers used for endurance (climb transients)", "s",
                                    0.0, 3600.0, runtime_changeable=True),
-    "config_dir": Param("", "aircraft/propeller/motor/esc/battery.yaml for the level-flight "
-                        "power of the endurance prediction; empty = UAV_PROP_CONFIG_DIR"),
+    "config_dir": Param("", "directory of aircraft/propeller/motor/esc/battery.yaml for the "
+                        "level-flight power (the older form of an aircraft); empty = the "
+                        "aircraft file's"),
     "state_file": Param("", "estimator state file (saved periodically and atomically, resumed "
                         "at start-up); empty = no persistence"),
     "state_max_age_s": Param(600.0, "a state file older than this (wall time) is ignored", "s",

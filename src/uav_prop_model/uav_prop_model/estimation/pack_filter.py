@@ -21,10 +21,11 @@ from ..battery.circuit import BatteryCircuit
 from ..battery.endurance import endurance_quasi_steady
 from ..battery.pack import PackError, cells_mismatch, detect_cells
 from ..battery.pack_params import node_pack
-from ..config import ConfigError, config_dir
+from ..aircraft_file import load_aircraft
 from ..filters.adaptive import ADAPTIVE_PARAMS, AdaptiveBatteryEKF, AdaptiveConfig
 from ..filters.fixed import ESTIMATOR_PARAMS, BatteryEKF, EstimatorConfig
 from ..propulsion.powertrain import Powertrain
+from ..propulsion.vehicle import power_chain
 from ..params import Settings
 from .estimator_params import NODE_NAME
 from .fault_checks import published_soc_sigma, soc_sigma_floor
@@ -93,14 +94,13 @@ class PackFilter:
 
     def powertrain(self) -> Powertrain | None:
         """The level-flight powertrain on this pack; None (endurance from the filtered
-        measured power, said in powertrain_message) only when the aircraft files are not
-        there at all. A file that is there but broken refuses the start (ConfigError with
-        the file and key): a typo must not silently turn the model off."""
-        try:
-            d = Path(self.p.config_dir) if self.p.config_dir else config_dir()
-        except ConfigError as exc:
-            self.powertrain_message = f"no aircraft configuration ({exc})"
-            return None
+        measured power, said in powertrain_message) only when an old-style ``config_dir``
+        lacks the component files. A file that is there but broken refuses the start
+        (ConfigError with the file and key): a typo must not silently turn the model off."""
+        if not self.p.config_dir:       # the aircraft file (``aircraft``)
+            self.powertrain_message = ""
+            return power_chain(load_aircraft(self.p.aircraft), self.params)
+        d = Path(self.p.config_dir)
         missing = [f for f in POWERTRAIN_FILES if not (d / f).is_file()]
         if missing:
             self.powertrain_message = (f"no {', '.join(missing)} in {d}: endurance from the "

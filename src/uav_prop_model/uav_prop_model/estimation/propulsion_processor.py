@@ -31,10 +31,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from ..aircraft_file import load_aircraft
 from ..battery.pack_params import PACK_PARAMS, node_pack
 from ..params import Param, changed_at_runtime, validate_all
 from ..propulsion.atmosphere import RHO0_KGPM3
 from ..propulsion.powertrain import Powertrain
+from ..propulsion.vehicle import power_chain
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_OK, LEVEL_STALE,
                            LEVEL_WARN, OUT_OF_ORDER, DiagEntry, FlightGate, InputMonitor,
                            StampMonitor)
@@ -61,8 +63,8 @@ PARAMS: dict[str, Param] = {
                         "clipped)", "s", 0.001, 60.0),
     "separate_timeout_s": Param(1.0, "separate mode: climb rate/altitude older than this are "
                                 "treated as missing", "s", 0.01, 3600.0, runtime_changeable=True),
-    "config_dir": Param("", "directory of aircraft/propeller/motor/esc/battery.yaml; empty = "
-                        "the package config (UAV_PROP_CONFIG_DIR)"),
+    "config_dir": Param("", "directory of aircraft/propeller/motor/esc/battery.yaml (the "
+                        "older form of an aircraft); empty = the aircraft file's"),
     **PACK_PARAMS,
     # ---- hardening (docs/hardening.md)
     "flight_period_s": Param(0.05, "expected period of the flight condition; silent for more "
@@ -89,10 +91,8 @@ class PropulsionProcessor:
 
     def __init__(self, params: dict | None = None, powertrain: Powertrain | None = None):
         self.p = validate_all(NODE_NAME, PARAMS, params)
-        self.pt = powertrain or Powertrain.from_config(
-            self.p.config_dir or None,
-            battery=node_pack(self.p, str(Path(self.p.config_dir) / "battery.yaml")
-                              if self.p.config_dir else ""))
+        self.aircraft = load_aircraft(self.p.aircraft)
+        self.pt = powertrain or self._chain()
         self.circuit = self.pt.battery
         self._min_model_airspeed_mps = self.p.min_model_airspeed_mps or \
             self.pt.aircraft.stall_speed_mps(RHO0_KGPM3)
@@ -115,6 +115,13 @@ class PropulsionProcessor:
         self.stamps = StampMonitor(self.p.loop_jump_s, max_gap_s=self.p.max_step_s)
         self.gate = FlightGate(**self._gate_limits())
         self._last_msg: FlightConditionSample | None = None
+
+    def _chain(self):
+        """The aircraft's chain (``config_dir``: the old directory of component files)."""
+        if self.p.config_dir:
+            return Powertrain.from_config(self.p.config_dir, battery=node_pack(
+                self.p, str(Path(self.p.config_dir) / "battery.yaml")))
+        return power_chain(self.aircraft, node_pack(self.p))
 
     def _gate_limits(self) -> dict:
         p = self.p

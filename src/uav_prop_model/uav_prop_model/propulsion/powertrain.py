@@ -40,12 +40,14 @@ from pathlib import Path
 import numpy as np
 
 from . import atmosphere
-from .aerodynamics import AeroPoint, Aircraft, FlightCondition
+from .aerodynamics import AIRCRAFT_PARAMS, AeroPoint, Aircraft, FlightCondition
+from ..aircraft_file import AircraftFile
+from ..params import validate_params
 from ..battery.circuit import BatteryCircuit, PowerLimitError
 from ..battery.chemistry import BatteryParams
 from ..config import config_dir as _default_config_dir
-from .esc import Esc, EscPoint
-from .motor import MotorFit, MotorPoint
+from .esc import ESC_PARAMS, Esc, EscPoint
+from .motor import MOTOR_PARAMS, MotorFit, MotorPoint
 from .propeller import Propeller, PropellerPoint
 
 _FP_TOL_V = 1e-6
@@ -95,6 +97,30 @@ class Powertrain:
                    Esc.from_yaml(d / "esc.yaml"),
                    BatteryCircuit(battery if battery is not None
                                   else BatteryParams.from_yaml(d / "battery.yaml")))
+
+    @classmethod
+    def from_aircraft(cls, aircraft: AircraftFile,
+                      battery: BatteryParams | None = None) -> "Powertrain":
+        """The fixed-wing chain of an aircraft file: its ``airframe``, ``propeller``,
+        ``motor`` and ``esc`` sections (a section's ``file:`` is read as that component's
+        YAML file, exactly as :meth:`from_config` reads it; inline keys are checked alike);
+        ``battery`` replaces the aircraft's battery file."""
+        def part(name, kind, specs):
+            f = aircraft.section_file(name)
+            if f is not None and set(aircraft.data[name]) == {"file"}:
+                return kind.from_yaml(f)
+            values = aircraft.section(name)
+            src = f"{aircraft.path} [{name}]"
+            if kind is Propeller:
+                return Propeller.from_mapping(values, src)
+            return kind(**validate_params(values, specs, src))
+        if battery is None:
+            bf = aircraft.battery_file()
+            battery = BatteryParams.from_yaml(bf) if bf else BatteryParams.from_yaml()
+        return cls(part("airframe", Aircraft, AIRCRAFT_PARAMS),
+                   part("propeller", Propeller, None),
+                   part("motor", MotorFit, MOTOR_PARAMS),
+                   part("esc", Esc, ESC_PARAMS), BatteryCircuit(battery))
 
     def initial_state(self, soc: float = 1.0) -> np.ndarray:
         return self.battery.initial_state(soc)

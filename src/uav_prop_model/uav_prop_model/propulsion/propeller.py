@@ -136,7 +136,13 @@ class Propeller:
         absolute), optional ``name``, and the numeric keys of :data:`PROPELLER_PARAMS`.
         """
         path = Path(path) if path is not None else config_dir() / "propeller.yaml"
-        raw = dict(read_yaml(path))
+        return cls.from_mapping(read_yaml(path), str(path))
+
+    @classmethod
+    def from_mapping(cls, values: dict, path: str = "<propeller>") -> "Propeller":
+        """Build from the keys of a propeller file or an aircraft file's ``propeller``
+        section (:meth:`from_yaml`); ``path`` names it in errors."""
+        raw = dict(values)
         ddir = raw.pop("data_dir", None)
         name = raw.pop("name", None)
         if not isinstance(ddir, str) or not ddir.strip():
