@@ -31,7 +31,6 @@ Extra ``-p`` items are passed on (for experiments; the headline run uses none).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
@@ -41,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..bags.flight_csv import M100_T0_S, read_csv_columns
 from ..report.metrics import json_safe
 from . import realdata_metrics as rm
 
@@ -48,7 +48,7 @@ PACK_CELLS, PACK_CAPACITY_AH = 6, 4.5
 PACK_FLAGS = [f"pack_cells_series:={PACK_CELLS}", f"pack_capacity_ah:={PACK_CAPACITY_AH}"]
 BAG_TOPIC = "/mavros/battery"
 REMAP = {BAG_TOPIC: "/battery"}
-T0_S = 1_600_000_000.0       # stamp of CSV time 0 (2020-09-13, the dataset's year)
+T0_S = M100_T0_S              # stamp of CSV time 0 (2020-09-13, the dataset's year)
 COLUMNS = ("time", "battery_voltage", "battery_current")
 
 
@@ -64,22 +64,10 @@ def default_data_dir() -> Path:
 # ----------------------------------------------------------------------------- convert
 def read_flight_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(time [s], voltage [V], current [A, positive discharging]) of one CSV; strictly
-    increasing time. ValueError naming the file on a missing column or bad row."""
-    path = Path(path)
-    with path.open(newline="") as f:
-        rows = csv.DictReader(f)
-        missing = [c for c in COLUMNS if c not in (rows.fieldnames or [])]
-        if missing:
-            raise ValueError(f"{path}: missing column(s) {missing} (has {rows.fieldnames})")
-        try:
-            data = np.array([[float(r[c]) for c in COLUMNS] for r in rows], dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{path}: unreadable number ({exc})") from None
-    if len(data) < 2:
-        raise ValueError(f"{path}: fewer than 2 samples")
-    keep = np.concatenate(([True], np.diff(data[:, 0]) > 0))   # drop repeated/backward times
-    data = data[keep]
-    return data[:, 0], data[:, 1], data[:, 2]
+    increasing time. ValueError naming the file on a missing column or bad row (the CSV
+    reader of :mod:`~uav_prop_model.bags.flight_csv`, battery columns only)."""
+    c = read_csv_columns(path, COLUMNS)
+    return c["time"], c["battery_voltage"], c["battery_current"]
 
 
 def write_battery_bag(t_s, voltage_v, current_a, out: str | Path) -> Path:

@@ -31,7 +31,9 @@ COMMANDS = {
     "report": ("uav_prop_model.report.html:main",
                "flight report of a bag: one HTML file with the plots and events, + PNGs"),
     "import": ("uav_prop_model.cli.main:import_log",
-               "convert a PX4 .ulg or ArduPilot .bin/.tlog log into a uav_prop bag"),
+               "convert a PX4 .ulg, ArduPilot .bin/.tlog or flight CSV log into a uav_prop bag"),
+    "calibrate": ("uav_prop_model.cli.calibrate:main",
+                  "fit an aircraft's power-model terms to its flights (writes its description)"),
     "bench": ("uav_prop_model.bench.__main__:main",
               "accuracy and speed against other estimators (make bench)"),
     "reproduce": ("uav_prop_model.bench.reproduce:main",
@@ -40,7 +42,8 @@ COMMANDS = {
 }
 # log file suffix -> converter module (the autopilot issue's importers)
 IMPORTERS = {".ulg": "uav_prop_model.bags.ulog", ".bin": "uav_prop_model.bags.mavlog",
-             ".tlog": "uav_prop_model.bags.mavlog"}
+             ".tlog": "uav_prop_model.bags.mavlog", ".csv": "uav_prop_model.bags.flight_csv"}
+CSV_IMPORTER = IMPORTERS[".csv"]      # also a PX4 ulog2csv export folder
 
 EPILOG = """\
 a session, from the demo to the report:
@@ -85,10 +88,21 @@ def _load(target: str):
     return getattr(importlib.import_module(mod), fn)
 
 
+def importer_for(log: str) -> str | None:
+    """The converter module of ``log``: by its suffix, or a PX4 CSV export folder (known by
+    its file names); None if neither."""
+    module = IMPORTERS.get(os.path.splitext(log)[1].lower())
+    if module is None and os.path.isdir(log):
+        from ..bags.flight_csv import px4_files
+        module = CSV_IMPORTER if px4_files(log) is not None else None
+    return module
+
+
 def import_log(argv: list[str] | None = None) -> int:
-    """``uav_prop import LOG [converter options]``: pick the converter by the file suffix."""
+    """``uav_prop import LOG [converter options]``: pick the converter by the file suffix
+    (or, for a folder, by its files)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    logs = [a for a in argv if os.path.splitext(a)[1].lower() in IMPORTERS]
+    logs = [a for a in argv if not a.startswith("-") and importer_for(a) is not None]
     asked = argv[:1] in (["-h"], ["--help"])
     if not logs or asked:
         print("usage: uav_prop import LOG --out BAG [options of the converter]\n\n"
@@ -96,10 +110,12 @@ def import_log(argv: list[str] | None = None) -> int:
               "  .ulg         PX4 ULog            -> uav_prop_model.bags.ulog\n"
               "  .bin, .tlog  ArduPilot DataFlash / MAVLink telemetry log\n"
               "                                   -> uav_prop_model.bags.mavlog\n"
+              "  .csv, DIR    DJI M100 flight CSV, PX4 ulog2csv export folder\n"
+              "                                   -> uav_prop_model.bags.flight_csv\n"
               "`uav_prop import LOG --help` shows the converter's options.",
               file=sys.stdout if asked else sys.stderr)
         return 0 if asked else 2
-    module = IMPORTERS[os.path.splitext(logs[0])[1].lower()]
+    module = importer_for(logs[0])
     try:
         fn = importlib.import_module(module).main
     except ModuleNotFoundError as exc:
