@@ -12,7 +12,7 @@ payload_power_w: 5.0
 # (0.7 x 0.85 x 0.95 ~ 0.55), an owner's guess.
 propulsive_efficiency: 0.55
 # solar_power_w (panel power that bypasses the battery current sensor, SOURCE.md caveat) is
-# left at its default 0: its size is unknown to the owner; see docs/identification.md.
+# left at its default 0: its size is unknown to the owner (see bench/solar_surfer_check.py).
 fixed_wing:
   # Reference wing area [m^2]: S = 1.499 in the same repository's analysis.py (not in
   # SOURCE.md); with the 4.3 m span of SOURCE.md, aspect ratio 12.3.
