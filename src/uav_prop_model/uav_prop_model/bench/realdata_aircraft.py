@@ -53,12 +53,19 @@ def shared_data(*parts: str) -> Path:
     return Path("../shared/data").joinpath(*parts)
 
 
+def uav_prop(*args: str) -> None:
+    """Run ``uav_prop ARGS`` (the operator's command, as its own process)."""
+    import subprocess
+    r = subprocess.run([sys.executable, "-m", "uav_prop_model.cli.main", *args],
+                       capture_output=True, text=True)
+    if r.returncode:
+        raise RuntimeError(f"uav_prop {' '.join(args)} failed (exit {r.returncode}): "
+                           f"{r.stderr.strip()[-500:]}")
+
+
 def import_log(source: Path, out_bag: Path) -> Path:
-    """``uav_prop import SOURCE --out BAG`` (the operator's command)."""
-    from ..cli.main import import_log as cli_import
-    rc = cli_import([str(source), "--out", str(out_bag), "--overwrite"])
-    if rc:
-        raise RuntimeError(f"uav_prop import {source} failed (exit {rc})")
+    """``uav_prop import SOURCE --out BAG``."""
+    uav_prop("import", str(source), "--out", str(out_bag), "--overwrite")
     return out_bag
 
 
@@ -157,13 +164,10 @@ def m100(data_dir: Path, out: Path, flights: list[str] | None, jobs: int) -> dic
 
 def solar_surfer(data_dir: Path, out: Path) -> dict:
     """Calibrated before 700 s, then both aircraft files after 700 s (module docstring)."""
-    from ..cli.calibrate import main as calibrate
     bag = import_log(data_dir, out / "bags" / "solar_surfer")
     cal = out / "solar_surfer_calibrated.yaml"
-    rc = calibrate([str(bag), "--aircraft", "solar_surfer", "--out", str(cal),
-                    "--until-s", f"{SOLAR_T0_S + CALIBRATE_UNTIL_S:.3f}"])
-    if rc:
-        raise RuntimeError(f"uav_prop calibrate failed (exit {rc})")
+    uav_prop("calibrate", str(bag), "--aircraft", "solar_surfer", "--out", str(cal),
+             "--until-s", f"{SOLAR_T0_S + CALIBRATE_UNTIL_S:.3f}")
     res = {"calibrated_file": str(cal)}
     t_from = SOLAR_T0_S + CALIBRATE_UNTIL_S
     for kind, aircraft in (("calibrated", str(cal)), ("described", "solar_surfer"),
