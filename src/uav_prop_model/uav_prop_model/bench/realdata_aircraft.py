@@ -65,6 +65,7 @@ def uav_prop(*args: str) -> None:
 
 def import_log(source: Path, out_bag: Path) -> Path:
     """``uav_prop import SOURCE --out BAG``."""
+    out_bag.parent.mkdir(parents=True, exist_ok=True)
     uav_prop("import", str(source), "--out", str(out_bag), "--overwrite")
     return out_bag
 
