@@ -14,7 +14,7 @@ estimator_node:
     initial_soc: .nan
     # EKF input current: measured if finite else model (auto), measured only, or the propulsion model's prediction only; allowed one of 'auto', 'measured', 'model'
     current_source: "auto"
-    # battery power for the endurance prediction: the model's prediction while fresh else measured V*I (auto), model, measured; allowed one of 'auto', 'model', 'measured'
+    # battery power for the endurance prediction: the model's prediction (+ the learnt unmodelled load) while fresh and trusted else measured V*I (auto), model, measured; allowed one of 'auto', 'model', 'measured'
     power_source: "auto"
     # low-pass time constant of the measured power [s]; allowed [0, 3600] s (changeable at runtime)
     power_filter_tau_s: 10.0
@@ -64,12 +64,14 @@ estimator_node:
     state_max_age_s: 600.0
     # save the state every this much (stamp time) [s]; allowed [0.01, 3600] s
     state_save_period_s: 1.0
-    # cross-check the measured current against the propulsion model's predicted current/power and the voltage sag (stuck, sign flip); implausible -> model current, flipped -> -I
+    # cross-check the measured current against the propulsion model's predicted current/power, the voltage deciding, and the voltage sag (stuck, sign flip); implausible -> model current, flipped -> -I
     current_check: true
     # measured vs model current tolerance, absolute part [A]; allowed [0.1, 1000] A
     current_check_abs_tol_a: 3.0
     # measured vs model current tolerance, relative to the model current [-]; allowed [0, 10]
     current_check_rel_tol: 0.5
+    # a current is declared implausible (or flipped) only when the filter's predicted voltage with it misses the measured voltage by this many sigma more than with the model's current (or -I): the voltage decides, not the model [-]; allowed [0, 100]
+    current_check_voltage_k: 2.0
     # a current fault is declared (and cleared) after its evidence persisted this long [s]; allowed [0, 600] s
     current_check_window_s: 2.0
     # a rested sample this far (per cell) from the filter's predicted voltage is another pack (swap / hot plug): re-initialised from the rest voltage [V]; allowed [0.01, 5] V
@@ -78,6 +80,18 @@ estimator_node:
     voltage_calibration_std_v: 0.02
     # header stamps differing from the node clock by more than this are reported (time diagnostic) [s]; allowed [0, 1e+09] s
     stamp_clock_tolerance_s: 1.0
+    # the propulsion model's stated 1-sigma battery-power (and current) uncertainty, relative part (model_trust.py: the trust test; the SOC sigma of a model current) [-]; allowed [0, 10]
+    model_power_rel_std: 0.15
+    # the propulsion model's stated 1-sigma battery-power uncertainty, absolute part [W]; allowed [0.01, 100000] W
+    model_power_abs_std_w: 5.0
+    # the model is trusted after its error stayed within its stated sigma for this long (lost beyond 2 sigma) [s]; allowed [0, 3600] s
+    model_trust_earn_s: 30.0
+    # averaging time of the model's RMS error (the trust statistic) [s]; allowed [0.1, 3600] s
+    model_trust_tau_s: 10.0
+    # random walk of the unmodelled load (measured - model power) the estimator learns [W/sqrt(s)]; allowed [0, 1000] W/sqrt(s)
+    unmodelled_load_walk_w: 0.5
+    # per-sample 1-sigma noise of measured - model power (V x I noise, the model's fast errors) [W]; allowed [0.01, 100000] W
+    unmodelled_load_noise_w: 10.0
     # PlanForecast period (sim time); the endurance message uses the latest forecast in between [s]; allowed [0.05, 3600] s
     forecast_period_s: 1.0
     # integration step of the forecast along the plan [s]; allowed [0.5, 60] s

@@ -299,6 +299,11 @@ def test_no_false_alarm_on_climbs_dynamic_mission():
     for t, e, soc, climb in rows:
         if not e.valid or t >= t_res:
             continue
+        if "model not trusted" in e.status_text:
+            # issue 23: the model's power is used only once the model earned its trust
+            # (model_trust_earn_s of agreement with V x I); before, the measured power, said
+            assert t <= fl.est.core.p.model_trust_earn_s + 1.0, (t, e.status_text)
+            continue
         truth = t_res - t
         shortfall = truth - e.endurance_s
         if climb > 0.0:

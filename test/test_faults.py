@@ -93,10 +93,16 @@ def test_current_check_unit_cases():
     # a transient disagreement shorter than the window is not declared
     assert cc.observe(3.0, 11.5, 0.0, 6.0, 70.0).fault == "ok"
     assert cc.observe(3.1, 11.5, 6.0, 6.0, 70.0).fault == "ok"
-    # V x I far from the model power while the current agrees: implausible too
+    # disagreeing with the model, the voltage not asked (no filter yet): never a fault
+    # (issue 23: the voltage decides, not the model)
+    for k in range(40):
+        assert cc.observe(4.0 + k * 0.1, 11.5, 0.0, 6.0, 70.0).fault == "ok"
+    # the voltage fits the model's current (the filter's prediction, R = 10 mOhm, sag
+    # 60 mV under 6 A): implausible
+    arbiter = (lambda i: 11.5 - (11.56 - 0.01 * i), 0.02 ** 2)
     v = None
     for k in range(40):
-        v = cc.observe(4.0 + k * 0.1, 30.0, 6.0, 6.0, 70.0)
+        v = cc.observe(8.0 + k * 0.1, 11.5, 0.0, 6.0, 70.0, arbiter)
     assert v.fault == "current sensor implausible" and math.isnan(v.current_a)
     # no model: a charger (voltage held or rising) is not a sign flip
     cc = CurrentCheck()

@@ -8,6 +8,8 @@ It is a thin loop over parts it owns, each with its own state and a small public
 * ``inputs.EstimatorInputs`` -- input rates, staleness, stamps and the clock, the
   propulsion model's latest sample, the current the filter is stepped with;
 * ``fault_detector.FaultDetector`` -- current check, swap, voltage offset, pack fault;
+* ``model_trust.ModelTrust`` -- the propulsion model's trust (its power vs the measured
+  V x I) and the unmodelled load it learns;
 * ``pack_filter.PackFilter`` -- the pack (nameplate, detected cells, powertrain) and the
   filter on it: predict/correct, get/set state, the guard, SOC sigma, endurance bounds;
 * ``forecast_hook.PlanForecastHook`` -- the forecast along the plan;

@@ -37,6 +37,7 @@ from .forecast_hook import PlanForecastHook
 from .input_checks import (DUPLICATE, JUMP_BACK, OUT_OF_ORDER, BatteryCheck, DiagEntry,
                             check_battery)
 from .inputs import EstimatorInputs
+from .model_trust import ModelTrust
 from .outputs import OutputBuilder, UsedSample
 from .results import Outputs
 from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSample, stamp_or
@@ -46,8 +47,7 @@ from .status import FilterCounts, ekf_diag, output_status
 __all__ = ["EstimatorProcessor", "NODE_NAME", "PARAMS", "Outputs"]
 
 NAN = math.nan
-MODEL_CURRENT_REL_STD = 0.1  # 1-sigma of the model's predicted current, relative, and its
-MODEL_CURRENT_CORR_S = 60.0  # correlation time (q_b variance grows as a random walk)
+MODEL_CURRENT_CORR_S = 60.0  # correlation time of a model current's error (ModelTrust's sigma)
 
 
 class EstimatorProcessor:
@@ -61,11 +61,12 @@ class EstimatorProcessor:
         self.forecast = PlanForecastHook(self.p)
         self.filter = PackFilter(self.p)
         self.faults = FaultDetector(self.p)
-        self.inputs = EstimatorInputs(self.p)
+        self.trust = ModelTrust(self.p)
+        self.inputs = EstimatorInputs(self.p, self.trust)
         self.outputs = OutputBuilder(self.p, self.filter, self.inputs, self.forecast)
         self.state = StatePersistence(self.p, wall_clock)
-        self._parts = (self.forecast, self.filter, self.faults, self.inputs, self.outputs,
-                       self.state)
+        self._parts = (self.forecast, self.filter, self.faults, self.trust, self.inputs,
+                       self.outputs, self.state)
         self._set_pack_of_parts()
         # counted (the diagnostics say them)
         self.resets = self.internal_errors = self.filter_resets = self.nan_guard_hits = 0
@@ -128,6 +129,7 @@ class EstimatorProcessor:
         self._input_bad = False
         self.inputs.reset()
         self.faults.reset()
+        self.trust.reset()
         self.outputs.reset()
         self.forecast.reset()
 
@@ -240,7 +242,8 @@ class EstimatorProcessor:
             return held
         r = self.faults.corrected(check_battery(msg.voltage_v, msg.current_a,
                                                 self.filter.limits))
-        choice = self.inputs.choose_current(r, t, self.faults)
+        choice = self.inputs.choose_current(r, t, self.faults,
+                                            self.filter.arbiter(r.voltage_v))
         if choice.reinit:
             self._reinit_pack(choice.reinit, in_flight=True)
         if choice.note:
@@ -306,8 +309,8 @@ class EstimatorProcessor:
             self._t_batt = t - self.state.take_resume_gap_s(t)
         if f.initialized and self._t_batt is not None:
             dt = self._predict_to(t, current)
-            if source == "model":   # the model current's own error: sigma grows with it
-                f.inflate_soc_variance((MODEL_CURRENT_REL_STD * current) ** 2 * dt *
+            if source == "model":   # the model current's stated error: sigma grows with it
+                f.inflate_soc_variance(self.trust.current_var_a2(current, r.voltage_v) * dt *
                                        MODEL_CURRENT_CORR_S)
             v_pred = f.predicted_voltage(current)
             if not f.correct(r.voltage_v, current):
@@ -372,6 +375,7 @@ class EstimatorProcessor:
         out.append(self.inputs.time_diag(self.resets, self.internal_errors,
                                          self.last_reset_reason))
         out.append(self.state.diag())
+        out.append(self.trust.diag())
         return out
 
     def set_params(self, changes: dict) -> tuple[bool, str]:

@@ -18,6 +18,7 @@ from ..filters import ADAPTIVE_PARAMS, ESTIMATOR_PARAMS
 from ..forecast.uncertainty import PACK_PRIOR_PARAMS
 from ..params import Param
 from .forecast_hook import FORECAST_PARAMS
+from .model_trust import MODEL_TRUST_PARAMS
 
 __all__ = ["NODE_NAME", "PARAMS"]
 
@@ -36,7 +37,8 @@ PARAMS: dict[str, Param] = {
                             "measured only, or the propulsion model's prediction only",
                             choices=("auto", "measured", "model")),
     "power_source": Param("auto", "battery power for the endurance prediction: the model's "
-                          "prediction while fresh else measured V*I (auto), model, measured",
+                          "prediction (+ the learnt unmodelled load) while fresh and trusted "
+                          "else measured V*I (auto), model, measured",
                           choices=("auto", "model", "measured")),
     "power_filter_tau_s": Param(10.0, "low-pass time constant of the measured power", "s",
                                 0.0, 3600.0, runtime_changeable=True),
@@ -81,12 +83,18 @@ PARAMS: dict[str, Param] = {
                                  0.01, 3600.0),
     # ---- sensor faults (fault_checks.py, docs/hardening.md "Sensor faults")
     "current_check": Param(True, "cross-check the measured current against the propulsion "
-                           "model's predicted current/power and the voltage sag (stuck, "
-                           "sign flip); implausible -> model current, flipped -> -I"),
+                           "model's predicted current/power, the voltage deciding, and the "
+                           "voltage sag (stuck, sign flip); implausible -> model current, "
+                           "flipped -> -I"),
     "current_check_abs_tol_a": Param(3.0, "measured vs model current tolerance, absolute "
                                      "part", "A", 0.1, 1000.0),
     "current_check_rel_tol": Param(0.5, "measured vs model current tolerance, relative to "
                                    "the model current", "-", 0.0, 10.0),
+    "current_check_voltage_k": Param(2.0, "a current is declared implausible (or flipped) "
+                                     "only when the filter's predicted voltage with it misses "
+                                     "the measured voltage by this many sigma more than with "
+                                     "the model's current (or -I): the voltage decides, not "
+                                     "the model", "-", 0.0, 100.0),
     "current_check_window_s": Param(2.0, "a current fault is declared (and cleared) after its "
                                     "evidence persisted this long", "s", 0.0, 600.0),
     "swap_step_v_per_cell": Param(0.1, "a rested sample this far (per cell) from the filter's "
@@ -99,6 +107,7 @@ PARAMS: dict[str, Param] = {
     "stamp_clock_tolerance_s": Param(1.0, "header stamps differing from the node clock by "
                                      "more than this are reported (time diagnostic)", "s",
                                      0.0, 1e9),
+    **MODEL_TRUST_PARAMS,  # the model's trust and the unmodelled load (model_trust.py)
     **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_hook.py)
     **ESTIMATOR_PARAMS,
     **ADAPTIVE_PARAMS,

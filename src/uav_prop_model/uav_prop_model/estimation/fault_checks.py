@@ -9,7 +9,14 @@ the estimator's loop reacts (current source, re-initialisation, status).
   load): the measured current and V x I vs the predicted current and power, within
   ``max(abs_tol_a, rel_tol x |I_model|)``; a measured current that matches *minus* the model
   is a **sign flip**, one that matches neither is **implausible** (stuck at 0 A, wrong
-  scale, dead sensor). Without the model: a "charging" current sustained for
+  scale, dead sensor) -- but only when the independent measurement, the voltage, says so
+  (issue 23: a model may be wrong, a payload unmodelled): the filter's predicted terminal
+  voltage with the measured current must miss the measured voltage by ``voltage_k`` sigma
+  (squared-error difference > voltage_k^2 x the innovation variance) more than with the
+  alternative (the model's current, or -I). A stuck current while the pack sags under load
+  is contradicted by the voltage; a real payload step is confirmed by it. Without the
+  filter's prediction (not initialised) no current fault is found against the model.
+  Without the model: a "charging" current sustained for
   ``sag_window_s`` while the voltage fell (a UAV in flight never charges; a charger raises
   the voltage or holds it) is a sign flip. Evidence must persist for ``window_s`` before a fault
   is declared and for ``window_s`` of agreement before it is cleared (no flapping).
@@ -51,6 +58,7 @@ class CurrentSettings:
     charge_current_a: float = 1.0   # model-free: "charging" harder than this for
     sag_window_s: float = 60.0      # this long while the voltage fell by more than
     sag_v: float = 0.005            # this (window means of its first and last tenth)
+    voltage_k: float = 2.0          # the voltage must prefer the alternative current by this
 
 
 @dataclass(frozen=True)
@@ -74,13 +82,39 @@ class CurrentCheck:
         self._evidence = OK
         self._since = math.nan
         self._hist: list[list] = []     # 1 s bins [t0, sum V, n, max I] (model-free test)
+        self._run = [0, 0]          # samples of the present evidence, confirmed by the voltage
 
     def reset(self) -> None:
         self.fault, self._evidence, self._since = OK, OK, math.nan
+        self._run = [0, 0]          # samples of the present evidence, confirmed by the voltage
         self._hist.clear()
 
+    def _voltage_says(self, i: float, i_alt: float, arbiter) -> int:
+        """+1: the voltage (``arbiter`` = (innovation of a current [V], its variance
+        [V^2])) fits ``i_alt`` better than the measured ``i`` by voltage_k sigma (squared
+        errors' difference > voltage_k^2 x variance), -1: ``i`` better by as much, 0:
+        undecided (or no arbiter)."""
+        if arbiter is None or not arbiter[1] > 0.0:
+            return 0
+        err_of, var = arbiter
+        e_i, e_alt = err_of(i), err_of(i_alt)
+        d = (e_i * e_i - e_alt * e_alt) / var
+        k2 = self.s.voltage_k ** 2
+        return 1 if d > k2 else -1 if d < -k2 else 0
+
+    def _against_model(self, kind: str, what: str, i: float, i_alt: float, arbiter
+                       ) -> tuple[str, str, bool]:
+        """A disagreement with the model (``kind``): evidence only when the voltage confirms
+        it (a run starts) or, undecided, while a run of it goes on; else OK."""
+        says = self._voltage_says(i, i_alt, arbiter)
+        if says > 0:
+            return kind, what + ", confirmed by the voltage", True
+        if says == 0 and self._evidence == kind:
+            return kind, what + ", the voltage undecided", False
+        return OK, what + ", not confirmed by the voltage", False
+
     def _classify(self, t: float, v: float, i: float, i_model: float | None,
-                  p_model: float | None) -> tuple[str, str]:
+                  p_model: float | None, arbiter=None) -> tuple[str, str, bool]:
         s = self.s
         if i_model is not None and math.isfinite(i_model) and abs(i_model) >= \
                 s.min_model_current_a:
@@ -93,10 +127,10 @@ class CurrentCheck:
                 p_ok = abs(v * i - p_model) <= tol * v
             what = f"measured {i:.2f} A vs model {i_model:.2f} A (tol {tol:.1f} A{p_txt})"
             if abs(r) <= tol and p_ok:
-                return OK, what
+                return OK, what, False
             if abs(rf) <= tol and abs(i) >= s.min_model_current_a:
-                return SIGN_FLIP, what
-            return IMPLAUSIBLE, what
+                return self._against_model(SIGN_FLIP, what, i, -i, arbiter)
+            return self._against_model(IMPLAUSIBLE, what, i, i_model, arbiter)
         # no usable model prediction: the sign against the voltage. One-second bins
         # [t0, sum V, n, max I]; "charging" in every bin of sag_window_s while the mean
         # voltage of the last bins fell below that of the first by sag_v: a charger raises
@@ -112,7 +146,7 @@ class CurrentCheck:
         while t - h[0][0] > s.sag_window_s:
             h.pop(0)
         if i >= -s.charge_current_a:
-            return OK, "no model reference"
+            return OK, "no model reference", False
         k = max(1, len(h) // 10)
         if len(h) >= 10 and t - h[0][0] >= 0.9 * s.sag_window_s and \
                 max(x[3] for x in h) < -s.charge_current_a:
@@ -120,18 +154,26 @@ class CurrentCheck:
             v1 = sum(x[1] for x in h[-k:]) / sum(x[2] for x in h[-k:])
             if v1 < v0 - s.sag_v:
                 return SIGN_FLIP, (f"measured 'charging' {-i:.2f} A for {t - h[0][0]:.0f} s "
-                                   f"while the voltage fell {v0 - v1:.3f} V (no model)")
-        return self._evidence, "no model reference"
+                                   f"while the voltage fell {v0 - v1:.3f} V (no model)"), True
+        return self._evidence, "no model reference", True
 
     def observe(self, t: float, voltage_v: float, current_a: float,
-                model_current_a: float | None = None, model_power_w: float | None = None
-                ) -> CurrentVerdict:
-        """One sample (``current_a`` = measured discharge current, finite)."""
-        ev, what = self._classify(t, voltage_v, current_a, model_current_a, model_power_w)
+                model_current_a: float | None = None, model_power_w: float | None = None,
+                arbiter=None) -> CurrentVerdict:
+        """One sample (``current_a`` = measured discharge current, finite; ``arbiter`` =
+        (the filter's voltage innovation for a current, callable [V], its variance [V^2]),
+        None when the filter cannot say)."""
+        ev, what, confirmed = self._classify(t, voltage_v, current_a, model_current_a,
+                                             model_power_w, arbiter)
         if ev != self._evidence:
             self._evidence, self._since = ev, t
+            self._run = [0, 0]
+        self._run[0] += 1
+        self._run[1] += confirmed
         held = t - self._since if math.isfinite(self._since) else 0.0
-        new = ev != self.fault and held >= self.s.window_s
+        # a fault is declared when the voltage confirmed it in most of the run's samples
+        new = ev != self.fault and held >= self.s.window_s and \
+            (ev == OK or 2 * self._run[1] >= self._run[0])
         if new:
             if ev != OK:
                 self.detections[ev] += 1

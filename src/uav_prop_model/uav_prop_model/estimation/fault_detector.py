@@ -27,7 +27,7 @@ class FaultDetector:
         self.p = p      # the estimator's settings (set_params hands a new one)
         self.current_check = CurrentCheck(CurrentSettings(
             abs_tol_a=p.current_check_abs_tol_a, rel_tol=p.current_check_rel_tol,
-            window_s=p.current_check_window_s))
+            window_s=p.current_check_window_s, voltage_k=p.current_check_voltage_k))
         self.swap: SwapDetector | None = None     # set_pack
         self.voltage_offset_v = 0.0               # found at rest, subtracted
         self.pack_fault = ""                      # cell-count mismatch of this pack (latched)
@@ -48,11 +48,12 @@ class FaultDetector:
         self.pack_fault = ""
 
     def check_current(self, t: float, voltage_v: float, current_a: float,
-                      model_current_a: float | None, model_power_w: float | None
-                      ) -> CurrentVerdict:
-        """CurrentCheck on this sample (fault_checks.CurrentCheck.observe)."""
+                      model_current_a: float | None, model_power_w: float | None,
+                      arbiter=None) -> CurrentVerdict:
+        """CurrentCheck on this sample (fault_checks.CurrentCheck.observe; ``arbiter``:
+        the filter's voltage innovation of a current and its variance, PackFilter.arbiter)."""
         return self.current_check.observe(t, voltage_v, current_a, model_current_a,
-                                          model_power_w)
+                                          model_power_w, arbiter)
 
     @property
     def current_note(self) -> str:

@@ -11,8 +11,9 @@ import math
 from dataclasses import dataclass
 
 from ..params import Settings
-from .fault_checks import IMPLAUSIBLE, SIGN_FLIP
+from .fault_checks import IMPLAUSIBLE, OK, SIGN_FLIP
 from .fault_detector import FaultDetector
+from .model_trust import ModelTrust
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, BatteryCheck, DiagEntry,
                             InputMonitor, StampMonitor, finite)
@@ -48,10 +49,12 @@ class CurrentChoice:
 
 
 class EstimatorInputs:
-    """Input rates, staleness, stamps, the model's latest sample and the current choice."""
+    """Input rates, staleness, stamps, the model's latest sample and the current choice
+    (``trust``: the estimator's ModelTrust part, which the measured samples are shown to)."""
 
-    def __init__(self, p: Settings):
+    def __init__(self, p: Settings, trust: ModelTrust):
         self.p = p      # the estimator's settings (set_params hands a new one)
+        self.trust = trust
         self.batt_in = InputMonitor("battery", p.battery_period_s)
         self.prop_in = InputMonitor("propulsion", p.propulsion_period_s)
         self.batt_stamps = StampMonitor(p.loop_jump_s, max_gap_s=p.max_dt_s)
@@ -149,30 +152,52 @@ class EstimatorInputs:
         return self.model is not None and \
             abs(t - self.model.stamp_s) <= self.p.model_timeout_s
 
-    def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector
-                       ) -> CurrentChoice:
-        """The current for this sample (``current_source``; the current check's verdict)."""
+    def model_current_a(self, voltage_v: float) -> float:
+        """The model's current, + the learnt unmodelled load / V while the model is trusted."""
+        i = self.model.current_a
+        if self.trust.trusted and math.isfinite(voltage_v) and voltage_v > 0.0:
+            i += self.trust.learnt_load_w() / voltage_v
+        return i
+
+    def _compare(self, t: float, r: BatteryCheck, current_a: float, fresh: bool) -> None:
+        """A measured current that passed the checks: its V x I shown to the model trust."""
+        if fresh and r.voltage_ok:
+            self.trust.observe(t, r.voltage_v * current_a, self.model.power_w)
+
+    def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector,
+                       arbiter=None) -> CurrentChoice:
+        """The current for this sample (``current_source``; the current check's verdict,
+        ``arbiter``: the filter's voltage test, PackFilter.arbiter). A measured current that
+        passed the model-free checks is replaced by the model's only when the voltage
+        declared it implausible, or, while the model is trusted, when the voltage makes it
+        suspect; a measured current not suspect is compared with the model (ModelTrust)."""
         mode = self.p.current_source
         fresh = self.model_fresh(t)
         self.current_note = ""
         if mode != "model" and r.current_ok:
             i = r.discharge_current_a
             if not (self.p.current_check and r.voltage_ok):
+                self._compare(t, r, i, fresh)
                 return CurrentChoice(i, "measured")
             m = self.model if fresh else None
-            v = faults.check_current(t, r.voltage_v, i, m and m.current_a, m and m.power_w)
+            v = faults.check_current(t, r.voltage_v, i, m and m.current_a, m and m.power_w,
+                                     arbiter)
             if v.fault == SIGN_FLIP:
                 # the samples before the detection went in with the wrong sign
                 return CurrentChoice(v.current_a, "measured_sign_corrected", v.note,
                                      "current sign flip detected" if v.new else "")
-            if (v.fault == IMPLAUSIBLE or v.suspect) and mode != "measured" and fresh:
-                # declared, or disagreeing and not yet declared: a suspect current must not
-                # reach the filter (one sample can move an adaptive filter's SOC by points)
+            if mode != "measured" and fresh and (v.fault == IMPLAUSIBLE or
+                                                 (v.suspect and self.trust.trusted)):
+                # declared (by the voltage), or suspect by the voltage with a trusted model:
+                # it must not reach the filter (one sample can move an adaptive filter's SOC
+                # by points)
                 self.current_note = "" if v.fault == IMPLAUSIBLE else f"suspect {v.suspect}"
-                return CurrentChoice(self.model.current_a, "model")
+                return CurrentChoice(self.model_current_a(r.voltage_v), "model")
+            if v.fault == OK and not v.suspect:
+                self._compare(t, r, i, fresh)
             return CurrentChoice(i, "measured", v.note if v.fault == IMPLAUSIBLE else "")
         if mode != "measured" and fresh:
-            return CurrentChoice(self.model.current_a, "model")
+            return CurrentChoice(self.model_current_a(r.voltage_v), "model")
         return CurrentChoice(None)
 
     def note_model_current(self, r: BatteryCheck, fault_note: str) -> None:

@@ -13,7 +13,9 @@ ground speed, else airspeed.
 
 Power used for the prediction (``power_source``): ``model`` = the propulsion model's predicted
 battery power (noise-free, follows the flight condition), ``measured`` = V x I of the
-samples low-pass filtered with ``power_filter_tau_s``; ``auto`` = model while fresh, else
+samples low-pass filtered with ``power_filter_tau_s``; ``auto`` = model + the learnt
+unmodelled load while fresh and trusted (:class:`.model_trust.ModelTrust`: a model that has
+not shown it predicts this aircraft's power within its stated uncertainty is not used), else
 measured.
 
 :class:`OutputBuilder` owns the endurance power (forecast.endurance_power.EndurancePower),
@@ -95,10 +97,23 @@ class OutputBuilder:
         else:
             self._measured_power_w += min(1.0, dt_s / tau) * (power_w - self._measured_power_w)
 
+    def _model_power_used(self, t: float) -> bool:
+        """The endurance is computed at the model's power (power_source model, or auto with
+        a fresh and trusted model)."""
+        mode = self.p.power_source
+        return mode == "model" or (mode == "auto" and self.inputs.model_fresh(t) and
+                                   self.inputs.trust.trusted)
+
+    def _learnt_load_w(self) -> float:
+        """The unmodelled load a trusted model's power is completed with [W] (0 if not)."""
+        trust = self.inputs.trust
+        return trust.learnt_load_w() if trust.trusted else 0.0
+
     def on_model_power(self, power_w: float, t: float, flight) -> None:
         """A usable propulsion sample: its predicted battery power [W] at stamp ``t``, its
         flight condition (samples.FlightSample) for the forecast."""
-        self.power.update_actual(power_w, t)
+        if self._model_power_used(t):
+            self.power.update_actual(power_w + self._learnt_load_w(), t)
         self.forecast.on_flight(float(flight.airspeed_mps), float(flight.climb_rate_mps),
                                 float(flight.altitude_m))
 
@@ -108,7 +123,7 @@ class OutputBuilder:
         measured power whenever the current sensor is healthy."""
         self._low_pass_measured_power(power_w, dt_s)
         model_fresh = self.inputs.model_fresh(t)
-        if self.p.power_source == "measured" or not model_fresh:
+        if not self._model_power_used(t):
             self.power.update_actual(power_w, t)
         self.forecast.on_power(t, power_w if source == "measured" else NAN,
                                self.inputs.model.power_w if model_fresh else NAN)
@@ -122,13 +137,13 @@ class OutputBuilder:
         measured V x I filtered with power_filter_tau_s, bounds over it and the
         endurance_power_tau_s filter."""
         mode = self.p.power_source
-        fresh = self.inputs.model_fresh(t)
-        if mode != "measured" and fresh:
+        if mode != "measured" and self.inputs.model_fresh(t):
             fl = self.inputs.flight
             if fl is not None:
                 self.power.update_flight(fl.airspeed_mps, fl.altitude_m,
                                          self.filter.ekf.charges_c, fl.stamp_s)
-            nom, lo, hi, src = self.power.powers(True)
+        if self._model_power_used(t):
+            nom, lo, hi, src = self.power.powers(True, self._learnt_load_w())
             if math.isfinite(nom):
                 return nom, lo, hi, "model"
         if mode != "model" and self._measured_power_w is not None:
@@ -193,7 +208,9 @@ class OutputBuilder:
                 judged.notes.append(f"endurance failed: {exc}")
             if psrc == "measured" and self.p.power_source == "auto" and \
                     self.inputs.prop_in.received:   # battery-only (no model ever): nothing to say
-                judged.notes.append("power from measurement (model stale)")
+                judged.notes.append("power from measurement (model stale)"
+                                    if not self.inputs.model_fresh(t) else
+                                    "power from measurement (model not trusted)")
         else:
             judged.valid = False
             judged.notes.append("no battery power known")

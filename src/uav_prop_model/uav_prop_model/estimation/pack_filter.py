@@ -190,6 +190,16 @@ class PackFilter:
             return NAN
         return self.ekf.predicted_voltage_v(current)
 
+    def arbiter(self, voltage_v: float):
+        """(innovation of ``voltage_v`` for a current: callable [V], the last innovation
+        variance [V^2]) for the current check's voltage test; None before the filter can
+        say (not initialised, no update yet)."""
+        e = self.ekf
+        if not e.initialized or not e.innovation_var_v2 > 0.0:
+            return None
+        return (lambda current_a: voltage_v - e.predicted_voltage_v(current_a),
+                e.innovation_var_v2)
+
     def inflate_soc_variance(self, var_c2: float) -> None:
         self.ekf.inflate_soc_variance(var_c2)
 

@@ -77,7 +77,9 @@ def output_status(t: float, t_valid_s: float, notes: list[str], current_source: 
                      f"{filt.cfg.nis_mismatch_threshold:g}); SOC sigma inflated")
         status = E.STATUS_DEGRADED
     if current_source == "model":
-        notes.append(f"current from model ({inputs.current_note or 'not measured'})")
+        notes.append(f"current from model ({inputs.current_note or 'not measured'})"
+                     + ("" if inputs.trust.trusted else
+                        "; an unverified model: SOC sigma grows with its stated uncertainty"))
         status = E.STATUS_DEGRADED
     if sample_notes:
         status = E.STATUS_DEGRADED

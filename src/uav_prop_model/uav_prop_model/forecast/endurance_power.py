@@ -86,10 +86,13 @@ class EndurancePower:
         self._level.update(level_flight_power_w(self.powertrain, airspeed_mps, altitude_m,
                                                 battery_state), t_s)
 
-    def powers(self, fresh_flight: bool = True) -> tuple[float, float, float, str]:
-        """(nominal, low, high, source) [W]; NaN when nothing is known yet."""
+    def powers(self, fresh_flight: bool = True, level_offset_w: float = 0.0
+               ) -> tuple[float, float, float, str]:
+        """(nominal, low, high, source) [W]; NaN when nothing is known yet.
+        ``level_offset_w``: added to the level-flight power (a learnt unmodelled load the
+        actual power already holds)."""
         act = self._actual.value
-        lev = self._level.value if fresh_flight else math.nan
+        lev = self._level.value + level_offset_w if fresh_flight else math.nan
         if math.isfinite(lev):
             nom, src = lev, "level_flight"
         elif math.isfinite(act):
