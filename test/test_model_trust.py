@@ -57,7 +57,8 @@ def _diag(fl, name):
 
 def test_model_wrong_by_a_factor_never_overrules_the_measured_current():
     """A quadrotor through the fixed-wing model (current and power x 0.4, so the cruise
-    model current stays above 2 A and is compared): the measured current is always used, never 'implausible', the SOC covered, the model not trusted."""
+    model current stays above 2 A and is compared): the measured current is always used, never
+    'implausible', the SOC covered, the model not trusted."""
     fl = _model_scaled(Flight(), 0.4)
     sources = []
     on_batt = fl.est.on_battery
