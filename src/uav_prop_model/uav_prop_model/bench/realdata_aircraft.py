@@ -15,6 +15,8 @@ aircraft file, beside the same flights battery-only.
   SOC against the coulomb count after 700 s, and the model power error of 30 s means.
 * ``px4_bridge``: the real PX4 quadrotor streamed as MAVLink through the bridge
   (:mod:`.real_bridge`).
+* ``payload_step``: the bench's unmodelled +40 W payload through the whole estimator
+  (:mod:`.processor_scenarios`).
 
 ``results.json`` in ``--out``: per part the figures and the targets of issue 23.
 """
@@ -41,7 +43,9 @@ TARGETS = {"m100_valid_frac_airborne": (">=", 0.95), "m100_soc_rmse_vs_coulomb":
            "solar_calibrated_valid_after_700s": (">=", 0.9),
            "solar_calibrated_power_error_30s": ("<=", 0.10),
            "solar_described_soc_2sigma": (">=", 0.9),
-           "px4_bridge_soc_2sigma": (">=", 0.95)}
+           "px4_bridge_soc_2sigma": (">=", 0.95),
+           "payload_step_soc_rmse_points": ("<=", 1.0),
+           "payload_step_within_2_sigma": (">=", 0.90)}
 
 
 def shared_data(*parts: str) -> Path:
@@ -202,6 +206,9 @@ def verdicts(r: dict) -> dict:
     if "px4_bridge" in r:
         got["px4_bridge_soc_2sigma"] = r["px4_bridge"]["flight_condition"]["metrics"][
             "soc_2sigma_coverage"]
+    if "payload_step" in r:
+        got |= {"payload_step_soc_rmse_points": r["payload_step"]["soc_rmse_points"],
+                "payload_step_within_2_sigma": r["payload_step"]["within_2_sigma"]}
     out = {}
     for k, v in got.items():
         op, goal = TARGETS[k]
@@ -215,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.realdata_aircraft",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/realdata/aircraft")
-    ap.add_argument("--parts", default="m100,solar_surfer,px4_bridge")
+    ap.add_argument("--parts", default="m100,solar_surfer,px4_bridge,payload_step")
     ap.add_argument("--flights", default=None, help="M100 subset, e.g. 001,011")
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args(argv)
@@ -232,6 +239,9 @@ def main(argv: list[str] | None = None) -> int:
         log = real_bridge.default_log()
         res["px4_bridge"] = {"flight_condition": real_bridge.run(log, None, True),
                              "battery_only": real_bridge.run(log, None, False)}
+    if "payload_step" in parts:
+        from .processor_scenarios import run as run_scenario
+        res["payload_step"] = run_scenario("dynamic_payload_step")
     res["targets"] = verdicts(res)
     res["wall_s"] = time.perf_counter() - t0
     (out / "results.json").write_text(json.dumps(json_safe(res), indent=2) + "\n")
