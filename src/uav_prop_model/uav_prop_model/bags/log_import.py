@@ -13,12 +13,21 @@ imported log as a recording of the bridge:
 
 Log time = header stamp = the log's own time (see each importer). Messages are written in
 time order with the project's atomic writer (:class:`~uav_prop_model.bags.io.BagWriter`).
+
+The bag's metadata (``custom_data``) says where it came from (``uav_prop.imported_from``),
+the vehicle type the autopilot flies (``uav_prop.vehicle_type``, ``uav_prop.vehicle_type_source``:
+:mod:`~uav_prop_model.autopilot.vehicle_type`) and the autopilot's battery settings
+(``uav_prop.log_pack``), which ``uav_prop offline`` / ``report`` then name; ``--aircraft NAME``
+(or ``aircraft:=NAME``) records the aircraft to run the log on (``uav_prop.aircraft``:
+offline uses it unless given another) and is checked against the autopilot's vehicle type.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..aircraft_file import load_aircraft
+from ..autopilot.vehicle_type import AutopilotVehicle, mismatch
 from ..ros import topics as T
 from .io import BagError, BagWriter, qos_profile, type_name
 
@@ -31,24 +40,63 @@ class ImportResult:
     counts: dict[str, int]
     duration_s: float
     notes: list[str] = field(default_factory=list)
+    metadata: dict[str, str] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
         lines = [f"{self.out}: {self.duration_s:.1f} s of log -> " + ", ".join(
             f"{t} {n}" for t, n in self.counts.items())]
+        md = self.metadata
+        if md.get("uav_prop.vehicle_type_source"):
+            lines.append(f"autopilot vehicle: {md.get('uav_prop.vehicle_type') or 'unknown'} "
+                         f"({md['uav_prop.vehicle_type_source']})")
+        if md.get("uav_prop.log_pack"):
+            lines.append(f"autopilot battery settings: {md['uav_prop.log_pack']}")
+        if md.get("uav_prop.aircraft"):
+            lines.append(f"aircraft to run it on: {md['uav_prop.aircraft']}")
         lines += [f"note: {n}" for n in self.notes]
+        lines += [f"warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 
 
+def add_aircraft_argument(ap) -> None:
+    """``--aircraft NAME`` of the importers (``aircraft:=NAME`` is turned into it)."""
+    ap.add_argument("--aircraft", default="", metavar="NAME",
+                    help="aircraft file (config/aircraft/NAME.yaml or a path) to run the log "
+                         "on, recorded in the bag and checked against the autopilot's vehicle "
+                         "type")
+
+
+def log_metadata(source: str, vehicle: AutopilotVehicle | None, log_pack: str,
+                 aircraft: str = "") -> tuple[dict[str, str], list[str]]:
+    """The bag's custom_data (module docstring) and the warnings (a vehicle type mismatch)."""
+    md = {"uav_prop.imported_from": source}
+    if vehicle is not None:
+        md["uav_prop.vehicle_type"] = vehicle.vehicle_type
+        md["uav_prop.vehicle_type_source"] = vehicle.source
+    if log_pack:
+        md["uav_prop.log_pack"] = log_pack
+    warnings = []
+    if aircraft:
+        af = load_aircraft(aircraft)        # ConfigError (one line, exit 2) if unknown
+        md["uav_prop.aircraft"] = aircraft
+        bad = mismatch(af.name, af.vehicle_type, vehicle)
+        warnings += [bad] if bad else []
+    return md, warnings
+
+
 def write_bag(out: str | Path, items: list[tuple[int, str, object]], *, overwrite: bool,
-              source: str, notes: list[str]) -> ImportResult:
-    """``items`` = (log time ns, absolute topic, rclpy message); written sorted by time."""
+              source: str, notes: list[str], vehicle: AutopilotVehicle | None = None,
+              log_pack: str = "", aircraft: str = "") -> ImportResult:
+    """``items`` = (log time ns, absolute topic, rclpy message); written sorted by time,
+    with the metadata of :func:`log_metadata`."""
+    md, warnings = log_metadata(source, vehicle, log_pack, aircraft)
     if not items:
         raise BagError(f"{source}: nothing to import (no battery, airspeed or position data "
                        f"found)")
     items.sort(key=lambda it: it[0])
     qos = [qos_profile(reliable=True, depth=50)]
-    with BagWriter(out, overwrite=overwrite, custom_data={"uav_prop.imported_from": source}
-                   ) as w:
+    with BagWriter(out, overwrite=overwrite, custom_data=md) as w:
         for topic in sorted({t for _, t, _ in items}):
             want = TOPICS.get(topic)
             got = type_name(next(m for _, t, m in items if t == topic))
@@ -58,7 +106,8 @@ def write_bag(out: str | Path, items: list[tuple[int, str, object]], *, overwrit
         for t_ns, topic, msg in items:
             w.write(topic, t_ns, msg)
         counts = dict(w.counts)
-    return ImportResult(Path(out), counts, (items[-1][0] - items[0][0]) / 1e9, notes)
+    return ImportResult(Path(out), counts, (items[-1][0] - items[0][0]) / 1e9, notes, md,
+                        warnings)
 
 
 def check_input(path: str | Path, suffixes: tuple[str, ...]) -> Path:

@@ -25,6 +25,11 @@ is taken from a PARAM_VALUE in the log (or ``--cruise-airspeed``).
   -> mission plan, with the cruise speed of a ``PARM`` AIRSPEED_CRUISE / TRIM_ARSPD_CM /
   WPNAV_SPEED in the log.
 
+The vehicle type: ``.bin`` the firmware of the ``VER``/``MSG`` records (ArduCopter,
+ArduPlane; ``Q_ENABLE``, ``FRAME_CLASS`` from ``PARM``), ``.tlog`` the autopilot's
+HEARTBEAT type; the pack the autopilot was set up for: ``BATT_CAPACITY`` (``BATT2_`` for
+battery 1) [mAh]; both in the bag's metadata (:mod:`.log_import`).
+
 Times: the log's own (pymavlink ``_timestamp``: GPS time if the log has it, else time since
 boot), as log time and header stamps.
 """
@@ -44,12 +49,15 @@ from ..autopilot.bridge_core import (BatteryOut, BridgeConfig, BridgeCore, Fligh
 from ..autopilot.flavour import CRUISE_PARAMS  # noqa: E402
 from ..autopilot.mission_legs import active_leg, legs_from_items  # noqa: E402
 from ..autopilot.mission_sync import MissionItem, item_from_msg  # noqa: E402
+from ..autopilot.vehicle_type import from_ardupilot, from_mav_type  # noqa: E402
+from ..ros.param_overrides import aircraft_args  # noqa: E402
 from .command_line import cli_main  # noqa: E402
 from .io import BagError  # noqa: E402
-from .log_import import ImportResult, check_input, write_bag  # noqa: E402
+from .log_import import ImportResult, add_aircraft_argument, check_input, write_bag  # noqa: E402
 
 NAN = math.nan
-BIN_TYPES = ["BAT", "ARSP", "BARO", "POS", "GPS", "ORGN", "XKF2", "NKF2", "CMD", "PARM"]
+BIN_TYPES = ["BAT", "ARSP", "BARO", "POS", "GPS", "ORGN", "XKF2", "NKF2", "CMD", "PARM",
+             "MSG", "VER"]
 
 
 def _open(path):
@@ -61,7 +69,8 @@ def _open(path):
 
 
 def convert(path, out, *, battery_id: int = 0, battery_source: str = "auto",
-            cruise_airspeed_mps: float = NAN, overwrite: bool = False) -> ImportResult:
+            cruise_airspeed_mps: float = NAN, overwrite: bool = False,
+            aircraft: str = "") -> ImportResult:
     from ..ros.mavlink_bridge_node import output_to_msg
 
     p = check_input(path, (".bin", ".tlog"))
@@ -71,13 +80,15 @@ def convert(path, out, *, battery_id: int = 0, battery_source: str = "auto",
         topic, msg = output_to_msg(o)
         items.append((int(round(o.t_s * 1e9)), "/" + topic, msg))
 
+    vehicle: list = [None, ""]        # the autopilot's vehicle type, its battery settings
     if p.suffix.lower() == ".tlog":
         notes = _tlog(p, add, BridgeConfig(battery_id=battery_id, battery_source=battery_source,
                                            cruise_airspeed_mps=cruise_airspeed_mps,
-                                           request_rates=False))
+                                           request_rates=False), vehicle)
     else:
-        notes = _dataflash(p, add, battery_id, cruise_airspeed_mps)
-    return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes)
+        notes = _dataflash(p, add, battery_id, cruise_airspeed_mps, vehicle)
+    return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes,
+                     vehicle=vehicle[0], log_pack=vehicle[1], aircraft=aircraft)
 
 
 class _Upload:
@@ -107,7 +118,7 @@ class _Upload:
         return None
 
 
-def _tlog(path, add, cfg: BridgeConfig) -> list[str]:
+def _tlog(path, add, cfg: BridgeConfig, vehicle: list) -> list[str]:
     log = _open(path)
     core = BridgeCore(cfg, own_system=-1, own_component=-1)
     upload = _Upload()
@@ -140,6 +151,8 @@ def _tlog(path, add, cfg: BridgeConfig) -> list[str]:
     notes = []
     if core.autopilot is None:
         notes.append("no autopilot HEARTBEAT in the log: nothing decoded")
+    else:
+        vehicle[0] = from_mav_type(core.autopilot.vehicle_type)
     if core.bad_packets:
         notes.append(f"{core.bad_packets} bad packets skipped")
     if core.plan is None:
@@ -148,7 +161,7 @@ def _tlog(path, add, cfg: BridgeConfig) -> list[str]:
     return notes
 
 
-def _dataflash(path, add, battery_id: int, cruise_mps: float) -> list[str]:
+def _dataflash(path, add, battery_id: int, cruise_mps: float, vehicle: list) -> list[str]:
     log = _open(path)
     st = _DfState()
     bad: dict[str, int] = {}
@@ -168,6 +181,13 @@ def _dataflash(path, add, battery_id: int, cruise_mps: float) -> list[str]:
             bad[kind] = bad.get(kind, 0) + 1
             why[kind] = f"{type(exc).__name__}: {exc}"
     notes = [f"{n} {k} records skipped ({why[k]})" for k, n in bad.items()]
+    vehicle[0] = from_ardupilot(st.firmware, st.params)
+    if vehicle[0] is None:
+        notes.append("no ArduPilot firmware (VER/MSG records) in the log: vehicle type unknown")
+    cap = st.params.get("BATT_CAPACITY" if battery_id == 0 else f"BATT{battery_id + 1}_CAPACITY")
+    if cap is not None:
+        vehicle[1] = (f"BATT{'' if battery_id == 0 else battery_id + 1}_CAPACITY {cap:g} mAh"
+                      if cap > 0 else "BATT_CAPACITY not set")
     if not st.n_bat:
         notes.append(f"no BAT records of instance {battery_id}: no /battery")
     if not st.n_arsp:
@@ -190,6 +210,7 @@ class _DfState:
     cmds: dict = field(default_factory=dict)
     params: dict = field(default_factory=dict)
     plan_key: tuple | None = None
+    firmware: str = ""
     n_bat: int = 0
     n_arsp: int = 0
 
@@ -227,6 +248,9 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
         add(FlightOut(t, tas, st.climb, st.alt, st.rho, st.gs))
     elif kind == "PARM":
         st.params[g["Name"]] = float(g["Value"])
+    elif kind in ("VER", "MSG") and not st.firmware:
+        text = str(g.get("FWS" if kind == "VER" else "Message", ""))
+        st.firmware = text if text.startswith(("Ardu", "APM:")) else ""
     elif kind == "CMD":
         st.cmds[int(g["CNum"])] = MissionItem(
             int(g["CNum"]), int(g.get("Frame", 3)), int(g["CId"]), 0, 1,
@@ -262,9 +286,11 @@ def _run(argv) -> int:
                     help="cruise airspeed of mission legs without a speed item (default: "
                          "the autopilot parameter in the log)")
     ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
-    a = ap.parse_args(argv)
+    add_aircraft_argument(ap)
+    a = ap.parse_args(aircraft_args(argv, to="--aircraft"))
     res = convert(a.log, a.out, battery_id=a.battery_id, battery_source=a.battery_source,
-                  cruise_airspeed_mps=a.cruise_airspeed, overwrite=a.overwrite)
+                  cruise_airspeed_mps=a.cruise_airspeed, overwrite=a.overwrite,
+                  aircraft=a.aircraft)
     print(res.summary())
     return 0
 

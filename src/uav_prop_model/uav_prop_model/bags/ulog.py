@@ -16,6 +16,10 @@ Read with pyulog. Topics used (PX4 uORB names and units):
   ``valid_hpos``), ``wind`` (``windspeed_north``/``east``, variances), ``vehicle_land_detected``
   (landed -> ON_GROUND, else IN_AIR) and ``mission_result.seq_current``.
 
+The vehicle type: the PX4 parameter ``MAV_TYPE``; the pack the autopilot was set up for:
+``BAT{N}_CAPACITY`` [mAh] and ``BAT{N}_N_CELLS`` (N = instance + 1), in the bag's metadata
+(:mod:`.log_import`).
+
 Times: ULog stamps are microseconds (since boot on hardware, since the Unix epoch in SITL);
 they are kept as they are, as log time and header stamps (``--time-offset`` adds seconds).
 PX4 does not log the mission items, so no MissionPlan is written.
@@ -29,10 +33,12 @@ import sys
 import numpy as np
 
 from ..autopilot import decode as D
+from ..autopilot.vehicle_type import from_px4_params
 from ..autopilot.bridge_core import BatteryOut, FlightOut, NavOut
 from .command_line import cli_main
 from .io import BagError
-from .log_import import ImportResult, check_input, write_bag
+from ..ros.param_overrides import aircraft_args
+from .log_import import ImportResult, add_aircraft_argument, check_input, write_bag
 
 NAN = math.nan
 
@@ -67,8 +73,17 @@ def _dataset(ulog, name: str, instance: int = 0):
     return None
 
 
+def log_pack_text(params: dict, instance: int = 0) -> str:
+    """The pack PX4 was set up for (``BAT{N}_CAPACITY``, ``BAT{N}_N_CELLS``), '' if unset."""
+    n = instance + 1
+    cap, cells = params.get(f"BAT{n}_CAPACITY", -1), params.get(f"BAT{n}_N_CELLS", 0)
+    parts = ([f"BAT{n}_N_CELLS {int(cells)}"] if cells and cells > 0 else []) + \
+        ([f"BAT{n}_CAPACITY {cap:g} mAh"] if cap and cap > 0 else [f"BAT{n}_CAPACITY not set"])
+    return ", ".join(parts)
+
+
 def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
-            overwrite: bool = False) -> ImportResult:
+            overwrite: bool = False, aircraft: str = "") -> ImportResult:
     from pyulog import ULog
     from ..ros.mavlink_bridge_node import output_to_msg
 
@@ -124,7 +139,10 @@ def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
         notes.append("no vehicle_global_position: no /uav_prop/navigation")
     else:
         _navigation(ulog, gpos, add, t_s)
-    return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes)
+    params = dict(ulog.initial_parameters)
+    return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes,
+                     vehicle=from_px4_params(params),
+                     log_pack=log_pack_text(params, battery_instance), aircraft=aircraft)
 
 
 def _battery(bat: _Topic, instance: int, add, t_s, notes: list[str]) -> None:
@@ -199,9 +217,10 @@ def _run(argv) -> int:
     ap.add_argument("--time-offset", type=float, default=0.0, metavar="S",
                     help="seconds added to every ULog timestamp")
     ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
-    a = ap.parse_args(argv)
+    add_aircraft_argument(ap)
+    a = ap.parse_args(aircraft_args(argv, to="--aircraft"))
     res = convert(a.log, a.out, battery_instance=a.battery_instance,
-                  time_offset_s=a.time_offset, overwrite=a.overwrite)
+                  time_offset_s=a.time_offset, overwrite=a.overwrite, aircraft=a.aircraft)
     print(res.summary())
     return 0
 

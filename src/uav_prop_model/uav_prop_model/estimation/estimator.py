@@ -41,7 +41,7 @@ from .outputs import OutputBuilder, UsedSample
 from .results import Outputs
 from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSample, stamp_or
 from .state_persistence import StatePersistence
-from .status import FilterCounts, ekf_diag, output_status
+from .status import FilterCounts, assumptions_diag, ekf_diag, output_status
 
 __all__ = ["EstimatorProcessor", "NODE_NAME", "PARAMS", "Outputs"]
 
@@ -372,6 +372,7 @@ class EstimatorProcessor:
         out.append(self.inputs.time_diag(self.resets, self.internal_errors,
                                          self.last_reset_reason))
         out.append(self.state.diag())
+        out.append(assumptions_diag(f))
         return out
 
     def set_params(self, changes: dict) -> tuple[bool, str]:

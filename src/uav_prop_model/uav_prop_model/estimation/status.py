@@ -2,14 +2,17 @@
 ``/diagnostics`` say about the filter.
 
 :func:`output_status` judges the outputs (status code, validity, notes) from the parts'
-public state; :func:`ekf_diag` is the ``ekf`` entry of ``/diagnostics`` (the other entries
-come from the part they describe: inputs, faults, state file).
+public state; :func:`ekf_diag` is the ``ekf`` entry of ``/diagnostics`` and :func:`assumptions_diag` its
+``assumptions`` entry (the aircraft and the pack the run assumed, each value's source:
+:mod:`uav_prop_model.assumptions`); the other entries come from the part they describe:
+inputs, faults, state file.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
+from ..assumptions import from_settings
 from .fault_detector import FaultDetector
 from .pack_filter import PackFilter
 from .input_checks import LEVEL_OK, LEVEL_WARN, DiagEntry
@@ -124,3 +127,14 @@ def ekf_diag(filt: PackFilter, counts: FilterCounts) -> DiagEntry:
         else cfg.measurement_noise_v,
         "pack": filt.pack_text(),
     })
+
+
+def assumptions_diag(filt: PackFilter) -> DiagEntry:
+    """The ``assumptions`` entry of /diagnostics: the aircraft and the pack in use and where
+    each value came from (parameter, aircraft file, detected, built-in default)."""
+    pending = filt.cells_pending
+    a = from_settings(filt.p, 0 if pending else filt.params.cells_series,
+                      filt.params.capacity_ah, filt.pack_message,
+                      detects_cells=pending or bool(filt.pack_message))
+    return DiagEntry("assumptions", LEVEL_OK, f"aircraft {a.aircraft_line()}; pack "
+                     f"{a.pack_line()}", a.values(run_only=True))

@@ -13,6 +13,10 @@ choices -- :func:`~uav_prop_model.params.check_value`, the same check the YAML v
 get). A name no node of the tool declares is refused with the name (and the closest known
 names); a malformed item is refused with the item. Errors are
 :class:`~uav_prop_model.params.ParameterError` (the CLIs print one line, exit 2).
+
+The aircraft has shorthands everywhere (one parameter name, ``aircraft``):
+``aircraft:=NAME`` as a bare argument (ros2-like) and ``--aircraft NAME`` are
+``-p aircraft:=NAME`` (:func:`aircraft_args`, applied before parsing).
 """
 from __future__ import annotations
 
@@ -32,6 +36,36 @@ def add_argument(ap) -> None:
     """Add ``-p/--param NAME:=VALUE`` (repeatable) to an argparse parser (dest ``param``)."""
     ap.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
                     help=HELP)
+
+
+_VALUE_OPTIONS = ("-p", "--param", "-r", "--remap")
+
+
+def aircraft_args(argv: Iterable[str] | None, to: str = "-p") -> list[str]:
+    """``argv`` with ``aircraft:=NAME`` (a bare argument) and ``--aircraft NAME`` /
+    ``--aircraft=NAME`` written as ``-p aircraft:=NAME`` (``to='--aircraft'``: as
+    ``--aircraft NAME``, for the commands with that option); ParameterError without a NAME."""
+    args, out = list(argv or []), []
+    i = 0
+    while i < len(args):
+        a, name = args[i], None
+        if a.startswith("aircraft:=") and not (out and out[-1] in _VALUE_OPTIONS):
+            name = a.partition(":=")[2]
+        elif a.startswith("--aircraft="):
+            name = a.partition("=")[2]
+        elif a == "--aircraft":
+            if i + 1 >= len(args) or args[i + 1].startswith("-"):
+                raise ParameterError("--aircraft needs a NAME (config/aircraft/NAME.yaml) or "
+                                     "a PATH")
+            i, name = i + 1, args[i + 1]
+        if name is None:
+            out.append(a)
+        elif not name.strip():
+            raise ParameterError(f"{a!r}: give the aircraft, e.g. aircraft:=paper_uav")
+        else:
+            out += ["--aircraft", name] if to == "--aircraft" else ["-p", f"aircraft:={name}"]
+        i += 1
+    return out
 
 
 def split_item(item: str) -> tuple[str, str]:
