@@ -100,18 +100,18 @@ class Assumptions:
         if self.real_log:
             said, give = [], []
             if self.aircraft_is_default:
-                said.append("the built-in paper UAV (aircraft paper_uav, fixed wing)")
+                said.append("the built-in paper UAV (aircraft paper_uav, a fixed wing)")
                 others = [a for a in available_aircraft() if a != DEFAULT_AIRCRAFT]
-                give.append("aircraft:=NAME" + (f" ({', '.join(others)} or a path)"
-                                                if others else " (a path)"))
+                give.append("aircraft:=NAME (" + (", ".join(others) if others else
+                                                  "config/aircraft/NAME.yaml") + " or a path)")
             if self.pack_capacity_source == BUILT_IN:
-                said.append(f"the paper's 3S 6.6 Ah pack capacity ({self.pack_capacity_ah:g} "
+                said.append(f"the paper's 3S 6.6 Ah pack (capacity {self.pack_capacity_ah:g} "
                             "Ah assumed)")
-                give.append("-p pack_capacity_ah:=AH")
+                give.append("-p pack_capacity_ah:=AH" + (
+                    f" (the log's autopilot: {self.log_pack})" if self.log_pack else ""))
             if said:
-                hint = f" (the log's autopilot: {self.log_pack})" if self.log_pack else ""
                 out.append(f"this log is run on {' and '.join(said)}: give "
-                           f"{' and '.join(give)}{hint}")
+                           f"{' and '.join(give)}")
         if bad_type:
             out.append(bad_type)
         return out
@@ -143,7 +143,7 @@ class Assumptions:
     def from_values(cls, values: Mapping[str, Any], prefix: str = "") -> "Assumptions | None":
         """From :meth:`values` (or metadata with ``prefix``); None when they hold no run's
         assumptions (no aircraft)."""
-        if f"{prefix}aircraft" not in values:
+        if f"{prefix}aircraft" not in values or f"{prefix}pack_capacity_source" not in values:
             return None
         a = cls()
         for f in fields(cls):

@@ -307,6 +307,10 @@ class BagWriter:
         self.counts: dict[str, int] = {}
         self.closed = False
 
+    def set_custom_data(self, key: str, value) -> None:
+        """One metadata ``custom_data`` entry (any time before :meth:`close`)."""
+        self._w.set_custom_data(key, str(value))
+
     def add_topic(self, topic: str, msgtype: str, qos: Iterable = ()) -> None:
         """Declare ``topic`` with ``pkg/msg/Name``; schema text and hash from the typestore."""
         if topic in self._conns:

@@ -25,6 +25,12 @@ Every output is written at the log time of the input that produced it, beside th
 ``/sim/battery_truth``), so OUT has the same topics and types as a live
 ``bag_record`` of the graph (:data:`.record.DEFAULT_TOPICS`).
 
+What the run assumed (:class:`~..assumptions.Assumptions`: the aircraft, the pack with each
+value's source, the autopilot's vehicle type the input's metadata names) is in the result
+and in OUT's metadata (``custom_data``, beside the input's own entries), where ``uav_prop
+report`` reads it. An input whose metadata names an aircraft (``uav_prop import --aircraft``,
+an earlier offline run) is run on it unless ``aircraft`` is given.
+
 Bags from a MAVROS autopilot name the battery ``/mavros/battery``: remap it as for the live
 graph (``--remap /mavros/battery:=/battery``); a missing topic fails with the list of topics
 the bag has.
@@ -36,9 +42,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..assumptions import PREFIX, Assumptions
 from ..ros import topics as T
 from .io import (NS_PER_S, BagError, BagReader, BagWriter, deserialize, known_type, node_params,
-                 qos_profile, serialize)
+                 qos_profile, read_metadata, serialize)
 
 FLIGHT_TOPIC = T.absolute(T.FLIGHT_CONDITION)
 BATTERY_TOPIC = T.absolute(T.BATTERY)
@@ -67,6 +74,7 @@ class OfflineResult:
     counts: dict[str, int] = field(default_factory=dict)
     corrupt_messages: int = 0           # inputs that did not deserialize: skipped, counted
     notes: list[str] = field(default_factory=list)   # skipped topics, first corrupt message
+    assumptions: Assumptions | None = None            # the aircraft and pack it ran on
 
     @property
     def messages_per_s(self) -> float:
@@ -128,6 +136,9 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     remaps = dict(remaps or {})
     out = Path(out)
     t0 = time.perf_counter()
+    meta = dict(read_metadata(bag).get("custom_data") or {})
+    propulsion_params, estimator_params = (
+        _bag_aircraft(meta, d) for d in (propulsion_params, estimator_params))
     with BagReader(bag) as r:
         rr = _RemappedReader(r, remaps)
         feed = _Feed(
@@ -141,8 +152,8 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
             rr.skip |= set(unknown)
             feed.notes.append("skipped topic(s) of types unknown here (not copied): " + ", ".join(
                 f"{t} [{typ}]" for t, typ in unknown.items()))
-        with BagWriter(out, overwrite=overwrite,
-                       custom_data={"uav_prop.offline_input": str(Path(bag).resolve())}) as w:
+        with BagWriter(out, overwrite=overwrite, custom_data={
+                **meta, "uav_prop.offline_input": str(Path(bag).resolve())}) as w:
             for t, info in r.info.topics.items():
                 if t not in rr.skip:
                     w.add_topic(rr.names[t], info.msgtype, qos)
@@ -150,6 +161,9 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                 w.add_topic(t, typ, qos)
             t_end = math.inf if duration_s is None else r.info.start_ns + duration_s * NS_PER_S
             feed.run(r, rr, w.write, t_end, progress)
+            assumed = run_assumptions(feed.est.core, meta, r.info.topics)
+            for k, v in assumed.custom_data().items():
+                w.set_custom_data(k, v)
             counts = dict(w.counts)
         duration = r.info.duration_s if duration_s is None else min(duration_s,
                                                                       r.info.duration_s)
@@ -157,7 +171,24 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     if feed.corrupt > 1:
         feed.notes.append(f"{feed.corrupt} corrupt messages skipped in all")
     return OfflineResult(out, feed.n_in, sum(counts.values()) - feed.n_in, duration, wall,
-                         t_setup - t0, counts, corrupt_messages=feed.corrupt, notes=feed.notes)
+                         t_setup - t0, counts, corrupt_messages=feed.corrupt, notes=feed.notes,
+                         assumptions=assumed)
+
+
+def _bag_aircraft(meta: dict, params: dict | None) -> dict:
+    """A node's overrides with the aircraft the input's metadata names, unless given."""
+    out = dict(params or {})
+    if meta.get(PREFIX + "aircraft") and "aircraft" not in out:
+        out["aircraft"] = meta[PREFIX + "aircraft"]
+    return out
+
+
+def run_assumptions(est_core, meta: dict, topics) -> Assumptions:
+    """What the estimator ran on (its ``assumptions`` diagnostic) with what the input's
+    metadata says of the log."""
+    from ..estimation.status import assumptions_diag
+    a = Assumptions.from_values(assumptions_diag(est_core.filter).values)
+    return a.add_log(meta, topics)
 
 
 class _Feed:

@@ -8,7 +8,10 @@ where) into the output bag OUT, then writes the flight report of OUT -- the same
 ``uav_prop report OUT`` writes (:func:`~..report.html.write_report`) -- into ``--report``
 (default ``OUT_report/``). ``-p NAME:=VALUE`` (repeatable) overrides one parameter of every
 node that declares it, after the params files, validated like them
-(:mod:`~..ros.param_overrides`).
+(:mod:`~..ros.param_overrides`); ``aircraft:=NAME`` or ``--aircraft NAME`` is ``-p
+aircraft:=NAME``. The summary names the aircraft and the pack the run assumed (each value's
+source) and warns once when a real log runs on the built-in aircraft or pack, or on an
+aircraft whose vehicle type the autopilot contradicts (:mod:`~..assumptions`).
 """
 from __future__ import annotations
 
@@ -39,7 +42,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--duration", type=float, default=None, metavar="S",
                     help="only the first S seconds of the bag")
     param_overrides.add_argument(ap)
-    return ap.parse_args(argv)
+    return ap.parse_args(param_overrides.aircraft_args(argv))
+
+
+def print_assumptions(a, log=print) -> None:
+    """The aircraft/pack lines and the warnings of a run's assumptions (offline, report)."""
+    if a is None:
+        return
+    for label, text in a.lines():
+        log(f"{label}: {text}")
+    for w in a.warnings():
+        log(f"warning: {w}")
 
 
 def _run(argv: list[str] | None) -> int:
@@ -61,6 +74,7 @@ def _run(argv: list[str] | None) -> int:
     print(f"offline: {res.wall_s:.2f} s wall (+{res.setup_s:.2f} s set-up) for "
           f"{res.bag_duration_s:.0f} s of flight: {res.messages_per_s:,.0f} input msgs/s, "
           f"x{res.x_real_time:,.0f} real time")
+    print_assumptions(res.assumptions)
     if not a.no_report:
         s = write_report(res.out, a.report)
         print(f"report: {s['html']} ({len(s['figures'])} figures, {len(s['events'])} events)")

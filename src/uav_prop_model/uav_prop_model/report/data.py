@@ -8,7 +8,9 @@ and ``inf`` endurance (no load) is kept as it was published (the plots decide wh
 
 Events (:func:`events`) are the operator-relevant changes: estimate status/validity changes,
 diagnostics level changes per status (WARN/ERROR/STALE, faults, model mismatch), voltage
-samples rejected by the gate, PropulsionState turning invalid or saturated.
+samples rejected by the gate, PropulsionState turning invalid or saturated. What the run
+assumed (the aircraft, the pack) is the bag's metadata (an offline run's) or the estimator's
+last ``assumptions`` diagnostic (a live recording): ``custom_data``, ``assumptions``.
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..ros import topics as T
-from ..bags.io import NS_PER_S, BagReader, deserialize
+from ..bags.io import NS_PER_S, BagReader, deserialize, read_metadata
 
 ENDURANCE = T.absolute(T.ENDURANCE)
 ESTIMATOR_STATE = T.absolute(T.ESTIMATOR_STATE)
@@ -85,6 +87,8 @@ class ReportData:
     types: dict[str, str]
     series: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     events: list[Event] = field(default_factory=list)
+    assumptions: dict[str, str] = field(default_factory=dict)   # last estimator diagnostic
+    custom_data: dict[str, str] = field(default_factory=dict)   # metadata.yaml's
 
     def has(self, topic: str) -> bool:
         s = self.series.get(topic)
@@ -109,6 +113,7 @@ class _EventTracker:
         self._rejected = 0.0
         self._gate: tuple[Event, int] | None = None     # the open "rejected" event, count
         self.prop_state: tuple | None = None
+        self.assumptions: dict[str, str] = {}
 
     def endurance(self, t: float, m) -> None:
         # the text without its numbers: "converging (SOC sigma 0.063)" is one state, not 20
@@ -121,6 +126,8 @@ class _EventTracker:
 
     def diagnostics(self, t: float, m) -> None:
         for st in m.status:
+            if st.name.endswith(": assumptions"):     # what the estimator ran on
+                self.assumptions = {kv.key: kv.value for kv in st.values}
             lv = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
             first = st.name not in self._diag
             if self._diag.get(st.name) != lv and not (first and lv == 0):
@@ -189,5 +196,8 @@ def load(bag: str | Path, t0_s: float | None = None) -> ReportData:
         order = np.argsort(np.asarray(c["t"], dtype=float), kind="stable")
         data.series[topic] = {k: np.asarray(v, dtype=float)[order] for k, v in c.items()}
     data.events = sorted(ev.events, key=lambda e: e.t_s)
+    data.assumptions = ev.assumptions
+    data.custom_data = {str(k): str(v) for k, v in
+                        (read_metadata(bag).get("custom_data") or {}).items()}
     return data
 

@@ -10,6 +10,14 @@ offline run) is reported as it is; a bag with only the inputs (an imported log, 
 first goes through the offline pipeline (``uav_prop offline``, into ``OUT/estimated``).
 Figures the bag cannot give (no PropulsionState in a battery-only bag, no position, no plan
 forecast) are listed with the reason instead of drawn.
+
+``-p NAME:=VALUE`` (repeatable; ``aircraft:=NAME`` or ``--aircraft NAME`` for ``-p
+aircraft:=NAME``) sets the estimator's parameters as for ``uav_prop offline``: the bag is
+then estimated again with them (its own estimates, if any, replaced in ``OUT/estimated``).
+The summary says what the estimates assumed -- the aircraft and the pack, each value's
+source -- from the bag's metadata (an offline run records it) or the estimator's
+``assumptions`` diagnostic (a live recording), with the warnings of a real log run on the
+built-in aircraft or pack or on an aircraft the autopilot contradicts.
 """
 from __future__ import annotations
 
@@ -22,8 +30,10 @@ import sys
 import time
 from pathlib import Path
 
+from ..assumptions import PREFIX, Assumptions
 from ..bags.command_line import cli_main
 from ..bags.io import BagError, bag_info
+from ..ros import param_overrides
 from .data import BATTERY, ENDURANCE, ReportData, load
 from .metrics import json_safe, summary
 from .plots import all_figures
@@ -33,10 +43,13 @@ LEVEL_CSS = {"OK": "ok", "WARN": "warn", "DEGRADED": "warn", "INITIALIZING": "in
              "ERROR": "err", "INVALID": "err", "STALE": "stale"}
 
 
-def ensure_estimates(bag: Path, out_dir: Path, log=print) -> Path:
-    """``bag`` itself if it has the estimates, else the offline run's output bag."""
+def ensure_estimates(bag: Path, out_dir: Path, log=print, overrides: dict | None = None
+                     ) -> Path:
+    """``bag`` itself if it has the estimates (and no ``overrides``: {node: {name: value}}
+    of ``-p``), else the offline run's output bag."""
     info = bag_info(bag)
-    if ENDURANCE in info.topics:
+    over = overrides or {}
+    if ENDURANCE in info.topics and not over:
         return bag
     remaps = {}
     if BATTERY not in info.topics and "/mavros/battery" in info.topics:
@@ -47,10 +60,26 @@ def ensure_estimates(bag: Path, out_dir: Path, log=print) -> Path:
                        f"{', '.join(info.topics) or 'none'})")
     from ..bags.offline import run_offline
     est = out_dir / "estimated"
-    log(f"{bag}: no {ENDURANCE} in it: running the estimator over it first "
-        f"(uav_prop offline{' --remap /mavros/battery:=/battery' if remaps else ''}) -> {est}")
-    run_offline(bag, est, remaps=remaps, overwrite=True)
+    why = (f"estimating it again with {param_overrides.describe(over)}" if
+           ENDURANCE in info.topics else f"no {ENDURANCE} in it: running the estimator over "
+           "it first")
+    log(f"{bag}: {why} (uav_prop offline"
+        f"{' --remap /mavros/battery:=/battery' if remaps else ''}) -> {est}")
+    run_offline(bag, est, remaps=remaps, overwrite=True,
+                propulsion_params=over.get("propulsion_node"),
+                estimator_params=over.get("estimator_node"))
     return est
+
+
+def run_assumptions(d: ReportData) -> Assumptions | None:
+    """What the bag's estimates assumed: its metadata (an offline run), else the estimator's
+    last ``assumptions`` diagnostic in it (a live recording); None: not recorded."""
+    a = Assumptions.from_values(d.custom_data, PREFIX)
+    if a is None:
+        a = Assumptions.from_values(d.assumptions)
+        if a is not None:
+            a.add_log(d.custom_data, d.types)
+    return a
 
 
 def _fmt(v, spec: str = "{:.3f}", scale: float = 1.0) -> str:
@@ -108,7 +137,13 @@ def render_html(d: ReportData, s: dict, figures: list[tuple[str, str, bool]]) ->
            f"<style>{CSS}</style></head><body>",
            f"<h1>uav_prop flight report</h1><p class='muted'>{esc(d.bag)} · generated "
            f"{time.strftime('%Y-%m-%d %H:%M:%S')}</p>", "<h2>Summary</h2><table>"]
+    assumed = s.get("assumptions")
+    said = (Assumptions.from_values(assumed).lines() if assumed else
+            [("aircraft, pack", "not recorded in this bag")])
+    rows[2:2] = [(label, esc(text)) for label, text in said]
     out += [f"<tr><th>{a}</th><td>{b}</td></tr>" for a, b in rows]
+    out += [f"<tr><th class='warn'>warning</th><td class='warn'>{esc(w)}</td></tr>"
+            for w in s.get("warnings", [])]
     out.append("</table><h2>Topics</h2><table><tr><th>topic</th><th>type</th>"
                "<th>messages</th></tr>")
     out += [f"<tr><td>{esc(t)}</td><td>{esc(d.types.get(t, ''))}</td>"
@@ -145,14 +180,19 @@ def render_html(d: ReportData, s: dict, figures: list[tuple[str, str, bool]]) ->
     return "\n".join(out)
 
 
-def write_report(bag: str | Path, out_dir: str | Path | None = None, log=print) -> dict:
-    """Report ``bag`` into ``out_dir`` (default ``BAG_report``); returns the summary."""
+def write_report(bag: str | Path, out_dir: str | Path | None = None, log=print,
+                 overrides: dict | None = None) -> dict:
+    """Report ``bag`` into ``out_dir`` (default ``BAG_report``); returns the summary.
+    ``overrides``: {node: {name: value}} of ``-p`` (the bag is estimated again with them)."""
     bag = Path(bag)
     out = Path(out_dir) if out_dir else bag.with_name(bag.name.rstrip("/") + "_report")
     out.mkdir(parents=True, exist_ok=True)
-    src = ensure_estimates(bag, out, log)
+    src = ensure_estimates(bag, out, log, overrides)
     d = load(src)
     s = summary(d)
+    assumed = run_assumptions(d)
+    s["assumptions"] = assumed.values() if assumed is not None else None
+    s["warnings"] = assumed.warnings() if assumed is not None else []
     figures = all_figures(d, out)
     (out / "report.html").write_text(render_html(d, s, figures), encoding="utf-8")
     s["html"] = str(out / "report.html")
@@ -172,11 +212,20 @@ def _run(argv: list[str] | None) -> int:
                                  epilog=__doc__.split("\n\n", 1)[1])
     ap.add_argument("bag", help="bag directory (with metadata.yaml)")
     ap.add_argument("--out", default=None, help="report directory (default BAG_report)")
-    a = ap.parse_args(argv)
+    param_overrides.add_argument(ap)
+    a = ap.parse_args(param_overrides.aircraft_args(argv))
+    from ..bags.offline import cli_nodes
+    over = param_overrides.apply_overrides(a.param, cli_nodes())
     t0 = time.perf_counter()
-    s = write_report(a.bag, a.out)
+    s = write_report(a.bag, a.out, overrides=over)
     print(f"report: {s['html']} ({len(s['figures'])} figures, {len(s['events'])} events, "
           f"{time.perf_counter() - t0:.1f} s)")
+    said = s["assumptions"]
+    for label, text in (Assumptions.from_values(said).lines() if said else
+                        [("aircraft, pack", "not recorded in this bag")]):
+        print(f"  {label}: {text}")
+    for w in s["warnings"]:
+        print(f"warning: {w}")
     for t, r in s["not_available"].items():
         print(f"  not in this bag: {t}: {r}")
     return 0
