@@ -8,6 +8,8 @@
 # Generated from the node's PARAMS by python -m uav_prop_model.cli.params_files.
 mavlink_bridge:
   ros__parameters:
+    # aircraft file: a NAME in config/aircraft/ (e.g. paper_uav, generic_quad) or a PATH to a .yaml; its vehicle type, airframe, propeller, motor, ESC and pack nameplate (the pack_* parameters override the nameplate)
+    aircraft: "paper_uav"
     # pymavlink connection string: udpin:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, or a serial device such as /dev/ttyACM0 (with baud)
     connection: "udpin:0.0.0.0:14550"
     # serial baud rate (serial devices only) [baud]; allowed [1200, 4e+06] baud

@@ -16,13 +16,14 @@ counted. ``BAD_DATA`` (CRC/framing errors) and unknown message ids are counted a
 
 Flight condition: VFR_HUD (indicated airspeed -> true with the SCALED_PRESSURE density,
 groundspeed, climb) with the altitude of ALTITUDE.altitude_amsl while it is fresh, else
-VFR_HUD.alt (AMSL on PX4 and ArduPilot).
+VFR_HUD.alt (AMSL on PX4 and ArduPilot), for any vehicle type; the ``vehicle`` diagnostic
+(:func:`.vehicle_type.vehicle_diag`) says the HEARTBEAT's type, WARN when the configured
+aircraft's (``vehicle_type``) differs, and marks a multirotor's airspeed as the ground speed.
 
 Battery selection (``battery_source``): ``battery_status`` = BATTERY_STATUS with id
 ``battery_id`` only; ``sys_status`` = SYS_STATUS only; ``auto`` = that BATTERY_STATUS, and
-SYS_STATUS while no such BATTERY_STATUS came for ``battery_timeout_s``.
-BATTERY_STATUS with the bridge's own ``send_battery_id`` (its estimate echoed back) is never
-used as a measurement.
+SYS_STATUS while no such BATTERY_STATUS came for ``battery_timeout_s``. BATTERY_STATUS with
+the bridge's own ``send_battery_id`` (its estimate echoed back) is never a measurement.
 """
 from __future__ import annotations
 
@@ -32,15 +33,12 @@ from dataclasses import dataclass, field
 
 from ..estimation.input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, DiagEntry
 from . import decode as D
-from .flavour import CruiseSpeedFetch, cruise_params
+from .flavour import CruiseSpeedFetch, cruise_params, rate_requests
 from .mission_legs import Leg, active_leg, legs_from_items
 from .mission_sync import MissionDownload, Request, item_from_msg
+from .vehicle_type import vehicle_diag
 
 NAN = math.nan
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-MSG_IDS = {"SYS_STATUS": 1, "SCALED_PRESSURE": 29, "GLOBAL_POSITION_INT": 33,
-           "MISSION_CURRENT": 42, "VFR_HUD": 74, "BATTERY_STATUS": 147, "WIND": 168,
-           "WIND_COV": 231, "HOME_POSITION": 242, "EXTENDED_SYS_STATE": 245}
 
 
 @dataclass(frozen=True)
@@ -61,6 +59,8 @@ class BridgeConfig:
     mission_retries: int = 5
     param_timeout_s: float = 1.0
     cruise_airspeed_mps: float = NAN    # fallback / override when the parameter is unknown
+    aircraft: str = ""                  # the configured aircraft and its vehicle type
+    vehicle_type: str = ""
 
 
 @dataclass(frozen=True)
@@ -195,7 +195,7 @@ class BridgeCore:
             self.outbox += self.cruise.start(now_s)
         self.outbox += self.mission.start(now_s)       # (again after a reconnect)
         if self.cfg.request_rates:
-            self.outbox += self._rate_requests(hb)
+            self.outbox += rate_requests(self.cfg, hb)
         return []
 
     def _on_battery_status(self, m, now_s: float) -> list:
@@ -320,21 +320,6 @@ class BridgeCore:
                             p.notes)
         return [self.plan]
 
-    def _rate_requests(self, hb: D.Heartbeat) -> list[Request]:
-        c = self.cfg
-        wind = "WIND_COV" if hb.flavour == "px4" else "WIND"
-        want = {"VFR_HUD": c.flight_rate_hz, "BATTERY_STATUS": c.battery_rate_hz,
-                "GLOBAL_POSITION_INT": c.position_rate_hz, "SCALED_PRESSURE": 2.0,
-                "HOME_POSITION": 0.5, wind: 1.0, "EXTENDED_SYS_STATE": 1.0,
-                "MISSION_CURRENT": 1.0}
-        if c.battery_source != "battery_status":
-            want["SYS_STATUS"] = c.battery_rate_hz
-        return [Request("command_long_send", {
-            "target_system": hb.system_id, "target_component": hb.component_id,
-            "command": MAV_CMD_SET_MESSAGE_INTERVAL, "confirmation": 0,
-            "param1": float(MSG_IDS[name]), "param2": 1e6 / hz, "param3": 0.0, "param4": 0.0,
-            "param5": 0.0, "param6": 0.0, "param7": 0.0}) for name, hz in want.items()]
-
     # ------------------------------------------------------------------ diagnostics
     def update_rates(self, now_s: float) -> None:
         counts = dict(self.counts)
@@ -372,7 +357,9 @@ class BridgeCore:
                DiagEntry("mavlink rates", LEVEL_WARN if slow else LEVEL_OK,
                          ("slow: " + ", ".join(slow)) if slow
                          else f"{len(self.rates_hz)} message types",
-                         {f"{k}_hz": v for k, v in sorted(self.rates_hz.items())})]
+                         {f"{k}_hz": v for k, v in sorted(self.rates_hz.items())}),
+               vehicle_diag(ap.vehicle_type if ap else None, self.cfg.aircraft,
+                            self.cfg.vehicle_type)]
         ms = self.mission
         if ms is not None:
             mlvl = LEVEL_ERROR if ms.state == "failed" else LEVEL_OK

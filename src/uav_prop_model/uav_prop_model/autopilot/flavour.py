@@ -15,6 +15,8 @@ A multicopter's value is a horizontal cruise speed, used the same way (the plan'
 Other differences the bridge handles: ArduPilot's mission item 0 is home
 (:mod:`.mission_legs`); ArduPilot sends ``WIND`` (direction/speed), PX4 ``WIND_COV``
 (components); both send ``BATTERY_STATUS`` and ``SYS_STATUS`` (:mod:`.decode`).
+:func:`rate_requests`: the bridge's SET_MESSAGE_INTERVAL requests (with the wind message of
+the flavour).
 """
 from __future__ import annotations
 
@@ -93,3 +95,26 @@ class CruiseSpeedFetch:
         return [Request("param_request_read_send", {
             "target_system": self.target_system, "target_component": self.target_component,
             "param_id": name.encode("ascii"), "param_index": -1})]
+
+
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MSG_IDS = {"SYS_STATUS": 1, "SCALED_PRESSURE": 29, "GLOBAL_POSITION_INT": 33,
+           "MISSION_CURRENT": 42, "VFR_HUD": 74, "BATTERY_STATUS": 147, "WIND": 168,
+           "WIND_COV": 231, "HOME_POSITION": 242, "EXTENDED_SYS_STATE": 245}
+
+
+def rate_requests(c, hb) -> list[Request]:
+    """SET_MESSAGE_INTERVAL requests of the bridge's message rates (``c``: its
+    BridgeConfig) to the autopilot of heartbeat ``hb`` (WIND_COV on PX4, WIND on ArduPilot)."""
+    wind = "WIND_COV" if hb.flavour == "px4" else "WIND"
+    want = {"VFR_HUD": c.flight_rate_hz, "BATTERY_STATUS": c.battery_rate_hz,
+            "GLOBAL_POSITION_INT": c.position_rate_hz, "SCALED_PRESSURE": 2.0,
+            "HOME_POSITION": 0.5, wind: 1.0, "EXTENDED_SYS_STATE": 1.0,
+            "MISSION_CURRENT": 1.0}
+    if c.battery_source != "battery_status":
+        want["SYS_STATUS"] = c.battery_rate_hz
+    return [Request("command_long_send", {
+        "target_system": hb.system_id, "target_component": hb.component_id,
+        "command": MAV_CMD_SET_MESSAGE_INTERVAL, "confirmation": 0,
+        "param1": float(MSG_IDS[name]), "param2": 1e6 / hz, "param3": 0.0, "param4": 0.0,
+        "param5": 0.0, "param6": 0.0, "param7": 0.0}) for name, hz in want.items()]

@@ -13,14 +13,21 @@ Three sources, one answer (:class:`AutopilotVehicle`: the type and where it was 
 
 :func:`mismatch` is the one sentence used wherever a configured aircraft and the autopilot
 disagree (the bridge's ``vehicle`` diagnostic, offline, report): never a silent choice.
-ROS-free.
+:func:`vehicle_diag` is the bridge's ``vehicle`` diagnostic: the autopilot's type, the
+configured aircraft's, WARN with both when they differ; for a multirotor it says that the
+flight condition's airspeed is the ground speed (PX4 sends VFR_HUD.airspeed = ground speed
+for multicopters; the bridge keeps publishing it). ROS-free.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..estimation.input_checks import LEVEL_OK, LEVEL_WARN, DiagEntry
+
 __all__ = ["AutopilotVehicle", "from_mav_type", "from_px4_params", "from_ardupilot",
-           "mismatch", "MAV_TYPE_NAMES"]
+           "mismatch", "vehicle_diag", "MAV_TYPE_NAMES", "GROUND_SPEED_NOTE"]
+
+GROUND_SPEED_NOTE = "multirotor: airspeed is the ground speed"
 
 MAV_TYPE_NAMES = {1: "fixed wing", 2: "quadrotor", 3: "coaxial", 4: "helicopter",
                   13: "hexarotor", 14: "octorotor", 15: "tricopter", 29: "dodecarotor",
@@ -93,3 +100,22 @@ def mismatch(configured_name: str, configured_type: str,
     return (f"vehicle type mismatch: the aircraft {configured_name} is {configured_type}, "
             f"the autopilot flies a {autopilot.vehicle_type} ({autopilot.source}): give "
             f"aircraft:=NAME of a {autopilot.vehicle_type}")
+
+
+def vehicle_diag(mav_type: int | None, aircraft: str, aircraft_type: str) -> DiagEntry:
+    """The bridge's ``vehicle`` entry of /diagnostics (module docstring); ``mav_type`` of
+    the autopilot's HEARTBEAT (None: none yet)."""
+    values = {"aircraft": aircraft or "none", "aircraft_vehicle_type": aircraft_type or "none"}
+    if mav_type is None:
+        return DiagEntry("vehicle", LEVEL_OK, "no autopilot heartbeat yet",
+                         {**values, "vehicle_type": "unknown", "mav_type": -1})
+    ap = from_mav_type(mav_type)
+    bad = mismatch(aircraft, aircraft_type, ap)
+    ground = ap.vehicle_type == "multirotor"
+    msg = bad or (f"{ap.text()}" + (f"; aircraft {aircraft} ({aircraft_type})"
+                                    if aircraft else ""))
+    return DiagEntry("vehicle", LEVEL_WARN if bad else LEVEL_OK,
+                     msg + (f"; {GROUND_SPEED_NOTE}" if ground else ""), {
+                         **values, "vehicle_type": ap.vehicle_type or "unknown",
+                         "mav_type": int(mav_type), "source": ap.source,
+                         "airspeed_is_ground_speed": ground})

@@ -27,6 +27,7 @@ import collections
 import dataclasses
 import math
 import statistics
+import sys
 import threading
 import time
 
@@ -40,12 +41,14 @@ from uav_prop_msgs.msg import (EnduranceEstimate, FlightCondition, MissionLeg, M
 from ..autopilot import gcs_report as G
 from ..autopilot.bridge_core import (BatteryOut, BridgeConfig, BridgeCore, FlightOut, NavOut,
                                      PlanOut)
+from ..aircraft_file import AIRCRAFT_PARAM, load_aircraft
 from ..autopilot.link import MavlinkLink
 from ..estimation.input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, DiagEntry
 from . import conversions as cv
 from . import topics
 from .diagnostics import DiagnosticsPublisher
 from ..params import Param, ParameterError
+from .param_overrides import node_aircraft_args
 from .params import declare_all, run_node
 
 NODE_NAME = "mavlink_bridge"
@@ -53,6 +56,7 @@ NAN = math.nan
 ESTIMATE_MAX_AGE_S = 5.0     # an endurance estimate older than this is sent back as invalid
 
 PARAMS: dict[str, Param] = {
+    "aircraft": AIRCRAFT_PARAM,
     "connection": Param("udpin:0.0.0.0:14550", "pymavlink connection string: udpin:HOST:PORT "
                         "(listen), udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, or a "
                         "serial device such as /dev/ttyACM0 (with baud)"),
@@ -189,7 +193,8 @@ class MavlinkBridgeNode(Node):
             "target_system", "battery_source", "battery_id", "battery_timeout_s",
             "send_battery_id", "airspeed_is_true", "link_timeout_s", "request_rates",
             "flight_rate_hz", "battery_rate_hz", "position_rate_hz", "mission_timeout_s",
-            "mission_retries", "cruise_airspeed_mps")})
+            "mission_retries", "cruise_airspeed_mps")},
+                           aircraft=p.aircraft, vehicle_type=load_aircraft(p.aircraft).vehicle_type)
         self.core = BridgeCore(cfg, own_system=p.source_system,
                                own_component=p.source_component)
         self.link = MavlinkLink(p.connection, p.source_system or 1,
@@ -367,8 +372,13 @@ class MavlinkBridgeNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(MavlinkBridgeNode, args)
-
+    """``aircraft:=NAME`` / ``--aircraft NAME`` on the command line: ``-p aircraft:=NAME``."""
+    try:
+        argv = node_aircraft_args(list(sys.argv if args is None else args))
+    except ParameterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return run_node(MavlinkBridgeNode, argv)
 
 if __name__ == "__main__":
     raise SystemExit(main())

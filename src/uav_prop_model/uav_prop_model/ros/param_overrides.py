@@ -68,6 +68,25 @@ def aircraft_args(argv: Iterable[str] | None, to: str = "-p") -> list[str]:
     return out
 
 
+def node_aircraft_args(argv: list[str]) -> list[str]:
+    """A node's command line (``sys.argv``) with ``aircraft:=NAME`` / ``--aircraft NAME``
+    before ``--ros-args`` moved into it as ``-p aircraft:=NAME`` (for ``rclpy.init``)."""
+    i = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    head, ros = argv[:i], argv[i:] or ["--ros-args"]
+    new = aircraft_args(head)
+    if new == head:
+        return list(argv)
+    keep, extra, k = [], [], 0
+    while k < len(new):
+        if new[k] == "-p" and k + 1 < len(new) and new[k + 1].startswith("aircraft:="):
+            extra += new[k:k + 2]
+            k += 2
+            continue
+        keep.append(new[k])
+        k += 1
+    return keep + ros + extra
+
+
 def split_item(item: str) -> tuple[str, str]:
     """``'NAME:=VALUE'`` -> (name, value text); ParameterError if malformed."""
     name, sep, text = str(item).partition(":=")
