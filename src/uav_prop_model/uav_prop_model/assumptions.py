@@ -26,10 +26,9 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .aircraft_file import DEFAULT_AIRCRAFT, available_aircraft, load_aircraft
-from .autopilot.vehicle_type import AutopilotVehicle, mismatch
 from .config import config_dir
 
-__all__ = ["Assumptions", "from_settings", "is_simulated", "PREFIX", "BUILT_IN",
+__all__ = ["Assumptions", "AutopilotVehicle", "mismatch", "from_settings", "is_simulated", "PREFIX", "BUILT_IN",
            "DETECTED", "PARAMETER", "AIRCRAFT_FILE"]
 
 PREFIX = "uav_prop."            # bag metadata custom_data keys: PREFIX + field name
@@ -39,6 +38,29 @@ PACK_FIELDS = ("cells_series", "capacity_ah", "chemistry")
 LOG_FIELDS = ("vehicle_type", "vehicle_type_source", "log_pack", "real_log")
 SIM_KEYS = ("uav_prop.mission", "uav_prop.seed")       # written by the simulator's bags
 SIM_TOPIC = "/sim/battery_truth"
+
+
+@dataclass(frozen=True)
+class AutopilotVehicle:
+    """The autopilot's vehicle type (``fixed_wing`` | ``multirotor`` | ``vtol`` | '' = not
+    an aircraft type / unknown) and where it was read (``source``)."""
+
+    vehicle_type: str
+    source: str
+
+    def text(self) -> str:
+        return f"{self.vehicle_type or 'unknown'} ({self.source})"
+
+
+def mismatch(configured_name: str, configured_type: str,
+             autopilot: AutopilotVehicle | None) -> str:
+    """'' or the sentence saying the configured aircraft is not what the autopilot flies."""
+    if autopilot is None or not autopilot.vehicle_type or not configured_type or \
+            autopilot.vehicle_type == configured_type:
+        return ""
+    return (f"vehicle type mismatch: the aircraft {configured_name} is {configured_type}, "
+            f"the autopilot flies a {autopilot.vehicle_type} ({autopilot.source}): give "
+            f"aircraft:=NAME of a {autopilot.vehicle_type}")
 
 
 @dataclass

@@ -20,8 +20,7 @@ for multicopters; the bridge keeps publishing it). ROS-free.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+from ..assumptions import AutopilotVehicle, mismatch
 from ..estimation.input_checks import LEVEL_OK, LEVEL_WARN, DiagEntry
 
 __all__ = ["AutopilotVehicle", "from_mav_type", "from_px4_params", "from_ardupilot",
@@ -37,18 +36,6 @@ MAV_TYPE_NAMES = {1: "fixed wing", 2: "quadrotor", 3: "coaxial", 4: "helicopter"
                   25: "VTOL"}
 _MULTIROTOR = frozenset({2, 3, 4, 13, 14, 15, 29, 35})
 _VTOL = frozenset(range(19, 26))
-
-
-@dataclass(frozen=True)
-class AutopilotVehicle:
-    """The autopilot's vehicle type (``fixed_wing`` | ``multirotor`` | ``vtol`` | '' = not
-    an aircraft type / unknown) and where it was read (``source``)."""
-
-    vehicle_type: str
-    source: str
-
-    def text(self) -> str:
-        return f"{self.vehicle_type or 'unknown'} ({self.source})"
 
 
 def _kind(mav_type: int) -> str:
@@ -89,17 +76,6 @@ def from_ardupilot(firmware: str, params: dict | None = None) -> AutopilotVehicl
     if fw.startswith("Ardu") or fw.startswith("APM:"):
         return AutopilotVehicle("", f"ArduPilot firmware {fw}: not an aircraft")
     return None
-
-
-def mismatch(configured_name: str, configured_type: str,
-             autopilot: AutopilotVehicle | None) -> str:
-    """'' or the sentence saying the configured aircraft is not what the autopilot flies."""
-    if autopilot is None or not autopilot.vehicle_type or not configured_type or \
-            autopilot.vehicle_type == configured_type:
-        return ""
-    return (f"vehicle type mismatch: the aircraft {configured_name} is {configured_type}, "
-            f"the autopilot flies a {autopilot.vehicle_type} ({autopilot.source}): give "
-            f"aircraft:=NAME of a {autopilot.vehicle_type}")
 
 
 def vehicle_diag(mav_type: int | None, aircraft: str, aircraft_type: str) -> DiagEntry:
