@@ -7,7 +7,8 @@ one process with one executor -- the in-process counterpart of launch/uav_prop.l
 Parameters come from config/<node_name>.yaml (``--params-dir`` to use another directory);
 ``--set node.key=value`` overrides one of one node; ``-p NAME:=VALUE`` (repeatable) one of
 every started node that declares NAME, validated like the params files, unknown names refused
-(:mod:`~..ros.param_overrides`). Standard ``--ros-args`` remappings apply to every node.
+(:mod:`~..ros.param_overrides`; ``aircraft:=NAME`` or ``--aircraft NAME`` is ``-p
+aircraft:=NAME``). Standard ``--ros-args`` remappings apply to every node.
 On a real aircraft run only the estimator side: ``--only propulsion_node,estimator_node``
 with the autopilot's topics remapped. Exits 2 with a one-line message on a bad parameter.
 """
@@ -34,7 +35,7 @@ def parse_args(argv):
                     help="override one parameter (value parsed as YAML)")
     ap.add_argument("--exit-at-end", action="store_true", help="exit when the mission ends")
     param_overrides.add_argument(ap)
-    return ap.parse_args(argv)
+    return ap.parse_args(param_overrides.aircraft_args(argv))
 
 
 def overrides_from(args, nodes=None) -> dict:
@@ -62,7 +63,7 @@ def main(argv=None) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.utilities import remove_ros_args
 
-    argv = sys.argv[1:] if argv is None else argv
+    argv = param_overrides.aircraft_args(sys.argv[1:] if argv is None else argv)
     args = parse_args(remove_ros_args(["bringup"] + list(argv))[1:])
     rclpy.init(args=["bringup"] + list(argv))
     graph = None

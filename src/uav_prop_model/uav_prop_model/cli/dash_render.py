@@ -1,7 +1,8 @@
 """The live dashboard's picture: :class:`~.dash_state.DashState` -> a ``rich`` renderable.
 
 Pure (state and the wall time in, renderable out), laid out for an 80x24 terminal:
-a status line; the battery estimate (SOC ± σ, endurance and range with their bounds, power
+a status line; what the estimator assumed (the aircraft, the pack and its values' sources:
+its ``assumptions`` diagnostic); the battery estimate (SOC ± σ, endurance and range with their bounds, power
 measured / model / used, voltage measured / predicted) beside the plan forecast (point of no
 return, landing SOC, best speeds; "no data" until ``/uav_prop/plan_forecast`` is published);
 the component efficiencies; the inputs' rates and ages beside the latest diagnostics in
@@ -19,6 +20,7 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
+from ..assumptions import BUILT_IN, Assumptions
 from .dash_state import DIAG_LEVELS, STATUS_NAMES, DashState
 
 DASH = "—"
@@ -98,6 +100,25 @@ def _header(s: DashState, now_s: float, domain: str) -> Text:
         t.append(", silent", style="bold red")
     elif e["status_text"]:
         t.append(f" {e['status_text']}"[:40], style=STATUS_STYLE.get(code, ""))
+    return t
+
+
+def _assumptions_line(s: DashState) -> Text:
+    """What the estimator assumed: the aircraft and the pack (its ``assumptions`` diagnostic)."""
+    t = Text(no_wrap=True, overflow="ellipsis")
+    a = Assumptions.from_values(s.assumptions)
+    if a is None:
+        t.append("aircraft, pack: not known yet (the estimator's diagnostics)", style="dim")
+        return t
+    t.append(f"aircraft {a.aircraft}" + (" (built-in)" if a.aircraft_is_default else ""),
+             style="yellow" if a.aircraft_is_default else "")
+    cells = f"{a.pack_cells_series}S" if a.pack_cells_series else "?S"
+    chem = "" if a.pack_chemistry == "lipo" else f" {a.pack_chemistry}"
+    t.append(f" · pack {cells} {a.pack_capacity_ah:g} Ah{chem}: ")
+    built_in = a.pack_capacity_source == BUILT_IN
+    t.append(f"capacity {'built-in' if built_in else a.pack_capacity_source}",
+             style="yellow" if built_in else "")
+    t.append(f", cells {a.pack_cells_source}")
     return t
 
 
@@ -253,7 +274,7 @@ def render(s: DashState, now_s: float | None = None, width: int = 80, domain: st
     mid.add_column(no_wrap=True)
     mid.add_column(ratio=1)
     mid.add_row(_inputs_table(s, now_s), _diagnostics_table(s, len(s.stats)))
-    return Group(_header(s, now_s, domain), top, _efficiency_line(s), mid,
+    return Group(_header(s, now_s, domain), _assumptions_line(s), top, _efficiency_line(s), mid,
                  _history(s, width))
 
 

@@ -141,6 +141,7 @@ class DashState:
                               "nis": NAN, "current_source": "", "rejected": 0}
         self.efficiency: dict = {}
         self.diagnostics: dict[str, Diag] = {}
+        self.assumptions: dict[str, str] = {}      # the estimator's "assumptions" values
         self.soc_history = History()
         self.endurance_history = History()
         self.sim_time_s = NAN
@@ -197,6 +198,8 @@ class DashState:
             level = st.level
             level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
             self.diagnostics[st.name] = Diag(st.name, int(level), st.message, rx_s)
+            if st.name.endswith(": assumptions"):
+                self.assumptions = {kv.key: kv.value for kv in st.values}
 
     # ------------------------------------------------------------------ derived
     def worst_diagnostics(self, n: int) -> list[Diag]:

@@ -4,7 +4,8 @@
 
 ``-p NAME:=VALUE`` (repeatable) sets one parameter of every node that declares NAME, after the
 params files and the demo's own flags, validated like the params files
-(:mod:`~..ros.param_overrides`; e.g. ``-p gate_sigma:=4.0``, ``-p voltage_noise_std_v:=0.04``).
+(:mod:`~..ros.param_overrides`; e.g. ``-p gate_sigma:=4.0``, ``-p voltage_noise_std_v:=0.04``;
+``aircraft:=NAME`` or ``--aircraft NAME`` is ``-p aircraft:=NAME``).
 
 All four nodes (mission_player, propulsion_node, battery_sim, estimator_node) run in this
 process on one executor and talk over DDS topics only; a recorder node subscribes to the
@@ -264,7 +265,7 @@ def parse_args(argv):
                          "this rosbag2/MCAP bag, for `uav_prop report` (default OUT/bag; "
                          "'none': do not record)")
     param_overrides.add_argument(ap)
-    return ap.parse_args(argv)
+    return ap.parse_args(param_overrides.aircraft_args(argv))
 
 
 def demo_overrides(args) -> dict:
