@@ -110,11 +110,11 @@ def _assumptions_line(s: DashState) -> Text:
     if a is None:
         t.append("aircraft, pack: not known yet (the estimator's diagnostics)", style="dim")
         return t
-    t.append(f"aircraft {a.aircraft}" + (" (built-in)" if a.aircraft_is_default else ""),
-             style="yellow" if a.aircraft_is_default else "")
+    t.append(f"{a.aircraft} (built-in aircraft)" if a.aircraft_is_default else
+             f"aircraft {a.aircraft}", style="yellow" if a.aircraft_is_default else "")
     cells = f"{a.pack_cells_series}S" if a.pack_cells_series else "?S"
     chem = "" if a.pack_chemistry == "lipo" else f" {a.pack_chemistry}"
-    t.append(f" · pack {cells} {a.pack_capacity_ah:g} Ah{chem}: ")
+    t.append(f" · {cells} {a.pack_capacity_ah:g} Ah{chem}: ")
     built_in = a.pack_capacity_source == BUILT_IN
     t.append(f"capacity {'built-in' if built_in else a.pack_capacity_source}",
              style="yellow" if built_in else "")
