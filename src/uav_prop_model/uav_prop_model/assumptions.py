@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .aircraft_file import DEFAULT_AIRCRAFT, available_aircraft, load_aircraft
-from .config import config_dir
+from .config import ConfigError, config_dir
 
 __all__ = ["Assumptions", "AutopilotVehicle", "mismatch", "from_settings", "is_simulated", "PREFIX", "BUILT_IN",
            "DETECTED", "PARAMETER", "AIRCRAFT_FILE"]
@@ -135,7 +135,8 @@ class Assumptions:
                 out.append(f"this log is run on {' and '.join(said)}: give "
                            f"{' and '.join(give)}")
         if bad_type:
-            out.append(bad_type)
+            fits = _aircraft_of_type(self.vehicle_type)
+            out.append(bad_type + (f" ({', '.join(fits)})" if fits else ""))
         return out
 
     # ------------------------------------------------------------------ storage
@@ -186,6 +187,18 @@ class Assumptions:
                 continue
             setattr(a, f.name, v)
         return a
+
+
+def _aircraft_of_type(vehicle_type: str) -> list[str]:
+    """The aircraft files in config/aircraft/ of ``vehicle_type`` (for a mismatch's hint)."""
+    out = []
+    for name in available_aircraft():
+        try:
+            if load_aircraft(name).vehicle_type == vehicle_type:
+                out.append(name)
+        except ConfigError:
+            continue
+    return out
 
 
 def _built_in_label(battery_file: str) -> str:

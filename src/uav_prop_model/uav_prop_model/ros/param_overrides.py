@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import sys
 from typing import Any, Iterable, Mapping
 
 import yaml
@@ -44,8 +45,9 @@ _VALUE_OPTIONS = ("-p", "--param", "-r", "--remap")
 def aircraft_args(argv: Iterable[str] | None, to: str = "-p") -> list[str]:
     """``argv`` with ``aircraft:=NAME`` (a bare argument) and ``--aircraft NAME`` /
     ``--aircraft=NAME`` written as ``-p aircraft:=NAME`` (``to='--aircraft'``: as
-    ``--aircraft NAME``, for the commands with that option); ParameterError without a NAME."""
-    args, out = list(argv or []), []
+    ``--aircraft NAME``, for the commands with that option); ParameterError without a NAME.
+    ``argv`` None: ``sys.argv[1:]`` (as argparse reads it)."""
+    args, out = list(sys.argv[1:] if argv is None else argv), []
     i = 0
     while i < len(args):
         a, name = args[i], None
