@@ -32,6 +32,10 @@ Reading used here:
    voltage) and makes "full power" what the ESC can actually deliver at the present voltage.
    The decline of eta over the mission then comes almost entirely from PTF/V as V falls.
 
+When all the owner knows is one efficiency figure, :class:`ConstantEfficiencyEsc` takes
+eta_esc constant (an aircraft file's ``esc: {efficiency: 0.95}``; typical hobby ESCs are
+0.92-0.97 at mid to full throttle, less at low throttle, which it does not model).
+
 Input side: P_in = P_m / eta_esc, I_in = P_in / V. The point is flagged ``saturated`` when the
 required motor voltage exceeds max_duty * V, or the motor current exceeds I_max (PWS > 1).
 """
@@ -97,3 +101,31 @@ class Esc:
         duty = motor_voltage_v / v
         sat = duty > self.max_duty or motor_current_a > self.max_current_a
         return EscPoint(pws, eta, p_in, p_in / v, duty, sat)
+
+
+CONSTANT_ESC_PARAMS = {
+    "efficiency": Param(REQUIRED, "constant ESC efficiency eta_esc", "-", 0.3, 1.0),
+    "max_current_a": Param(1000.0, "rated current (above it the point is flagged "
+                           "saturated)", "A", 1.0, 1000.0),
+    "max_duty": Param(1.0, "max motor/battery voltage ratio", "-", 0.1, 1.0),
+}
+
+
+@dataclass(frozen=True)
+class ConstantEfficiencyEsc:
+    """An ESC known by one efficiency figure (module docstring); answers like :class:`Esc`."""
+
+    efficiency: float
+    max_current_a: float = 1000.0
+    max_duty: float = 1.0
+
+    def operating_point(self, battery_voltage_v: float, motor_power_w: float,
+                        motor_voltage_v: float, motor_current_a: float) -> EscPoint:
+        v = battery_voltage_v
+        if not v > 0.0:
+            raise ValueError(f"ESC input voltage must be > 0 V, got {v!r}")
+        p_in = motor_power_w / self.efficiency
+        duty = motor_voltage_v / v
+        sat = duty > self.max_duty or motor_current_a > self.max_current_a
+        return EscPoint(motor_power_w / (v * self.max_current_a), self.efficiency, p_in,
+                        p_in / v, duty, sat)

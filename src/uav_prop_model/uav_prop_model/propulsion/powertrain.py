@@ -11,9 +11,7 @@ altitude h, optional dV/dt and bank) and a battery state x:
        eta_esc = [V_t - Ri,ESC Im - PTF (1 - P_m/(V_t I_max))] / V_t  (eq. 11, see esc.py)
        P_esc,in = P_m / eta_esc
 6. battery current I = (P_esc,in + P_payload) / V_t with V_t = V_p(x) - I R_i: a small fixed
-   point, because eta_esc depends on V_t. Each pass solves V_t(I) I = P exactly for the
-   current (BatteryCircuit.current_for_power_vp) and re-evaluates the ESC at the new V_t;
-   it converges to < 1e-6 V in 2-3 passes (d eta_esc / dV ~ PTF/V^2 ~ 0.015 /V).
+   point, because eta_esc depends on V_t (electric_tail.py, shared with the other chains).
 
 overall_efficiency = T V / P_esc,in (thrust power over battery power for propulsion, the
 payload's 20 W excluded) = eta_prop * eta_motor * eta_esc.
@@ -43,15 +41,15 @@ from . import atmosphere
 from .aerodynamics import AIRCRAFT_PARAMS, AeroPoint, Aircraft, FlightCondition
 from ..aircraft_file import AircraftFile
 from ..params import validate_params
-from ..battery.circuit import BatteryCircuit, PowerLimitError
+from ..battery.circuit import BatteryCircuit
 from ..battery.chemistry import BatteryParams
 from ..config import config_dir as _default_config_dir
-from .esc import ESC_PARAMS, Esc, EscPoint
-from .motor import MOTOR_PARAMS, MotorFit, MotorPoint
+from .electric_tail import esc_flags, solve_electric_tail
+from .components import esc_from_section, motor_from_section, propeller_from_section
+from .esc import Esc, EscPoint
+from .motor import MotorFit, MotorPoint
 from .propeller import Propeller, PropellerPoint
 
-_FP_TOL_V = 1e-6
-_FP_MAX_ITER = 6
 
 
 @dataclass(frozen=True)
@@ -103,24 +101,29 @@ class Powertrain:
                       battery: BatteryParams | None = None) -> "Powertrain":
         """The fixed-wing chain of an aircraft file: its ``airframe``, ``propeller``,
         ``motor`` and ``esc`` sections (a section's ``file:`` is read as that component's
-        YAML file, exactly as :meth:`from_config` reads it; inline keys are checked alike);
+        YAML file, exactly as :meth:`from_config` reads it; inline keys are read by
+        :mod:`.components`: a Kv motor, a generic propeller, a constant-efficiency ESC);
         ``battery`` replaces the aircraft's battery file."""
-        def part(name, kind, specs):
+        def part(name, kind, specs, build):
             f = aircraft.section_file(name)
             if f is not None and set(aircraft.data[name]) == {"file"}:
                 return kind.from_yaml(f)
-            values = aircraft.section(name)
             src = f"{aircraft.path} [{name}]"
-            if kind is Propeller:
-                return Propeller.from_mapping(values, src)
+            values = aircraft.section(name)
+            if build is not None:
+                return build(values, src)
             return kind(**validate_params(values, specs, src))
         if battery is None:
             bf = aircraft.battery_file()
             battery = BatteryParams.from_yaml(bf) if bf else BatteryParams.from_yaml()
-        return cls(part("airframe", Aircraft, AIRCRAFT_PARAMS),
-                   part("propeller", Propeller, None),
-                   part("motor", MotorFit, MOTOR_PARAMS),
-                   part("esc", Esc, ESC_PARAMS), BatteryCircuit(battery))
+        return cls(part("airframe", Aircraft, AIRCRAFT_PARAMS, None),
+                   part("propeller", Propeller, None, propeller_from_section),
+                   part("motor", MotorFit, None, motor_from_section),
+                   part("esc", Esc, None, esc_from_section), BatteryCircuit(battery))
+
+    def min_flying_airspeed_mps(self, density_kgpm3: float) -> float:
+        """Below this airspeed the aircraft is not flying: its stall speed."""
+        return self.aircraft.stall_speed_mps(density_kgpm3)
 
     def initial_state(self, soc: float = 1.0) -> np.ndarray:
         return self.battery.initial_state(soc)
@@ -146,36 +149,11 @@ class Powertrain:
         i_m = mot.current_a if mot.current_a > 0.0 else 0.0
 
         bat = self.battery
-        vp = bat.internal_voltage_v(battery_state)
         esc_model = self.esc
         payload = self.payload_power_w
-        # fixed point on the terminal voltage (see module docstring)
-        i_b = (p_m / 0.83 + payload) / vp
-        v_t = bat.terminal_voltage_of_node_v(vp, i_b)
-        power_limited = False
-        esc = None
-        for _ in range(_FP_MAX_ITER):
-            if v_t <= 0.0:
-                power_limited = True
-                break
-            esc = esc_model.operating_point(v_t, p_m, mot.voltage_v, i_m)
-            p_b = esc.input_power_w + payload
-            try:
-                i_b = bat.current_for_power_vp(vp, p_b)
-            except PowerLimitError:
-                power_limited = True
-                i_b = vp / (2.0 * bat.r_i_ohm)     # the current of the largest power
-                v_t = bat.terminal_voltage_of_node_v(vp, i_b)
-                esc = esc_model.operating_point(v_t, p_m, mot.voltage_v, i_m)
-                break
-            v_new = bat.terminal_voltage_of_node_v(vp, i_b)
-            if abs(v_new - v_t) < _FP_TOL_V:
-                v_t = v_new
-                break
-            v_t = v_new
-        if esc is None:  # battery collapsed (V_p <= 0): report at a nominal 1 mV
-            v_t = 1e-3
-            esc = esc_model.operating_point(v_t, p_m, mot.voltage_v, i_m)
+        tail = solve_electric_tail(esc_model, bat, battery_state, p_m, mot.voltage_v, i_m,
+                                   payload)
+        esc, i_b, v_t, power_limited = tail
         p_prop = esc.input_power_w
         thrust_power = prop.thrust_n * v
         overall = thrust_power / p_prop if (p_prop > 0.0 and thrust_power > 0.0) else 0.0
@@ -184,12 +162,8 @@ class Powertrain:
         if prop.saturated:
             sat = True
             flags.append("propeller_saturated")
-        if esc.saturated:
+        if esc_flags(esc_model, esc, i_m, flags):
             sat = True
-            if esc.duty > esc_model.max_duty:
-                flags.append("esc_voltage_limit")
-            if i_m > esc_model.max_current_a:
-                flags.append("esc_current_limit")
         if power_limited:
             sat = True
             flags.append("battery_power_limit")
