@@ -35,11 +35,11 @@ propulsion_node:
     flight_period_s: 0.05
     # a stamp this much older than the previous one is a time jump back (bag loop): the own battery circuit resets [s]; allowed [0.001, 1e+06] s
     loop_jump_s: 1.0
-    # plausible airspeed, lower limit [m/s]; allowed [0, 100] m/s (changeable at runtime)
+    # plausible airspeed, lower limit (a fixed wing's; a multirotor or VTOL accepts 0) [m/s]; allowed [0, 100] m/s (changeable at runtime)
     min_airspeed_mps: 3.0
     # plausible airspeed, upper limit [m/s]; allowed [1, 150] m/s (changeable at runtime)
     max_airspeed_mps: 60.0
-    # below this airspeed the aircraft is on the ground or water, not flying: no model power is published (the estimator uses the measured power); 0 = the aircraft's stall speed at ISA sea level [m/s]; allowed [0, 100] m/s
+    # below this airspeed the aircraft is on the ground or water, not flying: no model power is published (the estimator uses the measured power); 0 = the aircraft's stall speed at ISA sea level (a multirotor or VTOL: 0, it hovers) [m/s]; allowed [0, 100] m/s
     min_model_airspeed_mps: 0.0
     # altitude changes faster than this between two samples are jumps (rejected) [m/s]; allowed [0.1, 1000] m/s (changeable at runtime)
     max_vertical_speed_mps: 50.0

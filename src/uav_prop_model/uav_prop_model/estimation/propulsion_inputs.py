@@ -41,15 +41,19 @@ class FlightInput:
 
 def flight_from_values(airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
                        air_density_kgpm3: float = NAN,
-                       ground_speed_mps: float = NAN) -> FlightInput:
-    """Validate raw values (domain checks only) and build the model FlightCondition."""
+                       ground_speed_mps: float = NAN, hovers: bool = False) -> FlightInput:
+    """Validate raw values (domain checks only) and build the model FlightCondition.
+    ``hovers`` (a multirotor or VTOL): airspeed >= 0, the climb rate apart from it."""
     v, c, h = float(airspeed_mps), float(climb_rate_mps), float(altitude_m)
     rho, gs = float(air_density_kgpm3), float(ground_speed_mps)
     why = []
     if not finite(v, c, h):
         why.append("non-finite airspeed/climb rate/altitude")
     else:
-        if v <= 0.0:
+        if hovers:
+            if v < 0.0:
+                why.append(f"airspeed {v:g} m/s not >= 0")
+        elif v <= 0.0:
             why.append(f"airspeed {v:g} m/s not > 0")
         elif abs(c) >= v:
             why.append(f"|climb rate| {abs(c):g} m/s >= airspeed {v:g} m/s")

@@ -19,12 +19,18 @@ Battery voltage seen by the ESC:
   the circuit sub-message's charges/SOC are then NaN (SOC is the estimator's job) and
   ``battery_measured`` is true.
 
-Invalid input (NaN, airspeed out of range, |climb| >= airspeed, altitude outside the ISA
-troposphere, a model exception) gives a prediction that is not valid (no operating point) with
+Invalid input (NaN, airspeed out of range, |climb| >= airspeed for a fixed wing, altitude
+outside the ISA troposphere, a model exception) gives a prediction that is not valid (no operating point) with
 the reason in ``status``; the own battery is not advanced with a made-up current (the last
 valid current is held). In ``input_mode: separate`` the airspeed message triggers the output
 (climb rate and altitude are the latest values; missing or older than ``separate_timeout_s``
 -> invalid).
+
+Vehicle type (the chain's ``hovers``): a multirotor or VTOL flies at any airspeed >= 0 (for
+a rotorcraft the airspeed is the horizontal air-relative speed and the climb rate is apart
+from it): ``min_airspeed_mps`` and the stall-speed floor apply to a fixed wing only. Whether
+a multirotor at 0 m/s is hovering or on the ground is not decided here (the model's hover
+power is published; the estimator compares it with the measured power).
 """
 from __future__ import annotations
 
@@ -72,14 +78,16 @@ PARAMS: dict[str, Param] = {
                              0.001, 60.0),
     "loop_jump_s": Param(1.0, "a stamp this much older than the previous one is a time jump "
                          "back (bag loop): the own battery circuit resets", "s", 0.001, 1e6),
-    "min_airspeed_mps": Param(3.0, "plausible airspeed, lower limit", "m/s", 0.0, 100.0,
+    "min_airspeed_mps": Param(3.0, "plausible airspeed, lower limit (a fixed wing's; a "
+                              "multirotor or VTOL accepts 0)", "m/s", 0.0, 100.0,
                               runtime_changeable=True),
     "max_airspeed_mps": Param(60.0, "plausible airspeed, upper limit", "m/s", 1.0, 150.0,
                               runtime_changeable=True),
     "min_model_airspeed_mps": Param(0.0, "below this airspeed the aircraft is on the ground or "
                                     "water, not flying: no model power is published (the "
                                     "estimator uses the measured power); 0 = the aircraft's "
-                                    "stall speed at ISA sea level", "m/s", 0.0, 100.0),
+                                    "stall speed at ISA sea level (a multirotor or VTOL: 0, "
+                                    "it hovers)", "m/s", 0.0, 100.0),
     "max_vertical_speed_mps": Param(50.0, "altitude changes faster than this between two "
                                     "samples are jumps (rejected)", "m/s", 0.1, 1000.0,
                                     runtime_changeable=True),
@@ -94,8 +102,9 @@ class PropulsionProcessor:
         self.aircraft = load_aircraft(self.p.aircraft)
         self.pt = powertrain or self._chain()
         self.circuit = self.pt.battery
+        self.hovers = bool(getattr(self.pt, "hovers", False))    # multirotor, VTOL
         self._min_model_airspeed_mps = self.p.min_model_airspeed_mps or \
-            self.pt.aircraft.stall_speed_mps(RHO0_KGPM3)
+            self.pt.min_flying_airspeed_mps(RHO0_KGPM3)
         self.x = self.circuit.initial_state(self.p.initial_soc)
         self._t_last: float | None = None
         self._i_last = 0.0
@@ -125,7 +134,8 @@ class PropulsionProcessor:
 
     def _gate_limits(self) -> dict:
         p = self.p
-        return {"min_airspeed_mps": p.min_airspeed_mps, "max_airspeed_mps": p.max_airspeed_mps,
+        lowest = 0.0 if getattr(self, "hovers", False) else p.min_airspeed_mps
+        return {"min_airspeed_mps": lowest, "max_airspeed_mps": p.max_airspeed_mps,
                 "max_vertical_speed_mps": p.max_vertical_speed_mps}
 
     # ------------------------------------------------------------------ inputs
@@ -197,7 +207,7 @@ class PropulsionProcessor:
             pre = f"time jumped forward {t - (self._t_last or t):.1f} s; "
         self._advance_own_battery(t)
         fin = flight_from_values(msg.airspeed_mps, msg.climb_rate_mps, msg.altitude_m,
-                                 msg.air_density_kgpm3, msg.ground_speed_mps)
+                                 msg.air_density_kgpm3, msg.ground_speed_mps, self.hovers)
         if not fin.valid:
             self.flight_in.reject(fin.reason)
             return self._invalid(msg, pre + fin.reason, t)
