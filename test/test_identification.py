@@ -6,13 +6,18 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from pathlib import Path
+
+from uav_prop_model.aircraft_file import AircraftFile
 from uav_prop_model.identification import fit, fixed_wing, recursive, segments
 
-DESC = {"vehicle_type": "fixed_wing", "mass_kg": 3.5, "payload_power_w": 10.0,
-        "propulsive_efficiency": 0.5,
-        "fixed_wing": {"wing_area_m2": 0.5, "wingspan_m": 2.3, "cd0": 0.03, "k_induced": 0.05,
-                       "cl_min_drag": 0.15},
-        "uncertainty": {"cd0": 0.01, "k_induced": 0.02, "propulsive_efficiency": 0.1}}
+DESC = AircraftFile("synthetic", Path("synthetic.yaml"), "fixed_wing", {
+    "vehicle_type": "fixed_wing",
+    "airframe": {"wingspan_m": 2.3, "wing_area_m2": 0.5, "aspect_ratio": 10.58,
+                 "empty_mass_kg": 3.5, "payload_mass_kg": 0.0, "payload_power_w": 10.0,
+                 "cd0": 0.03, "k_induced": 0.05, "cl_min_drag": 0.15},
+    "propulsion": {"efficiency": 0.5},
+    "uncertainty": {"cd0": 0.01, "k_induced": 0.02, "propulsive_efficiency": 0.1}})
 TRUTH = {"cd0": 0.022, "k_induced": 0.042, "propulsive_efficiency": 0.58}   # not the prior
 
 
@@ -30,7 +35,7 @@ def points(rng, n=25):
 
 def synthetic(seed, sigma=3.0, n=25):
     rng = np.random.default_rng(seed)
-    model = fixed_wing.FixedWingPower.from_description(DESC)
+    model = fixed_wing.FixedWingPower.from_aircraft(DESC)
     pts = points(rng, n)
     meas = [model(TRUTH, p) + rng.normal(0, sigma) for p in pts]
     return model, pts, meas
@@ -38,7 +43,7 @@ def synthetic(seed, sigma=3.0, n=25):
 
 def test_fit_recovers_the_truth_within_two_sigma():
     model, pts, meas = synthetic(1)
-    prior = fixed_wing.prior_from_description(DESC)
+    prior = fixed_wing.prior_from_aircraft(DESC)
     r = fit.fit_terms(model, pts, meas, 3.0, prior, logs=["a", "a", "b"])
     for k, v in TRUTH.items():
         assert abs(r.terms[k] - v) < 2 * r.sigma[k], (k, r.terms[k], r.sigma[k])
@@ -51,7 +56,7 @@ def test_fit_recovers_the_truth_within_two_sigma():
 
 
 def test_fit_covariance_is_honest_over_seeds():
-    prior = fixed_wing.prior_from_description(DESC)
+    prior = fixed_wing.prior_from_aircraft(DESC)
     inside = {k: 0 for k in TRUTH}
     seeds = range(40)
     for seed in seeds:
@@ -64,7 +69,7 @@ def test_fit_covariance_is_honest_over_seeds():
 
 def test_understated_noise_is_scaled_up_by_the_residuals():
     model, pts, meas = synthetic(7, sigma=15.0)
-    prior = fixed_wing.prior_from_description(DESC)
+    prior = fixed_wing.prior_from_aircraft(DESC)
     stated = fit.fit_terms(model, pts, meas, 3.0, prior, scale_noise=False)
     scaled = fit.fit_terms(model, pts, meas, 3.0, prior)
     assert scaled.noise_scale > 2.5 and stated.noise_scale == 1.0
@@ -73,7 +78,7 @@ def test_understated_noise_is_scaled_up_by_the_residuals():
 
 def test_an_unexcited_term_stays_at_its_prior():
     model, pts, meas = synthetic(3)
-    prior = dict(fixed_wing.prior_from_description(DESC))
+    prior = dict(fixed_wing.prior_from_aircraft(DESC))
     prior["unused"] = fit.Term(5.0, 2.0)
     r = fit.fit_terms(lambda t, p: model({k: t[k] for k in TRUTH}, p), pts, meas, 3.0, prior)
     assert r.terms["unused"] == pytest.approx(5.0, abs=1e-6)
@@ -82,7 +87,7 @@ def test_an_unexcited_term_stays_at_its_prior():
 
 def test_recursive_converges_to_the_batch_fit_and_saves_its_state():
     model, pts, meas = synthetic(5)
-    prior = fixed_wing.prior_from_description(DESC)
+    prior = fixed_wing.prior_from_aircraft(DESC)
     batch = fit.fit_terms(model, pts, meas, 3.0, prior, scale_noise=False)
     ekf = recursive.RecursiveTerms(model, prior, measurement_sigma_w=3.0)
     for _ in range(3):     # the same points again: like a longer flight at the same speeds

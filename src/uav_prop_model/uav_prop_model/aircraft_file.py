@@ -12,8 +12,19 @@ One file per aircraft holds what its owner knows, in sections:
   ``chemistry``, ``resistance_ohm``; 0 / absent = the battery file's);
 * ``power_rel_std``: the stated 1-sigma relative uncertainty of the model's battery power
   (a described aircraft: wide; a calibrated one: the fit's);
+* ``propulsion`` (a fixed-wing whose owner knows only an overall figure, instead of
+  ``propeller``/``motor``/``esc``): ``efficiency`` (battery power -> thrust power T V) and
+  optionally ``solar_power_w`` (power reaching the loads past the battery's current sensor,
+  default 0); read by :mod:`uav_prop_model.propulsion.efficiency_chain`;
+* ``uncertainty`` (optional): the owner's 1-sigma of a term ``uav_prop calibrate`` may fit
+  (its prior), keyed by the term names of :data:`IDENTIFIED_KEYS`;
 * ``identified`` (optional, written by ``uav_prop calibrate``): terms fitted on the
-  aircraft's own flights, with their covariance and the logs they came from.
+  aircraft's own flights (``terms: {NAME: {value, sigma}}``, covariance, term_order,
+  residual_rms_w, relative_error, segments, logs, fitted_on). **They apply on load**: each
+  term replaces the section key :data:`IDENTIFIED_KEYS` names (``cd0``, ``k_induced``,
+  ``cl_min_drag``, ``payload_power_w`` -> ``airframe``; ``propulsive_efficiency`` ->
+  ``propulsion.efficiency``; ``solar_power_w`` -> ``propulsion.solar_power_w``) in
+  :meth:`AircraftFile.section`; ``relative_error`` becomes :attr:`power_rel_std`.
 
 This module only finds and reads the file (base layer: no physics); the nodes' pack
 parameters (``pack_*``) override its nameplate (:mod:`uav_prop_model.battery.pack_params`).
@@ -30,16 +41,23 @@ from typing import Any
 from .config import ConfigError, config_dir, read_yaml
 from .params import Param
 
-__all__ = ["VEHICLE_TYPES", "DEFAULT_AIRCRAFT", "AIRCRAFT_PARAM", "AircraftFile",
+__all__ = ["VEHICLE_TYPES", "DEFAULT_AIRCRAFT", "AIRCRAFT_PARAM", "AircraftFile", "IDENTIFIED_KEYS",
            "aircraft_path", "load_aircraft", "available_aircraft"]
 
 VEHICLE_TYPES = ("fixed_wing", "multirotor", "vtol")
 DEFAULT_AIRCRAFT = "paper_uav"
 DEFAULT_POWER_REL_STD = 0.25       # a described aircraft's model power, before calibration
 PACK_KEYS = ("cells_series", "capacity_ah", "chemistry", "resistance_ohm")
-SECTIONS = ("airframe", "multirotor", "propeller", "motor", "esc", "battery", "pack",
-            "identified", "vtol")
-TOP_KEYS = ("name", "description", "vehicle_type", "power_rel_std", "source") + SECTIONS
+SECTIONS = ("airframe", "multirotor", "propeller", "motor", "esc", "propulsion", "battery",
+            "pack", "identified", "vtol")
+TOP_KEYS = ("name", "description", "vehicle_type", "power_rel_std", "source",
+            "uncertainty") + SECTIONS
+# identified term -> (section, key) it replaces on load
+IDENTIFIED_KEYS = {"cd0": ("airframe", "cd0"), "k_induced": ("airframe", "k_induced"),
+                   "cl_min_drag": ("airframe", "cl_min_drag"),
+                   "payload_power_w": ("airframe", "payload_power_w"),
+                   "propulsive_efficiency": ("propulsion", "efficiency"),
+                   "solar_power_w": ("propulsion", "solar_power_w")}
 
 AIRCRAFT_PARAM = Param(DEFAULT_AIRCRAFT, "aircraft file: a NAME in config/aircraft/ (e.g. "
                        "paper_uav, generic_quad) or a PATH to a .yaml; its vehicle type, "
@@ -104,20 +122,33 @@ class AircraftFile:
     def has(self, section: str) -> bool:
         return section in self.data
 
-    def section(self, name: str) -> dict[str, Any]:
+    def identified_values(self, section: str) -> dict[str, float]:
+        """The identified terms that replace keys of ``section`` ({section key: value})."""
+        terms = (self.data.get("identified") or {}).get("terms") or {}
+        out = {}
+        for term, t in terms.items():
+            if term not in IDENTIFIED_KEYS:
+                raise ConfigError(f"{self.path}: identified term {term!r} unknown; known: "
+                                  f"{', '.join(IDENTIFIED_KEYS)}")
+            sec, key = IDENTIFIED_KEYS[term]
+            if sec == section:
+                out[key] = float(t["value"] if isinstance(t, dict) else t)
+        return out
+
+    def section(self, name: str, identified: bool = True) -> dict[str, Any]:
         """The section's keys: inline, or read from its ``file:`` (relative to this file),
-        inline keys beside ``file`` overriding the file's."""
+        inline keys beside ``file`` overriding the file's; then (``identified``) the
+        identified terms of the section (:data:`IDENTIFIED_KEYS`) over both."""
         raw = self.data.get(name)
         if raw is None:
-            return {}
+            return dict(self.identified_values(name)) if identified else {}
         if not isinstance(raw, dict):
             raise ConfigError(f"{self.path}: section {name!r} must be a mapping, got {raw!r}")
         out = dict(raw)
         ref = out.pop("file", None)
-        if ref is None:
-            return out
-        base = read_yaml(self.section_file(name))
-        return {**base, **out}
+        if ref is not None:
+            out = {**read_yaml(self.section_file(name)), **out}
+        return {**out, **self.identified_values(name)} if identified else out
 
     def section_file(self, name: str) -> Path | None:
         """The file a section refers to (``file:``), resolved; None when inline."""

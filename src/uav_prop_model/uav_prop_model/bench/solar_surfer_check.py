@@ -3,7 +3,7 @@
 The MIT Solar Surfer's flight 3 (``../shared/data/flights/solar_surfer``, SOURCE.md: a 9.4 kg,
 4.3 m span PX4 seaplane; t0 = 539330432 us; airborne about 576-838 s after t0):
 
-1. described: ``config/identification/solar_surfer.yaml`` (the owner's description and its
+1. described: ``config/aircraft/solar_surfer.yaml`` (the owner's description and its
    sigmas, no flight data in it);
 2. calibrated: cd0, k_induced and the propulsive efficiency fitted
    (:func:`~uav_prop_model.identification.fit.fit_segments`) on the steady segments
@@ -26,10 +26,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..bags.flight_csv import read_px4_csv
-from ..config import config_dir
+from ..aircraft_file import load_aircraft
 from ..identification import fit, fixed_wing, segments
 
 T0_S = 539.330432          # the author's t0 (539330432 us)
@@ -58,17 +57,16 @@ def _errors(model, terms, windows) -> dict:
 def run(data_dir: str | Path | None = None, description: str | Path | None = None,
         split_s: float = SPLIT_S) -> dict:
     """Fit before ``split_s``, check after; the figures as a dict (see module docstring)."""
-    desc_path = Path(description) if description else (
-        config_dir() / "identification" / "solar_surfer.yaml")
-    desc = yaml.safe_load(desc_path.read_text())
+    af = load_aircraft(str(description) if description else "solar_surfer")
+    desc_path = af.path
     s = read_px4_csv(data_dir or default_data_dir())
     log = segments.FlightLog.from_series(s, "solar_surfer/flight3")
     crit = segments.SegmentCriteria()
     train = segments.steady_segments(log, crit, t_to_s=T0_S + split_s)
     check = segments.window_means(
         log, segments.SegmentCriteria(window_s=CHECK_WINDOW_S), t_from_s=T0_S + split_s)
-    model = fixed_wing.FixedWingPower.from_description(desc)
-    prior = fixed_wing.prior_from_description(desc, FIT_TERMS)
+    model = fixed_wing.FixedWingPower.from_aircraft(af)
+    prior = fixed_wing.prior_from_aircraft(af, FIT_TERMS)
     res = fit.fit_segments(model, train, prior)
     return {"description": str(desc_path), "criteria": crit, "prior": prior, "fit": res,
             "train": train, "check": check,

@@ -1,15 +1,20 @@
-"""``uav_prop calibrate LOG... --aircraft BASE --out FILE``: an aircraft's power-model terms
-identified from its own flights.
+"""``uav_prop calibrate LOG... --aircraft NAME|PATH --out FILE [--from-s T] [--until-s T]``: an
+aircraft's power-model terms identified from its own flights.
 
 LOG: an imported bag (``/uav_prop/flight_condition`` and ``/battery``, as ``uav_prop import``
 writes them) or anything ``uav_prop import`` accepts (imported to a temporary bag first).
-BASE: the aircraft's description (YAML, schema in
-:mod:`uav_prop_model.identification.fixed_wing`). From every log its steady airborne segments
+NAME|PATH: the base aircraft file (:func:`uav_prop_model.aircraft_file.load_aircraft`); its
+vehicle type says what is fitted: a fixed-wing with ``propulsion: {efficiency}`` its cd0,
+k_induced and propulsive efficiency (:mod:`uav_prop_model.identification.fixed_wing`, the
+chain of :mod:`uav_prop_model.propulsion.efficiency_chain`); a multirotor is refused (it has no
+power chain yet). From every log its steady airborne segments
 (:mod:`~uav_prop_model.identification.segments`; ``--window``, ``--min-airspeed``,
-``--min-current``) are fitted together (:func:`~uav_prop_model.identification.fit.fit_segments`,
-the description as the prior; ``--terms``). FILE = BASE plus the ``identified:`` block (terms
-with value and sigma, covariance, term order, residual RMS, relative error, segments, logs,
-fitted_on). A summary is printed.
+``--min-current``; only those inside ``--from-s``/``--until-s``, log time = the bag's stamps)
+are fitted together (:func:`~uav_prop_model.identification.fit.fit_segments`, the described
+values as the prior; ``--terms``). FILE = the base file's content (its ``file:`` references
+made absolute, so they stay valid beside FILE) plus the ``identified:`` block (terms with value
+and sigma, covariance, term order, residual RMS, relative error, segments, logs, fitted_on),
+which applies when FILE is loaded. A summary is printed.
 """
 from __future__ import annotations
 
@@ -25,6 +30,8 @@ import yaml
 
 from ..bags.command_line import cli_main
 from ..bags.io import BagError, BagReader, deserialize, NS_PER_S
+from ..aircraft_file import AircraftFile, load_aircraft
+from ..config import ConfigError
 from ..identification import fit, fixed_wing, segments
 from ..ros import topics as T
 
@@ -89,30 +96,42 @@ def load_logs(logs: list[str]) -> list[segments.FlightLog]:
     return out
 
 
+def with_absolute_files(af: AircraftFile) -> dict:
+    """The file's content with every section's ``file:`` made absolute (so that it stays
+    valid wherever the calibrated file is written)."""
+    out = {}
+    for k, v in af.data.items():
+        if isinstance(v, dict) and "file" in v:
+            v = {**v, "file": str(af.section_file(k))}
+        out[k] = v
+    return out
+
+
 def calibrate(logs: list[str], aircraft: str | Path, out: str | Path,
               terms=fixed_wing.DEFAULT_FIT,
-              criteria: segments.SegmentCriteria = segments.SegmentCriteria()) -> dict:
-    """Fit, write FILE, return the written description (see module docstring)."""
-    desc = yaml.safe_load(Path(aircraft).read_text())
-    if not isinstance(desc, dict):
-        raise fixed_wing.DescriptionError(f"{aircraft}: not a YAML mapping")
-    model = fixed_wing.FixedWingPower.from_description(desc)
-    prior = fixed_wing.prior_from_description(desc, terms)
+              criteria: segments.SegmentCriteria = segments.SegmentCriteria(),
+              t_from_s: float = -math.inf, t_until_s: float = math.inf) -> dict:
+    """Fit, write FILE, return the written content (see module docstring)."""
+    af = load_aircraft(str(aircraft))
+    model = fixed_wing.FixedWingPower.from_aircraft(af)
+    prior = fixed_wing.prior_from_aircraft(af, terms)
     segs, empty = [], []
     for fl in load_logs(logs):
-        got = segments.steady_segments(fl, criteria)
+        got = segments.steady_segments(fl, criteria, t_from_s, t_until_s)
         segs += got
         if not got:
             empty.append(fl.name)
     if not segs:
         raise BagError(f"no steady airborne segments: none in {', '.join(empty)} "
-                       f"({criteria})")
+                       f"({criteria}; log time {t_from_s:g} s to {t_until_s:g} s)")
     res = fit.fit_segments(model, segs, prior)
     block = res.as_dict()
     block["logs"] = sorted({s.log for s in segs})
     block["fitted_on"] = datetime.date.today().isoformat()
     block["criteria"] = {k: getattr(criteria, k) for k in criteria.__dataclass_fields__}
-    written = {k: v for k, v in desc.items() if k != "identified"}
+    block["log_time_s"] = [t_from_s if math.isfinite(t_from_s) else None,
+                           t_until_s if math.isfinite(t_until_s) else None]
+    written = {k: v for k, v in with_absolute_files(af).items() if k != "identified"}
     written["identified"] = block
     Path(out).write_text(yaml.safe_dump(written, sort_keys=False, default_flow_style=None,
                                         width=100))
@@ -134,8 +153,13 @@ def _run(argv) -> int:
     ap = argparse.ArgumentParser(prog="python -m uav_prop_model.cli.calibrate",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("logs", nargs="+", metavar="LOG", help="bag, or a log uav_prop import reads")
-    ap.add_argument("--aircraft", required=True, help="base description YAML")
-    ap.add_argument("--out", required=True, help="output description YAML")
+    ap.add_argument("--aircraft", required=True, metavar="NAME|PATH",
+                    help="the base aircraft file (a name in config/aircraft/ or a path)")
+    ap.add_argument("--out", required=True, help="the calibrated aircraft file to write")
+    ap.add_argument("--from-s", type=float, default=-math.inf, metavar="T",
+                    help="fit only segments from log time T [s] (the bag's stamps)")
+    ap.add_argument("--until-s", type=float, default=math.inf, metavar="T",
+                    help="fit only segments ending by log time T [s] (the bag's stamps)")
     ap.add_argument("--terms", default=",".join(fixed_wing.DEFAULT_FIT),
                     help=f"terms to fit, of {', '.join(fixed_wing.TERMS)}")
     d = segments.SegmentCriteria()
@@ -150,8 +174,9 @@ def _run(argv) -> int:
                                     min_current_a=a.min_current)
     try:
         written = calibrate(a.logs, a.aircraft, a.out,
-                            tuple(t.strip() for t in a.terms.split(",") if t.strip()), crit)
-    except (fixed_wing.DescriptionError, ValueError) as exc:
+                            tuple(t.strip() for t in a.terms.split(",") if t.strip()), crit,
+                            a.from_s, a.until_s)
+    except (fixed_wing.DescriptionError, ConfigError, ValueError) as exc:
         raise BagError(str(exc)) from None
     print(summary(written))
     print(f"written: {a.out}")

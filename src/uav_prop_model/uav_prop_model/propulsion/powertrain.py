@@ -71,6 +71,30 @@ class OperatingPoint:
     flags: tuple[str, ...]
 
 
+def component(aircraft: AircraftFile, name: str, kind, specs):
+    """One component of an aircraft file: a section that is only ``file:`` (and no identified
+    term replaces one of its keys) read as that component's YAML file, as
+    :meth:`Powertrain.from_config` reads it; else its keys (identified terms applied)
+    checked against ``specs``."""
+    f = aircraft.section_file(name)
+    if f is not None and set(aircraft.data[name]) == {"file"} and \
+            not aircraft.identified_values(name):
+        return kind.from_yaml(f)
+    values = aircraft.section(name)
+    src = f"{aircraft.path} [{name}]"
+    if kind is Propeller:
+        return Propeller.from_mapping(values, src)
+    return kind(**validate_params(values, specs, src))
+
+
+def aircraft_battery(aircraft: AircraftFile, battery: BatteryParams | None) -> BatteryParams:
+    """``battery`` if given, else the aircraft file's battery file (default battery.yaml)."""
+    if battery is not None:
+        return battery
+    bf = aircraft.battery_file()
+    return BatteryParams.from_yaml(bf) if bf else BatteryParams.from_yaml()
+
+
 class Powertrain:
     """Aircraft + propeller + motor + ESC + battery, solved together for one flight condition."""
 
@@ -105,22 +129,11 @@ class Powertrain:
         ``motor`` and ``esc`` sections (a section's ``file:`` is read as that component's
         YAML file, exactly as :meth:`from_config` reads it; inline keys are checked alike);
         ``battery`` replaces the aircraft's battery file."""
-        def part(name, kind, specs):
-            f = aircraft.section_file(name)
-            if f is not None and set(aircraft.data[name]) == {"file"}:
-                return kind.from_yaml(f)
-            values = aircraft.section(name)
-            src = f"{aircraft.path} [{name}]"
-            if kind is Propeller:
-                return Propeller.from_mapping(values, src)
-            return kind(**validate_params(values, specs, src))
-        if battery is None:
-            bf = aircraft.battery_file()
-            battery = BatteryParams.from_yaml(bf) if bf else BatteryParams.from_yaml()
-        return cls(part("airframe", Aircraft, AIRCRAFT_PARAMS),
-                   part("propeller", Propeller, None),
-                   part("motor", MotorFit, MOTOR_PARAMS),
-                   part("esc", Esc, ESC_PARAMS), BatteryCircuit(battery))
+        return cls(component(aircraft, "airframe", Aircraft, AIRCRAFT_PARAMS),
+                   component(aircraft, "propeller", Propeller, None),
+                   component(aircraft, "motor", MotorFit, MOTOR_PARAMS),
+                   component(aircraft, "esc", Esc, ESC_PARAMS),
+                   BatteryCircuit(aircraft_battery(aircraft, battery)))
 
     def initial_state(self, soc: float = 1.0) -> np.ndarray:
         return self.battery.initial_state(soc)
