@@ -83,8 +83,8 @@ def run_bag(bag: Path, out: Path, flags: list[str], battery_only: bool = False):
                       estimator_params=over.get("estimator_node"),
                       remaps={"/uav_prop/flight_condition": "/unused_flight_condition"}
                       if battery_only else None)
-    d_in, d = load(bag, t0_s=0.0), load(res.out, t0_s=0.0)
-    b, e, st = d_in.series[BATTERY], d.series[ENDURANCE], d.series[ESTIMATOR_STATE]
+    d = load(res.out, t0_s=0.0)     # the run's bag: its outputs and the input /battery
+    b, e, st = d.series[BATTERY], d.series[ENDURANCE], d.series[ESTIMATOR_STATE]
     fd = rm.FlightData(t_s=b["t"], voltage_v=b["voltage_v"], current_a=b["current_a"],
                        est_t_s=e["t"], soc=e["soc"], soc_std=e["soc_std"],
                        endurance_s=e["endurance_s"], valid=e["valid"], state_t_s=st["t"],
