@@ -69,6 +69,31 @@ class OperatingPoint:
     flags: tuple[str, ...]
 
 
+def component(aircraft: AircraftFile, name: str, kind, specs, build=None):
+    """One component of an aircraft file: a section that is only ``file:`` (and no identified
+    term replaces one of its keys) read as that component's YAML file, as
+    :meth:`Powertrain.from_config` reads it; else its keys (identified terms applied) given
+    to ``build(values, source)`` (:mod:`.components`: a Kv motor, a generic propeller, a
+    constant-efficiency ESC) or checked against ``specs``."""
+    f = aircraft.section_file(name)
+    if f is not None and set(aircraft.data[name]) == {"file"} and \
+            not aircraft.identified_values(name):
+        return kind.from_yaml(f)
+    values = aircraft.section(name)
+    src = f"{aircraft.path} [{name}]"
+    if build is not None:
+        return build(values, src)
+    return kind(**validate_params(values, specs, src))
+
+
+def aircraft_battery(aircraft: AircraftFile, battery: BatteryParams | None) -> BatteryParams:
+    """``battery`` if given, else the aircraft file's battery file (default battery.yaml)."""
+    if battery is not None:
+        return battery
+    bf = aircraft.battery_file()
+    return BatteryParams.from_yaml(bf) if bf else BatteryParams.from_yaml()
+
+
 class Powertrain:
     """Aircraft + propeller + motor + ESC + battery, solved together for one flight condition."""
 
@@ -104,22 +129,11 @@ class Powertrain:
         YAML file, exactly as :meth:`from_config` reads it; inline keys are read by
         :mod:`.components`: a Kv motor, a generic propeller, a constant-efficiency ESC);
         ``battery`` replaces the aircraft's battery file."""
-        def part(name, kind, specs, build):
-            f = aircraft.section_file(name)
-            if f is not None and set(aircraft.data[name]) == {"file"}:
-                return kind.from_yaml(f)
-            src = f"{aircraft.path} [{name}]"
-            values = aircraft.section(name)
-            if build is not None:
-                return build(values, src)
-            return kind(**validate_params(values, specs, src))
-        if battery is None:
-            bf = aircraft.battery_file()
-            battery = BatteryParams.from_yaml(bf) if bf else BatteryParams.from_yaml()
-        return cls(part("airframe", Aircraft, AIRCRAFT_PARAMS, None),
-                   part("propeller", Propeller, None, propeller_from_section),
-                   part("motor", MotorFit, None, motor_from_section),
-                   part("esc", Esc, None, esc_from_section), BatteryCircuit(battery))
+        return cls(component(aircraft, "airframe", Aircraft, AIRCRAFT_PARAMS),
+                   component(aircraft, "propeller", Propeller, None, propeller_from_section),
+                   component(aircraft, "motor", MotorFit, None, motor_from_section),
+                   component(aircraft, "esc", Esc, None, esc_from_section),
+                   BatteryCircuit(aircraft_battery(aircraft, battery)))
 
     def min_flying_airspeed_mps(self, density_kgpm3: float) -> float:
         """Below this airspeed the aircraft is not flying: its stall speed."""

@@ -6,9 +6,11 @@ build from an :class:`~uav_prop_model.aircraft_file.AircraftFile`; every chain a
 :class:`~uav_prop_model.battery.circuit.BatteryCircuit`), ``payload_power_w``,
 ``min_flying_airspeed_mps(rho)`` and ``initial_state(soc)``:
 
-* ``fixed_wing``: the paper's chain (:class:`.powertrain.Powertrain`), unchanged for the
-  paper's UAV; components from :mod:`.components` (Kv motor, generic propeller, constant ESC
-  when the file says so);
+* ``fixed_wing`` with ``propeller``/``motor``/``esc``: the paper's chain
+  (:class:`.powertrain.Powertrain`), unchanged for the paper's UAV; components from
+  :mod:`.components` (Kv motor, generic propeller, constant ESC when the file says so);
+* ``fixed_wing`` with a ``propulsion:`` section (an overall efficiency) and no propeller or
+  motor: :class:`.efficiency_chain.EfficiencyChain`;
 * ``multirotor``: :class:`.rotorcraft.RotorcraftChain` (``airframe``: mass, rotor count,
   figure of merit, drag area; ``propeller``/``motor``/``esc``: one rotor's);
 * ``vtol``: :class:`.vtol.VtolChain` (``multirotor`` section: the lift rotors with their
@@ -23,7 +25,8 @@ from ..battery.circuit import BatteryCircuit
 from ..config import ConfigError
 from ..params import Param, validate_params
 from .components import esc_from_section, motor_from_section, propeller_from_section
-from .powertrain import Powertrain
+from .efficiency_chain import EfficiencyChain
+from .powertrain import Powertrain, aircraft_battery
 from .rotorcraft import ROTORCRAFT_PARAMS, RotorcraftChain
 from .vtol import VtolChain
 
@@ -34,14 +37,6 @@ VTOL_PARAMS = {
                                      "phase); 0 = 1.3 x stall speed", "m/s", 0.0, 100.0),
 }
 _ROTOR_PARTS = ("propeller", "motor", "esc")
-
-
-def _battery(aircraft: AircraftFile, battery: BatteryParams | None) -> BatteryParams:
-    """``battery``, else the aircraft's battery file (config/battery.yaml by default)."""
-    if battery is not None:
-        return battery
-    bf = aircraft.battery_file()
-    return BatteryParams.from_yaml(bf) if bf else BatteryParams.from_yaml()
 
 
 def _rotorcraft(aircraft: AircraftFile, circuit: BatteryCircuit, section: str,
@@ -72,10 +67,15 @@ def _rotorcraft(aircraft: AircraftFile, circuit: BatteryCircuit, section: str,
 def power_chain(aircraft: AircraftFile, battery: BatteryParams | None = None):
     """The chain of ``aircraft`` on ``battery`` (default: the aircraft's battery file)."""
     vt = aircraft.vehicle_type
+    if vt == "fixed_wing" and aircraft.has("propulsion"):
+        if aircraft.has("propeller") or aircraft.has("motor"):
+            raise ConfigError(f"{aircraft.path}: give either propulsion: (an overall "
+                              "efficiency) or propeller:/motor:/esc:, not both")
+        return EfficiencyChain.from_aircraft(aircraft, battery)
     if vt == "fixed_wing":
         return Powertrain.from_aircraft(aircraft, battery)
     if vt == "multirotor":
-        return _rotorcraft(aircraft, BatteryCircuit(_battery(aircraft, battery)), "airframe")
+        return _rotorcraft(aircraft, BatteryCircuit(aircraft_battery(aircraft, battery)), "airframe")
     if vt == "vtol":
         cruise = Powertrain.from_aircraft(aircraft, battery)
         circuit = cruise.battery
