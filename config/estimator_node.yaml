@@ -82,8 +82,8 @@ estimator_node:
     voltage_calibration_std_v: 0.02
     # header stamps differing from the node clock by more than this are reported (time diagnostic) [s]; allowed [0, 1e+09] s
     stamp_clock_tolerance_s: 1.0
-    # the propulsion model's stated 1-sigma battery-power (and current) uncertainty, relative part (model_trust.py: the trust test; the SOC sigma of a model current) [-]; allowed [0, 10]
-    model_power_rel_std: 0.15
+    # the propulsion model's stated 1-sigma battery-power (and current) uncertainty, relative part (model_trust.py: the trust test; the SOC sigma of a model current); 0 = the aircraft file's power_rel_std [-]; allowed [0, 10]
+    model_power_rel_std: 0.0
     # the propulsion model's stated 1-sigma battery-power uncertainty, absolute part [W]; allowed [0.01, 100000] W
     model_power_abs_std_w: 5.0
     # the model is trusted after its error stayed within its stated sigma for this long (lost beyond 2 sigma) [s]; allowed [0, 3600] s

@@ -15,7 +15,9 @@ the voltage) and was not contradicted by the voltage (:class:`.fault_checks.Curr
   tens of seconds, with its sigma;
 * the **trust statistic**: the RMS of the model's error *before* the learnt load,
   (measured - model) / sigma_model, exponentially averaged over ``model_trust_tau_s``, where
-  sigma_model = hypot(``model_power_rel_std`` x |P_model|, ``model_power_abs_std_w``) is the
+  sigma_model = hypot(rel x |P_model|, ``model_power_abs_std_w``), rel = the aircraft file's
+  ``power_rel_std`` (a calibrated file: its fit's relative error; ``model_power_rel_std``
+  overrides it when not 0), is the
   model's own stated 1-sigma uncertainty. Before, not after, the learnt load: the load is
   fitted to the very error the statement is about (after a constant offset is learnt the
   residual is small whatever the offset), so only the error before it tests the statement
@@ -35,6 +37,7 @@ from __future__ import annotations
 
 import math
 
+from ..aircraft_file import DEFAULT_POWER_REL_STD, load_aircraft
 from ..params import Param, Settings
 from .input_checks import LEVEL_OK, LEVEL_WARN, DiagEntry
 
@@ -43,10 +46,10 @@ TRUST_EARN_RMS = 1.0     # statistic (RMS error / stated sigma) to earn trust: w
 TRUST_LOSE_RMS = 2.0     # ... and to lose it: beyond 2 sigma
 
 MODEL_TRUST_PARAMS: dict[str, Param] = {
-    "model_power_rel_std": Param(0.15, "the propulsion model's stated 1-sigma battery-power "
+    "model_power_rel_std": Param(0.0, "the propulsion model's stated 1-sigma battery-power "
                                  "(and current) uncertainty, relative part (model_trust.py: "
-                                 "the trust test; the SOC sigma of a model current)", "-",
-                                 0.0, 10.0),
+                                 "the trust test; the SOC sigma of a model current); 0 = the "
+                                 "aircraft file's power_rel_std", "-", 0.0, 10.0),
     "model_power_abs_std_w": Param(5.0, "the propulsion model's stated 1-sigma battery-power "
                                    "uncertainty, absolute part", "W", 0.01, 1e5),
     "model_trust_earn_s": Param(30.0, "the model is trusted after its error stayed within "
@@ -68,6 +71,8 @@ class ModelTrust:
 
     def __init__(self, p: Settings):
         self.p = p      # the estimator's settings (set_params hands a new one)
+        self.rel_std = p.model_power_rel_std or (
+            DEFAULT_POWER_REL_STD if p.config_dir else load_aircraft(p.aircraft).power_rel_std)
         self.reset()
 
     def reset(self) -> None:
@@ -86,14 +91,14 @@ class ModelTrust:
     # ---- the model's stated uncertainty ---------------------------------------------------
     def power_sigma_w(self, model_power_w: float) -> float:
         """The model's stated 1-sigma battery-power uncertainty at ``model_power_w`` [W]."""
-        return math.hypot(self.p.model_power_rel_std * abs(model_power_w),
+        return math.hypot(self.rel_std * abs(model_power_w),
                           self.p.model_power_abs_std_w)
 
     def current_var_a2(self, current_a: float, voltage_v: float) -> float:
         """Variance [A^2] of a model current ``current_a`` at ``voltage_v``: the stated
         power uncertainty in amperes (the SOC sigma of a model current grows with it)."""
         abs_a = self.p.model_power_abs_std_w / voltage_v if voltage_v > 0.0 else 0.0
-        return (self.p.model_power_rel_std * current_a) ** 2 + abs_a ** 2
+        return (self.rel_std * current_a) ** 2 + abs_a ** 2
 
     # ---- comparisons ----------------------------------------------------------------------
     def observe(self, t: float, measured_power_w: float, model_power_w: float) -> None:
@@ -181,5 +186,5 @@ class ModelTrust:
             "unmodelled_load_std_w": self.load_sigma_w,
             "samples_compared": self.compared, "seconds_compared": self.compared_s,
             "trust_lost": self.times_lost,
-            "model_power_rel_std": self.p.model_power_rel_std,
+            "model_power_rel_std": self.rel_std,
             "model_power_abs_std_w": self.p.model_power_abs_std_w})
