@@ -53,6 +53,30 @@ def test_every_file_solves_hover_cruise_climb(name):
     assert powers[1] > powers[0]                      # climbing costs power
 
 
+@pytest.mark.parametrize("name", FILES)
+def test_every_file_runs_in_the_nodes_processors(name):
+    """aircraft:=NAME on the propulsion and estimator processors, as the nodes build them:
+    a valid prediction at cruise (and hover), an estimator that starts on the file's pack."""
+    from uav_prop_model.estimation import BatterySample, EstimatorProcessor
+    from uav_prop_model.estimation.propulsion_processor import PropulsionProcessor
+    from uav_prop_model.estimation.samples import FlightConditionSample
+    af = load_aircraft(name)
+    prop = PropulsionProcessor({"aircraft": name})
+    v = 12.0 if af.vehicle_type != "fixed_wing" else \
+        1.5 * prop.pt.aircraft.stall_speed_mps(RHO0)
+    speeds = [v] + ([0.0] if af.vehicle_type != "fixed_wing" else [])
+    for k, speed in enumerate(speeds):
+        out = prop.on_flight_condition(FlightConditionSample(float(k), speed, 0.0, 100.0),
+                                       float(k))
+        assert out.op is not None and not out.status.startswith("invalid"), \
+            out.status
+    est = EstimatorProcessor({"aircraft": name})
+    cells = est.filter.params.cells_series if est.filter.params.cells_series else 4
+    o = est.on_battery(BatterySample.discharging(0.0, 4.0 * cells, 1.0), 0.0)
+    assert o.estimator_state is not None
+    assert any(d.name == "model" for d in est.diagnostics(0.0))
+
+
 def _write(tmp_path, text):
     p = tmp_path / "broken.yaml"
     p.write_text(text)

@@ -106,20 +106,22 @@ def after(fd: rm.FlightData, t_from_s: float) -> rm.FlightData:
                          fd.measured_voltage_v[j], fd.predicted_voltage_v[j])
 
 
-def power_error_30s(d, t_from_s: float, airspeed_t=None, airspeed=None) -> dict:
+def power_error_30s(d, t_from_s: float) -> dict:
     """Model battery power (PropulsionState) vs measured V x I in 30 s means from
-    ``t_from_s``, over windows where the model was valid throughout: relative errors."""
+    ``t_from_s``: both averaged over the valid model samples of each window (the measured
+    power interpolated to their times), windows with >= 80 % valid model samples and a
+    measured mean above 50 W (airborne); relative errors."""
     from ..report.data import BATTERY, PROPULSION
     p, b = d.series[PROPULSION], d.series[BATTERY]
     errs = []
-    t = t_from_s
+    t = t_from_s if math.isfinite(t_from_s) else float(b["t"][0])
     while t + POWER_WINDOW_S <= b["t"][-1]:
         sp = (p["t"] >= t) & (p["t"] < t + POWER_WINDOW_S)
-        sb = (b["t"] >= t) & (b["t"] < t + POWER_WINDOW_S)
-        if sp.sum() >= 10 and sb.sum() >= 10 and np.all(p["valid"][sp] > 0.5):
-            meas = float(np.mean(b["power_w"][sb]))
+        ok = sp & (p["valid"] > 0.5) & np.isfinite(p["power_w"])
+        if sp.sum() >= 10 and ok.sum() >= 0.8 * sp.sum():
+            meas = float(np.mean(np.interp(p["t"][ok], b["t"], b["power_w"])))
             if meas > 50.0:
-                errs.append((float(np.mean(p["power_w"][sp])) - meas) / meas)
+                errs.append((float(np.mean(p["power_w"][ok])) - meas) / meas)
         t += POWER_WINDOW_S
     e = np.array(errs)
     return {"windows": int(e.size),
@@ -130,7 +132,7 @@ def power_error_30s(d, t_from_s: float, airspeed_t=None, airspeed=None) -> dict:
 
 def score(fd, cap_ah, ocv) -> dict:
     m, _ = rm.flight_metrics(fd, cap_ah, ocv)
-    return {k: m[k] for k in ("valid_frac_airborne", "soc_rmse_vs_coulomb",
+    return {k: m.get(k, math.nan) for k in ("valid_frac_airborne", "soc_rmse_vs_coulomb",
                               "soc_2sigma_coverage", "voltage_rmse_airborne_v",
                               "n_airborne_outputs")}
 

@@ -82,6 +82,10 @@ class EfficiencyChain:
         ac = dataclasses.replace(self.aircraft, **terms) if terms else self.aircraft
         return EfficiencyChain(ac, eff, self.battery, solar)
 
+    def min_flying_airspeed_mps(self, density_kgpm3: float) -> float:
+        """Below this airspeed the aircraft is not flying: its stall speed."""
+        return self.aircraft.stall_speed_mps(density_kgpm3)
+
     def initial_state(self, soc: float = 1.0) -> np.ndarray:
         return self.battery.initial_state(soc)
 
