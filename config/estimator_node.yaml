@@ -94,6 +94,8 @@ estimator_node:
     unmodelled_load_walk_w: 0.5
     # per-sample 1-sigma noise of measured - model power (V x I noise, the model's fast errors) [W]; allowed [0.01, 100000] W
     unmodelled_load_noise_w: 10.0
+    # in-flight refinement of the aircraft's power terms: one update per this much of stamps (0 = off) [s]; allowed [0, 3600] s
+    aircraft_terms_period_s: 1.0
     # PlanForecast period (sim time); the endurance message uses the latest forecast in between [s]; allowed [0.05, 3600] s
     forecast_period_s: 1.0
     # integration step of the forecast along the plan [s]; allowed [0.5, 60] s

@@ -37,10 +37,12 @@ from .forecast_hook import PlanForecastHook
 from .input_checks import (DUPLICATE, JUMP_BACK, OUT_OF_ORDER, BatteryCheck, DiagEntry,
                             check_battery)
 from .inputs import EstimatorInputs
+from .aircraft_terms import InFlightTerms
 from .model_trust import ModelTrust
 from .outputs import OutputBuilder, UsedSample
 from .results import Outputs
 from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSample, stamp_or
+from .state_file import saved_section
 from .state_persistence import StatePersistence
 from .status import FilterCounts, assumptions_diag, ekf_diag, output_status
 
@@ -63,10 +65,11 @@ class EstimatorProcessor:
         self.faults = FaultDetector(self.p)
         self.trust = ModelTrust(self.p)
         self.inputs = EstimatorInputs(self.p, self.trust)
+        self.inputs.terms = self.terms = InFlightTerms(self.p)
         self.outputs = OutputBuilder(self.p, self.filter, self.inputs, self.forecast)
         self.state = StatePersistence(self.p, wall_clock)
-        self._parts = (self.forecast, self.filter, self.faults, self.trust, self.inputs,
-                       self.outputs, self.state)
+        self._parts = (self.forecast, self.filter, self.faults, self.trust, self.terms,
+                       self.inputs, self.outputs, self.state)
         self._set_pack_of_parts()
         # counted (the diagnostics say them)
         self.resets = self.internal_errors = self.filter_resets = self.nan_guard_hits = 0
@@ -90,17 +93,9 @@ class EstimatorProcessor:
         """Usable capacity in use [Ah]: adapted (k_c C_max) when adapt_parameters."""
         return self.filter.capacity_ah
 
-    @property
-    def resumed(self) -> bool:
-        return self.state.resumed
-
-    @property
-    def state_message(self) -> str:
-        return self.state.message
-
-    @property
-    def powertrain_message(self) -> str:
-        return self.filter.powertrain_message
+    resumed = property(lambda self: self.state.resumed, doc="resumed from the state file")
+    state_message = property(lambda self: self.state.message, doc="the state file's note")
+    powertrain_message = property(lambda self: self.filter.powertrain_message)
 
     @property
     def last_sample_stamp_s(self) -> float | None:
@@ -112,7 +107,10 @@ class EstimatorProcessor:
 
     def snapshot(self):
         """The state file's snapshot now (None before the filter is initialised)."""
-        return self.filter.get_state(self._t_batt, self.outputs.power_state())
+        snap = self.filter.get_state(self._t_batt, self.outputs.power_state())
+        if snap is not None:
+            snap.extra["aircraft_terms"] = self.terms.state()
+        return snap
 
     def _set_pack_of_parts(self) -> None:
         """The parts that depend on the pack: swap detector, powertrain."""
@@ -143,6 +141,7 @@ class EstimatorProcessor:
 
     def _resume(self) -> None:
         f = self.filter
+        self.terms.resume(saved_section(self.p.state_file, "aircraft_terms"))
         snap = self.state.load(f.cfg_hash, f.n_states, f.adaptive)
         if snap is None:
             return
@@ -375,7 +374,7 @@ class EstimatorProcessor:
         out.append(self.inputs.time_diag(self.resets, self.internal_errors,
                                          self.last_reset_reason))
         out.append(self.state.diag())
-        out += [self.trust.diag(), assumptions_diag(f)]
+        out += [self.trust.diag(self.terms), assumptions_diag(f)]
         return out
 
     def set_params(self, changes: dict) -> tuple[bool, str]:

@@ -17,6 +17,7 @@ from ..battery.pack_params import PACK_PARAMS
 from ..filters import ADAPTIVE_PARAMS, ESTIMATOR_PARAMS
 from ..forecast.uncertainty import PACK_PRIOR_PARAMS
 from ..params import Param
+from .aircraft_terms import AIRCRAFT_TERMS_PARAMS
 from .forecast_hook import FORECAST_PARAMS
 from .model_trust import MODEL_TRUST_PARAMS
 
@@ -109,6 +110,7 @@ PARAMS: dict[str, Param] = {
                                      "more than this are reported (time diagnostic)", "s",
                                      0.0, 1e9),
     **MODEL_TRUST_PARAMS,  # the model's trust and the unmodelled load (model_trust.py)
+    **AIRCRAFT_TERMS_PARAMS,
     **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_hook.py)
     **ESTIMATOR_PARAMS,
     **ADAPTIVE_PARAMS,

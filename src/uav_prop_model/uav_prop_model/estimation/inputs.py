@@ -55,6 +55,8 @@ class EstimatorInputs:
     def __init__(self, p: Settings, trust: ModelTrust):
         self.p = p      # the estimator's settings (set_params hands a new one)
         self.trust = trust
+        self.terms = None              # the estimator's InFlightTerms (aircraft_terms.py)
+        self.model_flight = None       # the FlightSample of the latest model sample
         self.batt_in = InputMonitor("battery", p.battery_period_s)
         self.prop_in = InputMonitor("propulsion", p.propulsion_period_s)
         self.batt_stamps = StampMonitor(p.loop_jump_s, max_gap_s=p.max_dt_s)
@@ -96,6 +98,7 @@ class EstimatorInputs:
         speed = gs if finite(gs) and gs >= 0.0 else v
         if finite(i, p, speed) and abs(i) <= self.p.max_abs_current_a:
             self.model = ModelSample(t, float(i), float(p), float(speed))
+            self.model_flight = msg.flight
             if finite(v, msg.flight.altitude_m):
                 self.flight = FlightCondition(t, float(v), float(msg.flight.altitude_m))
             self.prop_in.accept(arrival_s)
@@ -160,9 +163,13 @@ class EstimatorInputs:
         return i
 
     def _compare(self, t: float, r: BatteryCheck, current_a: float, fresh: bool) -> None:
-        """A measured current that passed the checks: its V x I shown to the model trust."""
+        """A measured current that passed the checks: its V x I shown to the model trust
+        and to the in-flight terms (``terms``, set by the estimator)."""
         if fresh and r.voltage_ok:
             self.trust.observe(t, r.voltage_v * current_a, self.model.power_w)
+            if self.terms is not None:
+                self.terms.observe(t, r.voltage_v * current_a, self.model_flight,
+                                   self.trust.power_sigma_w(self.model.power_w))
 
     def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector,
                        arbiter=None) -> CurrentChoice:

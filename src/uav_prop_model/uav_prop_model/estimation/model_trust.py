@@ -175,11 +175,13 @@ class ModelTrust:
                     "(payload?) or model error")
         return txt
 
-    def diag(self) -> DiagEntry:
-        """The ``model`` entry of /diagnostics."""
+    def diag(self, terms=None) -> DiagEntry:
+        """The ``model`` entry of /diagnostics (``terms``: the in-flight terms, said too)."""
         lvl = LEVEL_WARN if self.compared and (not self.trusted or self.load_significant()) \
             else LEVEL_OK
-        return DiagEntry("model", lvl, self.text(), {
+        extra = terms.values() if terms is not None else {}
+        text = self.text() + (f"; {terms.text()}" if terms is not None else "")
+        return DiagEntry("model", lvl, text, {**extra,
             "trusted": self.trusted, "rms_error_over_sigma": self.rms,
             "rms_error_after_load_over_sigma": self.rms_after_load,
             "unmodelled_load_w": self.load_w if self.compared else NAN,

@@ -94,6 +94,18 @@ def save_state(path: str | os.PathLike, snap: Snapshot, now_wall_s: float | None
         pass
 
 
+def saved_section(path: str | os.PathLike, key: str) -> dict:
+    """``extra[key]`` of a state file whatever its age and pack (what outlives a flight:
+    the aircraft's terms, :mod:`.aircraft_terms`); {} when there is none or it is unreadable
+    (:func:`load_state` says why about the same file)."""
+    try:
+        raw = json.loads(Path(path).read_text())
+        section = raw["extra"][key] if raw.get("format") == STATE_FORMAT else {}
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+        return {}
+    return section if isinstance(section, dict) else {}
+
+
 def load_state(path: str | os.PathLike, expected_hash: str, max_age_s: float,
                now_wall_s: float | None = None) -> tuple[Snapshot | None, str]:
     """(snapshot, "") if ``path`` holds a usable state, else (None, why not)."""
