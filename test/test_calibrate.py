@@ -96,13 +96,14 @@ def test_calibrate_time_window(tmp_path, capsys):
     assert 4 <= ident["segments"] <= 6 and ident["log_time_s"] == [120.0, 181.0]
 
 
-def test_calibrate_refuses_a_multirotor(tmp_path, capsys):
+def test_calibrate_refuses_a_vtol(tmp_path, capsys):
+    """A multirotor is calibrated (test_calibrate_multirotor.py); a VTOL is not yet."""
     from uav_prop_model.cli.main import main
-    base = tmp_path / "quad.yaml"
-    base.write_text(yaml.safe_dump({"vehicle_type": "multirotor", "name": "q"}))
+    base = tmp_path / "vtol.yaml"
+    base.write_text(yaml.safe_dump({"vehicle_type": "vtol", "name": "v"}))
     bag = _bag(tmp_path / "bag")
     rc = main(["calibrate", str(bag), "--aircraft", str(base), "--out", str(tmp_path / "x")])
-    assert rc == 2 and "calibrating a multirotor needs its power chain" in capsys.readouterr().err
+    assert rc == 2 and "needs a fixed-wing" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
 
 

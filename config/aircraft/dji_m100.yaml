@@ -30,4 +30,11 @@ esc:
 battery: {file: ../battery.yaml}   # the paper's characterised pack, scaled to the nameplate
 pack: {cells_series: 6, capacity_ah: 4.5, chemistry: lipo}   # [S] TB47D: 6S, 22.2 V, 4500 mAh
 # Described, not calibrated: generic propeller, assumed drag area and motor constants.
+# The owner's 1-sigma of the terms `uav_prop calibrate` fits (its prior), wide: the FM of a
+# generic BEMT propeller in hover is known to +/-0.15 at best; the drag area is a guess (about
+# +/-75 %); the avionics power a guess too.
+uncertainty:
+  figure_of_merit: 0.15
+  drag_area_m2: 0.03
+  payload_power_w: 10.0
 power_rel_std: 0.35

@@ -26,4 +26,11 @@ battery: {file: ../battery.yaml}   # the paper's characterised pack, scaled to t
 pack: {cells_series: 4, capacity_ah: 5.0, chemistry: lipo}   # ASSUMPTION: a 4S 5000 mAh LiPo
 # Described, not calibrated: the generic propeller (+/-20-30 % on power), an assumed drag
 # area and motor constants.
+# The owner's 1-sigma of the terms `uav_prop calibrate` fits (its prior), wide: the FM of a
+# generic BEMT propeller in hover is known to +/-0.15 at best; the drag area is a guess (about
+# +/-75 %); the avionics power a guess too.
+uncertainty:
+  figure_of_merit: 0.15
+  drag_area_m2: 0.015
+  payload_power_w: 5.0
 power_rel_std: 0.35

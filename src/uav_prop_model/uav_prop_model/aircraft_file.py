@@ -22,7 +22,8 @@ One file per aircraft holds what its owner knows, in sections:
   aircraft's own flights (``terms: {NAME: {value, sigma}}``, covariance, term_order,
   residual_rms_w, relative_error, segments, logs, fitted_on). **They apply on load**: each
   term replaces the section key :data:`IDENTIFIED_KEYS` names (``cd0``, ``k_induced``,
-  ``cl_min_drag``, ``payload_power_w`` -> ``airframe``; ``propulsive_efficiency`` ->
+  ``cl_min_drag``, ``payload_power_w``, a multirotor's ``figure_of_merit`` and
+  ``drag_area_m2`` -> ``airframe``; ``propulsive_efficiency`` ->
   ``propulsion.efficiency``; ``solar_power_w`` -> ``propulsion.solar_power_w``) in
   :meth:`AircraftFile.section`; ``relative_error`` becomes :attr:`power_rel_std`.
 
@@ -56,6 +57,8 @@ TOP_KEYS = ("name", "description", "vehicle_type", "power_rel_std", "source",
 IDENTIFIED_KEYS = {"cd0": ("airframe", "cd0"), "k_induced": ("airframe", "k_induced"),
                    "cl_min_drag": ("airframe", "cl_min_drag"),
                    "payload_power_w": ("airframe", "payload_power_w"),
+                   "figure_of_merit": ("airframe", "figure_of_merit"),
+                   "drag_area_m2": ("airframe", "drag_area_m2"),
                    "propulsive_efficiency": ("propulsion", "efficiency"),
                    "solar_power_w": ("propulsion", "solar_power_w")}
 

@@ -6,10 +6,13 @@ writes them) or anything ``uav_prop import`` accepts (imported to a temporary ba
 NAME|PATH: the base aircraft file (:func:`uav_prop_model.aircraft_file.load_aircraft`); its
 vehicle type says what is fitted: a fixed-wing with ``propulsion: {efficiency}`` its cd0,
 k_induced and propulsive efficiency (:mod:`uav_prop_model.identification.fixed_wing`, the
-chain of :mod:`uav_prop_model.propulsion.efficiency_chain`); a multirotor is refused (it has no
-power chain yet). From every log its steady airborne segments
+chain of :mod:`uav_prop_model.propulsion.efficiency_chain`); a multirotor its figure of merit
+and drag area (:mod:`uav_prop_model.identification.multirotor`, the rotorcraft chain; its
+segments at any airspeed, airborne = the current above half the described hover current).
+From every log its steady airborne segments
 (:mod:`~uav_prop_model.identification.segments`; ``--window``, ``--min-airspeed``,
-``--min-current``; only those inside ``--from-s``/``--until-s``, log time = the bag's stamps)
+``--min-current`` override the vehicle's criteria; only those inside
+``--from-s``/``--until-s``, log time = the bag's stamps)
 are fitted together (:func:`~uav_prop_model.identification.fit.fit_segments`, the described
 values as the prior; ``--terms``). FILE = the base file's content (its ``file:`` references
 made absolute, so they stay valid beside FILE) plus the ``identified:`` block (terms with value
@@ -19,6 +22,7 @@ which applies when FILE is loaded. A summary is printed.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import math
 import sys
@@ -32,7 +36,7 @@ from ..bags.command_line import cli_main
 from ..bags.io import BagError, BagReader, deserialize, NS_PER_S
 from ..aircraft_file import AircraftFile, load_aircraft
 from ..config import ConfigError
-from ..identification import fit, fixed_wing, segments
+from ..identification import fit, fixed_wing, multirotor, segments
 from ..ros import topics as T
 
 FLIGHT = T.absolute(T.FLIGHT_CONDITION)
@@ -107,14 +111,34 @@ def with_absolute_files(af: AircraftFile) -> dict:
     return out
 
 
-def calibrate(logs: list[str], aircraft: str | Path, out: str | Path,
-              terms=fixed_wing.DEFAULT_FIT,
-              criteria: segments.SegmentCriteria = segments.SegmentCriteria(),
+def identification_of(af: AircraftFile):
+    """The identification module of the file's vehicle type (``FixedWingPower`` /
+    ``MultirotorPower`` model, ``prior_from_aircraft``, ``DEFAULT_FIT``, ``TERMS``)."""
+    if af.vehicle_type == "multirotor":
+        return multirotor
+    return fixed_wing
+
+
+def model_prior_criteria(af: AircraftFile, terms=None, criteria_overrides=None):
+    """(power model, prior of ``terms`` (None: the vehicle's default), segment criteria (the
+    vehicle's, ``criteria_overrides`` applied)) for ``af``."""
+    ident = identification_of(af)
+    terms = tuple(terms or ident.DEFAULT_FIT)
+    if ident is multirotor:
+        model, crit = multirotor.MultirotorPower.from_aircraft(af), \
+            multirotor.segment_criteria(af)
+    else:
+        model, crit = fixed_wing.FixedWingPower.from_aircraft(af), segments.SegmentCriteria()
+    crit = dataclasses.replace(crit, **(criteria_overrides or {}))
+    return model, ident.prior_from_aircraft(af, terms), crit
+
+
+def calibrate(logs: list[str], aircraft: str | Path, out: str | Path, terms=None,
+              criteria_overrides: dict | None = None,
               t_from_s: float = -math.inf, t_until_s: float = math.inf) -> dict:
     """Fit, write FILE, return the written content (see module docstring)."""
     af = load_aircraft(str(aircraft))
-    model = fixed_wing.FixedWingPower.from_aircraft(af)
-    prior = fixed_wing.prior_from_aircraft(af, terms)
+    model, prior, criteria = model_prior_criteria(af, terms, criteria_overrides)
     segs, empty = [], []
     for fl in load_logs(logs):
         got = segments.steady_segments(fl, criteria, t_from_s, t_until_s)
@@ -160,22 +184,26 @@ def _run(argv) -> int:
                     help="fit only segments from log time T [s] (the bag's stamps)")
     ap.add_argument("--until-s", type=float, default=math.inf, metavar="T",
                     help="fit only segments ending by log time T [s] (the bag's stamps)")
-    ap.add_argument("--terms", default=",".join(fixed_wing.DEFAULT_FIT),
-                    help=f"terms to fit, of {', '.join(fixed_wing.TERMS)}")
+    ap.add_argument("--terms", default="",
+                    help=f"terms to fit (default: fixed-wing {','.join(fixed_wing.DEFAULT_FIT)}"
+                    f" of {', '.join(fixed_wing.TERMS)}; multirotor "
+                    f"{','.join(multirotor.DEFAULT_FIT)} of {', '.join(multirotor.TERMS)})")
     d = segments.SegmentCriteria()
-    ap.add_argument("--window", type=float, default=d.window_s, metavar="S",
+    ap.add_argument("--window", type=float, default=None, metavar="S",
                     help=f"segment length [s] (default {d.window_s})")
-    ap.add_argument("--min-airspeed", type=float, default=d.min_airspeed_mps, metavar="M_S",
-                    help=f"airborne above this airspeed [m/s] (default {d.min_airspeed_mps})")
-    ap.add_argument("--min-current", type=float, default=d.min_current_a, metavar="A",
-                    help=f"powered above this current [A] (default {d.min_current_a})")
+    ap.add_argument("--min-airspeed", type=float, default=None, metavar="M_S",
+                    help=f"airborne above this airspeed [m/s] (default: fixed-wing "
+                    f"{d.min_airspeed_mps}, multirotor 0)")
+    ap.add_argument("--min-current", type=float, default=None, metavar="A",
+                    help=f"powered above this current [A] (default: fixed-wing "
+                    f"{d.min_current_a}, multirotor half the described hover current)")
     a = ap.parse_args(argv)
-    crit = segments.SegmentCriteria(window_s=a.window, min_airspeed_mps=a.min_airspeed,
-                                    min_current_a=a.min_current)
+    over = {k: v for k, v in (("window_s", a.window), ("min_airspeed_mps", a.min_airspeed),
+                              ("min_current_a", a.min_current)) if v is not None}
     try:
         written = calibrate(a.logs, a.aircraft, a.out,
-                            tuple(t.strip() for t in a.terms.split(",") if t.strip()), crit,
-                            a.from_s, a.until_s)
+                            tuple(t.strip() for t in a.terms.split(",") if t.strip()) or None,
+                            over, a.from_s, a.until_s)
     except (fixed_wing.DescriptionError, ConfigError, ValueError) as exc:
         raise BagError(str(exc)) from None
     print(summary(written))

@@ -25,13 +25,13 @@ from ..aircraft_file import IDENTIFIED_KEYS, AircraftFile
 from ..propulsion.efficiency_chain import EfficiencyChain
 from .fit import Term
 
-TERMS = tuple(IDENTIFIED_KEYS)
-AERO_TERMS = tuple(k for k in TERMS if IDENTIFIED_KEYS[k][0] == "airframe")
-DEFAULT_FIT = ("cd0", "k_induced", "propulsive_efficiency")
 # hard bounds of each term (physical range)
 BOUNDS = {"cd0": (1e-4, 0.5), "k_induced": (1e-4, 1.0), "cl_min_drag": (-1.0, 1.5),
           "propulsive_efficiency": (0.05, 1.0), "payload_power_w": (0.0, 5000.0),
           "solar_power_w": (0.0, 5000.0)}
+TERMS = tuple(BOUNDS)           # a fixed-wing's of IDENTIFIED_KEYS
+AERO_TERMS = tuple(k for k in TERMS if IDENTIFIED_KEYS[k][0] == "airframe")
+DEFAULT_FIT = ("cd0", "k_induced", "propulsive_efficiency")
 # prior sigma when the file gives none: a loose owner's guess, relative to the value
 # (absolute for cl_min_drag, the efficiency and the solar power)
 SIGMA_DEFAULT = {"cd0": ("rel", 0.5), "k_induced": ("rel", 0.5), "cl_min_drag": ("abs", 0.2),
@@ -44,12 +44,9 @@ class DescriptionError(ValueError):
 
 
 def check_aircraft(af: AircraftFile) -> None:
-    if af.vehicle_type == "multirotor":
-        raise DescriptionError(f"{af.path}: calibrating a multirotor needs its power chain "
-                               "(propulsion/vehicle.power_chain has none yet)")
     if af.vehicle_type != "fixed_wing":
-        raise DescriptionError(f"{af.path}: vehicle_type {af.vehicle_type!r}: only a "
-                               "fixed-wing can be calibrated yet")
+        raise DescriptionError(f"{af.path}: vehicle_type {af.vehicle_type!r}: the "
+                               "fixed-wing identification needs a fixed-wing")
     if not af.has("propulsion") or not af.has("airframe"):
         raise DescriptionError(f"{af.path}: calibrating a fixed-wing needs its airframe: and "
                                "propulsion: {efficiency} sections (a propeller/motor/ESC "

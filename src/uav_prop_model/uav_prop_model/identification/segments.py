@@ -9,7 +9,10 @@ accepted (and the scan jumps past it, so segments never overlap) when, over its 
   than ``max_gap_s`` in either;
 * the aircraft is **airborne and powered**: every airspeed >= ``min_airspeed_mps`` and every
   battery current >= ``min_current_a`` (a window with the throttle closed is a glide: the
-  power model's thrust >= 0 does not hold in it);
+  power model's thrust >= 0 does not hold in it); and, in every window (steady or not),
+  every current >= ``airborne_current_a`` (default 0: no test). A multirotor hovers at
+  airspeed 0, so for it ``min_airspeed_mps`` = 0 and airborne = the current above a floor
+  (:func:`uav_prop_model.identification.multirotor.segment_criteria`);
 * it is **steady**: the standard deviation of the airspeed <= ``max_airspeed_std_mps`` and of
   the climb rate <= ``max_climb_std_mps``.
 
@@ -42,6 +45,7 @@ class SegmentCriteria:
     step_s: float = 2.0
     min_airspeed_mps: float = 6.0
     min_current_a: float = 1.0
+    airborne_current_a: float = 0.0       # every window (steady or not): current >= this
     max_airspeed_std_mps: float = 1.5
     max_climb_std_mps: float = 1.0
     max_gap_s: float = 1.0
@@ -143,7 +147,7 @@ def _accept(log: FlightLog, fm, bm, a: float, b: float, c: SegmentCriteria,
     if not (_covered(log.flight_t_s[fm], a, b, c) and _covered(log.battery_t_s[bm], a, b, c)):
         return False
     v = log.airspeed_mps[fm]
-    if v.min() < c.min_airspeed_mps:
+    if v.min() < c.min_airspeed_mps or log.current_a[bm].min() < c.airborne_current_a:
         return False
     if not steady:
         return True
