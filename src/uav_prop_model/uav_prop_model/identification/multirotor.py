@@ -8,7 +8,7 @@ term names onto the chain's ``airframe`` values and a segment onto a flight cond
 * airspeed = the segment's mean air-relative horizontal speed (0 in hover), climb rate and
   altitude its means, density its density; the acceleration is taken as 0 (a steady
   segment; the kinetic-energy slope over a mean speed near 0 is not an acceleration);
-* battery state: the SOC whose rest voltage is the segment's loaded voltage plus I R_dc
+* battery: the nameplate's pack (:func:`file_chain`); state: the SOC whose rest voltage is the segment's loaded voltage plus I R_dc
   (R_dc of the pack at SOC 0.5); the battery power depends on it only through the ESC's
   and motor's voltage.
 
@@ -30,6 +30,8 @@ from dataclasses import replace
 from typing import Any, Mapping
 
 from ..aircraft_file import AircraftFile
+from ..battery.pack import PackNameplate, pack_params
+from ..battery.pack_params import base_params
 from ..propulsion import atmosphere
 from ..propulsion.aerodynamics import FlightCondition
 from ..propulsion.rotorcraft import ROTORCRAFT_PARAMS, RotorcraftChain
@@ -55,11 +57,17 @@ def check_aircraft(af: AircraftFile) -> None:
                                "identification needs a multirotor")
 
 
+def file_chain(af: AircraftFile) -> RotorcraftChain:
+    """The file's chain on its nameplate pack (the battery file scaled to ``pack``, as the
+    nodes build it)."""
+    check_aircraft(af)
+    pack = pack_params(base_params(af.battery_file()), PackNameplate(**af.nameplate_values()))
+    return power_chain(af, pack)
+
+
 def described_chain(af: AircraftFile) -> RotorcraftChain:
     """The chain of the file's described values (its identified terms not applied)."""
-    check_aircraft(af)
-    return power_chain(replace(af, data={k: v for k, v in af.data.items()
-                                         if k != "identified"}))
+    return file_chain(replace(af, data={k: v for k, v in af.data.items() if k != "identified"}))
 
 
 def chain_terms(chain: RotorcraftChain) -> dict[str, float]:
@@ -70,7 +78,7 @@ def chain_terms(chain: RotorcraftChain) -> dict[str, float]:
 def term_values(af: AircraftFile, identified: bool = False) -> dict[str, float]:
     """Every term's value in the file (``identified``: the identified terms applied)."""
     check_aircraft(af)
-    return chain_terms(power_chain(af) if identified else described_chain(af))
+    return chain_terms(file_chain(af) if identified else described_chain(af))
 
 
 def prior_from_aircraft(af: AircraftFile, terms=DEFAULT_FIT) -> dict[str, Term]:

@@ -147,7 +147,8 @@ def _accept(log: FlightLog, fm, bm, a: float, b: float, c: SegmentCriteria,
     if not (_covered(log.flight_t_s[fm], a, b, c) and _covered(log.battery_t_s[bm], a, b, c)):
         return False
     v = log.airspeed_mps[fm]
-    if v.min() < c.min_airspeed_mps or log.current_a[bm].min() < c.airborne_current_a:
+    if v.min() < c.min_airspeed_mps or (c.airborne_current_a > 0.0
+                                        and log.current_a[bm].min() < c.airborne_current_a):
         return False
     if not steady:
         return True
