@@ -40,29 +40,39 @@ AIRCRAFT_TERMS_PARAMS: dict[str, Param] = {
 
 @dataclass(frozen=True)
 class FlightPoint:
-    """A flight point of the identification's power functions (ISA density when NaN)."""
+    """A flight point of the identification's power functions (ISA density), with the
+    battery's voltage and current (a multirotor's chain takes its SOC from them)."""
     airspeed_mps: float
     climb_rate_mps: float
     altitude_m: float
     air_density_kgpm3: float
+    voltage_v: float
+    current_a: float
     accel_mps2: float = 0.0
 
 
 def _model_of(af):
-    """(power function, prior) of the aircraft's identifiable terms, or (None, why)."""
-    from ..identification import fixed_wing as fw
+    """(power function, prior) of the aircraft's identifiable terms, or (None, why): the
+    identification's model of its vehicle type on the file's chain (identified terms
+    applied), the prior its values with the identified sigma (else the described one)."""
+    from ..identification import fixed_wing as fw, multirotor as mr
+    ident_mod = mr if af.vehicle_type == "multirotor" else fw
     try:
-        fw.check_aircraft(af)
+        ident_mod.check_aircraft(af)
     except fw.DescriptionError as exc:
         return None, str(exc)
-    from ..propulsion.efficiency_chain import EfficiencyChain
-    prior = fw.prior_from_aircraft(af)
+    if ident_mod is mr:
+        power = mr.MultirotorPower(mr.file_chain(af))
+    else:
+        from ..propulsion.efficiency_chain import EfficiencyChain
+        power = fw.FixedWingPower(EfficiencyChain.from_aircraft(af))
+    prior = ident_mod.prior_from_aircraft(af)
     ident = (af.data.get("identified") or {}).get("terms") or {}
-    now = fw.chain_terms(EfficiencyChain.from_aircraft(af))
+    now = ident_mod.term_values(af, identified=True)
     for k, t in list(prior.items()):
         sigma = float(ident[k]["sigma"]) if k in ident and "sigma" in ident[k] else t.sigma
         prior[k] = type(t)(now[k], sigma, t.lower, t.upper)
-    return fw.FixedWingPower(EfficiencyChain.from_aircraft(af)), prior
+    return power, prior
 
 
 class InFlightTerms:
@@ -76,8 +86,11 @@ class InFlightTerms:
         self.name = "" if p.config_dir else str(p.aircraft)
         self.filter = None
         self.why = "an aircraft configuration directory (config_dir) has no terms"
+        self._min_v = 1.0                  # a fixed-wing's terms need it flying
         if self.name:
-            power, prior = _model_of(load_aircraft(self.name))
+            af = load_aircraft(self.name)
+            self._min_v = 0.0 if af.vehicle_type == "multirotor" else 1.0
+            power, prior = _model_of(af)
             if power is None:
                 self.why = prior
             else:
@@ -92,20 +105,23 @@ class InFlightTerms:
         """The terms are the aircraft's, not the flight's: kept over a filter restart."""
         self._t = NAN
 
-    def observe(self, t: float, measured_power_w: float, flight, sigma_w: float) -> None:
-        """One accepted comparison (``flight``: the propulsion sample's FlightSample)."""
+    def observe(self, t: float, voltage_v: float, current_a: float, flight,
+                sigma_w: float) -> None:
+        """One accepted comparison: the measured voltage and current at the propulsion
+        sample's flight condition (``flight``: its FlightSample)."""
+        measured_power_w = voltage_v * current_a
         f, period = self.filter, self.p.aircraft_terms_period_s
         if f is None or not period or flight is None:
             return
         if math.isfinite(self._t) and t - self._t < period and t >= self._t:
             return
         v, climb, alt = flight.airspeed_mps, flight.climb_rate_mps, flight.altitude_m
-        if not (math.isfinite(v) and math.isfinite(alt) and v > 1.0 and
+        if not (math.isfinite(v) and math.isfinite(alt) and v >= self._min_v and
                 math.isfinite(measured_power_w)):
             return
         climb = climb if math.isfinite(climb) else 0.0
         try:
-            point = FlightPoint(v, climb, alt, self._rho(alt))
+            point = FlightPoint(v, climb, alt, self._rho(alt), voltage_v, current_a)
             dt = t - self._t if math.isfinite(self._t) and t > self._t else 0.0
             f.update(point, measured_power_w, dt_s=dt, sigma_w=max(sigma_w, 1e-3))
         except (ValueError, ArithmeticError):

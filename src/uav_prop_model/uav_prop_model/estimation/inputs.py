@@ -168,7 +168,7 @@ class EstimatorInputs:
         if fresh and r.voltage_ok:
             self.trust.observe(t, r.voltage_v * current_a, self.model.power_w)
             if self.terms is not None:
-                self.terms.observe(t, r.voltage_v * current_a, self.model_flight,
+                self.terms.observe(t, r.voltage_v, current_a, self.model_flight,
                                    self.trust.power_sigma_w(self.model.power_w))
 
     def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector,
