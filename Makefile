@@ -29,7 +29,7 @@ help:
 	@echo "make bench-offline  offline runner on bags/docile next to its bag-I/O floor (x real time, ratio)"
 	@echo "make soak      long fuzz + 10-hour simulated flight"
 	@echo "make mutation  inject known bugs into a copy of the tree: do the tests/soak catch them?"
-	@echo "make realdata  the estimator on 21 real DJI M100 flights (nameplate only), out/realdata/"
+	@echo "make realdata  the estimator on 21 real DJI M100 flights (nameplate only), then the real flights with their flight condition and aircraft files (issue 23), out/realdata/"
 
 setup: $(STAMP_SETUP)
 $(STAMP_SETUP): $(ROOT)/requirements.txt $(ROOT)/requirements-ros.txt $(ROOT)/scripts/setup.sh
@@ -76,6 +76,7 @@ REALDATA ?= $(ROOT)/../shared/data/flights/cmu_m100
 JOBS ?= 2
 realdata: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.realdata --data $(REALDATA) --out out/realdata --jobs $(JOBS)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.realdata_aircraft --out out/realdata/aircraft --jobs $(JOBS) --merge-into out/realdata/results.json
 
 lock: $(STAMP_SETUP)
 	@$(ENV) python $(ROOT)/scripts/lock_requirements.py > $(ROOT)/requirements.txt

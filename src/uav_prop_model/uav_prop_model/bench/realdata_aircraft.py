@@ -227,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--parts", default="m100,solar_surfer,px4_bridge,payload_step")
     ap.add_argument("--flights", default=None, help="M100 subset, e.g. 001,011")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--merge-into", default="", metavar="RESULTS_JSON",
+                    help="also write the figures under 'aircraft' into this results.json "
+                         "(make realdata: out/realdata/results.json)")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -247,6 +250,11 @@ def main(argv: list[str] | None = None) -> int:
     res["targets"] = verdicts(res)
     res["wall_s"] = time.perf_counter() - t0
     (out / "results.json").write_text(json.dumps(json_safe(res), indent=2) + "\n")
+    merge = Path(a.merge_into) if a.merge_into else None
+    if merge is not None and merge.is_file():
+        whole = json.loads(merge.read_text())
+        whole["aircraft"] = json_safe(res)
+        merge.write_text(json.dumps(whole, indent=2) + "\n")
     for k, v in res["targets"].items():
         print(f"{k:36s} {v['value']:.3f}  target {v['target']:8s} "
               f"{'met' if v['met'] else 'NOT met'}")
