@@ -155,8 +155,10 @@ class ModelTrust:
         return math.sqrt(self.load_var_w2) if math.isfinite(self.load_var_w2) else NAN
 
     def learnt_load_w(self) -> float:
-        """The unmodelled load to add to a trusted model's power [W] (0 before any)."""
-        return self.load_w if math.isfinite(self.load_var_w2) else 0.0
+        """The unmodelled load to add to a trusted model's power [W]: the learnt one once it
+        is significant (:meth:`load_significant`), else 0 -- a load within its own noise is
+        not evidence of one, and adding that noise would only move a matching model."""
+        return self.load_w if self.load_significant() else 0.0
 
     def load_significant(self) -> bool:
         """The learnt load is beyond 2 of its sigma and beyond the stated absolute sigma."""
