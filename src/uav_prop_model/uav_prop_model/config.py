@@ -1,5 +1,6 @@
 """Finding and reading the configuration files: :func:`config_dir`, :func:`data_dir`,
-:func:`read_yaml` (a YAML mapping or :class:`ConfigError`, never a yaml traceback).
+:func:`read_yaml` (a YAML mapping or :class:`ConfigError`, never a yaml traceback),
+:func:`shared_data` (the workspace's real flights and logs).
 
 The parameters in them are declared and checked in :mod:`uav_prop_model.params`.
 """
@@ -52,6 +53,17 @@ def config_dir() -> Path:
         if candidate.is_dir():
             return candidate
     raise ConfigError("cannot find the uav_prop config directory; set UAV_PROP_CONFIG_DIR")
+
+
+def shared_data(*parts: str) -> Path:
+    """A path under the workspace's shared data (``../shared/data`` beside the checkout: the
+    real flights and logs the benches and tests read), found from this file upwards; the
+    relative ``../shared/data/...`` when it is not there (the caller says what is missing)."""
+    for parent in Path(__file__).resolve().parents:
+        d = parent.parent.joinpath("shared", "data", *parts)
+        if d.exists():
+            return d
+    return Path("../shared/data").joinpath(*parts)
 
 
 def data_dir() -> Path:

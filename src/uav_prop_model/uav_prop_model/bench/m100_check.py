@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import shared_data
 from ..aircraft_file import load_aircraft
 from ..bags.flight_csv import read_m100
 from ..identification import fit, multirotor, segments
@@ -40,11 +41,7 @@ CHECK_WINDOW_S = 30.0
 
 
 def default_data_dir() -> Path:
-    for parent in Path(__file__).resolve().parents:
-        d = parent.parent / "shared" / "data" / "flights" / "cmu_m100"
-        if d.is_dir():
-            return d
-    return Path("../shared/data/flights/cmu_m100")
+    return shared_data("flights", "cmu_m100")
 
 
 def _logs(data_dir: Path, flights) -> list[segments.FlightLog]:

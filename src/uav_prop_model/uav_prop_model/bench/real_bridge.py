@@ -30,6 +30,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
+from ..config import shared_data  # noqa: E402
 from ..report.metrics import json_safe  # noqa: E402
 from . import realdata_metrics as rm  # noqa: E402
 
@@ -38,12 +39,7 @@ MAV_AUTOPILOT_PX4 = 12
 
 
 def default_log() -> Path:
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        p = parent.parent / "shared" / "data" / "autopilot" / "px4_quadrotor_local.ulg"
-        if p.is_file():
-            return p
-    return Path("../shared/data/autopilot/px4_quadrotor_local.ulg")
+    return shared_data("autopilot", "px4_quadrotor_local.ulg")
 
 
 def _topic(ulog, name: str):

@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import shared_data
 from ..bags.flight_csv import M100_T0_S, read_csv_columns
 from ..report.metrics import json_safe
 from . import realdata_metrics as rm
@@ -53,12 +54,7 @@ COLUMNS = ("time", "battery_voltage", "battery_current")
 
 
 def default_data_dir() -> Path:
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        d = parent.parent / "shared" / "data" / "flights" / "cmu_m100"
-        if d.is_dir():
-            return d
-    return Path("../shared/data/flights/cmu_m100")
+    return shared_data("flights", "cmu_m100")
 
 
 # ----------------------------------------------------------------------------- convert

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import shared_data
 from ..report.metrics import json_safe
 from . import realdata_metrics as rm
 
@@ -46,15 +47,6 @@ TARGETS = {"m100_valid_frac_airborne": (">=", 0.95), "m100_soc_rmse_vs_coulomb":
            "px4_bridge_soc_2sigma": (">=", 0.95),
            "payload_step_soc_rmse_points": ("<=", 1.0),
            "payload_step_within_2_sigma": (">=", 0.90)}
-
-
-def shared_data(*parts: str) -> Path:
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        d = parent.parent.joinpath("shared", "data", *parts)
-        if d.exists():
-            return d
-    return Path("../shared/data").joinpath(*parts)
 
 
 def uav_prop(*args: str) -> None:

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import shared_data
 from ..bags.flight_csv import read_px4_csv
 from ..aircraft_file import load_aircraft
 from ..identification import fit, fixed_wing, segments
@@ -38,11 +39,7 @@ FIT_TERMS = fixed_wing.DEFAULT_FIT      # cd0, k_induced, propulsive_efficiency
 
 
 def default_data_dir() -> Path:
-    for parent in Path(__file__).resolve().parents:
-        d = parent.parent / "shared" / "data" / "flights" / "solar_surfer"
-        if d.is_dir():
-            return d
-    return Path("../shared/data/flights/solar_surfer")
+    return shared_data("flights", "solar_surfer")
 
 
 def _errors(model, terms, windows) -> dict:
