@@ -10,7 +10,8 @@ import pytest
 pytest.importorskip("rclpy")
 
 from uav_prop_model.ros import conversions as cv  # noqa: E402
-from uav_prop_model.bags.io import NS_PER_S, BagWriter, qos_profile  # noqa: E402
+from uav_prop_model.bags.io import NS_PER_S, BagWriter  # noqa: E402
+from uav_prop_model.bags.qos import qos_profile  # noqa: E402
 
 
 def _battery_bag(path, n=600, dt=0.2, topic="/battery"):

@@ -25,7 +25,7 @@ from __future__ import annotations
 import importlib
 import os
 import shutil
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Iterable, Iterator, Mapping
@@ -113,6 +113,7 @@ class TopicInfo:
     name: str
     msgtype: str
     count: int
+    qos: tuple = ()          # its offered_qos_profiles (rosbags Qos; :mod:`.qos`)
 
 
 @dataclass(frozen=True)
@@ -197,11 +198,12 @@ class BagReader:
             raise BagError(f"bag '{self.path}' ({self.storage_id}) is truncated or corrupt: "
                            f"{_one_line(exc)}") from None
         r = self._reader
-        topics = {c.topic: TopicInfo(c.topic, c.msgtype, 0) for c in r.connections}
+        topics = {c.topic: TopicInfo(c.topic, c.msgtype, 0, tuple(
+            getattr(c.ext, "offered_qos_profiles", None) or ())) for c in r.connections}
         counts: dict[str, int] = {}
         for c in r.connections:
             counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
-        topics = {t: TopicInfo(t, i.msgtype, counts[t]) for t, i in topics.items()}
+        topics = {t: replace(i, count=counts[t]) for t, i in topics.items()}
         self.info = BagInfo(self.path, self.storage_id, self.version, r.start_time,
                             r.end_time, r.message_count, topics)
 
@@ -243,6 +245,8 @@ class BagReader:
         """Raw messages in log-time order (all topics, or those in ``topics``)."""
         r = self._reader
         conns = [c for c in r.connections if topics is None or c.topic in set(topics)]
+        if not conns:        # none of the topics asked for (rosbags would read them all)
+            return
         try:
             for conn, t_ns, data in r.messages(connections=conns):
                 yield BagMessage(conn.topic, conn.msgtype, t_ns, bytes(data))
@@ -259,19 +263,6 @@ def bag_info(path: str | Path) -> BagInfo:
 
 
 # ----------------------------------------------------------------------------- QoS
-def qos_profile(reliable: bool = True, depth: int = 10):
-    """A rosbags Qos for metadata.yaml's offered_qos_profiles (keep last, volatile)."""
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
-
-    inf = QosTime(sec=9223372036, nsec=854775807)   # what rosbag2 writes for "infinite"
-    return Qos(history=QosHistory.KEEP_LAST, depth=depth,
-               reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
-               durability=QosDurability.VOLATILE, deadline=inf, lifespan=inf,
-               liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=inf,
-               avoid_ros_namespace_conventions=False)
-
-
 # ----------------------------------------------------------------------------- writing
 class BagWriter:
     """Atomic rosbag2 writer: MCAP storage, version 9 metadata, zstd chunk compression.

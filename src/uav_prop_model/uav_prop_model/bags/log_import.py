@@ -29,7 +29,8 @@ from pathlib import Path
 from ..aircraft_file import load_aircraft
 from ..autopilot.vehicle_type import AutopilotVehicle, mismatch
 from ..ros import topics as T
-from .io import BagError, BagWriter, qos_profile, type_name
+from .io import BagError, BagWriter, type_name
+from .qos import topic_qos
 
 TOPICS = T.typed(T.FLIGHT_CONDITION, T.BATTERY, T.NAVIGATION, T.MISSION_PLAN)
 
@@ -95,14 +96,13 @@ def write_bag(out: str | Path, items: list[tuple[int, str, object]], *, overwrit
         raise BagError(f"{source}: nothing to import (no battery, airspeed or position data "
                        f"found)")
     items.sort(key=lambda it: it[0])
-    qos = [qos_profile(reliable=True, depth=50)]
     with BagWriter(out, overwrite=overwrite, custom_data=md) as w:
         for topic in sorted({t for _, t, _ in items}):
             want = TOPICS.get(topic)
             got = type_name(next(m for _, t, m in items if t == topic))
             if want is not None and got != want:
                 raise BagError(f"internal: {topic} is {got}, expected {want}")
-            w.add_topic(topic, got, qos)
+            w.add_topic(topic, got, topic_qos(topic, depth=50))
         for t_ns, topic, msg in items:
             w.write(topic, t_ns, msg)
         counts = dict(w.counts)

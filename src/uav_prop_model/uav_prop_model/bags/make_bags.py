@@ -44,7 +44,8 @@ import numpy as np
 
 from . import io as bag_io
 from .command_line import cli_main
-from .io import BagError, BagWriter, node_params, qos_profile
+from .io import BagError, BagWriter, node_params
+from .qos import qos_profile
 
 FLIGHT_TOPIC = "/uav_prop/flight_condition"
 BATTERY_TOPIC = "/mavros/battery"

@@ -14,15 +14,19 @@ receive time, exactly as the nodes' subscriptions would:
 * ``/uav_prop/flight_condition`` -> propulsion ``on_flight_condition`` -> PropulsionState,
   which goes to the estimator's ``on_propulsion`` (as over the reliable topic);
 * ``/battery`` (sensor_msgs/BatteryState) -> propulsion ``on_battery`` and estimator
-  ``on_battery`` -> EstimatorState / EnduranceEstimate / BatteryState estimate.
+  ``on_battery`` -> EstimatorState / EnduranceEstimate / BatteryState estimate, and
+  ``/uav_prop/plan_forecast`` (PlanForecast) when the bag has a plan or navigation;
+* ``/uav_prop/mission_plan`` (MissionPlan, e.g. an autopilot's mission from ``uav_prop
+  import``) -> estimator ``on_plan``; ``/uav_prop/navigation`` (NavigationState) ->
+  estimator ``on_navigation`` (both optional, as for the node).
 
 A **battery-only** bag (no ``/uav_prop/flight_condition``: a multirotor, or no airspeed
 sensor) is accepted: no PropulsionState is produced and the estimator runs alone on the
 measured V x I.
 
 Every output is written at the log time of the input that produced it, beside the inputs
-(copied byte for byte, under their remapped names) and any other bag topic (e.g.
-``/sim/battery_truth``), so OUT has the same topics and types as a live
+(copied byte for byte, under their remapped names, with their QoS) and any other bag topic
+(e.g. ``/sim/battery_truth``), so OUT has the same topics and types as a live
 ``bag_record`` of the graph (:data:`.record.DEFAULT_TOPICS`).
 
 What the run assumed (:class:`~..assumptions.Assumptions`: the aircraft, the pack with each
@@ -45,7 +49,8 @@ from pathlib import Path
 from ..assumptions import PREFIX, Assumptions
 from ..ros import topics as T
 from .io import (NS_PER_S, BagError, BagReader, BagWriter, deserialize, known_type, node_params,
-                 qos_profile, read_metadata, serialize)
+                 read_metadata, serialize)
+from .qos import topic_qos
 
 FLIGHT_TOPIC = T.absolute(T.FLIGHT_CONDITION)
 BATTERY_TOPIC = T.absolute(T.BATTERY)
@@ -53,14 +58,21 @@ PROPULSION_TOPIC = T.absolute(T.PROPULSION_STATE)
 ENDURANCE_TOPIC = T.absolute(T.ENDURANCE)
 ESTIMATOR_STATE_TOPIC = T.absolute(T.ESTIMATOR_STATE)
 BATTERY_ESTIMATE_TOPIC = T.absolute(T.BATTERY_ESTIMATE)
-NEEDED = T.typed(T.FLIGHT_CONDITION, T.BATTERY)
+PLAN_TOPIC = T.absolute(T.MISSION_PLAN)
+NAVIGATION_TOPIC = T.absolute(T.NAVIGATION)
+FORECAST_TOPIC = T.absolute(T.PLAN_FORECAST)
+# every topic the estimator (and propulsion) nodes subscribe to
+NEEDED = T.typed(T.FLIGHT_CONDITION, T.BATTERY, T.MISSION_PLAN, T.NAVIGATION)
 # a battery-only bag (multirotor, no airspeed sensor) has no flight condition: the estimator
-# then runs alone on the measured V x I
-OPTIONAL = (FLIGHT_TOPIC,)
+# then runs alone on the measured V x I; a plan and navigation only where the log has them
+OPTIONAL = (FLIGHT_TOPIC, PLAN_TOPIC, NAVIGATION_TOPIC)
 OUTPUTS = {PROPULSION_TOPIC: "uav_prop_msgs/msg/PropulsionState",
            ENDURANCE_TOPIC: "uav_prop_msgs/msg/EnduranceEstimate",
            ESTIMATOR_STATE_TOPIC: "uav_prop_msgs/msg/EstimatorState",
-           BATTERY_ESTIMATE_TOPIC: "sensor_msgs/msg/BatteryState"}
+           BATTERY_ESTIMATE_TOPIC: "sensor_msgs/msg/BatteryState",
+           FORECAST_TOPIC: "uav_prop_msgs/msg/PlanForecast"}
+# written only when the bag has a plan or navigation (the forecast's inputs)
+FORECAST_INPUTS = (PLAN_TOPIC, NAVIGATION_TOPIC)
 
 
 @dataclass
@@ -117,6 +129,8 @@ class _RemappedReader:
             raise BagError(f"bag '{reader.path}': missing " + ", ".join(missing + wrong)
                            + f" (the bag has: {have}){hint}")
         self.skip = set(inv[t] for t in produced)   # old outputs in the bag are replaced
+        self.forecasts = any(t in inv and reader.info.topics[inv[t]].count
+                             for t in FORECAST_INPUTS)
 
 
 def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | None = None,
@@ -145,7 +159,6 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
             PropulsionMsgProcessor(node_params("propulsion_node", propulsion_params, params_dir)),
             EstimatorMsgProcessor(node_params("estimator_node", estimator_params, params_dir)))
         t_setup = time.perf_counter()
-        qos = [qos_profile(reliable=True, depth=50)]
         unknown = {t: i.msgtype for t, i in r.info.topics.items()
                    if t not in rr.skip and not known_type(i.msgtype)}
         if unknown:   # e.g. mavros_msgs/msg/State: neither used nor copyable, the rest runs
@@ -154,11 +167,13 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                 f"{t} [{typ}]" for t, typ in unknown.items()))
         with BagWriter(out, overwrite=overwrite, custom_data={
                 **meta, "uav_prop.offline_input": str(Path(bag).resolve())}) as w:
-            for t, info in r.info.topics.items():
+            for t, info in r.info.topics.items():   # each input with its QoS (.qos)
                 if t not in rr.skip:
-                    w.add_topic(rr.names[t], info.msgtype, qos)
+                    w.add_topic(rr.names[t], info.msgtype,
+                                list(info.qos) or topic_qos(rr.names[t], depth=50))
             for t, typ in OUTPUTS.items():
-                w.add_topic(t, typ, qos)
+                if t != FORECAST_TOPIC or rr.forecasts:
+                    w.add_topic(t, typ, topic_qos(t, depth=50))
             t_end = math.inf if duration_s is None else r.info.start_ns + duration_s * NS_PER_S
             feed.run(r, rr, w.write, t_end, progress)
             assumed = run_assumptions(feed.est.core, meta, r.info.topics)
@@ -234,6 +249,12 @@ class _Feed:
                     write(ENDURANCE_TOPIC, t_ns, serialize(o.endurance))
                 if o.battery_estimate is not None:
                     write(BATTERY_ESTIMATE_TOPIC, t_ns, serialize(o.battery_estimate))
+                if o.plan_forecast is not None and rr.forecasts:
+                    write(FORECAST_TOPIC, t_ns, serialize(o.plan_forecast))
+            elif topic == PLAN_TOPIC:
+                est.on_plan(msg, t_ns / NS_PER_S)
+            elif topic == NAVIGATION_TOPIC:
+                est.on_navigation(msg, t_ns / NS_PER_S)
         self.n_in = n_in
 
     def _deserialize(self, m, topic: str):

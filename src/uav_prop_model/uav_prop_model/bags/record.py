@@ -7,8 +7,11 @@
   own topics are known up front (:data:`DEFAULT_TOPICS`); any other topic's type is taken from
   the graph once a publisher appears.
 * ``--qos auto`` (default): subscribe when the first publisher is seen, best effort if any
-  publisher is best effort, else reliable (keep last ``--depth``); its offered QoS goes into
-  metadata.yaml as rosbag2 does. ``reliable``/``best_effort`` subscribe at once.
+  publisher is best effort, else reliable (keep last ``--depth``), transient local if every
+  publisher is (the mission plan: :data:`.qos.LATCHED`, so a plan published before the
+  recorder started is recorded); its offered QoS goes into metadata.yaml as rosbag2 does
+  (:mod:`.qos`). ``reliable``/``best_effort`` subscribe at once (latched topics reliable and
+  transient local).
 * Stamps (log time) = receive time on the node clock: sim time with ``--use-sim-time``
   (``/clock``), else wall time.
 * The bag is MCAP with the ``ros2msg`` schemas of every type (Foxglove / PlotJuggler decode
@@ -29,23 +32,12 @@ from pathlib import Path
 
 from ..ros import topics as T
 from .command_line import cli_main
-from .io import BagError, BagWriter, msg_class, qos_profile
+from .io import BagError, BagWriter, msg_class
+from .qos import LATCHED, from_rclpy, topic_qos
 
 DEFAULT_TOPICS: dict[str, str] = T.typed(
     T.FLIGHT_CONDITION, T.BATTERY, T.PROPULSION_STATE, T.ENDURANCE, T.ESTIMATOR_STATE,
-    T.BATTERY_ESTIMATE, T.BATTERY_TRUTH)
-
-
-def _rosbags_qos(p):
-    """rclpy QoSProfile -> rosbags Qos for metadata.yaml (reliability/depth/durability)."""
-    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-    q = qos_profile(reliable=p.reliability != ReliabilityPolicy.BEST_EFFORT,
-                    depth=int(p.depth) if p.depth else 10)
-    if p.durability == DurabilityPolicy.TRANSIENT_LOCAL:
-        from dataclasses import replace
-        from rosbags.interfaces import QosDurability
-        q = replace(q, durability=QosDurability.TRANSIENT_LOCAL)
-    return q
+    T.BATTERY_ESTIMATE, T.BATTERY_TRUTH, T.MISSION_PLAN, T.NAVIGATION, T.PLAN_FORECAST)
 
 
 class BagRecorder:
@@ -114,20 +106,27 @@ class BagRecorder:
             self._subscribe(topic, pubs)
 
     def _subscribe(self, topic: str, pubs) -> None:
-        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         msgtype = self.types[topic]
         cls = msg_class(msgtype)
         if self.qos_mode == "auto":
             best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
                               for p in pubs)
+            latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for p in pubs)
         else:
             best_effort = self.qos_mode == "best_effort"
+            latched = topic in LATCHED and not best_effort
+        # transient local only if every publisher is (else they would not match): a plan
+        # published before the recorder started is still recorded
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.depth,
                          reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
-                                      else ReliabilityPolicy.RELIABLE))
-        offered = [_rosbags_qos(p.qos_profile) for p in pubs[:1]] or \
-            [qos_profile(reliable=not best_effort, depth=10)]
+                                      else ReliabilityPolicy.RELIABLE),
+                         durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                     else DurabilityPolicy.VOLATILE))
+        offered = [from_rclpy(p.qos_profile) for p in pubs[:1]] or \
+            topic_qos(topic, reliable=not best_effort, depth=10)
         self.writer.add_topic(topic, msgtype, offered)
         self.subscribed.add(topic)
         self.subs[topic] = self.node.create_subscription(

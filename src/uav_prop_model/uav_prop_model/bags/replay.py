@@ -1,7 +1,7 @@
 """Play a rosbag2 bag into the live ROS 2 graph (``ros2 bag play`` for where rosbag2 is absent).
 
 ``python -m uav_prop_model.bags.replay BAG [--rate R | --fast] [--loop] [--clock]
-[--remap /mavros/battery:=/battery ...] [--topics T ...] [--qos sensor|reliable]
+[--remap /mavros/battery:=/battery ...] [--topics T ...] [--qos bag|sensor|reliable]
 [--reliable-topics T ...] [--wait-for-subscribers S]``
 
 * Messages go out as their CDR bytes (``Publisher.publish(bytes)``), in log-time order, at
@@ -11,9 +11,11 @@
   40 Hz of wall time) while waiting, so ``use_sim_time`` nodes follow the bag.
 * ``--remap FROM:=TO`` renames topics (absolute names), e.g. ``/mavros/battery:=/battery``
   drives the estimator from a MAVROS log without a code change.
-* QoS: sensor-data (best effort, keep last 5) by default, as an autopilot bridge publishes;
-  ``--qos reliable`` for all topics, ``--reliable-topics`` for some. ``/clock`` is reliable
-  (matches every subscriber).
+* QoS: each topic's own, from the bag's metadata (``offered_qos_profiles``; a reliable topic
+  with a history of ``--depth``), sensor data (best effort, keep last 5) where the bag has
+  none; ``--qos sensor|reliable`` for all topics, ``--reliable-topics`` reliable for some.
+  The mission plan is always latched (reliable, transient local: a node started after the
+  replay still gets the last plan; :mod:`.qos`). ``/clock`` is reliable.
 * ``--warmup S`` plays the first S seconds of the bag at real time, then at the rate: the
   nodes' first callbacks are slow (first deserialisation, model tables) and best-effort
   subscriptions drop what arrives meanwhile.
@@ -30,6 +32,7 @@ from pathlib import Path
 
 from .command_line import cli_main, parse_remaps
 from .io import NS_PER_S, BagError, BagReader, msg_class
+from .qos import qos_profile, replay_qos, to_rclpy
 
 
 @dataclass
@@ -50,16 +53,6 @@ class ReplayStats:
         return self.bag_s / self.wall_s if self.wall_s > 0 else float("inf")
 
 
-def _qos(reliable: bool, depth: int):
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
-                           qos_profile_sensor_data)
-    if not reliable:
-        return qos_profile_sensor_data
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-
-
 class BagPlayer:
     """Publishers for a bag's topics on ``node``; :meth:`play` publishes the messages.
 
@@ -72,6 +65,7 @@ class BagPlayer:
                  loop: bool = False, clock: bool = False, clock_hz: float = 40.0,
                  remaps: dict[str, str] | None = None, topics: list[str] | None = None,
                  reliable: bool = False, reliable_topics: list[str] | None = None,
+                 qos: str = "bag",
                  depth: int = 1000, start_offset_s: float = 0.0,
                  duration_s: float | None = None, warmup_s: float = 0.0):
         if not fast and not rate > 0.0:
@@ -97,17 +91,21 @@ class BagPlayer:
         if unknown:
             raise BagError(f"remap source(s) {unknown} not in bag '{self.bag}' (topics {names})")
         self.topics = names
+        if qos not in ("bag", "sensor", "reliable"):
+            raise BagError(f"qos must be bag|sensor|reliable, got {qos!r}")
         rel = set(reliable_topics or [])
         self.publishers = {}
         for t in names:
             cls = msg_class(self.info.topics[t].msgtype)
             out = self.remaps.get(t, t)
-            self.publishers[t] = node.create_publisher(cls, out, _qos(reliable or t in rel or
-                                                                      out in rel, depth))
+            mode = "reliable" if reliable or t in rel or out in rel else qos
+            self.publishers[t] = node.create_publisher(
+                cls, out, replay_qos(out, list(self.info.topics[t].qos), mode, depth))
         self.clock_pub = None
         if self.clock:
             from rosgraph_msgs.msg import Clock
-            self.clock_pub = node.create_publisher(Clock, "/clock", _qos(True, 10))
+            self.clock_pub = node.create_publisher(Clock, "/clock",
+                                                   to_rclpy(qos_profile(True, 10)))
         self.stats = ReplayStats({self.remaps.get(t, t): 0 for t in names})
         self._stop = False
 
@@ -201,8 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="/clock rate while waiting between messages (wall Hz)")
     ap.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM:=TO")
     ap.add_argument("--topics", nargs="+", help="only these bag topics")
-    ap.add_argument("--qos", choices=("sensor", "reliable"), default="sensor",
-                    help="publisher QoS for all topics (default sensor data, best effort)")
+    ap.add_argument("--qos", choices=("bag", "sensor", "reliable"), default="bag",
+                    help="publisher QoS for all topics (default: each topic's from the bag's "
+                         "metadata)")
     ap.add_argument("--reliable-topics", nargs="+", default=[],
                     help="topics published reliable (keep last --depth) instead")
     ap.add_argument("--depth", type=int, default=1000, help="reliable history depth")
@@ -228,7 +227,7 @@ def _run(argv: list[str] | None) -> int:
     try:
         player = BagPlayer(node, a.bag, rate=a.rate, fast=a.fast, loop=a.loop, clock=a.clock,
                            clock_hz=a.clock_hz, remaps=remaps, topics=a.topics,
-                           reliable=(a.qos == "reliable"), reliable_topics=a.reliable_topics,
+                           qos=a.qos, reliable_topics=a.reliable_topics,
                            depth=a.depth, start_offset_s=a.start_offset,
                            duration_s=a.duration, warmup_s=a.warmup)
         print(f"playing {player.bag}: {player.info.message_count} messages, "

@@ -69,7 +69,8 @@ def read_flight_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarra
 def write_battery_bag(t_s, voltage_v, current_a, out: str | Path) -> Path:
     """A battery-only bag: sensor_msgs/BatteryState on BAG_TOPIC, MAVROS sign (I < 0 out)."""
     from ..ros import conversions as cv
-    from ..bags.io import NS_PER_S, BagWriter, qos_profile
+    from ..bags.io import NS_PER_S, BagWriter
+    from ..bags.qos import qos_profile
 
     with BagWriter(out, overwrite=True,
                    custom_data={"uav_prop.source": "cmu_m100 CSV (CC BY 4.0)"}) as w:
