@@ -260,7 +260,10 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
         if len(st.cmds) == total and st.plan_key != (t, total):
             st.plan_key = (t, total)
             speed = cruise_mps if math.isfinite(cruise_mps) else _cruise(st.params)
-            pl = legs_from_items(list(st.cmds.values()), "ardupilot", st.home, speed)
+            pl = legs_from_items(list(st.cmds.values()), "ardupilot", st.home, speed,
+                                 hovers=st.firmware.startswith("ArduCopter"),
+                                 continue_after_land=int(st.params.get("MIS_OPTIONS", 0)) & 4
+                                 != 0)
             add(PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs, -1), pl.notes))
 
 

@@ -31,6 +31,7 @@ import math
 from dataclasses import dataclass
 
 from ..params import setting
+from ..propulsion.aerodynamics import coordinated_turn_bank_rad
 from .wind import bearing_rad, ground_speed_mps
 
 __all__ = ["Leg", "Plan", "PlanDefaults", "TimedLeg", "plan_from_mission", "resolve",
@@ -59,6 +60,7 @@ class Leg:
     autopilot_item_index: int = -1
     north_m: float = NAN
     east_m: float = NAN
+    turn_radius_m: float = NAN        # a loiter's circle (core only, not yet in the .msg)
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,7 @@ class TimedLeg:
     ground_speed_mps: float = NAN
     start_north_m: float = NAN
     start_east_m: float = NAN
+    bank_angle_rad: float = 0.0       # coordinated turn of a loiter circle (load factor)
 
     def altitude_m(self, dt_s: float) -> float:
         return self.start_altitude_m + self.climb_rate_mps * dt_s
@@ -219,8 +222,10 @@ def _resolve_leg(leg: Leg, i: int, h: float, pos, wind, d: PlanDefaults, elapsed
         dur = math.inf                         # an open loiter: until the reserve
     else:
         dur = 0.0
+    r = leg.turn_radius_m
+    bank = coordinated_turn_bank_rad(v_h, r) if math.isfinite(r) and r > 0.0 else 0.0
     return TimedLeg(i, float(dur), float(va), float(rate), float(h), float(payload), track, gs,
-                    float(pos[0]), float(pos[1]))
+                    float(pos[0]), float(pos[1]), bank)
 
 
 class PlanProgress:
@@ -239,6 +244,7 @@ class PlanProgress:
         self.plan: Plan | None = None
         self.source = ""
         self._starts: list[tuple[int, float]] = []     # (leg index, absolute start time)
+        self._leg_by_item: dict[int, list[int]] = {}   # autopilot item -> its legs
 
     def set_plan(self, plan: Plan, active_leg: int, elapsed_s: float, t_s: float,
                  altitude_m: float, position_m=(NAN, NAN), wind=(0.0, 0.0),
@@ -253,16 +259,29 @@ class PlanProgress:
             starts.append((tl.index, t))
             t = (t_s if k == 0 else t) + tl.duration_s
         self.plan, self._starts, self.source = plan, starts, "plan"
-        self._leg_by_item = {leg.autopilot_item_index: i for i, leg in enumerate(plan.legs)
-                             if leg.autopilot_item_index >= 0}
+        self._leg_by_item = {}
+        for i, leg in enumerate(plan.legs):
+            if leg.autopilot_item_index >= 0:
+                self._leg_by_item.setdefault(leg.autopilot_item_index, []).append(i)
 
     def clear(self) -> None:
         self.plan, self._starts, self.source = None, [], ""
+        self._leg_by_item = {}
+
+    def _scheduled(self, t_s: float) -> tuple[int, float]:
+        leg, start = self._starts[0]
+        for j, t0 in self._starts:
+            if t0 <= t_s:
+                leg, start = j, t0
+        return leg, start
 
     def at(self, t_s: float, autopilot_item: int = -1) -> tuple[int, float]:
         """(active leg, seconds flown on it) at ``t_s``."""
-        if autopilot_item >= 0 and autopilot_item in getattr(self, "_leg_by_item", {}):
-            i = self._leg_by_item[autopilot_item]
+        if autopilot_item >= 0 and autopilot_item in self._leg_by_item:
+            # an item flown several times (DO_JUMP): its first leg at or after the schedule's
+            sched = self._scheduled(t_s)[0]
+            legs = self._leg_by_item[autopilot_item]
+            i = next((k for k in legs if k >= sched), legs[-1])
             for j, t0 in self._starts:
                 if j == i:
                     self.source = "autopilot_item"
@@ -270,8 +289,5 @@ class PlanProgress:
             self.source = "autopilot_item"
             return i, 0.0
         self.source = "time"
-        leg, start = self._starts[0]
-        for j, t0 in self._starts:
-            if t0 <= t_s:
-                leg, start = j, t0
+        leg, start = self._scheduled(t_s)
         return leg, max(0.0, t_s - start)

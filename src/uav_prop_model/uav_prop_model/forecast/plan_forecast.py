@@ -66,21 +66,22 @@ class PowerModel:
         self.solves = 0
 
     def battery_power_w(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
-                        soc: float) -> float:
-        """Battery power incl. the configured payload (NaN if the chain cannot be solved)."""
-        return self.point(airspeed_mps, climb_rate_mps, altitude_m, soc)[0]
+                        soc: float, bank_angle_rad: float = 0.0) -> float:
+        """Battery power incl. the configured payload (NaN if the chain cannot be solved);
+        ``bank_angle_rad``: a steady turn (load factor 1/cos)."""
+        return self.point(airspeed_mps, climb_rate_mps, altitude_m, soc, bank_angle_rad)[0]
 
     def point(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
-              soc: float) -> tuple[float, bool]:
+              soc: float, bank_angle_rad: float = 0.0) -> tuple[float, bool]:
         """(battery power [W], usable: the chain gives it without stall or saturation)."""
         kh = round(altitude_m / self.h_step)
         ks = round(min(max(soc, 0.0), 1.0) / self.s_step)
-        key = (round(airspeed_mps, 2), round(climb_rate_mps, 3), kh, ks)
+        key = (round(airspeed_mps, 2), round(climb_rate_mps, 3), kh, ks, round(bank_angle_rad, 3))
         hit = self._cache.get(key)
         if hit is None:
             pt = self.powertrain
             try:
-                op = pt.solve(FlightCondition(key[0], key[1], kh * self.h_step),
+                op = pt.solve(FlightCondition(key[0], key[1], kh * self.h_step, 0.0, key[4]),
                               pt.battery.initial_state(ks * self.s_step))
                 p = float(op.battery_power_w)
                 hit = (p, not (op.saturated or op.aero.stall)) if math.isfinite(p) \
@@ -273,7 +274,7 @@ def _cached_ground_speed(cache: dict, tl: TimedLeg, held: bool, wind) -> float:
 def _step_power(power: PowerModel, tl: TimedLeg, alt: float, soc: float, load_scale: float,
                 bias_w: float) -> float:
     """Battery power [W] of one step (step 1 of the module docstring)."""
-    p = power.battery_power_w(tl.airspeed_mps, tl.climb_rate_mps, alt, soc)
+    p = power.battery_power_w(tl.airspeed_mps, tl.climb_rate_mps, alt, soc, tl.bank_angle_rad)
     p = p * load_scale + tl.payload_power_w + bias_w
     if not math.isfinite(p):
         raise ValueError(f"leg {tl.index}: the powertrain has no solution at "

@@ -56,6 +56,14 @@ class FlightCondition:
     bank_angle_rad: float = 0.0      # steady coordinated turn
 
 
+def coordinated_turn_bank_rad(speed_mps: float, radius_m: float) -> float:
+    """Bank angle of a steady coordinated turn (circle): tan(phi) = V^2 / (g0 R); the load
+    factor is then 1/cos(phi) (the lift above, the rotor thrust in rotorcraft)."""
+    if not (radius_m > 0.0 and math.isfinite(speed_mps)):
+        return 0.0
+    return math.atan(speed_mps * speed_mps / (G0_MPS2 * radius_m))
+
+
 @dataclass(frozen=True)
 class AeroPoint:
     cl: float
