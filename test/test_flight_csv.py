@@ -30,8 +30,9 @@ def test_solar_surfer_series_units_and_signs():
     assert s.flight_t_s[0] == pytest.approx(t0, abs=0.01)   # PX4 us -> s, the log's own time
     air = (s.flight_t_s > t0 + 600) & (s.flight_t_s < t0 + 800)
     assert 8.0 < np.median(s.airspeed_mps[air]) < 14.0       # true airspeed in flight
-    assert (s.airspeed_mps >= 0).all()                       # negatives clipped ...
-    assert any("clipped to 0" in n for n in s.notes)         # ... and said so
+    unknown = np.isnan(s.airspeed_mps)                       # negatives: unknown ...
+    assert unknown.sum() == 1613 and (s.airspeed_mps[~unknown] >= 0).all()
+    assert any("1613 of 4872 samples: unknown (NaN)" in n for n in s.notes)   # ... said so
     assert 115 < np.nanmedian(s.altitude_m) < 160               # baro altitude AMSL [m]
     assert 1.15 < np.nanmedian(s.air_density_kgpm3) < 1.26   # measured rho
     cur = s.current_a[(s.battery_t_s > t0 + 575) & (s.battery_t_s < t0 + 590)]
@@ -53,8 +54,8 @@ def test_solar_surfer_bag_is_an_imported_log(tmp_path):
     t_ns, m = fcs[0]
     assert m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec == pytest.approx(t_ns / 1e9)
     assert t_ns / 1e9 == pytest.approx(539.330432, abs=0.01)
-    assert all(x.airspeed_mps >= 0 for _, x in fcs)
-    assert "clipped" in res.summary()
+    assert all(x.airspeed_mps >= 0 or math.isnan(x.airspeed_mps) for _, x in fcs)
+    assert "unknown (NaN), not flight" in res.summary()
 
 
 @needs_m100

@@ -24,6 +24,8 @@ Battery selection (``battery_source``): ``battery_status`` = BATTERY_STATUS with
 ``battery_id`` only; ``sys_status`` = SYS_STATUS only; ``auto`` = that BATTERY_STATUS, and
 SYS_STATUS while no such BATTERY_STATUS came for ``battery_timeout_s``. BATTERY_STATUS with
 the bridge's own ``send_battery_id`` (its estimate echoed back) is never a measurement.
+Neither voltage nor current (SYS_STATUS voltage 0/UINT16_MAX, current -1: no battery monitor)
+= no battery data: not published, counted, said in ``mavlink link`` (WARN if nothing else).
 """
 from __future__ import annotations
 
@@ -129,6 +131,7 @@ class BridgeCore:
         self.plan: PlanOut | None = None
         self.plan_version = (-1, NAN, None)
         self.last_battery: D.BatterySample | None = None
+        self.no_battery_data = self.batteries_published = 0
 
     # ------------------------------------------------------------------ input
     def on_message(self, m, now_s: float) -> list:
@@ -213,8 +216,16 @@ class BridgeCore:
         return self._battery(D.sys_status(m), now_s)
 
     def _battery(self, s: D.BatterySample, now_s: float) -> list:
+        if not s.has_data:
+            self.no_battery_data += 1
+            return []
         self.last_battery = s
+        self.batteries_published += 1
         return [BatteryOut(now_s, s)]
+
+    def no_battery_text(self) -> str:
+        return (f"no battery data in {self.no_battery_data} {self._battery_message()} messages "
+                "(voltage 0 or 65535, no current: no battery monitor?), not published")
 
     def _on_vfr_hud(self, m, now_s: float) -> list:
         h = D.vfr_hud(m)
@@ -344,10 +355,13 @@ class BridgeCore:
                 "heartbeat_age_s": silent if math.isfinite(silent) else NAN,
                 "reconnects": self.reconnects, "bad_packets": self.bad_packets,
                 "unknown_messages": self.unknown_messages,
-                "other_system_messages": self.other_system_messages}
-        if self.bad_packets and lvl == LEVEL_OK:
+                "other_system_messages": self.other_system_messages,
+                "no_battery_data": self.no_battery_data}
+        if (self.bad_packets or (self.no_battery_data and not self.batteries_published)) \
+                and lvl == LEVEL_OK:
             lvl = LEVEL_WARN
-        msg = f"{self.link_state}" + (f", {ap.flavour} sysid {ap.system_id}" if ap else "")
+        msg = f"{self.link_state}" + (f", {ap.flavour} sysid {ap.system_id}" if ap else "") + \
+            (f"; {self.no_battery_text()}" if self.no_battery_data else "")
         slow = [f"{name} {self.rates_hz.get(name, 0.0):.1f} Hz (want {want:g})"
                 for name, want in (("VFR_HUD", self.cfg.flight_rate_hz),
                                    (self._battery_message(), self.cfg.battery_rate_hz))

@@ -9,8 +9,12 @@ Sentinels and units (MAVLink common.xml):
   **positive while discharging**; ``current_consumed`` mAh, -1 = unknown;
   ``battery_remaining`` %, -1 = unknown; ``temperature`` cdegC, INT16_MAX = unknown;
   ``time_remaining`` s, 0 = not provided.
-* ``SYS_STATUS``: ``voltage_battery`` mV (UINT16_MAX unknown), ``current_battery`` cA (-1
-  unknown), ``battery_remaining`` % (-1 unknown).
+* ``SYS_STATUS``: ``voltage_battery`` mV (UINT16_MAX unknown; 0 = no battery monitor, as
+  ArduPilot and PX4 send it -> NaN too), ``current_battery`` cA (-1 unknown),
+  ``battery_remaining`` % (-1 unknown). A cell of 0 mV in ``BATTERY_STATUS.voltages[]`` is
+  not measured either. A sample with neither voltage nor current
+  (:attr:`BatterySample.has_data` False) is "no battery data": the bridge does not publish
+  it and counts it.
 * ``VFR_HUD``: ``airspeed`` is the indicated/calibrated airspeed (MAVLink: "typically CAS or
   IAS"); :func:`true_airspeed_mps` turns it into true airspeed with the air density.
 * ``GLOBAL_POSITION_INT``: degE7, mm AMSL, cm/s NED; ``HOME_POSITION``: degE7, mm AMSL.
@@ -82,6 +86,11 @@ class BatterySample:
     cell_voltages_v: tuple[float, ...] = ()
     time_remaining_s: float = NAN
 
+    @property
+    def has_data(self) -> bool:
+        """A measured voltage or current (a remaining % alone is the autopilot's guess)."""
+        return math.isfinite(self.voltage_v) or math.isfinite(self.current_a)
+
 
 @dataclass(frozen=True)
 class VfrHud:
@@ -152,7 +161,8 @@ def _f(v) -> float:
 
 
 def _cells_mv(values, missing: int) -> list[float]:
-    return [float(v) for v in (values or ()) if int(v) != missing]
+    """The measured cells [mV]: ``missing`` and 0 (nothing connected) are not."""
+    return [float(v) for v in (values or ()) if int(v) not in (missing, 0)]
 
 
 def battery_status(m) -> BatterySample:
@@ -172,7 +182,7 @@ def battery_status(m) -> BatterySample:
 
 
 def sys_status(m) -> BatterySample:
-    volt = NAN if int(m.voltage_battery) == UINT16_MAX else m.voltage_battery / 1000.0
+    volt = NAN if int(m.voltage_battery) in (UINT16_MAX, 0) else m.voltage_battery / 1000.0
     cur = NAN if int(m.current_battery) == -1 else m.current_battery / 100.0
     rem = NAN if int(m.battery_remaining) < 0 else min(m.battery_remaining, 100) / 100.0
     return BatterySample(-1, volt, cur, rem, NAN, NAN)

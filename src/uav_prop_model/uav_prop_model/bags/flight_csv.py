@@ -7,8 +7,8 @@ Two public data sets (provenance and columns in their ``SOURCE.md``, ``../shared
   ``*_vehicle_local_position_0.csv``): ``/battery`` from ``voltage_v``/``current_a`` (instance
   ``--battery-instance``, default 1 = propulsion; 0 V / -1 A = not measured -> NaN);
   ``/uav_prop/flight_condition`` at the airspeed rate: true airspeed ``true_airspeed_m_s``
-  (negatives, the sensor's offset at rest on the water, are clipped to 0 and counted in a
-  note: the propulsion node reads airspeed below the aircraft's minimum as "not flying"),
+  (negatives, the sensor's offset at rest on the water, are unknown: NaN, counted in a note,
+  the importers' one rule :func:`~.log_import.unknown_negative_airspeed`),
   climb = -``vz``, ground speed = hypot(``vx``, ``vy``) (latest local position), altitude AMSL =
   ``baro_alt_meter`` and density = ``rho`` (latest air data). Stamps = the PX4 microseconds
   as seconds, as :mod:`.ulog` keeps them.
@@ -36,7 +36,7 @@ import numpy as np
 
 from .command_line import cli_main
 from .io import BagError
-from .log_import import ImportResult, write_bag
+from .log_import import ImportResult, unknown_negative_airspeed, write_bag
 
 NAN = math.nan
 M100_T0_S = 1_600_000_000.0      # stamp of M100 CSV time 0 (2020-09-13, the dataset's year)
@@ -134,12 +134,7 @@ def read_px4_csv(folder: str | Path, battery_instance: int = 1) -> FlightSeries:
         notes.append(f"battery current not measured (PX4 -1) in {int(bad.sum())} of {len(i)} "
                      "samples: NaN")
     t = arsp[us]
-    tas = arsp["true_airspeed_m_s"].copy()
-    neg = tas < 0
-    if neg.any():
-        notes.append(f"negative true airspeed (sensor offset at rest) clipped to 0 in "
-                     f"{int(neg.sum())} of {len(tas)} samples")
-        tas[neg] = 0.0
+    tas = unknown_negative_airspeed(arsp["true_airspeed_m_s"], notes)
     rho = _latest(air[us], air["rho"], t)
     gs = np.hypot(_latest(lpos[us], lpos["vx"], t), _latest(lpos[us], lpos["vy"], t))
     return FlightSeries(

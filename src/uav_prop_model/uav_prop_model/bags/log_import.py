@@ -20,11 +20,19 @@ the vehicle type the autopilot flies (``uav_prop.vehicle_type``, ``uav_prop.vehi
 (``uav_prop.log_pack``), which ``uav_prop offline`` / ``report`` then name; ``--aircraft NAME``
 (or ``aircraft:=NAME``) records the aircraft to run the log on (``uav_prop.aircraft``:
 offline uses it unless given another) and is checked against the autopilot's vehicle type.
+
+One airspeed rule for every importer (:func:`unknown_negative_airspeed`): a negative true
+airspeed is the sensor's zero offset at rest or near hover (a surface vehicle on the water, a
+VTOL hovering), not a measurement: it becomes NaN, "unknown", so the flight condition is not
+a flight sample (the propulsion node rejects it as non-finite and the estimator uses the
+measured power), and the count is a note in the import summary.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from ..aircraft_file import load_aircraft
 from ..autopilot.vehicle_type import AutopilotVehicle, mismatch
@@ -57,6 +65,17 @@ class ImportResult:
         lines += [f"note: {n}" for n in self.notes]
         lines += [f"warning: {w}" for w in self.warnings]
         return "\n".join(lines)
+
+
+def unknown_negative_airspeed(tas, notes: list[str]) -> np.ndarray:
+    """``tas`` [m/s] with its negatives as NaN (module docstring), a note if there were any."""
+    out = np.array(tas, dtype=float)
+    neg = out < 0.0
+    if neg.any():
+        notes.append(f"negative true airspeed (the sensor's offset at rest or near hover) in "
+                     f"{int(neg.sum())} of {len(out)} samples: unknown (NaN), not flight")
+        out[neg] = np.nan
+    return out
 
 
 def add_aircraft_argument(ap) -> None:

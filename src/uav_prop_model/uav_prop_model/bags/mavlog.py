@@ -21,6 +21,13 @@ is taken from a PARAM_VALUE in the log (or ``--cruise-airspeed``).
   climb rate ``BARO.CRt`` [m/s], altitude ``POS.Alt`` [m AMSL], ground speed ``GPS.Spd``.
 * ``POS`` (``Lat``, ``Lng``, ``Alt``) -> navigation, with home from ``ORGN`` (Type 1),
   wind from ``XKF2``/``NKF2`` (``VWN``, ``VWE``: towards north/east).
+* Logs before ArduPilot 3.5/3.6 (no ``BAT``, no ``POS``): ``CURR`` (``Volt``, ``Curr``,
+  ``CurrTot`` [mAh]; an int16 field (format ``h``, ArduPilot 3.2-3.3) is in 1/100 V or A,
+  a float one in V or A) -> ``/battery`` of battery 0; ``GPS`` with a 3D fix (``Status`` >= 3;
+  ``Lat``, ``Lng``, ``Alt`` [m AMSL], ``VZ`` [m/s down]) -> navigation and the altitude and
+  climb rate (-``VZ``, if ``BARO`` has no ``CRt``). Used only when the log has no ``BAT`` /
+  ``POS`` record, and said in the summary. 0 V (no battery monitor) -> NaN; a record with
+  neither voltage nor current is not published (counted).
 * ``CMD`` (``CNum``, ``CId``, ``Prm1..4``, ``Lat``, ``Lng``, ``Alt``, ``Frame``; item 0 = home)
   -> mission plan, with the cruise speed of a ``PARM`` AIRSPEED_CRUISE / TRIM_ARSPD_CM /
   WPNAV_SPEED in the log.
@@ -57,7 +64,8 @@ from .log_import import ImportResult, add_aircraft_argument, check_input, write_
 
 NAN = math.nan
 BIN_TYPES = ["BAT", "ARSP", "BARO", "POS", "GPS", "ORGN", "XKF2", "NKF2", "CMD", "PARM",
-             "MSG", "VER"]
+             "MSG", "VER", "CURR"]
+GPS_FIX_3D = 3
 
 
 def _open(path):
@@ -155,6 +163,9 @@ def _tlog(path, add, cfg: BridgeConfig, vehicle: list) -> list[str]:
         vehicle[0] = from_mav_type(core.autopilot.vehicle_type)
     if core.bad_packets:
         notes.append(f"{core.bad_packets} bad packets skipped")
+    if core.no_battery_data:
+        notes.append(core.no_battery_text() + ("" if core.batteries_published else
+                                               ": no battery data in the log, no /battery"))
     if core.plan is None:
         notes.append("the mission was neither downloaded nor uploaded during this log: no "
                      "mission plan")
@@ -175,12 +186,16 @@ def _dataflash(path, add, battery_id: int, cruise_mps: float, vehicle: list) -> 
             break
         kind = m.get_type()
         try:
+            if kind == "CURR":
+                _df_curr(float(m._timestamp), m, st, battery_id)
+                continue
             _df_record(kind, float(m._timestamp), m.to_dict(), st, add, battery_id,
                        cruise_mps)
         except (KeyError, TypeError, ValueError) as exc:   # a record without a needed field
             bad[kind] = bad.get(kind, 0) + 1
             why[kind] = f"{type(exc).__name__}: {exc}"
     notes = [f"{n} {k} records skipped ({why[k]})" for k, n in bad.items()]
+    notes += _df_legacy_outputs(st, add, battery_id)
     vehicle[0] = from_ardupilot(st.firmware, st.params)
     if vehicle[0] is None:
         notes.append("no ArduPilot firmware (VER/MSG records) in the log: vehicle type unknown")
@@ -188,7 +203,7 @@ def _dataflash(path, add, battery_id: int, cruise_mps: float, vehicle: list) -> 
     if cap is not None:
         vehicle[1] = (f"BATT{'' if battery_id == 0 else battery_id + 1}_CAPACITY {cap:g} mAh"
                       if cap > 0 else "BATT_CAPACITY not set")
-    if not st.n_bat:
+    if not st.n_bat and not st.curr:
         notes.append(f"no BAT records of instance {battery_id}: no /battery")
     if not st.n_arsp:
         notes.append("no ARSP records (no airspeed sensor?): no flight condition")
@@ -213,6 +228,12 @@ class _DfState:
     firmware: str = ""
     n_bat: int = 0
     n_arsp: int = 0
+    n_pos: int = 0
+    baro_crt: bool = False            # BARO has a climb rate (else GPS VZ)
+    no_battery_data: int = 0          # BAT/CURR records without voltage and current
+    gps_no_fix: int = 0
+    curr: list = field(default_factory=list)      # CURR -> BatteryOut (if no BAT)
+    gps_nav: list = field(default_factory=list)   # GPS -> NavOut (if no POS)
 
 
 def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
@@ -224,17 +245,25 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
             return
         rem = g.get("RemPct", NAN)
         st.n_bat += 1
-        add(BatteryOut(t, D.BatterySample(
+        s = D.BatterySample(
             inst, g["Volt"] if g.get("Volt", 0) > 0 else NAN, float(g.get("Curr", NAN)),
             rem / 100.0 if 0 <= rem <= 100 else NAN, g.get("CurrTot", NAN) / 1000.0,
-            float(g.get("Temp", NAN)))))
+            float(g.get("Temp", NAN)))
+        if s.has_data:
+            add(BatteryOut(t, s))
+        else:
+            st.no_battery_data += 1
     elif kind == "BARO" and int(g.get("I", 0)) == 0:
         p_pa, t_k = g.get("Press", NAN), g.get("Temp", NAN) + 273.15
         st.rho = D.baro_density_kgpm3(p_pa, t_k)
-        st.climb = float(g.get("CRt", NAN))
+        st.baro_crt = "CRt" in g
+        if st.baro_crt:
+            st.climb = float(g["CRt"])
     elif kind == "GPS" and int(g.get("I", 0)) == 0:
         st.gs = float(g.get("Spd", NAN))
+        _df_gps(t, g, st)
     elif kind == "POS":
+        st.n_pos += 1
         st.alt = float(g["Alt"])
         add(NavOut(t, D.GlobalPosition(g["Lat"], g["Lng"], st.alt, NAN, NAN, NAN), st.home,
                    st.wind, 0, -1))
@@ -262,6 +291,66 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
             speed = cruise_mps if math.isfinite(cruise_mps) else _cruise(st.params)
             pl = legs_from_items(list(st.cmds.values()), "ardupilot", st.home, speed)
             add(PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs, -1), pl.notes))
+
+
+def _df_curr(t: float, m, st: _DfState, battery_id: int) -> None:
+    """An old ``CURR`` record (module docstring) into ``st.curr``."""
+    if battery_id != 0:
+        return
+    g, fmt = m.to_dict(), m.fmt
+
+    def value(name: str) -> float:
+        if name not in g:
+            return NAN
+        code = fmt.format[fmt.colhash[name]] if name in fmt.colhash else "f"
+        return float(g[name]) / (100.0 if code in "hHiI" else 1.0)
+
+    volt, cur = value("Volt"), value("Curr")
+    s = D.BatterySample(0, volt if volt > 0 else NAN, cur, NAN,
+                        value("CurrTot") / 1000.0, float(g.get("Temp", NAN)))
+    if s.has_data:
+        st.curr.append(BatteryOut(t, s))
+    else:
+        st.no_battery_data += 1
+
+
+def _df_gps(t: float, g: dict, st: _DfState) -> None:
+    """A GPS record's position (3D fix only) into ``st.gps_nav``; its altitude and climb
+    rate while the log has no ``POS`` / ``BARO.CRt``."""
+    if "Lat" not in g or "Lng" not in g or "Alt" not in g:
+        return
+    if int(g.get("Status", GPS_FIX_3D)) < GPS_FIX_3D:
+        st.gps_no_fix += 1
+        return
+    vd = float(g.get("VZ", NAN))
+    if not st.n_pos:
+        st.alt = float(g["Alt"])
+    if not st.baro_crt:
+        st.climb = -vd
+    st.gps_nav.append(NavOut(t, D.GlobalPosition(float(g["Lat"]), float(g["Lng"]),
+                                                 float(g["Alt"]), NAN, NAN, vd),
+                             st.home, st.wind, 0, -1))
+
+
+def _df_legacy_outputs(st: _DfState, add, battery_id: int) -> list[str]:
+    """CURR batteries if the log has no BAT, GPS positions if no POS; the notes."""
+    notes = []
+    if st.curr and not st.n_bat:
+        for o in st.curr:
+            add(o)
+        notes.append(f"no BAT records: the battery is from {len(st.curr)} CURR records "
+                     "(ArduPilot before 3.6)")
+    if st.gps_nav and not st.n_pos:
+        for o in st.gps_nav:
+            add(o)
+        notes.append(f"no POS records: the position is from {len(st.gps_nav)} GPS records "
+                     "with a 3D fix (ArduPilot before 3.5)")
+    if st.gps_no_fix and not st.n_pos:
+        notes.append(f"{st.gps_no_fix} GPS records without a 3D fix: no position")
+    if st.no_battery_data:
+        notes.append(f"{st.no_battery_data} battery records of instance {battery_id} without "
+                     "voltage or current (0 V: no battery monitor?): not published")
+    return notes
 
 
 def _cruise(params: dict[str, float]) -> float:

@@ -6,8 +6,9 @@ Read with pyulog. Topics used (PX4 uORB names and units):
   not finite = not measured -> NaN), ``current_a`` (positive discharging; PX4 writes -1 when
   the current is not measured -> NaN), ``remaining`` [0..1] (-1 -> NaN), ``temperature``,
   ``voltage_cell_v[]`` of ``cell_count`` cells, ``capacity`` [mAh] -> Ah.
-* ``airspeed_validated.true_airspeed_m_s`` -> ``/uav_prop/flight_condition`` at its rate, with
-  the latest climb rate (-``vehicle_local_position.vz``), ground speed
+* ``airspeed_validated.true_airspeed_m_s`` (negative = unknown: NaN, counted,
+  :func:`~.log_import.unknown_negative_airspeed`) -> ``/uav_prop/flight_condition`` at its
+  rate, with the latest climb rate (-``vehicle_local_position.vz``), ground speed
   (hypot(vx, vy)), altitude AMSL (``vehicle_global_position.alt``, else
   ``vehicle_air_data.baro_alt_meter``) and density (``vehicle_air_data.rho``). No
   ``airspeed_validated`` (a multicopter) -> no flight condition (the bag is battery-only and
@@ -38,7 +39,8 @@ from ..autopilot.bridge_core import BatteryOut, FlightOut, NavOut
 from .command_line import cli_main
 from .io import BagError
 from ..ros.param_overrides import aircraft_args
-from .log_import import ImportResult, add_aircraft_argument, check_input, write_bag
+from .log_import import (ImportResult, add_aircraft_argument, check_input,
+                         unknown_negative_airspeed, write_bag)
 
 NAN = math.nan
 
@@ -119,7 +121,7 @@ def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
                      "battery-only")
     else:
         t = arsp.t
-        tas = arsp.field("true_airspeed_m_s")
+        tas = unknown_negative_airspeed(arsp.field("true_airspeed_m_s"), notes)
         climb = -_pick(lpos.field("vz"), lpos.latest(t)) if lpos else np.full(len(t), NAN)
         gs = (np.hypot(_pick(lpos.field("vx"), lpos.latest(t)),
                        _pick(lpos.field("vy"), lpos.latest(t))) if lpos
