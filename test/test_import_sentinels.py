@@ -150,3 +150,21 @@ def test_ulog_vtol_negative_airspeed_is_unknown(tmp_path):
     assert len(fc) == 20 and all(math.isnan(m.airspeed_mps) for m in fc[:8])
     assert fc[8].airspeed_mps == pytest.approx(14.0)
     assert "in 8 of 20 samples: unknown (NaN)" in res.summary()
+
+
+def test_ulog_battery_without_data_is_not_written(tmp_path):
+    w = ULogWriter()
+    w.define("battery_status", [("uint64_t", "timestamp"), ("float", "voltage_v"),
+                                ("float", "current_a"), ("float", "remaining")])
+    w.define("airspeed_validated", [("uint64_t", "timestamp"), ("float", "true_airspeed_m_s")])
+    w.subscribe_all()
+    for k in range(10):
+        t = 1_000_000 + 100_000 * k
+        w.data("battery_status", timestamp=t, voltage_v=0.0 if k < 6 else 12.3,
+               current_a=-1.0, remaining=-1.0)
+        w.data("airspeed_validated", timestamp=t + 1, true_airspeed_m_s=14.0)
+    log = tmp_path / "nobatt.ulg"
+    log.write_bytes(bytes(w.buf))
+    res = ulog2bag.convert(log, tmp_path / "bag")
+    assert res.counts["/battery"] == 4
+    assert "no battery data (0 V and no current) in 6 of 10" in res.summary()

@@ -206,13 +206,20 @@ def convert(path, out, *, battery_instance: int = 1, time_offset_s: float | None
         items.append((int(round(t_s * 1e9)), "/" + topic, msg))
 
     inst = battery_instance if s.kind == "px4_csv" else 0
+    no_data = 0
     for t, v, i in zip(s.battery_t_s + off, s.voltage_v, s.current_a):
-        add(t, BatteryOut(float(t), D.BatterySample(inst, float(v), float(i), NAN, NAN, NAN)))
+        b = D.BatterySample(inst, float(v), float(i), NAN, NAN, NAN)
+        if b.has_data:
+            add(t, BatteryOut(float(t), b))
+        else:
+            no_data += 1
+    notes = s.notes + ([f"no battery data (0 V and no current) in {no_data} of "
+                        f"{len(s.voltage_v)} battery samples: not written"] if no_data else [])
     cols = zip(s.flight_t_s + off, s.airspeed_mps, s.climb_rate_mps, s.altitude_m,
                s.air_density_kgpm3, s.ground_speed_mps)
     for t, tas, climb, alt, rho, gs in cols:
         add(t, FlightOut(float(t), float(tas), float(climb), float(alt), float(rho), float(gs)))
-    return write_bag(out, items, overwrite=overwrite, source=s.source, notes=s.notes)
+    return write_bag(out, items, overwrite=overwrite, source=s.source, notes=notes)
 
 
 def _run(argv) -> int:

@@ -4,7 +4,8 @@ Read with pyulog. Topics used (PX4 uORB names and units):
 
 * ``battery_status`` (instance ``--battery-instance``) -> ``/battery``: ``voltage_v`` (0 or
   not finite = not measured -> NaN), ``current_a`` (positive discharging; PX4 writes -1 when
-  the current is not measured -> NaN), ``remaining`` [0..1] (-1 -> NaN), ``temperature``,
+  the current is not measured -> NaN; a sample with neither is no battery data: not
+  written, counted in a note), ``remaining`` [0..1] (-1 -> NaN), ``temperature``,
   ``voltage_cell_v[]`` of ``cell_count`` cells, ``capacity`` [mAh] -> Ah.
 * ``airspeed_validated.true_airspeed_m_s`` (negative = unknown: NaN, counted,
   :func:`~.log_import.unknown_negative_airspeed`) -> ``/uav_prop/flight_condition`` at its
@@ -156,7 +157,7 @@ def _battery(bat: _Topic, instance: int, add, t_s, notes: list[str]) -> None:
     ncell = bat.field("cell_count", 0.0)
     cap = bat.field("capacity", -1.0)
     cells = [bat.field(f"voltage_cell_v[{i}]", 0.0) for i in range(14)]
-    no_current = 0
+    no_current = no_data = 0
     for i, t in enumerate(bat.t):
         v = volt[i] if volt[i] > 0 else NAN
         c = cur[i]
@@ -169,12 +170,19 @@ def _battery(bat: _Topic, instance: int, add, t_s, notes: list[str]) -> None:
         s = D.BatterySample(instance, v, c,
                             rem[i] if 0.0 <= rem[i] <= 1.0 else NAN,
                             NAN, temp[i] if math.isfinite(temp[i]) else NAN, cv_)
+        if not s.has_data:
+            no_data += 1
+            continue
         msg = add(t, BatteryOut(t_s(t), s))
         if cap[i] > 0:
             msg.capacity = msg.design_capacity = cap[i] / 1000.0
     if no_current:
         notes.append(f"battery current not measured (PX4 -1) in {no_current} of "
                      f"{len(bat.t)} samples: NaN")
+    if no_data:
+        notes.append(f"no battery data (0 V and no current) in {no_data} of {len(bat.t)} "
+                     "battery_status samples: not written" +
+                     (": no /battery" if no_data == len(bat.t) else ""))
 
 
 def _navigation(ulog, gpos: _Topic, add, t_s) -> None:
