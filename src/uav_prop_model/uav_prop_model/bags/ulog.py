@@ -4,10 +4,12 @@ Read with pyulog. Topics used (PX4 uORB names and units):
 
 * ``battery_status`` (instance ``--battery-instance``) -> ``/battery``: ``voltage_v`` (0 or
   not finite = not measured -> NaN), ``current_a`` (positive discharging; PX4 writes -1 when
-  the current is not measured -> NaN), ``remaining`` [0..1] (-1 -> NaN), ``temperature``,
+  the current is not measured -> NaN; a sample with neither is no battery data: not
+  written, counted in a note), ``remaining`` [0..1] (-1 -> NaN), ``temperature``,
   ``voltage_cell_v[]`` of ``cell_count`` cells, ``capacity`` [mAh] -> Ah.
-* ``airspeed_validated.true_airspeed_m_s`` -> ``/uav_prop/flight_condition`` at its rate, with
-  the latest climb rate (-``vehicle_local_position.vz``), ground speed
+* ``airspeed_validated.true_airspeed_m_s`` (negative = unknown: NaN, counted,
+  :func:`~.log_import.unknown_negative_airspeed`) -> ``/uav_prop/flight_condition`` at its
+  rate, with the latest climb rate (-``vehicle_local_position.vz``), ground speed
   (hypot(vx, vy)), altitude AMSL (``vehicle_global_position.alt``, else
   ``vehicle_air_data.baro_alt_meter``) and density (``vehicle_air_data.rho``). No
   ``airspeed_validated`` (a multicopter) -> no flight condition (the bag is battery-only and
@@ -38,7 +40,8 @@ from ..autopilot.bridge_core import BatteryOut, FlightOut, NavOut
 from .command_line import cli_main
 from .io import BagError
 from ..ros.param_overrides import aircraft_args
-from .log_import import ImportResult, add_aircraft_argument, check_input, write_bag
+from .log_import import (ImportResult, add_aircraft_argument, check_input,
+                         unknown_negative_airspeed, write_bag)
 
 NAN = math.nan
 
@@ -119,7 +122,7 @@ def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
                      "battery-only")
     else:
         t = arsp.t
-        tas = arsp.field("true_airspeed_m_s")
+        tas = unknown_negative_airspeed(arsp.field("true_airspeed_m_s"), notes)
         climb = -_pick(lpos.field("vz"), lpos.latest(t)) if lpos else np.full(len(t), NAN)
         gs = (np.hypot(_pick(lpos.field("vx"), lpos.latest(t)),
                        _pick(lpos.field("vy"), lpos.latest(t))) if lpos
@@ -154,7 +157,7 @@ def _battery(bat: _Topic, instance: int, add, t_s, notes: list[str]) -> None:
     ncell = bat.field("cell_count", 0.0)
     cap = bat.field("capacity", -1.0)
     cells = [bat.field(f"voltage_cell_v[{i}]", 0.0) for i in range(14)]
-    no_current = 0
+    no_current = no_data = 0
     for i, t in enumerate(bat.t):
         v = volt[i] if volt[i] > 0 else NAN
         c = cur[i]
@@ -167,12 +170,19 @@ def _battery(bat: _Topic, instance: int, add, t_s, notes: list[str]) -> None:
         s = D.BatterySample(instance, v, c,
                             rem[i] if 0.0 <= rem[i] <= 1.0 else NAN,
                             NAN, temp[i] if math.isfinite(temp[i]) else NAN, cv_)
+        if not s.has_data:
+            no_data += 1
+            continue
         msg = add(t, BatteryOut(t_s(t), s))
         if cap[i] > 0:
             msg.capacity = msg.design_capacity = cap[i] / 1000.0
     if no_current:
         notes.append(f"battery current not measured (PX4 -1) in {no_current} of "
                      f"{len(bat.t)} samples: NaN")
+    if no_data:
+        notes.append(f"no battery data (0 V and no current) in {no_data} of {len(bat.t)} "
+                     "battery_status samples: not written" +
+                     (": no /battery" if no_data == len(bat.t) else ""))
 
 
 def _navigation(ulog, gpos: _Topic, add, t_s) -> None:
