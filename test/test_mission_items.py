@@ -175,3 +175,40 @@ def test_plan_progress_clear_forgets_the_items():
     pr.set_plan(plan, 0, 0.0, 0.0, 100.0)
     pr.clear()
     assert pr._leg_by_item == {}
+
+
+def test_a_multirotor_hover_is_planned_at_zero_airspeed():
+    """Issue 24 item 2: NAV_DELAY / a timed loiter on a multirotor is a hover: 0 m/s, also
+    after resolve (airspeed 0 is not 'use the default' for a vehicle that hovers)."""
+    from uav_prop_model.forecast.plan import PlanDefaults
+    p = plan_of([home_item(), item(1, 22, z=30.0), item(2, 93, p1=20.0), item(3, 19, p1=30.0),
+                 item(4, 18, p1=2.0, p3=30.0)], hovers=True)
+    hover = [leg for leg in p.legs if leg.kind == KIND_LOITER and math.isnan(leg.turn_radius_m)]
+    assert len(hover) == 2 and all(leg.airspeed_mps == 0.0 for leg in hover)
+    assert p.legs[-1].airspeed_mps == 15.0                      # LOITER_TURNS circles
+    timed = resolve(Plan("p", tuple(p.legs)), 0, 0.0, 488.0,
+                    defaults=PlanDefaults(hovers=True))
+    hovering = [i for i, leg in enumerate(p.legs) if leg in hover]
+    assert [timed[i].airspeed_mps for i in hovering] == [0.0, 0.0]
+    assert timed[-1].airspeed_mps == 15.0
+    assert timed[1].duration_s == 20.0 and timed[1].bank_angle_rad == 0.0
+
+
+def test_a_fixed_wing_zero_airspeed_leg_still_means_the_default():
+    from uav_prop_model.forecast.plan import PlanDefaults
+    p = plan_of([home_item(), item(1, 22, z=30.0), item(2, 93, p1=20.0)])
+    assert p.legs[1].airspeed_mps == 15.0                       # a circle at cruise
+    plan = Plan("p", (Leg(KIND_LOITER, 0.0, duration_s=60.0),))
+    assert resolve(plan, 0, 0.0, 100.0)[0].airspeed_mps == 14.0
+    assert resolve(plan, 0, 0.0, 100.0, defaults=PlanDefaults(hovers=True)
+                   )[0].airspeed_mps == 0.0
+
+
+def test_the_forecast_of_a_rotorcraft_plans_hovers_at_zero():
+    from uav_prop_model.forecast.processor import ForecastProcessor
+
+    class Hovering:
+        hovers = True
+
+    assert ForecastProcessor(Hovering()).defaults.hovers
+    assert not ForecastProcessor(object()).defaults.hovers

@@ -16,7 +16,8 @@ item is named in ``notes`` (does not move the aircraft / not modelled), never dr
 Loiters carry their circle as ``turn_radius_m`` (param3, else ``default_loiter_radius_m``):
 the forecast flies it at the coordinated-turn bank (load factor 1/cos(phi)). A multirotor
 (``hovers``) holds position on a timed/unlimited loiter, a NAV_DELAY or a waypoint hold (no
-circle); LOITER_TURNS circles for every vehicle.
+circle, airspeed 0: a hover, which the forecast flies at 0 m/s); LOITER_TURNS circles for
+every vehicle.
 
 A landing (LAND, VTOL_LAND, RTL) ends the mission, as ArduPilot does it (AP_Mission
 ``continue_after_land_check_for_takeoff``, ModeAuto ``verify_land``): when the landing is
@@ -201,16 +202,18 @@ class _Walker:
         self.lat, self.lon = it.latitude_deg, it.longitude_deg
         return d
 
-    def leg(self, kind: int, seq: int, **kw) -> None:
-        self.legs.append(Leg(kind, self.speed, self.alt, latitude_deg=self.lat,
+    def leg(self, kind: int, seq: int, speed: float | None = None, **kw) -> None:
+        self.legs.append(Leg(kind, self.speed if speed is None else speed, self.alt, latitude_deg=self.lat,
                              longitude_deg=self.lon, autopilot_item_index=seq, **kw))
 
     def hold(self, seq: int, duration_s: float, radius_m: float = 0.0, circles: bool = False
              ) -> None:
         """A loiter here: a circle (fixed wing, or ``circles``) or a hover (multirotor)."""
         r = abs(radius_m) if radius_m else self.radius
-        self.leg(KIND_LOITER, seq, duration_s=duration_s,
-                 turn_radius_m=r if circles or not self.hovers else NAN)
+        if circles or not self.hovers:
+            self.leg(KIND_LOITER, seq, duration_s=duration_s, turn_radius_m=r)
+        else:
+            self.leg(KIND_LOITER, seq, 0.0, duration_s=duration_s)
 
     def item(self, it: MissionItem) -> bool:
         """Add the legs of one item; True when it lands (the mission may end there)."""

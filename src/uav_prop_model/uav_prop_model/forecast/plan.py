@@ -78,6 +78,7 @@ class PlanDefaults:
     climb_rate_mps: float = 1.0
     descent_rate_mps: float = 0.5
     home_altitude_m: float = 0.0
+    hovers: bool = False              # the vehicle hovers (multirotor, VTOL): see _airspeed
 
 
 @dataclass(frozen=True)
@@ -178,9 +179,20 @@ def resolve(plan: Plan, active_leg: int, elapsed_s: float, altitude_m: float,
     return out
 
 
+def _airspeed(leg: Leg, d: PlanDefaults) -> float:
+    """The leg's airspeed; NaN or 0 = the default cruise airspeed, except a loiter without a
+    circle at airspeed 0 on a vehicle that hovers (``d.hovers``): a hover, 0 m/s."""
+    if leg.airspeed_mps > 0.0:
+        return leg.airspeed_mps
+    if d.hovers and leg.airspeed_mps == 0.0 and leg.kind == KIND_LOITER and \
+            not leg.turn_radius_m > 0.0:
+        return 0.0
+    return d.cruise_airspeed_mps
+
+
 def _resolve_leg(leg: Leg, i: int, h: float, pos, wind, d: PlanDefaults, elapsed: float,
                  from_here: bool, active: bool) -> TimedLeg:
-    va = leg.airspeed_mps if leg.airspeed_mps > 0.0 else d.cruise_airspeed_mps
+    va = _airspeed(leg, d)
     wn = leg.wind_north_mps if math.isfinite(leg.wind_north_mps) else wind[0]
     we = leg.wind_east_mps if math.isfinite(leg.wind_east_mps) else wind[1]
     payload = leg.payload_power_w if math.isfinite(leg.payload_power_w) else 0.0
@@ -192,7 +204,8 @@ def _resolve_leg(leg: Leg, i: int, h: float, pos, wind, d: PlanDefaults, elapsed
             leg.kind in (KIND_CLIMB, KIND_LAND) or math.isfinite(rate)):
         if not math.isfinite(rate) or rate == 0.0 or (rate > 0.0) != (target > h):
             rate = d.climb_rate_mps if target > h else -d.descent_rate_mps
-        rate = min(abs(rate), 0.9 * va) * (1.0 if target > h else -1.0)
+        rate = min(abs(rate), 0.9 * va if va > 0.0 else abs(rate)) * (
+            1.0 if target > h else -1.0)
         climb_s = (target - h) / rate
     else:
         rate, climb_s = 0.0, NAN

@@ -23,7 +23,7 @@ speeds (:mod:`.best_speeds`). Settings: :class:`~.settings.ForecastSettings`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from . import uncertainty as unc
 from .battery_estimate import BatteryEstimate
@@ -90,6 +90,9 @@ class ForecastProcessor:
     def __init__(self, powertrain, settings: ForecastSettings | None = None):
         self.s = settings or ForecastSettings()
         self.powertrain = powertrain
+        # a hover leg (airspeed 0) is flown at 0 m/s by a vehicle that hovers
+        self.defaults = replace(self.s.defaults, hovers=bool(getattr(powertrain, "hovers",
+                                                                     False)))
         self.power = PowerModel(powertrain) if powertrain is not None else None
         self.load = LoadLearner(self.s.window_s, self.s.load_bias_tau_s,
                                 min_rel_sigma=self.s.min_load_rel_sigma)
@@ -111,7 +114,7 @@ class ForecastProcessor:
             return ""
         try:
             self.progress.set_plan(plan, active_leg, elapsed_s, t_s, self._altitude(plan),
-                                   self._position(), self._wind(), self.s.defaults)
+                                   self._position(), self._wind(), self.defaults)
         except ValueError as exc:
             self.plan_note = f"plan refused: {exc}"
             return self.plan_note
@@ -209,7 +212,7 @@ class ForecastProcessor:
         s, plan, bias = self.s, self.progress.plan, self.load.bias_w
         item = self.nav[7] if self.nav else -1
         leg, el = self.progress.at(t_s, item)
-        legs = resolve(plan, leg, el, h, pos, wind, s.defaults)
+        legs = resolve(plan, leg, el, h, pos, wind, self.defaults)
         traj = integrate_plan(legs, bat.circuit, bat.state, self.power, reserve_soc,
                               bias_w=bias, dt_s=s.forecast_dt_s, horizon_s=s.horizon_s, wind=wind)
         out.forecast, out.plan_name, out.active_leg = "plan", plan.name, leg
