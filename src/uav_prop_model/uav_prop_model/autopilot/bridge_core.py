@@ -31,13 +31,14 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from ..estimation.input_checks import LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, DiagEntry
+from ..estimation.input_checks import LEVEL_OK, LEVEL_STALE, LEVEL_WARN, DiagEntry
 from . import decode as D
 from .flavour import CruiseSpeedFetch, cruise_params, rate_requests
-from .mission_legs import Leg, active_leg, legs_from_items
-from .mission_sync import MissionDownload, Request, item_from_msg
+from .bridge_plan import MissionPlanner, PlanOut, mission_diag, mission_options_read
+from .mission_legs import active_leg
+from .mission_sync import MissionDownload, MissionItem, Request, item_from_msg
 from .vehicle_type import vehicle_diag
 
 NAN = math.nan
@@ -91,16 +92,6 @@ class NavOut:
     mission_current_item: int
 
 
-@dataclass(frozen=True)
-class PlanOut:
-    t_s: float
-    name: str
-    legs: list[Leg]
-    active_leg: int
-    notes: list[str] = field(default_factory=list)
-    active_leg_elapsed_s: float = NAN   # 0 when published because the active leg changed
-
-
 class BridgeCore:
     """See the module docstring."""
 
@@ -129,6 +120,7 @@ class BridgeCore:
         self.mission: MissionDownload | None = None
         self.cruise: CruiseSpeedFetch | None = None
         self.plan: PlanOut | None = None
+        self.planner = MissionPlanner()
         self.plan_version = (-1, NAN, None)
         self.last_battery: D.BatterySample | None = None
         self.no_battery_data = self.batteries_published = 0
@@ -164,8 +156,7 @@ class BridgeCore:
             return
         if self.mission is not None:
             self.outbox += self.mission.tick(now_s)
-        if self.cruise is not None:
-            self.outbox += self.cruise.tick(now_s)
+        self.outbox += [q for r in (self.cruise, self.planner.options) if r for q in r.tick(now_s)]
 
     def drain(self) -> list[Request]:
         out, self.outbox = self.outbox, []
@@ -193,9 +184,12 @@ class BridgeCore:
             self.cruise = CruiseSpeedFetch(cruise_params(hb.flavour, hb.fixed_wing),
                                            hb.system_id, hb.component_id,
                                            self.cfg.param_timeout_s)
-            self.outbox += self.cruise.start(now_s)
-        elif self.cruise is not None and self.cruise.failed:
-            self.outbox += self.cruise.start(now_s)
+            self.planner.options = mission_options_read(hb, self.cfg.param_timeout_s)
+            self.outbox += self.cruise.start(now_s) + self.planner.options.start(now_s)
+        else:
+            for read in (self.cruise, self.planner.options):
+                if read is not None and read.failed:
+                    self.outbox += read.start(now_s)
         self.outbox += self.mission.start(now_s)       # (again after a reconnect)
         if self.cfg.request_rates:
             self.outbox += rate_requests(self.cfg, hb)
@@ -277,6 +271,8 @@ class BridgeCore:
         if self.mission is not None and self.mission.needs_refresh(
                 mc.total, home_item=self.autopilot.flavour == "ardupilot"):
             self.outbox += self.mission.start(now_s)
+        if changed and self.planner.outside(self.plan, self.mission.items, mc.seq):
+            return self._rebuild_plan(now_s, start=mc.seq)
         if changed and self.plan is not None:
             idx = active_leg(self.plan.legs, mc.seq)
             if idx != self.plan.active_leg:
@@ -306,9 +302,14 @@ class BridgeCore:
 
     def _on_param(self, m, now_s: float) -> list:
         p = D.param_value(m)
-        if self.cruise is not None and self.cruise.on_param(p.name, p.value):
-            return self._rebuild_plan(now_s)
-        return []
+        reads = [r for r in (self.cruise, self.planner.options) if r is not None]
+        return self._rebuild_plan(now_s) if any(r.on_param(p.name, p.value) for r in reads) \
+            else []
+
+    def on_uploaded(self, items: list[MissionItem], now_s: float) -> list:
+        """A mission a ground station uploaded and the autopilot accepted (seen in a log)."""
+        self.mission.items, self.mission.version = list(items), self.mission.version + 1
+        return self._rebuild_plan(now_s)
 
     # ------------------------------------------------------------------ plan
     def cruise_airspeed_mps(self) -> float:
@@ -316,19 +317,23 @@ class BridgeCore:
             return self.cfg.cruise_airspeed_mps
         return self.cruise.value_mps if self.cruise is not None else NAN
 
-    def _rebuild_plan(self, now_s: float) -> list:
+    def _rebuild_plan(self, now_s: float, start: int | None = None) -> list:
+        """The plan again if what it is built from changed (:mod:`.bridge_plan`); a new
+        download starts at the current item, as does ``start``."""
         if self.mission is None or self.mission.version == 0 or self.autopilot is None:
             return []
-        key = (self.mission.version, self.cruise_airspeed_mps(), self.home)
+        pl, cruise = self.planner, self.cruise_airspeed_mps()
+        if start is not None or self.plan_version[0] != self.mission.version:
+            pl.start_item = self.mission_current if start is None else start
+        key = (self.mission.version, cruise, self.home, pl.start_item,
+               pl.continue_after_land, self.autopilot.vehicle_type)
         if key == self.plan_version:
             return []
         self.plan_version = key
-        p = legs_from_items(self.mission.items, self.autopilot.flavour, self.home,
-                            self.cruise_airspeed_mps())
-        if p.home is not None and self.home is None:
-            self.home = p.home
-        self.plan = PlanOut(now_s, "autopilot", p.legs, active_leg(p.legs, self.mission_current),
-                            p.notes)
+        self.plan, home = pl.build(self.mission.items, self.autopilot, self.home, cruise,
+                                   pl.start_item, self.mission_current, now_s)
+        if home is not None and self.home is None:
+            self.home = home
         return [self.plan]
 
     # ------------------------------------------------------------------ diagnostics
@@ -374,16 +379,9 @@ class BridgeCore:
                          {f"{k}_hz": v for k, v in sorted(self.rates_hz.items())}),
                vehicle_diag(ap.vehicle_type if ap else None, self.cfg.aircraft,
                             self.cfg.vehicle_type)]
-        ms = self.mission
-        if ms is not None:
-            mlvl = LEVEL_ERROR if ms.state == "failed" else LEVEL_OK
-            out.append(DiagEntry("mission", mlvl, ms.error or ms.state, {
-                "items": len(ms.items), "legs": len(self.plan.legs) if self.plan else 0,
-                "downloads": ms.downloads, "failures": ms.failures, "resends": ms.resends,
-                "current_item": self.mission_current,
-                "cruise_airspeed_mps": self.cruise_airspeed_mps(),
-                "cruise_parameter": (self.cruise.name if self.cruise else "") or "none",
-                "notes": "; ".join(self.plan.notes) if self.plan else ""}))
+        if self.mission is not None:
+            out.append(mission_diag(self.mission, self.plan, self.mission_current,
+                                    self.cruise_airspeed_mps(), self.cruise))
         return out
 
 

@@ -8,8 +8,11 @@ VFR_HUD -> flight condition, BATTERY_STATUS/SYS_STATUS -> battery (``--battery-i
 ``--battery-source``), GLOBAL_POSITION_INT/HOME_POSITION/WIND(_COV)/EXTENDED_SYS_STATE ->
 navigation, and the mission if the ground station downloaded it during the log
 (MISSION_COUNT / MISSION_ITEM_INT from the autopilot) or uploaded one (items from the ground
-station, accepted by the autopilot's MISSION_ACK) -> mission plan. The cruise parameter
-is taken from a PARAM_VALUE in the log (or ``--cruise-airspeed``).
+station, accepted by the autopilot's MISSION_ACK) -> mission plan, built as the bridge
+builds it (:mod:`~uav_prop_model.autopilot.bridge_plan`: a multirotor HEARTBEAT hovers, the
+plan starts at MISSION_CURRENT's item and again past a landing that ended it, MIS_OPTIONS
+from a PARAM_VALUE in the log). The cruise parameter is taken from a PARAM_VALUE in the log
+(or ``--cruise-airspeed``).
 
 ``.bin`` (ArduPilot's onboard log), messages and units:
 
@@ -149,13 +152,8 @@ def _tlog(path, add, cfg: BridgeConfig, vehicle: list) -> list[str]:
             add(o)
         core.drain()                  # a log cannot be asked anything
         items = upload.on(m, core.autopilot.system_id) if core.autopilot else None
-        if items is not None:
-            pl = legs_from_items(items, core.autopilot.flavour, core.home,
-                                 core.cruise_airspeed_mps())
-            core.plan = PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs,
-                                                                    core.mission_current),
-                                pl.notes)
-            add(core.plan)
+        for o in core.on_uploaded(items, t) if items is not None else []:
+            add(o)
     notes = []
     if core.autopilot is None:
         notes.append("no autopilot HEARTBEAT in the log: nothing decoded")
