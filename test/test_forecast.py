@@ -270,3 +270,26 @@ def test_best_speeds(pt):
         tail.best_range_airspeed_mps
     assert head.best_range_ground_speed_mps == pytest.approx(
         head.best_range_airspeed_mps - 6.0, abs=1e-6)
+
+
+def test_reserve_not_reached_within_the_plan_only_when_the_lower_bound_says_so(pt):
+    """Issue 24 item 4: with the plan ending a little after the forecast reaches the reserve
+    (bench aged pack: 74 % of forecasts said 'not reached', it was, 164 s before the end), the
+    flag follows the lower bound of the time to reserve, not the median."""
+    c = pt.battery
+
+    def flag(plan_s, soc_sigma):
+        fp = ForecastProcessor(pt)
+        fp.set_flight(14.0, 300.0)
+        fp.set_plan(Plan("p", (Leg(duration_s=plan_s, airspeed_mps=14.0),)), 0, 0.0, 0.0)
+        o = fp.forecast(0.0, BatteryEstimate(c, tuple(c.initial_state(0.8)), 0.8, soc_sigma),
+                        0.2)
+        return o
+
+    t_res = flag(36000.0, 0.001).time_to_reserve_s
+    o = flag(0.95 * t_res, 0.05)           # the median after the plan end, the bound before
+    assert o.time_to_reserve_s > o.plan_remaining_s > o.time_to_reserve_lower_s
+    assert o.reserve_reached
+    o = flag(0.7 * t_res, 0.001)           # even the lower bound after the plan end
+    assert o.time_to_reserve_lower_s > o.plan_remaining_s and not o.reserve_reached
+    assert flag(1.1 * t_res, 0.001).reserve_reached

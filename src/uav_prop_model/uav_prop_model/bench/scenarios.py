@@ -307,6 +307,10 @@ PLAN_SCENARIOS = (
     ("dynamic_payload_step", "dynamic", dict(
         payload_step_w=40.0, payload_step_t_s=900.0,
         description="unplanned payload: +40 W battery power from 15 min (truth only)")),
+    ("dynamic_aged_pack", "dynamic", dict(
+        capacity_scale=0.85, resistance_scale=1.5,
+        description="pack aged: capacity -15 %, resistances +50 % (the configuration does not "
+                    "know)")),
     ("climb400_nominal", "climb400", dict(description="climb to 400 m, survey, descent, "
                                                       "loiter, transit")),
     ("sprints_nominal", "sprints", dict(description="cruise with 4 x 2 min sprints at 22 m/s")),

@@ -31,7 +31,7 @@ from .best_speeds import best_speeds
 from .constant_power import ConstantPower, constant_power_result
 from .load_forecast import LoadLearner, RealisedError
 from .plan import Plan, PlanProgress, TimedLeg, resolve
-from .plan_forecast import PlanForecastResult, PowerModel, integrate_plan
+from .plan_forecast import LIMIT_RESERVE, PlanForecastResult, PowerModel, integrate_plan
 from .settings import ForecastSettings
 from .way_home import point_of_no_return_bounds
 from .wind import bearing_rad, mean_ground_speed_mps
@@ -54,7 +54,7 @@ class ForecastOutput:
     landing_soc_lower: float = NAN
     landing_soc_upper: float = NAN
     landing_voltage_v: float = NAN
-    reserve_reached: bool = False
+    reserve_reached: bool = False        # within the plan, at the time-to-reserve lower bound
     cutoff_reached: bool = False
     limit_leg: int = -1
     time_to_reserve_s: float = NAN
@@ -282,7 +282,11 @@ class ForecastProcessor:
             sig_l = unc.landing_soc_sigma(src, traj.landing_charge_c, cmax)
             out.landing_soc_lower, out.landing_soc_upper = unc.interval(
                 traj.landing_soc, sig_l, s.forecast_coverage)
-            out.reserve_reached, out.cutoff_reached = traj.reserve_reached, traj.cutoff_reached
+            # "reserve not reached within the plan" only when the lower bound says so
+            out.reserve_reached = traj.reserve_reached or (
+                traj.limit == LIMIT_RESERVE
+                and out.time_to_reserve_lower_s <= traj.plan_remaining_s)
+            out.cutoff_reached = traj.cutoff_reached
             out.limit_leg = traj.limit_leg
         return src
 
