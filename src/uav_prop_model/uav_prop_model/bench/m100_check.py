@@ -53,16 +53,6 @@ def _logs(data_dir: Path, flights) -> list[segments.FlightLog]:
     return out
 
 
-def _errors(model, terms, windows) -> dict:
-    pred = np.array([model(terms, w) for w in windows])
-    meas = np.array([w.power_w for w in windows])
-    rel = (pred - meas) / meas
-    return {"predicted_w": pred.tolist(), "relative": rel.tolist(),
-            "mean_abs_relative": float(np.mean(np.abs(rel))),
-            "mean_relative": float(np.mean(rel)),
-            "energy_relative": float((pred.sum() - meas.sum()) / meas.sum())}
-
-
 def run(data_dir: str | Path | None = None, description: str | Path | None = None,
         fit_flights=FIT_FLIGHTS, check_flights=CHECK_FLIGHTS,
         terms=multirotor.DEFAULT_FIT) -> dict:
@@ -81,8 +71,8 @@ def run(data_dir: str | Path | None = None, description: str | Path | None = Non
     return {"description": str(af.path), "criteria": crit, "prior": prior, "fit": res,
             "train": train, "check": check, "fit_flights": fit_flights,
             "check_flights": check_flights,
-            "calibrated": _errors(model, res.terms, check),
-            "described": _errors(model, {k: t.mean for k, t in prior.items()}, check)}
+            "calibrated": fit.window_errors(model, res.terms, check),
+            "described": fit.window_errors(model, {k: t.mean for k, t in prior.items()}, check)}
 
 
 def render(out: dict) -> str:
@@ -92,12 +82,7 @@ def render(out: dict) -> str:
              f"{ff[0]:03d}-{ff[-1]:03d}, check on {len(out['check'])} {CHECK_WINDOW_S:.0f} s "
              f"airborne windows of held-out flights {cf[0]:03d}-{cf[-1]:03d}",
              f"criteria: {out['criteria']}",
-             f"description: {out['description']}", "term: described +/- sigma -> fitted +/- sigma"]
-    for k in res.term_order:
-        lines.append(f"  {k}: {prior[k].mean:.4g} +/- {prior[k].sigma:.2g} -> "
-                     f"{res.terms[k]:.4g} +/- {res.sigma[k]:.2g}")
-    lines.append(f"fit residual RMS {res.residual_rms_w:.1f} W ({res.relative_error:.1%} of the "
-                 f"mean power), noise scale {res.noise_scale:.2f}")
+             f"description: {out['description']}", *fit.term_lines(res, prior)]
     meas = np.array([w.power_w for w in out["check"]])
     lines.append(f"held-out windows: measured mean {meas.mean():.1f} W "
                  f"(range {meas.min():.0f}-{meas.max():.0f} W)")

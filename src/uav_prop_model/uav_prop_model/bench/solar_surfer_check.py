@@ -42,15 +42,6 @@ def default_data_dir() -> Path:
     return shared_data("flights", "solar_surfer")
 
 
-def _errors(model, terms, windows) -> dict:
-    pred = np.array([model(terms, w) for w in windows])
-    meas = np.array([w.power_w for w in windows])
-    rel = (pred - meas) / meas
-    return {"predicted_w": pred.tolist(), "relative": rel.tolist(),
-            "mean_abs_relative": float(np.mean(np.abs(rel))),
-            "energy_relative": float((pred.sum() - meas.sum()) / meas.sum())}
-
-
 def run(data_dir: str | Path | None = None, description: str | Path | None = None,
         split_s: float = SPLIT_S) -> dict:
     """Fit before ``split_s``, check after; the figures as a dict (see module docstring)."""
@@ -67,8 +58,8 @@ def run(data_dir: str | Path | None = None, description: str | Path | None = Non
     res = fit.fit_segments(model, train, prior)
     return {"description": str(desc_path), "criteria": crit, "prior": prior, "fit": res,
             "train": train, "check": check,
-            "calibrated": _errors(model, res.terms, check),
-            "described": _errors(model, {k: t.mean for k, t in prior.items()}, check)}
+            "calibrated": fit.window_errors(model, res.terms, check),
+            "described": fit.window_errors(model, {k: t.mean for k, t in prior.items()}, check)}
 
 
 def render(out: dict) -> str:
@@ -76,12 +67,7 @@ def render(out: dict) -> str:
     lines = [f"Solar Surfer flight 3: fit on {res.n_segments} steady segments before "
              f"{SPLIT_S:.0f} s after t0 ({out['criteria']}), check on "
              f"{len(out['check'])} {CHECK_WINDOW_S:.0f} s airborne windows after",
-             f"description: {out['description']}", "term: described +/- sigma -> fitted +/- sigma"]
-    for k in res.term_order:
-        lines.append(f"  {k}: {prior[k].mean:.4g} +/- {prior[k].sigma:.2g} -> "
-                     f"{res.terms[k]:.4g} +/- {res.sigma[k]:.2g}")
-    lines.append(f"fit residual RMS {res.residual_rms_w:.1f} W ({res.relative_error:.1%} of the "
-                 f"mean power), noise scale {res.noise_scale:.2f}")
+             f"description: {out['description']}", *fit.term_lines(res, prior)]
     lines.append("check window [s after t0]: measured W | described W | calibrated W")
     for i, w in enumerate(out["check"]):
         lines.append(f"  {w.t_start_s - T0_S:6.0f}-{w.t_end_s - T0_S:4.0f}: "

@@ -170,3 +170,46 @@ def fit_segments(power_w: PowerModel, segments: Sequence[Any], prior: Mapping[st
            for s in segments]
     return fit_terms(power_w, segments, meas, sig, prior,
                      logs=[getattr(s, "log", "") for s in segments], **kwargs)
+
+
+# ---- what the vehicle-type models and the checks share --------------------------------------
+def prior_terms(values: Mapping[str, float], uncertainty: Mapping[str, float], terms,
+                sigma_default: Mapping[str, tuple[str, float]],
+                bounds: Mapping[str, tuple[float, float]], clamp: bool = False
+                ) -> dict[str, Term]:
+    """The prior of ``terms``: each described value in ``values``, its sigma the file's
+    ``uncertainty`` or ``sigma_default`` (``("rel", s)``: s x |value|, ``("abs", s)``: s),
+    its ``bounds``; ``clamp``: the value held inside its bounds (a sentinel value such as a
+    multirotor's figure of merit 0). The caller has checked the names."""
+    out = {}
+    for k in terms:
+        kind, s = sigma_default[k]
+        sigma = float(uncertainty[k]) if k in uncertainty else \
+            (s * abs(values[k]) if kind == "rel" else s)
+        lo, hi = bounds[k]
+        out[k] = Term(min(max(values[k], lo), hi) if clamp else values[k], sigma, lo, hi)
+    return out
+
+
+def window_errors(power_w: PowerModel, terms: Mapping[str, float], windows) -> dict:
+    """The model's power at ``terms`` against the measured ``power_w`` of each window (a
+    held-out check): predictions, relative errors, their mean |.| and mean, and the energy's
+    relative error."""
+    pred = np.array([power_w(terms, w) for w in windows])
+    meas = np.array([w.power_w for w in windows])
+    rel = (pred - meas) / meas
+    return {"predicted_w": pred.tolist(), "relative": rel.tolist(),
+            "mean_abs_relative": float(np.mean(np.abs(rel))),
+            "mean_relative": float(np.mean(rel)),
+            "energy_relative": float((pred.sum() - meas.sum()) / meas.sum())}
+
+
+def term_lines(res: FitResult, prior: Mapping[str, Term]) -> list[str]:
+    """The report lines of a fit: each term described -> fitted, with sigmas, and the
+    residual."""
+    lines = ["term: described +/- sigma -> fitted +/- sigma"]
+    lines += [f"  {k}: {prior[k].mean:.4g} +/- {prior[k].sigma:.2g} -> "
+              f"{res.terms[k]:.4g} +/- {res.sigma[k]:.2g}" for k in res.term_order]
+    lines.append(f"fit residual RMS {res.residual_rms_w:.1f} W ({res.relative_error:.1%} of "
+                 f"the mean power), noise scale {res.noise_scale:.2f}")
+    return lines

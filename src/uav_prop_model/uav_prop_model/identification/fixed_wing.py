@@ -18,12 +18,11 @@ not a flight condition the point-mass polar describes).
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Mapping
 
 from ..aircraft_file import IDENTIFIED_KEYS, AircraftFile
 from ..propulsion.efficiency_chain import EfficiencyChain
-from .fit import Term
+from .fit import Term, prior_terms
 
 # hard bounds of each term (physical range)
 BOUNDS = {"cd0": (1e-4, 0.5), "k_induced": (1e-4, 1.0), "cl_min_drag": (-1.0, 1.5),
@@ -80,17 +79,11 @@ def described_chain(af: AircraftFile) -> EfficiencyChain:
 def prior_from_aircraft(af: AircraftFile, terms=DEFAULT_FIT) -> dict[str, Term]:
     """The prior of the ``terms`` to fit: the described value, the ``uncertainty`` sigma (or
     :data:`SIGMA_DEFAULT`), :data:`BOUNDS`."""
-    values = term_values(af)
-    unc = af.data.get("uncertainty") or {}
-    out = {}
-    for k in terms:
-        if k not in TERMS:
-            raise DescriptionError(f"unknown term {k!r} (terms: {', '.join(TERMS)})")
-        kind, s = SIGMA_DEFAULT[k]
-        sigma = float(unc[k]) if k in unc else (s * abs(values[k]) if kind == "rel" else s)
-        lo, hi = BOUNDS[k]
-        out[k] = Term(values[k], sigma, lo, hi)
-    return out
+    bad = [k for k in terms if k not in TERMS]
+    if bad:
+        raise DescriptionError(f"unknown term {bad[0]!r} (terms: {', '.join(TERMS)})")
+    return prior_terms(term_values(af), af.data.get("uncertainty") or {}, terms,
+                       SIGMA_DEFAULT, BOUNDS)
 
 
 class FixedWingPower:
@@ -119,9 +112,3 @@ class FixedWingPower:
         aero = chain.aircraft.evaluate(v, climb, float(point.air_density_kgpm3),
                                        float(getattr(point, "accel_mps2", 0.0)))
         return chain.battery_power_w(aero.thrust_power_w)
-
-
-def relative_errors(model, terms: Mapping[str, float], points) -> list[float]:
-    """(model - measured) / measured power of each point (``point.power_w``)."""
-    return [(model(terms, p) - p.power_w) / p.power_w if p.power_w else math.nan
-            for p in points]

@@ -36,7 +36,7 @@ from ..propulsion import atmosphere
 from ..propulsion.aerodynamics import FlightCondition
 from ..propulsion.rotorcraft import ROTORCRAFT_PARAMS, RotorcraftChain
 from ..propulsion.vehicle import power_chain
-from .fit import Term
+from .fit import Term, prior_terms
 from .fixed_wing import DescriptionError
 from .segments import SegmentCriteria
 
@@ -83,17 +83,12 @@ def term_values(af: AircraftFile, identified: bool = False) -> dict[str, float]:
 
 def prior_from_aircraft(af: AircraftFile, terms=DEFAULT_FIT) -> dict[str, Term]:
     """The prior of the ``terms`` to fit (see the module docstring)."""
-    values = term_values(af)
-    unc = af.data.get("uncertainty") or {}
-    out = {}
-    for k in terms:
-        if k not in TERMS:
-            raise DescriptionError(f"unknown multirotor term {k!r} (terms: {', '.join(TERMS)})")
-        kind, s = SIGMA_DEFAULT[k]
-        sigma = float(unc[k]) if k in unc else (s * abs(values[k]) if kind == "rel" else s)
-        lo, hi = BOUNDS[k]
-        out[k] = Term(min(max(values[k], lo), hi), sigma, lo, hi)
-    return out
+    bad = [k for k in terms if k not in TERMS]
+    if bad:
+        raise DescriptionError(f"unknown multirotor term {bad[0]!r} (terms: "
+                               f"{', '.join(TERMS)})")
+    return prior_terms(term_values(af), af.data.get("uncertainty") or {}, terms,
+                       SIGMA_DEFAULT, BOUNDS, clamp=True)
 
 
 def hover_current_a(chain: RotorcraftChain) -> float:
