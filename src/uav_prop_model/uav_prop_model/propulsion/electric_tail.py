@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 from ..battery.circuit import BatteryCircuit, PowerLimitError
 
-__all__ = ["ElectricTail", "solve_electric_tail", "esc_flags"]
+__all__ = ["ElectricTail", "solve_electric_tail", "esc_flags", "chain_flags"]
 
 _FP_TOL_V = 1e-6
 _FP_MAX_ITER = 6
@@ -69,6 +69,30 @@ def solve_electric_tail(esc_model, bat: BatteryCircuit, battery_state, motor_pow
         v_t = 1e-3
         esc = esc_model.operating_point(v_t, p_m, motor_voltage_v, i_m)
     return ElectricTail(esc, i_b, v_t, power_limited)
+
+
+def chain_flags(prop, esc_model, esc, motor_current_a: float, power_limited: bool,
+                terminal_v: float, cutoff_v: float, flags: list[str], stall: bool = False
+                ) -> bool:
+    """Append every chain's flags to ``flags`` in one order (propeller saturated, the ESC's
+    limits, battery power limit, propeller rpm / advance ratio extrapolated, stall, battery
+    below cut-off); True when the point is saturated (propeller, ESC or battery)."""
+    sat = bool(prop.saturated)
+    if sat:
+        flags.append("propeller_saturated")
+    sat = esc_flags(esc_model, esc, motor_current_a, flags) or sat
+    if power_limited:
+        sat = True
+        flags.append("battery_power_limit")
+    if prop.rpm_extrapolated:
+        flags.append("prop_rpm_extrapolated")
+    if prop.j_extrapolated:
+        flags.append("prop_j_extrapolated")
+    if stall:
+        flags.append("stall")
+    if terminal_v < cutoff_v:
+        flags.append("battery_below_cutoff")
+    return sat
 
 
 def esc_flags(esc_model, esc, motor_current_a: float, flags: list[str]) -> bool:

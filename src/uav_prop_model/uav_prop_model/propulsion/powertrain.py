@@ -44,7 +44,7 @@ from ..params import validate_params
 from ..battery.circuit import BatteryCircuit
 from ..battery.chemistry import BatteryParams
 from ..config import config_dir as _default_config_dir
-from .electric_tail import esc_flags, solve_electric_tail
+from .electric_tail import chain_flags, solve_electric_tail
 from .components import esc_from_section, motor_from_section, propeller_from_section
 from .esc import Esc, EscPoint
 from .motor import MotorFit, MotorPoint
@@ -172,23 +172,8 @@ class Powertrain:
         thrust_power = prop.thrust_n * v
         overall = thrust_power / p_prop if (p_prop > 0.0 and thrust_power > 0.0) else 0.0
 
-        sat = False
-        if prop.saturated:
-            sat = True
-            flags.append("propeller_saturated")
-        if esc_flags(esc_model, esc, i_m, flags):
-            sat = True
-        if power_limited:
-            sat = True
-            flags.append("battery_power_limit")
-        if prop.rpm_extrapolated:
-            flags.append("prop_rpm_extrapolated")
-        if prop.j_extrapolated:
-            flags.append("prop_j_extrapolated")
-        if aero.stall:
-            flags.append("stall")
-        if v_t < self._v_cut:
-            flags.append("battery_below_cutoff")
+        sat = chain_flags(prop, esc_model, esc, i_m, power_limited, v_t, self._v_cut, flags,
+                          aero.stall)
         return OperatingPoint(aero, prop, mot, esc, i_b, v_t, v_t * i_b, p_prop, payload,
                               bat.soc(battery_state), overall, sat, tuple(flags))
 

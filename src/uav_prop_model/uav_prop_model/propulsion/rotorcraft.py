@@ -38,7 +38,7 @@ import numpy as np
 
 from . import atmosphere
 from .aerodynamics import G0_MPS2, AeroPoint, FlightCondition
-from .electric_tail import esc_flags, solve_electric_tail
+from .electric_tail import chain_flags, solve_electric_tail
 from .powertrain import OperatingPoint
 from .rotor_momentum import (DEFAULT_INDUCED_POWER_FACTOR, PROFILE_GROWTH_K,
                              hover_induced_velocity_mps, in_vortex_ring_state,
@@ -153,19 +153,7 @@ class RotorcraftChain:
             self.esc, self.battery, battery_state, p_m, mot.voltage_v, i_m,
             self.payload_power_w, n)
         p_prop = n * esc.input_power_w
-        sat = bool(prop.saturated)
-        if sat:
-            flags.append("propeller_saturated")
-        sat = esc_flags(self.esc, esc, i_m, flags) or sat
-        if limited:
-            sat = True
-            flags.append("battery_power_limit")
-        if prop.j_extrapolated:
-            flags.append("prop_j_extrapolated")
-        if prop.rpm_extrapolated:
-            flags.append("prop_rpm_extrapolated")
-        if v_t < self._v_cut:
-            flags.append("battery_below_cutoff")
+        sat = chain_flags(prop, self.esc, esc, i_m, limited, v_t, self._v_cut, flags)
         overall = ideal_w / p_prop if p_prop > 0.0 and ideal_w > 0.0 else 0.0
         return OperatingPoint(aero, prop, mot, esc, i_b, v_t, v_t * i_b, p_prop,
                               self.payload_power_w, self.battery.soc(battery_state),
