@@ -92,5 +92,8 @@ def test_uav_prop_import_recognises_the_folder_and_the_csv(tmp_path):
     assert importer_for(str(SS)) == "uav_prop_model.bags.flight_csv"
     assert main(["import", str(SS), "--out", str(tmp_path / "a")]) == 0
     assert (tmp_path / "a" / "metadata.yaml").is_file()
-    if M100.is_file():
-        assert main(["import", str(M100), "--out", str(tmp_path / "b")]) == 0
+    if M100.is_file():       # aircraft:= on every import, recorded for offline and report
+        assert main(["import", str(M100), "--out", str(tmp_path / "b"),
+                     "aircraft:=dji_m100"]) == 0
+        from uav_prop_model.bags.io import read_metadata
+        assert "dji_m100" in str(read_metadata(tmp_path / "b"))

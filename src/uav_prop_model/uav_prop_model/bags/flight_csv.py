@@ -34,9 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..ros import topics as T
+from ..ros.param_overrides import aircraft_args
 from .command_line import cli_main
 from .io import BagError
-from .log_import import ImportResult, unknown_negative_airspeed, write_bag
+from .log_import import (ImportResult, add_aircraft_argument, unknown_negative_airspeed,
+                         write_bag)
 
 NAN = math.nan
 M100_T0_S = 1_600_000_000.0      # stamp of M100 CSV time 0 (2020-09-13, the dataset's year)
@@ -189,9 +192,10 @@ def is_flight_csv(path: str | Path) -> bool:
 
 
 def convert(path, out, *, battery_instance: int = 1, time_offset_s: float | None = None,
-            overwrite: bool = False) -> ImportResult:
+            overwrite: bool = False, aircraft: str = "") -> ImportResult:
     """Write the bag of one flight (see module docstring); ``time_offset_s`` [s] is added to
-    every time (default: 0 for PX4, :data:`M100_T0_S` for an M100 CSV)."""
+    every time (default: 0 for PX4, :data:`M100_T0_S` for an M100 CSV); ``aircraft``: the
+    aircraft file the log is of, recorded in the bag (as the other importers)."""
     from ..autopilot import decode as D
     from ..autopilot.bridge_core import BatteryOut, FlightOut
     from ..ros.mavlink_bridge_node import output_to_msg
@@ -203,7 +207,7 @@ def convert(path, out, *, battery_instance: int = 1, time_offset_s: float | None
 
     def add(t_s: float, o) -> None:
         topic, msg = output_to_msg(o)
-        items.append((int(round(t_s * 1e9)), "/" + topic, msg))
+        items.append((int(round(t_s * 1e9)), T.absolute(topic), msg))
 
     inst = battery_instance if s.kind == "px4_csv" else 0
     no_data = 0
@@ -219,7 +223,8 @@ def convert(path, out, *, battery_instance: int = 1, time_offset_s: float | None
                s.air_density_kgpm3, s.ground_speed_mps)
     for t, tas, climb, alt, rho, gs in cols:
         add(t, FlightOut(float(t), float(tas), float(climb), float(alt), float(rho), float(gs)))
-    return write_bag(out, items, overwrite=overwrite, source=s.source, notes=notes)
+    return write_bag(out, items, overwrite=overwrite, source=s.source, notes=notes,
+                     aircraft=aircraft)
 
 
 def _run(argv) -> int:
@@ -236,9 +241,10 @@ def _run(argv) -> int:
                     help="seconds added to every time (default 0 for PX4, "
                          f"{M100_T0_S:.0f} for M100)")
     ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
-    a = ap.parse_args(argv)
+    add_aircraft_argument(ap)
+    a = ap.parse_args(aircraft_args(argv, to="--aircraft"))
     res = convert(a.log, a.out, battery_instance=a.battery_instance,
-                  time_offset_s=a.time_offset, overwrite=a.overwrite)
+                  time_offset_s=a.time_offset, overwrite=a.overwrite, aircraft=a.aircraft)
     print(res.summary())
     return 0
 
