@@ -183,9 +183,22 @@ class AircraftFile:
                 f"+/-{100 * self.power_rel_std:.0f} %; {self.path})")
 
 
+_LOADED: dict[tuple, AircraftFile] = {}     # (path, mtime, size) -> the file, read once
+
+
 def load_aircraft(name_or_path: str = "") -> AircraftFile:
-    """Find, read and check an aircraft file (ConfigError with the file and key)."""
+    """Find, read and check an aircraft file (ConfigError with the file and key). A file is
+    read once while it is unchanged (the nodes ask for it from several parts and, before the
+    cell count is known, for every battery sample); treat the result as read-only."""
     path = aircraft_path(name_or_path)
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _LOADED:
+        _LOADED[key] = _read_aircraft(path)
+    return _LOADED[key]
+
+
+def _read_aircraft(path: Path) -> AircraftFile:
     data = read_yaml(path)
     bad = sorted(set(data) - set(TOP_KEYS))
     if bad:
