@@ -36,7 +36,7 @@ from ..bags.command_line import cli_main
 from ..bags.io import BagError, BagReader, deserialize, NS_PER_S
 from ..aircraft_file import AircraftFile, load_aircraft
 from ..config import ConfigError
-from ..identification import fit, fixed_wing, multirotor, segments
+from ..identification import fit, fixed_wing, identification_of, multirotor, segments
 from ..ros import topics as T
 
 FLIGHT = T.absolute(T.FLIGHT_CONDITION)
@@ -109,14 +109,6 @@ def with_absolute_files(af: AircraftFile) -> dict:
             v = {**v, "file": str(af.section_file(k))}
         out[k] = v
     return out
-
-
-def identification_of(af: AircraftFile):
-    """The identification module of the file's vehicle type (``FixedWingPower`` /
-    ``MultirotorPower`` model, ``prior_from_aircraft``, ``DEFAULT_FIT``, ``TERMS``)."""
-    if af.vehicle_type == "multirotor":
-        return multirotor
-    return fixed_wing
 
 
 def model_prior_criteria(af: AircraftFile, terms=None, criteria_overrides=None):

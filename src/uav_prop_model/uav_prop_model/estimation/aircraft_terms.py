@@ -55,8 +55,8 @@ def _model_of(af):
     """(power function, prior) of the aircraft's identifiable terms, or (None, why): the
     identification's model of its vehicle type on the file's chain (identified terms
     applied), the prior its values with the identified sigma (else the described one)."""
-    from ..identification import fixed_wing as fw, multirotor as mr
-    ident_mod = mr if af.vehicle_type == "multirotor" else fw
+    from ..identification import fixed_wing as fw, identification_of, multirotor as mr
+    ident_mod = identification_of(af)
     try:
         ident_mod.check_aircraft(af)
     except fw.DescriptionError as exc:
