@@ -14,12 +14,17 @@ with the autopilot's topics remapped. Exits 2 with a one-line message on a bad p
 """
 from __future__ import annotations
 
+if __name__ == "__main__":   # python -m: Ctrl-C while the imports below load is a clean exit
+    from uav_prop_model.interrupt import catch
+    catch()
+
 import argparse
 import sys
 
 import yaml
 
 from ..config import ConfigError
+from ..interrupt import caught
 from ..ros import param_overrides
 from ..params import ParameterError
 
@@ -59,13 +64,23 @@ def overrides_from(args, nodes=None) -> dict:
 
 
 def main(argv=None) -> int:
+    """Ctrl-C / SIGTERM at any moment (start-up included) is a clean exit 0: a flag checked
+    between callbacks (:mod:`~uav_prop_model.interrupt`), not an exception inside one."""
+    with caught() as stop:
+        return _main(argv, stop)
+
+
+def _main(argv, stop) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     argv = param_overrides.aircraft_args(sys.argv[1:] if argv is None else argv)
     args = parse_args(remove_ros_args(["bringup"] + list(argv))[1:])
-    rclpy.init(args=["bringup"] + list(argv))
+    if stop:
+        return 0
+    rclpy.init(args=["bringup"] + list(argv), signal_handler_options=SignalHandlerOptions.NO)
     graph = None
     try:
         from ..ros.graph import ORDER, Graph
@@ -77,25 +92,23 @@ def main(argv=None) -> int:
         # (--only propulsion_node,estimator_node) the system clock (no /clock to wait for)
         graph = Graph(nodes=nodes, overrides=overrides_from(args, nodes), executor=args.executor,
                       params_dir=args.params_dir, use_sim_time="mission_player" in nodes)
-        graph.wait_for_discovery(10.0)
-        graph.start()
+        graph.wait_for_discovery(10.0, stop=lambda: bool(stop))
+        if not stop:
+            graph.start()
         player = graph.nodes.get("mission_player")
-        graph.spin_until(lambda: bool(args.exit_at_end and player is not None and player.done))
+        graph.spin_until(lambda: bool(stop) or bool(
+            args.exit_at_end and player is not None and player.done))
     except (ParameterError, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass        # Ctrl-C: rclpy's SIGINT handler shuts the context down: a clean exit 0
+        pass        # a third Ctrl-C, or the context shut down from outside: still exit 0
     finally:
         if graph is not None:
-            try:
-                graph.shutdown()
-            except (KeyboardInterrupt, ExternalShutdownException):
-                pass
+            graph.shutdown()
         if rclpy.ok():
             rclpy.shutdown()
     return 0
-
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -28,8 +28,24 @@ OUT/bag, for ``uav_prop report``). Metrics:
   continued from its final state at the mean battery power of the mission's last segment
   (:func:`~uav_prop_model.battery.endurance.forward_endurance` on the truth circuit) -- the same
   "present power" assumption the prediction makes, applied to the truth.
+
+Pacing: at ``--speed 0`` (lockstep) every message arrives; at a speed > 0 nobody is waited for
+(as on an aircraft), so a machine that cannot keep up drops messages. Every message is counted
+where it is published and where it is received (:mod:`.demo_pacing`): the share each receiver
+(the nodes, the bag) missed is in the summary (``pacing``, and a row per topic in the table)
+and, live, on /diagnostics as ``demo: pacing`` (WARN when anything was dropped). The metrics
+are computed on what was published (:mod:`.demo_record`), never on a lagging subscriber's copy.
+
+Ctrl-C (or SIGTERM) at any moment, start-up included: the run stops where it is, the bag is
+closed with what was recorded (an empty bag if the recorder had not started yet), summary.json
+and summary.txt are marked ``interrupted`` and hold the figures so far (no plots); exit status
+130 (143), no traceback (:mod:`~uav_prop_model.interrupt`).
 """
 from __future__ import annotations
+
+if __name__ == "__main__":   # python -m: a Ctrl-C while the imports below load is noted too
+    from uav_prop_model.interrupt import catch
+    catch()
 
 import argparse
 import gc
@@ -38,111 +54,24 @@ import math
 import os
 import sys
 import time
-from array import array
 from pathlib import Path
 
 import numpy as np
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import BatteryState
-from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast, PropulsionState
 
 from ..battery.endurance import forward_endurance
 from ..config import ConfigError
+from ..interrupt import Interrupt, caught
 from ..progress import Progress
 from ..report.metrics import endurance_error, reserve_crossing_s, soc_error_after
-from ..ros import conversions as cv
 from ..ros import param_overrides, topics
 from ..params import ParameterError
 from . import demo_forecast
+from .demo_pacing import Pacing, pacing_rows
 from .demo_plots import plots
-
-_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-
-
-class Series:
-    """Fixed-width rows of floats in one flat ``array('d')``: not tracked by the garbage
-    collector (a list of 10^5 tuples made every gen-2 collection slower: the demo lost a third
-    of its speed over a mission), cheap to turn into a numpy array."""
-
-    def __init__(self, ncol: int):
-        self.ncol = ncol
-        self.buf = array("d")
-
-    def append(self, row) -> None:
-        self.buf.extend(row)
-
-    def __len__(self) -> int:
-        return len(self.buf) // self.ncol
-
-    def __bool__(self) -> bool:
-        return len(self.buf) > 0
-
-    def last(self) -> tuple:
-        return tuple(self.buf[-self.ncol:])
-
-    def numpy(self) -> np.ndarray:
-        return np.frombuffer(self.buf, dtype=float).reshape(-1, self.ncol).copy()
+from .demo_record import Recorder, RunData, Series  # noqa: F401  (Recorder, Series: its API)
 
 
-class Recorder(Node):
-    """Subscribes to the graph's outputs and keeps the numbers (like ``ros2 bag record``)."""
-
-    def __init__(self, **kwargs):
-        super().__init__("demo_recorder", **kwargs)
-        self.counts: dict[str, int] = {}
-        self.truth, self.meas, self.end = Series(4), Series(3), Series(11)
-        self.est, self.prop, self.bat_est = Series(4), Series(8), Series(2)
-        sub = self.create_subscription
-        sub(BatteryState, topics.BATTERY_TRUTH, self._cb(topics.BATTERY_TRUTH, self.on_truth),
-            _QOS)
-        sub(BatteryState, topics.BATTERY, self._cb(topics.BATTERY, self.on_meas), _QOS)
-        sub(EnduranceEstimate, topics.ENDURANCE, self._cb(topics.ENDURANCE, self.on_end), _QOS)
-        sub(EstimatorState, topics.ESTIMATOR_STATE, self._cb(topics.ESTIMATOR_STATE,
-                                                             self.on_est), _QOS)
-        sub(PropulsionState, topics.PROPULSION_STATE, self._cb(topics.PROPULSION_STATE,
-                                                               self.on_prop), _QOS)
-        sub(BatteryState, topics.BATTERY_ESTIMATE, self._cb(topics.BATTERY_ESTIMATE,
-                                                            self.on_bat_est), _QOS)
-        self.fc = Series(demo_forecast.COLS)
-        sub(PlanForecast, topics.PLAN_FORECAST, self._cb(
-            topics.PLAN_FORECAST, lambda m: self.fc.append(demo_forecast.row(m))), _QOS)
-
-    def _cb(self, topic, fn):
-        def cb(msg):
-            self.counts[topic] = self.counts.get(topic, 0) + 1
-            fn(msg)
-        return cb
-
-    @staticmethod
-    def _t(msg) -> float:
-        return cv.stamp_to_s(msg.header.stamp)
-
-    def on_truth(self, m):
-        self.truth.append((self._t(m), m.percentage, m.voltage, -m.current))
-
-    def on_meas(self, m):
-        self.meas.append((self._t(m), m.voltage, -m.current))
-
-    def on_end(self, m):
-        self.end.append((self._t(m), m.soc, m.soc_std, m.endurance_s, m.endurance_lower_s,
-                         m.endurance_upper_s, m.range_m, m.power_draw_w, float(m.valid),
-                         m.reserve_soc, m.bound_sigma))
-
-    def on_est(self, m):
-        self.est.append((self._t(m), m.measured_voltage_v, m.predicted_voltage_v,
-                         m.innovation_v))
-
-    def on_prop(self, m):
-        self.prop.append((self._t(m), m.propeller.efficiency, m.motor.efficiency,
-                          m.esc.efficiency, m.overall_efficiency, m.esc.input_voltage_v,
-                          m.predicted_battery_power_w, float(m.valid)))
-
-    def on_bat_est(self, m):
-        self.bat_est.append((self._t(m), m.percentage))
-
-
-def status_note(rec: Recorder) -> str:
+def status_note(rec: RunData) -> str:
     """The demo's live figures after its progress bar (sim time, speed, ETA): SOC true and
     estimated ± σ, voltage, endurance [bounds], range, the plan forecast."""
     soc_t = rec.truth.last()[1] if rec.truth else math.nan
@@ -156,24 +85,15 @@ def status_note(rec: Recorder) -> str:
             + demo_forecast.progress_text(rec.fc.last() if rec.fc else None))
 
 
-def _drain(graph, rec: Recorder, timeout_s: float = 2.0) -> None:
-    """Spin until no more messages arrive (the last ticks' outputs in flight)."""
-    t_end = time.monotonic() + timeout_s
-    last = -1
-    while time.monotonic() < t_end:
-        n = sum(rec.counts.values())
-        if n == last:
-            break
-        last = n
-        graph.spin_until(lambda: False, timeout_s=0.2)
-
-
-def actual_reserve_time_s(truth: np.ndarray, reserve: float, graph, prop: np.ndarray
-                        ) -> tuple[float, str]:
-    """Time the truth reaches ``reserve`` (see module docstring for the extension rule)."""
+def actual_reserve_time_s(truth: np.ndarray, reserve: float, graph, prop: np.ndarray,
+                          extend: bool = True) -> tuple[float | None, str]:
+    """Time the truth reaches ``reserve`` (see module docstring for the extension rule;
+    ``extend`` False -- an interrupted run, whose rest was not flown --: None if not reached)."""
     t_res = reserve_crossing_s(truth[:, 0], truth[:, 1], reserve)
     if t_res is not None:
         return t_res, "reached"
+    if not extend or not len(prop):
+        return None, "not reached before the run was interrupted"
     sim = graph.battery_sim.proc          # post-processing only: the final truth state
     mission = graph.mission_player.proc.mission
     seg = mission.segment_at(mission.duration_s)
@@ -183,7 +103,9 @@ def actual_reserve_time_s(truth: np.ndarray, reserve: float, graph, prop: np.nda
     return float(sim.t + res.endurance_s), f"extended at {p_last:.1f} W ({res.limit})"
 
 
-def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
+def metrics(rec: RunData, graph, sim_s: float, wall_s: float, complete: bool = True) -> dict:
+    """The run's figures on ``rec`` (what was published); ``complete`` False: an
+    interrupted run (the reserve time only if reached, see :func:`actual_reserve_time_s`)."""
     truth, end, prop = rec.truth.numpy(), rec.end.numpy(), rec.prop.numpy()
     out: dict = {"sim_s": round(sim_s, 3), "wall_s": round(wall_s, 3),
                  "speed_x_real_time": round(sim_s / wall_s, 2) if wall_s > 0 else None}
@@ -199,20 +121,14 @@ def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
         k = np.nonzero(np.abs(end[:, 1] - soc_true_at) <= 0.02)[0]
         out["soc_converged_within_2pt_at_s"] = float(end[k[0], 0]) if k.size else None
         reserve = float(end[-1, 9])
-        t_res, how = actual_reserve_time_s(truth, reserve, graph, prop)
+        t_res, how = actual_reserve_time_s(truth, reserve, graph, prop, extend=complete)
         out["reserve_soc"] = reserve
-        out["t_reserve_true_s"] = round(t_res, 2)
+        out["t_reserve_true_s"] = None if t_res is None else round(t_res, 2)
         out["t_reserve_rule"] = how
-        out.update(endurance_error(end[:, 0], end[:, 3], end[:, 4], end[:, 5], t_res)
+        out.update((t_res is not None and endurance_error(end[:, 0], end[:, 3], end[:, 4],
+                                                          end[:, 5], t_res))
                    or {"endurance_err_median_frac": None})
         out.update(demo_forecast.metrics(rec.fc.numpy(), truth, graph, reserve))
-    counts = dict(rec.counts)
-    player = graph.mission_player
-    counts[topics.CLOCK] = player.published
-    counts[topics.FLIGHT_CONDITION] = player.published
-    out["messages_published"] = int(sum(counts.values()))
-    out["messages_by_topic"] = dict(sorted(counts.items()))
-    out["lockstep_timeouts"] = player.proc.timeouts
     return out
 
 
@@ -220,7 +136,13 @@ def summary_table(s: dict) -> str:
     def f(key, fmt="{:.4f}"):
         v = s.get(key)
         return "n/a" if v is None else (fmt.format(v) if isinstance(v, (int, float)) else str(v))
-    rows = [
+    stop = s.get("interrupted")
+    rows = [("run", "complete" if not stop else
+             f"INTERRUPTED ({stop['signal']}) during {stop['during']}: " + (
+                 f"{stop['sim_s_reached']:.0f} of {stop['sim_s_planned']:.0f} sim s flown, "
+                 "the figures cover those" if stop["sim_s_reached"] else "nothing flown"))
+            ] if "interrupted" in s else []
+    rows += [
         ("simulated time", f("sim_s", "{:.0f} s")), ("wall time", f("wall_s", "{:.1f} s")),
         ("speed", f("speed_x_real_time", "{:.1f} x real time")),
         ("final SOC true / est", f"{f('final_soc_true')} / {f('final_soc_est')}"),
@@ -236,8 +158,9 @@ def summary_table(s: dict) -> str:
         ("point of no return true / error", f"{f('pnr_true_s', '{:.0f} s')} / "
                                             f"{f('pnr_err_median_frac', '{:.1%}')}"),
         ("messages published", f("messages_published", "{:d}")),
-        ("lockstep timeouts", f("lockstep_timeouts", "{:d}")),
-    ]
+        ("lockstep timeouts", f("lockstep_timeouts", "{:d}") if not s.get("requested_speed")
+         else f"n/a (paced at {s['requested_speed']:g}x: nobody is waited for)"),
+    ] + pacing_rows(s.get("pacing"))
     w = max(len(r[0]) for r in rows)
     return "\n".join(f"  {a:<{w}}  {b}" for a, b in rows)
 
@@ -280,11 +203,148 @@ def demo_overrides(args) -> dict:
                                            base)
 
 
-def run(args) -> dict:
-    import rclpy
+def _drain(graph, traffic, timeout_s: float = 2.0, stop=lambda: False) -> None:
+    """Spin until every receiver has every message published so far (the last tick's chain
+    through the graph complete; a message lost for good: until ``timeout_s``)."""
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end and not stop() and not traffic.settled():
+        graph.executor.spin_once(timeout_sec=0.05)
 
-    from ..ros.graph import Graph
 
+class DemoRun:
+    """One run from start-up to the summary; ``stop`` (a Ctrl-C) may come at any point:
+    :meth:`finish` then writes what there is (the bag closed, the figures so far)."""
+
+    def __init__(self, args, out: Path, domain_id: int, stop: Interrupt):
+        self.args, self.out, self.dom, self.stop = args, out, domain_id, stop
+        self.bag_dir = None if args.bag == "none" else Path(args.bag or out / "bag")
+        self.rec = RunData()
+        self.graph = self.bag = self.pacing = self.node = None
+        self.during = "start-up"
+        self.wall_s = 0.0
+
+    def start(self, ctx, overrides: dict) -> None:
+        """The graph, the demo's own node (bag recorder, pacing status), discovery."""
+        import rclpy
+        from rclpy.parameter import Parameter
+
+        from ..ros.graph import Graph
+        self.node = rclpy.create_node("demo", context=ctx, parameter_overrides=[
+            Parameter("use_sim_time", value=True)])
+        self.pacing = Pacing(self.node, self.rec)
+        self.graph = Graph(ctx, overrides=overrides, executor=self.args.executor,
+                           extra_nodes=[self.node])
+        self.pacing.watch(self.graph.nodes.values())
+        self.graph.wait_for_discovery(15.0, stop=lambda: bool(self.stop))
+        if self.bag_dir is not None and not self.stop:
+            from ..bags.record import DEFAULT_TOPICS, BagRecorder
+            diag = topics.typed(topics.DIAGNOSTICS, topics.PLAN_FORECAST)
+            self.bag = BagRecorder(self.node, self.bag_dir, list(DEFAULT_TOPICS) + list(diag),
+                                   types=diag, overwrite=True)
+            self.pacing.add_bag(self.bag)
+        gc.collect()
+        gc.freeze()   # start-up objects (model tables, nodes) out of every later GC scan
+
+    def fly(self) -> None:
+        player = self.graph.mission_player
+        with Progress(self.sim_planned_s, label="demo", stream=sys.stdout) as bar:
+            def show():
+                bar.update(self.rec.truth.last()[0] if self.rec.truth else 0.0,
+                           note=status_note(self.rec))
+                self.pacing.tick()
+            t0 = time.monotonic()
+            self.during = "the flight"
+            self.graph.start()
+            self.graph.spin_until(lambda: player.done or bool(self.stop), every=show,
+                                  every_s=0.25)
+            if self.stop:
+                player.stop()          # nothing new goes out; what is in flight arrives
+            _drain(self.graph, self.pacing.traffic, stop=lambda: self.stop.count > 1)
+            self.wall_s = time.monotonic() - t0
+            show()
+
+    @property
+    def sim_planned_s(self) -> float:
+        p = self.graph.mission_player.proc
+        return p.end_s - p.p.start_time_s
+
+    def sim_reached_s(self) -> float:
+        if self.graph is None or self.graph.mission_player.proc.last_tick_s is None:
+            return 0.0
+        p = self.graph.mission_player.proc
+        return p.last_tick_s - p.p.start_time_s
+
+    def _close_bag(self) -> None:
+        """The bag with what was recorded; an empty one (the topics, no message) when the
+        run was stopped before the recorder started."""
+        if self.bag_dir is None:
+            return
+        if self.bag is not None:
+            for node in self.graph.nodes.values():   # nothing more from their timers
+                self.graph.executor.remove_node(node)
+            self.pacing.publish(final=True)        # the last "demo: pacing" into the bag
+            self.graph.spin_until(lambda: False, timeout_s=0.1)
+            self.bag.close()
+            n = self.bag.count
+        else:
+            from ..bags.io import BagWriter
+            from ..bags.record import DEFAULT_TOPICS
+            w = BagWriter(self.bag_dir, overwrite=True)
+            for topic, msgtype in {**DEFAULT_TOPICS, **topics.typed(
+                    topics.DIAGNOSTICS, topics.PLAN_FORECAST)}.items():
+                w.add_topic(topic, msgtype)
+            w.close()
+            n = 0
+        print(f"bag: {self.bag_dir} ({n} messages; `uav_prop report {self.bag_dir}`)")
+
+    def _counts(self) -> dict:
+        pub = dict(self.pacing.traffic.published) if self.pacing else {}
+        player = self.graph.mission_player if self.graph else None
+        pub[topics.CLOCK] = player.published if player else 0
+        return {"messages_published": int(sum(pub.values())),
+                "messages_by_topic": dict(sorted(pub.items())),
+                "metric_samples_by_topic": {topics.absolute(t): n for t, n in
+                                            sorted(self.rec.counts.items())},
+                "lockstep_timeouts": player.proc.timeouts if player else 0,
+                "pacing": (self.pacing or Pacing).summary()}
+
+    def finish(self) -> dict:
+        """Close the bag, compute and write the summary (plots only of a complete run)."""
+        self._close_bag()
+        complete = not self.stop
+        s = metrics(self.rec, self.graph, self.sim_reached_s(), self.wall_s, complete)
+        s.update(self._counts())
+        s["interrupted"] = None if complete else {
+            "signal": self.stop.name, "during": self.during,
+            "sim_s_reached": round(self.sim_reached_s(), 3),
+            "sim_s_planned": round(self.sim_planned_s, 3) if self.graph else None}
+        s.update(mission=self.args.mission, executor=self.args.executor,
+                 requested_speed=self.args.speed, domain_id=self.dom)
+        s["figures"] = plots(self.rec, s, self.out) if complete else []
+        (self.out / "summary.json").write_text(json.dumps(s, indent=2) + "\n")
+        table = summary_table(s)
+        (self.out / "summary.txt").write_text(table + "\n")
+        print(f"\nuav_prop demo: mission '{self.args.mission}' through the DDS graph\n{table}")
+        print(f"report: {self.out}/ (soc.png, endurance.png, voltage.png, efficiency.png, "
+              f"forecast.png, summary.json)" if complete else
+              f"report: {self.out}/summary.json (interrupted: no plots)")
+        return s
+
+    def close(self) -> None:
+        """Release everything (any exit path); a bag not closed by :meth:`finish` is
+        dropped (an error before it: it is not a run)."""
+        if self.bag is not None and not self.bag.writer.closed:
+            self.bag.abort()
+        if self.graph is not None:
+            self.graph.shutdown()
+        if self.node is not None:
+            self.node.destroy_node()
+
+
+def run(args, stop: Interrupt | None = None) -> dict:
+    """The demo; ``stop`` (:mod:`~uav_prop_model.interrupt`), once set, ends it early with
+    the bag and the summary so far."""
+    stop = Interrupt() if stop is None else stop
     overrides = demo_overrides(args)      # a bad -p fails before anything starts
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -294,72 +354,40 @@ def run(args) -> dict:
         dom = int(env) if env.isdigit() else 120 + os.getpid() % 100
     print(f"demo: DDS domain {dom} (watch live: uav_prop dash --domain-id {dom}, or "
           f"ROS_DOMAIN_ID={dom})", flush=True)
+    demo = DemoRun(args, out, dom, stop)
+    if stop:                               # Ctrl-C while the modules were imported
+        return demo.finish()
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
     ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=dom)
-    graph = bag = None
-    bag_dir = None if args.bag == "none" else Path(args.bag or out / "bag")
+    rclpy.init(context=ctx, domain_id=dom, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        rec = Recorder(context=ctx)
-        extra = [rec]
-        if bag_dir is not None:   # a recorder node, as `uav_prop record` in another process
-            from rclpy.parameter import Parameter
-            extra.append(rclpy.create_node("demo_bag_record", context=ctx, parameter_overrides=[
-                Parameter("use_sim_time", value=True)]))
-        graph = Graph(ctx, overrides=overrides, executor=args.executor, extra_nodes=extra)
-        graph.wait_for_discovery(15.0)
-        if bag_dir is not None:
-            from ..bags.record import DEFAULT_TOPICS, BagRecorder
-            diag = topics.typed(topics.DIAGNOSTICS, topics.PLAN_FORECAST)
-            bag = BagRecorder(extra[1], bag_dir, list(DEFAULT_TOPICS) + list(diag), types=diag,
-                              overwrite=True)
-        gc.collect()
-        gc.freeze()   # start-up objects (model tables, nodes) out of every later GC scan
-        player = graph.mission_player
-        sim_s = player.proc.end_s - player.proc.p.start_time_s
-        with Progress(sim_s, label="demo", stream=sys.stdout) as bar:   # UAV_PROP_QUIET=1
-            def show():
-                bar.update(rec.truth.last()[0] if rec.truth else 0.0, note=status_note(rec))
-            t0 = time.monotonic()
-            graph.start()
-            graph.spin_until(lambda: player.done, every=show, every_s=0.25)
-            _drain(graph, rec)
-            wall = time.monotonic() - t0
-            show()
-        if bag is not None:
-            bag.close()
-            print(f"bag: {bag_dir} ({bag.count} messages; `uav_prop report {bag_dir}`)")
-        summary = metrics(rec, graph, sim_s, wall)
-        summary["mission"] = args.mission
-        summary["executor"] = args.executor
-        summary["requested_speed"] = args.speed
-        summary["domain_id"] = dom
-        summary["figures"] = plots(rec, summary, out)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        table = summary_table(summary)
-        (out / "summary.txt").write_text(table + "\n")
-        print(f"\nuav_prop demo: mission '{args.mission}' through the DDS graph\n{table}\n"
-              f"report: {out}/ (soc.png, endurance.png, voltage.png, efficiency.png, "
-              f"forecast.png, summary.json)")
-        return summary
+        demo.start(ctx, overrides)
+        if not stop:
+            demo.fly()
+        return demo.finish()
     finally:
-        if bag is not None and not bag.writer.closed:
-            bag.abort()
-        if graph is not None:
-            graph.shutdown()
+        demo.close()
         rclpy.shutdown(context=ctx)
 
 
 def main(argv=None) -> int:
-    args = parse_args(sys.argv[1:] if argv is None else argv)
-    try:
-        run(args)
-    except (ParameterError, ConfigError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("\ninterrupted", file=sys.stderr)
-        return 130
-    return 0
+    """Exit 0; 2 on a bad parameter; 130 after Ctrl-C (143 after SIGTERM), the bag and the
+    summary so far written, no traceback."""
+    with caught() as stop:
+        args = parse_args(sys.argv[1:] if argv is None else argv)
+        try:
+            run(args, stop)
+        except (ParameterError, ConfigError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:          # a third Ctrl-C: given up on finishing
+            print("\ninterrupted", file=sys.stderr)
+            return 130
+        if stop:
+            print(f"\ninterrupted ({stop.name}): bag and summary so far in {args.out}",
+                  file=sys.stderr)
+        return stop.exit_code
 
 
 if __name__ == "__main__":

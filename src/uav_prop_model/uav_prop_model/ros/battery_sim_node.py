@@ -14,6 +14,10 @@ current negative discharging). The noiseless truth (voltage, current, SOC as ``p
 """
 from __future__ import annotations
 
+if __name__ == "__main__":   # python -m: Ctrl-C while the imports below load is a clean exit
+    from uav_prop_model.interrupt import catch
+    catch()
+
 import math
 from dataclasses import replace
 

@@ -131,8 +131,10 @@ class Graph:
                 every()
                 t_next = time.monotonic() + every_s
 
-    def wait_for_discovery(self, timeout_s: float = 10.0) -> bool:
-        """Spin until every internal publisher/subscriber pair of the graph has matched."""
+    def wait_for_discovery(self, timeout_s: float = 10.0,
+                           stop: Callable[[], bool] | None = None) -> bool:
+        """Spin until every internal publisher/subscriber pair of the graph has matched (or
+        ``stop()``: a Ctrl-C noted by :mod:`~uav_prop_model.interrupt`; then False)."""
         def matched() -> bool:
             n = self.nodes
             checks = []
@@ -147,7 +149,8 @@ class Graph:
             if "estimator_node" in n and "mission_player" in n:
                 checks.append(n["estimator_node"].pub_state.get_subscription_count() >= 1)
             return all(checks)
-        return self.spin_until(matched, timeout_s)
+        stopped = stop or (lambda: False)
+        return self.spin_until(lambda: stopped() or matched(), timeout_s) and not stopped()
 
     def start(self) -> None:
         if "mission_player" in self.nodes:

@@ -34,6 +34,10 @@ its index and the time already flown on it). A mission with tracks also gives
 """
 from __future__ import annotations
 
+if __name__ == "__main__":   # python -m: Ctrl-C while the imports below load is a clean exit
+    from uav_prop_model.interrupt import catch
+    catch()
+
 import math
 import time
 
@@ -242,6 +246,11 @@ class MissionPlayerNode(Node):
     def start(self) -> None:
         self.started = True
         self._t0_wall = self._wall_s()
+
+    def stop(self) -> None:
+        """Publish nothing more (a run stopped early: Ctrl-C)."""
+        self.started = False
+        self.timer.cancel()
 
     def on_propulsion(self, msg: PropulsionState) -> None:
         self.proc.on_propulsion_ack(cv.stamp_to_s(msg.header.stamp))

@@ -21,6 +21,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 
 from ..config import ConfigError, read_yaml
+from ..interrupt import caught
 from ..params import Param, ParameterError, Settings, check_value
 
 __all__ = ["declare_all", "descriptor", "check_overrides", "read_params_file", "run_node"]
@@ -143,23 +144,35 @@ def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
 
 
 def run_node(make_node: Callable[..., Any], args: list[str] | None = None) -> int:
-    """``main`` of a console script: init, build, spin, and turn start-up errors into exit 2."""
+    """``main`` of a console script: init, build, spin, and turn start-up errors into exit 2.
+    Ctrl-C / SIGTERM at any moment (while the node is built included) is a clean exit 0:
+    the signal is a flag checked between callbacks (:mod:`~uav_prop_model.interrupt`), never
+    an exception inside one, and rclpy installs no handler of its own."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = make_node()
-        rclpy.spin(node)
-    except (ParameterError, ConfigError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    with caught() as stop:
+        if stop:            # Ctrl-C while the node's module was being imported
+            return 0
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        node = executor = None
+        try:
+            node = make_node()
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            while not stop and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+        except (ParameterError, ConfigError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            if node is not None:
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
     return 0

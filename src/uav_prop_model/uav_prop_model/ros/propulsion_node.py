@@ -13,6 +13,10 @@ Here:
 """
 from __future__ import annotations
 
+if __name__ == "__main__":   # python -m: Ctrl-C while the imports below load is a clean exit
+    from uav_prop_model.interrupt import catch
+    catch()
+
 import math
 import time
 
