@@ -203,12 +203,21 @@ def demo_overrides(args) -> dict:
                                            base)
 
 
-def _drain(graph, traffic, timeout_s: float = 2.0, stop=lambda: False) -> None:
-    """Spin until every receiver has every message published so far (the last tick's chain
-    through the graph complete; a message lost for good: until ``timeout_s``)."""
+def _drain(graph, traffic, timeout_s: float = 2.0, quiet_s: float = 0.3,
+           stop=lambda: False) -> None:
+    """The nodes' timers stopped, spin until every receiver has every message published (the
+    last tick's chain through the graph complete) or, messages lost for good, until no count
+    has changed for ``quiet_s``."""
+    graph.stop_timers()
     t_end = time.monotonic() + timeout_s
+    last, t_last = traffic.total(), time.monotonic()
     while time.monotonic() < t_end and not stop() and not traffic.settled():
         graph.executor.spin_once(timeout_sec=0.05)
+        n = traffic.total()
+        if n != last:
+            last, t_last = n, time.monotonic()
+        elif time.monotonic() - t_last > quiet_s:
+            break
 
 
 class DemoRun:
@@ -280,7 +289,7 @@ class DemoRun:
         if self.bag_dir is None:
             return
         if self.bag is not None:
-            for node in self.graph.nodes.values():   # nothing more from their timers
+            for node in self.graph.nodes.values():   # the counts are final
                 self.graph.executor.remove_node(node)
             self.pacing.publish(final=True)        # the last "demo: pacing" into the bag
             self.graph.spin_until(lambda: False, timeout_s=0.1)

@@ -12,6 +12,7 @@ import importlib
 import os
 import sys
 
+from ..interrupt import caught
 from ..progress import QUIET_ENV
 
 # name -> (module:function, one-line help); the order is the help's
@@ -142,10 +143,11 @@ def main(argv: list[str] | None = None) -> int:
         args.quiet = True
     if args.quiet:
         os.environ[QUIET_ENV] = "1"
-    fn = _load(COMMANDS[args.command][0])
+    # the demo's Ctrl-C is a flag from its import on: it closes the bag, writes the summary
+    guard = caught() if args.command == "demo" else contextlib.nullcontext()
     try:
-        with _prog(args.command):
-            rc = fn(rest)
+        with guard, _prog(args.command):
+            rc = _load(COMMANDS[args.command][0])(rest)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -156,6 +156,14 @@ class Graph:
         if "mission_player" in self.nodes:
             self.nodes["mission_player"].start()
 
+    def stop_timers(self) -> None:
+        """Cancel every node's timers (staleness checks, diagnostics, the player's ticks):
+        from then on only the messages in flight, and what their callbacks publish, move --
+        the end of a run, drained to a count that no longer changes."""
+        for node in self.nodes.values():
+            for timer in node.timers:
+                timer.cancel()
+
     def shutdown(self) -> None:
         try:
             self.executor.shutdown(timeout_sec=1.0)
