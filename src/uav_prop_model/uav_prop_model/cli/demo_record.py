@@ -3,7 +3,8 @@
 :class:`RunData` holds them as :class:`Series` and has one handler per topic
 (:meth:`RunData.handlers`). The demo feeds it from the publishers themselves
 (:meth:`~uav_prop_model.ros.traffic.Traffic.tap`): its metrics are computed on every message
-that was published, whatever a subscriber lagging behind a paced run missed.
+that was published, whatever a subscriber lagging behind a paced run missed (the float32
+fields of BatteryState rounded as on the wire).
 :class:`Recorder` is the same fed by DDS subscriptions, a node like any other (as
 ``ros2 bag record`` would be), for the tests that watch the graph from outside.
 """
@@ -83,10 +84,10 @@ class RunData:
         return cv.stamp_to_s(msg.header.stamp)
 
     def on_truth(self, m):
-        self.truth.append((self._t(m), m.percentage, m.voltage, -m.current))
+        self.truth.append((self._t(m), _f32(m.percentage), _f32(m.voltage), -_f32(m.current)))
 
     def on_meas(self, m):
-        self.meas.append((self._t(m), m.voltage, -m.current))
+        self.meas.append((self._t(m), _f32(m.voltage), -_f32(m.current)))
 
     def on_end(self, m):
         self.end.append((self._t(m), m.soc, m.soc_std, m.endurance_s, m.endurance_lower_s,
@@ -103,7 +104,13 @@ class RunData:
                           m.predicted_battery_power_w, float(m.valid)))
 
     def on_bat_est(self, m):
-        self.bat_est.append((self._t(m), m.percentage))
+        self.bat_est.append((self._t(m), _f32(m.percentage)))
+
+
+def _f32(x: float) -> float:
+    """A BatteryState field as it goes over the wire (float32): a message tapped from its
+    publisher gives the numbers a subscriber would get."""
+    return float(np.float32(x))
 
 
 class Recorder(RunData, Node):
