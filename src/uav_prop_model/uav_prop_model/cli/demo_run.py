@@ -153,16 +153,22 @@ class DemoRun:
         p = self.graph.mission_player.proc
         return p.last_tick_s - p.p.start_time_s
 
+    def _final_status(self) -> None:
+        """The nodes out of the executor (the counts are final), the last ``demo: pacing``
+        on /diagnostics (for the dashboard and the bag)."""
+        if self.graph is None:
+            return
+        for node in self.graph.nodes.values():
+            self.graph.executor.remove_node(node)
+        self.pacing.publish(final=True)
+        self.graph.spin_until(lambda: False, timeout_s=0.1)
+
     def _close_bag(self) -> None:
         """The bag with what was recorded; an empty one (the topics, no message) when the
         run was stopped before the recorder started."""
         if self.bag_dir is None:
             return
         if self.bag is not None:
-            for node in self.graph.nodes.values():   # the counts are final
-                self.graph.executor.remove_node(node)
-            self.pacing.publish(final=True)        # the last "demo: pacing" into the bag
-            self.graph.spin_until(lambda: False, timeout_s=0.1)
             self.bag.close()
             n = self.bag.count
         else:
@@ -189,6 +195,7 @@ class DemoRun:
 
     def finish(self) -> dict:
         """Close the bag, compute and write the summary (plots only of a complete run)."""
+        self._final_status()
         self._close_bag()
         complete = not self.stop
         s = self.metrics(self.rec, self.graph, self.sim_reached_s(), self.wall_s, complete)
