@@ -126,3 +126,23 @@ def test_the_console_scripts_go_through_the_light_entry_points():
     assert r.stdout.split() == ["False", "False"], r
     assert set(entry_points.MODULES) == {"propulsion_node", "estimator_node", "mission_player",
                                          "battery_sim", "mavlink_bridge"}
+
+
+def test_caught_notes_the_signal_and_restores_the_handlers():
+    """In process: inside ``caught()`` a SIGINT raises nothing and is noted (exit code 130);
+    a third one is a KeyboardInterrupt after all; after the block the handlers are back."""
+    from uav_prop_model import interrupt
+    before = signal.getsignal(signal.SIGINT)
+    with interrupt.caught() as stop:
+        assert not stop and stop.exit_code == 0
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        assert stop and stop.name == "SIGINT" and stop.exit_code == 130
+        with interrupt.caught() as inner:             # nested: the same flag
+            assert inner is stop
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+    assert signal.getsignal(signal.SIGINT) is before

@@ -63,7 +63,6 @@ from ..ros import param_overrides
 from ..params import ParameterError
 from . import demo_forecast
 from .demo_record import Recorder, RunData, Series  # noqa: F401  (Recorder, Series: its API)
-from .demo_run import DemoRun
 
 
 def actual_reserve_time_s(truth: np.ndarray, reserve: float, graph, prop: np.ndarray,
@@ -154,6 +153,8 @@ def demo_overrides(args) -> dict:
 def run(args, stop: Interrupt | None = None) -> dict:
     """The demo; ``stop`` (:mod:`~uav_prop_model.interrupt`), once set, ends it early with
     the bag and the summary so far."""
+    from .demo_run import DemoRun
+
     stop = Interrupt() if stop is None else stop
     overrides = demo_overrides(args)      # a bad -p fails before anything starts
     out = Path(args.out)
