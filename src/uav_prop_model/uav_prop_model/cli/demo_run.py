@@ -138,6 +138,8 @@ class DemoRun:
                                   every_s=0.25)
             if self.stop:
                 player.stop()          # nothing new goes out; what is in flight arrives
+            else:
+                self.during = "the end of the run (the mission flown)"
             _drain(self.graph, self.pacing.traffic, stop=lambda: self.stop.count > 1)
             self.wall_s = time.monotonic() - t0
             show()
