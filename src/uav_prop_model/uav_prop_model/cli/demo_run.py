@@ -95,7 +95,7 @@ class DemoRun:
 
     def __init__(self, args, out: Path, domain_id: int, stop: Interrupt, metrics):
         self.args, self.out, self.dom, self.stop = args, out, domain_id, stop
-        self.metrics = metrics          # (rec, graph, sim_s, wall_s, complete) -> dict
+        self.metrics = metrics          # (rec, graph, sim_s, wall_s, flown) -> dict
         self.bag_dir = None if args.bag == "none" else Path(args.bag or out / "bag")
         self.rec = RunData()
         self.graph = self.bag = self.pacing = self.node = None
@@ -200,7 +200,8 @@ class DemoRun:
         self._final_status()
         self._close_bag()
         complete = not self.stop
-        s = self.metrics(self.rec, self.graph, self.sim_reached_s(), self.wall_s, complete)
+        flown = self.graph is not None and self.graph.mission_player.done
+        s = self.metrics(self.rec, self.graph, self.sim_reached_s(), self.wall_s, flown)
         s.update(self._counts())
         s["interrupted"] = None if complete else {
             "signal": self.stop.name, "during": self.during,
