@@ -29,6 +29,9 @@ Every output is written at the log time of the input that produced it, beside th
 (e.g. ``/sim/battery_truth``), so OUT has the same topics and types as a live
 ``bag_record`` of the graph (:data:`.record.DEFAULT_TOPICS`).
 
+How valid the estimates were (:class:`~.validity.ValidityTally`: the valid share, the
+main reasons of the others) is in the result (``validity``).
+
 What the run assumed (:class:`~..assumptions.Assumptions`: the aircraft, the pack with each
 value's source, the autopilot's vehicle type the input's metadata names) is in the result
 and in OUT's metadata (``custom_data``, beside the input's own entries), where ``uav_prop
@@ -51,6 +54,7 @@ from ..ros import topics as T
 from .io import (NS_PER_S, BagError, BagReader, BagWriter, deserialize, known_type, node_params,
                  read_metadata, serialize)
 from .qos import topic_qos
+from .validity import ValidityTally
 
 FLIGHT_TOPIC = T.absolute(T.FLIGHT_CONDITION)
 BATTERY_TOPIC = T.absolute(T.BATTERY)
@@ -87,6 +91,7 @@ class OfflineResult:
     corrupt_messages: int = 0           # inputs that did not deserialize: skipped, counted
     notes: list[str] = field(default_factory=list)   # skipped topics, first corrupt message
     assumptions: Assumptions | None = None            # the aircraft and pack it ran on
+    validity: ValidityTally = field(default_factory=ValidityTally)   # of the estimates
 
     @property
     def messages_per_s(self) -> float:
@@ -187,7 +192,7 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
         feed.notes.append(f"{feed.corrupt} corrupt messages skipped in all")
     return OfflineResult(out, feed.n_in, sum(counts.values()) - feed.n_in, duration, wall,
                          t_setup - t0, counts, corrupt_messages=feed.corrupt, notes=feed.notes,
-                         assumptions=assumed)
+                         assumptions=assumed, validity=feed.validity)
 
 
 def _bag_aircraft(meta: dict, params: dict | None) -> dict:
@@ -214,6 +219,7 @@ class _Feed:
         self.n_in = 0
         self.corrupt = 0
         self.notes: list[str] = []
+        self.validity = ValidityTally()
 
     def run(self, r: BagReader, rr: _RemappedReader, write, t_end: float, progress) -> None:
         prop, est, names = self.prop, self.est, rr.names
@@ -247,6 +253,8 @@ class _Feed:
                     write(ESTIMATOR_STATE_TOPIC, t_ns, serialize(o.estimator_state))
                 if o.endurance is not None:
                     write(ENDURANCE_TOPIC, t_ns, serialize(o.endurance))
+                    self.validity.add(o.endurance.valid, o.endurance.soc,
+                                      o.endurance.status_text)
                 if o.battery_estimate is not None:
                     write(BATTERY_ESTIMATE_TOPIC, t_ns, serialize(o.battery_estimate))
                 if o.plan_forecast is not None and rr.forecasts:

@@ -11,7 +11,12 @@ node that declares it, after the params files, validated like them
 (:mod:`~..ros.param_overrides`); ``aircraft:=NAME`` or ``--aircraft NAME`` is ``-p
 aircraft:=NAME``. The summary names the aircraft and the pack the run assumed (each value's
 source) and warns once when a real log runs on the built-in aircraft or pack, or on an
-aircraft whose vehicle type the autopilot contradicts (:mod:`~..assumptions`).
+aircraft whose vehicle type the autopilot contradicts (:mod:`~..assumptions`). It says the
+estimates' valid share and the main reasons of the others
+(:class:`~..bags.validity.ValidityTally`, the report's count too) and, against a truth, the
+report's accuracy figures (:func:`~..report.metrics.truth_rows`: SOC in %, its errors in
+percentage points). Fewer than half of the estimates valid: the main reason on stderr and exit
+status 3 (the bag and the report are written all the same).
 """
 from __future__ import annotations
 
@@ -22,6 +27,7 @@ from ..bags.command_line import cli_main, parse_remaps
 from ..bags.offline import cli_nodes, run_offline
 from ..progress import Progress
 from ..report.html import write_report
+from ..report.metrics import truth_rows
 from ..ros import param_overrides
 
 
@@ -75,14 +81,28 @@ def _run(argv: list[str] | None) -> int:
           f"{res.bag_duration_s:.0f} s of flight: {res.messages_per_s:,.0f} input msgs/s, "
           f"x{res.x_real_time:,.0f} real time")
     print_assumptions(res.assumptions)
+    v = res.validity
+    for line in v.lines():
+        print(line)
     if not a.no_report:
         s = write_report(res.out, a.report)
-        print(f"report: {s['html']} ({len(s['figures'])} figures, {len(s['events'])} events)")
-        e = s.get("soc_error") or {}
-        if e:
-            print(f"SOC error vs /sim/battery_truth: max |e| {e['max_abs']:.4f}, rms "
-                  f"{e['rms']:.4f}")
-    return 0
+        print(f"report: {s['html']} ({len(s['figures'])} figures, {len(s['events'])} events "
+              f"of {len(s['event_kinds'])} kinds)")
+        if "t_reserve_rule" in s:
+            for label, text in truth_rows(s):
+                print(f"  {label}: {text}")
+    return report_failure(v)
+
+
+def report_failure(v, log=lambda text: print(text, file=sys.stderr)) -> int:
+    """Exit status 3 with the main reason when fewer than half of the estimates are valid."""
+    if not v.failed():
+        return 0
+    reasons = v.main_reasons(1)
+    log(f"error: only {v.valid_fraction:.1%} of the {v.estimates} estimates are valid "
+        f"(below 50 %)" + (f"; main reason ({reasons[0][0]} estimates): {reasons[0][1]}"
+                            if reasons else ""))
+    return 3
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,13 +8,16 @@ and ``inf`` endurance (no load) is kept as it was published (the plots decide wh
 
 Events (:func:`events`) are the operator-relevant changes: estimate status/validity changes,
 diagnostics level changes per status (WARN/ERROR/STALE, faults, model mismatch), voltage
-samples rejected by the gate, PropulsionState turning invalid or saturated. What the run
+samples rejected by the gate, PropulsionState turning invalid or saturated; :func:`collapse`
+groups the repeats of one kind (same source, level and message without its numbers:
+:func:`~..bags.validity.message_kind`) into one :class:`EventGroup` with its count, first and
+last time. The estimates' valid share and the reasons of the others: ``validity``
+(:class:`~..bags.validity.ValidityTally`, the same count as ``uav_prop offline``'s). What the run
 assumed (the aircraft, the pack) is the bag's metadata (an offline run's) or the estimator's
 last ``assumptions`` diagnostic (a live recording): ``custom_data``, ``assumptions``.
 """
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +25,7 @@ import numpy as np
 
 from ..ros import topics as T
 from ..bags.io import NS_PER_S, BagReader, deserialize, read_metadata
+from ..bags.validity import ValidityTally, message_kind
 
 ENDURANCE = T.absolute(T.ENDURANCE)
 ESTIMATOR_STATE = T.absolute(T.ESTIMATOR_STATE)
@@ -40,7 +44,12 @@ COLUMNS = {
                 "k": lambda m: m.bound_sigma, "endurance_s": lambda m: m.endurance_s,
                 "endurance_lower_s": lambda m: m.endurance_lower_s,
                 "endurance_upper_s": lambda m: m.endurance_upper_s,
-                "range_m": lambda m: m.range_m, "power_w": lambda m: m.power_draw_w,
+                "range_m": lambda m: m.range_m,
+                "range_lower_m": lambda m: m.range_lower_m,
+                "range_upper_m": lambda m: m.range_upper_m,
+                "speed_mps": lambda m: m.speed_mps,
+                "plan_speed": lambda m: float(m.forecast == "plan"),
+                "power_w": lambda m: m.power_draw_w,
                 "reserve_soc": lambda m: m.reserve_soc, "valid": lambda m: float(m.valid),
                 "status": lambda m: float(m.status)},
     ESTIMATOR_STATE: {"measured_v": lambda m: m.measured_voltage_v,
@@ -59,7 +68,8 @@ COLUMNS = {
     TRUTH: {"soc": lambda m: m.percentage, "voltage_v": lambda m: m.voltage},
     NAVIGATION: {"lat": lambda m: m.latitude_deg, "lon": lambda m: m.longitude_deg,
                  "alt": lambda m: m.altitude_m, "home_lat": lambda m: m.home_latitude_deg,
-                 "home_lon": lambda m: m.home_longitude_deg},
+                 "home_lon": lambda m: m.home_longitude_deg,
+                 "landed": lambda m: float(m.landed_state)},
     FORECAST: {"pnr_s": lambda m: m.point_of_no_return_s,
                "pnr_lower_s": lambda m: m.point_of_no_return_lower_s,
                "pnr_upper_s": lambda m: m.point_of_no_return_upper_s,
@@ -68,7 +78,6 @@ COLUMNS = {
                "landing_soc_upper": lambda m: m.landing_soc_upper,
                "valid": lambda m: float(m.valid)},
 }
-_NUMBER = re.compile(r"[-+]?(\d+\.?\d*(e[-+]?\d+)?|inf|nan)", re.I)
 
 
 @dataclass
@@ -77,6 +86,31 @@ class Event:
     source: str
     level: str          # OK / INFO / WARN / ERROR / STALE / DEGRADED / INVALID ...
     text: str
+
+
+@dataclass
+class EventGroup:
+    """Every event of one kind (source, level, message without its numbers)."""
+    source: str
+    level: str
+    text: str           # the first event's text, as published
+    count: int
+    first_s: float
+    last_s: float
+
+
+def collapse(events: list[Event]) -> list[EventGroup]:
+    """One :class:`EventGroup` per kind, in the order of their first event."""
+    groups: dict[tuple, EventGroup] = {}
+    for e in sorted(events, key=lambda e: e.t_s):
+        key = (e.source, e.level, message_kind(e.text))
+        g = groups.get(key)
+        if g is None:
+            groups[key] = EventGroup(e.source, e.level, e.text, 1, e.t_s, e.t_s)
+        else:
+            g.count += 1
+            g.last_s = e.t_s
+    return list(groups.values())
 
 
 @dataclass
@@ -89,6 +123,8 @@ class ReportData:
     events: list[Event] = field(default_factory=list)
     assumptions: dict[str, str] = field(default_factory=dict)   # last estimator diagnostic
     custom_data: dict[str, str] = field(default_factory=dict)   # metadata.yaml's
+    validity: ValidityTally = field(default_factory=ValidityTally)   # of the estimates
+    coulomb: dict | None = None     # the coulomb-count reference SOC (metrics.coulomb_count)
 
     def has(self, topic: str) -> bool:
         s = self.series.get(topic)
@@ -114,10 +150,12 @@ class _EventTracker:
         self._gate: tuple[Event, int] | None = None     # the open "rejected" event, count
         self.prop_state: tuple | None = None
         self.assumptions: dict[str, str] = {}
+        self.validity = ValidityTally()
 
     def endurance(self, t: float, m) -> None:
+        self.validity.add(m.valid, m.soc, m.status_text)
         # the text without its numbers: "converging (SOC sigma 0.063)" is one state, not 20
-        key = (int(m.status), bool(m.valid), _NUMBER.sub("#", m.status_text))
+        key = (int(m.status), bool(m.valid), message_kind(m.status_text))
         if key != self._status:
             self._status = key
             self.events.append(Event(t, "estimate", STATUS.get(key[0], str(key[0])),
@@ -197,6 +235,7 @@ def load(bag: str | Path, t0_s: float | None = None) -> ReportData:
         data.series[topic] = {k: np.asarray(v, dtype=float)[order] for k, v in c.items()}
     data.events = sorted(ev.events, key=lambda e: e.t_s)
     data.assumptions = ev.assumptions
+    data.validity = ev.validity
     data.custom_data = {str(k): str(v) for k, v in
                         (read_metadata(bag).get("custom_data") or {}).items()}
     return data

@@ -9,7 +9,13 @@ embedded as base64, no network, opens anywhere), the PNGs beside it, and ``repor
 offline run) is reported as it is; a bag with only the inputs (an imported log, ``bags/``)
 first goes through the offline pipeline (``uav_prop offline``, into ``OUT/estimated``).
 Figures the bag cannot give (no PropulsionState in a battery-only bag, no position, no plan
-forecast) are listed with the reason instead of drawn.
+forecast, no speed for a range) are listed with the reason instead of drawn. ``BAG`` may also
+be a file inside the bag (its ``metadata.yaml``): the report is of that bag directory. The
+summary says the estimates' valid share and the main reasons of the others; the events table
+has one row per kind of event (repeats collapsed, with their count, first and last time: all
+of them in report.json). The figures' definitions (SOC errors, endurance errors, the coulomb
+count, the flight part): :mod:`.metrics`, shared with the demo and ``uav_prop offline``;
+SOC in %, its errors in percentage points (pt). ``uav_prop offline`` writes this same report.
 
 ``-p NAME:=VALUE`` (repeatable; ``aircraft:=NAME`` or ``--aircraft NAME`` for ``-p
 aircraft:=NAME``) sets the estimator's parameters as for ``uav_prop offline``: the bag is
@@ -34,8 +40,8 @@ from ..assumptions import PREFIX, Assumptions
 from ..bags.command_line import cli_main
 from ..bags.io import BagError, bag_info
 from ..ros import param_overrides
-from .data import BATTERY, ENDURANCE, ReportData, load
-from .metrics import json_safe, summary
+from .data import BATTERY, ENDURANCE, ReportData, collapse, load
+from .metrics import coulomb_count, json_safe, summary, truth_rows
 from .plots import all_figures
 
 MAX_EVENTS = 300
@@ -106,32 +112,58 @@ td.num{text-align:right;font-variant-numeric:tabular-nums}img{max-width:100%;bor
 .grid{display:grid;grid-template-columns:1fr 1fr;gap:16px}"""
 
 
-def render_html(d: ReportData, s: dict, figures: list[tuple[str, str, bool]]) -> str:
+def _summary_rows(d: ReportData, s: dict) -> list[tuple[str, str]]:
     esc = html.escape
     rows = [("bag", esc(d.bag)), ("duration", f"{d.duration_s / 60:.1f} min"),
             ("estimates", f"{s['estimates']} ({_fmt(s['valid_fraction'], '{:.1%}')} valid)"),
-            ("status", ", ".join(f"{k} {v}" for k, v in s["status_counts"].items())),
-            ("SOC first → final", f"{_fmt(s.get('first_soc'), '{:.1%}')} → "
-                                  f"{_fmt(s.get('final_soc'), '{:.1%}')} ± "
-                                  f"{_fmt(s.get('final_soc_std'), '{:.1%}')}"),
-            ("final endurance / range", f"{_fmt(s.get('final_endurance_s'), '{:.1f} min', 1 / 60)}"
-                                        f" / {_fmt(s.get('final_range_m'), '{:.1f} km', 1e-3)}"),
-            ("unbounded endurance (no load)", str(s["unbounded_endurance_estimates"]))]
-    if "soc_error" in s:
-        se = s["soc_error"] or {}
-        rows += [("SOC error vs truth: rms / max", f"{_fmt(se.get('rms'), '{:.4f}')} / "
-                                                   f"{_fmt(se.get('max_abs'), '{:.4f}')}"),
-                 ("SOC RMSE / max |error| from 2 min",
-                  f"{_fmt(s.get('soc_rmse_after_120s'), '{:.4f}')} / "
-                  f"{_fmt(s.get('soc_max_abs_err_after_120s'), '{:.4f}')}"),
-                 ("final SOC true", _fmt(s.get("final_soc_true"), "{:.1%}")),
-                 ("truth reaches the reserve", f"{_fmt(s.get('t_reserve_true_s'), '{:.0f} s')}"
-                                               f" ({esc(str(s.get('t_reserve_rule')))})"),
-                 ("endurance error median / p90 (≥ 5 min)",
-                  f"{_fmt(s.get('endurance_err_median_frac'), '{:.1%}')} / "
-                  f"{_fmt(s.get('endurance_err_p90_frac'), '{:.1%}')}"),
-                 ("bounds contain the actual", _fmt(s.get("endurance_bounds_cover_frac"),
-                                                    "{:.1%}"))]
+            ("status", ", ".join(f"{k} {v}" for k, v in s["status_counts"].items()))]
+    n = max(s["estimates"], 1)
+    rows += [(f"not valid ({r['count'] / n:.1%})", esc(r["text"]))
+             for r in s.get("invalid_reasons", [])[:3]]
+    rows += [("SOC first → final", f"{_fmt(s.get('first_soc'), '{:.1%}')} → "
+                                   f"{_fmt(s.get('final_soc'), '{:.1%}')} ± "
+                                   f"{_fmt(s.get('final_soc_std'), '{:.1%}')}"),
+             ("final endurance / range", f"{_fmt(s.get('final_endurance_s'), '{:.1f} min', 1 / 60)}"
+                                         f" / {_fmt(s.get('final_range_m'), '{:.1f} km', 1e-3)}"
+                                         + ("" if s.get("final_range_m") is not None else
+                                            f" ({esc(s.get('range_rule', ''))})")),
+             ("unbounded endurance (no load)", str(s["unbounded_endurance_estimates"]))]
+    cc = s.get("coulomb_count")
+    if cc:
+        rows.append(("SOC reference: " + esc(cc["label"]),
+                     f"final {_fmt(cc['final_soc'], '{:.1%}')}; rms difference to the estimate "
+                     f"{_fmt(cc['rms_difference'], '{:.2f} pt', 100)}"))
+    if "t_reserve_rule" in s:
+        rows += [("final SOC true", _fmt(s.get("final_soc_true"), "{:.1%}"))]
+        rows += [(esc(a), esc(b)) for a, b in truth_rows(s)]
+    return rows
+
+
+def _events_html(groups) -> list[str]:
+    esc = html.escape
+    n = sum(g.count for g in groups)
+    out = [f"<h2>Events ({n}, {len(groups)} kinds)</h2>"]
+    if not groups:
+        return out + ["<p class='muted'>no status changes, diagnostics warnings, rejections or "
+                      "faults</p>"]
+    out.append("<table><tr><th>first [min:s]</th><th>last [min:s]</th><th>count</th>"
+               "<th>source</th><th>level</th><th>what (the first of its kind)</th></tr>")
+    for g in groups[:MAX_EVENTS]:
+        css = LEVEL_CSS.get(g.level, "")
+        out.append(f"<tr><td class='num'>{_clock(g.first_s)}</td><td class='num'>"
+                   f"{_clock(g.last_s) if g.count > 1 else ''}</td><td class='num'>{g.count}"
+                   f"</td><td>{esc(g.source)}</td><td class='{css}'>{esc(g.level)}</td>"
+                   f"<td>{esc(g.text)}</td></tr>")
+    out.append("</table>")
+    if len(groups) > MAX_EVENTS:
+        out.append(f"<p class='muted'>… and {len(groups) - MAX_EVENTS} more kinds "
+                   "(report.json)</p>")
+    return out
+
+
+def render_html(d: ReportData, s: dict, figures: list[tuple[str, str, bool]]) -> str:
+    esc = html.escape
+    rows = _summary_rows(d, s)
     out = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
            f"<title>uav_prop flight report: {esc(Path(d.bag).name)}</title>",
            f"<style>{CSS}</style></head><body>",
@@ -161,36 +193,25 @@ def render_html(d: ReportData, s: dict, figures: list[tuple[str, str, bool]]) ->
         out.append("<h2>Not in this bag</h2><ul>")
         out += [f"<li><b>{esc(t)}</b>: {esc(r)}</li>" for t, r in missing]
         out.append("</ul>")
-    ev = d.events
-    out.append(f"<h2>Events ({len(ev)})</h2>")
-    if not ev:
-        out.append("<p class='muted'>no status changes, diagnostics warnings, rejections or "
-                   "faults</p>")
-    else:
-        out.append("<table><tr><th>time [min:s]</th><th>source</th><th>level</th>"
-                   "<th>what</th></tr>")
-        for e in ev[:MAX_EVENTS]:
-            css = LEVEL_CSS.get(e.level, "")
-            out.append(f"<tr><td class='num'>{_clock(e.t_s)}</td><td>{esc(e.source)}</td>"
-                       f"<td class='{css}'>{esc(e.level)}</td><td>{esc(e.text)}</td></tr>")
-        out.append("</table>")
-        if len(ev) > MAX_EVENTS:
-            out.append(f"<p class='muted'>… and {len(ev) - MAX_EVENTS} more (report.json)</p>")
+    out += _events_html(collapse(d.events))
     out.append("</body></html>\n")
     return "\n".join(out)
 
 
 def write_report(bag: str | Path, out_dir: str | Path | None = None, log=print,
                  overrides: dict | None = None) -> dict:
-    """Report ``bag`` into ``out_dir`` (default ``BAG_report``); returns the summary.
-    ``overrides``: {node: {name: value}} of ``-p`` (the bag is estimated again with them)."""
-    bag = Path(bag)
-    out = Path(out_dir) if out_dir else bag.with_name(bag.name.rstrip("/") + "_report")
+    """Report ``bag`` (a bag directory, or a file in it) into ``out_dir`` (default
+    ``BAG_report``); returns the summary. ``overrides``: {node: {name: value}} of ``-p`` (the
+    bag is estimated again with them)."""
+    bag = bag_info(bag).path          # .../metadata.yaml -> the bag directory
+    out = Path(out_dir) if out_dir else bag.with_name(bag.name + "_report")
     out.mkdir(parents=True, exist_ok=True)
     src = ensure_estimates(bag, out, log, overrides)
     d = load(src)
-    s = summary(d)
     assumed = run_assumptions(d)
+    cap = assumed.pack_capacity_ah if assumed is not None else math.nan
+    d.coulomb = coulomb_count(d, cap)
+    s = summary(d, d.coulomb)
     s["assumptions"] = assumed.values() if assumed is not None else None
     s["warnings"] = assumed.warnings() if assumed is not None else []
     figures = all_figures(d, out)
@@ -200,6 +221,9 @@ def write_report(bag: str | Path, out_dir: str | Path | None = None, log=print,
     s["not_available"] = {t: r for t, r, made in figures if not made}
     s["events"] = [{"t_s": e.t_s, "source": e.source, "level": e.level, "text": e.text}
                    for e in d.events]
+    s["event_kinds"] = [{"source": g.source, "level": g.level, "text": g.text,
+                         "count": g.count, "first_s": g.first_s, "last_s": g.last_s}
+                        for g in collapse(d.events)]
     (out / "report.json").write_text(json.dumps(json_safe(s), indent=1, allow_nan=False)
                                      + "\n")
     return s

@@ -1,14 +1,31 @@
-"""The report's accuracy figures against a truth, one definition each (the demo uses them too).
+"""The run's figures, one definition each: the demo, ``uav_prop offline`` and the report call
+these (SOC, its errors and the reserve as fractions [0..1] in the JSON; :func:`truth_rows`
+words them for a human in % and percentage points).
+
+Against a truth (the simulator's ``/sim/battery_truth``):
 
 * :func:`reserve_crossing_s`: when the truth SOC first reaches the reserve (linear
   interpolation between the samples around the crossing).
+* :func:`truth_reserve_time_s`: that crossing, or -- the truth does not reach the reserve
+  within the run -- the truth continued at its own mean discharge rate of the run's last
+  :data:`EXTEND_WINDOW_S` (a straight line through those samples); the rule says which.
 * :func:`soc_error`: estimate - truth statistics at the estimate times (truth interpolated).
 * :func:`soc_error_after`: RMSE and max |error| of the estimates from ``after_s`` on.
 * :func:`endurance_error`: |predicted - actual remaining| / actual remaining over the
-  estimates from 5 min on while the actual remaining time (to the truth's reserve crossing)
+  estimates from 5 min on while the actual remaining time (to :func:`truth_reserve_time_s`)
   is > 0: median, 90th percentile, and the fraction whose bounds contain the actual.
-* :func:`summary`: the headline figures of a :class:`~.data.ReportData` (report.json);
-  :func:`json_safe` makes any such dict strict JSON.
+* :func:`truth_metrics`: all of them over the VALID estimates (``valid`` and a finite SOC,
+  :class:`~..bags.validity.ValidityTally`'s definition), the set the demo and the report show.
+
+Of any bag (:func:`summary`, report.json; :func:`json_safe` makes such a dict strict JSON):
+
+* :func:`flight_mask`: the flight part of the run (airborne by the navigation's landed state,
+  else the battery power at least :data:`FLIGHT_POWER_FRACTION` of its 95th percentile): the
+  endurance and range axes are scaled to it, not to hours of ground idle.
+* :func:`speed_known`: estimates whose range rests on a speed the bag has (the estimate's
+  measured ground/air speed, or the plan's legs); elsewhere range is n/a.
+* :func:`coulomb_count`: a reference SOC on real logs with measured current: the first valid
+  estimate minus the integral of the measured current over the pack's nameplate capacity.
 """
 from __future__ import annotations
 
@@ -16,10 +33,14 @@ import math
 
 import numpy as np
 
-from .data import ENDURANCE, STATUS, TRUTH, ReportData
+from .data import BATTERY, ENDURANCE, NAVIGATION, STATUS, TRUTH, ReportData
 
 ENDURANCE_FROM_S = 300.0        # endurance errors from 5 min on (the estimate has converged)
 SOC_FROM_S = 120.0              # SOC errors from 2 min on
+EXTEND_WINDOW_S = 120.0         # a truth that ends above the reserve: continued at this rate
+CONVERGED_SOC = 0.02            # "SOC within 2 points"
+FLIGHT_POWER_FRACTION = 0.25    # flight part: battery power >= this x its 95th percentile
+AIRBORNE = (2.0, 3.0, 4.0)      # NavigationState LANDED_IN_AIR, _TAKEOFF, _LANDING
 
 
 def reserve_crossing_s(t_s: np.ndarray, soc: np.ndarray, reserve: float) -> float | None:
@@ -74,15 +95,117 @@ def endurance_error(t_s, endurance_s, lower_s, upper_s, t_reserve_s: float,
             "endurance_bounds_cover_frac": float(np.mean(inside))}
 
 
-def true_reserve_time_s(data: ReportData) -> tuple[float | None, str]:
-    """When [s] the truth SOC reaches the estimator's last published reserve (sim bags only),
-    and the rule that gave it."""
-    if not data.has(TRUTH):
-        return None, "no truth in the bag"
-    truth, end = data.series[TRUTH], data.series[ENDURANCE]
-    res = end["reserve_soc"][np.isfinite(end["reserve_soc"])]
-    t = reserve_crossing_s(truth["t"], truth["soc"], float(res[-1]) if len(res) else 0.2)
-    return t, "reached" if t is not None else "not reached within the bag"
+def truth_reserve_time_s(truth_t_s, truth_soc, reserve: float) -> tuple[float | None, str]:
+    """When [s] the truth reaches ``reserve`` and the rule that gave it (module docstring)."""
+    t = reserve_crossing_s(truth_t_s, truth_soc, reserve)
+    if t is not None:
+        return t, "reached"
+    if len(truth_t_s) < 2:
+        return None, "not reached within the bag"
+    w = (truth_t_s >= truth_t_s[-1] - EXTEND_WINDOW_S) & np.isfinite(truth_soc)
+    rate = -np.polyfit(truth_t_s[w], truth_soc[w], 1)[0] if w.sum() >= 2 else 0.0
+    if not rate > 0.0:
+        return None, "not reached within the bag (the truth is not discharging at its end)"
+    t = float(truth_t_s[-1] + (truth_soc[-1] - reserve) / rate)
+    return t, (f"extrapolated: not reached within the bag; the truth continued at its rate of "
+               f"the last {EXTEND_WINDOW_S:.0f} s, {100 * 60 * rate:.2f} % per min")
+
+
+def truth_metrics(est_t_s, est_soc, est_valid, endurance_s, lower_s, upper_s,
+                  reserve: float, truth_t_s, truth_soc) -> dict:
+    """The accuracy figures against a truth over the valid estimates (module docstring);
+    ``est_valid``: the estimates' ``valid`` flags. None = not available."""
+    est_t_s, est_soc = np.asarray(est_t_s, float), np.asarray(est_soc, float)
+    ok = (np.asarray(est_valid, float) > 0.5) & np.isfinite(est_soc)
+    s: dict = {"final_soc_true": finite_or_none(truth_soc[-1]) if len(truth_soc) else None,
+               "reserve_soc": finite_or_none(reserve),
+               "soc_error": soc_error(est_t_s[ok], est_soc[ok], truth_t_s, truth_soc)}
+    s.update(soc_error_after(est_t_s[ok], est_soc[ok], truth_t_s, truth_soc))
+    near = np.abs(est_soc - np.interp(est_t_s, truth_t_s, truth_soc)) <= CONVERGED_SOC
+    k = np.nonzero(ok & near)[0]
+    s["soc_converged_within_2pt_at_s"] = float(est_t_s[k[0]]) if k.size else None
+    t_res, how = truth_reserve_time_s(truth_t_s, truth_soc, reserve)
+    s["t_reserve_true_s"], s["t_reserve_rule"] = finite_or_none(t_res), how
+    s.update({"endurance_err_median_frac": None, "endurance_err_p90_frac": None,
+              "endurance_bounds_cover_frac": None})
+    if t_res is not None:
+        s.update(endurance_error(est_t_s, np.asarray(endurance_s, float),
+                                 np.asarray(lower_s, float), np.asarray(upper_s, float),
+                                 t_res, ok))
+    return s
+
+
+def _pct(v, spec: str = "{:.1f} %") -> str:
+    return "n/a" if v is None or not math.isfinite(v) else spec.format(100 * v)
+
+
+def truth_rows(s: dict) -> list[tuple[str, str]]:
+    """The figures of :func:`truth_metrics` in words: [(label, text)], SOC in %, its errors
+    in percentage points (pt), endurance errors in % of the actual (demo, offline, report)."""
+    t_res = s.get("t_reserve_true_s")
+    return [
+        ("SOC error vs truth, from 2 min: rms / max", f"{_pct(s.get('soc_rmse_after_120s'), '{:.2f} pt')}"
+         f" / {_pct(s.get('soc_max_abs_err_after_120s'), '{:.2f} pt')}"),
+        ("SOC within 2 pt of the truth from", "n/a" if s.get("soc_converged_within_2pt_at_s")
+         is None else f"{s['soc_converged_within_2pt_at_s']:.1f} s"),
+        ("truth reaches the reserve" + (f" ({_pct(s.get('reserve_soc'), '{:.0f} %')})"
+                                         if s.get("reserve_soc") is not None else ""),
+         ("n/a" if t_res is None else f"{t_res:.0f} s") + f" ({s.get('t_reserve_rule')})"),
+        ("endurance error median / p90 (from 5 min)",
+         f"{_pct(s.get('endurance_err_median_frac'))} / {_pct(s.get('endurance_err_p90_frac'))}"),
+        ("endurance bounds contain the actual", _pct(s.get("endurance_bounds_cover_frac")))]
+
+
+def flight_mask(d: ReportData, t_s: np.ndarray) -> np.ndarray:
+    """Which of the times ``t_s`` are in the flight part (module docstring); all of them when
+    the bag cannot tell (no landed state, no power)."""
+    t_s = np.asarray(t_s, float)
+    if d.has(NAVIGATION):
+        n = d.series[NAVIGATION]
+        known = n["landed"] > 0.5
+        if known.sum() >= 2:
+            air = np.isin(n["landed"][known], AIRBORNE).astype(float)
+            inside = np.interp(t_s, n["t"][known], air) > 0.5
+            if inside.any():
+                return inside
+    t_p, p = d.series[ENDURANCE]["t"], d.series[ENDURANCE]["power_w"]
+    if d.has(BATTERY) and np.isfinite(d.series[BATTERY]["power_w"]).mean() > 0.5:
+        t_p, p = d.series[BATTERY]["t"], d.series[BATTERY]["power_w"]
+    fin = np.isfinite(p)
+    if fin.sum() < 2:
+        return np.ones(len(t_s), bool)
+    on = (p[fin] >= FLIGHT_POWER_FRACTION * np.percentile(p[fin], 95)).astype(float)
+    inside = np.interp(t_s, t_p[fin], on) > 0.5
+    return inside if inside.sum() >= 2 else np.ones(len(t_s), bool)
+
+
+def speed_known(d: ReportData) -> np.ndarray:
+    """Per estimate: its range rests on a speed of the bag (module docstring)."""
+    e = d.series[ENDURANCE]
+    return np.isfinite(e["speed_mps"]) | (e["plan_speed"] > 0.5)
+
+
+def coulomb_count(d: ReportData, capacity_ah: float) -> dict | None:
+    """The coulomb-count reference SOC (module docstring): {"t", "soc", "label"}, or None
+    when the bag has no measured current (finite in fewer than half the samples), no valid
+    estimate or no nameplate capacity."""
+    if not d.has(BATTERY) or not (capacity_ah > 0.0):
+        return None
+    b, e = d.series[BATTERY], d.series[ENDURANCE]
+    fin = np.isfinite(b["current_a"])
+    ok = np.nonzero((e["valid"] > 0.5) & np.isfinite(e["soc"]))[0]
+    if fin.mean() < 0.5 or not ok.size:
+        return None
+    t, i = b["t"][fin], b["current_a"][fin]
+    t0, soc0 = float(e["t"][ok[0]]), float(e["soc"][ok[0]])
+    after = t >= t0
+    if after.sum() < 2:
+        return None
+    t, i = t[after], i[after]
+    ah = np.concatenate([[0.0], np.cumsum(0.5 * (i[1:] + i[:-1]) * np.diff(t))]) / 3600.0
+    return {"t": t, "soc": soc0 - ah / capacity_ah,
+            "label": f"coulomb count: measured current from the first valid estimate "
+                     f"({soc0:.1%} at {t0:.0f} s), nameplate {capacity_ah:g} Ah"}
 
 
 def finite_or_none(v):
@@ -104,32 +227,38 @@ def json_safe(o):
     return o
 
 
-def summary(d: ReportData) -> dict:
-    """The report's headline figures (SI, fractions; None = not available)."""
+def summary(d: ReportData, coulomb: dict | None = None) -> dict:
+    """The report's headline figures (SI, fractions; None = not available); ``coulomb``: the
+    :func:`coulomb_count` reference, if any."""
     e = d.series[ENDURANCE]
     ok = (e["valid"] > 0.5) & np.isfinite(e["soc"])
+    v = d.validity
     s: dict = {"bag": d.bag, "duration_s": d.duration_s, "estimates": int(len(e["t"])),
-               "valid_fraction": finite_or_none(float(np.mean(ok))) if len(ok) else None,
-               "status_counts": {}}
+               "valid_fraction": finite_or_none(v.valid_fraction),
+               "invalid_reasons": v.as_dict()["invalid_reasons"], "status_counts": {}}
     for code in np.unique(e["status"]):
         s["status_counts"][STATUS.get(int(code), str(int(code)))] = \
             int(np.sum(e["status"] == code))
+    speed = speed_known(d)
     if ok.any():
         i0, i1 = np.nonzero(ok)[0][[0, -1]]
         s.update(first_soc=finite_or_none(e["soc"][i0]), final_soc=finite_or_none(e["soc"][i1]),
                  final_soc_std=finite_or_none(e["soc_std"][i1]),
                  final_endurance_s=finite_or_none(e["endurance_s"][i1]),
-                 final_range_m=finite_or_none(e["range_m"][i1]))
+                 final_range_m=finite_or_none(e["range_m"][i1]) if speed[i1] else None)
+    s["range_rule"] = ("speed measured or planned" if speed.any() else
+                       "n/a: no speed in the bag (no airspeed or ground speed, no plan)")
     s["unbounded_endurance_estimates"] = int(np.sum(np.isinf(e["endurance_s"])))
+    if coulomb is not None:
+        at = np.interp(coulomb["t"], e["t"][ok], e["soc"][ok])
+        s["coulomb_count"] = {"label": coulomb["label"],
+                              "final_soc": finite_or_none(coulomb["soc"][-1]),
+                              "rms_difference": finite_or_none(
+                                  float(np.sqrt(np.mean((at - coulomb["soc"]) ** 2))))}
     if d.has(TRUTH):
         tr = d.series[TRUTH]
-        s["final_soc_true"] = finite_or_none(tr["soc"][-1])
-        s["soc_error"] = soc_error(e["t"][ok], e["soc"][ok], tr["t"], tr["soc"])
-        s.update(soc_error_after(e["t"][ok], e["soc"][ok], tr["t"], tr["soc"]))
-        t_res, how = true_reserve_time_s(d)
-        s["t_reserve_true_s"], s["t_reserve_rule"] = finite_or_none(t_res), how
-        if t_res is not None:
-            s.update({k: finite_or_none(v) for k, v in endurance_error(
-                e["t"], e["endurance_s"], e["endurance_lower_s"], e["endurance_upper_s"],
-                t_res, ok).items()})
+        res = e["reserve_soc"][np.isfinite(e["reserve_soc"])]
+        s.update(truth_metrics(e["t"], e["soc"], e["valid"], e["endurance_s"],
+                               e["endurance_lower_s"], e["endurance_upper_s"],
+                               float(res[-1]) if len(res) else 0.2, tr["t"], tr["soc"]))
     return s

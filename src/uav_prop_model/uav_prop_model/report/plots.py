@@ -3,7 +3,11 @@
 Each ``fig_*`` returns the PNG path, or a one-line reason why the bag cannot give that figure
 (no PropulsionState in a battery-only bag, no position, ...). Non-finite values are never
 plotted as numbers: ``inf`` endurance (no load) is left out of the line and counted in the
-title, NaN makes a gap; the y limits come from the finite values only.
+title, NaN makes a gap; the y limits come from the finite values only -- for endurance and
+range from the flight part (:func:`~.metrics.flight_mask`; the ground part is shaded), so hours
+of ground idle do not flatten the flight. SOC is drawn in %; the coulomb-count reference
+(:func:`~.metrics.coulomb_count`) where the bag has measured current; range only where it
+rests on a speed the bag has (:func:`~.metrics.speed_known`).
 """
 from __future__ import annotations
 
@@ -14,7 +18,7 @@ import numpy as np
 
 from .data import (BATTERY, ENDURANCE, ESTIMATOR_STATE, FORECAST, NAVIGATION, PROPULSION,
                    TRUTH, ReportData)
-from .metrics import true_reserve_time_s
+from .metrics import flight_mask, speed_known, truth_reserve_time_s
 
 EARTH_RADIUS_M = 6_371_000.0
 
@@ -78,7 +82,7 @@ def invalid_spans(t: np.ndarray, bad: np.ndarray) -> list[tuple[float, float]]:
 def fig_soc(d: ReportData, out: Path) -> str:
     plt = pyplot()
     e = d.series[ENDURANCE]
-    t, soc, sd, k = _minutes(e["t"]), _finite(e["soc"]), _finite(e["soc_std"]), e["k"]
+    t, soc, sd, k = _minutes(e["t"]), 100 * _finite(e["soc"]), 100 * _finite(e["soc_std"]), e["k"]
     kk = float(np.nanmedian(k)) if np.isfinite(k).any() else 2.0
     fig, ax = plt.subplots(figsize=(10, 4.5))
     ax.fill_between(t, soc - kk * sd, soc + kk * sd, color="C0", alpha=0.25,
@@ -86,19 +90,49 @@ def fig_soc(d: ReportData, out: Path) -> str:
     ax.plot(t, soc, "C0-", lw=1, label="estimated SOC")
     if d.has(TRUTH):
         tr = d.series[TRUTH]
-        ax.plot(_minutes(tr["t"]), _finite(tr["soc"]), "k-", lw=1.2, label="true SOC (sim)")
+        ax.plot(_minutes(tr["t"]), 100 * _finite(tr["soc"]), "k-", lw=1.2,
+                label="true SOC (sim)")
+    if d.coulomb is not None:
+        ax.plot(_minutes(d.coulomb["t"]), 100 * d.coulomb["soc"], "--", color="C3", lw=1,
+                label=d.coulomb["label"])
     res = e["reserve_soc"][np.isfinite(e["reserve_soc"])]
     if len(res):
-        ax.axhline(res[-1], color="r", ls=":", lw=1, label=f"reserve {res[-1]:.0%}")
+        ax.axhline(100 * res[-1], color="r", ls=":", lw=1, label=f"reserve {res[-1]:.0%}")
     for k, (a, b) in enumerate(invalid_spans(t, e["valid"] < 0.5)):
         ax.axvspan(a, b, color="0.5", alpha=0.15, lw=0,
                    label="estimate not valid" if k == 0 else None)
-    ax.set_ylim(0, 1.02)
+    ax.set_ylim(0, 102)
     ax.set_xlabel("time [min]")
-    ax.set_ylabel("SOC [-]")
+    ax.set_ylabel("SOC [%]")
     ax.set_title("State of charge with its uncertainty")
     ax.legend(loc="upper right", fontsize=8)
     return save_png(fig, out / "soc.png")
+
+
+def _truth_reserve_s(d: ReportData) -> tuple[float | None, str]:
+    if not d.has(TRUTH):
+        return None, "no truth in the bag"
+    e, tr = d.series[ENDURANCE], d.series[TRUTH]
+    res = e["reserve_soc"][np.isfinite(e["reserve_soc"])]
+    return truth_reserve_time_s(tr["t"], tr["soc"], float(res[-1]) if len(res) else 0.2)
+
+
+def _flight_ylim(ax, t_min: np.ndarray, flying: np.ndarray, main: np.ndarray, *others) -> None:
+    """y from 0 to the flight part's values (the predicted line's median x 3 at most: a
+    take-off transient does not set the scale); the ground part shaded."""
+    sel = [np.asarray(a, float)[flying] for a in (main, *others)]
+    vals = np.concatenate(sel)
+    vals = vals[np.isfinite(vals)]
+    mid = main[flying][np.isfinite(main[flying])]
+    if len(vals):
+        top = float(np.percentile(vals, 99.5))
+        if len(mid):
+            top = min(top, 3.0 * float(np.median(mid))) if np.median(mid) > 0 else top
+        ax.set_ylim(0.0, 1.05 * top if top > 0 else 1.0)
+    if not flying.all():
+        for k, (a, b) in enumerate(invalid_spans(t_min, ~flying)):
+            ax.axvspan(a, b, color="0.6", alpha=0.12, lw=0,
+                       label="on the ground (not in the axis scale)" if k == 0 else None)
 
 
 def fig_endurance(d: ReportData, out: Path) -> str:
@@ -112,23 +146,48 @@ def fig_endurance(d: ReportData, out: Path) -> str:
     ax.fill_between(t, lo, hi, color="C0", alpha=0.25, label="lower / upper bound")
     ax.plot(t, lo, "C0:", lw=0.7)      # visible alone where the upper bound is unbounded
     ax.plot(t, _finite(end) / 60, "C0-", lw=1, label="predicted endurance")
-    t_res, how = true_reserve_time_s(d)
+    t_res, how = _truth_reserve_s(d)
     ref = []
     if t_res is not None:
         actual = np.maximum(t_res - e["t"], 0) / 60
-        ax.plot(t, actual, "k--", lw=1.3, label="actual remaining to reserve (truth)")
+        ax.plot(t, actual, "k--", lw=1.3, label=f"actual remaining to reserve (truth, {how})"
+                if how != "reached" else "actual remaining to reserve (truth)")
         ref = [actual]
     else:
         left = (e["t"][-1] - e["t"]) / 60
         ax.plot(t, left, ":", color="0.4", lw=1.2,
                 label=f"time left in the recording (not to reserve: {how})")
-    _ylim(ax, _finite(end) / 60, lo, hi, *ref, lo=0.0)
+    _flight_ylim(ax, t, flight_mask(d, e["t"]), _finite(end) / 60, lo, hi, *ref)
     ax.set_xlabel("time [min]")
     ax.set_ylabel("remaining endurance [min]")
     ax.set_title("Endurance" + (f" ({n_inf} estimates unbounded: no load, not drawn)"
                                 if n_inf else ""))
     ax.legend(loc="upper right", fontsize=8)
     return save_png(fig, out / "endurance.png")
+
+
+def fig_range(d: ReportData, out: Path) -> str:
+    e = d.series[ENDURANCE]
+    known = speed_known(d)
+    if not known.any():
+        return ("n/a: no speed in the bag (no airspeed or ground speed, no plan): a range "
+                "would rest on a speed nobody measured")
+    rng = [np.where(known, _finite(e[k]), np.nan) / 1000 for k in
+           ("range_m", "range_lower_m", "range_upper_m")]
+    if not np.isfinite(rng[0]).any():
+        return "no finite range in the estimates"
+    plt = pyplot()
+    t = _minutes(e["t"])
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.fill_between(t, rng[1], rng[2], color="C4", alpha=0.25, label="lower / upper bound")
+    ax.plot(t, rng[0], "C4-", lw=1, label="predicted range (at the measured or planned speed)")
+    _flight_ylim(ax, t, flight_mask(d, e["t"]), *rng)
+    ax.set_xlabel("time [min]")
+    ax.set_ylabel("remaining range [km]")
+    ax.set_title("Range" + ("" if known.all() else f" (n/a in {int((~known).sum())} "
+                            "estimates without a speed: not drawn)"))
+    ax.legend(loc="upper right", fontsize=8)
+    return save_png(fig, out / "range.png")
 
 
 def fig_voltage(d: ReportData, out: Path) -> str:
@@ -236,12 +295,12 @@ def fig_track(d: ReportData, out: Path) -> str:
     x, y = local_xy(lat, lon, lat0, lon0)
     e = d.series[ENDURANCE]
     fin = np.isfinite(e["soc"])
-    soc = np.interp(t, e["t"][fin], e["soc"][fin]) if fin.sum() >= 2 else np.full(len(t),
-                                                                                   np.nan)
+    soc = 100 * np.interp(t, e["t"][fin], e["soc"][fin]) if fin.sum() >= 2 else \
+        np.full(len(t), np.nan)
     fig, ax = plt.subplots(figsize=(7, 6))
     ax.plot(x, y, "-", color="0.7", lw=0.8)
-    sc = ax.scatter(x, y, c=soc, s=6, cmap="viridis", vmin=0, vmax=1)
-    fig.colorbar(sc, ax=ax, label="estimated SOC [-]")
+    sc = ax.scatter(x, y, c=soc, s=6, cmap="viridis", vmin=0, vmax=100)
+    fig.colorbar(sc, ax=ax, label="estimated SOC [%]")
     ax.plot(0, 0, "r^", ms=9, label="home" if home.any() else "start")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("east [m]")
@@ -258,9 +317,10 @@ def fig_forecast(d: ReportData, out: Path) -> str:
     f = d.series[FORECAST]
     t = _minutes(f["t"])
     rows = []
-    land = [_finite(f[k]) for k in ("landing_soc", "landing_soc_lower", "landing_soc_upper")]
+    land = [100 * _finite(f[k]) for k in ("landing_soc", "landing_soc_lower",
+                                          "landing_soc_upper")]
     if np.isfinite(land[0]).any():
-        rows.append(("landing SOC [-]", land, "C2", "predicted SOC at the end of the plan"))
+        rows.append(("landing SOC [%]", land, "C2", "predicted SOC at the end of the plan"))
     pnr = [_finite(f[k]) / 60 for k in ("pnr_s", "pnr_lower_s", "pnr_upper_s")]
     if np.isfinite(pnr[0]).any():
         rows.append(("[min]", pnr, "C3", "time to the point of no return"))
@@ -280,7 +340,8 @@ def fig_forecast(d: ReportData, out: Path) -> str:
     return save_png(fig, out / "forecast.png")
 
 
-FIGURES = (("SOC", fig_soc), ("Endurance", fig_endurance), ("Voltage", fig_voltage),
+FIGURES = (("SOC", fig_soc), ("Endurance", fig_endurance), ("Range", fig_range),
+           ("Voltage", fig_voltage),
            ("Power", fig_power), ("Efficiencies", fig_efficiency), ("Flight track", fig_track),
            ("Plan forecast", fig_forecast))
 
