@@ -73,11 +73,12 @@ def test_report_of_an_inputs_only_bag_runs_the_pipeline_and_renders(tmp_path):
     assert s["final_soc"] == pytest.approx(last.soc, abs=1e-12)
     assert s["final_endurance_s"] == pytest.approx(last.endurance_s, rel=1e-12)
     made = {Path(p).name for p in s["figures"]}
-    assert made == {"soc.png", "endurance.png", "voltage.png", "power.png", "efficiency.png"}
+    assert made == {"soc.png", "endurance.png", "range.png", "voltage.png", "power.png",
+                    "efficiency.png"}
     assert set(s["not_available"]) == {"Flight track", "Plan forecast"}
     assert s["soc_error"]["rms"] < 0.05            # against /sim/battery_truth
     html = (out / "report.html").read_text()
-    assert html.count("src='data:image/png;base64,") == 5
+    assert html.count("src='data:image/png;base64,") == 6
     assert not re.search(r"(src|href)=['\"]?(https?:|file:|/)", html)   # self-contained
     img = screenshot(out / "report.html", tmp_path / "shot.png")
     assert img.shape[0] >= 2000 and img.shape[1] >= 1000

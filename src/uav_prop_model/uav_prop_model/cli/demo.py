@@ -18,16 +18,12 @@ errors are honest.
 
 Outputs in ``--out``: soc.png, endurance.png, voltage.png, efficiency.png and forecast.png
 (:mod:`.demo_plots`), summary.json, summary.txt, and the recorded bag (``--bag``, default
-OUT/bag, for ``uav_prop report``). Metrics:
-
-* ``soc_rmse_after_120s``: RMSE of the estimated vs the true SOC over estimates at t >= 120 s.
-* ``endurance_err_median_frac``: median of |predicted - actual remaining| / actual remaining
-  over estimates at t >= 300 s while the actual remaining time is > 0. *Actual remaining* =
-  t_reserve - t, t_reserve = first time the TRUE SOC reaches the reserve SOC (estimator's
-  ``reserve_soc``). If the truth never reaches it during the mission, the truth pack is
-  continued from its final state at the mean battery power of the mission's last segment
-  (:func:`~uav_prop_model.battery.endurance.forward_endurance` on the truth circuit) -- the same
-  "present power" assumption the prediction makes, applied to the truth.
+OUT/bag, for ``uav_prop report``). Metrics: the report's, one definition
+(:func:`~..report.metrics.truth_metrics` over the valid estimates: SOC RMSE from 120 s,
+endurance error median / p90 / bounds coverage from 300 s against the time the TRUE SOC
+reaches the estimator's ``reserve_soc`` -- or, not reached within the mission, the truth
+continued at its own rate of the last 120 s), worded by
+:func:`~..report.metrics.truth_rows` (SOC in %, its errors in percentage points).
 """
 from __future__ import annotations
 
@@ -47,10 +43,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import BatteryState
 from uav_prop_msgs.msg import EnduranceEstimate, EstimatorState, PlanForecast, PropulsionState
 
-from ..battery.endurance import forward_endurance
 from ..config import ConfigError
 from ..progress import Progress
-from ..report.metrics import endurance_error, reserve_crossing_s, soc_error_after
+from ..report.metrics import percent, truth_metrics, truth_rows
 from ..ros import conversions as cv
 from ..ros import param_overrides, topics
 from ..params import ParameterError
@@ -168,21 +163,6 @@ def _drain(graph, rec: Recorder, timeout_s: float = 2.0) -> None:
         graph.spin_until(lambda: False, timeout_s=0.2)
 
 
-def actual_reserve_time_s(truth: np.ndarray, reserve: float, graph, prop: np.ndarray
-                        ) -> tuple[float, str]:
-    """Time the truth reaches ``reserve`` (see module docstring for the extension rule)."""
-    t_res = reserve_crossing_s(truth[:, 0], truth[:, 1], reserve)
-    if t_res is not None:
-        return t_res, "reached"
-    sim = graph.battery_sim.proc          # post-processing only: the final truth state
-    mission = graph.mission_player.proc.mission
-    seg = mission.segment_at(mission.duration_s)
-    sel = (prop[:, 0] >= seg.start_time_s) & (prop[:, 7] > 0.5)
-    p_last = float(np.mean(prop[sel, 6])) if sel.any() else float(prop[-1, 6])
-    res = forward_endurance(sim.circuit, sim.x, p_last, reserve)
-    return float(sim.t + res.endurance_s), f"extended at {p_last:.1f} W ({res.limit})"
-
-
 def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
     truth, end, prop = rec.truth.numpy(), rec.end.numpy(), rec.prop.numpy()
     out: dict = {"sim_s": round(sim_s, 3), "wall_s": round(wall_s, 3),
@@ -194,17 +174,9 @@ def metrics(rec: Recorder, graph, sim_s: float, wall_s: float) -> dict:
         out["initial_soc_err"] = float(end[0, 1] - np.interp(end[0, 0], truth[:, 0],
                                                              truth[:, 1]))
     if len(truth) and len(end):
-        out.update(soc_error_after(end[:, 0], end[:, 1], truth[:, 0], truth[:, 1]))
-        soc_true_at = np.interp(end[:, 0], truth[:, 0], truth[:, 1])
-        k = np.nonzero(np.abs(end[:, 1] - soc_true_at) <= 0.02)[0]
-        out["soc_converged_within_2pt_at_s"] = float(end[k[0], 0]) if k.size else None
         reserve = float(end[-1, 9])
-        t_res, how = actual_reserve_time_s(truth, reserve, graph, prop)
-        out["reserve_soc"] = reserve
-        out["t_reserve_true_s"] = round(t_res, 2)
-        out["t_reserve_rule"] = how
-        out.update(endurance_error(end[:, 0], end[:, 3], end[:, 4], end[:, 5], t_res)
-                   or {"endurance_err_median_frac": None})
+        out.update(truth_metrics(end[:, 0], end[:, 1], end[:, 8], end[:, 3], end[:, 4],
+                                 end[:, 5], reserve, truth[:, 0], truth[:, 1]))
         out.update(demo_forecast.metrics(rec.fc.numpy(), truth, graph, reserve))
     counts = dict(rec.counts)
     player = graph.mission_player
@@ -223,16 +195,12 @@ def summary_table(s: dict) -> str:
     rows = [
         ("simulated time", f("sim_s", "{:.0f} s")), ("wall time", f("wall_s", "{:.1f} s")),
         ("speed", f("speed_x_real_time", "{:.1f} x real time")),
-        ("final SOC true / est", f"{f('final_soc_true')} / {f('final_soc_est')}"),
-        ("SOC RMSE after 120 s", f("soc_rmse_after_120s")),
-        ("SOC within 2 points at", f("soc_converged_within_2pt_at_s", "{:.1f} s")),
-        ("true reserve reached at", f"{f('t_reserve_true_s', '{:.0f} s')} "
-                                     f"({s.get('t_reserve_rule')})"),
-        ("endurance error median (>=5 min)", f("endurance_err_median_frac", "{:.1%}")),
-        ("endurance error p90", f("endurance_err_p90_frac", "{:.1%}")),
-        ("bounds contain actual", f("endurance_bounds_cover_frac", "{:.1%}")),
-        ("landing SOC true / error median", f"{f('landing_soc_true')} / "
-                                            f"{f('landing_soc_err_median')}"),
+        ("final SOC true / est", f"{percent(s.get('final_soc_true'))} / "
+                                 f"{percent(s.get('final_soc_est'))}"),
+        *truth_rows(s),
+        ("landing SOC true / error median",
+         f"{percent(s.get('landing_soc_true'))} / "
+         f"{percent(s.get('landing_soc_err_median'), '{:.2f} pt')}"),
         ("point of no return true / error", f"{f('pnr_true_s', '{:.0f} s')} / "
                                             f"{f('pnr_err_median_frac', '{:.1%}')}"),
         ("messages published", f("messages_published", "{:d}")),

@@ -135,25 +135,27 @@ def truth_metrics(est_t_s, est_soc, est_valid, endurance_s, lower_s, upper_s,
     return s
 
 
-def _pct(v, spec: str = "{:.1f} %") -> str:
+def percent(v, spec: str = "{:.1f} %") -> str:
+    """A fraction in % (or percentage points: ``spec`` "{:.2f} pt"); None/NaN -> "n/a"."""
     return "n/a" if v is None or not math.isfinite(v) else spec.format(100 * v)
 
 
 def truth_rows(s: dict) -> list[tuple[str, str]]:
     """The figures of :func:`truth_metrics` in words: [(label, text)], SOC in %, its errors
     in percentage points (pt), endurance errors in % of the actual (demo, offline, report)."""
-    t_res = s.get("t_reserve_true_s")
+    t_res, pt = s.get("t_reserve_true_s"), "{:.2f} pt"
+    conv, res = s.get("soc_converged_within_2pt_at_s"), s.get("reserve_soc")
     return [
-        ("SOC error vs truth, from 2 min: rms / max", f"{_pct(s.get('soc_rmse_after_120s'), '{:.2f} pt')}"
-         f" / {_pct(s.get('soc_max_abs_err_after_120s'), '{:.2f} pt')}"),
-        ("SOC within 2 pt of the truth from", "n/a" if s.get("soc_converged_within_2pt_at_s")
-         is None else f"{s['soc_converged_within_2pt_at_s']:.1f} s"),
-        ("truth reaches the reserve" + (f" ({_pct(s.get('reserve_soc'), '{:.0f} %')})"
-                                         if s.get("reserve_soc") is not None else ""),
+        ("SOC error vs truth from 2 min: rms / max",
+         f"{percent(s.get('soc_rmse_after_120s'), pt)} / "
+         f"{percent(s.get('soc_max_abs_err_after_120s'), pt)}"),
+        ("SOC within 2 pt of the truth from", "n/a" if conv is None else f"{conv:.1f} s"),
+        ("truth reaches the reserve" + ("" if res is None else f" ({percent(res, '{:.0f} %')})"),
          ("n/a" if t_res is None else f"{t_res:.0f} s") + f" ({s.get('t_reserve_rule')})"),
         ("endurance error median / p90 (from 5 min)",
-         f"{_pct(s.get('endurance_err_median_frac'))} / {_pct(s.get('endurance_err_p90_frac'))}"),
-        ("endurance bounds contain the actual", _pct(s.get("endurance_bounds_cover_frac")))]
+         f"{percent(s.get('endurance_err_median_frac'))} / "
+         f"{percent(s.get('endurance_err_p90_frac'))}"),
+        ("endurance bounds contain the actual", percent(s.get("endurance_bounds_cover_frac")))]
 
 
 def flight_mask(d: ReportData, t_s: np.ndarray) -> np.ndarray:
@@ -247,7 +249,7 @@ def summary(d: ReportData, coulomb: dict | None = None) -> dict:
                  final_endurance_s=finite_or_none(e["endurance_s"][i1]),
                  final_range_m=finite_or_none(e["range_m"][i1]) if speed[i1] else None)
     s["range_rule"] = ("speed measured or planned" if speed.any() else
-                       "n/a: no speed in the bag (no airspeed or ground speed, no plan)")
+                       "n/a: no estimate has a speed (no airspeed or ground speed, no plan)")
     s["unbounded_endurance_estimates"] = int(np.sum(np.isinf(e["endurance_s"])))
     if coulomb is not None:
         at = np.interp(coulomb["t"], e["t"][ok], e["soc"][ok])
