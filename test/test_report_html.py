@@ -178,3 +178,127 @@ def test_import_then_report_a_real_px4_log(tmp_path, capsys):
     assert "battery-only" in s["not_available"]["Efficiencies"]
     assert s["events"] and s["events"][0]["source"] == "estimate"
     assert "report: " in capsys.readouterr().out
+
+
+def _flapping_bag(path: Path, n: int = 1200) -> None:
+    """Estimates flipping STALE <-> INVALID with one message whose figures change every sample
+    and a suffix now and then (a 6S configuration on a 3S pack), with a truth."""
+    t0 = 1_700_000_000.0
+    with BagWriter(path) as w:
+        for k in range(n):
+            t = t0 + 0.5 * k
+            e = EnduranceEstimate()
+            e.header.stamp.sec, e.header.stamp.nanosec = int(t), int((t % 1) * 1e9)
+            e.soc, e.soc_std, e.reserve_soc, e.bound_sigma = 0.8, 0.05, 0.2, 2.0
+            e.endurance_s = e.endurance_lower_s = e.endurance_upper_s = 1000.0
+            e.valid, e.status = False, 3 + k % 2
+            fits = "3S, 4S" if k % 3 else "3S, 4S, 5S"
+            e.status_text = (f"rejected battery sample: pack misconfigured: {11.9 + k * 1e-3:.2f}"
+                             f" V is 2.00 V/cell for the configured 6S; it fits {fits}"
+                             + ("; power from measurement" if k % 7 == 0 else ""))
+            w.write("/uav_prop/endurance", int(t * NS_PER_S), e)
+
+
+def test_report_events_collapse_repeats_into_counted_rows(tmp_path):
+    bag = tmp_path / "flapping"
+    _flapping_bag(bag)
+    s = write_report(bag, tmp_path / "rep", log=lambda *_: None)
+    assert len(s["events"]) == 1200                 # all of them kept in report.json
+    kinds = s["event_kinds"]
+    assert len(kinds) == 4        # (STALE, INVALID) x (with, without the suffix)
+    assert sum(k["count"] for k in kinds) == 1200
+    big = max(kinds, key=lambda k: k["count"])
+    assert big["first_s"] < 2.0 and big["last_s"] > 590.0
+    html = (tmp_path / "rep" / "report.html").read_text()
+    events = html[html.index("<h2>Events"):]
+    assert events.count("<tr>") == 1 + 4            # header + one row per kind
+    assert "Events (1200, 4 kinds)" in html
+    assert s["valid_fraction"] == 0.0
+    assert "pack misconfigured" in s["invalid_reasons"][0]["text"]
+    assert "not valid (100.0%)" in html or "not valid (" in html
+
+
+def test_report_of_metadata_yaml_is_the_bags(tmp_path):
+    bag = tmp_path / "flapping"
+    _flapping_bag(bag, n=20)
+    s = write_report(bag / "metadata.yaml", log=lambda *_: None)
+    assert Path(s["html"]).parent == tmp_path / "flapping_report"
+    assert not (tmp_path / "metadata.yaml_report").exists()
+    assert not (bag / "metadata.yaml_report").exists()
+
+
+def test_report_metrics_are_the_demos_and_not_reached_is_extrapolated(tmp_path, capsys):
+    """The first 7 min of docile: the truth does not reach the reserve. The report gives the
+    endurance error against the truth continued at its own rate (it said "n/a"), with the
+    demo's definition and words; SOC in %, its errors in points, nowhere a bare fraction."""
+    from uav_prop_model.cli.demo import summary_table
+    from uav_prop_model.cli.offline import main as offline_main
+    from uav_prop_model.report.metrics import truth_rows
+    rep = tmp_path / "rep"
+    rc = offline_main([str(ROOT / "bags" / "docile"), "--out", str(tmp_path / "o"),
+                       "--remap", "/mavros/battery:=/battery", "--duration", "420",
+                       "--report", str(rep)])
+    out = capsys.readouterr().out
+    assert rc == 0
+    s = json.loads((rep / "report.json").read_text())
+    assert s["t_reserve_rule"].startswith("extrapolated")
+    assert s["t_reserve_true_s"] > 420.0
+    assert 0.0 <= s["endurance_err_median_frac"] < 0.5
+    assert s["endurance_bounds_cover_frac"] is not None
+    html = (rep / "report.html").read_text()
+    rows = truth_rows(s)
+    table = summary_table(s)
+    for label, text in rows:                     # the same words in demo, offline, report
+        assert f"{label}: {text}" in out
+        assert text in table and label in table
+        assert html.count(text) >= 1
+    assert re.search(r"\d\.\d\d pt / \d\.\d\d pt", rows[0][1])
+    summary = html[:html.index("<h2>Topics")]
+    assert not re.search(r">0\.0\d{3}<|\b0\.0\d{3} /", summary)    # no bare SOC fractions
+
+
+@pytest.mark.skipif(not CMU.is_file(), reason=f"real flight data not present ({CMU})")
+def test_real_m100_flight_report_flight_axis_and_coulomb_count(tmp_path, monkeypatch):
+    """`uav_prop import` of CMU flight 1 (M100, measured current, anemometer speed), offline,
+    report: the coulomb count is the reference SOC; the endurance axis is the flight's (the
+    ground idle before take-off predicts ~1400 min); range is drawn (a speed is measured)."""
+    from uav_prop_model.cli import main as cli
+    from uav_prop_model.report import plots
+    ylim = {}
+    save = plots.save_png
+
+    def spy(fig, path, dpi=100):
+        ylim[Path(path).name] = fig.axes[0].get_ylim()
+        return save(fig, path, dpi)
+    monkeypatch.setattr(plots, "save_png", spy)
+    bag = tmp_path / "m100"
+    assert cli.main(["import", str(CMU), "--out", str(bag), "aircraft:=dji_m100"]) == 0
+    assert cli.main(["offline", str(bag), "--out", str(tmp_path / "o")]) == 0
+    s = json.loads((tmp_path / "o_report" / "report.json").read_text())
+    cc = s["coulomb_count"]
+    assert "coulomb count" in cc["label"] and "4.5 Ah" in cc["label"]
+    assert abs(cc["final_soc"] - s["final_soc"]) < 0.05
+    html = (tmp_path / "o_report" / "report.html").read_text()
+    assert "SOC reference: coulomb count" in html
+    assert s["final_range_m"] is not None and "range.png" in {Path(p).name for p in s["figures"]}
+    assert ylim["endurance.png"][1] < 60.0          # minutes: the flight, not the ground idle
+    assert ylim["soc.png"][1] > 90.0                 # SOC drawn in %
+
+
+PX4_QUAD = ROOT.parent / "shared" / "data" / "autopilot" / "px4_quadrotor_local.ulg"
+
+
+@pytest.mark.skipif(not PX4_QUAD.is_file(), reason=f"real PX4 log not present ({PX4_QUAD})")
+def test_real_px4_quad_without_speed_has_no_range(tmp_path):
+    """A real PX4 quadrotor log has no airspeed (battery-only): range is n/a, not the
+    published range_m at a speed nobody measured."""
+    from uav_prop_model.cli import main as cli
+    bag = tmp_path / "px4q"
+    assert cli.main(["import", str(PX4_QUAD), "--out", str(bag)]) == 0
+    assert cli.main(["offline", str(bag), "--out", str(tmp_path / "o"),
+                     "aircraft:=generic_quad"]) == 0
+    s = json.loads((tmp_path / "o_report" / "report.json").read_text())
+    assert s["final_range_m"] is None and "no" in s["range_rule"]
+    assert "no speed" in s["not_available"]["Range"]
+    html = (tmp_path / "o_report" / "report.html").read_text()
+    assert "/ n/a (no estimate has a speed" in html

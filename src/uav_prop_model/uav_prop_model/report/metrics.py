@@ -249,7 +249,7 @@ def summary(d: ReportData, coulomb: dict | None = None) -> dict:
                  final_endurance_s=finite_or_none(e["endurance_s"][i1]),
                  final_range_m=finite_or_none(e["range_m"][i1]) if speed[i1] else None)
     s["range_rule"] = ("speed measured or planned" if speed.any() else
-                       "n/a: no estimate has a speed (no airspeed or ground speed, no plan)")
+                       "no estimate has a speed (no airspeed or ground speed, no plan)")
     s["unbounded_endurance_estimates"] = int(np.sum(np.isinf(e["endurance_s"])))
     if coulomb is not None:
         at = np.interp(coulomb["t"], e["t"][ok], e["soc"][ok])
