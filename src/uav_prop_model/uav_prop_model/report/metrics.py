@@ -41,6 +41,7 @@ EXTEND_WINDOW_S = 120.0         # a truth that ends above the reserve: continued
 CONVERGED_SOC = 0.02            # "SOC within 2 points"
 FLIGHT_POWER_FRACTION = 0.25    # flight part: battery power >= this x its 95th percentile
 AIRBORNE = (2.0, 3.0, 4.0)      # NavigationState LANDED_IN_AIR, _TAKEOFF, _LANDING
+MIN_GROUND_S = 10.0             # a shorter dip in the flight part is still flight
 
 
 def reserve_crossing_s(t_s: np.ndarray, soc: np.ndarray, reserve: float) -> float | None:
@@ -158,17 +159,39 @@ def truth_rows(s: dict) -> list[tuple[str, str]]:
         ("endurance bounds contain the actual", percent(s.get("endurance_bounds_cover_frac")))]
 
 
+def _fill_short_gaps(t_s: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """``inside`` with every False run shorter than :data:`MIN_GROUND_S` set True (a power dip
+    in flight is not a landing, nor the first second before the first power sample)."""
+    out, k, n = inside.copy(), 0, len(inside)
+    while k < n:
+        if out[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < n and not inside[j + 1]:
+            j += 1
+        if (t_s[j + 1] if j + 1 < n else t_s[j]) - t_s[max(k - 1, 0)] < MIN_GROUND_S:
+            out[k:j + 1] = True
+        k = j + 1
+    return out
+
+
 def flight_mask(d: ReportData, t_s: np.ndarray) -> np.ndarray:
-    """Which of the times ``t_s`` are in the flight part (module docstring); all of them when
-    the bag cannot tell (no landed state, no power)."""
+    """Which of the times ``t_s`` (ascending) are in the flight part (module docstring); all
+    of them when the bag cannot tell (no landed state, no power)."""
     t_s = np.asarray(t_s, float)
+    inside = _flight_samples(d, t_s)
+    return _fill_short_gaps(t_s, inside) if inside.sum() >= 2 else np.ones(len(t_s), bool)
+
+
+def _flight_samples(d: ReportData, t_s: np.ndarray) -> np.ndarray:
     if d.has(NAVIGATION):
         n = d.series[NAVIGATION]
         known = n["landed"] > 0.5
         if known.sum() >= 2:
             air = np.isin(n["landed"][known], AIRBORNE).astype(float)
             inside = np.interp(t_s, n["t"][known], air) > 0.5
-            if inside.any():
+            if inside.sum() >= 2:
                 return inside
     t_p, p = d.series[ENDURANCE]["t"], d.series[ENDURANCE]["power_w"]
     if d.has(BATTERY) and np.isfinite(d.series[BATTERY]["power_w"]).mean() > 0.5:
@@ -177,8 +200,7 @@ def flight_mask(d: ReportData, t_s: np.ndarray) -> np.ndarray:
     if fin.sum() < 2:
         return np.ones(len(t_s), bool)
     on = (p[fin] >= FLIGHT_POWER_FRACTION * np.percentile(p[fin], 95)).astype(float)
-    inside = np.interp(t_s, t_p[fin], on) > 0.5
-    return inside if inside.sum() >= 2 else np.ones(len(t_s), bool)
+    return np.interp(t_s, t_p[fin], on) > 0.5
 
 
 def speed_known(d: ReportData) -> np.ndarray:
