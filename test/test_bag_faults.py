@@ -70,6 +70,6 @@ def test_cli_says_what_was_skipped(tmp_path, capsys):
     rc = main([str(bag), "--out", str(tmp_path / "o"), "--remap", "/mavros/battery:=/battery",
                "--no-report"])
     out = capsys.readouterr().out
-    assert rc == 3      # 10 s: the estimates still converging, none valid (exit status 3)
+    assert rc == 0
     assert "note: corrupt message skipped" in out and "1 corrupt skipped" in out
     assert "note: skipped topic(s) of types unknown here" in out

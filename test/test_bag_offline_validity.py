@@ -1,6 +1,7 @@
 """`uav_prop offline` says how the run went: the valid share of the estimates, the main reason
-of the others, exit status 3 below 50 % valid (a 6S configuration on the 3S docile bag: every
-estimate not valid, which used to exit 0 without a word); the count is the report's too."""
+of the others, exit status 3 below 50 % valid after the estimator's 120 s start-up (a 6S
+configuration on the 3S docile bag: every estimate not valid, which used to exit 0 without a
+word); the count is the report's too. A run within the start-up is said, not judged."""
 import re
 from pathlib import Path
 
@@ -30,19 +31,23 @@ def test_tally_counts_valid_and_groups_the_reasons():
     from uav_prop_model.bags.validity import ValidityTally
     v = ValidityTally()
     for k in range(7):
-        v.add(False, 0.5, f"converging (SOC sigma 0.{k:03d})")
-    v.add(True, float("nan"), "ok")          # "valid" without a SOC: not valid
+        v.add(False, 0.5, f"converging (SOC sigma 0.{k:03d})", 1000.0 + 15.0 * k)
+    v.add(True, float("nan"), "ok", 1200.0)          # "valid" without a SOC: not valid
     for _ in range(2):
-        v.add(True, 0.5, "ok")
+        v.add(True, 0.5, "ok", 1200.0)
     assert (v.estimates, v.valid) == (10, 2) and v.valid_fraction == pytest.approx(0.2)
-    assert v.failed()
-    assert v.main_reasons() == [(7, "converging (SOC sigma 0.000)"), (1, "ok")]
-    assert "valid 20.0%" in v.lines()[0]
+    assert not v.failed()                  # t 1000..1090: the start-up, 1 of 3 after it not valid
+    v.add(False, 0.5, "stale", 1130.0)     # after it: 2 valid of 4
+    assert (v.judged, v.judged_valid) == (4, 2) and not v.failed()
+    v.add(False, 0.5, "stale", 1140.0)
+    assert v.failed() and v.judged_valid_fraction == pytest.approx(0.4)
+    assert v.main_reasons() == [(7, "converging (SOC sigma 0.000)"), (2, "stale"), (1, "ok")]
+    assert "valid 16.7%" in v.lines()[0] and "after the first 120 s: 40.0% valid" in v.lines()[0]
 
 
 def test_offline_below_half_valid_says_why_and_exits_3(tmp_path, capsys):
     from uav_prop_model.cli.offline import main
-    rc = main([str(BAG), "--out", str(tmp_path / "o"), *ARGS, "--duration", "60",
+    rc = main([str(BAG), "--out", str(tmp_path / "o"), *ARGS, "--duration", "200",
                "-p", "pack_cells_series:=6", "--no-report"])
     out, err = capsys.readouterr()
     assert rc == 3
@@ -50,6 +55,14 @@ def test_offline_below_half_valid_says_why_and_exits_3(tmp_path, capsys):
     assert "main reason" in err and "pack" in err
     assert re.search(r"configured (for 6 cells|6S)", err)       # what is wrong, with its figure
     assert (tmp_path / "o" / "metadata.yaml").is_file()       # the bag is written all the same
+
+
+def test_offline_within_the_startup_is_said_not_judged(tmp_path, capsys):
+    from uav_prop_model.cli.offline import main
+    rc = main([str(BAG), "--out", str(tmp_path / "o"), *ARGS, "--duration", "20",
+               "--no-report"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "start-up: not judged" in out and "valid 0.0%" in out
 
 
 def test_offline_of_a_good_run_exits_0_and_its_count_is_the_reports(tmp_path, capsys):

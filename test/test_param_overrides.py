@@ -70,8 +70,7 @@ def test_offline_cli_applies_the_override_and_refuses_unknown(tmp_path, capsys):
     assert main(args + ["-p", "nope:=1"]) == 2
     assert "unknown parameter 'nope'" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
-    # 5 s: the estimates still converging, none valid: exit status 3 (the bag is written)
-    assert main(args + ["-p", "initial_soc:=0.42", "--param", "output_period_s:=0.25"]) == 3
+    assert main(args + ["-p", "initial_soc:=0.42", "--param", "output_period_s:=0.25"]) == 0
     assert "estimator_node.initial_soc=0.42" in capsys.readouterr().out
     with BagReader(tmp_path / "o") as r:
         ends = [deserialize(m.data, m.msgtype) for m in r.messages(["/uav_prop/endurance"])]

@@ -254,7 +254,7 @@ class _Feed:
                 if o.endurance is not None:
                     write(ENDURANCE_TOPIC, t_ns, serialize(o.endurance))
                     self.validity.add(o.endurance.valid, o.endurance.soc,
-                                      o.endurance.status_text)
+                                      o.endurance.status_text, t_ns / NS_PER_S)
                 if o.battery_estimate is not None:
                     write(BATTERY_ESTIMATE_TOPIC, t_ns, serialize(o.battery_estimate))
                 if o.plan_forecast is not None and rr.forecasts:

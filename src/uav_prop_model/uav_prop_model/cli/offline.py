@@ -15,8 +15,9 @@ aircraft whose vehicle type the autopilot contradicts (:mod:`~..assumptions`). I
 estimates' valid share and the main reasons of the others
 (:class:`~..bags.validity.ValidityTally`, the report's count too) and, against a truth, the
 report's accuracy figures (:func:`~..report.metrics.truth_rows`: SOC in %, its errors in
-percentage points). Fewer than half of the estimates valid: the main reason on stderr and exit
-status 3 (the bag and the report are written all the same).
+percentage points). Fewer than half of the estimates after the estimator's start-up (120 s)
+valid: the main reason on stderr and exit status 3 (the bag and the report are written all
+the same).
 """
 from __future__ import annotations
 
@@ -95,12 +96,13 @@ def _run(argv: list[str] | None) -> int:
 
 
 def report_failure(v, log=lambda text: print(text, file=sys.stderr)) -> int:
-    """Exit status 3 with the main reason when fewer than half of the estimates are valid."""
+    """Exit status 3 with the main reason when fewer than half of the estimates after the
+    start-up are valid (:meth:`~..bags.validity.ValidityTally.failed`)."""
     if not v.failed():
         return 0
     reasons = v.main_reasons(1)
-    log(f"error: only {v.valid_fraction:.1%} of the {v.estimates} estimates are valid "
-        f"(below 50 %)" + (f"; main reason ({reasons[0][0]} estimates): {reasons[0][1]}"
+    log(f"error: only {v.judged_valid_fraction:.1%} of the {v.judged} estimates after the "
+        f"start-up are valid (below 50 %)" + (f"; main reason ({reasons[0][0]} estimates): {reasons[0][1]}"
                             if reasons else ""))
     return 3
 

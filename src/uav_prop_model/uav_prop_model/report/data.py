@@ -153,7 +153,7 @@ class _EventTracker:
         self.validity = ValidityTally()
 
     def endurance(self, t: float, m) -> None:
-        self.validity.add(m.valid, m.soc, m.status_text)
+        self.validity.add(m.valid, m.soc, m.status_text, t)
         # the text without its numbers: "converging (SOC sigma 0.063)" is one state, not 20
         key = (int(m.status), bool(m.valid), message_kind(m.status_text))
         if key != self._status:

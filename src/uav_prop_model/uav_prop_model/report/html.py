@@ -115,7 +115,8 @@ td.num{text-align:right;font-variant-numeric:tabular-nums}img{max-width:100%;bor
 def _summary_rows(d: ReportData, s: dict) -> list[tuple[str, str]]:
     esc = html.escape
     rows = [("bag", esc(d.bag)), ("duration", f"{d.duration_s / 60:.1f} min"),
-            ("estimates", f"{s['estimates']} ({_fmt(s['valid_fraction'], '{:.1%}')} valid)"),
+            ("estimates", f"{s['estimates']} ({_fmt(s['valid_fraction'], '{:.1%}')} valid; after "
+                          f"the start-up: {_fmt(s.get('valid_fraction_after_startup'), '{:.1%}')})"),
             ("status", ", ".join(f"{k} {v}" for k, v in s["status_counts"].items()))]
     n = max(s["estimates"], 1)
     rows += [(f"not valid ({r['count'] / n:.1%})", esc(r["text"]))

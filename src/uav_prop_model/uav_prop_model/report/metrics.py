@@ -33,10 +33,11 @@ import math
 
 import numpy as np
 
+from ..bags.validity import STARTUP_S
 from .data import BATTERY, ENDURANCE, NAVIGATION, STATUS, TRUTH, ReportData
 
 ENDURANCE_FROM_S = 300.0        # endurance errors from 5 min on (the estimate has converged)
-SOC_FROM_S = 120.0              # SOC errors from 2 min on
+SOC_FROM_S = STARTUP_S          # SOC errors from 2 min on (the filter's start-up)
 EXTEND_WINDOW_S = 120.0         # a truth that ends above the reserve: continued at this rate
 CONVERGED_SOC = 0.02            # "SOC within 2 points"
 FLIGHT_POWER_FRACTION = 0.25    # flight part: battery power >= this x its 95th percentile
@@ -259,6 +260,7 @@ def summary(d: ReportData, coulomb: dict | None = None) -> dict:
     v = d.validity
     s: dict = {"bag": d.bag, "duration_s": d.duration_s, "estimates": int(len(e["t"])),
                "valid_fraction": finite_or_none(v.valid_fraction),
+               "valid_fraction_after_startup": finite_or_none(v.judged_valid_fraction),
                "invalid_reasons": v.as_dict()["invalid_reasons"], "status_counts": {}}
     for code in np.unique(e["status"]):
         s["status_counts"][STATUS.get(int(code), str(int(code)))] = \
