@@ -16,13 +16,14 @@ MISSION ?= docile
 SPEED ?= 0
 COLCON_FLAGS := --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF
 
-.PHONY: help setup build test demo reproduce figures bags bench bench-mavlink bench-offline soak mutation realdata clean lock
+.PHONY: help setup build test demo reproduce figures bags bench bench-mavlink bench-offline figures-check soak mutation realdata clean lock
 
 help:
 	@echo "make demo      the main job: paper UAV, docile mission, full DDS graph (MISSION=dynamic, SPEED=<x real time>|0 fast)"
 	@echo "make test      set up if needed, build, run the whole test suite"
 	@echo "make reproduce the paper's figures 8-23 and summary.json into out/reproduce/"
 	@echo "make figures   run demo, reproduce, realdata, bench and write the README's figures tables from them (dated)"
+	@echo "make figures-check  rerun demo, reproduce, realdata and bench; check each README figure within the noise stated beside it"
 	@echo "make bags      regenerate bags/ from the simulation (seeded)"
 	@echo "make bench     accuracy and speed against other estimators, out/bench/"
 	@echo "make bench-mavlink  MAVLink bridge latency, throughput, 30-min flight bridge vs ROS"
@@ -53,6 +54,9 @@ reproduce: $(STAMP_BUILD)
 
 figures: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.figures --run --readme README.md --out out
+
+figures-check: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.figures --run --check --readme README.md --out out/figures-check
 
 bags: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bags.make_bags --out bags

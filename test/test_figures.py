@@ -67,3 +67,52 @@ def test_the_repository_readme_has_both_sections():
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     for name in ("measured", "bench"):
         assert f"<!-- figures:{name} begin -->" in text and f"<!-- figures:{name} end -->" in text
+
+
+def _generated_readme(tmp_path):
+    write(tmp_path / "out")
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- figures:bench begin -->\n<!-- figures:bench end -->\n"
+                      "<!-- figures:measured begin -->\n<!-- figures:measured end -->\n")
+    assert figures.main(["--readme", str(readme), "--out", str(tmp_path / "out")]) == 0
+    return readme
+
+
+def test_every_figure_row_states_its_noise(tmp_path):
+    text = _generated_readme(tmp_path).read_text()
+    rows = [ln for ln in text.splitlines() if ln.startswith("| ") and "---" not in ln
+            and not ln.startswith(("| what ", "| scenario ", "| target "))]
+    assert len(rows) == 6 + len(figures.BENCH_ROWS) + 7
+    for ln in rows:
+        assert "last digit ±" in ln or "x/2 (machine load)" in ln, ln
+
+
+def test_figures_check_passes_within_the_noise_and_names_what_moved(tmp_path, monkeypatch,
+                                                                     capsys):
+    readme = _generated_readme(tmp_path)
+    args = ["--readme", str(readme), "--out", str(tmp_path / "out"), "--check"]
+    assert figures.main(args) == 0
+    speed = dict(BENCH["speed"])
+    # a speed within x/2 and an accuracy figure within its last digit: still matching
+    monkeypatch.setitem(BENCH, "speed", dict(speed, mission_x_realtime=735.0 * 1.8))
+    monkeypatch.setitem(DEMO, "final_soc_est", 0.1070)
+    write(tmp_path / "out")
+    assert figures.main(args) == 0
+    # an accuracy figure that moved, and a speed off by more than x2: both named, exit 1
+    monkeypatch.setitem(DEMO, "final_soc_est", 0.1100)
+    monkeypatch.setitem(BENCH, "speed", dict(speed, ekf_us=27.2 * 2.5))
+    write(tmp_path / "out")
+    capsys.readouterr()
+    assert figures.main(args) == 1
+    moved = [ln for ln in capsys.readouterr().out.splitlines() if "MOVED" in ln]
+    assert any("0.1069 -> 0.1100" in ln for ln in moved)
+    assert any("27.2 -> 68.0" in ln for ln in moved)
+    assert len(moved) == 3     # the solve/EKF row, the ekf_us target row and the demo row
+
+
+def test_the_repository_readme_figures_state_their_noise():
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    body = text[text.index("<!-- figures:measured begin -->"):
+                text.index("<!-- figures:measured end -->")]
+    assert figures._rows(body), "no figure row with a stated noise in the README"

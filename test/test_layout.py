@@ -85,11 +85,10 @@ def test_functions_are_short():
 
 
 def test_the_readme_layout_table_matches_the_tree():
-    """Every module is named in its folder's row of the README's layout table, and every
-    module name a row gives exists."""
+    """Every module is named in its folder's row of the layout table (docs/layout.md), and
+    every module name a row gives exists."""
     import re
-    text = (PKG.parents[2] / "README.md").read_text()
-    section = text[text.index("## Layout"):text.index("## Make targets")]
+    section = (PKG.parents[2] / "docs" / "layout.md").read_text()
     rows = {}
     for line in section.splitlines():
         cells = line.split("|")

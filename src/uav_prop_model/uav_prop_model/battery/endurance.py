@@ -28,7 +28,9 @@ Two estimators:
   evaluation. See its docstring for what is approximated; where the approximation does not
   hold it falls back to :func:`forward_endurance`.
 
-Range = endurance x ground speed (:func:`range_m`).
+Range = endurance x ground speed (:func:`range_m`) when there is no load forecast; the
+estimator's range is the forecast's ground distance when there is one
+(``estimation.forecast_hook``).
 """
 from __future__ import annotations
 
