@@ -50,3 +50,24 @@ python3-rich-pip:
   ubuntu:
     pip:
       packages: [rich]
+python3-pyarrow-pip:
+  debian:
+    pip:
+      packages: [pyarrow]
+  ubuntu:
+    pip:
+      packages: [pyarrow]
+python3-dask-pip:
+  debian:
+    pip:
+      packages: [dask, distributed]
+  ubuntu:
+    pip:
+      packages: [dask, distributed]
+python3-duckdb-pip:
+  debian:
+    pip:
+      packages: [duckdb]
+  ubuntu:
+    pip:
+      packages: [duckdb]

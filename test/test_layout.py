@@ -9,7 +9,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "src" / "uav_prop_model" / "uav_prop_model"
 # lowest first; the package's top-level modules (config, params, progress) are the base layer
 LAYERS = ["", "battery", "propulsion", "identification", "filters", "forecast", "estimation", "autopilot", "ros",
-          "bags", "report", "bench", "cli"]
+          "bags", "report", "bench", "fleet", "cli"]
 MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 80
 

@@ -15,9 +15,11 @@ ROSDEP_KEY = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "pytho
               "hypothesis": "python3-hypothesis", "mcap": "python3-mcap-pip",
               "mcap_ros2": "python3-mcap-pip", "progpy": "python3-progpy-pip",
               "pymavlink": "python3-pymavlink-pip", "pyulog": "python3-pyulog-pip",
-              "rich": "python3-rich-pip",
+              "rich": "python3-rich-pip", "pyarrow": "python3-pyarrow-pip",
+              "dask": "python3-dask-pip", "distributed": "python3-dask-pip",
+              "duckdb": "python3-duckdb-pip",
               "catkin_pkg": "python3-catkin-pkg"}
-TEST_ONLY = {"pytest", "hypothesis", "mcap", "mcap_ros2", "catkin_pkg"}
+TEST_ONLY = {"pytest", "hypothesis", "mcap", "mcap_ros2", "catkin_pkg", "duckdb"}
 
 
 def _imports(paths):

@@ -34,6 +34,9 @@
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-pyulog-pip</exec_depend>
   <exec_depend>python3-rich-pip</exec_depend>
+  <!-- uav_prop fleet: Parquet tables (pyarrow) and the Dask engine (dask, distributed) -->
+  <exec_depend>python3-pyarrow-pip</exec_depend>
+  <exec_depend>python3-dask-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
@@ -41,6 +44,8 @@
   <!-- the MCAP reader cross-check of bags/, and NASA ProgPy for the benchmark (make bench) only -->
   <test_depend>python3-mcap-pip</test_depend>
   <test_depend>python3-progpy-pip</test_depend>
+  <!-- DuckDB: the tests query the fleet tables as an analyst would -->
+  <test_depend>python3-duckdb-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

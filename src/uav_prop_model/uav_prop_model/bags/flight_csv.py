@@ -191,6 +191,12 @@ def is_flight_csv(path: str | Path) -> bool:
     return px4_files(path) is not None or is_m100_csv(path)
 
 
+def default_time_offset_s(s: FlightSeries) -> float:
+    """[s] added to a log's times in its bag: :data:`M100_T0_S` for an M100 CSV (it starts at
+    0), 0 for PX4 (its own microseconds)."""
+    return M100_T0_S if s.kind == "cmu_m100" else 0.0
+
+
 def convert(path, out, *, battery_instance: int = 1, time_offset_s: float | None = None,
             overwrite: bool = False, aircraft: str = "") -> ImportResult:
     """Write the bag of one flight (see module docstring); ``time_offset_s`` [s] is added to
@@ -201,8 +207,7 @@ def convert(path, out, *, battery_instance: int = 1, time_offset_s: float | None
     from ..ros.mavlink_bridge_node import output_to_msg
 
     s = read_flight(path, battery_instance)
-    off = time_offset_s if time_offset_s is not None else (
-        M100_T0_S if s.kind == "cmu_m100" else 0.0)
+    off = time_offset_s if time_offset_s is not None else default_time_offset_s(s)
     items: list = []
 
     def add(t_s: float, o) -> None:

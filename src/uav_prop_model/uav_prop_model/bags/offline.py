@@ -87,6 +87,9 @@ class OfflineResult:
     corrupt_messages: int = 0           # inputs that did not deserialize: skipped, counted
     notes: list[str] = field(default_factory=list)   # skipped topics, first corrupt message
     assumptions: Assumptions | None = None            # the aircraft and pack it ran on
+    tables: dict[str, Path] = field(default_factory=dict)   # topic -> Parquet file written
+    battery_id: str = ""              # the battery's serial number or location, if it had one
+    estimator: object = field(default=None, repr=False)      # the EstimatorProcessor at the end
 
     @property
     def messages_per_s(self) -> float:
@@ -100,12 +103,13 @@ class OfflineResult:
 class _RemappedReader:
     """Validate a bag for the pipeline after applying ``remaps`` (bag name -> pipeline name)."""
 
-    def __init__(self, reader: BagReader, remaps: dict[str, str]):
-        unknown = [t for t in remaps if t not in reader.info.topics]
+    def __init__(self, reader: BagReader, remaps: dict[str, str],
+                 drop_topics: tuple[str, ...] = ()):
+        unknown = [t for t in [*remaps, *drop_topics] if t not in reader.info.topics]
         if unknown:
             raise BagError(f"remap source(s) {unknown} not in bag '{reader.path}' (topics "
                            f"{list(reader.info.topics)})")
-        self.names = {t: remaps.get(t, t) for t in reader.info.topics}
+        self.names = {t: remaps.get(t, t) for t in reader.info.topics if t not in drop_topics}
         clash = [n for n in set(self.names.values()) if list(self.names.values()).count(n) > 1]
         if clash:
             raise BagError(f"remaps map two bag topics onto {clash}")
@@ -128,7 +132,8 @@ class _RemappedReader:
                 hint = "; this is a MAVROS log: add --remap /mavros/battery:=/battery"
             raise BagError(f"bag '{reader.path}': missing " + ", ".join(missing + wrong)
                            + f" (the bag has: {have}){hint}")
-        self.skip = set(inv[t] for t in produced)   # old outputs in the bag are replaced
+        # old outputs in the bag are replaced; dropped topics neither fed nor copied
+        self.skip = set(inv[t] for t in produced) | set(drop_topics)
         self.forecasts = any(t in inv and reader.info.topics[inv[t]].count
                              for t in FORECAST_INPUTS)
 
@@ -137,12 +142,19 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                 params_dir: str | Path | None = None, overwrite: bool = False,
                 propulsion_params: dict | None = None,
                 estimator_params: dict | None = None,
-                duration_s: float | None = None, progress=None) -> OfflineResult:
+                duration_s: float | None = None, progress=None,
+                tables: str | Path | None = None, write_bag: bool = True,
+                output_rate_hz: float = 0.0,
+                drop_topics: tuple[str, ...] = ()) -> OfflineResult:
     """Process ``bag`` into the output bag ``out``; see module docstring.
 
     ``duration_s``: only the first ``duration_s`` seconds of the bag (log time).
     ``progress``: called as ``progress(done_s, total_s)`` (bag seconds processed, to process)
     every 4096 input messages, e.g. a :class:`~..progress.Progress`.
+    ``tables``: also (``write_bag`` False: instead) write every output as a Parquet table per
+    topic into this folder (:mod:`.table`); ``output_rate_hz``: at most this many outputs per
+    second per topic in the bag and the tables (0: all); ``drop_topics``: bag topics not fed
+    nor copied (e.g. the flight condition, for a battery-only run of a log that has one).
     """
     from ..ros.estimator_node import EstimatorMsgProcessor
     from ..ros.propulsion_node import PropulsionMsgProcessor
@@ -153,8 +165,11 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
     meta = dict(read_metadata(bag).get("custom_data") or {})
     propulsion_params, estimator_params = (
         _bag_aircraft(meta, d) for d in (propulsion_params, estimator_params))
+    from .table import OutputRate, TableSink
+    if not write_bag and tables is None:
+        raise ValueError("run_offline: nothing to write (write_bag False and no tables)")
     with BagReader(bag) as r:
-        rr = _RemappedReader(r, remaps)
+        rr = _RemappedReader(r, remaps, drop_topics)
         feed = _Feed(
             PropulsionMsgProcessor(node_params("propulsion_node", propulsion_params, params_dir)),
             EstimatorMsgProcessor(node_params("estimator_node", estimator_params, params_dir)))
@@ -165,8 +180,10 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
             rr.skip |= set(unknown)
             feed.notes.append("skipped topic(s) of types unknown here (not copied): " + ", ".join(
                 f"{t} [{typ}]" for t, typ in unknown.items()))
-        with BagWriter(out, overwrite=overwrite, custom_data={
-                **meta, "uav_prop.offline_input": str(Path(bag).resolve())}) as w:
+        custom = {**meta, "uav_prop.offline_input": str(Path(bag).resolve())}
+        table = TableSink(tables) if tables is not None else None
+        with (BagWriter(out, overwrite=overwrite, custom_data=custom) if write_bag
+              else _NoBag()) as w:
             for t, info in r.info.topics.items():   # each input with its QoS (.qos)
                 if t not in rr.skip:
                     w.add_topic(rr.names[t], info.msgtype,
@@ -175,19 +192,64 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
                 if t != FORECAST_TOPIC or rr.forecasts:
                     w.add_topic(t, typ, topic_qos(t, depth=50))
             t_end = math.inf if duration_s is None else r.info.start_ns + duration_s * NS_PER_S
-            feed.run(r, rr, w.write, t_end, progress)
+            emit = _Outputs(w.write if write_bag else None, table, OutputRate(output_rate_hz))
+            feed.run(r, rr, w.write if write_bag else None, emit, t_end, progress)
             assumed = run_assumptions(feed.est.core, meta, r.info.topics)
             for k, v in assumed.custom_data().items():
                 w.set_custom_data(k, v)
-            counts = dict(w.counts)
+            counts = dict(w.counts) if write_bag else dict(emit.counts)
+        written = {} if table is None else table_write(table, {**custom,
+                                                              **assumed.custom_data()})
         duration = r.info.duration_s if duration_s is None else min(duration_s,
                                                                       r.info.duration_s)
     wall = time.perf_counter() - t_setup
     if feed.corrupt > 1:
         feed.notes.append(f"{feed.corrupt} corrupt messages skipped in all")
-    return OfflineResult(out, feed.n_in, sum(counts.values()) - feed.n_in, duration, wall,
+    n_out = sum(emit.counts.values())
+    return OfflineResult(out, feed.n_in, n_out, duration, wall,
                          t_setup - t0, counts, corrupt_messages=feed.corrupt, notes=feed.notes,
-                         assumptions=assumed)
+                         assumptions=assumed, tables=written, battery_id=feed.battery_id,
+                         estimator=feed.est.core)
+
+
+def table_write(table, custom: dict) -> dict[str, Path]:
+    from .table import metadata_json
+    table.metadata = metadata_json(custom)
+    return table.close()
+
+
+class _NoBag:
+    """Stands in for the BagWriter when only tables are written."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def add_topic(self, *args) -> None:
+        pass
+
+    def set_custom_data(self, *args) -> None:
+        pass
+
+
+class _Outputs:
+    """Where each output message goes: serialised into the bag, into the table, or both; at
+    most the chosen rate per topic (:class:`.table.OutputRate`); counted per topic."""
+
+    def __init__(self, write_bag, table, rate):
+        self.write_bag, self.table, self.rate = write_bag, table, rate
+        self.counts: dict[str, int] = {}
+
+    def __call__(self, topic: str, t_ns: int, msg) -> None:
+        if not self.rate.keep(topic, t_ns):
+            return
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        if self.write_bag is not None:
+            self.write_bag(topic, t_ns, serialize(msg))
+        if self.table is not None:
+            self.table.add(topic, OUTPUTS[topic], t_ns, msg)
 
 
 def _bag_aircraft(meta: dict, params: dict | None) -> dict:
@@ -211,11 +273,15 @@ class _Feed:
 
     def __init__(self, prop, est):
         self.prop, self.est = prop, est
+        self.battery_id = ""
         self.n_in = 0
         self.corrupt = 0
         self.notes: list[str] = []
 
-    def run(self, r: BagReader, rr: _RemappedReader, write, t_end: float, progress) -> None:
+    def run(self, r: BagReader, rr: _RemappedReader, write, emit, t_end: float,
+            progress) -> None:
+        """``write(topic, t_ns, data)`` copies an input (None: not copied); ``emit(topic,
+        t_ns, msg)`` takes an output message."""
         prop, est, names = self.prop, self.est, rr.names
         total_s = (min(t_end, r.info.end_ns) - r.info.start_ns) / NS_PER_S
         n_in = 0
@@ -229,7 +295,8 @@ class _Feed:
                 progress((m.log_time_ns - r.info.start_ns) / NS_PER_S, total_s)
             topic = names[m.topic]
             t_ns = m.log_time_ns
-            write(topic, t_ns, m.data)
+            if write is not None:
+                write(topic, t_ns, m.data)
             if topic in NEEDED:
                 msg = self._deserialize(m, topic)
                 if msg is None:
@@ -238,19 +305,21 @@ class _Feed:
                 t_s = t_ns / NS_PER_S
                 ps = prop.on_flight_condition(msg, t_s)
                 est.on_propulsion(ps, t_s)
-                write(PROPULSION_TOPIC, t_ns, serialize(ps))
+                emit(PROPULSION_TOPIC, t_ns, ps)
             elif topic == BATTERY_TOPIC:
                 t_s = t_ns / NS_PER_S
+                if not self.battery_id:
+                    self.battery_id = msg.serial_number or ""
                 prop.on_battery(msg, t_s)
                 o = est.on_battery(msg, t_s)
                 if o.estimator_state is not None:
-                    write(ESTIMATOR_STATE_TOPIC, t_ns, serialize(o.estimator_state))
+                    emit(ESTIMATOR_STATE_TOPIC, t_ns, o.estimator_state)
                 if o.endurance is not None:
-                    write(ENDURANCE_TOPIC, t_ns, serialize(o.endurance))
+                    emit(ENDURANCE_TOPIC, t_ns, o.endurance)
                 if o.battery_estimate is not None:
-                    write(BATTERY_ESTIMATE_TOPIC, t_ns, serialize(o.battery_estimate))
+                    emit(BATTERY_ESTIMATE_TOPIC, t_ns, o.battery_estimate)
                 if o.plan_forecast is not None and rr.forecasts:
-                    write(FORECAST_TOPIC, t_ns, serialize(o.plan_forecast))
+                    emit(FORECAST_TOPIC, t_ns, o.plan_forecast)
             elif topic == PLAN_TOPIC:
                 est.on_plan(msg, t_ns / NS_PER_S)
             elif topic == NAVIGATION_TOPIC:

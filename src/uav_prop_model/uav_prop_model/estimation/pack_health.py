@@ -1,0 +1,230 @@
+"""A pack's health across flights (ROS-free): each flight's learnt usable capacity and
+resistance with their sigma, keyed by pack, into a history with a trend and a replace rule.
+
+Per flight (:func:`learnt_from`): the adaptive filter's posterior of the capacity scale k_c
+and the resistance scale k_r at the end of the flight (``filters.adaptive``: x[3], x[4] and
+their variances), in Ah and in ohm-scale of the configured pack, with the prior the flight
+started from. Every flight starts from the same prior (k_c = 1 +/- 0.05, k_r = 1 +/- 1), so the
+flights' posteriors are not independent estimates: averaging them counts the prior once per
+flight and pulls every pack towards its nameplate (a 0.85 pack flown to half charge ends at
+0.98 +/- 0.048). :func:`flight_likelihood` divides the prior back out (information form,
+Gaussian: precision_lik = 1/s_post^2 - 1/s_prior^2, mean_lik = (m_post/s_post^2 -
+m_prior/s_prior^2) / precision_lik), which is what the flight's own data said; a flight that
+added less than :data:`MIN_INFORMATION` of the prior's information says nothing and is left
+out of the trend (kept in the history, marked).
+
+Across flights (:func:`trend`): a weighted least-squares line through the flights'
+likelihoods against the flight number (the pack's own flights in time order), its covariance
+scaled up by the scatter when the points disagree more than their sigmas say (chi^2/dof > 1),
+so the trend's sigma is never smaller than the data support. The value "now" is the line at
+the last flight.
+
+Replace rule (:data:`REPLACE_RULE`): replace soon when the usable capacity now is below
+``REPLACE_CAPACITY_FRACTION`` (0.80, the usual end of life) of the nameplate by more than 2
+sigma, or the trend reaches it within ``REPLACE_HORIZON_FLIGHTS`` (10) flights while fading by
+more than 2 sigma, or the resistance now is above ``REPLACE_RESISTANCE_SCALE`` (2.0) times the
+configured pack's by more than 2 sigma.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+NAN = math.nan
+MIN_INFORMATION = 0.05        # a flight must add >= 5 % of the prior's information to count
+REPLACE_CAPACITY_FRACTION = 0.80
+REPLACE_HORIZON_FLIGHTS = 10
+REPLACE_RESISTANCE_SCALE = 2.0
+REPLACE_RULE = (f"replace soon: usable capacity now < {REPLACE_CAPACITY_FRACTION:.0%} of the "
+                f"nameplate by > 2 sigma, or fading by > 2 sigma and reaching it within "
+                f"{REPLACE_HORIZON_FLIGHTS} flights, or resistance now > "
+                f"{REPLACE_RESISTANCE_SCALE:g} x the configured pack's by > 2 sigma")
+
+
+@dataclass(frozen=True)
+class FlightPackEstimate:
+    """One flight's learnt pack: capacity [Ah] and resistance scale [-] (x the configured
+    pack's DC resistance), each posterior mean and sigma with the prior it started from."""
+    pack_id: str
+    flight: str
+    start_stamp_s: float
+    nameplate_ah: float
+    capacity_ah: float
+    capacity_sigma_ah: float
+    capacity_prior_ah: float
+    capacity_prior_sigma_ah: float
+    resistance_scale: float
+    resistance_sigma: float
+    resistance_prior: float
+    resistance_prior_sigma: float
+    charge_drawn_ah: float = NAN
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FlightPackEstimate":
+        names = cls.__dataclass_fields__
+        return cls(**{k: (str(v) if k in ("pack_id", "flight") else float(v))
+                      for k, v in d.items() if k in names})
+
+    def capacity_likelihood(self) -> tuple[float, float] | None:
+        """(mean, sigma) [Ah] of what this flight's data said of the capacity, or None."""
+        return flight_likelihood(self.capacity_ah, self.capacity_sigma_ah,
+                                 self.capacity_prior_ah, self.capacity_prior_sigma_ah)
+
+    def resistance_likelihood(self) -> tuple[float, float] | None:
+        return flight_likelihood(self.resistance_scale, self.resistance_sigma,
+                                 self.resistance_prior, self.resistance_prior_sigma)
+
+
+def learnt_from(filt, pack_id: str, flight: str, start_stamp_s: float,
+                charge_drawn_ah: float = NAN) -> FlightPackEstimate | None:
+    """The learnt pack of an estimation.pack_filter.PackFilter at the end of a flight; None
+    when it does not adapt the pack (the fixed filter) or never started."""
+    e = filt.ekf
+    if not filt.adaptive or not e.initialized:
+        return None
+    nominal = float(filt.capacity_nominal_ah)
+    P, a = e.kf.P, e.adaptive
+    return FlightPackEstimate(
+        pack_id=str(pack_id), flight=str(flight), start_stamp_s=float(start_stamp_s),
+        nameplate_ah=nominal, capacity_ah=float(e.capacity_scale) * nominal,
+        capacity_sigma_ah=math.sqrt(max(float(P[3, 3]), 0.0)) * nominal,
+        capacity_prior_ah=nominal,
+        capacity_prior_sigma_ah=float(a.initial_capacity_scale_sigma) * nominal,
+        resistance_scale=float(e.resistance_scale),
+        resistance_sigma=math.sqrt(max(float(P[4, 4]), 0.0)), resistance_prior=1.0,
+        resistance_prior_sigma=float(a.initial_resistance_scale_sigma),
+        charge_drawn_ah=float(charge_drawn_ah))
+
+
+def flight_likelihood(post_mean: float, post_sigma: float, prior_mean: float,
+                      prior_sigma: float) -> tuple[float, float] | None:
+    """The posterior with the prior divided out (module docstring), or None when the flight
+    added less than MIN_INFORMATION of the prior's information."""
+    vals = (post_mean, post_sigma, prior_mean, prior_sigma)
+    if not all(math.isfinite(v) for v in vals) or post_sigma <= 0 or prior_sigma <= 0:
+        return None
+    info_prior = 1.0 / prior_sigma ** 2
+    info = 1.0 / post_sigma ** 2 - info_prior
+    if info < MIN_INFORMATION * info_prior:
+        return None
+    mean = (post_mean / post_sigma ** 2 - prior_mean * info_prior) / info
+    return mean, 1.0 / math.sqrt(info)
+
+
+@dataclass(frozen=True)
+class Trend:
+    """A weighted line through (flight number, value +/- sigma): the value at the last flight
+    and the slope per flight, each with its sigma; ``n`` points used; ``chi2_dof`` their
+    scatter against their sigmas (the covariance is scaled by it when > 1)."""
+    now: float = NAN
+    now_sigma: float = NAN
+    slope_per_flight: float = NAN
+    slope_sigma: float = NAN
+    n: int = 0
+    chi2_dof: float = NAN
+
+    @property
+    def direction(self) -> str:
+        """'falling' / 'rising' (slope beyond 2 sigma), 'steady', or 'unknown'."""
+        if not (self.n >= 3 and math.isfinite(self.slope_sigma)):
+            return "unknown"
+        if self.slope_per_flight < -2 * self.slope_sigma:
+            return "falling"
+        if self.slope_per_flight > 2 * self.slope_sigma:
+            return "rising"
+        return "steady"
+
+
+def trend(x, y, sigma, x_now: float | None = None) -> Trend:
+    """Weighted least squares y = a + b x (module docstring), 'now' at ``x_now`` (default the
+    last x); fewer than 3 points: the weighted mean, no slope."""
+    x, y, s = (np.asarray(v, dtype=float) for v in (x, y, sigma))
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(s) & (s > 0)
+    x, y, w = x[ok], y[ok], 1.0 / s[ok] ** 2
+    n = int(len(x))
+    if n == 0:
+        return Trend()
+    if n < 3 or np.ptp(x) == 0:
+        mean = float(np.sum(w * y) / np.sum(w))
+        return Trend(mean, float(1.0 / math.sqrt(np.sum(w))), NAN, NAN, n, NAN)
+    A = np.column_stack([np.ones(n), x - (x[-1] if x_now is None else x_now)])  # a = now
+    cov = np.linalg.inv(A.T @ (A * w[:, None]))
+    coef = cov @ (A.T @ (w * y))
+    chi2_dof = float(np.sum(w * (y - A @ coef) ** 2) / (n - 2)) if n > 2 else NAN
+    if math.isfinite(chi2_dof) and chi2_dof > 1.0:
+        cov = cov * chi2_dof
+    return Trend(float(coef[0]), float(math.sqrt(cov[0, 0])), float(coef[1]),
+                 float(math.sqrt(cov[1, 1])), n, chi2_dof)
+
+
+@dataclass
+class PackHealth:
+    """A pack's history: its flights in time order, the capacity [Ah] and resistance-scale
+    trends, and the replace verdict with its reasons (REPLACE_RULE)."""
+    pack_id: str
+    flights: list[FlightPackEstimate]
+    capacity: Trend
+    resistance: Trend
+    nameplate_ah: float
+    replace_soon: bool = False
+    reasons: list[str] = field(default_factory=list)
+    uninformative_flights: int = 0
+
+    @property
+    def capacity_fraction(self) -> float:
+        return self.capacity.now / self.nameplate_ah if self.nameplate_ah > 0 else NAN
+
+
+def _series(flights: list[FlightPackEstimate], which: str):
+    xs, ys, ss, skipped = [], [], [], 0
+    for k, f in enumerate(flights):
+        lik = f.capacity_likelihood() if which == "capacity" else f.resistance_likelihood()
+        if lik is None:
+            skipped += 1
+            continue
+        xs.append(k)
+        ys.append(lik[0])
+        ss.append(lik[1])
+    return xs, ys, ss, skipped
+
+
+def pack_health(flights: list[FlightPackEstimate]) -> PackHealth:
+    """One pack's health from its flights (any order; sorted by start stamp)."""
+    flights = sorted(flights, key=lambda f: (f.start_stamp_s, f.flight))
+    if not flights:
+        raise ValueError("pack_health: no flights")
+    cx, cy, cs, c_skipped = _series(flights, "capacity")
+    rx, ry, rs, _ = _series(flights, "resistance")
+    last = len(flights) - 1          # x = the flight number; 'now' = the last flight
+    cap, res = trend(cx, cy, cs, last), trend(rx, ry, rs, last)
+    nameplate = flights[-1].nameplate_ah
+    h = PackHealth(flights[0].pack_id, flights, cap, res, nameplate,
+                   uninformative_flights=c_skipped)
+    limit = REPLACE_CAPACITY_FRACTION * nameplate
+    if math.isfinite(cap.now) and cap.now + 2 * cap.now_sigma < limit:
+        h.reasons.append(f"capacity {cap.now:.2f} +/- {cap.now_sigma:.2f} Ah is below "
+                         f"{limit:.2f} Ah ({REPLACE_CAPACITY_FRACTION:.0%} of {nameplate:g})")
+    elif cap.direction == "falling" and cap.now > limit:
+        flights_left = (cap.now - limit) / -cap.slope_per_flight
+        if flights_left <= REPLACE_HORIZON_FLIGHTS:
+            h.reasons.append(f"capacity fading {cap.slope_per_flight * 1000:+.1f} mAh/flight: "
+                             f"{REPLACE_CAPACITY_FRACTION:.0%} of the nameplate in about "
+                             f"{flights_left:.0f} flights")
+    if math.isfinite(res.now) and res.now - 2 * res.now_sigma > REPLACE_RESISTANCE_SCALE:
+        h.reasons.append(f"resistance {res.now:.2f} +/- {res.now_sigma:.2f} x the configured "
+                         f"pack's, above {REPLACE_RESISTANCE_SCALE:g} x")
+    h.replace_soon = bool(h.reasons)
+    return h
+
+
+def fleet_health(flights: list[FlightPackEstimate]) -> dict[str, PackHealth]:
+    """{pack id: PackHealth} over every pack's flights."""
+    by: dict[str, list[FlightPackEstimate]] = {}
+    for f in flights:
+        by.setdefault(f.pack_id, []).append(f)
+    return {k: pack_health(v) for k, v in sorted(by.items())}
