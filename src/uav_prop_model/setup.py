@@ -1,12 +1,16 @@
 """ament_python package: the ROS-free model core, its data, and the ROS 2 nodes."""
 from glob import glob
 import os
+import re
 
 from setuptools import find_packages, setup
 
 PACKAGE = "uav_prop_model"
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO_CONFIG = os.path.relpath(os.path.join(HERE, "..", "..", "config"), HERE)
+# the version's one home is package.xml (`uav_prop --version` reads it too)
+with open(os.path.join(HERE, "package.xml")) as f:
+    VERSION = re.search(r"<version>\s*([^<\s]+)\s*</version>", f.read()).group(1)
 
 
 def config_files():
@@ -21,7 +25,7 @@ def config_files():
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version=VERSION,
     packages=find_packages(exclude=["test"]),
     package_data={PACKAGE: ["data/propellers/*/*"]},
     data_files=[

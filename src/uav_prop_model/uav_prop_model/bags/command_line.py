@@ -11,6 +11,17 @@ from typing import Callable, Iterable
 from .io import BagError
 
 
+REMAP_HELP = ("rename a topic, FROM:=TO (absolute names), e.g. /mavros/battery:=/battery; one "
+              "per -r, repeat -r for more (as ros2's -r)")
+
+
+def add_remap_argument(ap, help: str = REMAP_HELP) -> None:
+    """``-r/--remap FROM:=TO`` on an argparse parser (dest ``remap``, a list): one value per
+    flag, repeatable, so it never takes the positional arguments after it (``--remap a:=b BAG``
+    is a remap and a bag)."""
+    ap.add_argument("-r", "--remap", action="append", default=[], metavar="FROM:=TO", help=help)
+
+
 def parse_remaps(items: Iterable[str] | None) -> dict[str, str]:
     """``['/a:=/b', ...]`` -> {'/a': '/b'}; names must be absolute (as in a bag)."""
     out: dict[str, str] = {}

@@ -1,7 +1,7 @@
 """Play a rosbag2 bag into the live ROS 2 graph (``ros2 bag play`` for where rosbag2 is absent).
 
 ``python -m uav_prop_model.bags.replay BAG [--rate R | --fast] [--loop] [--clock]
-[--remap /mavros/battery:=/battery ...] [--topics T ...] [--qos bag|sensor|reliable]
+[-r /mavros/battery:=/battery ...] [--topics T ...] [--qos bag|sensor|reliable]
 [--reliable-topics T ...] [--wait-for-subscribers S]``
 
 * Messages go out as their CDR bytes (``Publisher.publish(bytes)``), in log-time order, at
@@ -9,8 +9,8 @@
 * ``--clock``: ``/clock`` (rosgraph_msgs/Clock) carries the bag's log time, published before
   every message whose time is later than the last clock, and at ``--clock-hz`` (default
   40 Hz of wall time) while waiting, so ``use_sim_time`` nodes follow the bag.
-* ``--remap FROM:=TO`` renames topics (absolute names), e.g. ``/mavros/battery:=/battery``
-  drives the estimator from a MAVROS log without a code change.
+* ``-r/--remap FROM:=TO`` (one per flag, repeatable) renames topics (absolute names), e.g.
+  ``/mavros/battery:=/battery`` drives the estimator from a MAVROS log without a code change.
 * QoS: each topic's own, from the bag's metadata (``offered_qos_profiles``; a reliable topic
   with a history of ``--depth``), sensor data (best effort, keep last 5) where the bag has
   none; ``--qos sensor|reliable`` for all topics, ``--reliable-topics`` reliable for some.
@@ -30,7 +30,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .command_line import cli_main, parse_remaps
+from .command_line import add_remap_argument, cli_main, parse_remaps
 from .io import NS_PER_S, BagError, BagReader, msg_class
 from .qos import qos_profile, replay_qos, to_rclpy
 
@@ -197,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--clock", action="store_true", help="publish /clock (bag log time)")
     ap.add_argument("--clock-hz", type=float, default=40.0,
                     help="/clock rate while waiting between messages (wall Hz)")
-    ap.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM:=TO")
+    add_remap_argument(ap)
     ap.add_argument("--topics", nargs="+", help="only these bag topics")
     ap.add_argument("--qos", choices=("bag", "sensor", "reliable"), default="bag",
                     help="publisher QoS for all topics (default: each topic's from the bag's "

@@ -1,6 +1,6 @@
 """How fast can the offline runner be? Its speed next to the floor its bag I/O sets, one run.
 
-    python -m uav_prop_model.bench.offline_speed [BAG] [--remap /mavros/battery:=/battery]
+    python -m uav_prop_model.bench.offline_speed [BAG] [-r /mavros/battery:=/battery ...]
 
 1. :func:`~..bags.offline.run_offline` on BAG (default ``bags/docile``; no report) into a
    temporary bag: wall time and x real time, as ``uav_prop offline`` prints them.
@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..bags.command_line import parse_remaps
+from ..bags.command_line import add_remap_argument, parse_remaps
 from ..bags.io import BagReader, BagWriter, deserialize, serialize
 from ..bags.offline import run_offline
 
@@ -53,9 +53,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.offline_speed",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("bag", nargs="?", default="bags/docile")
-    ap.add_argument("--remap", nargs="+", default=["/mavros/battery:=/battery"],
-                    metavar="FROM:=TO")
+    add_remap_argument(ap, help="rename a bag topic, FROM:=TO (default "
+                       "/mavros/battery:=/battery); one per -r, repeatable")
     a = ap.parse_args(argv)
+    a.remap = a.remap or ["/mavros/battery:=/battery"]
     with tempfile.TemporaryDirectory(prefix="uav_prop_speed_") as tmp:
         res = run_offline(a.bag, Path(tmp) / "offline", remaps=parse_remaps(a.remap))
         written = res.input_messages + res.output_messages

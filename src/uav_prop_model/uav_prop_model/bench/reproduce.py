@@ -21,7 +21,6 @@ Definitions used for the summary:
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import time
@@ -33,6 +32,7 @@ from ..forecast.mission import Mission
 from ..propulsion.atmosphere import RHO0_KGPM3
 from ..propulsion.powertrain import Powertrain
 from ..report.plots import pyplot, save_png
+from .command_lines import parse_reproduce_args
 from .simulation import simulate
 
 plt = pyplot()
@@ -350,11 +350,7 @@ def run(out_dir: str | Path, dt_s: float = 1.0, config_dir=None, progress=None) 
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.reproduce",
-                                 description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/reproduce", help="output directory")
-    ap.add_argument("--dt", type=float, default=1.0, help="simulation step [s]")
-    args = ap.parse_args(argv)
+    args = parse_reproduce_args(argv)
     t0 = time.perf_counter()
     from ..progress import Progress
     with Progress(6, label="reproduce", unit="steps") as bar:     # UAV_PROP_QUIET=1: silent

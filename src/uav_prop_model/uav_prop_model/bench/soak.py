@@ -20,7 +20,6 @@ missed (0 crashes, 0 NaN published valid, RSS growth < 5 MB, covariance PD).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import resource
@@ -38,6 +37,7 @@ from ..estimation.pack_filter import min_eigenvalue
 from ..ros.battery_sim_node import BatterySimProcessor
 from ..ros.estimator_node import EstimatorMsgProcessor
 from ..ros.propulsion_node import PropulsionMsgProcessor
+from .command_lines import parse_soak_args
 
 END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
               "power_draw_w")
@@ -315,13 +315,7 @@ def _exchange(prop, est, sim, tally: Tally, f, t: float, t_rx: float, arrival: f
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.soak",
-                                 description=__doc__.splitlines()[0])
-    ap.add_argument("--fuzz-messages", type=int, default=100_000)
-    ap.add_argument("--hours", type=float, default=10.0)
-    ap.add_argument("--rate-hz", type=float, default=10.0, help="flight-condition rate")
-    ap.add_argument("--json", default="", help="also write the figures to this file")
-    a = ap.parse_args(argv)
+    a = parse_soak_args(argv)
     t0 = time.monotonic()
     rss_start = rss_kb()
     from ..progress import Progress

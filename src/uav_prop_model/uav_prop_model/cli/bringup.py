@@ -58,13 +58,25 @@ def overrides_from(args, nodes=None) -> dict:
     return param_overrides.apply_overrides(args.param, specs, out)
 
 
+def without_ros_args(argv: list[str]) -> list[str]:
+    """``argv`` without its ROS arguments (each ``--ros-args ...`` up to a ``--`` or the end),
+    as rcl splits them; in Python, so that ``--help`` answers before rclpy is imported."""
+    out, in_ros = [], False
+    for a in argv:
+        if a == "--ros-args":
+            in_ros = True
+        elif in_ros and a == "--":
+            in_ros = False
+        elif not in_ros:
+            out.append(a)
+    return out
+
+
 def main(argv=None) -> int:
+    argv = param_overrides.aircraft_args(sys.argv[1:] if argv is None else argv)
+    args = parse_args(without_ros_args(list(argv)))
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.utilities import remove_ros_args
-
-    argv = param_overrides.aircraft_args(sys.argv[1:] if argv is None else argv)
-    args = parse_args(remove_ros_args(["bringup"] + list(argv))[1:])
     rclpy.init(args=["bringup"] + list(argv))
     graph = None
     try:

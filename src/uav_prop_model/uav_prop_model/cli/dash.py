@@ -21,6 +21,7 @@ import signal
 import sys
 import time
 
+from ..bags.command_line import add_remap_argument
 from .dash_render import render, render_text
 from .dash_state import DECODE_ALL, RATE_ONLY, TOPICS, DashState
 
@@ -66,8 +67,8 @@ def build_parser(prog: str = "uav_prop dash") -> argparse.ArgumentParser:
     ap.add_argument("--domain-id", type=int, default=None,
                     help="DDS domain (default $ROS_DOMAIN_ID, else 0)")
     ap.add_argument("--rate", type=float, default=4.0, help="refresh rate, 2-5 Hz (4)")
-    ap.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM:=TO",
-                    help="watch another topic name, e.g. /battery:=/mavros/battery")
+    add_remap_argument(ap, help="watch another topic name, e.g. /battery:=/mavros/battery; "
+                       "one per -r, repeat -r for more")
     ap.add_argument("--once", action="store_true",
                     help="print one frame as plain text and exit (after --wait)")
     ap.add_argument("--wait", type=float, default=5.0, metavar="S",

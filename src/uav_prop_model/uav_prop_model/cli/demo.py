@@ -31,7 +31,6 @@ OUT/bag, for ``uav_prop report``). Metrics:
 """
 from __future__ import annotations
 
-import argparse
 import gc
 import json
 import math
@@ -55,6 +54,7 @@ from ..ros import conversions as cv
 from ..ros import param_overrides, topics
 from ..params import ParameterError
 from . import demo_forecast
+from .demo_args import parse_args
 from .demo_plots import plots
 
 _QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
@@ -240,32 +240,6 @@ def summary_table(s: dict) -> str:
     ]
     w = max(len(r[0]) for r in rows)
     return "\n".join(f"  {a:<{w}}  {b}" for a, b in rows)
-
-
-def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="demo", description="uav_prop demo through the DDS graph")
-    ap.add_argument("--mission", default="docile", help="docile | dynamic | path to YAML")
-    ap.add_argument("--speed", type=float, default=0.0,
-                    help="x real time; 0 = as fast as possible (lockstep)")
-    ap.add_argument("--out", default="out/demo")
-    ap.add_argument("--executor", default="events", choices=("events", "single", "multi"))
-    ap.add_argument("--initial-soc", type=float, default=math.nan,
-                    help="estimator initial SOC (default NaN: from the first voltage)")
-    ap.add_argument("--true-initial-soc", type=float, default=0.95,
-                    help="initial SOC of the TRUE pack (battery_sim); default 0.95: a pack "
-                         "not quite full, which the estimator has to find from the voltage")
-    ap.add_argument("--end-time", type=float, default=math.nan, help="stop at this sim time")
-    ap.add_argument("--domain-id", type=int, default=None,
-                    help="DDS domain of the run (default: $ROS_DOMAIN_ID if set, else a private "
-                         "one from the process id, 120..219, so other graphs on this machine "
-                         "cannot cross-talk)")
-    ap.add_argument("--bag", default=None, metavar="DIR",
-                    help="record the run's topics (inputs, outputs, truth, /diagnostics, plan "
-                         "forecast) into "
-                         "this rosbag2/MCAP bag, for `uav_prop report` (default OUT/bag; "
-                         "'none': do not record)")
-    param_overrides.add_argument(ap)
-    return ap.parse_args(param_overrides.aircraft_args(argv))
 
 
 def demo_overrides(args) -> dict:

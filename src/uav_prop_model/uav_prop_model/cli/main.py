@@ -10,9 +10,9 @@ import argparse
 import contextlib
 import importlib
 import os
+import re
 import sys
-
-from ..progress import QUIET_ENV
+from pathlib import Path
 
 # name -> (module:function, one-line help); the order is the help's
 COMMANDS = {
@@ -23,7 +23,7 @@ COMMANDS = {
     "dash": ("uav_prop_model.cli.dash:main",
              "live terminal dashboard of a running graph (--domain-id N)"),
     "echo": ("uav_prop_model.cli.echo:main",
-             "print a topic like `ros2 topic echo` (--once, --field a.b)"),
+             "print a topic like ros2 topic echo (--once, --field a.b)"),
     "replay": ("uav_prop_model.bags.replay:main", "play a bag into the graph"),
     "record": ("uav_prop_model.bags.record:main", "record topics into a rosbag2/MCAP bag"),
     "offline": ("uav_prop_model.cli.offline:main",
@@ -40,6 +40,11 @@ COMMANDS = {
                   "the paper's figures and comparison (make reproduce)"),
     "soak": ("uav_prop_model.bench.soak:main", "long fuzz + simulated flight (make soak)"),
 }
+# subcommands whose module imports rclpy/numpy/matplotlib at its top: their parser lives in a
+# module that does not, and answers -h/--help before the subcommand's module is imported
+LIGHT_PARSERS = {"demo": "uav_prop_model.cli.demo_args:parse_args",
+                 "reproduce": "uav_prop_model.bench.command_lines:parse_reproduce_args",
+                 "soak": "uav_prop_model.bench.command_lines:parse_soak_args"}
 # log file suffix -> converter module (the autopilot issue's importers)
 IMPORTERS = {".ulg": "uav_prop_model.bags.ulog", ".bin": "uav_prop_model.bags.mavlog",
              ".tlog": "uav_prop_model.bags.mavlog", ".csv": "uav_prop_model.bags.flight_csv"}
@@ -55,11 +60,64 @@ a session, from the demo to the report:
 """
 
 
+def package_version() -> str:
+    """The package's version: its one home is package.xml (setup.py reads it too), beside the
+    sources; an installed copy without it answers from the distribution's metadata."""
+    xml = Path(__file__).resolve().parents[2] / "package.xml"
+    if xml.is_file():
+        found = re.search(r"<version>\s*([^<\s]+)\s*</version>", xml.read_text())
+        if found:
+            return found.group(1)
+    from importlib import metadata
+    try:
+        return metadata.version("uav_prop_model")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+_ROLE = re.compile(r":[a-z]+:`(~?)\.*([^`<]*?)\s*(?:<[^>]*>)?`")
+_LITERAL = re.compile(r"``([^`]+?)``|`([^`\n]+)`")
+_EMPHASIS = re.compile(r"(?<![\w*])\*\*?(\S(?:[^*\n]*\S)?)\*?\*(?![\w*])")
+
+
+def plain(text: str) -> str:
+    """Help text without reStructuredText markup (the module docstrings are RST): roles
+    ``:func:`~a.b.c``` -> ``c``, literals ````x```` and ```x``` -> ``x``, ``*x*`` -> ``x``."""
+    text = _ROLE.sub(lambda m: m.group(2).rsplit(".", 1)[-1] if m.group(1) else m.group(2),
+                     text)
+    text = _LITERAL.sub(lambda m: m.group(1) or m.group(2), text)
+    return _EMPHASIS.sub(r"\1", text)
+
+
+class _PlainText:
+    """Formatter mixin: descriptions, epilogs and option helps through :func:`plain`."""
+
+    def _format_text(self, text):
+        return super()._format_text(plain(text))
+
+    def _expand_help(self, action):
+        return plain(super()._expand_help(action))
+
+
+_PLAIN: dict[type, type] = {}
+
+
+def plain_formatter(cls: type = argparse.HelpFormatter) -> type:
+    """``cls`` (an argparse formatter class) that prints its texts without markup."""
+    if issubclass(cls, _PlainText):
+        return cls
+    if cls not in _PLAIN:
+        _PLAIN[cls] = type("Plain" + cls.__name__, (_PlainText, cls), {})
+    return _PLAIN[cls]
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="uav_prop", description="uav_prop: battery SOC, endurance and range of an "
         "electric UAV (ROS 2 node suite): run, watch, record, analyse.",
-        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+        formatter_class=plain_formatter(argparse.RawDescriptionHelpFormatter), epilog=EPILOG)
+    ap.add_argument("-V", "--version", action="version",
+                    version=f"uav_prop {package_version()}")
     ap.add_argument("--quiet", action="store_true", help="no progress bars (for scripts)")
     sub = ap.add_subparsers(dest="command", metavar="SUBCOMMAND")
     for name, (_, text) in COMMANDS.items():
@@ -70,11 +128,14 @@ def build_parser() -> argparse.ArgumentParser:
 @contextlib.contextmanager
 def _prog(name: str):
     """Parsers made while a subcommand runs call themselves ``uav_prop NAME`` in usage/help
-    (the modules give their ``python -m`` name otherwise)."""
+    (the modules give their ``python -m`` name otherwise) and print their texts without the
+    docstrings' markup (:func:`plain_formatter`)."""
     init = argparse.ArgumentParser.__init__
 
     def patched(self, *args, **kwargs):
         kwargs["prog"] = f"uav_prop {name}"
+        kwargs["formatter_class"] = plain_formatter(
+            kwargs.get("formatter_class", argparse.HelpFormatter))
         init(self, *args, **kwargs)
     argparse.ArgumentParser.__init__ = patched
     try:
@@ -112,7 +173,7 @@ def import_log(argv: list[str] | None = None) -> int:
               "                                   -> uav_prop_model.bags.mavlog\n"
               "  .csv, DIR    DJI M100 flight CSV, PX4 ulog2csv export folder\n"
               "                                   -> uav_prop_model.bags.flight_csv\n"
-              "`uav_prop import LOG --help` shows the converter's options.",
+              "'uav_prop import LOG --help' shows the converter's options.",
               file=sys.stdout if asked else sys.stderr)
         return 0 if asked else 2
     module = importer_for(logs[0])
@@ -125,6 +186,12 @@ def import_log(argv: list[str] | None = None) -> int:
               "not installed in this version of uav_prop", file=sys.stderr)
         return 2
     return int(fn(argv) or 0)
+
+
+def _asks_help(argv: list[str]) -> bool:
+    """-h/--help among the arguments (before a ``--``)."""
+    head = argv[:argv.index("--")] if "--" in argv else argv
+    return "-h" in head or "--help" in head
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -141,11 +208,13 @@ def main(argv: list[str] | None = None) -> int:
         rest = [a for a in rest if a != "--quiet"]
         args.quiet = True
     if args.quiet:
+        from ..progress import QUIET_ENV
         os.environ[QUIET_ENV] = "1"
-    fn = _load(COMMANDS[args.command][0])
     try:
         with _prog(args.command):
-            rc = fn(rest)
+            if args.command in LIGHT_PARSERS and _asks_help(rest):
+                _load(LIGHT_PARSERS[args.command])(rest)     # prints the help, exits 0
+            rc = _load(COMMANDS[args.command][0])(rest)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -1,6 +1,6 @@
 """``uav_prop offline BAG --out OUT``: the estimation pipeline over a bag, then its report.
 
-    python -m uav_prop_model.cli.offline BAG --out OUT [--remap /mavros/battery:=/battery]
+    python -m uav_prop_model.cli.offline BAG --out OUT [-r /mavros/battery:=/battery ...]
         [--report DIR | --no-report] [--params-dir DIR] [-p NAME:=VALUE ...] [--overwrite]
 
 Runs :func:`~..bags.offline.run_offline` (no DDS; the module docstring says what it feeds
@@ -18,10 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..bags.command_line import cli_main, parse_remaps
-from ..bags.offline import cli_nodes, run_offline
-from ..progress import Progress
-from ..report.html import write_report
+from ..bags.command_line import add_remap_argument, cli_main, parse_remaps
 from ..ros import param_overrides
 
 
@@ -31,8 +28,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                                              "then the flight report.")
     ap.add_argument("bag", help="input bag directory")
     ap.add_argument("--out", required=True, help="output bag directory")
-    ap.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM:=TO",
-                    help="rename bag topics to the pipeline's, e.g. /mavros/battery:=/battery")
+    add_remap_argument(ap, help="rename a bag topic to the pipeline's, e.g. "
+                       "/mavros/battery:=/battery; one per -r, repeat -r for more")
     ap.add_argument("--params-dir", default=None,
                     help="directory of propulsion_node.yaml / estimator_node.yaml (default "
                          "config/)")
@@ -57,6 +54,9 @@ def print_assumptions(a, log=print) -> None:
 
 def _run(argv: list[str] | None) -> int:
     a = parse_args(argv)
+    from ..bags.offline import cli_nodes, run_offline      # numpy: after the parse (--help)
+    from ..progress import Progress
+    from ..report.html import write_report
     over = param_overrides.apply_overrides(a.param, cli_nodes())
     if over:
         print("parameters: " + param_overrides.describe(over))

@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-from scipy.optimize import least_squares
 
 PowerModel = Callable[[Mapping[str, float], Any], float]
 
@@ -101,6 +100,7 @@ def _weighted(power_w, names, points, measured, sigma, prior_mean, prior_sigma):
 
 
 def _solve(fun, x0, lo, hi, scale):
+    from scipy.optimize import least_squares    # 0.25 s: not for `uav_prop calibrate --help`
     x0 = np.clip(x0, lo + 1e-12 * scale, hi - 1e-12 * scale)
     res = least_squares(fun, x0, bounds=(lo, hi), x_scale=scale, method="trf",
                         xtol=1e-10, ftol=1e-10, gtol=1e-10)

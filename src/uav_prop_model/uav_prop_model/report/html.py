@@ -29,14 +29,15 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..assumptions import PREFIX, Assumptions
 from ..bags.command_line import cli_main
 from ..bags.io import BagError, bag_info
 from ..ros import param_overrides
-from .data import BATTERY, ENDURANCE, ReportData, load
-from .metrics import json_safe, summary
-from .plots import all_figures
+
+if TYPE_CHECKING:          # numpy and matplotlib: imported by the functions that need them,
+    from .data import ReportData      # so that `uav_prop report --help` answers at once
 
 MAX_EVENTS = 300
 LEVEL_CSS = {"OK": "ok", "WARN": "warn", "DEGRADED": "warn", "INITIALIZING": "info",
@@ -47,6 +48,7 @@ def ensure_estimates(bag: Path, out_dir: Path, log=print, overrides: dict | None
                      ) -> Path:
     """``bag`` itself if it has the estimates (and no ``overrides``: {node: {name: value}}
     of ``-p``), else the offline run's output bag."""
+    from .data import BATTERY, ENDURANCE
     info = bag_info(bag)
     over = overrides or {}
     if ENDURANCE in info.topics and not over:
@@ -188,6 +190,9 @@ def write_report(bag: str | Path, out_dir: str | Path | None = None, log=print,
     out = Path(out_dir) if out_dir else bag.with_name(bag.name.rstrip("/") + "_report")
     out.mkdir(parents=True, exist_ok=True)
     src = ensure_estimates(bag, out, log, overrides)
+    from .data import load
+    from .metrics import json_safe, summary
+    from .plots import all_figures
     d = load(src)
     s = summary(d)
     assumed = run_assumptions(d)
