@@ -20,9 +20,11 @@ def test_offline_is_deterministic_and_has_live_record_topics(tmp_path):
     assert r1.counts == r2.counts
     assert bag_content(tmp_path / "o1") == bag_content(tmp_path / "o2")
     info = bag_info(tmp_path / "o1")
-    # the live record's topics but the plan's (docile has none)
+    # the live record's topics but the plan's (docile has none) and /diagnostics (the
+    # offline runner publishes none)
     assert {t: i.msgtype for t, i in info.topics.items()} == {
-        t: v for t, v in DEFAULT_TOPICS.items() if "plan" not in t and "navigation" not in t}
+        t: v for t, v in DEFAULT_TOPICS.items()
+        if "plan" not in t and "navigation" not in t and t != "/diagnostics"}
     n_fc, n_bat = r1.counts["/uav_prop/flight_condition"], r1.counts["/battery"]
     assert 1199 <= n_fc <= 1201 and 599 <= n_bat <= 601   # log times carry latency
     assert r1.counts["/uav_prop/propulsion_state"] == n_fc

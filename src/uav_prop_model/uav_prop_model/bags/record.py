@@ -4,8 +4,9 @@
 [--duration S] [--max-messages N] [--use-sim-time]``
 
 * Subscriptions are raw (CDR bytes straight into the bag, no conversion). Types: the suite's
-  own topics are known up front (:data:`DEFAULT_TOPICS`); any other topic's type is taken from
-  the graph once a publisher appears.
+  own topics are known up front (``ros/topics.py``); any other topic's type is taken from the
+  graph once a publisher appears. Default topics (:data:`DEFAULT_TOPICS`, ``topics.RECORDED``):
+  every topic the report, the Foxglove/PlotJuggler layouts and the dashboard read.
 * ``--qos auto`` (default): subscribe when the first publisher is seen, best effort if any
   publisher is best effort, else reliable (keep last ``--depth``), transient local if every
   publisher is (the mission plan: :data:`.qos.LATCHED`, so a plan published before the
@@ -35,9 +36,8 @@ from .command_line import cli_main
 from .io import BagError, BagWriter, msg_class
 from .qos import LATCHED, from_rclpy, topic_qos
 
-DEFAULT_TOPICS: dict[str, str] = T.typed(
-    T.FLIGHT_CONDITION, T.BATTERY, T.PROPULSION_STATE, T.ENDURANCE, T.ESTIMATOR_STATE,
-    T.BATTERY_ESTIMATE, T.BATTERY_TRUTH, T.MISSION_PLAN, T.NAVIGATION, T.PLAN_FORECAST)
+DEFAULT_TOPICS: dict[str, str] = T.typed(*T.RECORDED)
+KNOWN_TYPES: dict[str, str] = T.typed(*T.TYPES)     # every suite topic's type, up front
 
 
 class BagRecorder:
@@ -61,7 +61,7 @@ class BagRecorder:
         bad = [t for t in names if not t.startswith("/")]
         if bad:
             raise BagError(f"topic names must be absolute (/name): {bad}")
-        self.types = {t: (types or {}).get(t) or DEFAULT_TOPICS.get(t) for t in names}
+        self.types = {t: (types or {}).get(t) or KNOWN_TYPES.get(t) for t in names}
         self.writer = BagWriter(out, overwrite=overwrite)
         self.subs: dict[str, object] = {}
         self.subscribed: set[str] = set()
@@ -199,8 +199,8 @@ def build_parser() -> argparse.ArgumentParser:
                                  description="Record topics into a rosbag2/MCAP bag.")
     ap.add_argument("out", help="output bag directory (must not exist)")
     ap.add_argument("--topics", nargs="+", default=None,
-                    help="absolute topic names (default: the suite's inputs and outputs: "
-                         + " ".join(DEFAULT_TOPICS) + ")")
+                    help="absolute topic names (default: every topic the report, the layouts "
+                         "and the dashboard read: " + " ".join(DEFAULT_TOPICS) + ")")
     ap.add_argument("--type", nargs="+", action="extend", default=[], metavar="TOPIC:=TYPE",
                     help="message type of a topic not known up front (pkg/msg/Name)")
     ap.add_argument("--qos", choices=("auto", "reliable", "best_effort"), default="auto")

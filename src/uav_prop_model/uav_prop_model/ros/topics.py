@@ -42,6 +42,13 @@ TYPES = {
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
+# what `uav_prop record` records by default: every topic the flight report (report.data), the
+# viewer layouts (docs/foxglove_layout.json, docs/plotjuggler_layout.xml) and the dashboard
+# (cli.dash_state) read, and the suite's other inputs and outputs (test_cli_commands checks
+# it against those readers)
+RECORDED = (FLIGHT_CONDITION, BATTERY, PROPULSION_STATE, ENDURANCE, ESTIMATOR_STATE,
+            BATTERY_ESTIMATE, BATTERY_TRUTH, MISSION_PLAN, NAVIGATION, PLAN_FORECAST, DIAGNOSTICS)
+
 
 def absolute(name: str) -> str:
     """The topic's name in the root namespace (as a bag records it): ``/`` + the name."""
