@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -40,14 +41,21 @@ def help_run(argv: list[str]) -> tuple[float, list[str], int]:
     return wall, [m for m in line[len("HEAVY:"):].split(",") if m], p.returncode
 
 
+def subcommands() -> list[str]:
+    """The subcommands ``uav_prop --help`` lists (the bench sees the command as a user does)."""
+    p = subprocess.run([sys.executable, "-m", "uav_prop_model.cli.main", "--help"],
+                       capture_output=True, text=True, check=True, timeout=60)
+    listing = p.stdout.split("SUBCOMMAND\n", 1)[-1].split("\noptions:", 1)[0]
+    return re.findall(r"^    ([a-z_]+)\b", listing, re.M)
+
+
 def main(argv: list[str] | None = None) -> int:
-    from ..cli.main import COMMANDS
     ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.cli_speed",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per subcommand (3)")
     ap.add_argument("--only", default=None, help="comma-separated subcommands")
     a = ap.parse_args(argv)
-    names = a.only.split(",") if a.only else [""] + list(COMMANDS)
+    names = a.only.split(",") if a.only else [""] + subcommands()
     print(f"{'uav_prop SUB --help':<22} {'best s':>7} {'median s':>9}  heavy imports")
     slow = []
     for name in names:
