@@ -331,7 +331,7 @@ def main(argv=None) -> int:
         with Progress(a.hours * 3600.0, label="soak flight") as bar:
             fl, info = fly(a.hours, a.rate_hz, str(Path(tmp) / "estimator_state.json"),
                            progress=lambda done, total, loops: bar.update(
-                               done, note=f"{loops} mission loops", force=True))
+                               done, note=f"{loops} mission loops"))
     rss_end = rss_kb()
     growth_mb = (rss_end - info["rss_after_warmup_kb"]) / 1024.0
     wall = time.monotonic() - t0
