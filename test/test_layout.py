@@ -9,7 +9,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "src" / "uav_prop_model" / "uav_prop_model"
 # lowest first; the package's top-level modules (config, params, progress) are the base layer
 LAYERS = ["", "battery", "propulsion", "identification", "filters", "forecast", "estimation", "autopilot", "ros",
-          "bags", "report", "bench", "cli"]
+          "bags", "report", "bench", "fleet", "cli"]
 MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 80
 
@@ -85,11 +85,10 @@ def test_functions_are_short():
 
 
 def test_the_readme_layout_table_matches_the_tree():
-    """Every module is named in its folder's row of the README's layout table, and every
-    module name a row gives exists."""
+    """Every module is named in its folder's row of the layout table (docs/layout.md), and
+    every module name a row gives exists."""
     import re
-    text = (PKG.parents[2] / "README.md").read_text()
-    section = text[text.index("## Layout"):text.index("## Make targets")]
+    section = (PKG.parents[2] / "docs" / "layout.md").read_text()
     rows = {}
     for line in section.splitlines():
         cells = line.split("|")

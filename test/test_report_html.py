@@ -299,6 +299,6 @@ def test_real_px4_quad_without_speed_has_no_range(tmp_path):
                      "aircraft:=generic_quad"]) == 0
     s = json.loads((tmp_path / "o_report" / "report.json").read_text())
     assert s["final_range_m"] is None and "no" in s["range_rule"]
-    assert "no speed" in s["not_available"]["Range"]
+    assert "no estimate has a speed" in s["not_available"]["Range"]
     html = (tmp_path / "o_report" / "report.html").read_text()
     assert "/ n/a (no estimate has a speed" in html

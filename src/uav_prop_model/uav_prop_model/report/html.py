@@ -35,14 +35,15 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..assumptions import PREFIX, Assumptions
 from ..bags.command_line import cli_main
 from ..bags.io import BagError, bag_info
 from ..ros import param_overrides
-from .data import BATTERY, ENDURANCE, ReportData, collapse, load
-from .metrics import coulomb_count, json_safe, summary, truth_rows
-from .plots import all_figures
+
+if TYPE_CHECKING:          # numpy and matplotlib: imported by the functions that need them,
+    from .data import ReportData      # so that `uav_prop report --help` answers at once
 
 MAX_EVENTS = 300
 LEVEL_CSS = {"OK": "ok", "WARN": "warn", "DEGRADED": "warn", "INITIALIZING": "info",
@@ -53,6 +54,7 @@ def ensure_estimates(bag: Path, out_dir: Path, log=print, overrides: dict | None
                      ) -> Path:
     """``bag`` itself if it has the estimates (and no ``overrides``: {node: {name: value}}
     of ``-p``), else the offline run's output bag."""
+    from .data import BATTERY, ENDURANCE
     info = bag_info(bag)
     over = overrides or {}
     if ENDURANCE in info.topics and not over:
@@ -113,6 +115,7 @@ td.num{text-align:right;font-variant-numeric:tabular-nums}img{max-width:100%;bor
 
 
 def _summary_rows(d: ReportData, s: dict) -> list[tuple[str, str]]:
+    from .metrics import truth_rows
     esc = html.escape
     rows = [("bag", esc(d.bag)), ("duration", f"{d.duration_s / 60:.1f} min"),
             ("estimates", f"{s['estimates']} ({_fmt(s['valid_fraction'], '{:.1%}')} valid; after "
@@ -163,6 +166,7 @@ def _events_html(groups) -> list[str]:
 
 
 def render_html(d: ReportData, s: dict, figures: list[tuple[str, str, bool]]) -> str:
+    from .data import collapse
     esc = html.escape
     rows = _summary_rows(d, s)
     out = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
@@ -208,6 +212,9 @@ def write_report(bag: str | Path, out_dir: str | Path | None = None, log=print,
     out = Path(out_dir) if out_dir else bag.with_name(bag.name + "_report")
     out.mkdir(parents=True, exist_ok=True)
     src = ensure_estimates(bag, out, log, overrides)
+    from .data import collapse, load
+    from .metrics import coulomb_count, json_safe, summary
+    from .plots import all_figures
     d = load(src)
     assumed = run_assumptions(d)
     cap = assumed.pack_capacity_ah if assumed is not None else math.nan

@@ -42,6 +42,7 @@ EXTEND_WINDOW_S = 120.0         # a truth that ends above the reserve: continued
 CONVERGED_SOC = 0.02            # "SOC within 2 points"
 FLIGHT_POWER_FRACTION = 0.25    # flight part: battery power >= this x its 95th percentile
 AIRBORNE = (2.0, 3.0, 4.0)      # NavigationState LANDED_IN_AIR, _TAKEOFF, _LANDING
+NO_SPEED = "no estimate has a speed (no airspeed or ground speed, no plan)"
 MIN_GROUND_S = 10.0             # a shorter dip in the flight part is still flight
 
 
@@ -273,7 +274,7 @@ def summary(d: ReportData, coulomb: dict | None = None) -> dict:
                  final_endurance_s=finite_or_none(e["endurance_s"][i1]),
                  final_range_m=finite_or_none(e["range_m"][i1]) if speed[i1] else None)
     s["range_rule"] = ("speed measured or planned" if speed.any() else
-                       "no estimate has a speed (no airspeed or ground speed, no plan)")
+                       NO_SPEED)
     s["unbounded_endurance_estimates"] = int(np.sum(np.isinf(e["endurance_s"])))
     if coulomb is not None:
         at = np.interp(coulomb["t"], e["t"][ok], e["soc"][ok])

@@ -18,7 +18,7 @@ import numpy as np
 
 from .data import (BATTERY, ENDURANCE, ESTIMATOR_STATE, FORECAST, NAVIGATION, PROPULSION,
                    TRUTH, ReportData)
-from .metrics import flight_mask, speed_known, truth_reserve_time_s
+from .metrics import NO_SPEED, flight_mask, speed_known, truth_reserve_time_s
 
 EARTH_RADIUS_M = 6_371_000.0
 
@@ -170,8 +170,7 @@ def fig_range(d: ReportData, out: Path) -> str:
     e = d.series[ENDURANCE]
     known = speed_known(d)
     if not known.any():
-        return ("n/a: no speed in the bag (no airspeed or ground speed, no plan): a range "
-                "would rest on a speed nobody measured")
+        return f"n/a: {NO_SPEED}: a range would rest on a speed nobody measured"
     rng = [np.where(known, _finite(e[k]), np.nan) / 1000 for k in
            ("range_m", "range_lower_m", "range_upper_m")]
     if not np.isfinite(rng[0]).any():
