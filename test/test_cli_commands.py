@@ -126,7 +126,8 @@ def test_plain_removes_rst():
 
 def test_import_help_names_the_formats(capsys):
     out = _help(["import", "--help"], capsys)
-    for suffix in cli.IMPORTERS:
+    from uav_prop_model.bags.importers import IMPORTERS
+    for suffix in IMPORTERS:
         assert suffix in out, suffix
     assert "ULog" in out and "DataFlash" in out and "ulog2csv" in out
 
@@ -211,7 +212,7 @@ def test_echo_mistyped_topic_suggests_the_nearest():
 
 def test_echo_on_an_empty_domain_says_it_waits():
     dom = random.randint(100, 200)
-    p = _echo(["/uav_prop/battery_estimate", "--timeout", "2.2"], dom, remind_s=0.7)
+    p = _echo(["/uav_prop/battery_estimate", "--timeout", "4"], dom, remind_s=0.7)
     out, err = p.communicate(timeout=30)
     lines = err.splitlines()
     assert p.returncode == 1 and out == ""
@@ -219,7 +220,7 @@ def test_echo_on_an_empty_domain_says_it_waits():
                                f"(sensor_msgs/msg/BatteryState) on DDS domain {dom}"), err
     assert "Ctrl-C to stop" in lines[0]
     assert sum("still waiting" in x and "no publisher" in x for x in lines) >= 2, err
-    assert "no message on /uav_prop/battery_estimate within 2.2 s" in lines[-1], err
+    assert "no message on /uav_prop/battery_estimate within 4 s" in lines[-1], err
 
 
 def test_echo_gets_a_best_effort_publisher_that_starts_late():

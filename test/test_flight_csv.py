@@ -88,7 +88,8 @@ def test_not_a_flight_csv(tmp_path):
 
 @needs_ss
 def test_uav_prop_import_recognises_the_folder_and_the_csv(tmp_path):
-    from uav_prop_model.cli.main import importer_for, main
+    from uav_prop_model.bags.importers import importer_for
+    from uav_prop_model.cli.main import main
     assert importer_for(str(SS)) == "uav_prop_model.bags.flight_csv"
     assert main(["import", str(SS), "--out", str(tmp_path / "a")]) == 0
     assert (tmp_path / "a" / "metadata.yaml").is_file()

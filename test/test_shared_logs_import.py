@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from uav_prop_model.cli.main import importer_for  # noqa: E402
+from uav_prop_model.bags.importers import importer_for  # noqa: E402
 from uav_prop_model.config import shared_data  # noqa: E402
 
 BAT, FC, NAV, PLAN = "/battery", "/uav_prop/flight_condition", "/uav_prop/navigation", \

@@ -137,20 +137,3 @@ def check_input(path: str | Path, suffixes: tuple[str, ...]) -> Path:
         raise BagError(f"log '{p}': expected a {'/'.join(suffixes)} file")
     return p
 
-
-# log file suffix -> the importer module (``convert(path, out, overwrite=, aircraft=)`` and
-# ``main``); a folder is a PX4 ulog2csv export when its file names say so
-IMPORTERS = {".ulg": "uav_prop_model.bags.ulog", ".bin": "uav_prop_model.bags.mavlog",
-             ".tlog": "uav_prop_model.bags.mavlog", ".csv": "uav_prop_model.bags.flight_csv"}
-CSV_IMPORTER = IMPORTERS[".csv"]
-
-
-def importer_for(log: str | Path) -> str | None:
-    """The importer module of ``log``: by its suffix, or a PX4 CSV export folder (known by
-    its file names); None if neither."""
-    import os
-    module = IMPORTERS.get(os.path.splitext(str(log))[1].lower())
-    if module is None and os.path.isdir(log):
-        from .flight_csv import px4_files
-        module = CSV_IMPORTER if px4_files(log) is not None else None
-    return module

@@ -78,7 +78,7 @@ def _is_bag(p: Path) -> bool:
 def import_to(log: str, tmp: Path) -> Path:
     """``log`` imported to a bag under ``tmp`` with the importer ``uav_prop import`` picks."""
     from importlib import import_module
-    from .main import importer_for
+    from ..bags.importers import importer_for
     module = importer_for(log)
     if module is None:
         raise BagError(f"log '{log}': not a bag and not a log `uav_prop import` reads "

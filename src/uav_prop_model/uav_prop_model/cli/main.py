@@ -14,6 +14,8 @@ import re
 import sys
 from pathlib import Path
 
+from ..bags.importers import importer_for
+
 # name -> (module:function, one-line help); the order is the help's
 COMMANDS = {
     "demo": ("uav_prop_model.cli.demo:main",
@@ -32,6 +34,8 @@ COMMANDS = {
                "flight report of a bag: one HTML file with the plots and events, + PNGs"),
     "import": ("uav_prop_model.cli.main:import_log",
                "convert a PX4 .ulg, ArduPilot .bin/.tlog or flight CSV log into a uav_prop bag"),
+    "fleet": ("uav_prop_model.cli.fleet:main",
+              "many logs on Dask: import + offline + metrics, fleet table, pack health"),
     "calibrate": ("uav_prop_model.cli.calibrate:main",
                   "fit an aircraft's power-model terms to its flights (writes its description)"),
     "bench": ("uav_prop_model.bench.__main__:main",
@@ -45,11 +49,6 @@ COMMANDS = {
 LIGHT_PARSERS = {"demo": "uav_prop_model.cli.demo_args:parse_args",
                  "reproduce": "uav_prop_model.bench.command_lines:parse_reproduce_args",
                  "soak": "uav_prop_model.bench.command_lines:parse_soak_args"}
-# log file suffix -> converter module (the autopilot issue's importers)
-IMPORTERS = {".ulg": "uav_prop_model.bags.ulog", ".bin": "uav_prop_model.bags.mavlog",
-             ".tlog": "uav_prop_model.bags.mavlog", ".csv": "uav_prop_model.bags.flight_csv"}
-CSV_IMPORTER = IMPORTERS[".csv"]      # also a PX4 ulog2csv export folder
-
 EPILOG = """\
 a session, from the demo to the report:
   make demo SPEED=10              # terminal 1: prints "DDS domain N"
@@ -147,16 +146,6 @@ def _prog(name: str):
 def _load(target: str):
     mod, _, fn = target.partition(":")
     return getattr(importlib.import_module(mod), fn)
-
-
-def importer_for(log: str) -> str | None:
-    """The converter module of ``log``: by its suffix, or a PX4 CSV export folder (known by
-    its file names); None if neither."""
-    module = IMPORTERS.get(os.path.splitext(log)[1].lower())
-    if module is None and os.path.isdir(log):
-        from ..bags.flight_csv import px4_files
-        module = CSV_IMPORTER if px4_files(log) is not None else None
-    return module
 
 
 def import_log(argv: list[str] | None = None) -> int:

@@ -3,7 +3,7 @@
 A source is a directory (searched recursively), a glob pattern (``logs/**/*.ulg``), a list
 file (``*.txt`` / ``*.list``: one path or glob per line, relative to the file, ``#``
 comments), or one log. A log is a rosbag2 bag (a folder with ``metadata.yaml``), a file an
-importer reads (``bags.log_import.IMPORTERS``: ``.ulg``, ``.bin``, ``.tlog``, ``.csv`` of a
+importer reads (``bags.importers.IMPORTERS``: ``.ulg``, ``.bin``, ``.tlog``, ``.csv`` of a
 known flight format) or a PX4 ``ulog2csv`` export folder. Anything else is skipped. Names are
 the log's stem, made unique with their parent folders where two logs share one.
 """
@@ -14,7 +14,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..bags.log_import import importer_for
+from ..bags.importers import importer_for
 
 LIST_SUFFIXES = (".txt", ".list")
 
