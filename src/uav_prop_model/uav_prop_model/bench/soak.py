@@ -288,7 +288,7 @@ def _restart(est, params: dict, tally: Tally, gone: dict):
     gone["errors"] += est.core.internal_errors
     tally.faults_of(est.core)
     gone["resets"] += est.core.resets
-    gone["saves"] += est.core.state_saves
+    gone["saves"] += est.core.state.saves
     gone["rejected"] += est.core.ekf.n_rejected
     est = EstimatorMsgProcessor(params)
     tally.resumes += 1
