@@ -2,6 +2,7 @@
 
     python -m uav_prop_model.cli.offline BAG --out OUT [-r /mavros/battery:=/battery ...]
         [--report DIR | --no-report] [--params-dir DIR] [-p NAME:=VALUE ...] [--overwrite]
+        [--table DIR [--no-bag]] [--output-rate-hz HZ]
 
 Runs :func:`~..bags.offline.run_offline` (no DDS; the module docstring says what it feeds
 where) into the output bag OUT, then writes the flight report of OUT -- the same one
@@ -17,7 +18,9 @@ estimates' valid share and the main reasons of the others
 report's accuracy figures (:func:`~..report.metrics.truth_rows`: SOC in %, its errors in
 percentage points). Fewer than half of the estimates after the estimator's start-up (120 s)
 valid: the main reason on stderr and exit status 3 (the bag and the report are written all
-the same).
+the same). ``--table DIR`` also writes every output field as Parquet, one file per topic
+(:mod:`~..bags.table`; ``--no-bag``: the tables only, no bag and no report);
+``--output-rate-hz HZ``: at most HZ outputs per second per topic, in the bag and the tables.
 """
 from __future__ import annotations
 
@@ -44,8 +47,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     ap.add_argument("--duration", type=float, default=None, metavar="S",
                     help="only the first S seconds of the bag")
+    ap.add_argument("--table", default=None, metavar="DIR",
+                    help="also write every output field as Parquet tables (one per topic) "
+                         "into DIR")
+    ap.add_argument("--no-bag", action="store_true",
+                    help="with --table: the tables only (no output bag, no report)")
+    ap.add_argument("--output-rate-hz", type=float, default=0.0, metavar="HZ",
+                    help="at most HZ outputs per second per topic (default: all)")
     param_overrides.add_argument(ap)
-    return ap.parse_args(param_overrides.aircraft_args(argv))
+    a = ap.parse_args(param_overrides.aircraft_args(argv))
+    if a.no_bag and a.table is None:
+        ap.error("--no-bag needs --table DIR (else nothing would be written)")
+    return a
 
 
 def print_assumptions(a, log=print) -> None:
@@ -71,7 +84,9 @@ def _run(argv: list[str] | None) -> int:
         res = run_offline(a.bag, a.out, remaps=parse_remaps(a.remap), params_dir=a.params_dir,
                           overwrite=a.overwrite, duration_s=a.duration,
                           propulsion_params=over.get("propulsion_node"),
-                          estimator_params=over.get("estimator_node"), progress=bar)
+                          estimator_params=over.get("estimator_node"), progress=bar,
+                          tables=a.table, write_bag=not a.no_bag,
+                          output_rate_hz=a.output_rate_hz)
         bar.close(done=res.bag_duration_s)
     for note in res.notes:
         print(f"note: {note}")
@@ -82,10 +97,12 @@ def _run(argv: list[str] | None) -> int:
           f"{res.bag_duration_s:.0f} s of flight: {res.messages_per_s:,.0f} input msgs/s, "
           f"x{res.x_real_time:,.0f} real time")
     print_assumptions(res.assumptions)
+    for topic, path in res.tables.items():
+        print(f"table: {path}")
     v = res.validity
     for line in v.lines():
         print(line)
-    if not a.no_report:
+    if not a.no_report and not a.no_bag:
         s = write_report(res.out, a.report)
         print(f"report: {s['html']} ({len(s['figures'])} figures, {len(s['events'])} events "
               f"of {len(s['event_kinds'])} kinds)")
