@@ -97,3 +97,48 @@ def test_a_simulated_fleet_of_known_ageing(tmp_path):
         assert r.capacity_direction == "falling", r
     page = (tmp_path / "out" / "fleet_report.html").read_text()
     assert page.count("data:image/png;base64") == 2 and "T-2" in page
+
+
+def _fly(proc, circuit, t0, seconds, amps, serial="SN-42", x=None):
+    from uav_prop_model.estimation import BatterySample
+    rng = np.random.default_rng(int(t0) % 1000)
+    x = circuit.initial_state(1.0) if x is None else x
+    for k in range(int(seconds / 0.1)):
+        t = t0 + 0.1 * k
+        i = 0.2 if k < 200 or k > int(seconds / 0.1) - 300 else amps + 3 * math.sin(k / 70)
+        v = circuit.terminal_voltage_v(x, i) + rng.normal(0, 0.01)
+        proc.on_battery(BatterySample.discharging(t, v, i, serial_number=serial), t)
+        x = circuit.step(x, i, 0.1)
+    return x
+
+
+def test_the_state_file_carries_the_packs_history_from_flight_to_flight(tmp_path):
+    """Each flight's learnt pack is kept per serial number in the state file; a restart that
+    resumes the snapshot goes on with the same flight, a new flight adds a record."""
+    from uav_prop_model.battery.circuit import BatteryCircuit
+    from uav_prop_model.estimation import EstimatorProcessor
+    from uav_prop_model.estimation.state_file import saved_section
+    state = tmp_path / "state.json"
+    clock = [1000.0]
+    params = {"pack_cells_series": 6, "pack_capacity_ah": 4.5, "state_file": str(state)}
+    proc = EstimatorProcessor(params, wall_clock=lambda: clock[0])
+    truth = BatteryCircuit(proc.filter.params.aged(0.9, 1.3))
+    x = _fly(proc, truth, 1e6, 300.0, 18.0)
+    sec = saved_section(state, "pack_history")
+    assert list(sec["packs"]) == ["SN-42"] and len(sec["packs"]["SN-42"]) == 1
+    first = sec["packs"]["SN-42"][0]
+    assert first["nameplate_ah"] == pytest.approx(4.5) and first["capacity_sigma_ah"] > 0
+    # a restart within the snapshot's age resumes: the same flight, still one record
+    proc = EstimatorProcessor(params, wall_clock=lambda: clock[0])
+    assert proc.resumed
+    _fly(proc, truth, 1e6 + 300.0, 60.0, 18.0, x=x)
+    assert len(saved_section(state, "pack_history")["packs"]["SN-42"]) == 1
+    # the next day: the snapshot is too old, the filter starts from the voltage: a new flight
+    clock[0] += 86400.0
+    proc = EstimatorProcessor(params, wall_clock=lambda: clock[0])
+    assert not proc.resumed
+    _fly(proc, truth, 2e6, 300.0, 18.0)
+    flights = saved_section(state, "pack_history")["packs"]["SN-42"]
+    assert len(flights) == 2 and flights[0]["flight"] != flights[1]["flight"]
+    assert flights[0] == first or flights[0]["start_stamp_s"] == first["start_stamp_s"]
+    assert proc.history.health("SN-42").flights[-1].flight == flights[1]["flight"]

@@ -7,7 +7,8 @@ growth x n (the slow pair's scale k_s = 0.8 k_r: not the filter's assumption k_s
 Two aircraft draw different loads (hover about 17 A and 23 A, with slow and fast variations
 and noise); packs are swapped between them (each pack flies on both), so a history keyed by
 aircraft would mix packs. Each flight: a rest at the start (the pack charged to 0.90-1.00),
-6-12 minutes airborne, a rest of 1-2 minutes after landing; 10 Hz, voltage noise 10 mV,
+6-12 minutes airborne but landing before the true SOC reaches :data:`LAND_SOC`, a rest of
+1-2 minutes after landing; 10 Hz, voltage noise 10 mV,
 current noise 0.1 A. The battery's serial number in every message is the pack id (as a smart
 battery reports it), so no map file is needed.
 
@@ -27,6 +28,7 @@ import numpy as np
 CELLS, CAPACITY_AH = 6, 4.5
 DT_S = 0.1
 DAY_S = 86400.0
+LAND_SOC = 0.25           # no flight goes below this true SOC (the operator's reserve)
 T0_S = 1_700_000_000.0
 
 
@@ -68,7 +70,9 @@ def fly(pack: SimPack, n: int, aircraft: str, seed: int, out: Path, circuit_of,
     c = circuit_of(kc, kr)
     soc0 = rng.uniform(0.90, 1.00)
     x = c.initial_state(soc0)
-    rest0, air = 20.0, rng.uniform(360.0, 720.0)
+    # 6-12 minutes airborne, landing before the pack's reserve (an operator does)
+    full_s = (soc0 - LAND_SOC) * kc * CAPACITY_AH * 3600.0 / AIRCRAFT_CURRENT_A[aircraft]
+    rest0, air = 20.0, min(rng.uniform(360.0, 720.0), full_s)
     total = rest0 + air + rng.uniform(60.0, 120.0)
     t0 = t0_s
     drawn_c = 0.0

@@ -10,18 +10,14 @@ what the estimator node (``ros/estimator_node.py``), the bag runner and the benc
   otherwise the propulsion model's predicted current from the latest propulsion sample
   (``auto|model``; status DEGRADED "current from model"; ``EstimatorInputs.choose_current``).
   One filter state (EstimatorState) per sample.
-* the first valid sample initialises the filter: SOC = ``initial_soc`` if given (not NaN),
-  else from the voltage (see BatteryEKF.initialize), with ``initial_soc_sigma``.
+* the first valid sample initialises the filter (``initial_soc``, else from the voltage).
 * every ``output_period_s`` of sim time: the endurance, its bounds and the range
   (EnduranceEstimate, at the power ``power_source`` says; :mod:`.outputs`) and the estimate
   as a standard battery reading (``battery_estimate``).
 
-Bad input never raises: an unusable voltage is not used for the update and the outputs say
-why (DEGRADED); nothing valid for ``stale_timeout_s`` -> STALE; not initialised or sigma
-above ``max_valid_soc_std`` -> INITIALIZING (docs/hardening.md).
-
-This module is the thin loop (``on_battery``: validate, initialise, predict, correct, output)
-over the parts it owns (the package docstring lists them); parameters: ``estimator_params``.
+Bad input never raises: the outputs say why (docs/hardening.md). This module is the thin loop
+(``on_battery``: validate, initialise, predict, correct, output) over the parts it owns (the
+package docstring lists them); parameters: ``estimator_params``.
 """
 from __future__ import annotations
 
@@ -39,6 +35,7 @@ from .input_checks import (DUPLICATE, JUMP_BACK, OUT_OF_ORDER, BatteryCheck, Dia
 from .inputs import EstimatorInputs
 from .aircraft_terms import InFlightTerms
 from .model_trust import ModelTrust
+from .pack_health import HISTORY_SECTION, OnboardHistory
 from .outputs import OutputBuilder, UsedSample
 from .results import Outputs
 from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSample, stamp_or
@@ -68,6 +65,7 @@ class EstimatorProcessor:
         self.inputs.terms = self.terms = InFlightTerms(self.p)
         self.outputs = OutputBuilder(self.p, self.filter, self.inputs, self.forecast)
         self.state = StatePersistence(self.p, wall_clock)
+        self.history = OnboardHistory(self.filter, self.faults)   # the packs' histories
         self._parts = (self.forecast, self.filter, self.faults, self.trust, self.terms,
                        self.inputs, self.outputs, self.state)
         self._set_pack_of_parts()
@@ -108,8 +106,9 @@ class EstimatorProcessor:
     def snapshot(self):
         """The state file's snapshot now (None before the filter is initialised)."""
         snap = self.filter.get_state(self._t_batt, self.outputs.power_state())
-        if snap is not None:
-            snap.extra["aircraft_terms"] = self.terms.state()
+        if snap is not None:   # and what outlives a flight: the aircraft's, the packs'
+            snap.extra.update({"aircraft_terms": self.terms.state(),
+                               HISTORY_SECTION: self.history.state(self._t_batt)})
         return snap
 
     def _set_pack_of_parts(self) -> None:
@@ -142,6 +141,7 @@ class EstimatorProcessor:
     def _resume(self) -> None:
         f = self.filter
         self.terms.resume(saved_section(self.p.state_file, "aircraft_terms"))
+        self.history.resume(saved_section(self.p.state_file, HISTORY_SECTION))
         snap = self.state.load(f.cfg_hash, f.n_states, f.adaptive)
         if snap is None:
             return
@@ -317,6 +317,7 @@ class EstimatorProcessor:
         if not f.initialized:
             r = self.faults.pack_checks(msg, r, current, f.circuit, f.params.cells_series)
             f.initialize(r.voltage_v, current)
+            self.history.new_flight(t)
             v_pred = NAN
         self._used = UsedSample(v_meas, v_pred, current, source)
         self._t_batt = t

@@ -207,6 +207,11 @@ class SwapDetector:
         self._absent = False
         self._serial = ""
 
+    @property
+    def serial_number(self) -> str:
+        """The pack's serial number as the battery monitor last gave it ('' if never)."""
+        return self._serial
+
     def observe(self, voltage_v: float, discharge_current_a: float, predicted_v: float,
                 present: bool = True, serial: str = "") -> str:
         """'' or why this sample belongs to another pack than the filter's state.

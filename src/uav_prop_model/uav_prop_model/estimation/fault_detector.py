@@ -66,6 +66,11 @@ class FaultDetector:
             return replace(r, voltage_v=r.voltage_v - self.voltage_offset_v)
         return r
 
+    @property
+    def pack_serial(self) -> str:
+        """The battery's serial number ('' when the monitor gives none)."""
+        return self.swap.serial_number
+
     def swap_check(self, msg: BatterySample, r: BatteryCheck, current: float | None,
                    predicted_v: float) -> str:
         """SwapDetector on this sample: '' | 'absent' | why it is another pack."""

@@ -228,3 +228,67 @@ def fleet_health(flights: list[FlightPackEstimate]) -> dict[str, PackHealth]:
     for f in flights:
         by.setdefault(f.pack_id, []).append(f)
     return {k: pack_health(v) for k, v in sorted(by.items())}
+
+
+HISTORY_SECTION = "pack_history"      # the state file's section (extra) it lives in
+MAX_FLIGHTS_PER_PACK = 500
+
+
+class OnboardHistory:
+    """The packs' histories on board, carried from flight to flight in the state file's
+    ``pack_history`` section (read whatever the SOC snapshot's age or pack, like the
+    aircraft's terms): per pack (the battery's serial number, else ``configured``) the
+    learnt pack of each flight (:class:`FlightPackEstimate`). A flight starts when the
+    filter initialises from a voltage (:meth:`new_flight`); its record is rewritten at every
+    save, so a restart that resumes the snapshot goes on with the same flight. The last
+    :data:`MAX_FLIGHTS_PER_PACK` flights of each pack are kept."""
+
+    def __init__(self, filt, faults):
+        self.filter, self.faults = filt, faults
+        self.packs: dict[str, list[dict]] = {}
+        self.flight: tuple[str, float] | None = None      # (flight id, start stamp [s])
+
+    def new_flight(self, stamp_s: float) -> None:
+        self.flight = (f"onboard {stamp_s:.3f}", float(stamp_s))
+
+    def pack_id(self) -> str:
+        return self.faults.pack_serial or "configured"
+
+    def state(self, stamp_s: float | None) -> dict:
+        """The section to save (this flight's record updated first)."""
+        if self.flight is None and stamp_s is not None:
+            self.new_flight(stamp_s)
+        pid = self.pack_id()
+        est = learnt_from(self.filter, pid, *self.flight) if self.flight else None
+        if est is not None:
+            flights = self.packs.setdefault(pid, [])
+            rec = est.as_dict()
+            if flights and flights[-1].get("flight") == est.flight:
+                flights[-1] = rec
+            else:
+                flights.append(rec)
+            del flights[:-MAX_FLIGHTS_PER_PACK]
+        return {"version": 1, "packs": self.packs,
+                "flight": list(self.flight) if self.flight else None}
+
+    def resume(self, section: dict) -> None:
+        """The histories of a saved section (entries that do not parse are dropped)."""
+        packs = section.get("packs") if isinstance(section, dict) else None
+        self.packs = {}
+        for pid, flights in (packs or {}).items():
+            good = []
+            for rec in flights if isinstance(flights, list) else []:
+                try:
+                    good.append(FlightPackEstimate.from_dict(rec).as_dict())
+                except (TypeError, ValueError, KeyError):
+                    continue
+            self.packs[str(pid)] = good
+        fl = section.get("flight") if isinstance(section, dict) else None
+        if isinstance(fl, list) and len(fl) == 2:
+            self.flight = (str(fl[0]), float(fl[1]))
+
+    def health(self, pack_id: str | None = None) -> PackHealth | None:
+        """The history's health of ``pack_id`` (default: the pack in use), None if none."""
+        flights = self.packs.get(pack_id or self.pack_id()) or []
+        return pack_health([FlightPackEstimate.from_dict(f) for f in flights]) \
+            if flights else None
