@@ -16,19 +16,21 @@ MISSION ?= docile
 SPEED ?= 0
 COLCON_FLAGS := --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF
 
-.PHONY: help setup build test demo reproduce figures bags bench bench-mavlink bench-offline soak mutation realdata clean lock
+.PHONY: help setup build test demo reproduce figures bags bench bench-mavlink bench-offline figures-check fleet soak mutation realdata clean lock
 
 help:
 	@echo "make demo      the main job: paper UAV, docile mission, full DDS graph (MISSION=dynamic, SPEED=<x real time>|0 fast)"
 	@echo "make test      set up if needed, build, run the whole test suite"
 	@echo "make reproduce the paper's figures 8-23 and summary.json into out/reproduce/"
 	@echo "make figures   run demo, reproduce, realdata, bench and write the README's figures tables from them (dated)"
+	@echo "make figures-check  rerun demo, reproduce, realdata and bench; check each README figure within the noise stated beside it"
 	@echo "make bags      regenerate bags/ from the simulation (seeded)"
 	@echo "make bench     accuracy and speed against other estimators, out/bench/"
 	@echo "make bench-mavlink  MAVLink bridge latency, throughput, 30-min flight bridge vs ROS"
 	@echo "make bench-offline  offline runner on bags/docile next to its bag-I/O floor (x real time, ratio)"
 	@echo "make soak      long fuzz + 10-hour simulated flight"
 	@echo "make mutation  inject known bugs into a copy of the tree: do the tests/soak catch them?"
+	@echo "make fleet     uav_prop fleet on the 21 M100 flights (1 vs 2 Dask workers, figures vs make realdata) and a simulated fleet of known pack ageing (5 packs x 40 flights), out/fleet/"
 	@echo "make realdata  the estimator on 21 real DJI M100 flights (nameplate only), then the real flights with their flight condition and aircraft files (issue 23), out/realdata/"
 
 setup: $(STAMP_SETUP)
@@ -54,6 +56,9 @@ reproduce: $(STAMP_BUILD)
 figures: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.figures --run --readme README.md --out out
 
+figures-check: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.figures --run --check --readme README.md --out out/figures-check
+
 bags: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bags.make_bags --out bags
 
@@ -71,6 +76,9 @@ soak: $(STAMP_BUILD)
 
 mutation: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.mutation --root $(ROOT)
+
+fleet: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && python -m uav_prop_model.fleet.check --out out/fleet
 
 REALDATA ?= $(ROOT)/../shared/data/flights/cmu_m100
 JOBS ?= 2

@@ -146,3 +146,24 @@ def test_caught_notes_the_signal_and_restores_the_handlers():
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.05)
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_an_unflown_rest_is_not_extrapolated():
+    """The shared metrics (report.metrics.truth_metrics, the demo's and the report's) continue a
+    truth that ends above the reserve at its own rate; the demo interrupted before the
+    mission's end asks them not to (``extend=False``): the rest was not flown."""
+    import numpy as np
+    from uav_prop_model.report.metrics import truth_metrics
+    t = np.arange(0.0, 600.0, 1.0)
+    truth = 0.95 - t * 2e-4                       # 0.83 at the end: above the 0.2 reserve
+    est = dict(est_t_s=t, est_soc=truth + 0.001, est_valid=np.ones_like(t),
+               endurance_s=(truth - 0.2) / 2e-4, lower_s=(truth - 0.25) / 2e-4,
+               upper_s=(truth - 0.15) / 2e-4, reserve=0.2, truth_t_s=t, truth_soc=truth)
+    flown = truth_metrics(**est)
+    assert flown["t_reserve_rule"].startswith("extrapolated")
+    assert flown["t_reserve_true_s"] == pytest.approx(3750.0, rel=1e-6)
+    assert flown["endurance_err_median_frac"] == pytest.approx(0.0, abs=1e-6)
+    stopped = truth_metrics(**est, extend=False)
+    assert stopped["t_reserve_true_s"] is None and "not reached" in stopped["t_reserve_rule"]
+    assert stopped["endurance_err_median_frac"] is None
+    assert stopped["soc_rmse_after_120s"] == pytest.approx(0.001, rel=1e-6)

@@ -136,3 +136,4 @@ def check_input(path: str | Path, suffixes: tuple[str, ...]) -> Path:
     if p.suffix.lower() not in suffixes:
         raise BagError(f"log '{p}': expected a {'/'.join(suffixes)} file")
     return p
+

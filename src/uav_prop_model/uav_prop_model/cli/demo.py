@@ -18,16 +18,13 @@ errors are honest.
 
 Outputs in ``--out``: soc.png, endurance.png, voltage.png, efficiency.png and forecast.png
 (:mod:`.demo_plots`), summary.json, summary.txt, and the recorded bag (``--bag``, default
-OUT/bag, for ``uav_prop report``). Metrics:
-
-* ``soc_rmse_after_120s``: RMSE of the estimated vs the true SOC over estimates at t >= 120 s.
-* ``endurance_err_median_frac``: median of |predicted - actual remaining| / actual remaining
-  over estimates at t >= 300 s while the actual remaining time is > 0. *Actual remaining* =
-  t_reserve - t, t_reserve = first time the TRUE SOC reaches the reserve SOC (estimator's
-  ``reserve_soc``). If the truth never reaches it during the mission, the truth pack is
-  continued from its final state at the mean battery power of the mission's last segment
-  (:func:`~uav_prop_model.battery.endurance.forward_endurance` on the truth circuit) -- the same
-  "present power" assumption the prediction makes, applied to the truth.
+OUT/bag, for ``uav_prop report``). Metrics: the report's, one definition
+(:func:`~..report.metrics.truth_metrics` over the valid estimates: SOC RMSE from 120 s,
+endurance error median / p90 / bounds coverage from 300 s against the time the TRUE SOC
+reaches the estimator's ``reserve_soc`` -- or, not reached within the mission, the truth
+continued at its own rate of the last 120 s; not continued when the run was interrupted before
+the mission's end, whose rest was not flown), worded by
+:func:`~..report.metrics.truth_rows` (SOC in %, its errors in percentage points).
 
 Pacing: at ``--speed 0`` (lockstep) every message arrives; at a speed > 0 nobody is waited for
 (as on an aircraft), so a machine that cannot keep up drops messages. Every message is counted
@@ -40,6 +37,10 @@ Ctrl-C (or SIGTERM) at any moment, start-up included: the run stops where it is,
 closed with what was recorded (an empty bag if the recorder had not started yet), summary.json
 and summary.txt are marked ``interrupted`` and hold the figures so far (no plots); exit status
 130 (143), no traceback (:mod:`~uav_prop_model.interrupt`).
+
+This module imports no rclpy, numpy or matplotlib at its top (the run's modules are imported
+when it starts), so that ``--help`` and a usage error answer at once; its parser is
+:mod:`.demo_args`.
 """
 from __future__ import annotations
 
@@ -47,46 +48,38 @@ if __name__ == "__main__":   # python -m: a Ctrl-C while the imports below load 
     from uav_prop_model.interrupt import catch
     catch()
 
-import argparse
-import math
 import os
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from ..battery.endurance import forward_endurance
 from ..config import ConfigError
 from ..interrupt import Interrupt, caught
-from ..report.metrics import endurance_error, reserve_crossing_s, soc_error_after
 from ..ros import param_overrides
 from ..params import ParameterError
-from . import demo_forecast
-from .demo_record import Recorder, RunData, Series  # noqa: F401  (Recorder, Series: its API)
+from .demo_args import parse_args  # noqa: F401  (the demo's parser, light: also demo.parse_args)
+
+# the run's API, imported on first use (rclpy, numpy): demo.Recorder, demo.summary_table, ...
+_LAZY = {"Recorder": ".demo_record", "RunData": ".demo_record", "Series": ".demo_record",
+         "summary_table": ".demo_run", "status_note": ".demo_run", "DemoRun": ".demo_run"}
 
 
-def actual_reserve_time_s(truth: np.ndarray, reserve: float, graph, prop: np.ndarray,
-                          extend: bool = True) -> tuple[float | None, str]:
-    """Time the truth reaches ``reserve`` (see module docstring for the extension rule;
-    ``extend`` False -- an interrupted run, whose rest was not flown --: None if not reached)."""
-    t_res = reserve_crossing_s(truth[:, 0], truth[:, 1], reserve)
-    if t_res is not None:
-        return t_res, "reached"
-    if not extend or not len(prop):
-        return None, "not reached before the run was interrupted"
-    sim = graph.battery_sim.proc          # post-processing only: the final truth state
-    mission = graph.mission_player.proc.mission
-    seg = mission.segment_at(mission.duration_s)
-    sel = (prop[:, 0] >= seg.start_time_s) & (prop[:, 7] > 0.5)
-    p_last = float(np.mean(prop[sel, 6])) if sel.any() else float(prop[-1, 6])
-    res = forward_endurance(sim.circuit, sim.x, p_last, reserve)
-    return float(sim.t + res.endurance_s), f"extended at {p_last:.1f} W ({res.limit})"
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(_LAZY[name], __package__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def metrics(rec: RunData, graph, sim_s: float, wall_s: float, complete: bool = True) -> dict:
-    """The run's figures on ``rec`` (what was published); ``complete`` False: an
-    interrupted run (the reserve time only if reached, see :func:`actual_reserve_time_s`)."""
-    truth, end, prop = rec.truth.numpy(), rec.end.numpy(), rec.prop.numpy()
+def metrics(rec, graph, sim_s: float, wall_s: float, flown: bool = True) -> dict:
+    """The run's figures on ``rec`` (:class:`.demo_record.RunData`: what was published), by
+    :func:`~..report.metrics.truth_metrics`; ``flown`` False (interrupted before the
+    mission's end): a truth above the reserve is not continued (the reserve time only if
+    reached)."""
+    import numpy as np
+
+    from ..report.metrics import truth_metrics
+    from . import demo_forecast
+    truth, end = rec.truth.numpy(), rec.end.numpy()
     out: dict = {"sim_s": round(sim_s, 3), "wall_s": round(wall_s, 3),
                  "speed_x_real_time": round(sim_s / wall_s, 2) if wall_s > 0 else None}
     out["final_soc_true"] = float(truth[-1, 1]) if len(truth) else None
@@ -96,46 +89,11 @@ def metrics(rec: RunData, graph, sim_s: float, wall_s: float, complete: bool = T
         out["initial_soc_err"] = float(end[0, 1] - np.interp(end[0, 0], truth[:, 0],
                                                              truth[:, 1]))
     if len(truth) and len(end):
-        out.update(soc_error_after(end[:, 0], end[:, 1], truth[:, 0], truth[:, 1]))
-        soc_true_at = np.interp(end[:, 0], truth[:, 0], truth[:, 1])
-        k = np.nonzero(np.abs(end[:, 1] - soc_true_at) <= 0.02)[0]
-        out["soc_converged_within_2pt_at_s"] = float(end[k[0], 0]) if k.size else None
         reserve = float(end[-1, 9])
-        t_res, how = actual_reserve_time_s(truth, reserve, graph, prop, extend=complete)
-        out["reserve_soc"] = reserve
-        out["t_reserve_true_s"] = None if t_res is None else round(t_res, 2)
-        out["t_reserve_rule"] = how
-        out.update((t_res is not None and endurance_error(end[:, 0], end[:, 3], end[:, 4],
-                                                          end[:, 5], t_res))
-                   or {"endurance_err_median_frac": None})
+        out.update(truth_metrics(end[:, 0], end[:, 1], end[:, 8], end[:, 3], end[:, 4],
+                                 end[:, 5], reserve, truth[:, 0], truth[:, 1], extend=flown))
         out.update(demo_forecast.metrics(rec.fc.numpy(), truth, graph, reserve))
     return out
-
-
-def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="demo", description="uav_prop demo through the DDS graph")
-    ap.add_argument("--mission", default="docile", help="docile | dynamic | path to YAML")
-    ap.add_argument("--speed", type=float, default=0.0,
-                    help="x real time; 0 = as fast as possible (lockstep)")
-    ap.add_argument("--out", default="out/demo")
-    ap.add_argument("--executor", default="events", choices=("events", "single", "multi"))
-    ap.add_argument("--initial-soc", type=float, default=math.nan,
-                    help="estimator initial SOC (default NaN: from the first voltage)")
-    ap.add_argument("--true-initial-soc", type=float, default=0.95,
-                    help="initial SOC of the TRUE pack (battery_sim); default 0.95: a pack "
-                         "not quite full, which the estimator has to find from the voltage")
-    ap.add_argument("--end-time", type=float, default=math.nan, help="stop at this sim time")
-    ap.add_argument("--domain-id", type=int, default=None,
-                    help="DDS domain of the run (default: $ROS_DOMAIN_ID if set, else a private "
-                         "one from the process id, 120..219, so other graphs on this machine "
-                         "cannot cross-talk)")
-    ap.add_argument("--bag", default=None, metavar="DIR",
-                    help="record the run's topics (inputs, outputs, truth, /diagnostics, plan "
-                         "forecast) into "
-                         "this rosbag2/MCAP bag, for `uav_prop report` (default OUT/bag; "
-                         "'none': do not record)")
-    param_overrides.add_argument(ap)
-    return ap.parse_args(param_overrides.aircraft_args(argv))
 
 
 def demo_overrides(args) -> dict:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..interrupt import Interrupt
 from ..progress import Progress
+from ..report.metrics import percent, truth_rows
 from ..ros import topics
 from . import demo_forecast
 from .demo_pacing import Pacing, pacing_rows
@@ -52,16 +53,12 @@ def summary_table(s: dict) -> str:
     rows += [
         ("simulated time", f("sim_s", "{:.0f} s")), ("wall time", f("wall_s", "{:.1f} s")),
         ("speed", f("speed_x_real_time", "{:.1f} x real time")),
-        ("final SOC true / est", f"{f('final_soc_true')} / {f('final_soc_est')}"),
-        ("SOC RMSE after 120 s", f("soc_rmse_after_120s")),
-        ("SOC within 2 points at", f("soc_converged_within_2pt_at_s", "{:.1f} s")),
-        ("true reserve reached at", f"{f('t_reserve_true_s', '{:.0f} s')} "
-                                     f"({s.get('t_reserve_rule')})"),
-        ("endurance error median (>=5 min)", f("endurance_err_median_frac", "{:.1%}")),
-        ("endurance error p90", f("endurance_err_p90_frac", "{:.1%}")),
-        ("bounds contain actual", f("endurance_bounds_cover_frac", "{:.1%}")),
-        ("landing SOC true / error median", f"{f('landing_soc_true')} / "
-                                            f"{f('landing_soc_err_median')}"),
+        ("final SOC true / est", f"{percent(s.get('final_soc_true'))} / "
+                                 f"{percent(s.get('final_soc_est'))}"),
+        *truth_rows(s),
+        ("landing SOC true / error median",
+         f"{percent(s.get('landing_soc_true'))} / "
+         f"{percent(s.get('landing_soc_err_median'), '{:.2f} pt')}"),
         ("point of no return true / error", f"{f('pnr_true_s', '{:.0f} s')} / "
                                             f"{f('pnr_err_median_frac', '{:.1%}')}"),
         ("messages published", f("messages_published", "{:d}")),
