@@ -10,7 +10,8 @@ Subscriptions (:mod:`.dash_state` has the topic list) are best effort, volatile,
 nodes and the best-effort sensor inputs), never back-pressures a reliable publisher and never
 makes the dashboard a reason for a node to block. Messages arrive raw (CDR bytes): every
 arrival is counted (rates, staleness); the high-rate topics are decoded only once per
-refresh (their latest message), so watching a 60x-real-time demo costs little CPU.
+refresh (their latest message, and when that one is not valid the last valid one before it,
+among the last ``KEEP_RAW`` arrivals), so watching a 60x-real-time demo costs little CPU.
 The screen refreshes at ``--rate`` (2-5 Hz, default 4). Ctrl-C quits.
 """
 from __future__ import annotations
@@ -25,15 +26,21 @@ from .dash_render import render, render_text
 from .dash_state import DECODE_ALL, RATE_ONLY, TOPICS, DashState
 
 
+KEEP_RAW = 16          # raw arrivals kept per high-rate topic between refreshes
+
+
 class DashSubscriber:
     """The ROS side: raw subscriptions feeding a :class:`DashState`."""
 
     def __init__(self, node, state: DashState, names: dict[str, str]):
+        from collections import deque
+
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         from ..bags.io import deserialize, msg_class
         self.state, self._deserialize = state, deserialize
-        self.latest: dict[str, bytes] = {}
+        self._new_raws = lambda: deque(maxlen=KEEP_RAW)
+        self.latest: dict = {}           # key -> the last KEEP_RAW raw arrivals
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                          reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE)
@@ -49,14 +56,27 @@ class DashSubscriber:
         if key in DECODE_ALL:
             self.state.on_message(key, self._deserialize(data, self.types[key]), now)
         elif key not in RATE_ONLY:
-            self.latest[key] = data
+            raws = self.latest.get(key)
+            if raws is None:
+                raws = self.latest[key] = self._new_raws()
+            raws.append(data)
 
     def flush(self) -> None:
-        """Decode the latest message of each high-rate topic into the state."""
+        """Decode the latest message of each high-rate topic into the state; when it is not
+        valid, the last valid one before it first (the screen holds that one)."""
         now = time.time()
-        for key, data in self.latest.items():
-            self.state.on_message(key, self._deserialize(data, self.types[key]), now)
-        self.latest.clear()
+        for key, raws in self.latest.items():
+            if not raws:
+                continue
+            newest = self._deserialize(raws[-1], self.types[key])
+            if not getattr(newest, "valid", True):
+                for data in reversed(list(raws)[:-1]):
+                    m = self._deserialize(data, self.types[key])
+                    if m.valid:
+                        self.state.on_message(key, m, now)
+                        break
+            self.state.on_message(key, newest, now)
+            raws.clear()
 
 
 def build_parser(prog: str = "uav_prop dash") -> argparse.ArgumentParser:
@@ -134,12 +154,14 @@ def main(argv: list[str] | None = None) -> int:
         from rich.console import Console
         from rich.live import Live
         console = Console()
-        with Live(render(state, width=console.width, domain=str(domain)), console=console,
+        with Live(render(state, width=console.width, domain=str(domain),
+                         height=console.height), console=console,
                   auto_refresh=False, screen=not a.no_screen, transient=False) as live:
             while not stop["flag"] and time.monotonic() < t_end:
                 spin_for(1.0 / a.rate)
                 sub.flush()
-                live.update(render(state, width=console.width, domain=str(domain)),
+                live.update(render(state, width=console.width, domain=str(domain),
+                         height=console.height),
                             refresh=True)
         return 0
     finally:

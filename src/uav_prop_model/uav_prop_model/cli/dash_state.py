@@ -7,6 +7,13 @@ low-rate topics, the latest one per refresh for the high-rate ones); the rendere
 (:mod:`.dash_render`) reads only this object, so both are unit-tested without a graph.
 Receive times are wall-clock seconds (``time.time()``), message times are header stamps
 (sim time in the demo). Unknown numbers are NaN.
+
+Steadiness: one not-valid output (a rejected sample, a short staleness) or an estimate that
+fell back from the plan to the present power does not make the screen jump. The last valid
+estimate (the last plan-based one when the latest fell back to the present power), the last
+valid plan forecast and the last valid PropulsionState are held for up to ``HOLD_S`` of data
+time (header stamps) and shown with their age ("38 min (4 s ago)"); beyond that the latest
+message is shown, marked not valid. :meth:`DashState.shown_estimate` & co. say what is shown.
 """
 from __future__ import annotations
 
@@ -31,6 +38,8 @@ RATE_ONLY = ("flight_condition",)
 
 STATUS_NAMES = {0: "OK", 1: "INITIALIZING", 2: "DEGRADED", 3: "STALE", 4: "INVALID"}
 DIAG_LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+HOLD_S = 10.0          # data-time seconds a not-valid gap is bridged by the last valid value
+CLEARED_KEEP_S = 60.0  # wall seconds a diagnostic that returned to OK is said to have been bad
 
 
 def _stamp_s(msg) -> float:
@@ -125,6 +134,22 @@ class Diag:
     level: int
     message: str
     rx_s: float
+    since_rx_s: float = NAN          # when it entered this level (wall)
+    was_level: int = 0               # the last non-OK level it had, 0 = never
+    was_rx_s: float = NAN            # when it last had it (wall)
+
+
+@dataclass
+class Shown:
+    """What a panel shows: the message's values, its age behind the latest message of its
+    topic (data time, 0 = the latest) and whether it is valid."""
+    values: dict
+    age_s: float = 0.0
+    valid: bool = True
+
+    @property
+    def held(self) -> bool:
+        return self.age_s > 0.0
 
 
 class DashState:
@@ -140,6 +165,10 @@ class DashState:
         self.voltage: dict = {"measured_v": NAN, "predicted_v": NAN, "innovation_v": NAN,
                               "nis": NAN, "current_source": "", "rejected": 0}
         self.efficiency: dict = {}
+        self.last_valid_efficiency: dict = {}
+        self.last_valid_endurance: dict = {}
+        self.last_plan_endurance: dict = {}      # the last valid one not on the present power
+        self.last_valid_forecast: dict = {}
         self.diagnostics: dict[str, Diag] = {}
         self.assumptions: dict[str, str] = {}      # the estimator's "assumptions" values
         self.soc_history = History()
@@ -163,17 +192,23 @@ class DashState:
             "range_lower_m": m.range_lower_m, "range_upper_m": m.range_upper_m,
             "speed_mps": m.speed_mps, "reserve_soc": m.reserve_soc, "valid": bool(m.valid),
             "status": int(m.status), "status_text": m.status_text, "limit": m.limit,
-            "forecast": getattr(m, "forecast", ""), "rx_s": rx_s}
+            "forecast": getattr(m, "forecast", ""), "power_w": m.power_draw_w, "rx_s": rx_s}
         self.power["estimator_w"] = m.power_draw_w
         if m.valid:
+            self.last_valid_endurance = self.endurance
+            if self.endurance["forecast"] != "present_power":
+                self.last_plan_endurance = self.endurance
             self.soc_history.add(t, m.soc)
-            self.endurance_history.add(t, m.endurance_s)
+            # what the screen shows (the plan estimate held through a present-power fallback)
+            self.endurance_history.add(t, self.shown_estimate().values["endurance_s"])
 
     def _on_forecast(self, m, rx_s: float) -> None:
         names = [n for n in m.get_fields_and_field_types() if n != "header"]
         self.forecast = {n: getattr(m, n) for n in names}
         self.forecast["t_s"] = _stamp_s(m)
         self.forecast["rx_s"] = rx_s
+        if self.forecast.get("valid"):
+            self.last_valid_forecast = self.forecast
 
     def _on_battery(self, m, rx_s: float) -> None:
         self.voltage["measured_v"] = m.voltage
@@ -181,12 +216,23 @@ class DashState:
         self.power["measured_w"] = m.voltage * -m.current
 
     def _on_propulsion(self, m, rx_s: float) -> None:
-        self.power["model_w"] = m.predicted_battery_power_w if m.valid else NAN
-        self.efficiency = {
-            "propeller": m.propeller.efficiency, "motor": m.motor.efficiency,
-            "esc": m.esc.efficiency, "overall": m.overall_efficiency, "rpm": m.propeller.rpm,
-            "airspeed_mps": m.flight.airspeed_mps, "valid": bool(m.valid),
-            "status": m.status}
+        """A PropulsionState (the latest of a refresh, and the last valid one before it when
+        the latest is not valid: :meth:`.dash.DashSubscriber.flush`)."""
+        e = {"propeller": m.propeller.efficiency, "motor": m.motor.efficiency,
+             "esc": m.esc.efficiency, "overall": m.overall_efficiency, "rpm": m.propeller.rpm,
+             "airspeed_mps": m.flight.airspeed_mps, "valid": bool(m.valid),
+             "status": m.status, "model_w": m.predicted_battery_power_w,
+             "t_s": _stamp_s(m), "rx_s": rx_s}
+        if m.valid:
+            if not self.last_valid_efficiency or \
+                    e["t_s"] >= self.last_valid_efficiency["t_s"] or \
+                    e["t_s"] < self.last_valid_efficiency["t_s"] - HOLD_S:   # a new run
+                self.last_valid_efficiency = e
+        if not self.efficiency or e["t_s"] >= self.efficiency["t_s"] or \
+                e["t_s"] < self.efficiency["t_s"] - HOLD_S:
+            self.efficiency = e
+        shown = self.shown_propulsion()
+        self.power["model_w"] = shown.values["model_w"] if shown.valid else NAN
 
     def _on_estimator_state(self, m, rx_s: float) -> None:
         self.voltage.update(measured_v=m.measured_voltage_v, predicted_v=m.predicted_voltage_v,
@@ -197,11 +243,53 @@ class DashState:
         for st in m.status:
             level = st.level
             level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
-            self.diagnostics[st.name] = Diag(st.name, int(level), st.message, rx_s)
+            old = self.diagnostics.get(st.name)
+            d = Diag(st.name, int(level), st.message, rx_s, rx_s)
+            if old is not None:
+                d.was_level, d.was_rx_s = old.was_level, old.was_rx_s
+                if old.level == d.level:
+                    d.since_rx_s = old.since_rx_s
+                if old.level != 0:
+                    d.was_level, d.was_rx_s = old.level, rx_s
+            self.diagnostics[st.name] = d
             if st.name.endswith(": assumptions"):
                 self.assumptions = {kv.key: kv.value for kv in st.values}
 
     # ------------------------------------------------------------------ derived
+    @staticmethod
+    def _held(latest: dict, valid: dict, better: dict | None = None) -> Shown:
+        """The latest message, or the last valid one (``better``: a preferred valid one)
+        while the latest is younger than it by at most HOLD_S of data time."""
+        if not latest:
+            return Shown({}, 0.0, False)
+        for cand in (better, valid):
+            age = latest["t_s"] - cand["t_s"] if cand else NAN
+            if 0.0 <= age <= HOLD_S:
+                return Shown(cand, age, True)
+        return Shown(latest, 0.0, bool(latest.get("valid")))
+
+    def shown_estimate(self) -> Shown:
+        """The EnduranceEstimate on screen: the latest when it is valid and on the plan (or
+        the learnt load); else the last plan-based valid one, else the last valid one, held
+        up to HOLD_S; else the latest (not valid)."""
+        e = self.endurance
+        if e and e["valid"] and e["forecast"] != "present_power":
+            return Shown(e, 0.0, True)
+        plan = self.last_plan_endurance
+        if plan and e and e["valid"] and plan["t_s"] < e["t_s"] - HOLD_S:
+            plan = None                      # the plan basis ended long ago: present power
+        return self._held(e, self.last_valid_endurance, plan)
+
+    def shown_forecast(self) -> Shown:
+        return self._held(self.forecast, self.last_valid_forecast)
+
+    def shown_propulsion(self) -> Shown:
+        return self._held(self.efficiency, self.last_valid_efficiency)
+
+    def problems(self) -> list[Diag]:
+        """The diagnostics not OK now, worst first."""
+        return [d for d in self.worst_diagnostics(len(self.diagnostics)) if d.level != 0]
+
     def worst_diagnostics(self, n: int) -> list[Diag]:
         """The ``n`` most severe latest statuses (ERROR, STALE, WARN, OK; then by name, so
         the rows do not jump around between refreshes)."""
