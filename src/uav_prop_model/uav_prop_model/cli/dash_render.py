@@ -57,7 +57,8 @@ def bounds(lo, hi, fmt: str = "{:.1f}", scale: float = 1.0) -> str:
 
 def age(age_s: float) -> str:
     """A held value's age (data time)."""
-    return f"{age_s:.1f} s" if age_s < 10 else f"{age_s:.0f} s"
+    return f"{age_s:.2f} s" if age_s < 1 else f"{age_s:.1f} s" if age_s < 10 else \
+        f"{age_s:.0f} s"
 
 
 def clock(ts: float) -> str:
@@ -377,10 +378,13 @@ def render(s: DashState, now_s: float | None = None, width: int = 80, domain: st
     top.add_row(battery, forecast)
     panel_rows = 2 + max(battery.renderable.row_count, forecast.renderable.row_count)
     inputs = _inputs_table(s, now_s)
-    used = 2 + panel_rows + 1 + inputs.row_count + 2       # + header lines, eff., history
+    rows = max(24, height) - (2 + panel_rows + 1 + inputs.row_count)   # + header lines, eff.
+    history = _history(s, width)
+    # the history's 2 rows go to the diagnostics when they need them
+    keep_history = len(diagnostics_lines(s, now_s, width, rows)) <= rows - 1 - 2
     return Group(_header(s, now_s, domain), _assumptions_line(s), top, _efficiency_line(s),
-                 inputs, _diagnostics_block(s, now_s, width, max(24, height) - used),
-                 _history(s, width))
+                 inputs, _diagnostics_block(s, now_s, width, rows - 2 if keep_history else rows),
+                 *([history] if keep_history else []))
 
 
 def render_text(s: DashState, now_s: float | None = None, width: int = 80, height: int = 24,

@@ -112,7 +112,8 @@ class History:
             self.min_dt = span / self.max_points
 
     def resample(self, n: int) -> list[float]:
-        """``n`` values over the time span (last sample of each bin, NaN where none)."""
+        """``n`` values over the time span (the last sample of each bin; a bin without one
+        holds the value before it)."""
         if not self.points or n <= 0:
             return []
         t0, t1 = self.points[0][0], self.points[-1][0]
@@ -121,6 +122,9 @@ class History:
         out = [NAN] * n
         for t, v in self.points:
             out[min(int((t - t0) / (t1 - t0) * n), n - 1)] = v
+        for k in range(1, n):            # a bin without a sample: the value held from before
+            if math.isnan(out[k]):
+                out[k] = out[k - 1]
         return out
 
     @property
