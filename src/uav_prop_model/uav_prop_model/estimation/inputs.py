@@ -7,6 +7,7 @@ it which current to use and whether the model is fresh.
 """
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass
 
@@ -20,6 +21,7 @@ from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVE
 from .samples import PropulsionSample
 
 NAN = math.nan
+OFFSET_WINDOW = 50     # battery samples the stamp-clock offset is judged over
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,7 @@ class EstimatorInputs:
         self.prop_stamps = StampMonitor(p.loop_jump_s, max_gap_s=1e9)
         self.stamp_offset_s = NAN           # last header stamp - node clock [s]
         self.stamp_offset_reports = 0
+        self._offsets: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
         self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
         self.reset()
 
@@ -78,6 +81,7 @@ class EstimatorInputs:
         self.prop_in.restart()
         self.batt_stamps.reset()
         self.prop_stamps.reset()
+        self._offsets.clear()
 
     def take_propulsion(self, msg: PropulsionSample, t: float, arrival_s: float) -> bool:
         """Check a propulsion sample (stamp ``t``) and keep it; True when it was used."""
@@ -144,8 +148,18 @@ class EstimatorInputs:
         without /clock, an unsynchronised autopilot clock) are counted and reported."""
         off = t - t_s
         self.stamp_offset_s = off
-        if math.isfinite(off) and abs(off) > self.p.stamp_clock_tolerance_s:
-            self.stamp_offset_reports += 1
+        if math.isfinite(off):
+            self._offsets.append(off)
+            if abs(off) > self.p.stamp_clock_tolerance_s:
+                self.stamp_offset_reports += 1
+
+    @property
+    def stamp_offset_closest_s(self) -> float:
+        """The offset closest to zero over the last OFFSET_WINDOW samples: what the clocks
+        differ by. A sample that waited in a queue adds its wait to its own offset (on a busy
+        machine at 10x sim speed, 0.1 s of latency is 1 s of node clock) and the node's
+        /clock can lag the stamps by as much; a clock mismatch is in every sample."""
+        return min(self._offsets, key=abs) if self._offsets else NAN
 
     def stale_timeout_s(self) -> float:
         """stale_timeout_s, or longer for a slower battery input (1.25 x its stale time)."""
@@ -238,14 +252,16 @@ class EstimatorInputs:
         if internal_errors:
             t_lvl = LEVEL_ERROR
             t_msg = f"{internal_errors} internal error(s) (a bug: please report); " + t_msg
-        off = self.stamp_offset_s
+        off = self.stamp_offset_closest_s       # judged on it, the latest said
         if math.isfinite(off) and abs(off) > self.p.stamp_clock_tolerance_s:
-            t_lvl = LEVEL_WARN
-            t_msg = (f"stamps differ from the node clock by {off:+.1f} s (bag without --clock, "
+            t_lvl = max(t_lvl, LEVEL_WARN)
+            t_msg = (f"stamps differ from the node clock by {self.stamp_offset_s:+.1f} s "
+                     "(bag without --clock, "
                      "use_sim_time without /clock, or unsynchronised clocks); staleness is "
                      "judged on arrival; " + t_msg)
         return DiagEntry("time", t_lvl, t_msg, {
             "duplicate_stamps": st[DUPLICATE], "out_of_order_stamps": st[OUT_OF_ORDER],
             "time_jumps_back": st[JUMP_BACK], "time_jumps_forward": st[JUMP_FORWARD],
             "resets": resets, "internal_errors": internal_errors,
-            "stamp_minus_clock_s": off, "stamp_clock_mismatches": self.stamp_offset_reports})
+            "stamp_minus_clock_s": self.stamp_offset_s, "stamp_minus_clock_closest_s": off,
+            "stamp_clock_mismatches": self.stamp_offset_reports})
