@@ -27,7 +27,7 @@ from ..estimation.estimator import NODE_NAME, PARAMS, EstimatorProcessor, Output
 from ..params import Settings
 from . import conversions as cv
 from . import topics
-from .diagnostics import DiagnosticsPublisher
+from .diagnostics import DiagnosticsPublisher, ScheduledClock
 from .forecast_io import forecast_to_msg, navigation_sample, plan_sample
 from .params import declare_all, run_node
 from .validation import attach_parameter_validation
@@ -103,9 +103,11 @@ class EstimatorNode(Node):
                                  topics.sensor_qos())
         self.create_subscription(PropulsionState, topics.PROPULSION_STATE, self.on_propulsion,
                                  rel)
+        # inputs judged on the steady clock as far as this node was seen to run
+        self.arrival_clock = ScheduledClock(min(self.proc.p.battery_period_s, 0.5))
         self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
-                                         monitor_clock=time.monotonic)
-        self.create_timer(min(self.proc.p.battery_period_s, 0.5), self._stale_timer,
+                                         monitor_clock=self.arrival_clock.now)
+        self.create_timer(self.arrival_clock.period_s, self._stale_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
         self._log_start(params)
@@ -137,7 +139,7 @@ class EstimatorNode(Node):
         self._publish(self.est.on_battery(msg, self._now_s(), time.monotonic()))
 
     def _stale_timer(self) -> None:
-        self.check_staleness(time.monotonic())   # arrival clock: steady, never sim time
+        self.check_staleness(self.arrival_clock.tick())   # steady, never sim time
 
     def check_staleness(self, now_s: float) -> None:
         """Silent battery input: publish invalid outputs (not a frozen last value)."""

@@ -28,7 +28,7 @@ from ..estimation.results import PropulsionPrediction
 from ..propulsion.powertrain import Powertrain
 from . import conversions as cv
 from . import topics
-from .diagnostics import DiagnosticsPublisher
+from .diagnostics import DiagnosticsPublisher, ScheduledClock
 from .params import declare_all, run_node
 from .validation import attach_parameter_validation
 
@@ -77,9 +77,11 @@ class PropulsionNode(Node):
                                          QoSProfile(depth=50,
                                                     reliability=ReliabilityPolicy.RELIABLE))
         self._subscribe(params)
+        # inputs judged on the steady clock as far as this node was seen to run
+        self.arrival_clock = ScheduledClock(min(self.proc.p.flight_period_s, 0.5))
         self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
-                                         monitor_clock=time.monotonic)
-        self.create_timer(min(self.proc.p.flight_period_s, 0.5), self._stale_timer,
+                                         monitor_clock=self.arrival_clock.now)
+        self.create_timer(self.arrival_clock.period_s, self._stale_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
         self.get_logger().info(f"input_mode={params.input_mode}, measured battery "
@@ -106,7 +108,7 @@ class PropulsionNode(Node):
         self.pub.publish(self.prop.on_flight_condition(msg, self._now_s(), time.monotonic()))
 
     def _stale_timer(self) -> None:
-        self.check_staleness(time.monotonic())   # arrival clock: steady, never sim time
+        self.check_staleness(self.arrival_clock.tick())   # steady, never sim time
 
     def check_staleness(self, now_s: float) -> None:
         """Silent flight condition: publish an invalid PropulsionState (once per tick)."""
