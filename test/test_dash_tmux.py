@@ -3,8 +3,14 @@
 The test subscribes to /uav_prop/endurance itself and checks that the pane shows exactly the
 numbers the estimator published (SOC, σ, endurance with bounds, range), that the input rates
 are live while the demo runs, and that after the demo stops the dashboard keeps the last
-values and says "no data since". `uav_prop echo --once --field` runs against the same graph,
-and `uav_prop report` on the bag the demo recorded ends the operator's session.
+values and says "no data since". While the demo runs (10x real time, 300 s of sim time) the
+pane is captured every 0.5 s: after the first minute of sim time (the estimator converges)
+the status stays OK and no diagnostic is WARN, ERROR or STALE -- a healthy run raises no alarm
+(issue 28) -- and the diagnostics are a list of their own below the topic table. "Healthy" is
+checked, not assumed: the bag the demo recorded must hold every PropulsionState of its
+FlightConditions (a demo that fell behind on a loaded machine is told apart, not excused).
+`uav_prop echo --once --field` runs against the same graph, and `uav_prop report` on the bag
+the demo recorded ends the operator's session.
 """
 from __future__ import annotations
 
@@ -69,6 +75,64 @@ class LastEstimates:
         rclpy.shutdown(context=self.ctx)
 
 
+class Captures:
+    """The pane every ``period_s`` in a thread, while the demo runs."""
+
+    def __init__(self, period_s: float = 0.5):
+        self.frames: list[str] = []
+        self.stop = False
+        self.thread = threading.Thread(target=self._run, args=(period_s,), daemon=True)
+        self.thread.start()
+
+    def _run(self, period_s: float):
+        while not self.stop:
+            try:
+                self.frames.append(pane())
+            except subprocess.CalledProcessError:
+                pass
+            time.sleep(period_s)
+
+    def close(self):
+        self.stop = True
+        self.thread.join(5)
+
+
+HEADER = re.compile(r"· t ([\d.]+) s · \d\d:\d\d:\d\d  ([A-Z]+(?:, not valid)?(?:, silent)?)")
+ALARM = re.compile(r"^(WARN|ERROR|STALE)\s")
+
+
+def alarms_between(frames: list[str], t_min_s: float, t_max_s: float) -> tuple[list[str], int]:
+    """(the alarms in the frames at sim times in [t_min_s, t_max_s): a status other than OK,
+    a diagnostic not OK; the number of such frames)."""
+    out, n = [], 0
+    for f in frames:
+        lines = f.splitlines()
+        m = HEADER.search(lines[0]) if lines else None
+        if not m or not t_min_s <= float(m.group(1)) < t_max_s:
+            continue
+        n += 1
+        if m.group(2) != "OK":
+            out.append(f"t {m.group(1)}: status {m.group(2)}")
+        rule = [i for i, x in enumerate(lines) if x.startswith("── diagnostics")]
+        for x in lines[rule[0] + 1:] if rule else ["(no diagnostics list)"]:
+            if ALARM.match(x) or not rule:
+                out.append(f"t {m.group(1)}: {x.strip()}")
+    return out, n
+
+
+def recorded_share(bag, end_s: float) -> float:
+    """The smallest share of the expected messages the bag recorded: FlightConditions (20 Hz),
+    battery samples (10 Hz) and PropulsionStates (one a FlightCondition) over ``end_s`` of
+    sim time (1.0: nothing was dropped)."""
+    from uav_prop_model.bags.io import bag_info
+    topics = bag_info(bag).topics
+    count = {k: topics[k].count if k in topics else 0 for k in (
+        "/uav_prop/flight_condition", "/battery", "/uav_prop/propulsion_state")}
+    return min(count["/uav_prop/flight_condition"] / (20 * end_s),
+               count["/battery"] / (10 * end_s),
+               count["/uav_prop/propulsion_state"] / (20 * end_s))
+
+
 def shown(text: str) -> dict:
     """The estimate numbers as the battery panel shows them."""
     out = {}
@@ -98,7 +162,7 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), PYTHONUNBUFFERED="1")
     cli = [sys.executable, "-m", "uav_prop_model.cli.main"]
     listener = LastEstimates()
-    demo = None
+    demo = captures = None
     try:
         # a private tmux server started from here has this environment (venv, ROS, domain)
         subprocess.run(["tmux", "-L", SOCKET, "-f", "/dev/null", "new-session", "-d", "-s",
@@ -109,10 +173,11 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
         while "uav_prop dash" not in pane() and time.monotonic() < deadline:
             time.sleep(0.2)
         assert "no data yet" in pane()          # before the graph exists
-        demo = subprocess.Popen(cli + ["demo", "--domain-id", str(DOMAIN), "--speed", "20",
-                                       "--end-time", "240", "--out", str(tmp_path / "demo")],
+        demo = subprocess.Popen(cli + ["demo", "--domain-id", str(DOMAIN), "--speed", "10",
+                                       "--end-time", "300", "--out", str(tmp_path / "demo")],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True)
+        captures = Captures()
         deadline = time.monotonic() + 60                 # start-up on a loaded machine
         while not listener.msgs and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -131,18 +196,40 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
                 time.monotonic() < deadline and demo.poll() is None:
             time.sleep(0.5)
             live = pane()
-        m = re.search(r"flight_condition\s+(\d+)\s+([\d.]+) s", live)
-        assert m and int(m.group(1)) > 20, live          # 20 Hz x speed 20, live
+        m = re.search(r"flight_condition\s+(\d+) Hz\s+([\d.]+) s", live)
+        assert m and int(m.group(1)) > 20, live          # 20 Hz x speed 10, live
         assert "propulsion_state" in live and "eff. %" in live and "prop " in live
         out, _ = demo.communicate(timeout=120)
+        captures.close()
         assert demo.returncode == 0, out[-2000:]
+        # the diagnostics: a list of their own, under the topic table
+        lines = live.splitlines()
+        rule = next(i for i, x in enumerate(lines) if x.startswith("── diagnostics"))
+        topic_rows = [i for i, x in enumerate(lines) if re.match(r"(flight_condition|battery"
+                                                                   r"|propulsion_state) ", x)]
+        assert topic_rows and max(topic_rows) < rule, live
+        assert not any(re.search(r"\b(OK|WARN|ERROR|STALE)\b", x) for x in lines[1:rule])
+        # no alarm after the first minute of a healthy run (until the mission ends at 300 s:
+        # then the inputs stop, which the dashboard must say)
+        alarms, n = alarms_between(captures.frames, 60.0, 300.0)
+        share = recorded_share(tmp_path / "demo" / "bag", 300.0)
+        print(f"{n} frames at t = 60-300 s, {len(alarms)} alarms; the bag has >= "
+              f"{100 * share:.1f} % of the inputs and PropulsionStates")
+        assert n >= 20, captures.frames[-1] if captures.frames else "no capture"
+        if share >= 0.995:                               # every message kept: healthy
+            assert not alarms, alarms[:10]
         time.sleep(4.0)                                  # refreshes, then stale (> 3 s)
         final = pane()
         lines = final.splitlines()
         assert len(lines) <= 24 and max(len(x) for x in lines) <= 80
         got = shown(final)
         assert set(got) == {"soc", "soc_std", "endurance", "range"}, final
-        published = [as_shown(m) for m in listener.msgs[-3:]]
+        # the last valid estimate, held through the shutdown's stale outputs (and said to
+        # be held), or the latest one
+        def stamp_s(m):
+            return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+        recent = [m for m in listener.msgs if stamp_s(listener.msgs[-1]) - stamp_s(m) <= 10.0]
+        published = [as_shown(m) for m in recent if m.valid] + [as_shown(listener.msgs[-1])]
         assert got in published, (got, published[-1], final)
         assert "no data since" in final, final
         print(final)
@@ -159,5 +246,7 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
         if demo is not None and demo.poll() is None:
             demo.kill()
             print("demo output:", demo.communicate()[0][-3000:])   # shown when the test fails
+        if captures is not None:
+            captures.close()
         subprocess.run(["tmux", "-L", SOCKET, "kill-server"], capture_output=True)
         listener.close()

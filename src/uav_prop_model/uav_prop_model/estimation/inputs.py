@@ -21,7 +21,7 @@ from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVE
 from .samples import PropulsionSample
 
 NAN = math.nan
-OFFSET_WINDOW = 50     # battery samples the stamp-clock offset is judged over
+OFFSET_WINDOW = 100    # battery samples the stamp-clock offset is judged over (10 s at 10 Hz)
 
 
 @dataclass(frozen=True)
