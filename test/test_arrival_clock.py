@@ -5,8 +5,8 @@ The demo's nodes share one process: when it is stopped for 0.2-0.4 s (recorded w
 process SIGSTOPped now and then, `uav_prop demo --speed 10`), the estimator's staleness timer
 ran first on resuming and published "battery input silent for 0.29 s (> 2 x 0.1 s)" -- STALE,
 not valid -- with the samples of the stall waiting in its queue. The estimator processor is
-driven here like the node drives it: arrivals, its staleness timer (``ScheduledClock.tick``)
-and the diagnostics (``ScheduledClock.now``), on a fake steady clock.
+driven here like the node drives it: arrivals (``ScheduledClock.seen``), its staleness timer
+and the diagnostics (``ScheduledClock.check``), on a fake steady clock.
 """
 import math
 
@@ -23,28 +23,29 @@ class FakeClock:
         return self.t
 
 
-def stale_outputs(stall_s: float, late_factor: float = 1.5, stop_after_stall=False):
+def stale_outputs(stall_s: float, late_after_s: float = 0.05, stop_after_stall=False):
     """Battery samples every 0.01 s (10 Hz of stamps at 10x), the timer every 0.1 s; one stall
     of ``stall_s`` at 2 s, after which the timer runs first and then the queued samples come
     in (unless ``stop_after_stall``: the input is dead from there). The STALE outputs and the
     diagnostics' battery-input levels after the stall."""
     clock = FakeClock()
-    sc = ScheduledClock(0.1, clock, late_factor)
+    sc = ScheduledClock(0.1, late_after_s, clock)
     est = EstimatorMsgProcessor({"initial_soc_sigma": 0.02})
     t_stamp, stale, levels = 100.0, [], []
 
     def sample():
         nonlocal t_stamp
         t_stamp += 0.1
+        sc.seen()
         est.on_battery(cv.make_battery_state(t_stamp, 12.3, 6.0), t_stamp, clock.t)
 
     def timer():
-        out = est.check_staleness(sc.tick())
+        out = est.check_staleness(sc.check())
         if out is not None:
             stale.append(out.endurance.status_text)
 
     def diagnostics():
-        d = next(d for d in est.core.diagnostics(sc.now()) if d.name == "battery input")
+        d = next(d for d in est.core.diagnostics(sc.check()) if d.name == "battery input")
         levels.append(d.level)
 
     next_timer = clock.t + 0.1
@@ -72,15 +73,15 @@ def stale_outputs(stall_s: float, late_factor: float = 1.5, stop_after_stall=Fal
 
 
 def test_a_stopped_process_does_not_make_its_inputs_stale():
-    for stall in (0.2, 0.29, 0.4, 1.5):
+    for stall in (0.06, 0.13, 0.2, 0.29, 0.4, 1.5):
         stale, levels = stale_outputs(stall)
         assert stale == [], (stall, stale)
         assert set(levels) == {0}, (stall, levels)
 
 
 def test_the_same_stall_judged_on_the_plain_steady_clock_was_stale():
-    """What the nodes did before (late_factor inf: never deferred): the test above is red."""
-    stale, levels = stale_outputs(0.29, late_factor=math.inf)
+    """What the nodes did before (late_after_s inf: never deferred): the test above is red."""
+    stale, levels = stale_outputs(0.29, late_after_s=math.inf)
     assert stale and "battery input silent for 0.30 s" in stale[0]
     assert levels[0] == 3
 
@@ -91,14 +92,16 @@ def test_an_input_that_stops_is_still_stale_within_a_period_more():
     assert 3 in levels
 
 
-def test_a_node_late_run_after_run_is_judged_on_the_steady_clock():
+def test_a_live_node_with_a_dead_input_defers_one_check_in_two_at_most():
     clock = FakeClock()
-    sc = ScheduledClock(0.1, clock)
-    sc.tick()
+    sc = ScheduledClock(0.1, 0.05, clock)
+    sc.seen()
     judged = []
-    for _ in range(5):                           # every run 0.3 s late: slow, not stopped
-        clock.t += 0.4
-        judged.append(sc.tick() == clock.t)
-    assert judged == [False, True, False, True, False]   # one late run in two deferred
-    clock.t += 0.1
-    assert sc.tick() == clock.t                  # on time again: the steady clock
+    for _ in range(6):                           # only the timer runs: every 0.1 s
+        clock.t += 0.1
+        judged.append(sc.check() == clock.t)
+    assert judged == [False, True, False, True, False, True]
+    clock.t += 0.01
+    sc.seen()                                    # an input again: judged on the clock
+    clock.t += 0.03
+    assert sc.check() == clock.t

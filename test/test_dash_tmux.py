@@ -29,6 +29,7 @@ pytestmark = pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is no
 
 DOMAIN = 220 + os.getpid() % 12          # private: other tests use 20..219
 SOCKET = f"uav_prop_dash_test_{os.getpid()}"
+SPEED, END_S = 10, 300.0     # `make demo SPEED=10`: 30 s of wall time
 
 
 def tmux(*args: str) -> str:
@@ -97,6 +98,40 @@ class Captures:
         self.thread.join(5)
 
 
+class Stalls:
+    """A busy machine, without burning its CPU: the demo's process stopped (SIGSTOP) for
+    0.12-0.22 s every 1-3 s, as the scheduler of a loaded 2-core machine does to it. Every
+    node of the demo stops with it (they share one process); the bursts after a stop (at most
+    44 FlightConditions at 10x) fit the nodes' queues (50), so no message is lost."""
+
+    def __init__(self, pid: int):
+        import random
+        self.rnd, self.pid, self.stop, self.count = random.Random(28), pid, False, 0
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        import signal
+        try:
+            while not self.stop:
+                time.sleep(self.rnd.uniform(1.0, 3.0))
+                os.kill(self.pid, signal.SIGSTOP)
+                time.sleep(self.rnd.uniform(0.12, 0.22))
+                os.kill(self.pid, signal.SIGCONT)
+                self.count += 1
+        except ProcessLookupError:
+            pass
+
+    def close(self):
+        self.stop = True
+        self.thread.join(5)
+        try:
+            import signal
+            os.kill(self.pid, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+
+
 HEADER = re.compile(r"· t ([\d.]+) s · \d\d:\d\d:\d\d  ([A-Z]+(?:, not valid)?(?:, silent)?)")
 ALARM = re.compile(r"^(WARN|ERROR|STALE)\s")
 
@@ -158,11 +193,12 @@ def as_shown(msg) -> dict:
             "range": f(msg.range_m, 1e-3)}
 
 
-def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
+@pytest.mark.parametrize("stalled", [False, True], ids=["quiet", "stalled"])
+def test_dash_in_tmux_shows_the_published_estimate(tmp_path, stalled):
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), PYTHONUNBUFFERED="1")
     cli = [sys.executable, "-m", "uav_prop_model.cli.main"]
     listener = LastEstimates()
-    demo = captures = None
+    demo = captures = stalls = None
     try:
         # a private tmux server started from here has this environment (venv, ROS, domain)
         subprocess.run(["tmux", "-L", SOCKET, "-f", "/dev/null", "new-session", "-d", "-s",
@@ -173,11 +209,12 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
         while "uav_prop dash" not in pane() and time.monotonic() < deadline:
             time.sleep(0.2)
         assert "no data yet" in pane()          # before the graph exists
-        demo = subprocess.Popen(cli + ["demo", "--domain-id", str(DOMAIN), "--speed", "10",
-                                       "--end-time", "300", "--out", str(tmp_path / "demo")],
+        demo = subprocess.Popen(cli + ["demo", "--domain-id", str(DOMAIN), "--speed", str(SPEED),
+                                       "--end-time", f"{END_S:g}", "--out", str(tmp_path / "demo")],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True)
         captures = Captures()
+        stalls = Stalls(demo.pid) if stalled else None
         deadline = time.monotonic() + 60                 # start-up on a loaded machine
         while not listener.msgs and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -201,6 +238,9 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
         assert "propulsion_state" in live and "eff. %" in live and "prop " in live
         out, _ = demo.communicate(timeout=120)
         captures.close()
+        if stalls is not None:
+            stalls.close()
+            print(f"the demo was stopped {stalls.count} times")
         assert demo.returncode == 0, out[-2000:]
         # the diagnostics: a list of their own, under the topic table
         lines = live.splitlines()
@@ -209,11 +249,11 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
                                                                    r"|propulsion_state) ", x)]
         assert topic_rows and max(topic_rows) < rule, live
         assert not any(re.search(r"\b(OK|WARN|ERROR|STALE)\b", x) for x in lines[1:rule])
-        # no alarm after the first minute of a healthy run (until the mission ends at 300 s:
-        # then the inputs stop, which the dashboard must say)
-        alarms, n = alarms_between(captures.frames, 60.0, 300.0)
-        share = recorded_share(tmp_path / "demo" / "bag", 300.0)
-        print(f"{n} frames at t = 60-300 s, {len(alarms)} alarms; the bag has >= "
+        # no alarm after the first minute of a healthy run (until the mission ends: then the
+        # inputs stop, which the dashboard must say)
+        alarms, n = alarms_between(captures.frames, 60.0, END_S)
+        share = recorded_share(tmp_path / "demo" / "bag", END_S)
+        print(f"{n} frames at t = 60-{END_S:g} s, {len(alarms)} alarms; the bag has >= "
               f"{100 * share:.1f} % of the inputs and PropulsionStates")
         assert n >= 20, captures.frames[-1] if captures.frames else "no capture"
         if share >= 0.995:                               # every message kept: healthy
@@ -246,6 +286,8 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path):
         if demo is not None and demo.poll() is None:
             demo.kill()
             print("demo output:", demo.communicate()[0][-3000:])   # shown when the test fails
+        if stalls is not None:
+            stalls.close()
         if captures is not None:
             captures.close()
         subprocess.run(["tmux", "-L", SOCKET, "kill-server"], capture_output=True)

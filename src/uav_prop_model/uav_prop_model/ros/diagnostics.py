@@ -14,16 +14,16 @@ publishes the array. The timer is on the steady clock so diagnostics keep coming
 steady clock, as far as the node has been seen to run.
 
 A node whose process was not scheduled for a while (a busy machine; the demo's four nodes share
-one process and one executor) finds, when it runs again, its staleness timer due and its
-inputs' messages still waiting in its queue: judged at that moment, every input looks silent
-for the length of the stall ("propulsion input: silent 0.19 s (> 2 x 0.05 s)", a STALE
-not-valid estimate) although nothing was missing. :class:`ScheduledClock` is ticked by the
-node's periodic staleness timer; while that timer runs late (by more than ``late_factor``
-periods: the node itself was starved) and until its next run -- by then the queued messages
-are in -- the staleness checks and the diagnostics judge at the last moment the node was known
-to run on time, plus one period. An input that stops while the node runs is judged as before;
-a stall delays the verdict by one timer period, a node late run after run (slow, not stopped)
-is judged on the steady clock.
+one process and one executor) finds, when it runs again, its staleness timer or its
+diagnostics due and its inputs' messages still waiting in its queue: judged at that moment,
+every input looks silent for the length of the stop ("propulsion input: silent 0.13 s (> 2 x
+0.05 s)", a STALE not-valid estimate) although nothing was missing. The node tells the clock
+when it runs (``seen()`` on every input, ``check()`` in every timer): a check that finds the
+node not seen for more than ``late_after_s`` (half the shortest input period's staleness
+time) judges at the last moment it was seen plus ``late_after_s``, and so do the checks after
+it until an input arrives or ``period_s`` (the staleness timer's) has passed -- by then the
+queued messages are in. A check right after such a deferral is never deferred, so an input
+that stops while the node runs is judged one timer period later at most.
 """
 from __future__ import annotations
 
@@ -105,39 +105,35 @@ class DiagnosticsPublisher:
 
 
 class ScheduledClock:
-    """``tick()`` from the node's periodic timer; ``now()`` for the other checks."""
+    """``seen()`` from the input callbacks, ``check()`` from the timers: the time to judge
+    the inputs' silence at."""
 
-    def __init__(self, period_s: float, clock: Callable[[], float] = time.monotonic,
-                 late_factor: float = 1.5):
-        self.period_s = float(period_s)
-        self.clock = clock
-        self.late_factor = late_factor
-        self._last_tick_s = -math.inf       # the timer's last run
-        self._on_time_s = -math.inf         # its last run on time
-        self._late = False                  # the last run was late (the node was starved)
-        self.late_ticks = 0
+    def __init__(self, period_s: float, late_after_s: float,
+                 clock: Callable[[], float] = time.monotonic):
+        self.period_s, self.late_after_s, self.clock = float(period_s), late_after_s, clock
+        self._seen_s = -math.inf            # the node last ran (an input, a timer)
+        self._judge_s = -math.inf           # a deferral's judging time ...
+        self._defer_until_s = -math.inf     # ... until then (or an input arrives)
+        self._deferred = False              # the last check was deferred
+        self.deferrals = 0
 
-    def _overdue(self, t: float) -> bool:
-        return math.isfinite(self._last_tick_s) and \
-            t - self._last_tick_s > self.late_factor * self.period_s
+    def seen(self) -> None:
+        """An input arrived: the node runs (and a deferral ends)."""
+        self._seen_s = self.clock()
+        self._defer_until_s = -math.inf
 
-    def tick(self) -> float:
-        """The timer ran: the time its checks judge at."""
+    def check(self) -> float:
         t = self.clock()
-        # only the first late run after on-time ones defers: a timer late run after run is a
-        # node that runs slowly, not one that was stopped, and is judged on the steady clock
-        self._late = self._overdue(t) and not self._late
-        if self._late:
-            self.late_ticks += 1
-        else:
-            self._on_time_s = t
-        self._last_tick_s = t
-        return self.now()
-
-    def now(self) -> float:
-        """The steady clock, or -- while the node is starved or has just been -- the last
-        moment it ran on time plus one period."""
-        t = self.clock()
-        if (self._late or self._overdue(t)) and math.isfinite(self._on_time_s):
-            return min(t, self._on_time_s + self.period_s)
+        if t < self._defer_until_s:
+            return min(t, self._judge_s)
+        late = math.isfinite(self._seen_s) and t - self._seen_s > self.late_after_s
+        if late and not self._deferred:
+            self._deferred = True
+            self.deferrals += 1
+            self._judge_s = self._seen_s + self.late_after_s
+            self._defer_until_s = t + self.period_s
+            self._seen_s = t
+            return self._judge_s
+        self._deferred = False
+        self._seen_s = t
         return t

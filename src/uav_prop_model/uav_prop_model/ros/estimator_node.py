@@ -104,9 +104,10 @@ class EstimatorNode(Node):
         self.create_subscription(PropulsionState, topics.PROPULSION_STATE, self.on_propulsion,
                                  rel)
         # inputs judged on the steady clock as far as this node was seen to run
-        self.arrival_clock = ScheduledClock(min(self.proc.p.battery_period_s, 0.5))
+        self.arrival_clock = ScheduledClock(min(self.proc.p.battery_period_s, 0.5),
+                                            min(self.proc.p.battery_period_s, self.proc.p.propulsion_period_s))
         self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
-                                         monitor_clock=self.arrival_clock.now)
+                                         monitor_clock=self.arrival_clock.check)
         self.create_timer(self.arrival_clock.period_s, self._stale_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
@@ -127,6 +128,7 @@ class EstimatorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_propulsion(self, msg: PropulsionState) -> None:
+        self.arrival_clock.seen()
         self.est.on_propulsion(msg, self._now_s(), time.monotonic())
 
     def on_plan(self, msg: MissionPlan) -> None:
@@ -136,10 +138,11 @@ class EstimatorNode(Node):
         self.est.on_navigation(msg, self._now_s())
 
     def on_battery(self, msg: BatteryState) -> None:
+        self.arrival_clock.seen()
         self._publish(self.est.on_battery(msg, self._now_s(), time.monotonic()))
 
     def _stale_timer(self) -> None:
-        self.check_staleness(self.arrival_clock.tick())   # steady, never sim time
+        self.check_staleness(self.arrival_clock.check())   # steady, never sim time
 
     def check_staleness(self, now_s: float) -> None:
         """Silent battery input: publish invalid outputs (not a frozen last value)."""

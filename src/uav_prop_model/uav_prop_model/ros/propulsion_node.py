@@ -78,9 +78,10 @@ class PropulsionNode(Node):
                                                     reliability=ReliabilityPolicy.RELIABLE))
         self._subscribe(params)
         # inputs judged on the steady clock as far as this node was seen to run
-        self.arrival_clock = ScheduledClock(min(self.proc.p.flight_period_s, 0.5))
+        self.arrival_clock = ScheduledClock(min(self.proc.p.flight_period_s, 0.5),
+                                            self.proc.p.flight_period_s)
         self.diag = DiagnosticsPublisher(self, self.proc.diagnostics, self.check_staleness,
-                                         monitor_clock=self.arrival_clock.now)
+                                         monitor_clock=self.arrival_clock.check)
         self.create_timer(self.arrival_clock.period_s, self._stale_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         attach_parameter_validation(self, NODE_NAME, PARAMS, self.proc.set_params)
@@ -105,10 +106,11 @@ class PropulsionNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_flight_condition(self, msg: FlightCondition) -> None:
+        self.arrival_clock.seen()
         self.pub.publish(self.prop.on_flight_condition(msg, self._now_s(), time.monotonic()))
 
     def _stale_timer(self) -> None:
-        self.check_staleness(self.arrival_clock.tick())   # steady, never sim time
+        self.check_staleness(self.arrival_clock.check())   # steady, never sim time
 
     def check_staleness(self, now_s: float) -> None:
         """Silent flight condition: publish an invalid PropulsionState (once per tick)."""
@@ -117,11 +119,13 @@ class PropulsionNode(Node):
             self.pub.publish(out)
 
     def on_separate(self, kind: str, msg: Float64) -> None:
+        self.arrival_clock.seen()
         out = self.prop.on_separate(kind, msg.data, self._now_s(), time.monotonic())
         if out is not None:
             self.pub.publish(out)
 
     def on_battery(self, msg: BatteryState) -> None:
+        self.arrival_clock.seen()
         self.prop.on_battery(msg, self._now_s(), time.monotonic())
 
 
