@@ -92,15 +92,15 @@ def test_an_input_that_stops_is_still_stale_within_a_period_more():
     assert 3 in levels
 
 
-def test_a_live_node_with_a_dead_input_defers_one_check_in_two_at_most():
+def test_a_live_node_with_a_dead_input_is_judged_a_moment_late_at_most():
     clock = FakeClock()
     sc = ScheduledClock(0.1, 0.05, clock)
     sc.seen()
-    judged = []
-    for _ in range(6):                           # only the timer runs: every 0.1 s
-        clock.t += 0.1
-        judged.append(sc.check() == clock.t)
-    assert judged == [False, True, False, True, False, True]
+    lag = []
+    for _ in range(8):                           # only the timer runs: every 0.1 s
+        clock.t = round(clock.t + 0.1, 6)
+        lag.append(round(clock.t - sc.check(), 6))
+    assert max(lag) <= 0.05 + 1e-9 and 0.0 in lag, lag
     clock.t += 0.01
     sc.seen()                                    # an input again: judged on the clock
     clock.t += 0.03

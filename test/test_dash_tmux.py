@@ -249,9 +249,9 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path, stalled):
                                                                    r"|propulsion_state) ", x)]
         assert topic_rows and max(topic_rows) < rule, live
         assert not any(re.search(r"\b(OK|WARN|ERROR|STALE)\b", x) for x in lines[1:rule])
-        # no alarm after the first minute of a healthy run (until the mission ends: then the
-        # inputs stop, which the dashboard must say)
-        alarms, n = alarms_between(captures.frames, 60.0, END_S)
+        # no alarm after the first minute of a healthy run (until the mission's last second:
+        # then the inputs stop, which the dashboard must say)
+        alarms, n = alarms_between(captures.frames, 60.0, END_S - 1.0)
         share = recorded_share(tmp_path / "demo" / "bag", END_S)
         print(f"{n} frames at t = 60-{END_S:g} s, {len(alarms)} alarms; the bag has >= "
               f"{100 * share:.1f} % of the inputs and PropulsionStates")

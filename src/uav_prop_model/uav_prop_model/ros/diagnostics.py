@@ -20,10 +20,12 @@ every input looks silent for the length of the stop ("propulsion input: silent 0
 0.05 s)", a STALE not-valid estimate) although nothing was missing. The node tells the clock
 when it runs (``seen()`` on every input, ``check()`` in every timer): a check that finds the
 node not seen for more than ``late_after_s`` (half the shortest input period's staleness
-time) judges at the last moment it was seen plus ``late_after_s``, and so do the checks after
-it until an input arrives or ``period_s`` (the staleness timer's) has passed -- by then the
-queued messages are in. A check right after such a deferral is never deferred, so an input
-that stops while the node runs is judged one timer period later at most.
+time) judges on the steady clock minus the stop (beyond ``late_after_s``), and so do the
+checks after it until an input arrives or max(``period_s``, 4 ``late_after_s``) has passed
+(``period_s``: the staleness timer's; the other nodes of the process, stopped too, need a
+moment to publish what is due). A check right after such a deferral is never deferred; with
+only its timer running (a dead input) the stop is the timer's period less ``late_after_s``,
+so an input that stops while the node runs is called stale that much later at most.
 """
 from __future__ import annotations
 
@@ -112,7 +114,7 @@ class ScheduledClock:
                  clock: Callable[[], float] = time.monotonic):
         self.period_s, self.late_after_s, self.clock = float(period_s), late_after_s, clock
         self._seen_s = -math.inf            # the node last ran (an input, a timer)
-        self._judge_s = -math.inf           # a deferral's judging time ...
+        self._stopped_s = 0.0               # a deferral: the clock minus the stop ...
         self._defer_until_s = -math.inf     # ... until then (or an input arrives)
         self._deferred = False              # the last check was deferred
         self.deferrals = 0
@@ -125,15 +127,15 @@ class ScheduledClock:
     def check(self) -> float:
         t = self.clock()
         if t < self._defer_until_s:
-            return min(t, self._judge_s)
+            return t - self._stopped_s
         late = math.isfinite(self._seen_s) and t - self._seen_s > self.late_after_s
         if late and not self._deferred:
             self._deferred = True
             self.deferrals += 1
-            self._judge_s = self._seen_s + self.late_after_s
-            self._defer_until_s = t + self.period_s
+            self._stopped_s = t - self._seen_s - self.late_after_s
+            self._defer_until_s = t + max(self.period_s, 4.0 * self.late_after_s)
             self._seen_s = t
-            return self._judge_s
+            return t - self._stopped_s
         self._deferred = False
         self._seen_s = t
         return t
