@@ -102,6 +102,8 @@ def test_a_live_node_with_a_dead_input_is_judged_a_moment_late_at_most():
         lag.append(round(clock.t - sc.check(), 6))
     assert max(lag) <= 0.05 + 1e-9 and 0.0 in lag, lag
     clock.t += 0.01
-    sc.seen()                                    # an input again: judged on the clock
-    clock.t += 0.03
+    sc.seen()                                    # inputs again: on the clock once the
+    for _ in range(30):                          # deferral's window has passed
+        clock.t = round(clock.t + 0.01, 6)
+        sc.seen()
     assert sc.check() == clock.t

@@ -136,10 +136,10 @@ HEADER = re.compile(r"· t ([\d.]+) s · \d\d:\d\d:\d\d  ([A-Z]+(?:, not valid)?
 ALARM = re.compile(r"^(WARN|ERROR|STALE)\s")
 
 
-def alarms_between(frames: list[str], t_min_s: float, t_max_s: float) -> tuple[list[str], int]:
-    """(the alarms in the frames at sim times in [t_min_s, t_max_s): a status other than OK,
-    a diagnostic not OK; the number of such frames)."""
-    out, n = [], 0
+def alarms_between(frames: list[str], t_min_s: float, t_max_s: float):
+    """In the frames at sim times in [t_min_s, t_max_s): (a status other than OK, a
+    diagnostic not OK, the number of such frames)."""
+    status, diags, n = [], [], 0
     for f in frames:
         lines = f.splitlines()
         m = HEADER.search(lines[0]) if lines else None
@@ -147,12 +147,12 @@ def alarms_between(frames: list[str], t_min_s: float, t_max_s: float) -> tuple[l
             continue
         n += 1
         if m.group(2) != "OK":
-            out.append(f"t {m.group(1)}: status {m.group(2)}")
+            status.append(f"t {m.group(1)}: status {m.group(2)}")
         rule = [i for i, x in enumerate(lines) if x.startswith("── diagnostics")]
         for x in lines[rule[0] + 1:] if rule else ["(no diagnostics list)"]:
             if ALARM.match(x) or not rule:
-                out.append(f"t {m.group(1)}: {x.strip()}")
-    return out, n
+                diags.append(f"t {m.group(1)}: {x.strip()}")
+    return status, diags, n
 
 
 def recorded_share(bag, end_s: float) -> float:
@@ -251,13 +251,17 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path, stalled):
         assert not any(re.search(r"\b(OK|WARN|ERROR|STALE)\b", x) for x in lines[1:rule])
         # no alarm after the first minute of a healthy run (until the mission's last second:
         # then the inputs stop, which the dashboard must say)
-        alarms, n = alarms_between(captures.frames, 60.0, END_S - 1.0)
+        status, diags, n = alarms_between(captures.frames, 60.0, END_S - 1.0)
         share = recorded_share(tmp_path / "demo" / "bag", END_S)
-        print(f"{n} frames at t = 60-{END_S:g} s, {len(alarms)} alarms; the bag has >= "
-              f"{100 * share:.1f} % of the inputs and PropulsionStates")
+        print(f"{n} frames at t = 60-{END_S:g} s: {len(status)} status alarms, {len(diags)} "
+              f"diagnostic alarms; the bag has >= {100 * share:.1f} % of the inputs and "
+              f"PropulsionStates")
         assert n >= 20, captures.frames[-1] if captures.frames else "no capture"
         if share >= 0.995:                               # every message kept: healthy
-            assert not alarms, alarms[:10]
+            # the status holds through the stops' short not-valid gaps
+            assert not status, status[:10]
+            if not stalled:     # stopped, a node may rightly find an input silent for a moment
+                assert not diags, diags[:10]
         time.sleep(4.0)                                  # refreshes, then stale (> 3 s)
         final = pane()
         lines = final.splitlines()

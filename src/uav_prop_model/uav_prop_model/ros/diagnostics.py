@@ -21,9 +21,9 @@ every input looks silent for the length of the stop ("propulsion input: silent 0
 when it runs (``seen()`` on every input, ``check()`` in every timer): a check that finds the
 node not seen for more than ``late_after_s`` (half the shortest input period's staleness
 time) judges on the steady clock minus the stop (beyond ``late_after_s``), and so do the
-checks after it until an input arrives or max(``period_s``, 4 ``late_after_s``) has passed
-(``period_s``: the staleness timer's; the other nodes of the process, stopped too, need a
-moment to publish what is due). A check right after such a deferral is never deferred; with
+checks after it until max(``period_s``, 4 ``late_after_s``) has passed (``period_s``: the
+staleness timer's; the other nodes of the process, stopped too, need a moment to publish what
+is due, and one input in is not all of them). A check right after such a deferral is never deferred; with
 only its timer running (a dead input) the stop is the timer's period less ``late_after_s``,
 so an input that stops while the node runs is called stale that much later at most.
 """
@@ -115,14 +115,13 @@ class ScheduledClock:
         self.period_s, self.late_after_s, self.clock = float(period_s), late_after_s, clock
         self._seen_s = -math.inf            # the node last ran (an input, a timer)
         self._stopped_s = 0.0               # a deferral: the clock minus the stop ...
-        self._defer_until_s = -math.inf     # ... until then (or an input arrives)
+        self._defer_until_s = -math.inf     # ... until then
         self._deferred = False              # the last check was deferred
         self.deferrals = 0
 
     def seen(self) -> None:
-        """An input arrived: the node runs (and a deferral ends)."""
+        """An input arrived: the node runs (a deferral goes on: one input in is not all)."""
         self._seen_s = self.clock()
-        self._defer_until_s = -math.inf
 
     def check(self) -> float:
         t = self.clock()
