@@ -51,3 +51,13 @@ def test_a_clock_mismatch_is_still_reported():
         d = time_diag(est, now)
         assert d.level == 1 and "stamps differ from the node clock by" in d.message, off
         assert abs(d.values["stamp_minus_clock_closest_s"] - off) < 1e-6
+
+
+def test_a_queue_that_does_not_drain_is_said_to_deliver_late():
+    """At 30x on a loaded machine every sample of 10 s came 2-5 s of sim time late: WARN,
+    with that cause first."""
+    est, now = run(lambda k: -2.0 - 0.01 * (k % 300))
+    d = time_diag(est, now)
+    assert d.level == 1 and "(samples delivered late (a busy machine), bag" in d.message
+    est, now = run(lambda k: 3600.0)
+    assert "delivered late" not in time_diag(est, now).message

@@ -255,8 +255,11 @@ class EstimatorInputs:
         off = self.stamp_offset_closest_s       # judged on it, the latest said
         if math.isfinite(off) and abs(off) > self.p.stamp_clock_tolerance_s:
             t_lvl = max(t_lvl, LEVEL_WARN)
+            # behind the clock, by less than a minute, in every sample of the window: most
+            # likely delivered late (a queue that does not drain: a busy machine, a fast sim)
+            late = "samples delivered late (a busy machine), " if -60.0 < off < 0.0 else ""
             t_msg = (f"stamps differ from the node clock by {self.stamp_offset_s:+.1f} s "
-                     "(bag without --clock, "
+                     f"({late}bag without --clock, "
                      "use_sim_time without /clock, or unsynchronised clocks); staleness is "
                      "judged on arrival; " + t_msg)
         return DiagEntry("time", t_lvl, t_msg, {
