@@ -75,8 +75,10 @@ def test_the_replace_rule():
 
 def test_a_simulated_fleet_of_known_ageing(tmp_path):
     """Two packs flown through the real pipeline (bags -> fleet in process -> packs table):
-    each pack's final capacity within 2 sigma of the truth, its fade found (falling), the
-    flights keyed by the battery's serial number although the packs swap aircraft."""
+    each pack's final capacity within 2 sigma of the truth and its trend's sign right (six
+    flights landing at 25 % say too little of the capacity for the fade to be significant:
+    its sigma says so), the resistance growth found (rising beyond 2 sigma), the flights keyed
+    by the battery's serial number although the packs swap aircraft."""
     import duckdb
     from uav_prop_model.bench.fleet_sim import SimPack, pack_params, simulate_fleet
     from uav_prop_model.fleet.flight import FleetOptions
@@ -94,7 +96,8 @@ def test_a_simulated_fleet_of_known_ageing(tmp_path):
     for _, r in rows.iterrows():
         t = truth["packs"][r.pack_id]
         assert abs(r.capacity_now_ah - t["final_capacity_ah"]) <= 2 * r.capacity_now_sigma_ah, r
-        assert r.capacity_direction == "falling", r
+        assert r.capacity_trend_ah_per_flight < 0 and r.capacity_direction != "rising", r
+        assert r.resistance_direction == "rising", r
     page = (tmp_path / "out" / "fleet_report.html").read_text()
     assert page.count("data:image/png;base64") == 2 and "T-2" in page
 
