@@ -49,6 +49,22 @@ if TYPE_CHECKING:
 
 __all__ = ["BatteryCircuit", "PowerLimitError"]
 
+# exp(rate x SOC) on a SOC grid, by (rate, grid): an aged pack keeps the exponent rates of
+# eqs. 3 and 4, so the discharge tables of every aged circuit share these (math.exp per node:
+# the same floats as the scalar methods)
+_EXP_ON_GRID: dict[tuple[float, float, float, int], np.ndarray] = {}
+
+
+def _exp_on_grid(rate: float, grid: tuple[float, float, int]) -> np.ndarray:
+    key = (rate, *grid)
+    e = _EXP_ON_GRID.get(key)
+    if e is None:
+        if len(_EXP_ON_GRID) > 64:
+            _EXP_ON_GRID.clear()
+        e = _EXP_ON_GRID[key] = np.array([math.exp(rate * v)
+                                          for v in np.linspace(*grid).tolist()])
+    return e
+
 
 class PowerLimitError(ValueError):
     """Requested power exceeds the maximum the pack can deliver in its present state."""
@@ -122,6 +138,13 @@ class BatteryCircuit:
     def polarization_resistance_ohm(self, soc: float) -> float:
         """R_cp(SOC) [ohm], eq. 4 (Rcp0 corrected, :mod:`.chemistry`)."""
         return self._rcp0 + self._rcp1 * math.exp(self._rcp2 * soc)
+
+    def polarization_elements_on_grid(self, grid: tuple[float, float, int]):
+        """(R_cp, C_cp) [ohm, F] (eqs. 4, 3) on the SOC grid ``np.linspace(*grid)`` as
+        arrays, the same floats as :meth:`polarization_resistance_ohm` and
+        :meth:`polarization_capacitance_f` node by node (the exponentials cached per rate)."""
+        return (self._rcp0 + self._rcp1 * _exp_on_grid(self._rcp2, grid),
+                self._ccp0 + self._ccp1 * _exp_on_grid(self._ccp2, grid))
 
     def polarization_time_constant_s(self, soc: float) -> float:
         """T = R_cp(SOC) C_cp(SOC) [s], the time constant of the Rcp||Ccp pair (eqs. 3, 4)."""

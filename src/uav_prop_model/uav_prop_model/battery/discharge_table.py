@@ -35,11 +35,11 @@ class DischargeTable:
         # contiguous valid range around the middle of [0, 1]
         k_mid = int(round(0.5 / (S_MAX - S_MIN) * (N_NODES - 1)))
         lo = hi = k_mid
-        if ok[k_mid]:
-            while lo > 0 and ok[lo - 1]:
-                lo -= 1
-            while hi < N_NODES - 1 and ok[hi + 1]:
-                hi += 1
+        okl = ok.tolist()
+        if okl[k_mid]:
+            down, up = okl[k_mid::-1], okl[k_mid:]     # the first invalid node either side
+            lo = k_mid - (down.index(False) - 1 if False in down else k_mid)
+            hi = k_mid + (up.index(False) - 1 if False in up else N_NODES - 1 - k_mid)
             self.s_lo, self.s_hi = float(s[lo]), float(s[hi])
         else:
             self.s_lo, self.s_hi = math.inf, -math.inf
@@ -48,8 +48,7 @@ class DischargeTable:
         self.h = (S_MAX - S_MIN) / (N_NODES - 1)
         self.voc = voc
         self.voc2 = voc * voc
-        rcp = np.array([c.polarization_resistance_ohm(v) for v in s.tolist()])   # eq. 4
-        ccp = np.array([c.polarization_capacitance_f(v) for v in s.tolist()])    # eq. 3
+        rcp, ccp = c.polarization_elements_on_grid((S_MIN, S_MAX, N_NODES))   # eqs. 4, 3
         self.rtot4 = 4.0 * (c.r_i_ohm + c.r_s_ohm + rcp)
         self.ip = voc / c.r_p_ohm                 # parasitic current [A]
         tau_cp = rcp * ccp
