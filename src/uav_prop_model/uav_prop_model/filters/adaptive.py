@@ -87,7 +87,7 @@ from ..battery.circuit import BatteryCircuit
 from .settings import EstimatorConfig
 from .core import CircuitFilter
 from ..battery.kernel import (adaptive_iterated_linearization, adaptive_measurement,
-                              adaptive_step_and_jacobians, node_voltage_gradient)
+                              node_voltage_gradient, scaled_step_jacobians)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
@@ -181,15 +181,45 @@ class AdaptiveBatteryEKF(CircuitFilter):
         return Q
 
     def predict(self, current_a: float, dt_s: float) -> None:
-        """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's)."""
+        """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's).
+
+        The kernel's step and Jacobians (:func:`~uav_prop_model.battery.kernel.scaled_step_jacobians`,
+        as :func:`~uav_prop_model.battery.kernel.adaptive_step_and_jacobians` assembles them)
+        on plain floats, written into filterpy's F (its rows 3-6 are the scales' and the
+        bias' random walks: filterpy's identity, never written) and Q (:meth:`process_noise`
+        term by term: its entries outside the charges' block and the diagonal stay 0)."""
         kf = self.kf
-        xn, F, G = adaptive_step_and_jacobians(self.circuit, kf.x[:, 0], current_a, dt_s)
-        kf.F[:] = F
-        kf.Q[:] = self.process_noise(G, dt_s, current_a)
-        kf.x_next[:, 0] = xn
+        current_a, dt_s = float(current_a), float(dt_s)
+        u, qcp, qcs, kc, kr, bv, ks = kf.x.ravel().tolist()
+        xn, F, G, Fk = scaled_step_jacobians(self.circuit, u, qcp, qcs, current_a, dt_s,
+                                             kc, kr, ks)
+        (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F
+        (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = Fk
+        kf.F[:3] = ((f00, f01, f02, k00, k01, 0.0, k02), (f10, f11, f12, k10, k11, 0.0, k12),
+                    (f20, f21, f22, k20, k21, 0.0, k22))
+        self._write_process_noise(kf.Q, G, dt_s, current_a, u, kr, ks)
+        kf.x_next[:, 0] = (*xn, kc, kr, bv, ks)
         self._predict_filterpy(dt_s)
         self.monitor.decay_moved(dt_s)
         self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_tau_s)
+
+    def _write_process_noise(self, Q: np.ndarray, G, dt_s: float, current_a: float, u: float,
+                             kr: float, ks: float) -> None:
+        """:meth:`process_noise` (the same floats) into filterpy's Q, whose entries outside
+        the charges' 3x3 block and the diagonal are 0 (G's last four are)."""
+        c, vi = self.circuit, self._var_i
+        soc = min(max(c.soc_at_charge(u), 0.0), 1.0)
+        qcp = (self.config.process_noise_vcp_v_per_sqrt_s *
+               c.polarization_capacitance_f(soc)) ** 2
+        g0, g1, g2 = G
+        load = abs(current_a) / self._i_1c
+        Q[:3, :3] = ((vi * (g0 * g0) + self._qsoc * dt_s, vi * (g0 * g1), vi * (g0 * g2)),
+                     (vi * (g1 * g0), vi * (g1 * g1) + qcp * dt_s, vi * (g1 * g2)),
+                     (vi * (g2 * g0), vi * (g2 * g1), vi * (g2 * g2) + self._qcs * dt_s))
+        Q[3, 3] = self._qkc * dt_s
+        Q[4, 4] = self._qkr * (load * kr) ** 2 * dt_s
+        Q[5, 5] = self._qbv * dt_s
+        Q[6, 6] = self._qkr * (load * ks) ** 2 * dt_s
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out.
@@ -210,7 +240,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         hph = h0 * PH[0] + h1 * PH[1] + h2 * PH[2] + h4 * PH[4] + PH[5]
         r_dc = x0[4] * self._r_fast + x0[6] * self._r_slow
         r_load = self._load_model_sigma_rel * max(abs(current_a) * r_dc,
-                                                  abs(self.modelled_sag_v(current_a)))
+                                                  abs(self._sag_v(current_a, x0)))
         r_base = self.measurement_var_v2 + (x0[4] * ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         was_flagged = bool(mon.parameter_reason)
@@ -294,8 +324,12 @@ class AdaptiveBatteryEKF(CircuitFilter):
         """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
         I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I R_DC at
         a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
-        vcp, vcs = self.circuit.branch_voltages_v(self.charges_c)
-        return current_a * self.resistance_scale * self.circuit.r_i_ohm + vcp + vcs
+        return self._sag_v(current_a, self.kf.x.ravel().tolist())
+
+    def _sag_v(self, current_a: float, x) -> float:
+        """:meth:`modelled_sag_v` at the state ``x`` (plain floats)."""
+        vcp, vcs = self.circuit.branch_voltages_v(x)
+        return current_a * x[4] * self.circuit.r_i_ohm + vcp + vcs
 
     def _update_joseph(self, P0, H, nu: float, R: float, x0, hold_capacity: bool,
                        hold_soc: bool = False) -> None:
@@ -324,7 +358,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
             K[0] = 0.0
         self.kf.x = (x0 + K * nu).reshape(self.N_STATES, 1)
         # A P0 A^T + R K K^T expanded: P0 - K PH^T - PH K^T + S K K^T
-        self.kf.P = P0 + np.outer(K, S * K - PH) - np.outer(PH, K)
+        # (the outer products as broadcasts: np.outer's floats without its call)
+        self.kf.P = P0 + K[:, None] * (S * K - PH) - PH[:, None] * K
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
