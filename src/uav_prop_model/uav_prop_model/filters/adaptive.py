@@ -92,6 +92,8 @@ from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
 
+_AGED_CACHE = 32     # aged circuits kept by AdaptiveBatteryEKF.aged_circuit
+
 
 class AdaptiveBatteryEKF(CircuitFilter):
     """7-state EKF: SOC with sigma plus usable-capacity, resistance and slow-pair resistance
@@ -133,6 +135,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._r_fast = c.dc_resistance_ohm() - self._r_slow  # [ohm] the part k_r scales
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
+        self._aged_circuits: dict[tuple[float, float, float], BatteryCircuit] = {}
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
@@ -421,13 +424,19 @@ class AdaptiveBatteryEKF(CircuitFilter):
         return adaptive_measurement(self.circuit, self.kf.x[:, 0], current_a)[0]
 
     def aged_circuit(self) -> BatteryCircuit:
-        """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3)."""
-        key = (round(self.capacity_scale, 3), round(self.resistance_scale, 3),
-               round(self.slow_resistance_scale, 3))
-        if getattr(self, "_aged_key", None) != key:
-            self._aged = BatteryCircuit(self.circuit.params.aged(*key))
-            self._aged_key = key
-        return self._aged
+        """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3;
+        the last ``_AGED_CACHE`` of them: the scales wander back and forth across a rounding
+        step, and each circuit's discharge table is built once)."""
+        x = self.kf.x
+        key = (round(float(x[3, 0]), 3), round(float(x[4, 0]), 3), round(float(x[6, 0]), 3))
+        cache = self._aged_circuits
+        c = cache.pop(key, None)
+        if c is None:
+            c = BatteryCircuit(self.circuit.params.aged(*key))
+            if len(cache) >= _AGED_CACHE:
+                del cache[next(iter(cache))]          # the least recently used
+        cache[key] = c
+        return c
 
     def endurance_model(self) -> tuple[BatteryCircuit, tuple[float, float, float], float]:
         """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance."""

@@ -13,6 +13,7 @@ With no way to hold the track (|w_cross| >= V_a, or V_g <= 0) the ground speed i
 """
 from __future__ import annotations
 
+import functools
 import math
 
 __all__ = ["ground_speed_mps", "wind_components", "heading_rad", "bearing_rad",
@@ -50,6 +51,12 @@ def mean_ground_speed_mps(airspeed_mps: float, wind_north_mps: float = 0.0,
     if not (airspeed_mps > 0.0) or not (math.isfinite(wind_north_mps)
                                         and math.isfinite(wind_east_mps)):
         return math.nan
+    return _mean_ground_speed(airspeed_mps, wind_north_mps, wind_east_mps, n_tracks)
+
+
+@functools.lru_cache(maxsize=16)     # the 1 Hz forecast asks again in the same wind
+def _mean_ground_speed(airspeed_mps: float, wind_north_mps: float, wind_east_mps: float,
+                       n_tracks: int) -> float:
     total = 0.0
     for k in range(n_tracks):
         gs = ground_speed_mps(airspeed_mps, 2.0 * math.pi * (k + 0.5) / n_tracks,
