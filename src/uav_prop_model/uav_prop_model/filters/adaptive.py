@@ -86,8 +86,8 @@ import numpy as np
 from ..battery.circuit import BatteryCircuit
 from .settings import EstimatorConfig
 from .core import CircuitFilter
-from ..battery.kernel import (adaptive_iterated_linearization, adaptive_measurement,
-                              node_voltage_gradient, scaled_step_jacobians)
+from ..battery.kernel import (adaptive_iterated_linearization, node_voltage_gradient,
+                              scaled_step_jacobians)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
@@ -421,7 +421,11 @@ class AdaptiveBatteryEKF(CircuitFilter):
 
     def predicted_voltage_v(self, current_a: float) -> float:
         """h(x, I) = V_p(u, ...) - I k_r R_i + b_v [V] at the state now for ``current_a`` [A]."""
-        return adaptive_measurement(self.circuit, self.kf.x[:, 0], current_a)[0]
+        # adaptive_measurement's h without its row H (the same floats: V_p of node_voltage_v
+        # is node_voltage_gradient's)
+        c = self.circuit
+        u, qcp, qcs, _, kr, bv, _ = self.kf.x.ravel().tolist()
+        return c.terminal_voltage_of_node_v(c.node_voltage_v(u, qcp, qcs), current_a, kr) + bv
 
     def aged_circuit(self) -> BatteryCircuit:
         """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3;
