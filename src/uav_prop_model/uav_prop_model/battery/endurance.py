@@ -267,8 +267,9 @@ def _qs_row(c: BatteryCircuit, tab: DischargeTable, p: float, idx: list[int], st
     f = c.capacity_c / (p / vt + tab.ip[sl])          # s per unit SOC
     cum = np.empty(k_hi - k_lo + 1)
     cum[0] = 0.0
-    np.cumsum((f[1:] + f[:-1]) * (0.5 * tab.h), out=cum[1:])
-    below = np.flatnonzero(vt < v_cut).tolist()   # nodes (relative) below the cut-off
+    ((f[1:] + f[:-1]) * (0.5 * tab.h)).cumsum(out=cum[1:])
+    low = vt < v_cut
+    below = low.nonzero()[0].tolist() if low.any() else []   # nodes (relative) below cut-off
     min_t = _QS_MIN_TAUS * tab.tau_max_from[k_lo]
     for n in idx:
         out[n] = _qs_point(c, tab, p, states[n], reserve_soc, v_cut, horizon_s, k_lo,

@@ -15,6 +15,7 @@ keep no waypoint (they are then flown by length/duration, no way home).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 from ..forecast.plan import Plan, PlanDefaults
@@ -139,19 +140,21 @@ class PlanForecastHook:
             self.proc.on_power(t_s, measured_w, model_w, self._climb)
 
     # ---- output ----------------------------------------------------------------------------
-    def step(self, t_s: float, powertrain, bat: BatteryEstimate | None, reserve_soc: float,
-             present_power_w: float, end: Endurance | None) -> Forecast | None:
-        """Every forecast_period_s: a new forecast (returned); always: ``end``
-        (the endurance record being built) told which forecast it carries and, for plan /
-        learnt load, its endurance and bounds from the latest forecast (aged to t_s). A forced
-        endurance output (rejected sample, staleness) does not force a forecast, so its rate
-        stays bounded under bad input."""
+    def step(self, t_s: float, powertrain, battery: Callable[[], BatteryEstimate | None],
+             reserve_soc: float, present_power_w: float, end: Endurance | None
+             ) -> Forecast | None:
+        """Every forecast_period_s: a new forecast (returned) of the pack ``battery()`` gives
+        (None: not valid; asked only then); always: ``end`` (the endurance record being built)
+        told which forecast it carries and, for plan / learnt load, its endurance and bounds
+        from the latest forecast (aged to t_s). A forced endurance output (rejected sample,
+        staleness) does not force a forecast, so its rate stays bounded under bad input."""
         fp = self._processor(powertrain)
         out = None
         if t_s < self._t_last:           # time went back: start the period over
             self._t_last = -math.inf
         if t_s - self._t_last >= self.p.forecast_period_s - 1e-9:
             self._t_last = t_s
+            bat = battery() if fp is not None else None
             if fp is not None and bat is not None:
                 self.last = fp.forecast(t_s, bat, reserve_soc, present_power_w)
                 self.last_t = t_s

@@ -160,12 +160,14 @@ class OutputBuilder:
         """Every forecast_period_s a PlanForecast; the endurance message says which forecast
         it carries (plan / learnt_load: endurance and bounds from it; present_power: as
         computed above)."""
-        bat = None
         f = self.filter
-        if f.initialized and end is not None and end.valid:
-            bat = battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
-                                      self.p.resistance_rel_std)
-        return self.forecast.step(t, self.power.powertrain, bat, f.cfg.reserve_soc,
+
+        def battery():      # the pack as estimated: only when a forecast is due (1 Hz)
+            if f.initialized and end is not None and end.valid:
+                return battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
+                                           self.p.resistance_rel_std)
+            return None
+        return self.forecast.step(t, self.power.powertrain, battery, f.cfg.reserve_soc,
                                   end.power_draw_w if end is not None else NAN, end)
 
     def filter_state(self, t: float, used: UsedSample) -> FilterState:
