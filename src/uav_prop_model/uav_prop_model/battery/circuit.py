@@ -37,6 +37,7 @@ The equations, one method of :class:`BatteryCircuit` each::
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -47,7 +48,7 @@ from .kernel import step_charges
 if TYPE_CHECKING:
     from .chemistry import BatteryParams
 
-__all__ = ["BatteryCircuit", "PowerLimitError"]
+__all__ = ["BatteryCircuit", "PowerLimitError", "aged_circuit"]
 
 # exp(rate x SOC) on a SOC grid, by (rate, grid): an aged pack keeps the exponent rates of
 # eqs. 3 and 4, so the discharge tables of every aged circuit share these (math.exp per node:
@@ -287,3 +288,10 @@ class BatteryCircuit:
         return self.current_for_power_vp(self.internal_voltage_v(x), float(power_w))
 
 
+@functools.lru_cache(maxsize=64)
+def aged_circuit(params: "BatteryParams", capacity_scale: float, resistance_scale: float,
+                 slow_pair_scale: float) -> BatteryCircuit:
+    """``BatteryCircuit(params.aged(k_c, k_r, k_s))``, the last 64 kept: an adaptive filter's
+    rounded scales wander back and forth across a rounding step, and each circuit builds its
+    discharge table once (a circuit is pure, so one serves every caller)."""
+    return BatteryCircuit(params.aged(capacity_scale, resistance_scale, slow_pair_scale))

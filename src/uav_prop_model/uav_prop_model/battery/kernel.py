@@ -224,23 +224,48 @@ def adaptive_measurement(c: "BatteryCircuit", x, current_a: float):
     return h, np.array([h0, h1, h2, 0.0, -current_a * c.r_i_ohm, 1.0, 0.0])
 
 
-def adaptive_step_and_jacobians(c: "BatteryCircuit", x, current_a: float, dt_s: float):
-    """(x_next (7,), F (7x7), G (7,)) of one step of the aged circuit
-    (:func:`scaled_step_jacobians`; the scales and the bias are random walks)."""
-    u, qcp, qcs, kc, kr, bv, ks = np.asarray(x, dtype=float).tolist()   # plain floats
-    xn, F, G, Fk = scaled_step_jacobians(c, u, qcp, qcs, float(current_a), float(dt_s),
-                                         kc, kr, ks)
+def adaptive_voltage(c: "BatteryCircuit", x, current_a: float) -> float:
+    """h of :func:`adaptive_measurement` alone (the same floats; ``x``: 7 floats)."""
+    u, qcp, qcs, _, kr, bv, _ = x
+    return c.terminal_voltage_of_node_v(c.node_voltage_v(u, qcp, qcs), current_a, kr) + bv
+
+
+def joseph_scalar_update(P0: np.ndarray, H: np.ndarray, nu: float, R: float, x0: np.ndarray,
+                         held=()):
+    """(x, P) of a scalar measurement's update in Joseph form about the prior (x0, P0):
+    K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` set to 0, x = x0 + K nu,
+    P = A P0 A^T + R K K^T (A = I - K H) expanded as P0 - K PH^T - PH K^T + S K K^T (the
+    outer products as broadcasts)."""
+    PH = P0 @ H
+    S = float(H @ PH) + R
+    K = PH / S
+    for i in held:
+        K[i] = 0.0
+    return x0 + K * nu, P0 + K[:, None] * (S * K - PH) - PH[:, None] * K
+
+
+def adaptive_step_rows(c: "BatteryCircuit", x, current_a: float, dt_s: float):
+    """(x_next (7 floats), the top three rows of F (3 x 7 nested tuples), G's first three) of
+    one step of the aged circuit from the plain floats ``x`` (:func:`scaled_step_jacobians`;
+    F's last four rows are the identity: the scales and the bias are random walks, G's last
+    four entries are 0)."""
+    u, qcp, qcs, kc, kr, bv, ks = x
+    xn, F, G, Fk = scaled_step_jacobians(c, u, qcp, qcs, current_a, dt_s, kc, kr, ks)
     (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F
     (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = Fk
-    Fa = np.array([
-        [f00, f01, f02, k00, k01, 0.0, k02],
-        [f10, f11, f12, k10, k11, 0.0, k12],
-        [f20, f21, f22, k20, k21, 0.0, k22],
-        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
-    return np.array([*xn, kc, kr, bv, ks]), Fa, np.array([*G, 0.0, 0.0, 0.0, 0.0])
+    return (*xn, kc, kr, bv, ks), ((f00, f01, f02, k00, k01, 0.0, k02),
+                                   (f10, f11, f12, k10, k11, 0.0, k12),
+                                   (f20, f21, f22, k20, k21, 0.0, k22)), G
+
+
+def adaptive_step_and_jacobians(c: "BatteryCircuit", x, current_a: float, dt_s: float):
+    """(x_next (7,), F (7x7), G (7,)) of one step of the aged circuit
+    (:func:`adaptive_step_rows` as arrays)."""
+    xn, rows, G = adaptive_step_rows(c, np.asarray(x, dtype=float).tolist(), float(current_a),
+                                     float(dt_s))
+    Fa = np.eye(7)
+    Fa[:3] = rows
+    return np.array(xn), Fa, np.array([*G, 0.0, 0.0, 0.0, 0.0])
 
 
 def adaptive_iterated_linearization(c: "BatteryCircuit", x0, Pl, PH, S: float, nu: float,

@@ -65,7 +65,7 @@ Filter: as BatteryEKF, on the same core (gate with forced accept, NIS monitor, f
 bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]), with
 
 * Q: the charges' from the same config plus the scale and bias random walks
-  (:meth:`process_noise`);
+  (:meth:`_write_process_noise`);
 * R = s_V^2 + (k_r R_i s_I)^2 + (``load_model_sigma_rel`` x max(|I| R_DC, modelled sag))^2,
   R_DC = k_r (R_i + R_cp(0.5)) + k_s R_s, the sag of :meth:`modelled_sag_v` (why:
   ``docs/adaptive_filter.md``); s_V learnt from the innovations (:meth:`_learn_noise`);
@@ -83,16 +83,14 @@ import math
 
 import numpy as np
 
-from ..battery.circuit import BatteryCircuit
+from ..battery.circuit import BatteryCircuit, aged_circuit as cached_aged_circuit
 from .settings import EstimatorConfig
 from .core import CircuitFilter
-from ..battery.kernel import (adaptive_iterated_linearization, node_voltage_gradient,
-                              scaled_step_jacobians)
+from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_rows,
+                              adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
-
-_AGED_CACHE = 32     # aged circuits kept by AdaptiveBatteryEKF.aged_circuit
 
 
 class AdaptiveBatteryEKF(CircuitFilter):
@@ -135,7 +133,6 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._r_fast = c.dc_resistance_ohm() - self._r_slow  # [ohm] the part k_r scales
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
-        self._aged_circuits: dict[tuple[float, float, float], BatteryCircuit] = {}
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
@@ -171,45 +168,24 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self.set_state((u, qcp, qcs, 1.0, 1.0, 0.0, 1.0), P)
         self.measurement_var_v2 = self._var_v
 
-    def process_noise(self, G, dt_s: float, current_a: float = 0.0) -> np.ndarray:
-        """Q of one step of dt_s [s] at the measured current [A] (k_r's walk scales with it)."""
-        c, cfg = self.circuit, self.config
-        qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c.polarization_capacitance_f(self.soc)) ** 2
-        Q = self._var_i * np.outer(G, G)
-        load = abs(current_a) / self._i_1c
-        qkr = self._qkr * (load * float(self.kf.x[4, 0])) ** 2
-        qks = self._qkr * (load * float(self.kf.x[6, 0])) ** 2
-        Q.flat[::8] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
-                                 self._qbv, qks]) * dt_s       # the diagonal of the 7x7
-        return Q
-
     def predict(self, current_a: float, dt_s: float) -> None:
-        """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's).
-
-        The kernel's step and Jacobians (:func:`~uav_prop_model.battery.kernel.scaled_step_jacobians`,
-        as :func:`~uav_prop_model.battery.kernel.adaptive_step_and_jacobians` assembles them)
-        on plain floats, written into filterpy's F (its rows 3-6 are the scales' and the
-        bias' random walks: filterpy's identity, never written) and Q (:meth:`process_noise`
-        term by term: its entries outside the charges' block and the diagonal stay 0)."""
+        """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's). The
+        kernel's rows of F (``kernel.adaptive_step_rows``) go into filterpy's F, whose rows
+        3-6 (the random walks) stay its identity."""
         kf = self.kf
         current_a, dt_s = float(current_a), float(dt_s)
-        u, qcp, qcs, kc, kr, bv, ks = kf.x.ravel().tolist()
-        xn, F, G, Fk = scaled_step_jacobians(self.circuit, u, qcp, qcs, current_a, dt_s,
-                                             kc, kr, ks)
-        (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F
-        (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = Fk
-        kf.F[:3] = ((f00, f01, f02, k00, k01, 0.0, k02), (f10, f11, f12, k10, k11, 0.0, k12),
-                    (f20, f21, f22, k20, k21, 0.0, k22))
-        self._write_process_noise(kf.Q, G, dt_s, current_a, u, kr, ks)
-        kf.x_next[:, 0] = (*xn, kc, kr, bv, ks)
+        x = kf.x.ravel().tolist()
+        kf.x_next[:, 0], kf.F[:3], G = adaptive_step_rows(self.circuit, x, current_a, dt_s)
+        self._write_process_noise(kf.Q, G, dt_s, current_a, x[0], x[4], x[6])
         self._predict_filterpy(dt_s)
         self.monitor.decay_moved(dt_s)
         self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_tau_s)
 
     def _write_process_noise(self, Q: np.ndarray, G, dt_s: float, current_a: float, u: float,
                              kr: float, ks: float) -> None:
-        """:meth:`process_noise` (the same floats) into filterpy's Q, whose entries outside
-        the charges' 3x3 block and the diagonal are 0 (G's last four are)."""
+        """Q of one step of dt_s [s] at the measured current [A] (k_r's, k_s' walks scale
+        with it) into filterpy's Q; its entries outside the charges' 3x3 block and the
+        diagonal stay 0 (G's last four are 0)."""
         c, vi = self.circuit, self._var_i
         soc = min(max(c.soc_at_charge(u), 0.0), 1.0)
         qcp = (self.config.process_noise_vcp_v_per_sqrt_s *
@@ -219,10 +195,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         Q[:3, :3] = ((vi * (g0 * g0) + self._qsoc * dt_s, vi * (g0 * g1), vi * (g0 * g2)),
                      (vi * (g1 * g0), vi * (g1 * g1) + qcp * dt_s, vi * (g1 * g2)),
                      (vi * (g2 * g0), vi * (g2 * g1), vi * (g2 * g2) + self._qcs * dt_s))
-        Q[3, 3] = self._qkc * dt_s
-        Q[4, 4] = self._qkr * (load * kr) ** 2 * dt_s
-        Q[5, 5] = self._qbv * dt_s
-        Q[6, 6] = self._qkr * (load * ks) ** 2 * dt_s
+        Q[3, 3], Q[5, 5] = self._qkc * dt_s, self._qbv * dt_s
+        Q[4, 4], Q[6, 6] = self._qkr * (load * kr) ** 2 * dt_s, self._qkr * (load * ks) ** 2 * dt_s
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out.
@@ -243,7 +217,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         hph = h0 * PH[0] + h1 * PH[1] + h2 * PH[2] + h4 * PH[4] + PH[5]
         r_dc = x0[4] * self._r_fast + x0[6] * self._r_slow
         r_load = self._load_model_sigma_rel * max(abs(current_a) * r_dc,
-                                                  abs(self._sag_v(current_a, x0)))
+                                                  abs(self.modelled_sag_v(current_a, x0)))
         r_base = self.measurement_var_v2 + (x0[4] * ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         was_flagged = bool(mon.parameter_reason)
@@ -323,14 +297,12 @@ class AdaptiveBatteryEKF(CircuitFilter):
         it, so it is not known better than that."""
         return math.hypot(self._p_soc_sigma(), self.monitor.moved_soc)
 
-    def modelled_sag_v(self, current_a: float) -> float:
+    def modelled_sag_v(self, current_a: float, x=None) -> float:
         """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
         I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I R_DC at
-        a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
-        return self._sag_v(current_a, self.kf.x.ravel().tolist())
-
-    def _sag_v(self, current_a: float, x) -> float:
-        """:meth:`modelled_sag_v` at the state ``x`` (plain floats)."""
+        a steady load; after a load drop it follows the pairs' relaxation, not the current);
+        at the state now or ``x`` (7 floats)."""
+        x = self.kf.x.ravel().tolist() if x is None else x
         vcp, vcs = self.circuit.branch_voltages_v(x)
         return current_a * x[4] * self.circuit.r_i_ohm + vcp + vcs
 
@@ -352,17 +324,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         follows the charge drawn (P_uu grows with it); the voltage still moves the
         resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:
         ``docs/adaptive_filter.md``."""
-        PH = P0 @ H
-        S = float(H @ PH) + R
-        K = PH / S
-        if hold_capacity:
-            K[3] = 0.0
-        if hold_soc:
-            K[0] = 0.0
-        self.kf.x = (x0 + K * nu).reshape(self.N_STATES, 1)
-        # A P0 A^T + R K K^T expanded: P0 - K PH^T - PH K^T + S K K^T
-        # (the outer products as broadcasts: np.outer's floats without its call)
-        self.kf.P = P0 + K[:, None] * (S * K - PH) - PH[:, None] * K
+        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3,) * hold_capacity +
+                                            (0,) * hold_soc)     # (the kernel's)
+        self.kf.x = x.reshape(self.N_STATES, 1)
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
@@ -421,26 +385,14 @@ class AdaptiveBatteryEKF(CircuitFilter):
 
     def predicted_voltage_v(self, current_a: float) -> float:
         """h(x, I) = V_p(u, ...) - I k_r R_i + b_v [V] at the state now for ``current_a`` [A]."""
-        # adaptive_measurement's h without its row H (the same floats: V_p of node_voltage_v
-        # is node_voltage_gradient's)
-        c = self.circuit
-        u, qcp, qcs, _, kr, bv, _ = self.kf.x.ravel().tolist()
-        return c.terminal_voltage_of_node_v(c.node_voltage_v(u, qcp, qcs), current_a, kr) + bv
+        return adaptive_voltage(self.circuit, self.kf.x.ravel().tolist(), current_a)
 
     def aged_circuit(self) -> BatteryCircuit:
         """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3;
-        the last ``_AGED_CACHE`` of them: the scales wander back and forth across a rounding
-        step, and each circuit's discharge table is built once)."""
-        x = self.kf.x
-        key = (round(float(x[3, 0]), 3), round(float(x[4, 0]), 3), round(float(x[6, 0]), 3))
-        cache = self._aged_circuits
-        c = cache.pop(key, None)
-        if c is None:
-            c = BatteryCircuit(self.circuit.params.aged(*key))
-            if len(cache) >= _AGED_CACHE:
-                del cache[next(iter(cache))]          # the least recently used
-        cache[key] = c
-        return c
+        ``circuit.aged_circuit``)."""
+        return cached_aged_circuit(self.circuit.params, round(self.capacity_scale, 3),
+                                   round(self.resistance_scale, 3),
+                                   round(self.slow_resistance_scale, 3))
 
     def endurance_model(self) -> tuple[BatteryCircuit, tuple[float, float, float], float]:
         """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance."""
