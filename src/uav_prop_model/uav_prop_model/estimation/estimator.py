@@ -311,8 +311,8 @@ class EstimatorProcessor:
             if source == "model":   # the model current's stated error: sigma grows with it
                 f.inflate_soc_variance(self.trust.current_var_a2(current, r.voltage_v) * dt *
                                        MODEL_CURRENT_CORR_S)
-            v_pred = f.predicted_voltage(current)
-            if not f.correct(r.voltage_v, current):
+            ok, v_pred = f.correct(r.voltage_v, current)
+            if not ok:
                 self._gate_rejected(r.voltage_v, v_pred, after_resume)
         if not f.initialized:
             r = self.faults.pack_checks(msg, r, current, f.circuit, f.params.cells_series)

@@ -206,9 +206,17 @@ class PackFilter:
     def initialize(self, voltage_v: float, current: float) -> None:
         self.ekf.initialize(voltage_v, current)
 
-    def correct(self, voltage_v: float, current: float) -> bool:
-        """The voltage update; False when the Mahalanobis gate rejected it."""
-        return self.ekf.update(voltage_v, current)
+    def correct(self, voltage_v: float, current: float) -> tuple[bool, float]:
+        """The voltage update: (False when the Mahalanobis gate rejected it, the terminal
+        voltage the filter predicted for ``current`` before it [V]). The adaptive filter's
+        update computes that prediction itself (``last_predicted_voltage_v``, the same
+        floats as ``predicted_voltage``), so it is not computed twice."""
+        e = self.ekf
+        if self.adaptive:
+            ok = e.update(voltage_v, current)
+            return ok, e.last_predicted_voltage_v
+        v_pred = e.predicted_voltage_v(current)
+        return e.update(voltage_v, current), v_pred
 
     def predict_over(self, dt: float, current: float, normal_dt_s: float) -> str:
         """Predict the filter over ``dt`` [s] since the last sample; '' or the gap's note.

@@ -65,7 +65,7 @@ Filter: as BatteryEKF, on the same core (gate with forced accept, NIS monitor, f
 bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]), with
 
 * Q: the charges' from the same config plus the scale and bias random walks
-  (:meth:`_write_process_noise`);
+  (:meth:`process_noise`);
 * R = s_V^2 + (k_r R_i s_I)^2 + (``load_model_sigma_rel`` x max(|I| R_DC, modelled sag))^2,
   R_DC = k_r (R_i + R_cp(0.5)) + k_s R_s, the sag of :meth:`modelled_sag_v` (why:
   ``docs/adaptive_filter.md``); s_V learnt from the innovations (:meth:`_learn_noise`);
@@ -176,27 +176,29 @@ class AdaptiveBatteryEKF(CircuitFilter):
         current_a, dt_s = float(current_a), float(dt_s)
         x = kf.x.ravel().tolist()
         kf.x_next[:, 0], kf.F[:3], G = adaptive_step_rows(self.circuit, x, current_a, dt_s)
-        self._write_process_noise(kf.Q, G, dt_s, current_a, x[0], x[4], x[6])
+        self.process_noise(G, dt_s, current_a, kf.Q)
         self._predict_filterpy(dt_s)
         self.monitor.decay_moved(dt_s)
         self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_tau_s)
 
-    def _write_process_noise(self, Q: np.ndarray, G, dt_s: float, current_a: float, u: float,
-                             kr: float, ks: float) -> None:
+    def process_noise(self, G, dt_s: float, current_a: float = 0.0, Q=None) -> np.ndarray:
         """Q of one step of dt_s [s] at the measured current [A] (k_r's, k_s' walks scale
-        with it) into filterpy's Q; its entries outside the charges' 3x3 block and the
-        diagonal stay 0 (G's last four are 0)."""
+        with it), written into ``Q`` (predict: filterpy's) whose entries outside the charges'
+        3x3 block and the diagonal stay 0 (G = df/dI: its last four are 0 in this model)."""
+        Q = np.zeros((self.N_STATES, self.N_STATES)) if Q is None else Q
+        u, _, _, _, kr, _, ks = self.kf.x.ravel().tolist()
         c, vi = self.circuit, self._var_i
         soc = min(max(c.soc_at_charge(u), 0.0), 1.0)
         qcp = (self.config.process_noise_vcp_v_per_sqrt_s *
                c.polarization_capacitance_f(soc)) ** 2
-        g0, g1, g2 = G
+        g0, g1, g2 = G[:3]
         load = abs(current_a) / self._i_1c
         Q[:3, :3] = ((vi * (g0 * g0) + self._qsoc * dt_s, vi * (g0 * g1), vi * (g0 * g2)),
                      (vi * (g1 * g0), vi * (g1 * g1) + qcp * dt_s, vi * (g1 * g2)),
                      (vi * (g2 * g0), vi * (g2 * g1), vi * (g2 * g2) + self._qcs * dt_s))
         Q[3, 3], Q[5, 5] = self._qkc * dt_s, self._qbv * dt_s
         Q[4, 4], Q[6, 6] = self._qkr * (load * kr) ** 2 * dt_s, self._qkr * (load * ks) ** 2 * dt_s
+        return Q
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out.
@@ -388,11 +390,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         return adaptive_voltage(self.circuit, self.kf.x.ravel().tolist(), current_a)
 
     def aged_circuit(self) -> BatteryCircuit:
-        """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3;
-        ``circuit.aged_circuit``)."""
-        return cached_aged_circuit(self.circuit.params, round(self.capacity_scale, 3),
-                                   round(self.resistance_scale, 3),
-                                   round(self.slow_resistance_scale, 3))
+        """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3)."""
+        return cached_aged_circuit(self.circuit.params, *(round(float(self.kf.x[i, 0]), 3)
+                                                          for i in (3, 4, 6)))
 
     def endurance_model(self) -> tuple[BatteryCircuit, tuple[float, float, float], float]:
         """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance."""
