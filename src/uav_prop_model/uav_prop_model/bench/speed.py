@@ -1,5 +1,13 @@
 """Speed of the bench: one powertrain solve, one filter step, a mission through the filter
-and through the estimator node's ROS-free processor."""
+and through the estimator node's ROS-free processor.
+
+Side by side with another checkout (the previous figures in one run, on a busy machine the
+only comparison that means anything)::
+
+    python -m uav_prop_model.bench.speed --against OLD_CHECKOUT [--rounds 3] [--quick]
+
+runs :func:`measure_speed` in a fresh process of each tree in turn, ``--rounds`` times, and
+prints each round's figures and the new/old ratio of their medians."""
 from __future__ import annotations
 
 import statistics
@@ -82,3 +90,69 @@ def _processor_x_realtime(im, vm, rep: int):
             on(m, k * DT_S)
         runs.append(time.perf_counter() - t0)
     return sim_s / statistics.median(runs)
+
+
+# measure_speed in a tree of its own (run as ``python -c``; only APIs both trees have)
+_ONE_TREE = """
+import gc, json, sys
+from uav_prop_model.battery.chemistry import BatteryParams
+from uav_prop_model.filters import EstimatorConfig
+from uav_prop_model.bench.settings import load_bench_config
+from uav_prop_model.bench.scenarios import all_scenarios, mission_profile, simulate_truth
+from uav_prop_model.bench.speed import measure_speed
+params = BatteryParams.from_yaml()
+_, adaptive_cfg, _ = load_bench_config()
+docile = all_scenarios(missions=("docile",), variants=("nominal",))[0]
+data = simulate_truth(docile, params, mission_profile("docile"))
+gc.collect()
+print(json.dumps(measure_speed(params, EstimatorConfig.from_yaml(), adaptive_cfg, data,
+                               sys.argv[1] == "quick")))
+"""
+FIGURES = ("solve_us", "ekf_us", "ekf_adaptive_us", "mission_x_realtime_battery_ekf",
+           "mission_x_realtime")
+
+
+def _in_tree(root, quick: bool) -> dict:
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(root).resolve()
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(root / "src" / "uav_prop_model"), os.environ.get("PYTHONPATH", "")]),
+        UAV_PROP_CONFIG_DIR=str(root / "config"))
+    out = subprocess.run([sys.executable, "-c", _ONE_TREE, "quick" if quick else "full"],
+                         env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None) -> int:
+    import argparse
+    from pathlib import Path
+
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.speed",
+                                 description="The bench's speed figures of this tree next "
+                                 "to another checkout's, alternated in fresh processes.")
+    ap.add_argument("--against", required=True, help="the other checkout (its root)")
+    ap.add_argument("--tree", default=str(Path(__file__).resolve().parents[4]),
+                    help="this checkout's root (default: the one this file is in)")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args(argv)
+    runs: dict[str, list[dict]] = {"old": [], "new": []}
+    for k in range(a.rounds):
+        for tag, root in (("old", a.against), ("new", a.tree)):
+            runs[tag].append(_in_tree(root, a.quick))
+            print(f"round {k + 1} {tag}: " + ", ".join(
+                f"{f} {runs[tag][-1][f]:.1f}" for f in FIGURES), flush=True)
+    for f in FIGURES:
+        old = statistics.median(r[f] for r in runs["old"])
+        new = statistics.median(r[f] for r in runs["new"])
+        print(f"{f:32s} old {old:9.1f}  new {new:9.1f}  new/old {new / old:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
