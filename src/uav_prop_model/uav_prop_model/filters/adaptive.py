@@ -83,11 +83,11 @@ import math
 
 import numpy as np
 
-from ..battery.circuit import BatteryCircuit
+from ..battery.circuit import BatteryCircuit, aged_circuit as cached_aged_circuit
 from .settings import EstimatorConfig
 from .core import CircuitFilter
-from ..battery.kernel import (adaptive_iterated_linearization, adaptive_measurement,
-                              adaptive_step_and_jacobians, node_voltage_gradient)
+from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_rows,
+                              adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
@@ -168,28 +168,37 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self.set_state((u, qcp, qcs, 1.0, 1.0, 0.0, 1.0), P)
         self.measurement_var_v2 = self._var_v
 
-    def process_noise(self, G, dt_s: float, current_a: float = 0.0) -> np.ndarray:
-        """Q of one step of dt_s [s] at the measured current [A] (k_r's walk scales with it)."""
-        c, cfg = self.circuit, self.config
-        qcp = (cfg.process_noise_vcp_v_per_sqrt_s * c.polarization_capacitance_f(self.soc)) ** 2
-        Q = self._var_i * np.outer(G, G)
-        load = abs(current_a) / self._i_1c
-        qkr = self._qkr * (load * float(self.kf.x[4, 0])) ** 2
-        qks = self._qkr * (load * float(self.kf.x[6, 0])) ** 2
-        Q.flat[::8] += np.array([self._qsoc, qcp, self._qcs, self._qkc, qkr,
-                                 self._qbv, qks]) * dt_s       # the diagonal of the 7x7
-        return Q
-
     def predict(self, current_a: float, dt_s: float) -> None:
-        """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's)."""
+        """x <- f(x, I, dt) (the aged circuit's step); P <- F P F^T + Q (filterpy's). The
+        kernel's rows of F (``kernel.adaptive_step_rows``) go into filterpy's F, whose rows
+        3-6 (the random walks) stay its identity."""
         kf = self.kf
-        xn, F, G = adaptive_step_and_jacobians(self.circuit, kf.x[:, 0], current_a, dt_s)
-        kf.F[:] = F
-        kf.Q[:] = self.process_noise(G, dt_s, current_a)
-        kf.x_next[:, 0] = xn
+        current_a, dt_s = float(current_a), float(dt_s)
+        x = kf.x.ravel().tolist()
+        kf.x_next[:, 0], kf.F[:3], G = adaptive_step_rows(self.circuit, x, current_a, dt_s)
+        self.process_noise(G, dt_s, current_a, kf.Q)
         self._predict_filterpy(dt_s)
         self.monitor.decay_moved(dt_s)
         self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_tau_s)
+
+    def process_noise(self, G, dt_s: float, current_a: float = 0.0, Q=None) -> np.ndarray:
+        """Q of one step of dt_s [s] at the measured current [A] (k_r's, k_s' walks scale
+        with it), written into ``Q`` (predict: filterpy's) whose entries outside the charges'
+        3x3 block and the diagonal stay 0 (G = df/dI: its last four are 0 in this model)."""
+        Q = np.zeros((self.N_STATES, self.N_STATES)) if Q is None else Q
+        u, _, _, _, kr, _, ks = self.kf.x.ravel().tolist()
+        c, vi = self.circuit, self._var_i
+        soc = min(max(c.soc_at_charge(u), 0.0), 1.0)
+        qcp = (self.config.process_noise_vcp_v_per_sqrt_s *
+               c.polarization_capacitance_f(soc)) ** 2
+        g0, g1, g2 = G[:3]
+        load = abs(current_a) / self._i_1c
+        Q[:3, :3] = ((vi * (g0 * g0) + self._qsoc * dt_s, vi * (g0 * g1), vi * (g0 * g2)),
+                     (vi * (g1 * g0), vi * (g1 * g1) + qcp * dt_s, vi * (g1 * g2)),
+                     (vi * (g2 * g0), vi * (g2 * g1), vi * (g2 * g2) + self._qcs * dt_s))
+        Q[3, 3], Q[5, 5] = self._qkc * dt_s, self._qbv * dt_s
+        Q[4, 4], Q[6, 6] = self._qkr * (load * kr) ** 2 * dt_s, self._qkr * (load * ks) ** 2 * dt_s
+        return Q
 
     def update(self, voltage_v: float, current_a: float) -> bool:
         """Measurement update with the terminal voltage; returns False if gated out.
@@ -210,7 +219,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         hph = h0 * PH[0] + h1 * PH[1] + h2 * PH[2] + h4 * PH[4] + PH[5]
         r_dc = x0[4] * self._r_fast + x0[6] * self._r_slow
         r_load = self._load_model_sigma_rel * max(abs(current_a) * r_dc,
-                                                  abs(self.modelled_sag_v(current_a)))
+                                                  abs(self.modelled_sag_v(current_a, x0)))
         r_base = self.measurement_var_v2 + (x0[4] * ri) ** 2 * self._var_i + r_load * r_load
         mon = self.monitor
         was_flagged = bool(mon.parameter_reason)
@@ -290,12 +299,14 @@ class AdaptiveBatteryEKF(CircuitFilter):
         it, so it is not known better than that."""
         return math.hypot(self._p_soc_sigma(), self.monitor.moved_soc)
 
-    def modelled_sag_v(self, current_a: float) -> float:
+    def modelled_sag_v(self, current_a: float, x=None) -> float:
         """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
         I k_r R_i plus the polarisation its RC pairs hold, q_cp/C_cp + q_cs/C_s (I R_DC at
-        a steady load; after a load drop it follows the pairs' relaxation, not the current)."""
-        vcp, vcs = self.circuit.branch_voltages_v(self.charges_c)
-        return current_a * self.resistance_scale * self.circuit.r_i_ohm + vcp + vcs
+        a steady load; after a load drop it follows the pairs' relaxation, not the current);
+        at the state now or ``x`` (7 floats)."""
+        x = self.kf.x.ravel().tolist() if x is None else x
+        vcp, vcs = self.circuit.branch_voltages_v(x)
+        return current_a * x[4] * self.circuit.r_i_ohm + vcp + vcs
 
     def _update_joseph(self, P0, H, nu: float, R: float, x0, hold_capacity: bool,
                        hold_soc: bool = False) -> None:
@@ -315,16 +326,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         follows the charge drawn (P_uu grows with it); the voltage still moves the
         resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:
         ``docs/adaptive_filter.md``."""
-        PH = P0 @ H
-        S = float(H @ PH) + R
-        K = PH / S
-        if hold_capacity:
-            K[3] = 0.0
-        if hold_soc:
-            K[0] = 0.0
-        self.kf.x = (x0 + K * nu).reshape(self.N_STATES, 1)
-        # A P0 A^T + R K K^T expanded: P0 - K PH^T - PH K^T + S K K^T
-        self.kf.P = P0 + np.outer(K, S * K - PH) - np.outer(PH, K)
+        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3,) * hold_capacity +
+                                            (0,) * hold_soc)     # (the kernel's)
+        self.kf.x = x.reshape(self.N_STATES, 1)
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
@@ -383,16 +387,12 @@ class AdaptiveBatteryEKF(CircuitFilter):
 
     def predicted_voltage_v(self, current_a: float) -> float:
         """h(x, I) = V_p(u, ...) - I k_r R_i + b_v [V] at the state now for ``current_a`` [A]."""
-        return adaptive_measurement(self.circuit, self.kf.x[:, 0], current_a)[0]
+        return adaptive_voltage(self.circuit, self.kf.x.ravel().tolist(), current_a)
 
     def aged_circuit(self) -> BatteryCircuit:
         """BatteryCircuit of the pack at the estimated (k_c, k_r, k_s), cached (rounded 1e-3)."""
-        key = (round(self.capacity_scale, 3), round(self.resistance_scale, 3),
-               round(self.slow_resistance_scale, 3))
-        if getattr(self, "_aged_key", None) != key:
-            self._aged = BatteryCircuit(self.circuit.params.aged(*key))
-            self._aged_key = key
-        return self._aged
+        return cached_aged_circuit(self.circuit.params, *(round(float(self.kf.x[i, 0]), 3)
+                                                          for i in (3, 4, 6)))
 
     def endurance_model(self) -> tuple[BatteryCircuit, tuple[float, float, float], float]:
         """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance."""
