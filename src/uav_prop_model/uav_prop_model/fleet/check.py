@@ -23,6 +23,7 @@ import shutil
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 
 def _same(a, b) -> bool:
@@ -61,7 +62,7 @@ def m100(out: Path, quiet: bool) -> dict:
 
 
 def simulated(out: Path, flights_per_pack: int, quiet: bool) -> dict:
-    import duckdb
+    import pyarrow.parquet as pq
     from ..bench.fleet_sim import pack_params, simulate_fleet
     from .flight import FleetOptions
     from .runner import run_fleet
@@ -72,9 +73,9 @@ def simulated(out: Path, flights_per_pack: int, quiet: bool) -> dict:
     t_sim = time.perf_counter() - t0
     res = run_fleet([str(sim / "logs")], sim / "out", FleetOptions(params=pack_params()),
                     workers=2, quiet=quiet)
-    packs = duckdb.sql(f"select * from '{res.files['packs']}' order by pack_id").df()
+    packs = [SimpleNamespace(**row) for row in pq.read_table(res.files["packs"]).to_pylist()]
     per = {}
-    for _, r in packs.iterrows():
+    for r in sorted(packs, key=lambda r: r.pack_id):
         t = truth["packs"][r.pack_id]
         err = r.capacity_now_ah - t["final_capacity_ah"]
         per[r.pack_id] = {
