@@ -98,3 +98,17 @@ def test_the_command_line(fleet, capsys):
     assert rc == 0 and "1 logs, 1 ok, 0 failed" in out
     row = json.loads((base / "cli" / "flights" / "flight_001" / "flight.json").read_text())
     assert row["pack_id"] == "TB47D-7" and row["pack_id_source"] == "map"
+
+
+def test_the_same_code_on_a_cluster_by_its_address(tmp_path):
+    """--address: the flights go to that scheduler's workers (here a cluster started apart,
+    as `dask scheduler` + `dask worker ADDR` would be on other machines)."""
+    from dask.distributed import LocalCluster
+    opts = FleetOptions(params=PACK, battery_only=True)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        res = run_fleet([str(M100 / "flight_001.csv")], tmp_path, opts,
+                        address=cluster.scheduler_address, quiet=True, log=lambda *a: None)
+        assert cluster.scheduler.status.name == "running"    # not closed by the fleet
+    assert res.engine == f"dask {cluster.scheduler_address}"
+    assert [r["status"] for r in res.rows] == ["ok"]

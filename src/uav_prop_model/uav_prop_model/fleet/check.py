@@ -11,6 +11,8 @@
    packs swapped between two aircraft) through the fleet on 2 workers: each pack's final
    capacity against the truth (within 2 sigma?), the sign of its capacity and resistance
    trends, the replace verdicts.
+   The first 8 flights of each pack (40 flights of 6-12 minutes) again with 1 and 2
+   workers: the throughput ratio when the flights, not the engine's start-up, dominate.
 3. **Cost**: CPU seconds per flight hour (the 1-worker run's flight wall times over the
    flights' durations), the workers' peak memory.
 """
@@ -95,10 +97,31 @@ def simulated(out: Path, flights_per_pack: int, quiet: bool) -> dict:
             "truth_below_80_percent": t["final_capacity_ah"] < 0.8 * truth["nameplate_ah"]}
     return {"packs": per, "flights": len(res.rows), "failed": res.failed,
             "simulate_s": t_sim, "fleet_wall_s": res.wall_s,
+            "scaling": scaling(sim, truth, quiet),
             "capacity_within_2_sigma": sum(p["capacity_within_2_sigma"] for p in per.values()),
             "capacity_sign_right": sum(p["capacity_sign_right"] for p in per.values()),
             "resistance_sign_right": sum(p["resistance_sign_right"] for p in per.values()),
             "files": {k: str(v) for k, v in res.files.items()}}
+
+
+def scaling(sim: Path, truth: dict, quiet: bool, per_pack: int = 8) -> dict:
+    """The first ``per_pack`` flights of every simulated pack (6-12 minute flights, unlike
+    the M100's 1-7) with 1 and then 2 workers: the throughput ratio of a fleet whose flights
+    outweigh the engine's fixed start-up."""
+    from ..bench.fleet_sim import pack_params
+    from .flight import FleetOptions
+    from .runner import run_fleet
+    bags = [f["bag"] for f in truth["flights"] if f["flight_number"] < per_pack]
+    listing = sim / "scaling.txt"
+    listing.write_text("\n".join(bags) + "\n")
+    wall = {}
+    for workers in (1, 2):
+        d = sim / f"scaling_{workers}w"
+        shutil.rmtree(d, ignore_errors=True)
+        wall[workers] = run_fleet([str(listing)], d, FleetOptions(params=pack_params()),
+                                  workers=workers, resume=False, quiet=quiet).wall_s
+    return {"flights": len(bags), "wall_s_1_worker": wall[1], "wall_s_2_workers": wall[2],
+            "throughput_ratio_2_vs_1": wall[1] / wall[2]}
 
 
 def print_table(r: dict) -> None:
@@ -110,6 +133,9 @@ def print_table(r: dict) -> None:
           f"{m['cpu_s_per_flight_hour']:.1f} CPU s per flight hour, worker peak "
           f"{m['worker_peak_rss_mb']:.0f} MB")
     s = r["simulated"]
+    sc = s["scaling"]
+    print(f"simulated flights, {sc['flights']} of them: 1 worker {sc['wall_s_1_worker']:.1f} "
+          f"s, 2 workers {sc['wall_s_2_workers']:.1f} s: x{sc['throughput_ratio_2_vs_1']:.2f}")
     print(f"simulated fleet: {s['flights']} flights, {s['failed']} failed, fleet "
           f"{s['fleet_wall_s']:.0f} s; final capacity within 2 sigma "
           f"{s['capacity_within_2_sigma']}/{len(s['packs'])}, fade found "

@@ -98,8 +98,11 @@ def _run_dask(todo: list[LogEntry], out: Path, options: FleetOptions, workers: i
     client, engine = _client(max(1, workers), address)
     rows: dict[str, dict] = {}
     try:
+        # the longest logs first (by size): the workers then finish together, not one
+        # waiting on a long last flight (longest-processing-time-first scheduling)
+        order = sorted(todo, key=lambda e: -_size(e.path))
         futures = {client.submit(run_flight, e, str(out), options, key=f"flight-{e.name}",
-                                 pure=False): e for e in todo}
+                                 pure=False): e for e in order}
         for k, fut in enumerate(as_completed(futures), start=1):
             e = futures[fut]
             try:
@@ -113,6 +116,12 @@ def _run_dask(todo: list[LogEntry], out: Path, options: FleetOptions, workers: i
         if cluster is not None:
             cluster.close()
     return rows, engine
+
+
+def _size(path: str) -> int:
+    p = Path(path)
+    files = p.rglob("*") if p.is_dir() else [p]
+    return sum(f.stat().st_size for f in files if f.is_file())
 
 
 def _lost(entry: LogEntry, out: Path, options: FleetOptions, why: str) -> dict:
