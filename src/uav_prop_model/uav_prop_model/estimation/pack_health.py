@@ -231,7 +231,7 @@ def fleet_health(flights: list[FlightPackEstimate]) -> dict[str, PackHealth]:
 
 
 HISTORY_SECTION = "pack_history"      # the state file's section (extra) it lives in
-MAX_FLIGHTS_PER_PACK = 500
+MAX_FLIGHTS_PER_PACK = 100      # the section is rewritten at every save (1 Hz): kept small
 
 
 class OnboardHistory:
