@@ -73,3 +73,25 @@ def test_cli_says_what_was_skipped(tmp_path, capsys):
     assert rc == 0
     assert "note: corrupt message skipped" in out and "1 corrupt skipped" in out
     assert "note: skipped topic(s) of types unknown here" in out
+
+
+def test_replay_plays_the_rest_of_a_bag_with_an_unknown_type_and_says_so(tmp_path,
+                                                                        rclpy_context):
+    """Issue 27: replay refused a bag with one topic of a type unknown here; it now skips
+    that topic with a note, as offline does (asked for by name it is still an error)."""
+    import rclpy
+    from uav_prop_model.bags.io import BagError
+    from uav_prop_model.bags.replay import BagPlayer
+
+    bag = tmp_path / "faulty"
+    _faulty_bag(bag, seconds=3.0)
+    node = rclpy.create_node("replay_unknown", context=rclpy_context)
+    try:
+        player = BagPlayer(node, bag, fast=True)
+        assert player.skipped == {"/mavros/state": MAVROS_STATE}
+        st = player.play()
+        assert "/mavros/state" not in st.published and st.published["/mavros/battery"] > 0
+        with pytest.raises(BagError, match="mavros_msgs/msg/State"):
+            BagPlayer(node, bag, fast=True, topics=["/mavros/state"])
+    finally:
+        node.destroy_node()

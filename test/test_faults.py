@@ -261,3 +261,41 @@ def test_ten_minute_gap_recovers_at_once():
     # had 266 of 1199 outputs beyond 2 sigma later on (max 2.2; 0 without the gap), and the
     # fixed BatteryEKF here 26 of 599 in the first minute (max 2.5): docs/hardening.md
     assert max(abs(e.soc - s) / e.soc_std for _, e, s in rows if e.valid) < 3.0
+
+
+def test_resume_at_10x_sim_time_predicts_over_the_sim_gap(tmp_path):
+    """Issue 27: kill -9 and resume at 10x sim time: the downtime is the 93 s of stamps,
+    not the 7 s of wall-clock age of the state file (the stamp gap was refused as another
+    time line because it exceeded the wall age + 60 s)."""
+    from uav_prop_model.estimation import BatterySample, EstimatorProcessor
+    path, wall = tmp_path / "state.json", [5000.0]
+    params = {"state_file": str(path), "state_save_period_s": 1.0}
+    proc = EstimatorProcessor(params, wall_clock=lambda: wall[0])
+    for k in range(1200):                       # 120 s of stamps in 12 s of wall time
+        t = 1000.0 + 0.1 * k
+        wall[0] = 5000.0 + 0.01 * k
+        proc.on_battery(BatterySample.discharging(t, 11.9, 6.0), t)
+    assert proc.state.time_line_rate == pytest.approx(10.0, rel=0.02)
+    wall[0] += 7.0                               # down 7 s of wall time = 70 s of sim ...
+    proc = EstimatorProcessor(params, wall_clock=lambda: wall[0])
+    assert proc.resumed
+    gaps = []
+    take = proc.state.take_resume_gap_s
+    proc.state.take_resume_gap_s = lambda t: gaps.append(take(t)) or gaps[-1]
+    t = 1000.0 + 0.1 * 1199 + 93.0               # ... and the stamps say 93 s
+    proc.on_battery(BatterySample.discharging(t, 11.85, 6.0), t)
+    assert gaps == [pytest.approx(t - 1119.0)]   # from the last save (stamps 1 s apart)
+
+
+def test_resume_gap_on_another_time_line_is_the_wall_age_at_its_rate():
+    from uav_prop_model.estimation.state_persistence import StatePersistence
+    from types import SimpleNamespace
+    sp = StatePersistence(SimpleNamespace(state_file="", state_save_period_s=1.0), lambda: 0.0)
+    sp._resume_pending = (1000.0, 7.0, 10.0)
+    assert sp.take_resume_gap_s(1093.0) == pytest.approx(93.0)
+    sp._resume_pending = (1000.0, 7.0, 10.0)
+    assert sp.take_resume_gap_s(5e8) == pytest.approx(70.0)     # a new time line
+    sp._resume_pending = (1000.0, 7.0, 1.0)       # real time: 93 s of stamps in 7 s of wall
+    assert sp.take_resume_gap_s(1093.0) == pytest.approx(7.0)   # is not this time line
+    sp._resume_pending = (1000.0, 7.0, 1.0)
+    assert sp.take_resume_gap_s(1050.0) == pytest.approx(50.0)  # within wall age + 60 s

@@ -90,23 +90,35 @@ class BagPlayer:
         unknown = [t for t in self.remaps if t not in self.info.topics]
         if unknown:
             raise BagError(f"remap source(s) {unknown} not in bag '{self.bag}' (topics {names})")
-        self.topics = names
         if qos not in ("bag", "sensor", "reliable"):
             raise BagError(f"qos must be bag|sensor|reliable, got {qos!r}")
         rel = set(reliable_topics or [])
         self.publishers = {}
+        # a topic of a type this environment does not have (e.g. mavros_msgs) is skipped and
+        # said, as offline does; asked for by name (--topics) it is an error
+        self.skipped: dict[str, str] = {}
         for t in names:
-            cls = msg_class(self.info.topics[t].msgtype)
+            try:
+                cls = msg_class(self.info.topics[t].msgtype)
+            except BagError:
+                if topics:
+                    raise
+                self.skipped[t] = self.info.topics[t].msgtype
+                continue
             out = self.remaps.get(t, t)
             mode = "reliable" if reliable or t in rel or out in rel else qos
             self.publishers[t] = node.create_publisher(
                 cls, out, replay_qos(out, list(self.info.topics[t].qos), mode, depth))
+        self.topics = [t for t in names if t not in self.skipped]
+        if not self.topics:
+            raise BagError(f"bag '{self.bag}': no topic of a message type available here "
+                           f"(skipped: {self.skipped})")
         self.clock_pub = None
         if self.clock:
             from rosgraph_msgs.msg import Clock
             self.clock_pub = node.create_publisher(Clock, "/clock",
                                                    to_rclpy(qos_profile(True, 10)))
-        self.stats = ReplayStats({self.remaps.get(t, t): 0 for t in names})
+        self.stats = ReplayStats({self.remaps.get(t, t): 0 for t in self.topics})
         self._stop = False
 
     def stop(self) -> None:
@@ -233,6 +245,9 @@ def _run(argv: list[str] | None) -> int:
         print(f"playing {player.bag}: {player.info.message_count} messages, "
               f"{player.info.duration_s:.1f} s, "
               + ("as fast as possible" if a.fast else f"x{a.rate:g}"), file=sys.stderr)
+        if player.skipped:
+            print("note: skipped topic(s) of types unknown here (not played): " + ", ".join(
+                f"{t} [{typ}]" for t, typ in player.skipped.items()), file=sys.stderr)
         if a.wait_for_subscribers > 0 and not player.wait_for_subscribers(
                 a.wait_for_subscribers):
             print("warning: not every topic has a subscriber; playing anyway", file=sys.stderr)

@@ -23,8 +23,11 @@ class StatePersistence:
         self.save_failures = 0
         self.message = ""
         self.resumed = False
-        self._resume_pending: tuple[float, float] | None = None   # (stamp_s, wall age s)
+        # (stamp_s, wall age s, the saved time line's stamp seconds per wall second)
+        self._resume_pending: tuple[float, float, float] | None = None
         self._t_saved = -math.inf
+        self._last_save: tuple[float, float] | None = None   # (stamp_s, wall_s)
+        self.time_line_rate = 1.0     # stamp seconds per wall second, measured between saves
 
     @property
     def resume_pending(self) -> bool:
@@ -43,12 +46,27 @@ class StatePersistence:
         snap = snapshot()
         if snap is None:
             return
+        wall = self.wall_clock()
+        self._measure_rate(t, wall)
+        snap.extra["time_line_rate"] = self.time_line_rate
         try:
-            save_state(self.p.state_file, snap, self.wall_clock())
+            save_state(self.p.state_file, snap, wall)
             self.saves += 1
         except OSError as exc:
             self.save_failures += 1
             self.message = f"saving {self.p.state_file} failed: {exc}"
+
+    def _measure_rate(self, t: float, wall: float) -> None:
+        """The stamps' rate against the wall clock (a sim at 10x: 10), over >= 1 s of wall
+        time: what the downtime of a resume is checked against."""
+        if self._last_save is None:
+            self._last_save = (t, wall)
+            return
+        dt, dw = t - self._last_save[0], wall - self._last_save[1]
+        if dw >= 1.0:
+            if 0.0 < dt and math.isfinite(dt):
+                self.time_line_rate = dt / dw
+            self._last_save = (t, wall)
 
     def load(self, cfg_hash: str, n_states: int, adaptive: bool) -> Snapshot | None:
         """The saved state for this configuration and filter, or None (the message says why)."""
@@ -67,7 +85,10 @@ class StatePersistence:
     def resumed_from(self, snap: Snapshot, why: str) -> None:
         """The filter took ``snap``: the first sample predicts over the downtime; ``why``:
         the fixed filter's uncertainty was not restored."""
-        self._resume_pending = (float(snap.stamp_s), self.wall_clock() - snap.saved_wall_s)
+        rate = snap.extra.get("time_line_rate", 1.0)
+        rate = float(rate) if isinstance(rate, (int, float)) and 0.0 < rate < 1e4 else 1.0
+        self._resume_pending = (float(snap.stamp_s), self.wall_clock() - snap.saved_wall_s,
+                                rate)
         self.resumed = True
         self.message = (f"resumed from {self.p.state_file}: SOC {snap.soc:.3f}, "
                         f"saved {self.wall_clock() - snap.saved_wall_s:.0f} s ago")
@@ -91,14 +112,15 @@ class StatePersistence:
 
     def take_resume_gap_s(self, t: float) -> float:
         """Time the node was down (the resume is then done): the stamp gap to the saved state
-        when it is on the same time line (0 <= gap <= wall age + 60 s), else the state
-        file's wall-clock age."""
-        stamp_s, wall_age_s = self._resume_pending
+        when it is on the same time line (0 <= gap <= 1.5 x the saved time line's rate x the
+        wall age + 60 s: a sim at 10x is down 10x its wall age), else the state file's
+        wall-clock age times that rate."""
+        stamp_s, wall_age_s, rate = self._resume_pending
         self._resume_pending = None
-        gap = t - stamp_s
-        if math.isfinite(gap) and 0.0 <= gap <= max(wall_age_s, 0.0) + 60.0:
+        gap, wall_age_s, rate = t - stamp_s, max(wall_age_s, 0.0), max(rate, 1.0)
+        if math.isfinite(gap) and 0.0 <= gap <= 1.5 * rate * wall_age_s + 60.0:
             return gap
-        return max(wall_age_s, 0.0)
+        return rate * wall_age_s
 
     def diag(self) -> DiagEntry:
         s_lvl = LEVEL_ERROR if self.save_failures else LEVEL_OK
