@@ -92,3 +92,20 @@ def test_huge_forward_jump_bounded_work():
     assert time.perf_counter() - t1 < 5.0   # bounded sub-steps, not 28 h of 1 s steps
     assert o.endurance is not None and not o.endurance.valid
     assert proc.core.covariance_min_eigenvalue() > 0.0 or not proc.core.ekf.initialized
+
+
+def test_an_output_that_is_not_valid_never_says_ok():
+    """Issue 27 (the pad): before arming, at 0.00 A, every output was invalid with status
+    text 'ok'; now each says why."""
+    from uav_prop_model.estimation import BatterySample, EstimatorProcessor
+    proc = EstimatorProcessor({})
+    outs = []
+    for k in range(600):
+        o = proc.on_battery(BatterySample.discharging(100.0 + 0.1 * k, 12.55, 0.0),
+                            100.0 + 0.1 * k)
+        if o.endurance is not None:
+            outs.append(o.endurance)
+    invalid = [e for e in outs if not e.valid]
+    assert invalid and all(e.status_text != "ok" for e in invalid), \
+        {e.status_text for e in invalid}
+    assert any("not flying" in e.status_text for e in invalid)

@@ -242,6 +242,10 @@ class OutputBuilder:
             valid = False
             notes.append("no load (power <= 0): endurance unbounded")
         m.valid = bool(valid and finite_all)
+        if not m.valid and not notes:   # an output that is not valid always says why
+            notes.append("answers a rejected or stale input" if input_bad else
+                         "no load (power <= 0): not flying, endurance unbounded"
+                         if not m.power_draw_w > 0.0 else "endurance not finite")
         if not m.valid and status in (STATUS_OK, STATUS_DEGRADED):
             status = STATUS_INVALID
         m.status = status
