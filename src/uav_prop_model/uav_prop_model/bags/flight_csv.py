@@ -35,11 +35,10 @@ from pathlib import Path
 import numpy as np
 
 from ..ros import topics as T
-from ..ros.param_overrides import aircraft_args
 from .command_line import cli_main
 from .io import BagError
-from .log_import import (ImportResult, add_aircraft_argument, unknown_negative_airspeed,
-                         write_bag)
+from .log_import import (ImportResult, add_aircraft_argument, run_import,
+                         unknown_negative_airspeed, write_bag)
 
 NAN = math.nan
 M100_T0_S = 1_600_000_000.0      # stamp of M100 CSV time 0 (2020-09-13, the dataset's year)
@@ -245,13 +244,10 @@ def _run(argv) -> int:
     ap.add_argument("--time-offset", type=float, default=None, metavar="S",
                     help="seconds added to every time (default 0 for PX4, "
                          f"{M100_T0_S:.0f} for M100)")
-    ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     add_aircraft_argument(ap)
-    a = ap.parse_args(aircraft_args(argv, to="--aircraft"))
-    res = convert(a.log, a.out, battery_instance=a.battery_instance,
-                  time_offset_s=a.time_offset, overwrite=a.overwrite, aircraft=a.aircraft)
-    print(res.summary())
-    return 0
+    return run_import(ap, argv, lambda a: convert(
+        a.log, a.out, battery_instance=a.battery_instance, time_offset_s=a.time_offset,
+        overwrite=a.overwrite, aircraft=a.aircraft))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -37,6 +37,7 @@ import numpy as np
 from ..aircraft_file import load_aircraft
 from ..autopilot.vehicle_type import AutopilotVehicle, mismatch
 from ..ros import topics as T
+from ..ros.param_overrides import aircraft_args
 from .io import BagError, BagWriter, type_name
 from .qos import topic_qos
 
@@ -80,11 +81,20 @@ def unknown_negative_airspeed(tas, notes: list[str]) -> np.ndarray:
 
 
 def add_aircraft_argument(ap) -> None:
-    """``--aircraft NAME`` of the importers (``aircraft:=NAME`` is turned into it)."""
+    """``--overwrite`` and ``--aircraft NAME`` of the importers (``aircraft:=NAME`` is turned
+    into the latter by :func:`run_import`)."""
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     ap.add_argument("--aircraft", default="", metavar="NAME",
                     help="aircraft file (config/aircraft/NAME.yaml or a path) to run the log "
                          "on, recorded in the bag and checked against the autopilot's vehicle "
                          "type")
+
+
+def run_import(ap, argv, convert) -> int:
+    """An importer's command line: parse ``argv`` with ``ap`` (``aircraft:=NAME`` accepted),
+    ``convert(args)`` -> ImportResult, print its summary."""
+    print(convert(ap.parse_args(aircraft_args(argv, to="--aircraft"))).summary())
+    return 0
 
 
 def log_metadata(source: str, vehicle: AutopilotVehicle | None, log_pack: str,

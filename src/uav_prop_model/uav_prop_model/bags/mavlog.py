@@ -60,10 +60,10 @@ from ..autopilot.flavour import CRUISE_PARAMS  # noqa: E402
 from ..autopilot.mission_legs import active_leg, legs_from_items  # noqa: E402
 from ..autopilot.mission_sync import MissionItem, item_from_msg  # noqa: E402
 from ..autopilot.vehicle_type import from_ardupilot, from_mav_type  # noqa: E402
-from ..ros.param_overrides import aircraft_args  # noqa: E402
 from .command_line import cli_main  # noqa: E402
 from .io import BagError  # noqa: E402
-from .log_import import ImportResult, add_aircraft_argument, check_input, write_bag  # noqa: E402
+from .log_import import (ImportResult, add_aircraft_argument, check_input,  # noqa: E402
+                         run_import, write_bag)
 
 NAN = math.nan
 BIN_TYPES = ["BAT", "ARSP", "BARO", "POS", "GPS", "ORGN", "XKF2", "NKF2", "CMD", "PARM",
@@ -375,14 +375,10 @@ def _run(argv) -> int:
     ap.add_argument("--cruise-airspeed", type=float, default=NAN, metavar="MPS",
                     help="cruise airspeed of mission legs without a speed item (default: "
                          "the autopilot parameter in the log)")
-    ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     add_aircraft_argument(ap)
-    a = ap.parse_args(aircraft_args(argv, to="--aircraft"))
-    res = convert(a.log, a.out, battery_id=a.battery_id, battery_source=a.battery_source,
-                  cruise_airspeed_mps=a.cruise_airspeed, overwrite=a.overwrite,
-                  aircraft=a.aircraft)
-    print(res.summary())
-    return 0
+    return run_import(ap, argv, lambda a: convert(
+        a.log, a.out, battery_id=a.battery_id, battery_source=a.battery_source,
+        cruise_airspeed_mps=a.cruise_airspeed, overwrite=a.overwrite, aircraft=a.aircraft))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -39,8 +39,7 @@ from ..autopilot.vehicle_type import from_px4_params
 from ..autopilot.bridge_core import BatteryOut, FlightOut, NavOut
 from .command_line import cli_main
 from .io import BagError
-from ..ros.param_overrides import aircraft_args
-from .log_import import (ImportResult, add_aircraft_argument, check_input,
+from .log_import import (ImportResult, add_aircraft_argument, run_import, check_input,
                          unknown_negative_airspeed, write_bag)
 
 NAN = math.nan
@@ -226,13 +225,10 @@ def _run(argv) -> int:
                     help="battery_status multi-instance to import (default 0)")
     ap.add_argument("--time-offset", type=float, default=0.0, metavar="S",
                     help="seconds added to every ULog timestamp")
-    ap.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     add_aircraft_argument(ap)
-    a = ap.parse_args(aircraft_args(argv, to="--aircraft"))
-    res = convert(a.log, a.out, battery_instance=a.battery_instance,
-                  time_offset_s=a.time_offset, overwrite=a.overwrite, aircraft=a.aircraft)
-    print(res.summary())
-    return 0
+    return run_import(ap, argv, lambda a: convert(
+        a.log, a.out, battery_instance=a.battery_instance, time_offset_s=a.time_offset,
+        overwrite=a.overwrite, aircraft=a.aircraft))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -180,7 +180,9 @@ class PackHealth:
         return self.capacity.now / self.nameplate_ah if self.nameplate_ah > 0 else NAN
 
 
-def _series(flights: list[FlightPackEstimate], which: str):
+def flight_series(flights: list[FlightPackEstimate], which: str):
+    """(flight numbers, what each informative flight's data said, its sigma, the count of
+    flights that said nothing) of ``which``: 'capacity' [Ah] or 'resistance' [x]."""
     xs, ys, ss, skipped = [], [], [], 0
     for k, f in enumerate(flights):
         lik = f.capacity_likelihood() if which == "capacity" else f.resistance_likelihood()
@@ -198,8 +200,8 @@ def pack_health(flights: list[FlightPackEstimate]) -> PackHealth:
     flights = sorted(flights, key=lambda f: (f.start_stamp_s, f.flight))
     if not flights:
         raise ValueError("pack_health: no flights")
-    cx, cy, cs, c_skipped = _series(flights, "capacity")
-    rx, ry, rs, _ = _series(flights, "resistance")
+    cx, cy, cs, c_skipped = flight_series(flights, "capacity")
+    rx, ry, rs, _ = flight_series(flights, "resistance")
     last = len(flights) - 1          # x = the flight number; 'now' = the last flight
     cap, res = trend(cx, cy, cs, last), trend(rx, ry, rs, last)
     nameplate = flights[-1].nameplate_ah

@@ -146,10 +146,11 @@ def _offline(entry: LogEntry, in_bag: Path, fdir: Path, options: FleetOptions):
     return res, battery_topic
 
 
-def _row(entry: LogEntry, options: FleetOptions) -> dict:
+def failed_row(entry: LogEntry, options: FleetOptions, error: str = "") -> dict:
+    """A flight's row before it ran (status failed, ``error``), which the run fills in."""
     return {"flight": entry.name, "log": entry.path, "importer": entry.importer or "bag",
             "fingerprint": entry.fingerprint, "options": options.key(), "status": "failed",
-            "error": "", "pack_id": "", "pack_id_source": ""}
+            "error": error, "pack_id": "", "pack_id_source": ""}
 
 
 def run_flight(entry: LogEntry, out: str, options: FleetOptions) -> dict:
@@ -159,7 +160,7 @@ def run_flight(entry: LogEntry, out: str, options: FleetOptions) -> dict:
     t0 = time.perf_counter()
     fdir = flight_dir(out, entry)
     fdir.mkdir(parents=True, exist_ok=True)
-    row = _row(entry, options)
+    row = failed_row(entry, options)
     try:
         in_bag = _import(entry, fdir, options)
         res, battery_topic = _offline(entry, in_bag, fdir, options)

@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .flight import DONE_FILE, FleetOptions, done_row, flight_dir, run_flight
+from .flight import DONE_FILE, FleetOptions, done_row, failed_row, flight_dir, run_flight
 from .logs import LogEntry, discover
 
 
@@ -126,10 +126,7 @@ def _size(path: str) -> int:
 
 def _lost(entry: LogEntry, out: Path, options: FleetOptions, why: str) -> dict:
     """The row of a task that returned none (a worker died, the task was lost): recorded."""
-    row = {"flight": entry.name, "log": entry.path, "importer": entry.importer or "bag",
-           "fingerprint": entry.fingerprint, "options": options.key(), "status": "failed",
-           "error": why.splitlines()[0][:500] if why else "lost", "pack_id": "",
-           "pack_id_source": ""}
+    row = failed_row(entry, options, why.splitlines()[0][:500] if why else "lost")
     d = flight_dir(out, entry)
     d.mkdir(parents=True, exist_ok=True)
     (d / DONE_FILE).write_text(json.dumps(row) + "\n")
