@@ -96,6 +96,7 @@ def test_the_command_line(fleet, capsys):
                "-p", PACK[0], "-p", PACK[1]])
     out = capsys.readouterr().out
     assert rc == 0 and "1 logs, 1 ok, 0 failed" in out
+    assert "assumed (1 flights): aircraft paper_uav" in out and "pack 6S 4.5 Ah" in out
     row = json.loads((base / "cli" / "flights" / "flight_001" / "flight.json").read_text())
     assert row["pack_id"] == "TB47D-7" and row["pack_id_source"] == "map"
 

@@ -74,6 +74,13 @@ def main(argv: list[str] | None = None) -> int:
     ok = len(res.rows) - res.failed
     print(f"fleet: {len(res.rows)} logs, {ok} ok, {res.failed} failed; ran {res.ran} in "
           f"{res.wall_s:.1f} s on {res.engine} ({res.flights_per_s:.2f} flights/s)")
+    assumed: dict[tuple[str, str], int] = {}
+    for r in res.rows:
+        if r.get("status") == "ok":
+            key = (r.get("aircraft", ""), r.get("pack", ""))
+            assumed[key] = assumed.get(key, 0) + 1
+    for (aircraft, pack), n in assumed.items():     # what the runs assumed, as offline says
+        print(f"  assumed ({n} flights): aircraft {aircraft}; pack {pack}")
     for name, path in res.files.items():
         print(f"  {name}: {path}")
     for r in res.rows:

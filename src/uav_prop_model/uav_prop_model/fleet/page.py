@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..estimation.pack_health import REPLACE_CAPACITY_FRACTION, REPLACE_RULE, PackHealth
+from ..estimation.pack_health import (REPLACE_CAPACITY_FRACTION, REPLACE_RULE, PackHealth,
+                                      flight_series)
 
 CSS = ("body{font-family:sans-serif;margin:1.5em;max-width:1100px}"
        "table{border-collapse:collapse;margin:0.5em 0 1.5em}"
@@ -49,13 +50,7 @@ def pack_figure(h: PackHealth) -> str:
     plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(11, 3.6))
     for a, which in zip(ax, ("capacity", "resistance")):
-        xs, ys, ss = [], [], []
-        for k, f in enumerate(h.flights):
-            lik = f.capacity_likelihood() if which == "capacity" else f.resistance_likelihood()
-            if lik is not None:
-                xs.append(k)
-                ys.append(lik[0])
-                ss.append(lik[1])
+        xs, ys, ss, _ = flight_series(h.flights, which)
         a.errorbar(xs, ys, yerr=ss, fmt="C0o", ms=3, lw=0.8,
                    label="each flight's data (±1σ)")
         _trend_line(a, h, which)
@@ -111,7 +106,8 @@ def _flights_table(rows: list[dict]) -> str:
             ("within 2σ", "soc_2sigma_coverage", "{:.1%}"),
             ("capacity [Ah]", "pack_capacity_ah", "{:.3f}"),
             ("resistance [x]", "pack_resistance_scale", "{:.2f}"),
-            ("wall [s]", "wall_s", "{:.1f}")]
+            ("wall [s]", "wall_s", "{:.1f}"), ("assumed pack", "pack", "{}"),
+            ("assumed aircraft", "aircraft", "{}")]
     head = "<tr>" + "".join(f"<th>{c}</th>" for c, _, _ in cols) + "</tr>"
     body = "".join("<tr>" + "".join(
         f"<td class='l'>{html.escape(str(r.get(k) or ''))}</td>" if spec == "{}" else
