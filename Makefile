@@ -16,7 +16,7 @@ MISSION ?= docile
 SPEED ?= 0
 COLCON_FLAGS := --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF
 
-.PHONY: help setup build test demo reproduce figures bags bench bench-mavlink bench-offline figures-check fleet soak mutation realdata clean lock
+.PHONY: help setup build test demo reproduce figures bags bench bench-mavlink bench-offline figures-check fleet soak mutation faults realdata clean lock
 
 help:
 	@echo "make demo      the main job: paper UAV, docile mission, full DDS graph (MISSION=dynamic, SPEED=<x real time>|0 fast)"
@@ -29,6 +29,7 @@ help:
 	@echo "make bench-mavlink  MAVLink bridge latency, throughput, 30-min flight bridge vs ROS"
 	@echo "make bench-offline  offline runner on bags/docile next to its bag-I/O floor (x real time, ratio)"
 	@echo "make soak      long fuzz + 10-hour simulated flight"
+	@echo "make faults    the faults of issue 27 flown through the estimator: valid share, beyond 2 sigma, confident wrong, time to flag (out/faults.json)"
 	@echo "make mutation  inject known bugs into a copy of the tree: do the tests/soak catch them?"
 	@echo "make fleet     uav_prop fleet on the 21 M100 flights (1 vs 2 Dask workers, figures vs make realdata) and a simulated fleet of known pack ageing (5 packs x 40 flights), out/fleet/"
 	@echo "make realdata  the estimator on 21 real DJI M100 flights (nameplate only), then the real flights with their flight condition and aircraft files (issue 23), out/realdata/"
@@ -73,6 +74,9 @@ bench-offline: $(STAMP_BUILD)
 
 soak: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.soak
+
+faults: $(STAMP_BUILD)
+	@$(ENV) cd $(ROOT) && mkdir -p out && python -m uav_prop_model.bench.fault_cases --json out/faults.json
 
 mutation: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.bench.mutation --root $(ROOT)

@@ -1,0 +1,287 @@
+"""The faults of issue 27, each flown through the whole estimator and judged against the truth.
+
+    python -m uav_prop_model.bench.fault_cases [--only NAME ...] [--json F]
+
+Each case flies the docile mission through mission -> PropulsionProcessor -> BatterySim ->
+EstimatorProcessor (the nodes' message processors, 10 Hz) with one fault injected into what the
+estimator receives, or one event (a restart, a swap, a time jump) between the simulator and the
+estimator. The truth is the simulated pack (its own capacity and resistance, not the
+estimator's configuration). "Confident wrong" = valid, status OK and |SOC error| > 2 sigma.
+
+Printed per case: outputs, valid share, share of valid outputs beyond 2 sigma (target <= 10 %),
+valid outputs beyond 4 sigma with status OK (target 0), confident-wrong outputs, the largest
+valid error, and the first time after the fault's onset that the output stopped saying OK
+(target: within 60 s where the fault is observable). The simulator shares the estimator's
+circuit equations, so these figures are a sanity check of the fault handling, not proof of the
+model; the real flights are `make realdata`'s.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..forecast.mission import Mission
+from ..ros import conversions as cv
+from ..ros.battery_sim_node import BatterySimProcessor
+from ..ros.estimator_node import EstimatorMsgProcessor
+from ..ros.propulsion_node import PropulsionMsgProcessor
+
+RATE_HZ = 10.0      # flight condition rate
+OK = 0              # EnduranceEstimate.STATUS_OK
+START_UP = ("converging", "no load")    # not OK for the start-up's own reasons, not a flag
+
+
+@dataclass
+class Row:
+    t: float
+    soc: float
+    soc_std: float
+    valid: bool
+    status: int
+    text: str
+    truth: float
+
+
+@dataclass
+class Run:
+    """One simulated flight with hooks: the estimator sees what the hook makes of each sample."""
+    mission: str = "docile"
+    est_params: dict | None = None
+    sim_params: dict | None = None
+    rows: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self.m = Mission.builtin(self.mission)
+        self.prop = PropulsionMsgProcessor()
+        self.sim = BatterySimProcessor(self.sim_params)
+        self.est = EstimatorMsgProcessor(self.est_params)
+        self.t = 0.0            # stamps (sim time)
+        self.t_mission = 0.0    # where in the mission
+        self.hold: list = []    # (msg) held back for a burst
+
+    def _keep(self, out, truth: float, t: float) -> None:
+        e = out.endurance if out is not None else None
+        if e is not None:
+            self.rows.append(Row(t, e.soc, e.soc_std, bool(e.valid), int(e.status),
+                                 e.status_text, truth))
+
+    def fly(self, seconds: float, hook=None, arrival=None, until_soc: float = -1.0) -> "Run":
+        """Fly the mission on (looping) for ``seconds``; ``hook(msg, t)`` edits or drops (None)
+        a measured sample; ``arrival(t)`` -> None (deliver now) or the time it is received."""
+        for _ in range(int(round(seconds * RATE_HZ))):
+            t = self.t
+            f = self.m.sample(self.t_mission % self.m.duration_s)
+            fc = cv.make_flight_condition(t + 1e-3, f.airspeed_mps, f.climb_rate_mps,
+                                          f.altitude_m)
+            ps = self.prop.on_flight_condition(fc, t)
+            self.est.on_propulsion(ps, t)
+            for meas, truth in self.sim.on_propulsion(ps, t):
+                if hook is not None:
+                    meas = hook(meas, t)
+                    if meas is None:
+                        continue
+                self.prop.on_battery(meas, t)
+                self._deliver(meas, truth.percentage, t, arrival)
+            self._keep(self.est.check_staleness(t), self.sim.soc, t)
+            self.t += 1.0 / RATE_HZ
+            self.t_mission += 1.0 / RATE_HZ
+            if self.sim.soc <= until_soc:
+                break
+        return self
+
+    def _deliver(self, meas, truth: float, t: float, arrival) -> None:
+        if arrival is None:
+            self._keep(self.est.on_battery(meas, t), truth, t)
+            return
+        self.hold.append((meas, truth))
+        t_rx = arrival(t)
+        if t_rx is not None:
+            for m, tr in self.hold:
+                self._keep(self.est.on_battery(m, t_rx), tr, t_rx)
+            self.hold = []
+
+    def rest(self, seconds: float, rate_hz: float = 10.0) -> "Run":
+        """On the ground, motors off: the pack's rest voltage at 0 A (the simulator's OCV
+        plus its noise-free relaxation is left out: a rested pack)."""
+        v = self.sim.circuit.open_circuit_voltage_v(self.sim.x)
+        for _ in range(int(round(seconds * rate_hz))):
+            msg = cv.make_battery_state(self.t, v, 0.0)
+            self._keep(self.est.on_battery(msg, self.t), self.sim.soc, self.t)
+            self.t += 1.0 / rate_hz
+        self.sim.t = self.sim.next_sample_s = None
+        return self
+
+    def new_pack(self, soc: float, **sim) -> "Run":
+        self.sim = BatterySimProcessor({**(self.sim_params or {}), **sim, "initial_soc": soc})
+        return self
+
+    def restart(self, params: dict | None = None) -> "Run":
+        """The estimator node restarts (kill -9 and start again)."""
+        self.est = EstimatorMsgProcessor(params if params is not None else self.est_params)
+        return self
+
+
+def judge(name: str, rows: list[Row], onset_s: float, wall_s: float) -> dict:
+    """The case's figures (see the module docstring)."""
+    valid = [r for r in rows if r.valid]
+    z = [abs(r.soc - r.truth) / max(r.soc_std, 1e-9) for r in valid]
+    beyond2 = sum(x > 2.0 for x in z)
+    ok4 = sum(x > 4.0 and r.status == OK for x, r in zip(z, valid))
+    wrong = sum(x > 2.0 and r.status == OK for x, r in zip(z, valid))
+    after = [r for r in rows if r.t >= onset_s]
+    flagged = next((r for r in after if r.status != OK and not r.text.startswith(START_UP)),
+                   None)
+    worst = max(valid, key=lambda r: abs(r.soc - r.truth), default=None)
+    return {
+        "case": name, "outputs": len(rows),
+        "valid_pct": 100.0 * len(valid) / max(len(rows), 1),
+        "beyond_2sigma_pct": 100.0 * beyond2 / max(len(valid), 1),
+        "ok_beyond_4sigma": ok4, "confident_wrong": wrong,
+        "max_valid_error_pts": 100.0 * abs(worst.soc - worst.truth) if worst else math.nan,
+        "flagged_after_s": (flagged.t - onset_s) if flagged else math.nan,
+        "flag_text": flagged.text[:70] if flagged else "",
+        "wall_s": wall_s,
+    }
+
+
+def _offset(dv):
+    def hook(m, t):
+        m.voltage += dv
+        return m
+    return hook
+
+
+def _from(t0, hook):
+    return lambda m, t: hook(m, t) if t >= t0 else m
+
+
+def _drift(m, t):
+    if 60.0 <= t:
+        m.voltage += 1e-3 * min(t - 60.0, 600.0)
+    return m
+
+
+def _scale(m, t):
+    m.current *= 1.25
+    return m
+
+
+def _flip(m, t):
+    m.current = -m.current
+    return m
+
+
+def _regen(m, t):
+    if 300.0 <= t < 330.0:
+        m.current = 5.0        # ROS sign: charging is positive
+    return m
+
+
+def _future_once(m, t):
+    if abs(t - 300.0) < 0.05:
+        m.header.stamp = cv.s_to_stamp(t + 1e6)
+    return m
+
+
+def case_runs(tmp: Path) -> dict:
+    """name -> (callable returning (Run, onset_s))."""
+    sf = str(tmp / "state.json")
+
+    def ground_swap():
+        r = Run().fly(3000.0, until_soc=0.30).rest(60.0)
+        onset = r.t
+        r.new_pack(0.50).rest(60.0)
+        r.t_mission = 0.0
+        return r.fly(900.0), onset
+
+    def hot_swap():
+        r = Run().fly(300.0)
+        r.new_pack(1.0)
+        return r.fly(600.0), 300.0
+
+    def swap_down():
+        r = Run(est_params={"state_file": sf}).fly(3000.0, until_soc=0.80)
+        onset = r.t
+        r.restart().new_pack(0.45)
+        return r.fly(600.0), onset
+
+    def restart_no_state():
+        r = Run().fly(300.0)
+        return r.restart().fly(900.0), 300.0
+
+    def no_sag():
+        r = Run()
+
+        def flat(m, t):
+            m.voltage = round(r.sim.circuit.open_circuit_voltage_v(r.sim.x), 2)
+            return m
+        return r.fly(1500.0, flat), 0.0
+
+    def bursts():
+        return Run().fly(600.0, arrival=lambda t: t if abs(t - round(t)) < 0.05 else None), 0.0
+
+    return {
+        "offset +0.3 V at 70 %": lambda: (Run(sim_params={"initial_soc": 0.7})
+                                          .fly(900.0, _offset(0.3)), 0.0),
+        "offset -0.3 V at 70 %": lambda: (Run(sim_params={"initial_soc": 0.7})
+                                          .fly(900.0, _offset(-0.3)), 0.0),
+        "drift +1 mV/s for 10 min": lambda: (Run().fly(1500.0, _drift), 60.0),
+        "nameplate 6.6 Ah, pack 4.5 Ah": lambda: (Run(sim_params={"capacity_scale": 4.5 / 6.6})
+                                                  .fly(3000.0, until_soc=0.05), 0.0),
+        "current scale x1.25": lambda: (Run().fly(1500.0, _scale), 0.0),
+        "sign flip from 300 s": lambda: (Run().fly(1200.0, _from(300.0, _flip)), 300.0),
+        "restart without state at 300 s": restart_no_state,
+        "stamp 1e6 s ahead once": lambda: (Run().fly(900.0, _future_once), 300.0),
+        "ground swap 30 % -> 50 %": ground_swap,
+        "hot swap in flight": hot_swap,
+        "swap while down 0.8 -> 0.45": swap_down,
+        "regen -5 A for 30 s": lambda: (Run().fly(600.0, _regen), 300.0),
+        "bursts of 10 per second": bursts,
+        "battery at 1 kHz": lambda: (Run(sim_params={"rate_hz": 1000.0}).fly(120.0), 0.0),
+        "flown to 5 %": lambda: (Run().fly(6000.0, until_soc=0.05), 0.0),
+        "pack 30 % below nameplate": lambda: (Run(sim_params={"capacity_scale": 0.7})
+                                              .fly(6000.0, until_soc=0.05), 0.0),
+        "no sag (voltage = OCV)": no_sag,
+        "pad 60 s then flight": lambda: (Run().rest(60.0).fly(600.0), 0.0),
+        "nominal": lambda: (Run().fly(1500.0), math.inf),
+    }
+
+
+COLUMNS = [("case", "{:<32}"), ("outputs", "{:>7}"), ("valid_pct", "{:>6.1f}"),
+           ("beyond_2sigma_pct", "{:>7.1f}"), ("ok_beyond_4sigma", "{:>6}"),
+           ("confident_wrong", "{:>6}"), ("max_valid_error_pts", "{:>6.1f}"),
+           ("flagged_after_s", "{:>7.1f}"), ("flag_text", " {}")]
+HEAD = ("case", "outputs", "valid%", ">2sig%", "OK>4s", "c.wrong", "maxerr", "flag s", "flag text")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.fault_cases",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", nargs="*", default=None, help="cases whose name contains any of these")
+    ap.add_argument("--json", default="", help="write the figures to this file")
+    a = ap.parse_args(argv)
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = case_runs(Path(tmp))
+        print(" ".join(f"{h:>7}" if i else f"{h:<32}" for i, h in enumerate(HEAD)))
+        for name, make in cases.items():
+            if a.only and not any(s in name for s in a.only):
+                continue
+            t0 = time.perf_counter()
+            run, onset = make()
+            res = judge(name, run.rows, onset, time.perf_counter() - t0)
+            results.append(res)
+            print(" ".join(fmt.format(res[k]) for k, fmt in COLUMNS), flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(results, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
