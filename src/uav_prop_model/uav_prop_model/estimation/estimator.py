@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import replace
 
 from ..params import changed_at_runtime, validate_all
@@ -36,10 +37,10 @@ from .inputs import EstimatorInputs
 from .aircraft_terms import InFlightTerms
 from .model_trust import ModelTrust
 from .pack_health import HISTORY_SECTION, OnboardHistory
+from .reinit import Restarts
 from .outputs import OutputBuilder, UsedSample
 from .results import Outputs
 from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSample, stamp_or
-from .state_file import saved_section
 from .state_persistence import StatePersistence
 from .status import FilterCounts, assumptions_diag, ekf_diag, output_status
 
@@ -49,7 +50,7 @@ NAN = math.nan
 MODEL_CURRENT_CORR_S = 60.0  # correlation time of a model current's error (ModelTrust's sigma)
 
 
-class EstimatorProcessor:
+class EstimatorProcessor(Restarts):
     """Battery (+ propulsion) samples in -> filter state / endurance / battery estimate.
 
     The parts (see the module docstring): ``inputs``, ``faults``, ``filter``, ``forecast``,
@@ -124,54 +125,12 @@ class EstimatorProcessor:
         self._used = UsedSample()
         self._notes: list[str] = []
         self._input_bad = False
+        self._measured_charge: deque = deque()   # (stamp, charge [C]) of measured samples
         self.inputs.reset()
         self.faults.reset()
         self.trust.reset()
         self.outputs.reset()
         self.forecast.reset()
-
-    def reset(self, reason: str) -> None:
-        """Start over (time jumped back, or the filter became unusable); counted, said."""
-        self.resets += 1
-        self.last_reset_reason = reason
-        self.state.restart_time_line()
-        self._fresh_state()
-        self.inputs.restart()
-
-    def _resume(self) -> None:
-        f = self.filter
-        self.terms.resume(saved_section(self.p.state_file, "aircraft_terms"))
-        self.history.resume(saved_section(self.p.state_file, HISTORY_SECTION))
-        snap = self.state.load(f.cfg_hash, f.n_states, f.adaptive)
-        if snap is None:
-            return
-        why = f.set_state(snap)
-        self.outputs.restore_power(snap.extra.get("power", {}))
-        self.state.resumed_from(snap, why)
-
-    def _reinit_pack(self, why: str, in_flight: bool = False) -> None:
-        """Another pack (swap, hot plug, swapped while down) or a corrected current sign
-        (``in_flight``: the same pack, its load seen): start the filter over from this
-        sample's voltage; counted and said."""
-        self.pack_reinits += 1
-        self._restart_filter(why, in_flight, f"{why}: re-initialised from the voltage")
-        self.state.cancel_resume()
-        self.faults.clear_pack_fault()
-
-    def _restart_filter(self, why: str, in_flight: bool, note: str) -> None:
-        """A new filter from the next voltage (PackFilter.restart); the reason kept, said."""
-        self.last_reset_reason = why
-        self.filter.restart(in_flight)
-        self._t_batt = None
-        self._notes.append(note)
-
-    def _guard(self) -> None:
-        """A filter whose state or covariance broke (PackFilter.broken) starts over."""
-        why = self.filter.broken()
-        if why:
-            self.nan_guard_hits += 1
-            self.filter_resets += 1
-            self._restart_filter(why, True, f"EKF re-initialised ({why})")
 
     def on_propulsion(self, msg: PropulsionSample, t_s: float,
                       arrival_s: float | None = None) -> None:
@@ -244,13 +203,11 @@ class EstimatorProcessor:
         choice = self.inputs.choose_current(r, t, self.faults,
                                             self.filter.arbiter(r.voltage_v))
         if choice.reinit:
-            self._reinit_pack(choice.reinit, in_flight=True)
+            self._sign_corrected(choice.reinit, t)
         if choice.note:
             self._notes.append(choice.note)
         current, source = choice.current_a, choice.source
-        v_pred = self.filter.predicted_voltage(current) if r.voltage_ok and \
-            current is not None else NAN      # (NaN before the filter is initialised)
-        swap = self.faults.swap_check(msg, r, current, v_pred)
+        swap = self.faults.swap_check(msg, r, current, self.filter)
         if swap == "absent":
             r = replace(r, voltage_reason="battery not present (BatteryState.present false)")
         elif swap:
@@ -311,12 +268,13 @@ class EstimatorProcessor:
             if source == "model":   # the model current's stated error: sigma grows with it
                 f.inflate_soc_variance(self.trust.current_var_a2(current, r.voltage_v) * dt *
                                        MODEL_CURRENT_CORR_S)
+            self._count_charge(t, current * dt, source)
             ok, v_pred = f.correct(r.voltage_v, current)
             if not ok:
                 self._gate_rejected(r.voltage_v, v_pred, after_resume)
         if not f.initialized:
             r = self.faults.pack_checks(msg, r, current, f.circuit, f.params.cells_series)
-            f.initialize(r.voltage_v, current)
+            f.initialize(r.voltage_v, current, t)
             self.history.new_flight(t)
             v_pred = NAN
         self._used = UsedSample(v_meas, v_pred, current, source)
@@ -328,18 +286,6 @@ class EstimatorProcessor:
         out = self._outputs(t)
         self.state.maybe_save(t, self.snapshot)
         return out
-
-    def _gate_rejected(self, voltage_v: float, v_pred: float, after_resume: bool) -> None:
-        """The Mahalanobis gate rejected this voltage (``v_pred`` predicted): after a resume
-        the pack was swapped while down (re-initialised), else said and not valid."""
-        if after_resume:
-            self._reinit_pack(f"first sample after the resume ({voltage_v:.2f} V vs "
-                              f"{v_pred:.2f} V predicted) rejected by the gate: "
-                              "pack swapped while down?")
-        else:
-            self._notes.append(f"voltage {voltage_v:.2f} V rejected by the "
-                               f"Mahalanobis gate (NIS {self.filter.ekf.nis:.3g})")
-            self._input_bad = True
 
     def _outputs(self, t: float, force: bool = False) -> Outputs:
         out = Outputs(self.outputs.filter_state(t, self._used))

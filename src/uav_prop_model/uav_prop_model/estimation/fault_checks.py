@@ -21,8 +21,8 @@ the estimator's loop reacts (current source, re-initialisation, status).
   the voltage or holds it) is a sign flip. Evidence must persist for ``window_s`` before a fault
   is declared and for ``window_s`` of agreement before it is cleared (no flapping).
 * :class:`SwapDetector` -- battery swap / hot plug: ``present`` False -> True after it was
-  True, a change of ``serial_number``, or a voltage step at rest current that the filter's
-  prediction cannot explain.
+  True, a change of ``serial_number``, or a step of the voltage against the filter's
+  prediction (beyond ``k_sigma`` of its sigma) that the current's change cannot explain.
 * :func:`cell_count_check` -- a voltage (plus I R_i) that is below the configured pack's empty
   voltage per cell but a plausible charged voltage for fewer cells (3S in a 4S
   configuration), or a ``cell_voltage`` array of another length.
@@ -191,16 +191,21 @@ class CurrentCheck:
 
 
 class SwapDetector:
-    """Battery swap / hot plug from BatteryState ``present``, ``serial_number`` and a
-    voltage step at rest current."""
+    """Battery swap / hot plug from BatteryState ``present``, ``serial_number`` and a step of
+    the voltage innovation (the measured voltage against the filter's prediction) at a
+    steady current."""
 
     def __init__(self, cells_series: int, rest_current_a: float = 1.0,
-                 step_v_per_cell: float = 0.1, confirm_samples: int = 5):
+                 step_v_per_cell: float = 0.1, confirm_samples: int = 5,
+                 k_sigma: float = 3.0):
         self.cells = int(cells_series)
         self.rest_current_a = float(rest_current_a)
         self.step_v = float(step_v_per_cell) * self.cells
         self.confirm_samples = int(confirm_samples)   # a one-sample glitch is not a swap
-        self._steps = 0
+        self.k_sigma = float(k_sigma)
+        self._steps = self._off = 0        # samples confirming a step / off the prediction
+        self._jumped = False
+        self._fit = (math.nan, math.nan)   # (innovation [V], current [A]) of the last fit
         self.swaps = 0
         self.last_reason = ""
         self._seen_present = False
@@ -213,13 +218,37 @@ class SwapDetector:
         return self._serial
 
     def observe(self, voltage_v: float, discharge_current_a: float, predicted_v: float,
-                present: bool = True, serial: str = "") -> str:
+                present: bool = True, serial: str = "", predicted_std_v: float = math.nan
+                ) -> str:
         """'' or why this sample belongs to another pack than the filter's state.
 
-        ``predicted_v`` = the filter's terminal voltage for this current (NaN if unknown);
-        ``confirm_samples`` rested samples in a row more than ``step_v_per_cell`` x cells
-        away from it are a swap.
+        ``predicted_v`` = the filter's terminal voltage for this current (NaN if unknown),
+        ``predicted_std_v`` its 1-sigma (the innovation's, NaN: only the fixed step counts).
+        A sample *fits* when its innovation is within ``k_sigma`` sigma and ``step_v_per_cell``
+        x cells. Another pack is ``confirm_samples`` samples in a row that do not fit, one of
+        the first ``confirm_samples`` off the prediction an innovation *step* from the last
+        fit by as much, all at a current within ``rest_current_a`` of the last fit's (the
+        current did not make the step: at rest on the ground, or in steady flight for a hot
+        swap). A slow drift of the innovation (a rested pack relaxing after a deep
+        discharge, a model error) never steps, so it is not a swap; a swap on the ground to
+        a pack of any SOC the prediction's sigma can tell apart is.
         ``present`` False after a True is reported as 'absent' (the caller rejects it)."""
+        why = self._present_or_serial(present, serial)
+        if why == "absent":
+            return why
+        if not why and self._innovation_steps(voltage_v, discharge_current_a, predicted_v,
+                                              predicted_std_v):
+            why = (f"voltage {voltage_v:.2f} V at {discharge_current_a:.2f} A vs "
+                   f"{predicted_v:.2f} V predicted (+/- {predicted_std_v:.3f} V): a step of "
+                   f"the innovation held for {self._steps} samples")
+        if why:
+            self._steps, self._off, self._jumped = 0, 0, False
+            self._fit = (math.nan, math.nan)
+            self.swaps += 1
+            self.last_reason = why
+        return why
+
+    def _present_or_serial(self, present: bool, serial: str) -> str:
         why = ""
         if present:
             if self._absent:
@@ -232,19 +261,26 @@ class SwapDetector:
             if self._serial and serial != self._serial:
                 why = f"serial number {self._serial!r} -> {serial!r}"
             self._serial = serial
-        step = math.isfinite(predicted_v) and math.isfinite(discharge_current_a) and \
-            abs(discharge_current_a) < self.rest_current_a and \
-            abs(voltage_v - predicted_v) > self.step_v
-        self._steps = self._steps + 1 if step else 0
-        if not why and self._steps >= self.confirm_samples:
-            why = (f"voltage {voltage_v:.2f} V at rest ({discharge_current_a:.2f} A) vs "
-                   f"{predicted_v:.2f} V predicted (step > {self.step_v:.2f} V for "
-                   f"{self._steps} samples)")
-        if why:
-            self._steps = 0
-            self.swaps += 1
-            self.last_reason = why
         return why
+
+    def _innovation_steps(self, v: float, i: float, v_pred: float, std: float) -> bool:
+        """True when this sample confirms a step of the innovation (see observe)."""
+        if not (math.isfinite(v_pred) and math.isfinite(i) and math.isfinite(v)):
+            return False
+        nu = v - v_pred
+        tol = self.k_sigma * std if math.isfinite(std) and std > 0.0 else math.inf
+        if abs(nu) <= min(tol, self.step_v):
+            self._fit, self._steps, self._jumped, self._off = (nu, i), 0, False, 0
+            return False
+        nu_fit, i_fit = self._fit
+        steady = abs(i - i_fit) < self.rest_current_a    # NaN (no fit yet): False
+        if not self._jumped and self._off < self.confirm_samples and steady:
+            # within the first samples off the prediction: did the innovation step?
+            self._jumped = abs(nu - nu_fit) > min(tol, self.step_v)
+        self._off += 1
+        self._jumped = self._jumped and steady
+        self._steps = self._steps + 1 if self._jumped else 0
+        return self._steps >= self.confirm_samples
 
 
 def cell_count_check(ocv_lower_v: float, cells_series: int, ocv_per_cell,

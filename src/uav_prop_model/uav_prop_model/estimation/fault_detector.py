@@ -35,7 +35,8 @@ class FaultDetector:
     def set_pack(self, cells_series: int, rest_current_threshold_a: float) -> None:
         """A (new) pack: the swap detector for its cell count."""
         self.swap = SwapDetector(cells_series, rest_current_threshold_a,
-                                 self.p.swap_step_v_per_cell)
+                                 self.p.swap_step_v_per_cell,
+                                 k_sigma=self.p.swap_innovation_k_sigma)
 
     def reset(self) -> None:
         """Start over (the estimator's fresh state)."""
@@ -72,11 +73,15 @@ class FaultDetector:
         return self.swap.serial_number
 
     def swap_check(self, msg: BatterySample, r: BatteryCheck, current: float | None,
-                   predicted_v: float) -> str:
-        """SwapDetector on this sample: '' | 'absent' | why it is another pack."""
+                   filt) -> str:
+        """SwapDetector on this sample against the filter's prediction for this current and
+        its sigma (``filt``: PackFilter.prediction): '' | 'absent' | why it is another
+        pack."""
+        v_pred, std = filt.prediction(current) if r.voltage_ok and current is not None \
+            else (NAN, NAN)
         return self.swap.observe(r.voltage_v, NAN if current is None else current,
-                                 predicted_v, bool(msg.present),
-                                 str(msg.serial_number or ""))
+                                 v_pred, bool(msg.present), str(msg.serial_number or ""),
+                                 std)
 
     def pack_checks(self, msg: BatterySample, r: BatteryCheck, current: float, circuit,
                     cells_series: int) -> BatteryCheck:

@@ -30,6 +30,7 @@ from ..params import Settings
 from .estimator_params import NODE_NAME
 from .fault_checks import published_soc_sigma, soc_sigma_floor
 from .input_checks import Limits, finite
+from .reinit import GIVEN, LOADED, REST, STATE, Anchor
 from .samples import BatterySample
 from .state_file import Snapshot, config_hash
 
@@ -156,13 +157,19 @@ class PackFilter:
     def reset(self) -> None:
         """A fresh filter: SOC from ``initial_soc`` (NaN: from the first voltage)."""
         soc0 = self.p.initial_soc
-        self.ekf = self._make_filter(None if math.isnan(soc0) else soc0)
+        self._soc_given = not math.isnan(soc0)
+        self.ekf = self._make_filter(soc0 if self._soc_given else None)
         self._i_hold_a = NAN                     # current of the last predict step
+        self._i_a = NAN                          # current of the last update
+        self.anchor = Anchor()                   # what the SOC rests on (reinit.Anchor)
 
-    def restart(self, in_flight: bool) -> None:
+    def restart(self, in_flight: bool, why: str = "re-initialised") -> None:
         """A new filter initialised from the next voltage; ``in_flight``: after the load has
-        been seen (the adaptive filter's RC pairs then start settled under load)."""
+        been seen (the adaptive filter's RC pairs then start settled under load); ``why``:
+        the event, which the anchor names."""
         self.ekf = self._make_filter(None, in_flight)
+        self._soc_given = False
+        self.anchor.pending_why = why
 
     def reconfigure(self, changed: dict) -> None:
         """Runtime changes of the filter's settings (its ``runtime_changeable`` keys)."""
@@ -203,8 +210,39 @@ class PackFilter:
     def inflate_soc_variance(self, var_c2: float) -> None:
         self.ekf.inflate_soc_variance(var_c2)
 
-    def initialize(self, voltage_v: float, current: float) -> None:
+    def initialize(self, voltage_v: float, current: float, t_s: float = NAN) -> None:
+        """The filter from this sample (``initial_soc`` or the voltage); the anchor says
+        which: a loaded voltage holds its sag's error in the sigma until a rest."""
         self.ekf.initialize(voltage_v, current)
+        self._i_a = current
+        kind = GIVEN if self._soc_given else \
+            REST if abs(current) < self.cfg.rest_current_threshold_a else LOADED
+        self.anchor.started(kind, t_s)
+
+    def prediction(self, current: float) -> tuple[float, float]:
+        """(the terminal voltage the filter predicts for ``current`` [V], its 1-sigma as of
+        the last update [V]); NaNs before the filter can say."""
+        e = self.ekf
+        if not e.initialized:
+            return NAN, NAN
+        var = e.innovation_var_v2
+        return e.predicted_voltage_v(current), math.sqrt(var) if var > 0.0 else NAN
+
+    def anchor_floor(self) -> float:
+        """The SOC sigma a loaded anchor leaves now (reinit.Anchor.floor; 0 otherwise)."""
+        e = self.ekf
+        if not (self.anchor.loaded and e.initialized):
+            return 0.0
+        return self.anchor.floor(self.circuit, e.charges_c, e.soc, self._i_a,
+                                 self.acfg.load_model_sigma_rel)
+
+    def _earn_anchor(self, current: float) -> None:
+        e = self.ekf
+        self.anchor.maybe_earned(self.circuit, e.charges_c, e.soc, current,
+                                 self.acfg.load_model_sigma_rel,
+                                 self.cfg.rest_current_threshold_a,
+                                 max(self.p.voltage_calibration_std_v,
+                                     self.cfg.measurement_noise_v))
 
     def correct(self, voltage_v: float, current: float) -> tuple[bool, float]:
         """The voltage update: (False when the Mahalanobis gate rejected it, the terminal
@@ -212,6 +250,9 @@ class PackFilter:
         update computes that prediction itself (``last_predicted_voltage_v``, the same
         floats as ``predicted_voltage``), so it is not computed twice."""
         e = self.ekf
+        self._i_a = current
+        if self.anchor.loaded:
+            self._earn_anchor(current)
         if self.adaptive:
             ok = e.update(voltage_v, current)
             return ok, e.last_predicted_voltage_v
@@ -285,8 +326,9 @@ class PackFilter:
     def soc_sigma(self) -> float:
         """Published SOC sigma (fault_checks.published_soc_sigma, as bench.sigma_coverage
         measures)."""
-        return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
-                                   self.p.voltage_calibration_std_v)
+        return math.hypot(published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
+                                              self.p.voltage_calibration_std_v),
+                          self.anchor_floor())
 
     def endurance_and_bounds(self, power: float, p_lo: float, p_hi: float):
         """(result at SOC and ``power``, lower bound: SOC - k sigma at the high power, upper
@@ -300,7 +342,8 @@ class PackFilter:
             qb, qcp, qcs = e.charges_c
             sig_q = e.qb_sigma_c
         lo_q, hi_q = c.charge_at_soc(0.0), c.charge_at_soc(1.0)
-        sig_q = math.hypot(sig_q, self.soc_floor() * (hi_q - lo_q))   # calibration floor
+        sig_q = math.hypot(sig_q, math.hypot(self.soc_floor(), self.anchor_floor())
+                           * (hi_q - lo_q))   # calibration floor, a loaded anchor's
         dq = self.cfg.bounds_k_sigma * sig_q
         res, lo, hi = endurance_quasi_steady(
             c, ((qb, qcp, qcs), (min(max(qb - dq, lo_q), hi_q), qcp, qcs),
@@ -337,6 +380,8 @@ class PackFilter:
             x[3] = float(ad.get("capacity_scale", x[3]))
             x[4] = float(ad.get("resistance_scale", x[4]))
             self.ekf.set_state(x, snap.P)
+            self.anchor.started(STATE, snap.stamp_s)
             return ""
         self.ekf.set_state(snap.x, snap.P)
+        self.anchor.started(STATE, snap.stamp_s)
         return self.ekf.restore_uncertainty(snap.extra.get("uncertainty"))

@@ -71,6 +71,10 @@ def output_status(t: float, t_valid_s: float, notes: list[str], current_source: 
         return OutputStatus(E.STATUS_INITIALIZING, False, notes + [
             f"converging (SOC sigma {sigma:.3f})"])
     status = E.STATUS_OK
+    anchor_note = filt.anchor.note(t)   # not OK until a rest voltage confirmed it
+    if anchor_note:
+        notes.append(anchor_note)
+        status = E.STATUS_DEGRADED
     if faults.voltage_offset_v:
         notes.append(f"voltage offset +{faults.voltage_offset_v:.2f} V found (above the "
                      "full-charge OCV): subtracted, pack assumed full at that sample")
