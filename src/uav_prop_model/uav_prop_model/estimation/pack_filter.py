@@ -212,7 +212,8 @@ class PackFilter:
 
     def initialize(self, voltage_v: float, current: float, t_s: float = NAN) -> None:
         """The filter from this sample (``initial_soc`` or the voltage); the anchor says
-        which: a loaded voltage holds its sag's error in the sigma until a rest."""
+        which: a rest voltage is an OCV, a loaded voltage holds its sag's error in the
+        sigma until a rest voltage confirms it."""
         self.ekf.initialize(voltage_v, current)
         self._i_a = current
         kind = GIVEN if self._soc_given else \
@@ -237,12 +238,17 @@ class PackFilter:
                                  self.acfg.load_model_sigma_rel)
 
     def _earn_anchor(self, current: float) -> None:
+        """A rest voltage after a loaded anchor (reinit.Anchor.maybe_earned): the loaded
+        voltages' error (the floor of the last loaded sample) goes into the filter's SOC
+        variance, so this rest voltage, independent of the sag, can correct the SOC."""
         e = self.ekf
-        self.anchor.maybe_earned(self.circuit, e.charges_c, e.soc, current,
-                                 self.acfg.load_model_sigma_rel,
-                                 self.cfg.rest_current_threshold_a,
-                                 max(self.p.voltage_calibration_std_v,
-                                     self.cfg.measurement_noise_v))
+        floor = self.anchor_floor()      # at the last sample's current
+        if self.anchor.maybe_earned(self.circuit, e.charges_c, e.soc, current,
+                                    self.acfg.load_model_sigma_rel,
+                                    self.cfg.rest_current_threshold_a,
+                                    max(self.p.voltage_calibration_std_v,
+                                        self.cfg.measurement_noise_v)):
+            e.inflate_soc_variance((floor * self.circuit.capacity_c) ** 2)
 
     def correct(self, voltage_v: float, current: float) -> tuple[bool, float]:
         """The voltage update: (False when the Mahalanobis gate rejected it, the terminal
@@ -250,9 +256,9 @@ class PackFilter:
         update computes that prediction itself (``last_predicted_voltage_v``, the same
         floats as ``predicted_voltage``), so it is not computed twice."""
         e = self.ekf
-        self._i_a = current
         if self.anchor.loaded:
             self._earn_anchor(current)
+        self._i_a = current
         if self.adaptive:
             ok = e.update(voltage_v, current)
             return ok, e.last_predicted_voltage_v

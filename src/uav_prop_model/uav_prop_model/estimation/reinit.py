@@ -79,8 +79,8 @@ class Anchor:
         """'' or what the status says while the SOC rests on loaded voltages."""
         if not self.loaded:
             return ""
-        return (f"SOC from a loaded voltage since {t_s - self.since_s:.0f} s ({self.why}): "
-                "not confirmed by a rest voltage, its sag's error in the sigma")
+        return (f"SOC from the voltage under load for {t_s - self.since_s:.0f} s "
+                f"({self.why}): not confirmed at rest, the sag's error in the sigma")
 
 
 class Restarts:
