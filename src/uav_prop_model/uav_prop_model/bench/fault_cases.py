@@ -126,6 +126,22 @@ class Run:
         self.est = EstimatorMsgProcessor(params if params is not None else self.est_params)
         return self
 
+    def relax(self, seconds: float) -> "Run":
+        """Landed, motors off: the simulator's own pack at 0 A (its RC pairs relax, so the
+        rest voltage rises, with the sensor's noise), unlike ``rest``'s constant OCV; the
+        estimator gets no propulsion samples (the model is stale on the ground)."""
+        from uav_prop_msgs.msg import PropulsionState
+        for _ in range(int(round(seconds * RATE_HZ))):
+            t = self.t
+            ps = PropulsionState()
+            ps.header.stamp = cv.s_to_stamp(t)
+            ps.predicted_discharge_current_a, ps.valid = 0.0, True
+            for meas, truth in self.sim.on_propulsion(ps, t):
+                self._deliver(meas, truth.percentage, t, None)
+            self._keep(self.est.check_staleness(t), self.sim.soc, t)
+            self.t += 1.0 / RATE_HZ
+        return self
+
 
 def judge(name: str, rows: list[Row], onset_s: float, wall_s: float) -> dict:
     """The case's figures (see the module docstring)."""
@@ -223,6 +239,10 @@ def case_runs(tmp: Path) -> dict:
             return m
         return r.fly(1500.0, flat), 0.0
 
+    def landed_relaxing():
+        r = Run().fly(6000.0, until_soc=0.05)
+        return r.relax(120.0), r.t
+
     def bursts():
         return Run().fly(600.0, arrival=lambda t: t if abs(t - round(t)) < 0.05 else None), 0.0
 
@@ -249,6 +269,7 @@ def case_runs(tmp: Path) -> dict:
                                               .fly(6000.0, until_soc=0.05), 0.0),
         "no sag (voltage = OCV)": no_sag,
         "pad 60 s then flight": lambda: (Run().rest(60.0).fly(600.0), 0.0),
+        "landed at 5 %, relaxing 120 s": landed_relaxing,
         "nominal": lambda: (Run().fly(1500.0), math.inf),
     }
 
