@@ -216,7 +216,8 @@ def test_px4_current_sentinel_falls_back_to_model():
     def hook(meas, t):
         meas.current = -1.0
         return meas
-    fl = Flight(est_params={"initial_soc_sigma": 0.02}).run(30.0, hook)
+    # 60 s: started under load, the sag's error is in the sigma (issue 27): valid after ~35 s
+    fl = Flight(est_params={"initial_soc_sigma": 0.02}).run(60.0, hook)
     e = fl.endurance[-1][1]
     assert "current from model" in e.status_text and "sentinel" in e.status_text
 

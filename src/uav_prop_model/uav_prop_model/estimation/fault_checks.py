@@ -197,13 +197,15 @@ class SwapDetector:
 
     def __init__(self, cells_series: int, rest_current_a: float = 1.0,
                  step_v_per_cell: float = 0.1, confirm_samples: int = 5,
-                 k_sigma: float = 3.0):
+                 k_sigma: float = 3.0, confirm_s: float = 0.4):
         self.cells = int(cells_series)
         self.rest_current_a = float(rest_current_a)
         self.step_v = float(step_v_per_cell) * self.cells
         self.confirm_samples = int(confirm_samples)   # a one-sample glitch is not a swap
         self.k_sigma = float(k_sigma)
+        self.confirm_s = float(confirm_s)   # ... and this long (stamps): rate-independent
         self._steps = self._off = 0        # samples confirming a step / off the prediction
+        self._run = [math.nan, 0.0]        # (stamp of the step, sum of its innovations)
         self._jumped = False
         self._fit = (math.nan, math.nan)   # (innovation [V], current [A]) of the last fit
         self.swaps = 0
@@ -218,8 +220,8 @@ class SwapDetector:
         return self._serial
 
     def observe(self, voltage_v: float, discharge_current_a: float, predicted_v: float,
-                present: bool = True, serial: str = "", predicted_std_v: float = math.nan
-                ) -> str:
+                present: bool = True, serial: str = "", predicted_std_v: float = math.nan,
+                t_s: float = math.nan) -> str:
         """'' or why this sample belongs to another pack than the filter's state.
 
         ``predicted_v`` = the filter's terminal voltage for this current (NaN if unknown),
@@ -229,7 +231,8 @@ class SwapDetector:
         the first ``confirm_samples`` off the prediction an innovation *step* from the last
         fit by as much, all at a current within ``rest_current_a`` of the last fit's (the
         current did not make the step: at rest on the ground, or in steady flight for a hot
-        swap). A slow drift of the innovation (a rested pack relaxing after a deep
+        swap), for ``confirm_s`` of stamps ``t_s`` too (a fast input's samples are not
+        evidence of their own), their mean still a step from the last fit. A slow drift of the innovation (a rested pack relaxing after a deep
         discharge, a model error) never steps, so it is not a swap; a swap on the ground to
         a pack of any SOC the prediction's sigma can tell apart is.
         ``present`` False after a True is reported as 'absent' (the caller rejects it)."""
@@ -237,7 +240,7 @@ class SwapDetector:
         if why == "absent":
             return why
         if not why and self._innovation_steps(voltage_v, discharge_current_a, predicted_v,
-                                              predicted_std_v):
+                                              predicted_std_v, t_s):
             why = (f"voltage {voltage_v:.2f} V at {discharge_current_a:.2f} A vs "
                    f"{predicted_v:.2f} V predicted (+/- {predicted_std_v:.3f} V): a step of "
                    f"the innovation held for {self._steps} samples")
@@ -263,7 +266,8 @@ class SwapDetector:
             self._serial = serial
         return why
 
-    def _innovation_steps(self, v: float, i: float, v_pred: float, std: float) -> bool:
+    def _innovation_steps(self, v: float, i: float, v_pred: float, std: float,
+                          t_s: float) -> bool:
         """True when this sample confirms a step of the innovation (see observe)."""
         if not (math.isfinite(v_pred) and math.isfinite(i) and math.isfinite(v)):
             return False
@@ -277,10 +281,15 @@ class SwapDetector:
         if not self._jumped and self._off < self.confirm_samples and steady:
             # within the first samples off the prediction: did the innovation step?
             self._jumped = abs(nu - nu_fit) > min(tol, self.step_v)
+            self._run = [t_s, 0.0]
         self._off += 1
         self._jumped = self._jumped and steady
         self._steps = self._steps + 1 if self._jumped else 0
-        return self._steps >= self.confirm_samples
+        self._run[1] += nu if self._jumped else 0.0
+        t0, nu_sum = self._run
+        held = not math.isfinite(t_s) or t_s - t0 >= self.confirm_s - 1e-6
+        return self._steps >= self.confirm_samples and held and \
+            abs(nu_sum / self._steps - nu_fit) > min(tol, self.step_v)
 
 
 def cell_count_check(ocv_lower_v: float, cells_series: int, ocv_per_cell,

@@ -81,7 +81,7 @@ class FaultDetector:
             else (NAN, NAN)
         return self.swap.observe(r.voltage_v, NAN if current is None else current,
                                  v_pred, bool(msg.present), str(msg.serial_number or ""),
-                                 std)
+                                 std, msg.stamp_s)
 
     def pack_checks(self, msg: BatterySample, r: BatteryCheck, current: float, circuit,
                     cells_series: int) -> BatteryCheck:

@@ -26,7 +26,7 @@ REST = "rest voltage"
 LOADED = "loaded voltage"
 GIVEN = "initial_soc"
 STATE = "state file"
-CHARGE_WINDOW_S = 120.0      # the charge of the last samples kept for a sign correction
+CHARGE_WINDOW_S = 600.0      # at most this long of measured charge kept (current_check_window_s)
 
 
 class Anchor:
@@ -115,15 +115,20 @@ class Restarts:
         self.faults.clear_pack_fault()
 
     def _sign_corrected(self, why: str, t: float) -> None:
-        """A current sign flip declared (the same pack): the state is kept -- the charge
-        drawn is known but for the samples that went in with the wrong sign, so the SOC
-        sigma is widened by twice their charge (the current check's window; with no model
-        to compare, its sag window too); counted and said."""
+        """A current sign flip declared (the same pack). Found against the model, within the
+        current check's window: the state is kept -- the charge drawn is known but for the
+        samples that went in with the wrong sign, so the SOC sigma is widened by twice
+        their charge. Found without a model (its sag window, a minute of a state driven by
+        the wrong sign, its parameters too): started over from the voltage under load, the
+        RC pairs settled (a loaded anchor). Counted and said."""
+        cc = self.faults.current_check.s
+        if not self.inputs.model_fresh(t):
+            self._reinit_pack(why, in_flight=True)
+            return
         self.pack_reinits += 1
         self.last_reset_reason = why
-        cc = self.faults.current_check.s
-        span = cc.window_s + (0.0 if self.inputs.model_fresh(t) else cc.sag_window_s)
-        q = sum(dq for ts, dq in self._measured_charge if ts >= t - span - 1e-9)
+        span = cc.window_s + 1.0     # the evidence held window_s (and a sample) before
+        q = sum(dq for ts, dq in self._measured_charge if ts >= t - span)
         self.filter.inflate_soc_variance((2.0 * q) ** 2)
         self._notes.append(f"{why}: the state kept, SOC sigma widened by the "
                            f"{q:.0f} C counted with the wrong sign")
