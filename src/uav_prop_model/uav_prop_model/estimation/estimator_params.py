@@ -102,11 +102,6 @@ PARAMS: dict[str, Param] = {
     "swap_step_v_per_cell": Param(0.1, "a rested sample this far (per cell) from the filter's "
                                   "predicted voltage is another pack (swap / hot plug): "
                                   "re-initialised from the rest voltage", "V", 0.01, 5.0),
-    "swap_innovation_k_sigma": Param(3.0, "a step of the voltage against the filter's "
-                                     "prediction by this many of its sigmas (at a steady "
-                                     "current, held for 5 samples) is another pack: a swap "
-                                     "on the ground to a pack of any SOC the prediction can "
-                                     "tell apart", "-", 1.0, 100.0),
     "voltage_calibration_std_v": Param(0.02, "1-sigma calibration uncertainty of the voltage "
                                        "sensor; the published SOC sigma is at least "
                                        "this / dOCV/dSOC (an offset below the full-charge "

@@ -35,8 +35,7 @@ class FaultDetector:
     def set_pack(self, cells_series: int, rest_current_threshold_a: float) -> None:
         """A (new) pack: the swap detector for its cell count."""
         self.swap = SwapDetector(cells_series, rest_current_threshold_a,
-                                 self.p.swap_step_v_per_cell,
-                                 k_sigma=self.p.swap_innovation_k_sigma)
+                                 self.p.swap_step_v_per_cell, k_sigma=self.p.gate_sigma)
 
     def reset(self) -> None:
         """Start over (the estimator's fresh state)."""
@@ -75,8 +74,9 @@ class FaultDetector:
     def swap_check(self, msg: BatterySample, r: BatteryCheck, current: float | None,
                    filt) -> str:
         """SwapDetector on this sample against the filter's prediction for this current and
-        its sigma (``filt``: PackFilter.prediction): '' | 'absent' | why it is another
-        pack."""
+        its sigma (``filt``: PackFilter.prediction), a step as large as the gate rejects
+        (``gate_sigma``): '' | 'absent' | why it is another pack."""
+        self.swap.k_sigma = self.p.gate_sigma     # (changeable at runtime)
         v_pred, std = filt.prediction(current) if r.voltage_ok and current is not None \
             else (NAN, NAN)
         return self.swap.observe(r.voltage_v, NAN if current is None else current,
