@@ -111,6 +111,15 @@ def test_offline_on_an_imported_arducopter_log_forecasts_its_own_mission(tmp_pat
     html = (tmp_path / "rep" / "report.html").read_text()
     assert "no plan forecast in the bag" not in html
     assert (tmp_path / "rep" / "forecast.png").stat().st_size > 1000
+    # the landing SOC is drawn against what happened: the coulomb count at the flight's end
+    from uav_prop_model.report.data import load
+    from uav_prop_model.report.metrics import coulomb_count, soc_at_landing
+    d = load(res.out)
+    d.coulomb = coulomb_count(d, 5.2)
+    soc, what = soc_at_landing(d)
+    end = d.coulomb["soc"][-1]
+    assert what.startswith("coulomb count at the end of the flight")
+    assert 0.0 < soc < 1.0 and soc >= end - 1e-9       # the flight ends before the log does
 
 
 def _domain() -> int:

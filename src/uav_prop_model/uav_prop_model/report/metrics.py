@@ -239,6 +239,31 @@ def coulomb_count(d: ReportData, capacity_ah: float) -> dict | None:
                      f"({soc0:.1%} at {t0:.0f} s), nameplate {capacity_ah:g} Ah"}
 
 
+def soc_at_landing(d: ReportData) -> tuple[float, str] | None:
+    """What the SOC was at the end of the flight part (:func:`flight_mask`), the reference the
+    plan forecast's landing SOC is drawn against: the truth where the bag has one, else the
+    coulomb count, else the last valid estimate; (SOC, what it is) or None."""
+    e = d.series[ENDURANCE]
+    sources = []
+    if d.has(TRUTH):
+        sources.append((d.series[TRUTH]["t"], d.series[TRUTH]["soc"], "true SOC (sim)"))
+    if d.coulomb is not None:
+        sources.append((d.coulomb["t"], d.coulomb["soc"], "coulomb count"))
+    ok = (e["valid"] > 0.5) & np.isfinite(e["soc"])
+    sources.append((e["t"][ok], e["soc"][ok], "last valid estimate"))
+    for t, soc, what in sources:
+        t, soc = np.asarray(t, float), np.asarray(soc, float)
+        fin = np.isfinite(soc)
+        if fin.sum() < 2:
+            continue
+        air = flight_mask(d, t[fin])
+        k = np.nonzero(air)[0]
+        if k.size:
+            t_end = float(t[fin][k[-1]])
+            return float(soc[fin][k[-1]]), f"{what} at the end of the flight ({t_end / 60:.1f} min)"
+    return None
+
+
 def finite_or_none(v):
     """JSON-safe float (NaN/inf -> None)."""
     return float(v) if v is not None and math.isfinite(v) else None

@@ -18,7 +18,7 @@ import numpy as np
 
 from .data import (BATTERY, ENDURANCE, ESTIMATOR_STATE, FORECAST, NAVIGATION, PROPULSION,
                    TRUTH, ReportData)
-from .metrics import NO_SPEED, flight_mask, speed_known, truth_reserve_time_s
+from .metrics import NO_SPEED, flight_mask, soc_at_landing, speed_known, truth_reserve_time_s
 
 EARTH_RADIUS_M = 6_371_000.0
 
@@ -310,7 +310,8 @@ def fig_track(d: ReportData, out: Path) -> str:
 
 
 def fig_forecast(d: ReportData, out: Path) -> str:
-    """Landing SOC and the point of no return along the flight, each where it is finite."""
+    """Landing SOC and the point of no return along the flight, each where it is finite; the
+    landing SOC against what happened (:func:`~.metrics.soc_at_landing`)."""
     if not d.has(FORECAST):
         return "no plan forecast in the bag (/uav_prop/plan_forecast)"
     f = d.series[FORECAST]
@@ -331,6 +332,9 @@ def fig_forecast(d: ReportData, out: Path) -> str:
     for ax, (ylabel, (mid, lo, hi), colour, label) in zip(axes[:, 0], rows):
         ax.fill_between(t, lo, hi, color=colour, alpha=0.2, label="bounds")
         ax.plot(t, mid, "-", color=colour, lw=1, label=label)
+        if colour == "C2" and (actual := soc_at_landing(d)) is not None:
+            ax.axhline(100 * actual[0], color="k", ls="--", lw=1,
+                       label=f"what happened: {100 * actual[0]:.1f} %, {actual[1]}")
         _ylim(ax, mid, lo, hi, lo=0.0)
         ax.set_ylabel(ylabel)
         ax.legend(loc="upper right", fontsize=8)
