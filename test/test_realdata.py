@@ -65,6 +65,17 @@ def test_metrics_on_a_synthetic_flight_with_known_answers():
     # windows of 20 s from 50 s to landing: 50..310 -> 13, minus 90-110 with the dip
     assert len(ph.steady_windows) == 12 and (90.0, 110.0) not in ph.steady_windows
     assert m["endurance_slope"] == pytest.approx(-0.8, rel=1e-9)
+    assert m["n_valid_far_off"] == 0                        # 0.03 is within 0.05
+
+
+def test_valid_outputs_far_off_counted_anywhere_in_the_flight():
+    """Issue 27: no valid output more than 0.05 and 2 sigma from the coulomb count."""
+    d = synthetic()
+    k = (d.est_t_s >= 200.0) & (d.est_t_s < 210.0)          # 50 outputs, valid, sigma 0.01
+    d.soc[k] += 0.05                                        # error 0.08 there
+    d.soc[(d.est_t_s >= 60.0) & (d.est_t_s < 70.0)] += 0.05  # not valid there: not counted
+    m, _ = rm.flight_metrics(d, CAP_AH, ocv_linear)
+    assert m["n_valid_far_off"] == 50
 
 
 def test_missing_phases_give_nan_with_a_reason():

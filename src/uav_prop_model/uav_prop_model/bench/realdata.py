@@ -283,6 +283,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"realdata: {len(res['flights'])} flights, "
           f"{' '.join('-p ' + f for f in res['parameters'])}, {res['wall_s']:.1f} s wall")
     print(table(res))
+    far = {k: v["metrics"].get("n_valid_far_off", 0) for k, v in res["flights"].items()}
+    print(f"valid in-flight outputs > {rm.FAR_OFF_SOC:g} and 2 sigma from the coulomb count: "
+          f"{sum(far.values())} ({', '.join(f'{k} {n}' for k, n in far.items() if n) or 'none'})")
     print(f"results: {Path(a.out) / 'results.json'}")
     return 0
 

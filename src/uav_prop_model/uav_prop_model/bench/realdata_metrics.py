@@ -26,6 +26,8 @@ Metrics (each NaN, with a note, when its phase is absent from the log):
   take-off (its last output at or before ``t_takeoff``, else its first output).
 * ``soc_2sigma_coverage``: fraction of those in-flight outputs with
   ``|soc - soc_cc| <= 2 soc_std`` (issue 12 target: >= 0.90).
+* ``n_valid_far_off`` (extra, not in the table): valid in-flight outputs more than
+  ``FAR_OFF_SOC`` (0.05) and 2 soc_std from the coulomb count (issue 27 target: 0 anywhere).
 * ``voltage_rmse_airborne_v``: RMSE of EstimatorState ``predicted_voltage_v`` (the
   one-step prediction before the update) minus ``measured_voltage_v`` over the airborne
   samples from take-off (samples without a prediction -- the first one -- are skipped).
@@ -67,6 +69,7 @@ STEADY_WINDOW_S = 20.0
 STEADY_POWER_TOL = 0.10
 STEADY_SMOOTH_S = 5.0
 MIN_WINDOW_OUTPUTS = 10
+FAR_OFF_SOC = 0.05
 
 METRICS = ("valid_frac_airborne", "soc_rmse_vs_coulomb", "soc_2sigma_coverage",
            "voltage_rmse_airborne_v", "soc_rest_gap", "endurance_slope")
@@ -271,6 +274,8 @@ def flight_metrics(d: FlightData, capacity_ah: float,
             m["soc_rmse_vs_coulomb"] = _rmse(err)
             sd = d.soc_std[fl]
             m["soc_2sigma_coverage"] = float(np.mean(np.abs(err) <= 2.0 * sd))
+            far = (np.abs(err) > FAR_OFF_SOC) & (np.abs(err) > 2.0 * sd) & (d.valid[fl] > 0.5)
+            m["n_valid_far_off"] = int(far.sum())
             m["soc_at_takeoff"], m["coulomb_from_s"] = soc_0, t_0
             m["charge_drawn_ah"] = float(charge_drawn_c(d, t_0, ph.t_landing_s)) / 3600.0
     ts = d.state_t_s
