@@ -97,6 +97,8 @@ class StampMonitor:
 
 # ----------------------------------------------------------------------------- rates
 MIN_ARRIVALS_FOR_RATE = 5   # arrivals before the observed period of an input counts
+MAX_DELIVERY_JITTER_S = 2.0  # [s] most delivery lateness the staleness rule tolerates (a
+#                              link that batches more than this is reported stale)
 
 
 @dataclass
@@ -105,8 +107,16 @@ class InputMonitor:
 
     Stale = silent for more than ``stale_factor`` x the larger of the configured expected
     period and the *observed* one (median inter-arrival time of the recent window, from
-    ``MIN_ARRIVALS_FOR_RATE`` arrivals on): a 1 Hz sensor is not stale between its samples
-    with the 10 Hz default, and no period parameter needs touching for inputs at 1-50 Hz.
+    ``MIN_ARRIVALS_FOR_RATE`` arrivals on) + the observed delivery jitter: a 1 Hz sensor is
+    not stale between its samples with the 10 Hz default, and no period parameter needs
+    touching for inputs at 1-50 Hz.
+
+    Delivery jitter (:meth:`stamped`): for successive samples with increasing stamps, how much
+    longer the arrival gap was than the stamp gap (a sample that waited), the largest over the
+    recent window, at most ``MAX_DELIVERY_JITTER_S``. Samples stamped at 10 Hz but delivered
+    once a second in bursts have 0.9 s of it, so the input is not stale between the bursts
+    (it was: "silent 0.30 s" while its data was complete); a real silence has a stamp gap as
+    long as its arrival gap and adds nothing.
     """
 
     name: str
@@ -123,6 +133,8 @@ class InputMonitor:
     _arrivals: collections.deque = field(default_factory=collections.deque)
     _intervals_sorted: list = field(default_factory=list)   # the window's gaps, ascending
     _observed_period_s: float = NAN
+    _last_stamped: tuple = (NAN, NAN)         # (stamp, arrival) of the last new stamp
+    _lateness: collections.deque = field(default_factory=collections.deque)
 
     @property
     def observed_period_s(self) -> float:
@@ -137,8 +149,25 @@ class InputMonitor:
         return max(self.expected_period_s, obs) if finite(obs) else self.expected_period_s
 
     @property
+    def jitter_s(self) -> float:
+        """Delivery jitter [s]: the largest lateness of the recent window (see the class)."""
+        return min(max(self._lateness, default=0.0), MAX_DELIVERY_JITTER_S)
+
+    @property
     def stale_after_s(self) -> float:
-        return self.stale_factor * self.period_s
+        return self.stale_factor * self.period_s + self.jitter_s
+
+    def stamped(self, stamp_s: float, arrival_s: float) -> None:
+        """A sample with a new (increasing) header stamp arrived at ``arrival_s``: its
+        lateness against the previous one (arrival gap - stamp gap, >= 0) enters the window."""
+        if not finite(stamp_s, arrival_s):
+            return
+        s0, a0 = self._last_stamped
+        if finite(s0, a0) and stamp_s > s0 and arrival_s >= a0:
+            self._lateness.append(max(0.0, (arrival_s - a0) - (stamp_s - s0)))
+            if len(self._lateness) > self.window:
+                self._lateness.popleft()
+        self._last_stamped = (float(stamp_s), float(arrival_s))
 
     def arrived(self, t_s: float) -> None:
         """A message arrived at (receive or stamp) time ``t_s``."""
@@ -197,6 +226,8 @@ class InputMonitor:
         self._arrivals.clear()
         self._intervals_sorted.clear()
         self._observed_period_s = NAN
+        self._lateness.clear()
+        self._last_stamped = (NAN, NAN)
 
     def summary(self, now_s: float) -> dict:
         rate = self.rate_hz()
@@ -205,6 +236,7 @@ class InputMonitor:
             f"{self.name}.expected_hz": 1.0 / self.expected_period_s,
             f"{self.name}.silence_s": self.silence_s(now_s),
             f"{self.name}.stale": self.is_stale(now_s),
+            f"{self.name}.delivery_jitter_s": self.jitter_s,
             f"{self.name}.received": self.received,
             f"{self.name}.accepted": self.accepted,
             f"{self.name}.rejected": self.rejected,

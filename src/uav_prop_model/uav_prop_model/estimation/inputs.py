@@ -16,8 +16,8 @@ from .fault_checks import IMPLAUSIBLE, OK, SIGN_FLIP
 from .fault_detector import FaultDetector
 from .model_trust import ModelTrust
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
-                            LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, BatteryCheck, DiagEntry,
-                            InputMonitor, StampMonitor, finite)
+                            LEVEL_STALE, LEVEL_WARN, NEW, OUT_OF_ORDER, BatteryCheck,
+                            DiagEntry, InputMonitor, StampMonitor, finite)
 from .samples import PropulsionSample
 
 NAN = math.nan
@@ -48,6 +48,12 @@ class CurrentChoice:
     source: str = ""              # measured | measured_sign_corrected | model | ''
     note: str = ""                # a current fault's note for the outputs
     reinit: str = ""              # why the filter must start over first ('' = no need)
+
+
+def _limit(mon: InputMonitor) -> str:
+    """What an input is stale after, said: '> 2 x 0.1 s' (+ its delivery jitter)."""
+    jit = f" + {mon.jitter_s:.2f} s delivery jitter" if mon.jitter_s >= 0.005 else ""
+    return f"> {mon.stale_factor:g} x {mon.period_s:.3g} s{jit}"
 
 
 class EstimatorInputs:
@@ -115,6 +121,8 @@ class EstimatorInputs:
         """The battery sample's stamp (input_checks.StampMonitor); a duplicate or
         out-of-order one is rejected, it and a jump forward (since ``last_stamp_s``) said."""
         kind = self.batt_stamps.classify(t)
+        if kind == NEW:
+            self.batt_in.stamped(t, self.arrival_s)    # its delivery jitter
         if kind in (DUPLICATE, OUT_OF_ORDER):
             self.batt_in.reject(f"{kind} stamp")
             notes.append(f"{kind.replace('_', '-')} stamp {t:.3f} s: sample ignored")
@@ -140,8 +148,7 @@ class EstimatorInputs:
         silence = self.batt_in.silence_s(now_s)
         t = last_stamp_s + silence if last_stamp_s is not None and math.isfinite(silence) \
             else now_s
-        return t, (f"battery input silent for {silence:.2f} s "
-                   f"(> {self.batt_in.stale_factor:g} x {self.batt_in.period_s:.3g} s)")
+        return t, f"battery input silent for {silence:.2f} s ({_limit(self.batt_in)})"
 
     def check_stamp_clock(self, t: float, t_s: float) -> None:
         """Header stamps that disagree with the node clock (a bag without --clock, sim time
@@ -237,8 +244,9 @@ class EstimatorInputs:
             lvl = LEVEL_STALE if stale else (LEVEL_WARN if mon.last_reason and
                                              mon.rejected > 0 and not mon.accepted
                                              else LEVEL_OK)
-            msg = (f"silent {mon.silence_s(now_s):.2f} s (> {mon.stale_factor:g} x "
-                   f"{mon.period_s:.3g} s)" if stale else f"{mon.rate_hz():.1f} Hz")
+            msg = (f"silent {mon.silence_s(now_s):.2f} s ({_limit(mon)})" if stale else
+                   f"{mon.rate_hz():.1f} Hz" + (f", delivered with {mon.jitter_s:.2f} s jitter"
+                                                if mon.jitter_s > mon.period_s else ""))
             out.append(DiagEntry(what, lvl, msg, mon.summary(now_s)))
         return out
 
