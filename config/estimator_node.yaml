@@ -46,6 +46,8 @@ estimator_node:
     frame_id: "battery"
     # expected period of the measured BatteryState; silent for more than 2x -> outputs invalid (STALE) [s]; allowed [0.001, 60] s
     battery_period_s: 0.1
+    # battery samples (by stamp) within 0.75 x this of the last filter step are averaged into one update (sample_window.py: a 1 kHz input is filtered like a 10 Hz one); 0 = every sample is an update [s]; allowed [0, 10] s
+    min_update_period_s: 0.1
     # expected period of PropulsionState; silent for more than 2x -> model current/power not used [s]; allowed [0.001, 60] s
     propulsion_period_s: 0.05
     # a stamp this much older than the previous one is a time jump back (bag loop, clock reset): the estimator resets [s]; allowed [0.001, 1e+06] s

@@ -3,7 +3,7 @@
 :class:`EstimatorProcessor` (no ROS, no clock; :mod:`.samples` in, :mod:`.results` out) is
 what the estimator node (``ros/estimator_node.py``), the bag runner and the bench run.
 
-* every measured battery sample (the node's ``battery`` topic) is one EKF step: predict over
+* every measured battery sample (``battery``; faster ones averaged) is one EKF step: predict over
   the time since the previous sample (header stamps; a gap longer than ``max_dt_s`` in
   sub-steps, ``PackFilter.predict_over``) with the current, correct with the terminal
   voltage. Current: the measured one when it is finite (``current_source: auto|measured``),
@@ -239,8 +239,10 @@ class EstimatorProcessor:
         held = self._admit(msg, t)
         if held is not None:
             return held
-        r = self.faults.corrected(check_battery(msg.voltage_v, msg.current_a,
-                                                self.filter.limits))
+        r = self.inputs.window.take(t, self.faults.corrected(
+            check_battery(msg.voltage_v, msg.current_a, self.filter.limits)))
+        if r is None:           # averaged into the next update (sample_window.py)
+            return Outputs(self.outputs.filter_state(t, self._used))
         choice = self.inputs.choose_current(r, t, self.faults,
                                             self.filter.arbiter(r.voltage_v))
         if choice.reinit:
@@ -352,16 +354,13 @@ class EstimatorProcessor:
         return out
 
     def check_staleness(self, now_s: float) -> Outputs | None:
-        """Clock-driven check (node timer): an invalid EnduranceEstimate when the battery
-        input has been silent for more than 2x its period; None while it is fresh (``now_s``
-        on the arrival clock, EstimatorInputs.silence: a stopped /clock cannot hide it)."""
+        """Clock-driven check (node timer): an invalid EnduranceEstimate while the battery
+        input is stale (EstimatorInputs.silence, on the arrival clock); None while fresh."""
         silent = self.inputs.silence(now_s, self._t_batt)
         if silent is None:
             return None
-        t, note = silent
-        self._input_bad = True
-        self._notes = [note]
-        return self._outputs(t, force=True)
+        self._input_bad, self._notes = True, [silent[1]]
+        return self._outputs(silent[0], force=True)
 
     def diagnostics(self, now_s: float) -> list[DiagEntry]:
         """Input rates/staleness, EKF innovation statistics and rejections, faults, resets,

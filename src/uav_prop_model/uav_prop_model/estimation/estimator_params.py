@@ -61,6 +61,10 @@ PARAMS: dict[str, Param] = {
     # ---- hardening (docs/hardening.md)
     "battery_period_s": Param(0.1, "expected period of the measured BatteryState; silent for "
                               "more than 2x -> outputs invalid (STALE)", "s", 0.001, 60.0),
+    "min_update_period_s": Param(0.1, "battery samples (by stamp) within 0.75 x this of the "
+                                 "last filter step are averaged into one update "
+                                 "(sample_window.py: a 1 kHz input is filtered like a 10 Hz "
+                                 "one); 0 = every sample is an update", "s", 0.0, 10.0),
     "propulsion_period_s": Param(0.05, "expected period of PropulsionState; silent for more "
                                  "than 2x -> model current/power not used", "s", 0.001, 60.0),
     "loop_jump_s": Param(1.0, "a stamp this much older than the previous one is a time jump "

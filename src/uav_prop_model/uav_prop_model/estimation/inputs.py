@@ -18,6 +18,7 @@ from .model_trust import ModelTrust
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, NEW, OUT_OF_ORDER, BatteryCheck,
                             DiagEntry, InputMonitor, StampMonitor, finite)
+from .sample_window import SampleWindow
 from .samples import PropulsionSample
 
 NAN = math.nan
@@ -73,6 +74,7 @@ class EstimatorInputs:
         self.stamp_offset_reports = 0
         self._offsets: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
         self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
+        self.window = SampleWindow(p.min_update_period_s)   # fast inputs averaged
         self.reset()
 
     def reset(self) -> None:
@@ -80,6 +82,7 @@ class EstimatorInputs:
         self.model: ModelSample | None = None
         self.flight: FlightCondition | None = None
         self.current_note = ""              # why the model current is used
+        self.window.clear()
 
     def restart(self) -> None:
         """Stamps restart (time jumped back): the monitors start over."""
@@ -123,6 +126,8 @@ class EstimatorInputs:
         kind = self.batt_stamps.classify(t)
         if kind == NEW:
             self.batt_in.stamped(t, self.arrival_s)    # its delivery jitter
+        else:
+            self.window.clear()     # (a duplicate's, a jump's samples are not averaged)
         if kind in (DUPLICATE, OUT_OF_ORDER):
             self.batt_in.reject(f"{kind} stamp")
             notes.append(f"{kind.replace('_', '-')} stamp {t:.3f} s: sample ignored")
