@@ -83,10 +83,12 @@ class CurrentCheck:
         self._since = math.nan
         self._hist: list[list] = []     # 1 s bins [t0, sum V, n, max I] (model-free test)
         self._run = [0, 0]          # samples of the present evidence, confirmed by the voltage
+        self._agrees = False        # this sample's current matched the model's as measured
 
     def reset(self) -> None:
         self.fault, self._evidence, self._since = OK, OK, math.nan
         self._run = [0, 0]          # samples of the present evidence, confirmed by the voltage
+        self._agrees = False
         self._hist.clear()
 
     def _voltage_says(self, i: float, i_alt: float, arbiter) -> int:
@@ -116,6 +118,7 @@ class CurrentCheck:
     def _classify(self, t: float, v: float, i: float, i_model: float | None,
                   p_model: float | None, arbiter=None) -> tuple[str, str, bool]:
         s = self.s
+        self._agrees = False
         if i_model is not None and math.isfinite(i_model) and abs(i_model) >= \
                 s.min_model_current_a:
             tol = max(s.abs_tol_a, s.rel_tol * abs(i_model))
@@ -126,7 +129,8 @@ class CurrentCheck:
                 p_txt = f", V x I {v * i:.0f} W vs {p_model:.0f} W"
                 p_ok = abs(v * i - p_model) <= tol * v
             what = f"measured {i:.2f} A vs model {i_model:.2f} A (tol {tol:.1f} A{p_txt})"
-            if abs(r) <= tol and p_ok:
+            self._agrees = abs(r) <= tol and p_ok
+            if self._agrees:
                 return OK, what, False
             if abs(rf) <= tol and abs(i) >= s.min_model_current_a:
                 return self._against_model(SIGN_FLIP, what, i, -i, arbiter)
@@ -182,6 +186,12 @@ class CurrentCheck:
             self.fault = ev
         if self.fault != OK:
             self.last_note = f"{self.fault}: {what}"
+        if self.fault == SIGN_FLIP and self._agrees:
+            # the flip ends (a brief negative current: regeneration, or a reading the voltage
+            # contradicted): the current agrees with the model as measured, -I would be the
+            # wrong sign; the model's current until the agreement has lasted the window
+            return CurrentVerdict(SIGN_FLIP, math.nan, f"{SIGN_FLIP} in doubt: {what} "
+                                  "agrees again; using the model", new)
         if self.fault == SIGN_FLIP:
             return CurrentVerdict(SIGN_FLIP, -current_a, f"{self.last_note}; using -I", new)
         if self.fault == IMPLAUSIBLE:

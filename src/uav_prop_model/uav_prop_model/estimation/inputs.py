@@ -22,6 +22,7 @@ from .sample_window import SampleWindow
 from .samples import PropulsionSample
 
 NAN = math.nan
+SIGN_SAMPLE_A = 1.0    # [A] a measured current beyond +/- this says which sign went in
 OFFSET_WINDOW = 100    # battery samples the stamp-clock offset is judged over (10 s at 10 Hz)
 
 
@@ -82,6 +83,7 @@ class EstimatorInputs:
         self.model: ModelSample | None = None
         self.flight: FlightCondition | None = None
         self.current_note = ""              # why the model current is used
+        self._flip_went_in = False          # 'charging' samples reached the filter as measured
         self.window.clear()
 
     def restart(self) -> None:
@@ -211,14 +213,21 @@ class EstimatorInputs:
             i = r.discharge_current_a
             if not (self.p.current_check and r.voltage_ok):
                 self._compare(t, r, i, fresh)
+                self._note_sign(i)
                 return CurrentChoice(i, "measured")
             m = self.model if fresh else None
             v = faults.check_current(t, r.voltage_v, i, m and m.current_a, m and m.power_w,
                                      arbiter)
-            if v.fault == SIGN_FLIP:
-                # the samples before the detection went in with the wrong sign
-                return CurrentChoice(v.current_a, "measured_sign_corrected", v.note,
-                                     "current sign flip detected" if v.new else "")
+            if v.fault == SIGN_FLIP and math.isfinite(v.current_a):
+                # re-initialised only when the samples before the detection went in with the
+                # wrong sign (not when the model's current replaced them: a brief negative
+                # current is then no damage to undo, and a restart would be)
+                reinit = "current sign flip detected" if v.new and self._flip_went_in else ""
+                self._flip_went_in = False
+                return CurrentChoice(v.current_a, "measured_sign_corrected", v.note, reinit)
+            if v.fault == SIGN_FLIP and fresh and mode != "measured":
+                self.current_note = v.note          # the flip in doubt: the model's current
+                return CurrentChoice(self.model_current_a(r.voltage_v), "model", v.note)
             if mode != "measured" and fresh and (v.fault == IMPLAUSIBLE or
                                                  (v.suspect and self.trust.trusted)):
                 # declared (by the voltage), or suspect by the voltage with a trusted model:
@@ -228,10 +237,20 @@ class EstimatorInputs:
                 return CurrentChoice(self.model_current_a(r.voltage_v), "model")
             if v.fault == OK and not v.suspect:
                 self._compare(t, r, i, fresh)
+            self._note_sign(i)
             return CurrentChoice(i, "measured", v.note if v.fault == IMPLAUSIBLE else "")
         if mode != "measured" and fresh:
             return CurrentChoice(self.model_current_a(r.voltage_v), "model")
         return CurrentChoice(None)
+
+    def _note_sign(self, current_a: float) -> None:
+        """A measured current goes into the filter: a 'charging' one (< -1 A) means a sign
+        flip declared later has wrong-sign samples to undo (re-initialise), a discharge
+        (> 1 A) that it has none (yet)."""
+        if current_a < -SIGN_SAMPLE_A:
+            self._flip_went_in = True
+        elif current_a > SIGN_SAMPLE_A:
+            self._flip_went_in = False
 
     def note_model_current(self, r: BatteryCheck, fault_note: str) -> None:
         """The model current is used for this sample: say why."""
