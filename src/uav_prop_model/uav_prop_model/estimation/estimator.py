@@ -63,6 +63,7 @@ class EstimatorProcessor:
         self.trust = ModelTrust(self.p)
         self.inputs = EstimatorInputs(self.p, self.trust)
         self.inputs.terms = self.terms = InFlightTerms(self.p)
+        self.inputs.pack = self.filter      # (the sag check holds its resistance)
         self.outputs = OutputBuilder(self.p, self.filter, self.inputs, self.forecast)
         self.state = StatePersistence(self.p, wall_clock)
         self.history = OnboardHistory(self.filter, self.faults)   # the packs' histories

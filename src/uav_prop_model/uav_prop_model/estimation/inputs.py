@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..params import Settings
 from .fault_checks import IMPLAUSIBLE, OK, SIGN_FLIP
@@ -18,6 +18,7 @@ from .model_trust import ModelTrust
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
                             LEVEL_STALE, LEVEL_WARN, NEW, OUT_OF_ORDER, BatteryCheck,
                             DiagEntry, InputMonitor, StampMonitor, finite)
+from .sag_check import SagCheck, hold_resistance_at_prior
 from .sample_window import SampleWindow
 from .samples import PropulsionSample
 
@@ -76,6 +77,8 @@ class EstimatorInputs:
         self._offsets: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
         self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
         self.window = SampleWindow(p.min_update_period_s)   # fast inputs averaged
+        self.sag = SagCheck()          # does the voltage sag with the current?
+        self.pack = None               # the estimator's PackFilter (set by the estimator)
         self.reset()
 
     def reset(self) -> None:
@@ -85,6 +88,7 @@ class EstimatorInputs:
         self.current_note = ""              # why the model current is used
         self._flip_went_in = False          # 'charging' samples reached the filter as measured
         self.window.clear()
+        self.sag.reset()
 
     def restart(self) -> None:
         """Stamps restart (time jumped back): the monitors start over."""
@@ -201,6 +205,23 @@ class EstimatorInputs:
 
     def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector,
                        arbiter=None) -> CurrentChoice:
+        """:meth:`_choose_current`, then the voltage's sag against the measured current
+        (sag_check.SagCheck): while it does not sag, said in the note, and the filter's
+        resistance is held at its prior (``pack``: the estimator's PackFilter)."""
+        choice = self._choose_current(r, t, faults, arbiter)
+        if not (r.voltage_ok and choice.source.startswith("measured")):
+            return choice
+        if self.pack is not None:
+            self.sag.r_i_ohm = self.pack.circuit.r_i_ohm
+        changed = self.sag.observe(t, r.voltage_v, choice.current_a)
+        if self.pack is not None:
+            hold_resistance_at_prior(self.pack.ekf, self.sag.reason, changed, r.voltage_v)
+        if not self.sag.reason:
+            return choice
+        return replace(choice, note="; ".join(n for n in (choice.note, self.sag.reason) if n))
+
+    def _choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector,
+                        arbiter=None) -> CurrentChoice:
         """The current for this sample (``current_source``; the current check's verdict,
         ``arbiter``: the filter's voltage test, PackFilter.arbiter). A measured current that
         passed the model-free checks is replaced by the model's only when the voltage
@@ -268,6 +289,10 @@ class EstimatorInputs:
             lvl = LEVEL_STALE if stale else (LEVEL_WARN if mon.last_reason and
                                              mon.rejected > 0 and not mon.accepted
                                              else LEVEL_OK)
+            if mon is self.batt_in and self.sag.reason and not stale:
+                out.append(DiagEntry(what, LEVEL_WARN, self.sag.reason,
+                                     {**mon.summary(now_s), **self.sag.values()}))
+                continue
             msg = (f"silent {mon.silence_s(now_s):.2f} s ({_limit(mon)})" if stale else
                    f"{mon.rate_hz():.1f} Hz" + (f", delivered with {mon.jitter_s:.2f} s jitter"
                                                 if mon.jitter_s > mon.period_s else ""))

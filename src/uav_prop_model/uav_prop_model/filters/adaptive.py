@@ -106,6 +106,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
     """
 
     N_STATES = 7
+    no_sag_reason = ""      # set while the voltage does not sag (estimation/sag_check.py)
     STATE_NAMES = ("u_c", "qcp_c", "qcs_c", "capacity_scale", "resistance_scale",
                    "voltage_bias_v", "slow_resistance_scale")
 
@@ -201,10 +202,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         return Q
 
     def update(self, voltage_v: float, current_a: float) -> bool:
-        """Measurement update with the terminal voltage; returns False if gated out.
-
-        The linearisation point is found on plain floats (the hot path): H = dh/dx =
-        (H0, H1, H2, 0, -I R_i, 1, 0) at x_i, P H with the zero columns left out."""
+        """Measurement update with the terminal voltage; returns False if gated out. Linearised
+        on plain floats (the hot path): H = dh/dx = (H0, H1, H2, 0, -I R_i, 1, 0) at x_i, P H
+        without its zero columns. Skipped under load while ``no_sag_reason`` (sag_check)."""
         c = self.circuit
         P0 = self.kf.P
         Pl = P0.tolist()
@@ -215,6 +215,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         h = c.terminal_voltage_of_node_v(vp, current_a, x0[4]) + x0[5]
         self.last_predicted_voltage_v = h
         nu = voltage_v - h
+        if self.no_sag_reason and abs(current_a) >= self._rest_a:
+            return True         # a loaded voltage that does not sag says nothing
         PH = [r[0] * h0 + r[1] * h1 + r[2] * h2 + r[4] * h4 + r[5] for r in Pl]
         hph = h0 * PH[0] + h1 * PH[1] + h2 * PH[2] + h4 * PH[4] + PH[5]
         r_dc = x0[4] * self._r_fast + x0[6] * self._r_slow
@@ -369,8 +371,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
 
     @property
     def slow_resistance_scale(self) -> float:
-        """k_s [-], the slow RC pair's resistance against the configured pack's (its time
-        constant k_s R_s C_s)."""
+        """k_s [-], the slow RC pair's resistance against the configured one (tau k_s R_s C_s)."""
         return float(self.kf.x[6, 0])
 
     @property
@@ -380,8 +381,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
 
     @property
     def charge_state(self) -> tuple[float, float, float]:
-        """(q_b, q_cp, q_cs) [C] of the aged pack (q_b = k_c u): the state of
-        ``BatteryCircuit(params.aged(k_c, k_r, k_s))``."""
+        """(q_b, q_cp, q_cs) [C] of the aged pack (q_b = k_c u): BatteryCircuit(aged params)'s."""
         u, qcp, qcs = self.charges_c
         return (u * self.capacity_scale, qcp, qcs)
 
