@@ -25,6 +25,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 from ..forecast.mission import Mission
 from ..ros import conversions as cv
@@ -226,6 +227,19 @@ def case_runs(tmp: Path) -> dict:
     def bursts():
         return Run().fly(600.0, arrival=lambda t: t if abs(t - round(t)) < 0.05 else None), 0.0
 
+    def pad_spin_up():
+        # on the pad, then the motors idling at a few A for 15 s before take-off (no flight
+        # condition yet: the model has nothing to say); then the flight
+        r = Run().rest(60.0)
+        onset = r.t
+        idle = SimpleNamespace(valid=True, predicted_discharge_current_a=3.0)
+        for _ in range(150):
+            for meas, truth in r.sim.on_propulsion(idle, r.t):
+                r._deliver(meas, truth.percentage, r.t, None)
+            r._keep(r.est.check_staleness(r.t), r.sim.soc, r.t)
+            r.t += 1.0 / RATE_HZ
+        return r.fly(600.0), onset
+
     return {
         "offset +0.3 V at 70 %": lambda: (Run(sim_params={"initial_soc": 0.7})
                                           .fly(900.0, _offset(0.3)), 0.0),
@@ -250,6 +264,7 @@ def case_runs(tmp: Path) -> dict:
         "no sag (voltage = OCV)": no_sag,
         "pad 60 s then flight": lambda: (Run().rest(60.0).fly(600.0), 0.0),
         "nominal": lambda: (Run().fly(1500.0), math.inf),
+        "pad, idle spin-up 3 A 15 s, flight": pad_spin_up,
     }
 
 

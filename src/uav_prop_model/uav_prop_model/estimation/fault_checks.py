@@ -85,6 +85,11 @@ class CurrentCheck:
         self._run = [0, 0]          # samples of the present evidence, confirmed by the voltage
         self._agrees = False        # this sample's current matched the model's as measured
 
+    @property
+    def quiet(self) -> bool:
+        """No current fault declared and none suspected now."""
+        return self.fault == OK and self._evidence == OK
+
     def reset(self) -> None:
         self.fault, self._evidence, self._since = OK, OK, math.nan
         self._run = [0, 0]          # samples of the present evidence, confirmed by the voltage

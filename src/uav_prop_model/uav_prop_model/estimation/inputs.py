@@ -209,13 +209,18 @@ class EstimatorInputs:
         (sag_check.SagCheck): while it does not sag, said in the note, and the filter's
         resistance is held at its prior (``pack``: the estimator's PackFilter)."""
         choice = self._choose_current(r, t, faults, arbiter)
-        if not (r.voltage_ok and choice.source.startswith("measured")):
-            return choice
+        if not (r.voltage_ok and choice.source == "measured" and faults.current_check.quiet):
+            if choice.source != "measured" or not faults.current_check.quiet:
+                self.sag.clear_window()     # a current in doubt says nothing about the sag
+            return self._with_sag_note(choice)
         if self.pack is not None:
             self.sag.r_i_ohm = self.pack.circuit.r_i_ohm
         changed = self.sag.observe(t, r.voltage_v, choice.current_a)
         if self.pack is not None:
             hold_resistance_at_prior(self.pack.ekf, self.sag.reason, changed, r.voltage_v)
+        return self._with_sag_note(choice)
+
+    def _with_sag_note(self, choice: CurrentChoice) -> CurrentChoice:
         if not self.sag.reason:
             return choice
         return replace(choice, note="; ".join(n for n in (choice.note, self.sag.reason) if n))

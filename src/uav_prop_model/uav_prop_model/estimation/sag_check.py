@@ -55,6 +55,12 @@ class SagCheck:
         self._blocks: collections.deque = collections.deque()   # (t, V, I) block means
         self._acc = [math.nan, 0.0, 0.0, 0]                      # t0, sum V, sum I, n
 
+    def clear_window(self) -> None:
+        """Forget the blocks, keep the verdict (a current in doubt: its samples are no
+        evidence of the voltage's sag either way)."""
+        self._blocks.clear()
+        self._acc = [math.nan, 0.0, 0.0, 0]
+
     def observe(self, t_s: float, voltage_v: float, current_a: float) -> bool:
         """One sample (measured voltage, measured discharge current); True when the verdict
         changed with it."""

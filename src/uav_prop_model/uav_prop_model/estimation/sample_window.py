@@ -61,7 +61,7 @@ class SampleWindow:
         if r.current_ok:
             self._n_i += 1
             self._sum_i += r.discharge_current_a
-        if t_s - self._t0 < COMPLETE_SHARE * self.period_s:
+        if t_s - self._t0 < COMPLETE_SHARE * self.period_s - 1e-9:   # (float stamps)
             return None
         out = self._mean(r)
         self.clear()
