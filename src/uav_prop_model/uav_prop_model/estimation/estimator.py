@@ -240,7 +240,7 @@ class EstimatorProcessor:
         held = self._admit(msg, t)
         if held is not None:
             return held
-        r = self.inputs.window.take(t, self.faults.corrected(
+        r = self.inputs.averaged(t, self.faults.corrected(
             check_battery(msg.voltage_v, msg.current_a, self.filter.limits)))
         if r is None:           # averaged into the next update (sample_window.py)
             return Outputs(self.outputs.filter_state(t, self._used))

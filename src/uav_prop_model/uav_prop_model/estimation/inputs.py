@@ -141,6 +141,14 @@ class EstimatorInputs:
             notes.append(f"time jumped forward {t - (last_stamp_s or t):.1f} s")
         return kind
 
+    def averaged(self, t: float, r: BatteryCheck) -> BatteryCheck | None:
+        """The sample to step the filter with (sample_window.SampleWindow), None when it went
+        into the window: then accepted here (a valid sample: the input is not silent)."""
+        out = self.window.take(t, r)
+        if out is None:
+            self.batt_in.accept(self.arrival_s)
+        return out
+
     def restarted_at(self, t: float) -> None:
         """After a reset for a jump back: the stamp ``t`` and this arrival start the new
         time line."""
