@@ -9,18 +9,21 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..params import Settings
 from .fault_checks import IMPLAUSIBLE, OK, SIGN_FLIP
 from .fault_detector import FaultDetector
 from .model_trust import ModelTrust
 from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
-                            LEVEL_STALE, LEVEL_WARN, OUT_OF_ORDER, BatteryCheck, DiagEntry,
-                            InputMonitor, StampMonitor, finite)
+                            LEVEL_STALE, LEVEL_WARN, NEW, OUT_OF_ORDER, BatteryCheck,
+                            DiagEntry, InputMonitor, StampMonitor, finite)
+from .sag_check import SagCheck, hold_resistance_at_prior
+from .sample_window import SampleWindow
 from .samples import PropulsionSample
 
 NAN = math.nan
+SIGN_SAMPLE_A = 1.0    # [A] a measured current beyond +/- this says which sign went in
 OFFSET_WINDOW = 100    # battery samples the stamp-clock offset is judged over (10 s at 10 Hz)
 
 
@@ -50,6 +53,12 @@ class CurrentChoice:
     reinit: str = ""              # why the filter must start over first ('' = no need)
 
 
+def _limit(mon: InputMonitor) -> str:
+    """What an input is stale after, said: '> 2 x 0.1 s' (+ its delivery jitter)."""
+    jit = f" + {mon.jitter_s:.2f} s delivery jitter" if mon.jitter_s >= 0.005 else ""
+    return f"> {mon.stale_factor:g} x {mon.period_s:.3g} s{jit}"
+
+
 class EstimatorInputs:
     """Input rates, staleness, stamps, the model's latest sample and the current choice
     (``trust``: the estimator's ModelTrust part, which the measured samples are shown to)."""
@@ -67,6 +76,9 @@ class EstimatorInputs:
         self.stamp_offset_reports = 0
         self._offsets: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
         self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
+        self.window = SampleWindow(p.min_update_period_s)   # fast inputs averaged
+        self.sag = SagCheck()          # does the voltage sag with the current?
+        self.pack = None               # the estimator's PackFilter (set by the estimator)
         self.reset()
 
     def reset(self) -> None:
@@ -74,6 +86,9 @@ class EstimatorInputs:
         self.model: ModelSample | None = None
         self.flight: FlightCondition | None = None
         self.current_note = ""              # why the model current is used
+        self._flip_went_in = False          # 'charging' samples reached the filter as measured
+        self.window.clear()
+        self.sag.reset()
 
     def restart(self) -> None:
         """Stamps restart (time jumped back): the monitors start over."""
@@ -115,12 +130,24 @@ class EstimatorInputs:
         """The battery sample's stamp (input_checks.StampMonitor); a duplicate or
         out-of-order one is rejected, it and a jump forward (since ``last_stamp_s``) said."""
         kind = self.batt_stamps.classify(t)
+        if kind == NEW:
+            self.batt_in.stamped(t, self.arrival_s)    # its delivery jitter
+        else:
+            self.window.clear()     # (a duplicate's, a jump's samples are not averaged)
         if kind in (DUPLICATE, OUT_OF_ORDER):
             self.batt_in.reject(f"{kind} stamp")
             notes.append(f"{kind.replace('_', '-')} stamp {t:.3f} s: sample ignored")
         elif kind == JUMP_FORWARD:
             notes.append(f"time jumped forward {t - (last_stamp_s or t):.1f} s")
         return kind
+
+    def averaged(self, t: float, r: BatteryCheck) -> BatteryCheck | None:
+        """The sample to step the filter with (sample_window.SampleWindow), None when it went
+        into the window: then accepted here (a valid sample: the input is not silent)."""
+        out = self.window.take(t, r)
+        if out is None:
+            self.batt_in.accept(self.arrival_s)
+        return out
 
     def restarted_at(self, t: float) -> None:
         """After a reset for a jump back: the stamp ``t`` and this arrival start the new
@@ -140,8 +167,7 @@ class EstimatorInputs:
         silence = self.batt_in.silence_s(now_s)
         t = last_stamp_s + silence if last_stamp_s is not None and math.isfinite(silence) \
             else now_s
-        return t, (f"battery input silent for {silence:.2f} s "
-                   f"(> {self.batt_in.stale_factor:g} x {self.batt_in.period_s:.3g} s)")
+        return t, f"battery input silent for {silence:.2f} s ({_limit(self.batt_in)})"
 
     def check_stamp_clock(self, t: float, t_s: float) -> None:
         """Header stamps that disagree with the node clock (a bag without --clock, sim time
@@ -187,6 +213,28 @@ class EstimatorInputs:
 
     def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector,
                        arbiter=None) -> CurrentChoice:
+        """:meth:`_choose_current`, then the voltage's sag against the measured current
+        (sag_check.SagCheck): while it does not sag, said in the note, and the filter's
+        resistance is held at its prior (``pack``: the estimator's PackFilter)."""
+        choice = self._choose_current(r, t, faults, arbiter)
+        if not (r.voltage_ok and choice.source == "measured" and faults.current_check.quiet):
+            if choice.source != "measured" or not faults.current_check.quiet:
+                self.sag.clear_window()     # a current in doubt says nothing about the sag
+            return self._with_sag_note(choice)
+        if self.pack is not None:
+            self.sag.r_i_ohm = self.pack.circuit.r_i_ohm
+        changed = self.sag.observe(t, r.voltage_v, choice.current_a)
+        if self.pack is not None:
+            hold_resistance_at_prior(self.pack.ekf, self.sag.reason, changed, r.voltage_v)
+        return self._with_sag_note(choice)
+
+    def _with_sag_note(self, choice: CurrentChoice) -> CurrentChoice:
+        if not self.sag.reason:
+            return choice
+        return replace(choice, note="; ".join(n for n in (choice.note, self.sag.reason) if n))
+
+    def _choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector,
+                        arbiter=None) -> CurrentChoice:
         """The current for this sample (``current_source``; the current check's verdict,
         ``arbiter``: the filter's voltage test, PackFilter.arbiter). A measured current that
         passed the model-free checks is replaced by the model's only when the voltage
@@ -199,14 +247,21 @@ class EstimatorInputs:
             i = r.discharge_current_a
             if not (self.p.current_check and r.voltage_ok):
                 self._compare(t, r, i, fresh)
+                self._note_sign(i)
                 return CurrentChoice(i, "measured")
             m = self.model if fresh else None
             v = faults.check_current(t, r.voltage_v, i, m and m.current_a, m and m.power_w,
                                      arbiter)
-            if v.fault == SIGN_FLIP:
-                # the samples before the detection went in with the wrong sign
-                return CurrentChoice(v.current_a, "measured_sign_corrected", v.note,
-                                     "current sign flip detected" if v.new else "")
+            if v.fault == SIGN_FLIP and math.isfinite(v.current_a):
+                # re-initialised only when the samples before the detection went in with the
+                # wrong sign (not when the model's current replaced them: a brief negative
+                # current is then no damage to undo, and a restart would be)
+                reinit = "current sign flip detected" if v.new and self._flip_went_in else ""
+                self._flip_went_in = False
+                return CurrentChoice(v.current_a, "measured_sign_corrected", v.note, reinit)
+            if v.fault == SIGN_FLIP and fresh and mode != "measured":
+                self.current_note = v.note          # the flip in doubt: the model's current
+                return CurrentChoice(self.model_current_a(r.voltage_v), "model", v.note)
             if mode != "measured" and fresh and (v.fault == IMPLAUSIBLE or
                                                  (v.suspect and self.trust.trusted)):
                 # declared (by the voltage), or suspect by the voltage with a trusted model:
@@ -216,10 +271,20 @@ class EstimatorInputs:
                 return CurrentChoice(self.model_current_a(r.voltage_v), "model")
             if v.fault == OK and not v.suspect:
                 self._compare(t, r, i, fresh)
+            self._note_sign(i)
             return CurrentChoice(i, "measured", v.note if v.fault == IMPLAUSIBLE else "")
         if mode != "measured" and fresh:
             return CurrentChoice(self.model_current_a(r.voltage_v), "model")
         return CurrentChoice(None)
+
+    def _note_sign(self, current_a: float) -> None:
+        """A measured current goes into the filter: a 'charging' one (< -1 A) means a sign
+        flip declared later has wrong-sign samples to undo (re-initialise), a discharge
+        (> 1 A) that it has none (yet)."""
+        if current_a < -SIGN_SAMPLE_A:
+            self._flip_went_in = True
+        elif current_a > SIGN_SAMPLE_A:
+            self._flip_went_in = False
 
     def note_model_current(self, r: BatteryCheck, fault_note: str) -> None:
         """The model current is used for this sample: say why."""
@@ -237,8 +302,13 @@ class EstimatorInputs:
             lvl = LEVEL_STALE if stale else (LEVEL_WARN if mon.last_reason and
                                              mon.rejected > 0 and not mon.accepted
                                              else LEVEL_OK)
-            msg = (f"silent {mon.silence_s(now_s):.2f} s (> {mon.stale_factor:g} x "
-                   f"{mon.period_s:.3g} s)" if stale else f"{mon.rate_hz():.1f} Hz")
+            if mon is self.batt_in and self.sag.reason and not stale:
+                out.append(DiagEntry(what, LEVEL_WARN, self.sag.reason,
+                                     {**mon.summary(now_s), **self.sag.values()}))
+                continue
+            msg = (f"silent {mon.silence_s(now_s):.2f} s ({_limit(mon)})" if stale else
+                   f"{mon.rate_hz():.1f} Hz" + (f", delivered with {mon.jitter_s:.2f} s jitter"
+                                                if mon.jitter_s > mon.period_s else ""))
             out.append(DiagEntry(what, lvl, msg, mon.summary(now_s)))
         return out
 
