@@ -29,15 +29,17 @@ def _flip_from(t0):
     return hook
 
 
-def test_sign_flip_mid_flight_keeps_the_state_and_stays_honest():
-    run = Run().fly(1200.0, _flip_from(300.0))
-    res = _judge(run, 300.0)
-    assert res["beyond_2sigma_pct"] <= 10.0            # main: 15.7 %
+def test_sign_flip_from_boot_restarts_from_the_loaded_voltage_not_ok_until_a_rest():
+    run = Run().fly(400.0, _flip_from(0.0))
+    res = _judge(run, 0.0)
+    core = run.est.core
+    assert core.pack_reinits == 1 and core.last_reset_reason.startswith("current sign flip")
+    assert res["beyond_2sigma_pct"] <= 10.0
     assert res["ok_beyond_4sigma"] == 0
-    assert res["max_valid_error_pts"] < 5.0            # main: 10.3 points
-    assert res["flagged_after_s"] <= 60.0
-    assert "the state kept" in _faults(run).message or \
-        run.est.core.last_reset_reason.startswith("current sign flip")
+    t_fix = core.faults.current_check.first_detected_s
+    later = [r for r in run.rows if r.t > t_fix + 1.0 and r.valid]
+    assert later and all(r.status != 0 for r in later)     # main: OK after the re-init
+    assert all("under load" in r.text for r in later)
 
 
 def test_restart_in_flight_without_state_is_not_ok_until_earned():

@@ -206,6 +206,11 @@ def _future_once(m, t):
     return m
 
 
+def _landed_relaxing():
+    r = Run().fly(6000.0, until_soc=0.05)
+    return r.relax(120.0), r.t
+
+
 def case_runs(tmp: Path) -> dict:
     """name -> (callable returning (Run, onset_s))."""
     sf = str(tmp / "state.json")
@@ -239,10 +244,6 @@ def case_runs(tmp: Path) -> dict:
             m.voltage = round(r.sim.circuit.open_circuit_voltage_v(r.sim.x), 2)
             return m
         return r.fly(1500.0, flat), 0.0
-
-    def landed_relaxing():
-        r = Run().fly(6000.0, until_soc=0.05)
-        return r.relax(120.0), r.t
 
     def bursts():
         return Run().fly(600.0, arrival=lambda t: t if abs(t - round(t)) < 0.05 else None), 0.0
@@ -283,7 +284,7 @@ def case_runs(tmp: Path) -> dict:
                                               .fly(6000.0, until_soc=0.05), 0.0),
         "no sag (voltage = OCV)": no_sag,
         "pad 60 s then flight": lambda: (Run().rest(60.0).fly(600.0), 0.0),
-        "landed at 5 %, relaxing 120 s": landed_relaxing,
+        "landed at 5 %, relaxing 120 s": _landed_relaxing,
         "nominal": lambda: (Run().fly(1500.0), math.inf),
         "pad, idle spin-up 3 A 15 s, flight": pad_spin_up,
     }

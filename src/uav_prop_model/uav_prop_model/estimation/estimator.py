@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from dataclasses import replace
 
 from ..params import changed_at_runtime, validate_all
@@ -126,7 +125,6 @@ class EstimatorProcessor(Restarts):
         self._used = UsedSample()
         self._notes: list[str] = []
         self._input_bad = False
-        self._measured_charge: deque = deque()   # (stamp, charge [C]) of measured samples
         self.inputs.reset()
         self.faults.reset()
         self.trust.reset()
@@ -206,7 +204,7 @@ class EstimatorProcessor(Restarts):
         choice = self.inputs.choose_current(r, t, self.faults,
                                             self.filter.arbiter(r.voltage_v))
         if choice.reinit:
-            self._sign_corrected(choice.reinit, t)
+            self._reinit_pack(choice.reinit, in_flight=True)
         if choice.note:
             self._notes.append(choice.note)
         current, source = choice.current_a, choice.source
@@ -271,7 +269,6 @@ class EstimatorProcessor(Restarts):
             if source == "model":   # the model current's stated error: sigma grows with it
                 f.inflate_soc_variance(self.trust.current_var_a2(current, r.voltage_v) * dt *
                                        MODEL_CURRENT_CORR_S)
-            self._count_charge(t, current * dt, source)
             ok, v_pred = f.correct(r.voltage_v, current)
             if not ok:
                 self._gate_rejected(r.voltage_v, v_pred, after_resume)

@@ -11,9 +11,9 @@ now, and the status is not OK; a rest voltage whose remaining polarisation is wi
 voltage calibration earns the anchor back (the SOC is then an OCV's).
 
 :class:`Restarts` -- the estimator's re-initialisations (a mixin of
-:class:`.estimator.EstimatorProcessor`, moved out of it): reset, resume, another pack, a
-corrected current sign (the same pack: the state kept, its SOC sigma widened by the charge
-counted with the wrong sign), the guard, a gate rejection after a resume.
+:class:`.estimator.EstimatorProcessor`, moved out of it): reset, resume, another pack or a
+corrected current sign (started over from the voltage: a loaded anchor), the guard, a gate
+rejection after a resume.
 """
 from __future__ import annotations
 
@@ -26,7 +26,6 @@ REST = "rest voltage"
 LOADED = "loaded voltage"
 GIVEN = "initial_soc"
 STATE = "state file"
-CHARGE_WINDOW_S = 600.0      # at most this long of measured charge kept (current_check_window_s)
 
 
 class Anchor:
@@ -113,34 +112,6 @@ class Restarts:
         self._restart_filter(why, in_flight, f"{why}: re-initialised from the voltage")
         self.state.cancel_resume()
         self.faults.clear_pack_fault()
-
-    def _sign_corrected(self, why: str, t: float) -> None:
-        """A current sign flip declared (the same pack). Found against the model, within the
-        current check's window: the state is kept -- the charge drawn is known but for the
-        samples that went in with the wrong sign, so the SOC sigma is widened by twice
-        their charge. Found without a model (its sag window, a minute of a state driven by
-        the wrong sign, its parameters too): started over from the voltage under load, the
-        RC pairs settled (a loaded anchor). Counted and said."""
-        cc = self.faults.current_check.s
-        if not self.inputs.model_fresh(t):
-            self._reinit_pack(why, in_flight=True)
-            return
-        self.pack_reinits += 1
-        self.last_reset_reason = why
-        span = cc.window_s + 1.0     # the evidence held window_s (and a sample) before
-        q = sum(dq for ts, dq in self._measured_charge if ts >= t - span)
-        self.filter.inflate_soc_variance((2.0 * q) ** 2)
-        self._notes.append(f"{why}: the state kept, SOC sigma widened by the "
-                           f"{q:.0f} C counted with the wrong sign")
-
-    def _count_charge(self, t: float, charge_c: float, source: str) -> None:
-        """The charge of this sample when it went in as measured (a sign correction may
-        have to take it back)."""
-        mc = self._measured_charge
-        if source == "measured":
-            mc.append((t, abs(charge_c)))
-        while mc and mc[0][0] < t - CHARGE_WINDOW_S:
-            mc.popleft()
 
     def _restart_filter(self, why: str, in_flight: bool, note: str) -> None:
         """A new filter from the next voltage (PackFilter.restart); the reason kept, said."""
