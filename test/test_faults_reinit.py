@@ -103,22 +103,22 @@ def test_swap_detector_a_rest_voltage_relaxing_is_not_a_swap():
 
 
 def test_landing_after_a_deep_discharge_relaxing_is_no_swap_and_no_pack_fault():
-    """Flown to 5 %, landed: the pack relaxes (the simulator's own relaxation) and, as on
-    real packs, more than the circuit holds (diffusion: +0.3 V over two minutes on top)."""
+    """Flown to 5 %, landed: the pack relaxes (the simulator's own relaxation, Run.relax) and,
+    as real packs do after a deep discharge, recovers more and faster than the circuit holds
+    (diffusion: +0.2 V/cell within a second of the current's drop, on top). A rise at rest
+    while the pack relaxes is the landing, not another pack (main: 'battery swap / hot plug'
+    5 samples after landing, re-initialised)."""
     run = Run().fly(6000.0, until_soc=0.05)
-    onset = run.t
-    run.relax(60.0)
-    t0 = run.t
-    est = run.est
-    v_rest = run.sim.circuit.terminal_voltage_v(run.sim.x, 0.0)
+    onset, est, sim = run.t, run.est, run.sim
     for k in range(1200):
-        t = t0 + 0.1 * k
-        v = v_rest + 0.3 * (1.0 - 0.995 ** k)
-        out = est.on_battery(cv.make_battery_state(t, v, 0.0), t)
-        run._keep(out, run.sim.soc, t)
-    run.t = t0 + 120.0
+        t = onset + 0.1 * k
+        sim.x = sim.circuit.step(sim.x, 0.0, 0.1)
+        v = sim.circuit.terminal_voltage_v(sim.x, 0.0) + 0.6 * (1.0 - 0.7 ** (k + 1))
+        run._keep(est.on_battery(cv.make_battery_state(t, v, 0.0), t), sim.soc, t)
+    run.t = onset + 120.0
+    run.relax(60.0)                     # and the simulator's own relaxation, with its noise
     f = _faults(run)
-    assert f.values["swaps"] == 0                      # main: "battery swap / hot plug"
+    assert f.values["swaps"] == 0
     assert not f.values["pack_fault"]
     assert est.core.pack_reinits == 0
     after = [r for r in run.rows if r.t >= onset]

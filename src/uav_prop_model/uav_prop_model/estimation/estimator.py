@@ -115,7 +115,8 @@ class EstimatorProcessor(Restarts):
     def _set_pack_of_parts(self) -> None:
         """The parts that depend on the pack: swap detector, powertrain."""
         self.faults.set_pack(self.filter.params.cells_series,
-                             self.filter.cfg.rest_current_threshold_a)
+                             self.filter.cfg.rest_current_threshold_a,
+                             self.filter.circuit.tau_s_s)
         self.outputs.set_powertrain(self.filter.powertrain())
 
     def _fresh_state(self) -> None:

@@ -212,7 +212,7 @@ class SwapDetector:
 
     def __init__(self, cells_series: int, rest_current_a: float = 1.0,
                  step_v_per_cell: float = 0.1, confirm_samples: int = 5,
-                 k_sigma: float = 3.0, confirm_s: float = 0.4):
+                 k_sigma: float = 3.0, confirm_s: float = 0.4, relax_s: float = 0.0):
         self.cells = int(cells_series)
         self.rest_current_a = float(rest_current_a)
         self.step_v = float(step_v_per_cell) * self.cells
@@ -221,6 +221,8 @@ class SwapDetector:
         self.confirm_s = float(confirm_s)   # ... and this long (stamps): rate-independent
         self._steps = self._off = 0        # samples confirming a step / off the prediction
         self._run = [math.nan, 0.0]        # (stamp of the step, sum of its innovations)
+        self.relax_s = float(relax_s)      # a rise at rest this soon after a load: relaxation
+        self._t_load = -math.inf           # stamp of the last loaded sample
         self._jumped = False
         self._fit = (math.nan, math.nan)   # (innovation [V], current [A]) of the last fit
         self.swaps = 0
@@ -247,7 +249,9 @@ class SwapDetector:
         fit by as much, all at a current within ``rest_current_a`` of the last fit's (the
         current did not make the step: at rest on the ground, or in steady flight for a hot
         swap), for ``confirm_s`` of stamps ``t_s`` too (a fast input's samples are not
-        evidence of their own), their mean still a step from the last fit. A slow drift of the innovation (a rested pack relaxing after a deep
+        evidence of their own), their mean still a step from the last fit. At rest within
+        ``relax_s`` of the last loaded sample a rise is the pack relaxing (after a deep
+        discharge faster and further than a circuit holds), not another pack. A slow drift of the innovation (a rested pack relaxing after a deep
         discharge, a model error) never steps, so it is not a swap; a swap on the ground to
         a pack of any SOC the prediction's sigma can tell apart is.
         ``present`` False after a True is reported as 'absent' (the caller rejects it)."""
@@ -287,6 +291,10 @@ class SwapDetector:
         if not (math.isfinite(v_pred) and math.isfinite(i) and math.isfinite(v)):
             return False
         nu = v - v_pred
+        rested = abs(i) < self.rest_current_a
+        if not rested and math.isfinite(t_s):
+            self._t_load = t_s
+        relaxing = rested and t_s - self._t_load < self.relax_s    # (NaN stamps: False)
         tol = self.k_sigma * std if math.isfinite(std) and std > 0.0 else math.inf
         if abs(nu) <= min(tol, self.step_v):
             self._fit, self._steps, self._jumped, self._off = (nu, i), 0, False, 0
@@ -295,7 +303,8 @@ class SwapDetector:
         steady = abs(i - i_fit) < self.rest_current_a    # NaN (no fit yet): False
         if not self._jumped and self._off < self.confirm_samples and steady:
             # within the first samples off the prediction: did the innovation step?
-            self._jumped = abs(nu - nu_fit) > min(tol, self.step_v)
+            self._jumped = abs(nu - nu_fit) > min(tol, self.step_v) and \
+                not (relaxing and nu > nu_fit)
             self._run = [t_s, 0.0]
         self._off += 1
         self._jumped = self._jumped and steady

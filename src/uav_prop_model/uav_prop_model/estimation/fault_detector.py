@@ -32,10 +32,13 @@ class FaultDetector:
         self.voltage_offset_v = 0.0               # found at rest, subtracted
         self.pack_fault = ""                      # cell-count mismatch of this pack (latched)
 
-    def set_pack(self, cells_series: int, rest_current_threshold_a: float) -> None:
-        """A (new) pack: the swap detector for its cell count."""
+    def set_pack(self, cells_series: int, rest_current_threshold_a: float,
+                 relax_s: float = 0.0) -> None:
+        """A (new) pack: the swap detector for its cell count (``relax_s``: the slow RC
+        pair's time constant, a rise at rest that soon after a load is relaxation)."""
         self.swap = SwapDetector(cells_series, rest_current_threshold_a,
-                                 self.p.swap_step_v_per_cell, k_sigma=self.p.gate_sigma)
+                                 self.p.swap_step_v_per_cell, k_sigma=self.p.gate_sigma,
+                                 relax_s=relax_s)
 
     def reset(self) -> None:
         """Start over (the estimator's fresh state)."""
