@@ -48,6 +48,26 @@ def test_higher_is_the_present_draw_when_it_is_sustained_and_the_mean_otherwise(
     assert ll.forecast("since_takeoff") < 130.0
 
 
+def test_climb_power_is_not_learnt_as_level_flight_power(pt):
+    """Issue 24: a long climb then a survey: the learnt load is the level-flight power, not
+    the climb-out's (the climb's battery power above level flight, from the powertrain at
+    the flight condition the processor receives, is taken out; the energy drawn is not)."""
+    fp = ForecastProcessor(pt)
+    pm = PowerModel(pt)
+    p_climb, p_level = pm.battery_power_w(14.0, 1.5, 200.0, 0.8), \
+        pm.battery_power_w(14.0, 0.0, 200.0, 0.8)
+    assert p_climb > 1.8 * p_level
+    fp.set_flight(14.0, 200.0)
+    t = 0.0
+    for climb, p, t1 in ((1.5, p_climb, 400.0), (0.0, p_level, 700.0)):
+        while t < t1 - 1e-9:
+            fp.on_power(t, p, p, climb)
+            t += 0.5
+    assert fp.load.energy_j == pytest.approx(400.0 * p_climb + 300.0 * p_level, rel=0.01)
+    for name in ("since_takeoff", "higher", "window"):
+        assert fp.load.forecast(name) == pytest.approx(p_level, rel=0.02), name
+
+
 def test_processor_uses_the_higher_load_by_default(pt):
     fp = ForecastProcessor(pt)
     assert fp.s.no_plan_forecast == "higher"
@@ -311,3 +331,80 @@ def test_counterfactual_cruise_replaces_only_the_dash():
     assert np.all(prof["power_w"][k:] == 170.0)         # the original is left alone
     with pytest.raises(ValueError):
         cruise_instead_of_dash({**prof, "airspeed_mps": np.full_like(t, 14.0)})
+
+
+def test_a_capacity_prior_the_data_conflict_with_widens_the_capacity_sigma():
+    """Issue 24 item 4: a pack aged 15 % (3 prior sigmas of k_c) that the adaptive filter is
+    still learning. Its posterior k_c is pulled toward the prior, and its sigma says it is
+    closer than it is (bench dynamic_aged_pack at 23 min: k_c 0.913 +/- 0.037, truth 0.85).
+    Letting the prior go where the data conflict with it gives the data's own spread; data
+    that agree with the prior keep the filter's sigma; no data yet, the prior's."""
+    from uav_prop_model.forecast.battery_estimate import (capacity_prior_conflict,
+                                                          capacity_prior_conflict_var)
+    s0 = 0.05
+    v = capacity_prior_conflict_var(0.913, 0.037 ** 2, s0)
+    info_d = 1 / 0.037 ** 2 - 1 / s0 ** 2          # what the data alone say
+    m_d = (0.913 / 0.037 ** 2 - 1 / s0 ** 2) / info_d
+    assert m_d == pytest.approx(0.808, abs=2e-3)
+    assert math.sqrt(v) > abs(0.913 - 0.85) / 1.645 > 0.037   # covers the truth at 90 %
+    assert math.sqrt(v) <= math.sqrt(1 / info_d)               # never wider than the data's
+    assert capacity_prior_conflict_var(0.99, 0.037 ** 2, s0) == pytest.approx(0.037 ** 2)
+    assert capacity_prior_conflict_var(0.9, s0 ** 2, s0) == s0 ** 2
+    # the mean moves with it: between the filter's and the data's, nearer the truth 0.85
+    m, _ = capacity_prior_conflict(0.913, 0.037 ** 2, s0)
+    assert m_d < m < 0.913 and abs(m - 0.85) < abs(0.913 - 0.85) / 2
+    assert capacity_prior_conflict(0.99, 0.037 ** 2, s0) == (0.99, 0.037 ** 2)
+
+
+def test_an_aged_pack_the_filter_is_learning_widens_the_bounds_along_k_c():
+    """The widened k_c variance goes along k_c's own direction of P: the SOC correlated with it
+    (the coulombs counted into too large a pack) widens too, and the bounds' capacity sigma is
+    the one the node's present-power bounds use."""
+    from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.forecast.battery_estimate import (battery_estimate_of,
+                                                          capacity_prior_conflict,
+                                                          capacity_prior_conflict_var,
+                                                          capacity_rel_sigma_of)
+    _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 0.85, 1.5)
+    # where the bench's aged pack has the filter at 23 min: k_c 0.913 +/- 0.037
+    x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
+    k = 0.037 / math.sqrt(P[3, 3])
+    P[3, :] *= k
+    P[:, 3] *= k
+    x[3] = 0.913
+    f.set_state(tuple(x), P)
+    kc, P = f.capacity_scale, f.covariance
+    m, v = capacity_prior_conflict(kc, P[3, 3], f.adaptive.initial_capacity_scale_sigma)
+    assert v == capacity_prior_conflict_var(kc, P[3, 3],
+                                            f.adaptive.initial_capacity_scale_sigma)
+    assert v > 1.2 * P[3, 3]                         # the prior is in conflict here
+    assert m < kc - 0.05                             # the estimate moves toward the data
+    bat = battery_estimate_of(f, c)
+    assert bat.capacity_rel_std == pytest.approx(math.sqrt(v) / m, rel=1e-9)
+    assert capacity_rel_sigma_of(f) == bat.capacity_rel_std
+    # the forecast's pack: the moved capacity, the charge moved with it along P
+    assert bat.circuit.params.c_max_c == pytest.approx(m * c.params.c_max_c, rel=2e-3)
+    beta = P[0, 3] / P[3, 3]
+    assert bat.soc == pytest.approx(f.soc + beta * (m - kc) / c.params.c_max_c, abs=1e-9)
+    assert bat.circuit.soc(bat.state) == pytest.approx(bat.soc, abs=1e-9)
+    p00 = P[0, 0] + beta ** 2 * (v - P[3, 3])
+    assert bat.soc_sigma >= math.sqrt(p00) / c.params.c_max_c * (1 - 1e-9)
+    assert abs(0.85 - m) < 1.645 * math.sqrt(v)
+
+
+def test_the_measured_load_sigma_grows_with_the_forecast_horizon():
+    """Issue 24 item 3: a learnt load's sigma is measured against what followed, at each
+    horizon it can already be checked at; a forecast reaching further than the longest one
+    measured has more of its future unseen, so the measured RMS grows as sqrt(T / h) (a mean
+    power drifting like a random walk), never shrinks below it."""
+    from uav_prop_model.forecast.load_forecast import RealisedError
+    r = RealisedError(horizons_s=(300.0, 600.0), every_s=30.0)
+    for k in range(0, 60):                   # forecasts expect 100 W; 110 W follow
+        t = 30.0 * k
+        r.update(t, 110.0 * t)
+        r.offer(t, 110.0 * t, lambda h: 100.0 * h)
+    assert r.sigma() == pytest.approx(0.10, rel=1e-6)        # the longest horizon's RMS
+    assert r.sigma(600.0) == pytest.approx(0.10, rel=1e-6)
+    assert r.sigma(100.0) == pytest.approx(0.10, rel=1e-6)   # shorter: not below it
+    assert r.sigma(2400.0) == pytest.approx(0.10 * 2.0, rel=1e-6)
+    assert RealisedError().sigma(2400.0) != RealisedError().sigma(2400.0)   # NaN: unmeasured

@@ -155,8 +155,10 @@ class _ForecastFlight:
             self.soc_est[name][k] = f.soc
         t = k * DT_S
         kk = min(k, self.n_plan - 1)
-        self.learner.update(t, self.vm[k] * self.im[k], self.p_model[kk],
-                            self.climb[kk] if k < self.n_plan else 0.0)
+        fp0 = self.runs[0][2]    # the node: flight condition, then the battery sample
+        fp0.set_flight(self.v_air[kk], self.alt[kk])
+        fp0.on_power(t, self.vm[k] * self.im[k], self.p_model[kk],
+                     self.climb[kk] if k < self.n_plan else 0.0)
         seg = self.seg_of[kk]
         if seg != self.last_leg:
             el = t - self.mission.segments[seg].start_time_s

@@ -260,9 +260,8 @@ class Scenario:
 
 VARIANTS = {
     "nominal": dict(description="truth = estimator model, correct initial SOC"),
-    "soc_plus30": dict(truth_soc0=0.7, assumed_soc0=1.0,
-                       description="configured initial SOC 30 points too high (pack at 0.7, "
-                                   "assumed full)"),
+    "soc_plus30": dict(truth_soc0=0.7, assumed_soc0=1.0, description="configured initial "
+                       "SOC 30 points too high (pack at 0.7, assumed full)"),
     "soc_minus30": dict(truth_soc0=1.0, assumed_soc0=0.7,
                         description="configured initial SOC 30 points too low"),
     "capacity_fade10": dict(capacity_scale=0.9, description="usable capacity -10 %"),
@@ -304,8 +303,7 @@ def all_scenarios(missions=MISSIONS, variants=None) -> list[Scenario]:
 # Held-out missions of the forecast bench (issue 13; bench/plan_aware.py): name, mission,
 # extra fields. payload_step: the dynamic mission with 40 W the plan does not know from 15 min.
 PLAN_SCENARIOS = (
-    ("dynamic_payload_step", "dynamic", dict(
-        payload_step_w=40.0, payload_step_t_s=900.0,
+    ("dynamic_payload_step", "dynamic", dict(payload_step_w=40.0, payload_step_t_s=900.0,
         description="unplanned payload: +40 W battery power from 15 min (truth only)")),
     ("dynamic_aged_pack", "dynamic", dict(
         capacity_scale=0.85, resistance_scale=1.5,
@@ -313,6 +311,10 @@ PLAN_SCENARIOS = (
                     "know)")),
     ("climb400_nominal", "climb400", dict(description="climb to 400 m, survey, descent, "
                                                       "loiter, transit")),
+    ("survey_climbs_nominal", "survey_climbs", dict(description="survey loiters between "
+                                                    "long climbs, a 3 m/s windmilling descent")),
+    ("climb400_soc70", "climb400", dict(truth_soc0=0.7, assumed_soc0=0.7, description="climb400 "
+                                        "from a rested pack at 70 %")),
     ("sprints_nominal", "sprints", dict(description="cruise with 4 x 2 min sprints at 22 m/s")),
     ("out_and_back_nominal", "out_and_back", dict(
         description="9 km out against a 6 m/s headwind, survey, back with the tailwind")),

@@ -8,10 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..battery.circuit import BatteryCircuit
+from ..battery.circuit import BatteryCircuit, aged_circuit
 from . import uncertainty as unc
 
-__all__ = ["BatteryEstimate", "battery_estimate_of", "capacity_rel_sigma_of"]
+__all__ = ["BatteryEstimate", "battery_estimate_of", "capacity_rel_sigma_of",
+           "capacity_prior_conflict", "capacity_prior_conflict_var"]
 
 
 @dataclass(frozen=True)
@@ -40,9 +41,12 @@ def _corr(cov: float, var_a: float, var_b: float) -> float:
 def capacity_rel_sigma_of(f, default: float = BatteryEstimate.capacity_rel_std) -> float:
     """1-sigma relative error of the usable capacity as filter ``f`` carries it: the adaptive
     filter's sqrt(P[k_c, k_c]) / k_c, the fixed filter's consider prior (when active), else
-    ``default`` (the node's ``capacity_rel_std``)."""
+    ``default`` (the node's ``capacity_rel_std``); the adaptive filter's with a prior the
+    data conflict with let go (:func:`capacity_prior_conflict_var`)."""
     if hasattr(f, "endurance_model"):
-        return math.sqrt(max(float(f.covariance[3, 3]), 0.0)) / f.capacity_scale
+        x, P = _with_capacity_conflict(f, np.asarray(f.state, float).ravel(),
+                                       np.asarray(f.covariance, float))
+        return math.sqrt(max(float(P[3, 3]), 0.0)) / float(x[3])
     con = getattr(f, "consider", None)
     if con is not None and con.active:
         return math.sqrt(con.v[1])
@@ -66,6 +70,57 @@ def _dc_resistance_gradient(f, aged: BatteryCircuit, n_states: int) -> np.ndarra
     return g
 
 
+def capacity_prior_conflict(k_c: float, var_kc: float, prior_sigma: float,
+                            prior_mean: float = 1.0) -> tuple[float, float]:
+    """(mean, variance) of k_c once a prior the data conflict with is let go (empirical Bayes).
+
+    The filter's marginal posterior N(k_c, var_kc) is its prior N(prior_mean, s0^2) times
+    what the data say, N(m_d, v_d): 1/v_d = 1/var_kc - 1/s0^2,
+    m_d = v_d (k_c / var_kc - prior_mean / s0^2). Under the prior, m_d - prior_mean has
+    variance s0^2 + v_d; the prior variance most likely given the data is
+    tau^2 = max(s0^2, (m_d - prior_mean)^2 - v_d), and the posterior under it is returned:
+    variance 1 / (1 / tau^2 + 1 / v_d), mean its weighting of prior_mean and m_d. Data that
+    agree with the prior (tau^2 = s0^2): the filter's own (k_c, var_kc); a pack aged far
+    beyond s0 that the filter is still learning: nearer (m_d, v_d), the data's own -- the
+    estimate moves toward the data and widens together. No data yet (var_kc >= s0^2):
+    (k_c, var_kc)."""
+    s0_2 = prior_sigma * prior_sigma
+    if not (var_kc > 0.0 and s0_2 > 0.0) or var_kc >= s0_2:
+        return k_c, var_kc
+    info_d = 1.0 / var_kc - 1.0 / s0_2
+    v_d = 1.0 / info_d
+    m_d = v_d * (k_c / var_kc - prior_mean / s0_2)
+    tau2 = max(s0_2, (m_d - prior_mean) ** 2 - v_d)
+    if tau2 <= s0_2:
+        return k_c, var_kc
+    var = 1.0 / (1.0 / tau2 + info_d)
+    return var * (prior_mean / tau2 + m_d * info_d), max(var_kc, var)
+
+
+def capacity_prior_conflict_var(k_c: float, var_kc: float, prior_sigma: float,
+                                prior_mean: float = 1.0) -> float:
+    """The variance of :func:`capacity_prior_conflict`."""
+    return capacity_prior_conflict(k_c, var_kc, prior_sigma, prior_mean)[1]
+
+
+def _with_capacity_conflict(f, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x, P) with k_c at :func:`capacity_prior_conflict`'s mean and variance, moved and
+    widened along k_c's own direction of P (the Gaussian conditional: x + P[:, 3] dk / P33,
+    P + lambda P[:, 3] P[3, :] / P33): the states correlated with k_c (the charge u above
+    all: the coulombs counted into too large a pack lowered its SOC too little) take their
+    share, the covariances stay those of one error."""
+    p33 = float(P[3, 3])
+    a = getattr(f, "adaptive", None)
+    if a is None or not (p33 > 0.0):
+        return x, P
+    m, v = capacity_prior_conflict(float(x[3]), p33, a.initial_capacity_scale_sigma)
+    lam = v / p33 - 1.0
+    if not (lam > 0.0):
+        return x, P
+    col = P[:, 3].copy()
+    return x + col * (m - float(x[3])) / p33, P + lam * np.outer(col, col) / p33
+
+
 def battery_estimate_of(f, circuit: BatteryCircuit,
                         capacity_rel_std: float = BatteryEstimate.capacity_rel_std,
                         resistance_rel_std: float = BatteryEstimate.resistance_rel_std
@@ -86,14 +141,25 @@ def battery_estimate_of(f, circuit: BatteryCircuit,
       ``capacity_rel_std`` / ``resistance_rel_std`` (uncorrelated)."""
     if hasattr(f, "endurance_model"):
         c, x, sig_q = f.endurance_model()
-        P = np.asarray(f.covariance, dtype=float)
+        P0 = np.asarray(f.covariance, dtype=float)
+        xf0 = np.asarray(f.state, dtype=float).ravel()
+        xf, P = _with_capacity_conflict(f, xf0, P0)
+        soc = f.soc
+        if xf[3] != xf0[3]:     # the capacity moved toward the data: its circuit and charge
+            k_s = float(xf[6]) if xf.size > 6 else float(xf[4])
+            c = aged_circuit(f.circuit.params, round(float(xf[3]), 3), round(float(xf[4]), 3),
+                             round(k_s, 3))
+            soc = f.soc + (xf[0] - xf0[0]) / f.circuit.params.c_max_c
+            x = (float(c.charge_at_soc(soc)), float(xf[1]), float(xf[2]))
         p00, p33 = float(P[0, 0]), float(P[3, 3])
         g = _dc_resistance_gradient(f, c, P.shape[0])
         var_r = float(g @ P @ g)                  # (relative DC resistance error)^2
-        sig_p = sig_q / c.params.c_max_c          # P's SOC sigma
-        sig = max(f.soc_sigma, sig_p)             # + the SOC a mismatch's voltage moved
+        sig_p0 = sig_q / c.params.c_max_c         # P's SOC sigma
+        sig_p = sig_p0 * math.sqrt(p00 / P0[0, 0]) if P0[0, 0] > 0.0 else sig_p0
+        # + the SOC a mismatch's voltage moved (the published sigma's excess over P's)
+        sig = math.sqrt(sig_p ** 2 + max(f.soc_sigma ** 2 - sig_p0 ** 2, 0.0))
         k = sig_p / sig if sig > 0.0 else 1.0     # that part is uncorrelated with k_c, k_r
-        return BatteryEstimate(c, tuple(x), f.soc, sig, capacity_rel_sigma_of(f),
+        return BatteryEstimate(c, tuple(x), soc, sig, math.sqrt(max(p33, 0.0)) / float(xf[3]),
                                math.sqrt(max(var_r, 0.0)),
                                k * _corr(float(P[0, 3]), p00, p33),
                                k * _corr(float(P[0] @ g), p00, var_r),

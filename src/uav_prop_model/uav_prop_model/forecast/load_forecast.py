@@ -3,14 +3,21 @@ measured-minus-model power that every forecast adds.
 
 :class:`LoadLearner` is fed one sample per battery message: the measured battery power
 V x I (NaN when the sensor is not healthy), the model's predicted battery power for the
-present flight condition (NaN when stale) and the climb rate. It keeps
+present flight condition (NaN when stale), the climb rate and the climb power: the battery
+power the present climb (or descent, negative) costs above level flight at the same airspeed
+and altitude, from the powertrain (:meth:`~.plan_forecast.PowerModel.climb_power_w`; NaN:
+not known, then 0). The load forecasts learn the **level-flight equivalent** power (drawn
+minus climb power): a climb's power is not cruise power, and the energy a climb stores is
+largely recovered in the descent, whose lower draw is not cruise either (issue 24: counted as
+drawn, a climb to 400 m put the flight's mean 12-73 % above the survey's power). It keeps
 
 * ``bias_w``: the low-pass (``bias_tau_s``, default 20 s: 95 % of a step in 60 s) of
   measured - model power while both are known: load the model does not know (a payload
   switched on, more drag). Every forecast adds it, so an unmodelled 40 W shows within a
   minute. Its uncertainty, ``bias_sigma_w``, is the scatter of the 60 s block residuals.
-* per 60 s block: the mean power (measured, else model);
+* per 60 s block: the mean level-flight equivalent power (measured, else model + bias);
 * the load forecasts without a plan (``forecast(name)``):
+  (all of level-flight equivalent power)
   ``since_takeoff`` mean power since the first sample (take-off);
   ``window``        mean power of the last ``window_s`` (default 600 s);
   ``level``         mean power of the level-flight blocks (|climb| < 0.3 m/s) since
@@ -72,15 +79,18 @@ class LoadLearner:
         self._t = NAN
         self._t0 = NAN
         self._e = 0.0           # energy since take-off [J]
+        self._e_lev = 0.0       # its level-flight equivalent (climb power taken out) [J]
         self._dur = 0.0
-        self._blk = [0.0, 0.0, 0.0, 0.0, 0.0]   # energy, time, residual energy, model E, |climb| t
+        # level-equivalent energy, time, residual energy, model energy, |climb| time, drawn energy
+        self._blk = [0.0] * 6
         self._blk_start = NAN
-        self.blocks: deque = deque(maxlen=100000)   # (end time, mean power, level?, rel resid)
+        # (end time, mean level-equivalent power, level?, mean residual, mean drawn power)
+        self.blocks: deque = deque(maxlen=100000)
         self._lvl_e = self._lvl_t = 0.0
         self._recent = NAN      # low-passed power [W] (recent_tau_s)
 
     def update(self, t_s: float, measured_w: float, model_w: float,
-               climb_rate_mps: float = NAN) -> None:
+               climb_rate_mps: float = NAN, climb_power_w: float = NAN) -> None:
         if not math.isfinite(t_s):
             return
         if math.isfinite(self._t) and t_s < self._t:
@@ -107,6 +117,9 @@ class LoadLearner:
             self._blk[3] += model_w * dt
         self._e += p * dt
         self._dur += dt
+        self._blk[5] += p * dt
+        p = p - climb_power_w if math.isfinite(climb_power_w) else p   # level equivalent
+        self._e_lev += p * dt
         if not math.isfinite(self._recent) or self.recent_tau_s <= 0.0:
             self._recent = p
         else:
@@ -120,11 +133,11 @@ class LoadLearner:
             mean = b[0] / b[1]
             level = b[4] < 0.5 * b[1]
             rr = (b[2] / b[1]) if b[3] > 0.0 else NAN      # mean residual power [W]
-            self.blocks.append((t_s, mean, level, rr))
+            self.blocks.append((t_s, mean, level, rr, b[5] / b[1]))
             if level:
                 self._lvl_e += b[0]
                 self._lvl_t += b[1]
-            self._blk = [0.0, 0.0, 0.0, 0.0, 0.0]
+            self._blk = [0.0] * 6
             self._blk_start = t_s
 
     # ---- outputs ---------------------------------------------------------------------------
@@ -139,11 +152,11 @@ class LoadLearner:
     def forecast(self, name: str) -> float:
         """Battery power [W] the named load forecast expects from now on (NaN: not known)."""
         if name == "since_takeoff":
-            return self._e / self._dur if self._dur > 0.0 else NAN
+            return self._e_lev / self._dur if self._dur > 0.0 else NAN
         if name == "window":
             t_from = self._t - self.window_s
             e = t = 0.0
-            for t_end, mean, _, _ in reversed(self.blocks):
+            for t_end, mean, *_ in reversed(self.blocks):
                 if t_end <= t_from:
                     break
                 e += mean * self.block_s
@@ -172,9 +185,9 @@ class LoadLearner:
     def relative_sigma(self, name: str) -> float:
         """1-sigma relative error of the named forecast's mean power (module docstring)."""
         if name == "level":
-            ps = [b[1] for b in self.blocks if b[2]] or [b[1] for b in self.blocks]
+            ps = [b[4] for b in self.blocks if b[2]] or [b[4] for b in self.blocks]
         else:
-            ps = [b[1] for b in self.blocks]
+            ps = [b[4] for b in self.blocks]
         if len(ps) < 3:
             return 0.5          # not learnt yet: a wide prior
         m = sum(ps) / len(ps)
@@ -187,7 +200,7 @@ class LoadLearner:
 class RealisedError:
     """The relative error of a forecast's expected energy, measured as the flight goes on."""
 
-    def __init__(self, horizons_s=(300.0, 600.0), every_s: float = 30.0, keep: int = 30):
+    def __init__(self, horizons_s=(300.0, 600.0, 1200.0), every_s: float = 30.0, keep: int = 30):
         self.horizons_s = tuple(float(h) for h in horizons_s)
         self.every_s = float(every_s)
         self.keep = int(keep)
@@ -223,9 +236,19 @@ class RealisedError:
                 keep.append((t0, e0, exp))
         self._pending = keep
 
-    def sigma(self) -> float:
+    def sigma(self, horizon_s: float = NAN) -> float:
+        """The relative energy error a forecast over ``horizon_s`` has shown (NaN before any
+        horizon has 3 samples): each measured horizon h's RMS, grown as sqrt(T / h) to a
+        longer horizon T (the error of a mean power taken from the past drifts like a random
+        walk as the flight moves to phases the past did not show), the largest of them.
+        Without ``horizon_s``: the longest measured horizon's RMS."""
+        out = NAN
         for h in sorted(self.horizons_s, reverse=True):
             e = self._errors[h]
-            if len(e) >= 3:
-                return math.sqrt(sum(v * v for v in e) / len(e))
-        return NAN
+            if len(e) < 3:
+                continue
+            rms = math.sqrt(sum(v * v for v in e) / len(e))
+            if not math.isfinite(horizon_s):
+                return rms
+            return rms * math.sqrt(max(horizon_s, h) / h)
+        return out

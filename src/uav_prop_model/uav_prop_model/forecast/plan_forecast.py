@@ -71,6 +71,13 @@ class PowerModel:
         ``bank_angle_rad``: a steady turn (load factor 1/cos)."""
         return self.point(airspeed_mps, climb_rate_mps, altitude_m, soc, bank_angle_rad)[0]
 
+    def climb_power_w(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
+                      soc: float) -> float:
+        """Battery power [W] a climb (descent: negative) costs above level flight at the same
+        airspeed and altitude (NaN if either cannot be solved)."""
+        return self.battery_power_w(airspeed_mps, climb_rate_mps, altitude_m, soc) \
+            - self.battery_power_w(airspeed_mps, 0.0, altitude_m, soc)
+
     def point(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
               soc: float, bank_angle_rad: float = 0.0) -> tuple[float, bool]:
         """(battery power [W], usable: the chain gives it without stall or saturation)."""

@@ -101,6 +101,7 @@ class ForecastProcessor:
         self.nav = None            # (t, north, east, altitude, wind_n, wind_e, wind_std, item)
         self.altitude_m = NAN
         self.airspeed_mps = NAN
+        self._soc = 0.5            # the last forecast's SOC (the climb power's ESC voltage)
         self._best = None          # (t, key, BestSpeeds): recomputed every best_speeds_period_s
         # each forecast's accuracy, measured in flight (load sigma of its bounds)
         self.realised = {k: RealisedError() for k in ("plan", "learnt_load", "present_power")}
@@ -137,7 +138,14 @@ class ForecastProcessor:
 
     def on_power(self, t_s: float, measured_w: float, model_w: float,
                  climb_rate_mps: float = NAN) -> None:
-        self.load.update(t_s, measured_w, model_w, climb_rate_mps)
+        """A battery sample; the load learns its level-flight equivalent: the climb power at
+        the last flight condition (:meth:`.PowerModel.climb_power_w`) taken out."""
+        climb_w = NAN
+        if self.power is not None and math.isfinite(climb_rate_mps) and climb_rate_mps != 0.0 \
+                and math.isfinite(self.airspeed_mps) and math.isfinite(self.altitude_m):
+            climb_w = self.power.climb_power_w(self.airspeed_mps, climb_rate_mps,
+                                               self.altitude_m, self._soc)
+        self.load.update(t_s, measured_w, model_w, climb_rate_mps, climb_w)
 
     def reset(self) -> None:
         self.load.reset()
@@ -167,6 +175,8 @@ class ForecastProcessor:
     def forecast(self, t_s: float, bat: BatteryEstimate, reserve_soc: float,
                  present_power_w: float = NAN) -> ForecastOutput:
         out = ForecastOutput(bound_coverage=self.s.forecast_coverage)
+        if math.isfinite(bat.soc):
+            self._soc = bat.soc
         try:
             self._forecast(out, t_s, bat, reserve_soc, present_power_w)
         except (ValueError, ArithmeticError) as exc:
@@ -194,7 +204,7 @@ class ForecastProcessor:
                                                     pos, wind)
         out.trajectory = traj
         track = self.realised[out.forecast]
-        measured = track.sigma()
+        measured = track.sigma(traj.time_to_reserve_s)
         if math.isfinite(measured):      # the flight has shown how good this forecast is
             load_rel = max(self.s.min_load_rel_sigma, measured)
         track.offer(t_s, energy, traj.energy_over_j)
