@@ -33,7 +33,9 @@ flown to the plan end without stopping at the reserve), ``landing_soc_err_median
 ``landing_soc_coverage`` and, on missions with positions, ``pnr_err_median``/``_p90``
 (|t + PNR(t) - t*| / (t* - t), t* = the truth's point of no return: the latest turn time from
 which a simulated return flown by the truth pack at the best-range airspeed with the wind
-arrives over home at the reserve, found by bisection) and ``pnr_coverage``.
+arrives over home at the reserve, found by bisection) and ``pnr_coverage``;
+``reserve_not_reached_wrong``: the share of forecasts saying the reserve is not reached
+within the plan when the truth reaches it there (issue 24).
 """
 from __future__ import annotations
 
@@ -136,7 +138,8 @@ class _ForecastFlight:
         self.t_star = _true_pnr(scn, params, profile, mission, powertrain, t_res) \
             if self.has_pos and with_pnr else NAN
         self.rec = {name: {"pred": [], "lo": [], "hi": [], "sig": [], "true": [], "t": [],
-                           "land": [], "pnr": [], "ms": []} for name, _, _, _ in self.runs}
+                           "land": [], "pnr": [], "ms": [], "reached": []}
+                    for name, _, _, _ in self.runs}
         self.cand = {name: [] for name in (*LOAD_FORECASTS, "present_power")}
         self.last_leg = -1
         self.soc_est = {k: np.empty(self.n) for k in self.filters}
@@ -197,6 +200,7 @@ class _ForecastFlight:
         r["sig"].append(o.time_to_reserve_sigma_s)
         r["true"].append(true_rem)
         r["t"].append(t)
+        r["reached"].append(bool(o.reserve_reached))
         if t < self.t_end and math.isfinite(self.land_true):
             r["land"].append((t, o.landing_soc, o.landing_soc_lower, o.landing_soc_upper))
         if self.has_pos and math.isfinite(self.t_star) and self.t_star - t >= 60.0:
@@ -239,6 +243,9 @@ class _ForecastFlight:
                     res[key + "_after_payload"] = part[key]
             if with_plan:
                 _plan_metrics(res, r, self.land_true, self.t_star)
+                # "reserve not reached within the plan" said while the truth reaches it there
+                res["reserve_not_reached_wrong"] = float(np.mean(
+                    [not x for x in r["reached"]])) if self.t_res < self.t_end else 0.0
         out_all[LEARNT_EST]["load_candidates"] = {
             k: float(np.median(v)) if v else NAN for k, v in self.cand.items()}
         out_all[LEARNT_EST]["load_forecast"] = self.settings.no_plan_forecast

@@ -36,19 +36,24 @@ drawn, a climb to 400 m put the flight's mean 12-73 % above the survey's power).
   The present-power forecast (the node's filtered level-flight power) lives in
   :class:`~uav_prop_model.forecast.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
   unknown names or before anything is known.
-* ``relative_sigma(name)``: the 1-sigma relative error of a load forecast: the scatter of
-  the 60 s block powers seen so far over their mean (flight phases last minutes, so the
-  future mean is not an average of many independent blocks: it can sit anywhere in the
-  spread the flight has shown), floored at ``min_rel_sigma``.
+* ``relative_sigma(name)``: the 1-sigma relative error of a load forecast before the flight
+  has measured it (:class:`RealisedError`): the scatter of the 60 s blocks of **drawn**
+  power seen so far over their mean (the load's observed variability, climbs included:
+  flight phases last minutes, so the future mean is not an average of many independent
+  blocks: it can sit anywhere in the spread the flight has shown), floored at
+  ``min_rel_sigma``.
 * ``energy_j``: the energy drawn since take-off (measured, else model + bias), which
   :class:`RealisedError` compares forecasts with.
 
-:class:`RealisedError` measures a forecast's accuracy in flight: every ``every_s`` it keeps
-the energy the forecast expects over ``horizons_s`` (300 and 600 s); once a horizon has
-passed, the relative error (realised - expected)/expected of that energy is one sample.
-``sigma()`` = the RMS of the last ``keep`` samples of the longest horizon that has at least
-3 (NaN before): the load-forecast sigma the bounds use once the flight has shown how good
-the forecast is -- whatever the reason it is off (drag, wind, a payload, the plan itself).
+:class:`RealisedError` measures a forecast's accuracy in flight against what followed:
+every ``every_s`` it keeps the energy the forecast expects over ``horizons_s`` (300, 600 and
+1200 s); once a horizon has passed, the relative error (realised - expected)/expected of
+that energy is one sample. ``sigma(T)`` = the RMS of the last ``keep`` samples of the
+longest horizon h that has at least 3 (NaN before), grown as sqrt(T / h) to a forecast
+reaching T > h: the load-forecast sigma the bounds use once the flight has shown how good
+the forecast is -- whatever the reason it is off (drag, wind, a payload, the plan itself) --
+and wider the further the forecast reaches beyond what could be checked (issue 24: a
+change no past data foresee, the dynamic mission's 22 m/s return, then widens the bounds).
 """
 from __future__ import annotations
 
