@@ -77,8 +77,14 @@ def capacity_prior_conflict(k_c: float, var_kc: float, prior_sigma: float,
     The filter's marginal posterior N(k_c, var_kc) is its prior N(prior_mean, s0^2) times
     what the data say, N(m_d, v_d): 1/v_d = 1/var_kc - 1/s0^2,
     m_d = v_d (k_c / var_kc - prior_mean / s0^2). Under the prior, m_d - prior_mean has
-    variance s0^2 + v_d; the prior variance most likely given the data is
-    tau^2 = max(s0^2, (m_d - prior_mean)^2 - v_d), and the posterior under it is returned:
+    variance s0^2 + v_d; the prior is let go only as far as the data reject it at the
+    bounds' nominal coverage (z = :func:`~.uncertainty.z_of`): the narrowest prior variance
+    under which the conflict is no surprise beyond z sigma,
+    tau^2 = max(s0^2, (m_d - prior_mean)^2 / z^2 - v_d) (continuous: a conflict at the edge
+    moves nothing; the plain maximum-likelihood d^2 - v_d let go of a right prior on a
+    1-sigma fluctuation, and early in a flight, v_d large, m_d swings with every small move
+    of k_c: on real M100 flights the endurance rose in steady flight), and the posterior
+    under it is returned:
     variance 1 / (1 / tau^2 + 1 / v_d), mean its weighting of prior_mean and m_d. Data that
     agree with the prior (tau^2 = s0^2): the filter's own (k_c, var_kc); a pack aged far
     beyond s0 that the filter is still learning: nearer (m_d, v_d), the data's own -- the
@@ -90,7 +96,8 @@ def capacity_prior_conflict(k_c: float, var_kc: float, prior_sigma: float,
     info_d = 1.0 / var_kc - 1.0 / s0_2
     v_d = 1.0 / info_d
     m_d = v_d * (k_c / var_kc - prior_mean / s0_2)
-    tau2 = max(s0_2, (m_d - prior_mean) ** 2 - v_d)
+    z = unc.z_of()
+    tau2 = max(s0_2, (m_d - prior_mean) ** 2 / (z * z) - v_d)
     if tau2 <= s0_2:
         return k_c, var_kc
     var = 1.0 / (1.0 / tau2 + info_d)
