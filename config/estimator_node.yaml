@@ -162,8 +162,8 @@ estimator_node:
     consider_resistance_rel_std: 0.3
     # fixed filter: 1-sigma relative error of the configured usable capacity, a consider parameter (in sigma, not estimated) [-]; allowed [0, 1]
     consider_capacity_rel_std: 0.1
-    # 1-sigma of the initial k_c: the pack's usable capacity against the nameplate (fade) and the current sensor's scale error [-]; allowed [0.0001, 1]
-    initial_capacity_scale_sigma: 0.05
+    # 1-sigma of the initial k_c: the pack's usable capacity against the nameplate (fade: nameplates 10-30 % optimistic on aged packs, 30 % at 2 sigma) and the current sensor's scale error (percent-level) [-]; allowed [0.0001, 1]
+    initial_capacity_scale_sigma: 0.15
     # 1-sigma of the initial k_r [-]; allowed [0.0001, 5]
     initial_resistance_scale_sigma: 1.0
     # 1-sigma of the initial k_s, the slow RC pair's resistance scale (R_s x k_s, C_s unchanged: its time constant grows with it) [-]; allowed [0.0001, 5]
@@ -194,3 +194,15 @@ estimator_node:
     measurement_noise_max_v: 0.3
     # 1-sigma error of the circuit's load sag I x R_DC, relative (temperature, diffusion the circuit does not have); adds to the voltage noise under load [-]; allowed [0, 10]
     load_model_sigma_rel: 0.2
+    # calibration check: a learnt k_c more than this from 1 (and 3 of its sigmas) contradicts the nameplate: below, an aged pack or a wrong label (named); above, more charge than the pack holds -- a current sensor reading high or a voltage offset or drift (named, and the voltage's calibration fault held in the SOC sigma) [-]; allowed [0.01, 1]
+    capacity_scale_plausible_rel: 0.15
+    # calibration check: window of the voltage-drift test (the SOC estimate against the charge drawn over it) [s]; allowed [5, 3600] s
+    drift_window_s: 60.0
+    # calibration check: the drift test needs at least this share of the capacity drawn over its window (a sustained load) [-]; allowed [0.0001, 0.5]
+    drift_min_drawn_soc: 0.005
+    # calibration check: a voltage drift when the SOC estimate fell by less than this share of the charge drawn over the window (the voltage rising, or not falling, under discharge: an apparent capacity above 1/share) [-]; allowed [0, 1]
+    drift_max_fall_share: 0.25
+    # calibration check: the drift test's condition must hold this long on end (a load step's transient moves the SOC estimate for seconds, a drift for as long as it lasts) [s]; allowed [0, 3600] s
+    drift_persist_s: 30.0
+    # 1-sigma of the voltage calibration error held in the SOC sigma once the calibration check suspects the voltage (relative to the pack's nominal voltage: percent-level calibration errors) [-]; allowed [0, 0.5]
+    calibration_fault_voltage_rel: 0.02

@@ -370,8 +370,8 @@ class EstimatorProcessor:
         out = self.inputs.input_diags(now_s)
         out.append(ekf_diag(f, FilterCounts(self.nan_guard_hits, self.filter_resets,
                                             self._used.source, self.current_fallbacks)))
-        out.append(self.faults.diag(self.pack_reinits, self.last_reset_reason,
-                                    f.soc_floor() if f.initialized else NAN))
+        out.append(self.faults.diag(self.pack_reinits, self.last_reset_reason, f.soc_floor()
+                                    if f.initialized else NAN, f.ekf.calibration_fault))
         out.append(self.inputs.time_diag(self.resets, self.internal_errors,
                                          self.last_reset_reason))
         out.append(self.state.diag())

@@ -99,9 +99,12 @@ class FaultDetector:
         return sum(self.current_check.detections.values()) + bool(self.pack_fault) + \
             bool(self.voltage_offset_v)
 
-    def diag(self, pack_reinits: int, last_reset_reason: str, soc_floor: float) -> DiagEntry:
+    def diag(self, pack_reinits: int, last_reset_reason: str, soc_floor: float,
+             calibration: str = "") -> DiagEntry:
         """Sensor faults (fault_checks.py): ERROR for a pack mismatch, WARN for a current fault,
-        a voltage offset or a swap seen; each named with its numbers."""
+        a voltage offset, a calibration fault the filter's data contradict (``calibration``:
+        the adaptive filter's calibration check, filters.calibration: capacity against the
+        nameplate, a voltage drift) or a swap seen; each named with its numbers."""
         cc, sw = self.current_check, self.swap
         found = []
         if self.pack_fault:
@@ -110,6 +113,8 @@ class FaultDetector:
             found.append(cc.last_note)
         if self.voltage_offset_v:
             found.append(f"voltage offset +{self.voltage_offset_v:.2f} V subtracted")
+        if calibration:
+            found.append(calibration)
         if pack_reinits:
             found.append(f"{pack_reinits} pack re-initialisation(s), last: "
                          f"{last_reset_reason}")
@@ -120,4 +125,4 @@ class FaultDetector:
             "first_current_fault_s": cc.first_detected_s, "swaps": sw.swaps,
             "last_swap": sw.last_reason, "pack_reinits": pack_reinits,
             "pack_fault": self.pack_fault, "voltage_offset_v": self.voltage_offset_v,
-            "soc_sigma_floor": soc_floor})
+            "soc_sigma_floor": soc_floor, "calibration_fault": calibration})

@@ -73,7 +73,7 @@ bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]), with
   (``update_iterations``) and a final scalar Joseph-form update with k_c's gain held at rest and
   u's under a flagged mismatch (:meth:`_update_joseph`; filterpy's generic vector update cost
   two thirds of the update time here), the mismatch flag of the resistance scales
-  (:meth:`_check_parameters`) and the SOC it takes back (:meth:`_hold_voltage_moved_soc`).
+  (``calibration.resistance_mismatch``) and the SOC it takes back (:meth:`_hold_voltage_moved_soc`).
 
 filterpy (the core's ``kf``) holds x and P and does the covariance prediction F P F^T + Q.
 """
@@ -89,6 +89,7 @@ from .core import CircuitFilter
 from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_rows,
                               adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
+from .calibration import CalibrationCheck, resistance_mismatch
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
 
@@ -133,6 +134,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._r_fast = c.dc_resistance_ohm() - self._r_slow  # [ohm] the part k_r scales
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
+        self.calibration = CalibrationCheck(a, c)   # what k_c and the drift say (calibration)
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
@@ -177,6 +179,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         x = kf.x.ravel().tolist()
         kf.x_next[:, 0], kf.F[:3], G = adaptive_step_rows(self.circuit, x, current_a, dt_s)
         self.process_noise(G, dt_s, current_a, kf.Q)
+        self.calibration.on_predict(current_a, dt_s, x[3])
         self._predict_filterpy(dt_s)
         self.monitor.decay_moved(dt_s)
         self._moved_recent *= math.exp(-max(dt_s, 0.0) / self.monitor.decay_tau_s)
@@ -239,38 +242,27 @@ class AdaptiveBatteryEKF(CircuitFilter):
         x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
         x[4, 0] = min(max(float(x[4, 0]), a.resistance_scale_min), a.resistance_scale_max)
         x[6, 0] = min(max(float(x[6, 0]), a.resistance_scale_min), a.resistance_scale_max)
-        self._check_parameters()
+        resistance_mismatch(a, self.monitor, float(x[4, 0]), float(x[6, 0]))
+        self._check_calibration()
         self._hold_voltage_moved_soc(was_flagged,
                                      (float(x[0, 0]) - x0[0]) / c.capacity_c)
         return True
 
     def _reset_extra(self) -> None:
-        """A new state (initialised, resumed): nothing moved by the voltage yet."""
+        """A new state (initialised, resumed): nothing moved by the voltage yet, nothing found
+        by the calibration check."""
         self._moved_recent = 0.0
+        self.calibration.reset()
+        self.monitor.calibration_reason = ""
 
-    def _check_parameters(self) -> None:
-        """Model mismatch while k_r or k_s is more than ``resistance_scale_mismatch_sigma``
-        of its prior sigmas from 1 (cleared 1 sigma inside). A pack of another form gets
-        there by fitting its sag with resistances whose RC time constants are then wrong by
-        as much, and its SOC error grows to 0.2 with a 0.03 sigma while the NIS stays ~0
-        (bench ``progpy_raw``, 6.7x the DC resistance: with one scale for all resistances k_r
-        reached 10-13; the status names the scale that crossed). While it lasts the voltage
-        is worth less in proportion (R x z^2: the SOC follows the charge drawn) and the SOC
-        it moved is held in the sigma."""
-        a, mon = self.adaptive, self.monitor
-        x = self.kf.x
-        z, what, k, sig = max(
-            (abs(float(x[4, 0]) - 1.0) / a.initial_resistance_scale_sigma, "resistance",
-             float(x[4, 0]), a.initial_resistance_scale_sigma),
-            (abs(float(x[6, 0]) - 1.0) / a.initial_slow_resistance_scale_sigma,
-             "slow-pair resistance", float(x[6, 0]), a.initial_slow_resistance_scale_sigma))
-        if z > a.resistance_scale_mismatch_sigma:
-            mon.parameter_r_scale = z * z
-            mon.parameter_reason = (
-                f"{what} {k:.1f}x the configured pack's ({z:.0f} sigma outside the "
-                f"prior 1 +/- {sig:g}; set pack_resistance_ohm)")
-        elif mon.parameter_reason and z < a.resistance_scale_mismatch_sigma - 1.0:
-            mon.parameter_reason = ""
+    def _check_calibration(self) -> None:
+        """The calibration check (filters.calibration) on the state after an update; what it
+        found goes to the NIS monitor (status DEGRADED, named)."""
+        x, P = self.kf.x, self.kf.P
+        self.calibration.observe(self.circuit.soc_at_charge(float(x[0, 0])),
+                                 self._p_soc_sigma(), float(x[3, 0]),
+                                 math.sqrt(max(float(P[3, 3]), 0.0)))
+        self.monitor.calibration_reason = self.calibration.reason
 
     def _hold_voltage_moved_soc(self, was_flagged: bool, dsoc: float) -> None:
         """The SOC [-] the voltage updates moved recently (``_moved_recent``: summed, decaying
@@ -296,8 +288,11 @@ class AdaptiveBatteryEKF(CircuitFilter):
         """sigma_SOC = sqrt(P_00 + (moved C_max)^2) / C_max: P's, and in quadrature the net SOC
         the voltage updates moved while a parameter flagged a model mismatch
         (``NisMonitor.moved_soc``): the voltage of a pack the circuit does not describe moved
-        it, so it is not known better than that."""
-        return math.hypot(self._p_soc_sigma(), self.monitor.moved_soc)
+        it, so it is not known better than that; and once the calibration check suspects the
+        voltage (an offset or drift), the SOC equivalent of its calibration fault
+        (``CalibrationCheck.soc_sigma_floor``)."""
+        return math.hypot(self._p_soc_sigma(), self.monitor.moved_soc,
+                          self.calibration.soc_sigma_floor(self.soc))
 
     def modelled_sag_v(self, current_a: float, x=None) -> float:
         """What the circuit puts between the OCV and the terminal voltage [V]: the ohmic drop
@@ -321,7 +316,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         capacity is learnt from charge drawn, and at rest none is drawn.
 
         Under load while a resistance scale flags a model mismatch (``hold_soc``,
-        :meth:`_check_parameters`) u's gain is 0 too: the circuit's form does not describe
+        :func:`.calibration.resistance_mismatch`) u's gain is 0 too: the circuit's form does not describe
         this pack's sag, so its loaded voltage says nothing reliable about SOC, which then
         follows the charge drawn (P_uu grows with it); the voltage still moves the
         resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:

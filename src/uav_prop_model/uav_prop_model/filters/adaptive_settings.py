@@ -20,8 +20,9 @@ class AdaptiveConfig:
     """Extra tuning of the augmented states (units in the names)."""
 
     initial_capacity_scale_sigma: float = setting(
-        0.05, "1-sigma of the initial k_c: the pack's usable capacity against the nameplate "
-        "(fade) and the current sensor's scale error", "-", 1e-4, 1.0)
+        0.15, "1-sigma of the initial k_c: the pack's usable capacity against the nameplate "
+        "(fade: nameplates 10-30 % optimistic on aged packs, 30 % at 2 sigma) and the current sensor's scale "
+        "error (percent-level)", "-", 1e-4, 1.0)
     initial_resistance_scale_sigma: float = setting(
         1.0, "1-sigma of the initial k_r", "-", 1e-4, 5.0)
     initial_slow_resistance_scale_sigma: float = setting(
@@ -58,6 +59,31 @@ class AdaptiveConfig:
     load_model_sigma_rel: float = setting(
         0.2, "1-sigma error of the circuit's load sag I x R_DC, relative (temperature, diffusion "
         "the circuit does not have); adds to the voltage noise under load", "-", 0.0, 10.0)
+
+    capacity_scale_plausible_rel: float = setting(
+        0.15, "calibration check: a learnt k_c more than this from 1 (and 3 of its sigmas) "
+        "contradicts the nameplate: below, an aged pack or a wrong label (named); above, more "
+        "charge than the pack holds -- a current sensor reading high or a voltage offset or "
+        "drift (named, and the voltage's calibration fault held in the SOC sigma)", "-",
+        0.01, 1.0)
+    drift_window_s: float = setting(
+        60.0, "calibration check: window of the voltage-drift test (the SOC estimate against "
+        "the charge drawn over it)", "s", 5.0, 3600.0)
+    drift_min_drawn_soc: float = setting(
+        0.005, "calibration check: the drift test needs at least this share of the capacity "
+        "drawn over its window (a sustained load)", "-", 1e-4, 0.5)
+    drift_max_fall_share: float = setting(
+        0.25, "calibration check: a voltage drift when the SOC estimate fell by less than this "
+        "share of the charge drawn over the window (the voltage rising, or not falling, "
+        "under discharge: an apparent capacity above 1/share)", "-", 0.0, 1.0)
+    drift_persist_s: float = setting(
+        30.0, "calibration check: the drift test's condition must hold this long on end (a "
+        "load step's transient moves the SOC estimate for seconds, a drift for as long as it "
+        "lasts)", "s", 0.0, 3600.0)
+    calibration_fault_voltage_rel: float = setting(
+        0.02, "1-sigma of the voltage calibration error held in the SOC sigma once the "
+        "calibration check suspects the voltage (relative to the pack's nominal voltage: "
+        "percent-level calibration errors)", "-", 0.0, 0.5)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any],

@@ -33,6 +33,13 @@ class NisMonitor:
 
     @property
     def mismatch(self) -> bool:
+        """The NIS test, a parameter far outside its prior, or a calibration fault found by
+        the adaptive filter's calibration check (``calibration_reason``, filters.calibration)."""
+        return self.nis_mismatch or bool(self.parameter_reason) or bool(self.calibration_reason)
+
+    @property
+    def fit_mismatch(self) -> bool:
+        """The model does not fit (NIS or parameter): what moves and holds ``moved_soc``."""
         return self.nis_mismatch or bool(self.parameter_reason)
 
     def reset(self) -> None:
@@ -40,6 +47,7 @@ class NisMonitor:
         self.nis_mismatch = False
         self.parameter_reason = ""  # why a parameter estimate says the model does not fit
         self.parameter_r_scale = 1.0  # factor on R while it does
+        self.calibration_reason = ""  # a sensor calibration fault the data contradicts
         self.mismatch_samples = 0
         self.peak_nis_mean = 0.0    # largest running mean while mismatched
         self.sigma_floor = 0.0      # SOC sigma floor from model mismatch [-]
@@ -49,12 +57,12 @@ class NisMonitor:
         """The SOC change [-] one voltage update made: summed while the model does not fit,
         it is how far the voltage of a pack the model does not describe has moved the SOC
         away from the charge count -- the size of the mismatch's effect on the SOC."""
-        if self.mismatch:
+        if self.fit_mismatch:
             self.moved_soc += dsoc
 
     def decay_moved(self, dt_s: float) -> None:
         """Once the model fits again, ``moved_soc`` decays with mismatch_decay_tau_s."""
-        if not self.mismatch and self.moved_soc != 0.0:
+        if not self.fit_mismatch and self.moved_soc != 0.0:
             self.moved_soc *= math.exp(-max(dt_s, 0.0) / self.decay_tau_s)
             if abs(self.moved_soc) < 1e-6:
                 self.moved_soc = 0.0

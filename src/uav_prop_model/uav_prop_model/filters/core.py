@@ -191,11 +191,16 @@ class CircuitFilter:
     def mismatch_text(self) -> str:
         """What the model-mismatch decision rests on, for the status text."""
         mon = self.monitor
-        parts = [f"NIS={mon.nis_mean:.1f}"] if mon.nis_mismatch or not mon.parameter_reason \
-            else []
-        if mon.parameter_reason:
-            parts.append(mon.parameter_reason)
+        parts = [f"NIS={mon.nis_mean:.1f}"] if mon.nis_mismatch or not (
+            mon.parameter_reason or mon.calibration_reason) else []
+        parts += [r for r in (mon.parameter_reason, mon.calibration_reason) if r]
         return ", ".join(parts)
+
+    @property
+    def calibration_fault(self) -> str:
+        """'' or the sensor calibration fault the data contradict (the adaptive filter's
+        calibration check, filters.calibration), for the ``faults`` diagnostic."""
+        return self.monitor.calibration_reason
 
     @property
     def mismatch_soc_sigma(self) -> float:
