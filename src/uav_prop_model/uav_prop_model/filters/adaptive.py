@@ -316,8 +316,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         capacity is learnt from charge drawn, and at rest none is drawn.
 
         Under load while a resistance scale flags a model mismatch (``hold_soc``,
-        :func:`.calibration.resistance_mismatch`) u's gain is 0 too: the circuit's form does not describe
-        this pack's sag, so its loaded voltage says nothing reliable about SOC, which then
+        :func:`.calibration.resistance_mismatch`) u's gain is 0 too: the circuit's form does not
+        describe this pack's sag, so its loaded voltage says nothing reliable about SOC, which then
         follows the charge drawn (P_uu grows with it); the voltage still moves the
         resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:
         ``docs/adaptive_filter.md``."""

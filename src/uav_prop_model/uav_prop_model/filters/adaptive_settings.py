@@ -21,8 +21,8 @@ class AdaptiveConfig:
 
     initial_capacity_scale_sigma: float = setting(
         0.15, "1-sigma of the initial k_c: the pack's usable capacity against the nameplate "
-        "(fade: nameplates 10-30 % optimistic on aged packs, 30 % at 2 sigma) and the current sensor's scale "
-        "error (percent-level)", "-", 1e-4, 1.0)
+        "(fade: nameplates 10-30 % optimistic on aged packs, 30 % at 2 sigma) and the current "
+        "sensor's scale error (percent-level)", "-", 1e-4, 1.0)
     initial_resistance_scale_sigma: float = setting(
         1.0, "1-sigma of the initial k_r", "-", 1e-4, 5.0)
     initial_slow_resistance_scale_sigma: float = setting(

@@ -22,13 +22,14 @@ the data can contradict is checked here, on the filter's state after every updat
     voltage cannot tell from a SOC (an offset of 0.3 V at 70 % reads as 83 % and then as a
     larger capacity). Which one, the data of one flight does not say, so from then on the SOC
     sigma holds a voltage calibration fault of ``calibration_fault_voltage_rel`` x the pack's
-    nominal voltage through the OCV slope (:meth:`CalibrationCheck.soc_sigma_floor`).
+    nominal voltage as the SOC shift of the OCV curve (:meth:`CalibrationCheck.soc_sigma_floor`).
   - **voltage drift**: over ``drift_window_s`` of sustained discharge (at least
     ``drift_min_drawn_soc`` of the capacity drawn) the SOC estimate fell by less than
     ``drift_max_fall_share`` of the charge drawn (the voltage rose or held while the current
     drew), and that for ``drift_persist_s`` on end (a load step's transient of the sag model
-    moves the SOC estimate for a few seconds, a drift for as long as it lasts): a drift is a fault to detect, not a capacity to learn. The SOC sigma then holds
-    the calibration fault as above.
+    moves the SOC estimate for a few seconds, a drift for as long as it lasts): a drift is a
+    fault to detect, not a capacity to learn. The SOC sigma then holds the calibration fault
+    as above.
 """
 from __future__ import annotations
 
@@ -141,9 +142,15 @@ class CalibrationCheck:
 
     def soc_sigma_floor(self, soc: float) -> float:
         """The SOC sigma [-] a voltage calibration fault of ``fault_sigma_v`` leaves at ``soc``
-        (through the OCV slope, at most 0.5) while the voltage is suspect; else 0."""
+        while the voltage is suspect (else 0): the larger SOC shift of the OCV curve moved by
+        +/- ``fault_sigma_v`` (at most 0.5). Not sigma / slope at ``soc``: the true SOC is
+        where the slope may be another (an offset read near the knee is a shift into the
+        flat middle)."""
         if not self.voltage_suspect or self.fault_sigma_v <= 0.0:
             return 0.0
-        s = min(max(soc, 0.02), 0.98)
-        slope = self.circuit.ocv_slope_v(s)
-        return min(self.fault_sigma_v / slope, 0.5) if slope > 0.0 else 0.5
+        c, dv = self.circuit, self.fault_sigma_v
+        s = min(max(soc, 0.0), 1.0)
+        v = c.ocv_at_soc_v(s)
+        shift = max(abs(c.soc_from_rest_voltage(v + dv) - s),
+                    abs(s - c.soc_from_rest_voltage(v - dv)))
+        return min(shift, 0.5)

@@ -1,0 +1,111 @@
+"""Issue 27 item 1, "what the voltage cannot tell apart is in the sigma": a wrong nameplate, a
+current-scale error, a voltage drift and a voltage offset, each flown through the whole
+estimator (bench.fault_cases' Run, the simulated pack as the truth) and judged on what it
+published: the share of valid outputs beyond 2 sigma, valid outputs with status OK beyond
+4 sigma, and the fault named (status not OK, the ``faults`` diagnostic) once the data show it.
+
+Each case fails on the code before the calibration check (filters/calibration.py) and the
+capacity prior of realistic size (initial_capacity_scale_sigma 0.05 -> 0.15): the figures of
+main then are in the comments (python -m uav_prop_model.bench.fault_cases).
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from uav_prop_model.bench.fault_cases import Run, _drift, _offset, _scale, judge
+
+OK = 0
+
+
+def faults_message(run: Run) -> str:
+    """The ``faults`` diagnostic's message at the end of the run."""
+    diag = {d.name: d for d in run.est.core.diagnostics(run.t)}
+    return diag["faults"].message
+
+
+def after(rows, t0: float):
+    return [r for r in rows if r.t >= t0]
+
+
+def first_flag(rows, t0: float, word: str):
+    """The first output from ``t0`` on with status not OK whose text names ``word``."""
+    return next((r for r in after(rows, t0) if r.status != OK and word in r.text), None)
+
+
+def ok_beyond(rows, k: float) -> int:
+    return sum(1 for r in rows if r.valid and r.status == OK and
+               abs(r.soc - r.truth) > k * max(r.soc_std, 1e-9))
+
+
+@pytest.fixture(scope="module")
+def nameplate():
+    """Nameplate 6.6 Ah, the pack holds 4.5 Ah; flown to 5 % (main: 64.8 % of the valid
+    outputs beyond 2 sigma, never flagged)."""
+    return Run(sim_params={"capacity_scale": 4.5 / 6.6}).fly(3000.0, until_soc=0.05)
+
+
+def test_wrong_nameplate_is_learnt_honestly_and_named(nameplate):
+    res = judge("nameplate", nameplate.rows, 0.0, 0.0)
+    assert res["valid_pct"] > 90.0, res
+    assert res["beyond_2sigma_pct"] <= 10.0, res
+    assert res["ok_beyond_4sigma"] == 0, res
+    flag = first_flag(nameplate.rows, 0.0, "usable capacity")
+    assert flag is not None, "the capacity against the nameplate is not named"
+    assert "nameplate" in flag.text
+    assert "usable capacity" in faults_message(nameplate)
+
+
+def test_current_scale_error_is_covered_and_named():
+    """Current sensor scale x1.25 (main: 35.8 % beyond 2 sigma, never flagged): it reads as a
+    capacity 1.2x the nameplate, more than the pack holds."""
+    run = Run().fly(1500.0, _scale)
+    res = judge("scale", run.rows, 0.0, 0.0)
+    assert res["beyond_2sigma_pct"] <= 10.0, res
+    assert res["ok_beyond_4sigma"] == 0, res
+    assert first_flag(run.rows, 0.0, "current sensor reading high") is not None
+    assert "usable capacity" in faults_message(run)
+
+
+def test_voltage_drift_is_detected_not_absorbed():
+    """+1 mV/s for 10 min from 60 s (main: never flagged, 89 % beyond 2 sigma, +28 points at
+    status OK): named as a voltage fault, status not OK from then on, sigma widened."""
+    run = Run().fly(1500.0, _drift)
+    flag = first_flag(run.rows, 60.0, "voltage")
+    assert flag is not None, "the drift is never flagged"
+    assert flag.t - 60.0 <= 120.0, flag
+    later = after(run.rows, flag.t)
+    assert all(r.status != OK for r in later), "status OK again after the drift was found"
+    res = judge("drift", run.rows, 60.0, 0.0)
+    assert res["beyond_2sigma_pct"] <= 10.0, res
+    assert res["ok_beyond_4sigma"] == 0 and res["confident_wrong"] <= 10, res
+    # the widened sigma covers the error of every output after the flag
+    assert all(abs(r.soc - r.truth) <= 4.0 * r.soc_std for r in later)
+    assert "drift" in faults_message(run)
+
+
+@pytest.mark.parametrize("dv", [0.3, -0.3])
+def test_voltage_offset_found_as_the_charge_is_drawn(dv):
+    """+/-0.3 V on a pack at 70 % (main: never flagged, 1677 / 1406 valid OK outputs beyond
+    4 sigma). The offset reads as another SOC at the first voltage and cannot be told apart
+    from it then; as the charge is drawn the OCV curve's shape makes the learnt capacity more
+    than the pack holds: named, status not OK, and the voltage's calibration fault held in
+    the sigma, which then covers the error."""
+    run = Run(sim_params={"initial_soc": 0.7}).fly(900.0, _offset(dv))
+    flag = next((r for r in run.rows if r.status != OK and ("calibration" in r.text or
+                                                             "voltage drift" in r.text)), None)
+    assert flag is not None, "the offset is never flagged"
+    assert flag.t <= 750.0, flag
+    later = after(run.rows, flag.t)
+    assert ok_beyond(later, 2.0) == 0
+    assert all(abs(r.soc - r.truth) <= 3.0 * r.soc_std for r in later)
+
+
+def test_nominal_flight_stays_valid_and_unflagged():
+    """The guard: a nominal flight is not taken for a calibration fault (passes on main too)."""
+    run = Run().fly(1500.0)
+    res = judge("nominal", run.rows, math.inf, 0.0)
+    assert res["valid_pct"] > 95.0 and res["beyond_2sigma_pct"] == 0.0, res
+    assert not any("calibration" in r.text or "voltage drift" in r.text for r in run.rows)
+    assert "calibration" not in faults_message(run)
