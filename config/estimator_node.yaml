@@ -200,7 +200,7 @@ estimator_node:
     drift_window_s: 60.0
     # calibration check: the drift test needs at least this share of the capacity drawn over its window (a sustained load) [-]; allowed [0.0001, 0.5]
     drift_min_drawn_soc: 0.005
-    # calibration check: a voltage drift when the SOC estimate fell by less than this share of the charge drawn over the window (the voltage rising, or not falling, under discharge: an apparent capacity above 1/share) [-]; allowed [0, 1]
+    # calibration check: a voltage drift when the SOC estimate fell by less than this share of the charge drawn over the window (the voltage rising, or not falling, under discharge: an apparent capacity above 1/share; after a loaded re-initialisation also a SOC the voltage keeps pulling against the charge count) [-]; allowed [0, 1]
     drift_max_fall_share: 0.25
     # calibration check: the drift test's condition must hold this long on end (a load step's transient moves the SOC estimate for seconds, a drift for as long as it lasts) [s]; allowed [0, 3600] s
     drift_persist_s: 30.0

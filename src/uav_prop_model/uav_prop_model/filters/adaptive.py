@@ -390,6 +390,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
                                                           for i in (3, 4, 6)))
 
     def endurance_model(self) -> tuple[BatteryCircuit, tuple[float, float, float], float]:
-        """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance."""
-        return (self.aged_circuit(), self.charge_state,
-                math.sqrt(max(float(self.kf.P[0, 0]), 0.0)) * self.capacity_scale)
+        """(aged circuit, its state (q_b, q_cp, q_cs), sigma of q_b [C]) for endurance: P's,
+        and the voltage calibration fault the calibration check holds (the endurance bounds
+        cover what the SOC sigma does)."""
+        sig_u = math.hypot(math.sqrt(max(float(self.kf.P[0, 0]), 0.0)),
+                           self.calibration.soc_sigma_floor(self.soc) * self.circuit.capacity_c)
+        return (self.aged_circuit(), self.charge_state, sig_u * self.capacity_scale)

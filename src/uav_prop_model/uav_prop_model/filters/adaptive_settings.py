@@ -74,8 +74,9 @@ class AdaptiveConfig:
         "drawn over its window (a sustained load)", "-", 1e-4, 0.5)
     drift_max_fall_share: float = setting(
         0.25, "calibration check: a voltage drift when the SOC estimate fell by less than this "
-        "share of the charge drawn over the window (the voltage rising, or not falling, "
-        "under discharge: an apparent capacity above 1/share)", "-", 0.0, 1.0)
+        "share of the charge drawn over the window (the voltage rising, or not falling, under "
+        "discharge: an apparent capacity above 1/share; after a loaded re-initialisation also "
+        "a SOC the voltage keeps pulling against the charge count)", "-", 0.0, 1.0)
     drift_persist_s: float = setting(
         30.0, "calibration check: the drift test's condition must hold this long on end (a "
         "load step's transient moves the SOC estimate for seconds, a drift for as long as it "

@@ -137,8 +137,8 @@ class CalibrationCheck:
             self._flag(f"voltage drift or offset: for {t - self._drift_since:.0f} s the SOC "
                        f"estimate fell {fell:+.3f} in {t - t0:.0f} s while the current drew "
                        f"{drawn:.3f} of the capacity (the voltage does not fall as the OCV "
-                       "curve says under this discharge: a drifting or offset voltage sensor)",
-                       True)
+                       "curve says under this discharge: a drifting or offset voltage sensor, "
+                       "or a SOC the voltage keeps pulling against the charge count)", True)
 
     def soc_sigma_floor(self, soc: float) -> float:
         """The SOC sigma [-] a voltage calibration fault of ``fault_sigma_v`` leaves at ``soc``
