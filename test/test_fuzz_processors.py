@@ -6,8 +6,11 @@ Asserted after every message: no exception and no internal error caught by a pro
 (their last-line ``try`` would otherwise make "no exception" hold by construction); no
 NaN/Inf in any published float of an output flagged valid; valid False whenever the input
 was invalid or the input is stale; a battery input cut for more than 2x its period flagged
-STALE by the staleness check; the EKF covariance symmetric positive definite. Currents over
-the full signed range (charging, discharging, beyond the plausibility limit).
+STALE by the staleness check; the EKF covariance symmetric positive definite; the published
+SOC sigma of a valid output never below the floor the voltage calibration alone leaves
+(``fault_checks.soc_sigma_floor`` at the configured ``voltage_calibration_std_v``: a sigma below
+it is overconfident whatever the data). Currents over the full signed range (charging,
+discharging, beyond the plausibility limit).
 """
 import math
 
@@ -17,6 +20,7 @@ hyp = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+from uav_prop_model.estimation.fault_checks import soc_sigma_floor  # noqa: E402
 from uav_prop_model.ros import conversions as cv  # noqa: E402
 from uav_prop_model.ros.estimator_node import EstimatorMsgProcessor  # noqa: E402
 from uav_prop_model.estimation.pack_filter import min_eigenvalue  # noqa: E402
@@ -56,7 +60,7 @@ def _plausible_fc(a, c, h):
 
 
 TALLY = {"messages": 0, "valid_endurance": 0, "valid_propulsion": 0, "resets": 0,
-         "stale_flagged": 0}
+         "stale_flagged": 0, "floor_checked": 0}
 
 
 def _processors():
@@ -65,13 +69,18 @@ def _processors():
     return PropulsionMsgProcessor(), EstimatorMsgProcessor({"initial_soc_sigma": 0.02})
 
 
-def check_endurance(e, input_bad: bool, stale: bool):
+def check_endurance(e, input_bad: bool, stale: bool, core=None):
     if e is None:
         return
     if e.valid:
         TALLY["valid_endurance"] += 1
         for f in END_FLOATS:
             assert math.isfinite(getattr(e, f)), (f, e)
+        if core is not None:    # the sigma covers at least the voltage sensor's calibration
+            floor = soc_sigma_floor(core.filter.circuit.ocv_at_soc_v, e.soc,
+                                    core.filter.p.voltage_calibration_std_v)
+            assert e.soc_std >= floor * (1.0 - 1e-9), (e.soc, e.soc_std, floor)
+            TALLY["floor_checked"] += floor > 0.0
         if math.isfinite(e.speed_mps):
             assert all(math.isfinite(v) for v in (e.range_m, e.range_lower_m, e.range_upper_m))
         assert e.endurance_lower_s <= e.endurance_s <= e.endurance_upper_s
@@ -95,7 +104,7 @@ def run_sequence(events):
             arr += ev[1]
             out = est.check_staleness(arr)
             if out is not None:
-                check_endurance(out.endurance, True, True)
+                check_endurance(out.endurance, True, True, est.core)
             # an input cut for more than 2x its period is flagged by that check, never later
             if arr - cut > est.core.inputs.batt_in.stale_after_s + 1e-6 and math.isfinite(cut):
                 assert out is not None and out.endurance.status == \
@@ -127,7 +136,7 @@ def run_sequence(events):
             prop.on_battery(msg, t_rx, arr)
             out = est.on_battery(msg, t_rx, arr)
             bad_v = not (math.isfinite(v) and 6.0 <= v <= 13.5)
-            check_endurance(out.endurance, bad_v, False)
+            check_endurance(out.endurance, bad_v, False, est.core)
         if est.core.ekf.initialized:
             P = est.core.ekf.charge_covariance_c2.tolist()
             assert all(math.isfinite(x) for row in P for x in row)
@@ -158,5 +167,6 @@ def test_fuzz_message_count():
         assert TALLY["messages"] >= 10_000, TALLY
         assert TALLY["valid_propulsion"] > 100, TALLY
         assert TALLY["valid_endurance"] > 10, TALLY
+        assert TALLY["floor_checked"] > 10, TALLY
         assert TALLY["resets"] > 10, TALLY
         assert TALLY["stale_flagged"] > 20, TALLY

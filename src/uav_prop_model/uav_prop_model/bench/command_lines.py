@@ -11,7 +11,9 @@ def parse_soak_args(argv=None) -> argparse.Namespace:
                                  description="Soak test: random-message fuzz plus a long "
                                  "simulated flight through the processors; exit 1 if a target "
                                  "is missed (crashes, NaN published valid, RSS growth, "
-                                 "covariance not positive definite).")
+                                 "covariance not positive definite, SOC beyond 2 sigma overall "
+                                 "or in a segment, sigma below the calibration floor, an "
+                                 "injected swap or offset not named).")
     ap.add_argument("--fuzz-messages", type=int, default=100_000)
     ap.add_argument("--hours", type=float, default=10.0)
     ap.add_argument("--rate-hz", type=float, default=10.0, help="flight-condition rate")

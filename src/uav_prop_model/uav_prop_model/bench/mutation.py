@@ -4,12 +4,16 @@
 
 Each mutant is one textual change of the *source* in a temporary copy of the tree (the
 working tree is never touched; no monkeypatching): the bugs issue 12 found passing the old
-fuzz and soak, plus a sign flip in the current conversion. For each, the selected tests run
-on the copy (``pytest -x``: the first failure kills the mutant) and, unless ``--no-soak``,
-a short soak (``uav_prop_model.bench.soak``, exit status 1 = killed). First the unmutated
-copy must pass both (at most 3 tests failing unmutated are reported and deselected for the
-mutants; more, or a failing soak, and nothing is concluded). Prints killed/survived per mutant; exit 1
-if any mutant survives the tests. ``make mutation`` runs it (not part of ``make test``).
+fuzz and soak, a sign flip in the current conversion, and the three issue 27 found passing the
+soak and the fuzz (published sigma / 3, swap detection removed, full-charge offset detection
+removed). For each, the selected tests run on the copy (``pytest -x``: the first failure kills
+the mutant) and, unless ``--no-soak``, a short soak (``uav_prop_model.bench.soak``, exit
+status 1 = killed). First the unmutated copy must pass both (at most 3 tests failing unmutated
+are reported and deselected for the mutants; more, or a failing soak, and nothing is
+concluded). Prints killed/survived per mutant; a mutant survives if neither the tests nor the
+soak (when run) kill it; exit 1 if any survives. ``make mutation`` runs it (not part of
+``make test``). ``test/test_mutation_list.py`` checks that every mutation point is still in
+the tree, exactly once.
 """
 from __future__ import annotations
 
@@ -56,6 +60,17 @@ MUTANTS = [
     Mutant("current sign flipped in the BatteryState conversion", f"{PKG}/estimation/input_checks.py",
            "        i = -i_ros\n",
            "        i = i_ros\n"),
+    # issue 27: these passed the soak and the fuzz (the soak's errors were 0.3 sigma at most)
+    Mutant("published SOC sigma / 3 (issue 27)", f"{PKG}/estimation/outputs.py",
+           "        m.soc, m.soc_std = f.ekf.soc, f.soc_sigma()\n",
+           "        m.soc, m.soc_std = f.ekf.soc, f.soc_sigma() / 3\n"),
+    Mutant("swap detection removed (issue 27)", f"{PKG}/estimation/fault_checks.py",
+           '        why = ""\n        if present:\n',
+           '        return ""\n        why = ""\n        if present:\n'),
+    Mutant("full-charge voltage offset detection removed (issue 27)",
+           f"{PKG}/estimation/fault_detector.py",
+           "        if off > 0.0:\n",
+           "        if False:\n"),
 ]
 
 
@@ -155,8 +170,12 @@ def main(argv=None) -> int:
                   + (f"; soak {row['soak']} ({row['soak_says']})" if "soak" in row else ""),
                   flush=True)
             shutil.rmtree(dest, ignore_errors=True)
-    survived = [r["mutant"] for r in rows if r["tests"] == "survived"]
-    print(f"mutation: {len(rows) - len(survived)}/{len(rows)} killed by the tests"
+    survived = [r["mutant"] for r in rows if r["tests"] == "survived"
+                and r.get("soak", "survived") == "survived"]
+    by_soak = sum(r.get("soak") == "killed" for r in rows)
+    print(f"mutation: {len(rows) - len(survived)}/{len(rows)} killed "
+          f"({sum(r['tests'] == 'killed' for r in rows)} by the tests"
+          + (f", {by_soak} by the soak)" if not a.no_soak else ")")
           + (f"; survivors: {survived}" if survived else ""))
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))

@@ -11,144 +11,38 @@
    through mission -> PropulsionProcessor -> BatterySimProcessor -> EstimatorProcessor, as
    fast as possible. Each loop restarts the stamps at 0 and a fresh simulated (full) pack,
    like a looping bag; the estimator must detect the jump back and reset. The estimator also
-   saves its state file every 5 s of sim time (tmpfs when available).
+   saves its state file every 5 s of sim time (tmpfs when available). At 90 % of each loop
+   the aircraft lands, rests 30 s, gets a full pack (in odd loops one whose battery monitor
+   reads 0.3 V high), rests 30 s and flies on (stamps go on): the swap and the offset are
+   to be named within 60 s (:mod:`.soak_checks`).
 
 Printed: messages, crashes (exceptions escaping a processor), NaN/Inf in a float of an
 output flagged valid, RSS growth (VmRSS from /proc/self/status after warm-up -> end), the
-smallest eigenvalue of the EKF covariance seen, resets, wall time. Exit 1 if a target is
-missed (0 crashes, 0 NaN published valid, RSS growth < 5 MB, covariance PD).
+smallest eigenvalue of the EKF covariance seen, resets, wall time, SOC against the truth
+(overall and per segment between events), the published sigma against the voltage-calibration
+floor, the injected faults named. Exit 1 if a target is missed (``soak_checks.targets``).
 """
 from __future__ import annotations
 
 import json
 import math
-import resource
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from uav_prop_msgs.msg import PropulsionState
 
 from ..forecast.mission import Mission
 from ..ros import conversions as cv
-from ..estimation import EstimatorProcessor
-from ..estimation.pack_filter import min_eigenvalue
 from ..ros.battery_sim_node import BatterySimProcessor
 from ..ros.estimator_node import EstimatorMsgProcessor
 from ..ros.propulsion_node import PropulsionMsgProcessor
 from .command_lines import parse_soak_args
+from .soak_checks import LATENCY_S, Tally, rss_kb, targets
 
-END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
-              "power_draw_w")
-PROP_FLOATS = ("predicted_discharge_current_a", "predicted_battery_power_w")
 BAD = (math.nan, math.inf, -math.inf, 0.0, -1.0, -1e9, 1e9)
-Z_STEP, Z_BINS = 0.05, 400  # |SOC error|/sigma histogram (0 .. 20, then the last bin)
-SOC_WITHIN_2SIGMA = 0.9     # issue 12: |error| <= 2 sigma in >= 90 % of the valid outputs
-
-
-def rss_kb() -> int:
-    """Resident set size now [kB] (VmRSS), falling back to the peak from getrusage."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-
-
-class Tally:
-    def __init__(self):
-        self.messages = 0
-        self.crashes = 0
-        self.nan_valid = 0
-        self.valid_outputs = 0
-        self.min_eig = math.inf
-        self.first_crash = ""
-        self.internal_errors = 0     # exceptions the processors caught (a bug each)
-        self.soc_checked = 0         # valid outputs compared with the true SOC
-        self.soc_outside_2sigma = 0
-        self.z_hist = np.zeros(Z_BINS + 1, dtype=np.int64)   # |e|/sigma, bins of Z_STEP
-        self.z_max = 0.0
-        self.cuts = 0                # battery input cuts, and those flagged STALE in time
-        self.cuts_flagged = 0
-        self.cut_detect_s: list[float] = []   # silence when first flagged / 2x period
-        self.resumes = 0
-        self.resumed = 0
-        self.false_faults = 0        # sensor faults declared on the healthy simulated sensors
-        self._cut: tuple[float, float] | None = None   # (last valid arrival, 2x period)
-
-    def soc(self, e, true_soc: float) -> None:
-        if e is None or not e.valid or not math.isfinite(true_soc):
-            return
-        self.soc_checked += 1
-        z = abs(e.soc - true_soc) / max(e.soc_std, 1e-12)
-        self.z_hist[min(int(z / Z_STEP), Z_BINS)] += 1    # bounded memory (RSS is a target)
-        self.z_max = max(self.z_max, z)
-        self.soc_outside_2sigma += z > 2.0
-
-    @property
-    def z_median(self) -> float:
-        """Median |e|/sigma to Z_STEP (from the histogram)."""
-        n = int(self.z_hist.sum())
-        if not n:
-            return math.nan
-        return (int(np.searchsorted(np.cumsum(self.z_hist), (n + 1) // 2)) + 0.5) * Z_STEP
-
-    def cut_start(self, est: EstimatorProcessor) -> None:
-        self.cuts += 1
-        self._cut = (est.inputs.batt_in.last_valid_s, est.inputs.batt_in.stale_after_s)
-
-    def cut_tick(self, est: EstimatorProcessor, now: float) -> None:
-        """The node's 0.1 s staleness timer during a cut: the first STALE output counts."""
-        if self._cut is None:
-            return
-        out = est.check_staleness(now)
-        if out is not None and out.endurance is not None and \
-                out.endurance.status == out.endurance.STATUS_STALE and not out.endurance.valid:
-            last, limit = self._cut
-            self.cut_detect_s.append((now - last) / limit)
-            # + the timer period and the arrival jitter of the last sample
-            self.cuts_flagged += (now - last) <= limit + 0.1 + LATENCY_S + 1e-9
-            self._cut = None
-
-    def faults_of(self, est: EstimatorProcessor) -> None:
-        """Current faults and pack faults the estimator declared (the simulated sensors are
-        healthy: each one is a false alarm, or a bug the fault logic papers over)."""
-        self.false_faults += est.faults.false_alarms()
-
-    def cut_end(self) -> None:
-        self._cut = None
-
-    @property
-    def soc_within_2sigma(self) -> float:
-        return 1.0 - self.soc_outside_2sigma / self.soc_checked if self.soc_checked else \
-            math.nan
-
-    def endurance(self, e) -> None:
-        if e is None or not e.valid:
-            return
-        self.valid_outputs += 1
-        if not all(math.isfinite(getattr(e, f)) for f in END_FLOATS):
-            self.nan_valid += 1
-
-    def propulsion(self, ps) -> None:
-        if ps.valid and not all(math.isfinite(getattr(ps, f)) for f in PROP_FLOATS):
-            self.nan_valid += 1
-
-    def covariance(self, est: EstimatorProcessor) -> None:
-        if est.ekf.initialized:
-            P = est.ekf.charge_covariance_c2.tolist()
-            if not all(math.isfinite(v) for r in P for v in r):
-                self.min_eig = -math.inf
-            else:
-                self.min_eig = min(self.min_eig, min_eigenvalue(P))
-
-    def crash(self, exc: Exception) -> None:
-        self.crashes += 1
-        if not self.first_crash:
-            self.first_crash = f"{type(exc).__name__}: {exc}"
 
 
 def _pick(rng, good_lo: float, good_hi: float) -> float:
@@ -208,8 +102,10 @@ def fuzz(n_messages: int, seed: int = 1, seq_len: int = 500, tally: Tally | None
 CUT_AT = 0.4          # each loop cuts the battery input at this fraction of its length
 CUT_S = 2.0           # for this long (the node's staleness timer runs every 0.1 s meanwhile)
 RESUME_AT = 0.7       # and restarts the estimator from its state file here (odd loops)
+SWAP_AT = 0.9         # lands here, rests, another (full) pack, rests, flies on (every loop)
+GROUND_S = 30.0       # each rest on the ground (motors off, 0 A), before and after the swap
+OFFSET_V = 0.3        # the new pack's battery monitor reads this high (odd loops' swaps)
 ARRIVAL0_S = 1.0e5    # steady clock of the arrivals: far from the stamps
-LATENCY_S = 0.03      # receive times = stamps + up to this (uniform)
 
 
 def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
@@ -217,11 +113,13 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
     """Looped missions for ``hours`` of simulated time through the four processors.
 
     Outcomes checked, not only "no crash": every valid EnduranceEstimate's SOC against the
-    simulated pack's true SOC (within 2 sigma), a battery-input cut per loop flagged STALE
-    within 2x the input period (by the clock-driven check a node timer runs), internal
-    errors caught by the processors (0 required), and a restart from the state file every
-    other loop (resumed, then judged like the rest). Receive times differ from the stamps
-    (latency) and the arrival clock from both."""
+    simulated pack's true SOC (within 2 sigma, and its sigma not below the calibration
+    floor: soak_checks), a battery-input cut per loop flagged STALE within 2x the input
+    period (by the clock-driven check a node timer runs), internal errors caught by the
+    processors (0 required), a restart from the state file every other loop (resumed, then
+    judged like the rest), and a landing per loop with a swap at rest to a full pack -- in odd
+    loops one whose battery monitor reads ``OFFSET_V`` high -- each to be named (soak_checks.
+    Events). Receive times differ from the stamps (latency) and the arrival clock from both."""
     tally = tally or Tally()
     rng = np.random.default_rng(seed)
     missions = [Mission.builtin("docile"), Mission.builtin("dynamic")]
@@ -238,16 +136,18 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
         m = missions[loops % 2]
         sim = BatterySimProcessor()      # a fresh full pack per loop, stamps restart at 0
         loops += 1
-        n = int(round(min(m.duration_s, total_s - flown) * rate_hz))
+        tally.new_loop(loops)
+        n, n_ground, k_swap, k_cut, k_resume = _plan(min(m.duration_s, total_s - flown),
+                                                     rate_hz)
         if n <= 0:
             break
-        k_cut, k_resume = int(CUT_AT * n), int(RESUME_AT * n)
         cut_until = -1.0
         ticks = 0
+        t_ground = 0.0                    # stamps = mission time + the time on the ground
         for k in range(n):
             ticks += 1
-            t = k * dt
-            f = m.sample(t)
+            t = k * dt + t_ground
+            f = m.sample(k * dt)
             t_rx = t + float(rng.uniform(0.0, LATENCY_S))
             arrival = ARRIVAL0_S + flown + t_rx
             try:
@@ -256,13 +156,20 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
                     tally.cut_start(est.core)
                 if k == k_resume and loops % 2 == 1 and state_file:
                     est = _restart(est, params, tally, gone)
+                    tally.segment(f"loop {loops} resumed")
+                if k == k_swap:
+                    sim = _ground_swap(prop, est, sim, tally, t, ARRIVAL0_S + flown - t_ground,
+                                       rate_hz, loops)
+                    t_ground += 2 * GROUND_S
+                    ticks += n_ground
+                    continue
                 _exchange(prop, est, sim, tally, f, t, t_rx, arrival, t < cut_until)
                 if t < cut_until:
                     tally.cut_tick(est.core, ARRIVAL0_S + flown + t)   # the timer: no latency
                 tally.messages += 1
                 if k % 10 == 0:
                     tally.covariance(est.core)
-                    est.core.diagnostics(arrival)
+                    tally.events.tick(est.core.diagnostics(arrival), arrival)
             except Exception as exc:
                 tally.crash(exc)
             if sim.soc < 0.05:   # pack empty before the mission end: next loop
@@ -281,6 +188,55 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
             "propulsion_resets": prop.core.resets, "state_saves": gone["saves"] + core.state.saves,
             "gate_rejected": gone["rejected"] + core.ekf.n_rejected, "rss_after_warmup_kb": rss0}
     return tally, info
+
+
+def _ground_swap(prop, est, sim, tally: Tally, t0: float, arrival0: float, rate_hz: float,
+                 loop: int) -> BatterySimProcessor:
+    """Landed at ``t0`` (stamps; arrivals = ``arrival0`` + stamps): ``GROUND_S`` at rest, a
+    full pack plugged in (in odd loops its monitor reading ``OFFSET_V`` high), ``GROUND_S`` at
+    rest; the battery messages (the simulator's, at 0 A) judged like in flight. Returns the
+    new pack's simulator."""
+    idle = None
+    for phase in (0, 1):
+        if phase:
+            sim = BatterySimProcessor({"seed": 42 + loop})
+            tally.segment(f"loop {loop} swapped")
+            tally.events.swap(est.core.diagnostics(arrival0 + t), arrival0 + t,
+                              OFFSET_V if loop % 2 else 0.0)
+        sim.current_a = 0.0                      # motors off
+        for j in range(int(round(GROUND_S * rate_hz))):
+            t = t0 + phase * GROUND_S + j / rate_hz
+            idle = _idle(idle, t)
+            for meas, truth in sim.on_propulsion(idle, t):
+                meas.voltage += tally.events.offset_v
+                prop.on_battery(meas, t)
+                e = est.on_battery(meas, t, arrival0 + t).endurance
+                tally.messages += 1
+                tally.endurance(e)
+                tally.soc(e, truth.percentage, est.core)
+            if j % 10 == 0:
+                tally.events.tick(est.core.diagnostics(arrival0 + t), arrival0 + t)
+    return sim
+
+
+def _idle(msg, t: float) -> PropulsionState:
+    """A PropulsionState at ``t`` that drives the simulator at the current it holds (not
+    valid, NaN: nothing to follow, motors off)."""
+    if msg is None:
+        msg = cv.nan_fill(PropulsionState())
+        msg.valid = False
+    msg.header.stamp = cv.s_to_stamp(t)
+    return msg
+
+
+def _plan(seconds: float, rate_hz: float) -> tuple[int, int, int, int, int]:
+    """A loop of ``seconds``: (flight ticks, ground ticks, tick of the landing and swap (-1:
+    too short for one), of the input cut, of the restart); the rests are in the loop's time."""
+    n = int(round(seconds * rate_hz))
+    n_ground = int(round(2 * GROUND_S * rate_hz))
+    k_swap = int(SWAP_AT * (n - n_ground)) if n > 2 * n_ground else -1
+    n -= n_ground if k_swap >= 0 else 0
+    return n, n_ground, k_swap, int(CUT_AT * n), int(RESUME_AT * n)
 
 
 def _restart(est, params: dict, tally: Tally, gone: dict):
@@ -309,9 +265,10 @@ def _exchange(prop, est, sim, tally: Tally, f, t: float, t_rx: float, arrival: f
             continue
         tally.messages += 1
         prop.on_battery(meas, t_rx)
+        meas.voltage += tally.events.offset_v
         e = est.on_battery(meas, t_rx, arrival).endurance
         tally.endurance(e)
-        tally.soc(e, truth.percentage)
+        tally.soc(e, truth.percentage, est.core)
 
 
 def main(argv=None) -> int:
@@ -351,6 +308,7 @@ def main(argv=None) -> int:
         "input_cuts": fl.cuts, "input_cuts_flagged_in_time": fl.cuts_flagged,
         "cut_detection_over_limit_max": max(fl.cut_detect_s, default=math.nan),
         "resumes": fl.resumes, "resumed": fl.resumed, "false_faults": fl.false_faults,
+        **fl.sigma_figures(),
     }
     print(f"flight: {res['flight_hours']:.1f} h simulated, {fl.messages} messages, "
           f"{info['loops']} mission loops ({info['estimator_resets']} estimator resets on the "
@@ -367,20 +325,10 @@ def main(argv=None) -> int:
           f"period {fl.cuts_flagged}/{fl.cuts}; resumes from the state file "
           f"{fl.resumed}/{fl.resumes}; sensor faults declared on healthy sensors "
           f"{fl.false_faults}")
+    print(fl.sigma_line())
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))
-    checks = {
-        "no crash": fz.crashes == fl.crashes == 0,
-        "no internal error": fz.internal_errors == fl.internal_errors == 0,
-        "no NaN published valid": fz.nan_valid == fl.nan_valid == 0,
-        "RSS growth < 5 MB": growth_mb < 5.0,
-        "covariance PD": min(fz.min_eig, fl.min_eig) > 0.0,
-        f"SOC within 2 sigma >= {SOC_WITHIN_2SIGMA:.0%}":
-            fl.soc_checked > 0 and fl.soc_within_2sigma >= SOC_WITHIN_2SIGMA,
-        "every input cut flagged in time": fl.cuts > 0 and fl.cuts_flagged == fl.cuts,
-        "every restart resumed": fl.resumes > 0 and fl.resumed == fl.resumes,
-        "no sensor fault declared on healthy sensors": fl.false_faults == 0,
-    }
+    checks = targets(fz, fl, growth_mb)
     failed = [k for k, ok in checks.items() if not ok]
     print("SOAK PASS" if not failed else
           f"SOAK FAIL: {'; '.join(failed)} {res['first_crash']}")
