@@ -136,11 +136,11 @@ def fly(hours: float, rate_hz: float = 10.0, state_file: str = "",
         m = missions[loops % 2]
         sim = BatterySimProcessor()      # a fresh full pack per loop, stamps restart at 0
         loops += 1
-        tally.new_loop(loops)
         n, n_ground, k_swap, k_cut, k_resume = _plan(min(m.duration_s, total_s - flown),
                                                      rate_hz)
         if n <= 0:
             break
+        tally.new_loop(loops)
         cut_until = -1.0
         ticks = 0
         t_ground = 0.0                    # stamps = mission time + the time on the ground
