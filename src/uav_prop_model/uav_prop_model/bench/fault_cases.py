@@ -11,7 +11,9 @@ estimator's configuration). "Confident wrong" = valid, status OK and |SOC error|
 Printed per case: outputs, valid share, share of valid outputs beyond 2 sigma (target <= 10 %),
 valid outputs beyond 4 sigma with status OK (target 0), confident-wrong outputs, the largest
 valid error, and the first time after the fault's onset that the output stopped saying OK
-(target: within 60 s where the fault is observable). The simulator shares the estimator's
+(target: within 60 s where the fault is observable), and which of these targets the case
+misses ("met"; cases that are no fault -- nominal, the pad, input rates -- have no onset and
+are judged on the sigma only). The simulator shares the estimator's
 circuit equations, so these figures are a sanity check of the fault handling, not proof of the
 model; the real flights are `make realdata`'s.
 """
@@ -139,7 +141,7 @@ def judge(name: str, rows: list[Row], onset_s: float, wall_s: float) -> dict:
     flagged = next((r for r in after if r.status != OK and not r.text.startswith(START_UP)),
                    None)
     worst = max(valid, key=lambda r: abs(r.soc - r.truth), default=None)
-    return {
+    res = {
         "case": name, "outputs": len(rows),
         "valid_pct": 100.0 * len(valid) / max(len(rows), 1),
         "beyond_2sigma_pct": 100.0 * beyond2 / max(len(valid), 1),
@@ -149,6 +151,21 @@ def judge(name: str, rows: list[Row], onset_s: float, wall_s: float) -> dict:
         "flag_text": flagged.text[:70] if flagged else "",
         "wall_s": wall_s,
     }
+    res["met"] = targets_met(res, onset_s)
+    return res
+
+
+def targets_met(res: dict, onset_s: float) -> str:
+    """'yes', or the issue 27 targets the case misses: <= 10 % of valid outputs beyond 2 sigma,
+    none beyond 4 sigma with status OK, flagged within 60 s of the onset (a fault case)."""
+    miss = []
+    if res["beyond_2sigma_pct"] > 10.0:
+        miss.append(">2sig")
+    if res["ok_beyond_4sigma"]:
+        miss.append("OK>4sig")
+    if math.isfinite(onset_s) and not res["flagged_after_s"] <= 60.0:
+        miss.append("flag")
+    return "yes" if not miss else "no: " + ",".join(miss)
 
 
 def _offset(dv):
@@ -210,7 +227,7 @@ def case_runs(tmp: Path) -> dict:
         r = Run(est_params={"state_file": sf}).fly(3000.0, until_soc=0.80)
         onset = r.t
         r.restart().new_pack(0.45)
-        return r.fly(600.0), onset
+        return r.fly(600.0), math.inf       # not a fault: nothing to flag (onset unused)
 
     def restart_no_state():
         r = Run().fly(300.0)
@@ -225,20 +242,19 @@ def case_runs(tmp: Path) -> dict:
         return r.fly(1500.0, flat), 0.0
 
     def bursts():
-        return Run().fly(600.0, arrival=lambda t: t if abs(t - round(t)) < 0.05 else None), 0.0
+        return Run().fly(600.0, arrival=lambda t: t if abs(t - round(t)) < 0.05 else None), math.inf
 
     def pad_spin_up():
         # on the pad, then the motors idling at a few A for 15 s before take-off (no flight
         # condition yet: the model has nothing to say); then the flight
         r = Run().rest(60.0)
-        onset = r.t
         idle = SimpleNamespace(valid=True, predicted_discharge_current_a=3.0)
         for _ in range(150):
             for meas, truth in r.sim.on_propulsion(idle, r.t):
                 r._deliver(meas, truth.percentage, r.t, None)
             r._keep(r.est.check_staleness(r.t), r.sim.soc, r.t)
             r.t += 1.0 / RATE_HZ
-        return r.fly(600.0), onset
+        return r.fly(600.0), math.inf       # not a fault: nothing to flag (onset unused)
 
     return {
         "offset +0.3 V at 70 %": lambda: (Run(sim_params={"initial_soc": 0.7})
@@ -257,12 +273,12 @@ def case_runs(tmp: Path) -> dict:
         "swap while down 0.8 -> 0.45": swap_down,
         "regen -5 A for 30 s": lambda: (Run().fly(600.0, _regen), 300.0),
         "bursts of 10 per second": bursts,
-        "battery at 1 kHz": lambda: (Run(sim_params={"rate_hz": 1000.0}).fly(120.0), 0.0),
-        "flown to 5 %": lambda: (Run().fly(6000.0, until_soc=0.05), 0.0),
+        "battery at 1 kHz": lambda: (Run(sim_params={"rate_hz": 1000.0}).fly(120.0), math.inf),
+        "flown to 5 %": lambda: (Run().fly(6000.0, until_soc=0.05), math.inf),
         "pack 30 % below nameplate": lambda: (Run(sim_params={"capacity_scale": 0.7})
                                               .fly(6000.0, until_soc=0.05), 0.0),
         "no sag (voltage = OCV)": no_sag,
-        "pad 60 s then flight": lambda: (Run().rest(60.0).fly(600.0), 0.0),
+        "pad 60 s then flight": lambda: (Run().rest(60.0).fly(600.0), math.inf),
         "nominal": lambda: (Run().fly(1500.0), math.inf),
         "pad, idle spin-up 3 A 15 s, flight": pad_spin_up,
     }
@@ -271,8 +287,8 @@ def case_runs(tmp: Path) -> dict:
 COLUMNS = [("case", "{:<32}"), ("outputs", "{:>7}"), ("valid_pct", "{:>6.1f}"),
            ("beyond_2sigma_pct", "{:>7.1f}"), ("ok_beyond_4sigma", "{:>6}"),
            ("confident_wrong", "{:>6}"), ("max_valid_error_pts", "{:>6.1f}"),
-           ("flagged_after_s", "{:>7.1f}"), ("flag_text", " {}")]
-HEAD = ("case", "outputs", "valid%", ">2sig%", "OK>4s", "c.wrong", "maxerr", "flag s", "flag text")
+           ("flagged_after_s", "{:>7.1f}"), ("met", " {:<16}"), ("flag_text", " {}")]
+HEAD = ("case", "outputs", "valid%", ">2sig%", "OK>4s", "c.wrong", "maxerr", "flag s", " met            ", "flag text")
 
 
 def main(argv=None) -> int:
