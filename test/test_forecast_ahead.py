@@ -404,7 +404,85 @@ def test_the_measured_load_sigma_grows_with_the_forecast_horizon():
         r.update(t, 110.0 * t)
         r.offer(t, 110.0 * t, lambda h: 100.0 * h)
     assert r.sigma() == pytest.approx(0.10, rel=1e-6)        # the longest horizon's RMS
-    assert r.sigma(600.0) == pytest.approx(0.10, rel=1e-6)
+    # the largest grown RMS: the 300 s one grown to T (a bias alike at all horizons is
+    # overstated by it; a long horizon's few overlapping samples are not trusted to narrow it)
+    assert r.sigma(600.0) == pytest.approx(0.10 * math.sqrt(2.0), rel=1e-6)
     assert r.sigma(100.0) == pytest.approx(0.10, rel=1e-6)   # shorter: not below it
-    assert r.sigma(2400.0) == pytest.approx(0.10 * 2.0, rel=1e-6)
+    assert r.sigma(2400.0) == pytest.approx(0.10 * math.sqrt(8.0), rel=1e-6)
     assert RealisedError().sigma(2400.0) != RealisedError().sigma(2400.0)   # NaN: unmeasured
+
+
+def test_a_phase_a_long_horizon_averaged_out_still_widens_the_sigma():
+    """Issue 24 (h24b): climbs and descents alternating every 300 s: each 300 s forecast is
+    +/-40 % off, a 1200 s one averages them out (~0). The long horizon's few overlapping
+    samples have not seen what a 1200 s future can be; the 300 s RMS grown to T still shows
+    it, and the sigma is the largest of the grown RMSs (on main: the 1200 s RMS alone)."""
+    from uav_prop_model.forecast.load_forecast import RealisedError
+    r = RealisedError(horizons_s=(300.0, 1200.0), every_s=300.0, keep=100)
+    e, t = 0.0, 0.0
+    for k in range(40):                      # 300 s blocks at 140 W and 60 W; forecast 100 W
+        for _ in range(300):
+            t += 1.0
+            e += 140.0 if k % 2 == 0 else 60.0
+            r.update(t, e)
+        r.offer(t, e, lambda h: 100.0 * h)
+    rms300 = math.sqrt(np.mean(np.square(r._errors[300.0])))
+    assert rms300 == pytest.approx(0.40, rel=1e-6)
+    assert max(abs(v) for v in r._errors[1200.0]) < 1e-9      # averaged out
+    assert r.sigma(1200.0) == pytest.approx(0.40 * 2.0, rel=1e-6)
+    assert r.sigma(300.0) == pytest.approx(0.40, rel=1e-6)
+
+
+def test_the_measured_load_sigma_widens_the_spread_prior_never_narrows_it(pt):
+    """The learnt load's sigma once measured against what followed is at least the spread of
+    the drawn power's blocks the flight has shown (the prior): a few overlapping samples
+    that happen to agree with the forecast do not narrow the bounds below the spread (on
+    main: the measured 1 % replaced a 40 % spread)."""
+    from uav_prop_model.battery.circuit import BatteryCircuit
+    from uav_prop_model.battery.chemistry import BatteryParams
+    from uav_prop_model.forecast.load_forecast import RealisedError
+    fp = ForecastProcessor(pt)
+    for k in range(20):                      # 60 s blocks alternating 60 W / 140 W, level
+        _feed(fp.load, 60.0 * k, 60.0 * (k + 1), 140.0 if k % 2 else 60.0)
+    prior = fp.load.relative_sigma(fp.s.no_plan_forecast)
+    assert prior > 0.3
+    r = fp.realised["learnt_load"] = RealisedError(horizons_s=(300.0,), every_s=30.0)
+    for k in range(10):                      # what followed agreed within 1 %
+        r._errors[300.0].append(0.01 * (-1) ** k)
+    c = BatteryCircuit(BatteryParams.from_yaml())
+    bat = BatteryEstimate(c, tuple(c.initial_state(0.8)), 0.8, 0.01)
+    o = fp.forecast(1200.0, bat, 0.2, 100.0)
+    assert o.forecast == "learnt_load"
+    assert o.load_rel_sigma == pytest.approx(prior, rel=1e-9)
+    for k in range(10):                      # what followed was 2 x prior off: it widens
+        r._errors[300.0].append(2.0 * prior * (-1) ** k)
+    o = fp.forecast(1201.0, bat, 0.2, 100.0)
+    assert o.load_rel_sigma > 1.9 * prior
+
+
+def test_present_power_endurance_is_that_of_the_pack_the_forecasts_see():
+    """Issue 24 (h24b) item 1: an aged pack the adaptive filter is still learning, the
+    capacity prior in conflict with the data: the node's present-power endurance is computed
+    from the same battery estimate (moved capacity and charge) as the learnt-load forecast,
+    so at the same power the two agree -- no jump when the forecast takes over -- and differ
+    from the filter's own (unmoved) capacity."""
+    from uav_prop_model.battery.endurance import endurance_quasi_steady
+    from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.forecast.battery_estimate import battery_estimate_of
+    from uav_prop_model.forecast.constant_power import (constant_power_result,
+                                                        present_power_endurance)
+    _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 0.85, 1.5)
+    x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
+    k = 0.037 / math.sqrt(P[3, 3])
+    P[3, :] *= k
+    P[:, 3] *= k
+    x[3] = 0.913
+    f.set_state(tuple(x), P)
+    bat = battery_estimate_of(f, c)
+    own_c, own_x, _ = f.endurance_model()
+    own = endurance_quasi_steady(own_c, [own_x], 160.0, 0.2)[0].endurance_s
+    res, lo, hi = present_power_endurance(bat, 160.0, 150.0, 170.0, 0.2, 2.0)
+    fc = constant_power_result(bat.circuit, bat.state, 160.0, 0.2, 7200.0)
+    assert res.endurance_s == pytest.approx(fc.time_to_reserve_s, rel=1e-9)
+    assert res.endurance_s < 0.97 * own            # the moved capacity, not the filter's own
+    assert lo < res.endurance_s * (1.0 - 2.0 * bat.capacity_rel_std) < res.endurance_s < hi

@@ -2,14 +2,15 @@
 learnt load), endurance and its bounds, and the output records (:mod:`.results`: the content
 of EstimatorState, EnduranceEstimate, the BatteryState estimate, PlanForecast).
 
-The endurance (EnduranceEstimate): constant-power discharge of the circuit at the present
-battery power to ``reserve_soc`` or the cut-off voltage -- the quasi-steady fast path of the
-forward simulation, ``endurance.endurance_quasi_steady`` -- from SOC and SOC -/+
-``bounds_k_sigma`` sigma, then widened by -/+ k x the capacity sigma (the EKF's sigma covers
-the SOC only; endurance is proportional to the usable capacity, which is uncertain by a few %
-for a real pack: the adaptive filter's k_c sigma, the fixed filter's consider prior, else
-``capacity_rel_std``; ``forecast.battery_estimate.capacity_rel_sigma_of``); range = endurance x
-ground speed, else airspeed.
+The endurance (EnduranceEstimate): constant-power discharge at the present battery power to
+``reserve_soc`` or the cut-off voltage of the pack **as the forecasts see it**
+(``forecast.battery_estimate.battery_estimate_of``: the adaptive filter's capacity moved
+toward the data when prior and data conflict; one estimate, so the endurance does not jump
+when the learnt-load or plan forecast takes over), from its charge and charge -/+
+``bounds_k_sigma`` sigma, then widened by -/+ k x its capacity sigma (endurance is
+proportional to the usable capacity: the adaptive filter's k_c sigma, the fixed filter's
+consider prior, else ``capacity_rel_std``): ``forecast.constant_power.present_power_endurance``;
+range = endurance x ground speed, else airspeed.
 
 Power used for the prediction (``power_source``): ``model`` = the propulsion model's predicted
 battery power (noise-free, follows the flight condition), ``measured`` = V x I of the
@@ -29,7 +30,8 @@ from dataclasses import dataclass
 
 from ..battery.endurance import range_m
 from ..forecast.endurance_power import EndurancePower
-from ..forecast.battery_estimate import battery_estimate_of, capacity_rel_sigma_of
+from ..forecast.battery_estimate import battery_estimate_of
+from ..forecast.constant_power import present_power_endurance
 from ..params import Settings
 from .pack_filter import PackFilter
 from .forecast_hook import PlanForecastHook
@@ -164,11 +166,17 @@ class OutputBuilder:
 
         def battery():      # the pack as estimated: only when a forecast is due (1 Hz)
             if f.initialized and end is not None and end.valid:
-                return battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
-                                           self.p.resistance_rel_std)
+                return self._battery()
             return None
         return self.forecast.step(t, self.power.powertrain, battery, f.cfg.reserve_soc,
                                   end.power_draw_w if end is not None else NAN, end)
+
+    def _battery(self):
+        """The pack as the forecasts see it (forecast.battery_estimate), the one estimate
+        both the present-power endurance and the forecasts are computed from."""
+        f = self.filter
+        return battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
+                                   self.p.resistance_rel_std)
 
     def filter_state(self, t: float, used: UsedSample) -> FilterState:
         """One per battery sample, NaN where not known."""
@@ -197,13 +205,12 @@ class OutputBuilder:
         power, p_lo, p_hi, psrc = self._endurance_powers(t)
         m.power_draw_w = power
         if math.isfinite(power):
-            try:
-                res, lo, hi = f.endurance_and_bounds(power, p_lo, p_hi)
-                widen = f.cfg.bounds_k_sigma * capacity_rel_sigma_of(
-                    f.ekf, self.p.capacity_rel_std)
-                lo, hi = lo * max(0.0, 1.0 - widen), hi * (1.0 + widen)
+            try:    # the pack as the forecasts see it: no jump when one takes over
+                res, lo, hi = present_power_endurance(
+                    self._battery(), power, p_lo, p_hi, f.cfg.reserve_soc,
+                    f.cfg.bounds_k_sigma, f.soc_floor())
                 m.endurance_s, m.endurance_lower_s, m.endurance_upper_s = \
-                    res.endurance_s, min(lo, res.endurance_s), max(hi, res.endurance_s)
+                    res.endurance_s, lo, hi
                 m.limit = res.limit
             except Exception as exc:  # keep publishing, say why
                 judged.valid = False

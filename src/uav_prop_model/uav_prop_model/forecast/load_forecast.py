@@ -245,8 +245,10 @@ class RealisedError:
         """The relative energy error a forecast over ``horizon_s`` has shown (NaN before any
         horizon has 3 samples): each measured horizon h's RMS, grown as sqrt(T / h) to a
         longer horizon T (the error of a mean power taken from the past drifts like a random
-        walk as the flight moves to phases the past did not show), the largest of them.
-        Without ``horizon_s``: the longest measured horizon's RMS."""
+        walk as the flight moves to phases the past did not show), the largest of them: a
+        long horizon's few samples (``every_s`` apart, overlapping: about one independent
+        error) can have averaged a climb and a descent out, which the shorter horizons,
+        grown to T, still show. Without ``horizon_s``: the longest measured horizon's RMS."""
         out = NAN
         for h in sorted(self.horizons_s, reverse=True):
             e = self._errors[h]
@@ -255,5 +257,6 @@ class RealisedError:
             rms = math.sqrt(sum(v * v for v in e) / len(e))
             if not math.isfinite(horizon_s):
                 return rms
-            return rms * math.sqrt(max(horizon_s, h) / h)
+            grown = rms * math.sqrt(max(horizon_s, h) / h)
+            out = grown if not math.isfinite(out) else max(out, grown)
         return out

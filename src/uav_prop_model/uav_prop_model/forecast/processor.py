@@ -205,8 +205,11 @@ class ForecastProcessor:
         out.trajectory = traj
         track = self.realised[out.forecast]
         measured = track.sigma(traj.time_to_reserve_s)
-        if math.isfinite(measured):      # the flight has shown how good this forecast is
-            load_rel = max(self.s.min_load_rel_sigma, measured)
+        if math.isfinite(measured):      # the flight has shown how good this forecast is:
+            # it widens the prior (the spread of the load seen so far), never narrows it --
+            # its few overlapping samples (every 30 s over 300-1200 s: a long horizon's are
+            # about one independent error) may not yet have met a phase the flight shows
+            load_rel = max(self.s.min_load_rel_sigma, load_rel, measured)
         track.offer(t_s, energy, traj.energy_over_j)
         out.load_rel_sigma = load_rel
         src = self._bounds(out, traj, bat, reserve_soc, load_rel)
