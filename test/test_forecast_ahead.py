@@ -486,3 +486,33 @@ def test_present_power_endurance_is_that_of_the_pack_the_forecasts_see():
     assert res.endurance_s == pytest.approx(fc.time_to_reserve_s, rel=1e-9)
     assert res.endurance_s < 0.97 * own            # the moved capacity, not the filter's own
     assert lo < res.endurance_s * (1.0 - 2.0 * bat.capacity_rel_std) < res.endurance_s < hi
+
+
+def test_weak_data_that_place_the_capacity_outside_any_pack_do_not_move_it():
+    """Issue 24 (h24b) item 1: 3 min into a real M100 flight the adaptive filter had k_c
+    1.008 +/- 0.0498 against its prior 1 +/- 0.05 -- almost no capacity information, so the
+    data's own estimate m_d = (k_c - 1) / (1 - P33 / s0^2) is ~1.97 +/- 0.56, a capacity no
+    pack has (the filter clips k_c to [0.5, 1.5]). Judged with m_d inside the filter's clip
+    range the conflict is none: the forecast keeps the filter's capacity (on main it swung
+    to ~1.2 and back, the endurance slope of flight_051 -0.77 -> -2.46). The aged pack the
+    filter has learnt (m_d 0.81 +/- 0.055, inside the range) still moves."""
+    from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
+    from uav_prop_model.forecast.battery_estimate import (battery_estimate_of,
+                                                          capacity_prior_conflict)
+    _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 1.0, 1.0)
+    s0 = f.adaptive.initial_capacity_scale_sigma
+    x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
+    k = s0 * 0.996 / math.sqrt(P[3, 3])
+    P[3, :] *= k
+    P[:, 3] *= k
+    x[3] = 1.0078
+    f.set_state(tuple(x), P)
+    m_free, _ = capacity_prior_conflict(1.0078, P[3, 3], s0)     # no clip: it would move
+    assert m_free > 1.03
+    bat = battery_estimate_of(f, c)
+    assert bat.circuit.params.c_max_c == pytest.approx(f.capacity_scale * c.params.c_max_c,
+                                                       rel=2e-3)
+    assert bat.capacity_rel_std == pytest.approx(math.sqrt(P[3, 3]) / f.capacity_scale,
+                                                 rel=1e-9)
+    m, _ = capacity_prior_conflict(0.913, 0.037 ** 2, s0, 1.0, (0.5, 1.5))
+    assert m < 0.913 - 0.02

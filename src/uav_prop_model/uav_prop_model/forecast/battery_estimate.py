@@ -71,7 +71,8 @@ def _dc_resistance_gradient(f, aged: BatteryCircuit, n_states: int) -> np.ndarra
 
 
 def capacity_prior_conflict(k_c: float, var_kc: float, prior_sigma: float,
-                            prior_mean: float = 1.0) -> tuple[float, float]:
+                            prior_mean: float = 1.0, scale_range: tuple[float, float] = (
+                                -math.inf, math.inf)) -> tuple[float, float]:
     """(mean, variance) of k_c once a prior the data conflict with is let go (empirical Bayes).
 
     The filter's marginal posterior N(k_c, var_kc) is its prior N(prior_mean, s0^2) times
@@ -89,13 +90,23 @@ def capacity_prior_conflict(k_c: float, var_kc: float, prior_sigma: float,
     agree with the prior (tau^2 = s0^2): the filter's own (k_c, var_kc); a pack aged far
     beyond s0 that the filter is still learning: nearer (m_d, v_d), the data's own -- the
     estimate moves toward the data and widens together. No data yet (var_kc >= s0^2):
-    (k_c, var_kc)."""
+    (k_c, var_kc).
+
+    m_d is an extrapolation, (k_c - prior_mean) / (1 - var_kc / s0^2): with little data
+    (var_kc within a few % of s0^2) a small move of k_c -- a linearisation or a model
+    mismatch as much as a capacity -- puts it far outside any pack (on a 3 min real M100
+    flight k_c 1.008 +/- 0.0498 gave m_d 1.97 +/- 0.56, and the forecast's capacity swung to
+    1.25 and back: endurance slope -0.77 -> -2.46). A capacity outside ``scale_range`` (the
+    filter's own clip of k_c, capacity_scale_min/max) is no capacity, so the conflict is
+    judged with m_d clipped to it: data that cannot place k_c inside the range at the
+    bounds' coverage (d^2 / z^2 <= s0^2 + v_d with |d| at most the range) move nothing;
+    the posterior is that of the clipped m_d."""
     s0_2 = prior_sigma * prior_sigma
     if not (var_kc > 0.0 and s0_2 > 0.0) or var_kc >= s0_2:
         return k_c, var_kc
     info_d = 1.0 / var_kc - 1.0 / s0_2
     v_d = 1.0 / info_d
-    m_d = v_d * (k_c / var_kc - prior_mean / s0_2)
+    m_d = min(max(v_d * (k_c / var_kc - prior_mean / s0_2), scale_range[0]), scale_range[1])
     z = unc.z_of()
     tau2 = max(s0_2, (m_d - prior_mean) ** 2 / (z * z) - v_d)
     if tau2 <= s0_2:
@@ -105,9 +116,10 @@ def capacity_prior_conflict(k_c: float, var_kc: float, prior_sigma: float,
 
 
 def capacity_prior_conflict_var(k_c: float, var_kc: float, prior_sigma: float,
-                                prior_mean: float = 1.0) -> float:
+                                prior_mean: float = 1.0, scale_range: tuple[float, float] = (
+                                    -math.inf, math.inf)) -> float:
     """The variance of :func:`capacity_prior_conflict`."""
-    return capacity_prior_conflict(k_c, var_kc, prior_sigma, prior_mean)[1]
+    return capacity_prior_conflict(k_c, var_kc, prior_sigma, prior_mean, scale_range)[1]
 
 
 def _with_capacity_conflict(f, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -120,7 +132,8 @@ def _with_capacity_conflict(f, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray
     a = getattr(f, "adaptive", None)
     if a is None or not (p33 > 0.0):
         return x, P
-    m, v = capacity_prior_conflict(float(x[3]), p33, a.initial_capacity_scale_sigma)
+    m, v = capacity_prior_conflict(float(x[3]), p33, a.initial_capacity_scale_sigma, 1.0,
+                                   (a.capacity_scale_min, a.capacity_scale_max))
     lam = v / p33 - 1.0
     if not (lam > 0.0):
         return x, P
