@@ -48,12 +48,13 @@ drawn, a climb to 400 m put the flight's mean 12-73 % above the survey's power).
 :class:`RealisedError` measures a forecast's accuracy in flight against what followed:
 every ``every_s`` it keeps the energy the forecast expects over ``horizons_s`` (300, 600 and
 1200 s); once a horizon has passed, the relative error (realised - expected)/expected of
-that energy is one sample. ``sigma(T)`` = the RMS of the last ``keep`` samples of the
-longest horizon h that has at least 3 (NaN before), grown as sqrt(T / h) to a forecast
-reaching T > h: the load-forecast sigma the bounds use once the flight has shown how good
-the forecast is -- whatever the reason it is off (drag, wind, a payload, the plan itself) --
-and wider the further the forecast reaches beyond what could be checked (issue 24: a
-change no past data foresee, the dynamic mission's 22 m/s return, then widens the bounds).
+that energy is one sample. ``sigma(T)`` = over the horizons h with at least 3 samples
+(NaN before), the RMS of the last ``keep`` samples grown as sqrt(T / h) to a forecast
+reaching T > h, the largest of them: the load-forecast sigma the bounds widen their prior
+to once the flight has shown how good the forecast is -- whatever the reason it is off
+(drag, wind, a payload, the plan itself) -- and wider the further the forecast reaches
+beyond what could be checked (issue 24: a change no past data foresee, the dynamic
+mission's 22 m/s return, then widens the bounds).
 """
 from __future__ import annotations
 
