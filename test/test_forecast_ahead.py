@@ -365,8 +365,12 @@ def test_an_aged_pack_the_filter_is_learning_widens_the_bounds_along_k_c():
                                                           capacity_prior_conflict,
                                                           capacity_prior_conflict_var,
                                                           capacity_rel_sigma_of)
+    from dataclasses import replace
     _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 0.85, 1.5)
-    # where the bench's aged pack has the filter at 23 min: k_c 0.913 +/- 0.037
+    # a nameplate trusted to 5 % (the default prior is 0.15 since issue 27: a 0.913 +/- 0.037
+    # is then no conflict), and the filter where the bench's aged pack had it at 23 min with
+    # that prior: k_c 0.913 +/- 0.037
+    f.adaptive = replace(f.adaptive, initial_capacity_scale_sigma=0.05)
     x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
     k = 0.037 / math.sqrt(P[3, 3])
     P[3, :] *= k
@@ -471,7 +475,9 @@ def test_present_power_endurance_is_that_of_the_pack_the_forecasts_see():
     from uav_prop_model.forecast.battery_estimate import battery_estimate_of
     from uav_prop_model.forecast.constant_power import (constant_power_result,
                                                         present_power_endurance)
+    from dataclasses import replace
     _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 0.85, 1.5)
+    f.adaptive = replace(f.adaptive, initial_capacity_scale_sigma=0.05)   # as in the test above
     x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
     k = 0.037 / math.sqrt(P[3, 3])
     P[3, :] *= k
@@ -499,7 +505,9 @@ def test_weak_data_that_place_the_capacity_outside_any_pack_do_not_move_it():
     from uav_prop_model.filters.adaptive import AdaptiveBatteryEKF
     from uav_prop_model.forecast.battery_estimate import (battery_estimate_of,
                                                           capacity_prior_conflict)
+    from dataclasses import replace
     _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 1.0, 1.0)
+    f.adaptive = replace(f.adaptive, initial_capacity_scale_sigma=0.05)   # the prior then
     s0 = f.adaptive.initial_capacity_scale_sigma
     x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
     k = s0 * 0.996 / math.sqrt(P[3, 3])
