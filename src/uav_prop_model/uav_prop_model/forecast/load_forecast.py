@@ -48,12 +48,13 @@ drawn, a climb to 400 m put the flight's mean 12-73 % above the survey's power).
 :class:`RealisedError` measures a forecast's accuracy in flight against what followed:
 every ``every_s`` it keeps the energy the forecast expects over ``horizons_s`` (300, 600 and
 1200 s); once a horizon has passed, the relative error (realised - expected)/expected of
-that energy is one sample. ``sigma(T)`` = the RMS of the last ``keep`` samples of the
-longest horizon h that has at least 3 (NaN before), grown as sqrt(T / h) to a forecast
-reaching T > h: the load-forecast sigma the bounds use once the flight has shown how good
-the forecast is -- whatever the reason it is off (drag, wind, a payload, the plan itself) --
-and wider the further the forecast reaches beyond what could be checked (issue 24: a
-change no past data foresee, the dynamic mission's 22 m/s return, then widens the bounds).
+that energy is one sample. ``sigma(T)`` = over the horizons h with at least 3 samples
+(NaN before), the RMS of the last ``keep`` samples grown as sqrt(T / h) to a forecast
+reaching T > h, the largest of them: the load-forecast sigma the bounds widen their prior
+to once the flight has shown how good the forecast is -- whatever the reason it is off
+(drag, wind, a payload, the plan itself) -- and wider the further the forecast reaches
+beyond what could be checked (issue 24: a change no past data foresee, the dynamic
+mission's 22 m/s return, then widens the bounds).
 """
 from __future__ import annotations
 
@@ -245,8 +246,10 @@ class RealisedError:
         """The relative energy error a forecast over ``horizon_s`` has shown (NaN before any
         horizon has 3 samples): each measured horizon h's RMS, grown as sqrt(T / h) to a
         longer horizon T (the error of a mean power taken from the past drifts like a random
-        walk as the flight moves to phases the past did not show), the largest of them.
-        Without ``horizon_s``: the longest measured horizon's RMS."""
+        walk as the flight moves to phases the past did not show), the largest of them: a
+        long horizon's few samples (``every_s`` apart, overlapping: about one independent
+        error) can have averaged a climb and a descent out, which the shorter horizons,
+        grown to T, still show. Without ``horizon_s``: the longest measured horizon's RMS."""
         out = NAN
         for h in sorted(self.horizons_s, reverse=True):
             e = self._errors[h]
@@ -255,5 +258,6 @@ class RealisedError:
             rms = math.sqrt(sum(v * v for v in e) / len(e))
             if not math.isfinite(horizon_s):
                 return rms
-            return rms * math.sqrt(max(horizon_s, h) / h)
+            grown = rms * math.sqrt(max(horizon_s, h) / h)
+            out = grown if not math.isfinite(out) else max(out, grown)
         return out
