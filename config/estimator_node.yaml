@@ -84,6 +84,10 @@ estimator_node:
     voltage_calibration_std_v: 0.02
     # header stamps differing from the node clock by more than this are reported (time diagnostic) [s]; allowed [0, 1e+09] s
     stamp_clock_tolerance_s: 1.0
+    # 1-sigma uncertainty of where the OCV curve's knee lies on a real pack (SOC); the published SOC sigma is at least this at and below the configured curve's knee (weak_pack_check.knee_soc_sigma) [-]; allowed [0, 0.5]
+    ocv_knee_soc_std: 0.04
+    # relative 1-sigma of a weak pack's capacity: the adaptive filter's capacity-scale sigma is raised to this when one is found [-]; allowed [0, 1]
+    weak_pack_capacity_std: 0.2
     # the propulsion model's stated 1-sigma battery-power (and current) uncertainty, relative part (model_trust.py: the trust test; the SOC sigma of a model current); 0 = the aircraft file's power_rel_std [-]; allowed [0, 10]
     model_power_rel_std: 0.0
     # the propulsion model's stated 1-sigma battery-power uncertainty, absolute part [W]; allowed [0.01, 100000] W

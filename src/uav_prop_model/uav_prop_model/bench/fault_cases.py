@@ -190,6 +190,47 @@ def _future_once(m, t):
     return m
 
 
+def _knee_file(tmp: Path, shift: float) -> str:
+    # the true pack's OCV curve with its knee moved by ``shift`` of SOC (the configured
+    # curve at s - shift (1 - s)), refitted as its own C_b polynomial: a truth whose
+    # curve is not the estimator's
+    import numpy as np
+    import yaml
+    from dataclasses import replace as _replace
+    from ..battery.chemistry import BatteryParams, storage_polynomial_for_ocv
+    from ..battery.circuit import BatteryCircuit
+    base = BatteryParams.from_yaml()
+    c, s = BatteryCircuit(base), np.linspace(0.0, 1.0, 51)
+    ocv = [c.ocv_at_soc_v(x) / base.cells_series
+           for x in np.clip(s - shift * (1.0 - s), 0.01, 1.0)]
+    d = _replace(base, **storage_polynomial_for_ocv(base, ocv)).as_dict()
+    f = tmp / f"battery_knee_{shift:+.2f}.yaml"
+    f.write_text(yaml.safe_dump({"battery": {k: (float(v) if k != "cells_series" else
+                                                 int(v)) for k, v in d.items()}}))
+    return str(f)
+
+
+def _weak(sim: dict):
+    return lambda: (Run(sim_params=sim).fly(6000.0, until_soc=0.05), 0.0)
+
+
+def _near_empty_cases(tmp: Path) -> dict:
+    """Weak and cold packs, and a truth whose OCV knee is not the configured curve's, each
+    flown to 5 % (issue 27, item 3)."""
+    return {
+        "weak pack: resistance x2.5, capacity x0.8, flown to 5 %": _weak(
+            {"resistance_scale": 2.5, "capacity_scale": 0.8}),
+        "cold pack: resistance x3 from take-off": _weak({"resistance_scale": 3.0}),
+        "weak pack: resistance x5, capacity x0.7, flown to 5 %": _weak(
+            {"resistance_scale": 5.0, "capacity_scale": 0.7}),
+        "cold pack: resistance x5 from take-off": _weak({"resistance_scale": 5.0}),
+        "OCV knee 0.04 higher, flown to 5 %": lambda: _weak(
+            {"battery_file": _knee_file(tmp, 0.04)})(),
+        "OCV knee 0.04 lower, flown to 5 %": lambda: _weak(
+            {"battery_file": _knee_file(tmp, -0.04)})(),
+    }
+
+
 def case_runs(tmp: Path) -> dict:
     """name -> (callable returning (Run, onset_s))."""
     sf = str(tmp / "state.json")
@@ -265,6 +306,7 @@ def case_runs(tmp: Path) -> dict:
         "pad 60 s then flight": lambda: (Run().rest(60.0).fly(600.0), 0.0),
         "nominal": lambda: (Run().fly(1500.0), math.inf),
         "pad, idle spin-up 3 A 15 s, flight": pad_spin_up,
+        **_near_empty_cases(tmp),     # issue 27 item 3 (weak_pack_check)
     }
 
 

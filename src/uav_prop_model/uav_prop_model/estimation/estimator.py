@@ -11,13 +11,11 @@ what the estimator node (``ros/estimator_node.py``), the bag runner and the benc
   (``auto|model``; status DEGRADED "current from model"; ``EstimatorInputs.choose_current``).
   One filter state (EstimatorState) per sample.
 * the first valid sample initialises the filter (``initial_soc``, else from the voltage).
-* every ``output_period_s`` of sim time: the endurance, its bounds and the range
-  (EnduranceEstimate, at the power ``power_source`` says; :mod:`.outputs`) and the estimate
-  as a standard battery reading (``battery_estimate``).
+* every ``output_period_s`` of sim time: the endurance, its bounds and the range (at the
+  power ``power_source`` says; :mod:`.outputs`) and the estimate as a BatteryState.
 
-Bad input never raises: the outputs say why (docs/hardening.md). This module is the thin loop
-(``on_battery``: validate, initialise, predict, correct, output) over the parts it owns (the
-package docstring lists them); parameters: ``estimator_params``.
+Bad input never raises: the outputs say why (docs/hardening.md). The thin loop (``on_battery``)
+over the parts it owns (the package docstring lists them); parameters: ``estimator_params``.
 """
 from __future__ import annotations
 
@@ -42,6 +40,7 @@ from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSamp
 from .state_file import saved_section
 from .state_persistence import StatePersistence
 from .status import FilterCounts, assumptions_diag, ekf_diag, output_status
+from .weak_pack_check import WeakPackCheck
 
 __all__ = ["EstimatorProcessor", "NODE_NAME", "PARAMS", "Outputs"]
 
@@ -60,6 +59,7 @@ class EstimatorProcessor:
         self.forecast = PlanForecastHook(self.p)
         self.filter = PackFilter(self.p)
         self.faults = FaultDetector(self.p)
+        self.weak = WeakPackCheck.from_settings(self.p)   # weak or cold pack
         self.trust = ModelTrust(self.p)
         self.inputs = EstimatorInputs(self.p, self.trust)
         self.inputs.terms = self.terms = InFlightTerms(self.p)
@@ -70,8 +70,7 @@ class EstimatorProcessor:
         self._parts = (self.forecast, self.filter, self.faults, self.trust, self.terms,
                        self.inputs, self.outputs, self.state)
         self._set_pack_of_parts()
-        # counted (the diagnostics say them)
-        self.resets = self.internal_errors = self.filter_resets = self.nan_guard_hits = 0
+        self.resets = self.internal_errors = self.filter_resets = self.nan_guard_hits = 0  # said
         self.pack_reinits = self.current_fallbacks = self.samples = self.bad_samples = 0
         self.last_reset_reason = ""
         self._fresh_state()
@@ -315,6 +314,7 @@ class EstimatorProcessor:
                 f.inflate_soc_variance(self.trust.current_var_a2(current, r.voltage_v) * dt *
                                        MODEL_CURRENT_CORR_S)
             ok, v_pred = f.correct(r.voltage_v, current)
+            self.weak.observe(t, r.voltage_v, v_pred, current, f.ekf, self._notes)
             if not ok:
                 self._gate_rejected(r.voltage_v, v_pred, after_resume)
         if not f.initialized:
@@ -370,8 +370,8 @@ class EstimatorProcessor:
         out = self.inputs.input_diags(now_s)
         out.append(ekf_diag(f, FilterCounts(self.nan_guard_hits, self.filter_resets,
                                             self._used.source, self.current_fallbacks)))
-        out.append(self.faults.diag(self.pack_reinits, self.last_reset_reason,
-                                    f.soc_floor() if f.initialized else NAN))
+        out.append(self.weak.annotate(self.faults.diag(
+            self.pack_reinits, self.last_reset_reason, f.soc_floor() if f.initialized else NAN)))
         out.append(self.inputs.time_diag(self.resets, self.internal_errors,
                                          self.last_reset_reason))
         out.append(self.state.diag())

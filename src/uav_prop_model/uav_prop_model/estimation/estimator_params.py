@@ -113,6 +113,13 @@ PARAMS: dict[str, Param] = {
     "stamp_clock_tolerance_s": Param(1.0, "header stamps differing from the node clock by "
                                      "more than this are reported (time diagnostic)", "s",
                                      0.0, 1e9),
+    "ocv_knee_soc_std": Param(0.04, "1-sigma uncertainty of where the OCV curve's knee lies "
+                              "on a real pack (SOC); the published SOC sigma is at least "
+                              "this at and below the configured curve's knee "
+                              "(weak_pack_check.knee_soc_sigma)", "-", 0.0, 0.5),
+    "weak_pack_capacity_std": Param(0.2, "relative 1-sigma of a weak pack's capacity: the "
+                                    "adaptive filter's capacity-scale sigma is raised to "
+                                    "this when one is found", "-", 0.0, 1.0),
     **MODEL_TRUST_PARAMS,  # the model's trust and the unmodelled load (model_trust.py)
     **AIRCRAFT_TERMS_PARAMS,
     **FORECAST_PARAMS,     # the forecast along the plan / learnt load (forecast_hook.py)

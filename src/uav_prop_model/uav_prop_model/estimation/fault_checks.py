@@ -40,6 +40,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .weak_pack_check import knee_soc_sigma
+
 __all__ = ["CurrentSettings", "CurrentVerdict", "CurrentCheck", "SwapDetector",
            "cell_count_check", "full_charge_excess_v", "soc_sigma_floor",
            "published_soc_sigma", "OK", "SIGN_FLIP", "IMPLAUSIBLE"]
@@ -313,10 +315,12 @@ def soc_sigma_floor(ocv_of_soc, soc: float, sigma_v: float, dsoc: float = 0.02,
     return min(sigma_v / slope, cap)
 
 
-def published_soc_sigma(filt, ocv_of_soc, calibration_std_v: float) -> float:
+def published_soc_sigma(filt, ocv_of_soc, calibration_std_v: float,
+                        knee_soc_std: float = 0.0) -> float:
     """The SOC sigma the estimator node publishes (EnduranceEstimate.soc_std, the BatteryState
     estimate, the valid flag's test): the filter's own ``filt.soc_sigma`` -- which already holds
     its NIS-mismatch floor (filters.consistency.NisMonitor) and, for the fixed filter, its consider
     terms (battery_consider) -- in quadrature with the voltage-calibration floor
     :func:`soc_sigma_floor` at ``filt.soc`` (independent error sources)."""
-    return math.hypot(filt.soc_sigma, soc_sigma_floor(ocv_of_soc, filt.soc, calibration_std_v))
+    return math.hypot(filt.soc_sigma, soc_sigma_floor(ocv_of_soc, filt.soc, calibration_std_v),
+                      knee_soc_sigma(ocv_of_soc, filt.soc, knee_soc_std))   # weak_pack_check

@@ -29,6 +29,7 @@ from ..propulsion.vehicle import power_chain
 from ..params import Settings
 from .estimator_params import NODE_NAME
 from .fault_checks import published_soc_sigma, soc_sigma_floor
+from .weak_pack_check import knee_soc_sigma
 from .input_checks import Limits, finite
 from .samples import BatterySample
 from .state_file import Snapshot, config_hash
@@ -279,14 +280,16 @@ class PackFilter:
     # ------------------------------------------------------------------ what outputs need
     def soc_floor(self) -> float:
         """SOC sigma the voltage calibration uncertainty leaves (fault_checks.soc_sigma_floor)."""
-        return soc_sigma_floor(self.circuit.ocv_at_soc_v, self.ekf.soc,
-                               self.p.voltage_calibration_std_v)
+        return math.hypot(soc_sigma_floor(self.circuit.ocv_at_soc_v, self.ekf.soc,
+                                          self.p.voltage_calibration_std_v),
+                          knee_soc_sigma(self.circuit.ocv_at_soc_v, self.ekf.soc,
+                                         self.p.ocv_knee_soc_std))   # and the knee's
 
     def soc_sigma(self) -> float:
         """Published SOC sigma (fault_checks.published_soc_sigma, as bench.sigma_coverage
         measures)."""
         return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
-                                   self.p.voltage_calibration_std_v)
+                                   self.p.voltage_calibration_std_v, self.p.ocv_knee_soc_std)
 
     def endurance_and_bounds(self, power: float, p_lo: float, p_hi: float):
         """(result at SOC and ``power``, lower bound: SOC - k sigma at the high power, upper
