@@ -24,9 +24,10 @@ the data as fast as it supports.
 thousandth -- on the configured curve. A real pack's knee sits a few percent of SOC away
 from any generic curve (chemistry, ageing, temperature, C-rate), so near the knee the SOC
 is not known better than where the knee can be: :func:`knee_soc_sigma` is ``knee_soc_std``
-for SOC at or below the knee (the highest SOC under the plateau where the slope is twice the
-plateau's least slope) and falls linearly to 0 over the next 2 ``knee_soc_std`` of SOC (a
-knee that far higher still moves the voltage there); on the plateau and above it, 0. It is
+for SOC up to ``knee_soc_std`` above the knee (the highest SOC under the plateau where the
+slope is twice the plateau's least slope; a knee 1 sigma higher) and falls linearly to 0
+over the next 2 ``knee_soc_std`` of SOC (a knee 3 sigma higher still moves the voltage
+there); on the plateau above that, 0. It is
 combined in quadrature with the filter's sigma in the one published sigma
 (``fault_checks.published_soc_sigma``) and the endurance bounds (``PackFilter.soc_floor``).
 """
@@ -66,7 +67,7 @@ def knee_soc_sigma(ocv_of_soc, soc: float, knee_soc_std: float) -> float:
     """SOC sigma the knee's unknown position leaves at ``soc`` (module docstring)."""
     if not (knee_soc_std > 0.0 and math.isfinite(soc)):
         return 0.0
-    over = soc - knee_soc(ocv_of_soc)
+    over = soc - knee_soc(ocv_of_soc) - knee_soc_std
     if over <= 0.0:
         return knee_soc_std
     return knee_soc_std * max(0.0, 1.0 - over / (2.0 * knee_soc_std))
