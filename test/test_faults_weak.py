@@ -70,17 +70,19 @@ def test_weak_or_cold_pack_is_named_within_60_s_and_covered(sim, max_beyond_2):
 
 
 def test_weak_pack_widens_the_endurance_bounds():
-    # the same weak pack, the check off (a healthy-pack limit it cannot pass) vs on
-    def widths(check):
+    # the same weak pack, the check off (a healthy-pack limit it cannot pass) vs on: with it,
+    # the capacity is in doubt, so the SOC sigma and the bounds relative to the endurance are
+    # wider, and the capacity learnt is nearer the true pack's (the nameplate's is 40 % high)
+    def after_600_s(check):
         run = Run(sim_params={"resistance_scale": 5.0, "capacity_scale": 0.7})
         if not check:
             run.est.core.weak.prior_k = 1e9
         run.fly(600.0)
-        out = run.est.core._outputs(run.t, force=True).endurance
-        return out.endurance_upper_s - out.endurance_lower_s, out.soc_std
-    w_off, s_off = widths(False)
-    w_on, s_on = widths(True)
-    assert w_on > 1.2 * w_off and s_on > s_off
+        e = run.est.core._outputs(run.t, force=True).endurance
+        cap_err = abs(run.est.core.capacity_ah - run.sim.params.c_max_c / 3600.0)
+        return (e.endurance_upper_s - e.endurance_lower_s) / e.endurance_s, e.soc_std, cap_err
+    off, on = after_600_s(False), after_600_s(True)
+    assert on[0] > off[0] and on[1] > 1.2 * off[1] and on[2] < 0.5 * off[2]
 
 
 def test_healthy_pack_not_called_weak():
