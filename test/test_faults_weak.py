@@ -7,7 +7,7 @@ import pytest
 
 from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.battery.circuit import BatteryCircuit
-from uav_prop_model.bench.fault_cases import OK, Run, _knee_file
+from uav_prop_model.bench.fault_cases import OK, Run, _knee_file, _sag_beyond
 from uav_prop_model.estimation.input_checks import DiagEntry
 from uav_prop_model.estimation.weak_pack_check import knee_soc, knee_soc_sigma
 
@@ -49,35 +49,36 @@ def _first_weak(rows, onset=0.0):
     return next((r.t - onset for r in rows if r.t >= onset and WEAK in r.text), math.nan)
 
 
-@pytest.mark.parametrize("sim,max_beyond_2", [
-    ({"resistance_scale": 5.0, "capacity_scale": 0.7}, 0.10),
-    # initialised in flight from one loaded voltage read with the configured resistance, the
-    # SOC starts 6 points low and stays 2-2.8 sigma off (DEGRADED) for minutes: 16 % (issue
-    # item 2, the loaded re-initialisation, is not this module's)
-    ({"resistance_scale": 5.0}, 0.20)])
-def test_weak_or_cold_pack_is_named_within_60_s_and_covered(sim, max_beyond_2):
-    # main: named only as a model mismatch after 1184 s / 1237 s; 145 / 1872 confidently wrong
-    run = Run(sim_params=sim).fly(6000.0, until_soc=0.05)
-    z = _z(run.rows)
-    # the docile mission climbs at a constant current to 61 s: the filter, initialised under
-    # that load, cannot tell resistance from SOC before the first current change
-    assert _first_weak(run.rows) <= 61.0 + 10.0
-    assert all(r.status != OK for r in run.rows if r.t > 71.0 and r.valid)
-    assert sum(x > 2 for _, x in z) <= max_beyond_2 * len(z)
-    assert not [r for r, x in z if x > 2 and r.status == OK and r.t > 71.0]
+def test_sag_the_learnt_resistance_does_not_explain_is_named():
+    # a cell failing at 300 s: 0.03 ohm more (~2.7x the pack's DC resistance) than the filter
+    # has learnt; its prediction, with the resistance learnt, is 0.3 V high under load
+    run, onset = _sag_beyond(0.03, 300.0)()
+    assert not any(WEAK in r.text for r in run.rows if r.t < onset)
+    assert _first_weak(run.rows, onset) <= 10.0
+    assert all(r.status != OK for r in run.rows if r.t > onset + 10.0 and r.valid)
     faults = next(d for d in run.est.core.diagnostics(run.t) if d.name == "faults")
     assert WEAK in faults.message and faults.values["weak_pack"]
 
 
+@pytest.mark.xfail(strict=True, reason="not separable from a healthy pack: the filter learns "
+                   "the resistance (4.2-4.6x) and predicts the voltage (mean innovation 0.0 "
+                   "sigma), as on the 21 real M100 packs (4.4-5.9x the nameplate-scaled pack, "
+                   "SOC within 0.003 of the coulomb count); the resistance alone is no fault")
+def test_weak_pack_resistance_x5_capacity_x07_named():
+    run = Run(sim_params={"resistance_scale": 5.0, "capacity_scale": 0.7}).fly(
+        6000.0, until_soc=0.05)
+    assert _first_weak(run.rows) <= 61.0 + 10.0
+
+
 def test_weak_pack_widens_the_endurance_bounds():
-    # the same weak pack, the check off (a healthy-pack limit it cannot pass) vs on: with it,
-    # the capacity is in doubt, so the SOC sigma and the bounds relative to the endurance are
-    # wider, and the capacity learnt is nearer the true pack's (the nameplate's is 40 % high)
+    # the same weak pack, judged weak at 60 s (declare) vs not: with it, the capacity is in
+    # doubt, so the SOC sigma and the bounds relative to the endurance are wider, and the
+    # capacity learnt is nearer the true pack's (the nameplate's is 40 % high)
     def after_600_s(check):
-        run = Run(sim_params={"resistance_scale": 5.0, "capacity_scale": 0.7})
-        if not check:
-            run.est.core.weak.prior_k = 1e9
-        run.fly(600.0)
+        run = Run(sim_params={"resistance_scale": 5.0, "capacity_scale": 0.7}).fly(60.0)
+        if check:
+            run.est.core.weak.declare(run.t, "test", run.est.core.filter.ekf)
+        run.fly(540.0)
         e = run.est.core._outputs(run.t, force=True).endurance
         cap_err = abs(run.est.core.capacity_ah - run.sim.params.c_max_c / 3600.0)
         return (e.endurance_upper_s - e.endurance_lower_s) / e.endurance_s, e.soc_std, cap_err
@@ -85,8 +86,13 @@ def test_weak_pack_widens_the_endurance_bounds():
     assert on[0] > off[0] and on[1] > 1.2 * off[1] and on[2] < 0.5 * off[2]
 
 
-def test_healthy_pack_not_called_weak():
-    run = Run().fly(1500.0)          # the bench's nominal pack (resistance x1.1)
+@pytest.mark.parametrize("sim", [
+    {},                         # the bench's nominal pack (resistance x1.1)
+    # 5x the configured resistance, learnt and predicting the voltage: as the real M100 packs
+    # learn 4.4-5.9x the nameplate-scaled pack (they were called weak by a resistance limit)
+    {"resistance_scale": 5.0}])
+def test_healthy_pack_not_called_weak(sim):
+    run = Run(sim_params=sim).fly(1500.0)
     assert not any(WEAK in r.text for r in run.rows)
     d = run.est.core.weak.annotate(DiagEntry("faults", 0, "none", {}))
     assert d.message == "none" and not d.values["weak_pack"]

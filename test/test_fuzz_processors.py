@@ -51,6 +51,18 @@ END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_u
               "power_draw_w", "reserve_soc", "bound_sigma")
 
 
+@pytest.fixture(autouse=True)
+def _no_local_constants(monkeypatch):
+    """Hypothesis (>= 6.131) mixes into its draws the literals of every local module imported
+    so far (``providers._get_local_constants``), so the examples -- and the tally below --
+    changed with the test order (test_realdata first imports the bench: 30 -> 8 valid
+    endurance outputs) and with any literal anywhere in the package. The fuzz draws from its
+    strategies alone: the same examples whatever ran before."""
+    from hypothesis.internal.conjecture import providers
+    if hasattr(providers, "_get_local_constants"):
+        monkeypatch.setattr(providers, "_get_local_constants", providers.Constants)
+
+
 def _plausible_fc(a, c, h):
     return all(math.isfinite(v) for v in (a, c, h)) and 3.0 <= a <= 60.0 and abs(c) < a
 

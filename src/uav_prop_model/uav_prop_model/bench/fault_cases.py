@@ -214,6 +214,16 @@ def _weak(sim: dict):
     return lambda: (Run(sim_params=sim).fly(6000.0, until_soc=0.05), 0.0)
 
 
+def _sag_beyond(extra_ohm: float, t0: float):
+    """From ``t0`` a sag ``extra_ohm`` x the current the learnt resistance did not explain
+    (a cell failing in flight)."""
+    def hook(m, t):
+        if t >= t0:
+            m.voltage -= extra_ohm * max(-m.current, 0.0)   # ROS sign: discharging < 0
+        return m
+    return lambda: (Run().fly(600.0, hook=hook), t0)
+
+
 def _near_empty_cases(tmp: Path) -> dict:
     """Weak and cold packs, and a truth whose OCV knee is not the configured curve's, each
     flown to 5 % (issue 27, item 3)."""
@@ -228,6 +238,7 @@ def _near_empty_cases(tmp: Path) -> dict:
             {"battery_file": _knee_file(tmp, 0.04)})(),
         "OCV knee 0.04 lower, flown to 5 %": lambda: _weak(
             {"battery_file": _knee_file(tmp, -0.04)})(),
+        "sag 0.03 ohm beyond the learnt resistance from 300 s": _sag_beyond(0.03, 300.0),
     }
 
 

@@ -8,11 +8,13 @@ resistance has rarely kept its capacity, and the real fleet's case ended "SOC 0.
 196 s left, OK" while the autopilot said 0 % at 13.05 V under load.
 :class:`WeakPackCheck` sees each filter update under load (current >= ``min_c_rate`` x the
 configured pack's 1C): evidence is the voltage more than ``k_sigma`` innovation sigmas below
-the prediction, or the learnt resistance scale k_r more than ``k_sigma`` of its own sigma
-above what the filter's prior admits for a healthy pack, 1 + ``prior_k`` x its prior sigma
-(k_r = 1 +/- 1: up to 3x the configured pack; a nameplate-only configuration is the scaled
-paper pack, and real packs are 2-3x that, so a pack within the prior is not called weak). Evidence in most of the loaded samples of
-``window_s`` declares it, for the life of the filter (a weak pack stays weak; a new filter
+the filter's own prediction -- with the resistance it has learnt -- in most of the loaded
+samples of ``window_s``: a sag the learnt resistance does not explain, persistently. The
+learnt resistance itself is not evidence: a resistance the filter has learnt and that
+predicts the voltage is a property of the pack, and the configured one (from a nameplate: the
+scaled paper pack) is a hypothesis. The 21 real M100 packs learn 4.4-5.9x it and are healthy
+(SOC within 0.003 of the coulomb count); a simulated pack with 5x the resistance learns the
+same and is not told apart from them (docs/hardening.md). Such a finding declares it, for the life of the filter (a weak pack stays weak; a new filter
 -- a swap, a reset -- starts over). The reaction: a note on every output (status DEGRADED,
 "weak or cold pack", in the ``faults`` diagnostic too) and, once, the adaptive filter's
 capacity-scale variance raised to ``capacity_std``^2 (a weak pack's nameplate capacity is
@@ -76,10 +78,10 @@ def knee_soc_sigma(ocv_of_soc, soc: float, knee_soc_std: float) -> float:
 class WeakPackCheck:
     """Is the pack far weaker than the configured one? (see the module docstring)"""
 
-    def __init__(self, min_c_rate: float = 0.5, k_sigma: float = 3.0, prior_k: float = 2.0,
+    def __init__(self, min_c_rate: float = 0.5, k_sigma: float = 3.0,
                  window_s: float = 5.0, capacity_std: float = 0.2):
         self.min_c_rate, self.k_sigma = float(min_c_rate), float(k_sigma)
-        self.prior_k, self.window_s = float(prior_k), float(window_s)
+        self.window_s = float(window_s)
         self.capacity_std = float(capacity_std)
         self.detections = 0
         self._ekf = None
@@ -114,28 +116,24 @@ class WeakPackCheck:
         deficit = predicted_v - voltage_v
         sd = math.sqrt(ekf.innovation_var_v2) if ekf.innovation_var_v2 > 0.0 else math.nan
         low_v = math.isfinite(deficit) and deficit > self.k_sigma * sd
-        kr, kr_sd = self._resistance(ekf)
-        high_r = kr - self.k_sigma * kr_sd > self._healthy_limit(ekf)
-        self._run.append((t, low_v or high_r))
+        self._run.append((t, low_v))
         while self._run and t - self._run[0][0] > self.window_s:
             self._run.pop(0)
         n_ev = sum(e for _, e in self._run)
         if t - self._run[0][0] < 0.8 * self.window_s or 2 * n_ev <= len(self._run):
             return
+        kr, kr_sd = self._resistance(ekf)
+        self.declare(t, f"voltage {voltage_v:.2f} V, {deficit:.2f} V below the prediction at "
+                     f"{current_a:.1f} A with the resistance learnt ({kr:.2f} +/- "
+                     f"{kr_sd:.2f} x the configured pack's)", ekf)
+
+    def declare(self, t: float, what: str, ekf) -> None:
+        """The pack judged weak at ``t`` (``what``: the evidence): named, capacity widened."""
         self.detections += 1
         self.first_detected_s = t
-        what = (f"voltage {voltage_v:.2f} V, {deficit:.2f} V below the prediction at "
-                f"{current_a:.1f} A" if low_v else
-                f"resistance {kr:.2f} +/- {kr_sd:.2f} x the configured pack's")
         self.reason = (f"weak or cold pack: {what}; capacity in doubt (+/- "
                        f"{100 * self.capacity_std:.0f} %), endurance bounds widened")
         self._widen_capacity(ekf)
-
-    def _healthy_limit(self, ekf) -> float:
-        """The largest resistance scale the adaptive filter's prior admits for a healthy
-        pack: 1 + prior_k x its prior sigma (inf for the fixed filter)."""
-        a = getattr(ekf, "adaptive", None)
-        return math.inf if a is None else 1.0 + self.prior_k * a.initial_resistance_scale_sigma
 
     @staticmethod
     def _resistance(ekf) -> tuple[float, float]:
