@@ -138,7 +138,8 @@ class CalibrationCheck:
                        f"estimate fell {fell:+.3f} in {t - t0:.0f} s while the current drew "
                        f"{drawn:.3f} of the capacity (the voltage does not fall as the OCV "
                        "curve says under this discharge: a drifting or offset voltage sensor, "
-                       "or a SOC the voltage keeps pulling against the charge count)", True)
+                       "a pack whose OCV curve is not the configured one, or a SOC the voltage "
+                       "keeps pulling against the charge count)", True)
 
     def soc_sigma_floor(self, soc: float) -> float:
         """The SOC sigma [-] a voltage calibration fault of ``fault_sigma_v`` leaves at ``soc``
