@@ -34,10 +34,10 @@ from .inputs import EstimatorInputs
 from .aircraft_terms import InFlightTerms
 from .model_trust import ModelTrust
 from .pack_health import HISTORY_SECTION, OnboardHistory
-from .reinit import Restarts
 from .outputs import OutputBuilder, UsedSample
 from .results import Outputs
 from .samples import BatterySample, NavigationSample, PlanSample, PropulsionSample, stamp_or
+from .state_file import saved_section
 from .state_persistence import StatePersistence
 from .status import FilterCounts, assumptions_diag, ekf_diag, output_status
 from .weak_pack_check import WeakPackCheck
@@ -48,7 +48,7 @@ NAN = math.nan
 MODEL_CURRENT_CORR_S = 60.0  # correlation time of a model current's error (ModelTrust's sigma)
 
 
-class EstimatorProcessor(Restarts):
+class EstimatorProcessor:
     """Battery (+ propulsion) samples in -> filter state / endurance / battery estimate.
 
     The parts (see the module docstring): ``inputs``, ``faults``, ``filter``, ``forecast``,
@@ -130,6 +130,61 @@ class EstimatorProcessor(Restarts):
         self.trust.reset()
         self.outputs.reset()
         self.forecast.reset()
+
+    def reset(self, reason: str) -> None:
+        """Start over (time jumped back, or the filter became unusable); counted, said."""
+        self.resets += 1
+        self.last_reset_reason = reason
+        self.state.restart_time_line()
+        self._fresh_state()
+        self.filter.anchor.pending_why = reason
+        self.inputs.restart()
+
+    def _resume(self) -> None:
+        f = self.filter
+        self.terms.resume(saved_section(self.p.state_file, "aircraft_terms"))
+        self.history.resume(saved_section(self.p.state_file, HISTORY_SECTION))
+        snap = self.state.load(f.cfg_hash, f.n_states, f.adaptive)
+        if snap is None:
+            return
+        why = f.set_state(snap)
+        self.outputs.restore_power(snap.extra.get("power", {}))
+        self.state.resumed_from(snap, why)
+
+    def _reinit_pack(self, why: str, in_flight: bool = False) -> None:
+        """Another pack (swap, hot plug, swapped while down): start the filter over from this
+        sample's voltage; counted and said."""
+        self.pack_reinits += 1
+        self._restart_filter(why, in_flight, f"{why}: re-initialised from the voltage")
+        self.state.cancel_resume()
+        self.faults.clear_pack_fault()
+
+    def _restart_filter(self, why: str, in_flight: bool, note: str) -> None:
+        """A new filter from the next voltage (PackFilter.restart); the reason kept, said."""
+        self.last_reset_reason = why
+        self.filter.restart(in_flight, why)
+        self._t_batt = None
+        self._notes.append(note)
+
+    def _guard(self) -> None:
+        """A filter whose state or covariance broke (PackFilter.broken) starts over."""
+        why = self.filter.broken()
+        if why:
+            self.nan_guard_hits += 1
+            self.filter_resets += 1
+            self._restart_filter(why, True, f"EKF re-initialised ({why})")
+
+    def _gate_rejected(self, voltage_v: float, v_pred: float, after_resume: bool) -> None:
+        """The Mahalanobis gate rejected this voltage (``v_pred`` predicted): after a resume
+        the pack was swapped while down (re-initialised), else said and not valid."""
+        if after_resume:
+            self._reinit_pack(f"first sample after the resume ({voltage_v:.2f} V vs "
+                              f"{v_pred:.2f} V predicted) rejected by the gate: "
+                              "pack swapped while down?")
+        else:
+            self._notes.append(f"voltage {voltage_v:.2f} V rejected by the "
+                               f"Mahalanobis gate (NIS {self.filter.ekf.nis:.3g})")
+            self._input_bad = True
 
     def on_propulsion(self, msg: PropulsionSample, t_s: float,
                       arrival_s: float | None = None) -> None:
