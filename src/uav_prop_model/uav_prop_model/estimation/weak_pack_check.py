@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections import deque
 
 import numpy as np
 
@@ -95,7 +96,8 @@ class WeakPackCheck:
     def reset(self) -> None:
         self.reason = ""
         self.first_detected_s = math.nan
-        self._run: list[tuple[float, bool]] = []     # (t, evidence) of the loaded samples
+        self._run: deque[tuple[float, bool]] = deque()   # (t, evidence) of the loaded samples
+        self._n_ev = 0                                    # evidence samples in _run
 
     def observe(self, t: float, voltage_v: float, predicted_v: float, current_a: float,
                 ekf, notes: list[str]) -> None:
@@ -117,9 +119,10 @@ class WeakPackCheck:
         sd = math.sqrt(ekf.innovation_var_v2) if ekf.innovation_var_v2 > 0.0 else math.nan
         low_v = math.isfinite(deficit) and deficit > self.k_sigma * sd
         self._run.append((t, low_v))
+        self._n_ev += low_v
         while self._run and t - self._run[0][0] > self.window_s:
-            self._run.pop(0)
-        n_ev = sum(e for _, e in self._run)
+            self._n_ev -= self._run.popleft()[1]
+        n_ev = self._n_ev
         if t - self._run[0][0] < 0.8 * self.window_s or 2 * n_ev <= len(self._run):
             return
         kr, kr_sd = self._resistance(ekf)
