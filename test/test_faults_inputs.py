@@ -66,6 +66,20 @@ def test_sample_window_averages_fast_inputs_only():
     assert w.take(0.2, bad) is bad
 
 
+def test_sample_window_weighs_each_sample_by_its_stamp_gap():
+    """Uneven stamps (the real Solar Surfer's 5 Hz log opens with a pair 10 ms apart): a
+    sample standing for 10 ms weighs 1/20 of the next one standing for 190 ms (equal weights
+    made the window's voltage and charge half the held sample's)."""
+    from uav_prop_model.estimation.sample_window import SampleWindow
+    w = SampleWindow(0.1)
+    assert w.take(0.0, check_battery(12.0, -2.0)) is not None       # the first passes
+    assert w.take(0.01, check_battery(11.0, -21.0)) is None         # held (10 ms)
+    out = w.take(0.2, check_battery(12.0, -2.0))                    # 190 ms
+    assert math.isclose(out.voltage_v, (0.01 * 11.0 + 0.19 * 12.0) / 0.2, rel_tol=1e-9)
+    assert math.isclose(out.discharge_current_a, (0.01 * 21.0 + 0.19 * 2.0) / 0.2,
+                        rel_tol=1e-9)
+
+
 def test_1_khz_is_as_valid_and_honest_as_10_hz():
     res = {}
     for hz in (10.0, 1000.0):
