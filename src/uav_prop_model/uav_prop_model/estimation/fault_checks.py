@@ -207,6 +207,9 @@ class CurrentCheck:
         return CurrentVerdict(OK, current_a, suspect=f"{ev}: {what}" if ev != OK else "")
 
 
+SCATTER_WEIGHT = 0.02   # the swap detector's innovation scatter: a mean over ~50 samples
+
+
 class SwapDetector:
     """Battery swap / hot plug from BatteryState ``present``, ``serial_number`` and a step of
     the voltage innovation (the measured voltage against the filter's prediction) at a
@@ -227,6 +230,7 @@ class SwapDetector:
         self._t_load = -math.inf           # stamp of the last loaded sample
         self._jumped = False
         self._fit = (math.nan, math.nan)   # (innovation [V], current [A]) of the last fit
+        self._nu2 = math.nan               # the innovations' own mean square [V^2] (no step)
         self.swaps = 0
         self.last_reason = ""
         self._seen_present = False
@@ -287,6 +291,11 @@ class SwapDetector:
             self._serial = serial
         return why
 
+    def _scatter(self, nu: float, tol: float) -> None:
+        if math.isfinite(tol):   # (the filter's sigma known: not the first samples)
+            self._nu2 = nu * nu if not self._nu2 >= 0.0 else \
+                (1.0 - SCATTER_WEIGHT) * self._nu2 + SCATTER_WEIGHT * nu * nu
+
     def _innovation_steps(self, v: float, i: float, v_pred: float, std: float,
                           t_s: float) -> bool:
         """True when this sample confirms a step of the innovation (see observe)."""
@@ -297,9 +306,13 @@ class SwapDetector:
         if not rested and math.isfinite(t_s):
             self._t_load = t_s
         relaxing = rested and t_s - self._t_load < self.relax_s    # (NaN stamps: False)
-        tol = self.k_sigma * std if math.isfinite(std) and std > 0.0 else math.inf
+        # the innovations' own scatter, where the filter's sigma is smaller (a noisier
+        # sensor than configured: 40 mV against 10 mV made five noise samples a 'step')
+        tol = self.k_sigma * max(std, math.sqrt(self._nu2) if self._nu2 > 0.0 else 0.0) \
+            if math.isfinite(std) and std > 0.0 else math.inf
         if abs(nu) <= min(tol, self.step_v):
             self._fit, self._steps, self._jumped, self._off = (nu, i), 0, False, 0
+            self._scatter(nu, tol)
             return False
         nu_fit, i_fit = self._fit
         steady = abs(i - i_fit) < self.rest_current_a    # NaN (no fit yet): False
@@ -310,6 +323,8 @@ class SwapDetector:
             self._run = [t_s, 0.0]
         self._off += 1
         self._jumped = self._jumped and steady
+        if not self._jumped:   # a step's own samples are not the scatter it is judged by
+            self._scatter(nu, tol)
         self._steps = self._steps + 1 if self._jumped else 0
         self._run[1] += nu if self._jumped else 0.0
         t0, nu_sum = self._run
@@ -370,11 +385,13 @@ def soc_sigma_floor(ocv_of_soc, soc: float, sigma_v: float, dsoc: float = 0.02,
 
 
 def published_soc_sigma(filt, ocv_of_soc, calibration_std_v: float,
-                        knee_soc_std: float = 0.0) -> float:
+                        knee_soc_std: float = 0.0, anchor_floor: float = 0.0) -> float:
     """The SOC sigma the estimator node publishes (EnduranceEstimate.soc_std, the BatteryState
     estimate, the valid flag's test): the filter's own ``filt.soc_sigma`` -- which already holds
     its NIS-mismatch floor (filters.consistency.NisMonitor) and, for the fixed filter, its consider
     terms (battery_consider) -- in quadrature with the voltage-calibration floor
-    :func:`soc_sigma_floor` at ``filt.soc`` (independent error sources)."""
+    :func:`soc_sigma_floor` at ``filt.soc``, the OCV knee's (weak_pack_check.knee_soc_sigma at
+    ``knee_soc_std``) and a loaded anchor's ``anchor_floor`` (reinit.Anchor.floor)
+    (independent error sources). PackFilter.soc_sigma and bench.sigma_coverage both call it."""
     return math.hypot(filt.soc_sigma, soc_sigma_floor(ocv_of_soc, filt.soc, calibration_std_v),
-                      knee_soc_sigma(ocv_of_soc, filt.soc, knee_soc_std))   # weak_pack_check
+                      knee_soc_sigma(ocv_of_soc, filt.soc, knee_soc_std), anchor_floor)

@@ -335,10 +335,9 @@ class PackFilter:
     def soc_sigma(self) -> float:
         """Published SOC sigma (fault_checks.published_soc_sigma, as bench.sigma_coverage
         measures)."""
-        return math.hypot(published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
-                                              self.p.voltage_calibration_std_v,
-                                              self.p.ocv_knee_soc_std),
-                          self.anchor_floor())
+        return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
+                                   self.p.voltage_calibration_std_v, self.p.ocv_knee_soc_std,
+                                   self.anchor_floor())
 
     def endurance_and_bounds(self, power: float, p_lo: float, p_hi: float):
         """(result at SOC and ``power``, lower bound: SOC - k sigma at the high power, upper
