@@ -356,6 +356,22 @@ def test_a_capacity_prior_the_data_conflict_with_widens_the_capacity_sigma():
     assert capacity_prior_conflict(0.99, 0.037 ** 2, s0) == (0.99, 0.037 ** 2)
 
 
+def _aged_pack_in_conflict(filter_cls):
+    """(circuit, filter): a nameplate trusted to 5 % (the default prior is 0.15 since issue 27:
+    0.913 +/- 0.037 is then no conflict), and the filter where the bench's aged pack had it at
+    23 min with that prior: k_c 0.913 +/- 0.037."""
+    from dataclasses import replace
+    _, _, c, _, f, _ = _flown(filter_cls, 0.85, 1.5)
+    f.adaptive = replace(f.adaptive, initial_capacity_scale_sigma=0.05)
+    x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
+    k = 0.037 / math.sqrt(P[3, 3])
+    P[3, :] *= k
+    P[:, 3] *= k
+    x[3] = 0.913
+    f.set_state(tuple(x), P)
+    return c, f
+
+
 def test_an_aged_pack_the_filter_is_learning_widens_the_bounds_along_k_c():
     """The widened k_c variance goes along k_c's own direction of P: the SOC correlated with it
     (the coulombs counted into too large a pack) widens too, and the bounds' capacity sigma is
@@ -365,18 +381,7 @@ def test_an_aged_pack_the_filter_is_learning_widens_the_bounds_along_k_c():
                                                           capacity_prior_conflict,
                                                           capacity_prior_conflict_var,
                                                           capacity_rel_sigma_of)
-    from dataclasses import replace
-    _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 0.85, 1.5)
-    # a nameplate trusted to 5 % (the default prior is 0.15 since issue 27: a 0.913 +/- 0.037
-    # is then no conflict), and the filter where the bench's aged pack had it at 23 min with
-    # that prior: k_c 0.913 +/- 0.037
-    f.adaptive = replace(f.adaptive, initial_capacity_scale_sigma=0.05)
-    x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
-    k = 0.037 / math.sqrt(P[3, 3])
-    P[3, :] *= k
-    P[:, 3] *= k
-    x[3] = 0.913
-    f.set_state(tuple(x), P)
+    c, f = _aged_pack_in_conflict(AdaptiveBatteryEKF)
     kc, P = f.capacity_scale, f.covariance
     m, v = capacity_prior_conflict(kc, P[3, 3], f.adaptive.initial_capacity_scale_sigma)
     assert v == capacity_prior_conflict_var(kc, P[3, 3],
@@ -475,15 +480,7 @@ def test_present_power_endurance_is_that_of_the_pack_the_forecasts_see():
     from uav_prop_model.forecast.battery_estimate import battery_estimate_of
     from uav_prop_model.forecast.constant_power import (constant_power_result,
                                                         present_power_endurance)
-    from dataclasses import replace
-    _, _, c, _, f, _ = _flown(AdaptiveBatteryEKF, 0.85, 1.5)
-    f.adaptive = replace(f.adaptive, initial_capacity_scale_sigma=0.05)   # as in the test above
-    x, P = np.array(f.state, float).ravel(), np.array(f.covariance)
-    k = 0.037 / math.sqrt(P[3, 3])
-    P[3, :] *= k
-    P[:, 3] *= k
-    x[3] = 0.913
-    f.set_state(tuple(x), P)
+    c, f = _aged_pack_in_conflict(AdaptiveBatteryEKF)
     bat = battery_estimate_of(f, c)
     own_c, own_x, _ = f.endurance_model()
     own = endurance_quasi_steady(own_c, [own_x], 160.0, 0.2)[0].endurance_s

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from ..battery.circuit import BatteryCircuit
-from ..battery.endurance import endurance_quasi_steady
 from ..battery.pack import PackError, cells_mismatch, detect_cells
 from ..battery.pack_params import node_pack
 from ..aircraft_file import load_aircraft
@@ -338,27 +337,6 @@ class PackFilter:
         return published_soc_sigma(self.ekf, self.circuit.ocv_at_soc_v,
                                    self.p.voltage_calibration_std_v, self.p.ocv_knee_soc_std,
                                    self.anchor_floor())
-
-    def endurance_and_bounds(self, power: float, p_lo: float, p_hi: float):
-        """(result at SOC and ``power``, lower bound: SOC - k sigma at the high power, upper
-        bound: SOC + k sigma at the low power) -- as BatteryEKF.endurance_bounds, all three
-        from one quasi-steady evaluation (endurance.endurance_quasi_steady, which falls back
-        to the forward simulation where the approximation does not hold)."""
-        c, e = self.circuit, self.ekf
-        if self.adaptive:   # the pack at the estimated capacity/resistance scales
-            c, (qb, qcp, qcs), sig_q = e.endurance_model()
-        else:
-            qb, qcp, qcs = e.charges_c
-            sig_q = e.qb_sigma_c
-        lo_q, hi_q = c.charge_at_soc(0.0), c.charge_at_soc(1.0)
-        sig_q = math.hypot(sig_q, math.hypot(self.soc_floor(), self.anchor_floor())
-                           * (hi_q - lo_q))   # calibration floor, a loaded anchor's
-        dq = self.cfg.bounds_k_sigma * sig_q
-        res, lo, hi = endurance_quasi_steady(
-            c, ((qb, qcp, qcs), (min(max(qb - dq, lo_q), hi_q), qcp, qcs),
-                (min(max(qb + dq, lo_q), hi_q), qcp, qcs)), (power, p_hi, p_lo),
-            self.cfg.reserve_soc)
-        return res, lo.endurance_s, hi.endurance_s
 
     # ------------------------------------------------------------------ get / set state
     @property
