@@ -63,7 +63,6 @@ class EstimatorProcessor:
         self.trust = ModelTrust(self.p)
         self.inputs = EstimatorInputs(self.p, self.trust)
         self.inputs.terms = self.terms = InFlightTerms(self.p)
-        self.inputs.pack = self.filter      # (the sag check holds its resistance)
         self.outputs = OutputBuilder(self.p, self.filter, self.inputs, self.forecast)
         self.state = StatePersistence(self.p, wall_clock)
         self.history = OnboardHistory(self.filter, self.faults)   # the packs' histories
@@ -257,7 +256,7 @@ class EstimatorProcessor:
         if r is None:           # averaged into the next update (sample_window.py)
             return Outputs(self.outputs.filter_state(t, self._used))
         choice = self.inputs.choose_current(r, t, self.faults,
-                                            self.filter.arbiter(r.voltage_v))
+                                            self.filter.arbiter(r.voltage_v), self.filter)
         if choice.reinit:
             self._reinit_pack(choice.reinit, in_flight=True)
         if choice.note:

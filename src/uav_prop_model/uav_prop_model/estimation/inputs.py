@@ -78,7 +78,6 @@ class EstimatorInputs:
         self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
         self.window = SampleWindow(p.min_update_period_s)   # fast inputs averaged
         self.sag = SagCheck()          # does the voltage sag with the current?
-        self.pack = None               # the estimator's PackFilter (set by the estimator)
         self.reset()
 
     def reset(self) -> None:
@@ -212,20 +211,21 @@ class EstimatorInputs:
                                    self.trust.power_sigma_w(self.model.power_w))
 
     def choose_current(self, r: BatteryCheck, t: float, faults: FaultDetector,
-                       arbiter=None) -> CurrentChoice:
+                       arbiter=None, pack=None) -> CurrentChoice:
         """:meth:`_choose_current`, then the voltage's sag against the measured current
         (sag_check.SagCheck): while it does not sag, said in the note, and the filter's
-        resistance is held at its prior (``pack``: the estimator's PackFilter)."""
+        resistance is held at its prior (``pack``: the estimator's PackFilter, passed per
+        call rather than kept)."""
         choice = self._choose_current(r, t, faults, arbiter)
         if not (r.voltage_ok and choice.source == "measured" and faults.current_check.quiet):
             if choice.source != "measured" or not faults.current_check.quiet:
                 self.sag.clear_window()     # a current in doubt says nothing about the sag
             return self._with_sag_note(choice)
-        if self.pack is not None:
-            self.sag.r_i_ohm = self.pack.circuit.r_i_ohm
+        if pack is not None:
+            self.sag.r_i_ohm = pack.circuit.r_i_ohm
         changed = self.sag.observe(t, r.voltage_v, choice.current_a)
-        if self.pack is not None:
-            hold_resistance_at_prior(self.pack.ekf, self.sag.reason, changed, r.voltage_v)
+        if pack is not None:
+            hold_resistance_at_prior(pack.ekf, self.sag.reason, changed, r.voltage_v)
         return self._with_sag_note(choice)
 
     def _with_sag_note(self, choice: CurrentChoice) -> CurrentChoice:
