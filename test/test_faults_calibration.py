@@ -109,3 +109,31 @@ def test_nominal_flight_stays_valid_and_unflagged():
     assert res["valid_pct"] > 95.0 and res["beyond_2sigma_pct"] == 0.0, res
     assert not any("calibration" in r.text or "voltage drift" in r.text for r in run.rows)
     assert "calibration" not in faults_message(run)
+
+
+
+def test_what_the_calibration_check_found_is_in_the_state_file():
+    """A restart from the state file in the same flight (kill -9) keeps what the calibration
+    check had found -- the named fault and the voltage's calibration fault in the SOC sigma --
+    also a finding the restored k_c does not show again at once (the drift test's). Before,
+    the resumed filter forgot it: status OK, the sigma floor gone, until found again."""
+    from uav_prop_model.estimation.estimator_params import NODE_NAME, PARAMS
+    from uav_prop_model.estimation.pack_filter import PackFilter
+    from uav_prop_model.params import validate_all
+
+    def pack_filter():
+        return PackFilter(validate_all(NODE_NAME, PARAMS, {"initial_soc": 0.8}))
+
+    old = pack_filter()
+    old.initialize(11.9, 0.0)
+    old.ekf.calibration._flag("voltage drift or offset: test", True)
+    sigma_flagged = old.ekf.soc_sigma
+    snap = old.get_state(100.0, {})
+    new = pack_filter()
+    assert new.set_state(snap) == ""
+    cal = new.ekf.calibration
+    assert cal.voltage_suspect and cal.reason.startswith("voltage drift")
+    assert new.ekf.monitor.calibration_reason == cal.reason
+    assert new.ekf.soc_sigma == pytest.approx(sigma_flagged)
+    floor = cal.soc_sigma_floor(new.ekf.soc)
+    assert floor > 0.02, floor       # 2 % of the pack voltage as SOC: several points

@@ -356,8 +356,8 @@ class PackFilter:
                                  "resistance_scale": self.resistance_scale},
                         extra={"power": power_state, "updates": e.n_updates,
                                "rejected": e.n_rejected,
-                               **({} if self.adaptive else
-                                  {"uncertainty": e.uncertainty_state()})})
+                               **({"calibration": e.calibration.get_state()} if self.adaptive
+                                  else {"uncertainty": e.uncertainty_state()})})
 
     def set_state(self, snap: Snapshot) -> str:
         """Resume from a snapshot; '' or why the fixed filter's uncertainty was not restored."""
@@ -367,6 +367,9 @@ class PackFilter:
             x[3] = float(ad.get("capacity_scale", x[3]))
             x[4] = float(ad.get("resistance_scale", x[4]))
             self.ekf.set_state(x, snap.P)
+            cal = self.ekf.calibration     # what the calibration check had found
+            cal.set_state(snap.extra.get("calibration"))
+            self.ekf.monitor.calibration_reason = cal.reason
             self.anchor.started(STATE, snap.stamp_s)
             return ""
         self.ekf.set_state(snap.x, snap.P)

@@ -12,7 +12,8 @@ the data can contradict is checked here, on the filter's state after every updat
   sigmas from 1: the circuit's form does not describe the pack (the NIS monitor's
   ``parameter_reason``; the filter then holds the SOC the voltage moved).
 * :class:`CalibrationCheck` -- the sensors' calibration (``NisMonitor.calibration_reason``,
-  latched until the filter starts over; status DEGRADED, the ``faults`` diagnostic names it):
+  latched until the filter starts over -- a resume from the state file keeps it; status
+  DEGRADED, the ``faults`` diagnostic names it):
 
   - **capacity below the nameplate**: k_c < 1 - ``capacity_scale_plausible_rel`` by more than 3
     of its sigmas: an aged pack or a wrong label (or a current sensor reading low). The SOC
@@ -82,6 +83,17 @@ class CalibrationCheck:
         self.drawn_soc = 0.0        # charge drawn / (k_c C_max), summed [-]
         self._hist: deque = deque()   # (t_s, soc estimate, drawn_soc) about once a second
         self._drift_since = math.nan  # since when the drift test's condition holds [s]
+
+    def get_state(self) -> dict:
+        """What was found, for the state file: a restart in the same flight keeps it (a
+        calibration fault does not go away with the node)."""
+        return {"reason": self.reason, "voltage_suspect": self.voltage_suspect}
+
+    def set_state(self, saved) -> None:
+        """Take back what :meth:`get_state` saved (anything malformed: nothing found)."""
+        if isinstance(saved, dict) and isinstance(saved.get("reason"), str):
+            self.reason = saved["reason"]
+            self.voltage_suspect = bool(saved.get("voltage_suspect", False))
 
     def on_predict(self, current_a: float, dt_s: float, kc: float) -> None:
         """Count the sample time and the charge drawn (at the learnt capacity)."""
