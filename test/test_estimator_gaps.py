@@ -1,5 +1,7 @@
 """Input gaps: the charge drawn while battery samples are missing is still counted."""
 
+import math
+
 import pytest
 
 pytest.importorskip("rclpy")
@@ -94,9 +96,10 @@ def test_huge_forward_jump_bounded_work():
     assert proc.core.covariance_min_eigenvalue() > 0.0 or not proc.core.ekf.initialized
 
 
-def test_an_output_that_is_not_valid_never_says_ok():
+def test_the_pad_is_valid_not_flying_and_nothing_invalid_says_ok():
     """Issue 27 (the pad): before arming, at 0.00 A, every output was invalid with status
-    text 'ok'; now each says why."""
+    text 'ok'. Now, once the SOC is known, the pad's outputs are valid with the SOC, the
+    endurance unbounded and "not flying" said; an output that is not valid says why."""
     from uav_prop_model.estimation import BatterySample, EstimatorProcessor
     proc = EstimatorProcessor({})
     outs = []
@@ -106,6 +109,9 @@ def test_an_output_that_is_not_valid_never_says_ok():
         if o.endurance is not None:
             outs.append(o.endurance)
     invalid = [e for e in outs if not e.valid]
-    assert invalid and all(e.status_text != "ok" for e in invalid), \
-        {e.status_text for e in invalid}
-    assert any("not flying" in e.status_text for e in invalid)
+    assert all(e.status_text != "ok" for e in invalid), {e.status_text for e in invalid}
+    assert len(invalid) <= 0.2 * len(outs), {e.status_text for e in invalid}
+    last = outs[-1]
+    assert last.valid and last.status == 0, last.status_text      # STATUS_OK
+    assert "not flying" in last.status_text and last.endurance_s == math.inf
+    assert 0.0 < last.soc < 1.0 and 0.0 < last.soc_std <= 0.05

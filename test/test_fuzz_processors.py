@@ -53,6 +53,7 @@ event = st.one_of(_fc, _batt, _fc, _batt, _fc, _batt, _fc, _batt,
 PROP_FLOATS = ("predicted_discharge_current_a", "predicted_battery_power_w", "payload_power_w")
 END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
               "power_draw_w", "reserve_soc", "bound_sigma")
+END_UNBOUNDED = ("endurance_s", "endurance_lower_s", "endurance_upper_s")
 
 
 @pytest.fixture(autouse=True)
@@ -86,8 +87,12 @@ def check_endurance(e, input_bad: bool, stale: bool, core=None):
         return
     if e.valid:
         TALLY["valid_endurance"] += 1
+        no_load = e.power_draw_w <= 0.0     # not flying: the endurance is unbounded, said
         for f in END_FLOATS:
-            assert math.isfinite(getattr(e, f)), (f, e)
+            if no_load and f in END_UNBOUNDED:
+                assert getattr(e, f) == math.inf and "not flying" in e.status_text, (f, e)
+            else:
+                assert math.isfinite(getattr(e, f)), (f, e)
         if core is not None:    # the sigma covers at least the voltage sensor's calibration
             floor = soc_sigma_floor(core.filter.circuit.ocv_at_soc_v, e.soc,
                                     core.filter.p.voltage_calibration_std_v)

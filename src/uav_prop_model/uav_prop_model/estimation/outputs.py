@@ -41,6 +41,7 @@ from .results import (STATUS_DEGRADED, STATUS_INVALID, STATUS_OK, BatteryStateEs
 from .status import OutputStatus
 
 NAN = math.nan
+NOT_FLYING = "not flying (no load): endurance unbounded"
 
 
 @dataclass(frozen=True)
@@ -242,17 +243,19 @@ class OutputBuilder:
         valid, notes, status = judged.valid, judged.notes, judged.status
         if input_bad:
             valid = False       # this output answers a rejected/stale input
-        finite_all = all(math.isfinite(v) for v in (m.soc, m.soc_std, m.endurance_s,
-                                                     m.endurance_lower_s, m.endurance_upper_s,
-                                                     m.power_draw_w))
-        if valid and finite_all and m.power_draw_w <= 0.0:
-            valid = False
-            notes.append("no load (power <= 0): endurance unbounded")
+        # not flying (on the pad, landed: no load) the SOC is what the operator needs and the
+        # endurance is unbounded at the present power (inf, said), not a reason to withhold it
+        no_load = math.isfinite(m.power_draw_w) and m.power_draw_w <= 0.0
+        finite_all = all(math.isfinite(v) for v in (m.soc, m.soc_std, m.power_draw_w)) and \
+            (no_load or all(math.isfinite(v) for v in (m.endurance_s, m.endurance_lower_s,
+                                                         m.endurance_upper_s)))
+        if no_load:
+            m.endurance_s = m.endurance_lower_s = m.endurance_upper_s = math.inf
+            notes.append(NOT_FLYING)
         m.valid = bool(valid and finite_all)
         if not m.valid and not notes:   # an output that is not valid always says why
             notes.append("answers a rejected or stale input" if input_bad else
-                         "no load (power <= 0): not flying, endurance unbounded"
-                         if not m.power_draw_w > 0.0 else "endurance not finite")
+                         "endurance not finite")
         if not m.valid and status in (STATUS_OK, STATUS_DEGRADED):
             status = STATUS_INVALID
         m.status = status
