@@ -17,3 +17,4 @@ float64 payload_power_w       # electrical power drawn by the payload on this le
 float64 latitude_deg          # end waypoint latitude (WGS-84) [deg]; NaN = unknown
 float64 longitude_deg         # end waypoint longitude (WGS-84) [deg]; NaN = unknown
 int32 autopilot_item_index    # the autopilot's mission item this leg ends at; -1 = none
+float64 turn_radius_m         # a loiter's circle radius [m]: the coordinated turn's load factor is in the power; 0 or NaN = no turn

@@ -206,6 +206,24 @@ class BagReader:
         topics = {t: replace(i, count=counts[t]) for t, i in topics.items()}
         self.info = BagInfo(self.path, self.storage_id, self.version, r.start_time,
                             r.end_time, r.message_count, topics)
+        self._migrations = self._schema_migrations()
+
+    def _schema_migrations(self) -> dict:
+        """{connection id: SchemaMigration} of the topics recorded with an older definition of
+        a uav_prop_msgs type (:mod:`.schema`); ``schema_notes`` says which, per topic."""
+        from .schema import migration_for
+
+        out, self.schema_notes = {}, {}
+        for c in self._reader.connections:
+            try:
+                mig = migration_for(c.msgtype, getattr(c.msgdef, "data", "") or "")
+            except Exception as exc:   # a schema rosbags cannot parse: read as it is, said
+                self.schema_notes[c.topic] = f"its schema does not parse ({_one_line(exc)})"
+                continue
+            if mig is not None:
+                out[c.id] = mig
+                self.schema_notes[c.topic] = mig.note
+        return out
 
     def __enter__(self) -> "BagReader":
         return self
@@ -248,7 +266,10 @@ class BagReader:
         if not conns:        # none of the topics asked for (rosbags would read them all)
             return
         try:
+            mig = self._migrations
             for conn, t_ns, data in r.messages(connections=conns):
+                if conn.id in mig:
+                    data = mig[conn.id](data)
                 yield BagMessage(conn.topic, conn.msgtype, t_ns, bytes(data))
         except BagError:
             raise

@@ -179,6 +179,7 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
             PropulsionMsgProcessor(node_params("propulsion_node", propulsion_params, params_dir)),
             EstimatorMsgProcessor(node_params("estimator_node", estimator_params, params_dir)))
         t_setup = time.perf_counter()
+        feed.notes += [f"{t}: {note}" for t, note in r.schema_notes.items()]
         unknown = {t: i.msgtype for t, i in r.info.topics.items()
                    if t not in rr.skip and not known_type(i.msgtype)}
         if unknown:   # e.g. mavros_msgs/msg/State: neither used nor copyable, the rest runs

@@ -60,7 +60,7 @@ class Leg:
     autopilot_item_index: int = -1
     north_m: float = NAN
     east_m: float = NAN
-    turn_radius_m: float = NAN        # a loiter's circle (core only, not yet in the .msg)
+    turn_radius_m: float = NAN        # a loiter's circle radius [m]; NaN or 0 = no turn
 
 
 @dataclass(frozen=True)

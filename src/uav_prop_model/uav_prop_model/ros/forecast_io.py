@@ -38,7 +38,8 @@ def plan_sample(msg: MissionPlan) -> PlanSample:
     legs = tuple(Leg(int(m.kind), m.airspeed_mps, m.target_altitude_m, m.climb_rate_mps,
                      m.length_m, m.duration_s, m.wind_north_mps, m.wind_east_mps,
                      m.payload_power_w if math.isfinite(m.payload_power_w) else 0.0,
-                     m.latitude_deg, m.longitude_deg, int(m.autopilot_item_index))
+                     m.latitude_deg, m.longitude_deg, int(m.autopilot_item_index),
+                     turn_radius_m=m.turn_radius_m)
                  for m in msg.legs)
     return PlanSample(cv.stamp_s_or_nan(msg), Plan(msg.name, legs, msg.reserve_soc),
                       int(msg.active_leg), msg.active_leg_elapsed_s)
@@ -68,7 +69,7 @@ def plan_to_msg(plan: Plan, t_s: float, active_leg: int, elapsed_s: float,
             climb_rate_mps=leg.climb_rate_mps, length_m=leg.length_m, duration_s=leg.duration_s,
             wind_north_mps=leg.wind_north_mps, wind_east_mps=leg.wind_east_mps,
             payload_power_w=leg.payload_power_w, latitude_deg=lat, longitude_deg=lon,
-            autopilot_item_index=leg.autopilot_item_index))
+            autopilot_item_index=leg.autopilot_item_index, turn_radius_m=leg.turn_radius_m))
     m.active_leg = int(active_leg)
     m.active_leg_elapsed_s = float(elapsed_s)
     m.reserve_soc = plan.reserve_soc

@@ -156,7 +156,8 @@ def plan_msg(o: PlanOut) -> MissionPlan:
                          duration_s=leg.duration_s, wind_north_mps=leg.wind_north_mps,
                          wind_east_mps=leg.wind_east_mps, payload_power_w=leg.payload_power_w,
                          latitude_deg=leg.latitude_deg, longitude_deg=leg.longitude_deg,
-                         autopilot_item_index=leg.autopilot_item_index) for leg in o.legs]
+                         autopilot_item_index=leg.autopilot_item_index,
+                         turn_radius_m=leg.turn_radius_m) for leg in o.legs]
     m.active_leg = int(o.active_leg)
     m.active_leg_elapsed_s = float(o.active_leg_elapsed_s)
     m.reserve_soc = NAN
