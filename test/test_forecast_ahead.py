@@ -48,6 +48,28 @@ def test_higher_is_the_present_draw_when_it_is_sustained_and_the_mean_otherwise(
     assert ll.forecast("since_takeoff") < 130.0
 
 
+def test_higher_is_the_average_when_the_draw_is_a_phase_the_flight_came_back_from():
+    """Issue 24: the present mean is not the future mean. A sprint at a level the flight has
+    already flown and come back from is a phase of the mix the average holds (the old
+    'higher' forecast each repeated sprint as the whole future); a level never flown before
+    is still taken as sustained."""
+    ll = LoadLearner()
+    t = _feed(ll, 0.0, 300.0, 70.0)                    # cruise
+    t = _feed(ll, t, t + 120.0, 170.0)                 # sprint 1: a new level -> the draw
+    assert ll.forecast("higher") == pytest.approx(ll.forecast("recent"))
+    assert ll.forecast("higher") > 160.0
+    t = _feed(ll, t, t + 300.0, 70.0)                  # back to cruise
+    t = _feed(ll, t, t + 120.0, 172.0)                 # sprint 2: the same level again
+    assert ll.forecast("recent") > 165.0
+    sto = ll.forecast("since_takeoff")
+    assert sto == pytest.approx((600.0 * 70.0 + 120.0 * 170.0 + 120.0 * 172.0) / 840.0,
+                                rel=0.01)
+    assert ll.forecast("higher") == pytest.approx(sto)   # the flight's average, not 172 W
+    t = _feed(ll, t, t + 300.0, 70.0)
+    t = _feed(ll, t, t + 240.0, 230.0)                 # a level never flown: sustained
+    assert ll.forecast("higher") == pytest.approx(230.0, rel=0.01)
+
+
 def test_climb_power_is_not_learnt_as_level_flight_power(pt):
     """Issue 24: a long climb then a survey: the learnt load is the level-flight power, not
     the climb-out's (the climb's battery power above level flight, from the powertrain at

@@ -31,8 +31,16 @@ drawn, a climb to 400 m put the flight's mean 12-73 % above the survey's power).
                     and the present draw. The average covers a flight that keeps changing
                     phase (passes, climbs, descents), the present draw a sustained change
                     the average lags (a dash, a payload switched on); taking the higher errs
-                    towards a short forecast, the side an operator can afford. NaN before
-                    the first level block (a climb-out alone is no forecast, as ``level``).
+                    towards a short forecast, the side an operator can afford. But the
+                    present mean is not the future mean when the flight has already shown
+                    the present level as a phase that ends: a draw no higher than a level
+                    block the flight has flown and come back from (a later level block at
+                    or below the flight's average; ``SAME_PHASE_REL`` above it at most: the
+                    same phase, the pack's sag raises a repeated sprint's power by < 1 %)
+                    is part of the mix the average already holds, so ``higher`` is the
+                    average then (issue 24: each repeated 22 m/s sprint was forecast as the
+                    whole future, 40-47 % short). NaN before the first level block (a
+                    climb-out alone is no forecast, as ``level``).
   The present-power forecast (the node's filtered level-flight power) lives in
   :class:`~uav_prop_model.forecast.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
   unknown names or before anything is known.
@@ -66,6 +74,9 @@ __all__ = ["LoadLearner", "RealisedError", "LOAD_FORECASTS"]
 NAN = math.nan
 LOAD_FORECASTS = ("since_takeoff", "window", "level", "recent", "higher")
 LEVEL_CLIMB_MPS = 0.3
+# a draw within this fraction above a level block the flight has flown and come back from is
+# the same phase again (``higher``: the flight's average, not the present draw)
+SAME_PHASE_REL = 0.1
 
 
 class LoadLearner:
@@ -94,6 +105,8 @@ class LoadLearner:
         self.blocks: deque = deque(maxlen=100000)
         self._lvl_e = self._lvl_t = 0.0
         self._recent = NAN      # low-passed power [W] (recent_tau_s)
+        self._run_peak_w = NAN  # highest level block since the flight was last at its average
+        self._left_peak_w = NAN  # highest level block the flight has come back from [W]
 
     def update(self, t_s: float, measured_w: float, model_w: float,
                climb_rate_mps: float = NAN, climb_power_w: float = NAN) -> None:
@@ -143,8 +156,29 @@ class LoadLearner:
             if level:
                 self._lvl_e += b[0]
                 self._lvl_t += b[1]
+                self._track_phases(mean)
             self._blk = [0.0] * 6
             self._blk_start = t_s
+
+    def _track_phases(self, level_block_w: float) -> None:
+        """A level block's mean power: the highest since the flight was last at its average
+        becomes a level the flight has come back from once a level block is back at or
+        below the average (``higher``)."""
+        if not math.isfinite(self._run_peak_w) or level_block_w > self._run_peak_w:
+            self._run_peak_w = level_block_w
+        if level_block_w <= self._e_lev / self._dur:
+            if not math.isfinite(self._left_peak_w) or self._run_peak_w > self._left_peak_w:
+                self._left_peak_w = self._run_peak_w
+            self._run_peak_w = level_block_w
+
+    def _higher(self) -> float:
+        """``higher`` (module docstring); NaN while still climbing out."""
+        a, b = self.forecast("since_takeoff"), self._recent
+        if not (math.isfinite(a) and math.isfinite(b) and self._lvl_t > 0.0):
+            return NAN
+        if math.isfinite(self._left_peak_w) and b <= self._left_peak_w * (1.0 + SAME_PHASE_REL):
+            return a        # a phase the flight has shown to end: its average holds it
+        return max(a, b)
 
     # ---- outputs ---------------------------------------------------------------------------
     @property
@@ -175,9 +209,7 @@ class LoadLearner:
         if name == "recent":
             return self._recent
         if name == "higher":     # NaN while still climbing out, as ``level``
-            a, b = self.forecast("since_takeoff"), self._recent
-            return max(a, b) if math.isfinite(a) and math.isfinite(b) and self._lvl_t > 0.0 \
-                else NAN
+            return self._higher()
         return NAN
 
     def bias_sigma_w(self) -> float:
