@@ -34,9 +34,10 @@ drawn, a climb to 400 m put the flight's mean 12-73 % above the survey's power).
                     towards a short forecast, the side an operator can afford. But the
                     present mean is not the future mean when the flight has already shown
                     the present level as a phase that ends: a draw no higher than a level
-                    block the flight has flown and come back from (a later level block at
-                    or below the flight's average; ``SAME_PHASE_REL`` above it at most: the
-                    same phase, the pack's sag raises a repeated sprint's power by < 1 %)
+                    block the flight has flown more than ``SAME_PHASE_REL`` above its
+                    average and come back from (a later level block at or below the
+                    average; ``SAME_PHASE_REL`` above that block at most: the same phase,
+                    the pack's sag raises a repeated sprint's power by < 1 %)
                     is part of the mix the average already holds, so ``higher`` is the
                     average then (issue 24: each repeated 22 m/s sprint was forecast as the
                     whole future, 40-47 % short). NaN before the first level block (a
@@ -163,12 +164,15 @@ class LoadLearner:
     def _track_phases(self, level_block_w: float) -> None:
         """A level block's mean power: the highest since the flight was last at its average
         becomes a level the flight has come back from once a level block is back at or
-        below the average (``higher``)."""
+        below the average, if it stood more than ``SAME_PHASE_REL`` above the average (a
+        phase, not the scatter of cruise and loiter around it) (``higher``)."""
         if not math.isfinite(self._run_peak_w) or level_block_w > self._run_peak_w:
             self._run_peak_w = level_block_w
-        if level_block_w <= self._e_lev / self._dur:
-            if not math.isfinite(self._left_peak_w) or self._run_peak_w > self._left_peak_w:
-                self._left_peak_w = self._run_peak_w
+        mean_w = self._e_lev / self._dur
+        if level_block_w <= mean_w:
+            peak = self._run_peak_w    # a phase only if above the average (not its scatter)
+            if peak > mean_w * (1.0 + SAME_PHASE_REL) and not peak <= self._left_peak_w:
+                self._left_peak_w = peak
             self._run_peak_w = level_block_w
 
     def _higher(self) -> float:
