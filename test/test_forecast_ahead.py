@@ -355,6 +355,31 @@ def test_counterfactual_cruise_replaces_only_the_dash():
         cruise_instead_of_dash({**prof, "airspeed_mps": np.full_like(t, 14.0)})
 
 
+def test_phase_summary_splits_the_forecasts_at_the_change():
+    from uav_prop_model.bench.no_plan_limit import phase_summary
+
+    rows = []
+    for t in range(0, 100, 10):          # before: 50 % long, inside the bounds half the time
+        rows.append({"t_s": float(t), "true_s": 100.0, "pred_s": 150.0,
+                     "lower_s": 90.0 if t < 50 else 120.0, "upper_s": 200.0,
+                     "power_w": 70.0, "true_power_w": 105.0, "load_rel_sigma": 0.3})
+    for t in (100.0, 110.0, 120.0):      # after: 10 % short, covered
+        rows.append({"t_s": t, "true_s": 50.0, "pred_s": 45.0, "lower_s": 40.0,
+                     "upper_s": 60.0, "power_w": 160.0, "true_power_w": 150.0,
+                     "load_rel_sigma": 0.1})
+    ph = phase_summary(rows, 100.0)
+    b, a = ph["before"], ph["after"]
+    assert b["n"] == 10 and a["n"] == 3
+    assert b["err_abs_median"] == pytest.approx(0.5)
+    assert b["err_signed_median"] == pytest.approx(0.5)
+    assert b["coverage"] == pytest.approx(0.5)
+    assert (b["power_w"], b["true_power_w"], b["load_rel_sigma"]) == (70.0, 105.0, 0.3)
+    assert a["err_signed_median"] == pytest.approx(-0.1)
+    assert a["err_abs_median"] == pytest.approx(0.1) and a["coverage"] == 1.0
+    empty = phase_summary(rows, 1e9)["after"]
+    assert empty["n"] == 0 and math.isnan(empty["coverage"])
+
+
 def test_a_capacity_prior_the_data_conflict_with_widens_the_capacity_sigma():
     """Issue 24 item 4: a pack aged 15 % (3 prior sigmas of k_c) that the adaptive filter is
     still learning. Its posterior k_c is pulled toward the prior, and its sigma says it is

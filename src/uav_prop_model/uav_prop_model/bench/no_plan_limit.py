@@ -11,7 +11,10 @@ no-plan forecast can guarantee on the pair at that moment (0 once the return has
 
 Printed: the return's share of the remaining energy and time, that lower bound (median, p90
 over the bench's evaluation points), and the learnt-load estimator of :mod:`.plan_aware` on
-both flights (its candidates too), so a forecast good on one and bad on the other shows.
+both flights (its candidates too), so a forecast good on one and bad on the other shows; on
+the mission, by phase (before the return, during it: :func:`phase_summary`), the load the
+forecast assumed against the truth's mean power ahead, its error, the load sigma it claimed
+and its bound coverage -- where the error comes from and whether the bounds said so.
 """
 from __future__ import annotations
 
@@ -21,7 +24,8 @@ import numpy as np
 
 from .scenarios import DT_S, all_scenarios, mission_profile, simulate_truth
 
-__all__ = ["minimax_relative_error", "cruise_instead_of_dash", "no_plan_limit"]
+__all__ = ["minimax_relative_error", "cruise_instead_of_dash", "phase_summary",
+           "no_plan_limit"]
 
 
 def minimax_relative_error(t1_s: float, t2_s: float) -> float:
@@ -46,6 +50,46 @@ def cruise_instead_of_dash(profile: dict, dash_airspeed_mps: float = 20.0,
     out["power_w"][k:] = float(np.median(p[win]))
     out["airspeed_mps"][k:] = float(np.median(profile["airspeed_mps"][win]))
     return out, k
+
+
+def phase_summary(rows: list[dict], t_split_s: float) -> dict:
+    """Forecasts (dicts of ``t_s``, ``true_s``, ``pred_s``, ``lower_s``, ``upper_s``,
+    ``power_w``, ``true_power_w``, ``load_rel_sigma``) split at ``t_split_s``: per phase
+    (``before``, ``after``) the number of forecasts, the median of the load forecast and of
+    the truth's mean power ahead [W], the relative error (pred - true)/true (median of its
+    absolute value, its median signed), the median claimed load sigma and the bound
+    coverage (NaN where a phase has no forecast)."""
+    out = {}
+    for key, sel in (("before", lambda t: t < t_split_s), ("after", lambda t: t >= t_split_s)):
+        r = [x for x in rows if sel(x["t_s"]) and x["true_s"] > 0.0]
+        if not r:
+            out[key] = {"n": 0, **{k: math.nan for k in (
+                "power_w", "true_power_w", "err_abs_median", "err_signed_median",
+                "load_rel_sigma", "coverage")}}
+            continue
+        err = np.array([(x["pred_s"] - x["true_s"]) / x["true_s"] for x in r])
+        out[key] = {"n": len(r),
+                    "power_w": float(np.median([x["power_w"] for x in r])),
+                    "true_power_w": float(np.median([x["true_power_w"] for x in r])),
+                    "err_abs_median": float(np.median(np.abs(err))),
+                    "err_signed_median": float(np.median(err)),
+                    "load_rel_sigma": float(np.median([x["load_rel_sigma"] for x in r])),
+                    "coverage": float(np.mean([x["lower_s"] <= x["true_s"] <= x["upper_s"]
+                                               for x in r]))}
+    return out
+
+
+def _observer(rows: list[dict]):
+    from .plan_aware import LEARNT_EST
+
+    def observe(name, o, _bat, truth):
+        if name == LEARNT_EST:
+            rows.append({"t_s": truth["t_s"], "true_s": truth["remaining_s"],
+                         "pred_s": o.time_to_reserve_s, "lower_s": o.time_to_reserve_lower_s,
+                         "upper_s": o.time_to_reserve_upper_s, "power_w": o.power_w,
+                         "true_power_w": truth["mean_power_w"],
+                         "load_rel_sigma": o.load_rel_sigma})
+    return observe
 
 
 def no_plan_limit(scenario: str = "dynamic_nominal", with_estimator: bool = True) -> dict:
@@ -81,11 +125,14 @@ def no_plan_limit(scenario: str = "dynamic_nominal", with_estimator: bool = True
         bs, adaptive, _ = load_bench_config()
         ekf, pt = EstimatorConfig.from_yaml(), Powertrain.from_config()
         for key, p in (("mission", prof), ("counterfactual", cf)):
-            r = run_forecasts(scn, params, p, bs, ekf, adaptive, pt)[LEARNT_EST]
+            rows: list[dict] = []
+            r = run_forecasts(scn, params, p, bs, ekf, adaptive, pt, with_pnr=False,
+                              observe=_observer(rows))[LEARNT_EST]
             out[key] = {"endurance_err_median": r["endurance_err_median"],
                         "endurance_err_p90": r["endurance_err_p90"],
                         "bound_coverage": r["bound_coverage"],
-                        "load_candidates": r["load_candidates"]}
+                        "load_candidates": r["load_candidates"],
+                        "phases": phase_summary(rows, t_dash)}
     return out
 
 
@@ -107,6 +154,14 @@ def main() -> int:
         print(f"learnt load on the {key}: median {100 * m['endurance_err_median']:.1f} %, p90 "
               f"{100 * m['endurance_err_p90']:.1f} %, coverage {100 * m['bound_coverage']:.0f}"
               f" % (candidates, median %: {cands})")
+    for flight, key, what in (("mission", "before", "mission, before the return"),
+                              ("mission", "after", "mission, during the return"),
+                              ("counterfactual", "before", "counterfactual, same past")):
+        p = r[flight]["phases"][key]
+        print(f"  {what} ({p['n']} forecasts): load {p['power_w']:.1f} W vs the truth's mean "
+              f"power ahead {p['true_power_w']:.1f} W; error median {100 * p['err_abs_median']:.1f}"
+              f" % (signed {100 * p['err_signed_median']:+.1f} %), load sigma claimed "
+              f"{100 * p['load_rel_sigma']:.0f} %, coverage {100 * p['coverage']:.0f} %")
     return 0
 
 
