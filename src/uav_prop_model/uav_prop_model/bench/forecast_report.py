@@ -12,6 +12,7 @@ from .markdown import figure, percent
 from .plan_aware import LEARNT_EST, PLAN_EST, PLAN_FIXED_EST
 
 TARGETS = {"plan_median": 0.05, "plan_p90": 0.10, "no_plan_median": 0.25,
+           "no_plan_median_every": 0.10,
            "landing_soc_err": 0.02, "pnr_err": 0.05, "coverage": (0.80, 0.97)}
 
 
@@ -62,6 +63,12 @@ def _targets(res: dict, scns: list[str]) -> list[str]:
              figure(res, dn, LEARNT_EST, "endurance_err_median") <= T["no_plan_median"]
              and figure(res, dn, LEARNT_EST, "endurance_err_median")
              < figure(res, dn, "px4_style", "endurance_err_median"))]
+    learnt = {s: figure(res, s, LEARNT_EST, "endurance_err_median") for s in scns}
+    over = {s: v for s, v in learnt.items() if not v <= T["no_plan_median_every"]}
+    rows.append(("no plan, every scenario: median <= 10 % (issue 24; except a load change "
+                 "no one could foresee: `no_plan_limit` for the dynamic return)",
+                 f"{len(learnt) - len(over)}/{len(learnt)}; above: " + (", ".join(
+                     f"{s} {percent(v)}" for s, v in over.items()) or "none"), not over))
     for est in (PLAN_EST, PLAN_FIXED_EST):
         land = {s: figure(res, s, est, "landing_soc_err") for s in scns}
         land = {s: v for s, v in land.items() if math.isfinite(v)}
