@@ -70,6 +70,26 @@ def test_higher_is_the_average_when_the_draw_is_a_phase_the_flight_came_back_fro
     assert ll.forecast("higher") == pytest.approx(230.0, rel=0.01)
 
 
+def test_a_payload_after_repeated_sprints_is_no_phase_of_the_flight():
+    """The seen-phase rule of 'higher' is judged on the flight-condition power: a payload
+    switched on (measured above the model) after sprints is a sustained change, added."""
+    ll = LoadLearner()
+    t = 0.0
+    for p, dur in ((70.0, 300.0), (170.0, 120.0), (70.0, 300.0), (170.0, 120.0),
+                   (70.0, 300.0)):                     # sprints, model = measured
+        t = _feed(ll, t, t + dur, p)
+    assert ll.forecast("higher") == pytest.approx(ll.forecast("since_takeoff"))
+    while t < 1500.0:                                  # +40 W the model does not know
+        ll.update(t, 110.0, 70.0, 0.0)
+        t += 0.5
+    assert ll.bias_w == pytest.approx(40.0, rel=0.01)
+    # the flight's average flight-condition mix plus the payload, not the average alone
+    res_mean = 40.0 * 360.0 / 1500.0                # 360 s of the 1500 s with it
+    assert ll.forecast("higher") == pytest.approx(
+        ll.forecast("since_takeoff") + 40.0 - res_mean, rel=0.01)
+    assert ll.forecast("higher") > 125.0
+
+
 def test_climb_power_is_not_learnt_as_level_flight_power(pt):
     """Issue 24: a long climb then a survey: the learnt load is the level-flight power, not
     the climb-out's (the climb's battery power above level flight, from the powertrain at

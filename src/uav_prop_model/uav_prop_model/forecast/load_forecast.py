@@ -40,7 +40,10 @@ drawn, a climb to 400 m put the flight's mean 12-73 % above the survey's power).
                     the pack's sag raises a repeated sprint's power by < 1 %)
                     is part of the mix the average already holds, so ``higher`` is the
                     average then (issue 24: each repeated 22 m/s sprint was forecast as the
-                    whole future, 40-47 % short). NaN before the first level block (a
+                    whole future, 40-47 % short). Judged on the flight-condition power (the
+                    draw without the measured-minus-model load): an unmodelled load (a
+                    payload switched on) is no phase, so its change since the flight's
+                    average is added. NaN before the first level block (a
                     climb-out alone is no forecast, as ``level``).
   The present-power forecast (the node's filtered level-flight power) lives in
   :class:`~uav_prop_model.forecast.endurance_power.EndurancePower`; :meth:`forecast` gives NaN for
@@ -106,8 +109,12 @@ class LoadLearner:
         self.blocks: deque = deque(maxlen=100000)
         self._lvl_e = self._lvl_t = 0.0
         self._recent = NAN      # low-passed power [W] (recent_tau_s)
-        self._run_peak_w = NAN  # highest level block since the flight was last at its average
-        self._left_peak_w = NAN  # highest level block the flight has come back from [W]
+        self._res_e = self._res_t = 0.0   # measured - model energy [J], its time [s]
+        # the flight-condition part (the model's, without the unmodelled load) of the level
+        # blocks: the highest since the flight was last at its average, the highest the
+        # flight has come back from [W] (``higher``)
+        self._run_peak_w = NAN
+        self._left_peak_w = NAN
 
     def update(self, t_s: float, measured_w: float, model_w: float,
                climb_rate_mps: float = NAN, climb_power_w: float = NAN) -> None:
@@ -135,6 +142,8 @@ class LoadLearner:
                 self.bias_w += min(1.0, dt / self.bias_tau_s) * (resid - self.bias_w)
             self._blk[2] += resid * dt
             self._blk[3] += model_w * dt
+            self._res_e += resid * dt
+            self._res_t += dt
         self._e += p * dt
         self._dur += dt
         self._blk[5] += p * dt
@@ -157,18 +166,23 @@ class LoadLearner:
             if level:
                 self._lvl_e += b[0]
                 self._lvl_t += b[1]
-                self._track_phases(mean)
+                self._track_phases(mean - rr if math.isfinite(rr) else mean)
             self._blk = [0.0] * 6
             self._blk_start = t_s
 
+    def _residual_mean_w(self) -> float:
+        """Mean measured - model power since take-off [W] (0 while the model is unknown)."""
+        return self._res_e / self._res_t if self._res_t > 0.0 else 0.0
+
     def _track_phases(self, level_block_w: float) -> None:
-        """A level block's mean power: the highest since the flight was last at its average
-        becomes a level the flight has come back from once a level block is back at or
-        below the average, if it stood more than ``SAME_PHASE_REL`` above the average (a
-        phase, not the scatter of cruise and loiter around it) (``higher``)."""
+        """A level block's flight-condition power (its mean without the unmodelled load):
+        the highest since the flight was last at its average becomes a level the flight has
+        come back from once a level block is back at or below the average, if it stood more
+        than ``SAME_PHASE_REL`` above the average (a phase, not the scatter of cruise and
+        loiter around it) (``higher``)."""
         if not math.isfinite(self._run_peak_w) or level_block_w > self._run_peak_w:
             self._run_peak_w = level_block_w
-        mean_w = self._e_lev / self._dur
+        mean_w = self._e_lev / self._dur - self._residual_mean_w()
         if level_block_w <= mean_w:
             peak = self._run_peak_w    # a phase only if above the average (not its scatter)
             if peak > mean_w * (1.0 + SAME_PHASE_REL) and not peak <= self._left_peak_w:
@@ -180,8 +194,13 @@ class LoadLearner:
         a, b = self.forecast("since_takeoff"), self._recent
         if not (math.isfinite(a) and math.isfinite(b) and self._lvl_t > 0.0):
             return NAN
-        if math.isfinite(self._left_peak_w) and b <= self._left_peak_w * (1.0 + SAME_PHASE_REL):
-            return a        # a phase the flight has shown to end: its average holds it
+        res_mean = self._residual_mean_w()
+        bias = self.bias_w if self._bias_known else res_mean
+        if math.isfinite(self._left_peak_w) and \
+                b - bias <= self._left_peak_w * (1.0 + SAME_PHASE_REL):
+            # a flight condition the flight has shown to end: the average holds it, plus
+            # the change of the unmodelled load (a payload switched on is no phase)
+            return a + (bias - res_mean)
         return max(a, b)
 
     # ---- outputs ---------------------------------------------------------------------------
