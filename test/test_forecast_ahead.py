@@ -48,6 +48,48 @@ def test_higher_is_the_present_draw_when_it_is_sustained_and_the_mean_otherwise(
     assert ll.forecast("since_takeoff") < 130.0
 
 
+def test_higher_is_the_average_when_the_draw_is_a_phase_the_flight_came_back_from():
+    """Issue 24: the present mean is not the future mean. A sprint at a level the flight has
+    already flown and come back from is a phase of the mix the average holds (the old
+    'higher' forecast each repeated sprint as the whole future); a level never flown before
+    is still taken as sustained."""
+    ll = LoadLearner()
+    t = _feed(ll, 0.0, 300.0, 70.0)                    # cruise
+    t = _feed(ll, t, t + 120.0, 170.0)                 # sprint 1: a new level -> the draw
+    assert ll.forecast("higher") == pytest.approx(ll.forecast("recent"))
+    assert ll.forecast("higher") > 160.0
+    t = _feed(ll, t, t + 300.0, 70.0)                  # back to cruise
+    t = _feed(ll, t, t + 120.0, 172.0)                 # sprint 2: the same level again
+    assert ll.forecast("recent") > 165.0
+    sto = ll.forecast("since_takeoff")
+    assert sto == pytest.approx((600.0 * 70.0 + 120.0 * 170.0 + 120.0 * 172.0) / 840.0,
+                                rel=0.01)
+    assert ll.forecast("higher") == pytest.approx(sto)   # the flight's average, not 172 W
+    t = _feed(ll, t, t + 300.0, 70.0)
+    t = _feed(ll, t, t + 240.0, 230.0)                 # a level never flown: sustained
+    assert ll.forecast("higher") == pytest.approx(230.0, rel=0.01)
+
+
+def test_a_payload_after_repeated_sprints_is_no_phase_of_the_flight():
+    """The seen-phase rule of 'higher' is judged on the flight-condition power: a payload
+    switched on (measured above the model) after sprints is a sustained change, added."""
+    ll = LoadLearner()
+    t = 0.0
+    for p, dur in ((70.0, 300.0), (170.0, 120.0), (70.0, 300.0), (170.0, 120.0),
+                   (70.0, 300.0)):                     # sprints, model = measured
+        t = _feed(ll, t, t + dur, p)
+    assert ll.forecast("higher") == pytest.approx(ll.forecast("since_takeoff"))
+    while t < 1500.0:                                  # +40 W the model does not know
+        ll.update(t, 110.0, 70.0, 0.0)
+        t += 0.5
+    assert ll.bias_w == pytest.approx(40.0, rel=0.01)
+    # the flight's average flight-condition mix plus the payload, not the average alone
+    res_mean = 40.0 * 360.0 / 1500.0                # 360 s of the 1500 s with it
+    assert ll.forecast("higher") == pytest.approx(
+        ll.forecast("since_takeoff") + 40.0 - res_mean, rel=0.01)
+    assert ll.forecast("higher") > 125.0
+
+
 def test_climb_power_is_not_learnt_as_level_flight_power(pt):
     """Issue 24: a long climb then a survey: the learnt load is the level-flight power, not
     the climb-out's (the climb's battery power above level flight, from the powertrain at
@@ -331,6 +373,31 @@ def test_counterfactual_cruise_replaces_only_the_dash():
     assert np.all(prof["power_w"][k:] == 170.0)         # the original is left alone
     with pytest.raises(ValueError):
         cruise_instead_of_dash({**prof, "airspeed_mps": np.full_like(t, 14.0)})
+
+
+def test_phase_summary_splits_the_forecasts_at_the_change():
+    from uav_prop_model.bench.no_plan_limit import phase_summary
+
+    rows = []
+    for t in range(0, 100, 10):          # before: 50 % long, inside the bounds half the time
+        rows.append({"t_s": float(t), "true_s": 100.0, "pred_s": 150.0,
+                     "lower_s": 90.0 if t < 50 else 120.0, "upper_s": 200.0,
+                     "power_w": 70.0, "true_power_w": 105.0, "load_rel_sigma": 0.3})
+    for t in (100.0, 110.0, 120.0):      # after: 10 % short, covered
+        rows.append({"t_s": t, "true_s": 50.0, "pred_s": 45.0, "lower_s": 40.0,
+                     "upper_s": 60.0, "power_w": 160.0, "true_power_w": 150.0,
+                     "load_rel_sigma": 0.1})
+    ph = phase_summary(rows, 100.0)
+    b, a = ph["before"], ph["after"]
+    assert b["n"] == 10 and a["n"] == 3
+    assert b["err_abs_median"] == pytest.approx(0.5)
+    assert b["err_signed_median"] == pytest.approx(0.5)
+    assert b["coverage"] == pytest.approx(0.5)
+    assert (b["power_w"], b["true_power_w"], b["load_rel_sigma"]) == (70.0, 105.0, 0.3)
+    assert a["err_signed_median"] == pytest.approx(-0.1)
+    assert a["err_abs_median"] == pytest.approx(0.1) and a["coverage"] == 1.0
+    empty = phase_summary(rows, 1e9)["after"]
+    assert empty["n"] == 0 and math.isnan(empty["coverage"])
 
 
 def test_a_capacity_prior_the_data_conflict_with_widens_the_capacity_sigma():
