@@ -240,10 +240,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0),
                             hold_capacity=rested, hold_soc=was_flagged and not rested)
         self._after_update()
+        self._project_onto_bounds()
         a, x = self.adaptive, self.kf.x
-        x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
-        x[4, 0] = min(max(float(x[4, 0]), a.resistance_scale_min), a.resistance_scale_max)
-        x[6, 0] = min(max(float(x[6, 0]), a.resistance_scale_min), a.resistance_scale_max)
         resistance_mismatch(a, self.monitor, float(x[4, 0]), float(x[6, 0]))
         self._check_calibration()
         self._hold_voltage_moved_soc(was_flagged,
@@ -326,6 +324,21 @@ class AdaptiveBatteryEKF(CircuitFilter):
         x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3,) * hold_capacity +
                                             (0,) * hold_soc)     # (the kernel's)
         self.kf.x = x.reshape(self.N_STATES, 1)
+
+    def _project_onto_bounds(self) -> None:
+        a, x, P = self.adaptive, self.kf.x, self.kf.P
+        idx, bound = [], []
+        for i, lo, hi in ((3, a.capacity_scale_min, a.capacity_scale_max),
+                          (4, a.resistance_scale_min, a.resistance_scale_max),
+                          (6, a.resistance_scale_min, a.resistance_scale_max)):
+            v = float(x[i, 0])
+            if not lo <= v <= hi:
+                idx.append(i)
+                bound.append(min(max(v, lo), hi))
+        if idx:
+            d = np.array(bound) - x[idx, 0]
+            x += (P[:, idx] @ np.linalg.solve(P[np.ix_(idx, idx)], d))[:, None]
+            x[idx, 0] = bound
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
