@@ -75,10 +75,6 @@ def test_message_rates(run):
     assert run["graph"].mission_player.proc.timeouts == 0
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 27 follow-up: with the 0.15 capacity prior (h27cal) an estimator started 30 points "
-    "off moves k_c 0.97 -> 1.37 60-90 s after the start (1.49 at the end) on a nominal pack; "
-    "the error grows to 0.024 (0.015 with the 0.05 prior). A filter defect, not yet fixed"))
 def test_estimator_converges_from_30_points_off(run):
     truth, end = run["rec"].truth.numpy(), run["rec"].end.numpy()
     end = end[np.isfinite(end[:, 1])]              # outputs before the first sample are NaN
@@ -91,10 +87,6 @@ def test_estimator_converges_from_30_points_off(run):
     assert np.all(np.abs(err[end[:, 0] >= T0 + 120.0]) <= 0.02)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 27 follow-up: the same k_c walk makes the calibration check flag 'usable capacity "
-    "1.41x the nameplate', so no output is valid in the window (and at e1987f0, before it, "
-    "the bounds contained the true remaining time 2.5 % of the time: issue 24)"))
 def test_bounds_ordered_and_contain_true_remaining(run):
     end = run["rec"].end.numpy()
     t, est, lo, hi, valid = end[:, 0], end[:, 3], end[:, 4], end[:, 5], end[:, 8]

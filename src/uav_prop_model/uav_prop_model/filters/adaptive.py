@@ -42,7 +42,7 @@ rest-voltage SOC by that much). The two separate only through the coulombs drawn
 by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
 *scale* error is not modelled apart: near one voltage it is an offset.
 
-The scales are random walks, clipped to configured bounds after every update. k_c:
+The scales are random walks, kept in their bounds by a projection along P (``scale_bounds``). k_c:
 ``process_noise_capacity_scale_per_sqrt_s`` (tiny: the capacity does not change in a flight).
 k_r: the resistance of a real pack changes by tens of percent within minutes *as it warms*,
 and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
@@ -90,6 +90,7 @@ from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_row
                               adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 from .calibration import CalibrationCheck, resistance_mismatch
+from .scale_bounds import project_onto_bounds
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
 
@@ -136,6 +137,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
         self.calibration = CalibrationCheck(a, c)   # what k_c and the drift say (calibration)
+        self._bounds = ((3, a.capacity_scale_min, a.capacity_scale_max),
+                        (4, a.resistance_scale_min, a.resistance_scale_max),
+                        (6, a.resistance_scale_min, a.resistance_scale_max))
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
@@ -240,8 +244,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0),
                             hold_capacity=rested, hold_soc=was_flagged and not rested)
         self._after_update()
-        self._project_onto_bounds()
         a, x = self.adaptive, self.kf.x
+        project_onto_bounds(x, self.kf.P, self._bounds)     # k_c, k_r, k_s: scale_bounds
         resistance_mismatch(a, self.monitor, float(x[4, 0]), float(x[6, 0]))
         self._check_calibration()
         self._hold_voltage_moved_soc(was_flagged,
@@ -324,21 +328,6 @@ class AdaptiveBatteryEKF(CircuitFilter):
         x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3,) * hold_capacity +
                                             (0,) * hold_soc)     # (the kernel's)
         self.kf.x = x.reshape(self.N_STATES, 1)
-
-    def _project_onto_bounds(self) -> None:
-        a, x, P = self.adaptive, self.kf.x, self.kf.P
-        idx, bound = [], []
-        for i, lo, hi in ((3, a.capacity_scale_min, a.capacity_scale_max),
-                          (4, a.resistance_scale_min, a.resistance_scale_max),
-                          (6, a.resistance_scale_min, a.resistance_scale_max)):
-            v = float(x[i, 0])
-            if not lo <= v <= hi:
-                idx.append(i)
-                bound.append(min(max(v, lo), hi))
-        if idx:
-            d = np.array(bound) - x[idx, 0]
-            x += (P[:, idx] @ np.linalg.solve(P[np.ix_(idx, idx)], d))[:, None]
-            x[idx, 0] = bound
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T
