@@ -18,6 +18,8 @@ through ``tools.sigma_coverage`` and ask the promise of the published sigma: |SO
   off with sigma 0.03 (13 %). A k_r beyond resistance_scale_mismatch_sigma prior sigmas is a
   model mismatch now: R x z^2 and the SOC the voltage moved held in the sigma (100 %).
 """
+import math
+
 import numpy as np
 import pytest
 
@@ -116,3 +118,26 @@ def test_resistance_far_outside_its_prior_is_a_model_mismatch():
     held = f.monitor.moved_soc
     f.predict(10.0, 60.0)
     assert 0.0 < f.monitor.moved_soc < held
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "h27bias: EKF inconsistency along the unobservable (SOC, b_v) direction -- the noise moves the "
+    "SOC estimate, the OCV slope in H moves with it, and the filter counts that as information "
+    "on b_v (docs/adaptive_filter.md, 'A bias prior of percent size'); not fixed"))
+@pytest.mark.parametrize("soc", [0.3, 0.5])
+def test_rest_voltages_do_not_teach_the_bias(soc):
+    """At rest h = OCV(SOC) + b_v: one operating point cannot tell b_v from SOC, so 60 s of rest
+    voltages leave b_v's sigma at its prior and the SOC's at no less than sigma_b / dOCV/dSOC
+    (the linear result; noise-free rest voltages keep it: 0.107 of 0.111 V at a 1 % prior)."""
+    c = BatteryCircuit(BatteryParams.from_yaml())
+    f = AdaptiveBatteryEKF(c)
+    v = c.ocv_at_soc_v(soc)
+    f.initialize(v, 0.0)
+    sb0 = math.sqrt(f.covariance[5, 5])
+    rng = np.random.default_rng(7)
+    for _ in range(600):
+        f.predict(0.0, 0.1)
+        f.update(v + rng.normal(0.0, f.config.measurement_noise_v), 0.0)
+    P = f.covariance
+    assert math.sqrt(P[5, 5]) >= 0.9 * sb0
+    assert math.sqrt(P[0, 0]) / c.capacity_c >= 0.9 * sb0 / c.ocv_slope_v(soc)
