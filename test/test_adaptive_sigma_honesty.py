@@ -55,9 +55,10 @@ def test_resistance_walk_follows_the_load():
 
 
 def test_capacity_not_learnt_at_rest():
-    """At rest (|I| below rest_current_threshold_a) an innovation moves SOC and the bias but
-    not k_c, and k_c's variance stays (Schmidt update); under load the same innovation moves
-    k_c through the u-k_c correlation the charge drawn built."""
+    """At rest (|I| below rest_current_threshold_a) an innovation moves SOC but neither k_c nor
+    b_v (one rest voltage cannot tell b_v from SOC), and their variances stay (Schmidt update);
+    under load the same innovation moves k_c through the u-k_c correlation the charge drawn
+    built, and b_v."""
     def filt():
         f = AdaptiveBatteryEKF(BatteryCircuit(BatteryParams()), soc0=0.6)
         f.initialize(11.6, 0.0)
@@ -67,13 +68,15 @@ def test_capacity_not_learnt_at_rest():
         return f
     for cur, moves in ((0.0, False), (5.0, True)):
         f = filt()
-        kc0, p33 = f.capacity_scale, f.covariance[3, 3]
+        kc0, p33, p55 = f.capacity_scale, f.covariance[3, 3], f.covariance[5, 5]
         v = f.predicted_voltage_v(cur) - 0.05
         f.update(v, cur)
         assert (f.capacity_scale != kc0) == moves
+        assert (f.voltage_bias_v != 0.0) == moves
         if not moves:
             P = f.covariance
             assert P[3, 3] == pytest.approx(p33, rel=1e-12)
+            assert P[5, 5] == pytest.approx(p55, rel=1e-12)
             assert np.all(np.linalg.eigvalsh(P) > -1e-9 * np.abs(P).max())
 
 
@@ -120,24 +123,27 @@ def test_resistance_far_outside_its_prior_is_a_model_mismatch():
     assert 0.0 < f.monitor.moved_soc < held
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "h27bias: EKF inconsistency along the unobservable (SOC, b_v) direction -- the noise moves the "
-    "SOC estimate, the OCV slope in H moves with it, and the filter counts that as information "
-    "on b_v (docs/adaptive_filter.md, 'A bias prior of percent size'); not fixed"))
-@pytest.mark.parametrize("soc", [0.3, 0.5])
+@pytest.mark.parametrize("soc", [pytest.param(0.3, marks=pytest.mark.xfail(strict=True, reason=(
+    "h27bias: EKF inconsistency along the unobservable (SOC, b_v) direction where the OCV bends "
+    "(slope 2.7 at 0.2, 1.07 at 0.35): the noise moves the SOC estimate, the slope in H moves "
+    "with it, and P_uu shrinks to 0.47-1.1 x sigma_b / slope by the seed; b_v's gain held at rest "
+    "keeps b_v's sigma, not this. docs/adaptive_filter.md, 'A bias prior of percent size'"))),
+    0.5, 0.7])
 def test_rest_voltages_do_not_teach_the_bias(soc):
     """At rest h = OCV(SOC) + b_v: one operating point cannot tell b_v from SOC, so 60 s of rest
-    voltages leave b_v's sigma at its prior and the SOC's at no less than sigma_b / dOCV/dSOC
-    (the linear result; noise-free rest voltages keep it: 0.107 of 0.111 V at a 1 % prior)."""
+    voltages (8 noise seeds) leave b_v's sigma at its prior and the SOC's at no less than
+    0.9 sigma_b / dOCV/dSOC (the linear result; noise-free rest voltages keep it). On main,
+    where the EKF updated b_v at rest, b_v's sigma fell 0.030 -> 0.024-0.025 V."""
     c = BatteryCircuit(BatteryParams.from_yaml())
-    f = AdaptiveBatteryEKF(c)
     v = c.ocv_at_soc_v(soc)
-    f.initialize(v, 0.0)
-    sb0 = math.sqrt(f.covariance[5, 5])
-    rng = np.random.default_rng(7)
-    for _ in range(600):
-        f.predict(0.0, 0.1)
-        f.update(v + rng.normal(0.0, f.config.measurement_noise_v), 0.0)
-    P = f.covariance
-    assert math.sqrt(P[5, 5]) >= 0.9 * sb0
-    assert math.sqrt(P[0, 0]) / c.capacity_c >= 0.9 * sb0 / c.ocv_slope_v(soc)
+    for seed in range(8):
+        f = AdaptiveBatteryEKF(c)
+        f.initialize(v, 0.0)
+        sb0 = math.sqrt(f.covariance[5, 5])
+        rng = np.random.default_rng(seed)
+        for _ in range(600):
+            f.predict(0.0, 0.1)
+            f.update(v + rng.normal(0.0, f.config.measurement_noise_v), 0.0)
+        P = f.covariance
+        assert math.sqrt(P[5, 5]) >= 0.99 * sb0, seed
+        assert math.sqrt(P[0, 0]) / c.capacity_c >= 0.9 * sb0 / c.ocv_slope_v(soc), seed

@@ -315,9 +315,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         same for a vector measurement: it inverts the 1x1 S with scipy.linalg.inv and
         deep-copies z, two thirds of this filter's update time.)
 
-        At rest (``hold_capacity``: |I| < rest_current_threshold_a) k_c's gain is set to 0,
-        a Schmidt ("consider") update, so P stays the covariance of this estimate: the
-        capacity is learnt from charge drawn, and at rest none is drawn.
+        At rest (``hold_capacity``: |I| < rest_current_threshold_a) the gains of k_c and b_v are
+        0, a Schmidt ("consider") update: k_c is learnt from charge drawn, none at rest; and a
+        rest voltage OCV(SOC) + b_v cannot tell b_v from SOC (the EKF learnt it from its own jitter).
 
         Under load while a resistance scale flags a model mismatch (``hold_soc``,
         :func:`.calibration.resistance_mismatch`) u's gain is 0 too: the circuit's form does not
@@ -325,7 +325,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         follows the charge drawn (P_uu grows with it); the voltage still moves the
         resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:
         ``docs/adaptive_filter.md``."""
-        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3,) * hold_capacity +
+        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3, 5) * hold_capacity +
                                             (0,) * hold_soc)     # (the kernel's)
         self.kf.x = x.reshape(self.N_STATES, 1)
 
