@@ -42,7 +42,7 @@ rest-voltage SOC by that much). The two separate only through the coulombs drawn
 by Delta Q / C, the bias does not) and the OCV slope changing with SOC. The voltage sensor's
 *scale* error is not modelled apart: near one voltage it is an offset.
 
-The scales are random walks, clipped to configured bounds after every update. k_c:
+The scales are random walks, kept in their bounds by a projection along P (``scale_bounds``). k_c:
 ``process_noise_capacity_scale_per_sqrt_s`` (tiny: the capacity does not change in a flight).
 k_r: the resistance of a real pack changes by tens of percent within minutes *as it warms*,
 and what warms it is the Joule heat I^2 R, so the drift is a relative one driven by the load:
@@ -90,6 +90,7 @@ from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_row
                               adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 from .calibration import CalibrationCheck, resistance_mismatch
+from .scale_bounds import project_onto_bounds
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
 
@@ -136,6 +137,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
         self.calibration = CalibrationCheck(a, c)   # what k_c and the drift say (calibration)
+        self._bounds = ((3, a.capacity_scale_min, a.capacity_scale_max),
+                        (4, a.resistance_scale_min, a.resistance_scale_max),
+                        (6, a.resistance_scale_min, a.resistance_scale_max))
 
     def initialize(self, voltage_v: float, current_a: float, soc: float | None = None) -> None:
         """As BatteryEKF.initialize (given SOC, else from the voltage); k_c = k_r = 1, b_v = 0;
@@ -241,9 +245,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
                             hold_capacity=rested, hold_soc=was_flagged and not rested)
         self._after_update()
         a, x = self.adaptive, self.kf.x
-        x[3, 0] = min(max(float(x[3, 0]), a.capacity_scale_min), a.capacity_scale_max)
-        x[4, 0] = min(max(float(x[4, 0]), a.resistance_scale_min), a.resistance_scale_max)
-        x[6, 0] = min(max(float(x[6, 0]), a.resistance_scale_min), a.resistance_scale_max)
+        project_onto_bounds(x, self.kf.P, self._bounds)     # k_c, k_r, k_s: scale_bounds
         resistance_mismatch(a, self.monitor, float(x[4, 0]), float(x[6, 0]))
         self._check_calibration()
         self._hold_voltage_moved_soc(was_flagged,
@@ -313,9 +315,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         same for a vector measurement: it inverts the 1x1 S with scipy.linalg.inv and
         deep-copies z, two thirds of this filter's update time.)
 
-        At rest (``hold_capacity``: |I| < rest_current_threshold_a) k_c's gain is set to 0,
-        a Schmidt ("consider") update, so P stays the covariance of this estimate: the
-        capacity is learnt from charge drawn, and at rest none is drawn.
+        At rest (``hold_capacity``: |I| < rest_current_threshold_a) the gains of k_c and b_v are
+        0, a Schmidt ("consider") update: k_c is learnt from charge drawn, none at rest; and a
+        rest voltage OCV(SOC) + b_v cannot tell b_v from SOC (the EKF learnt it from its own jitter).
 
         Under load while a resistance scale flags a model mismatch (``hold_soc``,
         :func:`.calibration.resistance_mismatch`) u's gain is 0 too: the circuit's form does not
@@ -323,7 +325,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         follows the charge drawn (P_uu grows with it); the voltage still moves the
         resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:
         ``docs/adaptive_filter.md``."""
-        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3,) * hold_capacity +
+        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3, 5) * hold_capacity +
                                             (0,) * hold_soc)     # (the kernel's)
         self.kf.x = x.reshape(self.N_STATES, 1)
 
