@@ -23,10 +23,7 @@ def _flown_to_5(sim):
 
 
 @pytest.mark.parametrize("shift", [
-    pytest.param(0.04, marks=pytest.mark.xfail(strict=True, reason=(
-        "with the 0.15 capacity prior (h27cal) the filter puts the flatter true curve into "
-        "k_c and the SOC drifts 5 points off at 2.3 sigma before the calibration check flags "
-        "it at ~1400 s: 11.7 % of valid outputs beyond 2 sigma (0 % with the 0.05 prior)"))),
+    0.04,    # was xfail: 11.7 % beyond 2 sigma before the current instrument
     -0.04])
 def test_knee_elsewhere_is_covered_to_5_percent(tmp_path, shift):
     # main: the sigma shrank to 0.0006 at the knee with the SOC 7 points off (OK, 70 sigma)

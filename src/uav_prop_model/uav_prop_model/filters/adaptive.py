@@ -52,8 +52,7 @@ hover and none at rest). Why load-driven: ``docs/adaptive_filter.md``. The prior
 k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance. k_s walks the
 same way (the same density, x k_s).
 
-Why u and not q_b (k_c learnt only from the SOC change per coulomb drawn):
-``docs/adaptive_filter.md``.
+Why u and not q_b (k_c learnt from the SOC change per coulomb drawn): docs/adaptive_filter.md.
 
 Model: the circuit's step and terminal voltage at the scales (k_c, k_r, k_s), the measurement
 h = V_t + b_v; the scales and b_v are random walks. The equations and the Jacobians are those
@@ -64,8 +63,8 @@ of the one kernel both filters use, :mod:`uav_prop_model.battery.kernel`
 Filter: as BatteryEKF, on the same core (gate with forced accept, NIS monitor, floors, u
 bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]), with
 
-* Q: the charges' from the same config plus the scale and bias random walks
-  (:meth:`process_noise`);
+* Q: the charges' plus the scale and bias random walks (:meth:`process_noise`); dh/dk_r at the
+  instrument current of :mod:`.current_instrument` (no errors-in-variables bias of k_r);
 * R = s_V^2 + (k_r R_i s_I)^2 + (``load_model_sigma_rel`` x max(|I| R_DC, modelled sag))^2,
   R_DC = k_r (R_i + R_cp(0.5)) + k_s R_s, the sag of :meth:`modelled_sag_v` (why:
   ``docs/adaptive_filter.md``); s_V learnt from the innovations (:meth:`_learn_noise`);
@@ -90,17 +89,16 @@ from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_row
                               adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 from .calibration import CalibrationCheck, resistance_mismatch
+from .current_instrument import CurrentInstrument
 from .scale_bounds import project_onto_bounds
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
 
 
 class AdaptiveBatteryEKF(CircuitFilter):
-    """7-state EKF: SOC with sigma plus usable-capacity, resistance and slow-pair resistance
-    scales and voltage bias.
-
-    Interface of :class:`~uav_prop_model.filters.core.CircuitFilter` (as
-    :class:`~uav_prop_model.filters.fixed.BatteryEKF`), plus ``capacity_scale``,
+    """7-state EKF: SOC with sigma plus usable-capacity, resistance, slow-pair resistance
+    scales and voltage bias. Interface of :class:`~uav_prop_model.filters.core.CircuitFilter`
+    (as :class:`~uav_prop_model.filters.fixed.BatteryEKF`), plus ``capacity_scale``,
     ``resistance_scale``, ``slow_resistance_scale``, ``usable_capacity_c``, ``voltage_bias_v``,
     ``last_predicted_voltage_v`` (the one-step-ahead prediction of the last update),
     ``measurement_noise_v`` and the aged circuit for endurance (``aged_circuit``,
@@ -137,6 +135,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         self._rest_a = cfg.rest_current_threshold_a
         self._i_1c = c.capacity_c / 3600.0     # [A] 1C of the configured pack (C_max per hour)
         self.calibration = CalibrationCheck(a, c)   # what k_c and the drift say (calibration)
+        self._instrument = CurrentInstrument(self._var_i)   # dh/dk_r's current (no EIV bias)
         self._bounds = ((3, a.capacity_scale_min, a.capacity_scale_max),
                         (4, a.resistance_scale_min, a.resistance_scale_max),
                         (6, a.resistance_scale_min, a.resistance_scale_max))
@@ -217,7 +216,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         Pl = P0.tolist()
         x0 = self.kf.x.ravel().tolist()
         ri = c.r_i_ohm
-        h4 = -current_a * ri                              # dh/dk_r (independent of x)
+        h4 = -self._instrument(current_a) * ri    # dh/dk_r, at the instrument current
         vp, h0, h1, h2 = node_voltage_gradient(c, x0[0], x0[1], x0[2])  # dh/dk_s = 0
         h = c.terminal_voltage_of_node_v(vp, current_a, x0[4]) + x0[5]
         self.last_predicted_voltage_v = h
@@ -256,6 +255,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         """A new state (initialised, resumed): nothing moved by the voltage yet, nothing found
         by the calibration check."""
         self._moved_recent = 0.0
+        self._instrument.reset()
         self.calibration.reset()
         self.monitor.calibration_reason = ""
 
