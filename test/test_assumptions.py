@@ -176,9 +176,14 @@ def test_report_takes_p_and_aircraft_and_reports_the_runs_pack(tmp_path, capsys)
     assert s1["assumptions"]["pack_capacity_source"] == "built-in default"
     assert s2["assumptions"]["pack_capacity_ah"] == "4.5"
     assert s2["assumptions"]["pack_capacity_source"] == "parameter"
-    # the report's endurance is the one of the pack the run used
+    # the report's endurance is the one of the pack the run used: proportional to the
+    # capacity times the SOC above the reserve at a similar power (the two runs' SOC differ:
+    # the 6.6 Ah nameplate is not this pack's)
+    from uav_prop_model.filters.settings import EstimatorConfig
+    reserve = EstimatorConfig().reserve_soc
     ratio = s2["final_endurance_s"] / s1["final_endurance_s"]
-    assert 0.55 < ratio < 0.8, ratio
+    expected = 4.5 * (s2["final_soc"] - reserve) / (6.6 * (s1["final_soc"] - reserve))
+    assert ratio < 0.8 and abs(ratio / expected - 1.0) < 0.2, (ratio, expected)
     assert any(DEFAULT_WARNING in w for w in s1["warnings"])
     assert "  pack: 8S 4.5 Ah lipo (cells: detected" in out and "capacity: parameter" in out
     html = (tmp_path / "r2" / "report.html").read_text()
