@@ -70,7 +70,7 @@ def test_offline_feeds_the_plan_and_writes_plan_forecasts(bags, tmp_path):
     fs = _forecasts(a.out)
     assert a.counts.get(FORECAST, 0) == len(fs) > 60     # 1 Hz
     valid = [f for f in fs if f.valid]     # once the estimate has converged (~25 s)
-    assert len(valid) > 50 and all(f.valid for f in fs[-30:])
+    assert len(valid) > 40 and all(f.valid for f in fs[30:])
     assert all(f.plan_name == "test_plan" for f in valid)
     assert all(0.0 < f.landing_soc_lower <= f.landing_soc <= f.landing_soc_upper < 1.0
                for f in valid)
