@@ -128,3 +128,47 @@ def test_sag_fit_on_floats_is_numpys_lstsq(seed):
         assert g == pytest.approx(r, rel=1e-9, abs=1e-12)
     flat = [(tt, vv, 7.5) for tt, vv, _ in blocks]
     assert _lstsq_sag(flat) is None and fit_sag(flat) is None
+
+
+@pytest.mark.parametrize("held", [(), (3,), (0,), (3, 0)])
+def test_compiled_joseph_update_is_the_broadcast_form(held):
+    """The compiled Joseph update (battery.kernel._joseph, numba) gives the numpy broadcast
+    form's x and P (K = P0 H / S with the held gains 0, P0 + K (S K - PH)^T - PH K^T) to
+    rounding -- P0 H is summed in another order than BLAS's -- and the held gains are zero."""
+    from uav_prop_model.battery.kernel import joseph_scalar_update
+    rng = np.random.default_rng(len(held) + 10 * sum(held))
+    a = rng.standard_normal((7, 7))
+    P0, H, x0 = a @ a.T + 0.1 * np.eye(7), rng.standard_normal(7), rng.standard_normal(7)
+    nu, R = 0.013, 2.5e-4
+    PH = P0 @ H
+    S = float(H @ PH) + R
+    K = PH / S
+    for i in held:
+        K[i] = 0.0
+    x_ref, P_ref = x0 + K * nu, P0 + K[:, None] * (S * K - PH) - PH[:, None] * K
+    x, P = joseph_scalar_update(P0, H, nu, R, x0, held)
+    assert np.allclose(x, x_ref, rtol=1e-12, atol=1e-15)
+    assert np.allclose(P, P_ref, rtol=1e-12, atol=1e-12 * np.abs(P_ref).max())
+    for i in held:
+        assert x[i] == x0[i]
+
+
+def test_compiled_symmetrize_and_floor_is_numpys_float_for_float():
+    """symmetrized_floored is (P + P.T) * 0.5 with np.maximum on the diagonal, bit for bit,
+    NaN kept (what CircuitFilter._after_update did with numpy)."""
+    from uav_prop_model.battery.kernel import symmetrized_floored
+    rng = np.random.default_rng(3)
+    for n in (3, 7):
+        P = rng.standard_normal((n, n))
+        P[1, 1] = -5.0                       # below the floor
+        P[2, 0] = math.nan
+        floor = np.full(n, 1e-12)
+        floor[0] = 0.3
+        ref = P + P.T
+        ref *= 0.5
+        full = np.full((n, n), -np.inf)
+        np.fill_diagonal(full, floor)
+        np.maximum(ref, full, out=ref)
+        got = symmetrized_floored(P, floor)
+        assert np.array_equal(got, ref, equal_nan=True)
+        assert got[1, 1] == 1e-12 and math.isnan(got[0, 2])

@@ -48,6 +48,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .jit import lazy_njit
+
 if TYPE_CHECKING:
     from .circuit import BatteryCircuit
 
@@ -233,15 +235,52 @@ def adaptive_voltage(c: "BatteryCircuit", x, current_a: float) -> float:
 def joseph_scalar_update(P0: np.ndarray, H: np.ndarray, nu: float, R: float, x0: np.ndarray,
                          held=()):
     """(x, P) of a scalar measurement's update in Joseph form about the prior (x0, P0):
-    K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` set to 0, x = x0 + K nu,
-    P = A P0 A^T + R K K^T (A = I - K H) expanded as P0 - K PH^T - PH K^T + S K K^T (the
-    outer products as broadcasts)."""
-    PH = P0 @ H
-    S = float(H @ PH) + R
+    K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` (at most two) set to 0,
+    x = x0 + K nu, P = A P0 A^T + R K K^T (A = I - K H) expanded as
+    P0 - K PH^T - PH K^T + S K K^T: :func:`_joseph` (compiled, :mod:`.jit`)."""
+    h = (*held, -1, -1)
+    return _joseph(P0, H, float(nu), float(R), x0, h[0], h[1])
+
+
+@lazy_njit
+def _joseph(P0, H, nu, R, x0, held_a, held_b):
+    """:func:`joseph_scalar_update`'s loops (indices ``held_a``, ``held_b`` < 0: none); the
+    elementwise terms in numpy's order of the broadcast form it replaced,
+    P0 + K_i (S K_j - PH_j) - PH_i K_j."""
+    n = H.shape[0]
+    PH = np.empty(n)
+    hph = 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += P0[i, j] * H[j]
+        PH[i] = acc
+        hph += H[i] * acc
+    S = hph + R
     K = PH / S
-    for i in held:
-        K[i] = 0.0
-    return x0 + K * nu, P0 + K[:, None] * (S * K - PH) - PH[:, None] * K
+    for i in (held_a, held_b):
+        if i >= 0:
+            K[i] = 0.0
+    P = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = P0[i, j] + K[i] * (S * K[j] - PH[j]) - PH[i] * K[j]
+    return x0 + K * nu, P
+
+
+@lazy_njit
+def symmetrized_floored(P, floor_diag):
+    """(P + P^T) / 2 with its diagonal floored at ``floor_diag`` (a NaN stays NaN): the
+    covariance hygiene after an update (:meth:`..filters.core.CircuitFilter._after_update`),
+    numpy's (P + P.T) * 0.5 and np.maximum of the diagonal, float for float."""
+    n = P.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = (P[i, j] + P[j, i]) * 0.5
+        if out[i, i] < floor_diag[i]:
+            out[i, i] = floor_diag[i]
+    return out
 
 
 def adaptive_step_rows(c: "BatteryCircuit", x, current_a: float, dt_s: float):

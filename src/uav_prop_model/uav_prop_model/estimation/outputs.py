@@ -62,6 +62,7 @@ class OutputBuilder:
         self.power: EndurancePower | None = None     # set_powertrain
         self._measured_power_w: float | None = None   # low-passed measured V x I
         self._t_output_s = -math.inf
+        self._estimate = None      # the pack's estimate of this output (_battery)
 
     def set_powertrain(self, powertrain) -> None:
         """The level-flight powertrain on the (new) pack (None: measured power only)."""
@@ -168,15 +169,20 @@ class OutputBuilder:
             if f.initialized and end is not None and end.valid:
                 return self._battery()
             return None
-        return self.forecast.step(t, self.power.powertrain, battery, f.cfg.reserve_soc,
-                                  end.power_draw_w if end is not None else NAN, end)
+        out = self.forecast.step(t, self.power.powertrain, battery, f.cfg.reserve_soc,
+                                 end.power_draw_w if end is not None else NAN, end)
+        self._estimate = None       # (the output is done)
+        return out
 
     def _battery(self):
         """The pack as the forecasts see it (forecast.battery_estimate), the one estimate
-        both the present-power endurance and the forecasts are computed from."""
-        f = self.filter
-        return battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
-                                   self.p.resistance_rel_std)
+        both the present-power endurance and the forecasts are computed from: computed once
+        per output (``endurance`` forgets it; the filter does not move in between)."""
+        if self._estimate is None:
+            f = self.filter
+            self._estimate = battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
+                                                 self.p.resistance_rel_std)
+        return self._estimate
 
     def filter_state(self, t: float, used: UsedSample) -> FilterState:
         """One per battery sample, NaN where not known."""
@@ -234,6 +240,7 @@ class OutputBuilder:
         """The EnduranceEstimate; ``judged``: the status of the outputs (status.py),
         ``input_bad``: this output answers a rejected or stale input (not valid)."""
         cfg = self.filter.cfg
+        self._estimate = None       # a new output: the pack's estimate of this state
         m = Endurance(t, self.p.frame_id)
         m.reserve_soc = cfg.reserve_soc
         m.bound_sigma = cfg.bounds_k_sigma
