@@ -3,10 +3,12 @@
 ``numba.njit(cache=True)`` compiles a plain-loop kernel (the Joseph update of a scalar
 measurement on a 7x7 covariance, its symmetrisation and floor) to machine code: numpy's
 calls on such tiny arrays cost a microsecond or more each in dispatch and temporaries, the
-compiled loop a fraction of that (``bench.speed``; the figures in ``docs/bench.md``). The
-import of numba (~0.5 s) and the load of the compiled code from its cache happen at the first
-call, not at import, so the command line's ``--help`` and the modules that never step a
-filter do not pay them. Without numba (it is a declared dependency, so only in a broken
+compiled loop a fraction of that: the Joseph update with the symmetrisation 29 -> 8 us, the
+adaptive filter's step 43 -> 30 us side by side (``bench.speed``). The price is paid once per
+process: importing numba (~0.7 s) and loading the compiled code from its cache (~1 s; a
+first compile, cache empty, ~3.5 s), when the first filter is made
+(``kernel.warm_up_kernels``), not at import, so the command line's ``--help`` and the modules
+that never make a filter do not pay it. Without numba (it is a declared dependency, so only in a broken
 install) the same source runs as plain Python: the same results, slower, and said once on
 stderr.
 """

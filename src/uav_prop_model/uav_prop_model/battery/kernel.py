@@ -268,6 +268,15 @@ def _joseph(P0, H, nu, R, x0, held_a, held_b):
     return x0 + K * nu, P
 
 
+def warm_up_kernels() -> None:
+    """Compile the numba kernels now (or load them from numba's cache: about a second, once
+    per process), so that a filter's first update does not wait for them -- a node's first
+    battery sample would arrive stale. Called when a filter is made (CircuitFilter)."""
+    P, v = np.eye(7), np.zeros(7)
+    joseph_scalar_update(P, v, 0.0, 1.0, v, ())
+    symmetrized_floored(P, v)
+
+
 @lazy_njit
 def symmetrized_floored(P, floor_diag):
     """(P + P^T) / 2 with its diagonal floored at ``floor_diag`` (a NaN stays NaN): the

@@ -27,7 +27,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from ..battery.circuit import BatteryCircuit
-from ..battery.kernel import symmetrized_floored
+from ..battery.kernel import symmetrized_floored, warm_up_kernels
 from .settings import ESTIMATOR_PARAMS, EstimatorConfig
 from .consistency import NisMonitor
 
@@ -58,6 +58,7 @@ class CircuitFilter:
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None,
                  soc0: float | None):
         n = self.N_STATES
+        warm_up_kernels()       # numba's compiled kernels, once per process (battery.jit)
         self.circuit = circuit
         self.config = config if config is not None else EstimatorConfig()
         self._soc0 = soc0
