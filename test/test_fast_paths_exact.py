@@ -133,8 +133,8 @@ def test_sag_fit_on_floats_is_numpys_lstsq(seed):
 @pytest.mark.parametrize("held", [(), (3,), (0,), (3, 0)])
 def test_compiled_joseph_update_is_the_broadcast_form(held):
     """The compiled Joseph update (battery.kernel._joseph, numba) gives the numpy broadcast
-    form's x and P (K = P0 H / S with the held gains 0, P0 + K (S K - PH)^T - PH K^T) to
-    rounding -- P0 H is summed in another order than BLAS's -- and the held gains are zero."""
+    form's x and P (K = P0 H / S with the held gains 0, P0 + K (S K - PH)^T - PH K^T) float
+    for float, and the held gains are zero."""
     from uav_prop_model.battery.kernel import joseph_scalar_update
     rng = np.random.default_rng(len(held) + 10 * sum(held))
     a = rng.standard_normal((7, 7))
@@ -147,8 +147,7 @@ def test_compiled_joseph_update_is_the_broadcast_form(held):
         K[i] = 0.0
     x_ref, P_ref = x0 + K * nu, P0 + K[:, None] * (S * K - PH) - PH[:, None] * K
     x, P = joseph_scalar_update(P0, H, nu, R, x0, held)
-    assert np.allclose(x, x_ref, rtol=1e-12, atol=1e-15)
-    assert np.allclose(P, P_ref, rtol=1e-12, atol=1e-12 * np.abs(P_ref).max())
+    assert np.array_equal(x, x_ref) and np.array_equal(P, P_ref)
     for i in held:
         assert x[i] == x0[i]
 

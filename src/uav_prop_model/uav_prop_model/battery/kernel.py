@@ -237,26 +237,19 @@ def joseph_scalar_update(P0: np.ndarray, H: np.ndarray, nu: float, R: float, x0:
     """(x, P) of a scalar measurement's update in Joseph form about the prior (x0, P0):
     K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` (at most two) set to 0,
     x = x0 + K nu, P = A P0 A^T + R K K^T (A = I - K H) expanded as
-    P0 - K PH^T - PH K^T + S K K^T: :func:`_joseph` (compiled, :mod:`.jit`)."""
+    P0 - K PH^T - PH K^T + S K K^T. P H and H P H^T by numpy (BLAS's sums: the same floats
+    as ever), the elementwise rest by :func:`_joseph` (compiled, :mod:`.jit`)."""
+    PH = P0 @ H
     h = (*held, -1, -1)
-    return _joseph(P0, H, float(nu), float(R), x0, h[0], h[1])
+    return _joseph(P0, PH, float(H @ PH) + float(R), float(nu), x0, h[0], h[1])
 
 
 @lazy_njit
-def _joseph(P0, H, nu, R, x0, held_a, held_b):
-    """:func:`joseph_scalar_update`'s loops (indices ``held_a``, ``held_b`` < 0: none); the
-    elementwise terms in numpy's order of the broadcast form it replaced,
-    P0 + K_i (S K_j - PH_j) - PH_i K_j."""
-    n = H.shape[0]
-    PH = np.empty(n)
-    hph = 0.0
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc += P0[i, j] * H[j]
-        PH[i] = acc
-        hph += H[i] * acc
-    S = hph + R
+def _joseph(P0, PH, S, nu, x0, held_a, held_b):
+    """:func:`joseph_scalar_update`'s elementwise part (indices ``held_a``, ``held_b`` < 0:
+    none) in numpy's order of the broadcast form it replaced, K = PH / S,
+    x0 + K nu and P0 + K_i (S K_j - PH_j) - PH_i K_j: float for float."""
+    n = PH.shape[0]
     K = PH / S
     for i in (held_a, held_b):
         if i >= 0:
