@@ -94,43 +94,7 @@ def test_correct_returns_the_prediction_before_the_update(adaptive):
     assert pf.predicted_voltage(6.5) != before       # the update moved the state
 
 
-def _lstsq_sag(blocks):
-    """The sag check's fit as it was: numpy's lstsq of V = a + b t - R (I - mean I) and the
-    standard error of R from s^2 (A^T A)^-1 (None when lstsq finds the design rank deficient)."""
-    b = np.array(blocks)
-    t, v, i = b[:, 0] - b[-1, 0], b[:, 1], b[:, 2]
-    a = np.column_stack([np.ones_like(t), t, -(i - i.mean())])
-    coef, _, rank, _ = np.linalg.lstsq(a, v, rcond=None)
-    if rank < 3:
-        return None
-    resid = v - a @ coef
-    s2 = max(float(resid @ resid) / (len(v) - 3), (0.001 ** 2) / 12.0)
-    cov = s2 * np.linalg.inv(a.T @ a)
-    return float(coef[2]), math.sqrt(float(cov[2, 2])), float(i.max() - i.min())
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_sag_fit_on_floats_is_numpys_lstsq(seed):
-    """The sag check's plain-float fit (centred 2x2 normal equations) gives lstsq's R, its
-    standard error and the current's span to rounding, sagging and flat voltages alike, and
-    no fit where lstsq finds the design rank deficient (a constant current)."""
-    from uav_prop_model.estimation.sag_check import fit_sag
-    rng = np.random.default_rng(seed)
-    n = int(rng.integers(20, 61))
-    t = 1000.0 + np.arange(n) * 1.0 + rng.uniform(0.0, 0.05, n)
-    i = 8.0 + 4.0 * rng.standard_normal(n)
-    r_true = (0.0, 0.002, 0.0095, 0.03)[seed % 4]
-    v = 11.8 - 0.0004 * (t - t[0]) - r_true * i + 0.002 * rng.standard_normal(n)
-    blocks = list(zip(t.tolist(), v.tolist(), i.tolist()))
-    got, ref = fit_sag(blocks), _lstsq_sag(blocks)
-    assert got is not None and ref is not None
-    for g, r in zip(got, ref):
-        assert g == pytest.approx(r, rel=1e-9, abs=1e-12)
-    flat = [(tt, vv, 7.5) for tt, vv, _ in blocks]
-    assert _lstsq_sag(flat) is None and fit_sag(flat) is None
-
-
-@pytest.mark.parametrize("held", [(), (3,), (0,), (3, 0)])
+@pytest.mark.parametrize("held", [(), (3,), (0,), (3, 0), (3, 5, 0)])
 def test_compiled_joseph_update_is_the_broadcast_form(held):
     """The compiled Joseph update (battery.kernel._joseph, numba) gives the numpy broadcast
     form's x and P (K = P0 H / S with the held gains 0, P0 + K (S K - PH)^T - PH K^T) float

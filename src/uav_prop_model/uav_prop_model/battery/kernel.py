@@ -235,23 +235,27 @@ def adaptive_voltage(c: "BatteryCircuit", x, current_a: float) -> float:
 def joseph_scalar_update(P0: np.ndarray, H: np.ndarray, nu: float, R: float, x0: np.ndarray,
                          held=()):
     """(x, P) of a scalar measurement's update in Joseph form about the prior (x0, P0):
-    K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` (at most two) set to 0,
+    K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` set to 0,
     x = x0 + K nu, P = A P0 A^T + R K K^T (A = I - K H) expanded as
     P0 - K PH^T - PH K^T + S K K^T. P H and H P H^T by numpy (BLAS's sums: the same floats
     as ever), the elementwise rest by :func:`_joseph` (compiled, :mod:`.jit`)."""
     PH = P0 @ H
-    h = (*held, -1, -1)
-    return _joseph(P0, PH, float(H @ PH) + float(R), float(nu), x0, h[0], h[1])
+    held = tuple(int(i) for i in held)       # padded with -1 to one length: one signature
+    return _joseph(P0, PH, float(H @ PH) + float(R), float(nu), x0,
+                   held + (-1,) * max(0, _HELD_SLOTS - len(held)))
+
+
+_HELD_SLOTS = 7      # the held indices are passed as this many ints (-1: none)
 
 
 @lazy_njit
-def _joseph(P0, PH, S, nu, x0, held_a, held_b):
-    """:func:`joseph_scalar_update`'s elementwise part (indices ``held_a``, ``held_b`` < 0:
-    none) in numpy's order of the broadcast form it replaced, K = PH / S,
+def _joseph(P0, PH, S, nu, x0, held):
+    """:func:`joseph_scalar_update`'s elementwise part (``held``: the indices whose gain is 0,
+    -1 for none) in numpy's order of the broadcast form it replaced, K = PH / S,
     x0 + K nu and P0 + K_i (S K_j - PH_j) - PH_i K_j: float for float."""
     n = PH.shape[0]
     K = PH / S
-    for i in (held_a, held_b):
+    for i in held:
         if i >= 0:
             K[i] = 0.0
     P = np.empty((n, n))

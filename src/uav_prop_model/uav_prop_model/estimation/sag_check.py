@@ -29,11 +29,12 @@ from __future__ import annotations
 import collections
 import math
 
-__all__ = ["SagCheck", "fit_sag", "hold_resistance_at_prior"]
+import numpy as np
+
+__all__ = ["SagCheck", "hold_resistance_at_prior"]
 
 BLOCK_S = 1.0          # [s] the voltage and current are averaged over blocks of this
 MIN_BLOCKS = 20        # blocks before a fit
-_EPS = 2.220446049250313e-16   # float64's machine epsilon (numpy.linalg.lstsq's rcond base)
 
 
 class SagCheck:
@@ -86,16 +87,24 @@ class SagCheck:
         ri = self.r_i_ohm
         if len(self._blocks) < MIN_BLOCKS or not ri > 0.0:
             return False
-        fit = fit_sag(self._blocks)
-        if fit is None:
+        b = np.array(self._blocks)
+        t, v, i = b[:, 0] - b[-1, 0], b[:, 1], b[:, 2]
+        a = np.column_stack([np.ones_like(t), t, -(i - i.mean())])
+        coef, _, rank, _ = np.linalg.lstsq(a, v, rcond=None)
+        if rank < 3:
             return False
-        self.fit_ohm, self.fit_se_ohm, span = fit
+        resid = v - a @ coef
+        dof = len(v) - 3
+        s2 = max(float(resid @ resid) / dof, (0.001 ** 2) / 12.0)   # >= a 1 mV quantum's
+        cov = s2 * np.linalg.inv(a.T @ a)
+        self.fit_ohm, self.fit_se_ohm = float(coef[2]), math.sqrt(float(cov[2, 2]))
         if self.fit_se_ohm >= self.resolve_share * ri:
             return False                  # the current did not change enough to tell
         was = bool(self.reason)
         if self.fit_ohm < self.flat_share * ri:
             if not was:
                 self.detections += 1
+            span = float(i.max() - i.min())
             self.reason = (f"no sag under load: voltage flat (R {1e3 * self.fit_ohm:.1f} +/- "
                            f"{1e3 * self.fit_se_ohm:.1f} mOhm vs the pack's "
                            f"{1e3 * ri:.1f} mOhm) while the current changed by {span:.1f} A: "
@@ -109,40 +118,6 @@ class SagCheck:
         """For the diagnostics."""
         return {"no_sag": bool(self.reason), "sag_fit_ohm": self.fit_ohm,
                 "sag_fit_std_ohm": self.fit_se_ohm, "no_sag_detections": self.detections}
-
-
-def fit_sag(blocks) -> tuple[float, float, float] | None:
-    """(R [ohm], its standard error [ohm], the current's span [A]) of the least-squares fit
-    V = a + b t - R (I - mean I) over the (t, V, I) block means, None when the design is rank
-    deficient (the current or the time constant over the window). On plain floats (once a
-    second, on up to 60 blocks: numpy's lstsq and inv cost ten times this): R and its variance
-    do not depend on where the intercept is, so t and V are centred too and R comes from the
-    2x2 normal equations in (t, I); rank as lstsq's (singular values below eps max(n, 3) times
-    the largest, here bounded by the Frobenius norm of the uncentred design)."""
-    n = len(blocks)
-    t_last = blocks[-1][0]
-    ts = [b[0] - t_last for b in blocks]
-    tm, vm, im = sum(ts) / n, sum(b[1] for b in blocks) / n, sum(b[2] for b in blocks) / n
-    tc = [t - tm for t in ts]
-    xc = [im - b[2] for b in blocks]                 # -(I - mean I): the column of R
-    vc = [b[1] - vm for b in blocks]
-    stt = sum(t * t for t in tc)
-    sxx = sum(x * x for x in xc)
-    stx = sum(t * x for t, x in zip(tc, xc))
-    stv = sum(t * v for t, v in zip(tc, vc))
-    sxv = sum(x * v for x, v in zip(xc, vc))
-    det = stt * sxx - stx * stx
-    rcond = _EPS * max(n, 3)
-    big = n + sum(t * t for t in ts) + sxx           # >= the largest singular value squared
-    if not (stt > 0.0 and det > 0.0) or det / stt <= rcond * rcond * big or \
-            stt <= rcond * rcond * big:
-        return None
-    r_ohm = (stt * sxv - stx * stv) / det
-    b_vps = (sxx * stv - stx * sxv) / det
-    rss = sum((v - b_vps * t - r_ohm * x) ** 2 for t, x, v in zip(tc, xc, vc))
-    s2 = max(rss / (n - 3), (0.001 ** 2) / 12.0)    # >= a 1 mV quantum's
-    currents = [b[2] for b in blocks]
-    return r_ohm, math.sqrt(s2 * stt / det), max(currents) - min(currents)
 
 
 def hold_resistance_at_prior(ekf, reason: str, rising: bool, voltage_v: float) -> None:
