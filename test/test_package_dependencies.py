@@ -17,7 +17,7 @@ ROSDEP_KEY = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "pytho
               "pymavlink": "python3-pymavlink-pip", "pyulog": "python3-pyulog-pip",
               "rich": "python3-rich-pip", "pyarrow": "python3-pyarrow-pip",
               "dask": "python3-dask-pip", "distributed": "python3-dask-pip",
-              "duckdb": "python3-duckdb-pip", "numba": "python3-numba",
+              "duckdb": "python3-duckdb-pip",
               "catkin_pkg": "python3-catkin-pkg"}
 TEST_ONLY = {"pytest", "hypothesis", "mcap", "mcap_ros2", "catkin_pkg", "duckdb"}
 

@@ -23,7 +23,6 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- not in rosdistro's python.yaml at the time of writing: resolved by rosdep/uav_prop.yaml (see README), as are the two pip-only test keys below -->

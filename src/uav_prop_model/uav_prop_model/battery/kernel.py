@@ -48,8 +48,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .jit import lazy_njit
-
 if TYPE_CHECKING:
     from .circuit import BatteryCircuit
 
@@ -235,58 +233,15 @@ def adaptive_voltage(c: "BatteryCircuit", x, current_a: float) -> float:
 def joseph_scalar_update(P0: np.ndarray, H: np.ndarray, nu: float, R: float, x0: np.ndarray,
                          held=()):
     """(x, P) of a scalar measurement's update in Joseph form about the prior (x0, P0):
-    K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` set to 0,
-    x = x0 + K nu, P = A P0 A^T + R K K^T (A = I - K H) expanded as
-    P0 - K PH^T - PH K^T + S K K^T. P H and H P H^T by numpy (BLAS's sums: the same floats
-    as ever), the elementwise rest by :func:`_joseph` (compiled, :mod:`.jit`)."""
+    K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` set to 0, x = x0 + K nu,
+    P = A P0 A^T + R K K^T (A = I - K H) expanded as P0 - K PH^T - PH K^T + S K K^T (the
+    outer products as broadcasts)."""
     PH = P0 @ H
-    held = tuple(int(i) for i in held)       # padded with -1 to one length: one signature
-    return _joseph(P0, PH, float(H @ PH) + float(R), float(nu), x0,
-                   held + (-1,) * max(0, _HELD_SLOTS - len(held)))
-
-
-_HELD_SLOTS = 7      # the held indices are passed as this many ints (-1: none)
-
-
-@lazy_njit
-def _joseph(P0, PH, S, nu, x0, held):
-    """:func:`joseph_scalar_update`'s elementwise part (``held``: the indices whose gain is 0,
-    -1 for none) in numpy's order of the broadcast form it replaced, K = PH / S,
-    x0 + K nu and P0 + K_i (S K_j - PH_j) - PH_i K_j: float for float."""
-    n = PH.shape[0]
+    S = float(H @ PH) + R
     K = PH / S
     for i in held:
-        if i >= 0:
-            K[i] = 0.0
-    P = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            P[i, j] = P0[i, j] + K[i] * (S * K[j] - PH[j]) - PH[i] * K[j]
-    return x0 + K * nu, P
-
-
-def warm_up_kernels() -> None:
-    """Compile the numba kernels now (or load them from numba's cache: about a second, once
-    per process), so that a filter's first update does not wait for them -- a node's first
-    battery sample would arrive stale. Called when a filter is made (CircuitFilter)."""
-    P, v = np.eye(7), np.zeros(7)
-    joseph_scalar_update(P, v, 0.0, 1.0, v, ())
-    symmetrized_floored(P, v)
-
-
-@lazy_njit
-def symmetrized_floored(P, floor_diag):
-    """(P + P^T) / 2 with its diagonal floored at ``floor_diag`` (a NaN stays NaN): the
-    covariance hygiene after an update (:meth:`..filters.core.CircuitFilter._after_update`),
-    numpy's (P + P.T) * 0.5 and np.maximum of the diagonal, float for float."""
-    n = P.shape[0]
-    out = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            out[i, j] = (P[i, j] + P[j, i]) * 0.5
-        if out[i, i] < floor_diag[i]:
-            out[i, i] = floor_diag[i]
-    return out
+        K[i] = 0.0
+    return x0 + K * nu, P0 + K[:, None] * (S * K - PH) - PH[:, None] * K
 
 
 def adaptive_step_rows(c: "BatteryCircuit", x, current_a: float, dt_s: float):

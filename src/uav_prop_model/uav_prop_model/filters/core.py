@@ -27,7 +27,6 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from ..battery.circuit import BatteryCircuit
-from ..battery.kernel import symmetrized_floored, warm_up_kernels
 from .settings import ESTIMATOR_PARAMS, EstimatorConfig
 from .consistency import NisMonitor
 
@@ -58,7 +57,6 @@ class CircuitFilter:
     def __init__(self, circuit: BatteryCircuit, config: EstimatorConfig | None,
                  soc0: float | None):
         n = self.N_STATES
-        warm_up_kernels()       # numba's compiled kernels, once per process (battery.jit)
         self.circuit = circuit
         self.config = config if config is not None else EstimatorConfig()
         self._soc0 = soc0
@@ -80,10 +78,11 @@ class CircuitFilter:
         # the state is bounded to SOC [-0.1, 1.1] (a margin: a filter clipped exactly at a
         # bound cannot absorb its own overshoot and turns inconsistent); published [0, 1]
         self._qb_lo, self._qb_hi = c.charge_at_soc(-0.1), c.charge_at_soc(1.1)
-        # the floor of P's diagonal after an update: q_b's from min_soc_sigma, 1e-12 C^2 (or
-        # its unit^2) elsewhere
-        self._p_floor_diag = np.full(n, 1e-12)
-        self._p_floor_diag[0] = (cfg.min_soc_sigma * c.capacity_c) ** 2
+        # the floor of P after an update, as a matrix for one np.maximum: diagonal q_b's from
+        # min_soc_sigma, 1e-12 C^2 (or its unit^2) elsewhere; -inf off the diagonal
+        self._p_floor = np.full((n, n), -np.inf)
+        np.fill_diagonal(self._p_floor, 1e-12)
+        self._p_floor[0, 0] = (cfg.min_soc_sigma * c.capacity_c) ** 2
         # filterpy holds x and P; the update's inputs are written into these buffers
         self.kf = _CircuitEKF(n)
         self._z = np.zeros(1)
@@ -295,7 +294,10 @@ class CircuitFilter:
         if not self._qb_lo <= qb <= self._qb_hi:
             qb = min(max(qb, self._qb_lo), self._qb_hi)
             x[0, 0] = qb
-        kf.P = symmetrized_floored(P, self._p_floor_diag)   # (compiled: battery.kernel)
+        P = P + P.T
+        P *= 0.5
+        np.maximum(P, self._p_floor, out=P)      # the diagonal floored
+        kf.P = P
         if self.monitor.sigma_floor > 0.0:
             self._apply_floor()
         self.n_updates += 1
