@@ -92,3 +92,39 @@ def test_correct_returns_the_prediction_before_the_update(adaptive):
     ok, v_pred = pf.correct(11.7, 6.5)
     assert ok and v_pred == before and math.isfinite(v_pred)
     assert pf.predicted_voltage(6.5) != before       # the update moved the state
+
+
+def test_one_battery_estimate_per_output(monkeypatch):
+    """The present-power endurance and the forecast due with it take one battery estimate
+    (OutputBuilder._battery): battery_estimate_of runs once per output whose endurance is
+    computed, not again for the forecast, and the forecast gets the endurance's own estimate."""
+    import uav_prop_model.estimation.outputs as outputs_mod
+    import uav_prop_model.forecast.processor as processor_mod
+    from uav_prop_model.estimation import BatterySample, EstimatorProcessor
+    made, used = [], []
+    real_estimate = outputs_mod.battery_estimate_of
+    real_forecast = processor_mod.ForecastProcessor.forecast
+
+    def counting(*args, **kwargs):
+        made.append(real_estimate(*args, **kwargs))
+        return made[-1]
+
+    def seen(self, t_s, bat, *args, **kwargs):
+        used.append(bat)
+        return real_forecast(self, t_s, bat, *args, **kwargs)
+    monkeypatch.setattr(outputs_mod, "battery_estimate_of", counting)
+    monkeypatch.setattr(processor_mod.ForecastProcessor, "forecast", seen)
+    from uav_prop_model.bench.scenarios import (DT_S, all_scenarios, mission_profile,
+                                                simulate_truth)
+    docile = all_scenarios(missions=("docile",), variants=("nominal",))[0]
+    data = simulate_truth(docile, BASE, mission_profile("docile"))
+    im, vm = data["current_meas_a"].tolist(), data["voltage_meas_v"].tolist()
+    proc = EstimatorProcessor({"initial_soc": 1.0})
+    endurances = forecasts = 0
+    for k in range(2500):                  # the docile mission's first 250 s
+        out = proc.on_battery(BatterySample.discharging(k * DT_S, vm[k], im[k]), k * DT_S)
+        if out.endurance is not None and math.isfinite(out.endurance.power_draw_w):
+            endurances += 1
+        forecasts += out.plan_forecast is not None
+    assert forecasts > 5 and used and len(made) == endurances
+    assert all(any(b is m for m in made) for b in used)
