@@ -22,12 +22,19 @@ from ..estimation.pack_filter import min_eigenvalue
 
 END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
               "power_draw_w")
+UNBOUNDED_AT_NO_LOAD = ("endurance_s", "endurance_lower_s", "endurance_upper_s")
 PROP_FLOATS = ("predicted_discharge_current_a", "predicted_battery_power_w")
 Z_STEP, Z_BINS = 0.05, 400  # |SOC error|/sigma histogram (0 .. 20, then the last bin)
 SOC_WITHIN_2SIGMA = 0.9     # issue 12: |error| <= 2 sigma in >= 90 % of the valid outputs
 SEGMENT_MIN_OUTPUTS = 100   # a segment's share is judged from this many valid outputs (10 s)
 LATENCY_S = 0.03            # receive times = stamps + up to this (uniform)
 DETECT_WITHIN_S = 60.0      # issue 27: an injected fault named in a diagnostic within this
+
+
+def _unbounded_not_flying(e, field: str) -> bool:
+    """Not flying (no load) a valid output's endurance is inf, said (estimation/outputs.py)."""
+    return field in UNBOUNDED_AT_NO_LOAD and getattr(e, field) == math.inf and \
+        e.power_draw_w <= 0.0 and "not flying" in e.status_text
 
 
 def rss_kb() -> int:
@@ -166,7 +173,8 @@ class Tally:
         if e is None or not e.valid:
             return
         self.valid_outputs += 1
-        if not all(math.isfinite(getattr(e, f)) for f in END_FLOATS):
+        if not all(math.isfinite(getattr(e, f)) or _unbounded_not_flying(e, f)
+                   for f in END_FLOATS):
             self.nan_valid += 1
 
     def propulsion(self, ps) -> None:
