@@ -12,6 +12,7 @@ b_v and k_c (0.97 -> 1.37 within 90 s, 1.5 at its clip), and the calibration che
 import math
 
 import numpy as np
+import pytest
 
 from uav_prop_model.battery.chemistry import BatteryParams
 from uav_prop_model.battery.circuit import BatteryCircuit
@@ -72,3 +73,21 @@ def test_a_scale_beyond_its_bound_takes_back_the_correlated_part_of_the_update()
     assert y[5, 0] == x[5, 0] and y[3, 0] == x[3, 0]
     z = f.kf.x.copy()
     assert project_onto_bounds(z, P, f._bounds) == () and np.array_equal(z, f.kf.x)
+
+
+@pytest.mark.parametrize("outside", [(3,), (3, 4), (3, 4, 6)])
+def test_projection_by_hand_is_the_solve(outside):
+    """The one- and two-scale projections written out equal P D^T (D P D^T)^-1 (d - D x)."""
+    import numpy as np
+    from uav_prop_model.filters.scale_bounds import project_onto_bounds
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(7, 7))
+    P = A @ A.T + 7.0 * np.eye(7)
+    x = np.array([[1e4], [5.0], [2.0], [1.2], [1.0], [0.01], [1.0]])
+    bounds = tuple((i, 0.0, 0.5 if i in outside else 9.0) for i in (3, 4, 6))
+    idx = list(outside)
+    want = x.copy()
+    d = 0.5 - want[idx, 0]
+    want += (P[:, idx] @ np.linalg.solve(P[np.ix_(idx, idx)], d))[:, None]
+    assert project_onto_bounds(x, P, bounds) == tuple(outside)
+    assert np.allclose(x, want, rtol=1e-12, atol=1e-12) and (x[idx, 0] == 0.5).all()

@@ -34,7 +34,17 @@ def project_onto_bounds(x: np.ndarray, P: np.ndarray, bounds) -> tuple:
             idx.append(i)
             target.append(min(max(v, lo), hi))
     if idx:
-        d = np.array(target) - x[idx, 0]
-        x += (P[:, idx] @ np.linalg.solve(P[np.ix_(idx, idx)], d))[:, None]
+        d = [t - float(x[i, 0]) for i, t in zip(idx, target)]
+        if len(idx) == 1:       # (D P D^T)^-1 d by hand for one or two scales: a numpy
+            w = [d[0] / float(P[idx[0], idx[0]])]    # solve on 2x2 was ~45 us per update
+        elif len(idx) == 2:
+            a, b, c = (float(P[idx[0], idx[0]]), float(P[idx[0], idx[1]]),
+                       float(P[idx[1], idx[1]]))
+            det = a * c - b * b
+            w = [(c * d[0] - b * d[1]) / det, (a * d[1] - b * d[0]) / det]
+        else:
+            w = np.linalg.solve(P[np.ix_(idx, idx)], np.array(d)).tolist()
+        for i, wi in zip(idx, w):
+            x[:, 0] += P[:, i] * wi
         x[idx, 0] = target        # exactly at the bound (the solve's rounding)
     return tuple(idx)
