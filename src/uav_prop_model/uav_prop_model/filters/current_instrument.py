@@ -17,8 +17,9 @@ correlated with this sample's noise but with its true current -- the previous sa
 current noise from the previous sample: take-off, a manoeuvre, a payload) the step itself is
 the information and the present current is used; the bias of those few samples is of the
 order var(n_I) / step^2, negligible. Measured: simulated 0-0.1 A noise k_r 1.09-1.11 (truth
-1.10); on the 21 real M100 flights the table of ``make realdata`` is unchanged but for one
-flight (docs/adaptive_filter.md, "The current noise and k_r").
+1.10), 0.2 A (twice the configured noise) 0.60; on the 21 real M100 flights, alone, the table
+of ``make realdata`` was unchanged but for flight_131 (SOC vs coulomb count 0.007 -> 0.022;
+docs/adaptive_filter.md, "The current noise and k_r").
 """
 from __future__ import annotations
 
