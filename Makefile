@@ -12,6 +12,8 @@ STAMP_SETUP := $(VENV)/.uav_prop_requirements.sha256
 STAMP_BUILD := $(ROOT)/install/.uav_prop_built
 SRC_FILES := $(shell find $(ROOT)/src $(ROOT)/config -type f \( -name '*.msg' -o -name '*.py' -o -name '*.xml' -o -name 'CMakeLists.txt' -o -name '*.yaml' -o -name '*.cfg' \) 2>/dev/null)
 PYTEST_ARGS ?=
+# make test: pytest-xdist workers (test/conftest.py keeps the DDS tests on one of them)
+TEST_WORKERS ?= 2
 MISSION ?= docile
 SPEED ?= 0
 COLCON_FLAGS := --event-handlers console_direct- --cmake-args -DPython3_EXECUTABLE=$(VENV)/bin/python -DBUILD_TESTING=OFF
@@ -46,7 +48,8 @@ $(STAMP_BUILD): $(STAMP_SETUP) $(SRC_FILES)
 	@touch $@
 
 test: $(STAMP_BUILD)
-	@$(ENV) cd $(ROOT) && python -m pytest test $(PYTEST_ARGS)
+	@$(ENV) cd $(ROOT) && python -m pytest test $$(python -c 'import xdist' 2>/dev/null \
+	  && echo "-n $(TEST_WORKERS) --dist loadgroup") $(PYTEST_ARGS)
 
 demo: $(STAMP_BUILD)
 	@$(ENV) cd $(ROOT) && python -m uav_prop_model.cli.demo --mission $(MISSION) --speed $(SPEED) --out out/demo
