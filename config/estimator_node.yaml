@@ -28,6 +28,8 @@ estimator_node:
     stale_timeout_s: 2.0
     # estimates with a larger SOC sigma are flagged not valid [-]; allowed [0.0001, 1] (changeable at runtime)
     max_valid_soc_std: 0.05
+    # under a discharge current the SOC shown does not rise (the lowest since the discharge began, the gap to the filter's in the sigma); after this long at rest it is the filter's again [s]; allowed [0, 3600] s (changeable at runtime)
+    soc_hold_rest_s: 30.0
     # 1-sigma relative uncertainty of the usable capacity (ageing, temperature, pack-to-pack) for a filter that carries none (adapt_parameters false and no consider terms); the adaptive filter's own k_c sigma or the consider prior is used otherwise. Widens the present-power endurance bounds by -/+ bounds_k_sigma x the capacity sigma [-]; allowed [0, 0.5] (changeable at runtime)
     capacity_rel_std: 0.03
     # circuit parameter file of the characterised pack the nameplate (pack_*) scales; empty = config/battery.yaml

@@ -97,13 +97,20 @@ def test_correct_returns_the_prediction_before_the_update(adaptive):
 def test_one_battery_estimate_per_output(monkeypatch):
     """The present-power endurance and the forecast due with it take one battery estimate
     (OutputBuilder._battery): battery_estimate_of runs once per output whose endurance is
-    computed, not again for the forecast, and the forecast gets the endurance's own estimate."""
+    computed, not again for the forecast, and the forecast gets the endurance's own estimate
+    (the one OutputBuilder._battery gave: battery_estimate_of's, its SOC moved where the SOC
+    shown is held under discharge, estimation/discharge_hold)."""
     import uav_prop_model.estimation.outputs as outputs_mod
     import uav_prop_model.forecast.processor as processor_mod
     from uav_prop_model.estimation import BatterySample, EstimatorProcessor
-    made, used = [], []
+    made, used, given = [], [], []
     real_estimate = outputs_mod.battery_estimate_of
     real_forecast = processor_mod.ForecastProcessor.forecast
+    real_battery = outputs_mod.OutputBuilder._battery
+
+    def giving(self):
+        given.append(real_battery(self))
+        return given[-1]
 
     def counting(*args, **kwargs):
         made.append(real_estimate(*args, **kwargs))
@@ -114,6 +121,7 @@ def test_one_battery_estimate_per_output(monkeypatch):
         return real_forecast(self, t_s, bat, *args, **kwargs)
     monkeypatch.setattr(outputs_mod, "battery_estimate_of", counting)
     monkeypatch.setattr(processor_mod.ForecastProcessor, "forecast", seen)
+    monkeypatch.setattr(outputs_mod.OutputBuilder, "_battery", giving)
     from uav_prop_model.bench.scenarios import (DT_S, all_scenarios, mission_profile,
                                                 simulate_truth)
     docile = all_scenarios(missions=("docile",), variants=("nominal",))[0]
@@ -127,4 +135,4 @@ def test_one_battery_estimate_per_output(monkeypatch):
             endurances += 1
         forecasts += out.plan_forecast is not None
     assert forecasts > 5 and used and len(made) == endurances
-    assert all(any(b is m for m in made) for b in used)
+    assert all(any(b is g for g in given) for b in used)

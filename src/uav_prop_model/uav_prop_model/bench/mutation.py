@@ -52,8 +52,8 @@ MUTANTS = [
            "        if (self.samples * 2654435761) % 100 < 3:\n"
            "            raise RuntimeError('mutant: injected internal error')\n"),
     Mutant("published SOC +30 points", f"{PKG}/estimation/outputs.py",
-           "        m.soc, m.soc_std = f.ekf.soc, f.soc_sigma()\n",
-           "        m.soc, m.soc_std = min(f.ekf.soc + 0.3, 1.0), f.soc_sigma()\n"),
+           "            f.ekf.soc, f.soc_sigma(), t, discharging",
+           "            min(f.ekf.soc + 0.3, 1.0), f.soc_sigma(), t, discharging"),
     Mutant("staleness detection removed", f"{PKG}/estimation/input_checks.py",
            "        return self.silence_s(now_s) > self.stale_after_s\n",
            "        return False\n"),
@@ -62,8 +62,8 @@ MUTANTS = [
            "        i = i_ros\n"),
     # issue 27: these passed the soak and the fuzz (the soak's errors were 0.3 sigma at most)
     Mutant("published SOC sigma / 3 (issue 27)", f"{PKG}/estimation/outputs.py",
-           "        m.soc, m.soc_std = f.ekf.soc, f.soc_sigma()\n",
-           "        m.soc, m.soc_std = f.ekf.soc, f.soc_sigma() / 3\n"),
+           "            f.ekf.soc, f.soc_sigma(), t, discharging",
+           "            f.ekf.soc, f.soc_sigma() / 3, t, discharging"),
     Mutant("swap detection removed (issue 27)", f"{PKG}/estimation/fault_checks.py",
            "        why = self._present_or_serial(present, serial)\n",
            '        return ""\n'),

@@ -13,8 +13,9 @@ compared with
 * ``published``: what the estimator node publishes: ``faults.published_soc_sigma``, the very
   function ``PackFilter.soc_sigma`` (estimation/pack_filter.py) calls (the filter's sigma,
   which holds its NIS-mismatch floor and the fixed filter's consider terms, with the
-  voltage-calibration floor ``faults.soc_sigma_floor`` at ``voltage_calibration_std_v``);
-  test_fixed_sigma checks it
+  voltage-calibration floor ``faults.soc_sigma_floor`` at ``voltage_calibration_std_v``),
+  and the SOC and sigma as the node shows them under discharge
+  (:mod:`~uav_prop_model.estimation.discharge_hold`); test_fixed_sigma checks it
   against EstimatorProcessor's EnduranceEstimate.soc_std sample by sample.
 
 Printed per scenario and filter: the share of outputs with |error| <= 2 sigma (all outputs,
@@ -39,6 +40,8 @@ from .estimators import build_estimators
 from .settings import load_bench_config
 from .scenarios import (DT_S, all_scenarios, estimator_params, mission_profile,
                                simulate_truth)
+from ..estimation.discharge_hold import DischargeHold
+from ..estimation.estimator_params import PARAMS as NODE_PARAMS
 from ..estimation.fault_checks import published_soc_sigma
 
 FILTERS = ("uav_prop_ekf", "uav_prop_ekf_adaptive")
@@ -61,8 +64,9 @@ def coverage(err: np.ndarray, sig: np.ndarray) -> dict:
 def series(scn, filters=FILTERS, calibration_std_v: float = 0.02,
            max_duration_s: float | None = None, ekf_cfg: EstimatorConfig | None = None,
            profile: dict | None = None) -> dict:
-    """Per filter name: arrays ``k`` (sample index, every output period), ``t_s``, ``soc``,
-    ``sigma_filter``, ``sigma_published`` (faults.published_soc_sigma), ``soc_true``; and
+    """Per filter name: arrays ``k`` (sample index, every output period), ``t_s``, ``soc``
+    (as the node shows it), ``sigma_filter``, ``sigma_published`` (faults.published_soc_sigma
+    and the node's discharge hold), ``soc_true``; and
     ``data`` (the simulated truth and measurements) under the key ``"_data"``."""
     params = BatteryParams.from_yaml()
     circuit = BatteryCircuit(estimator_params(scn, params))
@@ -76,12 +80,20 @@ def series(scn, filters=FILTERS, calibration_std_v: float = 0.02,
     out: dict = {"_data": data}
     for name, e in build_estimators(circuit, ekf_cfg, acfg, ukf, scn.assumed_soc0,
                                     filters).items():
-        rows = []
+        rows, hold = [], DischargeHold()
         for k in range(len(im)):
             e.step(im[k], vm[k], DT_S)
-            if k % every == 0 and e.f.initialized:
-                rows.append((k, e.soc, e.f.soc_sigma,
-                             published_soc_sigma(e.f, ocv, calibration_std_v)))
+            if not e.f.initialized:
+                continue
+            hold.draw(im[k] * DT_S)
+            if k % every == 0:
+                cap = getattr(e.f, "usable_capacity_c", circuit.params.c_max_c)
+                sp = published_soc_sigma(e.f, ocv, calibration_std_v)
+                soc, sp = hold.show(
+                    e.soc, sp, k * DT_S, discharging=im[k] >= ekf_cfg.rest_current_threshold_a,
+                    valid=sp <= MAX_VALID_SOC_STD, started_s=0.0, capacity_c=cap,
+                    tau_s=circuit.tau_s_s, release_s=NODE_PARAMS["soc_hold_rest_s"].default)
+                rows.append((k, soc, e.f.soc_sigma, sp))
         k, soc, sf, sp = (np.array(c) for c in zip(*rows))
         k = k.astype(int)
         out[name] = {"k": k, "t_s": k * DT_S, "soc": soc, "sigma_filter": sf,

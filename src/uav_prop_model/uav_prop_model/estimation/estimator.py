@@ -337,7 +337,7 @@ class EstimatorProcessor:
         self._t_valid = t
         self._guard()
         if f.initialized:
-            self.outputs.on_measured_power(t, r.voltage_v * current, dt, source)
+            self.outputs.on_measured_sample(t, r.voltage_v, current, dt, source)
         out = self._outputs(t)
         self.state.maybe_save(t, self.snapshot)
         return out
@@ -347,7 +347,8 @@ class EstimatorProcessor:
         if self.outputs.due(t, force):
             judged = output_status(t, self._t_valid, self._notes, self._used.source,
                                    self.filter, self.inputs, self.faults)
-            out.endurance = self.outputs.endurance(t, judged, self._input_bad)
+            out.endurance = self.outputs.endurance(t, judged, self._input_bad,
+                                                   self._used.current_a)
             out.battery_estimate = self.outputs.battery_estimate(t, out.endurance, self._used)
             out.plan_forecast = self.outputs.plan_forecast(t, out.endurance)
         return out

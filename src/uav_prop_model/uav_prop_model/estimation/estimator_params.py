@@ -53,6 +53,10 @@ PARAMS: dict[str, Param] = {
                              0.01, 3600.0, runtime_changeable=True),
     "max_valid_soc_std": Param(0.05, "estimates with a larger SOC sigma are flagged not valid",
                                "-", 1e-4, 1.0, runtime_changeable=True),
+    "soc_hold_rest_s": Param(30.0, "under a discharge current the SOC shown does not rise (the "
+                             "lowest since the discharge began, the gap to the filter's in the "
+                             "sigma); after this long at rest it is the filter's again",
+                             "s", 0.0, 3600.0, runtime_changeable=True),
     "capacity_rel_std": PACK_PRIOR_PARAMS["capacity_rel_std"],
     "battery_file": Param("", "circuit parameter file of the characterised pack the nameplate "
                           "(pack_*) scales; empty = config/battery.yaml"),

@@ -26,13 +26,14 @@ monitor and the forecast through their methods.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..battery.endurance import range_m
 from ..forecast.endurance_power import EndurancePower
 from ..forecast.battery_estimate import battery_estimate_of
 from ..forecast.constant_power import present_power_endurance
 from ..params import Settings
+from .discharge_hold import DischargeHold
 from .pack_filter import PackFilter
 from .forecast_hook import PlanForecastHook
 from .inputs import EstimatorInputs
@@ -64,6 +65,7 @@ class OutputBuilder:
         self._measured_power_w: float | None = None   # low-passed measured V x I
         self._t_output_s = -math.inf
         self._estimate = None      # the pack's estimate of this output (_battery)
+        self.hold = DischargeHold()     # the SOC shown under discharge does not rise
 
     def set_powertrain(self, powertrain) -> None:
         """The level-flight powertrain on the (new) pack (None: measured power only)."""
@@ -73,6 +75,7 @@ class OutputBuilder:
         self._measured_power_w = None
         self._t_output_s = -math.inf
         self.power.reset()
+        self.hold.reset()
 
     def reconfigure(self) -> None:
         """Runtime changes of the settings ``p``: the endurance powers' time constant."""
@@ -121,10 +124,15 @@ class OutputBuilder:
         self.forecast.on_flight(float(flight.airspeed_mps), float(flight.climb_rate_mps),
                                 float(flight.altitude_m))
 
-    def on_measured_power(self, t: float, power_w: float, dt_s: float, source: str) -> None:
-        """The measured V x I [W] of a valid sample (``source``: of its current): low-passed,
-        the actual power while the model is stale (or power_source measured), the forecast's
-        measured power whenever the current sensor is healthy."""
+    def on_measured_sample(self, t: float, voltage_v: float, current_a: float, dt_s: float,
+                           source: str) -> None:
+        """A valid sample's voltage [V] and the discharge current the filter used [A]
+        (``source``: where it came from) over ``dt_s``: the charge drawn (the SOC shown falls
+        at least with it, discharge_hold); V x I low-passed, the actual power while the model
+        is stale (or power_source measured), the forecast's measured power whenever the
+        current sensor is healthy."""
+        power_w = voltage_v * current_a
+        self.hold.draw(current_a * dt_s)
         self._low_pass_measured_power(power_w, dt_s)
         model_fresh = self.inputs.model_fresh(t)
         if not self._model_power_used(t):
@@ -181,8 +189,14 @@ class OutputBuilder:
         per output (``endurance`` forgets it; the filter does not move in between)."""
         if self._estimate is None:
             f = self.filter
-            self._estimate = battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
-                                                 self.p.resistance_rel_std)
+            est = battery_estimate_of(f.ekf, f.circuit, self.p.capacity_rel_std,
+                                      self.p.resistance_rel_std)
+            gap = self.hold.gap_soc     # the SOC shown held below the filter's: its charge
+            if gap > 0.0:
+                soc = est.soc - gap
+                est = replace(est, state=(est.circuit.charge_at_soc(soc), *est.state[1:]),
+                              soc=soc, soc_sigma=math.hypot(est.soc_sigma, gap))
+            self._estimate = est
         return self._estimate
 
     def filter_state(self, t: float, used: UsedSample) -> FilterState:
@@ -205,10 +219,20 @@ class OutputBuilder:
             discharge_current_a=used.current_a, current_source=used.source,
             updates=e.n_updates, rejected=e.n_rejected)
 
-    def _fill_endurance(self, m: Endurance, t: float, judged: OutputStatus) -> None:
-        """SOC, power, endurance, bounds and range of an initialised filter into ``m``."""
+    def _fill_endurance(self, m: Endurance, t: float, judged: OutputStatus,
+                        current_a: float) -> None:
+        """SOC (as :mod:`.discharge_hold` shows it at the discharge current ``current_a`` [A]),
+        power, endurance, bounds and range of an initialised filter into ``m``."""
         f = self.filter
-        m.soc, m.soc_std = f.ekf.soc, f.soc_sigma()
+        discharging = current_a >= f.cfg.rest_current_threshold_a
+        m.soc, m.soc_std = self.hold.show(
+            f.ekf.soc, f.soc_sigma(), t, discharging=discharging, valid=judged.valid,
+            started_s=f.anchor.since_s, capacity_c=f.capacity_ah * 3600.0,
+            tau_s=f.circuit.tau_s_s, release_s=self.p.soc_hold_rest_s)
+        if judged.valid and m.soc_std > self.p.max_valid_soc_std:
+            judged.valid = False
+            judged.notes.append(f"converging (SOC sigma {m.soc_std:.3f}: the SOC shown held "
+                                f"{self.hold.gap_soc:.3f} below the filter's under discharge)")
         power, p_lo, p_hi, psrc = self._endurance_powers(t)
         m.power_draw_w = power
         if math.isfinite(power):
@@ -237,16 +261,18 @@ class OutputBuilder:
             m.range_lower_m = range_m(m.endurance_lower_s, speed)
             m.range_upper_m = range_m(m.endurance_upper_s, speed)
 
-    def endurance(self, t: float, judged: OutputStatus, input_bad: bool) -> Endurance:
+    def endurance(self, t: float, judged: OutputStatus, input_bad: bool,
+                  current_a: float = NAN) -> Endurance:
         """The EnduranceEstimate; ``judged``: the status of the outputs (status.py),
-        ``input_bad``: this output answers a rejected or stale input (not valid)."""
+        ``input_bad``: this output answers a rejected or stale input (not valid);
+        ``current_a``: the discharge current the filter was last stepped with [A]."""
         cfg = self.filter.cfg
         self._estimate = None       # a new output: the pack's estimate of this state
         m = Endurance(t, self.p.frame_id)
         m.reserve_soc = cfg.reserve_soc
         m.bound_sigma = cfg.bounds_k_sigma
         if self.filter.initialized:
-            self._fill_endurance(m, t, judged)
+            self._fill_endurance(m, t, judged, current_a)
         valid, notes, status = judged.valid, judged.notes, judged.status
         if input_bad:
             valid = False       # this output answers a rejected/stale input
