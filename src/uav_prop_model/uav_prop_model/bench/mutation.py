@@ -30,6 +30,7 @@ from pathlib import Path
 
 PKG = "src/uav_prop_model/uav_prop_model"
 TESTS = ["test/test_fault_injection.py", "test/test_fuzz_processors.py", "test/test_faults.py",
+         "test/test_discharge_hold.py",
          "test/test_clocks.py::test_processor_staleness_on_arrival_with_stamps_far_from_the_"
          "node_clock"]
 SOAK = ["--fuzz-messages", "3000", "--hours", "0.6"]
@@ -67,6 +68,11 @@ MUTANTS = [
     Mutant("swap detection removed (issue 27)", f"{PKG}/estimation/fault_checks.py",
            "        why = self._present_or_serial(present, serial)\n",
            '        return ""\n'),
+    # issue 24: the SOC shown under a discharge current never rises
+    Mutant("the SOC shown under discharge may rise (issue 24)",
+           f"{PKG}/estimation/discharge_hold.py",
+           "        if not (soc > carried):                 # the filter's is lower (or none held yet)\n",
+           "        if True:\n"),
     Mutant("full-charge voltage offset detection removed (issue 27)",
            f"{PKG}/estimation/fault_detector.py",
            "        if off > 0.0:\n",

@@ -69,6 +69,8 @@ class Tally:
         self.false_faults = 0        # sensor faults declared on the healthy simulated sensors
         self.below_floor = 0         # valid outputs whose sigma < the calibration floor
         self.floor_worst = math.inf  # smallest published sigma / floor seen
+        self.soc_rises = 0           # valid outputs under discharge whose SOC rose (issue 24)
+        self._shown = None           # (SOC, filter start) of the last valid output discharging
         self.segments: list[tuple[str, int, int]] = []   # (label, checked, beyond 2 sigma)
         self._seg = ["loop 1", 0, 0]
         self.events = Events()
@@ -87,12 +89,24 @@ class Tally:
         self._seg[1] += 1
         self._seg[2] += z > 2.0
         if est is not None:
+            self._rise(e, est)
             f = est.filter
             floor = soc_sigma_floor(f.circuit.ocv_at_soc_v, e.soc,
                                     f.p.voltage_calibration_std_v)
             if floor > 0.0:
                 self.floor_worst = min(self.floor_worst, e.soc_std / floor)
                 self.below_floor += e.soc_std < floor * (1.0 - 1e-9)
+
+    def _rise(self, e, est) -> None:
+        """The SOC shown under a discharge current never rises between two valid outputs of
+        one filter (estimation/discharge_hold.py)."""
+        start = est.filter.anchor.since_s
+        if not est.outputs.hold.discharging:
+            self._shown = None
+            return
+        if self._shown is not None and self._shown[1] == start:
+            self.soc_rises += e.soc > self._shown[0] + 1e-12
+        self._shown = (e.soc, start)
 
     def segment(self, label: str) -> None:
         """An event: the outputs from here on are judged as the next segment."""
@@ -210,6 +224,7 @@ def targets(fz: Tally, fl: Tally, growth_mb: float) -> dict[str, bool]:
         "every restart resumed": fl.resumes > 0 and fl.resumed == fl.resumes,
         "no sensor fault declared on healthy sensors": fl.false_faults == 0,
         "sigma never below the calibration floor": fl.below_floor == 0,
+        "SOC shown never rises under discharge": fl.soc_rises == 0,
         f"every segment within 2 sigma >= {SOC_WITHIN_2SIGMA:.0%}":
             not worst[1] < SOC_WITHIN_2SIGMA,
         "every swap at rest named": ev.swaps > 0 and ev.swaps_found == ev.swaps,

@@ -48,6 +48,7 @@ class DischargeHold:
         self._t_last_s = math.nan       # stamp of the last output shown
         self._started_s = math.nan      # the filter's initialisation the hold belongs to
         self._rest_since_s = math.nan   # stamp of the first rest sample of the present rest
+        self.discharging = False        # the last output's current was a discharge
 
     def draw(self, charge_c: float) -> None:
         """A sample's discharge current x its dt [C] (negative: charging; not counted)."""
@@ -66,6 +67,7 @@ class DischargeHold:
         drawn = self._drawn_c / capacity_c if capacity_c > 0.0 else 0.0
         dt = t_s - self._t_last_s if math.isfinite(self._t_last_s) else 0.0
         self._drawn_c, self.gap_soc, self._t_last_s = 0.0, 0.0, t_s
+        self.discharging = discharging
         if started_s != self._started_s and not (math.isnan(started_s) and
                                                  math.isnan(self._started_s)):
             self.held_soc, self._started_s = math.nan, started_s
