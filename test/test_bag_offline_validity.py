@@ -62,7 +62,8 @@ def test_offline_within_the_startup_is_said_not_judged(tmp_path, capsys):
     rc = main([str(BAG), "--out", str(tmp_path / "o"), *ARGS, "--duration", "20",
                "--no-report"])
     out = capsys.readouterr().out
-    assert rc == 0 and "start-up: not judged" in out and "valid 0.0%" in out
+    assert rc == 0 and "start-up: not judged" in out
+    assert "initialised from this voltage" in out   # the first output: not yet an estimate
 
 
 def test_offline_of_a_good_run_exits_0_and_its_count_is_the_reports(tmp_path, capsys):
@@ -74,6 +75,6 @@ def test_offline_of_a_good_run_exits_0_and_its_count_is_the_reports(tmp_path, ca
     assert rc == 0
     import json
     s = json.loads((rep / "report.json").read_text())
-    assert 0.5 < s["valid_fraction"] < 1.0          # the first ~40 s converge
+    assert 0.5 < s["valid_fraction"] < 1.0          # the first output is not valid
     assert f"valid {s['valid_fraction']:.1%}" in out
-    assert s["invalid_reasons"][0]["text"].startswith("converging")
+    assert s["invalid_reasons"][0]["text"].startswith("initialised from this voltage")

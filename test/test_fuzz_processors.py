@@ -1,6 +1,6 @@
 """Property-based fuzz of both processors (hypothesis): random FlightCondition / BatteryState
 sequences with NaN/Inf/negatives/sentinels and random stamps (duplicates, out-of-order,
-backwards jumps, gaps). >= 10k messages per run (examples x sequence length).
+backwards jumps, gaps), and steady stretches of plausible battery samples among them. >= 10k messages per run (examples x sequence length).
 
 Asserted after every message: no exception and no internal error caught by a processor
 (their last-line ``try`` would otherwise make "no exception" hold by construction); no
@@ -47,8 +47,21 @@ dt = st.one_of(*[st.just(0.05)] * 6, st.just(0.1), st.just(0.0), st.floats(-0.5,
 _fc = st.tuples(st.just("fc"), dt, airspeed, climb, altitude,
                 st.sampled_from([math.nan, 14.0, -3.0, math.inf]))
 _batt = st.tuples(st.just("batt"), dt, voltage, current_ros)
-event = st.one_of(_fc, _batt, _fc, _batt, _fc, _batt, _fc, _batt,
+# a steady stretch (n samples at 20 Hz, one plausible voltage and current): validity is earned
+# from data, never from one voltage (issue 27 item 2), so the invariants on valid outputs need
+# stretches like these among the random samples
+_steady = st.tuples(st.just("steady"), st.integers(10, 25), st.floats(10.5, 12.6),
+                    st.floats(-20.0, 0.5))
+event = st.one_of(_fc, _batt, _fc, _batt, _fc, _batt, _fc, _batt, _steady,
                   st.tuples(st.just("silence"), st.floats(0.0, 5.0)))
+
+
+def _expanded(events):
+    for ev in events:
+        if ev[0] == "steady":
+            yield from [("batt", 0.05, ev[2], ev[3])] * ev[1]
+        else:
+            yield ev
 
 PROP_FLOATS = ("predicted_discharge_current_a", "predicted_battery_power_w", "payload_power_w")
 END_FLOATS = ("soc", "soc_std", "endurance_s", "endurance_lower_s", "endurance_upper_s",
@@ -113,7 +126,7 @@ def run_sequence(events):
     t = 100.0
     arr = 5.0e4          # the steady arrival clock: its own origin, never going back
     n = 0
-    for ev in events:
+    for ev in _expanded(events):
         kind = ev[0]
         if kind == "silence":
             cut = est.core.inputs.batt_in.last_valid_s if est.core.ekf.initialized else -math.inf

@@ -37,7 +37,7 @@ from ..ros.propulsion_node import PropulsionMsgProcessor
 
 RATE_HZ = 10.0      # flight condition rate
 OK = 0              # EnduranceEstimate.STATUS_OK
-START_UP = ("converging", "no load")    # not OK for the start-up's own reasons, not a flag
+START_UP = ("converging", "no load", "initialised from this voltage")   # the start-up, not a flag
 
 
 @dataclass

@@ -97,9 +97,13 @@ class OutputBuilder:
         return False
 
     def _low_pass_measured_power(self, power_w: float, dt_s: float) -> None:
-        """First-order low-pass of the measured V*I (time constant power_filter_tau_s)."""
+        """First-order low-pass of the measured V*I (time constant power_filter_tau_s),
+        started again at the first loaded sample after no load (a take-off from the pad:
+        filtered up from 0 W the first seconds of flight had their endurance at a tenth of
+        the power)."""
         tau = self.p.power_filter_tau_s
-        if self._measured_power_w is None or tau <= 0.0:
+        if self._measured_power_w is None or tau <= 0.0 or \
+                (self._measured_power_w <= 0.0 < power_w):   # leaving the pad: no lag from 0 W
             self._measured_power_w = power_w
         else:
             self._measured_power_w += min(1.0, dt_s / tau) * (power_w - self._measured_power_w)

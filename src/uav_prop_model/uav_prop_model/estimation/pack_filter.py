@@ -215,6 +215,8 @@ class PackFilter:
         which: a rest voltage is an OCV, a loaded voltage holds its sag's error in the
         sigma until a rest voltage confirms it."""
         self.ekf.initialize(voltage_v, current)
+        if not self._soc_given:         # a given SOC is the operator's, not this voltage's
+            self.ekf.update(voltage_v, current)
         self._i_a = current
         kind = GIVEN if self._soc_given else \
             REST if abs(current) < self.cfg.rest_current_threshold_a else LOADED

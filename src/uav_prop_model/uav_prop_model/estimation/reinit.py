@@ -39,6 +39,11 @@ class Anchor:
     def loaded(self) -> bool:
         return self.kind == LOADED
 
+    @property
+    def from_voltage(self) -> bool:
+        """The filter started from a voltage (rest or loaded), not a given SOC or the state."""
+        return self.kind in (REST, LOADED)
+
     @staticmethod
     def sag_v(circuit, charges, soc: float, current_a: float) -> float:
         """|What the circuit puts between the OCV and the terminal voltage| [V] of the

@@ -50,6 +50,9 @@ def output_status(t: float, t_valid_s: float, notes: list[str], current_source: 
     if not e.initialized:
         return OutputStatus(E.STATUS_INITIALIZING, False,
                             notes + ["waiting for a first valid sample"])
+    if filt.anchor.from_voltage and t <= filt.anchor.since_s:   # issue 27, item 2
+        return OutputStatus(E.STATUS_INITIALIZING, False, notes + [
+            "initialised from this voltage: one voltage is not an estimate yet"])
     if t - t_valid_s > inputs.stale_timeout_s():
         return OutputStatus(E.STATUS_STALE, False, notes + [
             f"no valid battery sample for {t - t_valid_s:.1f} s"])
