@@ -85,3 +85,21 @@ def test_the_real_px4_quadrotor_soc_never_rises_under_discharge_while_valid(tmp_
     assert rises.max() <= 0.0, f"the SOC shown rose by {rises.max():.4f} under discharge"
     # the gap is in the sigma, and a valid output keeps its sigma under max_valid_soc_std
     assert np.all(np.asarray(e["soc_std"])[valid] < 0.05)
+
+
+def test_a_valid_output_with_a_held_soc_says_so():
+    """Every output says what it assumed: a valid SOC held below the filter's says by how
+    much (a constant voltage under a constant load: the filter's SOC rises, the shown one
+    does not)."""
+    from uav_prop_model.estimation import BatterySample, EstimatorProcessor
+    proc = EstimatorProcessor({})
+    said = []
+    for k in range(800):
+        t = 0.1 * k
+        out = proc.on_battery(BatterySample.discharging(t, 11.6, 8.0), t)
+        e = out.endurance if out is not None else None
+        if e is not None and e.valid:
+            gap = proc.filter.ekf.soc - e.soc
+            assert (gap >= 0.005) == ("SOC shown held" in e.status_text), (gap, e.status_text)
+            said.append(gap >= 0.005)
+    assert any(said), "no valid output with a held SOC: the case no longer tests the note"

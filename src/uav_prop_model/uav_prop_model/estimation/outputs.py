@@ -43,6 +43,7 @@ from .status import OutputStatus
 
 NAN = math.nan
 NOT_FLYING = "not flying (no load): endurance unbounded"
+SAID_GAP_SOC = 0.005   # a held gap from this size on is said in the status text
 
 
 @dataclass(frozen=True)
@@ -237,6 +238,9 @@ class OutputBuilder:
             judged.valid = False
             judged.notes.append(f"converging (SOC sigma {m.soc_std:.3f}: the SOC shown held "
                                 f"{self.hold.gap_soc:.3f} below the filter's under discharge)")
+        elif judged.valid and self.hold.gap_soc >= SAID_GAP_SOC:   # every output says it
+            judged.notes.append(f"SOC shown held {self.hold.gap_soc:.3f} below the filter's "
+                                "under discharge (the gap in its sigma)")
         power, p_lo, p_hi, psrc = self._endurance_powers(t)
         m.power_draw_w = power
         if math.isfinite(power):
