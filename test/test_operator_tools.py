@@ -112,6 +112,21 @@ def test_dashboard_plan_forecast_panel():
     assert "survey · leg 2 · 15.0 min" in text
     assert "31 % [27, 35]" in text and "7.0 min [6.0, ∞]" in text
     assert "12.5 m/s → 48.3 min" in text and "16.0 m/s → 41.0 km" in text
+    assert "RESERVE" not in text and "CUT-OFF" not in text
+
+
+def test_dashboard_says_the_plan_ends_at_the_cutoff():
+    """A pack whose voltage limit comes before its reserve SOC (a high-resistance pack) does
+    not finish the plan: the panel says so, as it says RESERVE."""
+    s = fed_state()
+    f = PlanForecast()
+    f.valid, f.plan_name, f.active_leg, f.plan_remaining_s = True, "survey", 2, 900.0
+    f.landing_soc, f.landing_soc_lower, f.landing_soc_upper = 0.22, 0.18, 0.26
+    f.time_to_reserve_s, f.cutoff_reached = 400.0, True
+    s.seen("forecast", NOW)
+    s.on_message("forecast", f, NOW)
+    text = render_text(s, NOW)
+    assert "22 % [18, 26] CUT-OFF" in text and "RESERVE" not in text
 
 
 def test_topic_stats_and_history():

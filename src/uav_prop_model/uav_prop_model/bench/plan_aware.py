@@ -29,13 +29,15 @@ reserve), ``bound_coverage`` (fraction of truths inside the bounds; nominal
 ``crps_rel_mean`` (mean CRPS / true remaining), both of the log-normal forecast time
 (``uncertainty.pit_time``/``crps_time``); plan-aware also ``landing_soc_err`` (largest
 |predicted - true SOC at the plan end| [fraction] from 5 min until the plan end, the truth
-flown to the plan end without stopping at the reserve), ``landing_soc_err_median``,
+flown to the plan end without stopping at the reserve; none when it is empty before the plan
+end: the truth has no cut-off and its SOC goes below 0), ``landing_soc_err_median``,
 ``landing_soc_coverage`` and, on missions with positions, ``pnr_err_median``/``_p90``
 (|t + PNR(t) - t*| / (t* - t), t* = the truth's point of no return: the latest turn time from
 which a simulated return flown by the truth pack at the best-range airspeed with the wind
 arrives over home at the reserve, found by bisection) and ``pnr_coverage``;
-``reserve_not_reached_wrong``: the share of forecasts saying the reserve is not reached
-within the plan when the truth reaches it there (issue 24).
+``reserve_not_reached_wrong``: the share of forecasts saying neither the reserve nor the
+cut-off voltage is reached within the plan when the truth reaches the reserve there (issue 24;
+a pack whose voltage limit comes first, progpy_raw's, is told to end the plan at the cut-off).
 """
 from __future__ import annotations
 
@@ -200,7 +202,7 @@ class _ForecastFlight:
         r["sig"].append(o.time_to_reserve_sigma_s)
         r["true"].append(true_rem)
         r["t"].append(t)
-        r["reached"].append(bool(o.reserve_reached))
+        r["reached"].append(bool(o.reserve_reached or o.cutoff_reached))
         if t < self.t_end and math.isfinite(self.land_true):
             r["land"].append((t, o.landing_soc, o.landing_soc_lower, o.landing_soc_upper))
         if self.has_pos and math.isfinite(self.t_star) and self.t_star - t >= 60.0:
@@ -295,12 +297,14 @@ def _metrics(r: dict, soc_rmse: float) -> dict:
 
 # ---- truths -------------------------------------------------------------------------------------
 def _true_landing_soc(scn, params, profile, t_end: float) -> float:
-    """Truth SOC at the plan end, flown there without stopping at the reserve."""
+    """Truth SOC at the plan end, flown there without stopping at the reserve; NaN when the
+    pack is empty (SOC < 0) or collapses before: no landing to compare."""
     try:
         d = simulate_truth(scn, params, profile, stop_at_reserve=False, max_duration_s=t_end)
     except PowerLimitError:      # the pack collapses before the plan end: no landing
         return NAN
-    return float(d["soc_true"][-1]) if d["t_s"][-1] >= t_end - 2 * DT_S else NAN
+    soc_end = float(d["soc_true"][-1])
+    return soc_end if d["t_s"][-1] >= t_end - 2 * DT_S and soc_end >= 0.0 else NAN
 
 
 def _truth_along(scn, params, profile, snap_every_s: float = 30.0):

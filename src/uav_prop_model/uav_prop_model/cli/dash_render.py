@@ -210,7 +210,8 @@ def _forecast_panel(s: DashState, now_s: float) -> Panel:
         row("plan", plan)
         row("land SOC", f"{num(f.get('landing_soc'), '{:.0f}', 100)} % "
                               f"{bounds(f.get('landing_soc_lower'), f.get('landing_soc_upper'), '{:.0f}', 100)}"
-                              + (" RESERVE" if f.get("reserve_reached") else ""))
+                              + (" RESERVE" if f.get("reserve_reached") else "")
+                              + (" CUT-OFF" if f.get("cutoff_reached") else ""))
         row("reserve in", f"{minutes(f.get('time_to_reserve_s'))} min "
                                 f"{bounds(f.get('time_to_reserve_lower_s'), f.get('time_to_reserve_upper_s'), scale=1 / 60)}")
         row("no return", Text(f"{minutes(f.get('point_of_no_return_s'))} min ",
