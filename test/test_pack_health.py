@@ -73,6 +73,15 @@ def test_the_replace_rule():
     assert shuffled.capacity.slope_per_flight == pytest.approx(-0.04, rel=1e-6)
 
 
+def test_a_high_resistance_pack_says_its_capacity_is_biased_low():
+    """The capacity of a pack at 2-3x resistance is biased low (docs/fleet.md); the pack's
+    health says so beside the figure, a healthy pack's does not."""
+    hot = pack_health([_flight("D", n, 4.4, 0.05, r=2.6, r_s=0.1) for n in range(10)])
+    assert hot.caveats and "biased low" in hot.caveats[0]
+    ok = pack_health([_flight("A", n, 4.3, 0.05, r=1.2) for n in range(10)])
+    assert ok.caveats == []
+
+
 def test_a_simulated_fleet_of_known_ageing(tmp_path):
     """Two packs flown through the real pipeline (bags -> fleet in process -> packs table):
     each pack's final capacity within 2 sigma of the truth and its trend's sign right (six
@@ -98,8 +107,10 @@ def test_a_simulated_fleet_of_known_ageing(tmp_path):
         assert abs(r.capacity_now_ah - t["final_capacity_ah"]) <= 2 * r.capacity_now_sigma_ah, r
         assert r.capacity_trend_ah_per_flight < 0 and r.capacity_direction != "rising", r
         assert r.resistance_direction == "rising", r
+        assert ("biased low" in r.caveats) == (r.resistance_now > 1.5), r
     page = (tmp_path / "out" / "fleet_report.html").read_text()
     assert page.count("data:image/png;base64") == 2 and "T-2" in page
+    assert ("biased low" in page) == bool((rows.resistance_now > 1.5).any())
 
 
 def _fly(proc, circuit, t0, seconds, amps, serial="SN-42", x=None):

@@ -24,6 +24,12 @@ Replace rule (:data:`REPLACE_RULE`): replace soon when the usable capacity now i
 sigma, or the trend reaches it within ``REPLACE_HORIZON_FLIGHTS`` (10) flights while fading by
 more than 2 sigma, or the resistance now is above ``REPLACE_RESISTANCE_SCALE`` (2.0) times the
 configured pack's by more than 2 sigma.
+
+Caveat (:data:`CAPACITY_CAVEAT`): on a pack whose resistance now is above
+``CAPACITY_CAVEAT_RESISTANCE_SCALE`` (1.5) x the configured pack's, each flight's capacity is
+biased low (the loaded voltages carry little capacity information there and the posterior
+depends on the prior; docs/fleet.md), which the trend's sigma does not cover: said with the
+pack's figures, not hidden in them.
 """
 from __future__ import annotations
 
@@ -37,6 +43,9 @@ MIN_INFORMATION = 0.05        # a flight must add >= 5 % of the prior's informat
 REPLACE_CAPACITY_FRACTION = 0.80
 REPLACE_HORIZON_FLIGHTS = 10
 REPLACE_RESISTANCE_SCALE = 2.0
+CAPACITY_CAVEAT_RESISTANCE_SCALE = 1.5    # above it the capacity is said to be biased low
+CAPACITY_CAVEAT = ("capacity from in-flight data: biased low on a pack of this resistance "
+                   "(docs/fleet.md: -2.1 and -3.6 sigma at 2-3x on a simulated fleet)")
 REPLACE_RULE = (f"replace soon: usable capacity now < {REPLACE_CAPACITY_FRACTION:.0%} of the "
                 f"nameplate by > 2 sigma, or fading by > 2 sigma and reaching it within "
                 f"{REPLACE_HORIZON_FLIGHTS} flights, or resistance now > "
@@ -174,6 +183,7 @@ class PackHealth:
     replace_soon: bool = False
     reasons: list[str] = field(default_factory=list)
     uninformative_flights: int = 0
+    caveats: list[str] = field(default_factory=list)    # what the figures may not show
 
     @property
     def capacity_fraction(self) -> float:
@@ -221,6 +231,8 @@ def pack_health(flights: list[FlightPackEstimate]) -> PackHealth:
         h.reasons.append(f"resistance {res.now:.2f} +/- {res.now_sigma:.2f} x the configured "
                          f"pack's, above {REPLACE_RESISTANCE_SCALE:g} x")
     h.replace_soon = bool(h.reasons)
+    if math.isfinite(res.now) and res.now > CAPACITY_CAVEAT_RESISTANCE_SCALE:
+        h.caveats.append(CAPACITY_CAVEAT)
     return h
 
 

@@ -23,7 +23,7 @@ CSS = ("body{font-family:sans-serif;margin:1.5em;max-width:1100px}"
        "table{border-collapse:collapse;margin:0.5em 0 1.5em}"
        "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:right}"
        "th{background:#eee}td.l{text-align:left}.bad{color:#b00;font-weight:bold}"
-       ".ok{color:#070}")
+       ".ok{color:#070}.warn{color:#a60}")
 
 
 def _f(v, spec: str = "{:.3f}") -> str:
@@ -87,6 +87,8 @@ def _packs_table(health: dict[str, PackHealth]) -> str:
         c, r = h.capacity, h.resistance
         verdict = ("<span class='bad'>replace soon</span>: " + html.escape("; ".join(
             h.reasons))) if h.replace_soon else "<span class='ok'>ok</span>"
+        if h.caveats:
+            verdict += "<br><span class='warn'>" + html.escape("; ".join(h.caveats)) + "</span>"
         body.append(
             f"<tr><td class='l'>{html.escape(pid)}</td><td>{len(h.flights)}</td>"
             f"<td>{_f(c.now, '{:.3f}')} ± {_f(c.now_sigma, '{:.3f}')}</td>"

@@ -7,7 +7,7 @@
   resistance with their sigma, what the flight's own data said of them (the prior divided out:
   ``estimation.pack_health.flight_likelihood``; NaN where it said nothing);
 * ``packs.parquet``: one row per pack: capacity and resistance now with sigma, their trends per
-  flight with sigma and direction, the replace verdict and its reasons
+  flight with sigma and direction, the replace verdict and its reasons, the caveats
   (``estimation.pack_health.REPLACE_RULE``);
 * ``fleet_report.html``: the fleet page (:mod:`.page`).
 
@@ -85,7 +85,8 @@ def pack_rows(health: dict[str, PackHealth]) -> list[dict]:
                      "resistance_trend_per_flight": r.slope_per_flight,
                      "resistance_trend_sigma": r.slope_sigma,
                      "resistance_direction": r.direction,
-                     "replace_soon": h.replace_soon, "reasons": "; ".join(h.reasons)})
+                     "replace_soon": h.replace_soon, "reasons": "; ".join(h.reasons),
+                     "caveats": "; ".join(h.caveats)})
     return rows
 
 
