@@ -38,8 +38,8 @@ def _intro() -> list[str]:
              "and resistance errors from one covariance with their correlations -- the "
              "adaptive filter's P, the fixed filter's consider priors and sensitivity -- and "
              "the learnt load sigma; PIT and CRPS of that distribution); landing SOC = SOC "
-             "at the plan end (truth flown "
-             "there without stopping); PNR = the truth's point of no return (its pack flown home "
+             "at the plan end (truth flown there without stopping; n/a where the truth is "
+             "empty before it); PNR = the truth's point of no return (its pack flown home "
              "at the best-range airspeed with the wind from the turn point, bisection).")
     L.append("")
     return L
