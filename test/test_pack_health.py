@@ -74,12 +74,34 @@ def test_the_replace_rule():
 
 
 def test_a_high_resistance_pack_says_its_capacity_is_biased_low():
-    """The capacity of a pack at 2-3x resistance is biased low (docs/fleet.md); the pack's
-    health says so beside the figure, a healthy pack's does not."""
+    """By the prior division the capacity of a pack at 2-3x resistance is biased low
+    (docs/fleet.md); the pack's health says so beside the figure. A healthy pack's does not,
+    nor one whose flights have their rests (rest to rest: no prior), which are used."""
+    from dataclasses import replace
     hot = pack_health([_flight("D", n, 4.4, 0.05, r=2.6, r_s=0.1) for n in range(10)])
-    assert hot.caveats and "biased low" in hot.caveats[0]
+    assert hot.caveats and "10 of 10 flights" in hot.caveats[0] and \
+        "biased low" in hot.caveats[0]
     ok = pack_health([_flight("A", n, 4.3, 0.05, r=1.2) for n in range(10)])
     assert ok.caveats == []
+    rested = [replace(_flight("E", n, 4.4, 0.05, r=2.6, r_s=0.1), capacity_rest_ah=3.1,
+                      capacity_rest_sigma_ah=0.1) for n in range(10)]
+    h = pack_health(rested)
+    assert h.caveats == [] and h.capacity.now == pytest.approx(3.1)
+    # seen charged above the chemistry's full once: its OCV curve is not this pack's
+    above = rested[:3] + [replace(rested[3], voltage_offset_v=0.4)] + rested[4:]
+    h = pack_health(above)
+    assert any("not this pack's" in c for c in h.caveats)
+    assert h.capacity.now != pytest.approx(3.1)      # the rests are not used
+
+
+def test_fading_at_the_limit_is_replace_soon():
+    """A pack fading by more than 2 sigma whose capacity now is at the 80 % limit, though
+    not below it by 2 sigma, is to be replaced soon (it fell between the rule's two
+    clauses: 'below by 2 sigma' and 'reaches it within 10 flights' from above)."""
+    h = pack_health([_flight("F", n, 3.80 - 0.025 * n, 0.05) for n in range(10)])
+    assert h.capacity.direction == "falling"
+    assert abs(h.capacity.now - 3.6) < 2 * h.capacity.now_sigma
+    assert h.replace_soon and "now" in h.reasons[0]
 
 
 def test_a_simulated_fleet_of_known_ageing(tmp_path):
@@ -107,10 +129,9 @@ def test_a_simulated_fleet_of_known_ageing(tmp_path):
         assert abs(r.capacity_now_ah - t["final_capacity_ah"]) <= 2 * r.capacity_now_sigma_ah, r
         assert r.capacity_trend_ah_per_flight < 0 and r.capacity_direction != "rising", r
         assert r.resistance_direction == "rising", r
-        assert ("biased low" in r.caveats) == (r.resistance_now > 1.5), r
+        assert r.caveats == "", r     # every flight has its rests: rest to rest
     page = (tmp_path / "out" / "fleet_report.html").read_text()
     assert page.count("data:image/png;base64") == 2 and "T-2" in page
-    assert ("biased low" in page) == bool((rows.resistance_now > 1.5).any())
 
 
 def _fly(proc, circuit, t0, seconds, amps, serial="SN-42", x=None):

@@ -31,6 +31,7 @@ from .fault_checks import published_soc_sigma, soc_sigma_floor
 from .weak_pack_check import knee_soc_sigma
 from .input_checks import Limits, finite
 from .reinit import GIVEN, LOADED, REST, STATE, Anchor
+from .rest_capacity import RestToRestCapacity
 from .samples import BatterySample
 from .state_file import Snapshot, config_hash
 
@@ -162,6 +163,13 @@ class PackFilter:
         self._i_hold_a = NAN                     # current of the last predict step
         self._i_a = NAN                          # current of the last update
         self.anchor = Anchor()                   # what the SOC rests on (reinit.Anchor)
+        self.rests = self._new_rests()
+
+    def _new_rests(self) -> RestToRestCapacity:
+        """The capacity between this filter's rests (rest_capacity; pack health)."""
+        return RestToRestCapacity(self.cfg.rest_current_threshold_a,
+                                  self.p.voltage_calibration_std_v, self.cfg.measurement_noise_v,
+                                  self.acfg.initial_voltage_bias_sigma_per_cell_v)
 
     def restart(self, in_flight: bool, why: str = "re-initialised") -> None:
         """A new filter initialised from the next voltage; ``in_flight``: after the load has
@@ -170,6 +178,7 @@ class PackFilter:
         self.ekf = self._make_filter(None, in_flight)
         self._soc_given = False
         self.anchor.pending_why = why
+        self.rests = self._new_rests()
 
     def reconfigure(self, changed: dict) -> None:
         """Runtime changes of the filter's settings (its ``runtime_changeable`` keys)."""
@@ -263,6 +272,7 @@ class PackFilter:
         self._i_a = current
         if self.adaptive:
             ok = e.update(voltage_v, current)
+            self.rests.observe(voltage_v, current, e)
             return ok, e.last_predicted_voltage_v
         v_pred = e.predicted_voltage_v(current)
         return e.update(voltage_v, current), v_pred
@@ -285,6 +295,7 @@ class PackFilter:
         mx = self.p.max_dt_s
         if dt <= max(mx, normal_dt_s):   # a normal sample of this input
             e.predict(current, dt)
+            self.rests.count(current, dt)
             self._i_hold_a = current
             return ""
         i_hold = self._i_hold_a if math.isfinite(self._i_hold_a) else current
@@ -301,6 +312,7 @@ class PackFilter:
             k_now = max(0, n - math.ceil(RC_SETTLE_S / h))
         for k in range(n):
             e.predict(i_hold if k < k_now else current, h)
+            self.rests.count(i_hold if k < k_now else current, h)
         var += (GAP_CURRENT_REL_STD * abs(i_hold) * dt) ** 2
         e.inflate_soc_variance(var)
         self._i_hold_a = current

@@ -4,20 +4,29 @@ resistance with their sigma, keyed by pack, into a history with a trend and a re
 Per flight (:func:`learnt_from`): the adaptive filter's posterior of the capacity scale k_c
 and the resistance scale k_r at the end of the flight (``filters.adaptive``: x[3], x[4] and
 their variances), in Ah and in ohm-scale of the configured pack, with the prior the flight
-started from. Every flight starts from the same prior (k_c = 1 +/- 0.05, k_r = 1 +/- 1), so the
-flights' posteriors are not independent estimates: averaging them counts the prior once per
-flight and pulls every pack towards its nameplate (a 0.85 pack flown to half charge ends at
-0.98 +/- 0.048). :func:`flight_likelihood` divides the prior back out (information form,
-Gaussian: precision_lik = 1/s_post^2 - 1/s_prior^2, mean_lik = (m_post/s_post^2 -
-m_prior/s_prior^2) / precision_lik), which is what the flight's own data said; a flight that
-added less than :data:`MIN_INFORMATION` of the prior's information says nothing and is left
-out of the trend (kept in the history, marked).
+started from, and the capacity between the flight's rests (:mod:`.rest_capacity`). What the
+flight's data said of the capacity (:meth:`FlightPackEstimate.capacity_likelihood`) is the
+rest-to-rest capacity where the flight has a rest before its first load and one after its
+last: no prior enters it. Else it is the posterior with the prior divided out. Every flight
+starts from the same prior (k_c = 1 +/- 0.15, k_r = 1 +/- 1), so the posteriors are not
+independent estimates: averaging them would count the prior once per flight and pull every
+pack towards its nameplate. :func:`flight_likelihood` divides the prior back out
+(information form, Gaussian: precision_lik = 1/s_post^2 - 1/s_prior^2, mean_lik = (m_post/
+s_post^2 - m_prior/s_prior^2) / precision_lik). That is exact for a linear Gaussian filter only,
+and the capacity's is not: under load the voltage says little of it, and the posterior's
+information depends on the prior (13x more from one flight with a 0.6 prior than with 0.15).
+So the division is biased low on high-resistance packs (docs/fleet.md), and is the fallback.
+A flight that added less than :data:`MIN_INFORMATION` of the prior's information says
+nothing and is left out of the trend (kept in the history, marked). The resistance is always
+the division (k_r's prior is wide: the division changes it little).
 
 Across flights (:func:`trend`): a weighted least-squares line through the flights'
 likelihoods against the flight number (the pack's own flights in time order), its covariance
 scaled up by the scatter when the points disagree more than their sigmas say (chi^2/dof > 1),
 so the trend's sigma is never smaller than the data support. The value "now" is the line at
-the last flight.
+the last flight; its sigma also holds the rest-to-rest capacity's systematic part (the OCV
+curve's error, the median over the flights relative to the capacity), which no number of
+flights averages out.
 
 Replace rule (:data:`REPLACE_RULE`): replace soon when the usable capacity now is below
 ``REPLACE_CAPACITY_FRACTION`` (0.80, the usual end of life) of the nameplate by more than 2
@@ -26,15 +35,16 @@ more than 2 sigma, or the resistance now is above ``REPLACE_RESISTANCE_SCALE`` (
 configured pack's by more than 2 sigma.
 
 Caveat (:data:`CAPACITY_CAVEAT`): on a pack whose resistance now is above
-``CAPACITY_CAVEAT_RESISTANCE_SCALE`` (1.5) x the configured pack's, each flight's capacity is
-biased low (the loaded voltages carry little capacity information there and the posterior
-depends on the prior; docs/fleet.md), which the trend's sigma does not cover: said with the
-pack's figures, not hidden in them.
+``CAPACITY_CAVEAT_RESISTANCE_SCALE`` (1.5) x the configured pack's, a flight's capacity by the
+prior division is biased low, by more than the trend's sigma covers. When such flights are
+counted, the pack's figures say so. A pack seen charged above the configured chemistry's full
+(:data:`OCV_CAVEAT`: the fault detector subtracted a voltage offset on one of its flights) is
+not read on the configured OCV curve: none of its flights' rests count.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -44,8 +54,10 @@ REPLACE_CAPACITY_FRACTION = 0.80
 REPLACE_HORIZON_FLIGHTS = 10
 REPLACE_RESISTANCE_SCALE = 2.0
 CAPACITY_CAVEAT_RESISTANCE_SCALE = 1.5    # above it the capacity is said to be biased low
-CAPACITY_CAVEAT = ("capacity from in-flight data: biased low on a pack of this resistance "
-                   "(docs/fleet.md: -2.1 and -3.6 sigma at 2-3x on a simulated fleet)")
+CAPACITY_CAVEAT = ("{n} of {m} flights' capacity from the prior division, without rests "
+                   "before and after: biased low on a pack of this resistance (docs/fleet.md)")
+OCV_CAVEAT = ("charged above the configured chemistry's full on {n} flights: the OCV curve is "
+              "not this pack's, so no flight's capacity from its rests counts")
 REPLACE_RULE = (f"replace soon: usable capacity now < {REPLACE_CAPACITY_FRACTION:.0%} of the "
                 f"nameplate by > 2 sigma, or fading by > 2 sigma and reaching it within "
                 f"{REPLACE_HORIZON_FLIGHTS} flights, or resistance now > "
@@ -69,6 +81,10 @@ class FlightPackEstimate:
     resistance_prior: float
     resistance_prior_sigma: float
     charge_drawn_ah: float = NAN
+    capacity_rest_ah: float = NAN         # rest to rest (estimation.rest_capacity), no prior
+    capacity_rest_sigma_ah: float = NAN
+    capacity_rest_systematic_ah: float = NAN   # its OCV-curve part: the same every flight
+    voltage_offset_v: float = 0.0         # subtracted by the full-charge check: OCV not ours
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -80,7 +96,11 @@ class FlightPackEstimate:
                       for k, v in d.items() if k in names})
 
     def capacity_likelihood(self) -> tuple[float, float] | None:
-        """(mean, sigma) [Ah] of what this flight's data said of the capacity, or None."""
+        """(mean, sigma) [Ah] of what this flight's data said of the capacity, or None: rest
+        to rest where the flight has both rests, else the posterior with the prior divided
+        out."""
+        if math.isfinite(self.capacity_rest_ah) and self.capacity_rest_sigma_ah > 0.0:
+            return self.capacity_rest_ah, self.capacity_rest_sigma_ah
         return flight_likelihood(self.capacity_ah, self.capacity_sigma_ah,
                                  self.capacity_prior_ah, self.capacity_prior_sigma_ah)
 
@@ -90,14 +110,20 @@ class FlightPackEstimate:
 
 
 def learnt_from(filt, pack_id: str, flight: str, start_stamp_s: float,
-                charge_drawn_ah: float = NAN) -> FlightPackEstimate | None:
+                charge_drawn_ah: float = NAN,
+                voltage_offset_v: float = 0.0) -> FlightPackEstimate | None:
     """The learnt pack of an estimation.pack_filter.PackFilter at the end of a flight; None
-    when it does not adapt the pack (the fixed filter) or never started."""
+    when it does not adapt the pack (the fixed filter) or never started. No rest-to-rest
+    capacity when the full-charge check subtracted a ``voltage_offset_v`` (the fault
+    detector's): the pack is charged above the configured chemistry's full, so the OCV curve
+    the rests are read on is not this pack's."""
     e = filt.ekf
     if not filt.adaptive or not e.initialized:
         return None
     nominal = float(filt.capacity_nominal_ah)
     P, a = e.kf.P, e.adaptive
+    rest = (filt.rests.estimate(filt.circuit, filt.circuit.capacity_c)
+            if not voltage_offset_v > 0.0 else None) or (NAN, NAN, NAN)
     return FlightPackEstimate(
         pack_id=str(pack_id), flight=str(flight), start_stamp_s=float(start_stamp_s),
         nameplate_ah=nominal, capacity_ah=float(e.capacity_scale) * nominal,
@@ -107,7 +133,9 @@ def learnt_from(filt, pack_id: str, flight: str, start_stamp_s: float,
         resistance_scale=float(e.resistance_scale),
         resistance_sigma=math.sqrt(max(float(P[4, 4]), 0.0)), resistance_prior=1.0,
         resistance_prior_sigma=float(a.initial_resistance_scale_sigma),
-        charge_drawn_ah=float(charge_drawn_ah))
+        charge_drawn_ah=float(charge_drawn_ah), capacity_rest_ah=float(rest[0]),
+        capacity_rest_sigma_ah=float(rest[1]), capacity_rest_systematic_ah=float(rest[2]),
+        voltage_offset_v=float(voltage_offset_v))
 
 
 def flight_likelihood(post_mean: float, post_sigma: float, prior_mean: float,
@@ -210,29 +238,42 @@ def pack_health(flights: list[FlightPackEstimate]) -> PackHealth:
     flights = sorted(flights, key=lambda f: (f.start_stamp_s, f.flight))
     if not flights:
         raise ValueError("pack_health: no flights")
+    caveats = []
+    above_full = sum(f.voltage_offset_v > 0.0 for f in flights)
+    if above_full:     # the pack is not the configured chemistry: no flight's rests count
+        flights = [replace(f, capacity_rest_ah=NAN, capacity_rest_sigma_ah=NAN,
+                           capacity_rest_systematic_ah=NAN) for f in flights]
+        caveats.append(OCV_CAVEAT.format(n=above_full))
     cx, cy, cs, c_skipped = flight_series(flights, "capacity")
     rx, ry, rs, _ = flight_series(flights, "resistance")
     last = len(flights) - 1          # x = the flight number; 'now' = the last flight
     cap, res = trend(cx, cy, cs, last), trend(rx, ry, rs, last)
+    rel_sys = [f.capacity_rest_systematic_ah / f.capacity_rest_ah for f in flights
+               if f.capacity_rest_ah > 0.0 and f.capacity_rest_systematic_ah >= 0.0]
+    if rel_sys and math.isfinite(cap.now):   # the OCV curve's error does not average out
+        cap = replace(cap, now_sigma=math.hypot(cap.now_sigma,
+                                                float(np.median(rel_sys)) * cap.now))
     nameplate = flights[-1].nameplate_ah
     h = PackHealth(flights[0].pack_id, flights, cap, res, nameplate,
-                   uninformative_flights=c_skipped)
+                   uninformative_flights=c_skipped, caveats=caveats)
     limit = REPLACE_CAPACITY_FRACTION * nameplate
     if math.isfinite(cap.now) and cap.now + 2 * cap.now_sigma < limit:
         h.reasons.append(f"capacity {cap.now:.2f} +/- {cap.now_sigma:.2f} Ah is below "
                          f"{limit:.2f} Ah ({REPLACE_CAPACITY_FRACTION:.0%} of {nameplate:g})")
-    elif cap.direction == "falling" and cap.now > limit:
-        flights_left = (cap.now - limit) / -cap.slope_per_flight
+    elif cap.direction == "falling":    # at or below the limit already: 0 flights left
+        flights_left = max(cap.now - limit, 0.0) / -cap.slope_per_flight
         if flights_left <= REPLACE_HORIZON_FLIGHTS:
+            when = f"in about {flights_left:.0f} flights" if flights_left > 0.0 else "now"
             h.reasons.append(f"capacity fading {cap.slope_per_flight * 1000:+.1f} mAh/flight: "
-                             f"{REPLACE_CAPACITY_FRACTION:.0%} of the nameplate in about "
-                             f"{flights_left:.0f} flights")
+                             f"{REPLACE_CAPACITY_FRACTION:.0%} of the nameplate {when}")
     if math.isfinite(res.now) and res.now - 2 * res.now_sigma > REPLACE_RESISTANCE_SCALE:
         h.reasons.append(f"resistance {res.now:.2f} +/- {res.now_sigma:.2f} x the configured "
                          f"pack's, above {REPLACE_RESISTANCE_SCALE:g} x")
     h.replace_soon = bool(h.reasons)
-    if math.isfinite(res.now) and res.now > CAPACITY_CAVEAT_RESISTANCE_SCALE:
-        h.caveats.append(CAPACITY_CAVEAT)
+    divided = sum(f.capacity_likelihood() is not None and not
+                  math.isfinite(f.capacity_rest_ah) for f in flights)
+    if divided and math.isfinite(res.now) and res.now > CAPACITY_CAVEAT_RESISTANCE_SCALE:
+        h.caveats.append(CAPACITY_CAVEAT.format(n=divided, m=len(flights)))
     return h
 
 
@@ -273,7 +314,8 @@ class OnboardHistory:
         if self.flight is None and stamp_s is not None:
             self.new_flight(stamp_s)
         pid = self.pack_id()
-        est = learnt_from(self.filter, pid, *self.flight) if self.flight else None
+        est = learnt_from(self.filter, pid, *self.flight,
+                          voltage_offset_v=self.faults.voltage_offset_v) if self.flight else None
         if est is not None:
             flights = self.packs.setdefault(pid, [])
             rec = est.as_dict()

@@ -93,7 +93,7 @@ def simulated(out: Path, flights_per_pack: int, quiet: bool) -> dict:
             "resistance_sigma": r.resistance_now_sigma,
             "resistance_direction": r.resistance_direction,
             "resistance_sign_right": r.resistance_direction == "rising",
-            "replace_soon": bool(r.replace_soon), "reasons": r.reasons,
+            "replace_soon": bool(r.replace_soon), "reasons": r.reasons, "caveats": r.caveats,
             "truth_below_80_percent": t["final_capacity_ah"] < 0.8 * truth["nameplate_ah"]}
     return {"packs": per, "flights": len(res.rows), "failed": res.failed,
             "simulate_s": t_sim, "fleet_wall_s": res.wall_s,

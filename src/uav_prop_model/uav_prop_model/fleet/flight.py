@@ -168,7 +168,8 @@ def run_flight(entry: LogEntry, out: str, options: FleetOptions) -> dict:
         pid, source = pack_id(entry, res.battery_id, options)
         start = float(phases.t_takeoff_s) if math.isfinite(phases.t_takeoff_s) else math.nan
         pack = learnt_from(res.estimator.filter, pid, entry.name, _first_stamp(res, start),
-                           metrics.get("charge_drawn_ah", math.nan))
+                           metrics.get("charge_drawn_ah", math.nan),
+                           res.estimator.faults.voltage_offset_v)
         a = res.assumptions
         row.update(status="ok", pack_id=pid, pack_id_source=source,
                    aircraft=a.aircraft_line() if a else "", pack=a.pack_line() if a else "",

@@ -1,0 +1,125 @@
+"""A flight's usable capacity from its rests (ROS-free): the charge drawn between the rest
+before take-off and the rest after landing, over the SOC the open-circuit voltage fell by.
+
+    C = (q_end - q_start) / (SOC_start - SOC_end),   SOC = OCV^-1(V_rest + V_cp + V_cs)
+
+q is the charge the measured current counted [C] (discharge positive, in the current
+sensor's units, as the adaptive filter's k_c is); V_rest the terminal voltage of the rest's
+last sample, V_cp + V_cs the polarisation the filter's RC pairs still hold there after
+landing (the aged circuit at the learnt scales, its charges), so a rest that has not yet
+relaxed is corrected by the circuit. Before the first load the pack is taken as relaxed
+(V_cp + V_cs = 0: a pack rests between its charge and its flight, and the filter's pairs
+there are only its first guess, split from one rest voltage against the SOC; that guess,
+-30 to -50 mV on the simulated fleet's 6S packs, made every capacity 1.5 % high). No prior enters: this is what the flight's data say of the capacity, which
+the filter's posterior is not once the prior is divided out (its information depends on the
+prior, and under load the voltage says almost nothing of the capacity: docs/fleet.md).
+
+The SOC's sigma at each end (:meth:`RestToRestCapacity.estimate`):
+
+* the polarisation still held, all of it (|V_cp + V_cs| / dOCV/dSOC): the circuit's relaxation
+  is a model, and a real pack relaxes with diffusion it does not have; at the start the
+  filter's guess of it (the pack's history before power-on is unknown);
+* the voltage sensor's offset b_v (``voltage_calibration_std_v``) only through the OCV slope's
+  change between the ends (an offset shifts both ends' SOC by b_v / slope);
+* the voltage noise of one sample;
+* apart, as *systematic* (the same on every flight of a pack, so averaging flights does not
+  reduce it): the OCV curve's error against this pack, ``ocv_error_std_v_per_cell`` (the adaptive
+  filter's b_v prior, 0.01 V per cell, "sensor offset and OCV-curve error"), at each end
+  independently. The capacity is only as good as the configured OCV curve: a pack of another
+  chemistry (the real M100's LiHV packs on the LiPo curve, found by the full-charge offset
+  check) gives none (:func:`~.pack_health.learnt_from`).
+
+A flight that drew less than ``MIN_DRAWN_FRACTION`` of the nameplate, fell less than
+``MIN_SOC_FALL`` in SOC, or has no rest before its first load (a log that starts airborne)
+or none after its last, gives no estimate.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+NAN = math.nan
+MIN_DRAWN_FRACTION = 0.10     # of the nameplate's charge
+MIN_SOC_FALL = 0.10
+
+
+@dataclass(frozen=True)
+class RestPoint:
+    """One rest sample: terminal voltage [V] and current [A], the polarisation the filter's
+    pairs hold [V], the charge counted so far [C]."""
+    voltage_v: float
+    current_a: float
+    polarization_v: float
+    charge_c: float
+
+
+class RestToRestCapacity:
+    """The rests of one filter's life (a new filter: :meth:`reset`), fed by
+    :meth:`observe` after each update of the adaptive filter."""
+
+    def __init__(self, rest_current_a: float, voltage_std_v: float, noise_std_v: float,
+                 ocv_error_std_v_per_cell: float):
+        self.rest_current_a = float(rest_current_a)
+        self.voltage_std_v = float(voltage_std_v)
+        self.noise_std_v = float(noise_std_v)
+        self.ocv_error_std_v_per_cell = float(ocv_error_std_v_per_cell)
+        self.reset()
+
+    def reset(self) -> None:
+        self.charge_c = 0.0
+        self.start: RestPoint | None = None       # the last rest sample before the first load
+        self.last_rest: RestPoint | None = None   # the latest rest sample
+        self._loaded = False
+
+    def count(self, current_a: float, dt_s: float) -> None:
+        """The charge of one prediction step (``current_a`` discharge positive)."""
+        if math.isfinite(current_a) and dt_s > 0.0:
+            self.charge_c += current_a * dt_s
+
+    def observe(self, voltage_v: float, current_a: float, ekf) -> None:
+        """One updated sample of the adaptive filter ``ekf`` (its aged circuit and charges)."""
+        if not (math.isfinite(voltage_v) and math.isfinite(current_a)):
+            return
+        if abs(current_a) >= self.rest_current_a:
+            if not self._loaded and self.start is None:
+                self.start = self.last_rest
+            self._loaded = True
+            return
+        c = ekf.aged_circuit()
+        v_cp, v_cs = c.branch_voltages_v(ekf.charge_state)
+        self.last_rest = RestPoint(float(voltage_v), float(current_a), v_cp + v_cs,
+                                   self.charge_c)
+        if not self._loaded:
+            self.start = None            # still before the first load: the latest rest
+
+    def estimate(self, circuit, nameplate_c: float) -> tuple[float, float, float] | None:
+        """(capacity [Ah], its sigma [Ah], its systematic sigma [Ah]: the OCV curve's) from
+        the rest before the first load to the latest rest after it, on ``circuit`` (the
+        configured pack: its OCV curve, its R_i); None when the flight does not show it
+        (module docstring)."""
+        a, b = self.start, self.last_rest
+        if a is None or b is None or not self._loaded or b.charge_c <= a.charge_c:
+            return None
+        drawn = b.charge_c - a.charge_c
+        if drawn < MIN_DRAWN_FRACTION * nameplate_c:
+            return None
+        ends = [_soc(circuit, a, relaxed=True), _soc(circuit, b)]
+        (s_a, slope_a), (s_b, slope_b) = ends
+        fall = s_a - s_b
+        if not fall >= MIN_SOC_FALL:
+            return None
+        var = sum((p.polarization_v / sl) ** 2 + (self.noise_std_v / sl) ** 2
+                  for p, (_, sl) in zip((a, b), ends))
+        var += (self.voltage_std_v * (1.0 / slope_a - 1.0 / slope_b)) ** 2
+        ocv_err_v = self.ocv_error_std_v_per_cell * circuit.params.cells_series
+        sys_var = ocv_err_v ** 2 * (1.0 / slope_a ** 2 + 1.0 / slope_b ** 2)
+        cap_ah = drawn / fall / 3600.0
+        return cap_ah, cap_ah * math.sqrt(var) / fall, cap_ah * math.sqrt(sys_var) / fall
+
+
+def _soc(circuit, p: RestPoint, relaxed: bool = False) -> tuple[float, float]:
+    """(SOC, dOCV/dSOC [V]) of a rest point: the OCV its voltage and polarisation give (the
+    voltage alone when the pack is taken as ``relaxed``)."""
+    ocv = p.voltage_v + p.current_a * circuit.r_i_ohm + (0.0 if relaxed else p.polarization_v)
+    soc = circuit.soc_from_rest_voltage(ocv)
+    return soc, max(circuit.ocv_slope_v(soc), 1e-3)

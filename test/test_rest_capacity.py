@@ -1,0 +1,58 @@
+"""A flight's capacity from its rests (estimation/rest_capacity.py): what pack health counts
+per flight. Truth: the estimator's circuit aged (k_c, k_r, slow pair 0.8 k_r), as
+bench/fleet_sim flies it -- a sanity check of the arithmetic, not evidence about real packs."""
+import math
+
+import numpy as np
+import pytest
+
+from uav_prop_model.battery.circuit import BatteryCircuit
+from uav_prop_model.bench import fleet_sim as fs
+from uav_prop_model.estimation import EstimatorProcessor
+from uav_prop_model.estimation.pack_health import learnt_from
+from uav_prop_model.estimation.samples import BatterySample
+
+PACK = {"pack_cells_series": 6, "pack_capacity_ah": 4.5}
+
+
+def _fly(kc, kr, seed, rest_before_s=20.0, rest_after_s=90.0, air_s=600.0, soc0=0.95):
+    """One fleet_sim-like flight (17 A hover with variations) into a fresh processor."""
+    proc = EstimatorProcessor(dict(PACK))
+    c = BatteryCircuit(proc.filter.params.aged(kc, kr, 0.8 * kr))
+    rng = np.random.default_rng(seed)
+    x = c.initial_state(soc0)
+    air_s = min(air_s, (soc0 - 0.25) * kc * 4.5 * 3600.0 / 17.0)
+    for k in range(int((rest_before_s + air_s + rest_after_s) / fs.DT_S)):
+        t = k * fs.DT_S
+        flying = rest_before_s <= t < rest_before_s + air_s
+        i = fs._current(t - rest_before_s, 17.0, rng) if flying else 0.2
+        v = c.terminal_voltage_v(x, i) + rng.normal(0.0, 0.01)
+        proc.on_battery(BatterySample(fs.T0_S + t, float(v), -float(i + rng.normal(0, 0.1))),
+                        fs.T0_S + t)
+        x = c.step(x, i, fs.DT_S)
+    return proc, learnt_from(proc.filter, "P", "f", fs.T0_S)
+
+
+@pytest.mark.parametrize("kc, kr", [(0.70, 2.9), (0.95, 1.5), (1.0, 1.0)])
+def test_the_capacity_between_the_rests_is_the_pack_s(kc, kr):
+    """The aged, high-resistance pack is the case the prior division got wrong: its flight
+    said nothing (None) or 0.5-1 sigma low on every flight (docs/fleet.md)."""
+    _, est = _fly(kc, kr, seed=3)
+    lik = est.capacity_likelihood()
+    assert lik is not None
+    mean, sigma = lik
+    assert (mean, sigma) == (est.capacity_rest_ah, est.capacity_rest_sigma_ah)
+    assert abs(mean - kc * 4.5) <= 2.0 * sigma, (mean, sigma)
+    assert sigma <= 0.2 * kc * 4.5       # it says something of the capacity
+
+
+def test_no_rest_before_the_load_no_estimate():
+    """A log that starts airborne has no rest before the load: the flight falls back to the
+    posterior with the prior divided out."""
+    _, est = _fly(0.9, 1.2, seed=4, rest_before_s=0.0)
+    assert math.isnan(est.capacity_rest_ah)
+
+
+def test_too_little_drawn_no_estimate():
+    _, est = _fly(0.9, 1.2, seed=5, air_s=40.0)
+    assert math.isnan(est.capacity_rest_ah)
