@@ -10,9 +10,11 @@ landing (the aged circuit at the learnt scales, its charges), so a rest that has
 relaxed is corrected by the circuit. Before the first load the pack is taken as relaxed
 (V_cp + V_cs = 0: a pack rests between its charge and its flight, and the filter's pairs
 there are only its first guess, split from one rest voltage against the SOC; that guess,
--30 to -50 mV on the simulated fleet's 6S packs, made every capacity 1.5 % high). No prior enters: this is what the flight's data say of the capacity, which
-the filter's posterior is not once the prior is divided out (its information depends on the
-prior, and under load the voltage says almost nothing of the capacity: docs/fleet.md).
+-30 to -50 mV on the simulated fleet's 6S packs, made every capacity 1.5 % high).
+
+No prior enters: this is what the flight's data say of the capacity, which the filter's
+posterior is not once the prior is divided out (its information depends on the prior, and
+under load the voltage says almost nothing of the capacity: docs/fleet.md).
 
 The SOC's sigma at each end (:meth:`RestToRestCapacity.estimate`):
 
@@ -23,11 +25,12 @@ The SOC's sigma at each end (:meth:`RestToRestCapacity.estimate`):
   change between the ends (an offset shifts both ends' SOC by b_v / slope);
 * the voltage noise of one sample;
 * apart, as *systematic* (the same on every flight of a pack, so averaging flights does not
-  reduce it): the OCV curve's error against this pack, ``ocv_error_std_v_per_cell`` (the adaptive
-  filter's b_v prior, 0.01 V per cell, "sensor offset and OCV-curve error"), at each end
-  independently. The capacity is only as good as the configured OCV curve: a pack of another
-  chemistry (the real M100's LiHV packs on the LiPo curve, found by the full-charge offset
-  check) gives none (:func:`~.pack_health.learnt_from`).
+  reduce it): the OCV curve's error against this pack, ``ocv_error_std_v_per_cell`` (the
+  adaptive filter's b_v prior, 0.01 V per cell, "sensor offset and OCV-curve error"), at each
+  end independently. The capacity is only as good as the configured OCV curve: a pack charged
+  above the configured chemistry's full (7 of the 21 real M100 flights start at 4.29 V per cell
+  on the LiPo curve's 4.2), found by the full-charge offset check, gives none
+  (:func:`~.pack_health.learnt_from`).
 
 A flight that drew less than ``MIN_DRAWN_FRACTION`` of the nameplate, fell less than
 ``MIN_SOC_FALL`` in SOC, or has no rest before its first load (a log that starts airborne)
@@ -81,7 +84,7 @@ class RestToRestCapacity:
         if not (math.isfinite(voltage_v) and math.isfinite(current_a)):
             return
         if abs(current_a) >= self.rest_current_a:
-            if not self._loaded and self.start is None:
+            if not self._loaded:          # the take-off: the rest before it is the start
                 self.start = self.last_rest
             self._loaded = True
             return
@@ -89,8 +92,6 @@ class RestToRestCapacity:
         v_cp, v_cs = c.branch_voltages_v(ekf.charge_state)
         self.last_rest = RestPoint(float(voltage_v), float(current_a), v_cp + v_cs,
                                    self.charge_c)
-        if not self._loaded:
-            self.start = None            # still before the first load: the latest rest
 
     def estimate(self, circuit, nameplate_c: float) -> tuple[float, float, float] | None:
         """(capacity [Ah], its sigma [Ah], its systematic sigma [Ah]: the OCV curve's) from
