@@ -48,12 +48,19 @@ MIN_SOC_FALL = 0.10
 
 @dataclass(frozen=True)
 class RestPoint:
-    """One rest sample: terminal voltage [V] and current [A], the polarisation the filter's
-    pairs hold [V], the charge counted so far [C]."""
+    """One rest sample: terminal voltage [V] and current [A], the charge counted so far [C],
+    and the filter's aged circuit and charges then, of which the polarisation its pairs hold
+    is computed only for the two rests used (:attr:`polarization_v`)."""
     voltage_v: float
     current_a: float
-    polarization_v: float
     charge_c: float
+    circuit: object
+    charges: tuple
+
+    @property
+    def polarization_v(self) -> float:
+        v_cp, v_cs = self.circuit.branch_voltages_v(self.charges)
+        return v_cp + v_cs
 
 
 class RestToRestCapacity:
@@ -88,10 +95,8 @@ class RestToRestCapacity:
                 self.start = self.last_rest
             self._loaded = True
             return
-        c = ekf.aged_circuit()
-        v_cp, v_cs = c.branch_voltages_v(ekf.charge_state)
-        self.last_rest = RestPoint(float(voltage_v), float(current_a), v_cp + v_cs,
-                                   self.charge_c)
+        self.last_rest = RestPoint(float(voltage_v), float(current_a), self.charge_c,
+                                   ekf.aged_circuit(), ekf.charge_state)
 
     def estimate(self, circuit, nameplate_c: float) -> tuple[float, float, float] | None:
         """(capacity [Ah], its sigma [Ah], its systematic sigma [Ah]: the OCV curve's) from

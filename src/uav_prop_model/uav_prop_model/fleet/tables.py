@@ -4,8 +4,9 @@
   error, pack id and its source, aircraft and pack assumed, the realdata metrics, the learnt
   pack ``pack_*``, wall time, worker memory);
 * ``pack_history.parquet``: one row per flight of a known pack: the learnt capacity and
-  resistance with their sigma, what the flight's own data said of them (the prior divided out:
-  ``estimation.pack_health.flight_likelihood``; NaN where it said nothing);
+  resistance with their sigma, what the flight's own data said of them (the capacity from the
+  flight's rests, else the prior divided out: ``estimation.pack_health.FlightPackEstimate.
+  capacity_likelihood``; NaN where it said nothing);
 * ``packs.parquet``: one row per pack: capacity and resistance now with sigma, their trends per
   flight with sigma and direction, the replace verdict and its reasons, the caveats
   (``estimation.pack_health.REPLACE_RULE``);
