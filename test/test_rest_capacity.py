@@ -1,6 +1,7 @@
 """A flight's capacity from its rests (estimation/rest_capacity.py): what pack health counts
 per flight. Truth: the estimator's circuit aged (k_c, k_r, slow pair 0.8 k_r), as
 bench/fleet_sim flies it -- a sanity check of the arithmetic, not evidence about real packs."""
+import json
 import math
 
 import numpy as np
@@ -56,3 +57,48 @@ def test_no_rest_before_the_load_no_estimate():
 def test_too_little_drawn_no_estimate():
     _, est = _fly(0.9, 1.2, seed=5, air_s=40.0)
     assert math.isnan(est.capacity_rest_ah)
+
+
+def test_a_restart_in_flight_keeps_the_rest_before_take_off(tmp_path):
+    """The state file carries the rests: a node restarted mid-flight (resumed from its state
+    file) still has the rest before take-off, so the flight's capacity is from its rests, as
+    the same flight without the restart, not the prior division (issue 25: on board)."""
+    state = tmp_path / "state.json"
+    clock = [1000.0]
+    params = dict(PACK, state_file=str(state), state_save_period_s=1.0)
+    kc, kr, seed = 0.8, 1.8, 6
+    c = BatteryCircuit(EstimatorProcessor(dict(PACK)).filter.params.aged(kc, kr, 0.8 * kr))
+    rng = np.random.default_rng(seed)
+    x = c.initial_state(0.95)
+    proc, restarted = EstimatorProcessor(params, wall_clock=lambda: clock[0]), False
+    rest_before_s, air_s, rest_after_s = 20.0, 500.0, 90.0
+    for k in range(int((rest_before_s + air_s + rest_after_s) / fs.DT_S)):
+        t = k * fs.DT_S
+        if not restarted and t >= rest_before_s + 250.0:     # killed mid-flight, restarted
+            clock[0] += 2.0
+            proc, restarted = EstimatorProcessor(params, wall_clock=lambda: clock[0]), True
+            assert proc.resumed
+        clock[0] += fs.DT_S
+        flying = rest_before_s <= t < rest_before_s + air_s
+        i = fs._current(t - rest_before_s, 17.0, rng) if flying else 0.2
+        v = c.terminal_voltage_v(x, i) + rng.normal(0.0, 0.01)
+        proc.on_battery(BatterySample(fs.T0_S + t, float(v), -float(i + rng.normal(0, 0.1))),
+                        fs.T0_S + t)
+        x = c.step(x, i, fs.DT_S)
+    est = learnt_from(proc.filter, "P", "f", fs.T0_S)
+    assert math.isfinite(est.capacity_rest_ah), "the rest before take-off was lost"
+    assert abs(est.capacity_rest_ah - kc * 4.5) <= 2.0 * est.capacity_rest_sigma_ah
+
+
+def test_the_rests_round_trip_and_a_bad_section_leaves_none():
+    proc, est = _fly(0.9, 1.2, seed=7)
+    rests = proc.filter.rests
+    state = rests.get_state()
+    again = proc.filter._new_rests()
+    again.set_state(json.loads(json.dumps(state)))
+    assert again.estimate(proc.filter.circuit, proc.filter.circuit.capacity_c) == \
+        rests.estimate(proc.filter.circuit, proc.filter.circuit.capacity_c)
+    for bad in (None, [], {"charge_c": "x"}, dict(state, start=[1, 2]),
+                dict(state, last_rest=[1, 2, 3, [1, 1], [0, 0, 0]])):
+        again.set_state(bad)
+        assert again.start is None and again.last_rest is None and again.charge_c == 0.0

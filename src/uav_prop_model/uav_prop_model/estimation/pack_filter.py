@@ -369,12 +369,13 @@ class PackFilter:
                                  "capacity_scale": self.capacity_ah / self.capacity_nominal_ah,
                                  "resistance_scale": self.resistance_scale},
                         extra={"power": power_state, "updates": e.n_updates,
-                               "rejected": e.n_rejected,
+                               "rejected": e.n_rejected, "rests": self.rests.get_state(),
                                **({"calibration": e.calibration.get_state()} if self.adaptive
                                   else {"uncertainty": e.uncertainty_state()})})
 
     def set_state(self, snap: Snapshot) -> str:
         """Resume from a snapshot; '' or why the fixed filter's uncertainty was not restored."""
+        self.rests.set_state(snap.extra.get("rests"))
         if self.adaptive:
             ad = snap.adapted
             x = list(snap.x)

@@ -41,6 +41,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..battery.circuit import aged_circuit
+
 NAN = math.nan
 MIN_DRAWN_FRACTION = 0.10     # of the nameplate's charge
 MIN_SOC_FALL = 0.10
@@ -49,18 +51,33 @@ MIN_SOC_FALL = 0.10
 @dataclass(frozen=True)
 class RestPoint:
     """One rest sample: terminal voltage [V] and current [A], the charge counted so far [C],
-    and the filter's aged circuit and charges then, of which the polarisation its pairs hold
-    is computed only for the two rests used (:attr:`polarization_v`)."""
+    and the filter's scales (k_c, k_r, k_s, rounded as its aged circuit is) and charges
+    then, of which the polarisation its pairs hold is computed only for the two rests used
+    (:meth:`polarization_v`). Plain numbers: the state file carries it (:meth:`as_list`)."""
     voltage_v: float
     current_a: float
     charge_c: float
-    circuit: object
+    scales: tuple
     charges: tuple
 
-    @property
-    def polarization_v(self) -> float:
-        v_cp, v_cs = self.circuit.branch_voltages_v(self.charges)
+    def polarization_v(self, params) -> float:
+        """V_cp + V_cs [V] the pairs hold, on the configured pack ``params`` aged by the
+        scales."""
+        v_cp, v_cs = aged_circuit(params, *self.scales).branch_voltages_v(self.charges)
         return v_cp + v_cs
+
+    def as_list(self) -> list:
+        return [self.voltage_v, self.current_a, self.charge_c, list(self.scales),
+                list(self.charges)]
+
+    @classmethod
+    def from_list(cls, vals) -> "RestPoint":
+        """From :meth:`as_list`; ValueError/TypeError when it does not parse."""
+        v, i, q, scales, charges = vals
+        scales, charges = tuple(float(a) for a in scales), tuple(float(a) for a in charges)
+        if len(scales) != 3 or len(charges) != 3:
+            raise ValueError(f"rest point {vals!r}: 3 scales and 3 charges expected")
+        return cls(float(v), float(i), float(q), scales, charges)
 
 
 class RestToRestCapacity:
@@ -95,8 +112,31 @@ class RestToRestCapacity:
                 self.start = self.last_rest
             self._loaded = True
             return
+        scales = (ekf.capacity_scale, ekf.resistance_scale, ekf.slow_resistance_scale)
         self.last_rest = RestPoint(float(voltage_v), float(current_a), self.charge_c,
-                                   ekf.aged_circuit(), ekf.charge_state)
+                                   tuple(round(float(k), 3) for k in scales),
+                                   ekf.charge_state)
+
+    def get_state(self) -> dict:
+        """What the state file carries (a restart in flight keeps the rest before take-off)."""
+        return {"charge_c": self.charge_c, "loaded": self._loaded,
+                "start": self.start.as_list() if self.start else None,
+                "last_rest": self.last_rest.as_list() if self.last_rest else None}
+
+    def set_state(self, state) -> None:
+        """From :meth:`get_state`; a section that does not parse leaves it reset (the flight
+        then has no rest-to-rest capacity, as a log that starts airborne)."""
+        self.reset()
+        if not isinstance(state, dict):
+            return
+        try:
+            start, last = (RestPoint.from_list(state[k]) if state.get(k) is not None else None
+                           for k in ("start", "last_rest"))
+            charge, loaded = float(state["charge_c"]), bool(state["loaded"])
+        except (KeyError, TypeError, ValueError):
+            return
+        if math.isfinite(charge):
+            self.start, self.last_rest, self.charge_c, self._loaded = start, last, charge, loaded
 
     def estimate(self, circuit, nameplate_c: float) -> tuple[float, float, float] | None:
         """(capacity [Ah], its sigma [Ah], its systematic sigma [Ah]: the OCV curve's) from
@@ -114,7 +154,7 @@ class RestToRestCapacity:
         fall = s_a - s_b
         if not fall >= MIN_SOC_FALL:
             return None
-        var = sum((p.polarization_v / sl) ** 2 + (self.noise_std_v / sl) ** 2
+        var = sum((p.polarization_v(circuit.params) / sl) ** 2 + (self.noise_std_v / sl) ** 2
                   for p, (_, sl) in zip((a, b), ends))
         var += (self.voltage_std_v * (1.0 / slope_a - 1.0 / slope_b)) ** 2
         ocv_err_v = self.ocv_error_std_v_per_cell * circuit.params.cells_series
@@ -126,6 +166,7 @@ class RestToRestCapacity:
 def _soc(circuit, p: RestPoint, relaxed: bool = False) -> tuple[float, float]:
     """(SOC, dOCV/dSOC [V]) of a rest point: the OCV its voltage and polarisation give (the
     voltage alone when the pack is taken as ``relaxed``)."""
-    ocv = p.voltage_v + p.current_a * circuit.r_i_ohm + (0.0 if relaxed else p.polarization_v)
+    ocv = p.voltage_v + p.current_a * circuit.r_i_ohm + \
+        (0.0 if relaxed else p.polarization_v(circuit.params))
     soc = circuit.soc_from_rest_voltage(ocv)
     return soc, max(circuit.ocv_slope_v(soc), 1e-3)
