@@ -202,7 +202,7 @@ estimator_node:
     measurement_noise_max_v: 0.3
     # 1-sigma error of the circuit's load sag I x R_DC, relative (temperature, diffusion the circuit does not have); adds to the voltage noise under load [-]; allowed [0, 10]
     load_model_sigma_rel: 0.2
-    # calibration check: a learnt k_c more than this from 1 (and 3 of its sigmas) contradicts the nameplate: below, an aged pack or a wrong label (named); above, more charge than the pack holds -- a current sensor reading high or a voltage offset or drift (named, and the voltage's calibration fault held in the SOC sigma) [-]; allowed [0.01, 1]
+    # calibration check: a learnt k_c more than this from 1 (and the flight's data alone 3 sigmas from 1) contradicts the nameplate: below, an aged pack or a wrong label (named); above, more charge than the pack holds -- a current sensor reading high or a voltage offset or drift (named, and the voltage's calibration fault held in the SOC sigma) [-]; allowed [0.01, 1]
     capacity_scale_plausible_rel: 0.15
     # calibration check: window of the voltage-drift test (the SOC estimate against the charge drawn over it) [s]; allowed [5, 3600] s
     drift_window_s: 60.0

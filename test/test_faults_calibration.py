@@ -74,7 +74,8 @@ def test_voltage_drift_is_detected_not_absorbed():
     run = Run().fly(1500.0, _drift)
     flag = first_flag(run.rows, 60.0, "voltage")
     assert flag is not None, "the drift is never flagged"
-    assert flag.t - 60.0 <= 120.0, flag
+    assert flag.t - 60.0 <= 80.0, flag      # 65 s (as a capacity 1.21x); 105.5 s before the
+    #                                         data-alone test (calibration.CalibrationCheck._data_z)
     later = after(run.rows, flag.t)
     assert all(r.status != OK for r in later), "status OK again after the drift was found"
     res = judge("drift", run.rows, 60.0, 0.0)
@@ -85,8 +86,8 @@ def test_voltage_drift_is_detected_not_absorbed():
     assert "drift" in faults_message(run)
 
 
-@pytest.mark.parametrize("dv", [0.3, -0.3])
-def test_voltage_offset_found_as_the_charge_is_drawn(dv):
+@pytest.mark.parametrize("dv, named_by_s", [(0.3, 400.0), (-0.3, 750.0)])
+def test_voltage_offset_found_as_the_charge_is_drawn(dv, named_by_s):
     """+/-0.3 V on a pack at 70 % (main: never flagged, 1677 / 1406 valid OK outputs beyond
     4 sigma). The offset reads as another SOC at the first voltage and cannot be told apart
     from it then; as the charge is drawn the OCV curve's shape makes the learnt capacity more
@@ -96,10 +97,28 @@ def test_voltage_offset_found_as_the_charge_is_drawn(dv):
     flag = next((r for r in run.rows if r.status != OK and ("calibration" in r.text or
                                                              "voltage drift" in r.text)), None)
     assert flag is not None, "the offset is never flagged"
-    assert flag.t <= 750.0, flag
+    assert flag.t <= named_by_s, flag    # +0.3 V: 318 s (514.5 s with the posterior's own z)
     later = after(run.rows, flag.t)
     assert ok_beyond(later, 2.0) == 0
     assert all(abs(r.soc - r.truth) <= 3.0 * r.soc_std for r in later)
+
+
+@pytest.mark.parametrize("kc, sigma, named", [(1.25, 0.086, True), (1.25, 0.145, False),
+                                               (0.80, 0.05, True), (0.80, 0.14, False)])
+def test_the_capacity_tests_count_the_data_not_the_prior(kc, sigma, named):
+    """The capacity against the nameplate is judged on the flight's data alone (the prior
+    1 +/- 0.15 divided out): a posterior 1.25 +/- 0.086 (the +0.3 V offset at 500 s) is
+    only 2.9 of its own sigmas from the prior it was shrunk towards, but the data put it 3.3
+    sigma out; the same k_c at nearly the prior's sigma is the prior speaking, not the data."""
+    from uav_prop_model.battery.chemistry import BatteryParams
+    from uav_prop_model.battery.circuit import BatteryCircuit
+    from uav_prop_model.filters.adaptive_settings import AdaptiveConfig
+    from uav_prop_model.filters.calibration import CalibrationCheck
+
+    check = CalibrationCheck(AdaptiveConfig(), BatteryCircuit(BatteryParams.from_yaml()))
+    check.observe(0.6, 0.02, kc, sigma)
+    assert bool(check.reason) == named, check.reason
+    assert check.voltage_suspect == (named and kc > 1.0)
 
 
 def test_nominal_flight_stays_valid_and_unflagged():

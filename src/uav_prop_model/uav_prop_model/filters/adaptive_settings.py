@@ -61,8 +61,8 @@ class AdaptiveConfig:
         "the circuit does not have); adds to the voltage noise under load", "-", 0.0, 10.0)
 
     capacity_scale_plausible_rel: float = setting(
-        0.15, "calibration check: a learnt k_c more than this from 1 (and 3 of its sigmas) "
-        "contradicts the nameplate: below, an aged pack or a wrong label (named); above, more "
+        0.15, "calibration check: a learnt k_c more than this from 1 (and the flight's data "
+        "alone 3 sigmas from 1) contradicts the nameplate: below, an aged pack or a wrong label (named); above, more "
         "charge than the pack holds -- a current sensor reading high or a voltage offset or "
         "drift (named, and the voltage's calibration fault held in the SOC sigma)", "-",
         0.01, 1.0)

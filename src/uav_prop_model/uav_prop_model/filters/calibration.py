@@ -15,11 +15,12 @@ the data can contradict is checked here, on the filter's state after every updat
   latched until the filter starts over -- a resume from the state file keeps it; status
   DEGRADED, the ``faults`` diagnostic names it):
 
-  - **capacity below the nameplate**: k_c < 1 - ``capacity_scale_plausible_rel`` by more than 3
-    of its sigmas: an aged pack or a wrong label (or a current sensor reading low). The SOC
-    sigma needs nothing more: k_c is a state, its uncertainty is in P.
-  - **more charge than the pack holds**: k_c > 1 + ``capacity_scale_plausible_rel`` by 3 sigma,
-    or k_c at its clip: a current sensor reading high -- or a voltage offset or drift, which the
+  - **capacity below the nameplate**: k_c < 1 - ``capacity_scale_plausible_rel`` and the
+    flight's data alone 3 sigma below 1 (:meth:`CalibrationCheck._data_z`): an aged pack or a
+    wrong label (or a current sensor reading low). The SOC sigma needs nothing more: k_c is a
+    state, its uncertainty is in P.
+  - **more charge than the pack holds**: k_c > 1 + ``capacity_scale_plausible_rel`` and the
+    data 3 sigma above 1, or k_c at its clip: a current sensor reading high -- or a voltage offset or drift, which the
     voltage cannot tell from a SOC (an offset of 0.3 V at 70 % reads as 83 % and then as a
     larger capacity). Which one, the data of one flight does not say, so from then on the SOC
     sigma holds a voltage calibration fault of ``calibration_fault_voltage_rel`` x the pack's
@@ -40,6 +41,10 @@ from collections import deque
 __all__ = ["CalibrationCheck", "resistance_mismatch"]
 
 CONVERGED_SOC_SIGMA = 0.05   # the drift test starts once P's SOC sigma is below this [-]
+# the capacity tests judge the data alone once they carry at least a quarter of the prior's
+# information: dividing the prior out multiplies the posterior's z by sqrt(1 + info0/info),
+# at most sqrt(5) there, so the posterior must itself stand >= 1.34 sigma from 1
+DATA_MIN_INFORMATION = 0.25
 
 
 def resistance_mismatch(a, mon, kr: float, ks: float) -> None:
@@ -114,16 +119,35 @@ class CalibrationCheck:
         lim = a.capacity_scale_plausible_rel
         z = (kc - 1.0) / max(kc_sigma, 1e-9)
         clipped = kc >= a.capacity_scale_max - 1e-6 or kc <= a.capacity_scale_min + 1e-6
-        if not self.voltage_suspect and (clipped or (kc > 1.0 + lim and z > 3.0)):
+        if not self.voltage_suspect and (clipped or (kc > 1.0 + lim and
+                                                     self._data_z(kc, kc_sigma) > 3.0)):
             self._flag(f"calibration: usable capacity {kc:.2f}x the nameplate "
                        f"(+/- {kc_sigma:.2f}{', at its clip' if clipped else ''}): more charge "
                        "than the pack holds -- current sensor reading high, or a voltage "
                        "offset/drift (SOC sigma holds a voltage calibration fault)", True)
-        elif not self.reason and kc < 1.0 - lim and z < -3.0:
+        elif not self.reason and kc < 1.0 - lim and self._data_z(kc, kc_sigma) < -3.0:
             self._flag(f"calibration: usable capacity {kc:.2f}x the nameplate "
                        f"(+/- {kc_sigma:.2f}): an aged pack or a wrong nameplate (or the "
                        "current reads low)", False)
         self._drift(soc, soc_sigma)
+
+    def _data_z(self, kc: float, kc_sigma: float) -> float:
+        """How many sigmas the flight's data alone put k_c from the nameplate's 1: the
+        posterior with the prior 1 +/- initial_capacity_scale_sigma divided out. The
+        posterior's own (k_c - 1) / sigma is shrunk towards that prior, which is the null
+        tested, so it understated the evidence: a +0.3 V offset at 70 % was named after 514 s
+        at a posterior 1.25 +/- 0.086 (2.9 sigma) that the data alone put 3.3 sigma out;
+        now after 318 s (docs/adaptive_filter.md). 0 until the data carry a quarter of the
+        prior's information (``DATA_MIN_INFORMATION``): a posterior that moved far with its
+        sigma still near the prior's (k_c pulled through its correlation with the SOC while
+        the filter converges) would divide out into a large, spurious z."""
+        p0 = self.a.initial_capacity_scale_sigma
+        info0 = 1.0 / (p0 * p0)
+        info = 1.0 / max(kc_sigma, 1e-9) ** 2 - info0
+        if info < DATA_MIN_INFORMATION * info0:
+            return 0.0
+        mean = (kc / max(kc_sigma, 1e-9) ** 2 - info0) / info
+        return (mean - 1.0) * math.sqrt(info)
 
     def _drift(self, soc: float, soc_sigma: float) -> None:
         """The drift test of the module docstring on the once-a-second history."""
