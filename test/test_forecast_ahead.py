@@ -375,6 +375,27 @@ def test_counterfactual_cruise_replaces_only_the_dash():
         cruise_instead_of_dash({**prof, "airspeed_mps": np.full_like(t, 14.0)})
 
 
+def test_the_oracle_tells_a_no_plan_miss_of_the_load_from_the_battery():
+    """On the sprints mission the battery state discharged at the truth's mean power ahead
+    (an oracle, bench/plan_aware.py) gives the time to reserve within a few percent, so the
+    learnt forecast's 17 % is its load's (four sprints, none after the last: the past is not
+    the future). An oracle at the forecast's own load would give the learnt error."""
+    from uav_prop_model.battery.chemistry import BatteryParams
+    from uav_prop_model.bench.plan_aware import LEARNT_EST, run_forecasts
+    from uav_prop_model.bench.scenarios import mission_profile, plan_scenarios
+    from uav_prop_model.bench.settings import load_bench_config
+    from uav_prop_model.filters import EstimatorConfig
+    from uav_prop_model.propulsion.powertrain import Powertrain
+
+    scn = next(s for s in plan_scenarios() if s.name == "sprints_nominal")
+    bs, adaptive, _ = load_bench_config()
+    r = run_forecasts(scn, BatteryParams.from_yaml(), mission_profile(scn.mission), bs,
+                      EstimatorConfig.from_yaml(), adaptive, Powertrain.from_config(),
+                      with_pnr=False)[LEARNT_EST]
+    assert r["oracle_err_median"] < 0.03, r
+    assert r["endurance_err_median"] > 0.10 and r["load_err_median"] > 0.10, r
+
+
 def test_phase_summary_splits_the_forecasts_at_the_change():
     from uav_prop_model.bench.no_plan_limit import phase_summary
 

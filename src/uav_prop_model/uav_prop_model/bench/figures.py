@@ -161,8 +161,9 @@ def targets_table(res: dict) -> str:
          met("endurance_vs_px4_ok"), SEEDED),
         (f">= {tg['cpu_vs_ukf_factor_min']:g}x less CPU than ProgPy's UKF at equal or better "
          f"SOC RMSE", met("cpu_vs_ukf_ok"), "last digit ±3 (CPU times)"),
-        (f"`ekf_us` <= {tg['ekf_us_max']:g}", f"fixed {sp['ekf_us']:.1f} us, adaptive "
-         f"{sp['ekf_adaptive_us']:.1f} us: {yes[bool(ass['speed']['ekf_us_ok'])]}", SPEED),
+        (f"`ekf_us` <= {tg['ekf_us_max']:g} (the default, adaptive filter)",
+         f"adaptive {sp['ekf_adaptive_us']:.1f} us: {yes[bool(ass['speed']['ekf_us_ok'])]}; "
+         f"fixed {sp['ekf_us']:.1f} us", SPEED),
         (f"`solve_us` <= {tg['solve_us_max']:g}",
          f"{sp['solve_us']:.1f} us: {yes[bool(ass['speed']['solve_us_ok'])]}", SPEED),
         (f"`mission_x_realtime` >= {tg['mission_x_realtime_min']:g}",

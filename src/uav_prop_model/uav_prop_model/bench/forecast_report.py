@@ -66,9 +66,12 @@ def _targets(res: dict, scns: list[str]) -> list[str]:
     learnt = {s: figure(res, s, LEARNT_EST, "endurance_err_median") for s in scns}
     over = {s: v for s, v in learnt.items() if not v <= T["no_plan_median_every"]}
     rows.append(("no plan, every scenario: median <= 10 % (issue 24; except a load change "
-                 "no one could foresee: `no_plan_limit` for the dynamic return)",
+                 "no one could foresee: `no_plan_limit` for the dynamic return; each miss "
+                 "with the same discharge at the truth's mean power ahead, an oracle: `load` "
+                 "when that is within 10 %, else `battery`)",
                  f"{len(learnt) - len(over)}/{len(learnt)}; above: " + (", ".join(
-                     f"{s} {percent(v)}" for s, v in over.items()) or "none"), not over))
+                     f"{s} {percent(v)} ({_cause(res, s, T['no_plan_median_every'])})"
+                     for s, v in over.items()) or "none"), not over))
     for est in (PLAN_EST, PLAN_FIXED_EST):
         land = {s: figure(res, s, est, "landing_soc_err") for s in scns}
         land = {s: v for s, v in land.items() if math.isfinite(v)}
@@ -203,3 +206,14 @@ def _load_candidates(res: dict, scns: list[str]) -> list[str]:
                  "on both): `python -m uav_prop_model.bench.no_plan_limit`.")
         L.append("")
     return L
+
+
+def _cause(res: dict, scn: str, limit: float) -> str:
+    """A no-plan miss's cause: the learnt load (the oracle at the truth's mean power ahead
+    within ``limit``) or the battery estimate; the learnt load's error against that power."""
+    oracle = figure(res, scn, LEARNT_EST, "oracle_err_median")
+    load = figure(res, scn, LEARNT_EST, "load_err_median")
+    if not math.isfinite(oracle):
+        return "oracle n/a"
+    return (f"{'load' if oracle <= limit else 'battery'}: oracle {percent(oracle)}, "
+            f"load off by {percent(load)}")

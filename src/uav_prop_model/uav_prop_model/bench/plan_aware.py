@@ -20,7 +20,8 @@ ForecastProcessor` exactly as the estimator node calls it:
   constant-power discharge at each, the present power where a candidate is not known yet,
   as the processor does; ``present_power`` = level flight at the present airspeed and
   altitude + the bias, the node's forecast before issue 13), which is how
-  ``no_plan_forecast`` was chosen (the lowest median over the scenarios).
+  ``no_plan_forecast`` was chosen (the lowest median over the scenarios); ``oracle_err_median``
+  at the truth's mean power to its reserve, ``load_err_median`` |learnt load / it - 1|.
 
 Metrics, at the evaluation points of the other estimators (every 10 s from 5 min while >= 60 s
 remain): ``endurance_err_median``/``_p90`` (|predicted - true| / true time to the truth's
@@ -143,6 +144,7 @@ class _ForecastFlight:
                            "land": [], "pnr": [], "ms": [], "reached": []}
                     for name, _, _, _ in self.runs}
         self.cand = {name: [] for name in (*LOAD_FORECASTS, "present_power")}
+        self.oracle: list = []      # (oracle's error, the learnt load's)
         self.last_leg = -1
         self.soc_est = {k: np.empty(self.n) for k in self.filters}
 
@@ -194,6 +196,7 @@ class _ForecastFlight:
                     "mean_power_w": float(np.mean(self.p_true[k:k_res + 1]))})
             self._record(r, o, t, true_rem)
         self._score_candidates(bats["adaptive"], kk, true_rem)
+        self._score_oracle(bats["adaptive"], k, true_rem, o.power_w)
 
     def _record(self, r: dict, o, t: float, true_rem: float) -> None:
         r["pred"].append(o.time_to_reserve_s)
@@ -226,6 +229,12 @@ class _ForecastFlight:
                 if p > 0.0 else NAN
             self.cand[name].append(abs(e - true_rem) / true_rem)
 
+    def _score_oracle(self, bat, k: int, true_rem: float, learnt_w: float) -> None:
+        """At the truth's mean power to its reserve: a miss with this right is the load's."""
+        p = float(np.mean(self.p_true[k:min(int(self.t_res / DT_S), len(self.p_true) - 1) + 1]))
+        e = endurance_quasi_steady(bat.circuit, [bat.state], p, RESERVE_SOC)[0].endurance_s
+        self.oracle.append((abs(e - true_rem) / true_rem, abs(learnt_w / p - 1.0)))
+
     def results(self, scn, bs) -> dict:
         """Metrics per forecast estimator (module docstring)."""
         n = self.n
@@ -251,6 +260,9 @@ class _ForecastFlight:
         out_all[LEARNT_EST]["load_candidates"] = {
             k: float(np.median(v)) if v else NAN for k, v in self.cand.items()}
         out_all[LEARNT_EST]["load_forecast"] = self.settings.no_plan_forecast
+        oracle, load = np.array(self.oracle or [(NAN, NAN)]).T
+        out_all[LEARNT_EST]["oracle_err_median"] = float(np.nanmedian(oracle))
+        out_all[LEARNT_EST]["load_err_median"] = float(np.nanmedian(load))
         return out_all
 
 

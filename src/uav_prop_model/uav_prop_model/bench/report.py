@@ -286,9 +286,10 @@ def targets_section(doc: dict) -> str:
                          f"{fmt(fac[len(fac) // 2], '.1f')}")
         lines.append(f"| {label} | {cells[0]} | {cells[1]} | partly |")
     ok = ass["speed"]
-    lines.append(f"| ekf_us <= 50 | {fmt(sp['ekf_us'], '.1f')} us | "
-                 f"{fmt(sp['ekf_adaptive_us'], '.1f')} us | fixed {'yes' if ok['ekf_us_ok'] else 'NO'}; "
-                 f"adaptive {'yes' if sp['ekf_adaptive_us'] <= T['ekf_us_max'] else 'NO'} |")
+    lines.append(f"| ekf_us <= {T['ekf_us_max']:g} (the default filter, adaptive) | "
+                 f"{fmt(sp['ekf_us'], '.1f')} us | {fmt(sp['ekf_adaptive_us'], '.1f')} us | "
+                 f"adaptive (default) {'yes' if ok['ekf_us_ok'] else 'NO'}; fixed "
+                 f"{'yes' if sp['ekf_us'] <= T['ekf_us_max'] else 'NO'} |")
     lines.append(f"| solve_us <= 100 | {fmt(sp['solve_us'], '.1f')} us (one powertrain solve) "
                  f"| | {'yes' if ok['solve_us_ok'] else 'NO'} |")
     lines.append(f"| mission_x_realtime >= 5000 | {fmt(sp['mission_x_realtime'], '.0f')}x via "

@@ -63,7 +63,7 @@ TARGETS = {
     "endurance_err_median_max": 0.03,
     "endurance_vs_px4_factor_min": 3.0,
     "cpu_vs_ukf_factor_min": 10.0,
-    "ekf_us_max": 50.0,
+    "ekf_us_max": 30.0,      # issue 25: the default filter's step (adapt_parameters: true)
     "solve_us_max": 100.0,
     "mission_x_realtime_min": 5000.0,
 }
@@ -331,7 +331,7 @@ def assess(results: dict, speed: dict) -> dict:
             }
         out[est] = rows
     out["speed"] = {
-        "ekf_us_ok": speed["ekf_us"] <= T["ekf_us_max"],
+        "ekf_us_ok": speed["ekf_adaptive_us"] <= T["ekf_us_max"],   # the default filter
         "solve_us_ok": speed["solve_us"] <= T["solve_us_max"],
         "mission_x_realtime_ok": speed["mission_x_realtime"] >= T["mission_x_realtime_min"],
     }
@@ -366,7 +366,9 @@ def format_table(results: dict, speed: dict) -> str:
         lines.append("")
     s = speed
     lines.append(f"speed: solve_us {s['solve_us']:.1f} (target <= 100) | ekf_us {s['ekf_us']:.1f} "
-                 f"(<= 50) | adaptive ekf_us {s['ekf_adaptive_us']:.1f} | mission_x_realtime "
+                 f"| adaptive (default) ekf_us {s['ekf_adaptive_us']:.1f} "
+                 f"(<= {TARGETS['ekf_us_max']:g}) | "
+                 "mission_x_realtime "
                  f"{s['mission_x_realtime']:.0f} (>= 5000; {s['mission_x_realtime_code_path']}) "
                  f"| BatteryEKF alone {s['mission_x_realtime_battery_ekf']:.0f}")
     return "\n".join(lines) + "\n"
