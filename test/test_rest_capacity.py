@@ -16,15 +16,25 @@ from uav_prop_model.estimation.samples import BatterySample
 PACK = {"pack_cells_series": 6, "pack_capacity_ah": 4.5}
 
 
-def _fly(kc, kr, seed, rest_before_s=20.0, rest_after_s=90.0, air_s=600.0, soc0=0.95):
-    """One fleet_sim-like flight (17 A hover with variations) into a fresh processor."""
-    proc = EstimatorProcessor(dict(PACK))
+def _fly(kc, kr, seed, rest_before_s=20.0, rest_after_s=90.0, air_s=600.0, soc0=0.95,
+         params=None, restart_at_s=None):
+    """One fleet_sim-like flight (17 A hover with variations) into a fresh processor;
+    ``restart_at_s``: the node restarted then (a new processor on ``params``, which name its
+    state file, resumed from it: 2 s down)."""
+    clock = [1000.0]
+    params = dict(PACK) if params is None else params
+    proc = EstimatorProcessor(params, wall_clock=lambda: clock[0])
     c = BatteryCircuit(proc.filter.params.aged(kc, kr, 0.8 * kr))
     rng = np.random.default_rng(seed)
     x = c.initial_state(soc0)
     air_s = min(air_s, (soc0 - 0.25) * kc * 4.5 * 3600.0 / 17.0)
     for k in range(int((rest_before_s + air_s + rest_after_s) / fs.DT_S)):
         t = k * fs.DT_S
+        if restart_at_s is not None and t >= restart_at_s:
+            clock[0] += 2.0
+            proc, restart_at_s = EstimatorProcessor(params, wall_clock=lambda: clock[0]), None
+            assert proc.resumed
+        clock[0] += fs.DT_S
         flying = rest_before_s <= t < rest_before_s + air_s
         i = fs._current(t - rest_before_s, 17.0, rng) if flying else 0.2
         v = c.terminal_voltage_v(x, i) + rng.normal(0.0, 0.01)
@@ -63,31 +73,10 @@ def test_a_restart_in_flight_keeps_the_rest_before_take_off(tmp_path):
     """The state file carries the rests: a node restarted mid-flight (resumed from its state
     file) still has the rest before take-off, so the flight's capacity is from its rests, as
     the same flight without the restart, not the prior division (issue 25: on board)."""
-    state = tmp_path / "state.json"
-    clock = [1000.0]
-    params = dict(PACK, state_file=str(state), state_save_period_s=1.0)
-    kc, kr, seed = 0.8, 1.8, 6
-    c = BatteryCircuit(EstimatorProcessor(dict(PACK)).filter.params.aged(kc, kr, 0.8 * kr))
-    rng = np.random.default_rng(seed)
-    x = c.initial_state(0.95)
-    proc, restarted = EstimatorProcessor(params, wall_clock=lambda: clock[0]), False
-    rest_before_s, air_s, rest_after_s = 20.0, 500.0, 90.0
-    for k in range(int((rest_before_s + air_s + rest_after_s) / fs.DT_S)):
-        t = k * fs.DT_S
-        if not restarted and t >= rest_before_s + 250.0:     # killed mid-flight, restarted
-            clock[0] += 2.0
-            proc, restarted = EstimatorProcessor(params, wall_clock=lambda: clock[0]), True
-            assert proc.resumed
-        clock[0] += fs.DT_S
-        flying = rest_before_s <= t < rest_before_s + air_s
-        i = fs._current(t - rest_before_s, 17.0, rng) if flying else 0.2
-        v = c.terminal_voltage_v(x, i) + rng.normal(0.0, 0.01)
-        proc.on_battery(BatterySample(fs.T0_S + t, float(v), -float(i + rng.normal(0, 0.1))),
-                        fs.T0_S + t)
-        x = c.step(x, i, fs.DT_S)
-    est = learnt_from(proc.filter, "P", "f", fs.T0_S)
+    params = dict(PACK, state_file=str(tmp_path / "state.json"), state_save_period_s=1.0)
+    _, est = _fly(0.8, 1.8, seed=6, air_s=500.0, params=params, restart_at_s=270.0)
     assert math.isfinite(est.capacity_rest_ah), "the rest before take-off was lost"
-    assert abs(est.capacity_rest_ah - kc * 4.5) <= 2.0 * est.capacity_rest_sigma_ah
+    assert abs(est.capacity_rest_ah - 0.8 * 4.5) <= 2.0 * est.capacity_rest_sigma_ah
 
 
 def test_the_rests_round_trip_and_a_bad_section_leaves_none():
