@@ -62,9 +62,10 @@ class AdaptiveConfig:
 
     capacity_scale_plausible_rel: float = setting(
         0.15, "calibration check: a learnt k_c more than this from 1 (and the flight's data "
-        "alone 3 sigmas from 1) contradicts the nameplate: below, an aged pack or a wrong label (named); above, more "
-        "charge than the pack holds -- a current sensor reading high or a voltage offset or "
-        "drift (named, and the voltage's calibration fault held in the SOC sigma)", "-",
+        "alone 3 sigmas from 1) contradicts the nameplate: below, an aged pack or a wrong "
+        "label (named); above, more charge than the pack holds -- a current sensor reading "
+        "high or a voltage offset or drift (named, and the voltage's calibration fault held "
+        "in the SOC sigma)", "-",
         0.01, 1.0)
     drift_window_s: float = setting(
         60.0, "calibration check: window of the voltage-drift test (the SOC estimate against "

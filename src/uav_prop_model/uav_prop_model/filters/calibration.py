@@ -20,11 +20,12 @@ the data can contradict is checked here, on the filter's state after every updat
     wrong label (or a current sensor reading low). The SOC sigma needs nothing more: k_c is a
     state, its uncertainty is in P.
   - **more charge than the pack holds**: k_c > 1 + ``capacity_scale_plausible_rel`` and the
-    data 3 sigma above 1, or k_c at its clip: a current sensor reading high -- or a voltage offset or drift, which the
-    voltage cannot tell from a SOC (an offset of 0.3 V at 70 % reads as 83 % and then as a
-    larger capacity). Which one, the data of one flight does not say, so from then on the SOC
-    sigma holds a voltage calibration fault of ``calibration_fault_voltage_rel`` x the pack's
-    nominal voltage as the SOC shift of the OCV curve (:meth:`CalibrationCheck.soc_sigma_floor`).
+    data 3 sigma above 1, or k_c at its clip: a current sensor reading high -- or a voltage
+    offset or drift, which the voltage cannot tell from a SOC (an offset of 0.3 V at 70 %
+    reads as 83 % and then as a larger capacity). Which one, the data of one flight does not
+    say, so from then on the SOC sigma holds a voltage calibration fault of
+    ``calibration_fault_voltage_rel`` x the pack's nominal voltage as the SOC shift of the OCV
+    curve (:meth:`CalibrationCheck.soc_sigma_floor`).
   - **voltage drift**: over ``drift_window_s`` of sustained discharge (at least
     ``drift_min_drawn_soc`` of the capacity drawn) the SOC estimate fell by less than
     ``drift_max_fall_share`` of the charge drawn (the voltage rose or held while the current
@@ -117,7 +118,6 @@ class CalibrationCheck:
         """After an update: the estimated (unclipped) SOC, P's SOC sigma, k_c and its sigma."""
         a = self.a
         lim = a.capacity_scale_plausible_rel
-        z = (kc - 1.0) / max(kc_sigma, 1e-9)
         clipped = kc >= a.capacity_scale_max - 1e-6 or kc <= a.capacity_scale_min + 1e-6
         if not self.voltage_suspect and (clipped or (kc > 1.0 + lim and
                                                      self._data_z(kc, kc_sigma) > 3.0)):
