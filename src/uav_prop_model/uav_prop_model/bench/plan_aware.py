@@ -182,21 +182,22 @@ class _ForecastFlight:
         kk = min(k, self.n_plan - 1)
         true_rem = self.t_res - t
         bats = {name: battery_estimate_of(f, self.circuit) for name, f in self.filters.items()}
+        k_res = min(int(self.t_res / DT_S), len(self.p_true) - 1)
+        p_ahead = float(np.mean(self.p_true[k:k_res + 1]))   # the truth's, to its reserve
+        outs = {}
         for name, fk, fp, _ in self.runs:
             fp.set_flight(self.v_air[kk], self.alt[kk])
             self._navigate(fp, t, kk)
             t0 = time.perf_counter()
-            o = fp.forecast(t, bats[fk], RESERVE_SOC, self.p_model[kk])
+            o = outs[name] = fp.forecast(t, bats[fk], RESERVE_SOC, self.p_model[kk])
             r = self.rec[name]
             r["ms"].append((time.perf_counter() - t0) * 1e3)
             if observe is not None:
-                k_res = min(int(self.t_res / DT_S), len(self.p_true) - 1)
-                observe(name, o, bats[fk], {
-                    "t_s": t, "remaining_s": true_rem, "soc": float(self.soc_true[k]),
-                    "mean_power_w": float(np.mean(self.p_true[k:k_res + 1]))})
+                observe(name, o, bats[fk], {"t_s": t, "remaining_s": true_rem, "mean_power_w":
+                                            p_ahead, "soc": float(self.soc_true[k])})
             self._record(r, o, t, true_rem)
         self._score_candidates(bats["adaptive"], kk, true_rem)
-        self._score_oracle(bats["adaptive"], k, true_rem, o.power_w)
+        self._score_oracle(bats["adaptive"], p_ahead, true_rem, outs[LEARNT_EST].power_w)
 
     def _record(self, r: dict, o, t: float, true_rem: float) -> None:
         r["pred"].append(o.time_to_reserve_s)
@@ -229,9 +230,8 @@ class _ForecastFlight:
                 if p > 0.0 else NAN
             self.cand[name].append(abs(e - true_rem) / true_rem)
 
-    def _score_oracle(self, bat, k: int, true_rem: float, learnt_w: float) -> None:
-        """At the truth's mean power to its reserve: a miss with this right is the load's."""
-        p = float(np.mean(self.p_true[k:min(int(self.t_res / DT_S), len(self.p_true) - 1) + 1]))
+    def _score_oracle(self, bat, p: float, true_rem: float, learnt_w: float) -> None:
+        """At the truth's mean power to its reserve p: a miss with this right is the load's."""
         e = endurance_quasi_steady(bat.circuit, [bat.state], p, RESERVE_SOC)[0].endurance_s
         self.oracle.append((abs(e - true_rem) / true_rem, abs(learnt_w / p - 1.0)))
 

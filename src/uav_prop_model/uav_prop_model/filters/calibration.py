@@ -142,11 +142,11 @@ class CalibrationCheck:
         sigma still near the prior's (k_c pulled through its correlation with the SOC while
         the filter converges) would divide out into a large, spurious z."""
         p0 = self.a.initial_capacity_scale_sigma
-        info0 = 1.0 / (p0 * p0)
-        info = 1.0 / max(kc_sigma, 1e-9) ** 2 - info0
+        info0, info_post = 1.0 / (p0 * p0), 1.0 / max(kc_sigma, 1e-9) ** 2
+        info = info_post - info0
         if info < DATA_MIN_INFORMATION * info0:
             return 0.0
-        mean = (kc / max(kc_sigma, 1e-9) ** 2 - info0) / info
+        mean = (kc * info_post - info0) / info
         return (mean - 1.0) * math.sqrt(info)
 
     def _drift(self, soc: float, soc_sigma: float) -> None:
