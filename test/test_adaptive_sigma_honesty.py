@@ -147,3 +147,40 @@ def test_rest_voltages_do_not_teach_the_bias(soc):
         P = f.covariance
         assert math.sqrt(P[5, 5]) >= 0.99 * sb0, seed
         assert math.sqrt(P[0, 0]) / c.capacity_c >= 0.9 * sb0 / c.ocv_slope_v(soc), seed
+
+
+def test_voltage_noise_does_not_walk_the_soc_along_the_bias():
+    """White voltage noise of 10 mV (the configured measurement_noise_v: a matched R) on the
+    climb400 mission from a rested 70 %: its 300 s windmilling descent at 2 A comes at SOC
+    0.3, near the knee. The iterated update re-linearised every sample at a point moved by
+    that sample's noise, so its gain was correlated with the innovation it multiplied: the
+    SOC walked 4 points low with b_v +63 mV (SOC and bias along the ridge one voltage cannot
+    separate), at sigma 0.010 (31 % of the valid outputs beyond 2 sigma, the worst at 4.1
+    sigma). A step that hardly changes the gradient is now the plain update
+    (kernel.ITERATE_MIN_SLOPE_CHANGE)."""
+    from dataclasses import replace
+
+    from uav_prop_model.bench.scenarios import (Sensors, estimator_params, mission_profile,
+                                                plan_scenarios, simulate_truth)
+    from uav_prop_model.estimation.estimator_params import PARAMS
+    from uav_prop_model.filters import EstimatorConfig
+
+    valid_std = PARAMS["max_valid_soc_std"].default
+    params = BatteryParams.from_yaml()
+    scn = replace(next(s for s in plan_scenarios() if s.name == "climb400_soc70"),
+                  sensors=Sensors(voltage_noise_v=0.01))
+    data = simulate_truth(scn, params, mission_profile(scn.mission))
+    cfg = EstimatorConfig.from_yaml()
+    assert cfg.measurement_noise_v == pytest.approx(0.01)
+    f = AdaptiveBatteryEKF(BatteryCircuit(estimator_params(scn, params)), cfg,
+                           soc0=scn.assumed_soc0)
+    z = []
+    for k, (i, v) in enumerate(zip(data["current_meas_a"].tolist(),
+                                   data["voltage_meas_v"].tolist())):
+        f.step(i, v, 0.1)
+        if k * 0.1 >= 120.0 and f.soc_sigma <= valid_std:
+            z.append(abs(f.soc - data["soc_true"][k]) / f.soc_sigma)
+    z = np.array(z)
+    assert len(z) > 10000
+    assert np.mean(z > 2.0) <= 0.10, (np.mean(z > 2.0), z.max())
+    assert z.max() < 3.0, z.max()

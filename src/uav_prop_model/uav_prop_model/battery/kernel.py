@@ -51,6 +51,10 @@ import numpy as np
 if TYPE_CHECKING:
     from .circuit import BatteryCircuit
 
+# the adaptive filter's iterated update re-linearises only a step that moves the measurement
+# gradient by at least this much (relative; :func:`adaptive_iterated_linearization`)
+ITERATE_MIN_SLOPE_CHANGE = 0.01
+
 
 def node_voltage_gradient(c: "BatteryCircuit", qb: float, qcp: float, qcs: float):
     """(V_p, H0, H1, H2): the node voltage (:meth:`.circuit.BatteryCircuit.node_voltage_of_v`)
@@ -278,13 +282,23 @@ def adaptive_iterated_linearization(c: "BatteryCircuit", x0, Pl, PH, S: float, n
     x_i = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)) up to ``n_iter`` linearisations (or until u
     moves less than 1e-9 C_max); the OCV curve bends enough that a plain update overshoots a
     30-point SOC error and turns overconfident. The final update is about the last point x_l:
-    hlin = h(x_l) + H_l (x0 - x_l)."""
+    hlin = h(x_l) + H_l (x0 - x_l).
+
+    A step that changes the gradient (H0, H1, H2) by less than ``ITERATE_MIN_SLOPE_CHANGE``
+    (relative) is the plain update, about x0: there is no linearisation error worth correcting,
+    and the iterate's gradient would depend on this sample's noise, so its gain would be
+    correlated with the innovation it multiplies -- a drift along the SOC-bias ridge
+    proportional to the noise variance (docs/adaptive_filter.md: 4 SOC points at 4 sigma near
+    the knee with 10 mV of white voltage noise)."""
     h0, h1, h2, h4 = h_row
     H, hlin = (h0, h1, h2, 0.0, h4, 1.0, 0.0), h
     xi = [a + p / S * nu for a, p in zip(x0, PH)]
     tol = 1e-9 * c.capacity_c
-    for _ in range(n_iter - 1):
+    for it in range(n_iter - 1):
         vp, g0, g1, g2 = node_voltage_gradient(c, xi[0], xi[1], xi[2])
+        if it == 0 and max(abs(g0 / h0 - 1.0), abs(g1 / h1 - 1.0),
+                           abs(g2 / h2 - 1.0)) < ITERATE_MIN_SLOPE_CHANGE:
+            break
         hi = c.terminal_voltage_of_node_v(vp, current_a, xi[4]) + xi[5]
         PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]
         Si = g0 * PHi[0] + g1 * PHi[1] + g2 * PHi[2] + h4 * PHi[4] + PHi[5] + R
