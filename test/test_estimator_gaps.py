@@ -96,6 +96,27 @@ def test_huge_forward_jump_bounded_work():
     assert proc.core.covariance_min_eigenvalue() > 0.0 or not proc.core.ekf.initialized
 
 
+
+@pytest.mark.parametrize("adapt", [True, False])
+def test_a_gap_longer_than_the_pack_keeps_the_state_finite(adapt):
+    """A forward gap of 1e6 s at 9 A held draws a hundred packs: the SOC was carried to -40,
+    where R_cp(SOC) = R_cp0 + R_cp1 exp(-15.81 SOC) overflows, and the state turned NaN
+    (hidden in the fault case by the reset the next, earlier stamp caused). The predicted
+    charge is bounded as an update's is (SOC [-0.1, 1.1]); the gap's variance says the rest."""
+    import numpy as np
+    samples = _samples(20.0)
+    proc = EstimatorMsgProcessor({"initial_soc": 0.95, "adapt_parameters": adapt})
+    for t, v, i, _ in samples:
+        proc.on_battery(_msg(t, v, i), t)
+    t_end, v_end = samples[-1][0], samples[-1][1]
+    outs = [proc.on_battery(_msg(t_end + 1e6 + k * 0.1, v_end, 7.0), t_end + 1e6 + k * 0.1)
+            for k in range(50)]
+    ekf = proc.core.ekf
+    assert np.all(np.isfinite(ekf.state)) and np.all(np.isfinite(ekf.covariance))
+    assert proc.core.internal_errors == 0
+    ends = [o.endurance for o in outs if o.endurance is not None]
+    assert ends and all(math.isfinite(e.soc) for e in ends) and not ends[0].valid
+
 def test_the_pad_is_valid_not_flying_and_nothing_invalid_says_ok():
     """Issue 27 (the pad): before arming, at 0.00 A, every output was invalid with status
     text 'ok'. Now, once the SOC is known, the pad's outputs are valid with the SOC, the

@@ -243,8 +243,14 @@ class CircuitFilter:
 
     # ---- the filterpy steps and what surrounds them -----------------------------------------
     def _predict_filterpy(self, dt_s: float) -> None:
-        """filterpy's predict (x <- ``kf.x_next``, P <- F P F^T + Q), then the SOC-sigma floor."""
+        """filterpy's predict (x <- ``kf.x_next``, P <- F P F^T + Q), q_b bounded to SOC
+        [-0.1, 1.1] as after an update (a gap predicted with a held current can draw more
+        than the pack holds: carried on, the SOC-dependent R_cp overflowed into a NaN state),
+        then the SOC-sigma floor."""
         self.kf.predict()
+        x = self.kf.x
+        if not self._qb_lo <= x[0, 0] <= self._qb_hi:
+            x[0, 0] = min(max(float(x[0, 0]), self._qb_lo), self._qb_hi)
         self._dt_last = dt_s
         self._advance_floor(dt_s)
 
