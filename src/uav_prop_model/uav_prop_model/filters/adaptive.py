@@ -69,10 +69,10 @@ bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]), with
   R_DC = k_r (R_i + R_cp(0.5)) + k_s R_s, the sag of :meth:`modelled_sag_v` (why:
   ``docs/adaptive_filter.md``); s_V learnt from the innovations (:meth:`_learn_noise`);
 * the iterated update of :func:`~uav_prop_model.battery.kernel.adaptive_iterated_linearization`
-  (``update_iterations``) and a final scalar Joseph-form update with k_c's gain held at rest and
-  u's under a flagged mismatch (:meth:`_update_joseph`; filterpy's generic vector update cost
-  two thirds of the update time here), the mismatch flag of the resistance scales
-  (``calibration.resistance_mismatch``) and the SOC it takes back (:meth:`_hold_voltage_moved_soc`).
+  (``update_iterations``; under a 1 % change of the gradient the plain update), a scalar Joseph
+  update with k_c's gain held at rest and u's under a flagged mismatch (:meth:`_update_joseph`:
+  filterpy's vector update cost 2/3 of the time), the resistance scales' mismatch flag
+  (``calibration.resistance_mismatch``), the SOC it takes back (:meth:`_hold_voltage_moved_soc`).
 
 filterpy (the core's ``kf``) holds x and P and does the covariance prediction F P F^T + Q.
 """

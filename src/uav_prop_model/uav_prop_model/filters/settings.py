@@ -18,7 +18,8 @@ What the settings do (the filter: :mod:`.core`, :mod:`.fixed`):
 * Update linearisation: ``update_iterations`` 1 = plain EKF, >1 = iterated EKF
   (Gauss-Newton on the voltage model), needed for large initial SOC errors because the OCV
   curve bends (a plain EKF overshoots a 30-point error to SOC > 1); ~2 us per extra
-  linearisation, converged updates stop after 2.
+  linearisation, converged updates stop after 2; the adaptive filter iterates only a step
+  that moves the gradient by 1 % or more (``kernel.ITERATE_MIN_SLOPE_CHANGE``).
 * Initialisation: at rest (``|I| < rest_current_threshold_a``) SOC = OCV^-1(V); otherwise the
   voltage is corrected by I*(Ri+Rs+Rcp) first; an explicit SOC overrides both. Covariance
   hygiene after every update: ``P <- (P + P^T)/2``, the q_b variance floored at
