@@ -126,3 +126,26 @@ def test_config_validation():
         AdaptiveConfig.from_mapping({"capacity_scale_min": 2.0})
     cfg = AdaptiveConfig.from_mapping({"capacity_scale_min": 0.6})
     assert cfg.capacity_scale_min == 0.6 and cfg.capacity_scale_max == 1.5
+
+
+def test_the_iteration_rule_takes_a_flat_ocv(circuit):
+    """The rule "iterate only a step that moves the gradient by 1 %" compares the gradients
+    without dividing by them: an OCV with zero slope (a flat stretch of another chemistry's
+    curve) iterates instead of raising ZeroDivisionError; a noise-size step is the plain
+    update (H and h of the prior point)."""
+    from uav_prop_model.battery.kernel import (adaptive_iterated_linearization,
+                                               node_voltage_gradient)
+    x0 = [circuit.charge_at_soc(0.5), 10.0, 50.0, 1.0, 1.0, 0.0, 1.0]
+    P = np.diag([1e4, 1.0, 1.0, 0.01, 0.01, 1e-4, 0.01])
+    vp, h0, h1, h2 = node_voltage_gradient(circuit, *x0[:3])
+    h4 = -5.0 * circuit.r_i_ohm
+    row = np.array([h0, h1, h2, 0.0, h4, 1.0, 0.0])
+    Pl, PH = P.tolist(), (P @ row).tolist()
+    S = float(row @ P @ row) + 1e-4
+    h = circuit.terminal_voltage_of_node_v(vp, 5.0, 1.0)
+    H, hlin = adaptive_iterated_linearization(circuit, x0, Pl, PH, S, 0.001, h,
+                                              (h0, h1, h2, h4), h + 0.001, 5.0, 1e-4, 5)
+    assert H == (h0, h1, h2, 0.0, h4, 1.0, 0.0) and hlin == h     # 1 mV: the plain update
+    H, _ = adaptive_iterated_linearization(circuit, x0, Pl, PH, S, 0.001, h,
+                                           (0.0, h1, h2, h4), h + 0.001, 5.0, 1e-4, 5)
+    assert H[0] != 0.0                     # a zero slope: re-linearised, no division

@@ -296,8 +296,9 @@ def adaptive_iterated_linearization(c: "BatteryCircuit", x0, Pl, PH, S: float, n
     tol = 1e-9 * c.capacity_c
     for it in range(n_iter - 1):
         vp, g0, g1, g2 = node_voltage_gradient(c, xi[0], xi[1], xi[2])
-        if it == 0 and max(abs(g0 / h0 - 1.0), abs(g1 / h1 - 1.0),
-                           abs(g2 / h2 - 1.0)) < ITERATE_MIN_SLOPE_CHANGE:
+        tol_g = ITERATE_MIN_SLOPE_CHANGE        # (a flat OCV's h0 = 0: iterated, no division)
+        if it == 0 and abs(g0 - h0) < tol_g * abs(h0) and abs(g1 - h1) < tol_g * abs(h1) \
+                and abs(g2 - h2) < tol_g * abs(h2):
             break
         hi = c.terminal_voltage_of_node_v(vp, current_a, xi[4]) + xi[5]
         PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]
