@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
@@ -96,14 +97,13 @@ def test_huge_forward_jump_bounded_work():
     assert proc.core.covariance_min_eigenvalue() > 0.0 or not proc.core.ekf.initialized
 
 
-
 @pytest.mark.parametrize("adapt", [True, False])
 def test_a_gap_longer_than_the_pack_keeps_the_state_finite(adapt):
-    """A forward gap of 1e6 s at 9 A held draws a hundred packs: the SOC was carried to -40,
-    where R_cp(SOC) = R_cp0 + R_cp1 exp(-15.81 SOC) overflows, and the state turned NaN
-    (hidden in the fault case by the reset the next, earlier stamp caused). The predicted
-    charge is bounded as an update's is (SOC [-0.1, 1.1]); the gap's variance says the rest."""
-    import numpy as np
+    """A forward gap of 1e6 s, predicted with the load it may have had (half the last 7 A),
+    draws over a hundred packs: the SOC was carried far below 0, where R_cp(SOC) = R_cp0 + R_cp1
+    exp(-15.81 SOC) overflows, and the state turned NaN (the fault case "stamp 1e6 s ahead
+    once" hid it: the next, earlier stamp reset the estimator). The predicted charge is
+    bounded as an update's is (SOC [-0.1, 1.1]); the gap's variance says the rest."""
     samples = _samples(20.0)
     proc = EstimatorMsgProcessor({"initial_soc": 0.95, "adapt_parameters": adapt})
     for t, v, i, _ in samples:
@@ -116,6 +116,7 @@ def test_a_gap_longer_than_the_pack_keeps_the_state_finite(adapt):
     assert proc.core.internal_errors == 0
     ends = [o.endurance for o in outs if o.endurance is not None]
     assert ends and all(math.isfinite(e.soc) for e in ends) and not ends[0].valid
+
 
 def test_the_pad_is_valid_not_flying_and_nothing_invalid_says_ok():
     """Issue 27 (the pad): before arming, at 0.00 A, every output was invalid with status

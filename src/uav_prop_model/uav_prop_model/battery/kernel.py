@@ -294,9 +294,9 @@ def adaptive_iterated_linearization(c: "BatteryCircuit", x0, Pl, PH, S: float, n
     H, hlin = (h0, h1, h2, 0.0, h4, 1.0, 0.0), h
     xi = [a + p / S * nu for a, p in zip(x0, PH)]
     tol = 1e-9 * c.capacity_c
+    tol_g = ITERATE_MIN_SLOPE_CHANGE            # (a flat OCV's h0 = 0: iterated, no division)
     for it in range(n_iter - 1):
         vp, g0, g1, g2 = node_voltage_gradient(c, xi[0], xi[1], xi[2])
-        tol_g = ITERATE_MIN_SLOPE_CHANGE        # (a flat OCV's h0 = 0: iterated, no division)
         if it == 0 and abs(g0 - h0) < tol_g * abs(h0) and abs(g1 - h1) < tol_g * abs(h1) \
                 and abs(g2 - h2) < tol_g * abs(h2):
             break
