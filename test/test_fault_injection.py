@@ -315,3 +315,23 @@ def test_no_false_alarm_on_climbs_dynamic_mission():
     # and in the 2 m/s initial climb the estimate is of the mission's order, not 1/3 of it
     early = [(t, e) for t, e, _, c in rows if e.valid and 60 < t < 100 and c == 2.0]
     assert early and all(e.endurance_s > 0.8 * (t_res - t) for t, e in early)
+
+
+def test_a_dropped_stamp_warns_while_recent_and_is_named():
+    """A live DDS graph delivered one battery sample twice at start-up (test_dash_tmux, one
+    CI run in three): the dropped duplicate kept the time diagnostic WARN for the whole
+    flight with the text "0 resets", which did not say why. Now it warns for
+    IRREGULAR_STAMP_WARN_S of stamps and names the dropped stamps; the counts stay."""
+    from uav_prop_model.estimation.input_checks import IRREGULAR_STAMP_WARN_S
+    fl = Flight().run(20.0)
+    t = fl.est.core.last_sample_stamp_s
+    fl.est.on_battery(cv.make_battery_state(t, 11.0, 5.0), t)      # the same stamp again
+
+    def time_diag():
+        return {x.name: x for x in fl.est.core.diagnostics(fl.t)}["time"]
+    d = time_diag()
+    assert d.level == 1 and "1 duplicate and 0 out-of-order stamps dropped" in d.message
+    fl.run(IRREGULAR_STAMP_WARN_S + 2.0)
+    d = time_diag()
+    assert d.level == 0 and d.values["duplicate_stamps"] == 1, d
+    assert "1 duplicate" in d.message

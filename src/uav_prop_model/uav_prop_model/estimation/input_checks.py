@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 __all__ = ["StampMonitor", "InputMonitor", "BatteryCheck", "check_battery", "FlightCheck",
            "check_flight", "FlightGate", "DiagEntry", "finite", "Limits", "NEW", "DUPLICATE",
            "OUT_OF_ORDER", "JUMP_BACK", "JUMP_FORWARD", "LEVEL_OK", "LEVEL_WARN", "LEVEL_ERROR",
-           "LEVEL_STALE"]
+           "LEVEL_STALE", "IRREGULAR_STAMP_WARN_S"]
 
 NAN = math.nan
 
@@ -40,6 +40,7 @@ JUMP_BACK = "time_jump_back"
 JUMP_FORWARD = "time_jump_forward"
 
 MAX_REASONS = 32                      # distinct rejection kinds counted per input
+IRREGULAR_STAMP_WARN_S = 10.0         # [s of stamps] a dropped stamp warns this long, not a flight
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf", re.IGNORECASE)
 
 # diagnostic levels (same numbers as diagnostic_msgs/DiagnosticStatus, no ROS import here)
@@ -62,18 +63,21 @@ _isfinite = math.isfinite
 
 # ----------------------------------------------------------------------------- stamps
 class StampMonitor:
-    """Order of input stamps: duplicates, out-of-order, jumps back (bag loop) and gaps."""
+    """Order of input stamps: duplicates, out-of-order, jumps back (bag loop) and gaps;
+    ``irregular_s``: the reference stamp at the last duplicate or out-of-order one."""
 
     def __init__(self, loop_jump_s: float = 1.0, max_gap_s: float = 10.0):
         self.loop_jump_s = float(loop_jump_s)
         self.max_gap_s = float(max_gap_s)
         self.last_s: float | None = None
+        self.irregular_s: float | None = None
         self.counts = collections.Counter()
 
     def classify(self, t_s: float) -> str:
         """Classify ``t_s`` and (for new/jump) make it the reference stamp."""
         if not finite(t_s):
             self.counts[OUT_OF_ORDER] += 1
+            self.irregular_s = self.last_s
             return OUT_OF_ORDER
         last = self.last_s
         if last is None:
@@ -89,10 +93,12 @@ class StampMonitor:
         self.counts[kind] += 1
         if kind in (NEW, JUMP_BACK, JUMP_FORWARD):
             self.last_s = float(t_s)
+        else:
+            self.irregular_s = last
         return kind
 
     def reset(self) -> None:
-        self.last_s = None
+        self.last_s = self.irregular_s = None
 
 
 # ----------------------------------------------------------------------------- rates

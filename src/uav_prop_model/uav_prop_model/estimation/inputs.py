@@ -15,9 +15,9 @@ from ..params import Settings
 from .fault_checks import IMPLAUSIBLE, OK, SIGN_FLIP
 from .fault_detector import FaultDetector
 from .model_trust import ModelTrust
-from .input_checks import (DUPLICATE, JUMP_BACK, JUMP_FORWARD, LEVEL_ERROR, LEVEL_OK,
-                            LEVEL_STALE, LEVEL_WARN, NEW, OUT_OF_ORDER, BatteryCheck,
-                            DiagEntry, InputMonitor, StampMonitor, finite)
+from .input_checks import (DUPLICATE, IRREGULAR_STAMP_WARN_S, JUMP_BACK, JUMP_FORWARD,
+                            LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN, NEW, OUT_OF_ORDER,
+                            BatteryCheck, DiagEntry, InputMonitor, StampMonitor, finite)
 from .sag_check import SagCheck, hold_resistance_at_prior
 from .sample_window import SampleWindow
 from .samples import PropulsionSample
@@ -315,10 +315,15 @@ class EstimatorInputs:
     def time_diag(self, resets: int, internal_errors: int, last_reset_reason: str
                   ) -> DiagEntry:
         """Stamps (duplicates, out of order, jumps), resets and the stamp-clock offset."""
-        st = self.batt_stamps.counts
-        t_lvl = LEVEL_WARN if resets or st[OUT_OF_ORDER] or st[DUPLICATE] else LEVEL_OK
+        sm = self.batt_stamps
+        st = sm.counts                            # a dropped stamp warns while recent:
+        age = sm.last_s - sm.irregular_s if None not in (sm.last_s, sm.irregular_s) else math.inf
+        t_lvl = LEVEL_WARN if resets or age <= IRREGULAR_STAMP_WARN_S else LEVEL_OK
         t_msg = f"{resets} resets" + (f" (last: {last_reset_reason})"
                                       if last_reset_reason else "")
+        if st[DUPLICATE] or st[OUT_OF_ORDER]:
+            t_msg += (f"; {st[DUPLICATE]} duplicate and {st[OUT_OF_ORDER]} out-of-order stamps "
+                      "dropped" + (f", the last {age:.0f} s ago" if math.isfinite(age) else ""))
         if internal_errors:
             t_lvl = LEVEL_ERROR
             t_msg = f"{internal_errors} internal error(s) (a bug: please report); " + t_msg
