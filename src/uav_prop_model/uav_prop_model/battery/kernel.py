@@ -294,11 +294,11 @@ def adaptive_iterated_linearization(c: "BatteryCircuit", x0, Pl, PH, S: float, n
     H, hlin = (h0, h1, h2, 0.0, h4, 1.0, 0.0), h
     xi = [a + p / S * nu for a, p in zip(x0, PH)]
     tol = 1e-9 * c.capacity_c
-    tol_g = ITERATE_MIN_SLOPE_CHANGE            # (a flat OCV's h0 = 0: iterated, no division)
+    rel = ITERATE_MIN_SLOPE_CHANGE     # compared without dividing: a flat OCV (h0 = 0) iterates
     for it in range(n_iter - 1):
         vp, g0, g1, g2 = node_voltage_gradient(c, xi[0], xi[1], xi[2])
-        if it == 0 and abs(g0 - h0) < tol_g * abs(h0) and abs(g1 - h1) < tol_g * abs(h1) \
-                and abs(g2 - h2) < tol_g * abs(h2):
+        if it == 0 and abs(g0 - h0) < rel * abs(h0) and abs(g1 - h1) < rel * abs(h1) \
+                and abs(g2 - h2) < rel * abs(h2):
             break
         hi = c.terminal_voltage_of_node_v(vp, current_a, xi[4]) + xi[5]
         PHi = [r[0] * g0 + r[1] * g1 + r[2] * g2 + r[4] * h4 + r[5] for r in Pl]

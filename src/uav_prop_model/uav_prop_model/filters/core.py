@@ -248,9 +248,7 @@ class CircuitFilter:
         than the pack holds: carried on, the SOC-dependent R_cp overflowed into a NaN state),
         then the SOC-sigma floor."""
         self.kf.predict()
-        x = self.kf.x
-        if not self._qb_lo <= x[0, 0] <= self._qb_hi:
-            x[0, 0] = min(max(float(x[0, 0]), self._qb_lo), self._qb_hi)
+        self._bound_charge()
         self._dt_last = dt_s
         self._advance_floor(dt_s)
 
@@ -291,16 +289,21 @@ class CircuitFilter:
         """filterpy's Hx: the linearised prediction written for this update (1 x 1) [V]."""
         return self._hx
 
-    def _after_update(self) -> float:
-        """q_b bounded to SOC [-0.1, 1.1], P symmetrised with its diagonal floored, the
-        mismatch floor applied; counts the update. Returns q_b [C]."""
-        kf = self.kf
-        x, P = kf.x, kf.P
+    def _bound_charge(self) -> float:
+        """q_b (x_0) bounded to SOC [-0.1, 1.1] in filterpy's x; returns it [C]."""
+        x = self.kf.x
         qb = float(x[0, 0])
         if not self._qb_lo <= qb <= self._qb_hi:
             qb = min(max(qb, self._qb_lo), self._qb_hi)
             x[0, 0] = qb
-        P = P + P.T
+        return qb
+
+    def _after_update(self) -> float:
+        """q_b bounded to SOC [-0.1, 1.1], P symmetrised with its diagonal floored, the
+        mismatch floor applied; counts the update. Returns q_b [C]."""
+        kf = self.kf
+        qb = self._bound_charge()
+        P = kf.P + kf.P.T
         P *= 0.5
         np.maximum(P, self._p_floor, out=P)      # the diagonal floored
         kf.P = P
