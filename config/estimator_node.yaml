@@ -212,5 +212,7 @@ estimator_node:
     drift_max_fall_share: 0.25
     # calibration check: the drift test's condition must hold this long on end (a load step's transient moves the SOC estimate for seconds, a drift for as long as it lasts) [s]; allowed [0, 3600] s
     drift_persist_s: 30.0
+    # random-walk density of the voltage bias b_v once the calibration check suspects the voltage (an offset or drift): a suspect voltage may drift, so its slow changes go to the bias and the SOC follows the charge drawn (a 1 mV/s drift is tracked within a few seconds) [V/sqrt(s)]; allowed [0, 1] V/sqrt(s)
+    suspect_voltage_bias_walk_v_per_sqrt_s: 0.005
     # 1-sigma of the voltage calibration error held in the SOC sigma once the calibration check suspects the voltage (relative to the pack's nominal voltage: percent-level calibration errors) [-]; allowed [0, 0.5]
     calibration_fault_voltage_rel: 0.02

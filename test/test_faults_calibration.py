@@ -68,10 +68,16 @@ def test_current_scale_error_is_covered_and_named():
     assert "usable capacity" in faults_message(run)
 
 
-def test_voltage_drift_is_detected_not_absorbed():
+@pytest.fixture(scope="module")
+def drift():
+    """+1 mV/s for 10 min from 60 s, then held at +0.6 V."""
+    return Run().fly(1500.0, _drift)
+
+
+def test_voltage_drift_is_detected_not_absorbed(drift):
     """+1 mV/s for 10 min from 60 s (main: never flagged, 89 % beyond 2 sigma, +28 points at
     status OK): named as a voltage fault, status not OK from then on, sigma widened."""
-    run = Run().fly(1500.0, _drift)
+    run = drift
     flag = first_flag(run.rows, 60.0, "voltage")
     assert flag is not None, "the drift is never flagged"
     assert flag.t - 60.0 <= 80.0, flag      # 65 s (as a capacity 1.21x); 105.5 s before the
@@ -84,6 +90,24 @@ def test_voltage_drift_is_detected_not_absorbed():
     # the widened sigma covers the error of every output after the flag
     assert all(abs(r.soc - r.truth) <= 4.0 * r.soc_std for r in later)
     assert "drift" in faults_message(run)
+
+
+def test_a_suspect_voltage_leaves_the_soc_to_the_charge_drawn(drift):
+    """Once the drift is named, the SOC follows the charge drawn at the nameplate's capacity
+    (calibration.CalibrationCheck.bias_walk_var, restore_capacity_prior) and the drifting
+    voltage goes to the bias b_v. Before (fb7e570): the voltage went on pulling the SOC up
+    against the discharge, the SOC shown stalled at 0.93 for 1000 s while the pack fell to 0.61
+    (+28 points at the end, 55 % of the outputs after the flag beyond 2 sigma)."""
+    flag = first_flag(drift.rows, 60.0, "voltage")
+    later = after(drift.rows, flag.t)
+    beyond = sum(abs(r.soc - r.truth) > 2.0 * r.soc_std for r in later)
+    assert beyond == 0, f"{beyond} of {len(later)} outputs after the flag beyond 2 sigma"
+    end = later[-1]
+    assert abs(end.soc - end.truth) < 0.05, end
+    fell, truth_fell = later[0].soc - end.soc, later[0].truth - end.truth
+    assert fell > 0.8 * truth_fell, (fell, truth_fell)
+    kc = drift.est.core.filter.ekf.capacity_scale
+    assert abs(kc - 1.0) < 0.05, f"k_c {kc}: learnt again from the suspect voltage"
 
 
 # -0.3 V: 769 s; it was 685.5 s while the iterated update's noise-driven walk along the

@@ -50,9 +50,7 @@ density ``process_noise_resistance_rel_per_sqrt_s_at_1c`` x k_r x |I|/I_1C (I_1C
 1 h of the configured pack; 0.006/sqrt(s) at 1C, so 0.03/sqrt(s) at the 5C of a multirotor's
 hover and none at rest). Why load-driven: ``docs/adaptive_filter.md``. The prior
 k_r = 1 +/- 1 covers a real pack of 2-3x the scaled paper pack's resistance. k_s walks the
-same way (the same density, x k_s).
-
-Why u and not q_b (k_c learnt from the SOC change per coulomb drawn): docs/adaptive_filter.md.
+same way (the same density, x k_s). Why u and not q_b: docs/adaptive_filter.md.
 
 Model: the circuit's step and terminal voltage at the scales (k_c, k_r, k_s), the measurement
 h = V_t + b_v; the scales and b_v are random walks. The equations and the Jacobians are those
@@ -70,11 +68,10 @@ bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]), with
   ``docs/adaptive_filter.md``); s_V learnt from the innovations (:meth:`_learn_noise`);
 * the iterated update of :func:`~uav_prop_model.battery.kernel.adaptive_iterated_linearization`
   (``update_iterations``; under a 1 % change of the gradient the plain update), a scalar Joseph
-  update with k_c's gain held at rest and u's under a flagged mismatch (:meth:`_update_joseph`:
-  filterpy's vector update cost 2/3 of the time), the resistance scales' mismatch flag
-  (``calibration.resistance_mismatch``), the SOC it takes back (:meth:`_hold_voltage_moved_soc`).
-
-filterpy (the core's ``kf``) holds x and P and does the covariance prediction F P F^T + Q.
+  update with gains held (:meth:`_update_joseph`: k_c's at rest, u's under a flagged mismatch,
+  both while the voltage is suspect), the resistance scales' mismatch flag, the SOC it takes
+  back (:meth:`_hold_voltage_moved_soc`). filterpy (the core's ``kf``) holds x and P and does
+  the covariance prediction F P F^T + Q.
 """
 from __future__ import annotations
 
@@ -88,7 +85,7 @@ from .core import CircuitFilter
 from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_rows,
                               adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
-from .calibration import CalibrationCheck, resistance_mismatch
+from .calibration import CalibrationCheck, resistance_mismatch, restore_capacity_prior
 from .current_instrument import CurrentInstrument
 from .scale_bounds import project_onto_bounds
 
@@ -203,7 +200,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         Q[:3, :3] = ((vi * (g0 * g0) + self._qsoc * dt_s, vi * (g0 * g1), vi * (g0 * g2)),
                      (vi * (g1 * g0), vi * (g1 * g1) + qcp * dt_s, vi * (g1 * g2)),
                      (vi * (g2 * g0), vi * (g2 * g1), vi * (g2 * g2) + self._qcs * dt_s))
-        Q[3, 3], Q[5, 5] = self._qkc * dt_s, self._qbv * dt_s
+        Q[3, 3], Q[5, 5] = self._qkc * dt_s, self.calibration.bias_walk_var(self._qbv) * dt_s
         Q[4, 4], Q[6, 6] = self._qkr * (load * kr) ** 2 * dt_s, self._qkr * (load * ks) ** 2 * dt_s
         return Q
 
@@ -239,9 +236,9 @@ class AdaptiveBatteryEKF(CircuitFilter):
         # iterated update: the last linearisation point's H and h (the kernel's)
         H, hlin = adaptive_iterated_linearization(c, x0, Pl, PH, S, nu, h, (h0, h1, h2, h4),
                                                   voltage_v, current_a, R, self._n_iter)
-        rested = abs(current_a) < self._rest_a
-        self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0),
-                            hold_capacity=rested, hold_soc=was_flagged and not rested)
+        rested, suspect = abs(current_a) < self._rest_a, self.calibration.voltage_suspect
+        self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0), (3, 5) * rested
+                            + (0,) * (was_flagged and not rested) + (0, 3) * suspect)
         self._after_update()
         a, x = self.adaptive, self.kf.x
         project_onto_bounds(x, self.kf.P, self._bounds)     # k_c, k_r, k_s: scale_bounds
@@ -261,12 +258,15 @@ class AdaptiveBatteryEKF(CircuitFilter):
 
     def _check_calibration(self) -> None:
         """The calibration check (filters.calibration) on the state after an update; what it
-        found goes to the NIS monitor (status DEGRADED, named)."""
-        x, P = self.kf.x, self.kf.P
-        self.calibration.observe(self.circuit.soc_at_charge(float(x[0, 0])),
-                                 self._p_soc_sigma(), float(x[3, 0]),
-                                 math.sqrt(max(float(P[3, 3]), 0.0)))
-        self.monitor.calibration_reason = self.calibration.reason
+        found goes to the NIS monitor (status DEGRADED, named); a newly suspect voltage: k_c
+        back to its prior."""
+        x, P, cal = self.kf.x, self.kf.P, self.calibration
+        was_suspect = cal.voltage_suspect
+        cal.observe(self.circuit.soc_at_charge(float(x[0, 0])), self._p_soc_sigma(),
+                    float(x[3, 0]), math.sqrt(max(float(P[3, 3]), 0.0)))
+        if cal.voltage_suspect and not was_suspect:
+            restore_capacity_prior(self.kf, 3, self.adaptive.initial_capacity_scale_sigma)
+        self.monitor.calibration_reason = cal.reason
 
     def _hold_voltage_moved_soc(self, was_flagged: bool, dsoc: float) -> None:
         """The SOC [-] the voltage updates moved recently (``_moved_recent``: summed, decaying
@@ -307,26 +307,26 @@ class AdaptiveBatteryEKF(CircuitFilter):
         vcp, vcs = self.circuit.branch_voltages_v(x)
         return current_a * x[4] * self.circuit.r_i_ohm + vcp + vcs
 
-    def _update_joseph(self, P0, H, nu: float, R: float, x0, hold_capacity: bool,
-                       hold_soc: bool = False) -> None:
+    def _update_joseph(self, P0, H, nu: float, R: float, x0, held=()) -> None:
         """The final update of the scalar voltage about the last linearisation point, in
         Joseph form: K = P0 H^T / (H P0 H^T + R), x = x0 + K nu, P = A P0 A^T + R K K^T with
         A = I - K H, written into filterpy's x and P. (filterpy's generic update does the
         same for a vector measurement: it inverts the 1x1 S with scipy.linalg.inv and
         deep-copies z, two thirds of this filter's update time.)
 
-        At rest (``hold_capacity``: |I| < rest_current_threshold_a) the gains of k_c and b_v are
-        0, a Schmidt ("consider") update: k_c is learnt from charge drawn, none at rest; and a
-        rest voltage OCV(SOC) + b_v cannot tell b_v from SOC (the EKF learnt it from its own jitter).
+        The gains of the states ``held`` are 0 (a Schmidt, "consider", update). At rest (|I| <
+        rest_current_threshold_a) k_c's and b_v's: k_c is learnt from charge drawn, none at
+        rest; and a rest voltage OCV(SOC) + b_v cannot tell b_v from SOC (the EKF learnt it
+        from its own jitter).
 
-        Under load while a resistance scale flags a model mismatch (``hold_soc``,
-        :func:`.calibration.resistance_mismatch`) u's gain is 0 too: the circuit's form does not
+        Under load while a resistance scale flags a model mismatch
+        (:func:`.calibration.resistance_mismatch`) u's gain too: the circuit's form does not
         describe this pack's sag, so its loaded voltage says nothing reliable about SOC, which then
         follows the charge drawn (P_uu grows with it); the voltage still moves the
         resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:
-        ``docs/adaptive_filter.md``."""
-        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, (3, 5) * hold_capacity +
-                                            (0,) * hold_soc)     # (the kernel's)
+        ``docs/adaptive_filter.md``. While the calibration check suspects the voltage, u's and
+        k_c's (:mod:`.calibration`: the SOC follows the charge drawn, b_v the voltage)."""
+        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, held)     # (the kernel's)
         self.kf.x = x.reshape(self.N_STATES, 1)
 
     def _learn_noise(self, nu: float, hph: float) -> None:

@@ -82,6 +82,11 @@ class AdaptiveConfig:
         30.0, "calibration check: the drift test's condition must hold this long on end (a "
         "load step's transient moves the SOC estimate for seconds, a drift for as long as it "
         "lasts)", "s", 0.0, 3600.0)
+    suspect_voltage_bias_walk_v_per_sqrt_s: float = setting(
+        5.0e-3, "random-walk density of the voltage bias b_v once the calibration check suspects "
+        "the voltage (an offset or drift): a suspect voltage may drift, so its slow changes go "
+        "to the bias and the SOC follows the charge drawn (a 1 mV/s drift is tracked within a "
+        "few seconds)", "V/sqrt(s)", 0.0, 1.0)
     calibration_fault_voltage_rel: float = setting(
         0.02, "1-sigma of the voltage calibration error held in the SOC sigma once the "
         "calibration check suspects the voltage (relative to the pack's nominal voltage: "

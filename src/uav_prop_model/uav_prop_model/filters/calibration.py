@@ -33,13 +33,21 @@ the data can contradict is checked here, on the filter's state after every updat
     moves the SOC estimate for a few seconds, a drift for as long as it lasts): a drift is a
     fault to detect, not a capacity to learn. The SOC sigma then holds the calibration fault
     as above.
+
+  Once the voltage is suspect (either test), the filter stops reading the SOC from it
+  (:meth:`CalibrationCheck.bias_walk_var`: the voltage bias b_v walks at
+  ``suspect_voltage_bias_walk_v_per_sqrt_s``, so a drifting voltage moves b_v, not the SOC,
+  and the SOC follows the charge drawn), and k_c goes back to the nameplate's 1 +/- its prior
+  (:func:`restore_capacity_prior`): the k_c that tripped the test was learnt from the suspect
+  voltage. If the current was the sensor reading high instead, the count at the nameplate
+  falls too fast: the SOC errs low, on the safe side, inside the calibration fault's sigma.
 """
 from __future__ import annotations
 
 import math
 from collections import deque
 
-__all__ = ["CalibrationCheck", "resistance_mismatch"]
+__all__ = ["CalibrationCheck", "resistance_mismatch", "restore_capacity_prior"]
 
 CONVERGED_SOC_SIGMA = 0.05   # the drift test starts once P's SOC sigma is below this [-]
 # the capacity tests judge the data alone once they carry at least a quarter of the prior's
@@ -71,6 +79,16 @@ def resistance_mismatch(a, mon, kr: float, ks: float) -> None:
         mon.parameter_reason = ""
 
 
+def restore_capacity_prior(kf, k: int, sigma: float) -> None:
+    """State ``k`` of filterpy filter ``kf`` (k_c) back to its prior 1 +/- ``sigma``,
+    uncorrelated with the rest (P stays positive semi-definite: the rest's block is a
+    principal submatrix of P)."""
+    kf.x[k, 0] = 1.0
+    kf.P[k, :] = 0.0
+    kf.P[:, k] = 0.0
+    kf.P[k, k] = sigma * sigma
+
+
 class CalibrationCheck:
     """The capacity and drift checks of the module docstring on one filter (``a``: its
     AdaptiveConfig, ``circuit``: the configured pack's BatteryCircuit)."""
@@ -79,6 +97,7 @@ class CalibrationCheck:
         self.a = a
         self.circuit = circuit
         self.fault_sigma_v = a.calibration_fault_voltage_rel * circuit.ocv_at_soc_v(0.5)
+        self._suspect_walk_var = a.suspect_voltage_bias_walk_v_per_sqrt_s ** 2
         self.reset()
 
     def reset(self) -> None:
@@ -100,6 +119,11 @@ class CalibrationCheck:
         if isinstance(saved, dict) and isinstance(saved.get("reason"), str):
             self.reason = saved["reason"]
             self.voltage_suspect = bool(saved.get("voltage_suspect", False))
+
+    def bias_walk_var(self, walk_var: float) -> float:
+        """b_v's random-walk density^2 [V^2/s]: ``walk_var`` (the configured one), or while
+        the voltage is suspect at least ``suspect_voltage_bias_walk_v_per_sqrt_s``^2."""
+        return max(walk_var, self._suspect_walk_var) if self.voltage_suspect else walk_var
 
     def on_predict(self, current_a: float, dt_s: float, kc: float) -> None:
         """Count the sample time and the charge drawn (at the learnt capacity)."""
