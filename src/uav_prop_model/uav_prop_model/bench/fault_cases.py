@@ -10,14 +10,12 @@ estimator's configuration). "Confident wrong" = valid, status OK and |SOC error|
 
 Printed per case: outputs, valid share, share of valid outputs beyond 2 sigma (target <= 10 %),
 valid outputs beyond 4 sigma with status OK (target 0), confident-wrong outputs, the largest
-valid error, and the first time after the fault's onset that the output stopped saying OK
-(target: within 60 s where the fault is observable); from that flag on, the share of all
-outputs (valid or not: each is published with its sigma) beyond 2 sigma and the error of the
-last one (``nmd>2s%``, ``nmd.err``); and which of these targets the case
-misses ("met"; cases that are no fault -- nominal, the pad, input rates -- have no onset and
-are judged on the sigma only). The simulator shares the estimator's
-circuit equations, so these figures are a sanity check of the fault handling, not proof of the
-model; the real flights are `make realdata`'s.
+valid error, the first time after the fault's onset that the output stopped saying OK (target:
+within 60 s where observable); from that flag on, the share of all outputs (each has a sigma)
+beyond 2 sigma and the last one's error; which targets the case misses ("met"; cases that are
+no fault -- nominal, the pad, input rates -- have no onset and are judged on the sigma only).
+The simulator shares the estimator's circuit equations, so these figures are a sanity check of
+the fault handling, not proof of the model; the real flights are `make realdata`'s.
 """
 from __future__ import annotations
 
@@ -137,8 +135,7 @@ class Run:
         estimator gets no propulsion samples (the model is stale on the ground)."""
         from uav_prop_msgs.msg import PropulsionState
         for _ in range(int(round(seconds * RATE_HZ))):
-            t = self.t
-            ps = PropulsionState()
+            t, ps = self.t, PropulsionState()
             ps.header.stamp = cv.s_to_stamp(t)
             ps.predicted_discharge_current_a, ps.valid = 0.0, True
             for meas, truth in self.sim.on_propulsion(ps, t):
@@ -159,8 +156,7 @@ def judge(name: str, rows: list[Row], onset_s: float, wall_s: float) -> dict:
     flagged = next((r for r in after if r.status != OK and not r.text.startswith(START_UP)),
                    None)
     worst = max(valid, key=lambda r: abs(r.soc - r.truth), default=None)
-    # once flagged the outputs are mostly not valid, but still published with a sigma: kept?
-    named = [r for r in after if flagged is not None and r.t >= flagged.t]
+    named = [r for r in after if flagged is not None and r.t >= flagged.t]   # valid or not
     z_named = [abs(r.soc - r.truth) / max(r.soc_std, 1e-9) for r in named]
     res = {
         "case": name, "outputs": len(rows),
@@ -169,8 +165,8 @@ def judge(name: str, rows: list[Row], onset_s: float, wall_s: float) -> dict:
         "ok_beyond_4sigma": ok4, "confident_wrong": wrong,
         "max_valid_error_pts": 100.0 * abs(worst.soc - worst.truth) if worst else math.nan,
         "flagged_after_s": (flagged.t - onset_s) if flagged else math.nan,
-        "named_beyond_2sigma_pct": (100.0 * sum(x > 2.0 for x in z_named) / len(z_named)
-                                    if z_named else math.nan),
+        "named_beyond_2sigma_pct": (100.0 * sum(x > 2.0 for x in z_named) / len(z_named))
+        if z_named else math.nan,
         "named_end_error_pts": 100.0 * (named[-1].soc - named[-1].truth) if named else math.nan,
         "flag_text": flagged.text[:70] if flagged else "",
         "wall_s": wall_s,
@@ -367,19 +363,20 @@ def case_runs(tmp: Path) -> dict:
     }
 
 
-COLUMNS = [("case", "{:<32}"), ("outputs", "{:>7}"), ("valid_pct", "{:>6.1f}"),
-           ("beyond_2sigma_pct", "{:>7.1f}"), ("ok_beyond_4sigma", "{:>6}"),
-           ("confident_wrong", "{:>6}"), ("max_valid_error_pts", "{:>6.1f}"),
-           ("flagged_after_s", "{:>7.1f}"), ("named_beyond_2sigma_pct", "{:>7.1f}"),
-           ("named_end_error_pts", "{:>+7.1f}"), ("met", " {:<16}"), ("flag_text", " {}")]
-HEAD = ("case", "outputs", "valid%", ">2sig%", "OK>4s", "c.wrong", "maxerr", "flag s",
-        "nmd>2s%", "nmd.err", " met            ", "flag text")
+COLUMNS = list(zip(
+    ("case", "outputs", "valid_pct", "beyond_2sigma_pct", "ok_beyond_4sigma", "confident_wrong",
+     "max_valid_error_pts", "flagged_after_s", "named_beyond_2sigma_pct", "named_end_error_pts",
+     "met", "flag_text"),
+    ("{:<32}", "{:>7}", "{:>6.1f}", "{:>7.1f}", "{:>6}", "{:>6}", "{:>6.1f}", "{:>7.1f}",
+     "{:>7.1f}", "{:>+7.1f}", " {:<16}", " {}")))
+HEAD = ("case", "outputs", "valid%", ">2sig%", "OK>4s", "c.wrong", "maxerr", "flag s", "nmd>2s%",
+        "nmd.err", " met            ", "flag text")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m uav_prop_model.bench.fault_cases",
                                  description=__doc__.split("\n\n")[0])
-    ap.add_argument("--only", nargs="*", default=None, help="cases whose name contains any of these")
+    ap.add_argument("--only", nargs="*", default=None, help="cases whose name has one of these")
     ap.add_argument("--json", default="", help="write the figures to this file")
     a = ap.parse_args(argv)
     results = []
