@@ -84,7 +84,7 @@ estimator_node:
     swap_step_v_per_cell: 0.1
     # 1-sigma calibration uncertainty of the voltage sensor; the published SOC sigma is at least this / dOCV/dSOC (an offset below the full-charge OCV is not observable) [V]; allowed [0, 5] V
     voltage_calibration_std_v: 0.02
-    # header stamps differing from the node clock by more than this are reported (time diagnostic) [s]; allowed [0, 1e+09] s
+    # header stamps differing from the node clock by more than this are reported (time diagnostic); stamps behind it (delivered late) in steady seconds, a 0.1 s wait being 1 s of a 10x sim clock [s]; allowed [0, 1e+09] s
     stamp_clock_tolerance_s: 1.0
     # 1-sigma uncertainty of where the OCV curve's knee lies on a real pack (SOC); the published SOC sigma is at least this at and below the configured curve's knee (weak_pack_check.knee_soc_sigma) [-]; allowed [0, 0.5]
     ocv_knee_soc_std: 0.04

@@ -94,8 +94,8 @@ def test_voltage_drift_is_detected_not_absorbed(drift):
 
 def test_a_suspect_voltage_leaves_the_soc_to_the_charge_drawn(drift):
     """Once the drift is named, the SOC follows the charge drawn at the nameplate's capacity
-    (calibration.CalibrationCheck.bias_walk_var, restore_capacity_prior) and the drifting
-    voltage goes to the bias b_v. Before (fb7e570): the voltage went on pulling the SOC up
+    (calibration.CalibrationCheck.bias_walk_var, scale_bounds.restore_scale_prior) and the
+    drifting voltage goes to the bias b_v. Before (fb7e570): the voltage went on pulling the SOC up
     against the discharge, the SOC shown stalled at 0.93 for 1000 s while the pack fell to 0.61
     (+28 points at the end, 55 % of the outputs after the flag beyond 2 sigma)."""
     flag = first_flag(drift.rows, 60.0, "voltage")

@@ -47,17 +47,35 @@ def test_queueing_latency_is_not_a_clock_mismatch():
 
 def test_a_clock_mismatch_is_still_reported():
     for off in (3600.0, -2.5, 1.5):           # bag without --clock; a lagging clock
-        est, now = run(lambda k, off=off: off * (1.0 + 0.1 * (k % 3)))
+        est, now = run(lambda k, off=off: off * (1.0 + 0.1 * (k % 3)), speed=1.0)
         d = time_diag(est, now)
         assert d.level == 1 and "stamps differ from the node clock by" in d.message, off
         assert abs(d.values["stamp_minus_clock_closest_s"] - off) < 1e-6
+    est, now = run(lambda k: 3600.0)           # at 30x too: ahead is judged as it is
+    assert time_diag(est, now).level == 1
+
+
+def test_a_steady_wait_at_sim_speed_is_judged_in_steady_seconds():
+    """The paced demo at 10x beside another test worker: every sample 1.3-1.6 s of sim
+    time late (0.13-0.16 s waited), and the time diagnostic warned. A wait is steady time:
+    at 10x it is judged as 0.16 s, at 1x the same sim offset still warns."""
+    late = (lambda k: -1.3 - 0.003 * (k % 100))
+    est, now = run(late, speed=10.0)
+    d = time_diag(est, now)
+    assert d.level == 0 and "differ" not in d.message, d.message
+    assert abs(est.core.inputs.node_clock_rate - 10.0) < 0.5
+    est, now = run(late, speed=1.0)
+    assert time_diag(est, now).level == 1
 
 
 def test_a_queue_that_does_not_drain_is_said_to_deliver_late():
-    """At 30x on a loaded machine every sample of 10 s came 2-5 s of sim time late: WARN,
+    """At 30x on a loaded machine every sample of 10 s came 2-5 s of steady time late: WARN,
     with that cause first."""
-    est, now = run(lambda k: -2.0 - 0.01 * (k % 300))
+    est, now = run(lambda k: -7200.0)         # 4 steady minutes behind: a clock mismatch
     d = time_diag(est, now)
-    assert d.level == 1 and "(samples delivered late (a busy machine), bag" in d.message
+    assert d.level == 1 and "delivered late" not in d.message, d.message
+    est, now = run(lambda k: -(2.0 + 0.01 * (k % 300)) * 30.0)
+    d = time_diag(est, now)
+    assert d.level == 1 and "(samples delivered late" in d.message, d.message
     est, now = run(lambda k: 3600.0)
     assert "delivered late" not in time_diag(est, now).message

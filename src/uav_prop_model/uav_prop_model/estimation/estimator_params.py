@@ -115,8 +115,9 @@ PARAMS: dict[str, Param] = {
                                        "this / dOCV/dSOC (an offset below the full-charge "
                                        "OCV is not observable)", "V", 0.0, 5.0),
     "stamp_clock_tolerance_s": Param(1.0, "header stamps differing from the node clock by "
-                                     "more than this are reported (time diagnostic)", "s",
-                                     0.0, 1e9),
+                                     "more than this are reported (time diagnostic); stamps "
+                                     "behind it (delivered late) in steady seconds, a 0.1 s "
+                                     "wait being 1 s of a 10x sim clock", "s", 0.0, 1e9),
     "ocv_knee_soc_std": Param(0.04, "1-sigma uncertainty of where the OCV curve's knee lies "
                               "on a real pack (SOC); the published SOC sigma is at least "
                               "this at and below the configured curve's knee "

@@ -75,6 +75,7 @@ class EstimatorInputs:
         self.stamp_offset_s = NAN           # last header stamp - node clock [s]
         self.stamp_offset_reports = 0
         self._offsets: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
+        self._clocks: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
         self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
         self.window = SampleWindow(p.min_update_period_s)   # fast inputs averaged
         self.sag = SagCheck()          # does the voltage sag with the current?
@@ -96,6 +97,7 @@ class EstimatorInputs:
         self.batt_stamps.reset()
         self.prop_stamps.reset()
         self._offsets.clear()
+        self._clocks.clear()
 
     def take_propulsion(self, msg: PropulsionSample, t: float, arrival_s: float) -> bool:
         """Check a propulsion sample (stamp ``t``) and keep it; True when it was used."""
@@ -175,6 +177,7 @@ class EstimatorInputs:
         self.stamp_offset_s = off
         if math.isfinite(off):
             self._offsets.append(off)
+            self._clocks.append((t_s, self.arrival_s))
             if abs(off) > self.p.stamp_clock_tolerance_s:
                 self.stamp_offset_reports += 1
 
@@ -185,6 +188,22 @@ class EstimatorInputs:
         machine at 10x sim speed, 0.1 s of latency is 1 s of node clock) and the node's
         /clock can lag the stamps by as much; a clock mismatch is in every sample."""
         return min(self._offsets, key=abs) if self._offsets else NAN
+
+    @property
+    def node_clock_rate(self) -> float:
+        """Node-clock seconds per arrival (steady) second over the window, at least 1: a sim
+        clock at 10x makes a queue's 0.1 s wait 1 s of node clock. 1 offline (one clock)."""
+        if len(self._clocks) < 2:
+            return 1.0
+        (t0, a0), (t1, a1) = self._clocks[0], self._clocks[-1]
+        rate = (t1 - t0) / (a1 - a0) if a1 > a0 else 1.0
+        return rate if math.isfinite(rate) and rate > 1.0 else 1.0
+
+    def stamp_offset_judged_s(self) -> float:
+        """The closest offset as a clock mismatch is judged: stamps behind the clock (samples
+        delivered late) in arrival seconds, since a wait is steady time; ahead: as is."""
+        off = self.stamp_offset_closest_s
+        return off / self.node_clock_rate if off < 0.0 else off
 
     def stale_timeout_s(self) -> float:
         """stale_timeout_s, or longer for a slower battery input (1.25 x its stale time)."""
@@ -328,11 +347,12 @@ class EstimatorInputs:
             t_lvl = LEVEL_ERROR
             t_msg = f"{internal_errors} internal error(s) (a bug: please report); " + t_msg
         off = self.stamp_offset_closest_s       # judged on it, the latest said
-        if math.isfinite(off) and abs(off) > self.p.stamp_clock_tolerance_s:
+        judged = self.stamp_offset_judged_s()
+        if math.isfinite(off) and abs(judged) > self.p.stamp_clock_tolerance_s:
             t_lvl = max(t_lvl, LEVEL_WARN)
-            # behind the clock, by less than a minute, in every sample of the window: most
-            # likely delivered late (a queue that does not drain: a busy machine, a fast sim)
-            late = "samples delivered late (a busy machine), " if -60.0 < off < 0.0 else ""
+            # behind the clock, by less than a steady minute, in every sample of the window:
+            # most likely delivered late (a queue that does not drain: a busy machine)
+            late = "samples delivered late (a busy machine), " if -60.0 < judged < 0.0 else ""
             t_msg = (f"stamps differ from the node clock by {self.stamp_offset_s:+.1f} s "
                      f"({late}bag without --clock, "
                      "use_sim_time without /clock, or unsynchronised clocks); staleness is "

@@ -31,6 +31,8 @@ import math
 
 import numpy as np
 
+from ..filters.scale_bounds import restore_scale_prior
+
 __all__ = ["SagCheck", "hold_resistance_at_prior"]
 
 BLOCK_S = 1.0          # [s] the voltage and current are averaged over blocks of this
@@ -137,10 +139,7 @@ def hold_resistance_at_prior(ekf, reason: str, rising: bool, voltage_v: float) -
     gap = c.soc_from_rest_voltage(voltage_v) - ekf.soc
     if math.isfinite(gap):
         ekf.inflate_soc_variance((gap * c.capacity_c) ** 2)
-    a, x, P = ekf.adaptive, ekf.kf.x, ekf.kf.P
+    a = ekf.adaptive
     for k, sig in ((4, a.initial_resistance_scale_sigma),
                    (6, a.initial_slow_resistance_scale_sigma)):
-        x[k, 0] = 1.0
-        P[k, :] = 0.0
-        P[:, k] = 0.0
-        P[k, k] = sig * sig
+        restore_scale_prior(ekf.kf, k, sig)

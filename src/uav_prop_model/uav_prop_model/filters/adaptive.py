@@ -85,9 +85,9 @@ from .core import CircuitFilter
 from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_rows,
                               adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
-from .calibration import CalibrationCheck, resistance_mismatch, restore_capacity_prior
+from .calibration import CalibrationCheck, resistance_mismatch
 from .current_instrument import CurrentInstrument
-from .scale_bounds import project_onto_bounds
+from .scale_bounds import project_onto_bounds, restore_scale_prior
 
 __all__ = ["AdaptiveConfig", "ADAPTIVE_PARAMS", "AdaptiveBatteryEKF"]
 
@@ -265,7 +265,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         cal.observe(self.circuit.soc_at_charge(float(x[0, 0])), self._p_soc_sigma(),
                     float(x[3, 0]), math.sqrt(max(float(P[3, 3]), 0.0)))
         if cal.voltage_suspect and not was_suspect:
-            restore_capacity_prior(self.kf, 3, self.adaptive.initial_capacity_scale_sigma)
+            restore_scale_prior(self.kf, 3, self.adaptive.initial_capacity_scale_sigma)
         self.monitor.calibration_reason = cal.reason
 
     def _hold_voltage_moved_soc(self, was_flagged: bool, dsoc: float) -> None:

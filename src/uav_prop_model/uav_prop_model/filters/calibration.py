@@ -38,8 +38,8 @@ the data can contradict is checked here, on the filter's state after every updat
   (:meth:`CalibrationCheck.bias_walk_var`: the voltage bias b_v walks at
   ``suspect_voltage_bias_walk_v_per_sqrt_s``, so a drifting voltage moves b_v, not the SOC,
   and the SOC follows the charge drawn), and k_c goes back to the nameplate's 1 +/- its prior
-  (:func:`restore_capacity_prior`): the k_c that tripped the test was learnt from the suspect
-  voltage. If the current was the sensor reading high instead, the count at the nameplate
+  (:func:`.scale_bounds.restore_scale_prior`): the k_c that tripped the test was learnt from
+  the suspect voltage. If the current was the sensor reading high instead, the count at the nameplate
   falls too fast: the SOC errs low, on the safe side, inside the calibration fault's sigma.
 """
 from __future__ import annotations
@@ -47,7 +47,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-__all__ = ["CalibrationCheck", "resistance_mismatch", "restore_capacity_prior"]
+__all__ = ["CalibrationCheck", "resistance_mismatch"]
 
 CONVERGED_SOC_SIGMA = 0.05   # the drift test starts once P's SOC sigma is below this [-]
 # the capacity tests judge the data alone once they carry at least a quarter of the prior's
@@ -77,16 +77,6 @@ def resistance_mismatch(a, mon, kr: float, ks: float) -> None:
             f"prior 1 +/- {sig:g}; set pack_resistance_ohm)")
     elif mon.parameter_reason and z < a.resistance_scale_mismatch_sigma - 1.0:
         mon.parameter_reason = ""
-
-
-def restore_capacity_prior(kf, k: int, sigma: float) -> None:
-    """State ``k`` of filterpy filter ``kf`` (k_c) back to its prior 1 +/- ``sigma``,
-    uncorrelated with the rest (P stays positive semi-definite: the rest's block is a
-    principal submatrix of P)."""
-    kf.x[k, 0] = 1.0
-    kf.P[k, :] = 0.0
-    kf.P[:, k] = 0.0
-    kf.P[k, k] = sigma * sigma
 
 
 class CalibrationCheck:

@@ -15,12 +15,15 @@ the constrained Kalman filter, D. Simon, IET Control Theory Appl. 4(8), 2010):
 x <- x + P D^T (D P D^T)^-1 (d - D x), D selecting the scales outside, d their bounds; the
 correlated states move with the scale. P is left as it is (the projected covariance is
 smaller; keeping P is the conservative choice, and it lets the scale leave the bound again).
+
+A scale whose learnt value is not evidence (k_c learnt from a suspect voltage, k_r and k_s from
+a voltage without sag) goes back to its prior instead (:func:`restore_scale_prior`).
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["project_onto_bounds"]
+__all__ = ["project_onto_bounds", "restore_scale_prior"]
 
 
 def project_onto_bounds(x: np.ndarray, P: np.ndarray, bounds) -> tuple:
@@ -48,3 +51,13 @@ def project_onto_bounds(x: np.ndarray, P: np.ndarray, bounds) -> tuple:
             x[:, 0] += P[:, i] * wi
         x[idx, 0] = target        # exactly at the bound (the solve's rounding)
     return tuple(idx)
+
+
+def restore_scale_prior(kf, k: int, sigma: float) -> None:
+    """State ``k`` (a scale) of filterpy filter ``kf`` back to its prior 1 +/- ``sigma``,
+    uncorrelated with the rest (P stays positive semi-definite: the rest's block is a
+    principal submatrix of P)."""
+    kf.x[k, 0] = 1.0
+    kf.P[k, :] = 0.0
+    kf.P[:, k] = 0.0
+    kf.P[k, k] = sigma * sigma
