@@ -236,16 +236,18 @@ def adaptive_voltage(c: "BatteryCircuit", x, current_a: float) -> float:
 
 def joseph_scalar_update(P0: np.ndarray, H: np.ndarray, nu: float, R: float, x0: np.ndarray,
                          held=()):
-    """(x, P) of a scalar measurement's update in Joseph form about the prior (x0, P0):
+    """(x, P, K) of a scalar measurement's update in Joseph form about the prior (x0, P0):
     K = P0 H / (H P0 H^T + R) with the gains of the indices ``held`` set to 0, x = x0 + K nu,
     P = A P0 A^T + R K K^T (A = I - K H) expanded as P0 - K PH^T - PH K^T + S K K^T (the
-    outer products as broadcasts)."""
+    outer products as broadcasts). (filterpy's generic update does the same for a vector
+    measurement: it inverts the 1x1 S with scipy.linalg.inv and deep-copies z, two thirds of
+    its time.)"""
     PH = P0 @ H
     S = float(H @ PH) + R
     K = PH / S
     for i in held:
         K[i] = 0.0
-    return x0 + K * nu, P0 + K[:, None] * (S * K - PH) - PH[:, None] * K
+    return x0 + K * nu, P0 + K[:, None] * (S * K - PH) - PH[:, None] * K, K
 
 
 def adaptive_step_rows(c: "BatteryCircuit", x, current_a: float, dt_s: float):

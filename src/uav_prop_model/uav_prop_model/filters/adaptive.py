@@ -68,7 +68,7 @@ bounded to SOC [-0.1, 1.1], published SOC clipped to [0, 1]), with
   ``docs/adaptive_filter.md``); s_V learnt from the innovations (:meth:`_learn_noise`);
 * the iterated update of :func:`~uav_prop_model.battery.kernel.adaptive_iterated_linearization`
   (``update_iterations``; under a 1 % change of the gradient the plain update), a scalar Joseph
-  update with gains held (:meth:`_update_joseph`: k_c's at rest, u's under a flagged mismatch,
+  update with gains held (:meth:`_held_gains`: k_c's at rest, u's under a flagged mismatch,
   both while the voltage is suspect), the resistance scales' mismatch flag, the SOC it takes
   back (:meth:`_hold_voltage_moved_soc`). filterpy (the core's ``kf``) holds x and P and does
   the covariance prediction F P F^T + Q.
@@ -83,7 +83,7 @@ from ..battery.circuit import BatteryCircuit, aged_circuit as cached_aged_circui
 from .settings import EstimatorConfig
 from .core import CircuitFilter
 from ..battery.kernel import (adaptive_iterated_linearization, adaptive_step_rows,
-                              adaptive_voltage, joseph_scalar_update, node_voltage_gradient)
+                              adaptive_voltage, node_voltage_gradient)
 from .adaptive_settings import ADAPTIVE_PARAMS, AdaptiveConfig
 from .calibration import CalibrationCheck, resistance_mismatch
 from .current_instrument import CurrentInstrument
@@ -209,8 +209,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         on plain floats (the hot path): H = dh/dx = (H0, H1, H2, 0, -I R_i, 1, 0) at x_i, P H
         without its zero columns. Skipped under load while ``no_sag_reason`` (sag_check)."""
         c = self.circuit
-        P0 = self.kf.P
-        Pl = P0.tolist()
+        Pl = self.kf.P.tolist()
         x0 = self.kf.x.ravel().tolist()
         ri = c.r_i_ohm
         h4 = -self._instrument(current_a) * ri    # dh/dk_r, at the instrument current
@@ -237,8 +236,8 @@ class AdaptiveBatteryEKF(CircuitFilter):
         H, hlin = adaptive_iterated_linearization(c, x0, Pl, PH, S, nu, h, (h0, h1, h2, h4),
                                                   voltage_v, current_a, R, self._n_iter)
         rested, suspect = abs(current_a) < self._rest_a, self.calibration.voltage_suspect
-        self._update_joseph(P0, np.array(H), voltage_v - hlin, R, np.array(x0), (3, 5) * rested
-                            + (0,) * (was_flagged and not rested) + (0, 3) * suspect)
+        self._update_joseph(np.array(H), voltage_v - hlin, R,
+                            self._held_gains(rested, was_flagged, suspect))
         self._after_update()
         a, x = self.adaptive, self.kf.x
         project_onto_bounds(x, self.kf.P, self._bounds)     # k_c, k_r, k_s: scale_bounds
@@ -307,17 +306,12 @@ class AdaptiveBatteryEKF(CircuitFilter):
         vcp, vcs = self.circuit.branch_voltages_v(x)
         return current_a * x[4] * self.circuit.r_i_ohm + vcp + vcs
 
-    def _update_joseph(self, P0, H, nu: float, R: float, x0, held=()) -> None:
-        """The final update of the scalar voltage about the last linearisation point, in
-        Joseph form: K = P0 H^T / (H P0 H^T + R), x = x0 + K nu, P = A P0 A^T + R K K^T with
-        A = I - K H, written into filterpy's x and P. (filterpy's generic update does the
-        same for a vector measurement: it inverts the 1x1 S with scipy.linalg.inv and
-        deep-copies z, two thirds of this filter's update time.)
-
-        The gains of the states ``held`` are 0 (a Schmidt, "consider", update). At rest (|I| <
-        rest_current_threshold_a) k_c's and b_v's: k_c is learnt from charge drawn, none at
-        rest; and a rest voltage OCV(SOC) + b_v cannot tell b_v from SOC (the EKF learnt it
-        from its own jitter).
+    @staticmethod
+    def _held_gains(rested: bool, was_flagged: bool, suspect: bool) -> tuple:
+        """The states whose gains are 0 in this update (a Schmidt, "consider", update). At
+        rest (|I| < rest_current_threshold_a) k_c's and b_v's: k_c is learnt from charge drawn,
+        none at rest; and a rest voltage OCV(SOC) + b_v cannot tell b_v from SOC (the EKF
+        learnt it from its own jitter).
 
         Under load while a resistance scale flags a model mismatch
         (:func:`.calibration.resistance_mismatch`) u's gain too: the circuit's form does not
@@ -326,8 +320,7 @@ class AdaptiveBatteryEKF(CircuitFilter):
         resistances, the pairs and b_v, and at rest it moves SOC again. Why both holds:
         ``docs/adaptive_filter.md``. While the calibration check suspects the voltage, u's and
         k_c's (:mod:`.calibration`: the SOC follows the charge drawn, b_v the voltage)."""
-        x, self.kf.P = joseph_scalar_update(P0, H, nu, R, x0, held)     # (the kernel's)
-        self.kf.x = x.reshape(self.N_STATES, 1)
+        return (3, 5) * rested + (0,) * (was_flagged and not rested) + (0, 3) * suspect
 
     def _learn_noise(self, nu: float, hph: float) -> None:
         """Covariance matching of the voltage noise: s_V^2 <- running mean of nu^2 - H P H^T

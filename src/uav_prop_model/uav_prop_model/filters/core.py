@@ -18,7 +18,7 @@ symmetrised, its diagonal floored) and the public interface every caller uses:
 A subclass supplies the model: ``N_STATES``, ``STATE_NAMES``, ``initialize``, ``predict``
 (the nonlinear circuit step f and its Jacobian F written into ``kf.x_next`` / ``kf.F`` /
 ``kf.Q``, then :meth:`_predict_filterpy`), ``update`` (the linearisation point, then
-:meth:`_update_filterpy` and :meth:`_after_update`) and ``predicted_voltage_v``.
+:meth:`_update_joseph` and :meth:`_after_update`) and ``predicted_voltage_v``.
 """
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from ..battery.circuit import BatteryCircuit
+from ..battery.kernel import joseph_scalar_update
 from .settings import ESTIMATOR_PARAMS, EstimatorConfig
 from .consistency import NisMonitor
 
@@ -36,8 +37,9 @@ __all__ = ["CircuitFilter"]
 class _CircuitEKF(ExtendedKalmanFilter):
     """filterpy's EKF with the nonlinear circuit step as its prediction: filterpy's
     ``predict`` is x = F x + B u, so ``predict_x`` is overridden to take the step
-    f(x, I, dt) the owner wrote into ``x_next`` (computed with F); P = F P F^T + Q and the
-    Joseph-form update are filterpy's own."""
+    f(x, I, dt) the owner wrote into ``x_next`` (computed with F); P = F P F^T + Q is
+    filterpy's own. The update of the scalar voltage is the kernel's Joseph form
+    (:meth:`CircuitFilter._update_joseph`) on filterpy's x and P."""
 
     def __init__(self, dim_x: int):
         super().__init__(dim_x=dim_x, dim_z=1)
@@ -83,11 +85,7 @@ class CircuitFilter:
         self._p_floor = np.full((n, n), -np.inf)
         np.fill_diagonal(self._p_floor, 1e-12)
         self._p_floor[0, 0] = (cfg.min_soc_sigma * c.capacity_c) ** 2
-        # filterpy holds x and P; the update's inputs are written into these buffers
-        self.kf = _CircuitEKF(n)
-        self._z = np.zeros(1)
-        self._H = np.zeros((1, n))
-        self._hx = np.zeros((1, 1))
+        self.kf = _CircuitEKF(n)        # filterpy holds x and P
 
     # ---- public interface -------------------------------------------------------------------
     @property
@@ -270,24 +268,15 @@ class CircuitFilter:
         self._consecutive_rej = 0
         return True
 
-    def _update_filterpy(self, voltage_v: float, H, hlin: float, R: float) -> None:
-        """filterpy's update (K = P H^T / S, x + K (z - hlin), Joseph form) with the scalar
-        measurement ``voltage_v`` [V], the row ``H`` and the linearised prediction ``hlin``
-        [V] about the last linearisation point, and the noise ``R`` [V^2]."""
+    def _update_joseph(self, H: np.ndarray, nu: float, R: float, held=()) -> np.ndarray:
+        """The update of the scalar voltage about the last linearisation point in Joseph form
+        (:func:`~uav_prop_model.battery.kernel.joseph_scalar_update`; H: the row (N_STATES,),
+        ``nu`` = z - the linearised prediction [V], R [V^2], the gains of ``held`` 0), written
+        into filterpy's x and P; returns the gain K (N_STATES,)."""
         kf = self.kf
-        self._z[0] = voltage_v
-        self._H[0, :] = H
-        self._hx[0, 0] = hlin
-        kf.R[0, 0] = R
-        kf.update(self._z, self._h_jac, self._h_lin)
-
-    def _h_jac(self, _x) -> np.ndarray:
-        """filterpy's HJacobian: the row H written for this update (1 x N_STATES)."""
-        return self._H
-
-    def _h_lin(self, _x) -> np.ndarray:
-        """filterpy's Hx: the linearised prediction written for this update (1 x 1) [V]."""
-        return self._hx
+        x, kf.P, K = joseph_scalar_update(kf.P, H, nu, R, kf.x[:, 0], held)
+        kf.x = x.reshape(self.N_STATES, 1)
+        return K
 
     def _bound_charge(self) -> float:
         """q_b (x_0) bounded to SOC [-0.1, 1.1] in filterpy's x; returns it [C]."""

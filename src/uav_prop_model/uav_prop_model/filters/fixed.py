@@ -174,9 +174,9 @@ class BatteryEKF(CircuitFilter):
             S0 += var_c
         if not self._gate(nu0, S0, R, self._r_meas):
             return False
-        self._update_filterpy(voltage_v, H, hlin, R)
+        K = self._update_joseph(np.array(H), voltage_v - hlin, R)
         if con.active:
-            con.update(kf.K.ravel().tolist(), g)
+            con.update(K.tolist(), g)
         qb = self._after_update()
         mon.observe_correction((qb - x0[0]) / c.capacity_c)
         return True
