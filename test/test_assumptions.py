@@ -155,6 +155,29 @@ def test_offline_names_aircraft_and_pack_and_warns_once_on_a_real_log(tmp_path, 
     assert md["uav_prop.pack_cells_series"] == "8"
 
 
+@needs_logs
+def test_offline_runs_a_log_on_its_autopilots_pack_capacity(tmp_path, capsys):
+    """The ArduCopter log's BATT_CAPACITY (10 Ah) is the pack's capacity where nothing else
+    gives one (it was the built-in 6.6 Ah with a warning), said as the log's; a parameter
+    still wins; the PX4 log has none set and stays on the built-in default."""
+    bag = imported(AP_COPTER, tmp_path / "copter")
+    assert custom_data(bag)["uav_prop.log_capacity_ah"] == "10"
+    capsys.readouterr()
+    assert offline_cli.main([str(bag), "--out", str(tmp_path / "o"), "--no-report"]) == 0
+    out = capsys.readouterr().out
+    assert "pack: 6S 10 Ah lipo" in out, out
+    assert "capacity: the log's autopilot (BATT_CAPACITY 10000 mAh)" in out
+    assert "-p pack_capacity_ah:=AH" not in out and "6.6 Ah assumed" not in out
+    md = custom_data(tmp_path / "o")
+    assert md["uav_prop.pack_capacity_ah"] == "10.0"
+    assert md["uav_prop.pack_capacity_source"] == "the log's autopilot (BATT_CAPACITY 10000 mAh)"
+    assert offline_cli.main([str(bag), "--out", str(tmp_path / "p"), "--no-report",
+                             "-p", "pack_capacity_ah:=5.0"]) == 0
+    assert "6S 5 Ah lipo (cells: detected 6S from a rest voltage of 24.96 V; capacity: " \
+           "parameter" in capsys.readouterr().out
+    assert "uav_prop.log_capacity_ah" not in custom_data(imported(PX4_QUAD, tmp_path / "q"))
+
+
 def test_a_simulated_bag_does_not_warn(tmp_path, capsys):
     assert offline_cli.main([str(ROOT / "bags" / "docile"), "--out", str(tmp_path / "o"),
                              "--remap", "/mavros/battery:=/battery", "--no-report",

@@ -17,8 +17,10 @@ time order with the project's atomic writer (:class:`~uav_prop_model.bags.io.Bag
 The bag's metadata (``custom_data``) says where it came from (``uav_prop.imported_from``),
 the vehicle type the autopilot flies (``uav_prop.vehicle_type``, ``uav_prop.vehicle_type_source``:
 :mod:`~uav_prop_model.autopilot.vehicle_type`) and the autopilot's battery settings
-(``uav_prop.log_pack``), which ``uav_prop offline`` / ``report`` then name; ``--aircraft NAME``
-(or ``aircraft:=NAME``) records the aircraft to run the log on (``uav_prop.aircraft``:
+(``uav_prop.log_pack``, and the pack capacity it was set up for as a number,
+``uav_prop.log_capacity_ah``: ``uav_prop offline`` runs the log on it where no parameter or
+aircraft-file nameplate gives one), which ``uav_prop offline`` / ``report`` then name;
+``--aircraft NAME`` (or ``aircraft:=NAME``) records the aircraft to run the log on (``uav_prop.aircraft``:
 offline uses it unless given another) and is checked against the autopilot's vehicle type.
 
 One airspeed rule for every importer (:func:`unknown_negative_airspeed`): a negative true
@@ -98,7 +100,8 @@ def run_import(ap, argv, convert) -> int:
 
 
 def log_metadata(source: str, vehicle: AutopilotVehicle | None, log_pack: str,
-                 aircraft: str = "") -> tuple[dict[str, str], list[str]]:
+                 aircraft: str = "", log_capacity_ah: float = float("nan")
+                 ) -> tuple[dict[str, str], list[str]]:
     """The bag's custom_data (module docstring) and the warnings (a vehicle type mismatch)."""
     md = {"uav_prop.imported_from": source}
     if vehicle is not None:
@@ -106,6 +109,8 @@ def log_metadata(source: str, vehicle: AutopilotVehicle | None, log_pack: str,
         md["uav_prop.vehicle_type_source"] = vehicle.source
     if log_pack:
         md["uav_prop.log_pack"] = log_pack
+    if log_capacity_ah > 0.0:           # NaN: not set
+        md["uav_prop.log_capacity_ah"] = f"{log_capacity_ah:g}"
     warnings = []
     if aircraft:
         af = load_aircraft(aircraft)        # ConfigError (one line, exit 2) if unknown
@@ -117,10 +122,11 @@ def log_metadata(source: str, vehicle: AutopilotVehicle | None, log_pack: str,
 
 def write_bag(out: str | Path, items: list[tuple[int, str, object]], *, overwrite: bool,
               source: str, notes: list[str], vehicle: AutopilotVehicle | None = None,
-              log_pack: str = "", aircraft: str = "") -> ImportResult:
+              log_pack: str = "", aircraft: str = "",
+              log_capacity_ah: float = float("nan")) -> ImportResult:
     """``items`` = (log time ns, absolute topic, rclpy message); written sorted by time,
     with the metadata of :func:`log_metadata`."""
-    md, warnings = log_metadata(source, vehicle, log_pack, aircraft)
+    md, warnings = log_metadata(source, vehicle, log_pack, aircraft, log_capacity_ah)
     if not items:
         raise BagError(f"{source}: nothing to import (no battery, airspeed or position data "
                        f"found)")

@@ -91,7 +91,8 @@ def convert(path, out, *, battery_id: int = 0, battery_source: str = "auto",
         topic, msg = output_to_msg(o)
         items.append((int(round(o.t_s * 1e9)), "/" + topic, msg))
 
-    vehicle: list = [None, ""]        # the autopilot's vehicle type, its battery settings
+    # the autopilot's vehicle type, its battery settings (text), its pack capacity [Ah]
+    vehicle: list = [None, "", float("nan")]
     if p.suffix.lower() == ".tlog":
         notes = _tlog(p, add, BridgeConfig(battery_id=battery_id, battery_source=battery_source,
                                            cruise_airspeed_mps=cruise_airspeed_mps,
@@ -99,7 +100,8 @@ def convert(path, out, *, battery_id: int = 0, battery_source: str = "auto",
     else:
         notes = _dataflash(p, add, battery_id, cruise_airspeed_mps, vehicle)
     return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes,
-                     vehicle=vehicle[0], log_pack=vehicle[1], aircraft=aircraft)
+                     vehicle=vehicle[0], log_pack=vehicle[1], log_capacity_ah=vehicle[2],
+                     aircraft=aircraft)
 
 
 class _Upload:
@@ -201,6 +203,7 @@ def _dataflash(path, add, battery_id: int, cruise_mps: float, vehicle: list) -> 
     if cap is not None:
         vehicle[1] = (f"BATT{'' if battery_id == 0 else battery_id + 1}_CAPACITY {cap:g} mAh"
                       if cap > 0 else "BATT_CAPACITY not set")
+        vehicle[2] = cap / 1000.0 if cap > 0 else float("nan")
     if not st.n_bat and not st.curr:
         notes.append(f"no BAT records of instance {battery_id}: no /battery")
     if not st.n_arsp:

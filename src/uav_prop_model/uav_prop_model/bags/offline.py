@@ -49,7 +49,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..assumptions import PREFIX, Assumptions
+from ..assumptions import BUILT_IN, PREFIX, Assumptions, from_settings
 from ..ros import topics as T
 from .io import (NS_PER_S, BagError, BagReader, BagWriter, deserialize, known_type, node_params,
                  read_metadata, serialize)
@@ -175,9 +175,10 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
         raise ValueError("run_offline: nothing to write (write_bag False and no tables)")
     with BagReader(bag) as r:
         rr = _RemappedReader(r, remaps, drop_topics)
-        feed = _Feed(
-            PropulsionMsgProcessor(node_params("propulsion_node", propulsion_params, params_dir)),
-            EstimatorMsgProcessor(node_params("estimator_node", estimator_params, params_dir)))
+        prop_values, est_values = (node_params(n, d, params_dir) for n, d in (
+            ("propulsion_node", propulsion_params), ("estimator_node", estimator_params)))
+        log_capacity = _log_capacity(meta, prop_values, est_values)
+        feed = _Feed(PropulsionMsgProcessor(prop_values), EstimatorMsgProcessor(est_values))
         t_setup = time.perf_counter()
         feed.notes += [f"{t}: {note}" for t, note in r.schema_notes.items()]
         unknown = {t: i.msgtype for t, i in r.info.topics.items()
@@ -200,7 +201,7 @@ def run_offline(bag: str | Path, out: str | Path, *, remaps: dict[str, str] | No
             t_end = math.inf if duration_s is None else r.info.start_ns + duration_s * NS_PER_S
             emit = _Outputs(w.write if write_bag else None, table, OutputRate(output_rate_hz))
             feed.run(r, rr, w.write if write_bag else None, emit, t_end, progress)
-            assumed = run_assumptions(feed.est.core, meta, r.info.topics)
+            assumed = run_assumptions(feed.est.core, meta, r.info.topics, log_capacity)
             for k, v in assumed.custom_data().items():
                 w.set_custom_data(k, v)
             counts = dict(w.counts) if write_bag else dict(emit.counts)
@@ -266,11 +267,31 @@ def _bag_aircraft(meta: dict, params: dict | None) -> dict:
     return out
 
 
-def run_assumptions(est_core, meta: dict, topics) -> Assumptions:
+def _log_capacity(meta: dict, *values: dict) -> str:
+    """An imported log's pack capacity (its autopilot's ``BATT_CAPACITY`` / ``BAT1_CAPACITY``,
+    ``uav_prop.log_capacity_ah``) as the nodes' ``pack_capacity_ah`` where neither a parameter
+    nor the aircraft file's nameplate gives one (the run would otherwise assume the built-in
+    6.6 Ah); returns the source to name ('' if not used)."""
+    try:
+        cap = float(meta.get(PREFIX + "log_capacity_ah", "nan"))
+    except ValueError:
+        return ""
+    if not (math.isfinite(cap) and cap > 0.0) or \
+            from_settings(values[-1], 0, math.nan).pack_capacity_source != BUILT_IN:
+        return ""
+    for v in values:
+        v["pack_capacity_ah"] = cap
+    return f"the log's autopilot ({meta.get(PREFIX + 'log_pack') or f'{cap:g} Ah'})"
+
+
+def run_assumptions(est_core, meta: dict, topics, log_capacity: str = "") -> Assumptions:
     """What the estimator ran on (its ``assumptions`` diagnostic) with what the input's
-    metadata says of the log."""
+    metadata says of the log; ``log_capacity``: the capacity's source when it is the log's
+    (:func:`_log_capacity`; the estimator saw it as a parameter)."""
     from ..estimation.status import assumptions_diag
     a = Assumptions.from_values(assumptions_diag(est_core.filter).values)
+    if log_capacity:
+        a.pack_capacity_source = log_capacity
     return a.add_log(meta, topics)
 
 

@@ -84,6 +84,12 @@ def log_pack_text(params: dict, instance: int = 0) -> str:
     return ", ".join(parts)
 
 
+def log_capacity_ah(params: dict, instance: int = 0) -> float:
+    """``BAT{N}_CAPACITY`` [Ah] (NaN if unset: PX4's -1)."""
+    cap = params.get(f"BAT{instance + 1}_CAPACITY", -1)
+    return cap / 1000.0 if cap and cap > 0 else float("nan")
+
+
 def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
             overwrite: bool = False, aircraft: str = "") -> ImportResult:
     from pyulog import ULog
@@ -144,7 +150,8 @@ def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
     params = dict(ulog.initial_parameters)
     return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes,
                      vehicle=from_px4_params(params),
-                     log_pack=log_pack_text(params, battery_instance), aircraft=aircraft)
+                     log_pack=log_pack_text(params, battery_instance),
+                     log_capacity_ah=log_capacity_ah(params, battery_instance), aircraft=aircraft)
 
 
 def _battery(bat: _Topic, instance: int, add, t_s, notes: list[str]) -> None:
