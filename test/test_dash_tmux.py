@@ -42,21 +42,28 @@ def pane() -> str:
 
 
 class LastEstimates:
-    """The test's own subscriber: every EnduranceEstimate the estimator publishes."""
+    """The test's own subscriber: every EnduranceEstimate the estimator publishes, and when
+    each FlightCondition arrived (steady clock, with its stamp): a gap in their delivery is
+    the demo falling behind (its player shares one executor with the nodes), which the nodes'
+    input monitors rightly call silent."""
 
     def __init__(self):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from uav_prop_msgs.msg import EnduranceEstimate
+        from uav_prop_msgs.msg import EnduranceEstimate, FlightCondition
         self.ctx = rclpy.context.Context()
         rclpy.init(context=self.ctx, domain_id=DOMAIN)
         self.node = rclpy.create_node("dash_test_listener", context=self.ctx)
         self.msgs: list = []
+        self.flight_arrivals: list = []             # (steady arrival [s], stamp [s])
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(EnduranceEstimate, "/uav_prop/endurance",
-                                      self.msgs.append,
-                                      QoSProfile(depth=100,
-                                                 reliability=ReliabilityPolicy.RELIABLE))
+                                      self.msgs.append, qos)
+        self.node.create_subscription(   # best effort: matches either publisher QoS
+            FlightCondition, "/uav_prop/flight_condition", lambda m: self.flight_arrivals.append(
+                (time.monotonic(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.stop = False
@@ -153,6 +160,12 @@ def alarms_between(frames: list[str], t_min_s: float, t_max_s: float):
             if ALARM.match(x) or not rule:
                 diags.append(f"t {m.group(1)}: {x.strip()}")
     return status, diags, n
+
+
+def largest_delivery_gap_s(arrivals: list, t_min_s: float, t_max_s: float) -> float:
+    """The longest steady-clock gap between FlightConditions stamped in [t_min_s, t_max_s)."""
+    inside = [a for a, stamp in arrivals if t_min_s <= stamp < t_max_s]
+    return max((b - a for a, b in zip(inside, inside[1:])), default=math.inf)
 
 
 def recorded_share(bag, end_s: float) -> float:
@@ -253,14 +266,19 @@ def test_dash_in_tmux_shows_the_published_estimate(tmp_path, stalled):
         # then the inputs stop, which the dashboard must say)
         status, diags, n = alarms_between(captures.frames, 60.0, END_S - 1.0)
         share = recorded_share(tmp_path / "demo" / "bag", END_S)
+        gap = largest_delivery_gap_s(listener.flight_arrivals, 60.0, END_S - 1.0)
         print(f"{n} frames at t = 60-{END_S:g} s: {len(status)} status alarms, {len(diags)} "
               f"diagnostic alarms; the bag has >= {100 * share:.1f} % of the inputs and "
-              f"PropulsionStates")
+              f"PropulsionStates; FlightConditions delivered with gaps <= {gap:.3f} s")
         assert n >= 20, captures.frames[-1] if captures.frames else "no capture"
+        seen = sum(60.0 <= stamp < END_S - 1.0 for _, stamp in listener.flight_arrivals)
+        assert seen >= 0.9 * 20 * (END_S - 61.0), seen       # the gaps are measured
         if share >= 0.995:                               # every message kept: healthy
             # the status holds through the stops' short not-valid gaps
             assert not status, status[:10]
-            if not stalled:     # stopped, a node may rightly find an input silent for a moment
+            # stopped, or its flight conditions delivered 0.1 s late (2 x the 20 Hz period:
+            # the input monitors' limit), a node rightly finds an input silent for a moment
+            if not stalled and gap <= 0.1:
                 assert not diags, diags[:10]
         time.sleep(4.0)                                  # refreshes, then stale (> 3 s)
         final = pane()
