@@ -20,8 +20,9 @@ the vehicle type the autopilot flies (``uav_prop.vehicle_type``, ``uav_prop.vehi
 (``uav_prop.log_pack``, and the pack capacity it was set up for as a number,
 ``uav_prop.log_capacity_ah``: ``uav_prop offline`` runs the log on it where no parameter or
 aircraft-file nameplate gives one), which ``uav_prop offline`` / ``report`` then name;
-``--aircraft NAME`` (or ``aircraft:=NAME``) records the aircraft to run the log on (``uav_prop.aircraft``:
-offline uses it unless given another) and is checked against the autopilot's vehicle type.
+``--aircraft NAME`` (or ``aircraft:=NAME``) records the aircraft to run the log on
+(``uav_prop.aircraft``: offline uses it unless given another) and is checked against the
+autopilot's vehicle type.
 
 One airspeed rule for every importer (:func:`unknown_negative_airspeed`): a negative true
 airspeed is the sensor's zero offset at rest or near hover (a surface vehicle on the water, a

@@ -39,8 +39,9 @@ the data can contradict is checked here, on the filter's state after every updat
   ``suspect_voltage_bias_walk_v_per_sqrt_s``, so a drifting voltage moves b_v, not the SOC,
   and the SOC follows the charge drawn), and k_c goes back to the nameplate's 1 +/- its prior
   (:func:`.scale_bounds.restore_scale_prior`): the k_c that tripped the test was learnt from
-  the suspect voltage. If the current was the sensor reading high instead, the count at the nameplate
-  falls too fast: the SOC errs low, on the safe side, inside the calibration fault's sigma.
+  the suspect voltage. If the current was the sensor reading high instead, the count at the
+  nameplate falls too fast: the SOC errs low, on the safe side, inside the calibration fault's
+  sigma.
 """
 from __future__ import annotations
 
