@@ -74,8 +74,8 @@ class EstimatorInputs:
         self.prop_stamps = StampMonitor(p.loop_jump_s, max_gap_s=1e9)
         self.stamp_offset_s = NAN           # last header stamp - node clock [s]
         self.stamp_offset_reports = 0
-        self._offsets: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
-        self._clocks: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
+        # (stamp - node clock, node clock, arrival) of the last OFFSET_WINDOW samples [s]
+        self._clock_samples: collections.deque = collections.deque(maxlen=OFFSET_WINDOW)
         self.arrival_s = -math.inf          # arrival-clock time of the sample in hand
         self.window = SampleWindow(p.min_update_period_s)   # fast inputs averaged
         self.sag = SagCheck()          # does the voltage sag with the current?
@@ -96,8 +96,7 @@ class EstimatorInputs:
         self.prop_in.restart()
         self.batt_stamps.reset()
         self.prop_stamps.reset()
-        self._offsets.clear()
-        self._clocks.clear()
+        self._clock_samples.clear()
 
     def take_propulsion(self, msg: PropulsionSample, t: float, arrival_s: float) -> bool:
         """Check a propulsion sample (stamp ``t``) and keep it; True when it was used."""
@@ -176,8 +175,7 @@ class EstimatorInputs:
         off = t - t_s
         self.stamp_offset_s = off
         if math.isfinite(off):
-            self._offsets.append(off)
-            self._clocks.append((t_s, self.arrival_s))
+            self._clock_samples.append((off, t_s, self.arrival_s))
             if abs(off) > self.p.stamp_clock_tolerance_s:
                 self.stamp_offset_reports += 1
 
@@ -187,18 +185,19 @@ class EstimatorInputs:
         differ by. A sample that waited in a queue adds its wait to its own offset (on a busy
         machine at 10x sim speed, 0.1 s of latency is 1 s of node clock) and the node's
         /clock can lag the stamps by as much; a clock mismatch is in every sample."""
-        return min(self._offsets, key=abs) if self._offsets else NAN
+        return min((c[0] for c in self._clock_samples), key=abs) if self._clock_samples else NAN
 
     @property
     def node_clock_rate(self) -> float:
         """Node-clock seconds per arrival (steady) second over the window, at least 1: a sim
         clock at 10x makes a queue's 0.1 s wait 1 s of node clock. 1 offline (one clock)."""
-        if len(self._clocks) < 2:
+        if len(self._clock_samples) < 2:
             return 1.0
-        (t0, a0), (t1, a1) = self._clocks[0], self._clocks[-1]
+        (_, t0, a0), (_, t1, a1) = self._clock_samples[0], self._clock_samples[-1]
         rate = (t1 - t0) / (a1 - a0) if a1 > a0 else 1.0
         return rate if math.isfinite(rate) and rate > 1.0 else 1.0
 
+    @property
     def stamp_offset_judged_s(self) -> float:
         """The closest offset as a clock mismatch is judged: stamps behind the clock (samples
         delivered late) in arrival seconds, since a wait is steady time; ahead: as is."""
@@ -347,7 +346,7 @@ class EstimatorInputs:
             t_lvl = LEVEL_ERROR
             t_msg = f"{internal_errors} internal error(s) (a bug: please report); " + t_msg
         off = self.stamp_offset_closest_s       # judged on it, the latest said
-        judged = self.stamp_offset_judged_s()
+        judged = self.stamp_offset_judged_s
         if math.isfinite(off) and abs(judged) > self.p.stamp_clock_tolerance_s:
             t_lvl = max(t_lvl, LEVEL_WARN)
             # behind the clock, by less than a steady minute, in every sample of the window:
