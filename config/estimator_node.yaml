@@ -108,6 +108,8 @@ estimator_node:
     forecast_period_s: 1.0
     # integration step of the forecast along the plan [s]; allowed [0.5, 60] s
     forecast_dt_s: 5.0
+    # integration step after the plan (and without a plan), where one flight condition is held until the reserve; a step that would pass the reserve or the cut-off is redone at forecast_dt_s, which locates it [s]; allowed [0.5, 600] s
+    forecast_held_dt_s: 30.0
     # nominal coverage of the forecast bounds (central interval) [-]; allowed [0.5, 0.999]
     forecast_coverage: 0.9
     # load forecast without a plan (chosen on the bench, docs/bench.md): the higher of the mean since take-off and the 30 s low-passed draw (higher), mean since take-off, the last window_s, mean level-flight power + measured-minus-model bias (level), or the low-passed draw (recent); allowed one of 'since_takeoff', 'window', 'level', 'recent', 'higher'

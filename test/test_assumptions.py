@@ -17,6 +17,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
 from uav_prop_model.autopilot.bridge_core import BridgeConfig, BridgeCore  # noqa: E402
 from uav_prop_model.bags.io import read_metadata  # noqa: E402
+from uav_prop_model.bags.replay import setup_hint  # noqa: E402
 from uav_prop_model.cli import offline as offline_cli  # noqa: E402
 from uav_prop_model.estimation.estimator import EstimatorProcessor  # noqa: E402
 from uav_prop_model.report import html as report  # noqa: E402
@@ -175,7 +176,19 @@ def test_offline_runs_a_log_on_its_autopilots_pack_capacity(tmp_path, capsys):
                              "-p", "pack_capacity_ah:=5.0"]) == 0
     assert "6S 5 Ah lipo (cells: detected 6S from a rest voltage of 24.96 V; capacity: " \
            "parameter" in capsys.readouterr().out
-    assert "uav_prop.log_capacity_ah" not in custom_data(imported(PX4_QUAD, tmp_path / "q"))
+    quad = custom_data(imported(PX4_QUAD, tmp_path / "q"))
+    assert "uav_prop.log_capacity_ah" not in quad
+    # a replay cannot set the nodes' parameters: it says what to start them with
+    hint = setup_hint(custom_data(bag))
+    assert "start them with -p pack_capacity_ah:=10 " in hint, hint
+    assert "(its autopilot: BATT_CAPACITY 10000 mAh)" in hint
+    assert setup_hint(quad) == ""
+
+
+def test_the_replay_hint_names_the_aircraft_and_the_capacity():
+    md = {"uav_prop.aircraft": "dji_m100", "uav_prop.log_capacity_ah": "4.5"}
+    assert "start them with -p aircraft:=dji_m100 -p pack_capacity_ah:=4.5 " in setup_hint(md)
+    assert setup_hint({"uav_prop.log_capacity_ah": "junk"}) == ""
 
 
 def test_a_simulated_bag_does_not_warn(tmp_path, capsys):

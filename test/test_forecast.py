@@ -73,6 +73,28 @@ def test_plan_forecast_matches_the_simulation(pt, t0):
     assert r.reserve_reached and r.limit_leg == len(m.segments) - 1
 
 
+@pytest.mark.parametrize("limit", ["reserve_soc", "cutoff_voltage"])
+def test_the_held_leg_after_the_plan_takes_long_steps_and_lands_on_the_short_step(pt, limit):
+    """After the plan one flight condition is held until the limit: ``held_dt_s`` steps give
+    the same limit as the plan's step (a step that would pass the reserve or the cut-off is
+    redone at ``dt_s``) in a fraction of the samples."""
+    legs = resolve(Plan("p", (Leg(duration_s=120.0, airspeed_mps=14.0),)), 0, 0.0, 100.0)
+    x = tuple(pt.battery.initial_state(0.95))
+    reserve, cut = (0.2, None) if limit == "reserve_soc" else \
+        (0.0, pt.battery.ocv_at_soc_v(0.3))          # the cut-off before any reserve
+    fine = integrate_plan(legs, pt.battery, x, PowerModel(pt), reserve, dt_s=5.0,
+                          v_cutoff_v=cut)
+    held = integrate_plan(legs, pt.battery, x, PowerModel(pt), reserve, dt_s=5.0,
+                          v_cutoff_v=cut, held_dt_s=60.0)
+    assert fine.limit == held.limit == limit and fine.time_to_reserve_s > 1500.0
+    assert held.time_to_reserve_s == pytest.approx(fine.time_to_reserve_s, abs=1.0)
+    assert held.limit_charge_c == pytest.approx(fine.limit_charge_c, rel=1e-3)
+    assert held.range_m == pytest.approx(fine.range_m, rel=1e-3)
+    assert len(held.t_s) < 0.2 * len(fine.t_s)
+    assert held.t_s[:25] == fine.t_s[:25]            # the plan itself at its own step
+    assert held.t_s[-1] - held.t_s[-2] == pytest.approx(5.0)   # the limit's step: dt_s
+
+
 def test_plan_ends_where_the_flight_ends():
     m = Mission.builtin("dynamic")
     full = plan_from_mission(m)

@@ -310,6 +310,11 @@ def test_open_loiter_flies_until_the_reserve(pt):
                                              duration_s=math.inf)))
     assert integrate_plan(resolve(inf_leg, 0, 0.0, 100.0), c, x, pm, 0.2).time_to_reserve_s \
         == pytest.approx(r.time_to_reserve_s, rel=1e-9)
+    # one flight condition until the reserve: long steps (the node's forecast_held_dt_s)
+    coarse = integrate_plan(legs, c, x, pm, 0.2, held_dt_s=30.0)
+    assert coarse.time_to_reserve_s == pytest.approx(r.time_to_reserve_s, abs=1.0)
+    assert coarse.landing_soc == pytest.approx(0.2) and coarse.reserve_reached
+    assert len(coarse.t_s) < 0.4 * len(r.t_s)
 
 
 # ---- range from the forecast ------------------------------------------------------------------

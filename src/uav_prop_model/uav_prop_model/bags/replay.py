@@ -25,13 +25,15 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .command_line import add_remap_argument, cli_main, parse_remaps
-from .io import NS_PER_S, BagError, BagReader, msg_class
+from ..assumptions import PREFIX
+from .io import NS_PER_S, BagError, BagReader, msg_class, read_metadata
 from .qos import qos_profile, replay_qos, to_rclpy
 
 
@@ -229,6 +231,28 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def setup_hint(custom_data: dict) -> str:
+    """What an imported log was set up for (``uav_prop import``'s metadata: the aircraft to
+    run it on, its autopilot's pack capacity), which a replay cannot tell the nodes -- unlike
+    ``uav_prop offline``, which runs on it -- as the parameters to start them with; ''."""
+    args = []
+    if custom_data.get(PREFIX + "aircraft"):
+        args.append(f"aircraft:={custom_data[PREFIX + 'aircraft']}")
+    try:
+        cap = float(custom_data.get(PREFIX + "log_capacity_ah", "nan"))
+    except ValueError:
+        cap = math.nan
+    if math.isfinite(cap) and cap > 0.0:
+        args.append(f"pack_capacity_ah:={cap:g}")
+    if not args:
+        return ""
+    pack = custom_data.get(PREFIX + "log_pack")
+    return ("note: this log was imported for " + " ".join(args)
+            + (f" (its autopilot: {pack})" if pack else "") + "; a replay does not set the "
+            "nodes' parameters: start them with " + " ".join(f"-p {x}" for x in args)
+            + " (uav_prop offline applies them itself)")
+
+
 def _run(argv: list[str] | None) -> int:
     a = build_parser().parse_args(argv)
     remaps = parse_remaps(a.remap)
@@ -245,6 +269,9 @@ def _run(argv: list[str] | None) -> int:
         print(f"playing {player.bag}: {player.info.message_count} messages, "
               f"{player.info.duration_s:.1f} s, "
               + ("as fast as possible" if a.fast else f"x{a.rate:g}"), file=sys.stderr)
+        hint = setup_hint(read_metadata(a.bag).get("custom_data") or {})
+        if hint:
+            print(hint, file=sys.stderr)
         if player.skipped:
             print("note: skipped topic(s) of types unknown here (not played): " + ", ".join(
                 f"{t} [{typ}]" for t, typ in player.skipped.items()), file=sys.stderr)

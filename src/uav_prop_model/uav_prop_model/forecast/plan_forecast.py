@@ -21,13 +21,18 @@ The circuit is the pack *as estimated*: for the adaptive filter the aged circuit
 estimated capacity/resistance scales with its charge state, so SOC, RC voltages, capacity
 and resistance all enter. After the plan's last leg, the last leg's flight condition is held
 (altitude frozen at the plan end) until the reserve -- the endurance beyond the plan, so
-``time_to_reserve_s`` is always a time (inf only with no load). The ground distance flown
-(``distance_m``, ``range_m`` until the limit) uses each leg's wind-triangle ground speed
-along its track, and for legs without a track (a loiter, no waypoint, the held leg after
-the plan) the airspeed averaged over all tracks in ``wind``
-(:func:`.wind.mean_ground_speed_mps`). Integration stops at the cut-off voltage (the pack cannot go on), the power limit, or ``horizon_s``. An open loiter
-(a leg of infinite duration, :func:`~.plan.resolve`) is flown until the reserve, where the
-plan then ends (landing SOC = the reserve SOC, ``plan_remaining_s`` inf).
+``time_to_reserve_s`` is always a time (inf only with no load) -- in steps of ``held_dt_s``
+(the node's ``forecast_held_dt_s``, 30 s; also an open loiter at one altitude, below): one
+flight condition, a slowly changing current, a step exact for the RC pairs at constant
+current; a step that would pass the reserve or the cut-off is redone at ``dt_s``, which locates the limit as along the plan (the shared
+ArduCopter log: time to reserve within 0.14 s of ~2 500 s of the 5 s steps', in a fifth
+of the time). The ground distance flown (``distance_m``, ``range_m`` until the limit) uses
+each leg's wind-triangle ground speed along its track, and for legs without a track (a
+loiter, no waypoint, the held leg after the plan) the airspeed averaged over all tracks in
+``wind`` (:func:`.wind.mean_ground_speed_mps`). Integration stops at the cut-off voltage
+(the pack cannot go on), the power limit, or ``horizon_s``. An open loiter (a leg of
+infinite duration, :func:`~.plan.resolve`) is flown until the reserve, where the plan then
+ends (landing SOC = the reserve SOC, ``plan_remaining_s`` inf).
 """
 from __future__ import annotations
 
@@ -157,14 +162,17 @@ class PlanForecastResult:
         return e[k] + (e[k + 1] - e[k]) * (h_s - ts[k]) / (ts[k + 1] - ts[k])
 
 
-def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool):
-    """(leg, time into the leg at the step start, step length, held after the plan)."""
+def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool, held_dt_s: list):
+    """(leg, time into the leg at the step start, step length, held after the plan); a
+    flight condition held until the caller stops (after the plan, an open loiter at one
+    altitude) steps ``held_dt_s[0]``, which the caller may shorten as it goes."""
     for tl in legs:
         if math.isinf(tl.duration_s):  # an open loiter: steps until the caller stops
-            k = 0
+            t_in = 0.0
             while True:
-                yield tl, k * dt_s, dt_s, False
-                k += 1
+                h = held_dt_s[0] if tl.climb_rate_mps == 0.0 else dt_s
+                yield tl, t_in, h, False
+                t_in += h
         n = max(1, math.ceil(tl.duration_s / dt_s - 1e-9)) if tl.duration_s > 0.0 else 0
         for k in range(n):
             yield tl, k * tl.duration_s / n, tl.duration_s / n, False
@@ -173,15 +181,17 @@ def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool):
         held = TimedLeg(last.index, math.inf, last.airspeed_mps, last.climb_rate_mps,
                         last.altitude_m(last.duration_s), last.payload_power_w)
         while True:
-            yield held, 0.0, dt_s, True
+            yield held, 0.0, held_dt_s[0], True
 
 
 def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: PowerModel,
                    reserve_soc: float, *, bias_w: float = 0.0, load_scale: float = 1.0,
                    dt_s: float = 5.0, horizon_s: float = 6 * 3600.0,
                    v_cutoff_v: float | None = None, continue_after_plan: bool = True,
-                   wind: tuple[float, float] | None = None) -> PlanForecastResult:
-    """Integrate the powertrain and ``circuit`` over ``legs`` from ``state`` (see module)."""
+                   wind: tuple[float, float] | None = None,
+                   held_dt_s: float | None = None) -> PlanForecastResult:
+    """Integrate the powertrain and ``circuit`` over ``legs`` from ``state`` (see module);
+    ``held_dt_s``: the step after the plan (default ``dt_s``; never below it)."""
     c = circuit
     v_cut = c.v_cutoff_v if v_cutoff_v is None else float(v_cutoff_v)
     r = PlanForecastResult()
@@ -198,7 +208,8 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         r.landing_soc, r.landing_charge_c = soc_of(x), 0.0
     p_prev = i_prev = NAN
     v1 = NAN
-    for tl, t_in, h, held in _steps(legs, dt_s, continue_after_plan):
+    held_h = [max(dt_s, held_dt_s if held_dt_s is not None else dt_s)]
+    for tl, t_in, h, held in _steps(legs, dt_s, continue_after_plan, held_h):
         plan_done = plan_done or held
         if plan_done and r.limit:
             break
@@ -219,11 +230,14 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
             r.limit = r.limit or "no_load"
             r.time_to_reserve_s = math.inf
             break
-        try:
-            xn, vpn, i1 = _circuit_step(c, x, vp, i0, p, h)
-        except PowerLimitError:
+        st = _circuit_step_or_none(c, x, vp, i0, p, h)
+        if h > dt_s and (st is None or st[0][0] <= q_res or vt_of(*st[1:]) < v_cut):
+            held_h[0] = h = dt_s     # a long held step would pass a limit: dt_s locates it
+            st = _circuit_step_or_none(c, x, vp, i0, p, h)
+        if st is None:
             r.limit = r.limit or LIMIT_POWER
             break
+        xn, vpn, i1 = st
         p_prev, i_prev = p, i1
         v0, v1 = vt_of(vp, i0), vt_of(vpn, i1)
         dq = x[0] - xn[0]
@@ -267,6 +281,14 @@ def _circuit_step(c: BatteryCircuit, x, vp: float, i0: float, p: float, h: float
     xn = step_charges_at_node(c, *x, vp, 0.5 * (i0 + i1), h)
     vpn = vp_of(*xn)
     return xn, vpn, cur_of(vpn, p)
+
+
+def _circuit_step_or_none(c: BatteryCircuit, x, vp: float, i0: float, p: float, h: float):
+    """:func:`_circuit_step`, or None where the pack cannot give ``p`` within the step."""
+    try:
+        return _circuit_step(c, x, vp, i0, p, h)
+    except PowerLimitError:
+        return None
 
 
 def _cached_ground_speed(cache: dict, tl: TimedLeg, held: bool, wind) -> float:

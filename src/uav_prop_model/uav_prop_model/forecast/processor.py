@@ -227,7 +227,8 @@ class ForecastProcessor:
         leg, el = self.progress.at(t_s, item)
         legs = resolve(plan, leg, el, h, pos, wind, self.defaults)
         traj = integrate_plan(legs, bat.circuit, bat.state, self.power, reserve_soc,
-                              bias_w=bias, dt_s=s.forecast_dt_s, horizon_s=s.horizon_s, wind=wind)
+                              bias_w=bias, dt_s=s.forecast_dt_s, horizon_s=s.horizon_s,
+                              wind=wind, held_dt_s=s.forecast_held_dt_s)
         out.forecast, out.plan_name, out.active_leg = "plan", plan.name, leg
         out.plan_remaining_s = traj.plan_remaining_s
         bsig = self.load.bias_sigma_w()
@@ -262,7 +263,7 @@ class ForecastProcessor:
             legs = [TimedLeg(-1, 0.0, va, 0.0, h, 0.0)]
             traj = integrate_plan(legs, bat.circuit, bat.state, pm, reserve_soc,
                                   dt_s=max(s.forecast_dt_s, 10.0), horizon_s=s.horizon_s,
-                                  wind=wind)
+                                  wind=wind, held_dt_s=s.forecast_held_dt_s)
         else:                                # the node's fast constant-power path
             traj = constant_power_result(bat.circuit, bat.state, p, reserve_soc, s.horizon_s,
                                          mean_ground_speed_mps(va, *wind))

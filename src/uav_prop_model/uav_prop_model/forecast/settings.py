@@ -23,6 +23,10 @@ class ForecastSettings:
 
     forecast_dt_s: float = setting(5.0, "integration step of the forecast along the plan", "s",
                                    0.5, 60.0)
+    forecast_held_dt_s: float = setting(
+        30.0, "integration step after the plan (and without a plan), where one flight "
+        "condition is held until the reserve; a step that would pass the reserve or the "
+        "cut-off is redone at forecast_dt_s, which locates it", "s", 0.5, 600.0)
     forecast_coverage: float = setting(unc.NOMINAL_COVERAGE, "nominal coverage of the forecast "
                                        "bounds (central interval)", "-", 0.5, 0.999)
     no_plan_forecast: str = setting(
