@@ -9,7 +9,8 @@ from uav_prop_model.forecast import uncertainty as unc
 from uav_prop_model.forecast.best_speeds import best_speeds, level_power_curve
 from uav_prop_model.forecast.load_forecast import LoadLearner
 from uav_prop_model.forecast.plan import Leg, Plan, PlanProgress, plan_from_mission, resolve
-from uav_prop_model.forecast.plan_forecast import PowerModel, integrate_plan
+from uav_prop_model.forecast.plan_forecast import integrate_plan
+from uav_prop_model.forecast.power_model import PowerModel
 from uav_prop_model.forecast.battery_estimate import BatteryEstimate
 from uav_prop_model.forecast.processor import ForecastProcessor
 from uav_prop_model.forecast.way_home import (point_of_no_return,

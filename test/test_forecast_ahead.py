@@ -11,7 +11,8 @@ from scipy.stats import lognorm
 from uav_prop_model.forecast import uncertainty as unc
 from uav_prop_model.forecast.load_forecast import LoadLearner
 from uav_prop_model.forecast.plan import KIND_LOITER, Leg, Plan, resolve
-from uav_prop_model.forecast.plan_forecast import PowerModel, integrate_plan
+from uav_prop_model.forecast.plan_forecast import integrate_plan
+from uav_prop_model.forecast.power_model import PowerModel
 from uav_prop_model.forecast.battery_estimate import BatteryEstimate
 from uav_prop_model.forecast.processor import ForecastProcessor
 from uav_prop_model.forecast.wind import ground_speed_mps, mean_ground_speed_mps

@@ -160,7 +160,7 @@ def test_a_loiter_turn_raises_the_power_by_the_load_factor():
     ac = Aircraft.from_yaml()
     level, turn = ac.evaluate(v), ac.evaluate(v, bank_angle_rad=tl.bank_angle_rad)
     assert turn.lift_n / level.lift_n == pytest.approx(1.0 / math.cos(phi))
-    from uav_prop_model.forecast.plan_forecast import PowerModel
+    from uav_prop_model.forecast.power_model import PowerModel
     from uav_prop_model.propulsion.powertrain import Powertrain
     pm = PowerModel(Powertrain.from_config())
     p0 = pm.battery_power_w(v, 0.0, 100.0, 0.8)

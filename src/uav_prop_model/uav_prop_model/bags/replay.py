@@ -283,9 +283,9 @@ def _run(argv: list[str] | None) -> int:
         except KeyboardInterrupt:
             st = player.stats
             print("stopped", file=sys.stderr)
-        print(f"published {st.total} messages ({', '.join(f'{t} {n}' for t, n in st.published.items())}), "
-              f"{st.clock_msgs} /clock, {st.wall_s:.1f} s wall, x{st.speed_x:.1f}",
-              file=sys.stderr)
+        counts = ", ".join(f"{t} {n}" for t, n in st.published.items())
+        print(f"published {st.total} messages ({counts}), {st.clock_msgs} /clock, "
+              f"{st.wall_s:.1f} s wall, x{st.speed_x:.1f}", file=sys.stderr)
     finally:
         node.destroy_node()
         if rclpy.ok():

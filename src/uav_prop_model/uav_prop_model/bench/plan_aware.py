@@ -55,7 +55,7 @@ from ..forecast import uncertainty as unc
 from ..forecast.best_speeds import best_speeds
 from ..forecast.load_forecast import LOAD_FORECASTS
 from ..forecast.plan import plan_from_mission
-from ..forecast.plan_forecast import PowerModel
+from ..forecast.power_model import PowerModel
 from ..forecast.battery_estimate import battery_estimate_of
 from ..forecast.processor import ForecastProcessor
 from ..forecast.settings import ForecastSettings

@@ -43,7 +43,7 @@ def progress_text(last: tuple | None) -> str:
 def actual_pnr_s(fc: np.ndarray, truth: np.ndarray, mission, circuit, reserve: float,
                  step_s: float = 5.0) -> float:
     """The actual point of no return [mission time, s] (module docstring); NaN if none."""
-    from ..forecast.plan_forecast import PowerModel
+    from ..forecast.power_model import PowerModel
     from ..forecast.way_home import return_cost
     from ..propulsion.powertrain import Powertrain
 

@@ -1,7 +1,7 @@
 """Best-endurance and best-range airspeeds from the live model (ROS-free).
 
 On a grid of airspeeds (``v_min``..``v_max``, step ``step_mps``) the powertrain is solved
-for level flight at the present altitude and SOC (:class:`.plan_forecast.PowerModel`, cached;
+for level flight at the present altitude and SOC (:class:`.power_model.PowerModel`, cached;
 points that stall or saturate the propeller/ESC/battery are skipped); the battery power is
 that plus the learnt measured-minus-model bias. Then, refined by a parabola through the best grid
 point and its neighbours:
@@ -75,7 +75,7 @@ def best_speeds(power_model, altitude_m: float, soc: float, circuit=None, circui
                 reserve_soc: float = 0.2, track_rad: float = NAN, wind=(0.0, 0.0),
                 extra_w: float = 0.0, v_min: float = 8.0, v_max: float = 30.0,
                 step_mps: float = 0.5) -> BestSpeeds:
-    """See the module docstring. ``power_model``: a :class:`.plan_forecast.PowerModel`;
+    """See the module docstring. ``power_model``: a :class:`.power_model.PowerModel`;
     ``circuit``/``circuit_state``: the pack as estimated, for the endurance figures."""
     curve = level_power_curve(power_model, altitude_m, soc, v_min, v_max, step_mps, extra_w)
     if len(curve) < 3:

@@ -5,7 +5,7 @@ measured-minus-model power that every forecast adds.
 V x I (NaN when the sensor is not healthy), the model's predicted battery power for the
 present flight condition (NaN when stale), the climb rate and the climb power: the battery
 power the present climb (or descent, negative) costs above level flight at the same airspeed
-and altitude, from the powertrain (:meth:`~.plan_forecast.PowerModel.climb_power_w`; NaN:
+and altitude, from the powertrain (:meth:`~.power_model.PowerModel.climb_power_w`; NaN:
 not known, then 0). The load forecasts learn the **level-flight equivalent** power (drawn
 minus climb power): a climb's power is not cruise power, and the energy a climb stores is
 largely recovered in the descent, whose lower draw is not cruise either (issue 24: counted as

@@ -6,8 +6,8 @@ their boundaries):
 
 1. battery power P = the powertrain's battery power for the leg's airspeed and climb rate
    at the mid-step altitude (:meth:`Powertrain.solve`, which includes the configured
-   payload, with the ESC at the voltage of the present SOC; :class:`PowerModel`, cached on
-   a 10 m x 0.5 % SOC grid) x ``load_scale`` + the leg's planned payload + ``bias_w`` (the
+   payload, with the ESC at the voltage of the present SOC; :class:`.power_model.PowerModel`,
+   cached on a 10 m x 0.5 % SOC grid) x ``load_scale`` + the leg's planned payload + ``bias_w`` (the
    measured-minus-model power learnt in flight, :mod:`.load_forecast`);
 2. the battery current for P at the circuit state (``BatteryCircuit.current_for_power``),
    one step of the circuit's own exponential integrator (``BatteryCircuit.step_scalar``;
@@ -24,12 +24,13 @@ and resistance all enter. After the plan's last leg, the last leg's flight condi
 ``time_to_reserve_s`` is always a time (inf only with no load) -- in steps of ``held_dt_s``
 (the node's ``forecast_held_dt_s``, 30 s; also an open loiter at one altitude, below): one
 flight condition, a slowly changing current, a step exact for the RC pairs at constant
-current; a step that would pass the reserve or the cut-off is redone at ``dt_s``, which locates the limit as along the plan (the shared
-ArduCopter log: time to reserve within 0.14 s of ~2 500 s of the 5 s steps', in a fifth
-of the time). The ground distance flown (``distance_m``, ``range_m`` until the limit) uses
-each leg's wind-triangle ground speed along its track, and for legs without a track (a
-loiter, no waypoint, the held leg after the plan) the airspeed averaged over all tracks in
-``wind`` (:func:`.wind.mean_ground_speed_mps`). Integration stops at the cut-off voltage
+current; a step that would pass the reserve or the cut-off is redone at ``dt_s``, which
+locates the limit as along the plan (the shared ArduCopter log: time to reserve within
+0.14 s of ~2 500 s of the 5 s steps', in a fifth of the time). The ground distance flown
+(``distance_m``, ``range_m`` until the limit) uses each leg's wind-triangle ground speed
+along its track, and for legs without a track (a loiter, no waypoint, the held leg after
+the plan) the airspeed averaged over all tracks in ``wind``
+(:func:`.wind.mean_ground_speed_mps`). Integration stops at the cut-off voltage
 (the pack cannot go on), the power limit, or ``horizon_s``. An open loiter (a leg of
 infinite duration, :func:`~.plan.resolve`) is flown until the reserve, where the plan then
 ends (landing SOC = the reserve SOC, ``plan_remaining_s`` inf).
@@ -40,71 +41,16 @@ import bisect
 import math
 from dataclasses import dataclass, field
 
-from ..propulsion.aerodynamics import FlightCondition
 from ..battery.circuit import BatteryCircuit, PowerLimitError
 from ..battery.kernel import step_charges_at_node
 from .plan import TimedLeg
 from .wind import mean_ground_speed_mps
 
-__all__ = ["PowerModel", "PlanForecastResult", "integrate_plan"]
+__all__ = ["PlanForecastResult", "integrate_plan"]
 
 NAN = math.nan
 LIMIT_RESERVE, LIMIT_CUTOFF, LIMIT_POWER, LIMIT_HORIZON = (
     "reserve_soc", "cutoff_voltage", "power_limit", "horizon")
-
-
-class PowerModel:
-    """Battery power [W] of a flight condition from the powertrain, cached.
-
-    The powertrain's battery state enters only through the ESC's input voltage, so the solve
-    is made at a rested nominal pack of the (bucketed) SOC; the cache key is (airspeed,
-    climb rate, altitude / ``altitude_step_m``, SOC / ``soc_step``).
-    """
-
-    def __init__(self, powertrain, altitude_step_m: float = 10.0, soc_step: float = 0.005,
-                 max_entries: int = 20000):
-        self.powertrain = powertrain
-        self.h_step = float(altitude_step_m)
-        self.s_step = float(soc_step)
-        self.max_entries = int(max_entries)
-        self._cache: dict = {}
-        self.solves = 0
-
-    def battery_power_w(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
-                        soc: float, bank_angle_rad: float = 0.0) -> float:
-        """Battery power incl. the configured payload (NaN if the chain cannot be solved);
-        ``bank_angle_rad``: a steady turn (load factor 1/cos)."""
-        return self.point(airspeed_mps, climb_rate_mps, altitude_m, soc, bank_angle_rad)[0]
-
-    def climb_power_w(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
-                      soc: float) -> float:
-        """Battery power [W] a climb (descent: negative) costs above level flight at the same
-        airspeed and altitude (NaN if either cannot be solved)."""
-        return self.battery_power_w(airspeed_mps, climb_rate_mps, altitude_m, soc) \
-            - self.battery_power_w(airspeed_mps, 0.0, altitude_m, soc)
-
-    def point(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
-              soc: float, bank_angle_rad: float = 0.0) -> tuple[float, bool]:
-        """(battery power [W], usable: the chain gives it without stall or saturation)."""
-        kh = round(altitude_m / self.h_step)
-        ks = round(min(max(soc, 0.0), 1.0) / self.s_step)
-        key = (round(airspeed_mps, 2), round(climb_rate_mps, 3), kh, ks, round(bank_angle_rad, 3))
-        hit = self._cache.get(key)
-        if hit is None:
-            pt = self.powertrain
-            try:
-                op = pt.solve(FlightCondition(key[0], key[1], kh * self.h_step, 0.0, key[4]),
-                              pt.battery.initial_state(ks * self.s_step))
-                p = float(op.battery_power_w)
-                hit = (p, not (op.saturated or op.aero.stall)) if math.isfinite(p) \
-                    else (NAN, False)
-            except (ValueError, ArithmeticError):
-                hit = (NAN, False)
-            self.solves += 1
-            if len(self._cache) >= self.max_entries:
-                self._cache.clear()
-            self._cache[key] = hit
-        return hit
 
 
 @dataclass
@@ -184,14 +130,15 @@ def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool, held_dt
             yield held, 0.0, held_dt_s[0], True
 
 
-def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: PowerModel,
+def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power,
                    reserve_soc: float, *, bias_w: float = 0.0, load_scale: float = 1.0,
                    dt_s: float = 5.0, horizon_s: float = 6 * 3600.0,
                    v_cutoff_v: float | None = None, continue_after_plan: bool = True,
                    wind: tuple[float, float] | None = None,
                    held_dt_s: float | None = None) -> PlanForecastResult:
     """Integrate the powertrain and ``circuit`` over ``legs`` from ``state`` (see module);
-    ``held_dt_s``: the step after the plan (default ``dt_s``; never below it)."""
+    ``held_dt_s``: the step of a flight condition held until the limit (after the plan, an
+    open loiter at one altitude; default ``dt_s``, never below it)."""
     c = circuit
     v_cut = c.v_cutoff_v if v_cutoff_v is None else float(v_cutoff_v)
     r = PlanForecastResult()
@@ -230,10 +177,7 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
             r.limit = r.limit or "no_load"
             r.time_to_reserve_s = math.inf
             break
-        st = _circuit_step_or_none(c, x, vp, i0, p, h)
-        if h > dt_s and (st is None or st[0][0] <= q_res or vt_of(*st[1:]) < v_cut):
-            held_h[0] = h = dt_s     # a long held step would pass a limit: dt_s locates it
-            st = _circuit_step_or_none(c, x, vp, i0, p, h)
+        st, h = _step_short_at_limits(c, x, vp, i0, p, h, dt_s, q_res, v_cut, held_h)
         if st is None:
             r.limit = r.limit or LIMIT_POWER
             break
@@ -245,11 +189,8 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         if not r.limit and xn[0] <= q_res < x[0]:
             _limit_in_step(r, LIMIT_RESERVE, (x[0] - q_res) / dq, *at_step)
         if v1 < v_cut <= v0:
-            f = (v0 - v_cut) / (v0 - v1)
-            if not r.limit:
-                _limit_in_step(r, LIMIT_CUTOFF, f, *at_step)
-            if not plan_done:          # the pack cannot go on: the plan ends here
-                x = _land_at_cutoff(r, tl.index, x, xn, f, soc_of, v_cut, q_drawn + f * dq)
+            x = _cutoff_in_step(r, (v0 - v_cut) / (v0 - v1), at_step, plan_done, x, xn, soc_of,
+                                v_cut)
             break
         x, vp = xn, vpn
         t += h
@@ -259,9 +200,7 @@ def integrate_plan(legs: list[TimedLeg], circuit: BatteryCircuit, state, power: 
         pos = (tl.start_north_m, tl.start_east_m) if held else tl.position_m(t_in + h)
         _sample(r, t, q_drawn, alt, x, energy, dist, pos)
         if r.limit and not plan_done and math.isinf(tl.duration_s):
-            # an open loiter ends at the reserve (or the cut-off): the plan lands there
-            r.landing_soc = reserve_soc if r.limit == LIMIT_RESERVE else soc_of(x)
-            r.landing_voltage_v, r.landing_charge_c = v1, r.limit_charge_c
+            _land_at_loiter_end(r, reserve_soc, soc_of(x), v1)
             break
         if not held and not plan_done and abs(t - plan_s) < 1e-6:
             r.landing_soc, r.landing_voltage_v, r.landing_charge_c = soc_of(x), v1, q_drawn
@@ -291,6 +230,33 @@ def _circuit_step_or_none(c: BatteryCircuit, x, vp: float, i0: float, p: float, 
         return None
 
 
+def _step_short_at_limits(c: BatteryCircuit, x, vp: float, i0: float, p: float, h: float,
+                          dt_s: float, q_res: float, v_cut: float, held_h: list):
+    """(:func:`_circuit_step_or_none`, its length): a held step longer than ``dt_s`` that
+    would pass the reserve, the cut-off or the power limit is redone at ``dt_s``, which
+    locates the limit, and the held steps are ``dt_s`` from then on (``held_h``)."""
+    st = _circuit_step_or_none(c, x, vp, i0, p, h)
+    if h > dt_s and (st is None or st[0][0] <= q_res or
+                     c.terminal_voltage_of_node_v(st[1], st[2]) < v_cut):
+        held_h[0] = h = dt_s
+        st = _circuit_step_or_none(c, x, vp, i0, p, h)
+    return st, h
+
+
+def _cutoff_in_step(r: PlanForecastResult, f: float, at_step: tuple, plan_done: bool, x, xn,
+                    soc_of, v_cut: float):
+    """The cut-off at fraction ``f`` of the step x -> xn (``at_step``: as
+    :func:`_limit_in_step` takes it): the limit unless one came first, and within the plan
+    the landing there (the pack cannot go on). Returns the state where the integration
+    ends."""
+    if not r.limit:
+        _limit_in_step(r, LIMIT_CUTOFF, f, *at_step)
+    if plan_done:
+        return x
+    q_drawn, dq = at_step[5], at_step[6]
+    return _land_at_cutoff(r, at_step[2], x, xn, f, soc_of, v_cut, q_drawn + f * dq)
+
+
 def _cached_ground_speed(cache: dict, tl: TimedLeg, held: bool, wind) -> float:
     """:func:`_ground_speed` once per leg (and once for the held leg after the plan)."""
     key = (tl.index, held)
@@ -300,7 +266,7 @@ def _cached_ground_speed(cache: dict, tl: TimedLeg, held: bool, wind) -> float:
     return gs
 
 
-def _step_power(power: PowerModel, tl: TimedLeg, alt: float, soc: float, load_scale: float,
+def _step_power(power, tl: TimedLeg, alt: float, soc: float, load_scale: float,
                 bias_w: float) -> float:
     """Battery power [W] of one step (step 1 of the module docstring)."""
     p = power.battery_power_w(tl.airspeed_mps, tl.climb_rate_mps, alt, soc, tl.bank_angle_rad)
@@ -344,6 +310,13 @@ def _land_at_cutoff(r: PlanForecastResult, leg: int, x, xn, f: float, soc_of, v_
     r.landing_soc, r.landing_voltage_v = soc_of(x), v_cut
     r.landing_charge_c = q_drawn
     return x
+
+
+def _land_at_loiter_end(r: PlanForecastResult, reserve_soc: float, soc_now: float,
+                        v_now: float) -> None:
+    """An open loiter ends at the reserve (or the cut-off): the plan lands there."""
+    r.landing_soc = reserve_soc if r.limit == LIMIT_RESERVE else soc_now
+    r.landing_voltage_v, r.landing_charge_c = v_now, r.limit_charge_c
 
 
 def _finish(r: PlanForecastResult, soc_now: float, v_now: float, q_drawn: float,

@@ -31,7 +31,8 @@ from .best_speeds import best_speeds
 from .constant_power import ConstantPower, constant_power_result
 from .load_forecast import LoadLearner, RealisedError
 from .plan import Plan, PlanProgress, TimedLeg, resolve
-from .plan_forecast import LIMIT_RESERVE, PlanForecastResult, PowerModel, integrate_plan
+from .plan_forecast import LIMIT_RESERVE, PlanForecastResult, integrate_plan
+from .power_model import PowerModel
 from .settings import ForecastSettings
 from .way_home import point_of_no_return_bounds
 from .wind import bearing_rad, mean_ground_speed_mps

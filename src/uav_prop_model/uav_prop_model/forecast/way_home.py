@@ -3,7 +3,7 @@
 Return from a point (north, east from home, altitude, circuit state): a straight track to
 home at the return airspeed (best range with the wind, :mod:`.best_speeds`) in level flight
 at the altitude of that point; ground speed from the wind triangle (:mod:`.wind`), time =
-distance / ground speed, battery power from the powertrain (:class:`.plan_forecast.PowerModel`)
+distance / ground speed, battery power from the powertrain (:class:`.power_model.PowerModel`)
 plus the learnt bias, charge from the circuit: the current for that power at the start
 state and at the state after one exponential step over the whole return, averaged
 (predictor-corrector). The final descent and landing are not modelled (the aircraft
