@@ -8,7 +8,8 @@ import pytest
 from uav_prop_model.forecast import uncertainty as unc
 from uav_prop_model.forecast.best_speeds import best_speeds, level_power_curve
 from uav_prop_model.forecast.load_forecast import LoadLearner
-from uav_prop_model.forecast.plan import Leg, Plan, PlanProgress, plan_from_mission, resolve
+from uav_prop_model.forecast.plan import (KIND_CLIMB, Leg, Plan, PlanProgress,
+                                          plan_from_mission, resolve)
 from uav_prop_model.forecast.plan_forecast import integrate_plan
 from uav_prop_model.forecast.power_model import PowerModel
 from uav_prop_model.forecast.battery_estimate import BatteryEstimate
@@ -94,6 +95,27 @@ def test_the_held_leg_after_the_plan_takes_long_steps_and_lands_on_the_short_ste
     assert len(held.t_s) < 0.2 * len(fine.t_s)
     assert held.t_s[:25] == fine.t_s[:25]            # the plan itself at its own step
     assert held.t_s[-1] - held.t_s[-2] == pytest.approx(5.0)   # the limit's step: dt_s
+
+
+def test_after_a_plan_that_ends_descending_the_aircraft_flies_level_at_its_end(pt):
+    """After the plan the last leg's airspeed is held in level flight at the plan end's
+    altitude and position: a final descent (or landing) does not go on for ever at its lower
+    power (it did: the time to reserve of every plan ending in RTL or LAND was the endurance
+    of an endless descent), and the way home is from where the plan ends."""
+    x = tuple(pt.battery.initial_state(0.9))
+    out = Leg(airspeed_mps=14.0, north_m=3000.0, east_m=0.0)
+    down = Leg(kind=KIND_CLIMB, airspeed_mps=14.0, target_altitude_m=0.0, climb_rate_mps=-1.0)
+    legs = resolve(Plan("p", (out, down)), 0, 0.0, 100.0, (0.0, 0.0))
+    level = resolve(Plan("q", (out, down, Leg(airspeed_mps=14.0, duration_s=1e6))), 0, 0.0,
+                    100.0, (0.0, 0.0))
+    assert legs[-1].climb_rate_mps == pytest.approx(-1.0)
+    r = integrate_plan(legs, pt.battery, x, PowerModel(pt), 0.2, dt_s=5.0)
+    ref = integrate_plan(level, pt.battery, x, PowerModel(pt), 0.2, dt_s=5.0)
+    assert r.limit == ref.limit == "reserve_soc" and r.time_to_reserve_s > r.plan_remaining_s
+    assert r.time_to_reserve_s == pytest.approx(ref.time_to_reserve_s, abs=1.0)
+    assert legs[-1].position_m(legs[-1].duration_s) == (3000.0, 0.0)   # a descent in place
+    assert (r.north_m[-1], r.east_m[-1]) == (3000.0, 0.0)
+    assert r.altitude_m[-1] == pytest.approx(0.0)
 
 
 def test_plan_ends_where_the_flight_ends():

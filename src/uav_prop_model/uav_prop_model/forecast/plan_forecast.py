@@ -19,14 +19,15 @@ their boundaries):
 
 The circuit is the pack *as estimated*: for the adaptive filter the aged circuit at the
 estimated capacity/resistance scales with its charge state, so SOC, RC voltages, capacity
-and resistance all enter. After the plan's last leg, the last leg's flight condition is held
-(altitude frozen at the plan end) until the reserve -- the endurance beyond the plan, so
-``time_to_reserve_s`` is always a time (inf only with no load) -- in steps of ``held_dt_s``
-(the node's ``forecast_held_dt_s``, 30 s; also an open loiter at one altitude, below): one
-flight condition, a slowly changing current, a step exact for the RC pairs at constant
-current; a step that would pass the reserve or the cut-off is redone at ``dt_s``, which
-locates the limit as along the plan (the shared ArduCopter log: time to reserve within
-0.14 s of ~2 500 s of the 5 s steps', in a fifth of the time). The ground distance flown
+and resistance all enter. After the plan's last leg, its flight condition is held in level
+flight (airspeed, bank and payload; at the plan end's altitude and position: a final climb,
+descent or landing does not go on for ever) until the reserve -- the endurance beyond the
+plan, so ``time_to_reserve_s`` is always a time (inf only with no load) -- in steps of
+``held_dt_s`` (the node's ``forecast_held_dt_s``, 30 s; also an open loiter at one
+altitude, below): one flight condition, a slowly changing current, a step exact for the RC
+pairs at constant current; a step that would pass the reserve or the cut-off is redone at
+``dt_s``, which locates the limit as along the plan (the shared ArduCopter log: time to
+reserve within 0.14 s of ~2 500 s of the 5 s steps', in a fifth of the time). The ground distance flown
 (``distance_m``, ``range_m`` until the limit) uses each leg's wind-triangle ground speed
 along its track, and for legs without a track (a loiter, no waypoint, the held leg after
 the plan) the airspeed averaged over all tracks in ``wind``
@@ -123,9 +124,12 @@ def _steps(legs: list[TimedLeg], dt_s: float, continue_after_plan: bool, held_dt
         for k in range(n):
             yield tl, k * tl.duration_s / n, tl.duration_s / n, False
     if continue_after_plan and legs:
-        last = legs[-1]
-        held = TimedLeg(last.index, math.inf, last.airspeed_mps, last.climb_rate_mps,
-                        last.altitude_m(last.duration_s), last.payload_power_w)
+        last = legs[-1]      # level at the plan end (its altitude, its position), as flown
+        end_n, end_e = last.position_m(last.duration_s)
+        held = TimedLeg(last.index, math.inf, last.airspeed_mps, 0.0,
+                        last.altitude_m(last.duration_s), last.payload_power_w,
+                        start_north_m=end_n, start_east_m=end_e,
+                        bank_angle_rad=last.bank_angle_rad)
         while True:
             yield held, 0.0, held_dt_s[0], True
 
