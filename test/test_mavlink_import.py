@@ -349,6 +349,48 @@ def test_dataflash_bin(tmp_path):
     assert res.counts["/uav_prop/estimator_state"] == 50
 
 
+def test_dataflash_commands_started_in_auto_are_the_current_item(tmp_path, capsys):
+    """ArduPilot writes the mission as CMD records 0..CTot-1 and then a CMD record for each
+    command it starts in AUTO: those are the current item (the navigation's, and the plan's
+    active leg from then on, elapsed 0), not the mission again (each was read as a new
+    mission: the plan re-sent from its first leg, the current item never known)."""
+    df = DataFlash()
+    df.define("POS", "QLLf", "TimeUS,Lat,Lng,Alt")
+    df.define("ORGN", "QBLLf", "TimeUS,Type,Lat,Lng,Alt")
+    df.define("BAT", "QBfffff", "TimeUS,Inst,Volt,Curr,CurrTot,Temp,RemPct")
+    df.define("CMD", "QHHHffffLLfB", "TimeUS,CTot,CNum,CId,Prm1,Prm2,Prm3,Prm4,Lat,Lng,Alt,Frame")
+    df.write("ORGN", 2000, 1, HOME[0], HOME[1], HOME[2])
+    mission = [(16, 0, HOME[0], HOME[1], HOME[2]), (22, 3, 0.0, 0.0, 50.0),
+               (16, 3, HOME[0] + 0.005, HOME[1], 50.0), (16, 3, HOME[0] + 0.005,
+                                                          HOME[1] + 0.005, 50.0),
+               (21, 3, HOME[0], HOME[1], 0.0)]
+
+    def cmd(t_us, i):
+        cid, frame, lat, lon, alt = mission[i]
+        df.write("CMD", t_us, len(mission), i, cid, 0.0, 0.0, 0.0, 0.0, lat, lon, alt, frame)
+    for i in range(len(mission)):
+        cmd(3000 + i, i)                                  # the mission, at log start
+    started = {10: 1, 30: 2, 60: 3}                       # sample -> item started in AUTO
+    for k in range(80):
+        t = 1_000_000 + k * 100_000
+        if k in started:
+            cmd(t, started[k])
+        df.write("POS", t + 1, HOME[0], HOME[1], HOME[2] + min(50.0, k))
+        df.write("BAT", t + 2, 0, 12.2 - 0.001 * k, 15.0, 10.0 * k, 30.0, 90.0)
+    log = tmp_path / "auto.bin"
+    log.write_bytes(bytes(df.buf))
+    assert mavlog2bag.main([str(log), "--out", str(tmp_path / "bag")]) == 0
+    assert "no mission command started" not in capsys.readouterr().out
+    bag = read_bag(tmp_path / "bag")
+    plans = [m for _, m in bag["/uav_prop/mission_plan"]]
+    assert [len(p.legs) for p in plans] == [4] * 4         # one mission, never re-read
+    assert [p.active_leg for p in plans] == [-1, 0, 1, 2]   # takeoff, WP, WP
+    assert [p.legs[p.active_leg].autopilot_item_index for p in plans[1:]] == [1, 2, 3]
+    assert all(p.active_leg_elapsed_s == 0.0 for p in plans[1:])
+    items = [m.mission_current_item for _, m in bag["/uav_prop/navigation"]]
+    assert items[:10] == [-1] * 10 and items[10] == 1 and items[30] == 2 and items[-1] == 3
+
+
 def test_dataflash_record_without_a_needed_field_is_skipped_and_said(tmp_path, capsys):
     df = DataFlash()
     df.define("BAT", "QBff", "TimeUS,Inst,Volt,Curr")

@@ -33,7 +33,8 @@ from a PARAM_VALUE in the log). The cruise parameter is taken from a PARAM_VALUE
   neither voltage nor current is not published (counted).
 * ``CMD`` (``CNum``, ``CId``, ``Prm1..4``, ``Lat``, ``Lng``, ``Alt``, ``Frame``; item 0 = home)
   -> mission plan, with the cruise speed of a ``PARM`` AIRSPEED_CRUISE / TRIM_ARSPD_CM /
-  WPNAV_SPEED in the log.
+  WPNAV_SPEED in the log; a CMD record after the mission's is a command started in AUTO: the
+  navigation's mission current item and the plan's active leg (:mod:`.dataflash_mission`).
 
 The vehicle type: ``.bin`` the firmware of the ``VER``/``MSG`` records (ArduCopter,
 ArduPlane; ``Q_ENABLE``, ``FRAME_CLASS`` from ``PARM``), ``.tlog`` the autopilot's
@@ -55,12 +56,12 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from ..autopilot import decode as D  # noqa: E402
 from ..autopilot.bridge_core import (BatteryOut, BridgeConfig, BridgeCore, FlightOut,  # noqa: E402
-                                     NavOut, PlanOut)
+                                     NavOut)
 from ..autopilot.flavour import CRUISE_PARAMS  # noqa: E402
-from ..autopilot.mission_legs import active_leg, legs_from_items  # noqa: E402
 from ..autopilot.mission_sync import MissionItem, item_from_msg  # noqa: E402
 from ..autopilot.vehicle_type import from_ardupilot, from_mav_type  # noqa: E402
 from .command_line import cli_main  # noqa: E402
+from .dataflash_mission import DataflashMission, dataflash_plan_builder  # noqa: E402
 from .io import BagError  # noqa: E402
 from .log_import import (ImportResult, add_aircraft_argument, check_input,  # noqa: E402
                          run_import, write_bag)
@@ -208,8 +209,12 @@ def _dataflash(path, add, battery_id: int, cruise_mps: float, vehicle: list) -> 
         notes.append(f"no BAT records of instance {battery_id}: no /battery")
     if not st.n_arsp:
         notes.append("no ARSP records (no airspeed sensor?): no flight condition")
-    if not st.cmds:
+    if not st.mission.items:
         notes.append("no CMD records: no mission plan")
+    elif not st.mission.started:
+        notes.append("no mission command started in this log (no CMD record after the "
+                     "mission's): the plan is flown from its first item, the autopilot was "
+                     "not seen in AUTO")
     return notes
 
 
@@ -223,9 +228,8 @@ class _DfState:
     gs: float = NAN
     home: D.Home | None = None
     wind: D.Wind | None = None
-    cmds: dict = field(default_factory=dict)
+    mission: DataflashMission = field(default_factory=DataflashMission)
     params: dict = field(default_factory=dict)
-    plan_key: tuple | None = None
     firmware: str = ""
     n_bat: int = 0
     n_arsp: int = 0
@@ -267,7 +271,7 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
         st.n_pos += 1
         st.alt = float(g["Alt"])
         add(NavOut(t, D.GlobalPosition(g["Lat"], g["Lng"], st.alt, NAN, NAN, NAN), st.home,
-                   st.wind, 0, -1))
+                   st.wind, 0, st.mission.current_item))
     elif kind == "ORGN" and int(g.get("Type", -1)) == 1:
         st.home = D.Home(g["Lat"], g["Lng"], g["Alt"])
     elif kind in ("XKF2", "NKF2") and int(g.get("C", 0)) == 0:
@@ -281,20 +285,13 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
     elif kind in ("VER", "MSG") and not st.firmware:
         text = str(g.get("FWS" if kind == "VER" else "Message", ""))
         st.firmware = text if text.startswith(("Ardu", "APM:")) else ""
-    elif kind == "CMD":
-        st.cmds[int(g["CNum"])] = MissionItem(
-            int(g["CNum"]), int(g.get("Frame", 3)), int(g["CId"]), 0, 1,
-            float(g["Prm1"]), float(g["Prm2"]), float(g["Prm3"]), float(g["Prm4"]),
-            float(g["Lat"]), float(g["Lng"]), float(g["Alt"]))
-        total = int(g.get("CTot", len(st.cmds)))
-        if len(st.cmds) == total and st.plan_key != (t, total):
-            st.plan_key = (t, total)
-            speed = cruise_mps if math.isfinite(cruise_mps) else _cruise(st.params)
-            pl = legs_from_items(list(st.cmds.values()), "ardupilot", st.home, speed,
-                                 hovers=st.firmware.startswith("ArduCopter"),
-                                 continue_after_land=int(st.params.get("MIS_OPTIONS", 0)) & 4
-                                 != 0)
-            add(PlanOut(t, "autopilot", pl.legs, active_leg(pl.legs, -1), pl.notes))
+    elif kind == "CMD":        # the mission, or a command started in AUTO (.dataflash_mission)
+        build = dataflash_plan_builder(
+            st.home, cruise_mps if math.isfinite(cruise_mps) else _cruise(st.params),
+            st.firmware.startswith("ArduCopter"),
+            int(st.params.get("MIS_OPTIONS", 0)) & 4 != 0)
+        for plan in st.mission.on_cmd(t, g, build):
+            add(plan)
 
 
 def _df_curr(t: float, m, st: _DfState, battery_id: int) -> None:
