@@ -391,6 +391,36 @@ def test_dataflash_commands_started_in_auto_are_the_current_item(tmp_path, capsy
     assert items[:10] == [-1] * 10 and items[10] == 1 and items[30] == 2 and items[-1] == 3
 
 
+def test_dataflash_command_past_a_landing_starts_the_plan_there(tmp_path):
+    """A LAND ends the plan (ArduPilot disarms there); when the log then starts the item
+    after it (a take-off again, re-armed in AUTO), the plan is built from that item."""
+    df = DataFlash()
+    df.define("POS", "QLLf", "TimeUS,Lat,Lng,Alt")
+    df.define("ORGN", "QBLLf", "TimeUS,Type,Lat,Lng,Alt")
+    df.define("CMD", "QHHHffffLLfB", "TimeUS,CTot,CNum,CId,Prm1,Prm2,Prm3,Prm4,Lat,Lng,Alt,Frame")
+    df.write("ORGN", 2000, 1, HOME[0], HOME[1], HOME[2])
+    mission = [(16, 0, HOME[0], HOME[1], HOME[2]), (21, 3, 0.0, 0.0, 0.0),
+               (22, 3, 0.0, 0.0, 40.0), (16, 3, HOME[0] + 0.005, HOME[1], 40.0),
+               (21, 3, HOME[0], HOME[1], 0.0)]
+
+    def cmd(t_us, i):
+        cid, frame, lat, lon, alt = mission[i]
+        df.write("CMD", t_us, len(mission), i, cid, 0.0, 0.0, 0.0, 0.0, lat, lon, alt, frame)
+    for i in range(len(mission)):
+        cmd(3000 + i, i)
+    for k in range(40):
+        t = 1_000_000 + k * 100_000
+        if k in (5, 20):
+            cmd(t, {5: 1, 20: 2}[k])                     # the landing, then the take-off
+        df.write("POS", t + 1, HOME[0], HOME[1], HOME[2] + 10.0)
+    log = tmp_path / "land.bin"
+    log.write_bytes(bytes(df.buf))
+    assert mavlog2bag.main([str(log), "--out", str(tmp_path / "bag")]) == 0
+    plans = [m for _, m in read_bag(tmp_path / "bag")["/uav_prop/mission_plan"]]
+    assert [[leg.autopilot_item_index for leg in p.legs] for p in plans] == [[1], [1], [2, 3, 4]]
+    assert [p.active_leg for p in plans] == [-1, 0, 0]
+
+
 def test_dataflash_record_without_a_needed_field_is_skipped_and_said(tmp_path, capsys):
     df = DataFlash()
     df.define("BAT", "QBff", "TimeUS,Inst,Volt,Curr")
