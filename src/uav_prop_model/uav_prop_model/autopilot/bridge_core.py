@@ -36,8 +36,8 @@ from dataclasses import dataclass
 from ..estimation.input_checks import LEVEL_OK, LEVEL_STALE, LEVEL_WARN, DiagEntry
 from . import decode as D
 from .flavour import CruiseSpeedFetch, cruise_params, rate_requests
-from .bridge_plan import MissionPlanner, PlanOut, mission_diag, mission_options_read
-from .mission_legs import active_leg
+from .bridge_plan import (MissionPlanner, PlanOut, mission_diag, mission_options_read,
+                          with_active_leg)
 from .mission_sync import MissionDownload, MissionItem, Request, item_from_msg
 from .vehicle_type import vehicle_diag
 
@@ -273,12 +273,11 @@ class BridgeCore:
             self.outbox += self.mission.start(now_s)
         if changed and self.planner.outside(self.plan, self.mission.items, mc.seq):
             return self._rebuild_plan(now_s, start=mc.seq)
-        if changed and self.plan is not None:
-            idx = active_leg(self.plan.legs, mc.seq)
-            if idx != self.plan.active_leg:
-                self.plan = PlanOut(now_s, self.plan.name, self.plan.legs, idx, self.plan.notes,
-                                    0.0 if idx >= 0 else NAN)
-                return [self.plan]
+        moved = with_active_leg(self.plan, mc.seq, now_s) \
+            if changed and self.plan is not None else None
+        if moved is not None:
+            self.plan = moved
+            return [moved]
         return []
 
     def _on_mission_count(self, m, now_s: float) -> list:

@@ -85,6 +85,15 @@ class MissionPlanner:
         return current > max(seqs) or current < min(self.start_item, min(seqs))
 
 
+def with_active_leg(plan: PlanOut, current: int, t_s: float) -> PlanOut | None:
+    """``plan`` at ``t_s`` with the active leg of the current item ``current`` (elapsed 0: it
+    has just become current; -1 if no leg is its), None if that is its active leg already."""
+    idx = active_leg(plan.legs, current)
+    if idx == plan.active_leg:
+        return None
+    return PlanOut(t_s, plan.name, plan.legs, idx, plan.notes, 0.0 if idx >= 0 else NAN)
+
+
 def mission_diag(ms, plan: PlanOut | None, current: int, cruise_mps: float, cruise_read
                  ) -> DiagEntry:
     """The bridge's ``mission`` entry of /diagnostics (``ms``: its MissionDownload)."""

@@ -14,20 +14,15 @@ is a started command -- and gives the plan as the live bridge does
 (:mod:`~uav_prop_model.autopilot.bridge_plan`): built when the mission is complete, from
 the current item if one was started; its active leg moved (elapsed 0) when a started command
 is another leg's; built again from the current item when that lies outside the plan (past a
-landing that ended it). Before, every started command was read as the mission again: the
-plan was re-sent from its first leg at each one, and the current item was never known.
+landing that ended it: :meth:`~uav_prop_model.autopilot.bridge_plan.MissionPlanner.outside`).
 """
 from __future__ import annotations
 
-import math
-
-from ..autopilot.bridge_plan import PlanOut
+from ..autopilot.bridge_plan import MissionPlanner, PlanOut, with_active_leg
 from ..autopilot.mission_legs import active_leg, legs_from_items
 from ..autopilot.mission_sync import MissionItem
 
 __all__ = ["DataflashMission", "dataflash_plan_builder"]
-
-NAN = math.nan
 
 
 class DataflashMission:
@@ -39,7 +34,7 @@ class DataflashMission:
         self.started = 0              # started commands seen
         self.plan: PlanOut | None = None
         self._next = -1               # the CNum that continues the mission's burst (-1: none)
-        self._start_item = -1         # the current item the plan was built from
+        self._planner = MissionPlanner()   # when a started command lies outside the plan
 
     def on_cmd(self, t_s: float, g: dict, build) -> list[PlanOut]:
         """One CMD record (``g``: its fields); ``build(items, current_item)`` makes the plan
@@ -61,19 +56,16 @@ class DataflashMission:
         self.current_item, self.started = n, self.started + 1
         if self.plan is None:
             return []
-        seqs = [leg.autopilot_item_index for leg in self.plan.legs]
-        if n in self.items and seqs and (n > max(seqs) or n < min(self._start_item,
-                                                                  min(seqs))):
+        if self._planner.outside(self.plan, list(self.items.values()), n):
             return [self._build(t_s, build, n)]    # outside the plan: it starts here
-        idx = active_leg(self.plan.legs, n)
-        if idx == self.plan.active_leg:
+        moved = with_active_leg(self.plan, n, t_s)
+        if moved is None:
             return []
-        self.plan = PlanOut(t_s, self.plan.name, self.plan.legs, idx, self.plan.notes,
-                            0.0 if idx >= 0 else NAN)
-        return [self.plan]
+        self.plan = moved
+        return [moved]
 
     def _build(self, t_s: float, build, start: int) -> PlanOut:
-        self._start_item = start
+        self._planner.start_item = start
         pl = build(list(self.items.values()), start)
         self.plan = PlanOut(t_s, "autopilot", pl.legs, active_leg(pl.legs, self.current_item),
                             pl.notes)
