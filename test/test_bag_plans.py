@@ -94,7 +94,11 @@ def _ap_log():
 
 
 @pytest.mark.skipif(not _ap_log().is_file(), reason="shared ArduCopter log absent")
-def test_offline_on_an_imported_arducopter_log_forecasts_its_own_mission(tmp_path):
+def test_offline_on_an_imported_arducopter_log_forecasts_the_plan_of_its_modes(tmp_path):
+    """The log flies LOITER, then RTL, then disarms (MODE / ARM records): no plan is flown in
+    LOITER (the forecasts without one, and they say why), the way home from where RTL began
+    in RTL, and the mission again once disarmed (the pre-flight view). Before the flight
+    modes were read, the mission's one LAND leg was forecast as flown all along."""
     from uav_prop_model.bags.mavlog import convert
     from uav_prop_model.bags.offline import run_offline
     from uav_prop_model.report.html import write_report
@@ -105,7 +109,13 @@ def test_offline_on_an_imported_arducopter_log_forecasts_its_own_mission(tmp_pat
     fs = _forecasts(res.out)
     valid = [f for f in fs if f.valid]
     assert len(fs) > 50 and len(valid) >= 0.9 * len(fs)
-    assert all(f.plan_name == "autopilot" for f in valid)
+    names = [f.plan_name for f in valid]
+    assert [n for k, n in enumerate(names) if k == 0 or n != names[k - 1]] == \
+        ["", "autopilot RTL", "autopilot"]
+    assert all(f.status_text.startswith("no plan flown (autopilot LOITER)")
+               for f in valid if not f.plan_name)
+    rtl = [f for f in valid if f.plan_name == "autopilot RTL"]
+    assert len(rtl) > 30 and all(f.active_leg in (0, 1) for f in rtl)
     lines = []
     write_report(res.out, tmp_path / "rep", log=lines.append)
     html = (tmp_path / "rep" / "report.html").read_text()

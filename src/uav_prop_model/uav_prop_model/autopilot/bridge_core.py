@@ -1,10 +1,11 @@
 """The MAVLink bridge's state, ROS-free: pymavlink messages in, outputs and requests out.
 
-:meth:`BridgeCore.on_message` takes one received pymavlink message and the receive time and
-returns the outputs it produces (:class:`FlightOut` on ``VFR_HUD``, :class:`BatteryOut` on the
-selected battery, :class:`NavOut` on ``GLOBAL_POSITION_INT``, :class:`PlanOut` when a mission
-download completes or the active leg changes); requests to the autopilot (mission
-handshake, PARAM_REQUEST_READ, SET_MESSAGE_INTERVAL) collect in :attr:`outbox`.
+:meth:`BridgeCore.on_message` takes a received pymavlink message and its receive time and
+returns its outputs (:class:`FlightOut` on ``VFR_HUD``, :class:`BatteryOut` on the selected
+battery, :class:`NavOut` on ``GLOBAL_POSITION_INT``, :class:`PlanOut` when a mission download
+completes, the active leg changes or the HEARTBEAT's mode does not fly it: :mod:`.flight_mode`);
+requests to the autopilot (mission handshake, PARAM_REQUEST_READ, SET_MESSAGE_INTERVAL)
+collect in :attr:`outbox`.
 :meth:`tick` drives timeouts and the link state. The ROS node converts the outputs to
 messages; nothing here knows about rclpy.
 
@@ -38,6 +39,7 @@ from . import decode as D
 from .flavour import CruiseSpeedFetch, cruise_params, rate_requests
 from .bridge_plan import (MissionPlanner, PlanOut, mission_diag, mission_options_read,
                           with_active_leg)
+from .flight_mode import ModePlans
 from .mission_sync import MissionDownload, MissionItem, Request, item_from_msg
 from .vehicle_type import vehicle_diag
 
@@ -103,9 +105,7 @@ class BridgeCore:
         self.autopilot: D.Heartbeat | None = None
         self.link_state = "waiting"
         self.last_heartbeat_s = -math.inf
-        self.reconnects = 0
-        self.bad_packets = 0
-        self.unknown_messages = 0
+        self.reconnects = self.bad_packets = self.unknown_messages = 0
         self.other_system_messages = 0
         self.counts: collections.Counter = collections.Counter()
         self._rate_ref: tuple[float, dict] | None = None
@@ -121,6 +121,7 @@ class BridgeCore:
         self.cruise: CruiseSpeedFetch | None = None
         self.plan: PlanOut | None = None
         self.planner = MissionPlanner()
+        self.modes, self.position = ModePlans(), (NAN, NAN, NAN)    # .flight_mode; lat, lon, alt
         self.plan_version = (-1, NAN, None)
         self.last_battery: D.BatterySample | None = None
         self.no_battery_data = self.batteries_published = 0
@@ -173,8 +174,10 @@ class BridgeCore:
         first = self.autopilot is None
         self.autopilot = hb
         self.last_heartbeat_s = now_s
+        outs = self.modes.on_heartbeat(hb, now_s, self.position, self.home,
+                                       self.cruise_airspeed_mps())
         if self.link_state == "connected":
-            return []
+            return outs
         if self.link_state == "lost":
             self.reconnects += 1
         self.link_state = "connected"
@@ -193,7 +196,7 @@ class BridgeCore:
         self.outbox += self.mission.start(now_s)       # (again after a reconnect)
         if self.cfg.request_rates:
             self.outbox += rate_requests(self.cfg, hb)
-        return []
+        return outs
 
     def _on_battery_status(self, m, now_s: float) -> list:
         if m.id == self.cfg.send_battery_id or m.id != self.cfg.battery_id or \
@@ -240,8 +243,9 @@ class BridgeCore:
         return []
 
     def _on_global_position(self, m, now_s: float) -> list:
-        return [NavOut(now_s, D.global_position_int(m), self.home, self.wind,
-                       self.landed_state, self.mission_current)]
+        p = D.global_position_int(m)
+        self.position = (p.latitude_deg, p.longitude_deg, p.altitude_m)
+        return [NavOut(now_s, p, self.home, self.wind, self.landed_state, self.mission_current)]
 
     def _on_home(self, m, now_s: float) -> list:
         h = D.home_position(m)
@@ -277,7 +281,7 @@ class BridgeCore:
             if changed and self.plan is not None else None
         if moved is not None:
             self.plan = moved
-            return [moved]
+            return self.modes.mission(moved)
         return []
 
     def _on_mission_count(self, m, now_s: float) -> list:
@@ -333,7 +337,7 @@ class BridgeCore:
                                    pl.start_item, self.mission_current, now_s)
         if home is not None and self.home is None:
             self.home = home
-        return [self.plan]
+        return self.modes.mission(self.plan)
 
     # ------------------------------------------------------------------ diagnostics
     def update_rates(self, now_s: float) -> None:
@@ -344,10 +348,9 @@ class BridgeCore:
         self._rate_ref = (now_s, counts)
 
     def _battery_message(self) -> str:
-        if self.cfg.battery_source == "sys_status" or (
-                self.cfg.battery_source == "auto" and not self.counts["BATTERY_STATUS"]):
-            return "SYS_STATUS"
-        return "BATTERY_STATUS"
+        src = self.cfg.battery_source
+        return "SYS_STATUS" if src == "sys_status" or (
+            src == "auto" and not self.counts["BATTERY_STATUS"]) else "BATTERY_STATUS"
 
     def diagnostics(self, now_s: float) -> list[DiagEntry]:
         self.update_rates(now_s)
@@ -380,7 +383,7 @@ class BridgeCore:
                             self.cfg.vehicle_type)]
         if self.mission is not None:
             out.append(mission_diag(self.mission, self.plan, self.mission_current,
-                                    self.cruise_airspeed_mps(), self.cruise))
+                                    self.cruise_airspeed_mps(), self.cruise, self.modes))
         return out
 
 

@@ -94,11 +94,17 @@ def with_active_leg(plan: PlanOut, current: int, t_s: float) -> PlanOut | None:
     return PlanOut(t_s, plan.name, plan.legs, idx, plan.notes, 0.0 if idx >= 0 else NAN)
 
 
-def mission_diag(ms, plan: PlanOut | None, current: int, cruise_mps: float, cruise_read
-                 ) -> DiagEntry:
-    """The bridge's ``mission`` entry of /diagnostics (``ms``: its MissionDownload)."""
+def mission_diag(ms, plan: PlanOut | None, current: int, cruise_mps: float, cruise_read,
+                 modes=None) -> DiagEntry:
+    """The bridge's ``mission`` entry of /diagnostics (``ms``: its MissionDownload; ``modes``:
+    its flight_mode.ModePlans: the mode, and what was published for it)."""
+    flown = modes is None or modes.flying_mission
+    mode = modes.mode.name if modes is not None and modes.mode.name else "unknown"
     return DiagEntry("mission", LEVEL_ERROR if ms.state == "failed" else LEVEL_OK,
-                     ms.error or ms.state, {
+                     (ms.error or ms.state) + ("" if flown else
+                                               f"; not flown ({mode}): "
+                                               + "; ".join(modes.published.notes)), {
+                         "flight_mode": mode, "mission_flown": flown,
                          "items": len(ms.items), "legs": len(plan.legs) if plan else 0,
                          "downloads": ms.downloads, "failures": ms.failures,
                          "resends": ms.resends, "current_item": current,

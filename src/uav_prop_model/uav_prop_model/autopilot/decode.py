@@ -49,6 +49,7 @@ MAV_TYPE_GCS = 6
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 FIXED_WING_TYPES = frozenset({1, 19, 20, 21, 22, 23, 24, 25})   # plane and VTOLs
 MAV_MODE_FLAG_SAFETY_ARMED = 128
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,8 @@ class Heartbeat:
     vehicle_type: int         # MAV_TYPE
     armed: bool
     system_status: int        # MAV_STATE
+    custom_mode: int = 0      # the autopilot's own mode number (.flight_mode)
+    custom_mode_enabled: bool = False   # base_mode has MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
 
     @property
     def is_autopilot(self) -> bool:
@@ -237,7 +240,8 @@ def extended_sys_state(m) -> LandedState:
 def heartbeat(m) -> Heartbeat:
     return Heartbeat(int(m.get_srcSystem()), int(m.get_srcComponent()), int(m.autopilot),
                      int(m.type), bool(m.base_mode & MAV_MODE_FLAG_SAFETY_ARMED),
-                     int(m.system_status))
+                     int(m.system_status), int(m.custom_mode),
+                     bool(m.base_mode & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED))
 
 
 def mission_current(m) -> MissionCurrent:

@@ -15,10 +15,15 @@ is a started command -- and gives the plan as the live bridge does
 the current item if one was started; its active leg moved (elapsed 0) when a started command
 is another leg's; built again from the current item when that lies outside the plan (past a
 landing that ended it: :meth:`~uav_prop_model.autopilot.bridge_plan.MissionPlanner.outside`).
+The ``MODE`` records (``Mode``: the custom mode number) and ``ARM`` records (``ArmState``) say
+whether the mission is being flown: in another mode the plan of that mode is published instead
+(a return home, a landing here, or none: :mod:`~uav_prop_model.autopilot.flight_mode`), and the
+mission again when AUTO is back.
 """
 from __future__ import annotations
 
 from ..autopilot.bridge_plan import MissionPlanner, PlanOut, with_active_leg
+from ..autopilot.flight_mode import ModePlans, flight_mode
 from ..autopilot.mission_legs import active_leg, legs_from_items
 from ..autopilot.mission_sync import MissionItem
 
@@ -35,6 +40,21 @@ class DataflashMission:
         self.plan: PlanOut | None = None
         self._next = -1               # the CNum that continues the mission's burst (-1: none)
         self._planner = MissionPlanner()   # when a started command lies outside the plan
+        self.modes = ModePlans()           # the plan of the autopilot's mode
+        self.modes_seen: list[str] = []    # the MODE records' modes, in order (once each)
+
+    def on_mode(self, kind: str, t_s: float, g: dict, firmware: str, here, home,
+                cruise_mps: float) -> list[PlanOut]:
+        """A MODE or ARM record: the plans to publish (:class:`ModePlans`)."""
+        modes, copter = self.modes, firmware.startswith("ArduCopter")
+        mode, armed = modes.mode, modes.armed
+        if kind == "ARM":
+            armed = bool(int(g["ArmState"]))
+        else:
+            mode = flight_mode("ardupilot", firmware.startswith("ArduPlane"), int(g["Mode"]))
+            if mode.name not in self.modes_seen:
+                self.modes_seen.append(mode.name)
+        return modes.on_mode(mode, armed, t_s, here, home, cruise_mps, copter)
 
     def on_cmd(self, t_s: float, g: dict, build) -> list[PlanOut]:
         """One CMD record (``g``: its fields); ``build(items, current_item)`` makes the plan
@@ -52,17 +72,17 @@ class DataflashMission:
             if len(self.items) < max(total, 1):
                 return []
             self._next = -1
-            return [self._build(t_s, build, self.current_item)]
+            return self.modes.mission(self._build(t_s, build, self.current_item))
         self.current_item, self.started = n, self.started + 1
         if self.plan is None:
             return []
         if self._planner.outside(self.plan, list(self.items.values()), n):
-            return [self._build(t_s, build, n)]    # outside the plan: it starts here
+            return self.modes.mission(self._build(t_s, build, n))   # outside: it starts here
         moved = with_active_leg(self.plan, n, t_s)
         if moved is None:
             return []
         self.plan = moved
-        return [moved]
+        return self.modes.mission(moved)
 
     def _build(self, t_s: float, build, start: int) -> PlanOut:
         self._planner.start_item = start

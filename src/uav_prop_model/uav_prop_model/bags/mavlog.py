@@ -34,7 +34,8 @@ from a PARAM_VALUE in the log). The cruise parameter is taken from a PARAM_VALUE
 * ``CMD`` (``CNum``, ``CId``, ``Prm1..4``, ``Lat``, ``Lng``, ``Alt``, ``Frame``; item 0 = home)
   -> mission plan, with the cruise speed of a ``PARM`` AIRSPEED_CRUISE / TRIM_ARSPD_CM /
   WPNAV_SPEED in the log; a CMD record after the mission's is a command started in AUTO: the
-  navigation's mission current item and the plan's active leg (:mod:`.dataflash_mission`).
+  navigation's mission current item and the plan's active leg; ``MODE`` / ``ARM``: the plan
+  of a mode that does not fly the mission (:mod:`.dataflash_mission`).
 
 The vehicle type: ``.bin`` the firmware of the ``VER``/``MSG`` records (ArduCopter,
 ArduPlane; ``Q_ENABLE``, ``FRAME_CLASS`` from ``PARM``), ``.tlog`` the autopilot's
@@ -68,7 +69,7 @@ from .log_import import (ImportResult, add_aircraft_argument, check_input,  # no
 
 NAN = math.nan
 BIN_TYPES = ["BAT", "ARSP", "BARO", "POS", "GPS", "ORGN", "XKF2", "NKF2", "CMD", "PARM",
-             "MSG", "VER", "CURR"]
+             "MSG", "VER", "CURR", "MODE", "ARM"]
 GPS_FIX_3D = 3
 
 
@@ -213,8 +214,10 @@ def _dataflash(path, add, battery_id: int, cruise_mps: float, vehicle: list) -> 
         notes.append("no CMD records: no mission plan")
     elif not st.mission.started:
         notes.append("no mission command started in this log (no CMD record after the "
-                     "mission's): the plan is flown from its first item, the autopilot was "
-                     "not seen in AUTO")
+                     "mission's): the autopilot was not seen in AUTO")
+    if st.mission.modes_seen:
+        notes.append("flight modes: " + ", ".join(st.mission.modes_seen) + " (the mission is "
+                     "the plan only in AUTO: autopilot.flight_mode)")
     return notes
 
 
@@ -228,6 +231,7 @@ class _DfState:
     gs: float = NAN
     home: D.Home | None = None
     wind: D.Wind | None = None
+    position: tuple = (NAN, NAN, NAN)     # POS: latitude, longitude [deg], altitude AMSL [m]
     mission: DataflashMission = field(default_factory=DataflashMission)
     params: dict = field(default_factory=dict)
     firmware: str = ""
@@ -270,6 +274,7 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
     elif kind == "POS":
         st.n_pos += 1
         st.alt = float(g["Alt"])
+        st.position = (float(g["Lat"]), float(g["Lng"]), st.alt)
         add(NavOut(t, D.GlobalPosition(g["Lat"], g["Lng"], st.alt, NAN, NAN, NAN), st.home,
                    st.wind, 0, st.mission.current_item))
     elif kind == "ORGN" and int(g.get("Type", -1)) == 1:
@@ -285,12 +290,13 @@ def _df_record(kind: str, t: float, g: dict, st: _DfState, add, battery_id: int,
     elif kind in ("VER", "MSG") and not st.firmware:
         text = str(g.get("FWS" if kind == "VER" else "Message", ""))
         st.firmware = text if text.startswith(("Ardu", "APM:")) else ""
-    elif kind == "CMD":        # the mission, or a command started in AUTO (.dataflash_mission)
-        build = dataflash_plan_builder(
-            st.home, cruise_mps if math.isfinite(cruise_mps) else _cruise(st.params),
-            st.firmware.startswith("ArduCopter"),
-            int(st.params.get("MIS_OPTIONS", 0)) & 4 != 0)
-        for plan in st.mission.on_cmd(t, g, build):
+    elif kind in ("CMD", "MODE", "ARM"):   # the mission, a command started in AUTO, the mode
+        cruise = cruise_mps if math.isfinite(cruise_mps) else _cruise(st.params)
+        plans = st.mission.on_mode(kind, t, g, st.firmware, st.position, st.home, cruise) \
+            if kind != "CMD" else st.mission.on_cmd(t, g, dataflash_plan_builder(
+                st.home, cruise, st.firmware.startswith("ArduCopter"),
+                int(st.params.get("MIS_OPTIONS", 0)) & 4 != 0))     # (.dataflash_mission)
+        for plan in plans:
             add(plan)
 
 

@@ -132,6 +132,7 @@ class ScriptedAutopilot:
         self._next: dict[str, float] = {k: 0.0 for k in self.rates_hz}
         self.requests: list[str] = []          # what the peer asked for (for tests)
         self.mission_current = 0
+        self.custom_mode = None         # HEARTBEAT custom_mode (autopilot.flight_mode)
         self.consumed_mah = 0.0
         self._t_last = 0.0
 
@@ -156,8 +157,10 @@ class ScriptedAutopilot:
         if name == "HEARTBEAT":
             ap = mav.MAV_AUTOPILOT_PX4 if self.flavour == "px4" else mav.MAV_AUTOPILOT_ARDUPILOTMEGA
             typ = mav.MAV_TYPE_FIXED_WING if self.fixed_wing else mav.MAV_TYPE_QUADROTOR
-            return m.heartbeat_encode(typ, ap, mav.MAV_MODE_FLAG_SAFETY_ARMED, 0,
-                                      mav.MAV_STATE_ACTIVE)
+            mode = self.custom_mode     # None: no custom mode (the flag unset)
+            base = mav.MAV_MODE_FLAG_SAFETY_ARMED | (
+                mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED if mode is not None else 0)
+            return m.heartbeat_encode(typ, ap, base, mode or 0, mav.MAV_STATE_ACTIVE)
         if name == "VFR_HUD":     # indicated airspeed = TAS sqrt(rho / rho0)
             gs = p["tas_mps"]
             return m.vfr_hud_encode(p["tas_mps"] * math.sqrt(rho / RHO0_KGPM3), gs, 0,

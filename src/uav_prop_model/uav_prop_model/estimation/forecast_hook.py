@@ -113,7 +113,7 @@ class PlanForecastHook:
         if self.proc is None or self._plan_in is None:
             return
         sample = self._plan_in
-        plan = plan_with_home(sample.plan, self.home()) if sample.plan.legs else None
+        plan = plan_with_home(sample.plan, self.home()) if sample.plan.legs else sample.plan
         el = sample.active_leg_elapsed_s
         self.proc.set_plan(plan, int(sample.active_leg), el if math.isfinite(el) else 0.0,
                            self._plan_t)

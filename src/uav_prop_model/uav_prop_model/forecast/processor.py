@@ -109,10 +109,13 @@ class ForecastProcessor:
 
     # ---- inputs --------------------------------------------------------------------------------
     def set_plan(self, plan: Plan | None, active_leg: int, elapsed_s: float, t_s: float) -> str:
-        """New plan (None/no legs: clear). Returns '' or why it was refused."""
+        """New plan (None/no legs: clear; a plan without legs says why in its name, e.g.
+        ``autopilot LOITER``: the autopilot is not flying its mission). Returns '' or why it
+        was refused."""
         if plan is None or not plan.legs:
             self.progress.clear()
-            self.plan_note = "plan cleared" if plan is not None else ""
+            self.plan_note = "" if plan is None else (
+                f"no plan flown ({plan.name})" if plan.name else "plan cleared")
             return ""
         try:
             self.progress.set_plan(plan, active_leg, elapsed_s, t_s, self._altitude(plan),
