@@ -142,3 +142,35 @@ def test_the_dataflash_mode_records_give_the_plan_of_each_mode(tmp_path):
     rtl = plans[2].legs[0]        # from the position at k = 39 (the last POS before it)
     assert rtl.length_m == pytest.approx(ground_distance_m(H[0] + 0.00005 * 39, H[1],
                                                            H[0], H[1]), rel=1e-6)
+
+
+def test_no_mission_in_manual_modes_publishes_nothing_a_mission_arriving_unflown_says_so():
+    m = ModePlans()
+    loiter = flight_mode("ardupilot", False, 5)
+    assert m.on_mode(loiter, True, 1.0, HERE, HOME, 12.0, True) == []   # nothing to replace
+    [held] = m.mission(PlanOut(2.0, "autopilot", [], 0))      # downloaded in LOITER
+    assert held.name == "autopilot LOITER" and held.legs == [] and held.t_s == 2.0
+    m2 = ModePlans()
+    [rtl] = m2.on_mode(flight_mode("px4", False, PX4_AUTO | 5 << 24), True, 1.0, HERE, HOME,
+                       5.0, True)                              # no mission, a return: its plan
+    [cleared] = m2.on_mode(flight_mode("px4", False, PX4_AUTO | 4 << 24), True, 3.0, HERE,
+                           HOME, 5.0, True)                    # mission mode, mission unknown
+    assert rtl.legs and cleared.legs == [] and "no mission known" in cleared.notes[0]
+
+
+def test_a_px4_ulog_gives_the_plan_of_its_return(tmp_path):
+    """PX4 does not log the mission; vehicle_status.nav_state still says when it returns."""
+    from uav_prop_model.bags import ulog
+    from uav_prop_model.bags.io import BagReader, deserialize
+    from uav_prop_model.config import shared_data
+    log = shared_data("ulog", "px4_sitl_sample_events.ulg")
+    if not log.is_file():
+        pytest.skip("shared PX4 SITL log absent")
+    res = ulog.convert(log, tmp_path / "bag")
+    assert any(n.startswith("flight modes: AUTO_LOITER, AUTO_TAKEOFF, AUTO_RTL")
+               for n in res.notes)
+    with BagReader(tmp_path / "bag") as r:
+        plans = [deserialize(m.data, m.msgtype) for m in r.messages(["/uav_prop/mission_plan"])]
+    assert [(p.name, [leg.kind for leg in p.legs]) for p in plans] == [
+        ("autopilot AUTO_RTL", [KIND_CRUISE, KIND_LAND]), ("autopilot AUTO_LOITER", [])]
+    assert plans[0].legs[0].airspeed_mps == 5.0                 # MPC_XY_CRUISE

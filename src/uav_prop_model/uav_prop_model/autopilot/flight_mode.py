@@ -26,7 +26,9 @@ unknown    no custom mode (a generic autopilot, or     the mission, as before th
 
 A disarmed vehicle keeps the mission (the pre-flight view: "will this mission fit?").
 Sources: MAVLink HEARTBEAT ``custom_mode`` (live bridge and ``.tlog``), ArduPilot DataFlash
-``MODE`` records (``Mode``) with ``ARM`` records (``ArmState``); PX4's custom mode is
+``MODE`` records (``Mode``) with ``ARM`` records (``ArmState``), a PX4 ULog's
+``vehicle_status`` (``nav_state``, ``arming_state``: PX4 does not log the mission, so a ULog
+gives the plans of the return and the landing only); PX4's custom mode is
 main mode << 16 | sub mode << 24 (``px4_custom_mode.h``). A plan published for a mode is
 named ``autopilot <MODE>`` and its notes say why; :class:`ModePlans` sits between the mission
 planner and what is published.
@@ -40,7 +42,8 @@ from ..forecast.plan import KIND_CRUISE, KIND_LAND, Leg
 from .bridge_plan import PlanOut, hovers
 from .mission_legs import ground_distance_m
 
-__all__ = ["FlightMode", "ModePlans", "UNKNOWN_MODE", "flight_mode", "from_heartbeat"]
+__all__ = ["FlightMode", "ModePlans", "UNKNOWN_MODE", "flight_mode", "from_heartbeat",
+           "px4_nav_state"]
 
 NAN = math.nan
 MISSION, RETURN, LAND, OTHER, UNKNOWN = "mission", "return", "land", "other", "unknown"
@@ -59,6 +62,12 @@ _PLANE = {0: "MANUAL", 1: "CIRCLE", 2: "STABILIZE", 3: "TRAINING", 4: "ACRO", 5:
           22: "QAUTOTUNE", 23: "QACRO", 24: "THERMAL", 25: ("LOITER_ALT_QLAND", LAND)}
 _PX4_MAIN = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 5: "ACRO", 6: "OFFBOARD",
              7: "STABILIZED", 8: "RATTITUDE"}
+# PX4 vehicle_status.nav_state (a ULog's): the navigator's state, not the custom mode
+_PX4_NAV_STATE = {0: "MANUAL", 1: "ALTCTL", 2: "POSCTL", 3: ("AUTO_MISSION", MISSION),
+                  4: "AUTO_LOITER", 5: ("AUTO_RTL", RETURN), 10: "ACRO", 12: "DESCEND",
+                  13: "TERMINATION", 14: "OFFBOARD", 15: "STAB", 17: "AUTO_TAKEOFF",
+                  18: ("AUTO_LAND", LAND), 19: "AUTO_FOLLOW_TARGET",
+                  20: ("AUTO_PRECLAND", LAND), 21: "ORBIT", 22: "AUTO_VTOL_TAKEOFF"}
 _PX4_AUTO = {1: "AUTO_READY", 2: "AUTO_TAKEOFF", 3: "AUTO_LOITER", 4: ("AUTO_MISSION", MISSION),
              5: ("AUTO_RTL", RETURN), 6: ("AUTO_LAND", LAND), 7: "AUTO_RTGS",
              8: "AUTO_FOLLOW_TARGET", 9: ("AUTO_PRECLAND", LAND), 10: "AUTO_VTOL_TAKEOFF"}
@@ -91,6 +100,11 @@ def flight_mode(flavour: str, fixed_wing: bool, custom_mode: int) -> FlightMode:
     return UNKNOWN_MODE
 
 
+def px4_nav_state(nav_state: int) -> FlightMode:
+    """The mode of a PX4 ``vehicle_status.nav_state`` (ULog)."""
+    return _entry(_PX4_NAV_STATE, int(nav_state))
+
+
 def from_heartbeat(hb) -> FlightMode:
     """A decoded HEARTBEAT's mode (unknown without MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)."""
     if hb is None or not hb.custom_mode_enabled:
@@ -101,21 +115,32 @@ def from_heartbeat(hb) -> FlightMode:
 class ModePlans:
     """Between the mission planner and the plans published: ``mission(plan)`` for every
     mission plan the planner makes (returns what to publish now), ``on_mode(...)`` for every
-    mode / arming report (returns the plan of a new mode, or the mission again)."""
+    mode / arming report (returns the plan of a new mode, or the mission again). A plan
+    without legs is published only when there is something to say it replaces (a mission
+    known, or a plan published before): a log without a mission flown in manual modes gets
+    none."""
 
     def __init__(self):
         self.mode = UNKNOWN_MODE
         self.armed: bool | None = None
         self.mission_plan = None        # the planner's latest PlanOut
         self.published = None           # the last PlanOut published
+        self._where = (NAN, (NAN, NAN, NAN), None, NAN, False)   # the last on_mode's context
 
     @property
     def flying_mission(self) -> bool:
         return self.armed is False or self.mode.kind in (MISSION, UNKNOWN)
 
     def mission(self, plan) -> list:
+        first = self.mission_plan is None
         self.mission_plan = plan
-        return self._publish(plan) if self.flying_mission else []
+        if self.flying_mission:
+            return self._publish(plan)
+        if first and self.published is None:    # known now, not flown: say so
+            t_s, here, home, speed, hov = self._where
+            return self._publish(mode_plan(self.mode, max(t_s, plan.t_s), here, home, speed,
+                                           hov))
+        return []
 
     def on_heartbeat(self, hb, t_s: float, here, home, speed_mps: float) -> list:
         """:meth:`on_mode` of a decoded HEARTBEAT (its mode, arming and vehicle type)."""
@@ -126,16 +151,23 @@ class ModePlans:
         """``here``: (latitude, longitude, altitude AMSL) of the vehicle (NaNs: unknown),
         ``home``: decode.Home or None; ``speed_mps``: the cruise speed; ``hovers``: a
         multirotor (or a VTOL landing)."""
+        self._where = (t_s, here, home, speed_mps, hovers)
         if mode == self.mode and armed == self.armed:
             return []
         was = self.flying_mission
         self.mode, self.armed = mode, armed
         if self.flying_mission:
-            if was or self.mission_plan is None:
+            if was or (self.mission_plan is None and self.published is None):
                 return []
+            if self.mission_plan is None:       # a mode's plan was sent: cleared
+                return self._publish(PlanOut(t_s, f"autopilot {mode.name}".rstrip(), [], -1, [
+                    "no mission known (not downloaded, or not in the log)"]))
             return self._publish(replace(self.mission_plan, t_s=t_s,
                                          active_leg_elapsed_s=NAN))
-        return self._publish(mode_plan(mode, t_s, here, home, speed_mps, hovers))
+        plan = mode_plan(mode, t_s, here, home, speed_mps, hovers)
+        if not plan.legs and self.mission_plan is None and self.published is None:
+            return []                           # nothing to replace
+        return self._publish(plan)
 
     def _publish(self, plan) -> list:
         self.published = plan

@@ -24,7 +24,10 @@ The vehicle type: the PX4 parameter ``MAV_TYPE``; the pack the autopilot was set
 
 Times: ULog stamps are microseconds (since boot on hardware, since the Unix epoch in SITL);
 they are kept as they are, as log time and header stamps (``--time-offset`` adds seconds).
-PX4 does not log the mission items, so no MissionPlan is written.
+PX4 does not log the mission items, so no mission plan is written; ``vehicle_status``
+(``nav_state``, ``arming_state``) gives the plan of a return or a landing, and an empty plan in
+the other modes (:mod:`~uav_prop_model.autopilot.flight_mode`), with the cruise speed of
+``MPC_XY_CRUISE`` (multicopter) or ``FW_AIRSPD_TRIM``.
 """
 from __future__ import annotations
 
@@ -35,6 +38,7 @@ import sys
 import numpy as np
 
 from ..autopilot import decode as D
+from ..autopilot.flight_mode import ModePlans, px4_nav_state
 from ..autopilot.vehicle_type import from_px4_params
 from ..autopilot.bridge_core import BatteryOut, FlightOut, NavOut
 from .command_line import cli_main
@@ -148,6 +152,7 @@ def convert(path, out, *, battery_instance: int = 0, time_offset_s: float = 0.0,
     else:
         _navigation(ulog, gpos, add, t_s)
     params = dict(ulog.initial_parameters)
+    _mode_plans(ulog, gpos, params, add, t_s, notes)
     return write_bag(out, items, overwrite=overwrite, source=str(p.resolve()), notes=notes,
                      vehicle=from_px4_params(params),
                      log_pack=log_pack_text(params, battery_instance),
@@ -219,6 +224,38 @@ def _navigation(ulog, gpos: _Topic, add, t_s) -> None:
         ls = 0 if not math.isfinite(landed[i]) else (1 if landed[i] > 0 else 2)
         add(t[i], NavOut(t_s(t[i]), D.GlobalPosition(lat[i], lon[i], alt[i], NAN, NAN, NAN),
                          h, w, ls, int(cur[i]) if math.isfinite(cur[i]) else -1))
+
+
+def _mode_plans(ulog, gpos, params: dict, add, t_s, notes: list[str]) -> None:
+    """The plan of each vehicle_status mode (module docstring), at its position then."""
+    vs = _dataset(ulog, "vehicle_status")
+    if vs is None:
+        return
+    vt = from_px4_params(params)
+    hovers = vt is not None and vt.vehicle_type == "multirotor"
+    cruise = float(params.get("MPC_XY_CRUISE" if hovers else "FW_AIRSPD_TRIM", NAN))
+    nav, arm = vs.field("nav_state", -1.0), vs.field("arming_state", 0.0)
+    rows = [i for i in range(len(vs.t)) if i == 0 or nav[i] != nav[i - 1] or
+            arm[i] != arm[i - 1]]                       # the changes only
+    t = vs.t[rows]
+    ig = gpos.latest(t) if gpos is not None else np.full(len(t), -1)
+    pos = [_pick(gpos.field(k), ig) if gpos is not None else np.full(len(t), NAN)
+           for k in ("lat", "lon", "alt")]
+    home = _dataset(ulog, "home_position")
+    if home is not None:
+        ih = home.latest(t)
+        ok = _pick(home.field("valid_hpos", 1.0), ih) > 0
+        hp = [_pick(home.field(k), ih) for k in ("lat", "lon", "alt")]
+    modes, seen = ModePlans(), []
+    for j, i in enumerate(rows):
+        mode = px4_nav_state(int(nav[i]))
+        seen += [] if mode.name in seen else [mode.name]
+        h = D.Home(*(float(c[j]) for c in hp)) if home is not None and ok[j] else None
+        here = tuple(float(c[j]) for c in pos)
+        for plan in modes.on_mode(mode, arm[i] == 2, t_s(t[j]), here, h, cruise, hovers):
+            add(t[j], plan)
+    notes.append("flight modes: " + ", ".join(seen) + " (PX4 does not log the mission: plans "
+                 "of a return or a landing only)")
 
 
 def _run(argv) -> int:
