@@ -338,3 +338,34 @@ def test_reserve_not_reached_within_the_plan_only_when_the_lower_bound_says_so(p
     o = flag(0.7 * t_res, 0.001)           # even the lower bound after the plan end
     assert o.time_to_reserve_lower_s > o.plan_remaining_s and not o.reserve_reached
     assert flag(1.1 * t_res, 0.001).reserve_reached
+
+
+def test_a_forecast_that_reaches_its_horizon_says_so(pt):
+    """Idling on the pad (a few W, no plan) the reserve lies beyond the forecast's horizon:
+    the time is the horizon and its bounds are unknown, which the status says (it read "ok"
+    with a 21600 s time and NaN bounds on the shared ArduCopter log's pad)."""
+    c = pt.battery
+    fp = ForecastProcessor(pt)
+    bat = BatteryEstimate(c, tuple(c.initial_state(0.9)), 0.9, 0.01)
+    idle = fp.forecast(0.0, bat, 0.2, 2.0)              # present power 2 W
+    assert idle.time_to_reserve_s == fp.s.horizon_s and idle.valid
+    assert "reserve not reached within the 21600 s horizon at 2 W" in idle.status_text
+    flying = fp.forecast(1.0, bat, 0.2, 80.0)
+    assert flying.time_to_reserve_s < fp.s.horizon_s and "horizon" not in flying.status_text
+
+
+def test_climb_power_on_its_grid_is_the_exact_difference_and_solves_once_per_cell(pt):
+    """The learnt load asks the climb power of every battery sample; a measured flight
+    condition's noise made each a new cache key (2 solves per sample on bags/docile). On the
+    grid (bilinear between airspeeds 0.5 m/s and climb rates 0.1 m/s apart) it is within 1 W of
+    the exact difference at 14 m/s, and noisy samples around one condition reuse its cells."""
+    import random
+    exact = PowerModel(pt)
+    pm = PowerModel(pt)
+    rng = random.Random(3)
+    for _ in range(200):
+        v, c = 14.0 + rng.gauss(0.0, 0.3), 1.0 + rng.gauss(0.0, 0.2)
+        want = exact.battery_power_w(v, c, 300.0, 0.7) - exact.battery_power_w(v, 0.0, 300.0,
+                                                                                0.7)
+        assert pm.climb_power_w(v, c, 300.0, 0.7) == pytest.approx(want, abs=1.0)
+    assert pm.solves < exact.solves / 3, (pm.solves, exact.solves)

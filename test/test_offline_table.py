@@ -3,6 +3,7 @@ import math
 from pathlib import Path
 
 import pyarrow.parquet as pq
+import numpy as np
 import pytest
 
 from uav_prop_model.bags.io import BagReader, deserialize
@@ -45,12 +46,13 @@ def test_the_table_holds_the_bags_numbers_field_for_field(both):
                     for m in r.messages([topic])]
             assert table.num_rows == len(msgs) > 0
             spec = _columns(msgs[0][1])
-            cols = {name: table.column(name).to_pylist() for name, _ in spec}
+            cols = {name: table.column(name).to_pylist() for name, _, _ in spec}
             log_t = table.column("log_time_s").to_pylist()
             for k, (t_ns, msg) in enumerate(msgs):
                 assert log_t[k] == t_ns / 1_000_000_000
-                for name, get in spec:
-                    assert _same(cols[name][k], get(msg)), (topic, name, k)
+                for name, get, f32 in spec:     # float32 fields: as serialisation rounds
+                    want = float(np.float32(get(msg))) if f32 else get(msg)
+                    assert _same(cols[name][k], want), (topic, name, k)
     # and one field read the plain way: the published SOC
     soc = pq.read_table(res.tables["/uav_prop/endurance"]).column("soc").to_pylist()
     with BagReader(res.out) as r:

@@ -30,30 +30,29 @@ def table_file(topic: str) -> str:
     return topic.strip("/").replace("/", ".") + ".parquet"
 
 
-def _columns(msg, prefix: str = "") -> list[tuple[str, object]]:
-    """(column, getter) of every leaf field of ``msg`` (an instance, so nested types are
-    known), depth first in the message's field order."""
-    out: list[tuple[str, object]] = []
+def _columns(msg, prefix: str = "") -> list[tuple[str, object, bool]]:
+    """(column, getter, float32) of every leaf field of ``msg`` (an instance, so nested types
+    are known), depth first in the message's field order; a float32 scalar column is rounded
+    to float32 as a whole when the table is written (:meth:`_TopicTable.arrow`), not per
+    message."""
+    out: list[tuple[str, object, bool]] = []
     for name, ftype in msg.get_fields_and_field_types().items():
         path = prefix + name
         value = getattr(msg, name)
         if ftype == "std_msgs/Header":
             get = operator.attrgetter(path)
             out.append((prefix + "stamp_s", lambda m, g=get:
-                        g(m).stamp.sec + g(m).stamp.nanosec * 1e-9))
-            out.append((prefix + "frame_id", operator.attrgetter(path + ".frame_id")))
+                        g(m).stamp.sec + g(m).stamp.nanosec * 1e-9, False))
+            out.append((prefix + "frame_id", operator.attrgetter(path + ".frame_id"), False))
         elif hasattr(value, "get_fields_and_field_types"):
             out += _columns(value, path + ".")
         elif "[" in ftype or ftype.startswith("sequence<"):
             get = operator.attrgetter(path)
             f32 = ftype.startswith(("float[", "sequence<float>", "sequence<float,"))
             out.append((path, (lambda m, g=get: np.asarray(g(m), np.float32).tolist()) if f32
-                        else (lambda m, g=get: list(g(m)))))
-        elif ftype == "float":
-            get = operator.attrgetter(path)
-            out.append((path, lambda m, g=get: float(np.float32(g(m)))))
+                        else (lambda m, g=get: list(g(m))), False))
         else:
-            out.append((path, operator.attrgetter(path)))
+            out.append((path, operator.attrgetter(path), ftype == "float"))
     return out
 
 
@@ -66,14 +65,15 @@ class _TopicTable:
 
     def add(self, t_ns: int, msg) -> None:
         self.log_time_s.append(t_ns / NS_PER_S)
-        for col, (_, get) in zip(self.values, self.spec):
+        for col, (_, get, _f32) in zip(self.values, self.spec):
             col.append(get(msg))
 
     def arrow(self, metadata: dict[str, str]):
         import pyarrow as pa
         data = {"log_time_s": pa.array(self.log_time_s, pa.float64())}
-        for (name, _), col in zip(self.spec, self.values):
-            data[name] = pa.array(col)
+        for (name, _, f32), col in zip(self.spec, self.values):
+            data[name] = pa.array(np.asarray(col, np.float32).astype(np.float64)) if f32 \
+                else pa.array(col)
         meta = {"topic": self.topic, "type": self.msgtype, **metadata}
         return pa.table(data, metadata={k: str(v) for k, v in meta.items()})
 

@@ -11,6 +11,8 @@ from ..propulsion.aerodynamics import FlightCondition
 __all__ = ["PowerModel"]
 
 NAN = math.nan
+CLIMB_GRID_AIRSPEED_MPS = 0.5   # climb_power_w's grid: airspeed step [m/s] (bilinear)
+CLIMB_GRID_RATE_MPS = 0.1       # climb rate step [m/s] (linear between the nodes)
 
 
 class PowerModel:
@@ -39,9 +41,23 @@ class PowerModel:
     def climb_power_w(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
                       soc: float) -> float:
         """Battery power [W] a climb (descent: negative) costs above level flight at the same
-        airspeed and altitude (NaN if either cannot be solved)."""
-        return self.battery_power_w(airspeed_mps, climb_rate_mps, altitude_m, soc) \
-            - self.battery_power_w(airspeed_mps, 0.0, altitude_m, soc)
+        airspeed and altitude (NaN if it cannot be solved). Asked once per battery sample
+        with a measured flight condition, whose noise made every (airspeed, climb rate) a new
+        cache key (2 solves per battery sample on bags/docile): bilinear on a grid instead
+        (``CLIMB_GRID_AIRSPEED_MPS`` x ``CLIMB_GRID_RATE_MPS``, the power being smooth in
+        both; within 1 W at cruise, test_forecast), so noisy samples around one condition
+        share its nodes."""
+        fv, fc = airspeed_mps / CLIMB_GRID_AIRSPEED_MPS, climb_rate_mps / CLIMB_GRID_RATE_MPS
+        iv, ic = math.floor(fv), math.floor(fc)
+        wv, wc = fv - iv, fc - ic
+        c0, c1 = ic * CLIMB_GRID_RATE_MPS, (ic + 1) * CLIMB_GRID_RATE_MPS
+        out = 0.0
+        for v, w in (((iv + 0.0) * CLIMB_GRID_AIRSPEED_MPS, 1.0 - wv),
+                     ((iv + 1.0) * CLIMB_GRID_AIRSPEED_MPS, wv)):
+            p0 = self.battery_power_w(v, c0, altitude_m, soc)
+            p1 = self.battery_power_w(v, c1, altitude_m, soc)
+            out += w * (p0 + wc * (p1 - p0) - self.battery_power_w(v, 0.0, altitude_m, soc))
+        return out
 
     def point(self, airspeed_mps: float, climb_rate_mps: float, altitude_m: float,
               soc: float, bank_angle_rad: float = 0.0) -> tuple[float, bool]:

@@ -31,7 +31,7 @@ from .best_speeds import best_speeds
 from .constant_power import ConstantPower, constant_power_result
 from .load_forecast import LoadLearner, RealisedError
 from .plan import Plan, PlanProgress, TimedLeg, resolve
-from .plan_forecast import LIMIT_RESERVE, PlanForecastResult, integrate_plan
+from .plan_forecast import LIMIT_HORIZON, LIMIT_RESERVE, PlanForecastResult, integrate_plan
 from .power_model import PowerModel
 from .settings import ForecastSettings
 from .way_home import point_of_no_return_bounds
@@ -219,6 +219,9 @@ class ForecastProcessor:
         src = self._bounds(out, traj, bat, reserve_soc, load_rel)
         self._way_home(t_s, out, traj, bat, pm, reserve_soc, src, pos, wind, h, bias
                        if out.forecast == "plan" else 0.0)
+        if out.limit == LIMIT_HORIZON:      # e.g. idling on the pad: a time, not an estimate
+            notes.append(f"reserve not reached within the {self.s.horizon_s:.0f} s horizon at "
+                         f"{out.power_w:.0f} W (time bounds unknown)")
         out.valid = math.isfinite(out.time_to_reserve_s)
         out.status_text = "; ".join(notes) if notes else "ok"
 
