@@ -15,16 +15,19 @@ return     RTL, SMART_RTL / RTL, QRTL / Return         a cruise home from here a
                                                        there after the plan)
 land       LAND / QLAND, LOITER_ALT_QLAND / Land,      a landing here
            Precision land
-other      LOITER, POSHOLD, GUIDED, manual modes /     none (an empty plan: the pilot, a
-           LOITER, CIRCLE, FBWA, ... / Hold, Position  companion or a hold decides what
-           ...                                         comes; the forecasts without a
-                                                       plan: the learnt load)
+other      LOITER, POSHOLD, GUIDED, manual modes /     none (an empty plan where it
+           LOITER, CIRCLE, FBWA, ... / Hold, Position  replaces one: the pilot, a companion
+           ...                                         or a hold decides what comes; the
+                                                       forecasts without a plan: the
+                                                       learnt load)
 unknown    no custom mode (a generic autopilot, or     the mission, as before this module
            MAV_MODE_FLAG_CUSTOM_MODE_ENABLED unset),   (nothing says it is not flown)
            an unknown number, a disarmed vehicle
 =========  ==========================================  ==================================
 
-A disarmed vehicle keeps the mission (the pre-flight view: "will this mission fit?").
+A disarmed vehicle keeps the mission (the pre-flight view: "will this mission fit?"). Not
+modelled: the climb to RTL_ALT / RTL_RETURN_ALT before a return (the way home is flown at the
+present altitude) and a fixed wing's landing pattern.
 Sources: MAVLink HEARTBEAT ``custom_mode`` (live bridge and ``.tlog``), ArduPilot DataFlash
 ``MODE`` records (``Mode``) with ``ARM`` records (``ArmState``), a PX4 ULog's
 ``vehicle_status`` (``nav_state``, ``arming_state``: PX4 does not log the mission, so a ULog
