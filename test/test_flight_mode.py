@@ -109,13 +109,8 @@ def test_the_dataflash_mode_records_give_the_plan_of_each_mode(tmp_path):
     from uav_prop_model.bags.io import BagReader, deserialize
     from uav_prop_model.bench.scripted_autopilot import HOME as H
     df = DataFlash()
-    df.define("POS", "QLLf", "TimeUS,Lat,Lng,Alt")
-    df.define("ORGN", "QBLLf", "TimeUS,Type,Lat,Lng,Alt")
-    df.define("BAT", "QBfffff", "TimeUS,Inst,Volt,Curr,CurrTot,Temp,RemPct")
-    df.define("CMD", "QHHHffffLLfB", "TimeUS,CTot,CNum,CId,Prm1,Prm2,Prm3,Prm4,Lat,Lng,Alt,Frame")
-    df.define("MODE", "QBBB", "TimeUS,Mode,ModeNum,Rsn")
-    df.define("ARM", "QBiBB", "TimeUS,ArmState,ArmChecks,Forced,Method")
-    df.define("MSG", "QZ", "TimeUS,Message")
+    for name in ("POS", "ORGN", "BAT", "CMD", "MODE", "ARM", "MSG"):
+        df.define(name)
     df.write("MSG", 1000, "ArduCopter V4.3.6 (a multirotor: a return lands)")
     df.write("ORGN", 2000, 1, H[0], H[1], H[2])
     mission = [(16, 0, H[0], H[1], H[2]), (22, 3, 0.0, 0.0, 50.0),
@@ -174,3 +169,18 @@ def test_a_px4_ulog_gives_the_plan_of_its_return(tmp_path):
     assert [(p.name, [leg.kind for leg in p.legs]) for p in plans] == [
         ("autopilot AUTO_RTL", [KIND_CRUISE, KIND_LAND]), ("autopilot AUTO_LOITER", [])]
     assert plans[0].legs[0].airspeed_mps == 5.0                 # MPC_XY_CRUISE
+
+
+def test_the_mission_diagnostic_in_a_mode_with_nothing_sent_yet():
+    """LOITER before any plan was sent (nothing to replace): the diagnostic says so (it
+    dereferenced the plan sent, None there)."""
+    from types import SimpleNamespace
+    from uav_prop_model.autopilot.bridge_plan import mission_diag
+    m = ModePlans()
+    assert m.on_mode(flight_mode("ardupilot", False, 5), True, 1.0, HERE, HOME, 12.0,
+                     True) == []
+    ms = SimpleNamespace(state="downloading", error="", items=[], downloads=0, failures=0,
+                         resends=0)
+    d = mission_diag(ms, None, -1, 12.0, None, m)
+    assert d.message == "downloading; not flown (LOITER): no plan sent"
+    assert d.values["mission_flown"] is False

@@ -284,7 +284,18 @@ class DataFlash:
                                                   fmt.encode(), cols.encode())
         self.types[name] = (typ, fmt)
 
-    def define(self, name, fmt, cols):
+    # ArduPilot's formats of the records the importer reads (define(name) takes them)
+    FORMATS = {"POS": ("QLLf", "TimeUS,Lat,Lng,Alt"),
+               "ORGN": ("QBLLf", "TimeUS,Type,Lat,Lng,Alt"),
+               "BAT": ("QBfffff", "TimeUS,Inst,Volt,Curr,CurrTot,Temp,RemPct"),
+               "CMD": ("QHHHffffLLfB",
+                       "TimeUS,CTot,CNum,CId,Prm1,Prm2,Prm3,Prm4,Lat,Lng,Alt,Frame"),
+               "MODE": ("QBBB", "TimeUS,Mode,ModeNum,Rsn"),
+               "ARM": ("QBiBB", "TimeUS,ArmState,ArmChecks,Forced,Method"),
+               "MSG": ("QZ", "TimeUS,Message")}
+
+    def define(self, name, fmt=None, cols=None):
+        fmt, cols = (fmt, cols) if fmt else self.FORMATS[name]
         self._fmt(129 + len(self.types), name, fmt, cols)
 
     def write(self, name, *vals):

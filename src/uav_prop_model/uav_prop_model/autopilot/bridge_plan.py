@@ -100,10 +100,11 @@ def mission_diag(ms, plan: PlanOut | None, current: int, cruise_mps: float, crui
     its flight_mode.ModePlans: the mode, and what was published for it)."""
     flown = modes is None or modes.flying_mission
     mode = modes.mode.name if modes is not None and modes.mode.name else "unknown"
+    sent = modes.published if modes is not None else None    # None: nothing to replace yet
+    why = "; ".join(sent.notes) if sent is not None else "no plan sent"
     return DiagEntry("mission", LEVEL_ERROR if ms.state == "failed" else LEVEL_OK,
-                     (ms.error or ms.state) + ("" if flown else
-                                               f"; not flown ({mode}): "
-                                               + "; ".join(modes.published.notes)), {
+                     (ms.error or ms.state) + ("" if flown else f"; not flown ({mode}): {why}"),
+                     {
                          "flight_mode": mode, "mission_flown": flown,
                          "items": len(ms.items), "legs": len(plan.legs) if plan else 0,
                          "downloads": ms.downloads, "failures": ms.failures,
